@@ -1,0 +1,6 @@
+# Oval family, eq. (3)-(5). Default design: Table 3's "Oval 2" (a = 2510 m, b = 4000 m).
+name: oval
+a: 2510.0            # m, 0 <= a <= b
+b: 4000.0            # m, b <= scenario.rho
+schedule: delay      # delay | rotate | both: how the N copies are placed
+traverse: continuous # continuous | jump: quarters 2 and 4 reversed, or eq. (5) literally

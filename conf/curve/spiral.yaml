@@ -1,0 +1,5 @@
+# Spiral family, eq. (1)-(2). Default design: Table 2's P1 optimum (k = 0.77, zeta = 4.2705 pi).
+name: spiral
+k: 0.77          # > 0: radial exponent of Q_s(s) = rho s^k e(zeta s)
+zeta: 13.4163    # >= 0, radians: total turn of one leg
+wrap: period4    # period4 | period2 | sawtooth: what a UAV does after reaching the edge
