@@ -111,6 +111,11 @@ class Curve(ABC):
         return {}
 
 
+def _sign(negative: Tensor, like: Tensor) -> Tensor:
+    """-1 where ``negative`` else +1, in the dtype of ``like`` (torch.where on floats gives float32)."""
+    return 1.0 - 2.0 * negative.to(like.dtype)
+
+
 def _first_bad(mask: Tensor) -> int:
     return int(torch.nonzero(mask.reshape(-1))[0].item())
 
@@ -199,7 +204,7 @@ class Spiral(Curve):
             back = torch.remainder(leg, 2) == 1  # legs 1 and 3 run from the edge to the centre
             mirrored = leg >= 2  # legs 2 and 3 fly -Q, i.e. the path turned by pi
         u = torch.where(back, 1.0 - frac, frac)
-        du_dt = torch.where(back, -1.0 / tau, 1.0 / tau)
+        du_dt = _sign(back, tl) / tau
         polar = self.leg_polar(params, u, du_dt, derivatives)
         polar.psi = polar.psi + math.pi * mirrored
         return polar
@@ -277,13 +282,13 @@ class Oval(Curve):
         if self.traverse == "continuous":
             sq = torch.where(odd, 1.0 - s, s)  # curve parameter: reversed on quarters 2 and 4
             psi = half_pi * (j + s)
-            dq_sign = torch.where(odd, -1.0, 1.0)
+            dq_sign = _sign(odd, s)
             dpsi_sign = torch.ones_like(s)
         else:
             sq = s
             # quadrant 1: (pi/2)s; 2: pi - (pi/2)s; 3: pi + (pi/2)s; 4: 2pi - (pi/2)s
             base = torch.where(odd, half_pi * (j + 1.0), half_pi * j)
-            dpsi_sign = torch.where(odd, -1.0, 1.0)
+            dpsi_sign = _sign(odd, s)
             psi = base + dpsi_sign * half_pi * s
             dq_sign = torch.ones_like(s)
         r = a + (b - a) * sq
