@@ -33,3 +33,32 @@ def outage_maps(xy: np.ndarray, points: np.ndarray, radius_sq: float, dt: float,
     pc = cov.mean(1)
     tmax = np.array([longest_outage(row, wrap) for row in cov]) * dt
     return pc, tmax
+
+
+def outage_maps_numpy(xy: np.ndarray, points: np.ndarray, radius_sq: float, dt: float, wrap: bool,
+                      chunk: int = 1000):
+    """The plain vectorised NumPy brute force (the baseline ``make bench`` measures).
+
+    Every (point, UAV, sample) distance is computed; runs are read off the positions of covered
+    samples. Must agree exactly with :func:`outage_maps` (checked in the tests).
+    """
+    N, T, _ = xy.shape
+    cov = np.empty((points.shape[0], T), dtype=bool)
+    px, py = points[:, :1], points[:, 1:]
+    for t0 in range(0, T, chunk):
+        hit = np.zeros((points.shape[0], min(chunk, T - t0)), dtype=bool)
+        for i in range(N):
+            seg = xy[i, t0 : t0 + chunk]
+            hit |= (px - seg[:, 0]) ** 2 + (py - seg[:, 1]) ** 2 <= radius_sq  # (P, chunk)
+        cov[:, t0 : t0 + chunk] = hit
+    pc = cov.mean(1)
+    seq = np.concatenate((cov, cov), 1) if wrap else cov
+    P, L = seq.shape
+    padded = np.ones((P, L + 2), dtype=bool)
+    padded[:, 1:-1] = seq
+    rows, cols = np.nonzero(padded)  # covered samples (and the two sentinels) per row, sorted
+    gaps = np.diff(cols) - 1
+    same = rows[1:] == rows[:-1]
+    best = np.zeros(P, dtype=np.int64)
+    np.maximum.at(best, rows[1:][same], gaps[same])
+    return pc, np.minimum(best, T) * dt

@@ -54,9 +54,13 @@ def test_fast_path_equals_brute_force(scenario, name, opts, window):
     t, wrap = sample_times(curve, spec)
     xy = curve.positions(params, t).numpy()
     for b in range(len(params)):
-        pc, tmax = reference.outage_maps(xy[b], res.points.numpy(), scenario.coverage_radius_sq, spec.dt, wrap)
+        args = (xy[b], res.points.numpy(), scenario.coverage_radius_sq, spec.dt, wrap)
+        pc, tmax = reference.outage_maps(*args)
         np.testing.assert_array_equal(res.pc[b].numpy(), pc)
         np.testing.assert_array_equal(res.tmax[b].numpy(), tmax)
+        pc_np, tmax_np = reference.outage_maps_numpy(*args, chunk=7)  # the bench's baseline agrees too
+        np.testing.assert_array_equal(pc_np, pc)
+        np.testing.assert_array_equal(tmax_np, tmax)
 
 
 @pytest.mark.parametrize("block", [1, 3, 8, 64, 1000])

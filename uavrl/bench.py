@@ -1,0 +1,149 @@
+"""Evaluator benchmark: ``python -m uavrl.bench`` (``make bench``) -> ``runs/bench/evaluate.json``.
+
+Full evaluations per second (average power + P_c and T_max maps) through
+:func:`uavrl.physics.evaluate_designs`, the path every caller uses, for each (grid, dt, batch)
+setting and both curve families; the brute-force NumPy reference (``tests/reference.py``) is timed
+in the same run. Each setting runs in its own process so its peak memory (max RSS) is its own.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import torch
+
+SETTINGS = [  # (grid_n, dt_s, batch)
+    (101, 0.1, 1), (101, 0.1, 16), (101, 0.1, 64),
+    (41, 1.0, 1), (41, 1.0, 16), (41, 1.0, 64),
+]
+DESIGNS = {"spiral": (0.77, 13.4163), "oval": (2510.0, 4000.0)}
+REPO = Path(__file__).resolve().parent.parent
+
+
+def _rss_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def _designs(curve: str, batch: int) -> torch.Tensor:
+    """``batch`` distinct designs around the paper's, fixed by a seed."""
+    g = torch.Generator().manual_seed(0)
+    base = torch.tensor(DESIGNS[curve], dtype=torch.float64)
+    if curve == "spiral":
+        jitter = torch.rand(batch, 2, generator=g, dtype=torch.float64) * torch.tensor([0.4, 20.0], dtype=torch.float64)
+        return base + jitter - torch.tensor([0.2, 10.0], dtype=torch.float64)
+    a = base[0] + (torch.rand(batch, generator=g, dtype=torch.float64) - 0.5) * 2000.0
+    return torch.stack((a, torch.full_like(a, float(base[1]))), -1)
+
+
+def worker(curve: str, grid_n: int, dt: float, batch: int, reference: bool, min_time: float) -> dict:
+    """Time one setting in this process and return its rate and memory."""
+    from uavrl.physics import CoverageSpec, EnergySpec, Scenario, evaluate_designs, make_curve
+    from uavrl.physics.coverage import sample_times, user_grid
+
+    c = make_curve(curve, Scenario())
+    spec = CoverageSpec(grid_n=grid_n, dt=dt)
+    params = _designs(curve, batch)
+    base_rss = _rss_mb()
+    if reference:
+        sys.path.insert(0, str(REPO / "tests"))
+        import reference as ref  # the test suite's brute force
+
+        pts, _ = user_grid(c.scenario.rho, grid_n)
+        t, wrap = sample_times(c, spec)
+
+        def once() -> None:
+            xy = c.positions(params, t).numpy()
+            for b in range(batch):
+                ref.outage_maps_numpy(xy[b], pts.numpy(), c.scenario.coverage_radius_sq, dt, wrap)
+    else:
+
+        def once() -> None:
+            evaluate_designs(c, params, EnergySpec(), spec)
+
+    once()  # warm-up
+    reps, t0 = 0, time.perf_counter()
+    while True:
+        once()
+        reps += 1
+        elapsed = time.perf_counter() - t0
+        if elapsed >= min_time or reps >= 50:
+            break
+    return {"evals_per_s": batch * reps / elapsed, "reps": reps, "seconds": elapsed,
+            "peak_rss_mb": _rss_mb(), "rss_before_mb": base_rss}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--out", default=str(REPO / "runs" / "bench" / "evaluate.json"))
+    ap.add_argument("--min-time", type=float, default=3.0, help="seconds to time each setting (default 3)")
+    ap.add_argument("--quick", action="store_true", help="batch-1 settings and 1 s of timing only")
+    ap.add_argument("--worker", nargs=5, help=argparse.SUPPRESS)
+    a = ap.parse_args(argv)
+    if a.worker:
+        curve, n, dt, b, ref = a.worker
+        print(json.dumps(worker(curve, int(n), float(dt), int(b), ref == "1", a.min_time)))
+        return 0
+    settings = [s for s in SETTINGS if s[2] == 1] if a.quick else SETTINGS
+    min_time = "1" if a.quick else str(a.min_time)
+    rows = []
+    from tqdm import tqdm
+
+    jobs = [(c, *s) for c in DESIGNS for s in settings]
+    for curve, n, dt, b in tqdm(jobs, desc="bench", file=sys.stderr):
+        fast = _spawn_setting(curve, n, dt, b, False, min_time)
+        row = {"curve": curve, "grid_n": n, "dt_s": dt, "batch": b, **fast}
+        if b == 1:
+            row["reference_evals_per_s"] = _spawn_setting(curve, n, dt, 1, True, "1")["evals_per_s"]
+        rows.append(row)
+    for row in rows:  # the reference rate is per design: quote it beside every batch size
+        ref = next(r for r in rows if r["curve"] == row["curve"] and r["grid_n"] == row["grid_n"]
+                   and r["dt_s"] == row["dt_s"] and "reference_evals_per_s" in r)["reference_evals_per_s"]
+        row["reference_evals_per_s"] = ref
+        row["speedup_vs_reference"] = row["evals_per_s"] / ref
+    report = {
+        "command": "python -m uavrl.bench" + (" --quick" if a.quick else ""),
+        "machine": {"cpus": os.cpu_count(), "torch_threads": torch.get_num_threads(), "torch": torch.__version__,
+                    "python": platform.python_version(), "processor": platform.processor() or platform.machine()},
+        "time": time.strftime("%Y-%m-%d %H:%M:%S"),
+        "results": rows,
+    }
+    out = Path(a.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(report, indent=2) + "\n")
+    print(format_table(rows))
+    print(f"written: {out}")
+    return 0
+
+
+def _spawn_setting(curve: str, n: int, dt: float, b: int, reference: bool, min_time: str) -> dict:
+    """Run one setting in a fresh process (so its peak RSS is its own) and return its figures."""
+    worker_args = [curve, str(n), str(dt), str(b), "1" if reference else "0"]
+    p = subprocess.run([sys.executable, "-m", "uavrl.bench", "--min-time", min_time, "--worker", *worker_args],
+                       capture_output=True, text=True, cwd=REPO)
+    if p.returncode != 0:
+        raise RuntimeError(p.stderr.strip().splitlines()[-1] if p.stderr.strip() else "bench worker failed")
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+def format_table(rows: list[dict]) -> str:
+    """Markdown table of the results."""
+    head = "| curve | grid | dt (s) | batch | evals/s | reference evals/s | speed-up | peak RSS (MB) |"
+    lines = [head, "|" + "---|" * 8]
+    for r in rows:
+        lines.append(
+            f"| {r['curve']} | {r['grid_n']} | {r['dt_s']:g} | {r['batch']} | {r['evals_per_s']:.1f} | "
+            f"{r['reference_evals_per_s']:.2f} | {r['speedup_vs_reference']:.0f}x | {r['peak_rss_mb']:.0f} |"
+        )
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
