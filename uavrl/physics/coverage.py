@@ -62,61 +62,172 @@ def sample_times(curve: Curve, spec: CoverageSpec, dtype: torch.dtype = torch.fl
     return torch.arange(n, dtype=dtype) * spec.dt, spec.window == "steady"
 
 
-def _run_stats(covered: Tensor) -> tuple[Tensor, Tensor, Tensor, Tensor]:
-    """Per row of a (..., L) covered mask: covered count, outage prefix, outage suffix, longest outage run."""
+Stats = tuple[Tensor, Tensor, Tensor, Tensor]
+"""Run statistics of a time block, in samples: covered count, outage prefix, outage suffix, longest outage."""
+
+LEVELS = (200, 40, 8, 2)
+"""Block sizes in samples, coarsest first; the last level is sampled one by one. Chosen by measurement."""
+
+
+def _run_stats(covered: Tensor) -> Stats:
+    """Stats of each row of a (..., L) covered mask."""
     L = covered.shape[-1]
-    idx = torch.arange(L, device=covered.device)
+    idx = torch.arange(L, device=covered.device, dtype=torch.int32)
     last = torch.where(covered, idx, -1).cummax(dim=-1).values  # last covered index at or before
     run = idx - last  # outage run length ending at each sample (0 where covered)
-    any_cov = covered.any(-1)
-    pre = torch.where(any_cov, covered.to(torch.int8).argmax(-1), L)
-    return covered.sum(-1), pre, run[..., -1], run.amax(-1)
+    pre = torch.where(covered.any(-1), covered.to(torch.int8).argmax(-1), L)
+    return covered.sum(-1, dtype=torch.int32), pre.int(), run[..., -1].int(), run.amax(-1).int()
 
 
-def _combine_blocks(cnt: Tensor, pre: Tensor, suf: Tensor, inner: Tensor, lengths: Tensor, wrap: bool) -> tuple[Tensor, Tensor]:
-    """Fold per-block run statistics (..., K) along time into covered counts and T_max in samples.
+def _fold(cnt: Tensor, pre: Tensor, suf: Tensor, inner: Tensor, lengths: Tensor) -> Stats:
+    """Stats of the concatenation of consecutive blocks (last dim) of the given ``lengths``.
 
     A block is all outage when its prefix fills it. The outage run ending at block k is the suffix
     of the last block (<= k) that saw coverage, plus the lengths of the all-outage blocks after it.
     """
-    K = cnt.shape[-1]
-    k = torch.arange(K, device=cnt.device)
+    F = cnt.shape[-1]
+    k = torch.arange(F, device=cnt.device, dtype=torch.int32)
     all_out = pre == lengths
-    ends = torch.cumsum(lengths, 0)  # sample index after each block
+    ends = torch.cumsum(lengths, 0, dtype=torch.int32)  # sample index after each block
     brk = torch.where(all_out, -1, k).cummax(dim=-1).values  # last block with coverage, or -1
-    brk_c = brk.clamp(min=0)
-    run_end = torch.where(brk >= 0, suf.gather(-1, brk_c) + ends[k] - ends[brk_c], ends[k])
+    brk_c = brk.clamp(min=0).long()
+    run_end = torch.where(brk >= 0, suf.gather(-1, brk_c) + ends - ends[brk_c], ends)
     run_into = torch.cat((torch.zeros_like(run_end[..., :1]), run_end[..., :-1]), dim=-1)
-    best = torch.maximum(inner, run_into + pre).amax(-1)
-    total = int(ends[-1])
-    if wrap:
-        seen = brk[..., -1] >= 0
-        first = torch.where(all_out, K, k).amin(-1).clamp(max=K - 1)  # first block with coverage
-        starts = ends - lengths
-        lead = starts[first] + pre.gather(-1, first[..., None]).squeeze(-1)
-        best = torch.where(seen, torch.maximum(best, lead + run_end[..., -1]), torch.full_like(best, total))
-    return cnt.sum(-1), best
+    longest = torch.maximum(inner, run_into + pre).amax(-1)
+    seen = brk[..., -1] >= 0
+    first = (~all_out).to(torch.int8).argmax(-1)  # first block with coverage (0 if none)
+    first = first.long()
+    lead = (ends - lengths)[first] + pre.gather(-1, first[..., None]).squeeze(-1)
+    lead = torch.where(seen, lead, ends[-1])
+    return cnt.sum(-1, dtype=torch.int32), lead.int(), run_end[..., -1].int(), longest.int()
 
 
-def block_length(dt: float, T: int) -> int:
-    """Samples per coarse block: about 5 s of flight, between 4 and 64 samples, at most T.
+def _block_stats(full: Tensor, size: int) -> list[Tensor]:
+    """Stats of blocks that are either fully covered (``full``) or fully in outage."""
+    n = torch.full_like(full, size, dtype=torch.int32)
+    zero = torch.zeros_like(n)
+    out = torch.where(full, zero, n)
+    return [torch.where(full, n, zero), out, out.clone(), out.clone()]
 
-    Chosen by measurement (``make bench``): shorter blocks leave fewer undecided triples but cost
-    more bound tests; at (grid 101, dt 0.1 s) 50-64 samples were fastest.
-    """
-    return int(min(T, max(4, min(64, round(5.0 / dt)))))
+
+class _Hierarchy:
+    """Per-level block centres C and reaches r (every sample of the block lies within r of C)."""
+
+    def __init__(self, xy: Tensor, levels: tuple[int, ...], radius_sq: float) -> None:
+        self.xy, self.levels, self.radius_sq = xy, levels, radius_sq
+        R = radius_sq**0.5
+        # The slack keeps rounding from deciding anything (~1 m^2 of float32 error on d^2 ~ 1e7 m^2
+        # against 2 R slack ~ 2e3 m^2): undecided triples are sampled exactly in float64.
+        slack = 1e-4 * R
+        B, N, Tm, _ = xy.shape
+        # Finest level from the samples; coarser ones from their children (reductions over a short
+        # last dim are slow in torch, so blocks are folded with elementwise ops on strided slices).
+        # A parent's reach max_j (|C_j - C| + r_j) bounds every sample's distance to its centre.
+        parts = self._fold_boxes(xy[..., 0].reshape(B, N, -1, levels[-1]), xy[..., 1].reshape(B, N, -1, levels[-1]))
+        cx, cy = parts[0], parts[1]
+        reach2 = torch.zeros_like(cx)
+        xs, ys = xy[..., 0].reshape(B, N, -1, levels[-1]), xy[..., 1].reshape(B, N, -1, levels[-1])
+        for j in range(levels[-1]):
+            reach2 = torch.maximum(reach2, (xs[..., j] - cx) ** 2 + (ys[..., j] - cy) ** 2)
+        boxes = [(parts, reach2.sqrt())]
+        for size, child in zip(levels[-2::-1], levels[:0:-1]):
+            (lo_hi, r) = boxes[-1]
+            F = size // child
+            box = self._fold_boxes(*(v.reshape(B, N, -1, F) for v in lo_hi[2:]), lo=True)
+            rr = torch.zeros_like(box[0])
+            for j in range(F):
+                d = ((lo_hi[0].view(B, N, -1, F)[..., j] - box[0]) ** 2
+                     + (lo_hi[1].view(B, N, -1, F)[..., j] - box[1]) ** 2).sqrt()
+                rr = torch.maximum(rr, d + r.view(B, N, -1, F)[..., j])
+            boxes.append((box, rr))
+        self.tables = []
+        for (cx, cy, *_), reach in reversed(boxes):
+            inner = torch.where(R - reach - slack > 0, (R - reach - slack) ** 2, -1.0)
+            outer = (R + reach + slack) ** 2
+            self.tables.append(torch.stack((cx, cy, inner, outer), -1))  # (B, N, K, 4)
+
+    @staticmethod
+    def _fold_boxes(xs: Tensor, ys: Tensor, xs_hi: Tensor | None = None, ys_hi: Tensor | None = None,
+                    lo: bool = False) -> list[Tensor]:
+        """Bounding boxes of blocks along the last dim: [cx, cy, x_lo, y_lo, x_hi, y_hi]."""
+        if lo:  # inputs are children's (x_lo, y_lo, x_hi, y_hi)
+            xs, ys, xh, yh = xs, ys, xs_hi, ys_hi
+        else:
+            xh, yh = xs, ys
+        x_lo, y_lo, x_hi, y_hi = xs[..., 0], ys[..., 0], xh[..., 0], yh[..., 0]
+        for j in range(1, xs.shape[-1]):
+            x_lo, y_lo = torch.minimum(x_lo, xs[..., j]), torch.minimum(y_lo, ys[..., j])
+            x_hi, y_hi = torch.maximum(x_hi, xh[..., j]), torch.maximum(y_hi, yh[..., j])
+        return [0.5 * (x_lo + x_hi), 0.5 * (y_lo + y_hi), x_lo, y_lo, x_hi, y_hi]
+
+    def top(self, px: Tensor, py: Tensor) -> tuple[list[Tensor], Tensor]:
+        """Stats (B, P, K) of the coarsest blocks; undecided ones are refined level by level."""
+        cx, cy, inner, outer = self.tables[0].unbind(-1)
+        B, N, K = cx.shape
+        P = px.shape[0]
+        # d^2 = |p|^2 + |C|^2 - 2 p.C as one float32 matrix product, (B, P, N*K)
+        a = torch.stack((px, py, torch.ones_like(px)), -1).float()
+        c = torch.stack((-2 * cx, -2 * cy, cx**2 + cy**2), 1).reshape(B, 3, N * K).float()
+        d2 = torch.matmul(a, c).add_((px**2 + py**2).float()[:, None]).view(B, P, N, K)
+        full = (d2 <= inner.float()[:, None]).any(2)
+        far = d2 > outer.float()[:, None]
+        stats = _block_stats(full, self.levels[0])
+        mb, mp, mk = torch.nonzero(~full & ~far.all(2), as_tuple=True)
+        if mb.numel():
+            row, uav = torch.nonzero(~far[mb, mp, :, mk], as_tuple=True)
+            sub = self.refine(1, mb, mp, mk, row, uav, px, py)
+            for s_, v in zip(stats, sub):
+                s_[mb, mp, mk] = v
+        return stats, d2
+
+    def refine(self, level: int, bb: Tensor, bp: Tensor, bk: Tensor, row: Tensor, uav: Tensor,
+               px: Tensor, py: Tensor) -> Stats:
+        """Stats of M mixed blocks of size ``levels[level-1]`` (design bb, point bp, index bk),
+        given the (block row, UAV) pairs not yet decided for them."""
+        size = self.levels[level - 1]
+        M = bb.numel()
+        qb, qp, qk = bb[row], bp[row], bk[row]
+        if level == len(self.levels):  # sample every instant of the block, exactly
+            B, N = self.xy.shape[:2]
+            seg = self.xy.view(B, N, -1, size, 2)[qb, uav, qk]  # (Q, size, 2)
+            d2 = (seg[..., 0] - px[qp, None]) ** 2 + (seg[..., 1] - py[qp, None]) ** 2
+            hits = torch.zeros(M, size, dtype=torch.int32, device=seg.device)
+            hits.index_add_(0, row, (d2 <= self.radius_sq).to(torch.int32))
+            return _run_stats(hits > 0)
+        child = self.levels[level]
+        F = size // child
+        B, N, K = self.tables[level].shape[:3]
+        tab = self.tables[level].view(B, N, K // F, F, 4)[qb, uav, qk]  # (Q, F, 4): the children
+        d2 = (tab[..., 0] - px[qp, None]) ** 2 + (tab[..., 1] - py[qp, None]) ** 2
+        full_q = d2 <= tab[..., 2]
+        live_q = d2 <= tab[..., 3]
+        full = torch.zeros(M, F, dtype=torch.int32, device=bb.device).index_add_(0, row, full_q.to(torch.int32)) > 0
+        live = torch.zeros(M, F, dtype=torch.int32, device=bb.device).index_add_(0, row, live_q.to(torch.int32)) > 0
+        mixed = ~full & live
+        stats = _block_stats(full, child)
+        mm, mc = torch.nonzero(mixed, as_tuple=True)
+        if mm.numel():
+            new_id = torch.full((M, F), -1, dtype=torch.int64, device=bb.device)
+            new_id[mm, mc] = torch.arange(mm.numel(), device=bb.device)
+            qq, qc = torch.nonzero(live_q & mixed[row], as_tuple=True)
+            sub = self.refine(level + 1, bb[mm], bp[mm], bk[mm] * F + mc, new_id[row[qq], qc], uav[qq], px, py)
+            for s_, v in zip(stats, sub):
+                s_[mm, mc] = v
+        return _fold(*stats, torch.full((F,), child, dtype=torch.int32, device=bb.device))
 
 
 def outage_maps(
-    uav_xy: Tensor, points: Tensor, radius_sq: float, dt: float, wrap: bool = False, block: int | None = None
+    uav_xy: Tensor, points: Tensor, radius_sq: float, dt: float, wrap: bool = False,
+    levels: tuple[int, ...] = LEVELS,
 ) -> tuple[Tensor, Tensor]:
     """P_c (fraction) and T_max (s) per design and point from UAV positions.
 
-    Exact at the sample level, but fast: time is cut into blocks of ``block`` samples. Per UAV and
-    block, every sampled position lies within ``r`` of the block's centre C, so a point with
+    Exact at the sample level, but fast: time is cut into blocks (``levels[0]`` samples). Per UAV
+    and block every sampled position lies within ``r`` of the block's centre C, so a point with
     |p - C| + r <= R is covered throughout the block and one with |p - C| - r > R is never covered
-    by that UAV in it. Only (point, UAV, block) triples left undecided are sampled one by one, with
-    the same test d^2 <= R^2 as the brute force.
+    by that UAV in it. Undecided (point, UAV, block) triples are split into the next level's
+    blocks and tested again; at the last level they are sampled one by one with the same test
+    d^2 <= R^2 as the brute force. Run statistics are folded back up the levels.
 
     Args:
         uav_xy: (B, N, T, 2) UAV positions in m at the T sample times.
@@ -124,77 +235,41 @@ def outage_maps(
         radius_sq: coverage radius squared R^2 in m^2.
         dt: time between samples in s.
         wrap: outage runs wrap from the last sample to the first (a steady periodic window).
-        block: samples per block (default: :func:`block_length`).
+        levels: block sizes in samples, coarsest first, each a multiple of the next.
 
     Returns:
         pc (B, P) in [0, 1] and tmax (B, P) in s, with tmax <= T dt.
     """
+    if any(a % b for a, b in zip(levels, levels[1:])):
+        raise ValueError(f"levels={levels}: each block size must be a multiple of the next")
     B, N, T, _ = uav_xy.shape
     dev = uav_xy.device
-    L = block or block_length(dt, T)
-    K, tail = divmod(T, L)
-    lengths = torch.full((K + (tail > 0),), L, dtype=torch.int64, device=dev)
-    if tail:
-        lengths[-1] = tail
+    top = levels[0]
+    K, tail = divmod(T, top)
+    lengths = torch.tensor([top] * K + ([tail] if tail else []), dtype=torch.int32, device=dev)
     points = points.to(uav_xy)
-    per_design = points.shape[0] * N * (K + 1)
-    chunk = max(1, (1 << 23) // per_design)
+    px, py = points[:, 0].contiguous(), points[:, 1].contiguous()
+    chunk = max(1, (1 << 24) // max(1, points.shape[0] * N * max(K, 1)))
     pcs, tms = [], []
     for b0 in range(0, B, chunk):
         xy = uav_xy[b0 : b0 + chunk]
-        stats = [_blocks(xy[:, :, : K * L].reshape(xy.shape[0], N, K, L, 2), points, radius_sq)] if K else []
+        parts: list[list[Tensor]] = []
+        if K:
+            parts.append(_Hierarchy(xy[:, :, : K * top].contiguous(), levels, radius_sq).top(px, py)[0])
         if tail:
-            stats.append(_run_stats(_covered_dense(xy[:, :, K * L :], points, radius_sq))[:4])
-            stats[-1] = tuple(s[..., None] for s in stats[-1])
-        cnt, pre, suf, inner = (torch.cat(parts, dim=-1) for parts in zip(*stats))
-        count, best = _combine_blocks(cnt, pre, suf, inner, lengths, wrap)
-        pcs.append(count.to(torch.float64) / T)
-        tms.append(best.to(torch.float64) * dt)
+            parts.append([s[..., None] for s in _run_stats(_covered_dense(xy[:, :, K * top :], points, radius_sq))])
+        cnt, pre, suf, inner = _fold(*(torch.cat(p, dim=-1) for p in zip(*parts)), lengths)
+        if wrap:
+            inner = torch.where(pre == T, inner, torch.maximum(inner, pre + suf))
+        pcs.append(cnt.to(torch.float64) / T)
+        tms.append(inner.to(torch.float64) * dt)
     return torch.cat(pcs), torch.cat(tms)
 
 
 def _covered_dense(xy: Tensor, points: Tensor, radius_sq: float) -> Tensor:
-    """(B, P, T) covered mask by brute force from (B, N, T, 2) positions."""
+    """(B, P, T) covered mask by brute force from (B, N, T, 2) positions (for a short tail)."""
     d2 = ((points[None, :, None, None, :] - xy[:, None]) ** 2).sum(-1)  # (B, P, N, T)
     return (d2 <= radius_sq).any(2)
-
-
-def _blocks(xy: Tensor, points: Tensor, radius_sq: float) -> tuple[Tensor, Tensor, Tensor, Tensor]:
-    """Run statistics (B, P, K) of each block from positions (B, N, K, L, 2)."""
-    Bc, N, K, L, _ = xy.shape
-    P = points.shape[0]
-    lo, hi = xy.amin(3), xy.amax(3)
-    centre = 0.5 * (lo + hi)  # (B, N, K, 2)
-    reach = ((xy - centre[:, :, :, None]) ** 2).sum(-1).amax(-1).sqrt()  # (B, N, K)
-    R = radius_sq**0.5
-    # The bounds are tested in float32 with a slack far above its rounding (~1 m^2 on d^2 ~ 1e7 m^2),
-    # so rounding never decides a triple; undecided triples are sampled exactly in float64.
-    slack = 1e-4 * R
-    inner_r2 = torch.where(R - reach - slack > 0, (R - reach - slack) ** 2, -1.0).float()
-    outer_r2 = ((R + reach + slack) ** 2).float()
-    c32, p32 = centre.float(), points.float()
-    d2 = ((p32[None, :, None, None, :] - c32[:, None]) ** 2).sum(-1)  # (B, P, N, K)
-    full = (d2 <= inner_r2[:, None]).any(2)  # (B, P, K)
-    far = d2 > outer_r2[:, None]
-    none = far.all(2)
-    L_t = torch.full_like(full, L, dtype=torch.int64)
-    zero = torch.zeros_like(L_t)
-    cnt = torch.where(full, L_t, zero)
-    pre = torch.where(full, zero, L_t)
-    suf, inner = pre.clone(), pre.clone()
-    mixed = ~full & ~none
-    mb, mp, mk = torch.nonzero(mixed, as_tuple=True)
-    if mb.numel():
-        # undecided (design, point, UAV, block) triples inside mixed blocks
-        und = ~far[mb, mp, :, mk]  # (M, N)
-        row, ui = torch.nonzero(und, as_tuple=True)
-        seg = xy[mb[row], ui, mk[row]]  # (Q, L, 2)
-        d2f = ((seg - points[mp[row]][:, None, :]) ** 2).sum(-1)
-        hit = (d2f <= radius_sq).to(torch.int8)
-        cov = torch.zeros(mb.numel(), L, dtype=torch.int8, device=xy.device).index_add_(0, row, hit) > 0
-        c, p_, s_, i_ = _run_stats(cov)
-        cnt[mb, mp, mk], pre[mb, mp, mk], suf[mb, mp, mk], inner[mb, mp, mk] = c, p_, s_, i_
-    return cnt, pre, suf, inner
 
 
 @dataclass
