@@ -65,8 +65,30 @@ def sample_times(curve: Curve, spec: CoverageSpec, dtype: torch.dtype = torch.fl
 Stats = tuple[Tensor, Tensor, Tensor, Tensor]
 """Run statistics of a time block, in samples: covered count, outage prefix, outage suffix, longest outage."""
 
-LEVELS = (200, 40, 8, 2)
-"""Block sizes in samples, coarsest first; the last level is sampled one by one. Chosen by measurement."""
+TOP_BLOCK_S = 20.0
+"""Duration in s of the coarsest blocks; each finer level is about 5 times shorter. By measurement
+(``make bench``): (200, 40, 8, 2) samples at dt 0.1 s and (20, 4) at dt 1 s were the fastest chains."""
+
+
+def default_levels(dt: float, T: int) -> tuple[int, ...]:
+    """Block sizes in samples, coarsest first, each a multiple of the next, ending at <= 4 samples.
+
+    The coarsest is the divisor of T nearest ``TOP_BLOCK_S / dt`` (within a factor 1.5, so no
+    tail block is left over), else the number of the form 2^i 5^j nearest the target (it splits
+    well; the tail of T is then sampled densely).
+    """
+    target = max(2, round(TOP_BLOCK_S / dt))
+    near = [d for d in range(max(2, int(target / 1.5)), int(target * 1.5) + 1) if T % d == 0]
+    smooth = [2**i * 5**j for i in range(40) for j in range(20) if 2 <= 2**i * 5**j <= 2 * target]
+    size = min(near or smooth, key=lambda d: abs(d - target))
+    levels = [min(size, max(T, 1))]
+    while levels[-1] > 4:
+        s = levels[-1]
+        divs = [d for d in range(2, s) if s % d == 0]
+        if not divs:
+            break
+        levels.append(min(divs, key=lambda d: abs(d - s / 5)))
+    return tuple(levels)
 
 
 def _run_stats(covered: Tensor) -> Stats:
@@ -160,25 +182,32 @@ class _Hierarchy:
             x_hi, y_hi = torch.maximum(x_hi, xh[..., j]), torch.maximum(y_hi, yh[..., j])
         return [0.5 * (x_lo + x_hi), 0.5 * (y_lo + y_hi), x_lo, y_lo, x_hi, y_hi]
 
-    def top(self, px: Tensor, py: Tensor) -> tuple[list[Tensor], Tensor]:
+    def top(self, px: Tensor, py: Tensor) -> list[Tensor]:
         """Stats (B, P, K) of the coarsest blocks; undecided ones are refined level by level."""
-        cx, cy, inner, outer = self.tables[0].unbind(-1)
+        cx, cy, inner, outer = self.tables[0].float().unbind(-1)  # (B, N, K)
         B, N, K = cx.shape
-        P = px.shape[0]
-        # d^2 = |p|^2 + |C|^2 - 2 p.C as one float32 matrix product, (B, P, N*K)
+        # d^2 = |p|^2 + |C|^2 - 2 p.C as a float32 matrix product per UAV, (B, P, K) each; the
+        # UAV loop keeps every reduction elementwise (torch reduces short middle dims slowly).
         a = torch.stack((px, py, torch.ones_like(px)), -1).float()
-        c = torch.stack((-2 * cx, -2 * cy, cx**2 + cy**2), 1).reshape(B, 3, N * K).float()
-        d2 = torch.matmul(a, c).add_((px**2 + py**2).float()[:, None]).view(B, P, N, K)
-        full = (d2 <= inner.float()[:, None]).any(2)
-        far = d2 > outer.float()[:, None]
+        p2 = (px**2 + py**2).float()[:, None]
+        full = live = None
+        d2s = []
+        for i in range(N):
+            c = torch.stack((-2 * cx[:, i], -2 * cy[:, i], cx[:, i] ** 2 + cy[:, i] ** 2), 1)  # (B, 3, K)
+            d2 = torch.matmul(a, c).add_(p2)
+            f, l_ = d2 <= inner[:, None, i], d2 <= outer[:, None, i]
+            full = f if full is None else full.logical_or_(f)
+            live = l_ if live is None else live.logical_or_(l_)
+            d2s.append(d2)
         stats = _block_stats(full, self.levels[0])
-        mb, mp, mk = torch.nonzero(~full & ~far.all(2), as_tuple=True)
+        mb, mp, mk = torch.nonzero(live.logical_and_(~full), as_tuple=True)
         if mb.numel():
-            row, uav = torch.nonzero(~far[mb, mp, :, mk], as_tuple=True)
+            near = torch.stack([d2[mb, mp, mk] for d2 in d2s], -1) <= outer[mb, :, mk]  # (M, N)
+            row, uav = torch.nonzero(near, as_tuple=True)
             sub = self.refine(1, mb, mp, mk, row, uav, px, py)
             for s_, v in zip(stats, sub):
                 s_[mb, mp, mk] = v
-        return stats, d2
+        return stats
 
     def refine(self, level: int, bb: Tensor, bp: Tensor, bk: Tensor, row: Tensor, uav: Tensor,
                px: Tensor, py: Tensor) -> Stats:
@@ -218,7 +247,7 @@ class _Hierarchy:
 
 def outage_maps(
     uav_xy: Tensor, points: Tensor, radius_sq: float, dt: float, wrap: bool = False,
-    levels: tuple[int, ...] = LEVELS,
+    levels: tuple[int, ...] | None = None,
 ) -> tuple[Tensor, Tensor]:
     """P_c (fraction) and T_max (s) per design and point from UAV positions.
 
@@ -235,14 +264,16 @@ def outage_maps(
         radius_sq: coverage radius squared R^2 in m^2.
         dt: time between samples in s.
         wrap: outage runs wrap from the last sample to the first (a steady periodic window).
-        levels: block sizes in samples, coarsest first, each a multiple of the next.
+        levels: block sizes in samples, coarsest first, each a multiple of the next
+            (default: :func:`default_levels`).
 
     Returns:
         pc (B, P) in [0, 1] and tmax (B, P) in s, with tmax <= T dt.
     """
+    B, N, T, _ = uav_xy.shape
+    levels = levels or default_levels(dt, T)
     if any(a % b for a, b in zip(levels, levels[1:])):
         raise ValueError(f"levels={levels}: each block size must be a multiple of the next")
-    B, N, T, _ = uav_xy.shape
     dev = uav_xy.device
     top = levels[0]
     K, tail = divmod(T, top)
@@ -255,7 +286,7 @@ def outage_maps(
         xy = uav_xy[b0 : b0 + chunk]
         parts: list[list[Tensor]] = []
         if K:
-            parts.append(_Hierarchy(xy[:, :, : K * top].contiguous(), levels, radius_sq).top(px, py)[0])
+            parts.append(_Hierarchy(xy[:, :, : K * top].contiguous(), levels, radius_sq).top(px, py))
         if tail:
             parts.append([s[..., None] for s in _run_stats(_covered_dense(xy[:, :, K * top :], points, radius_sq))])
         cnt, pre, suf, inner = _fold(*(torch.cat(p, dim=-1) for p in zip(*parts)), lengths)
