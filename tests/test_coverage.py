@@ -159,3 +159,15 @@ def test_spec_validation():
                     (dict(window="x"), "coverage.window='x'"), (dict(hole_threshold=1.5), "coverage.hole_threshold")):
         with pytest.raises(ConfigError, match=msg):
             dataclasses.replace(CoverageSpec(), **kw)
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device")
+@pytest.mark.parametrize("name", ["spiral", "oval"])
+def test_cuda_path_equals_cpu(scenario, name):
+    # device=cuda runs the same code on the GPU; float64 sampling makes the maps identical.
+    curve = make_curve(name, scenario)
+    spec = CoverageSpec(grid_n=41, dt=1.0)
+    params = random_designs(name, 4, torch.Generator().manual_seed(5))
+    cpu, gpu = (evaluate_designs(curve, params, spec=spec, device=d) for d in ("cpu", "cuda"))
+    assert torch.equal(cpu.cov.pc, gpu.cov.pc) and torch.equal(cpu.cov.tmax, gpu.cov.tmax)
+    assert torch.allclose(cpu.avg_power_w, gpu.avg_power_w, rtol=1e-12)

@@ -108,8 +108,17 @@ def main(argv: list[str] | None = None) -> int:
                    and r["dt_s"] == row["dt_s"] and "reference_evals_per_s" in r)["reference_evals_per_s"]
         row["reference_evals_per_s"] = ref
         row["speedup_vs_reference"] = row["evals_per_s"] / ref
+    limits = machine_limits()
+    work = {f"{c}_{n}_{dt:g}": work_per_eval(c, n, dt) for c in DESIGNS for n, dt in sorted({(s[0], s[1]) for s in settings})}
+    for row in rows:
+        w = work[f"{row['curve']}_{row['grid_n']}_{row['dt_s']:g}"]
+        row["ns_per_hierarchy_test"] = 1e9 / (row["evals_per_s"] * w["hierarchy_tests"])
+        row["brute_force_at_peak_evals_per_s"] = min(limits["matmul_gflops"] * 1e9 / w["brute_flops"],
+                                                     limits["copy_gbytes_per_s"] * 1e9 / w["brute_bytes"])
     report = {
         "command": "python -m uavrl.bench" + (" --quick" if a.quick else ""),
+        "machine_limits": limits,
+        "work_per_eval": work,
         "machine": {"cpus": os.cpu_count(), "torch_threads": torch.get_num_threads(), "torch": torch.__version__,
                     "python": platform.python_version(), "processor": platform.processor() or platform.machine()},
         "time": time.strftime("%Y-%m-%d %H:%M:%S"),
@@ -121,6 +130,47 @@ def main(argv: list[str] | None = None) -> int:
     print(format_table(rows))
     print(f"written: {out}")
     return 0
+
+
+def machine_limits() -> dict:
+    """What the cores can do: float32 matrix-product FLOP/s and copy bandwidth, measured here."""
+    a = torch.randn(2048, 2048)
+    torch.mm(a, a)
+    t0 = time.perf_counter()
+    for _ in range(5):
+        torch.mm(a, a)
+    flops = 5 * 2 * 2048**3 / (time.perf_counter() - t0)
+    x = torch.empty(64 * 2**20)  # 256 MiB
+    y = torch.empty_like(x)
+    y.copy_(x)
+    t0 = time.perf_counter()
+    for _ in range(5):
+        y.copy_(x)
+    bw = 5 * 2 * x.numel() * 4 / (time.perf_counter() - t0)
+    return {"matmul_gflops": flops / 1e9, "copy_gbytes_per_s": bw / 1e9}
+
+
+def work_per_eval(curve: str, grid_n: int, dt: float) -> dict:
+    """Brute-force operation count of one evaluation, and the bound tests the hierarchy does."""
+    from uavrl.physics import CoverageSpec, Scenario, make_curve
+    from uavrl.physics.coverage import sample_times, user_grid, work_profile
+
+    c = make_curve(curve, Scenario())
+    spec = CoverageSpec(grid_n=grid_n, dt=dt)
+    pts, _ = user_grid(c.scenario.rho, grid_n)
+    t, _ = sample_times(c, spec)
+    xy = c.positions(_designs(curve, 1), t)
+    pairs = pts.shape[0] * c.scenario.N * len(t)
+    levels = work_profile(xy, pts, c.scenario.coverage_radius_sq, dt)
+    return {
+        "brute_point_uav_samples": pairs,
+        # dx, dy, two squares, a sum and a compare per (point, UAV, sample); the (P, T) mask and
+        # its run scan read and write about 4 bytes per (point, sample) a pass, ~4 passes
+        "brute_flops": 6 * pairs,
+        "brute_bytes": 16 * pts.shape[0] * len(t),
+        "hierarchy_tests": sum(r["point_uav_tests"] for r in levels),
+        "hierarchy_levels": levels,
+    }
 
 
 def _spawn_setting(curve: str, n: int, dt: float, b: int, reference: bool, min_time: str) -> dict:
@@ -135,12 +185,14 @@ def _spawn_setting(curve: str, n: int, dt: float, b: int, reference: bool, min_t
 
 def format_table(rows: list[dict]) -> str:
     """Markdown table of the results."""
-    head = "| curve | grid | dt (s) | batch | evals/s | reference evals/s | speed-up | peak RSS (MB) |"
-    lines = [head, "|" + "---|" * 8]
+    head = ("| curve | grid | dt (s) | batch | evals/s | reference evals/s | speed-up | peak RSS (MB) "
+            "| ns per bound test | brute force at machine peak (evals/s) |")
+    lines = [head, "|" + "---|" * 10]
     for r in rows:
         lines.append(
             f"| {r['curve']} | {r['grid_n']} | {r['dt_s']:g} | {r['batch']} | {r['evals_per_s']:.1f} | "
-            f"{r['reference_evals_per_s']:.2f} | {r['speedup_vs_reference']:.0f}x | {r['peak_rss_mb']:.0f} |"
+            f"{r['reference_evals_per_s']:.2f} | {r['speedup_vs_reference']:.0f}x | {r['peak_rss_mb']:.0f} | "
+            f"{r['ns_per_hierarchy_test']:.0f} | {r['brute_force_at_peak_evals_per_s']:.0f} |"
         )
     return "\n".join(lines)
 

@@ -65,9 +65,10 @@ def sample_times(curve: Curve, spec: CoverageSpec, dtype: torch.dtype = torch.fl
 Stats = tuple[Tensor, Tensor, Tensor, Tensor]
 """Run statistics of a time block, in samples: covered count, outage prefix, outage suffix, longest outage."""
 
-TOP_BLOCK_S = 20.0
-"""Duration in s of the coarsest blocks; each finer level is about 5 times shorter. By measurement
-(``make bench``): (200, 40, 8, 2) samples at dt 0.1 s and (20, 4) at dt 1 s were the fastest chains."""
+TOP_BLOCK_S = 40.0
+"""Duration in s of the coarsest blocks; each finer level is about 5 times shorter. Chosen by
+measurement over chains of 10-40 s top blocks (docs/performance.md): 40 s, i.e. (400, 80, 16, 4)
+samples at dt 0.1 s and (40, 8, 2) at dt 1 s, was fastest or within 10 % of it for both curves."""
 
 
 def default_levels(dt: float, T: int) -> tuple[int, ...]:
@@ -137,6 +138,7 @@ class _Hierarchy:
 
     def __init__(self, xy: Tensor, levels: tuple[int, ...], radius_sq: float) -> None:
         self.xy, self.levels, self.radius_sq = xy, levels, radius_sq
+        self.work: list[tuple[int, int, int]] = []  # (block size, blocks, point-UAV pairs tested)
         R = radius_sq**0.5
         # The slack keeps rounding from deciding anything (~1 m^2 of float32 error on d^2 ~ 1e7 m^2
         # against 2 R slack ~ 2e3 m^2): undecided triples are sampled exactly in float64.
@@ -200,6 +202,7 @@ class _Hierarchy:
             live = l_ if live is None else live.logical_or_(l_)
             d2s.append(d2)
         stats = _block_stats(full, self.levels[0])
+        self.work.append((self.levels[0], full.numel(), full.numel() * N))
         mb, mp, mk = torch.nonzero(live.logical_and_(~full), as_tuple=True)
         if mb.numel():
             near = torch.stack([d2[mb, mp, mk] for d2 in d2s], -1) <= outer[mb, :, mk]  # (M, N)
@@ -216,6 +219,10 @@ class _Hierarchy:
         size = self.levels[level - 1]
         M = bb.numel()
         qb, qp, qk = bb[row], bp[row], bk[row]
+        if level == len(self.levels):
+            self.work.append((1, M * size, row.numel() * size))
+        else:
+            self.work.append((self.levels[level], M * (size // self.levels[level]), row.numel() * (size // self.levels[level])))
         if level == len(self.levels):  # sample every instant of the block, exactly
             B, N = self.xy.shape[:2]
             seg = self.xy.view(B, N, -1, size, 2)[qb, uav, qk]  # (Q, size, 2)
@@ -295,6 +302,22 @@ def outage_maps(
         pcs.append(cnt.to(torch.float64) / T)
         tms.append(inner.to(torch.float64) * dt)
     return torch.cat(pcs), torch.cat(tms)
+
+
+def work_profile(uav_xy: Tensor, points: Tensor, radius_sq: float, dt: float) -> list[dict[str, int]]:
+    """How many (block, point, UAV) bound tests each level does: the work the hierarchy leaves."""
+    T = uav_xy.shape[2]
+    levels = default_levels(dt, T)
+    K = T // levels[0]
+    h = _Hierarchy(uav_xy[:, :, : K * levels[0]].contiguous(), levels, radius_sq)
+    pts = points.to(uav_xy)
+    h.top(pts[:, 0].contiguous(), pts[:, 1].contiguous())
+    out: dict[int, dict[str, int]] = {}
+    for size, blocks, pairs in h.work:
+        row = out.setdefault(size, {"block_samples": size, "point_blocks": 0, "point_uav_tests": 0})
+        row["point_blocks"] += blocks
+        row["point_uav_tests"] += pairs
+    return list(out.values())
 
 
 def _covered_dense(xy: Tensor, points: Tensor, radius_sq: float) -> Tensor:
