@@ -105,24 +105,22 @@ def _run_stats(covered: Tensor) -> Stats:
 def _fold(cnt: Tensor, pre: Tensor, suf: Tensor, inner: Tensor, lengths: Tensor) -> Stats:
     """Stats of the concatenation of consecutive blocks (last dim) of the given ``lengths``.
 
-    A block is all outage when its prefix fills it. The outage run ending at block k is the suffix
-    of the last block (<= k) that saw coverage, plus the lengths of the all-outage blocks after it.
+    A left-to-right scan over the blocks with elementwise ops on (...)-shaped slices (torch scans
+    and reductions over a short last dim are slow): the trailing outage run grows by a block's
+    length when the block is all outage, else restarts at its suffix.
     """
-    F = cnt.shape[-1]
-    k = torch.arange(F, device=cnt.device, dtype=torch.int32)
-    all_out = pre == lengths
-    ends = torch.cumsum(lengths, 0, dtype=torch.int32)  # sample index after each block
-    brk = torch.where(all_out, -1, k).cummax(dim=-1).values  # last block with coverage, or -1
-    brk_c = brk.clamp(min=0).long()
-    run_end = torch.where(brk >= 0, suf.gather(-1, brk_c) + ends - ends[brk_c], ends)
-    run_into = torch.cat((torch.zeros_like(run_end[..., :1]), run_end[..., :-1]), dim=-1)
-    longest = torch.maximum(inner, run_into + pre).amax(-1)
-    seen = brk[..., -1] >= 0
-    first = (~all_out).to(torch.int8).argmax(-1)  # first block with coverage (0 if none)
-    first = first.long()
-    lead = (ends - lengths)[first] + pre.gather(-1, first[..., None]).squeeze(-1)
-    lead = torch.where(seen, lead, ends[-1])
-    return cnt.sum(-1, dtype=torch.int32), lead.int(), run_end[..., -1].int(), longest.int()
+    lens = [int(x) for x in lengths]
+    total, lead, run, longest = cnt[..., 0], pre[..., 0], suf[..., 0], inner[..., 0]
+    open_ = lead == lens[0]  # no coverage seen yet
+    for j in range(1, len(lens)):
+        p_j = pre[..., j]
+        longest = torch.maximum(torch.maximum(longest, inner[..., j]), run + p_j)
+        lead = torch.where(open_, lead + p_j, lead)
+        dark = p_j == lens[j]
+        open_ = open_ & dark
+        run = torch.where(dark, run + lens[j], suf[..., j])
+        total = total + cnt[..., j]
+    return total, lead, run, longest
 
 
 def _block_stats(full: Tensor, size: int) -> list[Tensor]:
@@ -218,23 +216,25 @@ class _Hierarchy:
         given the (block row, UAV) pairs not yet decided for them."""
         size = self.levels[level - 1]
         M = bb.numel()
-        qb, qp, qk = bb[row], bp[row], bk[row]
+        qb, qp, qk = bb.index_select(0, row), bp.index_select(0, row), bk.index_select(0, row)
+        qx, qy = px.index_select(0, qp)[:, None], py.index_select(0, qp)[:, None]
+        B, N = self.xy.shape[:2]
         if level == len(self.levels):
             self.work.append((1, M * size, row.numel() * size))
         else:
             self.work.append((self.levels[level], M * (size // self.levels[level]), row.numel() * (size // self.levels[level])))
         if level == len(self.levels):  # sample every instant of the block, exactly
-            B, N = self.xy.shape[:2]
-            seg = self.xy.view(B, N, -1, size, 2)[qb, uav, qk]  # (Q, size, 2)
-            d2 = (seg[..., 0] - px[qp, None]) ** 2 + (seg[..., 1] - py[qp, None]) ** 2
+            K = self.xy.shape[2] // size
+            seg = self.xy.view(B * N * K, size, 2).index_select(0, (qb * N + uav) * K + qk)  # (Q, size, 2)
+            d2 = (seg[..., 0] - qx) ** 2 + (seg[..., 1] - qy) ** 2
             hits = torch.zeros(M, size, dtype=torch.int32, device=seg.device)
             hits.index_add_(0, row, (d2 <= self.radius_sq).to(torch.int32))
             return _run_stats(hits > 0)
         child = self.levels[level]
         F = size // child
-        B, N, K = self.tables[level].shape[:3]
-        tab = self.tables[level].view(B, N, K // F, F, 4)[qb, uav, qk]  # (Q, F, 4): the children
-        d2 = (tab[..., 0] - px[qp, None]) ** 2 + (tab[..., 1] - py[qp, None]) ** 2
+        K = self.tables[level].shape[2] // F
+        tab = self.tables[level].view(B * N * K, F, 4).index_select(0, (qb * N + uav) * K + qk)  # the children
+        d2 = (tab[..., 0] - qx) ** 2 + (tab[..., 1] - qy) ** 2
         full_q = d2 <= tab[..., 2]
         live_q = d2 <= tab[..., 3]
         full = torch.zeros(M, F, dtype=torch.int32, device=bb.device).index_add_(0, row, full_q.to(torch.int32)) > 0
