@@ -83,7 +83,7 @@ def build_physics(cfg: DictConfig) -> Physics:
     """Validate the physics part of a composed config and build the objects it names."""
     scenario = _section(cfg, "scenario", Scenario)
     name = check_choice("curve.name", cfg.curve.name, CURVE_OPTIONS)
-    check_keys(cfg.curve, "curve.", {"name", *CURVES[name].param_names, *CURVE_OPTIONS[name]})
+    check_keys(cfg.curve, "curve.", {"name", "box", *CURVES[name].param_names, *CURVE_OPTIONS[name]})
     options = {k: str(cfg.curve[k]) for k in CURVE_OPTIONS[name]}
     curve = make_curve(name, scenario, **options)
     energy = _section(cfg, "energy", EnergySpec)

@@ -4,3 +4,6 @@ a: 2510.0            # m, 0 <= a <= b
 b: 4000.0            # m, b <= scenario.rho
 schedule: delay      # delay | rotate | both: how the N copies are placed
 traverse: continuous # continuous | jump: quarters 2 and 4 reversed, or eq. (5) literally
+box:                 # search box of uavrl.train: [low, high] per parameter (a <= b is kept)
+  a: [0.0, 4000.0]
+  b: [50.0, 4000.0]   # b > 0: a UAV at rest would need infinite power

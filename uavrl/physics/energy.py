@@ -49,7 +49,9 @@ def power_eq8(kin: Kinematics, scenario: Scenario, kinetic: bool = True) -> Tens
     av = (kin.acc * kin.vel).sum(-1)
     v = torch.sqrt(v2)
     s = scenario
-    p = s.c1 * v**3 + s.c2 / v * (1.0 + (a2 - av**2 / v2) / s.g**2)
+    # a UAV at rest (a degenerate oval a = b = 0) needs infinite induced power, not NaN
+    bend = torch.where(v2 > 0, a2 - av**2 / v2, torch.zeros_like(v2))
+    p = s.c1 * v**3 + s.c2 / v * (1.0 + bend / s.g**2)
     return p + s.m * av if kinetic else p
 
 

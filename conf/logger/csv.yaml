@@ -1,0 +1,2 @@
+# CSV files under the run folder (default)
+name: csv

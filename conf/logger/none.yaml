@@ -1,0 +1,2 @@
+# no metrics logged (result.json and plots are still written)
+name: none

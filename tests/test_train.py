@@ -1,0 +1,121 @@
+"""The RL layer: env specs, config composition, and the real ``python -m uavrl.train`` entry point."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import torch
+from torchrl.envs.utils import check_env_specs
+
+from uavrl.agents import make_environment
+from uavrl.config import compose
+from uavrl.problems import PROBLEMS
+from uavrl.train import build
+
+TINY = ["train=quick", "train.total_frames=128", "train.init_random_frames=64", "env.grid_n=11", "env.dt=10",
+        "env.n_steps=3", "coverage.grid_n=15", "coverage.dt=5", "agent.batch_size=32", "logger=csv"]
+ENV = {**os.environ, "WANDB_MODE": "disabled"}
+
+
+@pytest.mark.parametrize("problem", list(PROBLEMS))
+@pytest.mark.parametrize("curve", ["spiral", "oval"])
+@pytest.mark.parametrize("agent", ["td3", "ddpg"])
+def test_config_composes_and_validates(problem, curve, agent):
+    cfg = compose("train", [f"problem={problem}", f"curve={curve}", f"agent={agent}"])
+    phys, prob = build(cfg)
+    assert prob.name == problem and phys.curve.name == curve and cfg.agent.name == agent
+
+
+def test_problem_picks_the_papers_curve_unless_told():
+    assert compose("train", ["problem=P2"]).curve.name == "oval"
+    assert compose("train", ["problem=P3b", "curve=spiral"]).curve.name == "spiral"
+
+
+@pytest.mark.parametrize("curve,problem", [("spiral", "P1"), ("oval", "P4")])
+@pytest.mark.parametrize("batch", [None, 16])
+def test_check_env_specs(curve, problem, batch):
+    cfg = compose("train", [f"problem={problem}", f"curve={curve}", "env.grid_n=11", "env.dt=10"])
+    phys, prob = build(cfg)
+    env = make_environment(phys, prob, cfg, batch=batch or 1)
+    if batch is None:  # batch_size [] as well
+        from uavrl.envs import DesignEnv
+
+        env = DesignEnv(env.curve, prob, env.box, env.energy, env.coverage, n_steps=3, batch_size=())
+    check_env_specs(env)
+    td = env.rollout(7)
+    # truncation, not termination, at the step limit; the box (and a <= b) always hold
+    assert not bool(td["next", "terminated"].any())
+    lo, hi = env.box
+    p = td["next", "params"]
+    assert bool((p >= lo - 1e-9).all() and (p <= hi + 1e-9).all())
+    if curve == "oval":
+        assert bool((p[..., 0] <= p[..., 1]).all())
+
+
+def train(args, tmp_path, name="run", timeout=300, **kw):
+    out = tmp_path / name
+    return subprocess.run([sys.executable, "-m", "uavrl.train", f"hydra.run.dir={out}", *args],
+                          capture_output=True, text=True, timeout=timeout, env=ENV, **kw), out
+
+
+@pytest.mark.parametrize("problem", list(PROBLEMS))
+@pytest.mark.parametrize("agent", ["td3", "ddpg"])
+def test_smoke_run(tmp_path, problem, agent):
+    p, out = train([f"problem={problem}", f"agent={agent}", *TINY], tmp_path)
+    assert p.returncode == 0, p.stderr[-2000:]
+    res = json.loads((out / "result.json").read_text())
+    for key in ("avg_power_w", "tmax_worst_s", "coverage_min", "coverage_mean", "hole_fraction"):
+        assert key in res["best"] and key in res["greedy_final"]
+    assert res["evaluations"] >= 128 and res["frames"] == 128 and res["wall_time_s"] > 0
+    for f in ("config.yaml", "checkpoints/last.pt", "learning_curve.png", "best_maps.png", "best_paths.png"):
+        assert (out / f).is_file(), f
+    assert (out / "metrics" / "scalars" / "train" / "objective_best.csv").is_file()
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["agent.lr_actor=-1"], "agent.lr_actor=-1 is out of range"),
+    (["problem=P9"], "unknown option problem=P9"),
+    (["agent.lrr=1"], "unknown config key 'agent.lrr'"),
+    (["problem=P1", "problem.t_th=3"], "unknown config key 'problem.t_th'"),
+    (["curve.k=0"], "curve.k=0 is out of range"),
+    (["env.n_steps=0"], "env.n_steps=0 is out of range"),
+    (["-m", "problem=P4", "problem.t_th=1,-4"], "problem.t_th=-4 is out of range"),
+])
+def test_bad_override_exits_2_with_one_line(tmp_path, args, needle):
+    p, out = train(args, tmp_path)
+    lines = p.stderr.strip().splitlines()
+    assert p.returncode == 2 and len(lines) == 1 and needle in lines[0], p.stderr
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+def _steps(run: Path) -> list[int]:
+    return [int(float(r.split(",")[0])) for r in (run / "metrics/scalars/train/objective_best.csv").read_text().split()]
+
+
+def test_kill_and_resume(tmp_path):
+    # A real run, interrupted with SIGINT after a few iterations, then resumed to the same budget.
+    args = ["problem=P1", *TINY, "train.total_frames=1280", "train.checkpoint_every=1"]
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, "-m", "uavrl.train", f"hydra.run.dir={out}", *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+    csv = out / "metrics/scalars/train/objective_best.csv"
+    deadline = time.time() + 240
+    while time.time() < deadline and (not csv.is_file() or len(csv.read_text().split()) < 3):
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 128 + signal.SIGINT, err[-2000:]
+    assert "Traceback" not in err and (out / "checkpoints/last.pt").is_file()
+    first = _steps(out)
+    assert 0 < first[-1] < 1280 and not (out / "result.json").exists()
+    p = subprocess.run([sys.executable, "-m", "uavrl.train", f"resume={out}"], capture_output=True, text=True,
+                       timeout=300, env=ENV)
+    assert p.returncode == 0, p.stderr[-2000:]
+    steps = _steps(out)
+    assert steps == list(range(64, 1280 + 1, 64))  # every batch logged once: none lost, none repeated
+    assert json.loads((out / "result.json").read_text())["frames"] == 1280
