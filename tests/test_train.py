@@ -8,6 +8,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 from torchrl.envs.utils import check_env_specs
@@ -119,3 +120,20 @@ def test_kill_and_resume(tmp_path):
     steps = _steps(out)
     assert steps == list(range(64, 1280 + 1, 64))  # every batch logged once: none lost, none repeated
     assert json.loads((out / "result.json").read_text())["frames"] == 1280
+
+
+@pytest.mark.parametrize("problem", ["P2", "P4"])
+def test_scan_finds_the_grid_optimum(tmp_path, problem):
+    # The scan's optimum must be the minimum of an independent evaluation of the same grid.
+    from uavrl.physics import CoverageSpec, evaluate_designs
+    from uavrl.scan import scan
+
+    cfg = compose("train", [f"problem={problem}", "env.grid_n=11", "env.dt=10"])
+    res, grid, axes, names = scan(cfg, 4)
+    phys, prob = build(cfg)
+    g0, g1 = np.meshgrid(*axes, indexing="ij")
+    params = torch.tensor(np.stack((g0.ravel(), g1.ravel()), -1))
+    ok = params[:, 0] <= params[:, 1] if phys.curve.name == "oval" else torch.ones(len(params), dtype=torch.bool)
+    ev = evaluate_designs(phys.curve, params[ok], phys.energy, CoverageSpec(grid_n=11, dt=10.0))
+    assert res["best"]["objective"] == pytest.approx(float(prob.objective(ev).min()), rel=1e-12)
+    assert res["designs"] == int(ok.sum())

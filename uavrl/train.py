@@ -29,7 +29,8 @@ from uavrl.errors import ConfigError, check_choice, check_range
 from uavrl.physics import evaluate_designs
 from uavrl.problems import Problem, make_problem
 
-TRAIN_KEYS = {"name", "total_frames", "frames_per_batch", "init_random_frames", "updates_per_batch", "checkpoint_every"}
+TRAIN_KEYS = {"name", "total_frames", "frames_per_batch", "init_random_frames", "updates_per_batch", "checkpoint_every",
+              "eval_every"}
 TOP_KEYS = {"scenario", "curve", "energy", "coverage", "env", "problem", "agent", "logger", "train", "seed",
             "device", "resume"}
 
@@ -67,6 +68,7 @@ def build(cfg: DictConfig) -> tuple[Physics, Problem]:
     check_range("train.init_random_frames", t.init_random_frames, low=0, integer=True)
     check_range("train.updates_per_batch", t.updates_per_batch, low=0, integer=True)
     check_range("train.checkpoint_every", t.checkpoint_every, low=1, integer=True)
+    check_range("train.eval_every", t.eval_every, low=1, integer=True)
     check_range("seed", cfg.seed, low=0, integer=True)
     make_environment(phys, problem, cfg, batch=1)  # validates env.* and curve.box
     if int(t.frames_per_batch) % int(cfg.env.batch_size):
@@ -132,14 +134,17 @@ def report(phys: Physics, problem: Problem, params: list[float]) -> dict:
     return out, ev
 
 
-def greedy_design(agent, env_factory) -> list[float]:
-    """Run the deterministic actor for one episode from the configured start; return its final design."""
+def greedy_episode(agent, env) -> tuple[list[float], float, float]:
+    """One deterministic episode of the actor from the configured start (env batch [1]).
+
+    Returns the final design, the mean reward and the final objective.
+    """
     from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-    env = env_factory()
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
         td = env.rollout(env.n_steps, agent.actor)
-    return [float(x) for x in td["next", "params"][0, -1]]
+    nxt = td["next"]
+    return [float(x) for x in nxt["params"][0, -1]], float(nxt["reward"].mean()), float(nxt["objective"][0, -1])
 
 
 def run(cfg: DictConfig, run_dir: Path) -> int:
@@ -167,6 +172,7 @@ def run(cfg: DictConfig, run_dir: Path) -> int:
     t = cfg.train
     total = int(t.total_frames)
     logger = make_logger(cfg, run_dir)
+    eval_env = make_environment(phys, problem, cfg, batch=1, seed=seed, start="fixed")
     stop = Stop()
     t_start = time.perf_counter() - prog.wall_s
     pbar = tqdm(total=total, initial=prog.frames, desc=f"{problem.name}/{phys.curve.name}/{cfg.agent.name}",
@@ -220,6 +226,8 @@ def run(cfg: DictConfig, run_dir: Path) -> int:
                     metrics["loss/critic"] = float(out[q_key].detach())
                     metrics["loss/actor"] = float(out["loss_actor"].detach())
                 metrics["time/update_s"] = time.perf_counter() - t_upd
+                if prog.iteration % int(t.eval_every) == 0:
+                    _, metrics["eval/reward"], metrics["eval/objective"] = greedy_episode(agent, eval_env)
                 metrics["time/iteration_s"] = time.perf_counter() - t_iter
                 prog.evaluations = evals_before + env.evaluations - env_evals0
                 prog.curve.append((prog.frames, float(obj.mean()), prog.best_objective))
@@ -243,19 +251,19 @@ def run(cfg: DictConfig, run_dir: Path) -> int:
             return 128 + stop.signum
     prog.wall_s = time.perf_counter() - t_start
     save_checkpoint(ckpt, loss, opts, rb, env, prog)
-    write_result(cfg, run_dir, phys, problem, agent, prog)
+    write_result(cfg, run_dir, phys, problem, greedy_episode(agent, eval_env)[0], prog)
     return 0
 
 
-def write_result(cfg: DictConfig, run_dir: Path, phys: Physics, problem: Problem, agent, prog: Progress) -> None:
+def write_result(cfg: DictConfig, run_dir: Path, phys: Physics, problem: Problem, greedy_params: list[float],
+                 prog: Progress) -> None:
     """result.json, the learning curve and the best design's figures."""
     from uavrl.plots import plot_learning_curve, plot_maps, plot_paths
 
     feasible_seen = problem.kind != "energy_outage" or bool(prog.best_feasible_params)
     best_params = prog.best_feasible_params if problem.kind == "energy_outage" and feasible_seen else prog.best_params
     best, ev = report(phys, problem, best_params)
-    greedy = report(phys, problem, greedy_design(agent, lambda: make_environment(
-        phys, problem, cfg, batch=1, seed=int(cfg.seed), start="fixed")))[0]
+    greedy = report(phys, problem, greedy_params)[0]
     result = {
         "problem": problem.name, "curve": phys.curve.name, "agent": cfg.agent.name, "seed": int(cfg.seed),
         "objective_unit": problem.unit,

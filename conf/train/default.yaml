@@ -5,3 +5,4 @@ frames_per_batch: 64      # collected between gradient phases
 init_random_frames: 1024  # uniform random actions first
 updates_per_batch: 16
 checkpoint_every: 20      # collector iterations
+eval_every: 20          # iterations between greedy-policy episodes (eval/* metrics)
