@@ -26,7 +26,7 @@ from uavrl.agents import (LOGGERS, check_agent, make_agent, make_collector, make
                           make_optimizers, make_replay_buffer)
 from uavrl.config import Physics, build_physics, check_keys, compose
 from uavrl.errors import ConfigError, check_choice, check_range
-from uavrl.physics import evaluate_designs
+from uavrl.physics import Evaluation, evaluate_designs
 from uavrl.problems import Problem, make_problem
 
 TRAIN_KEYS = {"name", "total_frames", "frames_per_batch", "init_random_frames", "updates_per_batch", "checkpoint_every",
@@ -124,8 +124,8 @@ def save_checkpoint(path: Path, loss, opts, rb, env, prog: Progress) -> None:
     tmp.replace(path)
 
 
-def report(phys: Physics, problem: Problem, params: list[float]) -> dict:
-    """Full evaluation of one design at the report resolution (``coverage.*``)."""
+def report(phys: Physics, problem: Problem, params: list[float]) -> tuple[dict, Evaluation]:
+    """Full evaluation of one design at the report resolution (``coverage.*``): summary and maps."""
     ev = evaluate_designs(phys.curve, torch.tensor([params], dtype=torch.float64), phys.energy, phys.coverage,
                           phys.device)
     out = ev.summary(0)
@@ -188,7 +188,7 @@ def run(cfg: DictConfig, run_dir: Path) -> int:
                 t_iter = time.perf_counter()
                 prog.iteration += 1
                 prog.frames += data.numel()
-                rb.extend(data.reshape(-1).to(rb.storage.device if hasattr(rb.storage, "device") else "cpu"))
+                rb.extend(data.reshape(-1))
                 nxt = data["next"]
                 obj = nxt["objective"].reshape(-1)
                 par = nxt["params"].reshape(-1, 2)
@@ -269,6 +269,10 @@ def write_result(cfg: DictConfig, run_dir: Path, phys: Physics, problem: Problem
         "objective_unit": problem.unit,
         "best": best,
         "greedy_final": greedy,
+        # the same design's objective where it was found: at the training resolution (env.*),
+        # the resolution uavrl.scan uses, so the two compare like with like
+        "best_training_objective": (prog.best_feasible_objective if problem.kind == "energy_outage" and feasible_seen
+                                    else prog.best_objective),
         "feasible": bool(feasible_seen and best["feasible"]),
         "best_tmax_worst_s_reached": prog.best_tmax_s,
         "evaluations": prog.evaluations,

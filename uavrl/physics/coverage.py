@@ -145,17 +145,17 @@ class _Hierarchy:
         # Finest level from the samples; coarser ones from their children (reductions over a short
         # last dim are slow in torch, so blocks are folded with elementwise ops on strided slices).
         # A parent's reach max_j (|C_j - C| + r_j) bounds every sample's distance to its centre.
-        parts = self._fold_boxes(xy[..., 0].reshape(B, N, -1, levels[-1]), xy[..., 1].reshape(B, N, -1, levels[-1]))
+        xs, ys = xy[..., 0].reshape(B, N, -1, levels[-1]), xy[..., 1].reshape(B, N, -1, levels[-1])
+        parts = self._fold_boxes(xs, ys)
         cx, cy = parts[0], parts[1]
         reach2 = torch.zeros_like(cx)
-        xs, ys = xy[..., 0].reshape(B, N, -1, levels[-1]), xy[..., 1].reshape(B, N, -1, levels[-1])
         for j in range(levels[-1]):
             reach2 = torch.maximum(reach2, (xs[..., j] - cx) ** 2 + (ys[..., j] - cy) ** 2)
         boxes = [(parts, reach2.sqrt())]
         for size, child in zip(levels[-2::-1], levels[:0:-1]):
             (lo_hi, r) = boxes[-1]
             F = size // child
-            box = self._fold_boxes(*(v.reshape(B, N, -1, F) for v in lo_hi[2:]), lo=True)
+            box = self._fold_boxes(*(v.reshape(B, N, -1, F) for v in lo_hi[2:]))
             rr = torch.zeros_like(box[0])
             for j in range(F):
                 d = ((lo_hi[0].view(B, N, -1, F)[..., j] - box[0]) ** 2
@@ -169,18 +169,15 @@ class _Hierarchy:
             self.tables.append(torch.stack((cx, cy, inner, outer), -1))  # (B, N, K, 4)
 
     @staticmethod
-    def _fold_boxes(xs: Tensor, ys: Tensor, xs_hi: Tensor | None = None, ys_hi: Tensor | None = None,
-                    lo: bool = False) -> list[Tensor]:
-        """Bounding boxes of blocks along the last dim: [cx, cy, x_lo, y_lo, x_hi, y_hi]."""
-        if lo:  # inputs are children's (x_lo, y_lo, x_hi, y_hi)
-            xs, ys, xh, yh = xs, ys, xs_hi, ys_hi
-        else:
-            xh, yh = xs, ys
-        x_lo, y_lo, x_hi, y_hi = xs[..., 0], ys[..., 0], xh[..., 0], yh[..., 0]
-        for j in range(1, xs.shape[-1]):
-            x_lo, y_lo = torch.minimum(x_lo, xs[..., j]), torch.minimum(y_lo, ys[..., j])
-            x_hi, y_hi = torch.maximum(x_hi, xh[..., j]), torch.maximum(y_hi, yh[..., j])
-        return [0.5 * (x_lo + x_hi), 0.5 * (y_lo + y_hi), x_lo, y_lo, x_hi, y_hi]
+    def _fold_boxes(x_lo: Tensor, y_lo: Tensor, x_hi: Tensor | None = None, y_hi: Tensor | None = None) -> list[Tensor]:
+        """Bounding boxes of blocks along the last dim, from samples (``x_hi is None``) or from the
+        children's boxes: [cx, cy, x_lo, y_lo, x_hi, y_hi]."""
+        xh, yh = (x_lo, y_lo) if x_hi is None else (x_hi, y_hi)
+        lx, ly, hx, hy = x_lo[..., 0], y_lo[..., 0], xh[..., 0], yh[..., 0]
+        for j in range(1, x_lo.shape[-1]):
+            lx, ly = torch.minimum(lx, x_lo[..., j]), torch.minimum(ly, y_lo[..., j])
+            hx, hy = torch.maximum(hx, xh[..., j]), torch.maximum(hy, yh[..., j])
+        return [0.5 * (lx + hx), 0.5 * (ly + hy), lx, ly, hx, hy]
 
     def top(self, px: Tensor, py: Tensor) -> list[Tensor]:
         """Stats (B, P, K) of the coarsest blocks; undecided ones are refined level by level."""
