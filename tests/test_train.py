@@ -137,3 +137,20 @@ def test_scan_finds_the_grid_optimum(tmp_path, problem):
     ev = evaluate_designs(phys.curve, params[ok], phys.energy, CoverageSpec(grid_n=11, dt=10.0))
     assert res["best"]["objective"] == pytest.approx(float(prob.objective(ev).min()), rel=1e-12)
     assert res["designs"] == int(ok.sum())
+
+
+def test_quality_table_reports_gaps(tmp_path):
+    from uavrl.quality import table
+
+    (tmp_path / "scan").mkdir()
+    (tmp_path / "scan" / "P1.json").write_text(json.dumps(
+        {"best": {"k": 0.9, "zeta": 14.0, "objective": 100.0, "tmax_worst_s": 200.0}, "best_tmax_worst_s": 40.0}))
+    for seed, obj in ((0, 101.0), (1, 100.0)):
+        d = tmp_path / "train" / f"{seed}_P1"
+        d.mkdir(parents=True)
+        best = {"k": 0.9, "zeta": 14.0, "avg_power_w": obj, "tmax_worst_s": 210.0}
+        d.joinpath("result.json").write_text(json.dumps(
+            {"problem": "P1", "curve": "spiral", "seed": seed, "objective_unit": "W", "best": best,
+             "best_training_objective": obj, "evaluations": 10, "wall_time_s": 1.0}))
+    row = table(tmp_path).splitlines()[-1]
+    assert "+1.00 %" in row and "+0.00 %" in row and "s0: 101" in row
