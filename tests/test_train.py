@@ -153,4 +153,4 @@ def test_quality_table_reports_gaps(tmp_path):
             {"problem": "P1", "curve": "spiral", "seed": seed, "objective_unit": "W", "best": best,
              "best_training_objective": obj, "evaluations": 10, "wall_time_s": 1.0}))
     row = table(tmp_path).splitlines()[-1]
-    assert "+1.00 %" in row and "+0.00 %" in row and "s0: 101" in row
+    assert "+1.000 %" in row and "+0.000 %" in row and "s0: 101" in row

@@ -41,7 +41,7 @@ def table(root: Path) -> str:
             if prob == "P4" and not sc.get("feasible", True):
                 ref = f"no design with T_max <= T_th (best worst T_max {_fmt(sc['best_tmax_worst_s'])} s); " + ref
             if unit == "W":
-                gap = ", ".join(f"{100 * (g - opt['objective']) / opt['objective']:+.2f} %" for g in got)
+                gap = ", ".join(f"{100 * (g - opt['objective']) / opt['objective'] + 0.0:+.3f} %" for g in got)
             else:
                 gap = ", ".join(f"{g - opt['objective']:+.3g} s" for g in got)
         seeds = ", ".join(f"s{r['seed']}: {_fmt(g)}" + ("" if r.get("feasible", True) or prob != "P4" else " (infeasible)")
