@@ -13,7 +13,7 @@ from importlib import resources
 
 import torch
 
-from uavrl.physics import CoverageSpec, EnergySpec, Scenario, average_power, coverage, make_curve
+from uavrl.physics import CoverageSpec, Scenario, average_power, coverage, make_curve
 from uavrl.physics.energy import METHODS
 
 CONVENTIONS = {
