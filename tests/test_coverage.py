@@ -14,6 +14,7 @@ from uavrl.physics import CoverageSpec, Scenario, coverage, evaluate_designs, ma
 from uavrl.physics.coverage import sample_times
 
 F64 = torch.float64
+BACKENDS = ["native", "torch"]
 CONVENTIONS = [
     ("spiral", {"wrap": "period4"}), ("spiral", {"wrap": "period2"}), ("spiral", {"wrap": "sawtooth"}),
     *[("oval", {"schedule": s, "traverse": t}) for s in ("delay", "rotate", "both") for t in ("continuous", "jump")],
@@ -42,13 +43,14 @@ def test_coverage_radius(scenario):
     assert scenario.coverage_radius == pytest.approx(math.sqrt(1e7 / 10**0.01 - 1e4), rel=1e-12)
 
 
+@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("name,opts", CONVENTIONS)
 @pytest.mark.parametrize("window", ["tau", "steady"])
-def test_fast_path_equals_brute_force(scenario, name, opts, window):
+def test_fast_path_equals_brute_force(scenario, name, opts, window, backend):
     # Same test d^2 <= R^2 in float64 on the same samples: the maps must be identical.
     gen = torch.Generator().manual_seed(hash((name, tuple(opts.items()), window)) % 2**31)
     curve = make_curve(name, scenario, **opts)
-    spec = CoverageSpec(grid_n=17, dt=4.0, window=window)
+    spec = CoverageSpec(grid_n=17, dt=4.0, window=window, backend=backend)
     params = random_designs(name, 3, gen)
     res = coverage(curve, params, spec)
     t, wrap = sample_times(curve, spec)

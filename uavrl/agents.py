@@ -7,6 +7,7 @@ Registries map config names to code: ``AGENTS`` (``conf/agent/``), ``LOGGERS`` (
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import torch
@@ -21,7 +22,6 @@ from torchrl.objectives import DDPGLoss, LossModule, SoftUpdate, TD3Loss
 from uavrl.config import Physics, check_keys
 from uavrl.envs import DesignEnv
 from uavrl.errors import ConfigError, check_choice, check_range
-from uavrl.physics import CoverageSpec
 from uavrl.problems import Problem
 
 AGENT_KEYS = {
@@ -54,8 +54,7 @@ def make_environment(phys: Physics, problem: Problem, cfg: DictConfig, batch: in
     """The parameter-space env at the training resolution (``env.grid_n``, ``env.dt``)."""
     e = cfg.env
     check_keys(e, "env.", {"batch_size", "n_steps", "step", "start", "grid_n", "dt"})
-    spec = CoverageSpec(grid_n=e.grid_n, dt=e.dt, window=phys.coverage.window,
-                        hole_threshold=phys.coverage.hole_threshold)
+    spec = dataclasses.replace(phys.coverage, grid_n=e.grid_n, dt=e.dt)
     box = torch.tensor([[cfg.curve.box[n][0] for n in phys.curve.param_names],
                         [cfg.curve.box[n][1] for n in phys.curve.param_names]], dtype=torch.float64)
     bs = int(check_range("env.batch_size", e.batch_size, low=1, integer=True)) if batch is None else batch

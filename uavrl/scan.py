@@ -9,6 +9,8 @@ Takes the same overrides as ``uavrl.train``.
 
 from __future__ import annotations
 
+import dataclasses
+
 import json
 import math
 import sys
@@ -20,7 +22,7 @@ from tqdm import tqdm
 
 from uavrl.config import compose
 from uavrl.errors import ConfigError, check_range
-from uavrl.physics import CoverageSpec, evaluate_designs
+from uavrl.physics import evaluate_designs
 
 
 def scan(cfg, n: int) -> dict:
@@ -35,8 +37,7 @@ def scan(cfg, n: int) -> dict:
     g0, g1 = torch.meshgrid(*axes, indexing="ij")
     params = torch.stack((g0.reshape(-1), g1.reshape(-1)), -1)
     valid = params[:, 0] <= params[:, 1] if phys.curve.name == "oval" else torch.ones(len(params), dtype=torch.bool)
-    spec = CoverageSpec(grid_n=int(cfg.env.grid_n), dt=float(cfg.env.dt), window=phys.coverage.window,
-                        hole_threshold=phys.coverage.hole_threshold)
+    spec = dataclasses.replace(phys.coverage, grid_n=int(cfg.env.grid_n), dt=float(cfg.env.dt))
     obj = torch.full((len(params),), math.inf, dtype=torch.float64)
     tmax = torch.full_like(obj, math.inf)
     idx = torch.nonzero(valid).reshape(-1)

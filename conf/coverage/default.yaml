@@ -2,3 +2,4 @@ grid_n: 101          # grid points per side of linspace(-rho, rho, n)^2, kept in
 dt: 0.1              # s between coverage samples
 window: tau          # tau: t in [0, tau), runs not wrapped | steady: one whole period, runs wrapped
 hole_threshold: 0.9  # a point with P_c below this is a coverage hole
+backend: auto        # auto: the C kernel on the CPU when it builds, else torch | native | torch (same maps)

@@ -10,21 +10,28 @@ so rim points stay). Time is sampled every ``dt`` seconds over the window:
 * ``steady``: one whole period of the motion (``Curve.period``); runs wrap around its end.
 
 P_c = covered samples / samples; T_max = longest run of consecutive outage samples x dt (s).
-``outage_maps`` is the single hot path every caller (evaluate, env, search) goes through.
+``outage_maps`` is the single hot path every caller (evaluate, env, search) goes through; its
+``native`` backend (C, CPU) and ``torch`` backend (block hierarchy, any device) give identical maps.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
+from functools import cache
 
 import torch
 from torch import Tensor
 
-from uavrl.errors import check_choice, check_range
+from uavrl.errors import ConfigError, check_choice, check_range
+from uavrl.physics import native
 from uavrl.physics.trajectories import Curve
 
 WINDOWS = ("tau", "steady")
+BACKENDS = ("auto", "native", "torch")
+"""``native``: the C kernel (CPU only, :mod:`uavrl.physics.native`); ``torch``: the block hierarchy
+in torch ops (any device); ``auto``: native on the CPU when it builds, else torch. Same maps."""
 
 
 @dataclass(frozen=True)
@@ -35,12 +42,14 @@ class CoverageSpec:
     dt: float = 0.1
     window: str = "tau"
     hole_threshold: float = 0.9
+    backend: str = "auto"
 
     def __post_init__(self) -> None:
         check_range("coverage.grid_n", self.grid_n, low=2, integer=True)
         check_range("coverage.dt", self.dt, low=0.0, low_open=True)
         check_choice("coverage.window", self.window, WINDOWS)
         check_range("coverage.hole_threshold", self.hole_threshold, low=0.0, high=1.0)
+        check_choice("coverage.backend", self.backend, BACKENDS)
 
 
 def user_grid(rho: float, n: int, dtype: torch.dtype = torch.float64) -> tuple[Tensor, Tensor]:
@@ -251,9 +260,70 @@ class _Hierarchy:
 
 def outage_maps(
     uav_xy: Tensor, points: Tensor, radius_sq: float, dt: float, wrap: bool = False,
-    levels: tuple[int, ...] | None = None,
+    levels: tuple[int, ...] | None = None, backend: str = "auto",
 ) -> tuple[Tensor, Tensor]:
     """P_c (fraction) and T_max (s) per design and point from UAV positions.
+
+    Both backends are exact at the sample level (the brute force's test d^2 <= R^2 on every
+    sample, most of them decided by a bound instead of tested): ``native`` walks each point's
+    timeline in C, skipping ahead by how far the UAV can move (:mod:`uavrl.physics.native`);
+    ``torch`` is the block hierarchy of :func:`hierarchy_maps`. ``auto`` picks native on the CPU
+    when it builds, else torch. Giving ``levels`` (block sizes) implies the torch hierarchy.
+
+    Args:
+        uav_xy: (B, N, T, 2) UAV positions in m at the T sample times.
+        points: (P, 2) ground points in m.
+        radius_sq: coverage radius squared R^2 in m^2.
+        dt: time between samples in s.
+        wrap: outage runs wrap from the last sample to the first (a steady periodic window).
+        levels: block sizes of the torch hierarchy (see :func:`hierarchy_maps`).
+        backend: ``auto``, ``native`` or ``torch`` (see :data:`BACKENDS`).
+
+    Returns:
+        pc (B, P) in [0, 1] and tmax (B, P) in s, with tmax <= T dt.
+    """
+    if resolve_backend(backend, uav_xy.device, levels) == "torch":
+        return hierarchy_maps(uav_xy, points, radius_sq, dt, wrap, levels)
+    count, longest = native.outage_counts(uav_xy, points, radius_sq, wrap)
+    T = uav_xy.shape[2]
+    return count.to(torch.float64) / T, longest.to(torch.float64) * dt
+
+
+def resolve_backend(backend: str, device: torch.device | str = "cpu", levels: tuple[int, ...] | None = None) -> str:
+    """The backend ``outage_maps`` runs: ``native`` or ``torch``.
+
+    ``native`` that cannot run (on a GPU, or no C compiler) is a :class:`~uavrl.errors.ConfigError`
+    naming ``coverage.backend``; ``auto`` then falls back to torch with a warning, once.
+    """
+    check_choice("coverage.backend", backend, BACKENDS)
+    dev = torch.device(device)
+    if backend == "torch" or (backend == "auto" and (dev.type != "cpu" or levels is not None)):
+        return "torch"
+    if dev.type != "cpu":
+        raise ConfigError(f"coverage.backend=native runs on the CPU only, not on {dev}; use auto or torch")
+    if levels is not None:
+        raise ConfigError("coverage.backend=native has no block levels; levels= needs the torch backend")
+    try:
+        native.library()
+    except native.NativeUnavailable as e:
+        if backend == "native":
+            raise ConfigError(f"coverage.backend=native: {e}") from e
+        _warn_fallback(str(e))
+        return "torch"
+    return "native"
+
+
+@cache
+def _warn_fallback(reason: str) -> None:
+    warnings.warn(f"coverage: native kernel unavailable ({reason}); using the slower torch backend",
+                  RuntimeWarning, stacklevel=3)
+
+
+def hierarchy_maps(
+    uav_xy: Tensor, points: Tensor, radius_sq: float, dt: float, wrap: bool = False,
+    levels: tuple[int, ...] | None = None,
+) -> tuple[Tensor, Tensor]:
+    """P_c and T_max by the block hierarchy in torch ops (runs on any device; GPU path).
 
     Exact at the sample level, but fast: time is cut into blocks (``levels[0]`` samples). Per UAV
     and block every sampled position lies within ``r`` of the block's centre C, so a point with
@@ -365,5 +435,5 @@ def coverage(curve: Curve, params: Tensor, spec: CoverageSpec, device: str | tor
     t, wrap = sample_times(curve, spec)
     params = torch.as_tensor(params, dtype=torch.float64)
     xy = curve.positions(params.to(device), t.to(device))
-    pc, tmax = outage_maps(xy, points.to(device), s.coverage_radius_sq, spec.dt, wrap)
+    pc, tmax = outage_maps(xy, points.to(device), s.coverage_radius_sq, spec.dt, wrap, backend=spec.backend)
     return CoverageResult(pc.cpu(), tmax.cpu(), mask, points, spec.hole_threshold)

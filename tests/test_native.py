@@ -1,0 +1,111 @@
+"""The C kernel (``coverage.backend=native``) on inputs built to break it, and its fallbacks."""
+
+import numpy as np
+import pytest
+import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import reference
+from uavrl.errors import ConfigError
+from uavrl.physics import native
+from uavrl.physics.coverage import outage_maps, resolve_backend
+
+F64 = torch.float64
+
+
+def check_against_reference(xy: torch.Tensor, pts: torch.Tensor, radius_sq: float, dt: float) -> None:
+    for wrap in (False, True):
+        pc, tmax = outage_maps(xy, pts, radius_sq, dt, wrap, backend="native")
+        for b in range(xy.shape[0]):
+            ref_pc, ref_tmax = reference.outage_maps(xy[b].numpy(), pts.numpy(), radius_sq, dt, wrap)
+            np.testing.assert_array_equal(pc[b].numpy(), ref_pc)
+            np.testing.assert_array_equal(tmax[b].numpy(), ref_tmax)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), n_uav=st.integers(1, 6), T=st.integers(1, 300),
+       still=st.floats(0.0, 0.9), jumpy=st.booleans())
+def test_random_walks_equal_brute_force(seed, n_uav, T, still, jumpy):
+    # Random walks with speeds changing by orders of magnitude, standing still for stretches
+    # (zero steps) and, if jumpy, teleporting: the skip bound is the path length through the
+    # samples, so none of this may change a single sample's answer.
+    g = torch.Generator().manual_seed(seed)
+    steps = torch.randn(2, n_uav, T, 2, generator=g, dtype=F64) * 10 ** (3 * torch.rand(2, n_uav, T, 1, generator=g, dtype=F64))
+    steps = steps * (torch.rand(2, n_uav, T, 1, generator=g, dtype=F64) > still)
+    if jumpy:
+        steps = steps + (torch.rand(2, n_uav, T, 1, generator=g, dtype=F64) < 0.02) * 5e3
+    xy = torch.cumsum(steps, dim=2) - 2e3
+    pts = (torch.rand(60, 2, generator=g, dtype=F64) - 0.5) * 8e3
+    check_against_reference(xy, pts, 3000.0**2, 0.5)
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1))
+def test_points_exactly_on_the_rim(seed):
+    # Integer lattice walks with R^2 = 25: many samples at d^2 == R^2 exactly (3-4-5 triangles),
+    # where a bound that is off by rounding would flip the answer.
+    g = torch.Generator().manual_seed(seed)
+    steps = torch.randint(-2, 3, (2, 3, 200, 2), generator=g).to(F64)
+    xy = torch.cumsum(steps, dim=2)
+    ax = torch.arange(-12.0, 13.0, dtype=F64)
+    pts = torch.cartesian_prod(ax, ax)
+    check_against_reference(xy, pts, 25.0, 1.0)
+
+
+def test_single_sample_and_static_uavs():
+    pts = torch.tensor([[0.0, 0.0], [5.0, 0.0], [5.0, 1e-9], [100.0, 0.0]], dtype=F64)
+    for T in (1, 7):
+        xy = torch.zeros(1, 2, T, 2, dtype=F64)
+        xy[0, 1] = torch.tensor([3.0, 4.0])  # d^2 = 25 exactly to (0, 0)
+        check_against_reference(xy, pts, 25.0, 2.0)
+
+
+def test_threads_do_not_change_results(scenario):
+    g = torch.Generator().manual_seed(1)
+    xy = torch.cumsum(torch.randn(3, 5, 400, 2, generator=g, dtype=F64) * 40, dim=2)
+    pts = (torch.rand(500, 2, generator=g, dtype=F64) - 0.5) * 8e3
+    one = native.outage_counts(xy, pts, scenario.coverage_radius_sq, False, threads=1)
+    many = native.outage_counts(xy, pts, scenario.coverage_radius_sq, False, threads=3)
+    assert torch.equal(one[0], many[0]) and torch.equal(one[1], many[1])
+
+
+def test_backend_choice():
+    assert resolve_backend("auto", "cpu") == "native"
+    assert resolve_backend("auto", "cpu", levels=(4, 2)) == "torch"
+    assert resolve_backend("auto", "cuda") == "torch"  # no device is touched: only its type is read
+    with pytest.raises(ConfigError, match="coverage.backend=native runs on the CPU only"):
+        resolve_backend("native", "cuda")
+    with pytest.raises(ConfigError, match="coverage.backend='gpu' is not a known option"):
+        resolve_backend("gpu")
+
+
+def test_no_compiler_falls_back_or_fails_clearly(monkeypatch, tmp_path):
+    # No cached library and no compiler: auto warns and uses torch; native is a ConfigError.
+    monkeypatch.setenv("UAVRL_CACHE_DIR", str(tmp_path))
+    monkeypatch.setenv("CC", "no-such-compiler-uavrl")
+    native.library.cache_clear()
+    try:
+        assert not native.available()
+        with pytest.raises(ConfigError, match="coverage.backend=native: no C compiler found"):
+            resolve_backend("native")
+        with pytest.warns(RuntimeWarning, match="native kernel unavailable"):
+            assert resolve_backend("auto") == "torch"
+        assert list(tmp_path.iterdir()) == []  # nothing half-built left behind
+    finally:
+        native.library.cache_clear()
+
+
+def test_failed_build_leaves_nothing(monkeypatch, tmp_path):
+    bad = tmp_path / "src.c"
+    bad.write_text("this is not C\n")
+    out = tmp_path / "cache"
+    monkeypatch.setenv("UAVRL_CACHE_DIR", str(out))
+    monkeypatch.setattr(native, "SOURCE", bad)
+    native.library.cache_clear()
+    try:
+        with pytest.raises(native.NativeUnavailable, match="compiling src.c failed"):
+            native.library()
+        assert list(out.iterdir()) == []
+    finally:
+        native.library.cache_clear()

@@ -1,0 +1,142 @@
+"""The CPU kernel of the coverage maps: ``outage.c``, compiled on first use and loaded with ctypes.
+
+Why C: the maps need, per (design, point), the covered count and the longest outage run over T
+samples. Torch ops pay ~10-40 ns of indexing and bookkeeping per (point, UAV, block) decision
+(docs/performance.md); the kernel walks each point's timeline once, skipping ahead by a bound on
+how far the UAV can move, and keeps everything in registers. It is exact at the sample level
+(the brute force's own float64 test d^2 <= R^2; see the comment at the top of ``outage.c``).
+
+The library is built with the system C compiler (``$CC``, else ``cc``) into
+``$UAVRL_CACHE_DIR`` (default ``~/.cache/uavrl``) under a name that hashes the source, the
+compiler and the flags, so a changed source or compiler rebuilds and concurrent processes never
+load a half-written file (it is written under a temporary name and renamed).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+from concurrent.futures import ThreadPoolExecutor
+from functools import cache, lru_cache
+from pathlib import Path
+
+import torch
+from torch import Tensor
+
+SOURCE = Path(__file__).with_name("outage.c")
+FLAGS = ("-O3", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math", "-std=c99")
+MAX_UAVS = 256  # UAVRL_MAX_UAVS in outage.c
+
+
+class NativeUnavailable(RuntimeError):
+    """The kernel could not be built or loaded (no C compiler, or it failed)."""
+
+
+def cache_dir() -> Path:
+    """Folder that holds the built library: ``$UAVRL_CACHE_DIR`` or ``~/.cache/uavrl``."""
+    return Path(os.environ.get("UAVRL_CACHE_DIR") or Path.home() / ".cache" / "uavrl")
+
+
+def _compiler() -> str:
+    cc = os.environ.get("CC") or "cc"
+    if shutil.which(cc) is None:
+        raise NativeUnavailable(f"no C compiler found (looked for {cc!r}; set CC)")
+    return cc
+
+
+def _build() -> Path:
+    cc = _compiler()
+    try:
+        version = subprocess.run([cc, "--version"], capture_output=True, text=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError) as e:
+        raise NativeUnavailable(f"{cc} --version failed: {e}") from e
+    key = hashlib.sha256(SOURCE.read_bytes() + version.encode() + " ".join(FLAGS).encode()).hexdigest()[:16]
+    target = cache_dir() / f"uavrl_outage_{key}.so"
+    if target.exists():
+        return target
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(suffix=".so", dir=target.parent)
+    os.close(fd)
+    try:
+        r = subprocess.run([cc, *FLAGS, "-o", tmp, str(SOURCE), "-lm"], capture_output=True, text=True, check=False)
+        if r.returncode:
+            raise NativeUnavailable(f"compiling {SOURCE.name} failed: {r.stderr.strip()[:500]}")
+        os.replace(tmp, target)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return target
+
+
+@lru_cache(maxsize=1)
+def library() -> ctypes.CDLL:
+    """The loaded kernel (built first if needed); raises :class:`NativeUnavailable`."""
+    try:
+        lib = ctypes.CDLL(str(_build()))
+    except OSError as e:
+        raise NativeUnavailable(f"loading the outage kernel failed: {e}") from e
+    i64, ptr = ctypes.c_int64, ctypes.c_void_p
+    lib.uavrl_path_lengths.argtypes = [ptr, i64, i64, ptr, ptr]
+    lib.uavrl_path_lengths.restype = None
+    lib.uavrl_outage_stats.argtypes = [ptr, ptr, ptr, ptr, i64, i64, i64, ctypes.c_double, ctypes.c_int,
+                                       i64, i64, ptr, ptr]
+    lib.uavrl_outage_stats.restype = ctypes.c_int
+    return lib
+
+
+def available() -> bool:
+    """Whether the kernel builds and loads here."""
+    try:
+        library()
+    except NativeUnavailable:
+        return False
+    return True
+
+
+@cache
+def _pool(threads: int) -> ThreadPoolExecutor:
+    return ThreadPoolExecutor(max_workers=threads, thread_name_prefix="uavrl-outage")
+
+
+def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool,
+                  threads: int | None = None) -> tuple[Tensor, Tensor]:
+    """Covered sample count and longest outage run (in samples) per design and point, int32 (B, P).
+
+    ``uav_xy`` (B, N, T, 2) and ``points`` (P, 2) in m on the CPU; ``radius_sq`` = R^2 in m^2.
+    The work is split over ``threads`` (default ``torch.get_num_threads()``); ctypes releases
+    the GIL while the kernel runs.
+    """
+    if uav_xy.device.type != "cpu":
+        raise ValueError(f"the native kernel runs on the CPU, got positions on {uav_xy.device}")
+    B, N, T, _ = uav_xy.shape
+    if N > MAX_UAVS:
+        raise ValueError(f"the native kernel handles at most {MAX_UAVS} UAVs, got {N}")
+    lib = library()
+    xy = uav_xy.detach().to(torch.float64).contiguous()
+    pts = points.detach().to("cpu", torch.float64).contiguous()
+    P = pts.shape[0]
+    path = torch.empty(B, N, T, dtype=torch.float64)
+    smax = torch.empty(B, N, dtype=torch.float64)
+    lib.uavrl_path_lengths(xy.data_ptr(), B * N, T, path.data_ptr(), smax.data_ptr())
+    count = torch.empty(B, P, dtype=torch.int32)
+    longest = torch.empty(B, P, dtype=torch.int32)
+    total = B * P
+    threads = max(1, threads or torch.get_num_threads())
+    # Several chunks per thread: points near the coverage edge cost more, so equal slices of
+    # the grid would leave a thread idle.
+    chunks = min(total, 8 * threads) if threads > 1 else 1
+    bounds = [total * i // chunks for i in range(chunks + 1)]
+
+    def run(i: int) -> int:
+        return lib.uavrl_outage_stats(xy.data_ptr(), pts.data_ptr(), path.data_ptr(), smax.data_ptr(), N, T, P,
+                                      float(radius_sq), int(wrap), bounds[i], bounds[i + 1],
+                                      count.data_ptr(), longest.data_ptr())
+
+    codes = [run(0)] if chunks == 1 else list(_pool(threads).map(run, range(chunks)))
+    if any(codes):
+        raise RuntimeError("uavrl_outage_stats failed")
+    return count, longest
