@@ -65,8 +65,9 @@ def test_fast_path_equals_brute_force(scenario, name, opts, window, backend):
         np.testing.assert_array_equal(tmax_np, tmax)
 
 
+@pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("levels", [(1,), (3,), (8, 4, 2), (64, 16, 4), (64, 8, 1), (1000,), (512, 64, 8)])
-def test_block_levels_do_not_change_results(scenario, levels):
+def test_block_levels_do_not_change_results(scenario, levels, backend):
     # Blocks only decide which triples are sampled one by one; any block length gives the same maps,
     # including a last block shorter than the others and a block longer than the window.
     curve = make_curve("spiral", scenario)
@@ -74,8 +75,8 @@ def test_block_levels_do_not_change_results(scenario, levels):
     t = torch.arange(0.0, 1000.0, 2.5, dtype=F64)
     xy = curve.positions(torch.tensor([[0.6, 25.0], [1.3, 5.0]], dtype=F64), t)
     for wrap in (False, True):
-        ref = outage_maps(xy, pts, scenario.coverage_radius_sq, 2.5, wrap, levels=(1,))
-        got = outage_maps(xy, pts, scenario.coverage_radius_sq, 2.5, wrap, levels=levels)
+        ref = outage_maps(xy, pts, scenario.coverage_radius_sq, 2.5, wrap, levels=(1,), backend="torch")
+        got = outage_maps(xy, pts, scenario.coverage_radius_sq, 2.5, wrap, levels=levels, backend=backend)
         assert torch.equal(ref[0], got[0]) and torch.equal(ref[1], got[1])
 
 

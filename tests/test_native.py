@@ -14,22 +14,26 @@ from uavrl.physics.coverage import outage_maps, resolve_backend
 F64 = torch.float64
 
 
-def check_against_reference(xy: torch.Tensor, pts: torch.Tensor, radius_sq: float, dt: float) -> None:
+def check_against_reference(xy: torch.Tensor, pts: torch.Tensor, radius_sq: float, dt: float,
+                            levels: tuple[int, ...] | None = None) -> None:
     for wrap in (False, True):
-        pc, tmax = outage_maps(xy, pts, radius_sq, dt, wrap, backend="native")
+        pc, tmax = outage_maps(xy, pts, radius_sq, dt, wrap, levels=levels, backend="native")
         for b in range(xy.shape[0]):
             ref_pc, ref_tmax = reference.outage_maps(xy[b].numpy(), pts.numpy(), radius_sq, dt, wrap)
             np.testing.assert_array_equal(pc[b].numpy(), ref_pc)
             np.testing.assert_array_equal(tmax[b].numpy(), ref_tmax)
 
 
+LEVELS = st.sampled_from([None, (1,), (7,), (64, 16, 4), (60, 12, 3, 1), (512, 8), (1000, 100)])
+
+
 @settings(max_examples=40, deadline=None)
 @given(seed=st.integers(0, 2**31 - 1), n_uav=st.integers(1, 6), T=st.integers(1, 300),
-       still=st.floats(0.0, 0.9), jumpy=st.booleans())
-def test_random_walks_equal_brute_force(seed, n_uav, T, still, jumpy):
+       still=st.floats(0.0, 0.9), jumpy=st.booleans(), levels=LEVELS)
+def test_random_walks_equal_brute_force(seed, n_uav, T, still, jumpy, levels):
     # Random walks with speeds changing by orders of magnitude, standing still for stretches
-    # (zero steps) and, if jumpy, teleporting: the skip bound is the path length through the
-    # samples, so none of this may change a single sample's answer.
+    # (zero steps) and, if jumpy, teleporting, cut into blocks of any size (T need not be a
+    # multiple, blocks may be longer than T): the block bounds may not change a single answer.
     g = torch.Generator().manual_seed(seed)
     steps = torch.randn(2, n_uav, T, 2, generator=g, dtype=F64) * 10 ** (3 * torch.rand(2, n_uav, T, 1, generator=g, dtype=F64))
     steps = steps * (torch.rand(2, n_uav, T, 1, generator=g, dtype=F64) > still)
@@ -37,12 +41,12 @@ def test_random_walks_equal_brute_force(seed, n_uav, T, still, jumpy):
         steps = steps + (torch.rand(2, n_uav, T, 1, generator=g, dtype=F64) < 0.02) * 5e3
     xy = torch.cumsum(steps, dim=2) - 2e3
     pts = (torch.rand(60, 2, generator=g, dtype=F64) - 0.5) * 8e3
-    check_against_reference(xy, pts, 3000.0**2, 0.5)
+    check_against_reference(xy, pts, 3000.0**2, 0.5, levels)
 
 
 @settings(max_examples=30, deadline=None)
-@given(seed=st.integers(0, 2**31 - 1))
-def test_points_exactly_on_the_rim(seed):
+@given(seed=st.integers(0, 2**31 - 1), levels=LEVELS)
+def test_points_exactly_on_the_rim(seed, levels):
     # Integer lattice walks with R^2 = 25: many samples at d^2 == R^2 exactly (3-4-5 triangles),
     # where a bound that is off by rounding would flip the answer.
     g = torch.Generator().manual_seed(seed)
@@ -50,7 +54,7 @@ def test_points_exactly_on_the_rim(seed):
     xy = torch.cumsum(steps, dim=2)
     ax = torch.arange(-12.0, 13.0, dtype=F64)
     pts = torch.cartesian_prod(ax, ax)
-    check_against_reference(xy, pts, 25.0, 1.0)
+    check_against_reference(xy, pts, 25.0, 1.0, levels)
 
 
 def test_single_sample_and_static_uavs():
@@ -65,15 +69,17 @@ def test_threads_do_not_change_results(scenario):
     g = torch.Generator().manual_seed(1)
     xy = torch.cumsum(torch.randn(3, 5, 400, 2, generator=g, dtype=F64) * 40, dim=2)
     pts = (torch.rand(500, 2, generator=g, dtype=F64) - 0.5) * 8e3
-    one = native.outage_counts(xy, pts, scenario.coverage_radius_sq, False, threads=1)
-    many = native.outage_counts(xy, pts, scenario.coverage_radius_sq, False, threads=3)
+    one = native.outage_counts(xy, pts, scenario.coverage_radius_sq, False, (40, 8, 2), threads=1)
+    many = native.outage_counts(xy, pts, scenario.coverage_radius_sq, False, (40, 8, 2), threads=3)
     assert torch.equal(one[0], many[0]) and torch.equal(one[1], many[1])
 
 
 def test_backend_choice():
     assert resolve_backend("auto", "cpu") == "native"
-    assert resolve_backend("auto", "cpu", levels=(4, 2)) == "torch"
+    assert resolve_backend("auto", "cpu", n_uavs=65) == "torch"
     assert resolve_backend("auto", "cuda") == "torch"  # no device is touched: only its type is read
+    with pytest.raises(ConfigError, match="coverage.backend=native handles at most 64 UAVs, got scenario.N=65"):
+        resolve_backend("native", "cpu", n_uavs=65)
     with pytest.raises(ConfigError, match="coverage.backend=native runs on the CPU only"):
         resolve_backend("native", "cuda")
     with pytest.raises(ConfigError, match="coverage.backend='gpu' is not a known option"):

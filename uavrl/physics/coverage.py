@@ -264,11 +264,14 @@ def outage_maps(
 ) -> tuple[Tensor, Tensor]:
     """P_c (fraction) and T_max (s) per design and point from UAV positions.
 
-    Both backends are exact at the sample level (the brute force's test d^2 <= R^2 on every
-    sample, most of them decided by a bound instead of tested): ``native`` walks each point's
-    timeline in C, skipping ahead by how far the UAV can move (:mod:`uavrl.physics.native`);
-    ``torch`` is the block hierarchy of :func:`hierarchy_maps`. ``auto`` picks native on the CPU
-    when it builds, else torch. Giving ``levels`` (block sizes) implies the torch hierarchy.
+    Exact at the sample level (every sample gets the brute force's answer d^2 <= R^2), fast by a
+    hierarchy of time blocks: per UAV and block every sampled position lies within r of the
+    block's centre C, so a point with |p - C| + r <= R is covered throughout the block and one
+    with |p - C| - r > R is never covered by that UAV in it; undecided blocks are split into the
+    next level's, and at the last level the samples are tested one by one. Two backends walk it:
+    ``native`` per point in C (:mod:`uavrl.physics.native`, CPU), ``torch`` vectorised over all
+    points with torch ops (:func:`hierarchy_maps`, any device). ``auto`` picks native on the CPU
+    when it builds, else torch. Both give identical maps for any ``levels``.
 
     Args:
         uav_xy: (B, N, T, 2) UAV positions in m at the T sample times.
@@ -276,33 +279,39 @@ def outage_maps(
         radius_sq: coverage radius squared R^2 in m^2.
         dt: time between samples in s.
         wrap: outage runs wrap from the last sample to the first (a steady periodic window).
-        levels: block sizes of the torch hierarchy (see :func:`hierarchy_maps`).
+        levels: block sizes in samples, coarsest first, each a multiple of the next
+            (default: :func:`default_levels`).
         backend: ``auto``, ``native`` or ``torch`` (see :data:`BACKENDS`).
 
     Returns:
         pc (B, P) in [0, 1] and tmax (B, P) in s, with tmax <= T dt.
     """
-    if resolve_backend(backend, uav_xy.device, levels) == "torch":
+    B, N, T, _ = uav_xy.shape
+    levels = levels or default_levels(dt, T)
+    if any(a % b for a, b in zip(levels, levels[1:])) or min(levels) < 1:
+        raise ValueError(f"levels={levels}: positive block sizes, each a multiple of the next")
+    if resolve_backend(backend, uav_xy.device, N) == "torch":
         return hierarchy_maps(uav_xy, points, radius_sq, dt, wrap, levels)
-    count, longest = native.outage_counts(uav_xy, points, radius_sq, wrap)
-    T = uav_xy.shape[2]
+    count, longest = native.outage_counts(uav_xy, points, radius_sq, wrap, levels)
     return count.to(torch.float64) / T, longest.to(torch.float64) * dt
 
 
-def resolve_backend(backend: str, device: torch.device | str = "cpu", levels: tuple[int, ...] | None = None) -> str:
+def resolve_backend(backend: str, device: torch.device | str = "cpu", n_uavs: int = 1) -> str:
     """The backend ``outage_maps`` runs: ``native`` or ``torch``.
 
-    ``native`` that cannot run (on a GPU, or no C compiler) is a :class:`~uavrl.errors.ConfigError`
-    naming ``coverage.backend``; ``auto`` then falls back to torch with a warning, once.
+    ``native`` that cannot run (on a GPU, more than 64 UAVs, no C compiler) is a
+    :class:`~uavrl.errors.ConfigError` naming ``coverage.backend``; ``auto`` then uses torch
+    (with a warning, once, when the kernel does not build).
     """
     check_choice("coverage.backend", backend, BACKENDS)
     dev = torch.device(device)
-    if backend == "torch" or (backend == "auto" and (dev.type != "cpu" or levels is not None)):
+    if backend == "torch" or (backend == "auto" and (dev.type != "cpu" or n_uavs > native.MAX_UAVS)):
         return "torch"
     if dev.type != "cpu":
         raise ConfigError(f"coverage.backend=native runs on the CPU only, not on {dev}; use auto or torch")
-    if levels is not None:
-        raise ConfigError("coverage.backend=native has no block levels; levels= needs the torch backend")
+    if n_uavs > native.MAX_UAVS:
+        raise ConfigError(f"coverage.backend=native handles at most {native.MAX_UAVS} UAVs, got "
+                          f"scenario.N={n_uavs}; use auto or torch")
     try:
         native.library()
     except native.NativeUnavailable as e:
@@ -323,31 +332,15 @@ def hierarchy_maps(
     uav_xy: Tensor, points: Tensor, radius_sq: float, dt: float, wrap: bool = False,
     levels: tuple[int, ...] | None = None,
 ) -> tuple[Tensor, Tensor]:
-    """P_c and T_max by the block hierarchy in torch ops (runs on any device; GPU path).
+    """P_c and T_max by the block hierarchy in torch ops (any device: the GPU path).
 
-    Exact at the sample level, but fast: time is cut into blocks (``levels[0]`` samples). Per UAV
-    and block every sampled position lies within ``r`` of the block's centre C, so a point with
-    |p - C| + r <= R is covered throughout the block and one with |p - C| - r > R is never covered
-    by that UAV in it. Undecided (point, UAV, block) triples are split into the next level's
-    blocks and tested again; at the last level they are sampled one by one with the same test
-    d^2 <= R^2 as the brute force. Run statistics are folded back up the levels.
-
-    Args:
-        uav_xy: (B, N, T, 2) UAV positions in m at the T sample times.
-        points: (P, 2) ground points in m.
-        radius_sq: coverage radius squared R^2 in m^2.
-        dt: time between samples in s.
-        wrap: outage runs wrap from the last sample to the first (a steady periodic window).
-        levels: block sizes in samples, coarsest first, each a multiple of the next
-            (default: :func:`default_levels`).
-
-    Returns:
-        pc (B, P) in [0, 1] and tmax (B, P) in s, with tmax <= T dt.
+    The hierarchy of :func:`outage_maps`, vectorised over all (design, point, UAV) triples: the
+    top level as float32 matrix products (with a slack far above float32 rounding), undecided
+    triples gathered level by level and sampled one by one in float64 at the last; run
+    statistics are folded back up the levels. Arguments and results as in :func:`outage_maps`.
     """
     B, N, T, _ = uav_xy.shape
     levels = levels or default_levels(dt, T)
-    if any(a % b for a, b in zip(levels, levels[1:])):
-        raise ValueError(f"levels={levels}: each block size must be a multiple of the next")
     dev = uav_xy.device
     top = levels[0]
     K, tail = divmod(T, top)

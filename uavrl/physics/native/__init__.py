@@ -28,8 +28,9 @@ import torch
 from torch import Tensor
 
 SOURCE = Path(__file__).with_name("outage.c")
-FLAGS = ("-O3", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math", "-std=c99")
-MAX_UAVS = 256  # UAVRL_MAX_UAVS in outage.c
+FLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math", "-fno-math-errno", "-std=gnu99")
+MAX_UAVS = 64  # UAVRL_MAX_UAVS in outage.c
+RECORD = 4  # doubles per (block, UAV) table entry (REC in outage.c)
 
 
 class NativeUnavailable(RuntimeError):
@@ -80,10 +81,10 @@ def library() -> ctypes.CDLL:
     except OSError as e:
         raise NativeUnavailable(f"loading the outage kernel failed: {e}") from e
     i64, ptr = ctypes.c_int64, ctypes.c_void_p
-    lib.uavrl_path_lengths.argtypes = [ptr, i64, i64, ptr, ptr]
-    lib.uavrl_path_lengths.restype = None
-    lib.uavrl_outage_stats.argtypes = [ptr, ptr, ptr, ptr, i64, i64, i64, ctypes.c_double, ctypes.c_int,
-                                       i64, i64, ptr, ptr]
+    lib.uavrl_block_table.argtypes = [ptr, i64, i64, i64, i64, ptr, ctypes.c_double, ptr, i64]
+    lib.uavrl_block_table.restype = None
+    lib.uavrl_outage_stats.argtypes = [ptr, ptr, i64, ptr, ptr, i64, ptr, i64, i64, i64, ctypes.c_double,
+                                       ctypes.c_int, i64, i64, ptr, ptr]
     lib.uavrl_outage_stats.restype = ctypes.c_int
     return lib
 
@@ -102,41 +103,56 @@ def _pool(threads: int) -> ThreadPoolExecutor:
     return ThreadPoolExecutor(max_workers=threads, thread_name_prefix="uavrl-outage")
 
 
-def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool,
+def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, levels: tuple[int, ...],
                   threads: int | None = None) -> tuple[Tensor, Tensor]:
     """Covered sample count and longest outage run (in samples) per design and point, int32 (B, P).
 
-    ``uav_xy`` (B, N, T, 2) and ``points`` (P, 2) in m on the CPU; ``radius_sq`` = R^2 in m^2.
-    The work is split over ``threads`` (default ``torch.get_num_threads()``); ctypes releases
-    the GIL while the kernel runs.
+    ``uav_xy`` (B, N, T, 2) and ``points`` (P, 2) in m on the CPU; ``radius_sq`` = R^2 in m^2;
+    ``levels``: block sizes in samples, coarsest first, each a multiple of the next. The work is
+    split over ``threads`` (default ``torch.get_num_threads()``); ctypes releases the GIL while
+    the kernel runs.
     """
     if uav_xy.device.type != "cpu":
         raise ValueError(f"the native kernel runs on the CPU, got positions on {uav_xy.device}")
     B, N, T, _ = uav_xy.shape
-    if N > MAX_UAVS:
-        raise ValueError(f"the native kernel handles at most {MAX_UAVS} UAVs, got {N}")
+    if not 1 <= N <= MAX_UAVS:
+        raise ValueError(f"the native kernel handles 1 to {MAX_UAVS} UAVs, got {N}")
+    if not levels or any(s < 1 for s in levels) or any(a % b for a, b in zip(levels, levels[1:])):
+        raise ValueError(f"levels={levels}: positive block sizes, each a multiple of the next")
     lib = library()
     xy = uav_xy.detach().to(torch.float64).contiguous()
     pts = points.detach().to("cpu", torch.float64).contiguous()
     P = pts.shape[0]
-    path = torch.empty(B, N, T, dtype=torch.float64)
-    smax = torch.empty(B, N, dtype=torch.float64)
-    lib.uavrl_path_lengths(xy.data_ptr(), B * N, T, path.data_ptr(), smax.data_ptr())
+    sizes = torch.tensor(levels, dtype=torch.int64)
+    blocks = [-(-T // s) for s in levels]
+    offset = torch.tensor([0] + [k * N * RECORD for k in blocks[:-1]], dtype=torch.int64).cumsum(0)
+    per_design = sum(blocks) * N * RECORD
+    tab = torch.empty(B, per_design, dtype=torch.float64)
+    threads = max(1, threads or torch.get_num_threads())
+    pool = _pool(threads) if threads > 1 else None
+
+    def table(i: int) -> None:
+        b0, b1 = B * i // threads, B * (i + 1) // threads
+        if b1 > b0:
+            lib.uavrl_block_table(xy[b0].data_ptr(), b1 - b0, N, T, len(levels), sizes.data_ptr(),
+                                  float(radius_sq), tab[b0].data_ptr(), per_design)
+
+    list(pool.map(table, range(threads))) if pool else table(0)
     count = torch.empty(B, P, dtype=torch.int32)
     longest = torch.empty(B, P, dtype=torch.int32)
     total = B * P
-    threads = max(1, threads or torch.get_num_threads())
     # Several chunks per thread: points near the coverage edge cost more, so equal slices of
     # the grid would leave a thread idle.
-    chunks = min(total, 8 * threads) if threads > 1 else 1
+    chunks = min(total, 8 * threads) if pool else 1
     bounds = [total * i // chunks for i in range(chunks + 1)]
 
     def run(i: int) -> int:
-        return lib.uavrl_outage_stats(xy.data_ptr(), pts.data_ptr(), path.data_ptr(), smax.data_ptr(), N, T, P,
+        return lib.uavrl_outage_stats(xy.data_ptr(), tab.data_ptr(), per_design, sizes.data_ptr(),
+                                      offset.data_ptr(), len(levels), pts.data_ptr(), N, T, P,
                                       float(radius_sq), int(wrap), bounds[i], bounds[i + 1],
                                       count.data_ptr(), longest.data_ptr())
 
-    codes = [run(0)] if chunks == 1 else list(_pool(threads).map(run, range(chunks)))
+    codes = list(pool.map(run, range(chunks))) if pool else [run(0)]
     if any(codes):
         raise RuntimeError("uavrl_outage_stats failed")
     return count, longest
