@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 import reference
 from uavrl.errors import ConfigError
 from uavrl.physics import native
-from uavrl.physics.coverage import outage_maps, resolve_backend
+from uavrl.physics.coverage import outage_maps, resolve_backend, user_grid
 
 F64 = torch.float64
 
@@ -19,7 +19,7 @@ def check_against_reference(xy: torch.Tensor, pts: torch.Tensor, radius_sq: floa
     for wrap in (False, True):
         pc, tmax = outage_maps(xy, pts, radius_sq, dt, wrap, levels=levels, backend="native")
         for b in range(xy.shape[0]):
-            ref_pc, ref_tmax = reference.outage_maps(xy[b].numpy(), pts.numpy(), radius_sq, dt, wrap)
+            ref_pc, ref_tmax = reference.outage_maps_numpy(xy[b].numpy(), pts.numpy(), radius_sq, dt, wrap)
             np.testing.assert_array_equal(pc[b].numpy(), ref_pc)
             np.testing.assert_array_equal(tmax[b].numpy(), ref_tmax)
 
@@ -53,8 +53,22 @@ def test_points_exactly_on_the_rim(seed, levels):
     steps = torch.randint(-2, 3, (2, 3, 200, 2), generator=g).to(F64)
     xy = torch.cumsum(steps, dim=2)
     ax = torch.arange(-12.0, 13.0, dtype=F64)
-    pts = torch.cartesian_prod(ax, ax)
+    pts = torch.cartesian_prod(ax, ax).flip(-1)  # rows of equal y: points are grouped in tiles
     check_against_reference(xy, pts, 25.0, 1.0, levels)
+
+
+@settings(max_examples=10, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), levels=LEVELS, n=st.sampled_from([31, 61, 101]))
+def test_grid_tiles_equal_brute_force(scenario, seed, levels, n):
+    # The grid's rows are cut into tiles decided as a whole at the top level; UAVs at about the
+    # paper's speeds (10-60 m/s) and turning, sampled every 2 s.
+    g = torch.Generator().manual_seed(seed)
+    pts, _ = user_grid(scenario.rho, n)
+    heading = torch.cumsum(torch.randn(2, 5, 200, generator=g, dtype=F64) * 0.2, dim=2)
+    speed = 10 + 50 * torch.rand(2, 5, 1, generator=g, dtype=F64)
+    steps = torch.stack((heading.cos(), heading.sin()), -1) * (2 * speed)[..., None]
+    xy = torch.cumsum(steps, dim=2) + (torch.rand(2, 5, 1, 2, generator=g, dtype=F64) - 0.5) * 6e3
+    check_against_reference(xy, pts, scenario.coverage_radius_sq, 2.0, levels)
 
 
 def test_single_sample_and_static_uavs():

@@ -43,13 +43,15 @@ def _designs(curve: str, batch: int) -> torch.Tensor:
     return torch.stack((a, torch.full_like(a, float(base[1]))), -1)
 
 
-def worker(curve: str, grid_n: int, dt: float, batch: int, reference: bool, min_time: float) -> dict:
-    """Time one setting in this process and return its rate and memory."""
+def worker(curve: str, grid_n: int, dt: float, batch: int, backend: str, min_time: float) -> dict:
+    """Time one setting in this process and return its rate and memory (``backend`` ``reference``:
+    the NumPy brute force)."""
     from uavrl.physics import CoverageSpec, EnergySpec, Scenario, evaluate_designs, make_curve
     from uavrl.physics.coverage import sample_times, user_grid
 
     c = make_curve(curve, Scenario())
-    spec = CoverageSpec(grid_n=grid_n, dt=dt)
+    reference = backend == "reference"
+    spec = CoverageSpec(grid_n=grid_n, dt=dt, backend="auto" if reference else backend)
     params = _designs(curve, batch)
     base_rss = _rss_mb()
     if reference:
@@ -85,38 +87,42 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--out", default=str(REPO / "runs" / "bench" / "evaluate.json"))
     ap.add_argument("--min-time", type=float, default=3.0, help="seconds to time each setting (default 3)")
     ap.add_argument("--quick", action="store_true", help="batch-1 settings and 1 s of timing only")
+    ap.add_argument("--backends", default="native,torch",
+                    help="comma-separated coverage backends to time (default native,torch)")
     ap.add_argument("--worker", nargs=5, help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     if a.worker:
-        curve, n, dt, b, ref = a.worker
-        print(json.dumps(worker(curve, int(n), float(dt), int(b), ref == "1", a.min_time)))
+        curve, n, dt, b, backend = a.worker
+        print(json.dumps(worker(curve, int(n), float(dt), int(b), backend, a.min_time)))
         return 0
+    backends = [x.strip() for x in a.backends.split(",") if x.strip()]
+    for x in backends:
+        if x not in ("native", "torch"):
+            ap.error(f"--backends: {x!r} is not a known backend: allowed native, torch")
     settings = [s for s in SETTINGS if s[2] == 1] if a.quick else SETTINGS
     min_time = "1" if a.quick else str(a.min_time)
     rows = []
     from tqdm import tqdm
 
-    jobs = [(c, *s) for c in DESIGNS for s in settings]
-    for curve, n, dt, b in tqdm(jobs, desc="bench", file=sys.stderr):
-        fast = _spawn_setting(curve, n, dt, b, False, min_time)
-        row = {"curve": curve, "grid_n": n, "dt_s": dt, "batch": b, **fast}
-        if b == 1:
-            row["reference_evals_per_s"] = _spawn_setting(curve, n, dt, 1, True, "1")["evals_per_s"]
-        rows.append(row)
-    for row in rows:  # the reference rate is per design: quote it beside every batch size
-        ref = next(r for r in rows if r["curve"] == row["curve"] and r["grid_n"] == row["grid_n"]
-                   and r["dt_s"] == row["dt_s"] and "reference_evals_per_s" in r)["reference_evals_per_s"]
-        row["reference_evals_per_s"] = ref
-        row["speedup_vs_reference"] = row["evals_per_s"] / ref
+    jobs = [(c, *s, x) for c in DESIGNS for s in settings for x in backends]
+    refs: dict[tuple, float] = {}
+    for curve, n, dt, b, backend in tqdm(jobs, desc="bench", file=sys.stderr):
+        fast = _spawn_setting(curve, n, dt, b, backend, min_time)
+        if (curve, n, dt) not in refs:  # the reference rate is per design: one run per (curve, grid, dt)
+            refs[curve, n, dt] = _spawn_setting(curve, n, dt, 1, "reference", "1")["evals_per_s"]
+        ref = refs[curve, n, dt]
+        rows.append({"curve": curve, "grid_n": n, "dt_s": dt, "batch": b, "backend": backend, **fast,
+                     "reference_evals_per_s": ref, "speedup_vs_reference": fast["evals_per_s"] / ref})
     limits = machine_limits()
     work = {f"{c}_{n}_{dt:g}": work_per_eval(c, n, dt) for c in DESIGNS for n, dt in sorted({(s[0], s[1]) for s in settings})}
     for row in rows:
         w = work[f"{row['curve']}_{row['grid_n']}_{row['dt_s']:g}"]
-        row["ns_per_hierarchy_test"] = 1e9 / (row["evals_per_s"] * w["hierarchy_tests"])
+        row["tests_per_eval"] = w[f"{row['backend']}_tests"]
+        row["ns_per_test"] = 1e9 / (row["evals_per_s"] * row["tests_per_eval"])
         row["brute_force_at_peak_evals_per_s"] = min(limits["matmul_gflops"] * 1e9 / w["brute_flops"],
                                                      limits["copy_gbytes_per_s"] * 1e9 / w["brute_bytes"])
     report = {
-        "command": "python -m uavrl.bench" + (" --quick" if a.quick else ""),
+        "command": "python -m uavrl.bench" + (" --quick" if a.quick else "") + (f" --backends {a.backends}" if a.backends != "native,torch" else ""),
         "machine_limits": limits,
         "work_per_eval": work,
         "machine": {"cpus": os.cpu_count(), "torch_threads": torch.get_num_threads(), "torch": torch.__version__,
@@ -151,9 +157,10 @@ def machine_limits() -> dict:
 
 
 def work_per_eval(curve: str, grid_n: int, dt: float) -> dict:
-    """Brute-force operation count of one evaluation, and the bound tests the hierarchy does."""
-    from uavrl.physics import CoverageSpec, Scenario, make_curve
-    from uavrl.physics.coverage import sample_times, user_grid, work_profile
+    """Brute-force operation count of one evaluation, and the tests (block bounds + single samples)
+    each backend's hierarchy does."""
+    from uavrl.physics import CoverageSpec, Scenario, make_curve, native
+    from uavrl.physics.coverage import default_levels, sample_times, user_grid, work_profile
 
     c = make_curve(curve, Scenario())
     spec = CoverageSpec(grid_n=grid_n, dt=dt)
@@ -162,20 +169,23 @@ def work_per_eval(curve: str, grid_n: int, dt: float) -> dict:
     xy = c.positions(_designs(curve, 1), t)
     pairs = pts.shape[0] * c.scenario.N * len(t)
     levels = work_profile(xy, pts, c.scenario.coverage_radius_sq, dt)
+    native.outage_counts(xy, pts, c.scenario.coverage_radius_sq, False, default_levels(dt, len(t)))
     return {
         "brute_point_uav_samples": pairs,
         # dx, dy, two squares, a sum and a compare per (point, UAV, sample); the (P, T) mask and
         # its run scan read and write about 4 bytes per (point, sample) a pass, ~4 passes
         "brute_flops": 6 * pairs,
         "brute_bytes": 16 * pts.shape[0] * len(t),
-        "hierarchy_tests": sum(r["point_uav_tests"] for r in levels),
-        "hierarchy_levels": levels,
+        "torch_tests": sum(r["point_uav_tests"] for r in levels),
+        "torch_levels": levels,
+        "native_tests": sum(native.LAST_WORK[k] for k in ("bound_tests", "tile_tests", "sample_tests")),
+        "native_work": dict(native.LAST_WORK),
     }
 
 
-def _spawn_setting(curve: str, n: int, dt: float, b: int, reference: bool, min_time: str) -> dict:
+def _spawn_setting(curve: str, n: int, dt: float, b: int, backend: str, min_time: str) -> dict:
     """Run one setting in a fresh process (so its peak RSS is its own) and return its figures."""
-    worker_args = [curve, str(n), str(dt), str(b), "1" if reference else "0"]
+    worker_args = [curve, str(n), str(dt), str(b), backend]
     p = subprocess.run([sys.executable, "-m", "uavrl.bench", "--min-time", min_time, "--worker", *worker_args],
                        capture_output=True, text=True, cwd=REPO)
     if p.returncode != 0:
@@ -185,14 +195,14 @@ def _spawn_setting(curve: str, n: int, dt: float, b: int, reference: bool, min_t
 
 def format_table(rows: list[dict]) -> str:
     """Markdown table of the results."""
-    head = ("| curve | grid | dt (s) | batch | evals/s | reference evals/s | speed-up | peak RSS (MB) "
-            "| ns per bound test | brute force at machine peak (evals/s) |")
-    lines = [head, "|" + "---|" * 10]
+    head = ("| curve | grid | dt (s) | batch | backend | evals/s | reference evals/s | speed-up | peak RSS (MB) "
+            "| tests per eval | ns per test | brute force at machine peak (evals/s) |")
+    lines = [head, "|" + "---|" * 12]
     for r in rows:
         lines.append(
-            f"| {r['curve']} | {r['grid_n']} | {r['dt_s']:g} | {r['batch']} | {r['evals_per_s']:.1f} | "
+            f"| {r['curve']} | {r['grid_n']} | {r['dt_s']:g} | {r['batch']} | {r['backend']} | {r['evals_per_s']:.1f} | "
             f"{r['reference_evals_per_s']:.2f} | {r['speedup_vs_reference']:.0f}x | {r['peak_rss_mb']:.0f} | "
-            f"{r['ns_per_hierarchy_test']:.0f} | {r['brute_force_at_peak_evals_per_s']:.0f} |"
+            f"{r['tests_per_eval']:.2e} | {r['ns_per_test']:.1f} | {r['brute_force_at_peak_evals_per_s']:.0f} |"
         )
     return "\n".join(lines)
 

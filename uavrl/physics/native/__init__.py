@@ -1,10 +1,12 @@
 """The CPU kernel of the coverage maps: ``outage.c``, compiled on first use and loaded with ctypes.
 
 Why C: the maps need, per (design, point), the covered count and the longest outage run over T
-samples. Torch ops pay ~10-40 ns of indexing and bookkeeping per (point, UAV, block) decision
-(docs/performance.md); the kernel walks each point's timeline once, skipping ahead by a bound on
-how far the UAV can move, and keeps everything in registers. It is exact at the sample level
-(the brute force's own float64 test d^2 <= R^2; see the comment at the top of ``outage.c``).
+samples. The block hierarchy (see :func:`uavrl.physics.coverage.outage_maps`) leaves 30-400x
+fewer tests than the brute force, but in torch ops each test pays ~10-40 ns of gathers and
+bookkeeping. The kernel walks the same hierarchy per point in time order, keeping the run
+statistics in registers, with grid rows cut into tiles that are decided as a whole at the top
+level. Exact at the sample level (the brute force's float64 test d^2 <= R^2; see the comment at
+the top of ``outage.c``).
 
 The library is built with the system C compiler (``$CC``, else ``cc``) into
 ``$UAVRL_CACHE_DIR`` (default ``~/.cache/uavrl``) under a name that hashes the source, the
@@ -30,7 +32,9 @@ from torch import Tensor
 SOURCE = Path(__file__).with_name("outage.c")
 FLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math", "-fno-math-errno", "-std=gnu99")
 MAX_UAVS = 64  # UAVRL_MAX_UAVS in outage.c
-RECORD = 4  # doubles per (block, UAV) table entry (REC in outage.c)
+RECORD = 6  # doubles per (block, UAV) table entry (REC in outage.c)
+MAX_TILE = 16  # points per tile (at most UAVRL_MAX_TILE in outage.c)
+TILE_RADIUS = 0.1  # largest tile half-width as a fraction of the coverage radius R
 
 
 class NativeUnavailable(RuntimeError):
@@ -83,8 +87,10 @@ def library() -> ctypes.CDLL:
     i64, ptr = ctypes.c_int64, ctypes.c_void_p
     lib.uavrl_block_table.argtypes = [ptr, i64, i64, i64, i64, ptr, ctypes.c_double, ptr, i64]
     lib.uavrl_block_table.restype = None
-    lib.uavrl_outage_stats.argtypes = [ptr, ptr, i64, ptr, ptr, i64, ptr, i64, i64, i64, ctypes.c_double,
-                                       ctypes.c_int, i64, i64, ptr, ptr]
+    lib.uavrl_tiles.argtypes = [ptr, i64, i64, ctypes.c_double, ptr]
+    lib.uavrl_tiles.restype = i64
+    lib.uavrl_outage_stats.argtypes = [ptr, ptr, i64, ptr, ptr, i64, ptr, ptr, i64, i64, i64, ctypes.c_double,
+                                       ctypes.c_int, i64, i64, ptr, ptr, ptr]
     lib.uavrl_outage_stats.restype = ctypes.c_int
     return lib
 
@@ -99,8 +105,14 @@ def available() -> bool:
 
 
 @cache
-def _pool(threads: int) -> ThreadPoolExecutor:
+def _pool(threads: int, pid: int) -> ThreadPoolExecutor:
+    """One pool per process (``pid``: a forked child must not use its parent's dead threads)."""
     return ThreadPoolExecutor(max_workers=threads, thread_name_prefix="uavrl-outage")
+
+
+LAST_WORK: dict[str, int] = {}
+"""Work of the last :func:`outage_counts` call: block bound tests of points and of tiles,
+single-sample tests, and the number of tiles."""
 
 
 def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, levels: tuple[int, ...],
@@ -129,7 +141,7 @@ def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, 
     per_design = sum(blocks) * N * RECORD
     tab = torch.empty(B, per_design, dtype=torch.float64)
     threads = max(1, threads or torch.get_num_threads())
-    pool = _pool(threads) if threads > 1 else None
+    pool = _pool(threads, os.getpid()) if threads > 1 else None
 
     def table(i: int) -> None:
         b0, b1 = B * i // threads, B * (i + 1) // threads
@@ -138,21 +150,26 @@ def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, 
                                   float(radius_sq), tab[b0].data_ptr(), per_design)
 
     list(pool.map(table, range(threads))) if pool else table(0)
+    tile_start = torch.empty(P + 1, dtype=torch.int64)
+    n_tiles = lib.uavrl_tiles(pts.data_ptr(), P, MAX_TILE, TILE_RADIUS * float(radius_sq) ** 0.5, tile_start.data_ptr())
     count = torch.empty(B, P, dtype=torch.int32)
     longest = torch.empty(B, P, dtype=torch.int32)
-    total = B * P
+    total = B * n_tiles
     # Several chunks per thread: points near the coverage edge cost more, so equal slices of
     # the grid would leave a thread idle.
     chunks = min(total, 8 * threads) if pool else 1
     bounds = [total * i // chunks for i in range(chunks + 1)]
+    work = torch.zeros(chunks, 3, dtype=torch.int64)
 
     def run(i: int) -> int:
         return lib.uavrl_outage_stats(xy.data_ptr(), tab.data_ptr(), per_design, sizes.data_ptr(),
-                                      offset.data_ptr(), len(levels), pts.data_ptr(), N, T, P,
+                                      offset.data_ptr(), len(levels), pts.data_ptr(), tile_start.data_ptr(), n_tiles, N, T,
                                       float(radius_sq), int(wrap), bounds[i], bounds[i + 1],
-                                      count.data_ptr(), longest.data_ptr())
+                                      count.data_ptr(), longest.data_ptr(), work[i].data_ptr())
 
     codes = list(pool.map(run, range(chunks))) if pool else [run(0)]
     if any(codes):
         raise RuntimeError("uavrl_outage_stats failed")
+    w = work.sum(0).tolist()
+    LAST_WORK.update(bound_tests=w[0], tile_tests=w[1], sample_tests=w[2], tiles=int(n_tiles))
     return count, longest

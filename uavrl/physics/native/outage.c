@@ -17,13 +17,14 @@
  * decided block gives what the brute force's own test d^2 <= R^2 gives on each of its samples.
  * A point walks the blocks in time order: a block that some UAV covers throughout is covered, one
  * that every UAV misses is in outage, otherwise its children are walked with only the UAVs not
- * yet ruled out; at the last level each sample is tested exactly (d^2 <= R^2). */
+ * yet ruled out; at the last level each sample is tested exactly (d^2 <= R^2). At the top level
+ * short runs of grid points (tiles) are first tested as one disk around their centre. */
 #include <math.h>
 #include <stdint.h>
 
 #define UAVRL_MAX_UAVS 64 /* UAV sets are bit masks */
 
-enum { CX, CY, INNER, OUTER, REC };
+enum { CX, CY, INNER, OUTER, R_IN, R_OUT, REC }; /* R_IN = R - r - eps, R_OUT = R + r + eps */
 
 /* Fills the table for nd designs: for level l, tab + offsets[l] * nd... is (nd, K_l, N, REC)
  * with K_l = ceil(T / sizes[l]) blocks; offsets[l] counts doubles per design before level l. */
@@ -59,6 +60,8 @@ void uavrl_block_table(const double *xy, int64_t nd, int64_t N, int64_t T, int64
                     e[CY] = cy;
                     e[INNER] = in > 0.0 ? in * in : -1.0;
                     e[OUTER] = ou * ou;
+                    e[R_IN] = in;
+                    e[R_OUT] = ou;
                 }
             }
             out += K * N * REC;
@@ -74,6 +77,7 @@ typedef struct {
     int64_t N, T, L;
     double px, py, radius_sq;
     int64_t count, first, last, longest; /* covered samples, first/last covered, longest gap */
+    int64_t bound_tests, sample_tests;   /* work done, for the benchmark */
 } Walk;
 
 /* Samples a .. b (inclusive) are covered: extend the run statistics. */
@@ -96,6 +100,7 @@ static void walk(Walk *w, int64_t l, int64_t k, uint64_t live)
         const int n = __builtin_ctzll(m);
         const double *f = e + n * REC;
         const double dx = w->px - f[CX], dy = w->py - f[CY], d2 = dx * dx + dy * dy;
+        w->bound_tests++;
         if (d2 <= f[INNER]) {
             cover(w, t0, t1 - 1);
             return;
@@ -115,6 +120,7 @@ static void walk(Walk *w, int64_t l, int64_t k, uint64_t live)
         for (uint64_t m = near; m; m &= m - 1) {
             const double *u = w->xy + ((int64_t)__builtin_ctzll(m) * w->T + t) * 2;
             const double dx = w->px - u[0], dy = w->py - u[1];
+            w->sample_tests++;
             if (dx * dx + dy * dy <= w->radius_sq) {
                 cover(w, t, t);
                 break;
@@ -122,37 +128,114 @@ static void walk(Walk *w, int64_t l, int64_t k, uint64_t live)
         }
 }
 
-/* For flat (design, point) indices q in [lo, hi): covered sample count and longest outage run
- * in samples (wrapped around the end when wrap != 0). Returns 0, or -1 if N is too large. */
+/* Cuts the P points into tiles: runs of consecutive points with the same y whose x spread is at
+ * most 2 rmax (m), at most max_tile long. tile_start (P + 1) gets the first point of each tile
+ * and then P; returns the number of tiles. Any cut is correct (a tile's radius is measured);
+ * grid rows make tiles narrow, so whole tiles are decided at the top level at once. */
+int64_t uavrl_tiles(const double *points, int64_t P, int64_t max_tile, double rmax, int64_t *tile_start)
+{
+    int64_t n = 0;
+    for (int64_t i = 0; i < P;) {
+        int64_t j = i + 1;
+        while (j < P && j - i < max_tile && points[2 * j + 1] == points[2 * i + 1] &&
+               fabs(points[2 * j] - points[2 * i]) <= 2.0 * rmax)
+            j++;
+        tile_start[n++] = i;
+        i = j;
+    }
+    tile_start[n] = P;
+    return n;
+}
+
+#define UAVRL_MAX_TILE 64
+
+/* For flat (design, tile) indices q in [lo, hi): each point's covered sample count and longest
+ * outage run in samples (wrapped around the end when wrap != 0); work[0..2] += the block bound
+ * tests of points, of tiles, and single-sample tests done. At the top level a tile (centre c,
+ * radius rho) is covered throughout a block if |c - C| <= R - r - eps - rho for some UAV and
+ * missed by a UAV if |c - C| > R + r + eps + rho; otherwise its points walk on their own.
+ * Returns 0, or -1 for bad sizes. */
 int uavrl_outage_stats(const double *xy, const double *tab, int64_t per_design, const int64_t *sizes,
-                       const int64_t *offset, int64_t L, const double *points, int64_t N, int64_t T,
-                       int64_t P, double radius_sq, int wrap, int64_t lo, int64_t hi,
-                       int32_t *count_out, int32_t *longest_out)
+                       const int64_t *offset, int64_t L, const double *points, const int64_t *tile_start,
+                       int64_t n_tiles, int64_t N, int64_t T, double radius_sq, int wrap, int64_t lo,
+                       int64_t hi, int32_t *count_out, int32_t *longest_out, int64_t *work)
 {
     if (N > UAVRL_MAX_UAVS || N < 1 || L < 1)
         return -1;
     const uint64_t all = N == 64 ? ~(uint64_t)0 : (((uint64_t)1 << N) - 1);
-    const int64_t K0 = (T + sizes[0] - 1) / sizes[0];
+    const int64_t K0 = (T + sizes[0] - 1) / sizes[0], P = tile_start[n_tiles];
+    int64_t bound_tests = 0, tile_tests = 0, sample_tests = 0;
+    Walk ws[UAVRL_MAX_TILE];
     for (int64_t q = lo; q < hi; q++) {
-        const int64_t b = q / P, p = q % P;
-        Walk w = {xy + b * N * T * 2, tab + b * per_design, sizes, offset, N, T, L,
-                  points[2 * p], points[2 * p + 1], radius_sq, 0, -1, -1, 0};
-        for (int64_t k = 0; k < K0; k++)
-            walk(&w, 0, k, all);
-        int64_t longest = w.longest;
-        if (w.first < 0)
-            longest = T;
-        else if (wrap) {
-            if (w.first + (T - 1 - w.last) > longest)
-                longest = w.first + (T - 1 - w.last);
-        } else {
-            if (w.first > longest)
-                longest = w.first;
-            if (T - 1 - w.last > longest)
-                longest = T - 1 - w.last;
+        const int64_t b = q / n_tiles, tile = q % n_tiles, p0 = tile_start[tile], G = tile_start[tile + 1] - p0;
+        if (G < 1 || G > UAVRL_MAX_TILE)
+            return -1;
+        double cx = 0.0, cy = 0.0, rho2 = 0.0;
+        for (int64_t g = 0; g < G; g++) {
+            cx += points[2 * (p0 + g)];
+            cy += points[2 * (p0 + g) + 1];
         }
-        count_out[q] = (int32_t)w.count;
-        longest_out[q] = (int32_t)longest;
+        cx /= (double)G;
+        cy /= (double)G;
+        for (int64_t g = 0; g < G; g++) {
+            const double px = points[2 * (p0 + g)], py = points[2 * (p0 + g) + 1];
+            const Walk w = {xy + b * N * T * 2, tab + b * per_design, sizes, offset, N, T, L,
+                            px, py, radius_sq, 0, -1, -1, 0, 0, 0};
+            ws[g] = w;
+            const double dx = px - cx, dy = py - cy, d2 = dx * dx + dy * dy;
+            rho2 = d2 > rho2 ? d2 : rho2;
+        }
+        const double rho = sqrt(rho2) * (1.0 + 1e-9) + 1e-9;
+        const double *top = tab + b * per_design;
+        for (int64_t k = 0; k < K0; k++) {
+            const int64_t t0 = k * sizes[0], t1 = t0 + sizes[0] < T ? t0 + sizes[0] : T;
+            uint64_t near = 0;
+            int full = 0;
+            if (G > 1) {
+                const double *e = top + k * N * REC;
+                for (int64_t n = 0; n < N; n++) {
+                    const double *f = e + n * REC;
+                    const double dx = cx - f[CX], dy = cy - f[CY], d2 = dx * dx + dy * dy;
+                    const double in = f[R_IN] - rho, ou = f[R_OUT] + rho;
+                    tile_tests++;
+                    if (in > 0.0 && d2 <= in * in) {
+                        full = 1;
+                        break;
+                    }
+                    if (d2 <= ou * ou)
+                        near |= (uint64_t)1 << n;
+                }
+            } else
+                near = all;
+            if (full)
+                for (int64_t g = 0; g < G; g++)
+                    cover(&ws[g], t0, t1 - 1);
+            else if (near)
+                for (int64_t g = 0; g < G; g++)
+                    walk(&ws[g], 0, k, near);
+        }
+        for (int64_t g = 0; g < G; g++) {
+            const Walk *w = &ws[g];
+            int64_t longest = w->longest;
+            if (w->first < 0)
+                longest = T;
+            else if (wrap) {
+                if (w->first + (T - 1 - w->last) > longest)
+                    longest = w->first + (T - 1 - w->last);
+            } else {
+                if (w->first > longest)
+                    longest = w->first;
+                if (T - 1 - w->last > longest)
+                    longest = T - 1 - w->last;
+            }
+            count_out[b * P + p0 + g] = (int32_t)w->count;
+            longest_out[b * P + p0 + g] = (int32_t)longest;
+            bound_tests += w->bound_tests;
+            sample_tests += w->sample_tests;
+        }
     }
+    work[0] += bound_tests;
+    work[1] += tile_tests;
+    work[2] += sample_tests;
     return 0;
 }
