@@ -2,11 +2,11 @@
 
 import numpy as np
 import pytest
+import reference
 import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import reference
 from uavrl.errors import ConfigError
 from uavrl.physics import native
 from uavrl.physics.coverage import outage_maps, resolve_backend, user_grid

@@ -46,7 +46,13 @@ def _designs(curve: str, batch: int) -> torch.Tensor:
 def worker(curve: str, grid_n: int, dt: float, batch: int, backend: str, min_time: float) -> dict:
     """Time one setting in this process and return its rate and memory (``backend`` ``reference``:
     the NumPy brute force)."""
-    from uavrl.physics import CoverageSpec, EnergySpec, Scenario, evaluate_designs, make_curve
+    from uavrl.physics import (
+        CoverageSpec,
+        EnergySpec,
+        Scenario,
+        evaluate_designs,
+        make_curve,
+    )
     from uavrl.physics.coverage import sample_times, user_grid
 
     c = make_curve(curve, Scenario())
@@ -160,7 +166,12 @@ def work_per_eval(curve: str, grid_n: int, dt: float) -> dict:
     """Brute-force operation count of one evaluation, and the tests (block bounds + single samples)
     each backend's hierarchy does."""
     from uavrl.physics import CoverageSpec, Scenario, make_curve, native
-    from uavrl.physics.coverage import default_levels, sample_times, user_grid, work_profile
+    from uavrl.physics.coverage import (
+        default_levels,
+        sample_times,
+        user_grid,
+        work_profile,
+    )
 
     c = make_curve(curve, Scenario())
     spec = CoverageSpec(grid_n=grid_n, dt=dt)

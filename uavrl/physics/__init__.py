@@ -1,4 +1,5 @@
-"""Physics of the UAV coverage problem: pure batched torch, no RL.
+"""Physics of the UAV coverage problem: batched torch (plus a C kernel for the coverage maps on the
+CPU, :mod:`uavrl.physics.native`), no RL.
 
 Trajectories (eq. 1-5), propulsion power (eq. 6-8, 13, 16), coverage and outage maps (eq. 9-10).
 """

@@ -286,7 +286,7 @@ def outage_maps(
     Returns:
         pc (B, P) in [0, 1] and tmax (B, P) in s, with tmax <= T dt.
     """
-    B, N, T, _ = uav_xy.shape
+    _, N, T, _ = uav_xy.shape
     levels = levels or default_levels(dt, T)
     if any(a % b for a, b in zip(levels, levels[1:])) or min(levels) < 1:
         raise ValueError(f"levels={levels}: positive block sizes, each a multiple of the next")

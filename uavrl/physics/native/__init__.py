@@ -30,7 +30,7 @@ import torch
 from torch import Tensor
 
 SOURCE = Path(__file__).with_name("outage.c")
-FLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math", "-fno-math-errno", "-std=gnu99")
+FLAGS = ("-O3", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math", "-fno-math-errno", "-std=gnu99")
 MAX_UAVS = 64  # UAVRL_MAX_UAVS in outage.c
 RECORD = 6  # doubles per (block, UAV) table entry (REC in outage.c)
 MAX_TILE = 16  # points per tile (at most UAVRL_MAX_TILE in outage.c)
