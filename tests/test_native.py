@@ -1,5 +1,7 @@
 """The C kernel (``coverage.backend=native``) on inputs built to break it, and its fallbacks."""
 
+import tempfile
+
 import numpy as np
 import pytest
 import reference
@@ -127,5 +129,22 @@ def test_failed_build_leaves_nothing(monkeypatch, tmp_path):
         with pytest.raises(native.NativeUnavailable, match="compiling src.c failed"):
             native.library()
         assert list(out.iterdir()) == []
+    finally:
+        native.library.cache_clear()
+
+
+def test_unwritable_cache_builds_in_the_temp_dir(monkeypatch, tmp_path):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    monkeypatch.setenv("UAVRL_CACHE_DIR", str(blocker / "cache"))  # cannot be created
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "tmp"))
+    (tmp_path / "tmp").mkdir()
+    native.library.cache_clear()
+    try:
+        built = [p.name for p in (tmp_path / "tmp").glob("uavrl-*/uavrl_outage_*.so")]
+        assert not built
+        native.library()
+        built = [p.name for p in (tmp_path / "tmp").glob("uavrl-*/*")]
+        assert len(built) == 1 and built[0].startswith("uavrl_outage_") and built[0].endswith(".so")
     finally:
         native.library.cache_clear()

@@ -19,6 +19,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from uavrl.errors import ConfigError, as_number, check_choice
 from uavrl.physics import CURVES, CoverageSpec, Curve, EnergySpec, Scenario, make_curve
+from uavrl.physics.coverage import resolve_backend
 from uavrl.physics.energy import resolve_method
 
 CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
@@ -96,6 +97,7 @@ def build_physics(cfg: DictConfig) -> Physics:
     device = check_choice("device", str(cfg.get("device", "cpu")), ("cpu", "cuda"))
     if device == "cuda" and not torch.cuda.is_available():
         raise ConfigError("device=cuda but no CUDA device is available: allowed device=cpu")
+    resolve_backend(spec.backend, device, scenario.N)  # coverage.backend=native on cuda: fail now
     return Physics(scenario, curve, energy, spec, params, device)
 
 

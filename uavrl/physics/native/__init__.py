@@ -46,6 +46,18 @@ def cache_dir() -> Path:
     return Path(os.environ.get("UAVRL_CACHE_DIR") or Path.home() / ".cache" / "uavrl")
 
 
+def _writable_dir() -> Path:
+    """:func:`cache_dir`, or a per-user folder in the temp dir when that cannot be created."""
+    for d in (cache_dir(), Path(tempfile.gettempdir()) / f"uavrl-{os.getuid() if hasattr(os, 'getuid') else 'user'}"):
+        try:
+            d.mkdir(parents=True, exist_ok=True)
+            if os.access(d, os.W_OK):
+                return d
+        except OSError:
+            continue
+    raise NativeUnavailable(f"no writable folder for the built kernel (tried {cache_dir()} and the temp dir)")
+
+
 def _compiler() -> str:
     cc = os.environ.get("CC") or "cc"
     if shutil.which(cc) is None:
@@ -60,10 +72,12 @@ def _build() -> Path:
     except (OSError, subprocess.CalledProcessError) as e:
         raise NativeUnavailable(f"{cc} --version failed: {e}") from e
     key = hashlib.sha256(SOURCE.read_bytes() + version.encode() + " ".join(FLAGS).encode()).hexdigest()[:16]
-    target = cache_dir() / f"uavrl_outage_{key}.so"
+    name = f"uavrl_outage_{key}.so"
+    if (cache_dir() / name).exists():
+        return cache_dir() / name
+    target = _writable_dir() / name
     if target.exists():
         return target
-    target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(suffix=".so", dir=target.parent)
     os.close(fd)
     try:
