@@ -1,4 +1,4 @@
-"""The C kernel (``coverage.backend=native``) on inputs built to break it, and its fallbacks."""
+"""The coverage backends (mostly the C kernel, ``coverage.backend=native``) on inputs built to break them, and the fallbacks."""
 
 import tempfile
 
@@ -17,9 +17,9 @@ F64 = torch.float64
 
 
 def check_against_reference(xy: torch.Tensor, pts: torch.Tensor, radius_sq: float, dt: float,
-                            levels: tuple[int, ...] | None = None) -> None:
+                            levels: tuple[int, ...] | None = None, backend: str = "native") -> None:
     for wrap in (False, True):
-        pc, tmax = outage_maps(xy, pts, radius_sq, dt, wrap, levels=levels, backend="native")
+        pc, tmax = outage_maps(xy, pts, radius_sq, dt, wrap, levels=levels, backend=backend)
         for b in range(xy.shape[0]):
             ref_pc, ref_tmax = reference.outage_maps_numpy(xy[b].numpy(), pts.numpy(), radius_sq, dt, wrap)
             np.testing.assert_array_equal(pc[b].numpy(), ref_pc)
@@ -148,3 +148,25 @@ def test_unwritable_cache_builds_in_the_temp_dir(monkeypatch, tmp_path):
         assert len(built) == 1 and built[0].startswith("uavrl_outage_") and built[0].endswith(".so")
     finally:
         native.library.cache_clear()
+
+
+@pytest.mark.parametrize("backend", ["native", "torch"])
+def test_non_finite_positions(backend):
+    # A NaN or infinite position is never covered (d^2 <= R^2 is false), in the brute force too;
+    # the blocks holding one must not decide their other samples by a bound built without it.
+    g = torch.Generator().manual_seed(7)
+    xy = torch.cumsum(torch.randn(2, 3, 120, 2, generator=g, dtype=F64) * 30, dim=2)
+    xy[0, 0, 5] = float("nan")
+    xy[0, 1, 40:44, 0] = float("inf")
+    xy[1, 2, 0] = float("-inf")
+    pts = torch.cartesian_prod(torch.linspace(-300, 300, 13, dtype=F64), torch.linspace(-300, 300, 13, dtype=F64)).flip(-1)
+    check_against_reference(xy, pts, 250.0**2, 1.0, (16, 4), backend)
+
+
+def test_empty_inputs():
+    xy = torch.zeros(2, 3, 10, 2, dtype=F64)
+    pts = torch.zeros(4, 2, dtype=F64)
+    count, longest = native.outage_counts(xy, pts[:0], 250.0**2, False, (4,))
+    assert count.shape == (2, 0) and longest.shape == (2, 0)
+    with pytest.raises(ValueError, match="at least one time sample"):
+        native.outage_counts(xy[:, :, :0], pts, 250.0**2, False, (4,))

@@ -175,6 +175,10 @@ class _Hierarchy:
         for (cx, cy, *_), reach in reversed(boxes):
             inner = torch.where(R - reach - slack > 0, (R - reach - slack) ** 2, -1.0)
             outer = (R + reach + slack) ** 2
+            # a block with a non-finite sample decides nothing: its samples are tested one by one
+            bad = ~(torch.isfinite(cx) & torch.isfinite(cy) & torch.isfinite(reach))
+            cx, cy = cx.masked_fill(bad, 0.0), cy.masked_fill(bad, 0.0)
+            inner, outer = inner.masked_fill(bad, -1.0), outer.masked_fill(bad, math.inf)
             self.tables.append(torch.stack((cx, cy, inner, outer), -1))  # (B, N, K, 4)
 
     @staticmethod

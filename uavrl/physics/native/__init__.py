@@ -143,6 +143,8 @@ def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, 
     B, N, T, _ = uav_xy.shape
     if not 1 <= N <= MAX_UAVS:
         raise ValueError(f"the native kernel handles 1 to {MAX_UAVS} UAVs, got {N}")
+    if T < 1:
+        raise ValueError("the native kernel needs at least one time sample, got T=0")
     if not levels or any(s < 1 for s in levels) or any(a % b for a, b in zip(levels, levels[1:])):
         raise ValueError(f"levels={levels}: positive block sizes, each a multiple of the next")
     lib = library()
@@ -171,7 +173,7 @@ def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, 
     total = B * n_tiles
     # Several chunks per thread: points near the coverage edge cost more, so equal slices of
     # the grid would leave a thread idle.
-    chunks = min(total, 8 * threads) if pool else 1
+    chunks = max(1, min(total, 8 * threads)) if pool else 1
     bounds = [total * i // chunks for i in range(chunks + 1)]
     work = torch.zeros(chunks, 3, dtype=torch.int64)
 

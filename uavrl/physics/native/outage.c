@@ -19,6 +19,7 @@
  * that every UAV misses is in outage, otherwise its children are walked with only the UAVs not
  * yet ruled out; at the last level each sample is tested exactly (d^2 <= R^2). At the top level
  * short runs of grid points (tiles) are first tested as one disk around their centre. */
+#include <float.h>
 #include <math.h>
 #include <stdint.h>
 
@@ -26,8 +27,10 @@
 
 enum { CX, CY, INNER, OUTER, R_IN, R_OUT, REC }; /* R_IN = R - r - eps, R_OUT = R + r + eps */
 
-/* Fills the table for nd designs: for level l, tab + offsets[l] * nd... is (nd, K_l, N, REC)
- * with K_l = ceil(T / sizes[l]) blocks; offsets[l] counts doubles per design before level l. */
+/* Fills the table of nd designs: design b, level l starts at tab + b * per_design + offset[l]
+ * and is (K_l, N, REC) with K_l = ceil(T / sizes[l]) blocks (the last one may be short). A block
+ * with a non-finite sample gets bounds that decide nothing, so its samples are tested one by one
+ * (and a NaN is never covered, as in the brute force). */
 void uavrl_block_table(const double *xy, int64_t nd, int64_t N, int64_t T, int64_t L,
                        const int64_t *sizes, double radius_sq, double *tab, int64_t per_design)
 {
@@ -50,11 +53,14 @@ void uavrl_block_table(const double *xy, int64_t nd, int64_t N, int64_t T, int64
                     }
                     const double cx = 0.5 * (lx + hx), cy = 0.5 * (ly + hy);
                     double m = 0.0;
+                    int finite = 1;
                     for (int64_t t = t0; t < t1; t++) {
                         const double dx = u[2 * t] - cx, dy = u[2 * t + 1] - cy, d2 = dx * dx + dy * dy;
                         m = d2 > m ? d2 : m;
+                        finite &= d2 <= DBL_MAX; /* false for NaN and inf */
                     }
-                    const double r = sqrt(m) * (1.0 + 1e-9) + 1e-9, in = R - r - eps, ou = R + r + eps;
+                    const double r = sqrt(m) * (1.0 + 1e-9) + 1e-9;
+                    const double in = finite ? R - r - eps : -1.0, ou = finite ? R + r + eps : INFINITY;
                     double *e = out + (k * N + n) * REC;
                     e[CX] = cx;
                     e[CY] = cy;
