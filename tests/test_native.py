@@ -1,4 +1,5 @@
-"""The coverage backends (mostly the C kernel, ``coverage.backend=native``) on inputs built to break them, and the fallbacks."""
+"""The coverage backends (mostly the C kernel, ``coverage.backend=native``) on inputs built to break
+them, and the kernel's fallbacks."""
 
 import tempfile
 

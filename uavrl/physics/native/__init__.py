@@ -171,6 +171,8 @@ def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, 
     count = torch.empty(B, P, dtype=torch.int32)
     longest = torch.empty(B, P, dtype=torch.int32)
     total = B * n_tiles
+    if total == 0:
+        return count, longest
     # Several chunks per thread: points near the coverage edge cost more, so equal slices of
     # the grid would leave a thread idle.
     chunks = max(1, min(total, 8 * threads)) if pool else 1

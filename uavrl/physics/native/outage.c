@@ -22,6 +22,7 @@
 #include <float.h>
 #include <math.h>
 #include <stdint.h>
+#include <stdlib.h>
 
 #define UAVRL_MAX_UAVS 64 /* UAV sets are bit masks */
 
@@ -155,90 +156,119 @@ int64_t uavrl_tiles(const double *points, int64_t P, int64_t max_tile, double rm
 
 #define UAVRL_MAX_TILE 64
 
+/* Finishes one point: its count and longest outage (wrapped when wrap != 0) into the outputs. */
+static void finish(const Walk *w, int64_t T, int wrap, int32_t *count, int32_t *longest_out)
+{
+    int64_t longest = w->longest;
+    if (w->first < 0)
+        longest = T;
+    else if (wrap) {
+        if (w->first + (T - 1 - w->last) > longest)
+            longest = w->first + (T - 1 - w->last);
+    } else {
+        if (w->first > longest)
+            longest = w->first;
+        if (T - 1 - w->last > longest)
+            longest = T - 1 - w->last;
+    }
+    *count = (int32_t)w->count;
+    *longest_out = (int32_t)longest;
+}
+
 /* For flat (design, tile) indices q in [lo, hi): each point's covered sample count and longest
  * outage run in samples (wrapped around the end when wrap != 0); work[0..2] += the block bound
  * tests of points, of tiles, and single-sample tests done. At the top level a tile (centre c,
  * radius rho) is covered throughout a block if |c - C| <= R - r - eps - rho for some UAV and
  * missed by a UAV if |c - C| > R + r + eps + rho; otherwise its points walk on their own.
- * Returns 0, or -1 for bad sizes. */
+ * The loop runs over top blocks outside and tiles inside, so one block's table entries and
+ * samples stay in cache while every point of the range walks them. ``states`` is scratch
+ * space for one Walk per point of the range. Returns 0, or -1 for bad sizes. */
 int uavrl_outage_stats(const double *xy, const double *tab, int64_t per_design, const int64_t *sizes,
                        const int64_t *offset, int64_t L, const double *points, const int64_t *tile_start,
                        int64_t n_tiles, int64_t N, int64_t T, double radius_sq, int wrap, int64_t lo,
                        int64_t hi, int32_t *count_out, int32_t *longest_out, int64_t *work)
 {
-    if (N > UAVRL_MAX_UAVS || N < 1 || L < 1)
+    if (N > UAVRL_MAX_UAVS || N < 1 || L < 1 || n_tiles < 1)
         return -1;
     const uint64_t all = N == 64 ? ~(uint64_t)0 : (((uint64_t)1 << N) - 1);
     const int64_t K0 = (T + sizes[0] - 1) / sizes[0], P = tile_start[n_tiles];
     int64_t bound_tests = 0, tile_tests = 0, sample_tests = 0;
-    Walk ws[UAVRL_MAX_TILE];
-    for (int64_t q = lo; q < hi; q++) {
-        const int64_t b = q / n_tiles, tile = q % n_tiles, p0 = tile_start[tile], G = tile_start[tile + 1] - p0;
-        if (G < 1 || G > UAVRL_MAX_TILE)
-            return -1;
-        double cx = 0.0, cy = 0.0, rho2 = 0.0;
-        for (int64_t g = 0; g < G; g++) {
-            cx += points[2 * (p0 + g)];
-            cy += points[2 * (p0 + g) + 1];
+    for (int64_t q0 = lo; q0 < hi;) {
+        /* the tiles of one design in this range */
+        const int64_t b = q0 / n_tiles, tl = q0 % n_tiles;
+        const int64_t th = (hi - b * n_tiles) < n_tiles ? hi - b * n_tiles : n_tiles;
+        const int64_t p0 = tile_start[tl], np = tile_start[th] - p0;
+        Walk *ws = malloc((size_t)np * sizeof(Walk));
+        double *disk = malloc((size_t)(th - tl) * 3 * sizeof(double)); /* tile centre, radius */
+        if (!ws || !disk) {
+            free(ws);
+            free(disk);
+            return -2;
         }
-        cx /= (double)G;
-        cy /= (double)G;
-        for (int64_t g = 0; g < G; g++) {
-            const double px = points[2 * (p0 + g)], py = points[2 * (p0 + g) + 1];
-            const Walk w = {xy + b * N * T * 2, tab + b * per_design, sizes, offset, N, T, L,
-                            px, py, radius_sq, 0, -1, -1, 0, 0, 0};
-            ws[g] = w;
-            const double dx = px - cx, dy = py - cy, d2 = dx * dx + dy * dy;
-            rho2 = d2 > rho2 ? d2 : rho2;
+        for (int64_t tile = tl; tile < th; tile++) {
+            const int64_t a = tile_start[tile], G = tile_start[tile + 1] - a;
+            double cx = 0.0, cy = 0.0, rho2 = 0.0;
+            for (int64_t g = 0; g < G; g++) {
+                cx += points[2 * (a + g)];
+                cy += points[2 * (a + g) + 1];
+            }
+            cx /= (double)G;
+            cy /= (double)G;
+            for (int64_t g = 0; g < G; g++) {
+                const double px = points[2 * (a + g)], py = points[2 * (a + g) + 1];
+                const Walk w = {xy + b * N * T * 2, tab + b * per_design, sizes, offset, N, T, L,
+                                px, py, radius_sq, 0, -1, -1, 0, 0, 0};
+                ws[a - p0 + g] = w;
+                const double dx = px - cx, dy = py - cy, d2 = dx * dx + dy * dy;
+                rho2 = d2 > rho2 ? d2 : rho2;
+            }
+            double *dk = disk + 3 * (tile - tl);
+            dk[0] = cx;
+            dk[1] = cy;
+            dk[2] = G > 1 ? sqrt(rho2) * (1.0 + 1e-9) + 1e-9 : -1.0; /* -1: a single point */
         }
-        const double rho = sqrt(rho2) * (1.0 + 1e-9) + 1e-9;
         const double *top = tab + b * per_design;
         for (int64_t k = 0; k < K0; k++) {
             const int64_t t0 = k * sizes[0], t1 = t0 + sizes[0] < T ? t0 + sizes[0] : T;
-            uint64_t near = 0;
-            int full = 0;
-            if (G > 1) {
-                const double *e = top + k * N * REC;
-                for (int64_t n = 0; n < N; n++) {
-                    const double *f = e + n * REC;
-                    const double dx = cx - f[CX], dy = cy - f[CY], d2 = dx * dx + dy * dy;
-                    const double in = f[R_IN] - rho, ou = f[R_OUT] + rho;
-                    tile_tests++;
-                    if (in > 0.0 && d2 <= in * in) {
-                        full = 1;
-                        break;
+            const double *e = top + k * N * REC;
+            for (int64_t tile = tl; tile < th; tile++) {
+                const int64_t a = tile_start[tile] - p0, G = tile_start[tile + 1] - tile_start[tile];
+                const double *dk = disk + 3 * (tile - tl), rho = dk[2];
+                uint64_t near = all;
+                if (rho >= 0.0) {
+                    near = 0;
+                    int full = 0;
+                    for (int64_t n = 0; n < N; n++) {
+                        const double *f = e + n * REC;
+                        const double dx = dk[0] - f[CX], dy = dk[1] - f[CY], d2 = dx * dx + dy * dy;
+                        const double in = f[R_IN] - rho, ou = f[R_OUT] + rho;
+                        tile_tests++;
+                        if (in > 0.0 && d2 <= in * in) {
+                            full = 1;
+                            break;
+                        }
+                        if (d2 <= ou * ou)
+                            near |= (uint64_t)1 << n;
                     }
-                    if (d2 <= ou * ou)
-                        near |= (uint64_t)1 << n;
+                    if (full) {
+                        for (int64_t g = 0; g < G; g++)
+                            cover(&ws[a + g], t0, t1 - 1);
+                        continue;
+                    }
                 }
-            } else
-                near = all;
-            if (full)
-                for (int64_t g = 0; g < G; g++)
-                    cover(&ws[g], t0, t1 - 1);
-            else if (near)
-                for (int64_t g = 0; g < G; g++)
-                    walk(&ws[g], 0, k, near);
-        }
-        for (int64_t g = 0; g < G; g++) {
-            const Walk *w = &ws[g];
-            int64_t longest = w->longest;
-            if (w->first < 0)
-                longest = T;
-            else if (wrap) {
-                if (w->first + (T - 1 - w->last) > longest)
-                    longest = w->first + (T - 1 - w->last);
-            } else {
-                if (w->first > longest)
-                    longest = w->first;
-                if (T - 1 - w->last > longest)
-                    longest = T - 1 - w->last;
+                if (near)
+                    for (int64_t g = 0; g < G; g++)
+                        walk(&ws[a + g], 0, k, near);
             }
-            count_out[b * P + p0 + g] = (int32_t)w->count;
-            longest_out[b * P + p0 + g] = (int32_t)longest;
-            bound_tests += w->bound_tests;
-            sample_tests += w->sample_tests;
         }
+        for (int64_t i = 0; i < np; i++) {
+            finish(&ws[i], T, wrap, &count_out[b * P + p0 + i], &longest_out[b * P + p0 + i]);
+            bound_tests += ws[i].bound_tests;
+            sample_tests += ws[i].sample_tests;
+        }
+        free(ws);
+        free(disk);
+        q0 = b * n_tiles + th;
     }
     work[0] += bound_tests;
     work[1] += tile_tests;
