@@ -180,7 +180,8 @@ def work_per_eval(curve: str, grid_n: int, dt: float) -> dict:
     xy = c.positions(_designs(curve, 1), t)
     pairs = pts.shape[0] * c.scenario.N * len(t)
     levels = work_profile(xy, pts, c.scenario.coverage_radius_sq, dt)
-    native.outage_counts(xy, pts, c.scenario.coverage_radius_sq, False, default_levels(dt, len(t)))
+    native.outage_counts(xy, pts, c.scenario.coverage_radius_sq, False,
+                         default_levels(dt, len(t), FINEST_BLOCK["native"]))
     return {
         "brute_point_uav_samples": pairs,
         # dx, dy, two squares, a sum and a compare per (point, UAV, sample); the (P, T) mask and

@@ -80,8 +80,14 @@ measurement over chains of 10-40 s top blocks (docs/performance.md): 40 s, i.e. 
 samples at dt 0.1 s and (40, 8, 2) at dt 1 s, was fastest or within 10 % of it for both curves."""
 
 
-def default_levels(dt: float, T: int) -> tuple[int, ...]:
-    """Block sizes in samples, coarsest first, each a multiple of the next, ending at <= 4 samples.
+FINEST_BLOCK = {"torch": 4, "native": 16}
+"""Block size in samples at which the default chain stops, per backend: below it, samples are
+tested one by one. Measured (docs/performance.md): the native kernel is 5-10 % faster stopping at
+(40, 8) / (400, 80, 16) than at (40, 8, 2) / (400, 80, 16, 4); torch ops prefer smaller blocks."""
+
+
+def default_levels(dt: float, T: int, finest: int = FINEST_BLOCK["torch"]) -> tuple[int, ...]:
+    """Block sizes in samples, coarsest first, each a multiple of the next, ending at <= ``finest``.
 
     The coarsest is the divisor of T nearest ``TOP_BLOCK_S / dt`` (within a factor 1.5, so no
     tail block is left over), else the number of the form 2^i 5^j nearest the target (it splits
@@ -92,7 +98,7 @@ def default_levels(dt: float, T: int) -> tuple[int, ...]:
     smooth = [2**i * 5**j for i in range(40) for j in range(20) if 2 <= 2**i * 5**j <= 2 * target]
     size = min(near or smooth, key=lambda d: abs(d - target))
     levels = [min(size, max(T, 1))]
-    while levels[-1] > 4:
+    while levels[-1] > finest:
         s = levels[-1]
         divs = [d for d in range(2, s) if s % d == 0]
         if not divs:
@@ -284,17 +290,18 @@ def outage_maps(
         dt: time between samples in s.
         wrap: outage runs wrap from the last sample to the first (a steady periodic window).
         levels: block sizes in samples, coarsest first, each a multiple of the next
-            (default: :func:`default_levels`).
+            (default: :func:`default_levels` down to the backend's :data:`FINEST_BLOCK`).
         backend: ``auto``, ``native`` or ``torch`` (see :data:`BACKENDS`).
 
     Returns:
         pc (B, P) in [0, 1] and tmax (B, P) in s, with tmax <= T dt.
     """
     _, N, T, _ = uav_xy.shape
-    levels = levels or default_levels(dt, T)
+    which = resolve_backend(backend, uav_xy.device, N)
+    levels = levels or default_levels(dt, T, FINEST_BLOCK[which])
     if any(a % b for a, b in zip(levels, levels[1:])) or min(levels) < 1:
         raise ValueError(f"levels={levels}: positive block sizes, each a multiple of the next")
-    if resolve_backend(backend, uav_xy.device, N) == "torch":
+    if which == "torch":
         return hierarchy_maps(uav_xy, points, radius_sq, dt, wrap, levels)
     count, longest = native.outage_counts(uav_xy, points, radius_sq, wrap, levels)
     return count.to(torch.float64) / T, longest.to(torch.float64) * dt
