@@ -97,7 +97,7 @@ def build_physics(cfg: DictConfig) -> Physics:
     device = check_choice("device", str(cfg.get("device", "cpu")), ("cpu", "cuda"))
     if device == "cuda" and not torch.cuda.is_available():
         raise ConfigError("device=cuda but no CUDA device is available: allowed device=cpu")
-    resolve_backend(spec.backend, device, scenario.N)  # coverage.backend=native on cuda: fail now
+    resolve_backend(spec.backend, device, scenario.N)  # check coverage.backend before any run folder
     return Physics(scenario, curve, energy, spec, params, device)
 
 
