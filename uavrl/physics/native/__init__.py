@@ -10,7 +10,7 @@ the top of ``outage.c``).
 
 The library is built with the system C compiler (``$CC``, else ``cc``) into
 ``$UAVRL_CACHE_DIR`` (default ``~/.cache/uavrl``) under a name that hashes the source, the
-compiler and the flags, so a changed source or compiler rebuilds and concurrent processes never
+compiler, the flags and the machine type, so a changed source or compiler rebuilds and concurrent processes never
 load a half-written file (it is written under a temporary name and renamed).
 """
 
@@ -19,6 +19,7 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import os
+import platform
 import shutil
 import subprocess
 import tempfile
@@ -71,7 +72,8 @@ def _build() -> Path:
         version = subprocess.run([cc, "--version"], capture_output=True, text=True, check=True).stdout
     except (OSError, subprocess.CalledProcessError) as e:
         raise NativeUnavailable(f"{cc} --version failed: {e}") from e
-    key = hashlib.sha256(SOURCE.read_bytes() + version.encode() + " ".join(FLAGS).encode()).hexdigest()[:16]
+    stamp = f"{version}|{' '.join(FLAGS)}|{platform.machine()}|{platform.system()}".encode()
+    key = hashlib.sha256(SOURCE.read_bytes() + stamp).hexdigest()[:16]
     name = f"uavrl_outage_{key}.so"
     if (cache_dir() / name).exists():
         return cache_dir() / name
