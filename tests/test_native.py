@@ -130,6 +130,11 @@ def test_failed_build_leaves_nothing(monkeypatch, tmp_path):
         with pytest.raises(native.NativeUnavailable, match="compiling src.c failed"):
             native.library()
         assert list(out.iterdir()) == []
+        monkeypatch.setattr(native, "SOURCE", native.Path(native.__file__).with_name("outage.c"))
+        with pytest.raises(native.NativeUnavailable, match="compiling src.c failed"):
+            native.library()  # the failure is kept: no rebuild on every call
+        native.library.cache_clear()
+        native.library()  # until it is forgotten
     finally:
         native.library.cache_clear()
 

@@ -83,7 +83,10 @@ def _build() -> Path:
     fd, tmp = tempfile.mkstemp(suffix=".so", dir=target.parent)
     os.close(fd)
     try:
-        r = subprocess.run([cc, *FLAGS, "-o", tmp, str(SOURCE), "-lm"], capture_output=True, text=True, check=False)
+        try:
+            r = subprocess.run([cc, *FLAGS, "-o", tmp, str(SOURCE), "-lm"], capture_output=True, text=True, check=False)
+        except OSError as e:
+            raise NativeUnavailable(f"running {cc} failed: {e}") from e
         if r.returncode:
             raise NativeUnavailable(f"compiling {SOURCE.name} failed: {r.stderr.strip()[:500]}")
         os.replace(tmp, target)
@@ -94,8 +97,27 @@ def _build() -> Path:
 
 
 @lru_cache(maxsize=1)
+def _loaded() -> ctypes.CDLL | NativeUnavailable:
+    """The kernel, or why it is unavailable: either is kept, so a failed build is not retried on
+    every call (``library.cache_clear()`` forgets it)."""
+    try:
+        return _load()
+    except NativeUnavailable as e:
+        return e
+
+
 def library() -> ctypes.CDLL:
     """The loaded kernel (built first if needed); raises :class:`NativeUnavailable`."""
+    got = _loaded()
+    if isinstance(got, NativeUnavailable):
+        raise got
+    return got
+
+
+library.cache_clear = _loaded.cache_clear  # type: ignore[attr-defined]
+
+
+def _load() -> ctypes.CDLL:
     try:
         lib = ctypes.CDLL(str(_build()))
     except OSError as e:
