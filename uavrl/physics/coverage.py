@@ -299,8 +299,7 @@ def outage_maps(
     _, N, T, _ = uav_xy.shape
     which = resolve_backend(backend, uav_xy.device, N)
     levels = levels or default_levels(dt, T, FINEST_BLOCK[which])
-    if any(a % b for a, b in zip(levels, levels[1:])) or min(levels) < 1:
-        raise ValueError(f"levels={levels}: positive block sizes, each a multiple of the next")
+    native.check_levels(levels)
     if which == "torch":
         return hierarchy_maps(uav_xy, points, radius_sq, dt, wrap, levels)
     count, longest = native.outage_counts(uav_xy, points, radius_sq, wrap, levels)

@@ -133,6 +133,12 @@ def _load() -> ctypes.CDLL:
     return lib
 
 
+def check_levels(levels: tuple[int, ...]) -> None:
+    """Block sizes in samples must be positive, coarsest first, each a multiple of the next."""
+    if not levels or any(s < 1 for s in levels) or any(a % b for a, b in zip(levels, levels[1:])):
+        raise ValueError(f"levels={levels}: positive block sizes, each a multiple of the next")
+
+
 def available() -> bool:
     """Whether the kernel builds and loads here."""
     try:
@@ -169,8 +175,7 @@ def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, 
         raise ValueError(f"the native kernel handles 1 to {MAX_UAVS} UAVs, got {N}")
     if T < 1:
         raise ValueError("the native kernel needs at least one time sample, got T=0")
-    if not levels or any(s < 1 for s in levels) or any(a % b for a, b in zip(levels, levels[1:])):
-        raise ValueError(f"levels={levels}: positive block sizes, each a multiple of the next")
+    check_levels(levels)
     lib = library()
     xy = uav_xy.detach().to(torch.float64).contiguous()
     pts = points.detach().to("cpu", torch.float64).contiguous()
