@@ -8,7 +8,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from uavrl.physics import average_power, make_curve, oval_power_eq16, power_eq8, spiral_power_eq13
-from uavrl.physics.energy import resolve_method
 
 F64 = torch.float64
 spiral_params = st.tuples(st.floats(0.2, 3.0), st.floats(0.0, 80.0))
@@ -122,9 +121,9 @@ def test_cycle_mean_still_grows_like_one_over_sqrt_dt(scenario):
 
 
 def test_default_methods_and_bad_choice(scenario):
-    assert resolve_method("spiral", "default") == "cycle"
-    assert resolve_method("oval", "default") == "exact"
+    assert make_curve("spiral", scenario).resolve_method("default") == "cycle"
+    assert make_curve("oval", scenario).resolve_method("default") == "exact"
     from uavrl.errors import ConfigError
 
     with pytest.raises(ConfigError, match="energy.method"):
-        resolve_method("spiral", "eq16")
+        make_curve("spiral", scenario).resolve_method("eq16")

@@ -1,132 +1,154 @@
-"""From the Hydra config tree (``conf/``) to validated physics objects.
+"""Composing the config tree (``conf/``): typed, strict, every sweep job checked before any runs.
 
-Shared by every entry point, so each accepts the same physics overrides: ``scenario.*``,
-``curve.*``, ``energy.*``, ``coverage.*``. Composition errors (unknown keys, unknown group options)
-and range errors all surface as one-line :class:`~uavrl.errors.ConfigError` messages.
+:func:`compose` is Hydra's compose with the schemas of :mod:`uavrl.schema` registered (plugins
+loaded first), strict keys, and every interpolation resolved; any problem is one
+:class:`~uavrl.errors.ConfigError` line. :func:`sweep_jobs` expands a ``-m`` command line into its
+jobs with Hydra's own override parser and basic sweeper, so an entry point can validate every
+combination before the first job starts. :func:`settings` builds a settings object from a config
+node, re-applying its schema (configs read back from a run folder are untyped YAML).
 """
 
 from __future__ import annotations
 
-import csv
-import os
-import re
-from dataclasses import dataclass, fields
+import dataclasses
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
-import torch
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, ListConfig, OmegaConf
 
-from uavrl.errors import ConfigError, as_number, check_choice
-from uavrl.physics import CURVES, CoverageSpec, Curve, EnergySpec, Scenario, make_curve
-from uavrl.physics.coverage import resolve_backend
-from uavrl.physics.energy import resolve_method
-
-CONF_DIR = Path(__file__).resolve().parent.parent / "conf"
-CURVE_OPTIONS = {"spiral": ("wrap",), "oval": ("schedule", "traverse")}
+from uavrl.errors import ConfigError, config_error_line
+from uavrl.plugins import load_plugins
+from uavrl.schema import check_strict, register_schemas, schema_of
+from uavrl.settings import Settings, field_types
 
 
-@dataclass
-class Physics:
-    """Everything needed to evaluate designs: the scenario, the curve and the two resolutions."""
-
-    scenario: Scenario
-    curve: Curve
-    energy: EnergySpec
-    coverage: CoverageSpec
-    params: torch.Tensor  # (1, 2): the design named in ``curve.*``
-    device: str
+def config_dir() -> Path:
+    """The config tree: ``uavrl/conf`` inside an installed package, else the checkout's ``conf/``."""
+    here = Path(__file__).resolve().parent
+    installed = here / "conf"
+    return installed if installed.is_dir() else here.parent / "conf"
 
 
-def one_line(exc: BaseException) -> str:
-    """Squash an exception's message onto one line, keeping Hydra's useful parts."""
-    msg = str(exc)
-    m = re.search(r"Could not override '([^']+)'", msg)
-    if m:
-        return f"unknown config key '{m.group(1)}' (run with --help, or see conf/)"
-    m = re.search(r"Could not find '([^']+)'\s+Available options in '([^']+)':(.*?)(Config search path|$)", msg, re.S)
-    if m:
-        opts = ", ".join(m.group(3).split())
-        return f"unknown option {m.group(2)}={m.group(1).split('/')[-1]}: allowed {opts}"
-    return " ".join(line.strip() for line in msg.splitlines() if line.strip())
+def _hydra_errors() -> tuple[type[BaseException], ...]:
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
 
-
-def check_keys(node: DictConfig, prefix: str, allowed: tuple[str, ...] | set[str]) -> None:
-    """Raise ConfigError for the first key of ``node`` not in ``allowed`` (e.g. added with ``+``)."""
-    for k in node:
-        if k not in allowed:
-            raise ConfigError(f"unknown config key '{prefix}{k}': allowed {', '.join(sorted(allowed))}")
+    return (HydraException, OmegaConfBaseException, ValueError, KeyError, TypeError, AttributeError, IndexError)
 
 
 def compose(config_name: str, overrides: list[str], return_hydra_config: bool = False) -> DictConfig:
-    """Compose ``conf/<config_name>.yaml`` with command-line overrides; ConfigError on any problem."""
+    """Compose ``conf/<config_name>.yaml`` with command-line ``overrides``; ConfigError on any problem.
+
+    The result is strict (no key the schemas do not declare) and fully resolved."""
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
 
+    load_plugins()
+    register_schemas(config_name)
     GlobalHydra.instance().clear()
     try:
-        with initialize_config_dir(config_dir=str(CONF_DIR), version_base=None):
-            return hydra_compose(config_name, overrides=overrides, return_hydra_config=return_hydra_config)
-    except Exception as exc:  # Hydra raises several types; all mean "bad command line"
-        raise ConfigError(one_line(exc)) from None
+        with initialize_config_dir(config_dir=str(config_dir()), version_base=None):
+            cfg = hydra_compose(config_name, overrides=list(overrides), return_hydra_config=return_hydra_config)
+        check_strict(cfg)
+        hydra_node = cfg.get("hydra") if return_hydra_config else None
+        OmegaConf.set_struct(cfg, False)
+        if hydra_node is not None:
+            cfg.pop("hydra")
+        resolve_each(cfg)
+        if hydra_node is not None:
+            cfg["hydra"] = hydra_node
+        return cfg
+    except ConfigError:
+        raise
+    except _hydra_errors() as exc:
+        raise ConfigError(config_error_line(exc)) from None
     finally:
         GlobalHydra.instance().clear()
 
 
-def _section(cfg: DictConfig, key: str, cls: type) -> Any:
-    node = OmegaConf.to_container(cfg[key], resolve=True)
-    check_keys(cfg[key], f"{key}.", {f.name for f in fields(cls)})
-    return cls(**node)
+def resolve_each(cfg: DictConfig | ListConfig, path: str = "") -> None:
+    """Resolve every interpolation in place; one that fails is a ConfigError naming its key."""
+    keys = list(cfg.keys()) if isinstance(cfg, DictConfig) else list(range(len(cfg)))
+    for key in keys:
+        full = f"{path}{key}" if isinstance(cfg, DictConfig) else f"{path[:-1]}[{key}]"
+        if OmegaConf.is_interpolation(cfg, key):
+            raw = cfg._get_node(key)._value()  # noqa: SLF001 (the interpolation's text, for the message)
+            try:
+                cfg[key] = cfg[key]
+            except _hydra_errors() as exc:
+                msg = config_error_line(exc)
+                raise ConfigError(f"{full}={raw!r}: {msg.split(': ', 1)[-1] if msg.startswith(full) else msg}") from None
+        node = cfg._get_node(key)  # noqa: SLF001
+        if isinstance(node, (DictConfig, ListConfig)):
+            resolve_each(node, f"{full}.")
 
 
-def build_physics(cfg: DictConfig) -> Physics:
-    """Validate the physics part of a composed config and build the objects it names."""
-    scenario = _section(cfg, "scenario", Scenario)
-    name = check_choice("curve.name", cfg.curve.name, CURVE_OPTIONS)
-    check_keys(cfg.curve, "curve.", {"name", "box", *CURVES[name].param_names, *CURVE_OPTIONS[name]})
-    options = {k: str(cfg.curve[k]) for k in CURVE_OPTIONS[name]}
-    curve = make_curve(name, scenario, **options)
-    energy = _section(cfg, "energy", EnergySpec)
-    resolve_method(name, energy.method)
-    spec = _section(cfg, "coverage", CoverageSpec)
-    params = torch.tensor(
-        [[as_number(f"curve.{p}", cfg.curve[p]) for p in curve.param_names]], dtype=torch.float64
-    )
-    curve.check_params(params)
-    device = check_choice("device", str(cfg.get("device", "cpu")), ("cpu", "cuda"))
-    if device == "cuda" and not torch.cuda.is_available():
-        raise ConfigError("device=cuda but no CUDA device is available: allowed device=cpu")
-    resolve_backend(spec.backend, device, scenario.N)  # check coverage.backend before any run folder
-    return Physics(scenario, curve, energy, spec, params, device)
+def is_sweep_override(text: str) -> bool:
+    """Whether one command-line override sweeps (``a=1,2``, ``seed=range(3)``, ``x=glob(*)``)."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    try:
+        return OverridesParser.create().parse_override(text).is_sweep_override()
+    except Exception as exc:
+        raise ConfigError(config_error_line(exc)) from None
 
 
-def load_designs(path: str | os.PathLike, curve: Curve) -> torch.Tensor:
-    """Read a CSV of designs with header ``k,zeta`` (spiral) or ``a,b`` (oval); returns (B, 2).
+def sweep_jobs(config_name: str, overrides: list[str]) -> list[list[str]]:
+    """The override list of every job of a ``-m`` sweep, as Hydra's basic sweeper will launch them:
+    ``hydra.sweeper.params`` of the config first, then the command line."""
+    from hydra._internal.config_loader_impl import ConfigLoaderImpl
+    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+    from hydra._internal.utils import create_config_search_path
+    from hydra.core.override_parser.overrides_parser import OverridesParser
 
-    Raises ConfigError naming the file, line and column of the first problem.
-    """
-    names = curve.param_names
-    p = Path(path)
-    if not p.is_file():
-        raise ConfigError(f"designs={str(path)!r}: no such file")
-    with p.open(newline="") as fh:
-        rows = [r for r in csv.reader(fh) if any(c.strip() for c in r)]
-    if not rows:
-        raise ConfigError(f"designs={str(path)!r} is empty: need a header {','.join(names)} and rows")
-    header = [c.strip() for c in rows[0]]
-    if sorted(header) != sorted(names):
-        raise ConfigError(
-            f"designs={str(path)!r} has columns {','.join(header)}: allowed {','.join(names)} for curve={curve.name}"
-        )
-    cols = [header.index(n) for n in names]
-    if len(rows) == 1:
-        raise ConfigError(f"designs={str(path)!r} has a header but no rows")
-    out = []
-    for line, row in enumerate(rows[1:], start=2):
-        if len(row) != len(header):
-            raise ConfigError(f"designs={str(path)!r} line {line}: expected {len(header)} values, got {len(row)}")
-        out.append([as_number(f"designs line {line} column {names[j]}", row[c]) for j, c in enumerate(cols)])
-    params = torch.tensor(out, dtype=torch.float64)
-    curve.check_params(params, where=f"designs={str(path)!r} data row {{row}}: ")
-    return params
+    fixed = [o for o in overrides if not is_sweep_override(o)]
+    base = compose(config_name, fixed, return_hydra_config=True)
+    params = base.hydra.sweeper.get("params") or {}
+    args = [f"{k}={v}" for k, v in params.items()] + list(overrides)
+    try:
+        loader = ConfigLoaderImpl(config_search_path=create_config_search_path(str(config_dir())))
+        parsed = OverridesParser.create(config_loader=loader).parse_overrides(args)
+        batches = BasicSweeper.split_arguments(parsed, None)
+    except Exception as exc:
+        raise ConfigError(config_error_line(exc)) from None
+    return [list(job) for batch in batches for job in batch]
+
+
+S = TypeVar("S", bound=Settings)
+
+
+def settings(cls: type[S], node: Any, key: str) -> S:
+    """Build settings class ``cls`` from the config node at ``key`` (re-typed by its schema)."""
+    if not isinstance(node, DictConfig):
+        raise ConfigError(f"{key}: expected a config section, got {node!r}")
+    typed = typed_container(node, schema_of(cls), key)
+    return construct(cls, typed, key)
+
+
+def typed_container(node: DictConfig, schema: type, key: str) -> dict[str, Any]:
+    """``node`` merged onto ``schema`` (types, strict keys, no missing values) as a plain dict."""
+    try:
+        merged = OmegaConf.merge(OmegaConf.structured(schema), node)
+        check_strict(merged, f"{key}." if key else "")
+        return OmegaConf.to_container(merged, resolve=True, throw_on_missing=True)
+    except ConfigError:
+        raise
+    except _hydra_errors() as exc:
+        line = config_error_line(exc)
+        raise ConfigError(line if line.startswith(key) or "'" + key in line else f"{key}: {line}") from None
+
+
+def construct(cls: type[S], values: dict[str, Any], key: str) -> S:
+    """``cls(**values)``, building nested settings classes field by field."""
+    hints = field_types(cls)
+    kwargs = {}
+    for f in dataclasses.fields(cls):
+        if not f.init or f.name not in values:
+            continue
+        v = values[f.name]
+        sub = hints[f.name]
+        if isinstance(sub, type) and issubclass(sub, Settings) and isinstance(v, dict):
+            v = construct(sub, v, f"{key}.{f.name}")
+        kwargs[f.name] = v
+    return cls(**kwargs)

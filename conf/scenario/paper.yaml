@@ -1,4 +1,8 @@
-# Table 1 of the paper. Units: s, m, kg, m/s^2; SNRs in dB.
+# Table 1 of the paper. Units: s, m, kg, m/s^2; SNRs in dB. Ranges: uavrl/physics/scenario.py.
+defaults:
+  - scenario_schema
+  - _self_
+
 N: 5             # number of UAVs
 tau: 1000.0      # s: one outbound spiral leg / one oval lap
 rho: 4000.0      # m: cell radius

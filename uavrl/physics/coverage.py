@@ -24,9 +24,10 @@ from functools import cache
 import torch
 from torch import Tensor
 
-from uavrl.errors import ConfigError, check_choice, check_range
+from uavrl.errors import ConfigError, check_choice
 from uavrl.physics import native
-from uavrl.physics.trajectories import Curve
+from uavrl.physics.curves.base import Curve
+from uavrl.settings import Settings, setting
 
 WINDOWS = ("tau", "steady")
 BACKENDS = ("auto", "native", "torch")
@@ -35,21 +36,34 @@ in torch ops (any device); ``auto``: native on the CPU when it builds, else torc
 
 
 @dataclass(frozen=True)
-class CoverageSpec:
-    """Resolution of the coverage maps: ``grid_n`` points a side, ``dt`` s between samples."""
+class CoverageSpec(Settings):
+    """Resolution of the coverage maps (``coverage.*``): ``grid_n`` points a side, ``dt`` s between samples."""
 
-    grid_n: int = 101
-    dt: float = 0.1
-    window: str = "tau"
-    hole_threshold: float = 0.9
-    backend: str = "auto"
+    section = "coverage"
 
-    def __post_init__(self) -> None:
-        check_range("coverage.grid_n", self.grid_n, low=2, integer=True)
-        check_range("coverage.dt", self.dt, low=0.0, low_open=True)
-        check_choice("coverage.window", self.window, WINDOWS)
-        check_range("coverage.hole_threshold", self.hole_threshold, low=0.0, high=1.0)
-        check_choice("coverage.backend", self.backend, BACKENDS)
+    grid_n: int = setting(101, doc="grid points per side of linspace(-rho, rho, n)^2, kept inside the disk",
+                          ge=3, integer=True)
+    dt: float = setting(0.1, doc="time between coverage samples", unit="s", gt=0.0)
+    window: str = setting("tau", doc="tau: t in [0, tau), runs not wrapped | steady: one whole period, runs wrapped",
+                          choices=WINDOWS)
+    hole_threshold: float = setting(0.9, doc="a point with P_c below this is a coverage hole", ge=0.0, le=1.0)
+    backend: str = setting("auto", doc="auto: the C kernel on the CPU when it builds, else torch | native | torch",
+                           choices=BACKENDS)
+    threads: int = setting(0, doc="threads of the C kernel; 0: the cores left to this process (see native.threads)",
+                           ge=0, le=1024, integer=True)
+
+
+def window_length(curve: Curve, spec: CoverageSpec) -> float:
+    """Length in s of the coverage window: tau, or one period of the motion for ``steady``."""
+    return curve.scenario.tau if spec.window == "tau" else curve.period
+
+
+def check_resolution(curve: Curve, spec: CoverageSpec, section: str = "coverage") -> None:
+    """A time step no longer than the window (``<section>.dt``), so T_max and P_c are meaningful."""
+    length = window_length(curve, spec)
+    if spec.dt > length:
+        raise ConfigError(f"{section}.dt={spec.dt:g} is out of range: allowed > 0 and <= the coverage window "
+                          f"({spec.window}) = {length:g} (s)")
 
 
 def user_grid(rho: float, n: int, dtype: torch.dtype = torch.float64) -> tuple[Tensor, Tensor]:
@@ -66,7 +80,7 @@ def user_grid(rho: float, n: int, dtype: torch.dtype = torch.float64) -> tuple[T
 
 def sample_times(curve: Curve, spec: CoverageSpec, dtype: torch.dtype = torch.float64) -> tuple[Tensor, bool]:
     """Sample times in s for the window, and whether outage runs wrap around the end."""
-    length = curve.scenario.tau if spec.window == "tau" else curve.period
+    length = window_length(curve, spec)
     n = max(1, math.ceil(length / spec.dt - 1e-9))
     return torch.arange(n, dtype=dtype) * spec.dt, spec.window == "steady"
 
@@ -270,7 +284,7 @@ class _Hierarchy:
 
 def outage_maps(
     uav_xy: Tensor, points: Tensor, radius_sq: float, dt: float, wrap: bool = False,
-    levels: tuple[int, ...] | None = None, backend: str = "auto",
+    levels: tuple[int, ...] | None = None, backend: str = "auto", threads: int = 0,
 ) -> tuple[Tensor, Tensor]:
     """P_c (fraction) and T_max (s) per design and point from UAV positions.
 
@@ -292,6 +306,7 @@ def outage_maps(
         levels: block sizes in samples, coarsest first, each a multiple of the next
             (default: :func:`default_levels` down to the backend's :data:`FINEST_BLOCK`).
         backend: ``auto``, ``native`` or ``torch`` (see :data:`BACKENDS`).
+        threads: threads of the native kernel (0: :func:`uavrl.physics.native.threads`).
 
     Returns:
         pc (B, P) in [0, 1] and tmax (B, P) in s, with tmax <= T dt.
@@ -302,7 +317,7 @@ def outage_maps(
     native.check_levels(levels)
     if which == "torch":
         return hierarchy_maps(uav_xy, points, radius_sq, dt, wrap, levels)
-    count, longest = native.outage_counts(uav_xy, points, radius_sq, wrap, levels)
+    count, longest = native.outage_counts(uav_xy, points, radius_sq, wrap, levels, threads or None)
     return count.to(torch.float64) / T, longest.to(torch.float64) * dt
 
 
@@ -432,11 +447,17 @@ class CoverageResult:
 
 
 def coverage(curve: Curve, params: Tensor, spec: CoverageSpec, device: str | torch.device = "cpu") -> CoverageResult:
-    """Coverage maps for each design row of ``params`` (B, 2) at the resolution ``spec``."""
+    """Coverage maps for each design row of ``params`` (B, D) at the resolution ``spec``.
+
+    T_max is capped at the window's length: the last sample stands for the part of a step that
+    is still inside the window, so a point never covered has T_max = the window, not T dt.
+    """
     s = curve.scenario
     points, mask = user_grid(s.rho, spec.grid_n)
     t, wrap = sample_times(curve, spec)
     params = torch.as_tensor(params, dtype=torch.float64)
     xy = curve.positions(params.to(device), t.to(device))
-    pc, tmax = outage_maps(xy, points.to(device), s.coverage_radius_sq, spec.dt, wrap, backend=spec.backend)
-    return CoverageResult(pc.cpu(), tmax.cpu(), mask, points, spec.hole_threshold)
+    pc, tmax = outage_maps(xy, points.to(device), s.coverage_radius_sq, spec.dt, wrap, backend=spec.backend,
+                           threads=spec.threads)
+    tmax = tmax.cpu().clamp(max=window_length(curve, spec))
+    return CoverageResult(pc.cpu(), tmax, mask, points, spec.hole_threshold)

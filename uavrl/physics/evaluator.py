@@ -11,21 +11,21 @@ from typing import Any
 import torch
 from torch import Tensor
 
-from uavrl.errors import check_range
-from uavrl.physics.coverage import CoverageResult, CoverageSpec, coverage
-from uavrl.physics.energy import average_power, resolve_method
-from uavrl.physics.trajectories import Curve
+from uavrl.errors import ConfigError
+from uavrl.physics.coverage import CoverageResult, CoverageSpec, coverage, window_length
+from uavrl.physics.curves.base import Curve, Where, design_prefix
+from uavrl.settings import Settings, setting
 
 
 @dataclass(frozen=True)
-class EnergySpec:
-    """``method``: see :mod:`uavrl.physics.energy` (``default`` = the curve's physical method); ``dt`` in s."""
+class EnergySpec(Settings):
+    """``energy.*``: the family's average-power method (``default``: its first) and the sample step."""
 
-    method: str = "default"
-    dt: float = 1.0
+    section = "energy"
 
-    def __post_init__(self) -> None:
-        check_range("energy.dt", self.dt, low=0.0, low_open=True)
+    method: str = setting("default", doc="default: the curve's physical method (spiral cycle, oval exact); "
+                                         "others: spiral leg, oval eq16")
+    dt: float = setting(1.0, doc="time between power samples", unit="s", gt=0.0)
 
 
 @dataclass
@@ -33,7 +33,7 @@ class Evaluation:
     """Results for B designs."""
 
     curve: Curve
-    params: Tensor  # (B, 2)
+    params: Tensor  # (B, D)
     energy: EnergySpec
     spec: CoverageSpec
     avg_power_w: Tensor  # (B,)
@@ -47,7 +47,7 @@ class Evaluation:
         return {
             "curve": self.curve.name,
             **self.curve.describe(),
-            "energy_method": resolve_method(self.curve.name, self.energy.method),
+            "energy_method": self.curve.resolve_method(self.energy.method),
             "energy_dt_s": self.energy.dt,
             "coverage_window": self.spec.window,
             "coverage_dt_s": self.spec.dt,
@@ -55,12 +55,15 @@ class Evaluation:
             "hole_threshold": self.spec.hole_threshold,
         }
 
+    def design(self, i: int) -> dict[str, float]:
+        """Design ``i`` as ``{parameter name: value}``."""
+        return {n: float(self.params[i, j]) for j, n in enumerate(self.curve.param_names)}
+
     def summary(self, i: int) -> dict[str, Any]:
         """The JSON-ready summary of design ``i``."""
         s = self.curve.scenario
-        names = self.curve.param_names
         return {
-            **{n: float(self.params[i, j]) for j, n in enumerate(names)},
+            **self.design(i),
             "avg_power_w": float(self.avg_power_w[i]),
             "tmax_worst_s": float(self.cov.tmax_worst[i]),
             "coverage_min": float(self.cov.coverage_min[i]),
@@ -72,6 +75,33 @@ class Evaluation:
             "conventions": self.conventions(),
         }
 
+    def check_reportable(self, where: Where = "") -> None:
+        """Raise ConfigError for the first design whose numbers are not finite or not physically
+        possible (P_c outside [0, 1], T_max outside [0, window])."""
+        bad = unreportable(self.avg_power_w, self.cov.pc, self.cov.tmax, window_length(self.curve, self.spec))
+        if bad.any():
+            i = int(torch.nonzero(bad)[0])
+            design = ", ".join(f"{k}={v:g}" for k, v in self.design(i).items())
+            p = float(self.avg_power_w[i])
+            raise ConfigError(f"{design_prefix(where, i, len(self))}design {design}: the physics gives no "
+                              f"finite, physical result (average power {p:g} W); such a design is outside the "
+                              "model's numerical range")
+
+
+def unreportable(power: Tensor, pc: Tensor, tmax: Tensor, window_s: float) -> Tensor:
+    """(B,) bool: designs whose average power is not finite, or whose maps hold values
+    outside P_c in [0, 1] and T_max in [0, window]."""
+    bad = bad_power(power)
+    bad |= ~((pc >= 0) & (pc <= 1)).all(-1)
+    bad |= ~((tmax >= 0) & (tmax <= window_s * (1 + 1e-12))).all(-1)
+    return bad
+
+
+def bad_power(power: Tensor) -> Tensor:
+    """(B,) bool: average powers that cannot be reported (not finite). The ``leg`` convention of
+    the spiral may legitimately be negative (its m A.V term diverges; docs/physics.md)."""
+    return ~torch.isfinite(power)
+
 
 def evaluate_designs(
     curve: Curve,
@@ -80,9 +110,10 @@ def evaluate_designs(
     spec: CoverageSpec = CoverageSpec(),
     device: str | torch.device = "cpu",
 ) -> Evaluation:
-    """Average power and coverage maps for each row of ``params`` (B, 2) in one batched pass."""
-    params = torch.as_tensor(params, dtype=torch.float64).reshape(-1, 2)
+    """Average power and coverage maps for each row of ``params`` (B, D) in one batched pass."""
+    params = torch.as_tensor(params, dtype=torch.float64).reshape(-1, curve.dim)
     curve.check_params(params)
-    power = average_power(curve, params.to(device), energy.method, energy.dt).cpu()
+    power = curve.average_power(params.to(device), energy.method, energy.dt).cpu()
     cov = coverage(curve, params, spec, device)
     return Evaluation(curve, params, energy, spec, power, cov)
+

@@ -1,7 +1,8 @@
 """Network and airframe constants of the paper's Table 1, with derived quantities.
 
 Every field maps one to one onto ``conf/scenario/*.yaml``. Units: seconds (s), metres (m),
-kilograms (kg), m/s^2, decibels (dB) for the SNR values.
+kilograms (kg), m/s^2, decibels (dB) for the SNR values. The ranges keep the model's numbers
+finite: SNRs within +-300 dB (10^+-30), a cell between 1 m and 10 000 km, an altitude below 100 km.
 """
 
 from __future__ import annotations
@@ -9,50 +10,33 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from uavrl.errors import check_range
+from uavrl.errors import ConfigError
+from uavrl.settings import Settings, setting
 
 
 @dataclass(frozen=True)
-class Scenario:
-    """Table 1 of the paper.
+class Scenario(Settings):
+    """Table 1 of the paper (``scenario.*``)."""
 
-    Attributes:
-        N: number of UAVs.
-        tau: period parameter tau in s (one outbound spiral leg, one oval lap).
-        rho: cell radius in m.
-        H: UAV altitude in m.
-        gamma0_db: reference received SNR gamma_0 in dB (at 1 m).
-        gamma_db: received-SNR threshold gamma in dB.
-        c1: parasitic-drag coefficient of eq. (7) in kg/m (P = c1 v^3 in W).
-        c2: induced-drag coefficient of eq. (7) in kg m^3/s^4 (P = c2 / v in W).
-        m: UAV mass in kg.
-        g: gravitational acceleration in m/s^2.
-    """
+    section = "scenario"
 
-    N: int = 5
-    tau: float = 1000.0
-    rho: float = 4000.0
-    H: float = 100.0
-    gamma0_db: float = 70.0
-    gamma_db: float = 0.1
-    c1: float = 0.00092
-    c2: float = 2250.0
-    m: float = 10.0
-    g: float = 9.81
+    N: int = setting(5, doc="number of UAVs", ge=1, le=10_000, integer=True)
+    tau: float = setting(1000.0, doc="one outbound spiral leg / one oval lap", unit="s", gt=0.0)
+    rho: float = setting(4000.0, doc="cell radius", unit="m", ge=1.0, le=1e7)
+    H: float = setting(100.0, doc="UAV altitude", unit="m", ge=0.0, le=1e5)
+    gamma0_db: float = setting(70.0, doc="reference received SNR at 1 m", unit="dB", ge=-300.0, le=300.0)
+    gamma_db: float = setting(0.1, doc="received-SNR threshold", unit="dB", ge=-300.0, le=300.0)
+    c1: float = setting(0.00092, doc="parasitic-drag coefficient of eq. (7): P = c1 v^3", unit="kg/m", gt=0.0)
+    c2: float = setting(2250.0, doc="induced-drag coefficient of eq. (7): P = c2 / v", unit="kg m^3/s^4", gt=0.0)
+    m: float = setting(10.0, doc="UAV mass", unit="kg", ge=0.0)
+    g: float = setting(9.81, doc="gravity (not in Table 1; 9.81 gives the ring's 104.15 W)", unit="m/s^2", gt=0.0)
 
-    def __post_init__(self) -> None:
-        check_range("scenario.N", self.N, low=1, integer=True)
-        check_range("scenario.tau", self.tau, low=0.0, low_open=True)
-        check_range("scenario.rho", self.rho, low=0.0, low_open=True)
-        check_range("scenario.H", self.H, low=0.0)
-        check_range("scenario.gamma0_db", self.gamma0_db)
-        check_range("scenario.gamma_db", self.gamma_db)
-        check_range("scenario.c1", self.c1, low=0.0, low_open=True)
-        check_range("scenario.c2", self.c2, low=0.0, low_open=True)
-        check_range("scenario.m", self.m, low=0.0)
-        check_range("scenario.g", self.g, low=0.0, low_open=True)
-        if self.coverage_radius_sq <= 0.0:
-            raise_radius(self)
+    def check(self) -> None:
+        if not self.coverage_radius_sq > 0.0:
+            raise ConfigError(
+                f"scenario.gamma0_db={self.gamma0_db:g} with scenario.gamma_db={self.gamma_db:g} and "
+                f"scenario.H={self.H:g}: no ground point reaches the SNR threshold; need gamma0/gamma > H^2"
+            )
 
     @property
     def gamma0(self) -> float:
@@ -84,12 +68,3 @@ class Scenario:
         """min_v (c1 v^3 + c2 / v) in W: no closed cycle can average less (eq. 8)."""
         v = self.level_flight_speed
         return self.c1 * v**3 + self.c2 / v
-
-
-def raise_radius(s: Scenario) -> None:
-    from uavrl.errors import ConfigError
-
-    raise ConfigError(
-        f"scenario.gamma0_db={s.gamma0_db} with scenario.gamma_db={s.gamma_db} and scenario.H={s.H}: "
-        "no ground point can reach the SNR threshold; need gamma0/gamma > H^2"
-    )

@@ -154,6 +154,29 @@ def _pool(threads: int, pid: int) -> ThreadPoolExecutor:
     return ThreadPoolExecutor(max_workers=threads, thread_name_prefix="uavrl-outage")
 
 
+_THREADS: int | None = None
+
+
+def set_default_threads(n: int | None) -> None:
+    """Threads the kernel uses when a call does not say (None: back to :func:`default_threads`'s rule).
+
+    The environment's parallel workers call this so that their kernels share the cores instead of
+    each starting one thread per core."""
+    global _THREADS
+    _THREADS = None if n is None else max(1, int(n))
+
+
+def default_threads() -> int:
+    """The kernel's thread count: :func:`set_default_threads`, else ``$UAVRL_THREADS``, else
+    ``torch.get_num_threads()`` (which honours ``OMP_NUM_THREADS``, as set by joblib's workers)."""
+    if _THREADS is not None:
+        return _THREADS
+    env = os.environ.get("UAVRL_THREADS", "").strip()
+    if env.isdigit() and int(env) > 0:
+        return int(env)
+    return max(1, torch.get_num_threads())
+
+
 LAST_WORK: dict[str, int] = {}
 """Work of the last :func:`outage_counts` call: block bound tests of points and of tiles,
 single-sample tests, and the number of tiles."""
@@ -165,8 +188,8 @@ def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, 
 
     ``uav_xy`` (B, N, T, 2) and ``points`` (P, 2) in m on the CPU; ``radius_sq`` = R^2 in m^2;
     ``levels``: block sizes in samples, coarsest first, each a multiple of the next. The work is
-    split over ``threads`` (default ``torch.get_num_threads()``); ctypes releases the GIL while
-    the kernel runs.
+    split over ``threads`` (default :func:`default_threads`); ctypes releases the GIL while the
+    kernel runs.
     """
     if uav_xy.device.type != "cpu":
         raise ValueError(f"the native kernel runs on the CPU, got positions on {uav_xy.device}")
@@ -185,7 +208,7 @@ def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, 
     offset = torch.tensor([0] + [k * N * RECORD for k in blocks[:-1]], dtype=torch.int64).cumsum(0)
     per_design = sum(blocks) * N * RECORD
     tab = torch.empty(B, per_design, dtype=torch.float64)
-    threads = max(1, threads or torch.get_num_threads())
+    threads = max(1, threads or default_threads())
     pool = _pool(threads, os.getpid()) if threads > 1 else None
 
     def table(i: int) -> None:
