@@ -1,5 +1,6 @@
 # python -m uavrl.train problem=P4 curve=spiral [agent=ddpg] [train=quick] [logger=wandb] [resume=RUN_DIR]
 defaults:
+  - train_schema
   - scenario: paper
   - curve: spiral
   - energy: default
@@ -9,11 +10,17 @@ defaults:
   - agent: td3
   - logger: csv
   - train: default
+  - limits: default
+  - override hydra/job_logging: none
+  - override hydra/hydra_logging: none
   - _self_
 
 seed: 0
 device: cpu
-resume: null      # a run folder to continue to the same total budget
+resume: null      # a run folder to continue, or auto (continue the run in this run's own folder if any)
+compile:          # torch.compile of the update step
+  enabled: false
+  mode: default
 
 hydra:
   run:
@@ -21,5 +28,6 @@ hydra:
   sweep:
     dir: runs/train-multirun/${now:%Y-%m-%d_%H-%M-%S}
     subdir: ${hydra.job.num}_${problem.name}_${curve.name}_${agent.name}_s${seed}
+  output_subdir: null
   job:
     chdir: false

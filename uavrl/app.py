@@ -39,10 +39,6 @@ HYDRA_FLAGS = ("--cfg", "-c", "--info", "-i", "--hydra-help", "--shell-completio
 MULTIRUN_FLAGS = ("-m", "--multirun")
 
 
-class Skip(Exception):
-    """Raised by ``run`` to report that nothing needed doing (printed, exit status 0)."""
-
-
 @dataclass
 class Entry:
     """One entry point (``python -m uavrl.<name>``)."""
@@ -159,27 +155,31 @@ def run_job(entry: Entry, cfg: DictConfig, run_dir: Path, overrides: list[str], 
         folder.lock()
         resumed = True
     prepared = entry.prepare(cfg)
-    if folder is None:
+    fresh = folder is None
+    new_yaml = OmegaConf.to_yaml(cfg, resolve=True)
+    if not fresh and folder.info.get("status") == "done" and folder.file(CONFIG_FILE).read_text() == new_yaml:
+        folder.unlock()
+        print(f"{folder.path} is finished and nothing changed: nothing to do", file=sys.stderr)
+        return 0
+    if fresh:
         OmegaConf.set_struct(cfg, False)
         info = {"entry": entry.name, "overrides": overrides, "fingerprint": fingerprint(cfg, entry.may_change),
                 "argv": sys.argv[1:], "pid": os.getpid()}
-        folder = RunFolder.create(run_dir, key=key, config_yaml=OmegaConf.to_yaml(cfg, resolve=True), info=info,
-                                  unique=unique)
-        folder.lock()
-    else:
-        folder.write_text(CONFIG_FILE, OmegaConf.to_yaml(cfg, resolve=True))
-    folder.update_info(status="running", pid=os.getpid())
-    print(f"run folder: {folder.path}", file=sys.stderr)
-    try:
+        folder = RunFolder.create(run_dir, key=key, config_yaml=new_yaml, info=info, unique=unique)
+    try:  # from here on the folder exists: whatever happens, it stays a resumable run
+        if fresh:
+            folder.lock()
+        else:
+            folder.write_text(CONFIG_FILE, new_yaml)
+        folder.update_info(status="running", pid=os.getpid())
+        print(f"run folder: {folder.path}", file=sys.stderr)
         code = entry.run(prepared, folder, resumed)
-    except interrupt.Interrupted:
+    except interrupt.Interrupted as e:
         folder.update_info(status="interrupted")
-        print(f"{entry.prog}: interrupted; continue with: python -m {entry.prog} resume={folder.path}", file=sys.stderr)
+        print(f"{entry.prog}: interrupted by signal {e.signum}; continue with: python -m {entry.prog} "
+              f"resume={folder.path}", file=sys.stderr)
+        e.reported = True
         raise
-    except Skip as s:
-        folder.update_info(status="done")
-        print(str(s), file=sys.stderr)
-        return 0
     except BaseException:
         folder.update_info(status="failed")
         raise
@@ -269,7 +269,8 @@ def main(entry: Entry, argv: list[str] | None = None) -> int:
     except ConfigError as e:
         return _fail(entry, str(e))
     except interrupt.Interrupted as e:
-        print(f"{entry.prog}: interrupted by signal {e.signum}", file=sys.stderr)
+        if not getattr(e, "reported", False):
+            print(f"{entry.prog}: interrupted by signal {e.signum}; nothing was written", file=sys.stderr)
         return 128 + e.signum
     except SystemExit as e:
         return int(e.code or 0) if not isinstance(e.code, str) else _fail(entry, e.code)

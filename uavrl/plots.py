@@ -56,14 +56,15 @@ def plot_paths(path: Path, curve: Curve, params: np.ndarray, samples: int = 4000
     plt.close(fig)
 
 
-def plot_learning_curve(path: Path, curve: list[tuple[int, float, float]], ylabel: str) -> None:
-    """Objective of the designs visited (batch mean) and the best so far, against evaluations."""
+def plot_learning_curve(path: Path, points: list[tuple[int, float]], ylabel: str) -> None:
+    """Best objective so far (a step curve) against objective evaluations."""
     fig, ax = plt.subplots(figsize=(6.4, 4.0), constrained_layout=True)
-    if curve:
-        f, mean, best = (np.array(c) for c in zip(*curve))
-        ax.plot(f, mean, lw=0.8, alpha=0.7, label="batch mean")
-        ax.plot(f, best, lw=1.6, label="best so far")
-        if np.all(best[np.isfinite(best)] > 0) and np.nanmax(mean) / max(np.nanmin(best), 1e-12) > 20:
+    if points:
+        x, y = (np.array(c, dtype=float) for c in zip(*points))
+        ok = np.isfinite(y)
+        ax.step(x[ok], y[ok], where="post", lw=1.6, label="best so far")
+        pos = y[ok]
+        if pos.size and pos.min() > 0 and pos.max() / pos.min() > 20:
             ax.set_yscale("log")
     ax.set_xlabel("objective evaluations")
     ax.set_ylabel(ylabel)

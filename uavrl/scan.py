@@ -1,114 +1,178 @@
-"""Exhaustive scan of the parameter box: the ground truth TD3/DDPG are judged by.
+"""The ground truth of a problem: ``python -m uavrl.scan problem=P3b curve=oval [scan.n=61] [scan.refine=local]``.
 
-``python -m uavrl.scan problem=P1 [curve=...] [scan_n=61] [out=FILE.json]`` evaluates an
-``scan_n`` x ``scan_n`` grid over ``curve.box`` (ovals: only a <= b) at the *training* resolution
-(``env.grid_n``, ``env.dt``) with the problem's objective, in batches through the one physics
-path, and writes the optimum (for P4 also the best feasible design) plus an objective heat map PNG.
-Takes the same overrides as ``uavrl.train``.
+Takes the config tree and overrides of ``uavrl.train`` (``scenario.*``, ``curve.*`` incl.
+``curve.box``, ``energy.*``, ``coverage.*``, ``env.grid_n`` / ``env.dt`` (the training resolution),
+``problem.*``) plus its own ``scan.*`` (:mod:`uavrl.groundtruth`): a coarse grid at the training
+resolution, local refinement around the best separate points, and the best candidates re-evaluated
+at the report resolution, where the optimum is chosen. Writes into its run folder (default
+``runs/scan/<time>_<problem>_<curve>``): ``result.json`` (the schema of ``uavrl.train``: the
+validated best design, ``feasible``, ``on_box_edge``, the candidates, evaluations, wall time),
+``landscape.png`` (the objective over the box with the optimum, the paper's design and the
+validated candidates marked), ``landscape.npz``, ``best_maps.png``, ``best_paths.png``.
+An infeasible constrained problem (P4 with T_th below what the box allows) is reported as
+``feasible: false`` with the least worst T_max reached and where.
 """
 
 from __future__ import annotations
 
-import dataclasses
-
-import json
-import math
 import sys
-from pathlib import Path
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import torch
-from tqdm import tqdm
+from omegaconf import DictConfig
 
-from uavrl.config import compose
-from uavrl.errors import ConfigError, check_range
-from uavrl.physics import evaluate_designs
+from uavrl import app
+from uavrl.config import settings
+from uavrl.envs.settings import EnvSettings
+from uavrl.experiment import DEVICES, Physics, build_physics, build_problem
+from uavrl.groundtruth import ScanSettings, search
+from uavrl.objective import Objective, search_spec
+from uavrl.physics import CoverageSpec
+from uavrl.physics.coverage import resolve_backend
+from uavrl.problems import BestTracker, Problem
+from uavrl.resources import (PAIR_TESTS_PER_S, Limits, batch_that_fits, check_evaluation, check_memory, check_time,
+                             resolution_of)
+from uavrl.results import solver_result, summary_line, validate, write_figures
+from uavrl.runs import RunFolder, strict_json
+from uavrl.settings import Settings, setting
 
 
-def scan(cfg, n: int) -> dict:
-    """Evaluate the grid; return the optimum and the full objective grid."""
-    from uavrl.train import build
+@dataclass(frozen=True)
+class ScanConfig(Settings):
+    """``conf/scan.yaml``: its own keys (the groups are validated by their own classes)."""
 
-    phys, problem = build(cfg)
+    scenario: Any = None
+    curve: Any = None
+    energy: Any = None
+    coverage: Any = None
+    env: Any = None
+    problem: Any = None
+    scan: Any = None
+    limits: Any = None
+    device: str = setting("cpu", doc="where the physics runs", choices=DEVICES)
+    resume: str | None = setting(None, doc="a run folder to continue, or auto", optional=True)
+
+
+@dataclass
+class Plan:
+    phys: Physics
+    problem: Problem
+    scan: ScanSettings
+    search: CoverageSpec
+    batch: int
+    coarse: int
+
+
+def prepare(cfg: DictConfig) -> Plan:
+    settings(ScanConfig, cfg, "")
+    phys = build_physics(cfg)
+    problem = build_problem(cfg)
+    env = settings(EnvSettings, cfg.env, "env")
+    s = settings(ScanSettings, cfg.scan, "scan")
+    limits = settings(Limits, cfg.limits, "limits")
+    search_res = search_spec(phys, env)
+    backend = resolve_backend(search_res.backend, phys.device, phys.scenario.N)
+    res = resolution_of(phys.curve, search_res, phys.energy)
+    check_evaluation(res, limits, backend, {"coverage.dt": env.dt, "coverage.grid_n": env.grid_n,
+                                            "energy.dt": phys.energy.dt, "scenario.tau": phys.scenario.tau},
+                     what="one design at the training resolution (env.grid_n, env.dt)")
+    check_evaluation(resolution_of(phys.curve, phys.coverage, phys.energy), limits, backend,
+                     {"coverage.dt": phys.coverage.dt, "coverage.grid_n": phys.coverage.grid_n},
+                     what="one design at the report resolution (coverage.*)")
+    dim = phys.curve.dim
+    coarse = s.n**dim
+    per_design = 16 * 8.0  # its parameters and scores, twice (grid and landscape)
+    fit = int((limits.memory_bytes() / per_design) ** (1 / dim))
+    check_memory(coarse * per_design, limits, f"a coarse grid of {s.n}^{dim} designs", f"use scan.n <= {fit}")
+    fit_n = max(2, int((limits.hours * 3600 * PAIR_TESTS_PER_S / max(1.0, res.pair_tests())) ** (1 / dim)))
+    check_time(coarse + s.refine_evaluations(dim), res, limits, f"the scan ({s.n}^{dim} coarse designs)",
+               f"use scan.n <= {fit_n}")
+    batch = batch_that_fits(res, limits, backend, s.batch)
+    return Plan(phys, problem, s, search_res, batch, coarse)
+
+
+def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
+    from tqdm import tqdm
+
+    p = plan
+    objective = Objective(p.phys, p.problem, p.search, chunk=p.batch)
+    tracker = BestTracker(p.problem, keep=p.scan.validate)
+    total = p.coarse + p.scan.refine_evaluations(p.phys.curve.dim)
+    with tqdm(total=total, desc=f"scan {p.problem.name}/{p.phys.curve.name}", unit="design", file=sys.stderr) as bar:
+        def progress(n: int) -> None:
+            bar.n = tracker.evaluations
+            bar.refresh()
+
+        axes, landscape = search(objective, tracker, objective.project, p.phys.curve.feasible, p.phys.box, p.scan,
+                                 progress)
+    tracker.close_trace()
+    val = validate(p.phys, p.problem, tracker.pool)
+    result = solver_result("scan", f"scan_{p.scan.refine}", p.phys, p.problem, tracker, val, p.search, None,
+                           scan={"n": p.scan.n, "refine": p.scan.refine, "coarse_designs": int(torch.isfinite(landscape).sum())})
+    folder.write_json("result.json", result)
+    with open(folder.file("landscape.npz"), "wb") as fh:
+        np.savez(fh, objective=landscape.numpy(), param_names=np.array(p.phys.curve.param_names),
+                 **{f"axis_{n}": a.numpy() for n, a in zip(p.phys.curve.param_names, axes)})
+    plot_landscape(folder.file("landscape.png"), p.phys, p.problem, axes, landscape, result)
+    write_figures(folder, p.phys, val)
+    print(summary_line(result), file=sys.stderr)
+    print(strict_json(result, indent=None))
+    return 0
+
+
+def plot_landscape(path: Any, phys: Physics, problem: Problem, axes: list[torch.Tensor], landscape: torch.Tensor,
+                   result: dict[str, Any]) -> None:
+    """The coarse objective over the first two parameters of the box (the minimum over any others),
+    with the validated candidates, the optimum and the paper's design for the problem marked."""
+    from uavrl.paper import paper_designs
+    from uavrl.plots import plt
+
     names = phys.curve.param_names
-    lo = [float(cfg.curve.box[k][0]) for k in names]
-    hi = [float(cfg.curve.box[k][1]) for k in names]
-    axes = [torch.linspace(lo[j], hi[j], n, dtype=torch.float64) for j in range(2)]
-    g0, g1 = torch.meshgrid(*axes, indexing="ij")
-    params = torch.stack((g0.reshape(-1), g1.reshape(-1)), -1)
-    valid = params[:, 0] <= params[:, 1] if phys.curve.name == "oval" else torch.ones(len(params), dtype=torch.bool)
-    spec = dataclasses.replace(phys.coverage, grid_n=int(cfg.env.grid_n), dt=float(cfg.env.dt))
-    obj = torch.full((len(params),), math.inf, dtype=torch.float64)
-    tmax = torch.full_like(obj, math.inf)
-    idx = torch.nonzero(valid).reshape(-1)
-    for i in tqdm(range(0, len(idx), 64), desc=f"scan {problem.name}/{phys.curve.name}", file=sys.stderr):
-        rows = idx[i : i + 64]
-        ev = evaluate_designs(phys.curve, params[rows], phys.energy, spec, phys.device)
-        obj[rows] = problem.objective(ev)
-        tmax[rows] = ev.cov.tmax_worst
-    best = int(obj.argmin())
-    out = {"problem": problem.name, "curve": phys.curve.name, "scan_n": n, "designs": int(valid.sum()),
-           "resolution": {"grid_n": spec.grid_n, "dt_s": spec.dt}, "objective_unit": problem.unit,
-           "best": {names[0]: float(params[best, 0]), names[1]: float(params[best, 1]),
-                    "objective": float(obj[best]), "tmax_worst_s": float(tmax[best])},
-           "best_tmax_worst_s": float(tmax.min())}
-    if problem.kind == "energy_outage":
-        ok = tmax <= problem.t_th + 1e-9
-        out["feasible"] = bool(ok.any())
-        if ok.any():
-            j = int(torch.where(ok, obj, torch.full_like(obj, math.inf)).argmin())
-            out["best_feasible"] = {names[0]: float(params[j, 0]), names[1]: float(params[j, 1]),
-                                    "objective": float(obj[j]), "tmax_worst_s": float(tmax[j])}
-    return out, obj.reshape(n, n).numpy(), [a.numpy() for a in axes], names
+    z = landscape.numpy()
+    if z.ndim > 2:
+        z = z.reshape(z.shape[0], z.shape[1], -1).min(-1)
+    if z.ndim == 1:
+        z = z[:, None]
+    z = np.where(np.isfinite(z), z, np.nan)
+    fig, ax = plt.subplots(figsize=(6.4, 5.0), constrained_layout=True)
+    finite = z[np.isfinite(z)]
+    norm = None
+    if finite.size and finite.min() > 0 and finite.max() / finite.min() > 20:
+        import matplotlib
 
-
-def plot_scan(path: Path, grid: np.ndarray, axes: list[np.ndarray], names: tuple[str, str], title: str) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    z = np.where(np.isfinite(grid), grid, np.nan)
-    fig, ax = plt.subplots(figsize=(6, 4.8), constrained_layout=True)
-    pos = z[np.isfinite(z)]
-    norm = matplotlib.colors.LogNorm() if pos.size and pos.min() > 0 and pos.max() / pos.min() > 20 else None
-    im = ax.pcolormesh(axes[1], axes[0], z, shading="auto", norm=norm, cmap="viridis")
-    i, j = np.unravel_index(np.nanargmin(z), z.shape)
-    ax.plot(axes[1][j], axes[0][i], "r*", ms=12, label="scan optimum")
-    ax.set_xlabel(names[1])
+        norm = matplotlib.colors.LogNorm()
+    x = axes[1].numpy() if len(axes) > 1 else np.array([0.0])
+    im = ax.pcolormesh(x, axes[0].numpy(), z, shading="auto", norm=norm, cmap="viridis")
+    fig.colorbar(im, ax=ax, label=f"{problem.name} objective [{problem.unit}] (training resolution)")
+    j1 = 1 if len(names) > 1 else 0
+    cands = result["candidates"]
+    ax.plot([c[names[j1]] for c in cands], [c[names[0]] for c in cands], "o", mfc="none", mec="w", ms=7,
+            label="validated candidates")
+    best = result["best"]
+    ax.plot(best[names[j1]], best[names[0]], "r*", ms=14, label="optimum (report resolution)")
+    for row in paper_designs(problem.name, phys.curve.name):
+        if set(names) <= set(row.design):
+            ax.plot(row.design[names[j1]], row.design[names[0]], "X", color="orange", ms=10, mec="k",
+                    label=f"paper: {row.label}")
+    ax.set_xlabel(names[j1])
     ax.set_ylabel(names[0])
-    ax.set_title(title, fontsize=9)
-    ax.legend(fontsize=8)
-    fig.colorbar(im, ax=ax)
+    feas = "" if result["feasible"] else " - INFEASIBLE"
+    ax.set_title(f"{problem.name} on {phys.curve.name}: {len(axes[0])}^{len(axes)} grid{feas}", fontsize=10)
+    ax.legend(fontsize=7, loc="best")
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
+ENTRY = app.Entry("scan", prepare, run, may_change=("limits", "scan.batch"), doc=__doc__)
+
+
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    n, out, rest = 61, None, []
-    for a in argv:
-        if a.startswith("scan_n="):
-            n = a.split("=", 1)[1]
-        elif a.startswith("out="):
-            out = a.split("=", 1)[1]
-        else:
-            rest.append(a)
-    try:
-        n = int(check_range("scan_n", n, low=2, integer=True))
-        cfg = compose("train", rest)
-        result, grid, axes, names = scan(cfg, n)
-    except ConfigError as exc:
-        print(f"uavrl.scan: error: {exc}", file=sys.stderr)
-        return 2
-    path = Path(out or f"runs/scan/{result['problem']}_{result['curve']}.json")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(result, indent=2) + "\n")
-    plot_scan(path.with_suffix(".png"), grid, axes, names,
-              f"{result['problem']} objective [{result['objective_unit']}] over the box ({n}x{n})")
-    print(json.dumps(result))
-    return 0
+    return app.main(ENTRY, argv)
 
 
-if __name__ == "__main__":
-    raise SystemExit(main())
+if __name__ == "__main__":  # run the importable module, so its classes are the ones the schemas name
+    from uavrl.scan import main as _main
+
+    sys.exit(_main())

@@ -107,7 +107,7 @@ GROUPS: dict[str, Callable[[], dict[str, type]]] = {
     "limits": _single("uavrl.resources", "Limits", "limits"),
     "env": _single("uavrl.envs.settings", "EnvSettings", "env"),
     "train": _single("uavrl.training", "TrainSettings", "train"),
-    "logger": _registry("uavrl.logging", "LOGGERS"),
+    "logger": _registry("uavrl.loggers", "LOGGERS"),
     "agent": _registry("uavrl.agents", "ALGORITHMS"),
     "scan": _single("uavrl.groundtruth", "ScanSettings", "scan"),
     "optimizer": _registry("uavrl.optimizers", "OPTIMIZERS"),

@@ -1,358 +1,272 @@
-"""Train TD3 or DDPG on P1-P4: ``python -m uavrl.train problem=P4 curve=spiral``.
+"""Train an agent on a problem: ``python -m uavrl.train problem=P4 curve=spiral [agent=ddpg] [train=quick]``.
 
-Reads like TorchRL's ``sota-implementations/td3/td3.py``: build the physics and the problem, then
-the environment, agent, loss, collector, replay buffer and optimisers (``uavrl.agents``), and run
-the collect / update loop. Writes into the run folder: ``config.yaml``, the logger's metrics,
-``checkpoints/last.pt``, ``result.json``, ``learning_curve.png`` and the best design's maps and
-paths. SIGINT / SIGTERM save a checkpoint and exit; ``resume=<run folder>`` continues it.
+Reads like TorchRL's ``sota-implementations/td3/td3.py``: build the physics, the problem and the
+shared objective; the environment (TorchRL ``StepCounter`` and ``RewardSum``, ``env.num_workers``
+processes), the agent (``uavrl.agents``), the collector, the replay buffer and the update step; then
+collect and update. Every evaluated design is tracked from the collected data; at the end the best
+few are re-evaluated at the report resolution (``uavrl.results``). Writes into the run folder:
+``config.yaml``, ``run.json``, the logger's metrics (``metrics/``), ``checkpoints/last.pt``,
+``result.json``, ``learning_curve.png``, ``best_maps.png``, ``best_paths.png``.
+SIGINT / SIGTERM save a checkpoint and exit (130 / 143); ``resume=<run folder>`` continues it, and may
+raise ``train.total_frames`` or change ``coverage.*`` (the report), ``logger.*`` and ``limits.*``.
 """
 
 from __future__ import annotations
 
-import json
-import math
-import shutil
-import signal
+import logging
 import sys
-import time
-from dataclasses import asdict, dataclass, field
-from pathlib import Path
+from dataclasses import dataclass
+from typing import Any
 
 import torch
-from omegaconf import DictConfig, OmegaConf
-from tqdm import tqdm
+from omegaconf import DictConfig
 
-from uavrl.agents import (LOGGERS, check_agent, make_agent, make_collector, make_environment, make_loss_module,
-                          make_optimizers, make_replay_buffer)
-from uavrl.config import Physics, build_physics, check_keys, compose
-from uavrl.errors import ConfigError, check_choice, check_range
-from uavrl.physics import Evaluation, evaluate_designs
-from uavrl.problems import Problem, make_problem
+from uavrl import app, interrupt
+from uavrl.agents import ALGORITHMS, AgentConfig
+from uavrl.agents.update import CompileSettings
+from uavrl.config import settings
+from uavrl.envs.settings import EnvSettings
+from uavrl.errors import ConfigError, check_choice
+from uavrl.experiment import DEVICES, Physics, build_physics, build_problem
+from uavrl.loggers import LOGGERS, LoggerConfig, truncate_csv_logs
+from uavrl.objective import Objective, search_spec
+from uavrl.physics import CoverageSpec
+from uavrl.physics.coverage import resolve_backend
+from uavrl.problems import BestTracker, Problem
+from uavrl.resources import Limits, batch_that_fits, check_evaluation, check_memory, check_time, resolution_of
+from uavrl.results import solver_result, summary_line, validate, write_figures
+from uavrl.runs import RunFolder, strict_json
+from uavrl.settings import Settings, setting
+from uavrl.training import (Checkpoint, TrainSettings, buffer_state, frame_bytes, frames_within, greedy_episode,
+                            load_buffer, make_replay_buffer, track)
 
-TRAIN_KEYS = {"name", "total_frames", "frames_per_batch", "init_random_frames", "updates_per_batch", "checkpoint_every",
-              "eval_every"}
-TOP_KEYS = {"scenario", "curve", "energy", "coverage", "env", "problem", "agent", "logger", "train", "seed",
-            "device", "resume"}
+
+@dataclass(frozen=True)
+class TrainConfig(Settings):
+    """``conf/train.yaml``: its own keys (the groups are validated by their own classes)."""
+
+    scenario: Any = None
+    curve: Any = None
+    energy: Any = None
+    coverage: Any = None
+    env: Any = None
+    problem: Any = None
+    agent: Any = None
+    logger: Any = None
+    train: Any = None
+    limits: Any = None
+    compile: CompileSettings = setting(default_factory=CompileSettings, doc="torch.compile of the update step")
+    seed: int = setting(0, doc="seed of networks, noise and random starts", ge=0, le=2**31 - 1, integer=True)
+    device: str = setting("cpu", doc="where physics, networks and buffer live", choices=DEVICES)
+    resume: str | None = setting(None, doc="a run folder to continue, or auto", optional=True)
 
 
 @dataclass
-class Progress:
-    """Counters and the best designs so far (at the training resolution); saved in checkpoints."""
-
-    frames: int = 0
-    iteration: int = 0
-    updates: int = 0
-    evaluations: int = 0
-    wall_s: float = 0.0
-    best_objective: float = math.inf
-    best_params: list[float] = field(default_factory=list)
-    best_feasible_objective: float = math.inf
-    best_feasible_params: list[float] = field(default_factory=list)
-    best_tmax_s: float = math.inf
-    curve: list[tuple[int, float, float]] = field(default_factory=list)  # (frames, batch mean, best)
+class Plan:
+    root: TrainConfig
+    phys: Physics
+    problem: Problem
+    env: EnvSettings
+    agent: AgentConfig
+    logger: LoggerConfig
+    train: TrainSettings
+    search: CoverageSpec
+    total_frames: int
+    chunk: int
 
 
-def build(cfg: DictConfig) -> tuple[Physics, Problem]:
-    """Validate the whole config (one-line ConfigError on the first problem) and build the physics."""
-    check_keys(cfg, "", TOP_KEYS)
+def prepare(cfg: DictConfig) -> Plan:
+    """Validate the whole config (every group, every rule across groups, the resources)."""
+    root = settings(TrainConfig, cfg, "")
     phys = build_physics(cfg)
-    p = dict(cfg.problem)
-    name = p.pop("name")
-    problem = make_problem(name, **p)
-    check_agent(cfg)
-    check_choice("logger.name", cfg.logger.name, LOGGERS)
-    check_keys(cfg.train, "train.", TRAIN_KEYS)
-    t = cfg.train
-    check_range("train.total_frames", t.total_frames, low=1, integer=True)
-    check_range("train.frames_per_batch", t.frames_per_batch, low=1, integer=True)
-    check_range("train.init_random_frames", t.init_random_frames, low=0, integer=True)
-    check_range("train.updates_per_batch", t.updates_per_batch, low=0, integer=True)
-    check_range("train.checkpoint_every", t.checkpoint_every, low=1, integer=True)
-    check_range("train.eval_every", t.eval_every, low=1, integer=True)
-    check_range("seed", cfg.seed, low=0, integer=True)
-    make_environment(phys, problem, cfg, batch=1)  # validates env.* and curve.box
-    if int(t.frames_per_batch) % int(cfg.env.batch_size):
+    problem = build_problem(cfg)
+    env = settings(EnvSettings, cfg.env, "env")
+    agent = settings(ALGORITHMS[check_choice("agent.name", cfg.agent.get("name"), ALGORITHMS)].Config, cfg.agent, "agent")
+    logger = settings(LOGGERS[check_choice("logger.name", cfg.logger.get("name"), LOGGERS)].Config, cfg.logger, "logger")
+    t = settings(TrainSettings, cfg.train, "train")
+    limits = settings(Limits, cfg.limits, "limits")
+    search = search_spec(phys, env)
+    if t.frames_per_batch % env.batch_size:
         raise ConfigError(f"train.frames_per_batch={t.frames_per_batch} must be a multiple of "
-                          f"env.batch_size={cfg.env.batch_size}")
-    return phys, problem
+                          f"env.batch_size={env.batch_size}")
+    total = t.total_frames
+    if t.budget:
+        total = frames_within(t.budget, t.frames_per_batch, env.batch_size, env.n_steps, t.eval_every, total)
+    if t.frames_per_batch > total:
+        raise ConfigError(f"train.frames_per_batch={t.frames_per_batch} exceeds train.total_frames={total}: "
+                          "not one batch would be collected")
+    if t.updates_per_batch and agent.batch_size > total:
+        raise ConfigError(f"agent.batch_size={agent.batch_size} exceeds train.total_frames={total}: no gradient "
+                          f"update could run; use agent.batch_size <= {total} (or train.updates_per_batch=0)")
+    backend = resolve_backend(search.backend, phys.device, phys.scenario.N)
+    res = resolution_of(phys.curve, search, phys.energy)
+    check_evaluation(res, limits, backend, {"coverage.dt": search.dt, "coverage.grid_n": search.grid_n,
+                                            "energy.dt": phys.energy.dt, "scenario.tau": phys.scenario.tau},
+                     what="one design at the training resolution (env.grid_n, env.dt)")
+    report = resolution_of(phys.curve, phys.coverage, phys.energy)
+    check_evaluation(report, limits, backend, {"coverage.dt": phys.coverage.dt, "coverage.grid_n": phys.coverage.grid_n},
+                     what="one design at the report resolution (coverage.*)")
+    per = frame_bytes(phys.curve.dim, len(problem.score_keys) + 1)
+    check_memory(min(agent.buffer_size, total) * per, limits, f"a replay buffer of {min(agent.buffer_size, total)} "
+                 "transitions", "use a smaller agent.buffer_size or train.total_frames")
+    check_memory(t.frames_per_batch * per * 4, limits, f"a collector batch of {t.frames_per_batch} frames",
+                 "use a smaller train.frames_per_batch")
+    check_time(total * 1.1, res, limits, "training", "use a smaller train.total_frames or env.grid_n / a larger env.dt")
+    chunk = batch_that_fits(res, limits, backend, max(64, env.batch_size // env.num_workers))
+    return Plan(root, phys, problem, env, agent, logger, t, search, total, chunk)
 
 
-class Stop:
-    """Turns SIGINT / SIGTERM into a flag the loop checks, so it can checkpoint and leave cleanly."""
+def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
+    """The training job (the paper's Algorithm 1 with TorchRL pieces)."""
+    from torchrl._utils import timeit
+    from torchrl.collectors import Collector
 
-    def __init__(self) -> None:
-        self.signum: int | None = None
-        self._old = {s: signal.signal(s, self._set) for s in (signal.SIGINT, signal.SIGTERM)}
+    from uavrl.agents import make_algorithm
+    from uavrl.agents.update import Updater
+    from uavrl.envs import make_env
 
-    def _set(self, signum: int, frame: object) -> None:
-        self.signum = signum
-
-    def restore(self) -> None:
-        for s, h in self._old.items():
-            signal.signal(s, h)
-
-
-def make_logger(cfg: DictConfig, run_dir: Path):
-    """TorchRL logger from ``conf/logger/``: csv (default), wandb (offline unless set) or none."""
-    from torchrl.record.loggers import get_logger
-
-    name = cfg.logger.name
-    if name == "none":
-        return None
-    if name == "wandb":
-        import os
-
-        os.environ.setdefault("WANDB_MODE", str(cfg.logger.get("mode", "offline")))
-        return get_logger("wandb", logger_name=str(run_dir), experiment_name="metrics",
-                          wandb_kwargs={"project": cfg.logger.get("project", "uavrl"), "dir": str(run_dir)})
-    return get_logger("csv", logger_name=str(run_dir), experiment_name="metrics")
-
-
-def truncate_csv_logs(run_dir: Path, step: int) -> None:
-    """Drop metric rows logged after ``step`` (they were not checkpointed), so none repeat on resume."""
-    for f in (run_dir / "metrics" / "scalars").rglob("*.csv"):
-        rows = [r for r in f.read_text().splitlines() if r and int(float(r.split(",")[0])) <= step]
-        f.write_text("".join(r + "\n" for r in rows))
-
-
-def save_checkpoint(path: Path, loss, opts, rb, env, prog: Progress) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp")
-    torch.save({"loss": loss.state_dict(), "opt_actor": opts[0].state_dict(), "opt_critic": opts[1].state_dict(),
-                "rb": rb.state_dict(), "progress": asdict(prog), "torch_rng": torch.get_rng_state(),
-                "env_rng": env.rng.get_state()}, tmp)
-    tmp.replace(path)
-
-
-def report(phys: Physics, problem: Problem, params: list[float]) -> tuple[dict, Evaluation]:
-    """Full evaluation of one design at the report resolution (``coverage.*``): summary and maps."""
-    ev = evaluate_designs(phys.curve, torch.tensor([params], dtype=torch.float64), phys.energy, phys.coverage,
-                          phys.device)
-    out = ev.summary(0)
-    out["objective"] = float(problem.objective(ev)[0])
-    out["feasible"] = bool(problem.feasible(ev)[0])
-    return out, ev
-
-
-def greedy_episode(agent, env) -> tuple[list[float], float, float]:
-    """One deterministic episode of the actor from the configured start (env batch [1]).
-
-    Returns the final design, the mean reward and the final objective.
-    """
-    from torchrl.envs.utils import ExplorationType, set_exploration_type
-
-    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
-        td = env.rollout(env.n_steps, agent.actor)
-    nxt = td["next"]
-    return [float(x) for x in nxt["params"][0, -1]], float(nxt["reward"].mean()), float(nxt["objective"][0, -1])
-
-
-def run(cfg: DictConfig, run_dir: Path) -> int:
-    """The training job; returns the exit status (0 done, 130/143 interrupted and checkpointed)."""
-    phys, problem = build(cfg)
-    seed = int(cfg.seed)
+    logging.getLogger("torchrl").setLevel(logging.WARNING)
+    p, t, e = plan, plan.train, plan.env
+    seed = p.root.seed
     torch.manual_seed(seed)
-    env = make_environment(phys, problem, cfg, seed=seed)
-    agent = make_agent(env, cfg)
-    loss, updater = make_loss_module(agent, env, cfg)
-    opts = make_optimizers(loss, cfg)
-    rb = make_replay_buffer(cfg, phys.device)
-    prog = Progress()
-    ckpt = run_dir / "checkpoints" / "last.pt"
-    if ckpt.is_file():  # resume
-        state = torch.load(ckpt, weights_only=False)
-        loss.load_state_dict(state["loss"])
-        opts[0].load_state_dict(state["opt_actor"])
-        opts[1].load_state_dict(state["opt_critic"])
-        rb.load_state_dict(state["rb"])
-        prog = Progress(**state["progress"])
+    objective = Objective(p.phys, p.problem, p.search, chunk=plan.chunk)
+    start = p.phys.design[0]
+    env = make_env(objective, e.n_steps, e.step, e.start, start, e.batch_size, seed, e.num_workers)
+    eval_env = make_env(objective, e.n_steps, e.step, "fixed", start, 1, seed)
+    algo = make_algorithm(p.agent, env)
+    updater = Updater(algo, p.root.compile)
+    rb = make_replay_buffer(min(p.agent.buffer_size, plan.total_frames), p.agent.batch_size, p.phys.device)
+    tracker = BestTracker(p.problem, keep=t.validate)
+    keys = ("feasible", *p.problem.score_keys)
+    ckpt = Checkpoint(folder.path)
+    frames = iteration = 0
+    if resumed and ckpt.exists():
+        state = ckpt.load()
+        algo.load_state_dict(state["algorithm"])
+        updater.load_state_dict(state["updater"])
+        load_buffer(rb, state["buffer"])
+        tracker.load_state_dict(state["tracker"])
+        frames, iteration = int(state["progress"]["frames"]), int(state["progress"]["iteration"])
         torch.set_rng_state(state["torch_rng"])
-        env.rng.set_state(state["env_rng"])
-        truncate_csv_logs(run_dir, prog.frames)
-    t = cfg.train
-    total = int(t.total_frames)
-    logger = make_logger(cfg, run_dir)
-    eval_env = make_environment(phys, problem, cfg, batch=1, seed=seed, start="fixed")
-    stop = Stop()
-    t_start = time.perf_counter() - prog.wall_s
-    pbar = tqdm(total=total, initial=prog.frames, desc=f"{problem.name}/{phys.curve.name}/{cfg.agent.name}",
-                unit="eval", file=sys.stderr)
-    remaining = total - prog.frames
-    if remaining > 0:
-        collector = make_collector(env, agent, cfg, total_frames=remaining,
-                                   init_random_frames=max(0, int(t.init_random_frames) - prog.frames))
-        policy_delay = int(cfg.agent.get("policy_delay", 1))
-        evals_before, env_evals0 = prog.evaluations, env.evaluations
-        try:
-            for data in collector:
-                t_iter = time.perf_counter()
-                prog.iteration += 1
-                prog.frames += data.numel()
-                rb.extend(data.reshape(-1))
-                nxt = data["next"]
-                obj = nxt["objective"].reshape(-1)
-                par = nxt["params"].reshape(-1, 2)
-                tmx = nxt["tmax_worst_s"].reshape(-1)
-                i = int(obj.argmin())
-                if float(obj[i]) < prog.best_objective or not prog.best_params:
-                    prog.best_objective, prog.best_params = float(obj[i]), [float(x) for x in par[i]]
-                ok = tmx <= problem.t_th + 1e-9
-                if problem.kind == "energy_outage" and bool(ok.any()):
-                    masked = torch.where(ok, obj, torch.full_like(obj, math.inf))
-                    j = int(masked.argmin())
-                    if float(masked[j]) < prog.best_feasible_objective:
-                        prog.best_feasible_objective = float(masked[j])
-                        prog.best_feasible_params = [float(x) for x in par[j]]
-                prog.best_tmax_s = min(prog.best_tmax_s, float(tmx.min()))
-                metrics = {"train/reward": float(nxt["reward"].mean()), "train/objective_mean": float(obj.mean()),
-                           "train/objective_best": prog.best_objective, "train/tmax_worst_min_s": float(tmx.min()),
-                           "design/best_" + phys.curve.param_names[0]: prog.best_params[0],
-                           "design/best_" + phys.curve.param_names[1]: prog.best_params[1]}
-                t_upd = time.perf_counter()
-                if prog.frames >= int(t.init_random_frames) and len(rb) >= int(cfg.agent.batch_size):
-                    for _ in range(int(t.updates_per_batch)):
-                        sample = rb.sample()
-                        out = loss(sample)
-                        q_key = "loss_qvalue" if "loss_qvalue" in out.keys() else "loss_value"
-                        update_actor = prog.updates % policy_delay == 0
-                        for o in opts:
-                            o.zero_grad()
-                        (out[q_key] + out["loss_actor"] if update_actor else out[q_key]).backward()
-                        opts[1].step()
-                        if update_actor:
-                            opts[0].step()
-                            updater.step()
-                        prog.updates += 1
-                    metrics["loss/critic"] = float(out[q_key].detach())
-                    metrics["loss/actor"] = float(out["loss_actor"].detach())
-                metrics["time/update_s"] = time.perf_counter() - t_upd
-                if prog.iteration % int(t.eval_every) == 0:
-                    _, metrics["eval/reward"], metrics["eval/objective"] = greedy_episode(agent, eval_env)
-                metrics["time/iteration_s"] = time.perf_counter() - t_iter
-                prog.evaluations = evals_before + env.evaluations - env_evals0
-                prog.curve.append((prog.frames, float(obj.mean()), prog.best_objective))
-                if logger is not None:
-                    for k, v in metrics.items():
-                        logger.log_scalar(k, v, step=prog.frames)
-                pbar.update(data.numel())
-                pbar.set_postfix_str(f"best {prog.best_objective:.4g} {problem.unit}")
-                prog.wall_s = time.perf_counter() - t_start
-                if prog.iteration % int(t.checkpoint_every) == 0 or stop.signum is not None:
-                    save_checkpoint(ckpt, loss, opts, rb, env, prog)
-                if stop.signum is not None:
-                    break
-        finally:
-            collector.shutdown()
-            pbar.close()
-            stop.restore()
-        if stop.signum is not None:
-            print(f"interrupted by signal {stop.signum}: checkpoint saved in {ckpt}; continue with "
-                  f"python -m uavrl.train resume={run_dir}", file=sys.stderr)
-            return 128 + stop.signum
-    prog.wall_s = time.perf_counter() - t_start
-    save_checkpoint(ckpt, loss, opts, rb, env, prog)
-    write_result(cfg, run_dir, phys, problem, greedy_episode(agent, eval_env)[0], prog)
+        env.set_seed(seed + 7919 * iteration)  # episodes in flight restart (documented)
+        truncate_csv_logs(folder.path, frames)
+
+    def save() -> None:
+        ckpt.save({"algorithm": algo.state_dict(), "updater": updater.state_dict(), "buffer": buffer_state(rb),
+                   "tracker": tracker.state_dict(), "progress": {"frames": frames, "iteration": iteration},
+                   "torch_rng": torch.get_rng_state()})
+
+    logger = LOGGERS[p.logger.name].make(p.logger, folder.path)
+    remaining = plan.total_frames - frames
+    timeit.reset()
+    from tqdm import tqdm
+
+    bar = tqdm(total=plan.total_frames, initial=frames, desc=f"{p.problem.name}/{p.phys.curve.name}/{p.agent.name}",
+               unit="frame", file=sys.stderr)
+    last = None
+    with interrupt.deferred():
+        if remaining > 0:
+            collector = Collector(env, algo.exploration, frames_per_batch=t.frames_per_batch, total_frames=remaining,
+                                  init_random_frames=max(0, t.init_random_frames - frames), device=p.phys.device,
+                                  auto_register_policy_transforms=False)
+            try:
+                it = iter(collector)
+                for _ in range(len(collector)):
+                    with timeit("collect"):
+                        data = next(it)
+                    iteration += 1
+                    frames += data.numel()
+                    last = data
+                    track(tracker, data, keys)
+                    algo.anneal(data.numel())
+                    with timeit("rb - extend"):
+                        rb.extend(data.reshape(-1))
+                    metrics = _batch_metrics(data, tracker, p)
+                    if frames >= t.init_random_frames and len(rb) >= p.agent.batch_size:
+                        for _ in range(t.updates_per_batch):
+                            with timeit("rb - sample"):
+                                sample = rb.sample()
+                            with timeit("update"):
+                                losses = updater(sample)
+                            for name, value in losses.items():
+                                metrics[f"loss/{name}"] = float(value)
+                    if iteration % t.eval_every == 0:
+                        with timeit("eval"):
+                            episode = greedy_episode(algo.actor, eval_env, e.n_steps)
+                        track(tracker, episode, keys)
+                        metrics["eval/reward"] = float(episode["next", "reward"].sum())
+                        metrics["eval/objective"] = float(episode["next", "objective"][..., -1, 0])
+                    bar.update(data.numel())
+                    best = tracker.best
+                    bar.set_postfix_str(f"best {best.objective:.5g} {p.problem.unit}" if best else "")
+                    if logger is not None:
+                        logger.log_metrics({**metrics, **timeit.todict(prefix="time"),
+                                            "evaluations": tracker.evaluations}, step=frames)
+                    if iteration % t.checkpoint_every == 0 or interrupt.requested():
+                        save()
+                    if interrupt.requested():
+                        break
+            finally:
+                collector.shutdown()
+                bar.close()
+        if interrupt.requested():
+            return 0  # leaving the deferred block raises Interrupted: the app reports it
+        if last is not None:
+            tracker.count(int(last["next", "done"].sum()))  # the resets after the last step were evaluated too
+        save()
+        episode = greedy_episode(algo.actor, eval_env, e.n_steps)
+        track(tracker, episode, keys)
+        greedy = [float(x) for x in episode["next", "params"].reshape(-1, p.phys.curve.dim)[-1]]
+    tracker.close_trace()
+    finish(plan, folder, tracker, greedy, updater, frames)
     return 0
 
 
-def write_result(cfg: DictConfig, run_dir: Path, phys: Physics, problem: Problem, greedy_params: list[float],
-                 prog: Progress) -> None:
-    """result.json, the learning curve and the best design's figures."""
-    from uavrl.plots import plot_learning_curve, plot_maps, plot_paths
-
-    feasible_seen = problem.kind != "energy_outage" or bool(prog.best_feasible_params)
-    best_params = prog.best_feasible_params if problem.kind == "energy_outage" and feasible_seen else prog.best_params
-    best, ev = report(phys, problem, best_params)
-    greedy = report(phys, problem, greedy_params)[0]
-    result = {
-        "problem": problem.name, "curve": phys.curve.name, "agent": cfg.agent.name, "seed": int(cfg.seed),
-        "objective_unit": problem.unit,
-        "best": best,
-        "greedy_final": greedy,
-        # the same design's objective where it was found: at the training resolution (env.*),
-        # the resolution uavrl.scan uses, so the two compare like with like
-        "best_training_objective": (prog.best_feasible_objective if problem.kind == "energy_outage" and feasible_seen
-                                    else prog.best_objective),
-        "feasible": bool(feasible_seen and best["feasible"]),
-        "best_tmax_worst_s_reached": prog.best_tmax_s,
-        "evaluations": prog.evaluations,
-        "frames": prog.frames,
-        "gradient_updates": prog.updates,
-        "wall_time_s": prog.wall_s,
-        "training_resolution": {"grid_n": int(cfg.env.grid_n), "dt_s": float(cfg.env.dt)},
-        "report_resolution": {"grid_n": phys.coverage.grid_n, "dt_s": phys.coverage.dt},
-    }
-    if problem.kind == "energy_outage":
-        result["t_th_s"] = problem.t_th
-    (run_dir / "result.json").write_text(json.dumps(result, indent=2) + "\n")
-    plot_learning_curve(run_dir / "learning_curve.png", prog.curve, f"{problem.name} objective [{problem.unit}]")
-    grid = ev.cov.as_grid
-    plot_maps(run_dir / "best_maps.png", phys.curve, ev.params[0].numpy(), grid(ev.cov.pc)[0].numpy(),
-              grid(ev.cov.tmax)[0].numpy())
-    plot_paths(run_dir / "best_paths.png", phys.curve, ev.params[0].numpy())
-    print(json.dumps(result))
+def _batch_metrics(data: Any, tracker: BestTracker, p: Plan) -> dict[str, float]:
+    nxt = data["next"]
+    out = {"train/reward": float(nxt["reward"].mean()), "train/objective_mean": float(nxt["objective"].mean())}
+    ends = nxt["done"].reshape(-1)
+    if bool(ends.any()):
+        out["train/episode_reward"] = float(nxt["episode_reward"].reshape(-1)[ends].mean())
+    best = tracker.best
+    if best is not None:
+        out["train/objective_best"] = best.objective
+        out["train/best_feasible"] = float(best.feasible)
+        out.update({f"design/best_{n}": v for n, v in zip(p.phys.curve.param_names, best.params)})
+    if tracker.least_tmax is not None:
+        out["train/tmax_worst_min_s"] = float(tracker.least_tmax.scores["tmax_worst_s"])
+    return out
 
 
-def _overrides_for_check(argv: list[str]) -> list[list[str]]:
-    """Override lists to validate before Hydra starts: a sweep ``k=a,b`` is checked value by value."""
-    plain = [a for a in argv if not a.startswith("-") and not a.startswith("hydra")]
-    lists = [[a for a in plain if "," not in a.split("=", 1)[-1] or a.split("=", 1)[-1].startswith("[")]]
-    for a in plain:
-        key, _, val = a.partition("=")
-        if "," in val and not val.startswith("["):
-            for v in val.split(","):
-                lists.append([*lists[0], f"{key}={v}"])
-    return lists
+def finish(plan: Plan, folder: RunFolder, tracker: BestTracker, greedy: list[float], updater: Any, frames: int) -> None:
+    """Validate the best designs at the report resolution; write result.json and the figures."""
+    from uavrl.plots import plot_learning_curve
+    from uavrl.problems import Candidate
+
+    p = plan
+    val = validate(p.phys, p.problem, tracker.pool)
+    greedy_val = validate(p.phys, p.problem, [Candidate(greedy, {}, 0)])
+    result = solver_result("train", p.agent.name, p.phys, p.problem, tracker, val, p.search, p.root.seed,
+                           greedy_final=greedy_val.record(0, p.problem), frames=frames,
+                           gradient_updates=updater.count, group_steps=dict(updater.steps))
+    folder.write_json("result.json", result)
+    write_figures(folder, p.phys, val)
+    plot_learning_curve(folder.file("learning_curve.png"), [(x.evaluations, x.objective) for x in tracker.trace],
+                        f"{p.problem.name} best objective [{p.problem.unit}]")
+    print(summary_line(result), file=sys.stderr)
+    print(strict_json(result, indent=None))
 
 
-def _fail(msg: str) -> None:
-    print(f"uavrl.train: error: {msg}", file=sys.stderr)
-    sys.exit(2)
+ENTRY = app.Entry("train", prepare, run, may_change=("train.total_frames", "train.budget", "train.checkpoint_every",
+                                                     "train.eval_every", "train.validate", "coverage", "logger",
+                                                     "limits"), doc=__doc__)
 
 
-def main() -> None:
-    """Entry point: validate first (exit 2, one line, nothing written), then run through Hydra."""
-    argv = sys.argv[1:]
-    try:
-        for overrides in _overrides_for_check(argv):
-            cfg = compose("train", overrides)
-            if cfg.resume is not None:
-                if not (Path(str(cfg.resume)) / "checkpoints" / "last.pt").is_file():
-                    raise ConfigError(f"resume={cfg.resume!s}: no checkpoints/last.pt in that folder")
-                cfg = OmegaConf.load(Path(str(cfg.resume)) / "config.yaml")
-            build(cfg)
-    except ConfigError as exc:
-        _fail(str(exc))
-    hydra_main()
+def main(argv: list[str] | None = None) -> int:
+    return app.main(ENTRY, argv)
 
 
-def _hydra_entry(cfg: DictConfig) -> None:
-    from hydra.core.hydra_config import HydraConfig
+if __name__ == "__main__":  # run the importable module, so its classes are the ones the schemas name
+    from uavrl.train import main as _main
 
-    hydra_dir = Path(HydraConfig.get().runtime.output_dir)
-    if cfg.resume is not None:  # continue in the resumed folder; drop the one Hydra just made
-        run_dir = Path(str(cfg.resume))
-        cfg = OmegaConf.load(run_dir / "config.yaml")
-        if hydra_dir.resolve() != run_dir.resolve():
-            shutil.rmtree(hydra_dir, ignore_errors=True)
-    else:
-        run_dir = hydra_dir
-        OmegaConf.set_struct(cfg, False)
-        (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(cfg, resolve=True))
-    try:
-        code = run(cfg, run_dir)
-    except ConfigError as exc:
-        shutil.rmtree(hydra_dir, ignore_errors=True)
-        _fail(str(exc))
-    if code:
-        sys.exit(code)
-
-
-def hydra_main() -> None:
-    import hydra
-
-    hydra.main(config_path="../conf", config_name="train", version_base=None)(_hydra_entry)()
-
-
-if __name__ == "__main__":
-    main()
+    sys.exit(_main())

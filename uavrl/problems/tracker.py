@@ -110,6 +110,11 @@ class BestTracker:
                 break
         self.pool = kept
 
+    def count(self, n: int) -> None:
+        """Count ``n`` evaluations whose designs the solver never saw (an environment's reset after
+        the last collected step, say): they were spent all the same."""
+        self.evaluations += int(n)
+
     def close_trace(self) -> None:
         """Add a last point at the final evaluation count (so curves run to the end of the budget)."""
         if self.best is not None and (not self.trace or self.trace[-1].evaluations < self.evaluations):
