@@ -31,11 +31,13 @@ def test_single_design(tmp_path, args):
     last = json.loads(p.stdout.strip().splitlines()[-1])
     assert KEYS <= last.keys()
     assert last["grid_points"] == int(user_grid(4000.0, 21)[1].sum()) and last["coverage_radius_m"] == pytest.approx(3124.48, abs=0.01)
-    for f in ("config.yaml", "results.jsonl", "maps.npz", "design_000_maps.png", "design_000_paths.png"):
+    for f in ("config.yaml", "run.json", "results.jsonl", "maps/pc.npy", "maps/tmax_s.npy", "maps/grid.npz",
+              "design_000_maps.png", "design_000_paths.png"):
         assert (out / f).is_file(), f
-    maps = np.load(out / "maps.npz")
-    assert maps["pc"].shape == (1, 21, 21) and np.isnan(maps["pc"][0, 0, 0])
-    assert np.nanmax(maps["tmax_s"]) == pytest.approx(last["tmax_worst_s"])
+    pc, tmax = np.load(out / "maps/pc.npy"), np.load(out / "maps/tmax_s.npy")
+    assert pc.shape == (1, 21, 21) and np.isnan(pc[0, 0, 0])
+    assert np.nanmax(tmax) == last["tmax_worst_s"]
+    assert json.loads((out / "run.json").read_text())["status"] == "done"
 
 
 def test_designs_csv_in_order_and_equal_to_single_runs(tmp_path):
@@ -66,6 +68,7 @@ def test_designs_csv_in_order_and_equal_to_single_runs(tmp_path):
     (["curve=ellipse"], "unknown option curve=ellipse: allowed oval, spiral"),
     (["curve.kk=1"], "unknown config key 'curve.kk'"),
     (["energy.method=eq16"], "energy.method (curve=spiral)='eq16' is not a known option"),
+    (["+foo=1"], "unknown config key 'foo'"),
 ])
 def test_bad_input_exits_2_with_one_line(tmp_path, args, needle):
     p, out = run(args, tmp_path)
@@ -77,9 +80,12 @@ def test_bad_input_exits_2_with_one_line(tmp_path, args, needle):
 
 @pytest.mark.parametrize("content,needle", [
     ("k,z\n1,2\n", "has columns k,z: allowed k,zeta"),
-    ("k,zeta\n1,abc\n", "designs line 2 column zeta='abc' must be a number"),
+    ("k,zeta\n1,abc\n", "line 2 column zeta: 'abc' is not a number"),
     ("k,zeta\n1\n", "line 2: expected 2 values, got 1"),
-    ("k,zeta\n1,2\n-1,3\n", "data row 1: curve.k=-1 is out of range"),
+    ("k,zeta\n1,2\n-1,3\n", "line 3: curve.k=-1 is out of range"),
+    ("k,zeta\n\n\n1,2\n\n-1,3\n", "line 6: curve.k=-1 is out of range"),  # blank lines counted
+    ("k,zeta\n1_3,2\n", "line 2 column k: '1_3' is not a number"),
+    ("k,zeta\nnan,2\n", "line 2 column k: 'nan' is not a number"),
     ("", "is empty"),
 ])
 def test_malformed_csv(tmp_path, content, needle):

@@ -13,10 +13,12 @@ import pytest
 import torch
 from torchrl.envs.utils import check_env_specs
 
-from uavrl.agents import make_environment
 from uavrl.config import compose
-from uavrl.problems import PROBLEMS
-from uavrl.train import build
+from uavrl.envs import make_env
+from uavrl.objective import Objective, search_spec
+from uavrl.train import prepare
+
+PROBLEMS = ["P1", "P2", "P3a", "P3b", "P4"]
 
 TINY = ["train=quick", "train.total_frames=128", "train.init_random_frames=64", "env.grid_n=11", "env.dt=10",
         "env.n_steps=3", "coverage.grid_n=15", "coverage.dt=5", "agent.batch_size=32", "logger=csv"]
@@ -28,8 +30,8 @@ ENV = {**os.environ, "WANDB_MODE": "disabled"}
 @pytest.mark.parametrize("agent", ["td3", "ddpg"])
 def test_config_composes_and_validates(problem, curve, agent):
     cfg = compose("train", [f"problem={problem}", f"curve={curve}", f"agent={agent}"])
-    phys, prob = build(cfg)
-    assert prob.name == problem and phys.curve.name == curve and cfg.agent.name == agent
+    plan = prepare(cfg)
+    assert plan.problem.name == problem and plan.phys.curve.name == curve and plan.agent.name == agent
 
 
 def test_problem_picks_the_papers_curve_unless_told():
@@ -41,17 +43,19 @@ def test_problem_picks_the_papers_curve_unless_told():
 @pytest.mark.parametrize("batch", [None, 16])
 def test_check_env_specs(curve, problem, batch):
     cfg = compose("train", [f"problem={problem}", f"curve={curve}", "env.grid_n=11", "env.dt=10"])
-    phys, prob = build(cfg)
-    env = make_environment(phys, prob, cfg, batch=batch or 1)
+    plan = prepare(cfg)
+    objective = Objective(plan.phys, plan.problem, search_spec(plan.phys, plan.env))
     if batch is None:  # batch_size [] as well
         from uavrl.envs import DesignEnv
 
-        env = DesignEnv(env.curve, prob, env.box, env.energy, env.coverage, n_steps=3, batch_size=())
+        env = DesignEnv(objective, batch_size=())
+    else:
+        env = make_env(objective, n_steps=3, batch=batch)
     check_env_specs(env)
-    td = env.rollout(7)
+    td = env.rollout(7, break_when_any_done=False)
     # truncation, not termination, at the step limit; the box (and a <= b) always hold
     assert not bool(td["next", "terminated"].any())
-    lo, hi = env.box
+    lo, hi = plan.phys.box
     p = td["next", "params"]
     assert bool((p >= lo - 1e-9).all() and (p <= hi + 1e-9).all())
     if curve == "oval":
@@ -70,9 +74,13 @@ def test_smoke_run(tmp_path, problem, agent):
     p, out = train([f"problem={problem}", f"agent={agent}", *TINY], tmp_path)
     assert p.returncode == 0, p.stderr[-2000:]
     res = json.loads((out / "result.json").read_text())
-    for key in ("avg_power_w", "tmax_worst_s", "coverage_min", "coverage_mean", "hole_fraction"):
+    for key in ("avg_power_w", "tmax_worst_s", "coverage_min", "coverage_mean", "hole_fraction", "objective", "feasible"):
         assert key in res["best"] and key in res["greedy_final"]
-    assert res["evaluations"] >= 128 and res["frames"] == 128 and res["wall_time_s"] > 0
+    assert res["frames"] == 128 and res["wall_time_s"] > 0
+    # every evaluation counted: 128 frames (8 steps of 16 designs); 16 resets at the start and after
+    # each of the two episodes that end (steps 3 and 6); two greedy episodes (after batch 2 and at
+    # the end) of one reset and 3 steps
+    assert res["evaluations"] == 128 + 16 * (1 + 8 // 3) + 4 * (128 // 64 // 2 + 1)
     for f in ("config.yaml", "checkpoints/last.pt", "learning_curve.png", "best_maps.png", "best_paths.png"):
         assert (out / f).is_file(), f
     assert (out / "metrics" / "scalars" / "train" / "objective_best.csv").is_file()
@@ -85,6 +93,7 @@ def test_smoke_run(tmp_path, problem, agent):
     (["problem=P1", "problem.t_th=3"], "unknown config key 'problem.t_th'"),
     (["curve.k=0"], "curve.k=0 is out of range"),
     (["env.n_steps=0"], "env.n_steps=0 is out of range"),
+    (["agent.policy_delay=0"], "agent.policy_delay=0 is out of range"),
     (["-m", "problem=P4", "problem.t_th=1,-4"], "problem.t_th=-4 is out of range"),
 ])
 def test_bad_override_exits_2_with_one_line(tmp_path, args, needle):
@@ -122,35 +131,3 @@ def test_kill_and_resume(tmp_path):
     assert json.loads((out / "result.json").read_text())["frames"] == 1280
 
 
-@pytest.mark.parametrize("problem", ["P2", "P4"])
-def test_scan_finds_the_grid_optimum(tmp_path, problem):
-    # The scan's optimum must be the minimum of an independent evaluation of the same grid.
-    from uavrl.physics import CoverageSpec, evaluate_designs
-    from uavrl.scan import scan
-
-    cfg = compose("train", [f"problem={problem}", "env.grid_n=11", "env.dt=10"])
-    res, grid, axes, names = scan(cfg, 4)
-    phys, prob = build(cfg)
-    g0, g1 = np.meshgrid(*axes, indexing="ij")
-    params = torch.tensor(np.stack((g0.ravel(), g1.ravel()), -1))
-    ok = params[:, 0] <= params[:, 1] if phys.curve.name == "oval" else torch.ones(len(params), dtype=torch.bool)
-    ev = evaluate_designs(phys.curve, params[ok], phys.energy, CoverageSpec(grid_n=11, dt=10.0))
-    assert res["best"]["objective"] == pytest.approx(float(prob.objective(ev).min()), rel=1e-12)
-    assert res["designs"] == int(ok.sum())
-
-
-def test_quality_table_reports_gaps(tmp_path):
-    from uavrl.quality import table
-
-    (tmp_path / "scan").mkdir()
-    (tmp_path / "scan" / "P1.json").write_text(json.dumps(
-        {"best": {"k": 0.9, "zeta": 14.0, "objective": 100.0, "tmax_worst_s": 200.0}, "best_tmax_worst_s": 40.0}))
-    for seed, obj in ((0, 101.0), (1, 100.0)):
-        d = tmp_path / "train" / f"{seed}_P1"
-        d.mkdir(parents=True)
-        best = {"k": 0.9, "zeta": 14.0, "avg_power_w": obj, "tmax_worst_s": 210.0}
-        d.joinpath("result.json").write_text(json.dumps(
-            {"problem": "P1", "curve": "spiral", "seed": seed, "objective_unit": "W", "best": best,
-             "best_training_objective": obj, "evaluations": 10, "wall_time_s": 1.0}))
-    row = table(tmp_path).splitlines()[-1]
-    assert "+1.000 %" in row and "+0.000 %" in row and "s0: 101" in row

@@ -15,16 +15,23 @@ class ConfigError(ValueError):
     """A configuration key or a design parameter is missing, malformed or out of range."""
 
 
+def show(value: Any) -> str:
+    """A value as a message shows it: numbers in short form (``0``, ``1e+06``), strings quoted."""
+    if isinstance(value, float):
+        return f"{value:g}"
+    return repr(value)
+
+
 def as_number(key: str, value: Any) -> float:
     """Return ``value`` as a finite float, or raise ConfigError naming ``key``."""
     if isinstance(value, bool):
-        raise ConfigError(f"{key}={value!r} must be a number")
+        raise ConfigError(f"{key}={show(value)} must be a number")
     try:
         x = float(value)
     except (TypeError, ValueError):
-        raise ConfigError(f"{key}={value!r} must be a number") from None
+        raise ConfigError(f"{key}={show(value)} must be a number") from None
     if not math.isfinite(x):
-        raise ConfigError(f"{key}={value!r} must be a finite number")
+        raise ConfigError(f"{key}={show(value)} must be a finite number")
     return x
 
 
@@ -51,7 +58,7 @@ def check_range(
     """
     x = as_number(key, value)
     if integer and x != int(x):
-        raise ConfigError(f"{key}={value!r} must be an integer")
+        raise ConfigError(f"{key}={show(value)} must be an integer")
     parts = []
     if low is not None:
         parts.append(_bound(low, low_open, True))
@@ -61,7 +68,7 @@ def check_range(
         high is not None and (x > high or (high_open and x == high))
     )
     if bad:
-        raise ConfigError(f"{key}={value!r} is out of range: allowed {' and '.join(parts)}")
+        raise ConfigError(f"{key}={show(value)} is out of range: allowed {' and '.join(parts)}")
     return int(x) if integer else x
 
 
@@ -122,7 +129,7 @@ def config_error_line(exc: BaseException) -> str:
         if isinstance(e, MissingMandatoryValue):
             return f"{key} has no value: set {key}=..."
         if isinstance(e, ValidationError):
-            return f"{key}={e.value!r}: {_first_line(e.msg)}"
+            return f"{key}={show(e.value)}: {_first_line(e.msg)}"
         if isinstance(e, InterpolationResolutionError):
             return f"{key}: {_first_line(e.msg)}"
         return f"{key}: {_first_line(e.msg or e)}"

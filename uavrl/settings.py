@@ -15,7 +15,7 @@ from functools import lru_cache
 from types import UnionType
 from typing import Any, ClassVar, Union, get_args, get_origin, get_type_hints
 
-from uavrl.errors import ConfigError, as_number
+from uavrl.errors import ConfigError, as_number, show
 
 
 @dataclass(frozen=True)
@@ -52,17 +52,17 @@ class Rule:
             return None
         if self.choices is not None:
             if value not in self.choices:
-                raise ConfigError(f"{key}={value!r} is not a known option: allowed {self.describe()}")
+                raise ConfigError(f"{key}={show(value)} is not a known option: allowed {self.describe()}")
             return str(value)
         if kind not in (int, float):
             return value
         x = as_number(key, value)
         if self.integer and x != int(x):
-            raise ConfigError(f"{key}={value!r} must be an integer")
+            raise ConfigError(f"{key}={show(value)} must be an integer")
         bad = ((self.ge is not None and x < self.ge) or (self.gt is not None and x <= self.gt)
                or (self.le is not None and x > self.le) or (self.lt is not None and x >= self.lt))
         if bad:
-            raise ConfigError(f"{key}={value!r} is out of range: allowed {self.describe()}")
+            raise ConfigError(f"{key}={show(value)} is out of range: allowed {self.describe()}")
         return int(x) if self.integer else x
 
 

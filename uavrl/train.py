@@ -211,8 +211,8 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
                 bar.close()
         if interrupt.requested():
             return 0  # leaving the deferred block raises Interrupted: the app reports it
-        if last is not None:
-            tracker.count(int(last["next", "done"].sum()))  # the resets after the last step were evaluated too
+        if last is not None:  # episodes that ended at the very last step were reset (evaluated) unseen
+            tracker.count(int(last["next", "done"][..., -1, :].sum()))
         save()
         episode = greedy_episode(algo.actor, eval_env, e.n_steps)
         track(tracker, episode, keys)
