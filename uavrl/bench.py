@@ -1,9 +1,13 @@
-"""Evaluator benchmark: ``python -m uavrl.bench`` (``make bench``) -> ``runs/bench/evaluate.json``.
+"""Benchmarks: ``python -m uavrl.bench [--quick] [--out DIR]`` (``make bench``) -> ``<run folder>/bench.json``.
 
-Full evaluations per second (average power + P_c and T_max maps) through
-:func:`uavrl.physics.evaluate_designs`, the path every caller uses, for each (grid, dt, batch)
-setting and both curve families; the brute-force NumPy reference (``tests/reference.py``) is timed
-in the same run. Each setting runs in its own process so its peak memory (max RSS) is its own.
+* Full evaluations per second (average power + P_c and T_max maps) through
+  :func:`uavrl.physics.evaluate_designs`, the path every caller uses, for each (grid, dt, batch)
+  setting and both curve families; the brute-force NumPy reference (``tests/reference.py``) is timed
+  in the same run. Each setting runs in its own process so its peak memory (max RSS) is its own.
+* Gradient updates per second of the agents' update step (TD3, Table 1 sizes), eager and wrapped in
+  ``torch.compile`` (``compile.enabled``), compile time apart.
+
+Writes into a run folder (default ``runs/bench/<time>``; ``--out DIR`` must be new or empty).
 """
 
 from __future__ import annotations
@@ -19,6 +23,9 @@ import time
 from pathlib import Path
 
 import torch
+
+from uavrl.errors import ConfigError
+from uavrl.runs import RunFolder
 
 SETTINGS = [  # (grid_n, dt_s, batch)
     (101, 0.1, 1), (101, 0.1, 16), (101, 0.1, 64),
@@ -90,21 +97,44 @@ def worker(curve: str, grid_n: int, dt: float, batch: int, backend: str, min_tim
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--out", default=str(REPO / "runs" / "bench" / "evaluate.json"))
+    ap.add_argument("--out", default=None, help="run folder (default runs/bench/<time>); must be new or empty")
     ap.add_argument("--min-time", type=float, default=3.0, help="seconds to time each setting (default 3)")
     ap.add_argument("--quick", action="store_true", help="batch-1 settings and 1 s of timing only")
     ap.add_argument("--backends", default="native,torch",
                     help="comma-separated coverage backends to time (default native,torch)")
+    ap.add_argument("--updates", default="eager,compiled", help="update-step variants to time: eager,compiled or none")
     ap.add_argument("--worker", nargs=5, help=argparse.SUPPRESS)
-    a = ap.parse_args(argv)
+    ap.add_argument("--update-worker", choices=("eager", "compiled"), help=argparse.SUPPRESS)
+    try:
+        a = ap.parse_args(argv)
+    except SystemExit as e:
+        return int(e.code or 0)
     if a.worker:
         curve, n, dt, b, backend = a.worker
         print(json.dumps(worker(curve, int(n), float(dt), int(b), backend, a.min_time)))
         return 0
+    if a.update_worker:
+        print(json.dumps(update_worker(a.update_worker == "compiled", a.min_time)))
+        return 0
     backends = [x.strip() for x in a.backends.split(",") if x.strip()]
-    for x in backends:
-        if x not in ("native", "torch"):
-            ap.error(f"--backends: {x!r} is not a known backend: allowed native, torch")
+    updates = [x.strip() for x in a.updates.split(",") if x.strip() and x.strip() != "none"]
+    try:
+        for x in backends:
+            if x not in ("native", "torch"):
+                raise ConfigError(f"--backends: {x!r} is not a known backend: allowed native, torch")
+        for x in updates:
+            if x not in ("eager", "compiled"):
+                raise ConfigError(f"--updates: {x!r} is not a known variant: allowed eager, compiled, none")
+        if not a.min_time > 0:
+            raise ConfigError(f"--min-time={a.min_time:g} is out of range: allowed > 0 (s)")
+        default = a.out is None
+        out = Path(a.out or f"runs/bench/{time.strftime('%Y-%m-%d_%H-%M-%S')}")
+        folder = RunFolder.create(out, key="--out", config_yaml=json.dumps(vars(a), indent=2) + "\n",
+                                  info={"entry": "bench", "argv": list(sys.argv[1:] if argv is None else argv)},
+                                  unique=default, resumable=False)
+    except ConfigError as e:
+        print(f"uavrl.bench: error: {e}", file=sys.stderr)
+        return 2
     settings = [s for s in SETTINGS if s[2] == 1] if a.quick else SETTINGS
     min_time = "1" if a.quick else str(a.min_time)
     rows = []
@@ -136,11 +166,14 @@ def main(argv: list[str] | None = None) -> int:
         "time": time.strftime("%Y-%m-%d %H:%M:%S"),
         "results": rows,
     }
-    out = Path(a.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(report, indent=2) + "\n")
+    report["update_step"] = [{"variant": v, **_spawn_update(v, min_time)} for v in tqdm(updates, desc="updates", file=sys.stderr)]
+    folder.write_json("bench.json", report)
+    folder.update_info(status="done")
     print(format_table(rows))
-    print(f"written: {out}")
+    for u in report["update_step"]:
+        print(f"update step ({u['variant']}): {u['updates_per_s']:.1f} updates/s "
+              f"(first call {u['first_call_s']:.2f} s)")
+    print(f"written: {folder.file('bench.json')}")
     return 0
 
 
@@ -190,6 +223,42 @@ def work_per_eval(curve: str, grid_n: int, dt: float) -> dict:
     }
 
 
+def update_worker(compiled: bool, min_time: float) -> dict:
+    """Time the agents' update step (TD3, Table 1: hidden [256, 256], batch 256) in this process."""
+    from uavrl.agents import TD3, TD3Config
+    from uavrl.agents.update import CompileSettings, Updater
+    from uavrl.config import compose
+    from uavrl.envs import make_env
+    from uavrl.objective import Objective, search_spec
+    from uavrl.train import prepare
+
+    torch.manual_seed(0)
+    plan = prepare(compose("train", ["problem=P1", "env.grid_n=11", "env.dt=10"]))
+    env = make_env(Objective(plan.phys, plan.problem, search_spec(plan.phys, plan.env)), n_steps=20, batch=16)
+    algo = TD3(TD3Config(), env)
+    updater = Updater(algo, CompileSettings(enabled=compiled))
+    batch = env.rollout(256, break_when_any_done=False).reshape(-1)[:256]
+    t0 = time.perf_counter()
+    updater(batch)
+    updater(batch)  # both branches (critic only, critic and actor) are traced on the first two calls
+    first = time.perf_counter() - t0
+    reps, t0 = 0, time.perf_counter()
+    while True:
+        updater(batch)
+        reps += 1
+        if time.perf_counter() - t0 >= min_time:
+            break
+    return {"updates_per_s": reps / (time.perf_counter() - t0), "first_call_s": first, "updates": reps}
+
+
+def _spawn_update(variant: str, min_time: str) -> dict:
+    p = subprocess.run([sys.executable, "-m", "uavrl.bench", "--min-time", min_time, "--update-worker", variant],
+                       capture_output=True, text=True, cwd=REPO)
+    if p.returncode != 0:
+        raise RuntimeError(p.stderr.strip().splitlines()[-1] if p.stderr.strip() else "update worker failed")
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
 def _spawn_setting(curve: str, n: int, dt: float, b: int, backend: str, min_time: str) -> dict:
     """Run one setting in a fresh process (so its peak RSS is its own) and return its figures."""
     worker_args = [curve, str(n), str(dt), str(b), backend]
@@ -214,5 +283,7 @@ def format_table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+if __name__ == "__main__":  # run the importable module (its worker processes import it too)
+    from uavrl.bench import main as _main
+
+    sys.exit(_main())

@@ -25,6 +25,7 @@ class PaperRow:
     power_w: float
     tmax_s: float
     t_th_s: float | None
+    text_tmax_s: float | None  # where the paper's text quotes another T_max for the same design
 
 
 def paper_rows() -> list[PaperRow]:
@@ -35,7 +36,8 @@ def paper_rows() -> list[PaperRow]:
         design = {k: float(r[k]) for k in ("k", "zeta", "a", "b") if r[k]}
         out.append(PaperRow(r["id"], r["table"], tuple(int(f) for f in r["figures"].split(";") if f), r["problem"],
                             r["curve"], r["label"], design, float(r["power_w"]), float(r["tmax_s"]),
-                            float(r["t_th_s"]) if r["t_th_s"] else None))
+                            float(r["t_th_s"]) if r["t_th_s"] else None,
+                            float(r["text_tmax_s"]) if r["text_tmax_s"] else None))
     return out
 
 

@@ -1,57 +1,102 @@
-"""Compare the paper's Tables 2-5 with our physics under each convention.
+"""The convention audit: ``python -m uavrl.paper_check [coverage.grid_n=101] [coverage.dt=0.1]``.
 
-``python -m uavrl.paper_check [--grid 101] [--dt 0.1]`` prints a Markdown table: for every design
-the paper reports, its average power (W) and worst T_max (s) next to ours for each energy method
-and each trajectory convention. The paper's numbers live in ``uavrl/data/paper_tables.csv``.
+Every design the paper reports (Tables 2-5, ``uavrl/data/paper_tables.csv``), its average power
+under each energy method and power step (``energy_dts``) and its worst T_max under each trajectory
+convention and coverage window (``windows``) at the report resolution (``coverage.*``), next to the
+paper's numbers; which reading comes closest, and the inconsistencies the numbers reveal
+(:mod:`uavrl.audit`). Writes ``audit.json`` and ``AUDIT.md`` into its run folder (default
+``runs/paper_check/<time>``) and prints the Markdown.
 """
 
 from __future__ import annotations
 
-import argparse
-import csv
-from importlib import resources
+import sys
+from dataclasses import dataclass
+from typing import Any
 
-import torch
+from omegaconf import DictConfig
 
-from uavrl.physics import CoverageSpec, Scenario, average_power, coverage, make_curve
-from uavrl.physics.energy import METHODS
-
-CONVENTIONS = {
-    "spiral": [{"wrap": w} for w in ("period4", "period2", "sawtooth")],
-    "oval": [{"schedule": s, "traverse": t} for s in ("delay", "rotate", "both") for t in ("continuous", "jump")],
-}
-
-
-def paper_rows() -> list[dict]:
-    """The paper's reported designs and values (Tables 2-5)."""
-    text = resources.files("uavrl.data").joinpath("paper_tables.csv").read_text()
-    return list(csv.DictReader(text.splitlines()))
+from uavrl import app
+from uavrl.audit import audit, findings, markdown
+from uavrl.config import settings
+from uavrl.errors import ConfigError, check_choice
+from uavrl.experiment import DEVICES
+from uavrl.physics import CoverageSpec, Scenario
+from uavrl.physics.coverage import WINDOWS
+from uavrl.resources import Limits, check_evaluation, resolution_of
+from uavrl.runs import RunFolder
+from uavrl.settings import Settings, setting
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--grid", type=int, default=101)
-    ap.add_argument("--dt", type=float, default=0.1)
-    ap.add_argument("--energy-dt", type=float, default=1.0)
-    a = ap.parse_args(argv)
-    s = Scenario()
-    spec = CoverageSpec(grid_n=a.grid, dt=a.dt)
-    print(f"grid {a.grid}, coverage dt {a.dt} s, energy dt {a.energy_dt} s, window tau\n")
-    print("| table | problem | design | paper P (W) | ours P (W) by method | paper T_max (s) | ours worst T_max (s) by convention |")
-    print("|---|---|---|---|---|---|---|")
-    for r in paper_rows():
-        name = r["curve"]
-        p = torch.tensor([[float(r["p1"]), float(r["p2"])]], dtype=torch.float64)
-        c0 = make_curve(name, s)
-        powers = ", ".join(f"{m} {float(average_power(c0, p, m, a.energy_dt)):.1f}" for m in METHODS[name])
-        tm = []
-        for opts in CONVENTIONS[name]:
-            res = coverage(make_curve(name, s, **opts), p, spec)
-            tm.append(f"{'/'.join(opts.values())} {float(res.tmax_worst[0]):g}")
-        design = ", ".join(f"{n}={float(v):g}" for n, v in zip(c0.param_names, p[0]))
-        print(f"| {r['table']} | {r['problem']} | {design} | {r['power_w']} | {powers} | {r['tmax_s']} | {'; '.join(tm)} |")
+@dataclass(frozen=True)
+class PaperCheckConfig(Settings):
+    scenario: Any = None
+    energy: Any = None
+    coverage: Any = None
+    limits: Any = None
+    energy_dts: tuple[float, ...] = setting(default_factory=lambda: (0.1, 1.0, 4.0, 10.0),
+                                            doc="power sample steps to try (s)")
+    windows: tuple[str, ...] = setting(default_factory=lambda: ("tau", "steady"), doc="coverage windows to try")
+    device: str = setting("cpu", doc="where the physics runs", choices=DEVICES)
+    resume: str | None = setting(None, doc="a run folder to continue, or auto", optional=True)
+
+    def check(self) -> None:
+        dts = tuple(self.energy_dts)
+        if not dts or any(not isinstance(d, (int, float)) or not d > 0 for d in dts):
+            raise ConfigError(f"energy_dts={list(dts)}: allowed a non-empty list of steps > 0 (s)")
+        object.__setattr__(self, "energy_dts", tuple(float(d) for d in dts))
+        ws = tuple(check_choice("windows", w, WINDOWS) for w in self.windows)
+        if not ws:
+            raise ConfigError("windows=[]: allowed a non-empty list of tau, steady")
+        object.__setattr__(self, "windows", ws)
+
+
+@dataclass
+class Plan:
+    root: PaperCheckConfig
+    scenario: Scenario
+    spec: CoverageSpec
+
+
+def prepare(cfg: DictConfig) -> Plan:
+    from uavrl.physics import make_curve
+    from uavrl.physics.coverage import check_resolution
+
+    root = settings(PaperCheckConfig, cfg, "")
+    scenario = settings(Scenario, cfg.scenario, "scenario")
+    spec = settings(CoverageSpec, cfg.coverage, "coverage")
+    limits = settings(Limits, cfg.limits, "limits")
+    from uavrl.physics import EnergySpec
+
+    energy = settings(EnergySpec, cfg.energy, "energy")
+    for name in ("spiral", "oval"):
+        curve = make_curve(name, scenario)
+        for w in root.windows:
+            check_resolution(curve, CoverageSpec(spec.grid_n, spec.dt, w, spec.hole_threshold, spec.backend, spec.threads))
+        res = resolution_of(curve, spec, energy)
+        check_evaluation(res, limits, spec.backend, {"coverage.dt": spec.dt, "coverage.grid_n": spec.grid_n})
+    return Plan(root, scenario, spec)
+
+
+def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
+    rows = audit(plan.scenario, plan.spec, list(plan.root.energy_dts), list(plan.root.windows))
+    found = findings(rows, plan.scenario)
+    folder.write_json("audit.json", {"rows": rows, "findings": found,
+                                     "resolution": {"grid_n": plan.spec.grid_n, "dt_s": plan.spec.dt}})
+    md = markdown(rows, found, plan.spec)
+    folder.write_text("AUDIT.md", md)
+    print(md)
     return 0
 
 
-if __name__ == "__main__":
-    raise SystemExit(main())
+ENTRY = app.Entry("paper_check", prepare, run, may_change=("limits",), doc=__doc__)
+
+
+def main(argv: list[str] | None = None) -> int:
+    return app.main(ENTRY, argv)
+
+
+if __name__ == "__main__":  # run the importable module, so its classes are the ones the schemas name
+    from uavrl.paper_check import main as _main
+
+    sys.exit(_main())

@@ -104,7 +104,8 @@ class RunFolder:
 
     # ---- creating ----------------------------------------------------------------------------
     @classmethod
-    def create(cls, path: Path, *, key: str, config_yaml: str, info: dict[str, Any], unique: bool) -> RunFolder:
+    def create(cls, path: Path, *, key: str, config_yaml: str, info: dict[str, Any], unique: bool,
+               resumable: bool = True) -> RunFolder:
         """Create the run folder ``path`` with ``config.yaml`` and ``run.json`` in one atomic step.
 
         ``key`` names the setting that chose the path (for messages, e.g. ``hydra.run.dir``);
@@ -133,8 +134,9 @@ class RunFolder:
                         raise ConfigError(f"{key}={str(target)!r}: cannot create the run folder: {_why(e)}") from None
                     if not unique:
                         what = "a file" if target.is_file() else "a folder that is not empty"
-                        raise ConfigError(f"{key}={str(target)!r} is {what}: a new run needs a new or empty folder "
-                                          f"(continue a run with resume={target})") from None
+                        hint = f" (continue a run with resume={target})" if resumable else ""
+                        raise ConfigError(f"{key}={str(target)!r} is {what}: a new run needs a new or empty "
+                                          f"folder{hint}") from None
             raise ConfigError(f"{key}={str(path)!r}: no free name found (1000 suffixes taken)")
         except OSError as e:
             raise ConfigError(f"{key}={str(path)!r}: cannot write the run folder: {_why(e)}") from None
