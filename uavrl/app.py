@@ -29,7 +29,7 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 
 from uavrl import interrupt
-from uavrl.config import compose, config_dir, sweep_jobs
+from uavrl.config import compose, config_dir, is_sweep_override, sweep_jobs
 from uavrl.errors import ConfigError
 from uavrl.runs import CONFIG_FILE, RunFolder
 
@@ -48,6 +48,8 @@ class Entry:
     run: Callable[[Any, RunFolder, bool], int]
     may_change: tuple[str, ...] = ("limits",)
     doc: str = ""
+    check_resumable: Callable[[RunFolder], None] | None = None
+    """Checks a run folder about to be continued (its checkpoint, say) before anything is written."""
 
     @property
     def prog(self) -> str:
@@ -155,6 +157,9 @@ def run_job(entry: Entry, cfg: DictConfig, run_dir: Path, overrides: list[str], 
         folder.lock()
         resumed = True
     prepared = entry.prepare(cfg)
+    if folder is not None and entry.check_resumable is not None:
+        entry.check_resumable(folder)
+    interrupt.pause_point("validated")
     fresh = folder is None
     new_yaml = OmegaConf.to_yaml(cfg, resolve=True)
     if not fresh and folder.info.get("status") == "done" and folder.file(CONFIG_FILE).read_text() == new_yaml:
@@ -172,6 +177,7 @@ def run_job(entry: Entry, cfg: DictConfig, run_dir: Path, overrides: list[str], 
         else:
             folder.write_text(CONFIG_FILE, new_yaml)
         folder.update_info(status="running", pid=os.getpid())
+        interrupt.pause_point("created")
         print(f"run folder: {folder.path}", file=sys.stderr)
         code = entry.run(prepared, folder, resumed)
     except interrupt.Interrupted as e:
@@ -202,11 +208,12 @@ def _single(entry: Entry, argv: list[str]) -> int:
 def _validate_sweep(entry: Entry, argv: list[str]) -> int:
     overrides = [a for a in argv if not a.startswith("-")]
     jobs = sweep_jobs(entry.name, overrides)
+    swept = {o.split("=", 1)[0] for o in overrides if is_sweep_override(o)}
     for i, job in enumerate(jobs):
         try:
             entry.prepare(compose(entry.name, job))
         except ConfigError as e:
-            which = " ".join(o for o in job if not o.startswith("hydra")) or "(defaults)"
+            which = " ".join(o for o in job if o.split("=", 1)[0] in swept) or "(defaults)"
             raise ConfigError(f"sweep job {i} of {len(jobs)} ({which}): {e}") from None
     return len(jobs)
 

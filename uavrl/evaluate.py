@@ -147,6 +147,7 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
             folder.append_lines(RESULTS, lines)
             print("\n".join(lines), flush=True)
             bar.update(k)
+            interrupt.pause_point("batch")
             if interrupt.requested():
                 break
     if len(folder.read_lines(RESULTS)) < total:

@@ -53,3 +53,25 @@ def deferred() -> Iterator[None]:
     if _state["depth"] == 0 and _state["signum"] is not None:
         signum, _state["signum"] = _state["signum"], None
         raise Interrupted(signum)
+
+
+def pause_point(name: str) -> None:
+    """A place where a fault-injection test can stop the process (a debugging hook).
+
+    If ``$UAVRL_PAUSE_AT`` names this point, write ``$UAVRL_PAUSE_FILE`` (when set) and sleep until
+    a signal arrives, so a test can send SIGINT or SIGKILL at exactly this moment. Points: after
+    validation (``validated``), right after the run folder is created (``created``), after each
+    streamed batch (``batch``), after each training iteration (``iteration``)."""
+    import os
+    import time
+
+    if os.environ.get("UAVRL_PAUSE_AT") != name:
+        return
+    marker = os.environ.get("UAVRL_PAUSE_FILE")
+    if marker:
+        with open(marker, "w") as fh:
+            fh.write(f"{os.getpid()} {name}\n")
+    while True:
+        time.sleep(0.05)
+        if _state["depth"] > 0 and _state["signum"] is not None:
+            return

@@ -149,6 +149,7 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
         frames, iteration = int(state["progress"]["frames"]), int(state["progress"]["iteration"])
         torch.set_rng_state(state["torch_rng"])
         env.set_seed(seed + 7919 * iteration)  # episodes in flight restart (documented)
+    if resumed:  # rows logged after the last checkpoint (all of them, without one) are dropped
         truncate_csv_logs(folder.path, frames)
 
     def save() -> None:
@@ -202,6 +203,7 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
                     if logger is not None:
                         logger.log_metrics({**metrics, **timeit.todict(prefix="time"),
                                             "evaluations": tracker.evaluations}, step=frames)
+                    interrupt.pause_point("iteration")
                     if iteration % t.checkpoint_every == 0 or interrupt.requested():
                         save()
                     if interrupt.requested():
@@ -257,9 +259,16 @@ def finish(plan: Plan, folder: RunFolder, tracker: BestTracker, greedy: list[flo
     print(strict_json(result, indent=None))
 
 
+def check_resumable(folder: RunFolder) -> None:
+    """A checkpoint that cannot be read is refused before the run is touched."""
+    ckpt = Checkpoint(folder.path)
+    if ckpt.exists():
+        ckpt.load()
+
+
 ENTRY = app.Entry("train", prepare, run, may_change=("train.total_frames", "train.budget", "train.checkpoint_every",
                                                      "train.eval_every", "train.validate", "coverage", "logger",
-                                                     "limits"), doc=__doc__)
+                                                     "limits"), doc=__doc__, check_resumable=check_resumable)
 
 
 def main(argv: list[str] | None = None) -> int:
