@@ -1,0 +1,290 @@
+"""The one way every entry point runs: compose -> validate (every job of a sweep) -> run folder -> compute.
+
+An entry point is an :class:`Entry`: its config name, ``prepare`` (validate the whole config and
+build what the run needs, side-effect free, resource estimates included), ``run`` (compute into a
+:class:`~uavrl.runs.RunFolder`) and the config keys a resume may change. :func:`main` gives it:
+
+* one line on stderr and exit status 2 for any bad input, before anything is written;
+* ``-m`` sweeps expanded by Hydra's own parser, every job validated before the first starts, then
+  launched through Hydra (``hydra/launcher=joblib|submitit_local|submitit_slurm|ray``);
+* a fresh run folder per run (:meth:`RunFolder.create`), locked while it computes;
+* ``resume=RUN``: the only way to continue a run; overrides on the same command line may change
+  only the keys the entry point lists (budget, report resolution, logger, limits), any other is
+  refused naming it; ``resume=auto`` continues (or skips, when finished) the run already in the
+  run's own folder if it is the same experiment, else starts it;
+* SIGINT / SIGTERM: exit status 130 / 143, leaving a resumable run or nothing.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import sys
+import traceback
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+
+from uavrl import interrupt
+from uavrl.config import compose, config_dir, is_sweep_override, sweep_jobs
+from uavrl.errors import ConfigError
+from uavrl.runs import CONFIG_FILE, RunFolder
+
+HYDRA_FLAGS = ("--cfg", "-c", "--info", "-i", "--hydra-help", "--shell-completion", "-sc", "--package", "-p",
+               "--resolve", "--config-path", "-cp", "--config-name", "-cn", "--config-dir", "-cd",
+               "--experimental-rerun", "--version")
+MULTIRUN_FLAGS = ("-m", "--multirun")
+
+
+@dataclass
+class Entry:
+    """One entry point (``python -m uavrl.<name>``)."""
+
+    name: str
+    prepare: Callable[[DictConfig], Any]
+    run: Callable[[Any, RunFolder, bool], int]
+    may_change: tuple[str, ...] = ("limits",)
+    doc: str = ""
+    check_resumable: Callable[[RunFolder], None] | None = None
+    """Checks a run folder about to be continued (its checkpoint, say) before anything is written."""
+
+    @property
+    def prog(self) -> str:
+        return f"uavrl.{self.name}"
+
+
+# ---- helpers ------------------------------------------------------------------------------------
+def _flat(cfg: Any, prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    if isinstance(cfg, dict):
+        for k, v in cfg.items():
+            out.update(_flat(v, f"{prefix}{k}."))
+        if not cfg and prefix:
+            out[prefix[:-1]] = {}
+        return out
+    out[prefix[:-1]] = cfg
+    return out
+
+
+def _allowed(key: str, may_change: tuple[str, ...]) -> bool:
+    return any(key == p or key.startswith(p + ".") for p in may_change)
+
+
+def fingerprint(cfg: DictConfig, may_change: tuple[str, ...]) -> str:
+    """A hash of everything that defines the experiment (every key but the ones a resume may change)."""
+    flat = _flat(OmegaConf.to_container(cfg, resolve=True))
+    keep = {k: v for k, v in sorted(flat.items()) if not _allowed(k, (*may_change, "resume"))}
+    return hashlib.sha256(repr(keep).encode()).hexdigest()[:16]
+
+
+def task_overrides(argv: list[str]) -> list[str]:
+    """The overrides that define the experiment: not Hydra's own, not ``resume``."""
+    return [a for a in argv if not a.startswith("-") and not a.startswith(("hydra.", "hydra/", "resume="))]
+
+
+def _fail(entry: Entry, msg: str) -> int:
+    print(f"{entry.prog}: error: {msg}", file=sys.stderr)
+    return 2
+
+
+def _print_help(entry: Entry) -> None:
+    print(entry.doc.strip())
+    root = config_dir()
+    groups = sorted(p.name for p in root.iterdir() if p.is_dir())
+    print("\nConfig groups (group=option); any key can be set with key=value:")
+    for g in groups:
+        opts = sorted(p.stem for p in (root / g).glob("*.yaml"))
+        print(f"  {g}: {', '.join(opts)}")
+    print("Hydra's own flags (--cfg job, --info, -m ...) work as usual.")
+
+
+# ---- the run of one job -------------------------------------------------------------------------
+def _diff(a: DictConfig, b: DictConfig) -> dict[str, tuple[Any, Any]]:
+    fa, fb = (_flat(OmegaConf.to_container(x, resolve=True)) for x in (a, b))
+    missing = object()
+    return {k: (fa.get(k, missing), fb.get(k, missing)) for k in sorted(set(fa) | set(fb)) if fa.get(k, missing) != fb.get(k, missing)}
+
+
+def resumed_config(entry: Entry, folder: RunFolder, overrides: list[str]) -> DictConfig:
+    """The saved config of ``folder`` with the changes ``overrides`` make to it, if they are allowed."""
+    try:
+        saved = OmegaConf.load(folder.file(CONFIG_FILE))
+    except Exception as e:  # noqa: BLE001 (a damaged YAML of any kind)
+        raise ConfigError(f"resume={folder.path}: {CONFIG_FILE} is unreadable: {str(e).splitlines()[0]}") from None
+    if not isinstance(saved, DictConfig):
+        raise ConfigError(f"resume={folder.path}: {CONFIG_FILE} does not hold a config")
+    if not overrides:
+        return saved
+    before = list(folder.info.get("overrides", []))
+    changes = _diff(compose(entry.name, before), compose(entry.name, before + overrides))
+    for key, (old, new) in changes.items():
+        if not _allowed(key, entry.may_change):
+            raise ConfigError(f"resume: {key} cannot change on resume ({old!r} -> {new!r}: that is another "
+                              f"experiment; start a new run); allowed: {', '.join(entry.may_change)}")
+    missing = object()
+    OmegaConf.set_struct(saved, False)
+    for key, (_, new) in changes.items():
+        if new is missing:
+            parent, _, leaf = key.rpartition(".")
+            node = OmegaConf.select(saved, parent) if parent else saved
+            if node is not None and leaf in node:
+                del node[leaf]
+        else:
+            OmegaConf.update(saved, key, new, force_add=True)
+    return saved
+
+
+def run_job(entry: Entry, cfg: DictConfig, run_dir: Path, overrides: list[str], *, unique: bool,
+            key: str = "hydra.run.dir") -> int:
+    """Validate, open (or resume) the run folder, compute; returns the exit status."""
+    resume = cfg.get("resume")
+    folder: RunFolder | None = None
+    resumed = False
+    if resume not in (None, "auto"):
+        folder = RunFolder.open(Path(str(resume)), entry=entry.name)
+        folder.lock()
+        cfg = resumed_config(entry, folder, [o for o in overrides if not o.startswith("resume=")])
+        resumed = True
+        overrides = list(folder.info.get("overrides", [])) + [o for o in overrides if not o.startswith("resume=")]
+    elif resume == "auto" and (run_dir / "run.json").is_file():
+        folder = RunFolder.open(run_dir, entry=entry.name, key=key)
+        if folder.info.get("fingerprint") != fingerprint(cfg, entry.may_change):
+            raise ConfigError(f"{key}={str(run_dir)!r} holds another experiment's run (resume=auto continues "
+                              "only the same experiment): choose another folder")
+        folder.lock()
+        resumed = True
+    prepared = entry.prepare(cfg)
+    if folder is not None and entry.check_resumable is not None:
+        entry.check_resumable(folder)
+    interrupt.pause_point("validated")
+    fresh = folder is None
+    new_yaml = OmegaConf.to_yaml(cfg, resolve=True)
+    if not fresh and folder.info.get("status") == "done" and folder.file(CONFIG_FILE).read_text() == new_yaml:
+        folder.unlock()
+        print(f"{folder.path} is finished and nothing changed: nothing to do", file=sys.stderr)
+        return 0
+    if fresh:
+        OmegaConf.set_struct(cfg, False)
+        info = {"entry": entry.name, "overrides": overrides, "fingerprint": fingerprint(cfg, entry.may_change),
+                "argv": sys.argv[1:], "pid": os.getpid()}
+        folder = RunFolder.create(run_dir, key=key, config_yaml=new_yaml, info=info, unique=unique)
+    try:  # from here on the folder exists: whatever happens, it stays a resumable run
+        if fresh:
+            folder.lock()
+        else:
+            folder.write_text(CONFIG_FILE, new_yaml)
+        folder.update_info(status="running", pid=os.getpid())
+        interrupt.pause_point("created")
+        print(f"run folder: {folder.path}", file=sys.stderr)
+        code = entry.run(prepared, folder, resumed)
+    except interrupt.Interrupted as e:
+        folder.update_info(status="interrupted")
+        print(f"{entry.prog}: interrupted by signal {e.signum}; continue with: python -m {entry.prog} "
+              f"resume={folder.path}", file=sys.stderr)
+        e.reported = True
+        raise
+    except BaseException:
+        folder.update_info(status="failed")
+        raise
+    finally:
+        folder.unlock()
+    folder.update_info(status="done" if code == 0 else "failed")
+    return code
+
+
+# ---- the command line ---------------------------------------------------------------------------
+def _single(entry: Entry, argv: list[str]) -> int:
+    cfg = compose(entry.name, argv, return_hydra_config=True)
+    run_dir = Path(str(cfg.hydra.run.dir))
+    OmegaConf.set_struct(cfg, False)
+    cfg.pop("hydra")
+    unique = not any(a.startswith("hydra.run.dir=") for a in argv) and cfg.get("resume") != "auto"
+    return run_job(entry, cfg, run_dir, task_overrides(argv), unique=unique)
+
+
+def _validate_sweep(entry: Entry, argv: list[str]) -> int:
+    overrides = [a for a in argv if not a.startswith("-")]
+    jobs = sweep_jobs(entry.name, overrides)
+    swept = {o.split("=", 1)[0] for o in overrides if is_sweep_override(o)}
+    for i, job in enumerate(jobs):
+        try:
+            entry.prepare(compose(entry.name, job))
+        except ConfigError as e:
+            which = " ".join(o for o in job if o.split("=", 1)[0] in swept) or "(defaults)"
+            raise ConfigError(f"sweep job {i} of {len(jobs)} ({which}): {e}") from None
+    return len(jobs)
+
+
+def _hydra_task(entry: Entry) -> Callable[[DictConfig], Any]:
+    def task(cfg: DictConfig) -> Any:
+        from hydra.core.hydra_config import HydraConfig
+
+        hc = HydraConfig.get()
+        run_dir = Path(hc.runtime.output_dir)
+        chosen = [o for o in hc.overrides.hydra if o.startswith(("hydra.sweep.dir=", "hydra.sweep.subdir=",
+                                                                   "hydra.run.dir="))]
+        OmegaConf.set_struct(cfg, False)
+        cfg = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
+        unique = not chosen and cfg.get("resume") != "auto"
+        try:
+            code = run_job(entry, cfg, run_dir, list(hc.overrides.task), unique=unique, key="hydra.sweep.dir")
+        except ConfigError as e:
+            print(f"{entry.prog}: error: {e}", file=sys.stderr)
+            raise SystemExit(2) from None
+        except interrupt.Interrupted as e:
+            raise SystemExit(128 + e.signum) from None
+        if code:
+            raise SystemExit(code)
+        return code
+
+    return task
+
+
+def _hydra(entry: Entry, argv: list[str]) -> int:
+    import hydra
+
+    sys.argv = [sys.argv[0], *argv]
+    hydra.main(config_path=str(config_dir()), config_name=entry.name, version_base=None)(_hydra_task(entry))()
+    return 0
+
+
+def main(entry: Entry, argv: list[str] | None = None) -> int:
+    """Run ``entry`` on a command line; returns the exit status."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    interrupt.install()
+    try:
+        if any(a in ("-h", "--help") for a in argv):
+            _print_help(entry)
+            return 0
+        if any(a.split("=")[0] in HYDRA_FLAGS for a in argv):
+            from uavrl.plugins import load_plugins
+            from uavrl.schema import register_schemas
+
+            load_plugins()
+            register_schemas(entry.name)
+            return _hydra(entry, argv)
+        if any(a in MULTIRUN_FLAGS for a in argv):
+            if any(a.startswith("resume=") and a not in ("resume=auto",) for a in argv):
+                raise ConfigError("resume=RUN continues one run and cannot be swept; in a sweep use resume=auto")
+            n = _validate_sweep(entry, argv)
+            print(f"{entry.prog}: {n} sweep job(s) validated", file=sys.stderr)
+            return _hydra(entry, argv)
+        return _single(entry, argv)
+    except ConfigError as e:
+        return _fail(entry, str(e))
+    except interrupt.Interrupted as e:
+        if not getattr(e, "reported", False):
+            print(f"{entry.prog}: interrupted by signal {e.signum}; nothing was written", file=sys.stderr)
+        return 128 + e.signum
+    except SystemExit as e:
+        return int(e.code or 0) if not isinstance(e.code, str) else _fail(entry, e.code)
+    except MemoryError:
+        return _fail(entry, "out of memory: use a coarser resolution (coverage.grid_n, coverage.dt) or a smaller "
+                            "batch; limits.memory_gib sets what a run may plan for")
+    except OSError as e:
+        if os.environ.get("UAVRL_DEBUG"):
+            traceback.print_exc()
+        return _fail(entry, f"{e.strerror or e}: {e.filename or ''}".rstrip(": "))

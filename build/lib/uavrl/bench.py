@@ -1,0 +1,289 @@
+"""Benchmarks: ``python -m uavrl.bench [--quick] [--out DIR]`` (``make bench``) -> ``<run folder>/bench.json``.
+
+* Full evaluations per second (average power + P_c and T_max maps) through
+  :func:`uavrl.physics.evaluate_designs`, the path every caller uses, for each (grid, dt, batch)
+  setting and both curve families; the brute-force NumPy reference (``tests/reference.py``) is timed
+  in the same run. Each setting runs in its own process so its peak memory (max RSS) is its own.
+* Gradient updates per second of the agents' update step (TD3, Table 1 sizes), eager and wrapped in
+  ``torch.compile`` (``compile.enabled``), compile time apart.
+
+Writes into a run folder (default ``runs/bench/<time>``; ``--out DIR`` must be new or empty).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import torch
+
+from uavrl.errors import ConfigError
+from uavrl.runs import RunFolder
+
+SETTINGS = [  # (grid_n, dt_s, batch)
+    (101, 0.1, 1), (101, 0.1, 16), (101, 0.1, 64),
+    (41, 1.0, 1), (41, 1.0, 16), (41, 1.0, 64),
+]
+DESIGNS = {"spiral": (0.77, 13.4163), "oval": (2510.0, 4000.0)}
+REPO = Path(__file__).resolve().parent.parent
+
+
+def _rss_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def _designs(curve: str, batch: int) -> torch.Tensor:
+    """``batch`` distinct designs around the paper's, fixed by a seed."""
+    g = torch.Generator().manual_seed(0)
+    base = torch.tensor(DESIGNS[curve], dtype=torch.float64)
+    if curve == "spiral":
+        jitter = torch.rand(batch, 2, generator=g, dtype=torch.float64) * torch.tensor([0.4, 20.0], dtype=torch.float64)
+        return base + jitter - torch.tensor([0.2, 10.0], dtype=torch.float64)
+    a = base[0] + (torch.rand(batch, generator=g, dtype=torch.float64) - 0.5) * 2000.0
+    return torch.stack((a, torch.full_like(a, float(base[1]))), -1)
+
+
+def worker(curve: str, grid_n: int, dt: float, batch: int, backend: str, min_time: float) -> dict:
+    """Time one setting in this process and return its rate and memory (``backend`` ``reference``:
+    the NumPy brute force)."""
+    from uavrl.physics import (
+        CoverageSpec,
+        EnergySpec,
+        Scenario,
+        evaluate_designs,
+        make_curve,
+    )
+    from uavrl.physics.coverage import sample_times, user_grid
+
+    c = make_curve(curve, Scenario())
+    reference = backend == "reference"
+    spec = CoverageSpec(grid_n=grid_n, dt=dt, backend="auto" if reference else backend)
+    params = _designs(curve, batch)
+    base_rss = _rss_mb()
+    if reference:
+        sys.path.insert(0, str(REPO / "tests"))
+        import reference as ref  # the test suite's brute force
+
+        pts, _ = user_grid(c.scenario.rho, grid_n)
+        t, wrap = sample_times(c, spec)
+
+        def once() -> None:
+            xy = c.positions(params, t).numpy()
+            for b in range(batch):
+                ref.outage_maps_numpy(xy[b], pts.numpy(), c.scenario.coverage_radius_sq, dt, wrap)
+    else:
+
+        def once() -> None:
+            evaluate_designs(c, params, EnergySpec(), spec)
+
+    once()  # warm-up
+    reps, t0 = 0, time.perf_counter()
+    while True:
+        once()
+        reps += 1
+        elapsed = time.perf_counter() - t0
+        if elapsed >= min_time or reps >= 50:
+            break
+    return {"evals_per_s": batch * reps / elapsed, "reps": reps, "seconds": elapsed,
+            "peak_rss_mb": _rss_mb(), "rss_before_mb": base_rss}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--out", default=None, help="run folder (default runs/bench/<time>); must be new or empty")
+    ap.add_argument("--min-time", type=float, default=3.0, help="seconds to time each setting (default 3)")
+    ap.add_argument("--quick", action="store_true", help="batch-1 settings and 1 s of timing only")
+    ap.add_argument("--backends", default="native,torch",
+                    help="comma-separated coverage backends to time (default native,torch)")
+    ap.add_argument("--updates", default="eager,compiled", help="update-step variants to time: eager,compiled or none")
+    ap.add_argument("--worker", nargs=5, help=argparse.SUPPRESS)
+    ap.add_argument("--update-worker", choices=("eager", "compiled"), help=argparse.SUPPRESS)
+    try:
+        a = ap.parse_args(argv)
+    except SystemExit as e:
+        return int(e.code or 0)
+    if a.worker:
+        curve, n, dt, b, backend = a.worker
+        print(json.dumps(worker(curve, int(n), float(dt), int(b), backend, a.min_time)))
+        return 0
+    if a.update_worker:
+        print(json.dumps(update_worker(a.update_worker == "compiled", a.min_time)))
+        return 0
+    backends = [x.strip() for x in a.backends.split(",") if x.strip()]
+    updates = [x.strip() for x in a.updates.split(",") if x.strip() and x.strip() != "none"]
+    try:
+        for x in backends:
+            if x not in ("native", "torch"):
+                raise ConfigError(f"--backends: {x!r} is not a known backend: allowed native, torch")
+        for x in updates:
+            if x not in ("eager", "compiled"):
+                raise ConfigError(f"--updates: {x!r} is not a known variant: allowed eager, compiled, none")
+        if not a.min_time > 0:
+            raise ConfigError(f"--min-time={a.min_time:g} is out of range: allowed > 0 (s)")
+        default = a.out is None
+        out = Path(a.out or f"runs/bench/{time.strftime('%Y-%m-%d_%H-%M-%S')}")
+        folder = RunFolder.create(out, key="--out", config_yaml=json.dumps(vars(a), indent=2) + "\n",
+                                  info={"entry": "bench", "argv": list(sys.argv[1:] if argv is None else argv)},
+                                  unique=default, resumable=False)
+    except ConfigError as e:
+        print(f"uavrl.bench: error: {e}", file=sys.stderr)
+        return 2
+    settings = [s for s in SETTINGS if s[2] == 1] if a.quick else SETTINGS
+    min_time = "1" if a.quick else str(a.min_time)
+    rows = []
+    from tqdm import tqdm
+
+    jobs = [(c, *s, x) for c in DESIGNS for s in settings for x in backends]
+    refs: dict[tuple, float] = {}
+    for curve, n, dt, b, backend in tqdm(jobs, desc="bench", file=sys.stderr):
+        fast = _spawn_setting(curve, n, dt, b, backend, min_time)
+        if (curve, n, dt) not in refs:  # the reference rate is per design: one run per (curve, grid, dt)
+            refs[curve, n, dt] = _spawn_setting(curve, n, dt, 1, "reference", "1")["evals_per_s"]
+        ref = refs[curve, n, dt]
+        rows.append({"curve": curve, "grid_n": n, "dt_s": dt, "batch": b, "backend": backend, **fast,
+                     "reference_evals_per_s": ref, "speedup_vs_reference": fast["evals_per_s"] / ref})
+    limits = machine_limits()
+    work = {f"{c}_{n}_{dt:g}": work_per_eval(c, n, dt) for c in DESIGNS for n, dt in sorted({(s[0], s[1]) for s in settings})}
+    for row in rows:
+        w = work[f"{row['curve']}_{row['grid_n']}_{row['dt_s']:g}"]
+        row["tests_per_eval"] = w[f"{row['backend']}_tests"]
+        row["ns_per_test"] = 1e9 / (row["evals_per_s"] * row["tests_per_eval"])
+        row["brute_force_at_peak_evals_per_s"] = min(limits["matmul_gflops"] * 1e9 / w["brute_flops"],
+                                                     limits["copy_gbytes_per_s"] * 1e9 / w["brute_bytes"])
+    report = {
+        "command": "python -m uavrl.bench" + (" --quick" if a.quick else "") + (f" --backends {a.backends}" if a.backends != "native,torch" else ""),
+        "machine_limits": limits,
+        "work_per_eval": work,
+        "machine": {"cpus": os.cpu_count(), "torch_threads": torch.get_num_threads(), "torch": torch.__version__,
+                    "python": platform.python_version(), "processor": platform.processor() or platform.machine()},
+        "time": time.strftime("%Y-%m-%d %H:%M:%S"),
+        "results": rows,
+    }
+    report["update_step"] = [{"variant": v, **_spawn_update(v, min_time)} for v in tqdm(updates, desc="updates", file=sys.stderr)]
+    folder.write_json("bench.json", report)
+    folder.update_info(status="done")
+    print(format_table(rows))
+    for u in report["update_step"]:
+        print(f"update step ({u['variant']}): {u['updates_per_s']:.1f} updates/s "
+              f"(first call {u['first_call_s']:.2f} s)")
+    print(f"written: {folder.file('bench.json')}")
+    return 0
+
+
+def machine_limits() -> dict:
+    """What the cores can do: float32 matrix-product FLOP/s and copy bandwidth, measured here."""
+    a = torch.randn(2048, 2048)
+    torch.mm(a, a)
+    t0 = time.perf_counter()
+    for _ in range(5):
+        torch.mm(a, a)
+    flops = 5 * 2 * 2048**3 / (time.perf_counter() - t0)
+    x = torch.empty(64 * 2**20)  # 256 MiB
+    y = torch.empty_like(x)
+    y.copy_(x)
+    t0 = time.perf_counter()
+    for _ in range(5):
+        y.copy_(x)
+    bw = 5 * 2 * x.numel() * 4 / (time.perf_counter() - t0)
+    return {"matmul_gflops": flops / 1e9, "copy_gbytes_per_s": bw / 1e9}
+
+
+def work_per_eval(curve: str, grid_n: int, dt: float) -> dict:
+    """Brute-force operation count of one evaluation, and the tests (block bounds + single samples)
+    each backend's hierarchy does."""
+    from uavrl.physics import CoverageSpec, Scenario, make_curve, native
+    from uavrl.physics.coverage import FINEST_BLOCK, default_levels, sample_times, user_grid, work_profile
+
+    c = make_curve(curve, Scenario())
+    spec = CoverageSpec(grid_n=grid_n, dt=dt)
+    pts, _ = user_grid(c.scenario.rho, grid_n)
+    t, _ = sample_times(c, spec)
+    xy = c.positions(_designs(curve, 1), t)
+    pairs = pts.shape[0] * c.scenario.N * len(t)
+    levels = work_profile(xy, pts, c.scenario.coverage_radius_sq, dt)
+    native.outage_counts(xy, pts, c.scenario.coverage_radius_sq, False,
+                         default_levels(dt, len(t), FINEST_BLOCK["native"]))
+    return {
+        "brute_point_uav_samples": pairs,
+        # dx, dy, two squares, a sum and a compare per (point, UAV, sample); the (P, T) mask and
+        # its run scan read and write about 4 bytes per (point, sample) a pass, ~4 passes
+        "brute_flops": 6 * pairs,
+        "brute_bytes": 16 * pts.shape[0] * len(t),
+        "torch_tests": sum(r["point_uav_tests"] for r in levels),
+        "torch_levels": levels,
+        "native_tests": sum(native.LAST_WORK[k] for k in ("bound_tests", "tile_tests", "sample_tests")),
+        "native_work": dict(native.LAST_WORK),
+    }
+
+
+def update_worker(compiled: bool, min_time: float) -> dict:
+    """Time the agents' update step (TD3, Table 1: hidden [256, 256], batch 256) in this process."""
+    from uavrl.agents import TD3, TD3Config
+    from uavrl.agents.update import CompileSettings, Updater
+    from uavrl.config import compose
+    from uavrl.envs import make_env
+    from uavrl.objective import Objective, search_spec
+    from uavrl.train import prepare
+
+    torch.manual_seed(0)
+    plan = prepare(compose("train", ["problem=P1", "env.grid_n=11", "env.dt=10"]))
+    env = make_env(Objective(plan.phys, plan.problem, search_spec(plan.phys, plan.env)), n_steps=20, batch=16)
+    algo = TD3(TD3Config(), env)
+    updater = Updater(algo, CompileSettings(enabled=compiled))
+    batch = env.rollout(256, break_when_any_done=False).reshape(-1)[:256]
+    t0 = time.perf_counter()
+    updater(batch)
+    updater(batch)  # both branches (critic only, critic and actor) are traced on the first two calls
+    first = time.perf_counter() - t0
+    reps, t0 = 0, time.perf_counter()
+    while True:
+        updater(batch)
+        reps += 1
+        if time.perf_counter() - t0 >= min_time:
+            break
+    return {"updates_per_s": reps / (time.perf_counter() - t0), "first_call_s": first, "updates": reps}
+
+
+def _spawn_update(variant: str, min_time: str) -> dict:
+    p = subprocess.run([sys.executable, "-m", "uavrl.bench", "--min-time", min_time, "--update-worker", variant],
+                       capture_output=True, text=True, cwd=REPO)
+    if p.returncode != 0:
+        raise RuntimeError(p.stderr.strip().splitlines()[-1] if p.stderr.strip() else "update worker failed")
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+def _spawn_setting(curve: str, n: int, dt: float, b: int, backend: str, min_time: str) -> dict:
+    """Run one setting in a fresh process (so its peak RSS is its own) and return its figures."""
+    worker_args = [curve, str(n), str(dt), str(b), backend]
+    p = subprocess.run([sys.executable, "-m", "uavrl.bench", "--min-time", min_time, "--worker", *worker_args],
+                       capture_output=True, text=True, cwd=REPO)
+    if p.returncode != 0:
+        raise RuntimeError(p.stderr.strip().splitlines()[-1] if p.stderr.strip() else "bench worker failed")
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+def format_table(rows: list[dict]) -> str:
+    """Markdown table of the results."""
+    head = ("| curve | grid | dt (s) | batch | backend | evals/s | reference evals/s | speed-up | peak RSS (MB) "
+            "| tests per eval | ns per test | brute force at machine peak (evals/s) |")
+    lines = [head, "|" + "---|" * 12]
+    for r in rows:
+        lines.append(
+            f"| {r['curve']} | {r['grid_n']} | {r['dt_s']:g} | {r['batch']} | {r['backend']} | {r['evals_per_s']:.1f} | "
+            f"{r['reference_evals_per_s']:.2f} | {r['speedup_vs_reference']:.0f}x | {r['peak_rss_mb']:.0f} | "
+            f"{r['tests_per_eval']:.2e} | {r['ns_per_test']:.1f} | {r['brute_force_at_peak_evals_per_s']:.0f} |"
+        )
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":  # run the importable module (its worker processes import it too)
+    from uavrl.bench import main as _main
+
+    sys.exit(_main())

@@ -1,0 +1,14 @@
+# Oval family, eq. (3)-(5) (uavrl/physics/curves/oval.py). Default design: Table 3's "Oval 2"
+# (a = 2510 m, b = 4000 m).
+defaults:
+  - oval_schema
+  - _self_
+
+name: oval
+a: 2510.0            # m, 0 <= a <= b
+b: 4000.0            # m, 0 < b <= scenario.rho
+schedule: delay      # delay | rotate | both: how the N copies are placed
+traverse: continuous # continuous | jump: quarters 2 and 4 reversed, or eq. (5) literally
+box:                 # search box of every solver: [low, high] per parameter (a <= b is kept)
+  a: [0.0, 4000.0]
+  b: [50.0, 4000.0]   # b > 0: a UAV at rest would need infinite power

@@ -1,0 +1,27 @@
+# python -m uavrl.evaluate [curve=spiral|oval] [curve.k=...] [designs=FILE.csv] [any override]
+defaults:
+  - evaluate_schema
+  - scenario: paper
+  - curve: spiral
+  - energy: default
+  - coverage: default
+  - limits: default
+  - override hydra/job_logging: none
+  - override hydra/hydra_logging: none
+  - _self_
+
+designs: null     # CSV with a header of the curve's parameters (k,zeta | a,b): one JSON line per row, in order
+device: cpu       # cpu | cuda
+max_plots: 8      # PNG figures for at most this many designs (all maps go to maps/)
+batch: 16         # designs per batched pass (lowered to what limits.memory_gib allows)
+resume: null      # a run folder to continue (after an interrupt), or auto
+
+hydra:
+  run:
+    dir: runs/evaluate/${now:%Y-%m-%d_%H-%M-%S}_${curve.name}
+  sweep:
+    dir: runs/evaluate-multirun/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}_${curve.name}
+  output_subdir: null
+  job:
+    chdir: false

@@ -1,0 +1,33 @@
+# python -m uavrl.train problem=P4 curve=spiral [agent=ddpg] [train=quick] [logger=wandb] [resume=RUN_DIR]
+defaults:
+  - train_schema
+  - scenario: paper
+  - curve: spiral
+  - energy: default
+  - coverage: default   # the report resolution of result.json
+  - env: default        # the training resolution and the MDP
+  - problem: P4
+  - agent: td3
+  - logger: csv
+  - train: default
+  - limits: default
+  - override hydra/job_logging: none
+  - override hydra/hydra_logging: none
+  - _self_
+
+seed: 0
+device: cpu
+resume: null      # a run folder to continue, or auto (continue the run in this run's own folder if any)
+compile:          # torch.compile of the update step
+  enabled: false
+  mode: default
+
+hydra:
+  run:
+    dir: runs/train/${now:%Y-%m-%d_%H-%M-%S}_${problem.name}_${curve.name}_${agent.name}_s${seed}
+  sweep:
+    dir: runs/train-multirun/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}_${problem.name}_${curve.name}_${agent.name}_s${seed}
+  output_subdir: null
+  job:
+    chdir: false

@@ -1,0 +1,14 @@
+# For tests and demos: under a minute.
+defaults:
+  - train_schema
+  - _self_
+
+name: quick
+total_frames: 512
+budget: 0
+frames_per_batch: 64
+init_random_frames: 128
+updates_per_batch: 4
+checkpoint_every: 2
+eval_every: 2
+validate: 2

@@ -1,0 +1,154 @@
+"""Composing the config tree (``conf/``): typed, strict, every sweep job checked before any runs.
+
+:func:`compose` is Hydra's compose with the schemas of :mod:`uavrl.schema` registered (plugins
+loaded first), strict keys, and every interpolation resolved; any problem is one
+:class:`~uavrl.errors.ConfigError` line. :func:`sweep_jobs` expands a ``-m`` command line into its
+jobs with Hydra's own override parser and basic sweeper, so an entry point can validate every
+combination before the first job starts. :func:`settings` builds a settings object from a config
+node, re-applying its schema (configs read back from a run folder are untyped YAML).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any, TypeVar
+
+from omegaconf import DictConfig, ListConfig, OmegaConf
+
+from uavrl.errors import ConfigError, config_error_line
+from uavrl.plugins import load_plugins
+from uavrl.schema import check_strict, register_schemas, schema_of
+from uavrl.settings import Settings, field_types
+
+
+def config_dir() -> Path:
+    """The config tree: ``uavrl/conf`` inside an installed package, else the checkout's ``conf/``."""
+    here = Path(__file__).resolve().parent
+    installed = here / "conf"
+    return installed if installed.is_dir() else here.parent / "conf"
+
+
+def _hydra_errors() -> tuple[type[BaseException], ...]:
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    return (HydraException, OmegaConfBaseException, ValueError, KeyError, TypeError, AttributeError, IndexError)
+
+
+def compose(config_name: str, overrides: list[str], return_hydra_config: bool = False) -> DictConfig:
+    """Compose ``conf/<config_name>.yaml`` with command-line ``overrides``; ConfigError on any problem.
+
+    The result is strict (no key the schemas do not declare) and fully resolved."""
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    load_plugins()
+    register_schemas(config_name)
+    GlobalHydra.instance().clear()
+    try:
+        with initialize_config_dir(config_dir=str(config_dir()), version_base=None):
+            cfg = hydra_compose(config_name, overrides=list(overrides), return_hydra_config=return_hydra_config)
+        check_strict(cfg)
+        hydra_node = cfg.get("hydra") if return_hydra_config else None
+        OmegaConf.set_struct(cfg, False)
+        if hydra_node is not None:
+            cfg.pop("hydra")
+        resolve_each(cfg)
+        if hydra_node is not None:
+            cfg["hydra"] = hydra_node
+        return cfg
+    except ConfigError:
+        raise
+    except _hydra_errors() as exc:
+        raise ConfigError(config_error_line(exc)) from None
+    finally:
+        GlobalHydra.instance().clear()
+
+
+def resolve_each(cfg: DictConfig | ListConfig, path: str = "") -> None:
+    """Resolve every interpolation in place; one that fails is a ConfigError naming its key."""
+    keys = list(cfg.keys()) if isinstance(cfg, DictConfig) else list(range(len(cfg)))
+    for key in keys:
+        full = f"{path}{key}" if isinstance(cfg, DictConfig) else f"{path[:-1]}[{key}]"
+        if OmegaConf.is_interpolation(cfg, key):
+            raw = cfg._get_node(key)._value()  # noqa: SLF001 (the interpolation's text, for the message)
+            try:
+                cfg[key] = cfg[key]
+            except _hydra_errors() as exc:
+                msg = config_error_line(exc)
+                raise ConfigError(f"{full}={raw!r}: {msg.split(': ', 1)[-1] if msg.startswith(full) else msg}") from None
+        node = cfg._get_node(key)  # noqa: SLF001
+        if isinstance(node, (DictConfig, ListConfig)):
+            resolve_each(node, f"{full}.")
+
+
+def is_sweep_override(text: str) -> bool:
+    """Whether one command-line override sweeps (``a=1,2``, ``seed=range(3)``, ``x=glob(*)``)."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    try:
+        return OverridesParser.create().parse_override(text).is_sweep_override()
+    except Exception as exc:
+        raise ConfigError(config_error_line(exc)) from None
+
+
+def sweep_jobs(config_name: str, overrides: list[str]) -> list[list[str]]:
+    """The override list of every job of a ``-m`` sweep, as Hydra's basic sweeper will launch them:
+    ``hydra.sweeper.params`` of the config first, then the command line."""
+    from hydra._internal.config_loader_impl import ConfigLoaderImpl
+    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+    from hydra._internal.utils import create_config_search_path
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    fixed = [o for o in overrides if not is_sweep_override(o)]
+    base = compose(config_name, fixed, return_hydra_config=True)
+    params = base.hydra.sweeper.get("params") or {}
+    args = [f"{k}={v}" for k, v in params.items()] + list(overrides)
+    try:
+        loader = ConfigLoaderImpl(config_search_path=create_config_search_path(str(config_dir())))
+        parsed = OverridesParser.create(config_loader=loader).parse_overrides(args)
+        batches = BasicSweeper.split_arguments(parsed, None)
+    except Exception as exc:
+        raise ConfigError(config_error_line(exc)) from None
+    return [list(job) for batch in batches for job in batch]
+
+
+S = TypeVar("S", bound=Settings)
+
+
+def settings(cls: type[S], node: Any, key: str) -> S:
+    """Build settings class ``cls`` from the config node at ``key`` (re-typed by its schema)."""
+    if not isinstance(node, DictConfig):
+        raise ConfigError(f"{key}: expected a config section, got {node!r}")
+    typed = typed_container(node, schema_of(cls), key)
+    return construct(cls, typed, key)
+
+
+def typed_container(node: DictConfig, schema: type, key: str) -> dict[str, Any]:
+    """``node`` merged onto ``schema`` (types, strict keys, no missing values) as a plain dict."""
+    try:
+        merged = OmegaConf.merge(OmegaConf.structured(schema), node)
+        check_strict(merged, f"{key}." if key else "")
+        return OmegaConf.to_container(merged, resolve=True, throw_on_missing=True)
+    except ConfigError:
+        raise
+    except _hydra_errors() as exc:
+        line = config_error_line(exc)
+        raise ConfigError(line if line.startswith(key) or "'" + key in line else f"{key}: {line}") from None
+
+
+def construct(cls: type[S], values: dict[str, Any], key: str) -> S:
+    """``cls(**values)``, building nested settings classes field by field."""
+    hints = field_types(cls)
+    kwargs = {}
+    for f in dataclasses.fields(cls):
+        if not f.init or f.name not in values:
+            continue
+        v = values[f.name]
+        sub = hints[f.name]
+        if isinstance(sub, type) and issubclass(sub, Settings) and isinstance(v, dict):
+            v = construct(sub, v, f"{key}.{f.name}")
+        kwargs[f.name] = v
+    return cls(**kwargs)

@@ -1,0 +1,90 @@
+"""From a composed config to the validated objects every entry point shares.
+
+:func:`build_physics` turns ``scenario.*``, ``curve.*`` (incl. ``curve.box``), ``energy.*``,
+``coverage.*`` and ``device`` into a :class:`Physics`; :func:`build_problem` turns ``problem.*`` into a
+:class:`~uavrl.problems.Problem`. Nothing here computes: it checks every key and every rule that
+spans keys, so an entry point can refuse bad input before it opens a run folder. No entry point
+imports another; they all import this.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from omegaconf import DictConfig
+from torch import Tensor
+
+from uavrl.config import settings, typed_container
+from uavrl.errors import ConfigError, as_number, check_choice
+from uavrl.physics import CURVES, CoverageSpec, Curve, EnergySpec, Scenario, make_curve
+from uavrl.physics.coverage import check_resolution, resolve_backend
+from uavrl.problems import PROBLEMS, Problem, make_problem
+from uavrl.schema import curve_schema
+
+DEVICES = ("cpu", "cuda")
+
+
+@dataclass
+class Physics:
+    """Everything needed to evaluate designs."""
+
+    scenario: Scenario
+    curve: Curve
+    design: Tensor  # (1, D): the design named in curve.*
+    box: Tensor  # (2, D): rows low and high of curve.box
+    energy: EnergySpec
+    coverage: CoverageSpec  # the report resolution
+    device: str
+
+    def box_dict(self) -> dict[str, list[float]]:
+        return {n: [float(self.box[0, j]), float(self.box[1, j])] for j, n in enumerate(self.curve.param_names)}
+
+
+def build_curve(scenario: Scenario, node: DictConfig) -> tuple[Curve, Tensor, Tensor]:
+    """The family ``curve.name`` with its options, the design in ``curve.*`` and ``curve.box``."""
+    name = check_choice("curve.name", node.get("name"), CURVES)
+    cls = CURVES[name]
+    values = typed_container(node, curve_schema(cls), "curve")
+    curve = make_curve(name, scenario, **{k: values[k] for k in cls.options})
+    design = torch.tensor([[as_number(f"curve.{p}", values[p]) for p in cls.param_names]], dtype=torch.float64)
+    curve.check_params(design)
+    rows = []
+    for p in cls.param_names:
+        lo_hi = values["box"][p]
+        if len(lo_hi) != 2:
+            raise ConfigError(f"curve.box.{p}={lo_hi}: allowed [low, high], two numbers with low < high")
+        lo, hi = (as_number(f"curve.box.{p}", x) for x in lo_hi)
+        if not lo < hi:
+            raise ConfigError(f"curve.box.{p}={lo_hi}: allowed [low, high] with low < high")
+        rows.append((lo, hi))
+    box = torch.tensor(rows, dtype=torch.float64).T.contiguous()
+    curve.check_params(box, where="curve.box {row} (0: lows, 1: highs): ", cross=False)
+    return curve, design, box
+
+
+def check_device(device: str, spec: CoverageSpec, scenario: Scenario) -> str:
+    """``device`` must exist here and suit ``coverage.backend``."""
+    device = check_choice("device", device, DEVICES)
+    if device == "cuda" and not torch.cuda.is_available():
+        raise ConfigError("device=cuda but no CUDA device is available: allowed device=cpu")
+    resolve_backend(spec.backend, device, scenario.N)
+    return device
+
+
+def build_physics(cfg: DictConfig) -> Physics:
+    """Validate the physics part of a composed config and build the objects it names."""
+    scenario = settings(Scenario, cfg.scenario, "scenario")
+    curve, design, box = build_curve(scenario, cfg.curve)
+    energy = settings(EnergySpec, cfg.energy, "energy")
+    curve.check_energy_dt(energy.method, energy.dt)
+    spec = settings(CoverageSpec, cfg.coverage, "coverage")
+    check_resolution(curve, spec)
+    device = check_device(str(cfg.get("device", "cpu")), spec, scenario)
+    return Physics(scenario, curve, design, box, energy, spec, device)
+
+
+def build_problem(cfg: DictConfig) -> Problem:
+    """``problem.*`` -> the problem class its ``kind`` names, with its settings."""
+    kind = check_choice("problem.kind", cfg.problem.get("kind"), PROBLEMS)
+    return make_problem(settings(PROBLEMS[kind].Config, cfg.problem, "problem"))

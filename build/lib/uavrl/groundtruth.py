@@ -1,0 +1,174 @@
+"""The ground truth: a coarse grid over the box, local refinement, validation at the report resolution.
+
+1. **Coarse grid**: ``scan.n`` points per parameter over ``curve.box`` (only designs of the family's
+   feasible set, e.g. a <= b), scored at the training resolution (``env.grid_n``, ``env.dt``).
+2. **Refinement** around the ``scan.refine_top`` best *separate* coarse points (no two within one
+   grid cell of each other): ``zoom`` evaluates a ``scan.zoom_n``-point grid per parameter over the
+   +-1 cell around the point, re-centres on the best and shrinks, ``scan.zoom_levels`` times;
+   ``local`` runs SciPy's bounded Powell method with ``scan.local_evals`` evaluations per point.
+3. **Validation**: the ``scan.validate`` best distinct designs seen are re-evaluated at the report
+   resolution (``coverage.*``) and ordered by the problem's rules there (feasible first, then the
+   objective, then the tie-break): the optimum is the best at the report resolution.
+
+Everything goes through one score function ``(M, D) -> scores`` and a
+:class:`~uavrl.problems.BestTracker`, so the tests can plant an optimum in a synthetic objective.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor
+
+from uavrl.errors import ConfigError
+from uavrl.problems import BestTracker, Problem, Scores, rank
+from uavrl.settings import Settings, setting
+
+ScoreFn = Callable[[Tensor], Scores]
+
+
+@dataclass(frozen=True)
+class ScanSettings(Settings):
+    """``scan.*``: how the ground truth is searched."""
+
+    section = "scan"
+
+    n: int = setting(41, doc="coarse grid points per parameter", ge=2, le=100_000, integer=True)
+    refine: str = setting("zoom", doc="zoom (nested grids) | local (SciPy Powell, bounded) | none",
+                          choices=("zoom", "local", "none"))
+    refine_top: int = setting(4, doc="separate coarse optima refined", ge=1, le=1000, integer=True)
+    zoom_n: int = setting(9, doc="zoom: grid points per parameter of each zoomed grid (odd keeps the centre)",
+                          ge=3, le=1001, integer=True)
+    zoom_levels: int = setting(3, doc="zoom: nested grids per refined point", ge=1, le=50, integer=True)
+    local_evals: int = setting(200, doc="local: evaluations per refined point", ge=10, le=1_000_000, integer=True)
+    validate: int = setting(8, doc="best distinct designs re-evaluated at the report resolution", ge=1, le=10_000,
+                            integer=True)
+    batch: int = setting(256, doc="designs per physics call (lowered to what limits.memory_gib allows)", ge=1,
+                         le=1_000_000, integer=True)
+
+    def check(self) -> None:
+        if self.refine_top > self.validate:
+            raise ConfigError(f"scan.refine_top={self.refine_top} exceeds scan.validate={self.validate}: every "
+                              "refined point should be validated")
+
+    def refine_evaluations(self, dim: int) -> int:
+        """Evaluations the refinement spends at most."""
+        if self.refine == "none":
+            return 0
+        per = self.zoom_n**dim * self.zoom_levels if self.refine == "zoom" else self.local_evals
+        return self.refine_top * per
+
+
+def grid_axes(box: Tensor, n: int) -> list[Tensor]:
+    """``n`` evenly spaced values per parameter over ``box`` (2, D)."""
+    return [torch.linspace(float(box[0, j]), float(box[1, j]), n, dtype=torch.float64) for j in range(box.shape[1])]
+
+
+def grid(axes: list[Tensor]) -> Tensor:
+    """Every combination of the axes' values, (prod n_j, D), the last parameter fastest."""
+    mesh = torch.meshgrid(*axes, indexing="ij")
+    return torch.stack([m.reshape(-1) for m in mesh], -1)
+
+
+def evaluate_grid(score: ScoreFn, tracker: BestTracker, params: Tensor, feasible: Tensor, batch: int,
+                  progress: Callable[[int], None] | None = None) -> Scores:
+    """Score the feasible rows of ``params`` in batches; returns every row's scores (rows outside the
+    feasible set: infinite objective, not feasible)."""
+    rows = torch.nonzero(feasible).reshape(-1)
+    out: Scores = {}
+    for i in range(0, rows.numel(), batch):
+        idx = rows[i : i + batch]
+        s = score(params[idx])
+        tracker.update(params[idx], s)
+        for k, v in s.items():
+            if k not in out:
+                fill = False if v.dtype == torch.bool else math.inf
+                out[k] = torch.full((params.shape[0],), fill, dtype=v.dtype)
+            out[k][idx] = v
+        if progress is not None:
+            progress(idx.numel())
+    return out
+
+
+def separate_best(problem: Problem, params: Tensor, scores: Scores, cell: Tensor, count: int) -> list[Tensor]:
+    """The best ``count`` designs of a grid no two of which lie within one ``cell`` (per parameter)."""
+    chosen: list[Tensor] = []
+    for i in rank(problem, scores).tolist():
+        if not math.isfinite(float(scores["objective"][i])):
+            break
+        p = params[i]
+        if all(bool(((p - q).abs() > cell * (1 + 1e-9)).any()) for q in chosen):
+            chosen.append(p)
+        if len(chosen) == count:
+            break
+    return chosen
+
+
+def zoom(score: ScoreFn, tracker: BestTracker, project: Callable[[Tensor], Tensor], box: Tensor, centre: Tensor,
+         half: Tensor, n: int, levels: int) -> None:
+    """Nested ``n``-point grids over ``centre +- half``, each re-centred on the best so far of its grid."""
+    problem = tracker.problem
+    for _ in range(levels):
+        lo = torch.maximum(centre - half, box[0])
+        hi = torch.minimum(centre + half, box[1])
+        pts = project(grid([torch.linspace(float(lo[j]), float(hi[j]), n, dtype=torch.float64)
+                            for j in range(centre.numel())]))
+        pts = torch.unique(pts, dim=0)
+        s = score(pts)
+        tracker.update(pts, s)
+        centre = pts[int(rank(problem, s)[0])]
+        half = 2.0 * half / (n - 1)
+
+
+def local(score: ScoreFn, tracker: BestTracker, project: Callable[[Tensor], Tensor], box: Tensor, start: Tensor,
+          evals: int) -> None:
+    """SciPy's bounded Powell method from ``start`` on the objective (normalised coordinates)."""
+    import numpy as np
+    from scipy.optimize import minimize
+
+    lo, hi = box[0], box[1]
+    left = [evals]
+
+    def f(x: np.ndarray) -> float:
+        if left[0] <= 0:
+            raise StopIteration
+        left[0] -= 1
+        p = project((lo + (hi - lo) * torch.as_tensor(x, dtype=torch.float64)).reshape(1, -1))
+        s = score(p)
+        tracker.update(p, s)
+        infeasible, primary, tie = (float(k[0]) for k in tracker.problem.order(s))
+        if not math.isfinite(primary):
+            return 1e300
+        return primary + 1e-9 * tie + (1e12 if infeasible else 0.0)  # the problem's order as one number
+
+    x0 = ((start - lo) / (hi - lo)).numpy()
+    try:
+        minimize(f, x0, method="Powell", bounds=[(0.0, 1.0)] * x0.size, options={"maxfev": evals, "xtol": 1e-6})
+    except StopIteration:
+        pass
+
+
+def search(score: ScoreFn, tracker: BestTracker, project: Callable[[Tensor], Tensor],
+           feasible: Callable[[Tensor], Tensor], box: Tensor, s: ScanSettings,
+           progress: Callable[[int], None] | None = None) -> tuple[list[Tensor], Tensor]:
+    """Coarse grid, then refinement; returns the axes and the coarse objective on the grid (inf
+    outside the family's feasible set)."""
+    axes = grid_axes(box, s.n)
+    params = grid(axes)
+    scores = evaluate_grid(score, tracker, params, feasible(params), s.batch, progress)
+    if not scores:
+        raise ConfigError("scan: no design of the coarse grid lies in the family's feasible set; widen curve.box")
+    if s.refine != "none":
+        cell = (box[1] - box[0]) / (s.n - 1)
+        for centre in separate_best(tracker.problem, params, scores, cell, s.refine_top):
+            if s.refine == "zoom":
+                zoom(score, tracker, project, box, centre, cell, s.zoom_n, s.zoom_levels)
+            else:
+                local(score, tracker, project, box, centre, s.local_evals)
+            if progress is not None:
+                progress(0)
+    objective = torch.nan_to_num(scores["objective"].to(torch.float64), nan=math.inf)
+    return axes, objective.reshape(*[a.numel() for a in axes])

@@ -1,0 +1,77 @@
+"""Metric loggers of the training runs (``conf/logger/``): TorchRL's csv (default) and wandb, or none.
+
+Every logger writes under the run folder; ``wandb`` runs offline unless ``logger.mode`` (or
+``WANDB_MODE``) says otherwise, so nothing needs the network.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, ClassVar
+
+from uavrl.settings import Settings, setting
+
+
+@dataclass(frozen=True)
+class LoggerConfig(Settings):
+    section = "logger"
+
+    name: str = setting("csv", doc="csv | wandb | none")
+
+
+@dataclass(frozen=True)
+class WandbConfig(LoggerConfig):
+    project: str = setting("uavrl", doc="wandb project")
+    mode: str = setting("offline", doc="wandb mode (WANDB_MODE wins when set)", choices=("offline", "online", "disabled"))
+
+
+class CsvLogger:
+    """TorchRL's CSVLogger: ``metrics/scalars/<name>.csv`` with ``step,value`` rows."""
+
+    Config: ClassVar[type[LoggerConfig]] = LoggerConfig
+
+    @staticmethod
+    def make(config: LoggerConfig, run_dir: Path) -> Any:
+        from torchrl.record.loggers import get_logger
+
+        return get_logger("csv", logger_name=str(run_dir), experiment_name="metrics")
+
+
+class WandbLogger:
+    Config: ClassVar[type[LoggerConfig]] = WandbConfig
+
+    @staticmethod
+    def make(config: WandbConfig, run_dir: Path) -> Any:
+        from torchrl.record.loggers import get_logger
+
+        os.environ.setdefault("WANDB_MODE", config.mode)
+        return get_logger("wandb", logger_name=str(run_dir), experiment_name="metrics",
+                          wandb_kwargs={"project": config.project, "dir": str(run_dir)})
+
+
+class NoLogger:
+    Config: ClassVar[type[LoggerConfig]] = LoggerConfig
+
+    @staticmethod
+    def make(config: LoggerConfig, run_dir: Path) -> None:
+        return None
+
+
+LOGGERS: dict[str, Any] = {"csv": CsvLogger, "wandb": WandbLogger, "none": NoLogger}
+
+
+def truncate_csv_logs(run_dir: Path, step: int) -> None:
+    """Drop metric rows logged after ``step`` (not checkpointed) and any half-written last row, so
+    that no step repeats after a resume."""
+    for f in (run_dir / "metrics" / "scalars").rglob("*.csv"):
+        keep = []
+        for row in f.read_text().split("\n"):
+            first = row.split(",")[0]
+            try:
+                if row.count(",") == 1 and float(first) <= step:
+                    keep.append(row)
+            except ValueError:
+                continue
+        f.write_text("".join(r + "\n" for r in keep))

@@ -1,0 +1,102 @@
+"""The convention audit: ``python -m uavrl.paper_check [coverage.grid_n=101] [coverage.dt=0.1]``.
+
+Every design the paper reports (Tables 2-5, ``uavrl/data/paper_tables.csv``), its average power
+under each energy method and power step (``energy_dts``) and its worst T_max under each trajectory
+convention and coverage window (``windows``) at the report resolution (``coverage.*``), next to the
+paper's numbers; which reading comes closest, and the inconsistencies the numbers reveal
+(:mod:`uavrl.audit`). Writes ``audit.json`` and ``AUDIT.md`` into its run folder (default
+``runs/paper_check/<time>``) and prints the Markdown.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from typing import Any
+
+from omegaconf import DictConfig
+
+from uavrl import app
+from uavrl.audit import audit, findings, markdown
+from uavrl.config import settings
+from uavrl.errors import ConfigError, check_choice
+from uavrl.experiment import DEVICES
+from uavrl.physics import CoverageSpec, Scenario
+from uavrl.physics.coverage import WINDOWS
+from uavrl.resources import Limits, check_evaluation, resolution_of
+from uavrl.runs import RunFolder
+from uavrl.settings import Settings, setting
+
+
+@dataclass(frozen=True)
+class PaperCheckConfig(Settings):
+    scenario: Any = None
+    energy: Any = None
+    coverage: Any = None
+    limits: Any = None
+    energy_dts: tuple[float, ...] = setting(default_factory=lambda: (0.1, 1.0, 4.0, 10.0),
+                                            doc="power sample steps to try (s)")
+    windows: tuple[str, ...] = setting(default_factory=lambda: ("tau", "steady"), doc="coverage windows to try")
+    device: str = setting("cpu", doc="where the physics runs", choices=DEVICES)
+    resume: str | None = setting(None, doc="a run folder to continue, or auto", optional=True)
+
+    def check(self) -> None:
+        dts = tuple(self.energy_dts)
+        if not dts or any(not isinstance(d, (int, float)) or not d > 0 for d in dts):
+            raise ConfigError(f"energy_dts={list(dts)}: allowed a non-empty list of steps > 0 (s)")
+        object.__setattr__(self, "energy_dts", tuple(float(d) for d in dts))
+        ws = tuple(check_choice("windows", w, WINDOWS) for w in self.windows)
+        if not ws:
+            raise ConfigError("windows=[]: allowed a non-empty list of tau, steady")
+        object.__setattr__(self, "windows", ws)
+
+
+@dataclass
+class Plan:
+    root: PaperCheckConfig
+    scenario: Scenario
+    spec: CoverageSpec
+
+
+def prepare(cfg: DictConfig) -> Plan:
+    from uavrl.physics import make_curve
+    from uavrl.physics.coverage import check_resolution
+
+    root = settings(PaperCheckConfig, cfg, "")
+    scenario = settings(Scenario, cfg.scenario, "scenario")
+    spec = settings(CoverageSpec, cfg.coverage, "coverage")
+    limits = settings(Limits, cfg.limits, "limits")
+    from uavrl.physics import EnergySpec
+
+    energy = settings(EnergySpec, cfg.energy, "energy")
+    for name in ("spiral", "oval"):
+        curve = make_curve(name, scenario)
+        for w in root.windows:
+            check_resolution(curve, CoverageSpec(spec.grid_n, spec.dt, w, spec.hole_threshold, spec.backend, spec.threads))
+        res = resolution_of(curve, spec, energy)
+        check_evaluation(res, limits, spec.backend, {"coverage.dt": spec.dt, "coverage.grid_n": spec.grid_n})
+    return Plan(root, scenario, spec)
+
+
+def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
+    rows = audit(plan.scenario, plan.spec, list(plan.root.energy_dts), list(plan.root.windows))
+    found = findings(rows, plan.scenario)
+    folder.write_json("audit.json", {"rows": rows, "findings": found,
+                                     "resolution": {"grid_n": plan.spec.grid_n, "dt_s": plan.spec.dt}})
+    md = markdown(rows, found, plan.spec)
+    folder.write_text("AUDIT.md", md)
+    print(md)
+    return 0
+
+
+ENTRY = app.Entry("paper_check", prepare, run, may_change=("limits",), doc=__doc__)
+
+
+def main(argv: list[str] | None = None) -> int:
+    return app.main(ENTRY, argv)
+
+
+if __name__ == "__main__":  # run the importable module, so its classes are the ones the schemas name
+    from uavrl.paper_check import main as _main
+
+    sys.exit(_main())

@@ -1,0 +1,285 @@
+"""What every trajectory family shares: N UAVs on one closed path, polar kinematics, a declared design space.
+
+A family is one subclass of :class:`Curve` (registered with :func:`uavrl.physics.curves.register_curve`)
+plus one YAML file in ``conf/curve/``. The class declares
+
+* ``params``: its design parameters (:class:`Param`: name, unit, default design, search box, allowed
+  range), any number of them; designs are tensors of shape (B, D) with D = ``len(params)``;
+* ``options``: its convention options, each a tuple of allowed values, the first the default;
+* ``energy_methods``: the average-power methods it offers, the first the default;
+
+and implements the schedule (:meth:`Curve.offsets`, :attr:`Curve.period`) and one UAV's polar state in
+its local time (:meth:`Curve.local_polar`). It may override :meth:`Curve.project` /
+:meth:`Curve.feasible` (a feasible set inside the box, e.g. a <= b), :meth:`Curve.check_design`
+(cross-parameter rules) and :meth:`Curve.average_power` (its own energy methods). Every caller
+(energy, config, environment, scan, optimisers, plots, reports) asks the curve; nothing branches on
+its name.
+
+Shapes: ``params`` (B, D); ``t`` (T,) in s; positions (B, N, T, 2) in m.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import ClassVar
+
+import torch
+from torch import Tensor
+
+from uavrl.errors import ConfigError, check_choice, check_range
+from uavrl.physics.energy import power_eq8
+from uavrl.physics.scenario import Scenario
+
+
+@dataclass(frozen=True)
+class Param:
+    """One design parameter of a family.
+
+    ``low``/``high`` bound what the physics accepts (``None``: unbounded); ``high`` may name a
+    scenario attribute (``"rho"``) for a bound that depends on the cell. ``box`` is the default
+    search box of the solvers (``curve.box.<name>``), ``default`` the default design (``curve.<name>``).
+    """
+
+    name: str
+    default: float
+    box: tuple[float, float]
+    unit: str = ""
+    low: float | None = None
+    low_open: bool = False
+    high: float | str | None = None
+    high_open: bool = False
+    doc: str = ""
+
+
+@dataclass
+class Kinematics:
+    """Cartesian state on the path: ``pos`` in m, ``vel`` in m/s, ``acc`` in m/s^2, last dim (x, y)."""
+
+    pos: Tensor
+    vel: Tensor | None = None
+    acc: Tensor | None = None
+
+
+@dataclass
+class Polar:
+    """Polar state: radius ``r`` (m), angle ``psi`` (rad) and their time derivatives (per s, per s^2)."""
+
+    r: Tensor
+    psi: Tensor
+    dr: Tensor | None = None
+    dpsi: Tensor | None = None
+    d2r: Tensor | None = None
+    d2psi: Tensor | None = None
+
+    def to_cartesian(self) -> Kinematics:
+        """V = r' e + r psi' e_perp;  A = (r'' - r psi'^2) e + (2 r' psi' + r psi'') e_perp."""
+        c, s = torch.cos(self.psi), torch.sin(self.psi)
+        pos = torch.stack((self.r * c, self.r * s), dim=-1)
+        if self.dr is None:
+            return Kinematics(pos)
+
+        def frame(radial: Tensor, tangential: Tensor) -> Tensor:
+            return torch.stack((radial * c - tangential * s, radial * s + tangential * c), dim=-1)
+
+        vel = frame(self.dr, self.r * self.dpsi)
+        acc = frame(
+            self.d2r - self.r * self.dpsi**2,
+            2.0 * self.dr * self.dpsi + self.r * self.d2psi,
+        )
+        return Kinematics(pos, vel, acc)
+
+
+def _first_bad(mask: Tensor) -> int:
+    return int(torch.nonzero(mask.reshape(-1))[0].item())
+
+
+Where = str | Callable[[int], str]
+"""Where designs come from, for messages: a prefix that may hold ``{row}``, or a function of the row."""
+
+
+def design_prefix(where: Where, row: int, batch: int) -> str:
+    """Location prefix of a message about design ``row``: ``where`` may hold ``{row}`` or map the
+    row to a prefix (a CSV line, say); without it, a batch of several designs names the row."""
+    if callable(where):
+        return where(row)
+    if where:
+        return where.format(row=row)
+    return f"design row {row}: " if batch > 1 else ""
+
+
+class Curve(ABC):
+    """A trajectory family: N UAVs on one closed path with start offsets T_i and phases theta_i."""
+
+    name: ClassVar[str]
+    params: ClassVar[tuple[Param, ...]]
+    options: ClassVar[dict[str, tuple[str, ...]]] = {}
+    energy_methods: ClassVar[tuple[str, ...]] = ("exact",)
+    doc: ClassVar[str] = ""
+
+    def __init__(self, scenario: Scenario, **options: str) -> None:
+        self.scenario = scenario
+        unknown = sorted(set(options) - set(self.options))
+        if unknown:
+            raise ConfigError(f"unknown config key 'curve.{unknown[0]}' for curve={self.name}: "
+                              f"allowed {', '.join(self.options) or 'no options'}")
+        self.choices = {k: check_choice(f"curve.{k}", options.get(k, allowed[0]), allowed)
+                        for k, allowed in self.options.items()}
+
+    def __getattr__(self, key: str) -> str:
+        # the chosen conventions read as attributes: ``spiral.wrap``, ``oval.schedule``
+        choices = self.__dict__.get("choices", {})
+        if key in choices:
+            return choices[key]
+        raise AttributeError(key)
+
+    param_names: ClassVar[tuple[str, ...]] = ()
+    """The parameters' names, in order (set from ``params``)."""
+    dim: ClassVar[int] = 0
+    """D, the number of design parameters (set from ``params``)."""
+
+    def __init_subclass__(cls, **kwargs: object) -> None:
+        super().__init_subclass__(**kwargs)
+        if "params" in cls.__dict__:
+            cls.param_names = tuple(p.name for p in cls.params)
+            cls.dim = len(cls.params)
+
+    # ---- the design space ------------------------------------------------------------------
+    def default_design(self) -> Tensor:
+        """(1, D): every parameter's default."""
+        return torch.tensor([[p.default for p in self.params]], dtype=torch.float64)
+
+    def limits(self) -> list[tuple[float | None, bool, float | None, bool]]:
+        """Per parameter (low, low_open, high, high_open), scenario-dependent bounds resolved."""
+        out = []
+        for p in self.params:
+            high = getattr(self.scenario, p.high) if isinstance(p.high, str) else p.high
+            out.append((p.low, p.low_open, high, p.high_open))
+        return out
+
+    def describe_limit(self, i: int) -> str:
+        """The allowed range of parameter ``i`` in words, e.g. ``>= 0 and <= scenario.rho = 4000 (m)``."""
+        p = self.params[i]
+        low, low_open, high, high_open = self.limits()[i]
+        parts = []
+        if low is not None:
+            parts.append(f"{'>' if low_open else '>='} {low:g}")
+        if high is not None:
+            name = f"scenario.{p.high} = {high:g}" if isinstance(p.high, str) else f"{high:g}"
+            parts.append(f"{'<' if high_open else '<='} {name}")
+        text = " and ".join(parts) or "any finite value"
+        return f"{text} ({p.unit})" if p.unit else text
+
+    def check_params(self, params: Tensor, where: Where = "", cross: bool = True) -> None:
+        """Raise ConfigError naming the first parameter out of its allowed range, then (``cross``)
+        the first design that breaks a cross-parameter rule (:meth:`check_design`).
+
+        ``where`` prefixes the message and may contain ``{row}`` (the 0-based row index).
+        """
+        params = torch.as_tensor(params, dtype=torch.float64).reshape(-1, self.dim)
+        batch = params.shape[0]
+        for j, (low, low_open, high, high_open) in enumerate(self.limits()):
+            col = params[:, j]
+            bad = ~torch.isfinite(col)
+            if low is not None:
+                bad |= ~(col > low) if low_open else ~(col >= low)
+            if high is not None:
+                bad |= ~(col < high) if high_open else ~(col <= high)
+            if bad.any():
+                r = _first_bad(bad)
+                raise ConfigError(f"{design_prefix(where, r, batch)}curve.{self.params[j].name}={float(col[r]):g} "
+                                  f"is out of range: allowed {self.describe_limit(j)}")
+        if cross:
+            self.check_design(params, where)
+
+    def check_design(self, params: Tensor, where: Where = "") -> None:
+        """Cross-parameter rules (none by default); raise ConfigError naming the first bad row."""
+
+    def project(self, params: Tensor) -> Tensor:
+        """The nearest design of the family's feasible set (identity by default; ovals keep a <= b)."""
+        return params
+
+    def feasible(self, params: Tensor) -> Tensor:
+        """(B,) bool: which designs satisfy the cross-parameter rules (all by default)."""
+        return torch.ones(params.shape[:-1], dtype=torch.bool, device=params.device)
+
+    # ---- schedule -------------------------------------------------------------------------
+    @abstractmethod
+    def offsets(self) -> tuple[Tensor, Tensor]:
+        """Start offsets T_i (s) and rotational phases theta_i (rad), each of shape (N,)."""
+
+    @property
+    @abstractmethod
+    def period(self) -> float:
+        """Time in s after which every UAV is back where it was (one closed cycle)."""
+
+    # ---- one UAV in its local time ----------------------------------------------------------
+    @abstractmethod
+    def local_polar(self, params: Tensor, tl: Tensor, derivatives: bool = False) -> Polar:
+        """Polar state of the un-rotated path at local times ``tl`` (broadcast against params (..., D))."""
+
+    # ---- all UAVs --------------------------------------------------------------------------
+    def kinematics(self, params: Tensor, t: Tensor, derivatives: bool = False) -> Kinematics:
+        """State of all N UAVs at absolute times ``t``: tensors of shape (B, N, T, 2)."""
+        params = torch.as_tensor(params, dtype=t.dtype, device=t.device)
+        T_i, theta_i = (x.to(device=t.device, dtype=t.dtype) for x in self.offsets())
+        tl = t[None, None, :] - T_i[None, :, None]  # (1, N, T)
+        polar = self.local_polar(params[:, None, None, :], tl, derivatives)  # -> (B, N, T)
+        polar.psi = polar.psi + theta_i[None, :, None]
+        return polar.to_cartesian()
+
+    def positions(self, params: Tensor, t: Tensor) -> Tensor:
+        """Positions in m of all N UAVs at times ``t`` (s): shape (B, N, T, 2)."""
+        return self.kinematics(params, t).pos
+
+    def describe(self) -> dict[str, str]:
+        """The conventions this curve was built with (for reports)."""
+        return dict(self.choices)
+
+    # ---- energy ----------------------------------------------------------------------------
+    def resolve_method(self, method: str) -> str:
+        """Map ``default`` to the family's first method and check the choice."""
+        if method == "default":
+            return self.energy_methods[0]
+        return check_choice(f"energy.method (curve={self.name})", method, ("default", *self.energy_methods))
+
+    def energy_span(self, method: str) -> float:
+        """Length in s of the stretch of flight the method samples (``energy.dt`` may not exceed it)."""
+        return self.period
+
+    def check_energy_dt(self, method: str, dt: float) -> None:
+        """``energy.dt`` must be positive and no longer than the sampled span."""
+        span = self.energy_span(self.resolve_method(method))
+        check_range("energy.dt", dt, low=0.0, low_open=True, high=span)
+
+    def average_power(self, params: Tensor, method: str = "default", dt: float = 1.0) -> Tensor:
+        """Average propulsion power in W of one UAV for each design row of ``params`` (B, D).
+
+        All UAVs fly the same path shifted in time and rotated, so one UAV's average is everyone's.
+        The base class offers ``exact``: eq. (8) from the exact derivatives at the midpoints of
+        ``dt``-long steps over one period.
+        """
+        method = self.resolve_method(method)
+        self.check_energy_dt(method, dt)
+        params = torch.as_tensor(params, dtype=torch.float64)
+        return self._exact_power(params, dt)
+
+    def _exact_power(self, params: Tensor, dt: float) -> Tensor:
+        t = sample_steps(self.period, dt, midpoint=True, like=params)[None, :]
+        kin = self.local_polar(params[:, None, :], t, derivatives=True).to_cartesian()
+        return power_eq8(kin, self.scenario).mean(-1)
+
+
+def sample_steps(length: float, dt: float, midpoint: bool, like: Tensor) -> Tensor:
+    """Sample times in s: midpoints ``(j + 1/2) dt`` or ends ``(j + 1) dt`` of the ``floor(length/dt)``
+    steps that fit in ``length`` (at least one)."""
+    n = max(1, int(math.floor(length / dt + 1e-9)))
+    j = torch.arange(n, dtype=like.dtype, device=like.device)
+    return (j + 0.5) * dt if midpoint else (j + 1.0) * dt
+
+
+def sign_of(negative: Tensor, like: Tensor) -> Tensor:
+    """-1 where ``negative`` else +1, in the dtype of ``like`` (torch.where on floats gives float32)."""
+    return 1.0 - 2.0 * negative.to(like.dtype)

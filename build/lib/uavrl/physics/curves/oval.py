@@ -1,0 +1,120 @@
+"""Oval family, eq. (3)-(5): q = a + (b - a) s on each quarter of tau/4, reflected into the four quadrants.
+
+Design (a, b) in m with 0 <= a <= b <= rho (b > 0: a UAV at rest would need infinite power).
+
+``traverse``:
+
+* ``continuous``: quarters 2 and 4 run in reverse, so the closed curve is continuous: the angle is
+  2 pi t/tau throughout and the radius a triangle wave between a and b.
+* ``jump``: eq. (5) literally, with the same s in each quarter (the UAV jumps between quarters).
+
+``schedule`` places the N copies:
+
+* ``delay``: UAV i at Z(t - T_i), T_i = i tau/N, on one common curve.
+* ``rotate``: copies rotated by theta_i = 2 pi i/N, all starting together.
+* ``both``: eq. (4) as written, delayed *and* rotated. With the continuous traverse the angle of Z is
+  2 pi t/tau, so delay and rotation cancel: all N UAVs sit on one rotating ray (at different radii;
+  for a ring a = b they coincide).
+
+Energy methods:
+
+* ``exact`` (default): eq. (8) on the true curve over one period (midpoint rule), smooth parts only:
+  the turns at the quarter joins are instantaneous and carry no sampled power.
+* ``eq16``: eq. (16) (the ring power at radius q) averaged over q in [a, b] (midpoint rule over one
+  quarter of tau/4): it ignores the oval's radial speed (b - a) 4/tau.
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import Tensor
+
+from uavrl.errors import ConfigError
+from uavrl.physics.curves.base import Curve, Param, Polar, Where, design_prefix, sample_steps, sign_of
+from uavrl.physics.curves.registry import register_curve
+from uavrl.physics.energy import oval_power_eq16
+
+
+@register_curve
+class Oval(Curve):
+    """Eq. (3)-(5), with the ``traverse`` and ``schedule`` conventions of the module docstring."""
+
+    name = "oval"
+    params = (
+        Param("a", 2510.0, box=(0.0, 4000.0), unit="m", low=0.0, doc="radius at the start of each quarter"),
+        Param("b", 4000.0, box=(50.0, 4000.0), unit="m", low=0.0, low_open=True, high="rho",
+              doc="radius at the end of each quarter (a <= b)"),
+    )
+    options = {"schedule": ("delay", "rotate", "both"), "traverse": ("continuous", "jump")}
+    energy_methods = ("exact", "eq16")
+    doc = "Table 3's 'Oval 2' is the default design (a = 2510 m, b = 4000 m)."
+
+    def check_design(self, params: Tensor, where: Where = "") -> None:
+        bad = ~self.feasible(params)
+        if bad.any():
+            r = int(torch.nonzero(bad)[0])
+            a, b = float(params[r, 0]), float(params[r, 1])
+            raise ConfigError(f"{design_prefix(where, r, params.shape[0])}curve.a={a:g} > curve.b={b:g}: "
+                              f"allowed 0 <= a <= b <= {self.scenario.rho:g} (m)")
+
+    def feasible(self, params: Tensor) -> Tensor:
+        return params[..., 0] <= params[..., 1]
+
+    def project(self, params: Tensor) -> Tensor:
+        return torch.stack((torch.minimum(params[..., 0], params[..., 1]), params[..., 1]), -1)
+
+    def offsets(self) -> tuple[Tensor, Tensor]:
+        n, tau = self.scenario.N, self.scenario.tau
+        i = torch.arange(1, n + 1, dtype=torch.float64)
+        zero = torch.zeros(n, dtype=torch.float64)
+        delay = i * tau / n if self.schedule in ("delay", "both") else zero
+        phase = 2.0 * math.pi * i / n if self.schedule in ("rotate", "both") else zero
+        return delay, phase
+
+    @property
+    def period(self) -> float:
+        return self.scenario.tau
+
+    def local_polar(self, params: Tensor, tl: Tensor, derivatives: bool = False) -> Polar:
+        a, b = params[..., 0], params[..., 1]
+        quarter_s = self.scenario.tau / 4.0
+        phase = torch.remainder(tl, self.scenario.tau) / quarter_s  # in [0, 4)
+        j = torch.floor(phase).clamp(max=3)
+        s = phase - j
+        odd = torch.remainder(j, 2) == 1
+        half_pi = 0.5 * math.pi
+        if self.traverse == "continuous":
+            sq = torch.where(odd, 1.0 - s, s)  # curve parameter: reversed on quarters 2 and 4
+            psi = half_pi * (j + s)
+            dq_sign = sign_of(odd, s)
+            dpsi_sign = torch.ones_like(s)
+        else:
+            sq = s
+            # quadrant 1: (pi/2)s; 2: pi - (pi/2)s; 3: pi + (pi/2)s; 4: 2pi - (pi/2)s
+            base = torch.where(odd, half_pi * (j + 1.0), half_pi * j)
+            dpsi_sign = sign_of(odd, s)
+            psi = base + dpsi_sign * half_pi * s
+            dq_sign = torch.ones_like(s)
+        r = a + (b - a) * sq
+        if not derivatives:
+            return Polar(r, psi)
+        zero = torch.zeros_like(r)
+        dr = dq_sign * (b - a) / quarter_s
+        dpsi = dpsi_sign * half_pi / quarter_s
+        return Polar(r, psi, dr + zero, dpsi + zero, zero, zero)
+
+    def energy_span(self, method: str) -> float:
+        return self.scenario.tau / 4.0 if method == "eq16" else self.period
+
+    def average_power(self, params: Tensor, method: str = "default", dt: float = 1.0) -> Tensor:
+        method = self.resolve_method(method)
+        self.check_energy_dt(method, dt)
+        params = torch.as_tensor(params, dtype=torch.float64)
+        if method == "exact":
+            return self._exact_power(params, dt)
+        quarter = self.scenario.tau / 4.0
+        t = sample_steps(quarter, dt, midpoint=True, like=params)[None, :]
+        q = params[:, :1] + (params[:, 1:2] - params[:, :1]) * t / quarter
+        return oval_power_eq16(q, self.scenario).mean(-1)

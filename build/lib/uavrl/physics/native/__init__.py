@@ -1,0 +1,245 @@
+"""The CPU kernel of the coverage maps: ``outage.c``, compiled on first use and loaded with ctypes.
+
+Why C: the maps need, per (design, point), the covered count and the longest outage run over T
+samples. The block hierarchy (see :func:`uavrl.physics.coverage.outage_maps`) leaves 30-400x
+fewer tests than the brute force, but in torch ops each test pays ~10-40 ns of gathers and
+bookkeeping. The kernel walks the same hierarchy per point in time order, keeping the run
+statistics in registers, with grid rows cut into tiles that are decided as a whole at the top
+level. Exact at the sample level (the brute force's float64 test d^2 <= R^2; see the comment at
+the top of ``outage.c``).
+
+The library is built with the system C compiler (``$CC``, else ``cc``) into
+``$UAVRL_CACHE_DIR`` (default ``~/.cache/uavrl``) under a name that hashes the source, the
+compiler, the flags and the machine type, so a changed source or compiler rebuilds and concurrent processes never
+load a half-written file (it is written under a temporary name and renamed).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import os
+import platform
+import shutil
+import subprocess
+import tempfile
+from concurrent.futures import ThreadPoolExecutor
+from functools import cache, lru_cache
+from pathlib import Path
+
+import torch
+from torch import Tensor
+
+SOURCE = Path(__file__).with_name("outage.c")
+FLAGS = ("-O3", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math", "-fno-math-errno", "-std=gnu99")
+MAX_UAVS = 64  # UAVRL_MAX_UAVS in outage.c
+RECORD = 6  # doubles per (block, UAV) table entry (REC in outage.c)
+MAX_TILE = 16  # points per tile (at most UAVRL_MAX_TILE in outage.c)
+TILE_RADIUS = 0.1  # largest tile half-width as a fraction of the coverage radius R
+
+
+class NativeUnavailable(RuntimeError):
+    """The kernel could not be built or loaded (no C compiler, or it failed)."""
+
+
+def cache_dir() -> Path:
+    """Folder that holds the built library: ``$UAVRL_CACHE_DIR`` or ``~/.cache/uavrl``."""
+    return Path(os.environ.get("UAVRL_CACHE_DIR") or Path.home() / ".cache" / "uavrl")
+
+
+def _writable_dir() -> Path:
+    """:func:`cache_dir`, or a per-user folder in the temp dir when that cannot be created."""
+    for d in (cache_dir(), Path(tempfile.gettempdir()) / f"uavrl-{os.getuid() if hasattr(os, 'getuid') else 'user'}"):
+        try:
+            d.mkdir(parents=True, exist_ok=True)
+            if os.access(d, os.W_OK):
+                return d
+        except OSError:
+            continue
+    raise NativeUnavailable(f"no writable folder for the built kernel (tried {cache_dir()} and the temp dir)")
+
+
+def _compiler() -> str:
+    cc = os.environ.get("CC") or "cc"
+    if shutil.which(cc) is None:
+        raise NativeUnavailable(f"no C compiler found (looked for {cc!r}; set CC)")
+    return cc
+
+
+def _build() -> Path:
+    cc = _compiler()
+    try:
+        version = subprocess.run([cc, "--version"], capture_output=True, text=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError) as e:
+        raise NativeUnavailable(f"{cc} --version failed: {e}") from e
+    stamp = f"{version}|{' '.join(FLAGS)}|{platform.machine()}|{platform.system()}".encode()
+    key = hashlib.sha256(SOURCE.read_bytes() + stamp).hexdigest()[:16]
+    name = f"uavrl_outage_{key}.so"
+    if (cache_dir() / name).exists():
+        return cache_dir() / name
+    target = _writable_dir() / name
+    if target.exists():
+        return target
+    fd, tmp = tempfile.mkstemp(suffix=".so", dir=target.parent)
+    os.close(fd)
+    try:
+        try:
+            r = subprocess.run([cc, *FLAGS, "-o", tmp, str(SOURCE), "-lm"], capture_output=True, text=True, check=False)
+        except OSError as e:
+            raise NativeUnavailable(f"running {cc} failed: {e}") from e
+        if r.returncode:
+            raise NativeUnavailable(f"compiling {SOURCE.name} failed: {r.stderr.strip()[:500]}")
+        os.replace(tmp, target)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return target
+
+
+@lru_cache(maxsize=1)
+def _loaded() -> ctypes.CDLL | NativeUnavailable:
+    """The kernel, or why it is unavailable: either is kept, so a failed build is not retried on
+    every call (``library.cache_clear()`` forgets it)."""
+    try:
+        return _load()
+    except NativeUnavailable as e:
+        return e
+
+
+def library() -> ctypes.CDLL:
+    """The loaded kernel (built first if needed); raises :class:`NativeUnavailable`."""
+    got = _loaded()
+    if isinstance(got, NativeUnavailable):
+        raise got
+    return got
+
+
+library.cache_clear = _loaded.cache_clear  # type: ignore[attr-defined]
+
+
+def _load() -> ctypes.CDLL:
+    try:
+        lib = ctypes.CDLL(str(_build()))
+    except OSError as e:
+        raise NativeUnavailable(f"loading the outage kernel failed: {e}") from e
+    i64, ptr = ctypes.c_int64, ctypes.c_void_p
+    lib.uavrl_block_table.argtypes = [ptr, i64, i64, i64, i64, ptr, ctypes.c_double, ptr, i64]
+    lib.uavrl_block_table.restype = None
+    lib.uavrl_tiles.argtypes = [ptr, i64, i64, ctypes.c_double, ptr]
+    lib.uavrl_tiles.restype = i64
+    lib.uavrl_outage_stats.argtypes = [ptr, ptr, i64, ptr, ptr, i64, ptr, ptr, i64, i64, i64, ctypes.c_double,
+                                       ctypes.c_int, i64, i64, ptr, ptr, ptr]
+    lib.uavrl_outage_stats.restype = ctypes.c_int
+    return lib
+
+
+def check_levels(levels: tuple[int, ...]) -> None:
+    """Block sizes in samples must be positive, coarsest first, each a multiple of the next."""
+    if not levels or any(s < 1 for s in levels) or any(a % b for a, b in zip(levels, levels[1:])):
+        raise ValueError(f"levels={levels}: positive block sizes, each a multiple of the next")
+
+
+def available() -> bool:
+    """Whether the kernel builds and loads here."""
+    try:
+        library()
+    except NativeUnavailable:
+        return False
+    return True
+
+
+@cache
+def _pool(threads: int, pid: int) -> ThreadPoolExecutor:
+    """One pool per process (``pid``: a forked child must not use its parent's dead threads)."""
+    return ThreadPoolExecutor(max_workers=threads, thread_name_prefix="uavrl-outage")
+
+
+_THREADS: int | None = None
+
+
+def set_default_threads(n: int | None) -> None:
+    """Threads the kernel uses when a call does not say (None: back to :func:`default_threads`'s rule).
+
+    The environment's parallel workers call this so that their kernels share the cores instead of
+    each starting one thread per core."""
+    global _THREADS
+    _THREADS = None if n is None else max(1, int(n))
+
+
+def default_threads() -> int:
+    """The kernel's thread count: :func:`set_default_threads`, else ``$UAVRL_THREADS``, else
+    ``torch.get_num_threads()`` (which honours ``OMP_NUM_THREADS``, as set by joblib's workers)."""
+    if _THREADS is not None:
+        return _THREADS
+    env = os.environ.get("UAVRL_THREADS", "").strip()
+    if env.isdigit() and int(env) > 0:
+        return int(env)
+    return max(1, torch.get_num_threads())
+
+
+LAST_WORK: dict[str, int] = {}
+"""Work of the last :func:`outage_counts` call: block bound tests of points and of tiles,
+single-sample tests, and the number of tiles."""
+
+
+def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, levels: tuple[int, ...],
+                  threads: int | None = None) -> tuple[Tensor, Tensor]:
+    """Covered sample count and longest outage run (in samples) per design and point, int32 (B, P).
+
+    ``uav_xy`` (B, N, T, 2) and ``points`` (P, 2) in m on the CPU; ``radius_sq`` = R^2 in m^2;
+    ``levels``: block sizes in samples, coarsest first, each a multiple of the next. The work is
+    split over ``threads`` (default :func:`default_threads`); ctypes releases the GIL while the
+    kernel runs.
+    """
+    if uav_xy.device.type != "cpu":
+        raise ValueError(f"the native kernel runs on the CPU, got positions on {uav_xy.device}")
+    B, N, T, _ = uav_xy.shape
+    if not 1 <= N <= MAX_UAVS:
+        raise ValueError(f"the native kernel handles 1 to {MAX_UAVS} UAVs, got {N}")
+    if T < 1:
+        raise ValueError("the native kernel needs at least one time sample, got T=0")
+    check_levels(levels)
+    lib = library()
+    xy = uav_xy.detach().to(torch.float64).contiguous()
+    pts = points.detach().to("cpu", torch.float64).contiguous()
+    P = pts.shape[0]
+    sizes = torch.tensor(levels, dtype=torch.int64)
+    blocks = [-(-T // s) for s in levels]
+    offset = torch.tensor([0] + [k * N * RECORD for k in blocks[:-1]], dtype=torch.int64).cumsum(0)
+    per_design = sum(blocks) * N * RECORD
+    tab = torch.empty(B, per_design, dtype=torch.float64)
+    threads = max(1, threads or default_threads())
+    pool = _pool(threads, os.getpid()) if threads > 1 else None
+
+    def table(i: int) -> None:
+        b0, b1 = B * i // threads, B * (i + 1) // threads
+        if b1 > b0:
+            lib.uavrl_block_table(xy[b0].data_ptr(), b1 - b0, N, T, len(levels), sizes.data_ptr(),
+                                  float(radius_sq), tab[b0].data_ptr(), per_design)
+
+    list(pool.map(table, range(threads))) if pool else table(0)
+    tile_start = torch.empty(P + 1, dtype=torch.int64)
+    n_tiles = lib.uavrl_tiles(pts.data_ptr(), P, MAX_TILE, TILE_RADIUS * float(radius_sq) ** 0.5, tile_start.data_ptr())
+    count = torch.empty(B, P, dtype=torch.int32)
+    longest = torch.empty(B, P, dtype=torch.int32)
+    total = B * n_tiles
+    if total == 0:
+        return count, longest
+    # Several chunks per thread: points near the coverage edge cost more, so equal slices of
+    # the grid would leave a thread idle.
+    chunks = max(1, min(total, 8 * threads)) if pool else 1
+    bounds = [total * i // chunks for i in range(chunks + 1)]
+    work = torch.zeros(chunks, 3, dtype=torch.int64)
+
+    def run(i: int) -> int:
+        return lib.uavrl_outage_stats(xy.data_ptr(), tab.data_ptr(), per_design, sizes.data_ptr(),
+                                      offset.data_ptr(), len(levels), pts.data_ptr(), tile_start.data_ptr(), n_tiles, N, T,
+                                      float(radius_sq), int(wrap), bounds[i], bounds[i + 1],
+                                      count.data_ptr(), longest.data_ptr(), work[i].data_ptr())
+
+    codes = list(pool.map(run, range(chunks))) if pool else [run(0)]
+    if any(codes):
+        raise RuntimeError("uavrl_outage_stats failed")
+    w = work.sum(0).tolist()
+    LAST_WORK.update(bound_tests=w[0], tile_tests=w[1], sample_tests=w[2], tiles=int(n_tiles))
+    return count, longest

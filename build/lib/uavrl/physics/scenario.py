@@ -1,0 +1,70 @@
+"""Network and airframe constants of the paper's Table 1, with derived quantities.
+
+Every field maps one to one onto ``conf/scenario/*.yaml``. Units: seconds (s), metres (m),
+kilograms (kg), m/s^2, decibels (dB) for the SNR values. The ranges keep the model's numbers
+finite: SNRs within +-300 dB (10^+-30), a cell between 1 m and 10 000 km, an altitude below 100 km.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from uavrl.errors import ConfigError
+from uavrl.settings import Settings, setting
+
+
+@dataclass(frozen=True)
+class Scenario(Settings):
+    """Table 1 of the paper (``scenario.*``)."""
+
+    section = "scenario"
+
+    N: int = setting(5, doc="number of UAVs", ge=1, le=10_000, integer=True)
+    tau: float = setting(1000.0, doc="one outbound spiral leg / one oval lap", unit="s", gt=0.0)
+    rho: float = setting(4000.0, doc="cell radius", unit="m", ge=1.0, le=1e7)
+    H: float = setting(100.0, doc="UAV altitude", unit="m", ge=0.0, le=1e5)
+    gamma0_db: float = setting(70.0, doc="reference received SNR at 1 m", unit="dB", ge=-300.0, le=300.0)
+    gamma_db: float = setting(0.1, doc="received-SNR threshold", unit="dB", ge=-300.0, le=300.0)
+    c1: float = setting(0.00092, doc="parasitic-drag coefficient of eq. (7): P = c1 v^3", unit="kg/m", gt=0.0)
+    c2: float = setting(2250.0, doc="induced-drag coefficient of eq. (7): P = c2 / v", unit="kg m^3/s^4", gt=0.0)
+    m: float = setting(10.0, doc="UAV mass", unit="kg", ge=0.0)
+    g: float = setting(9.81, doc="gravity (not in Table 1; 9.81 gives the ring's 104.15 W)", unit="m/s^2", gt=0.0)
+
+    def check(self) -> None:
+        if not self.coverage_radius_sq > 0.0:
+            raise ConfigError(
+                f"scenario.gamma0_db={self.gamma0_db:g} with scenario.gamma_db={self.gamma_db:g} and "
+                f"scenario.H={self.H:g}: no ground point reaches the SNR threshold; need gamma0/gamma > H^2"
+            )
+
+    @property
+    def gamma0(self) -> float:
+        """gamma_0 as a linear power ratio (SNR at 1 m)."""
+        return 10.0 ** (self.gamma0_db / 10.0)
+
+    @property
+    def gamma(self) -> float:
+        """SNR threshold gamma as a linear power ratio."""
+        return 10.0 ** (self.gamma_db / 10.0)
+
+    @property
+    def coverage_radius_sq(self) -> float:
+        """R^2 = gamma_0 / gamma - H^2 in m^2: SNR of eq. (10) >= gamma iff d^2 <= R^2."""
+        return self.gamma0 / self.gamma - self.H**2
+
+    @property
+    def coverage_radius(self) -> float:
+        """Horizontal coverage radius R in m."""
+        return math.sqrt(self.coverage_radius_sq)
+
+    @property
+    def level_flight_speed(self) -> float:
+        """Speed in m/s minimising level-flight power c1 v^3 + c2 / v."""
+        return (self.c2 / (3.0 * self.c1)) ** 0.25
+
+    @property
+    def level_flight_min_power(self) -> float:
+        """min_v (c1 v^3 + c2 / v) in W: no closed cycle can average less (eq. 8)."""
+        v = self.level_flight_speed
+        return self.c1 * v**3 + self.c2 / v

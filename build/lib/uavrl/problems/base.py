@@ -1,0 +1,132 @@
+"""What a problem is: an objective in physical units, a feasibility rule, an order, a reward.
+
+A problem is one :class:`Problem` subclass (registered with :func:`register_problem`) plus one YAML
+in ``conf/problem/``. It turns an :class:`~uavrl.physics.Evaluation` into *scores* (a dict of (B,)
+tensors holding at least ``objective`` in :attr:`Problem.unit`, ``feasible`` and whatever else it
+reports), orders designs (:meth:`Problem.order`: feasible first, then the objective, then its
+tie-break), and gives the MDP's reward (eq. 20-23). Every solver chooses its best design through
+:meth:`Problem.order`, so the rules are the same for TD3, the optimisers and the ground truth.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import ClassVar, TypeVar
+
+import torch
+from torch import Tensor
+
+from uavrl.errors import ConfigError, check_choice
+from uavrl.physics import Evaluation
+from uavrl.settings import Settings, setting
+
+Scores = dict[str, Tensor]
+"""Per-design numbers of a problem: (B,) tensors; ``objective`` and ``feasible`` always present."""
+
+REWARD_FLOOR = -1e6
+"""The reward is floored here so an infinite power (a UAV at rest) still gives the critic a finite target."""
+
+
+@dataclass(frozen=True)
+class ProblemConfig(Settings):
+    """``problem.*`` common to every problem: its name, its class (``kind``) and the reward's scale."""
+
+    section = "problem"
+
+    name: str = setting("P1", doc="the problem's name in reports (P1 ... P4, or your own)")
+    kind: str = setting("min_power", doc="which problem class: a key of uavrl.problems.PROBLEMS")
+    reward_scale: float = setting(0.01, doc="reward = -reward_scale x objective (per unit of the objective)", gt=0.0)
+
+
+class Problem(ABC):
+    """One optimisation problem over the designs of a family."""
+
+    kind: ClassVar[str]
+    unit: ClassVar[str]
+    """Unit of the objective: ``W`` (average power) or ``s`` (worst T_max)."""
+    Config: ClassVar[type[ProblemConfig]] = ProblemConfig
+    score_keys: ClassVar[tuple[str, ...]] = ("objective", "avg_power_w", "tmax_worst_s")
+    """The float scores the problem reports per design (``feasible`` is always reported too)."""
+    doc: ClassVar[str] = ""
+
+    def __init__(self, config: ProblemConfig) -> None:
+        self.config = config
+        self.name = config.name
+
+    @abstractmethod
+    def objective(self, ev: Evaluation) -> Tensor:
+        """What the problem minimises for each design, (B,), in :attr:`unit`."""
+
+    def feasible(self, ev: Evaluation) -> Tensor:
+        """(B,) bool: which designs meet the problem's constraints (all, unless it has some)."""
+        return torch.ones(len(ev), dtype=torch.bool)
+
+    def score(self, ev: Evaluation) -> Scores:
+        """The scores of every design: ``objective``, ``feasible``, ``avg_power_w``, ``tmax_worst_s``, ..."""
+        return {"objective": self.objective(ev).to(torch.float64), "feasible": self.feasible(ev),
+                "avg_power_w": ev.avg_power_w.to(torch.float64), "tmax_worst_s": ev.cov.tmax_worst.to(torch.float64)}
+
+    def tie_break(self, scores: Scores) -> Tensor:
+        """Second key of the order among designs with the same objective (none by default)."""
+        return torch.zeros_like(scores["objective"])
+
+    def order(self, scores: Scores) -> list[Tensor]:
+        """Sort keys, most significant first, smaller is better: infeasible last, then the
+        objective (NaN counts as +inf), then :meth:`tie_break`."""
+        obj = torch.nan_to_num(scores["objective"].to(torch.float64), nan=math.inf)
+        tie = torch.nan_to_num(self.tie_break(scores).to(torch.float64), nan=math.inf)
+        return [(~scores["feasible"].bool()).to(torch.float64), obj, tie]
+
+    def reward_objective(self, scores: Scores) -> Tensor:
+        """The number the reward penalises (the objective, unless the problem adds a penalty)."""
+        return scores["objective"]
+
+    def reward(self, scores: Scores) -> Tensor:
+        """Eq. (20)-(22): minus the reward objective, scaled; floored at :data:`REWARD_FLOOR`."""
+        r = -self.config.reward_scale * self.reward_objective(scores)
+        return torch.nan_to_num(r, nan=REWARD_FLOOR, neginf=REWARD_FLOOR).clamp(min=REWARD_FLOOR)
+
+    def describe(self) -> dict[str, object]:
+        """The problem's settings for ``result.json``."""
+        return {"name": self.name, "kind": self.kind, "objective_unit": self.unit}
+
+
+def rank(problem: Problem, scores: Scores) -> Tensor:
+    """Indices of the designs from best to worst under :meth:`Problem.order` (stable: the first of
+    equals comes first)."""
+    idx = torch.arange(scores["objective"].shape[0])
+    for key in reversed(problem.order(scores)):  # stable sorts from the least significant key
+        idx = idx[torch.sort(key[idx], stable=True).indices]
+    return idx
+
+
+def best_index(problem: Problem, scores: Scores) -> int:
+    """Index of the best design of a batch under :meth:`Problem.order`."""
+    return int(rank(problem, scores)[0])
+
+
+PROBLEMS: dict[str, type[Problem]] = {}
+"""Problem class by ``problem.kind``. Built-in: ``min_power`` (P1, P2), ``min_outage`` (P3a, P3b),
+``min_power_outage_cap`` (P4)."""
+
+P = TypeVar("P", bound=type[Problem])
+
+
+def register_problem(cls: P) -> P:
+    """Class decorator: make a :class:`Problem` subclass selectable as ``problem.kind=<cls.kind>``."""
+    old = PROBLEMS.get(cls.kind)
+    if old is not None and (old.__module__, old.__qualname__) != (cls.__module__, cls.__qualname__):
+        raise ConfigError(f"problem kind {cls.kind!r} is registered twice: {old.__module__} and {cls.__module__}")
+    PROBLEMS[cls.kind] = cls
+    return cls
+
+
+def make_problem(config: ProblemConfig) -> Problem:
+    """Build the problem a (validated) config names."""
+    check_choice("problem.kind", config.kind, PROBLEMS)
+    cls = PROBLEMS[config.kind]
+    if not isinstance(config, cls.Config):
+        raise ConfigError(f"problem.kind={config.kind!r} needs the settings of {cls.Config.__name__}")
+    return cls(config)

@@ -1,0 +1,136 @@
+"""The best-so-far bookkeeping every solver shares (TD3, DDPG, the optimisers, the ground truth).
+
+:class:`BestTracker` sees every evaluated design in the order the solver evaluated it, keeps the
+best few distinct designs under the problem's order (they are re-evaluated at the report resolution
+at the end), the design closest to a constraint (least worst T_max), and a trace of every
+improvement with the number of evaluations and the wall time it took.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import torch
+from torch import Tensor
+
+from uavrl.problems.base import Problem, Scores
+
+
+@dataclass
+class Candidate:
+    """One evaluated design: its parameters, its scores (floats; ``feasible`` a bool) and the
+    1-based index of the evaluation that produced it."""
+
+    params: list[float]
+    scores: dict[str, Any]
+    evaluation: int
+
+    @property
+    def objective(self) -> float:
+        return float(self.scores["objective"])
+
+    @property
+    def feasible(self) -> bool:
+        return bool(self.scores["feasible"])
+
+
+@dataclass
+class TracePoint:
+    """The best objective so far after ``evaluations`` evaluations and ``wall_s`` seconds."""
+
+    evaluations: int
+    wall_s: float
+    objective: float
+    feasible: bool
+
+
+def _key(problem: Problem, c: Candidate) -> tuple[float, ...]:
+    scores = {k: torch.tensor([v], dtype=torch.bool if k == "feasible" else torch.float64) for k, v in c.scores.items()}
+    return tuple(float(k[0]) for k in problem.order(scores))
+
+
+@dataclass
+class BestTracker:
+    """Best designs seen so far under ``problem``'s order; see the module docstring."""
+
+    problem: Problem
+    keep: int = 8
+    evaluations: int = 0
+    pool: list[Candidate] = field(default_factory=list)
+    least_tmax: Candidate | None = None
+    trace: list[TracePoint] = field(default_factory=list)
+    started: float = field(default_factory=time.perf_counter)
+    elapsed_before: float = 0.0
+
+    @property
+    def best(self) -> Candidate | None:
+        """The best design so far (None before the first evaluation)."""
+        return self.pool[0] if self.pool else None
+
+    def wall_s(self) -> float:
+        """Seconds since the tracker started (plus those of earlier sessions, after a resume)."""
+        return self.elapsed_before + time.perf_counter() - self.started
+
+    def update(self, params: Tensor, scores: Scores) -> None:
+        """Record a batch of evaluated designs (one evaluation each), in the order they were evaluated."""
+        params = params.detach().to("cpu", torch.float64).reshape(-1, params.shape[-1])
+        m = params.shape[0]
+        if m == 0:
+            return
+        cpu = {k: v.detach().to("cpu").reshape(-1) for k, v in scores.items()}
+        keys = self.problem.order(cpu)
+        now = self.wall_s()
+        best_key = _key(self.problem, self.best) if self.best else None
+        fresh = []
+        for i in range(m):
+            n = self.evaluations + i + 1
+            cand = Candidate([float(x) for x in params[i]],
+                             {k: (bool(v[i]) if v.dtype == torch.bool else float(v[i])) for k, v in cpu.items()}, n)
+            key = tuple(float(k[i]) for k in keys)
+            if best_key is None or key < best_key:
+                best_key = key
+                self.trace.append(TracePoint(n, now, cand.objective, cand.feasible))
+            fresh.append((key, cand))
+            t = cand.scores.get("tmax_worst_s", math.inf)
+            if self.least_tmax is None or (t, cand.scores.get("avg_power_w", math.inf)) < (
+                    self.least_tmax.scores.get("tmax_worst_s", math.inf), self.least_tmax.scores.get("avg_power_w", math.inf)):
+                self.least_tmax = cand
+        self.evaluations += m
+        pool = sorted([(_key(self.problem, c), c) for c in self.pool] + fresh, key=lambda kc: kc[0])
+        seen, kept = set(), []
+        for _, c in pool:
+            p = tuple(c.params)
+            if p not in seen:
+                seen.add(p)
+                kept.append(c)
+            if len(kept) == self.keep:
+                break
+        self.pool = kept
+
+    def count(self, n: int) -> None:
+        """Count ``n`` evaluations whose designs the solver never saw (an environment's reset after
+        the last collected step, say): they were spent all the same."""
+        self.evaluations += int(n)
+
+    def close_trace(self) -> None:
+        """Add a last point at the final evaluation count (so curves run to the end of the budget)."""
+        if self.best is not None and (not self.trace or self.trace[-1].evaluations < self.evaluations):
+            self.trace.append(TracePoint(self.evaluations, self.wall_s(), self.best.objective, self.best.feasible))
+
+    def state_dict(self) -> dict[str, Any]:
+        """Everything but the problem, as plain JSON-able data (for checkpoints)."""
+        return {"keep": self.keep, "evaluations": self.evaluations, "pool": [asdict(c) for c in self.pool],
+                "least_tmax": asdict(self.least_tmax) if self.least_tmax else None,
+                "trace": [asdict(t) for t in self.trace], "wall_s": self.wall_s()}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.keep = int(state["keep"])
+        self.evaluations = int(state["evaluations"])
+        self.pool = [Candidate(**c) for c in state["pool"]]
+        self.least_tmax = Candidate(**state["least_tmax"]) if state["least_tmax"] else None
+        self.trace = [TracePoint(**t) for t in state["trace"]]
+        self.elapsed_before = float(state["wall_s"])
+        self.started = time.perf_counter()

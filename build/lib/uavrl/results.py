@@ -1,0 +1,138 @@
+"""What every solver reports, in one schema: candidates validated at the report resolution.
+
+A solver (TD3, DDPG, an optimiser, the ground-truth scan) searches at the training resolution and
+keeps its best few distinct designs (:class:`~uavrl.problems.BestTracker`). :func:`validate`
+re-evaluates them at the report resolution (``coverage.*``) and orders them by the problem's rules
+there, so a constrained optimum counts only if it is feasible at the report resolution.
+:func:`solver_result` assembles ``result.json``:
+
+* ``best``: the validated best design's full report-resolution evaluation (power, worst T_max,
+  coverage, ...), its ``objective`` and ``feasible``, and ``search_objective`` (its objective where
+  the solver found it);
+* ``feasible``: whether ``best`` meets the problem's constraints; for an infeasible constrained
+  problem ``best`` is the design closest to feasibility (least worst T_max), never a penalised
+  number dressed as an optimum, and ``least_tmax`` says the best worst T_max reached and where;
+* ``on_box_edge``: the parameters of ``best`` that sit on an edge of ``curve.box`` (``low`` / ``high``);
+* ``candidates``, ``evaluations`` (the budget's count), ``validation_evaluations``, ``wall_time_s``,
+  ``trace`` (each improvement: evaluations, seconds, objective, feasible), the two resolutions.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import torch
+from torch import Tensor
+
+from uavrl.experiment import Physics
+from uavrl.physics import CoverageSpec, Evaluation, evaluate_designs
+from uavrl.problems import BestTracker, Candidate, Problem, Scores, rank
+
+EDGE_TOL = 1e-9
+"""A parameter within this fraction of the box width of an edge is on it."""
+
+
+@dataclass
+class Validation:
+    """Candidates evaluated at the report resolution, best first."""
+
+    ev: Evaluation
+    scores: Scores
+    order: Tensor  # indices into ev, best first
+    search: list[dict[str, Any]]  # each candidate's scores where the solver found it
+
+    @property
+    def best(self) -> int:
+        return int(self.order[0])
+
+    def record(self, i: int, problem: Problem) -> dict[str, Any]:
+        """Design ``i``'s report-resolution summary with the problem's scores."""
+        out = self.ev.summary(i)
+        for k, v in self.scores.items():
+            out[k] = bool(v[i]) if v.dtype == torch.bool else float(v[i])
+        out["search_objective"] = self.search[i].get("objective")
+        return out
+
+
+def validate(phys: Physics, problem: Problem, candidates: list[Candidate], spec: CoverageSpec | None = None) -> Validation:
+    """Evaluate the distinct ``candidates`` at the report resolution (or ``spec``) and order them."""
+    seen: dict[tuple[float, ...], Candidate] = {}
+    for c in candidates:
+        seen.setdefault(tuple(c.params), c)
+    params = torch.tensor(list(seen), dtype=torch.float64).reshape(-1, phys.curve.dim)
+    ev = evaluate_designs(phys.curve, params, phys.energy, spec or phys.coverage, phys.device)
+    ev.check_reportable()
+    scores = problem.score(ev)
+    return Validation(ev, scores, rank(problem, scores), [c.scores for c in seen.values()])
+
+
+def box_edges(phys: Physics, params: list[float]) -> dict[str, str]:
+    """``{parameter: "low" | "high"}`` for each parameter of ``params`` on an edge of ``curve.box``."""
+    out = {}
+    for j, name in enumerate(phys.curve.param_names):
+        lo, hi = float(phys.box[0, j]), float(phys.box[1, j])
+        tol = EDGE_TOL * (hi - lo)
+        if params[j] <= lo + tol:
+            out[name] = "low"
+        elif params[j] >= hi - tol:
+            out[name] = "high"
+    return out
+
+
+def resolution(spec: CoverageSpec) -> dict[str, float]:
+    return {"grid_n": spec.grid_n, "dt_s": spec.dt}
+
+
+def solver_result(entry: str, solver: str, phys: Physics, problem: Problem, tracker: BestTracker, val: Validation,
+                  search: CoverageSpec, seed: int | None, **extra: Any) -> dict[str, Any]:
+    """``result.json`` of a solver (see the module docstring)."""
+    best = val.record(val.best, problem)
+    params = [float(x) for x in val.ev.params[val.best]]
+    out: dict[str, Any] = {
+        "entry": entry, "solver": solver, "problem": problem.describe(), "curve": phys.curve.name, "seed": seed,
+        "objective_unit": problem.unit, "feasible": bool(best["feasible"]),
+        "design": dict(zip(phys.curve.param_names, params)), "best": best,
+        "on_box_edge": box_edges(phys, params),
+        "candidates": [val.record(int(i), problem) for i in val.order],
+        "evaluations": tracker.evaluations, "validation_evaluations": len(val.ev),
+        "wall_time_s": tracker.wall_s(),
+        "trace": [[t.evaluations, t.wall_s, t.objective, t.feasible] for t in tracker.trace],
+        "search_resolution": resolution(search), "report_resolution": resolution(phys.coverage),
+    }
+    if tracker.least_tmax is not None:
+        lt = tracker.least_tmax
+        out["least_tmax"] = {**dict(zip(phys.curve.param_names, lt.params)),
+                             "tmax_worst_s": lt.scores.get("tmax_worst_s"), "avg_power_w": lt.scores.get("avg_power_w"),
+                             "resolution": "search"}
+    out.update(extra)
+    return out
+
+
+def summary_line(result: dict[str, Any]) -> str:
+    """One human line: the best design, its objective, feasibility and any box edge."""
+    best, unit = result["best"], result["objective_unit"]
+    design = ", ".join(f"{k}={v:.6g}" for k, v in result["design"].items())
+    text = f"{result['problem']['name']} on {result['curve']} ({result['solver']}): "
+    if result["feasible"]:
+        text += f"best {best['objective']:.6g} {unit} at {design} (report resolution)"
+    else:
+        lt = result.get("least_tmax") or {}
+        reached = f"{lt['tmax_worst_s']:.4g} s" if lt.get("tmax_worst_s") is not None else "unknown"
+        text += (f"INFEASIBLE: no design met the constraint; the least worst T_max reached was {reached} "
+                 f"(search resolution); closest design {design}")
+    if result["on_box_edge"]:
+        edges = ", ".join(f"{k} at its {v} edge" for k, v in result["on_box_edge"].items())
+        text += f"; on the box edge ({edges}): widen curve.box"
+    return text
+
+
+def write_figures(folder: Any, phys: Physics, val: Validation) -> None:
+    """``best_maps.png`` and ``best_paths.png`` of the validated best design."""
+    from uavrl.plots import plot_maps, plot_paths
+
+    i = val.best
+    p = val.ev.params[i].numpy()
+    grid = val.ev.cov.as_grid
+    plot_maps(folder.file("best_maps.png"), phys.curve, p, grid(val.ev.cov.pc)[i].numpy(), grid(val.ev.cov.tmax)[i].numpy())
+    plot_paths(folder.file("best_paths.png"), phys.curve, p)

@@ -1,0 +1,245 @@
+"""Run folders: one per run, created atomically, never shared, resumable, written atomically.
+
+Every entry point writes its outputs into a :class:`RunFolder`:
+
+* :meth:`RunFolder.create` prepares the folder under a hidden temporary name (``config.yaml``, the
+  resolved config, and ``run.json``, what the run is) and renames it into place in one step, so a
+  folder under the run's name either does not exist or holds a resumable run. The rename fails if
+  the name holds anything: a run never writes into a folder that holds another's files. Default
+  names (time, problem, curve, ... of the run) that are taken get a suffix ``_2``, ``_3``, ...;
+  names the user chose are refused. Temporary folders left by a killed process are removed by the
+  next run in the same parent.
+* :meth:`RunFolder.open` opens an existing run (``resume=``) and checks it is one.
+* :meth:`RunFolder.lock` holds an advisory lock while the run computes, so two processes never run
+  the same folder at once.
+* :meth:`RunFolder.write_text` / :meth:`write_json` replace files atomically (write, fsync, rename);
+  JSON is strict (no NaN or Infinity); :meth:`append_lines` streams rows that survive an interrupt.
+"""
+
+from __future__ import annotations
+
+import errno
+import json
+import math
+import os
+import shutil
+import socket
+import time
+import uuid
+from pathlib import Path
+from typing import Any
+
+from uavrl.errors import ConfigError
+
+RUN_FILE = "run.json"
+CONFIG_FILE = "config.yaml"
+LOCK_FILE = ".lock"
+_TMP_SUFFIX = ".tmp"
+
+
+def _host() -> str:
+    return socket.gethostname().replace(".", "-") or "host"
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def strict_json(obj: Any, indent: int | None = 2) -> str:
+    """``obj`` as strict JSON; a NaN or infinity anywhere is a bug, reported with its path."""
+    bad = _non_finite_path(obj, "")
+    if bad is not None:
+        raise ValueError(f"refusing to write a non-finite number to JSON at {bad or '<root>'}")
+    return json.dumps(obj, indent=indent, allow_nan=False)
+
+
+def _non_finite_path(obj: Any, path: str) -> str | None:
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return path
+    if isinstance(obj, dict):
+        for k, v in obj.items():
+            got = _non_finite_path(v, f"{path}.{k}" if path else str(k))
+            if got is not None:
+                return got
+    if isinstance(obj, (list, tuple)):
+        for i, v in enumerate(obj):
+            got = _non_finite_path(v, f"{path}[{i}]")
+            if got is not None:
+                return got
+    return None
+
+
+def atomic_write(path: Path, data: str | bytes) -> None:
+    """Write ``data`` to ``path`` so that readers see the old file or the whole new one."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}{_TMP_SUFFIX}")
+    mode = "wb" if isinstance(data, bytes) else "w"
+    try:
+        with open(tmp, mode) as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+
+
+def _why(exc: OSError) -> str:
+    return exc.strerror or str(exc)
+
+
+class RunFolder:
+    """One run's folder (see the module docstring)."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = Path(path)
+        self._lock_fd: int | None = None
+
+    # ---- creating ----------------------------------------------------------------------------
+    @classmethod
+    def create(cls, path: Path, *, key: str, config_yaml: str, info: dict[str, Any], unique: bool,
+               resumable: bool = True) -> RunFolder:
+        """Create the run folder ``path`` with ``config.yaml`` and ``run.json`` in one atomic step.
+
+        ``key`` names the setting that chose the path (for messages, e.g. ``hydra.run.dir``);
+        ``unique``: a taken name gets a numbered suffix instead of an error."""
+        path = Path(path)
+        parent = path.parent
+        try:
+            parent.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise ConfigError(f"{key}={str(path)!r}: cannot create its parent folder: {_why(e)}") from None
+        if not os.access(parent, os.W_OK | os.X_OK):
+            raise ConfigError(f"{key}={str(path)!r}: {parent} is not writable")
+        cls._collect_stale(parent)
+        tmp = parent / f".{path.name}.{_host()}.{os.getpid()}.{uuid.uuid4().hex[:8]}{_TMP_SUFFIX}"
+        try:
+            tmp.mkdir()
+            atomic_write(tmp / CONFIG_FILE, config_yaml)
+            atomic_write(tmp / RUN_FILE, strict_json({**info, "status": "created", "created": time.time()}))
+            for attempt in range(1, 1000):
+                target = path if attempt == 1 else path.with_name(f"{path.name}_{attempt}")
+                try:
+                    os.rename(tmp, target)
+                    return cls(target)
+                except OSError as e:
+                    if e.errno not in (errno.ENOTEMPTY, errno.EEXIST, errno.ENOTDIR, errno.EISDIR):
+                        raise ConfigError(f"{key}={str(target)!r}: cannot create the run folder: {_why(e)}") from None
+                    if not unique:
+                        what = "a file" if target.is_file() else "a folder that is not empty"
+                        hint = f" (continue a run with resume={target})" if resumable else ""
+                        raise ConfigError(f"{key}={str(target)!r} is {what}: a new run needs a new or empty "
+                                          f"folder{hint}") from None
+            raise ConfigError(f"{key}={str(path)!r}: no free name found (1000 suffixes taken)")
+        except OSError as e:
+            raise ConfigError(f"{key}={str(path)!r}: cannot write the run folder: {_why(e)}") from None
+        finally:
+            if tmp.exists():
+                shutil.rmtree(tmp, ignore_errors=True)
+
+    @staticmethod
+    def _collect_stale(parent: Path) -> None:
+        """Remove temporary run folders of processes of this host that are gone (killed with -9)."""
+        host = _host()
+        try:
+            entries = list(parent.iterdir())
+        except OSError:
+            return
+        for p in entries:
+            name = p.name
+            if not (name.startswith(".") and name.endswith(_TMP_SUFFIX) and p.is_dir()):
+                continue
+            parts = name[1 : -len(_TMP_SUFFIX)].rsplit(".", 3)
+            if len(parts) == 4 and parts[1] == host and parts[2].isdigit() and not _pid_alive(int(parts[2])):
+                shutil.rmtree(p, ignore_errors=True)
+
+    # ---- opening -----------------------------------------------------------------------------
+    @classmethod
+    def open(cls, path: Path, *, entry: str, key: str = "resume") -> RunFolder:
+        """Open an existing run of entry point ``entry``; ConfigError (one line) if it is none."""
+        path = Path(path)
+        if not path.exists():
+            raise ConfigError(f"{key}={str(path)!r}: no such folder")
+        if not path.is_dir():
+            raise ConfigError(f"{key}={str(path)!r} is a file, not a run folder")
+        folder = cls(path)
+        for name in (RUN_FILE, CONFIG_FILE):
+            if not (path / name).is_file():
+                raise ConfigError(f"{key}={str(path)!r} is not a uavrl run folder: {name} is missing")
+        try:
+            info = folder.info
+        except (OSError, ValueError) as e:
+            raise ConfigError(f"{key}={str(path)!r}: {RUN_FILE} is unreadable: {e}") from None
+        if info.get("entry") != entry:
+            raise ConfigError(f"{key}={str(path)!r} is a run of uavrl.{info.get('entry')}, not of uavrl.{entry}")
+        return folder
+
+    @property
+    def info(self) -> dict[str, Any]:
+        """The contents of ``run.json``."""
+        data = json.loads((self.path / RUN_FILE).read_text())
+        if not isinstance(data, dict):
+            raise ValueError("not a JSON object")
+        return data
+
+    def update_info(self, **fields: Any) -> None:
+        """Set fields of ``run.json`` (atomically)."""
+        atomic_write(self.path / RUN_FILE, strict_json({**self.info, **fields}))
+
+    # ---- exclusive use -----------------------------------------------------------------------
+    def lock(self) -> None:
+        """Take the folder's advisory lock, or raise ConfigError if another process holds it."""
+        import fcntl
+
+        fd = os.open(self.path / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            raise ConfigError(f"{self.path} is in use by another running process (wait for it, or stop it)") from None
+        os.ftruncate(fd, 0)
+        os.write(fd, f"{_host()} {os.getpid()}\n".encode())
+        self._lock_fd = fd
+
+    def unlock(self) -> None:
+        if self._lock_fd is not None:
+            os.close(self._lock_fd)
+            self._lock_fd = None
+
+    # ---- writing -----------------------------------------------------------------------------
+    def file(self, rel: str) -> Path:
+        return self.path / rel
+
+    def write_text(self, rel: str, text: str) -> Path:
+        atomic_write(self.path / rel, text)
+        return self.path / rel
+
+    def write_json(self, rel: str, obj: Any) -> Path:
+        return self.write_text(rel, strict_json(obj) + "\n")
+
+    def append_lines(self, rel: str, lines: list[str]) -> None:
+        """Append whole lines and flush them to disk (a stream that survives an interrupt)."""
+        path = self.path / rel
+        with open(path, "a") as fh:
+            fh.writelines(line.rstrip("\n") + "\n" for line in lines)
+            fh.flush()
+            os.fsync(fh.fileno())
+
+    def read_lines(self, rel: str) -> list[str]:
+        """The complete lines of a stream (a partly written last line, from a kill, is dropped)."""
+        path = self.path / rel
+        if not path.exists():
+            return []
+        return [ln for ln in path.read_text().split("\n")[:-1] if ln.strip()]
+
+    def keep_lines(self, rel: str, n: int) -> None:
+        """Cut a stream back to its first ``n`` complete lines (before appending again on resume)."""
+        lines = self.read_lines(rel)[:n]
+        self.write_text(rel, "".join(ln + "\n" for ln in lines))

@@ -1,0 +1,171 @@
+"""The typed schema of the config tree, registered in Hydra's ConfigStore.
+
+Every option of every config group (``conf/<group>/<option>.yaml``) starts its defaults list with
+``<schema>`` and ``_self_``; the schema is a dataclass *derived* from the settings class the option
+configures (:func:`schema_of`: the same fields and types, no defaults, so the YAML stays the one
+place of the user-facing defaults). Hydra then rejects, at compose time, an unknown key, a value of
+the wrong type and a missing value; the ranges and cross-field rules live in the settings classes
+beside their fields (:mod:`uavrl.settings`) and are checked when the objects are built.
+
+Group options are found through registries, so a plugin's family, problem, agent or optimiser gets
+its schema the same way as the built-in ones: ``curve/<name>_schema`` from the family's declared
+parameters and options, ``problem/<kind>_schema``, ``agent/<name>_schema`` and
+``optimizer/<name>_schema`` from the classes' ``Config``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import MISSING, field, fields, make_dataclass
+from functools import cache
+from types import UnionType
+from typing import Any, Dict, List, Optional, Union, get_args, get_origin, get_type_hints
+
+from omegaconf import DictConfig, OmegaConf
+
+from uavrl.errors import ConfigError
+from uavrl.settings import field_types
+
+
+def _omegaconf_type(hint: Any) -> Any:
+    """The OmegaConf-compatible type of a settings field (tuples become lists, dataclasses schemas)."""
+    origin = get_origin(hint)
+    if origin in (tuple, list):
+        args = [a for a in get_args(hint) if a is not Ellipsis]
+        return List[_omegaconf_type(args[0]) if args else Any]  # noqa: UP006 (OmegaConf needs typing.List)
+    if origin is dict:
+        return Dict[str, _omegaconf_type(get_args(hint)[1])]  # noqa: UP006
+    if origin in (Union, UnionType):
+        args = [a for a in get_args(hint) if a is not type(None)]
+        return Optional[_omegaconf_type(args[0])] if len(args) == 1 else Any  # noqa: UP045
+    if dataclasses.is_dataclass(hint):
+        return schema_of(hint)
+    return hint
+
+
+@cache
+def schema_of(cls: type) -> type:
+    """A dataclass with the fields and types of settings class ``cls`` and no defaults (every key
+    must come from the YAML), not frozen (so overrides apply). ``ClassVar`` attributes are skipped."""
+    hints = get_type_hints(cls)
+    spec = [(f.name, _omegaconf_type(hints[f.name]), field(default=MISSING)) for f in fields(cls) if f.init]
+    return make_dataclass(f"{cls.__name__}Schema", spec)
+
+
+@cache
+def curve_schema(curve_cls: type) -> type:
+    """Schema of ``conf/curve/<name>.yaml``: ``name``, one float per parameter (the default
+    design), one string per convention option, and ``box`` with a [low, high] list per parameter."""
+    box = make_dataclass(f"{curve_cls.__name__}BoxSchema", [(p.name, List[float], field(default=MISSING))  # noqa: UP006
+                                                            for p in curve_cls.params])
+    spec: list[tuple[str, Any, Any]] = [("name", str, field(default=MISSING))]
+    spec += [(p.name, float, field(default=MISSING)) for p in curve_cls.params]
+    spec += [(k, str, field(default=MISSING)) for k in curve_cls.options]
+    spec += [("box", box, field(default=MISSING))]
+    return make_dataclass(f"{curve_cls.__name__}Schema", spec)
+
+
+# ---- group providers: option name -> the settings class (or schema) it is validated against --------
+def _curves() -> dict[str, type]:
+    from uavrl.physics.curves import CURVES
+
+    return {name: curve_schema(cls) for name, cls in CURVES.items()}
+
+
+def _problems() -> dict[str, type]:
+    from uavrl.problems import PROBLEMS
+
+    return {kind: schema_of(cls.Config) for kind, cls in PROBLEMS.items()}
+
+
+def _single(module: str, name: str, option: str) -> Callable[[], dict[str, type]]:
+    def provide() -> dict[str, type]:
+        import importlib
+
+        return {option: schema_of(getattr(importlib.import_module(module), name))}
+
+    return provide
+
+
+def _registry(module: str, name: str) -> Callable[[], dict[str, type]]:
+    def provide() -> dict[str, type]:
+        import importlib
+
+        reg = getattr(importlib.import_module(module), name)
+        return {key: schema_of(cls.Config) for key, cls in reg.items()}
+
+    return provide
+
+
+GROUPS: dict[str, Callable[[], dict[str, type]]] = {
+    "scenario": _single("uavrl.physics.scenario", "Scenario", "scenario"),
+    "energy": _single("uavrl.physics.evaluator", "EnergySpec", "energy"),
+    "coverage": _single("uavrl.physics.coverage", "CoverageSpec", "coverage"),
+    "curve": _curves,
+    "problem": _problems,
+    "limits": _single("uavrl.resources", "Limits", "limits"),
+    "env": _single("uavrl.envs.settings", "EnvSettings", "env"),
+    "train": _single("uavrl.training", "TrainSettings", "train"),
+    "logger": _registry("uavrl.loggers", "LOGGERS"),
+    "agent": _registry("uavrl.agents", "ALGORITHMS"),
+    "scan": _single("uavrl.groundtruth", "ScanSettings", "scan"),
+    "optimizer": _registry("uavrl.optimizers", "OPTIMIZERS"),
+}
+"""Config group -> its options' schemas, stored in ConfigStore as ``<group>/<option>_schema``."""
+
+
+# ---- the primary configs ------------------------------------------------------------------------
+ROOTS: dict[str, tuple[str, tuple[str, ...]]] = {
+    "evaluate": ("uavrl.evaluate:EvaluateConfig", ("scenario", "curve", "energy", "coverage", "limits")),
+    "paper_check": ("uavrl.paper_check:PaperCheckConfig", ("scenario", "energy", "coverage", "limits")),
+    "train": ("uavrl.train:TrainConfig", ("scenario", "curve", "energy", "coverage", "env", "problem", "agent",
+                                          "logger", "train", "limits")),
+    "scan": ("uavrl.scan:ScanConfig", ("scenario", "curve", "energy", "coverage", "env", "problem", "scan", "limits")),
+    "optimize": ("uavrl.optimize:OptimizeConfig", ("scenario", "curve", "energy", "coverage", "env", "problem",
+                                                   "optimizer", "limits")),
+}
+"""Primary config name -> (its root settings class, the groups it composes)."""
+
+
+def root_class(config_name: str) -> type:
+    """The settings class of a primary config (``conf/<config_name>.yaml``)."""
+    import importlib
+
+    target, _ = ROOTS[config_name]
+    module, _, name = target.partition(":")
+    return getattr(importlib.import_module(module), name)
+
+
+def register_schemas(config_name: str) -> None:
+    """Store the root schema of ``config_name`` and the schemas of every option of its groups
+    (plugins included: call after :func:`uavrl.plugins.load_plugins`)."""
+    from hydra.core.config_store import ConfigStore
+
+    cs = ConfigStore.instance()
+    _, groups = ROOTS[config_name]
+    for group in groups:
+        for option, schema in GROUPS[group]().items():
+            cs.store(group=group, name=f"{option}_schema", node=schema)
+    cs.store(name=f"{config_name}_schema", node=schema_of(root_class(config_name)))
+
+
+def check_strict(cfg: DictConfig, path: str = "") -> None:
+    """Reject keys that no schema declares (Hydra's ``+key=value`` adds them past the schema)."""
+    declared = OmegaConf.get_type(cfg)
+    names = {f.name for f in fields(declared)} if dataclasses.is_dataclass(declared) else None
+    for key in cfg.keys():
+        full = f"{path}{key}"
+        if key == "hydra" and not path:
+            continue
+        if names is not None and key not in names:
+            raise ConfigError(f"unknown config key '{full}': allowed {', '.join(sorted(names))}")
+        node = cfg._get_node(key)  # noqa: SLF001 (the node itself, without resolving its value)
+        if isinstance(node, DictConfig):
+            check_strict(node, f"{full}.")
+
+
+def group_fields(cls: type) -> list[str]:
+    """The fields of a root settings class that hold config groups (typed ``Any``)."""
+    hints = field_types(cls)
+    return [f.name for f in fields(cls) if hints[f.name] is Any]

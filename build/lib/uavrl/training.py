@@ -1,0 +1,161 @@
+"""The pieces ``uavrl.train`` composes: its settings, the budget, the replay buffer, checkpoints,
+evaluation bookkeeping from the collected data, and the greedy episode.
+
+Kept apart from the script so that ``train.py`` reads top to bottom like TorchRL's
+``sota-implementations/td3/td3.py``.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from uavrl.errors import ConfigError
+from uavrl.problems import BestTracker
+from uavrl.runs import atomic_write
+from uavrl.settings import Settings, setting
+
+
+@dataclass(frozen=True)
+class TrainSettings(Settings):
+    """``train.*``: the budget and the rhythm of the training loop."""
+
+    section = "train"
+
+    name: str = setting("default", doc="the preset's name")
+    total_frames: int = setting(20_000, doc="environment steps x designs to collect", ge=1, le=10**10, integer=True)
+    budget: int = setting(0, doc="if > 0: objective evaluations in all (steps, resets and greedy episodes); "
+                                 "total_frames is lowered to fit", ge=0, le=10**10, integer=True)
+    frames_per_batch: int = setting(64, doc="frames collected between gradient phases", ge=1, le=10**7, integer=True)
+    init_random_frames: int = setting(1024, doc="uniformly random actions first", ge=0, integer=True)
+    updates_per_batch: int = setting(16, doc="gradient updates per collected batch (0: no learning)", ge=0,
+                                     le=100_000, integer=True)
+    checkpoint_every: int = setting(20, doc="collector iterations between checkpoints", ge=1, integer=True)
+    eval_every: int = setting(20, doc="iterations between greedy-policy episodes (eval/* metrics)", ge=1, integer=True)
+    validate: int = setting(4, doc="best distinct designs re-evaluated at the report resolution", ge=1, le=1000,
+                            integer=True)
+
+
+def evaluations_after(batches: int, frames_per_batch: int, envs: int, n_steps: int, eval_every: int) -> int:
+    """Objective evaluations of a run of ``batches`` collector batches: every frame, the resets
+    (one per design at the start and after each finished episode) and the greedy episodes (one
+    every ``eval_every`` batches and one at the end, each a reset and ``n_steps`` steps)."""
+    steps = batches * frames_per_batch // envs
+    resets = envs * (1 + steps // n_steps)
+    greedy = (batches // eval_every + 1) * (n_steps + 1)
+    return batches * frames_per_batch + resets + greedy
+
+
+def frames_within(budget: int, frames_per_batch: int, envs: int, n_steps: int, eval_every: int, cap: int) -> int:
+    """The most frames (a whole number of batches, at most ``cap``) whose run stays within ``budget``."""
+    best = 0
+    for k in range(1, cap // frames_per_batch + 1):
+        if evaluations_after(k, frames_per_batch, envs, n_steps, eval_every) > budget:
+            break
+        best = k
+    if best == 0:
+        need = evaluations_after(1, frames_per_batch, envs, n_steps, eval_every)
+        raise ConfigError(f"train.budget={budget} is less than one collector batch costs ({need} evaluations with "
+                          f"train.frames_per_batch={frames_per_batch}, env.batch_size={envs}, env.n_steps={n_steps})")
+    return best * frames_per_batch
+
+
+def frame_bytes(dim: int, score_keys: int) -> int:
+    """Bytes of one stored transition (root and next: observation, params, scores; action, reward, flags)."""
+    return 2 * (4 * dim + 8 * dim + 8 * (score_keys + 3)) + 4 * dim + 64
+
+
+# ---- replay buffer ------------------------------------------------------------------------------
+def make_replay_buffer(capacity: int, batch_size: int, device: Any) -> Any:
+    """TorchRL's TensorDictReplayBuffer on a LazyTensorStorage of ``capacity`` transitions."""
+    from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+
+    return TensorDictReplayBuffer(storage=LazyTensorStorage(capacity, device=device), batch_size=batch_size)
+
+
+def buffer_state(rb: Any) -> dict[str, Any]:
+    """The stored transitions only (not the empty slots), oldest first, as plain tensors."""
+    n = len(rb)
+    if n == 0:
+        return {"data": None}
+    cursor = int(rb.writer.state_dict().get("_cursor", 0))
+    full = int(rb.writer.state_dict().get("_write_count", n)) > n
+    order = (torch.arange(n) + cursor) % n if full else torch.arange(n)
+    data = rb[:n][order].exclude("index")
+    return {"data": data.to_dict()}
+
+
+def load_buffer(rb: Any, state: dict[str, Any]) -> None:
+    from tensordict import TensorDict
+
+    if state.get("data") is not None:
+        first = next(iter(_leaves(state["data"])))
+        rb.extend(TensorDict.from_dict(state["data"], batch_size=[first.shape[0]]))
+
+
+def _leaves(d: dict[str, Any]) -> Any:
+    for v in d.values():
+        if isinstance(v, dict):
+            yield from _leaves(v)
+        else:
+            yield v
+
+
+# ---- checkpoints --------------------------------------------------------------------------------
+class Checkpoint:
+    """``checkpoints/last.pt`` of a run: written atomically, read back with a one-line error."""
+
+    def __init__(self, run_dir: Path) -> None:
+        self.path = Path(run_dir) / "checkpoints" / "last.pt"
+
+    def exists(self) -> bool:
+        return self.path.is_file()
+
+    def save(self, state: dict[str, Any]) -> None:
+        import io
+
+        buf = io.BytesIO()
+        torch.save(state, buf)
+        atomic_write(self.path, buf.getvalue())
+
+    def load(self) -> dict[str, Any]:
+        rel = os.path.join("checkpoints", "last.pt")
+        try:
+            state = torch.load(self.path, map_location="cpu", weights_only=True)
+        except Exception as e:  # noqa: BLE001 (truncated, empty, garbage: torch raises many kinds)
+            reason = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+            raise ConfigError(f"{rel} of {self.path.parent.parent} is unreadable ({reason[:160]}); delete it to "
+                              "restart the run from its beginning") from None
+        needed = {"algorithm", "updater", "buffer", "tracker", "progress", "torch_rng"}
+        if not isinstance(state, dict) or not needed <= set(state):
+            raise ConfigError(f"{rel} of {self.path.parent.parent} is not a uavrl checkpoint (missing "
+                              f"{sorted(needed - set(state) if isinstance(state, dict) else needed)}); delete it to "
+                              "restart the run from its beginning")
+        return state
+
+
+# ---- bookkeeping from the collected data --------------------------------------------------------
+def track(tracker: BestTracker, data: Any, score_keys: tuple[str, ...]) -> None:
+    """Record every design evaluated in a collected batch, in the order it was evaluated: at each
+    time step, the reset states (``step_count == 0``: the environment evaluated them when it reset)
+    first, then the states the step reached."""
+    data = data.reshape(-1, data.shape[-1]) if data.ndim > 1 else data.unsqueeze(0)
+    for t in range(data.shape[-1]):
+        root = data[:, t]
+        fresh = root["step_count"].reshape(-1) == 0
+        if bool(fresh.any()):
+            tracker.update(root["params"][fresh], {k: root[k][fresh].reshape(-1) for k in score_keys})
+        nxt = root["next"]
+        tracker.update(nxt["params"], {k: nxt[k].reshape(-1) for k in score_keys})
+
+
+def greedy_episode(actor: Any, env: Any, n_steps: int) -> Any:
+    """One deterministic episode of the actor from the configured start (the eval environment)."""
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        return env.rollout(n_steps, actor, break_when_any_done=False)

@@ -1,0 +1,47 @@
+"""Installable anywhere: the wheel carries the config tree; an installed uavrl runs from any folder."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import sysconfig
+import tomllib
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_the_package_list_is_complete():
+    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    code = {".".join(p.parent.relative_to(ROOT).parts) for p in (ROOT / "uavrl").rglob("__init__.py")}
+    conf = {"uavrl.conf"} | {f"uavrl.conf.{p.name}" for p in (ROOT / "conf").iterdir() if p.is_dir()}
+    assert listed == code | conf
+
+
+def test_wheel_installs_and_runs_from_another_folder(tmp_path):
+    dist = tmp_path / "dist"
+    subprocess.run([sys.executable, "-m", "pip", "wheel", str(ROOT), "--no-deps", "--no-build-isolation", "-q",
+                    "-w", str(dist)], check=True, capture_output=True, text=True)
+    wheel = next(dist.glob("uavrl-*.whl"))
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)
+    py = venv / "bin" / "python"
+    site = Path(subprocess.run([str(py), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                               check=True, capture_output=True, text=True).stdout.strip())
+    # the dependencies (torch, hydra, ...) come from this interpreter's site-packages, uavrl from the wheel
+    (site / "deps.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
+    subprocess.run([sys.executable, "-m", "pip", "--python", str(py), "install", "--no-deps", "-q", str(wheel)],
+                   check=True, capture_output=True, text=True)
+    work = tmp_path / "elsewhere"
+    work.mkdir()
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH",)}
+    where = subprocess.run([str(py), "-c", "import uavrl, uavrl.config as c; print(uavrl.__file__); print(c.config_dir())"],
+                           cwd=work, check=True, capture_output=True, text=True, env=env).stdout.split()
+    assert all(Path(w).is_relative_to(venv) for w in where), where
+    assert (Path(where[1]) / "curve" / "spiral.yaml").is_file()
+    p = subprocess.run([str(py), "-m", "uavrl.evaluate", "coverage.grid_n=11", "coverage.dt=10", "max_plots=0"],
+                       cwd=work, capture_output=True, text=True, env={**env, "WANDB_MODE": "disabled"}, timeout=300)
+    assert p.returncode == 0, p.stderr
+    runs = list((work / "runs" / "evaluate").iterdir())
+    assert len(runs) == 1 and (runs[0] / "results.jsonl").is_file()
