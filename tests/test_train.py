@@ -8,9 +8,7 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import pytest
-import torch
 from torchrl.envs.utils import check_env_specs
 
 from uavrl.config import compose

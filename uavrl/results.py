@@ -84,13 +84,13 @@ def resolution(spec: CoverageSpec) -> dict[str, float]:
     return {"grid_n": spec.grid_n, "dt_s": spec.dt}
 
 
-def solver_result(entry: str, solver: str, phys: Physics, problem: Problem, tracker: BestTracker, val: Validation,
+def solver_result(kind: str, solver: str, phys: Physics, problem: Problem, tracker: BestTracker, val: Validation,
                   search: CoverageSpec, seed: int | None, **extra: Any) -> dict[str, Any]:
-    """``result.json`` of a solver (see the module docstring)."""
+    """``result.json`` of a solver of ``kind`` agent, optimizer or scan (see the module docstring)."""
     best = val.record(val.best, problem)
     params = [float(x) for x in val.ev.params[val.best]]
     out: dict[str, Any] = {
-        "entry": entry, "solver": solver, "problem": problem.describe(), "curve": phys.curve.name, "seed": seed,
+        "kind": kind, "solver": solver, "problem": problem.describe(), "curve": phys.curve.name, "seed": seed,
         "objective_unit": problem.unit, "feasible": bool(best["feasible"]),
         "design": dict(zip(phys.curve.param_names, params)), "best": best,
         "on_box_edge": box_edges(phys, params),
