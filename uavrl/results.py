@@ -14,11 +14,13 @@ there, so a constrained optimum counts only if it is feasible at the report reso
   number dressed as an optimum, and ``least_tmax`` says the best worst T_max reached and where;
 * ``on_box_edge``: the parameters of ``best`` that sit on an edge of ``curve.box`` (``low`` / ``high``);
 * ``candidates``, ``evaluations`` (the budget's count), ``validation_evaluations``, ``wall_time_s``,
-  ``trace`` (each improvement: evaluations, seconds, objective, feasible), the two resolutions.
+  ``trace`` (each improvement of the best: evaluations, seconds, objective, feasible, least worst
+  T_max seen so far; at the training resolution), the two resolutions.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -97,7 +99,8 @@ def solver_result(kind: str, solver: str, phys: Physics, problem: Problem, track
         "candidates": [val.record(int(i), problem) for i in val.order],
         "evaluations": tracker.evaluations, "validation_evaluations": len(val.ev),
         "wall_time_s": tracker.wall_s(),
-        "trace": [[t.evaluations, t.wall_s, t.objective, t.feasible] for t in tracker.trace],
+        "trace": [[t.evaluations, t.wall_s, t.objective, t.feasible, t.least_tmax_s if math.isfinite(t.least_tmax_s) else None]
+                  for t in tracker.trace],
         "search_resolution": resolution(search), "report_resolution": resolution(phys.coverage),
     }
     if tracker.least_tmax is not None:

@@ -111,6 +111,7 @@ GROUPS: dict[str, Callable[[], dict[str, type]]] = {
     "agent": _registry("uavrl.agents", "ALGORITHMS"),
     "scan": _single("uavrl.groundtruth", "ScanSettings", "scan"),
     "optimizer": _registry("uavrl.optimizers", "OPTIMIZERS"),
+    "compare": _single("uavrl.compare", "CompareSettings", "compare"),
 }
 """Config group -> its options' schemas, stored in ConfigStore as ``<group>/<option>_schema``."""
 
@@ -124,6 +125,8 @@ ROOTS: dict[str, tuple[str, tuple[str, ...]]] = {
     "scan": ("uavrl.scan:ScanConfig", ("scenario", "curve", "energy", "coverage", "env", "problem", "scan", "limits")),
     "optimize": ("uavrl.optimize:OptimizeConfig", ("scenario", "curve", "energy", "coverage", "env", "problem",
                                                    "optimizer", "limits")),
+    "compare": ("uavrl.compare:CompareConfig", ("scenario", "curve", "energy", "coverage", "env", "problem", "agent",
+                                                "logger", "train", "optimizer", "scan", "limits", "compare")),
 }
 """Primary config name -> (its root settings class, the groups it composes)."""
 

@@ -35,7 +35,7 @@ from uavrl.physics.coverage import resolve_backend
 from uavrl.problems import BestTracker, Problem
 from uavrl.resources import Limits, batch_that_fits, check_evaluation, check_memory, check_time, resolution_of
 from uavrl.results import solver_result, summary_line, validate, write_figures
-from uavrl.runs import RunFolder, strict_json
+from uavrl.runs import RunFolder
 from uavrl.training import (Checkpoint, TrainSettings, buffer_state, frame_bytes, frames_within, greedy_episode,
                             load_buffer, make_replay_buffer, track)
 
@@ -235,8 +235,7 @@ def finish(plan: Plan, folder: RunFolder, tracker: BestTracker, greedy: list[flo
     write_figures(folder, p.phys, val)
     plot_learning_curve(folder.file("learning_curve.png"), [(x.evaluations, x.objective) for x in tracker.trace],
                         f"{p.problem.name} best objective [{p.problem.unit}]")
-    print(summary_line(result), file=sys.stderr)
-    print(strict_json(result, indent=None))
+    print(summary_line(result))
 
 
 def check_resumable(folder: RunFolder) -> None:

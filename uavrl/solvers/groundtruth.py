@@ -26,7 +26,7 @@ from uavrl.problems import BestTracker, Problem
 from uavrl.resources import (PAIR_TESTS_PER_S, Limits, batch_that_fits, check_evaluation, check_memory, check_time,
                              resolution_of)
 from uavrl.results import solver_result, summary_line, validate, write_figures
-from uavrl.runs import RunFolder, strict_json
+from uavrl.runs import RunFolder
 
 
 @dataclass
@@ -90,8 +90,7 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
                  **{f"axis_{n}": a.numpy() for n, a in zip(p.phys.curve.param_names, axes)})
     plot_landscape(folder.file("landscape.png"), p.phys, p.problem, axes, landscape, result)
     write_figures(folder, p.phys, val)
-    print(summary_line(result), file=sys.stderr)
-    print(strict_json(result, indent=None))
+    print(summary_line(result))
     return 0
 
 

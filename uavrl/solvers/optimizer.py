@@ -26,7 +26,7 @@ from uavrl.physics.coverage import resolve_backend
 from uavrl.problems import BestTracker, Problem
 from uavrl.resources import Limits, batch_that_fits, check_evaluation, check_time, resolution_of
 from uavrl.results import solver_result, summary_line, validate, write_figures
-from uavrl.runs import RunFolder, strict_json
+from uavrl.runs import RunFolder
 from uavrl.settings import Settings, setting
 
 
@@ -113,8 +113,7 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
 
     plot_learning_curve(folder.file("convergence.png"), [(t.evaluations, t.objective) for t in tracker.trace],
                         f"{p.problem.name} best objective [{p.problem.unit}]")
-    print(summary_line(result), file=sys.stderr)
-    print(strict_json(result, indent=None))
+    print(summary_line(result))
     return 0
 
 
