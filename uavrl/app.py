@@ -37,6 +37,8 @@ HYDRA_FLAGS = ("--cfg", "-c", "--info", "-i", "--hydra-help", "--shell-completio
                "--resolve", "--config-path", "-cp", "--config-name", "-cn", "--config-dir", "-cd",
                "--experimental-rerun", "--version")
 MULTIRUN_FLAGS = ("-m", "--multirun")
+VALIDATE_FLAG = "--validate-only"
+"""Validate the command line (every job of a sweep) and exit: 0 if all is well, 2 with the first error."""
 
 
 @dataclass
@@ -254,8 +256,18 @@ def _hydra(entry: Entry, argv: list[str]) -> int:
 def main(entry: Entry, argv: list[str] | None = None) -> int:
     """Run ``entry`` on a command line; returns the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
+    validate_only = VALIDATE_FLAG in argv
+    argv = [a for a in argv if a != VALIDATE_FLAG]
     interrupt.install()
     try:
+        if validate_only:
+            if any(a in MULTIRUN_FLAGS for a in argv):
+                n = _validate_sweep(entry, argv)
+            else:
+                entry.prepare(compose(entry.name, argv))
+                n = 1
+            print(f"{entry.prog}: {n} job(s) valid", file=sys.stderr)
+            return 0
         if any(a in ("-h", "--help") for a in argv):
             _print_help(entry)
             return 0

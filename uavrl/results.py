@@ -122,8 +122,9 @@ def summary_line(result: dict[str, Any]) -> str:
     else:
         lt = result.get("least_tmax") or {}
         reached = f"{lt['tmax_worst_s']:.4g} s" if lt.get("tmax_worst_s") is not None else "unknown"
-        text += (f"INFEASIBLE: no design met the constraint; the least worst T_max reached was {reached} "
-                 f"(search resolution); closest design {design}")
+        text += (f"INFEASIBLE at the report resolution: none of the {len(result['candidates'])} validated designs "
+                 f"meets the constraint (least worst T_max reached while searching: {reached}); closest design {design} "
+                 f"with worst T_max {best['tmax_worst_s']:.4g} s")
     if result["on_box_edge"]:
         edges = ", ".join(f"{k} at its {v} edge" for k, v in result["on_box_edge"].items())
         text += f"; on the box edge ({edges}): widen curve.box"

@@ -112,6 +112,8 @@ GROUPS: dict[str, Callable[[], dict[str, type]]] = {
     "scan": _single("uavrl.groundtruth", "ScanSettings", "scan"),
     "optimizer": _registry("uavrl.optimizers", "OPTIMIZERS"),
     "compare": _single("uavrl.compare", "CompareSettings", "compare"),
+    "pareto": _single("uavrl.pareto", "ParetoSettings", "pareto"),
+    "reproduce": _single("uavrl.reproduce.settings", "ReproduceSettings", "reproduce"),
 }
 """Config group -> its options' schemas, stored in ConfigStore as ``<group>/<option>_schema``."""
 
@@ -127,6 +129,8 @@ ROOTS: dict[str, tuple[str, tuple[str, ...]]] = {
                                                    "optimizer", "limits")),
     "compare": ("uavrl.compare:CompareConfig", ("scenario", "curve", "energy", "coverage", "env", "problem", "agent",
                                                 "logger", "train", "optimizer", "scan", "limits", "compare")),
+    "frontier": ("uavrl.frontier:FrontierConfig", ("scenario", "curve", "energy", "coverage", "pareto", "limits")),
+    "reproduce": ("uavrl.reproduce.settings:ReproduceConfig", ("reproduce",)),
 }
 """Primary config name -> (its root settings class, the groups it composes)."""
 

@@ -67,6 +67,12 @@ class BestTracker:
     started: float = field(default_factory=time.perf_counter)
     elapsed_before: float = 0.0
 
+    def candidates(self) -> list[Candidate]:
+        """The designs worth validating: the best few, and the one closest to the constraints (least
+        worst T_max), so that a constrained problem keeps its most robust design as a fallback."""
+        extra = [self.least_tmax] if self.least_tmax is not None else []
+        return self.pool + [c for c in extra if c.params not in [p.params for p in self.pool]]
+
     @property
     def best(self) -> Candidate | None:
         """The best design so far (None before the first evaluation)."""

@@ -226,7 +226,7 @@ def finish(plan: Plan, folder: RunFolder, tracker: BestTracker, greedy: list[flo
     from uavrl.problems import Candidate
 
     p = plan
-    val = validate(p.phys, p.problem, tracker.pool)
+    val = validate(p.phys, p.problem, tracker.candidates())
     greedy_val = validate(p.phys, p.problem, [Candidate(greedy, {}, 0)])
     result = solver_result("agent", p.agent.name, p.phys, p.problem, tracker, val, p.search, p.seed,
                            greedy_final=greedy_val.record(0, p.problem), frames=frames,

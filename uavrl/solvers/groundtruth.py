@@ -81,7 +81,7 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
         axes, landscape = search(objective, tracker, objective.project, p.phys.curve.feasible, p.phys.box, p.scan,
                                  progress)
     tracker.close_trace()
-    val = validate(p.phys, p.problem, tracker.pool)
+    val = validate(p.phys, p.problem, tracker.candidates())
     result = solver_result("scan", f"scan_{p.scan.refine}", p.phys, p.problem, tracker, val, p.search, None,
                            scan={"n": p.scan.n, "refine": p.scan.refine, "coarse_designs": int(torch.isfinite(landscape).sum())})
     folder.write_json("result.json", result)

@@ -104,7 +104,7 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
         except BudgetSpent:
             pass
     tracker.close_trace()
-    val = validate(p.phys, p.problem, tracker.pool)
+    val = validate(p.phys, p.problem, tracker.candidates())
     result = solver_result("optimizer", p.optimizer.name, p.phys, p.problem, tracker, val, p.search, p.seed,
                            budget=p.keys.budget, library=OPTIMIZERS[p.optimizer.name].library)
     folder.write_json("result.json", result)
