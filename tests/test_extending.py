@@ -304,9 +304,6 @@ def test_train_plugin_agent_on_plugin_problem_and_family(sac_run):
     assert (out / "checkpoints" / "last.pt").is_file()
 
 
-@pytest.mark.xfail(strict=True, reason="core: a resume with overrides re-composes the run's recorded overrides, "
-                                       "which leave out hydra.searchpath (app.task_overrides), so a plugin's "
-                                       "YAML is not found (docs/extending.md, 'Resuming')")
 def test_resume_plugin_run_with_a_larger_budget(sac_run):
     p, out = sac_run
     assert p.returncode == 0

@@ -82,9 +82,14 @@ def fingerprint(cfg: DictConfig, may_change: tuple[str, ...]) -> str:
     return hashlib.sha256(repr(keep).encode()).hexdigest()[:16]
 
 
+SEARCHPATH = "hydra.searchpath="
+
+
 def task_overrides(argv: list[str]) -> list[str]:
-    """The overrides that define the experiment: not Hydra's own, not ``resume``."""
-    return [a for a in argv if not a.startswith("-") and not a.startswith(("hydra.", "hydra/", "resume="))]
+    """The overrides that define the experiment: not Hydra's own (but ``hydra.searchpath``, which
+    finds a plugin's configs), not ``resume``."""
+    return [a for a in argv if not a.startswith("-") and (a.startswith(SEARCHPATH)
+                                                          or not a.startswith(("hydra.", "hydra/", "resume=")))]
 
 
 def _fail(entry: Entry, msg: str) -> int:
@@ -232,7 +237,8 @@ def _hydra_task(entry: Entry) -> Callable[[DictConfig], Any]:
         cfg = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
         unique = not chosen and cfg.get("resume") != "auto"
         try:
-            code = run_job(entry, cfg, run_dir, list(hc.overrides.task), unique=unique, key="hydra.sweep.dir")
+            overrides = list(hc.overrides.task) + [o for o in hc.overrides.hydra if o.startswith(SEARCHPATH)]
+            code = run_job(entry, cfg, run_dir, overrides, unique=unique, key="hydra.sweep.dir")
         except ConfigError as e:
             print(f"{entry.prog}: error: {e}", file=sys.stderr)
             raise SystemExit(2) from None

@@ -22,7 +22,7 @@ from uavrl.settings import setting
 
 @dataclass(frozen=True)
 class SACConfig(AgentConfig):
-    """``agent.*`` of SAC; ``sigma``, ``sigma_end`` and ``sigma_anneal_frames`` are inherited and unused."""
+    """``agent.*`` of SAC (it explores by sampling its own policy: no Gaussian-noise settings)."""
 
     alpha_init: float = setting(1.0, doc="initial entropy temperature alpha", gt=0.0)
     lr_alpha: float = setting(3e-4, doc="learning rate of log(alpha) (Adam)", gt=0.0, le=1.0)

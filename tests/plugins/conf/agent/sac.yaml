@@ -10,9 +10,6 @@ lr_actor: 3.0e-4
 lr_critic: 3.0e-4
 batch_size: 256
 buffer_size: 1000000
-sigma: 0.1              # unused: SAC explores by sampling its own policy
-sigma_end: 0.1          # unused
-sigma_anneal_frames: 1  # unused
 tau: 0.005              # soft update of the target critics
 gamma: 0.99
 alpha_init: 1.0         # initial entropy temperature
