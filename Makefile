@@ -1,14 +1,17 @@
-# make test      : create .venv, install uavrl with its test extras, run the default (fast) suite
-# make test-slow : the slow tests too
-# make bench     : evaluator speed -> runs/bench/evaluate.json
-# make demo      : evaluate the default design (the README's main command)
+# make test        : create .venv, install uavrl with its test extras, run the default (fast) suite
+# make test-slow   : the slow tests (the quick comparison and reproduction, the browser check, ...)
+# make demo        : evaluate the default design on a small grid (the README's main command)
+# make reproduce   : the paper's tables and figures -> runs/reproduce/REPORT.md (QUICK=1: the 5-minute preset)
+# make compare     : every solver on every problem -> runs/compare/COMPARE.md (QUICK=1: the 5-minute preset)
+# make bench       : evaluator and update-step speed -> runs/bench/<time>/bench.json
 PY      ?= python3
 VENV    := .venv
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
+JOBS    ?= 2
 export WANDB_MODE ?= disabled
 
-.PHONY: install test test-slow bench demo clean
+.PHONY: install test test-slow browser bench demo reproduce compare clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -21,16 +24,43 @@ $(STAMP): pyproject.toml
 install: $(STAMP)
 
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(JOBS)
 
-test-slow: $(STAMP)
+test-slow: $(STAMP) browser
 	$(BIN)/python -m pytest -q -m slow
+
+# Debian's chromium and chromium-driver for the browser check of report.html (tests/test_reproduce.py):
+# installed quietly where missing and apt-get is there; never fails the make, says why not (the test then skips)
+browser:
+	@if [ -x /usr/bin/chromium ] && [ -x /usr/bin/chromedriver ]; then :; \
+	elif ! command -v apt-get >/dev/null 2>&1; then \
+	  echo "browser: no apt-get here: install chromium and chromedriver yourself (the browser test is skipped)"; \
+	else \
+	  if [ "$$(id -u)" = 0 ]; then su=""; elif command -v sudo >/dev/null 2>&1 && sudo -n true 2>/dev/null; then su="sudo -n"; \
+	  else su=none; fi; \
+	  if [ "$$su" = none ]; then \
+	    echo "browser: not root and no password-less sudo: cannot apt-get install chromium chromium-driver (the browser test is skipped)"; \
+	  else \
+	    log=$$(mktemp "$${TMPDIR:-/tmp}/apt-browser.XXXXXX"); \
+	    echo "browser: installing Debian's chromium and chromium-driver (apt-get)"; \
+	    if { $$su env DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium chromium-driver \
+	         || { $$su apt-get update -q && $$su env DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium chromium-driver; }; \
+	       } >"$$log" 2>&1; then rm -f "$$log"; \
+	    else echo "browser: apt-get could not install chromium chromium-driver ($$(tail -n 1 "$$log"); log: $$log): the browser test is skipped"; fi; \
+	  fi; \
+	fi
 
 bench: $(STAMP)
 	$(BIN)/python -m uavrl.bench
 
 demo: $(STAMP)
 	$(BIN)/python -m uavrl.evaluate coverage.grid_n=41 coverage.dt=0.5
+
+reproduce: $(STAMP)
+	$(BIN)/python -m uavrl.reproduce $(if $(QUICK),reproduce=quick,)
+
+compare: $(STAMP)
+	$(BIN)/python -m uavrl.compare $(if $(QUICK),compare=quick,)
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache .hypothesis

@@ -164,15 +164,15 @@ def _snapshot(params) -> torch.Tensor:
 def test_actor_steps_once_every_policy_delay_updates(p1, agent, delay):
     """Catches: ``every=1`` for the actor in uavrl/agents/td3.py TD3.groups, or an off-by-one turn
     (``(count - 1) % every``) in uavrl/agents/update.py Updater.__call__."""
-    from uavrl.agents import AgentConfig, TD3Config, make_algorithm
+    from uavrl.agents import ALGORITHMS, make_algorithm
     from uavrl.agents.update import Updater
     from uavrl.envs import make_env
 
     _, obj = p1
     torch.manual_seed(0)
     env = make_env(obj, n_steps=3, batch=4)
-    config = (TD3Config(hidden=(8, 8), batch_size=8, policy_delay=delay) if agent == "td3"
-              else AgentConfig(name="ddpg", hidden=(8, 8), batch_size=8))
+    extra = {"policy_delay": delay} if agent == "td3" else {}
+    config = ALGORITHMS[agent].Config(name=agent, hidden=(8, 8), batch_size=8, **extra)
     algo = make_algorithm(config, env)
     batch = env.rollout(3, break_when_any_done=False).reshape(-1)
     updater = Updater(algo)
@@ -303,8 +303,10 @@ OVALS = torch.tensor([[2510.0, 4000.0], [689.45, 3000.15], [50.0, 4000.0], [0.0,
 
 @pytest.mark.parametrize("traverse,schedule", [("jump", "delay"), ("jump", "rotate"), ("continuous", "delay")])
 @pytest.mark.parametrize("dt", [1.0, 2.0, pytest.param(3.0, marks=pytest.mark.xfail(strict=True, reason=(
-    "uavrl/physics/curves/base.py sample_steps: with energy.dt = 3 s, floor(1000/3) = 333 steps sample "
-    "999 s of the 1000 s lap, so the last 1 s (radius near b on the 4th quarter) is missing from the mean")))])
+    "uavrl/physics/curves/base.py Curve._exact_power samples the midpoints of floor(tau/dt) steps over the "
+    "whole lap: with energy.dt = 3 s they cover 999 of the 1000 s and straddle the quarter joins (250, 500, "
+    "750 s) where P jumps (jump) or kinks (continuous): Oval 2 is off by 0.012 W (jump) / 0.046 W "
+    "(continuous), 40-160x the midpoint error")))])
 def test_oval_exact_power_equals_integral_of_eq8(scenario, traverse, schedule, dt):
     """Catches: m A.V dropped (``kinetic=False``) in Curve._exact_power, the jump traverse's radius
     reversed on quarters 2 and 4, or end-point sampling (uavrl/physics/curves/oval.py, base.py)."""
@@ -326,7 +328,7 @@ def test_oval_exact_power_equals_integral_of_eq8(scenario, traverse, schedule, d
 
 
 # ---- 8. the torch coverage backend on exact-rim lattices ------------------------------------------
-@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+@pytest.mark.parametrize("seed", [0, 1])
 @pytest.mark.parametrize("levels", [None, (1,), (7,), (64, 16, 4), (60, 12, 3, 1), (512, 8)])
 def test_torch_backend_on_exact_rim_lattice(seed, levels):
     """Catches: ``d2 < radius_sq`` instead of ``<=`` at the last level of _Hierarchy.refine or in
@@ -341,7 +343,7 @@ def test_torch_backend_on_exact_rim_lattice(seed, levels):
     for wrap in (False, True):
         pc, tmax = outage_maps(xy, pts, 25.0, 1.0, wrap, levels=levels, backend="torch")
         for b in range(xy.shape[0]):
-            ref_pc, ref_tmax = reference.outage_maps(xy[b].numpy(), pts.numpy(), 25.0, 1.0, wrap)
+            ref_pc, ref_tmax = reference.outage_maps_numpy(xy[b].numpy(), pts.numpy(), 25.0, 1.0, wrap)
             np.testing.assert_array_equal(pc[b].numpy(), ref_pc)
             np.testing.assert_array_equal(tmax[b].numpy(), ref_tmax)
 

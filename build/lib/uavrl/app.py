@@ -37,6 +37,8 @@ HYDRA_FLAGS = ("--cfg", "-c", "--info", "-i", "--hydra-help", "--shell-completio
                "--resolve", "--config-path", "-cp", "--config-name", "-cn", "--config-dir", "-cd",
                "--experimental-rerun", "--version")
 MULTIRUN_FLAGS = ("-m", "--multirun")
+VALIDATE_FLAG = "--validate-only"
+"""Validate the command line (every job of a sweep) and exit: 0 if all is well, 2 with the first error."""
 
 
 @dataclass
@@ -80,9 +82,14 @@ def fingerprint(cfg: DictConfig, may_change: tuple[str, ...]) -> str:
     return hashlib.sha256(repr(keep).encode()).hexdigest()[:16]
 
 
+SEARCHPATH = "hydra.searchpath="
+
+
 def task_overrides(argv: list[str]) -> list[str]:
-    """The overrides that define the experiment: not Hydra's own, not ``resume``."""
-    return [a for a in argv if not a.startswith("-") and not a.startswith(("hydra.", "hydra/", "resume="))]
+    """The overrides that define the experiment: not Hydra's own (but ``hydra.searchpath``, which
+    finds a plugin's configs), not ``resume``."""
+    return [a for a in argv if not a.startswith("-") and (a.startswith(SEARCHPATH)
+                                                          or not a.startswith(("hydra.", "hydra/", "resume=")))]
 
 
 def _fail(entry: Entry, msg: str) -> int:
@@ -230,7 +237,8 @@ def _hydra_task(entry: Entry) -> Callable[[DictConfig], Any]:
         cfg = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
         unique = not chosen and cfg.get("resume") != "auto"
         try:
-            code = run_job(entry, cfg, run_dir, list(hc.overrides.task), unique=unique, key="hydra.sweep.dir")
+            overrides = list(hc.overrides.task) + [o for o in hc.overrides.hydra if o.startswith(SEARCHPATH)]
+            code = run_job(entry, cfg, run_dir, overrides, unique=unique, key="hydra.sweep.dir")
         except ConfigError as e:
             print(f"{entry.prog}: error: {e}", file=sys.stderr)
             raise SystemExit(2) from None
@@ -254,8 +262,18 @@ def _hydra(entry: Entry, argv: list[str]) -> int:
 def main(entry: Entry, argv: list[str] | None = None) -> int:
     """Run ``entry`` on a command line; returns the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
+    validate_only = VALIDATE_FLAG in argv
+    argv = [a for a in argv if a != VALIDATE_FLAG]
     interrupt.install()
     try:
+        if validate_only:
+            if any(a in MULTIRUN_FLAGS for a in argv):
+                n = _validate_sweep(entry, argv)
+            else:
+                entry.prepare(compose(entry.name, argv))
+                n = 1
+            print(f"{entry.prog}: {n} job(s) valid", file=sys.stderr)
+            return 0
         if any(a in ("-h", "--help") for a in argv):
             _print_help(entry)
             return 0

@@ -33,20 +33,20 @@ from uavrl import app, interrupt
 from uavrl.config import settings
 from uavrl.designs import load_designs
 from uavrl.errors import ConfigError
-from uavrl.experiment import DEVICES, Physics, build_physics
+from uavrl.experiment import Physics, RootConfig, build_physics
 from uavrl.physics import evaluate_designs
 from uavrl.physics.coverage import resolve_backend
 from uavrl.physics.evaluator import bad_power
 from uavrl.resources import (Limits, Resolution, batch_that_fits, check_disk, check_evaluation, check_time,
                              resolution_of)
 from uavrl.runs import RunFolder
-from uavrl.settings import Settings, setting
+from uavrl.settings import setting
 
 RESULTS = "results.jsonl"
 
 
 @dataclass(frozen=True)
-class EvaluateConfig(Settings):
+class EvaluateConfig(RootConfig):
     """``conf/evaluate.yaml``: its own keys (the groups are validated by their own classes)."""
 
     scenario: Any = None
@@ -55,11 +55,9 @@ class EvaluateConfig(Settings):
     coverage: Any = None
     limits: Any = None
     designs: str | None = setting(None, doc="CSV of designs (header: the curve's parameters)", optional=True)
-    device: str = setting("cpu", doc="where the physics runs", choices=DEVICES)
     max_plots: int = setting(8, doc="PNG figures for at most this many designs", ge=0, integer=True)
     batch: int = setting(16, doc="designs per batched pass (lowered to what limits.memory_gib allows)",
                          ge=1, le=1_000_000, integer=True)
-    resume: str | None = setting(None, doc="a run folder to continue, or auto", optional=True)
 
 
 @dataclass

@@ -21,8 +21,22 @@ from uavrl.physics import CURVES, CoverageSpec, Curve, EnergySpec, Scenario, mak
 from uavrl.physics.coverage import check_resolution, resolve_backend
 from uavrl.problems import PROBLEMS, Problem, make_problem
 from uavrl.schema import curve_schema
+from uavrl.settings import Settings, setting
 
 DEVICES = ("cpu", "cuda")
+
+
+@dataclass(frozen=True)
+class RootConfig(Settings):
+    """Keys every primary config has (``conf/<entry>.yaml``); its groups are validated by their classes."""
+
+    device: str = setting("cpu", doc="where the physics (and networks) run", choices=DEVICES)
+    resume: str | None = setting(None, doc="a run folder to continue, or auto", optional=True)
+
+
+@dataclass(frozen=True)
+class SeededConfig(RootConfig):
+    seed: int = setting(0, doc="seed of everything random in the run", ge=0, le=2**31 - 1, integer=True)
 
 
 @dataclass

@@ -25,6 +25,7 @@ from torch import Tensor
 
 from uavrl.errors import ConfigError
 from uavrl.problems import BestTracker, Problem, Scores, rank
+from uavrl.problems.base import nan_as_inf
 from uavrl.settings import Settings, setting
 
 ScoreFn = Callable[[Tensor], Scores]
@@ -170,5 +171,5 @@ def search(score: ScoreFn, tracker: BestTracker, project: Callable[[Tensor], Ten
                 local(score, tracker, project, box, centre, s.local_evals)
             if progress is not None:
                 progress(0)
-    objective = torch.nan_to_num(scores["objective"].to(torch.float64), nan=math.inf)
+    objective = nan_as_inf(scores["objective"])
     return axes, objective.reshape(*[a.numel() for a in axes])

@@ -20,16 +20,16 @@ from uavrl import app
 from uavrl.audit import audit, findings, markdown
 from uavrl.config import settings
 from uavrl.errors import ConfigError, check_choice
-from uavrl.experiment import DEVICES
+from uavrl.experiment import RootConfig
 from uavrl.physics import CoverageSpec, Scenario
 from uavrl.physics.coverage import WINDOWS
 from uavrl.resources import Limits, check_evaluation, resolution_of
 from uavrl.runs import RunFolder
-from uavrl.settings import Settings, setting
+from uavrl.settings import setting
 
 
 @dataclass(frozen=True)
-class PaperCheckConfig(Settings):
+class PaperCheckConfig(RootConfig):
     scenario: Any = None
     energy: Any = None
     coverage: Any = None
@@ -37,8 +37,6 @@ class PaperCheckConfig(Settings):
     energy_dts: tuple[float, ...] = setting(default_factory=lambda: (0.1, 1.0, 4.0, 10.0),
                                             doc="power sample steps to try (s)")
     windows: tuple[str, ...] = setting(default_factory=lambda: ("tau", "steady"), doc="coverage windows to try")
-    device: str = setting("cpu", doc="where the physics runs", choices=DEVICES)
-    resume: str | None = setting(None, doc="a run folder to continue, or auto", optional=True)
 
     def check(self) -> None:
         dts = tuple(self.energy_dts)

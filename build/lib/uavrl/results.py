@@ -14,11 +14,13 @@ there, so a constrained optimum counts only if it is feasible at the report reso
   number dressed as an optimum, and ``least_tmax`` says the best worst T_max reached and where;
 * ``on_box_edge``: the parameters of ``best`` that sit on an edge of ``curve.box`` (``low`` / ``high``);
 * ``candidates``, ``evaluations`` (the budget's count), ``validation_evaluations``, ``wall_time_s``,
-  ``trace`` (each improvement: evaluations, seconds, objective, feasible), the two resolutions.
+  ``trace`` (each improvement of the best: evaluations, seconds, objective, feasible, least worst
+  T_max seen so far; at the training resolution), the two resolutions.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -84,20 +86,21 @@ def resolution(spec: CoverageSpec) -> dict[str, float]:
     return {"grid_n": spec.grid_n, "dt_s": spec.dt}
 
 
-def solver_result(entry: str, solver: str, phys: Physics, problem: Problem, tracker: BestTracker, val: Validation,
+def solver_result(kind: str, solver: str, phys: Physics, problem: Problem, tracker: BestTracker, val: Validation,
                   search: CoverageSpec, seed: int | None, **extra: Any) -> dict[str, Any]:
-    """``result.json`` of a solver (see the module docstring)."""
+    """``result.json`` of a solver of ``kind`` agent, optimizer or scan (see the module docstring)."""
     best = val.record(val.best, problem)
     params = [float(x) for x in val.ev.params[val.best]]
     out: dict[str, Any] = {
-        "entry": entry, "solver": solver, "problem": problem.describe(), "curve": phys.curve.name, "seed": seed,
+        "kind": kind, "solver": solver, "problem": problem.describe(), "curve": phys.curve.name, "seed": seed,
         "objective_unit": problem.unit, "feasible": bool(best["feasible"]),
         "design": dict(zip(phys.curve.param_names, params)), "best": best,
         "on_box_edge": box_edges(phys, params),
         "candidates": [val.record(int(i), problem) for i in val.order],
         "evaluations": tracker.evaluations, "validation_evaluations": len(val.ev),
         "wall_time_s": tracker.wall_s(),
-        "trace": [[t.evaluations, t.wall_s, t.objective, t.feasible] for t in tracker.trace],
+        "trace": [[t.evaluations, t.wall_s, t.objective, t.feasible, t.least_tmax_s if math.isfinite(t.least_tmax_s) else None]
+                  for t in tracker.trace],
         "search_resolution": resolution(search), "report_resolution": resolution(phys.coverage),
     }
     if tracker.least_tmax is not None:
@@ -119,8 +122,9 @@ def summary_line(result: dict[str, Any]) -> str:
     else:
         lt = result.get("least_tmax") or {}
         reached = f"{lt['tmax_worst_s']:.4g} s" if lt.get("tmax_worst_s") is not None else "unknown"
-        text += (f"INFEASIBLE: no design met the constraint; the least worst T_max reached was {reached} "
-                 f"(search resolution); closest design {design}")
+        text += (f"INFEASIBLE at the report resolution: none of the {len(result['candidates'])} validated designs "
+                 f"meets the constraint (least worst T_max reached while searching: {reached}); closest design {design} "
+                 f"with worst T_max {best['tmax_worst_s']:.4g} s")
     if result["on_box_edge"]:
         edges = ", ".join(f"{k} at its {v} edge" for k, v in result["on_box_edge"].items())
         text += f"; on the box edge ({edges}): widen curve.box"

@@ -111,6 +111,9 @@ GROUPS: dict[str, Callable[[], dict[str, type]]] = {
     "agent": _registry("uavrl.agents", "ALGORITHMS"),
     "scan": _single("uavrl.groundtruth", "ScanSettings", "scan"),
     "optimizer": _registry("uavrl.optimizers", "OPTIMIZERS"),
+    "compare": _single("uavrl.compare", "CompareSettings", "compare"),
+    "pareto": _single("uavrl.pareto", "ParetoSettings", "pareto"),
+    "reproduce": _single("uavrl.reproduce.settings", "ReproduceSettings", "reproduce"),
 }
 """Config group -> its options' schemas, stored in ConfigStore as ``<group>/<option>_schema``."""
 
@@ -124,6 +127,10 @@ ROOTS: dict[str, tuple[str, tuple[str, ...]]] = {
     "scan": ("uavrl.scan:ScanConfig", ("scenario", "curve", "energy", "coverage", "env", "problem", "scan", "limits")),
     "optimize": ("uavrl.optimize:OptimizeConfig", ("scenario", "curve", "energy", "coverage", "env", "problem",
                                                    "optimizer", "limits")),
+    "compare": ("uavrl.compare:CompareConfig", ("scenario", "curve", "energy", "coverage", "env", "problem", "agent",
+                                                "logger", "train", "optimizer", "scan", "limits", "compare")),
+    "frontier": ("uavrl.frontier:FrontierConfig", ("scenario", "curve", "energy", "coverage", "pareto", "limits")),
+    "reproduce": ("uavrl.reproduce.settings:ReproduceConfig", ("reproduce",)),
 }
 """Primary config name -> (its root settings class, the groups it composes)."""
 

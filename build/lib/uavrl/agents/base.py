@@ -37,10 +37,6 @@ class AgentConfig(Settings):
     batch_size: int = setting(256, doc="transitions per gradient step", ge=1, le=1_000_000, integer=True)
     buffer_size: int = setting(1_000_000, doc="replay buffer capacity (transitions)", ge=1, le=100_000_000,
                                integer=True)
-    sigma: float = setting(0.1, doc="exploration noise std at the start (normalised action units)", ge=0.0)
-    sigma_end: float = setting(0.1, doc="exploration noise std after sigma_anneal_frames", ge=0.0)
-    sigma_anneal_frames: int = setting(1, doc="frames over which the noise std goes from sigma to sigma_end",
-                                       ge=1, integer=True)
     tau: float = setting(0.005, doc="soft target update (Table 1's target network update period)", gt=0.0, le=1.0)
     gamma: float = setting(0.99, doc="discount factor", ge=0.0, le=1.0)
 
@@ -52,6 +48,16 @@ class AgentConfig(Settings):
         if not sizes or any(not isinstance(h, int) or isinstance(h, bool) or not 1 <= h <= 65_536 for h in sizes):
             raise ConfigError(f"agent.hidden={list(sizes)}: allowed a non-empty list of integers in [1, 65536]")
         object.__setattr__(self, "hidden", sizes)
+
+
+@dataclass(frozen=True)
+class NoisyAgentConfig(AgentConfig):
+    """An agent that explores with Gaussian noise on a deterministic actor (TD3, DDPG)."""
+
+    sigma: float = setting(0.1, doc="exploration noise std at the start (normalised action units)", ge=0.0)
+    sigma_end: float = setting(0.1, doc="exploration noise std after sigma_anneal_frames", ge=0.0)
+    sigma_anneal_frames: int = setting(1, doc="frames over which the noise std goes from sigma to sigma_end",
+                                       ge=1, integer=True)
 
 
 @dataclass
@@ -71,7 +77,7 @@ class Algorithm(ABC):
     """One agent, built for one environment (see the module docstring)."""
 
     name: ClassVar[str]
-    Config: ClassVar[type[AgentConfig]] = AgentConfig
+    Config: ClassVar[type[AgentConfig]] = NoisyAgentConfig
 
     def __init__(self, config: AgentConfig, env: Any) -> None:
         import torch
@@ -107,7 +113,8 @@ class Algorithm(ABC):
         return actor, critic
 
     def make_exploration(self, env: Any) -> tuple[Any, Any]:
-        """Gaussian noise on the actor's action, annealed from ``sigma`` to ``sigma_end``."""
+        """Gaussian noise on the actor's action, annealed from ``sigma`` to ``sigma_end`` (a
+        :class:`NoisyAgentConfig`); an agent that explores otherwise returns ``(policy, None)``."""
         from tensordict.nn import TensorDictSequential
         from torchrl.modules import AdditiveGaussianModule
 

@@ -5,12 +5,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from uavrl.agents.base import AgentConfig, Algorithm, ParamGroup, register_algorithm
+from uavrl.agents.base import Algorithm, NoisyAgentConfig, ParamGroup, register_algorithm
 from uavrl.settings import setting
 
 
 @dataclass(frozen=True)
-class TD3Config(AgentConfig):
+class TD3Config(NoisyAgentConfig):
     policy_noise: float = setting(0.2, doc="std of the target policy smoothing noise", ge=0.0)
     noise_clip: float = setting(0.5, doc="clip of the smoothing noise", ge=0.0)
     policy_delay: int = setting(2, doc="critic updates per actor (and target) update", ge=1, le=1_000_000,

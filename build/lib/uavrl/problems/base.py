@@ -75,8 +75,8 @@ class Problem(ABC):
     def order(self, scores: Scores) -> list[Tensor]:
         """Sort keys, most significant first, smaller is better: infeasible last, then the
         objective (NaN counts as +inf), then :meth:`tie_break`."""
-        obj = torch.nan_to_num(scores["objective"].to(torch.float64), nan=math.inf)
-        tie = torch.nan_to_num(self.tie_break(scores).to(torch.float64), nan=math.inf)
+        obj = nan_as_inf(scores["objective"])
+        tie = nan_as_inf(self.tie_break(scores))
         return [(~scores["feasible"].bool()).to(torch.float64), obj, tie]
 
     def reward_objective(self, scores: Scores) -> Tensor:
@@ -91,6 +91,12 @@ class Problem(ABC):
     def describe(self) -> dict[str, object]:
         """The problem's settings for ``result.json``."""
         return {"name": self.name, "kind": self.kind, "objective_unit": self.unit}
+
+
+def nan_as_inf(x: Tensor) -> Tensor:
+    """``x`` in float64 with NaN read as +inf (worst); infinities stay infinite."""
+    x = x.to(torch.float64)
+    return torch.where(torch.isnan(x), torch.full_like(x, math.inf), x)
 
 
 def rank(problem: Problem, scores: Scores) -> Tensor:

@@ -20,7 +20,7 @@ import torch
 from torch import Tensor
 
 from uavrl.physics import Evaluation
-from uavrl.problems.base import Problem, ProblemConfig, Scores, register_problem
+from uavrl.problems.base import Problem, ProblemConfig, Scores, nan_as_inf, register_problem
 from uavrl.settings import setting
 
 CAP_SLACK_S = 1e-9
@@ -92,7 +92,7 @@ class MinPowerOutageCap(Problem):
     def order(self, scores: Scores) -> list[Tensor]:
         # infeasible designs after all feasible ones, and among themselves closest to the cap first
         infeasible, power, _ = super().order(scores)
-        tmax = torch.nan_to_num(scores["tmax_worst_s"], nan=float("inf"))
+        tmax = nan_as_inf(scores["tmax_worst_s"])
         return [infeasible, torch.where(infeasible > 0, tmax, power), power]
 
     def reward_objective(self, scores: Scores) -> Tensor:

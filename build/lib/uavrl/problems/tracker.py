@@ -39,12 +39,14 @@ class Candidate:
 
 @dataclass
 class TracePoint:
-    """The best objective so far after ``evaluations`` evaluations and ``wall_s`` seconds."""
+    """The best design so far after ``evaluations`` evaluations and ``wall_s`` seconds: its objective,
+    feasibility, and the least worst T_max (s) seen so far (progress on infeasible constrained problems)."""
 
     evaluations: int
     wall_s: float
     objective: float
     feasible: bool
+    least_tmax_s: float = math.inf
 
 
 def _key(problem: Problem, c: Candidate) -> tuple[float, ...]:
@@ -64,6 +66,12 @@ class BestTracker:
     trace: list[TracePoint] = field(default_factory=list)
     started: float = field(default_factory=time.perf_counter)
     elapsed_before: float = 0.0
+
+    def candidates(self) -> list[Candidate]:
+        """The designs worth validating: the best few, and the one closest to the constraints (least
+        worst T_max), so that a constrained problem keeps its most robust design as a fallback."""
+        extra = [self.least_tmax] if self.least_tmax is not None else []
+        return self.pool + [c for c in extra if c.params not in [p.params for p in self.pool]]
 
     @property
     def best(self) -> Candidate | None:
@@ -90,14 +98,14 @@ class BestTracker:
             cand = Candidate([float(x) for x in params[i]],
                              {k: (bool(v[i]) if v.dtype == torch.bool else float(v[i])) for k, v in cpu.items()}, n)
             key = tuple(float(k[i]) for k in keys)
-            if best_key is None or key < best_key:
-                best_key = key
-                self.trace.append(TracePoint(n, now, cand.objective, cand.feasible))
-            fresh.append((key, cand))
             t = cand.scores.get("tmax_worst_s", math.inf)
             if self.least_tmax is None or (t, cand.scores.get("avg_power_w", math.inf)) < (
                     self.least_tmax.scores.get("tmax_worst_s", math.inf), self.least_tmax.scores.get("avg_power_w", math.inf)):
                 self.least_tmax = cand
+            if best_key is None or key < best_key:
+                best_key = key
+                self.trace.append(TracePoint(n, now, cand.objective, cand.feasible, self._least()))
+            fresh.append((key, cand))
         self.evaluations += m
         pool = sorted([(_key(self.problem, c), c) for c in self.pool] + fresh, key=lambda kc: kc[0])
         seen, kept = set(), []
@@ -110,6 +118,10 @@ class BestTracker:
                 break
         self.pool = kept
 
+    def _least(self) -> float:
+        t = self.least_tmax.scores.get("tmax_worst_s", math.inf) if self.least_tmax else math.inf
+        return float(t) if t is not None and math.isfinite(t) else math.inf
+
     def count(self, n: int) -> None:
         """Count ``n`` evaluations whose designs the solver never saw (an environment's reset after
         the last collected step, say): they were spent all the same."""
@@ -118,7 +130,8 @@ class BestTracker:
     def close_trace(self) -> None:
         """Add a last point at the final evaluation count (so curves run to the end of the budget)."""
         if self.best is not None and (not self.trace or self.trace[-1].evaluations < self.evaluations):
-            self.trace.append(TracePoint(self.evaluations, self.wall_s(), self.best.objective, self.best.feasible))
+            self.trace.append(TracePoint(self.evaluations, self.wall_s(), self.best.objective, self.best.feasible,
+                                         self._least()))
 
     def state_dict(self) -> dict[str, Any]:
         """Everything but the problem, as plain JSON-able data (for checkpoints)."""

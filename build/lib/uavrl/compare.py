@@ -1,0 +1,420 @@
+"""Every solver on every problem, on the same footing: ``python -m uavrl.compare [compare=quick]``.
+
+Runs, as Hydra multiruns whose jobs write their own folders (``compare.dir``):
+
+1. the ground truth of every case (``truth/<case>``: ``uavrl.scan``'s solver);
+2. every solver (``compare.solvers``: td3, ddpg, td3_nolearn (the same collector, random starts and
+   noise, no gradient step), cmaes, de, sobol, random, tpe) on every case (``compare.cases``: P1, P2,
+   P3a, P3b, P4 at a feasible and an infeasible T_th on the spiral, P4 on the oval) for
+   ``compare.seeds`` seeds, each under one budget of ``compare.budget`` objective evaluations (every
+   evaluation counts: resets and greedy episodes too) (``jobs/<case>/<solver>/s<seed>``);
+
+then assembles ``COMPARE.md``, ``compare.json`` and ``convergence_<case>.png`` from the folders. Jobs
+run with ``resume=auto``: an interrupted comparison re-run with the same command re-runs only the
+missing jobs and re-assembles; ``only_assemble=true`` assembles what is there (jobs run on other
+machines copied in, say). Launchers: ``hydra/launcher=joblib`` (local processes),
+``submitit_local`` / ``submitit_slurm`` (clusters); see docs/scaling.md.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig
+
+from uavrl import app
+from uavrl.agents.update import CompileSettings
+from uavrl.config import compose, is_sweep_override, settings
+from uavrl.errors import ConfigError, check_choice
+from uavrl.experiment import SeededConfig
+from uavrl.runs import RunFolder
+from uavrl.settings import Settings, setting
+from uavrl.solvers import agent, groundtruth, optimizer
+
+KINDS = {"agent": agent, "optimizer": optimizer, "scan": groundtruth}
+
+
+@dataclass(frozen=True)
+class CompareSettings(Settings):
+    """``compare.*``: what is compared, under which budget, where."""
+
+    section = "compare"
+
+    name: str = setting("default", doc="the preset's name")
+    budget: int = setting(2000, doc="objective evaluations per job (training resolution)", ge=1, le=10**9,
+                          integer=True)
+    seeds: int = setting(5, doc="seeds per (case, solver)", ge=1, le=1000, integer=True)
+    cases: tuple[str, ...] = setting(default_factory=tuple, doc="options of conf/case/ to run")
+    solvers: tuple[str, ...] = setting(default_factory=tuple, doc="options of conf/solver/ to run")
+    dir: str = setting("runs/compare", doc="folder of the jobs and the assembled report")
+    within: float = setting(0.01, doc="energy problems: 'reached' means within this fraction of the ground truth",
+                            gt=0.0, lt=1.0)
+
+    def check(self) -> None:
+        from uavrl.config import config_dir
+
+        for key, group in (("cases", "case"), ("solvers", "solver")):
+            values = tuple(getattr(self, key))
+            allowed = sorted(p.stem for p in (config_dir() / group).glob("*.yaml"))
+            if not values:
+                raise ConfigError(f"compare.{key}=[]: allowed a non-empty list of {', '.join(allowed)}")
+            for v in values:
+                check_choice(f"compare.{key}", v, allowed)
+            object.__setattr__(self, key, values)
+
+
+@dataclass(frozen=True)
+class CaseSettings(Settings):
+    section = "case"
+
+    name: str = setting("P1", doc="the case's name (its file in conf/case/)")
+    label: str = setting("", doc="how reports name it")
+
+
+@dataclass(frozen=True)
+class SolverSettings(Settings):
+    section = "solver"
+
+    name: str = setting("td3", doc="the solver's name (its file in conf/solver/)")
+    kind: str = setting("agent", doc="agent | optimizer | scan", choices=tuple(KINDS))
+
+
+@dataclass(frozen=True)
+class CompareConfig(SeededConfig):
+    """``conf/compare.yaml``: the union of what the solvers read, plus the comparison's keys."""
+
+    scenario: Any = None
+    curve: Any = None
+    energy: Any = None
+    coverage: Any = None
+    env: Any = None
+    problem: Any = None
+    agent: Any = None
+    logger: Any = None
+    train: Any = None
+    optimizer: Any = None
+    scan: Any = None
+    limits: Any = None
+    compare: Any = None
+    case: CaseSettings = setting(default_factory=CaseSettings, doc="the case this job solves")
+    solver: SolverSettings = setting(default_factory=SolverSettings, doc="the solver this job runs")
+    compile: CompileSettings = setting(default_factory=CompileSettings, doc="torch.compile of agents' updates")
+    budget: int = setting(2000, doc="optimisers' budget (= compare.budget)", ge=1, le=10**10, integer=True)
+    validate: int = setting(4, doc="best distinct designs re-evaluated at the report resolution", ge=1, le=1000,
+                            integer=True)
+    only_assemble: bool = setting(False, doc="assemble the report from compare.dir without running jobs")
+
+
+# ---- one job ----------------------------------------------------------------------------------
+def job_prepare(cfg: DictConfig) -> tuple[str, Any]:
+    root = settings(CompareConfig, cfg, "")
+    settings(CompareSettings, cfg.compare, "compare")
+    return root.solver.kind, KINDS[root.solver.kind].prepare(cfg)
+
+
+def job_run(prepared: tuple[str, Any], folder: RunFolder, resumed: bool) -> int:
+    kind, plan = prepared
+    return KINDS[kind].run(plan, folder, resumed)
+
+
+JOB = app.Entry("compare", job_prepare, job_run,
+                may_change=tuple(sorted({*agent.MAY_CHANGE, *optimizer.MAY_CHANGE, *groundtruth.MAY_CHANGE})),
+                doc=__doc__, check_resumable=agent.check_resumable)
+
+
+# ---- the whole comparison ---------------------------------------------------------------------
+def main(argv: list[str] | None = None) -> int:
+    """Run the ground truth, then every solver, then assemble; returns the exit status."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if any(a in ("-h", "--help") or a.split("=")[0] in app.HYDRA_FLAGS for a in argv):
+        return app.main(JOB, argv)
+    try:
+        if any(a in app.MULTIRUN_FLAGS for a in argv):
+            raise ConfigError("uavrl.compare runs its own sweeps: leave out -m (pick the preset with compare=...)")
+        swept = [a for a in argv if not a.startswith("-") and is_sweep_override(a)]
+        if swept:
+            raise ConfigError(f"{swept[0]}: uavrl.compare sweeps compare.cases, compare.solvers and compare.seeds "
+                              "itself; set those lists instead")
+        cfg = compose("compare", argv)
+        root = settings(CompareConfig, cfg, "")
+        c = settings(CompareSettings, cfg.compare, "compare")
+    except ConfigError as e:
+        print(f"uavrl.compare: error: {e}", file=sys.stderr)
+        return 2
+    out = Path(c.dir)
+    if not root.only_assemble:
+        phases = [
+            [f"case={','.join(c.cases)}", "solver=scan", f"hydra.sweep.dir={out / 'truth'}",
+             "hydra.sweep.subdir=${case.name}"],
+            [f"case={','.join(c.cases)}", f"solver={','.join(c.solvers)}", f"seed=range({c.seeds})",
+             f"hydra.sweep.dir={out / 'jobs'}", "hydra.sweep.subdir=${case.name}/${solver.name}/s${seed}"],
+        ]
+        for extra in phases:
+            code = app.main(JOB, ["-m", *argv, *extra])
+            if code:
+                return code
+    try:
+        report = assemble(out, c)
+    except ConfigError as e:
+        print(f"uavrl.compare: error: {e}", file=sys.stderr)
+        return 2
+    print(report["headline_markdown"])
+    print(f"written: {out / 'COMPARE.md'}, {out / 'compare.json'}", file=sys.stderr)
+    return 0
+
+
+# ---- assembling -------------------------------------------------------------------------------
+def _load(path: Path) -> dict[str, Any] | None:
+    import json
+
+    f = path / "result.json"
+    if not f.is_file():
+        return None
+    try:
+        return json.loads(f.read_text())
+    except ValueError:
+        return None
+
+
+def _mean_ci(values: list[float]) -> tuple[float, float]:
+    """Mean and the half-width of its 95 % t-interval (0 for one value)."""
+    n = len(values)
+    mean = sum(values) / n
+    if n < 2:
+        return mean, 0.0
+    from scipy.stats import t
+
+    sd = math.sqrt(sum((v - mean) ** 2 for v in values) / (n - 1))
+    return mean, float(t.ppf(0.975, n - 1)) * sd / math.sqrt(n)
+
+
+def _reach(result: dict[str, Any], target: float) -> tuple[float | None, float | None]:
+    """Evaluations and seconds until the best-so-far (search resolution, feasible) reaches ``target``
+    (None, None if it never does)."""
+    for evals, wall, obj, feasible, *_ in result["trace"]:
+        if feasible and obj <= target:
+            return float(evals), float(wall)
+    return None, None
+
+
+def _median(values: list[float | None]) -> float | None:
+    """Median with None (never reached) counted as larger than everything; None if that is the median."""
+    s = sorted(math.inf if v is None else v for v in values)
+    n = len(s)
+    m = s[n // 2] if n % 2 else 0.5 * (s[n // 2 - 1] + s[n // 2])
+    return m if math.isfinite(m) else None
+
+
+def summarise(truth: dict[str, Any], runs: list[dict[str, Any]], within: float) -> dict[str, Any]:
+    """The numbers of one (case, solver): per seed and aggregated."""
+    unit = truth["objective_unit"]
+    gt_feasible = truth["feasible"]
+    gt = truth["best"]["objective"]
+    gt_search = truth["best"]["search_objective"]
+    target = gt_search * (1 + within) if unit == "W" else gt_search + 1e-9
+    seeds = []
+    for r in sorted(runs, key=lambda r: r.get("seed") or 0):
+        best = r["best"]
+        row = {"seed": r.get("seed"), "objective": best["objective"], "feasible": bool(r["feasible"]),
+               "tmax_worst_s": best["tmax_worst_s"], "avg_power_w": best["avg_power_w"],
+               "evaluations": r["evaluations"], "wall_time_s": r["wall_time_s"], "design": r["design"]}
+        if gt_feasible:
+            row["gap"] = (100.0 * (best["objective"] - gt) / gt) if unit == "W" else best["objective"] - gt
+            row["evals_to_target"], row["seconds_to_target"] = _reach(r, target)
+        if "greedy_final" in r:
+            row["greedy_objective"] = r["greedy_final"]["objective"]
+            row["greedy_feasible"] = bool(r["greedy_final"]["feasible"])
+        seeds.append(row)
+    agg: dict[str, Any] = {"n": len(seeds), "feasible": sum(s["feasible"] for s in seeds)}
+    feasible_objs = [s["objective"] for s in seeds if s["feasible"]] if gt_feasible else []
+    if gt_feasible and feasible_objs:
+        agg["objective_mean"], agg["objective_ci95"] = _mean_ci(feasible_objs)
+        gaps = [s["gap"] for s in seeds if s["feasible"]]
+        agg["gap_mean"], agg["gap_ci95"] = _mean_ci(gaps)
+        agg["reached"] = sum(s["evals_to_target"] is not None for s in seeds)
+        agg["evals_to_target_median"] = _median([s["evals_to_target"] for s in seeds])
+        agg["seconds_to_target_median"] = _median([s["seconds_to_target"] for s in seeds])
+    agg["tmax_worst_s_mean"], agg["tmax_worst_s_ci95"] = _mean_ci([s["tmax_worst_s"] for s in seeds])
+    if seeds and "greedy_objective" in seeds[0]:
+        greedy = [s["greedy_objective"] for s in seeds if s["greedy_feasible"]]
+        if greedy:
+            agg["greedy_mean"], agg["greedy_ci95"] = _mean_ci(greedy)
+        agg["greedy_feasible"] = sum(s["greedy_feasible"] for s in seeds)
+    agg["wall_time_s_mean"] = sum(s["wall_time_s"] for s in seeds) / len(seeds)
+    agg["evaluations_mean"] = sum(s["evaluations"] for s in seeds) / len(seeds)
+    return {"seeds": seeds, **agg}
+
+
+def assemble(out: Path, c: CompareSettings) -> dict[str, Any]:
+    """Read every job folder under ``out`` and write COMPARE.md, compare.json and the plots."""
+    if not out.is_dir():
+        raise ConfigError(f"compare.dir={str(out)!r}: no such folder (run the comparison first)")
+    cases: dict[str, Any] = {}
+    missing = []
+    for case in c.cases:
+        truth = _load(out / "truth" / case)
+        if truth is None:
+            missing.append(f"truth/{case}")
+            continue
+        solvers = {}
+        for solver in c.solvers:
+            runs = [r for s in range(c.seeds) if (r := _load(out / "jobs" / case / solver / f"s{s}")) is not None]
+            missing += [f"jobs/{case}/{solver}/s{s}" for s in range(c.seeds)
+                        if _load(out / "jobs" / case / solver / f"s{s}") is None]
+            if runs:
+                solvers[solver] = summarise(truth, runs, c.within)
+        cases[case] = {"truth": {"objective": truth["best"]["objective"], "search_objective": truth["best"]["search_objective"],
+                                 "feasible": truth["feasible"], "design": truth["design"], "unit": truth["objective_unit"],
+                                 "problem": truth["problem"], "curve": truth["curve"],
+                                 "tmax_worst_s": truth["best"]["tmax_worst_s"], "avg_power_w": truth["best"]["avg_power_w"],
+                                 "least_tmax": truth.get("least_tmax"), "evaluations": truth["evaluations"],
+                                 "wall_time_s": truth["wall_time_s"]},
+                       "solvers": solvers}
+        plot_convergence(out / f"convergence_{case}.png", case, truth, {
+            s: [r for k in range(c.seeds) if (r := _load(out / "jobs" / case / s / f"s{k}")) is not None]
+            for s in c.solvers})
+    if not cases:
+        raise ConfigError(f"compare.dir={str(out)!r} holds no finished ground truth: run the comparison first")
+    report = {"settings": {"name": c.name, "budget": c.budget, "seeds": c.seeds, "within": c.within,
+                           "cases": list(c.cases), "solvers": list(c.solvers)},
+              "missing": missing, "cases": cases}
+    md, headline = markdown(report)
+    report["headline_markdown"] = headline
+    RunFolder(out).write_json("compare.json", report)
+    RunFolder(out).write_text("COMPARE.md", md)
+    return report
+
+
+def _fmt(x: float | None, digits: int = 4) -> str:
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "-"
+    return f"{x:.{digits}g}"
+
+
+def headline_cell(case: dict[str, Any], s: dict[str, Any]) -> str:
+    """One cell of the headline table: the gap to the ground truth (mean over seeds) and feasibility."""
+    t = case["truth"]
+    if not t["feasible"]:
+        return (f"least T_max {_fmt(s['tmax_worst_s_mean'])} ± {_fmt(s['tmax_worst_s_ci95'], 2)} s "
+                f"({s['feasible']}/{s['n']} feasible)")
+    if "gap_mean" not in s:
+        return f"0/{s['n']} feasible"
+    gap = f"{s['gap_mean']:+.2f} %" if t["unit"] == "W" else f"{s['gap_mean']:+.3g} s"
+    return gap + ("" if s["feasible"] == s["n"] else f" ({s['feasible']}/{s['n']} feasible)")
+
+
+def markdown(report: dict[str, Any]) -> tuple[str, str]:
+    st = report["settings"]
+    solvers = st["solvers"]
+    head = ["| case | ground truth | " + " | ".join(solvers) + " |", "|---|---|" + "---|" * len(solvers)]
+    for name, case in report["cases"].items():
+        t = case["truth"]
+        gt = f"{_fmt(t['objective'], 6)} {t['unit']}" if t["feasible"] else \
+            f"infeasible (least T_max {_fmt(t['tmax_worst_s'])} s)"
+        cells = [headline_cell(case, case["solvers"][s]) if s in case["solvers"] else "not run" for s in solvers]
+        head.append(f"| {name} | {gt} | " + " | ".join(cells) + " |")
+    headline = "\n".join(head)
+    lines = [f"# Solver comparison ({st['name']})", "",
+             f"Budget: {st['budget']} objective evaluations per job (training resolution; every evaluation counts), "
+             f"{st['seeds']} seeds per solver and case. Objectives at the report resolution. Gap: energy problems in % of "
+             f"the ground truth's average power, outage problems in s of worst T_max. 'Reached': the best-so-far at the "
+             f"training resolution came within {st['within']:.0%} of the ground truth (energy) or to its worst T_max "
+             "(outage).", "", "Command: `python -m uavrl.compare" + ("" if st["name"] == "default" else f" compare={st['name']}")
+             + "` (regenerate the report alone: `python -m uavrl.compare only_assemble=true`)", "",
+             "## Gap to the ground truth (mean over seeds)", "", headline, ""]
+    for name, case in report["cases"].items():
+        t = case["truth"]
+        unit = t["unit"]
+        design = ", ".join(f"{k}={v:.5g}" for k, v in t["design"].items())
+        lines += [f"## {name}: {t['problem']['name']} on {t['curve']}", "",
+                  f"Ground truth: {_fmt(t['objective'], 6)} {unit} at {design} ({'feasible' if t['feasible'] else 'INFEASIBLE'}; "
+                  f"{t['evaluations']} evaluations, {t['wall_time_s']:.1f} s). ![convergence](convergence_{name}.png)", "",
+                  f"| solver | seeds | best ({unit}, mean ± 95 % CI) | gap | greedy final ({unit}) | feasible | reached | "
+                  "evaluations to target (median) | seconds to target (median) | wall s per run |",
+                  "|---|---|---|---|---|---|---|---|---|---|"]
+        for s, v in case["solvers"].items():
+            best = f"{_fmt(v.get('objective_mean'), 6)} ± {_fmt(v.get('objective_ci95'), 2)}" if "objective_mean" in v else "-"
+            gap = headline_cell(case, v)
+            greedy = f"{_fmt(v.get('greedy_mean'), 6)} ± {_fmt(v.get('greedy_ci95'), 2)}" if "greedy_mean" in v else "-"
+            reached = f"{v['reached']}/{v['n']}" if "reached" in v else "-"
+            lines.append(f"| {s} | {v['n']} | {best} | {gap} | {greedy} | {v['feasible']}/{v['n']} | {reached} | "
+                         f"{_fmt(v.get('evals_to_target_median'))} | {_fmt(v.get('seconds_to_target_median'), 3)} | "
+                         f"{v['wall_time_s_mean']:.1f} |")
+        lines.append("")
+    if report["missing"]:
+        lines += ["## Missing jobs", "", ", ".join(report["missing"]), ""]
+    return "\n".join(lines) + "\n", headline
+
+
+def plot_convergence(path: Path, case: str, truth: dict[str, Any], runs: dict[str, list[dict[str, Any]]]) -> None:
+    """Best so far against evaluations and against seconds for every solver (median over seeds as a
+    line, the range over seeds shaded), measured against the ground truth at the training
+    resolution (where the traces are): the relative gap in % for energy problems (log scale), the
+    excess worst T_max in s for outage problems, and for an infeasible constrained problem the least
+    worst T_max reached (the ground truth's least as a line)."""
+    import numpy as np
+
+    from uavrl.plots import plt
+
+    unit = truth["objective_unit"]
+    feasible = truth["feasible"]
+    gt = truth["best"]["search_objective"]
+    gt_least = (truth.get("least_tmax") or {}).get("tmax_worst_s")
+
+    def y_of(point: list[Any]) -> float:
+        evals, wall, obj, ok, least = (*point, None)[:5]
+        if not feasible:
+            return least if least is not None else np.nan
+        if not ok:
+            return np.nan
+        return max(100.0 * (obj - gt) / gt, 1e-4) if unit == "W" else obj - gt
+
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.4), constrained_layout=True)
+    for ax, col, label in ((axes[0], 0, "objective evaluations"), (axes[1], 1, "wall time [s]")):
+        drawn = False
+        for solver, rs in runs.items():
+            curves = [np.array([[p[col], y_of(p)] for p in r["trace"]], dtype=float) for r in rs if r["trace"]]
+            if not curves:
+                continue
+            xs = np.linspace(0, max(c[-1, 0] for c in curves), 300)
+            ys = np.full((len(curves), xs.size), np.nan)
+            for k, c in enumerate(curves):  # step curves: the best so far holds until the next improvement
+                idx = np.searchsorted(c[:, 0], xs, side="right") - 1
+                ys[k] = np.where(idx >= 0, c[np.clip(idx, 0, None), 1], np.nan)
+            if not np.isfinite(ys).any():
+                continue
+            with np.errstate(all="ignore"), warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns before a seed's first point
+                med, lo, hi = np.nanmedian(ys, 0), np.nanmin(ys, 0), np.nanmax(ys, 0)
+            (line,) = ax.step(xs, med, where="post", lw=1.4, label=solver)
+            ax.fill_between(xs, lo, hi, step="post", alpha=0.12, color=line.get_color())
+            drawn = True
+        ax.set_xlabel(label)
+        if not feasible:
+            if gt_least is not None:
+                ax.axhline(gt_least, color="k", ls="--", lw=1, label="ground truth (least)")
+            ax.set_ylabel("least worst T_max so far [s]")
+        elif unit == "W":
+            ax.set_yscale("log")
+            ax.axhline(1.0, color="k", ls=":", lw=1, label="1 % of the ground truth")
+            ax.set_ylabel("gap to the ground truth [%] (floor 1e-4 %)")
+        else:
+            ax.axhline(0.0, color="k", ls="--", lw=1, label="ground truth")
+            ax.set_ylabel("worst T_max - ground truth [s]")
+        if drawn:
+            ax.legend(fontsize=7, ncol=2)
+    title = f"{case}: {truth['problem']['name']} on {truth['curve']} (training resolution)"
+    fig.suptitle(title + ("" if feasible else ": infeasible, progress towards the cap"))
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+if __name__ == "__main__":  # run the importable module, so its classes are the ones the schemas name
+    from uavrl.compare import main as _main
+
+    sys.exit(_main())

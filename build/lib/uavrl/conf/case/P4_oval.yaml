@@ -1,0 +1,11 @@
+# @package _global_
+# P4 on ovals (beyond the paper, which leaves it out): T_th = 5 s.
+defaults:
+  - override /problem: P4
+  - override /curve: oval
+
+case:
+  name: P4_oval
+  label: P4 (oval), T_th = 5 s
+problem:
+  t_th: 5.0

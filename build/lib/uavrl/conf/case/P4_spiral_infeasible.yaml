@@ -1,0 +1,11 @@
+# @package _global_
+# P4 on spirals with the paper's cap, 1 s, which no spiral of the box meets (docs/physics.md).
+defaults:
+  - override /problem: P4
+  - override /curve: spiral
+
+case:
+  name: P4_spiral_infeasible
+  label: P4 (spiral), T_th = 1 s (the paper's; infeasible)
+problem:
+  t_th: 1.0

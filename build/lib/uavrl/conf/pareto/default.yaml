@@ -1,0 +1,10 @@
+# How the Pareto fronts of (worst T_max, average power) are computed (uavrl/pareto.py).
+defaults:
+  - pareto_schema
+  - _self_
+
+method: dense      # dense (a grid over the box) | nsga2 (pymoo)
+n: 61              # dense: grid points per parameter
+pop_size: 40       # nsga2: population
+evaluations: 2000  # nsga2: evaluations at the report resolution
+batch: 64          # designs per physics call

@@ -1,0 +1,17 @@
+# A reproduction that finishes within 5 minutes on 2 cores (run by a test): coarse resolutions,
+# small budgets; the numbers are NOT the report's, only its structure is.
+defaults:
+  - reproduce_schema
+  - _self_
+
+name: quick
+dir: runs/reproduce-quick
+problems: [P1, P2, P3a, P3b, P4]
+t_th_spiral: [60.0]
+t_th_oval: [5.0]
+physics: [coverage.grid_n=21, coverage.dt=2.0]
+search: [env.grid_n=11, env.dt=10.0, env.n_steps=5]
+train: [train=quick, train.total_frames=128, train.init_random_frames=64, agent.batch_size=32]
+scan: [scan.n=7, scan.zoom_n=3, scan.zoom_levels=1, scan.validate=4, scan.refine_top=2]
+pareto: [pareto.n=9, pareto.evaluations=96, pareto.pop_size=16]
+phases: []           # phases to run (empty: all): audit, paper, truth, td3, front, sweep_spiral, sweep_oval

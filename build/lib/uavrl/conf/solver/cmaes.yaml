@@ -1,0 +1,7 @@
+# @package _global_
+defaults:
+  - override /optimizer: cmaes
+
+solver:
+  name: cmaes
+  kind: optimizer

@@ -1,0 +1,7 @@
+# @package _global_
+defaults:
+  - override /agent: ddpg
+
+solver:
+  name: ddpg
+  kind: agent

@@ -1,0 +1,7 @@
+# @package _global_
+defaults:
+  - override /optimizer: de
+
+solver:
+  name: de
+  kind: optimizer

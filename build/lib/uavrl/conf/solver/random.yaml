@@ -1,0 +1,7 @@
+# @package _global_
+defaults:
+  - override /optimizer: random
+
+solver:
+  name: random
+  kind: optimizer

@@ -1,0 +1,7 @@
+# @package _global_
+defaults:
+  - override /optimizer: sobol
+
+solver:
+  name: sobol
+  kind: optimizer

@@ -1,0 +1,7 @@
+# @package _global_
+defaults:
+  - override /agent: td3
+
+solver:
+  name: td3
+  kind: agent

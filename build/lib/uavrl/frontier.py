@@ -1,0 +1,119 @@
+"""The Pareto front of (worst T_max, average power): ``python -m uavrl.frontier curve=spiral [pareto.method=nsga2]``.
+
+``pareto.method=dense`` evaluates every design of a ``pareto.n``-point-per-parameter grid over
+``curve.box`` at the report resolution (``coverage.*``) and keeps the non-dominated ones (the exact
+front of that sample); ``pareto.method=nsga2`` runs pymoo's NSGA-II on the same batched evaluation
+for ``pareto.evaluations`` evaluations (:mod:`uavrl.pareto`). Writes ``points.npz`` (every evaluated
+design: ``params``, ``tmax_s``, ``power_w``, and ``front``, the indices of the front), ``front.json``
+and ``front.png`` into its run folder (default ``runs/frontier/<time>_<curve>_<method>``).
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from omegaconf import DictConfig
+
+from uavrl import app
+from uavrl.config import settings
+from uavrl.experiment import Physics, SeededConfig, build_physics
+from uavrl.pareto import ParetoSettings, dense_front, evaluator, nsga2_front
+from uavrl.physics.coverage import resolve_backend, window_length
+from uavrl.resources import Limits, batch_that_fits, check_evaluation, check_time, resolution_of
+from uavrl.runs import RunFolder
+
+
+@dataclass(frozen=True)
+class FrontierConfig(SeededConfig):
+    """``conf/frontier.yaml``: its own keys (the groups are validated by their own classes)."""
+
+    scenario: Any = None
+    curve: Any = None
+    energy: Any = None
+    coverage: Any = None
+    pareto: Any = None
+    limits: Any = None
+
+
+@dataclass
+class Plan:
+    phys: Physics
+    pareto: ParetoSettings
+    seed: int
+    batch: int
+    total: int
+
+
+def prepare(cfg: DictConfig) -> Plan:
+    root = settings(FrontierConfig, cfg, "")
+    phys = build_physics(cfg)
+    s = settings(ParetoSettings, cfg.pareto, "pareto")
+    limits = settings(Limits, cfg.limits, "limits")
+    backend = resolve_backend(phys.coverage.backend, phys.device, phys.scenario.N)
+    res = resolution_of(phys.curve, phys.coverage, phys.energy)
+    check_evaluation(res, limits, backend, {"coverage.dt": phys.coverage.dt, "coverage.grid_n": phys.coverage.grid_n,
+                                            "energy.dt": phys.energy.dt, "scenario.tau": phys.scenario.tau})
+    total = s.n**phys.curve.dim if s.method == "dense" else s.evaluations
+    check_time(total, res, limits, f"the {s.method} front ({total} designs at the report resolution)",
+               "use a smaller pareto.n / pareto.evaluations or a coarser coverage.*")
+    return Plan(phys, s, root.seed, batch_that_fits(res, limits, backend, s.batch), total)
+
+
+def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
+    from tqdm import tqdm
+
+    p, s = plan.phys, plan.pareto
+    with tqdm(total=plan.total, desc=f"{s.method} front {p.curve.name}", unit="design", file=sys.stderr) as bar:
+        evaluate = evaluator(p.curve, p.energy, p.coverage, p.device, plan.batch, bar.update)
+        if s.method == "dense":
+            points = dense_front(p.curve, p.box, s.n, evaluate)
+        else:
+            points = nsga2_front(p.curve, p.box, s, evaluate, plan.seed)
+    front = points.front()
+    with open(folder.file("points.npz"), "wb") as fh:
+        np.savez(fh, params=points.params, tmax_s=points.tmax_s, power_w=points.power_w, front=front,
+                 param_names=np.array(p.curve.param_names))
+    names = p.curve.param_names
+    folder.write_json("front.json", {
+        "curve": p.curve.name, "method": s.method, "evaluations": int(points.params.shape[0]),
+        "window_s": window_length(p.curve, p.coverage),
+        "report_resolution": {"grid_n": p.coverage.grid_n, "dt_s": p.coverage.dt},
+        "front": [{**{n: float(points.params[i, j]) for j, n in enumerate(names)},
+                   "tmax_worst_s": float(points.tmax_s[i]), "avg_power_w": float(points.power_w[i])} for i in front],
+    })
+    plot_front(folder.file("front.png"), p.curve.name, s.method, points, front)
+    print(f"{s.method} front of {p.curve.name}: {len(front)} non-dominated of {points.params.shape[0]} designs")
+    return 0
+
+
+def plot_front(path: Any, curve: str, method: str, points: Any, front: np.ndarray) -> None:
+    from uavrl.plots import plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.6), constrained_layout=True)
+    ok = np.isfinite(points.power_w)
+    ax.scatter(points.tmax_s[ok], points.power_w[ok], s=4, c="0.75", label="evaluated designs")
+    ax.step(points.tmax_s[front], points.power_w[front], where="post", color="C3", lw=1.5, marker="o", ms=3,
+            label="Pareto front")
+    ax.set_yscale("log")
+    ax.set_xlabel("worst T_max over the cell [s]")
+    ax.set_ylabel("average power [W]")
+    ax.set_title(f"{curve}: {method} ({points.params.shape[0]} designs, report resolution)", fontsize=10)
+    ax.legend(fontsize=8)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+ENTRY = app.Entry("frontier", prepare, run, may_change=("limits", "pareto.batch"), doc=__doc__)
+
+
+def main(argv: list[str] | None = None) -> int:
+    return app.main(ENTRY, argv)
+
+
+if __name__ == "__main__":  # run the importable module, so its classes are the ones the schemas name
+    from uavrl.frontier import main as _main
+
+    sys.exit(_main())

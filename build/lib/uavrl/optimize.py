@@ -1,0 +1,62 @@
+"""Optimiser baselines: ``python -m uavrl.optimize optimizer=cmaes problem=P1 [budget=2000] [seed=0]``.
+
+Runs one optimiser (``conf/optimizer/``: cmaes, de, sobol, random, tpe; :mod:`uavrl.optimizers`) on
+the problem's objective at the training resolution (``env.grid_n``, ``env.dt``) through the objective
+function the environment uses, for exactly ``budget`` objective evaluations, then re-evaluates the
+best ``validate`` designs at the report resolution (``coverage.*``) and writes ``result.json`` in the
+schema of ``uavrl.train`` and ``uavrl.scan`` (plus ``convergence.png``, ``best_maps.png``,
+``best_paths.png``) into its run folder (default
+``runs/optimize/<time>_<problem>_<curve>_<optimizer>_s<seed>``). An interrupted run restarts from
+scratch on ``resume=`` (the optimisers keep no checkpoint).
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from typing import Any
+
+from omegaconf import DictConfig
+
+from uavrl import app
+from uavrl.config import settings
+from uavrl.experiment import SeededConfig
+from uavrl.settings import setting
+from uavrl.solvers import optimizer
+from uavrl.solvers.optimizer import Plan, run
+
+
+@dataclass(frozen=True)
+class OptimizeConfig(SeededConfig):
+    """``conf/optimize.yaml``: its own keys (the groups are validated by their own classes)."""
+
+    scenario: Any = None
+    curve: Any = None
+    energy: Any = None
+    coverage: Any = None
+    env: Any = None
+    problem: Any = None
+    optimizer: Any = None
+    limits: Any = None
+    budget: int = setting(2000, doc="objective evaluations (training resolution), exactly", ge=1, le=10**10,
+                          integer=True)
+    validate: int = setting(4, doc="best distinct designs re-evaluated at the report resolution", ge=1, le=1000,
+                            integer=True)
+
+
+def prepare(cfg: DictConfig) -> Plan:
+    settings(OptimizeConfig, cfg, "")
+    return optimizer.prepare(cfg)
+
+
+ENTRY = app.Entry("optimize", prepare, run, may_change=optimizer.MAY_CHANGE, doc=__doc__)
+
+
+def main(argv: list[str] | None = None) -> int:
+    return app.main(ENTRY, argv)
+
+
+if __name__ == "__main__":  # run the importable module, so its classes are the ones the schemas name
+    from uavrl.optimize import main as _main
+
+    sys.exit(_main())

@@ -1,0 +1,130 @@
+"""The baselines, each a thin adapter to a well-kept library.
+
+* ``cmaes``: CMA-ES from ``cma`` (ask/tell, bounds [0, 1], restarts with a doubled population).
+* ``de``: SciPy's ``differential_evolution``, vectorised: a population is one batched evaluation.
+
+Methods that converge before the budget is spent restart (a new seed, CMA-ES with a doubled
+population), so every optimiser uses its whole budget, as the agents do.
+* ``sobol``: scrambled Sobol points from ``scipy.stats.qmc.Sobol``.
+* ``random``: uniform random search (NumPy).
+* ``tpe``: Optuna's TPE sampler, called from our code (ask/tell in batches).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from uavrl.optimizers.base import Optimizer, OptimizerConfig, UnitObjective, register_optimizer
+from uavrl.settings import setting
+
+
+@dataclass(frozen=True)
+class CmaesConfig(OptimizerConfig):
+    sigma0: float = setting(0.3, doc="initial step size (fraction of the box)", gt=0.0, le=1.0)
+    popsize: int = setting(0, doc="population; 0: cma's default 4 + 3 ln D", ge=0, le=100_000, integer=True)
+    max_popsize: int = setting(4096, doc="largest population of the restarts (each doubles it)", ge=2,
+                               le=1_000_000, integer=True)
+
+
+@register_optimizer
+class CMAES(Optimizer):
+    name = "cmaes"
+    Config = CmaesConfig
+    library = "cma"
+
+    def run(self, f: UnitObjective) -> None:
+        import cma
+
+        c = self.config
+        rng = np.random.default_rng(self.seed)
+        popsize = c.popsize or None
+        for restart in range(10**9):  # until the budget is spent
+            opts = {"bounds": [0.0, 1.0], "seed": int(self.seed * 1000 + restart + 1), "verbose": -9,
+                    "verb_log": 0, "verb_disp": 0}
+            if popsize:
+                opts["popsize"] = popsize
+            x0 = rng.random(self.dim) if restart else np.full(self.dim, 0.5)
+            es = cma.CMAEvolutionStrategy(x0, c.sigma0, opts)
+            while not es.stop():
+                xs = es.ask()
+                values = f(np.asarray(xs))
+                es.tell(xs, list(values))
+            popsize = min(2 * es.popsize, c.max_popsize)
+
+
+@dataclass(frozen=True)
+class DeConfig(OptimizerConfig):
+    popsize: int = setting(15, doc="population = popsize x D (SciPy's convention)", ge=1, le=10_000, integer=True)
+    mutation: float = setting(0.5, doc="differential weight F", gt=0.0, le=2.0)
+    recombination: float = setting(0.7, doc="crossover probability CR", ge=0.0, le=1.0)
+
+
+@register_optimizer
+class DifferentialEvolution(Optimizer):
+    name = "de"
+    Config = DeConfig
+    library = "scipy"
+
+    def run(self, f: UnitObjective) -> None:
+        from scipy.optimize import differential_evolution
+
+        c = self.config
+        for restart in range(10**9):  # a population that has collapsed onto one value restarts
+            differential_evolution(lambda x: f(np.asarray(x).T), bounds=[(0.0, 1.0)] * self.dim, vectorized=True,
+                                   updating="deferred", popsize=c.popsize, mutation=c.mutation,
+                                   recombination=c.recombination, seed=self.seed * 1000 + restart, maxiter=10**9,
+                                   tol=0.0, atol=0.0, polish=False)
+
+
+@register_optimizer
+class Sobol(Optimizer):
+    name = "sobol"
+    library = "scipy"
+
+    def run(self, f: UnitObjective) -> None:
+        from scipy.stats import qmc
+
+        sampler = qmc.Sobol(d=self.dim, scramble=True, seed=self.seed)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # balance needs powers of 2; the budget decides
+            while True:
+                f(sampler.random(self.config.batch))
+
+
+@register_optimizer
+class RandomSearch(Optimizer):
+    name = "random"
+    library = "numpy"
+
+    def run(self, f: UnitObjective) -> None:
+        rng = np.random.default_rng(self.seed)
+        while True:
+            f(rng.random((self.config.batch, self.dim)))
+
+
+@dataclass(frozen=True)
+class TpeConfig(OptimizerConfig):
+    startup: int = setting(16, doc="random trials before TPE models the objective", ge=1, le=100_000, integer=True)
+
+
+@register_optimizer
+class TPE(Optimizer):
+    name = "tpe"
+    Config = TpeConfig
+    library = "optuna"
+
+    def run(self, f: UnitObjective) -> None:
+        import optuna
+
+        optuna.logging.set_verbosity(optuna.logging.WARNING)
+        sampler = optuna.samplers.TPESampler(seed=self.seed, n_startup_trials=self.config.startup)
+        study = optuna.create_study(direction="minimize", sampler=sampler)
+        while True:
+            trials = [study.ask() for _ in range(self.config.batch)]
+            x = np.array([[t.suggest_float(f"x{j}", 0.0, 1.0) for j in range(self.dim)] for t in trials])
+            for t, v in zip(trials, f(x)):
+                study.tell(t, float(v) if math.isfinite(v) else 1e30)

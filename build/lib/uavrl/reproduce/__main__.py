@@ -1,0 +1,58 @@
+"""``python -m uavrl.reproduce [reproduce=quick] [hydra/launcher=joblib] [only_assemble=true]``.
+
+Checks every job of every phase first (nothing runs if one is wrong), runs the phases
+(:mod:`uavrl.reproduce.phases`), then writes ``REPORT.md``, ``report.html`` and ``report.json`` into
+``reproduce.dir`` (:mod:`uavrl.reproduce.report`).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from uavrl.config import compose, settings
+from uavrl.errors import ConfigError
+from uavrl.reproduce.phases import commands, run_phase, write_inputs
+from uavrl.reproduce.report import assemble
+from uavrl.reproduce.settings import ReproduceConfig, ReproduceSettings
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    launcher = [a for a in argv if a.startswith(("hydra/launcher=", "hydra.launcher."))]
+    try:
+        if any(a in ("-m", "--multirun") for a in argv):
+            raise ConfigError("uavrl.reproduce runs its own sweeps: leave out -m (pick the preset with reproduce=...)")
+        cfg = compose("reproduce", [a for a in argv if a not in launcher])
+        root = settings(ReproduceConfig, cfg, "")
+        s = settings(ReproduceSettings, cfg.reproduce, "reproduce")
+    except ConfigError as e:
+        print(f"uavrl.reproduce: error: {e}", file=sys.stderr)
+        return 2
+    if not root.only_assemble:
+        write_inputs(s)
+        phases = [p for p in commands(s) if not s.phases or p.name in s.phases]
+        for phase in phases:  # every job of every phase is checked before the first one runs
+            if run_phase(phase, launcher, validate_only=True):
+                print(f"uavrl.reproduce: error: phase {phase.name} ({phase.command()}) is not valid: nothing was run",
+                      file=sys.stderr)
+                return 2
+        for phase in phases:
+            code = run_phase(phase, launcher)
+            if code:
+                print(f"uavrl.reproduce: phase {phase.name} stopped (exit {code}); finished jobs are kept: run the same "
+                      "command again to continue", file=sys.stderr)
+                return code
+    try:
+        model = assemble(s)
+    except ConfigError as e:
+        print(f"uavrl.reproduce: error: {e}", file=sys.stderr)
+        return 2
+    out = Path(s.dir)
+    missing = f" ({len(model['missing'])} job(s) missing: see the report)" if model["missing"] else ""
+    print(f"written: {out / 'REPORT.md'}, {out / 'report.html'}, {out / 'report.json'}{missing}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,66 @@
+"""Figures of the reproduction report: Fig. 12 (the energy-outage trade-off) for both families."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+
+def plot_tradeoff(path: Path, tradeoff: dict[str, Any]) -> None:
+    """One panel per family: every design of the dense scan, its exact front, NSGA-II's front, the
+    ground truth and TD3's solution of P4 at each cap T_th, the paper's points (as reported and as
+    our physics evaluates their designs) and the caps no design of the box can meet (shaded)."""
+    from uavrl.plots import plt
+
+    curves = [c for c in ("spiral", "oval") if c in tradeoff]
+    fig, axes = plt.subplots(1, len(curves), figsize=(6.6 * len(curves), 5.2), constrained_layout=True, squeeze=False)
+    for ax, curve in zip(axes[0], curves):
+        t = tradeoff[curve]
+        pts = t.get("dense_points")
+        if pts is not None:
+            ok = np.isfinite(pts["power_w"])
+            ax.scatter(pts["tmax_s"][ok], pts["power_w"][ok], s=3, c="0.82", label="dense scan (every design)", zorder=1)
+        dense = t.get("dense")
+        if dense:
+            f = dense["front"]
+            ax.step([p["tmax_worst_s"] for p in f], [p["avg_power_w"] for p in f], where="post", color="k", lw=1.6,
+                    label=f"exact front (dense, {dense['evaluations']} designs)", zorder=3)
+            least = f[0]["tmax_worst_s"]
+            if least > 0:
+                ax.axvspan(0, least, color="C3", alpha=0.10, label=f"T_th < {least:g} s: infeasible in the box")
+        nsga = t.get("nsga2")
+        if nsga:
+            f = nsga["front"]
+            ax.plot([p["tmax_worst_s"] for p in f], [p["avg_power_w"] for p in f], "s", ms=4, mfc="none", color="C0",
+                    label=f"NSGA-II front ({nsga['evaluations']} evaluations, HV {100 * nsga.get('hv_ratio', 0):.1f} %)",
+                    zorder=4)
+        for i, s in enumerate(t.get("p4", [])):
+            if s.get("truth"):
+                ax.plot(s["truth"]["tmax_worst_s"], s["truth"]["avg_power_w"], "D", color="k", ms=6, zorder=5,
+                        label="P4 ground truth at each T_th" if i == 0 else None)
+            if s.get("td3"):
+                ok = s["td3"]["feasible"]
+                ax.plot(s["td3"]["tmax_worst_s"], s["td3"]["avg_power_w"], "^", color="C2", ms=7, zorder=6,
+                        mfc="C2" if ok else "none",
+                        label=("P4 TD3 at each T_th" + ("" if ok else " (hollow: breaks T_th at the report resolution)"))
+                        if i == 0 else None)
+            ax.axvline(s["t_th_s"], color="C2", ls=":", lw=0.8, zorder=2)
+        for j, p in enumerate(t.get("paper", [])):
+            ax.plot(p["paper"]["tmax_s"], p["paper"]["power_w"], "X", color="C1", ms=10, mec="k", zorder=7,
+                    label="paper (as reported)" if j == 0 else None)
+            ax.plot(p["ours"]["tmax_s"], p["ours"]["power_w"], "o", color="C1", ms=8, mfc="none", zorder=7,
+                    label="paper's design, our evaluation" if j == 0 else None)
+            ax.annotate(p["label"], (p["ours"]["tmax_s"], p["ours"]["power_w"]), fontsize=7, xytext=(4, 4),
+                        textcoords="offset points")
+        ax.set_yscale("log")
+        ax.set_xscale("symlog", linthresh=10.0, linscale=0.6)
+        ax.set_xlim(-1, t.get("window_s", 1000.0) * 1.1)
+        ax.set_xlabel("worst T_max over the cell [s]")
+        ax.set_ylabel("average power [W]")
+        ax.set_title(f"{curve}: energy-outage trade-off (report resolution)", fontsize=10)
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
+    fig.suptitle("Fig. 12 and beyond: the exact trade-off for both families")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

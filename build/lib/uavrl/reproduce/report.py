@@ -1,0 +1,279 @@
+"""Assemble the reproduction report from the job folders: ``REPORT.md``, ``report.html``, ``report.json``.
+
+Everything the report says is first gathered into one data model (``report.json``); ``REPORT.md``
+is rendered from it with a Jinja2 template (``templates/REPORT.md.j2``), and ``report.html`` from the
+same Markdown with Python-Markdown inside an HTML template (``templates/report.html.j2``), its
+figures embedded as data URIs so the page stands alone. Every number in ``REPORT.md`` passes through
+one formatter that records it in ``report.json["numbers"]`` (text and value), so the two can be
+checked against each other.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import math
+import shutil
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uavrl.errors import ConfigError
+from uavrl.paper import paper_rows
+from uavrl.pareto import Points, cheapest_within, hypervolume
+from uavrl.reproduce.figures import plot_tradeoff
+from uavrl.reproduce.phases import Phase, commands
+from uavrl.reproduce.settings import ReproduceSettings
+from uavrl.runs import RunFolder
+
+TEMPLATES = Path(__file__).with_name("templates")
+
+
+def _json(path: Path) -> Any:
+    try:
+        return json.loads(path.read_text()) if path.is_file() else None
+    except ValueError:
+        return None
+
+
+def _lines(path: Path) -> list[dict[str, Any]]:
+    if not path.is_file():
+        return []
+    return [json.loads(x) for x in path.read_text().splitlines() if x.strip()]
+
+
+class Numbers:
+    """The one formatter of the report's numbers; remembers every text it produced and its value."""
+
+    FORMATS = {"W": "{:.1f}", "s": "{:.1f}", "dW": "{:+.1f}", "ds": "{:+.1f}", "pct": "{:+.1f}", "p": "{:.5g}",
+               "int": "{:d}", "frac": "{:.3f}", "hv": "{:.1f}"}
+
+    def __init__(self) -> None:
+        self.seen: list[dict[str, Any]] = []
+
+    def __call__(self, value: Any, kind: str = "p") -> str:
+        if value is None or (isinstance(value, float) and not math.isfinite(value)):
+            return "-"
+        v = int(value) if kind == "int" else float(value)
+        text = self.FORMATS[kind].format(v)
+        self.seen.append({"text": text, "value": v, "kind": kind})
+        return text
+
+
+def _summary(r: dict[str, Any] | None) -> dict[str, Any] | None:
+    """The reported numbers of one evaluated design (a result's best, a results.jsonl row)."""
+    if r is None:
+        return None
+    keys = ("avg_power_w", "tmax_worst_s", "coverage_min", "coverage_mean", "hole_fraction", "objective", "feasible")
+    return {k: r[k] for k in keys if k in r}
+
+
+def gather(s: ReproduceSettings) -> dict[str, Any]:
+    """The report's data model, from the job folders under ``s.dir``."""
+    root = Path(s.dir)
+    jobs = root / "jobs"
+    phases = {p.name: p for p in commands(s)}
+    missing: list[str] = []
+    audit = _json(jobs / "audit" / "all" / "audit.json")
+    if audit is None:
+        missing.append("jobs/audit/all")
+    paper_eval = {c: _lines(jobs / "paper" / c / "results.jsonl") for c in ("spiral", "oval")}
+    truth = {p: _json(jobs / "truth" / p / "result.json") for p in s.problems}
+    td3 = {p: _json(jobs / "td3" / p / "result.json") for p in s.problems}
+    missing += [f"jobs/paper/{c}" for c, v in paper_eval.items() if not v]
+    missing += [f"jobs/truth/{p}" for p, v in truth.items() if v is None]
+    missing += [f"jobs/td3/{p}" for p, v in td3.items() if v is None]
+    rows, index = [], {"spiral": 0, "oval": 0}
+    for row in paper_rows():
+        i = index[row.curve]
+        index[row.curve] += 1
+        ours = paper_eval[row.curve][i] if i < len(paper_eval[row.curve]) else None
+        t, a = truth.get(row.problem), td3.get(row.problem)
+        rows.append({
+            "id": row.id, "table": row.table, "label": row.label, "problem": row.problem, "curve": row.curve,
+            "figures": list(row.figures), "paper_index": i,
+            "paper": {"design": row.design, "power_w": row.power_w, "tmax_s": row.tmax_s, "t_th_s": row.t_th_s},
+            "ours_paper_design": _summary(ours),
+            "optimum": None if t is None else {"design": t["design"], "feasible": t["feasible"], **_summary(t["best"]),
+                                               "least_tmax": t.get("least_tmax"), "unit": t["objective_unit"]},
+            "td3": None if a is None else {"design": a["design"], "feasible": a["feasible"], "best": _summary(a["best"]),
+                                           "greedy_final": _summary(a["greedy_final"]),
+                                           "greedy_design": {k: a["greedy_final"][k] for k in a["design"]},
+                                           "evaluations": a["evaluations"], "wall_time_s": a["wall_time_s"]},
+        })
+    tradeoff = {}
+    for curve in ("spiral", "oval"):
+        tradeoff[curve] = _tradeoff(jobs, curve, s, rows, missing)
+    preset = "" if s.name == "default" else f" reproduce={s.name}"
+    return {"title": "Reproduction of the paper's results", "settings": _settings(s), "generated": time.strftime("%Y-%m-%d %H:%M"),
+            "commands": {n: p.command() for n, p in phases.items()},
+            "redo": {"preset": preset, "base": f"python -m uavrl.reproduce{preset}"}, "rows": rows, "tradeoff": tradeoff,
+            "audit": audit, "missing": missing,
+            "resolutions": _resolutions(truth, audit)}
+
+
+def _settings(s: ReproduceSettings) -> dict[str, Any]:
+    return {"name": s.name, "dir": s.dir, "problems": list(s.problems), "t_th_spiral": list(s.t_th_spiral),
+            "t_th_oval": list(s.t_th_oval), "physics": list(s.physics), "search": list(s.search),
+            "train": list(s.train), "scan": list(s.scan), "pareto": list(s.pareto)}
+
+
+def _resolutions(truth: dict[str, Any], audit: Any) -> dict[str, Any]:
+    any_truth = next((t for t in truth.values() if t is not None), None)
+    if any_truth is None:
+        return {}
+    return {"report": any_truth["report_resolution"], "search": any_truth["search_resolution"],
+            "conventions": any_truth["best"]["conventions"]}
+
+
+def _tradeoff(jobs: Path, curve: str, s: ReproduceSettings, rows: list[dict[str, Any]], missing: list[str]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    loaded = {}
+    for method in ("dense", "nsga2"):
+        folder = jobs / "front" / f"{curve}_{method}"
+        meta = _json(folder / "front.json")
+        if meta is None or not (folder / "points.npz").is_file():
+            missing.append(f"jobs/front/{curve}_{method}")
+            continue
+        with np.load(folder / "points.npz") as z:
+            loaded[method] = Points(z["params"], z["tmax_s"], z["power_w"])
+        out[method] = {"front": meta["front"], "evaluations": meta["evaluations"]}
+        out["window_s"] = meta["window_s"]
+    if loaded:
+        ref = (out["window_s"], max(float(np.nanmax(np.where(np.isfinite(p.power_w), p.power_w, np.nan)))
+                                    for p in loaded.values()))
+        for method, pts in loaded.items():
+            f = pts.front()
+            out[method]["hv"] = hypervolume(pts.tmax_s[f], pts.power_w[f], ref)
+        if "dense" in out and "nsga2" in out and out["dense"]["hv"] > 0:
+            out["nsga2"]["hv_ratio"] = out["nsga2"]["hv"] / out["dense"]["hv"]
+        out["hv_reference"] = {"tmax_s": ref[0], "power_w": ref[1]}
+    dense = loaded.get("dense")
+    if dense is not None:
+        out["dense_points"] = {"tmax_s": dense.tmax_s, "power_w": dense.power_w}
+        out["infeasible_below_s"] = float(out["dense"]["front"][0]["tmax_worst_s"]) if out["dense"]["front"] else None
+    names = None
+    sweep = []
+    caps = s.t_th_spiral if curve == "spiral" else s.t_th_oval
+    for cap in caps:
+        run = _json(jobs / "sweep" / f"{curve}_t{cap}" / "result.json")
+        if run is None:
+            missing.append(f"jobs/sweep/{curve}_t{cap}")
+        names = names or (list(run["design"]) if run else None)
+        entry: dict[str, Any] = {"t_th_s": cap, "td3": None, "truth": None}
+        if run is not None:
+            entry["td3"] = {"design": run["design"], "feasible": run["feasible"], **_summary(run["best"])}
+        if dense is not None:
+            i = cheapest_within(dense, cap)
+            if i is not None:
+                pn = [str(x) for x in np.load(jobs / "front" / f"{curve}_dense" / "points.npz")["param_names"]]
+                entry["truth"] = {"design": dict(zip(pn, map(float, dense.params[i]))),
+                                  "tmax_worst_s": float(dense.tmax_s[i]), "avg_power_w": float(dense.power_w[i])}
+        sweep.append(entry)
+    out["p4"] = sweep
+    out["paper"] = [{"label": r["label"], "paper": {"tmax_s": r["paper"]["tmax_s"], "power_w": r["paper"]["power_w"]},
+                     "ours": {"tmax_s": r["ours_paper_design"]["tmax_worst_s"], "power_w": r["ours_paper_design"]["avg_power_w"]}}
+                    for r in rows if r["curve"] == curve and r["ours_paper_design"]]
+    return out
+
+
+# ---- figures ------------------------------------------------------------------------------------
+def copy_figures(s: ReproduceSettings, model: dict[str, Any]) -> None:
+    """Figs. 1-11 side by side (the paper's design, our optimum) and Fig. 12, into ``<dir>/figures``."""
+    root = Path(s.dir)
+    fig_dir = root / "figures"
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    jobs = root / "jobs"
+    figures = []
+    for r in model["rows"]:
+        kinds = ["maps", "paths"] if len(r["figures"]) == 2 else ["paths"]
+        for number, kind in zip(r["figures"], kinds):
+            src_paper = jobs / "paper" / r["curve"] / f"design_{r['paper_index']:03d}_{kind}.png"
+            src_ours = jobs / "truth" / r["problem"] / f"best_{kind}.png"
+            item = {"fig": number, "kind": kind, "row": r["id"], "label": r["label"], "problem": r["problem"]}
+            for who, src in (("paper", src_paper), ("ours", src_ours)):
+                name = f"fig{number:02d}_{who}_{kind}.png"
+                if src.is_file():
+                    shutil.copyfile(src, fig_dir / name)
+                    item[who] = f"figures/{name}"
+            figures.append(item)
+    model["figures"] = sorted(figures, key=lambda f: f["fig"])
+    plot_tradeoff(fig_dir / "fig12_tradeoff.png", model["tradeoff"])
+    model["fig12"] = "figures/fig12_tradeoff.png"
+
+
+# ---- rendering ----------------------------------------------------------------------------------
+def _env() -> Any:
+    import jinja2
+
+    return jinja2.Environment(loader=jinja2.FileSystemLoader(str(TEMPLATES)), undefined=jinja2.StrictUndefined,
+                              trim_blocks=True, lstrip_blocks=True, keep_trailing_newline=True)
+
+
+def render_markdown(model: dict[str, Any], numbers: Numbers) -> str:
+    env = _env()
+    env.filters["num"] = numbers
+    env.filters["design"] = lambda d: ", ".join(f"{k}={numbers(v, 'p')}" for k, v in d.items())
+    return env.get_template("REPORT.md.j2").render(m=model)
+
+
+def render_html(markdown_text: str, root: Path, title: str) -> str:
+    """The Markdown as one self-contained HTML page (figures embedded as data URIs)."""
+    import markdown
+    from markdown.extensions import Extension
+    from markdown.treeprocessors import Treeprocessor
+
+    class Embed(Treeprocessor):
+        def run(self, tree: Any) -> None:
+            for img in tree.iter("img"):
+                src = img.get("src", "")
+                path = root / src
+                if src and not src.startswith("data:") and path.is_file():
+                    img.set("src", "data:image/png;base64," + base64.b64encode(path.read_bytes()).decode())
+
+    class EmbedImages(Extension):
+        def extendMarkdown(self, md: Any) -> None:  # noqa: N802 (Python-Markdown's name)
+            md.treeprocessors.register(Embed(md), "embed_images", 0)
+
+    body = markdown.markdown(markdown_text, extensions=["tables", "toc", EmbedImages()])
+    return _env().get_template("report.html.j2").render(title=title, body=body)
+
+
+def jsonable(x: Any) -> Any:
+    """The model as strict-JSON data (arrays become lists, non-finite floats None)."""
+    if isinstance(x, dict):
+        return {k: jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return jsonable(x.tolist())
+    if isinstance(x, (np.floating, float)):
+        return float(x) if math.isfinite(float(x)) else None
+    if isinstance(x, np.integer):
+        return int(x)
+    return x
+
+
+def assemble(s: ReproduceSettings) -> dict[str, Any]:
+    """Gather, draw, render and write the three outputs; returns the model."""
+    root = Path(s.dir)
+    if not (root / "jobs").is_dir():
+        raise ConfigError(f"reproduce.dir={s.dir!r}: no jobs folder (run the reproduction first)")
+    model = gather(s)
+    copy_figures(s, model)
+    numbers = Numbers()
+    md = render_markdown(model, numbers)
+    html = render_html(md, root, model["title"])
+    model["numbers"] = numbers.seen
+    model.get("tradeoff", {}).get("spiral", {}).pop("dense_points", None)
+    model.get("tradeoff", {}).get("oval", {}).pop("dense_points", None)
+    out = RunFolder(root)
+    out.write_text("REPORT.md", md)
+    out.write_text("report.html", html)
+    out.write_json("report.json", jsonable(model))
+    return model
+
+
+__all__ = ["Numbers", "Phase", "assemble", "gather", "render_html", "render_markdown"]

@@ -1,0 +1,141 @@
+"""The ground-truth solver behind ``python -m uavrl.scan`` (and the reference of ``uavrl.compare``).
+
+The search of :mod:`uavrl.groundtruth` (coarse grid at the training resolution, local refinement)
+through the shared objective, then the best candidates re-evaluated at the report resolution, where
+the optimum is chosen; ``result.json`` in the schema of every solver, plus the landscape.
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+from omegaconf import DictConfig
+
+from uavrl.config import settings
+from uavrl.envs.settings import EnvSettings
+from uavrl.experiment import Physics, build_physics, build_problem
+from uavrl.groundtruth import ScanSettings, search
+from uavrl.objective import Objective, search_spec
+from uavrl.physics import CoverageSpec
+from uavrl.physics.coverage import resolve_backend
+from uavrl.problems import BestTracker, Problem
+from uavrl.resources import (PAIR_TESTS_PER_S, Limits, batch_that_fits, check_evaluation, check_memory, check_time,
+                             resolution_of)
+from uavrl.results import solver_result, summary_line, validate, write_figures
+from uavrl.runs import RunFolder
+
+
+@dataclass
+class Plan:
+    phys: Physics
+    problem: Problem
+    scan: ScanSettings
+    search: CoverageSpec
+    batch: int
+    coarse: int
+
+
+def prepare(cfg: DictConfig) -> Plan:
+    phys = build_physics(cfg)
+    problem = build_problem(cfg)
+    env = settings(EnvSettings, cfg.env, "env")
+    s = settings(ScanSettings, cfg.scan, "scan")
+    limits = settings(Limits, cfg.limits, "limits")
+    search_res = search_spec(phys, env)
+    backend = resolve_backend(search_res.backend, phys.device, phys.scenario.N)
+    res = resolution_of(phys.curve, search_res, phys.energy)
+    check_evaluation(res, limits, backend, {"coverage.dt": env.dt, "coverage.grid_n": env.grid_n,
+                                            "energy.dt": phys.energy.dt, "scenario.tau": phys.scenario.tau},
+                     what="one design at the training resolution (env.grid_n, env.dt)")
+    check_evaluation(resolution_of(phys.curve, phys.coverage, phys.energy), limits, backend,
+                     {"coverage.dt": phys.coverage.dt, "coverage.grid_n": phys.coverage.grid_n},
+                     what="one design at the report resolution (coverage.*)")
+    dim = phys.curve.dim
+    coarse = s.n**dim
+    per_design = 16 * 8.0  # its parameters and scores, twice (grid and landscape)
+    fit = int((limits.memory_bytes() / per_design) ** (1 / dim))
+    check_memory(coarse * per_design, limits, f"a coarse grid of {s.n}^{dim} designs", f"use scan.n <= {fit}")
+    fit_n = max(2, int((limits.hours * 3600 * PAIR_TESTS_PER_S / max(1.0, res.pair_tests())) ** (1 / dim)))
+    check_time(coarse + s.refine_evaluations(dim), res, limits, f"the scan ({s.n}^{dim} coarse designs)",
+               f"use scan.n <= {fit_n}")
+    batch = batch_that_fits(res, limits, backend, s.batch)
+    return Plan(phys, problem, s, search_res, batch, coarse)
+
+
+def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
+    from tqdm import tqdm
+
+    p = plan
+    objective = Objective(p.phys, p.problem, p.search, chunk=p.batch)
+    tracker = BestTracker(p.problem, keep=p.scan.validate)
+    total = p.coarse + p.scan.refine_evaluations(p.phys.curve.dim)
+    with tqdm(total=total, desc=f"scan {p.problem.name}/{p.phys.curve.name}", unit="design", file=sys.stderr) as bar:
+        def progress(n: int) -> None:
+            bar.n = tracker.evaluations
+            bar.refresh()
+
+        axes, landscape = search(objective, tracker, objective.project, p.phys.curve.feasible, p.phys.box, p.scan,
+                                 progress)
+    tracker.close_trace()
+    val = validate(p.phys, p.problem, tracker.candidates())
+    result = solver_result("scan", f"scan_{p.scan.refine}", p.phys, p.problem, tracker, val, p.search, None,
+                           scan={"n": p.scan.n, "refine": p.scan.refine, "coarse_designs": int(torch.isfinite(landscape).sum())})
+    folder.write_json("result.json", result)
+    with open(folder.file("landscape.npz"), "wb") as fh:
+        np.savez(fh, objective=landscape.numpy(), param_names=np.array(p.phys.curve.param_names),
+                 **{f"axis_{n}": a.numpy() for n, a in zip(p.phys.curve.param_names, axes)})
+    plot_landscape(folder.file("landscape.png"), p.phys, p.problem, axes, landscape, result)
+    write_figures(folder, p.phys, val)
+    print(summary_line(result))
+    return 0
+
+
+def plot_landscape(path: Any, phys: Physics, problem: Problem, axes: list[torch.Tensor], landscape: torch.Tensor,
+                   result: dict[str, Any]) -> None:
+    """The coarse objective over the first two parameters of the box (the minimum over any others),
+    with the validated candidates, the optimum and the paper's design for the problem marked."""
+    from uavrl.paper import paper_designs
+    from uavrl.plots import plt
+
+    names = phys.curve.param_names
+    z = landscape.numpy()
+    if z.ndim > 2:
+        z = z.reshape(z.shape[0], z.shape[1], -1).min(-1)
+    if z.ndim == 1:
+        z = z[:, None]
+    z = np.where(np.isfinite(z), z, np.nan)
+    fig, ax = plt.subplots(figsize=(6.4, 5.0), constrained_layout=True)
+    finite = z[np.isfinite(z)]
+    norm = None
+    if finite.size and finite.min() > 0 and finite.max() / finite.min() > 20:
+        import matplotlib
+
+        norm = matplotlib.colors.LogNorm()
+    x = axes[1].numpy() if len(axes) > 1 else np.array([0.0])
+    im = ax.pcolormesh(x, axes[0].numpy(), z, shading="auto", norm=norm, cmap="viridis")
+    fig.colorbar(im, ax=ax, label=f"{problem.name} objective [{problem.unit}] (training resolution)")
+    j1 = 1 if len(names) > 1 else 0
+    cands = result["candidates"]
+    ax.plot([c[names[j1]] for c in cands], [c[names[0]] for c in cands], "o", mfc="none", mec="w", ms=7,
+            label="validated candidates")
+    best = result["best"]
+    ax.plot(best[names[j1]], best[names[0]], "r*", ms=14, label="optimum (report resolution)")
+    for row in paper_designs(problem.name, phys.curve.name):
+        if set(names) <= set(row.design):
+            ax.plot(row.design[names[j1]], row.design[names[0]], "X", color="orange", ms=10, mec="k",
+                    label=f"paper: {row.label}")
+    ax.set_xlabel(names[j1])
+    ax.set_ylabel(names[0])
+    feas = "" if result["feasible"] else " - INFEASIBLE"
+    ax.set_title(f"{problem.name} on {phys.curve.name}: {len(axes[0])}^{len(axes)} grid{feas}", fontsize=10)
+    ax.legend(fontsize=7, loc="best")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+MAY_CHANGE = ("limits", "scan.batch", "scan.validate", "coverage")
+"""Keys a resumed scan may change (it restarts from scratch)."""

@@ -1,0 +1,121 @@
+"""The optimiser solver behind ``python -m uavrl.optimize`` (and the baselines of ``uavrl.compare``).
+
+One optimiser (:mod:`uavrl.optimizers`) on the problem's objective at the training resolution
+through the objective function the environment uses, for exactly ``budget`` evaluations; then the
+best ``validate`` designs are re-evaluated at the report resolution (:mod:`uavrl.results`).
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+from omegaconf import DictConfig
+
+from uavrl.config import settings
+from uavrl.envs.settings import EnvSettings
+from uavrl.errors import check_choice
+from uavrl.experiment import Physics, build_physics, build_problem
+from uavrl.objective import Budget, BudgetSpent, Objective, search_spec
+from uavrl.optimizers import OPTIMIZERS, OptimizerConfig, make_optimizer
+from uavrl.physics import CoverageSpec
+from uavrl.physics.coverage import resolve_backend
+from uavrl.problems import BestTracker, Problem
+from uavrl.resources import Limits, batch_that_fits, check_evaluation, check_time, resolution_of
+from uavrl.results import solver_result, summary_line, validate, write_figures
+from uavrl.runs import RunFolder
+from uavrl.settings import Settings, setting
+
+
+@dataclass(frozen=True)
+class BudgetKeys(Settings):
+    """The root keys of a budgeted solver (``budget``, ``validate``)."""
+
+    budget: int = setting(2000, doc="objective evaluations (training resolution)", ge=1, le=10**10, integer=True)
+    validate: int = setting(4, doc="best distinct designs re-evaluated at the report resolution", ge=1, le=1000,
+                            integer=True)
+
+
+@dataclass
+class Plan:
+    seed: int
+    keys: BudgetKeys
+    phys: Physics
+    problem: Problem
+    optimizer: OptimizerConfig
+    search: CoverageSpec
+    chunk: int
+
+
+def prepare(cfg: DictConfig) -> Plan:
+    keys = BudgetKeys(budget=cfg.budget, validate=cfg.validate)
+    phys = build_physics(cfg)
+    problem = build_problem(cfg)
+    env = settings(EnvSettings, cfg.env, "env")
+    name = check_choice("optimizer.name", cfg.optimizer.get("name"), OPTIMIZERS)
+    opt = settings(OPTIMIZERS[name].Config, cfg.optimizer, "optimizer")
+    limits = settings(Limits, cfg.limits, "limits")
+    search = search_spec(phys, env)
+    backend = resolve_backend(search.backend, phys.device, phys.scenario.N)
+    res = resolution_of(phys.curve, search, phys.energy)
+    check_evaluation(res, limits, backend, {"coverage.dt": env.dt, "coverage.grid_n": env.grid_n,
+                                            "energy.dt": phys.energy.dt, "scenario.tau": phys.scenario.tau},
+                     what="one design at the training resolution (env.grid_n, env.dt)")
+    check_evaluation(resolution_of(phys.curve, phys.coverage, phys.energy), limits, backend,
+                     {"coverage.dt": phys.coverage.dt, "coverage.grid_n": phys.coverage.grid_n},
+                     what="one design at the report resolution (coverage.*)")
+    check_time(keys.budget, res, limits, f"budget={keys.budget}", "use a smaller budget")
+    return Plan(int(cfg.seed), keys, phys, problem, opt, search, batch_that_fits(res, limits, backend, 256))
+
+
+def unit_objective(budget: Budget, phys: Physics, problem: Problem) -> Any:
+    """The optimisers' view: points of [0, 1]^D -> the problem's reward objective (finite)."""
+    lo, hi = phys.box
+
+    def f(x: np.ndarray) -> np.ndarray:
+        params = lo + (hi - lo) * torch.as_tensor(np.atleast_2d(x), dtype=torch.float64)
+        value = problem.reward_objective(budget(params)).numpy()
+        return np.where(np.isfinite(value), value, 1e30)
+
+    return f
+
+
+def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
+    from tqdm import tqdm
+
+    p = plan
+    tracker = BestTracker(p.problem, keep=p.keys.validate)
+    budget = Budget(Objective(p.phys, p.problem, p.search, chunk=p.chunk), tracker, p.keys.budget)
+    f = unit_objective(budget, p.phys, p.problem)
+    label = f"{p.optimizer.name} {p.problem.name}/{p.phys.curve.name}"
+    with tqdm(total=p.keys.budget, desc=label, unit="eval", file=sys.stderr) as bar:
+        def counted(x: np.ndarray) -> np.ndarray:
+            out = f(x)
+            bar.n = tracker.evaluations
+            best = tracker.best
+            bar.set_postfix_str(f"best {best.objective:.5g} {p.problem.unit}" if best else "", refresh=True)
+            return out
+
+        try:
+            make_optimizer(p.optimizer, p.phys.curve.dim, p.seed).run(counted)
+        except BudgetSpent:
+            pass
+    tracker.close_trace()
+    val = validate(p.phys, p.problem, tracker.candidates())
+    result = solver_result("optimizer", p.optimizer.name, p.phys, p.problem, tracker, val, p.search, p.seed,
+                           budget=p.keys.budget, library=OPTIMIZERS[p.optimizer.name].library)
+    folder.write_json("result.json", result)
+    write_figures(folder, p.phys, val)
+    from uavrl.plots import plot_learning_curve
+
+    plot_learning_curve(folder.file("convergence.png"), [(t.evaluations, t.objective) for t in tracker.trace],
+                        f"{p.problem.name} best objective [{p.problem.unit}]")
+    print(summary_line(result))
+    return 0
+
+
+MAY_CHANGE = ("limits", "validate", "coverage")
+"""Keys a resumed optimisation may change (it restarts from scratch: the optimisers keep no checkpoint)."""

@@ -1,0 +1,401 @@
+"""The ground truth and the solvers around it: refinement, validation, tie-break, box edges,
+infeasible problems, the optimisers' budgets and the comparison, in-process and through the real
+entry points (``python -m uavrl.scan | optimize | compare``) as subprocesses.
+
+The subprocess runs of the default suite are started together, two at a time, the first time a
+test asks for one (:func:`jobs`), so their start-up (torch, matplotlib) overlaps.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+from concurrent.futures import Future, ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+import torch
+
+from uavrl.compare import headline_cell
+from uavrl.config import compose, settings
+from uavrl.envs.settings import EnvSettings
+from uavrl.errors import ConfigError
+from uavrl.experiment import build_physics
+from uavrl.groundtruth import ScanSettings, grid, grid_axes, search
+from uavrl.objective import Objective, search_spec
+from uavrl.physics import evaluate_designs
+from uavrl.problems import (BestTracker, Candidate, MinOutage, MinPower, MinPowerOutageCap, OutageCapConfig,
+                            OutageConfig, ProblemConfig, best_index, rank)
+from uavrl.results import EDGE_TOL, box_edges, solver_result, summary_line, validate
+
+ENV = {**os.environ, "WANDB_MODE": "disabled", "PYTHONUNBUFFERED": "1"}
+TINY = ["env.grid_n=11", "env.dt=10", "coverage.grid_n=11", "coverage.dt=10"]
+SCAN = [*TINY, "scan.n=5"]
+OPTIMIZERS = ["cmaes", "de", "sobol", "random", "tpe"]
+BUDGET = 37  # awkward: no optimiser's batch (CMA-ES 6, DE 30, the others 16) divides it
+
+
+def uavrl(entry: str, *args: str, cwd: Path, timeout: float = 600) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", f"uavrl.{entry}", *args], cwd=cwd, capture_output=True, text=True,
+                          timeout=timeout, env=ENV)
+
+
+def refused(p: subprocess.CompletedProcess, entry: str, needle: str) -> None:
+    """Exit 2, exactly one stderr line naming the problem, no traceback."""
+    lines = p.stderr.strip().splitlines()
+    assert p.returncode == 2, (p.returncode, p.stderr[-3000:])
+    assert len(lines) == 1, p.stderr
+    assert lines[0].startswith(f"uavrl.{entry}: error: ") and needle in lines[0], lines[0]
+
+
+def strict(path: Path) -> dict:
+    """Parse JSON refusing NaN and Infinity (not JSON)."""
+    def bad(x: str) -> None:
+        raise ValueError(f"{path}: {x} is not JSON")
+
+    return json.loads(path.read_text(), parse_constant=bad)
+
+
+def files(root: Path) -> set[str]:
+    return {str(p.relative_to(root)) for p in root.rglob("*")} if root.exists() else set()
+
+
+# ---- the subprocess runs of the default suite, started together ---------------------------------
+RUNS: dict[str, tuple[str, list[str]]] = {
+    "scan_P2": ("scan", ["problem=P2", *SCAN]),
+    "scan_P1": ("scan", ["problem=P1", *SCAN]),
+    "scan_P4": ("scan", ["problem=P4", *SCAN]),
+    **{f"optimize_{o}": ("optimize", [f"optimizer={o}", f"budget={BUDGET}", *TINY]) for o in OPTIMIZERS},
+    "optimize_budget0": ("optimize", ["budget=0", *TINY]),
+    "compare_m": ("compare", ["-m", "compare=quick"]),
+    "compare_swept": ("compare", ["compare=quick", "seed=0,1"]),
+}
+REFUSALS = {"optimize_budget0", "compare_m", "compare_swept"}
+
+
+@pytest.fixture(scope="module")
+def jobs(tmp_path_factory):
+    """``name -> (future of the finished process, its run folder, the cwd)`` for every entry of RUNS;
+    each runs in its own empty cwd (so a refusal can be checked to write nothing)."""
+    root = tmp_path_factory.mktemp("runs")
+    pool = ThreadPoolExecutor(max_workers=2)
+    out: dict[str, tuple[Future, Path, Path]] = {}
+    for name, (entry, args) in RUNS.items():
+        cwd = root / name
+        cwd.mkdir()
+        run = cwd / "run"
+        if name in REFUSALS:
+            extra = [f"compare.dir={run}"] if entry == "compare" else [f"hydra.run.dir={run}"]
+        else:
+            extra = [f"hydra.run.dir={run}"]
+        out[name] = (pool.submit(uavrl, entry, *args, *extra, cwd=cwd), run, cwd)
+    yield out
+    pool.shutdown(wait=True, cancel_futures=True)
+
+
+def finished(jobs, name: str) -> tuple[dict, subprocess.CompletedProcess]:
+    future, run, _ = jobs[name]
+    p = future.result()
+    assert p.returncode == 0, p.stderr[-3000:]
+    return strict(run / "result.json"), p
+
+
+# ---- 1. refinement between grid points ----------------------------------------------------------
+def planted(opt: torch.Tensor, width: torch.Tensor):
+    """A smooth synthetic objective (separable, anisotropic quadratic bowl) with its minimum 100 at ``opt``."""
+    calls = []
+
+    def score(p: torch.Tensor) -> dict[str, torch.Tensor]:
+        calls.append(p.shape[0])
+        z = (p - opt) / width
+        obj = 100.0 + 1000.0 * (z[:, 0] ** 2 + 3.0 * z[:, 1] ** 2)
+        return {"objective": obj, "feasible": torch.ones(p.shape[0], dtype=torch.bool), "avg_power_w": obj,
+                "tmax_worst_s": torch.zeros(p.shape[0], dtype=torch.float64)}
+
+    return score, calls
+
+
+@pytest.mark.parametrize("curve,optimum", [("spiral", (0.61, 23.3)), ("oval", (1410.0, 3290.0))])
+@pytest.mark.parametrize("refine", ["zoom", "local"])
+def test_refinement_finds_a_planted_optimum_between_grid_points(curve, optimum, refine):
+    phys = build_physics(compose("scan", [f"curve={curve}"]))
+    box = phys.box  # the real box: spiral k [0.3, 1.2], zeta [0, 70]; oval a [0, 4000], b [50, 4000]
+    width = box[1] - box[0]
+    opt = torch.tensor(optimum, dtype=torch.float64)
+    s = ScanSettings(n=5, refine=refine, refine_top=2, zoom_n=9, zoom_levels=3, local_evals=200, validate=4)
+    cell = width / (s.n - 1)
+    axes = grid_axes(box, s.n)
+    coarse = grid(axes)
+    coarse = coarse[phys.curve.feasible(coarse)]
+    # the planted optimum lies well between coarse points (at least a fifth of a cell from each axis value)
+    for j in range(2):
+        assert float((axes[j] - opt[j]).abs().min()) > 0.2 * float(cell[j])
+    score, calls = planted(opt, width)
+    problem = MinPower(ProblemConfig())
+    tracker = BestTracker(problem, keep=s.validate)
+    project = Objective(phys, problem, phys.coverage).project  # clamp into the box and onto a <= b (not called here)
+    search(score, tracker, project, phys.curve.feasible, box, s)
+    # every design scored was seen by the tracker, and the refinement stays within what it may spend
+    assert tracker.evaluations == sum(calls)
+    assert tracker.evaluations <= coarse.shape[0] + s.refine_evaluations(2)
+    best = torch.tensor(tracker.best.params, dtype=torch.float64)
+    coarse_best = float(score(coarse)["objective"].min())
+    assert tracker.best.objective < coarse_best  # strictly better than any coarse point
+    # Tolerance: the zoom's last grid has spacing h = cell * (2 / (zoom_n - 1))^zoom_levels = cell / 64
+    # (each level spans +-one spacing of the level before). On a separable convex bowl the best point
+    # of a product grid is the nearest grid value per coordinate, so every level's centre is within
+    # h_level / 2 of the optimum, inside the next level's span, and the last within h / 2. Powell
+    # (xtol 1e-6 of the box, 200 evaluations per point) must do at least as well.
+    h = cell * (2.0 / (s.zoom_n - 1)) ** s.zoom_levels
+    err = (best - opt).abs()
+    assert bool((err <= 0.5 * h * (1 + 1e-9)).all()), (refine, best.tolist(), (err / h).tolist())
+
+
+# ---- 2. validation drops a design feasible only at the training resolution ----------------------
+@pytest.fixture(scope="module")
+def p4_trap():
+    """Real physics: a P4 cap T_th under which the training resolution's optimum of a 6 x 6 grid of
+    spirals is feasible there (grid 11, dt 10 s) but not at the report resolution (grid 21, dt 2 s),
+    while another design of the grid meets it at both."""
+    cfg = compose("scan", ["problem=P4", "env.grid_n=11", "env.dt=10", "coverage.grid_n=21", "coverage.dt=2"])
+    phys = build_physics(cfg)
+    train = search_spec(phys, settings(EnvSettings, cfg.env, "env"))
+    designs = grid(grid_axes(phys.box, 6))
+    coarse = evaluate_designs(phys.curve, designs, phys.energy, train)
+    fine = evaluate_designs(phys.curve, designs, phys.energy, phys.coverage)
+    for t_th in sorted(set(coarse.cov.tmax_worst.tolist())):
+        problem = MinPowerOutageCap(OutageCapConfig(name="P4", kind="min_power_outage_cap", t_th=t_th))
+        s = problem.score(coarse)
+        i = best_index(problem, s)
+        both = s["feasible"] & problem.feasible(fine)
+        if bool(s["feasible"][i]) and not bool(both[i]) and bool(both.any()):
+            return phys, train, designs, coarse, fine, problem, i
+    pytest.fail("no cap found whose training-resolution optimum breaks it at the report resolution")
+
+
+@pytest.mark.parametrize("keep", [1, 8])
+def test_validation_drops_a_design_feasible_only_at_the_training_resolution(p4_trap, keep):
+    phys, train, designs, coarse, fine, problem, trap = p4_trap
+    tracker = BestTracker(problem, keep=keep)
+    tracker.update(designs, Objective(phys, problem, train)(designs))
+    assert tracker.best.params == designs[trap].tolist() and tracker.best.feasible  # the premise
+    cands = tracker.candidates()
+    # the least worst T_max design (ties: the least power), at the training resolution
+    least = min(range(len(designs)), key=lambda i: (float(coarse.cov.tmax_worst[i]), float(coarse.avg_power_w[i])))
+    assert designs[least].tolist() in [c.params for c in cands]
+    val = validate(phys, problem, cands)
+    best = val.ev.params[val.best].tolist()
+    # what the report resolution says of the candidates (from the separate evaluation above)
+    index = {tuple(designs[i].tolist()): i for i in range(len(designs))}
+    ok = [index[tuple(c.params)] for c in cands
+          if float(fine.cov.tmax_worst[index[tuple(c.params)]]) <= problem.config.t_th + 1e-9]
+    result = solver_result("scan", "test", phys, problem, tracker, val, train, None)
+    assert result["design"] == dict(zip(phys.curve.param_names, best))
+    assert result["feasible"] is bool(ok)
+    assert best != designs[trap].tolist() or not result["feasible"]
+    if ok:  # the cheapest candidate feasible at the report resolution
+        assert best != designs[trap].tolist()
+        cheapest = min(ok, key=lambda i: float(fine.avg_power_w[i]))
+        assert best == designs[cheapest].tolist()
+        # the physics is per design: another batch gives the same power to rounding (1e-12)
+        assert result["best"]["objective"] == pytest.approx(float(fine.avg_power_w[cheapest]), rel=1e-12)
+    if keep == 1:  # the pool is the trap alone: the least-T_max fallback is what is left
+        assert len(cands) == 2
+
+
+# ---- 3. tie-break -------------------------------------------------------------------------------
+def outage(tie_break: bool) -> MinOutage:
+    return MinOutage(OutageConfig(name="P3a", kind="min_outage", tie_break=tie_break))
+
+
+def test_tie_break_orders_equal_worst_tmax_by_power():
+    # designs: worse T_max, two equal T_max (the dearer first), and NaN (worst)
+    scores = {"objective": torch.tensor([60.0, 50.0, 50.0, math.nan], dtype=torch.float64),
+              "avg_power_w": torch.tensor([100.0, 300.0, 200.0, 1.0], dtype=torch.float64),
+              "tmax_worst_s": torch.tensor([60.0, 50.0, 50.0, math.nan], dtype=torch.float64),
+              "feasible": torch.ones(4, dtype=torch.bool)}
+    on, off = outage(True), outage(False)
+    assert rank(on, scores).tolist() == [2, 1, 0, 3]
+    assert rank(off, scores).tolist() == [1, 2, 0, 3]  # stable: the first of equals
+    assert torch.equal(on.order(scores)[2], scores["avg_power_w"])
+    assert torch.equal(off.order(scores)[2], torch.zeros(4, dtype=torch.float64))
+    assert best_index(on, scores) == 2 and best_index(off, scores) == 1
+
+
+def test_tie_break_through_validate():
+    phys = build_physics(compose("scan", ["problem=P3a", "coverage.grid_n=21", "coverage.dt=2"]))
+    designs = grid(grid_axes(phys.box, 6))
+    ev = evaluate_designs(phys.curve, designs, phys.energy, phys.coverage)
+    t, w = ev.cov.tmax_worst.tolist(), ev.avg_power_w.tolist()
+    # T_max is a whole number of coverage.dt: equal worst T_max are equal floats
+    pairs = [(i, j) for i in range(len(t)) for j in range(len(t)) if t[i] == t[j] and w[i] > w[j] * (1 + 1e-6)]
+    assert pairs, "no two designs of the grid share a worst T_max"
+    dear, cheap = min(pairs, key=lambda ij: t[ij[0]])
+    # and a design cheaper than both but worse in T_max: the objective comes before the tie-break
+    worse = [k for k in range(len(t)) if t[k] > t[dear] and w[k] < w[cheap]]
+    cands = [Candidate(designs[k].tolist(), {"objective": t[k]}, n + 1) for n, k in enumerate([dear, cheap, *worse[:1]])]
+    for tie_break, expect in ((True, cheap), (False, dear)):
+        val = validate(phys, outage(tie_break), cands)
+        assert val.ev.params[val.best].tolist() == designs[expect].tolist(), tie_break
+        rec = val.record(val.best, outage(tie_break))
+        assert rec["objective"] == t[dear] and rec["avg_power_w"] == pytest.approx(w[expect], rel=1e-12)
+
+
+# ---- 4. box edges -------------------------------------------------------------------------------
+def test_box_edges_unit_cases():
+    phys = build_physics(compose("scan", ["problem=P2"]))  # oval box: a [0, 4000], b [50, 4000]
+    wa, wb = 4000.0, 3950.0
+    assert box_edges(phys, [2000.0, 3000.0]) == {}
+    assert box_edges(phys, [0.0, 4000.0]) == {"a": "low", "b": "high"}
+    assert box_edges(phys, [4000.0, 4000.0]) == {"a": "high", "b": "high"}
+    assert box_edges(phys, [1000.0, 50.0]) == {"b": "low"}
+    # within EDGE_TOL of the box width counts as on the edge; twice that does not
+    assert box_edges(phys, [0.5 * EDGE_TOL * wa, 50.0 + 0.5 * EDGE_TOL * wb]) == {"a": "low", "b": "low"}
+    assert box_edges(phys, [4000.0 - 0.5 * EDGE_TOL * wa, 4000.0 - 0.5 * EDGE_TOL * wb]) == {"a": "high", "b": "high"}
+    assert box_edges(phys, [2 * EDGE_TOL * wa, 4000.0 - 2 * EDGE_TOL * wb]) == {}
+    spiral = build_physics(compose("scan", ["problem=P1"]))  # k [0.3, 1.2], zeta [0, 70]
+    assert box_edges(spiral, [0.3, 35.0]) == {"k": "low"}
+    assert box_edges(spiral, [0.7, 70.0]) == {"zeta": "high"}
+
+
+@pytest.mark.xfail(strict=True, raises=ConfigError, reason="uavrl/results.py summary_line advises 'widen curve.box' for every box "
+                   "edge, also one that is the family's own limit (oval b <= scenario.rho): the widened box is refused")
+def test_box_edge_advice_can_be_followed():
+    phys = build_physics(compose("scan", ["problem=P2"]))
+    edges = box_edges(phys, [4000.0, 4000.0])  # the ring of radius rho: P2's optimum
+    result = {"problem": {"name": "P2"}, "curve": "oval", "solver": "scan_zoom", "objective_unit": "W",
+              "feasible": True, "best": {"objective": 104.0}, "design": {"a": 4000.0, "b": 4000.0},
+              "on_box_edge": edges, "candidates": []}
+    assert edges == {"a": "high", "b": "high"}
+    if "widen curve.box" in summary_line(result):
+        for j, name in enumerate(phys.curve.param_names):
+            lo, hi = float(phys.box[0, j]), float(phys.box[1, j])
+            if edges.get(name) == "high":  # the advice, followed: 10 % more room above
+                build_physics(compose("scan", ["problem=P2", f"curve.box.{name}=[{lo},{hi + 0.1 * (hi - lo)}]"]))
+
+
+def test_scan_flags_the_ring_at_the_box_edge(jobs):
+    res, p = finished(jobs, "scan_P2")
+    assert res["problem"]["name"] == "P2" and res["curve"] == "oval" and res["feasible"] is True
+    assert res["on_box_edge"] == {"a": "high", "b": "high"}
+    assert res["design"]["a"] == pytest.approx(4000.0, abs=1e-6) and res["design"]["b"] == pytest.approx(4000.0, abs=1e-6)
+    line = p.stdout.strip().splitlines()[-1]
+    assert "on the box edge (a at its high edge, b at its high edge): widen curve.box" in line, line
+
+
+def test_scan_interior_optimum_has_no_edge_flag(jobs):
+    res, p = finished(jobs, "scan_P1")
+    assert res["problem"]["name"] == "P1" and res["curve"] == "spiral" and res["feasible"] is True
+    assert res["on_box_edge"] == {}
+    lo, hi = (0.3, 0.0), (1.2, 70.0)
+    for j, name in enumerate(("k", "zeta")):
+        assert lo[j] < res["design"][name] < hi[j]
+    line = p.stdout.strip().splitlines()[-1]
+    assert "widen" not in line and "box edge" not in line, line
+
+
+# ---- 5. an infeasible constrained problem -------------------------------------------------------
+def test_scan_reports_an_infeasible_cap_as_infeasible(jobs):
+    res, p = finished(jobs, "scan_P4")  # T_th = 1 s: no spiral of the box meets it
+    assert res["problem"]["t_th_s"] == 1.0
+    assert res["feasible"] is False and res["best"]["feasible"] is False
+    assert all(c["feasible"] is False for c in res["candidates"])
+    lt = res["least_tmax"]
+    assert set(lt) >= {"k", "zeta", "tmax_worst_s", "avg_power_w"}
+    assert isinstance(lt["tmax_worst_s"], float) and lt["tmax_worst_s"] > 1.0
+    best = res["best"]
+    # the closest design (least worst T_max at the report resolution), with its power as the objective,
+    # not the penalised power + lambda_c x violations
+    assert best["tmax_worst_s"] == min(c["tmax_worst_s"] for c in res["candidates"])
+    assert best["objective"] == best["avg_power_w"]
+    assert best["violations"] > 0
+    assert res["candidates"][0]["k"] == res["design"]["k"] and res["candidates"][0]["zeta"] == res["design"]["zeta"]
+    assert "INFEASIBLE" in p.stdout.strip().splitlines()[-1]
+
+
+# ---- 6. the optimisers' budgets -----------------------------------------------------------------
+@pytest.mark.parametrize("name", OPTIMIZERS)
+def test_optimizer_spends_exactly_its_budget(jobs, name):
+    res, _ = finished(jobs, f"optimize_{name}")
+    assert res["solver"] == name and res["kind"] == "optimizer" and res["budget"] == BUDGET
+    assert res["evaluations"] == BUDGET
+    counts = [t[0] for t in res["trace"]]
+    assert counts and counts == sorted(counts) and counts[-1] <= BUDGET
+    assert counts[-1] == BUDGET  # close_trace: the curve runs to the end of the budget
+    assert 1 <= res["validation_evaluations"] <= 4 + 1  # validate=4 (and the least-T_max design)
+    box = {"k": (0.3, 1.2), "zeta": (0.0, 70.0)}
+    assert all(box[k][0] <= v <= box[k][1] for k, v in res["design"].items())
+
+
+def test_optimizer_refuses_a_zero_budget(jobs):
+    future, run, cwd = jobs["optimize_budget0"]
+    refused(future.result(), "optimize", "budget=0")
+    assert files(cwd) == set()
+
+
+# ---- 8. the comparison's refusals ---------------------------------------------------------------
+@pytest.mark.parametrize("name,needle", [("compare_m", "leave out -m"), ("compare_swept", "seed=0,1")])
+def test_compare_refuses_multirun_and_sweeps(jobs, name, needle):
+    future, run, cwd = jobs[name]
+    refused(future.result(), "compare", needle)
+    assert files(cwd) == set()
+
+
+# ---- 7. the quick comparison, end to end --------------------------------------------------------
+def headline_rows(md: str) -> dict[str, dict[str, str]]:
+    """``case -> {column: cell}`` of the headline table of COMPARE.md."""
+    lines = md.splitlines()
+    start = lines.index("## Gap to the ground truth (mean over seeds)") + 2
+    table = []
+    for line in lines[start:]:
+        if not line.startswith("|"):
+            break
+        table.append([c.strip() for c in line.strip().strip("|").split("|")])
+    header, rows = table[0], table[2:]
+    return {r[0]: dict(zip(header, r)) for r in rows}
+
+
+@pytest.mark.slow
+def test_quick_comparison_end_to_end_and_rerun(tmp_path):
+    out = tmp_path / "cmp"
+    t0 = time.perf_counter()
+    p = uavrl("compare", "compare=quick", f"compare.dir={out}", cwd=tmp_path, timeout=1200)
+    first = time.perf_counter() - t0
+    assert p.returncode == 0, p.stderr[-3000:]
+    preset = compose("compare", ["compare=quick"]).compare
+    cases, solvers, seeds = list(preset.cases), list(preset.solvers), int(preset.seeds)
+    assert (out / "COMPARE.md").is_file() and (out / "compare.json").is_file()
+    report = strict(out / "compare.json")
+    md = (out / "COMPARE.md").read_text()
+    assert report["missing"] == []
+    assert list(report["cases"]) == cases
+    rows = headline_rows(md)
+    assert list(rows) == cases
+    for case in cases:
+        c = report["cases"][case]
+        assert list(c["solvers"]) == solvers
+        assert list(rows[case])[2:] == solvers
+        for solver in solvers:
+            s = c["solvers"][solver]
+            assert s["n"] == seeds
+            assert rows[case][solver] == headline_cell(c, s), (case, solver)
+        assert (out / f"convergence_{case}.png").stat().st_size > 0
+    # the infeasible case reads as such, the others as gaps
+    assert report["cases"]["P4_spiral_infeasible"]["truth"]["feasible"] is False
+    assert rows["P4_spiral_infeasible"]["ground truth"].startswith("infeasible")
+    # a second run of the same command runs nothing again
+    folders = sorted({f.parent for f in out.rglob("run.json")})
+    assert len(folders) == len(cases) * (1 + len(solvers) * seeds)
+    before = {f: ((f / "run.json").read_bytes(), (f / "result.json").read_bytes()) for f in folders}
+    t0 = time.perf_counter()
+    p2 = uavrl("compare", "compare=quick", f"compare.dir={out}", cwd=tmp_path, timeout=1200)
+    second = time.perf_counter() - t0
+    assert p2.returncode == 0, p2.stderr[-3000:]
+    assert {f: ((f / "run.json").read_bytes(), (f / "result.json").read_bytes()) for f in folders} == before
+    assert p2.stderr.count("is finished and nothing changed: nothing to do") == len(folders)
+    assert second < first / 3, (first, second)
+    assert strict(out / "compare.json")["cases"] == report["cases"]
