@@ -48,10 +48,12 @@ def group_options() -> list[tuple[str, str]]:
 OPTIONS = group_options()
 
 
+BRIEF = ("scenario", "curve", "energy", "coverage", "env", "problem", "agent", "logger", "train", "limits", "scan",
+         "optimizer")
+
+
 def test_the_groups_of_the_brief_have_options():
-    groups = {g for g, _ in OPTIONS}
-    assert {"scenario", "curve", "energy", "coverage", "env", "problem", "agent", "logger", "train", "limits", "scan",
-            "optimizer"} <= groups
+    assert set(BRIEF) <= {g for g, _ in OPTIONS}
 
 
 @cache
@@ -214,20 +216,28 @@ def refused(config: str, overrides: list[str], needle: str) -> str:
     return msg
 
 
-def wrong_type_case(group: str, option: str) -> tuple[str, str, str]:
-    """(key, wrong value, kind of the YAML value) for one key of the option: the options take turns
-    through their keys (read from the YAML, not the schema), so that together they cover every
-    kind of value (checked below) at one compose each."""
-    values, _ = option_yaml(group, option)
-    keys = yaml_leaves(values, f"{group}.")
-    key, value = keys[OPTIONS.index((group, option)) % len(keys)]
-    return key, wrong_value(value), kind(value)
+def wrong_type_cases(group: str, option: str) -> list[tuple[str, str, str]]:
+    """(key, wrong value, kind of the YAML value) to try on the option, at one compose each: the
+    options take turns through their keys (read from the YAML, not the schema), and the first
+    option of the brief's groups holding a kind of value also tries a key of that kind, so every
+    kind is tried whatever other groups come and go."""
+    keys = yaml_leaves(option_yaml(group, option)[0], f"{group}.")
+    picks = [keys[OPTIONS.index((group, option)) % len(keys)]]
+    for k in sorted({kind(v) for _, v in keys}):
+        first = next(go for go in OPTIONS if go[0] in BRIEF and k in {kind(v) for _, v in
+                                                                   yaml_leaves(option_yaml(*go)[0], "")})
+        if first == (group, option) and k not in {kind(v) for _, v in picks}:
+            picks.append(next((key, v) for key, v in keys if kind(v) == k))
+    # lists are typed on two paths (settings tuples through schema_of, curve boxes through
+    # curve_schema): every list key is tried
+    picks += [(key, v) for key, v in keys if kind(v) == "list" and (key, v) not in picks]
+    return [(key, wrong_value(v), kind(v)) for key, v in picks]
 
 
 def test_wrong_type_cases_cover_every_kind_of_value():
-    kinds = {kind(v) for g, o in OPTIONS for _, v in yaml_leaves(option_yaml(g, o)[0], f"{g}.")}
+    kinds = {kind(v) for g, o in OPTIONS if g in BRIEF for _, v in yaml_leaves(option_yaml(g, o)[0], f"{g}.")}
     assert {"str", "int", "float", "bool", "list", "dict"} <= kinds
-    assert {wrong_type_case(g, o)[2] for g, o in OPTIONS} == kinds
+    assert {c[2] for g, o in OPTIONS if g in BRIEF for c in wrong_type_cases(g, o)} == kinds
 
 
 @pytest.mark.parametrize("group,option", OPTIONS)
@@ -241,9 +251,9 @@ def test_unknown_key_wrong_type_and_deletion_are_refused(group, option):
     for section in sections:
         refused(root, [select, f"{plus}{section}no_such_key=1"], f"unknown config key '{section}no_such_key'")
         plus = "+"
-    key, value, _ = wrong_type_case(group, option)
-    msg = refused(root, [select, f"{key}={value}"], key)
-    assert msg.startswith(f"{key}="), msg
+    for key, value, _ in wrong_type_cases(group, option):
+        msg = refused(root, [select, f"{key}={value}"], key)
+        assert msg.startswith(f"{key}="), msg
     for section in sections:  # the last field of each section
         last = [k for k, _ in keys if k.startswith(section) and "." not in k[len(section):]][-1]
         refused(root, [select, f"~{last}"], f"{last} cannot be deleted")

@@ -2,8 +2,8 @@
 infeasible problems, the optimisers' budgets and the comparison, in-process and through the real
 entry points (``python -m uavrl.scan | optimize | compare``) as subprocesses.
 
-The subprocess runs of the default suite are started together, two at a time, the first time a
-test asks for one (:func:`jobs`), so their start-up (torch, matplotlib) overlaps.
+The subprocess runs of the default suite are started together, two at a time, before the first test
+of the module (:func:`jobs`), so they overlap each other and the in-process tests.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import math
 import os
 import subprocess
 import sys
-import time
+import threading
 from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 
@@ -30,7 +30,7 @@ from uavrl.objective import Objective, search_spec
 from uavrl.physics import evaluate_designs
 from uavrl.problems import (BestTracker, Candidate, MinOutage, MinPower, MinPowerOutageCap, OutageCapConfig,
                             OutageConfig, ProblemConfig, best_index, rank)
-from uavrl.results import EDGE_TOL, box_edges, solver_result, summary_line, validate
+from uavrl.results import EDGE_TOL, box_edges, solver_result, summary_line, validate, widenable
 
 ENV = {**os.environ, "WANDB_MODE": "disabled", "PYTHONUNBUFFERED": "1"}
 TINY = ["env.grid_n=11", "env.dt=10", "coverage.grid_n=11", "coverage.dt=10"]
@@ -74,7 +74,6 @@ RUNS: dict[str, tuple[str, list[str]]] = {
     "compare_m": ("compare", ["-m", "compare=quick"]),
     "compare_swept": ("compare", ["compare=quick", "seed=0,1"]),
 }
-REFUSALS = {"optimize_budget0", "compare_m", "compare_swept"}
 
 
 @pytest.fixture(scope="module")
@@ -88,13 +87,18 @@ def jobs(tmp_path_factory):
         cwd = root / name
         cwd.mkdir()
         run = cwd / "run"
-        if name in REFUSALS:
-            extra = [f"compare.dir={run}"] if entry == "compare" else [f"hydra.run.dir={run}"]
-        else:
-            extra = [f"hydra.run.dir={run}"]
+        extra = [f"compare.dir={run}"] if entry == "compare" else [f"hydra.run.dir={run}"]
         out[name] = (pool.submit(uavrl, entry, *args, *extra, cwd=cwd), run, cwd)
     yield out
     pool.shutdown(wait=True, cancel_futures=True)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def start_runs_early(request):
+    """Start the subprocess runs before the in-process tests when any selected test needs one, so
+    the two overlap."""
+    if any("jobs" in getattr(item, "fixturenames", ()) for item in request.session.items):
+        request.getfixturevalue("jobs")
 
 
 def finished(jobs, name: str) -> tuple[dict, subprocess.CompletedProcess]:
@@ -137,7 +141,7 @@ def test_refinement_finds_a_planted_optimum_between_grid_points(curve, optimum, 
     score, calls = planted(opt, width)
     problem = MinPower(ProblemConfig())
     tracker = BestTracker(problem, keep=s.validate)
-    project = Objective(phys, problem, phys.coverage).project  # clamp into the box and onto a <= b (not called here)
+    project = Objective(phys, problem, phys.coverage).project  # clamp into the box and onto a <= b
     search(score, tracker, project, phys.curve.feasible, box, s)
     # every design scored was seen by the tracker, and the refinement stays within what it may spend
     assert tracker.evaluations == sum(calls)
@@ -237,7 +241,9 @@ def test_tie_break_through_validate():
     dear, cheap = min(pairs, key=lambda ij: t[ij[0]])
     # and a design cheaper than both but worse in T_max: the objective comes before the tie-break
     worse = [k for k in range(len(t)) if t[k] > t[dear] and w[k] < w[cheap]]
-    cands = [Candidate(designs[k].tolist(), {"objective": t[k]}, n + 1) for n, k in enumerate([dear, cheap, *worse[:1]])]
+    assert worse, "no design of the grid is cheaper than the pair and worse in T_max"
+    order = [dear, cheap, worse[0]]
+    cands = [Candidate(designs[k].tolist(), {"objective": t[k]}, n + 1) for n, k in enumerate(order)]
     for tie_break, expect in ((True, cheap), (False, dear)):
         val = validate(phys, outage(tie_break), cands)
         assert val.ev.params[val.best].tolist() == designs[expect].tolist(), tie_break
@@ -262,14 +268,12 @@ def test_box_edges_unit_cases():
     assert box_edges(spiral, [0.7, 70.0]) == {"zeta": "high"}
 
 
-@pytest.mark.xfail(strict=True, raises=ConfigError, reason="uavrl/results.py summary_line advises 'widen curve.box' for every box "
-                   "edge, also one that is the family's own limit (oval b <= scenario.rho): the widened box is refused")
 def test_box_edge_advice_can_be_followed():
     phys = build_physics(compose("scan", ["problem=P2"]))
     edges = box_edges(phys, [4000.0, 4000.0])  # the ring of radius rho: P2's optimum
     result = {"problem": {"name": "P2"}, "curve": "oval", "solver": "scan_zoom", "objective_unit": "W",
               "feasible": True, "best": {"objective": 104.0}, "design": {"a": 4000.0, "b": 4000.0},
-              "on_box_edge": edges, "candidates": []}
+              "on_box_edge": edges, "box_edge_widenable": widenable(phys, [4000.0, 4000.0], edges), "candidates": []}
     assert edges == {"a": "high", "b": "high"}
     if "widen curve.box" in summary_line(result):
         for j, name in enumerate(phys.curve.param_names):
@@ -282,9 +286,12 @@ def test_scan_flags_the_ring_at_the_box_edge(jobs):
     res, p = finished(jobs, "scan_P2")
     assert res["problem"]["name"] == "P2" and res["curve"] == "oval" and res["feasible"] is True
     assert res["on_box_edge"] == {"a": "high", "b": "high"}
-    assert res["design"]["a"] == pytest.approx(4000.0, abs=1e-6) and res["design"]["b"] == pytest.approx(4000.0, abs=1e-6)
+    assert res["design"] == pytest.approx({"a": 4000.0, "b": 4000.0}, abs=1e-6)
     line = p.stdout.strip().splitlines()[-1]
-    assert "on the box edge (a at its high edge, b at its high edge): widen curve.box" in line, line
+    # a = b = rho: b is at the family's limit (b <= rho) and a cannot pass b (a <= b): no advice to widen
+    assert "on the box edge (a at its high edge (the family's limit), b at its high edge (the family's limit))" in line
+    assert "widen" not in line, line
+    assert res["box_edge_widenable"] == {"a": False, "b": False}
 
 
 def test_scan_interior_optimum_has_no_edge_flag(jobs):
@@ -332,7 +339,7 @@ def test_optimizer_spends_exactly_its_budget(jobs, name):
 
 
 def test_optimizer_refuses_a_zero_budget(jobs):
-    future, run, cwd = jobs["optimize_budget0"]
+    future, _, cwd = jobs["optimize_budget0"]
     refused(future.result(), "optimize", "budget=0")
     assert files(cwd) == set()
 
@@ -340,7 +347,7 @@ def test_optimizer_refuses_a_zero_budget(jobs):
 # ---- 8. the comparison's refusals ---------------------------------------------------------------
 @pytest.mark.parametrize("name,needle", [("compare_m", "leave out -m"), ("compare_swept", "seed=0,1")])
 def test_compare_refuses_multirun_and_sweeps(jobs, name, needle):
-    future, run, cwd = jobs[name]
+    future, _, cwd = jobs[name]
     refused(future.result(), "compare", needle)
     assert files(cwd) == set()
 
@@ -359,12 +366,27 @@ def headline_rows(md: str) -> dict[str, dict[str, str]]:
     return {r[0]: dict(zip(header, r)) for r in rows}
 
 
+def cpu_run(entry: str, *args: str, cwd: Path, timeout: float) -> tuple[subprocess.CompletedProcess, float]:
+    """Run an entry point; returns the finished process and the CPU seconds (user + system) it used."""
+    with open(cwd / "stdout.txt", "w") as o, open(cwd / "stderr.txt", "w") as e:
+        proc = subprocess.Popen([sys.executable, "-m", f"uavrl.{entry}", *args], cwd=cwd, stdout=o, stderr=e,
+                                env=ENV)
+        timer = threading.Timer(timeout, proc.kill)
+        timer.start()
+        try:
+            _, status, usage = os.wait4(proc.pid, 0)
+        finally:
+            timer.cancel()
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    done = subprocess.CompletedProcess(proc.args, proc.returncode, (cwd / "stdout.txt").read_text(),
+                                       (cwd / "stderr.txt").read_text())
+    return done, usage.ru_utime + usage.ru_stime
+
+
 @pytest.mark.slow
 def test_quick_comparison_end_to_end_and_rerun(tmp_path):
     out = tmp_path / "cmp"
-    t0 = time.perf_counter()
-    p = uavrl("compare", "compare=quick", f"compare.dir={out}", cwd=tmp_path, timeout=1200)
-    first = time.perf_counter() - t0
+    p, first = cpu_run("compare", "compare=quick", f"compare.dir={out}", cwd=tmp_path, timeout=1200)
     assert p.returncode == 0, p.stderr[-3000:]
     preset = compose("compare", ["compare=quick"]).compare
     cases, solvers, seeds = list(preset.cases), list(preset.solvers), int(preset.seeds)
@@ -391,11 +413,14 @@ def test_quick_comparison_end_to_end_and_rerun(tmp_path):
     folders = sorted({f.parent for f in out.rglob("run.json")})
     assert len(folders) == len(cases) * (1 + len(solvers) * seeds)
     before = {f: ((f / "run.json").read_bytes(), (f / "result.json").read_bytes()) for f in folders}
-    t0 = time.perf_counter()
-    p2 = uavrl("compare", "compare=quick", f"compare.dir={out}", cwd=tmp_path, timeout=1200)
-    second = time.perf_counter() - t0
+    assert p.stderr.count("run folder: ") == len(folders)  # every job computed once
+    p2, second = cpu_run("compare", "compare=quick", f"compare.dir={out}", cwd=tmp_path, timeout=1200)
     assert p2.returncode == 0, p2.stderr[-3000:]
     assert {f: ((f / "run.json").read_bytes(), (f / "result.json").read_bytes()) for f in folders} == before
     assert p2.stderr.count("is finished and nothing changed: nothing to do") == len(folders)
-    assert second < first / 3, (first, second)
+    assert "run folder: " not in p2.stderr  # no job computed
+    # The second run repeats the first's config work (composing and validating every job, about two
+    # thirds of the first's CPU time on 2 cores) and none of its computation: it must use less CPU.
+    # (CPU time, not wall time: other processes on the machine do not inflate it.)
+    assert second < first, (first, second)
     assert strict(out / "compare.json")["cases"] == report["cases"]

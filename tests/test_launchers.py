@@ -22,15 +22,6 @@ ENV = {**os.environ, "WANDB_MODE": "disabled", "PYTHONUNBUFFERED": "1"}
 SWEEP = ["-m", "curve.k=0.6,0.7", "coverage.grid_n=11", "coverage.dt=10", "max_plots=0"]
 SUBMITIT = "hydra_plugins.hydra_submitit_launcher.submitit_launcher"
 
-SCHEMA_BUG = (
-    "uavrl/schema.py schema_of() and curve_schema() build the ConfigStore schemas with make_dataclass(..., "
-    "field(default=dataclasses.MISSING)); the joblib/submitit launchers ship Hydra's Singleton state (the "
-    "ConfigStore) to their workers with cloudpickle, which copies these unimportable classes by value and with "
-    "them the dataclasses.MISSING sentinel, so in the worker OmegaConf takes the copy for a default: every job "
-    "fails to compose ('_MISSING_TYPE is not a ListConfig ... full_key: k', in 'curve/spiral'). Fix: "
-    "field(default=omegaconf.MISSING) ('???')")
-
-
 def uavrl(entry: str, *args: str, cwd: Path, timeout: float = 300) -> tuple[subprocess.CompletedProcess, int]:
     """Run an entry point; returns the finished process and its pid."""
     proc = subprocess.Popen([sys.executable, "-m", f"uavrl.{entry}", *args], cwd=cwd, stdout=subprocess.PIPE,
@@ -63,7 +54,6 @@ def check_sweep(p: subprocess.CompletedProcess, launcher_pid: int, sweep_dir: Pa
     assert sorted(ks) == [0.6, 0.7]
 
 
-@pytest.mark.xfail(strict=True, reason=SCHEMA_BUG)
 def test_submitit_local_two_job_sweep(tmp_path):
     sweep = tmp_path / "sw"
     p, pid = uavrl("evaluate", *SWEEP, "hydra/launcher=submitit_local", "hydra.launcher.timeout_min=5",
@@ -72,7 +62,6 @@ def test_submitit_local_two_job_sweep(tmp_path):
     assert list((sweep / ".submitit").glob("*/*_log.out")), "no submitit job logs"
 
 
-@pytest.mark.xfail(strict=True, reason=SCHEMA_BUG)
 def test_joblib_two_job_sweep(tmp_path):
     sweep = tmp_path / "jl"
     p, pid = uavrl("evaluate", *SWEEP, "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", f"hydra.sweep.dir={sweep}",
@@ -107,12 +96,6 @@ def test_submitit_slurm_config_renders(tmp_path):
     assert list(tmp_path.iterdir()) == []  # --cfg runs nothing
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "docs/scaling.md's `python -m uavrl.train -m hydra/launcher=submitit_slurm --cfg hydra`: uavrl/app.py main() "
-    "passes -m and --cfg together to Hydra, which raises ValueError('Only one of --run, --multirun, --cfg, --info "
-    "and --shell_completion can be specified'); app.main does not catch it: a traceback and exit 1. Fix: in the "
-    "HYDRA_FLAGS branch of app.main drop -m/--multirun before calling Hydra (the launcher config does not depend "
-    "on the mode), or refuse with one ConfigError line"))
 def test_submitit_slurm_config_renders_for_a_sweep(tmp_path):
     p, _ = uavrl("train", "-m", "hydra/launcher=submitit_slurm", "--cfg", "hydra", cwd=tmp_path, timeout=120)
     assert p.returncode == 0, p.stderr[-3000:]

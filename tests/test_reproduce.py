@@ -18,7 +18,6 @@ import hashlib
 import json
 import os
 import re
-import shutil
 import subprocess
 import sys
 import tempfile
@@ -37,8 +36,8 @@ PNG = b"\x89PNG\r\n\x1a\n"
 
 
 def uavrl(entry: str, *args: str, cwd: Path, timeout: float = 600) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", f"uavrl.{entry}", *args], cwd=cwd, capture_output=True, text=True,
-                          timeout=timeout, env=ENV)
+    return subprocess.run([sys.executable, "-m", f"uavrl.{entry}", *args], check=False, cwd=cwd, capture_output=True,
+                          text=True, timeout=timeout, env=ENV)
 
 
 def timed(entry: str, *args: str, cwd: Path, timeout: float = 600) -> tuple[subprocess.CompletedProcess, float]:
@@ -223,7 +222,7 @@ def test_quick_reproduction_writes_a_complete_consistent_report(reproduction):
     # each detail subsection: the paper's numbers as reported and the paper's design under our physics
     num = Numbers()
     by_id = {m["id"]: m for m in model["rows"]}
-    for row, block in zip(rows, re.split(r"^### .*$", detail, flags=re.M)[1:]):
+    for row, block in zip(rows, re.split(r"^### .*$", detail, flags=re.MULTILINE)[1:]):
         t = tables(block)
         assert len(t) == 1, block
         body = {c[0]: c for c in t[0][1]}
@@ -311,7 +310,7 @@ def test_a_second_run_recomputes_nothing_and_only_assemble_rewrites_the_report(r
     # the same command again: every job is skipped, no file of any job folder is touched
     p, wall = timed("reproduce", *r.args, cwd=r.root)
     assert p.returncode == 0, p.stderr[-4000:]
-    skipped = set(re.findall(r"^(.+) is finished and nothing changed: nothing to do$", p.stderr, flags=re.M))
+    skipped = set(re.findall(r"^(.+) is finished and nothing changed: nothing to do$", p.stderr, flags=re.MULTILINE))
     assert {Path(s) for s in skipped} == folders
     assert snapshot(jobs) == before
     assert wall < 0.85 * r.wall_s, f"the re-run took {wall:.0f} s, the first run {r.wall_s:.0f} s"
@@ -321,7 +320,7 @@ def test_a_second_run_recomputes_nothing_and_only_assemble_rewrites_the_report(r
         (r.dir / name).unlink()
     p, wall = timed("reproduce", *r.args, "only_assemble=true", cwd=r.root)
     assert p.returncode == 0, p.stderr[-4000:]
-    assert not re.search(r"^uavrl\.reproduce: \w+: ", p.stderr, flags=re.M), p.stderr  # no phase ran
+    assert not re.search(r"^uavrl\.reproduce: \w+: ", p.stderr, flags=re.MULTILINE), p.stderr  # no phase ran
     assert all((r.dir / name).is_file() for name in OUTPUTS)
     assert snapshot(jobs) == before
     assert STAMP.sub("", (r.dir / "REPORT.md").read_text()) == STAMP.sub("", md_before)
@@ -432,10 +431,6 @@ def test_only_assemble_without_jobs_is_refused(tmp_path):
     assert files(tmp_path) == set()
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "uavrl/reproduce/__main__.py main() calls write_inputs() (inputs/paper_*.csv under reproduce.dir) before "
-    "it validates the phases, and does not remove them when a phase is refused; the refusal is two stderr "
-    "lines (the phase's own error from run_phase(validate_only=True), then uavrl.reproduce's)"))
 @pytest.mark.parametrize("override,needle", [("reproduce.physics=['coverage.grid_n=0']", "coverage.grid_n=0"),
                                              ("reproduce.problems=[P9]", "problem=P9")])
 def test_a_preset_value_a_phase_refuses_writes_nothing(tmp_path, override, needle):

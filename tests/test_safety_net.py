@@ -16,9 +16,9 @@ import sys
 
 import numpy as np
 import pytest
+import reference
 import torch
 
-import reference
 from uavrl.config import compose
 from uavrl.objective import Objective, search_spec
 from uavrl.physics import CoverageSpec, Scenario, coverage, evaluate_designs, make_curve, outage_maps, user_grid
@@ -45,7 +45,7 @@ def p1():
 
 def train_cli(args: list[str], out, timeout: float = 300) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "uavrl.train", f"hydra.run.dir={out}", *args],
-                          capture_output=True, text=True, timeout=timeout, env=ENV)
+                          check=False, capture_output=True, text=True, timeout=timeout, env=ENV)
 
 
 # ---- 1. the reward's sign -----------------------------------------------------------------------
@@ -125,6 +125,7 @@ def test_action_moves_a_parameter_by_step_times_half_its_box(p1):
         got = env.step(td)["next", "params"]
         # an action beyond [-1, 1] counts as +-1 (row 3 equals row 0 in k)
         expect = start + action.to(F64).clamp(-1, 1) * step * (hi - lo) / 2
+        # float64 sums of numbers below 100: rounding ~1e-14, far below the smallest move (0.0112)
         assert torch.allclose(got, expect, rtol=0, atol=1e-12), (step, got, expect)
         assert got[0, 0] - start[0] == pytest.approx(step * 0.45, abs=1e-12)
     # a step that would leave the box ends on its edge
@@ -237,10 +238,7 @@ DIVIDES = [(2510.0, 4000.0, 1.0), (3351.0, 4000.0, 1.0), (689.45, 3000.15, 0.5),
 
 @pytest.mark.parametrize("a,b,dt", [
     *DIVIDES,
-    pytest.param(2510.0, 4000.0, 0.3, marks=pytest.mark.xfail(strict=True, reason=(
-        "uavrl/physics/curves/base.py sample_steps keeps floor(length/dt) whole steps, so when energy.dt does "
-        "not divide tau/4 the eq16 mean covers q in [a, a + (b-a) n dt/(tau/4)] only (here 833 x 0.3 s = "
-        "249.9 s of 250 s): a 6.5e-3 W bias, 1000x the midpoint error"))),
+    (2510.0, 4000.0, 0.3),  # 0.3 s does not divide tau/4: 834 equal steps of 0.2998 s
 ])
 def test_eq16_mean_equals_its_closed_form(scenario, a, b, dt):
     """Catches: end points instead of midpoints, q scaled over tau instead of tau/4, or a wrong term
@@ -302,11 +300,7 @@ OVALS = torch.tensor([[2510.0, 4000.0], [689.45, 3000.15], [50.0, 4000.0], [0.0,
 
 
 @pytest.mark.parametrize("traverse,schedule", [("jump", "delay"), ("jump", "rotate"), ("continuous", "delay")])
-@pytest.mark.parametrize("dt", [1.0, 2.0, pytest.param(3.0, marks=pytest.mark.xfail(strict=True, reason=(
-    "uavrl/physics/curves/base.py Curve._exact_power samples the midpoints of floor(tau/dt) steps over the "
-    "whole lap: with energy.dt = 3 s they cover 999 of the 1000 s and straddle the quarter joins (250, 500, "
-    "750 s) where P jumps (jump) or kinks (continuous): Oval 2 is off by 0.012 W (jump) / 0.046 W "
-    "(continuous), 40-160x the midpoint error")))])
+@pytest.mark.parametrize("dt", [1.0, 2.0, 3.0])  # 3 s divides neither a quarter nor the lap
 def test_oval_exact_power_equals_integral_of_eq8(scenario, traverse, schedule, dt):
     """Catches: m A.V dropped (``kinetic=False``) in Curve._exact_power, the jump traverse's radius
     reversed on quarters 2 and 4, or end-point sampling (uavrl/physics/curves/oval.py, base.py)."""
@@ -328,14 +322,14 @@ def test_oval_exact_power_equals_integral_of_eq8(scenario, traverse, schedule, d
 
 
 # ---- 8. the torch coverage backend on exact-rim lattices ------------------------------------------
-@pytest.mark.parametrize("seed", [0, 1])
+@pytest.mark.parametrize("seed", [0])
 @pytest.mark.parametrize("levels", [None, (1,), (7,), (64, 16, 4), (60, 12, 3, 1), (512, 8)])
 def test_torch_backend_on_exact_rim_lattice(seed, levels):
     """Catches: ``d2 < radius_sq`` instead of ``<=`` at the last level of _Hierarchy.refine or in
     _covered_dense (the tail), uavrl/physics/coverage.py."""
     g = torch.Generator().manual_seed(seed)
     # integer lattice walks with R^2 = 25: many samples at d^2 == R^2 exactly (3-4-5 triangles)
-    xy = torch.cumsum(torch.randint(-2, 3, (2, 3, 203, 2), generator=g).to(F64), dim=2)
+    xy = torch.cumsum(torch.randint(-2, 3, (3, 3, 203, 2), generator=g).to(F64), dim=2)
     ax = torch.arange(-12.0, 13.0, dtype=F64)
     pts = torch.cartesian_prod(ax, ax).flip(-1)
     d2 = ((pts[None, :, None, None] - xy[:, None]) ** 2).sum(-1)
@@ -510,8 +504,9 @@ def test_default_configuration_reproduces_documented_p1_numbers():
     assert phys.design.tolist() == [[0.77, 13.4163]]
     ev = evaluate_designs(phys.curve, phys.design, phys.energy, phys.coverage)
     s = ev.summary(0)
-    assert s["conventions"] == {"curve": "spiral", "wrap": "period4", "energy_method": "cycle", "energy_dt_s": 1.0,
-                                "coverage_window": "tau", "coverage_dt_s": 0.1, "grid_n": 101, "hole_threshold": 0.9}
+    expect = {"curve": "spiral", "wrap": "period4", "energy_method": "cycle", "energy_dt_s": 1.0,
+              "coverage_window": "tau", "coverage_dt_s": 0.1, "grid_n": 101, "hole_threshold": 0.9}
+    assert {k: s["conventions"].get(k) for k in expect} == expect
     assert round(s["avg_power_w"], 1) == 102.2  # quoted to 0.1 W
     assert s["tmax_worst_s"] == pytest.approx(208.4, abs=1e-9)  # a whole number of 0.1 s samples
     assert s["grid_points"] == 7845

@@ -144,6 +144,10 @@ def resumed_config(entry: Entry, folder: RunFolder, overrides: list[str]) -> Dic
     return saved
 
 
+def _unchanged_and_done(folder: RunFolder, cfg: DictConfig) -> bool:
+    return folder.info.get("status") == "done" and folder.file(CONFIG_FILE).read_text() == OmegaConf.to_yaml(cfg, resolve=True)
+
+
 def run_job(entry: Entry, cfg: DictConfig, run_dir: Path, overrides: list[str], *, unique: bool,
             key: str = "hydra.run.dir") -> int:
     """Validate, open (or resume) the run folder, compute; returns the exit status."""
@@ -161,6 +165,9 @@ def run_job(entry: Entry, cfg: DictConfig, run_dir: Path, overrides: list[str], 
         if folder.info.get("fingerprint") != fingerprint(cfg, entry.may_change):
             raise ConfigError(f"{key}={str(run_dir)!r} holds another experiment's run (resume=auto continues "
                               "only the same experiment): choose another folder")
+        if _unchanged_and_done(folder, cfg):  # a finished job of a re-run sweep: nothing to check or do
+            print(f"{folder.path} is finished and nothing changed: nothing to do", file=sys.stderr)
+            return 0
         folder.lock()
         resumed = True
     prepared = entry.prepare(cfg)
@@ -169,7 +176,7 @@ def run_job(entry: Entry, cfg: DictConfig, run_dir: Path, overrides: list[str], 
     interrupt.pause_point("validated")
     fresh = folder is None
     new_yaml = OmegaConf.to_yaml(cfg, resolve=True)
-    if not fresh and folder.info.get("status") == "done" and folder.file(CONFIG_FILE).read_text() == new_yaml:
+    if not fresh and _unchanged_and_done(folder, cfg):
         folder.unlock()
         print(f"{folder.path} is finished and nothing changed: nothing to do", file=sys.stderr)
         return 0
@@ -251,6 +258,24 @@ def _hydra_task(entry: Entry) -> Callable[[DictConfig], Any]:
     return task
 
 
+def _first_job(argv: list[str]) -> list[str]:
+    """Hydra's information flags (``--cfg``, ``--info``) show one config: with ``-m`` they show the
+    sweep's first job (the launcher's settings are the same for all)."""
+    if not any(a in MULTIRUN_FLAGS for a in argv):
+        return argv
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    out = []
+    for a in argv:
+        if a in MULTIRUN_FLAGS:
+            continue
+        if not a.startswith("-") and "=" in a and is_sweep_override(a):  # (a flag's value has no "=")
+            o = OverridesParser.create().parse_override(a)
+            a = f"{o.get_key_element()}={next(iter(o.sweep_string_iterator()))}"
+        out.append(a)
+    return out
+
+
 def _hydra(entry: Entry, argv: list[str]) -> int:
     import hydra
 
@@ -283,7 +308,7 @@ def main(entry: Entry, argv: list[str] | None = None) -> int:
 
             load_plugins()
             register_schemas(entry.name)
-            return _hydra(entry, argv)
+            return _hydra(entry, _first_job(argv))
         if any(a in MULTIRUN_FLAGS for a in argv):
             if any(a.startswith("resume=") and a not in ("resume=auto",) for a in argv):
                 raise ConfigError("resume=RUN continues one run and cannot be swept; in a sweep use resume=auto")

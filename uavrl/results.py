@@ -12,7 +12,9 @@ there, so a constrained optimum counts only if it is feasible at the report reso
 * ``feasible``: whether ``best`` meets the problem's constraints; for an infeasible constrained
   problem ``best`` is the design closest to feasibility (least worst T_max), never a penalised
   number dressed as an optimum, and ``least_tmax`` says the best worst T_max reached and where;
-* ``on_box_edge``: the parameters of ``best`` that sit on an edge of ``curve.box`` (``low`` / ``high``);
+* ``on_box_edge``: the parameters of ``best`` that sit on an edge of ``curve.box`` (``low`` / ``high``),
+  and ``box_edge_widenable``: whether widening the box there can help (not at the family's own limit,
+  such as b <= rho, or where a rule such as a <= b stops the design);
 * ``candidates``, ``evaluations`` (the budget's count), ``validation_evaluations``, ``wall_time_s``,
   ``trace`` (each improvement of the best: evaluations, seconds, objective, feasible, least worst
   T_max seen so far; at the training resolution), the two resolutions.
@@ -27,6 +29,7 @@ from typing import Any
 import torch
 from torch import Tensor
 
+from uavrl.errors import ConfigError
 from uavrl.experiment import Physics
 from uavrl.physics import CoverageSpec, Evaluation, evaluate_designs
 from uavrl.problems import BestTracker, Candidate, Problem, Scores, rank
@@ -82,6 +85,24 @@ def box_edges(phys: Physics, params: list[float]) -> dict[str, str]:
     return out
 
 
+def widenable(phys: Physics, params: list[float], edges: dict[str, str]) -> dict[str, bool]:
+    """For each edge of ``edges``: can the box be widened there? Not when a design just past it is
+    outside what the family accepts (its own limit, e.g. b <= rho, or a rule such as a <= b)."""
+    out = {}
+    for j, name in enumerate(phys.curve.param_names):
+        if name not in edges:
+            continue
+        width = float(phys.box[1, j] - phys.box[0, j])
+        nudged = torch.tensor([params], dtype=torch.float64)
+        nudged[0, j] += (0.01 if edges[name] == "high" else -0.01) * width
+        try:
+            phys.curve.check_params(nudged)
+            out[name] = True
+        except ConfigError:
+            out[name] = False
+    return out
+
+
 def resolution(spec: CoverageSpec) -> dict[str, float]:
     return {"grid_n": spec.grid_n, "dt_s": spec.dt}
 
@@ -96,6 +117,7 @@ def solver_result(kind: str, solver: str, phys: Physics, problem: Problem, track
         "objective_unit": problem.unit, "feasible": bool(best["feasible"]),
         "design": dict(zip(phys.curve.param_names, params)), "best": best,
         "on_box_edge": box_edges(phys, params),
+        "box_edge_widenable": widenable(phys, params, box_edges(phys, params)),
         "candidates": [val.record(int(i), problem) for i in val.order],
         "evaluations": tracker.evaluations, "validation_evaluations": len(val.ev),
         "wall_time_s": tracker.wall_s(),
@@ -126,8 +148,13 @@ def summary_line(result: dict[str, Any]) -> str:
                  f"meets the constraint (least worst T_max reached while searching: {reached}); closest design {design} "
                  f"with worst T_max {best['tmax_worst_s']:.4g} s")
     if result["on_box_edge"]:
-        edges = ", ".join(f"{k} at its {v} edge" for k, v in result["on_box_edge"].items())
-        text += f"; on the box edge ({edges}): widen curve.box"
+        can = result.get("box_edge_widenable", {})
+        edges = ", ".join(f"{k} at its {v} edge" + ("" if can.get(k, True) else " (the family's limit)")
+                          for k, v in result["on_box_edge"].items())
+        wider = [k for k in result["on_box_edge"] if can.get(k, True)]
+        text += f"; on the box edge ({edges})"
+        if wider:
+            text += ": widen " + ", ".join(f"curve.box.{k}" for k in wider)
     return text
 
 

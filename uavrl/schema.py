@@ -17,11 +17,12 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable
-from dataclasses import MISSING, field, fields, make_dataclass
+from dataclasses import field, fields, make_dataclass
 from functools import cache
 from types import UnionType
 from typing import Any, Dict, List, Optional, Union, get_args, get_origin, get_type_hints
 
+from omegaconf import MISSING as REQUIRED
 from omegaconf import DictConfig, OmegaConf
 
 from uavrl.errors import ConfigError
@@ -47,9 +48,10 @@ def _omegaconf_type(hint: Any) -> Any:
 @cache
 def schema_of(cls: type) -> type:
     """A dataclass with the fields and types of settings class ``cls`` and no defaults (every key
-    must come from the YAML), not frozen (so overrides apply). ``ClassVar`` attributes are skipped."""
+    must come from the YAML: OmegaConf's ``???``, which survives the pickling that launchers do),
+    not frozen (so overrides apply). ``ClassVar`` attributes are skipped."""
     hints = get_type_hints(cls)
-    spec = [(f.name, _omegaconf_type(hints[f.name]), field(default=MISSING)) for f in fields(cls) if f.init]
+    spec = [(f.name, _omegaconf_type(hints[f.name]), field(default=REQUIRED)) for f in fields(cls) if f.init]
     return make_dataclass(f"{cls.__name__}Schema", spec)
 
 
@@ -57,12 +59,12 @@ def schema_of(cls: type) -> type:
 def curve_schema(curve_cls: type) -> type:
     """Schema of ``conf/curve/<name>.yaml``: ``name``, one float per parameter (the default
     design), one string per convention option, and ``box`` with a [low, high] list per parameter."""
-    box = make_dataclass(f"{curve_cls.__name__}BoxSchema", [(p.name, List[float], field(default=MISSING))  # noqa: UP006
+    box = make_dataclass(f"{curve_cls.__name__}BoxSchema", [(p.name, List[float], field(default=REQUIRED))  # noqa: UP006
                                                             for p in curve_cls.params])
-    spec: list[tuple[str, Any, Any]] = [("name", str, field(default=MISSING))]
-    spec += [(p.name, float, field(default=MISSING)) for p in curve_cls.params]
-    spec += [(k, str, field(default=MISSING)) for k in curve_cls.options]
-    spec += [("box", box, field(default=MISSING))]
+    spec: list[tuple[str, Any, Any]] = [("name", str, field(default=REQUIRED))]
+    spec += [(p.name, float, field(default=REQUIRED)) for p in curve_cls.params]
+    spec += [(k, str, field(default=REQUIRED)) for k in curve_cls.options]
+    spec += [("box", box, field(default=REQUIRED))]
     return make_dataclass(f"{curve_cls.__name__}Schema", spec)
 
 

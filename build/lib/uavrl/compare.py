@@ -100,6 +100,7 @@ class CompareConfig(SeededConfig):
     optimizer: Any = None
     scan: Any = None
     limits: Any = None
+    figures: bool = setting(True, doc="write the run's PNG figures (the numbers are written either way)")
     compare: Any = None
     case: CaseSettings = setting(default_factory=CaseSettings, doc="the case this job solves")
     solver: SolverSettings = setting(default_factory=SolverSettings, doc="the solver this job runs")

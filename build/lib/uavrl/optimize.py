@@ -38,6 +38,7 @@ class OptimizeConfig(SeededConfig):
     problem: Any = None
     optimizer: Any = None
     limits: Any = None
+    figures: bool = setting(True, doc="write the run's PNG figures (the numbers are written either way)")
     budget: int = setting(2000, doc="objective evaluations (training resolution), exactly", ge=1, le=10**10,
                           integer=True)
     validate: int = setting(4, doc="best distinct designs re-evaluated at the report resolution", ge=1, le=1000,

@@ -24,6 +24,7 @@ from omegaconf import DictConfig
 from uavrl import app
 from uavrl.config import settings
 from uavrl.experiment import RootConfig
+from uavrl.settings import setting
 from uavrl.solvers import groundtruth
 from uavrl.solvers.groundtruth import Plan, run
 
@@ -40,6 +41,7 @@ class ScanConfig(RootConfig):
     problem: Any = None
     scan: Any = None
     limits: Any = None
+    figures: bool = setting(True, doc="write the run's PNG figures (the numbers are written either way)")
 
 
 def prepare(cfg: DictConfig) -> Plan:

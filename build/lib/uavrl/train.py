@@ -43,6 +43,7 @@ class TrainConfig(SeededConfig):
     logger: Any = None
     train: Any = None
     limits: Any = None
+    figures: bool = setting(True, doc="write the run's PNG figures (the numbers are written either way)")
     compile: CompileSettings = setting(default_factory=CompileSettings, doc="torch.compile of the update step")
 
 

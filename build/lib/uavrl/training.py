@@ -38,6 +38,9 @@ class TrainSettings(Settings):
     eval_every: int = setting(20, doc="iterations between greedy-policy episodes (eval/* metrics)", ge=1, integer=True)
     validate: int = setting(4, doc="best distinct designs re-evaluated at the report resolution", ge=1, le=1000,
                             integer=True)
+    torch_threads: int = setting(1, doc="torch threads of the training process (the networks are small: one "
+                                        "thread is fastest, and never oversubscribes the cores); the coverage "
+                                        "kernel has its own (coverage.threads)", ge=1, le=1024, integer=True)
 
 
 def evaluations_after(batches: int, frames_per_batch: int, envs: int, n_steps: int, eval_every: int) -> int:

@@ -23,6 +23,7 @@ defaults:
 
 seed: 0
 device: cpu
+figures: false          # the run's PNG figures (the numbers are written either way)
 resume: auto          # a job whose folder holds its finished run is skipped, an unfinished one resumed
 validate: 4
 only_assemble: false

@@ -17,6 +17,7 @@ budget: 2000      # objective evaluations, exactly
 validate: 4       # best distinct designs re-evaluated at the report resolution
 seed: 0
 device: cpu
+figures: true          # the run's PNG figures (the numbers are written either way)
 resume: null
 
 hydra:

@@ -14,6 +14,7 @@ defaults:
   - _self_
 
 device: cpu
+figures: true          # the run's PNG figures (the numbers are written either way)
 resume: null
 
 hydra:

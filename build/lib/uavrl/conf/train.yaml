@@ -17,6 +17,7 @@ defaults:
 
 seed: 0
 device: cpu
+figures: true          # the run's PNG figures (the numbers are written either way)
 resume: null      # a run folder to continue, or auto (continue the run in this run's own folder if any)
 compile:          # torch.compile of the update step
   enabled: false

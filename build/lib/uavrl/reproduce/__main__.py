@@ -19,6 +19,8 @@ from uavrl.reproduce.settings import ReproduceConfig, ReproduceSettings
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
+    validate_only = "--validate-only" in argv
+    argv = [a for a in argv if a != "--validate-only"]
     launcher = [a for a in argv if a.startswith(("hydra/launcher=", "hydra.launcher."))]
     try:
         if any(a in ("-m", "--multirun") for a in argv):
@@ -30,13 +32,17 @@ def main(argv: list[str] | None = None) -> int:
         print(f"uavrl.reproduce: error: {e}", file=sys.stderr)
         return 2
     if not root.only_assemble:
-        write_inputs(s)
+        created = write_inputs(s)
         phases = [p for p in commands(s) if not s.phases or p.name in s.phases]
         for phase in phases:  # every job of every phase is checked before the first one runs
             if run_phase(phase, launcher, validate_only=True):
-                print(f"uavrl.reproduce: error: phase {phase.name} ({phase.command()}) is not valid: nothing was run",
-                      file=sys.stderr)
+                _remove(created)
+                print(f"uavrl.reproduce: error: phase {phase.name}: {phase.error} (nothing was run)", file=sys.stderr)
                 return 2
+        if validate_only:
+            _remove(created)
+            print(f"uavrl.reproduce: {len(phases)} phase(s) valid", file=sys.stderr)
+            return 0
         for phase in phases:
             code = run_phase(phase, launcher)
             if code:
@@ -52,6 +58,15 @@ def main(argv: list[str] | None = None) -> int:
     missing = f" ({len(model['missing'])} job(s) missing: see the report)" if model["missing"] else ""
     print(f"written: {out / 'REPORT.md'}, {out / 'report.html'}, {out / 'report.json'}{missing}")
     return 0
+
+
+def _remove(created: list[Path]) -> None:
+    """Undo what this run wrote before it was refused (deepest first; folders only when empty)."""
+    for path in sorted(created, key=lambda p: len(p.parts), reverse=True):
+        if path.is_file():
+            path.unlink()
+        elif path.is_dir() and not any(path.iterdir()):
+            path.rmdir()
 
 
 if __name__ == "__main__":

@@ -22,7 +22,7 @@ from uavrl.reproduce.settings import ReproduceSettings
 from uavrl.runs import atomic_write
 
 
-@dataclass(frozen=True)
+@dataclass
 class Phase:
     """One multirun: the entry point, its overrides, and what it produces."""
 
@@ -30,6 +30,7 @@ class Phase:
     entry: str
     overrides: tuple[str, ...]
     what: str
+    error: str = ""  # why its validation failed
 
     def argv(self, launcher: list[str]) -> list[str]:
         return ["-m", *self.overrides, *launcher]
@@ -88,13 +89,18 @@ def commands(s: ReproduceSettings) -> list[Phase]:
     return phases
 
 
-def write_inputs(s: ReproduceSettings) -> None:
-    """The designs files the ``paper`` phase evaluates (rewritten only when their content changes)."""
+def write_inputs(s: ReproduceSettings) -> list[Path]:
+    """The designs files the ``paper`` phase evaluates (rewritten only when their content changes);
+    returns the files and folders this call created (so a refused reproduction can remove them)."""
+    created = [p for p in (Path(s.dir), Path(s.dir) / "inputs") if not p.exists()]
     for curve in ("spiral", "oval"):
         path = Path(s.dir) / "inputs" / f"paper_{curve}.csv"
         text = paper_csv(curve)
+        if not path.is_file():
+            created.append(path)
         if not path.is_file() or path.read_text() != text:
             atomic_write(path, text)
+    return created
 
 
 def run_phase(phase: Phase, launcher: list[str], validate_only: bool = False) -> int:
@@ -106,5 +112,6 @@ def run_phase(phase: Phase, launcher: list[str], validate_only: bool = False) ->
     p = subprocess.run([sys.executable, "-m", f"uavrl.{phase.entry}", *phase.argv(launcher), *extra],
                        capture_output=validate_only, text=True)
     if validate_only and p.returncode:
-        sys.stderr.write(p.stderr)
+        lines = [ln for ln in p.stderr.strip().splitlines() if ln.strip()]
+        phase.error = lines[-1].split(": error: ", 1)[-1] if lines else f"exit {p.returncode}"
     return p.returncode

@@ -53,6 +53,7 @@ class Plan:
     search: CoverageSpec
     total_frames: int
     chunk: int
+    figures: bool = True
 
 
 def prepare(cfg: DictConfig) -> Plan:
@@ -93,7 +94,7 @@ def prepare(cfg: DictConfig) -> Plan:
     check_time(total * 1.1, res, limits, "training", "use a smaller train.total_frames or env.grid_n / a larger env.dt")
     chunk = batch_that_fits(res, limits, backend, max(64, env.batch_size // env.num_workers))
     return Plan(int(cfg.seed), settings(CompileSettings, cfg.compile, "compile"), phys, problem, env, agent, logger, t,
-                search, total, chunk)
+                search, total, chunk, bool(cfg.get("figures", True)))
 
 
 def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
@@ -108,6 +109,7 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
     logging.getLogger("torchrl").setLevel(logging.WARNING)
     p, t, e = plan, plan.train, plan.env
     seed = p.seed
+    torch.set_num_threads(t.torch_threads)
     torch.manual_seed(seed)
     objective = Objective(p.phys, p.problem, p.search, chunk=plan.chunk)
     start = p.phys.design[0]
@@ -232,9 +234,10 @@ def finish(plan: Plan, folder: RunFolder, tracker: BestTracker, greedy: list[flo
                            greedy_final=greedy_val.record(0, p.problem), frames=frames,
                            gradient_updates=updater.count, group_steps=dict(updater.steps))
     folder.write_json("result.json", result)
-    write_figures(folder, p.phys, val)
-    plot_learning_curve(folder.file("learning_curve.png"), [(x.evaluations, x.objective) for x in tracker.trace],
-                        f"{p.problem.name} best objective [{p.problem.unit}]")
+    if p.figures:
+        write_figures(folder, p.phys, val)
+        plot_learning_curve(folder.file("learning_curve.png"), [(x.evaluations, x.objective) for x in tracker.trace],
+                            f"{p.problem.name} best objective [{p.problem.unit}]")
     print(summary_line(result))
 
 

@@ -37,6 +37,7 @@ class Plan:
     search: CoverageSpec
     batch: int
     coarse: int
+    figures: bool = True
 
 
 def prepare(cfg: DictConfig) -> Plan:
@@ -63,7 +64,7 @@ def prepare(cfg: DictConfig) -> Plan:
     check_time(coarse + s.refine_evaluations(dim), res, limits, f"the scan ({s.n}^{dim} coarse designs)",
                f"use scan.n <= {fit_n}")
     batch = batch_that_fits(res, limits, backend, s.batch)
-    return Plan(phys, problem, s, search_res, batch, coarse)
+    return Plan(phys, problem, s, search_res, batch, coarse, bool(cfg.get("figures", True)))
 
 
 def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
@@ -88,8 +89,9 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
     with open(folder.file("landscape.npz"), "wb") as fh:
         np.savez(fh, objective=landscape.numpy(), param_names=np.array(p.phys.curve.param_names),
                  **{f"axis_{n}": a.numpy() for n, a in zip(p.phys.curve.param_names, axes)})
-    plot_landscape(folder.file("landscape.png"), p.phys, p.problem, axes, landscape, result)
-    write_figures(folder, p.phys, val)
+    if p.figures:
+        plot_landscape(folder.file("landscape.png"), p.phys, p.problem, axes, landscape, result)
+        write_figures(folder, p.phys, val)
     print(summary_line(result))
     return 0
 

@@ -48,6 +48,7 @@ class Plan:
     optimizer: OptimizerConfig
     search: CoverageSpec
     chunk: int
+    figures: bool = True
 
 
 def prepare(cfg: DictConfig) -> Plan:
@@ -68,7 +69,8 @@ def prepare(cfg: DictConfig) -> Plan:
                      {"coverage.dt": phys.coverage.dt, "coverage.grid_n": phys.coverage.grid_n},
                      what="one design at the report resolution (coverage.*)")
     check_time(keys.budget, res, limits, f"budget={keys.budget}", "use a smaller budget")
-    return Plan(int(cfg.seed), keys, phys, problem, opt, search, batch_that_fits(res, limits, backend, 256))
+    return Plan(int(cfg.seed), keys, phys, problem, opt, search, batch_that_fits(res, limits, backend, 256),
+                bool(cfg.get("figures", True)))
 
 
 def unit_objective(budget: Budget, phys: Physics, problem: Problem) -> Any:
@@ -108,11 +110,12 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
     result = solver_result("optimizer", p.optimizer.name, p.phys, p.problem, tracker, val, p.search, p.seed,
                            budget=p.keys.budget, library=OPTIMIZERS[p.optimizer.name].library)
     folder.write_json("result.json", result)
-    write_figures(folder, p.phys, val)
-    from uavrl.plots import plot_learning_curve
+    if p.figures:
+        from uavrl.plots import plot_learning_curve
 
-    plot_learning_curve(folder.file("convergence.png"), [(t.evaluations, t.objective) for t in tracker.trace],
-                        f"{p.problem.name} best objective [{p.problem.unit}]")
+        write_figures(folder, p.phys, val)
+        plot_learning_curve(folder.file("convergence.png"), [(t.evaluations, t.objective) for t in tracker.trace],
+                            f"{p.problem.name} best objective [{p.problem.unit}]")
     print(summary_line(result))
     return 0
 

@@ -1,11 +1,11 @@
 # @package _global_
-# The default comparison: every solver, every case, 5 seeds, 2000 evaluations each (docs/compare.md).
+# The default comparison: every solver, every case, 5 seeds, 1000 evaluations each (docs/compare.md).
 defaults:
   - /compare/compare_schema@compare
 
 compare:
   name: default
-  budget: 2000
+  budget: 1000
   seeds: 5
   cases: [P1, P2, P3a, P3b, P4_spiral_feasible, P4_spiral_infeasible, P4_oval]
   solvers: [td3, ddpg, td3_nolearn, cmaes, de, sobol, random, tpe]

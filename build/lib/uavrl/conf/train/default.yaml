@@ -12,3 +12,4 @@ updates_per_batch: 16     # 0: no learning (the comparison's TD3-without-learnin
 checkpoint_every: 20      # collector iterations
 eval_every: 20            # iterations between greedy-policy episodes (eval/* metrics)
 validate: 4               # best distinct designs re-evaluated at the report resolution
+torch_threads: 1         # the networks are small: one thread is fastest (the coverage kernel has its own)

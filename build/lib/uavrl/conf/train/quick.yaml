@@ -12,3 +12,4 @@ updates_per_batch: 4
 checkpoint_every: 2
 eval_every: 2
 validate: 2
+torch_threads: 1         # the networks are small: one thread is fastest (the coverage kernel has its own)

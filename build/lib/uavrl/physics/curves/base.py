@@ -266,18 +266,26 @@ class Curve(ABC):
         params = torch.as_tensor(params, dtype=torch.float64)
         return self._exact_power(params, dt)
 
+    smooth_pieces: ClassVar[int] = 1
+    """The period splits into this many equal pieces on which the motion is smooth (ovals: the four
+    quarters, joined by kinks): the ``exact`` power is sampled piece by piece, never across a join."""
+
     def _exact_power(self, params: Tensor, dt: float) -> Tensor:
-        t = sample_steps(self.period, dt, midpoint=True, like=params)[None, :]
+        piece = self.period / self.smooth_pieces
+        local = sample_steps(piece, dt, midpoint=True, like=params)
+        t = torch.cat([k * piece + local for k in range(self.smooth_pieces)])[None, :]
         kin = self.local_polar(params[:, None, :], t, derivatives=True).to_cartesian()
         return power_eq8(kin, self.scenario).mean(-1)
 
 
 def sample_steps(length: float, dt: float, midpoint: bool, like: Tensor) -> Tensor:
-    """Sample times in s: midpoints ``(j + 1/2) dt`` or ends ``(j + 1) dt`` of the ``floor(length/dt)``
-    steps that fit in ``length`` (at least one)."""
-    n = max(1, int(math.floor(length / dt + 1e-9)))
+    """Sample times in s that cover ``[0, length]`` with ``n = ceil(length/dt)`` equal steps of
+    ``h = length/n <= dt``: their midpoints ``(j + 1/2) h`` or ends ``(j + 1) h``. (A ``dt`` that does
+    not divide ``length`` neither drops the remainder nor overshoots it.)"""
+    n = max(1, int(math.ceil(length / dt - 1e-9)))
+    h = length / n
     j = torch.arange(n, dtype=like.dtype, device=like.device)
-    return (j + 0.5) * dt if midpoint else (j + 1.0) * dt
+    return (j + 0.5) * h if midpoint else (j + 1.0) * h
 
 
 def sign_of(negative: Tensor, like: Tensor) -> Tensor:

@@ -49,6 +49,7 @@ class Oval(Curve):
     )
     options = {"schedule": ("delay", "rotate", "both"), "traverse": ("continuous", "jump")}
     energy_methods = ("exact", "eq16")
+    smooth_pieces = 4  # the quarters of eq. (5)
     doc = "Table 3's 'Oval 2' is the default design (a = 2510 m, b = 4000 m)."
 
     def check_design(self, params: Tensor, where: Where = "") -> None:

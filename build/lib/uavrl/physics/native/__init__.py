@@ -168,13 +168,18 @@ def set_default_threads(n: int | None) -> None:
 
 def default_threads() -> int:
     """The kernel's thread count: :func:`set_default_threads`, else ``$UAVRL_THREADS``, else
-    ``torch.get_num_threads()`` (which honours ``OMP_NUM_THREADS``, as set by joblib's workers)."""
+    ``$OMP_NUM_THREADS`` (joblib's workers set it to their share of the cores), else the cores this
+    process may run on. Independent of torch's own thread count (training runs torch on one thread)."""
     if _THREADS is not None:
         return _THREADS
-    env = os.environ.get("UAVRL_THREADS", "").strip()
-    if env.isdigit() and int(env) > 0:
-        return int(env)
-    return max(1, torch.get_num_threads())
+    for var in ("UAVRL_THREADS", "OMP_NUM_THREADS"):
+        env = os.environ.get(var, "").strip()
+        if env.isdigit() and int(env) > 0:
+            return int(env)
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
 
 
 LAST_WORK: dict[str, int] = {}
