@@ -23,7 +23,6 @@ import torch
 from uavrl.compare import headline_cell
 from uavrl.config import compose, settings
 from uavrl.envs.settings import EnvSettings
-from uavrl.errors import ConfigError
 from uavrl.experiment import build_physics
 from uavrl.groundtruth import ScanSettings, grid, grid_axes, search
 from uavrl.objective import Objective, search_spec
