@@ -1,9 +1,0 @@
-# @package _global_
-# P2 on its paper curve (oval).
-defaults:
-  - override /problem: P2
-  - override /curve: oval
-
-case:
-  name: P2
-  label: P2 (oval)

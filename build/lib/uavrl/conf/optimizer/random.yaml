@@ -1,7 +1,0 @@
-# Uniform random search over the box.
-defaults:
-  - random_schema
-  - _self_
-
-name: random
-batch: 16

@@ -1,7 +1,0 @@
-# @package _global_
-defaults:
-  - override /optimizer: cmaes
-
-solver:
-  name: cmaes
-  kind: optimizer

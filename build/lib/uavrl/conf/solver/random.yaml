@@ -1,7 +1,0 @@
-# @package _global_
-defaults:
-  - override /optimizer: random
-
-solver:
-  name: random
-  kind: optimizer

@@ -1,7 +1,0 @@
-# @package _global_
-defaults:
-  - override /optimizer: sobol
-
-solver:
-  name: sobol
-  kind: optimizer
