@@ -199,7 +199,13 @@ def work_per_eval(curve: str, grid_n: int, dt: float) -> dict:
     """Brute-force operation count of one evaluation, and the tests (block bounds + single samples)
     each backend's hierarchy does."""
     from uavrl.physics import CoverageSpec, Scenario, make_curve, native
-    from uavrl.physics.coverage import FINEST_BLOCK, default_levels, sample_times, user_grid, work_profile
+    from uavrl.physics.coverage import (
+        FINEST_BLOCK,
+        default_levels,
+        sample_times,
+        user_grid,
+        work_profile,
+    )
 
     c = make_curve(curve, Scenario())
     spec = CoverageSpec(grid_n=grid_n, dt=dt)

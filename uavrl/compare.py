@@ -28,13 +28,13 @@ from typing import Any
 from omegaconf import DictConfig
 
 from uavrl import app
-from uavrl.agents.update import CompileSettings
 from uavrl.config import compose, is_sweep_override, settings
 from uavrl.errors import ConfigError, check_choice
-from uavrl.experiment import SeededConfig
 from uavrl.runs import RunFolder
 from uavrl.settings import Settings, setting
 from uavrl.solvers import agent, groundtruth, optimizer
+from uavrl.solvers.agent import TrainConfig
+from uavrl.solvers.optimizer import OptimizeConfig
 
 KINDS = {"agent": agent, "optimizer": optimizer, "scan": groundtruth}
 
@@ -85,29 +85,13 @@ class SolverSettings(Settings):
 
 
 @dataclass(frozen=True)
-class CompareConfig(SeededConfig):
+class CompareConfig(TrainConfig, OptimizeConfig):
     """``conf/compare.yaml``: the union of what the solvers read, plus the comparison's keys."""
 
-    scenario: Any = None
-    curve: Any = None
-    energy: Any = None
-    coverage: Any = None
-    env: Any = None
-    problem: Any = None
-    agent: Any = None
-    logger: Any = None
-    train: Any = None
-    optimizer: Any = None
     scan: Any = None
-    limits: Any = None
-    figures: bool = setting(True, doc="write the run's PNG figures (the numbers are written either way)")
     compare: Any = None
     case: CaseSettings = setting(default_factory=CaseSettings, doc="the case this job solves")
     solver: SolverSettings = setting(default_factory=SolverSettings, doc="the solver this job runs")
-    compile: CompileSettings = setting(default_factory=CompileSettings, doc="torch.compile of agents' updates")
-    budget: int = setting(2000, doc="optimisers' budget (= compare.budget)", ge=1, le=10**10, integer=True)
-    validate: int = setting(4, doc="best distinct designs re-evaluated at the report resolution", ge=1, le=1000,
-                            integer=True)
     only_assemble: bool = setting(False, doc="assemble the report from compare.dir without running jobs")
 
 

@@ -102,8 +102,15 @@ def config_error_line(exc: BaseException) -> str:
     """One line that says what is wrong with a command line or config, from the structured fields
     of the exceptions Hydra and OmegaConf raise (the key, the value, the options), not their text."""
     from hydra.errors import MissingConfigException, OverrideParseException
-    from omegaconf.errors import (ConfigAttributeError, ConfigKeyError, ConfigTypeError, InterpolationResolutionError,
-                                  MissingMandatoryValue, OmegaConfBaseException, ValidationError)
+    from omegaconf.errors import (
+        ConfigAttributeError,
+        ConfigKeyError,
+        ConfigTypeError,
+        InterpolationResolutionError,
+        MissingMandatoryValue,
+        OmegaConfBaseException,
+        ValidationError,
+    )
 
     chain = _chain(exc)
     for e in chain:

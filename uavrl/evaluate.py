@@ -22,7 +22,6 @@ import json
 import sys
 import time
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import torch
@@ -33,12 +32,19 @@ from uavrl import app, interrupt
 from uavrl.config import settings
 from uavrl.designs import load_designs
 from uavrl.errors import ConfigError
-from uavrl.experiment import Physics, RootConfig, build_physics
+from uavrl.experiment import CurveConfig, Physics, build_physics
 from uavrl.physics import evaluate_designs
 from uavrl.physics.coverage import resolve_backend
 from uavrl.physics.evaluator import bad_power
-from uavrl.resources import (Limits, Resolution, batch_that_fits, check_disk, check_evaluation, check_time,
-                             resolution_of)
+from uavrl.resources import (
+    Limits,
+    Resolution,
+    batch_that_fits,
+    check_disk,
+    check_evaluation,
+    check_time,
+    resolution_of,
+)
 from uavrl.runs import RunFolder
 from uavrl.settings import setting
 
@@ -46,14 +52,9 @@ RESULTS = "results.jsonl"
 
 
 @dataclass(frozen=True)
-class EvaluateConfig(RootConfig):
+class EvaluateConfig(CurveConfig):
     """``conf/evaluate.yaml``: its own keys (the groups are validated by their own classes)."""
 
-    scenario: Any = None
-    curve: Any = None
-    energy: Any = None
-    coverage: Any = None
-    limits: Any = None
     designs: str | None = setting(None, doc="CSV of designs (header: the curve's parameters)", optional=True)
     max_plots: int = setting(8, doc="PNG figures for at most this many designs", ge=0, integer=True)
     batch: int = setting(16, doc="designs per batched pass (lowered to what limits.memory_gib allows)",

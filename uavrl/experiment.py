@@ -10,6 +10,7 @@ imports another; they all import this.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import torch
 from omegaconf import DictConfig
@@ -34,9 +35,39 @@ class RootConfig(Settings):
     resume: str | None = setting(None, doc="a run folder to continue, or auto", optional=True)
 
 
+def seed_setting() -> Any:
+    return setting(0, doc="seed of everything random in the run", ge=0, le=2**31 - 1, integer=True)
+
+
 @dataclass(frozen=True)
-class SeededConfig(RootConfig):
-    seed: int = setting(0, doc="seed of everything random in the run", ge=0, le=2**31 - 1, integer=True)
+class PhysicsConfig(RootConfig):
+    """A primary config with the physics groups (``scenario``, ``energy``, ``coverage``) and ``limits``."""
+
+    scenario: Any = None
+    energy: Any = None
+    coverage: Any = None
+    limits: Any = None
+
+
+@dataclass(frozen=True)
+class CurveConfig(PhysicsConfig):
+    """... and a trajectory family (``curve``)."""
+
+    curve: Any = None
+
+
+@dataclass(frozen=True)
+class SearchConfig(CurveConfig):
+    """... and a problem searched at the training resolution (``env``, ``problem``) by a solver."""
+
+    env: Any = None
+    problem: Any = None
+    figures: bool = setting(True, doc="write the run's PNG figures (the numbers are written either way)")
+
+
+@dataclass(frozen=True)
+class SeededSearchConfig(SearchConfig):
+    seed: int = seed_setting()
 
 
 @dataclass

@@ -19,23 +19,25 @@ from omegaconf import DictConfig
 
 from uavrl import app
 from uavrl.config import settings
-from uavrl.experiment import Physics, SeededConfig, build_physics
+from uavrl.experiment import CurveConfig, Physics, build_physics, seed_setting
 from uavrl.pareto import ParetoSettings, dense_front, evaluator, nsga2_front
 from uavrl.physics.coverage import resolve_backend, window_length
-from uavrl.resources import Limits, batch_that_fits, check_evaluation, check_time, resolution_of
+from uavrl.resources import (
+    Limits,
+    batch_that_fits,
+    check_evaluation,
+    check_time,
+    resolution_of,
+)
 from uavrl.runs import RunFolder
 
 
 @dataclass(frozen=True)
-class FrontierConfig(SeededConfig):
+class FrontierConfig(CurveConfig):
     """``conf/frontier.yaml``: its own keys (the groups are validated by their own classes)."""
 
-    scenario: Any = None
-    curve: Any = None
-    energy: Any = None
-    coverage: Any = None
     pareto: Any = None
-    limits: Any = None
+    seed: int = seed_setting()
 
 
 @dataclass

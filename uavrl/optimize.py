@@ -13,36 +13,13 @@ scratch on ``resume=`` (the optimisers keep no checkpoint).
 from __future__ import annotations
 
 import sys
-from dataclasses import dataclass
-from typing import Any
 
 from omegaconf import DictConfig
 
 from uavrl import app
 from uavrl.config import settings
-from uavrl.experiment import SeededConfig
-from uavrl.settings import setting
 from uavrl.solvers import optimizer
-from uavrl.solvers.optimizer import Plan, run
-
-
-@dataclass(frozen=True)
-class OptimizeConfig(SeededConfig):
-    """``conf/optimize.yaml``: its own keys (the groups are validated by their own classes)."""
-
-    scenario: Any = None
-    curve: Any = None
-    energy: Any = None
-    coverage: Any = None
-    env: Any = None
-    problem: Any = None
-    optimizer: Any = None
-    limits: Any = None
-    figures: bool = setting(True, doc="write the run's PNG figures (the numbers are written either way)")
-    budget: int = setting(2000, doc="objective evaluations (training resolution), exactly", ge=1, le=10**10,
-                          integer=True)
-    validate: int = setting(4, doc="best distinct designs re-evaluated at the report resolution", ge=1, le=1000,
-                            integer=True)
+from uavrl.solvers.optimizer import OptimizeConfig, Plan, run
 
 
 def prepare(cfg: DictConfig) -> Plan:

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import sys
 from dataclasses import dataclass
-from typing import Any
 
 from omegaconf import DictConfig
 
@@ -20,7 +19,7 @@ from uavrl import app
 from uavrl.audit import audit, findings, markdown
 from uavrl.config import settings
 from uavrl.errors import ConfigError, check_choice
-from uavrl.experiment import RootConfig
+from uavrl.experiment import PhysicsConfig
 from uavrl.physics import CoverageSpec, Scenario
 from uavrl.physics.coverage import WINDOWS
 from uavrl.resources import Limits, check_evaluation, resolution_of
@@ -29,11 +28,9 @@ from uavrl.settings import setting
 
 
 @dataclass(frozen=True)
-class PaperCheckConfig(RootConfig):
-    scenario: Any = None
-    energy: Any = None
-    coverage: Any = None
-    limits: Any = None
+class PaperCheckConfig(PhysicsConfig):
+    """``conf/paper_check.yaml``: its own keys (the groups are validated by their own classes)."""
+
     energy_dts: tuple[float, ...] = setting(default_factory=lambda: (0.1, 1.0, 4.0, 10.0),
                                             doc="power sample steps to try (s)")
     windows: tuple[str, ...] = setting(default_factory=lambda: ("tau", "steady"), doc="coverage windows to try")

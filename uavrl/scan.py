@@ -16,32 +16,13 @@ An infeasible constrained problem (P4 with T_th below what the box allows) is re
 from __future__ import annotations
 
 import sys
-from dataclasses import dataclass
-from typing import Any
 
 from omegaconf import DictConfig
 
 from uavrl import app
 from uavrl.config import settings
-from uavrl.experiment import RootConfig
-from uavrl.settings import setting
 from uavrl.solvers import groundtruth
-from uavrl.solvers.groundtruth import Plan, run
-
-
-@dataclass(frozen=True)
-class ScanConfig(RootConfig):
-    """``conf/scan.yaml``: its own keys (the groups are validated by their own classes)."""
-
-    scenario: Any = None
-    curve: Any = None
-    energy: Any = None
-    coverage: Any = None
-    env: Any = None
-    problem: Any = None
-    scan: Any = None
-    limits: Any = None
-    figures: bool = setting(True, doc="write the run's PNG figures (the numbers are written either way)")
+from uavrl.solvers.groundtruth import Plan, ScanConfig, run
 
 
 def prepare(cfg: DictConfig) -> Plan:

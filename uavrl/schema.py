@@ -20,13 +20,21 @@ from collections.abc import Callable
 from dataclasses import field, fields, make_dataclass
 from functools import cache
 from types import UnionType
-from typing import Any, Dict, List, Optional, Union, get_args, get_origin, get_type_hints
+from typing import (
+    Any,
+    Dict,
+    List,
+    Optional,
+    Union,
+    get_args,
+    get_origin,
+    get_type_hints,
+)
 
 from omegaconf import MISSING as REQUIRED
 from omegaconf import DictConfig, OmegaConf
 
 from uavrl.errors import ConfigError
-from uavrl.settings import field_types
 
 
 def _omegaconf_type(hint: Any) -> Any:
@@ -124,10 +132,10 @@ GROUPS: dict[str, Callable[[], dict[str, type]]] = {
 ROOTS: dict[str, tuple[str, tuple[str, ...]]] = {
     "evaluate": ("uavrl.evaluate:EvaluateConfig", ("scenario", "curve", "energy", "coverage", "limits")),
     "paper_check": ("uavrl.paper_check:PaperCheckConfig", ("scenario", "energy", "coverage", "limits")),
-    "train": ("uavrl.train:TrainConfig", ("scenario", "curve", "energy", "coverage", "env", "problem", "agent",
+    "train": ("uavrl.solvers.agent:TrainConfig", ("scenario", "curve", "energy", "coverage", "env", "problem", "agent",
                                           "logger", "train", "limits")),
-    "scan": ("uavrl.scan:ScanConfig", ("scenario", "curve", "energy", "coverage", "env", "problem", "scan", "limits")),
-    "optimize": ("uavrl.optimize:OptimizeConfig", ("scenario", "curve", "energy", "coverage", "env", "problem",
+    "scan": ("uavrl.solvers.groundtruth:ScanConfig", ("scenario", "curve", "energy", "coverage", "env", "problem", "scan", "limits")),
+    "optimize": ("uavrl.solvers.optimizer:OptimizeConfig", ("scenario", "curve", "energy", "coverage", "env", "problem",
                                                    "optimizer", "limits")),
     "compare": ("uavrl.compare:CompareConfig", ("scenario", "curve", "energy", "coverage", "env", "problem", "agent",
                                                 "logger", "train", "optimizer", "scan", "limits", "compare")),
@@ -173,8 +181,3 @@ def check_strict(cfg: DictConfig, path: str = "") -> None:
         if isinstance(node, DictConfig):
             check_strict(node, f"{full}.")
 
-
-def group_fields(cls: type) -> list[str]:
-    """The fields of a root settings class that hold config groups (typed ``Any``)."""
-    hints = field_types(cls)
-    return [f.name for f in fields(cls) if hints[f.name] is Any]

@@ -15,36 +15,13 @@ continues it, and may raise ``train.total_frames`` or change ``coverage.*`` (the
 from __future__ import annotations
 
 import sys
-from dataclasses import dataclass
-from typing import Any
 
 from omegaconf import DictConfig
 
 from uavrl import app
-from uavrl.agents.update import CompileSettings
 from uavrl.config import settings
-from uavrl.experiment import SeededConfig
-from uavrl.settings import setting
 from uavrl.solvers import agent
-from uavrl.solvers.agent import Plan, run
-
-
-@dataclass(frozen=True)
-class TrainConfig(SeededConfig):
-    """``conf/train.yaml``: its own keys (the groups are validated by their own classes)."""
-
-    scenario: Any = None
-    curve: Any = None
-    energy: Any = None
-    coverage: Any = None
-    env: Any = None
-    problem: Any = None
-    agent: Any = None
-    logger: Any = None
-    train: Any = None
-    limits: Any = None
-    figures: bool = setting(True, doc="write the run's PNG figures (the numbers are written either way)")
-    compile: CompileSettings = setting(default_factory=CompileSettings, doc="torch.compile of the update step")
+from uavrl.solvers.agent import Plan, TrainConfig, run
 
 
 def prepare(cfg: DictConfig) -> Plan:

@@ -5,8 +5,15 @@ module with an :class:`Algorithm` subclass decorated with :func:`register_algori
 (docs/extending.md). TorchRL is imported only when an agent is built.
 """
 
-from uavrl.agents.base import (ALGORITHMS, AgentConfig, Algorithm, NoisyAgentConfig, ParamGroup, make_algorithm,
-                               register_algorithm)
+from uavrl.agents.base import (
+                               ALGORITHMS,
+                               AgentConfig,
+                               Algorithm,
+                               NoisyAgentConfig,
+                               ParamGroup,
+                               make_algorithm,
+                               register_algorithm,
+)
 from uavrl.agents.ddpg import DDPG
 from uavrl.agents.td3 import TD3, TD3Config
 

@@ -5,7 +5,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from uavrl.agents.base import Algorithm, NoisyAgentConfig, ParamGroup, register_algorithm
+from uavrl.agents.base import (
+    Algorithm,
+    NoisyAgentConfig,
+    ParamGroup,
+    register_algorithm,
+)
 from uavrl.settings import setting
 
 

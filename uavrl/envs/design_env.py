@@ -22,7 +22,15 @@ from functools import partial
 import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
-from torchrl.envs import Compose, EnvBase, EnvCreator, ParallelEnv, RewardSum, StepCounter, TransformedEnv
+from torchrl.envs import (
+    Compose,
+    EnvBase,
+    EnvCreator,
+    ParallelEnv,
+    RewardSum,
+    StepCounter,
+    TransformedEnv,
+)
 
 from uavrl.errors import check_choice
 from uavrl.objective import Objective

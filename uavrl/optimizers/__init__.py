@@ -4,8 +4,20 @@
 ``random`` (NumPy) and ``tpe`` (optuna); see :mod:`uavrl.optimizers.library`.
 """
 
-from uavrl.optimizers.base import OPTIMIZERS, Optimizer, OptimizerConfig, make_optimizer, register_optimizer
-from uavrl.optimizers.library import CMAES, TPE, DifferentialEvolution, RandomSearch, Sobol
+from uavrl.optimizers.base import (
+           OPTIMIZERS,
+           Optimizer,
+           OptimizerConfig,
+           make_optimizer,
+           register_optimizer,
+)
+from uavrl.optimizers.library import (
+           CMAES,
+           TPE,
+           DifferentialEvolution,
+           RandomSearch,
+           Sobol,
+)
 
 __all__ = ["CMAES", "OPTIMIZERS", "TPE", "DifferentialEvolution", "Optimizer", "OptimizerConfig", "RandomSearch",
            "Sobol", "make_optimizer", "register_optimizer"]

@@ -18,7 +18,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uavrl.optimizers.base import Optimizer, OptimizerConfig, UnitObjective, register_optimizer
+from uavrl.optimizers.base import (
+    Optimizer,
+    OptimizerConfig,
+    UnitObjective,
+    register_optimizer,
+)
 from uavrl.settings import setting
 
 

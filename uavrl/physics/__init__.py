@@ -5,9 +5,28 @@ Trajectory families (eq. 1-5, :mod:`uavrl.physics.curves`), propulsion power (eq
 coverage and outage maps (eq. 9-10).
 """
 
-from uavrl.physics.coverage import CoverageResult, CoverageSpec, coverage, outage_maps, user_grid
-from uavrl.physics.curves import CURVES, Curve, Oval, Param, Spiral, make_curve, register_curve
-from uavrl.physics.energy import average_power, oval_power_eq16, power_eq8, spiral_power_eq13
+from uavrl.physics.coverage import (
+    CoverageResult,
+    CoverageSpec,
+    coverage,
+    outage_maps,
+    user_grid,
+)
+from uavrl.physics.curves import (
+    CURVES,
+    Curve,
+    Oval,
+    Param,
+    Spiral,
+    make_curve,
+    register_curve,
+)
+from uavrl.physics.energy import (
+    average_power,
+    oval_power_eq16,
+    power_eq8,
+    spiral_power_eq13,
+)
 from uavrl.physics.evaluator import EnergySpec, Evaluation, evaluate_designs
 from uavrl.physics.scenario import Scenario
 

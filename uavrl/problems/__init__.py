@@ -4,9 +4,24 @@ Built in (:mod:`uavrl.problems.paper`): ``min_power`` (P1, P2), ``min_outage`` (
 ``min_power_outage_cap`` (P4). :class:`BestTracker` is the best-so-far bookkeeping every solver shares.
 """
 
-from uavrl.problems.base import (PROBLEMS, REWARD_FLOOR, Problem, ProblemConfig, Scores, best_index, make_problem,
-                                 rank, register_problem)
-from uavrl.problems.paper import MinOutage, MinPower, MinPowerOutageCap, OutageCapConfig, OutageConfig
+from uavrl.problems.base import (
+                                 PROBLEMS,
+                                 REWARD_FLOOR,
+                                 Problem,
+                                 ProblemConfig,
+                                 Scores,
+                                 best_index,
+                                 make_problem,
+                                 rank,
+                                 register_problem,
+)
+from uavrl.problems.paper import (
+                                 MinOutage,
+                                 MinPower,
+                                 MinPowerOutageCap,
+                                 OutageCapConfig,
+                                 OutageConfig,
+)
 from uavrl.problems.tracker import BestTracker, Candidate, TracePoint
 
 __all__ = ["PROBLEMS", "REWARD_FLOOR", "BestTracker", "Candidate", "MinOutage", "MinPower", "MinPowerOutageCap",

@@ -20,7 +20,13 @@ import torch
 from torch import Tensor
 
 from uavrl.physics import Evaluation
-from uavrl.problems.base import Problem, ProblemConfig, Scores, nan_as_inf, register_problem
+from uavrl.problems.base import (
+    Problem,
+    ProblemConfig,
+    Scores,
+    nan_as_inf,
+    register_problem,
+)
 from uavrl.settings import setting
 
 CAP_SLACK_S = 1e-9

@@ -27,17 +27,37 @@ from uavrl.agents.update import CompileSettings
 from uavrl.config import settings
 from uavrl.envs.settings import EnvSettings
 from uavrl.errors import ConfigError, check_choice
-from uavrl.experiment import Physics, build_physics, build_problem
+from uavrl.experiment import Physics, SeededSearchConfig
 from uavrl.loggers import LOGGERS, LoggerConfig, truncate_csv_logs
-from uavrl.objective import Objective, search_spec
+from uavrl.objective import Objective
 from uavrl.physics import CoverageSpec
-from uavrl.physics.coverage import resolve_backend
 from uavrl.problems import BestTracker, Problem
-from uavrl.resources import Limits, batch_that_fits, check_evaluation, check_memory, check_time, resolution_of
+from uavrl.resources import batch_that_fits, check_memory, check_time
 from uavrl.results import solver_result, summary_line, validate, write_figures
 from uavrl.runs import RunFolder
-from uavrl.training import (Checkpoint, TrainSettings, buffer_state, frame_bytes, frames_within, greedy_episode,
-                            load_buffer, make_replay_buffer, track)
+from uavrl.settings import setting
+from uavrl.solvers.common import search_setup
+from uavrl.training import (
+    Checkpoint,
+    TrainSettings,
+    buffer_state,
+    frame_bytes,
+    frames_within,
+    greedy_episode,
+    load_buffer,
+    make_replay_buffer,
+    track,
+)
+
+
+@dataclass(frozen=True)
+class TrainConfig(SeededSearchConfig):
+    """``conf/train.yaml``: its own keys (the groups are validated by their own classes)."""
+
+    agent: Any = None
+    logger: Any = None
+    train: Any = None
+    compile: CompileSettings = setting(default_factory=CompileSettings, doc="torch.compile of the update step")
 
 
 @dataclass
@@ -58,14 +78,11 @@ class Plan:
 
 def prepare(cfg: DictConfig) -> Plan:
     """Validate the whole config (every group, every rule across groups, the resources)."""
-    phys = build_physics(cfg)
-    problem = build_problem(cfg)
-    env = settings(EnvSettings, cfg.env, "env")
+    base = search_setup(cfg)
+    phys, problem, env, limits, search = base.phys, base.problem, base.env, base.limits, base.spec
     agent = settings(ALGORITHMS[check_choice("agent.name", cfg.agent.get("name"), ALGORITHMS)].Config, cfg.agent, "agent")
     logger = settings(LOGGERS[check_choice("logger.name", cfg.logger.get("name"), LOGGERS)].Config, cfg.logger, "logger")
     t = settings(TrainSettings, cfg.train, "train")
-    limits = settings(Limits, cfg.limits, "limits")
-    search = search_spec(phys, env)
     if t.frames_per_batch % env.batch_size:
         raise ConfigError(f"train.frames_per_batch={t.frames_per_batch} must be a multiple of "
                           f"env.batch_size={env.batch_size}")
@@ -78,23 +95,16 @@ def prepare(cfg: DictConfig) -> Plan:
     if t.updates_per_batch and agent.batch_size > total:
         raise ConfigError(f"agent.batch_size={agent.batch_size} exceeds train.total_frames={total}: no gradient "
                           f"update could run; use agent.batch_size <= {total} (or train.updates_per_batch=0)")
-    backend = resolve_backend(search.backend, phys.device, phys.scenario.N)
-    res = resolution_of(phys.curve, search, phys.energy)
-    check_evaluation(res, limits, backend, {"coverage.dt": search.dt, "coverage.grid_n": search.grid_n,
-                                            "energy.dt": phys.energy.dt, "scenario.tau": phys.scenario.tau},
-                     what="one design at the training resolution (env.grid_n, env.dt)")
-    report = resolution_of(phys.curve, phys.coverage, phys.energy)
-    check_evaluation(report, limits, backend, {"coverage.dt": phys.coverage.dt, "coverage.grid_n": phys.coverage.grid_n},
-                     what="one design at the report resolution (coverage.*)")
+    res = base.resolution
     per = frame_bytes(phys.curve.dim, len(problem.score_keys) + 1)
     check_memory(min(agent.buffer_size, total) * per, limits, f"a replay buffer of {min(agent.buffer_size, total)} "
                  "transitions", "use a smaller agent.buffer_size or train.total_frames")
     check_memory(t.frames_per_batch * per * 4, limits, f"a collector batch of {t.frames_per_batch} frames",
                  "use a smaller train.frames_per_batch")
     check_time(total * 1.1, res, limits, "training", "use a smaller train.total_frames or env.grid_n / a larger env.dt")
-    chunk = batch_that_fits(res, limits, backend, max(64, env.batch_size // env.num_workers))
+    chunk = batch_that_fits(res, limits, base.backend, max(64, env.batch_size // env.num_workers))
     return Plan(int(cfg.seed), settings(CompileSettings, cfg.compile, "compile"), phys, problem, env, agent, logger, t,
-                search, total, chunk, bool(cfg.get("figures", True)))
+                search, total, chunk, base.figures)
 
 
 def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:

@@ -16,17 +16,22 @@ import torch
 from omegaconf import DictConfig
 
 from uavrl.config import settings
-from uavrl.envs.settings import EnvSettings
-from uavrl.experiment import Physics, build_physics, build_problem
+from uavrl.experiment import Physics, SearchConfig
 from uavrl.groundtruth import ScanSettings, search
-from uavrl.objective import Objective, search_spec
+from uavrl.objective import Objective
 from uavrl.physics import CoverageSpec
-from uavrl.physics.coverage import resolve_backend
 from uavrl.problems import BestTracker, Problem
-from uavrl.resources import (PAIR_TESTS_PER_S, Limits, batch_that_fits, check_evaluation, check_memory, check_time,
-                             resolution_of)
+from uavrl.resources import PAIR_TESTS_PER_S, batch_that_fits, check_memory, check_time
 from uavrl.results import solver_result, summary_line, validate, write_figures
 from uavrl.runs import RunFolder
+from uavrl.solvers.common import search_setup
+
+
+@dataclass(frozen=True)
+class ScanConfig(SearchConfig):
+    """``conf/scan.yaml``: its own keys (the groups are validated by their own classes)."""
+
+    scan: Any = None
 
 
 @dataclass
@@ -41,20 +46,9 @@ class Plan:
 
 
 def prepare(cfg: DictConfig) -> Plan:
-    phys = build_physics(cfg)
-    problem = build_problem(cfg)
-    env = settings(EnvSettings, cfg.env, "env")
+    base = search_setup(cfg)
+    phys, limits, res = base.phys, base.limits, base.resolution
     s = settings(ScanSettings, cfg.scan, "scan")
-    limits = settings(Limits, cfg.limits, "limits")
-    search_res = search_spec(phys, env)
-    backend = resolve_backend(search_res.backend, phys.device, phys.scenario.N)
-    res = resolution_of(phys.curve, search_res, phys.energy)
-    check_evaluation(res, limits, backend, {"coverage.dt": env.dt, "coverage.grid_n": env.grid_n,
-                                            "energy.dt": phys.energy.dt, "scenario.tau": phys.scenario.tau},
-                     what="one design at the training resolution (env.grid_n, env.dt)")
-    check_evaluation(resolution_of(phys.curve, phys.coverage, phys.energy), limits, backend,
-                     {"coverage.dt": phys.coverage.dt, "coverage.grid_n": phys.coverage.grid_n},
-                     what="one design at the report resolution (coverage.*)")
     dim = phys.curve.dim
     coarse = s.n**dim
     per_design = 16 * 8.0  # its parameters and scores, twice (grid and landscape)
@@ -63,8 +57,8 @@ def prepare(cfg: DictConfig) -> Plan:
     fit_n = max(2, int((limits.hours * 3600 * PAIR_TESTS_PER_S / max(1.0, res.pair_tests())) ** (1 / dim)))
     check_time(coarse + s.refine_evaluations(dim), res, limits, f"the scan ({s.n}^{dim} coarse designs)",
                f"use scan.n <= {fit_n}")
-    batch = batch_that_fits(res, limits, backend, s.batch)
-    return Plan(phys, problem, s, search_res, batch, coarse, bool(cfg.get("figures", True)))
+    batch = batch_that_fits(res, limits, base.backend, s.batch)
+    return Plan(phys, base.problem, s, base.spec, batch, coarse, base.figures)
 
 
 def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:

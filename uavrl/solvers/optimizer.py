@@ -16,27 +16,42 @@ import torch
 from omegaconf import DictConfig
 
 from uavrl.config import settings
-from uavrl.envs.settings import EnvSettings
 from uavrl.errors import check_choice
-from uavrl.experiment import Physics, build_physics, build_problem
-from uavrl.objective import Budget, BudgetSpent, Objective, search_spec
+from uavrl.experiment import Physics, SeededSearchConfig
+from uavrl.objective import Budget, BudgetSpent, Objective
 from uavrl.optimizers import OPTIMIZERS, OptimizerConfig, make_optimizer
 from uavrl.physics import CoverageSpec
-from uavrl.physics.coverage import resolve_backend
 from uavrl.problems import BestTracker, Problem
-from uavrl.resources import Limits, batch_that_fits, check_evaluation, check_time, resolution_of
+from uavrl.resources import batch_that_fits, check_time
 from uavrl.results import solver_result, summary_line, validate, write_figures
 from uavrl.runs import RunFolder
 from uavrl.settings import Settings, setting
+from uavrl.solvers.common import search_setup
+
+
+def budget_setting() -> Any:
+    return setting(2000, doc="objective evaluations (training resolution), exactly", ge=1, le=10**10, integer=True)
+
+
+def validate_setting() -> Any:
+    return setting(4, doc="best distinct designs re-evaluated at the report resolution", ge=1, le=1000, integer=True)
 
 
 @dataclass(frozen=True)
 class BudgetKeys(Settings):
     """The root keys of a budgeted solver (``budget``, ``validate``)."""
 
-    budget: int = setting(2000, doc="objective evaluations (training resolution)", ge=1, le=10**10, integer=True)
-    validate: int = setting(4, doc="best distinct designs re-evaluated at the report resolution", ge=1, le=1000,
-                            integer=True)
+    budget: int = budget_setting()
+    validate: int = validate_setting()
+
+
+@dataclass(frozen=True)
+class OptimizeConfig(SeededSearchConfig):
+    """``conf/optimize.yaml``: its own keys (the groups are validated by their own classes)."""
+
+    optimizer: Any = None
+    budget: int = budget_setting()
+    validate: int = validate_setting()
 
 
 @dataclass
@@ -53,24 +68,13 @@ class Plan:
 
 def prepare(cfg: DictConfig) -> Plan:
     keys = BudgetKeys(budget=cfg.budget, validate=cfg.validate)
-    phys = build_physics(cfg)
-    problem = build_problem(cfg)
-    env = settings(EnvSettings, cfg.env, "env")
+    base = search_setup(cfg)
     name = check_choice("optimizer.name", cfg.optimizer.get("name"), OPTIMIZERS)
     opt = settings(OPTIMIZERS[name].Config, cfg.optimizer, "optimizer")
-    limits = settings(Limits, cfg.limits, "limits")
-    search = search_spec(phys, env)
-    backend = resolve_backend(search.backend, phys.device, phys.scenario.N)
-    res = resolution_of(phys.curve, search, phys.energy)
-    check_evaluation(res, limits, backend, {"coverage.dt": env.dt, "coverage.grid_n": env.grid_n,
-                                            "energy.dt": phys.energy.dt, "scenario.tau": phys.scenario.tau},
-                     what="one design at the training resolution (env.grid_n, env.dt)")
-    check_evaluation(resolution_of(phys.curve, phys.coverage, phys.energy), limits, backend,
-                     {"coverage.dt": phys.coverage.dt, "coverage.grid_n": phys.coverage.grid_n},
-                     what="one design at the report resolution (coverage.*)")
-    check_time(keys.budget, res, limits, f"budget={keys.budget}", "use a smaller budget")
-    return Plan(int(cfg.seed), keys, phys, problem, opt, search, batch_that_fits(res, limits, backend, 256),
-                bool(cfg.get("figures", True)))
+    res = base.resolution
+    check_time(keys.budget, res, base.limits, f"budget={keys.budget}", "use a smaller budget")
+    return Plan(int(cfg.seed), keys, base.phys, base.problem, opt, base.spec,
+                batch_that_fits(res, base.limits, base.backend, 256), base.figures)
 
 
 def unit_objective(budget: Budget, phys: Physics, problem: Problem) -> Any:

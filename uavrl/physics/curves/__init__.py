@@ -5,8 +5,8 @@
 """
 
 from uavrl.physics.curves.base import Curve, Kinematics, Param, Polar
-from uavrl.physics.curves.registry import CURVES, make_curve, register_curve
 from uavrl.physics.curves.oval import Oval
+from uavrl.physics.curves.registry import CURVES, make_curve, register_curve
 from uavrl.physics.curves.spiral import Spiral
 
 __all__ = ["CURVES", "Curve", "Kinematics", "Oval", "Param", "Polar", "Spiral", "make_curve", "register_curve"]

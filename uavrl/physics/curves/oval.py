@@ -32,7 +32,15 @@ import torch
 from torch import Tensor
 
 from uavrl.errors import ConfigError
-from uavrl.physics.curves.base import Curve, Param, Polar, Where, design_prefix, sample_steps, sign_of
+from uavrl.physics.curves.base import (
+    Curve,
+    Param,
+    Polar,
+    Where,
+    design_prefix,
+    sample_steps,
+    sign_of,
+)
 from uavrl.physics.curves.registry import register_curve
 from uavrl.physics.energy import oval_power_eq16
 

@@ -1,0 +1,57 @@
+"""What every solver checks and builds before it searches: physics, problem, resolutions, resources."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from omegaconf import DictConfig
+
+from uavrl.config import settings
+from uavrl.envs.settings import EnvSettings
+from uavrl.experiment import Physics, build_physics, build_problem
+from uavrl.objective import search_spec
+from uavrl.physics import CoverageSpec
+from uavrl.physics.coverage import resolve_backend
+from uavrl.problems import Problem
+from uavrl.resources import Limits, Resolution, check_evaluation, resolution_of
+
+
+@dataclass
+class Search:
+    """A solver's common ground: the physics, the problem, the MDP settings (``env.*``), the limits,
+    the training resolution it searches at, the coverage backend and the size of one evaluation."""
+
+    phys: Physics
+    problem: Problem
+    env: EnvSettings
+    limits: Limits
+    spec: CoverageSpec
+    backend: str
+    resolution: Resolution
+    figures: bool
+
+
+def check_report_resolution(phys: Physics, limits: Limits, backend: str) -> Resolution:
+    """One design at the report resolution (``coverage.*``) must fit in memory."""
+    res = resolution_of(phys.curve, phys.coverage, phys.energy)
+    check_evaluation(res, limits, backend, {"coverage.dt": phys.coverage.dt, "coverage.grid_n": phys.coverage.grid_n,
+                                            "energy.dt": phys.energy.dt, "scenario.tau": phys.scenario.tau},
+                     what="one design at the report resolution (coverage.*)")
+    return res
+
+
+def search_setup(cfg: DictConfig) -> Search:
+    """Validate the physics, the problem, ``env.*`` and ``limits.*``, and that one design fits in
+    memory at both resolutions."""
+    phys = build_physics(cfg)
+    problem = build_problem(cfg)
+    env = settings(EnvSettings, cfg.env, "env")
+    limits = settings(Limits, cfg.limits, "limits")
+    spec = search_spec(phys, env)
+    backend = resolve_backend(spec.backend, phys.device, phys.scenario.N)
+    res = resolution_of(phys.curve, spec, phys.energy)
+    check_evaluation(res, limits, backend, {"coverage.dt": env.dt, "coverage.grid_n": env.grid_n,
+                                            "energy.dt": phys.energy.dt, "scenario.tau": phys.scenario.tau},
+                     what="one design at the training resolution (env.grid_n, env.dt)")
+    check_report_resolution(phys, limits, backend)
+    return Search(phys, problem, env, limits, spec, backend, res, bool(cfg.get("figures", True)))
