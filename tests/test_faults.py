@@ -374,7 +374,7 @@ def test_coarse_time_step_never_reports_outage_longer_than_the_window(tmp_path):
     ("paper_check", ["coverage.dt=0"], "coverage.dt=0 is out of range"),
     ("paper_check", ["energy_dts=[]"], "energy_dts=[]"),
     ("scan", ["scan.refine=fancy"], "scan.refine='fancy' is not a known option: allowed zoom, local, none"),
-    ("scan", ["scan.refine_top=20"], "exceeds scan.validate"),
+    ("scan", ["scan.refine_top=40"], "exceeds scan.validate"),
 ])
 def test_bad_input_is_one_line_and_exit_2(tmp_path, entry, args, needle):
     p = uavrl(entry, *args, cwd=tmp_path)

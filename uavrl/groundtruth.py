@@ -45,7 +45,7 @@ class ScanSettings(Settings):
                           ge=3, le=1001, integer=True)
     zoom_levels: int = setting(3, doc="zoom: nested grids per refined point", ge=1, le=50, integer=True)
     local_evals: int = setting(200, doc="local: evaluations per refined point", ge=10, le=1_000_000, integer=True)
-    validate: int = setting(8, doc="best distinct designs re-evaluated at the report resolution", ge=1, le=10_000,
+    validate: int = setting(32, doc="best distinct designs re-evaluated at the report resolution", ge=1, le=10_000,
                             integer=True)
     batch: int = setting(256, doc="designs per physics call (lowered to what limits.memory_gib allows)", ge=1,
                          le=1_000_000, integer=True)

@@ -12,8 +12,9 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 
 
-class Interrupted(Exception):
-    """The run was asked to stop by a signal (``signum``)."""
+class Interrupted(BaseException):
+    """The run was asked to stop by a signal (``signum``). A BaseException, like KeyboardInterrupt,
+    so that no ``except Exception`` (ours, Hydra's, a library's) swallows it."""
 
     def __init__(self, signum: int) -> None:
         super().__init__(f"interrupted by signal {signum}")

@@ -9,5 +9,5 @@ refine_top: 4     # separate coarse optima refined
 zoom_n: 9         # zoom: grid points per parameter of each zoomed grid
 zoom_levels: 3    # zoom: nested grids per refined point
 local_evals: 200  # local: evaluations per refined point
-validate: 8       # best distinct designs re-evaluated at the report resolution (coverage.*)
+validate: 32      # best distinct designs re-evaluated at the report resolution (coverage.*)
 batch: 256        # designs per physics call

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import ClassVar, TypeVar
+from typing import Any, ClassVar, TypeVar
 
 import torch
 from torch import Tensor
@@ -78,6 +78,11 @@ class Problem(ABC):
         obj = nan_as_inf(scores["objective"])
         tie = nan_as_inf(self.tie_break(scores))
         return [(~scores["feasible"].bool()).to(torch.float64), obj, tie]
+
+    def robust_candidates(self, front: list[Any], keep: int) -> list[Any]:
+        """Designs of the energy-outage front (``Candidate``\ s sorted by worst T_max) worth validating
+        besides the best few (none by default)."""
+        return []
 
     def reward_objective(self, scores: Scores) -> Tensor:
         """The number the reward penalises (the objective, unless the problem adds a penalty)."""

@@ -15,6 +15,7 @@ Every problem runs with either curve; ``conf/problem/*.yaml`` pick the paper's p
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import torch
 from torch import Tensor
@@ -100,6 +101,20 @@ class MinPowerOutageCap(Problem):
         infeasible, power, _ = super().order(scores)
         tmax = nan_as_inf(scores["tmax_worst_s"])
         return [infeasible, torch.where(infeasible > 0, tmax, power), power]
+
+    MARGINS_S: tuple[float, ...] = (0.0, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0)
+    """Margins in s below the cap at which the cheapest design of the front is also validated."""
+
+    def robust_candidates(self, front: list[Any], keep: int) -> list[Any]:
+        """The cheapest front design with worst T_max <= T_th - m for each margin m of
+        :data:`MARGINS_S` (the first ``keep``): a design just under the cap at the training
+        resolution may break it at the report resolution, one with a margin less likely."""
+        out = []
+        for m in self.MARGINS_S[:keep]:
+            ok = [c for c in front if c.scores["tmax_worst_s"] <= self.config.t_th - m + CAP_SLACK_S]
+            if ok:
+                out.append(ok[-1])  # the front's power falls with T_max: the last is the cheapest
+        return out
 
     def reward_objective(self, scores: Scores) -> Tensor:
         """Eq. (22)-(23): power + lambda_c x (grid points over the cap)."""

@@ -1,9 +1,15 @@
 """The best-so-far bookkeeping every solver shares (TD3, DDPG, the optimisers, the ground truth).
 
-:class:`BestTracker` sees every evaluated design in the order the solver evaluated it, keeps the
-best few distinct designs under the problem's order (they are re-evaluated at the report resolution
-at the end), the design closest to a constraint (least worst T_max), and a trace of every
-improvement with the number of evaluations and the wall time it took.
+:class:`BestTracker` sees every evaluated design in the order the solver evaluated it and keeps
+
+* the best few distinct designs under the problem's order (they are re-evaluated at the report
+  resolution at the end);
+* the energy-outage front of everything seen: the designs no other beats in both worst T_max and
+  average power (its first is the design closest to an outage cap, the least worst T_max); the
+  problem may draw more designs to validate from it (:meth:`Problem.robust_candidates`: P4 takes
+  the cheapest ones with margins below its cap, since a design just under the cap at the training
+  resolution may break it at the report resolution);
+* a trace of every improvement with the number of evaluations and the wall time it took.
 """
 
 from __future__ import annotations
@@ -62,16 +68,28 @@ class BestTracker:
     keep: int = 8
     evaluations: int = 0
     pool: list[Candidate] = field(default_factory=list)
-    least_tmax: Candidate | None = None
+    front: list[Candidate] = field(default_factory=list)
     trace: list[TracePoint] = field(default_factory=list)
     started: float = field(default_factory=time.perf_counter)
     elapsed_before: float = 0.0
 
+    @property
+    def least_tmax(self) -> Candidate | None:
+        """The design with the least worst T_max seen (the cheapest of those): the front's first."""
+        return self.front[0] if self.front else None
+
     def candidates(self) -> list[Candidate]:
-        """The designs worth validating: the best few, and the one closest to the constraints (least
-        worst T_max), so that a constrained problem keeps its most robust design as a fallback."""
+        """The designs worth validating: the best few, the one closest to the constraints (least
+        worst T_max, a constrained problem's most robust fallback) and what the problem draws from
+        the front (:meth:`Problem.robust_candidates`), each once."""
         extra = [self.least_tmax] if self.least_tmax is not None else []
-        return self.pool + [c for c in extra if c.params not in [p.params for p in self.pool]]
+        extra += self.problem.robust_candidates(self.front, self.keep)
+        out, seen = [], set()
+        for c in self.pool + extra:
+            if tuple(c.params) not in seen:
+                seen.add(tuple(c.params))
+                out.append(c)
+        return out
 
     @property
     def best(self) -> Candidate | None:
@@ -98,10 +116,7 @@ class BestTracker:
             cand = Candidate([float(x) for x in params[i]],
                              {k: (bool(v[i]) if v.dtype == torch.bool else float(v[i])) for k, v in cpu.items()}, n)
             key = tuple(float(k[i]) for k in keys)
-            t = cand.scores.get("tmax_worst_s", math.inf)
-            if self.least_tmax is None or (t, cand.scores.get("avg_power_w", math.inf)) < (
-                    self.least_tmax.scores.get("tmax_worst_s", math.inf), self.least_tmax.scores.get("avg_power_w", math.inf)):
-                self.least_tmax = cand
+            self._merge_front(cand)
             if best_key is None or key < best_key:
                 best_key = key
                 self.trace.append(TracePoint(n, now, cand.objective, cand.feasible, self._least()))
@@ -117,6 +132,25 @@ class BestTracker:
             if len(kept) == self.keep:
                 break
         self.pool = kept
+
+    def _merge_front(self, cand: Candidate) -> None:
+        """Insert ``cand`` into the (worst T_max, power) front: sorted by T_max rising, power falling;
+        a design no cheaper than one with no more T_max is dominated (an equal one too)."""
+        t, p = cand.scores.get("tmax_worst_s"), cand.scores.get("avg_power_w")
+        if t is None or p is None or not (math.isfinite(t) and math.isfinite(p)):
+            return
+        front = self.front
+        i = 0
+        while i < len(front) and front[i].scores["tmax_worst_s"] < t:
+            if front[i].scores["avg_power_w"] <= p:
+                return
+            i += 1
+        if i < len(front) and front[i].scores["tmax_worst_s"] == t and front[i].scores["avg_power_w"] <= p:
+            return
+        j = i
+        while j < len(front) and front[j].scores["avg_power_w"] >= p:  # T_max >= t, no cheaper: dominated
+            j += 1
+        self.front = front[:i] + [cand] + front[j:]
 
     def _least(self) -> float:
         t = self.least_tmax.scores.get("tmax_worst_s", math.inf) if self.least_tmax else math.inf
@@ -136,14 +170,14 @@ class BestTracker:
     def state_dict(self) -> dict[str, Any]:
         """Everything but the problem, as plain JSON-able data (for checkpoints)."""
         return {"keep": self.keep, "evaluations": self.evaluations, "pool": [asdict(c) for c in self.pool],
-                "least_tmax": asdict(self.least_tmax) if self.least_tmax else None,
+                "front": [asdict(c) for c in self.front],
                 "trace": [asdict(t) for t in self.trace], "wall_s": self.wall_s()}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.keep = int(state["keep"])
         self.evaluations = int(state["evaluations"])
         self.pool = [Candidate(**c) for c in state["pool"]]
-        self.least_tmax = Candidate(**state["least_tmax"]) if state["least_tmax"] else None
+        self.front = [Candidate(**c) for c in state["front"]]
         self.trace = [TracePoint(**t) for t in state["trace"]]
         self.elapsed_before = float(state["wall_s"])
         self.started = time.perf_counter()

@@ -259,5 +259,5 @@ def check_resumable(folder: RunFolder) -> None:
 
 
 MAY_CHANGE = ("train.total_frames", "train.budget", "train.checkpoint_every", "train.eval_every", "train.validate",
-              "coverage", "logger", "limits")
+              "coverage", "logger", "limits", "figures")
 """Keys a resumed training may change: the budget and rhythm, the report resolution, the logger, the limits."""

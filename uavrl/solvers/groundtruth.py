@@ -133,5 +133,5 @@ def plot_landscape(path: Any, phys: Physics, problem: Problem, axes: list[torch.
     plt.close(fig)
 
 
-MAY_CHANGE = ("limits", "scan.batch", "scan.validate", "coverage")
+MAY_CHANGE = ("limits", "scan.batch", "scan.validate", "coverage", "figures")
 """Keys a resumed scan may change (it restarts from scratch)."""

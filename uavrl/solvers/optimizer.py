@@ -124,5 +124,5 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
     return 0
 
 
-MAY_CHANGE = ("limits", "validate", "coverage")
+MAY_CHANGE = ("limits", "validate", "coverage", "figures")
 """Keys a resumed optimisation may change (it restarts from scratch: the optimisers keep no checkpoint)."""
