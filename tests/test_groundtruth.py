@@ -206,8 +206,10 @@ def test_validation_drops_a_design_feasible_only_at_the_training_resolution(p4_t
         assert best == designs[cheapest].tolist()
         # the physics is per design: another batch gives the same power to rounding (1e-12)
         assert result["best"]["objective"] == pytest.approx(float(fine.avg_power_w[cheapest]), rel=1e-12)
-    if keep == 1:  # the pool is the trap alone: the least-T_max fallback is what is left
-        assert len(cands) == 2
+    if keep == 1:  # the pool is the trap alone: the least-T_max fallback and the front's robust picks are the rest
+        robust = [c.params for c in problem.robust_candidates(tracker.front, 1)]
+        want = {tuple(designs[trap].tolist()), tuple(designs[least].tolist()), *map(tuple, robust)}
+        assert sorted(map(tuple, (c.params for c in cands))) == sorted(want)  # each design once
 
 
 # ---- 3. tie-break -------------------------------------------------------------------------------

@@ -35,8 +35,10 @@ def test_front_is_the_non_dominated_set(pts, batch):
 
 
 def test_p4_validates_the_cheapest_designs_with_margins_below_its_cap():
-    # a front falling in power as T_max rises; cap 60 s: the margins 0, 1, 2, 4, 8 s pick the cheapest
-    # front design at T_max <= 60, 59, 58, 56, 52 s: 60, 59, 57, 55, 52
+    # a front falling in power as T_max rises; cap 60 s: the 5 (keep) cheapest under the cap
+    # (60, 59, 58.5, 57, 55), then the margins 0, 1, 2, 4, 8, 16, 32, 64 s add the cheapest front
+    # design at T_max <= 60, 59, 58, 56, 52, 44, 28, -4 s not yet picked (52, 40), then the cheapest
+    # over the cap (70)
     problem = make_problem(OutageCapConfig(name="P4", kind="min_power_outage_cap", t_th=60.0))
     assert isinstance(problem, MinPowerOutageCap)
     tmax = [40.0, 50.0, 52.0, 55.0, 57.0, 58.5, 59.0, 60.0, 70.0]
@@ -46,6 +48,6 @@ def test_p4_validates_the_cheapest_designs_with_margins_below_its_cap():
     t.update(torch.tensor([[x] for x in tmax], dtype=F64), {**scores(tmax, power, feasible),
                                                             "violations": torch.zeros(len(tmax), dtype=F64)})
     picked = [c.scores["tmax_worst_s"] for c in problem.robust_candidates(t.front, t.keep)]
-    assert picked == [60.0, 59.0, 57.0, 55.0, 52.0]
+    assert picked == [60.0, 59.0, 58.5, 57.0, 55.0, 52.0, 40.0, 70.0]
     cands = [c.scores["tmax_worst_s"] for c in t.candidates()]
     assert 40.0 in cands and len(cands) == len(set(cands))  # the least T_max too, each design once

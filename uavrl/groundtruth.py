@@ -3,12 +3,19 @@
 1. **Coarse grid**: ``scan.n`` points per parameter over ``curve.box`` (only designs of the family's
    feasible set, e.g. a <= b), scored at the training resolution (``env.grid_n``, ``env.dt``).
 2. **Refinement** around the ``scan.refine_top`` best *separate* coarse points (no two within one
-   grid cell of each other): ``zoom`` evaluates a ``scan.zoom_n``-point grid per parameter over the
+   grid cell of each other) under the problem's order, and as many more by the penalised number
+   the reward uses (for a capped problem these are the cheap designs just over the cap, next to the
+   cheapest feasible ones; for the others they are mostly the same points): ``zoom`` evaluates a ``scan.zoom_n``-point grid per parameter over the
    +-1 cell around the point, re-centres on the best and shrinks, ``scan.zoom_levels`` times;
    ``local`` runs SciPy's bounded Powell method with ``scan.local_evals`` evaluations per point.
-3. **Validation**: the ``scan.validate`` best distinct designs seen are re-evaluated at the report
+3. **Validation**: the ``scan.validate`` best distinct designs seen (and, for a capped problem, the
+   cheapest designs of the energy-outage front below the cap) are re-evaluated at the report
    resolution (``coverage.*``) and ordered by the problem's rules there (feasible first, then the
-   objective, then the tie-break): the optimum is the best at the report resolution.
+   objective, then the tie-break).
+4. **Polish**: nested zoomed grids at the report resolution around the ``scan.polish_top`` best
+   validated designs (``scan.polish_levels`` of them, ``scan.zoom_n`` points a parameter): where the
+   training resolution misjudges a design (a cap met there but broken at the report resolution),
+   the optimum is looked for where it is judged. The optimum is the best at the report resolution.
 
 Everything goes through one score function ``(M, D) -> scores`` and a
 :class:`~uavrl.problems.BestTracker`, so the tests can plant an optimum in a synthetic objective.
@@ -47,6 +54,9 @@ class ScanSettings(Settings):
     local_evals: int = setting(200, doc="local: evaluations per refined point", ge=10, le=1_000_000, integer=True)
     validate: int = setting(32, doc="best distinct designs re-evaluated at the report resolution", ge=1, le=10_000,
                             integer=True)
+    polish_top: int = setting(2, doc="best validated designs polished at the report resolution (0: none)", ge=0,
+                              le=1000, integer=True)
+    polish_levels: int = setting(3, doc="nested zoomed grids of each polish", ge=1, le=50, integer=True)
     batch: int = setting(256, doc="designs per physics call (lowered to what limits.memory_gib allows)", ge=1,
                          le=1_000_000, integer=True)
 
@@ -55,12 +65,16 @@ class ScanSettings(Settings):
             raise ConfigError(f"scan.refine_top={self.refine_top} exceeds scan.validate={self.validate}: every "
                               "refined point should be validated")
 
+    def polish_evaluations(self, dim: int) -> int:
+        """Report-resolution evaluations the polish spends at most (two seeds per ``polish_top``)."""
+        return 2 * self.polish_top * self.polish_levels * self.zoom_n**dim
+
     def refine_evaluations(self, dim: int) -> int:
         """Evaluations the refinement spends at most."""
         if self.refine == "none":
             return 0
         per = self.zoom_n**dim * self.zoom_levels if self.refine == "zoom" else self.local_evals
-        return self.refine_top * per
+        return 2 * self.refine_top * per
 
 
 def grid_axes(box: Tensor, n: int) -> list[Tensor]:
@@ -94,16 +108,23 @@ def evaluate_grid(score: ScoreFn, tracker: BestTracker, params: Tensor, feasible
     return out
 
 
-def separate_best(problem: Problem, params: Tensor, scores: Scores, cell: Tensor, count: int) -> list[Tensor]:
-    """The best ``count`` designs of a grid no two of which lie within one ``cell`` (per parameter)."""
-    chosen: list[Tensor] = []
-    for i in rank(problem, scores).tolist():
+def separate_best(problem: Problem, params: Tensor, scores: Scores, cell: Tensor, count: int,
+                  chosen: list[Tensor] | None = None, penalised: bool = False) -> list[Tensor]:
+    """The best ``count`` designs of a grid no two of which (nor any already ``chosen``) lie within
+    one ``cell`` (per parameter): best under the problem's order, or (``penalised``) by the number
+    the reward penalises, which ranks a capped problem's nearly feasible cheap designs first."""
+    chosen = list(chosen or [])
+    order = (torch.argsort(nan_as_inf(problem.reward_objective(scores)), stable=True) if penalised
+             else rank(problem, scores))
+    added = 0
+    for i in order.tolist():
         if not math.isfinite(float(scores["objective"][i])):
             break
         p = params[i]
         if all(bool(((p - q).abs() > cell * (1 + 1e-9)).any()) for q in chosen):
             chosen.append(p)
-        if len(chosen) == count:
+            added += 1
+        if added == count:
             break
     return chosen
 
@@ -164,7 +185,9 @@ def search(score: ScoreFn, tracker: BestTracker, project: Callable[[Tensor], Ten
         raise ConfigError("scan: no design of the coarse grid lies in the family's feasible set; widen curve.box")
     if s.refine != "none":
         cell = (box[1] - box[0]) / (s.n - 1)
-        for centre in separate_best(tracker.problem, params, scores, cell, s.refine_top):
+        seeds = separate_best(tracker.problem, params, scores, cell, s.refine_top)
+        seeds = separate_best(tracker.problem, params, scores, cell, s.refine_top, chosen=seeds, penalised=True)
+        for centre in seeds:
             if s.refine == "zoom":
                 zoom(score, tracker, project, box, centre, cell, s.zoom_n, s.zoom_levels)
             else:

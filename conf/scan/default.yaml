@@ -10,4 +10,6 @@ zoom_n: 9         # zoom: grid points per parameter of each zoomed grid
 zoom_levels: 3    # zoom: nested grids per refined point
 local_evals: 200  # local: evaluations per refined point
 validate: 32      # best distinct designs re-evaluated at the report resolution (coverage.*)
+polish_top: 2     # best validated designs polished by zoomed grids at the report resolution (0: none)
+polish_levels: 3  # nested zoomed grids of each polish
 batch: 256        # designs per physics call

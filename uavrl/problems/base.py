@@ -80,7 +80,7 @@ class Problem(ABC):
         return [(~scores["feasible"].bool()).to(torch.float64), obj, tie]
 
     def robust_candidates(self, front: list[Any], keep: int) -> list[Any]:
-        """Designs of the energy-outage front (``Candidate``\ s sorted by worst T_max) worth validating
+        """Designs of the energy-outage front (candidates sorted by worst T_max) worth validating
         besides the best few (none by default)."""
         return []
 

@@ -106,15 +106,20 @@ class MinPowerOutageCap(Problem):
     """Margins in s below the cap at which the cheapest design of the front is also validated."""
 
     def robust_candidates(self, front: list[Any], keep: int) -> list[Any]:
-        """The cheapest front design with worst T_max <= T_th - m for each margin m of
-        :data:`MARGINS_S` (the first ``keep``): a design just under the cap at the training
-        resolution may break it at the report resolution, one with a margin less likely."""
-        out = []
-        for m in self.MARGINS_S[:keep]:
-            ok = [c for c in front if c.scores["tmax_worst_s"] <= self.config.t_th - m + CAP_SLACK_S]
-            if ok:
-                out.append(ok[-1])  # the front's power falls with T_max: the last is the cheapest
-        return out
+        """The ``keep`` cheapest front designs under the cap, the cheapest with worst T_max <= T_th - m
+        for each margin m of :data:`MARGINS_S`, and the two just over the cap: a design just under
+        the cap at the training resolution may break it at the report resolution, one with a margin
+        less likely, and one just over it may meet it."""
+        under = [c for c in front if c.scores["tmax_worst_s"] <= self.config.t_th + CAP_SLACK_S]
+        over = [c for c in front if c.scores["tmax_worst_s"] > self.config.t_th + CAP_SLACK_S]
+        out = under[-keep:][::-1]  # the front's power falls as T_max rises: the last are the cheapest
+        for m in self.MARGINS_S:
+            ok = [c for c in under if c.scores["tmax_worst_s"] <= self.config.t_th - m + CAP_SLACK_S]
+            if ok and ok[-1] not in out:
+                out.append(ok[-1])
+        # the cheapest designs just over the cap: at another resolution they may meet it, and the
+        # feasible designs next to them are the cheapest there
+        return out + over[:2]
 
     def reward_objective(self, scores: Scores) -> Tensor:
         """Eq. (22)-(23): power + lambda_c x (grid points over the cap)."""

@@ -17,10 +17,11 @@ from omegaconf import DictConfig
 
 from uavrl.config import settings
 from uavrl.experiment import Physics, SearchConfig
-from uavrl.groundtruth import ScanSettings, search
+from uavrl.groundtruth import ScanSettings, search, zoom
 from uavrl.objective import Objective
 from uavrl.physics import CoverageSpec
-from uavrl.problems import BestTracker, Problem
+from uavrl.problems import BestTracker, Candidate, Problem
+from uavrl.problems.base import nan_as_inf
 from uavrl.resources import PAIR_TESTS_PER_S, batch_that_fits, check_memory, check_time
 from uavrl.results import solver_result, summary_line, validate, write_figures
 from uavrl.runs import RunFolder
@@ -77,8 +78,13 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
                                  progress)
     tracker.close_trace()
     val = validate(p.phys, p.problem, tracker.candidates())
+    polished = polish(p, val)
+    if polished:
+        val = validate(p.phys, p.problem, [*(Candidate(list(map(float, val.ev.params[int(i)])), val.search[int(i)], 0)
+                                             for i in val.order), *polished])
     result = solver_result("scan", f"scan_{p.scan.refine}", p.phys, p.problem, tracker, val, p.search, None,
-                           scan={"n": p.scan.n, "refine": p.scan.refine, "coarse_designs": int(torch.isfinite(landscape).sum())})
+                           scan={"n": p.scan.n, "refine": p.scan.refine, "coarse_designs": int(torch.isfinite(landscape).sum()),
+                                 "polish_seeds": 2 * p.scan.polish_top if polished else 0})
     folder.write_json("result.json", result)
     with open(folder.file("landscape.npz"), "wb") as fh:
         np.savez(fh, objective=landscape.numpy(), param_names=np.array(p.phys.curve.param_names),
@@ -88,6 +94,24 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
         write_figures(folder, p.phys, val)
     print(summary_line(result))
     return 0
+
+
+def polish(p: Plan, val: Any) -> list[Candidate]:
+    """Zoomed grids at the report resolution (:mod:`uavrl.groundtruth`) around the best validated
+    designs under the problem's order and by the number its reward penalises (a capped problem's
+    cheap designs just over the cap at the report resolution, with feasible ones next to them);
+    returns the best designs found (scored at the report resolution)."""
+    k = p.scan.polish_top
+    if k == 0:
+        return []
+    report = Objective(p.phys, p.problem, p.phys.coverage, chunk=p.batch)
+    tracker = BestTracker(p.problem, keep=p.scan.validate)
+    cell = (p.phys.box[1] - p.phys.box[0]) / (p.scan.n - 1)
+    penalised = torch.argsort(nan_as_inf(p.problem.reward_objective(val.scores)), stable=True)
+    seeds = list(dict.fromkeys([*val.order[:k].tolist(), *penalised[:k].tolist()]))
+    for i in seeds:
+        zoom(report, tracker, report.project, p.phys.box, val.ev.params[i], cell, p.scan.zoom_n, p.scan.polish_levels)
+    return tracker.candidates()
 
 
 def plot_landscape(path: Any, phys: Physics, problem: Problem, axes: list[torch.Tensor], landscape: torch.Tensor,
