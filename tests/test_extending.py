@@ -260,12 +260,17 @@ def _check_problem_result(res: dict, solver: str) -> None:
 
 def test_scan_plugin_problem_on_plugin_family(tmp_path):
     p, out = run_entry("scan", ["problem=Pcov", "curve=wobble", INNER_BOX, *TINY, "scan.n=5", "scan.refine=none",
-                                "scan.validate=4"], tmp_path, "scan", plugins="wobble,mean_outage")
+                                "scan.validate=4", "scan.polish_top=1", "scan.polish_levels=1", "scan.zoom_n=3"],
+                       tmp_path, "scan", plugins="wobble,mean_outage")
     assert p.returncode == 0, p.stderr[-2000:]
     res = json.loads((out / "result.json").read_text())
     _check_problem_result(res, "scan_none")
     assert res["evaluations"] == 5**3  # every point of the coarse grid, once
-    assert res["validation_evaluations"] == len(res["candidates"]) == 4
+    # the report resolution scores the 4 validated designs, the polish's zoomed grids (scan.polish_top=1:
+    # up to 2 seeds, 1 level of at most 3^3 points each) and then the validated and polished designs together
+    n_cand = len(res["candidates"])
+    assert 4 <= n_cand <= 8 and res["scan"]["polish_seeds"] == 2
+    assert 4 + 1 + n_cand <= res["validation_evaluations"] <= 4 + 2 * 3**3 + n_cand
 
 
 def test_optimize_plugin_problem_on_plugin_family(tmp_path):

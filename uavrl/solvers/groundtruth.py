@@ -78,13 +78,17 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
                                  progress)
     tracker.close_trace()
     val = validate(p.phys, p.problem, tracker.candidates())
-    polished = polish(p, val)
+    report_evaluations = len(val.ev)
+    polished, polish_evaluations = polish(p, val)
+    report_evaluations += polish_evaluations
     if polished:
         val = validate(p.phys, p.problem, [*(Candidate(list(map(float, val.ev.params[int(i)])), val.search[int(i)], 0)
                                              for i in val.order), *polished])
+        report_evaluations += len(val.ev)
     result = solver_result("scan", f"scan_{p.scan.refine}", p.phys, p.problem, tracker, val, p.search, None,
                            scan={"n": p.scan.n, "refine": p.scan.refine, "coarse_designs": int(torch.isfinite(landscape).sum()),
-                                 "polish_seeds": 2 * p.scan.polish_top if polished else 0})
+                                 "polish_seeds": 2 * p.scan.polish_top if polished else 0},
+                           validation_evaluations=report_evaluations)
     folder.write_json("result.json", result)
     with open(folder.file("landscape.npz"), "wb") as fh:
         np.savez(fh, objective=landscape.numpy(), param_names=np.array(p.phys.curve.param_names),
@@ -96,14 +100,14 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
     return 0
 
 
-def polish(p: Plan, val: Any) -> list[Candidate]:
+def polish(p: Plan, val: Any) -> tuple[list[Candidate], int]:
     """Zoomed grids at the report resolution (:mod:`uavrl.groundtruth`) around the best validated
     designs under the problem's order and by the number its reward penalises (a capped problem's
     cheap designs just over the cap at the report resolution, with feasible ones next to them);
-    returns the best designs found (scored at the report resolution)."""
+    returns the best designs found (scored at the report resolution) and the evaluations spent."""
     k = p.scan.polish_top
     if k == 0:
-        return []
+        return [], 0
     report = Objective(p.phys, p.problem, p.phys.coverage, chunk=p.batch)
     tracker = BestTracker(p.problem, keep=p.scan.validate)
     cell = (p.phys.box[1] - p.phys.box[0]) / (p.scan.n - 1)
@@ -111,7 +115,7 @@ def polish(p: Plan, val: Any) -> list[Candidate]:
     seeds = list(dict.fromkeys([*val.order[:k].tolist(), *penalised[:k].tolist()]))
     for i in seeds:
         zoom(report, tracker, report.project, p.phys.box, val.ev.params[i], cell, p.scan.zoom_n, p.scan.polish_levels)
-    return tracker.candidates()
+    return tracker.candidates(), tracker.evaluations
 
 
 def plot_landscape(path: Any, phys: Physics, problem: Problem, axes: list[torch.Tensor], landscape: torch.Tensor,
