@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from uavrl.compare import headline_cell
+from uavrl.compare import beats_truth, headline_cell
 from uavrl.config import compose, settings
 from uavrl.envs.settings import EnvSettings
 from uavrl.experiment import build_physics
@@ -425,3 +425,26 @@ def test_quick_comparison_end_to_end_and_rerun(tmp_path):
     # (CPU time, not wall time: other processes on the machine do not inflate it.)
     assert second < first, (first, second)
     assert strict(out / "compare.json")["cases"] == report["cases"]
+
+
+def _case(unit: str, objective: float, feasible: bool, tmax: float, seeds: list[tuple[float, bool, float]]):
+    rows = [{"seed": i, "objective": o, "feasible": f, "tmax_worst_s": t, "design": {"k": 0.5}}
+            for i, (o, f, t) in enumerate(seeds)]
+    return {"truth": {"objective": objective, "feasible": feasible, "unit": unit, "tmax_worst_s": tmax},
+            "solvers": {"cmaes": {"seeds": rows}}}
+
+
+def test_compare_lists_every_seed_that_beats_the_ground_truth():
+    report = {"cases": {
+        # an energy lower by 1e-9 of itself is rounding of the same design; 1e-7 is a better design
+        "E": _case("W", 100.0, True, 5.0, [(100.0 - 1e-8, True, 5.0), (100.0 - 1e-5, True, 5.0),
+                                            (50.0, False, 9.0)]),  # an infeasible design beats nothing
+        # an outage lower by one time step beats the ground truth
+        "T": _case("s", 34.2, True, 34.2, [(34.1, True, 34.1), (34.2, True, 34.2)]),
+        # an infeasible case: a feasible design, or a lower least worst T_max, beats it
+        "I": _case("W", 3000.0, False, 34.1, [(900.0, True, 0.5), (9000.0, False, 34.0), (80.0, False, 40.0)]),
+    }}
+    got = {(b["case"], b["seed"]): b["by"] for b in beats_truth(report)}
+    assert set(got) == {("E", 1), ("T", 0), ("I", 0), ("I", 1)}
+    assert got[("E", 1)] == pytest.approx(-1e-5, rel=1e-6) and got[("T", 0)] == pytest.approx(-0.1)
+    assert got[("I", 1)] == pytest.approx(-0.1)

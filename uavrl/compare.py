@@ -268,11 +268,41 @@ def assemble(out: Path, c: CompareSettings) -> dict[str, Any]:
     report = {"settings": {"name": c.name, "budget": c.budget, "seeds": c.seeds, "within": c.within,
                            "cases": list(c.cases), "solvers": list(c.solvers)},
               "missing": missing, "cases": cases}
+    report["beats_truth"] = beats_truth(report)
     md, headline = markdown(report)
     report["headline_markdown"] = headline
     RunFolder(out).write_json("compare.json", report)
     RunFolder(out).write_text("COMPARE.md", md)
     return report
+
+
+BEAT_REL = 1e-9
+"""An energy beats the ground truth when it is lower by more than this fraction (the same design
+evaluates to the same number to rounding: anything more is a better design)."""
+
+
+def beats_truth(report: dict[str, Any]) -> list[dict[str, Any]]:
+    """Every seed whose validated best is better than the ground truth at the report resolution:
+    feasible where the ground truth is not, a lower objective (energy: by more than ``BEAT_REL``;
+    outage: by any amount, T_max moves in whole time steps), or for an infeasible case a lower
+    worst T_max. The ground truth is the best design the scan knows, not a proof: these say by how much."""
+    out = []
+    for name, case in report["cases"].items():
+        t = case["truth"]
+        for solver, v in case["solvers"].items():
+            for s in v["seeds"]:
+                if t["feasible"]:
+                    bound = t["objective"] * (1 - BEAT_REL) if t["unit"] == "W" else t["objective"] - 1e-9
+                    better = s["feasible"] and s["objective"] < bound
+                    by = s["objective"] - t["objective"]
+                else:
+                    better = s["feasible"] or s["tmax_worst_s"] < t["tmax_worst_s"] - 1e-9
+                    by = s["tmax_worst_s"] - t["tmax_worst_s"]
+                if better:
+                    out.append({"case": name, "solver": solver, "seed": s["seed"], "objective": s["objective"],
+                                "feasible": s["feasible"], "tmax_worst_s": s["tmax_worst_s"], "by": by,
+                                "unit": t["unit"] if t["feasible"] else "s", "design": s["design"]})
+    return out
 
 
 def _fmt(x: float | None, digits: int = 4) -> str:
@@ -331,6 +361,25 @@ def markdown(report: dict[str, Any]) -> tuple[str, str]:
                          f"{_fmt(v.get('evals_to_target_median'))} | {_fmt(v.get('seconds_to_target_median'), 3)} | "
                          f"{v['wall_time_s_mean']:.1f} |")
         lines.append("")
+    beaten = report.get("beats_truth", [])
+    lines += ["## Where a solver beat the ground truth", ""]
+    if beaten:
+        lines += ["The ground truth is the best design the scan knows; these seeds found better ones (report "
+                  "resolution; the best of each solver shown):", "",
+                  "| case | solver | seeds | objective | better by | design |", "|---|---|---|---|---|---|"]
+        groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
+        for b in beaten:
+            groups.setdefault((b["case"], b["solver"]), []).append(b)
+        for (case, solver), bs in groups.items():
+            b = min(bs, key=lambda x: x["by"])
+            design = ", ".join(f"{k}={v:.6g}" for k, v in b["design"].items())
+            by = f"{-b['by']:.3g} {b['unit']}" + (" (feasible where the ground truth is not)" if b["feasible"]
+                                                    and not report["cases"][case]["truth"]["feasible"] else "")
+            seeds = ", ".join(str(x["seed"]) for x in bs)
+            lines.append(f"| {case} | {solver} | {seeds} | {_fmt(b['objective'], 8)} | {by} | {design} |")
+    else:
+        lines.append("None: no seed of any solver found a design better than the ground truth.")
+    lines.append("")
     if report["missing"]:
         lines += ["## Missing jobs", "", ", ".join(report["missing"]), ""]
     return "\n".join(lines) + "\n", headline
