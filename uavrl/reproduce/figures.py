@@ -9,8 +9,8 @@ import numpy as np
 
 
 def plot_tradeoff(path: Path, tradeoff: dict[str, Any]) -> None:
-    """One panel per family: every design of the dense scan, its exact front, NSGA-II's front, the
-    ground truth and TD3's solution of P4 at each cap T_th, the paper's points (as reported and as
+    """One panel per family: every design of the dense scan, its front, NSGA-II's front, the cheapest
+    design of the dense scan and TD3's solution of P4 at each cap T_th, the paper's points (as reported and as
     our physics evaluates their designs) and the caps no design of the box can meet (shaded)."""
     from uavrl.plots import plt
 
@@ -26,20 +26,20 @@ def plot_tradeoff(path: Path, tradeoff: dict[str, Any]) -> None:
         if dense:
             f = dense["front"]
             ax.step([p["tmax_worst_s"] for p in f], [p["avg_power_w"] for p in f], where="post", color="k", lw=1.6,
-                    label=f"exact front (dense, {dense['evaluations']} designs)", zorder=3)
+                    label=f"dense front ({dense['evaluations']} designs)", zorder=3)
             least = f[0]["tmax_worst_s"]
             if least > 0:
-                ax.axvspan(0, least, color="C3", alpha=0.10, label=f"T_th < {least:g} s: infeasible in the box")
+                ax.axvspan(0, least, color="C3", alpha=0.10, label=f"T_th < {least:g} s: no design of the dense scan")
         nsga = t.get("nsga2")
         if nsga:
             f = nsga["front"]
             ax.plot([p["tmax_worst_s"] for p in f], [p["avg_power_w"] for p in f], "s", ms=4, mfc="none", color="C0",
-                    label=f"NSGA-II front ({nsga['evaluations']} evaluations, HV {100 * nsga.get('hv_ratio', 0):.1f} %)",
+                    label=f"NSGA-II front ({nsga['evaluations']} evaluations, HV {100 * nsga.get('hv_ratio', 0):.3f} % of the dense front's)",
                     zorder=4)
         for i, s in enumerate(t.get("p4", [])):
-            if s.get("truth"):
-                ax.plot(s["truth"]["tmax_worst_s"], s["truth"]["avg_power_w"], "D", color="k", ms=6, zorder=5,
-                        label="P4 ground truth at each T_th" if i == 0 else None)
+            if s.get("dense"):
+                ax.plot(s["dense"]["tmax_worst_s"], s["dense"]["avg_power_w"], "D", color="k", ms=6, zorder=5,
+                        label="P4 at each T_th: cheapest of the dense scan" if i == 0 else None)
             if s.get("td3"):
                 ok = s["td3"]["feasible"]
                 ax.plot(s["td3"]["tmax_worst_s"], s["td3"]["avg_power_w"], "^", color="C2", ms=7, zorder=6,
@@ -61,6 +61,6 @@ def plot_tradeoff(path: Path, tradeoff: dict[str, Any]) -> None:
         ax.set_ylabel("average power [W]")
         ax.set_title(f"{curve}: energy-outage trade-off (report resolution)", fontsize=10)
         ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
-    fig.suptitle("Fig. 12 and beyond: the exact trade-off for both families")
+    fig.suptitle("Fig. 12 and beyond: the energy-outage trade-off for both families")
     fig.savefig(path, dpi=110)
     plt.close(fig)

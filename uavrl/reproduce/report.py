@@ -48,7 +48,7 @@ class Numbers:
     """The one formatter of the report's numbers; remembers every text it produced and its value."""
 
     FORMATS = {"W": "{:.1f}", "s": "{:.1f}", "dW": "{:+.1f}", "ds": "{:+.1f}", "pct": "{:+.1f}", "p": "{:.5g}",
-               "int": "{:d}", "frac": "{:.3f}", "hv": "{:.1f}"}
+               "int": "{:d}", "frac": "{:.3f}", "hv": "{:.3f}"}
 
     def __init__(self) -> None:
         self.seen: list[dict[str, Any]] = []
@@ -162,15 +162,18 @@ def _tradeoff(jobs: Path, curve: str, s: ReproduceSettings, rows: list[dict[str,
         if run is None:
             missing.append(f"jobs/sweep/{curve}_t{cap}")
         names = names or (list(run["design"]) if run else None)
-        entry: dict[str, Any] = {"t_th_s": cap, "td3": None, "truth": None}
+        entry: dict[str, Any] = {"t_th_s": cap, "td3": None, "dense": None, "nsga2": None}
         if run is not None:
             entry["td3"] = {"design": run["design"], "feasible": run["feasible"], **_summary(run["best"])}
-        if dense is not None:
-            i = cheapest_within(dense, cap)
+        for method, pts in loaded.items():
+            i = cheapest_within(pts, cap)
             if i is not None:
-                pn = [str(x) for x in np.load(jobs / "front" / f"{curve}_dense" / "points.npz")["param_names"]]
-                entry["truth"] = {"design": dict(zip(pn, map(float, dense.params[i]))),
-                                  "tmax_worst_s": float(dense.tmax_s[i]), "avg_power_w": float(dense.power_w[i])}
+                pn = [str(x) for x in np.load(jobs / "front" / f"{curve}_{method}" / "points.npz")["param_names"]]
+                entry[method] = {"design": dict(zip(pn, map(float, pts.params[i]))),
+                                 "tmax_worst_s": float(pts.tmax_s[i]), "avg_power_w": float(pts.power_w[i])}
+        feasible = {k: entry[k]["avg_power_w"] for k in ("dense", "nsga2", "td3")
+                    if entry[k] is not None and entry[k].get("feasible", True)}
+        entry["cheapest"] = min(feasible, key=feasible.__getitem__) if feasible else None
         sweep.append(entry)
     out["p4"] = sweep
     out["paper"] = [{"label": r["label"], "paper": {"tmax_s": r["paper"]["tmax_s"], "power_w": r["paper"]["power_w"]},
