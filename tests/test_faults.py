@@ -103,6 +103,20 @@ def test_unwritable_run_folder_is_refused_before_computing(tmp_path, entry, args
     assert files(tmp_path) == {"a_file"}
 
 
+@pytest.mark.parametrize("entry,args", [
+    ("compare", ["compare=quick", "compare.dir={blocker}/c"]),
+    ("reproduce", ["reproduce=quick", "reproduce.dir={blocker}/r"]),
+    ("train", ["-m", "seed=0,1", *TRAIN, "hydra.sweep.dir={blocker}/s"]),
+    ("evaluate", ["-m", "coverage.grid_n=11,21", "coverage.dt=10", "hydra.sweep.dir={blocker}/s"]),
+])
+def test_unwritable_sweep_folder_is_refused_before_any_job(tmp_path, entry, args):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    p = uavrl(entry, *(a.format(blocker=blocker) for a in args), cwd=tmp_path)
+    refused(p, entry, "a_file")
+    assert files(tmp_path) == {"a_file"}
+
+
 def test_bench_refuses_an_existing_folder(tmp_path):
     (tmp_path / "x").write_text("")
     p = subprocess.run([sys.executable, "-m", "uavrl.bench", "--out", str(tmp_path)], capture_output=True, text=True,

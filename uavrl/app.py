@@ -232,6 +232,18 @@ def _validate_sweep(entry: Entry, argv: list[str]) -> int:
     return len(jobs)
 
 
+def _check_sweep_dir(entry: Entry, argv: list[str]) -> None:
+    """Refuse, before Hydra creates it, a ``hydra.sweep.dir`` that cannot be created or written."""
+    cfg = compose(entry.name, [a for a in _first_job(argv) if not a.startswith("-")], return_hydra_config=True)
+    path = Path(str(cfg.hydra.sweep.dir))
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise ConfigError(f"hydra.sweep.dir={str(path)!r}: cannot create the folder: {e.strerror or e}") from None
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise ConfigError(f"hydra.sweep.dir={str(path)!r}: the folder is not writable")
+
+
 def _hydra_task(entry: Entry) -> Callable[[DictConfig], Any]:
     def task(cfg: DictConfig) -> Any:
         from hydra.core.hydra_config import HydraConfig
@@ -313,6 +325,7 @@ def main(entry: Entry, argv: list[str] | None = None) -> int:
             if any(a.startswith("resume=") and a not in ("resume=auto",) for a in argv):
                 raise ConfigError("resume=RUN continues one run and cannot be swept; in a sweep use resume=auto")
             n = _validate_sweep(entry, argv)
+            _check_sweep_dir(entry, argv)
             print(f"{entry.prog}: {n} sweep job(s) validated", file=sys.stderr)
             return _hydra(entry, argv)
         return _single(entry, argv)

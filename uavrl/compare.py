@@ -30,7 +30,7 @@ from omegaconf import DictConfig
 from uavrl import app
 from uavrl.config import compose, is_sweep_override, settings
 from uavrl.errors import ConfigError, check_choice
-from uavrl.runs import RunFolder
+from uavrl.runs import RunFolder, check_writable_folder
 from uavrl.settings import Settings, setting
 from uavrl.solvers import agent, groundtruth, optimizer
 from uavrl.solvers.agent import TrainConfig
@@ -97,8 +97,8 @@ class CompareConfig(TrainConfig, OptimizeConfig):
 
 # ---- one job ----------------------------------------------------------------------------------
 def job_prepare(cfg: DictConfig) -> tuple[str, Any]:
-    root = settings(CompareConfig, cfg, "")
     settings(CompareSettings, cfg.compare, "compare")
+    root = settings(CompareConfig, cfg, "")
     return root.solver.kind, KINDS[root.solver.kind].prepare(cfg)
 
 
@@ -126,8 +126,10 @@ def main(argv: list[str] | None = None) -> int:
             raise ConfigError(f"{swept[0]}: uavrl.compare sweeps compare.cases, compare.solvers and compare.seeds "
                               "itself; set those lists instead")
         cfg = compose("compare", argv)
+        c = settings(CompareSettings, cfg.compare, "compare")  # first: the root's budget follows compare.budget
         root = settings(CompareConfig, cfg, "")
-        c = settings(CompareSettings, cfg.compare, "compare")
+        if not root.only_assemble:
+            check_writable_folder(c.dir, "compare.dir")
     except ConfigError as e:
         print(f"uavrl.compare: error: {e}", file=sys.stderr)
         return 2

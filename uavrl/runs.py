@@ -95,6 +95,18 @@ def _why(exc: OSError) -> str:
     return exc.strerror or str(exc)
 
 
+def check_writable_folder(path: str | Path, key: str) -> None:
+    """Refuse, creating nothing, a folder that cannot be created or written (a ConfigError naming ``key``):
+    its nearest existing ancestor must be a writable folder."""
+    probe = Path(path).absolute()
+    while not probe.exists() and probe != probe.parent:
+        probe = probe.parent
+    if not probe.is_dir():
+        raise ConfigError(f"{key}={str(path)!r}: {str(probe)!r} is a file, not a folder")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise ConfigError(f"{key}={str(path)!r}: {str(probe)!r} is not writable")
+
+
 class RunFolder:
     """One run's folder (see the module docstring)."""
 

@@ -15,6 +15,7 @@ from uavrl.errors import ConfigError
 from uavrl.reproduce.phases import commands, run_phase, write_inputs
 from uavrl.reproduce.report import assemble
 from uavrl.reproduce.settings import ReproduceConfig, ReproduceSettings
+from uavrl.runs import check_writable_folder
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -28,11 +29,17 @@ def main(argv: list[str] | None = None) -> int:
         cfg = compose("reproduce", [a for a in argv if a not in launcher])
         root = settings(ReproduceConfig, cfg, "")
         s = settings(ReproduceSettings, cfg.reproduce, "reproduce")
+        if not root.only_assemble:
+            check_writable_folder(s.dir, "reproduce.dir")
     except ConfigError as e:
         print(f"uavrl.reproduce: error: {e}", file=sys.stderr)
         return 2
     if not root.only_assemble:
-        created = write_inputs(s)
+        try:
+            created = write_inputs(s)
+        except OSError as e:
+            print(f"uavrl.reproduce: error: reproduce.dir={s.dir!r}: {e.strerror or e}: {e.filename}", file=sys.stderr)
+            return 2
         phases = [p for p in commands(s) if not s.phases or p.name in s.phases]
         for phase in phases:  # every job of every phase is checked before the first one runs
             if run_phase(phase, launcher, validate_only=True):
