@@ -332,6 +332,7 @@ def test_stopped_evaluation_keeps_what_it_computed(tmp_path):
     ("train", ["agent.buffer_size=1000000000"], "agent.buffer_size=1000000000 is out of range"),
     ("train", ["train.total_frames=10000000000", "env.grid_n=101", "env.dt=0.1"], "limits.hours"),
     ("scan", ["scan.n=100000"], "use scan.n <="),
+    ("scan", ["scan.polish_top=1000", "scan.zoom_n=1001"], "lower scan.polish_top"),
     ("train", ["agent.batch_size=1000000"], "no gradient update could run"),
 ])
 def test_requests_the_machine_cannot_hold_are_refused(tmp_path, entry, args, needle):

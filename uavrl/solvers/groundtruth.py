@@ -22,7 +22,7 @@ from uavrl.objective import Objective
 from uavrl.physics import CoverageSpec
 from uavrl.problems import BestTracker, Candidate, Problem
 from uavrl.problems.base import nan_as_inf
-from uavrl.resources import PAIR_TESTS_PER_S, batch_that_fits, check_memory, check_time
+from uavrl.resources import PAIR_TESTS_PER_S, batch_that_fits, check_memory, check_time, resolution_of
 from uavrl.results import solver_result, summary_line, validate, write_figures
 from uavrl.runs import RunFolder
 from uavrl.solvers.common import search_setup
@@ -58,6 +58,10 @@ def prepare(cfg: DictConfig) -> Plan:
     fit_n = max(2, int((limits.hours * 3600 * PAIR_TESTS_PER_S / max(1.0, res.pair_tests())) ** (1 / dim)))
     check_time(coarse + s.refine_evaluations(dim), res, limits, f"the scan ({s.n}^{dim} coarse designs)",
                f"use scan.n <= {fit_n}")
+    report = resolution_of(phys.curve, phys.coverage, phys.energy)
+    check_time(3 * s.validate + s.polish_evaluations(dim), report, limits,  # validation, polish, re-validation
+               f"the validation and polish at the report resolution (scan.polish_top={s.polish_top})",
+               "lower scan.polish_top, scan.polish_levels or scan.zoom_n, or coarsen coverage.grid_n / coverage.dt")
     batch = batch_that_fits(res, limits, base.backend, s.batch)
     return Plan(phys, base.problem, s, base.spec, batch, coarse, base.figures)
 
