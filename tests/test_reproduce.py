@@ -212,7 +212,8 @@ def test_quick_reproduction_writes_a_complete_consistent_report(reproduction):
     rows = paper_rows()
     assert len(rows) == 6
     detail = section(md, "Tables 2-5 in detail")
-    assert headings(detail, 3) == [f"Table {row['table']}: {row['label']}" for row in rows]
+    assert all(row["label"].startswith(f"Table {row['table']} ") for row in rows)
+    assert headings(detail, 3) == [row["label"] for row in rows]
     assert headings(md, 3) == headings(detail, 3)  # no subsection elsewhere
     headline_header, headline_rows = tables(section(md, "Headline"))[0]
     assert headline_header[:2] == ["table", "problem"]
