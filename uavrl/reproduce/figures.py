@@ -55,6 +55,10 @@ def plot_tradeoff(path: Path, tradeoff: dict[str, Any]) -> None:
             ax.annotate(p["label"], (p["ours"]["tmax_s"], p["ours"]["power_w"]), fontsize=7, xytext=(4, 4),
                         textcoords="offset points")
         ax.set_yscale("log")
+        shown = [p["avg_power_w"] for k in ("dense", "nsga2") for p in (t.get(k) or {}).get("front", [])]
+        shown += [p[w]["power_w"] for p in t.get("paper", []) for w in ("paper", "ours")]
+        if shown:  # the fronts and the paper's points, not the far tail of the dense scan, set the scale
+            ax.set_ylim(0.9 * min(shown), 2.5 * max(shown))
         ax.set_xscale("symlog", linthresh=10.0, linscale=0.6)
         ax.set_xlim(-1, t.get("window_s", 1000.0) * 1.1)
         ax.set_xlabel("worst T_max over the cell [s]")
