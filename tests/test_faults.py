@@ -117,6 +117,16 @@ def test_unwritable_sweep_folder_is_refused_before_any_job(tmp_path, entry, args
     assert files(tmp_path) == {"a_file"}
 
 
+@pytest.mark.parametrize("entry,args", [("compare", ["compare=quick", "compare.dir={d}"]),
+                                        ("reproduce", ["reproduce=quick", "reproduce.dir={d}"])])
+def test_a_folder_holding_other_files_is_refused_as_an_output_folder(tmp_path, entry, args):
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("keep me")
+    refused(uavrl(entry, *(a.format(d=mine) for a in args), cwd=tmp_path), entry, "notes.txt")
+    assert files(tmp_path) == {"mine", "mine/notes.txt"}
+
+
 def test_bench_refuses_an_existing_folder(tmp_path):
     (tmp_path / "x").write_text("")
     p = subprocess.run([sys.executable, "-m", "uavrl.bench", "--out", str(tmp_path)], capture_output=True, text=True,

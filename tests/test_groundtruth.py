@@ -22,6 +22,7 @@ import torch
 
 from uavrl.compare import beats_truth, headline_cell
 from uavrl.config import compose, settings
+from uavrl.errors import ConfigError
 from uavrl.envs.settings import EnvSettings
 from uavrl.experiment import build_physics
 from uavrl.groundtruth import ScanSettings, grid, grid_axes, search
@@ -425,6 +426,11 @@ def test_quick_comparison_end_to_end_and_rerun(tmp_path):
     # (CPU time, not wall time: other processes on the machine do not inflate it.)
     assert second < first, (first, second)
     assert strict(out / "compare.json")["cases"] == report["cases"]
+    # the folder keeps the settings its jobs ran with: a report or a re-run under other ones is refused
+    for args in (["only_assemble=true", "compare.budget=128"], ["compare.budget=128"], ["env.grid_n=13"]):
+        p3 = uavrl("compare", "compare=quick", f"compare.dir={out}", *args, cwd=tmp_path)
+        assert p3.returncode == 2 and len(p3.stderr.strip().splitlines()) == 1, (args, p3.stderr)
+    assert strict(out / "compare.json")["settings"]["budget"] == preset.budget
 
 
 def _case(unit: str, objective: float, feasible: bool, tmax: float, seeds: list[tuple[float, bool, float]]):
@@ -448,3 +454,34 @@ def test_compare_lists_every_seed_that_beats_the_ground_truth():
     assert set(got) == {("E", 1), ("T", 0), ("I", 0), ("I", 1)}
     assert got[("E", 1)] == pytest.approx(-1e-5, rel=1e-6) and got[("T", 0)] == pytest.approx(-0.1)
     assert got[("I", 1)] == pytest.approx(-0.1)
+
+
+def test_a_comparison_folder_keeps_the_settings_its_jobs_ran_with(tmp_path):
+    from dataclasses import replace as dc_replace
+
+    from uavrl.compare import RECORD, CompareSettings, _record, check_record
+
+    c = settings(CompareSettings, compose("compare", ["compare=quick"]).compare, "compare")
+    out = tmp_path / "cmp"
+    assert check_record(out, c, [], assemble_only=False) == c  # a new folder
+    (out / "jobs").mkdir(parents=True)
+    assert check_record(out, c, [], assemble_only=False) == c  # one of its own, from before the record
+    (out / "notes.txt").write_text("mine")
+    with pytest.raises(ConfigError, match="not a comparison's.*notes.txt"):
+        check_record(out, c, [], assemble_only=False)
+    (out / "notes.txt").unlink()
+    (out / RECORD).write_text(json.dumps(_record(c, ["compare=quick", "env.grid_n=13"])))
+    # a re-run must repeat the experiment; what is run or reported may change
+    assert check_record(out, c, ["compare=quick", "env.grid_n=13", "compare.cases=[P1]"], assemble_only=False) == c
+    for argv in (["compare=quick"], ["compare=quick", "env.grid_n=15"]):
+        with pytest.raises(ConfigError, match="holds a comparison run with overrides"):
+            check_record(out, c, argv, assemble_only=False)
+    with pytest.raises(ConfigError, match="budget=256"):
+        check_record(out, dc_replace(c, budget=128), ["compare=quick", "env.grid_n=13"], assemble_only=False)
+    # only_assemble reports the recorded settings and takes no override of the experiment
+    assert check_record(out, dc_replace(c, budget=128, seeds=9), ["only_assemble=true"], assemble_only=True) == c
+    with pytest.raises(ConfigError, match="leave out compare.budget=128"):
+        check_record(out, c, ["only_assemble=true", "compare.budget=128"], assemble_only=True)
+    (out / RECORD).write_text("{")
+    with pytest.raises(ConfigError, match="unreadable"):
+        check_record(out, c, [], assemble_only=True)

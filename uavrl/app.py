@@ -333,7 +333,10 @@ def main(entry: Entry, argv: list[str] | None = None) -> int:
         return _fail(entry, str(e))
     except interrupt.Interrupted as e:
         if not getattr(e, "reported", False):
-            print(f"{entry.prog}: interrupted by signal {e.signum}; nothing was written", file=sys.stderr)
+            what = ("the finished jobs are kept: the same command with resume=auto (and the same hydra.sweep.dir) "
+                    "continues the sweep"
+                    if any(a in MULTIRUN_FLAGS for a in argv) else "nothing was written")
+            print(f"{entry.prog}: interrupted by signal {e.signum}; {what}", file=sys.stderr)
         return 128 + e.signum
     except SystemExit as e:
         return int(e.code or 0) if not isinstance(e.code, str) else _fail(entry, e.code)

@@ -18,17 +18,19 @@ machines copied in, say). Launchers: ``hydra/launcher=joblib`` (local processes)
 
 from __future__ import annotations
 
+import contextlib
+import io
 import math
 import sys
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 from omegaconf import DictConfig
 
 from uavrl import app
-from uavrl.config import compose, is_sweep_override, settings
+from uavrl.config import compose, is_sweep_override, settings, sweep_jobs
 from uavrl.errors import ConfigError, check_choice
 from uavrl.runs import RunFolder, check_writable_folder
 from uavrl.settings import Settings, setting
@@ -116,6 +118,8 @@ JOB = app.Entry("compare", job_prepare, job_run,
 def main(argv: list[str] | None = None) -> int:
     """Run the ground truth, then every solver, then assemble; returns the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
+    validate_only = app.VALIDATE_FLAG in argv
+    argv = [a for a in argv if a != app.VALIDATE_FLAG]
     if any(a in ("-h", "--help") or a.split("=")[0] in app.HYDRA_FLAGS for a in argv):
         return app.main(JOB, argv)
     try:
@@ -134,6 +138,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"uavrl.compare: error: {e}", file=sys.stderr)
         return 2
     out = Path(c.dir)
+    try:
+        c = check_record(out, c, argv, assemble_only=root.only_assemble)
+    except ConfigError as e:
+        print(f"uavrl.compare: error: {e}", file=sys.stderr)
+        return 2
     if not root.only_assemble:
         phases = [
             [f"case={','.join(c.cases)}", "solver=scan", f"hydra.sweep.dir={out / 'truth'}",
@@ -141,6 +150,18 @@ def main(argv: list[str] | None = None) -> int:
             [f"case={','.join(c.cases)}", f"solver={','.join(c.solvers)}", f"seed=range({c.seeds})",
              f"hydra.sweep.dir={out / 'jobs'}", "hydra.sweep.subdir=${case.name}/${solver.name}/s${seed}"],
         ]
+        for extra in phases:  # every job of both phases is checked before the first one runs
+            said = io.StringIO()
+            with contextlib.redirect_stderr(said):
+                code = app.main(JOB, ["-m", *argv, *extra, app.VALIDATE_FLAG])
+            if code:
+                sys.stderr.write("".join(ln for ln in said.getvalue().splitlines(keepends=True) if ": error: " in ln))
+                return code
+        n = len(sweep_jobs("compare", [*argv, *phases[0]])) + len(sweep_jobs("compare", [*argv, *phases[1]]))
+        print(f"uavrl.compare: {n} job(s) valid", file=sys.stderr)
+        if validate_only:
+            return 0
+        RunFolder(out).write_json(RECORD, _record(c, argv))
         for extra in phases:
             code = app.main(JOB, ["-m", *argv, *extra])
             if code:
@@ -153,6 +174,51 @@ def main(argv: list[str] | None = None) -> int:
     print(report["headline_markdown"])
     print(f"written: {out / 'COMPARE.md'}, {out / 'compare.json'}", file=sys.stderr)
     return 0
+
+
+# ---- what a comparison folder holds ----------------------------------------------------------
+RECORD = "comparison.json"
+"""The settings a comparison folder's jobs were run with (written before the first job)."""
+SHAPING = ("compare", "compare.dir", "compare.cases", "compare.solvers", "compare.within", "only_assemble")
+"""Overrides that choose what is run or reported but leave every job's experiment as it is."""
+OURS = ("truth", "jobs", RECORD, "COMPARE.md", "compare.json", ".lock")
+
+
+def _record(c: CompareSettings, argv: list[str]) -> dict[str, Any]:
+    return {"name": c.name, "budget": c.budget, "seeds": c.seeds,
+            "overrides": sorted(a for a in argv if a.split("=", 1)[0] not in SHAPING)}
+
+
+def check_record(out: Path, c: CompareSettings, argv: list[str], assemble_only: bool) -> CompareSettings:
+    """The comparison settings to use for ``out``: a new comparison needs a new or empty folder (or
+    one of its own); a re-run must keep the recorded experiment (only ``SHAPING`` keys may change);
+    ``only_assemble`` reports with the recorded budget, seeds and preset and refuses other overrides."""
+    import json
+
+    path = out / RECORD
+    if not path.is_file():
+        if not assemble_only and out.is_dir():
+            foreign = sorted(p.name for p in out.iterdir() if p.name not in OURS and not p.name.startswith("convergence_"))
+            if foreign:
+                raise ConfigError(f"compare.dir={str(out)!r} holds files that are not a comparison's ({', '.join(foreign[:3])}"
+                                  f"{', ...' if len(foreign) > 3 else ''}): choose a new or empty folder")
+        return c
+    try:
+        rec = json.loads(path.read_text())
+        recorded = {k: rec[k] for k in ("name", "budget", "seeds", "overrides")}
+    except (OSError, ValueError, KeyError, TypeError):
+        raise ConfigError(f"compare.dir={str(out)!r}: {RECORD} is unreadable: remove it or choose another folder") from None
+    if assemble_only:
+        other = [a for a in argv if a.split("=", 1)[0] not in SHAPING]
+        if other:
+            raise ConfigError(f"only_assemble=true reports the jobs as they were run ({path}): leave out {other[0]}")
+        return replace(c, name=recorded["name"], budget=recorded["budget"], seeds=recorded["seeds"])
+    now = _record(c, argv)
+    for k in ("name", "budget", "seeds", "overrides"):
+        if now[k] != recorded[k]:
+            raise ConfigError(f"compare.dir={str(out)!r} holds a comparison run with {k}={recorded[k]!r} (now "
+                              f"{now[k]!r}): run it with the same settings, or choose another compare.dir")
+    return c
 
 
 # ---- assembling -------------------------------------------------------------------------------

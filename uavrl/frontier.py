@@ -26,6 +26,7 @@ from uavrl.resources import (
     Limits,
     batch_that_fits,
     check_evaluation,
+    check_memory,
     check_time,
     resolution_of,
 )
@@ -59,6 +60,15 @@ def prepare(cfg: DictConfig) -> Plan:
     check_evaluation(res, limits, backend, {"coverage.dt": phys.coverage.dt, "coverage.grid_n": phys.coverage.grid_n,
                                             "energy.dt": phys.energy.dt, "scenario.tau": phys.scenario.tau})
     total = s.n**phys.curve.dim if s.method == "dense" else s.evaluations
+    per_design = 8.0 * (2 * phys.curve.dim + 4)  # its parameters (grid and record), T_max, power, front index
+    if s.method == "dense":
+        fit = int((limits.memory_bytes() / per_design) ** (1 / phys.curve.dim))
+        check_memory(total * per_design, limits, f"a dense front of {s.n}^{phys.curve.dim} designs",
+                     f"use pareto.n <= {fit}")
+    else:  # every evaluation is kept; NSGA-II's sorting compares parents and offspring pairwise
+        check_memory(total * per_design + 8.0 * (2 * s.pop_size) ** 2, limits,
+                     f"NSGA-II with pareto.pop_size={s.pop_size}, pareto.evaluations={s.evaluations}",
+                     "use a smaller pareto.pop_size / pareto.evaluations")
     check_time(total, res, limits, f"the {s.method} front ({total} designs at the report resolution)",
                "use a smaller pareto.n / pareto.evaluations or a coarser coverage.*")
     return Plan(phys, s, root.seed, batch_that_fits(res, limits, backend, s.batch), total)

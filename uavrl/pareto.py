@@ -23,6 +23,7 @@ from torch import Tensor
 from uavrl.groundtruth import grid, grid_axes
 from uavrl.physics import CoverageSpec, EnergySpec, evaluate_designs
 from uavrl.physics.curves import Curve
+from uavrl.errors import ConfigError
 from uavrl.settings import Settings, setting
 
 
@@ -38,6 +39,13 @@ class ParetoSettings(Settings):
     evaluations: int = setting(2000, doc="nsga2: evaluations (report resolution)", ge=8, le=10**9, integer=True)
     batch: int = setting(64, doc="designs per physics call (lowered to what limits.memory_gib allows)", ge=1,
                          le=1_000_000, integer=True)
+
+    def check(self) -> None:
+        if self.method == "nsga2" and self.evaluations % self.pop_size:
+            lo = max(self.pop_size, self.evaluations // self.pop_size * self.pop_size)
+            raise ConfigError(f"pareto.evaluations={self.evaluations} is not a multiple of pareto.pop_size="
+                              f"{self.pop_size} (NSGA-II evaluates whole generations): use {lo} or "
+                              f"{lo + self.pop_size}")
 
 
 @dataclass

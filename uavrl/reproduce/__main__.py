@@ -10,6 +10,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from uavrl import interrupt
 from uavrl.config import compose, settings
 from uavrl.errors import ConfigError
 from uavrl.reproduce.phases import commands, run_phase, write_inputs
@@ -19,7 +20,16 @@ from uavrl.runs import check_writable_folder
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
+    interrupt.install()
+    try:
+        return _main(list(sys.argv[1:] if argv is None else argv))
+    except interrupt.Interrupted as e:
+        print(f"uavrl.reproduce: interrupted by signal {e.signum}; finished jobs are kept: run the same command "
+              "again to continue", file=sys.stderr)
+        return 128 + e.signum
+
+
+def _main(argv: list[str]) -> int:
     validate_only = "--validate-only" in argv
     argv = [a for a in argv if a != "--validate-only"]
     launcher = [a for a in argv if a.startswith(("hydra/launcher=", "hydra.launcher."))]
@@ -31,6 +41,7 @@ def main(argv: list[str] | None = None) -> int:
         s = settings(ReproduceSettings, cfg.reproduce, "reproduce")
         if not root.only_assemble:
             check_writable_folder(s.dir, "reproduce.dir")
+            _check_own(Path(s.dir))
     except ConfigError as e:
         print(f"uavrl.reproduce: error: {e}", file=sys.stderr)
         return 2
@@ -65,6 +76,18 @@ def main(argv: list[str] | None = None) -> int:
     missing = f" ({len(model['missing'])} job(s) missing: see the report)" if model["missing"] else ""
     print(f"written: {out / 'REPORT.md'}, {out / 'report.html'}, {out / 'report.json'}{missing}")
     return 0
+
+
+OURS = ("inputs", "jobs", "figures", "REPORT.md", "report.html", "report.json")
+
+
+def _check_own(out: Path) -> None:
+    """A reproduction writes into a new or empty folder, or one of its own."""
+    if out.is_dir():
+        foreign = sorted(p.name for p in out.iterdir() if p.name not in OURS)
+        if foreign:
+            raise ConfigError(f"reproduce.dir={str(out)!r} holds files that are not a reproduction's "
+                              f"({', '.join(foreign[:3])}{', ...' if len(foreign) > 3 else ''}): choose a new or empty folder")
 
 
 def _remove(created: list[Path]) -> None:

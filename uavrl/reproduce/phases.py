@@ -16,6 +16,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+from uavrl import interrupt
 from uavrl.paper import paper_rows
 from uavrl.physics import CURVES
 from uavrl.reproduce.settings import ReproduceSettings
@@ -109,9 +110,19 @@ def run_phase(phase: Phase, launcher: list[str], validate_only: bool = False) ->
     if not validate_only:
         print(f"uavrl.reproduce: {phase.name}: {phase.what}", file=sys.stderr, flush=True)
     extra = ["--validate-only"] if validate_only else []
-    p = subprocess.run([sys.executable, "-m", f"uavrl.{phase.entry}", *phase.argv(launcher), *extra],
-                       capture_output=validate_only, text=True)
-    if validate_only and p.returncode:
-        lines = [ln for ln in p.stderr.strip().splitlines() if ln.strip()]
-        phase.error = lines[-1].split(": error: ", 1)[-1] if lines else f"exit {p.returncode}"
-    return p.returncode
+    pipe = subprocess.PIPE if validate_only else None
+    # Its own session: a Ctrl-C reaches this process only, which passes it on as SIGTERM (a phase still
+    # starting up ends quietly; one running stops at its safe point and stays resumable) and waits.
+    proc = subprocess.Popen([sys.executable, "-m", f"uavrl.{phase.entry}", *phase.argv(launcher), *extra],
+                            stdout=pipe, stderr=pipe, text=True, start_new_session=True)
+    try:
+        _, err = proc.communicate()
+    except interrupt.Interrupted:
+        if proc.poll() is None:
+            proc.terminate()
+        proc.wait()
+        raise
+    if validate_only and proc.returncode:
+        lines = [ln for ln in (err or "").strip().splitlines() if ln.strip()]
+        phase.error = lines[-1].split(": error: ", 1)[-1] if lines else f"exit {proc.returncode}"
+    return proc.returncode
