@@ -191,15 +191,14 @@ def _copy(run: Path, to: Path) -> Path:
     return to
 
 
-@pytest.mark.parametrize("override,key", [("train.frames_per_batch=32", "train.frames_per_batch"),
-                                          ("problem=P3a", "problem"), ("seed=3", "seed"), ("curve.k=0.5", "curve.k"),
-                                          ("env.grid_n=21", "env.grid_n")])
-def test_resume_refuses_overrides_that_change_the_experiment(tmp_path, finished_run, override, key):
+@pytest.mark.parametrize("override", ["train.frames_per_batch=32", "problem=P3a", "seed=3", "curve.k=0.5",
+                                      "env.grid_n=21", "curve=oval", "agent=ddpg"])
+def test_resume_refuses_overrides_that_change_the_experiment(tmp_path, finished_run, override):
     run = _copy(finished_run, tmp_path / "run")
     before = (run / "config.yaml").read_text()
     p = uavrl("train", f"resume={run}", override, cwd=tmp_path)
-    refused(p, "train", f"resume: {key}")
-    assert "cannot change on resume" in p.stderr and (run / "config.yaml").read_text() == before
+    refused(p, "train", f"resume: {override} cannot change on resume")  # the user's own override, named
+    assert "<object" not in p.stderr and (run / "config.yaml").read_text() == before
 
 
 def test_resume_checks_the_values_it_may_apply(tmp_path, finished_run):
@@ -342,6 +341,8 @@ def test_stopped_evaluation_keeps_what_it_computed(tmp_path):
     ("train", ["agent.buffer_size=1000000000"], "agent.buffer_size=1000000000 is out of range"),
     ("train", ["train.total_frames=10000000000", "env.grid_n=101", "env.dt=0.1"], "limits.hours"),
     ("scan", ["scan.n=100000"], "use scan.n <="),
+    ("scan", ["env.grid_n=100000"], "use env.grid_n <="),  # the training resolution's own key
+    ("optimize", ["env.dt=0.00001"], "use env.dt >="),
     ("scan", ["scan.polish_top=1000", "scan.zoom_n=1001"], "lower scan.polish_top"),
     ("train", ["agent.batch_size=1000000"], "no gradient update could run"),
 ])

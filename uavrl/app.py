@@ -109,10 +109,27 @@ def _print_help(entry: Entry) -> None:
 
 
 # ---- the run of one job -------------------------------------------------------------------------
+class _Unset:
+    def __repr__(self) -> str:
+        return "(unset)"
+
+
+UNSET = _Unset()
+"""A key one of two configs lacks (in :func:`_diff`)."""
+
+
 def _diff(a: DictConfig, b: DictConfig) -> dict[str, tuple[Any, Any]]:
     fa, fb = (_flat(OmegaConf.to_container(x, resolve=True)) for x in (a, b))
-    missing = object()
-    return {k: (fa.get(k, missing), fb.get(k, missing)) for k in sorted(set(fa) | set(fb)) if fa.get(k, missing) != fb.get(k, missing)}
+    return {k: (fa.get(k, UNSET), fb.get(k, UNSET)) for k in sorted(set(fa) | set(fb)) if fa.get(k, UNSET) != fb.get(k, UNSET)}
+
+
+def _culprit(key: str, overrides: list[str]) -> str:
+    """The override behind a changed ``key`` (``curve=oval`` behind ``curve.a``), else ``key``."""
+    for o in overrides:
+        k = o.split("=", 1)[0].lstrip("+~")
+        if key == k or key.startswith(k + "."):
+            return o
+    return key
 
 
 def resumed_config(entry: Entry, folder: RunFolder, overrides: list[str]) -> DictConfig:
@@ -129,12 +146,13 @@ def resumed_config(entry: Entry, folder: RunFolder, overrides: list[str]) -> Dic
     changes = _diff(compose(entry.name, before), compose(entry.name, before + overrides))
     for key, (old, new) in changes.items():
         if not _allowed(key, entry.may_change):
-            raise ConfigError(f"resume: {key} cannot change on resume ({old!r} -> {new!r}: that is another "
+            what = _culprit(key, overrides)
+            change = f"{old!r} -> {new!r}" if what.split("=", 1)[0].lstrip("+~") == key else f"{key}: {old!r} -> {new!r}"
+            raise ConfigError(f"resume: {what} cannot change on resume ({change}: that is another "
                               f"experiment; start a new run); allowed: {', '.join(entry.may_change)}")
-    missing = object()
     OmegaConf.set_struct(saved, False)
     for key, (_, new) in changes.items():
-        if new is missing:
+        if new is UNSET:
             parent, _, leaf = key.rpartition(".")
             node = OmegaConf.select(saved, parent) if parent else saved
             if node is not None and leaf in node:

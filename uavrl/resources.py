@@ -105,12 +105,13 @@ def resolution_of(curve: object, spec: object, energy: object) -> Resolution:
 
 
 def check_evaluation(res: Resolution, limits: Limits, backend: str, keys: dict[str, float],
-                     what: str = "one design") -> None:
+                     what: str = "one design", names: dict[str, str] | None = None) -> None:
     """Refuse a resolution whose single design does not fit in memory.
 
-    ``keys`` names the settings behind it (``{"coverage.dt": 0.1, "coverage.grid_n": 101,
+    ``keys`` gives the settings behind it (``{"coverage.dt": 0.1, "coverage.grid_n": 101,
     "energy.dt": 1.0, "scenario.tau": 1000}``, any of them); the message names the largest
-    contributor and a value of it that would fit.
+    contributor and a value of it that would fit, under its name in ``names`` where the setting
+    has another (``{"coverage.dt": "env.dt"}`` for the training resolution).
     """
     limit = limits.memory_bytes()
     need = res.bytes_per_design(backend) + res.fixed_bytes()
@@ -120,27 +121,28 @@ def check_evaluation(res: Resolution, limits: Limits, backend: str, keys: dict[s
              "power": 24 * res.power_samples * 8.0}
     raise ConfigError(f"{what} needs about {gib(need)} at this resolution ({res.points} grid points, "
                       f"{res.samples} coverage samples, {res.power_samples} power samples) but limits.memory_gib "
-                      f"allows {gib(limit)}: {_fitting_values(parts, 0.8 * limit, keys)}")
+                      f"allows {gib(limit)}: {_fitting_values(parts, 0.8 * limit, keys, names or {})}")
 
 
-def _fitting_values(parts: dict[str, float], budget: float, keys: dict[str, float]) -> str:
+def _fitting_values(parts: dict[str, float], budget: float, keys: dict[str, float], names: dict[str, str]) -> str:
     """Settings that bring every over-sized part of an evaluation within ``budget`` bytes."""
+    n = {k: names.get(k, k) for k in ("coverage.dt", "coverage.grid_n", "energy.dt", "scenario.tau")}
     share = budget / len(parts)
     big = {k: v / share for k, v in parts.items() if v > share}
     fixes, tau_shrink = [], 1.0
     if "samples" in big:
         tau_shrink = max(tau_shrink, big["samples"])
         if "coverage.dt" in keys:
-            fixes.append(f"coverage.dt >= {keys['coverage.dt'] * big['samples']:.3g}")
+            fixes.append(f"{n['coverage.dt']} >= {keys['coverage.dt'] * big['samples']:.3g}")
     if "power" in big:
         tau_shrink = max(tau_shrink, big["power"])
         if "energy.dt" in keys:
-            fixes.append(f"energy.dt >= {keys['energy.dt'] * big['power']:.3g}")
+            fixes.append(f"{n['energy.dt']} >= {keys['energy.dt'] * big['power']:.3g}")
     if "points" in big and "coverage.grid_n" in keys:
-        fixes.append(f"coverage.grid_n <= {max(3, int(keys['coverage.grid_n'] / math.sqrt(big['points'])))}")
+        fixes.append(f"{n['coverage.grid_n']} <= {max(3, int(keys['coverage.grid_n'] / math.sqrt(big['points'])))}")
     text = "use " + " and ".join(fixes) if fixes else "use a coarser resolution"
     if tau_shrink > 1.0 and "scenario.tau" in keys and "points" not in big:
-        text += f", or scenario.tau <= {keys['scenario.tau'] / tau_shrink:.3g}"
+        text += f", or {n['scenario.tau']} <= {keys['scenario.tau'] / tau_shrink:.3g}"
     return text
 
 

@@ -52,6 +52,7 @@ def search_setup(cfg: DictConfig) -> Search:
     res = resolution_of(phys.curve, spec, phys.energy)
     check_evaluation(res, limits, backend, {"coverage.dt": env.dt, "coverage.grid_n": env.grid_n,
                                             "energy.dt": phys.energy.dt, "scenario.tau": phys.scenario.tau},
-                     what="one design at the training resolution (env.grid_n, env.dt)")
+                     what="one design at the training resolution (env.grid_n, env.dt)",
+                     names={"coverage.dt": "env.dt", "coverage.grid_n": "env.grid_n"})
     check_report_resolution(phys, limits, backend)
     return Search(phys, problem, env, limits, spec, backend, res, bool(cfg.get("figures", True)))
