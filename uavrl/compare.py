@@ -67,6 +67,9 @@ class CompareSettings(Settings):
                 raise ConfigError(f"compare.{key}=[]: allowed a non-empty list of {', '.join(allowed)}")
             for v in values:
                 check_choice(f"compare.{key}", v, allowed)
+            twice = sorted({v for v in values if values.count(v) > 1})
+            if twice:
+                raise ConfigError(f"compare.{key} names {twice[0]} more than once: list each once")
             object.__setattr__(self, key, values)
 
 
