@@ -31,7 +31,7 @@ from omegaconf import DictConfig, OmegaConf
 from uavrl import interrupt
 from uavrl.config import compose, config_dir, is_sweep_override, sweep_jobs
 from uavrl.errors import ConfigError
-from uavrl.runs import CONFIG_FILE, RunFolder
+from uavrl.runs import CONFIG_FILE, RunFolder, ensure_folder
 
 HYDRA_FLAGS = ("--cfg", "-c", "--info", "-i", "--hydra-help", "--shell-completion", "-sc", "--package", "-p",
                "--resolve", "--config-path", "-cp", "--config-name", "-cn", "--config-dir", "-cd",
@@ -254,12 +254,7 @@ def _check_sweep_dir(entry: Entry, argv: list[str]) -> None:
     """Refuse, before Hydra creates it, a ``hydra.sweep.dir`` that cannot be created or written."""
     cfg = compose(entry.name, [a for a in _first_job(argv) if not a.startswith("-")], return_hydra_config=True)
     path = Path(str(cfg.hydra.sweep.dir))
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise ConfigError(f"hydra.sweep.dir={str(path)!r}: cannot create the folder: {e.strerror or e}") from None
-    if not os.access(path, os.W_OK | os.X_OK):
-        raise ConfigError(f"hydra.sweep.dir={str(path)!r}: the folder is not writable")
+    ensure_folder(path, "hydra.sweep.dir", path)
 
 
 def _hydra_task(entry: Entry) -> Callable[[DictConfig], Any]:

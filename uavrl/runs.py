@@ -95,6 +95,16 @@ def _why(exc: OSError) -> str:
     return exc.strerror or str(exc)
 
 
+def ensure_folder(folder: Path, key: str, path: Path, what: str = "the folder") -> None:
+    """Create ``folder`` (and its parents) and check it is writable; a ConfigError names ``key=path``."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise ConfigError(f"{key}={str(path)!r}: cannot create {what}: {_why(e)}") from None
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise ConfigError(f"{key}={str(path)!r}: {folder} is not writable")
+
+
 def check_writable_folder(path: str | Path, key: str) -> None:
     """Refuse, creating nothing, a folder that cannot be created or written (a ConfigError naming ``key``):
     its nearest existing ancestor must be a writable folder."""
@@ -124,12 +134,7 @@ class RunFolder:
         ``unique``: a taken name gets a numbered suffix instead of an error."""
         path = Path(path)
         parent = path.parent
-        try:
-            parent.mkdir(parents=True, exist_ok=True)
-        except OSError as e:
-            raise ConfigError(f"{key}={str(path)!r}: cannot create its parent folder: {_why(e)}") from None
-        if not os.access(parent, os.W_OK | os.X_OK):
-            raise ConfigError(f"{key}={str(path)!r}: {parent} is not writable")
+        ensure_folder(parent, key, path, "its parent folder")
         cls._collect_stale(parent)
         tmp = parent / f".{path.name}.{_host()}.{os.getpid()}.{uuid.uuid4().hex[:8]}{_TMP_SUFFIX}"
         try:
