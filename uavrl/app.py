@@ -123,13 +123,14 @@ def _diff(a: DictConfig, b: DictConfig) -> dict[str, tuple[Any, Any]]:
     return {k: (fa.get(k, UNSET), fb.get(k, UNSET)) for k in sorted(set(fa) | set(fb)) if fa.get(k, UNSET) != fb.get(k, UNSET)}
 
 
-def _culprit(key: str, overrides: list[str]) -> str:
-    """The override behind a changed ``key`` (``curve=oval`` behind ``curve.a``), else ``key``."""
+def _culprit(key: str, overrides: list[str]) -> tuple[str, str]:
+    """The override behind a changed ``key`` and the key it sets (``curve=oval``, ``curve`` behind
+    ``curve.a``), else ``key`` twice."""
     for o in overrides:
         k = o.split("=", 1)[0].lstrip("+~")
         if key == k or key.startswith(k + "."):
-            return o
-    return key
+            return o, k
+    return key, key
 
 
 def resumed_config(entry: Entry, folder: RunFolder, overrides: list[str]) -> DictConfig:
@@ -146,8 +147,8 @@ def resumed_config(entry: Entry, folder: RunFolder, overrides: list[str]) -> Dic
     changes = _diff(compose(entry.name, before), compose(entry.name, before + overrides))
     for key, (old, new) in changes.items():
         if not _allowed(key, entry.may_change):
-            what = _culprit(key, overrides)
-            change = f"{old!r} -> {new!r}" if what.split("=", 1)[0].lstrip("+~") == key else f"{key}: {old!r} -> {new!r}"
+            what, its_key = _culprit(key, overrides)
+            change = f"{old!r} -> {new!r}" if its_key == key else f"{key}: {old!r} -> {new!r}"
             raise ConfigError(f"resume: {what} cannot change on resume ({change}: that is another "
                               f"experiment; start a new run); allowed: {', '.join(entry.may_change)}")
     OmegaConf.set_struct(saved, False)

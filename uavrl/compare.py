@@ -32,7 +32,7 @@ from omegaconf import DictConfig
 from uavrl import app
 from uavrl.config import compose, is_sweep_override, settings, sweep_jobs
 from uavrl.errors import ConfigError, check_choice
-from uavrl.runs import RunFolder, check_writable_folder
+from uavrl.runs import RunFolder, check_writable_folder, refuse_foreign
 from uavrl.settings import Settings, setting
 from uavrl.solvers import agent, groundtruth, optimizer
 from uavrl.solvers.agent import TrainConfig
@@ -200,11 +200,8 @@ def check_record(out: Path, c: CompareSettings, argv: list[str], assemble_only: 
 
     path = out / RECORD
     if not path.is_file():
-        if not assemble_only and out.is_dir():
-            foreign = sorted(p.name for p in out.iterdir() if p.name not in OURS and not p.name.startswith("convergence_"))
-            if foreign:
-                raise ConfigError(f"compare.dir={str(out)!r} holds files that are not a comparison's ({', '.join(foreign[:3])}"
-                                  f"{', ...' if len(foreign) > 3 else ''}): choose a new or empty folder")
+        if not assemble_only:
+            refuse_foreign(out, "compare.dir", "a comparison's", OURS, ("convergence_",))
         return c
     try:
         rec = json.loads(path.read_text())

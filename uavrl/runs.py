@@ -105,6 +105,18 @@ def ensure_folder(folder: Path, key: str, path: Path, what: str = "the folder") 
         raise ConfigError(f"{key}={str(path)!r}: {folder} is not writable")
 
 
+def refuse_foreign(folder: Path, key: str, kind: str, ours: tuple[str, ...], prefixes: tuple[str, ...] = ()) -> None:
+    """Refuse (a ConfigError naming ``key``) an existing ``folder`` holding anything but ``ours``
+    (names, or names starting with one of ``prefixes``): an output folder of ``kind`` is new, empty
+    or its own."""
+    if not folder.is_dir():
+        return
+    foreign = sorted(p.name for p in folder.iterdir() if p.name not in ours and not p.name.startswith(prefixes))
+    if foreign:
+        shown = ", ".join(foreign[:3]) + (", ..." if len(foreign) > 3 else "")
+        raise ConfigError(f"{key}={str(folder)!r} holds files that are not {kind} ({shown}): choose a new or empty folder")
+
+
 def check_writable_folder(path: str | Path, key: str) -> None:
     """Refuse, creating nothing, a folder that cannot be created or written (a ConfigError naming ``key``):
     its nearest existing ancestor must be a writable folder."""

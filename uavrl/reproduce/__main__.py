@@ -16,7 +16,7 @@ from uavrl.errors import ConfigError
 from uavrl.reproduce.phases import commands, run_phase, write_inputs
 from uavrl.reproduce.report import assemble
 from uavrl.reproduce.settings import ReproduceConfig, ReproduceSettings
-from uavrl.runs import check_writable_folder
+from uavrl.runs import check_writable_folder, refuse_foreign
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -41,7 +41,7 @@ def _main(argv: list[str]) -> int:
         s = settings(ReproduceSettings, cfg.reproduce, "reproduce")
         if not root.only_assemble:
             check_writable_folder(s.dir, "reproduce.dir")
-            _check_own(Path(s.dir))
+            refuse_foreign(Path(s.dir), "reproduce.dir", "a reproduction's", OURS)
     except ConfigError as e:
         print(f"uavrl.reproduce: error: {e}", file=sys.stderr)
         return 2
@@ -79,15 +79,7 @@ def _main(argv: list[str]) -> int:
 
 
 OURS = ("inputs", "jobs", "figures", "REPORT.md", "report.html", "report.json")
-
-
-def _check_own(out: Path) -> None:
-    """A reproduction writes into a new or empty folder, or one of its own."""
-    if out.is_dir():
-        foreign = sorted(p.name for p in out.iterdir() if p.name not in OURS)
-        if foreign:
-            raise ConfigError(f"reproduce.dir={str(out)!r} holds files that are not a reproduction's "
-                              f"({', '.join(foreign[:3])}{', ...' if len(foreign) > 3 else ''}): choose a new or empty folder")
+"""What a reproduction folder holds."""
 
 
 def _remove(created: list[Path]) -> None:
