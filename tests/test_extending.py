@@ -337,3 +337,12 @@ def test_plugin_module_without_its_yaml_exits_2_with_one_line(tmp_path):
     line = one_error_line(p)
     assert "curve=wobble" in line and "allowed oval, spiral" in line
     assert not out.exists()
+
+
+@pytest.mark.parametrize("spin", ["ccw", "cw"])
+def test_wobble_positions_only_path_equals_full_kinematics(plugins, spin):
+    # A plugin family gets the positions-only coverage path from its declaration alone.
+    c = make_curve("wobble", Scenario(), spin=spin)
+    prm = torch.tensor([(3000.0, 0.3, 0.3), (500.0, 0.0, 0.5)], dtype=F64)
+    t = torch.arange(0.0, 2000.0, 0.9, dtype=F64)
+    assert torch.equal(c.positions(prm, t), c.kinematics(prm, t, derivatives=True).pos)

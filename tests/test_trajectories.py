@@ -161,3 +161,30 @@ def test_bad_parameters_name_the_field(scenario, name, p, match):
 def test_bad_option_names_the_key(scenario):
     with pytest.raises(ConfigError, match="curve.wrap='spin' is not a known option: allowed period4, period2, sawtooth"):
         make_curve("spiral", scenario, wrap="spin")
+
+
+def _every_convention(name: str) -> list[dict[str, str]]:
+    import itertools
+
+    from uavrl.physics.curves import CURVES
+
+    opts = CURVES[name].options
+    return [dict(zip(opts, combo)) for combo in itertools.product(*opts.values())]
+
+
+@pytest.mark.parametrize("name,p", [
+    ("spiral", ((0.77, 13.4163), (0.35, 65.0), (1.2, 0.0))),
+    ("oval", ((2510.0, 4000.0), (0.0, 300.0), (3999.0, 4000.0))),
+])
+def test_positions_only_path_equals_full_kinematics(scenario, name, p):
+    # The coverage path asks for positions without derivatives; they must be bit-identical to the
+    # positions of the full kinematics, for every convention, over several periods (joins included).
+    t = torch.cat([torch.arange(0.0, 4000.0, 0.7, dtype=F64), torch.tensor([0.0, 250.0, 500.0, 1000.0], dtype=F64)])
+    prm = torch.tensor(p, dtype=F64)
+    for opts in _every_convention(name):
+        c = make_curve(name, scenario, **opts)
+        pos = c.positions(prm, t)
+        kin = c.kinematics(prm, t, derivatives=True)
+        assert kin.vel is not None and c.kinematics(prm, t).vel is None, opts
+        assert pos.shape == (len(p), scenario.N, len(t), 2)
+        assert torch.equal(pos, kin.pos), opts

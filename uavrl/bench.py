@@ -4,6 +4,11 @@
   :func:`uavrl.physics.evaluate_designs`, the path every caller uses, for each (grid, dt, batch)
   setting and both curve families; the brute-force NumPy reference (``tests/reference.py``) is timed
   in the same run. Each setting runs in its own process so its peak memory (max RSS) is its own.
+* Every setting quiet and beside a busy neighbour (one CPU-bound process the bench starts itself,
+  as on a shared workstation or beside another sweep job), under the hot path's thread policy
+  (:mod:`uavrl.physics.threads`) and, for the native backend, under the fixed policy it replaced
+  (torch's own thread count, the kernel on every allowed core), so a regression under contention shows.
+  The floors of docs/performance.md are checked in both columns (``floors`` in bench.json).
 * Gradient updates per second of the agents' update step (TD3, Table 1 sizes), eager and wrapped in
   ``torch.compile`` (``compile.enabled``), compile time apart.
 
@@ -20,6 +25,8 @@ import resource
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import torch
@@ -32,6 +39,14 @@ SETTINGS = [  # (grid_n, dt_s, batch)
     (41, 1.0, 1), (41, 1.0, 16), (41, 1.0, 64),
 ]
 DESIGNS = {"spiral": (0.77, 13.4163), "oval": (2510.0, 4000.0)}
+POLICIES = ("measured", "fixed")
+"""``measured``: the hot path's thread policy; ``fixed``: torch's own thread count and the kernel on
+every allowed core (the policy before it), timed for comparison."""
+FLOORS = [  # (curve, grid_n, dt_s, batch, condition, evals/s): docs/performance.md
+    (c, 101, 0.1, 1, cond, rate) for c in DESIGNS for cond, rate in (("quiet", 100.0), ("busy", 50.0))
+]
+NEIGHBOUR_LIFETIME_S = 900.0
+"""The neighbour process ends by itself after this long, or as soon as the bench that started it is gone."""
 REPO = Path(__file__).resolve().parent.parent
 
 
@@ -50,15 +65,32 @@ def _designs(curve: str, batch: int) -> torch.Tensor:
     return torch.stack((a, torch.full_like(a, float(base[1]))), -1)
 
 
-def worker(curve: str, grid_n: int, dt: float, batch: int, backend: str, min_time: float) -> dict:
+def _fix_threads() -> None:
+    """Switch this process to the fixed thread policy (``POLICIES``): torch keeps its own thread
+    count in the hot path and the kernel runs on every allowed core."""
+    from uavrl.physics import threads
+
+    threads.torch_threads_for = lambda elements, current: current
+    threads.kernel_threads = lambda work, requested, default: max(1, int(requested or default))
+    from uavrl.physics import coverage, native
+
+    coverage.torch_threads_for = threads.torch_threads_for
+    native.kernel_threads = threads.kernel_threads
+
+
+def worker(curve: str, grid_n: int, dt: float, batch: int, backend: str, min_time: float,
+           policy: str = "measured") -> dict:
     """Time one setting in this process and return its rate and memory (``backend`` ``reference``:
-    the NumPy brute force)."""
+    the NumPy brute force; ``policy``: see :data:`POLICIES`)."""
+    if policy == "fixed":
+        _fix_threads()
     from uavrl.physics import (
         CoverageSpec,
         EnergySpec,
         Scenario,
         evaluate_designs,
         make_curve,
+        native,
     )
     from uavrl.physics.coverage import sample_times, user_grid
 
@@ -92,7 +124,49 @@ def worker(curve: str, grid_n: int, dt: float, batch: int, backend: str, min_tim
         if elapsed >= min_time or reps >= 50:
             break
     return {"evals_per_s": batch * reps / elapsed, "reps": reps, "seconds": elapsed,
-            "peak_rss_mb": _rss_mb(), "rss_before_mb": base_rss}
+            "peak_rss_mb": _rss_mb(), "rss_before_mb": base_rss,
+            "kernel_threads": native.LAST_WORK.get("threads") if backend == "native" else None}
+
+
+_SPIN = """
+import os, sys, time
+parent, end = os.getppid(), time.monotonic() + float(sys.argv[1])
+while time.monotonic() < end and os.getppid() == parent:
+    for _ in range(200000):
+        pass
+"""
+
+
+@contextmanager
+def neighbour(busy: bool) -> Iterator[None]:
+    """A CPU-bound neighbour process (one core's worth of pure-Python spinning) while the block runs
+    (``busy``), ended afterwards; it also ends by itself when the bench is gone or after
+    :data:`NEIGHBOUR_LIFETIME_S`, so an interrupted bench leaves no spinning process behind."""
+    if not busy:
+        yield
+        return
+    p = subprocess.Popen([sys.executable, "-c", _SPIN, str(NEIGHBOUR_LIFETIME_S)],
+                         stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        time.sleep(0.3)  # running before the timed process takes its first CPU reading
+        yield
+    finally:
+        p.kill()
+        p.wait()
+
+
+def check_floors(rows: list[dict]) -> list[dict]:
+    """Each floor of :data:`FLOORS` against the rows measured (native backend, measured policy):
+    ``{curve, grid_n, dt_s, batch, condition, floor_evals_per_s, evals_per_s, met}``; floors of
+    settings not run are left out."""
+    out = []
+    for curve, n, dt, b, cond, floor in FLOORS:
+        for r in rows:
+            if (r["curve"], r["grid_n"], r["dt_s"], r["batch"], r["backend"]) == (curve, n, dt, b, "native"):
+                got = r["evals_per_s"] if cond == "quiet" else r["busy_evals_per_s"]
+                out.append({"curve": curve, "grid_n": n, "dt_s": dt, "batch": b, "condition": cond,
+                            "floor_evals_per_s": floor, "evals_per_s": got, "met": got >= floor})
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -103,15 +177,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--backends", default="native,torch",
                     help="comma-separated coverage backends to time (default native,torch)")
     ap.add_argument("--updates", default="eager,compiled", help="update-step variants to time: eager,compiled or none")
-    ap.add_argument("--worker", nargs=5, help=argparse.SUPPRESS)
+    ap.add_argument("--neighbour", choices=("both", "quiet"), default="both",
+                    help="both: time every setting quiet and beside a busy neighbour (default); quiet: quiet only")
+    ap.add_argument("--worker", nargs=6, help=argparse.SUPPRESS)
     ap.add_argument("--update-worker", choices=("eager", "compiled"), help=argparse.SUPPRESS)
     try:
         a = ap.parse_args(argv)
     except SystemExit as e:
         return int(e.code or 0)
     if a.worker:
-        curve, n, dt, b, backend = a.worker
-        print(json.dumps(worker(curve, int(n), float(dt), int(b), backend, a.min_time)))
+        curve, n, dt, b, backend, policy = a.worker
+        print(json.dumps(worker(curve, int(n), float(dt), int(b), backend, a.min_time, policy)))
         return 0
     if a.update_worker:
         print(json.dumps(update_worker(a.update_worker == "compiled", a.min_time)))
@@ -142,13 +218,23 @@ def main(argv: list[str] | None = None) -> int:
 
     jobs = [(c, *s, x) for c in DESIGNS for s in settings for x in backends]
     refs: dict[tuple, float] = {}
+    conditions = ("quiet", "busy") if a.neighbour == "both" else ("quiet",)
     for curve, n, dt, b, backend in tqdm(jobs, desc="bench", file=sys.stderr):
         fast = _spawn_setting(curve, n, dt, b, backend, min_time)
+        row = {"curve": curve, "grid_n": n, "dt_s": dt, "batch": b, "backend": backend, **fast}
+        for policy in POLICIES if backend == "native" else POLICIES[:1]:
+            for cond in conditions:
+                if (policy, cond) == ("measured", "quiet"):
+                    continue  # the row's own figures
+                with neighbour(cond == "busy"):
+                    got = _spawn_setting(curve, n, dt, b, backend, min_time, policy)
+                prefix = ("" if policy == "measured" else "fixed_policy_") + ("busy_" if cond == "busy" else "")
+                row[prefix + "evals_per_s"] = got["evals_per_s"]
+                row[prefix + "kernel_threads"] = got["kernel_threads"]
         if (curve, n, dt) not in refs:  # the reference rate is per design: one run per (curve, grid, dt)
             refs[curve, n, dt] = _spawn_setting(curve, n, dt, 1, "reference", "1")["evals_per_s"]
         ref = refs[curve, n, dt]
-        rows.append({"curve": curve, "grid_n": n, "dt_s": dt, "batch": b, "backend": backend, **fast,
-                     "reference_evals_per_s": ref, "speedup_vs_reference": fast["evals_per_s"] / ref})
+        rows.append({**row, "reference_evals_per_s": ref, "speedup_vs_reference": fast["evals_per_s"] / ref})
     limits = machine_limits()
     work = {f"{c}_{n}_{dt:g}": work_per_eval(c, n, dt) for c in DESIGNS for n, dt in sorted({(s[0], s[1]) for s in settings})}
     for row in rows:
@@ -158,18 +244,24 @@ def main(argv: list[str] | None = None) -> int:
         row["brute_force_at_peak_evals_per_s"] = min(limits["matmul_gflops"] * 1e9 / w["brute_flops"],
                                                      limits["copy_gbytes_per_s"] * 1e9 / w["brute_bytes"])
     report = {
-        "command": "python -m uavrl.bench" + (" --quick" if a.quick else "") + (f" --backends {a.backends}" if a.backends != "native,torch" else ""),
+        "command": "python -m uavrl.bench" + (" --quick" if a.quick else "") + (f" --backends {a.backends}" if a.backends != "native,torch" else "")
+                   + (" --neighbour quiet" if a.neighbour == "quiet" else ""),
         "machine_limits": limits,
         "work_per_eval": work,
         "machine": {"cpus": os.cpu_count(), "torch_threads": torch.get_num_threads(), "torch": torch.__version__,
                     "python": platform.python_version(), "processor": platform.processor() or platform.machine()},
         "time": time.strftime("%Y-%m-%d %H:%M:%S"),
         "results": rows,
+        "floors": check_floors(rows) if a.neighbour == "both" else [],
     }
     report["update_step"] = [{"variant": v, **_spawn_update(v, min_time)} for v in tqdm(updates, desc="updates", file=sys.stderr)]
     folder.write_json("bench.json", report)
     folder.update_info(status="done")
     print(format_table(rows))
+    for f in report["floors"]:
+        print(f"floor {f['curve']} ({f['grid_n']}, {f['dt_s']:g} s, batch {f['batch']}) {f['condition']}: "
+              f"{f['evals_per_s']:.1f} evals/s against >= {f['floor_evals_per_s']:g}: "
+              f"{'met' if f['met'] else 'NOT met'}")
     for u in report["update_step"]:
         print(f"update step ({u['variant']}): {u['updates_per_s']:.1f} updates/s "
               f"(first call {u['first_call_s']:.2f} s)")
@@ -265,9 +357,10 @@ def _spawn_update(variant: str, min_time: str) -> dict:
     return json.loads(p.stdout.strip().splitlines()[-1])
 
 
-def _spawn_setting(curve: str, n: int, dt: float, b: int, backend: str, min_time: str) -> dict:
+def _spawn_setting(curve: str, n: int, dt: float, b: int, backend: str, min_time: str,
+                   policy: str = "measured") -> dict:
     """Run one setting in a fresh process (so its peak RSS is its own) and return its figures."""
-    worker_args = [curve, str(n), str(dt), str(b), backend]
+    worker_args = [curve, str(n), str(dt), str(b), backend, policy]
     p = subprocess.run([sys.executable, "-m", "uavrl.bench", "--min-time", min_time, "--worker", *worker_args],
                        capture_output=True, text=True, cwd=REPO)
     if p.returncode != 0:
@@ -276,13 +369,22 @@ def _spawn_setting(curve: str, n: int, dt: float, b: int, backend: str, min_time
 
 
 def format_table(rows: list[dict]) -> str:
-    """Markdown table of the results."""
-    head = ("| curve | grid | dt (s) | batch | backend | evals/s | reference evals/s | speed-up | peak RSS (MB) "
+    """Markdown table of the results: evals/s quiet and beside a busy neighbour under the measured
+    thread policy, the same under the fixed one (native), then the reference and the work."""
+
+    def rate(r: dict, key: str) -> str:
+        v = r.get(key)
+        return "–" if v is None else f"{v:.1f}"
+
+    head = ("| curve | grid | dt (s) | batch | backend | evals/s | beside a neighbour | fixed threads: quiet "
+            "| fixed threads: beside a neighbour | reference evals/s | speed-up | peak RSS (MB) "
             "| tests per eval | ns per test | brute force at machine peak (evals/s) |")
-    lines = [head, "|" + "---|" * 12]
+    lines = [head, "|" + "---|" * 15]
     for r in rows:
         lines.append(
             f"| {r['curve']} | {r['grid_n']} | {r['dt_s']:g} | {r['batch']} | {r['backend']} | {r['evals_per_s']:.1f} | "
+            f"{rate(r, 'busy_evals_per_s')} | {rate(r, 'fixed_policy_evals_per_s')} | "
+            f"{rate(r, 'fixed_policy_busy_evals_per_s')} | "
             f"{r['reference_evals_per_s']:.2f} | {r['speedup_vs_reference']:.0f}x | {r['peak_rss_mb']:.0f} | "
             f"{r['tests_per_eval']:.2e} | {r['ns_per_test']:.1f} | {r['brute_force_at_peak_evals_per_s']:.0f} |"
         )

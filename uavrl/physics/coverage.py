@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import cache
 
@@ -27,6 +29,7 @@ from torch import Tensor
 from uavrl.errors import ConfigError, check_choice
 from uavrl.physics import native
 from uavrl.physics.curves.base import Curve
+from uavrl.physics.threads import torch_threads, torch_threads_for
 from uavrl.settings import Settings, setting
 
 WINDOWS = ("tau", "steady")
@@ -49,7 +52,8 @@ class CoverageSpec(Settings):
     hole_threshold: float = setting(0.9, doc="a point with P_c below this is a coverage hole", ge=0.0, le=1.0)
     backend: str = setting("auto", doc="auto: the C kernel on the CPU when it builds, else torch | native | torch",
                            choices=BACKENDS)
-    threads: int = setting(0, doc="threads of the C kernel; 0: the cores left to this process (see native.threads)",
+    threads: int = setting(0, doc="threads of the C kernel; 0: chosen from the work size and the cores other "
+                                  "processes leave free (uavrl.physics.threads)",
                            ge=0, le=1024, integer=True)
 
 
@@ -306,7 +310,7 @@ def outage_maps(
         levels: block sizes in samples, coarsest first, each a multiple of the next
             (default: :func:`default_levels` down to the backend's :data:`FINEST_BLOCK`).
         backend: ``auto``, ``native`` or ``torch`` (see :data:`BACKENDS`).
-        threads: threads of the native kernel (0: :func:`uavrl.physics.native.threads`).
+        threads: threads of the native kernel (0: :func:`uavrl.physics.threads.kernel_threads`).
 
     Returns:
         pc (B, P) in [0, 1] and tmax (B, P) in s, with tmax <= T dt.
@@ -446,18 +450,32 @@ class CoverageResult:
         return out
 
 
+@contextmanager
+def hot_path_threads(curve: Curve, batch: int, spec: CoverageSpec, device: str | torch.device = "cpu") -> Iterator[None]:
+    """torch's intra-op threads for evaluating ``batch`` designs at ``spec``: one thread unless the
+    positions (B, N, T) are large (:func:`uavrl.physics.threads.torch_threads_for`). No-op off the CPU."""
+    if torch.device(device).type != "cpu":
+        yield
+        return
+    samples = max(1, math.ceil(window_length(curve, spec) / spec.dt - 1e-9))
+    with torch_threads(torch_threads_for(batch * curve.scenario.N * samples, torch.get_num_threads())):
+        yield
+
+
 def coverage(curve: Curve, params: Tensor, spec: CoverageSpec, device: str | torch.device = "cpu") -> CoverageResult:
     """Coverage maps for each design row of ``params`` (B, D) at the resolution ``spec``.
 
     T_max is capped at the window's length: the last sample stands for the part of a step that
     is still inside the window, so a point never covered has T_max = the window, not T dt.
+    Positions only (no derivatives) are computed, under :func:`hot_path_threads`.
     """
     s = curve.scenario
     points, mask = user_grid(s.rho, spec.grid_n)
     t, wrap = sample_times(curve, spec)
     params = torch.as_tensor(params, dtype=torch.float64)
-    xy = curve.positions(params.to(device), t.to(device))
-    pc, tmax = outage_maps(xy, points.to(device), s.coverage_radius_sq, spec.dt, wrap, backend=spec.backend,
-                           threads=spec.threads)
+    with hot_path_threads(curve, params.reshape(-1, curve.dim).shape[0], spec, device):
+        xy = curve.positions(params.to(device), t.to(device))
+        pc, tmax = outage_maps(xy, points.to(device), s.coverage_radius_sq, spec.dt, wrap, backend=spec.backend,
+                               threads=spec.threads)
     tmax = tmax.cpu().clamp(max=window_length(curve, spec))
     return CoverageResult(pc.cpu(), tmax, mask, points, spec.hole_threshold)

@@ -12,7 +12,7 @@ import torch
 from torch import Tensor
 
 from uavrl.errors import ConfigError
-from uavrl.physics.coverage import CoverageResult, CoverageSpec, coverage, window_length
+from uavrl.physics.coverage import CoverageResult, CoverageSpec, coverage, hot_path_threads, window_length
 from uavrl.physics.curves.base import Curve, Where, design_prefix
 from uavrl.settings import Settings, setting
 
@@ -110,10 +110,14 @@ def evaluate_designs(
     spec: CoverageSpec = CoverageSpec(),
     device: str | torch.device = "cpu",
 ) -> Evaluation:
-    """Average power and coverage maps for each row of ``params`` (B, D) in one batched pass."""
+    """Average power and coverage maps for each row of ``params`` (B, D) in one batched pass.
+
+    Runs under the hot path's thread policy (:mod:`uavrl.physics.threads`): torch on one thread
+    for ops of this size, the kernel on the free cores."""
     params = torch.as_tensor(params, dtype=torch.float64).reshape(-1, curve.dim)
     curve.check_params(params)
-    power = curve.average_power(params.to(device), energy.method, energy.dt).cpu()
-    cov = coverage(curve, params, spec, device)
+    with hot_path_threads(curve, params.shape[0], spec, device):
+        power = curve.average_power(params.to(device), energy.method, energy.dt).cpu()
+        cov = coverage(curve, params, spec, device)
     return Evaluation(curve, params, energy, spec, power, cov)
 

@@ -75,11 +75,13 @@ class Polar:
     d2psi: Tensor | None = None
 
     def to_cartesian(self) -> Kinematics:
-        """V = r' e + r psi' e_perp;  A = (r'' - r psi'^2) e + (2 r' psi' + r psi'') e_perp."""
-        c, s = torch.cos(self.psi), torch.sin(self.psi)
-        pos = torch.stack((self.r * c, self.r * s), dim=-1)
+        """Q = r e;  V = r' e + r psi' e_perp;  A = (r'' - r psi'^2) e + (2 r' psi' + r psi'') e_perp.
+
+        Without derivatives only Q is computed (the coverage path)."""
+        pos = polar_to_xy(self.r, self.psi)
         if self.dr is None:
             return Kinematics(pos)
+        c, s = torch.cos(self.psi), torch.sin(self.psi)
 
         def frame(radial: Tensor, tangential: Tensor) -> Tensor:
             return torch.stack((radial * c - tangential * s, radial * s + tangential * c), dim=-1)
@@ -90,6 +92,16 @@ class Polar:
             2.0 * self.dr * self.dpsi + self.r * self.d2psi,
         )
         return Kinematics(pos, vel, acc)
+
+
+def polar_to_xy(r: Tensor, psi: Tensor) -> Tensor:
+    """(..., 2) positions in m, (r cos psi, r sin psi), written in place into one buffer (the hot
+    path's cheapest form: no stacked temporaries)."""
+    r, psi = torch.broadcast_tensors(r, psi)
+    out = torch.empty((*psi.shape, 2), dtype=psi.dtype, device=psi.device)
+    torch.cos(psi, out=out[..., 0])
+    torch.sin(psi, out=out[..., 1])
+    return out.mul_(r[..., None])
 
 
 def _first_bad(mask: Tensor) -> int:
@@ -222,7 +234,8 @@ class Curve(ABC):
 
     # ---- all UAVs --------------------------------------------------------------------------
     def kinematics(self, params: Tensor, t: Tensor, derivatives: bool = False) -> Kinematics:
-        """State of all N UAVs at absolute times ``t``: tensors of shape (B, N, T, 2)."""
+        """State of all N UAVs at absolute times ``t``: tensors of shape (B, N, T, 2); velocities
+        and accelerations only with ``derivatives`` (energy, flight limits)."""
         params = torch.as_tensor(params, dtype=t.dtype, device=t.device)
         T_i, theta_i = (x.to(device=t.device, dtype=t.dtype) for x in self.offsets())
         tl = t[None, None, :] - T_i[None, :, None]  # (1, N, T)
@@ -231,7 +244,11 @@ class Curve(ABC):
         return polar.to_cartesian()
 
     def positions(self, params: Tensor, t: Tensor) -> Tensor:
-        """Positions in m of all N UAVs at times ``t`` (s): shape (B, N, T, 2)."""
+        """Positions in m of all N UAVs at times ``t`` (s): shape (B, N, T, 2).
+
+        The coverage path: :meth:`local_polar` is asked for no derivatives, so a family gets a
+        positions-only path from its declaration alone (identical to ``kinematics(...,
+        derivatives=True).pos``; tests/test_trajectories.py checks every family and convention)."""
         return self.kinematics(params, t).pos
 
     def describe(self) -> dict[str, str]:

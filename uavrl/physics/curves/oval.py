@@ -92,23 +92,22 @@ class Oval(Curve):
         phase = torch.remainder(tl, self.scenario.tau) / quarter_s  # in [0, 4)
         j = torch.floor(phase).clamp(max=3)
         s = phase - j
-        odd = torch.remainder(j, 2) == 1
+        odd = (j == 1.0) | (j == 3.0)
         half_pi = 0.5 * math.pi
         if self.traverse == "continuous":
             sq = torch.where(odd, 1.0 - s, s)  # curve parameter: reversed on quarters 2 and 4
             psi = half_pi * (j + s)
-            dq_sign = sign_of(odd, s)
-            dpsi_sign = torch.ones_like(s)
         else:
             sq = s
             # quadrant 1: (pi/2)s; 2: pi - (pi/2)s; 3: pi + (pi/2)s; 4: 2pi - (pi/2)s
             base = torch.where(odd, half_pi * (j + 1.0), half_pi * j)
-            dpsi_sign = sign_of(odd, s)
-            psi = base + dpsi_sign * half_pi * s
-            dq_sign = torch.ones_like(s)
+            psi = base + sign_of(odd, s) * half_pi * s
         r = a + (b - a) * sq
-        if not derivatives:
+        if not derivatives:  # positions need no derivatives
             return Polar(r, psi)
+        continuous = self.traverse == "continuous"
+        dq_sign = sign_of(odd, s) if continuous else torch.ones_like(s)
+        dpsi_sign = torch.ones_like(s) if continuous else sign_of(odd, s)
         zero = torch.zeros_like(r)
         dr = dq_sign * (b - a) / quarter_s
         dpsi = dpsi_sign * half_pi / quarter_s

@@ -82,10 +82,10 @@ class Spiral(Curve):
             back = torch.zeros_like(leg, dtype=torch.bool)
             mirrored = back
         else:
-            back = torch.remainder(leg, 2) == 1  # legs 1 and 3 run from the edge to the centre
+            back = (leg == 1.0) | (leg == 3.0)  # legs 1 and 3 run from the edge to the centre
             mirrored = leg >= 2  # legs 2 and 3 fly -Q, i.e. the path turned by pi
         u = torch.where(back, 1.0 - frac, frac)
-        du_dt = sign_of(back, tl) / tau
+        du_dt = sign_of(back, tl) / tau if derivatives else 0.0  # positions need no derivatives
         polar = self.leg_polar(params, u, du_dt, derivatives)
         polar.psi = polar.psi + math.pi * mirrored
         return polar

@@ -30,6 +30,8 @@ from pathlib import Path
 import torch
 from torch import Tensor
 
+from uavrl.physics.threads import kernel_threads
+
 SOURCE = Path(__file__).with_name("outage.c")
 FLAGS = ("-O3", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math", "-fno-math-errno", "-std=gnu99")
 MAX_UAVS = 64  # UAVRL_MAX_UAVS in outage.c
@@ -184,7 +186,7 @@ def default_threads() -> int:
 
 LAST_WORK: dict[str, int] = {}
 """Work of the last :func:`outage_counts` call: block bound tests of points and of tiles,
-single-sample tests, and the number of tiles."""
+single-sample tests, the number of tiles, and the threads it ran on."""
 
 
 def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, levels: tuple[int, ...],
@@ -193,7 +195,8 @@ def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, 
 
     ``uav_xy`` (B, N, T, 2) and ``points`` (P, 2) in m on the CPU; ``radius_sq`` = R^2 in m^2;
     ``levels``: block sizes in samples, coarsest first, each a multiple of the next. The work is
-    split over ``threads`` (default :func:`default_threads`); ctypes releases the GIL while the
+    split over ``threads`` (default: :func:`uavrl.physics.threads.kernel_threads` of
+    :func:`default_threads`, the work size and the free cores); ctypes releases the GIL while the
     kernel runs.
     """
     if uav_xy.device.type != "cpu":
@@ -213,7 +216,7 @@ def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, 
     offset = torch.tensor([0] + [k * N * RECORD for k in blocks[:-1]], dtype=torch.int64).cumsum(0)
     per_design = sum(blocks) * N * RECORD
     tab = torch.empty(B, per_design, dtype=torch.float64)
-    threads = max(1, threads or default_threads())
+    threads = kernel_threads(B * P * N * T, threads, default_threads())
     pool = _pool(threads, os.getpid()) if threads > 1 else None
 
     def table(i: int) -> None:
@@ -246,5 +249,5 @@ def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, 
     if any(codes):
         raise RuntimeError("uavrl_outage_stats failed")
     w = work.sum(0).tolist()
-    LAST_WORK.update(bound_tests=w[0], tile_tests=w[1], sample_tests=w[2], tiles=int(n_tiles))
+    LAST_WORK.update(bound_tests=w[0], tile_tests=w[1], sample_tests=w[2], tiles=int(n_tiles), threads=threads)
     return count, longest

@@ -1,0 +1,83 @@
+"""The hot path's thread policy (uavrl.physics.threads): free cores, torch threads, kernel threads."""
+
+from __future__ import annotations
+
+import torch
+
+from uavrl.physics import CoverageSpec, Scenario, evaluate_designs, make_curve, native
+from uavrl.physics import threads as th
+
+
+def test_busy_elsewhere_subtracts_this_process():
+    # 2 s of wall time, the allowed cores busy for 3 CPU-s, 1 CPU-s of it ours: others kept 1 core busy.
+    assert th.busy_elsewhere((10.0, 100.0, 5.0), (12.0, 103.0, 6.0)) == 1.0
+    # our own work alone is not a neighbour, and a clock that did not move says nothing
+    assert th.busy_elsewhere((10.0, 100.0, 5.0), (12.0, 104.0, 9.0)) == 0.0
+    assert th.busy_elsewhere((10.0, 100.0, 5.0), (10.0, 104.0, 5.0)) == 0.0
+
+
+def test_free_from_busy_rounds_to_the_nearest_core():
+    assert th.free_from_busy(2, 0.0) == 2
+    assert th.free_from_busy(2, 0.49) == 2
+    assert th.free_from_busy(2, 0.5) == 1  # half a core busy elsewhere: take one
+    assert th.free_from_busy(2, 1.0) == 1
+    assert th.free_from_busy(2, 5.0) == 1  # never below one
+    assert th.free_from_busy(16, 3.4) == 13
+    assert th.free_from_busy(4, -1.0) == 4  # never above the allowed
+
+
+def test_torch_threads_for_small_and_large_work(monkeypatch):
+    monkeypatch.setattr(th, "free_cores", lambda: 3)
+    assert th.torch_threads_for(th.TORCH_PARALLEL_ELEMENTS, 8) == 1
+    assert th.torch_threads_for(th.TORCH_PARALLEL_ELEMENTS + 1, 8) == 3  # capped at the free cores
+    assert th.torch_threads_for(th.TORCH_PARALLEL_ELEMENTS + 1, 2) == 2
+    assert th.torch_threads_for(10**9, 1) == 1
+
+
+def test_kernel_threads_from_work_and_free_cores(monkeypatch):
+    monkeypatch.setattr(th, "free_cores", lambda: 2)
+    w = th.KERNEL_WORK_PER_THREAD
+    assert th.kernel_threads(10 * w, 4, 16) == 4  # coverage.threads fixes the count
+    assert th.kernel_threads(w, None, 16) == 1  # one thread's worth of work
+    assert th.kernel_threads(2 * w - 1, None, 16) == 1
+    assert th.kernel_threads(3 * w, None, 16) == 2  # capped at the free cores
+    assert th.kernel_threads(3 * w, None, 1) == 1  # a sweep worker's share of one core
+    monkeypatch.setattr(th, "free_cores", lambda: 8)
+    assert th.kernel_threads(3 * w, None, 16) == 3  # capped by the work
+
+
+def test_free_cores_reads_this_machine():
+    n = th.free_cores()
+    assert 1 <= n <= th.allowed_cores()
+
+
+def test_torch_threads_restores_the_count():
+    old = torch.get_num_threads()
+    with th.torch_threads(1):
+        assert torch.get_num_threads() == 1
+    assert torch.get_num_threads() == old
+
+
+def test_evaluation_runs_torch_on_one_thread_and_restores(monkeypatch):
+    # A batch-1 evaluation at a small resolution: its torch ops run on one thread, the caller's
+    # count is back afterwards, and the kernel ran on one thread (one thread's worth of work).
+    seen = []
+    c = make_curve("spiral", Scenario())
+    real = type(c).local_polar
+
+    def spy(self, *a, **k):
+        seen.append(torch.get_num_threads())
+        return real(self, *a, **k)
+
+    monkeypatch.setattr(type(c), "local_polar", spy)
+    old = torch.get_num_threads()
+    torch.set_num_threads(2)
+    try:
+        ev = evaluate_designs(c, torch.tensor([[0.77, 13.4163]], dtype=torch.float64), spec=CoverageSpec(grid_n=21, dt=5.0))
+        assert torch.get_num_threads() == 2
+    finally:
+        torch.set_num_threads(old)
+    assert seen and set(seen) == {1}
+    assert ev.cov.pc.shape[0] == 1
+    if native.available():
+        assert native.LAST_WORK["threads"] == 1
