@@ -6,8 +6,8 @@
   in the same run. Each setting runs in its own process so its peak memory (max RSS) is its own.
 * Every setting quiet and beside a busy neighbour (one CPU-bound process the bench starts itself,
   as on a shared workstation or beside another sweep job), under the hot path's thread policy
-  (:mod:`uavrl.physics.threads`) and, for the native backend, under the fixed policy it replaced
-  (torch's own thread count, the kernel on every allowed core), so a regression under contention shows.
+  (:mod:`uavrl.physics.threads`) and under the fixed policy it replaced (torch's own thread count,
+  the kernel on every allowed core), so a regression under contention shows.
   The floors of docs/performance.md are checked in both columns (``floors`` in bench.json).
 * Gradient updates per second of the agents' update step (TD3, Table 1 sizes), eager and wrapped in
   ``torch.compile`` (``compile.enabled``), compile time apart.
@@ -222,7 +222,7 @@ def main(argv: list[str] | None = None) -> int:
     for curve, n, dt, b, backend in tqdm(jobs, desc="bench", file=sys.stderr):
         fast = _spawn_setting(curve, n, dt, b, backend, min_time)
         row = {"curve": curve, "grid_n": n, "dt_s": dt, "batch": b, "backend": backend, **fast}
-        for policy in POLICIES if backend == "native" else POLICIES[:1]:
+        for policy in POLICIES:
             for cond in conditions:
                 if (policy, cond) == ("measured", "quiet"):
                     continue  # the row's own figures
@@ -370,7 +370,7 @@ def _spawn_setting(curve: str, n: int, dt: float, b: int, backend: str, min_time
 
 def format_table(rows: list[dict]) -> str:
     """Markdown table of the results: evals/s quiet and beside a busy neighbour under the measured
-    thread policy, the same under the fixed one (native), then the reference and the work."""
+    thread policy, the same under the fixed one, then the reference and the work."""
 
     def rate(r: dict, key: str) -> str:
         v = r.get(key)

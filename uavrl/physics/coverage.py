@@ -21,7 +21,7 @@ import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
-from functools import cache
+from functools import cache, lru_cache
 
 import torch
 from torch import Tensor
@@ -74,12 +74,19 @@ def user_grid(rho: float, n: int, dtype: torch.dtype = torch.float64) -> tuple[T
     """Ground points (P, 2) in m inside the disk of radius ``rho``, and the (n, n) mask they fill.
 
     The mask is indexed ``[iy, ix]`` (row = y), so ``map[mask] = values`` lays values out for imshow.
+    Built once per (rho, n) and copied out (an evaluation at batch 1 would otherwise spend about as
+    long on the grid as on its positions).
     """
+    points, mask = _user_grid(float(rho), int(n))
+    return points.to(dtype, copy=True), mask.clone()
+
+
+@lru_cache(maxsize=16)
+def _user_grid(rho: float, n: int) -> tuple[Tensor, Tensor]:
     ax = torch.linspace(-rho, rho, n, dtype=torch.float64)
     yy, xx = torch.meshgrid(ax, ax, indexing="ij")
     mask = xx**2 + yy**2 <= (rho * (1.0 + 1e-9)) ** 2
-    points = torch.stack((xx[mask], yy[mask]), dim=-1)
-    return points.to(dtype), mask
+    return torch.stack((xx[mask], yy[mask]), dim=-1), mask
 
 
 def sample_times(curve: Curve, spec: CoverageSpec, dtype: torch.dtype = torch.float64) -> tuple[Tensor, bool]:
@@ -104,6 +111,7 @@ tested one by one. Measured (docs/performance.md): the native kernel is 5-10 % f
 (40, 8) / (400, 80, 16) than at (40, 8, 2) / (400, 80, 16, 4); torch ops prefer smaller blocks."""
 
 
+@lru_cache(maxsize=256)
 def default_levels(dt: float, T: int, finest: int = FINEST_BLOCK["torch"]) -> tuple[int, ...]:
     """Block sizes in samples, coarsest first, each a multiple of the next, ending at <= ``finest``.
 
