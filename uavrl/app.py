@@ -29,13 +29,19 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 
 from uavrl import interrupt
-from uavrl.config import compose, config_dir, is_sweep_override, sweep_jobs
+from uavrl.config import compose, config_dir, is_sweep_override, resolve_keys, sweep_jobs
 from uavrl.errors import ConfigError
+from uavrl.launchers import check_launcher
 from uavrl.runs import CONFIG_FILE, RunFolder, ensure_folder
 
 HYDRA_FLAGS = ("--cfg", "-c", "--info", "-i", "--hydra-help", "--shell-completion", "-sc", "--package", "-p",
                "--resolve", "--config-path", "-cp", "--config-name", "-cn", "--config-dir", "-cd",
                "--experimental-rerun", "--version")
+VALUE_FLAGS = ("--cfg", "-c", "--package", "-p", "--config-path", "-cp", "--config-name", "-cn", "--config-dir",
+               "-cd", "--experimental-rerun")
+"""Hydra's flags that take the next word as their value."""
+INFO_CHOICES = ("all", "config", "defaults", "defaults-tree", "plugins", "searchpath")
+"""The optional value of ``--info``."""
 MULTIRUN_FLAGS = ("-m", "--multirun")
 VALIDATE_FLAG = "--validate-only"
 """Validate the command line (every job of a sweep) and exit: 0 if all is well, 2 with the first error."""
@@ -242,13 +248,33 @@ def _validate_sweep(entry: Entry, argv: list[str]) -> int:
     overrides = [a for a in argv if not a.startswith("-")]
     jobs = sweep_jobs(entry.name, overrides)
     swept = {o.split("=", 1)[0] for o in overrides if is_sweep_override(o)}
+    subdirs: dict[str, int] = {}
     for i, job in enumerate(jobs):
+        which = " ".join(o for o in job if o.split("=", 1)[0] in swept) or "(defaults)"
         try:
-            entry.prepare(compose(entry.name, job))
+            cfg = compose(entry.name, job, return_hydra_config=True)
+            check_launcher(cfg.hydra.launcher)
+            subdir = _job_subdir(cfg, i)
+            OmegaConf.set_struct(cfg, False)
+            cfg.pop("hydra")
+            entry.prepare(cfg)
         except ConfigError as e:
-            which = " ".join(o for o in job if o.split("=", 1)[0] in swept) or "(defaults)"
             raise ConfigError(f"sweep job {i} of {len(jobs)} ({which}): {e}") from None
+        if subdir in subdirs:
+            raise ConfigError(f"hydra.sweep.subdir: sweep jobs {subdirs[subdir]} and {i} of {len(jobs)} would share "
+                              f"the run folder {subdir!r}: use a subdir that tells the jobs apart "
+                              "(the default, or one with ${hydra.job.num})")
+        subdirs[subdir] = i
     return len(jobs)
+
+
+def _job_subdir(cfg: DictConfig, num: int) -> str:
+    """The run folder of sweep job ``num`` inside the sweep folder (``hydra.sweep.subdir`` resolved
+    as the launcher will: ``hydra.job.num`` and ``hydra.job.id`` are the job's number)."""
+    OmegaConf.update(cfg, "hydra.job.num", num, force_add=True)
+    OmegaConf.update(cfg, "hydra.job.id", str(num), force_add=True)
+    resolve_keys(cfg, ("hydra.sweep.subdir",))
+    return os.path.normpath(str(cfg.hydra.sweep.subdir))
 
 
 def _check_sweep_dir(entry: Entry, argv: list[str]) -> None:
@@ -302,11 +328,78 @@ def _first_job(argv: list[str]) -> list[str]:
     return out
 
 
+def flags_first(argv: list[str]) -> tuple[list[str], dict[str, str | None]]:
+    """The command line with Hydra's flags (and their values) moved before the overrides, as Hydra's
+    parser needs them (``a=1 -m b=2`` is ``-m a=1 b=2``), and the flags given: ``{flag: value}``."""
+    flags: list[str] = []
+    given: dict[str, str | None] = {}
+    rest: list[str] = []
+    i = 0
+    while i < len(argv):
+        a = argv[i]
+        name, eq, attached = a.partition("=")
+        if a.startswith("-") and name in (*HYDRA_FLAGS, *MULTIRUN_FLAGS):
+            value: str | None = attached if eq else None
+            flags.append(a)
+            takes = name in VALUE_FLAGS or (name in ("--info", "-i") and i + 1 < len(argv)
+                                             and argv[i + 1] in INFO_CHOICES)
+            if not eq and takes and i + 1 < len(argv):
+                value = argv[i + 1]
+                flags.append(value)
+                i += 1
+            elif not eq and name in VALUE_FLAGS:
+                raise ConfigError(f"{name} needs a value (see python -m uavrl.<entry> --hydra-help)")
+            given[name] = value
+        else:
+            rest.append(a)
+        i += 1
+    return flags + rest, given
+
+
+def _check_hydra_flags(entry: Entry, given: dict[str, str | None]) -> None:
+    """Refuse, with one line, the values of Hydra's flags that cannot work for ``entry``."""
+    for flag in ("--config-name", "-cn"):
+        if flag in given and given[flag] != entry.name:
+            raise ConfigError(f"{flag} {given[flag]}: python -m {entry.prog} composes its own config "
+                              f"{entry.name!r}; run the entry point of that config instead "
+                              f"(python -m uavrl.{given[flag]})")
+    for flag in ("--config-path", "-cp"):
+        if flag in given:
+            raise ConfigError(f"{flag} {given[flag]}: uavrl composes its own config tree; add a folder of "
+                              "configs with --config-dir DIR (or hydra.searchpath=[file:///DIR])")
+    for flag in ("--config-dir", "-cd"):
+        if flag in given and not Path(str(given[flag])).is_dir():
+            raise ConfigError(f"{flag} {given[flag]!r} is not a folder: give a folder that holds configs "
+                              "(group/option.yaml)")
+    if "--experimental-rerun" in given:
+        raise ConfigError(f"--experimental-rerun {given['--experimental-rerun']}: uavrl runs keep no Hydra "
+                          "pickle (hydra.output_subdir is null); continue a run with resume=RUN_FOLDER, or "
+                          "repeat its overrides (run.json lists them)")
+
+
 def _hydra(entry: Entry, argv: list[str]) -> int:
+    """Hand the command line to Hydra; an error of Hydra's own (a flag, a config it cannot compose)
+    before the task starts is one ConfigError line."""
     import hydra
 
+    from uavrl.config import hydra_errors
+    from uavrl.errors import config_error_line
+
+    started = []
+    task = _hydra_task(entry)
+
+    def tracked(cfg: DictConfig) -> Any:
+        started.append(True)
+        return task(cfg)
+
     sys.argv = [sys.argv[0], *argv]
-    hydra.main(config_path=str(config_dir()), config_name=entry.name, version_base=None)(_hydra_task(entry))()
+    os.environ["HYDRA_FULL_ERROR"] = "1"  # Hydra raises its errors instead of printing several lines
+    try:
+        hydra.main(config_path=str(config_dir()), config_name=entry.name, version_base=None)(tracked)()
+    except hydra_errors() as exc:
+        if started:
+            raise
+        raise ConfigError(config_error_line(exc)) from None
     return 0
 
 
@@ -317,21 +410,29 @@ def main(entry: Entry, argv: list[str] | None = None) -> int:
     argv = [a for a in argv if a != VALIDATE_FLAG]
     interrupt.install()
     try:
+        argv, given = flags_first(argv)
         if validate_only:
             if any(a in MULTIRUN_FLAGS for a in argv):
                 n = _validate_sweep(entry, argv)
             else:
-                entry.prepare(compose(entry.name, argv))
+                cfg = compose(entry.name, argv, return_hydra_config=True)
+                OmegaConf.set_struct(cfg, False)
+                cfg.pop("hydra")
+                entry.prepare(cfg)
                 n = 1
             print(f"{entry.prog}: {n} job(s) valid", file=sys.stderr)
             return 0
         if any(a in ("-h", "--help") for a in argv):
             _print_help(entry)
             return 0
-        if any(a.split("=")[0] in HYDRA_FLAGS for a in argv):
+        if any(f in HYDRA_FLAGS for f in given):
             from uavrl.plugins import load_plugins
             from uavrl.schema import register_schemas
 
+            _check_hydra_flags(entry, given)
+            if not any(f in given for f in ("--config-dir", "-cd")):  # (its configs are Hydra's to find)
+                compose(entry.name, [a for a in _first_job(argv) if not a.startswith("-") and a not in
+                                     given.values()], return_hydra_config=True)
             load_plugins()
             register_schemas(entry.name)
             return _hydra(entry, _first_job(argv))

@@ -29,7 +29,8 @@ def config_dir() -> Path:
     return installed if installed.is_dir() else here.parent / "conf"
 
 
-def _hydra_errors() -> tuple[type[BaseException], ...]:
+def hydra_errors() -> tuple[type[BaseException], ...]:
+    """The exceptions Hydra and OmegaConf raise for a config or command line they cannot use."""
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
 
@@ -51,6 +52,7 @@ def compose(config_name: str, overrides: list[str], return_hydra_config: bool = 
         with initialize_config_dir(config_dir=str(config_dir()), version_base=None):
             cfg = hydra_compose(config_name, overrides=list(overrides), return_hydra_config=return_hydra_config)
         check_strict(cfg)
+        _check_deletions(cfg, overrides)
         hydra_node = cfg.get("hydra") if return_hydra_config else None
         OmegaConf.set_struct(cfg, False)
         if hydra_node is not None:
@@ -58,13 +60,52 @@ def compose(config_name: str, overrides: list[str], return_hydra_config: bool = 
         resolve_each(cfg)
         if hydra_node is not None:
             cfg["hydra"] = hydra_node
+            resolve_keys(cfg, RUN_FOLDER_KEYS)
         return cfg
     except ConfigError:
         raise
-    except _hydra_errors() as exc:
+    except hydra_errors() as exc:
         raise ConfigError(config_error_line(exc)) from None
     finally:
         GlobalHydra.instance().clear()
+
+
+def _check_deletions(cfg: DictConfig, overrides: list[str]) -> None:
+    """Refuse ``~key`` of a key every run needs (the schemas declare every key as required)."""
+    for o in overrides:
+        if not o.startswith("~") or o.startswith("~hydra"):
+            continue
+        key = o[1:].split("=", 1)[0]
+        parent, _, leaf = key.rpartition(".")
+        node = OmegaConf.select(cfg, parent, throw_on_missing=False) if parent else cfg
+        if isinstance(node, DictConfig) and (leaf not in node or OmegaConf.is_missing(node, leaf)):
+            raise ConfigError(f"{o}: {key} cannot be deleted: every run needs it (set {key}=... instead)")
+
+
+RUN_FOLDER_KEYS = ("hydra.run.dir", "hydra.sweep.dir")
+"""The folder names Hydra resolves only when it creates them: resolved at compose time, so a name
+that cannot resolve (``hydra.run.dir=${nope}``, ``~seed`` under the default name) is one line."""
+
+
+def _resolve_one(cfg: DictConfig | ListConfig, key: str | int, full: str) -> None:
+    """Resolve the interpolation at ``cfg[key]`` in place; ConfigError naming ``full`` if it fails."""
+    if not OmegaConf.is_interpolation(cfg, key):
+        return
+    raw = cfg._get_node(key)._value()  # noqa: SLF001 (the interpolation's text, for the message)
+    try:
+        cfg[key] = cfg[key]
+    except hydra_errors() as exc:
+        msg = config_error_line(exc)
+        raise ConfigError(f"{full}={raw!r}: {msg.split(': ', 1)[-1] if msg.startswith(full) else msg}") from None
+
+
+def resolve_keys(cfg: DictConfig, keys: tuple[str, ...]) -> None:
+    """Resolve the interpolations of the dotted ``keys`` of ``cfg`` in place (ConfigError naming one)."""
+    for full in keys:
+        parent, _, leaf = full.rpartition(".")
+        node = OmegaConf.select(cfg, parent, throw_on_missing=False) if parent else cfg
+        if isinstance(node, DictConfig) and leaf in node:
+            _resolve_one(node, leaf, full)
 
 
 def resolve_each(cfg: DictConfig | ListConfig, path: str = "") -> None:
@@ -72,13 +113,7 @@ def resolve_each(cfg: DictConfig | ListConfig, path: str = "") -> None:
     keys = list(cfg.keys()) if isinstance(cfg, DictConfig) else list(range(len(cfg)))
     for key in keys:
         full = f"{path}{key}" if isinstance(cfg, DictConfig) else f"{path[:-1]}[{key}]"
-        if OmegaConf.is_interpolation(cfg, key):
-            raw = cfg._get_node(key)._value()  # noqa: SLF001 (the interpolation's text, for the message)
-            try:
-                cfg[key] = cfg[key]
-            except _hydra_errors() as exc:
-                msg = config_error_line(exc)
-                raise ConfigError(f"{full}={raw!r}: {msg.split(': ', 1)[-1] if msg.startswith(full) else msg}") from None
+        _resolve_one(cfg, key, full)
         node = cfg._get_node(key)  # noqa: SLF001
         if isinstance(node, (DictConfig, ListConfig)):
             resolve_each(node, f"{full}.")
@@ -134,7 +169,7 @@ def typed_container(node: DictConfig, schema: type, key: str) -> dict[str, Any]:
         return OmegaConf.to_container(merged, resolve=True, throw_on_missing=True)
     except ConfigError:
         raise
-    except _hydra_errors() as exc:
+    except hydra_errors() as exc:
         line = config_error_line(exc)
         raise ConfigError(line if line.startswith(key) or "'" + key in line else f"{key}: {line}") from None
 
