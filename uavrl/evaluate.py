@@ -34,7 +34,7 @@ from uavrl.designs import load_designs
 from uavrl.errors import ConfigError
 from uavrl.experiment import CurveConfig, Physics, build_physics
 from uavrl.physics import evaluate_designs
-from uavrl.physics.coverage import resolve_backend
+from uavrl.physics.coverage import resolve_backend, sample_times
 from uavrl.physics.evaluator import bad_power
 from uavrl.resources import (
     Limits,
@@ -72,16 +72,21 @@ class Plan:
 
 
 def check_powers(phys: Physics, params: Tensor, where: str) -> None:
-    """Refuse designs whose average power is not finite (cheap: no coverage maps), before computing."""
-    for i in range(0, len(params), 4096):
-        power = phys.curve.average_power(params[i : i + 4096], phys.energy.method, phys.energy.dt)
-        bad = bad_power(power)
+    """Refuse designs whose average power or UAV positions (at the report's sample times) are not
+    finite (cheap: no coverage maps), before computing."""
+    times, _ = sample_times(phys.curve, phys.coverage)
+    chunk = max(1, min(4096, 2**24 // max(1, 2 * phys.scenario.N * len(times))))  # positions of ~128 MiB
+    for i in range(0, len(params), chunk):
+        power = phys.curve.average_power(params[i : i + chunk], phys.energy.method, phys.energy.dt)
+        lost = ~torch.isfinite(phys.curve.positions(params[i : i + chunk], times)).flatten(1).all(-1)
+        bad = bad_power(power) | lost
         if bad.any():
             j = i + int(torch.nonzero(bad)[0])
             design = ", ".join(f"{n}={float(v):g}" for n, v in zip(phys.curve.param_names, params[j]))
             row = f"{where} row {j + 1}: " if len(params) > 1 else ""
-            raise ConfigError(f"{row}design {design}: the average power is {float(power[j - i]):g} W, not a "
-                              "finite number; such a design is outside the model's numerical range")
+            what = (f"the UAV positions (coverage.dt {phys.coverage.dt:g} s samples) are not all finite"
+                    if lost[j - i] else f"the average power is {float(power[j - i]):g} W, not a finite number")
+            raise ConfigError(f"{row}design {design}: {what}; such a design is outside the model's numerical range")
 
 
 def prepare(cfg: DictConfig) -> Plan:

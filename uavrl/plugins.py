@@ -18,7 +18,7 @@ import importlib
 import os
 from importlib.metadata import entry_points
 
-from uavrl.errors import ConfigError
+from uavrl.errors import ConfigError, squash
 
 _LOADED: set[str] = set()
 
@@ -37,8 +37,12 @@ def load_plugins() -> list[str]:
             continue
         try:
             importlib.import_module(name)
+        except SystemExit as exc:  # a plugin must not end the process that imports it
+            raise ConfigError(f"plugin {name!r} (UAVRL_PLUGINS / entry point uavrl.plugins) called "
+                              f"sys.exit({exc.code!r}) while it was imported: a plugin module only registers "
+                              "its classes") from None
         except Exception as exc:  # the plugin's own error, whatever it is, on one line
             raise ConfigError(f"plugin {name!r} (UAVRL_PLUGINS / entry point uavrl.plugins) failed to import: "
-                              f"{type(exc).__name__}: {exc}") from None
+                              f"{type(exc).__name__}: {squash(exc)}") from None
         _LOADED.add(name)
     return sorted(_LOADED)

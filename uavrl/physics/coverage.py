@@ -450,7 +450,10 @@ def coverage(curve: Curve, params: Tensor, spec: CoverageSpec, device: str | tor
     """Coverage maps for each design row of ``params`` (B, D) at the resolution ``spec``.
 
     T_max is capped at the window's length: the last sample stands for the part of a step that
-    is still inside the window, so a point never covered has T_max = the window, not T dt.
+    is still inside the window, so a point never covered has T_max = the window, not T dt. A design
+    whose positions are not all finite (a plugin curve's NaN) gets NaN maps, never "never covered":
+    reports refuse it (:meth:`~uavrl.physics.evaluator.Evaluation.check_reportable`), searches rank
+    it last.
     """
     s = curve.scenario
     points, mask = user_grid(s.rho, spec.grid_n)
@@ -460,4 +463,9 @@ def coverage(curve: Curve, params: Tensor, spec: CoverageSpec, device: str | tor
     pc, tmax = outage_maps(xy, points.to(device), s.coverage_radius_sq, spec.dt, wrap, backend=spec.backend,
                            threads=spec.threads)
     tmax = tmax.cpu().clamp(max=window_length(curve, spec))
-    return CoverageResult(pc.cpu(), tmax, mask, points, spec.hole_threshold)
+    pc = pc.cpu()
+    lost = ~torch.isfinite(xy).flatten(1).all(-1).cpu()  # (B,) a position the physics cannot place
+    if lost.any():
+        pc, tmax = pc.clone(), tmax.clone()
+        pc[lost] = tmax[lost] = float("nan")
+    return CoverageResult(pc, tmax, mask, points, spec.hole_threshold)

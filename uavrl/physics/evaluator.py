@@ -83,9 +83,10 @@ class Evaluation:
             i = int(torch.nonzero(bad)[0])
             design = ", ".join(f"{k}={v:g}" for k, v in self.design(i).items())
             p = float(self.avg_power_w[i])
+            lost = " and UAV positions that are not finite" if torch.isnan(self.cov.pc[i]).any() else ""
             raise ConfigError(f"{design_prefix(where, i, len(self))}design {design}: the physics gives no "
-                              f"finite, physical result (average power {p:g} W); such a design is outside the "
-                              "model's numerical range")
+                              f"finite, physical result (average power {p:g} W{lost}); such a design is outside "
+                              "the model's numerical range")
 
 
 def unreportable(power: Tensor, pc: Tensor, tmax: Tensor, window_s: float) -> Tensor:
