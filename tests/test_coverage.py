@@ -9,8 +9,8 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import reference
 from uavrl.physics import CoverageSpec, Scenario, coverage, evaluate_designs, make_curve, outage_maps, user_grid
+from uavrl.physics import reference
 from uavrl.physics.coverage import sample_times
 
 F64 = torch.float64

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import subprocess
@@ -20,7 +21,9 @@ def test_the_package_list_is_complete():
     assert listed == code | conf
 
 
-def test_wheel_installs_and_runs_from_another_folder(tmp_path):
+def install_wheel(tmp_path: Path) -> tuple[Path, dict[str, str], Path]:
+    """Build the wheel from a copy of the sources and install it into a fresh venv; returns the venv's
+    python, an environment without PYTHONPATH and an empty folder outside the checkout."""
     # build from a copy of the sources, so the build leaves nothing in the checkout
     src = tmp_path / "src"
     shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(".git", ".venv", "runs", "build", "dist", "*.egg-info",
@@ -41,12 +44,23 @@ def test_wheel_installs_and_runs_from_another_folder(tmp_path):
     work = tmp_path / "elsewhere"
     work.mkdir()
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH",)}
+    return py, {**env, "WANDB_MODE": "disabled"}, work
+
+
+def test_wheel_installs_and_runs_from_another_folder(tmp_path):
+    py, env, work = install_wheel(tmp_path)
+    venv = tmp_path / "venv"
     where = subprocess.run([str(py), "-c", "import uavrl, uavrl.config as c; print(uavrl.__file__); print(c.config_dir())"],
                            cwd=work, check=True, capture_output=True, text=True, env=env).stdout.split()
     assert all(Path(w).is_relative_to(venv) for w in where), where
     assert (Path(where[1]) / "curve" / "spiral.yaml").is_file()
     p = subprocess.run([str(py), "-m", "uavrl.evaluate", "coverage.grid_n=11", "coverage.dt=10", "max_plots=0"],
-                       cwd=work, capture_output=True, text=True, env={**env, "WANDB_MODE": "disabled"}, timeout=300)
+                       cwd=work, capture_output=True, text=True, env=env, timeout=300)
     assert p.returncode == 0, p.stderr
     runs = list((work / "runs" / "evaluate").iterdir())
     assert len(runs) == 1 and (runs[0] / "results.jsonl").is_file()
+    # the bench times the brute-force reference from the installed package, not from the checkout's tests
+    p = subprocess.run([str(py), "-m", "uavrl.bench", "--min-time", "0.01", "--worker", "spiral", "11", "10", "1",
+                        "reference"], cwd=work, capture_output=True, text=True, env=env, timeout=300)
+    assert p.returncode == 0, p.stderr
+    assert json.loads(p.stdout.splitlines()[-1])["evals_per_s"] > 0

@@ -5,13 +5,13 @@ import tempfile
 
 import numpy as np
 import pytest
-import reference
 import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from uavrl.errors import ConfigError
 from uavrl.physics import native
+from uavrl.physics import reference
 from uavrl.physics.coverage import outage_maps, resolve_backend, user_grid
 
 F64 = torch.float64

@@ -16,12 +16,12 @@ import sys
 
 import numpy as np
 import pytest
-import reference
 import torch
 
 from uavrl.config import compose
 from uavrl.objective import Objective, search_spec
 from uavrl.physics import CoverageSpec, Scenario, coverage, evaluate_designs, make_curve, outage_maps, user_grid
+from uavrl.physics import reference
 from uavrl.physics.coverage import sample_times, window_length
 from uavrl.train import prepare
 

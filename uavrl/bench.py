@@ -2,7 +2,7 @@
 
 * Full evaluations per second (average power + P_c and T_max maps) through
   :func:`uavrl.physics.evaluate_designs`, the path every caller uses, for each (grid, dt, batch)
-  setting and both curve families; the brute-force NumPy reference (``tests/reference.py``) is timed
+  setting and both curve families; the brute-force NumPy reference (:mod:`uavrl.physics.reference`) is timed
   in the same run. Each setting runs in its own process so its peak memory (max RSS) is its own.
 * Gradient updates per second of the agents' update step (TD3, Table 1 sizes), eager and wrapped in
   ``torch.compile`` (``compile.enabled``), compile time apart.
@@ -68,8 +68,7 @@ def worker(curve: str, grid_n: int, dt: float, batch: int, backend: str, min_tim
     params = _designs(curve, batch)
     base_rss = _rss_mb()
     if reference:
-        sys.path.insert(0, str(REPO / "tests"))
-        import reference as ref  # the test suite's brute force
+        from uavrl.physics import reference as ref  # the brute force the test suite checks the kernels against
 
         pts, _ = user_grid(c.scenario.rho, grid_n)
         t, wrap = sample_times(c, spec)

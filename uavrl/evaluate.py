@@ -131,12 +131,14 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
     done = len(folder.read_lines(RESULTS)) if resumed else 0
     folder.keep_lines(RESULTS, done)
     pc_map, tmax_map = _maps(folder, plan, resumed)
-    t0 = time.perf_counter()
+    t0, below = time.perf_counter(), 0
     with interrupt.deferred(), tqdm(total=total, initial=done, desc="evaluate", unit="design", file=sys.stderr,
                                     disable=total <= 1) as bar:
         for i in range(done, total, plan.batch):
             ev = evaluate_designs(phys.curve, params[i : i + plan.batch], phys.energy, phys.coverage, phys.device)
-            ev.check_reportable(where=lambda r, i=i: f"design row {i + r + 1}: " if total > 1 else "")
+            # a reading below the level-flight floor (spiral leg) is reported, flagged below_level_flight_floor
+            ev.check_reportable(where=lambda r, i=i: f"design row {i + r + 1}: " if total > 1 else "", floor=False)
+            below += int(ev.below_floor().sum())
             k = len(ev)
             pc_map[i : i + k] = ev.cov.as_grid(ev.cov.pc).numpy()
             tmax_map[i : i + k] = ev.cov.as_grid(ev.cov.tmax).numpy()
@@ -152,6 +154,11 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
     if len(folder.read_lines(RESULTS)) < total:
         return 0  # interrupted: leaving the deferred block raised; not reached
     _finish(plan, folder, pc_map, tmax_map)
+    if below:
+        print(f"uavrl.evaluate: note: {below} design(s) average below the level-flight floor "
+              f"{phys.scenario.level_flight_min_power:.2f} W (flagged below_level_flight_floor): "
+              f"energy.method={phys.energy.method} is no closed flight's average, never a result (docs/conventions.md)",
+              file=sys.stderr)
     print(f"{total} design(s) in {time.perf_counter() - t0:.2f} s -> {folder.path}", file=sys.stderr)
     return 0
 

@@ -129,6 +129,18 @@ def build_physics(cfg: DictConfig) -> Physics:
     return Physics(scenario, curve, design, box, energy, spec, device)
 
 
+def check_searchable(phys: Physics) -> None:
+    """A search ranks designs by their power, so it refuses a reading that is no closed flight's
+    average (``curve.open_methods``: it can fall below the level-flight floor, docs/conventions.md)."""
+    method = phys.curve.resolve_method(phys.energy.method)
+    if method in phys.curve.open_methods:
+        closed = [m for m in phys.curve.energy_methods if m not in phys.curve.open_methods]
+        raise ConfigError(f"energy.method={method} (curve={phys.curve.name}) is not the average power of a closed "
+                          f"flight: it can fall below the level-flight floor "
+                          f"{phys.scenario.level_flight_min_power:.2f} W, so no search ranks by it (uavrl.evaluate "
+                          f"and uavrl.paper_check read it): allowed energy.method={', '.join(['default', *closed])}")
+
+
 def build_problem(cfg: DictConfig) -> Problem:
     """``problem.*`` -> the problem class its ``kind`` names, with its settings."""
     kind = check_choice("problem.kind", cfg.problem.get("kind"), PROBLEMS)

@@ -19,7 +19,7 @@ from omegaconf import DictConfig
 
 from uavrl import app
 from uavrl.config import settings
-from uavrl.experiment import CurveConfig, Physics, build_physics, seed_setting
+from uavrl.experiment import CurveConfig, Physics, build_physics, check_searchable, seed_setting
 from uavrl.pareto import ParetoSettings, dense_front, evaluator, nsga2_front
 from uavrl.physics.coverage import resolve_backend, window_length
 from uavrl.resources import (
@@ -53,6 +53,7 @@ class Plan:
 def prepare(cfg: DictConfig) -> Plan:
     root = settings(FrontierConfig, cfg, "")
     phys = build_physics(cfg)
+    check_searchable(phys)
     s = settings(ParetoSettings, cfg.pareto, "pareto")
     limits = settings(Limits, cfg.limits, "limits")
     backend = resolve_backend(phys.coverage.backend, phys.device, phys.scenario.N)

@@ -70,6 +70,12 @@ def prepare(cfg: DictConfig) -> Plan:
             check_resolution(curve, CoverageSpec(spec.grid_n, spec.dt, w, spec.hole_threshold, spec.backend, spec.threads))
         res = resolution_of(curve, spec, energy)
         check_evaluation(res, limits, spec.backend, {"coverage.dt": spec.dt, "coverage.grid_n": spec.grid_n})
+        for method in curve.energy_methods:  # the audit samples every method at every step of energy_dts
+            for dt in root.energy_dts:
+                if dt <= curve.energy_span(method):
+                    check_evaluation(resolution_of(curve, spec, EnergySpec(method, dt)), limits, spec.backend,
+                                     {"energy.dt": dt}, what=f"the power reading {method} of {name}",
+                                     names={"energy.dt": "every step of energy_dts"})
     return Plan(root, scenario, spec)
 
 

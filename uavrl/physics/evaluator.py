@@ -5,6 +5,7 @@ This is the function the CLI (``uavrl.evaluate``), the environment and the searc
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -72,35 +73,81 @@ class Evaluation:
             "coverage_radius_m": s.coverage_radius,
             "grid_points": int(self.cov.points.shape[0]),
             "level_flight_min_power_w": s.level_flight_min_power,
+            "below_level_flight_floor": bool(self.below_floor()[i]),
             "conventions": self.conventions(),
         }
 
-    def check_reportable(self, where: Where = "") -> None:
+    def below_floor(self) -> Tensor:
+        """(B,) bool: designs whose average power is below the level-flight floor (an open reading)."""
+        return below_floor(self.avg_power_w, self.curve.scenario.level_flight_min_power)
+
+    def check_reportable(self, where: Where = "", floor: bool = True) -> None:
         """Raise ConfigError for the first design whose numbers are not finite or not physically
-        possible (P_c outside [0, 1], T_max outside [0, window])."""
-        bad = unreportable(self.avg_power_w, self.cov.pc, self.cov.tmax, window_length(self.curve, self.spec))
+        possible (:func:`unreportable`); ``floor=False`` lets powers below the level-flight floor pass
+        (``uavrl.evaluate`` flags them instead: ``below_level_flight_floor``)."""
+        floor_w = self.curve.scenario.level_flight_min_power if floor else -math.inf
+        bad = unreportable(self.avg_power_w, self.cov.pc, self.cov.tmax, window_length(self.curve, self.spec), floor_w)
         if bad.any():
             i = int(torch.nonzero(bad)[0])
             design = ", ".join(f"{k}={v:g}" for k, v in self.design(i).items())
             p = float(self.avg_power_w[i])
+            if floor and math.isfinite(p) and below_floor(self.avg_power_w[i : i + 1], floor_w).item():
+                raise ConfigError(f"{design_prefix(where, i, len(self))}design {design}: average power {p:g} W is below "
+                                  f"the level-flight floor {floor_w:.2f} W, which no closed flight can average: "
+                                  f"energy.method={self.energy.method} is not a reading a result may report "
+                                  "(docs/conventions.md)")
             raise ConfigError(f"{design_prefix(where, i, len(self))}design {design}: the physics gives no "
                               f"finite, physical result (average power {p:g} W); such a design is outside the "
                               "model's numerical range")
 
 
-def unreportable(power: Tensor, pc: Tensor, tmax: Tensor, window_s: float) -> Tensor:
-    """(B,) bool: designs whose average power is not finite, or whose maps hold values
-    outside P_c in [0, 1] and T_max in [0, window]."""
-    bad = bad_power(power)
-    bad |= ~((pc >= 0) & (pc <= 1)).all(-1)
-    bad |= ~((tmax >= 0) & (tmax <= window_s * (1 + 1e-12))).all(-1)
-    return bad
+FLOOR_RTOL = 1e-12
+"""Relative slack of the level-flight floor and of the window (the sampled means' rounding)."""
+
+
+def below_floor(power_w: Tensor, floor_w: float) -> Tensor:
+    """(B,) bool: finite average powers (W) below the level-flight floor ``floor_w`` (W)."""
+    return torch.isfinite(power_w) & (power_w < floor_w * (1 - FLOOR_RTOL))
+
+
+def impossible(power_w: Tensor, tmax_s: Tensor, window_s: float, floor_w: float) -> Tensor:
+    """(B,) bool: the one physics check of every number a result or a ranking holds: an average power
+    (W) that is not finite or is below the level-flight floor ``floor_w`` (W), or a T_max (s; (B, ...))
+    outside [0, ``window_s``]. Every result writer and every ranking asks this."""
+    bad = bad_power(power_w) | below_floor(power_w, floor_w)
+    t = tmax_s.reshape(len(power_w), -1)
+    return bad | ~((t >= 0) & (t <= window_s * (1 + FLOOR_RTOL))).all(-1)
+
+
+def unreportable(power: Tensor, pc: Tensor, tmax: Tensor, window_s: float, floor_w: float) -> Tensor:
+    """(B,) bool: :func:`impossible` designs, and those whose maps (or fractions) hold values outside
+    P_c in [0, 1]."""
+    return impossible(power, tmax, window_s, floor_w) | ~((pc >= 0) & (pc <= 1)).reshape(len(power), -1).all(-1)
 
 
 def bad_power(power: Tensor) -> Tensor:
-    """(B,) bool: average powers that cannot be reported (not finite). The ``leg`` convention of
-    the spiral may legitimately be negative (its m A.V term diverges; docs/physics.md)."""
+    """(B,) bool: average powers that cannot be reported at all (not finite)."""
     return ~torch.isfinite(power)
+
+
+def record_fault(record: dict[str, Any], window_s: float, floor_w: float) -> str | None:
+    """Why one evaluated design of a ``result.json`` (its ``best``, a candidate) cannot be reported or
+    ranked (None when it can): the same check as :func:`unreportable`, on its summary numbers."""
+    keys = ("avg_power_w", "tmax_worst_s", "coverage_min", "coverage_mean", "hole_fraction")
+    for k in keys:
+        v = record.get(k) if isinstance(record, dict) else None
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            return f"{k} is {v!r}, not a number"
+    one = {k: torch.tensor([float(record[k])], dtype=torch.float64) for k in keys}
+    fine_power, fine_tmax = torch.tensor([abs(floor_w) + 1.0]), torch.zeros(1)  # a reading that passes
+    tests = {"avg_power_w": (lambda t: impossible(t, fine_tmax, window_s, floor_w),
+                             f"a finite power >= the level-flight floor {floor_w:.2f} W"),
+             "tmax_worst_s": (lambda t: impossible(fine_power, t, window_s, floor_w), f"a T_max in [0, {window_s:g}] s")}
+    for k in keys:
+        test, allowed = tests.get(k, (lambda t: unreportable(fine_power, t, fine_tmax, window_s, floor_w), "[0, 1]"))
+        if test(one[k]).item():
+            return f"{k}={record[k]!r} is not physical: allowed {allowed}"
+    return None
 
 
 def evaluate_designs(

@@ -8,7 +8,7 @@ from omegaconf import DictConfig
 
 from uavrl.config import settings
 from uavrl.envs.settings import EnvSettings
-from uavrl.experiment import Physics, build_physics, build_problem
+from uavrl.experiment import Physics, build_physics, build_problem, check_searchable
 from uavrl.objective import search_spec
 from uavrl.physics import CoverageSpec
 from uavrl.physics.coverage import resolve_backend
@@ -44,6 +44,7 @@ def search_setup(cfg: DictConfig) -> Search:
     """Validate the physics, the problem, ``env.*`` and ``limits.*``, and that one design fits in
     memory at both resolutions."""
     phys = build_physics(cfg)
+    check_searchable(phys)
     problem = build_problem(cfg)
     env = settings(EnvSettings, cfg.env, "env")
     limits = settings(Limits, cfg.limits, "limits")

@@ -6,7 +6,8 @@ plus one YAML file in ``conf/curve/``. The class declares
 * ``params``: its design parameters (:class:`Param`: name, unit, default design, search box, allowed
   range), any number of them; designs are tensors of shape (B, D) with D = ``len(params)``;
 * ``options``: its convention options, each a tuple of allowed values, the first the default;
-* ``energy_methods``: the average-power methods it offers, the first the default;
+* ``energy_methods``: the average-power methods it offers, the first the default; ``open_methods``
+  those of them that are no closed flight's average (readings for the audit, refused for search);
 
 and implements the schedule (:meth:`Curve.offsets`, :attr:`Curve.period`) and one UAV's polar state in
 its local time (:meth:`Curve.local_polar`). It may override :meth:`Curve.project` /
@@ -117,6 +118,9 @@ class Curve(ABC):
     params: ClassVar[tuple[Param, ...]]
     options: ClassVar[dict[str, tuple[str, ...]]] = {}
     energy_methods: ClassVar[tuple[str, ...]] = ("exact",)
+    open_methods: ClassVar[tuple[str, ...]] = ()
+    """Energy methods that are not the average power of a closed flight (they can fall below the
+    level-flight floor): evaluated and audited, never searched (:func:`uavrl.experiment.check_searchable`)."""
     doc: ClassVar[str] = ""
 
     def __init__(self, scenario: Scenario, **options: str) -> None:

@@ -43,6 +43,7 @@ class Spiral(Curve):
     )
     options = {"wrap": ("period4", "period2", "sawtooth")}
     energy_methods = ("cycle", "leg")
+    open_methods = ("leg",)  # the open outbound leg's m A.V term: below the level-flight floor (docs/conventions.md)
     doc = "Table 2's P1 optimum is the default design (k = 0.77, zeta = 4.2705 pi)."
     LEGS = {"period4": 4, "period2": 2, "sawtooth": 1}
 
