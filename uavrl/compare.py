@@ -170,7 +170,7 @@ def main(argv: list[str] | None = None) -> int:
             if code:
                 return code
     try:
-        report = assemble(out, c)
+        report = assemble(out, c, case_physics(experiment_argv(out, c, argv, root.only_assemble), c.cases))
     except ConfigError as e:
         print(f"uavrl.compare: error: {e}", file=sys.stderr)
         return 2
@@ -190,6 +190,16 @@ OURS = ("truth", "jobs", RECORD, "COMPARE.md", "compare.json", ".lock")
 def _record(c: CompareSettings, argv: list[str]) -> dict[str, Any]:
     return {"name": c.name, "budget": c.budget, "seeds": c.seeds,
             "overrides": sorted(a for a in argv if a.split("=", 1)[0] not in SHAPING)}
+
+
+def experiment_argv(out: Path, c: CompareSettings, argv: list[str], assemble_only: bool) -> list[str]:
+    """The overrides the jobs under ``out`` ran with: ``argv``, or for ``only_assemble`` the recorded
+    preset and overrides (:data:`RECORD`, checked by :func:`check_record`)."""
+    import json
+
+    if assemble_only and (out / RECORD).is_file():
+        return [f"compare={c.name}", *json.loads((out / RECORD).read_text())["overrides"]]
+    return argv
 
 
 def check_record(out: Path, c: CompareSettings, argv: list[str], assemble_only: bool) -> CompareSettings:
@@ -222,16 +232,38 @@ def check_record(out: Path, c: CompareSettings, argv: list[str], assemble_only: 
 
 
 # ---- assembling -------------------------------------------------------------------------------
-def _load(path: Path) -> dict[str, Any] | None:
+def _load(path: Path, physics: tuple[float, float]) -> dict[str, Any] | None:
+    """The job's ``result.json`` (None while the job has not finished), refused with one line naming
+    the folder when it does not pass the result schema and the physics (``physics``: the case's
+    window in s and level-flight floor in W; :func:`uavrl.results.result_fault`)."""
     import json
+
+    from uavrl.results import result_fault
 
     f = path / "result.json"
     if not f.is_file():
         return None
     try:
-        return json.loads(f.read_text())
-    except ValueError:
-        return None
+        why = result_fault(json.loads(f.read_text()), *physics)
+    except (OSError, ValueError) as e:
+        why = f"is not readable JSON ({e})"
+    if why:
+        raise ConfigError(f"job folder {path}: result.json {why}: remove that folder (the job is then reported "
+                          "missing, and a re-run of the comparison runs it again)")
+    return json.loads(f.read_text())
+
+
+def case_physics(argv: list[str], cases: tuple[str, ...]) -> dict[str, tuple[float, float]]:
+    """Each case's coverage window (s) and level-flight floor (W) under the comparison's overrides
+    ``argv``: what every job result of that case is checked against."""
+    from uavrl.experiment import build_physics
+    from uavrl.physics.coverage import window_length
+
+    out = {}
+    for case in cases:
+        phys = build_physics(compose("compare", [*argv, f"case={case}"]))
+        out[case] = (window_length(phys.curve, phys.coverage), phys.scenario.level_flight_min_power)
+    return out
 
 
 def _mean_ci(values: list[float]) -> tuple[float, float]:
@@ -303,22 +335,23 @@ def summarise(truth: dict[str, Any], runs: list[dict[str, Any]], within: float) 
     return {"seeds": seeds, **agg}
 
 
-def assemble(out: Path, c: CompareSettings) -> dict[str, Any]:
-    """Read every job folder under ``out`` and write COMPARE.md, compare.json and the plots."""
+def assemble(out: Path, c: CompareSettings, physics: dict[str, tuple[float, float]]) -> dict[str, Any]:
+    """Read every job folder under ``out`` (each result checked against its case's ``physics``,
+    :func:`case_physics`) and write COMPARE.md, compare.json and the plots."""
     if not out.is_dir():
         raise ConfigError(f"compare.dir={str(out)!r}: no such folder (run the comparison first)")
     cases: dict[str, Any] = {}
-    missing = []
+    missing, plots = [], []
     for case in c.cases:
-        truth = _load(out / "truth" / case)
+        truth = _load(out / "truth" / case, physics[case])
         if truth is None:
             missing.append(f"truth/{case}")
             continue
-        solvers = {}
+        solvers, loaded = {}, {}
         for solver in c.solvers:
-            runs = [r for s in range(c.seeds) if (r := _load(out / "jobs" / case / solver / f"s{s}")) is not None]
-            missing += [f"jobs/{case}/{solver}/s{s}" for s in range(c.seeds)
-                        if _load(out / "jobs" / case / solver / f"s{s}") is None]
+            got = {s: _load(out / "jobs" / case / solver / f"s{s}", physics[case]) for s in range(c.seeds)}
+            runs = loaded[solver] = [r for r in got.values() if r is not None]
+            missing += [f"jobs/{case}/{solver}/s{s}" for s, r in got.items() if r is None]
             if runs:
                 solvers[solver] = summarise(truth, runs, c.within)
         cases[case] = {"truth": {"objective": truth["best"]["objective"], "search_objective": truth["best"]["search_objective"],
@@ -328,11 +361,11 @@ def assemble(out: Path, c: CompareSettings) -> dict[str, Any]:
                                  "least_tmax": truth.get("least_tmax"), "evaluations": truth["evaluations"],
                                  "wall_time_s": truth["wall_time_s"]},
                        "solvers": solvers}
-        plot_convergence(out / f"convergence_{case}.png", case, truth, {
-            s: [r for k in range(c.seeds) if (r := _load(out / "jobs" / case / s / f"s{k}")) is not None]
-            for s in c.solvers})
+        plots.append((out / f"convergence_{case}.png", case, truth, loaded))
     if not cases:
         raise ConfigError(f"compare.dir={str(out)!r} holds no finished ground truth: run the comparison first")
+    for args in plots:  # every result passed its check: only now is anything written
+        plot_convergence(*args)
     report = {"settings": {"name": c.name, "budget": c.budget, "seeds": c.seeds, "within": c.within,
                            "cases": list(c.cases), "solvers": list(c.solvers)},
               "missing": missing, "cases": cases}

@@ -32,6 +32,7 @@ from torch import Tensor
 from uavrl.errors import ConfigError
 from uavrl.experiment import Physics
 from uavrl.physics import CoverageSpec, Evaluation, evaluate_designs
+from uavrl.physics.evaluator import record_fault
 from uavrl.problems import BestTracker, Candidate, Problem, Scores, rank
 
 EDGE_TOL = 1e-9
@@ -167,3 +168,57 @@ def write_figures(folder: Any, phys: Physics, val: Validation) -> None:
     grid = val.ev.cov.as_grid
     plot_maps(folder.file("best_maps.png"), phys.curve, p, grid(val.ev.cov.pc)[i].numpy(), grid(val.ev.cov.tmax)[i].numpy())
     plot_paths(folder.file("best_paths.png"), phys.curve, p)
+
+
+def _is_number(x: Any) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def _record_faults(name: str, rec: Any, window_s: float, floor_w: float) -> str | None:
+    """Why one evaluated design of a result (``best``, a candidate, ``greedy_final``) cannot be read."""
+    if not isinstance(rec, dict):
+        return f"{name} is {type(rec).__name__}, not an object"
+    if not _is_number(rec.get("objective")) or not isinstance(rec.get("feasible"), bool):
+        return f"{name} needs a finite number objective and a true/false feasible"
+    why = record_fault(rec, window_s, floor_w)
+    return None if why is None else f"{name}: {why}"
+
+
+def result_fault(result: Any, window_s: float, floor_w: float) -> str | None:
+    """Why a ``result.json`` (read back, e.g. copied in from another machine) cannot be assembled or
+    ranked (None when it can): the schema :func:`solver_result` writes, and the physics of every
+    reported design (:func:`~uavrl.physics.evaluator.record_fault`: finite, T_max within the window
+    ``window_s`` (s), power at or above the level-flight floor ``floor_w`` (W), fractions in [0, 1])."""
+    if not isinstance(result, dict):
+        return f"holds {type(result).__name__}, not a result object"
+    need = {"objective_unit": str, "feasible": bool, "design": dict, "best": dict, "problem": dict, "curve": str,
+            "trace": list, "evaluations": (int, float), "wall_time_s": (int, float)}
+    for key, kind in need.items():
+        if not isinstance(result.get(key), kind) or isinstance(result.get(key), bool) is not (kind is bool):
+            return f"{key} is {result.get(key)!r}: allowed {getattr(kind, '__name__', 'a number')}"
+    if not isinstance(result["problem"].get("name"), str):
+        return "problem.name is missing"
+    if not result["design"] or not all(_is_number(v) for v in result["design"].values()):
+        return f"design={result['design']!r}: allowed finite numbers by parameter name"
+    for key in ("evaluations", "wall_time_s"):
+        if not _is_number(result[key]) or result[key] < 0:
+            return f"{key}={result[key]!r}: allowed a finite number >= 0"
+    for name in ("best", "greedy_final"):
+        if name in result and (why := _record_faults(name, result[name], window_s, floor_w)):
+            return why
+    if result["best"]["feasible"] is not result["feasible"]:
+        return "feasible and best.feasible disagree"
+    search = result["best"].get("search_objective")
+    if search is not None and not _is_number(search):
+        return f"best.search_objective={search!r}: allowed a finite number"
+    for i, point in enumerate(result["trace"]):
+        ok = (isinstance(point, list) and len(point) >= 4 and all(_is_number(x) for x in point[:2])
+              and (point[2] is None or _is_number(point[2]))
+              and isinstance(point[3], bool) and (len(point) < 5 or point[4] is None or _is_number(point[4])))
+        if not ok:
+            return f"trace[{i}]={point!r}: allowed [evaluations, seconds, objective, feasible, least T_max or null]"
+    least = result.get("least_tmax")
+    if least is not None and (not isinstance(least, dict) or not (least.get("tmax_worst_s") is None
+                                                                    or _is_number(least["tmax_worst_s"]))):
+        return f"least_tmax={least!r}: allowed an object with a number tmax_worst_s"
+    return None
