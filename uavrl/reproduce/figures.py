@@ -34,7 +34,7 @@ def plot_tradeoff(path: Path, tradeoff: dict[str, Any]) -> None:
         if nsga:
             f = nsga["front"]
             ax.plot([p["tmax_worst_s"] for p in f], [p["avg_power_w"] for p in f], "s", ms=4, mfc="none", color="C0",
-                    label=f"NSGA-II front ({nsga['evaluations']} evaluations, HV {100 * nsga.get('hv_ratio', 0):.3f} % of the dense front's)",
+                    label=f"NSGA-II front ({nsga['evaluations']} evaluations, HV {100 * (nsga.get('hv_ratio') or 0):.3f} % of the dense front's)",
                     zorder=4)
         for i, s in enumerate(t.get("p4", [])):
             if s.get("dense"):
@@ -64,7 +64,8 @@ def plot_tradeoff(path: Path, tradeoff: dict[str, Any]) -> None:
         ax.set_xlabel("worst T_max over the cell [s]")
         ax.set_ylabel("average power [W]")
         ax.set_title(f"{curve}: energy-outage trade-off (report resolution)", fontsize=10)
-        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
+        if ax.get_legend_handles_labels()[0]:  # a partial reproduction may have nothing to draw yet
+            ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
     fig.suptitle("Fig. 12 and beyond: the energy-outage trade-off for both families")
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -54,7 +54,10 @@ class Numbers:
         self.seen: list[dict[str, Any]] = []
 
     def __call__(self, value: Any, kind: str = "p") -> str:
-        if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        import jinja2
+
+        # a number of a job that has not run (a partial reproduction) is missing: "-", like a non-finite one
+        if value is None or isinstance(value, jinja2.Undefined) or (isinstance(value, float) and not math.isfinite(value)):
             return "-"
         v = int(value) if kind == "int" else float(value)
         text = self.FORMATS[kind].format(v)
@@ -129,7 +132,8 @@ def _resolutions(truth: dict[str, Any], audit: Any) -> dict[str, Any]:
 
 
 def _tradeoff(jobs: Path, curve: str, s: ReproduceSettings, rows: list[dict[str, Any]], missing: list[str]) -> dict[str, Any]:
-    out: dict[str, Any] = {}
+    # every key the report reads is present, None where its phase has not run
+    out: dict[str, Any] = {"dense": None, "nsga2": None, "infeasible_below_s": None}
     loaded = {}
     for method in ("dense", "nsga2"):
         folder = jobs / "front" / f"{curve}_{method}"
@@ -139,7 +143,7 @@ def _tradeoff(jobs: Path, curve: str, s: ReproduceSettings, rows: list[dict[str,
             continue
         with np.load(folder / "points.npz") as z:
             loaded[method] = Points(z["params"], z["tmax_s"], z["power_w"])
-        out[method] = {"front": meta["front"], "evaluations": meta["evaluations"]}
+        out[method] = {"front": meta["front"], "evaluations": meta["evaluations"], "hv_ratio": None}
         out["window_s"] = meta["window_s"]
     if loaded:
         ref = (out["window_s"], max(float(np.nanmax(np.where(np.isfinite(p.power_w), p.power_w, np.nan)))
@@ -147,7 +151,7 @@ def _tradeoff(jobs: Path, curve: str, s: ReproduceSettings, rows: list[dict[str,
         for method, pts in loaded.items():
             f = pts.front()
             out[method]["hv"] = hypervolume(pts.tmax_s[f], pts.power_w[f], ref)
-        if "dense" in out and "nsga2" in out and out["dense"]["hv"] > 0:
+        if out["dense"] and out["nsga2"] and out["dense"]["hv"] > 0:
             out["nsga2"]["hv_ratio"] = out["nsga2"]["hv"] / out["dense"]["hv"]
         out["hv_reference"] = {"tmax_s": ref[0], "power_w": ref[1]}
     dense = loaded.get("dense")
@@ -195,7 +199,8 @@ def copy_figures(s: ReproduceSettings, model: dict[str, Any]) -> None:
         for number, kind in zip(r["figures"], kinds):
             src_paper = jobs / "paper" / r["curve"] / f"design_{r['paper_index']:03d}_{kind}.png"
             src_ours = jobs / "truth" / r["problem"] / f"best_{kind}.png"
-            item = {"fig": number, "kind": kind, "row": r["id"], "label": r["label"], "problem": r["problem"]}
+            item = {"fig": number, "kind": kind, "row": r["id"], "label": r["label"], "problem": r["problem"],
+                    "paper": None, "ours": None}  # None: that phase has not run
             for who, src in (("paper", src_paper), ("ours", src_ours)):
                 name = f"fig{number:02d}_{who}_{kind}.png"
                 if src.is_file():
