@@ -52,6 +52,9 @@ class Entry:
     doc: str = ""
     check_resumable: Callable[[RunFolder], None] | None = None
     """Checks a run folder about to be continued (its checkpoint, say) before anything is written."""
+    continues_alone: bool = True
+    """Whether ``resume=<its run folder>`` continues an interrupted run; a comparison's job does not (the
+    comparison's own command continues it, and prints that command)."""
 
     @property
     def prog(self) -> str:
@@ -215,8 +218,12 @@ def run_job(entry: Entry, cfg: DictConfig, run_dir: Path, overrides: list[str], 
         code = entry.run(prepared, folder, resumed)
     except interrupt.Interrupted as e:
         folder.update_info(status="interrupted")
-        print(f"{entry.prog}: interrupted by signal {e.signum}; continue with: python -m {entry.prog} "
-              f"resume={folder.path}", file=sys.stderr)
+        if entry.continues_alone:
+            print(f"{entry.prog}: interrupted by signal {e.signum}; continue with: python -m {entry.prog} "
+                  f"resume={folder.path}", file=sys.stderr)
+        else:
+            print(f"{entry.prog}: interrupted by signal {e.signum}; the job {folder.path} is kept and resumes "
+                  "when its sweep runs again", file=sys.stderr)
         e.reported = True
         raise
     except BaseException:
@@ -302,6 +309,11 @@ def _first_job(argv: list[str]) -> list[str]:
     return out
 
 
+def _check_sweep_resume(argv: list[str]) -> None:
+    if any(a.startswith("resume=") and a not in ("resume=auto",) for a in argv):
+        raise ConfigError("resume=RUN continues one run and cannot be swept; in a sweep use resume=auto")
+
+
 def _hydra(entry: Entry, argv: list[str]) -> int:
     import hydra
 
@@ -319,6 +331,7 @@ def main(entry: Entry, argv: list[str] | None = None) -> int:
     try:
         if validate_only:
             if any(a in MULTIRUN_FLAGS for a in argv):
+                _check_sweep_resume(argv)
                 n = _validate_sweep(entry, argv)
             else:
                 entry.prepare(compose(entry.name, argv))
@@ -336,8 +349,7 @@ def main(entry: Entry, argv: list[str] | None = None) -> int:
             register_schemas(entry.name)
             return _hydra(entry, _first_job(argv))
         if any(a in MULTIRUN_FLAGS for a in argv):
-            if any(a.startswith("resume=") and a not in ("resume=auto",) for a in argv):
-                raise ConfigError("resume=RUN continues one run and cannot be swept; in a sweep use resume=auto")
+            _check_sweep_resume(argv)
             n = _validate_sweep(entry, argv)
             _check_sweep_dir(entry, argv)
             print(f"{entry.prog}: {n} sweep job(s) validated", file=sys.stderr)
@@ -346,7 +358,7 @@ def main(entry: Entry, argv: list[str] | None = None) -> int:
     except ConfigError as e:
         return _fail(entry, str(e))
     except interrupt.Interrupted as e:
-        if not getattr(e, "reported", False):
+        if not getattr(e, "reported", False) and entry.continues_alone:
             what = ("the finished jobs are kept: the same command with resume=auto (and the same hydra.sweep.dir) "
                     "continues the sweep"
                     if any(a in MULTIRUN_FLAGS for a in argv) else "nothing was written")

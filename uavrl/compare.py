@@ -21,6 +21,7 @@ from __future__ import annotations
 import contextlib
 import io
 import math
+import shlex
 import sys
 import warnings
 from dataclasses import dataclass, replace
@@ -114,7 +115,7 @@ def job_run(prepared: tuple[str, Any], folder: RunFolder, resumed: bool) -> int:
 
 JOB = app.Entry("compare", job_prepare, job_run,
                 may_change=tuple(sorted({*agent.MAY_CHANGE, *optimizer.MAY_CHANGE, *groundtruth.MAY_CHANGE})),
-                doc=__doc__, check_resumable=agent.check_resumable)
+                doc=__doc__, check_resumable=agent.check_resumable, continues_alone=False)
 
 
 # ---- the whole comparison ---------------------------------------------------------------------
@@ -128,6 +129,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if any(a in app.MULTIRUN_FLAGS for a in argv):
             raise ConfigError("uavrl.compare runs its own sweeps: leave out -m (pick the preset with compare=...)")
+        again = [a for a in argv if a.startswith("resume=") and a != "resume=auto"]
+        if again:
+            raise ConfigError(f"{again[0]}: uavrl.compare continues its own jobs (resume=auto): run the same "
+                              "uavrl.compare command again, without resume=")
         swept = [a for a in argv if not a.startswith("-") and is_sweep_override(a)]
         if swept:
             raise ConfigError(f"{swept[0]}: uavrl.compare sweeps compare.cases, compare.solvers and compare.seeds "
@@ -167,6 +172,9 @@ def main(argv: list[str] | None = None) -> int:
         RunFolder(out).write_json(RECORD, _record(c, argv))
         for extra in phases:
             code = app.main(JOB, ["-m", *argv, *extra])
+            if code > 128:  # interrupted: the finished jobs are kept and the same command continues
+                print(f"uavrl.compare: interrupted by signal {code - 128}; finished jobs are kept: continue with: "
+                      + " ".join(["python -m uavrl.compare", *map(shlex.quote, argv)]), file=sys.stderr)
             if code:
                 return code
     try:
