@@ -33,6 +33,7 @@ from omegaconf import DictConfig
 from uavrl import app
 from uavrl.config import compose, is_sweep_override, settings, sweep_jobs
 from uavrl.errors import ConfigError, check_choice
+from uavrl.resources import Limits
 from uavrl.runs import RunFolder, check_writable_folder, refuse_foreign
 from uavrl.settings import Settings, setting
 from uavrl.solvers import agent, groundtruth, optimizer
@@ -152,6 +153,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"uavrl.compare: error: {e}", file=sys.stderr)
         return 2
     if not root.only_assemble:
+        try:
+            check_total_time(c, argv, settings(Limits, cfg.limits, "limits"))
+        except ConfigError as e:
+            print(f"uavrl.compare: error: {e}", file=sys.stderr)
+            return 2
         phases = [
             [f"case={','.join(c.cases)}", "solver=scan", f"hydra.sweep.dir={out / 'truth'}",
              "hydra.sweep.subdir=${case.name}"],
@@ -259,6 +265,31 @@ def _load(path: Path, physics: tuple[float, float]) -> dict[str, Any] | None:
         raise ConfigError(f"job folder {path}: result.json {why}: remove that folder (the job is then reported "
                           "missing, and a re-run of the comparison runs it again)")
     return json.loads(f.read_text())
+
+
+def check_total_time(c: CompareSettings, argv: list[str], limits: Limits) -> float:
+    """Refuse a comparison whose solver jobs together (cases x solvers x seeds, ``compare.budget``
+    evaluations each at the training resolution) take longer than ``limits.hours`` even at the
+    optimistic rate of :func:`uavrl.resources.check_time`; returns that lower bound in s. Each job is
+    also checked alone when it is validated."""
+    from uavrl.envs.settings import EnvSettings
+    from uavrl.experiment import build_physics
+    from uavrl.objective import search_spec
+    from uavrl.resources import PAIR_TESTS_PER_S, resolution_of
+
+    jobs = len(c.solvers) * c.seeds
+    seconds = 0.0
+    for case in c.cases:
+        cfg = compose("compare", [*argv, f"case={case}"])
+        phys = build_physics(cfg)
+        res = resolution_of(phys.curve, search_spec(phys, settings(EnvSettings, cfg.env, "env")), phys.energy)
+        seconds += jobs * c.budget * res.pair_tests() / PAIR_TESTS_PER_S
+    if seconds > limits.hours * 3600:
+        fit = max(1, int(c.budget * limits.hours * 3600 / seconds))
+        raise ConfigError(f"the whole comparison ({jobs * len(c.cases)} solver jobs of compare.budget={c.budget} "
+                          f"evaluations) takes at least {seconds / 3600:.3g} h on this machine but limits.hours allows "
+                          f"{limits.hours:g} h: use compare.budget <= {fit} or fewer compare.seeds, cases or solvers")
+    return seconds
 
 
 def case_physics(argv: list[str], cases: tuple[str, ...]) -> dict[str, tuple[float, float]]:

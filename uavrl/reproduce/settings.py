@@ -38,6 +38,11 @@ class ReproduceSettings(Settings):
     def check(self) -> None:
         for key in ("physics", "search", "train", "scan", "pareto", "phases"):
             object.__setattr__(self, key, _strings(f"reproduce.{key}", getattr(self, key)))
+        for key in ("physics", "search", "train", "scan", "pareto"):
+            for o in getattr(self, key):
+                if o.split("=", 1)[0].lstrip("+~") in ("resume", "hydra.sweep.dir", "hydra.sweep.subdir"):
+                    raise ConfigError(f"reproduce.{key}: {o!r}: the reproduction sets {o.split('=', 1)[0]} on every "
+                                      "job itself (its jobs resume with resume=auto): leave it out")
         for key in ("t_th_spiral", "t_th_oval"):
             vals = tuple(float(v) for v in getattr(self, key))
             if any(not v >= 0 for v in vals):
