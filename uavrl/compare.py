@@ -21,6 +21,7 @@ from __future__ import annotations
 import contextlib
 import io
 import math
+import shlex
 import sys
 import warnings
 from dataclasses import dataclass, replace
@@ -32,6 +33,7 @@ from omegaconf import DictConfig
 from uavrl import app
 from uavrl.config import compose, is_sweep_override, settings, sweep_jobs
 from uavrl.errors import ConfigError, check_choice
+from uavrl.resources import Limits
 from uavrl.runs import RunFolder, check_writable_folder, refuse_foreign
 from uavrl.settings import Settings, setting
 from uavrl.solvers import agent, groundtruth, optimizer
@@ -114,7 +116,7 @@ def job_run(prepared: tuple[str, Any], folder: RunFolder, resumed: bool) -> int:
 
 JOB = app.Entry("compare", job_prepare, job_run,
                 may_change=tuple(sorted({*agent.MAY_CHANGE, *optimizer.MAY_CHANGE, *groundtruth.MAY_CHANGE})),
-                doc=__doc__, check_resumable=agent.check_resumable)
+                doc=__doc__, check_resumable=agent.check_resumable, continues_alone=False)
 
 
 # ---- the whole comparison ---------------------------------------------------------------------
@@ -128,6 +130,10 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if any(a in app.MULTIRUN_FLAGS for a in argv):
             raise ConfigError("uavrl.compare runs its own sweeps: leave out -m (pick the preset with compare=...)")
+        again = [a for a in argv if a.startswith("resume=") and a != "resume=auto"]
+        if again:
+            raise ConfigError(f"{again[0]}: uavrl.compare continues its own jobs (resume=auto): run the same "
+                              "uavrl.compare command again, without resume=")
         swept = [a for a in argv if not a.startswith("-") and is_sweep_override(a)]
         if swept:
             raise ConfigError(f"{swept[0]}: uavrl.compare sweeps compare.cases, compare.solvers and compare.seeds "
@@ -147,6 +153,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"uavrl.compare: error: {e}", file=sys.stderr)
         return 2
     if not root.only_assemble:
+        try:
+            check_total_time(c, argv, settings(Limits, cfg.limits, "limits"))
+        except ConfigError as e:
+            print(f"uavrl.compare: error: {e}", file=sys.stderr)
+            return 2
         phases = [
             [f"case={','.join(c.cases)}", "solver=scan", f"hydra.sweep.dir={out / 'truth'}",
              "hydra.sweep.subdir=${case.name}"],
@@ -167,10 +178,13 @@ def main(argv: list[str] | None = None) -> int:
         RunFolder(out).write_json(RECORD, _record(c, argv))
         for extra in phases:
             code = app.main(JOB, ["-m", *argv, *extra])
+            if code > 128:  # interrupted: the finished jobs are kept and the same command continues
+                print(f"uavrl.compare: interrupted by signal {code - 128}; finished jobs are kept: continue with: "
+                      + " ".join(["python -m uavrl.compare", *map(shlex.quote, argv)]), file=sys.stderr)
             if code:
                 return code
     try:
-        report = assemble(out, c)
+        report = assemble(out, c, case_physics(experiment_argv(out, c, argv, root.only_assemble), c.cases))
     except ConfigError as e:
         print(f"uavrl.compare: error: {e}", file=sys.stderr)
         return 2
@@ -190,6 +204,16 @@ OURS = ("truth", "jobs", RECORD, "COMPARE.md", "compare.json", ".lock")
 def _record(c: CompareSettings, argv: list[str]) -> dict[str, Any]:
     return {"name": c.name, "budget": c.budget, "seeds": c.seeds,
             "overrides": sorted(a for a in argv if a.split("=", 1)[0] not in SHAPING)}
+
+
+def experiment_argv(out: Path, c: CompareSettings, argv: list[str], assemble_only: bool) -> list[str]:
+    """The overrides the jobs under ``out`` ran with: ``argv``, or for ``only_assemble`` the recorded
+    preset and overrides (:data:`RECORD`, checked by :func:`check_record`)."""
+    import json
+
+    if assemble_only and (out / RECORD).is_file():
+        return [f"compare={c.name}", *json.loads((out / RECORD).read_text())["overrides"]]
+    return argv
 
 
 def check_record(out: Path, c: CompareSettings, argv: list[str], assemble_only: bool) -> CompareSettings:
@@ -222,16 +246,63 @@ def check_record(out: Path, c: CompareSettings, argv: list[str], assemble_only: 
 
 
 # ---- assembling -------------------------------------------------------------------------------
-def _load(path: Path) -> dict[str, Any] | None:
+def _load(path: Path, physics: tuple[float, float]) -> dict[str, Any] | None:
+    """The job's ``result.json`` (None while the job has not finished), refused with one line naming
+    the folder when it does not pass the result schema and the physics (``physics``: the case's
+    window in s and level-flight floor in W; :func:`uavrl.results.result_fault`)."""
     import json
+
+    from uavrl.results import result_fault
 
     f = path / "result.json"
     if not f.is_file():
         return None
     try:
-        return json.loads(f.read_text())
-    except ValueError:
-        return None
+        why = result_fault(json.loads(f.read_text()), *physics)
+    except (OSError, ValueError) as e:
+        why = f"is not readable JSON ({e})"
+    if why:
+        raise ConfigError(f"job folder {path}: result.json {why}: remove that folder (the job is then reported "
+                          "missing, and a re-run of the comparison runs it again)")
+    return json.loads(f.read_text())
+
+
+def check_total_time(c: CompareSettings, argv: list[str], limits: Limits) -> float:
+    """Refuse a comparison whose solver jobs together (cases x solvers x seeds, ``compare.budget``
+    evaluations each at the training resolution) take longer than ``limits.hours`` even at the
+    optimistic rate of :func:`uavrl.resources.check_time`; returns that lower bound in s. Each job is
+    also checked alone when it is validated."""
+    from uavrl.envs.settings import EnvSettings
+    from uavrl.experiment import build_physics
+    from uavrl.objective import search_spec
+    from uavrl.resources import PAIR_TESTS_PER_S, resolution_of
+
+    jobs = len(c.solvers) * c.seeds
+    seconds = 0.0
+    for case in c.cases:
+        cfg = compose("compare", [*argv, f"case={case}"])
+        phys = build_physics(cfg)
+        res = resolution_of(phys.curve, search_spec(phys, settings(EnvSettings, cfg.env, "env")), phys.energy)
+        seconds += jobs * c.budget * res.pair_tests() / PAIR_TESTS_PER_S
+    if seconds > limits.hours * 3600:
+        fit = max(1, int(c.budget * limits.hours * 3600 / seconds))
+        raise ConfigError(f"the whole comparison ({jobs * len(c.cases)} solver jobs of compare.budget={c.budget} "
+                          f"evaluations) takes at least {seconds / 3600:.3g} h on this machine but limits.hours allows "
+                          f"{limits.hours:g} h: use compare.budget <= {fit} or fewer compare.seeds, cases or solvers")
+    return seconds
+
+
+def case_physics(argv: list[str], cases: tuple[str, ...]) -> dict[str, tuple[float, float]]:
+    """Each case's coverage window (s) and level-flight floor (W) under the comparison's overrides
+    ``argv``: what every job result of that case is checked against."""
+    from uavrl.experiment import build_physics
+    from uavrl.physics.coverage import window_length
+
+    out = {}
+    for case in cases:
+        phys = build_physics(compose("compare", [*argv, f"case={case}"]))
+        out[case] = (window_length(phys.curve, phys.coverage), phys.scenario.level_flight_min_power)
+    return out
 
 
 def _mean_ci(values: list[float]) -> tuple[float, float]:
@@ -303,22 +374,23 @@ def summarise(truth: dict[str, Any], runs: list[dict[str, Any]], within: float) 
     return {"seeds": seeds, **agg}
 
 
-def assemble(out: Path, c: CompareSettings) -> dict[str, Any]:
-    """Read every job folder under ``out`` and write COMPARE.md, compare.json and the plots."""
+def assemble(out: Path, c: CompareSettings, physics: dict[str, tuple[float, float]]) -> dict[str, Any]:
+    """Read every job folder under ``out`` (each result checked against its case's ``physics``,
+    :func:`case_physics`) and write COMPARE.md, compare.json and the plots."""
     if not out.is_dir():
         raise ConfigError(f"compare.dir={str(out)!r}: no such folder (run the comparison first)")
     cases: dict[str, Any] = {}
-    missing = []
+    missing, plots = [], []
     for case in c.cases:
-        truth = _load(out / "truth" / case)
+        truth = _load(out / "truth" / case, physics[case])
         if truth is None:
             missing.append(f"truth/{case}")
             continue
-        solvers = {}
+        solvers, loaded = {}, {}
         for solver in c.solvers:
-            runs = [r for s in range(c.seeds) if (r := _load(out / "jobs" / case / solver / f"s{s}")) is not None]
-            missing += [f"jobs/{case}/{solver}/s{s}" for s in range(c.seeds)
-                        if _load(out / "jobs" / case / solver / f"s{s}") is None]
+            got = {s: _load(out / "jobs" / case / solver / f"s{s}", physics[case]) for s in range(c.seeds)}
+            runs = loaded[solver] = [r for r in got.values() if r is not None]
+            missing += [f"jobs/{case}/{solver}/s{s}" for s, r in got.items() if r is None]
             if runs:
                 solvers[solver] = summarise(truth, runs, c.within)
         cases[case] = {"truth": {"objective": truth["best"]["objective"], "search_objective": truth["best"]["search_objective"],
@@ -328,11 +400,11 @@ def assemble(out: Path, c: CompareSettings) -> dict[str, Any]:
                                  "least_tmax": truth.get("least_tmax"), "evaluations": truth["evaluations"],
                                  "wall_time_s": truth["wall_time_s"]},
                        "solvers": solvers}
-        plot_convergence(out / f"convergence_{case}.png", case, truth, {
-            s: [r for k in range(c.seeds) if (r := _load(out / "jobs" / case / s / f"s{k}")) is not None]
-            for s in c.solvers})
+        plots.append((out / f"convergence_{case}.png", case, truth, loaded))
     if not cases:
         raise ConfigError(f"compare.dir={str(out)!r} holds no finished ground truth: run the comparison first")
+    for args in plots:  # every result passed its check: only now is anything written
+        plot_convergence(*args)
     report = {"settings": {"name": c.name, "budget": c.budget, "seeds": c.seeds, "within": c.within,
                            "cases": list(c.cases), "solvers": list(c.solvers)},
               "missing": missing, "cases": cases}
