@@ -12,6 +12,11 @@ build what the run needs, side-effect free, resource estimates included), ``run`
   only the keys the entry point lists (budget, report resolution, logger, limits), any other is
   refused naming it; ``resume=auto`` continues (or skips, when finished) the run already in the
   run's own folder if it is the same experiment, else starts it;
+* the digest (SHA-256) of every input file (``Entry.inputs``: a designs CSV; the plugin modules) is
+  recorded in ``run.json``; a resume whose inputs changed is refused, naming the file;
+* a finished run whose outputs (``Entry.outputs``) are missing or corrupt is rebuilt by ``resume=``
+  from what it kept (its checkpoint, its streamed rows; a run that keeps none is computed again
+  from its seed);
 * SIGINT / SIGTERM: exit status 130 / 143, leaving a resumable run or nothing.
 """
 
@@ -52,6 +57,12 @@ class Entry:
     doc: str = ""
     check_resumable: Callable[[RunFolder], None] | None = None
     """Checks a run folder about to be continued (its checkpoint, say) before anything is written."""
+    check_kept: Callable[[Any, RunFolder], None] | None = None
+    """Checks what a run about to be continued kept (its maps, say) against the prepared plan."""
+    inputs: Callable[[DictConfig], dict[str, str]] | None = None
+    """The input files a config reads, by key (``{"designs": "A.csv"}``): their digests are recorded."""
+    outputs: tuple[str, ...] = ("result.json",)
+    """The files a finished run holds (relative paths); one missing or corrupt makes it unfinished."""
 
     @property
     def prog(self) -> str:
@@ -163,8 +174,94 @@ def resumed_config(entry: Entry, folder: RunFolder, overrides: list[str]) -> Dic
     return saved
 
 
-def _unchanged_and_done(folder: RunFolder, cfg: DictConfig) -> bool:
-    return folder.info.get("status") == "done" and folder.file(CONFIG_FILE).read_text() == OmegaConf.to_yaml(cfg, resolve=True)
+def _digest(path: str | Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def input_digests(entry: Entry, cfg: DictConfig) -> dict[str, dict[str, str]]:
+    """``{key: {"path", "sha256"}}`` of every input file of ``cfg``: the entry's own (a designs CSV)
+    and each plugin module (``plugin:<module>``)."""
+    import importlib.util
+
+    from uavrl.plugins import plugin_modules
+
+    files = {k: v for k, v in (entry.inputs(cfg) if entry.inputs else {}).items() if v is not None}
+    for name in plugin_modules():
+        try:
+            spec = importlib.util.find_spec(name)
+        except (ImportError, ValueError):
+            spec = None
+        if spec is not None and spec.origin and os.path.isfile(spec.origin):
+            files[f"plugin:{name}"] = spec.origin
+    out = {}
+    for key, path in files.items():
+        try:
+            out[key] = {"path": str(Path(path).absolute()), "sha256": _digest(path)}
+        except OSError:
+            pass  # a missing input is the entry's own error (prepare names it)
+    return out
+
+
+def check_inputs(entry: Entry, folder: RunFolder, cfg: DictConfig) -> None:
+    """Refuse to continue ``folder`` if an input file it recorded changed, is gone or is new."""
+    recorded = folder.info.get("inputs")
+    if not isinstance(recorded, dict):
+        return  # a run from before inputs were recorded
+    now = input_digests(entry, cfg)
+    for key in sorted(set(recorded) | set(now)):
+        old, new = recorded.get(key), now.get(key)
+        if old == new:
+            continue
+        if old is None:
+            what = f"{key}={new['path']!r} is an input the run did not have"
+        elif new is None:
+            what = f"{key}={old.get('path')!r} is gone"
+        elif old.get("path") != new["path"]:
+            what = f"{key} now reads {new['path']!r}, the run read {old.get('path')!r}"
+        else:
+            what = f"{key}={new['path']!r} changed since the run started (sha256 {str(old.get('sha256'))[:12]} -> " \
+                   f"{new['sha256'][:12]})"
+        raise ConfigError(f"resume={folder.path}: {what}: a resume would mix inputs; restore the file or start a new run")
+
+
+def lost_outputs(entry: Entry, folder: RunFolder) -> list[str]:
+    """The outputs of ``entry`` that ``folder`` lacks or holds corrupt (unreadable JSON, map or archive)."""
+    import json
+
+    import numpy as np
+
+    lost = []
+    for rel in entry.outputs:
+        path = folder.file(rel)
+        try:
+            if path.is_symlink() or not path.is_file():
+                raise ValueError("missing")
+            if rel.endswith(".json"):
+                json.loads(folder.read_text(rel))
+            elif rel.endswith(".jsonl"):
+                [json.loads(ln) for ln in folder.read_lines(rel)]
+            elif rel.endswith(".npy"):
+                np.load(path, mmap_mode="r")
+            elif rel.endswith(".npz"):
+                with np.load(path) as z:
+                    list(z.keys())
+        except Exception:  # noqa: BLE001 (a corrupt file of any kind)
+            lost.append(rel)
+    return lost
+
+
+def _unchanged_and_done(folder: RunFolder, cfg: DictConfig, entry: Entry | None = None) -> bool:
+    if folder.info.get("status") != "done" or folder.read_text(CONFIG_FILE) != OmegaConf.to_yaml(cfg, resolve=True):
+        return False
+    lost = lost_outputs(entry, folder) if entry is not None else []
+    if lost:
+        print(f"{folder.path} is finished but {', '.join(lost)} is missing or corrupt: rebuilding it from what "
+              "the run kept", file=sys.stderr)
+    return not lost
 
 
 def run_job(entry: Entry, cfg: DictConfig, run_dir: Path, overrides: list[str], *, unique: bool,
@@ -177,6 +274,7 @@ def run_job(entry: Entry, cfg: DictConfig, run_dir: Path, overrides: list[str], 
         folder = RunFolder.open(Path(str(resume)), entry=entry.name)
         folder.lock()
         cfg = resumed_config(entry, folder, [o for o in overrides if not o.startswith("resume=")])
+        check_inputs(entry, folder, cfg)
         resumed = True
         overrides = list(folder.info.get("overrides", [])) + [o for o in overrides if not o.startswith("resume=")]
     elif resume == "auto" and (run_dir / "run.json").is_file():
@@ -184,7 +282,8 @@ def run_job(entry: Entry, cfg: DictConfig, run_dir: Path, overrides: list[str], 
         if folder.info.get("fingerprint") != fingerprint(cfg, entry.may_change):
             raise ConfigError(f"{key}={str(run_dir)!r} holds another experiment's run (resume=auto continues "
                               "only the same experiment): choose another folder")
-        if _unchanged_and_done(folder, cfg):  # a finished job of a re-run sweep: nothing to check or do
+        check_inputs(entry, folder, cfg)
+        if _unchanged_and_done(folder, cfg, entry):  # a finished job of a re-run sweep: nothing to check or do
             print(f"{folder.path} is finished and nothing changed: nothing to do", file=sys.stderr)
             return 0
         folder.lock()
@@ -192,17 +291,19 @@ def run_job(entry: Entry, cfg: DictConfig, run_dir: Path, overrides: list[str], 
     prepared = entry.prepare(cfg)
     if folder is not None and entry.check_resumable is not None:
         entry.check_resumable(folder)
+    if folder is not None and entry.check_kept is not None:
+        entry.check_kept(prepared, folder)
     interrupt.pause_point("validated")
     fresh = folder is None
     new_yaml = OmegaConf.to_yaml(cfg, resolve=True)
-    if not fresh and _unchanged_and_done(folder, cfg):
+    if not fresh and _unchanged_and_done(folder, cfg, entry):
         folder.unlock()
         print(f"{folder.path} is finished and nothing changed: nothing to do", file=sys.stderr)
         return 0
     if fresh:
         OmegaConf.set_struct(cfg, False)
         info = {"entry": entry.name, "overrides": overrides, "fingerprint": fingerprint(cfg, entry.may_change),
-                "argv": sys.argv[1:], "pid": os.getpid()}
+                "argv": sys.argv[1:], "pid": os.getpid(), "inputs": input_digests(entry, cfg)}
         folder = RunFolder.create(run_dir, key=key, config_yaml=new_yaml, info=info, unique=unique)
     try:  # from here on the folder exists: whatever happens, it stays a resumable run
         if fresh:

@@ -8,6 +8,8 @@
   ``torch.compile`` (``compile.enabled``), compile time apart.
 
 Writes into a run folder (default ``runs/bench/<time>``; ``--out DIR`` must be new or empty).
+SIGINT / SIGTERM end the worker process of the setting being timed, remove the unfinished run folder
+(a benchmark is not resumable: timings of two sessions do not mix) and exit with status 130 / 143.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import json
 import os
 import platform
 import resource
+import shutil
 import subprocess
 import sys
 import time
@@ -24,6 +27,7 @@ from pathlib import Path
 
 import torch
 
+from uavrl import interrupt
 from uavrl.errors import ConfigError
 from uavrl.runs import RunFolder
 
@@ -111,11 +115,22 @@ def main(argv: list[str] | None = None) -> int:
         return int(e.code or 0)
     if a.worker:
         curve, n, dt, b, backend = a.worker
+        interrupt.pause_point("worker")
         print(json.dumps(worker(curve, int(n), float(dt), int(b), backend, a.min_time)))
         return 0
     if a.update_worker:
         print(json.dumps(update_worker(a.update_worker == "compiled", a.min_time)))
         return 0
+    interrupt.install()
+    try:
+        return _bench(a, argv)
+    except interrupt.Interrupted as e:
+        print(f"uavrl.bench: interrupted by signal {e.signum}; the unfinished run folder was removed (a benchmark "
+              "restarts from its beginning)", file=sys.stderr)
+        return 128 + e.signum
+
+
+def _bench(a: argparse.Namespace, argv: list[str] | None) -> int:
     backends = [x.strip() for x in a.backends.split(",") if x.strip()]
     updates = [x.strip() for x in a.updates.split(",") if x.strip() and x.strip() != "none"]
     try:
@@ -135,6 +150,14 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as e:
         print(f"uavrl.bench: error: {e}", file=sys.stderr)
         return 2
+    try:
+        return _measure(a, folder)
+    except BaseException:
+        shutil.rmtree(folder.path, ignore_errors=True)
+        raise
+
+
+def _measure(a: argparse.Namespace, folder: RunFolder) -> int:
     settings = [s for s in SETTINGS if s[2] == 1] if a.quick else SETTINGS
     min_time = "1" if a.quick else str(a.min_time)
     rows = []
@@ -257,22 +280,33 @@ def update_worker(compiled: bool, min_time: float) -> dict:
     return {"updates_per_s": reps / (time.perf_counter() - t0), "first_call_s": first, "updates": reps}
 
 
+def _spawn(args: list[str], what: str) -> dict:
+    """Run ``python -m uavrl.bench ARGS`` and return the JSON of its last stdout line; the worker is
+    ended (SIGTERM, then SIGKILL) if this process is interrupted while it runs."""
+    proc = subprocess.Popen([sys.executable, "-m", "uavrl.bench", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, cwd=REPO)
+    try:
+        out, err = proc.communicate()
+    except BaseException:
+        proc.terminate()
+        try:
+            proc.wait(5)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+        raise
+    if proc.returncode != 0:
+        raise RuntimeError(err.strip().splitlines()[-1] if err.strip() else f"{what} failed")
+    return json.loads(out.strip().splitlines()[-1])
+
+
 def _spawn_update(variant: str, min_time: str) -> dict:
-    p = subprocess.run([sys.executable, "-m", "uavrl.bench", "--min-time", min_time, "--update-worker", variant],
-                       capture_output=True, text=True, cwd=REPO)
-    if p.returncode != 0:
-        raise RuntimeError(p.stderr.strip().splitlines()[-1] if p.stderr.strip() else "update worker failed")
-    return json.loads(p.stdout.strip().splitlines()[-1])
+    return _spawn(["--min-time", min_time, "--update-worker", variant], "update worker")
 
 
 def _spawn_setting(curve: str, n: int, dt: float, b: int, backend: str, min_time: str) -> dict:
     """Run one setting in a fresh process (so its peak RSS is its own) and return its figures."""
-    worker_args = [curve, str(n), str(dt), str(b), backend]
-    p = subprocess.run([sys.executable, "-m", "uavrl.bench", "--min-time", min_time, "--worker", *worker_args],
-                       capture_output=True, text=True, cwd=REPO)
-    if p.returncode != 0:
-        raise RuntimeError(p.stderr.strip().splitlines()[-1] if p.stderr.strip() else "bench worker failed")
-    return json.loads(p.stdout.strip().splitlines()[-1])
+    return _spawn(["--min-time", min_time, "--worker", curve, str(n), str(dt), str(b), backend], "bench worker")
 
 
 def format_table(rows: list[dict]) -> str:

@@ -19,9 +19,11 @@ Bad input exits with status 2 and one line on stderr, before any folder is creat
 from __future__ import annotations
 
 import json
+import os
 import sys
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -45,7 +47,7 @@ from uavrl.resources import (
     check_time,
     resolution_of,
 )
-from uavrl.runs import RunFolder
+from uavrl.runs import RunFolder, link_error, refuse_link
 from uavrl.settings import setting
 
 RESULTS = "results.jsonl"
@@ -102,21 +104,66 @@ def prepare(cfg: DictConfig) -> Plan:
     return Plan(phys, params, batch, root.max_plots, limits, res)
 
 
-def _maps(folder: RunFolder, plan: Plan, resumed: bool) -> tuple[np.memmap, np.memmap]:
+MAPS = ("pc", "tmax_s")
+
+
+def _kept_map(path: Path, shape: tuple[int, ...], mode: str) -> np.memmap:
+    """A kept map file, checked: a header numpy reads, float64, ``shape`` (ConfigError, one line)."""
+    refuse_link(path)
+    try:
+        m = np.lib.format.open_memmap(path, mode=mode)
+    except (ValueError, OSError, EOFError) as e:
+        why = str(e).splitlines()[0] if str(e) else type(e).__name__
+        raise ConfigError(f"resume: {path} is not a map file ({why}): delete it to compute the maps (and "
+                          f"{RESULTS}) again") from None
+    if m.dtype != np.float64 or m.shape != shape:
+        raise ConfigError(f"resume: {path} holds {m.dtype} maps of shape {m.shape}, this run needs float64 of shape "
+                          f"{shape}: delete it to compute the maps (and {RESULTS}) again")
+    return m
+
+
+def _shape(plan: Plan) -> tuple[int, int, int]:
     n = plan.phys.coverage.grid_n
-    shape = (len(plan.params), n, n)
-    (folder.path / "maps").mkdir(exist_ok=True)
-    out = []
-    for name in ("pc", "tmax_s"):
+    return (len(plan.params), n, n)
+
+
+def check_kept(plan: Plan, folder: RunFolder) -> None:
+    """Refuse, before anything is written, a resumed run whose kept maps are damaged."""
+    for name in MAPS:
         path = folder.file(f"maps/{name}.npy")
+        if os.path.lexists(path):
+            _kept_map(path, _shape(plan), "r")
+
+
+def _maps(folder: RunFolder, plan: Plan, resumed: bool) -> tuple[np.memmap, np.memmap]:
+    """The (designs, n, n) float64 map files, created NaN-filled (a row not yet computed reads NaN
+    everywhere); on resume, the kept ones after checking their header, dtype and shape."""
+    shape = _shape(plan)
+    maps = folder.file("maps")
+    if os.path.islink(maps):
+        raise link_error(maps)
+    maps.mkdir(exist_ok=True)
+    out = []
+    for name in MAPS:
+        path = folder.file(f"maps/{name}.npy")
+        refuse_link(path)
         if resumed and path.exists():
-            m = np.lib.format.open_memmap(path, mode="r+")
-            if m.shape != shape:
-                raise ConfigError(f"resume: {path} holds maps of shape {m.shape}, this run needs {shape}")
+            m = _kept_map(path, shape, "r+")
         else:
             m = np.lib.format.open_memmap(path, mode="w+", dtype=np.float64, shape=shape)
+            m[:] = np.nan
+            m.flush()
         out.append(m)
     return out[0], out[1]
+
+
+def mapped_rows(pc_map: np.ndarray, tmax_map: np.ndarray, rows: int) -> int:
+    """How many of the first ``rows`` designs have their maps written (a computed map holds finite
+    numbers inside the cell; an unwritten one is NaN everywhere)."""
+    for i in range(rows):
+        if not (np.isfinite(pc_map[i]).any() and np.isfinite(tmax_map[i]).any()):
+            return i
+    return rows
 
 
 def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
@@ -128,9 +175,9 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
     n = phys.coverage.grid_n
     check_disk(2 * total * n * n * 8 + 2048 * total, plan.limits, folder.path, f"maps of {total} design(s)",
                "use fewer designs or a smaller coverage.grid_n")
-    done = len(folder.read_lines(RESULTS)) if resumed else 0
-    folder.keep_lines(RESULTS, done)
     pc_map, tmax_map = _maps(folder, plan, resumed)
+    done = mapped_rows(pc_map, tmax_map, min(total, len(folder.read_lines(RESULTS)))) if resumed else 0
+    folder.keep_lines(RESULTS, done)  # a row is kept only with its maps
     t0 = time.perf_counter()
     with interrupt.deferred(), tqdm(total=total, initial=done, desc="evaluate", unit="design", file=sys.stderr,
                                     disable=total <= 1) as bar:
@@ -140,7 +187,7 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
             k = len(ev)
             pc_map[i : i + k] = ev.cov.as_grid(ev.cov.pc).numpy()
             tmax_map[i : i + k] = ev.cov.as_grid(ev.cov.tmax).numpy()
-            pc_map.flush()
+            pc_map.flush()  # the maps reach the disk before the rows that report them
             tmax_map.flush()
             lines = [json.dumps(ev.summary(j), allow_nan=False) for j in range(k)]
             folder.append_lines(RESULTS, lines)
@@ -162,8 +209,8 @@ def _finish(plan: Plan, folder: RunFolder, pc_map: np.ndarray, tmax_map: np.ndar
     phys = plan.phys
     rho = phys.scenario.rho
     axis = np.linspace(-rho, rho, phys.coverage.grid_n)
-    with open(folder.file("maps/grid.npz"), "wb") as fh:
-        np.savez(fh, x_m=axis, y_m=axis, param_names=np.array(phys.curve.param_names), params=plan.params.numpy())
+    folder.write_npz("maps/grid.npz", x_m=axis, y_m=axis, param_names=np.array(phys.curve.param_names),
+                     params=plan.params.numpy())
     count = min(plan.max_plots, len(plan.params))
     for i in range(count):
         p = plan.params[i].numpy()
@@ -171,7 +218,9 @@ def _finish(plan: Plan, folder: RunFolder, pc_map: np.ndarray, tmax_map: np.ndar
         plot_paths(folder.file(f"design_{i:03d}_paths.png"), phys.curve, p)
 
 
-ENTRY = app.Entry("evaluate", prepare, run, may_change=("limits", "max_plots", "batch"), doc=__doc__)
+ENTRY = app.Entry("evaluate", prepare, run, may_change=("limits", "max_plots", "batch"), doc=__doc__,
+                  check_kept=check_kept, inputs=lambda cfg: {"designs": cfg.get("designs")},
+                  outputs=(RESULTS, "maps/pc.npy", "maps/tmax_s.npy", "maps/grid.npz"))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -85,9 +85,8 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
         else:
             points = nsga2_front(p.curve, p.box, s, evaluate, plan.seed)
     front = points.front()
-    with open(folder.file("points.npz"), "wb") as fh:
-        np.savez(fh, params=points.params, tmax_s=points.tmax_s, power_w=points.power_w, front=front,
-                 param_names=np.array(p.curve.param_names))
+    folder.write_npz("points.npz", params=points.params, tmax_s=points.tmax_s, power_w=points.power_w, front=front,
+                     param_names=np.array(p.curve.param_names))
     names = p.curve.param_names
     folder.write_json("front.json", {
         "curve": p.curve.name, "method": s.method, "evaluations": int(points.params.shape[0]),
@@ -114,11 +113,14 @@ def plot_front(path: Any, curve: str, method: str, points: Any, front: np.ndarra
     ax.set_ylabel("average power [W]")
     ax.set_title(f"{curve}: {method} ({points.params.shape[0]} designs, report resolution)", fontsize=10)
     ax.legend(fontsize=8)
-    fig.savefig(path, dpi=110)
+    from uavrl.plots import save_figure
+
+    save_figure(fig, path)
     plt.close(fig)
 
 
-ENTRY = app.Entry("frontier", prepare, run, may_change=("limits", "pareto.batch"), doc=__doc__)
+ENTRY = app.Entry("frontier", prepare, run, may_change=("limits", "pareto.batch"), doc=__doc__,
+                  outputs=("front.json", "points.npz"))
 
 
 def main(argv: list[str] | None = None) -> int:

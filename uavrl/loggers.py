@@ -64,8 +64,11 @@ LOGGERS: dict[str, Any] = {"csv": CsvLogger, "wandb": WandbLogger, "none": NoLog
 
 def truncate_csv_logs(run_dir: Path, step: int) -> None:
     """Drop metric rows logged after ``step`` (not checkpointed) and any half-written last row, so
-    that no step repeats after a resume."""
+    that no step repeats after a resume. A linked CSV is refused, never rewritten through."""
+    from uavrl.runs import atomic_write, refuse_link
+
     for f in (run_dir / "metrics" / "scalars").rglob("*.csv"):
+        refuse_link(f)
         keep = []
         for row in f.read_text().split("\n"):
             first = row.split(",")[0]
@@ -74,4 +77,4 @@ def truncate_csv_logs(run_dir: Path, step: int) -> None:
                     keep.append(row)
             except ValueError:
                 continue
-        f.write_text("".join(r + "\n" for r in keep))
+        atomic_write(f, "".join(r + "\n" for r in keep))

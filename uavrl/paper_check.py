@@ -84,7 +84,7 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
     return 0
 
 
-ENTRY = app.Entry("paper_check", prepare, run, may_change=("limits",), doc=__doc__)
+ENTRY = app.Entry("paper_check", prepare, run, may_change=("limits",), doc=__doc__, outputs=("audit.json", "AUDIT.md"))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -14,6 +14,17 @@ import torch  # noqa: E402
 from uavrl.physics import Curve  # noqa: E402
 
 
+def save_figure(fig: object, path: Path) -> None:
+    """Write ``fig`` as a PNG to ``path`` atomically (a link at ``path`` is replaced, never written through)."""
+    import io
+
+    from uavrl.runs import atomic_write
+
+    buf = io.BytesIO()
+    fig.savefig(buf, dpi=110, format="png")
+    atomic_write(Path(path), buf.getvalue())
+
+
 def _title(curve: Curve, params: np.ndarray) -> str:
     return ", ".join(f"{n}={v:g}" for n, v in zip(curve.param_names, params))
 
@@ -32,7 +43,7 @@ def plot_maps(path: Path, curve: Curve, params: np.ndarray, pc: np.ndarray, tmax
         ax.set_ylabel("y [km]")
         fig.colorbar(im, ax=ax, shrink=0.85)
     fig.suptitle(f"{curve.name}: {_title(curve, params)}")
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path)
     plt.close(fig)
 
 
@@ -52,7 +63,7 @@ def plot_paths(path: Path, curve: Curve, params: np.ndarray, samples: int = 4000
     ax.set_ylabel("y [km]")
     ax.set_title(f"{curve.name} paths over {curve.period:g} s: {_title(curve, params)}", fontsize=9)
     ax.legend(fontsize=7, loc="upper right")
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path)
     plt.close(fig)
 
 
@@ -69,5 +80,5 @@ def plot_learning_curve(path: Path, points: list[tuple[int, float]], ylabel: str
     ax.set_xlabel("objective evaluations")
     ax.set_ylabel(ylabel)
     ax.legend()
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path)
     plt.close(fig)

@@ -3,8 +3,11 @@
 Every entry point estimates, before it opens a run folder, the memory of its largest step (one batch
 of evaluations, a replay buffer, a landscape grid), the disk its outputs need and, roughly, the time
 its evaluations take; a request over a limit (``limits.*``) is refused with one line that names the
-key responsible and a value that would fit. The estimates are upper bounds from array sizes (bytes of
-the tensors the physics allocates), not measurements; ``make bench`` measures the real peaks.
+key responsible and a value that would fit. The memory estimates are upper bounds from array sizes
+(bytes of the tensors the physics allocates, the networks' weights), not measurements; ``make bench``
+measures the real peaks. The time estimates are lower bounds: the coverage pairs at an optimistic
+rate plus the cost of one evaluation at the coarsest resolution on this machine (a calibration of
+about a second, measured once and cached in ``$XDG_CACHE_HOME/uavrl/calibration.json``).
 """
 
 from __future__ import annotations
@@ -12,6 +15,7 @@ from __future__ import annotations
 import math
 import os
 import shutil
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,6 +30,12 @@ PAIR_TESTS_PER_S = 2e11
 divide by it, so they are lower bounds: a refusal on time is certain, never a guess."""
 
 
+MAX_GIB = 2.0**30
+"""The largest memory or disk limit (an exbibyte): a larger number is a typo, not a machine."""
+MAX_HOURS = 1e6
+"""The longest time limit (about a century)."""
+
+
 @dataclass(frozen=True)
 class Limits(Settings):
     """``limits.*``: what a run may plan to use on this machine."""
@@ -33,10 +43,11 @@ class Limits(Settings):
     section = "limits"
 
     memory_gib: float = setting(0.0, doc="largest memory a run may plan for; 0: half of this machine's RAM",
-                                unit="GiB", ge=0.0)
+                                unit="GiB", ge=0.0, le=MAX_GIB)
     disk_gib: float = setting(0.0, doc="largest output a run may plan to write; 0: 90 % of the free disk",
-                              unit="GiB", ge=0.0)
-    hours: float = setting(48.0, doc="longest a run may plan to compute (a lower-bound estimate)", unit="h", gt=0.0)
+                              unit="GiB", ge=0.0, le=MAX_GIB)
+    hours: float = setting(48.0, doc="longest a run may plan to compute (a lower-bound estimate)", unit="h", gt=0.0,
+                           le=MAX_HOURS)
 
     def memory_bytes(self) -> int:
         return int(self.memory_gib * GIB) if self.memory_gib > 0 else machine_memory() // 2
@@ -168,11 +179,103 @@ def check_disk(need: float, limits: Limits, where: Path, what: str, hint: str) -
                           f"(limits.disk_gib): {hint}")
 
 
-def check_time(evaluations: float, res: Resolution, limits: Limits, what: str, hint: str) -> float:
-    """Refuse work that takes longer than ``limits.hours`` even at :data:`PAIR_TESTS_PER_S`;
-    returns the lower-bound estimate in s."""
-    seconds = evaluations * res.pair_tests() / PAIR_TESTS_PER_S
-    if seconds > limits.hours * 3600:
+def mlp_parameters(inputs: int, hidden: tuple[int, ...], outputs: int) -> int:
+    """Weights and biases of a multilayer perceptron ``inputs -> hidden... -> outputs``."""
+    sizes = [inputs, *hidden, outputs]
+    return sum((a + 1) * b for a, b in zip(sizes[:-1], sizes[1:]))
+
+
+PLAUSIBLE_OVERHEAD_S = 0.05
+"""More than any machine needs per evaluation beyond its coverage pairs: work within ``limits.hours``
+even at this cost is accepted without calibrating."""
+CALIBRATION_ENV = "UAVRL_EVAL_OVERHEAD_S"
+"""Environment variable that sets the per-evaluation cost in s instead of measuring it."""
+
+
+def _calibration_file() -> Path:
+    root = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(root) / "uavrl" / "calibration.json"
+
+
+def _calibration_key() -> str:
+    import platform
+
+    import torch
+
+    import uavrl
+
+    return f"{platform.node()}|{platform.machine()}|{os.cpu_count()}|torch {torch.__version__}|" \
+           f"uavrl {getattr(uavrl, '__version__', '?')}|threads {torch.get_num_threads()}"
+
+
+def measure_overhead_s(batch: int = 64, repeats: int = 3) -> float:
+    """Seconds per design of a batched evaluation at the coarsest resolution (a 5 x 5 grid, a
+    handful of samples): the least any evaluation costs on this machine, halved to stay a lower bound
+    under load. Takes about a second."""
+    import time
+
+    import torch
+
+    from uavrl.physics import Scenario, evaluate_designs
+    from uavrl.physics.coverage import CoverageSpec
+    from uavrl.physics.curves import make_curve
+    from uavrl.physics.evaluator import EnergySpec
+
+    curve = make_curve("spiral", Scenario())
+    params = torch.tensor([[0.77, 13.4163]], dtype=torch.float64).repeat(batch, 1)
+    params[:, 0] += torch.linspace(-0.05, 0.05, batch, dtype=torch.float64)
+    spec, energy = CoverageSpec(grid_n=5, dt=200.0), EnergySpec()
+    best = math.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        evaluate_designs(curve, params, energy, spec, "cpu")
+        best = min(best, time.perf_counter() - t0)
+    return 0.5 * best / batch
+
+
+def evaluation_overhead_s() -> float:
+    """The per-evaluation cost of this machine in s (``$UAVRL_EVAL_OVERHEAD_S``, else measured once
+    with :func:`measure_overhead_s` and cached per machine, torch and uavrl version)."""
+    import json
+
+    from uavrl.errors import as_number
+
+    if os.environ.get(CALIBRATION_ENV):
+        value = as_number(CALIBRATION_ENV, os.environ[CALIBRATION_ENV])
+        if value < 0:
+            raise ConfigError(f"{CALIBRATION_ENV}={value:g}: allowed a number of seconds >= 0")
+        return value
+    path, key = _calibration_file(), _calibration_key()
+    try:
+        cache = json.loads(path.read_text())
+        value = float(cache[key])
+        if math.isfinite(value) and value >= 0:
+            return value
+    except (OSError, ValueError, KeyError, TypeError):
+        cache = {}
+    value = measure_overhead_s()
+    try:
+        from uavrl.runs import atomic_write, strict_json
+
+        atomic_write(path, strict_json({**(cache if isinstance(cache, dict) else {}), key: value}))
+    except (OSError, ValueError):
+        pass  # an unwritable cache: measured again next time
+    return value
+
+
+def check_time(evaluations: float, res: Resolution, limits: Limits, what: str,
+               hint: str | Callable[[float], str]) -> float:
+    """Refuse work that takes longer than ``limits.hours`` even at :data:`PAIR_TESTS_PER_S` plus this
+    machine's per-evaluation cost (:func:`evaluation_overhead_s`, measured only when it could
+    matter); returns the lower-bound estimate in s. ``hint`` may be a function of the lower-bound
+    seconds per evaluation (to say what would fit)."""
+    limit = limits.hours * 3600
+    per = res.pair_tests() / PAIR_TESTS_PER_S
+    if evaluations * per <= limit < evaluations * (per + PLAUSIBLE_OVERHEAD_S):
+        per += evaluation_overhead_s()
+    seconds = evaluations * per
+    if seconds > limit:
+        hint = hint(per) if callable(hint) else hint
         raise ConfigError(f"{what} ({evaluations:.3g} evaluations) takes at least {seconds / 3600:.3g} h on this "
                           f"machine but limits.hours allows {limits.hours:g} h: {hint}")
     return seconds

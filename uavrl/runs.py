@@ -14,6 +14,9 @@ Every entry point writes its outputs into a :class:`RunFolder`:
   the same folder at once.
 * :meth:`RunFolder.write_text` / :meth:`write_json` replace files atomically (write, fsync, rename);
   JSON is strict (no NaN or Infinity); :meth:`append_lines` streams rows that survive an interrupt.
+* Files the user did not make are never followed: every file a run writes, locks, truncates or
+  reads back is opened without following symbolic links (``O_NOFOLLOW``), and a run folder that
+  holds a link anywhere (``.lock``, ``maps/pc.npy``, a metrics CSV, ...) is refused when opened.
 """
 
 from __future__ import annotations
@@ -75,19 +78,43 @@ def _non_finite_path(obj: Any, path: str) -> str | None:
     return None
 
 
+def link_error(path: Path) -> ConfigError:
+    """The one-line refusal of a symbolic link where a run file belongs."""
+    return ConfigError(f"{path} is a symbolic link: a run writes and reads only files it made itself "
+                       "(remove the link, or start a new run)")
+
+
+def open_nofollow(path: Path, flags: int, mode: int = 0o644) -> int:
+    """``os.open`` that never follows a symbolic link at ``path`` (ConfigError, one line, if it is one)."""
+    try:
+        return os.open(path, flags | os.O_NOFOLLOW | getattr(os, "O_CLOEXEC", 0), mode)
+    except OSError as e:
+        if e.errno == errno.ELOOP or os.path.islink(path):
+            raise link_error(path) from None
+        raise
+
+
+def refuse_link(path: Path) -> None:
+    """ConfigError (one line) if ``path`` is a symbolic link."""
+    if os.path.islink(path):
+        raise link_error(path)
+
+
 def atomic_write(path: Path, data: str | bytes) -> None:
-    """Write ``data`` to ``path`` so that readers see the old file or the whole new one."""
+    """Write ``data`` to ``path`` so that readers see the old file or the whole new one (a link at
+    ``path`` is replaced, never written through)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}{_TMP_SUFFIX}")
-    mode = "wb" if isinstance(data, bytes) else "w"
+    raw = data if isinstance(data, bytes) else data.encode()
     try:
-        with open(tmp, mode) as fh:
-            fh.write(data)
+        fd = open_nofollow(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(raw)
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
     finally:
-        if tmp.exists():
+        if os.path.lexists(tmp):
             tmp.unlink()
 
 
@@ -208,12 +235,23 @@ class RunFolder:
             raise ConfigError(f"{key}={str(path)!r}: {RUN_FILE} is unreadable: {e}") from None
         if info.get("entry") != entry:
             raise ConfigError(f"{key}={str(path)!r} is a run of uavrl.{info.get('entry')}, not of uavrl.{entry}")
+        folder.check_links(key)
         return folder
+
+    def check_links(self, key: str = "resume") -> None:
+        """Refuse (one line naming ``key``) a run folder holding a symbolic link anywhere: where a run
+        file belongs, a link would make the run write into, or read from, a file it did not make."""
+        for root, dirs, files in os.walk(self.path):
+            for name in sorted(dirs + files):
+                p = Path(root) / name
+                if p.is_symlink():
+                    raise ConfigError(f"{key}={str(self.path)!r}: {p.relative_to(self.path)} is a symbolic link "
+                                      "(a run folder holds only the files its run wrote): remove it, or start a new run")
 
     @property
     def info(self) -> dict[str, Any]:
         """The contents of ``run.json``."""
-        data = json.loads((self.path / RUN_FILE).read_text())
+        data = json.loads(self.read_text(RUN_FILE))
         if not isinstance(data, dict):
             raise ValueError("not a JSON object")
         return data
@@ -227,7 +265,7 @@ class RunFolder:
         """Take the folder's advisory lock, or raise ConfigError if another process holds it."""
         import fcntl
 
-        fd = os.open(self.path / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o644)
+        fd = open_nofollow(self.path / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o644)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
@@ -255,18 +293,34 @@ class RunFolder:
 
     def append_lines(self, rel: str, lines: list[str]) -> None:
         """Append whole lines and flush them to disk (a stream that survives an interrupt)."""
-        path = self.path / rel
-        with open(path, "a") as fh:
+        fd = open_nofollow(self.path / rel, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+        with os.fdopen(fd, "w") as fh:
             fh.writelines(line.rstrip("\n") + "\n" for line in lines)
             fh.flush()
             os.fsync(fh.fileno())
 
+    def read_text(self, rel: str) -> str:
+        """The text of a run file (never through a symbolic link)."""
+        with os.fdopen(open_nofollow(self.path / rel, os.O_RDONLY), "r") as fh:
+            return fh.read()
+
+    def write_npz(self, rel: str, **arrays: Any) -> Path:
+        """``numpy.savez`` of ``arrays`` into the run file ``rel``, atomically."""
+        import io
+
+        import numpy as np
+
+        buf = io.BytesIO()
+        np.savez(buf, **arrays)
+        atomic_write(self.path / rel, buf.getvalue())
+        return self.path / rel
+
     def read_lines(self, rel: str) -> list[str]:
         """The complete lines of a stream (a partly written last line, from a kill, is dropped)."""
         path = self.path / rel
-        if not path.exists():
+        if not os.path.lexists(path):
             return []
-        return [ln for ln in path.read_text().split("\n")[:-1] if ln.strip()]
+        return [ln for ln in self.read_text(rel).split("\n")[:-1] if ln.strip()]
 
     def keep_lines(self, rel: str, n: int) -> None:
         """Cut a stream back to its first ``n`` complete lines (before appending again on resume)."""

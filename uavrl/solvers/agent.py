@@ -32,7 +32,7 @@ from uavrl.loggers import LOGGERS, LoggerConfig, truncate_csv_logs
 from uavrl.objective import Objective
 from uavrl.physics import CoverageSpec
 from uavrl.problems import BestTracker, Problem
-from uavrl.resources import batch_that_fits, check_memory, check_time
+from uavrl.resources import batch_that_fits, check_memory, check_time, mlp_parameters
 from uavrl.results import solver_result, summary_line, validate, write_figures
 from uavrl.runs import RunFolder
 from uavrl.settings import setting
@@ -101,6 +101,12 @@ def prepare(cfg: DictConfig) -> Plan:
                  "transitions", "use a smaller agent.buffer_size or train.total_frames")
     check_memory(t.frames_per_batch * per * 4, limits, f"a collector batch of {t.frames_per_batch} frames",
                  "use a smaller train.frames_per_batch")
+    d = phys.curve.dim  # actor d -> hidden -> d; two critics (observation, action) -> hidden -> 1
+    weights = mlp_parameters(d, agent.hidden, d) + 2 * mlp_parameters(2 * d, agent.hidden, 1)
+    activations = agent.batch_size * sum(agent.hidden) * 6  # forward of the nets and their targets, per update
+    check_memory(4.0 * (5 * weights + 2 * activations), limits,  # float32: weights, grads, Adam x2, targets
+                 f"the networks (agent.hidden={list(agent.hidden)}, agent.batch_size={agent.batch_size})",
+                 "use smaller agent.hidden layers or a smaller agent.batch_size")
     check_time(total * 1.1, res, limits, "training", "use a smaller train.total_frames or env.grid_n / a larger env.dt")
     chunk = batch_that_fits(res, limits, base.backend, max(64, env.batch_size // env.num_workers))
     return Plan(int(cfg.seed), settings(CompileSettings, cfg.compile, "compile"), phys, problem, env, agent, logger, t,

@@ -22,7 +22,7 @@ from uavrl.objective import Objective
 from uavrl.physics import CoverageSpec
 from uavrl.problems import BestTracker, Candidate, Problem
 from uavrl.problems.base import nan_as_inf
-from uavrl.resources import PAIR_TESTS_PER_S, batch_that_fits, check_memory, check_time, resolution_of
+from uavrl.resources import batch_that_fits, check_memory, check_time, resolution_of
 from uavrl.results import solver_result, summary_line, validate, write_figures
 from uavrl.runs import RunFolder
 from uavrl.solvers.common import search_setup
@@ -55,9 +55,11 @@ def prepare(cfg: DictConfig) -> Plan:
     per_design = 16 * 8.0  # its parameters and scores, twice (grid and landscape)
     fit = int((limits.memory_bytes() / per_design) ** (1 / dim))
     check_memory(coarse * per_design, limits, f"a coarse grid of {s.n}^{dim} designs", f"use scan.n <= {fit}")
-    fit_n = max(2, int((limits.hours * 3600 * PAIR_TESTS_PER_S / max(1.0, res.pair_tests())) ** (1 / dim)))
-    check_time(coarse + s.refine_evaluations(dim), res, limits, f"the scan ({s.n}^{dim} coarse designs)",
-               f"use scan.n <= {fit_n}")
+    def fit_n(per_s: float) -> str:  # the coarse grid that fits at ``per_s`` seconds per design
+        n = (limits.hours * 3600 / max(per_s, 1e-300)) ** (1 / dim)
+        return f"use scan.n <= {max(2, int(min(n, 1e9)))}"
+
+    check_time(coarse + s.refine_evaluations(dim), res, limits, f"the scan ({s.n}^{dim} coarse designs)", fit_n)
     report = resolution_of(phys.curve, phys.coverage, phys.energy)
     check_time(3 * s.validate + s.polish_evaluations(dim), report, limits,  # validation, polish, re-validation
                f"the validation and polish at the report resolution (scan.polish_top={s.polish_top})",
@@ -94,9 +96,8 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
                                  "polish_seeds": 2 * p.scan.polish_top if polished else 0},
                            validation_evaluations=report_evaluations)
     folder.write_json("result.json", result)
-    with open(folder.file("landscape.npz"), "wb") as fh:
-        np.savez(fh, objective=landscape.numpy(), param_names=np.array(p.phys.curve.param_names),
-                 **{f"axis_{n}": a.numpy() for n, a in zip(p.phys.curve.param_names, axes)})
+    folder.write_npz("landscape.npz", objective=landscape.numpy(), param_names=np.array(p.phys.curve.param_names),
+                     **{f"axis_{n}": a.numpy() for n, a in zip(p.phys.curve.param_names, axes)})
     if p.figures:
         plot_landscape(folder.file("landscape.png"), p.phys, p.problem, axes, landscape, result)
         write_figures(folder, p.phys, val)
@@ -161,7 +162,9 @@ def plot_landscape(path: Any, phys: Physics, problem: Problem, axes: list[torch.
     feas = "" if result["feasible"] else " - INFEASIBLE"
     ax.set_title(f"{problem.name} on {phys.curve.name}: {len(axes[0])}^{len(axes)} grid{feas}", fontsize=10)
     ax.legend(fontsize=7, loc="best")
-    fig.savefig(path, dpi=110)
+    from uavrl.plots import save_figure
+
+    save_figure(fig, path)
     plt.close(fig)
 
 

@@ -1,0 +1,174 @@
+"""Run folders that cannot be turned against their user, resumes that never mix inputs, limits that bound.
+
+The real entry points as subprocesses (helpers from ``test_faults``): a symbolic link where a run file
+belongs is refused and the linked file is left untouched; a resume whose designs CSV changed is
+refused; maps with a wrong header, dtype or shape are one line; a reported row always has its maps;
+a finished run that lost its result is rebuilt; limits are finite and time estimates bound.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+from pathlib import Path
+
+import numpy as np
+import pytest
+from test_faults import EVAL, refused, start, strict, uavrl
+
+from uavrl.errors import ConfigError
+from uavrl.runs import RunFolder, atomic_write, open_nofollow
+
+DESIGNS = "k,zeta\n0.77,13.4163\n0.6,12\n0.9,14\n"
+
+
+def _evaluated(tmp_path: Path, name: str = "E", designs: str = DESIGNS, *extra: str) -> tuple[Path, Path]:
+    csv = tmp_path / f"{name}.csv"
+    csv.write_text(designs)
+    run = tmp_path / name
+    p = uavrl("evaluate", *EVAL, f"designs={csv}", "max_plots=0", "batch=1", f"hydra.run.dir={run}", *extra,
+              cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-2000:]
+    return run, csv
+
+
+# ---- symbolic links ------------------------------------------------------------------------------
+def test_run_files_are_never_opened_through_a_link(tmp_path):
+    victim = tmp_path / "victim.txt"
+    victim.write_text("precious\n")
+    folder = RunFolder(tmp_path / "run")
+    folder.path.mkdir()
+    for rel in (".lock", "rows.jsonl"):
+        os.symlink(victim, folder.file(rel))
+    with pytest.raises(ConfigError, match="symbolic link"):
+        folder.lock()
+    with pytest.raises(ConfigError, match="symbolic link"):
+        folder.append_lines("rows.jsonl", ["{}"])
+    with pytest.raises(ConfigError, match="symbolic link"):
+        folder.read_lines("rows.jsonl")
+    os.symlink(victim, folder.file("out.json"))
+    folder.write_json("out.json", {"a": 1})  # replaces the link, never writes through it
+    assert not folder.file("out.json").is_symlink() and json.loads(folder.file("out.json").read_text()) == {"a": 1}
+    atomic_write(folder.file(".lock"), "x")
+    assert victim.read_text() == "precious\n"
+    with pytest.raises(ConfigError, match="symbolic link"):
+        open_nofollow(folder.file("rows.jsonl"), os.O_RDONLY)
+
+
+@pytest.mark.parametrize("rel", [".lock", "results.jsonl", "maps/pc.npy"])
+def test_resume_refuses_a_run_folder_holding_a_link(tmp_path, rel):
+    run, _ = _evaluated(tmp_path)
+    victim = tmp_path / "victim.bin"
+    victim.write_bytes(b"precious")
+    (run / rel).unlink(missing_ok=True)
+    os.symlink(victim, run / rel)
+    p = uavrl("evaluate", f"resume={run}", cwd=tmp_path)
+    refused(p, "evaluate", f"{rel} is a symbolic link")
+    assert victim.read_bytes() == b"precious"
+
+
+def test_resumed_training_refuses_a_linked_metrics_csv(tmp_path):
+    from test_faults import TRAIN
+
+    run = tmp_path / "T"
+    proc, _ = start("train", *TRAIN, "train.total_frames=512", "train.checkpoint_every=1", f"hydra.run.dir={run}",
+                    cwd=tmp_path, pause="iteration", tmp=tmp_path)
+    proc.send_signal(signal.SIGINT)
+    assert proc.wait(120) == 130
+    csvs = sorted((run / "metrics").rglob("*.csv"))
+    assert csvs
+    victim = tmp_path / "victim.csv"
+    victim.write_text("1,2\n99999,3\n")
+    csvs[0].unlink()
+    os.symlink(victim, csvs[0])
+    refused(uavrl("train", f"resume={run}", cwd=tmp_path), "train", "is a symbolic link")
+    assert victim.read_text() == "1,2\n99999,3\n"
+
+
+# ---- inputs of a resume --------------------------------------------------------------------------
+def test_resume_refuses_a_designs_csv_that_changed(tmp_path):
+    csv = tmp_path / "A.csv"
+    csv.write_text(DESIGNS)
+    run = tmp_path / "R"
+    proc, _ = start("evaluate", *EVAL, f"designs={csv}", "max_plots=0", "batch=1", f"hydra.run.dir={run}",
+                    cwd=tmp_path, pause="batch", tmp=tmp_path)
+    proc.send_signal(signal.SIGINT)
+    assert proc.wait(120) == 130
+    assert len((run / "results.jsonl").read_text().splitlines()) == 1
+    recorded = strict(run / "run.json")["inputs"]["designs"]
+    assert recorded["path"] == str(csv) and len(recorded["sha256"]) == 64
+    csv.write_text(DESIGNS.replace("0.6,12", "0.61,12"))
+    refused(uavrl("evaluate", f"resume={run}", cwd=tmp_path), "evaluate", f"designs='{csv}' changed")
+    csv.write_text(DESIGNS)  # restored: the resume finishes the run
+    p = uavrl("evaluate", f"resume={run}", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert len((run / "results.jsonl").read_text().splitlines()) == 3
+
+
+def test_resume_keeps_only_rows_whose_maps_were_written(tmp_path):
+    run, _ = _evaluated(tmp_path)
+    rows = (run / "results.jsonl").read_text().splitlines()
+    pc = np.load(run / "maps" / "pc.npy", mmap_mode="r+")
+    tmax = np.load(run / "maps" / "tmax_s.npy", mmap_mode="r+")
+    assert np.isnan(pc).any() and np.isfinite(pc).all(axis=(1, 2)).sum() == 0  # NaN outside the cell, never 0
+    kept = pc[1].copy()
+    pc[1:] = np.nan  # as if stopped after row 1 was reported but before its maps reached the disk
+    tmax[1:] = np.nan
+    pc.flush()
+    tmax.flush()
+    del pc, tmax
+    run_json = strict(run / "run.json")
+    (run / "run.json").write_text(json.dumps({**run_json, "status": "interrupted"}))
+    p = uavrl("evaluate", f"resume={run}", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert len(p.stdout.strip().splitlines()) == 2  # rows 2 and 3 computed again
+    assert (run / "results.jsonl").read_text().splitlines() == rows
+    assert np.array_equal(np.load(run / "maps" / "pc.npy")[1], kept, equal_nan=True)
+
+
+@pytest.mark.parametrize("damage", ["truncated", "int8", "shape"])
+def test_resume_refuses_damaged_maps_in_one_line(tmp_path, damage):
+    run, _ = _evaluated(tmp_path)
+    path = run / "maps" / "pc.npy"
+    m = np.load(path)
+    if damage == "truncated":
+        path.write_bytes(path.read_bytes()[:40])
+    elif damage == "int8":
+        np.save(path, m.astype(np.int8))
+    else:
+        np.save(path, m[:2])
+    info = strict(run / "run.json")
+    (run / "run.json").write_text(json.dumps({**info, "status": "interrupted"}))
+    p = uavrl("evaluate", f"resume={run}", cwd=tmp_path)
+    refused(p, "evaluate", "maps/pc.npy")
+    assert ("not a map file" if damage == "truncated" else "this run needs float64") in p.stderr
+
+
+@pytest.mark.parametrize("damage", ["deleted", "truncated"])
+def test_a_finished_run_that_lost_its_result_is_rebuilt(tmp_path, damage):
+    run = tmp_path / "O"
+    args = ["optimizer=random", "budget=8", "validate=1", "env.grid_n=11", "env.dt=10", *EVAL, "figures=false"]
+    assert uavrl("optimize", *args, f"hydra.run.dir={run}", cwd=tmp_path).returncode == 0
+    before = strict(run / "result.json")
+    if damage == "deleted":
+        (run / "result.json").unlink()
+    else:
+        (run / "result.json").write_text((run / "result.json").read_text()[:50])
+    p = uavrl("optimize", f"resume={run}", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert "result.json is missing or corrupt: rebuilding it" in p.stderr
+    after = strict(run / "result.json")
+    assert after["design"] == before["design"] and after["best"]["objective"] == before["best"]["objective"]
+    p = uavrl("optimize", f"resume={run}", cwd=tmp_path)
+    assert p.returncode == 0 and "nothing to do" in p.stderr
+
+
+def test_a_finished_evaluation_rebuilds_its_grid_from_its_rows(tmp_path):
+    run, _ = _evaluated(tmp_path)
+    grid = np.load(run / "maps" / "grid.npz")["params"]
+    (run / "maps" / "grid.npz").unlink()
+    p = uavrl("evaluate", f"resume={run}", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert "maps/grid.npz is missing or corrupt" in p.stderr and p.stdout.strip() == ""  # no row recomputed
+    assert np.array_equal(np.load(run / "maps" / "grid.npz")["params"], grid)
