@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 from pathlib import Path
 
@@ -23,14 +24,28 @@ from uavrl.runs import RunFolder, atomic_write, open_nofollow
 DESIGNS = "k,zeta\n0.77,13.4163\n0.6,12\n0.9,14\n"
 
 
-def _evaluated(tmp_path: Path, name: str = "E", designs: str = DESIGNS, *extra: str) -> tuple[Path, Path]:
-    csv = tmp_path / f"{name}.csv"
-    csv.write_text(designs)
-    run = tmp_path / name
-    p = uavrl("evaluate", *EVAL, f"designs={csv}", "max_plots=0", "batch=1", f"hydra.run.dir={run}", *extra,
-              cwd=tmp_path)
+@pytest.fixture(scope="module")
+def finished(tmp_path_factory) -> Path:
+    """One finished evaluation of the three designs of :data:`DESIGNS` (each test works on a copy)."""
+    root = tmp_path_factory.mktemp("finished")
+    csv = root / "E.csv"
+    csv.write_text(DESIGNS)
+    p = uavrl("evaluate", *EVAL, f"designs={csv}", "max_plots=0", "batch=1", f"hydra.run.dir={root / 'E'}", cwd=root)
     assert p.returncode == 0, p.stderr[-2000:]
-    return run, csv
+    return root
+
+
+def _evaluated(tmp_path: Path, finished: Path) -> tuple[Path, Path]:
+    """A copy of the finished evaluation in ``tmp_path`` (its designs CSV at the same path as recorded)."""
+    run = tmp_path / "E"
+    shutil.copytree(finished / "E", run)
+    return run, finished / "E.csv"
+
+
+def _interrupted(run: Path) -> None:
+    """Mark ``run`` as stopped before it finished (what an interrupt leaves in run.json)."""
+    info = strict(run / "run.json")
+    (run / "run.json").write_text(json.dumps({**info, "status": "interrupted"}))
 
 
 # ---- symbolic links ------------------------------------------------------------------------------
@@ -57,8 +72,8 @@ def test_run_files_are_never_opened_through_a_link(tmp_path):
 
 
 @pytest.mark.parametrize("rel", [".lock", "results.jsonl", "maps/pc.npy"])
-def test_resume_refuses_a_run_folder_holding_a_link(tmp_path, rel):
-    run, _ = _evaluated(tmp_path)
+def test_resume_refuses_a_run_folder_holding_a_link(tmp_path, finished, rel):
+    run, _ = _evaluated(tmp_path, finished)
     victim = tmp_path / "victim.bin"
     victim.write_bytes(b"precious")
     (run / rel).unlink(missing_ok=True)
@@ -106,8 +121,8 @@ def test_resume_refuses_a_designs_csv_that_changed(tmp_path):
     assert len((run / "results.jsonl").read_text().splitlines()) == 3
 
 
-def test_resume_keeps_only_rows_whose_maps_were_written(tmp_path):
-    run, _ = _evaluated(tmp_path)
+def test_resume_keeps_only_rows_whose_maps_were_written(tmp_path, finished):
+    run, _ = _evaluated(tmp_path, finished)
     rows = (run / "results.jsonl").read_text().splitlines()
     pc = np.load(run / "maps" / "pc.npy", mmap_mode="r+")
     tmax = np.load(run / "maps" / "tmax_s.npy", mmap_mode="r+")
@@ -118,8 +133,7 @@ def test_resume_keeps_only_rows_whose_maps_were_written(tmp_path):
     pc.flush()
     tmax.flush()
     del pc, tmax
-    run_json = strict(run / "run.json")
-    (run / "run.json").write_text(json.dumps({**run_json, "status": "interrupted"}))
+    _interrupted(run)
     p = uavrl("evaluate", f"resume={run}", cwd=tmp_path)
     assert p.returncode == 0, p.stderr[-2000:]
     assert len(p.stdout.strip().splitlines()) == 2  # rows 2 and 3 computed again
@@ -128,21 +142,22 @@ def test_resume_keeps_only_rows_whose_maps_were_written(tmp_path):
 
 
 @pytest.mark.parametrize("damage", ["truncated", "int8", "shape"])
-def test_resume_refuses_damaged_maps_in_one_line(tmp_path, damage):
-    run, _ = _evaluated(tmp_path)
+def test_resume_refuses_damaged_maps_in_one_line(tmp_path, finished, damage):
+    run, _ = _evaluated(tmp_path, finished)
     path = run / "maps" / "pc.npy"
     m = np.load(path)
     if damage == "truncated":
         path.write_bytes(path.read_bytes()[:40])
     elif damage == "int8":
-        np.save(path, m.astype(np.int8))
+        np.save(path, np.zeros(m.shape, dtype=np.int8))
     else:
         np.save(path, m[:2])
-    info = strict(run / "run.json")
-    (run / "run.json").write_text(json.dumps({**info, "status": "interrupted"}))
+    _interrupted(run)
+    before = {f: (run / f).read_bytes() for f in ("run.json", "results.jsonl", "maps/tmax_s.npy")}
     p = uavrl("evaluate", f"resume={run}", cwd=tmp_path)
     refused(p, "evaluate", "maps/pc.npy")
     assert ("not a map file" if damage == "truncated" else "this run needs float64") in p.stderr
+    assert {f: (run / f).read_bytes() for f in before} == before  # refused before anything is written
 
 
 @pytest.mark.parametrize("damage", ["deleted", "truncated"])
@@ -164,11 +179,75 @@ def test_a_finished_run_that_lost_its_result_is_rebuilt(tmp_path, damage):
     assert p.returncode == 0 and "nothing to do" in p.stderr
 
 
-def test_a_finished_evaluation_rebuilds_its_grid_from_its_rows(tmp_path):
-    run, _ = _evaluated(tmp_path)
+def test_a_finished_evaluation_rebuilds_its_grid_from_its_rows(tmp_path, finished):
+    run, _ = _evaluated(tmp_path, finished)
     grid = np.load(run / "maps" / "grid.npz")["params"]
     (run / "maps" / "grid.npz").unlink()
     p = uavrl("evaluate", f"resume={run}", cwd=tmp_path)
     assert p.returncode == 0, p.stderr[-2000:]
     assert "maps/grid.npz is missing or corrupt" in p.stderr and p.stdout.strip() == ""  # no row recomputed
     assert np.array_equal(np.load(run / "maps" / "grid.npz")["params"], grid)
+
+
+# ---- limits ----------------------------------------------------------------------------------------
+@pytest.mark.parametrize(("entry", "arg", "needle"), [
+    ("evaluate", "limits.memory_gib=1e308", "limits.memory_gib=1e+308 is out of range"),
+    ("scan", "limits.disk_gib=1e308", "limits.disk_gib=1e+308 is out of range"),
+    ("scan", "limits.hours=inf", "limits.hours=inf must be a finite number"),
+    ("train", "agent.hidden=[65536,65536,65536]", "the networks (agent.hidden=[65536, 65536, 65536]"),
+])
+def test_limits_are_finite_and_every_allocation_is_estimated(tmp_path, entry, arg, needle):
+    p = uavrl(entry, arg, "--validate-only", cwd=tmp_path, env={"UAVRL_EVAL_OVERHEAD_S": "0"})
+    refused(p, entry, needle)
+
+
+def test_time_estimate_adds_the_per_evaluation_cost(monkeypatch):
+    from uavrl.resources import CALIBRATION_ENV, Limits, Resolution, check_time
+
+    res = Resolution(points=100, samples=10, power_samples=10, uavs=2, dim=2)  # 2e4 pairs: 1e-7 s at the rate
+    monkeypatch.setenv(CALIBRATION_ENV, "0.01")
+    pairs_s = 1000 * res.pair_tests() / 2e11
+    expected = 1000 * 0.01 + pairs_s
+    assert check_time(1000, res, Limits(hours=1.001 * expected / 3600), "w", "h") == pytest.approx(expected, rel=1e-12)
+    with pytest.raises(ConfigError, match=r"takes at least .* limits.hours allows .*: use scan.n <= 31$"):
+        check_time(1000, res, Limits(hours=0.999 * expected / 3600), "w", lambda per: f"use scan.n <= {int((0.999 * expected / per) ** 0.5)}")
+    monkeypatch.setenv(CALIBRATION_ENV, "-1")
+    with pytest.raises(ConfigError, match=CALIBRATION_ENV):
+        check_time(1e6, res, Limits(hours=0.001), "w", "h")
+
+
+COARSE = ("env.grid_n=3", "env.dt=200")  # 19 grid points, 5 samples: ~1e-9 s of coverage pairs per evaluation
+
+
+@pytest.mark.parametrize(("entry", "args", "needle"), [
+    ("optimize", ("budget=10000000000", "limits.hours=1"), "budget=10000000000 (1e+10 evaluations) takes at least"),
+    ("scan", ("scan.n=1000", "limits.hours=0.01"), "limits.hours allows 0.01 h: use scan.n <="),
+])
+def test_limits_hours_refuses_what_this_machine_cannot_finish(tmp_path, entry, args, needle):
+    env = {"XDG_CACHE_HOME": str(tmp_path / "cache"), "UAVRL_EVAL_OVERHEAD_S": ""}
+    p = uavrl(entry, *COARSE, *args, "--validate-only", cwd=tmp_path, env=env)
+    refused(p, entry, needle)
+    cache = json.loads((tmp_path / "cache" / "uavrl" / "calibration.json").read_text())
+    (per,) = cache.values()
+    assert 0 < per < 0.05  # measured once, cached per machine
+    # the coverage pairs alone would pass: it is the per-evaluation cost that refuses
+    assert uavrl(entry, *COARSE, *args, "--validate-only", cwd=tmp_path, env={"UAVRL_EVAL_OVERHEAD_S": "0"}).returncode == 0
+
+
+# ---- bench ----------------------------------------------------------------------------------------
+@pytest.mark.parametrize(("sig", "code"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_bench_interrupted_ends_its_worker_and_removes_its_folder(tmp_path, sig, code):
+    out = tmp_path / "bench"
+    proc, marker = start("bench", "--quick", "--backends", "native", "--updates", "none", "--out", str(out),
+                         cwd=tmp_path, pause="worker", tmp=tmp_path)
+    worker = int(marker.read_text().split()[0])
+    assert worker != proc.pid and out.is_dir()
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == code, err
+    assert "Traceback" not in err and err.strip().splitlines()[-1] == (
+        f"uavrl.bench: interrupted by signal {int(sig)}; the unfinished run folder was removed (a benchmark "
+        "restarts from its beginning)"), err
+    assert not out.exists()
+    with pytest.raises(ProcessLookupError):  # the worker was ended (and reaped), not orphaned
+        os.kill(worker, 0)

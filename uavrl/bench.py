@@ -151,13 +151,13 @@ def _bench(a: argparse.Namespace, argv: list[str] | None) -> int:
         print(f"uavrl.bench: error: {e}", file=sys.stderr)
         return 2
     try:
-        return _measure(a, folder)
+        return _measure(a, folder, backends, updates)
     except BaseException:
         shutil.rmtree(folder.path, ignore_errors=True)
         raise
 
 
-def _measure(a: argparse.Namespace, folder: RunFolder) -> int:
+def _measure(a: argparse.Namespace, folder: RunFolder, backends: list[str], updates: list[str]) -> int:
     settings = [s for s in SETTINGS if s[2] == 1] if a.quick else SETTINGS
     min_time = "1" if a.quick else str(a.min_time)
     rows = []

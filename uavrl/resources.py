@@ -208,7 +208,7 @@ def _calibration_key() -> str:
            f"uavrl {getattr(uavrl, '__version__', '?')}|threads {torch.get_num_threads()}"
 
 
-def measure_overhead_s(batch: int = 64, repeats: int = 3) -> float:
+def measure_overhead_s(batch: int = 64, repeats: int = 5) -> float:
     """Seconds per design of a batched evaluation at the coarsest resolution (a 5 x 5 grid, a
     handful of samples): the least any evaluation costs on this machine, halved to stay a lower bound
     under load. Takes about a second."""
@@ -225,6 +225,7 @@ def measure_overhead_s(batch: int = 64, repeats: int = 3) -> float:
     params = torch.tensor([[0.77, 13.4163]], dtype=torch.float64).repeat(batch, 1)
     params[:, 0] += torch.linspace(-0.05, 0.05, batch, dtype=torch.float64)
     spec, energy = CoverageSpec(grid_n=5, dt=200.0), EnergySpec()
+    evaluate_designs(curve, params, energy, spec, "cpu")  # warm-up: first-call costs are not per evaluation
     best = math.inf
     for _ in range(repeats):
         t0 = time.perf_counter()
