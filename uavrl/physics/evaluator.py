@@ -13,6 +13,7 @@ import torch
 from torch import Tensor
 
 from uavrl.errors import ConfigError
+from uavrl.physics.bounds import covering_bound, floor_gap
 from uavrl.physics.coverage import CoverageResult, CoverageSpec, coverage, hot_path_threads, window_length
 from uavrl.physics.curves.base import Curve, Where, design_prefix
 from uavrl.settings import Settings, setting
@@ -61,7 +62,9 @@ class Evaluation:
         return {n: float(self.params[i, j]) for j, n in enumerate(self.curve.param_names)}
 
     def summary(self, i: int) -> dict[str, Any]:
-        """The JSON-ready summary of design ``i``."""
+        """The JSON-ready summary of design ``i``: its numbers, their gap to the level-flight floor
+        (``gap_to_floor_w``, ``gap_to_floor_pct``) and the static covering bound of the scenario
+        (:func:`uavrl.physics.bounds.covering_bound`)."""
         s = self.curve.scenario
         return {
             **self.design(i),
@@ -73,7 +76,9 @@ class Evaluation:
             "coverage_radius_m": s.coverage_radius,
             "grid_points": int(self.cov.points.shape[0]),
             "level_flight_min_power_w": s.level_flight_min_power,
+            **floor_gap(float(self.avg_power_w[i]), s),
             "below_level_flight_floor": bool(self.below_floor()[i]),
+            "covering_bound": covering_bound(s),
             "conventions": self.conventions(),
         }
 
