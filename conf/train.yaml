@@ -22,6 +22,7 @@ resume: null      # a run folder to continue, or auto (continue the run in this 
 compile:          # torch.compile of the update step
   enabled: false
   mode: default
+  warmup: 1       # updates run eagerly before the compiled step takes over
 
 hydra:
   run:

@@ -359,8 +359,8 @@ def update_worker(compiled: bool, min_time: float) -> dict:
     updater = Updater(algo, CompileSettings(enabled=compiled))
     batch = env.rollout(256, break_when_any_done=False).reshape(-1)[:256]
     t0 = time.perf_counter()
-    updater(batch)
-    updater(batch)  # both branches (critic only, critic and actor) are traced on the first two calls
+    for _ in range(updater.warmup + 2):  # the eager warm-up, then both branches (critic only, critic and actor)
+        updater(batch)
     first = time.perf_counter() - t0
     reps, t0 = 0, time.perf_counter()
     while True:

@@ -1,8 +1,8 @@
 """The pieces ``uavrl.train`` composes: its settings, the budget, the replay buffer, checkpoints,
 evaluation bookkeeping from the collected data, and the greedy episode.
 
-Kept apart from the script so that ``train.py`` reads top to bottom like TorchRL's
-``sota-implementations/td3/td3.py``.
+Kept apart from the loop (:mod:`uavrl.solvers.agent`: build, restore, loop, finish) so that it reads
+top to bottom like TorchRL's ``sota-implementations/td3/td3.py``.
 """
 
 from __future__ import annotations

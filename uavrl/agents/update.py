@@ -2,7 +2,8 @@
 
 Reads like the ``update()`` closure of TorchRL's ``sota-implementations/td3/td3.py``: the critic
 group steps on every update, the actor group (and the target networks after it) on every
-``policy_delay``-th; ``compile.enabled`` wraps the step in ``torch.compile``.
+``policy_delay``-th; ``compile.enabled`` wraps the step in ``torch.compile`` after ``compile.warmup``
+eager updates (as TorchRL's ``compile_with_warmup``).
 """
 
 from __future__ import annotations
@@ -24,6 +25,8 @@ class CompileSettings(Settings):
 
     enabled: bool = setting(False, doc="compile the update step with torch.compile")
     mode: str = setting("default", doc="torch.compile mode", choices=("default", "reduce-overhead", "max-autotune"))
+    warmup: int = setting(1, doc="updates run eagerly before the compiled step takes over (lazy state such as "
+                                 "Adam's is created outside the graph)", ge=0, le=1_000_000, integer=True)
 
 
 class Updater:
@@ -34,9 +37,11 @@ class Updater:
         self.optimizers = [torch.optim.Adam(g.params, lr=float(g.lr)) for g in self.groups]
         self.count = 0
         self.steps = {g.name: 0 for g in self.groups}
-        self._step = self._update
+        self._compiled = None
+        self.warmup = 0
         if compile is not None and compile.enabled:
-            self._step = torch.compile(self._update, mode=compile.mode)
+            self._compiled = torch.compile(self._update, mode=compile.mode)
+            self.warmup = compile.warmup
 
     def _update(self, batch: Any, active: tuple[bool, ...]) -> list[torch.Tensor]:
         losses = []
@@ -56,7 +61,8 @@ class Updater:
         """One update; returns the losses of the groups that stepped."""
         self.count += 1
         active = tuple(self.count % g.every == 0 for g in self.groups)
-        losses = self._step(batch, active)
+        step = self._compiled if self._compiled is not None and self.count > self.warmup else self._update
+        losses = step(batch, active)
         names = [g.name for g, on in zip(self.groups, active) if on]
         for n in names:
             self.steps[n] += 1

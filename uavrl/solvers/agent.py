@@ -1,9 +1,10 @@
 """The agent solver behind ``python -m uavrl.train`` (and the agents of ``uavrl.compare``).
 
-Reads like TorchRL's ``sota-implementations/td3/td3.py``: build the physics, the problem and the
-shared objective; the environment (TorchRL ``StepCounter`` and ``RewardSum``, ``env.num_workers``
-processes), the agent (``uavrl.agents``), the collector, the replay buffer and the update step; then
-collect and update. Every evaluated design is tracked from the collected data; at the end the best
+Reads like TorchRL's ``sota-implementations/td3/td3.py``: :func:`build` makes the shared objective,
+the environments (TorchRL ``StepCounter`` and ``RewardSum``, ``env.num_workers`` processes), the
+agent (``uavrl.agents``), the update step and the replay buffer; :func:`restore` continues from a
+checkpoint; :func:`loop` collects and updates (losses kept as tensors and logged as their batch
+means, ``timeit`` phases and ``time/speed`` in frames/s); :func:`finish` validates and writes. Every evaluated design is tracked from the collected data; at the end the best
 few are re-evaluated at the report resolution (``uavrl.results``). Writes into the run folder:
 ``config.yaml``, ``run.json``, the logger's metrics (``metrics/``), ``checkpoints/last.pt``,
 ``result.json``, ``learning_curve.png``, ``best_maps.png``, ``best_paths.png``.
@@ -113,112 +114,167 @@ def prepare(cfg: DictConfig) -> Plan:
                 search, total, chunk, base.figures)
 
 
-def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
-    """The training job (the paper's Algorithm 1 with TorchRL pieces)."""
-    from torchrl._utils import timeit
-    from torchrl.collectors import Collector
+@dataclass
+class Session:
+    """What a training run holds while it runs (built by :func:`build`, continued by :func:`restore`)."""
 
+    plan: Plan
+    folder: RunFolder
+    env: Any
+    eval_env: Any
+    algo: Any
+    updater: Any
+    rb: Any
+    tracker: BestTracker
+    keys: tuple[str, ...]
+    ckpt: Checkpoint
+    logger: Any = None
+    frames: int = 0
+    iteration: int = 0
+    last: Any = None
+
+    def save(self) -> None:
+        """Checkpoint everything a resume needs (networks, optimisers, buffer, tracker, progress, RNG)."""
+        self.ckpt.save({"algorithm": self.algo.state_dict(), "updater": self.updater.state_dict(),
+                        "buffer": buffer_state(self.rb), "tracker": self.tracker.state_dict(),
+                        "progress": {"frames": self.frames, "iteration": self.iteration},
+                        "torch_rng": torch.get_rng_state()})
+
+
+def build(plan: Plan, folder: RunFolder) -> Session:
+    """The factories, as TorchRL's sota scripts: objective, environments, agent, update step, buffer, tracker."""
     from uavrl.agents import make_algorithm
     from uavrl.agents.update import Updater
     from uavrl.envs import make_env
 
-    logging.getLogger("torchrl").setLevel(logging.WARNING)
     p, t, e = plan, plan.train, plan.env
-    seed = p.seed
     torch.set_num_threads(t.torch_threads)
-    torch.manual_seed(seed)
+    torch.manual_seed(p.seed)
     objective = Objective(p.phys, p.problem, p.search, chunk=plan.chunk)
     start = p.phys.design[0]
-    env = make_env(objective, e.n_steps, e.step, e.start, start, e.batch_size, seed, e.num_workers)
-    eval_env = make_env(objective, e.n_steps, e.step, "fixed", start, 1, seed)
+    env = make_env(objective, e.n_steps, e.step, e.start, start, e.batch_size, p.seed, e.num_workers)
+    eval_env = make_env(objective, e.n_steps, e.step, "fixed", start, 1, p.seed)
     algo = make_algorithm(p.agent, env)
-    updater = Updater(algo, p.compile)
-    rb = make_replay_buffer(min(p.agent.buffer_size, plan.total_frames), p.agent.batch_size, p.phys.device)
-    tracker = BestTracker(p.problem, keep=t.validate)
-    keys = ("feasible", *p.problem.score_keys)
-    ckpt = Checkpoint(folder.path)
-    frames = iteration = 0
-    if resumed and ckpt.exists():
-        state = ckpt.load()
-        algo.load_state_dict(state["algorithm"])
-        updater.load_state_dict(state["updater"])
-        load_buffer(rb, state["buffer"])
-        tracker.load_state_dict(state["tracker"])
-        frames, iteration = int(state["progress"]["frames"]), int(state["progress"]["iteration"])
+    return Session(plan, folder, env, eval_env, algo, Updater(algo, p.compile),
+                   make_replay_buffer(min(p.agent.buffer_size, plan.total_frames), p.agent.batch_size, p.phys.device),
+                   BestTracker(p.problem, keep=t.validate), ("feasible", *p.problem.score_keys), Checkpoint(folder.path))
+
+
+def restore(s: Session) -> None:
+    """Continue from the checkpoint (if any); metric rows logged after it are dropped."""
+    if s.ckpt.exists():
+        state = s.ckpt.load()
+        s.algo.load_state_dict(state["algorithm"])
+        s.updater.load_state_dict(state["updater"])
+        load_buffer(s.rb, state["buffer"])
+        s.tracker.load_state_dict(state["tracker"])
+        s.frames, s.iteration = int(state["progress"]["frames"]), int(state["progress"]["iteration"])
         torch.set_rng_state(state["torch_rng"])
-        env.set_seed(seed + 7919 * iteration)  # episodes in flight restart (documented)
-    if resumed:  # rows logged after the last checkpoint (all of them, without one) are dropped
-        truncate_csv_logs(folder.path, frames)
+        s.env.set_seed(s.plan.seed + 7919 * s.iteration)  # episodes in flight restart (documented)
+    truncate_csv_logs(s.folder.path, s.frames)  # rows logged after the last checkpoint (all, without one)
 
-    def save() -> None:
-        ckpt.save({"algorithm": algo.state_dict(), "updater": updater.state_dict(), "buffer": buffer_state(rb),
-                   "tracker": tracker.state_dict(), "progress": {"frames": frames, "iteration": iteration},
-                   "torch_rng": torch.get_rng_state()})
 
-    logger = LOGGERS[p.logger.name].make(p.logger, folder.path)
-    remaining = plan.total_frames - frames
-    timeit.reset()
+class LossMeans:
+    """Losses of the updates of one batch kept as tensors (no host sync per update), logged as means."""
+
+    def __init__(self) -> None:
+        self.sums: dict[str, torch.Tensor] = {}
+        self.counts: dict[str, int] = {}
+
+    def add(self, losses: dict[str, torch.Tensor]) -> None:
+        for name, value in losses.items():
+            self.sums[name] = self.sums[name] + value if name in self.sums else value.clone()
+            self.counts[name] = self.counts.get(name, 0) + 1
+
+    def means(self) -> dict[str, float]:
+        """``{"loss/<group>": mean over the batch's updates}`` (one sync per group)."""
+        return {f"loss/{n}": float(v) / self.counts[n] for n, v in self.sums.items()}
+
+
+def loop(s: Session) -> bool:
+    """Collect and update until the budget is spent; False when interrupted (a checkpoint is saved)."""
+    import time
+
+    from torchrl._utils import timeit
+    from torchrl.collectors import Collector
     from tqdm import tqdm
 
-    bar = tqdm(total=plan.total_frames, initial=frames, desc=f"{p.problem.name}/{p.phys.curve.name}/{p.agent.name}",
+    p, t = s.plan, s.plan.train
+    remaining = p.total_frames - s.frames
+    if remaining <= 0:
+        return True
+    timeit.reset()
+    bar = tqdm(total=p.total_frames, initial=s.frames, desc=f"{p.problem.name}/{p.phys.curve.name}/{p.agent.name}",
                unit="frame", file=sys.stderr)
-    last = None
+    collector = Collector(s.env, s.algo.exploration, frames_per_batch=t.frames_per_batch, total_frames=remaining,
+                          init_random_frames=max(0, t.init_random_frames - s.frames), device=p.phys.device,
+                          auto_register_policy_transforms=False)
+    try:
+        it = iter(collector)
+        clock = time.perf_counter()
+        for _ in range(len(collector)):
+            with timeit("collect"):
+                data = next(it)
+            s.iteration += 1
+            s.frames += data.numel()
+            s.last = data
+            track(s.tracker, data, s.keys)
+            s.algo.anneal(data.numel())
+            with timeit("rb - extend"):
+                s.rb.extend(data.reshape(-1))
+            metrics = _batch_metrics(data, s.tracker, p)
+            if s.frames >= t.init_random_frames and len(s.rb) >= p.agent.batch_size:
+                losses = LossMeans()
+                for _ in range(t.updates_per_batch):
+                    with timeit("rb - sample"):
+                        sample = s.rb.sample()
+                    with timeit("update"):
+                        losses.add(s.updater(sample))
+                metrics.update(losses.means())
+            if s.iteration % t.eval_every == 0:
+                with timeit("eval"):
+                    episode = greedy_episode(s.algo.actor, s.eval_env, p.env.n_steps)
+                track(s.tracker, episode, s.keys)
+                metrics["eval/reward"] = float(episode["next", "reward"].sum())
+                metrics["eval/objective"] = float(episode["next", "objective"][..., -1, 0])
+            now = time.perf_counter()
+            metrics["time/speed"] = data.numel() / max(now - clock, 1e-9)  # frames per second of this batch
+            clock = now
+            bar.update(data.numel())
+            best = s.tracker.best
+            bar.set_postfix_str(f"best {best.objective:.5g} {p.problem.unit}" if best else "")
+            if s.logger is not None:
+                s.logger.log_metrics({**metrics, **timeit.todict(prefix="time"),
+                                      "evaluations": s.tracker.evaluations}, step=s.frames)
+            interrupt.pause_point("iteration")
+            if s.iteration % t.checkpoint_every == 0 or interrupt.requested():
+                s.save()
+            if interrupt.requested():
+                return False
+    finally:
+        collector.shutdown()
+        bar.close()
+    return True
+
+
+def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
+    """The training job (the paper's Algorithm 1 with TorchRL pieces): build, restore, loop, finish."""
+    logging.getLogger("torchrl").setLevel(logging.WARNING)
+    s = build(plan, folder)
+    if resumed:
+        restore(s)
+    s.logger = LOGGERS[plan.logger.name].make(plan.logger, folder.path)
     with interrupt.deferred():
-        if remaining > 0:
-            collector = Collector(env, algo.exploration, frames_per_batch=t.frames_per_batch, total_frames=remaining,
-                                  init_random_frames=max(0, t.init_random_frames - frames), device=p.phys.device,
-                                  auto_register_policy_transforms=False)
-            try:
-                it = iter(collector)
-                for _ in range(len(collector)):
-                    with timeit("collect"):
-                        data = next(it)
-                    iteration += 1
-                    frames += data.numel()
-                    last = data
-                    track(tracker, data, keys)
-                    algo.anneal(data.numel())
-                    with timeit("rb - extend"):
-                        rb.extend(data.reshape(-1))
-                    metrics = _batch_metrics(data, tracker, p)
-                    if frames >= t.init_random_frames and len(rb) >= p.agent.batch_size:
-                        for _ in range(t.updates_per_batch):
-                            with timeit("rb - sample"):
-                                sample = rb.sample()
-                            with timeit("update"):
-                                losses = updater(sample)
-                            for name, value in losses.items():
-                                metrics[f"loss/{name}"] = float(value)
-                    if iteration % t.eval_every == 0:
-                        with timeit("eval"):
-                            episode = greedy_episode(algo.actor, eval_env, e.n_steps)
-                        track(tracker, episode, keys)
-                        metrics["eval/reward"] = float(episode["next", "reward"].sum())
-                        metrics["eval/objective"] = float(episode["next", "objective"][..., -1, 0])
-                    bar.update(data.numel())
-                    best = tracker.best
-                    bar.set_postfix_str(f"best {best.objective:.5g} {p.problem.unit}" if best else "")
-                    if logger is not None:
-                        logger.log_metrics({**metrics, **timeit.todict(prefix="time"),
-                                            "evaluations": tracker.evaluations}, step=frames)
-                    interrupt.pause_point("iteration")
-                    if iteration % t.checkpoint_every == 0 or interrupt.requested():
-                        save()
-                    if interrupt.requested():
-                        break
-            finally:
-                collector.shutdown()
-                bar.close()
-        if interrupt.requested():
+        if not loop(s):
             return 0  # leaving the deferred block raises Interrupted: the app reports it
-        if last is not None:  # episodes that ended at the very last step were reset (evaluated) unseen
-            tracker.count(int(last["next", "done"][..., -1, :].sum()))
-        save()
-        episode = greedy_episode(algo.actor, eval_env, e.n_steps)
-        track(tracker, episode, keys)
-        greedy = [float(x) for x in episode["next", "params"].reshape(-1, p.phys.curve.dim)[-1]]
-    tracker.close_trace()
-    finish(plan, folder, tracker, greedy, updater, frames)
+        if s.last is not None:  # episodes that ended at the very last step were reset (evaluated) unseen
+            s.tracker.count(int(s.last["next", "done"][..., -1, :].sum()))
+        s.save()
+        episode = greedy_episode(s.algo.actor, s.eval_env, plan.env.n_steps)
+        track(s.tracker, episode, s.keys)
+        greedy = [float(x) for x in episode["next", "params"].reshape(-1, plan.phys.curve.dim)[-1]]
+    s.tracker.close_trace()
+    finish(plan, folder, s.tracker, greedy, s.updater, s.frames)
     return 0
 
 
