@@ -7,7 +7,7 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from uavrl.physics import average_power, make_curve, oval_power_eq16, power_eq8, spiral_power_eq13
+from uavrl.physics import make_curve, oval_power_eq16, power_eq8, spiral_power_eq13
 
 F64 = torch.float64
 spiral_params = st.tuples(st.floats(0.2, 3.0), st.floats(0.0, 80.0))
@@ -33,16 +33,16 @@ def test_eq16_equals_eq8_on_rings(scenario, q, traverse):
     # A ring a = b is flown at constant speed 2 pi q / tau: eq. (16) is then exact.
     ov = make_curve("oval", scenario, traverse=traverse)
     p = torch.tensor([[q, q]], dtype=F64)
-    exact = average_power(ov, p, "exact", 1.0)
+    exact = ov.average_power(p, "exact", 1.0)
     closed = oval_power_eq16(torch.tensor(q, dtype=F64), scenario)
-    eq16 = average_power(ov, p, "eq16", 1.0)
+    eq16 = ov.average_power(p, "eq16", 1.0)
     assert torch.allclose(exact, closed, rtol=1e-10) and torch.allclose(eq16, closed, rtol=1e-10)
 
 
 def test_ring_at_cell_edge_is_104_15_w(scenario):
     # The paper quotes 104 W for the ring; eq. (16) at q = rho with Table 1 and g = 9.81 gives 104.153 W.
     ov = make_curve("oval", scenario)
-    p = average_power(ov, torch.tensor([[scenario.rho, scenario.rho]], dtype=F64), "exact")
+    p = ov.average_power(torch.tensor([[scenario.rho, scenario.rho]], dtype=F64), "exact")
     assert abs(float(p) - 104.15) < 0.005
 
 
@@ -50,7 +50,7 @@ def test_eq16_ignores_the_radial_speed_of_real_ovals(scenario):
     # For a < b the UAV also moves radially: eq. (8) on the true curve differs from eq. (16).
     ov = make_curve("oval", scenario)
     p = torch.tensor([[2510.0, 4000.0]], dtype=F64)
-    assert abs(float(average_power(ov, p, "exact") - average_power(ov, p, "eq16"))) > 1.0
+    assert abs(float(ov.average_power(p, "exact") - ov.average_power(p, "eq16"))) > 1.0
 
 
 @settings(max_examples=40, deadline=None)
@@ -58,7 +58,7 @@ def test_eq16_ignores_the_radial_speed_of_real_ovals(scenario):
 def test_spiral_cycle_never_below_level_flight_minimum(scenario, p, dt):
     # Pointwise c1 v^3 + c2/v (1 + bend) >= min_v (c1 v^3 + c2/v); so is every average of it.
     sp = make_curve("spiral", scenario)
-    avg = average_power(sp, torch.tensor([p], dtype=F64), "cycle", dt)
+    avg = sp.average_power(torch.tensor([p], dtype=F64), "cycle", dt)
     assert float(avg) >= scenario.level_flight_min_power * (1 - 1e-12)
 
 
@@ -69,7 +69,7 @@ def test_oval_never_below_level_flight_minimum(scenario, a, frac, method, traver
     # continuous: m A.V sums to zero over the closed lap (quarters cancel pairwise); jump: it is >= 0.
     b = a + frac * (scenario.rho - a)
     ov = make_curve("oval", scenario, traverse=traverse)
-    avg = average_power(ov, torch.tensor([[a, b]], dtype=F64), method, 1.0)
+    avg = ov.average_power(torch.tensor([[a, b]], dtype=F64), method, 1.0)
     assert float(avg) >= scenario.level_flight_min_power * (1 - 1e-12)
 
 
@@ -78,8 +78,8 @@ def test_paper_p1_leg_average_falls_below_the_physical_minimum(scenario):
     # (kinetic energy lost from the infinite speed at the centre) can do that.
     sp = make_curve("spiral", scenario)
     p = torch.tensor([[0.77, 13.4163]], dtype=F64)
-    assert float(average_power(sp, p, "leg", 1.0)) < scenario.level_flight_min_power
-    assert float(average_power(sp, p, "cycle", 1.0)) > scenario.level_flight_min_power
+    assert float(sp.average_power(p, "leg", 1.0)) < scenario.level_flight_min_power
+    assert float(sp.average_power(p, "cycle", 1.0)) > scenario.level_flight_min_power
 
 
 def _h(s: float, n: int) -> float:
@@ -95,13 +95,13 @@ def test_leg_integral_diverges_like_minus_one_over_dt(scenario):
     for dt in (1.0, 0.1, 0.01):
         n = round(s.tau / dt)
         p = torch.tensor([[1.0, 0.0]], dtype=F64)
-        diff = float(average_power(sp, p, "leg", dt) - average_power(sp, p, "cycle", dt))
+        diff = float(sp.average_power(p, "leg", dt) - sp.average_power(p, "cycle", dt))
         assert diff == pytest.approx(-s.m * s.rho**2 * _h(2, n) / (8 * s.tau**2 * dt), rel=1e-9)
     # The paper's P1 design: same law, dt (leg - cycle) -> -m rho^2 pi^2 / (48 tau^2) = -32.9 W s.
     # The zeta term adds a finite part F (|F| < 10 W), i.e. < 0.03 % of the limit at dt = 1e-3.
     p = torch.tensor([[0.77, 13.4163]], dtype=F64)
     dt = 1e-3
-    diff = float(average_power(sp, p, "leg", dt) - average_power(sp, p, "cycle", dt)) * dt
+    diff = float(sp.average_power(p, "leg", dt) - sp.average_power(p, "cycle", dt)) * dt
     assert diff == pytest.approx(-s.m * s.rho**2 * math.pi**2 / (48 * s.tau**2), rel=3e-4)
 
 
@@ -114,7 +114,7 @@ def test_cycle_mean_still_grows_like_one_over_sqrt_dt(scenario):
     sp = make_curve("spiral", s)
     p = torch.tensor([[1.0, 0.0]], dtype=F64)
     big, small = 1e-2, 1e-3
-    growth = float(average_power(sp, p, "cycle", small) - average_power(sp, p, "cycle", big))
+    growth = float(sp.average_power(p, "cycle", small) - sp.average_power(p, "cycle", big))
     a = s.c1 * (s.rho**2 / (4 * s.tau)) ** 1.5 / s.tau * 2.612375348685488
     assert growth == pytest.approx(a * (small**-0.5 - big**-0.5), rel=1e-2)
     assert growth > 10.0

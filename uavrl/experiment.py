@@ -82,9 +82,6 @@ class Physics:
     coverage: CoverageSpec  # the report resolution
     device: str
 
-    def box_dict(self) -> dict[str, list[float]]:
-        return {n: [float(self.box[0, j]), float(self.box[1, j])] for j, n in enumerate(self.curve.param_names)}
-
 
 def build_curve(scenario: Scenario, node: DictConfig) -> tuple[Curve, Tensor, Tensor]:
     """The family ``curve.name`` with its options, the design in ``curve.*`` and ``curve.box``."""

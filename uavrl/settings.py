@@ -86,14 +86,6 @@ def field_types(cls: type) -> dict[str, Any]:
     return out
 
 
-def rule_of(cls: type, name: str) -> Rule | None:
-    """The rule declared for field ``name`` of settings class ``cls`` (None if it has none)."""
-    for f in fields(cls):
-        if f.name == name:
-            return f.metadata.get("rule")
-    raise KeyError(name)
-
-
 @dataclass(frozen=True)
 class Settings:
     """Base of frozen settings dataclasses: every field is checked against its rule on construction."""

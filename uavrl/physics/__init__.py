@@ -22,7 +22,6 @@ from uavrl.physics.curves import (
     register_curve,
 )
 from uavrl.physics.energy import (
-    average_power,
     oval_power_eq16,
     power_eq8,
     spiral_power_eq13,
@@ -32,6 +31,6 @@ from uavrl.physics.scenario import Scenario
 
 __all__ = [
     "CURVES", "CoverageResult", "CoverageSpec", "Curve", "EnergySpec", "Evaluation", "Oval", "Param", "Scenario",
-    "Spiral", "average_power", "coverage", "evaluate_designs", "make_curve", "outage_maps",
+    "Spiral", "coverage", "evaluate_designs", "make_curve", "outage_maps",
     "oval_power_eq16", "power_eq8", "register_curve", "spiral_power_eq13", "user_grid",
 ]

@@ -16,7 +16,7 @@ from torch import Tensor
 from uavrl.physics.scenario import Scenario
 
 if TYPE_CHECKING:
-    from uavrl.physics.curves.base import Curve, Kinematics
+    from uavrl.physics.curves.base import Kinematics
 
 
 def power_eq8(kin: Kinematics, scenario: Scenario, kinetic: bool = True) -> Tensor:
@@ -54,9 +54,3 @@ def oval_power_eq16(q: Tensor, scenario: Scenario) -> Tensor:
     return s.tau / (2.0 * math.pi * q) * (
         s.c2 + 16.0 * math.pi**4 * q**2 * (s.c2 + s.c1 * s.g**2 * q**2) / (s.g**2 * s.tau**4)
     )
-
-
-def average_power(curve: Curve, params: Tensor, method: str = "default", dt: float = 1.0) -> Tensor:
-    """Average propulsion power in W of one UAV per design row of ``params`` (B, D): the family's
-    own method (``curve.average_power``); ``default`` is the family's first method."""
-    return curve.average_power(params, method, dt)

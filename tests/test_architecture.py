@@ -1,0 +1,57 @@
+"""The layers of docs/architecture.md, checked from the imports: physics knows nothing above it, and
+no entry point imports another."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+PKG = Path(__file__).resolve().parent.parent / "uavrl"
+ENTRY_POINTS = ("evaluate", "train", "scan", "optimize", "compare", "frontier", "paper_check", "bench", "reproduce")
+PHYSICS_MAY_IMPORT = ("uavrl.physics", "uavrl.errors", "uavrl.settings")
+
+
+def module_name(path: Path) -> str:
+    parts = path.relative_to(PKG.parent).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def uavrl_imports(path: Path) -> set[str]:
+    """Every ``uavrl...`` module a file imports (absolute imports; the package uses no relative ones)."""
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] == "uavrl":
+            assert node.level == 0, f"{path}: relative import"
+            out.add(node.module)
+            out.update(f"{node.module}.{a.name}" for a in node.names)
+        elif isinstance(node, ast.Import):
+            out.update(a.name for a in node.names if a.name.split(".")[0] == "uavrl")
+    return out
+
+
+def files(under: str) -> list[Path]:
+    return sorted((PKG / under).rglob("*.py")) if (PKG / under).is_dir() else [PKG / f"{under}.py"]
+
+
+@pytest.mark.parametrize("path", files("physics"), ids=lambda p: p.name)
+def test_physics_imports_nothing_above_it(path):
+    bad = [m for m in uavrl_imports(path) if not m.startswith(PHYSICS_MAY_IMPORT)]
+    assert not bad, f"{module_name(path)} imports {bad}"
+
+
+@pytest.mark.parametrize("entry", ENTRY_POINTS)
+def test_no_entry_point_imports_another(entry):
+    others = {f"uavrl.{e}" for e in ENTRY_POINTS if e != entry}
+    for path in files(entry):
+        hits = {m for m in uavrl_imports(path) for o in others if m == o or m.startswith(o + ".")}
+        # ``from uavrl import evaluate`` shows as uavrl.evaluate too
+        assert not hits, f"{module_name(path)} imports the entry point(s) {sorted(hits)}"
+
+
+def test_the_checker_sees_a_forbidden_import(tmp_path):
+    # the checker itself: an import of an entry point is found
+    f = tmp_path / "x.py"
+    f.write_text("from uavrl import train\nimport uavrl.physics.coverage\n")
+    assert {"uavrl.train", "uavrl.physics.coverage"} <= uavrl_imports(f)
