@@ -55,3 +55,21 @@ def test_the_checker_sees_a_forbidden_import(tmp_path):
     f = tmp_path / "x.py"
     f.write_text("from uavrl import train\nimport uavrl.physics.coverage\n")
     assert {"uavrl.train", "uavrl.physics.coverage"} <= uavrl_imports(f)
+
+
+@pytest.mark.parametrize("entry,has,lacks", [
+    ("scan", {"scenario", "curve", "problem", "scan", "limits"}, {"agent", "optimizer", "compare", "reproduce", "logger"}),
+    ("evaluate", {"scenario", "curve", "energy", "coverage", "limits"}, {"problem", "env", "scan", "agent"}),
+    ("reproduce", {"reproduce"}, {"scenario", "curve", "agent"}),
+])
+def test_help_lists_only_the_groups_an_entry_point_composes(entry, has, lacks):
+    import subprocess
+    import sys
+
+    from uavrl.schema import entry_groups
+
+    p = subprocess.run([sys.executable, "-m", f"uavrl.{entry}", "--help"], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr[-2000:]
+    listed = {line.split(":")[0].strip() for line in p.stdout.split("Config groups")[1].splitlines()[1:]
+              if line.startswith("  ")}
+    assert listed == set(entry_groups(entry)) and has <= listed and not (lacks & listed), listed

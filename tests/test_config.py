@@ -21,18 +21,18 @@ from omegaconf import OmegaConf
 
 from uavrl.config import compose, config_dir, sweep_jobs
 from uavrl.errors import ConfigError
-from uavrl.schema import GROUPS, ROOTS, curve_schema, schema_of
+from uavrl.schema import GROUPS, curve_schema, roots, schema_of
 from uavrl.settings import Settings
 
 CONF = config_dir()
 
 
 def primary(group: str) -> str:
-    """A primary config (uavrl.schema.ROOTS) that composes ``group``: the one with the fewest groups
+    """A primary config (uavrl.schema.roots()) that composes ``group``: the one with the fewest groups
     (a compose costs ~0.1 s per config group), the first of those listed."""
-    roots = [(len(groups), i, name) for i, (name, (_, groups)) in enumerate(ROOTS.items())
+    found = [(len(groups), i, name) for i, (name, (_, groups)) in enumerate(roots().items())
              if group in groups and (CONF / f"{name}.yaml").is_file()]
-    return min(roots)[2]
+    return min(found)[2]
 
 
 def group_options() -> list[tuple[str, str]]:
@@ -40,7 +40,7 @@ def group_options() -> list[tuple[str, str]]:
     YAML yet are skipped."""
     out = []
     for group in GROUPS:
-        if any(group in groups for _, groups in ROOTS.values()):
+        if any(group in groups for _, groups in roots().values()):
             out += [(group, p.stem) for p in sorted((CONF / group).glob("*.yaml"))]
     return out
 

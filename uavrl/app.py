@@ -38,6 +38,7 @@ from uavrl.config import compose, config_dir, is_sweep_override, resolve_keys, s
 from uavrl.errors import ConfigError
 from uavrl.launchers import check_launcher
 from uavrl.runs import CONFIG_FILE, RunFolder, ensure_folder
+from uavrl.schema import entry_groups
 
 HYDRA_FLAGS = ("--cfg", "-c", "--info", "-i", "--hydra-help", "--shell-completion", "-sc", "--package", "-p",
                "--resolve", "--config-path", "-cp", "--config-name", "-cn", "--config-dir", "-cd",
@@ -117,10 +118,11 @@ def _fail(entry: Entry, msg: str) -> int:
     return 2
 
 
-def _print_help(entry: Entry) -> None:
-    print(entry.doc.strip())
+def print_help(doc: str, config_name: str) -> None:
+    """``--help``: the entry point's docstring and the config groups it composes, with their options."""
+    print(doc.strip())
     root = config_dir()
-    groups = sorted(p.name for p in root.iterdir() if p.is_dir())
+    groups = entry_groups(config_name)
     print("\nConfig groups (group=option); any key can be set with key=value:")
     for g in groups:
         opts = sorted(p.stem for p in (root / g).glob("*.yaml"))
@@ -537,7 +539,7 @@ def main(entry: Entry, argv: list[str] | None = None) -> int:
             print(f"{entry.prog}: {n} job(s) valid", file=sys.stderr)
             return 0
         if any(a in ("-h", "--help") for a in argv):
-            _print_help(entry)
+            print_help(entry.doc, entry.name)
             return 0
         if any(f in HYDRA_FLAGS for f in given):
             from uavrl.plugins import load_plugins

@@ -18,7 +18,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable
 from dataclasses import field, fields, make_dataclass
-from functools import cache
+from functools import cache, lru_cache
 from types import UnionType
 from typing import (
     Any,
@@ -129,28 +129,45 @@ GROUPS: dict[str, Callable[[], dict[str, type]]] = {
 
 
 # ---- the primary configs ------------------------------------------------------------------------
-ROOTS: dict[str, tuple[str, tuple[str, ...]]] = {
-    "evaluate": ("uavrl.evaluate:EvaluateConfig", ("scenario", "curve", "energy", "coverage", "limits")),
-    "paper_check": ("uavrl.paper_check:PaperCheckConfig", ("scenario", "energy", "coverage", "limits")),
-    "train": ("uavrl.solvers.agent:TrainConfig", ("scenario", "curve", "energy", "coverage", "env", "problem", "agent",
-                                          "logger", "train", "limits")),
-    "scan": ("uavrl.solvers.groundtruth:ScanConfig", ("scenario", "curve", "energy", "coverage", "env", "problem", "scan", "limits")),
-    "optimize": ("uavrl.solvers.optimizer:OptimizeConfig", ("scenario", "curve", "energy", "coverage", "env", "problem",
-                                                   "optimizer", "limits")),
-    "compare": ("uavrl.compare:CompareConfig", ("scenario", "curve", "energy", "coverage", "env", "problem", "agent",
-                                                "logger", "train", "optimizer", "scan", "limits", "compare")),
-    "frontier": ("uavrl.frontier:FrontierConfig", ("scenario", "curve", "energy", "coverage", "pareto", "limits")),
-    "reproduce": ("uavrl.reproduce.settings:ReproduceConfig", ("reproduce",)),
+ROOT_CLASSES: dict[str, str] = {
+    "evaluate": "uavrl.evaluate:EvaluateConfig",
+    "paper_check": "uavrl.paper_check:PaperCheckConfig",
+    "train": "uavrl.solvers.agent:TrainConfig",
+    "scan": "uavrl.solvers.groundtruth:ScanConfig",
+    "optimize": "uavrl.solvers.optimizer:OptimizeConfig",
+    "compare": "uavrl.compare:CompareConfig",
+    "frontier": "uavrl.frontier:FrontierConfig",
+    "reproduce": "uavrl.reproduce.settings:ReproduceConfig",
 }
-"""Primary config name -> (its root settings class, the groups it composes)."""
+"""Primary config name -> its root settings class."""
+
+
+@lru_cache(maxsize=None)
+def entry_groups(config_name: str) -> tuple[str, ...]:
+    """The config groups primary config ``config_name`` composes, read from the defaults list of
+    ``conf/<config_name>.yaml`` (their one source; ``--help`` and the schema registration use it)."""
+    from uavrl.config import config_dir
+
+    node = OmegaConf.load(config_dir() / f"{config_name}.yaml")
+    out = []
+    for item in node.get("defaults", []):
+        if isinstance(item, DictConfig):
+            for key in item.keys():
+                if not str(key).startswith("override ") and key in GROUPS:
+                    out.append(str(key))
+    return tuple(out)
+
+
+def roots() -> dict[str, tuple[str, tuple[str, ...]]]:
+    """Primary config name -> (its root settings class, the groups it composes)."""
+    return {name: (target, entry_groups(name)) for name, target in ROOT_CLASSES.items()}
 
 
 def root_class(config_name: str) -> type:
     """The settings class of a primary config (``conf/<config_name>.yaml``)."""
     import importlib
 
-    target, _ = ROOTS[config_name]
-    module, _, name = target.partition(":")
+    module, _, name = ROOT_CLASSES[config_name].partition(":")
     return getattr(importlib.import_module(module), name)
 
 
@@ -160,8 +177,7 @@ def register_schemas(config_name: str) -> None:
     from hydra.core.config_store import ConfigStore
 
     cs = ConfigStore.instance()
-    _, groups = ROOTS[config_name]
-    for group in groups:
+    for group in entry_groups(config_name):
         for option, schema in GROUPS[group]().items():
             cs.store(group=group, name=f"{option}_schema", node=schema)
     cs.store(name=f"{config_name}_schema", node=schema_of(root_class(config_name)))

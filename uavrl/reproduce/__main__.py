@@ -30,6 +30,11 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main(argv: list[str]) -> int:
+    if any(a in ("-h", "--help") for a in argv):
+        from uavrl.app import print_help
+
+        print_help(__doc__ or "", "reproduce")
+        return 0
     validate_only = "--validate-only" in argv
     argv = [a for a in argv if a != "--validate-only"]
     launcher = [a for a in argv if a.startswith(("hydra/launcher=", "hydra.launcher."))]
