@@ -71,6 +71,10 @@ class Resolution:
     power_samples: int
     uavs: int
     dim: int
+    window_s: float = 0.0
+    """The coverage window in s (the longest coverage step); 0: unknown."""
+    energy_span_s: float = 0.0
+    """The stretch of flight the power method samples in s (the longest energy step); 0: unknown."""
 
     def bytes_per_design(self, backend: str) -> float:
         """Peak bytes one design adds to a batched evaluation."""
@@ -96,12 +100,16 @@ def resolution_of(curve: object, spec: object, energy: object) -> Resolution:
     """The sizes of one evaluation of ``curve`` at coverage ``spec`` and energy settings ``energy``."""
     from uavrl.physics.coverage import window_length
 
-    n = spec.grid_n
-    points = int(math.pi / 4 * n * n) + 4 * n
-    samples = math.ceil(window_length(curve, spec) / spec.dt - 1e-9)
+    window = window_length(curve, spec)
+    samples = math.ceil(window / spec.dt - 1e-9)
     span = curve.energy_span(curve.resolve_method(energy.method))
     power_samples = max(1, int(span / energy.dt))
-    return Resolution(points, samples, power_samples, curve.scenario.N, curve.dim)
+    return Resolution(grid_points(spec.grid_n), samples, power_samples, curve.scenario.N, curve.dim, window, span)
+
+
+def grid_points(n: int) -> int:
+    """An upper bound on the points of the ``n`` x ``n`` grid that lie inside the disk."""
+    return int(math.pi / 4 * n * n) + 4 * n
 
 
 def check_evaluation(res: Resolution, limits: Limits, backend: str, keys: dict[str, float],
@@ -117,33 +125,115 @@ def check_evaluation(res: Resolution, limits: Limits, backend: str, keys: dict[s
     need = res.bytes_per_design(backend) + res.fixed_bytes()
     if need <= limit:
         return
-    parts = {"samples": 8 * res.uavs * res.samples * 8.0, "points": 4 * res.points * 8 + 32.0 * res.points,
-             "power": 24 * res.power_samples * 8.0}
     raise ConfigError(f"{what} needs about {gib(need)} at this resolution ({res.points} grid points, "
                       f"{res.samples} coverage samples, {res.power_samples} power samples) but limits.memory_gib "
-                      f"allows {gib(limit)}: {_fitting_values(parts, 0.8 * limit, keys, names or {})}")
+                      f"allows {gib(limit)}: {_fitting_values(res, backend, limit, keys, names or {})}")
 
 
-def _fitting_values(parts: dict[str, float], budget: float, keys: dict[str, float], names: dict[str, str]) -> str:
-    """Settings that bring every over-sized part of an evaluation within ``budget`` bytes."""
-    n = {k: names.get(k, k) for k in ("coverage.dt", "coverage.grid_n", "energy.dt", "scenario.tau")}
-    share = budget / len(parts)
-    big = {k: v / share for k, v in parts.items() if v > share}
-    fixes, tau_shrink = [], 1.0
-    if "samples" in big:
-        tau_shrink = max(tau_shrink, big["samples"])
-        if "coverage.dt" in keys:
-            fixes.append(f"{n['coverage.dt']} >= {keys['coverage.dt'] * big['samples']:.3g}")
-    if "power" in big:
-        tau_shrink = max(tau_shrink, big["power"])
-        if "energy.dt" in keys:
-            fixes.append(f"{n['energy.dt']} >= {keys['energy.dt'] * big['power']:.3g}")
-    if "points" in big and "coverage.grid_n" in keys:
-        fixes.append(f"{n['coverage.grid_n']} <= {max(3, int(keys['coverage.grid_n'] / math.sqrt(big['points'])))}")
-    text = "use " + " and ".join(fixes) if fixes else "use a coarser resolution"
-    if tau_shrink > 1.0 and "scenario.tau" in keys and "points" not in big:
-        text += f", or {n['scenario.tau']} <= {keys['scenario.tau'] / tau_shrink:.3g}"
-    return text
+FIT_MARGIN = 0.8
+"""A suggested resolution is sized to this fraction of the memory limit (the estimate is not exact)."""
+
+
+def _round(x: float, up: bool) -> float:
+    """``x`` to 3 significant digits, rounded away from the side that would not fit."""
+    if x <= 0:
+        return x
+    step = 10.0 ** (math.floor(math.log10(x)) - 2)
+    return (math.ceil(x / step - 1e-9) if up else math.floor(x / step + 1e-9)) * step
+
+
+def _coarser(res: Resolution, keys: dict[str, float], changes: dict[str, float]) -> Resolution | None:
+    """An upper bound on the sizes of ``res`` with the settings ``changes`` (new values of keys of
+    ``keys``), or None where a value is outside its range (a step longer than what it samples)."""
+    samples, power, points = float(res.samples), float(res.power_samples), res.points
+    window, span = res.window_s, res.energy_span_s
+    if "scenario.tau" in changes:  # the window and the sampled span scale with tau
+        f = changes["scenario.tau"] / keys["scenario.tau"]
+        if not 0 < f:
+            return None
+        samples, power, window, span = samples * f, (power + 1) * f, window * f, span * f
+    if "coverage.dt" in changes:
+        samples = samples * keys["coverage.dt"] / changes["coverage.dt"]
+    if "energy.dt" in changes:
+        power = (power + 1) * keys["energy.dt"] / changes["energy.dt"]
+    if "coverage.grid_n" in changes:
+        if changes["coverage.grid_n"] < 3:
+            return None
+        points = grid_points(int(changes["coverage.grid_n"]))
+    dt, edt = changes.get("coverage.dt", keys.get("coverage.dt")), changes.get("energy.dt", keys.get("energy.dt"))
+    if (window and dt is not None and dt > window) or (span and edt is not None and edt > span):
+        return None
+    return Resolution(points, math.ceil(samples - 1e-9), max(1, math.ceil(power - 1e-9)), res.uavs, res.dim,
+                      window, span)
+
+
+_COARSER_IS_LARGER = {"coverage.dt": True, "energy.dt": True, "coverage.grid_n": False, "scenario.tau": False}
+"""Whether a coarser (smaller) evaluation has a larger value of the key (a longer step) or a smaller one."""
+
+
+def _value_at(keys: dict[str, float], key: str, f: float) -> float:
+    """``key`` coarsened by the factor ``f`` >= 1 (a step ``f`` times longer, a grid or tau ``f`` times smaller)."""
+    v = keys[key] * f if _COARSER_IS_LARGER[key] else keys[key] / f
+    return float(math.floor(v)) if key == "coverage.grid_n" else v
+
+
+def _fit(res: Resolution, backend: str, keys: dict[str, float], which: tuple[str, ...],
+         target: float, limit: float) -> dict[str, float] | None:
+    """The least common coarsening of the keys ``which`` that brings one design within ``target``
+    bytes, as the values a message prints (rounded to 3 digits on the safe side), each checked
+    against the same estimate and ``limit``; None if no value in range fits."""
+    def need(changes: dict[str, float]) -> float:
+        r = _coarser(res, keys, changes)
+        return math.inf if r is None else r.bytes_per_design(backend) + r.fixed_bytes()
+
+    def at(f: float) -> dict[str, float]:
+        return {k: _value_at(keys, k, f) for k in which}
+
+    lo, hi = 1.0, 2.0
+    while need(at(hi)) > target:
+        hi *= 2.0
+        if hi > 1e12 or _coarser(res, keys, at(hi)) is None:
+            return None
+    for _ in range(60):
+        mid = math.sqrt(lo * hi)
+        lo, hi = (lo, mid) if need(at(mid)) <= target else (mid, hi)
+    shown = {k: (v if k == "coverage.grid_n" else _round(v, up=_COARSER_IS_LARGER[k])) for k, v in at(hi).items()}
+    return shown if need(shown) <= limit else None
+
+
+def _fitting_values(res: Resolution, backend: str, limit: float, keys: dict[str, float],
+                    names: dict[str, str]) -> str:
+    """Settings that bring one design of ``res`` within the memory ``limit``: each alone where one
+    suffices (the largest part first), else the over-sized parts together, then ``scenario.tau``
+    alone; every value printed is checked against the same estimate (:func:`_fit`)."""
+    for target in (FIT_MARGIN * limit, limit):  # a margin where one fits, else the limit itself
+        text = _fits_within(res, backend, target, limit, keys, names)
+        if text:
+            return text
+    return (f"no coarser resolution fits: the fixed tables alone need {gib(res.fixed_bytes())}; raise "
+            f"limits.memory_gib (>= {_round((res.bytes_per_design(backend) + res.fixed_bytes()) / GIB, True):.3g})")
+
+
+def _fits_within(res: Resolution, backend: str, target: float, limit: float, keys: dict[str, float],
+                 names: dict[str, str]) -> str:
+    """The suggestions of :func:`_fitting_values` sized to ``target`` bytes; "" if none fits."""
+    parts = {"coverage.dt": 8 * res.uavs * res.samples * 8.0, "coverage.grid_n": 4 * res.points * 8 + 32.0 * res.points,
+             "energy.dt": 24 * res.power_samples * 8.0}
+    order = sorted((k for k in parts if k in keys), key=lambda k: -parts[k])
+    alone = [f for f in (_fit(res, backend, keys, (k,), target, limit) for k in order) if f is not None]
+    if not alone:
+        share = target / len(parts)
+        big = tuple(k for k in order if parts[k] > share) or tuple(order)
+        joint = _fit(res, backend, keys, big, target, limit) if len(big) > 1 else None
+        alone = [joint] if joint is not None else []
+    tau = _fit(res, backend, keys, ("scenario.tau",), target, limit) if "scenario.tau" in keys else None
+
+    def show(fix: dict[str, float]) -> str:
+        return " and ".join(f"{names.get(k, k)} {'>=' if _COARSER_IS_LARGER[k] else '<='} {v:.6g}"
+                            for k, v in fix.items())
+
+    fixes = [show(f) for f in alone] + ([show(tau)] if tau is not None else [])
+    return "use " + ", or ".join(fixes) if fixes else ""
 
 
 def batch_that_fits(res: Resolution, limits: Limits, backend: str, wanted: int) -> int:
