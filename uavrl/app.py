@@ -29,7 +29,7 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 
 from uavrl import interrupt
-from uavrl.config import compose, config_dir, is_sweep_override, resolve_keys, sweep_jobs
+from uavrl.config import compose, config_dir, expand_globs, is_sweep_override, resolve_keys, sweep_jobs
 from uavrl.errors import ConfigError
 from uavrl.launchers import check_launcher
 from uavrl.runs import CONFIG_FILE, RunFolder, ensure_folder
@@ -177,6 +177,9 @@ def run_job(entry: Entry, cfg: DictConfig, run_dir: Path, overrides: list[str], 
             key: str = "hydra.run.dir") -> int:
     """Validate, open (or resume) the run folder, compute; returns the exit status."""
     resume = cfg.get("resume")
+    if resume is not None and not str(resume).strip():
+        raise ConfigError(f"resume={str(resume)!r} names no run folder: give resume=RUN_FOLDER, or resume=auto, "
+                          "or leave resume out to start a new run")
     folder: RunFolder | None = None
     resumed = False
     if resume not in (None, "auto"):
@@ -411,6 +414,8 @@ def main(entry: Entry, argv: list[str] | None = None) -> int:
     interrupt.install()
     try:
         argv, given = flags_first(argv)
+        if any(a in MULTIRUN_FLAGS for a in argv):
+            argv = expand_globs(entry.name, argv)
         if validate_only:
             if any(a in MULTIRUN_FLAGS for a in argv):
                 n = _validate_sweep(entry, argv)

@@ -20,6 +20,7 @@ import resource
 import subprocess
 import sys
 import time
+from typing import NoReturn
 from pathlib import Path
 
 import torch
@@ -95,8 +96,15 @@ def worker(curve: str, grid_n: int, dt: float, batch: int, backend: str, min_tim
             "peak_rss_mb": _rss_mb(), "rss_before_mb": base_rss}
 
 
+class _OneLineParser(argparse.ArgumentParser):
+    """argparse that reports a bad command line on one line (no usage block) and exits 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"uavrl.bench: error: {message} (see python -m uavrl.bench --help)\n")
+
+
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = _OneLineParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default=None, help="run folder (default runs/bench/<time>); must be new or empty")
     ap.add_argument("--min-time", type=float, default=3.0, help="seconds to time each setting (default 3)")
     ap.add_argument("--quick", action="store_true", help="batch-1 settings and 1 s of timing only")

@@ -129,12 +129,47 @@ def is_sweep_override(text: str) -> bool:
         raise ConfigError(config_error_line(exc)) from None
 
 
+def _loader() -> Any:
+    from hydra._internal.config_loader_impl import ConfigLoaderImpl
+    from hydra._internal.utils import create_config_search_path
+
+    return ConfigLoaderImpl(config_search_path=create_config_search_path(str(config_dir())))
+
+
+def expand_globs(config_name: str, argv: list[str]) -> list[str]:
+    """``argv`` with each ``group=glob(...)`` sweep written out as the options it matches, less
+    the schemas (``curve=glob(*)`` is ``curve=oval,spiral``, not ``oval_schema``...), so the jobs
+    validated are the jobs Hydra launches. A glob that matches no option is a ConfigError."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.core.override_parser.types import ValueType
+
+    out = []
+    for a in argv:
+        if a.startswith("-") or "glob(" not in a:
+            out.append(a)
+            continue
+        load_plugins()
+        register_schemas(config_name)
+        try:
+            o = OverridesParser.create(config_loader=_loader()).parse_overrides([a])[0]
+            options = [v for v in o.sweep_string_iterator() if not v.endswith("_schema")] \
+                if o.value_type == ValueType.GLOB_CHOICE_SWEEP else None
+        except Exception as exc:
+            raise ConfigError(config_error_line(exc)) from None
+        if options is None:
+            out.append(a)
+        elif not options:
+            raise ConfigError(f"{a}: the glob matches no option of {o.get_key_element()} (it sweeps config groups: "
+                              "curve=glob(*), optimizer=glob(c*) ...)")
+        else:
+            out.append(f"{o.get_key_element()}={','.join(options)}")
+    return out
+
+
 def sweep_jobs(config_name: str, overrides: list[str]) -> list[list[str]]:
     """The override list of every job of a ``-m`` sweep, as Hydra's basic sweeper will launch them:
     ``hydra.sweeper.params`` of the config first, then the command line."""
-    from hydra._internal.config_loader_impl import ConfigLoaderImpl
     from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
-    from hydra._internal.utils import create_config_search_path
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
     fixed = [o for o in overrides if not is_sweep_override(o)]
@@ -142,8 +177,7 @@ def sweep_jobs(config_name: str, overrides: list[str]) -> list[list[str]]:
     params = base.hydra.sweeper.get("params") or {}
     args = [f"{k}={v}" for k, v in params.items()] + list(overrides)
     try:
-        loader = ConfigLoaderImpl(config_search_path=create_config_search_path(str(config_dir())))
-        parsed = OverridesParser.create(config_loader=loader).parse_overrides(args)
+        parsed = OverridesParser.create(config_loader=_loader()).parse_overrides(args)
         batches = BasicSweeper.split_arguments(parsed, None)
     except Exception as exc:
         raise ConfigError(config_error_line(exc)) from None

@@ -71,11 +71,17 @@ class Plan:
     resolution: Resolution
 
 
+POSITION_CHECKS = 10_000
+"""Sample times (evenly spread over the report's) at which every design's positions must be finite
+before anything is computed."""
+
+
 def check_powers(phys: Physics, params: Tensor, where: str) -> None:
     """Refuse designs whose average power or UAV positions (at the report's sample times) are not
     finite (cheap: no coverage maps), before computing."""
     times, _ = sample_times(phys.curve, phys.coverage)
-    chunk = max(1, min(4096, 2**24 // max(1, 2 * phys.scenario.N * len(times))))  # positions of ~128 MiB
+    times = times[:: max(1, len(times) // POSITION_CHECKS)]  # (the maps of a NaN missed here are NaN: refused)
+    chunk = max(1, min(4096, 2**22 // (phys.scenario.N * len(times))))
     for i in range(0, len(params), chunk):
         power = phys.curve.average_power(params[i : i + chunk], phys.energy.method, phys.energy.dt)
         lost = ~torch.isfinite(phys.curve.positions(params[i : i + chunk], times)).flatten(1).all(-1)

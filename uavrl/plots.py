@@ -36,21 +36,33 @@ def plot_maps(path: Path, curve: Curve, params: np.ndarray, pc: np.ndarray, tmax
     plt.close(fig)
 
 
+MAX_PATHS = 12
+"""UAV paths a figure draws (evenly picked); every UAV's position at t = 0 is drawn either way."""
+PATH_POINTS = 4_000_000
+"""Positions (UAVs x samples) a path figure computes at most: many UAVs get fewer samples each."""
+
+
 def plot_paths(path: Path, curve: Curve, params: np.ndarray, samples: int = 4000) -> None:
-    """All N UAV paths over one period, with the cell edge and each UAV's position at t = 0."""
+    """The UAV paths over one period (at most :data:`MAX_PATHS`, evenly picked, of N), with the
+    cell edge and every UAV's position at t = 0; the work is bounded for any N."""
     s = curve.scenario
+    samples = max(2, min(samples, PATH_POINTS // s.N))
     t = torch.linspace(0.0, curve.period, samples, dtype=torch.float64)
     xy = curve.positions(torch.as_tensor(params, dtype=torch.float64)[None], t)[0].numpy() / 1000.0
     fig, ax = plt.subplots(figsize=(5.6, 5.6), constrained_layout=True)
     edge = np.linspace(0, 2 * np.pi, 361)
     ax.plot(s.rho / 1000 * np.cos(edge), s.rho / 1000 * np.sin(edge), "k--", lw=0.8, label="cell edge")
-    for i in range(xy.shape[0]):
+    shown = np.unique(np.linspace(0, xy.shape[0] - 1, min(xy.shape[0], MAX_PATHS)).round().astype(int))
+    for i in shown:
         (line,) = ax.plot(xy[i, :, 0], xy[i, :, 1], lw=0.9, label=f"UAV {i + 1}")
         ax.plot(xy[i, 0, 0], xy[i, 0, 1], "o", color=line.get_color(), ms=5)
+    if len(shown) < xy.shape[0]:
+        ax.plot(xy[:, 0, 0], xy[:, 0, 1], ".", color="0.4", ms=2, label="every UAV at t = 0")
     ax.set_aspect("equal")
     ax.set_xlabel("x [km]")
     ax.set_ylabel("y [km]")
-    ax.set_title(f"{curve.name} paths over {curve.period:g} s: {_title(curve, params)}", fontsize=9)
+    some = f" ({len(shown)} of {xy.shape[0]} UAVs)" if len(shown) < xy.shape[0] else ""
+    ax.set_title(f"{curve.name} paths over {curve.period:g} s{some}: {_title(curve, params)}", fontsize=9)
     ax.legend(fontsize=7, loc="upper right")
     fig.savefig(path, dpi=110)
     plt.close(fig)
