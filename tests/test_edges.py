@@ -280,3 +280,25 @@ def test_a_path_figure_of_many_uavs_is_bounded(tmp_path, monkeypatch):
     uavs = [x for x in drawn if x and x.startswith("UAV ")]
     assert len(uavs) == plots.MAX_PATHS and uavs[0] == "UAV 1" and uavs[-1] == "UAV 10000"
     assert "every UAV at t = 0" in drawn and (tmp_path / "p.png").is_file()
+
+
+@pytest.mark.parametrize("frames,iteration,evaluations,needle", [
+    (1e9, 2, 200, "progress.frames=1000000000 > tracker.evaluations=200"),
+    (201, 2, 200, "progress.frames=201 > tracker.evaluations=200"),
+    (128, 129, 200, "progress.iteration=129 > progress.frames=128"),
+    (-1, 0, 200, "progress.frames=-1 is not a count"),
+    (1.5, 1, 200, "progress.frames=1.5 is not a count"),
+    (None, 1, 200, "progress.frames=None is not a count"),
+])
+def test_a_checkpoint_with_impossible_progress_is_refused(tmp_path, frames, iteration, evaluations, needle):
+    from uavrl.training import Checkpoint
+
+    ckpt = Checkpoint(tmp_path)
+    state = {"algorithm": {}, "updater": {}, "buffer": {}, "torch_rng": torch.zeros(1),
+             "tracker": {"evaluations": evaluations}, "progress": {"frames": frames, "iteration": iteration}}
+    ckpt.save(state)
+    with pytest.raises(ConfigError, match=re.escape(needle)):
+        ckpt.load()
+    state["progress"] = {"frames": 200, "iteration": 200}  # the limits themselves are possible
+    ckpt.save(state)
+    assert ckpt.load()["progress"]["frames"] == 200

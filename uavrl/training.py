@@ -138,7 +138,32 @@ class Checkpoint:
             raise ConfigError(f"{rel} of {self.path.parent.parent} is not a uavrl checkpoint (missing "
                               f"{sorted(needed - set(state) if isinstance(state, dict) else needed)}); delete it to "
                               "restart the run from its beginning")
+        wrong = _progress_error(state)
+        if wrong:
+            raise ConfigError(f"{rel} of {self.path.parent.parent} does not hold the run it claims ({wrong}): it was "
+                              "changed after it was written; delete it to restart the run from its beginning")
         return state
+
+
+def _progress_error(state: dict[str, Any]) -> str:
+    """What is impossible about a checkpoint's progress ("" if nothing): frames and iterations are
+    counts, an iteration collects at least one frame and every frame evaluates at least one design
+    (the tracker's count)."""
+    progress, tracker = state.get("progress"), state.get("tracker")
+    if not isinstance(progress, dict) or not isinstance(tracker, dict):
+        return "progress or tracker is not a mapping"
+    counts = {"progress.frames": progress.get("frames"), "progress.iteration": progress.get("iteration"),
+              "tracker.evaluations": tracker.get("evaluations")}
+    for key, value in counts.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or value != value or value < 0 \
+                or float(value) != int(value):
+            return f"{key}={value!r} is not a count"
+    frames, iteration, evaluations = (int(v) for v in counts.values())
+    if iteration > frames:
+        return f"progress.iteration={iteration} > progress.frames={frames}"
+    if frames > evaluations:
+        return f"progress.frames={frames} > tracker.evaluations={evaluations}, the designs it evaluated"
+    return ""
 
 
 # ---- bookkeeping from the collected data --------------------------------------------------------
