@@ -1,0 +1,324 @@
+"""Every documented path works, and no physically impossible number reaches a result or a ranking.
+
+Partial reproductions (each ``reproduce.phases`` combination the docs offer), ``only_assemble`` over
+copied-in job results, the one physics check (level-flight floor, window, fractions) and the open
+``leg`` power reading, the hint an interrupted comparison prints, refusals before anything is written.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import shlex
+import shutil
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from test_faults import ENV, files, refused, start, strict, uavrl
+
+from uavrl.errors import ConfigError
+from uavrl.experiment import check_searchable
+from uavrl.physics import CURVES, CoverageSpec, EnergySpec, Scenario, evaluate_designs, make_curve
+from uavrl.physics.evaluator import FLOOR_RTOL, impossible, record_fault, unreportable
+from uavrl.results import result_fault
+
+ROOT = Path(__file__).resolve().parent.parent
+FLOOR = Scenario().level_flight_min_power
+TAU = Scenario().tau
+
+
+# ---- partial reproductions ----------------------------------------------------------------------
+def documented_phase_sets() -> list[str]:
+    """Every ``reproduce.phases=[...]`` the docs, the README and the report's template offer."""
+    texts = [p.read_text() for p in (*ROOT.glob("docs/*.md"), ROOT / "README.md",
+                                     *ROOT.glob("uavrl/reproduce/templates/*.j2"))]
+    return sorted({m for t in texts for m in re.findall(r"reproduce\.phases=\[[a-z0-9_,]*\]", t)})
+
+
+DOCUMENTED = ["reproduce.phases=[audit]", "reproduce.phases=[paper,front,sweep_spiral,sweep_oval]",
+              "reproduce.phases=[paper,truth,td3]", "reproduce.phases=[paper,truth]"]
+
+
+def test_the_documented_phase_sets_are_the_tested_ones():
+    assert documented_phase_sets() == DOCUMENTED
+
+
+def _report(root: Path) -> tuple[str, dict]:
+    return (root / "REPORT.md").read_text(), strict(root / "report.json")
+
+
+@pytest.mark.parametrize("phases", [*DOCUMENTED, "reproduce.phases=[audit,paper]"])
+def test_a_partial_reproduction_assembles_with_its_jobs_missing(tmp_path, phases):
+    (tmp_path / "rep" / "jobs").mkdir(parents=True)
+    p = uavrl("reproduce", "reproduce=quick", phases, f"reproduce.dir={tmp_path / 'rep'}", "only_assemble=true",
+              cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-3000:]
+    md, model = _report(tmp_path / "rep")
+    assert "**Missing jobs**" in md and "jobs/truth/P1" in model["missing"] and (tmp_path / "rep" / "report.html").is_file()
+
+
+def test_the_paper_phase_alone_gives_a_report_with_its_numbers(tmp_path):
+    """The paper's designs evaluated (phase ``paper``), no ground truth or TD3: the report shows the
+    paper's designs under our physics and '-' for what did not run (this crashed the template)."""
+    from uavrl.reproduce.phases import write_inputs
+    from uavrl.reproduce.settings import ReproduceSettings
+
+    rep = tmp_path / "rep"
+    write_inputs(ReproduceSettings(dir=str(rep)))
+    for curve in ("spiral", "oval"):
+        p = uavrl("evaluate", f"curve={curve}", f"designs={rep / 'inputs' / f'paper_{curve}.csv'}", "coverage.grid_n=11",
+                  "coverage.dt=10", "max_plots=0", f"hydra.run.dir={rep / 'jobs' / 'paper' / curve}", cwd=tmp_path)
+        assert p.returncode == 0, p.stderr[-2000:]
+    p = uavrl("reproduce", "reproduce=quick", "reproduce.phases=[audit,paper]", f"reproduce.dir={rep}",
+              "only_assemble=true", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-3000:]
+    md, model = _report(rep)
+    first = model["rows"][0]
+    assert first["ours_paper_design"]["avg_power_w"] > FLOOR and first["optimum"] is None and first["td3"] is None
+    assert f"| {first['ours_paper_design']['avg_power_w']:.1f} |" in md
+    assert "jobs/paper/spiral" not in model["missing"] and "jobs/truth/P1" in model["missing"]
+
+
+def _seed(src: Path, dst: Path, phases: tuple[str, ...]) -> None:
+    """Copy the finished jobs of ``phases`` from one reproduction folder into another."""
+    for ph in phases:
+        name = "sweep" if ph.startswith("sweep_") else ph
+        if (src / "jobs" / name).is_dir() and not (dst / "jobs" / name).exists():
+            shutil.copytree(src / "jobs" / name, dst / "jobs" / name, symlinks=True)
+
+
+@pytest.mark.slow
+def test_every_documented_partial_reproduction_runs_at_the_quick_preset(tmp_path):
+    """Each documented combination as a user types it, in its own folder; phases another combination
+    already computed are copied in (and skipped by resume=auto), so each phase computes once."""
+    small = ["reproduce=quick", "reproduce.problems=[P1,P4]"]
+    done = tmp_path / "all"
+    (done / "jobs").mkdir(parents=True)
+    for k, phases in enumerate([*DOCUMENTED, "reproduce.phases=[audit,paper]"]):
+        names = tuple(phases.split("[", 1)[1].rstrip("]").split(","))
+        rep = tmp_path / f"r{k}"
+        (rep / "jobs").mkdir(parents=True)
+        _seed(done, rep, names)
+        p = uavrl("reproduce", *small, phases, f"reproduce.dir={rep}", cwd=tmp_path, timeout=1200)
+        assert p.returncode == 0, (phases, p.stderr[-3000:])
+        md, model = _report(rep)
+        ran = {m.split("/")[1] for m in model["missing"]}
+        assert not ran & {("sweep" if n.startswith("sweep_") else n) for n in names}, (phases, model["missing"])
+        assert "Traceback" not in p.stderr
+        _seed(rep, done, names)
+
+
+# ---- the one physics check ---------------------------------------------------------------------
+def _one(x: float) -> torch.Tensor:
+    return torch.tensor([x], dtype=torch.float64)
+
+
+@pytest.mark.parametrize("power,tmax,bad", [
+    (FLOOR, 0.0, False), (FLOOR * (1 - 10 * FLOOR_RTOL), 0.0, True), (FLOOR * (1 - 0.5 * FLOOR_RTOL), 0.0, False),
+    (-5.0, 0.0, True), (math.inf, 0.0, True), (math.nan, 0.0, True), (500.0, TAU, False),
+    (500.0, TAU * (1 + 10 * FLOOR_RTOL), True), (500.0, -1e-9, True), (500.0, math.nan, True), (500.0, 5000.0, True),
+])
+def test_impossible_is_the_floor_and_the_window(power, tmax, bad):
+    assert bool(impossible(_one(power), _one(tmax), TAU, FLOOR)) is bad
+
+
+@pytest.mark.parametrize("pc,bad", [(0.0, False), (1.0, False), (1 + 1e-9, True), (-1e-9, True), (math.nan, True)])
+def test_unreportable_adds_the_fractions(pc, bad):
+    assert bool(unreportable(_one(200.0), _one(pc).reshape(1, 1), _one(1.0), TAU, FLOOR)) is bad
+
+
+RECORD = {"avg_power_w": 104.2, "tmax_worst_s": 12.0, "coverage_min": 0.5, "coverage_mean": 0.9, "hole_fraction": 0.1,
+          "objective": 104.2, "feasible": True}
+
+
+@pytest.mark.parametrize("key,value,needle", [
+    ("avg_power_w", -5, "level-flight floor"), ("tmax_worst_s", 5000, "[0, 1000] s"), ("coverage_min", 1.5, "[0, 1]"),
+    ("hole_fraction", -0.1, "[0, 1]"), ("coverage_mean", "x", "not a number"), ("avg_power_w", True, "not a number"),
+    ("tmax_worst_s", math.nan, "[0, 1000] s"),
+])
+def test_record_fault_names_the_key(key, value, needle):
+    assert record_fault(RECORD, TAU, FLOOR) is None
+    why = record_fault({**RECORD, key: value}, TAU, FLOOR)
+    assert why is not None and why.startswith(key) and needle in why
+
+
+# ---- the open leg reading: flagged by evaluate, refused by every search -------------------------
+def test_evaluate_flags_a_power_below_the_floor(tmp_path):
+    run = tmp_path / "leg"
+    p = uavrl("evaluate", "energy.method=leg", "energy.dt=0.1", "coverage.grid_n=11", "coverage.dt=10", "max_plots=0",
+              f"hydra.run.dir={run}", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-2000:]
+    row = json.loads((run / "results.jsonl").read_text().splitlines()[0])
+    assert row["avg_power_w"] == pytest.approx(-219.5, abs=0.05)  # docs/conventions.md's table
+    assert row["below_level_flight_floor"] is True and "1 design(s) average below the level-flight floor" in p.stderr
+    curve = make_curve("spiral", Scenario())
+    cycle = evaluate_designs(curve, torch.tensor([[0.77, 13.4163]], dtype=torch.float64), EnergySpec("cycle", 0.1),
+                             CoverageSpec(grid_n=11, dt=10.0), "cpu")
+    assert cycle.summary(0)["below_level_flight_floor"] is False
+
+
+def test_a_search_refuses_the_open_leg_reading_writing_nothing(tmp_path):
+    run = tmp_path / "run"
+    p = uavrl("optimize", "problem=P1", "optimizer=random", "budget=8", "energy.method=leg", "energy.dt=0.1",
+              f"hydra.run.dir={run}", cwd=tmp_path)
+    refused(p, "optimize", "energy.method=leg (curve=spiral) is not the average power of a closed flight")
+    assert files(tmp_path) == set()
+
+
+@pytest.mark.parametrize("entry", ["frontier", "scan", "train", "optimize"])
+def test_every_search_checks_the_reading_before_it_plans(entry):
+    """Each search's prepare (what runs before a folder exists) refuses the open reading."""
+    import importlib
+
+    from uavrl.config import compose
+
+    module = importlib.import_module(f"uavrl.{entry}")
+    prepare = getattr(module, "prepare", None) or module.ENTRY.prepare
+    with pytest.raises(ConfigError, match=r"energy.method=leg \(curve=spiral\) is not the average power"):
+        prepare(compose(entry, ["energy.method=leg", "coverage.grid_n=11", "coverage.dt=10"]))
+
+
+class _Cfg:
+    def __init__(self, curve: str, method: str, dt: float) -> None:
+        self.curve, self.energy, self.scenario = make_curve(curve, Scenario()), EnergySpec(method, dt), Scenario()
+
+
+@settings(max_examples=25, deadline=None)
+@given(curve=st.sampled_from(sorted(CURVES)), data=st.data(), dt=st.sampled_from([0.01, 0.1, 1.0, 4.0, 10.0]),
+       u=st.lists(st.floats(0.0, 1.0), min_size=2, max_size=2))
+def test_no_reading_a_search_accepts_averages_below_the_floor(curve, data, dt, u):
+    """Property: under every energy reading a search accepts, no design in the box averages below the
+    level-flight floor (so no result.json, which only searches and their validation write, holds one);
+    the readings it refuses are exactly those that can."""
+    cls = CURVES[curve]
+    method = data.draw(st.sampled_from(cls.energy_methods))
+    phys = _Cfg(curve, method, dt)
+    box = [(p.box[0], p.box[1]) for p in cls.params]
+    params = torch.tensor([[lo + x * (hi - lo) for (lo, hi), x in zip(box, u)]], dtype=torch.float64)
+    params = phys.curve.project(params)
+    try:
+        check_searchable(phys)
+    except ConfigError:
+        assert method in cls.open_methods
+        return
+    power = phys.curve.average_power(params, method, dt)
+    assert not bool(impossible(power, torch.zeros(1), TAU, FLOOR) & torch.isfinite(power))
+
+
+# ---- only_assemble over copied-in results -------------------------------------------------------
+TINY = ["compare=quick", "compare.cases=[P1]", "compare.solvers=[random]", "compare.seeds=1", "compare.budget=16",
+        "scan.n=5", "scan.zoom_n=3", "scan.zoom_levels=1", "scan.validate=2", "scan.refine_top=2", "validate=2",
+        "coverage.grid_n=11", "coverage.dt=10", "env.grid_n=11", "env.dt=10"]
+
+
+@pytest.fixture(scope="module")
+def comparison(tmp_path_factory):
+    root = tmp_path_factory.mktemp("cmp")
+    p = uavrl("compare", *TINY, f"compare.dir={root / 'c'}", cwd=root)
+    assert p.returncode == 0, p.stderr[-3000:]
+    return root / "c"
+
+
+def _corrupt(result: dict, how: str) -> object:
+    if how == "list":
+        return []
+    if how == "empty":
+        return {}
+    if how == "trace":
+        return {**result, "trace": [["x", 1]]}
+    key, value = how.split("=")
+    return {**result, "best": {**result["best"], key: float(value)}}
+
+
+@pytest.mark.parametrize("how,needle", [
+    ("list", "holds list"), ("empty", "objective_unit"), ("trace", "trace[0]"),
+    ("avg_power_w=-5", "avg_power_w=-5.0 is not physical"), ("tmax_worst_s=5000", "tmax_worst_s=5000.0 is not physical"),
+    ("coverage_min=1.5", "coverage_min=1.5"), ("avg_power_w=nan", "avg_power_w=nan"),
+])
+@pytest.mark.parametrize("which", ["jobs/P1/random/s0", "truth/P1"])
+def test_only_assemble_refuses_a_copied_in_result_that_fails_the_checks(comparison, tmp_path, how, needle, which):
+    out = tmp_path / "c"
+    shutil.copytree(comparison, out)
+    for f in ("COMPARE.md", "compare.json", "convergence_P1.png"):
+        (out / f).unlink()
+    path = out / which / "result.json"
+    path.write_text(json.dumps(_corrupt(json.loads(path.read_text()), how)))
+    before = files(out)
+    p = uavrl("compare", "only_assemble=true", f"compare.dir={out}", cwd=tmp_path)
+    refused(p, "compare", f"job folder {out / which}: result.json")
+    assert needle in p.stderr
+    assert files(out) == before  # nothing written
+
+
+def test_only_assemble_of_the_untouched_results_passes(comparison, tmp_path):
+    out = tmp_path / "c"
+    shutil.copytree(comparison, out)
+    p = uavrl("compare", "only_assemble=true", f"compare.dir={out}", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert result_fault(strict(out / "truth" / "P1" / "result.json"), TAU, FLOOR) is None
+
+
+# ---- hints and refusals before writing ----------------------------------------------------------
+def test_compare_refuses_resume_of_a_job_writing_nothing(tmp_path):
+    p = uavrl("compare", f"resume={tmp_path / 'some_job'}", cwd=tmp_path)
+    refused(p, "compare", "uavrl.compare continues its own jobs")
+    assert files(tmp_path) == set()
+
+
+def test_compare_refuses_a_budget_the_whole_comparison_cannot_spend(tmp_path):
+    """Each of the 16 jobs alone fits in limits.hours, all 16 together do not."""
+    args = ["compare=quick", "compare.cases=[P1]", f"compare.dir={tmp_path / 'c'}"]
+    p = uavrl("compare", *args, "compare.budget=1000000000", "limits.hours=10", cwd=tmp_path)
+    refused(p, "compare", "the whole comparison (16 solver jobs of compare.budget=1000000000 evaluations)")
+    fit = int(re.search(r"compare.budget <= (\d+)", p.stderr).group(1))
+    # fit > budget / 16: one job alone fits (its own check passes); fit < budget: all of them do not
+    assert "limits.hours allows 10 h" in p.stderr and 1e9 / 16 < fit < 1e9
+    assert files(tmp_path) == set()
+
+
+@pytest.mark.slow
+def test_an_interrupted_comparison_prints_a_command_that_continues_it(tmp_path):
+    proc, marker = start("compare", *TINY, f"compare.dir={tmp_path / 'c'}", cwd=tmp_path, pause="created", tmp=tmp_path)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130 and "Traceback" not in err, err[-3000:]
+    hint = err.strip().splitlines()[-1].split("continue with: ", 1)[1]
+    assert "resume=" not in hint
+    argv = shlex.split(hint)
+    assert argv[:3] == ["python", "-m", "uavrl.compare"]
+    p = subprocess.run([sys.executable, *argv[1:]], cwd=tmp_path, capture_output=True, text=True, env=ENV, timeout=600)
+    assert p.returncode == 0, p.stderr[-3000:]
+    assert (tmp_path / "c" / "COMPARE.md").is_file()
+
+
+def test_reproduce_refuses_resume_in_its_override_lists_writing_nothing(tmp_path):
+    p = uavrl("reproduce", "reproduce=quick", 'reproduce.physics=["resume=elsewhere"]',
+              f"reproduce.dir={tmp_path / 'rep'}", cwd=tmp_path)
+    refused(p, "reproduce", "reproduce.physics: 'resume=elsewhere'")
+    assert files(tmp_path) == set()
+
+
+def test_paper_check_refuses_a_power_step_that_cannot_fit_writing_nothing(tmp_path):
+    p = uavrl("paper_check", "energy_dts=[1e-9]", f"hydra.run.dir={tmp_path / 'a'}", cwd=tmp_path)
+    refused(p, "paper_check", "every step of energy_dts >=")
+    assert files(tmp_path) == set()
+
+
+# ---- the installed wheel -------------------------------------------------------------------------
+@pytest.mark.slow
+def test_the_installed_wheel_runs_the_quick_bench(tmp_path):
+    from test_install import install_wheel
+
+    py, env, work = install_wheel(tmp_path)
+    p = subprocess.run([str(py), "-m", "uavrl.bench", "--quick", "--backends", "native", "--updates", "none", "--out",
+                        str(work / "bench")], cwd=work, capture_output=True, text=True, env=env, timeout=1200)
+    assert p.returncode == 0, p.stderr[-3000:]
+    rows = strict(work / "bench" / "bench.json")["results"]
+    assert rows and all(r["reference_evals_per_s"] > 0 for r in rows)
