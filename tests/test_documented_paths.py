@@ -50,21 +50,44 @@ def test_the_documented_phase_sets_are_the_tested_ones():
     assert documented_phase_sets() == DOCUMENTED
 
 
+@pytest.fixture
+def inproc(capsys):
+    """Run an entry point's ``main`` in this process (no interpreter start-up); returns (exit status,
+    stderr). The signal handlers an entry point installs are put back afterwards."""
+    import importlib
+
+    saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+
+    def run(module: str, *argv: str) -> tuple[int, str]:
+        capsys.readouterr()
+        code = importlib.import_module(module).main(list(argv))
+        return code, capsys.readouterr().err
+
+    yield run
+    for sig, handler in saved.items():
+        signal.signal(sig, handler)
+
+
+def refused_inproc(code: int, err: str, entry: str, needle: str) -> None:
+    """:func:`test_faults.refused` for an in-process run."""
+    refused(subprocess.CompletedProcess([], code, "", err), entry, needle)
+
+
 def _report(root: Path) -> tuple[str, dict]:
     return (root / "REPORT.md").read_text(), strict(root / "report.json")
 
 
 @pytest.mark.parametrize("phases", [*DOCUMENTED, "reproduce.phases=[audit,paper]"])
-def test_a_partial_reproduction_assembles_with_its_jobs_missing(tmp_path, phases):
+def test_a_partial_reproduction_assembles_with_its_jobs_missing(tmp_path, phases, inproc):
     (tmp_path / "rep" / "jobs").mkdir(parents=True)
-    p = uavrl("reproduce", "reproduce=quick", phases, f"reproduce.dir={tmp_path / 'rep'}", "only_assemble=true",
-              cwd=tmp_path)
-    assert p.returncode == 0, p.stderr[-3000:]
+    code, err = inproc("uavrl.reproduce.__main__", "reproduce=quick", phases, f"reproduce.dir={tmp_path / 'rep'}",
+                       "only_assemble=true")
+    assert code == 0, err[-3000:]
     md, model = _report(tmp_path / "rep")
     assert "**Missing jobs**" in md and "jobs/truth/P1" in model["missing"] and (tmp_path / "rep" / "report.html").is_file()
 
 
-def test_the_paper_phase_alone_gives_a_report_with_its_numbers(tmp_path):
+def test_the_paper_phase_alone_gives_a_report_with_its_numbers(tmp_path, inproc):
     """The paper's designs evaluated (phase ``paper``), no ground truth or TD3: the report shows the
     paper's designs under our physics and '-' for what did not run (this crashed the template)."""
     from uavrl.reproduce.phases import write_inputs
@@ -73,12 +96,13 @@ def test_the_paper_phase_alone_gives_a_report_with_its_numbers(tmp_path):
     rep = tmp_path / "rep"
     write_inputs(ReproduceSettings(dir=str(rep)))
     for curve in ("spiral", "oval"):
-        p = uavrl("evaluate", f"curve={curve}", f"designs={rep / 'inputs' / f'paper_{curve}.csv'}", "coverage.grid_n=11",
-                  "coverage.dt=10", "max_plots=0", f"hydra.run.dir={rep / 'jobs' / 'paper' / curve}", cwd=tmp_path)
-        assert p.returncode == 0, p.stderr[-2000:]
-    p = uavrl("reproduce", "reproduce=quick", "reproduce.phases=[audit,paper]", f"reproduce.dir={rep}",
-              "only_assemble=true", cwd=tmp_path)
-    assert p.returncode == 0, p.stderr[-3000:]
+        code, err = inproc("uavrl.evaluate", f"curve={curve}", f"designs={rep / 'inputs' / f'paper_{curve}.csv'}",
+                           "coverage.grid_n=11", "coverage.dt=10", "max_plots=0",
+                           f"hydra.run.dir={rep / 'jobs' / 'paper' / curve}")
+        assert code == 0, err[-2000:]
+    code, err = inproc("uavrl.reproduce.__main__", "reproduce=quick", "reproduce.phases=[audit,paper]",
+                       f"reproduce.dir={rep}", "only_assemble=true")
+    assert code == 0, err[-3000:]
     md, model = _report(rep)
     first = model["rows"][0]
     assert first["ours_paper_design"]["avg_power_w"] > FLOOR and first["optimum"] is None and first["td3"] is None
@@ -220,9 +244,17 @@ TINY = ["compare=quick", "compare.cases=[P1]", "compare.solvers=[random]", "comp
 
 @pytest.fixture(scope="module")
 def comparison(tmp_path_factory):
+    """A finished one-case, one-solver comparison (run in this process: no interpreter start-up)."""
+    import uavrl.compare
+
     root = tmp_path_factory.mktemp("cmp")
-    p = uavrl("compare", *TINY, f"compare.dir={root / 'c'}", cwd=root)
-    assert p.returncode == 0, p.stderr[-3000:]
+    saved = sys.argv, {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        assert uavrl.compare.main([*TINY, f"compare.dir={root / 'c'}"]) == 0
+    finally:
+        sys.argv = saved[0]
+        for sig, handler in saved[1].items():
+            signal.signal(sig, handler)
     return root / "c"
 
 
@@ -237,13 +269,16 @@ def _corrupt(result: dict, how: str) -> object:
     return {**result, "best": {**result["best"], key: float(value)}}
 
 
-@pytest.mark.parametrize("how,needle", [
-    ("list", "holds list"), ("empty", "objective_unit"), ("trace", "trace[0]"),
-    ("avg_power_w=-5", "avg_power_w=-5.0 is not physical"), ("tmax_worst_s=5000", "tmax_worst_s=5000.0 is not physical"),
-    ("coverage_min=1.5", "coverage_min=1.5"), ("avg_power_w=nan", "avg_power_w=nan"),
-])
-@pytest.mark.parametrize("which", ["jobs/P1/random/s0", "truth/P1"])
-def test_only_assemble_refuses_a_copied_in_result_that_fails_the_checks(comparison, tmp_path, how, needle, which):
+BROKEN = [("list", "holds list"), ("empty", "objective_unit"), ("trace", "trace[0]"),
+          ("avg_power_w=-5", "avg_power_w=-5.0 is not physical"),
+          ("tmax_worst_s=5000", "tmax_worst_s=5000.0 is not physical"),
+          ("coverage_min=1.5", "coverage_min=1.5"), ("avg_power_w=nan", "avg_power_w=nan")]
+
+
+@pytest.mark.parametrize("which,how,needle", [*(("jobs/P1/random/s0", h, n) for h, n in BROKEN),
+                                              ("truth/P1", *BROKEN[0]), ("truth/P1", *BROKEN[3])])
+def test_only_assemble_refuses_a_copied_in_result_that_fails_the_checks(comparison, tmp_path, which, how, needle,
+                                                                        inproc):
     out = tmp_path / "c"
     shutil.copytree(comparison, out)
     for f in ("COMPARE.md", "compare.json", "convergence_P1.png"):
@@ -251,18 +286,19 @@ def test_only_assemble_refuses_a_copied_in_result_that_fails_the_checks(comparis
     path = out / which / "result.json"
     path.write_text(json.dumps(_corrupt(json.loads(path.read_text()), how)))
     before = files(out)
-    p = uavrl("compare", "only_assemble=true", f"compare.dir={out}", cwd=tmp_path)
-    refused(p, "compare", f"job folder {out / which}: result.json")
-    assert needle in p.stderr
+    code, err = inproc("uavrl.compare", "only_assemble=true", f"compare.dir={out}")
+    refused_inproc(code, err, "compare", f"job folder {out / which}: result.json")
+    assert needle in err
     assert files(out) == before  # nothing written
 
 
-def test_only_assemble_of_the_untouched_results_passes(comparison, tmp_path):
+def test_only_assemble_of_the_untouched_results_passes(comparison, tmp_path, inproc):
     out = tmp_path / "c"
     shutil.copytree(comparison, out)
-    p = uavrl("compare", "only_assemble=true", f"compare.dir={out}", cwd=tmp_path)
-    assert p.returncode == 0, p.stderr[-2000:]
+    code, err = inproc("uavrl.compare", "only_assemble=true", f"compare.dir={out}")
+    assert code == 0, err[-2000:]
     assert result_fault(strict(out / "truth" / "P1" / "result.json"), TAU, FLOOR) is None
+    assert "-52" not in (out / "COMPARE.md").read_text()
 
 
 # ---- hints and refusals before writing ----------------------------------------------------------

@@ -24,6 +24,7 @@ import math
 import shlex
 import sys
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -184,7 +185,7 @@ def main(argv: list[str] | None = None) -> int:
             if code:
                 return code
     try:
-        report = assemble(out, c, case_physics(experiment_argv(out, c, argv, root.only_assemble), c.cases))
+        report = assemble(out, c, case_physics(experiment_argv(out, c, argv, root.only_assemble)))
     except ConfigError as e:
         print(f"uavrl.compare: error: {e}", file=sys.stderr)
         return 2
@@ -246,9 +247,9 @@ def check_record(out: Path, c: CompareSettings, argv: list[str], assemble_only: 
 
 
 # ---- assembling -------------------------------------------------------------------------------
-def _load(path: Path, physics: tuple[float, float]) -> dict[str, Any] | None:
+def _load(path: Path, physics: Callable[[], tuple[float, float]]) -> dict[str, Any] | None:
     """The job's ``result.json`` (None while the job has not finished), refused with one line naming
-    the folder when it does not pass the result schema and the physics (``physics``: the case's
+    the folder when it does not pass the result schema and the physics (``physics()``: the case's
     window in s and level-flight floor in W; :func:`uavrl.results.result_fault`)."""
     import json
 
@@ -258,7 +259,7 @@ def _load(path: Path, physics: tuple[float, float]) -> dict[str, Any] | None:
     if not f.is_file():
         return None
     try:
-        why = result_fault(json.loads(f.read_text()), *physics)
+        why = result_fault(json.loads(f.read_text()), *physics())
     except (OSError, ValueError) as e:
         why = f"is not readable JSON ({e})"
     if why:
@@ -292,17 +293,21 @@ def check_total_time(c: CompareSettings, argv: list[str], limits: Limits) -> flo
     return seconds
 
 
-def case_physics(argv: list[str], cases: tuple[str, ...]) -> dict[str, tuple[float, float]]:
-    """Each case's coverage window (s) and level-flight floor (W) under the comparison's overrides
-    ``argv``: what every job result of that case is checked against."""
+def case_physics(argv: list[str]) -> Callable[[str], tuple[float, float]]:
+    """A case's coverage window (s) and level-flight floor (W) under the comparison's overrides
+    ``argv``: what every job result of that case is checked against (composed once per case, when
+    the first of its results is read)."""
+    from functools import cache
+
     from uavrl.experiment import build_physics
     from uavrl.physics.coverage import window_length
 
-    out = {}
-    for case in cases:
+    @cache
+    def of(case: str) -> tuple[float, float]:
         phys = build_physics(compose("compare", [*argv, f"case={case}"]))
-        out[case] = (window_length(phys.curve, phys.coverage), phys.scenario.level_flight_min_power)
-    return out
+        return window_length(phys.curve, phys.coverage), phys.scenario.level_flight_min_power
+
+    return of
 
 
 def _mean_ci(values: list[float]) -> tuple[float, float]:
@@ -374,7 +379,7 @@ def summarise(truth: dict[str, Any], runs: list[dict[str, Any]], within: float) 
     return {"seeds": seeds, **agg}
 
 
-def assemble(out: Path, c: CompareSettings, physics: dict[str, tuple[float, float]]) -> dict[str, Any]:
+def assemble(out: Path, c: CompareSettings, physics: Callable[[str], tuple[float, float]]) -> dict[str, Any]:
     """Read every job folder under ``out`` (each result checked against its case's ``physics``,
     :func:`case_physics`) and write COMPARE.md, compare.json and the plots."""
     if not out.is_dir():
@@ -382,13 +387,13 @@ def assemble(out: Path, c: CompareSettings, physics: dict[str, tuple[float, floa
     cases: dict[str, Any] = {}
     missing, plots = [], []
     for case in c.cases:
-        truth = _load(out / "truth" / case, physics[case])
+        truth = _load(out / "truth" / case, lambda case=case: physics(case))
         if truth is None:
             missing.append(f"truth/{case}")
             continue
         solvers, loaded = {}, {}
         for solver in c.solvers:
-            got = {s: _load(out / "jobs" / case / solver / f"s{s}", physics[case]) for s in range(c.seeds)}
+            got = {s: _load(out / "jobs" / case / solver / f"s{s}", lambda case=case: physics(case)) for s in range(c.seeds)}
             runs = loaded[solver] = [r for r in got.values() if r is not None]
             missing += [f"jobs/{case}/{solver}/s{s}" for s, r in got.items() if r is None]
             if runs:
