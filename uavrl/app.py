@@ -52,6 +52,9 @@ class Entry:
     doc: str = ""
     check_resumable: Callable[[RunFolder], None] | None = None
     """Checks a run folder about to be continued (its checkpoint, say) before anything is written."""
+    outputs: Callable[[Any], Any] | None = None
+    """The prepared plan -> :class:`uavrl.resources.Outputs`: everything the run will write (numbers,
+    figures, checkpoints, logs), checked against the disk before the run folder exists."""
     continues_alone: bool = True
     """Whether ``resume=<its run folder>`` continues an interrupted run; a comparison's job does not (the
     comparison's own command continues it, and prints that command)."""
@@ -195,6 +198,12 @@ def run_job(entry: Entry, cfg: DictConfig, run_dir: Path, overrides: list[str], 
     prepared = entry.prepare(cfg)
     if folder is not None and entry.check_resumable is not None:
         entry.check_resumable(folder)
+    if entry.outputs is not None:
+        from uavrl.resources import check_disk
+
+        out = entry.outputs(prepared)
+        if out is not None:
+            check_disk(out.bytes, out.limits, run_dir if folder is None else folder.path, out.what, out.hint)
     interrupt.pause_point("validated")
     fresh = folder is None
     new_yaml = OmegaConf.to_yaml(cfg, resolve=True)

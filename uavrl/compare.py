@@ -110,6 +110,12 @@ def job_prepare(cfg: DictConfig) -> tuple[str, Any]:
     return root.solver.kind, KINDS[root.solver.kind].prepare(cfg)
 
 
+def job_outputs(prepared: tuple[str, Any]) -> Any:
+    """What the job will write (the agents' checkpoints and logs; None for the other kinds)."""
+    kind, plan = prepared
+    return agent.outputs(plan) if kind == "agent" else None
+
+
 def job_run(prepared: tuple[str, Any], folder: RunFolder, resumed: bool) -> int:
     kind, plan = prepared
     return KINDS[kind].run(plan, folder, resumed)
@@ -117,7 +123,7 @@ def job_run(prepared: tuple[str, Any], folder: RunFolder, resumed: bool) -> int:
 
 JOB = app.Entry("compare", job_prepare, job_run,
                 may_change=tuple(sorted({*agent.MAY_CHANGE, *optimizer.MAY_CHANGE, *groundtruth.MAY_CHANGE})),
-                doc=__doc__, check_resumable=agent.check_resumable, continues_alone=False)
+                doc=__doc__, check_resumable=agent.check_resumable, continues_alone=False, outputs=job_outputs)
 
 
 # ---- the whole comparison ---------------------------------------------------------------------

@@ -37,10 +37,12 @@ from uavrl.physics import evaluate_designs
 from uavrl.physics.coverage import resolve_backend
 from uavrl.physics.evaluator import bad_power
 from uavrl.resources import (
+    FIGURE_BYTES,
+    RUN_FILES_BYTES,
     Limits,
+    Outputs,
     Resolution,
     batch_that_fits,
-    check_disk,
     check_evaluation,
     check_time,
     resolution_of,
@@ -126,8 +128,6 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
     phys, params = plan.phys, plan.params
     total = len(params)
     n = phys.coverage.grid_n
-    check_disk(2 * total * n * n * 8 + 2048 * total, plan.limits, folder.path, f"maps of {total} design(s)",
-               "use fewer designs or a smaller coverage.grid_n")
     done = len(folder.read_lines(RESULTS)) if resumed else 0
     folder.keep_lines(RESULTS, done)
     pc_map, tmax_map = _maps(folder, plan, resumed)
@@ -178,7 +178,16 @@ def _finish(plan: Plan, folder: RunFolder, pc_map: np.ndarray, tmax_map: np.ndar
         plot_paths(folder.file(f"design_{i:03d}_paths.png"), phys.curve, p)
 
 
-ENTRY = app.Entry("evaluate", prepare, run, may_change=("limits", "max_plots", "batch"), doc=__doc__)
+def outputs(plan: Plan) -> Outputs:
+    """Maps (two float64 grids a design), results rows, two figures per plotted design, the run's files."""
+    total, n = len(plan.params), plan.phys.coverage.grid_n
+    figures = 2 * min(plan.max_plots, total) * FIGURE_BYTES
+    return Outputs(2 * total * n * n * 8 + 2048 * total + figures + RUN_FILES_BYTES, plan.limits,
+                   f"maps of {total} design(s) and {2 * min(plan.max_plots, total)} figure(s)",
+                   "use fewer designs, a smaller coverage.grid_n or max_plots")
+
+
+ENTRY = app.Entry("evaluate", prepare, run, may_change=("limits", "max_plots", "batch"), doc=__doc__, outputs=outputs)
 
 
 def main(argv: list[str] | None = None) -> int:

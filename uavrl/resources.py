@@ -168,6 +168,41 @@ def check_disk(need: float, limits: Limits, where: Path, what: str, hint: str) -
                           f"(limits.disk_gib): {hint}")
 
 
+FIGURE_BYTES = 1024**2
+"""Upper bound of one PNG figure a run writes (measured: 0.02-0.43 MB at the figures' dpi)."""
+
+RUN_FILES_BYTES = 256 * 1024
+"""``config.yaml``, ``run.json``, ``result.json`` and the lock of a run folder, together."""
+
+LOG_BYTES_PER_ITERATION = 2048
+"""The logger's scalars of one training iteration (about 20 CSV rows of ~40 bytes, and slack)."""
+
+
+@dataclass(frozen=True)
+class Outputs:
+    """What a planned run will write: ``bytes`` in all, ``what`` (the message's subject), ``hint``
+    (what would fit) and the ``limits`` it runs under. Checked before the run folder exists."""
+
+    bytes: float
+    limits: Limits
+    what: str
+    hint: str
+
+
+def mlp_parameters(sizes: list[int]) -> int:
+    """Weights and biases of a fully connected network with layer widths ``sizes`` (in, hidden..., out)."""
+    return sum((a + 1) * b for a, b in zip(sizes[:-1], sizes[1:]))
+
+
+def checkpoint_bytes(dim: int, hidden: tuple[int, ...], frames: int, frame_bytes: float) -> float:
+    """A training checkpoint: the actor (dim -> hidden -> dim) and two critics (2 dim -> hidden -> 1),
+    each online, target and Adam's two moments (float32), a replay buffer of ``frames`` frames of
+    ``frame_bytes`` each, and 64 KiB for the tracker, the RNG states and the file format."""
+    actor = mlp_parameters([dim, *hidden, dim])
+    critic = mlp_parameters([2 * dim, *hidden, 1])
+    return 4 * 4.0 * (actor + 2 * critic) + frames * frame_bytes + 64 * 1024
+
+
 def check_time(evaluations: float, res: Resolution, limits: Limits, what: str, hint: str) -> float:
     """Refuse work that takes longer than ``limits.hours`` even at :data:`PAIR_TESTS_PER_S`;
     returns the lower-bound estimate in s."""

@@ -14,6 +14,7 @@ raise ``train.total_frames`` or change ``coverage.*`` (the report), ``logger.*``
 from __future__ import annotations
 
 import logging
+import math
 import sys
 from dataclasses import dataclass
 from typing import Any
@@ -32,7 +33,17 @@ from uavrl.loggers import LOGGERS, LoggerConfig, truncate_csv_logs
 from uavrl.objective import Objective
 from uavrl.physics import CoverageSpec
 from uavrl.problems import BestTracker, Problem
-from uavrl.resources import batch_that_fits, check_memory, check_time
+from uavrl.resources import (
+    FIGURE_BYTES,
+    LOG_BYTES_PER_ITERATION,
+    RUN_FILES_BYTES,
+    Limits,
+    Outputs,
+    batch_that_fits,
+    check_memory,
+    check_time,
+    checkpoint_bytes,
+)
 from uavrl.results import solver_result, summary_line, validate, write_figures
 from uavrl.runs import RunFolder
 from uavrl.settings import setting
@@ -74,6 +85,7 @@ class Plan:
     total_frames: int
     chunk: int
     figures: bool = True
+    limits: Limits | None = None
 
 
 def prepare(cfg: DictConfig) -> Plan:
@@ -104,7 +116,19 @@ def prepare(cfg: DictConfig) -> Plan:
     check_time(total * 1.1, res, limits, "training", "use a smaller train.total_frames or env.grid_n / a larger env.dt")
     chunk = batch_that_fits(res, limits, base.backend, max(64, env.batch_size // env.num_workers))
     return Plan(int(cfg.seed), settings(CompileSettings, cfg.compile, "compile"), phys, problem, env, agent, logger, t,
-                search, total, chunk, base.figures)
+                search, total, chunk, base.figures, limits)
+
+
+def outputs(plan: Plan) -> Outputs:
+    """The checkpoint (networks, optimiser state, replay buffer), the logger's scalars of every
+    iteration, the figures (learning curve, best maps and paths) and the run's files."""
+    frames = min(plan.agent.buffer_size, plan.total_frames)
+    ckpt = checkpoint_bytes(plan.phys.curve.dim, plan.agent.hidden, frames,
+                            frame_bytes(plan.phys.curve.dim, len(plan.problem.score_keys) + 1))
+    logs = math.ceil(plan.total_frames / plan.train.frames_per_batch) * LOG_BYTES_PER_ITERATION
+    return Outputs(ckpt + logs + (3 if plan.figures else 1) * FIGURE_BYTES + RUN_FILES_BYTES, plan.limits,
+                   f"training ({frames} buffered frames in the checkpoint, its logs and figures)",
+                   "use a smaller agent.buffer_size, agent.hidden or train.total_frames")
 
 
 def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
