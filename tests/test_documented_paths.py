@@ -358,3 +358,45 @@ def test_the_installed_wheel_runs_the_quick_bench(tmp_path):
     assert p.returncode == 0, p.stderr[-3000:]
     rows = strict(work / "bench" / "bench.json")["results"]
     assert rows and all(r["reference_evals_per_s"] > 0 for r in rows)
+
+
+# ---- the disk estimate --------------------------------------------------------------------------
+def test_mlp_parameters_counts_what_torch_builds():
+    from torch import nn
+
+    from uavrl.resources import mlp_parameters
+
+    sizes = [4, 256, 128, 1]
+    net = nn.Sequential(*(nn.Linear(a, b) for a, b in zip(sizes[:-1], sizes[1:])))
+    assert mlp_parameters(sizes) == sum(p.numel() for p in net.parameters())
+
+
+TRAIN_TINY = ["problem=P1", "train=quick", "train.total_frames=128", "train.init_random_frames=64", "env.grid_n=11",
+              "env.dt=10", "env.n_steps=3", "coverage.grid_n=11", "coverage.dt=10", "agent.batch_size=32", "logger=csv"]
+
+
+@pytest.mark.parametrize("entry,args", [("train", TRAIN_TINY), ("evaluate", ["coverage.grid_n=11", "coverage.dt=10"])])
+def test_a_disk_limit_is_refused_before_the_run_folder_exists(tmp_path, inproc, entry, args):
+    run = tmp_path / "run"
+    code, err = inproc(f"uavrl.{entry}", *args, f"hydra.run.dir={run}", "limits.disk_gib=0.001")
+    refused_inproc(code, err, entry, "(limits.disk_gib)")
+    assert files(tmp_path) == set()
+
+
+def test_the_training_estimate_covers_what_a_run_writes(tmp_path, inproc):
+    """A finished tiny training run: the estimate bounds every byte it wrote (the checkpoint alone
+    within 10 % of its own estimate, so a slipped term shows)."""
+    from uavrl.config import compose
+    from uavrl.resources import checkpoint_bytes
+    from uavrl.solvers import agent
+
+    run = tmp_path / "run"
+    code, err = inproc("uavrl.train", *TRAIN_TINY, f"hydra.run.dir={run}")
+    assert code == 0, err[-2000:]
+    plan = agent.prepare(compose("train", TRAIN_TINY))
+    written = sum(p.stat().st_size for p in run.rglob("*") if p.is_file())
+    assert written <= agent.outputs(plan).bytes
+    ckpt = (run / "checkpoints" / "last.pt").stat().st_size
+    frames = min(plan.agent.buffer_size, plan.total_frames)
+    estimate = checkpoint_bytes(2, plan.agent.hidden, frames, agent.frame_bytes(2, len(plan.problem.score_keys) + 1))
+    assert ckpt <= estimate <= 1.1 * ckpt
