@@ -400,3 +400,12 @@ def test_the_training_estimate_covers_what_a_run_writes(tmp_path, inproc):
     frames = min(plan.agent.buffer_size, plan.total_frames)
     estimate = checkpoint_bytes(2, plan.agent.hidden, frames, agent.frame_bytes(2, len(plan.problem.score_keys) + 1))
     assert ckpt <= estimate <= 1.1 * ckpt
+
+
+@pytest.mark.parametrize("argv", [[], ["compare=quick", "compare.cases=[P1,P3b]", "compare.dir=/a b/c"],
+                                  ["scenario.tau=900", "compare.solvers=[td3]"]])
+def test_the_continue_command_is_the_same_command(argv):
+    from uavrl.compare import continue_command
+
+    words = shlex.split(continue_command(argv))
+    assert words[:3] == ["python", "-m", "uavrl.compare"] and words[3:] == argv

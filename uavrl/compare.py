@@ -187,7 +187,7 @@ def main(argv: list[str] | None = None) -> int:
             code = app.main(JOB, ["-m", *argv, *extra])
             if code > 128:  # interrupted: the finished jobs are kept and the same command continues
                 print(f"uavrl.compare: interrupted by signal {code - 128}; finished jobs are kept: continue with: "
-                      + " ".join(["python -m uavrl.compare", *map(shlex.quote, argv)]), file=sys.stderr)
+                      f"{continue_command(argv)}", file=sys.stderr)
             if code:
                 return code
     try:
@@ -198,6 +198,12 @@ def main(argv: list[str] | None = None) -> int:
     print(report["headline_markdown"])
     print(f"written: {out / 'COMPARE.md'}, {out / 'compare.json'}", file=sys.stderr)
     return 0
+
+
+def continue_command(argv: list[str]) -> str:
+    """The command that continues an interrupted comparison run with ``argv``: the same one (its jobs
+    resume with ``resume=auto``), quoted for a POSIX shell."""
+    return " ".join(["python -m uavrl.compare", *map(shlex.quote, argv)])
 
 
 # ---- what a comparison folder holds ----------------------------------------------------------
