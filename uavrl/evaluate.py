@@ -39,10 +39,12 @@ from uavrl.physics import evaluate_designs
 from uavrl.physics.coverage import resolve_backend, sample_times
 from uavrl.physics.evaluator import bad_power
 from uavrl.resources import (
+    FIGURE_BYTES,
+    RUN_FILES_BYTES,
     Limits,
+    Outputs,
     Resolution,
     batch_that_fits,
-    check_disk,
     check_evaluation,
     check_time,
     resolution_of,
@@ -184,8 +186,6 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
     phys, params = plan.phys, plan.params
     total = len(params)
     n = phys.coverage.grid_n
-    check_disk(2 * total * n * n * 8 + 2048 * total, plan.limits, folder.path, f"maps of {total} design(s)",
-               "use fewer designs or a smaller coverage.grid_n")
     pc_map, tmax_map = _maps(folder, plan, resumed)
     done = mapped_rows(pc_map, tmax_map, min(total, len(folder.read_lines(RESULTS)))) if resumed else 0
     folder.keep_lines(RESULTS, done)  # a row is kept only with its maps
@@ -236,9 +236,18 @@ def _finish(plan: Plan, folder: RunFolder, pc_map: np.ndarray, tmax_map: np.ndar
         plot_paths(folder.file(f"design_{i:03d}_paths.png"), phys.curve, p)
 
 
+def outputs(plan: Plan) -> Outputs:
+    """Maps (two float64 grids a design), results rows, two figures per plotted design, the run's files."""
+    total, n = len(plan.params), plan.phys.coverage.grid_n
+    figures = 2 * min(plan.max_plots, total) * FIGURE_BYTES
+    return Outputs(2 * total * n * n * 8 + 2048 * total + figures + RUN_FILES_BYTES, plan.limits,
+                   f"maps of {total} design(s) and {2 * min(plan.max_plots, total)} figure(s)",
+                   "use fewer designs, a smaller coverage.grid_n or max_plots")
+
+
 ENTRY = app.Entry("evaluate", prepare, run, may_change=("limits", "max_plots", "batch"), doc=__doc__,
                   check_kept=check_kept, inputs=lambda cfg: {"designs": cfg.get("designs")},
-                  outputs=(RESULTS, "maps/pc.npy", "maps/tmax_s.npy", "maps/grid.npz"))
+                  outputs=(RESULTS, "maps/pc.npy", "maps/tmax_s.npy", "maps/grid.npz"), writes=outputs)
 
 
 def main(argv: list[str] | None = None) -> int:
