@@ -436,7 +436,9 @@ def test_quick_comparison_end_to_end_and_rerun(tmp_path):
 def _case(unit: str, objective: float, feasible: bool, tmax: float, seeds: list[tuple[float, bool, float]]):
     rows = [{"seed": i, "objective": o, "feasible": f, "tmax_worst_s": t, "design": {"k": 0.5}}
             for i, (o, f, t) in enumerate(seeds)]
-    return {"truth": {"objective": objective, "feasible": feasible, "unit": unit, "tmax_worst_s": tmax},
+    kind = {"W": "min_power", "s": "min_outage"}[unit]
+    return {"truth": {"objective": objective, "feasible": feasible, "unit": unit, "tmax_worst_s": tmax,
+                      "problem": {"name": kind, "kind": kind}},
             "solvers": {"cmaes": {"seeds": rows}}}
 
 

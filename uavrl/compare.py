@@ -32,6 +32,7 @@ from omegaconf import DictConfig
 from uavrl import app
 from uavrl.config import compose, is_sweep_override, settings, sweep_jobs
 from uavrl.errors import ConfigError, check_choice
+from uavrl.problems import PROBLEMS, Problem
 from uavrl.runs import RunFolder, check_writable_folder, refuse_foreign
 from uavrl.settings import Settings, setting
 from uavrl.solvers import agent, groundtruth, optimizer
@@ -58,19 +59,25 @@ class CompareSettings(Settings):
                             gt=0.0, lt=1.0)
 
     def check(self) -> None:
-        from uavrl.config import config_dir
-
         for key, group in (("cases", "case"), ("solvers", "solver")):
             values = tuple(getattr(self, key))
-            allowed = sorted(p.stem for p in (config_dir() / group).glob("*.yaml"))
             if not values:
-                raise ConfigError(f"compare.{key}=[]: allowed a non-empty list of {', '.join(allowed)}")
-            for v in values:
-                check_choice(f"compare.{key}", v, allowed)
+                raise ConfigError(f"compare.{key}=[]: allowed a non-empty list of options of the {group} group "
+                                  f"(conf/{group}/ and hydra.searchpath)")
             twice = sorted({v for v in values if values.count(v) > 1})
             if twice:
                 raise ConfigError(f"compare.{key} names {twice[0]} more than once: list each once")
             object.__setattr__(self, key, values)
+
+    def check_options(self, argv: list[str]) -> None:
+        """Every listed case and solver is an option of its group, the package's own or a plugin's
+        (``hydra.searchpath`` on ``argv``)."""
+        from uavrl.config import group_options
+
+        for key, group in (("cases", "case"), ("solvers", "solver")):
+            allowed = group_options("compare", group, argv)
+            for v in getattr(self, key):
+                check_choice(f"compare.{key}", v, allowed)
 
 
 @dataclass(frozen=True)
@@ -134,6 +141,7 @@ def main(argv: list[str] | None = None) -> int:
                               "itself; set those lists instead")
         cfg = compose("compare", argv)
         c = settings(CompareSettings, cfg.compare, "compare")  # first: the root's budget follows compare.budget
+        c.check_options(argv)
         root = settings(CompareConfig, cfg, "")
         if not root.only_assemble:
             check_writable_folder(c.dir, "compare.dir")
@@ -263,13 +271,26 @@ def _median(values: list[float | None]) -> float | None:
     return m if math.isfinite(m) else None
 
 
+def problem_class(described: dict[str, Any]) -> type[Problem]:
+    """The problem class of a ``result.json``'s ``problem`` (its ``kind``; plugins included): the
+    comparison asks it for the gap, the target and what beats the ground truth."""
+    from uavrl.plugins import load_plugins
+
+    load_plugins()
+    kind = described.get("kind") if isinstance(described, dict) else None
+    if kind not in PROBLEMS:
+        raise ConfigError(f"problem kind {kind!r} of {described.get('name') if isinstance(described, dict) else '?'} "
+                          f"is not registered (known: {', '.join(sorted(PROBLEMS))}): load its plugin (UAVRL_PLUGINS)")
+    return PROBLEMS[kind]
+
+
 def summarise(truth: dict[str, Any], runs: list[dict[str, Any]], within: float) -> dict[str, Any]:
     """The numbers of one (case, solver): per seed and aggregated."""
-    unit = truth["objective_unit"]
+    problem = problem_class(truth["problem"])
     gt_feasible = truth["feasible"]
     gt = truth["best"]["objective"]
     gt_search = truth["best"]["search_objective"]
-    target = gt_search * (1 + within) if unit == "W" else gt_search + 1e-9
+    target = problem.target(gt_search, within)
     seeds = []
     for r in sorted(runs, key=lambda r: r.get("seed") or 0):
         best = r["best"]
@@ -277,7 +298,7 @@ def summarise(truth: dict[str, Any], runs: list[dict[str, Any]], within: float) 
                "tmax_worst_s": best["tmax_worst_s"], "avg_power_w": best["avg_power_w"],
                "evaluations": r["evaluations"], "wall_time_s": r["wall_time_s"], "design": r["design"]}
         if gt_feasible:
-            row["gap"] = (100.0 * (best["objective"] - gt) / gt) if unit == "W" else best["objective"] - gt
+            row["gap"] = problem.gap(best["objective"], gt)
             row["evals_to_target"], row["seconds_to_target"] = _reach(r, target)
         if "greedy_final" in r:
             row["greedy_objective"] = r["greedy_final"]["objective"]
@@ -344,24 +365,17 @@ def assemble(out: Path, c: CompareSettings) -> dict[str, Any]:
     return report
 
 
-BEAT_REL = 1e-9
-"""An energy beats the ground truth when it is lower by more than this fraction (the same design
-evaluates to the same number to rounding: anything more is a better design)."""
-
-
 def beats_truth(report: dict[str, Any]) -> list[dict[str, Any]]:
     """Every seed whose validated best is better than the ground truth at the report resolution:
-    feasible where the ground truth is not, a lower objective (energy: by more than ``BEAT_REL``;
-    outage: by any amount, T_max moves in whole time steps), or for an infeasible case a lower
-    worst T_max. The ground truth is the best design the scan knows, not a proof: these say by how much."""
+    feasible where the ground truth is not, a lower objective (by more than rounding:
+    :meth:`Problem.beats`), or for an infeasible case a lower worst T_max. The ground truth is the best design the scan knows, not a proof: these say by how much."""
     out = []
     for name, case in report["cases"].items():
         t = case["truth"]
         for solver, v in case["solvers"].items():
             for s in v["seeds"]:
                 if t["feasible"]:
-                    bound = t["objective"] * (1 - BEAT_REL) if t["unit"] == "W" else t["objective"] - 1e-9
-                    better = s["feasible"] and s["objective"] < bound
+                    better = s["feasible"] and problem_class(t["problem"]).beats(s["objective"], t["objective"])
                     by = s["objective"] - t["objective"]
                 else:
                     better = s["feasible"] or s["tmax_worst_s"] < t["tmax_worst_s"] - 1e-9
@@ -387,7 +401,7 @@ def headline_cell(case: dict[str, Any], s: dict[str, Any]) -> str:
                 f"({s['feasible']}/{s['n']} feasible)")
     if "gap_mean" not in s:
         return f"0/{s['n']} feasible"
-    gap = f"{s['gap_mean']:+.2f} %" if t["unit"] == "W" else f"{s['gap_mean']:+.3g} s"
+    gap = problem_class(t["problem"]).format_gap(s["gap_mean"])
     return gap + ("" if s["feasible"] == s["n"] else f" ({s['feasible']}/{s['n']} feasible)")
 
 
@@ -463,7 +477,7 @@ def plot_convergence(path: Path, case: str, truth: dict[str, Any], runs: dict[st
 
     from uavrl.plots import plt
 
-    unit = truth["objective_unit"]
+    problem = problem_class(truth["problem"])
     feasible = truth["feasible"]
     gt = truth["best"]["search_objective"]
     gt_least = (truth.get("least_tmax") or {}).get("tmax_worst_s")
@@ -474,7 +488,7 @@ def plot_convergence(path: Path, case: str, truth: dict[str, Any], runs: dict[st
             return least if least is not None else np.nan
         if not ok:
             return np.nan
-        return max(100.0 * (obj - gt) / gt, 1e-4) if unit == "W" else obj - gt
+        return max(problem.gap(obj, gt), 1e-4) if problem.relative_gap else problem.gap(obj, gt)
 
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.4), constrained_layout=True)
     for ax, col, label in ((axes[0], 0, "objective evaluations"), (axes[1], 1, "wall time [s]")):
@@ -501,13 +515,13 @@ def plot_convergence(path: Path, case: str, truth: dict[str, Any], runs: dict[st
             if gt_least is not None:
                 ax.axhline(gt_least, color="k", ls="--", lw=1, label="ground truth (least)")
             ax.set_ylabel("least worst T_max so far [s]")
-        elif unit == "W":
+        elif problem.relative_gap:
             ax.set_yscale("log")
             ax.axhline(1.0, color="k", ls=":", lw=1, label="1 % of the ground truth")
             ax.set_ylabel("gap to the ground truth [%] (floor 1e-4 %)")
         else:
             ax.axhline(0.0, color="k", ls="--", lw=1, label="ground truth")
-            ax.set_ylabel("worst T_max - ground truth [s]")
+            ax.set_ylabel(f"objective - ground truth [{problem.unit}]")
         if drawn:
             ax.legend(fontsize=7, ncol=2)
     title = f"{case}: {truth['problem']['name']} on {truth['curve']} (training resolution)"

@@ -67,6 +67,27 @@ def compose(config_name: str, overrides: list[str], return_hydra_config: bool = 
         GlobalHydra.instance().clear()
 
 
+def group_options(config_name: str, group: str, overrides: list[str]) -> list[str]:
+    """The options of config group ``group`` as ``conf/<config_name>.yaml`` composed with ``overrides``
+    sees them: the package's and those of every ``hydra.searchpath`` folder (plugins), schemas left out."""
+    from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    load_plugins()
+    register_schemas(config_name)
+    GlobalHydra.instance().clear()
+    searchpath = [o for o in overrides if o.startswith("hydra.searchpath=")]
+    try:
+        with initialize_config_dir(config_dir=str(config_dir()), version_base=None):
+            found = GlobalHydra.instance().config_loader().get_group_options(group, config_name=config_name,
+                                                                             overrides=searchpath)
+    except _hydra_errors() as exc:
+        raise ConfigError(config_error_line(exc)) from None
+    finally:
+        GlobalHydra.instance().clear()
+    return sorted(o for o in found if not o.endswith("_schema"))
+
+
 def resolve_each(cfg: DictConfig | ListConfig, path: str = "") -> None:
     """Resolve every interpolation in place; one that fails is a ConfigError naming its key."""
     keys = list(cfg.keys()) if isinstance(cfg, DictConfig) else list(range(len(cfg)))

@@ -25,6 +25,10 @@ from uavrl.settings import Settings, setting
 Scores = dict[str, Tensor]
 """Per-design numbers of a problem: (B,) tensors; ``objective`` and ``feasible`` always present."""
 
+SAME_TOL = 1e-9
+"""Objectives closer than this (in the objective's unit, or as a fraction where the gap is relative)
+are the same number to rounding: the same design evaluated twice."""
+
 REWARD_FLOOR = -1e6
 """The reward is floored here so an infinite power (a UAV at rest) still gives the critic a finite target."""
 
@@ -96,6 +100,42 @@ class Problem(ABC):
     def describe(self) -> dict[str, object]:
         """The problem's settings for ``result.json``."""
         return {"name": self.name, "kind": self.kind, "objective_unit": self.unit}
+
+    # ---- how a comparison measures a solver against the ground truth (uavrl.compare) ------------
+    relative_gap: ClassVar[bool] = False
+    """Whether the gap to the ground truth is relative to it, in % (energies: a watt means little
+    alone), or a difference in :attr:`unit` (outages: seconds of worst T_max, % of P_c ...)."""
+
+    @classmethod
+    def gap(cls, objective: float, truth: float) -> float:
+        """How much worse ``objective`` is than the ground truth's ``truth`` (both in :attr:`unit`;
+        > 0: worse), in :meth:`gap_unit`."""
+        if cls.relative_gap:
+            return 100.0 * (objective - truth) / max(abs(truth), 1e-300)
+        return objective - truth
+
+    @classmethod
+    def gap_unit(cls) -> str:
+        """The unit of :meth:`gap`: ``%`` of the ground truth, or the objective's unit."""
+        return "%" if cls.relative_gap else cls.unit
+
+    @classmethod
+    def target(cls, truth: float, within: float) -> float:
+        """The objective (in :attr:`unit`) a solver's best-so-far must reach to have found the ground
+        truth's ``truth``: within the fraction ``within`` of it (relative gaps), else to rounding."""
+        if cls.relative_gap:
+            return truth + within * abs(truth)
+        return truth + SAME_TOL
+
+    @classmethod
+    def beats(cls, objective: float, truth: float) -> bool:
+        """Whether ``objective`` is better than the ground truth's ``truth`` by more than rounding."""
+        return objective < truth - SAME_TOL * (abs(truth) if cls.relative_gap else 1.0)
+
+    @classmethod
+    def format_gap(cls, gap: float) -> str:
+        """A gap as a report cell (``+1.23 %``, ``+4 s``)."""
+        return f"{gap:+.2f} %" if cls.relative_gap else f"{gap:+.3g} {cls.unit}"
 
 
 def nan_as_inf(x: Tensor) -> Tensor:

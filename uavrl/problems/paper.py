@@ -40,6 +40,7 @@ class MinPower(Problem):
 
     kind = "min_power"
     unit = "W"
+    relative_gap = True
 
     def objective(self, ev: Evaluation) -> Tensor:
         return ev.avg_power_w
@@ -80,6 +81,7 @@ class MinPowerOutageCap(Problem):
 
     kind = "min_power_outage_cap"
     unit = "W"
+    relative_gap = True
     Config = OutageCapConfig
     score_keys = (*Problem.score_keys, "violations")
 
