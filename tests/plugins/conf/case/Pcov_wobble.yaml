@@ -1,0 +1,13 @@
+# @package _global_
+# A test plugin case for uavrl.compare: the plugin problem Pcov (in %) on the plugin family wobble.
+# Load with UAVRL_PLUGINS=wobble,mean_outage and hydra.searchpath=[file:///<abs path>/tests/plugins/conf].
+defaults:
+  - override /problem: Pcov
+  - override /curve: wobble
+
+case:
+  name: Pcov_wobble
+  label: Pcov (wobble)
+curve:
+  box:
+    radius: [300.0, 900.0]   # rings of at most 900 m: every design has a mean outage > 0 (not flat)

@@ -1,0 +1,215 @@
+"""The comparison's arithmetic on hand-made job results, and compare driven with plugins.
+
+:func:`uavrl.compare.summarise` and :func:`beats_truth` read ``result.json`` dicts; here they are
+written by hand so every number has an independent expected value: the gap to the ground truth
+(relative to the ground truth for energies, a difference for outages and for a plugin problem in %),
+its sign, the target a best-so-far must reach, what beats the ground truth, the 95 % t-interval.
+Then the real ``uavrl.compare`` runs a plugin case (the test-local family ``wobble`` and problem
+``Pcov`` in %) with the plugin SAC agent, at tiny budgets. Also the strict-JSON check, the resume's
+refusal of physics overrides, Pareto dominance and NSGA-II's evaluation count, each of which a
+one-token slip would break.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import statistics
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from scipy.stats import t as student_t
+
+from uavrl.compare import beats_truth, headline_cell, summarise
+from uavrl.problems import PROBLEMS
+
+PLUGINS = Path(__file__).resolve().parent / "plugins"
+
+
+def _result(kind: str, objective: float, *, search: float | None = None, feasible: bool = True, seed: int = 0,
+            trace: list[list] | None = None, tmax: float = 30.0) -> dict:
+    """A ``result.json`` as every solver writes it (the fields compare reads)."""
+    unit = PROBLEMS[kind].unit
+    return {"problem": {"name": kind, "kind": kind, "objective_unit": unit}, "objective_unit": unit,
+            "feasible": feasible, "seed": seed, "design": {"k": 0.5 + seed, "zeta": 12.0},
+            "best": {"objective": objective, "search_objective": objective if search is None else search,
+                     "tmax_worst_s": tmax, "avg_power_w": 500.0, "feasible": feasible},
+            "evaluations": 100, "wall_time_s": 2.0 + seed, "trace": trace or [[1, 0.1, objective, feasible, None]],
+            "least_tmax": None}
+
+
+# ---- the gap, its sign, the target, the interval ------------------------------------------------
+def test_energy_gap_is_relative_to_the_ground_truth_and_positive_when_worse():
+    truth = _result("min_power", 200.0, search=190.0)
+    runs = [_result("min_power", obj, seed=i) for i, obj in enumerate((220.0, 204.0, 202.0))]
+    got = summarise(truth, runs, within=0.01)
+    gaps = [s["gap"] for s in got["seeds"]]
+    assert gaps == pytest.approx([100 * (o - 200.0) / 200.0 for o in (220.0, 204.0, 202.0)], rel=1e-12)
+    assert gaps == pytest.approx([10.0, 2.0, 1.0], rel=1e-12)  # not 100 (o - 200) / o: 9.09, 1.96, 0.99
+    n = 3
+    mean = statistics.fmean(gaps)
+    half = student_t.ppf(0.975, n - 1) * statistics.stdev(gaps) / math.sqrt(n)
+    assert got["gap_mean"] == pytest.approx(mean, rel=1e-12)
+    assert got["gap_ci95"] == pytest.approx(half, rel=1e-12)
+    assert got["objective_mean"] == pytest.approx(statistics.fmean([220.0, 204.0, 202.0]), rel=1e-12)
+    assert got["objective_ci95"] == pytest.approx(student_t.ppf(0.975, 2) * statistics.stdev([220.0, 204.0, 202.0])
+                                                 / math.sqrt(3), rel=1e-12)
+    assert summarise(truth, runs[:1], within=0.01)["gap_ci95"] == 0.0  # one seed: no interval
+
+
+def test_a_better_design_has_a_negative_gap_and_beats_the_ground_truth():
+    truth = _result("min_power", 200.0)
+    runs = [_result("min_power", 190.0, seed=0), _result("min_power", 210.0, seed=1),
+            _result("min_power", 200.0 * (1 - 1e-12), seed=2),  # the same design to rounding: no win
+            _result("min_power", 150.0, seed=3, feasible=False)]  # infeasible: beats nothing
+    got = summarise(truth, runs, within=0.01)
+    assert [s["gap"] for s in got["seeds"]][:2] == pytest.approx([-5.0, 5.0], rel=1e-12)
+    report = {"cases": {"P1": {"truth": {"objective": 200.0, "feasible": True, "unit": "W", "tmax_worst_s": 30.0,
+                                         "problem": truth["problem"]}, "solvers": {"cmaes": got}}}}
+    beaten = beats_truth(report)
+    assert [(b["seed"], b["by"]) for b in beaten] == [(0, pytest.approx(-10.0))]
+    assert headline_cell(report["cases"]["P1"], got) == f"{got['gap_mean']:+.2f} % (3/4 feasible)"
+
+
+def test_target_reached_at_the_first_trace_point_within_the_fraction():
+    # search objective 100: with within=0.5 the target is exactly 150 (reached at <=, not only <)
+    truth = _result("min_power", 101.0, search=100.0)
+    trace = [[10, 1.0, 170.0, True, None], [20, 2.0, 150.0, True, None], [30, 3.0, 120.0, True, None]]
+    late = [[10, 1.0, 150.0 + 1e-6, True, None], [40, 4.0, 149.0, True, None]]
+    never = [[10, 1.0, 100.0, False, None], [50, 5.0, 151.0, True, None]]  # infeasible points do not count
+    runs = [_result("min_power", 110.0, seed=0, trace=trace), _result("min_power", 110.0, seed=1, trace=late),
+            _result("min_power", 110.0, seed=2, trace=never)]
+    got = summarise(truth, runs, within=0.5)
+    assert [s["evals_to_target"] for s in got["seeds"]] == [20.0, 40.0, None]
+    assert [s["seconds_to_target"] for s in got["seeds"]] == [2.0, 4.0, None]
+    assert got["reached"] == 2 and got["evals_to_target_median"] == 40.0
+    assert PROBLEMS["min_power"].target(100.0, 0.5) == 150.0
+
+
+def test_outage_gap_is_a_difference_in_seconds():
+    truth = _result("min_outage", 34.0, search=33.0)
+    trace = [[5, 0.5, 33.0 + 1e-10, True, None]]  # the ground truth's search objective, to rounding
+    runs = [_result("min_outage", 36.5, seed=0, trace=trace), _result("min_outage", 33.5, seed=1)]
+    got = summarise(truth, runs, within=0.01)
+    assert [s["gap"] for s in got["seeds"]] == pytest.approx([2.5, -0.5], abs=1e-12)
+    assert got["seeds"][0]["evals_to_target"] == 5.0 and got["seeds"][1]["evals_to_target"] is None
+    case = {"truth": {"objective": 34.0, "feasible": True, "unit": "s", "tmax_worst_s": 34.0,
+                      "problem": truth["problem"]}, "solvers": {"de": got}}
+    assert headline_cell(case, got) == f"{got['gap_mean']:+.3g} s"
+    assert [b["seed"] for b in beats_truth({"cases": {"P3a": case}})] == [1]
+
+
+@pytest.fixture
+def mean_outage() -> None:
+    """The test-local plugin problem ``min_mean_outage`` (in %) registered in this process."""
+    sys.path.insert(0, str(PLUGINS))
+    try:
+        import mean_outage  # noqa: F401 (registers min_mean_outage)
+    finally:
+        sys.path.remove(str(PLUGINS))
+
+
+def test_a_plugin_problem_in_percent_is_reported_in_its_own_unit(mean_outage):
+    cls = PROBLEMS["min_mean_outage"]
+    assert cls.unit == "%" and cls.gap_unit() == "%" and not cls.relative_gap
+    truth = _result("min_mean_outage", 12.0)
+    got = summarise(truth, [_result("min_mean_outage", 13.5), _result("min_mean_outage", 11.0, seed=1)], within=0.01)
+    assert [s["gap"] for s in got["seeds"]] == pytest.approx([1.5, -1.0], abs=1e-12)  # percentage points
+    case = {"truth": {"objective": 12.0, "feasible": True, "unit": "%", "tmax_worst_s": 30.0,
+                      "problem": truth["problem"]}, "solvers": {"sac": got}}
+    assert headline_cell(case, got) == "+0.25 %"
+    assert "s" not in headline_cell(case, got)
+
+
+# ---- one-token slips elsewhere the comparison relies on ------------------------------------------
+def test_strict_json_refuses_nan_and_infinity_anywhere():
+    from uavrl.runs import strict_json
+
+    for bad in ({"a": [1.0, math.nan]}, {"a": {"b": math.inf}}, [-math.inf]):
+        with pytest.raises(ValueError, match="non-finite"):
+            strict_json(bad)
+    assert json.loads(strict_json({"a": [1.0, 2.5e300]})) == {"a": [1.0, 2.5e300]}
+
+
+@pytest.mark.parametrize("module", ["evaluate", "frontier", "compare"])  # compare: every solver's keys
+def test_a_resume_refuses_energy_overrides(tmp_path, module):
+    import importlib
+
+    from omegaconf import OmegaConf
+
+    from uavrl.app import resumed_config
+    from uavrl.config import compose
+    from uavrl.errors import ConfigError
+    from uavrl.runs import RunFolder
+
+    mod = importlib.import_module(f"uavrl.{module}")
+    entry = getattr(mod, "ENTRY", None) or mod.JOB
+    cfg = compose(entry.name, [])
+    folder = RunFolder.create(tmp_path / "run", key="hydra.run.dir", config_yaml=OmegaConf.to_yaml(cfg, resolve=True),
+                              info={"entry": entry.name, "overrides": []}, unique=False)
+    for override in ("energy.dt=0.5", "energy.method=leg" if module != "frontier" else "energy.dt=2.0"):
+        with pytest.raises(ConfigError, match=f"resume: {override} cannot change on resume"):
+            resumed_config(entry, folder, [override])
+    assert resumed_config(entry, folder, ["limits.hours=2.5"]).limits.hours == 2.5  # what a resume may change
+
+
+def test_pareto_dominance():
+    from uavrl.pareto import pareto_indices
+
+    tmax = np.array([10.0, 20.0, 10.0, 30.0, 5.0, np.nan, 20.0])
+    power = np.array([100.0, 90.0, 120.0, 95.0, 200.0, 1.0, 90.0])
+    # 2 is dominated by 0 (same T_max, more power), 3 by 1 (longer and more power), 6 equals 1 (the
+    # first is kept); a NaN is never on the front; sorted by T_max
+    assert pareto_indices(tmax, power).tolist() == [4, 0, 1]
+
+
+def test_nsga2_spends_evaluations_not_generations():
+    from uavrl.pareto import ParetoSettings, nsga2_front
+    from uavrl.physics import Scenario
+    from uavrl.physics.curves import make_curve
+
+    curve = make_curve("spiral", Scenario())
+    box = torch.tensor([[0.5, 11.0], [0.9, 15.0]], dtype=torch.float64)
+    calls = []
+
+    def evaluate(params: torch.Tensor) -> tuple[np.ndarray, np.ndarray]:  # a cheap stand-in trade-off
+        calls.append(len(params))
+        x = params.numpy()
+        return x[:, 0], 1.0 / x[:, 0] + x[:, 1]
+
+    s = ParetoSettings(method="nsga2", pop_size=8, evaluations=24)
+    points = nsga2_front(curve, box, s, evaluate, seed=0)
+    assert sum(calls) == len(points.params) == 24  # 3 generations of 8, not 24 generations
+
+
+# ---- compare driven with the test-local plugins --------------------------------------------------
+@pytest.mark.slow  # about a minute on 2 busy cores
+def test_compare_runs_a_plugin_case_with_the_plugin_sac_agent(tmp_path, mean_outage):
+    out = tmp_path / "cmp"
+    env = {**os.environ, "WANDB_MODE": "disabled", "UAVRL_PLUGINS": "wobble,mean_outage,sac_agent",
+           "PYTHONPATH": os.pathsep.join([str(PLUGINS), *filter(None, [os.environ.get("PYTHONPATH")])])}
+    args = [f"hydra.searchpath=[file://{PLUGINS / 'conf'}]", "compare=quick", f"compare.dir={out}",
+            "compare.cases=[Pcov_wobble]", "compare.solvers=[sac,random]", "compare.seeds=1", "compare.budget=64",
+            "scan.n=4", "scan.refine=none", "scan.validate=2", "scan.refine_top=2", "scan.polish_top=0",
+            "env.grid_n=11", "env.dt=10", "coverage.grid_n=11", "coverage.dt=10", "agent.batch_size=16",
+            "train.init_random_frames=32"]
+    p = subprocess.run([sys.executable, "-m", "uavrl.compare", *args], capture_output=True, text=True, timeout=600,
+                       env=env, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-3000:]
+    report = json.loads((out / "compare.json").read_text())
+    case = report["cases"]["Pcov_wobble"]
+    truth = case["truth"]
+    assert truth["unit"] == "%" and truth["problem"]["kind"] == "min_mean_outage" and truth["curve"] == "wobble"
+    assert set(case["solvers"]) == {"sac", "random"} and report["missing"] == []
+    for solver, v in case["solvers"].items():
+        (seed,) = v["seeds"]
+        result = json.loads((out / "jobs" / "Pcov_wobble" / solver / "s0" / "result.json").read_text())
+        assert seed["objective"] == result["best"]["objective"]
+        assert seed["gap"] == pytest.approx(result["best"]["objective"] - truth["objective"], abs=1e-12)
+        assert headline_cell(case, v).endswith(" %")  # percentage points of the problem's own unit, not seconds
+    assert json.loads((out / "jobs" / "Pcov_wobble" / "sac" / "s0" / "result.json").read_text())["solver"] == "sac"
