@@ -8,6 +8,7 @@ a finished run that lost its result is rebuilt; limits are finite and time estim
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
@@ -69,6 +70,22 @@ def test_run_files_are_never_opened_through_a_link(tmp_path):
     assert victim.read_text() == "precious\n"
     with pytest.raises(ConfigError, match="symbolic link"):
         open_nofollow(folder.file("rows.jsonl"), os.O_RDONLY)
+
+
+def test_metric_rows_are_never_truncated_through_a_link(tmp_path):
+    from uavrl.loggers import truncate_csv_logs
+
+    scalars = tmp_path / "run" / "metrics" / "scalars"
+    scalars.mkdir(parents=True)
+    (scalars / "own.csv").write_text("1,0.5\n2,0.25\n3,0.1\n")
+    truncate_csv_logs(tmp_path / "run", 2)
+    assert (scalars / "own.csv").read_text() == "1,0.5\n2,0.25\n"  # rows after the checkpoint's step dropped
+    victim = tmp_path / "victim.csv"
+    victim.write_text("1,2\n99999,3\n")
+    os.symlink(victim, scalars / "linked.csv")
+    with pytest.raises(ConfigError, match="symbolic link"):
+        truncate_csv_logs(tmp_path / "run", 2)
+    assert victim.read_text() == "1,2\n99999,3\n"
 
 
 @pytest.mark.parametrize("rel", [".lock", "results.jsonl", "maps/pc.npy"])
@@ -194,6 +211,7 @@ def test_a_finished_evaluation_rebuilds_its_grid_from_its_rows(tmp_path, finishe
     ("evaluate", "limits.memory_gib=1e308", "limits.memory_gib=1e+308 is out of range"),
     ("scan", "limits.disk_gib=1e308", "limits.disk_gib=1e+308 is out of range"),
     ("scan", "limits.hours=inf", "limits.hours=inf must be a finite number"),
+    ("scan", "limits.hours=1e308", "limits.hours=1e+308 is out of range"),
     ("train", "agent.hidden=[65536,65536,65536]", "the networks (agent.hidden=[65536, 65536, 65536]"),
 ])
 def test_limits_are_finite_and_every_allocation_is_estimated(tmp_path, entry, arg, needle):
@@ -249,5 +267,9 @@ def test_bench_interrupted_ends_its_worker_and_removes_its_folder(tmp_path, sig,
         f"uavrl.bench: interrupted by signal {int(sig)}; the unfinished run folder was removed (a benchmark "
         "restarts from its beginning)"), err
     assert not out.exists()
-    with pytest.raises(ProcessLookupError):  # the worker was ended (and reaped), not orphaned
-        os.kill(worker, 0)
+    try:
+        with pytest.raises(ProcessLookupError):  # the worker was ended (and reaped), not orphaned
+            os.kill(worker, 0)
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(worker, signal.SIGKILL)  # never leave an orphan behind, even when the test fails
