@@ -273,3 +273,28 @@ def test_bench_interrupted_ends_its_worker_and_removes_its_folder(tmp_path, sig,
     finally:
         with contextlib.suppress(ProcessLookupError):
             os.kill(worker, signal.SIGKILL)  # never leave an orphan behind, even when the test fails
+
+
+def test_resume_refuses_a_plugin_module_that_changed(tmp_path, monkeypatch):
+    from omegaconf import OmegaConf
+
+    from uavrl.app import check_inputs, input_digests
+    from uavrl.evaluate import ENTRY
+
+    module = tmp_path / "my_plugin_mod.py"
+    module.write_text("X = 1\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setenv("UAVRL_PLUGINS", "my_plugin_mod")
+    cfg = OmegaConf.create({"designs": None})
+    inputs = input_digests(ENTRY, cfg)
+    assert inputs["plugin:my_plugin_mod"]["path"] == str(module)
+    folder = RunFolder.create(tmp_path / "run", key="hydra.run.dir", config_yaml="{}\n",
+                              info={"entry": "evaluate", "inputs": inputs}, unique=False)
+    check_inputs(ENTRY, folder, cfg)  # unchanged: continues
+    module.write_text("X = 2\n")
+    with pytest.raises(ConfigError, match=r"plugin:my_plugin_mod='.*my_plugin_mod.py' changed since the run started"):
+        check_inputs(ENTRY, folder, cfg)
+    module.write_text("X = 1\n")
+    monkeypatch.setenv("UAVRL_PLUGINS", "")
+    with pytest.raises(ConfigError, match="plugin:my_plugin_mod='.*' is gone"):
+        check_inputs(ENTRY, folder, cfg)

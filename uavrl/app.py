@@ -219,7 +219,7 @@ def check_inputs(entry: Entry, folder: RunFolder, cfg: DictConfig) -> None:
         if old is None:
             what = f"{key}={new['path']!r} is an input the run did not have"
         elif new is None:
-            what = f"{key}={old.get('path')!r} is gone"
+            what = f"{key}={old.get('path')!r} is gone (missing, or no longer loaded)"
         elif old.get("path") != new["path"]:
             what = f"{key} now reads {new['path']!r}, the run read {old.get('path')!r}"
         else:
@@ -254,11 +254,13 @@ def lost_outputs(entry: Entry, folder: RunFolder) -> list[str]:
     return lost
 
 
-def _unchanged_and_done(folder: RunFolder, cfg: DictConfig, entry: Entry | None = None) -> bool:
+def _unchanged_and_done(folder: RunFolder, cfg: DictConfig, entry: Entry, say: bool = True) -> bool:
+    """Whether ``folder`` holds this config's finished run with all its outputs (``say``: print what
+    is lost when they are not)."""
     if folder.info.get("status") != "done" or folder.read_text(CONFIG_FILE) != OmegaConf.to_yaml(cfg, resolve=True):
         return False
-    lost = lost_outputs(entry, folder) if entry is not None else []
-    if lost:
+    lost = lost_outputs(entry, folder)
+    if lost and say:
         print(f"{folder.path} is finished but {', '.join(lost)} is missing or corrupt: rebuilding it from what "
               "the run kept", file=sys.stderr)
     return not lost
@@ -283,7 +285,7 @@ def run_job(entry: Entry, cfg: DictConfig, run_dir: Path, overrides: list[str], 
             raise ConfigError(f"{key}={str(run_dir)!r} holds another experiment's run (resume=auto continues "
                               "only the same experiment): choose another folder")
         check_inputs(entry, folder, cfg)
-        if _unchanged_and_done(folder, cfg, entry):  # a finished job of a re-run sweep: nothing to check or do
+        if _unchanged_and_done(folder, cfg, entry, say=False):  # a finished job of a re-run sweep: nothing to check or do
             print(f"{folder.path} is finished and nothing changed: nothing to do", file=sys.stderr)
             return 0
         folder.lock()
