@@ -8,8 +8,9 @@ finishes it:
 
 * ``results.jsonl``: one JSON object per design, in order (also printed on stdout);
 * ``maps/pc.npy``, ``maps/tmax_s.npy``: (designs, n, n) P_c and T_max (s) maps, NaN outside the
-  cell (``numpy.load(..., mmap_mode="r")`` reads them without loading all); ``maps/grid.npz``: the
-  axes ``x_m``, ``y_m`` and the parameter names;
+  cell and everywhere for a design not computed yet (a row of ``results.jsonl`` is written only
+  after its maps); ``numpy.load(..., mmap_mode="r")`` reads them without loading all;
+  ``maps/grid.npz``: the axes ``x_m``, ``y_m`` and the parameter names;
 * ``design_XXX_maps.png`` and ``design_XXX_paths.png`` for the first ``max_plots`` designs;
 * ``config.yaml`` (the resolved config) and ``run.json`` (what the run is and its status).
 
