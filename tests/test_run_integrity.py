@@ -100,6 +100,7 @@ def test_resume_refuses_a_run_folder_holding_a_link(tmp_path, finished, rel):
     assert victim.read_bytes() == b"precious"
 
 
+@pytest.mark.slow  # a training run: test_metric_rows_are_never_truncated_through_a_link is the quick check
 def test_resumed_training_refuses_a_linked_metrics_csv(tmp_path):
     from test_faults import TRAIN
 
