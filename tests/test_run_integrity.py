@@ -8,6 +8,7 @@ a finished run that lost its result is rebuilt; limits are finite and time estim
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
@@ -71,6 +72,22 @@ def test_run_files_are_never_opened_through_a_link(tmp_path):
         open_nofollow(folder.file("rows.jsonl"), os.O_RDONLY)
 
 
+def test_metric_rows_are_never_truncated_through_a_link(tmp_path):
+    from uavrl.loggers import truncate_csv_logs
+
+    scalars = tmp_path / "run" / "metrics" / "scalars"
+    scalars.mkdir(parents=True)
+    (scalars / "own.csv").write_text("1,0.5\n2,0.25\n3,0.1\n")
+    truncate_csv_logs(tmp_path / "run", 2)
+    assert (scalars / "own.csv").read_text() == "1,0.5\n2,0.25\n"  # rows after the checkpoint's step dropped
+    victim = tmp_path / "victim.csv"
+    victim.write_text("1,2\n99999,3\n")
+    os.symlink(victim, scalars / "linked.csv")
+    with pytest.raises(ConfigError, match="symbolic link"):
+        truncate_csv_logs(tmp_path / "run", 2)
+    assert victim.read_text() == "1,2\n99999,3\n"
+
+
 @pytest.mark.parametrize("rel", [".lock", "results.jsonl", "maps/pc.npy"])
 def test_resume_refuses_a_run_folder_holding_a_link(tmp_path, finished, rel):
     run, _ = _evaluated(tmp_path, finished)
@@ -83,6 +100,7 @@ def test_resume_refuses_a_run_folder_holding_a_link(tmp_path, finished, rel):
     assert victim.read_bytes() == b"precious"
 
 
+@pytest.mark.slow  # a training run: test_metric_rows_are_never_truncated_through_a_link is the quick check
 def test_resumed_training_refuses_a_linked_metrics_csv(tmp_path):
     from test_faults import TRAIN
 
@@ -194,6 +212,7 @@ def test_a_finished_evaluation_rebuilds_its_grid_from_its_rows(tmp_path, finishe
     ("evaluate", "limits.memory_gib=1e308", "limits.memory_gib=1e+308 is out of range"),
     ("scan", "limits.disk_gib=1e308", "limits.disk_gib=1e+308 is out of range"),
     ("scan", "limits.hours=inf", "limits.hours=inf must be a finite number"),
+    ("scan", "limits.hours=1e308", "limits.hours=1e+308 is out of range"),
     ("train", "agent.hidden=[65536,65536,65536]", "the networks (agent.hidden=[65536, 65536, 65536]"),
 ])
 def test_limits_are_finite_and_every_allocation_is_estimated(tmp_path, entry, arg, needle):
@@ -249,5 +268,34 @@ def test_bench_interrupted_ends_its_worker_and_removes_its_folder(tmp_path, sig,
         f"uavrl.bench: interrupted by signal {int(sig)}; the unfinished run folder was removed (a benchmark "
         "restarts from its beginning)"), err
     assert not out.exists()
-    with pytest.raises(ProcessLookupError):  # the worker was ended (and reaped), not orphaned
-        os.kill(worker, 0)
+    try:
+        with pytest.raises(ProcessLookupError):  # the worker was ended (and reaped), not orphaned
+            os.kill(worker, 0)
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(worker, signal.SIGKILL)  # never leave an orphan behind, even when the test fails
+
+
+def test_resume_refuses_a_plugin_module_that_changed(tmp_path, monkeypatch):
+    from omegaconf import OmegaConf
+
+    from uavrl.app import check_inputs, input_digests
+    from uavrl.evaluate import ENTRY
+
+    module = tmp_path / "my_plugin_mod.py"
+    module.write_text("X = 1\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setenv("UAVRL_PLUGINS", "my_plugin_mod")
+    cfg = OmegaConf.create({"designs": None})
+    inputs = input_digests(ENTRY, cfg)
+    assert inputs["plugin:my_plugin_mod"]["path"] == str(module)
+    folder = RunFolder.create(tmp_path / "run", key="hydra.run.dir", config_yaml="{}\n",
+                              info={"entry": "evaluate", "inputs": inputs}, unique=False)
+    check_inputs(ENTRY, folder, cfg)  # unchanged: continues
+    module.write_text("X = 2\n")
+    with pytest.raises(ConfigError, match=r"plugin:my_plugin_mod='.*my_plugin_mod.py' changed since the run started"):
+        check_inputs(ENTRY, folder, cfg)
+    module.write_text("X = 1\n")
+    monkeypatch.setenv("UAVRL_PLUGINS", "")
+    with pytest.raises(ConfigError, match="plugin:my_plugin_mod='.*' is gone"):
+        check_inputs(ENTRY, folder, cfg)
