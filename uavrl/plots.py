@@ -39,7 +39,8 @@ def plot_maps(path: Path, curve: Curve, params: np.ndarray, pc: np.ndarray, tmax
 def plot_paths(path: Path, curve: Curve, params: np.ndarray, samples: int = 4000) -> None:
     """All N UAV paths over one period, with the cell edge and each UAV's position at t = 0."""
     s = curve.scenario
-    t = torch.linspace(0.0, curve.period, samples, dtype=torch.float64)
+    period = float(curve.period(curve.complete(torch.as_tensor(params, dtype=torch.float64)))[0])
+    t = torch.linspace(0.0, period, samples, dtype=torch.float64)
     xy = curve.positions(torch.as_tensor(params, dtype=torch.float64)[None], t)[0].numpy() / 1000.0
     fig, ax = plt.subplots(figsize=(5.6, 5.6), constrained_layout=True)
     edge = np.linspace(0, 2 * np.pi, 361)
@@ -50,7 +51,7 @@ def plot_paths(path: Path, curve: Curve, params: np.ndarray, samples: int = 4000
     ax.set_aspect("equal")
     ax.set_xlabel("x [km]")
     ax.set_ylabel("y [km]")
-    ax.set_title(f"{curve.name} paths over {curve.period:g} s: {_title(curve, params)}", fontsize=9)
+    ax.set_title(f"{curve.name} paths over {period:g} s: {_title(curve, params)}", fontsize=9)
     ax.legend(fontsize=7, loc="upper right")
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -6,8 +6,11 @@ i.e. iff d^2 <= R^2 with R = sqrt(gamma0/gamma - H^2) the coverage radius (m).
 Users sit on the square grid linspace(-rho, rho, n)^2, kept where r <= rho (relative tolerance 1e-9,
 so rim points stay). Time is sampled every ``dt`` seconds over the window:
 
-* ``tau``: t = 0, dt, ..., tau - dt; outage runs are not wrapped (the paper's horizon).
-* ``steady``: one whole period of the motion (``Curve.period``); runs wrap around its end.
+* ``horizon``: t = 0, dt, ..., horizon - dt with ``coverage.horizon`` (default 1000 s, the paper's
+  tau of Table 1); outage runs are not wrapped. The same span for every design, whatever its
+  period: a design with tau = 400 s is judged over the same 1000 s as one with tau = 1000 s.
+* ``steady``: one whole period of each design's motion (``Curve.period``); runs wrap around its end
+  (the periodic steady state).
 
 P_c = covered samples / samples; T_max = longest run of consecutive outage samples x dt (s).
 ``outage_maps`` is the single hot path every caller (evaluate, env, search) goes through; its
@@ -32,7 +35,7 @@ from uavrl.physics.curves.base import Curve
 from uavrl.physics.threads import torch_threads, torch_threads_for
 from uavrl.settings import Settings, setting
 
-WINDOWS = ("tau", "steady")
+WINDOWS = ("horizon", "steady")
 BACKENDS = ("auto", "native", "torch")
 """``native``: the C kernel (CPU only, :mod:`uavrl.physics.native`); ``torch``: the block hierarchy
 in torch ops (any device); ``auto``: native on the CPU when it builds, else torch. Same maps."""
@@ -47,8 +50,10 @@ class CoverageSpec(Settings):
     grid_n: int = setting(101, doc="grid points per side of linspace(-rho, rho, n)^2, kept inside the disk",
                           ge=3, integer=True)
     dt: float = setting(0.1, doc="time between coverage samples", unit="s", gt=0.0)
-    window: str = setting("tau", doc="tau: t in [0, tau), runs not wrapped | steady: one whole period, runs wrapped",
-                          choices=WINDOWS)
+    window: str = setting("horizon", doc="horizon: t in [0, coverage.horizon), runs not wrapped | steady: one "
+                                         "whole period of each design's motion, runs wrapped", choices=WINDOWS)
+    horizon: float = setting(1000.0, doc="span of the horizon window, the same for every design (Table 1's tau)",
+                             unit="s", gt=0.0)
     hole_threshold: float = setting(0.9, doc="a point with P_c below this is a coverage hole", ge=0.0, le=1.0)
     backend: str = setting("auto", doc="auto: the C kernel on the CPU when it builds, else torch | native | torch",
                            choices=BACKENDS)
@@ -57,14 +62,24 @@ class CoverageSpec(Settings):
                            ge=0, le=1024, integer=True)
 
 
-def window_length(curve: Curve, spec: CoverageSpec) -> float:
-    """Length in s of the coverage window: tau, or one period of the motion for ``steady``."""
-    return curve.scenario.tau if spec.window == "tau" else curve.period
+def window_lengths(curve: Curve, spec: CoverageSpec, params: Tensor | None = None) -> Tensor:
+    """(B,): length in s of each design's coverage window: ``coverage.horizon``, or one period of
+    its motion for ``steady`` (``params`` None: the family's default design)."""
+    params = curve.complete(curve.default_design() if params is None else params).reshape(-1, curve.dim)
+    if spec.window == "horizon":
+        return torch.full((params.shape[0],), spec.horizon, dtype=torch.float64)
+    return curve.period(params).to("cpu", torch.float64)
 
 
-def check_resolution(curve: Curve, spec: CoverageSpec, section: str = "coverage") -> None:
-    """A time step no longer than the window (``<section>.dt``), so T_max and P_c are meaningful."""
-    length = window_length(curve, spec)
+def window_length(curve: Curve, spec: CoverageSpec, params: Tensor | None = None) -> float:
+    """The longest coverage window in s of designs ``params`` (None: the default design)."""
+    return float(window_lengths(curve, spec, params).max())
+
+
+def check_resolution(curve: Curve, spec: CoverageSpec, section: str = "coverage", params: Tensor | None = None) -> None:
+    """A time step no longer than the shortest window of ``params`` (``<section>.dt``), so T_max
+    and P_c are meaningful."""
+    length = float(window_lengths(curve, spec, params).min())
     if spec.dt > length:
         raise ConfigError(f"{section}.dt={spec.dt:g} is out of range: allowed > 0 and <= the coverage window "
                           f"({spec.window}) = {length:g} (s)")
@@ -82,10 +97,16 @@ def user_grid(rho: float, n: int, dtype: torch.dtype = torch.float64) -> tuple[T
     return points.to(dtype), mask
 
 
-def sample_times(curve: Curve, spec: CoverageSpec, dtype: torch.dtype = torch.float64) -> tuple[Tensor, bool]:
-    """Sample times in s for the window, and whether outage runs wrap around the end."""
-    length = window_length(curve, spec)
-    n = max(1, math.ceil(length / spec.dt - 1e-9))
+def sample_count(length: float, dt: float) -> int:
+    """Samples t = 0, dt, ... of a window of ``length`` s: ceil(length/dt), at least 1."""
+    return max(1, math.ceil(length / dt - 1e-9))
+
+
+def sample_times(curve: Curve, spec: CoverageSpec, dtype: torch.dtype = torch.float64,
+                 params: Tensor | None = None) -> tuple[Tensor, bool]:
+    """Sample times in s for the (longest) window of ``params`` (None: the default design), and
+    whether outage runs wrap around the end."""
+    n = sample_count(window_length(curve, spec, params), spec.dt)
     return torch.arange(n, dtype=dtype) * spec.dt, spec.window == "steady"
 
 
@@ -451,13 +472,15 @@ class CoverageResult:
 
 
 @contextmanager
-def hot_path_threads(curve: Curve, batch: int, spec: CoverageSpec, device: str | torch.device = "cpu") -> Iterator[None]:
-    """torch's intra-op threads for evaluating ``batch`` designs at ``spec``: one thread unless the
-    positions (B, N, T) are large (:func:`uavrl.physics.threads.torch_threads_for`). No-op off the CPU."""
+def hot_path_threads(curve: Curve, batch: int, spec: CoverageSpec, device: str | torch.device = "cpu",
+                     params: Tensor | None = None) -> Iterator[None]:
+    """torch's intra-op threads for evaluating ``batch`` designs ``params`` at ``spec``: one thread
+    unless the positions (B, N, T) are large (:func:`uavrl.physics.threads.torch_threads_for`).
+    No-op off the CPU."""
     if torch.device(device).type != "cpu":
         yield
         return
-    samples = max(1, math.ceil(window_length(curve, spec) / spec.dt - 1e-9))
+    samples = sample_count(window_length(curve, spec, params), spec.dt)
     with torch_threads(torch_threads_for(batch * curve.scenario.N * samples, torch.get_num_threads())):
         yield
 
@@ -467,15 +490,26 @@ def coverage(curve: Curve, params: Tensor, spec: CoverageSpec, device: str | tor
 
     T_max is capped at the window's length: the last sample stands for the part of a step that
     is still inside the window, so a point never covered has T_max = the window, not T dt.
-    Positions only (no derivatives) are computed, under :func:`hot_path_threads`.
+    Positions only (no derivatives) are computed, under :func:`hot_path_threads`. Designs whose
+    windows hold the same number of samples share one batched pass (all of them for the horizon
+    window; for ``steady``, those of equal period), so each design's maps are exactly its own.
     """
     s = curve.scenario
     points, mask = user_grid(s.rho, spec.grid_n)
-    t, wrap = sample_times(curve, spec)
-    params = torch.as_tensor(params, dtype=torch.float64)
-    with hot_path_threads(curve, params.reshape(-1, curve.dim).shape[0], spec, device):
-        xy = curve.positions(params.to(device), t.to(device))
-        pc, tmax = outage_maps(xy, points.to(device), s.coverage_radius_sq, spec.dt, wrap, backend=spec.backend,
-                               threads=spec.threads)
-    tmax = tmax.cpu().clamp(max=window_length(curve, spec))
-    return CoverageResult(pc.cpu(), tmax, mask, points, spec.hole_threshold)
+    params = curve.complete(params).reshape(-1, curve.dim)
+    lengths = window_lengths(curve, spec, params)
+    pc = torch.empty(params.shape[0], points.shape[0], dtype=torch.float64)
+    tmax = torch.empty_like(pc)
+    groups: dict[int, list[int]] = {}
+    for i, length in enumerate(lengths.tolist()):
+        groups.setdefault(sample_count(length, spec.dt), []).append(i)
+    with hot_path_threads(curve, params.shape[0], spec, device, params):
+        for n, rows in groups.items():
+            idx = torch.tensor(rows, dtype=torch.long)
+            t = torch.arange(n, dtype=torch.float64) * spec.dt
+            xy = curve.positions(params.index_select(0, idx).to(device), t.to(device))
+            p, m = outage_maps(xy, points.to(device), s.coverage_radius_sq, spec.dt, spec.window == "steady",
+                               backend=spec.backend, threads=spec.threads)
+            pc[idx], tmax[idx] = p.cpu().to(torch.float64), m.cpu().to(torch.float64)
+    tmax = torch.minimum(tmax, lengths[:, None])
+    return CoverageResult(pc, tmax, mask, points, spec.hole_threshold)

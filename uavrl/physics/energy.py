@@ -35,10 +35,12 @@ def power_eq8(kin: Kinematics, scenario: Scenario, kinetic: bool = True) -> Tens
     return p + s.m * av if kinetic else p
 
 
-def spiral_power_eq13(t: Tensor, k: Tensor, zeta: Tensor, scenario: Scenario, kinetic: bool = True) -> Tensor:
-    """Closed form (13): power in W at time ``t`` (s, from the leg's start, 0 < t <= tau) on the spiral."""
+def spiral_power_eq13(t: Tensor, k: Tensor, zeta: Tensor, tau: Tensor | float, scenario: Scenario,
+                      kinetic: bool = True) -> Tensor:
+    """Closed form (13): power in W at time ``t`` (s, from the leg's start, 0 < t <= tau) on the
+    spiral whose leg takes ``tau`` s (broadcast against ``t``, ``k``, ``zeta``)."""
     s = scenario
-    tau, rho = s.tau, s.rho
+    rho = s.rho
     w = zeta**2 * (t / tau) ** (1.0 / k)
     x = rho**2 * (k**2 + w) / (k**2 * t * tau)  # = 4 |V|^2
     bend = rho**2 * w * (k + k**2 + w) ** 2 / (16.0 * k**4 * t**3 * s.g**2 * tau * (k**2 + w))
@@ -48,15 +50,17 @@ def spiral_power_eq13(t: Tensor, k: Tensor, zeta: Tensor, scenario: Scenario, ki
     return p
 
 
-def oval_power_eq16(q: Tensor, scenario: Scenario) -> Tensor:
-    """Closed form (16): power in W of a ring of radius ``q`` (m) flown once per tau."""
+def oval_power_eq16(q: Tensor, tau: Tensor | float, scenario: Scenario) -> Tensor:
+    """Closed form (16): power in W of a ring of radius ``q`` (m) flown once per ``tau`` s
+    (broadcast against ``q``)."""
     s = scenario
-    return s.tau / (2.0 * math.pi * q) * (
-        s.c2 + 16.0 * math.pi**4 * q**2 * (s.c2 + s.c1 * s.g**2 * q**2) / (s.g**2 * s.tau**4)
+    return tau / (2.0 * math.pi * q) * (
+        s.c2 + 16.0 * math.pi**4 * q**2 * (s.c2 + s.c1 * s.g**2 * q**2) / (s.g**2 * tau**4)
     )
 
 
 def average_power(curve: Curve, params: Tensor, method: str = "default", dt: float = 1.0) -> Tensor:
-    """Average propulsion power in W of one UAV per design row of ``params`` (B, D): the family's
-    own method (``curve.average_power``); ``default`` is the family's first method."""
+    """Average propulsion power in W of one UAV per design row of ``params`` (B, D), over the
+    design's own period: the family's own method (``curve.average_power``); ``default`` is the
+    family's first method."""
     return curve.average_power(params, method, dt)

@@ -12,7 +12,7 @@ import torch
 from torch import Tensor
 
 from uavrl.errors import ConfigError
-from uavrl.physics.coverage import CoverageResult, CoverageSpec, coverage, hot_path_threads, window_length
+from uavrl.physics.coverage import CoverageResult, CoverageSpec, coverage, hot_path_threads, window_lengths
 from uavrl.physics.curves.base import Curve, Where, design_prefix
 from uavrl.settings import Settings, setting
 
@@ -50,6 +50,7 @@ class Evaluation:
             "energy_method": self.curve.resolve_method(self.energy.method),
             "energy_dt_s": self.energy.dt,
             "coverage_window": self.spec.window,
+            "coverage_horizon_s": self.spec.horizon,
             "coverage_dt_s": self.spec.dt,
             "grid_n": self.spec.grid_n,
             "hole_threshold": self.spec.hole_threshold,
@@ -78,7 +79,8 @@ class Evaluation:
     def check_reportable(self, where: Where = "") -> None:
         """Raise ConfigError for the first design whose numbers are not finite or not physically
         possible (P_c outside [0, 1], T_max outside [0, window])."""
-        bad = unreportable(self.avg_power_w, self.cov.pc, self.cov.tmax, window_length(self.curve, self.spec))
+        bad = unreportable(self.avg_power_w, self.cov.pc, self.cov.tmax,
+                           window_lengths(self.curve, self.spec, self.params)[:, None])
         if bad.any():
             i = int(torch.nonzero(bad)[0])
             design = ", ".join(f"{k}={v:g}" for k, v in self.design(i).items())
@@ -88,9 +90,9 @@ class Evaluation:
                               "model's numerical range")
 
 
-def unreportable(power: Tensor, pc: Tensor, tmax: Tensor, window_s: float) -> Tensor:
+def unreportable(power: Tensor, pc: Tensor, tmax: Tensor, window_s: float | Tensor) -> Tensor:
     """(B,) bool: designs whose average power is not finite, or whose maps hold values
-    outside P_c in [0, 1] and T_max in [0, window]."""
+    outside P_c in [0, 1] and T_max in [0, window] (``window_s`` in s: one, or (B, 1) per design)."""
     bad = bad_power(power)
     bad |= ~((pc >= 0) & (pc <= 1)).all(-1)
     bad |= ~((tmax >= 0) & (tmax <= window_s * (1 + 1e-12))).all(-1)
@@ -110,13 +112,14 @@ def evaluate_designs(
     spec: CoverageSpec = CoverageSpec(),
     device: str | torch.device = "cpu",
 ) -> Evaluation:
-    """Average power and coverage maps for each row of ``params`` (B, D) in one batched pass.
+    """Average power (over each design's own period) and coverage maps (over the window of
+    ``spec``) for each row of ``params`` (B, D; a design without tau gets Table 1's) in one batched pass.
 
     Runs under the hot path's thread policy (:mod:`uavrl.physics.threads`): torch on one thread
     for ops of this size, the kernel on the free cores."""
-    params = torch.as_tensor(params, dtype=torch.float64).reshape(-1, curve.dim)
+    params = curve.complete(params).reshape(-1, curve.dim)
     curve.check_params(params)
-    with hot_path_threads(curve, params.shape[0], spec, device):
+    with hot_path_threads(curve, params.shape[0], spec, device, params):
         power = curve.average_power(params.to(device), energy.method, energy.dt).cpu()
         cov = coverage(curve, params, spec, device)
     return Evaluation(curve, params, energy, spec, power, cov)

@@ -1,5 +1,9 @@
 """Network and airframe constants of the paper's Table 1, with derived quantities.
 
+The flight period tau of Table 1 is a design parameter of every family (``curve.tau``,
+:data:`uavrl.physics.curves.base.TAU`), and the time over which coverage is measured is
+``coverage.horizon``; neither is a scenario constant.
+
 Every field maps one to one onto ``conf/scenario/*.yaml``. Units: seconds (s), metres (m),
 kilograms (kg), m/s^2, decibels (dB) for the SNR values. The ranges keep the model's numbers
 finite: SNRs within +-300 dB (10^+-30), a cell between 1 m and 10 000 km, an altitude below 100 km.
@@ -21,7 +25,6 @@ class Scenario(Settings):
     section = "scenario"
 
     N: int = setting(5, doc="number of UAVs", ge=1, le=10_000, integer=True)
-    tau: float = setting(1000.0, doc="one outbound spiral leg / one oval lap", unit="s", gt=0.0)
     rho: float = setting(4000.0, doc="cell radius", unit="m", ge=1.0, le=1e7)
     H: float = setting(100.0, doc="UAV altitude", unit="m", ge=0.0, le=1e5)
     gamma0_db: float = setting(70.0, doc="reference received SNR at 1 m", unit="dB", ge=-300.0, le=300.0)

@@ -3,19 +3,23 @@
 A family is one subclass of :class:`Curve` (registered with :func:`uavrl.physics.curves.register_curve`)
 plus one YAML file in ``conf/curve/``. The class declares
 
-* ``params``: its design parameters (:class:`Param`: name, unit, default design, search box, allowed
-  range), any number of them; designs are tensors of shape (B, D) with D = ``len(params)``;
+* ``params``: its own design parameters (:class:`Param`: name, unit, default design, search box,
+  allowed range), any number of them. The base class appends the flight period ``tau`` (:data:`TAU`,
+  s) to every family, so designs are tensors of shape (B, D) with D = ``len(params)`` and ``tau`` in
+  the last column; a family reads it per design with :meth:`Curve.tau_of` (it may declare its own
+  ``Param("tau", ...)`` for another default or box, still placed last);
 * ``options``: its convention options, each a tuple of allowed values, the first the default;
 * ``energy_methods``: the average-power methods it offers, the first the default;
 
-and implements the schedule (:meth:`Curve.offsets`, :attr:`Curve.period`) and one UAV's polar state in
-its local time (:meth:`Curve.local_polar`). It may override :meth:`Curve.project` /
+and implements the schedule (:meth:`Curve.offsets`, per design; :meth:`Curve.period`, tau by default)
+and one UAV's polar state in its local time (:meth:`Curve.local_polar`). It may override :meth:`Curve.project` /
 :meth:`Curve.feasible` (a feasible set inside the box, e.g. a <= b), :meth:`Curve.check_design`
 (cross-parameter rules) and :meth:`Curve.average_power` (its own energy methods). Every caller
 (energy, config, environment, scan, optimisers, plots, reports) asks the curve; nothing branches on
 its name.
 
-Shapes: ``params`` (B, D); ``t`` (T,) in s; positions (B, N, T, 2) in m.
+Shapes: ``params`` (B, D); ``t`` (T,) in s; positions (B, N, T, 2) in m. A design of the family's own
+parameters only (B, D - 1) is completed with Table 1's tau (:meth:`Curve.complete`).
 """
 
 from __future__ import annotations
@@ -104,6 +108,11 @@ def polar_to_xy(r: Tensor, psi: Tensor) -> Tensor:
     return out.mul_(r[..., None])
 
 
+TAU = Param("tau", 1000.0, box=(100.0, 4000.0), unit="s", low=0.0, low_open=True,
+            doc="flight period: one outbound spiral leg / one oval lap (Table 1: 1000 s)")
+"""The flight period tau of eq. (2)/(4), a design parameter of every family (``curve.tau``)."""
+
+
 def _first_bad(mask: Tensor) -> int:
     return int(torch.nonzero(mask.reshape(-1))[0].item())
 
@@ -148,15 +157,40 @@ class Curve(ABC):
         raise AttributeError(key)
 
     param_names: ClassVar[tuple[str, ...]] = ()
-    """The parameters' names, in order (set from ``params``)."""
+    """The parameters' names, in order, ``tau`` last (set from ``params``)."""
+    own_names: ClassVar[tuple[str, ...]] = ()
+    """The family's own parameters (all but ``tau``): what a solver searches by default (``curve.search``)."""
     dim: ClassVar[int] = 0
-    """D, the number of design parameters (set from ``params``)."""
+    """D, the number of design parameters, ``tau`` included (set from ``params``)."""
+    tau_index: ClassVar[int] = -1
+    """Column of ``tau`` in a design (the last)."""
 
     def __init_subclass__(cls, **kwargs: object) -> None:
         super().__init_subclass__(**kwargs)
         if "params" in cls.__dict__:
+            own = tuple(p for p in cls.params if p.name != "tau")
+            tau = next((p for p in cls.params if p.name == "tau"), TAU)
+            cls.params = (*own, tau)
             cls.param_names = tuple(p.name for p in cls.params)
+            cls.own_names = tuple(p.name for p in own)
             cls.dim = len(cls.params)
+            cls.tau_index = cls.dim - 1
+
+    def tau_of(self, params: Tensor) -> Tensor:
+        """The flight period tau in s of each design (``params[..., tau]``), shape ``params.shape[:-1]``."""
+        return params[..., self.tau_index]
+
+    def complete(self, params: Tensor) -> Tensor:
+        """Designs (B, D) in float64: a design of the family's own parameters only (B, D - 1) gets
+        the default tau (:data:`TAU`, Table 1) appended; any other width is a ConfigError."""
+        params = torch.as_tensor(params, dtype=torch.float64)
+        if params.shape[-1:] == (self.dim,):
+            return params
+        if params.shape[-1:] == (self.dim - 1,):
+            tau = self.params[self.tau_index].default
+            return torch.cat((params, torch.full_like(params[..., :1], tau)), -1)
+        raise ConfigError(f"curve={self.name}: a design has {self.dim} parameters ({', '.join(self.param_names)}), "
+                          f"or {self.dim - 1} without tau; got {params.shape[-1] if params.dim() else 0}")
 
     # ---- the design space ------------------------------------------------------------------
     def default_design(self) -> Tensor:
@@ -190,7 +224,7 @@ class Curve(ABC):
 
         ``where`` prefixes the message and may contain ``{row}`` (the 0-based row index).
         """
-        params = torch.as_tensor(params, dtype=torch.float64).reshape(-1, self.dim)
+        params = self.complete(params).reshape(-1, self.dim)
         batch = params.shape[0]
         for j, (low, low_open, high, high_open) in enumerate(self.limits()):
             col = params[:, j]
@@ -209,8 +243,9 @@ class Curve(ABC):
     def check_design(self, params: Tensor, where: Where = "") -> None:
         """Cross-parameter rules (none by default); raise ConfigError naming the first bad row."""
 
-    def project(self, params: Tensor) -> Tensor:
-        """The nearest design of the family's feasible set (identity by default; ovals keep a <= b)."""
+    def project(self, params: Tensor, fixed: frozenset[str] = frozenset()) -> Tensor:
+        """The nearest design of the family's feasible set that keeps the parameters named in
+        ``fixed`` (those not searched) as they are (identity by default; ovals keep a <= b)."""
         return params
 
     def feasible(self, params: Tensor) -> Tensor:
@@ -219,13 +254,13 @@ class Curve(ABC):
 
     # ---- schedule -------------------------------------------------------------------------
     @abstractmethod
-    def offsets(self) -> tuple[Tensor, Tensor]:
-        """Start offsets T_i (s) and rotational phases theta_i (rad), each of shape (N,)."""
+    def offsets(self, params: Tensor) -> tuple[Tensor, Tensor]:
+        """Start offsets T_i (s) and rotational phases theta_i (rad) of designs ``params`` (B, D),
+        each broadcastable to (B, N) (the offsets scale with each design's tau)."""
 
-    @property
-    @abstractmethod
-    def period(self) -> float:
-        """Time in s after which every UAV is back where it was (one closed cycle)."""
+    def period(self, params: Tensor) -> Tensor:
+        """(B,): time in s after which every UAV is back where it was (one closed cycle); tau by default."""
+        return self.tau_of(self.complete(params).reshape(-1, self.dim))
 
     # ---- one UAV in its local time ----------------------------------------------------------
     @abstractmethod
@@ -236,11 +271,12 @@ class Curve(ABC):
     def kinematics(self, params: Tensor, t: Tensor, derivatives: bool = False) -> Kinematics:
         """State of all N UAVs at absolute times ``t``: tensors of shape (B, N, T, 2); velocities
         and accelerations only with ``derivatives`` (energy, flight limits)."""
-        params = torch.as_tensor(params, dtype=t.dtype, device=t.device)
-        T_i, theta_i = (x.to(device=t.device, dtype=t.dtype) for x in self.offsets())
-        tl = t[None, None, :] - T_i[None, :, None]  # (1, N, T)
+        params = self.complete(params).reshape(-1, self.dim).to(device=t.device, dtype=t.dtype)
+        shape = (params.shape[0], self.scenario.N)
+        T_i, theta_i = (torch.broadcast_to(x.to(device=t.device, dtype=t.dtype), shape) for x in self.offsets(params))
+        tl = t[None, None, :] - T_i[:, :, None]  # (B, N, T)
         polar = self.local_polar(params[:, None, None, :], tl, derivatives)  # -> (B, N, T)
-        polar.psi = polar.psi + theta_i[None, :, None]
+        polar.psi = polar.psi + theta_i[:, :, None]
         return polar.to_cartesian()
 
     def positions(self, params: Tensor, t: Tensor) -> Tensor:
@@ -262,25 +298,27 @@ class Curve(ABC):
             return self.energy_methods[0]
         return check_choice(f"energy.method (curve={self.name})", method, ("default", *self.energy_methods))
 
-    def energy_span(self, method: str) -> float:
-        """Length in s of the stretch of flight the method samples (``energy.dt`` may not exceed it)."""
-        return self.period
+    def energy_span(self, method: str, params: Tensor) -> Tensor:
+        """(B,): length in s of the stretch of flight the method samples for each design
+        (``energy.dt`` may not exceed it): one period by default."""
+        return self.period(params)
 
-    def check_energy_dt(self, method: str, dt: float) -> None:
-        """``energy.dt`` must be positive and no longer than the sampled span."""
-        span = self.energy_span(self.resolve_method(method))
+    def check_energy_dt(self, method: str, dt: float, params: Tensor) -> None:
+        """``energy.dt`` must be positive and no longer than the shortest sampled span of ``params``."""
+        span = float(self.energy_span(self.resolve_method(method), self.complete(params).reshape(-1, self.dim)).min())
         check_range("energy.dt", dt, low=0.0, low_open=True, high=span)
 
     def average_power(self, params: Tensor, method: str = "default", dt: float = 1.0) -> Tensor:
-        """Average propulsion power in W of one UAV for each design row of ``params`` (B, D).
+        """Average propulsion power in W of one UAV for each design row of ``params`` (B, D),
+        over the design's own period.
 
         All UAVs fly the same path shifted in time and rotated, so one UAV's average is everyone's.
         The base class offers ``exact``: eq. (8) from the exact derivatives at the midpoints of
         ``dt``-long steps over one period.
         """
         method = self.resolve_method(method)
-        self.check_energy_dt(method, dt)
-        params = torch.as_tensor(params, dtype=torch.float64)
+        params = self.complete(params).reshape(-1, self.dim)
+        self.check_energy_dt(method, dt, params)
         return self._exact_power(params, dt)
 
     smooth_pieces: ClassVar[int] = 1
@@ -288,21 +326,45 @@ class Curve(ABC):
     quarters, joined by kinks): the ``exact`` power is sampled piece by piece, never across a join."""
 
     def _exact_power(self, params: Tensor, dt: float) -> Tensor:
-        piece = self.period / self.smooth_pieces
-        local = sample_steps(piece, dt, midpoint=True, like=params)
-        t = torch.cat([k * piece + local for k in range(self.smooth_pieces)])[None, :]
-        kin = self.local_polar(params[:, None, :], t, derivatives=True).to_cartesian()
-        return power_eq8(kin, self.scenario).mean(-1)
+        pieces = self.smooth_pieces
+
+        def power(rows: Tensor, local: Tensor, piece: Tensor) -> Tensor:
+            t = torch.cat([k * piece + local for k in range(pieces)], -1)  # (G, pieces n)
+            kin = self.local_polar(rows[:, None, :], t, derivatives=True).to_cartesian()
+            return power_eq8(kin, self.scenario)
+
+        return sampled_mean(params, self.period(params) / pieces, dt, True, power)
 
 
-def sample_steps(length: float, dt: float, midpoint: bool, like: Tensor) -> Tensor:
-    """Sample times in s that cover ``[0, length]`` with ``n = ceil(length/dt)`` equal steps of
-    ``h = length/n <= dt``: their midpoints ``(j + 1/2) h`` or ends ``(j + 1) h``. (A ``dt`` that does
-    not divide ``length`` neither drops the remainder nor overshoots it.)"""
-    n = max(1, int(math.ceil(length / dt - 1e-9)))
+def step_groups(lengths: Tensor, dt: float) -> dict[int, Tensor]:
+    """Rows of ``lengths`` (B,) (s) grouped by their step count ``n = ceil(length/dt)`` (at least 1)."""
+    groups: dict[int, list[int]] = {}
+    for i, length in enumerate(lengths.tolist()):
+        groups.setdefault(max(1, int(math.ceil(length / dt - 1e-9))), []).append(i)
+    return {n: torch.tensor(rows, dtype=torch.long, device=lengths.device) for n, rows in groups.items()}
+
+
+def sample_steps(length: Tensor, n: int, midpoint: bool) -> Tensor:
+    """(G, n) sample times in s covering ``[0, length]`` of each row of ``length`` (G, 1) with ``n``
+    equal steps of ``h = length/n``: their midpoints ``(j + 1/2) h`` or ends ``(j + 1) h``. (A ``dt``
+    that does not divide the length neither drops the remainder nor overshoots it.)"""
     h = length / n
-    j = torch.arange(n, dtype=like.dtype, device=like.device)
+    j = torch.arange(n, dtype=length.dtype, device=length.device)
     return (j + 0.5) * h if midpoint else (j + 1.0) * h
+
+
+def sampled_mean(params: Tensor, lengths: Tensor, dt: float, midpoint: bool,
+                 power: Callable[[Tensor, Tensor, Tensor], Tensor]) -> Tensor:
+    """(B,): the mean over its samples of ``power(rows, t, length)`` for each design of ``params``
+    (B, D), sampled with ``n = ceil(length/dt)`` equal steps over its own ``lengths`` (B,) (s; see
+    :func:`sample_steps`). Designs are grouped by ``n``, so each is sampled exactly as alone:
+    ``power`` gets the group's rows (G, D), times (G, n) and lengths (G, 1) and returns (G, ...)."""
+    out = torch.empty(params.shape[0], dtype=params.dtype, device=params.device)
+    for n, rows in step_groups(lengths, dt).items():
+        length = lengths.index_select(0, rows)[:, None]
+        sub = params.index_select(0, rows)
+        out[rows] = power(sub, sample_steps(length, n, midpoint), length).mean(-1)
+    return out
 
 
 def sign_of(negative: Tensor, like: Tensor) -> Tensor:

@@ -1,6 +1,7 @@
 """Oval family, eq. (3)-(5): q = a + (b - a) s on each quarter of tau/4, reflected into the four quadrants.
 
-Design (a, b) in m with 0 <= a <= b <= rho (b > 0: a UAV at rest would need infinite power).
+Design (a, b, tau): a, b in m with 0 <= a <= b <= rho (b > 0: a UAV at rest would need infinite
+power), tau > 0 the lap time in s (one closed lap, the period of the motion).
 
 ``traverse``:
 
@@ -10,7 +11,7 @@ Design (a, b) in m with 0 <= a <= b <= rho (b > 0: a UAV at rest would need infi
 
 ``schedule`` places the N copies:
 
-* ``delay``: UAV i at Z(t - T_i), T_i = i tau/N, on one common curve.
+* ``delay``: UAV i at Z(t - T_i), T_i = i tau/N (each design's own tau), on one common curve.
 * ``rotate``: copies rotated by theta_i = 2 pi i/N, all starting together.
 * ``both``: eq. (4) as written, delayed *and* rotated. With the continuous traverse the angle of Z is
   2 pi t/tau, so delay and rotation cancel: all N UAVs sit on one rotating ray (at different radii;
@@ -38,7 +39,7 @@ from uavrl.physics.curves.base import (
     Polar,
     Where,
     design_prefix,
-    sample_steps,
+    sampled_mean,
     sign_of,
 )
 from uavrl.physics.curves.registry import register_curve
@@ -71,25 +72,28 @@ class Oval(Curve):
     def feasible(self, params: Tensor) -> Tensor:
         return params[..., 0] <= params[..., 1]
 
-    def project(self, params: Tensor) -> Tensor:
-        return torch.stack((torch.minimum(params[..., 0], params[..., 1]), params[..., 1]), -1)
+    def project(self, params: Tensor, fixed: frozenset[str] = frozenset()) -> Tensor:
+        """a <= b: a is lowered to b, or, when a is fixed (not searched), b raised to a."""
+        a, b = params[..., 0], params[..., 1]
+        if "a" in fixed and "b" not in fixed:
+            b = torch.maximum(a, b)
+        elif "a" not in fixed:
+            a = torch.minimum(a, b)
+        return torch.stack((a, b, *params[..., 2:].unbind(-1)), -1)
 
-    def offsets(self) -> tuple[Tensor, Tensor]:
-        n, tau = self.scenario.N, self.scenario.tau
-        i = torch.arange(1, n + 1, dtype=torch.float64)
-        zero = torch.zeros(n, dtype=torch.float64)
+    def offsets(self, params: Tensor) -> tuple[Tensor, Tensor]:
+        n = self.scenario.N
+        tau = self.tau_of(params)[:, None]  # (B, 1)
+        i = torch.arange(1, n + 1, dtype=torch.float64, device=params.device)
+        zero = torch.zeros(n, dtype=torch.float64, device=params.device)
         delay = i * tau / n if self.schedule in ("delay", "both") else zero
         phase = 2.0 * math.pi * i / n if self.schedule in ("rotate", "both") else zero
         return delay, phase
 
-    @property
-    def period(self) -> float:
-        return self.scenario.tau
-
     def local_polar(self, params: Tensor, tl: Tensor, derivatives: bool = False) -> Polar:
-        a, b = params[..., 0], params[..., 1]
-        quarter_s = self.scenario.tau / 4.0
-        phase = torch.remainder(tl, self.scenario.tau) / quarter_s  # in [0, 4)
+        a, b, tau = params[..., 0], params[..., 1], self.tau_of(params)
+        quarter_s = tau / 4.0
+        phase = torch.remainder(tl, tau) / quarter_s  # in [0, 4)
         j = torch.floor(phase).clamp(max=3)
         s = phase - j
         odd = (j == 1.0) | (j == 3.0)
@@ -113,16 +117,18 @@ class Oval(Curve):
         dpsi = dpsi_sign * half_pi / quarter_s
         return Polar(r, psi, dr + zero, dpsi + zero, zero, zero)
 
-    def energy_span(self, method: str) -> float:
-        return self.scenario.tau / 4.0 if method == "eq16" else self.period
+    def energy_span(self, method: str, params: Tensor) -> Tensor:
+        return self.period(params) / 4.0 if method == "eq16" else self.period(params)
 
     def average_power(self, params: Tensor, method: str = "default", dt: float = 1.0) -> Tensor:
         method = self.resolve_method(method)
-        self.check_energy_dt(method, dt)
-        params = torch.as_tensor(params, dtype=torch.float64)
+        params = self.complete(params).reshape(-1, self.dim)
+        self.check_energy_dt(method, dt, params)
         if method == "exact":
             return self._exact_power(params, dt)
-        quarter = self.scenario.tau / 4.0
-        t = sample_steps(quarter, dt, midpoint=True, like=params)[None, :]
-        q = params[:, :1] + (params[:, 1:2] - params[:, :1]) * t / quarter
-        return oval_power_eq16(q, self.scenario).mean(-1)
+
+        def power(rows: Tensor, t: Tensor, quarter: Tensor) -> Tensor:
+            q = rows[:, :1] + (rows[:, 1:2] - rows[:, :1]) * t / quarter
+            return oval_power_eq16(q, 4.0 * quarter, self.scenario)
+
+        return sampled_mean(params, self.energy_span(method, params), dt, True, power)

@@ -1,14 +1,14 @@
 """Spiral family, eq. (1)-(2): r = rho sqrt(u), psi = zeta u^(1/(2k)) + theta_i with u = (t - T_i)/tau on a leg.
 
-Design (k, zeta): k > 0 is the radial exponent of Q_s(s) = rho s^k e(zeta s), zeta >= 0 (rad) the
-total turn of one leg. ``wrap`` says what happens after a UAV reaches the edge (u = 1):
+Design (k, zeta, tau): k > 0 is the radial exponent of Q_s(s) = rho s^k e(zeta s), zeta >= 0 (rad)
+the total turn of one leg, tau > 0 (s) the time of one leg. ``wrap`` says what happens after a UAV reaches the edge (u = 1):
 
 * ``period4``: back along Q, out along -Q, back again; local time modulo 4 tau (continuous).
 * ``period2``: out and back along Q only; modulo 2 tau (continuous).
 * ``sawtooth``: always outbound, jumping back to the centre; modulo tau.
 
 The "- k tau" inside the root of eq. (2) is dropped: the text gives radius rho sqrt(t/tau).
-T_i = i tau/(N+1) and theta_i = 2 pi (i-1)/N, i = 1..N, as in the paper.
+T_i = i tau/(N+1) (each design's own tau) and theta_i = 2 pi (i-1)/N, i = 1..N, as in the paper.
 
 Energy methods (each sampled every ``energy.dt`` s at t = dt, 2 dt, ..., tau of one outbound leg):
 
@@ -27,7 +27,7 @@ import math
 import torch
 from torch import Tensor
 
-from uavrl.physics.curves.base import Curve, Param, Polar, sample_steps, sign_of
+from uavrl.physics.curves.base import Curve, Param, Polar, sampled_mean, sign_of
 from uavrl.physics.curves.registry import register_curve
 from uavrl.physics.energy import power_eq8
 
@@ -46,14 +46,14 @@ class Spiral(Curve):
     doc = "Table 2's P1 optimum is the default design (k = 0.77, zeta = 4.2705 pi)."
     LEGS = {"period4": 4, "period2": 2, "sawtooth": 1}
 
-    def offsets(self) -> tuple[Tensor, Tensor]:
-        n, tau = self.scenario.N, self.scenario.tau
-        i = torch.arange(1, n + 1, dtype=torch.float64)
+    def offsets(self, params: Tensor) -> tuple[Tensor, Tensor]:
+        n = self.scenario.N
+        tau = self.tau_of(params)[:, None]  # (B, 1)
+        i = torch.arange(1, n + 1, dtype=torch.float64, device=params.device)
         return i * tau / (n + 1), 2.0 * math.pi * (i - 1) / n
 
-    @property
-    def period(self) -> float:
-        return self.LEGS[self.wrap] * self.scenario.tau
+    def period(self, params: Tensor) -> Tensor:
+        return self.LEGS[self.wrap] * super().period(params)
 
     def leg_polar(self, params: Tensor, u: Tensor, du_dt: Tensor | float, derivatives: bool) -> Polar:
         """Polar state at leg fraction ``u`` in [0, 1] moving with du/dt = ``du_dt`` (1/s)."""
@@ -73,9 +73,9 @@ class Spiral(Curve):
         return Polar(r, psi, r_u * du_dt, psi_u * du_dt, r_uu * du_dt**2, psi_uu * du_dt**2)
 
     def local_polar(self, params: Tensor, tl: Tensor, derivatives: bool = False) -> Polar:
-        tau = self.scenario.tau
+        tau = self.tau_of(params)
         legs = self.LEGS[self.wrap]
-        phase = torch.remainder(tl, self.period) / tau  # in [0, legs)
+        phase = torch.remainder(tl, legs * tau) / tau  # in [0, legs)
         leg = torch.floor(phase).clamp(max=legs - 1)
         frac = phase - leg
         if legs == 1:
@@ -90,14 +90,16 @@ class Spiral(Curve):
         polar.psi = polar.psi + math.pi * mirrored
         return polar
 
-    def energy_span(self, method: str) -> float:
-        return self.scenario.tau  # one outbound leg
+    def energy_span(self, method: str, params: Tensor) -> Tensor:
+        return self.tau_of(self.complete(params).reshape(-1, self.dim))  # one outbound leg
 
     def average_power(self, params: Tensor, method: str = "default", dt: float = 1.0) -> Tensor:
         method = self.resolve_method(method)
-        self.check_energy_dt(method, dt)
-        params = torch.as_tensor(params, dtype=torch.float64)
-        tau = self.scenario.tau
-        t = sample_steps(tau, dt, midpoint=False, like=params)[None, :]
-        kin = self.leg_polar(params[:, None, :], t / tau, 1.0 / tau, derivatives=True).to_cartesian()
-        return power_eq8(kin, self.scenario, kinetic=(method == "leg")).mean(-1)
+        params = self.complete(params).reshape(-1, self.dim)
+        self.check_energy_dt(method, dt, params)
+
+        def power(rows: Tensor, t: Tensor, tau: Tensor) -> Tensor:
+            kin = self.leg_polar(rows[:, None, :], t / tau, 1.0 / tau, derivatives=True).to_cartesian()
+            return power_eq8(kin, self.scenario, kinetic=(method == "leg"))
+
+        return sampled_mean(params, self.energy_span(method, params), dt, False, power)
