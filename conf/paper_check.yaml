@@ -10,7 +10,7 @@ defaults:
   - _self_
 
 energy_dts: [0.1, 1.0, 4.0, 10.0]   # s: power sample steps to try
-windows: [tau, steady]              # coverage windows to try
+windows: [horizon, steady]              # coverage windows to try
 device: cpu
 resume: null
 

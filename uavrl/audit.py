@@ -41,7 +41,7 @@ def audit_row(row: PaperRow, scenario: Scenario, spec: CoverageSpec, energy_dts:
               windows: list[str]) -> dict[str, Any]:
     """All readings of one paper row, the default one, and the closest ones."""
     cls = CURVES[row.curve]
-    params = torch.tensor([[row.design[p] for p in cls.param_names]], dtype=torch.float64)
+    params = torch.tensor([[row.design[p] for p in cls.param_names]], dtype=torch.float64)  # tau: the tables' column
     default_curve = make_curve(row.curve, scenario)
     powers = []
     power_options = [o for o in trajectory_readings(row.curve) if "traverse" in o and o.get("schedule") == "delay"] \
@@ -50,7 +50,7 @@ def audit_row(row: PaperRow, scenario: Scenario, spec: CoverageSpec, energy_dts:
         for opts in power_options:
             c = make_curve(row.curve, scenario, **opts)
             for dt in energy_dts:
-                if dt > c.energy_span(method):
+                if dt > float(c.energy_span(method, params).min()):
                     continue
                 p = float(c.average_power(params, method, dt)[0])
                 powers.append({"method": method, "energy_dt_s": dt, **({"traverse": opts["traverse"]} if opts else {}),
@@ -69,7 +69,7 @@ def audit_row(row: PaperRow, scenario: Scenario, spec: CoverageSpec, energy_dts:
     default = {
         "avg_power_w": next(r["avg_power_w"] for r in powers if r["method"] == default_method and r["energy_dt_s"] == 1.0
                             and r.get("traverse", default_opts.get("traverse")) == default_opts.get("traverse")),
-        "tmax_worst_s": next(r["tmax_worst_s"] for r in tmaxes if r["window"] == "tau"
+        "tmax_worst_s": next(r["tmax_worst_s"] for r in tmaxes if r["window"] == "horizon"
                              and all(r[k] == v for k, v in default_opts.items())),
     }
     return {

@@ -40,8 +40,10 @@ def _text(path: Path, key: str) -> str:
                           "save it as UTF-8 CSV") from None
 
 
-def load_designs(path: str | os.PathLike, curve: Curve, key: str = "designs") -> Tensor:
-    """Read a CSV of designs for ``curve``; returns (B, D) float64, in file order."""
+def load_designs(path: str | os.PathLike, curve: Curve, key: str = "designs", default: Tensor | None = None) -> Tensor:
+    """Read a CSV of designs for ``curve``; returns (B, D) float64, in file order. A header
+    without ``tau`` gives every design the tau of ``default`` (1, D) (the ``curve.tau`` of the
+    run; None: Table 1's)."""
     p = Path(path)
     names = curve.param_names
     if not p.is_file():
@@ -60,9 +62,12 @@ def load_designs(path: str | os.PathLike, curve: Curve, key: str = "designs") ->
     if not rows:
         raise ConfigError(f"{key}={str(path)!r} is empty: need a header {','.join(names)} and rows")
     header = [c.strip() for c in rows[0][1]]
+    if sorted(header) == sorted(curve.own_names):
+        names = curve.own_names
     if sorted(header) != sorted(names):
         shown = ",".join(ascii(c)[1:-1] for c in header)
-        raise ConfigError(f"{key}={str(path)!r} has columns {shown}: allowed {','.join(names)} for curve={curve.name}")
+        raise ConfigError(f"{key}={str(path)!r} has columns {shown}: allowed {','.join(names)} for curve={curve.name} "
+                          "(without tau: every design at curve.tau)")
     cols = [header.index(n) for n in names]
     if len(rows) == 1:
         raise ConfigError(f"{key}={str(path)!r} has a header but no rows")
@@ -78,6 +83,9 @@ def load_designs(path: str | os.PathLike, curve: Curve, key: str = "designs") ->
             values.append(float(cell))
         out.append(values)
     params = torch.tensor(out, dtype=torch.float64)
+    if names == curve.own_names:
+        tau = curve.complete(torch.zeros(1, len(names)))[0, -1] if default is None else default[0, curve.tau_index]
+        params = torch.cat((params, torch.full_like(params[:, :1], float(tau))), -1)
     lines = [line for line, _ in rows[1:]]
     curve.check_params(params, where=lambda row: f"{key}={str(path)!r} line {lines[row]}: ")
     return params

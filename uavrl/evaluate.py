@@ -34,7 +34,7 @@ from uavrl.designs import load_designs
 from uavrl.errors import ConfigError
 from uavrl.experiment import CurveConfig, Physics, build_physics
 from uavrl.physics import evaluate_designs
-from uavrl.physics.coverage import resolve_backend
+from uavrl.physics.coverage import check_resolution, resolve_backend
 from uavrl.physics.evaluator import bad_power
 from uavrl.resources import (
     Limits,
@@ -89,14 +89,15 @@ def prepare(cfg: DictConfig) -> Plan:
     root = settings(EvaluateConfig, cfg, "")
     phys = build_physics(cfg)
     limits = settings(Limits, cfg.limits, "limits")
-    params = load_designs(root.designs, phys.curve) if root.designs is not None else phys.design
-    res = resolution_of(phys.curve, phys.coverage, phys.energy)
+    params = load_designs(root.designs, phys.curve, default=phys.design) if root.designs is not None else phys.design
+    res = resolution_of(phys.curve, phys.coverage, phys.energy, params)
     backend = resolve_backend(phys.coverage.backend, phys.device, phys.scenario.N)
     keys = {"coverage.dt": phys.coverage.dt, "coverage.grid_n": phys.coverage.grid_n, "energy.dt": phys.energy.dt,
-            "scenario.tau": phys.scenario.tau}
+            "curve.tau": float(phys.curve.tau_of(params).max())}
     check_evaluation(res, limits, backend, keys)
     check_time(len(params), res, limits, f"evaluating {len(params)} design(s)",
                "use fewer designs or a coarser resolution (coverage.dt, coverage.grid_n)")
+    check_resolution(phys.curve, phys.coverage, params=params)
     check_powers(phys, params, f"designs={root.designs!r}")
     batch = batch_that_fits(res, limits, backend, root.batch)
     return Plan(phys, params, batch, root.max_plots, limits, res)

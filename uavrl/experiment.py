@@ -71,6 +71,61 @@ class SeededSearchConfig(SearchConfig):
 
 
 @dataclass
+class SearchSpace:
+    """The parameters a solver searches (``curve.search``) inside the full design.
+
+    Solvers move the searched coordinates (M, S) within their box (2, S); :meth:`expand` completes
+    them with the unsearched parameters at their ``curve.<name>`` values into designs (M, D), which
+    is what every objective, tracker and result holds. :meth:`project` never moves an unsearched one.
+    """
+
+    curve: Curve
+    design: Tensor  # (1, D): the design named in curve.*
+    full_box: Tensor  # (2, D): curve.box
+    index: tuple[int, ...]  # columns of the searched parameters, in the family's order
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The searched parameters, in the family's order."""
+        return tuple(self.curve.param_names[j] for j in self.index)
+
+    @property
+    def dim(self) -> int:
+        """S, the number of searched parameters."""
+        return len(self.index)
+
+    @property
+    def fixed(self) -> frozenset[str]:
+        """The parameters no solver moves."""
+        return frozenset(self.curve.param_names) - frozenset(self.names)
+
+    @property
+    def box(self) -> Tensor:
+        """(2, S): the search box of the searched parameters."""
+        return self.full_box[:, list(self.index)]
+
+    def expand(self, x: Tensor) -> Tensor:
+        """Searched coordinates (M, S) -> designs (M, D), the rest at their ``curve.*`` values."""
+        x = torch.as_tensor(x, dtype=torch.float64).reshape(-1, self.dim)
+        out = self.design.to(x.device).expand(x.shape[0], -1).clone()
+        out[:, list(self.index)] = x
+        return out
+
+    def restrict(self, params: Tensor) -> Tensor:
+        """Designs (M, D) -> their searched coordinates (M, S)."""
+        return torch.as_tensor(params, dtype=torch.float64).reshape(-1, self.curve.dim)[:, list(self.index)]
+
+    def project(self, params: Tensor) -> Tensor:
+        """Designs (M, D) with the searched parameters clamped into the box and the design moved
+        onto the family's feasible set (e.g. a <= b) by the searched parameters only."""
+        params = torch.as_tensor(params, dtype=torch.float64).reshape(-1, self.curve.dim).clone()
+        lo, hi = self.box.to(params.device)
+        idx = list(self.index)
+        params[:, idx] = torch.maximum(torch.minimum(params[:, idx], hi), lo)
+        return self.curve.project(params, self.fixed)
+
+
+@dataclass
 class Physics:
     """Everything needed to evaluate designs."""
 
@@ -81,9 +136,42 @@ class Physics:
     energy: EnergySpec
     coverage: CoverageSpec  # the report resolution
     device: str
+    space: SearchSpace  # what the solvers search (curve.search)
 
     def box_dict(self) -> dict[str, list[float]]:
         return {n: [float(self.box[0, j]), float(self.box[1, j])] for j, n in enumerate(self.curve.param_names)}
+
+    def extremes(self) -> Tensor:
+        """(3, D): the design and the two ends of the searched box (the rest at the design): what
+        sizes the windows and spans a search may meet (its shortest and longest tau)."""
+        return extremes(self.space)
+
+    def longest_tau(self) -> float:
+        """The longest flight period in s a search may meet (the design's, or the searched box's top)."""
+        return float(self.curve.tau_of(self.extremes()).max())
+
+
+def extremes(space: SearchSpace) -> Tensor:
+    """See :meth:`Physics.extremes`."""
+    return torch.cat((space.design, space.expand(space.box)))
+
+
+def search_index(curve: Curve, names: Any) -> tuple[int, ...]:
+    """Columns of the parameters ``curve.search`` lists (None: the family's own), in the family's
+    order; ConfigError for an empty list, an unknown or a repeated name."""
+    if names is None:
+        names = list(curve.own_names)
+    names = [str(n) for n in names]
+    shown = f"curve.search=[{','.join(names)}]"
+    allowed = ", ".join(curve.param_names)
+    if not names:
+        raise ConfigError(f"{shown}: allowed a non-empty list of {allowed}")
+    for n in names:
+        if n not in curve.param_names:
+            raise ConfigError(f"{shown}: unknown parameter {n!r} of curve={curve.name}; allowed {allowed}")
+        if names.count(n) > 1:
+            raise ConfigError(f"{shown}: {n!r} is listed twice; list each of {allowed} at most once")
+    return tuple(j for j, n in enumerate(curve.param_names) if n in names)
 
 
 def build_curve(scenario: Scenario, node: DictConfig) -> tuple[Curve, Tensor, Tensor]:
@@ -122,11 +210,13 @@ def build_physics(cfg: DictConfig) -> Physics:
     scenario = settings(Scenario, cfg.scenario, "scenario")
     curve, design, box = build_curve(scenario, cfg.curve)
     energy = settings(EnergySpec, cfg.energy, "energy")
-    curve.check_energy_dt(energy.method, energy.dt)
+    space = SearchSpace(curve, design, box, search_index(curve, cfg.curve.get("search")))
+    corners = extremes(space)
+    curve.check_energy_dt(energy.method, energy.dt, corners)
     spec = settings(CoverageSpec, cfg.coverage, "coverage")
-    check_resolution(curve, spec)
+    check_resolution(curve, spec, params=corners)
     device = check_device(str(cfg.get("device", "cpu")), spec, scenario)
-    return Physics(scenario, curve, design, box, energy, spec, device)
+    return Physics(scenario, curve, design, box, energy, spec, device, space)
 
 
 def build_problem(cfg: DictConfig) -> Problem:

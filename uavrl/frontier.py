@@ -56,14 +56,15 @@ def prepare(cfg: DictConfig) -> Plan:
     s = settings(ParetoSettings, cfg.pareto, "pareto")
     limits = settings(Limits, cfg.limits, "limits")
     backend = resolve_backend(phys.coverage.backend, phys.device, phys.scenario.N)
-    res = resolution_of(phys.curve, phys.coverage, phys.energy)
+    res = resolution_of(phys.curve, phys.coverage, phys.energy, phys.extremes())
     check_evaluation(res, limits, backend, {"coverage.dt": phys.coverage.dt, "coverage.grid_n": phys.coverage.grid_n,
-                                            "energy.dt": phys.energy.dt, "scenario.tau": phys.scenario.tau})
-    total = s.n**phys.curve.dim if s.method == "dense" else s.evaluations
+                                            "energy.dt": phys.energy.dt, "curve.tau": phys.longest_tau()})
+    dim = phys.space.dim  # the searched parameters (curve.search)
+    total = s.n**dim if s.method == "dense" else s.evaluations
     per_design = 8.0 * (2 * phys.curve.dim + 4)  # its parameters (grid and record), T_max, power, front index
     if s.method == "dense":
-        fit = int((limits.memory_bytes() / per_design) ** (1 / phys.curve.dim))
-        check_memory(total * per_design, limits, f"a dense front of {s.n}^{phys.curve.dim} designs",
+        fit = int((limits.memory_bytes() / per_design) ** (1 / dim))
+        check_memory(total * per_design, limits, f"a dense front of {s.n}^{dim} designs",
                      f"use pareto.n <= {fit}")
     else:  # every evaluation is kept; NSGA-II's sorting compares parents and offspring pairwise
         check_memory(total * per_design + 8.0 * (2 * s.pop_size) ** 2, limits,
@@ -81,9 +82,9 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
     with tqdm(total=plan.total, desc=f"{s.method} front {p.curve.name}", unit="design", file=sys.stderr) as bar:
         evaluate = evaluator(p.curve, p.energy, p.coverage, p.device, plan.batch, bar.update)
         if s.method == "dense":
-            points = dense_front(p.curve, p.box, s.n, evaluate)
+            points = dense_front(p.space, s.n, evaluate)
         else:
-            points = nsga2_front(p.curve, p.box, s, evaluate, plan.seed)
+            points = nsga2_front(p.space, s, evaluate, plan.seed)
     front = points.front()
     with open(folder.file("points.npz"), "wb") as fh:
         np.savez(fh, params=points.params, tmax_s=points.tmax_s, power_w=points.power_w, front=front,
@@ -91,7 +92,8 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
     names = p.curve.param_names
     folder.write_json("front.json", {
         "curve": p.curve.name, "method": s.method, "evaluations": int(points.params.shape[0]),
-        "window_s": window_length(p.curve, p.coverage),
+        "searched": list(p.space.names),
+        "window_s": window_length(p.curve, p.coverage, p.extremes()),
         "report_resolution": {"grid_n": p.coverage.grid_n, "dt_s": p.coverage.dt},
         "front": [{**{n: float(points.params[i, j]) for j, n in enumerate(names)},
                    "tmax_worst_s": float(points.tmax_s[i]), "avg_power_w": float(points.power_w[i])} for i in front],

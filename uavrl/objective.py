@@ -26,7 +26,7 @@ from uavrl.problems import BestTracker, Problem, Scores
 def search_spec(phys: Physics, env: EnvSettings) -> CoverageSpec:
     """The coverage resolution solvers search at: the report spec with ``env.grid_n`` and ``env.dt``."""
     spec = dataclasses.replace(phys.coverage, grid_n=env.grid_n, dt=env.dt)
-    check_resolution(phys.curve, spec, section="env")
+    check_resolution(phys.curve, spec, section="env", params=phys.extremes())
     return spec
 
 
@@ -53,9 +53,9 @@ class Objective:
         return {k: torch.cat([p[k] for p in parts]) for k in parts[0]}
 
     def project(self, params: Tensor) -> Tensor:
-        """Clamp designs into ``curve.box`` and onto the family's feasible set (e.g. a <= b)."""
-        lo, hi = self.phys.box.to(params.device, params.dtype)
-        return self.phys.curve.project(torch.maximum(torch.minimum(params, hi), lo))
+        """Clamp the searched parameters of designs (M, D) into ``curve.box`` and move the designs
+        onto the family's feasible set (e.g. a <= b) by those only (:meth:`SearchSpace.project`)."""
+        return self.phys.space.project(params)
 
 
 class BudgetSpent(Exception):

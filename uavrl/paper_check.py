@@ -11,6 +11,7 @@ paper's numbers; which reading comes closest, and the inconsistencies the number
 from __future__ import annotations
 
 import sys
+import dataclasses
 from dataclasses import dataclass
 
 from omegaconf import DictConfig
@@ -33,7 +34,7 @@ class PaperCheckConfig(PhysicsConfig):
 
     energy_dts: tuple[float, ...] = setting(default_factory=lambda: (0.1, 1.0, 4.0, 10.0),
                                             doc="power sample steps to try (s)")
-    windows: tuple[str, ...] = setting(default_factory=lambda: ("tau", "steady"), doc="coverage windows to try")
+    windows: tuple[str, ...] = setting(default_factory=lambda: ("horizon", "steady"), doc="coverage windows to try")
 
     def check(self) -> None:
         dts = tuple(self.energy_dts)
@@ -42,7 +43,7 @@ class PaperCheckConfig(PhysicsConfig):
         object.__setattr__(self, "energy_dts", tuple(float(d) for d in dts))
         ws = tuple(check_choice("windows", w, WINDOWS) for w in self.windows)
         if not ws:
-            raise ConfigError("windows=[]: allowed a non-empty list of tau, steady")
+            raise ConfigError("windows=[]: allowed a non-empty list of horizon, steady")
         object.__setattr__(self, "windows", ws)
 
 
@@ -67,7 +68,7 @@ def prepare(cfg: DictConfig) -> Plan:
     for name in ("spiral", "oval"):
         curve = make_curve(name, scenario)
         for w in root.windows:
-            check_resolution(curve, CoverageSpec(spec.grid_n, spec.dt, w, spec.hole_threshold, spec.backend, spec.threads))
+            check_resolution(curve, dataclasses.replace(spec, window=w))
         res = resolution_of(curve, spec, energy)
         check_evaluation(res, limits, spec.backend, {"coverage.dt": spec.dt, "coverage.grid_n": spec.grid_n})
     return Plan(root, scenario, spec)

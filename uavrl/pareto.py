@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
@@ -25,6 +26,9 @@ from uavrl.physics import CoverageSpec, EnergySpec, evaluate_designs
 from uavrl.physics.curves import Curve
 from uavrl.errors import ConfigError
 from uavrl.settings import Settings, setting
+
+if TYPE_CHECKING:
+    from uavrl.experiment import SearchSpace
 
 
 @dataclass(frozen=True)
@@ -96,30 +100,31 @@ def pareto_indices(f1: np.ndarray, f2: np.ndarray) -> np.ndarray:
     return np.array(keep, dtype=int)
 
 
-def dense_front(curve: Curve, box: Tensor, n: int, evaluate: Evaluate) -> Points:
-    """Every feasible design of an ``n``-per-parameter grid over ``box``, evaluated."""
-    params = grid(grid_axes(box, n))
-    params = params[curve.feasible(params)]
+def dense_front(space: SearchSpace, n: int, evaluate: Evaluate) -> Points:
+    """Every feasible design of an ``n``-per-parameter grid over the searched parameters' box (the
+    rest at their ``curve.*`` values), evaluated; ``params`` are whole designs (M, D)."""
+    params = space.expand(grid(grid_axes(space.box, n)))
+    params = params[space.curve.feasible(params)]
     tmax, power = evaluate(params)
     return Points(params.numpy(), tmax, power)
 
 
-def nsga2_front(curve: Curve, box: Tensor, s: ParetoSettings, evaluate: Evaluate, seed: int) -> Points:
-    """pymoo's NSGA-II on (worst T_max, average power) for ``s.evaluations`` evaluations; returns
-    every design it evaluated (its front is :meth:`Points.front`)."""
+def nsga2_front(space: SearchSpace, s: ParetoSettings, evaluate: Evaluate, seed: int) -> Points:
+    """pymoo's NSGA-II on (worst T_max, average power) over the searched parameters for
+    ``s.evaluations`` evaluations; returns every design it evaluated (its front is :meth:`Points.front`)."""
     from pymoo.algorithms.moo.nsga2 import NSGA2
     from pymoo.core.problem import Problem as PymooProblem
     from pymoo.optimize import minimize
 
-    lo, hi = box[0].numpy(), box[1].numpy()
+    lo, hi = space.box[0].numpy(), space.box[1].numpy()
     seen: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
 
     class TradeOff(PymooProblem):
         def __init__(self) -> None:
-            super().__init__(n_var=curve.dim, n_obj=2, xl=lo, xu=hi)
+            super().__init__(n_var=space.dim, n_obj=2, xl=lo, xu=hi)
 
         def _evaluate(self, x: np.ndarray, out: dict, *args: object, **kwargs: object) -> None:
-            params = curve.project(torch.as_tensor(x, dtype=torch.float64))
+            params = space.project(space.expand(torch.as_tensor(x, dtype=torch.float64)))
             tmax, power = evaluate(params)
             seen.append((params.numpy(), tmax, power))
             out["F"] = np.stack((tmax, np.where(np.isfinite(power), power, 1e30)), -1)

@@ -92,14 +92,16 @@ class Resolution:
         return float(self.points) * self.uavs * self.samples
 
 
-def resolution_of(curve: object, spec: object, energy: object) -> Resolution:
-    """The sizes of one evaluation of ``curve`` at coverage ``spec`` and energy settings ``energy``."""
+def resolution_of(curve: object, spec: object, energy: object, params: object = None) -> Resolution:
+    """The sizes of one evaluation of ``curve`` at coverage ``spec`` and energy settings ``energy``:
+    of the largest of designs ``params`` (the longest window and span; None: the default design)."""
     from uavrl.physics.coverage import window_length
 
     n = spec.grid_n
+    params = curve.complete(curve.default_design() if params is None else params)
     points = int(math.pi / 4 * n * n) + 4 * n
-    samples = math.ceil(window_length(curve, spec) / spec.dt - 1e-9)
-    span = curve.energy_span(curve.resolve_method(energy.method))
+    samples = math.ceil(window_length(curve, spec, params) / spec.dt - 1e-9)
+    span = float(curve.energy_span(curve.resolve_method(energy.method), params).max())
     power_samples = max(1, int(span / energy.dt))
     return Resolution(points, samples, power_samples, curve.scenario.N, curve.dim)
 
@@ -109,7 +111,7 @@ def check_evaluation(res: Resolution, limits: Limits, backend: str, keys: dict[s
     """Refuse a resolution whose single design does not fit in memory.
 
     ``keys`` gives the settings behind it (``{"coverage.dt": 0.1, "coverage.grid_n": 101,
-    "energy.dt": 1.0, "scenario.tau": 1000}``, any of them); the message names the largest
+    "energy.dt": 1.0, "curve.tau": 1000}``, any of them); the message names the largest
     contributor and a value of it that would fit, under its name in ``names`` where the setting
     has another (``{"coverage.dt": "env.dt"}`` for the training resolution).
     """
@@ -126,7 +128,7 @@ def check_evaluation(res: Resolution, limits: Limits, backend: str, keys: dict[s
 
 def _fitting_values(parts: dict[str, float], budget: float, keys: dict[str, float], names: dict[str, str]) -> str:
     """Settings that bring every over-sized part of an evaluation within ``budget`` bytes."""
-    n = {k: names.get(k, k) for k in ("coverage.dt", "coverage.grid_n", "energy.dt", "scenario.tau")}
+    n = {k: names.get(k, k) for k in ("coverage.dt", "coverage.grid_n", "energy.dt", "curve.tau")}
     share = budget / len(parts)
     big = {k: v / share for k, v in parts.items() if v > share}
     fixes, tau_shrink = [], 1.0
@@ -141,8 +143,8 @@ def _fitting_values(parts: dict[str, float], budget: float, keys: dict[str, floa
     if "points" in big and "coverage.grid_n" in keys:
         fixes.append(f"{n['coverage.grid_n']} <= {max(3, int(keys['coverage.grid_n'] / math.sqrt(big['points'])))}")
     text = "use " + " and ".join(fixes) if fixes else "use a coarser resolution"
-    if tau_shrink > 1.0 and "scenario.tau" in keys and "points" not in big:
-        text += f", or {n['scenario.tau']} <= {keys['scenario.tau'] / tau_shrink:.3g}"
+    if tau_shrink > 1.0 and "curve.tau" in keys and "points" not in big:
+        text += f", or {n['curve.tau']} <= {keys['curve.tau'] / tau_shrink:.3g}"
     return text
 
 

@@ -12,7 +12,9 @@ there, so a constrained optimum counts only if it is feasible at the report reso
 * ``feasible``: whether ``best`` meets the problem's constraints; for an infeasible constrained
   problem ``best`` is the design closest to feasibility (least worst T_max), never a penalised
   number dressed as an optimum, and ``least_tmax`` says the best worst T_max reached and where;
-* ``on_box_edge``: the parameters of ``best`` that sit on an edge of ``curve.box`` (``low`` / ``high``),
+* ``searched``: the parameters the solver searched (``curve.search``); ``design`` holds every
+  parameter, the unsearched ones at their ``curve.*`` values;
+* ``on_box_edge``: the searched parameters of ``best`` that sit on an edge of ``curve.box`` (``low`` / ``high``),
   and ``box_edge_widenable``: whether widening the box there can help (not at the family's own limit,
   such as b <= rho, or where a rule such as a <= b stops the design);
 * ``candidates``, ``evaluations`` (the budget's count), ``validation_evaluations``, ``wall_time_s``,
@@ -73,9 +75,12 @@ def validate(phys: Physics, problem: Problem, candidates: list[Candidate], spec:
 
 
 def box_edges(phys: Physics, params: list[float]) -> dict[str, str]:
-    """``{parameter: "low" | "high"}`` for each parameter of ``params`` on an edge of ``curve.box``."""
+    """``{parameter: "low" | "high"}`` for each searched parameter of ``params`` on an edge of
+    ``curve.box`` (an unsearched one is where ``curve.*`` puts it, whatever its box)."""
     out = {}
     for j, name in enumerate(phys.curve.param_names):
+        if name not in phys.space.names:
+            continue
         lo, hi = float(phys.box[0, j]), float(phys.box[1, j])
         tol = EDGE_TOL * (hi - lo)
         if params[j] <= lo + tol:
@@ -115,6 +120,7 @@ def solver_result(kind: str, solver: str, phys: Physics, problem: Problem, track
     out: dict[str, Any] = {
         "kind": kind, "solver": solver, "problem": problem.describe(), "curve": phys.curve.name, "seed": seed,
         "objective_unit": problem.unit, "feasible": bool(best["feasible"]),
+        "searched": list(phys.space.names),
         "design": dict(zip(phys.curve.param_names, params)), "best": best,
         "on_box_edge": box_edges(phys, params),
         "box_edge_widenable": widenable(phys, params, box_edges(phys, params)),

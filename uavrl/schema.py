@@ -66,12 +66,25 @@ def schema_of(cls: type) -> type:
 @cache
 def curve_schema(curve_cls: type) -> type:
     """Schema of ``conf/curve/<name>.yaml``: ``name``, one float per parameter (the default
-    design), one string per convention option, and ``box`` with a [low, high] list per parameter."""
-    box = make_dataclass(f"{curve_cls.__name__}BoxSchema", [(p.name, List[float], field(default=REQUIRED))  # noqa: UP006
-                                                            for p in curve_cls.params])
+    design), one string per convention option, ``search`` (the searched parameters; null: the
+    family's own) and ``box`` with a [low, high] list per parameter.
+
+    The flight period ``tau`` that the base class gives every family has its defaults here
+    (``tau``, ``box.tau`` from :data:`uavrl.physics.curves.base.TAU` or the family's own
+    declaration), so a family's YAML may leave it out; every other key must come from the YAML."""
+    tau = curve_cls.params[curve_cls.tau_index]
+
+    def default(p: Any, value: Any) -> Any:
+        return field(default_factory=lambda: list(value)) if isinstance(value, tuple) else field(default=value)
+
+    box = make_dataclass(f"{curve_cls.__name__}BoxSchema",
+                         [(p.name, List[float], default(p, p.box) if p is tau else field(default=REQUIRED))  # noqa: UP006
+                          for p in curve_cls.params])
     spec: list[tuple[str, Any, Any]] = [("name", str, field(default=REQUIRED))]
-    spec += [(p.name, float, field(default=REQUIRED)) for p in curve_cls.params]
+    spec += [(p.name, float, field(default=p.default) if p is tau else field(default=REQUIRED))
+             for p in curve_cls.params]
     spec += [(k, str, field(default=REQUIRED)) for k in curve_cls.options]
+    spec += [("search", Optional[List[str]], field(default=None))]  # noqa: UP006, UP045
     spec += [("box", box, field(default=REQUIRED))]
     return make_dataclass(f"{curve_cls.__name__}Schema", spec)
 

@@ -7,8 +7,11 @@ defaults:
 name: oval
 a: 2510.0            # m, 0 <= a <= b
 b: 4000.0            # m, 0 < b <= scenario.rho
+tau: 1000.0          # > 0, s: one lap, the period of the motion (Table 1)
 schedule: delay      # delay | rotate | both: how the N copies are placed
 traverse: continuous # continuous | jump: quarters 2 and 4 reversed, or eq. (5) literally
+search: [a, b]       # the parameters every solver searches (the rest stay at their values above); [a, b, tau]: P2 as eq. (15)
 box:                 # search box of every solver: [low, high] per parameter (a <= b is kept)
   a: [0.0, 4000.0]
   b: [50.0, 4000.0]   # b > 0: a UAV at rest would need infinite power
+  tau: [100.0, 4000.0]

@@ -7,7 +7,10 @@ defaults:
 name: spiral
 k: 0.77          # > 0: radial exponent of Q_s(s) = rho s^k e(zeta s)
 zeta: 13.4163    # >= 0, radians: total turn of one leg
+tau: 1000.0      # > 0, s: one outbound leg (Table 1); the period of the motion is 4 tau (wrap period4)
 wrap: period4    # period4 | period2 | sawtooth: what a UAV does after reaching the edge
+search: [k, zeta] # the parameters every solver searches (the rest stay at their values above); [k, zeta, tau]: P1 as eq. (12)
 box:             # search box of every solver: [low, high] per parameter
   k: [0.3, 1.2]
   zeta: [0.0, 70.0]
+  tau: [100.0, 4000.0]

@@ -4,7 +4,6 @@ defaults:
   - _self_
 
 N: 5             # number of UAVs
-tau: 1000.0      # s: one outbound spiral leg / one oval lap
 rho: 4000.0      # m: cell radius
 H: 100.0         # m: UAV altitude
 gamma0_db: 70.0  # dB: reference received SNR at 1 m

@@ -1,8 +1,10 @@
 """A TorchRL environment whose state is a batch of trajectory designs (the paper's MDP, Sec. IV.A).
 
-State: the design's D parameters, normalised to [-1, 1] over ``curve.box``. Action: D normalised
-parameter changes in [-1, 1]; one unit moves a parameter by ``env.step`` times half its box. Designs
-are clamped to the box and projected onto the family's feasible set (a <= b for ovals). Reward: the
+State: the S searched parameters of the design (``curve.search``; the family's own by default),
+normalised to [-1, 1] over ``curve.box``; ``params`` holds the whole design (D, ``tau`` included).
+Action: S normalised parameter changes in [-1, 1]; one unit moves a parameter by ``env.step`` times
+half its box; the unsearched parameters never move. Designs are clamped to the box and projected
+onto the family's feasible set (a <= b for ovals). Reward: the
 problem's (eq. 20-23), from one batched evaluation of all B designs through the shared
 :class:`~uavrl.objective.Objective` at the training resolution. Every evaluated design's scores
 (``objective``, ``feasible``, ``avg_power_w``, ``tmax_worst_s``, ...) are part of the observation,
@@ -53,11 +55,14 @@ class DesignEnv(EnvBase):
     ) -> None:
         super().__init__(device=device, batch_size=torch.Size(batch_size))
         self.objective = objective
-        self.box = objective.phys.box.to(torch.float64)  # (2, D): rows low, high
-        self.dim = objective.phys.curve.dim
+        self.space = objective.phys.space
+        self.box = self.space.box.to(torch.float64)  # (2, S): rows low, high of the searched parameters
+        self.dim = self.space.dim  # S: observation and action
+        self.full_dim = objective.phys.curve.dim  # D: the designs (``params``)
         self.step_size = float(step)
         self.start = check_choice("env.start", start, ("random", "fixed"))
-        self.start_params = None if start_params is None else torch.as_tensor(start_params, dtype=torch.float64).reshape(self.dim)
+        self.start_params = (None if start_params is None
+                             else objective.phys.curve.complete(start_params).reshape(self.full_dim))
         self.score_keys = ("feasible", *objective.problem.score_keys)
         self.evaluations = 0  # designs evaluated by this process (for tests; training counts from the data)
         bs, d, dev = self.batch_size, self.dim, self.device
@@ -66,7 +71,7 @@ class DesignEnv(EnvBase):
                       else Unbounded(shape=(*bs, 1), dtype=f64, device=dev)) for k in self.score_keys}
         self.observation_spec = Composite(
             observation=Bounded(-1.0, 1.0, shape=(*bs, d), dtype=torch.float32, device=dev),
-            params=Unbounded(shape=(*bs, d), dtype=f64, device=dev),
+            params=Unbounded(shape=(*bs, self.full_dim), dtype=f64, device=dev),
             **scores, shape=bs, device=dev,
         )
         self.action_spec = Bounded(-1.0, 1.0, shape=(*bs, d), dtype=torch.float32, device=dev)
@@ -77,19 +82,21 @@ class DesignEnv(EnvBase):
             truncated=Categorical(2, shape=(*bs, 1), dtype=torch.bool, device=dev),
             shape=bs, device=dev,
         )
-        self._params = torch.zeros((*bs, d), dtype=f64, device=dev)
+        self._params = torch.zeros((*bs, self.full_dim), dtype=f64, device=dev)
         self._scores = {k: torch.zeros((*bs, 1), dtype=torch.bool if k == "feasible" else f64, device=dev)
                         for k in self.score_keys}
         self.set_seed(seed)
 
     # ---- parameter space -------------------------------------------------------------------
     def normalise(self, params: torch.Tensor) -> torch.Tensor:
+        """The searched parameters of designs (..., D) in [-1, 1] over their box, (..., S)."""
         lo, hi = self.box.to(params.device)
-        return (2.0 * (params - lo) / (hi - lo) - 1.0).to(torch.float32)
+        searched = params[..., list(self.space.index)]
+        return (2.0 * (searched - lo) / (hi - lo) - 1.0).to(torch.float32)
 
     def _evaluate(self, params: torch.Tensor) -> dict[str, torch.Tensor]:
         """Scores (..., 1) of designs (..., D)."""
-        flat = params.reshape(-1, self.dim)
+        flat = params.reshape(-1, self.full_dim)
         scores = self.objective(flat)
         self.evaluations += flat.shape[0]
         return {k: scores[k].reshape(*params.shape[:-1], 1).to(self.device) for k in self.score_keys}
@@ -104,9 +111,10 @@ class DesignEnv(EnvBase):
 
     def _starts(self, n: int) -> torch.Tensor:
         if self.start == "fixed" and self.start_params is not None:
-            return self.objective.project(self.start_params.expand(n, self.dim).clone())
+            return self.objective.project(self.start_params.expand(n, self.full_dim).clone())
         lo, hi = self.box
-        return self.objective.project(lo + (hi - lo) * torch.rand(n, self.dim, generator=self.rng, dtype=torch.float64))
+        x = lo + (hi - lo) * torch.rand(n, self.dim, generator=self.rng, dtype=torch.float64)
+        return self.objective.project(self.space.expand(x))
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs: object) -> TensorDictBase:
         bs = self.batch_size
@@ -130,7 +138,10 @@ class DesignEnv(EnvBase):
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         action = tensordict.get("action").to(torch.float64).clamp(-1.0, 1.0)
         lo, hi = self.box.to(self.device)
-        self._params = self.objective.project(self._params + action * self.step_size * (hi - lo) / 2.0)
+        moved = self._params.clone()
+        idx = list(self.space.index)
+        moved[..., idx] = moved[..., idx] + action * self.step_size * (hi - lo) / 2.0
+        self._params = self.objective.project(moved.reshape(-1, self.full_dim)).reshape(moved.shape)
         self._scores = self._evaluate(self._params)
         reward = self.objective.problem.reward({k: v[..., 0] for k, v in self._scores.items()})[..., None]
         false = torch.zeros((*self.batch_size, 1), dtype=torch.bool, device=self.device)

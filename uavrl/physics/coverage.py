@@ -52,14 +52,14 @@ class CoverageSpec(Settings):
     dt: float = setting(0.1, doc="time between coverage samples", unit="s", gt=0.0)
     window: str = setting("horizon", doc="horizon: t in [0, coverage.horizon), runs not wrapped | steady: one "
                                          "whole period of each design's motion, runs wrapped", choices=WINDOWS)
-    horizon: float = setting(1000.0, doc="span of the horizon window, the same for every design (Table 1's tau)",
-                             unit="s", gt=0.0)
     hole_threshold: float = setting(0.9, doc="a point with P_c below this is a coverage hole", ge=0.0, le=1.0)
     backend: str = setting("auto", doc="auto: the C kernel on the CPU when it builds, else torch | native | torch",
                            choices=BACKENDS)
     threads: int = setting(0, doc="threads of the C kernel; 0: chosen from the work size and the cores other "
                                   "processes leave free (uavrl.physics.threads)",
                            ge=0, le=1024, integer=True)
+    horizon: float = setting(1000.0, doc="span of the horizon window, the same for every design (Table 1's tau)",
+                             unit="s", gt=0.0)
 
 
 def window_lengths(curve: Curve, spec: CoverageSpec, params: Tensor | None = None) -> Tensor:

@@ -33,9 +33,9 @@ class Search:
 
 def check_report_resolution(phys: Physics, limits: Limits, backend: str) -> Resolution:
     """One design at the report resolution (``coverage.*``) must fit in memory."""
-    res = resolution_of(phys.curve, phys.coverage, phys.energy)
+    res = resolution_of(phys.curve, phys.coverage, phys.energy, phys.extremes())
     check_evaluation(res, limits, backend, {"coverage.dt": phys.coverage.dt, "coverage.grid_n": phys.coverage.grid_n,
-                                            "energy.dt": phys.energy.dt, "scenario.tau": phys.scenario.tau},
+                                            "energy.dt": phys.energy.dt, "curve.tau": phys.longest_tau()},
                      what="one design at the report resolution (coverage.*)")
     return res
 
@@ -49,9 +49,9 @@ def search_setup(cfg: DictConfig) -> Search:
     limits = settings(Limits, cfg.limits, "limits")
     spec = search_spec(phys, env)
     backend = resolve_backend(spec.backend, phys.device, phys.scenario.N)
-    res = resolution_of(phys.curve, spec, phys.energy)
+    res = resolution_of(phys.curve, spec, phys.energy, phys.extremes())
     check_evaluation(res, limits, backend, {"coverage.dt": env.dt, "coverage.grid_n": env.grid_n,
-                                            "energy.dt": phys.energy.dt, "scenario.tau": phys.scenario.tau},
+                                            "energy.dt": phys.energy.dt, "curve.tau": phys.longest_tau()},
                      what="one design at the training resolution (env.grid_n, env.dt)",
                      names={"coverage.dt": "env.dt", "coverage.grid_n": "env.grid_n"})
     check_report_resolution(phys, limits, backend)

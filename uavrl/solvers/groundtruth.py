@@ -16,11 +16,11 @@ import torch
 from omegaconf import DictConfig
 
 from uavrl.config import settings
-from uavrl.experiment import Physics, SearchConfig
+from uavrl.experiment import Physics, SearchConfig, SearchSpace
 from uavrl.groundtruth import ScanSettings, search, zoom
 from uavrl.objective import Objective
 from uavrl.physics import CoverageSpec
-from uavrl.problems import BestTracker, Candidate, Problem
+from uavrl.problems import BestTracker, Candidate, Problem, Scores
 from uavrl.problems.base import nan_as_inf
 from uavrl.resources import PAIR_TESTS_PER_S, batch_that_fits, check_memory, check_time, resolution_of
 from uavrl.results import solver_result, summary_line, validate, write_figures
@@ -33,6 +33,35 @@ class ScanConfig(SearchConfig):
     """``conf/scan.yaml``: its own keys (the groups are validated by their own classes)."""
 
     scan: Any = None
+
+
+@dataclass
+class Subspace:
+    """The scan's view of the searched parameters (``curve.search``): it grids, zooms and scores
+    their coordinates (M, S) while the objective and the tracker see whole designs (M, D)."""
+
+    objective: Objective
+    tracker: BestTracker
+
+    @property
+    def problem(self) -> Problem:
+        return self.tracker.problem
+
+    @property
+    def space(self) -> SearchSpace:
+        return self.objective.phys.space
+
+    def __call__(self, x: torch.Tensor) -> Scores:
+        return self.objective(self.space.expand(x))
+
+    def update(self, x: torch.Tensor, scores: Scores) -> None:
+        self.tracker.update(self.space.expand(x), scores)
+
+    def project(self, x: torch.Tensor) -> torch.Tensor:
+        return self.space.restrict(self.space.project(self.space.expand(x)))
+
+    def feasible(self, x: torch.Tensor) -> torch.Tensor:
+        return self.objective.phys.curve.feasible(self.space.expand(x))
 
 
 @dataclass
@@ -50,7 +79,7 @@ def prepare(cfg: DictConfig) -> Plan:
     base = search_setup(cfg)
     phys, limits, res = base.phys, base.limits, base.resolution
     s = settings(ScanSettings, cfg.scan, "scan")
-    dim = phys.curve.dim
+    dim = phys.space.dim  # a grid over the searched parameters only (3 with tau: a 3-D grid)
     coarse = s.n**dim
     per_design = 16 * 8.0  # its parameters and scores, twice (grid and landscape)
     fit = int((limits.memory_bytes() / per_design) ** (1 / dim))
@@ -58,7 +87,7 @@ def prepare(cfg: DictConfig) -> Plan:
     fit_n = max(2, int((limits.hours * 3600 * PAIR_TESTS_PER_S / max(1.0, res.pair_tests())) ** (1 / dim)))
     check_time(coarse + s.refine_evaluations(dim), res, limits, f"the scan ({s.n}^{dim} coarse designs)",
                f"use scan.n <= {fit_n}")
-    report = resolution_of(phys.curve, phys.coverage, phys.energy)
+    report = resolution_of(phys.curve, phys.coverage, phys.energy, phys.extremes())
     check_time(3 * s.validate + s.polish_evaluations(dim), report, limits,  # validation, polish, re-validation
                f"the validation and polish at the report resolution (scan.polish_top={s.polish_top})",
                "lower scan.polish_top, scan.polish_levels or scan.zoom_n, or coarsen coverage.grid_n / coverage.dt")
@@ -72,14 +101,14 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
     p = plan
     objective = Objective(p.phys, p.problem, p.search, chunk=p.batch)
     tracker = BestTracker(p.problem, keep=p.scan.validate)
-    total = p.coarse + p.scan.refine_evaluations(p.phys.curve.dim)
+    total = p.coarse + p.scan.refine_evaluations(p.phys.space.dim)
     with tqdm(total=total, desc=f"scan {p.problem.name}/{p.phys.curve.name}", unit="design", file=sys.stderr) as bar:
         def progress(n: int) -> None:
             bar.n = tracker.evaluations
             bar.refresh()
 
-        axes, landscape = search(objective, tracker, objective.project, p.phys.curve.feasible, p.phys.box, p.scan,
-                                 progress)
+        sub = Subspace(objective, tracker)
+        axes, landscape = search(sub, sub, sub.project, sub.feasible, p.phys.space.box, p.scan, progress)
     tracker.close_trace()
     val = validate(p.phys, p.problem, tracker.candidates())
     report_evaluations = len(val.ev)
@@ -95,8 +124,8 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
                            validation_evaluations=report_evaluations)
     folder.write_json("result.json", result)
     with open(folder.file("landscape.npz"), "wb") as fh:
-        np.savez(fh, objective=landscape.numpy(), param_names=np.array(p.phys.curve.param_names),
-                 **{f"axis_{n}": a.numpy() for n, a in zip(p.phys.curve.param_names, axes)})
+        np.savez(fh, objective=landscape.numpy(), param_names=np.array(p.phys.space.names),
+                 **{f"axis_{n}": a.numpy() for n, a in zip(p.phys.space.names, axes)})
     if p.figures:
         plot_landscape(folder.file("landscape.png"), p.phys, p.problem, axes, landscape, result)
         write_figures(folder, p.phys, val)
@@ -112,24 +141,26 @@ def polish(p: Plan, val: Any) -> tuple[list[Candidate], int]:
     k = p.scan.polish_top
     if k == 0:
         return [], 0
-    report = Objective(p.phys, p.problem, p.phys.coverage, chunk=p.batch)
     tracker = BestTracker(p.problem, keep=p.scan.validate)
-    cell = (p.phys.box[1] - p.phys.box[0]) / (p.scan.n - 1)
+    sub = Subspace(Objective(p.phys, p.problem, p.phys.coverage, chunk=p.batch), tracker)
+    box = p.phys.space.box
+    cell = (box[1] - box[0]) / (p.scan.n - 1)
     penalised = torch.argsort(nan_as_inf(p.problem.reward_objective(val.scores)), stable=True)
     seeds = list(dict.fromkeys([*val.order[:k].tolist(), *penalised[:k].tolist()]))
     for i in seeds:
-        zoom(report, tracker, report.project, p.phys.box, val.ev.params[i], cell, p.scan.zoom_n, p.scan.polish_levels)
+        centre = p.phys.space.restrict(val.ev.params[i])[0]
+        zoom(sub, sub, sub.project, box, centre, cell, p.scan.zoom_n, p.scan.polish_levels)
     return tracker.candidates(), tracker.evaluations
 
 
 def plot_landscape(path: Any, phys: Physics, problem: Problem, axes: list[torch.Tensor], landscape: torch.Tensor,
                    result: dict[str, Any]) -> None:
-    """The coarse objective over the first two parameters of the box (the minimum over any others),
+    """The coarse objective over the first two searched parameters (the minimum over any others),
     with the validated candidates, the optimum and the paper's design for the problem marked."""
     from uavrl.paper import paper_designs
     from uavrl.plots import plt
 
-    names = phys.curve.param_names
+    names = phys.space.names
     z = landscape.numpy()
     if z.ndim > 2:
         z = z.reshape(z.shape[0], z.shape[1], -1).min(-1)

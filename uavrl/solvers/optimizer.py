@@ -78,11 +78,12 @@ def prepare(cfg: DictConfig) -> Plan:
 
 
 def unit_objective(budget: Budget, phys: Physics, problem: Problem) -> Any:
-    """The optimisers' view: points of [0, 1]^D -> the problem's reward objective (finite)."""
-    lo, hi = phys.box
+    """The optimisers' view: points of [0, 1]^S over the searched parameters' box -> the problem's
+    reward objective (finite); the unsearched parameters stay at their ``curve.*`` values."""
+    lo, hi = phys.space.box
 
     def f(x: np.ndarray) -> np.ndarray:
-        params = lo + (hi - lo) * torch.as_tensor(np.atleast_2d(x), dtype=torch.float64)
+        params = phys.space.expand(lo + (hi - lo) * torch.as_tensor(np.atleast_2d(x), dtype=torch.float64))
         value = problem.reward_objective(budget(params)).numpy()
         return np.where(np.isfinite(value), value, 1e30)
 
@@ -106,7 +107,7 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
             return out
 
         try:
-            make_optimizer(p.optimizer, p.phys.curve.dim, p.seed).run(counted)
+            make_optimizer(p.optimizer, p.phys.space.dim, p.seed).run(counted)
         except BudgetSpent:
             pass
     tracker.close_trace()
