@@ -58,7 +58,7 @@ def test_designs_csv_in_order_and_equal_to_single_runs(tmp_path):
     (["curve=oval", "curve.a=-5"], "curve.a=-5 is out of range"),
     (["curve=oval", "curve.a=3000", "curve.b=2000"], "curve.a=3000 > curve.b=2000"),
     (["curve=oval", "curve.b=4001"], "curve.b=4001 is out of range"),
-    (["scenario.tau=0"], "scenario.tau=0 is out of range"),
+    (["curve.tau=0"], "curve.tau=0 is out of range"),
     (["scenario.N=0"], "scenario.N=0 is out of range"),
     (["coverage.dt=0"], "coverage.dt=0 is out of range"),
     (["energy.dt=0"], "energy.dt=0 is out of range"),

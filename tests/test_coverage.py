@@ -14,6 +14,7 @@ from uavrl.physics import CoverageSpec, Scenario, coverage, evaluate_designs, ma
 from uavrl.physics.coverage import sample_times
 
 F64 = torch.float64
+TAU = 1000.0  # s: Table 1's flight period, the default curve.tau
 BACKENDS = ["native", "torch"]
 CONVENTIONS = [
     ("spiral", {"wrap": "period4"}), ("spiral", {"wrap": "period2"}), ("spiral", {"wrap": "sawtooth"}),
@@ -45,7 +46,7 @@ def test_coverage_radius(scenario):
 
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("name,opts", CONVENTIONS)
-@pytest.mark.parametrize("window", ["tau", "steady"])
+@pytest.mark.parametrize("window", ["horizon", "steady"])
 def test_fast_path_equals_brute_force(scenario, name, opts, window, backend):
     # Same test d^2 <= R^2 in float64 on the same samples: the maps must be identical.
     gen = torch.Generator().manual_seed(hash((name, tuple(opts.items()), window)) % 2**31)
@@ -81,12 +82,12 @@ def test_block_levels_do_not_change_results(scenario, levels, backend):
 
 
 @settings(max_examples=15, deadline=None)
-@given(name=st.sampled_from(["spiral", "oval"]), seed=st.integers(0, 2**31 - 1), window=st.sampled_from(["tau", "steady"]))
+@given(name=st.sampled_from(["spiral", "oval"]), seed=st.integers(0, 2**31 - 1), window=st.sampled_from(["horizon", "steady"]))
 def test_probability_and_outage_bounds(scenario, name, seed, window):
     curve = make_curve(name, scenario)
     spec = CoverageSpec(grid_n=15, dt=5.0, window=window)
     res = coverage(curve, random_designs(name, 2, torch.Generator().manual_seed(seed)), spec)
-    horizon = (scenario.tau if window == "tau" else curve.period)
+    horizon = (TAU if window == "horizon" else float(curve.period(curve.default_design())))
     assert float(res.pc.min()) >= 0.0 and float(res.pc.max()) <= 1.0
     assert float(res.tmax.min()) >= 0.0 and float(res.tmax.max()) <= horizon + 1e-9
     # A point in outage for T_max seconds cannot be covered more than the rest of the time.
@@ -114,7 +115,7 @@ def _rotated_maps(curve, params, spec, angle):
 
 
 @settings(max_examples=10, deadline=None)
-@given(seed=st.integers(0, 2**31 - 1), window=st.sampled_from(["tau", "steady"]), j=st.integers(1, 4))
+@given(seed=st.integers(0, 2**31 - 1), window=st.sampled_from(["horizon", "steady"]), j=st.integers(1, 4))
 def test_rotate_schedule_is_n_fold_symmetric(scenario, seed, window, j):
     # Copies rotated by 2 pi i/N with a common start: turning the cell by 2 pi j/N permutes the UAVs.
     curve = make_curve("oval", scenario, schedule="rotate")

@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 from uavrl.physics import average_power, make_curve, oval_power_eq16, power_eq8, spiral_power_eq13
 
 F64 = torch.float64
+TAU = 1000.0  # s: Table 1's flight period, the default curve.tau
 spiral_params = st.tuples(st.floats(0.2, 3.0), st.floats(0.0, 80.0))
 
 
@@ -19,11 +20,11 @@ def test_eq13_equals_eq8_on_the_spiral(scenario, p, u):
     # Both are exact expressions of the same quantity in float64; only rounding separates them.
     sp = make_curve("spiral", scenario)
     k, zeta = (torch.tensor(x, dtype=F64) for x in p)
-    t = torch.tensor(u * scenario.tau, dtype=F64)
-    kin = sp.leg_polar(torch.stack((k, zeta)), t / scenario.tau, 1.0 / scenario.tau, True).to_cartesian()
+    t = torch.tensor(u * TAU, dtype=F64)
+    kin = sp.leg_polar(torch.stack((k, zeta)), t / TAU, 1.0 / TAU, True).to_cartesian()
     for kinetic in (True, False):
         p8 = power_eq8(kin, scenario, kinetic)
-        p13 = spiral_power_eq13(t, k, zeta, scenario, kinetic)
+        p13 = spiral_power_eq13(t, k, zeta, TAU, scenario, kinetic)
         assert torch.allclose(p8, p13, rtol=1e-9, atol=1e-9 * (1 + abs(float(p13))))
 
 
@@ -34,7 +35,7 @@ def test_eq16_equals_eq8_on_rings(scenario, q, traverse):
     ov = make_curve("oval", scenario, traverse=traverse)
     p = torch.tensor([[q, q]], dtype=F64)
     exact = average_power(ov, p, "exact", 1.0)
-    closed = oval_power_eq16(torch.tensor(q, dtype=F64), scenario)
+    closed = oval_power_eq16(torch.tensor(q, dtype=F64), TAU, scenario)
     eq16 = average_power(ov, p, "eq16", 1.0)
     assert torch.allclose(exact, closed, rtol=1e-10) and torch.allclose(eq16, closed, rtol=1e-10)
 
@@ -93,16 +94,16 @@ def test_leg_integral_diverges_like_minus_one_over_dt(scenario):
     sp = make_curve("spiral", scenario)
     s = scenario
     for dt in (1.0, 0.1, 0.01):
-        n = round(s.tau / dt)
+        n = round(TAU / dt)
         p = torch.tensor([[1.0, 0.0]], dtype=F64)
         diff = float(average_power(sp, p, "leg", dt) - average_power(sp, p, "cycle", dt))
-        assert diff == pytest.approx(-s.m * s.rho**2 * _h(2, n) / (8 * s.tau**2 * dt), rel=1e-9)
+        assert diff == pytest.approx(-s.m * s.rho**2 * _h(2, n) / (8 * TAU**2 * dt), rel=1e-9)
     # The paper's P1 design: same law, dt (leg - cycle) -> -m rho^2 pi^2 / (48 tau^2) = -32.9 W s.
     # The zeta term adds a finite part F (|F| < 10 W), i.e. < 0.03 % of the limit at dt = 1e-3.
     p = torch.tensor([[0.77, 13.4163]], dtype=F64)
     dt = 1e-3
     diff = float(average_power(sp, p, "leg", dt) - average_power(sp, p, "cycle", dt)) * dt
-    assert diff == pytest.approx(-s.m * s.rho**2 * math.pi**2 / (48 * s.tau**2), rel=3e-4)
+    assert diff == pytest.approx(-s.m * s.rho**2 * math.pi**2 / (48 * TAU**2), rel=3e-4)
 
 
 def test_cycle_mean_still_grows_like_one_over_sqrt_dt(scenario):
@@ -115,7 +116,7 @@ def test_cycle_mean_still_grows_like_one_over_sqrt_dt(scenario):
     p = torch.tensor([[1.0, 0.0]], dtype=F64)
     big, small = 1e-2, 1e-3
     growth = float(average_power(sp, p, "cycle", small) - average_power(sp, p, "cycle", big))
-    a = s.c1 * (s.rho**2 / (4 * s.tau)) ** 1.5 / s.tau * 2.612375348685488
+    a = s.c1 * (s.rho**2 / (4 * TAU)) ** 1.5 / TAU * 2.612375348685488
     assert growth == pytest.approx(a * (small**-0.5 - big**-0.5), rel=1e-2)
     assert growth > 10.0
 

@@ -24,11 +24,13 @@ import torch
 from uavrl.physics import CoverageSpec, Scenario, evaluate_designs, make_curve, user_grid
 
 F64 = torch.float64
+TAU = 1000.0  # s: Table 1's flight period, the default curve.tau
 PLUGINS = Path(__file__).resolve().parent / "plugins"
 SEARCHPATH = f"hydra.searchpath=[file://{PLUGINS / 'conf'}]"
 ALL = "wobble,mean_outage,sac_agent"
 TINY = ["coverage.grid_n=11", "coverage.dt=10", "env.grid_n=11", "env.dt=10"]
 NAMES = ["radius", "depth", "surge"]
+DESIGN = [*NAMES, "tau"]  # the plugin's parameters and the flight period the base class adds
 INNER_BOX = "curve.box.radius=[300.0,900.0]"
 """Rings of at most 900 m leave the far edge of the 4000 m cell (coverage radius 3124 m) uncovered most
 of a lap, so every design in this box has a mean outage > 0 and the problem's objective is not flat."""
@@ -93,7 +95,7 @@ def test_wobble_derivatives_match_finite_differences(plugins, spin, p):
     xp, x0, xm = (c.positions(prm, t + d) for d in (h, 0.0, -h))
     vel_fd = (xp - xm) / (2 * h)
     acc_fd = (xp - 2 * x0 + xm) / h**2
-    radius, omega = p[0], 2 * math.pi / s.tau
+    radius, omega = p[0], 2 * math.pi / TAU
     k = 2 * (plugins["wobble"].LOBES + 2) * omega
     speed = float(kin.vel.norm(dim=-1).max())
     dx = torch.finfo(F64).eps * (radius + float(t.max() + h) * speed)
@@ -110,7 +112,7 @@ def test_wobble_stays_inside_the_cell(plugins):
     c = make_curve("wobble", s)
     corners = torch.tensor([[r, d, e] for r in (500.0, s.rho) for d in (0.0, 0.9, 0.999) for e in (0.0, 0.999)],
                            dtype=F64)
-    t = torch.linspace(0.0, 2 * s.tau, 4001, dtype=F64)
+    t = torch.linspace(0.0, 2 * TAU, 4001, dtype=F64)
     r = c.positions(corners, t).norm(dim=-1)  # (B, N, T)
     # r = radius (1 - depth (1 - cos 3 phi)/2) in [radius (1 - depth), radius]; 1e-9 m of rounding
     assert float(r.max()) <= s.rho + 1e-9
@@ -148,7 +150,7 @@ def test_wobble_ring_is_the_oval_ring(plugins):
     rings = torch.tensor([800.0, 3000.0, 4000.0], dtype=F64)
     pw = torch.stack((rings, torch.zeros(3, dtype=F64), torch.zeros(3, dtype=F64)), -1)
     po = torch.stack((rings, rings), -1)
-    t = torch.linspace(0.0, 3 * s.tau, 997, dtype=F64)
+    t = torch.linspace(0.0, 3 * TAU, 997, dtype=F64)
     assert torch.allclose(w.positions(pw, t), o.positions(po, t), rtol=0.0, atol=1e-9)
     assert torch.allclose(w.average_power(pw), o.average_power(po), rtol=1e-12, atol=0.0)
     spec = CoverageSpec(grid_n=21, dt=2.0)
@@ -246,9 +248,9 @@ def _check_problem_result(res: dict, solver: str) -> None:
     assert res["solver"] == solver and res["curve"] == "wobble"
     assert res["problem"]["name"] == "Pcov" and res["problem"]["kind"] == "min_mean_outage"
     assert res["objective_unit"] == "%" and res["problem"]["objective_unit"] == "%"
-    assert list(res["design"]) == NAMES
+    assert list(res["design"]) == DESIGN
     best = res["best"]
-    assert [best[n] for n in NAMES] == list(res["design"].values())
+    assert [best[n] for n in DESIGN] == list(res["design"].values())
     for c in res["candidates"]:
         # the objective is the problem's: 100 (1 - mean P_c), to the rounding of one subtraction
         assert c["objective"] == pytest.approx(100.0 * (1.0 - c["coverage_mean"]), rel=1e-12, abs=1e-12)
@@ -299,7 +301,7 @@ def test_train_plugin_agent_on_plugin_problem_and_family(sac_run):
     res = json.loads((out / "result.json").read_text())
     assert res["solver"] == "sac" and res["curve"] == "wobble"
     assert res["problem"]["name"] == "Pcov" and res["objective_unit"] == "%"
-    assert list(res["design"]) == NAMES and list(res["greedy_final"])[:3] == NAMES
+    assert list(res["design"]) == DESIGN and list(res["greedy_final"])[:4] == DESIGN
     assert res["frames"] == 128
     # 128 frames + resets (16 designs at the start and after each 3-step episode: 8 steps each) +
     # greedy episodes (train=quick: eval_every=2 -> one after batch 2, one at the end; a reset + 3 steps)

@@ -334,7 +334,7 @@ def test_stopped_evaluation_keeps_what_it_computed(tmp_path):
     ("evaluate", ["coverage.grid_n=20000"], "use coverage.grid_n <="),
     ("evaluate", ["coverage.dt=1e-5"], "use coverage.dt >="),
     ("evaluate", ["energy.dt=1e-7"], "use energy.dt >="),
-    ("evaluate", ["scenario.tau=1e9"], "or scenario.tau <="),
+    ("evaluate", ["curve.tau=1e9"], "or curve.tau <="),
     ("evaluate", ["limits.memory_gib=0.05"], "limits.memory_gib allows"),
     ("train", ["train.frames_per_batch=100000"], "exceeds train.total_frames=20000"),
     ("train", ["agent.buffer_size=1e9"], "agent.buffer_size=1e+09: Value"),

@@ -26,6 +26,7 @@ from uavrl.physics.coverage import sample_times, window_length
 from uavrl.train import prepare
 
 F64 = torch.float64
+TAU = 1000.0  # s: Table 1's flight period, the default curve.tau
 ENV = {**os.environ, "WANDB_MODE": "disabled"}
 # train=quick cut down to a few seconds (as in tests/test_train.py)
 TINY = ["train=quick", "train.total_frames=128", "train.init_random_frames=64", "env.grid_n=11", "env.dt=10",
@@ -120,9 +121,11 @@ def test_action_moves_a_parameter_by_step_times_half_its_box(p1):
     for step in (0.1, 0.25):
         env = DesignEnv(obj, step=step, start="fixed", start_params=start, batch_size=(4,))
         td = env.reset()
-        assert torch.equal(td["params"], start.expand(4, 2))
+        assert torch.equal(td["params"], torch.cat((start, torch.tensor([TAU], dtype=F64))).expand(4, 3))
         td["action"] = action
-        got = env.step(td)["next", "params"]
+        full = env.step(td)["next", "params"]
+        assert torch.equal(full[:, 2], torch.full((4,), TAU, dtype=F64))  # tau is not searched: it never moves
+        got = full[:, :2]
         # an action beyond [-1, 1] counts as +-1 (row 3 equals row 0 in k)
         expect = start + action.to(F64).clamp(-1, 1) * step * (hi - lo) / 2
         # float64 sums of numbers below 100: rounding ~1e-14, far below the smallest move (0.0112)
@@ -133,7 +136,7 @@ def test_action_moves_a_parameter_by_step_times_half_its_box(p1):
     td = env.reset()
     td["action"] = torch.tensor([[1.0, -1.0], [-1.0, 1.0]])
     got = env.step(td)["next", "params"]
-    assert torch.equal(got, torch.tensor([[1.2, 0.0], [0.3, 70.0]], dtype=F64))
+    assert torch.equal(got, torch.tensor([[1.2, 0.0, TAU], [0.3, 70.0, TAU]], dtype=F64))
     assert torch.equal(env.step(td)["next", "observation"], torch.tensor([[1.0, -1.0], [-1.0, 1.0]]))
 
 
@@ -213,8 +216,8 @@ def test_policy_delay_zero_is_refused(tmp_path):
 def eq16_terms(s: Scenario) -> tuple[float, float, float]:
     """Eq. (16), P(q) = tau/(2 pi q) (c2 + 16 pi^4 q^2 (c2 + c1 g^2 q^2) / (g^2 tau^4)), is
     A/q + B q + C q^3 with these A, B, C."""
-    return (s.tau * s.c2 / (2 * math.pi), 8 * math.pi**3 * s.c2 / (s.g**2 * s.tau**3),
-            8 * math.pi**3 * s.c1 / s.tau**3)
+    return (TAU * s.c2 / (2 * math.pi), 8 * math.pi**3 * s.c2 / (s.g**2 * TAU**3),
+            8 * math.pi**3 * s.c1 / TAU**3)
 
 
 def eq16_mean(s: Scenario, a: float, b: float) -> float:
@@ -246,7 +249,7 @@ def test_eq16_mean_equals_its_closed_form(scenario, a, b, dt):
     ov = make_curve("oval", scenario)
     got = float(ov.average_power(torch.tensor([[a, b]], dtype=F64), "eq16", dt))
     exact = eq16_mean(scenario, a, b)
-    n = round(scenario.tau / 4 / dt)  # q-cells of width (b - a) dt / (tau/4)
+    n = round(TAU / 4 / dt)  # q-cells of width (b - a) dt / (tau/4)
     # f is convex (f'' > 0), so the midpoint rule lies below the mean, by at most the bound;
     # 1e-12 relative covers the rounding of both sides (the closed form's A ln(b/a)/(b-a) included)
     slack = 1e-12 * exact
@@ -274,8 +277,8 @@ def lap_integral(curve, params: torch.Tensor, s: Scenario, dt: float) -> tuple[t
     """Mean of eq. (8) over one lap by Gauss-Legendre on each smooth quarter (25 panels x 8 nodes),
     the mean of its m A.V part, and E, the leading Euler-Maclaurin term of the midpoint rule's
     error at ``dt``: integral - midpoint sum = dt^2/24 sum_quarters [P'(end) - P'(start)] + O(dt^4)."""
-    t0 = float(curve.offsets()[0][0])  # UAV 0's start: its quarters begin at t0 + j tau/4
-    q = s.tau / 4
+    t0 = float(curve.offsets(curve.complete(params).reshape(-1, curve.dim))[0].reshape(-1)[0])  # UAV 0's start: its quarters begin at t0 + j tau/4
+    q = TAU / 4
     x, w = np.polynomial.legendre.leggauss(8)
     panel = q / 25
     nodes = torch.tensor(np.concatenate([j * panel + (x + 1) / 2 * panel for j in range(25)]), dtype=F64)
@@ -292,7 +295,7 @@ def lap_integral(curve, params: torch.Tensor, s: Scenario, dt: float) -> tuple[t
         start = (-2.5 * pe[:, 0] + 4 * pe[:, 1] - 1.5 * pe[:, 2]) / h
         end = (2.5 * pe[:, 5] - 4 * pe[:, 4] + 1.5 * pe[:, 3]) / h
         slope = slope + end - start
-    return total / s.tau, kin / s.tau, dt**2 / 24 * slope / s.tau
+    return total / TAU, kin / TAU, dt**2 / 24 * slope / TAU
 
 
 OVALS = torch.tensor([[2510.0, 4000.0], [689.45, 3000.15], [50.0, 4000.0], [0.0, 4000.0], [3000.0, 3000.0],
@@ -315,7 +318,7 @@ def test_oval_exact_power_equals_integral_of_eq8(scenario, traverse, schedule, d
     # quarter runs a -> b, gaining m psi'^2 (b^2 - a^2)/2 of kinetic energy, 4 times a lap
     # (7.66 W for Oval 2); for continuous, quarters 2 and 4 give it back.
     a, b = OVALS[:, 0], OVALS[:, 1]
-    gain = 4 * scenario.m * (2 * math.pi / scenario.tau) ** 2 * (b**2 - a**2) / 2 / scenario.tau
+    gain = 4 * scenario.m * (2 * math.pi / TAU) ** 2 * (b**2 - a**2) / 2 / TAU
     expect = gain if traverse == "jump" else torch.zeros_like(gain)
     assert torch.allclose(kinetic, expect, rtol=1e-6, atol=1e-6), (kinetic, expect)
     assert float(gain[0]) == pytest.approx(7.66, abs=0.01)
@@ -368,7 +371,7 @@ def test_steady_window_spans_the_whole_period(scenario, name, opts, period_taus)
     """Catches: window_length / sample_times using tau for ``steady``, or a wrong period
     (e.g. Spiral.LEGS period4 -> 2) in uavrl/physics/coverage.py and curves/."""
     curve = make_curve(name, scenario, **opts)
-    period = period_taus * scenario.tau
+    period = period_taus * TAU
     # the motion really repeats after `period` and not after half of it
     t = torch.linspace(1.0, 997.0, 50, dtype=F64)
     params = torch.tensor([[0.77, 13.4163]] if name == "spiral" else [[2510.0, 4000.0]], dtype=F64)
@@ -384,8 +387,8 @@ def test_steady_window_spans_the_whole_period(scenario, name, opts, period_taus)
     pc, tmax = reference.outage_maps(xy, res.points.numpy(), scenario.coverage_radius_sq, 10.0, True)
     np.testing.assert_array_equal(res.pc[0].numpy(), pc)
     np.testing.assert_array_equal(res.tmax[0].numpy(), tmax)
-    tau_spec = CoverageSpec(grid_n=11, dt=10.0, window="tau")
-    assert window_length(curve, tau_spec) == scenario.tau and not sample_times(curve, tau_spec)[1]
+    tau_spec = CoverageSpec(grid_n=11, dt=10.0, window="horizon")
+    assert window_length(curve, tau_spec) == TAU and not sample_times(curve, tau_spec)[1]
 
 
 # ---- 11 and 12. evaluations counted from the data; the noise schedule in a real run ---------------
@@ -497,15 +500,15 @@ def test_compiled_update_training_completes(tmp_path):
 # ---- the default configuration's numbers --------------------------------------------------------
 def test_default_configuration_reproduces_documented_p1_numbers():
     """docs/physics.md: the paper's P1 design (k = 0.77, zeta = 13.4163) gives 102.2 W (cycle,
-    energy.dt = 1 s) and a worst T_max of 208.4 s at grid 101, coverage.dt 0.1 s (window tau)."""
+    energy.dt = 1 s) and a worst T_max of 208.4 s at grid 101, coverage.dt 0.1 s (window horizon, 1000 s)."""
     from uavrl.experiment import build_physics
 
     phys = build_physics(compose("evaluate", []))
-    assert phys.design.tolist() == [[0.77, 13.4163]]
+    assert phys.design.tolist() == [[0.77, 13.4163, 1000.0]]  # k, zeta, tau (Table 1)
     ev = evaluate_designs(phys.curve, phys.design, phys.energy, phys.coverage)
     s = ev.summary(0)
     expect = {"curve": "spiral", "wrap": "period4", "energy_method": "cycle", "energy_dt_s": 1.0,
-              "coverage_window": "tau", "coverage_dt_s": 0.1, "grid_n": 101, "hole_threshold": 0.9}
+              "coverage_window": "horizon", "coverage_horizon_s": 1000.0, "coverage_dt_s": 0.1, "grid_n": 101, "hole_threshold": 0.9}
     assert {k: s["conventions"].get(k) for k in expect} == expect
     assert round(s["avg_power_w"], 1) == 102.2  # quoted to 0.1 W
     assert s["tmax_worst_s"] == pytest.approx(208.4, abs=1e-9)  # a whole number of 0.1 s samples

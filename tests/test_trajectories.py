@@ -11,6 +11,7 @@ from uavrl.errors import ConfigError
 from uavrl.physics import make_curve
 
 F64 = torch.float64
+TAU = 1000.0  # s: Table 1's flight period, the default curve.tau
 spiral_p = st.tuples(st.floats(0.2, 3.0), st.floats(0.0, 80.0))
 oval_p = st.tuples(st.floats(0.0, 4000.0), st.floats(0.0, 1.0)).map(lambda t: (t[0], t[0] + t[1] * (4000.0 - t[0])))
 WRAPS = ["period4", "period2", "sawtooth"]
@@ -24,11 +25,11 @@ def test_spiral_first_leg_is_eq2(scenario):
     sp = make_curve("spiral", s)
     k, zeta = 0.77, 13.4163
     i = torch.arange(1, s.N + 1, dtype=F64)
-    T_i, theta = i * s.tau / (s.N + 1), 2 * math.pi * (i - 1) / s.N
+    T_i, theta = i * TAU / (s.N + 1), 2 * math.pi * (i - 1) / s.N
     frac = torch.linspace(0.0, 1.0, 17, dtype=F64)[:-1]
     for n in range(s.N):
-        t = T_i[n] + frac * s.tau
-        ss = ((t - T_i[n]) / s.tau) ** (1 / (2 * k))
+        t = T_i[n] + frac * TAU
+        ss = ((t - T_i[n]) / TAU) ** (1 / (2 * k))
         want = torch.stack((s.rho * ss**k * torch.cos(zeta * ss + theta[n]), s.rho * ss**k * torch.sin(zeta * ss + theta[n])), -1)
         got = sp.positions(torch.tensor([[k, zeta]], dtype=F64), t)[0, n]
         assert torch.allclose(got, want, atol=1e-9)
@@ -40,10 +41,10 @@ def test_oval_first_quarter_is_eq4(scenario):
     ov = make_curve("oval", s, schedule="both")
     a, b = 900.0, 3100.0
     i = torch.arange(1, s.N + 1, dtype=F64)
-    T_i, theta = i * s.tau / s.N, 2 * math.pi * i / s.N
+    T_i, theta = i * TAU / s.N, 2 * math.pi * i / s.N
     x = torch.linspace(0.0, 1.0, 11, dtype=F64)[:-1]
     for n in range(s.N):
-        t = T_i[n] + x * s.tau / 4
+        t = T_i[n] + x * TAU / 4
         q = a + (b - a) * x
         ang = math.pi / 2 * x + theta[n]
         want = torch.stack((q * torch.cos(ang), q * torch.sin(ang)), -1)
@@ -89,13 +90,13 @@ def spiral_step_bound(rho: float, k: float, zeta: float, du: float) -> float:
 def test_spiral_moves_continuously(scenario, p, wrap):
     sp = make_curve("spiral", scenario, wrap=wrap)
     h = 0.5
-    assert _max_step(sp, p, h, sp.period) <= spiral_step_bound(scenario.rho, *p, h / scenario.tau) * (1 + 1e-9)
+    assert _max_step(sp, p, h, float(sp.period(sp.default_design()))) <= spiral_step_bound(scenario.rho, *p, h / TAU) * (1 + 1e-9)
 
 
 def test_sawtooth_jumps(scenario):
     # The test above can fail: the sawtooth wrap jumps from the edge back to the centre.
     sp = make_curve("spiral", scenario, wrap="sawtooth")
-    assert _max_step(sp, (0.77, 13.4163), 0.5, sp.period) > 0.9 * scenario.rho
+    assert _max_step(sp, (0.77, 13.4163), 0.5, float(sp.period(sp.default_design()))) > 0.9 * scenario.rho
 
 
 @settings(max_examples=25, deadline=None)
@@ -105,13 +106,13 @@ def test_oval_moves_continuously(scenario, p, schedule):
     ov = make_curve("oval", scenario, schedule=schedule, traverse="continuous")
     a, b = p
     h = 0.5
-    bound = 4 / scenario.tau * ((b - a) + math.pi * b / 2) * h
-    assert _max_step(ov, p, h, scenario.tau) <= bound * (1 + 1e-9) + 1e-9
+    bound = 4 / TAU * ((b - a) + math.pi * b / 2) * h
+    assert _max_step(ov, p, h, TAU) <= bound * (1 + 1e-9) + 1e-9
 
 
 def test_jump_traverse_jumps(scenario):
     ov = make_curve("oval", scenario, traverse="jump")
-    assert _max_step(ov, (1000.0, 3000.0), 0.5, scenario.tau) > 1000.0
+    assert _max_step(ov, (1000.0, 3000.0), 0.5, TAU) > 1000.0
 
 
 def test_schedule_both_puts_uavs_on_one_ray(scenario):

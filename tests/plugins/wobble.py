@@ -1,6 +1,7 @@
 """A third trajectory family for the extension tests: a three-lobed ring with a speed surge.
 
-Design (radius, depth, surge): each UAV flies once round the cell per tau,
+Design (radius, depth, surge, tau): each UAV flies once round the cell per tau (the flight period
+the base class gives every family, read per design with ``tau_of``),
 
     r(t)   = radius (1 - depth (1 - cos(3 phi)) / 2),   phi = omega t,  omega = +-2 pi / tau,
     psi(t) = phi + surge sin(phi),
@@ -44,18 +45,14 @@ class Wobble(Curve):
     options = {"spin": ("ccw", "cw")}
     doc = "A test plugin (tests/plugins/wobble.py): three lobes per lap, non-uniform angular speed."
 
-    def offsets(self) -> tuple[Tensor, Tensor]:
-        n, tau = self.scenario.N, self.scenario.tau
-        i = torch.arange(1, n + 1, dtype=torch.float64)
-        return i * tau / n, torch.zeros(n, dtype=torch.float64)
-
-    @property
-    def period(self) -> float:
-        return self.scenario.tau
+    def offsets(self, params: Tensor) -> tuple[Tensor, Tensor]:
+        n = self.scenario.N
+        i = torch.arange(1, n + 1, dtype=torch.float64, device=params.device)
+        return i * self.tau_of(params)[:, None] / n, torch.zeros(n, dtype=torch.float64, device=params.device)
 
     def local_polar(self, params: Tensor, tl: Tensor, derivatives: bool = False) -> Polar:
         radius, depth, surge = params[..., 0], params[..., 1], params[..., 2]
-        tau = self.scenario.tau
+        tau = self.tau_of(params)
         omega = (2.0 * math.pi / tau) * (1.0 if self.spin == "ccw" else -1.0)
         # every term is 2 pi-periodic in phi, so reducing t modulo tau changes nothing but rounding
         phi = omega * torch.remainder(tl, tau)
