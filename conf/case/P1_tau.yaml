@@ -1,0 +1,12 @@
+# @package _global_
+# P1 as eq. (12) states it: min over tau, k, zeta on the spiral (tau searched in curve.box.tau).
+defaults:
+  - override /problem: P1
+  - override /curve: spiral
+
+curve:
+  search: [k, zeta, tau]
+
+case:
+  name: P1_tau
+  label: P1 (spiral, tau searched)
