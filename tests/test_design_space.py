@@ -286,3 +286,29 @@ def test_p2_with_tau_searched_runs_end_to_end(tmp_path, capsys):
     taus = {c["tau"] for c in r["candidates"]}
     assert len(taus) > 1 and all(100.0 <= t <= 4000.0 for t in taus)
     assert "tau=" in out.out  # the summary line names the period
+
+
+def test_time_steps_are_checked_against_the_shortest_period_a_search_meets():
+    """coverage.dt (steady window) and energy.dt must fit the shortest tau of the design and of the
+    searched box: with tau searched down to 100 s, a spiral's steady window is 400 s long."""
+    base = ["curve=spiral", "coverage.window=steady", "coverage.dt=500"]
+    build_physics(compose("optimize", base))  # tau = 1000 s: a 4000 s window
+    with pytest.raises(ConfigError, match=r"coverage.dt=500 is out of range: .* = 400 \(s\)"):
+        build_physics(compose("optimize", [*base, "curve.search=[k,zeta,tau]"]))
+    with pytest.raises(ConfigError, match="energy.dt=150 is out of range"):
+        build_physics(compose("optimize", ["curve=spiral", "energy.dt=150", "curve.search=[k,zeta,tau]"]))
+    build_physics(compose("optimize", ["curve=spiral", "energy.dt=150", "curve.search=[k,zeta,tau]",
+                                       "curve.box.tau=[150,4000]"]))
+    with pytest.raises(ConfigError, match=r"coverage.dt=5 is out of range: .* \(horizon\) = 4 \(s\)"):
+        build_physics(compose("optimize", ["coverage.dt=5", "coverage.horizon=4"]))
+
+
+def test_a_designs_file_without_tau_is_at_curve_tau(tmp_path):
+    from uavrl.designs import load_designs
+
+    phys = build_physics(compose("evaluate", ["curve=oval", "curve.tau=640"]))
+    path = tmp_path / "d.csv"
+    path.write_text("b,a\n3000,1000\n4000,0\n")
+    assert load_designs(path, phys.curve, default=phys.design).tolist() == [[1000.0, 3000.0, 640.0], [0.0, 4000.0, 640.0]]
+    path.write_text("tau,b,a\n300,3000,1000\n")
+    assert load_designs(path, phys.curve, default=phys.design).tolist() == [[1000.0, 3000.0, 300.0]]

@@ -127,7 +127,7 @@ def planted(opt: torch.Tensor, width: torch.Tensor):
 @pytest.mark.parametrize("refine", ["zoom", "local"])
 def test_refinement_finds_a_planted_optimum_between_grid_points(curve, optimum, refine):
     phys = build_physics(compose("scan", [f"curve={curve}"]))
-    box = phys.box  # the real box: spiral k [0.3, 1.2], zeta [0, 70]; oval a [0, 4000], b [50, 4000]
+    box = phys.space.box  # the real box of the searched k, zeta (spiral: [0.3, 1.2], [0, 70]) or a, b (oval: [0, 4000], [50, 4000])
     width = box[1] - box[0]
     opt = torch.tensor(optimum, dtype=torch.float64)
     s = ScanSettings(n=5, refine=refine, refine_top=2, zoom_n=9, zoom_levels=3, local_evals=200, validate=4)
@@ -141,7 +141,11 @@ def test_refinement_finds_a_planted_optimum_between_grid_points(curve, optimum, 
     score, calls = planted(opt, width)
     problem = MinPower(ProblemConfig())
     tracker = BestTracker(problem, keep=s.validate)
-    project = Objective(phys, problem, phys.coverage).project  # clamp into the box and onto a <= b
+    space = phys.space  # clamp into the box and onto a <= b, in the searched coordinates
+
+    def project(x: torch.Tensor) -> torch.Tensor:
+        return space.restrict(space.project(space.expand(x)))
+
     search(score, tracker, project, phys.curve.feasible, box, s)
     # every design scored was seen by the tracker, and the refinement stays within what it may spend
     assert tracker.evaluations == sum(calls)
@@ -168,7 +172,7 @@ def p4_trap():
     cfg = compose("scan", ["problem=P4", "env.grid_n=11", "env.dt=10", "coverage.grid_n=21", "coverage.dt=2"])
     phys = build_physics(cfg)
     train = search_spec(phys, settings(EnvSettings, cfg.env, "env"))
-    designs = grid(grid_axes(phys.box, 6))
+    designs = phys.space.expand(grid(grid_axes(phys.space.box, 6)))  # tau at curve.tau
     coarse = evaluate_designs(phys.curve, designs, phys.energy, train)
     fine = evaluate_designs(phys.curve, designs, phys.energy, phys.coverage)
     for t_th in sorted(set(coarse.cov.tmax_worst.tolist())):
@@ -234,7 +238,7 @@ def test_tie_break_orders_equal_worst_tmax_by_power():
 
 def test_tie_break_through_validate():
     phys = build_physics(compose("scan", ["problem=P3a", "coverage.grid_n=21", "coverage.dt=2"]))
-    designs = grid(grid_axes(phys.box, 6))
+    designs = phys.space.expand(grid(grid_axes(phys.space.box, 6)))  # tau at curve.tau
     ev = evaluate_designs(phys.curve, designs, phys.energy, phys.coverage)
     t, w = ev.cov.tmax_worst.tolist(), ev.avg_power_w.tolist()
     # T_max is a whole number of coverage.dt: equal worst T_max are equal floats
@@ -288,7 +292,8 @@ def test_scan_flags_the_ring_at_the_box_edge(jobs):
     res, p = finished(jobs, "scan_P2")
     assert res["problem"]["name"] == "P2" and res["curve"] == "oval" and res["feasible"] is True
     assert res["on_box_edge"] == {"a": "high", "b": "high"}
-    assert res["design"] == pytest.approx({"a": 4000.0, "b": 4000.0}, abs=1e-6)
+    assert res["design"] == pytest.approx({"a": 4000.0, "b": 4000.0, "tau": 1000.0}, abs=1e-6)  # tau not searched
+    assert res["searched"] == ["a", "b"]
     line = p.stdout.strip().splitlines()[-1]
     # a = b = rho: b is at the family's limit (b <= rho) and a cannot pass b (a <= b): no advice to widen
     assert "on the box edge (a at its high edge (the family's limit), b at its high edge (the family's limit))" in line
@@ -336,7 +341,7 @@ def test_optimizer_spends_exactly_its_budget(jobs, name):
     assert counts and counts == sorted(counts) and counts[-1] <= BUDGET
     assert counts[-1] == BUDGET  # close_trace: the curve runs to the end of the budget
     assert 1 <= res["validation_evaluations"] <= 4 + 1  # validate=4 (and the least-T_max design)
-    box = {"k": (0.3, 1.2), "zeta": (0.0, 70.0)}
+    box = {"k": (0.3, 1.2), "zeta": (0.0, 70.0), "tau": (1000.0, 1000.0)}  # tau is not searched: curve.tau
     assert all(box[k][0] <= v <= box[k][1] for k, v in res["design"].items())
 
 
