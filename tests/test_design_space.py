@@ -312,3 +312,10 @@ def test_a_designs_file_without_tau_is_at_curve_tau(tmp_path):
     assert load_designs(path, phys.curve, default=phys.design).tolist() == [[1000.0, 3000.0, 640.0], [0.0, 4000.0, 640.0]]
     path.write_text("tau,b,a\n300,3000,1000\n")
     assert load_designs(path, phys.curve, default=phys.design).tolist() == [[1000.0, 3000.0, 300.0]]
+
+
+@pytest.mark.parametrize("case,names", [("P1_tau", ("k", "zeta", "tau")), ("P2_tau", ("a", "b", "tau"))])
+def test_compare_cases_with_tau_searched(case, names):
+    """conf/case/P1_tau.yaml, P2_tau.yaml: the jobs of uavrl.compare search tau too."""
+    phys = build_physics(compose("compare", [f"case={case}", "solver=cmaes"]))
+    assert phys.space.names == names
