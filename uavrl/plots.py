@@ -58,7 +58,8 @@ def plot_paths(path: Path, curve: Curve, params: np.ndarray, samples: int = 4000
     cell edge and every UAV's position at t = 0; the work is bounded for any N."""
     s = curve.scenario
     samples = max(2, min(samples, PATH_POINTS // s.N))
-    t = torch.linspace(0.0, curve.period, samples, dtype=torch.float64)
+    period = float(curve.period(curve.complete(torch.as_tensor(params, dtype=torch.float64)))[0])
+    t = torch.linspace(0.0, period, samples, dtype=torch.float64)
     xy = curve.positions(torch.as_tensor(params, dtype=torch.float64)[None], t)[0].numpy() / 1000.0
     fig, ax = plt.subplots(figsize=(5.6, 5.6), constrained_layout=True)
     edge = np.linspace(0, 2 * np.pi, 361)
@@ -73,7 +74,7 @@ def plot_paths(path: Path, curve: Curve, params: np.ndarray, samples: int = 4000
     ax.set_xlabel("x [km]")
     ax.set_ylabel("y [km]")
     some = f" ({len(shown)} of {xy.shape[0]} UAVs)" if len(shown) < xy.shape[0] else ""
-    ax.set_title(f"{curve.name} paths over {curve.period:g} s{some}: {_title(curve, params)}", fontsize=9)
+    ax.set_title(f"{curve.name} paths over {period:g} s{some}: {_title(curve, params)}", fontsize=9)
     ax.legend(fontsize=7, loc="upper right")
     save_figure(fig, path)
     plt.close(fig)

@@ -86,6 +86,8 @@ class Resolution:
     """The coverage window in s (the longest coverage step); 0: unknown."""
     energy_span_s: float = 0.0
     """The stretch of flight the power method samples in s (the longest energy step); 0: unknown."""
+    window_follows_tau: bool = False
+    """Whether the coverage window is one period of the motion (``steady``), so it scales with ``curve.tau``."""
 
     def bytes_per_design(self, backend: str) -> float:
         """Peak bytes one design adds to a batched evaluation."""
@@ -107,15 +109,18 @@ class Resolution:
         return float(self.points) * self.uavs * self.samples
 
 
-def resolution_of(curve: object, spec: object, energy: object) -> Resolution:
-    """The sizes of one evaluation of ``curve`` at coverage ``spec`` and energy settings ``energy``."""
+def resolution_of(curve: object, spec: object, energy: object, params: object = None) -> Resolution:
+    """The sizes of one evaluation of ``curve`` at coverage ``spec`` and energy settings ``energy``:
+    of the largest of designs ``params`` (the longest window and span; None: the default design)."""
     from uavrl.physics.coverage import window_length
 
-    window = window_length(curve, spec)
+    params = curve.complete(curve.default_design() if params is None else params)
+    window = window_length(curve, spec, params)
     samples = math.ceil(window / spec.dt - 1e-9)
-    span = curve.energy_span(curve.resolve_method(energy.method))
+    span = float(curve.energy_span(curve.resolve_method(energy.method), params).max())
     power_samples = max(1, int(span / energy.dt))
-    return Resolution(grid_points(spec.grid_n), samples, power_samples, curve.scenario.N, curve.dim, window, span)
+    return Resolution(grid_points(spec.grid_n), samples, power_samples, curve.scenario.N, curve.dim, window, span,
+                      spec.window == "steady")
 
 
 def grid_points(n: int) -> int:
@@ -128,7 +133,7 @@ def check_evaluation(res: Resolution, limits: Limits, backend: str, keys: dict[s
     """Refuse a resolution whose single design does not fit in memory.
 
     ``keys`` gives the settings behind it (``{"coverage.dt": 0.1, "coverage.grid_n": 101,
-    "energy.dt": 1.0, "scenario.tau": 1000}``, any of them); the message names the largest
+    "energy.dt": 1.0, "curve.tau": 1000}``, any of them); the message names the largest
     contributor and a value of it that would fit, under its name in ``names`` where the setting
     has another (``{"coverage.dt": "env.dt"}`` for the training resolution).
     """
@@ -158,11 +163,13 @@ def _coarser(res: Resolution, keys: dict[str, float], changes: dict[str, float])
     ``keys``), or None where a value is outside its range (a step longer than what it samples)."""
     samples, power, points = float(res.samples), float(res.power_samples), res.points
     window, span = res.window_s, res.energy_span_s
-    if "scenario.tau" in changes:  # the window and the sampled span scale with tau
-        f = changes["scenario.tau"] / keys["scenario.tau"]
+    if "curve.tau" in changes:  # the sampled span scales with tau, and so does a steady window
+        f = changes["curve.tau"] / keys["curve.tau"]
         if not 0 < f:
             return None
-        samples, power, window, span = samples * f, (power + 1) * f, window * f, span * f
+        power, span = (power + 1) * f, span * f
+        if res.window_follows_tau:
+            samples, window = samples * f, window * f
     if "coverage.dt" in changes:
         samples = samples * keys["coverage.dt"] / changes["coverage.dt"]
     if "energy.dt" in changes:
@@ -175,10 +182,10 @@ def _coarser(res: Resolution, keys: dict[str, float], changes: dict[str, float])
     if (window and dt is not None and dt > window) or (span and edt is not None and edt > span):
         return None
     return Resolution(points, math.ceil(samples - 1e-9), max(1, math.ceil(power - 1e-9)), res.uavs, res.dim,
-                      window, span)
+                      window, span, res.window_follows_tau)
 
 
-_COARSER_IS_LARGER = {"coverage.dt": True, "energy.dt": True, "coverage.grid_n": False, "scenario.tau": False}
+_COARSER_IS_LARGER = {"coverage.dt": True, "energy.dt": True, "coverage.grid_n": False, "curve.tau": False}
 """Whether a coarser (smaller) evaluation has a larger value of the key (a longer step) or a smaller one."""
 
 
@@ -215,7 +222,7 @@ def _fit(res: Resolution, backend: str, keys: dict[str, float], which: tuple[str
 def _fitting_values(res: Resolution, backend: str, limit: float, keys: dict[str, float],
                     names: dict[str, str]) -> str:
     """Settings that bring one design of ``res`` within the memory ``limit``: each alone where one
-    suffices (the largest part first), else the over-sized parts together, then ``scenario.tau``
+    suffices (the largest part first), else the over-sized parts together, then ``curve.tau``
     alone; every value printed is checked against the same estimate (:func:`_fit`)."""
     for target in (FIT_MARGIN * limit, limit):  # a margin where one fits, else the limit itself
         text = _fits_within(res, backend, target, limit, keys, names)
@@ -237,7 +244,7 @@ def _fits_within(res: Resolution, backend: str, target: float, limit: float, key
         big = tuple(k for k in order if parts[k] > share) or tuple(order)
         joint = _fit(res, backend, keys, big, target, limit) if len(big) > 1 else None
         alone = [joint] if joint is not None else []
-    tau = _fit(res, backend, keys, ("scenario.tau",), target, limit) if "scenario.tau" in keys else None
+    tau = _fit(res, backend, keys, ("curve.tau",), target, limit) if "curve.tau" in keys else None
 
     def show(fix: dict[str, float]) -> str:
         return " and ".join(f"{names.get(k, k)} {'>=' if _COARSER_IS_LARGER[k] else '<='} {v:.6g}"

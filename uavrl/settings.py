@@ -102,7 +102,7 @@ class Settings:
         self.check()
 
     def key(self, name: str) -> str:
-        """The config key of field ``name``, e.g. ``scenario.tau``."""
+        """The config key of field ``name``, e.g. ``scenario.rho``."""
         return f"{self.section}.{name}" if self.section else name
 
     def check(self) -> None:

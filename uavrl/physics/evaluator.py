@@ -14,7 +14,7 @@ from torch import Tensor
 
 from uavrl.errors import ConfigError
 from uavrl.physics.bounds import covering_bound, floor_gap
-from uavrl.physics.coverage import CoverageResult, CoverageSpec, coverage, hot_path_threads, window_length
+from uavrl.physics.coverage import CoverageResult, CoverageSpec, coverage, hot_path_threads, window_lengths
 from uavrl.physics.curves.base import Curve, Where, design_prefix
 from uavrl.settings import Settings, setting
 
@@ -52,6 +52,7 @@ class Evaluation:
             "energy_method": self.curve.resolve_method(self.energy.method),
             "energy_dt_s": self.energy.dt,
             "coverage_window": self.spec.window,
+            "coverage_horizon_s": self.spec.horizon,
             "coverage_dt_s": self.spec.dt,
             "grid_n": self.spec.grid_n,
             "hole_threshold": self.spec.hole_threshold,
@@ -91,7 +92,8 @@ class Evaluation:
         possible (:func:`unreportable`); ``floor=False`` lets powers below the level-flight floor pass
         (``uavrl.evaluate`` flags them instead: ``below_level_flight_floor``)."""
         floor_w = self.curve.scenario.level_flight_min_power if floor else -math.inf
-        bad = unreportable(self.avg_power_w, self.cov.pc, self.cov.tmax, window_length(self.curve, self.spec), floor_w)
+        bad = unreportable(self.avg_power_w, self.cov.pc, self.cov.tmax,
+                           window_lengths(self.curve, self.spec, self.params)[:, None], floor_w)
         if bad.any():
             i = int(torch.nonzero(bad)[0])
             design = ", ".join(f"{k}={v:g}" for k, v in self.design(i).items())
@@ -116,16 +118,16 @@ def below_floor(power_w: Tensor, floor_w: float) -> Tensor:
     return torch.isfinite(power_w) & (power_w < floor_w * (1 - FLOOR_RTOL))
 
 
-def impossible(power_w: Tensor, tmax_s: Tensor, window_s: float, floor_w: float) -> Tensor:
+def impossible(power_w: Tensor, tmax_s: Tensor, window_s: float | Tensor, floor_w: float) -> Tensor:
     """(B,) bool: the one physics check of every number a result or a ranking holds: an average power
     (W) that is not finite or is below the level-flight floor ``floor_w`` (W), or a T_max (s; (B, ...))
-    outside [0, ``window_s``]. Every result writer and every ranking asks this."""
+    outside [0, ``window_s``] (s: one, or (B, 1) per design). Every result writer and every ranking asks this."""
     bad = bad_power(power_w) | below_floor(power_w, floor_w)
     t = tmax_s.reshape(len(power_w), -1)
     return bad | ~((t >= 0) & (t <= window_s * (1 + FLOOR_RTOL))).all(-1)
 
 
-def unreportable(power: Tensor, pc: Tensor, tmax: Tensor, window_s: float, floor_w: float) -> Tensor:
+def unreportable(power: Tensor, pc: Tensor, tmax: Tensor, window_s: float | Tensor, floor_w: float) -> Tensor:
     """(B,) bool: :func:`impossible` designs, and those whose maps (or fractions) hold values outside
     P_c in [0, 1]."""
     return impossible(power, tmax, window_s, floor_w) | ~((pc >= 0) & (pc <= 1)).reshape(len(power), -1).all(-1)
@@ -163,13 +165,14 @@ def evaluate_designs(
     spec: CoverageSpec = CoverageSpec(),
     device: str | torch.device = "cpu",
 ) -> Evaluation:
-    """Average power and coverage maps for each row of ``params`` (B, D) in one batched pass.
+    """Average power (over each design's own period) and coverage maps (over the window of
+    ``spec``) for each row of ``params`` (B, D; a design without tau gets Table 1's) in one batched pass.
 
     Runs under the hot path's thread policy (:mod:`uavrl.physics.threads`): torch on one thread
     for ops of this size, the kernel on the free cores."""
-    params = torch.as_tensor(params, dtype=torch.float64).reshape(-1, curve.dim)
+    params = curve.complete(params).reshape(-1, curve.dim)
     curve.check_params(params)
-    with hot_path_threads(curve, params.shape[0], spec, device):
+    with hot_path_threads(curve, params.shape[0], spec, device, params):
         power = curve.average_power(params.to(device), energy.method, energy.dt).cpu()
         cov = coverage(curve, params, spec, device)
     return Evaluation(curve, params, energy, spec, power, cov)
