@@ -166,7 +166,7 @@ def test_config_defaults_are_table_1_and_one_source():
     assert phys.design.tolist() == [[2510.0, 4000.0, 1000.0]]
     assert phys.coverage.window == "horizon" and phys.coverage.horizon == 1000.0
     assert phys.space.names == ("a", "b")
-    assert phys.box_dict()["tau"] == [100.0, 4000.0]
+    assert phys.box[:, phys.curve.param_names.index("tau")].tolist() == [100.0, 4000.0]
     with pytest.raises(ConfigError, match="scenario.tau"):
         compose("evaluate", ["scenario.tau=400"])
 
