@@ -110,33 +110,22 @@ def test_the_paper_phase_alone_gives_a_report_with_its_numbers(tmp_path, inproc)
     assert "jobs/paper/spiral" not in model["missing"] and "jobs/truth/P1" in model["missing"]
 
 
-def _seed(src: Path, dst: Path, phases: tuple[str, ...]) -> None:
-    """Copy the finished jobs of ``phases`` from one reproduction folder into another."""
-    for ph in phases:
-        name = "sweep" if ph.startswith("sweep_") else ph
-        if (src / "jobs" / name).is_dir() and not (dst / "jobs" / name).exists():
-            shutil.copytree(src / "jobs" / name, dst / "jobs" / name, symlinks=True)
-
-
 @pytest.mark.slow
 def test_every_documented_partial_reproduction_runs_at_the_quick_preset(tmp_path):
-    """Each documented combination as a user types it, in its own folder; phases another combination
-    already computed are copied in (and skipped by resume=auto), so each phase computes once."""
+    """Each documented combination as a user types it, one after the other in one folder (a job
+    folder records where its inputs are, so jobs do not move between reproductions): each phase
+    computes once, a later combination skips the jobs an earlier one finished, and each writes its
+    report with none of its own phases missing."""
     small = ["reproduce=quick", "reproduce.problems=[P1,P4]"]
-    done = tmp_path / "all"
-    (done / "jobs").mkdir(parents=True)
-    for k, phases in enumerate([*DOCUMENTED, "reproduce.phases=[audit,paper]"]):
-        names = tuple(phases.split("[", 1)[1].rstrip("]").split(","))
-        rep = tmp_path / f"r{k}"
-        (rep / "jobs").mkdir(parents=True)
-        _seed(done, rep, names)
+    rep = tmp_path / "rep"
+    for phases in DOCUMENTED[:2] + ["reproduce.phases=[audit,paper]", *DOCUMENTED[2:]]:
+        names = phases.split("[", 1)[1].rstrip("]").split(",")
         p = uavrl("reproduce", *small, phases, f"reproduce.dir={rep}", cwd=tmp_path, timeout=1200)
         assert p.returncode == 0, (phases, p.stderr[-3000:])
-        md, model = _report(rep)
+        assert "Traceback" not in p.stderr
+        _, model = _report(rep)
         ran = {m.split("/")[1] for m in model["missing"]}
         assert not ran & {("sweep" if n.startswith("sweep_") else n) for n in names}, (phases, model["missing"])
-        assert "Traceback" not in p.stderr
-        _seed(rep, done, names)
 
 
 # ---- the one physics check ---------------------------------------------------------------------
