@@ -302,3 +302,17 @@ def test_a_checkpoint_with_impossible_progress_is_refused(tmp_path, frames, iter
     state["progress"] = {"frames": 200, "iteration": 200}  # the limits themselves are possible
     ckpt.save(state)
     assert ckpt.load()["progress"]["frames"] == 200
+
+
+def test_a_sweep_interrupted_while_it_validates_says_nothing_was_written(tmp_path):
+    import signal
+
+    from test_faults import start
+
+    proc, _ = start("evaluate", "-m", "coverage.grid_n=11,21", "coverage.dt=10", f"hydra.sweep.dir={tmp_path / 's'}",
+                    cwd=tmp_path, pause="sweep-validated", tmp=tmp_path)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert err.strip().splitlines()[-1] == "uavrl.evaluate: interrupted by signal 2; nothing was written"
+    assert not (tmp_path / "s").exists()

@@ -412,6 +412,7 @@ def main(entry: Entry, argv: list[str] | None = None) -> int:
     validate_only = VALIDATE_FLAG in argv
     argv = [a for a in argv if a != VALIDATE_FLAG]
     interrupt.install()
+    launched = False  # whether a sweep's jobs may have written anything
     try:
         argv, given = flags_first(argv)
         if any(a in MULTIRUN_FLAGS for a in argv):
@@ -445,8 +446,10 @@ def main(entry: Entry, argv: list[str] | None = None) -> int:
             if any(a.startswith("resume=") and a not in ("resume=auto",) for a in argv):
                 raise ConfigError("resume=RUN continues one run and cannot be swept; in a sweep use resume=auto")
             n = _validate_sweep(entry, argv)
+            interrupt.pause_point("sweep-validated")
             _check_sweep_dir(entry, argv)
             print(f"{entry.prog}: {n} sweep job(s) validated", file=sys.stderr)
+            launched = True
             return _hydra(entry, argv)
         return _single(entry, argv)
     except ConfigError as e:
@@ -454,8 +457,7 @@ def main(entry: Entry, argv: list[str] | None = None) -> int:
     except interrupt.Interrupted as e:
         if not getattr(e, "reported", False):
             what = ("the finished jobs are kept: the same command with resume=auto (and the same hydra.sweep.dir) "
-                    "continues the sweep"
-                    if any(a in MULTIRUN_FLAGS for a in argv) else "nothing was written")
+                    "continues the sweep" if launched else "nothing was written")
             print(f"{entry.prog}: interrupted by signal {e.signum}; {what}", file=sys.stderr)
         return 128 + e.signum
     except SystemExit as e:
