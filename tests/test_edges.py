@@ -65,6 +65,13 @@ def test_launcher_settings_in_range_pass():
     cfg = compose("evaluate", ["hydra/launcher=submitit_local", "hydra.launcher.timeout_min=1",
                                "hydra.launcher.nodes=1", "hydra.launcher.gpus_per_node=0"], return_hydra_config=True)
     check_launcher(cfg.hydra.launcher)
+    for launcher, key, edge in (("joblib", "timeout", 0), ("submitit_local", "timeout_min", 0),
+                                ("submitit_slurm", "mem_gb", 0), ("submitit_local", "gpus_per_node", -1),
+                                ("submitit_slurm", "tasks_per_node", 0)):
+        cfg = compose("evaluate", [f"hydra/launcher={launcher}", f"hydra.launcher.{key}={edge}"],
+                      return_hydra_config=True)
+        with pytest.raises(ConfigError, match=f"hydra.launcher.{key}={edge} is out of range"):
+            check_launcher(cfg.hydra.launcher)
 
 
 # ---- Hydra's own flags ---------------------------------------------------------------------------
