@@ -183,8 +183,10 @@ def build_curve(scenario: Scenario, node: DictConfig) -> tuple[Curve, Tensor, Te
     design = torch.tensor([[as_number(f"curve.{p}", values[p]) for p in cls.param_names]], dtype=torch.float64)
     curve.check_params(design)
     rows = []
-    for p in cls.param_names:
+    for p, param in zip(cls.param_names, cls.params):
         lo_hi = values["box"][p]
+        if lo_hi is None:  # box.tau left out of the family's YAML: the declared box
+            lo_hi = list(param.box)
         if len(lo_hi) != 2:
             raise ConfigError(f"curve.box.{p}={lo_hi}: allowed [low, high], two numbers with low < high")
         lo, hi = (as_number(f"curve.box.{p}", x) for x in lo_hi)

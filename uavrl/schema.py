@@ -73,13 +73,10 @@ def curve_schema(curve_cls: type) -> type:
     (``tau``, ``box.tau`` from :data:`uavrl.physics.curves.base.TAU` or the family's own
     declaration), so a family's YAML may leave it out; every other key must come from the YAML."""
     tau = curve_cls.params[curve_cls.tau_index]
-
-    def default(p: Any, value: Any) -> Any:
-        return field(default_factory=lambda: list(value)) if isinstance(value, tuple) else field(default=value)
-
+    # box.tau: null stands for the declared box (a plain default survives the launchers' pickling)
     box = make_dataclass(f"{curve_cls.__name__}BoxSchema",
-                         [(p.name, List[float], default(p, p.box) if p is tau else field(default=REQUIRED))  # noqa: UP006
-                          for p in curve_cls.params])
+                         [(p.name, Optional[List[float]], field(default=None)) if p is tau  # noqa: UP006, UP045
+                          else (p.name, List[float], field(default=REQUIRED)) for p in curve_cls.params])  # noqa: UP006
     spec: list[tuple[str, Any, Any]] = [("name", str, field(default=REQUIRED))]
     spec += [(p.name, float, field(default=p.default) if p is tau else field(default=REQUIRED))
              for p in curve_cls.params]
