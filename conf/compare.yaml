@@ -30,6 +30,7 @@ only_assemble: false
 compile:
   enabled: false
   mode: default
+  warmup: 1
 
 hydra:
   run:

@@ -26,6 +26,7 @@ import torch
 from scipy.stats import t as student_t
 
 from uavrl.compare import beats_truth, headline_cell, summarise
+from uavrl.experiment import SearchSpace
 from uavrl.problems import PROBLEMS
 
 PLUGINS = Path(__file__).resolve().parent / "plugins"
@@ -174,7 +175,8 @@ def test_nsga2_spends_evaluations_not_generations():
     from uavrl.physics.curves import make_curve
 
     curve = make_curve("spiral", Scenario())
-    box = torch.tensor([[0.5, 11.0], [0.9, 15.0]], dtype=torch.float64)
+    box = torch.tensor([[0.5, 11.0, 1000.0], [0.9, 15.0, 1000.0]], dtype=torch.float64)
+    space = SearchSpace(curve, curve.default_design(), box, (0, 1))
     calls = []
 
     def evaluate(params: torch.Tensor) -> tuple[np.ndarray, np.ndarray]:  # a cheap stand-in trade-off
@@ -183,7 +185,7 @@ def test_nsga2_spends_evaluations_not_generations():
         return x[:, 0], 1.0 / x[:, 0] + x[:, 1]
 
     s = ParetoSettings(method="nsga2", pop_size=8, evaluations=24)
-    points = nsga2_front(curve, box, s, evaluate, seed=0)
+    points = nsga2_front(space, s, evaluate, seed=0)
     assert sum(calls) == len(points.params) == 24  # 3 generations of 8, not 24 generations
 
 

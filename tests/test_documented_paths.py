@@ -31,7 +31,7 @@ from uavrl.results import result_fault
 
 ROOT = Path(__file__).resolve().parent.parent
 FLOOR = Scenario().level_flight_min_power
-TAU = Scenario().tau
+TAU = 1000.0  # s: the default curve.tau (Table 1)
 
 
 # ---- partial reproductions ----------------------------------------------------------------------
@@ -357,7 +357,7 @@ def test_mlp_parameters_counts_what_torch_builds():
 
     sizes = [4, 256, 128, 1]
     net = nn.Sequential(*(nn.Linear(a, b) for a, b in zip(sizes[:-1], sizes[1:])))
-    assert mlp_parameters(sizes) == sum(p.numel() for p in net.parameters())
+    assert mlp_parameters(sizes[0], tuple(sizes[1:-1]), sizes[-1]) == sum(p.numel() for p in net.parameters())
 
 
 TRAIN_TINY = ["problem=P1", "train=quick", "train.total_frames=128", "train.init_random_frames=64", "env.grid_n=11",
@@ -392,7 +392,7 @@ def test_the_training_estimate_covers_what_a_run_writes(tmp_path, inproc):
 
 
 @pytest.mark.parametrize("argv", [[], ["compare=quick", "compare.cases=[P1,P3b]", "compare.dir=/a b/c"],
-                                  ["scenario.tau=900", "compare.solvers=[td3]"]])
+                                  ["curve.tau=900", "compare.solvers=[td3]"]])
 def test_the_continue_command_is_the_same_command(argv):
     from uavrl.compare import continue_command
 

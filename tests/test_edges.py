@@ -151,7 +151,6 @@ def _refusal(entry: str, args: list[str]) -> str:
 
 @pytest.mark.parametrize("entry,args,what", [
     ("evaluate", ["coverage.backend=torch", "limits.memory_gib=1", "coverage.grid_n=3000"], "one design needs"),
-    ("evaluate", ["scenario.tau=1e6", "limits.memory_gib=0.1"], "one design needs"),  # two keys together (or tau)
     ("train", ["limits.memory_gib=0.0628"], "at the training resolution"),
     ("train", ["env.dt=0.0001", "limits.memory_gib=0.5"], "at the training resolution"),
 ])
@@ -213,7 +212,7 @@ def test_a_plugin_curve_with_nan_positions_is_refused(tmp_path):
     (tmp_path / "nanpos.py").write_text(NAN_PLUGIN)
     env = {"UAVRL_PLUGINS": "wobble,nanpos", "PYTHONPATH": f"{tmp_path}:{PLUGINS}"}
     p = uavrl("evaluate", *WOBBLE, "curve.radius=3600", *EVAL, cwd=tmp_path, env=env)
-    refused(p, "evaluate", "design radius=3600, depth=0.3, surge=0.3: the UAV positions")
+    refused(p, "evaluate", "design radius=3600, depth=0.3, surge=0.3, tau=1000: the UAV positions")
     assert files(tmp_path) == {"nanpos.py"}
 
 
@@ -238,7 +237,7 @@ def test_nan_positions_give_nan_maps_never_never_covered(monkeypatch):
     assert torch.isfinite(cov.pc[0]).all() and torch.isfinite(cov.tmax[0]).all()
     assert torch.isnan(cov.pc[1]).all() and torch.isnan(cov.tmax[1]).all()
     power = torch.tensor([100.0, 100.0], dtype=torch.float64)
-    assert unreportable(power, cov.pc, cov.tmax, 1000.0).tolist() == [False, True]
+    assert unreportable(power, cov.pc, cov.tmax, 1000.0, Scenario().level_flight_min_power).tolist() == [False, True]
     assert not math.isnan(float(cov.tmax_worst[0]))
 
 

@@ -73,7 +73,7 @@ def prepare(cfg: DictConfig) -> Plan:
         check_evaluation(res, limits, spec.backend, {"coverage.dt": spec.dt, "coverage.grid_n": spec.grid_n})
         for method in curve.energy_methods:  # the audit samples every method at every step of energy_dts
             for dt in root.energy_dts:
-                if dt <= curve.energy_span(method):
+                if dt <= float(curve.energy_span(method, curve.default_design()).min()):
                     check_evaluation(resolution_of(curve, spec, EnergySpec(method, dt)), limits, spec.backend,
                                      {"energy.dt": dt}, what=f"the power reading {method} of {name}",
                                      names={"energy.dt": "every step of energy_dts"})
