@@ -330,6 +330,22 @@ def test_reproduce_refuses_resume_in_its_override_lists_writing_nothing(tmp_path
     assert files(tmp_path) == set()
 
 
+def test_a_sweep_re_run_under_other_physics_is_refused_before_any_job_runs(tmp_path, inproc):
+    """``resume=auto`` over a finished job of other physics: the sweep's validation (and so the
+    reproduction's up-front check, which runs it for every phase) refuses it, before anything runs."""
+    small = ["resume=auto", "coverage.grid_n=11", "coverage.dt=5", "max_plots=0"]
+    code, err = inproc("uavrl.evaluate", *small, f"hydra.run.dir={tmp_path / 'sw' / 'spiral'}")
+    assert code == 0, err
+    before = {p: p.stat().st_mtime_ns for p in (tmp_path / "sw").rglob("*")}
+    sweep = ["-m", *small, f"hydra.sweep.dir={tmp_path / 'sw'}", "hydra.sweep.subdir=${curve.name}", "--validate-only"]
+    code, err = inproc("uavrl.evaluate", *sweep)
+    assert code == 0 and "1 job(s) valid" in err, err  # the same physics: resume=auto continues it
+    code, err = inproc("uavrl.evaluate", *sweep, "scenario.H=200")
+    refused_inproc(code, err, "evaluate", "sweep job 0 of 1 ((defaults)): hydra.sweep.dir=")
+    assert "holds another experiment's run" in err
+    assert {p: p.stat().st_mtime_ns for p in (tmp_path / "sw").rglob("*")} == before
+
+
 def test_paper_check_refuses_a_power_step_that_cannot_fit_writing_nothing(tmp_path):
     p = uavrl("paper_check", "energy_dts=[1e-9]", f"hydra.run.dir={tmp_path / 'a'}", cwd=tmp_path)
     refused(p, "paper_check", "every step of energy_dts >=")
@@ -364,10 +380,21 @@ TRAIN_TINY = ["problem=P1", "train=quick", "train.total_frames=128", "train.init
               "env.dt=10", "env.n_steps=3", "coverage.grid_n=11", "coverage.dt=10", "agent.batch_size=32", "logger=csv"]
 
 
-@pytest.mark.parametrize("entry,args", [("train", TRAIN_TINY), ("evaluate", ["coverage.grid_n=11", "coverage.dt=10"])])
+SMALL = ["env.grid_n=11", "env.dt=10", "coverage.grid_n=11", "coverage.dt=10"]
+TINY_RUNS = {  # entry -> (arguments of a tiny run, the module whose ``outputs`` estimates it)
+    "optimize": ([*SMALL, "optimizer=random", "budget=24", "validate=3"], "uavrl.solvers.optimizer"),
+    "scan": ([*SMALL, "scan.n=5", "scan.refine=none", "scan.validate=3", "scan.refine_top=1", "scan.polish_top=0"],
+             "uavrl.solvers.groundtruth"),
+    "frontier": (["coverage.grid_n=11", "coverage.dt=10", "pareto.n=6"], "uavrl.frontier"),
+    "paper_check": (["coverage.grid_n=11", "coverage.dt=10", "energy_dts=[4.0,10.0]", "windows=[steady]"], "uavrl.paper_check"),
+}
+
+
+@pytest.mark.parametrize("entry,args", [("train", TRAIN_TINY), ("evaluate", ["coverage.grid_n=11", "coverage.dt=10"]),
+                                        *((e, a) for e, (a, _) in TINY_RUNS.items())])
 def test_a_disk_limit_is_refused_before_the_run_folder_exists(tmp_path, inproc, entry, args):
     run = tmp_path / "run"
-    code, err = inproc(f"uavrl.{entry}", *args, f"hydra.run.dir={run}", "limits.disk_gib=0.001")
+    code, err = inproc(f"uavrl.{entry}", *args, f"hydra.run.dir={run}", "limits.disk_gib=0.0001")  # 107 kB
     refused_inproc(code, err, entry, "(limits.disk_gib)")
     assert files(tmp_path) == set()
 
@@ -389,6 +416,28 @@ def test_the_training_estimate_covers_what_a_run_writes(tmp_path, inproc):
     frames = min(plan.agent.buffer_size, plan.total_frames)
     estimate = checkpoint_bytes(2, plan.agent.hidden, frames, agent.frame_bytes(2, len(plan.problem.score_keys) + 1))
     assert ckpt <= estimate <= 1.1 * ckpt
+
+
+@pytest.mark.parametrize("entry", sorted(TINY_RUNS))
+def test_the_disk_estimate_covers_what_a_run_writes(tmp_path, inproc, entry):
+    """A finished tiny run of each entry point: its estimate (``Entry.writes``) bounds every byte it
+    wrote, figures and arrays included, and is not off by more than the fixed allowances (run files
+    256 KiB, figures 1 MiB each) plus a factor of 8 on the rest, so a dropped term shows."""
+    import importlib
+
+    from uavrl.config import compose
+
+    args, module = TINY_RUNS[entry]
+    run = tmp_path / "run"
+    code, err = inproc(f"uavrl.{entry}", *args, f"hydra.run.dir={run}")
+    assert code == 0, err[-2000:]
+    mod = importlib.import_module(module)
+    plan = importlib.import_module(f"uavrl.{entry}").prepare(compose(entry, args))
+    written = sum(p.stat().st_size for p in run.rglob("*") if p.is_file())
+    estimate = mod.outputs(plan).bytes
+    assert written <= estimate, (written, estimate)
+    figures = len(list(run.rglob("*.png")))
+    assert estimate <= 8 * written + 256 * 1024 + figures * 1024**2, (written, estimate)
 
 
 @pytest.mark.parametrize("argv", [[], ["compare=quick", "compare.cases=[P1,P3b]", "compare.dir=/a b/c"],

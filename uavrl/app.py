@@ -280,6 +280,20 @@ def _unchanged_and_done(folder: RunFolder, cfg: DictConfig, entry: Entry, say: b
     return not lost
 
 
+def auto_folder(entry: Entry, cfg: DictConfig, run_dir: Path, key: str) -> RunFolder | None:
+    """The run ``resume=auto`` continues in ``run_dir`` (None when there is none yet); ConfigError
+    (one line) when the folder holds another experiment's run or its inputs changed. Sweep validation
+    calls it too, so a re-run under other physics is refused before any job starts."""
+    if not (run_dir / "run.json").is_file():
+        return None
+    folder = RunFolder.open(run_dir, entry=entry.name, key=key)
+    if folder.info.get("fingerprint") != fingerprint(cfg, entry.may_change):
+        raise ConfigError(f"{key}={str(run_dir)!r} holds another experiment's run (resume=auto continues "
+                          "only the same experiment): choose another folder")
+    check_inputs(entry, folder, cfg)
+    return folder
+
+
 def run_job(entry: Entry, cfg: DictConfig, run_dir: Path, overrides: list[str], *, unique: bool,
             key: str = "hydra.run.dir") -> int:
     """Validate, open (or resume) the run folder, compute; returns the exit status."""
@@ -296,12 +310,7 @@ def run_job(entry: Entry, cfg: DictConfig, run_dir: Path, overrides: list[str], 
         check_inputs(entry, folder, cfg)
         resumed = True
         overrides = list(folder.info.get("overrides", [])) + [o for o in overrides if not o.startswith("resume=")]
-    elif resume == "auto" and (run_dir / "run.json").is_file():
-        folder = RunFolder.open(run_dir, entry=entry.name, key=key)
-        if folder.info.get("fingerprint") != fingerprint(cfg, entry.may_change):
-            raise ConfigError(f"{key}={str(run_dir)!r} holds another experiment's run (resume=auto continues "
-                              "only the same experiment): choose another folder")
-        check_inputs(entry, folder, cfg)
+    elif resume == "auto" and (folder := auto_folder(entry, cfg, run_dir, key)) is not None:
         if _unchanged_and_done(folder, cfg, entry, say=False):  # a finished job of a re-run sweep: nothing to check or do
             print(f"{folder.path} is finished and nothing changed: nothing to do", file=sys.stderr)
             return 0
@@ -379,9 +388,13 @@ def _validate_sweep(entry: Entry, argv: list[str]) -> int:
             cfg = compose(entry.name, job, return_hydra_config=True)
             check_launcher(cfg.hydra.launcher)
             subdir = _job_subdir(cfg, i)
+            sweep_dir = Path(str(cfg.hydra.sweep.dir))
             OmegaConf.set_struct(cfg, False)
             cfg.pop("hydra")
             entry.prepare(cfg)
+            if cfg.get("resume") == "auto":
+                auto_folder(entry, OmegaConf.create(OmegaConf.to_container(cfg, resolve=True)),
+                            sweep_dir / subdir, "hydra.sweep.dir")
         except ConfigError as e:
             raise ConfigError(f"sweep job {i} of {len(jobs)} ({which}): {e}") from None
         if subdir in subdirs:

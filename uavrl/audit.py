@@ -22,7 +22,7 @@ from typing import Any
 import torch
 
 from uavrl.paper import PaperRow, paper_rows
-from uavrl.physics import CURVES, CoverageSpec, Scenario, coverage, make_curve
+from uavrl.physics import CURVES, CoverageSpec, EnergySpec, Scenario, coverage, make_curve
 
 POWER_TOL = 0.01
 """A power reading reproduces the paper's within 1 % (the tables give 3-5 significant digits)."""
@@ -66,11 +66,17 @@ def audit_row(row: PaperRow, scenario: Scenario, spec: CoverageSpec, energy_dts:
                            "diff_s": t - row.tmax_s, "reproduces": abs(t - row.tmax_s) <= TMAX_TOL_S})
     default_method = default_curve.energy_methods[0]
     default_opts = {k: v[0] for k, v in cls.options.items()}
+    # the default reading (the project's defaults: the first method at energy.dt's default step, the
+    # horizon window), computed here when energy_dts or windows leave it out
+    default_dt = EnergySpec().dt
+    power = next((r["avg_power_w"] for r in powers if r["method"] == default_method and r["energy_dt_s"] == default_dt
+                  and r.get("traverse", default_opts.get("traverse")) == default_opts.get("traverse")), None)
+    tmax = next((r["tmax_worst_s"] for r in tmaxes if r["window"] == "horizon"
+                 and all(r[k] == v for k, v in default_opts.items())), None)
     default = {
-        "avg_power_w": next(r["avg_power_w"] for r in powers if r["method"] == default_method and r["energy_dt_s"] == 1.0
-                            and r.get("traverse", default_opts.get("traverse")) == default_opts.get("traverse")),
-        "tmax_worst_s": next(r["tmax_worst_s"] for r in tmaxes if r["window"] == "horizon"
-                             and all(r[k] == v for k, v in default_opts.items())),
+        "avg_power_w": float(default_curve.average_power(params, default_method, default_dt)[0]) if power is None else power,
+        "tmax_worst_s": float(coverage(default_curve, params, replace(spec, window="horizon")).tmax_worst[0])
+        if tmax is None else tmax,
     }
     return {
         "id": row.id, "table": row.table, "label": row.label, "problem": row.problem, "curve": row.curve,

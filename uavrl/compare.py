@@ -118,9 +118,9 @@ def job_prepare(cfg: DictConfig) -> tuple[str, Any]:
 
 
 def job_outputs(prepared: tuple[str, Any]) -> Any:
-    """What the job will write (the agents' checkpoints and logs; None for the other kinds)."""
+    """What the job will write (checkpoints, logs, results, arrays and figures of its kind)."""
     kind, plan = prepared
-    return agent.outputs(plan) if kind == "agent" else None
+    return KINDS[kind].outputs(plan)
 
 
 def job_run(prepared: tuple[str, Any], folder: RunFolder, resumed: bool) -> int:

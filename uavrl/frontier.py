@@ -23,7 +23,10 @@ from uavrl.experiment import CurveConfig, Physics, build_physics, check_searchab
 from uavrl.pareto import ParetoSettings, dense_front, evaluator, nsga2_front
 from uavrl.physics.coverage import resolve_backend, window_length
 from uavrl.resources import (
+    FIGURE_BYTES,
+    RUN_FILES_BYTES,
     Limits,
+    Outputs,
     batch_that_fits,
     check_evaluation,
     check_memory,
@@ -48,6 +51,7 @@ class Plan:
     seed: int
     batch: int
     total: int
+    limits: Limits | None = None
 
 
 def prepare(cfg: DictConfig) -> Plan:
@@ -73,7 +77,20 @@ def prepare(cfg: DictConfig) -> Plan:
                      "use a smaller pareto.pop_size / pareto.evaluations")
     check_time(total, res, limits, f"the {s.method} front ({total} designs at the report resolution)",
                "use a smaller pareto.n / pareto.evaluations or a coarser coverage.*")
-    return Plan(phys, s, root.seed, batch_that_fits(res, limits, backend, s.batch), total)
+    return Plan(phys, s, root.seed, batch_that_fits(res, limits, backend, s.batch), total, limits)
+
+
+FRONT_POINT_BYTES = 512
+"""One design of the front in front.json (its parameters, T_max and power), with slack."""
+
+
+def outputs(plan: Plan) -> Outputs:
+    """points.npz (every evaluated design's parameters, T_max, power and front index, float64), front.json
+    (every design at most on the front), front.png and the run's files."""
+    per_design = 8.0 * (plan.phys.curve.dim + 3) + FRONT_POINT_BYTES
+    return Outputs(plan.total * per_design + FIGURE_BYTES + RUN_FILES_BYTES, plan.limits,
+                   f"the {plan.pareto.method} front ({plan.total} designs)",
+                   "use a smaller pareto.n / pareto.evaluations")
 
 
 def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
@@ -123,7 +140,7 @@ def plot_front(path: Any, curve: str, method: str, points: Any, front: np.ndarra
 
 
 ENTRY = app.Entry("frontier", prepare, run, may_change=("limits", "pareto.batch"), doc=__doc__,
-                  outputs=("front.json", "points.npz"))
+                  outputs=("front.json", "points.npz"), writes=outputs)
 
 
 def main(argv: list[str] | None = None) -> int:

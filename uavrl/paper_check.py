@@ -23,7 +23,8 @@ from uavrl.errors import ConfigError, check_choice
 from uavrl.experiment import PhysicsConfig
 from uavrl.physics import CoverageSpec, Scenario
 from uavrl.physics.coverage import WINDOWS
-from uavrl.resources import Limits, check_evaluation, resolution_of
+from uavrl.paper import paper_rows
+from uavrl.resources import RUN_FILES_BYTES, Limits, Outputs, check_evaluation, resolution_of
 from uavrl.runs import RunFolder
 from uavrl.settings import setting
 
@@ -52,6 +53,7 @@ class Plan:
     root: PaperCheckConfig
     scenario: Scenario
     spec: CoverageSpec
+    limits: Limits | None = None
 
 
 def prepare(cfg: DictConfig) -> Plan:
@@ -77,7 +79,20 @@ def prepare(cfg: DictConfig) -> Plan:
                     check_evaluation(resolution_of(curve, spec, EnergySpec(method, dt)), limits, spec.backend,
                                      {"energy.dt": dt}, what=f"the power reading {method} of {name}",
                                      names={"energy.dt": "every step of energy_dts"})
-    return Plan(root, scenario, spec)
+    return Plan(root, scenario, spec, limits)
+
+
+READING_BYTES = 1024
+"""One reading of one paper row (a power or coverage number with its conventions) in audit.json and
+AUDIT.md together, with slack."""
+
+
+def outputs(plan: Plan) -> Outputs:
+    """audit.json and AUDIT.md: every reading (power at each step of energy_dts under each method and
+    schedule, coverage under each window) of every paper row, and the run's files."""
+    readings = 4 * len(plan.root.energy_dts) + len(plan.root.windows) + 8
+    return Outputs(len(paper_rows()) * readings * READING_BYTES + RUN_FILES_BYTES, plan.limits,
+                   f"the audit of {len(paper_rows())} paper rows", "use fewer energy_dts or windows")
 
 
 def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
@@ -91,7 +106,8 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
     return 0
 
 
-ENTRY = app.Entry("paper_check", prepare, run, may_change=("limits",), doc=__doc__, outputs=("audit.json", "AUDIT.md"))
+ENTRY = app.Entry("paper_check", prepare, run, may_change=("limits",), doc=__doc__, outputs=("audit.json", "AUDIT.md"),
+                  writes=outputs)
 
 
 def main(argv: list[str] | None = None) -> int:

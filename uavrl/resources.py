@@ -297,6 +297,21 @@ class Outputs:
     hint: str
 
 
+TRACE_POINT_BYTES = 160
+"""One point of a result's trace (an improvement of the best) in result.json, with slack."""
+
+RECORD_BYTES = 4096
+"""One validated design (a candidate) in result.json, with its scores and the covering bound."""
+
+
+def solver_outputs(evaluations: int, validated: int, figures: int, limits: Limits, what: str, hint: str,
+                   extra: float = 0.0) -> Outputs:
+    """A solver's run folder: result.json (a trace point per evaluation at most, a record per
+    validated design), ``figures`` PNG figures, ``extra`` bytes of arrays and the run's files."""
+    result = evaluations * TRACE_POINT_BYTES + (validated + 2) * RECORD_BYTES
+    return Outputs(result + figures * FIGURE_BYTES + extra + RUN_FILES_BYTES, limits, what, hint)
+
+
 def mlp_parameters(inputs: int, hidden: tuple[int, ...], outputs: int) -> int:
     """Weights and biases of a multilayer perceptron ``inputs -> hidden... -> outputs``."""
     sizes = [inputs, *hidden, outputs]

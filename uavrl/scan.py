@@ -30,7 +30,7 @@ def prepare(cfg: DictConfig) -> Plan:
     return groundtruth.prepare(cfg)
 
 
-ENTRY = app.Entry("scan", prepare, run, may_change=groundtruth.MAY_CHANGE, doc=__doc__)
+ENTRY = app.Entry("scan", prepare, run, may_change=groundtruth.MAY_CHANGE, doc=__doc__, writes=groundtruth.outputs)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -22,7 +22,7 @@ from uavrl.objective import Objective
 from uavrl.physics import CoverageSpec
 from uavrl.problems import BestTracker, Candidate, Problem, Scores
 from uavrl.problems.base import nan_as_inf
-from uavrl.resources import batch_that_fits, check_memory, check_time, resolution_of
+from uavrl.resources import Limits, Outputs, batch_that_fits, check_memory, check_time, resolution_of, solver_outputs
 from uavrl.results import solver_result, summary_line, validate, write_figures
 from uavrl.runs import RunFolder
 from uavrl.solvers.common import search_setup
@@ -73,6 +73,7 @@ class Plan:
     batch: int
     coarse: int
     figures: bool = True
+    limits: Limits | None = None
 
 
 def prepare(cfg: DictConfig) -> Plan:
@@ -94,7 +95,18 @@ def prepare(cfg: DictConfig) -> Plan:
                f"the validation and polish at the report resolution (scan.polish_top={s.polish_top})",
                "lower scan.polish_top, scan.polish_levels or scan.zoom_n, or coarsen coverage.grid_n / coverage.dt")
     batch = batch_that_fits(res, limits, base.backend, s.batch)
-    return Plan(phys, base.problem, s, base.spec, batch, coarse, base.figures)
+    return Plan(phys, base.problem, s, base.spec, batch, coarse, base.figures, limits)
+
+
+def outputs(plan: Plan) -> Outputs:
+    """result.json (trace, validated candidates), landscape.npz (the coarse grid's objective, float64,
+    and its axes) and three figures (landscape, best maps, best paths)."""
+    dim = plan.phys.space.dim
+    evaluations = plan.coarse + plan.scan.refine_evaluations(dim)
+    landscape = 8.0 * plan.coarse + 8.0 * plan.scan.n * dim
+    return solver_outputs(evaluations, plan.scan.validate, 3 if plan.figures else 0, plan.limits,
+                          f"the scan ({plan.scan.n}^{dim} coarse designs)", "use a smaller scan.n or scan.validate",
+                          extra=landscape)
 
 
 def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:

@@ -22,7 +22,7 @@ from uavrl.objective import Budget, BudgetSpent, Objective
 from uavrl.optimizers import OPTIMIZERS, OptimizerConfig, make_optimizer
 from uavrl.physics import CoverageSpec
 from uavrl.problems import BestTracker, Problem
-from uavrl.resources import batch_that_fits, check_time
+from uavrl.resources import Limits, Outputs, batch_that_fits, check_time, solver_outputs
 from uavrl.results import solver_result, summary_line, validate, write_figures
 from uavrl.runs import RunFolder
 from uavrl.settings import Settings, setting
@@ -64,6 +64,7 @@ class Plan:
     search: CoverageSpec
     chunk: int
     figures: bool = True
+    limits: Limits | None = None
 
 
 def prepare(cfg: DictConfig) -> Plan:
@@ -74,7 +75,13 @@ def prepare(cfg: DictConfig) -> Plan:
     res = base.resolution
     check_time(keys.budget, res, base.limits, f"budget={keys.budget}", "use a smaller budget")
     return Plan(int(cfg.seed), keys, base.phys, base.problem, opt, base.spec,
-                batch_that_fits(res, base.limits, base.backend, 256), base.figures)
+                batch_that_fits(res, base.limits, base.backend, 256), base.figures, base.limits)
+
+
+def outputs(plan: Plan) -> Outputs:
+    """result.json (trace and validated candidates) and three figures (best maps, paths, convergence)."""
+    return solver_outputs(plan.keys.budget, plan.keys.validate, 3 if plan.figures else 0, plan.limits,
+                          f"an optimisation of budget={plan.keys.budget}", "use a smaller budget or validate")
 
 
 def unit_objective(budget: Budget, phys: Physics, problem: Problem) -> Any:
