@@ -153,6 +153,10 @@ def _refusal(entry: str, args: list[str]) -> str:
     ("evaluate", ["coverage.backend=torch", "limits.memory_gib=1", "coverage.grid_n=3000"], "one design needs"),
     ("train", ["limits.memory_gib=0.0628"], "at the training resolution"),
     ("train", ["env.dt=0.0001", "limits.memory_gib=0.5"], "at the training resolution"),
+    # the fixed tables take most of 0.1 GiB: a margin on the whole limit alone would suggest a step
+    # more than twice as long as one that fits
+    ("evaluate", ["coverage.dt=0.0001", "limits.memory_gib=0.1"], "one design needs"),
+    ("evaluate", ["coverage.dt=0.0001", "limits.memory_gib=0.5"], "one design needs"),
 ])
 def test_every_suggested_value_fits_the_same_estimate(entry, args, what):
     line = _refusal(entry, args)
@@ -322,3 +326,24 @@ def test_a_sweep_interrupted_while_it_validates_says_nothing_was_written(tmp_pat
     assert proc.returncode == 130, err
     assert err.strip().splitlines()[-1] == "uavrl.evaluate: interrupted by signal 2; nothing was written"
     assert not (tmp_path / "s").exists()
+
+
+@pytest.mark.parametrize("delay_s", [0.2, 1.0])
+def test_an_interrupt_while_starting_is_one_line(tmp_path, delay_s):
+    """Ctrl-C while the entry point is still importing (torch, Hydra): one line, exit 130, nothing
+    written (not a KeyboardInterrupt traceback from inside an import)."""
+    import signal
+    import subprocess
+    import time
+
+    from test_faults import ENV
+
+    proc = subprocess.Popen([sys.executable, "-m", "uavrl.evaluate", f"hydra.run.dir={tmp_path / 'r'}"], cwd=tmp_path,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+    time.sleep(delay_s)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err[-3000:]
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("uavrl.evaluate: interrupted by signal 2"), err[-3000:]
+    assert files(tmp_path) == set()

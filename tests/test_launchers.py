@@ -69,6 +69,35 @@ def test_joblib_two_job_sweep(tmp_path):
     check_sweep(p, pid, sweep)
 
 
+def test_an_interrupted_joblib_sweep_marks_its_jobs_and_says_how_to_continue(tmp_path):
+    """SIGINT to the launching process while its jobs run in joblib's workers: one message, exit 130,
+    no job left marked ``running``, and the printed way to continue (resume=auto, the same sweep
+    folder) finishes both jobs."""
+    import signal
+    import time
+
+    sweep = tmp_path / "jl"
+    args = [*SWEEP, "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", f"hydra.sweep.dir={sweep}", "resume=auto"]
+    marker = tmp_path / "paused"
+    proc = subprocess.Popen([sys.executable, "-m", "uavrl.evaluate", *args], cwd=tmp_path, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True,
+                            env={**ENV, "UAVRL_PAUSE_AT": "created", "UAVRL_PAUSE_FILE": str(marker)})
+    deadline = time.time() + 240
+    while not marker.exists():  # a worker has created its job's folder and waits there
+        assert proc.poll() is None and time.time() < deadline, proc.communicate()[1][-3000:]
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130 and "Traceback" not in err, err[-3000:]
+    last = [ln for ln in err.splitlines() if ln.strip()][-1]
+    assert last.startswith("uavrl.evaluate: interrupted by signal 2; the finished jobs are kept: the same command "
+                           "with resume=auto (and the same hydra.sweep.dir) continues the sweep"), err[-3000:]
+    statuses = [json.loads(r.read_text())["status"] for r in sweep.glob("*/run.json")]
+    assert statuses and "running" not in statuses, statuses
+    p, pid = uavrl("evaluate", *args, cwd=tmp_path)
+    check_sweep(p, pid, sweep)
+
+
 def test_ray_two_job_sweep(tmp_path):
     try:
         import hydra_plugins.hydra_ray_launcher  # noqa: F401

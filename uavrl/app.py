@@ -37,7 +37,7 @@ from uavrl import interrupt
 from uavrl.config import compose, config_dir, expand_globs, is_sweep_override, resolve_keys, sweep_jobs
 from uavrl.errors import ConfigError
 from uavrl.launchers import check_launcher
-from uavrl.runs import CONFIG_FILE, RunFolder, ensure_folder
+from uavrl.runs import CONFIG_FILE, RUN_FILE, RunFolder, ensure_folder
 from uavrl.schema import entry_groups
 
 HYDRA_FLAGS = ("--cfg", "-c", "--info", "-i", "--hydra-help", "--shell-completion", "-sc", "--package", "-p",
@@ -405,6 +405,41 @@ def _validate_sweep(entry: Entry, argv: list[str]) -> int:
     return len(jobs)
 
 
+def settle_sweep(entry: Entry, argv: list[str], wait_s: float = 10.0) -> int:
+    """After an interrupted sweep: every job folder still marked ``running`` whose process is gone
+    (its lock is free; a launcher's worker may take up to ``wait_s`` s to end) is marked
+    ``interrupted``; returns how many. A job still locked after ``wait_s`` is left as it is."""
+    import time
+
+    try:
+        cfg = compose(entry.name, [a for a in _first_job(argv) if not a.startswith("-")], return_hydra_config=True)
+        root = Path(str(cfg.hydra.sweep.dir))
+    except (ConfigError, interrupt.Interrupted):
+        return 0
+    marked, deadline = 0, time.monotonic() + wait_s
+    for info in sorted(root.glob(f"**/{RUN_FILE}")) if root.is_dir() else []:
+        try:
+            folder = RunFolder.open(info.parent, entry=entry.name, key="hydra.sweep.dir")
+            if folder.info.get("status") != "running":
+                continue
+            while True:
+                try:
+                    folder.lock()
+                    break
+                except ConfigError:
+                    if time.monotonic() > deadline:
+                        raise
+                    time.sleep(0.2)
+        except (ConfigError, OSError, ValueError):
+            continue
+        try:
+            folder.update_info(status="interrupted")
+            marked += 1
+        finally:
+            folder.unlock()
+    return marked
+
+
 def _job_subdir(cfg: DictConfig, num: int) -> str:
     """The run folder of sweep job ``num`` inside the sweep folder (``hydra.sweep.subdir`` resolved
     as the launcher will: ``hydra.job.num`` and ``hydra.job.id`` are the job's number)."""
@@ -588,15 +623,24 @@ def main(entry: Entry, argv: list[str] | None = None) -> int:
             interrupt.pause_point("sweep-validated")
             _check_sweep_dir(entry, argv)
             print(f"{entry.prog}: {n} sweep job(s) validated", file=sys.stderr)
+            # the resource tracker of a process-pool launcher (joblib) warns of the semaphores of workers
+            # that an interrupt ended: noise beside the one-line message (it inherits this filter)
+            os.environ.setdefault("PYTHONWARNINGS", "ignore::UserWarning:multiprocessing.resource_tracker")
             launched = True
             return _hydra(entry, argv)
         return _single(entry, argv)
     except ConfigError as e:
         return _fail(entry, str(e))
     except interrupt.Interrupted as e:
+        try:
+            stopped = settle_sweep(entry, argv) if launched else 0
+        except interrupt.Interrupted:  # a second signal: leave the folders as they are
+            stopped = 0
         if not getattr(e, "reported", False) and entry.continues_alone:
             what = ("the finished jobs are kept: the same command with resume=auto (and the same hydra.sweep.dir) "
                     "continues the sweep" if launched else "nothing was written")
+            if stopped:
+                what += f" ({stopped} job(s) stopped mid-run are marked interrupted)"
             print(f"{entry.prog}: interrupted by signal {e.signum}; {what}", file=sys.stderr)
         return 128 + e.signum
     except SystemExit as e:

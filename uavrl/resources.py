@@ -149,6 +149,11 @@ def check_evaluation(res: Resolution, limits: Limits, backend: str, keys: dict[s
 FIT_MARGIN = 0.8
 """A suggested resolution is sized to this fraction of the memory limit (the estimate is not exact)."""
 
+MAX_OVERSHOOT = 1.9
+"""A suggestion is at most this many times coarser than the least coarsening that fits the limit
+itself, so that half of it never fits too (the margin alone could overshoot where the fixed tables
+take most of the limit)."""
+
 
 def _round(x: float, up: bool) -> float:
     """``x`` to 3 significant digits, rounded away from the side that would not fit."""
@@ -207,15 +212,24 @@ def _fit(res: Resolution, backend: str, keys: dict[str, float], which: tuple[str
     def at(f: float) -> dict[str, float]:
         return {k: _value_at(keys, k, f) for k in which}
 
-    lo, hi = 1.0, 2.0
-    while need(at(hi)) > target:
-        hi *= 2.0
-        if hi > 1e12 or _coarser(res, keys, at(hi)) is None:
-            return None
-    for _ in range(60):
-        mid = math.sqrt(lo * hi)
-        lo, hi = (lo, mid) if need(at(mid)) <= target else (mid, hi)
-    shown = {k: (v if k == "coverage.grid_n" else _round(v, up=_COARSER_IS_LARGER[k])) for k, v in at(hi).items()}
+    def least(goal: float) -> float | None:  # the least coarsening factor within ``goal`` bytes
+        lo, hi = 1.0, 2.0
+        while need(at(hi)) > goal:
+            hi *= 2.0
+            if hi > 1e12 or _coarser(res, keys, at(hi)) is None:
+                return None
+        for _ in range(60):
+            mid = math.sqrt(lo * hi)
+            lo, hi = (lo, mid) if need(at(mid)) <= goal else (mid, hi)
+        return hi
+
+    f = least(target)
+    if f is None:
+        return None
+    if target < limit:  # the margin, but never so coarse that half the coarsening would fit as well
+        f_limit = least(limit)
+        f = min(f, MAX_OVERSHOOT * f_limit) if f_limit is not None else f
+    shown = {k: (v if k == "coverage.grid_n" else _round(v, up=_COARSER_IS_LARGER[k])) for k, v in at(f).items()}
     return shown if need(shown) <= limit else None
 
 
