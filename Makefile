@@ -27,7 +27,7 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -q -n $(JOBS)
 
 test-slow: $(STAMP) browser
-	$(BIN)/python -m pytest -q -m slow
+	$(BIN)/python -m pytest -q -m slow -n $(JOBS)
 
 # Debian's chromium and chromium-driver for the browser check of report.html (tests/test_reproduce.py):
 # installed quietly where missing and apt-get is there; never fails the make, says why not (the test then skips)

@@ -347,3 +347,15 @@ def test_an_interrupt_while_starting_is_one_line(tmp_path, delay_s):
     lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("uavrl.evaluate: interrupted by signal 2"), err[-3000:]
     assert files(tmp_path) == set()
+
+
+def test_an_evaluation_resumes_with_what_the_readme_says_it_may_change(tmp_path):
+    """README: a resume of ``uavrl.evaluate`` may change ``batch`` and ``max_plots`` (and the limits),
+    not the report resolution its maps are at."""
+    run = tmp_path / "run"
+    assert uavrl("evaluate", *EVAL, "max_plots=0", f"hydra.run.dir={run}", cwd=tmp_path).returncode == 0
+    refused(uavrl("evaluate", f"resume={run}", "coverage.dt=5", cwd=tmp_path), "evaluate",
+            "resume: coverage.dt=5 cannot change on resume")
+    p = uavrl("evaluate", f"resume={run}", "batch=2", "max_plots=1", "limits.hours=2", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert list(run.rglob("*.png")), "max_plots=1 on resume draws the design's figures"

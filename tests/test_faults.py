@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import shlex
 import signal
 import subprocess
 import sys
@@ -284,11 +285,14 @@ def test_interrupt_right_after_the_folder_exists_leaves_a_resumable_run(tmp_path
     proc, _ = start("train", *TRAIN, f"hydra.run.dir={run}", cwd=tmp_path, pause="created", tmp=tmp_path)
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
-    if sig == signal.SIGINT:
-        assert proc.returncode == 130 and "Traceback" not in err and f"resume={run}" in err
+    argv = ["python", "-m", "uavrl.train", f"resume={run}"]
+    if sig == signal.SIGINT:  # the printed hint is the command that continues it
+        assert proc.returncode == 130 and "Traceback" not in err
+        argv = shlex.split(err.strip().splitlines()[-1].split("continue with: ", 1)[1])
+        assert argv[:3] == ["python", "-m", "uavrl.train"]
     assert {"config.yaml", "run.json"} <= files(run)
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []  # no temporary folder left
-    p = uavrl("train", f"resume={run}", cwd=tmp_path)
+    p = uavrl("train", *argv[3:], cwd=tmp_path)
     assert p.returncode == 0, p.stderr[-2000:]
     assert strict(run / "result.json")["frames"] == 128
 

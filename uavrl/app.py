@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import shlex
 import sys
 import traceback
 from collections.abc import Callable
@@ -352,7 +353,7 @@ def run_job(entry: Entry, cfg: DictConfig, run_dir: Path, overrides: list[str], 
         folder.update_info(status="interrupted")
         if entry.continues_alone:
             print(f"{entry.prog}: interrupted by signal {e.signum}; continue with: python -m {entry.prog} "
-                  f"resume={folder.path}", file=sys.stderr)
+                  f"{shlex.quote(f'resume={folder.path}')}", file=sys.stderr)
         else:
             print(f"{entry.prog}: interrupted by signal {e.signum}; the job {folder.path} is kept and resumes "
                   "when its sweep runs again", file=sys.stderr)
