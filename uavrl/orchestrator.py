@@ -1,0 +1,90 @@
+"""The orchestrator of ``uavrl.compare`` and ``uavrl.reproduce``: a list of :class:`Phase`, each one
+Hydra multirun of an entry point (the command a user could type), validated all together before the
+first job runs, then run in order.
+
+Validation runs in this process through :func:`uavrl.app.validate_sweep` and returns the first
+error as a value (:class:`PhaseError`), never scraped from a child's stderr. Running starts each
+phase as its own process (its own Hydra) in its own session: a Ctrl-C reaches the orchestrator only,
+which passes it on as SIGTERM (a phase still starting ends quietly; a running one stops at its safe
+point and stays resumable) and waits for it. Jobs run with ``resume=auto``: a finished job is
+skipped, an unfinished one resumed, so running the same phases again recomputes only what is missing.
+"""
+
+from __future__ import annotations
+
+import importlib
+import subprocess
+import sys
+from dataclasses import dataclass
+
+from uavrl import interrupt
+from uavrl.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class Phase:
+    """One multirun: its name, the entry point (``uavrl.<entry>``; its module's ``ENTRY``), the
+    overrides, and what it produces (the line printed when it starts)."""
+
+    name: str
+    entry: str
+    overrides: tuple[str, ...]
+    what: str = ""
+
+    def argv(self, launcher: list[str]) -> list[str]:
+        return ["-m", *self.overrides, *launcher]
+
+    def command(self) -> str:
+        """The phase as a command line (what reports print)."""
+        return " ".join(["python -m uavrl." + self.entry, "-m", *(_quote(o) for o in self.overrides)])
+
+
+@dataclass(frozen=True)
+class PhaseError:
+    """Why a phase cannot run: the phase's name and the one-line error of its entry point."""
+
+    phase: str
+    message: str
+
+    def __str__(self) -> str:
+        return f"phase {self.phase}: {self.message}"
+
+
+def _quote(o: str) -> str:
+    return f"'{o}'" if any(c in o for c in "${}[] ") else o
+
+
+def entry_of(phase: Phase):  # -> uavrl.app.Entry
+    """The entry point a phase runs (the ``ENTRY`` of ``uavrl.<phase.entry>``)."""
+    return importlib.import_module(f"uavrl.{phase.entry}").ENTRY
+
+
+def validate(phases: list[Phase], launcher: list[str]) -> tuple[int, PhaseError | None]:
+    """Check every job of every phase (configs, limits, resume=auto folders, launcher settings);
+    returns the number of jobs and the first error (None when all are valid). Writes nothing."""
+    from uavrl.app import validate_sweep
+
+    total = 0
+    for phase in phases:
+        try:
+            total += validate_sweep(entry_of(phase), phase.argv(launcher))
+        except ConfigError as e:
+            return total, PhaseError(phase.name, str(e))
+    return total, None
+
+
+def run(phase: Phase, launcher: list[str], say: str = "") -> int:
+    """Run one phase as its own process; returns its exit status (``say``: the program name that
+    prints the phase's ``what`` as it starts)."""
+    if say and phase.what:
+        print(f"{say}: {phase.name}: {phase.what}", file=sys.stderr, flush=True)
+    proc = subprocess.Popen([sys.executable, "-m", f"uavrl.{phase.entry}", *phase.argv(launcher)],
+                            start_new_session=True)
+    try:
+        proc.wait()
+    except interrupt.Interrupted:
+        if proc.poll() is None:
+            proc.terminate()
+        proc.wait()
+        raise
+    return proc.returncode
