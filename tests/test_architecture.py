@@ -10,7 +10,7 @@ import pytest
 
 PKG = Path(__file__).resolve().parent.parent / "uavrl"
 ENTRY_POINTS = ("evaluate", "train", "scan", "optimize", "compare", "frontier", "paper_check", "bench", "reproduce")
-PHYSICS_MAY_IMPORT = ("uavrl.physics", "uavrl.errors", "uavrl.settings")
+PHYSICS_MAY_IMPORT = ("uavrl.physics", "uavrl.errors", "uavrl.settings", "uavrl.registry")
 
 
 def module_name(path: Path) -> str:
@@ -73,3 +73,29 @@ def test_help_lists_only_the_groups_an_entry_point_composes(entry, has, lacks):
     listed = {line.split(":")[0].strip() for line in p.stdout.split("Config groups")[1].splitlines()[1:]
               if line.startswith("  ")}
     assert listed == set(entry_groups(entry)) and has <= listed and not (lacks & listed), listed
+
+
+def test_the_orchestrator_returns_the_first_error_as_a_value(tmp_path):
+    """compare and reproduce validate every job of every phase in one process; the first error comes
+    back as a value naming its phase (not scraped from a child's stderr), and nothing is written."""
+    from uavrl.orchestrator import Phase, PhaseError, validate
+
+    good = Phase("a", "evaluate", ("coverage.grid_n=11,21", "coverage.dt=10", f"hydra.sweep.dir={tmp_path / 'a'}"))
+    bad = Phase("b", "scan", ("scan.n=0", f"hydra.sweep.dir={tmp_path / 'b'}"))
+    assert validate([good], []) == (2, None)
+    n, error = validate([good, bad, good], [])
+    assert n == 2 and isinstance(error, PhaseError) and error.phase == "b"
+    assert "scan.n=0" in error.message and str(error).startswith("phase b: ")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_compare_and_reproduce_share_the_one_phase_type():
+    from uavrl.compare import CompareSettings, comparison_phases
+    from uavrl.config import compose, settings
+    from uavrl.orchestrator import Phase
+    from uavrl.reproduce.plan import commands
+    from uavrl.reproduce.reproduce_settings import ReproduceSettings
+
+    assert all(isinstance(p, Phase) for p in commands(ReproduceSettings()))
+    c = settings(CompareSettings, compose("compare", []).compare, "compare")
+    assert [p.name for p in comparison_phases(c, []) if isinstance(p, Phase)] == ["truth", "jobs"]

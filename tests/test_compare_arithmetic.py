@@ -160,7 +160,7 @@ def test_a_resume_refuses_energy_overrides(tmp_path, module):
 
 
 def test_pareto_dominance():
-    from uavrl.pareto import pareto_indices
+    from uavrl.solvers.front import pareto_indices
 
     tmax = np.array([10.0, 20.0, 10.0, 30.0, 5.0, np.nan, 20.0])
     power = np.array([100.0, 90.0, 120.0, 95.0, 200.0, 1.0, 90.0])
@@ -170,7 +170,7 @@ def test_pareto_dominance():
 
 
 def test_nsga2_spends_evaluations_not_generations():
-    from uavrl.pareto import ParetoSettings, nsga2_front
+    from uavrl.solvers.front import ParetoSettings, nsga2_front
     from uavrl.physics import Scenario
     from uavrl.physics.curves import make_curve
 

@@ -250,14 +250,14 @@ def test_the_environment_moves_only_searched_parameters():
 
 def settings_env(cfg):
     from uavrl.config import settings
-    from uavrl.envs.settings import EnvSettings
+    from uavrl.envs.env_settings import EnvSettings
 
     return settings(EnvSettings, cfg.env, "env")
 
 
 def test_frontier_and_scan_grid_only_the_searched_parameters():
     """A dense front (and the scan's coarse grid) over curve.search=[tau]: n designs, all at curve.a, curve.b."""
-    from uavrl.pareto import dense_front
+    from uavrl.solvers.front import dense_front
 
     phys = build_physics(compose("frontier", ["curve=oval", "curve.search=[tau]", "curve.box.tau=[200,1800]",
                                               "coverage.grid_n=11", "coverage.dt=5"]))

@@ -90,8 +90,8 @@ def test_a_partial_reproduction_assembles_with_its_jobs_missing(tmp_path, phases
 def test_the_paper_phase_alone_gives_a_report_with_its_numbers(tmp_path, inproc):
     """The paper's designs evaluated (phase ``paper``), no ground truth or TD3: the report shows the
     paper's designs under our physics and '-' for what did not run (this crashed the template)."""
-    from uavrl.reproduce.phases import write_inputs
-    from uavrl.reproduce.settings import ReproduceSettings
+    from uavrl.reproduce.plan import write_inputs
+    from uavrl.reproduce.reproduce_settings import ReproduceSettings
 
     rep = tmp_path / "rep"
     write_inputs(ReproduceSettings(dir=str(rep)))
@@ -384,7 +384,7 @@ SMALL = ["env.grid_n=11", "env.dt=10", "coverage.grid_n=11", "coverage.dt=10"]
 TINY_RUNS = {  # entry -> (arguments of a tiny run, the module whose ``outputs`` estimates it)
     "optimize": ([*SMALL, "optimizer=random", "budget=24", "validate=3"], "uavrl.solvers.optimizer"),
     "scan": ([*SMALL, "scan.n=5", "scan.refine=none", "scan.validate=3", "scan.refine_top=1", "scan.polish_top=0"],
-             "uavrl.solvers.groundtruth"),
+             "uavrl.solvers.scan"),
     "frontier": (["coverage.grid_n=11", "coverage.dt=10", "pareto.n=6"], "uavrl.frontier"),
     "paper_check": (["coverage.grid_n=11", "coverage.dt=10", "energy_dts=[4.0,10.0]", "windows=[steady]"], "uavrl.paper_check"),
 }

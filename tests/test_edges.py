@@ -301,7 +301,7 @@ def test_a_path_figure_of_many_uavs_is_bounded(tmp_path, monkeypatch):
     (None, 1, 200, "progress.frames=None is not a count"),
 ])
 def test_a_checkpoint_with_impossible_progress_is_refused(tmp_path, frames, iteration, evaluations, needle):
-    from uavrl.training import Checkpoint
+    from uavrl.solvers.agent_parts import Checkpoint
 
     ckpt = Checkpoint(tmp_path)
     state = {"algorithm": {}, "updater": {}, "buffer": {}, "torch_rng": torch.zeros(1),

@@ -23,9 +23,9 @@ import torch
 from uavrl.compare import beats_truth, headline_cell
 from uavrl.config import compose, settings
 from uavrl.errors import ConfigError
-from uavrl.envs.settings import EnvSettings
+from uavrl.envs.env_settings import EnvSettings
 from uavrl.experiment import build_physics
-from uavrl.groundtruth import ScanSettings, grid, grid_axes, search
+from uavrl.solvers.grid_search import ScanSettings, grid, grid_axes, search
 from uavrl.objective import Objective, search_spec
 from uavrl.physics import evaluate_designs
 from uavrl.problems import (BestTracker, Candidate, MinOutage, MinPower, MinPowerOutageCap, OutageCapConfig,

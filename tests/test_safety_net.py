@@ -86,7 +86,7 @@ def test_outage_reward_prefers_shorter_outages():
 # ---- 2. P4's penalty ----------------------------------------------------------------------------
 def test_p4_penalty_rises_with_points_over_the_cap():
     """Catches: ``power - lambda_c * violations`` (or dropping the violations) in
-    uavrl/problems/paper.py MinPowerOutageCap.reward_objective."""
+    uavrl/problems/paper_problems.py MinPowerOutageCap.reward_objective."""
     plan, obj = objective_for("problem=P4", "problem.lambda_c=2.5", "problem.t_th=16")
     problem = plan.problem
     power = torch.tensor([100.0, 100.0, 100.0, 90.0], dtype=F64)
@@ -394,7 +394,7 @@ def test_steady_window_spans_the_whole_period(scenario, name, opts, period_taus)
 # ---- 11 and 12. evaluations counted from the data; the noise schedule in a real run ---------------
 def test_evaluations_are_counted_from_the_collected_data(tmp_path, monkeypatch):
     """Catches: a missing ``tracker.count`` of the unseen last resets (uavrl/train.py run), reset
-    states skipped in uavrl/training.py track, a reset that evaluates every row
+    states skipped in uavrl/solvers/agent_parts.py track, a reset that evaluates every row
     (DesignEnv._reset), or a wrong evaluations_after; and (item 12) ``algo.anneal`` not fed the
     frames of each batch."""
     import uavrl.agents
@@ -402,7 +402,7 @@ def test_evaluations_are_counted_from_the_collected_data(tmp_path, monkeypatch):
     from uavrl.envs.design_env import make_env as real_make_env
     from uavrl.runs import RunFolder
     from uavrl.train import run
-    from uavrl.training import evaluations_after
+    from uavrl.solvers.agent_parts import evaluations_after
 
     envs, algos = [], []
 

@@ -378,6 +378,16 @@ def _single(entry: Entry, argv: list[str]) -> int:
     return run_job(entry, cfg, run_dir, task_overrides(argv), unique=unique)
 
 
+def validate_sweep(entry: Entry, argv: list[str]) -> int:
+    """Check every job of the sweep ``argv`` (``-m`` and overrides) as ``--validate-only`` does;
+    returns the number of jobs, ConfigError (one line) at the first that fails. Writes nothing.
+    :mod:`uavrl.orchestrator` calls it for every phase of a comparison or a reproduction."""
+    argv, _ = flags_first(argv)
+    argv = expand_globs(entry.name, argv)
+    _check_sweep_resume(argv)
+    return _validate_sweep(entry, argv)
+
+
 def _validate_sweep(entry: Entry, argv: list[str]) -> int:
     overrides = [a for a in argv if not a.startswith("-")]
     jobs = sweep_jobs(entry.name, overrides)
@@ -594,8 +604,7 @@ def main(entry: Entry, argv: list[str] | None = None) -> int:
             argv = expand_globs(entry.name, argv)
         if validate_only:
             if any(a in MULTIRUN_FLAGS for a in argv):
-                _check_sweep_resume(argv)
-                n = _validate_sweep(entry, argv)
+                n = validate_sweep(entry, argv)
             else:
                 cfg = compose(entry.name, argv, return_hydra_config=True)
                 OmegaConf.set_struct(cfg, False)

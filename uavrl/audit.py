@@ -21,7 +21,7 @@ from typing import Any
 
 import torch
 
-from uavrl.paper import PaperRow, paper_rows
+from uavrl.paper_tables import PaperRow, paper_rows
 from uavrl.physics import CURVES, CoverageSpec, EnergySpec, Scenario, coverage, make_curve
 
 POWER_TOL = 0.01

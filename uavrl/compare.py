@@ -18,8 +18,6 @@ machines copied in, say). Launchers: ``hydra/launcher=joblib`` (local processes)
 
 from __future__ import annotations
 
-import contextlib
-import io
 import math
 import shlex
 import sys
@@ -31,18 +29,19 @@ from typing import Any
 
 from omegaconf import DictConfig
 
-from uavrl import app
-from uavrl.config import compose, is_sweep_override, settings, sweep_jobs
+from uavrl import app, orchestrator
+from uavrl.config import compose, is_sweep_override, settings
 from uavrl.errors import ConfigError, check_choice
+from uavrl.orchestrator import Phase
 from uavrl.resources import Limits
 from uavrl.problems import PROBLEMS, Problem
 from uavrl.runs import RunFolder, check_writable_folder, refuse_foreign
 from uavrl.settings import Settings, setting
-from uavrl.solvers import agent, groundtruth, optimizer
+from uavrl.solvers import agent, optimizer, scan
 from uavrl.solvers.agent import TrainConfig
 from uavrl.solvers.optimizer import OptimizeConfig
 
-KINDS = {"agent": agent, "optimizer": optimizer, "scan": groundtruth}
+KINDS = {"agent": agent, "optimizer": optimizer, "scan": scan}
 
 
 @dataclass(frozen=True)
@@ -128,8 +127,8 @@ def job_run(prepared: tuple[str, Any], folder: RunFolder, resumed: bool) -> int:
     return KINDS[kind].run(plan, folder, resumed)
 
 
-JOB = app.Entry("compare", job_prepare, job_run,
-                may_change=tuple(sorted({*agent.MAY_CHANGE, *optimizer.MAY_CHANGE, *groundtruth.MAY_CHANGE})),
+ENTRY = JOB = app.Entry("compare", job_prepare, job_run,
+                may_change=tuple(sorted({*agent.MAY_CHANGE, *optimizer.MAY_CHANGE, *scan.MAY_CHANGE})),
                 doc=__doc__, check_resumable=agent.check_resumable, continues_alone=False, writes=job_outputs)
 
 
@@ -173,26 +172,17 @@ def main(argv: list[str] | None = None) -> int:
         except ConfigError as e:
             print(f"uavrl.compare: error: {e}", file=sys.stderr)
             return 2
-        phases = [
-            [f"case={','.join(c.cases)}", "solver=scan", f"hydra.sweep.dir={out / 'truth'}",
-             "hydra.sweep.subdir=${case.name}"],
-            [f"case={','.join(c.cases)}", f"solver={','.join(c.solvers)}", f"seed=range({c.seeds})",
-             f"hydra.sweep.dir={out / 'jobs'}", "hydra.sweep.subdir=${case.name}/${solver.name}/s${seed}"],
-        ]
-        for extra in phases:  # every job of both phases is checked before the first one runs
-            said = io.StringIO()
-            with contextlib.redirect_stderr(said):
-                code = app.main(JOB, ["-m", *argv, *extra, app.VALIDATE_FLAG])
-            if code:
-                sys.stderr.write("".join(ln for ln in said.getvalue().splitlines(keepends=True) if ": error: " in ln))
-                return code
-        n = len(sweep_jobs("compare", [*argv, *phases[0]])) + len(sweep_jobs("compare", [*argv, *phases[1]]))
+        phases = comparison_phases(c, argv)
+        n, error = orchestrator.validate(phases, [])  # every job of both phases, before the first runs
+        if error is not None:
+            print(f"uavrl.compare: error: {error.message}", file=sys.stderr)
+            return 2
         print(f"uavrl.compare: {n} job(s) valid", file=sys.stderr)
         if validate_only:
             return 0
         RunFolder(out).write_json(RECORD, _record(c, argv))
-        for extra in phases:
-            code = app.main(JOB, ["-m", *argv, *extra])
+        for phase in phases:
+            code = orchestrator.run_here(phase, [])
             if code > 128:  # interrupted: the finished jobs are kept and the same command continues
                 print(f"uavrl.compare: interrupted by signal {code - 128}; finished jobs are kept: continue with: "
                       f"{continue_command(argv)}", file=sys.stderr)
@@ -206,6 +196,19 @@ def main(argv: list[str] | None = None) -> int:
     print(report["headline_markdown"])
     print(f"written: {out / 'COMPARE.md'}, {out / 'compare.json'}", file=sys.stderr)
     return 0
+
+
+def comparison_phases(c: CompareSettings, argv: list[str]) -> list[Phase]:
+    """The ground truth of every case, then every solver x seed on every case: two sweeps of the
+    comparison's jobs (``ENTRY``) under ``compare.dir``."""
+    out, cases = Path(c.dir), f"case={','.join(c.cases)}"
+    return [
+        Phase("truth", "compare", (*argv, cases, "solver=scan", f"hydra.sweep.dir={out / 'truth'}",
+                                   "hydra.sweep.subdir=${case.name}"), "the ground truth of every case"),
+        Phase("jobs", "compare", (*argv, cases, f"solver={','.join(c.solvers)}", f"seed=range({c.seeds})",
+                                  f"hydra.sweep.dir={out / 'jobs'}", "hydra.sweep.subdir=${case.name}/${solver.name}/s${seed}"),
+              "every solver and seed on every case"),
+    ]
 
 
 def continue_command(argv: list[str]) -> str:
@@ -293,7 +296,7 @@ def check_total_time(c: CompareSettings, argv: list[str], limits: Limits) -> flo
     evaluations each at the training resolution) take longer than ``limits.hours`` even at the
     optimistic rate of :func:`uavrl.resources.check_time`; returns that lower bound in s. Each job is
     also checked alone when it is validated."""
-    from uavrl.envs.settings import EnvSettings
+    from uavrl.envs.env_settings import EnvSettings
     from uavrl.experiment import build_physics
     from uavrl.objective import search_spec
     from uavrl.resources import PAIR_TESTS_PER_S, resolution_of

@@ -3,7 +3,7 @@
 ``pareto.method=dense`` evaluates every design of a ``pareto.n``-point-per-parameter grid over
 ``curve.box`` at the report resolution (``coverage.*``) and keeps the non-dominated ones (the exact
 front of that sample); ``pareto.method=nsga2`` runs pymoo's NSGA-II on the same batched evaluation
-for ``pareto.evaluations`` evaluations (:mod:`uavrl.pareto`). Writes ``points.npz`` (every evaluated
+for ``pareto.evaluations`` evaluations (:mod:`uavrl.solvers.front`). Writes ``points.npz`` (every evaluated
 design: ``params``, ``tmax_s``, ``power_w``, and ``front``, the indices of the front), ``front.json``
 and ``front.png`` into its run folder (default ``runs/frontier/<time>_<curve>_<method>``).
 """
@@ -20,7 +20,7 @@ from omegaconf import DictConfig
 from uavrl import app
 from uavrl.config import settings
 from uavrl.experiment import CurveConfig, Physics, build_physics, check_searchable, seed_setting
-from uavrl.pareto import ParetoSettings, dense_front, evaluator, nsga2_front
+from uavrl.solvers.front import ParetoSettings, dense_front, evaluator, nsga2_front
 from uavrl.physics.coverage import resolve_backend, window_length
 from uavrl.resources import (
     FIGURE_BYTES,

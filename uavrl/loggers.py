@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
 
+from uavrl.registry import Registry
 from uavrl.settings import Settings, setting
 
 
@@ -30,6 +31,7 @@ class WandbConfig(LoggerConfig):
 class CsvLogger:
     """TorchRL's CSVLogger: ``metrics/scalars/<name>.csv`` with ``step,value`` rows."""
 
+    name: ClassVar[str] = "csv"
     Config: ClassVar[type[LoggerConfig]] = LoggerConfig
 
     @staticmethod
@@ -40,6 +42,9 @@ class CsvLogger:
 
 
 class WandbLogger:
+    """TorchRL's wandb logger, offline unless told otherwise."""
+
+    name: ClassVar[str] = "wandb"
     Config: ClassVar[type[LoggerConfig]] = WandbConfig
 
     @staticmethod
@@ -52,6 +57,9 @@ class WandbLogger:
 
 
 class NoLogger:
+    """No metrics written."""
+
+    name: ClassVar[str] = "none"
     Config: ClassVar[type[LoggerConfig]] = LoggerConfig
 
     @staticmethod
@@ -59,7 +67,10 @@ class NoLogger:
         return None
 
 
-LOGGERS: dict[str, Any] = {"csv": CsvLogger, "wandb": WandbLogger, "none": NoLogger}
+LOGGERS: Registry[Any] = Registry("logger")
+"""Logger class by ``logger.name``: ``csv``, ``wandb``, ``none``."""
+for _cls in (CsvLogger, WandbLogger, NoLogger):
+    LOGGERS.register(_cls)
 
 
 def truncate_csv_logs(run_dir: Path, step: int) -> None:

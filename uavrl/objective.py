@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
-from uavrl.envs.settings import EnvSettings
+from uavrl.envs.env_settings import EnvSettings
 from uavrl.experiment import Physics
 from uavrl.physics import CoverageSpec, evaluate_designs
 from uavrl.physics.coverage import check_resolution

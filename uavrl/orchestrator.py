@@ -88,3 +88,11 @@ def run(phase: Phase, launcher: list[str], say: str = "") -> int:
         proc.wait()
         raise
     return proc.returncode
+
+
+def run_here(phase: Phase, launcher: list[str]) -> int:
+    """Run one phase in this process (the comparison's jobs, whose entry is this program's own);
+    returns its exit status (128 + the signal's number when interrupted)."""
+    from uavrl.app import main
+
+    return main(entry_of(phase), phase.argv(launcher))

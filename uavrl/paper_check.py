@@ -23,7 +23,7 @@ from uavrl.errors import ConfigError, check_choice
 from uavrl.experiment import PhysicsConfig
 from uavrl.physics import CoverageSpec, Scenario
 from uavrl.physics.coverage import WINDOWS
-from uavrl.paper import paper_rows
+from uavrl.paper_tables import paper_rows
 from uavrl.resources import RUN_FILES_BYTES, Limits, Outputs, check_evaluation, resolution_of
 from uavrl.runs import RunFolder
 from uavrl.settings import setting

@@ -2,9 +2,9 @@
 
 Takes the config tree and overrides of ``uavrl.train`` (``scenario.*``, ``curve.*`` incl.
 ``curve.box``, ``energy.*``, ``coverage.*``, ``env.grid_n`` / ``env.dt`` (the training resolution),
-``problem.*``) plus its own ``scan.*`` (:mod:`uavrl.groundtruth`): a coarse grid at the training
+``problem.*``) plus its own ``scan.*`` (:mod:`uavrl.solvers.grid_search`): a coarse grid at the training
 resolution, local refinement around the best separate points, and the best candidates re-evaluated
-at the report resolution, where the optimum is chosen (:mod:`uavrl.solvers.groundtruth`). Writes into
+at the report resolution, where the optimum is chosen (:mod:`uavrl.solvers.scan`). Writes into
 its run folder (default ``runs/scan/<time>_<problem>_<curve>``): ``result.json`` (the schema of
 ``uavrl.train``: the validated best design, ``feasible``, ``on_box_edge``, the candidates,
 evaluations, wall time), ``landscape.png`` (the objective over the box with the optimum, the paper's
@@ -21,16 +21,16 @@ from omegaconf import DictConfig
 
 from uavrl import app
 from uavrl.config import settings
-from uavrl.solvers import groundtruth
-from uavrl.solvers.groundtruth import Plan, ScanConfig, run
+from uavrl.solvers import scan as solver
+from uavrl.solvers.scan import Plan, ScanConfig, run
 
 
 def prepare(cfg: DictConfig) -> Plan:
     settings(ScanConfig, cfg, "")
-    return groundtruth.prepare(cfg)
+    return solver.prepare(cfg)
 
 
-ENTRY = app.Entry("scan", prepare, run, may_change=groundtruth.MAY_CHANGE, doc=__doc__, writes=groundtruth.outputs)
+ENTRY = app.Entry("scan", prepare, run, may_change=solver.MAY_CHANGE, doc=__doc__, writes=solver.outputs)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -125,15 +125,15 @@ GROUPS: dict[str, Callable[[], dict[str, type]]] = {
     "curve": _curves,
     "problem": _problems,
     "limits": _single("uavrl.resources", "Limits", "limits"),
-    "env": _single("uavrl.envs.settings", "EnvSettings", "env"),
-    "train": _single("uavrl.training", "TrainSettings", "train"),
+    "env": _single("uavrl.envs.env_settings", "EnvSettings", "env"),
+    "train": _single("uavrl.solvers.agent_parts", "TrainSettings", "train"),
     "logger": _registry("uavrl.loggers", "LOGGERS"),
     "agent": _registry("uavrl.agents", "ALGORITHMS"),
-    "scan": _single("uavrl.groundtruth", "ScanSettings", "scan"),
+    "scan": _single("uavrl.solvers.grid_search", "ScanSettings", "scan"),
     "optimizer": _registry("uavrl.optimizers", "OPTIMIZERS"),
     "compare": _single("uavrl.compare", "CompareSettings", "compare"),
-    "pareto": _single("uavrl.pareto", "ParetoSettings", "pareto"),
-    "reproduce": _single("uavrl.reproduce.settings", "ReproduceSettings", "reproduce"),
+    "pareto": _single("uavrl.solvers.front", "ParetoSettings", "pareto"),
+    "reproduce": _single("uavrl.reproduce.reproduce_settings", "ReproduceSettings", "reproduce"),
 }
 """Config group -> its options' schemas, stored in ConfigStore as ``<group>/<option>_schema``."""
 
@@ -143,11 +143,11 @@ ROOT_CLASSES: dict[str, str] = {
     "evaluate": "uavrl.evaluate:EvaluateConfig",
     "paper_check": "uavrl.paper_check:PaperCheckConfig",
     "train": "uavrl.solvers.agent:TrainConfig",
-    "scan": "uavrl.solvers.groundtruth:ScanConfig",
+    "scan": "uavrl.solvers.scan:ScanConfig",
     "optimize": "uavrl.solvers.optimizer:OptimizeConfig",
     "compare": "uavrl.compare:CompareConfig",
     "frontier": "uavrl.frontier:FrontierConfig",
-    "reproduce": "uavrl.reproduce.settings:ReproduceConfig",
+    "reproduce": "uavrl.reproduce.reproduce_settings:ReproduceConfig",
 }
 """Primary config name -> its root settings class."""
 

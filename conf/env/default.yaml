@@ -1,4 +1,4 @@
-# The MDP (paper Sec. IV.A) and the training resolution every solver searches at (uavrl/envs/settings.py).
+# The MDP (paper Sec. IV.A) and the training resolution every solver searches at (uavrl/envs/env_settings.py).
 defaults:
   - env_schema
   - _self_

@@ -1,4 +1,4 @@
-# How the Pareto fronts of (worst T_max, average power) are computed (uavrl/pareto.py).
+# How the Pareto fronts of (worst T_max, average power) are computed (uavrl/solvers/front.py).
 defaults:
   - pareto_schema
   - _self_

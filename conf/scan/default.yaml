@@ -1,4 +1,4 @@
-# How the ground truth is searched (uavrl/groundtruth.py).
+# How the ground truth is searched (uavrl/solvers/grid_search.py).
 defaults:
   - scan_schema
   - _self_

@@ -20,7 +20,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, ClassVar, TypeVar
 
-from uavrl.errors import ConfigError, check_choice
+from uavrl.errors import ConfigError
+from uavrl.registry import Registry
 from uavrl.settings import Settings, setting
 
 
@@ -161,7 +162,7 @@ class Algorithm(ABC):
             self.noise.load_state_dict(state["noise"])
 
 
-ALGORITHMS: dict[str, type[Algorithm]] = {}
+ALGORITHMS: Registry[type[Algorithm]] = Registry("agent")
 """Agent class by ``agent.name``. Built-in: ``td3``, ``ddpg``."""
 
 A = TypeVar("A", bound=type[Algorithm])
@@ -169,13 +170,8 @@ A = TypeVar("A", bound=type[Algorithm])
 
 def register_algorithm(cls: A) -> A:
     """Class decorator: make an :class:`Algorithm` subclass selectable as ``agent=<cls.name>``."""
-    old = ALGORITHMS.get(cls.name)
-    if old is not None and (old.__module__, old.__qualname__) != (cls.__module__, cls.__qualname__):
-        raise ConfigError(f"agent {cls.name!r} is registered twice: {old.__module__} and {cls.__module__}")
-    ALGORITHMS[cls.name] = cls
-    return cls
+    return ALGORITHMS.register(cls)
 
 
 def make_algorithm(config: AgentConfig, env: Any) -> Algorithm:
-    check_choice("agent.name", config.name, ALGORITHMS)
-    return ALGORITHMS[config.name](config, env)
+    return ALGORITHMS.choose(config.name, "agent.name")(config, env)

@@ -1,6 +1,6 @@
 """TorchRL environments over trajectory-parameter space (they know nothing of the agents).
 
-``DesignEnv`` is imported lazily (it needs TorchRL); :class:`~uavrl.envs.settings.EnvSettings` is light.
+``DesignEnv`` is imported lazily (it needs TorchRL); :class:`~uavrl.envs.env_settings.EnvSettings` is light.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ def __getattr__(name: str) -> Any:
 
         return getattr(design_env, name)
     if name == "EnvSettings":
-        from uavrl.envs.settings import EnvSettings
+        from uavrl.envs.env_settings import EnvSettings
 
         return EnvSettings
     raise AttributeError(name)

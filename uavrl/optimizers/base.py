@@ -18,7 +18,7 @@ from typing import ClassVar, TypeVar
 
 import numpy as np
 
-from uavrl.errors import ConfigError, check_choice
+from uavrl.registry import Registry
 from uavrl.settings import Settings, setting
 
 UnitObjective = Callable[[np.ndarray], np.ndarray]
@@ -51,7 +51,7 @@ class Optimizer(ABC):
         """Search until ``f`` raises BudgetSpent (or the method has nothing left to try)."""
 
 
-OPTIMIZERS: dict[str, type[Optimizer]] = {}
+OPTIMIZERS: Registry[type[Optimizer]] = Registry("optimizer")
 """Optimiser class by ``optimizer.name``. Built-in: cmaes, de, sobol, random, tpe."""
 
 O = TypeVar("O", bound=type[Optimizer])
@@ -59,13 +59,8 @@ O = TypeVar("O", bound=type[Optimizer])
 
 def register_optimizer(cls: O) -> O:
     """Class decorator: make an :class:`Optimizer` subclass selectable as ``optimizer=<cls.name>``."""
-    old = OPTIMIZERS.get(cls.name)
-    if old is not None and (old.__module__, old.__qualname__) != (cls.__module__, cls.__qualname__):
-        raise ConfigError(f"optimizer {cls.name!r} is registered twice: {old.__module__} and {cls.__module__}")
-    OPTIMIZERS[cls.name] = cls
-    return cls
+    return OPTIMIZERS.register(cls)
 
 
 def make_optimizer(config: OptimizerConfig, dim: int, seed: int) -> Optimizer:
-    check_choice("optimizer.name", config.name, OPTIMIZERS)
-    return OPTIMIZERS[config.name](config, dim, seed)
+    return OPTIMIZERS.choose(config.name, "optimizer.name")(config, dim, seed)

@@ -1,6 +1,6 @@
 """Optimisation problems over trajectory designs: one class each, registered by ``problem.kind``.
 
-Built in (:mod:`uavrl.problems.paper`): ``min_power`` (P1, P2), ``min_outage`` (P3a, P3b),
+Built in (:mod:`uavrl.problems.paper_problems`): ``min_power`` (P1, P2), ``min_outage`` (P3a, P3b),
 ``min_power_outage_cap`` (P4). :class:`BestTracker` is the best-so-far bookkeeping every solver shares.
 """
 
@@ -15,7 +15,7 @@ from uavrl.problems.base import (
                                  rank,
                                  register_problem,
 )
-from uavrl.problems.paper import (
+from uavrl.problems.paper_problems import (
                                  MinOutage,
                                  MinPower,
                                  MinPowerOutageCap,

@@ -18,7 +18,8 @@ from typing import Any, ClassVar, TypeVar
 import torch
 from torch import Tensor
 
-from uavrl.errors import ConfigError, check_choice
+from uavrl.errors import ConfigError
+from uavrl.registry import Registry
 from uavrl.physics import Evaluation
 from uavrl.settings import Settings, setting
 
@@ -158,7 +159,7 @@ def best_index(problem: Problem, scores: Scores) -> int:
     return int(rank(problem, scores)[0])
 
 
-PROBLEMS: dict[str, type[Problem]] = {}
+PROBLEMS: Registry[type[Problem]] = Registry("problem kind", key="kind")
 """Problem class by ``problem.kind``. Built-in: ``min_power`` (P1, P2), ``min_outage`` (P3a, P3b),
 ``min_power_outage_cap`` (P4)."""
 
@@ -167,17 +168,12 @@ P = TypeVar("P", bound=type[Problem])
 
 def register_problem(cls: P) -> P:
     """Class decorator: make a :class:`Problem` subclass selectable as ``problem.kind=<cls.kind>``."""
-    old = PROBLEMS.get(cls.kind)
-    if old is not None and (old.__module__, old.__qualname__) != (cls.__module__, cls.__qualname__):
-        raise ConfigError(f"problem kind {cls.kind!r} is registered twice: {old.__module__} and {cls.__module__}")
-    PROBLEMS[cls.kind] = cls
-    return cls
+    return PROBLEMS.register(cls)
 
 
 def make_problem(config: ProblemConfig) -> Problem:
     """Build the problem a (validated) config names."""
-    check_choice("problem.kind", config.kind, PROBLEMS)
-    cls = PROBLEMS[config.kind]
+    cls = PROBLEMS.choose(config.kind, "problem.kind")
     if not isinstance(config, cls.Config):
         raise ConfigError(f"problem.kind={config.kind!r} needs the settings of {cls.Config.__name__}")
     return cls(config)

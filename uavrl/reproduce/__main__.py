@@ -1,7 +1,7 @@
 """``python -m uavrl.reproduce [reproduce=quick] [hydra/launcher=joblib] [only_assemble=true]``.
 
 Checks every job of every phase first (nothing runs if one is wrong), runs the phases
-(:mod:`uavrl.reproduce.phases`), then writes ``REPORT.md``, ``report.html`` and ``report.json`` into
+(:mod:`uavrl.reproduce.plan`), then writes ``REPORT.md``, ``report.html`` and ``report.json`` into
 ``reproduce.dir`` (:mod:`uavrl.reproduce.report`).
 """
 
@@ -13,9 +13,10 @@ from pathlib import Path
 from uavrl import interrupt
 from uavrl.config import compose, settings
 from uavrl.errors import ConfigError
-from uavrl.reproduce.phases import commands, run_phase, write_inputs
+from uavrl import orchestrator
+from uavrl.reproduce.plan import commands, write_inputs
 from uavrl.reproduce.report import assemble
-from uavrl.reproduce.settings import ReproduceConfig, ReproduceSettings
+from uavrl.reproduce.reproduce_settings import ReproduceConfig, ReproduceSettings
 from uavrl.runs import check_writable_folder, refuse_foreign
 
 
@@ -57,17 +58,17 @@ def _main(argv: list[str]) -> int:
             print(f"uavrl.reproduce: error: reproduce.dir={s.dir!r}: {e.strerror or e}: {e.filename}", file=sys.stderr)
             return 2
         phases = [p for p in commands(s) if not s.phases or p.name in s.phases]
-        for phase in phases:  # every job of every phase is checked before the first one runs
-            if run_phase(phase, launcher, validate_only=True):
-                _remove(created)
-                print(f"uavrl.reproduce: error: phase {phase.name}: {phase.error} (nothing was run)", file=sys.stderr)
-                return 2
+        _, error = orchestrator.validate(phases, launcher)  # every job of every phase, before the first runs
+        if error is not None:
+            _remove(created)
+            print(f"uavrl.reproduce: error: {error} (nothing was run)", file=sys.stderr)
+            return 2
         if validate_only:
             _remove(created)
             print(f"uavrl.reproduce: {len(phases)} phase(s) valid", file=sys.stderr)
             return 0
         for phase in phases:
-            code = run_phase(phase, launcher)
+            code = orchestrator.run(phase, launcher, say="uavrl.reproduce")
             if code:
                 print(f"uavrl.reproduce: phase {phase.name} stopped (exit {code}); finished jobs are kept: run the same "
                       "command again to continue", file=sys.stderr)

@@ -21,11 +21,12 @@ from typing import Any
 import numpy as np
 
 from uavrl.errors import ConfigError
-from uavrl.paper import paper_rows
-from uavrl.pareto import Points, cheapest_within, hypervolume
+from uavrl.paper_tables import paper_rows
+from uavrl.solvers.front import Points, cheapest_within, hypervolume
 from uavrl.reproduce.figures import plot_tradeoff
-from uavrl.reproduce.phases import Phase, commands
-from uavrl.reproduce.settings import ReproduceSettings
+from uavrl.orchestrator import Phase
+from uavrl.reproduce.plan import commands
+from uavrl.reproduce.reproduce_settings import ReproduceSettings
 from uavrl.runs import RunFolder
 
 TEMPLATES = Path(__file__).with_name("templates")

@@ -27,7 +27,7 @@ from uavrl import interrupt
 from uavrl.agents import ALGORITHMS, AgentConfig
 from uavrl.agents.update import CompileSettings
 from uavrl.config import settings
-from uavrl.envs.settings import EnvSettings
+from uavrl.envs.env_settings import EnvSettings
 from uavrl.errors import ConfigError, check_choice
 from uavrl.experiment import Physics, SeededSearchConfig
 from uavrl.loggers import LOGGERS, LoggerConfig, truncate_csv_logs
@@ -50,7 +50,7 @@ from uavrl.results import solver_result, summary_line, validate, write_figures
 from uavrl.runs import RunFolder
 from uavrl.settings import setting
 from uavrl.solvers.common import search_setup
-from uavrl.training import (
+from uavrl.solvers.agent_parts import (
     Checkpoint,
     TrainSettings,
     buffer_state,

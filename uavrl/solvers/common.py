@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from omegaconf import DictConfig
 
 from uavrl.config import settings
-from uavrl.envs.settings import EnvSettings
+from uavrl.envs.env_settings import EnvSettings
 from uavrl.experiment import Physics, build_physics, build_problem, check_searchable
 from uavrl.objective import search_spec
 from uavrl.physics import CoverageSpec

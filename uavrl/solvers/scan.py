@@ -1,6 +1,6 @@
 """The ground-truth solver behind ``python -m uavrl.scan`` (and the reference of ``uavrl.compare``).
 
-The search of :mod:`uavrl.groundtruth` (coarse grid at the training resolution, local refinement)
+The search of :mod:`uavrl.solvers.grid_search` (coarse grid at the training resolution, local refinement)
 through the shared objective, then the best candidates re-evaluated at the report resolution, where
 the optimum is chosen; ``result.json`` in the schema of every solver, plus the landscape.
 """
@@ -17,7 +17,7 @@ from omegaconf import DictConfig
 
 from uavrl.config import settings
 from uavrl.experiment import Physics, SearchConfig, SearchSpace
-from uavrl.groundtruth import ScanSettings, search, zoom
+from uavrl.solvers.grid_search import ScanSettings, search, zoom
 from uavrl.objective import Objective
 from uavrl.physics import CoverageSpec
 from uavrl.problems import BestTracker, Candidate, Problem, Scores
@@ -147,7 +147,7 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
 
 
 def polish(p: Plan, val: Any) -> tuple[list[Candidate], int]:
-    """Zoomed grids at the report resolution (:mod:`uavrl.groundtruth`) around the best validated
+    """Zoomed grids at the report resolution (:mod:`uavrl.solvers.grid_search`) around the best validated
     designs under the problem's order and by the number its reward penalises (a capped problem's
     cheap designs just over the cap at the report resolution, with feasible ones next to them);
     returns the best designs found (scored at the report resolution) and the evaluations spent."""
@@ -170,7 +170,7 @@ def plot_landscape(path: Any, phys: Physics, problem: Problem, axes: list[torch.
                    result: dict[str, Any]) -> None:
     """The coarse objective over the first two searched parameters (the minimum over any others),
     with the validated candidates, the optimum and the paper's design for the problem marked."""
-    from uavrl.paper import paper_designs
+    from uavrl.paper_tables import paper_designs
     from uavrl.plots import plt
 
     names = phys.space.names

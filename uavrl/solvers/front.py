@@ -21,7 +21,7 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from uavrl.groundtruth import grid, grid_axes
+from uavrl.solvers.grid_search import grid, grid_axes
 from uavrl.physics import CoverageSpec, EnergySpec, evaluate_designs
 from uavrl.physics.coverage import window_length
 from uavrl.physics.evaluator import impossible

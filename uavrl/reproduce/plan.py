@@ -1,48 +1,24 @@
-"""The reproduction's work, as Hydra multiruns of the project's entry points (one command each).
+"""The reproduction's plan: its phases, as Hydra multiruns of the project's entry points (one
+command each), and the designs files they read.
 
 Every phase is the command a user could type; :func:`commands` lists them and the report names the
-one behind each table and figure. Jobs go to ``<dir>/jobs/<phase>/<job>`` with ``resume=auto``:
-a finished job is skipped, an unfinished one resumed, so re-running the reproduction recomputes only
-what is missing. Launcher overrides (``hydra/launcher=joblib``, ``hydra.launcher.*``) given to
-``uavrl.reproduce`` are passed to every phase.
+one behind each table and figure; :mod:`uavrl.orchestrator` validates and runs them. Jobs go to
+``<dir>/jobs/<phase>/<job>`` with ``resume=auto``: a finished job is skipped, an unfinished one
+resumed, so re-running the reproduction recomputes only what is missing. Launcher overrides
+(``hydra/launcher=joblib``, ``hydra.launcher.*``) given to ``uavrl.reproduce`` are passed to every phase.
 """
 
 from __future__ import annotations
 
 import csv
 import io
-import subprocess
-import sys
-from dataclasses import dataclass
 from pathlib import Path
 
-from uavrl import interrupt
-from uavrl.paper import paper_rows
+from uavrl.orchestrator import Phase
+from uavrl.paper_tables import paper_rows
 from uavrl.physics import CURVES
-from uavrl.reproduce.settings import ReproduceSettings
+from uavrl.reproduce.reproduce_settings import ReproduceSettings
 from uavrl.runs import atomic_write
-
-
-@dataclass
-class Phase:
-    """One multirun: the entry point, its overrides, and what it produces."""
-
-    name: str
-    entry: str
-    overrides: tuple[str, ...]
-    what: str
-    error: str = ""  # why its validation failed
-
-    def argv(self, launcher: list[str]) -> list[str]:
-        return ["-m", *self.overrides, *launcher]
-
-    def command(self) -> str:
-        """The phase as a command line (what the report prints)."""
-        return " ".join(["python -m uavrl." + self.entry, "-m", *(_quote(o) for o in self.overrides)])
-
-
-def _quote(o: str) -> str:
-    return f"'{o}'" if any(c in o for c in "${}[] ") else o
 
 
 def paper_csv(curve: str) -> str:
@@ -102,27 +78,3 @@ def write_inputs(s: ReproduceSettings) -> list[Path]:
         if not path.is_file() or path.read_text() != text:
             atomic_write(path, text)
     return created
-
-
-def run_phase(phase: Phase, launcher: list[str], validate_only: bool = False) -> int:
-    """Run one phase as its own process (its own Hydra); returns its exit status. ``validate_only``
-    checks every job of the phase and runs none."""
-    if not validate_only:
-        print(f"uavrl.reproduce: {phase.name}: {phase.what}", file=sys.stderr, flush=True)
-    extra = ["--validate-only"] if validate_only else []
-    pipe = subprocess.PIPE if validate_only else None
-    # Its own session: a Ctrl-C reaches this process only, which passes it on as SIGTERM (a phase still
-    # starting up ends quietly; one running stops at its safe point and stays resumable) and waits.
-    proc = subprocess.Popen([sys.executable, "-m", f"uavrl.{phase.entry}", *phase.argv(launcher), *extra],
-                            stdout=pipe, stderr=pipe, text=True, start_new_session=True)
-    try:
-        _, err = proc.communicate()
-    except interrupt.Interrupted:
-        if proc.poll() is None:
-            proc.terminate()
-        proc.wait()
-        raise
-    if validate_only and proc.returncode:
-        lines = [ln for ln in (err or "").strip().splitlines() if ln.strip()]
-        phase.error = lines[-1].split(": error: ", 1)[-1] if lines else f"exit {proc.returncode}"
-    return proc.returncode
