@@ -26,9 +26,53 @@ TRAIN = ["problem=P1", "train=quick", "train.total_frames=128", "train.init_rand
          "env.dt=10", "env.n_steps=3", "coverage.grid_n=11", "coverage.dt=10", "agent.batch_size=32", "logger=csv"]
 
 
-def uavrl(entry: str, *args: str, cwd: Path, env: dict | None = None, timeout: float = 300) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", f"uavrl.{entry}", *args], cwd=cwd, capture_output=True, text=True,
-                          timeout=timeout, env={**ENV, **(env or {})})
+SEPARATE = os.environ.get("UAVRL_TEST_SEPARATE") == "1"
+"""Run every :func:`uavrl` call as its own process (``UAVRL_TEST_SEPARATE=1``), as a user would."""
+
+
+def uavrl(entry: str, *args: str, cwd: Path, env: dict | None = None, timeout: float = 300,
+          separate: bool = False) -> subprocess.CompletedProcess:
+    """``python -m uavrl.<entry> args`` in ``cwd``: its exit status, stdout and stderr. In this
+    process (``main(argv)``, no interpreter start-up) unless ``separate``, ``env`` or
+    ``UAVRL_TEST_SEPARATE=1`` asks for a process of its own (signals, plugins, start-up itself)."""
+    if separate or env or SEPARATE:
+        return subprocess.run([sys.executable, "-m", f"uavrl.{entry}", *args], cwd=cwd, capture_output=True,
+                              text=True, timeout=timeout, env={**ENV, **(env or {})})
+    return run_here(entry, list(args), cwd)
+
+
+def run_here(entry: str, args: list[str], cwd: Path) -> subprocess.CompletedProcess:
+    """An entry point's ``main(args)`` in this process with ``cwd`` as the working directory, its
+    stdout and stderr captured; the signal handlers, environment, ``sys.argv``, working directory
+    and torch's thread count it may change are put back afterwards."""
+    import contextlib
+    import importlib
+    import io
+
+    import torch
+
+    out, err = io.StringIO(), io.StringIO()
+    handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    environ, argv, here, threads = dict(os.environ), sys.argv, os.getcwd(), torch.get_num_threads()
+    module = importlib.import_module(f"uavrl.{entry}.__main__" if entry == "reproduce" else f"uavrl.{entry}")
+    try:
+        os.environ["WANDB_MODE"] = "disabled"
+        os.chdir(cwd)
+        sys.argv = [f"uavrl.{entry}", *args]
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                code = module.main(list(args))
+            except SystemExit as e:
+                code = e.code if isinstance(e.code, int) else (0 if e.code is None else 1)
+    finally:
+        os.chdir(here)
+        sys.argv = argv
+        os.environ.clear()
+        os.environ.update(environ)
+        torch.set_num_threads(threads)
+        for sig, handler in handlers.items():
+            signal.signal(sig, handler)
+    return subprocess.CompletedProcess([f"uavrl.{entry}", *args], code, out.getvalue(), err.getvalue())
 
 
 def refused(p: subprocess.CompletedProcess, entry: str, needle: str) -> None:

@@ -297,7 +297,19 @@ def auto_folder(entry: Entry, cfg: DictConfig, run_dir: Path, key: str) -> RunFo
 
 def run_job(entry: Entry, cfg: DictConfig, run_dir: Path, overrides: list[str], *, unique: bool,
             key: str = "hydra.run.dir") -> int:
-    """Validate, open (or resume) the run folder, compute; returns the exit status."""
+    """Validate, open (or resume) the run folder, compute; returns the exit status. The folder's
+    lock is released whatever happens, a refusal after it was taken included (so a process that
+    goes on, a comparison running its jobs in process, does not keep it)."""
+    held: list[RunFolder] = []
+    try:
+        return _run_job(entry, cfg, run_dir, overrides, unique, key, held)
+    finally:
+        for folder in held:
+            folder.unlock()
+
+
+def _run_job(entry: Entry, cfg: DictConfig, run_dir: Path, overrides: list[str], unique: bool, key: str,
+             held: list[RunFolder]) -> int:
     resume = cfg.get("resume")
     if resume is not None and not str(resume).strip():
         raise ConfigError(f"resume={str(resume)!r} names no run folder: give resume=RUN_FOLDER, or resume=auto, "
@@ -307,6 +319,7 @@ def run_job(entry: Entry, cfg: DictConfig, run_dir: Path, overrides: list[str], 
     if resume not in (None, "auto"):
         folder = RunFolder.open(Path(str(resume)), entry=entry.name)
         folder.lock()
+        held.append(folder)
         cfg = resumed_config(entry, folder, [o for o in overrides if not o.startswith("resume=")])
         check_inputs(entry, folder, cfg)
         resumed = True
@@ -316,6 +329,7 @@ def run_job(entry: Entry, cfg: DictConfig, run_dir: Path, overrides: list[str], 
             print(f"{folder.path} is finished and nothing changed: nothing to do", file=sys.stderr)
             return 0
         folder.lock()
+        held.append(folder)
         resumed = True
     prepared = entry.prepare(cfg)
     if folder is not None and entry.check_resumable is not None:
@@ -343,6 +357,7 @@ def run_job(entry: Entry, cfg: DictConfig, run_dir: Path, overrides: list[str], 
     try:  # from here on the folder exists: whatever happens, it stays a resumable run
         if fresh:
             folder.lock()
+            held.append(folder)
         else:
             folder.write_text(CONFIG_FILE, new_yaml)
         folder.update_info(status="running", pid=os.getpid())
