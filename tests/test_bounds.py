@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 
 import pytest
 from scipy.optimize import minimize_scalar
@@ -67,8 +65,9 @@ def test_floor_gap_against_an_independent_floor():
 
 def test_evaluate_result_states_the_bounds(tmp_path):
     out = tmp_path / "ev"
-    p = subprocess.run([sys.executable, "-m", "uavrl.evaluate", "scenario.N=3", "coverage.grid_n=11", "coverage.dt=10",
-                        f"hydra.run.dir={out}"], capture_output=True, text=True, timeout=300)
+    from test_faults import uavrl
+
+    p = uavrl("evaluate", "scenario.N=3", "coverage.grid_n=11", "coverage.dt=10", f"hydra.run.dir={out}", cwd=tmp_path)
     assert p.returncode == 0, p.stderr[-2000:]
     r = json.loads((out / "results.jsonl").read_text().splitlines()[0])
     assert r["gap_to_floor_w"] == pytest.approx(r["avg_power_w"] - r["level_flight_min_power_w"], rel=1e-12)

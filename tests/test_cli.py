@@ -1,8 +1,6 @@
 """The real entry point, run as a user would: ``python -m uavrl.evaluate``."""
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -16,9 +14,9 @@ KEYS = {"avg_power_w", "tmax_worst_s", "coverage_min", "coverage_mean", "hole_fr
 
 def run(args, tmp_path, name="run"):
     out = tmp_path / name
-    p = subprocess.run([sys.executable, "-m", "uavrl.evaluate", f"hydra.run.dir={out}", *args],
-                       capture_output=True, text=True, timeout=300)
-    return p, out
+    from test_faults import uavrl
+
+    return uavrl("evaluate", f"hydra.run.dir={out}", *args, cwd=tmp_path), out
 
 
 @pytest.mark.parametrize("args", [

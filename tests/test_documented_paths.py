@@ -204,14 +204,14 @@ class _Cfg:
 
 
 @settings(max_examples=25, deadline=None)
-@given(curve=st.sampled_from(sorted(CURVES)), data=st.data(), dt=st.sampled_from([0.01, 0.1, 1.0, 4.0, 10.0]),
-       u=st.lists(st.floats(0.0, 1.0), min_size=2, max_size=2))
-def test_no_reading_a_search_accepts_averages_below_the_floor(curve, data, dt, u):
+@given(curve=st.sampled_from(sorted(CURVES)), data=st.data(), dt=st.sampled_from([0.01, 0.1, 1.0, 4.0, 10.0]))
+def test_no_reading_a_search_accepts_averages_below_the_floor(curve, data, dt):
     """Property: under every energy reading a search accepts, no design in the box averages below the
     level-flight floor (so no result.json, which only searches and their validation write, holds one);
     the readings it refuses are exactly those that can."""
     cls = CURVES[curve]
     method = data.draw(st.sampled_from(cls.energy_methods))
+    u = data.draw(st.lists(st.floats(0.0, 1.0), min_size=len(cls.params), max_size=len(cls.params)))  # tau too
     phys = _Cfg(curve, method, dt)
     box = [(p.box[0], p.box[1]) for p in cls.params]
     params = torch.tensor([[lo + x * (hi - lo) for (lo, hi), x in zip(box, u)]], dtype=torch.float64)

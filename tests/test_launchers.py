@@ -54,6 +54,7 @@ def check_sweep(p: subprocess.CompletedProcess, launcher_pid: int, sweep_dir: Pa
     assert sorted(ks) == [0.6, 0.7]
 
 
+@pytest.mark.slow
 def test_submitit_local_two_job_sweep(tmp_path):
     sweep = tmp_path / "sw"
     p, pid = uavrl("evaluate", *SWEEP, "hydra/launcher=submitit_local", "hydra.launcher.timeout_min=5",
@@ -62,6 +63,7 @@ def test_submitit_local_two_job_sweep(tmp_path):
     assert list((sweep / ".submitit").glob("*/*_log.out")), "no submitit job logs"
 
 
+@pytest.mark.slow
 def test_joblib_two_job_sweep(tmp_path):
     sweep = tmp_path / "jl"
     p, pid = uavrl("evaluate", *SWEEP, "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", f"hydra.sweep.dir={sweep}",
@@ -69,6 +71,7 @@ def test_joblib_two_job_sweep(tmp_path):
     check_sweep(p, pid, sweep)
 
 
+@pytest.mark.slow
 def test_an_interrupted_joblib_sweep_marks_its_jobs_and_says_how_to_continue(tmp_path):
     """SIGINT to the launching process while its jobs run in joblib's workers: one message, exit 130,
     no job left marked ``running``, and the printed way to continue (resume=auto, the same sweep

@@ -10,9 +10,7 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -27,7 +25,6 @@ from uavrl.train import prepare
 
 F64 = torch.float64
 TAU = 1000.0  # s: Table 1's flight period, the default curve.tau
-ENV = {**os.environ, "WANDB_MODE": "disabled"}
 # train=quick cut down to a few seconds (as in tests/test_train.py)
 TINY = ["train=quick", "train.total_frames=128", "train.init_random_frames=64", "env.grid_n=11", "env.dt=10",
         "env.n_steps=3", "coverage.grid_n=15", "coverage.dt=5", "agent.batch_size=32", "logger=csv"]
@@ -45,8 +42,9 @@ def p1():
 
 
 def train_cli(args: list[str], out, timeout: float = 300) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "uavrl.train", f"hydra.run.dir={out}", *args],
-                          check=False, capture_output=True, text=True, timeout=timeout, env=ENV)
+    from test_faults import uavrl
+
+    return uavrl("train", f"hydra.run.dir={out}", *args, cwd=out.parent, timeout=timeout)
 
 
 # ---- 1. the reward's sign -----------------------------------------------------------------------

@@ -61,9 +61,15 @@ def test_check_env_specs(curve, problem, batch):
 
 
 def train(args, tmp_path, name="run", timeout=300, **kw):
+    """``uavrl.train`` into ``tmp_path/name``: in this process (:func:`test_faults.uavrl`), or its own
+    process when ``kw`` passes subprocess options."""
     out = tmp_path / name
-    return subprocess.run([sys.executable, "-m", "uavrl.train", f"hydra.run.dir={out}", *args],
-                          capture_output=True, text=True, timeout=timeout, env=ENV, **kw), out
+    if kw:
+        return subprocess.run([sys.executable, "-m", "uavrl.train", f"hydra.run.dir={out}", *args],
+                              capture_output=True, text=True, timeout=timeout, env=ENV, **kw), out
+    from test_faults import uavrl
+
+    return uavrl("train", f"hydra.run.dir={out}", *args, cwd=tmp_path, timeout=timeout), out
 
 
 @pytest.mark.parametrize("problem", list(PROBLEMS))

@@ -2,16 +2,12 @@
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
 
 import pytest
 import torch
 
 from uavrl.solvers.agent import LossMeans
 
-ENV = {**os.environ, "WANDB_MODE": "disabled"}
 TINY = ["env.grid_n=11", "env.dt=10", "coverage.grid_n=11", "coverage.dt=10", "env.batch_size=16", "env.n_steps=3",
         "train.total_frames=128", "train.frames_per_batch=64", "train.init_random_frames=64", "agent.batch_size=32",
         "train.eval_every=2", "train.validate=2"]
@@ -70,8 +66,9 @@ def test_compiled_step_takes_over_after_the_warmup(monkeypatch):
 
 def test_training_logs_loss_means_and_speed(tmp_path):
     out = tmp_path / "run"
-    p = subprocess.run([sys.executable, "-m", "uavrl.train", f"hydra.run.dir={out}", "problem=P1", *TINY],
-                       capture_output=True, text=True, timeout=300, env=ENV)
+    from test_faults import uavrl
+
+    p = uavrl("train", f"hydra.run.dir={out}", "problem=P1", *TINY, cwd=tmp_path)
     assert p.returncode == 0, p.stderr[-2000:]
     scalars = out / "metrics" / "scalars"
     speed = [float(r.split(",")[1]) for r in (scalars / "time" / "speed.csv").read_text().split()]
