@@ -51,8 +51,8 @@ def test_floors_are_judged_on_the_right_column():
     row = {"curve": "spiral", "grid_n": 101, "dt_s": 0.1, "batch": 1, "backend": "native",
            "evals_per_s": 100.0, "busy_evals_per_s": 49.9}
     out = {f["condition"]: f for f in check_floors([row, {**row, "backend": "torch", "evals_per_s": 1.0}])}
-    assert {(c, n, d, b, cond) for c, n, d, b, cond, _ in FLOORS if c == "spiral"} == {
-        ("spiral", 101, 0.1, 1, "quiet"), ("spiral", 101, 0.1, 1, "busy")}
+    assert {(n, d, b, cond) for n, d, b, cond, _ in FLOORS} == {(101, 0.1, 1, "quiet"), (101, 0.1, 1, "busy")}
+    assert out["quiet"]["curve"] == "spiral"  # every family timed is judged, named by its row
     assert out["quiet"]["met"] and out["quiet"]["evals_per_s"] == 100.0 and out["quiet"]["floor_evals_per_s"] == 100.0
     assert not out["busy"]["met"] and out["busy"]["evals_per_s"] == 49.9 and out["busy"]["floor_evals_per_s"] == 50.0
 
@@ -78,3 +78,34 @@ def test_neighbour_runs_only_while_asked(monkeypatch):
     assert seen[0].poll() is not None  # ended with the block, and reaped
     with pytest.raises(ProcessLookupError):
         os.kill(seen[0].pid, 0)
+
+
+def test_bench_designs_come_from_the_family_config():
+    """The batch's designs: the family's default design (its YAML) with each searched parameter moved
+    within +-20 % of its box width, inside the box; unsearched ones (tau) at their value."""
+    from uavrl.bench import JITTER, _designs, default_curves
+    from uavrl.config import compose
+    from uavrl.physics import CURVES
+
+    assert default_curves() == ("spiral", "oval")
+    for curve in default_curves():
+        cfg = compose("evaluate", [f"curve={curve}"]).curve
+        names = CURVES[curve].param_names
+        d = _designs(curve, 64)
+        assert d.shape == (64, len(names)) and len({tuple(r) for r in d.tolist()}) > 32
+        for j, n in enumerate(names):
+            lo, hi = cfg.box[n]
+            assert bool((d[:, j] >= lo).all() and (d[:, j] <= hi).all()), n
+            if n in cfg.search:
+                assert float((d[:, j] - cfg[n]).abs().max()) <= JITTER * (hi - lo) + 1e-9, n
+            else:
+                assert bool((d[:, j] == cfg[n]).all()), n
+
+
+def test_bench_refuses_an_unknown_family_on_one_line(tmp_path):
+    from test_faults import uavrl
+
+    p = uavrl("bench", "--curves", "spiral,nope", "--out", str(tmp_path / "b"), cwd=tmp_path)
+    assert p.returncode == 2 and p.stderr.strip().splitlines() == [
+        "uavrl.bench: error: --curves='nope' is not a known option: allowed oval, spiral"], p.stderr
+    assert not (tmp_path / "b").exists()

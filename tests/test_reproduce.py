@@ -298,8 +298,7 @@ def test_a_second_run_recomputes_nothing_and_only_assemble_rewrites_the_report(r
     jobs = r.dir / "jobs"
     folders = job_folders(jobs)
     settings = json.loads((r.dir / "report.json").read_text())["settings"]
-    assert len(folders) == 1 + 2 + 2 * len(settings["problems"]) + 4 + len(settings["t_th_spiral"]) + len(
-        settings["t_th_oval"])
+    assert len(folders) == 1 + 2 + 2 * len(settings["problems"]) + 4 + sum(map(len, settings["t_th"].values()))
     for f in folders:
         assert json.loads((f / "run.json").read_text())["status"] == "done", f
     before = snapshot(jobs)
@@ -411,7 +410,8 @@ def test_reproduce_refuses_multirun(tmp_path):
 @pytest.mark.parametrize("override,needle", [
     ("reproduce.phases=[nope]", "reproduce.phases: 'nope' is not a phase"),
     ("reproduce=nope", "reproduce=nope"),
-    ("reproduce.t_th_spiral=[-1]", "reproduce.t_th_spiral"),
+    ("reproduce.t_th.spiral=[-1]", "reproduce.t_th.spiral=[-1.0]: allowed caps >= 0"),
+    ("reproduce.curves=[nope]", "reproduce.curves='nope' is not a known option"),
     ("reproduce.problems=[]", "reproduce.problems"),
     ("reproduce.nope=1", "reproduce.nope"),
     ("only_assemble=maybe", "only_assemble"),
@@ -460,3 +460,26 @@ def test_validate_only_refuses_bad_values(tmp_path, args, needle):
     p = uavrl("evaluate", "--validate-only", *args, f"hydra.run.dir={tmp_path / 'run'}", cwd=tmp_path, timeout=120)
     refused(p, "evaluate", needle)
     assert files(tmp_path) == set()
+
+
+@pytest.mark.slow
+def test_a_reproduction_of_a_plugin_family(tmp_path):
+    """reproduce.curves takes any registered family: the test plugin's ``wobble`` gets its front and
+    its trade-off sweep (``+reproduce.t_th.wobble``), its plugin configs reaching every phase through
+    ``hydra.searchpath``, and its own panel of Fig. 12 and rows of the trade-off tables."""
+    plugins = Path(__file__).resolve().parent / "plugins"
+    env = {"UAVRL_PLUGINS": "wobble", "PYTHONPATH": os.pathsep.join([str(plugins), *filter(None, [os.environ.get("PYTHONPATH")])])}
+    from test_faults import uavrl as run_entry
+
+    rep = tmp_path / "rep"
+    p = run_entry("reproduce", "reproduce=quick", "reproduce.curves=[wobble]", "+reproduce.t_th.wobble=[200]",
+              f"hydra.searchpath=[file://{plugins / 'conf'}]", f"reproduce.dir={rep}", "reproduce.phases=[front,sweep_wobble]",
+              cwd=tmp_path, env=env, timeout=900)
+    assert p.returncode == 0, p.stderr[-3000:]
+    report = json.loads((rep / "report.json").read_text())
+    assert list(report["tradeoff"]) == ["wobble"]
+    t = report["tradeoff"]["wobble"]
+    assert t["dense"]["front"] and t["p4"][0]["t_th_s"] == 200.0 and t["p4"][0]["td3"] is not None
+    md = (rep / "REPORT.md").read_text()
+    assert "reproduce.phases=[front,sweep_wobble]" in md and "| wobble | 200.0 |" in md
+    assert (rep / "figures" / "fig12_tradeoff.png").is_file()

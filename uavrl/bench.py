@@ -36,19 +36,21 @@ from typing import NoReturn
 import torch
 
 from uavrl import interrupt
-from uavrl.errors import ConfigError
+from uavrl.errors import ConfigError, check_choice
 from uavrl.runs import RunFolder
 
 SETTINGS = [  # (grid_n, dt_s, batch)
     (101, 0.1, 1), (101, 0.1, 16), (101, 0.1, 64),
     (41, 1.0, 1), (41, 1.0, 16), (41, 1.0, 64),
 ]
-DESIGNS = {"spiral": (0.77, 13.4163), "oval": (2510.0, 4000.0)}
+JITTER = 0.2
+"""The batch's designs: each searched parameter of the family's default design (``conf/curve/<name>.yaml``)
+moved uniformly within +-JITTER of its search box's width, then projected into the box."""
 POLICIES = ("measured", "fixed")
 """``measured``: the hot path's thread policy; ``fixed``: torch's own thread count and the kernel on
 every allowed core (the policy before it), timed for comparison."""
-FLOORS = [  # (curve, grid_n, dt_s, batch, condition, evals/s): docs/performance.md
-    (c, 101, 0.1, 1, cond, rate) for c in DESIGNS for cond, rate in (("quiet", 100.0), ("busy", 50.0))
+FLOORS = [  # (grid_n, dt_s, batch, condition, evals/s) for every family timed: docs/performance.md
+    (101, 0.1, 1, "quiet", 100.0), (101, 0.1, 1, "busy", 50.0),
 ]
 NEIGHBOUR_LIFETIME_S = 900.0
 """The neighbour process ends by itself after this long, or as soon as the bench that started it is gone."""
@@ -59,15 +61,30 @@ def _rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
+def default_curves() -> tuple[str, ...]:
+    """The families timed by default: those the paper reports (``uavrl/data/paper_tables.csv``)."""
+    from uavrl.paper_tables import paper_rows
+
+    return tuple(dict.fromkeys(r.curve for r in paper_rows()))
+
+
 def _designs(curve: str, batch: int) -> torch.Tensor:
-    """``batch`` distinct designs around the paper's, fixed by a seed."""
+    """``batch`` distinct designs of family ``curve`` around its default design (see :data:`JITTER`),
+    fixed by a seed: the family, its parameters, box and searched set all come from its config."""
+    from uavrl.config import compose
+    from uavrl.physics import CURVES, Scenario, make_curve
+
+    cfg = compose("evaluate", [f"curve={curve}"]).curve
+    names = CURVES[curve].param_names
+    searched = list(cfg.search) if cfg.get("search") else [n for n in names if n != "tau"]
     g = torch.Generator().manual_seed(0)
-    base = torch.tensor(DESIGNS[curve], dtype=torch.float64)
-    if curve == "spiral":
-        jitter = torch.rand(batch, 2, generator=g, dtype=torch.float64) * torch.tensor([0.4, 20.0], dtype=torch.float64)
-        return base + jitter - torch.tensor([0.2, 10.0], dtype=torch.float64)
-    a = base[0] + (torch.rand(batch, generator=g, dtype=torch.float64) - 0.5) * 2000.0
-    return torch.stack((a, torch.full_like(a, float(base[1]))), -1)
+    params = torch.tensor([[float(cfg[n]) for n in names]] * batch, dtype=torch.float64)
+    for j, n in enumerate(names):
+        if n in searched:
+            lo, hi = (float(x) for x in cfg.box[n])
+            params[:, j] += (torch.rand(batch, generator=g, dtype=torch.float64) * 2 - 1) * JITTER * (hi - lo)
+            params[:, j] = params[:, j].clamp(lo, hi)
+    return make_curve(curve, Scenario()).project(params)
 
 
 def _fix_threads() -> None:
@@ -164,11 +181,11 @@ def check_floors(rows: list[dict]) -> list[dict]:
     ``{curve, grid_n, dt_s, batch, condition, floor_evals_per_s, evals_per_s, met}``; floors of
     settings not run are left out."""
     out = []
-    for curve, n, dt, b, cond, floor in FLOORS:
+    for n, dt, b, cond, floor in FLOORS:
         for r in rows:
-            if (r["curve"], r["grid_n"], r["dt_s"], r["batch"], r["backend"]) == (curve, n, dt, b, "native"):
+            if (r["grid_n"], r["dt_s"], r["batch"], r["backend"]) == (n, dt, b, "native"):
                 got = r["evals_per_s"] if cond == "quiet" else r["busy_evals_per_s"]
-                out.append({"curve": curve, "grid_n": n, "dt_s": dt, "batch": b, "condition": cond,
+                out.append({"curve": r["curve"], "grid_n": n, "dt_s": dt, "batch": b, "condition": cond,
                             "floor_evals_per_s": floor, "evals_per_s": got, "met": got >= floor})
     return out
 
@@ -188,6 +205,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--backends", default="native,torch",
                     help="comma-separated coverage backends to time (default native,torch)")
     ap.add_argument("--updates", default="eager,compiled", help="update-step variants to time: eager,compiled or none")
+    ap.add_argument("--curves", default=None,
+                    help="comma-separated families to time (default: those the paper reports, "
+                         f"{','.join(default_curves())}; any registered family, plugins included)")
     ap.add_argument("--neighbour", choices=("both", "quiet"), default="both",
                     help="both: time every setting quiet and beside a busy neighbour (default); quiet: quiet only")
     ap.add_argument("--worker", nargs=6, help=argparse.SUPPRESS)
@@ -225,6 +245,13 @@ def _bench(a: argparse.Namespace, argv: list[str] | None) -> int:
                 raise ConfigError(f"--updates: {x!r} is not a known variant: allowed eager, compiled, none")
         if not a.min_time > 0:
             raise ConfigError(f"--min-time={a.min_time:g} is out of range: allowed > 0 (s)")
+        from uavrl.physics import CURVES
+        from uavrl.plugins import load_plugins
+
+        load_plugins()
+        a.curves = [x.strip() for x in (a.curves or ",".join(default_curves())).split(",") if x.strip()]
+        for x in a.curves or [""]:
+            check_choice("--curves", x, CURVES)
         default = a.out is None
         out = Path(a.out or f"runs/bench/{time.strftime('%Y-%m-%d_%H-%M-%S')}")
         folder = RunFolder.create(out, key="--out", config_yaml=json.dumps(vars(a), indent=2) + "\n",
@@ -246,7 +273,7 @@ def _measure(a: argparse.Namespace, folder: RunFolder, backends: list[str], upda
     rows = []
     from tqdm import tqdm
 
-    jobs = [(c, *s, x) for c in DESIGNS for s in settings for x in backends]
+    jobs = [(c, *s, x) for c in a.curves for s in settings for x in backends]
     refs: dict[tuple, float] = {}
     conditions = ("quiet", "busy") if a.neighbour == "both" else ("quiet",)
     for curve, n, dt, b, backend in tqdm(jobs, desc="bench", file=sys.stderr):
@@ -266,7 +293,7 @@ def _measure(a: argparse.Namespace, folder: RunFolder, backends: list[str], upda
         ref = refs[curve, n, dt]
         rows.append({**row, "reference_evals_per_s": ref, "speedup_vs_reference": fast["evals_per_s"] / ref})
     limits = machine_limits()
-    work = {f"{c}_{n}_{dt:g}": work_per_eval(c, n, dt) for c in DESIGNS for n, dt in sorted({(s[0], s[1]) for s in settings})}
+    work = {f"{c}_{n}_{dt:g}": work_per_eval(c, n, dt) for c in a.curves for n, dt in sorted({(s[0], s[1]) for s in settings})}
     for row in rows:
         w = work[f"{row['curve']}_{row['grid_n']}_{row['dt_s']:g}"]
         row["tests_per_eval"] = w[f"{row['backend']}_tests"]

@@ -6,11 +6,13 @@ defaults:
 name: default
 dir: runs/reproduce
 problems: [P1, P2, P3a, P3b, P4]
-t_th_spiral: [40.0, 60.0, 100.0, 200.0]   # s: P4 caps of the trade-off sweep (TD3 runs)
-t_th_oval: [2.0, 5.0, 20.0]
+curves: [spiral, oval]   # families of the paper, front and trade-off phases (any registered family)
+t_th:                    # s: P4 caps of the trade-off sweep per family (TD3 runs; phase sweep_<family>)
+  spiral: [40.0, 60.0, 100.0, 200.0]
+  oval: [2.0, 5.0, 20.0]
 physics: []            # overrides for every job (scenario.*, coverage.*, curve conventions, ...)
 search: []             # overrides for the searching jobs (env.*)
 train: []              # overrides for the TD3 jobs (train.*, agent.*)
 scan: []               # overrides for the ground-truth jobs (scan.*)
 pareto: [pareto.n=61, pareto.evaluations=2000]
-phases: []           # phases to run (empty: all): audit, paper, truth, td3, front, sweep_spiral, sweep_oval
+phases: []           # phases to run (empty: all): audit, paper, truth, td3, front, sweep_<family>

@@ -1,4 +1,4 @@
-"""Figures of the reproduction report: Fig. 12 (the energy-outage trade-off) for both families."""
+"""Figures of the reproduction report: Fig. 12 (the energy-outage trade-off) for each family."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ def plot_tradeoff(path: Path, tradeoff: dict[str, Any]) -> None:
     our physics evaluates their designs) and the caps no design of the box can meet (shaded)."""
     from uavrl.plots import plt
 
-    curves = [c for c in ("spiral", "oval") if c in tradeoff]
+    curves = list(tradeoff)
     fig, axes = plt.subplots(1, len(curves), figsize=(6.6 * len(curves), 5.2), constrained_layout=True, squeeze=False)
     for ax, curve in zip(axes[0], curves):
         t = tradeoff[curve]
@@ -66,6 +66,6 @@ def plot_tradeoff(path: Path, tradeoff: dict[str, Any]) -> None:
         ax.set_title(f"{curve}: energy-outage trade-off (report resolution)", fontsize=10)
         if ax.get_legend_handles_labels()[0]:  # a partial reproduction may have nothing to draw yet
             ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
-    fig.suptitle("Fig. 12 and beyond: the energy-outage trade-off for both families")
+    fig.suptitle("Fig. 12 and beyond: the energy-outage trade-off for each family")
     fig.savefig(path, dpi=110)
     plt.close(fig)

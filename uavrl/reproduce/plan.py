@@ -38,11 +38,11 @@ def commands(s: ReproduceSettings) -> list[Phase]:
     jobs = Path(s.dir) / "jobs"
     phys, search = list(s.physics), list(s.search)
     auto = ["resume=auto"]
-    problems = ",".join(s.problems)
+    problems, curves, paper = ",".join(s.problems), ",".join(s.curves), ",".join(s.paper_curves())
     phases = [
         Phase("audit", "paper_check", (*phys, *auto, f"hydra.sweep.dir={jobs / 'audit'}", "hydra.sweep.subdir=all"),
               "the convention audit of every paper row"),
-        Phase("paper", "evaluate", (*phys, *auto, "curve=spiral,oval", f"designs={Path(s.dir) / 'inputs'}/paper_${{curve.name}}.csv",
+        Phase("paper", "evaluate", (*phys, *auto, f"curve={paper}", f"designs={Path(s.dir) / 'inputs'}/paper_${{curve.name}}.csv",
                                     "max_plots=8", f"hydra.sweep.dir={jobs / 'paper'}", "hydra.sweep.subdir=${curve.name}"),
               "the paper's designs at the report resolution (maps, paths)"),
         Phase("truth", "scan", (*phys, *search, *s.scan, *auto, f"problem={problems}", f"hydra.sweep.dir={jobs / 'truth'}",
@@ -51,12 +51,14 @@ def commands(s: ReproduceSettings) -> list[Phase]:
         Phase("td3", "train", (*phys, *search, *s.train, *auto, f"problem={problems}", "logger=none",
                                f"hydra.sweep.dir={jobs / 'td3'}", "hydra.sweep.subdir=${problem.name}"),
               "TD3 on each problem"),
-        Phase("front", "frontier", (*phys, *s.pareto, *auto, "curve=spiral,oval", "pareto.method=dense,nsga2",
+        Phase("front", "frontier", (*phys, *s.pareto, *auto, f"curve={curves}", "pareto.method=dense,nsga2",
                                     f"hydra.sweep.dir={jobs / 'front'}",
                                     "hydra.sweep.subdir=${curve.name}_${pareto.method}"),
               "the Pareto fronts of (worst T_max, average power): dense (exact) and NSGA-II"),
     ]
-    for curve, caps in (("spiral", s.t_th_spiral), ("oval", s.t_th_oval)):
+    if not paper:  # no family of reproduce.curves is one the paper reports
+        phases = [p for p in phases if p.name != "paper"]
+    for curve, caps in s.t_th.items():
         if caps:
             phases.append(Phase(f"sweep_{curve}", "train",
                                 (*phys, *search, *s.train, *auto, "problem=P4", f"curve={curve}",
@@ -70,7 +72,7 @@ def write_inputs(s: ReproduceSettings) -> list[Path]:
     """The designs files the ``paper`` phase evaluates (rewritten only when their content changes);
     returns the files and folders this call created (so a refused reproduction can remove them)."""
     created = [p for p in (Path(s.dir), Path(s.dir) / "inputs") if not p.exists()]
-    for curve in ("spiral", "oval"):
+    for curve in s.paper_curves():
         path = Path(s.dir) / "inputs" / f"paper_{curve}.csv"
         text = paper_csv(curve)
         if not path.is_file():

@@ -83,14 +83,16 @@ def gather(s: ReproduceSettings) -> dict[str, Any]:
     audit = _json(jobs / "audit" / "all" / "audit.json")
     if audit is None:
         missing.append("jobs/audit/all")
-    paper_eval = {c: _lines(jobs / "paper" / c / "results.jsonl") for c in ("spiral", "oval")}
+    paper_eval = {c: _lines(jobs / "paper" / c / "results.jsonl") for c in s.paper_curves()}
     truth = {p: _json(jobs / "truth" / p / "result.json") for p in s.problems}
     td3 = {p: _json(jobs / "td3" / p / "result.json") for p in s.problems}
     missing += [f"jobs/paper/{c}" for c, v in paper_eval.items() if not v]
     missing += [f"jobs/truth/{p}" for p, v in truth.items() if v is None]
     missing += [f"jobs/td3/{p}" for p, v in td3.items() if v is None]
-    rows, index = [], {"spiral": 0, "oval": 0}
+    rows, index = [], dict.fromkeys(paper_eval, 0)
     for row in paper_rows():
+        if row.curve not in index:  # a family this reproduction leaves out
+            continue
         i = index[row.curve]
         index[row.curve] += 1
         ours = paper_eval[row.curve][i] if i < len(paper_eval[row.curve]) else None
@@ -108,19 +110,22 @@ def gather(s: ReproduceSettings) -> dict[str, Any]:
                                            "evaluations": a["evaluations"], "wall_time_s": a["wall_time_s"]},
         })
     tradeoff = {}
-    for curve in ("spiral", "oval"):
+    for curve in s.curves:
         tradeoff[curve] = _tradeoff(jobs, curve, s, rows, missing)
     preset = "" if s.name == "default" else f" reproduce={s.name}"
     return {"title": "Reproduction of the paper's results", "settings": _settings(s), "generated": time.strftime("%Y-%m-%d %H:%M"),
             "commands": {n: p.command() for n, p in phases.items()},
-            "redo": {"preset": preset, "base": f"python -m uavrl.reproduce{preset}"}, "rows": rows, "tradeoff": tradeoff,
+            "redo": {"preset": preset, "base": f"python -m uavrl.reproduce{preset}",
+                     "tradeoff_phases": ",".join([*(["paper"] if s.paper_curves() else []), "front", *s.sweep_phases()]),
+                     "sweep_phases": ", ".join(f"`{p}`" for p in s.sweep_phases())},
+            "rows": rows, "tradeoff": tradeoff,
             "audit": audit, "missing": missing,
             "resolutions": _resolutions(truth, audit)}
 
 
 def _settings(s: ReproduceSettings) -> dict[str, Any]:
-    return {"name": s.name, "dir": s.dir, "problems": list(s.problems), "t_th_spiral": list(s.t_th_spiral),
-            "t_th_oval": list(s.t_th_oval), "physics": list(s.physics), "search": list(s.search),
+    return {"name": s.name, "dir": s.dir, "problems": list(s.problems), "curves": list(s.curves),
+            "t_th": {c: list(v) for c, v in s.t_th.items()}, "physics": list(s.physics), "search": list(s.search),
             "train": list(s.train), "scan": list(s.scan), "pareto": list(s.pareto)}
 
 
@@ -161,7 +166,7 @@ def _tradeoff(jobs: Path, curve: str, s: ReproduceSettings, rows: list[dict[str,
         out["infeasible_below_s"] = float(out["dense"]["front"][0]["tmax_worst_s"]) if out["dense"]["front"] else None
     names = None
     sweep = []
-    caps = s.t_th_spiral if curve == "spiral" else s.t_th_oval
+    caps = s.t_th.get(curve, ())
     for cap in caps:
         run = _json(jobs / "sweep" / f"{curve}_t{cap}" / "result.json")
         if run is None:
@@ -276,8 +281,8 @@ def assemble(s: ReproduceSettings) -> dict[str, Any]:
     md = render_markdown(model, numbers)
     html = render_html(md, root, model["title"])
     model["numbers"] = numbers.seen
-    model.get("tradeoff", {}).get("spiral", {}).pop("dense_points", None)
-    model.get("tradeoff", {}).get("oval", {}).pop("dense_points", None)
+    for t in model.get("tradeoff", {}).values():
+        t.pop("dense_points", None)
     out = RunFolder(root)
     out.write_text("REPORT.md", md)
     out.write_text("report.html", html)

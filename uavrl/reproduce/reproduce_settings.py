@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from uavrl.errors import ConfigError
+from uavrl.errors import ConfigError, check_choice
 from uavrl.settings import Settings, setting
 
 
@@ -23,17 +23,20 @@ class ReproduceSettings(Settings):
     dir: str = setting("runs/reproduce", doc="folder of the jobs and of REPORT.md, report.html, report.json")
     problems: tuple[str, ...] = setting(default_factory=lambda: ("P1", "P2", "P3a", "P3b", "P4"),
                                         doc="problems whose ground truth and TD3 run are reported")
-    t_th_spiral: tuple[float, ...] = setting(default_factory=lambda: (40.0, 60.0, 100.0, 200.0),
-                                             doc="P4 caps (s) of the trade-off sweep on spirals (TD3 runs)")
-    t_th_oval: tuple[float, ...] = setting(default_factory=lambda: (2.0, 5.0, 20.0),
-                                           doc="P4 caps (s) of the trade-off sweep on ovals (TD3 runs)")
+    curves: tuple[str, ...] = setting(default_factory=lambda: ("spiral", "oval"),
+                                      doc="families of the paper, front and trade-off phases (any registered "
+                                          "family, plugins included; the paper phase runs those the paper reports)")
+    t_th: dict[str, tuple[float, ...]] = setting(
+        default_factory=lambda: {"spiral": (40.0, 60.0, 100.0, 200.0), "oval": (2.0, 5.0, 20.0)},
+        doc="P4 caps (s) of the trade-off sweep per family (TD3 runs; phase sweep_<family>); "
+            "the caps of a family not in reproduce.curves are not used")
     physics: tuple[str, ...] = setting(default_factory=tuple, doc="overrides for every job (scenario.*, coverage.*, ...)")
     search: tuple[str, ...] = setting(default_factory=tuple, doc="overrides for the searching jobs (env.*)")
     train: tuple[str, ...] = setting(default_factory=tuple, doc="overrides for the TD3 jobs (train.*, agent.*)")
     scan: tuple[str, ...] = setting(default_factory=tuple, doc="overrides for the ground-truth jobs (scan.*)")
     pareto: tuple[str, ...] = setting(default_factory=tuple, doc="overrides for the front jobs (pareto.*)")
     phases: tuple[str, ...] = setting(default_factory=tuple, doc="phases to run (empty: all): audit, paper, truth, "
-                                                                 "td3, front, sweep_spiral, sweep_oval")
+                                                                 "td3, front, sweep_<family> (sweep_spiral, sweep_oval)")
 
     def check(self) -> None:
         for key in ("physics", "search", "train", "scan", "pareto", "phases"):
@@ -43,12 +46,27 @@ class ReproduceSettings(Settings):
                 if o.split("=", 1)[0].lstrip("+~") in ("resume", "hydra.sweep.dir", "hydra.sweep.subdir"):
                     raise ConfigError(f"reproduce.{key}: {o!r}: the reproduction sets {o.split('=', 1)[0]} on every "
                                       "job itself (its jobs resume with resume=auto): leave it out")
-        for key in ("t_th_spiral", "t_th_oval"):
-            vals = tuple(float(v) for v in getattr(self, key))
+        from uavrl.physics import CURVES
+
+        curves = tuple(self.curves) if not isinstance(self.curves, str) else (self.curves,)
+        if not curves:
+            raise ConfigError(f"reproduce.curves=[]: allowed a non-empty list of {', '.join(CURVES)}")
+        for c in curves:
+            check_choice("reproduce.curves", c, CURVES)
+        object.__setattr__(self, "curves", curves)
+        caps: dict[str, tuple[float, ...]] = {}
+        for curve, values in dict(self.t_th).items():
+            if curve not in curves:  # the caps of a family this reproduction leaves out
+                continue
+            try:
+                vals = tuple(float(v) for v in values)
+            except (TypeError, ValueError):
+                raise ConfigError(f"reproduce.t_th.{curve}={values!r}: allowed a list of caps >= 0 (s)") from None
             if any(not v >= 0 for v in vals):
-                raise ConfigError(f"reproduce.{key}={list(vals)}: allowed caps >= 0 (s)")
-            object.__setattr__(self, key, vals)
-        known = ("audit", "paper", "truth", "td3", "front", "sweep_spiral", "sweep_oval")
+                raise ConfigError(f"reproduce.t_th.{curve}={list(vals)}: allowed caps >= 0 (s)")
+            caps[curve] = vals
+        object.__setattr__(self, "t_th", caps)
+        known = ("audit", "paper", "truth", "td3", "front", *self.sweep_phases())
         for ph in self.phases:
             if ph not in known:
                 raise ConfigError(f"reproduce.phases: {ph!r} is not a phase: allowed {', '.join(known)}")
@@ -56,6 +74,17 @@ class ReproduceSettings(Settings):
         if not probs:
             raise ConfigError("reproduce.problems=[]: allowed a non-empty list of P1, P2, P3a, P3b, P4")
         object.__setattr__(self, "problems", probs)
+
+    def sweep_phases(self) -> tuple[str, ...]:
+        """The trade-off phases: ``sweep_<family>`` for each family with caps in ``reproduce.t_th``."""
+        return tuple(f"sweep_{c}" for c, caps in self.t_th.items() if caps)
+
+    def paper_curves(self) -> tuple[str, ...]:
+        """The families of ``reproduce.curves`` that the paper's tables report designs of."""
+        from uavrl.paper_tables import paper_rows
+
+        reported = {r.curve for r in paper_rows()}
+        return tuple(c for c in self.curves if c in reported)
 
 
 @dataclass(frozen=True)
