@@ -67,7 +67,7 @@ def prepare(cfg: DictConfig) -> Plan:
     from uavrl.physics import EnergySpec
 
     energy = settings(EnergySpec, cfg.energy, "energy")
-    for name in ("spiral", "oval"):
+    for name in dict.fromkeys(r.curve for r in paper_rows()):  # the families the paper reports
         curve = make_curve(name, scenario)
         for w in root.windows:
             check_resolution(curve, dataclasses.replace(spec, window=w))
