@@ -53,9 +53,12 @@ class ReproduceSettings(Settings):
             raise ConfigError(f"reproduce.curves=[]: allowed a non-empty list of {', '.join(CURVES)}")
         for c in curves:
             check_choice("reproduce.curves", c, CURVES)
+        if len(set(curves)) < len(curves):
+            raise ConfigError(f"reproduce.curves={list(curves)}: lists a family twice: allowed each family once")
         object.__setattr__(self, "curves", curves)
         caps: dict[str, tuple[float, ...]] = {}
         for curve, values in dict(self.t_th).items():
+            check_choice(f"reproduce.t_th.{curve}: the family", curve, CURVES)
             if curve not in curves:  # the caps of a family this reproduction leaves out
                 continue
             try:
