@@ -46,8 +46,15 @@ DOCUMENTED = ["reproduce.phases=[audit]", "reproduce.phases=[paper,front,sweep_s
               "reproduce.phases=[paper,truth,td3]", "reproduce.phases=[paper,truth]"]
 
 
+WITH_A_PLUGIN = {"reproduce.phases=[front,sweep_wobble]": "test_reproduce.py::test_a_reproduction_of_a_plugin_family"}
+"""Documented phase sets of a plugin family (docs/extending.md), run by the named slow test."""
+
+
 def test_the_documented_phase_sets_are_the_tested_ones():
-    assert documented_phase_sets() == DOCUMENTED
+    assert documented_phase_sets() == sorted([*DOCUMENTED, *WITH_A_PLUGIN])
+    source = (ROOT / "tests" / "test_reproduce.py").read_text()
+    for phases, test in WITH_A_PLUGIN.items():
+        assert f"def {test.split('::')[1]}(" in source and f'"{phases}"' in source
 
 
 @pytest.fixture
