@@ -359,3 +359,28 @@ def test_an_evaluation_resumes_with_what_the_readme_says_it_may_change(tmp_path)
     p = uavrl("evaluate", f"resume={run}", "batch=2", "max_plots=1", "limits.hours=2", cwd=tmp_path)
     assert p.returncode == 0, p.stderr[-2000:]
     assert list(run.rglob("*.png")), "max_plots=1 on resume draws the design's figures"
+
+
+def test_an_interrupted_sweep_marks_exactly_the_jobs_it_stopped(tmp_path):
+    """``app.settle_sweep`` (default suite; the joblib sweep itself is a slow test): a job left
+    ``running`` whose process is gone is marked ``interrupted`` and counted; a finished one and one
+    still locked by a live process are left as they are."""
+    import json
+
+    from uavrl.app import settle_sweep
+    from uavrl.evaluate import ENTRY
+    from uavrl.runs import RunFolder
+
+    sweep = tmp_path / "sw"
+    made = {}
+    for name, status in (("0_a", "running"), ("1_b", "done"), ("2_c", "running")):
+        made[name] = RunFolder.create(sweep / name, key="hydra.sweep.dir", config_yaml="{}\n",
+                                      info={"entry": "evaluate"}, unique=False)
+        made[name].update_info(status=status)
+    made["2_c"].lock()  # a job whose process still runs
+    try:
+        n = settle_sweep(ENTRY, ["-m", *EVAL, f"hydra.sweep.dir={sweep}"], wait_s=0.3)
+    finally:
+        made["2_c"].unlock()
+    status = {k: json.loads((sweep / k / "run.json").read_text())["status"] for k in made}
+    assert n == 1 and status == {"0_a": "interrupted", "1_b": "done", "2_c": "running"}, (n, status)
