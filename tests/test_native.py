@@ -87,8 +87,14 @@ def test_threads_do_not_change_results(scenario):
     xy = torch.cumsum(torch.randn(3, 5, 400, 2, generator=g, dtype=F64) * 40, dim=2)
     pts = (torch.rand(500, 2, generator=g, dtype=F64) - 0.5) * 8e3
     one = native.outage_counts(xy, pts, scenario.coverage_radius_sq, False, (40, 8, 2), threads=1)
+    work = dict(native.LAST_WORK)
     many = native.outage_counts(xy, pts, scenario.coverage_radius_sq, False, (40, 8, 2), threads=3)
     assert torch.equal(one[0], many[0]) and torch.equal(one[1], many[1])
+    # the threads take tiles from a shared counter: each is done once, and all their work is counted
+    assert {k: v for k, v in native.LAST_WORK.items() if k != "threads"} == {k: v for k, v in work.items() if k != "threads"}
+    assert native.LAST_WORK["threads"] == 3
+    few = native.outage_counts(xy[:1], pts[:3], scenario.coverage_radius_sq, False, (40, 8, 2), threads=16)
+    assert torch.equal(few[0], one[0][:1, :3]) and torch.equal(few[1], one[1][:1, :3])  # more threads than tiles
 
 
 def test_backend_choice():

@@ -1,7 +1,9 @@
-"""The hot path's thread policy (uavrl.physics.threads): free cores, torch threads, kernel threads."""
+"""The hot path's thread and memory policies (uavrl.physics.threads, uavrl.physics.allocator): free cores,
+torch threads, kernel threads, freed buffers kept."""
 
 from __future__ import annotations
 
+import pytest
 import torch
 
 from uavrl.physics import CoverageSpec, Scenario, evaluate_designs, make_curve, native
@@ -81,3 +83,29 @@ def test_evaluation_runs_torch_on_one_thread_and_restores(monkeypatch):
     assert ev.cov.pc.shape[0] == 1
     if native.available():
         assert native.LAST_WORK["threads"] == 1
+
+
+def test_the_memory_policy_reuses_freed_buffers_without_page_faults(monkeypatch):
+    # The reason for the policy (uavrl.physics.allocator): an evaluation's 0.4-0.8 MB temporaries
+    # must reuse freed heap, not fault in fresh pages each time. 20 rounds of a 1 MB tensor touch
+    # 5120 pages when each round maps afresh; with the policy only the first round may fault.
+    import resource
+
+    from uavrl.physics import allocator
+
+    monkeypatch.delenv("UAVRL_MALLOC", raising=False)
+    if not allocator.keep_freed_memory.__wrapped__():
+        pytest.skip("the C library has no mallopt")
+    torch.ones(1 << 17, dtype=torch.float64).sum()  # the first round may take pages from the kernel
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+    for _ in range(20):
+        torch.ones(1 << 17, dtype=torch.float64).sum()
+    faults = resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before
+    assert faults < 256, faults  # one round's pages at most
+
+
+def test_the_memory_policy_can_be_left_off(monkeypatch):
+    from uavrl.physics import allocator
+
+    monkeypatch.setenv("UAVRL_MALLOC", "default")
+    assert allocator.keep_freed_memory.__wrapped__() is False

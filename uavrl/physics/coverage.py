@@ -31,6 +31,7 @@ from torch import Tensor
 
 from uavrl.errors import ConfigError, check_choice
 from uavrl.physics import native
+from uavrl.physics.allocator import keep_freed_memory
 from uavrl.physics.curves.base import Curve
 from uavrl.physics.threads import torch_threads, torch_threads_for
 from uavrl.settings import Settings, setting
@@ -483,11 +484,13 @@ class CoverageResult:
 def hot_path_threads(curve: Curve, batch: int, spec: CoverageSpec, device: str | torch.device = "cpu",
                      params: Tensor | None = None) -> Iterator[None]:
     """torch's intra-op threads for evaluating ``batch`` designs ``params`` at ``spec``: one thread
-    unless the positions (B, N, T) are large (:func:`uavrl.physics.threads.torch_threads_for`).
+    unless the positions (B, N, T) are large (:func:`uavrl.physics.threads.torch_threads_for`); the
+    first call also sets the memory policy (:func:`uavrl.physics.allocator.keep_freed_memory`).
     No-op off the CPU."""
     if torch.device(device).type != "cpu":
         yield
         return
+    keep_freed_memory()
     samples = sample_count(window_length(curve, spec, params), spec.dt)
     with torch_threads(torch_threads_for(batch * curve.scenario.N * samples, torch.get_num_threads())):
         yield

@@ -33,11 +33,13 @@ from torch import Tensor
 from uavrl.physics.threads import kernel_threads
 
 SOURCE = Path(__file__).with_name("outage.c")
-FLAGS = ("-O3", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math", "-fno-math-errno", "-std=gnu99")
+FLAGS = ("-O3", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math", "-fno-math-errno", "-std=gnu99",
+         "-pthread")
 MAX_UAVS = 64  # UAVRL_MAX_UAVS in outage.c
 RECORD = 6  # doubles per (block, UAV) table entry (REC in outage.c)
 MAX_TILE = 16  # points per tile (at most UAVRL_MAX_TILE in outage.c)
 TILE_RADIUS = 0.1  # largest tile half-width as a fraction of the coverage radius R
+GRAIN_TILES = 8  # (design, tile) pairs a kernel thread takes at a time
 
 
 class NativeUnavailable(RuntimeError):
@@ -132,6 +134,9 @@ def _load() -> ctypes.CDLL:
     lib.uavrl_outage_stats.argtypes = [ptr, ptr, i64, ptr, ptr, i64, ptr, ptr, i64, i64, i64, ctypes.c_double,
                                        ctypes.c_int, i64, i64, ptr, ptr, ptr]
     lib.uavrl_outage_stats.restype = ctypes.c_int
+    lib.uavrl_outage_stats_threads.argtypes = [ptr, ptr, i64, ptr, ptr, i64, ptr, ptr, i64, i64, i64, ctypes.c_double,
+                                               ctypes.c_int, i64, i64, ctypes.c_int, ptr, ptr, ptr]
+    lib.uavrl_outage_stats_threads.restype = ctypes.c_int
     return lib
 
 
@@ -217,15 +222,16 @@ def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, 
     per_design = sum(blocks) * N * RECORD
     tab = torch.empty(B, per_design, dtype=torch.float64)
     threads = kernel_threads(B * P * N * T, threads, default_threads())
-    pool = _pool(threads, os.getpid()) if threads > 1 else None
+    parts = min(threads, B)  # the tables are built per design
+    pool = _pool(parts, os.getpid()) if parts > 1 else None
 
     def table(i: int) -> None:
-        b0, b1 = B * i // threads, B * (i + 1) // threads
+        b0, b1 = B * i // parts, B * (i + 1) // parts
         if b1 > b0:
             lib.uavrl_block_table(xy[b0].data_ptr(), b1 - b0, N, T, len(levels), sizes.data_ptr(),
                                   float(radius_sq), tab[b0].data_ptr(), per_design)
 
-    list(pool.map(table, range(threads))) if pool else table(0)
+    list(pool.map(table, range(parts))) if pool else table(0)
     tile_start = torch.empty(P + 1, dtype=torch.int64)
     n_tiles = lib.uavrl_tiles(pts.data_ptr(), P, MAX_TILE, TILE_RADIUS * float(radius_sq) ** 0.5, tile_start.data_ptr())
     count = torch.empty(B, P, dtype=torch.int32)
@@ -233,21 +239,15 @@ def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, 
     total = B * n_tiles
     if total == 0:
         return count, longest
-    # Several chunks per thread: points near the coverage edge cost more, so equal slices of
-    # the grid would leave a thread idle.
-    chunks = max(1, min(total, 8 * threads)) if pool else 1
-    bounds = [total * i // chunks for i in range(chunks + 1)]
-    work = torch.zeros(chunks, 3, dtype=torch.int64)
-
-    def run(i: int) -> int:
-        return lib.uavrl_outage_stats(xy.data_ptr(), tab.data_ptr(), per_design, sizes.data_ptr(),
-                                      offset.data_ptr(), len(levels), pts.data_ptr(), tile_start.data_ptr(), n_tiles, N, T,
-                                      float(radius_sq), int(wrap), bounds[i], bounds[i + 1],
-                                      count.data_ptr(), longest.data_ptr(), work[i].data_ptr())
-
-    codes = list(pool.map(run, range(chunks))) if pool else [run(0)]
-    if any(codes):
-        raise RuntimeError("uavrl_outage_stats failed")
-    w = work.sum(0).tolist()
+    # The kernel's own threads take GRAIN_TILES tiles at a time: points near the coverage edge
+    # cost more, so equal slices of the grid would leave a thread idle.
+    work = torch.zeros(3, dtype=torch.int64)
+    code = lib.uavrl_outage_stats_threads(xy.data_ptr(), tab.data_ptr(), per_design, sizes.data_ptr(),
+                                          offset.data_ptr(), len(levels), pts.data_ptr(), tile_start.data_ptr(),
+                                          n_tiles, N, T, float(radius_sq), int(wrap), total, GRAIN_TILES, threads,
+                                          count.data_ptr(), longest.data_ptr(), work.data_ptr())
+    if code:
+        raise RuntimeError(f"uavrl_outage_stats failed (code {code})")
+    w = work.tolist()
     LAST_WORK.update(bound_tests=w[0], tile_tests=w[1], sample_tests=w[2], tiles=int(n_tiles), threads=threads)
     return count, longest

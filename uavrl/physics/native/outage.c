@@ -275,3 +275,69 @@ int uavrl_outage_stats(const double *xy, const double *tab, int64_t per_design, 
     work[2] += sample_tests;
     return 0;
 }
+
+/* uavrl_outage_stats over [0, total) flat (design, tile) indices on `threads` POSIX threads that
+ * take `grain` indices at a time from a shared counter (costly points cluster near the coverage
+ * edge, so a fixed split would leave a thread idle). work[0..2] as in uavrl_outage_stats.
+ * Returns 0, or the first non-zero code of a range (-3: a thread could not be started). */
+#include <pthread.h>
+
+typedef struct {
+    const double *xy, *tab, *points;
+    const int64_t *sizes, *offset, *tile_start;
+    int64_t per_design, L, n_tiles, N, T, total, grain;
+    double radius_sq;
+    int wrap;
+    int32_t *count_out, *longest_out;
+    int64_t next; /* taken with __atomic_fetch_add */
+    int code;     /* first failure, set with __atomic_compare_exchange */
+    pthread_mutex_t lock;
+    int64_t work[3];
+} Shared;
+
+static void *worker(void *arg)
+{
+    Shared *s = arg;
+    int64_t work[3] = {0, 0, 0};
+    for (;;) {
+        const int64_t lo = __atomic_fetch_add(&s->next, s->grain, __ATOMIC_RELAXED);
+        if (lo >= s->total)
+            break;
+        const int64_t hi = lo + s->grain < s->total ? lo + s->grain : s->total;
+        const int code = uavrl_outage_stats(s->xy, s->tab, s->per_design, s->sizes, s->offset, s->L, s->points,
+                                            s->tile_start, s->n_tiles, s->N, s->T, s->radius_sq, s->wrap, lo, hi,
+                                            s->count_out, s->longest_out, work);
+        if (code) {
+            int zero = 0;
+            __atomic_compare_exchange_n(&s->code, &zero, code, 0, __ATOMIC_RELAXED, __ATOMIC_RELAXED);
+            break;
+        }
+    }
+    pthread_mutex_lock(&s->lock);
+    for (int i = 0; i < 3; i++)
+        s->work[i] += work[i];
+    pthread_mutex_unlock(&s->lock);
+    return NULL;
+}
+
+int uavrl_outage_stats_threads(const double *xy, const double *tab, int64_t per_design, const int64_t *sizes,
+                               const int64_t *offset, int64_t L, const double *points, const int64_t *tile_start,
+                               int64_t n_tiles, int64_t N, int64_t T, double radius_sq, int wrap, int64_t total,
+                               int64_t grain, int threads, int32_t *count_out, int32_t *longest_out, int64_t *work)
+{
+    Shared s = {xy, tab, points, sizes, offset, tile_start, per_design, L, n_tiles, N, T, total,
+                grain < 1 ? 1 : grain, radius_sq, wrap, count_out, longest_out, 0, 0,
+                PTHREAD_MUTEX_INITIALIZER, {0, 0, 0}};
+    pthread_t ids[256];
+    int started = 0;
+    threads = threads < 1 ? 1 : threads > 256 ? 256 : threads;
+    for (; started < threads - 1; started++)
+        if (pthread_create(&ids[started], NULL, worker, &s))
+            break; /* the threads already started and this one share the work */
+    worker(&s);
+    for (int i = 0; i < started; i++)
+        pthread_join(ids[i], NULL);
+    for (int i = 0; i < 3; i++)
+        work[i] += s.work[i];
+    return s.code;
+}
