@@ -61,7 +61,7 @@ class Spiral(Curve):
         k, zeta = params[..., 0], params[..., 1]
         rho = self.scenario.rho
         alpha = 0.5 / k
-        ua = torch.exp(alpha * torch.log(u))  # u^alpha (0 at u = 0), 2.7x faster than pow with a tensor exponent
+        ua = u**alpha
         r = rho * torch.sqrt(u)
         psi = zeta * ua
         if not derivatives:
