@@ -5,6 +5,7 @@ defaults:
   - scenario: paper
   - curve: spiral
   - energy: default
+  - flight: default
   - coverage: default   # the report resolution: every solver's best designs are validated there
   - env: default        # the training resolution every solver searches at, and the MDP
   - problem: P1

@@ -4,6 +4,7 @@ defaults:
   - scenario: paper
   - curve: spiral
   - energy: default
+  - flight: default
   - coverage: default
   - limits: default
   - override hydra/job_logging: none

@@ -4,6 +4,7 @@ defaults:
   - scenario: paper
   - curve: spiral
   - energy: default
+  - flight: default
   - coverage: default   # the resolution of the front
   - pareto: default
   - limits: default

@@ -4,6 +4,7 @@ defaults:
   - scenario: paper
   - curve: spiral
   - energy: default
+  - flight: default
   - coverage: default   # the report resolution: the best designs are validated there
   - env: default        # env.grid_n, env.dt: the training resolution every solver searches at
   - problem: P1

@@ -3,6 +3,7 @@ defaults:
   - paper_check_schema
   - scenario: paper
   - energy: default      # unused by the audit itself (it tries every method), kept for the shared checks
+  - flight: default
   - coverage: default    # the resolution of the T_max readings
   - limits: default
   - override hydra/job_logging: none

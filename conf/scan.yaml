@@ -4,6 +4,7 @@ defaults:
   - scenario: paper
   - curve: spiral
   - energy: default
+  - flight: default
   - coverage: default   # the report resolution: where the optimum is chosen
   - env: default        # env.grid_n, env.dt: the training resolution of the coarse grid and the refinement
   - problem: P1

@@ -4,6 +4,7 @@ defaults:
   - scenario: paper
   - curve: spiral
   - energy: default
+  - flight: default
   - coverage: default   # the report resolution of result.json
   - env: default        # the training resolution and the MDP
   - problem: P4

@@ -195,7 +195,8 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
     with interrupt.deferred(), tqdm(total=total, initial=done, desc="evaluate", unit="design", file=sys.stderr,
                                     disable=total <= 1) as bar:
         for i in range(done, total, plan.batch):
-            ev = evaluate_designs(phys.curve, params[i : i + plan.batch], phys.energy, phys.coverage, phys.device)
+            ev = evaluate_designs(phys.curve, params[i : i + plan.batch], phys.energy, phys.coverage, phys.device,
+                                  phys.flight)
             # a reading below the level-flight floor (spiral leg) is reported, flagged below_level_flight_floor
             ev.check_reportable(where=lambda r, i=i: f"design row {i + r + 1}: " if total > 1 else "", floor=False)
             below += int(ev.below_floor().sum())

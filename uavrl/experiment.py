@@ -18,7 +18,7 @@ from torch import Tensor
 
 from uavrl.config import settings, typed_container
 from uavrl.errors import ConfigError, as_number, check_choice
-from uavrl.physics import CURVES, CoverageSpec, Curve, EnergySpec, Scenario, make_curve
+from uavrl.physics import CURVES, CoverageSpec, Curve, EnergySpec, FlightSpec, Scenario, make_curve
 from uavrl.physics.coverage import check_resolution, resolve_backend
 from uavrl.problems import PROBLEMS, Problem, make_problem
 from uavrl.schema import curve_schema
@@ -41,11 +41,12 @@ def seed_setting() -> Any:
 
 @dataclass(frozen=True)
 class PhysicsConfig(RootConfig):
-    """A primary config with the physics groups (``scenario``, ``energy``, ``coverage``) and ``limits``."""
+    """A primary config with the physics groups (``scenario``, ``energy``, ``coverage``, ``flight``) and ``limits``."""
 
     scenario: Any = None
     energy: Any = None
     coverage: Any = None
+    flight: Any = None
     limits: Any = None
 
 
@@ -137,6 +138,7 @@ class Physics:
     coverage: CoverageSpec  # the report resolution
     device: str
     space: SearchSpace  # what the solvers search (curve.search)
+    flight: FlightSpec = FlightSpec()  # the fixed-wing limits (flight.*): reported, binding when enforced
 
     def extremes(self) -> Tensor:
         """(3, D): the design and the two ends of the searched box (the rest at the design): what
@@ -215,7 +217,8 @@ def build_physics(cfg: DictConfig) -> Physics:
     spec = settings(CoverageSpec, cfg.coverage, "coverage")
     check_resolution(curve, spec, params=corners)
     device = check_device(str(cfg.get("device", "cpu")), spec, scenario)
-    return Physics(scenario, curve, design, box, energy, spec, device, space)
+    flight = settings(FlightSpec, cfg.flight, "flight") if "flight" in cfg else FlightSpec()
+    return Physics(scenario, curve, design, box, energy, spec, device, space, flight)
 
 
 def check_searchable(phys: Physics) -> None:

@@ -98,7 +98,7 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
 
     p, s = plan.phys, plan.pareto
     with tqdm(total=plan.total, desc=f"{s.method} front {p.curve.name}", unit="design", file=sys.stderr) as bar:
-        evaluate = evaluator(p.curve, p.energy, p.coverage, p.device, plan.batch, bar.update)
+        evaluate = evaluator(p.curve, p.energy, p.coverage, p.device, plan.batch, bar.update, p.flight)
         if s.method == "dense":
             points = dense_front(p.space, s.n, evaluate)
         else:

@@ -45,7 +45,7 @@ class Objective:
         parts = []
         for i in range(0, params.shape[0], self.chunk):
             ev = evaluate_designs(self.phys.curve, params[i : i + self.chunk], self.phys.energy, self.spec,
-                                  self.phys.device)
+                                  self.phys.device, self.phys.flight)
             parts.append(self.problem.score(ev))
         if not parts:
             return {k: torch.empty(0, dtype=torch.bool if k == "feasible" else torch.float64)

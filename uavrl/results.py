@@ -35,6 +35,7 @@ from uavrl.errors import ConfigError
 from uavrl.experiment import Physics
 from uavrl.physics import CoverageSpec, Evaluation, evaluate_designs
 from uavrl.physics.evaluator import record_fault
+from uavrl.physics.flight import envelope_summary
 from uavrl.problems import BestTracker, Candidate, Problem, Scores, rank
 
 EDGE_TOL = 1e-9
@@ -69,7 +70,7 @@ def validate(phys: Physics, problem: Problem, candidates: list[Candidate], spec:
     for c in candidates:
         seen.setdefault(tuple(c.params), c)
     params = torch.tensor(list(seen), dtype=torch.float64).reshape(-1, phys.curve.dim)
-    ev = evaluate_designs(phys.curve, params, phys.energy, spec or phys.coverage, phys.device)
+    ev = evaluate_designs(phys.curve, params, phys.energy, spec or phys.coverage, phys.device, phys.flight)
     ev.check_reportable()
     scores = problem.score(ev)
     return Validation(ev, scores, rank(problem, scores), [c.scores for c in seen.values()])
@@ -131,6 +132,7 @@ def solver_result(kind: str, solver: str, phys: Physics, problem: Problem, track
         "trace": [[t.evaluations, t.wall_s, t.objective, t.feasible, t.least_tmax_s if math.isfinite(t.least_tmax_s) else None]
                   for t in tracker.trace],
         "search_resolution": resolution(search), "report_resolution": resolution(phys.coverage),
+        "flight": envelope_summary(val.ev.envelope(), val.best, val.ev.flight),
     }
     if tracker.least_tmax is not None:
         lt = tracker.least_tmax
@@ -148,6 +150,14 @@ def summary_line(result: dict[str, Any]) -> str:
     text = f"{result['problem']['name']} on {result['curve']} ({result['solver']}): "
     if result["feasible"]:
         text += f"best {best['objective']:.6g} {unit} at {design} (report resolution)"
+    elif _outside_enforced_limits(result):
+        f = result["flight"]
+        speed = "unbounded" if f["speed_max_mps"] is None else f"{f['speed_max_mps']:.4g} m/s"
+        load = "unbounded" if f["load_factor_max"] is None else f"{f['load_factor_max']:.4g}"
+        text += (f"INFEASIBLE at the report resolution: none of the {len(result['candidates'])} validated designs "
+                 f"meets the constraints; the closest, {design}, is outside the fixed-wing limits "
+                 f"(flight.enforce=true) for {f['time_outside_s']:.4g} s of each {f['period_s']:.4g} s period "
+                 f"(speed up to {speed}, load factor up to {load})")
     else:
         lt = result.get("least_tmax") or {}
         reached = f"{lt['tmax_worst_s']:.4g} s" if lt.get("tmax_worst_s") is not None else "unknown"
@@ -163,6 +173,12 @@ def summary_line(result: dict[str, Any]) -> str:
         if wider:
             text += ": widen " + ", ".join(f"curve.box.{k}" for k in wider)
     return text
+
+
+def _outside_enforced_limits(result: dict[str, Any]) -> bool:
+    """Whether the result's best design breaks flight limits that bind (``flight.enforce``)."""
+    f = result.get("flight") or {}
+    return bool(f.get("limits", {}).get("enforced")) and not f.get("within_limits", True)
 
 
 def write_figures(folder: Any, phys: Physics, val: Validation) -> None:

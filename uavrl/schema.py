@@ -122,6 +122,7 @@ GROUPS: dict[str, Callable[[], dict[str, type]]] = {
     "scenario": _single("uavrl.physics.scenario", "Scenario", "scenario"),
     "energy": _single("uavrl.physics.evaluator", "EnergySpec", "energy"),
     "coverage": _single("uavrl.physics.coverage", "CoverageSpec", "coverage"),
+    "flight": _single("uavrl.physics.flight", "FlightSpec", "flight"),
     "curve": _curves,
     "problem": _problems,
     "limits": _single("uavrl.resources", "Limits", "limits"),

@@ -16,6 +16,7 @@ from uavrl.errors import ConfigError
 from uavrl.physics.bounds import covering_bound, floor_gap
 from uavrl.physics.coverage import CoverageResult, CoverageSpec, coverage, hot_path_threads, window_lengths
 from uavrl.physics.curves.base import Curve, Where, design_prefix
+from uavrl.physics.flight import FlightSpec, envelope_summary, flight_envelope
 from uavrl.settings import Settings, setting
 
 
@@ -40,6 +41,8 @@ class Evaluation:
     spec: CoverageSpec
     avg_power_w: Tensor  # (B,)
     cov: CoverageResult
+    flight: FlightSpec = FlightSpec()
+    _envelope: dict[str, Tensor] | None = None
 
     def __len__(self) -> int:
         return self.params.shape[0]
@@ -58,14 +61,29 @@ class Evaluation:
             "hole_threshold": self.spec.hole_threshold,
         }
 
+    def envelope(self) -> dict[str, Tensor]:
+        """The flight envelope of every design against ``flight.*`` (:func:`~uavrl.physics.flight.flight_envelope`),
+        computed on first use."""
+        if self._envelope is None:
+            self._envelope = flight_envelope(self.curve, self.params, self.flight)
+        return self._envelope
+
+    def flight_feasible(self) -> Tensor:
+        """(B,) bool: designs the flight limits allow: every one unless ``flight.enforce``, then those
+        that stay within them throughout a period."""
+        if not self.flight.enforce:
+            return torch.ones(len(self), dtype=torch.bool)
+        return self.envelope()["within"].clone()
+
     def design(self, i: int) -> dict[str, float]:
         """Design ``i`` as ``{parameter name: value}``."""
         return {n: float(self.params[i, j]) for j, n in enumerate(self.curve.param_names)}
 
     def summary(self, i: int) -> dict[str, Any]:
         """The JSON-ready summary of design ``i``: its numbers, their gap to the level-flight floor
-        (``gap_to_floor_w``, ``gap_to_floor_pct``) and the static covering bound of the scenario
-        (:func:`uavrl.physics.bounds.covering_bound`)."""
+        (``gap_to_floor_w``, ``gap_to_floor_pct``), the static covering bound of the scenario
+        (:func:`uavrl.physics.bounds.covering_bound`) and its flight envelope against ``flight.*``
+        (``flight``: :func:`uavrl.physics.flight.envelope_summary`)."""
         s = self.curve.scenario
         return {
             **self.design(i),
@@ -80,6 +98,7 @@ class Evaluation:
             **floor_gap(float(self.avg_power_w[i]), s),
             "below_level_flight_floor": bool(self.below_floor()[i]),
             "covering_bound": covering_bound(s),
+            "flight": envelope_summary(self.envelope(), i, self.flight),
             "conventions": self.conventions(),
         }
 
@@ -164,9 +183,12 @@ def evaluate_designs(
     energy: EnergySpec = EnergySpec(),
     spec: CoverageSpec = CoverageSpec(),
     device: str | torch.device = "cpu",
+    flight: FlightSpec = FlightSpec(),
 ) -> Evaluation:
     """Average power (over each design's own period) and coverage maps (over the window of
     ``spec``) for each row of ``params`` (B, D; a design without tau gets Table 1's) in one batched pass.
+    The flight envelope against ``flight`` is computed when asked for (:meth:`Evaluation.envelope`;
+    at once when ``flight.enforce``, so a problem's feasibility can read it).
 
     Runs under the hot path's thread policy (:mod:`uavrl.physics.threads`): torch on one thread
     for ops of this size, the kernel on the free cores."""
@@ -175,5 +197,8 @@ def evaluate_designs(
     with hot_path_threads(curve, params.shape[0], spec, device, params):
         power = curve.average_power(params.to(device), energy.method, energy.dt).cpu()
         cov = coverage(curve, params, spec, device)
-    return Evaluation(curve, params, energy, spec, power, cov)
+    ev = Evaluation(curve, params, energy, spec, power, cov, flight)
+    if flight.enforce:
+        ev.envelope()
+    return ev
 

@@ -69,8 +69,12 @@ class Problem(ABC):
         return torch.ones(len(ev), dtype=torch.bool)
 
     def score(self, ev: Evaluation) -> Scores:
-        """The scores of every design: ``objective``, ``feasible``, ``avg_power_w``, ``tmax_worst_s``, ..."""
-        return {"objective": self.objective(ev).to(torch.float64), "feasible": self.feasible(ev),
+        """The scores of every design: ``objective``, ``feasible``, ``avg_power_w``, ``tmax_worst_s``, ...
+
+        ``feasible`` is the problem's own rule and, with ``flight.enforce``, the flight limits
+        (:meth:`~uavrl.physics.Evaluation.flight_feasible`): the limits bind in every problem."""
+        feasible = self.feasible(ev) & ev.flight_feasible()
+        return {"objective": self.objective(ev).to(torch.float64), "feasible": feasible,
                 "avg_power_w": ev.avg_power_w.to(torch.float64), "tmax_worst_s": ev.cov.tmax_worst.to(torch.float64)}
 
     def tie_break(self, scores: Scores) -> Tensor:

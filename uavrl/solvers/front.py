@@ -22,7 +22,7 @@ import torch
 from torch import Tensor
 
 from uavrl.solvers.grid_search import grid, grid_axes
-from uavrl.physics import CoverageSpec, EnergySpec, evaluate_designs
+from uavrl.physics import CoverageSpec, EnergySpec, FlightSpec, evaluate_designs
 from uavrl.physics.coverage import window_length
 from uavrl.physics.evaluator import impossible
 from uavrl.physics.curves import Curve
@@ -71,18 +71,18 @@ Evaluate = Callable[[Tensor], tuple[np.ndarray, np.ndarray]]
 
 
 def evaluator(curve: Curve, energy: EnergySpec, spec: CoverageSpec, device: str, batch: int,
-              progress: Callable[[int], None] | None = None) -> Evaluate:
+              progress: Callable[[int], None] | None = None, flight: FlightSpec = FlightSpec()) -> Evaluate:
     """Designs (M, D) -> (worst T_max in s, average power in W) at resolution ``spec``, in batches;
-    a design the physics check refuses (:func:`~uavrl.physics.evaluator.impossible`) gets power NaN,
-    so no front ranks it."""
+    a design the physics check refuses (:func:`~uavrl.physics.evaluator.impossible`), or outside the
+    flight limits when ``flight.enforce``, gets power NaN, so no front ranks it."""
     window_s, floor_w = window_length(curve, spec), curve.scenario.level_flight_min_power
 
     def evaluate(params: Tensor) -> tuple[np.ndarray, np.ndarray]:
         tm, pw = [], []
         for i in range(0, params.shape[0], batch):
-            ev = evaluate_designs(curve, params[i : i + batch], energy, spec, device)
+            ev = evaluate_designs(curve, params[i : i + batch], energy, spec, device, flight)
             tm.append(ev.cov.tmax_worst.numpy())
-            bad = impossible(ev.avg_power_w, ev.cov.tmax_worst, window_s, floor_w)
+            bad = impossible(ev.avg_power_w, ev.cov.tmax_worst, window_s, floor_w) | ~ev.flight_feasible()
             pw.append(torch.where(bad, torch.nan, ev.avg_power_w).numpy())
             if progress is not None:
                 progress(len(ev))

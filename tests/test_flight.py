@@ -1,0 +1,178 @@
+"""Fixed-wing flight limits (uavrl.physics.flight) on paths whose numbers are known by hand."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+
+from uavrl.errors import ConfigError
+from uavrl.physics import FlightSpec, Scenario, evaluate_designs, flight_envelope, make_curve
+from uavrl.physics.coverage import CoverageSpec
+from uavrl.physics.curves.base import Curve, Polar
+from uavrl.problems import make_problem
+from uavrl.problems.paper_problems import OutageCapConfig
+
+F64 = torch.float64
+COARSE = CoverageSpec(grid_n=11, dt=5.0)
+
+
+def circle(r: float, tau: float) -> tuple[Curve, torch.Tensor]:
+    """The oval family's ring a = b = r: every UAV on a circle of radius r (m), one lap per tau (s)."""
+    return make_curve("oval", Scenario()), torch.tensor([[r, r, tau]], dtype=F64)
+
+
+def test_a_ring_reads_its_speed_and_load_factor_exactly():
+    # v = 2 pi r / tau, a_n = v^2 / r, n = sqrt(1 + (a_n/g)^2): constant on the ring; the sampled
+    # turn between samples (v x heading change / dt) is the same v^2/r to rounding (1e-9 relative:
+    # atan2 of products of cosines, far above float64's 1e-16 and far below any physics).
+    curve, p = circle(1000.0, 100.0)
+    env = flight_envelope(curve, p, FlightSpec(dt=0.5))
+    v = 2 * math.pi * 1000.0 / 100.0
+    n = math.sqrt(1 + (v * v / 1000.0 / Scenario().g) ** 2)
+    assert env["speed_min_mps"].item() == pytest.approx(v, rel=1e-9)
+    assert env["speed_max_mps"].item() == pytest.approx(v, rel=1e-9)
+    assert env["load_factor_max"].item() == pytest.approx(n, rel=1e-9)
+    assert env["radius_max_m"].item() == pytest.approx(1000.0, rel=1e-12)
+    assert env["period_s"].item() == 100.0
+    # v = 62.8 m/s within [3, 100]; a_n = 3.95 m/s^2 gives n = 1.0779 <= 1.1227: inside throughout
+    assert bool(env["within"][0]) and env["time_outside_s"].item() == 0.0
+
+
+def test_time_outside_counts_the_samples_over_a_limit():
+    # a ring too slow for a fixed wing: v = 2 pi 100 / 400 = 1.57 m/s < v_min = 3 m/s all lap long
+    curve, p = circle(100.0, 400.0)
+    env = flight_envelope(curve, p, FlightSpec(dt=1.0))
+    assert env["time_outside_s"].item() == pytest.approx(400.0, rel=1e-12)
+    assert not bool(env["within"][0])
+    # the same ring with v_min = 1 m/s: inside
+    assert flight_envelope(curve, p, FlightSpec(v_min=1.0, dt=1.0))["time_outside_s"].item() == 0.0
+    # a tight fast ring over the load limit: r = 500 m at v = 62.8 m/s gives a_n = 7.9 m/s^2, n = 1.28
+    curve, p = circle(500.0, 50.0)
+    env = flight_envelope(curve, p, FlightSpec(dt=0.1))
+    assert env["load_factor_max"].item() == pytest.approx(math.sqrt(1 + ((2 * math.pi * 10) ** 2 / 500 / 9.81) ** 2), rel=1e-9)
+    assert env["time_outside_s"].item() == pytest.approx(50.0, rel=1e-9)
+
+
+def test_a_period_that_is_no_whole_number_of_steps_counts_its_last_part():
+    # 7 s at dt 2 s: samples at 1, 3, 5 (2 s each) and 7 - 6 = 1 s for the last: 7 s in all
+    curve, p = circle(100.0, 7.0)  # v = 89.8 m/s, a_n = 80.6 m/s^2: over the load limit all along
+    env = flight_envelope(curve, p, FlightSpec(dt=2.0))
+    assert env["time_outside_s"].item() == pytest.approx(7.0, rel=1e-12)
+
+
+def test_the_spirals_centre_and_rim_are_outside_the_limits():
+    # radial speed rho / (2 sqrt(u) tau) at the first midpoint sample u = dt / (2 tau): with dt 0.1 s
+    # and tau 1000 s that is 4000 / (2 sqrt(5e-5) 1000) = 283 m/s > 100 m/s; the U-turn at the rim
+    # (period4: back along Q) turns by pi within one step
+    c = make_curve("spiral", Scenario())
+    env = flight_envelope(c, c.default_design(), FlightSpec(dt=0.1))
+    radial = 4000.0 / (2 * math.sqrt(0.05 / 1000.0) * 1000.0)
+    assert env["speed_max_mps"].item() >= radial
+    assert env["load_factor_max"].item() > 10.0
+    assert 0.0 < env["time_outside_s"].item() < env["period_s"].item() / 10
+    assert not bool(env["within"][0])
+
+
+def test_the_ovals_quarter_joins_are_corners():
+    # a < b: the radius is a triangle wave, so the radial velocity flips at every quarter join; the
+    # heading jumps by 2 atan(v_r / v_t) there, v_r = 4 (b - a) / tau, v_t = 2 pi q / tau, most at
+    # the inner joins q = a. The samples either side sit dt/2 from the join: between them the frame
+    # turns by 2 pi dt / tau = 6e-4 rad against the 0.72 rad jump, and speed and radius are read
+    # dt/2 away; together under 2e-3 of the corner (the tolerance; the reading is 1.8e-3 below).
+    c = make_curve("oval", Scenario())
+    a, b, tau, dt = 2510.0, 4000.0, 1000.0, 0.1
+    env = flight_envelope(c, torch.tensor([[a, b, tau]], dtype=F64), FlightSpec(dt=dt))
+    vr, vt = 4 * (b - a) / tau, 2 * math.pi * a / tau
+    jump = 2 * math.atan(vr / vt)
+    corner = math.sqrt(vr**2 + vt**2) * jump / dt  # m/s^2 read over the step across the join
+    assert env["load_factor_max"].item() == pytest.approx(math.sqrt(1 + (corner / 9.81) ** 2), rel=2e-3)
+    # 4 joins a lap, each one step: 0.4 s of 1000 s per UAV
+    assert env["time_outside_s"].item() == pytest.approx(4 * dt, rel=1e-9)
+
+
+class Leaver(Curve):
+    """A ring of radius 1.2 rho: outside the cell all the time."""
+
+    name = "leaver"
+    params = ()
+
+    def offsets(self, params):
+        n = self.scenario.N
+        return torch.zeros(1, n, dtype=F64), torch.zeros(1, n, dtype=F64)
+
+    def local_polar(self, params, tl, derivatives=False):
+        tau = self.tau_of(params)
+        r = torch.full_like(tl, 1.2 * self.scenario.rho)
+        psi = 2 * math.pi * tl / tau
+        if not derivatives:
+            return Polar(r, psi)
+        z = torch.zeros_like(tl)
+        return Polar(r, psi, z, 2 * math.pi / tau + z, z, z)
+
+
+def test_a_path_leaving_the_cell_is_outside():
+    c = Leaver(Scenario())
+    env = flight_envelope(c, torch.tensor([[3000.0]], dtype=F64), FlightSpec(dt=10.0))
+    assert env["radius_max_m"].item() == pytest.approx(4800.0, rel=1e-12)
+    assert env["time_outside_s"].item() == pytest.approx(3000.0, rel=1e-12)
+
+
+def test_the_limits_bind_only_when_enforced():
+    # P4 with a generous cap: the ring (inside the limits) and the default spiral (outside) are both
+    # feasible, until flight.enforce makes the limits a constraint
+    problem = make_problem(OutageCapConfig(name="P4", kind="min_power_outage_cap", t_th=1e9))
+    ring, p = circle(3000.0, 1000.0)
+    spiral = make_curve("spiral", Scenario())
+    for enforce, ok_spiral in ((False, True), (True, False)):
+        flight = FlightSpec(enforce=enforce)
+        assert problem.score(evaluate_designs(ring, p, spec=COARSE, flight=flight))["feasible"].item()
+        got = problem.score(evaluate_designs(spiral, spiral.default_design(), spec=COARSE, flight=flight))
+        assert got["feasible"].item() is ok_spiral
+
+
+def test_every_summary_states_its_flight_envelope():
+    c = make_curve("spiral", Scenario())
+    s = evaluate_designs(c, c.default_design(), spec=COARSE).summary(0)
+    f = s["flight"]
+    assert f["within_limits"] is False and f["limits"] == {"v_min_mps": 3.0, "v_max_mps": 100.0, "load_max": 1.1224,
+                                                           "dt_s": 0.1, "enforced": False}
+    assert f["speed_max_mps"] > 100.0 and f["period_s"] == 4000.0
+
+
+def test_bad_limits_name_the_field():
+    with pytest.raises(ConfigError, match=r"flight.v_min=120 is out of range: allowed < flight.v_max = 100 \(m/s\)"):
+        FlightSpec(v_min=120.0)
+    with pytest.raises(ConfigError, match="flight.load_max=0.5 is out of range: allowed >= 1"):
+        FlightSpec(load_max=0.5)
+    with pytest.raises(ConfigError, match="flight.dt=0 is out of range"):
+        FlightSpec(dt=0.0)
+
+
+def test_an_enforced_search_says_which_limits_its_closest_design_breaks(tmp_path):
+    # every spiral needs unbounded speed at its centre: with the limits binding, no design of the box
+    # is feasible, and the result says why in its line and in result.json; the ring of the oval box
+    # flies within them and is the one feasible kind of oval (a < b has corners at the joins)
+    import json
+
+    from tests.test_faults import uavrl
+
+    # (the oval at the default flight.dt = 0.1 s: a corner reads as its whole turn within one step,
+    # so at a step of 1 s the small corners of a nearly round oval would pass the load limit)
+    common = ["optimizer=random", "budget=12", "validate=2", "coverage.grid_n=11", "coverage.dt=10", "env.grid_n=11",
+              "env.dt=10", "flight.enforce=true", "figures=false"]
+    p = uavrl("optimize", *common, "flight.dt=1", f"hydra.run.dir={tmp_path / 's'}", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert "is outside the fixed-wing limits (flight.enforce=true) for" in p.stdout
+    res = json.loads((tmp_path / "s" / "result.json").read_text())
+    assert res["feasible"] is False and res["flight"]["within_limits"] is False and res["flight"]["limits"]["enforced"]
+    p = uavrl("optimize", "curve=oval", "problem=P3a", *common, f"hydra.run.dir={tmp_path / 'o'}", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    res = json.loads((tmp_path / "o" / "result.json").read_text())
+    # P3a has no constraint of its own: a candidate is feasible exactly when it flies within the
+    # limits, and only a ring (a = b, no corners) can
+    assert res["candidates"]
+    for c in res["candidates"]:
+        assert c["feasible"] is c["flight"]["within_limits"], c
+        assert not c["feasible"] or c["a"] == c["b"], c

@@ -1,0 +1,140 @@
+"""Fixed-wing flight limits (``flight.*``): speed, load factor and position, per design.
+
+A fixed-wing UAV cannot hover, cannot exceed its top speed and cannot turn arbitrarily tightly.
+Over one period of each design's motion (``Curve.period``), sampled at the midpoints
+t = (j + 1/2) dt of ``flight.dt`` steps, every UAV's state is read from the family's exact
+derivatives (:meth:`~uavrl.physics.curves.base.Curve.kinematics`) and checked against:
+
+* speed: ``flight.v_min`` <= |V| <= ``flight.v_max`` (m/s);
+* load factor of a level turn: n = sqrt(1 + (a_n/g)^2) <= ``flight.load_max``, with the normal
+  acceleration a_n = |V x A| / |V| (m/s^2) (the lift L = n W that keeps the turn level);
+* position: inside the cell, |Q| <= ``scenario.rho`` (m).
+
+Defaults follow the numerical examples of Zeng & Zhang, "Energy-efficient UAV communication with
+trajectory optimization", IEEE Trans. Wireless Commun. 16(6), 2017, whose propulsion model eq. (6)
+is the paper's: v_min = 3 m/s, v_max = 100 m/s and an acceleration of at most 5 m/s^2, here applied
+to the normal acceleration with Table 1's g = 9.81 m/s^2, n_max = sqrt(1 + (5/9.81)^2) = 1.1224
+(docs/physics.md).
+
+The paper's families impose no such limits (its spirals need unbounded speed at the centre), so
+they are reported, not enforced, by default; ``flight.enforce=true`` makes them a constraint of
+every problem (a design outside them is infeasible, :meth:`Evaluation.flight_feasible`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import torch
+from torch import Tensor
+
+from uavrl.errors import ConfigError
+from uavrl.physics.curves.base import Curve
+from uavrl.physics.scenario import Scenario
+from uavrl.settings import Settings, setting
+
+ZENG_ZHANG_ACCEL_MAX = 5.0
+"""m/s^2: the acceleration limit of Zeng & Zhang (2017)'s numerical examples."""
+
+RIM_RTOL = 1e-9
+"""Relative slack of the cell's rim (a path on the rim, r = rho, is inside)."""
+
+
+@dataclass(frozen=True)
+class FlightSpec(Settings):
+    """``flight.*``: the fixed-wing limits every design is reported against, and whether they bind."""
+
+    section = "flight"
+
+    v_min: float = setting(3.0, doc="least airspeed a fixed wing holds (Zeng & Zhang 2017)", unit="m/s", ge=0.0)
+    v_max: float = setting(100.0, doc="top airspeed (Zeng & Zhang 2017)", unit="m/s", gt=0.0)
+    load_max: float = setting(round(math.sqrt(1.0 + (ZENG_ZHANG_ACCEL_MAX / Scenario.g) ** 2), 4),
+                              doc="largest load factor n = sqrt(1 + (a_n/g)^2) of a level turn (a_n <= 5 m/s^2)",
+                              ge=1.0)
+    dt: float = setting(0.1, doc="time between the samples of one period at which the limits are read", unit="s",
+                        gt=0.0)
+    enforce: bool = setting(False, doc="true: a design outside the limits is infeasible in every problem")
+
+    def check(self) -> None:
+        if not self.v_min < self.v_max:
+            raise ConfigError(f"flight.v_min={self.v_min:g} is out of range: allowed < flight.v_max = "
+                              f"{self.v_max:g} (m/s)")
+
+
+KEYS = ("speed_min_mps", "speed_max_mps", "load_factor_max", "radius_max_m", "time_outside_s", "period_s")
+"""Per-design numbers of :func:`flight_envelope`, each (B,) float64."""
+
+
+def flight_envelope(curve: Curve, params: Tensor, spec: FlightSpec = FlightSpec()) -> dict[str, Tensor]:
+    """The flight envelope of each design (B, D) over one period of its motion, all UAVs together:
+
+    ``speed_min_mps`` / ``speed_max_mps`` (m/s), ``load_factor_max`` (n, 1), ``radius_max_m``
+    (largest distance from the cell's centre, m), ``time_outside_s`` (the most time any one UAV
+    spends outside the limits in one period, s: samples x ``flight.dt``), ``period_s``, and
+    ``within`` (bool: no sample outside). A sample whose state is not finite (a spiral's centre
+    hit exactly) counts as outside, with an infinite speed and load factor."""
+    params = curve.complete(params).reshape(-1, curve.dim)
+    periods = curve.period(params).to(torch.float64)
+    B = params.shape[0]
+    out = {k: torch.empty(B, dtype=torch.float64) for k in KEYS}
+    out["within"] = torch.empty(B, dtype=torch.bool)
+    groups: dict[int, list[int]] = {}
+    for i, p in enumerate(periods.tolist()):
+        groups.setdefault(max(1, math.ceil(p / spec.dt - 1e-9)), []).append(i)
+    s = curve.scenario
+    for n, rows in groups.items():
+        idx = torch.tensor(rows, dtype=torch.long)
+        t = (torch.arange(n, dtype=torch.float64) + 0.5) * spec.dt
+        kin = curve.kinematics(params.index_select(0, idx), t, derivatives=True)  # (b, N, T, 2)
+        # the last sample of a period that is not a whole number of steps stands for what is left of it
+        span = periods.index_select(0, idx)
+        share = torch.full((len(rows), 1, n), spec.dt, dtype=torch.float64)
+        share[:, 0, -1] = span - (n - 1) * spec.dt
+        vx, vy, ax, ay = kin.vel[..., 0], kin.vel[..., 1], kin.acc[..., 0], kin.acc[..., 1]
+        speed = torch.hypot(vx, vy)
+        normal = torch.maximum((vx * ay - vy * ax).abs() / speed, turn_rate_accel(kin.vel, speed, share))
+        load = torch.sqrt(1.0 + (normal / s.g) ** 2)
+        radius = torch.hypot(kin.pos[..., 0], kin.pos[..., 1])
+        bad_state = ~(torch.isfinite(speed) & torch.isfinite(load) & torch.isfinite(radius))
+        speed = torch.where(bad_state, math.inf, speed)
+        load = torch.where(bad_state, math.inf, load)
+        outside = (bad_state | (speed < spec.v_min) | (speed > spec.v_max) | (load > spec.load_max)
+                   | (radius > s.rho * (1.0 + RIM_RTOL)))
+        time_out = (outside.to(torch.float64) * share).sum(-1).amax(-1)  # (b,): the worst UAV
+        out["speed_min_mps"][idx] = speed.flatten(1).amin(-1)
+        out["speed_max_mps"][idx] = speed.flatten(1).amax(-1)
+        out["load_factor_max"][idx] = load.flatten(1).amax(-1)
+        out["radius_max_m"][idx] = torch.where(bad_state, math.inf, radius).flatten(1).amax(-1)
+        out["time_outside_s"][idx] = time_out
+        out["period_s"][idx] = span
+        out["within"][idx] = ~outside.flatten(1).any(-1)
+    return out
+
+
+def turn_rate_accel(vel: Tensor, speed: Tensor, step: Tensor) -> Tensor:
+    """Normal acceleration (m/s^2) implied by the turn from each sample's velocity to the next's
+    (the last to the first of the next period): mean speed x heading change / ``step`` (s).
+
+    Smooth paths read about their exact normal acceleration (a circle: v^2/r exactly); a corner
+    the family flies in zero time (the oval's quarter joins, the spiral's U-turn at the rim) has no
+    finite acceleration of its own, and reads as a turn of its full angle within one step, so the
+    envelope sees it (its value grows like 1/dt: such a corner is outside any load limit)."""
+    nxt = torch.roll(vel, -1, dims=-2)
+    cross = vel[..., 0] * nxt[..., 1] - vel[..., 1] * nxt[..., 0]
+    dot = (vel * nxt).sum(-1)
+    turn = torch.atan2(cross.abs(), dot)  # heading change in [0, pi] rad
+    return 0.5 * (speed + torch.roll(speed, -1, dims=-1)) * turn / step
+
+
+def envelope_summary(env: dict[str, Tensor], i: int, spec: FlightSpec) -> dict[str, Any]:
+    """Design ``i`` of :func:`flight_envelope` as JSON-ready numbers, with the limits beside them
+    (an unbounded speed or load factor, a state the physics cannot place, is ``None``)."""
+    def num(x: Tensor) -> float | None:
+        v = float(x)
+        return v if math.isfinite(v) else None
+
+    return {**{k: num(env[k][i]) for k in KEYS}, "within_limits": bool(env["within"][i]),
+            "limits": {"v_min_mps": spec.v_min, "v_max_mps": spec.v_max, "load_max": spec.load_max,
+                       "dt_s": spec.dt, "enforced": spec.enforce}}
