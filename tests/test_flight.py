@@ -176,3 +176,20 @@ def test_an_enforced_search_says_which_limits_its_closest_design_breaks(tmp_path
     for c in res["candidates"]:
         assert c["feasible"] is c["flight"]["within_limits"], c
         assert not c["feasible"] or c["a"] == c["b"], c
+
+
+def test_chunks_of_designs_and_time_do_not_change_the_envelope(monkeypatch):
+    # designs of three periods (so three sample counts) in passes of a few samples: every turn
+    # across a chunk's end, and the last sample's share, must come out as in one pass
+    from uavrl.physics import flight
+
+    c = make_curve("oval", Scenario())
+    p = torch.tensor([[2510.0, 4000.0, 1000.0], [1000.0, 3000.0, 333.3], [3000.0, 3000.0, 150.0],
+                      [0.0, 2000.0, 333.3]], dtype=F64)
+    whole = flight_envelope(c, p, FlightSpec(dt=0.7))
+    for chunk in (5, 37, 4000):
+        monkeypatch.setattr(flight, "CHUNK_SAMPLES", chunk)
+        got = flight_envelope(c, p, FlightSpec(dt=0.7))
+        for k, v in whole.items():
+            assert torch.allclose(got[k].double(), v.double(), rtol=1e-12, atol=1e-9), (chunk, k)
+    assert whole["time_outside_s"][0] > 0  # the corners are seen (at dt 0.7 s the Oval 2 joins read n = 2.2)

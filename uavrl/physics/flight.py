@@ -77,55 +77,86 @@ def flight_envelope(curve: Curve, params: Tensor, spec: FlightSpec = FlightSpec(
     hit exactly) counts as outside, with an infinite speed and load factor."""
     params = curve.complete(params).reshape(-1, curve.dim)
     periods = curve.period(params).to(torch.float64)
-    B = params.shape[0]
-    out = {k: torch.empty(B, dtype=torch.float64) for k in KEYS}
-    out["within"] = torch.empty(B, dtype=torch.bool)
+    B, N = params.shape[0], curve.scenario.N
+    acc = {"speed_min_mps": torch.full((B,), math.inf, dtype=torch.float64),
+           "speed_max_mps": torch.full((B,), -math.inf, dtype=torch.float64),
+           "load_factor_max": torch.full((B,), -math.inf, dtype=torch.float64),
+           "radius_max_m": torch.full((B,), -math.inf, dtype=torch.float64)}
+    time_out = torch.zeros(B, N, dtype=torch.float64)
     groups: dict[int, list[int]] = {}
     for i, p in enumerate(periods.tolist()):
         groups.setdefault(max(1, math.ceil(p / spec.dt - 1e-9)), []).append(i)
-    s = curve.scenario
     for n, rows in groups.items():
-        idx = torch.tensor(rows, dtype=torch.long)
-        t = (torch.arange(n, dtype=torch.float64) + 0.5) * spec.dt
-        kin = curve.kinematics(params.index_select(0, idx), t, derivatives=True)  # (b, N, T, 2)
-        # the last sample of a period that is not a whole number of steps stands for what is left of it
-        span = periods.index_select(0, idx)
-        share = torch.full((len(rows), 1, n), spec.dt, dtype=torch.float64)
-        share[:, 0, -1] = span - (n - 1) * spec.dt
-        vx, vy, ax, ay = kin.vel[..., 0], kin.vel[..., 1], kin.acc[..., 0], kin.acc[..., 1]
-        speed = torch.hypot(vx, vy)
-        normal = torch.maximum((vx * ay - vy * ax).abs() / speed, turn_rate_accel(kin.vel, speed, share))
-        load = torch.sqrt(1.0 + (normal / s.g) ** 2)
-        radius = torch.hypot(kin.pos[..., 0], kin.pos[..., 1])
-        bad_state = ~(torch.isfinite(speed) & torch.isfinite(load) & torch.isfinite(radius))
-        speed = torch.where(bad_state, math.inf, speed)
-        load = torch.where(bad_state, math.inf, load)
-        outside = (bad_state | (speed < spec.v_min) | (speed > spec.v_max) | (load > spec.load_max)
-                   | (radius > s.rho * (1.0 + RIM_RTOL)))
-        time_out = (outside.to(torch.float64) * share).sum(-1).amax(-1)  # (b,): the worst UAV
-        out["speed_min_mps"][idx] = speed.flatten(1).amin(-1)
-        out["speed_max_mps"][idx] = speed.flatten(1).amax(-1)
-        out["load_factor_max"][idx] = load.flatten(1).amax(-1)
-        out["radius_max_m"][idx] = torch.where(bad_state, math.inf, radius).flatten(1).amax(-1)
-        out["time_outside_s"][idx] = time_out
-        out["period_s"][idx] = span
-        out["within"][idx] = ~outside.flatten(1).any(-1)
+        # designs and time in chunks of at most CHUNK_SAMPLES UAV-samples (memory stays bounded)
+        per = max(1, CHUNK_SAMPLES // (N * n))
+        for r0 in range(0, len(rows), per):
+            idx = torch.tensor(rows[r0 : r0 + per], dtype=torch.long)
+            span = periods.index_select(0, idx)
+            steps = max(1, CHUNK_SAMPLES // (N * len(idx)))
+            for j0 in range(0, n, steps):
+                j1 = min(n, j0 + steps)
+                part = _chunk(curve, params.index_select(0, idx), span, j0, j1, n, spec)
+                for k in acc:
+                    pick = torch.minimum if k == "speed_min_mps" else torch.maximum
+                    acc[k][idx] = pick(acc[k][idx], part[k])
+                time_out[idx] += part["time_out"]
+    out = {**acc, "time_outside_s": time_out.amax(-1), "period_s": periods.clone()}
+    out["within"] = time_out.amax(-1) == 0
     return out
 
 
+CHUNK_SAMPLES = 1 << 18
+"""UAV-samples (designs x UAVs x times) per pass of :func:`flight_envelope`: about 70 MB of
+temporaries at most, whatever the period and ``flight.dt``."""
+
+
+def _chunk(curve: Curve, params: Tensor, span: Tensor, j0: int, j1: int, n: int, spec: FlightSpec) -> dict[str, Tensor]:
+    """The envelope of samples j0 .. j1 - 1 of n (designs ``params`` (b, D), periods ``span`` (b,)):
+    per design the extremes, and per design and UAV the time outside (b, N). Sample j1 (the next
+    period's first when j1 = n) is evaluated too, for the turn out of j1 - 1."""
+    s = curve.scenario
+    j = torch.arange(j0, j1 + 1, dtype=torch.float64)
+    t = (j + 0.5) * spec.dt  # the last one, at (n + 1/2) dt when j1 = n, is replaced per design below
+    kin = curve.kinematics(params, t, derivatives=True)  # (b, N, L + 1, 2)
+    if j1 == n:  # the next period's first sample, at period + dt/2: its state, by periodicity
+        first = curve.kinematics(params, torch.tensor([0.5 * spec.dt], dtype=torch.float64), derivatives=True)
+        for x, y in ((kin.pos, first.pos), (kin.vel, first.vel), (kin.acc, first.acc)):
+            x[:, :, -1:] = y
+    # each sample stands for dt, the last of a period that is no whole number of steps for what is left
+    share = torch.full((params.shape[0], 1, j1 - j0), spec.dt, dtype=torch.float64)
+    if j1 == n:
+        share[:, 0, -1] = span - (n - 1) * spec.dt
+    vel = kin.vel
+    speed_all = torch.hypot(vel[..., 0], vel[..., 1])
+    turn = turn_rate_accel(vel, speed_all, share)  # (b, N, L)
+    vel, acc, pos, speed = vel[:, :, :-1], kin.acc[:, :, :-1], kin.pos[:, :, :-1], speed_all[..., :-1]
+    normal = torch.maximum((vel[..., 0] * acc[..., 1] - vel[..., 1] * acc[..., 0]).abs() / speed, turn)
+    load = torch.sqrt(1.0 + (normal / s.g) ** 2)
+    radius = torch.hypot(pos[..., 0], pos[..., 1])
+    bad_state = ~(torch.isfinite(speed) & torch.isfinite(load) & torch.isfinite(radius))
+    speed = torch.where(bad_state, math.inf, speed)
+    load = torch.where(bad_state, math.inf, load)
+    radius = torch.where(bad_state, math.inf, radius)
+    outside = (bad_state | (speed < spec.v_min) | (speed > spec.v_max) | (load > spec.load_max)
+               | (radius > s.rho * (1.0 + RIM_RTOL)))
+    return {"speed_min_mps": speed.flatten(1).amin(-1), "speed_max_mps": speed.flatten(1).amax(-1),
+            "load_factor_max": load.flatten(1).amax(-1), "radius_max_m": radius.flatten(1).amax(-1),
+            "time_out": (outside.to(torch.float64) * share).sum(-1)}
+
+
 def turn_rate_accel(vel: Tensor, speed: Tensor, step: Tensor) -> Tensor:
-    """Normal acceleration (m/s^2) implied by the turn from each sample's velocity to the next's
-    (the last to the first of the next period): mean speed x heading change / ``step`` (s).
+    """Normal acceleration (m/s^2) implied by the turn from each sample's velocity (..., L + 1, 2)
+    to the next's, (..., L): mean speed x heading change / ``step`` (s).
 
     Smooth paths read about their exact normal acceleration (a circle: v^2/r exactly); a corner
     the family flies in zero time (the oval's quarter joins, the spiral's U-turn at the rim) has no
     finite acceleration of its own, and reads as a turn of its full angle within one step, so the
     envelope sees it (its value grows like 1/dt: such a corner is outside any load limit)."""
-    nxt = torch.roll(vel, -1, dims=-2)
-    cross = vel[..., 0] * nxt[..., 1] - vel[..., 1] * nxt[..., 0]
-    dot = (vel * nxt).sum(-1)
+    a, b = vel[..., :-1, :], vel[..., 1:, :]
+    cross = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    dot = (a * b).sum(-1)
     turn = torch.atan2(cross.abs(), dot)  # heading change in [0, pi] rad
-    return 0.5 * (speed + torch.roll(speed, -1, dims=-1)) * turn / step
+    return 0.5 * (speed[..., :-1] + speed[..., 1:]) * turn / step
 
 
 def envelope_summary(env: dict[str, Tensor], i: int, spec: FlightSpec) -> dict[str, Any]:
