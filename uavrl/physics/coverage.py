@@ -32,6 +32,7 @@ from torch import Tensor
 from uavrl.errors import ConfigError, check_choice
 from uavrl.physics import native
 from uavrl.physics.allocator import keep_freed_memory
+from uavrl.physics.interference import sinr_outage_maps
 from uavrl.physics.curves.base import Curve
 from uavrl.physics.threads import torch_threads, torch_threads_for
 from uavrl.settings import Settings, setting
@@ -381,6 +382,15 @@ def resolve_backend(backend: str, device: torch.device | str = "cpu", n_uavs: in
     return "native"
 
 
+def check_sinr_backend(backend: str) -> None:
+    """Shared channels (``scenario.channels``) are evaluated by the exact torch path only:
+    ``coverage.backend=native`` is a ConfigError naming both keys."""
+    if backend == "native":
+        raise ConfigError("coverage.backend=native evaluates orthogonal channels only, and scenario.channels shares "
+                          "a channel: allowed coverage.backend=auto or torch (the exact SINR path, "
+                          "uavrl.physics.interference)")
+
+
 @cache
 def _warn_fallback(reason: str) -> None:
     warnings.warn(f"coverage: native kernel unavailable ({reason}); using the slower torch backend",
@@ -521,8 +531,12 @@ def coverage(curve: Curve, params: Tensor, spec: CoverageSpec, device: str | tor
             idx = torch.tensor(rows, dtype=torch.long)
             t = torch.arange(n, dtype=torch.float64) * spec.dt
             xy = curve.positions(params.index_select(0, idx).to(device), t.to(device))
-            p, m = outage_maps(xy, points.to(device), s.coverage_radius_sq, spec.dt, spec.window == "steady",
-                               backend=spec.backend, threads=spec.threads)
+            if s.reuse:  # shared channels: the serving UAV's SINR decides (uavrl.physics.interference)
+                check_sinr_backend(spec.backend)
+                p, m = sinr_outage_maps(xy, points.to(device), s, spec.dt, spec.window == "steady")
+            else:
+                p, m = outage_maps(xy, points.to(device), s.coverage_radius_sq, spec.dt, spec.window == "steady",
+                                   backend=spec.backend, threads=spec.threads)
             pc[idx], tmax[idx] = p.cpu().to(torch.float64), m.cpu().to(torch.float64)
             lost = ~torch.isfinite(xy).flatten(1).all(-1).cpu()  # a position the physics cannot place
             if lost.any():

@@ -62,3 +62,25 @@ def outage_maps_numpy(xy: np.ndarray, points: np.ndarray, radius_sq: float, dt: 
     best = np.zeros(P, dtype=np.int64)
     np.maximum.at(best, rows[1:][same], gaps[same])
     return pc, np.minimum(best, T) * dt
+
+
+def sinr_covered_mask(xy: np.ndarray, points: np.ndarray, gamma0: float, H: float, gamma: float, radius_sq: float,
+                      channels: list[int]) -> np.ndarray:
+    """(P, T): SINR of the closest UAV (lowest index among equals) >= gamma, its own channel's other
+    UAVs interfering; with no interferer the disk test d^2 <= R^2 (``radius_sq``). xy is (N, T, 2),
+    written point by point and sample by sample, the interference summed in UAV order."""
+    N, T, _ = xy.shape
+    out = np.zeros((points.shape[0], T), dtype=bool)
+    for p, (x, y) in enumerate(points):
+        for t in range(T):
+            d2 = [(x - xy[j, t, 0]) * (x - xy[j, t, 0]) + (y - xy[j, t, 1]) * (y - xy[j, t, 1]) for j in range(N)]
+            s = min(range(N), key=lambda j: (d2[j], j))
+            interference = 0.0
+            for j in range(N):
+                if j != s and channels[j] == channels[s]:
+                    interference = interference + gamma0 / (H * H + d2[j])
+            if interference == 0.0:
+                out[p, t] = d2[s] <= radius_sq
+            else:
+                out[p, t] = gamma0 / (H * H + d2[s]) >= gamma * (1.0 + interference)
+    return out

@@ -17,6 +17,8 @@ from dataclasses import dataclass
 from uavrl.errors import ConfigError
 from uavrl.settings import Settings, setting
 
+THRESHOLDS = ("snr", "rate")
+
 
 @dataclass(frozen=True)
 class Scenario(Settings):
@@ -33,8 +35,30 @@ class Scenario(Settings):
     c2: float = setting(2250.0, doc="induced-drag coefficient of eq. (7): P = c2 / v", unit="kg m^3/s^4", gt=0.0)
     m: float = setting(10.0, doc="UAV mass", unit="kg", ge=0.0)
     g: float = setting(9.81, doc="gravity (not in Table 1; 9.81 gives the ring's 104.15 W)", unit="m/s^2", gt=0.0)
+    channels: tuple[int, ...] | None = setting(None, optional=True,
+                                               doc="the channel of each UAV, labels 0 .. N-1; null: each its own "
+                                                   "(the paper's orthogonal case); [0,0,0,0,0]: full reuse")
+    threshold: str = setting("snr", choices=THRESHOLDS,
+                             doc="snr: the SINR threshold is gamma | rate: a rate requirement over the band split "
+                                 "equally among the K channels in use, gamma_K = 2^(r K) - 1, r = log2(1 + gamma)/N")
+
+    def __post_init__(self) -> None:
+        ch = self.channels
+        if ch is not None and not isinstance(ch, tuple):  # from a config: a list, kept as a tuple (hashable)
+            if isinstance(ch, (str, bytes)) or not hasattr(ch, "__iter__"):
+                raise ConfigError(f"scenario.channels={ch!r}: allowed null or a list of scenario.N channel labels")
+            object.__setattr__(self, "channels", tuple(ch))
+        super().__post_init__()
 
     def check(self) -> None:
+        if self.channels is not None:
+            shown = f"scenario.channels={list(self.channels)}"
+            if len(self.channels) != self.N:
+                raise ConfigError(f"{shown}: one channel per UAV, allowed a list of scenario.N = {self.N} labels")
+            for c in self.channels:
+                if isinstance(c, bool) or not isinstance(c, int) or not 0 <= c < self.N:
+                    raise ConfigError(f"{shown}: {c!r} is not a channel label: allowed integers 0 .. {self.N - 1} "
+                                      f"(at most as many channels as UAVs)")
         if not self.coverage_radius_sq > 0.0:
             raise ConfigError(
                 f"scenario.gamma0_db={self.gamma0_db:g} with scenario.gamma_db={self.gamma_db:g} and "
@@ -52,9 +76,34 @@ class Scenario(Settings):
         return 10.0 ** (self.gamma_db / 10.0)
 
     @property
+    def n_channels(self) -> int:
+        """K, the number of channels in use (N with orthogonal channels)."""
+        return self.N if self.channels is None else len(set(self.channels))
+
+    @property
+    def reuse(self) -> bool:
+        """Whether some UAVs share a channel (then the SINR, not the SNR, decides coverage)."""
+        return self.n_channels < self.N
+
+    @property
+    def rate_bits(self) -> float:
+        """r in bit/s/Hz of the whole band: the rate requirement that K = N channels meet at gamma."""
+        return math.log2(1.0 + self.gamma) / self.N
+
+    @property
+    def gamma_eff(self) -> float:
+        """The SINR threshold in force (linear): gamma (``threshold=snr``), or gamma_K = 2^(r K) - 1
+        (``threshold=rate``; K = N gives gamma)."""
+        if self.threshold == "snr" or self.n_channels == self.N:
+            return self.gamma
+        return 2.0 ** (self.rate_bits * self.n_channels) - 1.0
+
+    @property
     def coverage_radius_sq(self) -> float:
-        """R^2 = gamma_0 / gamma - H^2 in m^2: SNR of eq. (10) >= gamma iff d^2 <= R^2."""
-        return self.gamma0 / self.gamma - self.H**2
+        """R^2 = gamma_0 / gamma - H^2 in m^2 (with the threshold in force, :attr:`gamma_eff`): SNR of
+        eq. (10) >= gamma iff d^2 <= R^2. With shared channels a point needs d^2 <= R^2 to the serving
+        UAV and more (:mod:`uavrl.physics.interference`)."""
+        return self.gamma0 / self.gamma_eff - self.H**2
 
     @property
     def coverage_radius(self) -> float:
