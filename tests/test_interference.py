@@ -11,6 +11,7 @@ import torch
 
 from uavrl.errors import ConfigError
 from uavrl.physics import CoverageSpec, Scenario, evaluate_designs, make_curve, outage_maps, reference, user_grid
+from uavrl.physics import native
 from uavrl.physics.interference import sinr_covered, sinr_outage_maps
 
 F64 = torch.float64
@@ -101,7 +102,7 @@ def test_reuse_only_hurts_under_the_snr_threshold():
     assert (full.cov.pc <= orth.cov.pc).all() and (full.cov.pc < orth.cov.pc).any()
 
 
-def test_bad_channels_and_backends_give_one_line():
+def test_bad_channels_give_one_line():
     with pytest.raises(ConfigError, match=r"scenario.channels=\[0, 0\]: one channel per UAV"):
         Scenario(channels=(0, 0))
     with pytest.raises(ConfigError, match="5 is not a channel label: allowed integers 0 .. 4"):
@@ -110,6 +111,72 @@ def test_bad_channels_and_backends_give_one_line():
         Scenario(channels=3)
     with pytest.raises(ConfigError, match="scenario.threshold='both' is not a known option: allowed snr, rate"):
         Scenario(threshold="both")
-    c = make_curve("oval", Scenario(channels=(0, 0, 0, 0, 0)))
-    with pytest.raises(ConfigError, match="coverage.backend=native evaluates orthogonal channels only"):
-        evaluate_designs(c, c.default_design(), spec=CoverageSpec(grid_n=11, dt=10.0, backend="native"))
+
+
+def native_maps(xy: torch.Tensor, pts: torch.Tensor, s: Scenario, dt: float, wrap: bool, levels, threads: int = 1):
+    rule = native.Sinr(s.gamma0, s.H * s.H, s.gamma_eff, tuple(s.channels or range(s.N)))
+    count, longest = native.outage_counts(xy, pts, s.coverage_radius_sq, wrap, levels, threads, rule)
+    T = xy.shape[2]
+    return count.to(F64) / T, longest.to(F64) * dt
+
+
+def oracle_maps(xy: torch.Tensor, pts: torch.Tensor, s: Scenario, dt: float, wrap: bool):
+    cov = oracle(xy, pts, s)
+    pc = cov.mean(1)
+    tmax = np.array([reference.longest_outage(row, wrap) for row in cov]) * dt
+    return pc, tmax
+
+
+LEVELS = [(1,), (7,), (64, 16, 4), (40, 8), (60, 12, 3, 1)]
+
+
+@pytest.mark.skipif(not native.available(), reason="no C compiler")
+@pytest.mark.parametrize("channels", [(0, 0, 0, 0, 0), (0, 1, 0, 1, 2), (2, 2, 0, 0, 4)])
+@pytest.mark.parametrize("threshold", ["snr", "rate"])
+def test_the_native_sinr_kernel_equals_the_oracle(channels, threshold):
+    # the block bounds may not change a single sample's answer, for any chain of block sizes, on
+    # the paper's families (smooth paths) and on random walks (jumps, stops, a NaN-free mess)
+    s = Scenario(channels=channels, threshold=threshold)
+    pts, _ = user_grid(s.rho, 9)
+    g = torch.Generator().manual_seed(hash((channels, threshold)) % 2**31)
+    walk = torch.cumsum(torch.randn(1, 5, 150, 2, generator=g, dtype=F64) * 300, dim=2)
+    walk[:, :, 40:60] = walk[:, :, 40:41]  # standing still
+    for xy in [make_curve(n, s).positions(make_curve(n, s).default_design(), torch.arange(150, dtype=F64) * 6.0)
+               for n in ("spiral", "oval")] + [walk]:
+        for wrap in (False, True):
+            ref_pc, ref_tm = oracle_maps(xy, pts, s, 6.0, wrap)
+            for levels in LEVELS:
+                pc, tm = native_maps(xy, pts, s, 6.0, wrap, levels)
+                assert np.array_equal(pc[0].numpy(), ref_pc) and np.array_equal(tm[0].numpy(), ref_tm), levels
+
+
+@pytest.mark.skipif(not native.available(), reason="no C compiler")
+def test_native_sinr_on_ties_thresholds_and_threads():
+    # the integer lattice of ties and exact thresholds, on every level chain; threads change nothing
+    s = Scenario(N=3, channels=(0, 1, 0), gamma0_db=10 * math.log10(25.0 + 1e4), gamma_db=0.0)
+    xy = torch.tensor([[[[0.0, 0.0], [4.0, 0.0], [4.0, 0.0]], [[6.0, 0.0], [4.0, 3.0], [6.0, 0.0]],
+                        [[0.0, 8.0], [10.0, 0.0], [0.0, 8.0]]]], dtype=F64)
+    g = torch.arange(-3, 11, dtype=F64)
+    pts = torch.cartesian_prod(g, g)
+    ref_pc, ref_tm = oracle_maps(xy, pts, s, 1.0, False)
+    for levels in [(1,), (3,), (2, 1)]:
+        pc, tm = native_maps(xy, pts, s, 1.0, False, levels)
+        assert np.array_equal(pc[0].numpy(), ref_pc) and np.array_equal(tm[0].numpy(), ref_tm)
+    big = Scenario(channels=(0, 0, 1, 1, 0))
+    pts, _ = user_grid(big.rho, 15)
+    c = make_curve("spiral", big)
+    xy = c.positions(c.default_design().repeat(3, 1), torch.arange(300, dtype=F64) * 3.0)
+    one = native_maps(xy, pts, big, 3.0, False, (40, 8), threads=1)
+    many = native_maps(xy, pts, big, 3.0, False, (40, 8), threads=3)
+    assert torch.equal(one[0], many[0]) and torch.equal(one[1], many[1])
+
+
+@pytest.mark.skipif(not native.available(), reason="no C compiler")
+def test_both_backends_give_the_same_shared_channel_maps_through_the_evaluator():
+    for channels, threshold in (((0, 0, 0, 0, 0), "snr"), ((0, 1, 0, 1, 1), "rate")):
+        s = Scenario(channels=channels, threshold=threshold)
+        for name in ("spiral", "oval"):
+            c = make_curve(name, s)
+            a = evaluate_designs(c, c.default_design(), spec=CoverageSpec(grid_n=15, dt=5.0, backend="native"))
+            b = evaluate_designs(c, c.default_design(), spec=CoverageSpec(grid_n=15, dt=5.0, backend="torch"))
+            assert torch.equal(a.cov.pc, b.cov.pc) and torch.equal(a.cov.tmax, b.cov.tmax)

@@ -19,7 +19,7 @@ from torch import Tensor
 from uavrl.config import settings, typed_container
 from uavrl.errors import ConfigError, as_number, check_choice
 from uavrl.physics import CURVES, CoverageSpec, Curve, EnergySpec, FlightSpec, Scenario, make_curve
-from uavrl.physics.coverage import check_resolution, check_sinr_backend, resolve_backend
+from uavrl.physics.coverage import check_resolution, resolve_backend
 from uavrl.problems import PROBLEMS, Problem, make_problem
 from uavrl.schema import curve_schema
 from uavrl.settings import Settings, setting
@@ -203,8 +203,6 @@ def check_device(device: str, spec: CoverageSpec, scenario: Scenario) -> str:
     if device == "cuda" and not torch.cuda.is_available():
         raise ConfigError("device=cuda but no CUDA device is available: allowed device=cpu")
     resolve_backend(spec.backend, device, scenario.N)
-    if scenario.reuse:
-        check_sinr_backend(spec.backend)
     return device
 
 

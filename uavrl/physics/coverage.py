@@ -34,6 +34,7 @@ from uavrl.physics import native
 from uavrl.physics.allocator import keep_freed_memory
 from uavrl.physics.interference import sinr_outage_maps
 from uavrl.physics.curves.base import Curve
+from uavrl.physics.scenario import Scenario
 from uavrl.physics.threads import torch_threads, torch_threads_for
 from uavrl.settings import Settings, setting
 
@@ -382,13 +383,20 @@ def resolve_backend(backend: str, device: torch.device | str = "cpu", n_uavs: in
     return "native"
 
 
-def check_sinr_backend(backend: str) -> None:
-    """Shared channels (``scenario.channels``) are evaluated by the exact torch path only:
-    ``coverage.backend=native`` is a ConfigError naming both keys."""
-    if backend == "native":
-        raise ConfigError("coverage.backend=native evaluates orthogonal channels only, and scenario.channels shares "
-                          "a channel: allowed coverage.backend=auto or torch (the exact SINR path, "
-                          "uavrl.physics.interference)")
+def sinr_maps(uav_xy: Tensor, points: Tensor, scenario: Scenario, spec: CoverageSpec) -> tuple[Tensor, Tensor]:
+    """P_c and T_max (B, P) under the shared-channel rule (:mod:`uavrl.physics.interference`) from
+    positions (B, N, T, 2): the native kernel's block hierarchy (``coverage.backend`` native, or
+    auto on the CPU) or the exact torch path; the same maps."""
+    _, N, T, _ = uav_xy.shape
+    wrap = spec.window == "steady"
+    if resolve_backend(spec.backend, uav_xy.device, N) == "torch":
+        return sinr_outage_maps(uav_xy, points, scenario, spec.dt, wrap)
+    levels = default_levels(spec.dt, T, FINEST_BLOCK["native"])
+    rule = native.Sinr(scenario.gamma0, scenario.H * scenario.H, scenario.gamma_eff,
+                       tuple(scenario.channels or range(N)))
+    count, longest = native.outage_counts(uav_xy, points, scenario.coverage_radius_sq, wrap, levels,
+                                          spec.threads or None, rule)
+    return count.to(torch.float64) / T, longest.to(torch.float64) * spec.dt
 
 
 @cache
@@ -532,8 +540,7 @@ def coverage(curve: Curve, params: Tensor, spec: CoverageSpec, device: str | tor
             t = torch.arange(n, dtype=torch.float64) * spec.dt
             xy = curve.positions(params.index_select(0, idx).to(device), t.to(device))
             if s.reuse:  # shared channels: the serving UAV's SINR decides (uavrl.physics.interference)
-                check_sinr_backend(spec.backend)
-                p, m = sinr_outage_maps(xy, points.to(device), s, spec.dt, spec.window == "steady")
+                p, m = sinr_maps(xy, points.to(device), s, spec)
             else:
                 p, m = outage_maps(xy, points.to(device), s.coverage_radius_sq, spec.dt, spec.window == "steady",
                                    backend=spec.backend, threads=spec.threads)

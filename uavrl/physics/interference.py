@@ -8,8 +8,8 @@ on the serving UAV's channel interfere:
 
 and the point is covered iff SINR >= gamma (``scenario.gamma_eff``: gamma, or gamma_K under
 ``scenario.threshold=rate``). Tested as SNR_s >= gamma (1 + I), the interference I summed in UAV
-order; a point with no interferer (I = 0) is tested as the disk model tests it, d_s^2 <= R^2, so
-orthogonal channels give the disk model's maps bit for bit.
+order; a point whose serving UAV is alone on its channel is tested as the disk model tests it,
+d_s^2 <= R^2, so orthogonal channels give the disk model's maps bit for bit.
 
 :func:`sinr_covered` evaluates every (point, sample) exactly in float64 torch ops (any device),
 in chunks of samples; :func:`sinr_outage_maps` turns that into P_c and T_max with the run
@@ -39,6 +39,7 @@ def sinr_covered(uav_xy: Tensor, points: Tensor, scenario: Scenario) -> Tensor:
     channels = torch.tensor(scenario.channels if scenario.channels is not None else range(N), device=dev)
     px, py = points[:, 0].to(uav_xy)[None, :, None], points[:, 1].to(uav_xy)[None, :, None]  # (1, P, 1)
     g0, h2, gamma, r2 = scenario.gamma0, scenario.H * scenario.H, scenario.gamma_eff, scenario.coverage_radius_sq
+    lonely = torch.tensor([int((channels == channels[j]).sum()) == 1 for j in range(N)], device=dev)
     out = torch.empty(B, P, T, dtype=torch.bool, device=dev)
     step = max(1, CHUNK_ELEMENTS // max(1, B * P * N))
     for t0 in range(0, T, step):
@@ -59,7 +60,7 @@ def sinr_covered(uav_xy: Tensor, points: Tensor, scenario: Scenario) -> Tensor:
             same = (channels[j] == chan) & (serving != j)
             interference = interference + torch.where(same, g0 / (h2 + d2[j]), 0.0)
         snr_s = g0 / (h2 + best)
-        alone = interference == 0
+        alone = lonely[serving]
         out[:, :, t0 : t0 + step] = torch.where(alone, best <= r2, snr_s >= gamma * (1.0 + interference))
     return out
 

@@ -67,7 +67,7 @@ def outage_maps_numpy(xy: np.ndarray, points: np.ndarray, radius_sq: float, dt: 
 def sinr_covered_mask(xy: np.ndarray, points: np.ndarray, gamma0: float, H: float, gamma: float, radius_sq: float,
                       channels: list[int]) -> np.ndarray:
     """(P, T): SINR of the closest UAV (lowest index among equals) >= gamma, its own channel's other
-    UAVs interfering; with no interferer the disk test d^2 <= R^2 (``radius_sq``). xy is (N, T, 2),
+    UAVs interfering; a UAV alone on its channel by the disk test d^2 <= R^2 (``radius_sq``). xy is (N, T, 2),
     written point by point and sample by sample, the interference summed in UAV order."""
     N, T, _ = xy.shape
     out = np.zeros((points.shape[0], T), dtype=bool)
@@ -79,7 +79,7 @@ def sinr_covered_mask(xy: np.ndarray, points: np.ndarray, gamma0: float, H: floa
             for j in range(N):
                 if j != s and channels[j] == channels[s]:
                     interference = interference + gamma0 / (H * H + d2[j])
-            if interference == 0.0:
+            if channels.count(channels[s]) == 1:  # alone on its channel: the disk test
                 out[p, t] = d2[s] <= radius_sq
             else:
                 out[p, t] = gamma0 / (H * H + d2[s]) >= gamma * (1.0 + interference)

@@ -24,6 +24,7 @@ import shutil
 import subprocess
 import tempfile
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 from functools import cache, lru_cache
 from pathlib import Path
 
@@ -36,10 +37,11 @@ SOURCE = Path(__file__).with_name("outage.c")
 FLAGS = ("-O3", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math", "-fno-math-errno", "-std=gnu99",
          "-pthread")
 MAX_UAVS = 64  # UAVRL_MAX_UAVS in outage.c
-RECORD = 6  # doubles per (block, UAV) table entry (REC in outage.c)
+RECORD = 7  # doubles per (block, UAV) table entry (REC in outage.c)
 MAX_TILE = 16  # points per tile (at most UAVRL_MAX_TILE in outage.c)
 TILE_RADIUS = 0.1  # largest tile half-width as a fraction of the coverage radius R
 GRAIN_TILES = 8  # (design, tile) pairs a kernel thread takes at a time
+GRAIN_POINTS = 32  # (design, point) pairs a kernel thread takes at a time under the SINR rule
 
 
 class NativeUnavailable(RuntimeError):
@@ -135,7 +137,7 @@ def _load() -> ctypes.CDLL:
                                        ctypes.c_int, i64, i64, ptr, ptr, ptr]
     lib.uavrl_outage_stats.restype = ctypes.c_int
     lib.uavrl_outage_stats_threads.argtypes = [ptr, ptr, i64, ptr, ptr, i64, ptr, ptr, i64, i64, i64, ctypes.c_double,
-                                               ctypes.c_int, i64, i64, ctypes.c_int, ptr, ptr, ptr]
+                                               ctypes.c_int, i64, i64, ctypes.c_int, ptr, ptr, ptr, ptr, ptr]
     lib.uavrl_outage_stats_threads.restype = ctypes.c_int
     return lib
 
@@ -194,15 +196,27 @@ LAST_WORK: dict[str, int] = {}
 single-sample tests, the number of tiles, and the threads it ran on."""
 
 
+@dataclass(frozen=True)
+class Sinr:
+    """The shared-channel rule for :func:`outage_counts` (:mod:`uavrl.physics.interference`):
+    gamma_0 (linear), H^2 (m^2), the SINR threshold (linear) and each UAV's channel label."""
+
+    gamma0: float
+    h2: float
+    gamma: float
+    channels: tuple[int, ...]
+
+
 def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, levels: tuple[int, ...],
-                  threads: int | None = None) -> tuple[Tensor, Tensor]:
+                  threads: int | None = None, sinr: Sinr | None = None) -> tuple[Tensor, Tensor]:
     """Covered sample count and longest outage run (in samples) per design and point, int32 (B, P).
 
     ``uav_xy`` (B, N, T, 2) and ``points`` (P, 2) in m on the CPU; ``radius_sq`` = R^2 in m^2;
     ``levels``: block sizes in samples, coarsest first, each a multiple of the next. The work is
     split over ``threads`` (default: :func:`uavrl.physics.threads.kernel_threads` of
     :func:`default_threads`, the work size and the free cores); ctypes releases the GIL while the
-    kernel runs.
+    kernel runs. ``sinr``: the shared-channel rule (``uavrl_sinr_stats``, per point, no tiles)
+    instead of the disk.
     """
     if uav_xy.device.type != "cpu":
         raise ValueError(f"the native kernel runs on the CPU, got positions on {uav_xy.device}")
@@ -233,18 +247,30 @@ def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, 
 
     list(pool.map(table, range(parts))) if pool else table(0)
     tile_start = torch.empty(P + 1, dtype=torch.int64)
-    n_tiles = lib.uavrl_tiles(pts.data_ptr(), P, MAX_TILE, TILE_RADIUS * float(radius_sq) ** 0.5, tile_start.data_ptr())
+    if sinr is None:
+        n_tiles = lib.uavrl_tiles(pts.data_ptr(), P, MAX_TILE, TILE_RADIUS * float(radius_sq) ** 0.5,
+                                  tile_start.data_ptr())
+        rule, channel = None, None
+    else:  # per point: the SINR rule has no tiles
+        if len(sinr.channels) != N:
+            raise ValueError(f"sinr.channels has {len(sinr.channels)} labels for {N} UAVs")
+        n_tiles = P
+        rule = torch.tensor([sinr.gamma0, sinr.h2, sinr.gamma], dtype=torch.float64)
+        channel = torch.tensor(sinr.channels, dtype=torch.int64)
     count = torch.empty(B, P, dtype=torch.int32)
     longest = torch.empty(B, P, dtype=torch.int32)
     total = B * n_tiles
     if total == 0:
         return count, longest
-    # The kernel's own threads take GRAIN_TILES tiles at a time: points near the coverage edge
-    # cost more, so equal slices of the grid would leave a thread idle.
+    # The kernel's own threads take GRAIN_TILES tiles (GRAIN_POINTS points) at a time: points near
+    # the coverage edge cost more, so equal slices of the grid would leave a thread idle.
     work = torch.zeros(3, dtype=torch.int64)
     code = lib.uavrl_outage_stats_threads(xy.data_ptr(), tab.data_ptr(), per_design, sizes.data_ptr(),
                                           offset.data_ptr(), len(levels), pts.data_ptr(), tile_start.data_ptr(),
-                                          n_tiles, N, T, float(radius_sq), int(wrap), total, GRAIN_TILES, threads,
+                                          n_tiles, N, T, float(radius_sq), int(wrap), total,
+                                          GRAIN_TILES if sinr is None else GRAIN_POINTS, threads,
+                                          None if rule is None else rule.data_ptr(),
+                                          None if channel is None else channel.data_ptr(),
                                           count.data_ptr(), longest.data_ptr(), work.data_ptr())
     if code:
         raise RuntimeError(f"uavrl_outage_stats failed (code {code})")

@@ -26,7 +26,8 @@
 
 #define UAVRL_MAX_UAVS 64 /* UAV sets are bit masks */
 
-enum { CX, CY, INNER, OUTER, R_IN, R_OUT, REC }; /* R_IN = R - r - eps, R_OUT = R + r + eps */
+enum { CX, CY, INNER, OUTER, R_IN, R_OUT, REACH, REC }; /* R_IN = R - r - eps, R_OUT = R + r + eps, REACH = r + eps
+                                                          * (infinite for a block with a non-finite sample) */
 
 /* Fills the table of nd designs: design b, level l starts at tab + b * per_design + offset[l]
  * and is (K_l, N, REC) with K_l = ceil(T / sizes[l]) blocks (the last one may be short). A block
@@ -69,6 +70,7 @@ void uavrl_block_table(const double *xy, int64_t nd, int64_t N, int64_t T, int64
                     e[OUTER] = ou * ou;
                     e[R_IN] = in;
                     e[R_OUT] = ou;
+                    e[REACH] = finite ? r + eps : INFINITY;
                 }
             }
             out += K * N * REC;
@@ -276,8 +278,195 @@ int uavrl_outage_stats(const double *xy, const double *tab, int64_t per_design, 
     return 0;
 }
 
-/* uavrl_outage_stats over [0, total) flat (design, tile) indices on `threads` POSIX threads that
- * take `grain` indices at a time from a shared counter (costly points cluster near the coverage
+/* ---- shared channels: the SINR of the closest UAV (uavrl/physics/interference.py) ---------------
+ *
+ * A point is served by its closest UAV s (lowest index among equals); the UAVs on s's channel
+ * interfere: covered iff SNR_s >= gamma (1 + I), I = sum of their SNR_j = g0 / (h2 + d_j^2) in UAV
+ * order; a UAV alone on its channel is tested as the disk model does, d_s^2 <= R^2. The block
+ * hierarchy of the disk kernel bounds every UAV's distance over a block, lo_j <= d_j <= hi_j
+ * (centre distance -+ (reach + eps)). Any UAV with lo_j <= min_k hi_k may be the closest at some
+ * sample: the block is covered throughout if every such candidate covers it even with the least
+ * signal and the most interference (SNR(hi_s) >= gamma (1 + sum SNR(lo_j)) (1 + SLACK)), in outage
+ * throughout if none covers it even with the most signal and the least interference; otherwise its
+ * children are walked, and at the last level each sample is computed as the torch path and the
+ * NumPy oracle compute it (the same operations in the same order, no fused multiply-add). */
+#define SINR_SLACK 1e-9 /* relative: far above the rounding of these sums (~1e-15), far below physics */
+
+typedef struct {
+    const double *xy, *tab;
+    const int64_t *sizes, *offset, *channel;
+    int64_t N, T, L;
+    double px, py, g0, h2, gamma, radius_sq;
+    uint64_t alone;    /* UAVs alone on their channel */
+    uint64_t *mates;   /* per UAV: the other UAVs on its channel */
+    int64_t count, first, last, longest;
+    int64_t bound_tests, sample_tests;
+} SinrWalk;
+
+static inline void sinr_cover(SinrWalk *w, int64_t a, int64_t b)
+{
+    if (w->first < 0)
+        w->first = a;
+    else if (a - w->last - 1 > w->longest)
+        w->longest = a - w->last - 1;
+    w->count += b - a + 1;
+    w->last = b;
+}
+
+static int sinr_sample(const SinrWalk *w, int64_t t)
+{
+    const int64_t N = w->N;
+    double d2[UAVRL_MAX_UAVS];
+    int s = 0;
+    for (int64_t j = 0; j < N; j++) {
+        const double *u = w->xy + (j * w->T + t) * 2;
+        const double dx = w->px - u[0], dy = w->py - u[1];
+        d2[j] = dx * dx + dy * dy;
+        if (d2[j] < d2[s])
+            s = (int)j;
+    }
+    if (w->alone >> s & 1)
+        return d2[s] <= w->radius_sq;
+    double interference = 0.0;
+    for (uint64_t m = w->mates[s]; m; m &= m - 1) {
+        const int j = __builtin_ctzll(m);
+        interference = interference + w->g0 / (w->h2 + d2[j]);
+    }
+    return w->g0 / (w->h2 + d2[s]) >= w->gamma * (1.0 + interference);
+}
+
+static void sinr_walk(SinrWalk *w, int64_t l, int64_t k)
+{
+    const int64_t S = w->sizes[l], t0 = k * S, t1 = t0 + S < w->T ? t0 + S : w->T, N = w->N;
+    const double *e = w->tab + w->offset[l] + k * N * REC;
+    double lo[UAVRL_MAX_UAVS], hi[UAVRL_MAX_UAVS], min_hi = INFINITY;
+    double in_thr[UAVRL_MAX_UAVS], out_thr[UAVRL_MAX_UAVS]; /* per candidate: SNR_s thresholds */
+    uint64_t cand = N == 64 ? ~(uint64_t)0 : (((uint64_t)1 << N) - 1);
+    int decidable = 1;
+    for (int64_t n = 0; n < N; n++) {
+        const double *f = e + n * REC;
+        const double dx = w->px - f[CX], dy = w->py - f[CY], c = sqrt(dx * dx + dy * dy);
+        const double reach = f[REACH];
+        w->bound_tests++;
+        decidable &= reach <= DBL_MAX;
+        lo[n] = c - reach > 0.0 ? c - reach : 0.0;
+        hi[n] = c + reach;
+        min_hi = hi[n] < min_hi ? hi[n] : min_hi;
+    }
+    if (decidable) {
+        double s_min[UAVRL_MAX_UAVS], s_max[UAVRL_MAX_UAVS]; /* each UAV's SNR over the block */
+        for (int64_t n = 0; n < N; n++) {
+            s_min[n] = w->g0 / (w->h2 + hi[n] * hi[n]);
+            s_max[n] = w->g0 / (w->h2 + lo[n] * lo[n]);
+        }
+        int all_in = 1, all_out = 1;
+        for (int64_t s = 0; s < N; s++) {
+            if (lo[s] > min_hi) { /* never the closest in this block */
+                cand &= ~((uint64_t)1 << s);
+                continue;
+            }
+            if (w->alone >> s & 1) {
+                all_in &= hi[s] * hi[s] <= w->radius_sq;
+                all_out &= lo[s] * lo[s] > w->radius_sq;
+                continue;
+            }
+            double most = 0.0, least = 0.0;
+            for (uint64_t m = w->mates[s]; m; m &= m - 1) {
+                const int j = __builtin_ctzll(m);
+                most += s_max[j];
+                least += s_min[j];
+            }
+            in_thr[s] = w->gamma * (1.0 + most) * (1.0 + SINR_SLACK);
+            out_thr[s] = w->gamma * (1.0 + least) * (1.0 - SINR_SLACK);
+            all_in &= s_min[s] >= in_thr[s];
+            all_out &= s_max[s] < out_thr[s];
+        }
+        if (all_in) {
+            sinr_cover(w, t0, t1 - 1);
+            return;
+        }
+        if (all_out)
+            return;
+    }
+    if (l + 1 < w->L) {
+        const int64_t c = w->sizes[l + 1];
+        for (int64_t j = t0 / c; j * c < t1; j++)
+            sinr_walk(w, l + 1, j);
+        return;
+    }
+    /* each sample: the closest of the candidates serves (the others are farther throughout); its SNR
+     * against the block's interference bounds decides most samples, the exact rule the rest */
+    for (int64_t t = t0; t < t1; t++) {
+        w->sample_tests++;
+        int covered;
+        if (!decidable) {
+            covered = sinr_sample(w, t);
+        } else {
+            double best = INFINITY;
+            int s = -1;
+            for (uint64_t m = cand; m; m &= m - 1) {
+                const int j = __builtin_ctzll(m);
+                const double *u = w->xy + ((int64_t)j * w->T + t) * 2;
+                const double dx = w->px - u[0], dy = w->py - u[1], d2 = dx * dx + dy * dy;
+                if (s < 0 || d2 < best) {
+                    best = d2;
+                    s = j;
+                }
+            }
+            if (w->alone >> s & 1) {
+                covered = best <= w->radius_sq;
+            } else {
+                const double snr = w->g0 / (w->h2 + best);
+                covered = snr >= in_thr[s] ? 1 : snr < out_thr[s] ? 0 : sinr_sample(w, t);
+            }
+        }
+        if (covered)
+            sinr_cover(w, t, t);
+    }
+}
+
+/* For flat (design, point) indices q in [lo, hi): covered count and longest outage run under the
+ * SINR rule (wrapped when wrap != 0); work[0] += bound tests, work[2] += samples computed.
+ * channel: (N,) labels. Returns 0, or -1 for bad sizes. */
+int uavrl_sinr_stats(const double *xy, const double *tab, int64_t per_design, const int64_t *sizes,
+                     const int64_t *offset, int64_t L, const double *points, int64_t P, int64_t N, int64_t T,
+                     double g0, double h2, double gamma, double radius_sq, const int64_t *channel, int wrap,
+                     int64_t lo, int64_t hi, int32_t *count_out, int32_t *longest_out, int64_t *work)
+{
+    if (N > UAVRL_MAX_UAVS || N < 1 || L < 1)
+        return -1;
+    uint64_t mates[UAVRL_MAX_UAVS], alone = 0;
+    for (int64_t a = 0; a < N; a++) {
+        mates[a] = 0;
+        for (int64_t b = 0; b < N; b++)
+            if (b != a && channel[b] == channel[a])
+                mates[a] |= (uint64_t)1 << b;
+        if (!mates[a])
+            alone |= (uint64_t)1 << a;
+    }
+    const int64_t K0 = (T + sizes[0] - 1) / sizes[0];
+    for (int64_t q = lo; q < hi; q++) {
+        const int64_t b = q / P, p = q % P;
+        SinrWalk w = {xy + b * N * T * 2, tab + b * per_design, sizes, offset, channel, N, T, L,
+                      points[2 * p], points[2 * p + 1], g0, h2, gamma, radius_sq, alone, mates,
+                      0, -1, -1, 0, 0, 0};
+        for (int64_t k = 0; k < K0; k++)
+            sinr_walk(&w, 0, k);
+        Walk fin = {0};
+        fin.count = w.count;
+        fin.first = w.first;
+        fin.last = w.last;
+        fin.longest = w.longest;
+        finish(&fin, T, wrap, &count_out[q], &longest_out[q]);
+        work[0] += w.bound_tests;
+        work[2] += w.sample_tests;
+    }
+    return 0;
+}
+
+/* uavrl_outage_stats (sinr NULL; indices over (design, tile) pairs) or uavrl_sinr_stats (sinr =
+ * {g0, h2, gamma}, channel; indices over (design, point) pairs, n_tiles = P) over [0, total) flat
+ * indices on `threads` POSIX threads that take `grain` indices at a time from a shared counter (costly points cluster near the coverage
  * edge, so a fixed split would leave a thread idle). work[0..2] as in uavrl_outage_stats.
  * Returns 0, or the first non-zero code of a range (-3: a thread could not be started). */
 #include <pthread.h>
@@ -288,6 +477,8 @@ typedef struct {
     int64_t per_design, L, n_tiles, N, T, total, grain;
     double radius_sq;
     int wrap;
+    const double *sinr;      /* NULL: the disk rule over (design, tile) pairs; else {g0, h2, gamma} */
+    const int64_t *channel;  /* the SINR rule's channels, over (design, point) pairs (n_tiles = P) */
     int32_t *count_out, *longest_out;
     int64_t next; /* taken with __atomic_fetch_add */
     int code;     /* first failure, set with __atomic_compare_exchange */
@@ -304,9 +495,13 @@ static void *worker(void *arg)
         if (lo >= s->total)
             break;
         const int64_t hi = lo + s->grain < s->total ? lo + s->grain : s->total;
-        const int code = uavrl_outage_stats(s->xy, s->tab, s->per_design, s->sizes, s->offset, s->L, s->points,
-                                            s->tile_start, s->n_tiles, s->N, s->T, s->radius_sq, s->wrap, lo, hi,
-                                            s->count_out, s->longest_out, work);
+        const int code = s->sinr
+            ? uavrl_sinr_stats(s->xy, s->tab, s->per_design, s->sizes, s->offset, s->L, s->points, s->n_tiles, s->N,
+                               s->T, s->sinr[0], s->sinr[1], s->sinr[2], s->radius_sq, s->channel, s->wrap, lo, hi,
+                               s->count_out, s->longest_out, work)
+            : uavrl_outage_stats(s->xy, s->tab, s->per_design, s->sizes, s->offset, s->L, s->points,
+                                 s->tile_start, s->n_tiles, s->N, s->T, s->radius_sq, s->wrap, lo, hi,
+                                 s->count_out, s->longest_out, work);
         if (code) {
             int zero = 0;
             __atomic_compare_exchange_n(&s->code, &zero, code, 0, __ATOMIC_RELAXED, __ATOMIC_RELAXED);
@@ -323,10 +518,11 @@ static void *worker(void *arg)
 int uavrl_outage_stats_threads(const double *xy, const double *tab, int64_t per_design, const int64_t *sizes,
                                const int64_t *offset, int64_t L, const double *points, const int64_t *tile_start,
                                int64_t n_tiles, int64_t N, int64_t T, double radius_sq, int wrap, int64_t total,
-                               int64_t grain, int threads, int32_t *count_out, int32_t *longest_out, int64_t *work)
+                               int64_t grain, int threads, const double *sinr, const int64_t *channel,
+                               int32_t *count_out, int32_t *longest_out, int64_t *work)
 {
     Shared s = {xy, tab, points, sizes, offset, tile_start, per_design, L, n_tiles, N, T, total,
-                grain < 1 ? 1 : grain, radius_sq, wrap, count_out, longest_out, 0, 0,
+                grain < 1 ? 1 : grain, radius_sq, wrap, sinr, channel, count_out, longest_out, 0, 0,
                 PTHREAD_MUTEX_INITIALIZER, {0, 0, 0}};
     pthread_t ids[256];
     int started = 0;
