@@ -42,6 +42,13 @@ def test_quick_bench_writes_results(tmp_path):
         got = by_curve[c]["evals_per_s" if cond == "quiet" else "busy_evals_per_s"]
         assert f["evals_per_s"] == got and f["met"] == (got >= f["floor_evals_per_s"])
     assert "| spiral | 101 | 0.1 | 1 | native |" in p.stdout and "beside a neighbour" in p.stdout
+    # shared channels (every UAV on one): the quick run times (41, 1 s, batch 64) natively, floor beside it
+    sinr = {(r["curve"], r["grid_n"], r["batch"], r["backend"]): r for r in report["sinr"]}
+    assert set(sinr) == {(c, 41, 64, "native") for c in ("spiral", "oval")}
+    for r in sinr.values():
+        assert r["channels"] == "shared" and r["evals_per_s"] > 0 and r["floor_evals_per_s"] == 300.0
+        assert r["met"] == (r["evals_per_s"] >= 300.0)
+    assert "shared channels spiral (41, 1 s, batch 64) native:" in p.stdout
 
 
 def test_floors_are_judged_on_the_right_column():

@@ -61,6 +61,6 @@ def test_wheel_installs_and_runs_from_another_folder(tmp_path):
     assert len(runs) == 1 and (runs[0] / "results.jsonl").is_file()
     # the bench times the brute-force reference from the installed package, not from the checkout's tests
     p = subprocess.run([str(py), "-m", "uavrl.bench", "--min-time", "0.01", "--worker", "spiral", "11", "10", "1",
-                        "reference", "measured"], cwd=work, capture_output=True, text=True, env=env, timeout=300)
+                        "reference", "measured", "own"], cwd=work, capture_output=True, text=True, env=env, timeout=300)
     assert p.returncode == 0, p.stderr
     assert json.loads(p.stdout.splitlines()[-1])["evals_per_s"] > 0

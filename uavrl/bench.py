@@ -9,6 +9,8 @@
   (:mod:`uavrl.physics.threads`) and under the fixed policy it replaced (torch's own thread count,
   the kernel on every allowed core), so a regression under contention shows.
   The floors of docs/performance.md are checked in both columns (``floors`` in bench.json).
+* Evaluations per second with every UAV on one channel (the SINR rule, :data:`SINR_SETTINGS`),
+  quiet, against the floors of :data:`SINR_FLOORS` (``sinr`` in bench.json).
 * Gradient updates per second of the agents' update step (TD3, Table 1 sizes), eager and wrapped in
   ``torch.compile`` (``compile.enabled``), compile time apart.
 
@@ -52,6 +54,13 @@ every allowed core (the policy before it), timed for comparison."""
 FLOORS = [  # (grid_n, dt_s, batch, condition, evals/s) for every family timed: docs/performance.md
     (101, 0.1, 1, "quiet", 100.0), (101, 0.1, 1, "busy", 50.0),
 ]
+SINR_SETTINGS = [  # (grid_n, dt_s, batch, backends) with every UAV on one channel (scenario.channels)
+    (41, 1.0, 64, ("native", "torch")), (101, 0.1, 16, ("native",)),
+]
+"""Shared-channel settings timed quiet (``--quick``: the first only). The torch path is exact per
+sample (about 0.1 evaluations/s at the report resolution here), so it is timed at (41, 1 s) only."""
+SINR_FLOORS = {(41, 1.0, 64): 300.0, (101, 0.1, 16): 50.0}
+"""Evaluations/s the native backend should reach with full reuse (issue floors, docs/performance.md)."""
 NEIGHBOUR_LIFETIME_S = 900.0
 """The neighbour process ends by itself after this long, or as soon as the bench that started it is gone."""
 REPO = Path(__file__).resolve().parent.parent
@@ -101,9 +110,10 @@ def _fix_threads() -> None:
 
 
 def worker(curve: str, grid_n: int, dt: float, batch: int, backend: str, min_time: float,
-           policy: str = "measured") -> dict:
+           policy: str = "measured", channels: str = "own") -> dict:
     """Time one setting in this process and return its rate and memory (``backend`` ``reference``:
-    the NumPy brute force; ``policy``: see :data:`POLICIES`)."""
+    the NumPy brute force; ``policy``: see :data:`POLICIES`; ``channels``: ``own`` (the paper's
+    orthogonal channels) or ``shared`` (every UAV on one channel: the SINR rule))."""
     if policy == "fixed":
         _fix_threads()
     from uavrl.physics import (
@@ -116,7 +126,7 @@ def worker(curve: str, grid_n: int, dt: float, batch: int, backend: str, min_tim
     )
     from uavrl.physics.coverage import sample_times, user_grid
 
-    c = make_curve(curve, Scenario())
+    c = make_curve(curve, Scenario(channels=(0,) * Scenario().N) if channels == "shared" else Scenario())
     reference = backend == "reference"
     spec = CoverageSpec(grid_n=grid_n, dt=dt, backend="auto" if reference else backend)
     params = _designs(curve, batch)
@@ -210,16 +220,16 @@ def main(argv: list[str] | None = None) -> int:
                          f"{','.join(default_curves())}; any registered family, plugins included)")
     ap.add_argument("--neighbour", choices=("both", "quiet"), default="both",
                     help="both: time every setting quiet and beside a busy neighbour (default); quiet: quiet only")
-    ap.add_argument("--worker", nargs=6, help=argparse.SUPPRESS)
+    ap.add_argument("--worker", nargs=7, help=argparse.SUPPRESS)
     ap.add_argument("--update-worker", choices=("eager", "compiled"), help=argparse.SUPPRESS)
     try:
         a = ap.parse_args(argv)
     except SystemExit as e:
         return int(e.code or 0)
     if a.worker:
-        curve, n, dt, b, backend, policy = a.worker
+        curve, n, dt, b, backend, policy, channels = a.worker
         interrupt.pause_point("worker")
-        print(json.dumps(worker(curve, int(n), float(dt), int(b), backend, a.min_time, policy)))
+        print(json.dumps(worker(curve, int(n), float(dt), int(b), backend, a.min_time, policy, channels)))
         return 0
     if a.update_worker:
         print(json.dumps(update_worker(a.update_worker == "compiled", a.min_time)))
@@ -311,6 +321,7 @@ def _measure(a: argparse.Namespace, folder: RunFolder, backends: list[str], upda
         "results": rows,
         "floors": check_floors(rows) if a.neighbour == "both" else [],
     }
+    report["sinr"] = sinr_rows(a.curves, backends, a.quick, min_time)
     report["update_step"] = [{"variant": v, **_spawn_update(v, min_time)} for v in tqdm(updates, desc="updates", file=sys.stderr)]
     folder.write_json("bench.json", report)
     folder.update_info(status="done")
@@ -319,6 +330,10 @@ def _measure(a: argparse.Namespace, folder: RunFolder, backends: list[str], upda
         print(f"floor {f['curve']} ({f['grid_n']}, {f['dt_s']:g} s, batch {f['batch']}) {f['condition']}: "
               f"{f['evals_per_s']:.1f} evals/s against >= {f['floor_evals_per_s']:g}: "
               f"{'met' if f['met'] else 'NOT met'}")
+    for r in report["sinr"]:
+        verdict = "" if r["met"] is None else f" against >= {r['floor_evals_per_s']:g}: {'met' if r['met'] else 'NOT met'}"
+        print(f"shared channels {r['curve']} ({r['grid_n']}, {r['dt_s']:g} s, batch {r['batch']}) {r['backend']}: "
+              f"{r['evals_per_s']:.1f} evals/s{verdict}")
     for u in report["update_step"]:
         print(f"update step ({u['variant']}): {u['updates_per_s']:.1f} updates/s "
               f"(first call {u['first_call_s']:.2f} s)")
@@ -431,10 +446,28 @@ def _spawn_update(variant: str, min_time: str) -> dict:
 
 
 def _spawn_setting(curve: str, n: int, dt: float, b: int, backend: str, min_time: str,
-                   policy: str = "measured") -> dict:
+                   policy: str = "measured", channels: str = "own") -> dict:
     """Run one setting in a fresh process (so its peak RSS is its own) and return its figures."""
-    return _spawn(["--min-time", min_time, "--worker", curve, str(n), str(dt), str(b), backend, policy],
+    return _spawn(["--min-time", min_time, "--worker", curve, str(n), str(dt), str(b), backend, policy, channels],
                   "bench worker")
+
+
+def sinr_rows(curves: list[str], backends: list[str], quick: bool, min_time: str) -> list[dict]:
+    """Evaluations/s with every UAV on one channel (:data:`SINR_SETTINGS`), quiet, each in its own
+    process, with the floor of :data:`SINR_FLOORS` beside the native rows."""
+    from tqdm import tqdm
+
+    jobs = [(c, n, dt, b, x) for c in curves for n, dt, b, xs in (SINR_SETTINGS[:1] if quick else SINR_SETTINGS)
+            for x in xs if x in backends]
+    rows = []
+    for curve, n, dt, b, backend in tqdm(jobs, desc="bench (shared channels)", file=sys.stderr):
+        got = _spawn_setting(curve, n, dt, b, backend, min_time, channels="shared")
+        floor = SINR_FLOORS.get((n, dt, b)) if backend == "native" else None
+        rows.append({"curve": curve, "grid_n": n, "dt_s": dt, "batch": b, "backend": backend, "channels": "shared",
+                     "evals_per_s": got["evals_per_s"], "peak_rss_mb": got["peak_rss_mb"],
+                     "kernel_threads": got["kernel_threads"], "floor_evals_per_s": floor,
+                     "met": None if floor is None else got["evals_per_s"] >= floor})
+    return rows
 
 
 def format_table(rows: list[dict]) -> str:
