@@ -193,3 +193,14 @@ def test_chunks_of_designs_and_time_do_not_change_the_envelope(monkeypatch):
         for k, v in whole.items():
             assert torch.allclose(got[k].double(), v.double(), rtol=1e-12, atol=1e-9), (chunk, k)
     assert whole["time_outside_s"][0] > 0  # the corners are seen (at dt 0.7 s the Oval 2 joins read n = 2.2)
+
+
+def test_a_flight_step_too_fine_for_the_period_is_refused_before_anything_runs(tmp_path):
+    # the spiral's period is 4 tau = 4000 s: at most 10^6 samples means flight.dt >= 0.004 s
+    from tests.test_faults import uavrl
+
+    p = uavrl("evaluate", "flight.dt=1e-9", f"hydra.run.dir={tmp_path / 'r'}", cwd=tmp_path)
+    assert p.returncode == 2
+    assert p.stderr.strip() == ("uavrl.evaluate: error: flight.dt=1e-09 is out of range: allowed >= 0.004 (s): at most "
+                                "1,000,000 samples of the longest period (4000 s)")
+    assert not (tmp_path / "r").exists()

@@ -38,6 +38,7 @@ from uavrl.errors import ConfigError
 from uavrl.experiment import CurveConfig, Physics, build_physics
 from uavrl.physics import evaluate_designs
 from uavrl.physics.coverage import check_resolution, resolve_backend, sample_times
+from uavrl.physics.flight import check_flight_dt
 from uavrl.physics.evaluator import bad_power
 from uavrl.resources import (
     FIGURE_BYTES,
@@ -114,6 +115,7 @@ def prepare(cfg: DictConfig) -> Plan:
     check_time(len(params), res, limits, f"evaluating {len(params)} design(s)",
                "use fewer designs or a coarser resolution (coverage.dt, coverage.grid_n)")
     check_resolution(phys.curve, phys.coverage, params=params)
+    check_flight_dt(phys.curve, phys.flight, params)
     check_powers(phys, params, f"designs={root.designs!r}")
     batch = batch_that_fits(res, limits, backend, root.batch)
     return Plan(phys, params, batch, root.max_plots, limits, res)

@@ -63,6 +63,19 @@ class FlightSpec(Settings):
                               f"{self.v_max:g} (m/s)")
 
 
+MAX_SAMPLES = 1_000_000
+"""Samples of one period at most (``period / flight.dt``): about 2 s of work per design here."""
+
+
+def check_flight_dt(curve: Curve, spec: FlightSpec, params: Tensor) -> None:
+    """``flight.dt`` must leave at most :data:`MAX_SAMPLES` samples in the longest period of
+    ``params`` (a ConfigError naming the key and the least step allowed)."""
+    longest = float(curve.period(curve.complete(params).reshape(-1, curve.dim)).max())
+    if longest / spec.dt > MAX_SAMPLES:
+        raise ConfigError(f"flight.dt={spec.dt:g} is out of range: allowed >= {longest / MAX_SAMPLES:g} (s): at most "
+                          f"{MAX_SAMPLES:,} samples of the longest period ({longest:g} s)")
+
+
 KEYS = ("speed_min_mps", "speed_max_mps", "load_factor_max", "radius_max_m", "time_outside_s", "period_s")
 """Per-design numbers of :func:`flight_envelope`, each (B,) float64."""
 
@@ -86,6 +99,8 @@ def flight_envelope(curve: Curve, params: Tensor, spec: FlightSpec = FlightSpec(
     groups: dict[int, list[int]] = {}
     for i, p in enumerate(periods.tolist()):
         groups.setdefault(max(1, math.ceil(p / spec.dt - 1e-9)), []).append(i)
+    if groups and max(groups) > MAX_SAMPLES:  # the entry points refuse it first (check_flight_dt)
+        check_flight_dt(curve, spec, params)
     for n, rows in groups.items():
         # designs and time in chunks of at most CHUNK_SAMPLES UAV-samples (memory stays bounded)
         per = max(1, CHUNK_SAMPLES // (N * n))
