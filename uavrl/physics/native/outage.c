@@ -79,26 +79,30 @@ void uavrl_block_table(const double *xy, int64_t nd, int64_t N, int64_t T, int64
 }
 
 typedef struct {
+    int64_t count, first, last, longest; /* covered samples, first/last covered, longest gap */
+} Runs;
+
+/* Samples a .. b (inclusive) are covered: extend the run statistics. */
+static inline void cover(Runs *r, int64_t a, int64_t b)
+{
+    if (r->first < 0)
+        r->first = a;
+    else if (a - r->last - 1 > r->longest)
+        r->longest = a - r->last - 1;
+    r->count += b - a + 1;
+    r->last = b;
+}
+
+typedef struct {
     const double *xy;      /* this design's positions (N, T, 2) */
     const double *tab;     /* this design's table */
     const int64_t *sizes;  /* block sizes per level */
     const int64_t *offset; /* doubles before each level in the table */
     int64_t N, T, L;
     double px, py, radius_sq;
-    int64_t count, first, last, longest; /* covered samples, first/last covered, longest gap */
-    int64_t bound_tests, sample_tests;   /* work done, for the benchmark */
+    Runs runs;
+    int64_t bound_tests, sample_tests; /* work done, for the benchmark */
 } Walk;
-
-/* Samples a .. b (inclusive) are covered: extend the run statistics. */
-static inline void cover(Walk *w, int64_t a, int64_t b)
-{
-    if (w->first < 0)
-        w->first = a;
-    else if (a - w->last - 1 > w->longest)
-        w->longest = a - w->last - 1;
-    w->count += b - a + 1;
-    w->last = b;
-}
 
 static void walk(Walk *w, int64_t l, int64_t k, uint64_t live)
 {
@@ -111,7 +115,7 @@ static void walk(Walk *w, int64_t l, int64_t k, uint64_t live)
         const double dx = w->px - f[CX], dy = w->py - f[CY], d2 = dx * dx + dy * dy;
         w->bound_tests++;
         if (d2 <= f[INNER]) {
-            cover(w, t0, t1 - 1);
+            cover(&w->runs, t0, t1 - 1);
             return;
         }
         if (d2 <= f[OUTER])
@@ -131,7 +135,7 @@ static void walk(Walk *w, int64_t l, int64_t k, uint64_t live)
             const double dx = w->px - u[0], dy = w->py - u[1];
             w->sample_tests++;
             if (dx * dx + dy * dy <= w->radius_sq) {
-                cover(w, t, t);
+                cover(&w->runs, t, t);
                 break;
             }
         }
@@ -159,7 +163,7 @@ int64_t uavrl_tiles(const double *points, int64_t P, int64_t max_tile, double rm
 #define UAVRL_MAX_TILE 64
 
 /* Finishes one point: its count and longest outage (wrapped when wrap != 0) into the outputs. */
-static void finish(const Walk *w, int64_t T, int wrap, int32_t *count, int32_t *longest_out)
+static void finish(const Runs *w, int64_t T, int wrap, int32_t *count, int32_t *longest_out)
 {
     int64_t longest = w->longest;
     if (w->first < 0)
@@ -219,7 +223,7 @@ int uavrl_outage_stats(const double *xy, const double *tab, int64_t per_design, 
             for (int64_t g = 0; g < G; g++) {
                 const double px = points[2 * (a + g)], py = points[2 * (a + g) + 1];
                 const Walk w = {xy + b * N * T * 2, tab + b * per_design, sizes, offset, N, T, L,
-                                px, py, radius_sq, 0, -1, -1, 0, 0, 0};
+                                px, py, radius_sq, {0, -1, -1, 0}, 0, 0};
                 ws[a - p0 + g] = w;
                 const double dx = px - cx, dy = py - cy, d2 = dx * dx + dy * dy;
                 rho2 = d2 > rho2 ? d2 : rho2;
@@ -254,7 +258,7 @@ int uavrl_outage_stats(const double *xy, const double *tab, int64_t per_design, 
                     }
                     if (full) {
                         for (int64_t g = 0; g < G; g++)
-                            cover(&ws[a + g], t0, t1 - 1);
+                            cover(&ws[a + g].runs, t0, t1 - 1);
                         continue;
                     }
                 }
@@ -264,7 +268,7 @@ int uavrl_outage_stats(const double *xy, const double *tab, int64_t per_design, 
             }
         }
         for (int64_t i = 0; i < np; i++) {
-            finish(&ws[i], T, wrap, &count_out[b * P + p0 + i], &longest_out[b * P + p0 + i]);
+            finish(&ws[i].runs, T, wrap, &count_out[b * P + p0 + i], &longest_out[b * P + p0 + i]);
             bound_tests += ws[i].bound_tests;
             sample_tests += ws[i].sample_tests;
         }
@@ -299,19 +303,9 @@ typedef struct {
     double px, py, g0, h2, gamma, radius_sq;
     uint64_t alone;    /* UAVs alone on their channel */
     uint64_t *mates;   /* per UAV: the other UAVs on its channel */
-    int64_t count, first, last, longest;
+    Runs runs;
     int64_t bound_tests, sample_tests;
 } SinrWalk;
-
-static inline void sinr_cover(SinrWalk *w, int64_t a, int64_t b)
-{
-    if (w->first < 0)
-        w->first = a;
-    else if (a - w->last - 1 > w->longest)
-        w->longest = a - w->last - 1;
-    w->count += b - a + 1;
-    w->last = b;
-}
 
 static int sinr_sample(const SinrWalk *w, int64_t t)
 {
@@ -382,7 +376,7 @@ static void sinr_walk(SinrWalk *w, int64_t l, int64_t k)
             all_out &= s_max[s] < out_thr[s];
         }
         if (all_in) {
-            sinr_cover(w, t0, t1 - 1);
+            cover(&w->runs, t0, t1 - 1);
             return;
         }
         if (all_out)
@@ -421,7 +415,7 @@ static void sinr_walk(SinrWalk *w, int64_t l, int64_t k)
             }
         }
         if (covered)
-            sinr_cover(w, t, t);
+            cover(&w->runs, t, t);
     }
 }
 
@@ -449,15 +443,10 @@ int uavrl_sinr_stats(const double *xy, const double *tab, int64_t per_design, co
         const int64_t b = q / P, p = q % P;
         SinrWalk w = {xy + b * N * T * 2, tab + b * per_design, sizes, offset, channel, N, T, L,
                       points[2 * p], points[2 * p + 1], g0, h2, gamma, radius_sq, alone, mates,
-                      0, -1, -1, 0, 0, 0};
+                      {0, -1, -1, 0}, 0, 0};
         for (int64_t k = 0; k < K0; k++)
             sinr_walk(&w, 0, k);
-        Walk fin = {0};
-        fin.count = w.count;
-        fin.first = w.first;
-        fin.last = w.last;
-        fin.longest = w.longest;
-        finish(&fin, T, wrap, &count_out[q], &longest_out[q]);
+        finish(&w.runs, T, wrap, &count_out[q], &longest_out[q]);
         work[0] += w.bound_tests;
         work[2] += w.sample_tests;
     }
