@@ -204,3 +204,28 @@ def test_a_flight_step_too_fine_for_the_period_is_refused_before_anything_runs(t
     assert p.stderr.strip() == ("uavrl.evaluate: error: flight.dt=1e-09 is out of range: allowed >= 0.004 (s): at most "
                                 "1,000,000 samples of the longest period (4000 s)")
     assert not (tmp_path / "r").exists()
+
+
+class PositionsOnly(Leaver):
+    """A ring inside the cell that gives no derivatives (its power is its own closed form)."""
+
+    name = "positions_only"
+
+    def local_polar(self, params, tl, derivatives=False):
+        return Polar(torch.full_like(tl, 1000.0), 2 * math.pi * tl / self.tau_of(params))
+
+    def average_power(self, params, method="default", dt=1.0):
+        return torch.full(self.complete(params).reshape(-1, self.dim).shape[:1], 150.0, dtype=F64)
+
+
+def test_a_family_without_derivatives_reports_no_envelope_and_cannot_enforce():
+    from uavrl.physics.flight import check_enforceable
+
+    c = PositionsOnly(Scenario())
+    s = evaluate_designs(c, torch.tensor([[1000.0]], dtype=F64), spec=COARSE).summary(0)
+    assert s["flight"] == {"unavailable": "curve=positions_only gives no velocities and accelerations (local_polar "
+                                          "with derivatives), so its flight envelope cannot be read"}
+    check_enforceable(c, FlightSpec())  # reported only: fine
+    with pytest.raises(ConfigError, match="flight.enforce=true needs velocities and accelerations, and "
+                                          "curve=positions_only gives positions only"):
+        check_enforceable(c, FlightSpec(enforce=True))

@@ -35,7 +35,6 @@ from uavrl.errors import ConfigError
 from uavrl.experiment import Physics
 from uavrl.physics import CoverageSpec, Evaluation, evaluate_designs
 from uavrl.physics.evaluator import record_fault
-from uavrl.physics.flight import envelope_summary
 from uavrl.problems import BestTracker, Candidate, Problem, Scores, rank
 
 EDGE_TOL = 1e-9
@@ -132,7 +131,7 @@ def solver_result(kind: str, solver: str, phys: Physics, problem: Problem, track
         "trace": [[t.evaluations, t.wall_s, t.objective, t.feasible, t.least_tmax_s if math.isfinite(t.least_tmax_s) else None]
                   for t in tracker.trace],
         "search_resolution": resolution(search), "report_resolution": resolution(phys.coverage),
-        "flight": envelope_summary(val.ev.envelope(), val.best, val.ev.flight),
+        "flight": val.ev.flight_summary(val.best),
     }
     if tracker.least_tmax is not None:
         lt = tracker.least_tmax

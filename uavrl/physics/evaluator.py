@@ -16,7 +16,7 @@ from uavrl.errors import ConfigError
 from uavrl.physics.bounds import covering_bound, floor_gap
 from uavrl.physics.coverage import CoverageResult, CoverageSpec, coverage, hot_path_threads, window_lengths
 from uavrl.physics.curves.base import Curve, Where, design_prefix
-from uavrl.physics.flight import FlightSpec, envelope_summary, flight_envelope
+from uavrl.physics.flight import FlightSpec, FlightUnavailable, envelope_summary, flight_envelope
 from uavrl.settings import Settings, setting
 
 
@@ -65,8 +65,19 @@ class Evaluation:
         """The flight envelope of every design against ``flight.*`` (:func:`~uavrl.physics.flight.flight_envelope`),
         computed on first use."""
         if self._envelope is None:
-            self._envelope = flight_envelope(self.curve, self.params, self.flight)
+            try:
+                self._envelope = flight_envelope(self.curve, self.params, self.flight)
+            except FlightUnavailable as e:
+                self._envelope = {"unavailable": str(e)}  # type: ignore[dict-item]
         return self._envelope
+
+    def flight_summary(self, i: int) -> dict[str, Any]:
+        """Design ``i``'s flight envelope as JSON-ready numbers (:func:`~uavrl.physics.flight.envelope_summary`),
+        or ``{"unavailable": why}`` for a family that gives positions only."""
+        env = self.envelope()
+        if "unavailable" in env:
+            return {"unavailable": env["unavailable"]}
+        return envelope_summary(env, i, self.flight)
 
     def flight_feasible(self) -> Tensor:
         """(B,) bool: designs the flight limits allow: every one unless ``flight.enforce``, then those
@@ -98,7 +109,7 @@ class Evaluation:
             **floor_gap(float(self.avg_power_w[i]), s),
             "below_level_flight_floor": bool(self.below_floor()[i]),
             "covering_bound": covering_bound(s),
-            "flight": envelope_summary(self.envelope(), i, self.flight),
+            "flight": self.flight_summary(i),
             "conventions": self.conventions(),
         }
 

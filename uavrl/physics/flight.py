@@ -63,6 +63,20 @@ class FlightSpec(Settings):
                               f"{self.v_max:g} (m/s)")
 
 
+class FlightUnavailable(ConfigError):
+    """The family gives positions only: no flight envelope (reported as such; ``flight.enforce`` refused)."""
+
+
+def check_enforceable(curve: Curve, spec: FlightSpec) -> None:
+    """``flight.enforce=true`` needs a family with derivatives: a ConfigError naming both keys otherwise."""
+    if not spec.enforce:
+        return
+    kin = curve.kinematics(curve.default_design(), torch.tensor([0.5]), derivatives=True)
+    if kin.vel is None or kin.acc is None:
+        raise ConfigError(f"flight.enforce=true needs velocities and accelerations, and curve={curve.name} gives "
+                          "positions only: allowed flight.enforce=false")
+
+
 MAX_SAMPLES = 1_000_000
 """Samples of one period at most (``period / flight.dt``): about 2 s of work per design here."""
 
@@ -133,6 +147,9 @@ def _chunk(curve: Curve, params: Tensor, span: Tensor, j0: int, j1: int, n: int,
     j = torch.arange(j0, j1 + 1, dtype=torch.float64)
     t = (j + 0.5) * spec.dt  # the last one, at (n + 1/2) dt when j1 = n, is replaced per design below
     kin = curve.kinematics(params, t, derivatives=True)  # (b, N, L + 1, 2)
+    if kin.vel is None or kin.acc is None:
+        raise FlightUnavailable(f"curve={curve.name} gives no velocities and accelerations (local_polar with "
+                                "derivatives), so its flight envelope cannot be read")
     if j1 == n:  # the next period's first sample, at period + dt/2: its state, by periodicity
         first = curve.kinematics(params, torch.tensor([0.5 * spec.dt], dtype=torch.float64), derivatives=True)
         for x, y in ((kin.pos, first.pos), (kin.vel, first.vel), (kin.acc, first.acc)):
