@@ -20,7 +20,7 @@ from uavrl.config import settings, typed_container
 from uavrl.errors import ConfigError, as_number, check_choice
 from uavrl.physics import CURVES, CoverageSpec, Curve, EnergySpec, FlightSpec, Scenario, make_curve
 from uavrl.physics.coverage import check_resolution, resolve_backend
-from uavrl.physics.flight import check_enforceable, check_flight_dt
+from uavrl.physics.flight import check_enforceable
 from uavrl.problems import PROBLEMS, Problem, make_problem
 from uavrl.schema import curve_schema
 from uavrl.settings import Settings, setting
@@ -219,7 +219,6 @@ def build_physics(cfg: DictConfig) -> Physics:
     check_resolution(curve, spec, params=corners)
     device = check_device(str(cfg.get("device", "cpu")), spec, scenario)
     flight = settings(FlightSpec, cfg.flight, "flight") if "flight" in cfg else FlightSpec()
-    check_flight_dt(curve, flight, corners)
     check_enforceable(curve, flight)
     return Physics(scenario, curve, design, box, energy, spec, device, space, flight)
 

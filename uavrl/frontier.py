@@ -21,6 +21,7 @@ from uavrl import app
 from uavrl.config import settings
 from uavrl.experiment import CurveConfig, Physics, build_physics, check_searchable, seed_setting
 from uavrl.solvers.front import ParetoSettings, dense_front, evaluator, nsga2_front
+from uavrl.physics.flight import check_flight_dt
 from uavrl.physics.coverage import resolve_backend, window_length
 from uavrl.resources import (
     FIGURE_BYTES,
@@ -64,6 +65,7 @@ def prepare(cfg: DictConfig) -> Plan:
     res = resolution_of(phys.curve, phys.coverage, phys.energy, phys.extremes())
     check_evaluation(res, limits, backend, {"coverage.dt": phys.coverage.dt, "coverage.grid_n": phys.coverage.grid_n,
                                             "energy.dt": phys.energy.dt, "curve.tau": phys.longest_tau()})
+    check_flight_dt(phys.curve, phys.flight, phys.extremes())
     dim = phys.space.dim  # the searched parameters (curve.search)
     total = s.n**dim if s.method == "dense" else s.evaluations
     per_design = 8.0 * (2 * phys.curve.dim + 4)  # its parameters (grid and record), T_max, power, front index

@@ -13,6 +13,7 @@ from uavrl.objective import search_spec
 from uavrl.physics import CoverageSpec
 from uavrl.physics.coverage import resolve_backend
 from uavrl.problems import Problem
+from uavrl.physics.flight import check_flight_dt
 from uavrl.resources import Limits, Resolution, check_evaluation, resolution_of
 
 
@@ -37,6 +38,7 @@ def check_report_resolution(phys: Physics, limits: Limits, backend: str) -> Reso
     check_evaluation(res, limits, backend, {"coverage.dt": phys.coverage.dt, "coverage.grid_n": phys.coverage.grid_n,
                                             "energy.dt": phys.energy.dt, "curve.tau": phys.longest_tau()},
                      what="one design at the report resolution (coverage.*)")
+    check_flight_dt(phys.curve, phys.flight, phys.extremes())
     return res
 
 
