@@ -3,6 +3,7 @@
 # make demo        : evaluate the default design on a small grid (the README's main command)
 # make reproduce   : the paper's tables and figures -> runs/reproduce/REPORT.md (QUICK=1: the 5-minute preset)
 # make compare     : every solver on every problem -> runs/compare/COMPARE.md (QUICK=1: the 5-minute preset)
+# make plan        : the fleet planner -> runs/plan/PLAN.md (QUICK=1: the 5-minute preset)
 # make bench       : evaluator and update-step speed -> runs/bench/<time>/bench.json
 PY      ?= python3
 VENV    := .venv
@@ -11,7 +12,7 @@ STAMP   := $(VENV)/.installed
 JOBS    ?= 2
 export WANDB_MODE ?= disabled
 
-.PHONY: install test test-slow browser bench demo reproduce compare clean
+.PHONY: install test test-slow browser bench demo reproduce compare plan clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -55,6 +56,9 @@ bench: $(STAMP)
 
 demo: $(STAMP)
 	$(BIN)/python -m uavrl.evaluate coverage.grid_n=41 coverage.dt=0.5
+
+plan: $(STAMP)
+	$(BIN)/python -m uavrl.plan $(if $(QUICK),plan=quick,)
 
 reproduce: $(STAMP)
 	$(BIN)/python -m uavrl.reproduce $(if $(QUICK),reproduce=quick,)

@@ -30,7 +30,7 @@ from typing import Any
 from omegaconf import DictConfig
 
 from uavrl import app, orchestrator
-from uavrl.config import compose, is_sweep_override, settings
+from uavrl.config import compose, settings
 from uavrl.errors import ConfigError, check_choice
 from uavrl.orchestrator import Phase
 from uavrl.resources import Limits
@@ -141,16 +141,8 @@ def main(argv: list[str] | None = None) -> int:
     if any(a in ("-h", "--help") or a.split("=")[0] in app.HYDRA_FLAGS for a in argv):
         return app.main(JOB, argv)
     try:
-        if any(a in app.MULTIRUN_FLAGS for a in argv):
-            raise ConfigError("uavrl.compare runs its own sweeps: leave out -m (pick the preset with compare=...)")
-        again = [a for a in argv if a.startswith("resume=") and a != "resume=auto"]
-        if again:
-            raise ConfigError(f"{again[0]}: uavrl.compare continues its own jobs (resume=auto): run the same "
-                              "uavrl.compare command again, without resume=")
-        swept = [a for a in argv if not a.startswith("-") and is_sweep_override(a)]
-        if swept:
-            raise ConfigError(f"{swept[0]}: uavrl.compare sweeps compare.cases, compare.solvers and compare.seeds "
-                              "itself; set those lists instead")
+        orchestrator.check_own_sweeps("uavrl.compare", argv, "compare",
+                                      "compare.cases, compare.solvers and compare.seeds")
         cfg = compose("compare", argv)
         c = settings(CompareSettings, cfg.compare, "compare")  # first: the root's budget follows compare.budget
         c.check_options(argv)

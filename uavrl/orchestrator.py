@@ -96,3 +96,21 @@ def run_here(phase: Phase, launcher: list[str]) -> int:
     from uavrl.app import main
 
     return main(entry_of(phase), phase.argv(launcher))
+
+
+def check_own_sweeps(prog: str, argv: list[str], preset: str, lists: str) -> None:
+    """Refuse, for a program that runs its own sweeps (``prog``: ``uavrl.compare``, ``uavrl.plan``),
+    ``-m``, a ``resume=`` other than ``auto`` and a sweep override (``lists``: what the user sets
+    instead); ConfigError (one line)."""
+    from uavrl.app import MULTIRUN_FLAGS
+    from uavrl.config import is_sweep_override
+
+    if any(a in MULTIRUN_FLAGS for a in argv):
+        raise ConfigError(f"{prog} runs its own sweeps: leave out -m (pick the preset with {preset}=...)")
+    again = [a for a in argv if a.startswith("resume=") and a != "resume=auto"]
+    if again:
+        raise ConfigError(f"{again[0]}: {prog} continues its own jobs (resume=auto): run the same {prog} command "
+                          "again, without resume=")
+    swept = [a for a in argv if not a.startswith("-") and is_sweep_override(a)]
+    if swept:
+        raise ConfigError(f"{swept[0]}: {prog} sweeps {lists} itself; set those lists instead")

@@ -135,6 +135,7 @@ GROUPS: dict[str, Callable[[], dict[str, type]]] = {
     "compare": _single("uavrl.compare", "CompareSettings", "compare"),
     "pareto": _single("uavrl.solvers.front", "ParetoSettings", "pareto"),
     "reproduce": _single("uavrl.reproduce.reproduce_settings", "ReproduceSettings", "reproduce"),
+    "plan": _single("uavrl.plan.settings", "PlanSettings", "plan"),
 }
 """Config group -> its options' schemas, stored in ConfigStore as ``<group>/<option>_schema``."""
 
@@ -149,6 +150,7 @@ ROOT_CLASSES: dict[str, str] = {
     "compare": "uavrl.compare:CompareConfig",
     "frontier": "uavrl.frontier:FrontierConfig",
     "reproduce": "uavrl.reproduce.reproduce_settings:ReproduceConfig",
+    "plan": "uavrl.plan.settings:PlanConfig",
 }
 """Primary config name -> its root settings class."""
 

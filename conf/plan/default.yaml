@@ -1,0 +1,20 @@
+# @package _global_
+# The default plan (docs/planning.md): N = 1..8, four SNR thresholds, own channels and full reuse,
+# five caps, every family with tau searched. Units: dB (or bit/s/Hz with requirement: rate), m, s.
+defaults:
+  - /plan/plan_schema@plan
+
+plan:
+  name: default
+  dir: runs/plan
+  uavs: [1, 2, 3, 4, 5, 6, 7, 8]
+  requirement: snr               # snr: requirements in dB | rate: in bit/s/Hz of the whole band
+  requirements: [0.1, 3.0, 6.0, 10.0]
+  channels: [0, 1]               # 0: every UAV its own channel | K: UAV i on channel i mod K (1: full reuse)
+  rho: [4000.0]                  # m
+  H: [100.0]                     # m
+  caps: [0.0, 10.0, 30.0, 100.0, 300.0]  # s: caps on the worst T_max over the cell
+  families: []                   # []: every registered family
+  search_tau: true               # search tau with each family's own parameters (eqs. 12, 15)
+pareto:
+  n: 11                          # a dense 11^3 front per (family, cell)

@@ -1,0 +1,144 @@
+"""Planning a fleet: ``python -m uavrl.plan [plan=quick] [hydra/launcher=joblib]``.
+
+Over a grid of scenarios (``plan.uavs`` x ``plan.requirements`` x ``plan.channels`` x ``plan.rho`` x
+``plan.H``) and a list of caps on the worst T_max (``plan.caps``), finds for every cell the least
+average power of any family (``plan.families``, every registered one by default; tau searched with
+each family's own parameters when ``plan.search_tau``), and marks the cells where T_max = 0 is
+certified infeasible apart from those where the search found nothing.
+
+Each (family, cell) is one job (:mod:`uavrl.plan.cell`: a dense front over the searched parameters
+at ``env.grid_n`` / ``env.dt``, every front design validated at ``coverage.*``); the jobs run as
+Hydra multiruns under ``plan.dir/cells`` with ``resume=auto``, every one validated before the first
+starts, so the same command again computes only the missing cells. Writes ``PLAN.md``,
+``plan.json`` and ``plan_rho<rho>_H<H>.png`` into ``plan.dir``.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from uavrl import interrupt, orchestrator
+from uavrl.config import compose, settings
+from uavrl.errors import ConfigError
+from uavrl.orchestrator import Phase
+from uavrl.physics import CURVES
+from uavrl.plan import cell as cell_job
+from uavrl.plan.assemble import CELLS, expected_cells, family_label, load_cells, plan_report
+from uavrl.plan.report import gaps, markdown, plot_heatmaps
+from uavrl.plan.settings import CELL_KEYS, PlanSettings
+from uavrl.runs import RunFolder, check_writable_folder, refuse_foreign
+
+PROG = "uavrl.plan"
+OURS = (CELLS, "PLAN.md", "plan.json")
+SUBDIR = "N${cell.N}_K${cell.channels}_${cell.mode}${cell.requirement}_rho${cell.rho}_H${cell.H}"
+
+
+def main(argv: list[str] | None = None) -> int:
+    interrupt.install()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    try:
+        return _main(argv)
+    except interrupt.Interrupted as e:
+        print(f"{PROG}: interrupted by signal {e.signum}; finished cells are kept: run the same command again to "
+              "continue", file=sys.stderr)
+        return 128 + e.signum
+    except ConfigError as e:
+        print(f"{PROG}: error: {e}", file=sys.stderr)
+        return 2
+
+
+def check_argv(argv: list[str]) -> None:
+    """Refuse what the planner sets itself: sweeps, ``resume=``, the cells' scenario keys, the family."""
+    orchestrator.check_own_sweeps(PROG, argv, "plan", "its cells from plan.uavs, plan.requirements, "
+                                                      "plan.channels, plan.rho and plan.H")
+    for a in argv:
+        key = a.split("=", 1)[0].lstrip("+~")
+        if key in {f"scenario.{k}" for k in CELL_KEYS}:
+            raise ConfigError(f"{a}: the plan sets {key} per cell: set the lists plan.uavs, plan.requirements "
+                              "(with plan.requirement=snr|rate), plan.channels, plan.rho, plan.H instead")
+        if key in ("curve", "curve.search") or key.startswith("cell."):
+            raise ConfigError(f"{a}: the plan sets {key} per job: choose families with plan.families and "
+                              "plan.search_tau")
+
+
+def phases(s: PlanSettings, job_argv: list[str]) -> list[Phase]:
+    """One Hydra multirun per (family, channel count K): every fleet N >= K, requirement, rho, H."""
+    out = []
+    cells = Path(s.dir) / CELLS
+    for family in s.families:
+        own = list(CURVES[family].own_names)
+        search = own + (["tau"] if s.search_tau and "tau" in CURVES[family].param_names and "tau" not in own else [])
+        for k in s.channels:
+            ns = [n for n in s.uavs if n >= k]
+            out.append(Phase(
+                f"{family} K={k}", "plan.cell",
+                (*job_argv, f"curve={family}", f"curve.search=[{','.join(search)}]", f"cell.mode={s.requirement}",
+                 f"cell.N={','.join(map(str, ns))}", f"cell.requirement={','.join(repr(float(r)) for r in s.requirements)}",
+                 f"cell.channels={k}", f"cell.rho={','.join(repr(float(r)) for r in s.rho)}",
+                 f"cell.H={','.join(repr(float(h)) for h in s.H)}",
+                 f"hydra.sweep.dir={cells / family_label(family, s)}", f"hydra.sweep.subdir={SUBDIR}"),
+                f"{family}, {'own channels' if k == 0 else f'{k} channel(s)'}: {len(ns) * len(s.requirements) * len(s.rho) * len(s.H)} cell(s)"))
+    return out
+
+
+def _main(argv: list[str]) -> int:
+    if any(a in ("-h", "--help") for a in argv):
+        from uavrl.app import print_help
+
+        print_help(__doc__ or "", "plan")
+        return 0
+    validate_only = "--validate-only" in argv
+    argv = [a for a in argv if a != "--validate-only"]
+    launcher = [a for a in argv if a.startswith(("hydra/launcher=", "hydra.launcher."))]
+    argv = [a for a in argv if a not in launcher]
+    check_argv(argv)
+    cfg = compose("plan", argv)
+    s = settings(PlanSettings, cfg.plan, "plan")
+    check_writable_folder(s.dir, "plan.dir")
+    out = Path(s.dir)
+    refuse_foreign(out, "plan.dir", "a plan's", OURS, ("plan_",))
+    # the jobs get every override but the plan's own lists (they choose cells, not what a cell computes)
+    job_argv = [a for a in argv if not a.split("=", 1)[0].lstrip("+~").startswith("plan.")]
+    todo = phases(s, job_argv)
+    n, error = orchestrator.validate(todo, launcher)
+    if error is not None:
+        raise ConfigError(f"{error} (nothing was run)")
+    print(f"{PROG}: {n} cell job(s) valid ({len(expected_cells(s))} cell(s) x {len(s.families)} famil(ies))",
+          file=sys.stderr)
+    if validate_only:
+        return 0
+    from tqdm import tqdm
+
+    done = len([k for k in load_cells(out) if k[0] in {family_label(f, s) for f in s.families}])
+    with tqdm(total=n, initial=min(done, n), desc="plan cells", unit="cell", file=sys.stderr) as bar:
+        cell_job.progress = bar.update
+        try:
+            for phase in todo:
+                code = orchestrator.run_here(phase, launcher)
+                if code:
+                    print(f"{PROG}: phase {phase.name} stopped (exit {code}); finished cells are kept: run the same "
+                          "command again to continue", file=sys.stderr)
+                    return code
+        finally:
+            cell_job.progress = None
+    report = plan_report(s, load_cells(out))
+    figures = plot_heatmaps(out, report)
+    about = [f"Grid: N in {report['uavs']}, requirement ({s.requirement}) in {report['requirements']} "
+             f"{report['unit']}, channels {report['channels']} (0: own), ρ {report['rho']} m, H {report['H']} m; "
+             f"caps {report['caps_s']} s; families {', '.join(report['families'])}. Fronts: "
+             f"{cfg.pareto.method} (n = {cfg.pareto.n} per searched parameter) at grid {cfg.env.grid_n}, "
+             f"dt {cfg.env.dt:g} s; validated at grid {cfg.coverage.grid_n}, dt {cfg.coverage.dt:g} s "
+             f"(horizon {cfg.coverage.horizon:g} s)."]
+    g = gaps(report)
+    if g.size:
+        about.append(f"Found answers lie {g.min():.2f}–{g.max():.2f} % above the level-flight floor.")
+    RunFolder(out).write_json("plan.json", report)
+    RunFolder(out).write_text("PLAN.md", markdown(report, figures, about))
+    print(f"written: {out / 'PLAN.md'}, {out / 'plan.json'}, {', '.join(str(out / f) for f in figures)}",
+          file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

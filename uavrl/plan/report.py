@@ -1,0 +1,144 @@
+"""The plan's PLAN.md and heat maps, from :func:`uavrl.plan.assemble.plan_report`'s answers."""
+
+from __future__ import annotations
+
+import itertools
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+SYMBOL = {"certified_infeasible": "✗ certified", "not_found": "— not found", "missing": "… missing"}
+
+
+def _fmt_req(x: float, unit: str) -> str:
+    return f"{x:g} {unit}"
+
+
+def _k(k: int) -> str:
+    return "own" if k == 0 else ("1 (full reuse)" if k == 1 else str(k))
+
+
+def _cell_text(a: dict[str, Any] | None) -> str:
+    if a is None:
+        return ""
+    if a["status"] == "found":
+        return f"{a['avg_power_w']:.2f} ({a['family'].split('_')[0][0]})"
+    return SYMBOL[a["status"]]
+
+
+def _groups(report: dict[str, Any]) -> list[tuple[float, float]]:
+    return list(itertools.product(report["rho"], report["H"]))
+
+
+def fewest_table(report: dict[str, Any]) -> list[str]:
+    caps = report["caps_s"]
+    lines = ["| requirement | channels | ρ (m) | H (m) | " + " | ".join(f"T_max ≤ {c:g} s" for c in caps) + " |",
+             "|---|---|---|---|" + "---|" * len(caps)]
+    rows: dict[tuple[Any, ...], dict[float, dict[str, Any]]] = {}
+    for f in report["fewest_uavs"]:
+        rows.setdefault((f["requirement"], f["channels"], f["rho"], f["H"]), {})[f["cap_s"]] = f
+    top = max(report["uavs"])
+    for (req, k, rho, h), by_cap in rows.items():
+        cells = []
+        for c in caps:
+            f = by_cap[c]
+            text = str(f["fewest"]) if f["fewest"] is not None else f"none ≤ {top}"
+            if f["certified_infeasible_up_to"] is not None:
+                text += f" (N ≤ {f['certified_infeasible_up_to']} certified impossible)"
+            if not f["complete"]:
+                text += " (cells missing)"
+            cells.append(text)
+        lines.append(f"| {_fmt_req(req, report['unit'])} | {_k(k)} | {rho:g} | {h:g} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def power_tables(report: dict[str, Any]) -> list[str]:
+    out: list[str] = []
+    uavs = report["uavs"]
+    index = {(c["N"], c["requirement"], c["channels"], c["rho"], c["H"]): c for c in report["cells"]}
+    for rho, h in _groups(report):
+        for cap in report["caps_s"]:
+            out += ["", f"### T_max ≤ {cap:g} s (ρ = {rho:g} m, H = {h:g} m): least average power in W (family)", "",
+                    "| requirement | channels | " + " | ".join(f"N = {n}" for n in uavs) + " |",
+                    "|---|---|" + "---|" * len(uavs)]
+            for req, k in itertools.product(report["requirements"], report["channels"]):
+                row = [index.get((n, req, k, rho, h)) for n in uavs]
+                texts = [_cell_text(None if c is None else c["answers"][repr(float(cap))]) or "n/a (K > N)"
+                         for c in row]
+                out.append(f"| {_fmt_req(req, report['unit'])} | {_k(k)} | " + " | ".join(texts) + " |")
+    return out
+
+
+def markdown(report: dict[str, Any], figures: list[str], about: list[str]) -> str:
+    lines = [f"# Fleet plan `{report['name']}`", "", *about, "",
+             "Each answer is the least average power over every family whose worst T_max over the cell, "
+             "validated at the report resolution, meets the cap. *✗ certified*: N disks of the coverage radius "
+             "cannot cover the cell, so no design of any family reaches T_max = 0 (a fact, not a search "
+             "result). *— not found*: no validated design met the cap (the bound does not exclude one). "
+             "Family letters: " + ", ".join(f"{f.split('_')[0][0]} = {f}" for f in report["families"]) + ".", "",
+             "## The fewest UAVs", "", *fewest_table(report), "", "## Least average power", *power_tables(report), ""]
+    if figures:
+        lines += ["## Heat maps", ""] + [f"![{f}]({f})" for f in figures] + [""]
+    if report["missing_cells"]:
+        lines += [f"**{report['missing_cells']} cell run(s) missing**: run the same command again to compute them.", ""]
+    return "\n".join(lines)
+
+
+def plot_heatmaps(out: Path, report: dict[str, Any]) -> list[str]:
+    """One figure per (rho, H): panels of (channels K) x (cap), each a map of the least power over
+    (N, requirement); certified-infeasible cells hatched, not-found cells grey with a dash."""
+    from matplotlib.colors import LogNorm
+    from matplotlib.patches import Rectangle
+
+    from uavrl.plots import plt, save_figure
+
+    names = []
+    uavs, reqs, caps, ks = report["uavs"], report["requirements"], report["caps_s"], report["channels"]
+    index = {(c["N"], c["requirement"], c["channels"], c["rho"], c["H"]): c for c in report["cells"]}
+    powers = [a["avg_power_w"] for c in report["cells"] for a in c["answers"].values() if a["status"] == "found"]
+    lo, hi = (min(powers), max(powers)) if powers else (0.0, 1.0)
+    norm = LogNorm(vmin=lo, vmax=max(hi, lo * 1.001 + 1e-9))
+    cmap = plt.get_cmap("viridis")
+    for rho, h in _groups(report):
+        fig, axes = plt.subplots(len(ks), len(caps), figsize=(2.6 * len(caps) + 1.2, 2.4 * len(ks) + 0.8),
+                                 squeeze=False, constrained_layout=True)
+        for (i, k), (j, cap) in itertools.product(enumerate(ks), enumerate(caps)):
+            ax = axes[i, j]
+            for (x, n), (y, req) in itertools.product(enumerate(uavs), enumerate(reqs)):
+                c = index.get((n, req, k, rho, h))
+                if c is None:
+                    continue
+                a = c["answers"][repr(float(cap))]
+                face = cmap(norm(a["avg_power_w"])) if a["status"] == "found" else "0.85"
+                ax.add_patch(Rectangle((x - 0.5, y - 0.5), 1, 1, facecolor=face, edgecolor="white",
+                                       hatch="xxx" if a["status"] == "certified_infeasible" else None))
+                if a["status"] == "found":
+                    ax.text(x, y, f"{a['avg_power_w']:.0f}", ha="center", va="center", fontsize=6,
+                            color="white" if norm(a["avg_power_w"]) < 0.6 else "black")
+                elif a["status"] == "not_found":
+                    ax.text(x, y, "–", ha="center", va="center", fontsize=8)
+            ax.set_xlim(-0.5, len(uavs) - 0.5)
+            ax.set_ylim(-0.5, len(reqs) - 0.5)
+            ax.set_xticks(range(len(uavs)), [str(n) for n in uavs], fontsize=7)
+            ax.set_yticks(range(len(reqs)), [f"{r:g}" for r in reqs], fontsize=7)
+            ax.set_title(f"T_max ≤ {cap:g} s, channels {_k(k)}", fontsize=8)
+            if i == len(ks) - 1:
+                ax.set_xlabel("N (UAVs)", fontsize=8)
+            if j == 0:
+                ax.set_ylabel(f"requirement ({report['unit']})", fontsize=8)
+        sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
+        fig.colorbar(sm, ax=axes, shrink=0.8, label="least average power [W]")
+        fig.suptitle(f"least average power, ρ = {rho:g} m, H = {h:g} m\n"
+                     "hatched: certified infeasible · grey –: not found", fontsize=9)
+        name = f"plan_rho{rho:g}_H{h:g}.png"
+        save_figure(fig, out / name)
+        plt.close(fig)
+        names.append(name)
+    return names
+
+
+def gaps(report: dict[str, Any]) -> np.ndarray:
+    """Every found answer's gap to the level-flight floor in % (for the summary line)."""
+    return np.array([a["gap_to_floor_pct"] for c in report["cells"] for a in c["answers"].values()
+                     if a["status"] == "found"])

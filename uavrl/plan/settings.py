@@ -1,0 +1,140 @@
+"""The planner's settings: ``plan.*`` (which cells, which caps, which families) and ``cell.*`` (one
+cell's scenario, set by the planner's sweeps), and how a cell becomes a :class:`Scenario`.
+
+A *cell* is one scenario of the grid: N UAVs, a service requirement (an SNR threshold in dB, or a
+rate in bit/s/Hz of the whole band), a channel count K (0: every UAV its own channel, the paper's
+orthogonal case; K >= 1: UAV i on channel i mod K, so K = 1 is full reuse), a cell radius rho and an
+altitude H. The other scenario constants (gamma0, the airframe) come from ``scenario.*``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from uavrl.errors import ConfigError
+from uavrl.experiment import CurveConfig, seed_setting
+from uavrl.settings import Settings, setting
+
+MODES = ("snr", "rate")
+CELL_KEYS = ("N", "rho", "H", "gamma_db", "threshold", "channels")
+"""The scenario keys a cell sets (``scenario.<key>`` on a plan's command line is refused)."""
+
+
+def _numbers(name: str, values: tuple[Any, ...], *, low: float, integer: bool = False,
+             low_open: bool = False) -> tuple[Any, ...]:
+    from uavrl.errors import check_range
+
+    if not values:
+        raise ConfigError(f"plan.{name}=[]: allowed a non-empty list")
+    out = tuple(check_range(f"plan.{name}", v, low, low_open=low_open, integer=integer) for v in values)
+    twice = sorted({v for v in out if out.count(v) > 1})
+    if twice:
+        raise ConfigError(f"plan.{name} lists {twice[0]:g} more than once: list each value once")
+    return tuple(sorted(out))
+
+
+@dataclass(frozen=True)
+class PlanSettings(Settings):
+    """``plan.*``: the grid of cells, the T_max caps and the families the planner compares."""
+
+    section = "plan"
+
+    name: str = setting("default", doc="the preset's name")
+    dir: str = setting("runs/plan", doc="folder of the cells' runs and the assembled PLAN.md, plan.json, figures")
+    uavs: tuple[int, ...] = setting(default_factory=lambda: (1, 2, 3, 4, 5, 6, 7, 8), doc="N, the fleet sizes")
+    requirement: str = setting("snr", choices=MODES,
+                               doc="snr: requirements are SNR thresholds gamma in dB | rate: rates r in bit/s/Hz "
+                                   "of the whole band, gamma_K = 2^(r K) - 1 over the K channels in use")
+    requirements: tuple[float, ...] = setting(default_factory=lambda: (0.1, 3.0, 6.0, 10.0),
+                                              doc="the service levels (dB or bit/s/Hz, per plan.requirement)")
+    channels: tuple[int, ...] = setting(default_factory=lambda: (0, 1),
+                                        doc="channel counts K: 0 every UAV its own, K >= 1 UAV i on channel i mod K")
+    rho: tuple[float, ...] = setting(default_factory=lambda: (4000.0,), doc="cell radii", unit="m")
+    H: tuple[float, ...] = setting(default_factory=lambda: (100.0,), doc="altitudes", unit="m")
+    caps: tuple[float, ...] = setting(default_factory=lambda: (0.0, 10.0, 30.0, 100.0, 300.0),
+                                      doc="worst-T_max caps the least power is found for", unit="s")
+    families: tuple[str, ...] = setting(default_factory=tuple, doc="trajectory families ([]: every registered one)")
+    search_tau: bool = setting(True, doc="search the flight period tau with each family's own parameters "
+                                         "(P1/P2 as eqs. 12 and 15 state them)")
+
+    def check(self) -> None:
+        from uavrl.errors import check_choice
+        from uavrl.physics import CURVES
+
+        object.__setattr__(self, "uavs", _numbers("uavs", tuple(self.uavs), low=1, integer=True))
+        object.__setattr__(self, "channels", _numbers("channels", tuple(self.channels), low=0, integer=True))
+        low = 0.0 if self.requirement == "rate" else -300.0
+        object.__setattr__(self, "requirements", _numbers("requirements", tuple(self.requirements), low=low,
+                                                          low_open=self.requirement == "rate"))
+        object.__setattr__(self, "rho", _numbers("rho", tuple(self.rho), low=1.0))
+        object.__setattr__(self, "H", _numbers("H", tuple(self.H), low=0.0))
+        object.__setattr__(self, "caps", _numbers("caps", tuple(self.caps), low=0.0))
+        fams = tuple(self.families) or tuple(CURVES)
+        for f in fams:
+            check_choice("plan.families", f, CURVES)
+        if len(set(fams)) < len(fams):
+            raise ConfigError(f"plan.families={list(fams)} names a family twice: list each once")
+        object.__setattr__(self, "families", fams)
+        if self.uavs[-1] > MAX_UAVS:
+            raise ConfigError(f"plan.uavs={list(self.uavs)}: allowed fleets of 1 .. {MAX_UAVS} UAVs")
+        unused = [k for k in self.channels if k > self.uavs[-1]]
+        if unused:
+            raise ConfigError(f"plan.channels={list(self.channels)}: K={unused[0]} channels exceed every fleet of "
+                              f"plan.uavs={list(self.uavs)} (at most as many channels as UAVs)")
+
+
+MAX_UAVS = 64
+"""The largest fleet a plan takes (the native kernels' UAV masks)."""
+
+
+@dataclass(frozen=True)
+class CellSettings(Settings):
+    """``cell.*``: one scenario of the plan's grid (set by the planner's sweeps)."""
+
+    section = "cell"
+
+    N: int = setting(5, doc="number of UAVs", ge=1, le=MAX_UAVS, integer=True)
+    mode: str = setting("snr", choices=MODES, doc="what requirement means: snr (dB) | rate (bit/s/Hz of the band)")
+    requirement: float = setting(0.1, doc="the SNR threshold in dB (mode snr) or the rate in bit/s/Hz (mode rate)")
+    channels: int = setting(0, doc="K: 0 every UAV its own channel; K >= 1 UAV i on channel i mod K", ge=0,
+                            le=MAX_UAVS, integer=True)
+    rho: float = setting(4000.0, doc="cell radius", unit="m", ge=1.0, le=1e7)
+    H: float = setting(100.0, doc="UAV altitude", unit="m", ge=0.0, le=1e5)
+
+    def check(self) -> None:
+        if self.channels > self.N:
+            raise ConfigError(f"cell.channels={self.channels} with cell.N={self.N}: allowed 0 (each UAV its own "
+                              f"channel) or 1 .. {self.N} channels (at most as many channels as UAVs)")
+        if self.mode == "rate" and not self.requirement > 0.0:
+            raise ConfigError(f"cell.requirement={self.requirement:g} (mode rate): allowed a rate > 0 bit/s/Hz")
+
+    @property
+    def label(self) -> str:
+        """How reports and errors name the cell."""
+        unit = "dB" if self.mode == "snr" else "bit/s/Hz"
+        k = "own channels" if self.channels == 0 else f"{self.channels} channel(s)"
+        return f"cell N={self.N}, {self.requirement:g} {unit}, {k}, rho={self.rho:g} m, H={self.H:g} m"
+
+    def scenario_values(self) -> dict[str, Any]:
+        """The ``scenario.*`` values of this cell: N, rho, H, the channel labels, the threshold mode and
+        gamma_db (mode rate: the gamma of K = N channels at rate r, 10 log10(2^(r N) - 1))."""
+        channels = None if self.channels in (0, self.N) else [i % self.channels for i in range(self.N)]
+        if self.mode == "snr":
+            gamma_db = self.requirement
+        else:
+            gamma_db = 10.0 * math.log10(math.expm1(self.requirement * self.N * math.log(2.0)))
+        return {"N": self.N, "rho": self.rho, "H": self.H, "gamma_db": gamma_db,
+                "threshold": self.mode, "channels": channels}
+
+
+@dataclass(frozen=True)
+class PlanConfig(CurveConfig):
+    """``conf/plan.yaml``: a cell's job (the groups are validated by their own classes) and the planner."""
+
+    env: Any = None  # the search resolution of the fronts (env.grid_n, env.dt)
+    pareto: Any = None
+    plan: Any = None
+    cell: CellSettings = setting(default_factory=CellSettings, doc="the cell this job plans")
+    seed: int = seed_setting()
