@@ -18,6 +18,8 @@ defaults:
 seed: 0
 device: cpu
 resume: auto          # a cell whose folder holds its finished run is skipped, an unfinished one computed again
+flight:
+  enforce: true       # a planned fleet must fly: designs outside the fixed-wing limits are no answers
 cell:                 # one cell of the grid (set by the planner's sweeps)
   N: 5
   mode: snr

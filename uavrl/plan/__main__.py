@@ -101,6 +101,7 @@ def _main(argv: list[str]) -> int:
     # the jobs get every override but the plan's own lists (they choose cells, not what a cell computes)
     job_argv = [a for a in argv if not a.split("=", 1)[0].lstrip("+~").startswith("plan.")]
     todo = phases(s, job_argv)
+    done = len([k for k in load_cells(out) if k[0] in {family_label(f, s) for f in s.families}])  # checked first
     n, error = orchestrator.validate(todo, launcher)
     if error is not None:
         raise ConfigError(f"{error} (nothing was run)")
@@ -110,7 +111,6 @@ def _main(argv: list[str]) -> int:
         return 0
     from tqdm import tqdm
 
-    done = len([k for k in load_cells(out) if k[0] in {family_label(f, s) for f in s.families}])
     with tqdm(total=n, initial=min(done, n), desc="plan cells", unit="cell", file=sys.stderr) as bar:
         cell_job.progress = bar.update
         try:

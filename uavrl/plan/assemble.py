@@ -120,7 +120,8 @@ def answer(cells: dict[str, dict[str, Any] | None], cap: float) -> dict[str, Any
             if t <= cap + TIME_SLACK_S and (best is None or p < best["avg_power_w"]):
                 floor = c["floor_w"]
                 best = {"status": "found", "family": family, "design": r["design"], "avg_power_w": p,
-                        "tmax_worst_s": t, "gap_to_floor_w": p - floor, "gap_to_floor_pct": 100.0 * (p - floor) / floor}
+                        "tmax_worst_s": t, "gap_to_floor_w": p - floor, "gap_to_floor_pct": 100.0 * (p - floor) / floor,
+                        "within_flight_limits": (r.get("flight") or {}).get("within_limits")}
     if best is not None:
         return best
     return {"status": "not_found", "least_tmax_s": None if least is None else least[0],

@@ -30,7 +30,8 @@ from uavrl.physics.coverage import resolve_backend, window_length
 from uavrl.plan.settings import CellSettings, PlanConfig, PlanSettings
 from uavrl.resources import RUN_FILES_BYTES, Outputs, batch_that_fits, check_evaluation, check_time, resolution_of
 from uavrl.runs import RunFolder
-from uavrl.solvers.front import evaluator
+from uavrl.physics import evaluate_designs
+from uavrl.solvers.front import readings
 
 CELL_FILE = "cell.json"
 POINT_BYTES = 512
@@ -99,6 +100,7 @@ def summary(phys: Physics, cell: CellSettings, spec: Any) -> dict[str, Any]:
                      "gamma_eff_db": 10.0 * float(np.log10(sc.gamma_eff)), "coverage_radius_m": sc.coverage_radius},
         "curve": phys.curve.name, "searched": list(phys.space.names),
         "floor_w": sc.level_flight_min_power,
+        "flight_enforced": phys.flight.enforce,
         "covering": covering_bound(sc),
         "window_s": window_length(phys.curve, phys.coverage, phys.extremes()),
         "search_resolution": {"grid_n": spec.grid_n, "dt_s": spec.dt},
@@ -119,12 +121,16 @@ def run(plan: CellPlan, folder: RunFolder, resumed: bool) -> int:
         points = compute_front(plan.front, bar.update)
     front = points.front()
     params = torch.as_tensor(points.params[front], dtype=torch.float64)
-    tmax, power = evaluator(p.curve, p.energy, p.coverage, p.device, plan.batch, None, p.flight)(params)
-    names = p.curve.param_names
-    validated = [{"design": {n: float(params[i, j]) for j, n in enumerate(names)},
-                  "search_tmax_s": float(points.tmax_s[k]), "search_power_w": float(points.power_w[k]),
-                  "tmax_worst_s": _number(tmax[i]), "avg_power_w": _number(power[i])}
-                 for i, k in enumerate(front)]
+    window_s, floor_w = window_length(p.curve, p.coverage, p.extremes()), p.scenario.level_flight_min_power
+    validated = []
+    for lo in range(0, params.shape[0], plan.batch):  # every front design again, at the report resolution
+        ev = evaluate_designs(p.curve, params[lo : lo + plan.batch], p.energy, p.coverage, p.device, p.flight)
+        tmax, power = readings(ev, window_s, floor_w)
+        for i in range(len(ev)):
+            k = front[lo + i]
+            validated.append({"design": ev.design(i), "search_tmax_s": float(points.tmax_s[k]),
+                              "search_power_w": float(points.power_w[k]), "tmax_worst_s": _number(tmax[i]),
+                              "avg_power_w": _number(power[i]), "flight": ev.flight_summary(i)})
     folder.write_json(CELL_FILE, {**summary(p, plan.cell, plan.front.resolution),
                                   "evaluations": int(points.params.shape[0]), "validated": validated})
     if progress is not None:

@@ -23,8 +23,14 @@ def _cell_text(a: dict[str, Any] | None) -> str:
     if a is None:
         return ""
     if a["status"] == "found":
-        return f"{a['avg_power_w']:.2f} ({a['family'].split('_')[0][0]})"
+        mark = "†" if a.get("within_flight_limits") is False else ""
+        return f"{a['avg_power_w']:.2f}{mark} ({a['family'].split('_')[0][0]})"
     return SYMBOL[a["status"]]
+
+
+def _short(w: float) -> str:
+    """A power in W in at most four characters (heat-map labels)."""
+    return f"{w:.0f}" if w < 1e4 else (f"{w / 1e3:.0f}k" if w < 1e6 else f"{w / 1e6:.0f}M")
 
 
 def _groups(report: dict[str, Any]) -> list[tuple[float, float]]:
@@ -76,6 +82,8 @@ def markdown(report: dict[str, Any], figures: list[str], about: list[str]) -> st
              "validated at the report resolution, meets the cap. *✗ certified*: N disks of the coverage radius "
              "cannot cover the cell, so no design of any family reaches T_max = 0 (a fact, not a search "
              "result). *— not found*: no validated design met the cap (the bound does not exclude one). "
+             "*†*: the design leaves the fixed-wing flight limits (`flight.*`; `flight.enforce=true` makes them "
+             "binding). "
              "Family letters: " + ", ".join(f"{f.split('_')[0][0]} = {f}" for f in report["families"]) + ".", "",
              "## The fewest UAVs", "", *fewest_table(report), "", "## Least average power", *power_tables(report), ""]
     if figures:
@@ -97,7 +105,7 @@ def plot_heatmaps(out: Path, report: dict[str, Any]) -> list[str]:
     uavs, reqs, caps, ks = report["uavs"], report["requirements"], report["caps_s"], report["channels"]
     index = {(c["N"], c["requirement"], c["channels"], c["rho"], c["H"]): c for c in report["cells"]}
     powers = [a["avg_power_w"] for c in report["cells"] for a in c["answers"].values() if a["status"] == "found"]
-    lo, hi = (min(powers), max(powers)) if powers else (0.0, 1.0)
+    lo, hi = (min(powers), max(powers)) if powers else (100.0, 1000.0)  # W: a scale for an empty map
     norm = LogNorm(vmin=lo, vmax=max(hi, lo * 1.001 + 1e-9))
     cmap = plt.get_cmap("viridis")
     for rho, h in _groups(report):
@@ -114,7 +122,7 @@ def plot_heatmaps(out: Path, report: dict[str, Any]) -> list[str]:
                 ax.add_patch(Rectangle((x - 0.5, y - 0.5), 1, 1, facecolor=face, edgecolor="white",
                                        hatch="xxx" if a["status"] == "certified_infeasible" else None))
                 if a["status"] == "found":
-                    ax.text(x, y, f"{a['avg_power_w']:.0f}", ha="center", va="center", fontsize=6,
+                    ax.text(x, y, _short(a["avg_power_w"]), ha="center", va="center", fontsize=6,
                             color="white" if norm(a["avg_power_w"]) < 0.6 else "black")
                 elif a["status"] == "not_found":
                     ax.text(x, y, "–", ha="center", va="center", fontsize=8)

@@ -24,7 +24,7 @@ from torch import Tensor
 from uavrl.solvers.grid_search import grid, grid_axes
 from uavrl.physics import CoverageSpec, EnergySpec, FlightSpec, evaluate_designs
 from uavrl.physics.coverage import window_length
-from uavrl.physics.evaluator import impossible
+from uavrl.physics.evaluator import Evaluation, impossible
 from uavrl.physics.curves import Curve
 from uavrl.errors import ConfigError
 from uavrl.settings import Settings, setting
@@ -81,9 +81,9 @@ def evaluator(curve: Curve, energy: EnergySpec, spec: CoverageSpec, device: str,
         tm, pw = [], []
         for i in range(0, params.shape[0], batch):
             ev = evaluate_designs(curve, params[i : i + batch], energy, spec, device, flight)
-            tm.append(ev.cov.tmax_worst.numpy())
-            bad = impossible(ev.avg_power_w, ev.cov.tmax_worst, window_s, floor_w) | ~ev.flight_feasible()
-            pw.append(torch.where(bad, torch.nan, ev.avg_power_w).numpy())
+            t, p = readings(ev, window_s, floor_w)
+            tm.append(t)
+            pw.append(p)
             if progress is not None:
                 progress(len(ev))
         if not tm:
@@ -91,6 +91,13 @@ def evaluator(curve: Curve, energy: EnergySpec, spec: CoverageSpec, device: str,
         return np.concatenate(tm), np.concatenate(pw)
 
     return evaluate
+
+
+def readings(ev: Evaluation, window_s: float, floor_w: float) -> tuple[np.ndarray, np.ndarray]:
+    """An evaluation's (worst T_max in s, average power in W) as a front ranks them: power NaN for a
+    design the physics check refuses or, when ``flight.enforce``, one outside the flight limits."""
+    bad = impossible(ev.avg_power_w, ev.cov.tmax_worst, window_s, floor_w) | ~ev.flight_feasible()
+    return ev.cov.tmax_worst.numpy(), torch.where(bad, torch.nan, ev.avg_power_w).numpy()
 
 
 def pareto_indices(f1: np.ndarray, f2: np.ndarray) -> np.ndarray:

@@ -1,0 +1,251 @@
+"""The fleet planner (uavrl.plan): cells to scenarios, the answers per cap, the fewest UAVs, the
+certified cells, refusals, a tiny plan end to end with resume, and the quick preset (slow)."""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from uavrl.errors import ConfigError
+from uavrl.physics import Scenario
+from uavrl.plan.assemble import answer, cell_fault, fewest_uavs
+from uavrl.plan.settings import CellSettings
+
+ROOT = Path(__file__).resolve().parents[1]
+ENV = {"WANDB_MODE": "disabled", "PYTHONUNBUFFERED": "1", "PATH": "/usr/bin:/bin"}
+FLOOR = 99.83961456006172
+TINY = ["plan.uavs=[3]", "plan.requirements=[0.1]", "plan.channels=[0,1]", "plan.caps=[0,100]", "pareto.n=5",
+        "env.grid_n=11", "env.dt=5", "coverage.grid_n=21", "coverage.dt=2"]
+
+
+def plan(*args: str, cwd: Path, timeout: float = 600) -> subprocess.CompletedProcess:
+    import os
+
+    return subprocess.run([sys.executable, "-m", "uavrl.plan", *args], check=False, cwd=cwd, capture_output=True,
+                          text=True, timeout=timeout, env={**os.environ, **{k: v for k, v in ENV.items() if k != "PATH"}})
+
+
+def refused(p: subprocess.CompletedProcess, needle: str) -> None:
+    lines = p.stderr.strip().splitlines()
+    assert p.returncode == 2, (p.returncode, p.stderr[-3000:])
+    assert len(lines) == 1, p.stderr
+    assert lines[0].startswith("uavrl.plan: error: ") and needle in lines[0], lines[0]
+
+
+# ---- a cell's scenario ----------------------------------------------------------------------------
+def scenario_of(cell: CellSettings) -> Scenario:
+    return Scenario(**cell.scenario_values())
+
+
+def test_channel_counts_assign_uav_i_to_channel_i_mod_k():
+    assert CellSettings(N=5, channels=0).scenario_values()["channels"] is None
+    assert CellSettings(N=5, channels=5).scenario_values()["channels"] is None  # K = N: each its own
+    assert CellSettings(N=5, channels=2).scenario_values()["channels"] == [0, 1, 0, 1, 0]
+    assert CellSettings(N=5, channels=1).scenario_values()["channels"] == [0, 0, 0, 0, 0]
+    with pytest.raises(ConfigError, match="at most as many channels as UAVs"):
+        CellSettings(N=2, channels=3)
+
+
+def test_rate_mode_sets_the_rate_and_gamma_k():
+    # r bit/s/Hz of the band: with K = N own channels gamma = 2^(r N) - 1, with K channels 2^(r K) - 1
+    r = 0.25
+    own = scenario_of(CellSettings(N=4, mode="rate", requirement=r, channels=0))
+    assert own.rate_bits == pytest.approx(r, rel=1e-12)
+    assert own.gamma_eff == pytest.approx(2.0 ** (r * 4) - 1.0, rel=1e-12)
+    shared = scenario_of(CellSettings(N=4, mode="rate", requirement=r, channels=2))
+    assert shared.n_channels == 2 and shared.gamma_eff == pytest.approx(2.0 ** (r * 2) - 1.0, rel=1e-12)
+    snr = scenario_of(CellSettings(N=4, mode="snr", requirement=3.0, channels=2))
+    assert snr.gamma_eff == pytest.approx(10 ** 0.3, rel=1e-12)  # snr mode: the threshold whatever K
+    with pytest.raises(ConfigError, match="rate > 0"):
+        CellSettings(mode="rate", requirement=0.0)
+
+
+# ---- answers from cells -----------------------------------------------------------------------------
+def row(t: float | None, p: float | None, search_t: float = 0.0, x: float = 1.0) -> dict:
+    return {"design": {"x": x}, "search_tmax_s": search_t, "search_power_w": p or 0.0, "tmax_worst_s": t,
+            "avg_power_w": p}
+
+
+def cell(rows: list[dict], impossible: bool = False, n: int = 5) -> dict:
+    return {"cell": {"N": n, "mode": "snr", "requirement": 0.1, "channels": 0, "rho": 4000.0, "H": 100.0},
+            "floor_w": FLOOR, "window_s": 1000.0, "validated": rows,
+            "covering": {"tmax_zero_impossible": impossible, "static_cover": "impossible" if impossible else "possible",
+                         "statement": "cannot cover" if impossible else "can cover"}}
+
+
+def test_the_answer_is_the_least_validated_power_within_the_cap_over_every_family():
+    a = cell([row(0.0, 300.0), row(10.0, 150.0), row(30.0, 120.0)])
+    b = cell([row(10.0, 140.0), row(40.0, 101.0)])
+    got = answer({"a": a, "b": b}, 10.0)  # T_max == cap meets it
+    assert got["status"] == "found" and got["family"] == "b" and got["avg_power_w"] == 140.0
+    assert got["tmax_worst_s"] == 10.0
+    assert got["gap_to_floor_w"] == pytest.approx(140.0 - FLOOR)
+    assert got["gap_to_floor_pct"] == pytest.approx(100.0 * (140.0 - FLOOR) / FLOOR)
+    assert answer({"a": a, "b": b}, 35.0)["avg_power_w"] == 120.0
+    assert answer({"a": a, "b": b}, 9.999)["avg_power_w"] == 300.0
+    assert answer({"a": a, "b": b}, 1000.0)["family"] == "b"
+
+
+def test_only_the_report_resolution_answers_a_cap():
+    # met at the search resolution (5 s) but not when validated (12 s): not an answer for 10 s
+    c = cell([row(12.0, 110.0, search_t=5.0), row(8.0, 200.0, search_t=9.0), row(None, None), row(3.0, None)])
+    got = answer({"a": c}, 10.0)
+    assert got["status"] == "found" and got["avg_power_w"] == 200.0
+    none = answer({"a": c}, 5.0)
+    assert none == {"status": "not_found", "least_tmax_s": 8.0, "least_tmax_family": "a"}
+
+
+def test_a_certified_cell_is_never_reported_as_a_search_result():
+    # the bound excludes worst T_max = 0 over the cell: a grid that reads 0 does not make it an answer
+    c = cell([row(0.0, 150.0), row(20.0, 110.0)], impossible=True)
+    got = answer({"a": c}, 0.0)
+    assert got["status"] == "certified_infeasible" and got["grid_reads_zero"] == ["a"]
+    assert "avg_power_w" not in got and "family" not in got
+    assert answer({"a": c}, 20.0)["status"] == "found"  # the bound says nothing about T_max > 0
+    possible = cell([row(0.0, 150.0)], impossible=False)
+    assert answer({"a": possible}, 0.0)["status"] == "found"
+    assert answer({"a": cell([row(5.0, 150.0)])}, 0.0)["status"] == "not_found"
+
+
+def test_a_family_that_has_not_run_leaves_the_answer_missing():
+    c = cell([row(0.0, 150.0)])
+    assert answer({"a": c, "b": None}, 0.0) == {"status": "missing", "families": ["b"]}
+    assert answer({"a": cell([row(0.0, 150.0)], impossible=True), "b": None}, 0.0)["status"] == "certified_infeasible"
+
+
+def test_fewest_uavs_and_the_certified_prefix():
+    status = {1: "certified_infeasible", 2: "certified_infeasible", 3: "not_found", 4: "found", 5: "found"}
+    rows = [{"N": n, "answer": {"status": s}} for n, s in status.items()]
+    got = fewest_uavs(rows, (1, 2, 3, 4, 5))
+    assert got == {"fewest": 4, "certified_infeasible_up_to": 2, "complete": True}
+    rows[2]["answer"]["status"] = "missing"
+    assert fewest_uavs(rows, (1, 2, 3, 4, 5))["complete"] is False
+    none = [{"N": n, "answer": {"status": "not_found"}} for n in (1, 2)]
+    assert fewest_uavs(none, (1, 2)) == {"fewest": None, "certified_infeasible_up_to": None, "complete": True}
+
+
+@pytest.mark.parametrize("edit, needle", [
+    (lambda c: c["validated"][0].update(avg_power_w=FLOOR - 1.0), "below the level-flight floor"),
+    (lambda c: c["validated"][0].update(avg_power_w=math.inf), "below the level-flight floor"),
+    (lambda c: c["validated"][0].update(tmax_worst_s=1000.5), "outside [0, 1000]"),
+    (lambda c: c["validated"][0].update(tmax_worst_s=-1.0), "outside [0, 1000]"),
+    (lambda c: c.pop("covering"), "lacks or garbles"),
+])
+def test_impossible_numbers_in_a_cell_are_refused(edit, needle):
+    c = cell([row(0.0, 150.0)])
+    assert cell_fault(c) is None
+    edit(c)
+    assert needle in cell_fault(c)
+
+
+# ---- the command line -------------------------------------------------------------------------------
+@pytest.mark.parametrize("args, needle", [
+    (["plan.uavs=[0,2]"], "plan.uavs"),
+    (["plan.uavs=[]"], "plan.uavs=[]"),
+    (["plan.uavs=[2,2]"], "more than once"),
+    (["plan.channels=[0,4]", "plan.uavs=[2,3]"], "K=4 channels exceed every fleet"),
+    (["plan.families=[circle]"], "plan.families"),
+    (["plan.requirement=rate", "plan.requirements=[0]"], "plan.requirements"),
+    (["plan.caps=[-1]"], "plan.caps"),
+    (["scenario.N=3"], "the plan sets scenario.N per cell"),
+    (["scenario.channels=[0,0,0,0,0]"], "the plan sets scenario.channels per cell"),
+    (["curve=oval"], "plan.families"),
+    (["-m"], "runs its own sweeps"),
+    (["plan.caps=[0],[1]"], "plan.requirements"),
+    (["resume=/tmp"], "continues its own jobs"),
+    (["plan.requirements=[40]", "plan.uavs=[2]"], "no ground point reaches the SNR threshold"),
+    (["plan.rho=[0.5]"], "plan.rho"),
+])
+def test_bad_plans_are_refused_with_one_line_writing_nothing(tmp_path, capsys, args, needle):
+    from uavrl.plan.__main__ import main
+
+    out = tmp_path / "plan"
+    code = main([f"plan.dir={out}", *args])  # in process: the same main the command runs
+    refused(subprocess.CompletedProcess([], code, "", capsys.readouterr().err), needle)
+    assert not out.exists()
+
+
+def test_a_folder_that_is_not_a_plans_is_refused(tmp_path):
+    out = tmp_path / "plan"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    refused(plan(f"plan.dir={out}", *TINY, cwd=tmp_path), "plan.dir")
+
+
+# ---- a tiny plan end to end --------------------------------------------------------------------------
+def cells_of(out: Path) -> dict[str, dict]:
+    return {str(f.parent.relative_to(out)): json.loads(f.read_text()) for f in out.glob("cells/*/*/cell.json")}
+
+
+def test_a_tiny_plan_end_to_end_resumes_only_missing_cells(tmp_path):
+    out = tmp_path / "plan"
+    p = plan(f"plan.dir={out}", *TINY, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-3000:]
+    cells = cells_of(out)
+    assert len(cells) == 4  # (spiral, oval) x (own channels, full reuse) for N = 3
+    report = json.loads((out / "plan.json").read_text())
+    assert [c["N"] for c in report["cells"]] == [3, 3] and report["missing_cells"] == 0
+    for c in report["cells"]:
+        # 3 disks of R = 3124 m (0.781 rho) cannot cover the cell (r_3 = 0.866 rho): certified for T_max = 0
+        assert c["covering"] == "impossible"
+        assert c["answers"]["0.0"]["status"] == "certified_infeasible"
+        # the answer for 100 s is the least validated power within 100 s over both families' cells
+        mine = [(r["avg_power_w"], k) for k, v in cells.items() if v["cell"]["channels"] == c["channels"]
+                for r in v["validated"] if r["avg_power_w"] is not None and r["tmax_worst_s"] <= 100.0]
+        a = c["answers"]["100.0"]
+        if mine:
+            assert a["status"] == "found" and a["avg_power_w"] == min(mine)[0]
+            assert a["family"] == min(mine)[1].split("/")[1]
+        else:
+            assert a["status"] == "not_found"
+    # flight.enforce (the plan's default): the spirals' centres leave the limits, rings fly within them
+    assert report["cells"][0]["answers"]["100.0"]["status"] == "found"
+    assert report["cells"][0]["answers"]["100.0"]["within_flight_limits"] is True
+    md = (out / "PLAN.md").read_text()
+    assert "## The fewest UAVs" in md and "✗ certified" in md and "(N ≤ 3 certified impossible)" in md
+    png = out / "plan_rho4000_H100.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+    # one cell lost: the same command computes that one only, and the answers are the same
+    lost = next(out.glob("cells/oval_tau/N3_K1*"))
+    shutil.rmtree(lost)
+    stamps = {f: f.stat().st_mtime_ns for f in out.glob("cells/*/*/cell.json")}
+    time.sleep(0.01)
+    p = plan(f"plan.dir={out}", *TINY, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-3000:]
+    assert p.stderr.count("nothing to do") == 3
+    assert all(f.stat().st_mtime_ns == t for f, t in stamps.items())
+    assert json.loads((out / "plan.json").read_text())["cells"] == report["cells"]
+
+    # other physics in the same folder is refused before anything runs
+    refused(plan(f"plan.dir={out}", *TINY, "scenario.gamma0_db=71", cwd=tmp_path), "another experiment")
+    # a planted impossible number in a cell is refused, naming its folder
+    f = next(f for f in out.glob("cells/*/N3_K0*/cell.json") if json.loads(f.read_text())["validated"])
+    obj = json.loads(f.read_text())
+    obj["validated"][0]["avg_power_w"] = 50.0
+    f.write_text(json.dumps(obj))
+    refused(plan(f"plan.dir={out}", *TINY, cwd=tmp_path), "below the level-flight floor")
+
+
+@pytest.mark.slow
+def test_the_quick_preset_within_five_minutes(tmp_path):
+    t0 = time.monotonic()
+    p = plan("plan=quick", f"plan.dir={tmp_path / 'quick'}", cwd=tmp_path, timeout=900)
+    took = time.monotonic() - t0
+    assert p.returncode == 0, p.stderr[-3000:]
+    assert took < 300, took
+    report = json.loads((tmp_path / "quick" / "plan.json").read_text())
+    assert report["missing_cells"] == 0 and len(report["cells"]) == 5 * 2 * 2
+    statuses = {a["status"] for c in report["cells"] for a in c["answers"].values()}
+    assert "found" in statuses and "certified_infeasible" in statuses
+    for c in report["cells"]:
+        for a in c["answers"].values():
+            if a["status"] == "found":
+                assert a["avg_power_w"] >= c["floor_w"]
