@@ -19,7 +19,7 @@ seed: 0
 device: cpu
 resume: auto          # a cell whose folder holds its finished run is skipped, an unfinished one computed again
 flight:
-  enforce: true       # a planned fleet must fly: designs outside the fixed-wing limits are no answers
+  enforce: false      # true: designs outside the fixed-wing limits are no answers (about 0.1 s per design searched)
 cell:                 # one cell of the grid (set by the planner's sweeps)
   N: 5
   mode: snr
@@ -27,6 +27,7 @@ cell:                 # one cell of the grid (set by the planner's sweeps)
   channels: 0
   rho: 4000.0
   H: 100.0
+  assignment: ""      # "": UAV i on channel i mod K | a partition, e.g. 00111 (plan.assignments=all)
 hydra:
   run:
     dir: ${plan.dir}/single/${curve.name}/N${cell.N}_K${cell.channels}_${cell.mode}${cell.requirement}_rho${cell.rho}_H${cell.H}

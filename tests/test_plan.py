@@ -75,7 +75,7 @@ def row(t: float | None, p: float | None, search_t: float = 0.0, x: float = 1.0)
 
 def cell(rows: list[dict], impossible: bool = False, n: int = 5) -> dict:
     return {"cell": {"N": n, "mode": "snr", "requirement": 0.1, "channels": 0, "rho": 4000.0, "H": 100.0},
-            "floor_w": FLOOR, "window_s": 1000.0, "validated": rows,
+            "floor_w": FLOOR, "window_s": 1000.0, "validated": rows, "scenario": {"channels": None},
             "covering": {"tmax_zero_impossible": impossible, "static_cover": "impossible" if impossible else "possible",
                          "statement": "cannot cover" if impossible else "can cover"}}
 
@@ -205,11 +205,13 @@ def test_a_tiny_plan_end_to_end_resumes_only_missing_cells(tmp_path):
             assert a["family"] == min(mine)[1].split("/")[1]
         else:
             assert a["status"] == "not_found"
-    # flight.enforce (the plan's default): the spirals' centres leave the limits, rings fly within them
-    assert report["cells"][0]["answers"]["100.0"]["status"] == "found"
-    assert report["cells"][0]["answers"]["100.0"]["within_flight_limits"] is True
+    # every validated design carries its flight envelope; an answer outside the limits is marked
+    assert all(isinstance(r["flight"]["within_limits"], bool) for v in cells.values() for r in v["validated"])
+    flagged = [a for c in report["cells"] for a in c["answers"].values()
+               if a["status"] == "found" and a["within_flight_limits"] is False]
     md = (out / "PLAN.md").read_text()
     assert "## The fewest UAVs" in md and "✗ certified" in md and "(N ≤ 3 certified impossible)" in md
+    assert md.count("†") == len(flagged) + 1  # one per flagged answer, and the legend
     png = out / "plan_rho4000_H100.png"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 

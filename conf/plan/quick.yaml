@@ -16,6 +16,7 @@ plan:
   caps: [0.0, 30.0, 100.0]
   families: []
   search_tau: true
+  assignments: roundrobin
 env:
   grid_n: 21
   dt: 2.0

@@ -26,7 +26,7 @@ from uavrl.physics import CURVES
 from uavrl.plan import cell as cell_job
 from uavrl.plan.assemble import CELLS, expected_cells, family_label, load_cells, plan_report
 from uavrl.plan.report import gaps, markdown, plot_heatmaps
-from uavrl.plan.settings import CELL_KEYS, PlanSettings
+from uavrl.plan.settings import CELL_KEYS, PlanSettings, partitions
 from uavrl.runs import RunFolder, check_writable_folder, refuse_foreign
 
 PROG = "uavrl.plan"
@@ -63,22 +63,33 @@ def check_argv(argv: list[str]) -> None:
 
 
 def phases(s: PlanSettings, job_argv: list[str]) -> list[Phase]:
-    """One Hydra multirun per (family, channel count K): every fleet N >= K, requirement, rho, H."""
+    """One Hydra multirun per (family, channel count K): every fleet N >= K, requirement, rho, H; with
+    ``plan.assignments=all`` one per (family, K >= 1, N), sweeping every partition of the N UAVs into K
+    channels (``cell.assignment``)."""
     out = []
     cells = Path(s.dir) / CELLS
+    grid = (f"cell.mode={s.requirement}", f"cell.requirement={','.join(repr(float(r)) for r in s.requirements)}",
+            f"cell.rho={','.join(repr(float(r)) for r in s.rho)}", f"cell.H={','.join(repr(float(h)) for h in s.H)}")
+    per_n = len(s.requirements) * len(s.rho) * len(s.H)
     for family in s.families:
         own = list(CURVES[family].own_names)
         search = own + (["tau"] if s.search_tau and "tau" in CURVES[family].param_names and "tau" not in own else [])
+        head = (*job_argv, f"curve={family}", f"curve.search=[{','.join(search)}]", *grid,
+                f"hydra.sweep.dir={cells / family_label(family, s)}")
         for k in s.channels:
             ns = [n for n in s.uavs if n >= k]
-            out.append(Phase(
-                f"{family} K={k}", "plan.cell",
-                (*job_argv, f"curve={family}", f"curve.search=[{','.join(search)}]", f"cell.mode={s.requirement}",
-                 f"cell.N={','.join(map(str, ns))}", f"cell.requirement={','.join(repr(float(r)) for r in s.requirements)}",
-                 f"cell.channels={k}", f"cell.rho={','.join(repr(float(r)) for r in s.rho)}",
-                 f"cell.H={','.join(repr(float(h)) for h in s.H)}",
-                 f"hydra.sweep.dir={cells / family_label(family, s)}", f"hydra.sweep.subdir={SUBDIR}"),
-                f"{family}, {'own channels' if k == 0 else f'{k} channel(s)'}: {len(ns) * len(s.requirements) * len(s.rho) * len(s.H)} cell(s)"))
+            what = f"{family}, {'own channels' if k == 0 else f'{k} channel(s)'}"
+            if s.assignments == "all" and k >= 1:
+                for n in ns:
+                    parts = partitions(n, k)
+                    out.append(Phase(f"{family} K={k} N={n}", "plan.cell",
+                                     (*head, f"cell.N={n}", f"cell.channels={k}", f"cell.assignment={','.join(parts)}",
+                                      f"hydra.sweep.subdir={SUBDIR}_A${{cell.assignment}}"),
+                                     f"{what}, N = {n}, {len(parts)} assignment(s): {len(parts) * per_n} cell(s)"))
+                continue
+            out.append(Phase(f"{family} K={k}", "plan.cell",
+                             (*head, f"cell.N={','.join(map(str, ns))}", f"cell.channels={k}",
+                              f"hydra.sweep.subdir={SUBDIR}"), f"{what}: {len(ns) * per_n} cell(s)"))
     return out
 
 
@@ -105,7 +116,7 @@ def _main(argv: list[str]) -> int:
     n, error = orchestrator.validate(todo, launcher)
     if error is not None:
         raise ConfigError(f"{error} (nothing was run)")
-    print(f"{PROG}: {n} cell job(s) valid ({len(expected_cells(s))} cell(s) x {len(s.families)} famil(ies))",
+    print(f"{PROG}: {n} cell job(s) valid ({len(expected_cells(s))} cell(s), {len(s.families)} famil(ies))",
           file=sys.stderr)
     if validate_only:
         return 0

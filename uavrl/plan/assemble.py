@@ -23,9 +23,11 @@ from pathlib import Path
 from typing import Any
 
 from uavrl.errors import ConfigError
-from uavrl.plan.settings import CellSettings, PlanSettings
+from uavrl.plan.settings import CellSettings, PlanSettings, partitions
 
 CELLS = "cells"
+SEP = " "
+"""Between a family and a channel assignment in an answer's ``family`` (``oval_tau 00111``)."""
 TIME_SLACK_S = 1e-9
 """Worst T_max is a multiple of the coverage step; a cap is met when T_max <= cap + this (s)."""
 
@@ -45,15 +47,23 @@ def expected_cells(s: PlanSettings) -> list[CellSettings]:
     return out
 
 
+def assignments_of(cell: CellSettings, s: PlanSettings) -> list[str]:
+    """The channel assignments a cell is solved for: round robin (''), or with ``plan.assignments=all``
+    every partition of its N UAVs into K >= 1 channels."""
+    if s.assignments == "all" and cell.channels >= 1:
+        return partitions(cell.N, cell.channels)
+    return [""]
+
+
 def cell_key(cell: dict[str, Any]) -> tuple[Any, ...]:
     """A cell (as cell.json's ``cell``, or a CellSettings' fields) as a hashable key."""
     return (int(cell["N"]), str(cell["mode"]), float(cell["requirement"]), int(cell["channels"]),
-            float(cell["rho"]), float(cell["H"]))
+            float(cell["rho"]), float(cell["H"]), str(cell.get("assignment", "")))
 
 
-def key_of(cell: CellSettings) -> tuple[Any, ...]:
+def key_of(cell: CellSettings, assignment: str = "") -> tuple[Any, ...]:
     return cell_key({"N": cell.N, "mode": cell.mode, "requirement": cell.requirement, "channels": cell.channels,
-                     "rho": cell.rho, "H": cell.H})
+                     "rho": cell.rho, "H": cell.H, "assignment": assignment})
 
 
 def cell_fault(obj: Any) -> str | None:
@@ -63,6 +73,7 @@ def cell_fault(obj: Any) -> str | None:
         floor, window = float(obj["floor_w"]), float(obj["window_s"])
         cell_key(obj["cell"])
         obj["covering"]["tmax_zero_impossible"]
+        obj["scenario"]["channels"]
         rows = obj["validated"]
         for r in rows:
             t, p = r["tmax_worst_s"], r["avg_power_w"]
@@ -121,7 +132,8 @@ def answer(cells: dict[str, dict[str, Any] | None], cap: float) -> dict[str, Any
                 floor = c["floor_w"]
                 best = {"status": "found", "family": family, "design": r["design"], "avg_power_w": p,
                         "tmax_worst_s": t, "gap_to_floor_w": p - floor, "gap_to_floor_pct": 100.0 * (p - floor) / floor,
-                        "within_flight_limits": (r.get("flight") or {}).get("within_limits")}
+                        "within_flight_limits": (r.get("flight") or {}).get("within_limits"),
+                        "channel_labels": c["scenario"]["channels"]}
     if best is not None:
         return best
     return {"status": "not_found", "least_tmax_s": None if least is None else least[0],
@@ -147,8 +159,8 @@ def plan_report(s: PlanSettings, found: dict[tuple[str, tuple[Any, ...]], dict[s
     families = [family_label(f, s) for f in s.families]
     cells_out = []
     for cell in expected_cells(s):
-        key = key_of(cell)
-        per = {f: found.get((f, key)) for f in families}
+        per = {f"{f}{SEP}{a}" if a else f: found.get((f, key_of(cell, a)))
+               for f in families for a in assignments_of(cell, s)}
         any_cell = next((c for c in per.values() if c is not None), None)
         entry = {"N": cell.N, "requirement": cell.requirement, "channels": cell.channels, "rho": cell.rho, "H": cell.H,
                  "scenario": None if any_cell is None else any_cell["scenario"],
@@ -164,8 +176,10 @@ def plan_report(s: PlanSettings, found: dict[tuple[str, tuple[Any, ...]], dict[s
             rows = [{"N": c["N"], "answer": c["answers"][repr(float(cap))]} for c in group]
             fewest.append({"requirement": req, "channels": k, "rho": rho, "H": h, "cap_s": float(cap),
                            **fewest_uavs(rows, tuple(n for n in s.uavs if n >= k))})
-    missing = sorted({f"{f}/{c['N']}" for c in cells_out for f, n in c["fronts"].items() if n is None})
+    missing = sorted({f"{f}/{c['N']}/{c['requirement']}/{c['channels']}/{c['rho']}/{c['H']}"
+                      for c in cells_out for f, n in c["fronts"].items() if n is None})
     return {"name": s.name, "requirement": s.requirement, "unit": "dB" if s.requirement == "snr" else "bit/s/Hz",
             "uavs": list(s.uavs), "requirements": list(s.requirements), "channels": list(s.channels),
             "rho": list(s.rho), "H": list(s.H), "caps_s": [float(c) for c in s.caps], "families": families,
+            "assignments": s.assignments,
             "cells": cells_out, "fewest_uavs": fewest, "missing_cells": len(missing)}

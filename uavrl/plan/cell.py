@@ -94,7 +94,7 @@ def summary(phys: Physics, cell: CellSettings, spec: Any) -> dict[str, Any]:
     sc = phys.scenario
     return {
         "cell": {"N": cell.N, "mode": cell.mode, "requirement": cell.requirement, "channels": cell.channels,
-                 "rho": cell.rho, "H": cell.H},
+                 "rho": cell.rho, "H": cell.H, "assignment": cell.assignment},
         "scenario": {"gamma_db": sc.gamma_db, "threshold": sc.threshold,
                      "channels": None if sc.channels is None else list(sc.channels), "n_channels": sc.n_channels,
                      "gamma_eff_db": 10.0 * float(np.log10(sc.gamma_eff)), "coverage_radius_m": sc.coverage_radius},

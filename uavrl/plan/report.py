@@ -24,7 +24,8 @@ def _cell_text(a: dict[str, Any] | None) -> str:
         return ""
     if a["status"] == "found":
         mark = "†" if a.get("within_flight_limits") is False else ""
-        return f"{a['avg_power_w']:.2f}{mark} ({a['family'].split('_')[0][0]})"
+        name, _, assignment = a["family"].partition(" ")
+        return f"{a['avg_power_w']:.2f}{mark} ({name.split('_')[0][0]}{' ' + assignment if assignment else ''})"
     return SYMBOL[a["status"]]
 
 

@@ -18,6 +18,9 @@ from uavrl.experiment import CurveConfig, seed_setting
 from uavrl.settings import Settings, setting
 
 MODES = ("snr", "rate")
+ASSIGNMENTS = ("roundrobin", "all")
+MAX_ENUMERATED = 7
+"""The largest fleet whose channel partitions ``plan.assignments=all`` enumerates (Bell(7) = 877)."""
 CELL_KEYS = ("N", "rho", "H", "gamma_db", "threshold", "channels")
 """The scenario keys a cell sets (``scenario.<key>`` on a plan's command line is refused)."""
 
@@ -58,6 +61,9 @@ class PlanSettings(Settings):
     families: tuple[str, ...] = setting(default_factory=tuple, doc="trajectory families ([]: every registered one)")
     search_tau: bool = setting(True, doc="search the flight period tau with each family's own parameters "
                                          "(P1/P2 as eqs. 12 and 15 state them)")
+    assignments: str = setting("roundrobin", choices=ASSIGNMENTS,
+                               doc="roundrobin: UAV i on channel i mod K | all: every partition of the N UAVs into "
+                                   "K channels is a design (N <= 7), the least power over them answers")
 
     def check(self) -> None:
         from uavrl.errors import check_choice
@@ -79,6 +85,9 @@ class PlanSettings(Settings):
         object.__setattr__(self, "families", fams)
         if self.uavs[-1] > MAX_UAVS:
             raise ConfigError(f"plan.uavs={list(self.uavs)}: allowed fleets of 1 .. {MAX_UAVS} UAVs")
+        if self.assignments == "all" and self.uavs[-1] > MAX_ENUMERATED:
+            raise ConfigError(f"plan.assignments=all enumerates the channel partitions of fleets up to "
+                              f"{MAX_ENUMERATED} UAVs; plan.uavs={list(self.uavs)}: allowed N <= {MAX_ENUMERATED}")
         unused = [k for k in self.channels if k > self.uavs[-1]]
         if unused:
             raise ConfigError(f"plan.channels={list(self.channels)}: K={unused[0]} channels exceed every fleet of "
@@ -102,8 +111,18 @@ class CellSettings(Settings):
                             le=MAX_UAVS, integer=True)
     rho: float = setting(4000.0, doc="cell radius", unit="m", ge=1.0, le=1e7)
     H: float = setting(100.0, doc="UAV altitude", unit="m", ge=0.0, le=1e5)
+    assignment: str = setting("", doc="'': UAV i on channel i mod K | N digits, a partition into K channels in "
+                                      "restricted-growth form (first 0, each new channel the next label), e.g. 00111")
 
     def check(self) -> None:
+        a = self.assignment
+        if a and not (len(a) == self.N and a.isdigit() and a[0] == "0"
+                      and all(int(c) <= max(map(int, a[:i])) + 1 for i, c in enumerate(a) if i)
+                      and len(set(a)) == self.channels):
+            raise ConfigError(f"cell.assignment={a!r}: allowed '' or {self.N} digits naming a partition into "
+                              f"cell.channels={self.channels} channels in restricted-growth form (first 0, each new "
+                              "channel the next label), e.g. " + "".join(str(min(i, max(self.channels - 1, 0)))
+                                                                          for i in range(self.N)))
         if self.channels > self.N:
             raise ConfigError(f"cell.channels={self.channels} with cell.N={self.N}: allowed 0 (each UAV its own "
                               f"channel) or 1 .. {self.N} channels (at most as many channels as UAVs)")
@@ -115,12 +134,17 @@ class CellSettings(Settings):
         """How reports and errors name the cell."""
         unit = "dB" if self.mode == "snr" else "bit/s/Hz"
         k = "own channels" if self.channels == 0 else f"{self.channels} channel(s)"
+        if self.assignment:
+            k += f" [{self.assignment}]"
         return f"cell N={self.N}, {self.requirement:g} {unit}, {k}, rho={self.rho:g} m, H={self.H:g} m"
 
     def scenario_values(self) -> dict[str, Any]:
         """The ``scenario.*`` values of this cell: N, rho, H, the channel labels, the threshold mode and
         gamma_db (mode rate: the gamma of K = N channels at rate r, 10 log10(2^(r N) - 1))."""
-        channels = None if self.channels in (0, self.N) else [i % self.channels for i in range(self.N)]
+        if self.assignment:
+            channels = [int(c) for c in self.assignment]
+        else:
+            channels = None if self.channels in (0, self.N) else [i % self.channels for i in range(self.N)]
         if self.mode == "snr":
             gamma_db = self.requirement
         else:
@@ -138,3 +162,21 @@ class PlanConfig(CurveConfig):
     plan: Any = None
     cell: CellSettings = setting(default_factory=CellSettings, doc="the cell this job plans")
     seed: int = seed_setting()
+
+
+def partitions(n: int, k: int) -> list[str]:
+    """Every partition of UAVs 0..n-1 into exactly ``k`` channels, as restricted-growth strings (the
+    first UAV on channel 0, each new channel the next label): Stirling S(n, k) of them."""
+    out: list[str] = []
+
+    def grow(prefix: list[int], top: int) -> None:
+        if len(prefix) == n:
+            if top + 1 == k:
+                out.append("".join(map(str, prefix)))
+            return
+        for c in range(min(top + 2, k)):
+            grow([*prefix, c], max(top, c))
+
+    if 1 <= k <= n:
+        grow([0], 0)
+    return out
