@@ -162,6 +162,7 @@ def test_impossible_numbers_in_a_cell_are_refused(edit, needle):
     (["resume=/tmp"], "continues its own jobs"),
     (["plan.requirements=[40]", "plan.uavs=[2]"], "no ground point reaches the SNR threshold"),
     (["plan.rho=[0.5]"], "plan.rho"),
+    (["plan.assignments=all"], "plan.assignments=all enumerates"),
 ])
 def test_bad_plans_are_refused_with_one_line_writing_nothing(tmp_path, capsys, args, needle):
     from uavrl.plan.__main__ import main
@@ -251,3 +252,50 @@ def test_the_quick_preset_within_five_minutes(tmp_path):
         for a in c["answers"].values():
             if a["status"] == "found":
                 assert a["avg_power_w"] >= c["floor_w"]
+
+
+# ---- channel assignments as a design variable ---------------------------------------------------------
+STIRLING = {(4, 2): 7, (5, 1): 1, (5, 2): 15, (5, 3): 25, (5, 4): 10, (5, 5): 1, (6, 3): 90, (7, 4): 350}
+
+
+@pytest.mark.parametrize("n, k", sorted(STIRLING))
+def test_partitions_are_every_partition_once(n, k):
+    from uavrl.plan.settings import partitions
+
+    got = partitions(n, k)
+    assert len(got) == STIRLING[(n, k)]  # Stirling numbers of the second kind
+    blocks = {frozenset(frozenset(i for i, c in enumerate(a) if c == label) for label in set(a)) for a in got}
+    assert len(blocks) == len(got)  # no two strings are the same partition
+    for a in got:
+        assert len(a) == n and len(set(a)) == k
+        CellSettings(N=n, channels=k, assignment=a)  # each is a valid cell
+
+
+@pytest.mark.parametrize("assignment, k", [("0101", 2), ("10", 2), ("0120", 2), ("0011", 3), ("00a", 2)])
+def test_a_bad_assignment_is_refused(assignment, k):
+    n = len(assignment) if assignment != "0101" else 3
+    with pytest.raises(ConfigError, match="cell.assignment"):
+        CellSettings(N=n, channels=k, assignment=assignment)
+
+
+def test_with_every_assignment_the_cheapest_partition_answers_and_is_named():
+    from uavrl.plan.assemble import key_of, plan_report
+    from uavrl.plan.settings import PlanSettings
+
+    s = PlanSettings(uavs=(3,), requirements=(0.1,), channels=(2,), caps=(50.0,), families=("oval",),
+                     assignments="all", search_tau=False)
+    base = CellSettings(N=3, channels=2)
+    powers = {"001": 130.0, "010": 120.0, "011": 125.0}
+    found = {}
+    for a, p in powers.items():
+        c = cell([row(40.0, p)], n=3)
+        c["cell"].update(channels=2, assignment=a)
+        c["scenario"] = {"channels": [int(x) for x in a]}
+        found[("oval", key_of(base, a))] = c
+    report = plan_report(s, found)
+    got = report["cells"][0]["answers"]["50.0"]
+    assert got["status"] == "found" and got["avg_power_w"] == 120.0
+    assert got["family"] == "oval 010" and got["channel_labels"] == [0, 1, 0]
+    del found[("oval", key_of(base, "011"))]
+    assert plan_report(s, found)["cells"][0]["answers"]["50.0"]["status"] == "missing"
+    assert plan_report(s, found)["missing_cells"] == 1

@@ -24,7 +24,7 @@ from uavrl.errors import ConfigError
 from uavrl.orchestrator import Phase
 from uavrl.physics import CURVES
 from uavrl.plan import cell as cell_job
-from uavrl.plan.assemble import CELLS, expected_cells, family_label, load_cells, plan_report
+from uavrl.plan.assemble import CELLS, assignments_of, expected_cells, family_label, key_of, load_cells, plan_report
 from uavrl.plan.report import gaps, markdown, plot_heatmaps
 from uavrl.plan.settings import CELL_KEYS, PlanSettings, partitions
 from uavrl.runs import RunFolder, check_writable_folder, refuse_foreign
@@ -93,6 +93,13 @@ def phases(s: PlanSettings, job_argv: list[str]) -> list[Phase]:
     return out
 
 
+def finished(out: Path, s: PlanSettings) -> int:
+    """How many of the plan's (family, cell) jobs have finished (their cell.json checked)."""
+    want = {(family_label(f, s), key_of(c, a)) for f in s.families for c in expected_cells(s)
+            for a in assignments_of(c, s)}
+    return len(want & set(load_cells(out)))
+
+
 def _main(argv: list[str]) -> int:
     if any(a in ("-h", "--help") for a in argv):
         from uavrl.app import print_help
@@ -112,7 +119,7 @@ def _main(argv: list[str]) -> int:
     # the jobs get every override but the plan's own lists (they choose cells, not what a cell computes)
     job_argv = [a for a in argv if not a.split("=", 1)[0].lstrip("+~").startswith("plan.")]
     todo = phases(s, job_argv)
-    done = len([k for k in load_cells(out) if k[0] in {family_label(f, s) for f in s.families}])  # checked first
+    done = finished(out, s)  # every cell already there is checked first
     n, error = orchestrator.validate(todo, launcher)
     if error is not None:
         raise ConfigError(f"{error} (nothing was run)")
@@ -127,6 +134,8 @@ def _main(argv: list[str]) -> int:
         try:
             for phase in todo:
                 code = orchestrator.run_here(phase, launcher)
+                bar.n = min(n, finished(out, s))  # jobs a launcher ran in other processes count too
+                bar.refresh()
                 if code:
                     print(f"{PROG}: phase {phase.name} stopped (exit {code}); finished cells are kept: run the same "
                           "command again to continue", file=sys.stderr)
