@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 PKG = Path(__file__).resolve().parent.parent / "uavrl"
-ENTRY_POINTS = ("evaluate", "train", "scan", "optimize", "compare", "frontier", "paper_check", "bench", "reproduce")
+ENTRY_POINTS = ("evaluate", "train", "scan", "optimize", "compare", "frontier", "paper_check", "bench", "reproduce", "plan")
 PHYSICS_MAY_IMPORT = ("uavrl.physics", "uavrl.errors", "uavrl.settings", "uavrl.registry")
 
 

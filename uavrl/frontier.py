@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import sys
 from dataclasses import dataclass
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -20,22 +19,11 @@ from omegaconf import DictConfig
 
 from uavrl import app
 from uavrl.config import settings
-from uavrl.experiment import CurveConfig, Physics, build_physics, check_searchable, seed_setting
-from uavrl.physics import CoverageSpec
-from uavrl.solvers.front import ParetoSettings, Points, dense_front, evaluator, nsga2_front
-from uavrl.physics.flight import check_flight_dt
-from uavrl.physics.coverage import resolve_backend, window_length
-from uavrl.resources import (
-    FIGURE_BYTES,
-    RUN_FILES_BYTES,
-    Limits,
-    Outputs,
-    batch_that_fits,
-    check_evaluation,
-    check_memory,
-    check_time,
-    resolution_of,
-)
+from uavrl.experiment import CurveConfig, build_physics, seed_setting
+from uavrl.solvers.front import FrontPlan as Plan
+from uavrl.solvers.front import compute_front, front_plan
+from uavrl.physics.coverage import window_length
+from uavrl.resources import FIGURE_BYTES, RUN_FILES_BYTES, Outputs
 from uavrl.runs import RunFolder
 
 
@@ -47,63 +35,9 @@ class FrontierConfig(CurveConfig):
     seed: int = seed_setting()
 
 
-@dataclass
-class Plan:
-    phys: Physics
-    pareto: ParetoSettings
-    seed: int
-    batch: int
-    total: int
-    limits: Limits | None = None
-    spec: CoverageSpec | None = None
-    """The resolution the front is computed at (None: the report resolution ``coverage.*``)."""
-
-    @property
-    def resolution(self) -> CoverageSpec:
-        return self.phys.coverage if self.spec is None else self.spec
-
-
 def prepare(cfg: DictConfig) -> Plan:
     root = settings(FrontierConfig, cfg, "")
     return front_plan(cfg, build_physics(cfg), root.seed)
-
-
-def front_plan(cfg: DictConfig, phys: Physics, seed: int, spec: CoverageSpec | None = None) -> Plan:
-    """The front of ``phys``'s searched parameters under ``pareto.*`` and ``limits.*`` at resolution
-    ``spec`` (None: ``coverage.*``), its memory and time checked; ConfigError (one line) when it does
-    not fit."""
-    check_searchable(phys)
-    s = settings(ParetoSettings, cfg.pareto, "pareto")
-    limits = settings(Limits, cfg.limits, "limits")
-    at = phys.coverage if spec is None else spec
-    backend = resolve_backend(at.backend, phys.device, phys.scenario.N)
-    res = resolution_of(phys.curve, at, phys.energy, phys.extremes())
-    check_evaluation(res, limits, backend, {"coverage.dt": at.dt, "coverage.grid_n": at.grid_n,
-                                            "energy.dt": phys.energy.dt, "curve.tau": phys.longest_tau()})
-    check_flight_dt(phys.curve, phys.flight, phys.extremes())
-    dim = phys.space.dim  # the searched parameters (curve.search)
-    total = s.n**dim if s.method == "dense" else s.evaluations
-    per_design = 8.0 * (2 * phys.curve.dim + 4)  # its parameters (grid and record), T_max, power, front index
-    if s.method == "dense":
-        fit = int((limits.memory_bytes() / per_design) ** (1 / dim))
-        check_memory(total * per_design, limits, f"a dense front of {s.n}^{dim} designs",
-                     f"use pareto.n <= {fit}")
-    else:  # every evaluation is kept; NSGA-II's sorting compares parents and offspring pairwise
-        check_memory(total * per_design + 8.0 * (2 * s.pop_size) ** 2, limits,
-                     f"NSGA-II with pareto.pop_size={s.pop_size}, pareto.evaluations={s.evaluations}",
-                     "use a smaller pareto.pop_size / pareto.evaluations")
-    check_time(total, res, limits, f"the {s.method} front ({total} designs at {at.grid_n}^2 points, dt {at.dt:g} s)",
-               "use a smaller pareto.n / pareto.evaluations or a coarser resolution")
-    return Plan(phys, s, seed, batch_that_fits(res, limits, backend, s.batch), total, limits, spec)
-
-
-def compute_front(plan: Plan, progress: Callable[[int], None] | None = None) -> Points:
-    """Every design the front's method evaluates (:class:`Points`; its front is ``points.front()``)."""
-    p, s = plan.phys, plan.pareto
-    evaluate = evaluator(p.curve, p.energy, plan.resolution, p.device, plan.batch, progress, p.flight)
-    if s.method == "dense":
-        return dense_front(p.space, s.n, evaluate)
-    return nsga2_front(p.space, s, evaluate, plan.seed)
 
 
 FRONT_POINT_BYTES = 512

@@ -114,3 +114,11 @@ def check_own_sweeps(prog: str, argv: list[str], preset: str, lists: str) -> Non
     swept = [a for a in argv if not a.startswith("-") and is_sweep_override(a)]
     if swept:
         raise ConfigError(f"{swept[0]}: {prog} sweeps {lists} itself; set those lists instead")
+
+
+def split_flags(argv: list[str]) -> tuple[list[str], list[str], bool]:
+    """A program's command line as (its overrides, the launcher's overrides ``hydra/launcher=`` and
+    ``hydra.launcher.*``, passed to every phase; whether ``--validate-only`` was given)."""
+    validate_only = "--validate-only" in argv
+    launcher = [a for a in argv if a.startswith(("hydra/launcher=", "hydra.launcher."))]
+    return [a for a in argv if a != "--validate-only" and a not in launcher], launcher, validate_only

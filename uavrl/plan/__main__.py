@@ -106,10 +106,7 @@ def _main(argv: list[str]) -> int:
 
         print_help(__doc__ or "", "plan")
         return 0
-    validate_only = "--validate-only" in argv
-    argv = [a for a in argv if a != "--validate-only"]
-    launcher = [a for a in argv if a.startswith(("hydra/launcher=", "hydra.launcher."))]
-    argv = [a for a in argv if a not in launcher]
+    argv, launcher, validate_only = orchestrator.split_flags(argv)
     check_argv(argv)
     cfg = compose("plan", argv)
     s = settings(PlanSettings, cfg.plan, "plan")

@@ -23,15 +23,13 @@ from uavrl import app
 from uavrl.config import settings
 from uavrl.errors import ConfigError
 from uavrl.experiment import Physics, build_physics
-from uavrl.frontier import Plan as FrontPlan
-from uavrl.frontier import compute_front, front_plan
 from uavrl.physics.bounds import covering_bound
 from uavrl.physics.coverage import resolve_backend, window_length
 from uavrl.plan.settings import CellSettings, PlanConfig, PlanSettings
 from uavrl.resources import RUN_FILES_BYTES, Outputs, batch_that_fits, check_evaluation, check_time, resolution_of
 from uavrl.runs import RunFolder
 from uavrl.physics import evaluate_designs
-from uavrl.solvers.front import readings
+from uavrl.solvers.front import FrontPlan, compute_front, front_plan, readings
 
 CELL_FILE = "cell.json"
 POINT_BYTES = 512

@@ -36,14 +36,12 @@ def _main(argv: list[str]) -> int:
 
         print_help(__doc__ or "", "reproduce")
         return 0
-    validate_only = "--validate-only" in argv
-    argv = [a for a in argv if a != "--validate-only"]
-    launcher = [a for a in argv if a.startswith(("hydra/launcher=", "hydra.launcher."))]
+    argv, launcher, validate_only = orchestrator.split_flags(argv)
     searchpath = [a for a in argv if a.startswith("hydra.searchpath=")]  # a plugin's configs, for every phase
     try:
         if any(a in ("-m", "--multirun") for a in argv):
             raise ConfigError("uavrl.reproduce runs its own sweeps: leave out -m (pick the preset with reproduce=...)")
-        cfg = compose("reproduce", [a for a in argv if a not in launcher])
+        cfg = compose("reproduce", argv)
         launcher += searchpath
         root = settings(ReproduceConfig, cfg, "")
         s = settings(ReproduceSettings, cfg.reproduce, "reproduce")

@@ -30,7 +30,10 @@ from uavrl.errors import ConfigError
 from uavrl.settings import Settings, setting
 
 if TYPE_CHECKING:
-    from uavrl.experiment import SearchSpace
+    from omegaconf import DictConfig
+
+    from uavrl.experiment import Physics, SearchSpace
+    from uavrl.resources import Limits
 
 
 @dataclass(frozen=True)
@@ -145,6 +148,68 @@ def nsga2_front(space: SearchSpace, s: ParetoSettings, evaluate: Evaluate, seed:
 
     minimize(TradeOff(), NSGA2(pop_size=s.pop_size), ("n_eval", s.evaluations), seed=seed, verbose=False)
     return Points(*(np.concatenate(c) for c in zip(*seen)))
+
+
+@dataclass
+class FrontPlan:
+    """A front to compute: the physics, ``pareto.*``, the seed, the batch, how many designs, the limits."""
+
+    phys: Physics
+    pareto: ParetoSettings
+    seed: int
+    batch: int
+    total: int
+    limits: Limits | None = None
+    spec: CoverageSpec | None = None
+    """The resolution the front is computed at (None: the report resolution ``coverage.*``)."""
+
+    @property
+    def resolution(self) -> CoverageSpec:
+        return self.phys.coverage if self.spec is None else self.spec
+
+
+def front_plan(cfg: DictConfig, phys: Physics, seed: int, spec: CoverageSpec | None = None) -> FrontPlan:
+    """The front of ``phys``'s searched parameters under ``pareto.*`` and ``limits.*`` at resolution
+    ``spec`` (None: ``coverage.*``), its memory and time checked; ConfigError (one line) when it does
+    not fit."""
+    from uavrl.config import settings
+    from uavrl.experiment import check_searchable
+    from uavrl.physics.coverage import resolve_backend
+    from uavrl.physics.flight import check_flight_dt
+    from uavrl.resources import Limits, batch_that_fits, check_evaluation, check_memory, check_time, resolution_of
+
+    check_searchable(phys)
+    s = settings(ParetoSettings, cfg.pareto, "pareto")
+    limits = settings(Limits, cfg.limits, "limits")
+    at = phys.coverage if spec is None else spec
+    backend = resolve_backend(at.backend, phys.device, phys.scenario.N)
+    res = resolution_of(phys.curve, at, phys.energy, phys.extremes())
+    check_evaluation(res, limits, backend, {"coverage.dt": at.dt, "coverage.grid_n": at.grid_n,
+                                            "energy.dt": phys.energy.dt, "curve.tau": phys.longest_tau()})
+    check_flight_dt(phys.curve, phys.flight, phys.extremes())
+    dim = phys.space.dim  # the searched parameters (curve.search)
+    total = s.n**dim if s.method == "dense" else s.evaluations
+    per_design = 8.0 * (2 * phys.curve.dim + 4)  # its parameters (grid and record), T_max, power, front index
+    if s.method == "dense":
+        fit = int((limits.memory_bytes() / per_design) ** (1 / dim))
+        check_memory(total * per_design, limits, f"a dense front of {s.n}^{dim} designs",
+                     f"use pareto.n <= {fit}")
+    else:  # every evaluation is kept; NSGA-II's sorting compares parents and offspring pairwise
+        check_memory(total * per_design + 8.0 * (2 * s.pop_size) ** 2, limits,
+                     f"NSGA-II with pareto.pop_size={s.pop_size}, pareto.evaluations={s.evaluations}",
+                     "use a smaller pareto.pop_size / pareto.evaluations")
+    check_time(total, res, limits, f"the {s.method} front ({total} designs at {at.grid_n}^2 points, dt {at.dt:g} s)",
+               "use a smaller pareto.n / pareto.evaluations or a coarser resolution")
+    return FrontPlan(phys, s, seed, batch_that_fits(res, limits, backend, s.batch), total, limits, spec)
+
+
+def compute_front(plan: FrontPlan, progress: Callable[[int], None] | None = None) -> Points:
+    """Every design the front's method evaluates (:class:`Points`; its front is ``points.front()``)."""
+    p, s = plan.phys, plan.pareto
+    evaluate = evaluator(p.curve, p.energy, plan.resolution, p.device, plan.batch, progress, p.flight)
+    if s.method == "dense":
+        return dense_front(p.space, s.n, evaluate)
+    return nsga2_front(p.space, s, evaluate, plan.seed)
 
 
 def hypervolume(tmax: np.ndarray, power: np.ndarray, ref: tuple[float, float]) -> float:
