@@ -173,6 +173,15 @@ def test_bad_plans_are_refused_with_one_line_writing_nothing(tmp_path, capsys, a
     assert not out.exists()
 
 
+def test_validate_only_checks_every_job_and_writes_nothing(tmp_path, capsys):
+    from uavrl.plan.__main__ import main
+
+    out = tmp_path / "plan"
+    assert main([f"plan.dir={out}", *TINY, "--validate-only"]) == 0
+    assert "4 cell job(s) valid" in capsys.readouterr().err
+    assert not out.exists()
+
+
 def test_a_folder_that_is_not_a_plans_is_refused(tmp_path):
     out = tmp_path / "plan"
     out.mkdir()
@@ -226,6 +235,12 @@ def test_a_tiny_plan_end_to_end_resumes_only_missing_cells(tmp_path):
     assert p.stderr.count("nothing to do") == 3
     assert all(f.stat().st_mtime_ns == t for f, t in stamps.items())
     assert json.loads((out / "plan.json").read_text())["cells"] == report["cells"]
+
+    # the caps choose what is reported, not what a cell computes: new caps reuse every cell
+    caps = [a for a in TINY if not a.startswith("plan.caps=")] + ["plan.caps=[0,50,1000]"]
+    p = plan(f"plan.dir={out}", *caps, cwd=tmp_path)
+    assert p.returncode == 0 and p.stderr.count("nothing to do") == 4, p.stderr[-3000:]
+    assert set(json.loads((out / "plan.json").read_text())["cells"][0]["answers"]) == {"0.0", "50.0", "1000.0"}
 
     # other physics in the same folder is refused before anything runs
     refused(plan(f"plan.dir={out}", *TINY, "scenario.gamma0_db=71", cwd=tmp_path), "another experiment")
