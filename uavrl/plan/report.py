@@ -123,7 +123,8 @@ def plot_heatmaps(out: Path, report: dict[str, Any]) -> list[str]:
                 ax.add_patch(Rectangle((x - 0.5, y - 0.5), 1, 1, facecolor=face, edgecolor="white",
                                        hatch="xxx" if a["status"] == "certified_infeasible" else None))
                 if a["status"] == "found":
-                    ax.text(x, y, _short(a["avg_power_w"]), ha="center", va="center", fontsize=6,
+                    dagger = "†" if a.get("within_flight_limits") is False else ""
+                    ax.text(x, y, _short(a["avg_power_w"]) + dagger, ha="center", va="center", fontsize=6,
                             color="white" if norm(a["avg_power_w"]) < 0.6 else "black")
                 elif a["status"] == "not_found":
                     ax.text(x, y, "–", ha="center", va="center", fontsize=8)
@@ -139,7 +140,7 @@ def plot_heatmaps(out: Path, report: dict[str, Any]) -> list[str]:
         sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
         fig.colorbar(sm, ax=axes, shrink=0.8, label="least average power [W]")
         fig.suptitle(f"least average power, ρ = {rho:g} m, H = {h:g} m\n"
-                     "hatched: certified infeasible · grey –: not found", fontsize=9)
+                     "hatched: certified infeasible · grey –: not found · †: outside the flight limits", fontsize=9)
         name = f"plan_rho{rho:g}_H{h:g}.png"
         save_figure(fig, out / name)
         plt.close(fig)
