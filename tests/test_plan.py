@@ -219,7 +219,15 @@ def test_a_tiny_plan_end_to_end_resumes_only_missing_cells(tmp_path):
     assert all(isinstance(r["flight"]["within_limits"], bool) for v in cells.values() for r in v["validated"])
     flagged = [a for c in report["cells"] for a in c["answers"].values()
                if a["status"] == "found" and a["within_flight_limits"] is False]
+    for v in cells.values():  # the scenario in force, as cell.json states it (0.1 dB, Table 1)
+        assert v["scenario"]["gamma_eff_db"] == pytest.approx(0.1, abs=1e-12)
+        assert v["scenario"]["coverage_radius_m"] == pytest.approx(math.sqrt(1e7 / 10 ** 0.01 - 1e4), rel=1e-12)
+        assert v["floor_w"] == pytest.approx(FLOOR, rel=1e-12)
     md = (out / "PLAN.md").read_text()
+    for c in report["cells"]:  # every found answer's power is in its table, as PLAN.md prints it
+        a = c["answers"]["100.0"]
+        if a["status"] == "found":
+            assert f"| {a['avg_power_w']:.2f}" in md
     assert "## The fewest UAVs" in md and "✗ certified" in md and "(N ≤ 3 certified impossible)" in md
     assert md.count("†") == len(flagged) + 1  # one per flagged answer, and the legend
     png = out / "plan_rho4000_H100.png"
