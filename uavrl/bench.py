@@ -147,14 +147,17 @@ def worker(curve: str, grid_n: int, dt: float, batch: int, backend: str, min_tim
             evaluate_designs(c, params, EnergySpec(), spec)
 
     once()  # warm-up
-    reps, t0 = 0, time.perf_counter()
-    while True:
+    calls, t0 = [], time.perf_counter()
+    while True:  # the whole window, however many calls: on a shared machine a short one is mostly noise
+        t1 = time.perf_counter()
         once()
-        reps += 1
+        calls.append(time.perf_counter() - t1)
         elapsed = time.perf_counter() - t0
-        if elapsed >= min_time or reps >= 50:
+        if elapsed >= min_time:
             break
+    reps = len(calls)
     return {"evals_per_s": batch * reps / elapsed, "reps": reps, "seconds": elapsed,
+            "median_call_ms": 1e3 * sorted(calls)[reps // 2],
             "peak_rss_mb": _rss_mb(), "rss_before_mb": base_rss,
             "kernel_threads": native.LAST_WORK.get("threads") if backend == "native" else None}
 

@@ -545,7 +545,9 @@ def coverage(curve: Curve, params: Tensor, spec: CoverageSpec, device: str | tor
                 p, m = outage_maps(xy, points.to(device), s.coverage_radius_sq, spec.dt, spec.window == "steady",
                                    backend=spec.backend, threads=spec.threads)
             pc[idx], tmax[idx] = p.cpu().to(torch.float64), m.cpu().to(torch.float64)
-            lost = ~torch.isfinite(xy).flatten(1).all(-1).cpu()  # a position the physics cannot place
+            # a position the physics cannot place: the largest |coordinate| is NaN or inf (amax
+            # propagates NaN; one pass instead of a boolean copy of every position)
+            lost = ~torch.isfinite(xy.flatten(1).abs().amax(-1)).cpu()
             if lost.any():
                 pc[idx[lost]] = tmax[idx[lost]] = float("nan")
     tmax = torch.minimum(tmax, lengths[:, None])

@@ -17,8 +17,9 @@
  * decided block gives what the brute force's own test d^2 <= R^2 gives on each of its samples.
  * A point walks the blocks in time order: a block that some UAV covers throughout is covered, one
  * that every UAV misses is in outage, otherwise its children are walked with only the UAVs not
- * yet ruled out; at the last level each sample is tested exactly (d^2 <= R^2). At the top level
- * short runs of grid points (tiles) are first tested as one disk around their centre. */
+ * yet ruled out; at the last level each sample is tested exactly (d^2 <= R^2), a chunk of samples
+ * per UAV at a time. At the top two levels short runs of grid points (tiles) are first tested as one
+ * disk around their centre (see tile_walk). */
 #include <float.h>
 #include <math.h>
 #include <stdint.h>
@@ -129,16 +130,30 @@ static void walk(Walk *w, int64_t l, int64_t k, uint64_t live)
             walk(w, l + 1, j, near);
         return;
     }
-    for (int64_t t = t0; t < t1; t++)
-        for (uint64_t m = near; m; m &= m - 1) {
-            const double *u = w->xy + ((int64_t)__builtin_ctzll(m) * w->T + t) * 2;
-            const double dx = w->px - u[0], dy = w->py - u[1];
-            w->sample_tests++;
-            if (dx * dx + dy * dy <= w->radius_sq) {
-                cover(&w->runs, t, t);
-                break;
+    /* the samples of the block in chunks of up to 64: a bit per sample, set when some UAV of
+     * `near` covers it; each UAV tests the whole chunk (a loop the compiler vectorises) */
+    for (int64_t c0 = t0; c0 < t1; c0 += 64) {
+        const int64_t len = t1 - c0 < 64 ? t1 - c0 : 64;
+        const uint64_t full = len == 64 ? ~(uint64_t)0 : (((uint64_t)1 << len) - 1);
+        uint64_t hit = 0;
+        for (uint64_t m = near; m && hit != full; m &= m - 1) {
+            const double *u = w->xy + ((int64_t)__builtin_ctzll(m) * w->T + c0) * 2;
+            uint64_t got = 0;
+            for (int64_t i = 0; i < len; i++) {
+                const double dx = w->px - u[2 * i], dy = w->py - u[2 * i + 1];
+                got |= (uint64_t)(dx * dx + dy * dy <= w->radius_sq) << i;
             }
+            w->sample_tests += len;
+            hit |= got;
         }
+        while (hit) { /* each run of covered samples, in time order */
+            const int a = __builtin_ctzll(hit);
+            const uint64_t rest = ~(hit >> a);
+            const int n = rest ? __builtin_ctzll(rest) : 64 - a;
+            cover(&w->runs, c0 + a, c0 + a + n - 1);
+            hit = a + n >= 64 ? 0 : hit & ~((((uint64_t)1 << n) - 1) << a);
+        }
+    }
 }
 
 /* Cuts the P points into tiles: runs of consecutive points with the same y whose x spread is at
@@ -179,6 +194,56 @@ static void finish(const Runs *w, int64_t T, int wrap, int32_t *count, int32_t *
     }
     *count = (int32_t)w->count;
     *longest_out = (int32_t)longest;
+}
+
+#define UAVRL_TILE_LEVELS 2 /* levels a tile walks as one disk before its points walk alone (measured: 1-3) */
+
+/* A tile of G consecutive grid points (centre c, radius rho: every point within rho of c) walks
+ * the block hierarchy as one disk while it is decided or mixed: a block that some UAV covers
+ * throughout for every point of the tile (|c - C| <= R - r - eps - rho) is covered for all of
+ * them, one that every UAV misses for every point (|c - C| > R + r + eps + rho) is in outage for
+ * all; a mixed block of the top level is split into its children, still as a tile; below
+ * UAVRL_TILE_LEVELS (or at the last level) each point walks the mixed block on its own with the
+ * UAVs the tile did not rule out. Every point's samples are still visited in time order. */
+typedef struct {
+    const double *tab;
+    const int64_t *sizes, *offset;
+    int64_t N, T, L;
+    Walk *ws; /* the tile's points */
+    int64_t G;
+    double cx, cy, rho;
+    int64_t tile_tests;
+} TileWalk;
+
+static void tile_walk(TileWalk *tw, int64_t l, int64_t k, uint64_t live)
+{
+    const int64_t S = tw->sizes[l], t0 = k * S, t1 = t0 + S < tw->T ? t0 + S : tw->T;
+    const double *e = tw->tab + tw->offset[l] + k * tw->N * REC;
+    uint64_t near = 0;
+    for (uint64_t m = live; m; m &= m - 1) {
+        const int n = __builtin_ctzll(m);
+        const double *f = e + n * REC;
+        const double dx = tw->cx - f[CX], dy = tw->cy - f[CY], d2 = dx * dx + dy * dy;
+        const double in = f[R_IN] - tw->rho, ou = f[R_OUT] + tw->rho;
+        tw->tile_tests++;
+        if (in > 0.0 && d2 <= in * in) {
+            for (int64_t g = 0; g < tw->G; g++)
+                cover(&tw->ws[g].runs, t0, t1 - 1);
+            return;
+        }
+        if (d2 <= ou * ou)
+            near |= (uint64_t)1 << n;
+    }
+    if (!near)
+        return;
+    if (l + 1 < tw->L && l + 1 < UAVRL_TILE_LEVELS) {
+        const int64_t c = tw->sizes[l + 1];
+        for (int64_t j = t0 / c; j * c < t1; j++)
+            tile_walk(tw, l + 1, j, near);
+        return;
+    }
+    for (int64_t g = 0; g < tw->G; g++)
+        walk(&tw->ws[g], l, k, near);
 }
 
 /* For flat (design, tile) indices q in [lo, hi): each point's covered sample count and longest
@@ -233,40 +298,23 @@ int uavrl_outage_stats(const double *xy, const double *tab, int64_t per_design, 
             dk[1] = cy;
             dk[2] = G > 1 ? sqrt(rho2) * (1.0 + 1e-9) + 1e-9 : -1.0; /* -1: a single point */
         }
-        const double *top = tab + b * per_design;
-        for (int64_t k = 0; k < K0; k++) {
-            const int64_t t0 = k * sizes[0], t1 = t0 + sizes[0] < T ? t0 + sizes[0] : T;
-            const double *e = top + k * N * REC;
+        TileWalk tw = {tab + b * per_design, sizes, offset, N, T, L, NULL, 0, 0.0, 0.0, 0.0, 0};
+        for (int64_t k = 0; k < K0; k++)
             for (int64_t tile = tl; tile < th; tile++) {
                 const int64_t a = tile_start[tile] - p0, G = tile_start[tile + 1] - tile_start[tile];
-                const double *dk = disk + 3 * (tile - tl), rho = dk[2];
-                uint64_t near = all;
-                if (rho >= 0.0) {
-                    near = 0;
-                    int full = 0;
-                    for (int64_t n = 0; n < N; n++) {
-                        const double *f = e + n * REC;
-                        const double dx = dk[0] - f[CX], dy = dk[1] - f[CY], d2 = dx * dx + dy * dy;
-                        const double in = f[R_IN] - rho, ou = f[R_OUT] + rho;
-                        tile_tests++;
-                        if (in > 0.0 && d2 <= in * in) {
-                            full = 1;
-                            break;
-                        }
-                        if (d2 <= ou * ou)
-                            near |= (uint64_t)1 << n;
-                    }
-                    if (full) {
-                        for (int64_t g = 0; g < G; g++)
-                            cover(&ws[a + g].runs, t0, t1 - 1);
-                        continue;
-                    }
+                const double *dk = disk + 3 * (tile - tl);
+                if (dk[2] < 0.0) { /* a single point walks alone */
+                    walk(&ws[a], 0, k, all);
+                    continue;
                 }
-                if (near)
-                    for (int64_t g = 0; g < G; g++)
-                        walk(&ws[a + g], 0, k, near);
+                tw.ws = ws + a;
+                tw.G = G;
+                tw.cx = dk[0];
+                tw.cy = dk[1];
+                tw.rho = dk[2];
+                tile_walk(&tw, 0, k, all);
             }
-        }
+        tile_tests += tw.tile_tests;
         for (int64_t i = 0; i < np; i++) {
             finish(&ws[i].runs, T, wrap, &count_out[b * P + p0 + i], &longest_out[b * P + p0 + i]);
             bound_tests += ws[i].bound_tests;
