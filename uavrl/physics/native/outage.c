@@ -175,6 +175,35 @@ int64_t uavrl_tiles(const double *points, int64_t P, int64_t max_tile, double rm
     return n;
 }
 
+/* Tiles tl .. th - 1 as disks: a malloc'ed (th - tl, 3) array of centre x, y and radius (m; -1 for
+ * a tile of one point), or NULL out of memory. The radius is rounded up: every point of the tile
+ * lies within it. */
+static double *tile_disks(const double *points, const int64_t *tile_start, int64_t tl, int64_t th)
+{
+    double *disk = malloc((size_t)(th - tl) * 3 * sizeof(double));
+    if (!disk)
+        return NULL;
+    for (int64_t tile = tl; tile < th; tile++) {
+        const int64_t a = tile_start[tile], G = tile_start[tile + 1] - a;
+        double cx = 0.0, cy = 0.0, rho2 = 0.0;
+        for (int64_t g = 0; g < G; g++) {
+            cx += points[2 * (a + g)];
+            cy += points[2 * (a + g) + 1];
+        }
+        cx /= (double)G;
+        cy /= (double)G;
+        for (int64_t g = 0; g < G; g++) {
+            const double dx = points[2 * (a + g)] - cx, dy = points[2 * (a + g) + 1] - cy, d2 = dx * dx + dy * dy;
+            rho2 = d2 > rho2 ? d2 : rho2;
+        }
+        double *dk = disk + 3 * (tile - tl);
+        dk[0] = cx;
+        dk[1] = cy;
+        dk[2] = G > 1 ? sqrt(rho2) * (1.0 + 1e-9) + 1e-9 : -1.0;
+    }
+    return disk;
+}
+
 #define UAVRL_MAX_TILE 64
 
 /* Finishes one point: its count and longest outage (wrapped when wrap != 0) into the outputs. */
@@ -270,33 +299,16 @@ int uavrl_outage_stats(const double *xy, const double *tab, int64_t per_design, 
         const int64_t th = (hi - b * n_tiles) < n_tiles ? hi - b * n_tiles : n_tiles;
         const int64_t p0 = tile_start[tl], np = tile_start[th] - p0;
         Walk *ws = malloc((size_t)np * sizeof(Walk));
-        double *disk = malloc((size_t)(th - tl) * 3 * sizeof(double)); /* tile centre, radius */
+        double *disk = tile_disks(points, tile_start, tl, th);
         if (!ws || !disk) {
             free(ws);
             free(disk);
             return -2;
         }
-        for (int64_t tile = tl; tile < th; tile++) {
-            const int64_t a = tile_start[tile], G = tile_start[tile + 1] - a;
-            double cx = 0.0, cy = 0.0, rho2 = 0.0;
-            for (int64_t g = 0; g < G; g++) {
-                cx += points[2 * (a + g)];
-                cy += points[2 * (a + g) + 1];
-            }
-            cx /= (double)G;
-            cy /= (double)G;
-            for (int64_t g = 0; g < G; g++) {
-                const double px = points[2 * (a + g)], py = points[2 * (a + g) + 1];
-                const Walk w = {xy + b * N * T * 2, tab + b * per_design, sizes, offset, N, T, L,
-                                px, py, radius_sq, {0, -1, -1, 0}, 0, 0};
-                ws[a - p0 + g] = w;
-                const double dx = px - cx, dy = py - cy, d2 = dx * dx + dy * dy;
-                rho2 = d2 > rho2 ? d2 : rho2;
-            }
-            double *dk = disk + 3 * (tile - tl);
-            dk[0] = cx;
-            dk[1] = cy;
-            dk[2] = G > 1 ? sqrt(rho2) * (1.0 + 1e-9) + 1e-9 : -1.0; /* -1: a single point */
+        for (int64_t i = 0; i < np; i++) {
+            const Walk w = {xy + b * N * T * 2, tab + b * per_design, sizes, offset, N, T, L,
+                            points[2 * (p0 + i)], points[2 * (p0 + i) + 1], radius_sq, {0, -1, -1, 0}, 0, 0};
+            ws[i] = w;
         }
         TileWalk tw = {tab + b * per_design, sizes, offset, N, T, L, NULL, 0, 0.0, 0.0, 0.0, 0};
         for (int64_t k = 0; k < K0; k++)
