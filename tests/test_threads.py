@@ -101,7 +101,10 @@ def test_the_memory_policy_reuses_freed_buffers_without_page_faults(monkeypatch)
     for _ in range(20):
         torch.ones(1 << 17, dtype=torch.float64).sum()
     faults = resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before
-    assert faults < 256, faults  # one round's pages at most
+    # At most two rounds' pages (512): a small allocation between rounds can split the freed chunk,
+    # so that one later round grows the heap once (256-257 faults in about one run of five); without
+    # the policy every round faults (5120), with a planted 64 KiB threshold too.
+    assert faults <= 512, faults
 
 
 def test_the_memory_policy_can_be_left_off(monkeypatch):
@@ -109,3 +112,65 @@ def test_the_memory_policy_can_be_left_off(monkeypatch):
 
     monkeypatch.setenv("UAVRL_MALLOC", "default")
     assert allocator.keep_freed_memory.__wrapped__() is False
+
+
+def test_power_beside_coverage_only_where_the_kernel_gets_two_threads(monkeypatch):
+    from uavrl.physics.coverage import power_beside_coverage
+
+    c = make_curve("oval", Scenario())
+    spec = CoverageSpec(grid_n=41, dt=1.0, backend="native")
+    monkeypatch.setattr(native, "default_threads", lambda: 2)
+    monkeypatch.setattr(th, "free_cores", lambda: 2)
+    assert power_beside_coverage(c, 64, spec)
+    monkeypatch.setattr(th, "free_cores", lambda: 1)  # a busy neighbour: one after the other
+    assert not power_beside_coverage(c, 64, spec)
+    monkeypatch.setattr(th, "free_cores", lambda: 2)
+    assert not power_beside_coverage(c, 64, CoverageSpec(grid_n=41, dt=1.0, threads=1))  # a sweep worker's share
+    assert not power_beside_coverage(c, 64, CoverageSpec(grid_n=41, dt=1.0, backend="torch"))
+    assert not power_beside_coverage(c, 1, CoverageSpec(grid_n=5, dt=10.0))  # too little work for two threads
+
+
+@pytest.mark.parametrize("family", ["spiral", "oval"])
+def test_power_beside_coverage_gives_the_same_numbers(monkeypatch, family):
+    # the power on a second thread while the maps are computed: bit for bit what one after the other gives
+    from uavrl.physics import EnergySpec
+
+    c = make_curve(family, Scenario())
+    params = torch.cat([c.default_design()] * 3) * torch.tensor([1.0, 0.9, 0.8]).reshape(3, 1)
+    params[:, c.tau_index] = c.default_design()[0, c.tau_index]
+    params = c.project(params)
+    spec = CoverageSpec(grid_n=31, dt=2.0)
+    got = {}
+    for beside in (False, True):
+        monkeypatch.setattr(th, "power_beside_coverage", lambda work, requested, default, b=beside: b)
+        got[beside] = evaluate_designs(c, params, EnergySpec(), spec)
+    assert torch.equal(got[True].avg_power_w, got[False].avg_power_w)
+    assert torch.equal(got[True].cov.pc, got[False].cov.pc) and torch.equal(got[True].cov.tmax, got[False].cov.tmax)
+
+
+def test_power_beside_coverage_reports_the_power_error_first(monkeypatch):
+    # a family whose power fails while the coverage path fails too: the power's error, as one after the other
+    from uavrl.errors import ConfigError
+    from uavrl.physics import EnergySpec
+    from uavrl.physics import evaluator
+
+    c = make_curve("oval", Scenario())
+    monkeypatch.setattr(th, "power_beside_coverage", lambda work, requested, default: True)
+
+    def broken_power(*args, **kwargs):
+        raise ValueError("the power broke")
+
+    def broken_coverage(*args, **kwargs):
+        raise RuntimeError("the coverage broke")
+
+    monkeypatch.setattr(c, "average_power", broken_power)
+    monkeypatch.setattr(evaluator, "coverage", broken_coverage)
+    with pytest.raises(ValueError, match="the power broke"):
+        evaluate_designs(c, c.default_design(), EnergySpec(), CoverageSpec(grid_n=11, dt=5.0))
+    # an energy step longer than the flight is refused before any map is computed
+    monkeypatch.setattr(c, "average_power", make_curve("oval", Scenario()).average_power)
+    maps = []
+    monkeypatch.setattr(evaluator, "coverage", lambda *args, **kwargs: maps.append(args))
+    with pytest.raises(ConfigError, match="energy.dt"):
+        evaluate_designs(c, c.default_design(), EnergySpec(dt=1e6), CoverageSpec(grid_n=11, dt=5.0))
+    assert maps == []

@@ -98,11 +98,12 @@ def _designs(curve: str, batch: int) -> torch.Tensor:
 
 def _fix_threads() -> None:
     """Switch this process to the fixed thread policy (``POLICIES``): torch keeps its own thread
-    count in the hot path and the kernel runs on every allowed core."""
+    count in the hot path, the kernel runs on every allowed core, the power before the coverage."""
     from uavrl.physics import threads
 
     threads.torch_threads_for = lambda elements, current: current
     threads.kernel_threads = lambda work, requested, default: max(1, int(requested or default))
+    threads.power_beside_coverage = lambda work, requested, default: False  # power, then coverage
     from uavrl.physics import coverage, native
 
     coverage.torch_threads_for = threads.torch_threads_for

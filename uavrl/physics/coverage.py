@@ -35,6 +35,7 @@ from uavrl.physics.allocator import keep_freed_memory
 from uavrl.physics.interference import sinr_outage_maps
 from uavrl.physics.curves.base import Curve
 from uavrl.physics.scenario import Scenario
+from uavrl.physics import threads as thread_policy
 from uavrl.physics.threads import torch_threads, torch_threads_for
 from uavrl.settings import Settings, setting
 
@@ -512,6 +513,19 @@ def hot_path_threads(curve: Curve, batch: int, spec: CoverageSpec, device: str |
     samples = sample_count(window_length(curve, spec, params), spec.dt)
     with torch_threads(torch_threads_for(batch * curve.scenario.N * samples, torch.get_num_threads())):
         yield
+
+
+def power_beside_coverage(curve: Curve, batch: int, spec: CoverageSpec, device: str | torch.device = "cpu",
+                          params: Tensor | None = None) -> bool:
+    """Whether evaluating ``batch`` designs ``params`` at ``spec`` computes the average power on a
+    second thread beside :func:`coverage`: on the CPU with the native kernel only, under the rule
+    of :func:`uavrl.physics.threads.power_beside_coverage` (no free core: one after the other)."""
+    if torch.device(device).type != "cpu" or resolve_backend(spec.backend, device, curve.scenario.N) != "native":
+        return False
+    points, _ = user_grid(curve.scenario.rho, spec.grid_n)
+    samples = sample_count(window_length(curve, spec, params), spec.dt)
+    work = batch * points.shape[0] * curve.scenario.N * samples
+    return thread_policy.power_beside_coverage(work, spec.threads or None, native.default_threads())
 
 
 def coverage(curve: Curve, params: Tensor, spec: CoverageSpec, device: str | torch.device = "cpu") -> CoverageResult:

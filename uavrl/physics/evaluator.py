@@ -6,7 +6,10 @@ This is the function the CLI (``uavrl.evaluate``), the environment and the searc
 from __future__ import annotations
 
 import math
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from functools import cache
 from typing import Any
 
 import torch
@@ -14,7 +17,14 @@ from torch import Tensor
 
 from uavrl.errors import ConfigError
 from uavrl.physics.bounds import covering_bound, floor_gap
-from uavrl.physics.coverage import CoverageResult, CoverageSpec, coverage, hot_path_threads, window_lengths
+from uavrl.physics.coverage import (
+    CoverageResult,
+    CoverageSpec,
+    coverage,
+    hot_path_threads,
+    power_beside_coverage,
+    window_lengths,
+)
 from uavrl.physics.curves.base import Curve, Where, design_prefix
 from uavrl.physics.flight import FlightSpec, FlightUnavailable, envelope_summary, flight_envelope
 from uavrl.settings import Settings, setting
@@ -206,10 +216,36 @@ def evaluate_designs(
     params = curve.complete(params).reshape(-1, curve.dim)
     curve.check_params(params)
     with hot_path_threads(curve, params.shape[0], spec, device, params):
-        power = curve.average_power(params.to(device), energy.method, energy.dt).cpu()
-        cov = coverage(curve, params, spec, device)
+        power, cov = _power_and_coverage(curve, params, energy, spec, device)
     ev = Evaluation(curve, params, energy, spec, power, cov, flight)
     if flight.enforce:
         ev.envelope()
     return ev
 
+
+
+@cache
+def _power_pool(pid: int) -> ThreadPoolExecutor:
+    """One thread per process for the power beside the coverage path (``pid``: a forked child
+    must not use its parent's dead thread)."""
+    return ThreadPoolExecutor(max_workers=1, thread_name_prefix="uavrl-power")
+
+
+def _power_and_coverage(curve: Curve, params: Tensor, energy: EnergySpec, spec: CoverageSpec,
+                        device: str | torch.device) -> tuple[Tensor, CoverageResult]:
+    """Average power (W, on the CPU) and coverage maps of ``params``: one after the other, or the
+    power on a second thread while the coverage path runs where the cores are free
+    (:func:`uavrl.physics.coverage.power_beside_coverage`). The same numbers either way; the
+    energy step is checked first, and a failing power reports its own error as it would first."""
+    if not power_beside_coverage(curve, params.shape[0], spec, device, params):
+        return curve.average_power(params.to(device), energy.method, energy.dt).cpu(), coverage(curve, params, spec, device)
+    curve.check_energy_dt(energy.method, energy.dt, params)
+    future = _power_pool(os.getpid()).submit(curve.average_power, params.to(device), energy.method, energy.dt)
+    try:
+        cov = coverage(curve, params, spec, device)
+    except Exception:
+        first = future.exception()
+        if first is not None:
+            raise first from None
+        raise
+    return future.result().cpu(), cov

@@ -156,6 +156,14 @@ def kernel_threads(work: int, requested: int | None, default: int) -> int:
     return max(1, min(default, by_work, free_cores()))
 
 
+def power_beside_coverage(work: int, requested: int | None, default: int) -> bool:
+    """Whether an evaluation of ``work`` point-UAV-samples computes its average power on a second
+    thread while its coverage path runs: only when the kernel itself gets two threads or more
+    (:func:`kernel_threads`: the cores are free and the work keeps them busy). Measured in
+    docs/performance.md: 21-24 % off an evaluation at (41, 1 s, batch 64), 1-4 % at batch 1-16."""
+    return kernel_threads(work, requested, default) >= 2
+
+
 @contextmanager
 def torch_threads(n: int) -> Iterator[None]:
     """Run the block with torch on ``n`` intra-op threads, then restore the previous count (a
