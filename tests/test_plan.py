@@ -182,6 +182,29 @@ def test_validate_only_checks_every_job_and_writes_nothing(tmp_path, capsys):
     assert not out.exists()
 
 
+def test_the_plan_is_checked_as_a_whole_against_limits_hours(tmp_path, capsys, monkeypatch):
+    from uavrl import resources
+    from uavrl.plan.__main__ import main
+
+    monkeypatch.setenv(resources.CALIBRATION_ENV, "0.01")  # 10 ms per evaluation: every job's cost is known
+    out = tmp_path / "plan"
+    with resources.time_ledger() as ledger:
+        assert main([f"plan.dir={out}", *TINY, "--validate-only"]) == 0
+    # 4 jobs (2 families x 2 channel counts), each a 5^3 front (tau searched) and up to 125 designs validated
+    assert ledger.evaluations == 4 * (125 + 125)
+    # their coverage pairs (grid points x 3 UAVs x samples of the 1000 s horizon) at the optimistic rate
+    pairs = 125 * (resources.grid_points(11) * 3 * 200 + resources.grid_points(21) * 3 * 500)
+    assert ledger.pair_seconds == pytest.approx(4 * pairs / resources.PAIR_TESTS_PER_S, rel=1e-12)
+    total = ledger.pair_seconds + ledger.evaluations * 0.01
+    assert 10.0 < total < 10.1  # the coverage pairs at the optimistic rate add a few ms
+    assert f"at least {resources.duration(total)} of computing together" in capsys.readouterr().err
+    # each job alone fits 5 s (2.5 s), all four do not (10 s): refused before anything runs
+    code = main([f"plan.dir={out}", *TINY, "limits.hours=0.0014"])
+    refused(subprocess.CompletedProcess([], code, "", capsys.readouterr().err), "the plan's cell jobs (1,000 evaluations) "
+            f"take at least {total / 3600:.3g} h on this machine together but limits.hours allows 0.0014 h")
+    assert not out.exists()
+
+
 def test_a_folder_that_is_not_a_plans_is_refused(tmp_path):
     out = tmp_path / "plan"
     out.mkdir()

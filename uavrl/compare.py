@@ -165,11 +165,11 @@ def main(argv: list[str] | None = None) -> int:
             print(f"uavrl.compare: error: {e}", file=sys.stderr)
             return 2
         phases = comparison_phases(c, argv)
-        n, error = orchestrator.validate(phases, [])  # every job of both phases, before the first runs
-        if error is not None:
-            print(f"uavrl.compare: error: {error.message}", file=sys.stderr)
+        v = orchestrator.validate(phases, [])  # every job of both phases, before the first runs
+        if v.error is not None:
+            print(f"uavrl.compare: error: {v.error.message}", file=sys.stderr)
             return 2
-        print(f"uavrl.compare: {n} job(s) valid", file=sys.stderr)
+        print(f"uavrl.compare: {v.jobs} job(s) valid", file=sys.stderr)
         if validate_only:
             return 0
         RunFolder(out).write_json(RECORD, _record(c, argv))

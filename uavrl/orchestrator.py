@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 from uavrl import interrupt
 from uavrl.errors import ConfigError
+from uavrl.resources import Limits
 
 
 @dataclass(frozen=True)
@@ -47,7 +48,7 @@ class PhaseError:
     message: str
 
     def __str__(self) -> str:
-        return f"phase {self.phase}: {self.message}"
+        return f"phase {self.phase}: {self.message}" if self.phase else self.message
 
 
 def _quote(o: str) -> str:
@@ -59,18 +60,40 @@ def entry_of(phase: Phase):  # -> uavrl.app.Entry
     return importlib.import_module(f"uavrl.{phase.entry}").ENTRY
 
 
-def validate(phases: list[Phase], launcher: list[str]) -> tuple[int, PhaseError | None]:
-    """Check every job of every phase (configs, limits, resume=auto folders, launcher settings);
-    returns the number of jobs and the first error (None when all are valid). Writes nothing."""
+@dataclass(frozen=True)
+class Validated:
+    """What :func:`validate` found: the number of jobs, a lower bound on their computing together
+    (s; :func:`uavrl.resources.check_total_time`), and the first error (None when all are valid)."""
+
+    jobs: int
+    seconds: float
+    error: PhaseError | None
+
+
+def validate(phases: list[Phase], launcher: list[str], limits: Limits | None = None,
+             what: str = "the jobs") -> Validated:
+    """Check every job of every phase (configs, limits, resume=auto folders, launcher settings)
+    and, with ``limits``, all of them together against ``limits.hours`` (each job is checked alone
+    by its entry point; ``what`` names them in the refusal), with this machine's per-evaluation
+    cost in the bound (:func:`uavrl.resources.evaluation_overhead_s`). Writes nothing."""
     from uavrl.app import validate_sweep
+    from uavrl.resources import check_total_time, time_ledger
 
     total = 0
-    for phase in phases:
-        try:
-            total += validate_sweep(entry_of(phase), phase.argv(launcher))
-        except ConfigError as e:
-            return total, PhaseError(phase.name, str(e))
-    return total, None
+    with time_ledger() as ledger:
+        for phase in phases:
+            try:
+                total += validate_sweep(entry_of(phase), phase.argv(launcher))
+            except ConfigError as e:
+                return Validated(total, ledger.pair_seconds, PhaseError(phase.name, str(e)))
+    if limits is None:
+        return Validated(total, ledger.pair_seconds, None)
+    try:
+        seconds = check_total_time(ledger, limits, what, "split the work into smaller runs or raise limits.hours",
+                                   calibrate=True)
+    except ConfigError as e:
+        return Validated(total, ledger.pair_seconds, PhaseError("", str(e)))
+    return Validated(total, seconds, None)
 
 
 def run(phase: Phase, launcher: list[str], say: str = "") -> int:

@@ -15,8 +15,10 @@ from __future__ import annotations
 import math
 import os
 import shutil
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from contextvars import ContextVar
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from uavrl.errors import ConfigError
@@ -420,6 +422,68 @@ def evaluation_overhead_s() -> float:
     return value
 
 
+@dataclass
+class TimeLedger:
+    """The evaluations of every :func:`check_time` made while it is open (:func:`time_ledger`),
+    so that work checked job by job can be checked as a whole: a comparison, a reproduction, a plan."""
+
+    evaluations: float = 0.0
+    pair_seconds: float = 0.0
+    """Sum of evaluations x their coverage pairs at :data:`PAIR_TESTS_PER_S` (s)."""
+    checks: int = 0
+    parent: TimeLedger | None = field(default=None, repr=False)
+    """The ledger open around this one: it sees everything this one records."""
+
+    def add(self, evaluations: float, per_s: float) -> None:
+        self.evaluations += evaluations
+        self.pair_seconds += evaluations * per_s
+        self.checks += 1
+        if self.parent is not None:
+            self.parent.add(evaluations, per_s)
+
+
+_LEDGER: ContextVar[TimeLedger | None] = ContextVar("uavrl_time_ledger", default=None)
+
+
+@contextmanager
+def time_ledger() -> Iterator[TimeLedger]:
+    """Collect the work of every :func:`check_time` made inside the block."""
+    ledger = TimeLedger(parent=_LEDGER.get())
+    token = _LEDGER.set(ledger)
+    try:
+        yield ledger
+    finally:
+        _LEDGER.reset(token)
+
+
+def duration(seconds: float) -> str:
+    """``seconds`` in words for a message: ``0.4 s``, ``12 s``, ``3.5 min``, ``2.1 h``."""
+    if seconds < 10:
+        return f"{seconds:.2g} s"
+    if seconds < 120:
+        return f"{seconds:.0f} s"
+    if seconds < 7200:
+        return f"{seconds / 60:.3g} min"
+    return f"{seconds / 3600:.3g} h"
+
+
+def check_total_time(ledger: TimeLedger, limits: Limits, what: str, hint: str, calibrate: bool = False) -> float:
+    """Refuse the work of a whole ledger (every job of a plan, say, each already within
+    ``limits.hours`` on its own) when together it takes longer than ``limits.hours``: the same lower
+    bound as :func:`check_time` (coverage pairs at :data:`PAIR_TESTS_PER_S` plus this machine's
+    per-evaluation cost where it could matter, or always with ``calibrate``: what a user is told).
+    Returns the lower bound in s."""
+    limit = limits.hours * 3600
+    seconds = ledger.pair_seconds
+    if calibrate or seconds <= limit < seconds + ledger.evaluations * PLAUSIBLE_OVERHEAD_S:
+        seconds += ledger.evaluations * evaluation_overhead_s()
+    if seconds > limit:
+        raise ConfigError(f"{what} ({ledger.evaluations:,.0f} evaluations) take at least "
+                          f"{seconds / 3600:.3g} h on this machine together but limits.hours allows "
+                          f"{limits.hours:g} h: {hint}")
+    return seconds
+
+
 def check_time(evaluations: float, res: Resolution, limits: Limits, what: str,
                hint: str | Callable[[float], str]) -> float:
     """Refuse work that takes longer than ``limits.hours`` even at :data:`PAIR_TESTS_PER_S` plus this
@@ -431,6 +495,9 @@ def check_time(evaluations: float, res: Resolution, limits: Limits, what: str,
     if evaluations * per <= limit < evaluations * (per + PLAUSIBLE_OVERHEAD_S):
         per += evaluation_overhead_s()
     seconds = evaluations * per
+    ledger = _LEDGER.get()
+    if ledger is not None:
+        ledger.add(evaluations, res.pair_tests() / PAIR_TESTS_PER_S)
     if seconds > limit:
         hint = hint(per) if callable(hint) else hint
         raise ConfigError(f"{what} ({evaluations:.3g} evaluations) takes at least {seconds / 3600:.3g} h on this "

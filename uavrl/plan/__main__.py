@@ -27,6 +27,7 @@ from uavrl.plan import cell as cell_job
 from uavrl.plan.assemble import CELLS, assignments_of, expected_cells, family_label, key_of, load_cells, plan_report
 from uavrl.plan.report import gaps, markdown, plot_heatmaps
 from uavrl.plan.settings import CELL_KEYS, PlanSettings, partitions
+from uavrl.resources import Limits, duration
 from uavrl.runs import RunFolder, check_writable_folder, refuse_foreign
 
 PROG = "uavrl.plan"
@@ -117,11 +118,12 @@ def _main(argv: list[str]) -> int:
     job_argv = [a for a in argv if not a.split("=", 1)[0].lstrip("+~").startswith("plan.")]
     todo = phases(s, job_argv)
     done = finished(out, s)  # every cell already there is checked first
-    n, error = orchestrator.validate(todo, launcher)
-    if error is not None:
-        raise ConfigError(f"{error} (nothing was run)")
-    print(f"{PROG}: {n} cell job(s) valid ({len(expected_cells(s))} cell(s), {len(s.families)} famil(ies))",
-          file=sys.stderr)
+    v = orchestrator.validate(todo, launcher, settings(Limits, cfg.limits, "limits"), "the plan's cell jobs")
+    if v.error is not None:
+        raise ConfigError(f"{v.error} (nothing was run)")
+    n = v.jobs
+    print(f"{PROG}: {n} cell job(s) valid ({len(expected_cells(s))} cell(s), {len(s.families)} famil(ies)); "
+          f"at least {duration(v.seconds)} of computing together (a lower bound)", file=sys.stderr)
     if validate_only:
         return 0
     from tqdm import tqdm

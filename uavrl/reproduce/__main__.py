@@ -58,7 +58,7 @@ def _main(argv: list[str]) -> int:
             print(f"uavrl.reproduce: error: reproduce.dir={s.dir!r}: {e.strerror or e}: {e.filename}", file=sys.stderr)
             return 2
         phases = [p for p in commands(s) if not s.phases or p.name in s.phases]
-        _, error = orchestrator.validate(phases, launcher)  # every job of every phase, before the first runs
+        error = orchestrator.validate(phases, launcher).error  # every job of every phase, before the first runs
         if error is not None:
             _remove(created)
             print(f"uavrl.reproduce: error: {error} (nothing was run)", file=sys.stderr)
