@@ -299,3 +299,14 @@ def test_resume_refuses_a_plugin_module_that_changed(tmp_path, monkeypatch):
     monkeypatch.setenv("UAVRL_PLUGINS", "")
     with pytest.raises(ConfigError, match="plugin:my_plugin_mod='.*' is gone"):
         check_inputs(ENTRY, folder, cfg)
+
+
+@pytest.mark.skipif(not Path("/proc/self").is_dir(), reason="needs Linux's /proc")
+def test_a_folder_where_none_can_be_made_is_refused_up_front(tmp_path):
+    # /proc passes the permission bits for root yet holds no new folder: the probe folder finds out
+    from uavrl.runs import check_writable_folder
+
+    with pytest.raises(ConfigError, match=r"plan.dir='/proc/x/y': no folder can be created in '/proc'"):
+        check_writable_folder("/proc/x/y", "plan.dir")
+    check_writable_folder(tmp_path / "new" / "run", "plan.dir")  # a writable ancestor passes
+    assert sorted(p.name for p in tmp_path.iterdir()) == []  # and nothing is left there

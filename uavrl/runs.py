@@ -27,6 +27,7 @@ import math
 import os
 import shutil
 import socket
+import tempfile
 import time
 import uuid
 from pathlib import Path
@@ -146,7 +147,8 @@ def refuse_foreign(folder: Path, key: str, kind: str, ours: tuple[str, ...], pre
 
 def check_writable_folder(path: str | Path, key: str) -> None:
     """Refuse, creating nothing, a folder that cannot be created or written (a ConfigError naming ``key``):
-    its nearest existing ancestor must be a writable folder."""
+    its nearest existing ancestor must be a folder in which a folder can be made (one is made and
+    removed again to find out)."""
     probe = Path(path).absolute()
     while not probe.exists() and probe != probe.parent:
         probe = probe.parent
@@ -154,6 +156,13 @@ def check_writable_folder(path: str | Path, key: str) -> None:
         raise ConfigError(f"{key}={str(path)!r}: {str(probe)!r} is a file, not a folder")
     if not os.access(probe, os.W_OK | os.X_OK):
         raise ConfigError(f"{key}={str(path)!r}: {str(probe)!r} is not writable")
+    # permission bits are not the whole answer (root passes them on /proc, a read-only mount, a full
+    # quota): a folder made and removed again in that ancestor is
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".uavrl-probe-", dir=probe))
+    except OSError as e:
+        raise ConfigError(f"{key}={str(path)!r}: no folder can be created in {str(probe)!r}: "
+                          f"{e.strerror or e}") from None
 
 
 class RunFolder:
