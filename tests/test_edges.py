@@ -9,7 +9,9 @@ the entry point's own validation (the same estimate), which is what a user re-ru
 
 from __future__ import annotations
 
+import json
 import math
+import os
 import re
 import sys
 from pathlib import Path
@@ -384,3 +386,32 @@ def test_an_interrupted_sweep_marks_exactly_the_jobs_it_stopped(tmp_path):
         made["2_c"].unlock()
     status = {k: json.loads((sweep / k / "run.json").read_text())["status"] for k in made}
     assert n == 1 and status == {"0_a": "interrupted", "1_b": "done", "2_c": "running"}, (n, status)
+
+
+def test_a_default_sweep_folder_is_resolved_once(tmp_path, monkeypatch):
+    # ${now:...} in the default hydra.sweep.dir resolves anew at every composition: with the clock
+    # ticking a second between compositions, the folder checked before the sweep, Hydra's and the
+    # one an interrupt settles are still one (before: an empty folder beside the sweep's)
+    import datetime as dt
+
+    import hydra.core.utils as hydra_utils
+
+    from uavrl.evaluate import main
+
+    class Ticking(dt.datetime):
+        t = dt.datetime(2026, 1, 1, 12, 0, 0)
+
+        @classmethod
+        def now(cls, tz=None):
+            cls.t += dt.timedelta(seconds=1)
+            return cls.t
+
+    monkeypatch.setattr(hydra_utils, "datetime", Ticking)
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("WANDB_MODE", "disabled")
+    assert main(["-m", "curve.k=0.6,0.7", "coverage.grid_n=11", "coverage.dt=10", "max_plots=0"]) == 0
+    sweeps = sorted((tmp_path / "runs" / "evaluate-multirun").iterdir())
+    assert len(sweeps) == 1, sweeps
+    runs = [json.loads(r.read_text()) for r in sweeps[0].glob("*/run.json")]
+    assert len(runs) == 2 and {r["status"] for r in runs} == {"done"}
+    assert "UAVRL_PINNED_SWEEP_DIR" not in os.environ  # the pin ends with the sweep

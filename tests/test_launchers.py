@@ -94,7 +94,7 @@ def test_an_interrupted_joblib_sweep_marks_its_jobs_and_says_how_to_continue(tmp
     assert proc.returncode == 130 and "Traceback" not in err, err[-3000:]
     last = [ln for ln in err.splitlines() if ln.strip()][-1]
     assert last.startswith("uavrl.evaluate: interrupted by signal 2; the finished jobs are kept: the same command "
-                           "with resume=auto (and the same hydra.sweep.dir) continues the sweep"), err[-3000:]
+                           f"with resume=auto and hydra.sweep.dir={sweep} continues the sweep"), err[-3000:]
     statuses = [json.loads(r.read_text())["status"] for r in sweep.glob("*/run.json")]
     assert statuses and "running" not in statuses, statuses
     p, pid = uavrl("evaluate", *args, cwd=tmp_path)

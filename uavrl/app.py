@@ -475,6 +475,29 @@ def _job_subdir(cfg: DictConfig, num: int) -> str:
     return os.path.normpath(str(cfg.hydra.sweep.subdir))
 
 
+PINNED_SWEEP_DIR = "UAVRL_PINNED_SWEEP_DIR"
+"""Environment variable holding the sweep folder :func:`_pin_sweep_dir` resolved (for the jobs)."""
+
+
+def _pin_override(path: str) -> str:
+    escaped = path.replace("\\", "\\\\").replace("'", "\\'")
+    return f"hydra.sweep.dir='{escaped}'"
+
+
+def _pin_sweep_dir(entry: Entry, argv: list[str]) -> list[str]:
+    """``argv`` with the sweep folder resolved once. A default ``hydra.sweep.dir`` holding
+    ``${now:...}`` resolves anew at every composition, so the folder checked before the sweep,
+    Hydra's own and the one :func:`settle_sweep` looks in after an interrupt could be three
+    different seconds; pinned, they are one. The jobs do not count the pin as the user's choice of
+    folder (:func:`_hydra_task`). A ``hydra.sweep.dir`` on the command line is left as it is."""
+    if any(a.split("=", 1)[0].lstrip("+~") == "hydra.sweep.dir" for a in argv if not a.startswith("-")):
+        return argv
+    cfg = compose(entry.name, [a for a in _first_job(argv) if not a.startswith("-")], return_hydra_config=True)
+    path = str(cfg.hydra.sweep.dir)
+    os.environ[PINNED_SWEEP_DIR] = path
+    return [*argv, _pin_override(path)]
+
+
 def _check_sweep_dir(entry: Entry, argv: list[str]) -> None:
     """Refuse, before Hydra creates it, a ``hydra.sweep.dir`` that cannot be created or written."""
     cfg = compose(entry.name, [a for a in _first_job(argv) if not a.startswith("-")], return_hydra_config=True)
@@ -488,8 +511,10 @@ def _hydra_task(entry: Entry) -> Callable[[DictConfig], Any]:
 
         hc = HydraConfig.get()
         run_dir = Path(hc.runtime.output_dir)
+        pinned = os.environ.get(PINNED_SWEEP_DIR)
+        pin = None if pinned is None else _pin_override(pinned)
         chosen = [o for o in hc.overrides.hydra if o.startswith(("hydra.sweep.dir=", "hydra.sweep.subdir=",
-                                                                   "hydra.run.dir="))]
+                                                                   "hydra.run.dir=")) and o != pin]
         OmegaConf.set_struct(cfg, False)
         cfg = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
         unique = not chosen and cfg.get("resume") != "auto"
@@ -646,13 +671,17 @@ def main(entry: Entry, argv: list[str] | None = None) -> int:
             _check_sweep_resume(argv)
             n = _validate_sweep(entry, argv)
             interrupt.pause_point("sweep-validated")
+            argv = _pin_sweep_dir(entry, argv)
             _check_sweep_dir(entry, argv)
             print(f"{entry.prog}: {n} sweep job(s) validated", file=sys.stderr)
             # the resource tracker of a process-pool launcher (joblib) warns of the semaphores of workers
             # that an interrupt ended: noise beside the one-line message (it inherits this filter)
             os.environ.setdefault("PYTHONWARNINGS", "ignore::UserWarning:multiprocessing.resource_tracker")
             launched = True
-            return _hydra(entry, argv)
+            try:
+                return _hydra(entry, argv)
+            finally:
+                os.environ.pop(PINNED_SWEEP_DIR, None)
         return _single(entry, argv)
     except ConfigError as e:
         return _fail(entry, str(e))
@@ -662,7 +691,8 @@ def main(entry: Entry, argv: list[str] | None = None) -> int:
         except interrupt.Interrupted:  # a second signal: leave the folders as they are
             stopped = 0
         if not getattr(e, "reported", False) and entry.continues_alone:
-            what = ("the finished jobs are kept: the same command with resume=auto (and the same hydra.sweep.dir) "
+            where = next((a.split("=", 1)[1] for a in argv if a.startswith("hydra.sweep.dir=")), "")
+            what = (f"the finished jobs are kept: the same command with resume=auto and hydra.sweep.dir={where} "
                     "continues the sweep" if launched else "nothing was written")
             if stopped:
                 what += f" ({stopped} job(s) stopped mid-run are marked interrupted)"
