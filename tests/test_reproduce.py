@@ -484,4 +484,23 @@ def test_a_reproduction_of_a_plugin_family(tmp_path):
     assert t["dense"]["front"] and t["p4"][0]["t_th_s"] == 200.0 and t["p4"][0]["td3"] is not None
     md = (rep / "REPORT.md").read_text()
     assert "reproduce.phases=[front,sweep_wobble]" in md and "| wobble | 200.0 |" in md
+    # its regenerate commands carry what made it a plugin family's reproduction
+    assert "'reproduce.curves=[wobble]' '+reproduce.t_th.wobble=[200]' 'hydra.searchpath=[file://" in md
     assert (rep / "figures" / "fig12_tradeoff.png").is_file()
+
+
+def test_the_regenerate_commands_carry_the_commands_overrides():
+    # a plugin family's report regenerates with its curves, its threshold and its configs' folder
+    from uavrl.config import compose, settings
+    from uavrl.reproduce.report import redo_command
+    from uavrl.reproduce.reproduce_settings import ReproduceSettings
+
+    s = settings(ReproduceSettings, compose("reproduce", ["reproduce=quick"]).reproduce, "reproduce")
+    argv = ["reproduce=quick", "reproduce.curves=[wobble]", "+reproduce.t_th.wobble=[200]",
+            "hydra.searchpath=[file:///my plugins/conf]", "reproduce.dir=/tmp/rep", "reproduce.phases=[front]",
+            "only_assemble=true"]
+    assert redo_command(s, argv) == ("python -m uavrl.reproduce reproduce=quick 'reproduce.curves=[wobble]' "
+                                     "'+reproduce.t_th.wobble=[200]' 'hydra.searchpath=[file:///my plugins/conf]' "
+                                     "reproduce.dir=/tmp/rep")
+    default = settings(ReproduceSettings, compose("reproduce", []).reproduce, "reproduce")
+    assert redo_command(default, ["reproduce.phases=[truth]"]) == "python -m uavrl.reproduce"

@@ -74,7 +74,7 @@ def _main(argv: list[str]) -> int:
                       "command again to continue", file=sys.stderr)
                 return code
     try:
-        model = assemble(s)
+        model = assemble(s, [a for a in argv if not a.startswith("-")])
     except ConfigError as e:
         print(f"uavrl.reproduce: error: {e}", file=sys.stderr)
         return 2

@@ -13,8 +13,10 @@ from __future__ import annotations
 import base64
 import json
 import math
+import shlex
 import shutil
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -74,8 +76,23 @@ def _summary(r: dict[str, Any] | None) -> dict[str, Any] | None:
     return {k: r[k] for k in keys if k in r}
 
 
-def gather(s: ReproduceSettings) -> dict[str, Any]:
-    """The report's data model, from the job folders under ``s.dir``."""
+NOT_REDONE = ("reproduce", "reproduce.phases", "only_assemble")
+"""Overrides a printed regenerate command leaves out: the preset (named from the settings), the
+phases (each command names its own) and assembling alone."""
+
+
+def redo_command(s: ReproduceSettings, overrides: Sequence[str] = ()) -> str:
+    """The command that regenerates this reproduction: the preset and every override of the command
+    that assembled it (``reproduce.curves``, ``hydra.searchpath``, ``reproduce.dir``, ...) but those
+    of :data:`NOT_REDONE`, each quoted for a POSIX shell."""
+    preset = [] if s.name == "default" else [f"reproduce={s.name}"]
+    kept = [o for o in overrides if o.split("=", 1)[0].lstrip("+~") not in NOT_REDONE]
+    return " ".join(["python -m uavrl.reproduce", *(shlex.quote(o) for o in [*preset, *kept])])
+
+
+def gather(s: ReproduceSettings, overrides: Sequence[str] = ()) -> dict[str, Any]:
+    """The report's data model, from the job folders under ``s.dir`` (``overrides``: the command's,
+    for the regenerate commands it prints)."""
     root = Path(s.dir)
     jobs = root / "jobs"
     phases = {p.name: p for p in commands(s)}
@@ -115,7 +132,7 @@ def gather(s: ReproduceSettings) -> dict[str, Any]:
     preset = "" if s.name == "default" else f" reproduce={s.name}"
     return {"title": "Reproduction of the paper's results", "settings": _settings(s), "generated": time.strftime("%Y-%m-%d %H:%M"),
             "commands": {n: p.command() for n, p in phases.items()},
-            "redo": {"preset": preset, "base": f"python -m uavrl.reproduce{preset}",
+            "redo": {"preset": preset, "base": redo_command(s, overrides),
                      "tradeoff_phases": ",".join([*(["paper"] if s.paper_curves() else []), "front", *s.sweep_phases()]),
                      "sweep_phases": ", ".join(f"`{p}`" for p in s.sweep_phases())},
             "rows": rows, "tradeoff": tradeoff,
@@ -270,12 +287,13 @@ def jsonable(x: Any) -> Any:
     return x
 
 
-def assemble(s: ReproduceSettings) -> dict[str, Any]:
-    """Gather, draw, render and write the three outputs; returns the model."""
+def assemble(s: ReproduceSettings, overrides: Sequence[str] = ()) -> dict[str, Any]:
+    """Gather, draw, render and write the three outputs; returns the model (``overrides``: the
+    command's, for the regenerate commands)."""
     root = Path(s.dir)
     if not (root / "jobs").is_dir():
         raise ConfigError(f"reproduce.dir={s.dir!r}: no jobs folder (run the reproduction first)")
-    model = gather(s)
+    model = gather(s, overrides)
     copy_figures(s, model)
     numbers = Numbers()
     md = render_markdown(model, numbers)
