@@ -415,3 +415,8 @@ def test_a_default_sweep_folder_is_resolved_once(tmp_path, monkeypatch):
     runs = [json.loads(r.read_text()) for r in sweeps[0].glob("*/run.json")]
     assert len(runs) == 2 and {r["status"] for r in runs} == {"done"}
     assert "UAVRL_PINNED_SWEEP_DIR" not in os.environ  # the pin ends with the sweep
+    # a folder of the user's own with the clock in it: resolved once as well
+    assert main(["-m", "curve.k=0.6,0.7", "coverage.grid_n=11", "coverage.dt=10", "max_plots=0",
+                 "hydra.sweep.dir=mine_${now:%H-%M-%S}"]) == 0
+    mine = sorted(tmp_path.glob("mine_*"))
+    assert len(mine) == 1 and len(list(mine[0].glob("*/run.json"))) == 2, mine

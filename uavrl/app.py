@@ -489,11 +489,20 @@ def _pin_sweep_dir(entry: Entry, argv: list[str]) -> list[str]:
     ``${now:...}`` resolves anew at every composition, so the folder checked before the sweep,
     Hydra's own and the one :func:`settle_sweep` looks in after an interrupt could be three
     different seconds; pinned, they are one. The jobs do not count the pin as the user's choice of
-    folder (:func:`_hydra_task`). A ``hydra.sweep.dir`` on the command line is left as it is."""
-    if any(a.split("=", 1)[0].lstrip("+~") == "hydra.sweep.dir" for a in argv if not a.startswith("-")):
+    folder (:func:`_hydra_task`). A ``hydra.sweep.dir`` on the command line stays the user's choice,
+    its interpolations resolved once too. A command that does not compose is left as it is (the
+    validation names its error)."""
+    given = [i for i, a in enumerate(argv)
+             if not a.startswith("-") and a.split("=", 1)[0].lstrip("+~") == "hydra.sweep.dir"]
+    if given and "${" not in argv[given[-1]]:
         return argv
-    cfg = compose(entry.name, [a for a in _first_job(argv) if not a.startswith("-")], return_hydra_config=True)
-    path = str(cfg.hydra.sweep.dir)
+    try:
+        cfg = compose(entry.name, [a for a in _first_job(argv) if not a.startswith("-")], return_hydra_config=True)
+        path = str(cfg.hydra.sweep.dir)
+    except ConfigError:
+        return argv
+    if given:
+        return [*(a for i, a in enumerate(argv) if i not in given), _pin_override(path)]
     os.environ[PINNED_SWEEP_DIR] = path
     return [*argv, _pin_override(path)]
 
@@ -669,16 +678,16 @@ def main(entry: Entry, argv: list[str] | None = None) -> int:
             return _hydra(entry, _first_job(argv))
         if any(a in MULTIRUN_FLAGS for a in argv):
             _check_sweep_resume(argv)
-            n = _validate_sweep(entry, argv)
-            interrupt.pause_point("sweep-validated")
-            argv = _pin_sweep_dir(entry, argv)
-            _check_sweep_dir(entry, argv)
-            print(f"{entry.prog}: {n} sweep job(s) validated", file=sys.stderr)
-            # the resource tracker of a process-pool launcher (joblib) warns of the semaphores of workers
-            # that an interrupt ended: noise beside the one-line message (it inherits this filter)
-            os.environ.setdefault("PYTHONWARNINGS", "ignore::UserWarning:multiprocessing.resource_tracker")
-            launched = True
+            argv = _pin_sweep_dir(entry, argv)  # validated, checked and run in one folder
             try:
+                n = _validate_sweep(entry, argv)
+                interrupt.pause_point("sweep-validated")
+                _check_sweep_dir(entry, argv)
+                print(f"{entry.prog}: {n} sweep job(s) validated", file=sys.stderr)
+                # the resource tracker of a process-pool launcher (joblib) warns of the semaphores of workers
+                # that an interrupt ended: noise beside the one-line message (it inherits this filter)
+                os.environ.setdefault("PYTHONWARNINGS", "ignore::UserWarning:multiprocessing.resource_tracker")
+                launched = True
                 return _hydra(entry, argv)
             finally:
                 os.environ.pop(PINNED_SWEEP_DIR, None)
