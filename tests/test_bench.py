@@ -38,6 +38,10 @@ def test_quick_bench_writes_results(tmp_path):
     floors = {(f["curve"], f["condition"]): f for f in report["floors"]}
     assert set(floors) == {(c, cond) for c in ("spiral", "oval") for cond in ("quiet", "busy")}
     by_curve = {r["curve"]: r for r in rows if r["grid_n"] == 101}
+    for r in by_curve.values():  # the floors' setting: three windows of each column, in turn, the median reported
+        for prefix in ("", "busy_", "fixed_policy_", "fixed_policy_busy_"):
+            windows = r[prefix + "windows_evals_per_s"]
+            assert len(windows) == 3 and r[prefix + "evals_per_s"] == sorted(windows)[1], (prefix, windows)
     for (c, cond), f in floors.items():
         got = by_curve[c]["evals_per_s" if cond == "quiet" else "busy_evals_per_s"]
         assert f["evals_per_s"] == got and f["met"] == (got >= f["floor_evals_per_s"])
@@ -62,6 +66,15 @@ def test_floors_are_judged_on_the_right_column():
     assert out["quiet"]["curve"] == "spiral"  # every family timed is judged, named by its row
     assert out["quiet"]["met"] and out["quiet"]["evals_per_s"] == 100.0 and out["quiet"]["floor_evals_per_s"] == 100.0
     assert not out["busy"]["met"] and out["busy"]["evals_per_s"] == 49.9 and out["busy"]["floor_evals_per_s"] == 50.0
+
+
+def test_a_column_reports_its_median_window():
+    from uavrl.bench import median_window
+
+    windows = [{"evals_per_s": v, "i": i} for i, v in enumerate([120.0, 80.0, 101.0])]
+    assert median_window(windows)["i"] == 2  # 101: neither the fast nor the slow minute
+    assert median_window(windows[:2])["evals_per_s"] == 80.0  # an even count: the lower middle
+    assert median_window(windows[:1])["i"] == 0
 
 
 def test_neighbour_runs_only_while_asked(monkeypatch):

@@ -119,15 +119,19 @@ def test_power_beside_coverage_only_where_the_kernel_gets_two_threads(monkeypatc
 
     c = make_curve("oval", Scenario())
     spec = CoverageSpec(grid_n=41, dt=1.0, backend="native")
+    batch = torch.cat([c.default_design()] * 64)
     monkeypatch.setattr(native, "default_threads", lambda: 2)
     monkeypatch.setattr(th, "free_cores", lambda: 2)
-    assert power_beside_coverage(c, 64, spec)
+    assert power_beside_coverage(c, batch, spec, 1.0)  # 64 x 1000 power samples
     monkeypatch.setattr(th, "free_cores", lambda: 1)  # a busy neighbour: one after the other
-    assert not power_beside_coverage(c, 64, spec)
+    assert not power_beside_coverage(c, batch, spec, 1.0)
     monkeypatch.setattr(th, "free_cores", lambda: 2)
-    assert not power_beside_coverage(c, 64, CoverageSpec(grid_n=41, dt=1.0, threads=1))  # a sweep worker's share
-    assert not power_beside_coverage(c, 64, CoverageSpec(grid_n=41, dt=1.0, backend="torch"))
-    assert not power_beside_coverage(c, 1, CoverageSpec(grid_n=5, dt=10.0))  # too little work for two threads
+    assert not power_beside_coverage(c, batch, CoverageSpec(grid_n=41, dt=1.0, threads=1), 1.0)  # a sweep worker's
+    assert not power_beside_coverage(c, batch, CoverageSpec(grid_n=41, dt=1.0, backend="torch"), 1.0)
+    assert not power_beside_coverage(c, batch[:1], spec, 1.0)  # one design: 1000 power samples, too few
+    assert power_beside_coverage(c, batch[:10], spec, 1.0)  # ten: 10 000, enough
+    assert not power_beside_coverage(c, batch[:10], spec, 1.01)  # 10 x 991
+    assert not power_beside_coverage(c, batch, CoverageSpec(grid_n=5, dt=10.0), 1.0)  # too little coverage work
 
 
 @pytest.mark.parametrize("family", ["spiral", "oval"])
@@ -142,7 +146,7 @@ def test_power_beside_coverage_gives_the_same_numbers(monkeypatch, family):
     spec = CoverageSpec(grid_n=31, dt=2.0)
     got = {}
     for beside in (False, True):
-        monkeypatch.setattr(th, "power_beside_coverage", lambda work, requested, default, b=beside: b)
+        monkeypatch.setattr(th, "power_beside_coverage", lambda work, samples, requested, default, b=beside: b)
         got[beside] = evaluate_designs(c, params, EnergySpec(), spec)
     assert torch.equal(got[True].avg_power_w, got[False].avg_power_w)
     assert torch.equal(got[True].cov.pc, got[False].cov.pc) and torch.equal(got[True].cov.tmax, got[False].cov.tmax)
@@ -155,7 +159,7 @@ def test_power_beside_coverage_reports_the_power_error_first(monkeypatch):
     from uavrl.physics import evaluator
 
     c = make_curve("oval", Scenario())
-    monkeypatch.setattr(th, "power_beside_coverage", lambda work, requested, default: True)
+    monkeypatch.setattr(th, "power_beside_coverage", lambda work, samples, requested, default: True)
 
     def broken_power(*args, **kwargs):
         raise ValueError("the power broke")

@@ -54,6 +54,17 @@ every allowed core (the policy before it), timed for comparison."""
 FLOORS = [  # (grid_n, dt_s, batch, condition, evals/s) for every family timed: docs/performance.md
     (101, 0.1, 1, "quiet", 100.0), (101, 0.1, 1, "busy", 50.0),
 ]
+FLOOR_ROUNDS = 3
+"""Timing windows of each variant for the floors' settings, taken in turn (measured quiet, measured
+busy, fixed quiet, fixed busy, then again): each column reports its median window (the rates of all
+in ``windows_evals_per_s``), so one slow minute of a shared machine decides no floor."""
+
+
+def median_window(windows: list[dict]) -> dict:
+    """The window of median rate among ``windows`` (worker results; the lower middle of an even count)."""
+    return sorted(windows, key=lambda w: w["evals_per_s"])[(len(windows) - 1) // 2]
+
+
 SINR_SETTINGS = [  # (grid_n, dt_s, batch, backends) with every UAV on one channel (scenario.channels)
     (41, 1.0, 64, ("native", "torch")), (101, 0.1, 16, ("native",)),
 ]
@@ -103,7 +114,7 @@ def _fix_threads() -> None:
 
     threads.torch_threads_for = lambda elements, current: current
     threads.kernel_threads = lambda work, requested, default: max(1, int(requested or default))
-    threads.power_beside_coverage = lambda work, requested, default: False  # power, then coverage
+    threads.power_beside_coverage = lambda work, power_samples, requested, default: False  # power, then coverage
     from uavrl.physics import coverage, native
 
     coverage.torch_threads_for = threads.torch_threads_for
@@ -291,21 +302,28 @@ def _measure(a: argparse.Namespace, folder: RunFolder, backends: list[str], upda
     refs: dict[tuple, float] = {}
     conditions = ("quiet", "busy") if a.neighbour == "both" else ("quiet",)
     for curve, n, dt, b, backend in tqdm(jobs, desc="bench", file=sys.stderr):
-        fast = _spawn_setting(curve, n, dt, b, backend, min_time)
-        row = {"curve": curve, "grid_n": n, "dt_s": dt, "batch": b, "backend": backend, **fast}
-        for policy in POLICIES:
-            for cond in conditions:
-                if (policy, cond) == ("measured", "quiet"):
-                    continue  # the row's own figures
-                with neighbour(cond == "busy"):
-                    got = _spawn_setting(curve, n, dt, b, backend, min_time, policy)
-                prefix = ("" if policy == "measured" else "fixed_policy_") + ("busy_" if cond == "busy" else "")
-                row[prefix + "evals_per_s"] = got["evals_per_s"]
-                row[prefix + "kernel_threads"] = got["kernel_threads"]
+        row = {"curve": curve, "grid_n": n, "dt_s": dt, "batch": b, "backend": backend}
+        rounds = FLOOR_ROUNDS if any((n, dt, b) == f[:3] for f in FLOORS) and backend == "native" else 1
+        windows: dict[str, list[dict]] = {}
+        for _ in range(rounds):  # the variants in turn, so that each sees the machine's same minutes
+            for policy in POLICIES:
+                for cond in conditions:
+                    with neighbour(cond == "busy"):
+                        got = _spawn_setting(curve, n, dt, b, backend, min_time, policy)
+                    prefix = ("" if policy == "measured" else "fixed_policy_") + ("busy_" if cond == "busy" else "")
+                    windows.setdefault(prefix, []).append(got)
+        for prefix, got in windows.items():
+            pick = median_window(got)
+            if prefix == "":
+                row.update(pick)  # the row's own figures: the measured policy, quiet
+            row[prefix + "evals_per_s"] = pick["evals_per_s"]
+            row[prefix + "kernel_threads"] = pick["kernel_threads"]
+            if rounds > 1:
+                row[prefix + "windows_evals_per_s"] = [g["evals_per_s"] for g in got]
         if (curve, n, dt) not in refs:  # the reference rate is per design: one run per (curve, grid, dt)
             refs[curve, n, dt] = _spawn_setting(curve, n, dt, 1, "reference", "1")["evals_per_s"]
         ref = refs[curve, n, dt]
-        rows.append({**row, "reference_evals_per_s": ref, "speedup_vs_reference": fast["evals_per_s"] / ref})
+        rows.append({**row, "reference_evals_per_s": ref, "speedup_vs_reference": row["evals_per_s"] / ref})
     limits = machine_limits()
     work = {f"{c}_{n}_{dt:g}": work_per_eval(c, n, dt) for c in a.curves for n, dt in sorted({(s[0], s[1]) for s in settings})}
     for row in rows:

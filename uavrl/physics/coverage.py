@@ -515,17 +515,22 @@ def hot_path_threads(curve: Curve, batch: int, spec: CoverageSpec, device: str |
         yield
 
 
-def power_beside_coverage(curve: Curve, batch: int, spec: CoverageSpec, device: str | torch.device = "cpu",
-                          params: Tensor | None = None) -> bool:
-    """Whether evaluating ``batch`` designs ``params`` at ``spec`` computes the average power on a
-    second thread beside :func:`coverage`: on the CPU with the native kernel only, under the rule
-    of :func:`uavrl.physics.threads.power_beside_coverage` (no free core: one after the other)."""
+def power_beside_coverage(curve: Curve, params: Tensor, spec: CoverageSpec, energy_dt: float,
+                          energy_method: str = "default", device: str | torch.device = "cpu") -> bool:
+    """Whether evaluating designs ``params`` (B, D) at ``spec`` computes the average power (sampled
+    every ``energy_dt`` s) on a second thread beside :func:`coverage`: on the CPU with the native
+    kernel only, under the rule of :func:`uavrl.physics.threads.power_beside_coverage` (small
+    batches and no free core: one after the other)."""
     if torch.device(device).type != "cpu" or resolve_backend(spec.backend, device, curve.scenario.N) != "native":
         return False
+    params = curve.complete(params).reshape(-1, curve.dim)
+    batch = params.shape[0]
     points, _ = user_grid(curve.scenario.rho, spec.grid_n)
     samples = sample_count(window_length(curve, spec, params), spec.dt)
+    span = float(curve.energy_span(curve.resolve_method(energy_method), params).max())
     work = batch * points.shape[0] * curve.scenario.N * samples
-    return thread_policy.power_beside_coverage(work, spec.threads or None, native.default_threads())
+    return thread_policy.power_beside_coverage(work, batch * sample_count(span, energy_dt), spec.threads or None,
+                                               native.default_threads())
 
 
 def coverage(curve: Curve, params: Tensor, spec: CoverageSpec, device: str | torch.device = "cpu") -> CoverageResult:

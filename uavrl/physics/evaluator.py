@@ -237,7 +237,7 @@ def _power_and_coverage(curve: Curve, params: Tensor, energy: EnergySpec, spec: 
     power on a second thread while the coverage path runs where the cores are free
     (:func:`uavrl.physics.coverage.power_beside_coverage`). The same numbers either way; the
     energy step is checked first, and a failing power reports its own error as it would first."""
-    if not power_beside_coverage(curve, params.shape[0], spec, device, params):
+    if not power_beside_coverage(curve, params, spec, energy.dt, energy.method, device):
         return curve.average_power(params.to(device), energy.method, energy.dt).cpu(), coverage(curve, params, spec, device)
     curve.check_energy_dt(energy.method, energy.dt, params)
     future = _power_pool(os.getpid()).submit(curve.average_power, params.to(device), energy.method, energy.dt)

@@ -156,12 +156,19 @@ def kernel_threads(work: int, requested: int | None, default: int) -> int:
     return max(1, min(default, by_work, free_cores()))
 
 
-def power_beside_coverage(work: int, requested: int | None, default: int) -> bool:
-    """Whether an evaluation of ``work`` point-UAV-samples computes its average power on a second
-    thread while its coverage path runs: only when the kernel itself gets two threads or more
+POWER_BESIDE_SAMPLES = 10_000
+"""Power samples (designs x samples of each design's energy span) from which the power runs beside
+the coverage path: below, its ops are too small to release the GIL for long, and the thread costs
+more than it saves (measured: +0.5 ms at batch 1, (41, 1 s); -21 % at batch 64)."""
+
+
+def power_beside_coverage(work: int, power_samples: int, requested: int | None, default: int) -> bool:
+    """Whether an evaluation of ``work`` point-UAV-samples and ``power_samples`` power samples computes
+    its average power on a second thread while its coverage path runs: only when the power has
+    :data:`POWER_BESIDE_SAMPLES` or more and the kernel itself gets two threads or more
     (:func:`kernel_threads`: the cores are free and the work keeps them busy). Measured in
-    docs/performance.md: 21-24 % off an evaluation at (41, 1 s, batch 64), 1-4 % at batch 1-16."""
-    return kernel_threads(work, requested, default) >= 2
+    docs/performance.md."""
+    return power_samples >= POWER_BESIDE_SAMPLES and kernel_threads(work, requested, default) >= 2
 
 
 @contextmanager
