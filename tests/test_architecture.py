@@ -82,8 +82,10 @@ def test_the_orchestrator_returns_the_first_error_as_a_value(tmp_path):
 
     good = Phase("a", "evaluate", ("coverage.grid_n=11,21", "coverage.dt=10", f"hydra.sweep.dir={tmp_path / 'a'}"))
     bad = Phase("b", "scan", ("scan.n=0", f"hydra.sweep.dir={tmp_path / 'b'}"))
-    assert validate([good], []) == (2, None)
-    n, error = validate([good, bad, good], [])
+    v = validate([good], [])
+    assert v.jobs == 2 and v.error is None
+    v = validate([good, bad, good], [])
+    n, error = v.jobs, v.error
     assert n == 2 and isinstance(error, PhaseError) and error.phase == "b"
     assert "scan.n=0" in error.message and str(error).startswith("phase b: ")
     assert list(tmp_path.iterdir()) == []

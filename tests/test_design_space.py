@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 
 import pytest
 import torch
@@ -319,3 +320,26 @@ def test_compare_cases_with_tau_searched(case, names):
     """conf/case/P1_tau.yaml, P2_tau.yaml: the jobs of uavrl.compare search tau too."""
     phys = build_physics(compose("compare", [f"case={case}", "solver=cmaes"]))
     assert phys.space.names == names
+
+
+def test_parameter_ranges_at_their_edges_and_the_first_bad_one_named():
+    # open and closed ends, a bound from the cell, NaN and inf; two bad parameters: the first is named,
+    # in its first bad design
+    from uavrl.physics import Scenario, make_curve
+
+    spiral, oval = make_curve("spiral", Scenario()), make_curve("oval", Scenario())
+    spiral.check_params(torch.tensor([[0.77, 0.0, 1000.0]]))  # zeta >= 0: closed at 0
+    oval.check_params(torch.tensor([[2000.0, 4000.0, 1000.0]]))  # b <= rho: closed at the rim
+    for design, needle in [([0.0, 1.0, 1000.0], "curve.k=0 is out of range: allowed > 0"),
+                           ([0.77, -1e-9, 1000.0], "curve.zeta=-1e-09 is out of range: allowed >= 0"),
+                           ([0.77, 1.0, math.nan], "curve.tau=nan is out of range"),
+                           ([0.77, math.inf, 1000.0], "curve.zeta=inf is out of range")]:
+        with pytest.raises(ConfigError, match=re.escape(needle)):
+            spiral.check_params(torch.tensor([design]))
+    with pytest.raises(ConfigError, match=re.escape("curve.b=4000.5 is out of range: allowed > 0 and <= scenario.rho = 4000")):
+        oval.check_params(torch.tensor([[2000.0, 4000.5, 1000.0]]))
+    rows = torch.tensor([[0.77, 1.0, 1000.0], [0.77, -1.0, -5.0], [-1.0, -2.0, 1000.0]])
+    with pytest.raises(ConfigError, match=re.escape("design row 2: curve.k=-1 is out of range")):
+        spiral.check_params(rows)
+    with pytest.raises(ConfigError, match=re.escape("design row 1: curve.zeta=-1 is out of range")):
+        spiral.check_params(rows[:2])

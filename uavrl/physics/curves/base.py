@@ -230,19 +230,26 @@ class Curve(ABC):
         """
         params = self.complete(params).reshape(-1, self.dim)
         batch = params.shape[0]
-        for j, (low, low_open, high, high_open) in enumerate(self.limits()):
+        low, low_open, high, high_open = self._limit_rows(params.dtype, params.device)  # (D,) each: one pass
+        ok = torch.where(low_open, params > low, params >= low) & torch.where(high_open, params < high, params <= high)
+        ok &= torch.isfinite(params)
+        if not bool(ok.all()):
+            j = _first_bad(~ok.all(0))  # the first parameter out of range, then its first design
             col = params[:, j]
-            bad = ~torch.isfinite(col)
-            if low is not None:
-                bad |= ~(col > low) if low_open else ~(col >= low)
-            if high is not None:
-                bad |= ~(col < high) if high_open else ~(col <= high)
-            if bad.any():
-                r = _first_bad(bad)
-                raise ConfigError(f"{design_prefix(where, r, batch)}curve.{self.params[j].name}={float(col[r]):g} "
-                                  f"is out of range: allowed {self.describe_limit(j)}")
+            r = _first_bad(~ok[:, j])
+            raise ConfigError(f"{design_prefix(where, r, batch)}curve.{self.params[j].name}={float(col[r]):g} "
+                              f"is out of range: allowed {self.describe_limit(j)}")
         if cross:
             self.check_design(params, where)
+
+    def _limit_rows(self, dtype: torch.dtype, device: torch.device) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+        """:meth:`limits` as tensors (D,): lows (-inf where none), whether open, highs (+inf), whether open."""
+        lim = self.limits()
+        low = torch.tensor([-math.inf if lo is None else lo for lo, _, _, _ in lim], dtype=dtype, device=device)
+        high = torch.tensor([math.inf if hi is None else hi for _, _, hi, _ in lim], dtype=dtype, device=device)
+        low_open = torch.tensor([lo is not None and lo_open for lo, lo_open, _, _ in lim], device=device)
+        high_open = torch.tensor([hi is not None and hi_open for _, _, hi, hi_open in lim], device=device)
+        return low, low_open, high, high_open
 
     def check_design(self, params: Tensor, where: Where = "") -> None:
         """Cross-parameter rules (none by default); raise ConfigError naming the first bad row."""
