@@ -430,14 +430,12 @@ class TimeLedger:
     evaluations: float = 0.0
     pair_seconds: float = 0.0
     """Sum of evaluations x their coverage pairs at :data:`PAIR_TESTS_PER_S` (s)."""
-    checks: int = 0
     parent: TimeLedger | None = field(default=None, repr=False)
     """The ledger open around this one: it sees everything this one records."""
 
     def add(self, evaluations: float, per_s: float) -> None:
         self.evaluations += evaluations
         self.pair_seconds += evaluations * per_s
-        self.checks += 1
         if self.parent is not None:
             self.parent.add(evaluations, per_s)
 

@@ -525,10 +525,12 @@ def power_beside_coverage(curve: Curve, params: Tensor, spec: CoverageSpec, ener
         return False
     params = curve.complete(params).reshape(-1, curve.dim)
     batch = params.shape[0]
-    points, _ = user_grid(curve.scenario.rho, spec.grid_n)
-    samples = sample_count(window_length(curve, spec, params), spec.dt)
     span = float(curve.energy_span(curve.resolve_method(energy_method), params).max())
-    work = batch * points.shape[0] * curve.scenario.N * samples
+
+    def work() -> int:  # point-UAV-samples of the coverage path
+        samples = sample_count(window_length(curve, spec, params), spec.dt)
+        return batch * user_grid(curve.scenario.rho, spec.grid_n)[0].shape[0] * curve.scenario.N * samples
+
     return thread_policy.power_beside_coverage(work, batch * sample_count(span, energy_dt), spec.threads or None,
                                                native.default_threads())
 

@@ -223,7 +223,6 @@ def evaluate_designs(
     return ev
 
 
-
 @cache
 def _power_pool(pid: int) -> ThreadPoolExecutor:
     """One thread per process for the power beside the coverage path (``pid``: a forked child

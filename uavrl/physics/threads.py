@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 import os
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
 import torch
@@ -162,13 +162,13 @@ the coverage path: below, its ops are too small to release the GIL for long, and
 more than it saves (measured: +0.5 ms at batch 1, (41, 1 s); -21 % at batch 64)."""
 
 
-def power_beside_coverage(work: int, power_samples: int, requested: int | None, default: int) -> bool:
-    """Whether an evaluation of ``work`` point-UAV-samples and ``power_samples`` power samples computes
-    its average power on a second thread while its coverage path runs: only when the power has
-    :data:`POWER_BESIDE_SAMPLES` or more and the kernel itself gets two threads or more
-    (:func:`kernel_threads`: the cores are free and the work keeps them busy). Measured in
-    docs/performance.md."""
-    return power_samples >= POWER_BESIDE_SAMPLES and kernel_threads(work, requested, default) >= 2
+def power_beside_coverage(work: Callable[[], int], power_samples: int, requested: int | None, default: int) -> bool:
+    """Whether an evaluation of ``power_samples`` power samples and ``work()`` point-UAV-samples
+    (asked only when the power is large enough) computes its average power on a second thread while
+    its coverage path runs: only when the power has :data:`POWER_BESIDE_SAMPLES` or more and the
+    kernel itself gets two threads or more (:func:`kernel_threads`: the cores are free and the work
+    keeps them busy). Measured in docs/performance.md."""
+    return power_samples >= POWER_BESIDE_SAMPLES and kernel_threads(work(), requested, default) >= 2
 
 
 @contextmanager
