@@ -82,6 +82,31 @@ def test_single_sample_and_static_uavs():
         check_against_reference(xy, pts, 25.0, 2.0)
 
 
+@pytest.mark.parametrize("levels", [(400, 80, 16), (60, 12, 3, 1), (7,), (100, 100, 20)])
+def test_block_table_bounds_every_block_from_its_samples(levels):
+    """Each (design, level, block, UAV) record against its samples read directly: the centre of
+    their box (bit for bit: min and max are exact, so composing the children's boxes may not change
+    it) and the reach r + eps, r the largest distance from that centre rounded up by 1e-9 relative
+    and 1e-9 m (outage.c), eps = 1e-6 R + 1e-9 m: equal to within that rounding."""
+    g = torch.Generator().manual_seed(5)
+    T, N, R2 = 997, 3, 1500.0**2  # T no multiple of any level: short tail blocks
+    xy = torch.cumsum(torch.randn(2, N, T, 2, generator=g, dtype=F64) * 40, dim=2)
+    sizes, offset, per_design, tab = native.block_table(xy, levels, R2, threads=3)
+    assert tab.shape == (2, per_design) and sizes.tolist() == list(levels)
+    R = R2**0.5
+    eps = 1e-6 * R + 1e-9
+    for b in range(2):
+        for level, size in enumerate(levels):
+            for k in range(-(-T // size)):
+                for n in range(N):
+                    rec = tab[b, int(offset[level]) + (k * N + n) * native.RECORD:][:native.RECORD]
+                    s = xy[b, n, k * size:(k + 1) * size]
+                    centre = 0.5 * (s.amin(0) + s.amax(0))
+                    assert rec[:2].tolist() == centre.tolist()
+                    r = float((s - rec[:2]).norm(dim=-1).max())
+                    assert rec[6] == pytest.approx(r * (1 + 1e-9) + 1e-9 + eps, rel=1e-12, abs=1e-9)
+
+
 def test_threads_do_not_change_results(scenario):
     g = torch.Generator().manual_seed(1)
     xy = torch.cumsum(torch.randn(3, 5, 400, 2, generator=g, dtype=F64) * 40, dim=2)

@@ -93,6 +93,17 @@ def test_spiral_moves_continuously(scenario, p, wrap):
     assert _max_step(sp, p, h, float(sp.period(sp.default_design()))) <= spiral_step_bound(scenario.rho, *p, h / TAU) * (1 + 1e-9)
 
 
+def test_period4_second_half_is_the_first_turned_by_pi(scenario):
+    """Legs 2 and 3 fly -Q: the position 2 tau later is the negated one. The angle gains a float64
+    pi (psi up to ~70 rad, so its rounding moves a point by ~1e-14 rad x rho ~ 1e-10 m); a pi
+    rounded to float32 (8.7e-8 rad off) would move it by up to 8.7e-8 rho ~ 4e-4 m."""
+    sp = make_curve("spiral", scenario, wrap="period4")
+    p = torch.tensor([[0.77, 13.4163], [0.4, 60.0]], dtype=F64)
+    t = torch.linspace(0.0, 1999.0, 4001, dtype=F64)
+    first, second = sp.positions(p, t), sp.positions(p, t + 2 * TAU)
+    assert float((second + first).abs().max()) < 1e-8
+
+
 def test_sawtooth_jumps(scenario):
     # The test above can fail: the sawtooth wrap jumps from the edge back to the centre.
     sp = make_curve("spiral", scenario, wrap="sawtooth")

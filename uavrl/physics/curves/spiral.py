@@ -27,7 +27,7 @@ import math
 import torch
 from torch import Tensor
 
-from uavrl.physics.curves.base import Curve, Param, Polar, sampled_mean, sign_of
+from uavrl.physics.curves.base import Curve, Param, Polar, sampled_mean
 from uavrl.physics.curves.registry import register_curve
 from uavrl.physics.energy import power_eq8
 
@@ -62,10 +62,10 @@ class Spiral(Curve):
         rho = self.scenario.rho
         alpha = 0.5 / k
         ua = u**alpha
-        r = rho * torch.sqrt(u)
-        psi = zeta * ua
+        r = torch.sqrt(u).mul_(rho)
         if not derivatives:
-            return Polar(r, psi)
+            return Polar(r, ua.mul_(zeta))
+        psi = zeta * ua
         # d/du of r and psi; u > 0 required (the radial speed ~ 1/sqrt(u) is infinite at the centre)
         r_u = 0.5 * rho / torch.sqrt(u)
         r_uu = -0.25 * rho / u**1.5
@@ -76,19 +76,16 @@ class Spiral(Curve):
     def local_polar(self, params: Tensor, tl: Tensor, derivatives: bool = False) -> Polar:
         tau = self.tau_of(params)
         legs = self.LEGS[self.wrap]
-        phase = torch.remainder(tl, legs * tau) / tau  # in [0, legs)
-        leg = torch.floor(phase).clamp(max=legs - 1)
-        frac = phase - leg
-        if legs == 1:
-            back = torch.zeros_like(leg, dtype=torch.bool)
-            mirrored = back
-        else:
-            back = (leg == 1.0) | (leg == 3.0)  # legs 1 and 3 run from the edge to the centre
-            mirrored = leg >= 2  # legs 2 and 3 fly -Q, i.e. the path turned by pi
-        u = torch.where(back, 1.0 - frac, frac)
-        du_dt = sign_of(back, tl) / tau if derivatives else 0.0  # positions need no derivatives
-        polar = self.leg_polar(params, u, du_dt, derivatives)
-        polar.psi = polar.psi + math.pi * mirrored
+        phase = torch.remainder(tl, legs * tau).div_(tau)  # in [0, legs]
+        leg = torch.floor(phase).clamp_(max=legs - 1)
+        frac = phase.sub_(leg)  # in [0, 1]
+        # legs 1 and 3 run from the edge to the centre: back = 1.0 there, else 0.0; u = |frac - back|
+        # is 1 - frac on them exactly (a - b = -(b - a) in IEEE arithmetic) and frac elsewhere
+        back = torch.remainder(leg, 2.0) if legs > 1 else torch.zeros_like(leg)
+        du_dt = (1.0 - 2.0 * back) / tau if derivatives else 0.0  # positions need no derivatives
+        polar = self.leg_polar(params, frac.sub_(back).abs_(), du_dt, derivatives)
+        if legs == 4:  # legs 2 and 3 fly -Q, i.e. the path turned by pi (a float64 pi)
+            polar.psi = polar.psi.add_(leg.ge_(2.0), alpha=math.pi)
         return polar
 
     def energy_span(self, method: str, params: Tensor) -> Tensor:

@@ -38,6 +38,8 @@ FLAGS = ("-O3", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math", "-fno
          "-pthread")
 MAX_UAVS = 64  # UAVRL_MAX_UAVS in outage.c
 RECORD = 7  # doubles per (block, UAV) table entry (REC in outage.c)
+TABLE_GRAIN = 200_000  # samples of block tables worth a thread of their own (measured: 50 000 are not)
+MAX_LEVELS = 64  # block levels (uavrl_block_table's limit)
 MAX_TILE = 16  # points per tile (at most UAVRL_MAX_TILE in outage.c)
 TILE_RADIUS = 0.1  # largest tile half-width as a fraction of the coverage radius R
 GRAIN_TILES = 8  # (design, tile) pairs a kernel thread takes at a time
@@ -129,8 +131,8 @@ def _load() -> ctypes.CDLL:
     except OSError as e:
         raise NativeUnavailable(f"loading the outage kernel failed: {e}") from e
     i64, ptr = ctypes.c_int64, ctypes.c_void_p
-    lib.uavrl_block_table.argtypes = [ptr, i64, i64, i64, i64, ptr, ctypes.c_double, ptr, i64]
-    lib.uavrl_block_table.restype = None
+    lib.uavrl_block_table.argtypes = [ptr, i64, i64, i64, ptr, ctypes.c_double, ptr, i64, i64, i64]
+    lib.uavrl_block_table.restype = ctypes.c_int
     lib.uavrl_tiles.argtypes = [ptr, i64, i64, ctypes.c_double, ptr]
     lib.uavrl_tiles.restype = i64
     lib.uavrl_outage_stats.argtypes = [ptr, ptr, i64, ptr, ptr, i64, ptr, ptr, i64, i64, i64, ctypes.c_double,
@@ -144,8 +146,8 @@ def _load() -> ctypes.CDLL:
 
 def check_levels(levels: tuple[int, ...]) -> None:
     """Block sizes in samples must be positive, coarsest first, each a multiple of the next."""
-    if not levels or any(s < 1 for s in levels) or any(a % b for a, b in zip(levels, levels[1:])):
-        raise ValueError(f"levels={levels}: positive block sizes, each a multiple of the next")
+    if not 1 <= len(levels) <= MAX_LEVELS or any(s < 1 for s in levels) or any(a % b for a, b in zip(levels, levels[1:])):
+        raise ValueError(f"levels={levels}: 1 to {MAX_LEVELS} positive block sizes, each a multiple of the next")
 
 
 def available() -> bool:
@@ -207,6 +209,37 @@ class Sinr:
     channels: tuple[int, ...]
 
 
+def block_table(xy: Tensor, levels: tuple[int, ...], radius_sq: float,
+                threads: int = 1) -> tuple[Tensor, Tensor, int, Tensor]:
+    """The kernel's block bounds of positions ``xy`` (B, N, T, 2) in m (float64, contiguous, CPU):
+    (sizes, level offsets, doubles per design, table (B, per_design)). Design b, level l, block k,
+    UAV n is the record of :data:`RECORD` doubles at ``offset[l] + (k N + n) RECORD``: the centre
+    of the box of the block's samples (m), then (R - r - eps)^2 or -1, (R + r + eps)^2 (m^2),
+    R - r - eps, R + r + eps and r + eps (m), r the samples' largest distance from the centre
+    (rounded up), R^2 = ``radius_sq``, eps = 1e-6 R + 1e-9 m (outage.c). Rows of (design, UAV) are
+    split over ``threads`` where each gets at least :data:`TABLE_GRAIN` samples (a pool thread's
+    wake-up costs more than a smaller share saves)."""
+    check_levels(levels)
+    xy = xy.detach().to("cpu", torch.float64).contiguous()
+    B, N, T, _ = xy.shape
+    lib = library()
+    sizes = torch.tensor(levels, dtype=torch.int64)
+    blocks = [-(-T // s) for s in levels]
+    offset = torch.tensor([0] + [k * N * RECORD for k in blocks[:-1]], dtype=torch.int64).cumsum(0)
+    per_design = sum(blocks) * N * RECORD
+    tab = torch.empty(B, per_design, dtype=torch.float64)
+    parts = max(1, min(threads, B * N, B * N * T // TABLE_GRAIN))
+
+    def part(i: int) -> int:
+        return lib.uavrl_block_table(xy.data_ptr(), N, T, len(levels), sizes.data_ptr(), float(radius_sq),
+                                     tab.data_ptr(), per_design, B * N * i // parts, B * N * (i + 1) // parts)
+
+    codes = list(_pool(parts, os.getpid()).map(part, range(parts))) if parts > 1 else [part(0)]
+    if any(codes):
+        raise RuntimeError("uavrl_block_table failed (out of memory for its scratch)")
+    return sizes, offset, per_design, tab
+
+
 def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, levels: tuple[int, ...],
                   threads: int | None = None, sinr: Sinr | None = None) -> tuple[Tensor, Tensor]:
     """Covered sample count and longest outage run (in samples) per design and point, int32 (B, P).
@@ -230,22 +263,8 @@ def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, 
     xy = uav_xy.detach().to(torch.float64).contiguous()
     pts = points.detach().to("cpu", torch.float64).contiguous()
     P = pts.shape[0]
-    sizes = torch.tensor(levels, dtype=torch.int64)
-    blocks = [-(-T // s) for s in levels]
-    offset = torch.tensor([0] + [k * N * RECORD for k in blocks[:-1]], dtype=torch.int64).cumsum(0)
-    per_design = sum(blocks) * N * RECORD
-    tab = torch.empty(B, per_design, dtype=torch.float64)
     threads = kernel_threads(B * P * N * T, threads, default_threads())
-    parts = min(threads, B)  # the tables are built per design
-    pool = _pool(parts, os.getpid()) if parts > 1 else None
-
-    def table(i: int) -> None:
-        b0, b1 = B * i // parts, B * (i + 1) // parts
-        if b1 > b0:
-            lib.uavrl_block_table(xy[b0].data_ptr(), b1 - b0, N, T, len(levels), sizes.data_ptr(),
-                                  float(radius_sq), tab[b0].data_ptr(), per_design)
-
-    list(pool.map(table, range(parts))) if pool else table(0)
+    sizes, offset, per_design, tab = block_table(xy, levels, radius_sq, threads)
     tile_start = torch.empty(P + 1, dtype=torch.int64)
     if sinr is None:
         n_tiles = lib.uavrl_tiles(pts.data_ptr(), P, MAX_TILE, TILE_RADIUS * float(radius_sq) ** 0.5,

@@ -30,53 +30,85 @@
 enum { CX, CY, INNER, OUTER, R_IN, R_OUT, REACH, REC }; /* R_IN = R - r - eps, R_OUT = R + r + eps, REACH = r + eps
                                                           * (infinite for a block with a non-finite sample) */
 
-/* Fills the table of nd designs: design b, level l starts at tab + b * per_design + offset[l]
- * and is (K_l, N, REC) with K_l = ceil(T / sizes[l]) blocks (the last one may be short). A block
- * with a non-finite sample gets bounds that decide nothing, so its samples are tested one by one
- * (and a NaN is never covered, as in the brute force). */
-void uavrl_block_table(const double *xy, int64_t nd, int64_t N, int64_t T, int64_t L,
-                       const int64_t *sizes, double radius_sq, double *tab, int64_t per_design)
+/* Fills the table of nd designs for UAVs n0 .. n1 - 1: design b, level l starts at
+ * tab + b * per_design + offset[l] and is (K_l, N, REC) with K_l = ceil(T / sizes[l]) blocks (the
+ * last one may be short). A block with a non-finite sample gets bounds that decide nothing, so its
+ * samples are tested one by one (and a NaN is never covered, as in the brute force). Levels are
+ * filled finest first: a block's bounding box is the box of its children's boxes (min and max
+ * compose exactly), so only the radius pass reads the samples again. bb: scratch of
+ * 4 ceil(T / sizes[L-1]) doubles. */
+static void block_table_uav(const double *u, int64_t N, int64_t n, int64_t T, int64_t L, const int64_t *sizes,
+                            double R, double eps, double *out, double *bb)
 {
-    const double R = sqrt(radius_sq), eps = 1e-6 * R + 1e-9;
-    for (int64_t b = 0; b < nd; b++) {
-        double *out = tab + b * per_design;
-        for (int64_t l = 0; l < L; l++) {
-            const int64_t S = sizes[l], K = (T + S - 1) / S;
-            for (int64_t k = 0; k < K; k++) {
-                const int64_t t0 = k * S, t1 = t0 + S < T ? t0 + S : T;
-                for (int64_t n = 0; n < N; n++) {
-                    const double *u = xy + ((b * N + n) * T) * 2;
-                    double lx = u[2 * t0], hx = lx, ly = u[2 * t0 + 1], hy = ly;
-                    for (int64_t t = t0 + 1; t < t1; t++) {
-                        const double x = u[2 * t], y = u[2 * t + 1];
-                        lx = x < lx ? x : lx;
-                        hx = x > hx ? x : hx;
-                        ly = y < ly ? y : ly;
-                        hy = y > hy ? y : hy;
-                    }
-                    const double cx = 0.5 * (lx + hx), cy = 0.5 * (ly + hy);
-                    double m = 0.0;
-                    int finite = 1;
-                    for (int64_t t = t0; t < t1; t++) {
-                        const double dx = u[2 * t] - cx, dy = u[2 * t + 1] - cy, d2 = dx * dx + dy * dy;
-                        m = d2 > m ? d2 : m;
-                        finite &= d2 <= DBL_MAX; /* false for NaN and inf */
-                    }
-                    const double r = sqrt(m) * (1.0 + 1e-9) + 1e-9;
-                    const double in = finite ? R - r - eps : -1.0, ou = finite ? R + r + eps : INFINITY;
-                    double *e = out + (k * N + n) * REC;
-                    e[CX] = cx;
-                    e[CY] = cy;
-                    e[INNER] = in > 0.0 ? in * in : -1.0;
-                    e[OUTER] = ou * ou;
-                    e[R_IN] = in;
-                    e[R_OUT] = ou;
-                    e[REACH] = finite ? r + eps : INFINITY;
+    int64_t off[64], K_child = 0;
+    off[0] = 0;
+    for (int64_t l = 1; l < L; l++)
+        off[l] = off[l - 1] + (T + sizes[l - 1] - 1) / sizes[l - 1] * N * REC;
+    for (int64_t l = L - 1; l >= 0; l--) {
+        const int64_t S = sizes[l], K = (T + S - 1) / S, m = l + 1 < L ? S / sizes[l + 1] : 0;
+        for (int64_t k = 0; k < K; k++) {
+            const int64_t t0 = k * S, t1 = t0 + S < T ? t0 + S : T;
+            double lx, hx, ly, hy;
+            if (m == 0) { /* the finest level: the box of the samples */
+                lx = hx = u[2 * t0];
+                ly = hy = u[2 * t0 + 1];
+                for (int64_t t = t0 + 1; t < t1; t++) {
+                    const double x = u[2 * t], y = u[2 * t + 1];
+                    lx = x < lx ? x : lx;
+                    hx = x > hx ? x : hx;
+                    ly = y < ly ? y : ly;
+                    hy = y > hy ? y : hy;
+                }
+            } else { /* children k m .. k m + m - 1 (fewer at the tail), read before bb[k] is written */
+                const int64_t j0 = k * m, j1 = j0 + m < K_child ? j0 + m : K_child;
+                lx = bb[4 * j0], hx = bb[4 * j0 + 1], ly = bb[4 * j0 + 2], hy = bb[4 * j0 + 3];
+                for (int64_t j = j0 + 1; j < j1; j++) {
+                    const double *c = bb + 4 * j;
+                    lx = c[0] < lx ? c[0] : lx;
+                    hx = c[1] > hx ? c[1] : hx;
+                    ly = c[2] < ly ? c[2] : ly;
+                    hy = c[3] > hy ? c[3] : hy;
                 }
             }
-            out += K * N * REC;
+            bb[4 * k] = lx, bb[4 * k + 1] = hx, bb[4 * k + 2] = ly, bb[4 * k + 3] = hy;
+            const double cx = 0.5 * (lx + hx), cy = 0.5 * (ly + hy);
+            double md = 0.0;
+            int finite = 1;
+            for (int64_t t = t0; t < t1; t++) {
+                const double dx = u[2 * t] - cx, dy = u[2 * t + 1] - cy, d2 = dx * dx + dy * dy;
+                md = d2 > md ? d2 : md;
+                finite &= d2 <= DBL_MAX; /* false for NaN and inf */
+            }
+            const double r = sqrt(md) * (1.0 + 1e-9) + 1e-9;
+            const double in = finite ? R - r - eps : -1.0, ou = finite ? R + r + eps : INFINITY;
+            double *e = out + off[l] + (k * N + n) * REC;
+            e[CX] = cx;
+            e[CY] = cy;
+            e[INNER] = in > 0.0 ? in * in : -1.0;
+            e[OUTER] = ou * ou;
+            e[R_IN] = in;
+            e[R_OUT] = ou;
+            e[REACH] = finite ? r + eps : INFINITY;
         }
+        K_child = K;
     }
+}
+
+/* Rows r0 .. r1 - 1 of the (design, UAV) pairs, row = b N + n; xy and tab start at design 0.
+ * Returns 0, or 1 when the scratch cannot be allocated or L is out of range (1 .. 64). */
+int uavrl_block_table(const double *xy, int64_t N, int64_t T, int64_t L, const int64_t *sizes, double radius_sq,
+                      double *tab, int64_t per_design, int64_t r0, int64_t r1)
+{
+    const double R = sqrt(radius_sq), eps = 1e-6 * R + 1e-9;
+    if (L < 1 || L > 64)
+        return 1;
+    double *bb = malloc(sizeof(double) * 4 * (size_t)((T + sizes[L - 1] - 1) / sizes[L - 1]));
+    if (!bb)
+        return 1;
+    for (int64_t row = r0; row < r1; row++)
+        block_table_uav(xy + row * T * 2, N, row % N, T, L, sizes, R, eps, tab + row / N * per_design, bb);
+    free(bb);
+    return 0;
 }
 
 typedef struct {
