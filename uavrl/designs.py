@@ -42,8 +42,8 @@ def _text(path: Path, key: str) -> str:
 
 def load_designs(path: str | os.PathLike, curve: Curve, key: str = "designs", default: Tensor | None = None) -> Tensor:
     """Read a CSV of designs for ``curve``; returns (B, D) float64, in file order. A header
-    without ``tau`` gives every design the tau of ``default`` (1, D) (the ``curve.tau`` of the
-    run; None: Table 1's)."""
+    without ``tau`` (or without the per-UAV schedule parameters of ``curve.per_uav``) gives every
+    design those of ``default`` (1, D) (the run's ``curve.*``; None: the family's defaults, Table 1's tau)."""
     p = Path(path)
     names = curve.param_names
     if not p.is_file():
@@ -62,12 +62,15 @@ def load_designs(path: str | os.PathLike, curve: Curve, key: str = "designs", de
     if not rows:
         raise ConfigError(f"{key}={str(path)!r} is empty: need a header {','.join(names)} and rows")
     header = [c.strip() for c in rows[0][1]]
-    if sorted(header) == sorted(curve.own_names):
-        names = curve.own_names
-    if sorted(header) != sorted(names):
+    # tau and the per-UAV schedule parameters may be left out: they are then the run's (``default``)
+    optional = {curve.param_names[curve.tau_index], *curve.param_names[len(curve.own_names):curve.tau_index]}
+    given = [n for n in curve.param_names if n in header]
+    if sorted(header) != sorted(given) or not set(curve.param_names) - optional <= set(header):
         shown = ",".join(ascii(c)[1:-1] for c in header)
+        left_out = "tau and the per-UAV parameters: at their curve.* values" if curve.per_uav else "tau: every design at curve.tau"
         raise ConfigError(f"{key}={str(path)!r} has columns {shown}: allowed {','.join(names)} for curve={curve.name} "
-                          "(without tau: every design at curve.tau)")
+                          f"(without {left_out})")
+    names = tuple(given)
     cols = [header.index(n) for n in names]
     if len(rows) == 1:
         raise ConfigError(f"{key}={str(path)!r} has a header but no rows")
@@ -82,10 +85,10 @@ def load_designs(path: str | os.PathLike, curve: Curve, key: str = "designs", de
                 raise ConfigError(f"{key}={str(path)!r} line {line} column {name}: {cell!r} is not a number")
             values.append(float(cell))
         out.append(values)
-    params = torch.tensor(out, dtype=torch.float64)
-    if names == curve.own_names:
-        tau = curve.complete(torch.zeros(1, len(names)))[0, -1] if default is None else default[0, curve.tau_index]
-        params = torch.cat((params, torch.full_like(params[:, :1], float(tau))), -1)
+    given_rows = torch.tensor(out, dtype=torch.float64)
+    base = curve.default_design() if default is None else default.reshape(1, curve.dim).to(torch.float64)
+    params = base.expand(given_rows.shape[0], -1).clone()
+    params[:, [curve.param_names.index(n) for n in names]] = given_rows
     lines = [line for line, _ in rows[1:]]
     curve.check_params(params, where=lambda row: f"{key}={str(path)!r} line {lines[row]}: ")
     return params

@@ -20,6 +20,7 @@ from uavrl.config import settings, typed_container
 from uavrl.errors import ConfigError, as_number, check_choice
 from uavrl.physics import CURVES, CoverageSpec, Curve, EnergySpec, FlightSpec, Scenario, make_curve
 from uavrl.physics.coverage import check_resolution, resolve_backend
+from uavrl.physics.curves.base import PER_UAV
 from uavrl.physics.flight import check_enforceable
 from uavrl.problems import PROBLEMS, Problem, make_problem
 from uavrl.schema import curve_schema
@@ -158,12 +159,17 @@ def extremes(space: SearchSpace) -> Tensor:
 
 def search_index(curve: Curve, names: Any) -> tuple[int, ...]:
     """Columns of the parameters ``curve.search`` lists (None: the family's own), in the family's
-    order; ConfigError for an empty list, an unknown or a repeated name."""
+    order; a per-UAV group of ``curve.per_uav`` (``T``, ``theta``) stands for all N of its
+    parameters. ConfigError for an empty list, an unknown or a repeated name."""
     if names is None:
         names = list(curve.own_names)
     names = [str(n) for n in names]
+    n_uavs = curve.scenario.N
     shown = f"curve.search=[{','.join(names)}]"
+    names = [m for n in names for m in ([f"{n}{i + 1}" for i in range(n_uavs)] if n in curve.per_uav else [n])]
     allowed = ", ".join(curve.param_names)
+    if curve.per_uav:
+        allowed += f" (or {' / '.join(curve.per_uav)} for all {n_uavs} of a group)"
     if not names:
         raise ConfigError(f"{shown}: allowed a non-empty list of {allowed}")
     for n in names:
@@ -175,27 +181,53 @@ def search_index(curve: Curve, names: Any) -> tuple[int, ...]:
 
 
 def build_curve(scenario: Scenario, node: DictConfig) -> tuple[Curve, Tensor, Tensor]:
-    """The family ``curve.name`` with its options, the design in ``curve.*`` and ``curve.box``."""
+    """The family ``curve.name`` with its options and per-UAV schedule groups (``curve.per_uav``),
+    the design in ``curve.*`` and ``curve.box``."""
     name = check_choice("curve.name", node.get("name"), CURVES)
     cls = CURVES[name]
     values = typed_container(node, curve_schema(cls), "curve")
-    curve = make_curve(name, scenario, **{k: values[k] for k in cls.options})
-    design = torch.tensor([[as_number(f"curve.{p}", values[p]) for p in cls.param_names]], dtype=torch.float64)
+    curve = make_curve(name, scenario, per_uav=values["per_uav"], **{k: values[k] for k in cls.options})
+    per_uav = _per_uav_values(curve, values)
+    design = torch.tensor([[per_uav[p][0] if p in per_uav else as_number(f"curve.{p}", values[p])
+                            for p in curve.param_names]], dtype=torch.float64)
     curve.check_params(design)
     rows = []
-    for p, param in zip(cls.param_names, cls.params):
-        lo_hi = values["box"][p]
-        if lo_hi is None:  # box.tau left out of the family's YAML: the declared box
+    for p, param in zip(curve.param_names, curve.params):
+        key = per_uav[p][1] if p in per_uav else p
+        lo_hi = values["box"][key]
+        if lo_hi is None or (key in PER_UAV and not lo_hi):  # box.tau left out, a group's []: the declared box
             lo_hi = list(param.box)
         if len(lo_hi) != 2:
-            raise ConfigError(f"curve.box.{p}={lo_hi}: allowed [low, high], two numbers with low < high")
-        lo, hi = (as_number(f"curve.box.{p}", x) for x in lo_hi)
+            raise ConfigError(f"curve.box.{key}={lo_hi}: allowed [low, high], two numbers with low < high")
+        lo, hi = (as_number(f"curve.box.{key}", x) for x in lo_hi)
         if not lo < hi:
-            raise ConfigError(f"curve.box.{p}={lo_hi}: allowed [low, high] with low < high")
+            raise ConfigError(f"curve.box.{key}={lo_hi}: allowed [low, high] with low < high")
         rows.append((lo, hi))
     box = torch.tensor(rows, dtype=torch.float64).T.contiguous()
     curve.check_params(box, where="curve.box {row} (0: lows, 1: highs): ", cross=False)
     return curve, design, box
+
+
+def _per_uav_values(curve: Curve, values: dict[str, Any]) -> dict[str, tuple[float, str]]:
+    """Per-UAV parameter name -> (its value in ``curve.<group>`` or its default, its group), for the
+    groups of ``curve.per_uav``; ConfigError for a group's values given without the group or of
+    another length than scenario.N."""
+    n = curve.scenario.N
+    out: dict[str, tuple[float, str]] = {}
+    for g in PER_UAV:
+        given = list(values.get(g) or [])
+        if g not in curve.per_uav:
+            if given:
+                raise ConfigError(f"curve.{g}={list(given)} needs curve.per_uav to list {g!r} "
+                                  f"(now [{','.join(curve.per_uav)}]): allowed curve.per_uav=[{g}]")
+            continue
+        if given and len(given) != n:
+            raise ConfigError(f"curve.{g} has {len(given)} values for scenario.N={n} UAVs: allowed a list of {n}")
+        for i in range(n):
+            p = f"{g}{i + 1}"
+            default = curve.params[curve.param_names.index(p)].default
+            out[p] = (as_number(f"curve.{g}[{i}]", given[i]) if given else default, g)
+    return out
 
 
 def check_device(device: str, spec: CoverageSpec, scenario: Scenario) -> str:

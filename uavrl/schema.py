@@ -67,21 +67,30 @@ def schema_of(cls: type) -> type:
 def curve_schema(curve_cls: type) -> type:
     """Schema of ``conf/curve/<name>.yaml``: ``name``, one float per parameter (the default
     design), one string per convention option, ``search`` (the searched parameters; null: the
-    family's own) and ``box`` with a [low, high] list per parameter.
+    family's own), ``per_uav`` (schedule groups made per-UAV design parameters), each group's N
+    values (``T``, ``theta``; []: the family's schedule) and ``box`` with a [low, high] list per
+    parameter (one per group for the per-UAV ones).
 
     The flight period ``tau`` that the base class gives every family has its defaults here
     (``tau``, ``box.tau`` from :data:`uavrl.physics.curves.base.TAU` or the family's own
     declaration), so a family's YAML may leave it out; every other key must come from the YAML."""
+    from uavrl.physics.curves.base import PER_UAV
+
     tau = curve_cls.params[curve_cls.tau_index]
     # box.tau: null stands for the declared box (a plain default survives the launchers' pickling)
     box = make_dataclass(f"{curve_cls.__name__}BoxSchema",
                          [(p.name, Optional[List[float]], field(default=None)) if p is tau  # noqa: UP006, UP045
-                          else (p.name, List[float], field(default=REQUIRED)) for p in curve_cls.params])  # noqa: UP006
+                          else (p.name, List[float], field(default=REQUIRED)) for p in curve_cls.params]
+                         + [(g, List[float], field(default_factory=list)) for g in PER_UAV])  # noqa: UP006
     spec: list[tuple[str, Any, Any]] = [("name", str, field(default=REQUIRED))]
     spec += [(p.name, float, field(default=p.default) if p is tau else field(default=REQUIRED))
              for p in curve_cls.params]
     spec += [(k, str, field(default=REQUIRED)) for k in curve_cls.options]
     spec += [("search", Optional[List[str]], field(default=None))]  # noqa: UP006, UP045
+    # per-UAV schedules (uavrl.physics.curves.base.PER_UAV): the groups, then each group's N values
+    # ([]: the family's own schedule at its default design; box: the declared box)
+    spec += [("per_uav", List[str], field(default_factory=list))]  # noqa: UP006
+    spec += [(g, List[float], field(default_factory=list)) for g in PER_UAV]  # noqa: UP006
     spec += [("box", box, field(default=REQUIRED))]
     return make_dataclass(f"{curve_cls.__name__}Schema", spec)
 

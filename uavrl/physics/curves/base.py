@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -109,6 +109,23 @@ def polar_to_xy(r: Tensor, psi: Tensor) -> Tensor:
     return out.mul_(r[..., None])
 
 
+PER_UAV = ("T", "theta")
+"""Schedule groups that ``curve.per_uav`` can make per-UAV design parameters: ``T`` adds T1..TN
+(each UAV's start offset, s), ``theta`` adds theta1..thetaN (each UAV's rotation, rad)."""
+
+
+def check_per_uav(groups: Sequence[str]) -> tuple[str, ...]:
+    """``curve.per_uav``: a list of distinct :data:`PER_UAV` groups, kept in that order."""
+    groups = [str(g) for g in groups]
+    for g in groups:
+        if g not in PER_UAV:
+            raise ConfigError(f"curve.per_uav=[{','.join(groups)}]: unknown group {g!r}; allowed a list of "
+                              f"{', '.join(PER_UAV)} (each UAV's start offset, its rotation)")
+        if groups.count(g) > 1:
+            raise ConfigError(f"curve.per_uav=[{','.join(groups)}]: {g!r} is listed twice")
+    return tuple(g for g in PER_UAV if g in groups)
+
+
 TAU = Param("tau", 1000.0, box=(100.0, 4000.0), unit="s", low=0.0, low_open=True,
             doc="flight period: one outbound spiral leg / one oval lap (Table 1: 1000 s)")
 """The flight period tau of eq. (2)/(4), a design parameter of every family (``curve.tau``)."""
@@ -136,7 +153,7 @@ class Curve(ABC):
     """A trajectory family: N UAVs on one closed path with start offsets T_i and phases theta_i."""
 
     name: ClassVar[str]
-    params: ClassVar[tuple[Param, ...]]
+    params: tuple[Param, ...]  # the family's declaration; an instance with ``per_uav`` has its own
     options: ClassVar[dict[str, tuple[str, ...]]] = {}
     energy_methods: ClassVar[tuple[str, ...]] = ("exact",)
     open_methods: ClassVar[tuple[str, ...]] = ()
@@ -144,7 +161,7 @@ class Curve(ABC):
     level-flight floor): evaluated and audited, never searched (:func:`uavrl.experiment.check_searchable`)."""
     doc: ClassVar[str] = ""
 
-    def __init__(self, scenario: Scenario, **options: str) -> None:
+    def __init__(self, scenario: Scenario, per_uav: Sequence[str] = (), **options: str) -> None:
         self.scenario = scenario
         unknown = sorted(set(options) - set(self.options))
         if unknown:
@@ -152,6 +169,33 @@ class Curve(ABC):
                               f"allowed {', '.join(self.options) or 'no options'}")
         self.choices = {k: check_choice(f"curve.{k}", options.get(k, allowed[0]), allowed)
                         for k, allowed in self.options.items()}
+        self.per_uav = check_per_uav(per_uav)
+        if self.per_uav:  # this instance's design space: the family's, each UAV's schedule before tau
+            extra = self._schedule_params()
+            cls = type(self)
+            self.params = (*cls.params[:cls.tau_index], *extra, cls.params[cls.tau_index])
+            self.param_names = tuple(p.name for p in self.params)
+            self.dim = len(self.params)
+            self.tau_index = self.dim - 1
+            self._schedule_cols = {g: [self.param_names.index(f"{g}{i + 1}") for i in range(scenario.N)]
+                                   for g in self.per_uav}
+
+    def _schedule_params(self) -> list[Param]:
+        """The per-UAV schedule parameters of :data:`PER_UAV` groups ``self.per_uav``: defaults the
+        family's own schedule at its default design, boxes one period (T_i) and one turn (theta_i)."""
+        cls = type(self)
+        base = torch.tensor([[p.default for p in cls.params]], dtype=torch.float64)
+        n = self.scenario.N
+        start, phase = (torch.broadcast_to(x, (1, n)) for x in self.offsets(base))
+        period = float(self.period(base)[0])
+        out = []
+        if "T" in self.per_uav:
+            out += [Param(f"T{i + 1}", float(start[0, i]), box=(0.0, period), unit="s",
+                          doc=f"start offset of UAV {i + 1} (its local time is t - T{i + 1})") for i in range(n)]
+        if "theta" in self.per_uav:
+            out += [Param(f"theta{i + 1}", float(phase[0, i]), box=(0.0, 2.0 * math.pi), unit="rad",
+                          doc=f"rotation of UAV {i + 1}'s path about the cell centre") for i in range(n)]
+        return out
 
     def __getattr__(self, key: str) -> str:
         # the chosen conventions read as attributes: ``spiral.wrap``, ``oval.schedule``
@@ -160,13 +204,13 @@ class Curve(ABC):
             return choices[key]
         raise AttributeError(key)
 
-    param_names: ClassVar[tuple[str, ...]] = ()
+    param_names: tuple[str, ...] = ()
     """The parameters' names, in order, ``tau`` last (set from ``params``)."""
     own_names: ClassVar[tuple[str, ...]] = ()
     """The family's own parameters (all but ``tau``): what a solver searches by default (``curve.search``)."""
-    dim: ClassVar[int] = 0
+    dim: int = 0
     """D, the number of design parameters, ``tau`` included (set from ``params``)."""
-    tau_index: ClassVar[int] = -1
+    tau_index: int = -1
     """Column of ``tau`` in a design (the last)."""
 
     def __init_subclass__(cls, **kwargs: object) -> None:
@@ -264,6 +308,18 @@ class Curve(ABC):
         return torch.ones(params.shape[:-1], dtype=torch.bool, device=params.device)
 
     # ---- schedule -------------------------------------------------------------------------
+    def uav_schedule(self, params: Tensor) -> tuple[Tensor, Tensor]:
+        """Start offsets T_i (s) and phases theta_i (rad) of designs ``params`` (B, D), each (B, N):
+        the family's :meth:`offsets`, or the design's own columns for the groups in ``per_uav``."""
+        shape = (params.shape[0], self.scenario.N)
+        start, phase = (torch.broadcast_to(x.to(params.device, params.dtype), shape) for x in self.offsets(params))
+        if self.per_uav:
+            if "T" in self.per_uav:
+                start = params[:, self._schedule_cols["T"]]
+            if "theta" in self.per_uav:
+                phase = params[:, self._schedule_cols["theta"]]
+        return start, phase
+
     @abstractmethod
     def offsets(self, params: Tensor) -> tuple[Tensor, Tensor]:
         """Start offsets T_i (s) and rotational phases theta_i (rad) of designs ``params`` (B, D),
@@ -283,8 +339,7 @@ class Curve(ABC):
         """State of all N UAVs at absolute times ``t``: tensors of shape (B, N, T, 2); velocities
         and accelerations only with ``derivatives`` (energy, flight limits)."""
         params = self.complete(params).reshape(-1, self.dim).to(device=t.device, dtype=t.dtype)
-        shape = (params.shape[0], self.scenario.N)
-        T_i, theta_i = (torch.broadcast_to(x.to(device=t.device, dtype=t.dtype), shape) for x in self.offsets(params))
+        T_i, theta_i = self.uav_schedule(params)
         tl = t[None, None, :] - T_i[:, :, None]  # (B, N, T)
         polar = self.local_polar(params[:, None, None, :], tl, derivatives)  # -> (B, N, T)
         polar.psi = polar.psi + theta_i[:, :, None]
@@ -299,8 +354,8 @@ class Curve(ABC):
         return self.kinematics(params, t).pos
 
     def describe(self) -> dict[str, str]:
-        """The conventions this curve was built with (for reports)."""
-        return dict(self.choices)
+        """The conventions this curve was built with (for reports); ``per_uav`` where set."""
+        return {**self.choices, **({"per_uav": ",".join(self.per_uav)} if self.per_uav else {})}
 
     # ---- energy ----------------------------------------------------------------------------
     def resolve_method(self, method: str) -> str:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TypeVar
 
 from uavrl.errors import ConfigError
@@ -25,6 +26,8 @@ def register_curve(cls: C) -> C:
     return CURVES.register(cls)
 
 
-def make_curve(name: str, scenario: Scenario, **options: str) -> Curve:
-    """Build a curve by registry name with its convention options (``wrap``, ``schedule``, ...)."""
-    return CURVES.choose(name)(scenario, **options)
+def make_curve(name: str, scenario: Scenario, per_uav: Sequence[str] = (), **options: str) -> Curve:
+    """Build a curve by registry name with its convention options (``wrap``, ``schedule``, ...)
+    and the schedule groups ``per_uav`` that become per-UAV design parameters (``curve.per_uav``)."""
+    cls = CURVES.choose(name)
+    return cls(scenario, per_uav=per_uav, **options) if per_uav else cls(scenario, **options)

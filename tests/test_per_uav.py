@@ -1,0 +1,127 @@
+"""Per-UAV schedules (``curve.per_uav=[T,theta]``): each UAV's start offset T_i (s) and rotation
+theta_i (rad) as design parameters, searched through ``curve.search`` (issue 14, item 3)."""
+
+import json
+import math
+
+import pytest
+import torch
+
+from uavrl.config import compose
+from uavrl.errors import ConfigError
+from uavrl.experiment import build_physics
+from uavrl.physics import CoverageSpec, EnergySpec, evaluate_designs
+
+F64 = torch.float64
+CASES = [("spiral", []), ("spiral", ["curve.wrap=period2", "scenario.N=3"]), ("oval", []),
+         ("oval", ["curve.schedule=both"]), ("oval", ["curve.schedule=rotate", "scenario.N=4"])]
+
+
+def physics(*overrides: str, config: str = "evaluate"):
+    return build_physics(compose(config, list(overrides)))
+
+
+@pytest.mark.parametrize("family,opts", CASES)
+@pytest.mark.parametrize("groups", ["[T,theta]", "[T]", "[theta]"])
+def test_the_default_schedule_reproduces_the_family_bit_for_bit(family, opts, groups):
+    """At their defaults the per-UAV columns hold the family's own T_i and theta_i (computed by the
+    same arithmetic), so positions, power and maps are identical, not merely close."""
+    base = physics(f"curve={family}", *opts)
+    per = physics(f"curve={family}", *opts, f"curve.per_uav={groups}")
+    n = base.scenario.N
+    assert per.curve.dim == base.curve.dim + n * groups.count(",") + n
+    assert per.curve.param_names[:2] == base.curve.param_names[:2] and per.curve.param_names[-1] == "tau"
+    t = torch.arange(0.0, 4100.0, 0.7, dtype=F64)
+    assert torch.equal(base.curve.positions(base.design, t), per.curve.positions(per.design, t))
+    spec = CoverageSpec(grid_n=21, dt=2.0)
+    a, b = (evaluate_designs(p.curve, p.design, EnergySpec(), spec) for p in (base, per))
+    assert torch.equal(a.avg_power_w, b.avg_power_w)
+    assert torch.equal(a.cov.pc, b.cov.pc) and torch.equal(a.cov.tmax, b.cov.tmax)
+    assert per.space.names == base.space.names  # the default search stays the family's two
+
+
+def test_an_offset_moves_one_uav_in_time_and_a_phase_turns_it():
+    """T3 + 70 s: UAV 3 is where it was 70 s earlier, the others unchanged bit for bit; theta2 + 0.4:
+    UAV 2's positions turned by 0.4 rad about the centre (to the rounding of cos/sin of angles up
+    to ~80 rad: ~1e-14 rad x rho = 4e-11 m; 1e-8 m allowed)."""
+    p = physics("curve=spiral", "curve.per_uav=[T,theta]")
+    names = p.curve.param_names
+    t = torch.arange(100.0, 1100.0, 0.5, dtype=F64)
+    moved = p.design.clone()
+    moved[0, names.index("T3")] += 70.0
+    moved[0, names.index("theta2")] += 0.4
+    before, after = p.curve.positions(p.design, t)[0], p.curve.positions(moved, t)[0]
+    assert torch.equal(after[[0, 3, 4]], before[[0, 3, 4]])
+    earlier = p.curve.positions(p.design, t - 70.0)[0, 2]
+    assert float((after[2] - earlier).abs().max()) < 1e-8
+    c, s = math.cos(0.4), math.sin(0.4)
+    turned = torch.stack((c * before[1, :, 0] - s * before[1, :, 1], s * before[1, :, 0] + c * before[1, :, 1]), -1)
+    assert float((after[1] - turned).abs().max()) < 1e-8
+    ev = evaluate_designs(p.curve, torch.cat((p.design, moved)), EnergySpec(), CoverageSpec(grid_n=21, dt=2.0))
+    assert ev.avg_power_w[0] == ev.avg_power_w[1]  # a UAV's schedule does not change its path's power
+    assert not torch.equal(ev.cov.tmax[0], ev.cov.tmax[1])
+
+
+def test_values_boxes_and_search_groups_from_the_config():
+    p = physics("curve=oval", "scenario.N=3", "curve.per_uav=[T]", "curve.T=[10,20,30.5]", "curve.box.T=[0,500]",
+                "curve.search=[a,T]", config="optimize")
+    names = p.curve.param_names
+    assert names == ("a", "b", "T1", "T2", "T3", "tau")
+    assert p.design[0, 2:5].tolist() == [10.0, 20.0, 30.5]
+    assert p.box[:, 2:5].tolist() == [[0.0] * 3, [500.0] * 3]
+    assert p.space.names == ("a", "T1", "T2", "T3")  # the group T stands for its N parameters
+    q = physics("curve=spiral", "curve.per_uav=[theta]", "curve.search=[theta3,k]", config="optimize")
+    assert q.space.names == ("k", "theta3") and q.box[:, q.curve.param_names.index("theta1")].tolist() == [0.0, 2 * math.pi]
+    period = physics("curve=spiral", "curve.per_uav=[T]").box[:, 2]
+    assert period.tolist() == [0.0, 4000.0]  # one period of the default design (4 tau, wrap period4)
+    assert physics("curve=spiral", "curve.per_uav=[T]").curve.describe()["per_uav"] == "T"
+
+
+@pytest.mark.parametrize("overrides,words", [
+    (["curve.per_uav=[T,phase]"], "curve.per_uav=[T,phase]: unknown group 'phase'; allowed a list of T, theta"),
+    (["curve.per_uav=[T,T]"], "curve.per_uav=[T,T]: 'T' is listed twice"),
+    (["curve.per_uav=[T]", "curve.T=[1,2,3]"], "curve.T has 3 values for scenario.N=5 UAVs: allowed a list of 5"),
+    (["curve.theta=[0,1,2,3,4]"], "curve.theta=[0.0, 1.0, 2.0, 3.0, 4.0] needs curve.per_uav to list 'theta'"),
+    (["curve.per_uav=[T]", "curve.T=[0,1,2,3,nan]"], "curve.T[4]=nan must be a finite number"),
+    (["curve.per_uav=[T]", "curve.box.T=[5,1]"], "curve.box.T=[5.0, 1.0]: allowed [low, high] with low < high"),
+    (["curve.search=[T]"], "curve.search=[T]: unknown parameter 'T' of curve=spiral"),
+])
+def test_bad_per_uav_settings_are_refused_in_one_line(overrides, words):
+    with pytest.raises(ConfigError) as info:
+        physics("curve=spiral", *overrides, config="optimize")
+    assert words in str(info.value) and "\n" not in str(info.value), str(info.value)
+
+
+def test_a_search_over_the_schedule_moves_only_the_schedule(tmp_path, monkeypatch):
+    """``optimize curve.per_uav=[T,theta] curve.search=[T]``: every evaluated design keeps k, zeta,
+    theta_i and tau at their values, the offsets move, and the result names the ten parameters."""
+    from test_design_space import _optimize
+
+    overrides = ["optimizer=random", "problem=P3a", "curve=spiral", "curve.per_uav=[T,theta]", "curve.search=[T]",
+                 "budget=10", "validate=2"]
+    result, designs = _optimize(tmp_path, monkeypatch, overrides)
+    p = physics("curve=spiral", "curve.per_uav=[T,theta]")
+    names = list(p.curve.param_names)
+    fixed = [j for j, n in enumerate(names) if not n.startswith("T")]
+    assert designs.shape == (10, 13)
+    assert torch.equal(designs[:, fixed], p.design[:, fixed].expand(10, -1))
+    assert all(len(torch.unique(designs[:, names.index(f"T{i}")])) > 5 for i in range(1, 6))
+    assert result["searched"] == [f"T{i}" for i in range(1, 6)] and list(result["design"]) == names
+    assert result["best"]["conventions"]["per_uav"] == "T,theta"
+    json.dumps(result, allow_nan=False)
+
+
+def test_a_designs_file_may_leave_the_schedule_out(tmp_path):
+    """A CSV of the family's own columns gets the run's T_i and theta_i (and tau)."""
+    from uavrl.designs import load_designs
+
+    p = physics("curve=oval", "scenario.N=2", "curve.per_uav=[T,theta]", "curve.theta=[0.5,1.5]")
+    f = tmp_path / "d.csv"
+    f.write_text("b,a\n3000,1000\n")
+    got = load_designs(f, p.curve, default=p.design)
+    assert got.tolist() == [[1000.0, 3000.0, *p.design[0, 2:4].tolist(), 0.5, 1.5, 1000.0]]
+    f.write_text("a,b,T1\n1000,3000,5\n")
+    assert load_designs(f, p.curve, default=p.design)[0, 2].item() == 5.0
+    f.write_text("a,T1\n1000,5\n")
+    with pytest.raises(ConfigError, match="without tau and the per-UAV parameters"):
+        load_designs(f, p.curve, default=p.design)
