@@ -348,3 +348,22 @@ def test_wobble_positions_only_path_equals_full_kinematics(plugins, spin):
     prm = torch.tensor([(3000.0, 0.3, 0.3), (500.0, 0.0, 0.5)], dtype=F64)
     t = torch.arange(0.0, 2000.0, 0.9, dtype=F64)
     assert torch.equal(c.positions(prm, t), c.kinematics(prm, t, derivatives=True).pos)
+
+
+def test_a_plugin_family_gets_per_uav_schedules_from_its_declaration(plugins):
+    """``curve.per_uav=[T,theta]`` on the wobble: its own three parameters, then T1..T5 and
+    theta1..theta5 (defaults: its T_i = i tau / N, no rotation), then tau; at the defaults the
+    positions are the plugin's bit for bit, and a moved offset delays that UAV alone."""
+    s = Scenario()
+    base, per = make_curve("wobble", s), make_curve("wobble", s, per_uav=["theta", "T"])
+    assert per.param_names == (*base.param_names[:-1], *(f"T{i}" for i in range(1, 6)),
+                               *(f"theta{i}" for i in range(1, 6)), "tau")
+    d = per.default_design()
+    assert d[0, 3:8].tolist() == [i * 1000.0 / 5 for i in range(1, 6)] and d[0, 8:13].tolist() == [0.0] * 5
+    t = torch.linspace(0.0, 2000.0, 999, dtype=F64)
+    assert torch.equal(base.positions(base.default_design(), t), per.positions(d, t))
+    moved = d.clone()
+    moved[0, 4] += 55.0  # T2
+    a, b = per.positions(d, t)[0], per.positions(moved, t)[0]
+    assert torch.equal(a[[0, 2, 3, 4]], b[[0, 2, 3, 4]])
+    assert float((b[1] - per.positions(d, t - 55.0)[0, 1]).abs().max()) < 1e-8
