@@ -83,7 +83,7 @@ def test_single_sample_and_static_uavs():
 
 
 @pytest.mark.parametrize("levels", [(400, 80, 16), (60, 12, 3, 1), (7,), (100, 100, 20)])
-def test_block_table_bounds_every_block_from_its_samples(levels):
+def test_block_table_bounds_every_block_from_its_samples(levels, monkeypatch):
     """Each (design, level, block, UAV) record against its samples read directly: the centre of
     their box (bit for bit: min and max are exact, so composing the children's boxes may not change
     it) and the reach r + eps, r the largest distance from that centre rounded up by 1e-9 relative
@@ -91,8 +91,11 @@ def test_block_table_bounds_every_block_from_its_samples(levels):
     g = torch.Generator().manual_seed(5)
     T, N, R2 = 997, 3, 1500.0**2  # T no multiple of any level: short tail blocks
     xy = torch.cumsum(torch.randn(2, N, T, 2, generator=g, dtype=F64) * 40, dim=2)
+    one = native.block_table(xy, levels, R2, threads=1)[3]
+    monkeypatch.setattr(native, "TABLE_GRAIN", 1)  # the 6 (design, UAV) rows split over 3 threads
     sizes, offset, per_design, tab = native.block_table(xy, levels, R2, threads=3)
     assert tab.shape == (2, per_design) and sizes.tolist() == list(levels)
+    assert torch.equal(tab, one)  # every row filled once, whichever thread built it
     R = R2**0.5
     eps = 1e-6 * R + 1e-9
     for b in range(2):
