@@ -215,3 +215,51 @@ def test_compare_runs_a_plugin_case_with_the_plugin_sac_agent(tmp_path, mean_out
         assert seed["gap"] == pytest.approx(result["best"]["objective"] - truth["objective"], abs=1e-12)
         assert headline_cell(case, v).endswith(" %")  # percentage points of the problem's own unit, not seconds
     assert json.loads((out / "jobs" / "Pcov_wobble" / "sac" / "s0" / "result.json").read_text())["solver"] == "sac"
+
+
+# ---- a best-known ground truth (case.truth=best_known: no grid at D > 3) -----------------------------------
+def test_best_known_is_the_best_validated_run_and_every_gap_is_measured_from_it():
+    from uavrl.compare import BEST_KNOWN, best_known, markdown
+
+    runs = {"cmaes": [_result("min_outage", 26.0, seed=0), _result("min_outage", 23.5, seed=1)],
+            "random": [_result("min_outage", 20.0, seed=0, feasible=False),  # infeasible: never the truth
+                       _result("min_outage", 23.5, seed=1)]}  # a tie: the first in order stays
+    truth = best_known(runs)
+    assert truth["best"]["objective"] == 23.5 and truth["known_from"] == "cmaes seed 1"
+    assert truth["truth_kind"] == BEST_KNOWN
+    got = {s: summarise(truth, rs, within=0.01) for s, rs in runs.items()}
+    assert [r["gap"] for r in got["cmaes"]["seeds"]] == pytest.approx([2.5, 0.0], abs=1e-12)  # seconds, >= 0
+    assert got["cmaes"]["gap_mean"] == pytest.approx(1.25, rel=1e-12)
+    assert got["random"]["seeds"][1]["gap"] == 0.0
+    t = {"objective": 23.5, "feasible": True, "unit": "s", "tmax_worst_s": 30.0, "problem": truth["problem"],
+         "design": {"k": 1.5}, "curve": "spiral", "kind": BEST_KNOWN, "known_from": "cmaes seed 1", "avg_power_w": 500.0,
+         "evaluations": 100, "wall_time_s": 1.0,
+         "bounds": {"gap_to_floor_w": 400.16, "gap_to_floor_pct": 400.8, "level_flight_min_power_w": 99.84,
+                    "covering": "5 disks can cover the cell"}}
+    report = {"settings": {"name": "x", "budget": 10, "seeds": 2, "within": 0.01, "solvers": ["cmaes", "random"]},
+              "cases": {"P3a_schedule": {"truth": t, "solvers": got}}, "missing": []}
+    assert beats_truth(report) == []  # the best of these very runs: nothing beats it
+    md, headline = markdown({**report, "beats_truth": []})
+    assert "| P3a_schedule | 23.5 s (best known) | +1.25 s | +0 s (1/2 feasible) |" in headline
+    assert "Best known (no grid at this dimension" in md and "cmaes seed 1" in md
+    assert "400.2 W (401 %) above the level-flight floor 99.84 W; 5 disks can cover the cell" in md
+    # all infeasible: the least worst T_max
+    worst = best_known({"de": [_result("min_power_outage_cap", 300.0, feasible=False, tmax=80.0),
+                               _result("min_power_outage_cap", 900.0, seed=1, feasible=False, tmax=61.0)]})
+    assert worst["best"]["tmax_worst_s"] == 61.0 and worst["known_from"] == "de seed 1"
+    assert best_known({"de": []}) is None
+
+
+def test_a_best_known_case_has_no_ground_truth_job(monkeypatch):
+    from uavrl import compare
+
+    kinds = {"P1": "scan", "P3a_schedule": "best_known"}
+    monkeypatch.setattr(compare, "truth_kind", lambda case, argv: kinds[case])
+    c = compare.CompareSettings(cases=("P1", "P3a_schedule"), solvers=("cmaes",), seeds=2)
+    truth, jobs = compare.comparison_phases(c, [])
+    assert "case=P1" in truth.overrides and "solver=scan" in truth.overrides
+    assert "case=P1,P3a_schedule" in jobs.overrides
+    only = compare.comparison_phases(compare.CompareSettings(cases=("P3a_schedule",), solvers=("cmaes",)), [])
+    assert [p.name for p in only] == ["jobs"]
+    monkeypatch.undo()
+    assert compare.truth_kind("P3a_schedule", []) == "best_known" and compare.truth_kind("P3a", []) == "scan"

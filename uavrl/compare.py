@@ -42,6 +42,9 @@ from uavrl.solvers.agent import TrainConfig
 from uavrl.solvers.optimizer import OptimizeConfig
 
 KINDS = {"agent": agent, "optimizer": optimizer, "scan": scan}
+TRUTHS = ("scan", "best_known")
+BEST_KNOWN = "best known"
+"""How reports name a ground truth that is the best design of the comparison's own runs."""
 
 
 @dataclass(frozen=True)
@@ -88,6 +91,9 @@ class CaseSettings(Settings):
 
     name: str = setting("P1", doc="the case's name (its file in conf/case/)")
     label: str = setting("", doc="how reports name it")
+    truth: str = setting("scan", doc="scan: uavrl.scan's validated grid is the ground truth | best_known: the best "
+                                     "validated design of every solver and seed (where no grid is affordable, D > 3)",
+                         choices=TRUTHS)
 
 
 @dataclass(frozen=True)
@@ -181,7 +187,8 @@ def main(argv: list[str] | None = None) -> int:
             if code:
                 return code
     try:
-        report = assemble(out, c, case_physics(experiment_argv(out, c, argv, root.only_assemble)))
+        exp = experiment_argv(out, c, argv, root.only_assemble)
+        report = assemble(out, c, case_physics(exp), {case: truth_kind(case, exp) for case in c.cases})
     except ConfigError as e:
         print(f"uavrl.compare: error: {e}", file=sys.stderr)
         return 2
@@ -194,13 +201,38 @@ def comparison_phases(c: CompareSettings, argv: list[str]) -> list[Phase]:
     """The ground truth of every case, then every solver x seed on every case: two sweeps of the
     comparison's jobs (``ENTRY``) under ``compare.dir``."""
     out, cases = Path(c.dir), f"case={','.join(c.cases)}"
+    scanned = [case for case in c.cases if truth_kind(case, argv) == "scan"]
+    truth = [Phase("truth", "compare", (*argv, f"case={','.join(scanned)}", "solver=scan", f"hydra.sweep.dir={out / 'truth'}",
+                                        "hydra.sweep.subdir=${case.name}"), "the ground truth of every case")]
     return [
-        Phase("truth", "compare", (*argv, cases, "solver=scan", f"hydra.sweep.dir={out / 'truth'}",
-                                   "hydra.sweep.subdir=${case.name}"), "the ground truth of every case"),
+        *(truth if scanned else []),
         Phase("jobs", "compare", (*argv, cases, f"solver={','.join(c.solvers)}", f"seed=range({c.seeds})",
                                   f"hydra.sweep.dir={out / 'jobs'}", "hydra.sweep.subdir=${case.name}/${solver.name}/s${seed}"),
               "every solver and seed on every case"),
     ]
+
+
+def truth_kind(case: str, argv: list[str]) -> str:
+    """``case.truth`` of ``case`` under the comparison's overrides ``argv``: ``scan`` or ``best_known``."""
+    return settings(CaseSettings, compose("compare", [*argv, f"case={case}"]).case, "case").truth
+
+
+def best_known(runs: dict[str, list[dict[str, Any]]]) -> dict[str, Any] | None:
+    """The ground truth of a ``best_known`` case: the best validated result (report resolution) of
+    every solver and seed in ``runs`` (solver -> results): a feasible one before any infeasible,
+    then the lowest objective (every problem minimises), for infeasible ones the least worst T_max;
+    ties keep the first (solvers in order, seeds in order). None without any result. It carries
+    ``known_from`` (``"<solver> seed <s>"``) and ``truth_kind`` :data:`BEST_KNOWN`."""
+    every = [(solver, r) for solver, rs in runs.items() for r in sorted(rs, key=lambda r: r.get("seed") or 0)]
+    if not every:
+        return None
+
+    def rank(item: tuple[str, dict[str, Any]]) -> tuple[int, float]:
+        r = item[1]
+        return (0, r["best"]["objective"]) if r["feasible"] else (1, r["best"]["tmax_worst_s"])
+
+    solver, r = min(every, key=rank)
+    return {**r, "known_from": f"{solver} seed {r.get('seed')}", "truth_kind": BEST_KNOWN}
 
 
 def continue_command(argv: list[str]) -> str:
@@ -407,35 +439,46 @@ def summarise(truth: dict[str, Any], runs: list[dict[str, Any]], within: float) 
     return {"seeds": seeds, **agg}
 
 
-def assemble(out: Path, c: CompareSettings, physics: Callable[[str], tuple[float, float]]) -> dict[str, Any]:
+def assemble(out: Path, c: CompareSettings, physics: Callable[[str], tuple[float, float]],
+             kinds: dict[str, str] | None = None) -> dict[str, Any]:
     """Read every job folder under ``out`` (each result checked against its case's ``physics``,
-    :func:`case_physics`) and write COMPARE.md, compare.json and the plots."""
+    :func:`case_physics`) and write COMPARE.md, compare.json and the plots. ``kinds``: each case's
+    ``case.truth`` (missing: ``scan``); a ``best_known`` case's ground truth is :func:`best_known`
+    of its runs."""
+    kinds = kinds or {}
     if not out.is_dir():
         raise ConfigError(f"compare.dir={str(out)!r}: no such folder (run the comparison first)")
     cases: dict[str, Any] = {}
     missing, plots = [], []
     for case in c.cases:
-        truth = _load(out / "truth" / case, lambda case=case: physics(case))
-        if truth is None:
+        known = kinds.get(case, "scan") == "best_known"
+        truth = None if known else _load(out / "truth" / case, lambda case=case: physics(case))
+        if truth is None and not known:
             missing.append(f"truth/{case}")
             continue
-        solvers, loaded = {}, {}
+        loaded = {}
         for solver in c.solvers:
             got = {s: _load(out / "jobs" / case / solver / f"s{s}", lambda case=case: physics(case)) for s in range(c.seeds)}
-            runs = loaded[solver] = [r for r in got.values() if r is not None]
+            loaded[solver] = [r for r in got.values() if r is not None]
             missing += [f"jobs/{case}/{solver}/s{s}" for s, r in got.items() if r is None]
-            if runs:
-                solvers[solver] = summarise(truth, runs, c.within)
-        cases[case] = {"truth": {"objective": truth["best"]["objective"], "search_objective": truth["best"]["search_objective"],
+        if known:
+            truth = best_known(loaded)
+            if truth is None:
+                continue
+        solvers = {solver: summarise(truth, runs, c.within) for solver, runs in loaded.items() if runs}
+        best = truth["best"]
+        cases[case] = {"truth": {"objective": best["objective"], "search_objective": best["search_objective"],
                                  "feasible": truth["feasible"], "design": truth["design"], "unit": truth["objective_unit"],
                                  "problem": truth["problem"], "curve": truth["curve"],
-                                 "tmax_worst_s": truth["best"]["tmax_worst_s"], "avg_power_w": truth["best"]["avg_power_w"],
+                                 "tmax_worst_s": best["tmax_worst_s"], "avg_power_w": best["avg_power_w"],
                                  "least_tmax": truth.get("least_tmax"), "evaluations": truth["evaluations"],
-                                 "wall_time_s": truth["wall_time_s"]},
+                                 "wall_time_s": truth["wall_time_s"], "kind": truth.get("truth_kind", "scan"),
+                                 "known_from": truth.get("known_from"), "bounds": bounds_of(best)},
                        "solvers": solvers}
         plots.append((out / f"convergence_{case}.png", case, truth, loaded))
     if not cases:
-        raise ConfigError(f"compare.dir={str(out)!r} holds no finished ground truth: run the comparison first")
+        raise ConfigError(f"compare.dir={str(out)!r} holds no finished ground truth (nor a finished job of a "
+                          "best_known case): run the comparison first")
     for args in plots:  # every result passed its check: only now is anything written
         plot_convergence(*args)
     report = {"settings": {"name": c.name, "budget": c.budget, "seeds": c.seeds, "within": c.within,
@@ -456,6 +499,8 @@ def beats_truth(report: dict[str, Any]) -> list[dict[str, Any]]:
     out = []
     for name, case in report["cases"].items():
         t = case["truth"]
+        if t.get("kind") == BEST_KNOWN:  # the best of these very runs: nothing beats it
+            continue
         for solver, v in case["solvers"].items():
             for s in v["seeds"]:
                 if t["feasible"]:
@@ -469,6 +514,15 @@ def beats_truth(report: dict[str, Any]) -> list[dict[str, Any]]:
                                 "feasible": s["feasible"], "tmax_worst_s": s["tmax_worst_s"], "by": by,
                                 "unit": t["unit"] if t["feasible"] else "s", "design": s["design"]})
     return out
+
+
+def bounds_of(best: dict[str, Any]) -> dict[str, Any]:
+    """The certified bounds beside a ground truth (from its validated best): the gap to the
+    level-flight floor (W and %) and the static covering bound's statement (where reported)."""
+    cover = best.get("covering_bound")
+    return {"gap_to_floor_w": best.get("gap_to_floor_w"), "gap_to_floor_pct": best.get("gap_to_floor_pct"),
+            "level_flight_min_power_w": best.get("level_flight_min_power_w"),
+            "covering": cover.get("statement") if isinstance(cover, dict) else None}
 
 
 def _fmt(x: float | None, digits: int = 4) -> str:
@@ -497,6 +551,7 @@ def markdown(report: dict[str, Any]) -> tuple[str, str]:
         t = case["truth"]
         gt = f"{_fmt(t['objective'], 6)} {t['unit']}" if t["feasible"] else \
             f"infeasible (least T_max {_fmt(t['tmax_worst_s'])} s)"
+        gt += " (best known)" if t.get("kind") == BEST_KNOWN else ""
         cells = [headline_cell(case, case["solvers"][s]) if s in case["solvers"] else "not run" for s in solvers]
         head.append(f"| {name} | {gt} | " + " | ".join(cells) + " |")
     headline = "\n".join(head)
@@ -511,10 +566,7 @@ def markdown(report: dict[str, Any]) -> tuple[str, str]:
     for name, case in report["cases"].items():
         t = case["truth"]
         unit = t["unit"]
-        design = ", ".join(f"{k}={v:.5g}" for k, v in t["design"].items())
-        lines += [f"## {name}: {t['problem']['name']} on {t['curve']}", "",
-                  f"Ground truth: {_fmt(t['objective'], 6)} {unit} at {design} ({'feasible' if t['feasible'] else 'INFEASIBLE'}; "
-                  f"{t['evaluations']} evaluations, {t['wall_time_s']:.1f} s). ![convergence](convergence_{name}.png)", "",
+        lines += [f"## {name}: {t['problem']['name']} on {t['curve']}", "", truth_line(name, t), "",
                   f"| solver | seeds | best ({unit}, mean ± 95 % CI) | gap | greedy final ({unit}) | feasible | reached | "
                   "evaluations to target (median) | seconds to target (median) | wall s per run |",
                   "|---|---|---|---|---|---|---|---|---|---|"]
@@ -545,10 +597,35 @@ def markdown(report: dict[str, Any]) -> tuple[str, str]:
             lines.append(f"| {case} | {solver} | {seeds} | {_fmt(b['objective'], 8)} | {by} | {design} |")
     else:
         lines.append("None: no seed of any solver found a design better than the ground truth.")
+    known = [n for n, case in report["cases"].items() if case["truth"].get("kind") == BEST_KNOWN]
+    if known:
+        lines += ["", f"({', '.join(known)}: the best known is the best of these runs, so none beats it.)"]
     lines.append("")
     if report["missing"]:
         lines += ["## Missing jobs", "", ", ".join(report["missing"]), ""]
     return "\n".join(lines) + "\n", headline
+
+
+def truth_line(name: str, t: dict[str, Any]) -> str:
+    """The ground truth of case ``name`` in words, with the bounds beside it (:func:`bounds_of`)."""
+    design = ", ".join(f"{k}={v:.5g}" for k, v in t["design"].items())
+    state = "feasible" if t["feasible"] else "INFEASIBLE"
+    if t.get("kind") == BEST_KNOWN:
+        head = (f"Best known (no grid at this dimension: the best validated design of every solver and seed, "
+                f"{t['known_from']}; not a proven optimum, every gap is measured from it): "
+                f"{_fmt(t['objective'], 6)} {t['unit']} at {design} ({state}).")
+    else:
+        head = (f"Ground truth: {_fmt(t['objective'], 6)} {t['unit']} at {design} ({state}; "
+                f"{t['evaluations']} evaluations, {t['wall_time_s']:.1f} s).")
+    b = t.get("bounds") or {}
+    bound = []
+    if b.get("gap_to_floor_w") is not None:
+        bound.append(f"its power {_fmt(t['avg_power_w'], 6)} W is {_fmt(b['gap_to_floor_w'], 4)} W "
+                     f"({_fmt(b['gap_to_floor_pct'], 3)} %) above the level-flight floor "
+                     f"{_fmt(b['level_flight_min_power_w'], 6)} W")
+    if b.get("covering"):
+        bound.append(b["covering"])
+    return head + (f" Bounds: {'; '.join(bound)}." if bound else "") + f" ![convergence](convergence_{name}.png)"
 
 
 def plot_convergence(path: Path, case: str, truth: dict[str, Any], runs: dict[str, list[dict[str, Any]]]) -> None:
@@ -557,6 +634,7 @@ def plot_convergence(path: Path, case: str, truth: dict[str, Any], runs: dict[st
     resolution (where the traces are): the relative gap in % for energy problems (log scale), the
     excess worst T_max in s for outage problems, and for an infeasible constrained problem the least
     worst T_max reached (the ground truth's least as a line)."""
+    name = BEST_KNOWN if truth.get("truth_kind") == BEST_KNOWN else "ground truth"
     import numpy as np
 
     from uavrl.plots import plt
@@ -597,15 +675,15 @@ def plot_convergence(path: Path, case: str, truth: dict[str, Any], runs: dict[st
         ax.set_xlabel(label)
         if not feasible:
             if gt_least is not None:
-                ax.axhline(gt_least, color="k", ls="--", lw=1, label="ground truth (least)")
+                ax.axhline(gt_least, color="k", ls="--", lw=1, label=f"{name} (least)")
             ax.set_ylabel("least worst T_max so far [s]")
         elif problem.relative_gap:
             ax.set_yscale("log")
-            ax.axhline(1.0, color="k", ls=":", lw=1, label="1 % of the ground truth")
-            ax.set_ylabel("gap to the ground truth [%] (floor 1e-4 %)")
+            ax.axhline(1.0, color="k", ls=":", lw=1, label=f"1 % of the {name}")
+            ax.set_ylabel(f"gap to the {name} [%] (floor 1e-4 %)")
         else:
-            ax.axhline(0.0, color="k", ls="--", lw=1, label="ground truth")
-            ax.set_ylabel(f"objective - ground truth [{problem.unit}]")
+            ax.axhline(0.0, color="k", ls="--", lw=1, label=name)
+            ax.set_ylabel(f"objective - {name} [{problem.unit}]")
         if drawn:
             ax.legend(fontsize=7, ncol=2)
     title = f"{case}: {truth['problem']['name']} on {truth['curve']} (training resolution)"

@@ -7,3 +7,4 @@ defaults:
 case:
   name: P1
   label: P1 (spiral)
+  truth: scan        # uavrl.scan's validated grid is the ground truth (best_known: the best of the runs)

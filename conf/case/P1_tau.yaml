@@ -10,3 +10,4 @@ curve:
 case:
   name: P1_tau
   label: P1 (spiral, tau searched)
+  truth: scan        # uavrl.scan's validated grid is the ground truth (best_known: the best of the runs)

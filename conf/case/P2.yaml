@@ -7,3 +7,4 @@ defaults:
 case:
   name: P2
   label: P2 (oval)
+  truth: scan        # uavrl.scan's validated grid is the ground truth (best_known: the best of the runs)

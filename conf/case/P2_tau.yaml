@@ -10,3 +10,4 @@ curve:
 case:
   name: P2_tau
   label: P2 (oval, tau searched)
+  truth: scan        # uavrl.scan's validated grid is the ground truth (best_known: the best of the runs)

@@ -7,3 +7,4 @@ defaults:
 case:
   name: P3a
   label: P3a (spiral)
+  truth: scan        # uavrl.scan's validated grid is the ground truth (best_known: the best of the runs)

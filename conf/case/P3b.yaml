@@ -7,3 +7,4 @@ defaults:
 case:
   name: P3b
   label: P3b (oval)
+  truth: scan        # uavrl.scan's validated grid is the ground truth (best_known: the best of the runs)

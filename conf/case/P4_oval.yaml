@@ -7,5 +7,6 @@ defaults:
 case:
   name: P4_oval
   label: P4 (oval), T_th = 5 s
+  truth: scan        # uavrl.scan's validated grid is the ground truth (best_known: the best of the runs)
 problem:
   t_th: 5.0

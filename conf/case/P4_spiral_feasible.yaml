@@ -7,5 +7,6 @@ defaults:
 case:
   name: P4_spiral_feasible
   label: P4 (spiral), T_th = 60 s
+  truth: scan        # uavrl.scan's validated grid is the ground truth (best_known: the best of the runs)
 problem:
   t_th: 60.0

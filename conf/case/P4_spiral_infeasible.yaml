@@ -7,5 +7,6 @@ defaults:
 case:
   name: P4_spiral_infeasible
   label: P4 (spiral), T_th = 1 s (the paper's; infeasible)
+  truth: scan        # uavrl.scan's validated grid is the ground truth (best_known: the best of the runs)
 problem:
   t_th: 1.0

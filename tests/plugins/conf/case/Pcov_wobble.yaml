@@ -8,6 +8,7 @@ defaults:
 case:
   name: Pcov_wobble
   label: Pcov (wobble)
+  truth: scan        # uavrl.scan's validated grid is the ground truth (best_known: the best of the runs)
 curve:
   box:
     radius: [300.0, 900.0]   # rings of at most 900 m: every design has a mean outage > 0 (not flat)
