@@ -434,7 +434,7 @@ def test_coarse_time_step_never_reports_outage_longer_than_the_window(tmp_path):
     ("evaluate", ["curve.k=${oops}"], "curve.k='${oops}': Interpolation key 'oops' not found"),
     ("evaluate", ["curve.k=[1,"], "cannot parse override 'curve.k=[1,'"),
     ("evaluate", ["+foo=1"], "unknown config key 'foo'"),
-    ("evaluate", ["curve.kk=1"], "unknown config key 'curve.kk': allowed box, k, name, search, tau, wrap, zeta"),
+    ("evaluate", ["curve.kk=1"], "unknown config key 'curve.kk': allowed T, box, k, name, per_uav, search, tau, theta, wrap, zeta"),
     ("evaluate", ["device=gpu"], "device='gpu' is not a known option"),
     ("evaluate", ["designs=/no/such.csv"], "designs='/no/such.csv': no such file"),
     ("train", ["env.grid_n=4e1"], "env.grid_n=40: Value '40.0' of type 'float' could not be converted"),
