@@ -222,7 +222,12 @@ def test_a_plugin_curve_with_nan_positions_is_refused(tmp_path):
     assert files(tmp_path) == {"nanpos.py"}
 
 
-def test_nan_positions_give_nan_maps_never_never_covered(monkeypatch):
+def test_nan_positions_give_nan_maps_never_never_covered(monkeypatch, request):
+    from uavrl.physics.curves import CURVES
+
+    if "wobble" not in CURVES:  # registered for this test only: later ones (the planner's "every
+        # registered family") must not find it
+        request.addfinalizer(lambda: (CURVES.pop("wobble", None), sys.modules.pop("wobble", None)))
     sys.path.insert(0, str(PLUGINS))
     try:
         from wobble import Wobble
