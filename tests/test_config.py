@@ -279,3 +279,20 @@ def test_sweep_of_a_bad_override_is_one_config_error():
         sweep_jobs("train", ["seed=range(0,"])
     assert "range(0," in str(info.value) and "\n" not in str(info.value)
 
+
+
+def test_family_schemas_have_plain_defaults_only():
+    """A family's schema is made at run time (``curve_schema``), so the launchers (joblib, submitit)
+    pickle it by value, and a field's ``default_factory`` does not survive that: the child's
+    composition then fails on ``_MISSING_TYPE`` (the slow launcher tests). Every field, the box's
+    too, has a plain default or none."""
+    from dataclasses import MISSING, fields
+
+    from uavrl.physics.curves import CURVES
+    from uavrl.schema import curve_schema
+
+    for name, cls in CURVES.items():
+        schema = curve_schema(cls)
+        box = next(f.type for f in fields(schema) if f.name == "box")
+        for f in (*fields(schema), *fields(box)):
+            assert f.default_factory is MISSING, (name, f.name)

@@ -186,7 +186,7 @@ def build_curve(scenario: Scenario, node: DictConfig) -> tuple[Curve, Tensor, Te
     name = check_choice("curve.name", node.get("name"), CURVES)
     cls = CURVES[name]
     values = typed_container(node, curve_schema(cls), "curve")
-    curve = make_curve(name, scenario, per_uav=values["per_uav"], **{k: values[k] for k in cls.options})
+    curve = make_curve(name, scenario, per_uav=values["per_uav"] or (), **{k: values[k] for k in cls.options})
     per_uav = _per_uav_values(curve, values)
     design = torch.tensor([[per_uav[p][0] if p in per_uav else as_number(f"curve.{p}", values[p])
                             for p in curve.param_names]], dtype=torch.float64)

@@ -81,7 +81,7 @@ def curve_schema(curve_cls: type) -> type:
     box = make_dataclass(f"{curve_cls.__name__}BoxSchema",
                          [(p.name, Optional[List[float]], field(default=None)) if p is tau  # noqa: UP006, UP045
                           else (p.name, List[float], field(default=REQUIRED)) for p in curve_cls.params]
-                         + [(g, List[float], field(default_factory=list)) for g in PER_UAV])  # noqa: UP006
+                         + [(g, Optional[List[float]], field(default=None)) for g in PER_UAV])  # noqa: UP006, UP045
     spec: list[tuple[str, Any, Any]] = [("name", str, field(default=REQUIRED))]
     spec += [(p.name, float, field(default=p.default) if p is tau else field(default=REQUIRED))
              for p in curve_cls.params]
@@ -89,8 +89,9 @@ def curve_schema(curve_cls: type) -> type:
     spec += [("search", Optional[List[str]], field(default=None))]  # noqa: UP006, UP045
     # per-UAV schedules (uavrl.physics.curves.base.PER_UAV): the groups, then each group's N values
     # ([]: the family's own schedule at its default design; box: the declared box)
-    spec += [("per_uav", List[str], field(default_factory=list))]  # noqa: UP006
-    spec += [(g, List[float], field(default_factory=list)) for g in PER_UAV]  # noqa: UP006
+    # (plain None defaults: a default_factory does not survive the launchers' pickling of this class)
+    spec += [("per_uav", Optional[List[str]], field(default=None))]  # noqa: UP006, UP045
+    spec += [(g, Optional[List[float]], field(default=None)) for g in PER_UAV]  # noqa: UP006, UP045
     spec += [("box", box, field(default=REQUIRED))]
     return make_dataclass(f"{curve_cls.__name__}Schema", spec)
 
