@@ -218,9 +218,10 @@ def test_no_reading_a_search_accepts_averages_below_the_floor(curve, data, dt):
     the readings it refuses are exactly those that can."""
     cls = CURVES[curve]
     method = data.draw(st.sampled_from(cls.energy_methods))
-    u = data.draw(st.lists(st.floats(0.0, 1.0), min_size=len(cls.params), max_size=len(cls.params)))  # tau too
     phys = _Cfg(curve, method, dt)
-    box = [(p.box[0], p.box[1]) for p in cls.params]
+    declared = phys.curve.params  # the instance's: a family may build its design space per scenario
+    u = data.draw(st.lists(st.floats(0.0, 1.0), min_size=len(declared), max_size=len(declared)))  # tau too
+    box = [(p.box[0], p.box[1]) for p in declared]
     params = torch.tensor([[lo + x * (hi - lo) for (lo, hi), x in zip(box, u)]], dtype=torch.float64)
     params = phys.curve.project(params)
     try:

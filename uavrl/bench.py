@@ -92,19 +92,18 @@ def _designs(curve: str, batch: int) -> torch.Tensor:
     """``batch`` distinct designs of family ``curve`` around its default design (see :data:`JITTER`),
     fixed by a seed: the family, its parameters, box and searched set all come from its config."""
     from uavrl.config import compose
-    from uavrl.physics import CURVES, Scenario, make_curve
+    from uavrl.experiment import build_curve, search_index
+    from uavrl.physics import Scenario
 
     cfg = compose("evaluate", [f"curve={curve}"]).curve
-    names = CURVES[curve].param_names
-    searched = list(cfg.search) if cfg.get("search") else [n for n in names if n != "tau"]
+    family, design, box = build_curve(Scenario(), cfg)
     g = torch.Generator().manual_seed(0)
-    params = torch.tensor([[float(cfg[n]) for n in names]] * batch, dtype=torch.float64)
-    for j, n in enumerate(names):
-        if n in searched:
-            lo, hi = (float(x) for x in cfg.box[n])
-            params[:, j] += (torch.rand(batch, generator=g, dtype=torch.float64) * 2 - 1) * JITTER * (hi - lo)
-            params[:, j] = params[:, j].clamp(lo, hi)
-    return make_curve(curve, Scenario()).project(params)
+    params = design.expand(batch, -1).clone()
+    for j in search_index(family, cfg.get("search")):
+        lo, hi = float(box[0, j]), float(box[1, j])
+        params[:, j] += (torch.rand(batch, generator=g, dtype=torch.float64) * 2 - 1) * JITTER * (hi - lo)
+        params[:, j] = params[:, j].clamp(lo, hi)
+    return family.project(params)
 
 
 def _fix_threads() -> None:

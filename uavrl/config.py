@@ -65,9 +65,37 @@ def compose(config_name: str, overrides: list[str], return_hydra_config: bool = 
     except ConfigError:
         raise
     except hydra_errors() as exc:
-        raise ConfigError(config_error_line(exc)) from None
+        null = _null_deletion(config_name, overrides, exc)
+        raise ConfigError(null or config_error_line(exc)) from None
     finally:
         GlobalHydra.instance().clear()
+
+
+def _null_deletion(config_name: str, overrides: list[str], exc: BaseException) -> str | None:
+    """Hydra refuses ``~key`` of a key whose value is null as "does not exist"; such a key exists
+    (its null means "the default"): the line for it, as for any key every run needs (else None)."""
+    import re
+
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    m = re.search(r"Could not delete from config\. '([^']+)' does not exist", str(exc))
+    if not m:
+        return None
+    key = m.group(1)
+    rest = [o for o in overrides if o.split("=", 1)[0] != f"~{key}"]
+    GlobalHydra.instance().clear()
+    try:
+        with initialize_config_dir(config_dir=str(config_dir()), version_base=None):
+            cfg = hydra_compose(config_name, overrides=rest)
+    except hydra_errors():
+        return None
+    parent, _, leaf = key.rpartition(".")
+    node = OmegaConf.select(cfg, parent, throw_on_missing=False) if parent else cfg
+    if isinstance(node, DictConfig) and leaf in node:
+        return f"~{key}: {key} cannot be deleted: every run needs it (set {key}=... instead)"
+    return None
 
 
 def _check_deletions(cfg: DictConfig, overrides: list[str]) -> None:

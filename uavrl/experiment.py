@@ -21,7 +21,7 @@ from uavrl.errors import ConfigError, as_number, check_choice
 from uavrl.physics import CURVES, CoverageSpec, Curve, EnergySpec, FlightSpec, Scenario, make_curve
 from uavrl.physics.coverage import check_resolution, resolve_backend
 from uavrl.physics.curves.base import PER_UAV
-from uavrl.physics.flight import check_enforceable
+from uavrl.physics.flight import check_enforceable, resolve_enforce
 from uavrl.problems import PROBLEMS, Problem, make_problem
 from uavrl.schema import curve_schema
 from uavrl.settings import Settings, setting
@@ -159,17 +159,21 @@ def extremes(space: SearchSpace) -> Tensor:
 
 def search_index(curve: Curve, names: Any) -> tuple[int, ...]:
     """Columns of the parameters ``curve.search`` lists (None: the family's own), in the family's
-    order; a per-UAV group of ``curve.per_uav`` (``T``, ``theta``) stands for all N of its
+    order; a group name (a per-UAV schedule group of ``curve.per_uav``, ``T`` or ``theta``, or one
+    of the family's :attr:`~uavrl.physics.curves.base.Curve.groups`) stands for all of its
     parameters. ConfigError for an empty list, an unknown or a repeated name."""
     if names is None:
         names = list(curve.own_names)
     names = [str(n) for n in names]
-    n_uavs = curve.scenario.N
+    members = curve.group_members()
     shown = f"curve.search=[{','.join(names)}]"
-    names = [m for n in names for m in ([f"{n}{i + 1}" for i in range(n_uavs)] if n in curve.per_uav else [n])]
-    allowed = ", ".join(curve.param_names)
-    if curve.per_uav:
-        allowed += f" (or {' / '.join(curve.per_uav)} for all {n_uavs} of a group)"
+    names = [curve.param_names[j] if n in members else n for n in names for j in members.get(n, [None])]
+    groups = [g for g in members if g not in curve.param_names]
+    allowed = ", ".join(curve.param_names) if len(curve.param_names) <= 12 else \
+        f"{', '.join(curve.param_names[:6])}, ... {curve.param_names[-1]} ({curve.dim} parameters)"
+    if groups:
+        allowed += f" (or {' / '.join(groups)} for all of a group: " \
+                   f"{', '.join(f'{g} {len(members[g])}' for g in groups)})"
     if not names:
         raise ConfigError(f"{shown}: allowed a non-empty list of {allowed}")
     for n in names:
@@ -181,21 +185,22 @@ def search_index(curve: Curve, names: Any) -> tuple[int, ...]:
 
 
 def build_curve(scenario: Scenario, node: DictConfig) -> tuple[Curve, Tensor, Tensor]:
-    """The family ``curve.name`` with its options and per-UAV schedule groups (``curve.per_uav``),
-    the design in ``curve.*`` and ``curve.box``."""
+    """The family ``curve.name`` with its options, settings and per-UAV schedule groups
+    (``curve.per_uav``), the design in ``curve.*`` and ``curve.box``."""
     name = check_choice("curve.name", node.get("name"), CURVES)
     cls = CURVES[name]
     values = typed_container(node, curve_schema(cls), "curve")
-    curve = make_curve(name, scenario, per_uav=values["per_uav"] or (), **{k: values[k] for k in cls.options})
-    per_uav = _per_uav_values(curve, values)
-    design = torch.tensor([[per_uav[p][0] if p in per_uav else as_number(f"curve.{p}", values[p])
+    keys = {k: values[k] for k in (*cls.options, *(e.name for e in cls.extras))}
+    curve = make_curve(name, scenario, per_uav=values["per_uav"] or (), **keys)
+    grouped = _group_values(curve, values)
+    design = torch.tensor([[grouped[p] if p in grouped else as_number(f"curve.{p}", values[p])
                             for p in curve.param_names]], dtype=torch.float64)
     curve.check_params(design)
     rows = []
-    for p, param in zip(curve.param_names, curve.params):
-        key = per_uav[p][1] if p in per_uav else p
+    for param in curve.params:
+        key = param.group or param.name
         lo_hi = values["box"][key]
-        if lo_hi is None or (key in PER_UAV and not lo_hi):  # box.tau left out, a group's []: the declared box
+        if lo_hi is None or (param.group and not lo_hi):  # box.tau left out, a group's []: the declared box
             lo_hi = list(param.box)
         if len(lo_hi) != 2:
             raise ConfigError(f"curve.box.{key}={lo_hi}: allowed [low, high], two numbers with low < high")
@@ -208,25 +213,28 @@ def build_curve(scenario: Scenario, node: DictConfig) -> tuple[Curve, Tensor, Te
     return curve, design, box
 
 
-def _per_uav_values(curve: Curve, values: dict[str, Any]) -> dict[str, tuple[float, str]]:
-    """Per-UAV parameter name -> (its value in ``curve.<group>`` or its default, its group), for the
-    groups of ``curve.per_uav``; ConfigError for a group's values given without the group or of
-    another length than scenario.N."""
-    n = curve.scenario.N
-    out: dict[str, tuple[float, str]] = {}
-    for g in PER_UAV:
+def _group_values(curve: Curve, values: dict[str, Any]) -> dict[str, float]:
+    """Grouped parameter name -> its value in ``curve.<group>`` or its default ([]), for the
+    per-UAV schedule groups of ``curve.per_uav`` and the family's own groups; ConfigError for a
+    schedule group's values given without the group, or a list of another length than the group's."""
+    members = curve.group_members()
+    out: dict[str, float] = {}
+    for g in (*type(curve).per_uav_groups, *type(curve).groups):
         given = list(values.get(g) or [])
-        if g not in curve.per_uav:
+        if g not in members:
             if given:
                 raise ConfigError(f"curve.{g}={list(given)} needs curve.per_uav to list {g!r} "
                                   f"(now [{','.join(curve.per_uav)}]): allowed curve.per_uav=[{g}]")
             continue
-        if given and len(given) != n:
-            raise ConfigError(f"curve.{g} has {len(given)} values for scenario.N={n} UAVs: allowed a list of {n}")
-        for i in range(n):
-            p = f"{g}{i + 1}"
-            default = curve.params[curve.param_names.index(p)].default
-            out[p] = (as_number(f"curve.{g}[{i}]", given[i]) if given else default, g)
+        cols = members[g]
+        if given and len(given) != len(cols):
+            what = f"scenario.N={curve.scenario.N} UAVs" if g in PER_UAV else \
+                f"the {len(cols)} parameters {curve.param_names[cols[0]]} ... {curve.param_names[cols[-1]]}"
+            raise ConfigError(f"curve.{g} has {len(given)} values for {what}: allowed a list of {len(cols)} "
+                              f"(or [] for the defaults)")
+        for i, j in enumerate(cols):
+            p = curve.params[j]
+            out[p.name] = as_number(f"curve.{g}[{i}]", given[i]) if given else p.default
     return out
 
 
@@ -250,7 +258,7 @@ def build_physics(cfg: DictConfig) -> Physics:
     spec = settings(CoverageSpec, cfg.coverage, "coverage")
     check_resolution(curve, spec, params=corners)
     device = check_device(str(cfg.get("device", "cpu")), spec, scenario)
-    flight = settings(FlightSpec, cfg.flight, "flight") if "flight" in cfg else FlightSpec()
+    flight = resolve_enforce(curve, settings(FlightSpec, cfg.flight, "flight") if "flight" in cfg else FlightSpec())
     check_enforceable(curve, flight)
     return Physics(scenario, curve, design, box, energy, spec, device, space, flight)
 

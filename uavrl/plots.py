@@ -25,7 +25,14 @@ def save_figure(fig: object, path: Path) -> None:
     atomic_write(Path(path), buf.getvalue())
 
 
+TITLE_PARAMS = 6
+"""A design of more parameters is named in a title by its period and size only (the numbers are in
+the run's results)."""
+
+
 def _title(curve: Curve, params: np.ndarray) -> str:
+    if len(params) > TITLE_PARAMS:
+        return f"{len(params)} parameters, tau={float(params[curve.tau_index]):g} s"
     return ", ".join(f"{n}={v:g}" for n, v in zip(curve.param_names, params))
 
 

@@ -142,10 +142,16 @@ def solver_result(kind: str, solver: str, phys: Physics, problem: Problem, track
     return out
 
 
+LINE_PARAMS = 8
+"""A design of more parameters is not spelled out in the summary line (result.json has it)."""
+
+
 def summary_line(result: dict[str, Any]) -> str:
     """One human line: the best design, its objective, feasibility and any box edge."""
     best, unit = result["best"], result["objective_unit"]
-    design = ", ".join(f"{k}={v:.6g}" for k, v in result["design"].items())
+    values = result["design"]
+    design = ", ".join(f"{k}={v:.6g}" for k, v in values.items()) if len(values) <= LINE_PARAMS else \
+        f"a design of {len(values)} parameters (tau={values.get('tau', float('nan')):.6g} s; all in result.json)"
     text = f"{result['problem']['name']} on {result['curve']} ({result['solver']}): "
     if result["feasible"]:
         text += f"best {best['objective']:.6g} {unit} at {design} (report resolution)"

@@ -68,30 +68,32 @@ def curve_schema(curve_cls: type) -> type:
     """Schema of ``conf/curve/<name>.yaml``: ``name``, one float per parameter (the default
     design), one string per convention option, ``search`` (the searched parameters; null: the
     family's own), ``per_uav`` (schedule groups made per-UAV design parameters), each group's N
-    values (``T``, ``theta``; []: the family's schedule) and ``box`` with a [low, high] list per
-    parameter (one per group for the per-UAV ones).
+    values (``T``, ``theta``; []: the family's schedule), the family's own value groups
+    (``Curve.groups``, lists; []: their defaults) and settings (``Curve.extras``), and ``box`` with
+    a [low, high] list per parameter (one per group for the grouped ones).
 
     The flight period ``tau`` that the base class gives every family has its defaults here
     (``tau``, ``box.tau`` from :data:`uavrl.physics.curves.base.TAU` or the family's own
     declaration), so a family's YAML may leave it out; every other key must come from the YAML."""
-    from uavrl.physics.curves.base import PER_UAV
-
     tau = curve_cls.params[curve_cls.tau_index]
     # box.tau: null stands for the declared box (a plain default survives the launchers' pickling)
     box = make_dataclass(f"{curve_cls.__name__}BoxSchema",
                          [(p.name, Optional[List[float]], field(default=None)) if p is tau  # noqa: UP006, UP045
                           else (p.name, List[float], field(default=REQUIRED)) for p in curve_cls.params]
-                         + [(g, Optional[List[float]], field(default=None)) for g in PER_UAV])  # noqa: UP006, UP045
+                         + [(g, Optional[List[float]], field(default=None))  # noqa: UP006, UP045
+                            for g in (*curve_cls.per_uav_groups, *curve_cls.groups)])
     spec: list[tuple[str, Any, Any]] = [("name", str, field(default=REQUIRED))]
     spec += [(p.name, float, field(default=p.default) if p is tau else field(default=REQUIRED))
              for p in curve_cls.params]
     spec += [(k, str, field(default=REQUIRED)) for k in curve_cls.options]
+    spec += [(e.name, e.kind, field(default=REQUIRED)) for e in curve_cls.extras]
     spec += [("search", Optional[List[str]], field(default=None))]  # noqa: UP006, UP045
     # per-UAV schedules (uavrl.physics.curves.base.PER_UAV): the groups, then each group's N values
     # ([]: the family's own schedule at its default design; box: the declared box)
     # (plain None defaults: a default_factory does not survive the launchers' pickling of this class)
     spec += [("per_uav", Optional[List[str]], field(default=None))]  # noqa: UP006, UP045
-    spec += [(g, Optional[List[float]], field(default=None)) for g in PER_UAV]  # noqa: UP006, UP045
+    spec += [(g, Optional[List[float]], field(default=None))  # noqa: UP006, UP045
+             for g in (*curve_cls.per_uav_groups, *curve_cls.groups)]
     spec += [("box", box, field(default=REQUIRED))]
     return make_dataclass(f"{curve_cls.__name__}Schema", spec)
 

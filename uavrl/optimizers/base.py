@@ -41,6 +41,10 @@ class Optimizer(ABC):
     Config: ClassVar[type[OptimizerConfig]] = OptimizerConfig
     library: ClassVar[str] = ""
 
+    start: np.ndarray | None = None
+    """The design in ``curve.*`` as a point of the unit cube (D,), for a method that can start from
+    it (set by the solver; None: unknown)."""
+
     def __init__(self, config: OptimizerConfig, dim: int, seed: int) -> None:
         self.config = config
         self.dim = dim
@@ -62,5 +66,8 @@ def register_optimizer(cls: O) -> O:
     return OPTIMIZERS.register(cls)
 
 
-def make_optimizer(config: OptimizerConfig, dim: int, seed: int) -> Optimizer:
-    return OPTIMIZERS.choose(config.name, "optimizer.name")(config, dim, seed)
+def make_optimizer(config: OptimizerConfig, dim: int, seed: int, start: np.ndarray | None = None) -> Optimizer:
+    """The optimiser ``optimizer.name`` for a D = ``dim`` unit cube, knowing the design ``start`` there."""
+    opt = OPTIMIZERS.choose(config.name, "optimizer.name")(config, dim, seed)
+    opt.start = start
+    return opt

@@ -1,6 +1,8 @@
 """The baselines, each a thin adapter to a well-kept library.
 
-* ``cmaes``: CMA-ES from ``cma`` (ask/tell, bounds [0, 1], restarts with a doubled population).
+* ``cmaes``: CMA-ES from ``cma`` (ask/tell, bounds [0, 1], IPOP restarts: each with a doubled
+  population from a random point; separable for large D; the first run from the box's centre or
+  the configured design).
 * ``de``: SciPy's ``differential_evolution``, vectorised: a population is one batched evaluation.
 
 Methods that converge before the budget is spent restart (a new seed, CMA-ES with a doubled
@@ -33,6 +35,17 @@ class CmaesConfig(OptimizerConfig):
     popsize: int = setting(0, doc="population; 0: cma's default 4 + 3 ln D", ge=0, le=100_000, integer=True)
     max_popsize: int = setting(4096, doc="largest population of the restarts (each doubles it)", ge=2,
                                le=1_000_000, integer=True)
+    start: str = setting("center", choices=("center", "design"),
+                         doc="where the first run starts: the box's centre, or the design in curve.* "
+                             "(restarts start at random points either way)")
+    separable: str = setting("auto", choices=("auto", "on", "off"),
+                             doc="separable (diagonal) CMA-ES, cma's CMA_diagonal: auto is on above "
+                                 "SEPARABLE_FROM searched parameters")
+
+
+SEPARABLE_FROM = 30
+"""``separable: auto`` runs diagonal CMA-ES for more searched parameters than this: its covariance
+learns in O(D) evaluations instead of O(D^2) (Ros & Hansen 2008)."""
 
 
 @register_optimizer
@@ -52,7 +65,10 @@ class CMAES(Optimizer):
                     "verb_log": 0, "verb_disp": 0}
             if popsize:
                 opts["popsize"] = popsize
-            x0 = rng.random(self.dim) if restart else np.full(self.dim, 0.5)
+            if c.separable == "on" or (c.separable == "auto" and self.dim > SEPARABLE_FROM):
+                opts["CMA_diagonal"] = True
+            first = self.start if c.start == "design" and self.start is not None else np.full(self.dim, 0.5)
+            x0 = rng.random(self.dim) if restart else first
             es = cma.CMAEvolutionStrategy(x0, c.sigma0, opts)
             while not es.stop():
                 xs = es.ask()

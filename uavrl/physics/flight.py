@@ -23,6 +23,7 @@ every problem (a design outside them is infeasible, :meth:`Evaluation.flight_fea
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -55,12 +56,21 @@ class FlightSpec(Settings):
                               ge=1.0)
     dt: float = setting(0.1, doc="time between the samples of one period at which the limits are read", unit="s",
                         gt=0.0)
-    enforce: bool = setting(False, doc="true: a design outside the limits is infeasible in every problem")
+    enforce: bool | None = setting(None, optional=True,
+                                   doc="true: a design outside the limits is infeasible in every problem; "
+                                       "null: the family's default (off for the paper's, on for the free-form one)")
 
     def check(self) -> None:
         if not self.v_min < self.v_max:
             raise ConfigError(f"flight.v_min={self.v_min:g} is out of range: allowed < flight.v_max = "
                               f"{self.v_max:g} (m/s)")
+
+
+def resolve_enforce(curve: Curve, spec: FlightSpec) -> FlightSpec:
+    """``flight.enforce: null`` made the family's default (``Curve.flight_limits``)."""
+    if spec.enforce is None:
+        return dataclasses.replace(spec, enforce=bool(type(curve).flight_limits))
+    return spec
 
 
 class FlightUnavailable(ConfigError):
@@ -200,4 +210,4 @@ def envelope_summary(env: dict[str, Tensor], i: int, spec: FlightSpec) -> dict[s
 
     return {**{k: num(env[k][i]) for k in KEYS}, "within_limits": bool(env["within"][i]),
             "limits": {"v_min_mps": spec.v_min, "v_max_mps": spec.v_max, "load_max": spec.load_max,
-                       "dt_s": spec.dt, "enforced": spec.enforce}}
+                       "dt_s": spec.dt, "enforced": bool(spec.enforce)}}

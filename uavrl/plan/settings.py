@@ -58,7 +58,8 @@ class PlanSettings(Settings):
     H: tuple[float, ...] = setting(default_factory=lambda: (100.0,), doc="altitudes", unit="m")
     caps: tuple[float, ...] = setting(default_factory=lambda: (0.0, 10.0, 30.0, 100.0, 300.0),
                                       doc="worst-T_max caps the least power is found for", unit="s")
-    families: tuple[str, ...] = setting(default_factory=tuple, doc="trajectory families ([]: every registered one)")
+    families: tuple[str, ...] = setting(default_factory=tuple, doc="trajectory families ([]: every registered one with a fixed set of "
+                                                                  "parameters of its own)")
     search_tau: bool = setting(True, doc="search the flight period tau with each family's own parameters "
                                          "(P1/P2 as eqs. 12 and 15 state them)")
     assignments: str = setting("roundrobin", choices=ASSIGNMENTS,
@@ -77,9 +78,13 @@ class PlanSettings(Settings):
         object.__setattr__(self, "rho", _numbers("rho", tuple(self.rho), low=1.0))
         object.__setattr__(self, "H", _numbers("H", tuple(self.H), low=0.0))
         object.__setattr__(self, "caps", _numbers("caps", tuple(self.caps), low=0.0))
-        fams = tuple(self.families) or tuple(CURVES)
+        fams = tuple(self.families) or tuple(f for f, cls in CURVES.items() if cls.own_names)
         for f in fams:
             check_choice("plan.families", f, CURVES)
+            if not CURVES[f].own_names:
+                raise ConfigError(f"plan.families: curve={f} builds its parameters per fleet (scenario.N), and the "
+                                  f"planner's dense front grids a family's own few: allowed "
+                                  f"{', '.join(g for g, c in CURVES.items() if c.own_names)}")
         if len(set(fams)) < len(fams):
             raise ConfigError(f"plan.families={list(fams)} names a family twice: list each once")
         object.__setattr__(self, "families", fams)

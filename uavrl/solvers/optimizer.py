@@ -97,6 +97,13 @@ def unit_objective(budget: Budget, phys: Physics, problem: Problem) -> Any:
     return f
 
 
+def unit_start(phys: Physics) -> np.ndarray:
+    """The design in ``curve.*`` as a point of the searched box normalised to [0, 1]^S (clipped)."""
+    lo, hi = phys.space.box
+    x = (phys.space.restrict(phys.design)[0] - lo) / (hi - lo)
+    return x.clamp(0.0, 1.0).numpy()
+
+
 def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
     from tqdm import tqdm
 
@@ -114,7 +121,7 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
             return out
 
         try:
-            make_optimizer(p.optimizer, p.phys.space.dim, p.seed).run(counted)
+            make_optimizer(p.optimizer, p.phys.space.dim, p.seed, start=unit_start(p.phys)).run(counted)
         except BudgetSpent:
             pass
     tracker.close_trace()

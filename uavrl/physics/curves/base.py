@@ -57,6 +57,27 @@ class Param:
     high: float | str | None = None
     high_open: bool = False
     doc: str = ""
+    group: str = ""
+    """The config group it is read from (``curve.<group>``, a list; box ``curve.box.<group>``): a
+    per-UAV schedule group (``T``, ``theta``) or one of the family's :attr:`Curve.groups`; "" for
+    a parameter of its own key (``curve.<name>``)."""
+    index: int = 0
+    """Its position in the group's list."""
+
+
+@dataclass(frozen=True)
+class Extra:
+    """A family setting that is neither a design parameter nor a convention option: a count or a
+    length (``curve.<name>``), checked against [``low``, ``high``] (``high`` may name a scenario
+    attribute, e.g. ``"rho"``) and passed to the family's constructor."""
+
+    name: str
+    kind: type  # int or float
+    default: float
+    low: float | None = None
+    high: float | str | None = None
+    unit: str = ""
+    doc: str = ""
 
 
 @dataclass
@@ -161,14 +182,34 @@ class Curve(ABC):
     level-flight floor): evaluated and audited, never searched (:func:`uavrl.experiment.check_searchable`)."""
     doc: ClassVar[str] = ""
 
-    def __init__(self, scenario: Scenario, per_uav: Sequence[str] = (), **options: str) -> None:
+    per_uav_groups: ClassVar[tuple[str, ...]] = PER_UAV
+    """The :data:`PER_UAV` schedule groups ``curve.per_uav`` may list for this family (its config
+    keys ``curve.T``, ``curve.theta`` and their boxes exist only for these)."""
+    groups: ClassVar[tuple[str, ...]] = ()
+    """The family's own value groups: config keys ``curve.<group>`` holding a list of parameters
+    (those whose :attr:`Param.group` names it; [] for their defaults), each with one search box
+    ``curve.box.<group>``, and names ``curve.search`` may use for all of them."""
+    extras: ClassVar[tuple[Extra, ...]] = ()
+    """The family's settings beyond parameters and options (:class:`Extra`), e.g. a count of terms."""
+    flight_limits: ClassVar[bool] = False
+    """Whether the fixed-wing limits bind by default (``flight.enforce: null``): the paper's families
+    impose none; a free-form family must keep to them."""
+
+    def __init__(self, scenario: Scenario, per_uav: Sequence[str] = (), **options: float | str) -> None:
         self.scenario = scenario
-        unknown = sorted(set(options) - set(self.options))
+        extras = {e.name: e for e in self.extras}
+        unknown = sorted(set(options) - set(self.options) - set(extras))
         if unknown:
             raise ConfigError(f"unknown config key 'curve.{unknown[0]}' for curve={self.name}: "
-                              f"allowed {', '.join(self.options) or 'no options'}")
+                              f"allowed {', '.join([*self.options, *extras]) or 'no options'}")
         self.choices = {k: check_choice(f"curve.{k}", options.get(k, allowed[0]), allowed)
                         for k, allowed in self.options.items()}
+        self.settings: dict[str, float] = {}
+        for name, e in extras.items():
+            high = getattr(scenario, e.high) if isinstance(e.high, str) else e.high
+            value = check_range(f"curve.{name}", options.get(name, e.default), e.low, high,
+                                integer=e.kind is int)
+            self.settings[name] = int(value) if e.kind is int else float(value)
         self.per_uav = check_per_uav(per_uav)
         if self.per_uav:  # this instance's design space: the family's, each UAV's schedule before tau
             extra = self._schedule_params()
@@ -190,19 +231,31 @@ class Curve(ABC):
         period = float(self.period(base)[0])
         out = []
         if "T" in self.per_uav:
-            out += [Param(f"T{i + 1}", float(start[0, i]), box=(0.0, period), unit="s",
+            out += [Param(f"T{i + 1}", float(start[0, i]), box=(0.0, period), unit="s", group="T", index=i,
                           doc=f"start offset of UAV {i + 1} (its local time is t - T{i + 1})") for i in range(n)]
         if "theta" in self.per_uav:
-            out += [Param(f"theta{i + 1}", float(phase[0, i]), box=(0.0, 2.0 * math.pi), unit="rad",
-                          doc=f"rotation of UAV {i + 1}'s path about the cell centre") for i in range(n)]
+            out += [Param(f"theta{i + 1}", float(phase[0, i]), box=(0.0, 2.0 * math.pi), unit="rad", group="theta",
+                          index=i, doc=f"rotation of UAV {i + 1}'s path about the cell centre") for i in range(n)]
         return out
 
-    def __getattr__(self, key: str) -> str:
-        # the chosen conventions read as attributes: ``spiral.wrap``, ``oval.schedule``
-        choices = self.__dict__.get("choices", {})
-        if key in choices:
-            return choices[key]
+    def __getattr__(self, key: str) -> str | float:
+        # the chosen conventions and settings read as attributes: ``spiral.wrap``, ``fourier.harmonics``
+        for table in ("choices", "settings"):
+            values = self.__dict__.get(table, {})
+            if key in values:
+                return values[key]
         raise AttributeError(key)
+
+    def group_members(self) -> dict[str, list[int]]:
+        """Group name -> the columns of its parameters in list order, for the per-UAV schedule groups
+        in ``per_uav`` and the family's :attr:`groups`."""
+        out: dict[str, list[int]] = {}
+        for j, p in enumerate(self.params):
+            if p.group:
+                out.setdefault(p.group, []).append(j)
+        for cols in out.values():
+            cols.sort(key=lambda j: self.params[j].index)
+        return out
 
     param_names: tuple[str, ...] = ()
     """The parameters' names, in order, ``tau`` last (set from ``params``)."""
@@ -354,8 +407,9 @@ class Curve(ABC):
         return self.kinematics(params, t).pos
 
     def describe(self) -> dict[str, str]:
-        """The conventions this curve was built with (for reports); ``per_uav`` where set."""
-        return {**self.choices, **({"per_uav": ",".join(self.per_uav)} if self.per_uav else {})}
+        """The conventions and settings this curve was built with (for reports); ``per_uav`` where set."""
+        return {**self.choices, **{k: f"{v:g}" for k, v in self.settings.items()},
+                **({"per_uav": ",".join(self.per_uav)} if self.per_uav else {})}
 
     # ---- energy ----------------------------------------------------------------------------
     def resolve_method(self, method: str) -> str:
