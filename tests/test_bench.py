@@ -53,6 +53,11 @@ def test_quick_bench_writes_results(tmp_path):
         assert r["channels"] == "shared" and r["evals_per_s"] > 0 and r["floor_evals_per_s"] == 300.0
         assert r["met"] == (r["evals_per_s"] >= 300.0)
     assert "shared channels spiral (41, 1 s, batch 64) native:" in p.stdout
+    # the free-form family (71 parameters) through the same evaluator: (41, 1 s, batch 64), its floor beside it
+    (free,) = report["free_form"]
+    assert (free["curve"], free["grid_n"], free["batch"], free["floor_evals_per_s"]) == ("fourier", 41, 64, 1000.0)
+    assert free["evals_per_s"] > 0 and free["met"] == (free["evals_per_s"] >= 1000.0)
+    assert "free-form fourier (41, 1 s, batch 64) native:" in p.stdout
 
 
 def test_floors_are_judged_on_the_right_column():

@@ -229,3 +229,29 @@ def test_cmaes_starts_at_the_design_and_goes_separable_for_large_d(monkeypatch):
             make_optimizer(cfg, dim, 0, start=start[:dim]).run(f)
         assert np.array_equal(seen[0][0], x0)
         assert seen[0][1].get("CMA_diagonal", False) is diagonal
+
+
+def test_a_search_pays_for_each_second_outside_binding_limits():
+    """With flight.enforce (the fourier default) every solver minimises objective + FLIGHT_PENALTY x
+    the time outside (s per period); within the limits nothing is added, and P4 adds its own
+    lambda_c x violations on top."""
+    from uavrl.objective import Objective
+    from uavrl.problems.base import FLIGHT_PENALTY
+    from uavrl.experiment import build_problem
+
+    cfg = compose("optimize", ["curve=fourier", "problem=P4", "problem.t_th=1000", "env.grid_n=11", "env.dt=10"])
+    phys, problem = build_physics(cfg), build_problem(cfg)
+    c = phys.curve
+    slow = ring(c, [2600.0] * 5)  # 16.3 m/s: within
+    fast = ring(c, [2600.0] * 5, tau=150.0)  # 108.9 m/s > v_max = 100 m/s: outside all period long
+    scores = Objective(phys, problem, CoverageSpec(grid_n=11, dt=10.0))(torch.cat((slow, fast)))
+    assert scores["flight_outside_s"][0] == 0.0 and scores["flight_outside_s"][1] == pytest.approx(150.0)
+    assert not bool(scores["feasible"][1]) and bool(scores["feasible"][0])
+    ro = problem.reward_objective(scores)
+    assert torch.equal(ro, scores["avg_power_w"] + FLIGHT_PENALTY * scores["flight_outside_s"]
+                       + problem.config.lambda_c * scores["violations"])
+    assert FLIGHT_PENALTY == 100.0
+    loose = physics("flight.enforce=false", "problem=P4", config="optimize")
+    assert not loose.flight.enforce
+    free = Objective(loose, problem, CoverageSpec(grid_n=11, dt=10.0))(fast)
+    assert free["flight_outside_s"][0] == 0.0 and bool(free["feasible"][0])  # limits that do not bind cost nothing

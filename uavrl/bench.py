@@ -11,6 +11,9 @@
   The floors of docs/performance.md are checked in both columns (``floors`` in bench.json).
 * Evaluations per second with every UAV on one channel (the SINR rule, :data:`SINR_SETTINGS`),
   quiet, against the floors of :data:`SINR_FLOORS` (``sinr`` in bench.json).
+* Evaluations per second of the free-form family (``curve=fourier``, D = 71) through the same
+  evaluator and kernel (:data:`FREE_FORM_SETTINGS`), quiet, against :data:`FREE_FORM_FLOORS`
+  (``free_form`` in bench.json).
 * Gradient updates per second of the agents' update step (TD3, Table 1 sizes), eager and wrapped in
   ``torch.compile`` (``compile.enabled``), compile time apart.
 
@@ -72,6 +75,11 @@ SINR_SETTINGS = [  # (grid_n, dt_s, batch, backends) with every UAV on one chann
 sample (about 0.1 evaluations/s at the report resolution here), so it is timed at (41, 1 s) only."""
 SINR_FLOORS = {(41, 1.0, 64): 300.0, (101, 0.1, 16): 50.0}
 """Evaluations/s the native backend should reach with full reuse (issue floors, docs/performance.md)."""
+FREE_FORM_SETTINGS = [("fourier", 41, 1.0, 64), ("fourier", 101, 0.1, 16)]
+"""The free-form family (``curve=fourier``, N = 5, K = 3: 71 parameters) timed quiet through the same
+evaluator and kernel (``--quick``: the first only)."""
+FREE_FORM_FLOORS = {(41, 1.0, 64): 1000.0}
+"""Evaluations/s the free-form family should reach, as the paper's families do (docs/performance.md)."""
 NEIGHBOUR_LIFETIME_S = 900.0
 """The neighbour process ends by itself after this long, or as soon as the bench that started it is gone."""
 REPO = Path(__file__).resolve().parent.parent
@@ -343,6 +351,7 @@ def _measure(a: argparse.Namespace, folder: RunFolder, backends: list[str], upda
         "floors": check_floors(rows) if a.neighbour == "both" else [],
     }
     report["sinr"] = sinr_rows(a.curves, backends, a.quick, min_time)
+    report["free_form"] = free_form_rows(backends, a.quick, min_time)
     report["update_step"] = [{"variant": v, **_spawn_update(v, min_time)} for v in tqdm(updates, desc="updates", file=sys.stderr)]
     folder.write_json("bench.json", report)
     folder.update_info(status="done")
@@ -354,6 +363,10 @@ def _measure(a: argparse.Namespace, folder: RunFolder, backends: list[str], upda
     for r in report["sinr"]:
         verdict = "" if r["met"] is None else f" against >= {r['floor_evals_per_s']:g}: {'met' if r['met'] else 'NOT met'}"
         print(f"shared channels {r['curve']} ({r['grid_n']}, {r['dt_s']:g} s, batch {r['batch']}) {r['backend']}: "
+              f"{r['evals_per_s']:.1f} evals/s{verdict}")
+    for r in report["free_form"]:
+        verdict = "" if r["met"] is None else f" against >= {r['floor_evals_per_s']:g}: {'met' if r['met'] else 'NOT met'}"
+        print(f"free-form {r['curve']} ({r['grid_n']}, {r['dt_s']:g} s, batch {r['batch']}) {r['backend']}: "
               f"{r['evals_per_s']:.1f} evals/s{verdict}")
     for u in report["update_step"]:
         print(f"update step ({u['variant']}): {u['updates_per_s']:.1f} updates/s "
@@ -476,15 +489,29 @@ def _spawn_setting(curve: str, n: int, dt: float, b: int, backend: str, min_time
 def sinr_rows(curves: list[str], backends: list[str], quick: bool, min_time: str) -> list[dict]:
     """Evaluations/s with every UAV on one channel (:data:`SINR_SETTINGS`), quiet, each in its own
     process, with the floor of :data:`SINR_FLOORS` beside the native rows."""
-    from tqdm import tqdm
-
     jobs = [(c, n, dt, b, x) for c in curves for n, dt, b, xs in (SINR_SETTINGS[:1] if quick else SINR_SETTINGS)
             for x in xs if x in backends]
+    return quiet_rows(jobs, SINR_FLOORS, min_time, "shared", "bench (shared channels)")
+
+
+def free_form_rows(backends: list[str], quick: bool, min_time: str) -> list[dict]:
+    """Evaluations/s of the free-form family (:data:`FREE_FORM_SETTINGS`, D = 71), quiet, each in its
+    own process, against :data:`FREE_FORM_FLOORS` (native)."""
+    jobs = [(c, n, dt, b, x) for c, n, dt, b in (FREE_FORM_SETTINGS[:1] if quick else FREE_FORM_SETTINGS)
+            for x in ("native",) if x in backends]
+    return quiet_rows(jobs, FREE_FORM_FLOORS, min_time, "own", "bench (free-form family)")
+
+
+def quiet_rows(jobs: list[tuple], floors: dict[tuple, float], min_time: str, channels: str, desc: str) -> list[dict]:
+    """Each (curve, grid_n, dt, batch, backend) of ``jobs`` timed quiet in its own process, with the
+    floor of ``floors[(grid_n, dt, batch)]`` beside the native rows."""
+    from tqdm import tqdm
+
     rows = []
-    for curve, n, dt, b, backend in tqdm(jobs, desc="bench (shared channels)", file=sys.stderr):
-        got = _spawn_setting(curve, n, dt, b, backend, min_time, channels="shared")
-        floor = SINR_FLOORS.get((n, dt, b)) if backend == "native" else None
-        rows.append({"curve": curve, "grid_n": n, "dt_s": dt, "batch": b, "backend": backend, "channels": "shared",
+    for curve, n, dt, b, backend in tqdm(jobs, desc=desc, file=sys.stderr):
+        got = _spawn_setting(curve, n, dt, b, backend, min_time, channels=channels)
+        floor = floors.get((n, dt, b)) if backend == "native" else None
+        rows.append({"curve": curve, "grid_n": n, "dt_s": dt, "batch": b, "backend": backend, "channels": channels,
                      "evals_per_s": got["evals_per_s"], "peak_rss_mb": got["peak_rss_mb"],
                      "kernel_threads": got["kernel_threads"], "floor_evals_per_s": floor,
                      "met": None if floor is None else got["evals_per_s"] >= floor})

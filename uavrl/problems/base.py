@@ -30,6 +30,11 @@ SAME_TOL = 1e-9
 """Objectives closer than this (in the objective's unit, or as a fraction where the gap is relative)
 are the same number to rounding: the same design evaluated twice."""
 
+FLIGHT_PENALTY = 100.0
+"""What the search adds to a design's reward objective per second of a period that a UAV spends
+outside binding flight limits (``flight.enforce``), in the objective's unit (W or s): a design 1 s
+outside in 1000 s pays 100 W, one always outside 1e5, so a solver is led back within the limits
+while a feasible design is never penalised (results still rank feasible designs first)."""
 REWARD_FLOOR = -1e6
 """The reward is floored here so an infinite power (a UAV at rest) still gives the critic a finite target."""
 
@@ -52,7 +57,7 @@ class Problem(ABC):
     unit: ClassVar[str]
     """Unit of the objective: ``W`` (average power) or ``s`` (worst T_max)."""
     Config: ClassVar[type[ProblemConfig]] = ProblemConfig
-    score_keys: ClassVar[tuple[str, ...]] = ("objective", "avg_power_w", "tmax_worst_s")
+    score_keys: ClassVar[tuple[str, ...]] = ("objective", "avg_power_w", "tmax_worst_s", "flight_outside_s")
     """The float scores the problem reports per design (``feasible`` is always reported too)."""
     doc: ClassVar[str] = ""
 
@@ -74,8 +79,11 @@ class Problem(ABC):
         ``feasible`` is the problem's own rule and, with ``flight.enforce``, the flight limits
         (:meth:`~uavrl.physics.Evaluation.flight_feasible`): the limits bind in every problem."""
         feasible = self.feasible(ev) & ev.flight_feasible()
+        outside = (ev.envelope()["time_outside_s"].to(torch.float64) if ev.flight.enforce
+                   else torch.zeros(len(ev), dtype=torch.float64))
         return {"objective": self.objective(ev).to(torch.float64), "feasible": feasible,
-                "avg_power_w": ev.avg_power_w.to(torch.float64), "tmax_worst_s": ev.cov.tmax_worst.to(torch.float64)}
+                "avg_power_w": ev.avg_power_w.to(torch.float64), "tmax_worst_s": ev.cov.tmax_worst.to(torch.float64),
+                "flight_outside_s": outside}
 
     def tie_break(self, scores: Scores) -> Tensor:
         """Second key of the order among designs with the same objective (none by default)."""
@@ -94,8 +102,11 @@ class Problem(ABC):
         return []
 
     def reward_objective(self, scores: Scores) -> Tensor:
-        """The number the reward penalises (the objective, unless the problem adds a penalty)."""
-        return scores["objective"]
+        """The number the reward penalises and every solver minimises: the objective, plus
+        :data:`FLIGHT_PENALTY` per second outside binding flight limits (a problem may add its own
+        penalty to this; scores without ``flight_outside_s``, built by hand, carry none)."""
+        outside = scores.get("flight_outside_s")
+        return scores["objective"] if outside is None else scores["objective"] + FLIGHT_PENALTY * outside
 
     def reward(self, scores: Scores) -> Tensor:
         """Eq. (20)-(22): minus the reward objective, scaled; floored at :data:`REWARD_FLOOR`."""

@@ -124,8 +124,8 @@ class MinPowerOutageCap(Problem):
         return out + over[:2]
 
     def reward_objective(self, scores: Scores) -> Tensor:
-        """Eq. (22)-(23): power + lambda_c x (grid points over the cap)."""
-        return scores["objective"] + self.config.lambda_c * scores["violations"]
+        """Eq. (22)-(23): power + lambda_c x (grid points over the cap) (+ the flight penalty)."""
+        return super().reward_objective(scores) + self.config.lambda_c * scores["violations"]
 
     def describe(self) -> dict[str, object]:
         return {**super().describe(), "t_th_s": self.config.t_th, "lambda_c_w": self.config.lambda_c}
