@@ -80,7 +80,7 @@ def test_values_boxes_and_search_groups_from_the_config():
 @pytest.mark.parametrize("overrides,words", [
     (["curve.per_uav=[T,phase]"], "curve.per_uav=[T,phase]: unknown group 'phase'; allowed a list of T, theta"),
     (["curve.per_uav=[T,T]"], "curve.per_uav=[T,T]: 'T' is listed twice"),
-    (["curve.per_uav=[T]", "curve.T=[1,2,3]"], "curve.T has 3 values for scenario.N=5 UAVs: allowed a list of 5"),
+    (["curve.per_uav=[T]", "curve.T=[1,2,3]"], "curve.T has 3 values for scenario.N=5 UAVs: allowed a list of 5 (or [] for the defaults)"),
     (["curve.theta=[0,1,2,3,4]"], "curve.theta=[0.0, 1.0, 2.0, 3.0, 4.0] needs curve.per_uav to list 'theta'"),
     (["curve.per_uav=[T]", "curve.T=[0,1,2,3,nan]"], "curve.T[4]=nan must be a finite number"),
     (["curve.per_uav=[T]", "curve.box.T=[5,1]"], "curve.box.T=[5.0, 1.0]: allowed [low, high] with low < high"),
@@ -125,3 +125,60 @@ def test_a_designs_file_may_leave_the_schedule_out(tmp_path):
     f.write_text("a,T1\n1000,5\n")
     with pytest.raises(ConfigError, match="without tau and the per-UAV parameters"):
         load_designs(f, p.curve, default=p.design)
+
+
+# ---- each UAV its own family parameters (curve.per_uav=[k,zeta] / [a,b]) ------------------------------
+@pytest.mark.parametrize("family,groups,opts", [("spiral", "[k,zeta]", []), ("oval", "[a,b]", []),
+                                                 ("spiral", "[zeta,T,theta]", ["curve.wrap=period2"]),
+                                                 ("oval", "[a,b,T,theta]", ["curve.schedule=both", "scenario.N=4"])])
+def test_own_family_parameters_at_their_defaults_are_the_family_bit_for_bit(family, groups, opts):
+    """Every UAV starts at curve.<name>, so positions, power and maps are identical; D = 4N + 1 with
+    the schedules too (21 for N = 5, 17 for N = 4)."""
+    base = physics(f"curve={family}", *opts)
+    per = physics(f"curve={family}", *opts, f"curve.per_uav={groups}")
+    n = base.scenario.N
+    assert per.curve.dim == base.curve.dim + (n - 1) * sum(g in groups for g in base.curve.own_names) \
+        + n * ("T" in groups) + n * ("theta" in groups)
+    t = torch.arange(0.0, 4100.0, 0.7, dtype=F64)
+    assert torch.equal(base.curve.positions(base.design, t), per.curve.positions(per.design, t))
+    spec = CoverageSpec(grid_n=21, dt=2.0)
+    a, b = (evaluate_designs(p.curve, p.design, EnergySpec(), spec) for p in (base, per))
+    assert torch.equal(a.avg_power_w, b.avg_power_w)
+    assert torch.equal(a.cov.pc, b.cov.pc) and torch.equal(a.cov.tmax, b.cov.tmax)
+
+
+def test_a_uavs_own_parameters_move_only_it_and_the_power_is_the_fleets_mean():
+    """k3 = 0.5, zeta3 = 30: UAV 3 flies exactly the family's (k = 0.5, zeta = 30) path at its own
+    schedule, the others the default; the power is the mean of the five UAVs' family powers."""
+    base = physics("curve=spiral")
+    per = physics("curve=spiral", "curve.per_uav=[k,zeta]")
+    names = per.curve.param_names
+    d = per.design.clone()
+    d[0, names.index("k3")], d[0, names.index("zeta3")] = 0.5, 30.0
+    other = base.design.clone()
+    other[0, 0], other[0, 1] = 0.5, 30.0
+    t = torch.arange(0.0, 4000.0, 0.9, dtype=F64)
+    got = per.curve.positions(d, t)[0]
+    assert torch.equal(got[[0, 1, 3, 4]], base.curve.positions(base.design, t)[0, [0, 1, 3, 4]])
+    assert torch.equal(got[2], base.curve.positions(other, t)[0, 2])
+    p_base, p_other = (float(base.curve.average_power(x)) for x in (base.design, other))
+    assert float(per.curve.average_power(d)) == pytest.approx((4 * p_base + p_other) / 5, rel=1e-12)
+    assert abs(p_other - p_base) > 10.0  # a real difference: the mean is no accident
+
+
+def test_each_uavs_own_oval_keeps_a_below_b():
+    p = physics("curve=oval", "curve.per_uav=[a,b]", "curve.search=[a]", config="optimize")
+    assert p.space.names == ("a1", "a2", "a3", "a4", "a5")  # the group a stands for its N parameters
+    names = p.curve.param_names
+    d = p.design.clone()
+    d[0, names.index("a2")] = 3900.0
+    d[0, names.index("b2")] = 3000.0
+    assert not bool(p.curve.feasible(d)[0])
+    with pytest.raises(ConfigError, match=r"UAV 2: curve.a=3900 > curve.b=3000"):
+        p.curve.check_params(d)
+    moved = p.space.project(d)  # a searched, b not: a2 lowered to b2, nothing else moves
+    assert float(moved[0, names.index("a2")]) == 3000.0 and bool(p.curve.feasible(moved)[0])
+    keep = [j for j, n in enumerate(names) if n != "a2"]
+    assert torch.equal(moved[0, keep], d[0, keep])
+    with pytest.raises(ConfigError, match=r"unknown group 'k'; allowed a list of T, theta .* and a, b"):
+        physics("curve=oval", "curve.per_uav=[k]")

@@ -215,10 +215,14 @@ def build_curve(scenario: Scenario, node: DictConfig) -> tuple[Curve, Tensor, Te
 
 def _group_values(curve: Curve, values: dict[str, Any]) -> dict[str, float]:
     """Grouped parameter name -> its value in ``curve.<group>`` or its default ([]), for the
-    per-UAV schedule groups of ``curve.per_uav`` and the family's own groups; ConfigError for a
+    per-UAV schedule groups of ``curve.per_uav`` and the family's own groups (a family parameter
+    made per-UAV, ``curve.per_uav=[k]``, starts every UAV at ``curve.k``); ConfigError for a
     schedule group's values given without the group, or a list of another length than the group's."""
     members = curve.group_members()
     out: dict[str, float] = {}
+    for g in (g for g in curve.per_uav if g in type(curve).own_names):  # each UAV its own: curve.<g> for all
+        for j in members[g]:
+            out[curve.param_names[j]] = as_number(f"curve.{g}", values[g])
     for g in (*type(curve).per_uav_groups, *type(curve).groups):
         given = list(values.get(g) or [])
         if g not in members:

@@ -25,6 +25,7 @@ parameters only (B, D - 1) is completed with Table 1's tau (:meth:`Curve.complet
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
@@ -135,16 +136,19 @@ PER_UAV = ("T", "theta")
 (each UAV's start offset, s), ``theta`` adds theta1..thetaN (each UAV's rotation, rad)."""
 
 
-def check_per_uav(groups: Sequence[str]) -> tuple[str, ...]:
-    """``curve.per_uav``: a list of distinct :data:`PER_UAV` groups, kept in that order."""
+def check_per_uav(groups: Sequence[str], own: Sequence[str] = ()) -> tuple[str, ...]:
+    """``curve.per_uav``: a list of distinct groups, the family's own parameters ``own`` (each UAV
+    its own value) and :data:`PER_UAV` schedule groups, kept in that order."""
     groups = [str(g) for g in groups]
+    allowed = (*own, *PER_UAV)
     for g in groups:
-        if g not in PER_UAV:
+        if g not in allowed:
             raise ConfigError(f"curve.per_uav=[{','.join(groups)}]: unknown group {g!r}; allowed a list of "
-                              f"{', '.join(PER_UAV)} (each UAV's start offset, its rotation)")
+                              f"{', '.join(PER_UAV)} (each UAV's start offset, its rotation)"
+                              + (f" and {', '.join(own)} (each UAV its own)" if own else ""))
         if groups.count(g) > 1:
             raise ConfigError(f"curve.per_uav=[{','.join(groups)}]: {g!r} is listed twice")
-    return tuple(g for g in PER_UAV if g in groups)
+    return tuple(g for g in allowed if g in groups)
 
 
 TAU = Param("tau", 1000.0, box=(100.0, 4000.0), unit="s", low=0.0, low_open=True,
@@ -210,16 +214,86 @@ class Curve(ABC):
             value = check_range(f"curve.{name}", options.get(name, e.default), e.low, high,
                                 integer=e.kind is int)
             self.settings[name] = int(value) if e.kind is int else float(value)
-        self.per_uav = check_per_uav(per_uav)
-        if self.per_uav:  # this instance's design space: the family's, each UAV's schedule before tau
+        cls = type(self)
+        self.per_uav = check_per_uav(per_uav, cls.own_names if cls.per_uav_groups else ())
+        self._family: Curve | None = None  # the family with shared parameters, where UAVs have their own
+        if self.per_uav:  # this instance's design space: the family's (per-UAV ones expanded), schedules, tau
             extra = self._schedule_params()
-            cls = type(self)
-            self.params = (*cls.params[:cls.tau_index], *extra, cls.params[cls.tau_index])
+            n = scenario.N
+            own: list[Param] = []
+            for p in cls.params[:cls.tau_index]:
+                if p.name in self.per_uav:
+                    own += [dataclasses.replace(p, name=f"{p.name}{i + 1}", group=p.name, index=i,
+                                                doc=f"{p.doc} (UAV {i + 1})") for i in range(n)]
+                else:
+                    own.append(p)
+            self.params = (*own, *extra, cls.params[cls.tau_index])
             self.param_names = tuple(p.name for p in self.params)
+            self.own_names = tuple(p.name for p in own)
             self.dim = len(self.params)
             self.tau_index = self.dim - 1
-            self._schedule_cols = {g: [self.param_names.index(f"{g}{i + 1}") for i in range(scenario.N)]
-                                   for g in self.per_uav}
+            self._schedule_cols = {g: [self.param_names.index(f"{g}{i + 1}") for i in range(n)]
+                                   for g in self.per_uav if g in PER_UAV}
+            if any(g in cls.own_names for g in self.per_uav):
+                self._own_per_uav(options)
+
+    # ---- each UAV its own family parameters (``curve.per_uav=[k,zeta]``) ------------------------
+    def _own_per_uav(self, options: dict[str, float | str]) -> None:
+        """Route every family method through a plain instance of the family (shared parameters),
+        one UAV at a time: UAV i's design is the family's with its own values (:meth:`uav_rows`)."""
+        cls = type(self)
+        self._family = cls(self.scenario, **options)
+        n = self.scenario.N
+        self._family_cols = [[self.param_names.index(f"{p.name}{i + 1}") for i in range(n)]
+                             if p.name in self.per_uav else [self.param_names.index(p.name)] * n
+                             for p in cls.params[:cls.tau_index]]
+        # instance attributes shadow the family's own methods, which read the shared layout
+        self.average_power = self._uav_average_power  # type: ignore[method-assign]
+        self.check_design = self._uav_check_design  # type: ignore[method-assign]
+        self.feasible = self._uav_feasible  # type: ignore[method-assign]
+        self.project = self._uav_project  # type: ignore[method-assign]
+
+    def uav_rows(self, params: Tensor, i: int) -> Tensor:
+        """UAV ``i``'s design (B, family D) in the family's own layout (shared parameters, tau last),
+        from designs (B, D) of an instance whose UAVs have their own family parameters."""
+        cols = [c[i] for c in self._family_cols] + [self.tau_index]
+        return params[:, cols]
+
+    def _uav_average_power(self, params: Tensor, method: str = "default", dt: float = 1.0) -> Tensor:
+        """The mean over the N UAVs of each one's average power in W (the family's, at its own values)."""
+        assert self._family is not None
+        params = self.complete(params).reshape(-1, self.dim)
+        return torch.stack([self._family.average_power(self.uav_rows(params, i), method, dt)
+                            for i in range(self.scenario.N)]).mean(0)
+
+    def _uav_check_design(self, params: Tensor, where: Where = "") -> None:
+        assert self._family is not None
+        batch = params.shape[0]
+        for i in range(self.scenario.N):
+            self._family.check_design(self.uav_rows(params, i),
+                                      lambda r, i=i: f"{design_prefix(where, r, batch)}UAV {i + 1}: ")
+
+    def _uav_feasible(self, params: Tensor) -> Tensor:
+        assert self._family is not None
+        ok = torch.ones(params.shape[:-1], dtype=torch.bool, device=params.device)
+        for i in range(self.scenario.N):
+            ok &= self._family.feasible(self.uav_rows(params.reshape(-1, self.dim), i)).reshape(ok.shape)
+        return ok
+
+    def _uav_project(self, params: Tensor, fixed: frozenset[str] = frozenset()) -> Tensor:
+        """The family's projection UAV by UAV (a shared parameter it moves stays moved for the next)."""
+        assert self._family is not None
+        cls = type(self)
+        params = params.reshape(-1, self.dim).clone()
+        for i in range(self.scenario.N):
+            names = [f"{p.name}{i + 1}" if p.name in self.per_uav else p.name for p in cls.params[:cls.tau_index]]
+            own_fixed = frozenset(p.name for p, n in zip(cls.params, names) if n in fixed)
+            own_fixed |= frozenset({"tau"} if "tau" in fixed else ())
+            moved = self._family.project(self.uav_rows(params, i), own_fixed)
+            for j, cols in enumerate(self._family_cols):
+                params[:, cols[i]] = moved[:, j]
+            params[:, self.tau_index] = moved[:, -1]
+        return params
 
     def _schedule_params(self) -> list[Param]:
         """The per-UAV schedule parameters of :data:`PER_UAV` groups ``self.per_uav``: defaults the
@@ -394,7 +468,11 @@ class Curve(ABC):
         params = self.complete(params).reshape(-1, self.dim).to(device=t.device, dtype=t.dtype)
         T_i, theta_i = self.uav_schedule(params)
         tl = t[None, None, :] - T_i[:, :, None]  # (B, N, T)
-        polar = self.local_polar(params[:, None, None, :], tl, derivatives)  # -> (B, N, T)
+        if self._family is not None:  # each UAV its own family parameters: (B, N, 1, family D)
+            rows = torch.stack([self.uav_rows(params, i) for i in range(self.scenario.N)], 1)
+            polar = self._family.local_polar(rows[:, :, None, :], tl, derivatives)
+        else:
+            polar = self.local_polar(params[:, None, None, :], tl, derivatives)  # -> (B, N, T)
         polar.psi = polar.psi + theta_i[:, :, None]
         return polar.to_cartesian()
 
