@@ -255,3 +255,17 @@ def test_a_search_pays_for_each_second_outside_binding_limits():
     assert not loose.flight.enforce
     free = Objective(loose, problem, CoverageSpec(grid_n=11, dt=10.0))(fast)
     assert free["flight_outside_s"][0] == 0.0 and bool(free["feasible"][0])  # limits that do not bind cost nothing
+
+
+def test_grids_over_the_free_form_family_are_refused_with_what_to_do_instead(tmp_path, capsys):
+    """41^70 designs cannot be gridded: the one line says so instead of 'use scan.n <= 1'."""
+    from uavrl.resources import grid_hint
+    from uavrl.scan import main
+
+    assert grid_hint("scan.n", 462, 3, "x") == "use scan.n <= 462"
+    assert grid_hint("scan.n", 2, 3, "x") == "use scan.n <= 2"
+    assert grid_hint("scan.n", 1, 70, "do y") == "not even 2 points per parameter fit 70 searched parameters: do y"
+    assert main(["curve=fourier", "problem=P1", f"hydra.run.dir={tmp_path / 'run'}"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].endswith("not even 2 points per parameter fit 70 searched parameters: "
+                                             "search fewer (curve.search) or use uavrl.optimize"), err

@@ -277,6 +277,14 @@ def batch_that_fits(res: Resolution, limits: Limits, backend: str, wanted: int) 
     return max(1, min(wanted, int(room // max(1.0, res.bytes_per_design(backend)))))
 
 
+def grid_hint(key: str, fit: int, dim: int, instead: str) -> str:
+    """What to do about a grid of ``dim`` searched parameters that does not fit: ``use <key> <= fit``,
+    or, where not even 2 points per parameter fit, ``instead`` (fewer parameters, another method)."""
+    if fit >= 2:
+        return f"use {key} <= {fit}"
+    return f"not even 2 points per parameter fit {dim} searched parameters: {instead}"
+
+
 def check_memory(need: float, limits: Limits, what: str, hint: str) -> None:
     """Refuse ``need`` bytes over ``limits.memory_gib`` with one line: ``what`` needs it, ``hint`` fits."""
     limit = limits.memory_bytes()

@@ -176,7 +176,15 @@ def front_plan(cfg: DictConfig, phys: Physics, seed: int, spec: CoverageSpec | N
     from uavrl.experiment import check_searchable
     from uavrl.physics.coverage import resolve_backend
     from uavrl.physics.flight import check_flight_dt
-    from uavrl.resources import Limits, batch_that_fits, check_evaluation, check_memory, check_time, resolution_of
+    from uavrl.resources import (
+        Limits,
+        batch_that_fits,
+        check_evaluation,
+        check_memory,
+        check_time,
+        grid_hint,
+        resolution_of,
+    )
 
     check_searchable(phys)
     s = settings(ParetoSettings, cfg.pareto, "pareto")
@@ -193,7 +201,7 @@ def front_plan(cfg: DictConfig, phys: Physics, seed: int, spec: CoverageSpec | N
     if s.method == "dense":
         fit = int((limits.memory_bytes() / per_design) ** (1 / dim))
         check_memory(total * per_design, limits, f"a dense front of {s.n}^{dim} designs",
-                     f"use pareto.n <= {fit}")
+                     grid_hint("pareto.n", fit, dim, "use pareto.method=nsga2 or search fewer (curve.search)"))
     else:  # every evaluation is kept; NSGA-II's sorting compares parents and offspring pairwise
         check_memory(total * per_design + 8.0 * (2 * s.pop_size) ** 2, limits,
                      f"NSGA-II with pareto.pop_size={s.pop_size}, pareto.evaluations={s.evaluations}",

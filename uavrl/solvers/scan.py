@@ -22,7 +22,16 @@ from uavrl.objective import Objective
 from uavrl.physics import CoverageSpec
 from uavrl.problems import BestTracker, Candidate, Problem, Scores
 from uavrl.problems.base import nan_as_inf
-from uavrl.resources import Limits, Outputs, batch_that_fits, check_memory, check_time, resolution_of, solver_outputs
+from uavrl.resources import (
+    Limits,
+    Outputs,
+    batch_that_fits,
+    check_memory,
+    check_time,
+    grid_hint,
+    resolution_of,
+    solver_outputs,
+)
 from uavrl.results import solver_result, summary_line, validate, write_figures
 from uavrl.runs import RunFolder
 from uavrl.solvers.common import search_setup
@@ -84,10 +93,13 @@ def prepare(cfg: DictConfig) -> Plan:
     coarse = s.n**dim
     per_design = 16 * 8.0  # its parameters and scores, twice (grid and landscape)
     fit = int((limits.memory_bytes() / per_design) ** (1 / dim))
-    check_memory(coarse * per_design, limits, f"a coarse grid of {s.n}^{dim} designs", f"use scan.n <= {fit}")
+    instead = "search fewer (curve.search) or use uavrl.optimize"
+    check_memory(coarse * per_design, limits, f"a coarse grid of {s.n}^{dim} designs",
+                 grid_hint("scan.n", fit, dim, instead))
+
     def fit_n(per_s: float) -> str:  # the coarse grid that fits at ``per_s`` seconds per design
         n = (limits.hours * 3600 / max(per_s, 1e-300)) ** (1 / dim)
-        return f"use scan.n <= {max(2, int(min(n, 1e9)))}"
+        return grid_hint("scan.n", int(min(n, 1e9)), dim, instead)
 
     check_time(coarse + s.refine_evaluations(dim), res, limits, f"the scan ({s.n}^{dim} coarse designs)", fit_n)
     report = resolution_of(phys.curve, phys.coverage, phys.energy, phys.extremes())
