@@ -21,6 +21,16 @@ def physics(*overrides: str, config: str = "evaluate"):
     return build_physics(compose(config, list(overrides)))
 
 
+def assert_identical(base, per) -> None:
+    """Positions over 4100 s, power and maps of the two configs' designs are equal bit for bit."""
+    t = torch.arange(0.0, 4100.0, 0.7, dtype=F64)
+    assert torch.equal(base.curve.positions(base.design, t), per.curve.positions(per.design, t))
+    spec = CoverageSpec(grid_n=21, dt=2.0)
+    a, b = (evaluate_designs(p.curve, p.design, EnergySpec(), spec) for p in (base, per))
+    assert torch.equal(a.avg_power_w, b.avg_power_w)
+    assert torch.equal(a.cov.pc, b.cov.pc) and torch.equal(a.cov.tmax, b.cov.tmax)
+
+
 @pytest.mark.parametrize("family,opts", CASES)
 @pytest.mark.parametrize("groups", ["[T,theta]", "[T]", "[theta]"])
 def test_the_default_schedule_reproduces_the_family_bit_for_bit(family, opts, groups):
@@ -31,12 +41,7 @@ def test_the_default_schedule_reproduces_the_family_bit_for_bit(family, opts, gr
     n = base.scenario.N
     assert per.curve.dim == base.curve.dim + n * groups.count(",") + n
     assert per.curve.param_names[:2] == base.curve.param_names[:2] and per.curve.param_names[-1] == "tau"
-    t = torch.arange(0.0, 4100.0, 0.7, dtype=F64)
-    assert torch.equal(base.curve.positions(base.design, t), per.curve.positions(per.design, t))
-    spec = CoverageSpec(grid_n=21, dt=2.0)
-    a, b = (evaluate_designs(p.curve, p.design, EnergySpec(), spec) for p in (base, per))
-    assert torch.equal(a.avg_power_w, b.avg_power_w)
-    assert torch.equal(a.cov.pc, b.cov.pc) and torch.equal(a.cov.tmax, b.cov.tmax)
+    assert_identical(base, per)
     assert per.space.names == base.space.names  # the default search stays the family's two
 
 
@@ -139,12 +144,7 @@ def test_own_family_parameters_at_their_defaults_are_the_family_bit_for_bit(fami
     n = base.scenario.N
     assert per.curve.dim == base.curve.dim + (n - 1) * sum(g in groups for g in base.curve.own_names) \
         + n * ("T" in groups) + n * ("theta" in groups)
-    t = torch.arange(0.0, 4100.0, 0.7, dtype=F64)
-    assert torch.equal(base.curve.positions(base.design, t), per.curve.positions(per.design, t))
-    spec = CoverageSpec(grid_n=21, dt=2.0)
-    a, b = (evaluate_designs(p.curve, p.design, EnergySpec(), spec) for p in (base, per))
-    assert torch.equal(a.avg_power_w, b.avg_power_w)
-    assert torch.equal(a.cov.pc, b.cov.pc) and torch.equal(a.cov.tmax, b.cov.tmax)
+    assert_identical(base, per)
 
 
 def test_a_uavs_own_parameters_move_only_it_and_the_power_is_the_fleets_mean():
