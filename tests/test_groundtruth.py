@@ -489,6 +489,17 @@ def test_a_comparison_folder_keeps_the_settings_its_jobs_ran_with(tmp_path):
     assert check_record(out, dc_replace(c, budget=128, seeds=9), ["only_assemble=true"], assemble_only=True) == c
     with pytest.raises(ConfigError, match="leave out compare.budget=128"):
         check_record(out, c, ["only_assemble=true", "compare.budget=128"], assemble_only=True)
+    # the cases and solvers every run put into the folder (a union, in order) are what only_assemble
+    # reports, unless the command line names some
+    two = dc_replace(c, cases=("P2", "P1"), solvers=("de", "cmaes"))
+    rec = _record(two, ["compare=quick"], _record(c, ["compare=quick"]))
+    assert rec["cases"] == [*c.cases, "P2"] and rec["solvers"] == list(dict.fromkeys([*c.solvers, "de", "cmaes"]))
+    (out / RECORD).write_text(json.dumps({**rec, "overrides": ["compare=quick", "env.grid_n=13"]}))
+    got = check_record(out, dc_replace(c, cases=("P1",)), ["only_assemble=true"], assemble_only=True)
+    assert got.cases == tuple(rec["cases"]) and got.solvers == tuple(rec["solvers"])
+    mine = check_record(out, dc_replace(c, cases=("P2",)), ["only_assemble=true", "compare.cases=[P2]"],
+                        assemble_only=True)
+    assert mine.cases == ("P2",) and mine.solvers == tuple(rec["solvers"])
     (out / RECORD).write_text("{")
     with pytest.raises(ConfigError, match="unreadable"):
         check_record(out, c, [], assemble_only=True)

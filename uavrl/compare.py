@@ -36,6 +36,7 @@ from uavrl.orchestrator import Phase
 from uavrl.resources import Limits
 from uavrl.problems import PROBLEMS, Problem
 from uavrl.runs import RunFolder, check_writable_folder, refuse_foreign
+from uavrl.results import design_text
 from uavrl.settings import Settings, setting
 from uavrl.solvers import agent, optimizer, scan
 from uavrl.solvers.agent import TrainConfig
@@ -178,7 +179,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"uavrl.compare: {v.jobs} job(s) valid", file=sys.stderr)
         if validate_only:
             return 0
-        RunFolder(out).write_json(RECORD, _record(c, argv))
+        import json
+
+        before = json.loads((out / RECORD).read_text()) if (out / RECORD).is_file() else None
+        RunFolder(out).write_json(RECORD, _record(c, argv, before))
         for phase in phases:
             code = orchestrator.run_here(phase, [])
             if code > 128:  # interrupted: the finished jobs are kept and the same command continues
@@ -249,9 +253,15 @@ SHAPING = ("compare", "compare.dir", "compare.cases", "compare.solvers", "compar
 OURS = ("truth", "jobs", RECORD, "COMPARE.md", "compare.json", ".lock")
 
 
-def _record(c: CompareSettings, argv: list[str]) -> dict[str, Any]:
+def _record(c: CompareSettings, argv: list[str], before: dict[str, Any] | None = None) -> dict[str, Any]:
+    """What :data:`RECORD` holds: the experiment (preset, budget, seeds, overrides), and every case
+    and solver run into the folder so far (``before``'s and this run's), which ``only_assemble``
+    reports unless told otherwise."""
+    seen = before or {}
     return {"name": c.name, "budget": c.budget, "seeds": c.seeds,
-            "overrides": sorted(a for a in argv if a.split("=", 1)[0] not in SHAPING)}
+            "overrides": sorted(a for a in argv if a.split("=", 1)[0] not in SHAPING),
+            "cases": list(dict.fromkeys([*seen.get("cases", []), *c.cases])),
+            "solvers": list(dict.fromkeys([*seen.get("solvers", []), *c.solvers]))}
 
 
 def experiment_argv(out: Path, c: CompareSettings, argv: list[str], assemble_only: bool) -> list[str]:
@@ -284,7 +294,11 @@ def check_record(out: Path, c: CompareSettings, argv: list[str], assemble_only: 
         other = [a for a in argv if a.split("=", 1)[0] not in SHAPING]
         if other:
             raise ConfigError(f"only_assemble=true reports the jobs as they were run ({path}): leave out {other[0]}")
-        return replace(c, name=recorded["name"], budget=recorded["budget"], seeds=recorded["seeds"])
+        given = {a.split("=", 1)[0] for a in argv}
+        # the cases and solvers run into the folder, unless the command line picks some
+        shown = {k: tuple(map(str, rec[k])) for k in ("cases", "solvers")
+                 if f"compare.{k}" not in given and isinstance(rec.get(k), list) and rec[k]}
+        return replace(c, name=recorded["name"], budget=recorded["budget"], seeds=recorded["seeds"], **shown)
     now = _record(c, argv)
     for k in ("name", "budget", "seeds", "overrides"):
         if now[k] != recorded[k]:
@@ -608,7 +622,7 @@ def markdown(report: dict[str, Any]) -> tuple[str, str]:
 
 def truth_line(name: str, t: dict[str, Any]) -> str:
     """The ground truth of case ``name`` in words, with the bounds beside it (:func:`bounds_of`)."""
-    design = ", ".join(f"{k}={v:.5g}" for k, v in t["design"].items())
+    design = design_text(t["design"], ".5g", "compare.json")
     state = "feasible" if t["feasible"] else "INFEASIBLE"
     if t.get("kind") == BEST_KNOWN:
         head = (f"Best known (no grid at this dimension: the best validated design of every solver and seed, "

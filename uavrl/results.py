@@ -146,12 +146,19 @@ LINE_PARAMS = 8
 """A design of more parameters is not spelled out in the summary line (result.json has it)."""
 
 
+def design_text(values: dict[str, float], fmt: str, where: str) -> str:
+    """A design in words: ``name=value, ...``, or beyond :data:`LINE_PARAMS` parameters its size and
+    period and the file (``where``) that holds every value."""
+    if len(values) <= LINE_PARAMS:
+        return ", ".join(f"{k}={v:{fmt}}" for k, v in values.items())
+    tau = f"tau={values['tau']:{fmt}} s; " if "tau" in values else ""
+    return f"a design of {len(values)} parameters ({tau}all in {where})"
+
+
 def summary_line(result: dict[str, Any]) -> str:
     """One human line: the best design, its objective, feasibility and any box edge."""
     best, unit = result["best"], result["objective_unit"]
-    values = result["design"]
-    design = ", ".join(f"{k}={v:.6g}" for k, v in values.items()) if len(values) <= LINE_PARAMS else \
-        f"a design of {len(values)} parameters (tau={values.get('tau', float('nan')):.6g} s; all in result.json)"
+    design = design_text(result["design"], ".6g", "result.json")
     text = f"{result['problem']['name']} on {result['curve']} ({result['solver']}): "
     if result["feasible"]:
         text += f"best {best['objective']:.6g} {unit} at {design} (report resolution)"
