@@ -207,7 +207,8 @@ def test_quick_reproduction_writes_a_complete_consistent_report(reproduction):
 
     # ---- structure: the sections, in order; one subsection per paper row --------------------------
     h2 = headings(md, 2)
-    expected = ["Headline", "Tables 2-5 in detail", "Figures 1-11", "Fig. 12", "Convention audit", "How it was made"]
+    expected = ["Headline", "The paper's problems in its own design space", "Tables 2-5 in detail", "Figures 1-11",
+                "Fig. 12", "Convention audit", "How it was made"]
     assert len(h2) == len(expected) and all(h.startswith(e) for h, e in zip(h2, expected)), h2
     rows = paper_rows()
     assert len(rows) == 6
@@ -279,7 +280,14 @@ def test_quick_reproduction_writes_a_complete_consistent_report(reproduction):
     # ---- how it was made: one command per phase, the commands report.json lists -------------------
     made = {c[0].strip("`"): c[1].strip("`") for c in tables(section(md, "How it was made"))[0][1]}
     assert made == model["commands"]
-    assert set(made) == {"audit", "paper", "truth", "td3", "front", "sweep_spiral", "sweep_oval"}
+    assert set(made) == {"audit", "paper", "truth", "td3", "front", "sweep_spiral", "sweep_oval", "tau_spiral",
+                         "tau_oval"}
+    # ---- the paper's problems with tau searched: each beside its ground truth --------------------------
+    tau = {t["problem"]: t for t in model["tau"]}
+    assert set(tau) == set(model["settings"]["problems"])
+    for t in tau.values():
+        assert t["tau_searched"] is not None and t["searched"][-1] == "tau"
+        assert (t["change"] is None) == (not (t["frame"]["feasible"] and t["tau_searched"]["feasible"]))
 
     # ---- report.html: the same page, standing alone ----------------------------------------------------
     page = _Html()
@@ -504,3 +512,33 @@ def test_the_regenerate_commands_carry_the_commands_overrides():
                                      "reproduce.dir=/tmp/rep")
     default = settings(ReproduceSettings, compose("reproduce", []).reproduce, "reproduce")
     assert redo_command(default, ["reproduce.phases=[truth]"]) == "python -m uavrl.reproduce"
+
+
+def test_the_tau_table_sets_each_problem_beside_its_ground_truth(tmp_path):
+    """Fabricated job folders: the change is the searched objective minus the ground truth's, for
+    feasible pairs only; a missing tau job is named."""
+    from uavrl.config import compose, settings
+    from uavrl.reproduce.report import _tau_rows
+    from uavrl.reproduce.reproduce_settings import ReproduceSettings
+
+    s = settings(ReproduceSettings, compose("reproduce", ["reproduce.problems=[P1,P2,P4]"]).reproduce, "reproduce")
+    assert s.problem_families() == {"spiral": ("P1", "P4"), "oval": ("P2",)}
+    assert s.tau_phases() == ("tau_spiral", "tau_oval")
+
+    def result(objective: float, feasible: bool, tau: float) -> dict:
+        return {"objective_unit": "W", "feasible": feasible, "searched": ["k", "zeta", "tau"], "design": {"tau": tau},
+                "best": {"objective": objective, "avg_power_w": objective, "tmax_worst_s": 5.0, "feasible": feasible,
+                         "flight": {"within_limits": True}}}
+
+    jobs = tmp_path / "jobs"
+    for p, r in (("P1", result(100.5, True, 650.0)), ("P4", result(900.0, False, 100.0))):
+        (jobs / "tau" / p).mkdir(parents=True)
+        (jobs / "tau" / p / "result.json").write_text(json.dumps(r))
+    truth = {"P1": result(100.8, True, 1000.0), "P2": result(104.2, True, 1000.0), "P4": result(3471.7, False, 1000.0)}
+    missing: list[str] = []
+    rows = {r["problem"]: r for r in _tau_rows(jobs, s, truth, missing)}
+    assert missing == ["jobs/tau/P2"]
+    assert rows["P1"]["change"] == pytest.approx(100.5 - 100.8) and rows["P1"]["tau_searched"]["tau_s"] == 650.0
+    assert rows["P1"]["frame"]["objective"] == 100.8 and rows["P1"]["curve"] == "spiral"
+    assert rows["P4"]["change"] is None  # infeasible objectives do not compare
+    assert rows["P2"]["tau_searched"] is None and rows["P2"]["change"] is None

@@ -15,4 +15,5 @@ search: []             # overrides for the searching jobs (env.*)
 train: []              # overrides for the TD3 jobs (train.*, agent.*)
 scan: []               # overrides for the ground-truth jobs (scan.*)
 pareto: [pareto.n=61, pareto.evaluations=2000]
-phases: []           # phases to run (empty: all): audit, paper, truth, td3, front, sweep_<family>
+phases: []           # phases to run (empty: all): audit, paper, truth, td3, front, sweep_<family>, tau_<family>
+tau_budget: 1000     # evaluations of each CMA-ES run of the tau phases (each problem with tau searched)

@@ -16,4 +16,5 @@ search: [env.grid_n=11, env.dt=10.0, env.n_steps=5]
 train: [train=quick, train.total_frames=128, train.init_random_frames=64, agent.batch_size=32]
 scan: [scan.n=7, scan.zoom_n=3, scan.zoom_levels=1, scan.validate=4, scan.refine_top=2]
 pareto: [pareto.n=9, pareto.evaluations=96, pareto.pop_size=16]
-phases: []           # phases to run (empty: all): audit, paper, truth, td3, front, sweep_<family>
+phases: []           # phases to run (empty: all): audit, paper, truth, td3, front, sweep_<family>, tau_<family>
+tau_budget: 32       # evaluations of each CMA-ES run of the tau phases

@@ -58,6 +58,13 @@ def commands(s: ReproduceSettings) -> list[Phase]:
     ]
     if not paper:  # no family of reproduce.curves is one the paper reports
         phases = [p for p in phases if p.name != "paper"]
+    for curve, probs in s.problem_families().items():  # the paper's problems in its own design space
+        own = [*CURVES[curve].own_names, "tau"]
+        phases.append(Phase(f"tau_{curve}", "optimize",
+                            (*phys, *search, *auto, f"problem={','.join(probs)}", f"curve.search=[{','.join(own)}]",
+                             "optimizer=cmaes", f"budget={s.tau_budget}", f"hydra.sweep.dir={jobs / 'tau'}",
+                             "hydra.sweep.subdir=${problem.name}"),
+                            f"{', '.join(probs)} with tau searched ({curve}, eq. 12/15): CMA-ES"))
     for curve, caps in s.t_th.items():
         if caps:
             phases.append(Phase(f"sweep_{curve}", "train",

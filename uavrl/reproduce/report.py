@@ -126,6 +126,7 @@ def gather(s: ReproduceSettings, overrides: Sequence[str] = ()) -> dict[str, Any
                                            "greedy_design": {k: a["greedy_final"][k] for k in a["design"]},
                                            "evaluations": a["evaluations"], "wall_time_s": a["wall_time_s"]},
         })
+    tau_rows = _tau_rows(jobs, s, truth, missing)
     tradeoff = {}
     for curve in s.curves:
         tradeoff[curve] = _tradeoff(jobs, curve, s, rows, missing)
@@ -135,9 +136,37 @@ def gather(s: ReproduceSettings, overrides: Sequence[str] = ()) -> dict[str, Any
             "redo": {"preset": preset, "base": redo_command(s, overrides),
                      "tradeoff_phases": ",".join([*(["paper"] if s.paper_curves() else []), "front", *s.sweep_phases()]),
                      "sweep_phases": ", ".join(f"`{p}`" for p in s.sweep_phases())},
-            "rows": rows, "tradeoff": tradeoff,
+            "rows": rows, "tradeoff": tradeoff, "tau": tau_rows, "tau_budget": s.tau_budget,
             "audit": audit, "missing": missing,
             "resolutions": _resolutions(truth, audit)}
+
+
+def _tau_rows(jobs: Path, s: ReproduceSettings, truth: dict[str, Any], missing: list[str]) -> list[dict[str, Any]]:
+    """Each problem in the paper's frame (its ground truth, tau fixed) beside the same problem with
+    tau searched (phase ``tau_<family>``): objective, power, worst T_max, tau and the flight limits."""
+    out = []
+    for curve, probs in s.problem_families().items():
+        for p in probs:
+            run = _json(jobs / "tau" / p / "result.json")
+            if run is None:
+                missing.append(f"jobs/tau/{p}")
+            t = truth.get(p)
+
+            def side(r: dict[str, Any] | None) -> dict[str, Any] | None:
+                if r is None:
+                    return None
+                flight = r["best"].get("flight") or {}
+                return {**_summary(r["best"]), "feasible": r["feasible"], "tau_s": r["design"].get("tau"),
+                        "design": r["design"], "within_limits": flight.get("within_limits")}
+
+            frame, free = side(t), side(run)
+            # the objective's change where both designs meet the problem (infeasible objectives do not compare)
+            change = (free["objective"] - frame["objective"]
+                      if frame is not None and free is not None and frame["feasible"] and free["feasible"] else None)
+            out.append({"problem": p, "curve": curve, "unit": (run or t or {}).get("objective_unit"),
+                        "searched": (run or {}).get("searched"), "frame": frame, "tau_searched": free,
+                        "change": change})
+    return out
 
 
 def _settings(s: ReproduceSettings) -> dict[str, Any]:
