@@ -280,8 +280,13 @@ def test_quick_reproduction_writes_a_complete_consistent_report(reproduction):
     # ---- how it was made: one command per phase, the commands report.json lists -------------------
     made = {c[0].strip("`"): c[1].strip("`") for c in tables(section(md, "How it was made"))[0][1]}
     assert made == model["commands"]
-    assert set(made) == {"audit", "paper", "truth", "td3", "front", "sweep_spiral", "sweep_oval", "tau_spiral",
-                         "tau_oval"}
+    assert set(made) == {"audit", "paper", "truth", "td3", "front", "front_tau_spiral", "front_tau_oval",
+                         "sweep_spiral", "sweep_oval", "tau_spiral", "tau_oval"}
+    for curve in ("spiral", "oval"):  # the fronts with tau searched, and the bounds drawn beside them
+        front = model["tradeoff"][curve]["nsga2_tau"]
+        assert front["searched"][-1] == "tau" and len(front["front"]) >= 1
+    assert model["bounds"]["floor_w"] == pytest.approx(99.8396, abs=1e-4)
+    assert model["bounds"]["covering"]["static_cover"] == "possible"
     # ---- the paper's problems with tau searched: each beside its ground truth --------------------------
     tau = {t["problem"]: t for t in model["tau"]}
     assert set(tau) == set(model["settings"]["problems"])

@@ -8,14 +8,15 @@ from typing import Any
 import numpy as np
 
 
-def plot_tradeoff(path: Path, tradeoff: dict[str, Any]) -> None:
-    """One panel per family: every design of the dense scan, its front, NSGA-II's front, the cheapest
-    design of the dense scan and TD3's solution of P4 at each cap T_th, the paper's points (as reported and as
-    our physics evaluates their designs) and the caps no design of the box can meet (shaded)."""
+def plot_tradeoff(path: Path, tradeoff: dict[str, Any], bounds: dict[str, Any] | None = None) -> None:
+    """One panel per family: every design of the dense scan, its front, NSGA-II's front, NSGA-II's
+    front with tau searched, the cheapest design of the dense scan and TD3's solution of P4 at each
+    cap T_th, the paper's points (as reported and as our physics evaluates their designs), the caps
+    no design of the box can meet (shaded), the level-flight floor and the static covering bound."""
     from uavrl.plots import plt
 
     curves = list(tradeoff)
-    fig, axes = plt.subplots(1, len(curves), figsize=(6.6 * len(curves), 5.2), constrained_layout=True, squeeze=False)
+    fig, axes = plt.subplots(1, len(curves), figsize=(6.6 * len(curves), 7.4), constrained_layout=True, squeeze=False)
     for ax, curve in zip(axes[0], curves):
         t = tradeoff[curve]
         pts = t.get("dense_points")
@@ -36,6 +37,12 @@ def plot_tradeoff(path: Path, tradeoff: dict[str, Any]) -> None:
             ax.plot([p["tmax_worst_s"] for p in f], [p["avg_power_w"] for p in f], "s", ms=4, mfc="none", color="C0",
                     label=f"NSGA-II front ({nsga['evaluations']} evaluations, HV {100 * (nsga.get('hv_ratio') or 0):.3f} % of the dense front's)",
                     zorder=4)
+        free = t.get("nsga2_tau")
+        if free and free["front"]:
+            f = free["front"]
+            ax.step([p["tmax_worst_s"] for p in f], [p["avg_power_w"] for p in f], where="post", color="C3", lw=1.4,
+                    marker="o", ms=3, label=f"NSGA-II front, tau searched ({free['evaluations']} evaluations)", zorder=4)
+        _bounds(ax, bounds or {})
         for i, s in enumerate(t.get("p4", [])):
             if s.get("dense"):
                 ax.plot(s["dense"]["tmax_worst_s"], s["dense"]["avg_power_w"], "D", color="k", ms=6, zorder=5,
@@ -55,7 +62,8 @@ def plot_tradeoff(path: Path, tradeoff: dict[str, Any]) -> None:
             ax.annotate(p["label"], (p["ours"]["tmax_s"], p["ours"]["power_w"]), fontsize=7, xytext=(4, 4),
                         textcoords="offset points")
         ax.set_yscale("log")
-        shown = [p["avg_power_w"] for k in ("dense", "nsga2") for p in (t.get(k) or {}).get("front", [])]
+        shown = [p["avg_power_w"] for k in ("dense", "nsga2", "nsga2_tau") for p in (t.get(k) or {}).get("front", [])]
+        shown += [bounds["floor_w"]] if bounds and bounds.get("floor_w") else []
         shown += [p[w]["power_w"] for p in t.get("paper", []) for w in ("paper", "ours")]
         if shown:  # the fronts and the paper's points, not the far tail of the dense scan, set the scale
             ax.set_ylim(0.9 * min(shown), 2.5 * max(shown))
@@ -65,7 +73,22 @@ def plot_tradeoff(path: Path, tradeoff: dict[str, Any]) -> None:
         ax.set_ylabel("average power [W]")
         ax.set_title(f"{curve}: energy-outage trade-off (report resolution)", fontsize=10)
         if ax.get_legend_handles_labels()[0]:  # a partial reproduction may have nothing to draw yet
-            ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
+            ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=1)
     fig.suptitle("Fig. 12 and beyond: the energy-outage trade-off for each family")
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def _bounds(ax: Any, bounds: dict[str, Any]) -> None:
+    """The level-flight floor (no closed flight averages less) and the static covering bound: where N
+    disks of the coverage radius cannot cover the cell, T_max = 0 is shaded as certified impossible."""
+    floor = bounds.get("floor_w")
+    if floor:
+        ax.axhline(floor, color="C4", ls="--", lw=1.0, zorder=2, label=f"level-flight floor {floor:.2f} W")
+    cover = bounds.get("covering") or {}
+    if cover.get("tmax_zero_impossible"):
+        ax.axvspan(-1, 0.5, color="C4", alpha=0.25, zorder=1,
+                   label=f"T_max = 0 certified impossible ({cover['uavs']} disks of R cannot cover the cell)")
+    elif cover:
+        ax.plot([], [], " ", label=f"T_max = 0 not excluded ({cover['uavs']} disks of R = "
+                                   f"{cover['coverage_radius_ratio']:.3f} rho can cover the cell)")

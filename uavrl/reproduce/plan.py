@@ -56,6 +56,13 @@ def commands(s: ReproduceSettings) -> list[Phase]:
                                     "hydra.sweep.subdir=${curve.name}_${pareto.method}"),
               "the Pareto fronts of (worst T_max, average power): dense (exact) and NSGA-II"),
     ]
+    for curve in s.curves:  # the front with tau searched (eq. 12/15's design space): NSGA-II
+        own = [*CURVES[curve].own_names, "tau"]
+        phases.append(Phase(f"front_tau_{curve}", "frontier",
+                            (*phys, *s.pareto, *auto, f"curve={curve}", f"curve.search=[{','.join(own)}]",
+                             "pareto.method=nsga2", f"hydra.sweep.dir={jobs / 'front'}",
+                             f"hydra.sweep.subdir={curve}_tau_nsga2"),
+                            f"the NSGA-II front of {curve} with tau searched"))
     if not paper:  # no family of reproduce.curves is one the paper reports
         phases = [p for p in phases if p.name != "paper"]
     for curve, probs in s.problem_families().items():  # the paper's problems in its own design space

@@ -127,6 +127,7 @@ def gather(s: ReproduceSettings, overrides: Sequence[str] = ()) -> dict[str, Any
                                            "evaluations": a["evaluations"], "wall_time_s": a["wall_time_s"]},
         })
     tau_rows = _tau_rows(jobs, s, truth, missing)
+    bounds = _bounds(truth)
     tradeoff = {}
     for curve in s.curves:
         tradeoff[curve] = _tradeoff(jobs, curve, s, rows, missing)
@@ -134,11 +135,21 @@ def gather(s: ReproduceSettings, overrides: Sequence[str] = ()) -> dict[str, Any
     return {"title": "Reproduction of the paper's results", "settings": _settings(s), "generated": time.strftime("%Y-%m-%d %H:%M"),
             "commands": {n: p.command() for n, p in phases.items()},
             "redo": {"preset": preset, "base": redo_command(s, overrides),
-                     "tradeoff_phases": ",".join([*(["paper"] if s.paper_curves() else []), "front", *s.sweep_phases()]),
+                     "tradeoff_phases": ",".join([*(["paper"] if s.paper_curves() else []), "front",
+                                                  *s.front_tau_phases(), *s.sweep_phases()]),
                      "sweep_phases": ", ".join(f"`{p}`" for p in s.sweep_phases())},
-            "rows": rows, "tradeoff": tradeoff, "tau": tau_rows, "tau_budget": s.tau_budget,
+            "rows": rows, "tradeoff": tradeoff, "tau": tau_rows, "tau_budget": s.tau_budget, "bounds": bounds,
             "audit": audit, "missing": missing,
             "resolutions": _resolutions(truth, audit)}
+
+
+def _bounds(truth: dict[str, Any]) -> dict[str, Any]:
+    """The bounds every design of the scenario shares, from any ground truth's best: the level-flight
+    floor (W) and the static covering bound (N disks of the coverage radius)."""
+    best = next((t["best"] for t in truth.values() if t is not None), None)
+    if best is None:
+        return {"floor_w": None, "covering": None}
+    return {"floor_w": best.get("level_flight_min_power_w"), "covering": best.get("covering_bound")}
 
 
 def _tau_rows(jobs: Path, s: ReproduceSettings, truth: dict[str, Any], missing: list[str]) -> list[dict[str, Any]]:
@@ -206,6 +217,11 @@ def _tradeoff(jobs: Path, curve: str, s: ReproduceSettings, rows: list[dict[str,
         if out["dense"] and out["nsga2"] and out["dense"]["hv"] > 0:
             out["nsga2"]["hv_ratio"] = out["nsga2"]["hv"] / out["dense"]["hv"]
         out["hv_reference"] = {"tmax_s": ref[0], "power_w": ref[1]}
+    tau_front = _json(jobs / "front" / f"{curve}_tau_nsga2" / "front.json")
+    if tau_front is None:
+        missing.append(f"jobs/front/{curve}_tau_nsga2")
+    out["nsga2_tau"] = None if tau_front is None else {"front": tau_front["front"], "evaluations": tau_front["evaluations"],
+                                                       "searched": tau_front.get("searched")}
     dense = loaded.get("dense")
     if dense is not None:
         out["dense_points"] = {"tmax_s": dense.tmax_s, "power_w": dense.power_w}
@@ -260,7 +276,7 @@ def copy_figures(s: ReproduceSettings, model: dict[str, Any]) -> None:
                     item[who] = f"figures/{name}"
             figures.append(item)
     model["figures"] = sorted(figures, key=lambda f: f["fig"])
-    plot_tradeoff(fig_dir / "fig12_tradeoff.png", model["tradeoff"])
+    plot_tradeoff(fig_dir / "fig12_tradeoff.png", model["tradeoff"], model.get("bounds"))
     model["fig12"] = "figures/fig12_tradeoff.png"
 
 

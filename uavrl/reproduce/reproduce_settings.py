@@ -36,8 +36,8 @@ class ReproduceSettings(Settings):
     scan: tuple[str, ...] = setting(default_factory=tuple, doc="overrides for the ground-truth jobs (scan.*)")
     pareto: tuple[str, ...] = setting(default_factory=tuple, doc="overrides for the front jobs (pareto.*)")
     phases: tuple[str, ...] = setting(default_factory=tuple, doc="phases to run (empty: all): audit, paper, truth, "
-                                                                 "td3, front, sweep_<family> (sweep_spiral, sweep_oval), "
-                                                                 "tau_<family> (tau_spiral, tau_oval)")
+                                                                 "td3, front, front_tau_<family>, sweep_<family> (sweep_spiral, "
+                                                                 "sweep_oval), tau_<family> (tau_spiral, tau_oval)")
     tau_budget: int = setting(1000, doc="evaluations of each CMA-ES run of the tau phases (each problem with tau "
                                         "searched, as eqs. 12 and 15 state)", ge=1, le=10**9, integer=True)
 
@@ -72,7 +72,8 @@ class ReproduceSettings(Settings):
                 raise ConfigError(f"reproduce.t_th.{curve}={list(vals)}: allowed caps >= 0 (s)")
             caps[curve] = vals
         object.__setattr__(self, "t_th", caps)
-        known = ("audit", "paper", "truth", "td3", "front", *self.sweep_phases(), *self.tau_phases())
+        known = ("audit", "paper", "truth", "td3", "front", *self.front_tau_phases(), *self.sweep_phases(),
+                 *self.tau_phases())
         for ph in self.phases:
             if ph not in known:
                 raise ConfigError(f"reproduce.phases: {ph!r} is not a phase: allowed {', '.join(known)}")
@@ -94,6 +95,10 @@ class ReproduceSettings(Settings):
     def tau_phases(self) -> tuple[str, ...]:
         """The phases with tau searched: ``tau_<family>`` for each family of the problems."""
         return tuple(f"tau_{c}" for c in self.problem_families())
+
+    def front_tau_phases(self) -> tuple[str, ...]:
+        """The fronts with tau searched: ``front_tau_<family>`` for each family of ``reproduce.curves``."""
+        return tuple(f"front_tau_{c}" for c in self.curves)
 
     def sweep_phases(self) -> tuple[str, ...]:
         """The trade-off phases: ``sweep_<family>`` for each family with caps in ``reproduce.t_th``."""
