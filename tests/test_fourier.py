@@ -269,3 +269,20 @@ def test_grids_over_the_free_form_family_are_refused_with_what_to_do_instead(tmp
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].endswith("not even 2 points per parameter fit 70 searched parameters: "
                                              "search fewer (curve.search) or use uavrl.optimize"), err
+
+
+def test_nsga2_can_start_around_the_design():
+    """pareto.start=design: the first population is the design itself and Gaussian steps of
+    pareto.spread x the box around it, inside the box."""
+    from uavrl.solvers.front import first_population
+
+    p = physics("curve.search=[center,coef,tau]", config="optimize")
+    x = first_population(p.space, 40, 0.01, seed=3)
+    lo, hi = (b.numpy() for b in p.space.box)
+    centre = p.space.restrict(p.design)[0].numpy()
+    assert x.shape == (40, 71) and np.array_equal(x[0], centre)
+    assert bool(((x >= lo) & (x <= hi)).all())
+    steps = (x[1:] - centre) / (hi - lo)
+    # spread 0.01 of the box: the std of 39 x 71 draws is 0.01 +- 1.3e-4 (1 sigma); nothing is clipped here
+    assert 0.0095 < float(steps.std()) < 0.0105
+    assert np.array_equal(first_population(p.space, 40, 0.01, seed=3), x)

@@ -281,7 +281,9 @@ def test_quick_reproduction_writes_a_complete_consistent_report(reproduction):
     made = {c[0].strip("`"): c[1].strip("`") for c in tables(section(md, "How it was made"))[0][1]}
     assert made == model["commands"]
     assert set(made) == {"audit", "paper", "truth", "td3", "front", "front_tau_spiral", "front_tau_oval",
-                         "sweep_spiral", "sweep_oval", "tau_spiral", "tau_oval"}
+                         "front_free", "sweep_spiral", "sweep_oval", "tau_spiral", "tau_oval"}
+    assert model["free_form"]["searched"][-1] == "tau" and len(model["free_form"]["searched"]) == 71
+    assert len(model["free_form"]["front"]) >= 1
     for curve in ("spiral", "oval"):  # the fronts with tau searched, and the bounds drawn beside them
         front = model["tradeoff"][curve]["nsga2_tau"]
         assert front["searched"][-1] == "tau" and len(front["front"]) >= 1

@@ -8,3 +8,5 @@ n: 61              # dense: grid points per parameter
 pop_size: 40       # nsga2: population
 evaluations: 2000  # nsga2: evaluations at the report resolution
 batch: 64          # designs per physics call
+start: box         # nsga2's first population: box (spread over it) | design (around the design in curve.*)
+spread: 0.01       # nsga2 with start=design: the first population's step, a fraction of the box

@@ -16,4 +16,5 @@ train: []              # overrides for the TD3 jobs (train.*, agent.*)
 scan: []               # overrides for the ground-truth jobs (scan.*)
 pareto: [pareto.n=61, pareto.evaluations=2000]
 phases: []           # phases to run (empty: all): audit, paper, truth, td3, front, sweep_<family>, tau_<family>
+free_form: true      # phase front_free: the free-form family's NSGA-II front (tau searched, from its default ring) in Fig. 12
 tau_budget: 1000     # evaluations of each CMA-ES run of the tau phases (each problem with tau searched)

@@ -17,4 +17,5 @@ train: [train=quick, train.total_frames=128, train.init_random_frames=64, agent.
 scan: [scan.n=7, scan.zoom_n=3, scan.zoom_levels=1, scan.validate=4, scan.refine_top=2]
 pareto: [pareto.n=9, pareto.evaluations=96, pareto.pop_size=16]
 phases: []           # phases to run (empty: all): audit, paper, truth, td3, front, sweep_<family>, tau_<family>
+free_form: true      # phase front_free: the free-form family's NSGA-II front in Fig. 12
 tau_budget: 32       # evaluations of each CMA-ES run of the tau phases

@@ -8,10 +8,11 @@ from typing import Any
 import numpy as np
 
 
-def plot_tradeoff(path: Path, tradeoff: dict[str, Any], bounds: dict[str, Any] | None = None) -> None:
+def plot_tradeoff(path: Path, tradeoff: dict[str, Any], bounds: dict[str, Any] | None = None,
+                  free_form: dict[str, Any] | None = None) -> None:
     """One panel per family: every design of the dense scan, its front, NSGA-II's front, NSGA-II's
-    front with tau searched, the cheapest design of the dense scan and TD3's solution of P4 at each
-    cap T_th, the paper's points (as reported and as our physics evaluates their designs), the caps
+    front with tau searched, the free-form family's front (``free_form``, in every panel), the
+    cheapest design of the dense scan and TD3's solution of P4 at each cap T_th, the paper's points (as reported and as our physics evaluates their designs), the caps
     no design of the box can meet (shaded), the level-flight floor and the static covering bound."""
     from uavrl.plots import plt
 
@@ -42,6 +43,11 @@ def plot_tradeoff(path: Path, tradeoff: dict[str, Any], bounds: dict[str, Any] |
             f = free["front"]
             ax.step([p["tmax_worst_s"] for p in f], [p["avg_power_w"] for p in f], where="post", color="C3", lw=1.4,
                     marker="o", ms=3, label=f"NSGA-II front, tau searched ({free['evaluations']} evaluations)", zorder=4)
+        if free_form and free_form["front"]:
+            f = free_form["front"]
+            ax.step([p["tmax_worst_s"] for p in f], [p["avg_power_w"] for p in f], where="post", color="C5", lw=1.2,
+                    marker="*", ms=8, label=f"free-form (fourier) front, tau searched ({free_form['evaluations']} "
+                                            "evaluations)", zorder=5)
         _bounds(ax, bounds or {})
         for i, s in enumerate(t.get("p4", [])):
             if s.get("dense"):
@@ -64,6 +70,7 @@ def plot_tradeoff(path: Path, tradeoff: dict[str, Any], bounds: dict[str, Any] |
         ax.set_yscale("log")
         shown = [p["avg_power_w"] for k in ("dense", "nsga2", "nsga2_tau") for p in (t.get(k) or {}).get("front", [])]
         shown += [bounds["floor_w"]] if bounds and bounds.get("floor_w") else []
+        shown += [p["avg_power_w"] for p in (free_form or {}).get("front", [])]
         shown += [p[w]["power_w"] for p in t.get("paper", []) for w in ("paper", "ours")]
         if shown:  # the fronts and the paper's points, not the far tail of the dense scan, set the scale
             ax.set_ylim(0.9 * min(shown), 2.5 * max(shown))

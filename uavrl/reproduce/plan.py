@@ -63,6 +63,12 @@ def commands(s: ReproduceSettings) -> list[Phase]:
                              "pareto.method=nsga2", f"hydra.sweep.dir={jobs / 'front'}",
                              f"hydra.sweep.subdir={curve}_tau_nsga2"),
                             f"the NSGA-II front of {curve} with tau searched"))
+    if s.free_form:  # the free-form family's front, started at its default ring (a front from the box flies nowhere)
+        phases.append(Phase("front_free", "frontier",
+                            (*phys, *s.pareto, *auto, "curve=fourier", "curve.search=[center,coef,tau]",
+                             "pareto.method=nsga2", "pareto.start=design", f"hydra.sweep.dir={jobs / 'front'}",
+                             "hydra.sweep.subdir=fourier_tau_nsga2"),
+                            "the NSGA-II front of the free-form family (tau searched, from its default ring)"))
     if not paper:  # no family of reproduce.curves is one the paper reports
         phases = [p for p in phases if p.name != "paper"]
     for curve, probs in s.problem_families().items():  # the paper's problems in its own design space

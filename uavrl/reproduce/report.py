@@ -131,14 +131,22 @@ def gather(s: ReproduceSettings, overrides: Sequence[str] = ()) -> dict[str, Any
     tradeoff = {}
     for curve in s.curves:
         tradeoff[curve] = _tradeoff(jobs, curve, s, rows, missing)
+    free = None
+    if s.free_form:
+        meta = _json(jobs / "front" / "fourier_tau_nsga2" / "front.json")
+        if meta is None:
+            missing.append("jobs/front/fourier_tau_nsga2")
+        else:
+            free = {"front": meta["front"], "evaluations": meta["evaluations"], "searched": meta.get("searched")}
     preset = "" if s.name == "default" else f" reproduce={s.name}"
     return {"title": "Reproduction of the paper's results", "settings": _settings(s), "generated": time.strftime("%Y-%m-%d %H:%M"),
             "commands": {n: p.command() for n, p in phases.items()},
             "redo": {"preset": preset, "base": redo_command(s, overrides),
                      "tradeoff_phases": ",".join([*(["paper"] if s.paper_curves() else []), "front",
-                                                  *s.front_tau_phases(), *s.sweep_phases()]),
+                                                  *s.front_tau_phases(), *(["front_free"] if s.free_form else []),
+                                                  *s.sweep_phases()]),
                      "sweep_phases": ", ".join(f"`{p}`" for p in s.sweep_phases())},
-            "rows": rows, "tradeoff": tradeoff, "tau": tau_rows, "tau_budget": s.tau_budget, "bounds": bounds,
+            "rows": rows, "tradeoff": tradeoff, "free_form": free, "tau": tau_rows, "tau_budget": s.tau_budget, "bounds": bounds,
             "audit": audit, "missing": missing,
             "resolutions": _resolutions(truth, audit)}
 
@@ -276,7 +284,7 @@ def copy_figures(s: ReproduceSettings, model: dict[str, Any]) -> None:
                     item[who] = f"figures/{name}"
             figures.append(item)
     model["figures"] = sorted(figures, key=lambda f: f["fig"])
-    plot_tradeoff(fig_dir / "fig12_tradeoff.png", model["tradeoff"], model.get("bounds"))
+    plot_tradeoff(fig_dir / "fig12_tradeoff.png", model["tradeoff"], model.get("bounds"), model.get("free_form"))
     model["fig12"] = "figures/fig12_tradeoff.png"
 
 

@@ -36,8 +36,10 @@ class ReproduceSettings(Settings):
     scan: tuple[str, ...] = setting(default_factory=tuple, doc="overrides for the ground-truth jobs (scan.*)")
     pareto: tuple[str, ...] = setting(default_factory=tuple, doc="overrides for the front jobs (pareto.*)")
     phases: tuple[str, ...] = setting(default_factory=tuple, doc="phases to run (empty: all): audit, paper, truth, "
-                                                                 "td3, front, front_tau_<family>, sweep_<family> (sweep_spiral, "
+                                                                 "td3, front, front_tau_<family>, front_free, sweep_<family> (sweep_spiral, "
                                                                  "sweep_oval), tau_<family> (tau_spiral, tau_oval)")
+    free_form: bool = setting(True, doc="phase front_free: the NSGA-II front of the free-form family (curve=fourier, "
+                                        "tau searched, started at its default ring), drawn in every panel of Fig. 12")
     tau_budget: int = setting(1000, doc="evaluations of each CMA-ES run of the tau phases (each problem with tau "
                                         "searched, as eqs. 12 and 15 state)", ge=1, le=10**9, integer=True)
 
@@ -72,8 +74,8 @@ class ReproduceSettings(Settings):
                 raise ConfigError(f"reproduce.t_th.{curve}={list(vals)}: allowed caps >= 0 (s)")
             caps[curve] = vals
         object.__setattr__(self, "t_th", caps)
-        known = ("audit", "paper", "truth", "td3", "front", *self.front_tau_phases(), *self.sweep_phases(),
-                 *self.tau_phases())
+        known = ("audit", "paper", "truth", "td3", "front", *self.front_tau_phases(),
+                 *(("front_free",) if self.free_form else ()), *self.sweep_phases(), *self.tau_phases())
         for ph in self.phases:
             if ph not in known:
                 raise ConfigError(f"reproduce.phases: {ph!r} is not a phase: allowed {', '.join(known)}")

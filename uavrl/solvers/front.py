@@ -48,6 +48,11 @@ class ParetoSettings(Settings):
     evaluations: int = setting(2000, doc="nsga2: evaluations (report resolution)", ge=8, le=10**9, integer=True)
     batch: int = setting(64, doc="designs per physics call (lowered to what limits.memory_gib allows)", ge=1,
                          le=1_000_000, integer=True)
+    start: str = setting("box", choices=("box", "design"),
+                         doc="nsga2's first population: spread over the box (pymoo's sampling) | around the design "
+                             "in curve.* (the design and Gaussian steps of pareto.spread of the box)")
+    spread: float = setting(0.01, doc="nsga2 with start=design: the first population's step, a fraction of the box",
+                            gt=0.0, le=1.0)
 
     def check(self) -> None:
         if self.method == "nsga2" and self.evaluations % self.pop_size:
@@ -126,6 +131,17 @@ def dense_front(space: SearchSpace, n: int, evaluate: Evaluate) -> Points:
     return Points(params.numpy(), tmax, power)
 
 
+def first_population(space: SearchSpace, size: int, spread: float, seed: int) -> np.ndarray:
+    """(size, S): the design in ``curve.*`` (searched coordinates) and ``size - 1`` Gaussian steps of
+    ``spread`` x the box's width around it, clipped to the box (NSGA-II's ``pareto.start=design``)."""
+    lo, hi = space.box[0].numpy(), space.box[1].numpy()
+    centre = space.restrict(space.design)[0].numpy()
+    rng = np.random.default_rng(seed)
+    x = centre + spread * (hi - lo) * rng.standard_normal((size, space.dim))
+    x[0] = centre
+    return np.clip(x, lo, hi)
+
+
 def nsga2_front(space: SearchSpace, s: ParetoSettings, evaluate: Evaluate, seed: int) -> Points:
     """pymoo's NSGA-II on (worst T_max, average power) over the searched parameters for
     ``s.evaluations`` evaluations; returns every design it evaluated (its front is :meth:`Points.front`)."""
@@ -146,7 +162,9 @@ def nsga2_front(space: SearchSpace, s: ParetoSettings, evaluate: Evaluate, seed:
             seen.append((params.numpy(), tmax, power))
             out["F"] = np.stack((tmax, np.where(np.isfinite(power), power, 1e30)), -1)
 
-    minimize(TradeOff(), NSGA2(pop_size=s.pop_size), ("n_eval", s.evaluations), seed=seed, verbose=False)
+    algorithm = NSGA2(pop_size=s.pop_size) if s.start == "box" else \
+        NSGA2(pop_size=s.pop_size, sampling=first_population(space, s.pop_size, s.spread, seed))
+    minimize(TradeOff(), algorithm, ("n_eval", s.evaluations), seed=seed, verbose=False)
     return Points(*(np.concatenate(c) for c in zip(*seen)))
 
 
