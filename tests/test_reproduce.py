@@ -549,3 +549,7 @@ def test_the_tau_table_sets_each_problem_beside_its_ground_truth(tmp_path):
     assert rows["P1"]["frame"]["objective"] == 100.8 and rows["P1"]["curve"] == "spiral"
     assert rows["P4"]["change"] is None  # infeasible objectives do not compare
     assert rows["P2"]["tau_searched"] is None and rows["P2"]["change"] is None
+    # a feasible ground truth beside an infeasible searched design: no change either
+    (jobs / "tau" / "P1" / "result.json").write_text(json.dumps(result(90.0, False, 400.0)))
+    rows = {r["problem"]: r for r in _tau_rows(jobs, s, truth, [])}
+    assert rows["P1"]["change"] is None and rows["P1"]["frame"]["feasible"]
