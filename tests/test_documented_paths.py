@@ -42,8 +42,10 @@ def documented_phase_sets() -> list[str]:
     return sorted({m for t in texts for m in re.findall(r"reproduce\.phases=\[[a-z0-9_,]*\]", t)})
 
 
-DOCUMENTED = ["reproduce.phases=[audit]", "reproduce.phases=[paper,front,sweep_spiral,sweep_oval]",
-              "reproduce.phases=[paper,truth,td3]", "reproduce.phases=[paper,truth]"]
+DOCUMENTED = ["reproduce.phases=[audit]",
+              "reproduce.phases=[paper,front,front_tau_spiral,front_tau_oval,front_free,sweep_spiral,sweep_oval]",
+              "reproduce.phases=[paper,truth,td3]", "reproduce.phases=[paper,truth]",
+              "reproduce.phases=[tau_spiral,tau_oval]"]
 
 
 WITH_A_PLUGIN = {"reproduce.phases=[front,sweep_wobble]": "test_reproduce.py::test_a_reproduction_of_a_plugin_family"}
@@ -123,7 +125,7 @@ def test_every_documented_partial_reproduction_runs_at_the_quick_preset(tmp_path
     folder records where its inputs are, so jobs do not move between reproductions): each phase
     computes once, a later combination skips the jobs an earlier one finished, and each writes its
     report with none of its own phases missing."""
-    small = ["reproduce=quick", "reproduce.problems=[P1,P4]"]
+    small = ["reproduce=quick", "reproduce.problems=[P1,P2]"]  # a problem of each family: tau_spiral, tau_oval
     rep = tmp_path / "rep"
     for phases in DOCUMENTED[:2] + ["reproduce.phases=[audit,paper]", *DOCUMENTED[2:]]:
         names = phases.split("[", 1)[1].rstrip("]").split(",")
@@ -132,7 +134,9 @@ def test_every_documented_partial_reproduction_runs_at_the_quick_preset(tmp_path
         assert "Traceback" not in p.stderr
         _, model = _report(rep)
         ran = {m.split("/")[1] for m in model["missing"]}
-        assert not ran & {("sweep" if n.startswith("sweep_") else n) for n in names}, (phases, model["missing"])
+        folder = {"sweep_": "sweep", "front_": "front", "tau_": "tau"}  # phase -> its jobs' folder
+        own = {next((f for pre, f in folder.items() if n.startswith(pre)), n) for n in names}
+        assert not ran & own, (phases, model["missing"])
 
 
 # ---- the one physics check ---------------------------------------------------------------------
