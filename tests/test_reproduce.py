@@ -313,7 +313,10 @@ def test_a_second_run_recomputes_nothing_and_only_assemble_rewrites_the_report(r
     jobs = r.dir / "jobs"
     folders = job_folders(jobs)
     settings = json.loads((r.dir / "report.json").read_text())["settings"]
-    assert len(folders) == 1 + 2 + 2 * len(settings["problems"]) + 4 + sum(map(len, settings["t_th"].values()))
+    # audit, paper (2 families), truth and td3 per problem, dense and NSGA-II fronts per family, the
+    # trade-off sweeps, tau searched per problem, the fronts with tau searched per family, the free-form front
+    assert len(folders) == (1 + 2 + 2 * len(settings["problems"]) + 4 + sum(map(len, settings["t_th"].values()))
+                            + len(settings["problems"]) + len(settings["curves"]) + 1)
     for f in folders:
         assert json.loads((f / "run.json").read_text())["status"] == "done", f
     before = snapshot(jobs)
@@ -498,7 +501,8 @@ def test_a_reproduction_of_a_plugin_family(tmp_path):
     t = report["tradeoff"]["wobble"]
     assert t["dense"]["front"] and t["p4"][0]["t_th_s"] == 200.0 and t["p4"][0]["td3"] is not None
     md = (rep / "REPORT.md").read_text()
-    assert "reproduce.phases=[front,sweep_wobble]" in md and "| wobble | 200.0 |" in md
+    # the figure's regenerate command names every phase it draws (the fronts with tau searched too)
+    assert "reproduce.phases=[front,front_tau_wobble,front_free,sweep_wobble]" in md and "| wobble | 200.0 |" in md
     # its regenerate commands carry what made it a plugin family's reproduction
     assert "'reproduce.curves=[wobble]' '+reproduce.t_th.wobble=[200]' 'hydra.searchpath=[file://" in md
     assert (rep / "figures" / "fig12_tradeoff.png").is_file()
