@@ -459,3 +459,24 @@ def test_the_continue_command_is_the_same_command(argv):
 
     words = shlex.split(continue_command(argv))
     assert words[:3] == ["python", "-m", "uavrl.compare"] and words[3:] == argv
+
+
+def test_the_tau_front_table_reads_the_fronts_ends(tmp_path, inproc):
+    """REPORT.md's row of a front with tau searched: its size, the cheapest end (the last point) and
+    the least worst T_max (the first), from a front.json built by hand (a front is sorted by T_max)."""
+    import json as _json
+
+    rep = tmp_path / "rep"
+    folder = rep / "jobs" / "front" / "spiral_tau_nsga2"
+    folder.mkdir(parents=True)
+    front = [{"k": 0.5, "zeta": 1.0, "tau": 900.0, "tmax_worst_s": 0.2, "avg_power_w": 141.3},
+             {"k": 0.6, "zeta": 2.0, "tau": 950.0, "tmax_worst_s": 60.0, "avg_power_w": 104.0},
+             {"k": 0.7, "zeta": 3.0, "tau": 4000.0, "tmax_worst_s": 135.5, "avg_power_w": 100.3}]
+    (folder / "front.json").write_text(_json.dumps({"front": front, "evaluations": 2000,
+                                                    "searched": ["k", "zeta", "tau"]}))
+    code, err = inproc("uavrl.reproduce.__main__", "reproduce=quick", "reproduce.phases=[front_tau_spiral]",
+                       f"reproduce.dir={rep}", "only_assemble=true")
+    assert code == 0, err[-3000:]
+    md, model = _report(rep)
+    assert "| spiral | 2000 | 3 | 100.3 | 135.5 | 0.2 | 141.3 |" in md
+    assert "jobs/front/oval_tau_nsga2" in model["missing"] and "jobs/front/spiral_tau_nsga2" not in model["missing"]
