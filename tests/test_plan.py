@@ -306,7 +306,7 @@ STIRLING = {(4, 2): 7, (5, 1): 1, (5, 2): 15, (5, 3): 25, (5, 4): 10, (5, 5): 1,
 
 @pytest.mark.parametrize("n, k", sorted(STIRLING))
 def test_partitions_are_every_partition_once(n, k):
-    from uavrl.plan.settings import partitions
+    from uavrl.physics.interference import partitions
 
     got = partitions(n, k)
     assert len(got) == STIRLING[(n, k)]  # Stirling numbers of the second kind

@@ -14,3 +14,4 @@ m: 10.0          # kg: UAV mass
 g: 9.81          # m/s^2: gravity (not in Table 1; 9.81 gives the ring's 104.15 W)
 channels: null   # the channel of each UAV (labels 0 .. N-1); null: each its own (the paper); [0,0,0,0,0]: full reuse
 threshold: snr   # snr: SINR >= gamma | rate: gamma_K = 2^(r K) - 1 over K channels in use (K = N: gamma)
+assignment: static  # static: channels as listed | proximity: the K channels given out anew each sample (closest co-channel UAVs farthest apart)

@@ -1,8 +1,8 @@
 """The baselines, each a thin adapter to a well-kept library.
 
-* ``cmaes``: CMA-ES from ``cma`` (ask/tell, bounds [0, 1], IPOP restarts: each with a doubled
-  population from a random point; separable for large D; the first run from the box's centre or
-  the configured design).
+* ``cmaes``: CMA-ES from ``cma`` (ask/tell, bounds [0, 1]; restarts from random points, IPOP: each
+  with a doubled population, or BIPOP: alternating that with short runs of small populations and
+  steps; separable for large D; the first run from the box's centre or the configured design).
 * ``de``: SciPy's ``differential_evolution``, vectorised: a population is one batched evaluation.
 
 Methods that converge before the budget is spent restart (a new seed, CMA-ES with a doubled
@@ -41,6 +41,37 @@ class CmaesConfig(OptimizerConfig):
     separable: str = setting("auto", choices=("auto", "on", "off"),
                              doc="separable (diagonal) CMA-ES, cma's CMA_diagonal: auto is on above "
                                  "SEPARABLE_FROM searched parameters")
+    restarts: str = setting("ipop", choices=("ipop", "bipop"),
+                            doc="restart policy: ipop doubles the population at each restart; bipop "
+                                "(Hansen 2009) alternates that with small populations and steps, "
+                                "giving each regime the same evaluations")
+
+
+@dataclass(frozen=True)
+class CmaesRun:
+    """One CMA-ES run of a restart policy: its regime, population and initial step (box fraction)."""
+
+    regime: str
+    popsize: int
+    sigma0: float
+
+
+def next_cmaes_run(restarts: str, spent: dict[str, int], large_popsize: int, default_popsize: int,
+                   sigma0: float, max_popsize: int, rng: np.random.Generator) -> CmaesRun:
+    """The run after those that spent ``spent`` evaluations per regime (``large``, ``small``).
+
+    ``large_popsize`` is the population of the last large-regime run (the first run, at the
+    default population ``default_popsize``, is one). IPOP: always the large regime, population
+    doubled (capped at ``max_popsize``). BIPOP (Hansen 2009, "Benchmarking a BI-population CMA-ES"):
+    the regime that has spent fewer evaluations runs next; a small run draws U ~ U[0, 1] and takes
+    population floor(default (large / (2 default))^(U^2)) and step sigma0 10^(-2U).
+    """
+    large = CmaesRun("large", min(2 * large_popsize, max_popsize), sigma0)
+    if restarts == "ipop" or spent.get("small", 0) >= spent.get("large", 0):
+        return large
+    u = float(rng.random())
+    pop = int(default_popsize * (0.5 * large_popsize / default_popsize) ** (u * u))
+    return CmaesRun("small", max(pop, default_popsize), sigma0 * 10.0 ** (-2.0 * u))
 
 
 SEPARABLE_FROM = 30
@@ -59,22 +90,26 @@ class CMAES(Optimizer):
 
         c = self.config
         rng = np.random.default_rng(self.seed)
-        popsize = c.popsize or None
+        default = c.popsize or 4 + int(3 * math.log(self.dim))  # cma's default population
+        run = CmaesRun("large", default, c.sigma0)
+        spent = {"large": 0, "small": 0}
+        large_popsize = default
         for restart in range(10**9):  # until the budget is spent
             opts = {"bounds": [0.0, 1.0], "seed": int(self.seed * 1000 + restart + 1), "verbose": -9,
-                    "verb_log": 0, "verb_disp": 0}
-            if popsize:
-                opts["popsize"] = popsize
+                    "verb_log": 0, "verb_disp": 0, "popsize": run.popsize}
             if c.separable == "on" or (c.separable == "auto" and self.dim > SEPARABLE_FROM):
                 opts["CMA_diagonal"] = True
             first = self.start if c.start == "design" and self.start is not None else np.full(self.dim, 0.5)
             x0 = rng.random(self.dim) if restart else first
-            es = cma.CMAEvolutionStrategy(x0, c.sigma0, opts)
+            es = cma.CMAEvolutionStrategy(x0, run.sigma0, opts)
             while not es.stop():
                 xs = es.ask()
                 values = f(np.asarray(xs))
                 es.tell(xs, list(values))
-            popsize = min(2 * es.popsize, c.max_popsize)
+            spent[run.regime] += es.countevals
+            if run.regime == "large":
+                large_popsize = run.popsize
+            run = next_cmaes_run(c.restarts, spent, large_popsize, default, c.sigma0, c.max_popsize, rng)
 
 
 @dataclass(frozen=True)

@@ -32,7 +32,7 @@ from torch import Tensor
 from uavrl.errors import ConfigError, check_choice
 from uavrl.physics import native
 from uavrl.physics.allocator import keep_freed_memory
-from uavrl.physics.interference import sinr_outage_maps
+from uavrl.physics.interference import proximity_labels, sample_mates, sinr_outage_maps
 from uavrl.physics.curves.base import Curve
 from uavrl.physics.scenario import Scenario
 from uavrl.physics import threads as thread_policy
@@ -393,8 +393,9 @@ def sinr_maps(uav_xy: Tensor, points: Tensor, scenario: Scenario, spec: Coverage
     if resolve_backend(spec.backend, uav_xy.device, N) == "torch":
         return sinr_outage_maps(uav_xy, points, scenario, spec.dt, wrap)
     levels = default_levels(spec.dt, T, FINEST_BLOCK["native"])
+    mates = sample_mates(proximity_labels(uav_xy, scenario.n_channels)) if scenario.assignment == "proximity" else None
     rule = native.Sinr(scenario.gamma0, scenario.H * scenario.H, scenario.gamma_eff,
-                       tuple(scenario.channels or range(N)))
+                       tuple(scenario.channels or range(N)), mates)
     count, longest = native.outage_counts(uav_xy, points, scenario.coverage_radius_sq, wrap, levels,
                                           spec.threads or None, rule)
     return count.to(torch.float64) / T, longest.to(torch.float64) * spec.dt

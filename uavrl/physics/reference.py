@@ -7,6 +7,7 @@ with ``uavrl.physics.coverage`` beyond the UAV positions it is given.
 from __future__ import annotations
 
 import itertools
+import math
 
 import numpy as np
 
@@ -64,22 +65,48 @@ def outage_maps_numpy(xy: np.ndarray, points: np.ndarray, radius_sq: float, dt: 
     return pc, np.minimum(best, T) * dt
 
 
+def proximity_channels(xy: np.ndarray, k: int) -> list[list[int]]:
+    """Per sample t of positions xy (N, T, 2), the channel labels (N,) of the partition into exactly
+    ``k`` channels whose closest co-channel pair is farthest apart (squared distances; the first in
+    lexicographic order of restricted-growth labellings among equals), by enumeration."""
+    N, T, _ = xy.shape
+    labellings = [lab for lab in itertools.product(range(k), repeat=N)
+                  if len(set(lab)) == k and all(lab[i] <= max(lab[:i], default=-1) + 1 for i in range(N))]
+    out = []
+    for t in range(T):
+        best, best_score = None, -math.inf
+        for lab in labellings:
+            score = math.inf
+            for a in range(N):
+                for b in range(a + 1, N):
+                    if lab[a] == lab[b]:
+                        dx, dy = xy[a, t, 0] - xy[b, t, 0], xy[a, t, 1] - xy[b, t, 1]
+                        score = min(score, dx * dx + dy * dy)
+            if best is None or score > best_score:
+                best, best_score = lab, score
+        out.append(list(best))
+    return out
+
+
 def sinr_covered_mask(xy: np.ndarray, points: np.ndarray, gamma0: float, H: float, gamma: float, radius_sq: float,
-                      channels: list[int]) -> np.ndarray:
+                      channels: list[int] | list[list[int]]) -> np.ndarray:
     """(P, T): SINR of the closest UAV (lowest index among equals) >= gamma, its own channel's other
     UAVs interfering; a UAV alone on its channel by the disk test d^2 <= R^2 (``radius_sq``). xy is (N, T, 2),
-    written point by point and sample by sample, the interference summed in UAV order."""
+    written point by point and sample by sample, the interference summed in UAV order. ``channels``:
+    each UAV's label, or per sample a list of them (:func:`proximity_channels`)."""
     N, T, _ = xy.shape
+    per_sample = bool(channels) and isinstance(channels[0], (list, tuple))
     out = np.zeros((points.shape[0], T), dtype=bool)
     for p, (x, y) in enumerate(points):
         for t in range(T):
+            ch = list(channels[t]) if per_sample else list(channels)
             d2 = [(x - xy[j, t, 0]) * (x - xy[j, t, 0]) + (y - xy[j, t, 1]) * (y - xy[j, t, 1]) for j in range(N)]
             s = min(range(N), key=lambda j: (d2[j], j))
             interference = 0.0
             for j in range(N):
-                if j != s and channels[j] == channels[s]:
+                if j != s and ch[j] == ch[s]:
                     interference = interference + gamma0 / (H * H + d2[j])
-            if channels.count(channels[s]) == 1:  # alone on its channel: the disk test
+            if ch.count(ch[s]) == 1:  # alone on its channel: the disk test
                 out[p, t] = d2[s] <= radius_sq
             else:
                 out[p, t] = gamma0 / (H * H + d2[s]) >= gamma * (1.0 + interference)

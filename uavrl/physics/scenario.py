@@ -41,6 +41,9 @@ class Scenario(Settings):
     threshold: str = setting("snr", choices=THRESHOLDS,
                              doc="snr: the SINR threshold is gamma | rate: a rate requirement over the band split "
                                  "equally among the K channels in use, gamma_K = 2^(r K) - 1, r = log2(1 + gamma)/N")
+    assignment: str = setting("static", choices=("static", "proximity"),
+                              doc="static: each UAV keeps its channel of scenario.channels | proximity: the K channels "
+                                  "given out anew at every sample, the closest co-channel UAVs as far apart as possible")
 
     def __post_init__(self) -> None:
         ch = self.channels
@@ -59,6 +62,16 @@ class Scenario(Settings):
                 if isinstance(c, bool) or not isinstance(c, int) or not 0 <= c < self.N:
                     raise ConfigError(f"{shown}: {c!r} is not a channel label: allowed integers 0 .. {self.N - 1} "
                                       f"(at most as many channels as UAVs)")
+        if self.assignment == "proximity":
+            from uavrl.physics.interference import MAX_PROXIMITY_UAVS
+
+            if self.channels is None:
+                raise ConfigError("scenario.assignment=proximity gives out the K channels of scenario.channels anew at "
+                                  "every sample; scenario.channels=null gives each UAV its own: allowed a list of "
+                                  "scenario.N labels")
+            if self.N > MAX_PROXIMITY_UAVS:
+                raise ConfigError(f"scenario.assignment=proximity with scenario.N={self.N}: allowed fleets of 1 .. "
+                                  f"{MAX_PROXIMITY_UAVS} UAVs (every partition into K channels is scored at each sample)")
         if not self.coverage_radius_sq > 0.0:
             raise ConfigError(
                 f"scenario.gamma0_db={self.gamma0_db:g} with scenario.gamma_db={self.gamma_db:g} and "

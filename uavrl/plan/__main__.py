@@ -26,7 +26,8 @@ from uavrl.physics import CURVES
 from uavrl.plan import cell as cell_job
 from uavrl.plan.assemble import CELLS, assignments_of, expected_cells, family_label, key_of, load_cells, plan_report
 from uavrl.plan.report import gaps, markdown, plot_heatmaps
-from uavrl.plan.settings import CELL_KEYS, PlanSettings, partitions
+from uavrl.physics.interference import partitions
+from uavrl.plan.settings import CELL_KEYS, PlanSettings
 from uavrl.resources import Limits, duration
 from uavrl.runs import RunFolder, check_writable_folder, refuse_foreign
 

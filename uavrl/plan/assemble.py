@@ -23,7 +23,8 @@ from pathlib import Path
 from typing import Any
 
 from uavrl.errors import ConfigError
-from uavrl.plan.settings import CellSettings, PlanSettings, partitions
+from uavrl.physics.interference import partitions
+from uavrl.plan.settings import CellSettings, PlanSettings
 
 CELLS = "cells"
 SEP = " "

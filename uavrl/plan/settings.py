@@ -167,21 +167,3 @@ class PlanConfig(CurveConfig):
     plan: Any = None
     cell: CellSettings = setting(default_factory=CellSettings, doc="the cell this job plans")
     seed: int = seed_setting()
-
-
-def partitions(n: int, k: int) -> list[str]:
-    """Every partition of UAVs 0..n-1 into exactly ``k`` channels, as restricted-growth strings (the
-    first UAV on channel 0, each new channel the next label): Stirling S(n, k) of them."""
-    out: list[str] = []
-
-    def grow(prefix: list[int], top: int) -> None:
-        if len(prefix) == n:
-            if top + 1 == k:
-                out.append("".join(map(str, prefix)))
-            return
-        for c in range(min(top + 2, k)):
-            grow([*prefix, c], max(top, c))
-
-    if 1 <= k <= n:
-        grow([0], 0)
-    return out

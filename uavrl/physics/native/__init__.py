@@ -24,7 +24,7 @@ import shutil
 import subprocess
 import tempfile
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cache, lru_cache
 from pathlib import Path
 
@@ -139,7 +139,7 @@ def _load() -> ctypes.CDLL:
                                        ctypes.c_int, i64, i64, ptr, ptr, ptr]
     lib.uavrl_outage_stats.restype = ctypes.c_int
     lib.uavrl_outage_stats_threads.argtypes = [ptr, ptr, i64, ptr, ptr, i64, ptr, ptr, i64, i64, i64, ctypes.c_double,
-                                               ctypes.c_int, i64, i64, ctypes.c_int, ptr, ptr, ptr, ptr, ptr]
+                                               ctypes.c_int, i64, i64, ctypes.c_int, ptr, ptr, ptr, ptr, ptr, ptr]
     lib.uavrl_outage_stats_threads.restype = ctypes.c_int
     return lib
 
@@ -201,12 +201,16 @@ single-sample tests, the number of tiles, and the threads it ran on."""
 @dataclass(frozen=True)
 class Sinr:
     """The shared-channel rule for :func:`outage_counts` (:mod:`uavrl.physics.interference`):
-    gamma_0 (linear), H^2 (m^2), the SINR threshold (linear) and each UAV's channel label."""
+    gamma_0 (linear), H^2 (m^2), the SINR threshold (linear) and each UAV's channel label; or,
+    for channels that change from sample to sample (``scenario.assignment=proximity``), ``mates``
+    (B, T, N) int64: per design, sample and UAV the bit mask of the other UAVs on its channel then
+    (:func:`uavrl.physics.interference.sample_mates`; ``channels`` then only gives N)."""
 
     gamma0: float
     h2: float
     gamma: float
     channels: tuple[int, ...]
+    mates: Tensor | None = field(default=None, compare=False)
 
 
 def block_table(xy: Tensor, levels: tuple[int, ...], radius_sq: float,
@@ -276,6 +280,8 @@ def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, 
         n_tiles = P
         rule = torch.tensor([sinr.gamma0, sinr.h2, sinr.gamma], dtype=torch.float64)
         channel = torch.tensor(sinr.channels, dtype=torch.int64)
+        if sinr.mates is not None and tuple(sinr.mates.shape) != (B, T, N):
+            raise ValueError(f"sinr.mates has shape {tuple(sinr.mates.shape)}, want (B, T, N) = {(B, T, N)}")
     count = torch.empty(B, P, dtype=torch.int32)
     longest = torch.empty(B, P, dtype=torch.int32)
     total = B * n_tiles
@@ -284,12 +290,14 @@ def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, 
     # The kernel's own threads take GRAIN_TILES tiles (GRAIN_POINTS points) at a time: points near
     # the coverage edge cost more, so equal slices of the grid would leave a thread idle.
     work = torch.zeros(3, dtype=torch.int64)
+    mates = None if sinr is None or sinr.mates is None else sinr.mates.to("cpu", torch.int64).contiguous()
     code = lib.uavrl_outage_stats_threads(xy.data_ptr(), tab.data_ptr(), per_design, sizes.data_ptr(),
                                           offset.data_ptr(), len(levels), pts.data_ptr(), tile_start.data_ptr(),
                                           n_tiles, N, T, float(radius_sq), int(wrap), total,
                                           GRAIN_TILES if sinr is None else GRAIN_POINTS, threads,
                                           None if rule is None else rule.data_ptr(),
                                           None if channel is None else channel.data_ptr(),
+                                          None if mates is None else mates.data_ptr(),
                                           count.data_ptr(), longest.data_ptr(), work.data_ptr())
     if code:
         raise RuntimeError(f"uavrl_outage_stats failed (code {code})")

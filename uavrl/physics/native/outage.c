@@ -388,6 +388,12 @@ int uavrl_outage_stats(const double *xy, const double *tab, int64_t per_design, 
  * NumPy oracle compute it (the same operations in the same order, no fused multiply-add). */
 #define SINR_SLACK 1e-9 /* relative: far above the rounding of these sums (~1e-15), far below physics */
 
+/* Channels that change from sample to sample (scenario.assignment=proximity) come as smates: per
+ * sample t and UAV s the bit mask of the UAVs on s's channel at t (0: s alone, the disk test). A
+ * block then bounds what holds under any assignment: covered throughout if every candidate covers
+ * it alone (hi_s^2 <= R^2) and against every other UAV's most interference; in outage throughout
+ * if no candidate covers it alone (lo_s^2 > R^2) nor with no interference (SNR(lo_s) < gamma). */
+
 typedef struct {
     const double *xy, *tab;
     const int64_t *sizes, *offset, *channel;
@@ -395,6 +401,7 @@ typedef struct {
     double px, py, g0, h2, gamma, radius_sq;
     uint64_t alone;    /* UAVs alone on their channel */
     uint64_t *mates;   /* per UAV: the other UAVs on its channel */
+    const int64_t *smates; /* NULL, or per (sample, UAV) the mates at that sample (T x N) */
     Runs runs;
     int64_t bound_tests, sample_tests;
 } SinrWalk;
@@ -411,10 +418,11 @@ static int sinr_sample(const SinrWalk *w, int64_t t)
         if (d2[j] < d2[s])
             s = (int)j;
     }
-    if (w->alone >> s & 1)
+    const uint64_t mates = w->smates ? (uint64_t)w->smates[t * N + s] : w->mates[s];
+    if (!mates)
         return d2[s] <= w->radius_sq;
     double interference = 0.0;
-    for (uint64_t m = w->mates[s]; m; m &= m - 1) {
+    for (uint64_t m = mates; m; m &= m - 1) {
         const int j = __builtin_ctzll(m);
         interference = interference + w->g0 / (w->h2 + d2[j]);
     }
@@ -449,6 +457,17 @@ static void sinr_walk(SinrWalk *w, int64_t l, int64_t k)
         for (int64_t s = 0; s < N; s++) {
             if (lo[s] > min_hi) { /* never the closest in this block */
                 cand &= ~((uint64_t)1 << s);
+                continue;
+            }
+            if (w->smates) { /* any assignment: alone, or against every other UAV at its most */
+                double most = 0.0;
+                for (int64_t j = 0; j < N; j++)
+                    if (j != s)
+                        most += s_max[j];
+                in_thr[s] = w->gamma * (1.0 + most) * (1.0 + SINR_SLACK);
+                out_thr[s] = w->gamma * (1.0 - SINR_SLACK);
+                all_in &= hi[s] * hi[s] <= w->radius_sq && s_min[s] >= in_thr[s];
+                all_out &= lo[s] * lo[s] > w->radius_sq && s_max[s] < out_thr[s];
                 continue;
             }
             if (w->alone >> s & 1) {
@@ -499,7 +518,7 @@ static void sinr_walk(SinrWalk *w, int64_t l, int64_t k)
                     s = j;
                 }
             }
-            if (w->alone >> s & 1) {
+            if (w->smates ? !w->smates[t * N + s] : w->alone >> s & 1) {
                 covered = best <= w->radius_sq;
             } else {
                 const double snr = w->g0 / (w->h2 + best);
@@ -516,8 +535,9 @@ static void sinr_walk(SinrWalk *w, int64_t l, int64_t k)
  * channel: (N,) labels. Returns 0, or -1 for bad sizes. */
 int uavrl_sinr_stats(const double *xy, const double *tab, int64_t per_design, const int64_t *sizes,
                      const int64_t *offset, int64_t L, const double *points, int64_t P, int64_t N, int64_t T,
-                     double g0, double h2, double gamma, double radius_sq, const int64_t *channel, int wrap,
-                     int64_t lo, int64_t hi, int32_t *count_out, int32_t *longest_out, int64_t *work)
+                     double g0, double h2, double gamma, double radius_sq, const int64_t *channel,
+                     const int64_t *smates, int wrap, int64_t lo, int64_t hi, int32_t *count_out,
+                     int32_t *longest_out, int64_t *work)
 {
     if (N > UAVRL_MAX_UAVS || N < 1 || L < 1)
         return -1;
@@ -535,7 +555,7 @@ int uavrl_sinr_stats(const double *xy, const double *tab, int64_t per_design, co
         const int64_t b = q / P, p = q % P;
         SinrWalk w = {xy + b * N * T * 2, tab + b * per_design, sizes, offset, channel, N, T, L,
                       points[2 * p], points[2 * p + 1], g0, h2, gamma, radius_sq, alone, mates,
-                      {0, -1, -1, 0}, 0, 0};
+                      smates ? smates + b * T * N : NULL, {0, -1, -1, 0}, 0, 0};
         for (int64_t k = 0; k < K0; k++)
             sinr_walk(&w, 0, k);
         finish(&w.runs, T, wrap, &count_out[q], &longest_out[q]);
@@ -560,6 +580,7 @@ typedef struct {
     int wrap;
     const double *sinr;      /* NULL: the disk rule over (design, tile) pairs; else {g0, h2, gamma} */
     const int64_t *channel;  /* the SINR rule's channels, over (design, point) pairs (n_tiles = P) */
+    const int64_t *smates;   /* NULL, or per (design, sample, UAV) the mates at that sample */
     int32_t *count_out, *longest_out;
     int64_t next; /* taken with __atomic_fetch_add */
     int code;     /* first failure, set with __atomic_compare_exchange */
@@ -578,8 +599,8 @@ static void *worker(void *arg)
         const int64_t hi = lo + s->grain < s->total ? lo + s->grain : s->total;
         const int code = s->sinr
             ? uavrl_sinr_stats(s->xy, s->tab, s->per_design, s->sizes, s->offset, s->L, s->points, s->n_tiles, s->N,
-                               s->T, s->sinr[0], s->sinr[1], s->sinr[2], s->radius_sq, s->channel, s->wrap, lo, hi,
-                               s->count_out, s->longest_out, work)
+                               s->T, s->sinr[0], s->sinr[1], s->sinr[2], s->radius_sq, s->channel, s->smates,
+                               s->wrap, lo, hi, s->count_out, s->longest_out, work)
             : uavrl_outage_stats(s->xy, s->tab, s->per_design, s->sizes, s->offset, s->L, s->points,
                                  s->tile_start, s->n_tiles, s->N, s->T, s->radius_sq, s->wrap, lo, hi,
                                  s->count_out, s->longest_out, work);
@@ -600,10 +621,10 @@ int uavrl_outage_stats_threads(const double *xy, const double *tab, int64_t per_
                                const int64_t *offset, int64_t L, const double *points, const int64_t *tile_start,
                                int64_t n_tiles, int64_t N, int64_t T, double radius_sq, int wrap, int64_t total,
                                int64_t grain, int threads, const double *sinr, const int64_t *channel,
-                               int32_t *count_out, int32_t *longest_out, int64_t *work)
+                               const int64_t *smates, int32_t *count_out, int32_t *longest_out, int64_t *work)
 {
     Shared s = {xy, tab, points, sizes, offset, tile_start, per_design, L, n_tiles, N, T, total,
-                grain < 1 ? 1 : grain, radius_sq, wrap, sinr, channel, count_out, longest_out, 0, 0,
+                grain < 1 ? 1 : grain, radius_sq, wrap, sinr, channel, smates, count_out, longest_out, 0, 0,
                 PTHREAD_MUTEX_INITIALIZER, {0, 0, 0}};
     pthread_t ids[256];
     int started = 0;
