@@ -345,3 +345,23 @@ def test_with_every_assignment_the_cheapest_partition_answers_and_is_named():
     del found[("oval", key_of(base, "011"))]
     assert plan_report(s, found)["cells"][0]["answers"]["50.0"]["status"] == "missing"
     assert plan_report(s, found)["missing_cells"] == 1
+
+
+def test_channels_by_proximity_are_one_assignment_per_cell_and_static_where_only_one_partition_exists():
+    from uavrl.plan.__main__ import phases
+    from uavrl.plan.assemble import assignments_of
+    from uavrl.plan.settings import PlanSettings
+
+    s = PlanSettings(uavs=(2, 3, 5), requirements=(0.1,), channels=(0, 1, 2), caps=(50.0,), families=("oval",),
+                     assignments="proximity", search_tau=False)
+    assert assignments_of(CellSettings(N=5, channels=2), s) == ["proximity"]
+    assert assignments_of(CellSettings(N=5, channels=0), s) == [""]
+    moving = CellSettings(N=5, channels=2, assignment="proximity").scenario_values()
+    assert moving["assignment"] == "proximity" and moving["channels"] == [0, 1, 0, 1, 0]
+    Scenario(**moving)  # a valid scenario
+    for n, k in ((2, 2), (5, 1), (3, 3)):  # one partition: the static case
+        v = CellSettings(N=n, channels=k, assignment="proximity").scenario_values()
+        assert v["assignment"] == "static" and v == CellSettings(N=n, channels=k).scenario_values() | {"assignment": "static"}
+    jobs = {p.name: p.overrides for p in phases(s, [])}
+    assert "cell.assignment=proximity" in jobs["oval K=2"] and "cell.assignment=proximity" in jobs["oval K=1"]
+    assert not any(a.startswith("cell.assignment") for a in jobs["oval K=0"])

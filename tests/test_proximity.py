@@ -140,3 +140,15 @@ def test_bad_proximity_settings_give_one_line():
         Scenario(N=9, channels=(0,) * 9, assignment="proximity")
     with pytest.raises(ConfigError, match="scenario.assignment='nearest' is not a known option: allowed static, proximity"):
         Scenario(channels=(0, 0, 0, 0, 0), assignment="nearest")
+
+
+def test_block_mates_are_the_union_and_intersection_over_each_block():
+    # three UAVs over 5 samples, blocks of 2 (the last one partial): masks of UAV 0's mates
+    # 0b010, 0b010, 0b110, 0b000, 0b100 -> union 0b010 | 0b110 | 0b100, intersection 0b010 | 0 | 0b100
+    m = torch.zeros(1, 5, 3, dtype=torch.int64)
+    m[0, :, 0] = torch.tensor([0b010, 0b010, 0b110, 0b000, 0b100])
+    got, first = native.block_mates(m, (4, 2))
+    assert first.tolist() == [0, 2, 5]  # ceil(5/4) = 2 blocks of 4, ceil(5/2) = 3 blocks of 2
+    assert got[0, :, 0].tolist() == [[0b110, 0b000], [0b100, 0b100],                    # level of 4
+                                     [0b010, 0b010], [0b110, 0b000], [0b100, 0b100]]    # level of 2
+    assert (got[0, :, 1:] == 0).all()

@@ -75,6 +75,11 @@ SINR_SETTINGS = [  # (grid_n, dt_s, batch, backends) with every UAV on one chann
 sample (about 0.1 evaluations/s at the report resolution here), so it is timed at (41, 1 s) only."""
 SINR_FLOORS = {(41, 1.0, 64): 300.0, (101, 0.1, 16): 50.0}
 """Evaluations/s the native backend should reach with full reuse (issue floors, docs/performance.md)."""
+PROXIMITY_SETTINGS = [(41, 1.0, 64), (101, 0.1, 16)]
+"""Channels by proximity (``scenario.assignment=proximity``, K = 2 channels for five UAVs) timed
+quiet on the native backend (``--quick``: the first only); no floor."""
+PROXIMITY_CHANNELS = (0, 1, 0, 1, 0)
+"""The bench's K = 2 channels (round robin), given out by proximity at every sample."""
 FREE_FORM_SETTINGS = [("fourier", 41, 1.0, 64), ("fourier", 101, 0.1, 16)]
 """The free-form family (``curve=fourier``, N = 5, K = 3: 71 parameters) timed quiet through the same
 evaluator and kernel (``--quick``: the first only)."""
@@ -132,7 +137,8 @@ def worker(curve: str, grid_n: int, dt: float, batch: int, backend: str, min_tim
            policy: str = "measured", channels: str = "own") -> dict:
     """Time one setting in this process and return its rate and memory (``backend`` ``reference``:
     the NumPy brute force; ``policy``: see :data:`POLICIES`; ``channels``: ``own`` (the paper's
-    orthogonal channels) or ``shared`` (every UAV on one channel: the SINR rule))."""
+    orthogonal channels), ``shared`` (every UAV on one channel: the SINR rule) or ``proximity``
+    (:data:`PROXIMITY_CHANNELS` given out by proximity at every sample))."""
     if policy == "fixed":
         _fix_threads()
     from uavrl.physics import (
@@ -145,7 +151,9 @@ def worker(curve: str, grid_n: int, dt: float, batch: int, backend: str, min_tim
     )
     from uavrl.physics.coverage import sample_times, user_grid
 
-    c = make_curve(curve, Scenario(channels=(0,) * Scenario().N) if channels == "shared" else Scenario())
+    scenarios = {"own": {}, "shared": {"channels": (0,) * Scenario().N},
+                 "proximity": {"channels": PROXIMITY_CHANNELS, "assignment": "proximity"}}
+    c = make_curve(curve, Scenario(**scenarios[channels]))
     reference = backend == "reference"
     spec = CoverageSpec(grid_n=grid_n, dt=dt, backend="auto" if reference else backend)
     params = _designs(curve, batch)
@@ -351,6 +359,7 @@ def _measure(a: argparse.Namespace, folder: RunFolder, backends: list[str], upda
         "floors": check_floors(rows) if a.neighbour == "both" else [],
     }
     report["sinr"] = sinr_rows(a.curves, backends, a.quick, min_time)
+    report["proximity"] = proximity_rows(a.curves, backends, a.quick, min_time)
     report["free_form"] = free_form_rows(backends, a.quick, min_time)
     report["update_step"] = [{"variant": v, **_spawn_update(v, min_time)} for v in tqdm(updates, desc="updates", file=sys.stderr)]
     folder.write_json("bench.json", report)
@@ -364,6 +373,9 @@ def _measure(a: argparse.Namespace, folder: RunFolder, backends: list[str], upda
         verdict = "" if r["met"] is None else f" against >= {r['floor_evals_per_s']:g}: {'met' if r['met'] else 'NOT met'}"
         print(f"shared channels {r['curve']} ({r['grid_n']}, {r['dt_s']:g} s, batch {r['batch']}) {r['backend']}: "
               f"{r['evals_per_s']:.1f} evals/s{verdict}")
+    for r in report["proximity"]:
+        print(f"channels by proximity {r['curve']} ({r['grid_n']}, {r['dt_s']:g} s, batch {r['batch']}) "
+              f"{r['backend']}: {r['evals_per_s']:.1f} evals/s")
     for r in report["free_form"]:
         verdict = "" if r["met"] is None else f" against >= {r['floor_evals_per_s']:g}: {'met' if r['met'] else 'NOT met'}"
         print(f"free-form {r['curve']} ({r['grid_n']}, {r['dt_s']:g} s, batch {r['batch']}) {r['backend']}: "
@@ -492,6 +504,13 @@ def sinr_rows(curves: list[str], backends: list[str], quick: bool, min_time: str
     jobs = [(c, n, dt, b, x) for c in curves for n, dt, b, xs in (SINR_SETTINGS[:1] if quick else SINR_SETTINGS)
             for x in xs if x in backends]
     return quiet_rows(jobs, SINR_FLOORS, min_time, "shared", "bench (shared channels)")
+
+
+def proximity_rows(curves: list[str], backends: list[str], quick: bool, min_time: str) -> list[dict]:
+    """Evaluations/s with channels by proximity (:data:`PROXIMITY_SETTINGS`), quiet, native only."""
+    jobs = [(c, n, dt, b, "native") for c in curves for n, dt, b in (PROXIMITY_SETTINGS[:1] if quick else PROXIMITY_SETTINGS)
+            if "native" in backends]
+    return quiet_rows(jobs, {}, min_time, "proximity", "bench (channels by proximity)")
 
 
 def free_form_rows(backends: list[str], quick: bool, min_time: str) -> list[dict]:

@@ -27,7 +27,7 @@ from uavrl.plan import cell as cell_job
 from uavrl.plan.assemble import CELLS, assignments_of, expected_cells, family_label, key_of, load_cells, plan_report
 from uavrl.plan.report import gaps, markdown, plot_heatmaps
 from uavrl.physics.interference import partitions
-from uavrl.plan.settings import CELL_KEYS, PlanSettings
+from uavrl.plan.settings import ASSIGNMENT_TEXT, CELL_KEYS, PROXIMITY, PlanSettings
 from uavrl.resources import Limits, duration
 from uavrl.runs import RunFolder, check_writable_folder, refuse_foreign
 
@@ -58,7 +58,8 @@ def check_argv(argv: list[str]) -> None:
         key = a.split("=", 1)[0].lstrip("+~")
         if key in {f"scenario.{k}" for k in CELL_KEYS}:
             raise ConfigError(f"{a}: the plan sets {key} per cell: set the lists plan.uavs, plan.requirements "
-                              "(with plan.requirement=snr|rate), plan.channels, plan.rho, plan.H instead")
+                              "(with plan.requirement=snr|rate), plan.channels, plan.rho, plan.H (channels by "
+                              "proximity: plan.assignments=proximity) instead")
         if key in ("curve", "curve.search") or key.startswith("cell."):
             raise ConfigError(f"{a}: the plan sets {key} per job: choose families with plan.families and "
                               "plan.search_tau")
@@ -89,9 +90,12 @@ def phases(s: PlanSettings, job_argv: list[str]) -> list[Phase]:
                                       f"hydra.sweep.subdir={SUBDIR}_A${{cell.assignment}}"),
                                      f"{what}, N = {n}, {len(parts)} assignment(s): {len(parts) * per_n} cell(s)"))
                 continue
+            moving = s.assignments == PROXIMITY and k >= 1
             out.append(Phase(f"{family} K={k}", "plan.cell",
                              (*head, f"cell.N={','.join(map(str, ns))}", f"cell.channels={k}",
-                              f"hydra.sweep.subdir={SUBDIR}"), f"{what}: {len(ns) * per_n} cell(s)"))
+                              *([f"cell.assignment={PROXIMITY}"] if moving else []),
+                              f"hydra.sweep.subdir={SUBDIR}{'_Aproximity' if moving else ''}"),
+                             f"{what}{' by proximity' if moving else ''}: {len(ns) * per_n} cell(s)"))
     return out
 
 
@@ -145,7 +149,7 @@ def _main(argv: list[str]) -> int:
     report = plan_report(s, load_cells(out))
     figures = plot_heatmaps(out, report)
     about = [f"Grid: N in {report['uavs']}, requirement ({s.requirement}) in {report['requirements']} "
-             f"{report['unit']}, channels {report['channels']} (0: own), ρ {report['rho']} m, H {report['H']} m; "
+             f"{report['unit']}, channels {report['channels']} (0: own; {ASSIGNMENT_TEXT[s.assignments]}), ρ {report['rho']} m, H {report['H']} m; "
              f"caps {report['caps_s']} s; families {', '.join(report['families'])}. Fronts: "
              f"{cfg.pareto.method} (n = {cfg.pareto.n} per searched parameter) at grid {cfg.env.grid_n}, "
              f"dt {cfg.env.dt:g} s; validated at grid {cfg.coverage.grid_n}, dt {cfg.coverage.dt:g} s "

@@ -24,7 +24,7 @@ from typing import Any
 
 from uavrl.errors import ConfigError
 from uavrl.physics.interference import partitions
-from uavrl.plan.settings import CellSettings, PlanSettings
+from uavrl.plan.settings import PROXIMITY, CellSettings, PlanSettings
 
 CELLS = "cells"
 SEP = " "
@@ -50,9 +50,12 @@ def expected_cells(s: PlanSettings) -> list[CellSettings]:
 
 def assignments_of(cell: CellSettings, s: PlanSettings) -> list[str]:
     """The channel assignments a cell is solved for: round robin (''), or with ``plan.assignments=all``
-    every partition of its N UAVs into K >= 1 channels."""
+    every partition of its N UAVs into K >= 1 channels, or with ``plan.assignments=proximity`` the
+    channels given out by proximity (K >= 1)."""
     if s.assignments == "all" and cell.channels >= 1:
         return partitions(cell.N, cell.channels)
+    if s.assignments == PROXIMITY and cell.channels >= 1:
+        return [PROXIMITY]
     return [""]
 
 

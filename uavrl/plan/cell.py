@@ -95,6 +95,7 @@ def summary(phys: Physics, cell: CellSettings, spec: Any) -> dict[str, Any]:
                  "rho": cell.rho, "H": cell.H, "assignment": cell.assignment},
         "scenario": {"gamma_db": sc.gamma_db, "threshold": sc.threshold,
                      "channels": None if sc.channels is None else list(sc.channels), "n_channels": sc.n_channels,
+                     "assignment": sc.assignment,
                      "gamma_eff_db": 10.0 * float(np.log10(sc.gamma_eff)), "coverage_radius_m": sc.coverage_radius},
         "curve": phys.curve.name, "searched": list(phys.space.names),
         "floor_w": sc.level_flight_min_power,

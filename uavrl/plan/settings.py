@@ -18,10 +18,15 @@ from uavrl.experiment import CurveConfig, seed_setting
 from uavrl.settings import Settings, setting
 
 MODES = ("snr", "rate")
-ASSIGNMENTS = ("roundrobin", "all")
+ASSIGNMENTS = ("roundrobin", "all", "proximity")
+PROXIMITY = "proximity"
+"""``cell.assignment`` (and ``plan.assignments``) of channels given out by proximity at every sample."""
+ASSIGNMENT_TEXT = {"roundrobin": "UAV i on channel i mod K", "all": "every partition into K channels",
+                   "proximity": "the K channels given out by proximity at every sample"}
+"""How PLAN.md states ``plan.assignments``."""
 MAX_ENUMERATED = 7
 """The largest fleet whose channel partitions ``plan.assignments=all`` enumerates (Bell(7) = 877)."""
-CELL_KEYS = ("N", "rho", "H", "gamma_db", "threshold", "channels")
+CELL_KEYS = ("N", "rho", "H", "gamma_db", "threshold", "channels", "assignment")
 """The scenario keys a cell sets (``scenario.<key>`` on a plan's command line is refused)."""
 
 
@@ -64,7 +69,8 @@ class PlanSettings(Settings):
                                          "(P1/P2 as eqs. 12 and 15 state them)")
     assignments: str = setting("roundrobin", choices=ASSIGNMENTS,
                                doc="roundrobin: UAV i on channel i mod K | all: every partition of the N UAVs into "
-                                   "K channels is a design (N <= 7), the least power over them answers")
+                                   "K channels is a design (N <= 7), the least power over them answers | proximity: "
+                                   "the K channels given out anew at every sample (scenario.assignment=proximity)")
 
     def check(self) -> None:
         from uavrl.errors import check_choice
@@ -117,14 +123,15 @@ class CellSettings(Settings):
     rho: float = setting(4000.0, doc="cell radius", unit="m", ge=1.0, le=1e7)
     H: float = setting(100.0, doc="UAV altitude", unit="m", ge=0.0, le=1e5)
     assignment: str = setting("", doc="'': UAV i on channel i mod K | N digits, a partition into K channels in "
-                                      "restricted-growth form (first 0, each new channel the next label), e.g. 00111")
+                                      "restricted-growth form (first 0, each new channel the next label), e.g. 00111 "
+                                      "| proximity: the K channels given out anew at every sample")
 
     def check(self) -> None:
         a = self.assignment
-        if a and not (len(a) == self.N and a.isdigit() and a[0] == "0"
+        if a and a != PROXIMITY and not (len(a) == self.N and a.isdigit() and a[0] == "0"
                       and all(int(c) <= max(map(int, a[:i])) + 1 for i, c in enumerate(a) if i)
                       and len(set(a)) == self.channels):
-            raise ConfigError(f"cell.assignment={a!r}: allowed '' or {self.N} digits naming a partition into "
+            raise ConfigError(f"cell.assignment={a!r}: allowed '', {PROXIMITY} or {self.N} digits naming a partition into "
                               f"cell.channels={self.channels} channels in restricted-growth form (first 0, each new "
                               "channel the next label), e.g. " + "".join(str(min(i, max(self.channels - 1, 0)))
                                                                           for i in range(self.N)))
@@ -145,8 +152,10 @@ class CellSettings(Settings):
 
     def scenario_values(self) -> dict[str, Any]:
         """The ``scenario.*`` values of this cell: N, rho, H, the channel labels, the threshold mode and
-        gamma_db (mode rate: the gamma of K = N channels at rate r, 10 log10(2^(r N) - 1))."""
-        if self.assignment:
+        gamma_db (mode rate: the gamma of K = N channels at rate r, 10 log10(2^(r N) - 1)). Proximity on
+        one channel or on N is the static case (one partition) and is set as that."""
+        moving = self.assignment == PROXIMITY and 1 < self.channels < self.N
+        if self.assignment and self.assignment != PROXIMITY:
             channels = [int(c) for c in self.assignment]
         else:
             channels = None if self.channels in (0, self.N) else [i % self.channels for i in range(self.N)]
@@ -155,7 +164,7 @@ class CellSettings(Settings):
         else:
             gamma_db = 10.0 * math.log10(math.expm1(self.requirement * self.N * math.log(2.0)))
         return {"N": self.N, "rho": self.rho, "H": self.H, "gamma_db": gamma_db,
-                "threshold": self.mode, "channels": channels}
+                "threshold": self.mode, "channels": channels, "assignment": PROXIMITY if moving else "static"}
 
 
 @dataclass(frozen=True)

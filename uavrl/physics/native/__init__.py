@@ -139,7 +139,7 @@ def _load() -> ctypes.CDLL:
                                        ctypes.c_int, i64, i64, ptr, ptr, ptr]
     lib.uavrl_outage_stats.restype = ctypes.c_int
     lib.uavrl_outage_stats_threads.argtypes = [ptr, ptr, i64, ptr, ptr, i64, ptr, ptr, i64, i64, i64, ctypes.c_double,
-                                               ctypes.c_int, i64, i64, ctypes.c_int, ptr, ptr, ptr, ptr, ptr, ptr]
+                                               ctypes.c_int, i64, i64, ctypes.c_int, ptr, ptr, ptr, ptr, ptr, ptr, ptr, ptr]
     lib.uavrl_outage_stats_threads.restype = ctypes.c_int
     return lib
 
@@ -244,6 +244,24 @@ def block_table(xy: Tensor, levels: tuple[int, ...], radius_sq: float,
     return sizes, offset, per_design, tab
 
 
+def block_mates(mates: Tensor, levels: tuple[int, ...]) -> tuple[Tensor, Tensor]:
+    """Per design, block of every level (coarsest first) and UAV the union and the intersection of
+    the per-sample mate masks ``mates`` (B, T, N) over the block's samples: (B, blocks, N, 2) int64,
+    and each level's first block (L + 1,) int64 (the last entry: all blocks)."""
+    B, T, N = mates.shape
+    bit = torch.tensor([1 << j for j in range(N)], dtype=torch.int64)
+    on = (mates[..., None] & bit) != 0  # (B, T, N, N): UAV j on s's channel at t
+    out, first = [], [0]
+    for size in levels:
+        k = -(-T // size)
+        pad = k * size - T
+        some = torch.nn.functional.pad(on, (0, 0, 0, 0, 0, pad), value=False).reshape(B, k, size, N, N).any(2)
+        every = torch.nn.functional.pad(on, (0, 0, 0, 0, 0, pad), value=True).reshape(B, k, size, N, N).all(2)
+        out.append(torch.stack([(some.to(torch.int64) * bit).sum(-1), (every.to(torch.int64) * bit).sum(-1)], dim=-1))
+        first.append(first[-1] + k)
+    return torch.cat(out, dim=1).contiguous(), torch.tensor(first, dtype=torch.int64)
+
+
 def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, levels: tuple[int, ...],
                   threads: int | None = None, sinr: Sinr | None = None) -> tuple[Tensor, Tensor]:
     """Covered sample count and longest outage run (in samples) per design and point, int32 (B, P).
@@ -290,7 +308,10 @@ def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, 
     # The kernel's own threads take GRAIN_TILES tiles (GRAIN_POINTS points) at a time: points near
     # the coverage edge cost more, so equal slices of the grid would leave a thread idle.
     work = torch.zeros(3, dtype=torch.int64)
-    mates = None if sinr is None or sinr.mates is None else sinr.mates.to("cpu", torch.int64).contiguous()
+    mates = bmates = boff = None
+    if sinr is not None and sinr.mates is not None:
+        mates = sinr.mates.to("cpu", torch.int64).contiguous()
+        bmates, boff = block_mates(mates, levels)
     code = lib.uavrl_outage_stats_threads(xy.data_ptr(), tab.data_ptr(), per_design, sizes.data_ptr(),
                                           offset.data_ptr(), len(levels), pts.data_ptr(), tile_start.data_ptr(),
                                           n_tiles, N, T, float(radius_sq), int(wrap), total,
@@ -298,6 +319,8 @@ def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, 
                                           None if rule is None else rule.data_ptr(),
                                           None if channel is None else channel.data_ptr(),
                                           None if mates is None else mates.data_ptr(),
+                                          None if bmates is None else bmates.data_ptr(),
+                                          None if boff is None else boff.data_ptr(),
                                           count.data_ptr(), longest.data_ptr(), work.data_ptr())
     if code:
         raise RuntimeError(f"uavrl_outage_stats failed (code {code})")

@@ -389,10 +389,11 @@ int uavrl_outage_stats(const double *xy, const double *tab, int64_t per_design, 
 #define SINR_SLACK 1e-9 /* relative: far above the rounding of these sums (~1e-15), far below physics */
 
 /* Channels that change from sample to sample (scenario.assignment=proximity) come as smates: per
- * sample t and UAV s the bit mask of the UAVs on s's channel at t (0: s alone, the disk test). A
- * block then bounds what holds under any assignment: covered throughout if every candidate covers
- * it alone (hi_s^2 <= R^2) and against every other UAV's most interference; in outage throughout
- * if no candidate covers it alone (lo_s^2 > R^2) nor with no interference (SNR(lo_s) < gamma). */
+ * sample t and UAV s the bit mask of the UAVs on s's channel at t (0: s alone, the disk test), and
+ * bmates: per block (level offset boff[l] + block k) and UAV s the union and the intersection of
+ * those masks over the block's samples. The interference at any of its samples lies between the
+ * least signal of the intersection's UAVs and the most of the union's; a block is decided only if
+ * both rules agree where s may be alone at some samples and mated at others. */
 
 typedef struct {
     const double *xy, *tab;
@@ -402,6 +403,7 @@ typedef struct {
     uint64_t alone;    /* UAVs alone on their channel */
     uint64_t *mates;   /* per UAV: the other UAVs on its channel */
     const int64_t *smates; /* NULL, or per (sample, UAV) the mates at that sample (T x N) */
+    const int64_t *bmates, *boff; /* per (block, UAV): union, intersection of smates over the block */
     Runs runs;
     int64_t bound_tests, sample_tests;
 } SinrWalk;
@@ -459,15 +461,26 @@ static void sinr_walk(SinrWalk *w, int64_t l, int64_t k)
                 cand &= ~((uint64_t)1 << s);
                 continue;
             }
-            if (w->smates) { /* any assignment: alone, or against every other UAV at its most */
-                double most = 0.0;
-                for (int64_t j = 0; j < N; j++)
-                    if (j != s)
-                        most += s_max[j];
+            if (w->smates) { /* mates that change: bounded by their union and intersection */
+                const int64_t *bm = w->bmates + ((w->boff[l] + k) * N + s) * 2;
+                const uint64_t some = (uint64_t)bm[0], every = (uint64_t)bm[1];
+                double most = 0.0, least = 0.0;
+                for (uint64_t m = some; m; m &= m - 1)
+                    most += s_max[__builtin_ctzll(m)];
+                for (uint64_t m = every; m; m &= m - 1)
+                    least += s_min[__builtin_ctzll(m)];
                 in_thr[s] = w->gamma * (1.0 + most) * (1.0 + SINR_SLACK);
-                out_thr[s] = w->gamma * (1.0 - SINR_SLACK);
-                all_in &= hi[s] * hi[s] <= w->radius_sq && s_min[s] >= in_thr[s];
-                all_out &= lo[s] * lo[s] > w->radius_sq && s_max[s] < out_thr[s];
+                out_thr[s] = w->gamma * (1.0 + least) * (1.0 - SINR_SLACK);
+                /* alone throughout: the disk test; else the SINR bounds, which imply the disk test's
+                 * answer at samples where s is alone (SNR >= gamma (1 + SLACK) puts d^2 below R^2,
+                 * SNR < gamma (1 - SLACK) above it, far beyond rounding) */
+                if (some) {
+                    all_in &= s_min[s] >= in_thr[s];
+                    all_out &= s_max[s] < out_thr[s];
+                } else {
+                    all_in &= hi[s] * hi[s] <= w->radius_sq;
+                    all_out &= lo[s] * lo[s] > w->radius_sq;
+                }
                 continue;
             }
             if (w->alone >> s & 1) {
@@ -536,7 +549,8 @@ static void sinr_walk(SinrWalk *w, int64_t l, int64_t k)
 int uavrl_sinr_stats(const double *xy, const double *tab, int64_t per_design, const int64_t *sizes,
                      const int64_t *offset, int64_t L, const double *points, int64_t P, int64_t N, int64_t T,
                      double g0, double h2, double gamma, double radius_sq, const int64_t *channel,
-                     const int64_t *smates, int wrap, int64_t lo, int64_t hi, int32_t *count_out,
+                     const int64_t *smates, const int64_t *bmates, const int64_t *boff, int wrap,
+                     int64_t lo, int64_t hi, int32_t *count_out,
                      int32_t *longest_out, int64_t *work)
 {
     if (N > UAVRL_MAX_UAVS || N < 1 || L < 1)
@@ -555,7 +569,8 @@ int uavrl_sinr_stats(const double *xy, const double *tab, int64_t per_design, co
         const int64_t b = q / P, p = q % P;
         SinrWalk w = {xy + b * N * T * 2, tab + b * per_design, sizes, offset, channel, N, T, L,
                       points[2 * p], points[2 * p + 1], g0, h2, gamma, radius_sq, alone, mates,
-                      smates ? smates + b * T * N : NULL, {0, -1, -1, 0}, 0, 0};
+                      smates ? smates + b * T * N : NULL, bmates ? bmates + b * boff[L] * N * 2 : NULL, boff,
+                      {0, -1, -1, 0}, 0, 0};
         for (int64_t k = 0; k < K0; k++)
             sinr_walk(&w, 0, k);
         finish(&w.runs, T, wrap, &count_out[q], &longest_out[q]);
@@ -581,6 +596,7 @@ typedef struct {
     const double *sinr;      /* NULL: the disk rule over (design, tile) pairs; else {g0, h2, gamma} */
     const int64_t *channel;  /* the SINR rule's channels, over (design, point) pairs (n_tiles = P) */
     const int64_t *smates;   /* NULL, or per (design, sample, UAV) the mates at that sample */
+    const int64_t *bmates, *boff; /* with smates: per (design, block, UAV) their union and intersection */
     int32_t *count_out, *longest_out;
     int64_t next; /* taken with __atomic_fetch_add */
     int code;     /* first failure, set with __atomic_compare_exchange */
@@ -600,7 +616,7 @@ static void *worker(void *arg)
         const int code = s->sinr
             ? uavrl_sinr_stats(s->xy, s->tab, s->per_design, s->sizes, s->offset, s->L, s->points, s->n_tiles, s->N,
                                s->T, s->sinr[0], s->sinr[1], s->sinr[2], s->radius_sq, s->channel, s->smates,
-                               s->wrap, lo, hi, s->count_out, s->longest_out, work)
+                               s->bmates, s->boff, s->wrap, lo, hi, s->count_out, s->longest_out, work)
             : uavrl_outage_stats(s->xy, s->tab, s->per_design, s->sizes, s->offset, s->L, s->points,
                                  s->tile_start, s->n_tiles, s->N, s->T, s->radius_sq, s->wrap, lo, hi,
                                  s->count_out, s->longest_out, work);
@@ -621,10 +637,11 @@ int uavrl_outage_stats_threads(const double *xy, const double *tab, int64_t per_
                                const int64_t *offset, int64_t L, const double *points, const int64_t *tile_start,
                                int64_t n_tiles, int64_t N, int64_t T, double radius_sq, int wrap, int64_t total,
                                int64_t grain, int threads, const double *sinr, const int64_t *channel,
-                               const int64_t *smates, int32_t *count_out, int32_t *longest_out, int64_t *work)
+                               const int64_t *smates, const int64_t *bmates, const int64_t *boff,
+                               int32_t *count_out, int32_t *longest_out, int64_t *work)
 {
     Shared s = {xy, tab, points, sizes, offset, tile_start, per_design, L, n_tiles, N, T, total,
-                grain < 1 ? 1 : grain, radius_sq, wrap, sinr, channel, smates, count_out, longest_out, 0, 0,
+                grain < 1 ? 1 : grain, radius_sq, wrap, sinr, channel, smates, bmates, boff, count_out, longest_out, 0, 0,
                 PTHREAD_MUTEX_INITIALIZER, {0, 0, 0}};
     pthread_t ids[256];
     int started = 0;
