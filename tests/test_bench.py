@@ -53,6 +53,11 @@ def test_quick_bench_writes_results(tmp_path):
         assert r["channels"] == "shared" and r["evals_per_s"] > 0 and r["floor_evals_per_s"] == 300.0
         assert r["met"] == (r["evals_per_s"] >= 300.0)
     assert "shared channels spiral (41, 1 s, batch 64) native:" in p.stdout
+    # channels by proximity: (41, 1 s, batch 64) natively for both families, no floor
+    prox = {(r["curve"], r["grid_n"], r["batch"], r["backend"]): r for r in report["proximity"]}
+    assert set(prox) == {(c, 41, 64, "native") for c in ("spiral", "oval")}
+    assert all(r["channels"] == "proximity" and r["evals_per_s"] > 0 and r["met"] is None for r in prox.values())
+    assert "channels by proximity spiral (41, 1 s, batch 64) native:" in p.stdout
     # the free-form family (71 parameters) through the same evaluator: (41, 1 s, batch 64), its floor beside it
     (free,) = report["free_form"]
     assert (free["curve"], free["grid_n"], free["batch"], free["floor_evals_per_s"]) == ("fourier", 41, 64, 1000.0)

@@ -139,7 +139,8 @@ def plot_heatmaps(out: Path, report: dict[str, Any]) -> list[str]:
                 ax.set_ylabel(f"requirement ({report['unit']})", fontsize=8)
         sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
         fig.colorbar(sm, ax=axes, shrink=0.8, label="least average power [W]")
-        fig.suptitle(f"least average power, ρ = {rho:g} m, H = {h:g} m\n"
+        moving = ", channels given out by proximity" if report.get("assignments") == "proximity" else ""
+        fig.suptitle(f"least average power, ρ = {rho:g} m, H = {h:g} m{moving}\n"
                      "hatched: certified infeasible · grey –: not found · †: outside the flight limits", fontsize=9)
         name = f"plan_rho{rho:g}_H{h:g}.png"
         save_figure(fig, out / name)
