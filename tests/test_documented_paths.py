@@ -461,6 +461,16 @@ def test_the_continue_command_is_the_same_command(argv):
     assert words[:3] == ["python", "-m", "uavrl.compare"] and words[3:] == argv
 
 
+@pytest.mark.parametrize("name, folder, preset", [("default", "runs/compare", []), ("free", "/a b/c", ["compare=free"])])
+def test_the_report_regenerates_from_its_own_preset_and_folder(name, folder, preset):
+    # COMPARE.md's regenerate command names the preset and the folder it was assembled from: the
+    # default compare.dir of another preset is not where a quick or free comparison lives
+    from uavrl.compare import assemble_command
+
+    words = shlex.split(assemble_command({"name": name, "dir": folder}))
+    assert words == ["python", "-m", "uavrl.compare", *preset, f"compare.dir={folder}", "only_assemble=true"]
+
+
 def test_the_tau_front_table_reads_the_fronts_ends(tmp_path, inproc):
     """REPORT.md's row of a front with tau searched: its size, the cheapest end (the last point) and
     the least worst T_max (the first), from a front.json built by hand (a front is sorted by T_max)."""

@@ -245,6 +245,14 @@ def continue_command(argv: list[str]) -> str:
     return " ".join(["python -m uavrl.compare", *map(shlex.quote, argv)])
 
 
+def assemble_command(settings: dict[str, Any]) -> str:
+    """The command that rewrites a comparison's report from its folder (``settings`` as in
+    compare.json: the preset's name and the folder), quoted for a POSIX shell."""
+    preset = [] if settings["name"] == "default" else [f"compare={settings['name']}"]
+    folder = [f"compare.dir={settings['dir']}"] if settings.get("dir") else []
+    return continue_command([*preset, *folder, "only_assemble=true"])
+
+
 # ---- what a comparison folder holds ----------------------------------------------------------
 RECORD = "comparison.json"
 """The settings a comparison folder's jobs were run with (written before the first job)."""
@@ -496,7 +504,7 @@ def assemble(out: Path, c: CompareSettings, physics: Callable[[str], tuple[float
     for args in plots:  # every result passed its check: only now is anything written
         plot_convergence(*args)
     report = {"settings": {"name": c.name, "budget": c.budget, "seeds": c.seeds, "within": c.within,
-                           "cases": list(c.cases), "solvers": list(c.solvers)},
+                           "cases": list(c.cases), "solvers": list(c.solvers), "dir": str(out)},
               "missing": missing, "cases": cases}
     report["beats_truth"] = beats_truth(report)
     md, headline = markdown(report)
@@ -575,7 +583,7 @@ def markdown(report: dict[str, Any]) -> tuple[str, str]:
              f"the ground truth's average power, outage problems in s of worst T_max. 'Reached': the best-so-far at the "
              f"training resolution came within {st['within']:.0%} of the ground truth (energy) or to its worst T_max "
              "(outage).", "", "Command: `python -m uavrl.compare" + ("" if st["name"] == "default" else f" compare={st['name']}")
-             + "` (regenerate the report alone: `python -m uavrl.compare only_assemble=true`)", "",
+             + f"` (regenerate the report alone: `{assemble_command(st)}`)", "",
              "## Gap to the ground truth (mean over seeds)", "", headline, ""]
     for name, case in report["cases"].items():
         t = case["truth"]
