@@ -90,10 +90,12 @@ def sample_mates(labels: Tensor) -> Tensor:
     from labels (B, N, T)."""
     N = labels.shape[1]
     lab = labels.permute(0, 2, 1)  # (B, T, N)
-    same = lab[:, :, :, None] == lab[:, :, None, :]  # (B, T, s, j)
-    same &= ~torch.eye(N, dtype=torch.bool, device=labels.device)
-    bits = torch.tensor([1 << j for j in range(N)], dtype=torch.int64, device=labels.device)
-    return (same.to(torch.int64) * bits).sum(-1)
+    out = torch.zeros_like(lab)
+    for j in range(N):  # UAV j's bit for every UAV on its channel, itself left out (B T N per pass)
+        same = lab == lab[:, :, j : j + 1]
+        same[:, :, j] = False
+        out += same.to(torch.int64) << j
+    return out
 
 
 def channel_labels(uav_xy: Tensor, scenario: Scenario) -> Tensor:

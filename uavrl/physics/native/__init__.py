@@ -254,9 +254,9 @@ def block_mates(mates: Tensor, levels: tuple[int, ...]) -> tuple[Tensor, Tensor]
     out, first = [], [0]
     for size in levels:
         k = -(-T // size)
-        pad = k * size - T
-        some = torch.nn.functional.pad(on, (0, 0, 0, 0, 0, pad), value=False).reshape(B, k, size, N, N).any(2)
-        every = torch.nn.functional.pad(on, (0, 0, 0, 0, 0, pad), value=True).reshape(B, k, size, N, N).all(2)
+        spec, shape = (0, 0, 0, 0, 0, k * size - T), (B, k, size, N, N)  # the last block padded
+        some = torch.nn.functional.pad(on, spec, value=False).reshape(shape).any(2)
+        every = torch.nn.functional.pad(on, spec, value=True).reshape(shape).all(2)
         out.append(torch.stack([(some.to(torch.int64) * bit).sum(-1), (every.to(torch.int64) * bit).sum(-1)], dim=-1))
         first.append(first[-1] + k)
     return torch.cat(out, dim=1).contiguous(), torch.tensor(first, dtype=torch.int64)

@@ -392,8 +392,8 @@ int uavrl_outage_stats(const double *xy, const double *tab, int64_t per_design, 
  * sample t and UAV s the bit mask of the UAVs on s's channel at t (0: s alone, the disk test), and
  * bmates: per block (level offset boff[l] + block k) and UAV s the union and the intersection of
  * those masks over the block's samples. The interference at any of its samples lies between the
- * least signal of the intersection's UAVs and the most of the union's; a block is decided only if
- * both rules agree where s may be alone at some samples and mated at others. */
+ * least signal of the intersection's UAVs and the most of the union's; where s may be alone at
+ * some samples and mated at others those SINR bounds decide, as they imply the disk test's answer. */
 
 typedef struct {
     const double *xy, *tab;
