@@ -136,6 +136,27 @@ tested one by one. Measured (docs/performance.md): the native kernel is 5-10 % f
 (40, 8) / (400, 80, 16) than at (40, 8, 2) / (400, 80, 16, 4); torch ops prefer smaller blocks."""
 
 
+SINR_BRANCH = 8
+"""Children per block in the SINR rule's chain: the kernel bounds 8 blocks at once (a lane each)."""
+SINR_FINEST = 4
+"""Samples per block at the last level of the SINR rule's chain (a vector of four samples)."""
+SINR_TOP_S = 38.4
+"""Longest top block (s) of the SINR rule's chain. Measured (docs/performance.md): (32, 4) at dt 1 s
+and (256, 32, 4) at dt 0.1 s were fastest among chains of 3-8 children per block for both curves."""
+
+
+def sinr_levels(dt: float) -> tuple[int, ...]:
+    """The SINR rule's block sizes in samples: :data:`SINR_FINEST` times powers of
+    :data:`SINR_BRANCH`, the top block at most :data:`SINR_TOP_S` long (``dt`` in s)."""
+    top = SINR_FINEST
+    while top * SINR_BRANCH * dt <= SINR_TOP_S:
+        top *= SINR_BRANCH
+    levels = [top]
+    while levels[-1] > SINR_FINEST:
+        levels.append(levels[-1] // SINR_BRANCH)
+    return tuple(levels)
+
+
 @lru_cache(maxsize=256)
 def default_levels(dt: float, T: int, finest: int = FINEST_BLOCK["torch"]) -> tuple[int, ...]:
     """Block sizes in samples, coarsest first, each a multiple of the next, ending at <= ``finest``.
@@ -392,7 +413,7 @@ def sinr_maps(uav_xy: Tensor, points: Tensor, scenario: Scenario, spec: Coverage
     wrap = spec.window == "steady"
     if resolve_backend(spec.backend, uav_xy.device, N) == "torch":
         return sinr_outage_maps(uav_xy, points, scenario, spec.dt, wrap)
-    levels = default_levels(spec.dt, T, FINEST_BLOCK["native"])
+    levels = sinr_levels(spec.dt)
     mates = sample_mates(proximity_labels(uav_xy, scenario.n_channels)) if scenario.assignment == "proximity" else None
     rule = native.Sinr(scenario.gamma0, scenario.H * scenario.H, scenario.gamma_eff,
                        tuple(scenario.channels or range(N)), mates)

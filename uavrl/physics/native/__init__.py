@@ -139,7 +139,8 @@ def _load() -> ctypes.CDLL:
                                        ctypes.c_int, i64, i64, ptr, ptr, ptr]
     lib.uavrl_outage_stats.restype = ctypes.c_int
     lib.uavrl_outage_stats_threads.argtypes = [ptr, ptr, i64, ptr, ptr, i64, ptr, ptr, i64, i64, i64, ctypes.c_double,
-                                               ctypes.c_int, i64, i64, ctypes.c_int, ptr, ptr, ptr, ptr, ptr, ptr, ptr, ptr]
+                                               ctypes.c_int, i64, i64, ctypes.c_int, ptr, ptr, ptr, ptr, ptr, ptr, ptr, ptr,
+                                               ptr]
     lib.uavrl_outage_stats_threads.restype = ctypes.c_int
     return lib
 
@@ -244,6 +245,36 @@ def block_table(xy: Tensor, levels: tuple[int, ...], radius_sq: float,
     return sizes, offset, per_design, tab
 
 
+SINR_LANES = 8  # blocks bounded together under the SINR rule (BOUND_LANES in outage.c)
+SINR_FIELDS = (0, 1, 6)  # the record's centre x, y (m) and reach (m): the SINR bounds' fields
+
+
+def sinr_table(tab: Tensor, N: int, T: int, levels: tuple[int, ...]) -> tuple[Tensor, Tensor, Tensor]:
+    """The block table of :func:`block_table` in the SINR kernel's float layout: per design and
+    level (N, 3, K_l + :data:`SINR_LANES` - 1 rounded up to a multiple of it), float32, with fields
+    centre x, centre y (m, rounded to float) and a reach (m) that also covers that rounding,
+    (reach + 2^-23 (|x| + |y|)) (1 + 1e-6) (infinite for a centre beyond 1e11 m: the kernel leaves
+    such blocks undecided), so that the bounds of consecutive blocks are adjacent.
+    Returns the table (B, per_design), each level's first float (L + 1,) and the padded block
+    counts (L,), int64. Padding blocks are zero and the kernel never uses their lanes."""
+    B = tab.shape[0]
+    parts, first, kpad, at = [], [0], [], 0
+    for size in levels:
+        k = -(-T // size)
+        kp = -(-(k + SINR_LANES - 1) // SINR_LANES) * SINR_LANES  # a group may start at any block
+        rec = tab[:, at:at + k * N * RECORD].view(B, k, N, RECORD)
+        cx, cy, reach = rec[..., SINR_FIELDS[0]], rec[..., SINR_FIELDS[1]], rec[..., SINR_FIELDS[2]]
+        reach = (reach + (cx.abs() + cy.abs()) * 2.0**-23) * (1.0 + 1e-6)
+        reach = torch.where((cx.abs() <= 1e11) & (cy.abs() <= 1e11), reach, torch.inf)  # far: undecided
+        fields = torch.stack([cx, cy, reach], dim=-1).to(torch.float32)  # (B, k, N, 3)
+        parts.append(torch.nn.functional.pad(fields.permute(0, 2, 3, 1), (0, kp - k)).reshape(B, -1))
+        first.append(first[-1] + N * len(SINR_FIELDS) * kp)
+        kpad.append(kp)
+        at += k * N * RECORD
+    return (torch.cat(parts, dim=1).contiguous(), torch.tensor(first, dtype=torch.int64),
+            torch.tensor(kpad, dtype=torch.int64))
+
+
 def block_mates(mates: Tensor, levels: tuple[int, ...]) -> tuple[Tensor, Tensor]:
     """Per design, block of every level (coarsest first) and UAV the union and the intersection of
     the per-sample mate masks ``mates`` (B, T, N) over the block's samples: (B, blocks, N, 2) int64,
@@ -308,7 +339,10 @@ def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, 
     # The kernel's own threads take GRAIN_TILES tiles (GRAIN_POINTS points) at a time: points near
     # the coverage edge cost more, so equal slices of the grid would leave a thread idle.
     work = torch.zeros(3, dtype=torch.int64)
-    mates = bmates = boff = None
+    mates = bmates = boff = kpad = None
+    if sinr is not None:
+        tab, offset, kpad = sinr_table(tab, N, T, levels)
+        per_design = tab.shape[1]
     if sinr is not None and sinr.mates is not None:
         mates = sinr.mates.to("cpu", torch.int64).contiguous()
         bmates, boff = block_mates(mates, levels)
@@ -321,7 +355,7 @@ def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, 
                                           None if mates is None else mates.data_ptr(),
                                           None if bmates is None else bmates.data_ptr(),
                                           None if boff is None else boff.data_ptr(),
-                                          count.data_ptr(), longest.data_ptr(), work.data_ptr())
+                                          None if kpad is None else kpad.data_ptr(), count.data_ptr(), longest.data_ptr(), work.data_ptr())
     if code:
         raise RuntimeError(f"uavrl_outage_stats failed (code {code})")
     w = work.tolist()

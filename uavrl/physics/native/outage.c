@@ -384,9 +384,47 @@ int uavrl_outage_stats(const double *xy, const double *tab, int64_t per_design, 
  * sample: the block is covered throughout if every such candidate covers it even with the least
  * signal and the most interference (SNR(hi_s) >= gamma (1 + sum SNR(lo_j)) (1 + SLACK)), in outage
  * throughout if none covers it even with the most signal and the least interference; otherwise its
- * children are walked, and at the last level each sample is computed as the torch path and the
- * NumPy oracle compute it (the same operations in the same order, no fused multiply-add). */
+ * children are walked, and each sample of an undecided block of the last level is computed as the
+ * torch path and the NumPy oracle compute it (the same operations in the same order, no fused
+ * multiply-add).
+ *
+ * Vectorised: the children of a block are bounded SINR_LANES at a time, a lane per child, and the
+ * samples of a block of the last level are computed SINR_LANES at a time, a lane per sample
+ * (fixed-length loops over lanes that the compiler turns into SIMD; with GCC on Linux they are
+ * built for AVX2 and for the baseline, the one the CPU runs chosen at load). The bounds read the
+ * table in the layout (level, UAV, field, block), fields SX, SY, SREACH, each level's blocks padded
+ * to a multiple of SINR_LANES (uavrl.physics.native.sinr_table), so a lane's values are adjacent. */
 #define SINR_SLACK 1e-9 /* relative: far above the rounding of these sums (~1e-15), far below physics */
+#define SINR_LANES 4
+enum { SX, SY, SREACH, SREC };
+
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+#define UAVRL_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define UAVRL_CLONES
+#endif
+#pragma GCC diagnostic ignored "-Wpsabi" /* the vectors never cross a call boundary but inlined ones */
+
+typedef double vd __attribute__((vector_size(8 * SINR_LANES)));
+typedef long long vi __attribute__((vector_size(8 * SINR_LANES)));
+
+static inline __attribute__((always_inline)) vd vload(const double *p)
+{
+    vd v;
+    __builtin_memcpy(&v, p, sizeof v);
+    return v;
+}
+
+static inline __attribute__((always_inline)) vd vsel(vi m, vd a, vd b) /* m ? a : b, lane by lane */
+{
+    return (vd)(((vi)a & m) | ((vi)b & ~m));
+}
+
+static inline __attribute__((always_inline)) vd vsqrt(vd a) /* correctly rounded, as sqrt() */
+{
+    vd r = {sqrt(a[0]), sqrt(a[1]), sqrt(a[2]), sqrt(a[3])};
+    return r;
+}
 
 /* Channels that change from sample to sample (scenario.assignment=proximity) come as smates: per
  * sample t and UAV s the bit mask of the UAVs on s's channel at t (0: s alone, the disk test), and
@@ -396,186 +434,371 @@ int uavrl_outage_stats(const double *xy, const double *tab, int64_t per_design, 
  * some samples and mated at others those SINR bounds decide, as they imply the disk test's answer. */
 
 typedef struct {
-    const double *xy, *tab;
-    const int64_t *sizes, *offset, *channel;
+    const double *xy;                   /* this design's positions (N, T, 2) */
+    const float *soa;                   /* this design's float bounds, (level, UAV, field, block) */
+    const int64_t *sizes, *soff, *kpad; /* block sizes, doubles before each level, padded block counts */
     int64_t N, T, L;
     double px, py, g0, h2, gamma, radius_sq;
-    uint64_t alone;    /* UAVs alone on their channel */
-    uint64_t *mates;   /* per UAV: the other UAVs on its channel */
-    const int64_t *smates; /* NULL, or per (sample, UAV) the mates at that sample (T x N) */
-    const int64_t *bmates, *boff; /* per (block, UAV): union, intersection of smates over the block */
+    const int64_t *mates;               /* per UAV: the other UAVs on its channel (static channels) */
+    const int64_t *channel;             /* per UAV: its channel (static channels) */
+    const int64_t *smates;              /* NULL, or per (sample, UAV) the mates at that sample (T x N) */
+    const int64_t *bmates, *boff;       /* per (block, UAV): union, intersection of smates over the block */
+    int float_ok;                       /* float_bounds_ok() of the scenario */
+    float pxf, pyf, ep;                 /* the point in float and the distance that rounding moved it (m) */
     Runs runs;
     int64_t bound_tests, sample_tests;
 } SinrWalk;
 
-static int sinr_sample(const SinrWalk *w, int64_t t)
+/* Samples t0 .. t1 - 1 by the exact rule, SINR_LANES at a time, extending the run statistics. The
+ * closest UAV is found as a scan j = 0 .. N - 1 keeping the first strictly closer one finds it;
+ * the interference adds 0.0 for a UAV off the channel (exact: x + 0 = x), so every sum is the
+ * oracle's, term by term in UAV order. */
+static inline __attribute__((always_inline)) void leaf_body(SinrWalk *w, int64_t t0, int64_t t1, const int64_t N)
 {
-    const int64_t N = w->N;
-    double d2[UAVRL_MAX_UAVS];
-    int s = 0;
-    for (int64_t j = 0; j < N; j++) {
-        const double *u = w->xy + (j * w->T + t) * 2;
-        const double dx = w->px - u[0], dy = w->py - u[1];
-        d2[j] = dx * dx + dy * dy;
-        if (d2[j] < d2[s])
-            s = (int)j;
+    const int64_t T = w->T;
+    const vd zero = {0.0}, px = zero + w->px, py = zero + w->py;
+    const vi zero_i = {0};
+    vd d2[UAVRL_MAX_UAVS];
+    for (int64_t c0 = t0; c0 < t1; c0 += SINR_LANES) {
+        const int64_t len = t1 - c0 < SINR_LANES ? t1 - c0 : SINR_LANES;
+        for (int64_t j = 0; j < N; j++) {
+            const double *u = w->xy + (j * T + c0) * 2;
+            double pad[2 * SINR_LANES] = {0.0};
+            if (len < SINR_LANES) {
+                __builtin_memcpy(pad, u, sizeof(double) * 2 * (size_t)len);
+                u = pad;
+            }
+            const vd a = vload(u), b = vload(u + SINR_LANES);
+            const vi ev = {0, 2, 4, 6}, od = {1, 3, 5, 7};
+            const vd dx = px - __builtin_shuffle(a, b, ev), dy = py - __builtin_shuffle(a, b, od);
+            d2[j] = dx * dx + dy * dy;
+        }
+        vd best = d2[0];
+        vi s = {0}, cs = zero_i + w->channel[0]; /* the closest UAV and its channel */
+        for (int64_t j = 1; j < N; j++) {
+            const vi lt = d2[j] < best;
+            best = vsel(lt, d2[j], best);
+            s = (lt & j) | (~lt & s);
+            cs = (lt & w->channel[j]) | (~lt & cs);
+        }
+        vi m = zero_i; /* per lane and sample: the mates of s (proximity) */
+        if (w->smates) {
+            for (int i = 0; i < SINR_LANES; i++)
+                m[i] = i < len ? w->smates[(c0 + i) * N + s[i]] : 0;
+        }
+        vd inter = zero, sig = zero;
+        vi mated = zero_i;
+        for (int64_t j = 0; j < N; j++) {
+            const vd term = w->g0 / (w->h2 + d2[j]);
+            const vi self = s == j;
+            vi on;
+            if (w->smates)
+                on = ((m >> j) & 1) != 0;
+            else
+                on = ~self & (cs == w->channel[j]);
+            inter = inter + vsel(on, term, zero);
+            sig = vsel(self, term, sig);
+            mated |= on;
+        }
+        const vi ok = (mated & (sig >= w->gamma * (1.0 + inter))) | (~mated & (best <= w->radius_sq));
+        uint64_t hit = 0;
+        for (int i = 0; i < len; i++)
+            hit |= (uint64_t)(ok[i] != 0) << i;
+        w->sample_tests += len;
+        while (hit) { /* each run of covered samples, in time order */
+            const int at = __builtin_ctzll(hit);
+            const uint64_t rest = ~(hit >> at);
+            const int n = rest ? __builtin_ctzll(rest) : 64 - at;
+            cover(&w->runs, c0 + at, c0 + at + n - 1);
+            hit = at + n >= 64 ? 0 : hit & ~((((uint64_t)1 << n) - 1) << at);
+        }
     }
-    const uint64_t mates = w->smates ? (uint64_t)w->smates[t * N + s] : w->mates[s];
-    if (!mates)
-        return d2[s] <= w->radius_sq;
-    double interference = 0.0;
-    for (uint64_t m = mates; m; m &= m - 1) {
-        const int j = __builtin_ctzll(m);
-        interference = interference + w->g0 / (w->h2 + d2[j]);
-    }
-    return w->g0 / (w->h2 + d2[s]) >= w->gamma * (1.0 + interference);
 }
 
-static void sinr_walk(SinrWalk *w, int64_t l, int64_t k)
+
+/* Block bounds in float, BOUND_LANES blocks at a time, from the float table of
+ * uavrl.physics.native.sinr_table: per block and UAV the centre C rounded to float and a reach
+ * that covers the samples' largest distance from C, C's rounding (2^-23 (|C_x| + |C_y|)) and
+ * 1e-6 of itself (infinite where |C| > 1e11 m or a sample is not finite). Every float step is
+ * rounded at most 2^-24 relative, and each bound is widened on the safe side by far more:
+ *   - the point p rounded to float moves at most e_p = 2^-23 (|p_x| + |p_y|), added to the reach;
+ *     the distance c of the two floats, computed in float, lies within 3e-7 of the exact one:
+ *     c (1 -+ WIDEN_C); so lo = max(c_lo - reach, 0) <= d and hi = c_hi + reach >= d at every
+ *     sample of the block (the widenings dwarf the roundings of these sums, 2^-24 max(c, reach));
+ *   - SNR(hi) = g0 (1 - WIDEN_S) / (h2 + hi^2) and SNR(lo) = g0 (1 + WIDEN_S) / (h2 + lo^2)
+ *     (each within 3e-7 before the widening);
+ *   - the SINR tests against gamma (1 -+ FLOAT_SLACK) (1 + sum) (sums of up to 63 terms round
+ *     within 4e-6), the disk tests against R^2 (1 -+ WIDEN_S).
+ * Range: a reach over 1e12 m leaves its block undecided (walked further, its samples computed
+ * exactly), as do every block of a point beyond 1e11 m and every block of a scenario whose g0,
+ * gamma, h2 or R^2 lies outside [1e-10, 1e20]. Inside it no float overflows or underflows before
+ * a test (h2 + hi^2 < 2e24, SNR bounds within [5e-35, 1e30]; a threshold gamma (1 + sum) that
+ * overflows to infinity exceeds every SNR bound, as the exact one does). Only bounds are
+ * computed in float: a sample's verdict is always the exact rule's, in double. */
+#define BOUND_LANES 8
+enum { MIXED, IN, OUT }; /* a block's verdict */
+#define WIDEN_C 1e-6f
+#define WIDEN_S 1e-5f
+#define FLOAT_SLACK 1e-4f
+typedef float vf __attribute__((vector_size(4 * BOUND_LANES)));
+typedef int vfi __attribute__((vector_size(4 * BOUND_LANES)));
+
+static inline __attribute__((always_inline)) vf floadv(const float *p)
 {
-    const int64_t S = w->sizes[l], t0 = k * S, t1 = t0 + S < w->T ? t0 + S : w->T, N = w->N;
-    const double *e = w->tab + w->offset[l] + k * N * REC;
-    double lo[UAVRL_MAX_UAVS], hi[UAVRL_MAX_UAVS], min_hi = INFINITY;
-    double in_thr[UAVRL_MAX_UAVS], out_thr[UAVRL_MAX_UAVS]; /* per candidate: SNR_s thresholds */
-    uint64_t cand = N == 64 ? ~(uint64_t)0 : (((uint64_t)1 << N) - 1);
-    int decidable = 1;
+    vf v;
+    __builtin_memcpy(&v, p, sizeof v);
+    return v;
+}
+
+static inline __attribute__((always_inline)) vf fsel(vfi m, vf a, vf b) /* m ? a : b, lane by lane */
+{
+    return (vf)(((vfi)a & m) | ((vfi)b & ~m));
+}
+
+static inline __attribute__((always_inline)) vf fsqrt(vf a) /* correctly rounded, as sqrtf() */
+{
+    vf r;
+    for (int i = 0; i < BOUND_LANES; i++)
+        r[i] = __builtin_sqrtf(a[i]);
+    return r;
+}
+
+typedef float vf4 __attribute__((vector_size(16)));
+
+static inline __attribute__((always_inline)) vfi bit_lanes(const int64_t *mask, int64_t j) /* bit j of each lane's mask */
+{
+    vfi r;
+    for (int i = 0; i < BOUND_LANES; i++)
+        r[i] = -(int)((uint64_t)mask[i] >> j & 1);
+    return r;
+}
+
+static inline __attribute__((always_inline)) unsigned lane_bits(vfi m) /* bit i: lane i set (all bits or none) */
+{
+#if defined(__SSE__)
+    const vf4 a = (vf4)__builtin_shufflevector(m, m, 0, 1, 2, 3), b = (vf4)__builtin_shufflevector(m, m, 4, 5, 6, 7);
+    return (unsigned)__builtin_ia32_movmskps(a) | (unsigned)__builtin_ia32_movmskps(b) << 4;
+#else
+    unsigned r = 0;
+    for (int i = 0; i < BOUND_LANES; i++)
+        r |= (unsigned)(m[i] & 1) << i;
+    return r;
+#endif
+}
+
+/* Whether the scenario's values lie where the float bounds hold (see above). */
+static int float_bounds_ok(double g0, double h2, double gamma, double radius_sq)
+{
+    const double v[4] = {g0, h2, gamma, radius_sq};
+    for (int i = 0; i < 4; i++)
+        if (!(v[i] >= 1e-10 && v[i] <= 1e20))
+            return 0;
+    return 1;
+}
+
+/* Blocks g .. g + BOUND_LANES - 1 of level l: bit i of *in set when block g + i is covered
+ * throughout, of *mixed when it is undecided (lanes at or past j1 are computed from padding and
+ * cleared; K: the level's block count). */
+static inline __attribute__((always_inline)) void bounds_body(SinrWalk *w, int64_t l, int64_t g, int64_t j1, int64_t K,
+                                                              unsigned *in, unsigned *mixed, const int64_t N)
+{
+    const int64_t Kp = w->kpad[l];
+    const float *base = w->soa + w->soff[l] + g;
+    const vf zero = {0.0f}, px = zero + w->pxf, py = zero + w->pyf, h2 = zero + (float)w->h2, ep = zero + w->ep;
+    const vf g0_lo = zero + (float)w->g0 * (1.0f - WIDEN_S), g0_hi = zero + (float)w->g0 * (1.0f + WIDEN_S);
+    const vf gam_in = zero + (float)w->gamma * (1.0f + FLOAT_SLACK), gam_out = zero + (float)w->gamma * (1.0f - FLOAT_SLACK);
+    const vf r2_lo = zero + (float)w->radius_sq * (1.0f - WIDEN_S), r2_hi = zero + (float)w->radius_sq * (1.0f + WIDEN_S);
+    vf lo[UAVRL_MAX_UAVS], hi[UAVRL_MAX_UAVS], smin[UAVRL_MAX_UAVS], smax[UAVRL_MAX_UAVS];
+    vf min_hi = zero + INFINITY;
+    vfi ok = (vfi){0} == 0, all_in = ok, all_out = ok;
     for (int64_t n = 0; n < N; n++) {
-        const double *f = e + n * REC;
-        const double dx = w->px - f[CX], dy = w->py - f[CY], c = sqrt(dx * dx + dy * dy);
-        const double reach = f[REACH];
-        w->bound_tests++;
-        decidable &= reach <= DBL_MAX;
-        lo[n] = c - reach > 0.0 ? c - reach : 0.0;
-        hi[n] = c + reach;
-        min_hi = hi[n] < min_hi ? hi[n] : min_hi;
+        const float *f = base + n * SREC * Kp;
+        const vf dx = px - floadv(f + SX * Kp), dy = py - floadv(f + SY * Kp), reach = floadv(f + SREACH * Kp) + ep;
+        const vf c = fsqrt(dx * dx + dy * dy), l0 = c * (1.0f - WIDEN_C) - reach;
+        ok &= reach <= 1e12f;
+        lo[n] = fsel(l0 > 0.0f, l0, zero);
+        hi[n] = c * (1.0f + WIDEN_C) + reach;
+        min_hi = fsel(hi[n] < min_hi, hi[n], min_hi);
+        smin[n] = g0_lo / (h2 + hi[n] * hi[n]);
+        smax[n] = g0_hi / (h2 + lo[n] * lo[n]);
     }
-    if (decidable) {
-        double s_min[UAVRL_MAX_UAVS], s_max[UAVRL_MAX_UAVS]; /* each UAV's SNR over the block */
-        for (int64_t n = 0; n < N; n++) {
-            s_min[n] = w->g0 / (w->h2 + hi[n] * hi[n]);
-            s_max[n] = w->g0 / (w->h2 + lo[n] * lo[n]);
-        }
-        int all_in = 1, all_out = 1;
-        for (int64_t s = 0; s < N; s++) {
-            if (lo[s] > min_hi) { /* never the closest in this block */
-                cand &= ~((uint64_t)1 << s);
-                continue;
+    for (int64_t s = 0; s < N; s++) {
+        const vfi cand = lo[s] <= min_hi; /* a UAV that is never the closest decides nothing */
+        if (!lane_bits(cand))
+            continue;
+        vfi in_ok, out_ok;
+        if (w->smates) { /* mates that change: bounded by their union and intersection */
+            int64_t some[BOUND_LANES], every[BOUND_LANES];
+            for (int i = 0; i < BOUND_LANES; i++) {
+                const int64_t *bm = w->bmates + ((w->boff[l] + (g + i < K ? g + i : g)) * N + s) * 2;
+                some[i] = bm[0];
+                every[i] = bm[1];
             }
-            if (w->smates) { /* mates that change: bounded by their union and intersection */
-                const int64_t *bm = w->bmates + ((w->boff[l] + k) * N + s) * 2;
-                const uint64_t some = (uint64_t)bm[0], every = (uint64_t)bm[1];
-                double most = 0.0, least = 0.0;
-                for (uint64_t m = some; m; m &= m - 1)
-                    most += s_max[__builtin_ctzll(m)];
-                for (uint64_t m = every; m; m &= m - 1)
-                    least += s_min[__builtin_ctzll(m)];
-                in_thr[s] = w->gamma * (1.0 + most) * (1.0 + SINR_SLACK);
-                out_thr[s] = w->gamma * (1.0 + least) * (1.0 - SINR_SLACK);
-                /* alone throughout: the disk test; else the SINR bounds, which imply the disk test's
-                 * answer at samples where s is alone (SNR >= gamma (1 + SLACK) puts d^2 below R^2,
-                 * SNR < gamma (1 - SLACK) above it, far beyond rounding) */
-                if (some) {
-                    all_in &= s_min[s] >= in_thr[s];
-                    all_out &= s_max[s] < out_thr[s];
-                } else {
-                    all_in &= hi[s] * hi[s] <= w->radius_sq;
-                    all_out &= lo[s] * lo[s] > w->radius_sq;
-                }
-                continue;
+            vf most = zero, least = zero;
+            vfi mated = (vfi){0};
+            for (int64_t j = 0; j < N; j++) {
+                const vfi on = bit_lanes(some, j);
+                most = most + fsel(on, smax[j], zero);
+                least = least + fsel(bit_lanes(every, j), smin[j], zero);
+                mated |= on;
             }
-            if (w->alone >> s & 1) {
-                all_in &= hi[s] * hi[s] <= w->radius_sq;
-                all_out &= lo[s] * lo[s] > w->radius_sq;
-                continue;
-            }
-            double most = 0.0, least = 0.0;
-            for (uint64_t m = w->mates[s]; m; m &= m - 1) {
-                const int j = __builtin_ctzll(m);
-                most += s_max[j];
-                least += s_min[j];
-            }
-            in_thr[s] = w->gamma * (1.0 + most) * (1.0 + SINR_SLACK);
-            out_thr[s] = w->gamma * (1.0 + least) * (1.0 - SINR_SLACK);
-            all_in &= s_min[s] >= in_thr[s];
-            all_out &= s_max[s] < out_thr[s];
-        }
-        if (all_in) {
-            cover(&w->runs, t0, t1 - 1);
-            return;
-        }
-        if (all_out)
-            return;
-    }
-    if (l + 1 < w->L) {
-        const int64_t c = w->sizes[l + 1];
-        for (int64_t j = t0 / c; j * c < t1; j++)
-            sinr_walk(w, l + 1, j);
-        return;
-    }
-    /* each sample: the closest of the candidates serves (the others are farther throughout); its SNR
-     * against the block's interference bounds decides most samples, the exact rule the rest */
-    for (int64_t t = t0; t < t1; t++) {
-        w->sample_tests++;
-        int covered;
-        if (!decidable) {
-            covered = sinr_sample(w, t);
+            /* alone throughout: the disk test; else the SINR bounds, which imply the disk test's
+             * answer at samples where s is alone (SNR >= gamma (1 + SLACK) puts d^2 below R^2,
+             * SNR < gamma (1 - SLACK) above it, far beyond rounding) */
+            in_ok = (mated & (smin[s] >= gam_in * (1.0f + most))) | (~mated & (hi[s] * hi[s] <= r2_lo));
+            out_ok = (mated & (smax[s] < gam_out * (1.0f + least))) | (~mated & (lo[s] * lo[s] > r2_hi));
+        } else if (!w->mates[s]) {
+            in_ok = hi[s] * hi[s] <= r2_lo;
+            out_ok = lo[s] * lo[s] > r2_hi;
         } else {
-            double best = INFINITY;
-            int s = -1;
-            for (uint64_t m = cand; m; m &= m - 1) {
-                const int j = __builtin_ctzll(m);
-                const double *u = w->xy + ((int64_t)j * w->T + t) * 2;
-                const double dx = w->px - u[0], dy = w->py - u[1], d2 = dx * dx + dy * dy;
-                if (s < 0 || d2 < best) {
-                    best = d2;
-                    s = j;
-                }
+            vf most = zero, least = zero;
+            for (uint64_t mm = (uint64_t)w->mates[s]; mm; mm &= mm - 1) {
+                const int j = __builtin_ctzll(mm);
+                most = most + smax[j];
+                least = least + smin[j];
             }
-            if (w->smates ? !w->smates[t * N + s] : w->alone >> s & 1) {
-                covered = best <= w->radius_sq;
-            } else {
-                const double snr = w->g0 / (w->h2 + best);
-                covered = snr >= in_thr[s] ? 1 : snr < out_thr[s] ? 0 : sinr_sample(w, t);
-            }
+            in_ok = smin[s] >= gam_in * (1.0f + most);
+            out_ok = smax[s] < gam_out * (1.0f + least);
         }
-        if (covered)
-            cover(&w->runs, t, t);
+        all_in &= ~cand | in_ok;
+        all_out &= ~cand | out_ok;
+    }
+    const int64_t n_valid = j1 - g < BOUND_LANES ? j1 - g : BOUND_LANES;
+    const unsigned valid = (1u << n_valid) - 1, good = w->float_ok ? lane_bits(ok) & valid : 0;
+    *in = lane_bits(all_in) & good;
+    *mixed = valid & ~(*in | (lane_bits(all_out) & good));
+    w->bound_tests += N * n_valid;
+}
+
+/* The two bodies above for a fleet of 1 to 8 UAVs with N a constant (the compiler unrolls the
+ * loops over UAVs and keeps their bounds in registers), else with N read at run time. */
+#define UAVRL_BY_N(call, n)                                                                                          \
+    switch (n) {                                                                                                     \
+    case 1: call(1); break;                                                                                          \
+    case 2: call(2); break;                                                                                          \
+    case 3: call(3); break;                                                                                          \
+    case 4: call(4); break;                                                                                          \
+    case 5: call(5); break;                                                                                          \
+    case 6: call(6); break;                                                                                          \
+    case 7: call(7); break;                                                                                          \
+    case 8: call(8); break;                                                                                          \
+    default: call(n);                                                                                                \
+    }
+
+UAVRL_CLONES
+static void sinr_leaf(SinrWalk *w, int64_t t0, int64_t t1)
+{
+#define UAVRL_LEAF(n) leaf_body(w, t0, t1, n)
+    UAVRL_BY_N(UAVRL_LEAF, w->N)
+#undef UAVRL_LEAF
+}
+
+UAVRL_CLONES
+static void sinr_bounds(SinrWalk *w, int64_t l, int64_t g, int64_t j1, int64_t K, unsigned *in, unsigned *mixed)
+{
+#define UAVRL_BOUNDS(n) bounds_body(w, l, g, j1, K, in, mixed, n)
+    UAVRL_BY_N(UAVRL_BOUNDS, w->N)
+#undef UAVRL_BOUNDS
+}
+
+/* Blocks j0 .. j1 - 1 of level l, in time order (a run of covered blocks extends the runs once). */
+static void sinr_walk(SinrWalk *w, int64_t l, int64_t j0, int64_t j1)
+{
+    const int64_t S = w->sizes[l], T = w->T;
+    for (int64_t g = j0; g < j1; g += BOUND_LANES) {
+        unsigned in, mixed;
+        sinr_bounds(w, l, g, j1, (T + S - 1) / S, &in, &mixed);
+        for (unsigned todo = in | mixed; todo;) {
+            const int i = __builtin_ctz(todo);
+            const int64_t t0 = (g + i) * S;
+            if (in >> i & 1) {
+                const int n = __builtin_ctz(~(in >> i));
+                const int64_t t1 = (g + i + n) * S < T ? (g + i + n) * S : T;
+                cover(&w->runs, t0, t1 - 1);
+                todo &= ~(((1u << n) - 1) << i);
+                continue;
+            }
+            const int64_t t1 = t0 + S < T ? t0 + S : T;
+            if (l + 1 < w->L) {
+                const int64_t c = w->sizes[l + 1], Kc = (T + c - 1) / c, c1 = (t1 + c - 1) / c;
+                sinr_walk(w, l + 1, t0 / c, c1 < Kc ? c1 : Kc);
+            } else
+                sinr_leaf(w, t0, t1);
+            todo &= todo - 1;
+        }
     }
 }
 
 /* For flat (design, point) indices q in [lo, hi): covered count and longest outage run under the
  * SINR rule (wrapped when wrap != 0); work[0] += bound tests, work[2] += samples computed.
- * channel: (N,) labels. Returns 0, or -1 for bad sizes. */
-int uavrl_sinr_stats(const double *xy, const double *tab, int64_t per_design, const int64_t *sizes,
-                     const int64_t *offset, int64_t L, const double *points, int64_t P, int64_t N, int64_t T,
-                     double g0, double h2, double gamma, double radius_sq, const int64_t *channel,
-                     const int64_t *smates, const int64_t *bmates, const int64_t *boff, int wrap,
-                     int64_t lo, int64_t hi, int32_t *count_out,
-                     int32_t *longest_out, int64_t *work)
+ * soa: the bounds per design (per_design doubles each), soff / kpad: each level's offset in it and
+ * its block count padded to SINR_LANES; channel: (N,) labels. Returns 0, or -1 for bad sizes. */
+int uavrl_sinr_stats(const double *xy, const float *soa, int64_t per_design, const int64_t *sizes,
+                     const int64_t *soff, const int64_t *kpad, int64_t L, const double *points, int64_t P,
+                     int64_t N, int64_t T, double g0, double h2, double gamma, double radius_sq,
+                     const int64_t *channel, const int64_t *smates, const int64_t *bmates, const int64_t *boff,
+                     int wrap, int64_t lo, int64_t hi, int32_t *count_out, int32_t *longest_out, int64_t *work)
 {
     if (N > UAVRL_MAX_UAVS || N < 1 || L < 1)
         return -1;
-    uint64_t mates[UAVRL_MAX_UAVS], alone = 0;
+    int64_t mates[UAVRL_MAX_UAVS];
     for (int64_t a = 0; a < N; a++) {
-        mates[a] = 0;
+        uint64_t m = 0;
         for (int64_t b = 0; b < N; b++)
             if (b != a && channel[b] == channel[a])
-                mates[a] |= (uint64_t)1 << b;
-        if (!mates[a])
-            alone |= (uint64_t)1 << a;
+                m |= (uint64_t)1 << b;
+        mates[a] = (int64_t)m;
     }
-    const int64_t K0 = (T + sizes[0] - 1) / sizes[0];
-    for (int64_t q = lo; q < hi; q++) {
-        const int64_t b = q / P, p = q % P;
-        SinrWalk w = {xy + b * N * T * 2, tab + b * per_design, sizes, offset, channel, N, T, L,
-                      points[2 * p], points[2 * p + 1], g0, h2, gamma, radius_sq, alone, mates,
-                      smates ? smates + b * T * N : NULL, bmates ? bmates + b * boff[L] * N * 2 : NULL, boff,
-                      {0, -1, -1, 0}, 0, 0};
-        for (int64_t k = 0; k < K0; k++)
-            sinr_walk(&w, 0, k);
-        finish(&w.runs, T, wrap, &count_out[q], &longest_out[q]);
-        work[0] += w.bound_tests;
-        work[2] += w.sample_tests;
+    const int64_t K0 = (T + sizes[0] - 1) / sizes[0], S0 = sizes[0];
+    const int ok = float_bounds_ok(g0, h2, gamma, radius_sq);
+    /* the range's points of one design at a time; they walk each top block in turn, so its samples
+     * and table entries stay in cache while they do (the top blocks' verdicts come first, for all) */
+    for (int64_t q0 = lo; q0 < hi;) {
+        const int64_t b = q0 / P, q1 = (b + 1) * P < hi ? (b + 1) * P : hi, np = q1 - q0;
+        SinrWalk *ws = malloc(sizeof(SinrWalk) * (size_t)np);
+        unsigned char *verdict = malloc((size_t)(np * K0));
+        if (!ws || !verdict) {
+            free(ws);
+            free(verdict);
+            return -2;
+        }
+        for (int64_t i = 0; i < np; i++) {
+            const int64_t p = (q0 + i) % P;
+            const double x = points[2 * p], y = points[2 * p + 1];
+            const int near = ok && fabs(x) <= 1e11 && fabs(y) <= 1e11;
+            const SinrWalk w = {xy + b * N * T * 2, soa + b * per_design, sizes, soff, kpad, N, T, L, x, y, g0, h2,
+                                gamma, radius_sq, mates, channel, smates ? smates + b * T * N : NULL,
+                                bmates ? bmates + b * boff[L] * N * 2 : NULL, boff, near, (float)x, (float)y,
+                                (float)((fabs(x) + fabs(y)) * 0x1p-23 * (1.0 + 1e-6)), {0, -1, -1, 0}, 0, 0};
+            ws[i] = w;
+            for (int64_t g = 0; g < K0; g += BOUND_LANES) {
+                unsigned in, mixed;
+                sinr_bounds(&ws[i], 0, g, K0, K0, &in, &mixed);
+                for (int64_t k = g; k < K0 && k < g + BOUND_LANES; k++)
+                    verdict[i * K0 + k] = in >> (k - g) & 1 ? IN : mixed >> (k - g) & 1 ? MIXED : OUT;
+            }
+        }
+        for (int64_t k = 0; k < K0; k++) {
+            const int64_t t0 = k * S0, t1 = t0 + S0 < T ? t0 + S0 : T;
+            for (int64_t i = 0; i < np; i++) {
+                const int v = verdict[i * K0 + k];
+                if (v == IN)
+                    cover(&ws[i].runs, t0, t1 - 1);
+                else if (v == MIXED && L > 1) {
+                    const int64_t c = sizes[1], Kc = (T + c - 1) / c, c1 = (t1 + c - 1) / c;
+                    sinr_walk(&ws[i], 1, t0 / c, c1 < Kc ? c1 : Kc);
+                } else if (v == MIXED)
+                    sinr_leaf(&ws[i], t0, t1);
+            }
+        }
+        for (int64_t i = 0; i < np; i++) {
+            finish(&ws[i].runs, T, wrap, &count_out[q0 + i], &longest_out[q0 + i]);
+            work[0] += ws[i].bound_tests;
+            work[2] += ws[i].sample_tests;
+        }
+        free(ws);
+        free(verdict);
+        q0 = q1;
     }
     return 0;
 }
@@ -597,6 +820,7 @@ typedef struct {
     const int64_t *channel;  /* the SINR rule's channels, over (design, point) pairs (n_tiles = P) */
     const int64_t *smates;   /* NULL, or per (design, sample, UAV) the mates at that sample */
     const int64_t *bmates, *boff; /* with smates: per (design, block, UAV) their union and intersection */
+    const int64_t *kpad;     /* the SINR rule: tab is the (level, UAV, field, block) table, kpad its padded block counts */
     int32_t *count_out, *longest_out;
     int64_t next; /* taken with __atomic_fetch_add */
     int code;     /* first failure, set with __atomic_compare_exchange */
@@ -614,7 +838,7 @@ static void *worker(void *arg)
             break;
         const int64_t hi = lo + s->grain < s->total ? lo + s->grain : s->total;
         const int code = s->sinr
-            ? uavrl_sinr_stats(s->xy, s->tab, s->per_design, s->sizes, s->offset, s->L, s->points, s->n_tiles, s->N,
+            ? uavrl_sinr_stats(s->xy, (const float *)s->tab, s->per_design, s->sizes, s->offset, s->kpad, s->L, s->points, s->n_tiles, s->N,
                                s->T, s->sinr[0], s->sinr[1], s->sinr[2], s->radius_sq, s->channel, s->smates,
                                s->bmates, s->boff, s->wrap, lo, hi, s->count_out, s->longest_out, work)
             : uavrl_outage_stats(s->xy, s->tab, s->per_design, s->sizes, s->offset, s->L, s->points,
@@ -638,10 +862,10 @@ int uavrl_outage_stats_threads(const double *xy, const double *tab, int64_t per_
                                int64_t n_tiles, int64_t N, int64_t T, double radius_sq, int wrap, int64_t total,
                                int64_t grain, int threads, const double *sinr, const int64_t *channel,
                                const int64_t *smates, const int64_t *bmates, const int64_t *boff,
-                               int32_t *count_out, int32_t *longest_out, int64_t *work)
+                               const int64_t *kpad, int32_t *count_out, int32_t *longest_out, int64_t *work)
 {
     Shared s = {xy, tab, points, sizes, offset, tile_start, per_design, L, n_tiles, N, T, total,
-                grain < 1 ? 1 : grain, radius_sq, wrap, sinr, channel, smates, bmates, boff, count_out, longest_out, 0, 0,
+                grain < 1 ? 1 : grain, radius_sq, wrap, sinr, channel, smates, bmates, boff, kpad, count_out, longest_out, 0, 0,
                 PTHREAD_MUTEX_INITIALIZER, {0, 0, 0}};
     pthread_t ids[256];
     int started = 0;
