@@ -133,6 +133,8 @@ def _load() -> ctypes.CDLL:
     i64, ptr = ctypes.c_int64, ctypes.c_void_p
     lib.uavrl_block_table.argtypes = [ptr, i64, i64, i64, ptr, ctypes.c_double, ptr, i64, i64, i64]
     lib.uavrl_block_table.restype = ctypes.c_int
+    lib.uavrl_sinr_table.argtypes = [ptr, i64, ptr, ptr, i64, i64, i64, ptr, i64, ptr, ptr, i64, i64]
+    lib.uavrl_sinr_table.restype = None
     lib.uavrl_tiles.argtypes = [ptr, i64, i64, ctypes.c_double, ptr]
     lib.uavrl_tiles.restype = i64
     lib.uavrl_outage_stats.argtypes = [ptr, ptr, i64, ptr, ptr, i64, ptr, ptr, i64, i64, i64, ctypes.c_double,
@@ -246,33 +248,25 @@ def block_table(xy: Tensor, levels: tuple[int, ...], radius_sq: float,
 
 
 SINR_LANES = 8  # blocks bounded together under the SINR rule (BOUND_LANES in outage.c)
-SINR_FIELDS = (0, 1, 6)  # the record's centre x, y (m) and reach (m): the SINR bounds' fields
+SINR_RECORD = 3  # floats per (block, UAV) of the SINR table: centre x, y and reach (SREC in outage.c)
 
 
-def sinr_table(tab: Tensor, N: int, T: int, levels: tuple[int, ...]) -> tuple[Tensor, Tensor, Tensor]:
-    """The block table of :func:`block_table` in the SINR kernel's float layout: per design and
-    level (N, 3, K_l + :data:`SINR_LANES` - 1 rounded up to a multiple of it), float32, with fields
-    centre x, centre y (m, rounded to float) and a reach (m) that also covers that rounding,
-    (reach + 2^-23 (|x| + |y|)) (1 + 1e-6) (infinite for a centre beyond 1e11 m: the kernel leaves
-    such blocks undecided), so that the bounds of consecutive blocks are adjacent.
-    Returns the table (B, per_design), each level's first float (L + 1,) and the padded block
-    counts (L,), int64. Padding blocks are zero and the kernel never uses their lanes."""
-    B = tab.shape[0]
-    parts, first, kpad, at = [], [0], [], 0
-    for size in levels:
-        k = -(-T // size)
-        kp = -(-(k + SINR_LANES - 1) // SINR_LANES) * SINR_LANES  # a group may start at any block
-        rec = tab[:, at:at + k * N * RECORD].view(B, k, N, RECORD)
-        cx, cy, reach = rec[..., SINR_FIELDS[0]], rec[..., SINR_FIELDS[1]], rec[..., SINR_FIELDS[2]]
-        reach = (reach + (cx.abs() + cy.abs()) * 2.0**-23) * (1.0 + 1e-6)
-        reach = torch.where((cx.abs() <= 1e11) & (cy.abs() <= 1e11), reach, torch.inf)  # far: undecided
-        fields = torch.stack([cx, cy, reach], dim=-1).to(torch.float32)  # (B, k, N, 3)
-        parts.append(torch.nn.functional.pad(fields.permute(0, 2, 3, 1), (0, kp - k)).reshape(B, -1))
-        first.append(first[-1] + N * len(SINR_FIELDS) * kp)
-        kpad.append(kp)
-        at += k * N * RECORD
-    return (torch.cat(parts, dim=1).contiguous(), torch.tensor(first, dtype=torch.int64),
-            torch.tensor(kpad, dtype=torch.int64))
+def sinr_table(tab: Tensor, offset: Tensor, sizes: Tensor, N: int, T: int) -> tuple[Tensor, Tensor, Tensor]:
+    """The block table of :func:`block_table` (``tab`` (B, per_design), its level ``offset`` and
+    ``sizes``) in the SINR kernel's float layout: per design and level (N, 3, K_l +
+    :data:`SINR_LANES` - 1 rounded up to a multiple of it), float32, fields centre x, centre y (m,
+    rounded to float) and a reach (m) that also covers that rounding, (reach + 2^-23 (|x| + |y|))
+    (1 + 1e-6) (infinite for a centre beyond 1e11 m: the kernel leaves such blocks undecided), so
+    that the bounds of consecutive blocks are adjacent. Returns the table (B, per_design), each
+    level's first float (L + 1,) and the padded block counts (L,), int64; the padding is zero."""
+    kpad = [-(-(-(-T // int(s)) + SINR_LANES - 1) // SINR_LANES) * SINR_LANES for s in sizes.tolist()]
+    first = torch.tensor([0] + kpad, dtype=torch.int64).mul_(N * SINR_RECORD).cumsum(0)
+    kp = torch.tensor(kpad, dtype=torch.int64)
+    B, per = tab.shape[0], int(first[-1])
+    out = torch.empty(B, per, dtype=torch.float32)
+    library().uavrl_sinr_table(tab.data_ptr(), tab.shape[1], offset.data_ptr(), sizes.data_ptr(), N, T, len(kpad),
+                               out.data_ptr(), per, first.data_ptr(), kp.data_ptr(), 0, B)
+    return out, first, kp
 
 
 def block_mates(mates: Tensor, levels: tuple[int, ...]) -> tuple[Tensor, Tensor]:
@@ -341,7 +335,7 @@ def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, 
     work = torch.zeros(3, dtype=torch.int64)
     mates = bmates = boff = kpad = None
     if sinr is not None:
-        tab, offset, kpad = sinr_table(tab, N, T, levels)
+        tab, offset, kpad = sinr_table(tab, offset, sizes, N, T)
         per_design = tab.shape[1]
     if sinr is not None and sinr.mates is not None:
         mates = sinr.mates.to("cpu", torch.int64).contiguous()

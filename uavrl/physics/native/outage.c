@@ -436,7 +436,8 @@ static inline __attribute__((always_inline)) vd vsqrt(vd a) /* correctly rounded
 typedef struct {
     const double *xy;                   /* this design's positions (N, T, 2) */
     const float *soa;                   /* this design's float bounds, (level, UAV, field, block) */
-    const int64_t *sizes, *soff, *kpad; /* block sizes, doubles before each level, padded block counts */
+    const int64_t *sizes, *soff, *kpad; /* block sizes, floats before each level, padded block counts */
+    const int64_t *nblk;                /* block count of each level */
     int64_t N, T, L;
     double px, py, g0, h2, gamma, radius_sq;
     const int64_t *mates;               /* per UAV: the other UAVs on its channel (static channels) */
@@ -444,6 +445,7 @@ typedef struct {
     const int64_t *smates;              /* NULL, or per (sample, UAV) the mates at that sample (T x N) */
     const int64_t *bmates, *boff;       /* per (block, UAV): union, intersection of smates over the block */
     int float_ok;                       /* float_bounds_ok() of the scenario */
+    int full;                           /* static channels, all one: every other UAV interferes */
     float pxf, pyf, ep;                 /* the point in float and the distance that rounding moved it (m) */
     Runs runs;
     int64_t bound_tests, sample_tests;
@@ -540,6 +542,7 @@ enum { MIXED, IN, OUT }; /* a block's verdict */
 #define WIDEN_C 1e-6f
 #define WIDEN_S 1e-5f
 #define FLOAT_SLACK 1e-4f
+#define SUM_SLACK 1e-5f /* a float sum of up to 64 positive terms less one of them: within 64 2^-24 of the total */
 typedef float vf __attribute__((vector_size(4 * BOUND_LANES)));
 typedef int vfi __attribute__((vector_size(4 * BOUND_LANES)));
 
@@ -600,7 +603,7 @@ static int float_bounds_ok(double g0, double h2, double gamma, double radius_sq)
  * throughout, of *mixed when it is undecided (lanes at or past j1 are computed from padding and
  * cleared; K: the level's block count). */
 static inline __attribute__((always_inline)) void bounds_body(SinrWalk *w, int64_t l, int64_t g, int64_t j1, int64_t K,
-                                                              unsigned *in, unsigned *mixed, const int64_t N)
+                                                              unsigned *in, unsigned *mixed, const int64_t N, const int full)
 {
     const int64_t Kp = w->kpad[l];
     const float *base = w->soa + w->soff[l] + g;
@@ -611,57 +614,91 @@ static inline __attribute__((always_inline)) void bounds_body(SinrWalk *w, int64
     vf lo[UAVRL_MAX_UAVS], hi[UAVRL_MAX_UAVS], smin[UAVRL_MAX_UAVS], smax[UAVRL_MAX_UAVS];
     vf min_hi = zero + INFINITY;
     vfi ok = (vfi){0} == 0, all_in = ok, all_out = ok;
-    for (int64_t n = 0; n < N; n++) {
-        const float *f = base + n * SREC * Kp;
-        const vf dx = px - floadv(f + SX * Kp), dy = py - floadv(f + SY * Kp), reach = floadv(f + SREACH * Kp) + ep;
-        const vf c = fsqrt(dx * dx + dy * dy), l0 = c * (1.0f - WIDEN_C) - reach;
-        ok &= reach <= 1e12f;
-        lo[n] = fsel(l0 > 0.0f, l0, zero);
-        hi[n] = c * (1.0f + WIDEN_C) + reach;
-        min_hi = fsel(hi[n] < min_hi, hi[n], min_hi);
-        smin[n] = g0_lo / (h2 + hi[n] * hi[n]);
-        smax[n] = g0_hi / (h2 + lo[n] * lo[n]);
-    }
-    for (int64_t s = 0; s < N; s++) {
-        const vfi cand = lo[s] <= min_hi; /* a UAV that is never the closest decides nothing */
-        if (!lane_bits(cand))
-            continue;
-        vfi in_ok, out_ok;
-        if (w->smates) { /* mates that change: bounded by their union and intersection */
-            int64_t some[BOUND_LANES], every[BOUND_LANES];
-            for (int i = 0; i < BOUND_LANES; i++) {
-                const int64_t *bm = w->bmates + ((w->boff[l] + (g + i < K ? g + i : g)) * N + s) * 2;
-                some[i] = bm[0];
-                every[i] = bm[1];
-            }
-            vf most = zero, least = zero;
-            vfi mated = (vfi){0};
-            for (int64_t j = 0; j < N; j++) {
-                const vfi on = bit_lanes(some, j);
-                most = most + fsel(on, smax[j], zero);
-                least = least + fsel(bit_lanes(every, j), smin[j], zero);
-                mated |= on;
-            }
-            /* alone throughout: the disk test; else the SINR bounds, which imply the disk test's
-             * answer at samples where s is alone (SNR >= gamma (1 + SLACK) puts d^2 below R^2,
-             * SNR < gamma (1 - SLACK) above it, far beyond rounding) */
-            in_ok = (mated & (smin[s] >= gam_in * (1.0f + most))) | (~mated & (hi[s] * hi[s] <= r2_lo));
-            out_ok = (mated & (smax[s] < gam_out * (1.0f + least))) | (~mated & (lo[s] * lo[s] > r2_hi));
-        } else if (!w->mates[s]) {
-            in_ok = hi[s] * hi[s] <= r2_lo;
-            out_ok = lo[s] * lo[s] > r2_hi;
-        } else {
-            vf most = zero, least = zero;
-            for (uint64_t mm = (uint64_t)w->mates[s]; mm; mm &= mm - 1) {
-                const int j = __builtin_ctzll(mm);
-                most = most + smax[j];
-                least = least + smin[j];
-            }
-            in_ok = smin[s] >= gam_in * (1.0f + most);
-            out_ok = smax[s] < gam_out * (1.0f + least);
+    if (full) {
+        /* every UAV on one channel. At any sample the closest UAV has the largest SNR M and the
+         * interference is the total S less M: covered iff (1 + gamma) M >= gamma (1 + S). With one
+         * candidate s (every other UAV farther throughout) the bounds of s and the totals of the
+         * others decide; with several, M >= max smin, M <= max smax and the totals do (weaker,
+         * as the serving UAV's own spread counts twice, but sound). */
+        vf tot_max = zero, tot_min = zero, s_min = zero, s_max = zero, top_max = zero;
+        for (int64_t n = 0; n < N; n++) {
+            const float *f = base + n * SREC * Kp;
+            const vf dx = px - floadv(f + SX * Kp), dy = py - floadv(f + SY * Kp), reach = floadv(f + SREACH * Kp) + ep;
+            const vf c = fsqrt(dx * dx + dy * dy), l0 = c * (1.0f - WIDEN_C) - reach;
+            ok &= reach <= 1e12f;
+            lo[n] = fsel(l0 > 0.0f, l0, zero);
+            const vf h = c * (1.0f + WIDEN_C) + reach, a = g0_lo / (h2 + h * h), b = g0_hi / (h2 + lo[n] * lo[n]);
+            const vfi closer = h < min_hi;
+            min_hi = fsel(closer, h, min_hi);
+            s_min = fsel(closer, a, s_min);
+            s_max = fsel(closer, b, s_max);
+            top_max = fsel(b > top_max, b, top_max);
+            tot_max = tot_max + b;
+            tot_min = tot_min + a;
         }
-        all_in &= ~cand | in_ok;
-        all_out &= ~cand | out_ok;
+        vfi cands = (vfi){0};
+        for (int64_t n = 0; n < N; n++)
+            cands -= lo[n] <= min_hi; /* counts lanes' candidates (a mask is -1) */
+        const vfi one = cands == 1;
+        const vf most = tot_max - s_max + tot_max * SUM_SLACK, least = tot_min - s_min - tot_min * SUM_SLACK;
+        const vf g1 = zero + (float)(1.0 + w->gamma);
+        const vfi in_one = s_min >= gam_in * (1.0f + most), out_one = s_max < gam_out * (1.0f + least);
+        const vfi in_any = g1 * s_min >= gam_in * (1.0f + tot_max), out_any = g1 * top_max < gam_out * (1.0f + tot_min);
+        all_in = (one & in_one) | (~one & in_any);
+        all_out = (one & out_one) | (~one & out_any);
+    } else {
+        for (int64_t n = 0; n < N; n++) {
+            const float *f = base + n * SREC * Kp;
+            const vf dx = px - floadv(f + SX * Kp), dy = py - floadv(f + SY * Kp), reach = floadv(f + SREACH * Kp) + ep;
+            const vf c = fsqrt(dx * dx + dy * dy), l0 = c * (1.0f - WIDEN_C) - reach;
+            ok &= reach <= 1e12f;
+            lo[n] = fsel(l0 > 0.0f, l0, zero);
+            hi[n] = c * (1.0f + WIDEN_C) + reach;
+            min_hi = fsel(hi[n] < min_hi, hi[n], min_hi);
+            smin[n] = g0_lo / (h2 + hi[n] * hi[n]);
+            smax[n] = g0_hi / (h2 + lo[n] * lo[n]);
+        }
+        for (int64_t s = 0; s < N; s++) {
+            const vfi cand = lo[s] <= min_hi; /* a UAV that is never the closest decides nothing */
+            if (!lane_bits(cand))
+                continue;
+            vfi in_ok, out_ok;
+            if (w->smates) { /* mates that change: bounded by their union and intersection */
+                int64_t some[BOUND_LANES], every[BOUND_LANES];
+                for (int i = 0; i < BOUND_LANES; i++) {
+                    const int64_t *bm = w->bmates + ((w->boff[l] + (g + i < K ? g + i : g)) * N + s) * 2;
+                    some[i] = bm[0];
+                    every[i] = bm[1];
+                }
+                vf most = zero, least = zero;
+                vfi mated = (vfi){0};
+                for (int64_t j = 0; j < N; j++) {
+                    const vfi on = bit_lanes(some, j);
+                    most = most + fsel(on, smax[j], zero);
+                    least = least + fsel(bit_lanes(every, j), smin[j], zero);
+                    mated |= on;
+                }
+                /* alone throughout: the disk test; else the SINR bounds, which imply the disk test's
+                 * answer at samples where s is alone (SNR >= gamma (1 + SLACK) puts d^2 below R^2,
+                 * SNR < gamma (1 - SLACK) above it, far beyond rounding) */
+                in_ok = (mated & (smin[s] >= gam_in * (1.0f + most))) | (~mated & (hi[s] * hi[s] <= r2_lo));
+                out_ok = (mated & (smax[s] < gam_out * (1.0f + least))) | (~mated & (lo[s] * lo[s] > r2_hi));
+            } else if (!w->mates[s]) {
+                in_ok = hi[s] * hi[s] <= r2_lo;
+                out_ok = lo[s] * lo[s] > r2_hi;
+            } else {
+                vf most = zero, least = zero;
+                for (uint64_t mm = (uint64_t)w->mates[s]; mm; mm &= mm - 1) {
+                    const int j = __builtin_ctzll(mm);
+                    most = most + smax[j];
+                    least = least + smin[j];
+                }
+                in_ok = smin[s] >= gam_in * (1.0f + most);
+                out_ok = smax[s] < gam_out * (1.0f + least);
+            }
+            all_in &= ~cand | in_ok;
+            all_out &= ~cand | out_ok;
+        }
     }
     const int64_t n_valid = j1 - g < BOUND_LANES ? j1 - g : BOUND_LANES;
     const unsigned valid = (1u << n_valid) - 1, good = w->float_ok ? lane_bits(ok) & valid : 0;
@@ -696,35 +733,69 @@ static void sinr_leaf(SinrWalk *w, int64_t t0, int64_t t1)
 UAVRL_CLONES
 static void sinr_bounds(SinrWalk *w, int64_t l, int64_t g, int64_t j1, int64_t K, unsigned *in, unsigned *mixed)
 {
-#define UAVRL_BOUNDS(n) bounds_body(w, l, g, j1, K, in, mixed, n)
-    UAVRL_BY_N(UAVRL_BOUNDS, w->N)
+#define UAVRL_BOUNDS(n) bounds_body(w, l, g, j1, K, in, mixed, n, 0)
+#define UAVRL_BOUNDS_FULL(n) bounds_body(w, l, g, j1, K, in, mixed, n, 1)
+    if (w->full)
+        UAVRL_BY_N(UAVRL_BOUNDS_FULL, w->N)
+    else
+        UAVRL_BY_N(UAVRL_BOUNDS, w->N)
 #undef UAVRL_BOUNDS
+#undef UAVRL_BOUNDS_FULL
 }
 
-/* Blocks j0 .. j1 - 1 of level l, in time order (a run of covered blocks extends the runs once). */
+/* Blocks j0 .. j1 - 1 of level l, in time order (a run of covered blocks extends the runs once).
+ * w->nblk[l]: the level's block count; block k's children are k m .. k m + m - 1 (m =
+ * sizes[l] / sizes[l + 1]; fewer at the tail), so the walk divides nothing. */
 static void sinr_walk(SinrWalk *w, int64_t l, int64_t j0, int64_t j1)
 {
-    const int64_t S = w->sizes[l], T = w->T;
+    const int64_t S = w->sizes[l], T = w->T, K = w->nblk[l];
     for (int64_t g = j0; g < j1; g += BOUND_LANES) {
         unsigned in, mixed;
-        sinr_bounds(w, l, g, j1, (T + S - 1) / S, &in, &mixed);
+        sinr_bounds(w, l, g, j1, K, &in, &mixed);
         for (unsigned todo = in | mixed; todo;) {
             const int i = __builtin_ctz(todo);
-            const int64_t t0 = (g + i) * S;
+            const int64_t k = g + i, t0 = k * S;
             if (in >> i & 1) {
                 const int n = __builtin_ctz(~(in >> i));
-                const int64_t t1 = (g + i + n) * S < T ? (g + i + n) * S : T;
+                const int64_t t1 = (k + n) * S < T ? (k + n) * S : T;
                 cover(&w->runs, t0, t1 - 1);
                 todo &= ~(((1u << n) - 1) << i);
                 continue;
             }
-            const int64_t t1 = t0 + S < T ? t0 + S : T;
             if (l + 1 < w->L) {
-                const int64_t c = w->sizes[l + 1], Kc = (T + c - 1) / c, c1 = (t1 + c - 1) / c;
-                sinr_walk(w, l + 1, t0 / c, c1 < Kc ? c1 : Kc);
+                const int64_t m = S / w->sizes[l + 1], c1 = (k + 1) * m;
+                sinr_walk(w, l + 1, k * m, c1 < w->nblk[l + 1] ? c1 : w->nblk[l + 1]);
             } else
-                sinr_leaf(w, t0, t1);
+                sinr_leaf(w, t0, t0 + S < T ? t0 + S : T);
             todo &= todo - 1;
+        }
+    }
+}
+
+/* The float table of the SINR bounds (layout and reach as uavrl.physics.native.sinr_table says)
+ * for designs b0 .. b1 - 1 from their block tables (tab: per_design doubles each, level offsets
+ * offset[l]; out: out_per_design floats each, level offsets soff[l], padded block counts kpad[l];
+ * the padding is zero). */
+void uavrl_sinr_table(const double *tab, int64_t per_design, const int64_t *offset, const int64_t *sizes, int64_t N,
+                      int64_t T, int64_t L, float *out, int64_t out_per_design, const int64_t *soff, const int64_t *kpad,
+                      int64_t b0, int64_t b1)
+{
+    for (int64_t b = b0; b < b1; b++) {
+        float *o = out + b * out_per_design;
+        for (int64_t i = 0; i < out_per_design; i++)
+            o[i] = 0.0f;
+        for (int64_t l = 0; l < L; l++) {
+            const int64_t K = (T + sizes[l] - 1) / sizes[l], Kp = kpad[l];
+            const double *e = tab + b * per_design + offset[l];
+            float *f = o + soff[l];
+            for (int64_t k = 0; k < K; k++)
+                for (int64_t n = 0; n < N; n++) {
+                    const double *r = e + (k * N + n) * REC, cx = r[CX], cy = r[CY];
+                    const double reach = (r[REACH] + (fabs(cx) + fabs(cy)) * 0x1p-23) * (1.0 + 1e-6);
+                    f[(n * SREC + SX) * Kp + k] = (float)cx;
+                    f[(n * SREC + SY) * Kp + k] = (float)cy;
+                    f[(n * SREC + SREACH) * Kp + k] = fabs(cx) <= 1e11 && fabs(cy) <= 1e11 ? (float)reach : INFINITY;
+                }
         }
     }
 }
@@ -749,8 +820,16 @@ int uavrl_sinr_stats(const double *xy, const float *soa, int64_t per_design, con
                 m |= (uint64_t)1 << b;
         mates[a] = (int64_t)m;
     }
-    const int64_t K0 = (T + sizes[0] - 1) / sizes[0], S0 = sizes[0];
+    if (L > 64)
+        return -1;
+    int64_t nblk[64];
+    for (int64_t l = 0; l < L; l++)
+        nblk[l] = (T + sizes[l] - 1) / sizes[l];
+    const int64_t K0 = nblk[0], S0 = sizes[0];
     const int ok = float_bounds_ok(g0, h2, gamma, radius_sq);
+    int full = !smates && N > 1;
+    for (int64_t a = 1; a < N; a++)
+        full &= channel[a] == channel[0];
     /* the range's points of one design at a time; they walk each top block in turn, so its samples
      * and table entries stay in cache while they do (the top blocks' verdicts come first, for all) */
     for (int64_t q0 = lo; q0 < hi;) {
@@ -766,9 +845,9 @@ int uavrl_sinr_stats(const double *xy, const float *soa, int64_t per_design, con
             const int64_t p = (q0 + i) % P;
             const double x = points[2 * p], y = points[2 * p + 1];
             const int near = ok && fabs(x) <= 1e11 && fabs(y) <= 1e11;
-            const SinrWalk w = {xy + b * N * T * 2, soa + b * per_design, sizes, soff, kpad, N, T, L, x, y, g0, h2,
+            const SinrWalk w = {xy + b * N * T * 2, soa + b * per_design, sizes, soff, kpad, nblk, N, T, L, x, y, g0, h2,
                                 gamma, radius_sq, mates, channel, smates ? smates + b * T * N : NULL,
-                                bmates ? bmates + b * boff[L] * N * 2 : NULL, boff, near, (float)x, (float)y,
+                                bmates ? bmates + b * boff[L] * N * 2 : NULL, boff, near, full, (float)x, (float)y,
                                 (float)((fabs(x) + fabs(y)) * 0x1p-23 * (1.0 + 1e-6)), {0, -1, -1, 0}, 0, 0};
             ws[i] = w;
             for (int64_t g = 0; g < K0; g += BOUND_LANES) {
@@ -785,8 +864,8 @@ int uavrl_sinr_stats(const double *xy, const float *soa, int64_t per_design, con
                 if (v == IN)
                     cover(&ws[i].runs, t0, t1 - 1);
                 else if (v == MIXED && L > 1) {
-                    const int64_t c = sizes[1], Kc = (T + c - 1) / c, c1 = (t1 + c - 1) / c;
-                    sinr_walk(&ws[i], 1, t0 / c, c1 < Kc ? c1 : Kc);
+                    const int64_t m = S0 / sizes[1], c1 = (k + 1) * m;
+                    sinr_walk(&ws[i], 1, k * m, c1 < nblk[1] ? c1 : nblk[1]);
                 } else if (v == MIXED)
                     sinr_leaf(&ws[i], t0, t1);
             }
