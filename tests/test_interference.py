@@ -127,7 +127,7 @@ def oracle_maps(xy: torch.Tensor, pts: torch.Tensor, s: Scenario, dt: float, wra
     return pc, tmax
 
 
-LEVELS = [(1,), (7,), (64, 16, 4), (40, 8), (60, 12, 3, 1)]
+LEVELS = [(1,), (7,), (64, 16, 4), (40, 8), (60, 12, 3, 1), (32, 4), (256, 32, 4)]
 
 
 @pytest.mark.skipif(not native.available(), reason="no C compiler")

@@ -311,7 +311,9 @@ def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, 
     pts = points.detach().to("cpu", torch.float64).contiguous()
     P = pts.shape[0]
     threads = kernel_threads(B * P * N * T, threads, default_threads())
-    sizes, offset, per_design, tab = block_table(xy, levels, radius_sq, threads)
+    # the SINR rule's bounds take no disk: its table's reach is the samples' spread plus 1e-9 m
+    # (the disk's slack, 1e-6 R, would loosen them by metres where gamma0 is large)
+    sizes, offset, per_design, tab = block_table(xy, levels, radius_sq if sinr is None else 0.0, threads)
     tile_start = torch.empty(P + 1, dtype=torch.int64)
     if sinr is None:
         n_tiles = lib.uavrl_tiles(pts.data_ptr(), P, MAX_TILE, TILE_RADIUS * float(radius_sq) ** 0.5,

@@ -379,22 +379,23 @@ int uavrl_outage_stats(const double *xy, const double *tab, int64_t per_design, 
  * A point is served by its closest UAV s (lowest index among equals); the UAVs on s's channel
  * interfere: covered iff SNR_s >= gamma (1 + I), I = sum of their SNR_j = g0 / (h2 + d_j^2) in UAV
  * order; a UAV alone on its channel is tested as the disk model does, d_s^2 <= R^2. The block
- * hierarchy of the disk kernel bounds every UAV's distance over a block, lo_j <= d_j <= hi_j
- * (centre distance -+ (reach + eps)). Any UAV with lo_j <= min_k hi_k may be the closest at some
- * sample: the block is covered throughout if every such candidate covers it even with the least
- * signal and the most interference (SNR(hi_s) >= gamma (1 + sum SNR(lo_j)) (1 + SLACK)), in outage
- * throughout if none covers it even with the most signal and the least interference; otherwise its
- * children are walked, and each sample of an undecided block of the last level is computed as the
- * torch path and the NumPy oracle compute it (the same operations in the same order, no fused
- * multiply-add).
+ * hierarchy of the disk kernel (its table built for a disk of radius 0: the reach is the samples'
+ * spread plus 1e-9 m) bounds every UAV's distance over a block, lo_j <= d_j <= hi_j (centre
+ * distance -+ reach). Any UAV with lo_j <= min_k hi_k may be the closest at some sample: the block
+ * is covered throughout if every such candidate covers it even with the least signal and the most
+ * interference (SNR(hi_s) >= gamma (1 + sum SNR(lo_j)), with a slack), in outage throughout if none
+ * covers it even with the most signal and the least interference; with every UAV on one channel
+ * the fleet's totals give the same tests (see sinr_bounds). Otherwise its children are walked, and
+ * each sample of an undecided block of the last level is computed as the torch path and the NumPy
+ * oracle compute it (the same operations in the same order, no fused multiply-add).
  *
- * Vectorised: the children of a block are bounded SINR_LANES at a time, a lane per child, and the
- * samples of a block of the last level are computed SINR_LANES at a time, a lane per sample
- * (fixed-length loops over lanes that the compiler turns into SIMD; with GCC on Linux they are
- * built for AVX2 and for the baseline, the one the CPU runs chosen at load). The bounds read the
- * table in the layout (level, UAV, field, block), fields SX, SY, SREACH, each level's blocks padded
- * to a multiple of SINR_LANES (uavrl.physics.native.sinr_table), so a lane's values are adjacent. */
-#define SINR_SLACK 1e-9 /* relative: far above the rounding of these sums (~1e-15), far below physics */
+ * Vectorised: the children of a block are bounded BOUND_LANES (8) at a time in float, a lane per
+ * child, and the samples of a block of the last level are computed SINR_LANES (4) at a time in
+ * double, a lane per sample (fixed-length vector code; with GCC on Linux built for AVX2 and for
+ * the baseline, the one the CPU runs chosen at load). The bounds read the float table of
+ * uavrl.physics.native.sinr_table, laid out (level, UAV, field, block) so that a lane's values are
+ * adjacent. A range of points walks the top blocks in turn, so a block's samples and table stay in
+ * cache while the range walks it. */
 #define SINR_LANES 4
 enum { SX, SY, SREACH, SREC };
 
@@ -531,11 +532,18 @@ static inline __attribute__((always_inline)) void leaf_body(SinrWalk *w, int64_t
  *     (each within 3e-7 before the widening);
  *   - the SINR tests against gamma (1 -+ FLOAT_SLACK) (1 + sum) (sums of up to 63 terms round
  *     within 4e-6), the disk tests against R^2 (1 -+ WIDEN_S).
- * Range: a reach over 1e12 m leaves its block undecided (walked further, its samples computed
- * exactly), as do every block of a point beyond 1e11 m and every block of a scenario whose g0,
- * gamma, h2 or R^2 lies outside [1e-10, 1e20]. Inside it no float overflows or underflows before
- * a test (h2 + hi^2 < 2e24, SNR bounds within [5e-35, 1e30]; a threshold gamma (1 + sum) that
- * overflows to infinity exceeds every SNR bound, as the exact one does). Only bounds are
+ * Range: a reach over 1e12 m (a block with a sample that is not finite has an infinite one)
+ * leaves its block undecided (walked further, its samples computed exactly), as do every block
+ * of a point beyond 1e11 m, of a centre beyond 1e11 m (the table makes its reach infinite) and of
+ * a scenario whose g0, gamma, h2 or R^2 lies outside [1e-10, 1e20]. Inside it no float overflows
+ * or underflows before a test (h2 + hi^2 < 2e24, SNR bounds within [5e-35, 1e30]; a threshold
+ * gamma (1 + sum) that overflows to infinity exceeds every SNR bound, as the exact one does). A
+ * sample that is not finite must not be bounded: a NaN position is no position, and a NaN in the
+ * interference leaves the exact rule's point uncovered where bounds that take the UAV to be
+ * anywhere could find it covered throughout: the one-channel tests check the reach; the
+ * candidate tests need not, as such a UAV (lo = 0) is a candidate whose own test for covered
+ * throughout fails, and an outage verdict holds at its other samples by the bounds and at its
+ * own (the UAV serves no one there, and a NaN in a sum uncovers). Only bounds are
  * computed in float: a sample's verdict is always the exact rule's, in double. */
 #define BOUND_LANES 8
 enum { MIXED, IN, OUT }; /* a block's verdict */
@@ -651,8 +659,7 @@ static inline __attribute__((always_inline)) void bounds_body(SinrWalk *w, int64
             const float *f = base + n * SREC * Kp;
             const vf dx = px - floadv(f + SX * Kp), dy = py - floadv(f + SY * Kp), reach = floadv(f + SREACH * Kp) + ep;
             const vf c = fsqrt(dx * dx + dy * dy), l0 = c * (1.0f - WIDEN_C) - reach;
-            ok &= reach <= 1e12f;
-            lo[n] = fsel(l0 > 0.0f, l0, zero);
+            lo[n] = fsel(l0 > 0.0f, l0, zero); /* no reach check: see "A sample that is not finite" */
             hi[n] = c * (1.0f + WIDEN_C) + reach;
             min_hi = fsel(hi[n] < min_hi, hi[n], min_hi);
             smin[n] = g0_lo / (h2 + hi[n] * hi[n]);

@@ -1,0 +1,166 @@
+"""The native SINR kernel's float block bounds (uavrl/physics/native/outage.c, "Block bounds in
+float"): points a hair either side of the coverage edge, values outside float's range, and the
+work the bounds save. The maps must equal the NumPy oracle (reference.sinr_covered_mask) sample for
+sample; stationary UAVs make every block's reach a few mm, so the bounds alone decide a block and
+any margin taken on the wrong side shows as a wrong sample."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from uavrl.physics import Scenario, make_curve, native, reference, user_grid
+from uavrl.physics.coverage import sinr_levels
+
+F64 = torch.float64
+pytestmark = pytest.mark.skipif(not native.available(), reason="no C compiler")
+
+CHAINS = [(32, 4), (8,), (16, 2), (256, 32, 4)]
+
+
+def oracle_counts(xy: torch.Tensor, pts: torch.Tensor, s: Scenario) -> np.ndarray:
+    cov = reference.sinr_covered_mask(xy[0].numpy(), pts.numpy(), s.gamma0, s.H, s.gamma_eff, s.coverage_radius_sq,
+                                      list(s.channels))
+    return cov.sum(1)
+
+
+def kernel_counts(xy: torch.Tensor, pts: torch.Tensor, s: Scenario, levels: tuple[int, ...]) -> np.ndarray:
+    rule = native.Sinr(s.gamma0, s.H * s.H, s.gamma_eff, tuple(s.channels))
+    count, _ = native.outage_counts(xy, pts, s.coverage_radius_sq, False, levels, 1, rule)
+    return count[0].numpy()
+
+
+def sinr_at(p: np.ndarray, uavs: np.ndarray, s: Scenario) -> float:
+    """SINR of the closest UAV (all on one channel) at ground point p, in double."""
+    snr = s.gamma0 / (s.H * s.H + ((uavs - p) ** 2).sum(1))
+    k = int(np.argmax(snr))
+    return float(snr[k] / (1.0 + snr.sum() - snr[k]))
+
+
+def edge_distance(uavs: np.ndarray, s: Scenario, direction: np.ndarray) -> float:
+    """Distance (m) from UAV 0 along ``direction`` at which its SINR falls to gamma (bisection)."""
+    lo, hi = 0.0, math.sqrt(s.coverage_radius_sq)
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if sinr_at(uavs[0] + mid * direction, uavs, s) >= s.gamma_eff else (lo, mid)
+    return lo
+
+
+OFFSETS = [-1e-3, -3e-4, -1e-4, -5e-5, -2e-5, -1e-5, -1e-6, -1e-8, 0.0, 1e-8, 1e-6, 1e-5, 2e-5, 5e-5, 1e-4,
+           3e-4, 1e-3]
+
+
+def stationary(uavs: np.ndarray, T: int) -> torch.Tensor:
+    return torch.tensor(uavs, dtype=F64)[None, :, None, :].expand(1, len(uavs), T, 2).contiguous()
+
+
+def test_points_a_hair_either_side_of_the_sinr_edge():
+    # five stationary UAVs on one channel; points along eight rays from UAV 0 at relative offsets
+    # of 1e-8 to 1e-3 from the SINR edge: inside the float bounds' margins (FLOAT_SLACK 1e-4)
+    # the kernel must compute the samples, outside them its verdict must be the exact one
+    s = Scenario(channels=(0, 0, 0, 0, 0))
+    uavs = np.array([[0.0, 0.0], [2400.0, 300.0], [-1800.0, 1900.0], [-500.0, -2600.0], [3000.0, -2500.0]])
+    pts = []
+    for a in np.linspace(0.0, 2 * math.pi, 8, endpoint=False):
+        u = np.array([math.cos(a), math.sin(a)])
+        d = edge_distance(uavs, s, u)
+        pts += [uavs[0] + d * (1.0 + off) * u for off in OFFSETS]
+    pts = torch.tensor(np.array(pts), dtype=F64)
+    xy = stationary(uavs, 64)
+    want = oracle_counts(xy, pts, s)
+    assert 0 < (want > 0).sum() < len(want)  # both sides of the edge are present
+    for levels in CHAINS:
+        assert np.array_equal(kernel_counts(xy, pts, s, levels), want), levels
+
+
+def test_points_a_hair_either_side_of_the_disk_edge_under_a_partition():
+    # channels (0, 1, 1): UAV 0 alone is tested by the disk d^2 <= R^2; UAVs 1 and 2 share one
+    s = Scenario(N=3, channels=(0, 1, 1))
+    R = math.sqrt(s.coverage_radius_sq)
+    uavs = np.array([[0.0, 0.0], [9000.0, 0.0], [9000.0, 2500.0]])
+    pts = [[R * (1.0 + off) * math.cos(a), R * (1.0 + off) * math.sin(a)]
+           for a in np.linspace(0.3, 2 * math.pi, 6, endpoint=False) for off in OFFSETS]
+    pts = torch.tensor(pts, dtype=F64)
+    xy = stationary(uavs, 40)
+    want = oracle_counts(xy, pts, s)
+    assert 0 < (want > 0).sum() < len(want)
+    for levels in CHAINS:
+        assert np.array_equal(kernel_counts(xy, pts, s, levels), want), levels
+
+
+@pytest.mark.parametrize("case", ["gamma0", "far points", "far uavs"])
+def test_values_outside_the_float_range_are_computed_exactly(case):
+    # gamma0 = 10^25 (over 1e20), the points 2e11 m away from the UAVs, or the UAVs 2e11 m away:
+    # the float bounds step aside and every sample is computed (with slow, smooth flights the
+    # bounds would otherwise decide most blocks); the maps are still the oracle's
+    s = Scenario(channels=(0, 0, 0), N=3, gamma0_db=250.0 if case == "gamma0" else 70.0)
+    g = torch.Generator().manual_seed(3)
+    xy = torch.cumsum(torch.randn(1, 3, 48, 2, generator=g, dtype=F64) * 20.0, dim=2) + torch.tensor([[1e3, 0.0]])
+    pts, _ = user_grid(s.rho, 7)
+    if case == "far points":
+        pts = pts + 2e11
+    if case == "far uavs":
+        xy = xy + 2e11
+    want = oracle_counts(xy, pts, s)
+    assert np.array_equal(kernel_counts(xy, pts, s, (8, 2)), want)
+    assert native.LAST_WORK["sample_tests"] == pts.shape[0] * 48  # no block was decided by bounds
+    if case == "gamma0":  # the same flights at gamma0 = 70 dB: bounds decide
+        near = Scenario(channels=(0, 0, 0), N=3)
+        kernel_counts(xy, pts, near, (8, 2))
+        assert native.LAST_WORK["sample_tests"] < 0.5 * pts.shape[0] * 48
+
+
+@pytest.mark.parametrize("channels", [(0, 0, 0, 0), (0, 1, 1, 0), (0, 1, 2, 3)])
+def test_samples_that_are_not_finite(channels):
+    # a UAV at NaN or infinity at some samples: never the server (unless UAV 0 is), a NaN in the
+    # interference makes the SINR NaN (not covered); blocks holding such a sample are never decided
+    # by bounds, which treat positions as numbers
+    s = Scenario(N=4, channels=channels)
+    c = make_curve("oval", s)
+    xy = c.positions(c.default_design(), torch.arange(96, dtype=F64) * 4.0).clone()
+    xy[0, 2, 10:13] = float("nan")
+    xy[0, 1, 30] = float("inf")
+    xy[0, 0, 50:52, 0] = float("nan")
+    pts, _ = user_grid(s.rho, 13)
+    want = oracle_counts(xy, pts, s)
+    for levels in CHAINS:
+        assert np.array_equal(kernel_counts(xy, pts, s, levels), want), levels
+
+
+def test_a_nan_interferer_beside_a_point_right_under_its_server():
+    # a point 30 m from a stationary UAV (at gamma = -10 dB its SINR is above gamma whatever the
+    # others do, were they anywhere: 917 >= 0.1 (1 + 1000 + ...)) while another UAV on its channel
+    # is at NaN for a few samples: those samples are not covered (a NaN in the interference), the
+    # others are
+    s = Scenario(N=3, channels=(0, 0, 0), gamma_db=-10.0)
+    xy = stationary(np.array([[0.0, 0.0], [2500.0, 0.0], [-2500.0, 900.0]]), 64).clone()
+    xy[0, 1, 20:23] = float("nan")
+    pts = torch.tensor([[30.0, 0.0], [0.0, -30.0], [1200.0, 0.0]], dtype=F64)
+    want = oracle_counts(xy, pts, s)
+    assert want[0] == 61 and want[1] == 61  # covered but at the three NaN samples
+    for levels in CHAINS:
+        assert np.array_equal(kernel_counts(xy, pts, s, levels), want), levels
+
+
+def test_the_bounds_decide_most_of_the_samples():
+    # the paper's spiral with full reuse at dt 1 s: a point's coverage changes about 19 times per
+    # period, each change costing at least one block of 4 samples computed (about 8 % of the
+    # samples); the rest is decided a block at a time. A kernel whose bounds never decide would
+    # still be exact, only much slower: it computes them all
+    s = Scenario(channels=(0, 0, 0, 0, 0))
+    c = make_curve("spiral", s)
+    xy = c.positions(c.default_design(), torch.arange(1000, dtype=F64))
+    pts, _ = user_grid(s.rho, 21)
+    kernel_counts(xy, pts, s, sinr_levels(1.0))
+    assert native.LAST_WORK["sample_tests"] < 0.2 * pts.shape[0] * 1000
+
+
+def test_the_sinr_chain():
+    # eight children per block down to four samples, the top block at most 38.4 s long
+    assert sinr_levels(1.0) == (32, 4)
+    assert sinr_levels(0.1) == (256, 32, 4)
+    assert sinr_levels(5.0) == (4,)
+    assert sinr_levels(0.01) == (2048, 256, 32, 4)
