@@ -126,6 +126,19 @@ static inline void cover(Runs *r, int64_t a, int64_t b)
     r->last = b;
 }
 
+/* Bit i of hit set: sample c0 + i is covered. Extends the run statistics by each run of covered
+ * samples, in time order. */
+static inline void cover_bits(Runs *r, int64_t c0, uint64_t hit)
+{
+    while (hit) {
+        const int a = __builtin_ctzll(hit);
+        const uint64_t rest = ~(hit >> a);
+        const int n = rest ? __builtin_ctzll(rest) : 64 - a;
+        cover(r, c0 + a, c0 + a + n - 1);
+        hit = a + n >= 64 ? 0 : hit & ~((((uint64_t)1 << n) - 1) << a);
+    }
+}
+
 typedef struct {
     const double *xy;      /* this design's positions (N, T, 2) */
     const double *tab;     /* this design's table */
@@ -178,13 +191,7 @@ static void walk(Walk *w, int64_t l, int64_t k, uint64_t live)
             w->sample_tests += len;
             hit |= got;
         }
-        while (hit) { /* each run of covered samples, in time order */
-            const int a = __builtin_ctzll(hit);
-            const uint64_t rest = ~(hit >> a);
-            const int n = rest ? __builtin_ctzll(rest) : 64 - a;
-            cover(&w->runs, c0 + a, c0 + a + n - 1);
-            hit = a + n >= 64 ? 0 : hit & ~((((uint64_t)1 << n) - 1) << a);
-        }
+        cover_bits(&w->runs, c0, hit);
     }
 }
 
@@ -409,23 +416,18 @@ enum { SX, SY, SREACH, SREC };
 typedef double vd __attribute__((vector_size(8 * SINR_LANES)));
 typedef long long vi __attribute__((vector_size(8 * SINR_LANES)));
 
-static inline __attribute__((always_inline)) vd vload(const double *p)
-{
-    vd v;
-    __builtin_memcpy(&v, p, sizeof v);
-    return v;
-}
+/* A load of a vector from memory, unaligned, and a lane-by-lane select (m ? a : b, m all ones or
+ * zeros per lane), for a vector type V of elements E with mask type M. */
+#define UAVRL_VECTOR_OPS(V, M, E, load, sel)                                                                         \
+    static inline __attribute__((always_inline)) V load(const E *p)                                                  \
+    {                                                                                                                \
+        V v;                                                                                                         \
+        __builtin_memcpy(&v, p, sizeof v);                                                                           \
+        return v;                                                                                                    \
+    }                                                                                                                \
+    static inline __attribute__((always_inline)) V sel(M m, V a, V b) { return (V)(((M)a & m) | ((M)b & ~m)); }
 
-static inline __attribute__((always_inline)) vd vsel(vi m, vd a, vd b) /* m ? a : b, lane by lane */
-{
-    return (vd)(((vi)a & m) | ((vi)b & ~m));
-}
-
-static inline __attribute__((always_inline)) vd vsqrt(vd a) /* correctly rounded, as sqrt() */
-{
-    vd r = {sqrt(a[0]), sqrt(a[1]), sqrt(a[2]), sqrt(a[3])};
-    return r;
-}
+UAVRL_VECTOR_OPS(vd, vi, double, vload, vsel)
 
 /* Channels that change from sample to sample (scenario.assignment=proximity) come as smates: per
  * sample t and UAV s the bit mask of the UAVs on s's channel at t (0: s alone, the disk test), and
@@ -508,13 +510,7 @@ static inline __attribute__((always_inline)) void leaf_body(SinrWalk *w, int64_t
         for (int i = 0; i < len; i++)
             hit |= (uint64_t)(ok[i] != 0) << i;
         w->sample_tests += len;
-        while (hit) { /* each run of covered samples, in time order */
-            const int at = __builtin_ctzll(hit);
-            const uint64_t rest = ~(hit >> at);
-            const int n = rest ? __builtin_ctzll(rest) : 64 - at;
-            cover(&w->runs, c0 + at, c0 + at + n - 1);
-            hit = at + n >= 64 ? 0 : hit & ~((((uint64_t)1 << n) - 1) << at);
-        }
+        cover_bits(&w->runs, c0, hit);
     }
 }
 
@@ -554,17 +550,7 @@ enum { MIXED, IN, OUT }; /* a block's verdict */
 typedef float vf __attribute__((vector_size(4 * BOUND_LANES)));
 typedef int vfi __attribute__((vector_size(4 * BOUND_LANES)));
 
-static inline __attribute__((always_inline)) vf floadv(const float *p)
-{
-    vf v;
-    __builtin_memcpy(&v, p, sizeof v);
-    return v;
-}
-
-static inline __attribute__((always_inline)) vf fsel(vfi m, vf a, vf b) /* m ? a : b, lane by lane */
-{
-    return (vf)(((vfi)a & m) | ((vfi)b & ~m));
-}
+UAVRL_VECTOR_OPS(vf, vfi, float, floadv, fsel)
 
 static inline __attribute__((always_inline)) vf fsqrt(vf a) /* correctly rounded, as sqrtf() */
 {
