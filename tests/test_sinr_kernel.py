@@ -164,3 +164,19 @@ def test_the_sinr_chain():
     assert sinr_levels(0.1) == (256, 32, 4)
     assert sinr_levels(5.0) == (4,)
     assert sinr_levels(0.01) == (2048, 256, 32, 4)
+
+
+@pytest.mark.parametrize("channels", [(0,) * 10, (0, 1, 2, 0, 1, 2, 0, 1, 2, 3), (0,) * 8])
+def test_fleets_beyond_and_at_the_unrolled_sizes(channels):
+    # the kernel has copies for 1 to 8 UAVs and one that reads N at run time: 10 UAVs on one
+    # channel and on four, 8 on one; random walks about scattered starts
+    N = len(channels)
+    s = Scenario(N=N, channels=channels)
+    g = torch.Generator().manual_seed(N)
+    xy = (torch.cumsum(torch.randn(1, N, 120, 2, generator=g, dtype=F64) * 60.0, dim=2)
+          + torch.randn(1, N, 1, 2, generator=g, dtype=F64) * 2000.0)
+    pts, _ = user_grid(s.rho, 11)
+    want = oracle_counts(xy, pts, s)
+    for levels in CHAINS:
+        assert np.array_equal(kernel_counts(xy, pts, s, levels), want), levels
+        assert native.LAST_WORK["sample_tests"] < pts.shape[0] * 120  # bounds decided some blocks
