@@ -141,8 +141,9 @@ SINR_BRANCH = 8
 SINR_FINEST = 4
 """Samples per block at the last level of the SINR rule's chain (a vector of four samples)."""
 SINR_TOP_S = 38.4
-"""Longest top block (s) of the SINR rule's chain. Measured (docs/performance.md): (32, 4) at dt 1 s
-and (256, 32, 4) at dt 0.1 s were fastest among chains of 3-8 children per block for both curves."""
+"""Longest top block (s) of the SINR rule's chain. Measured (docs/performance.md, the spiral under
+full reuse, the kernel alone): (32, 4) at dt 1 s and (256, 32, 4) at dt 0.1 s were the fastest of
+the chains tried (4-8 children per block, finest 4-16 samples)."""
 
 
 def sinr_levels(dt: float) -> tuple[int, ...]:
