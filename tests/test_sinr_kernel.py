@@ -180,3 +180,28 @@ def test_fleets_beyond_and_at_the_unrolled_sizes(channels):
     for levels in CHAINS:
         assert np.array_equal(kernel_counts(xy, pts, s, levels), want), levels
         assert native.LAST_WORK["sample_tests"] < pts.shape[0] * 120  # bounds decided some blocks
+
+
+@pytest.mark.parametrize("isa", sorted(native.ISAS))
+def test_every_instruction_set_build_gives_the_same_maps(isa, monkeypatch):
+    # the SINR routines are cloned per instruction set and the CPU's best is chosen at load, so a
+    # machine runs one clone only: a build of each set alone runs the edge, non-finite and fleet
+    # cases above and a moving fleet on one and on two channels, against the oracle
+    try:
+        lib = native.library_for(isa)
+    except native.NativeUnavailable as e:
+        pytest.skip(str(e))
+    monkeypatch.setattr(native, "library", lambda: lib)
+    test_points_a_hair_either_side_of_the_sinr_edge()
+    test_points_a_hair_either_side_of_the_disk_edge_under_a_partition()
+    for channels in [(0, 0, 0, 0), (0, 1, 1, 0)]:
+        test_samples_that_are_not_finite(channels)
+    test_fleets_beyond_and_at_the_unrolled_sizes((0, 1, 2, 0, 1, 2, 0, 1, 2, 3))
+    for channels in [(0,) * 5, (0, 1, 0, 1, 0)]:
+        s = Scenario(channels=channels)
+        c = make_curve("spiral", s)
+        xy = c.positions(c.default_design(), torch.arange(200, dtype=F64) * 2.5)
+        pts, _ = user_grid(s.rho, 15)
+        want = oracle_counts(xy, pts, s)
+        for levels in [(32, 4), (256, 32, 4)]:
+            assert np.array_equal(kernel_counts(xy, pts, s, levels), want), (channels, levels)

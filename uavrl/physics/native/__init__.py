@@ -74,13 +74,14 @@ def _compiler() -> str:
     return cc
 
 
-def _build() -> Path:
+def _build(defines: tuple[str, ...] = ()) -> Path:
     cc = _compiler()
+    flags = (*FLAGS, *defines)
     try:
         version = subprocess.run([cc, "--version"], capture_output=True, text=True, check=True).stdout
     except (OSError, subprocess.CalledProcessError) as e:
         raise NativeUnavailable(f"{cc} --version failed: {e}") from e
-    stamp = f"{version}|{' '.join(FLAGS)}|{platform.machine()}|{platform.system()}".encode()
+    stamp = f"{version}|{' '.join(flags)}|{platform.machine()}|{platform.system()}".encode()
     key = hashlib.sha256(SOURCE.read_bytes() + stamp).hexdigest()[:16]
     name = f"uavrl_outage_{key}.so"
     if (cache_dir() / name).exists():
@@ -92,7 +93,7 @@ def _build() -> Path:
     os.close(fd)
     try:
         try:
-            r = subprocess.run([cc, *FLAGS, "-o", tmp, str(SOURCE), "-lm"], capture_output=True, text=True, check=False)
+            r = subprocess.run([cc, *flags, "-o", tmp, str(SOURCE), "-lm"], capture_output=True, text=True, check=False)
         except OSError as e:
             raise NativeUnavailable(f"running {cc} failed: {e}") from e
         if r.returncode:
@@ -125,9 +126,46 @@ def library() -> ctypes.CDLL:
 library.cache_clear = _loaded.cache_clear  # type: ignore[attr-defined]
 
 
-def _load() -> ctypes.CDLL:
+ISAS: dict[str, tuple[str, tuple[str, ...]]] = {
+    "x86-64-v4": ('__attribute__((target("arch=x86-64-v4")))', ("avx512f", "avx512bw", "avx512cd", "avx512dq", "avx512vl")),
+    "avx2": ('__attribute__((target("avx2")))', ("avx2",)),
+    "baseline": ("", ()),
+}
+"""The instruction sets the SINR routines are cloned for on x86-64 Linux with GCC (the CPU's best is
+chosen at load): the target attribute of a build for that set alone and the CPU flags it needs."""
+
+
+def cpu_flags() -> frozenset[str]:
+    """The CPU's feature flags as Linux lists them (empty where /proc/cpuinfo is not there)."""
     try:
-        lib = ctypes.CDLL(str(_build()))
+        text = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return frozenset()
+    for line in text.splitlines():
+        if line.startswith("flags"):
+            return frozenset(line.split(":", 1)[1].split())
+    return frozenset()
+
+
+def library_for(isa: str) -> ctypes.CDLL:
+    """A build of the kernel whose vector routines target one instruction set of :data:`ISAS` only
+    (the clones the default build chooses among), for checks that every clone computes the same.
+    Raises :class:`NativeUnavailable` off x86-64 Linux, where the compiler cannot build it or where
+    this CPU lacks the set."""
+    if isa not in ISAS:
+        raise ValueError(f"isa must be one of {sorted(ISAS)}, got {isa!r}")
+    attribute, needs = ISAS[isa]
+    if platform.machine() != "x86_64" or platform.system() != "Linux":
+        raise NativeUnavailable(f"the {isa} build is for x86-64 Linux, not {platform.machine()} {platform.system()}")
+    missing = set(needs) - cpu_flags()
+    if missing:
+        raise NativeUnavailable(f"this CPU lacks {', '.join(sorted(missing))} for the {isa} build")
+    return _load((f"-DUAVRL_ONE_TARGET={attribute}",))
+
+
+def _load(defines: tuple[str, ...] = ()) -> ctypes.CDLL:
+    try:
+        lib = ctypes.CDLL(str(_build(defines)))
     except OSError as e:
         raise NativeUnavailable(f"loading the outage kernel failed: {e}") from e
     i64, ptr = ctypes.c_int64, ctypes.c_void_p

@@ -398,15 +398,20 @@ int uavrl_outage_stats(const double *xy, const double *tab, int64_t per_design, 
  *
  * Vectorised: the children of a block are bounded BOUND_LANES (8) at a time in float, a lane per
  * child, and the samples of a block of the last level are computed SINR_LANES (4) at a time in
- * double, a lane per sample (fixed-length vector code; with GCC on Linux built for AVX2 and for
- * the baseline, the one the CPU runs chosen at load). The bounds read the float table of
+ * double, a lane per sample (fixed-length vector code; with GCC on Linux built for x86-64-v4
+ * (AVX-512, GCC 12 and later), for AVX2 and for the baseline, the one the CPU runs chosen at load;
+ * -ffp-contract=off keeps every clone's arithmetic the same). The bounds read the float table of
  * uavrl.physics.native.sinr_table, laid out (level, UAV, field, block) so that a lane's values are
  * adjacent. A range of points walks the top blocks in turn, so a block's samples and table stay in
  * cache while the range walks it. */
 #define SINR_LANES 4
 enum { SX, SY, SREACH, SREC };
 
-#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
+#if defined(UAVRL_ONE_TARGET) /* a build for one instruction set only (native.library_for) */
+#define UAVRL_CLONES UAVRL_ONE_TARGET
+#elif defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__) && __GNUC__ >= 12
+#define UAVRL_CLONES __attribute__((target_clones("arch=x86-64-v4", "avx2", "default")))
+#elif defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__linux__)
 #define UAVRL_CLONES __attribute__((target_clones("avx2", "default")))
 #else
 #define UAVRL_CLONES
