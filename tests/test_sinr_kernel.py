@@ -205,3 +205,17 @@ def test_every_instruction_set_build_gives_the_same_maps(isa, monkeypatch):
         want = oracle_counts(xy, pts, s)
         for levels in [(32, 4), (256, 32, 4)]:
             assert np.array_equal(kernel_counts(xy, pts, s, levels), want), (channels, levels)
+
+
+def test_the_instruction_set_a_cpu_runs(monkeypatch):
+    # the widest set whose flags the CPU lists; a build for a set it lacks is refused, not run
+    v4 = "avx2 avx512f avx512bw avx512cd avx512dq avx512vl"
+    for flags, want in [(v4, "x86-64-v4"), ("sse2 avx avx2 avx512f", "avx2"), ("sse2 avx", "baseline"), ("", "baseline")]:
+        monkeypatch.setattr(native, "cpu_info", lambda f=flags: {"flags": f})
+        if native.platform.machine() == "x86_64" and native.platform.system() == "Linux":
+            assert native.best_isa() == want, flags
+    monkeypatch.setattr(native, "cpu_info", lambda: {"flags": "sse2 avx"})
+    with pytest.raises(native.NativeUnavailable):
+        native.library_for("avx2")
+    with pytest.raises(ValueError, match="isa must be one of"):
+        native.library_for("sse5")

@@ -352,8 +352,7 @@ def _measure(a: argparse.Namespace, folder: RunFolder, backends: list[str], upda
                    + (" --neighbour quiet" if a.neighbour == "quiet" else ""),
         "machine_limits": limits,
         "work_per_eval": work,
-        "machine": {"cpus": os.cpu_count(), "torch_threads": torch.get_num_threads(), "torch": torch.__version__,
-                    "python": platform.python_version(), "processor": platform.processor() or platform.machine()},
+        "machine": machine(),
         "time": time.strftime("%Y-%m-%d %H:%M:%S"),
         "results": rows,
         "floors": check_floors(rows) if a.neighbour == "both" else [],
@@ -385,6 +384,18 @@ def _measure(a: argparse.Namespace, folder: RunFolder, backends: list[str], upda
               f"(first call {u['first_call_s']:.2f} s)")
     print(f"written: {folder.file('bench.json')}")
     return 0
+
+
+def machine() -> dict:
+    """What ran the bench: cores, versions, the CPU's model and the instruction set of the SINR
+    routines' clone it runs (figures of two machines compare only with these)."""
+    from uavrl.physics import native
+
+    cpu = native.cpu_info()
+    return {"cpus": os.cpu_count(), "torch_threads": torch.get_num_threads(), "torch": torch.__version__,
+            "python": platform.python_version(), "processor": platform.processor() or platform.machine(),
+            "cpu_model": cpu.get("model name", "unknown"),
+            "cpu_family_model": f"{cpu.get('cpu family', '?')}/{cpu.get('model', '?')}", "kernel_isa": native.best_isa()}
 
 
 def machine_limits() -> dict:

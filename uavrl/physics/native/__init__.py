@@ -135,16 +135,36 @@ ISAS: dict[str, tuple[str, tuple[str, ...]]] = {
 chosen at load): the target attribute of a build for that set alone and the CPU flags it needs."""
 
 
-def cpu_flags() -> frozenset[str]:
-    """The CPU's feature flags as Linux lists them (empty where /proc/cpuinfo is not there)."""
+def cpu_info() -> dict[str, str]:
+    """The first CPU's entries in /proc/cpuinfo (``model name``, ``cpu family``, ``flags``, ...;
+    empty where the file is not there)."""
     try:
         text = Path("/proc/cpuinfo").read_text()
     except OSError:
-        return frozenset()
+        return {}
+    out: dict[str, str] = {}
     for line in text.splitlines():
-        if line.startswith("flags"):
-            return frozenset(line.split(":", 1)[1].split())
-    return frozenset()
+        if not line.strip():
+            if out:
+                break
+            continue
+        key, _, value = line.partition(":")
+        out.setdefault(key.strip(), value.strip())
+    return out
+
+
+def cpu_flags() -> frozenset[str]:
+    """The CPU's feature flags as Linux lists them (empty where /proc/cpuinfo is not there)."""
+    return frozenset(cpu_info().get("flags", "").split())
+
+
+def best_isa() -> str:
+    """The widest set of :data:`ISAS` this CPU has: the clone the default build runs here (with
+    GCC 12 or later; ``x86-64-v4`` falls back to ``avx2`` with an older GCC)."""
+    if platform.machine() != "x86_64" or platform.system() != "Linux":
+        return "none (not x86-64 Linux: one build, no clones)"
+    flags = cpu_flags()
+    return next(isa for isa, (_, needs) in ISAS.items() if set(needs) <= flags)
 
 
 def library_for(isa: str) -> ctypes.CDLL:
