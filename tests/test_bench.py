@@ -139,3 +139,19 @@ def test_bench_refuses_an_unknown_family_on_one_line(tmp_path):
     assert p.returncode == 2 and p.stderr.strip().splitlines() == [
         "uavrl.bench: error: --curves='nope' is not a known option: allowed fourier, oval, spiral"], p.stderr
     assert not (tmp_path / "b").exists()
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="VmHWM is Linux's")
+def test_a_workers_peak_memory_is_its_own():
+    # a worker's peak RSS must not include the bench process's: rusage's maximum carries the
+    # parent's RSS across fork and exec (a child of a 1 GB parent read >= 1 GB), VmHWM does not
+    from uavrl.bench import _rss_mb
+
+    ballast = bytearray(800 * 2**20)  # 800 MB, every page touched
+    for i in range(0, len(ballast), 4096):
+        ballast[i] = 1
+    parent = _rss_mb()
+    child = float(subprocess.run([sys.executable, "-c", "from uavrl.bench import _rss_mb; print(_rss_mb())"],
+                                 capture_output=True, text=True, check=True).stdout)
+    assert parent > 800 and child < parent - 700, (parent, child)
+    del ballast

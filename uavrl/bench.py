@@ -91,6 +91,14 @@ REPO = Path(__file__).resolve().parent.parent
 
 
 def _rss_mb() -> float:
+    """This process's peak resident set in MB: Linux's VmHWM, which starts afresh at exec. (The
+    rusage maximum does not: a worker's would include the bench process's RSS when it was spawned.)"""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024.0
+    except (OSError, ValueError, IndexError):
+        pass
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
