@@ -148,8 +148,11 @@ def test_own_family_parameters_at_their_defaults_are_the_family_bit_for_bit(fami
 
 
 def test_a_uavs_own_parameters_move_only_it_and_the_power_is_the_fleets_mean():
-    """k3 = 0.5, zeta3 = 30: UAV 3 flies exactly the family's (k = 0.5, zeta = 30) path at its own
-    schedule, the others the default; the power is the mean of the five UAVs' family powers."""
+    """k3 = 0.5, zeta3 = 30: UAV 3 flies the family's (k = 0.5, zeta = 30) path at its own schedule,
+    the others the default; the power is the mean of the five UAVs' family powers. Positions agree
+    to rounding, not bit for bit: the per-UAV rows broadcast differently, and torch may take its
+    vectorised or its scalar sin, cos and pow for a sample (a few ulp apart: 1.4e-12 m seen on an
+    AVX-512 CPU, an ulp at 4 km being 4.5e-13 m); 1e-9 m is far below any design's effect (metres)."""
     base = physics("curve=spiral")
     per = physics("curve=spiral", "curve.per_uav=[k,zeta]")
     names = per.curve.param_names
@@ -159,8 +162,10 @@ def test_a_uavs_own_parameters_move_only_it_and_the_power_is_the_fleets_mean():
     other[0, 0], other[0, 1] = 0.5, 30.0
     t = torch.arange(0.0, 4000.0, 0.9, dtype=F64)
     got = per.curve.positions(d, t)[0]
-    assert torch.equal(got[[0, 1, 3, 4]], base.curve.positions(base.design, t)[0, [0, 1, 3, 4]])
-    assert torch.equal(got[2], base.curve.positions(other, t)[0, 2])
+    close = dict(rtol=0.0, atol=1e-9)  # m: rounding of the transcendental functions (docstring)
+    torch.testing.assert_close(got[[0, 1, 3, 4]], base.curve.positions(base.design, t)[0, [0, 1, 3, 4]], **close)
+    torch.testing.assert_close(got[2], base.curve.positions(other, t)[0, 2], **close)
+    assert (got[2] - base.curve.positions(base.design, t)[0, 2]).abs().max() > 100.0  # UAV 3 moved
     p_base, p_other = (float(base.curve.average_power(x)) for x in (base.design, other))
     assert float(per.curve.average_power(d)) == pytest.approx((4 * p_base + p_other) / 5, rel=1e-12)
     assert abs(p_other - p_base) > 10.0  # a real difference: the mean is no accident
