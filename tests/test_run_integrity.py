@@ -235,6 +235,32 @@ def test_time_estimate_adds_the_per_evaluation_cost(monkeypatch):
         check_time(1e6, res, Limits(hours=0.001), "w", "h")
 
 
+def test_the_time_estimate_counts_the_channel_assignment_by_proximity(monkeypatch):
+    # channels by proximity score S(N, K) partitions x N (N - 1) / 2 UAV pairs at every sample
+    # (1701 x 28 at N = 8, K = 4); the lower bound adds them at PARTITION_OPS_PER_S, static
+    # channels and a single partition (K = 1 or K = N) add nothing
+    from uavrl.physics import CoverageSpec, EnergySpec, Scenario, make_curve
+    from uavrl.resources import CALIBRATION_ENV, PAIR_TESTS_PER_S, PARTITION_OPS_PER_S, Limits, check_time, resolution_of
+
+    def res(**kw):
+        return resolution_of(make_curve("oval", Scenario(**kw)), CoverageSpec(grid_n=101, dt=0.1), EnergySpec())
+
+    static = res(N=8, channels=(0, 1, 2, 3, 0, 1, 2, 3))
+    near = res(N=8, channels=(0, 1, 2, 3, 0, 1, 2, 3), assignment="proximity")
+    assert static.partition_scores == 0.0 and static.samples == near.samples == 10000
+    assert near.partition_scores == 1701 * 28 * 10000
+    assert near.least_seconds() == pytest.approx(near.pair_tests() / PAIR_TESTS_PER_S + 1701 * 28 * 1e4 / PARTITION_OPS_PER_S,
+                                                 rel=1e-12)
+    assert res(N=8, channels=(0,) * 8, assignment="proximity").partition_scores == 0.0
+    assert res(N=5, channels=(0, 1, 2, 3, 4), assignment="proximity").partition_scores == 0.0
+    assert res(N=5, channels=(0, 1, 0, 1, 0), assignment="proximity").partition_scores == 15 * 10 * 10000
+    monkeypatch.setenv(CALIBRATION_ENV, "0")
+    hours = 1000 * (static.least_seconds() + near.least_seconds()) / 2 / 3600  # between the two bounds
+    assert check_time(1000, static, Limits(hours=hours), "w", "h") == pytest.approx(1000 * static.least_seconds())
+    with pytest.raises(ConfigError, match="takes at least"):
+        check_time(1000, near, Limits(hours=hours), "w", "h")
+
+
 COARSE = ("env.grid_n=3", "env.dt=200")  # 19 grid points, 5 samples: ~1e-9 s of coverage pairs per evaluation
 
 

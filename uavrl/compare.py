@@ -345,7 +345,7 @@ def check_total_time(c: CompareSettings, argv: list[str], limits: Limits) -> flo
     from uavrl.envs.env_settings import EnvSettings
     from uavrl.experiment import build_physics
     from uavrl.objective import search_spec
-    from uavrl.resources import PAIR_TESTS_PER_S, resolution_of
+    from uavrl.resources import resolution_of
 
     jobs = len(c.solvers) * c.seeds
     seconds = 0.0
@@ -353,7 +353,7 @@ def check_total_time(c: CompareSettings, argv: list[str], limits: Limits) -> flo
         cfg = compose("compare", [*argv, f"case={case}"])
         phys = build_physics(cfg)
         res = resolution_of(phys.curve, search_spec(phys, settings(EnvSettings, cfg.env, "env")), phys.energy)
-        seconds += jobs * c.budget * res.pair_tests() / PAIR_TESTS_PER_S
+        seconds += jobs * c.budget * res.least_seconds()
     if seconds > limits.hours * 3600:
         fit = max(1, int(c.budget * limits.hours * 3600 / seconds))
         raise ConfigError(f"the whole comparison ({jobs * len(c.cases)} solver jobs of compare.budget={c.budget} "

@@ -31,6 +31,12 @@ PAIR_TESTS_PER_S = 2e11
 (the native kernel's hierarchy at report resolution does ~8e10; ``make bench``). Time estimates
 divide by it, so they are lower bounds: a refusal on time is certain, never a guess."""
 
+PARTITION_OPS_PER_S = 1e10
+"""Optimistic rate of the channel assignment by proximity (``scenario.assignment=proximity``):
+(partition, UAV pair, sample) scores per second, about 6x the best of
+:func:`uavrl.physics.interference.proximity_labels` on 2 cores (1.4e9 at N = 8, K = 4; 1.7e9 at
+N = 7, K = 3; 3e8 to 4e8 at N = 5, K = 2). Added to the coverage pairs' time, so a lower bound too."""
+
 
 MAX_GIB = 2.0**30
 """The largest memory or disk limit (an exbibyte): a larger number is a typo, not a machine."""
@@ -90,6 +96,9 @@ class Resolution:
     """The stretch of flight the power method samples in s (the longest energy step); 0: unknown."""
     window_follows_tau: bool = False
     """Whether the coverage window is one period of the motion (``steady``), so it scales with ``curve.tau``."""
+    partition_scores: float = 0.0
+    """(partition, UAV pair, sample) scores of the channel assignment by proximity per evaluation
+    (S(N, K) N (N - 1) / 2 T; 0 for static channels or a single partition)."""
 
     def bytes_per_design(self, backend: str) -> float:
         """Peak bytes one design adds to a batched evaluation."""
@@ -110,6 +119,11 @@ class Resolution:
         """(point, UAV, sample) pairs of one evaluation: the work a brute force would do."""
         return float(self.points) * self.uavs * self.samples
 
+    def least_seconds(self) -> float:
+        """A lower bound on one evaluation's time in s: its coverage pairs at :data:`PAIR_TESTS_PER_S`
+        and its proximity scores at :data:`PARTITION_OPS_PER_S`."""
+        return self.pair_tests() / PAIR_TESTS_PER_S + self.partition_scores / PARTITION_OPS_PER_S
+
 
 def resolution_of(curve: object, spec: object, energy: object, params: object = None) -> Resolution:
     """The sizes of one evaluation of ``curve`` at coverage ``spec`` and energy settings ``energy``:
@@ -122,7 +136,19 @@ def resolution_of(curve: object, spec: object, energy: object, params: object = 
     span = float(curve.energy_span(curve.resolve_method(energy.method), params).max())
     power_samples = max(1, int(span / energy.dt))
     return Resolution(grid_points(spec.grid_n), samples, power_samples, curve.scenario.N, curve.dim, window, span,
-                      spec.window == "steady")
+                      spec.window == "steady", partition_scores(curve.scenario, samples))
+
+
+def partition_scores(scenario: object, samples: int) -> float:
+    """(partition, UAV pair, sample) scores the channel assignment by proximity computes per
+    evaluation of ``samples`` coverage samples (0 for static channels or a single partition)."""
+    if getattr(scenario, "assignment", "static") != "proximity":
+        return 0.0
+    from uavrl.physics.interference import partitions
+
+    n = scenario.N
+    count = len(partitions(n, scenario.n_channels))
+    return 0.0 if count <= 1 else float(count) * n * (n - 1) / 2 * samples
 
 
 def grid_points(n: int) -> int:
@@ -437,7 +463,7 @@ class TimeLedger:
 
     evaluations: float = 0.0
     pair_seconds: float = 0.0
-    """Sum of evaluations x their coverage pairs at :data:`PAIR_TESTS_PER_S` (s)."""
+    """Sum of evaluations x their least time, :meth:`Resolution.least_seconds` (s)."""
     parent: TimeLedger | None = field(default=None, repr=False)
     """The ledger open around this one: it sees everything this one records."""
 
@@ -497,13 +523,13 @@ def check_time(evaluations: float, res: Resolution, limits: Limits, what: str,
     matter); returns the lower-bound estimate in s. ``hint`` may be a function of the lower-bound
     seconds per evaluation (to say what would fit)."""
     limit = limits.hours * 3600
-    per = res.pair_tests() / PAIR_TESTS_PER_S
+    per = res.least_seconds()
     if evaluations * per <= limit < evaluations * (per + PLAUSIBLE_OVERHEAD_S):
         per += evaluation_overhead_s()
     seconds = evaluations * per
     ledger = _LEDGER.get()
     if ledger is not None:
-        ledger.add(evaluations, res.pair_tests() / PAIR_TESTS_PER_S)
+        ledger.add(evaluations, res.least_seconds())
     if seconds > limit:
         hint = hint(per) if callable(hint) else hint
         raise ConfigError(f"{what} ({evaluations:.3g} evaluations) takes at least {seconds / 3600:.3g} h on this "
