@@ -277,6 +277,7 @@ def test_a_bad_bench_flag_is_one_line(tmp_path):
     assert files(tmp_path) == set()
 
 
+@pytest.mark.filterwarnings("ignore:No artists with labels:UserWarning")  # Axes.plot is replaced: no line is drawn
 def test_a_path_figure_of_many_uavs_is_bounded(tmp_path, monkeypatch):
     from uavrl import plots
     from uavrl.physics import Scenario, make_curve

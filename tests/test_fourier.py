@@ -286,3 +286,12 @@ def test_nsga2_can_start_around_the_design():
     # spread 0.01 of the box: the std of 39 x 71 draws is 0.01 +- 1.3e-4 (1 sigma); nothing is clipped here
     assert 0.0095 < float(steps.std()) < 0.0105
     assert np.array_equal(first_population(p.space, 40, 0.01, seed=3), x)
+
+
+def test_a_ring_beyond_the_cell_names_its_bound():
+    # curve.ring's upper bound is the cell radius: the message says so, with the value in force
+    with pytest.raises(ConfigError, match=r"^curve.ring=5000 is out of range: allowed >= 0 and <= scenario.rho = 4000 \(m\)$"):
+        make_curve("fourier", Scenario(), ring=5000)
+    with pytest.raises(ConfigError, match=r"^curve.ring=-1 is out of range: allowed >= 0 and <= scenario.rho = 3000 \(m\)$"):
+        make_curve("fourier", Scenario(rho=3000.0), ring=-1)
+    assert make_curve("fourier", Scenario(rho=3000.0), ring=3000).settings["ring"] == 3000.0

@@ -33,14 +33,11 @@ from torch import Tensor
 
 from uavrl.errors import ConfigError
 from uavrl.physics.curves.base import Curve
-from uavrl.physics.scenario import Scenario
+from uavrl.physics.scenario import RIM_RTOL, Scenario
 from uavrl.settings import Settings, setting
 
 ZENG_ZHANG_ACCEL_MAX = 5.0
 """m/s^2: the acceleration limit of Zeng & Zhang (2017)'s numerical examples."""
-
-RIM_RTOL = 1e-9
-"""Relative slack of the cell's rim (a path on the rim, r = rho, is inside)."""
 
 
 @dataclass(frozen=True)

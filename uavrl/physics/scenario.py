@@ -19,6 +19,9 @@ from uavrl.settings import Settings, setting
 
 THRESHOLDS = ("snr", "rate")
 
+RIM_RTOL = 1e-9
+"""Relative slack of the cell's rim: a path on the rim, r = rho, is inside (within rho (1 + RIM_RTOL) m)."""
+
 
 @dataclass(frozen=True)
 class Scenario(Settings):

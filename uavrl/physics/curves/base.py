@@ -35,7 +35,7 @@ from typing import ClassVar
 import torch
 from torch import Tensor
 
-from uavrl.errors import ConfigError, check_choice, check_range
+from uavrl.errors import ConfigError, check_choice, check_range, show
 from uavrl.physics.energy import power_eq8
 from uavrl.physics.scenario import Scenario
 
@@ -211,8 +211,16 @@ class Curve(ABC):
         self.settings: dict[str, float] = {}
         for name, e in extras.items():
             high = getattr(scenario, e.high) if isinstance(e.high, str) else e.high
-            value = check_range(f"curve.{name}", options.get(name, e.default), e.low, high,
-                                integer=e.kind is int)
+            given = options.get(name, e.default)
+            try:
+                value = check_range(f"curve.{name}", given, e.low, high, integer=e.kind is int)
+            except ConfigError as err:
+                if not isinstance(e.high, str) or "out of range" not in str(err):
+                    raise
+                bounds = [f">= {e.low:g}"] if e.low is not None else []
+                unit = f" ({e.unit})" if e.unit else ""
+                raise ConfigError(f"curve.{name}={show(given)} is out of range: allowed "
+                                  f"{' and '.join([*bounds, f'<= scenario.{e.high} = {high:g}'])}{unit}") from None
             self.settings[name] = int(value) if e.kind is int else float(value)
         cls = type(self)
         self.per_uav = check_per_uav(per_uav, cls.own_names if cls.per_uav_groups else ())

@@ -46,13 +46,11 @@ from uavrl.errors import ConfigError
 from uavrl.physics.curves.base import Curve, Extra, Kinematics, Param, Polar, Where, design_prefix, sampled_mean
 from uavrl.physics.curves.registry import register_curve
 from uavrl.physics.energy import power_eq8
+from uavrl.physics.scenario import RIM_RTOL
 
 CHECK_SAMPLES_PER_HARMONIC = 64
 """Samples of one period per harmonic at which :meth:`Fourier.radius_bound` and
 :meth:`Fourier.check_design` read a path (at least 64 per turn of the fastest term)."""
-
-RIM_RTOL = 1e-9
-"""Relative slack of the cell's rim, as in :mod:`uavrl.physics.flight`."""
 
 STOPPED_MPS = 1e-9
 """A sampled speed at or below this (m/s) is a stop: a fixed wing at rest needs infinite power."""
