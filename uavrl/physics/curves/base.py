@@ -66,6 +66,20 @@ class Param:
     """Its position in the group's list."""
 
 
+def range_words(low: float | None, low_open: bool, high: float | None, high_open: bool, high_attr: str | None,
+                unit: str) -> str:
+    """An allowed range in words, e.g. ``>= 0 and <= scenario.rho = 4000 (m)`` (``high_attr``: the
+    scenario attribute the upper bound is, None for a number)."""
+    parts = []
+    if low is not None:
+        parts.append(f"{'>' if low_open else '>='} {low:g}")
+    if high is not None:
+        name = f"scenario.{high_attr} = {high:g}" if high_attr else f"{high:g}"
+        parts.append(f"{'<' if high_open else '<='} {name}")
+    text = " and ".join(parts) or "any finite value"
+    return f"{text} ({unit})" if unit else text
+
+
 @dataclass(frozen=True)
 class Extra:
     """A family setting that is neither a design parameter nor a convention option: a count or a
@@ -212,15 +226,10 @@ class Curve(ABC):
         for name, e in extras.items():
             high = getattr(scenario, e.high) if isinstance(e.high, str) else e.high
             given = options.get(name, e.default)
-            try:
-                value = check_range(f"curve.{name}", given, e.low, high, integer=e.kind is int)
-            except ConfigError as err:
-                if not isinstance(e.high, str) or "out of range" not in str(err):
-                    raise
-                bounds = [f">= {e.low:g}"] if e.low is not None else []
-                unit = f" ({e.unit})" if e.unit else ""
-                raise ConfigError(f"curve.{name}={show(given)} is out of range: allowed "
-                                  f"{' and '.join([*bounds, f'<= scenario.{e.high} = {high:g}'])}{unit}") from None
+            value = check_range(f"curve.{name}", given, integer=e.kind is int)  # a number, an integer where due
+            if (e.low is not None and value < e.low) or (high is not None and value > high):
+                words = range_words(e.low, False, high, False, e.high if isinstance(e.high, str) else None, e.unit)
+                raise ConfigError(f"curve.{name}={show(given)} is out of range: allowed {words}")
             self.settings[name] = int(value) if e.kind is int else float(value)
         cls = type(self)
         self.per_uav = check_per_uav(per_uav, cls.own_names if cls.per_uav_groups else ())
@@ -391,15 +400,7 @@ class Curve(ABC):
     def describe_limit(self, i: int) -> str:
         """The allowed range of parameter ``i`` in words, e.g. ``>= 0 and <= scenario.rho = 4000 (m)``."""
         p = self.params[i]
-        low, low_open, high, high_open = self.limits()[i]
-        parts = []
-        if low is not None:
-            parts.append(f"{'>' if low_open else '>='} {low:g}")
-        if high is not None:
-            name = f"scenario.{p.high} = {high:g}" if isinstance(p.high, str) else f"{high:g}"
-            parts.append(f"{'<' if high_open else '<='} {name}")
-        text = " and ".join(parts) or "any finite value"
-        return f"{text} ({p.unit})" if p.unit else text
+        return range_words(*self.limits()[i], p.high if isinstance(p.high, str) else None, p.unit)
 
     def check_params(self, params: Tensor, where: Where = "", cross: bool = True) -> None:
         """Raise ConfigError naming the first parameter out of its allowed range, then (``cross``)

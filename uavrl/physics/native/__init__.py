@@ -158,13 +158,20 @@ def cpu_flags() -> frozenset[str]:
     return frozenset(cpu_info().get("flags", "").split())
 
 
+def _lacks(isa: str) -> str:
+    """Why this machine cannot run the build for ``isa`` of :data:`ISAS` ("" where it can)."""
+    if platform.machine() != "x86_64" or platform.system() != "Linux":
+        return f"the {isa} build is for x86-64 Linux, not {platform.machine()} {platform.system()}"
+    missing = set(ISAS[isa][1]) - cpu_flags()
+    return f"this CPU lacks {', '.join(sorted(missing))} for the {isa} build" if missing else ""
+
+
 def best_isa() -> str:
     """The widest set of :data:`ISAS` this CPU has: the clone the default build runs here (with
     GCC 12 or later; ``x86-64-v4`` falls back to ``avx2`` with an older GCC)."""
-    if platform.machine() != "x86_64" or platform.system() != "Linux":
+    if _lacks("baseline"):
         return "none (not x86-64 Linux: one build, no clones)"
-    flags = cpu_flags()
-    return next(isa for isa, (_, needs) in ISAS.items() if set(needs) <= flags)
+    return next(isa for isa in ISAS if not _lacks(isa))
 
 
 def library_for(isa: str) -> ctypes.CDLL:
@@ -174,13 +181,9 @@ def library_for(isa: str) -> ctypes.CDLL:
     this CPU lacks the set."""
     if isa not in ISAS:
         raise ValueError(f"isa must be one of {sorted(ISAS)}, got {isa!r}")
-    attribute, needs = ISAS[isa]
-    if platform.machine() != "x86_64" or platform.system() != "Linux":
-        raise NativeUnavailable(f"the {isa} build is for x86-64 Linux, not {platform.machine()} {platform.system()}")
-    missing = set(needs) - cpu_flags()
-    if missing:
-        raise NativeUnavailable(f"this CPU lacks {', '.join(sorted(missing))} for the {isa} build")
-    return _load((f"-DUAVRL_ONE_TARGET={attribute}",))
+    if reason := _lacks(isa):
+        raise NativeUnavailable(reason)
+    return _load((f"-DUAVRL_ONE_TARGET={ISAS[isa][0]}",))
 
 
 def _load(defines: tuple[str, ...] = ()) -> ctypes.CDLL:
