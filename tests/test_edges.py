@@ -336,25 +336,35 @@ def test_a_sweep_interrupted_while_it_validates_says_nothing_was_written(tmp_pat
     assert not (tmp_path / "s").exists()
 
 
-@pytest.mark.parametrize("delay_s", [0.2, 1.0])
-def test_an_interrupt_while_starting_is_one_line(tmp_path, delay_s):
+@pytest.mark.parametrize("fraction", [0.15, 0.6])
+def test_an_interrupt_while_starting_is_one_line(tmp_path, fraction):
     """Ctrl-C while the entry point is still importing (torch, Hydra): one line, exit 130, nothing
-    written (not a KeyboardInterrupt traceback from inside an import)."""
+    written (not a KeyboardInterrupt traceback from inside an import). The signal is sent at a
+    fraction of the time this machine takes to reach validation (a fixed delay is past start-up
+    on a fast machine: 1 s already was)."""
     import signal
     import subprocess
     import time
 
-    from test_faults import ENV
+    from test_faults import ENV, start
 
-    proc = subprocess.Popen([sys.executable, "-m", "uavrl.evaluate", f"hydra.run.dir={tmp_path / 'r'}"], cwd=tmp_path,
+    side, work = tmp_path / "probe", tmp_path / "work"
+    side.mkdir()
+    work.mkdir()
+    t0 = time.monotonic()
+    probe, _ = start("evaluate", f"hydra.run.dir={side / 'r'}", cwd=side, pause="validated", tmp=side)
+    startup = time.monotonic() - t0
+    probe.kill()
+    probe.communicate()
+    proc = subprocess.Popen([sys.executable, "-m", "uavrl.evaluate", f"hydra.run.dir={work / 'r'}"], cwd=work,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
-    time.sleep(delay_s)
+    time.sleep(fraction * startup)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err[-3000:]
     lines = err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("uavrl.evaluate: interrupted by signal 2"), err[-3000:]
-    assert files(tmp_path) == set()
+    assert len(lines) == 1 and lines[0].startswith("uavrl.evaluate: interrupted by signal 2 while starting"), err[-3000:]
+    assert files(work) == set()
 
 
 def test_an_evaluation_resumes_with_what_the_readme_says_it_may_change(tmp_path):
