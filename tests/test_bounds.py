@@ -9,7 +9,7 @@ import pytest
 from scipy.optimize import minimize_scalar
 
 from uavrl.physics import Scenario
-from uavrl.physics.bounds import COVERING_RATIO, covering_bound, covering_ratio, floor_gap
+from uavrl.physics.bounds import COVER_RTOL, COVERING_RATIO, covering_bound, covering_ratio, floor_gap
 
 
 def test_known_covering_radii():
@@ -50,6 +50,23 @@ def test_bound_switches_exactly_at_the_covering_radius():
     # many UAVs: only the area bound can certify
     assert covering_bound(Scenario(N=20, rho=R * math.sqrt(20) * 1.01))["static_cover"] == "impossible"
     assert covering_bound(Scenario(N=20, rho=R * 2.0))["static_cover"] == "unknown"
+
+
+@pytest.mark.parametrize("n", [3, 4, 7])
+def test_a_cell_exactly_at_the_covering_radius_is_not_called_impossible(n):
+    """rho = R / r_N puts R / rho exactly at r_N (N = 4: it computes as 0.7071067811865475, one ulp
+    below the table's 0.7071067811865476): N disks of radius r_N do cover the cell, so it must not be
+    certified impossible, nor (within the rounding margin COVER_RTOL) claimed possible. Guards
+    ``ratio < low`` turned into ``ratio <= low`` and a comparison that rests on the last bit."""
+    R = Scenario(N=n).coverage_radius
+    r_n = COVERING_RATIO[n][0]
+    at = covering_bound(Scenario(N=n, rho=R / r_n))
+    assert at["static_cover"] == "unknown" and not at["tmax_zero_impossible"], at["coverage_radius_ratio"]
+    # beyond the margin either way the bound decides (relative 1e-9 >> COVER_RTOL = 1e-12)
+    assert covering_bound(Scenario(N=n, rho=R / (r_n * (1 - 1e-9))))["static_cover"] == "impossible"
+    assert covering_bound(Scenario(N=n, rho=R / (r_n * (1 + 1e-9))))["static_cover"] == "possible"
+    # the cell built is at r_N to rounding, well inside the margin
+    assert at["coverage_radius_ratio"] == pytest.approx(r_n, rel=0.01 * COVER_RTOL)
 
 
 def test_floor_gap_against_an_independent_floor():

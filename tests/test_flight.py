@@ -55,6 +55,22 @@ def test_time_outside_counts_the_samples_over_a_limit():
     assert env["time_outside_s"].item() == pytest.approx(50.0, rel=1e-9)
 
 
+def test_a_fast_gentle_ring_is_outside_on_speed_alone():
+    """An oval a = b = 3900 m, tau = 200 s: v = 2 pi 3900 / 200 = 122.5 m/s > v_max = 100 m/s, while
+    a_n = v^2 / r = 3.85 m/s^2 gives n = 1.074 <= 1.1227 and the ring stays in the cell: every second
+    is outside, on the top speed alone. Guards the top speed never compared (``speed > v_max``
+    dropped from the envelope's test)."""
+    curve, p = circle(3900.0, 200.0)
+    env = flight_envelope(curve, p, FlightSpec(dt=0.5))
+    v = 2 * math.pi * 3900.0 / 200.0
+    assert env["speed_max_mps"].item() == pytest.approx(v, rel=1e-9)
+    assert env["load_factor_max"].item() < FlightSpec().load_max and env["radius_max_m"].item() <= 4000.0
+    assert env["time_outside_s"].item() == pytest.approx(200.0, rel=1e-12)
+    assert not bool(env["within"][0])
+    # the same ring with v_max = 130 m/s: inside throughout
+    assert flight_envelope(curve, p, FlightSpec(v_max=130.0, dt=0.5))["time_outside_s"].item() == 0.0
+
+
 def test_a_period_that_is_no_whole_number_of_steps_counts_its_last_part():
     # 7 s at dt 2 s: samples at 1, 3, 5 (2 s each) and 7 - 6 = 1 s for the last: 7 s in all
     curve, p = circle(100.0, 7.0)  # v = 89.8 m/s, a_n = 80.6 m/s^2: over the load limit all along

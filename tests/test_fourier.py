@@ -106,6 +106,28 @@ def test_the_power_is_the_mean_over_the_uavs_of_their_own_paths():
     assert max(each) - min(each) > 10.0  # the radii matter: the mean is no accident
 
 
+def test_the_radius_bound_holds_where_the_farthest_point_lies_between_samples():
+    """An off-centre circle, centre (3000, 0) m and radius 200 m (K = 1, 64 check samples a period),
+    phased so that its farthest point (3200 m from the cell's centre) falls midway between two check
+    samples: the samples alone read 3199.774 m, so the between-samples margin h^2 max|f''| / 8 (with
+    max|f''| <= 2 (Vb^2 + Qb Ab)) must carry the bound over 3200 m (it reads 3200.154 m). Guards that
+    margin halved (``/ 4.0`` -> ``/ 8.0`` gives 3199.964 m: 'certified' below the true largest radius)."""
+    c = make_curve("fourier", Scenario(), harmonics=1)
+    phi = -math.pi / 64  # half a check step behind: the peak at w t = pi / 64
+    cx, r = 3000.0, 200.0
+    d = torch.zeros(1, c.dim, dtype=F64)
+    for i in range(c.scenario.N):  # every UAV on the same circle: x = cx + r cos(w t + phi), y = r sin(w t + phi)
+        d[0, i * c.block: (i + 1) * c.block] = torch.tensor(
+            [cx, 0.0, r * math.cos(phi), -r * math.sin(phi), r * math.sin(phi), r * math.cos(phi)], dtype=F64)
+    d[0, -1] = 1000.0
+    t = torch.linspace(0.0, 1000.0, 200_001, dtype=F64)
+    dense = torch.sqrt((c.positions(d, t) ** 2).sum(-1)).amax(-1)[0]
+    assert torch.allclose(dense, torch.full_like(dense, cx + r), rtol=1e-9)  # the path is the circle meant
+    bound = c.radius_bound(d)[0]
+    assert bool((bound >= cx + r).all()), bound
+    assert bool((bound <= (cx + r) * 1.001).all())  # and tight: the margin is of order h^2, not a guess
+
+
 def test_the_radius_bound_certifies_and_projection_keeps_every_uav_over_the_cell():
     """radius_bound >= the largest radius on 20 000 samples of the period, within 2 % of it; a
     design far outside is scaled in (bound <= rho, the path's shape kept: positions scale by one

@@ -261,6 +261,32 @@ def test_the_time_estimate_counts_the_channel_assignment_by_proximity(monkeypatc
         check_time(1000, near, Limits(hours=hours), "w", "h")
 
 
+def test_the_memory_estimate_counts_bytes_not_elements():
+    """One design's estimate is at least the bytes of the coverage positions the evaluation really
+    holds ((N, T, 2) float64, measured on a tensor the curve returns), and a resolution whose positions
+    alone exceed limits.memory_gib is refused before anything is allocated. Guards the positions
+    counted in elements instead of bytes (``8 * n * t * 8`` -> ``8 * n * t``: 8x too small, so a
+    request the machine cannot hold passes and the out-of-memory killer ends the run)."""
+    import torch
+
+    from uavrl.physics import CoverageSpec, EnergySpec, Scenario, make_curve
+    from uavrl.resources import GIB, Limits, check_evaluation, resolution_of
+
+    curve = make_curve("spiral", Scenario())
+    res = resolution_of(curve, CoverageSpec(grid_n=5, dt=0.01), EnergySpec(dt=50.0))  # 1e5 samples, few points
+    t = torch.arange(res.samples, dtype=torch.float64) * 0.01
+    pos = curve.positions(curve.default_design(), t)
+    assert pos.shape[-2] == res.samples == 100_000
+    held = pos.numel() * pos.element_size()  # 8e6 bytes for one design
+    assert res.bytes_per_design("native") >= held
+    # 1e9 samples: the positions alone are 80 GB; a 40 GiB limit must refuse without computing them
+    huge = resolution_of(curve, CoverageSpec(grid_n=5, dt=1e-6), EnergySpec(dt=50.0))
+    assert huge.samples == 10**9
+    with pytest.raises(ConfigError, match="limits.memory_gib"):
+        check_evaluation(huge, Limits(memory_gib=16 * huge.uavs * huge.samples / GIB / 2), "native",
+                         {"coverage.dt": 1e-6, "coverage.grid_n": 5})
+
+
 COARSE = ("env.grid_n=3", "env.dt=200")  # 19 grid points, 5 samples: ~1e-9 s of coverage pairs per evaluation
 
 

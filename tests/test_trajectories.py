@@ -19,19 +19,24 @@ SCHEDULES = ["delay", "rotate", "both"]
 TRAVERSES = ["continuous", "jump"]
 
 
-def test_spiral_first_leg_is_eq2(scenario):
-    # UAV i on its first outbound leg: s = ((t - T_i)/tau)^(1/(2k)), position rho s^k e(zeta s + theta_i).
+@pytest.mark.parametrize("tau", [TAU, 400.0])
+def test_spiral_first_leg_is_eq2(scenario, tau):
+    """UAV i on its first outbound leg: s = ((t - T_i)/tau)^(1/(2k)), position rho s^k e(zeta s + theta_i),
+    with T_i = i tau/(N+1) of the design's own tau (the column after k, zeta). Guards the start offsets
+    taken from the default tau instead of each design's (spiral.offsets): at tau = 400 s they would
+    start UAV i at i 1000/(N+1) s, hundreds of metres off."""
     s = scenario
     sp = make_curve("spiral", s)
     k, zeta = 0.77, 13.4163
     i = torch.arange(1, s.N + 1, dtype=F64)
-    T_i, theta = i * TAU / (s.N + 1), 2 * math.pi * (i - 1) / s.N
+    T_i, theta = i * tau / (s.N + 1), 2 * math.pi * (i - 1) / s.N
     frac = torch.linspace(0.0, 1.0, 17, dtype=F64)[:-1]
+    design = torch.tensor([[k, zeta, tau]], dtype=F64)
     for n in range(s.N):
-        t = T_i[n] + frac * TAU
-        ss = ((t - T_i[n]) / TAU) ** (1 / (2 * k))
+        t = T_i[n] + frac * tau
+        ss = ((t - T_i[n]) / tau) ** (1 / (2 * k))
         want = torch.stack((s.rho * ss**k * torch.cos(zeta * ss + theta[n]), s.rho * ss**k * torch.sin(zeta * ss + theta[n])), -1)
-        got = sp.positions(torch.tensor([[k, zeta]], dtype=F64), t)[0, n]
+        got = sp.positions(design, t)[0, n]
         assert torch.allclose(got, want, atol=1e-9)
 
 

@@ -32,6 +32,14 @@ COVERING_RATIO: dict[int, tuple[float, float]] = {
 that cover a disk: exact values for N = 1..4 and 7, six-digit brackets for N = 5, 6."""
 
 
+COVER_RTOL = 1e-12
+"""Relative margin by which R / rho must miss a covering radius before a bound claims anything: the
+ratio is computed through a square root and two divisions (a few ulps, about 1e-15 relative), so a cell
+built to sit exactly at r_N (rho = R / r_N) may read a bit below or above it. Claims are made only
+past this margin, in the safe direction ("impossible" needs R / rho < r_N (1 - COVER_RTOL), "possible"
+R / rho >= r_N (1 + COVER_RTOL)); within it the status is "unknown". 1e-12 of a 4 km cell is 4 nm."""
+
+
 def covering_ratio(n: int) -> tuple[float, float | None]:
     """(lower, upper) bounds on r_N for ``n`` >= 1 UAVs: :data:`COVERING_RATIO` where known, else
     the area bound 1/sqrt(n) below and no upper bound (None)."""
@@ -51,11 +59,11 @@ def covering_bound(scenario: Scenario) -> dict[str, Any]:
     "statement"}``."""
     n, ratio = scenario.N, scenario.coverage_radius / scenario.rho
     low, high = covering_ratio(n)
-    if ratio < low:
+    if ratio < low * (1.0 - COVER_RTOL):
         status = "impossible"
         text = (f"{n} disks of radius R = {scenario.coverage_radius:.0f} m ({ratio:.4f} rho) cannot cover the "
                 f"cell (they need >= {low:.6f} rho): no design of any family reaches worst T_max = 0 over the cell")
-    elif high is not None and ratio >= high:
+    elif high is not None and ratio >= high * (1.0 + COVER_RTOL):
         status = "possible"
         text = (f"{n} disks of radius R = {scenario.coverage_radius:.0f} m ({ratio:.4f} rho) can cover the cell "
                 f"(they need {high:.6f} rho): the static bound does not exclude worst T_max = 0")
