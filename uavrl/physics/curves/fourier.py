@@ -142,6 +142,53 @@ class Fourier(Curve):
     def local_polar(self, params: Tensor, tl: Tensor, derivatives: bool = False) -> Polar:
         raise NotImplementedError("curve=fourier has no common path: each UAV's is its own (Fourier.state)")
 
+    # ---- formations: UAVs circling the centre ---------------------------------------------------
+    def circling_design(self, xy: Tensor, harmonic: Tensor | Sequence[int] | int = 1,
+                        sign: Tensor | Sequence[int] | int = 1, tau: float | None = None) -> Tensor:
+        """(1, D): UAV i circling the cell's centre through its position ``xy[i]`` (m) at t = 0,
+        ``harmonic[i]`` laps per period tau (s; None: the family's default), anticlockwise where
+        ``sign[i]`` is +1, clockwise where -1: Q_i(t) = Rot(sign m w t) xy_i, i.e. the cosine term
+        A = xy_i and the sine term B = sign J xy_i (J: a quarter turn) at harmonic m."""
+        n, k = self.scenario.N, int(self.harmonics)
+        xy = torch.as_tensor(xy, dtype=torch.float64).reshape(n, 2)
+        m = torch.as_tensor(harmonic, dtype=torch.long).expand(n)
+        sg = torch.as_tensor(sign, dtype=torch.float64).expand(n)
+        if bool(((m < 1) | (m > k)).any()) or not bool((sg.abs() == 1).all()):
+            raise ConfigError(f"circling_design: harmonics {m.tolist()} must lie in 1..curve.harmonics = {k} and "
+                              f"signs {sg.tolist()} be +1 or -1")
+        d = torch.zeros(1, self.dim, dtype=torch.float64)
+        for i in range(n):
+            x, y, h, s_ = float(xy[i, 0]), float(xy[i, 1]), int(m[i]), float(sg[i])
+            at = i * self.block + 2 + 4 * (h - 1)  # ax, bx, ay, by of harmonic h
+            d[0, at: at + 4] = torch.tensor([x, -s_ * y, y, s_ * x], dtype=torch.float64)
+        d[0, -1] = float(self.params[-1].default if tau is None else tau)
+        return d
+
+    def circling(self, params: Tensor) -> tuple[Tensor, Tensor, Tensor] | None:
+        """For one design (1, D) whose every UAV circles the cell's centre (centre 0, one harmonic m_i
+        with B = +-J A): positions at t = 0 (N, 2) in m, harmonics (N,) and signs (N,); else None.
+        Terms are compared to 1e-12 of the path's size (float64 rounding of designs given in m)."""
+        params = self.complete(params).reshape(-1, self.dim)
+        if params.shape[0] != 1:
+            raise ValueError("circling reads one design")
+        centre, a, b = self.terms(params)
+        centre, a, b = centre[0], a[0], b[0]  # (N, 2), (N, K, 2)
+        size = torch.sqrt((a**2).sum(-1) + (b**2).sum(-1))  # (N, K)
+        tol = 1e-12 * float(size.max().clamp_min(1.0))
+        if float(centre.abs().max()) > tol:
+            return None
+        on = size > tol
+        if not bool((on.sum(-1) == 1).all()):
+            return None
+        m = on.to(torch.long).argmax(-1)
+        rows = torch.arange(len(m))
+        am, bm = a[rows, m], b[rows, m]  # (N, 2)
+        turn = torch.stack((-am[:, 1], am[:, 0]), -1)  # J A
+        plus, minus = (bm - turn).abs().amax(-1) <= tol, (bm + turn).abs().amax(-1) <= tol
+        if not bool((plus | minus).all()):
+            return None
+        return am.clone(), m + 1, torch.where(plus, 1.0, -1.0).to(torch.float64)
+
     # ---- staying over the cell ----------------------------------------------------------------
     def _samples(self, params: Tensor) -> tuple[Tensor, Tensor]:
         """(B, M) sample times over one period (s) and the step (B, 1) between them."""

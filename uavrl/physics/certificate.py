@@ -1,0 +1,224 @@
+"""A grid-free certificate of worst T_max = 0: every point of the cell covered at every instant.
+
+The maps read coverage on a finite grid; an instant's uncovered point can fall between grid points.
+For two kinds of motion the continuum question has an exact answer without any grid:
+
+* **A rigidly rotating formation** (every UAV circles the cell's centre with one angular velocity,
+  each on its own radius): the UAVs' ground disks of the coverage radius R turn together about the
+  centre, and so does the cell. The cell is covered at every instant iff it is covered at one, i.e.
+  iff the covering radius of the UAVs' positions over the cell, max over points p of the cell of the
+  distance from p to the nearest UAV, is at most R (:func:`covering_radius`, :func:`static_cover`).
+  The maximum of that distance over a disk is attained at a Voronoi vertex inside the cell, at a
+  point where a Voronoi edge (a bisector) meets the rim, or at the rim point farthest from one UAV
+  (inside that UAV's cell a distance to one point is largest on the boundary, and on the rim at the
+  antipode of the UAV's direction), so evaluating it at those finitely many candidates gives its
+  exact maximum: each candidate is a point of the cell (no overestimate) and the maximiser is one of
+  them (no underestimate).
+* **Concentric rings** of equally spaced UAVs, each ring rotating at its own speed and direction:
+  the n UAVs of a ring at radius r cover, at every rotation angle, exactly the ground points at
+  distances s from the centre with s^2 + r^2 - 2 s r cos(pi/n) <= R^2 (the worst point of the circle
+  of radius s lies midway between two UAVs), a band [s_lo, s_hi] (:func:`ring_band`). If the bands
+  of the rings cover [0, rho], every point is covered at every instant whatever the rings' phases
+  and speeds (:func:`rings_cover`). This is sufficient, not necessary: rings whose gaps never line
+  up may cover more than their bands.
+
+Rounding: a certificate is claimed only with a slack of at least :data:`CERT_MARGIN_M` (the
+covering radius, or the largest gap between bands, computed in float64 from metres of order
+rho, is exact to about 1e-9 m for well-spread UAVs; a near-collinear triple's Voronoi vertex is less
+accurate, and the millimetre margin keeps that on the safe side).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from itertools import combinations
+
+import numpy as np
+
+CERT_MARGIN_M = 1e-3
+"""Least slack in m (R less the covering radius, or the narrowest overlap of the rings' bands) for
+which a cover is certified; closer calls are reported as not certified."""
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """Whether every point of the cell is within R of some UAV at every instant (``covered``), and by
+    how much: ``slack_m`` = R less the least radius that would still cover (negative: the cover
+    fails by that much), ``witness`` the point of the cell (m) farthest from the cover at t = 0, and
+    for rings the radial ``bands`` (m) each ring covers at every instant."""
+
+    covered: bool
+    slack_m: float
+    needed_radius_m: float
+    witness: tuple[float, float]
+    kind: str
+    bands: tuple[tuple[float, float], ...] = ()
+
+    def to_json(self) -> dict[str, object]:
+        return {"status": "certified_feasible" if self.covered else "not_certified", "kind": self.kind,
+                "slack_m": self.slack_m, "needed_radius_m": self.needed_radius_m,
+                "witness_m": list(self.witness), "bands_m": [list(b) for b in self.bands]}
+
+
+def _nearest(points: np.ndarray, centres: np.ndarray) -> np.ndarray:
+    """Distance in m from each of ``points`` (P, 2) to the nearest of ``centres`` (N, 2)."""
+    d = np.sqrt(((points[:, None, :] - centres[None, :, :]) ** 2).sum(-1))
+    return d.min(-1)
+
+
+def _candidates(centres: np.ndarray, rho: float) -> np.ndarray:
+    """Points of the closed cell (radius ``rho`` m) among which the farthest from ``centres`` lies:
+    circumcentres of every triple, the rim's crossings of every pair's bisector, the rim's farthest
+    point from every centre, and the centre's own rim point where a UAV sits at the centre."""
+    pts: list[np.ndarray] = []
+    c = np.asarray(centres, dtype=np.float64)
+    n = len(c)
+    # the rim point farthest from each UAV (any rim point for a UAV at the centre)
+    norm = np.hypot(c[:, 0], c[:, 1])
+    safe = np.where(norm > 0, norm, 1.0)
+    far = np.where((norm > 0)[:, None], -rho * c / safe[:, None], np.array([[rho, 0.0]]))
+    pts.append(far)
+    if n >= 2:
+        i, j = np.array(list(combinations(range(n), 2))).T
+        a, b = c[i], c[j]
+        mid, d = 0.5 * (a + b), b - a
+        dn = np.hypot(d[:, 0], d[:, 1])
+        ok = dn > 0
+        u = np.stack((-d[:, 1], d[:, 0]), -1) / np.where(ok, dn, 1.0)[:, None]  # unit direction of the bisector
+        # mid + t u on the rim: t^2 + 2 t (mid.u) + |mid|^2 - rho^2 = 0
+        p = (mid * u).sum(-1)
+        q = (mid**2).sum(-1) - rho**2
+        disc = p * p - q
+        ok &= disc >= 0
+        root = np.sqrt(np.where(ok, disc, 0.0))
+        for t in (-p + root, -p - root):
+            pts.append((mid + t[:, None] * u)[ok])
+    if n >= 3:
+        tri = np.array(list(combinations(range(n), 3)))
+        a, b, e = c[tri[:, 0]], c[tri[:, 1]], c[tri[:, 2]]
+        ba, ea = b - a, e - a
+        den = 2.0 * (ba[:, 0] * ea[:, 1] - ba[:, 1] * ea[:, 0])
+        ok = den != 0
+        den = np.where(ok, den, 1.0)
+        b2, e2 = (ba**2).sum(-1), (ea**2).sum(-1)
+        ux = (ea[:, 1] * b2 - ba[:, 1] * e2) / den
+        uy = (ba[:, 0] * e2 - ea[:, 0] * b2) / den
+        pts.append((a + np.stack((ux, uy), -1))[ok])
+    allp = np.concatenate(pts)
+    norm = np.hypot(allp[:, 0], allp[:, 1])
+    keep = norm <= rho * (1.0 + 1e-9)  # rim points computed a few ulps outside are rim points
+    allp, norm = allp[keep], norm[keep]
+    return np.where((norm > rho)[:, None], allp * (rho / np.maximum(norm, rho))[:, None], allp)
+
+
+def covering_radius(centres: np.ndarray, rho: float) -> tuple[float, tuple[float, float]]:
+    """The least R in m such that disks of radius R about ``centres`` (N, 2) (m) cover the disk of
+    radius ``rho`` (m) about the origin, and the point of that disk farthest from every centre."""
+    c = np.asarray(centres, dtype=np.float64).reshape(-1, 2)
+    if len(c) == 0:
+        raise ValueError("covering_radius needs at least one centre")
+    cand = _candidates(c, rho)
+    dist = _nearest(cand, c)
+    k = int(np.argmax(dist))
+    return float(dist[k]), (float(cand[k, 0]), float(cand[k, 1]))
+
+
+def static_cover(centres: np.ndarray, radius: float, rho: float) -> Certificate:
+    """Certificate for a rigidly rotating formation whose UAVs are at ``centres`` (N, 2) m at one
+    instant, with coverage radius ``radius`` (m) over a cell of radius ``rho`` (m)."""
+    need, witness = covering_radius(centres, rho)
+    slack = radius - need
+    return Certificate(slack >= CERT_MARGIN_M, slack, need, witness, "rigid rotation")
+
+
+def ring_band(count: int, ring_radius: float, radius: float) -> tuple[float, float] | None:
+    """Radial band [s_lo, s_hi] (m) that ``count`` equally spaced UAVs on a ring of radius
+    ``ring_radius`` (m) cover at every rotation angle with coverage radius ``radius`` (m): the roots
+    of s^2 - 2 s r cos(pi/n) + r^2 - R^2 = 0, s_lo possibly negative (the band then reaches the
+    centre, s >= 0 being what lies on the ground); None where the ring covers no whole circle."""
+    if count < 1:
+        raise ValueError(f"a ring needs at least one UAV, got {count}")
+    r, R = float(ring_radius), float(radius)
+    cos = math.cos(math.pi / count)
+    disc = R * R - r * r * (1.0 - cos * cos)
+    if disc < 0 or r * cos + math.sqrt(disc) < 0:
+        return None
+    return r * cos - math.sqrt(disc), r * cos + math.sqrt(disc)
+
+
+def _depth(s: float, bands: list[tuple[float, float]]) -> float:
+    """How far in m the radius ``s`` lies inside the best of ``bands`` (negative: outside all)."""
+    return max((min(s - lo, hi - s) for lo, hi in bands), default=-math.inf)
+
+
+def rings_cover(rings: list[tuple[int, float]], radius: float, rho: float) -> Certificate:
+    """Certificate for concentric rings ``[(count, ring radius m), ...]``, each rotating at any speed
+    and direction: the union of :func:`ring_band` over the rings against [0, rho] (m).
+
+    The slack is min over s in [0, rho] of the depth of s inside its best band, max_j min(s - lo_j,
+    hi_j - s): every band could lose that much at both ends and the union would still cover
+    (negative: some radius lies that far outside every band). The depth is a maximum of tents, so its
+    minimum over [0, rho] is at 0, rho or where a rising side meets a falling one, s = (lo_a + hi_b)/2:
+    evaluated there it is exact. The witness is (s, 0) for the radius s where the depth is least."""
+    bands = [b for b in (ring_band(n, r, radius) for n, r in rings) if b is not None]
+    cand = [0.0, float(rho)] + [0.5 * (lo + hi) for lo, _ in bands for _, hi in bands]
+    cand = [c for c in cand if 0.0 <= c <= rho]
+    depth = [_depth(c, bands) for c in cand]
+    k = int(np.argmin(depth))
+    slack = float(depth[k]) if bands else -math.inf
+    return Certificate(slack >= CERT_MARGIN_M, slack, math.nan, (float(cand[k]), 0.0), "rings",
+                       tuple((float(a), float(b)) for a, b in bands))
+
+
+RING_RTOL = 1e-9
+"""Relative tolerance in radius and spacing by which UAVs of one speed are read as one regular ring."""
+
+
+def _regular_rings(xy: np.ndarray) -> list[tuple[int, float]] | None:
+    """The UAVs at ``xy`` (n, 2) m split by radius into rings; each must be equally spaced in angle
+    (its angles a rotation of 2 pi j / n_ring), else None."""
+    r = np.hypot(xy[:, 0], xy[:, 1])
+    order = np.argsort(r)
+    rings: list[tuple[int, float]] = []
+    start = 0
+    while start < len(order):
+        stop = start + 1
+        while stop < len(order) and r[order[stop]] - r[order[start]] <= RING_RTOL * max(r[order[start]], 1.0):
+            stop += 1
+        members = order[start:stop]
+        n, radius = len(members), float(r[members].mean())
+        ang = np.sort(np.mod(np.arctan2(xy[members, 1], xy[members, 0]), 2 * math.pi))
+        steps = np.diff(np.concatenate((ang, ang[:1] + 2 * math.pi)))
+        if n > 1 and np.abs(steps - 2 * math.pi / n).max() > RING_RTOL * 2 * math.pi:
+            return None
+        rings.append((n, radius))
+        start = stop
+    return rings
+
+
+def certify(curve: object, params: object) -> Certificate | None:
+    """The grid-free certificate of one design (1, D) of ``curve``, where one applies: orthogonal
+    channels (coverage iff the nearest UAV is within R) and every UAV circling the cell's centre
+    (a family's ``circling``). One speed and direction for all: :func:`static_cover` (exact).
+    Several: each speed's UAVs must form regular rings, then :func:`rings_cover` (sufficient).
+    None where neither applies."""
+    scenario = curve.scenario  # type: ignore[attr-defined]
+    circling = getattr(curve, "circling", None)
+    if circling is None or scenario.reuse:
+        return None
+    got = circling(params)
+    if got is None:
+        return None
+    xy, harmonic, sign = (x.numpy() for x in got)
+    R, rho = scenario.coverage_radius, scenario.rho
+    speeds = {(int(m), float(s)) for m, s in zip(harmonic, sign)}
+    if len(speeds) == 1:
+        return static_cover(xy, R, rho)
+    rings: list[tuple[int, float]] = []
+    for m, s in speeds:
+        group = _regular_rings(xy[(harmonic == m) & (sign == s)])
+        if group is None:
+            return None
+        rings += group
+    return rings_cover(rings, R, rho)
