@@ -198,6 +198,10 @@ def test_rings_at_their_own_speeds_are_certified_only_when_their_bands_cover_the
     assert (tmax_at(curve, design, np.concatenate((grid.numpy(), off)), R, dt=0.5) == 0).all()
     apart = rings_cover([(1, 2500.0), (6, 3900.0)], R, RHO)  # bands [0, 624] and [936, ...] m
     assert not apart.covered and apart.slack_m < -CERT_MARGIN_M
+    # one UAV circling at 100 m covers [0, R - 100]: the slack is R - 100 - rho, certified past the margin only
+    for spare, covered in ((-0.5, False), (0.5, False), (2.0, True)):
+        one = rings_cover([(1, 100.0)], RHO + 100.0 + spare * CERT_MARGIN_M, RHO)
+        assert one.covered == covered and one.slack_m == pytest.approx(spare * CERT_MARGIN_M, abs=1e-9)
 
 
 def test_only_circling_designs_on_own_channels_get_a_certificate():
