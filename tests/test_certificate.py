@@ -217,3 +217,26 @@ def test_only_circling_designs_on_own_channels_get_a_certificate():
     assert certify(*uneven) is None  # three and two of one radius at two speeds: no regular rings
     shared, d = formation(5, regular(5, 2500.0), channels=(0, 0, 1, 1, 2))
     assert certify(shared, d) is None
+
+
+def test_every_design_summary_states_its_certificate():
+    """The docs' example (docs/physics.md): Table 1, five UAVs on one ring of 2200 m with tau = 460 s
+    (curve=fourier, K = 1): certified with covering radius 2569.30 m (the rim point midway between two
+    UAVs: sqrt(rho^2 + r^2 - 2 rho r cos 36 deg)), slack R - 2569.30 = 555.18 m, 99.97 W; a spiral
+    design has no certificate (null)."""
+    from uavrl.physics import CoverageSpec, evaluate_designs
+
+    curve, design = formation(5, regular(5, 2200.0))
+    design[0, -1] = 460.0
+    ev = evaluate_designs(curve, design, spec=CoverageSpec(grid_n=21, dt=1.0))
+    row = ev.summary(0)
+    cert = row["cover_certificate"]
+    rim = math.sqrt(RHO**2 + 2200.0**2 - 2 * RHO * 2200.0 * math.cos(math.pi / 5))
+    assert cert["status"] == "certified_feasible" and cert["kind"] == "rigid rotation"
+    assert cert["needed_radius_m"] == pytest.approx(rim, rel=1e-12) == pytest.approx(2569.30, abs=0.005)
+    assert cert["slack_m"] == pytest.approx(row["coverage_radius_m"] - rim, rel=1e-12)
+    assert round(cert["slack_m"], 1) == 555.2 and round(row["avg_power_w"], 2) == 99.97
+    assert row["tmax_worst_s"] == 0.0 and row["flight"]["within_limits"]
+    spiral = make_curve("spiral", Scenario())
+    assert evaluate_designs(spiral, spiral.default_design(), spec=CoverageSpec(grid_n=11, dt=5.0)).summary(0)[
+        "cover_certificate"] is None

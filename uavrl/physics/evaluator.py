@@ -17,6 +17,7 @@ from torch import Tensor
 
 from uavrl.errors import ConfigError
 from uavrl.physics.bounds import covering_bound, floor_gap
+from uavrl.physics.certificate import certify
 from uavrl.physics.coverage import (
     CoverageResult,
     CoverageSpec,
@@ -103,7 +104,8 @@ class Evaluation:
     def summary(self, i: int) -> dict[str, Any]:
         """The JSON-ready summary of design ``i``: its numbers, their gap to the level-flight floor
         (``gap_to_floor_w``, ``gap_to_floor_pct``), the static covering bound of the scenario
-        (:func:`uavrl.physics.bounds.covering_bound`) and its flight envelope against ``flight.*``
+        (:func:`uavrl.physics.bounds.covering_bound`), its grid-free certificate of T_max = 0 where one
+        applies (``cover_certificate``, :meth:`certificate`) and its flight envelope against ``flight.*``
         (``flight``: :func:`uavrl.physics.flight.envelope_summary`)."""
         s = self.curve.scenario
         return {
@@ -119,9 +121,17 @@ class Evaluation:
             **floor_gap(float(self.avg_power_w[i]), s),
             "below_level_flight_floor": bool(self.below_floor()[i]),
             "covering_bound": covering_bound(s),
+            "cover_certificate": self.certificate(i),
             "flight": self.flight_summary(i),
             "conventions": self.conventions(),
         }
+
+    def certificate(self, i: int) -> dict[str, Any] | None:
+        """Design ``i``'s grid-free certificate of worst T_max = 0 over the continuum cell
+        (:func:`uavrl.physics.certificate.certify`: UAVs circling the centre on own channels), or None
+        where none applies."""
+        cert = certify(self.curve, self.params[i : i + 1])
+        return None if cert is None else cert.to_json()
 
     def below_floor(self) -> Tensor:
         """(B,) bool: designs whose average power is below the level-flight floor (an open reading)."""
