@@ -1,0 +1,400 @@
+"""Formations: N UAVs circling the cell's centre, built to cover it at every instant at least power.
+
+A *rigid rotation* places N UAVs at a static cover of the cell and turns it about the centre with one
+angular velocity w: UAV i flies the circle of its radius r_i at speed v_i = w r_i, and the cell is
+covered at every instant iff it is covered at t = 0 (:func:`uavrl.physics.certificate.static_cover`).
+Its fleet-mean power is closed-form: on a steady circle V.A = 0 and |A| = v^2 / r, so eq. (8) is
+
+    P(v, r) = c1 v^3 + (c2 / v) (1 + v^4 / (g^2 r^2))    (W)
+
+and the mean over the UAVs is minimised over w alone (:func:`best_period`), within the flight limits
+(v_min <= w r_i <= v_max, load factor sqrt(1 + (w^2 r_i / g)^2) <= load_max) where any w satisfies
+them.
+
+Covers are searched by construction (:func:`least_cover`): the minimax placement of N points over the
+disk (the smallest radius of N equal disks that cover it) by a Lloyd-type iteration on a dense sample
+of the disk (each UAV moved to the centre of the smallest circle enclosing the sample points nearest
+to it), from ring-layered and random starts, the result measured exactly by
+:func:`uavrl.physics.certificate.covering_radius`. It is a search: its radius is an upper bound on
+the least covering radius r_N, compared with the published best covers in docs/planning.md.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from uavrl.physics.certificate import covering_radius
+from uavrl.physics.scenario import Scenario
+
+
+def circling_power(speed: np.ndarray | float, radius: np.ndarray | float, scenario: Scenario) -> np.ndarray:
+    """Eq. (8) on a steady circle (W): c1 v^3 + c2 / v (1 + v^4 / (g^2 r^2)); ``speed`` in m/s,
+    ``radius`` in m (broadcast)."""
+    v, r = np.asarray(speed, dtype=np.float64), np.asarray(radius, dtype=np.float64)
+    return scenario.c1 * v**3 + scenario.c2 / v * (1.0 + v**4 / (scenario.g**2 * r**2))
+
+
+@dataclass(frozen=True)
+class Period:
+    """The common period of a rigid rotation: ``tau_s`` (s), the fleet-mean power ``power_w`` (W),
+    whether every UAV is within the flight limits (``within``), and the speeds' range (m/s)."""
+
+    tau_s: float
+    power_w: float
+    within: bool
+    speed_min_mps: float
+    speed_max_mps: float
+    load_factor_max: float
+
+
+def _fleet_power(omega: float, radii: np.ndarray, scenario: Scenario) -> float:
+    return float(circling_power(omega * radii, radii, scenario).mean())
+
+
+def best_period(radii: np.ndarray, scenario: Scenario, v_min: float = 3.0, v_max: float = 100.0,
+                load_max: float = math.inf) -> Period:
+    """The angular velocity (as a period tau = 2 pi / w, s) of least fleet-mean power for UAVs circling
+    at ``radii`` (m, each > 0), inside the flight limits where some w keeps every UAV within them
+    (speeds [``v_min``, ``v_max``] m/s, load factor <= ``load_max``), else over all w (``within`` False)."""
+    from scipy.optimize import minimize_scalar
+
+    r = np.asarray(radii, dtype=np.float64)
+    if (r <= 0).any():
+        raise ValueError("best_period needs every radius > 0 m")
+    lo, hi = v_min / r.min(), v_max / r.max()  # w keeping every speed within [v_min, v_max]
+    if math.isfinite(load_max):  # n = sqrt(1 + (w^2 r / g)^2) <= load_max  <=>  w <= sqrt(g sqrt(n^2 - 1) / r)
+        hi = min(hi, math.sqrt(scenario.g * math.sqrt(max(load_max**2 - 1.0, 0.0)) / r.max()))
+    within = lo <= hi
+    if not within:  # no common speed fits: the unconstrained optimum, reported as outside the limits
+        lo, hi = 1e-6 / r.max(), 1e3 / r.min()
+    res = minimize_scalar(lambda lw: _fleet_power(math.exp(lw), r, scenario), bounds=(math.log(lo), math.log(hi)),
+                          method="bounded", options={"xatol": 1e-10})
+    w = math.exp(float(res.x))
+    for edge in (lo, hi):  # the bounded search stops short of an edge optimum
+        if _fleet_power(edge, r, scenario) < _fleet_power(w, r, scenario):
+            w = edge
+    v = w * r
+    return Period(2.0 * math.pi / w, _fleet_power(w, r, scenario), bool(within), float(v.min()), float(v.max()),
+                  float(np.sqrt(1.0 + (w * w * r / scenario.g) ** 2).max()))
+
+
+def _disk_sample(rho: float, per_side: int) -> np.ndarray:
+    """A hexagonal lattice of the disk (about ``per_side`` points across) and a dense rim (m)."""
+    h = 2.0 * rho / per_side
+    ys = np.arange(-rho, rho + h, h * math.sqrt(3) / 2)
+    pts = []
+    for j, y in enumerate(ys):
+        xs = np.arange(-rho, rho + h, h) + (0.5 * h if j % 2 else 0.0)
+        pts.append(np.stack((xs, np.full_like(xs, y)), -1))
+    p = np.concatenate(pts)
+    p = p[np.hypot(p[:, 0], p[:, 1]) <= rho]
+    m = int(4 * per_side * math.pi)
+    th = np.arange(m) * 2 * math.pi / m
+    return np.concatenate((p, rho * np.stack((np.cos(th), np.sin(th)), -1)))
+
+
+def _enclosing_centre(p: np.ndarray, iters: int = 60) -> np.ndarray:
+    """Centre of (nearly) the smallest circle enclosing points ``p`` (k, 2): Badoiu-Clarkson steps
+    towards the farthest point, then the best of the iterates."""
+    c = p.mean(0)
+    best, best_r = c, np.inf
+    for k in range(1, iters + 1):
+        d = ((p - c) ** 2).sum(-1)
+        far = int(np.argmax(d))
+        if d[far] < best_r:
+            best, best_r = c, d[far]
+        c = c + (p[far] - c) / (k + 1)
+    return best
+
+
+def _starts(n: int, rho: float, count: int, rng: np.random.Generator) -> list[np.ndarray]:
+    """Starting placements: layered rings (a centre UAV or none, then rings of about 6, 12, ...),
+    random splits into a centre group and two rings, and random points of the disk."""
+    out = []
+    for centre in (0, 1):
+        rest, layers = n - centre, []
+        k = 1
+        while rest > 0:
+            take = min(rest, 6 * k) if rest - 6 * k > 2 else rest
+            layers.append(take)
+            rest -= take
+            k += 1
+        pts = [np.zeros((centre, 2))]
+        for j, m in enumerate(layers):
+            rad = rho * (j + 0.5 + 0.5 * centre) / (len(layers) + 0.5 * centre)
+            th = np.arange(m) * 2 * math.pi / m + rng.uniform(0, 2 * math.pi)
+            pts.append(rad * np.stack((np.cos(th), np.sin(th)), -1))
+        out.append(np.concatenate(pts))
+    while len(out) < count - count // 3 and n >= 4:  # random splits into a centre group and two rings
+        centre = int(rng.integers(0, 3 if n >= 8 else 2))
+        inner = int(rng.integers(1, max(2, (n - centre) // 2 + 1)))
+        outer = n - centre - inner
+        pts = [rng.normal(0.0, 0.05 * rho, (centre, 2))]
+        for m, rad in ((inner, rng.uniform(0.25, 0.55)), (outer, rng.uniform(0.6, 0.9))):
+            th = np.arange(m) * 2 * math.pi / max(m, 1) + rng.uniform(0, 2 * math.pi)
+            pts.append(rho * rad * np.stack((np.cos(th), np.sin(th)), -1))
+        out.append(np.concatenate(pts))
+    while len(out) < count:
+        r = rho * np.sqrt(rng.uniform(0, 1, n)) * 0.9
+        a = rng.uniform(0, 2 * math.pi, n)
+        out.append(np.stack((r * np.cos(a), r * np.sin(a)), -1))
+    return out
+
+
+def _lloyd(c: np.ndarray, sample: np.ndarray, iters: int) -> np.ndarray:
+    """Minimax Lloyd: each centre to the enclosing centre of the sample points nearest to it."""
+    for _ in range(iters):
+        owner = ((sample[:, None, :] - c[None]) ** 2).sum(-1).argmin(-1)
+        moved = c.copy()
+        for i in range(len(c)):
+            mine = sample[owner == i]
+            if len(mine):
+                moved[i] = _enclosing_centre(mine)
+        if np.abs(moved - c).max() < 1e-9:
+            break
+        c = moved
+    return c
+
+
+def _candidates_torch(c, rho: float, tri, pairs):  # type: ignore[no-untyped-def]
+    """The candidates of :func:`uavrl.physics.certificate._candidates` as differentiable functions of
+    the centres ``c`` (n, 2) (torch, float64), and each one's distance to its nearest centre."""
+    import torch
+
+    eps = 1e-18
+    pts = [-rho * c / torch.sqrt((c**2).sum(-1) + eps)[:, None]]
+    if len(pairs):
+        a, b = c[pairs[:, 0]], c[pairs[:, 1]]
+        mid, d = 0.5 * (a + b), b - a
+        u = torch.stack((-d[:, 1], d[:, 0]), -1) / torch.sqrt((d**2).sum(-1) + eps)[:, None]
+        p, q = (mid * u).sum(-1), (mid**2).sum(-1) - rho**2
+        disc = p * p - q
+        root = torch.sqrt(torch.clamp(disc, min=eps))
+        for t in (-p + root, -p - root):
+            pts.append((mid + t[:, None] * u)[disc > 0])
+    if len(tri):
+        a, b, e = c[tri[:, 0]], c[tri[:, 1]], c[tri[:, 2]]
+        ba, ea = b - a, e - a
+        den = 2.0 * (ba[:, 0] * ea[:, 1] - ba[:, 1] * ea[:, 0])
+        ok = den.abs() > 1e-12 * rho * rho
+        den = torch.where(ok, den, torch.ones_like(den))
+        b2, e2 = (ba**2).sum(-1), (ea**2).sum(-1)
+        pts.append((a + torch.stack(((ea[:, 1] * b2 - ba[:, 1] * e2) / den, (ba[:, 0] * e2 - ea[:, 0] * b2) / den),
+                                    -1))[ok])
+    allp = torch.cat(pts)
+    allp = allp[(allp**2).sum(-1) <= rho * rho * (1.0 + 1e-9)]
+    return torch.sqrt(((allp[:, None, :] - c[None]) ** 2).sum(-1) + eps).min(-1).values
+
+
+def polish(centres: np.ndarray, rho: float, steps: int = 600, lr: float = 3e-3) -> np.ndarray:
+    """Descend the covering radius of ``centres`` (n, 2) m from where they are: Adam on a softened
+    maximum (log-sum-exp at a temperature falling from 2 % to 0.03 % of rho) of the exact candidates'
+    distances, each UAV kept inside the cell; returns the iterate of least exact covering radius."""
+    import torch
+    from itertools import combinations
+
+    n = len(centres)
+    tri = torch.tensor(list(combinations(range(n), 3)), dtype=torch.long).reshape(-1, 3)
+    pairs = torch.tensor(list(combinations(range(n), 2)), dtype=torch.long).reshape(-1, 2)
+    c = torch.tensor(np.asarray(centres, dtype=np.float64) / rho, requires_grad=True)
+    opt = torch.optim.Adam([c], lr=lr)
+    sched = torch.optim.lr_scheduler.LambdaLR(opt, lambda k: 0.05 ** (k / steps))
+    best, best_f = np.asarray(centres, dtype=np.float64), covering_radius(centres, rho)[0]
+    for k in range(steps):
+        temp = 0.02 * (0.0003 / 0.02) ** (k / steps)
+        loss = temp * torch.logsumexp(_candidates_torch(c, 1.0, tri, pairs) / temp, 0)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        sched.step()
+        with torch.no_grad():
+            norm = torch.sqrt((c**2).sum(-1))
+            c[:] = torch.where((norm > 1.0)[:, None], c / norm[:, None], c)
+        if k % 5 == 0 or k == steps - 1:
+            now = c.detach().numpy() * rho
+            f = covering_radius(now, rho)[0]
+            if f < best_f:
+                best, best_f = now.copy(), f
+    return best
+
+
+@dataclass(frozen=True)
+class Cover:
+    """A placement of ``centres`` (N, 2) in m covering the cell of radius ``rho`` with disks of
+    ``radius_m`` (its exact covering radius), and that radius over rho (``ratio``)."""
+
+    centres: np.ndarray
+    radius_m: float
+    rho: float
+
+    @property
+    def ratio(self) -> float:
+        return self.radius_m / self.rho
+
+
+def least_cover(n: int, rho: float = 1.0, starts: int = 8, iters: int = 100, seed: int = 0,
+                per_side: int = 60, polished: int = 2) -> Cover:
+    """The smallest covering radius found for ``n`` UAVs over a cell of radius ``rho`` (m): ``starts``
+    minimax-Lloyd runs (:func:`_lloyd`, ``iters`` each, on a sample of about ``per_side`` points
+    across), the ``polished`` best of them descended further on the exact candidates (:func:`polish`),
+    each measured exactly (:func:`covering_radius`). A search result: an upper bound on r_N rho."""
+    if n < 1:
+        raise ValueError(f"least_cover needs n >= 1, got {n}")
+    if n <= 2:  # one or two disks need the cell's own radius: one UAV at the centre (or both)
+        return Cover(np.zeros((n, 2)), float(rho), float(rho))
+    rng = np.random.default_rng(seed)
+    sample = _disk_sample(rho, per_side)
+    found = []
+    for c0 in _starts(n, rho, starts, rng):
+        c = _lloyd(c0, sample, iters)
+        found.append((covering_radius(c, rho)[0], c))
+    found.sort(key=lambda x: x[0])
+    best: Cover | None = None
+    for _, c in found[:polished]:
+        c = polish(c, rho)
+        need = covering_radius(c, rho)[0]
+        if best is None or need < best.radius_m:
+            best = Cover(c, need, float(rho))
+    assert best is not None
+    return best
+
+
+COVERS_FILE = "covers.json"
+"""The shipped covers (``uavrl/data/covers.json``): for each N, the best placement :func:`least_cover`
+found over the unit disk, written by ``python -m uavrl.physics.formations`` and read by
+:func:`shipped_cover`, whose radius is always recomputed exactly (the file is never trusted)."""
+
+
+def shipped_cover(n: int, rho: float = 1.0) -> Cover | None:
+    """The shipped cover of ``n`` UAVs scaled to a cell of radius ``rho`` (m), with its covering
+    radius recomputed (:func:`covering_radius`); None where the file has no cover for ``n``."""
+    import json
+    from importlib import resources
+
+    text = resources.files("uavrl.data").joinpath(COVERS_FILE).read_text()
+    entry = json.loads(text)["covers"].get(str(n))
+    if entry is None:
+        return None
+    c = np.asarray(entry["centres"], dtype=np.float64).reshape(n, 2) * rho
+    return Cover(c, covering_radius(c, rho)[0], float(rho))
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m uavrl.physics.formations N1 N2 ... [--out FILE]``: search covers of the unit disk and
+    merge them into the covers file (an entry is replaced only by a smaller covering radius)."""
+    import argparse
+    import json
+    import time
+    from pathlib import Path
+
+    ap = argparse.ArgumentParser(prog="python -m uavrl.physics.formations", description=main.__doc__)
+    ap.add_argument("n", type=int, nargs="+", help="fleet sizes (1 .. 64)")
+    ap.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "data" / COVERS_FILE))
+    ap.add_argument("--starts", type=int, default=12)
+    ap.add_argument("--seed", type=int, default=0)
+    a = ap.parse_args(argv)
+    out = Path(a.out)
+    for n in a.n:
+        if not 1 <= n <= 64:
+            ap.error(f"fleet size {n}: allowed 1 .. 64")
+    for n in a.n:
+        t0 = time.time()
+        cover = least_cover(n, starts=a.starts, seed=a.seed, polished=3)
+        data = json.loads(out.read_text()) if out.exists() else {"covers": {}}
+        old = data["covers"].get(str(n))
+        if old is None or cover.ratio < old["ratio"]:
+            data["covers"][str(n)] = {"ratio": cover.ratio, "centres": [[float(x), float(y)] for x, y in cover.centres]}
+            tmp = out.with_suffix(".tmp")
+            tmp.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
+            tmp.replace(out)
+        print(f"N={n}: {cover.ratio:.6f} rho ({time.time() - t0:.0f} s)", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
+
+
+@dataclass(frozen=True)
+class FleetAnswer:
+    """How many UAVs keep every point of the cell covered at every instant (worst T_max = 0 over the
+    continuum cell, orthogonal channels), as far as the proven bounds and the shipped covers tell.
+
+    ``lower``: no fleet smaller than this can (a proven r_N for N <= 7, the area bound beyond: certified);
+    ``found``: the fewest UAVs whose shipped cover, flown as a rigid rotation, is certified
+    (:func:`uavrl.physics.certificate.static_cover`), None where none up to ``n_max`` is;
+    ``exact``: lower == found. ``cover`` the found formation's positions at t = 0 (m), ``slack_m`` its
+    certificate's slack, ``period`` its common period of least power (:func:`best_period`)."""
+
+    lower: int | None
+    found: int | None
+    coverage_radius_m: float
+    n_max: int
+    cover: Cover | None = None
+    slack_m: float = math.nan
+    period: Period | None = None
+
+    @property
+    def exact(self) -> bool:
+        return self.found is not None and self.lower == self.found
+
+
+def fewest_lower_bound(ratio: float, n_max: int) -> int | None:
+    """The least N (<= ``n_max``) that the proven covering radii and the area bound do not exclude for
+    disks of ``ratio`` = R / rho (:func:`uavrl.physics.bounds.covering_ratio`, with its rounding margin)."""
+    from uavrl.physics.bounds import COVER_RTOL, covering_ratio
+
+    for n in range(1, n_max + 1):
+        if not ratio < covering_ratio(n)[0] * (1.0 - COVER_RTOL):
+            return n
+    return None
+
+
+def _inward_floor(cover: Cover, v_min: float, v_max: float, load_max: float, g: float) -> float:
+    """The least radius (m) a UAV of this cover may circle at so that one common angular velocity keeps
+    every speed within [v_min, v_max] m/s and every load factor <= load_max: v_min / w_max with
+    w_max = min(v_max / r_max, sqrt(g sqrt(n^2 - 1) / r_max))."""
+    r_max = float(np.hypot(cover.centres[:, 0], cover.centres[:, 1]).max())
+    w_max = v_max / r_max
+    if math.isfinite(load_max):
+        w_max = min(w_max, math.sqrt(g * math.sqrt(max(load_max**2 - 1.0, 0.0)) / r_max))
+    return v_min / w_max
+
+
+def fewest_uavs(scenario: Scenario, n_max: int = 30, v_min: float = 3.0, v_max: float = 100.0,
+                load_max: float = 1.1224) -> FleetAnswer:
+    """The fewest UAVs for worst T_max = 0 over the cell of ``scenario`` (its R and rho; N is ignored):
+    the proven lower bound and the fewest shipped cover that certifies, flown as a rigid rotation.
+
+    A cover's UAVs that sit closer to the centre than a common angular velocity allows within the
+    flight limits (:func:`_inward_floor`) are moved out to that radius where the certificate's slack
+    pays for it (moving centres by at most d changes the covering radius by at most d); the moved
+    formation is certified again, exactly, before it is reported."""
+    from uavrl.physics.certificate import CERT_MARGIN_M, static_cover
+
+    R, rho = scenario.coverage_radius, scenario.rho
+    lower = fewest_lower_bound(R / rho, n_max)
+    if lower is None:
+        return FleetAnswer(None, None, R, n_max)
+    for n in range(lower, n_max + 1):
+        cover = shipped_cover(n, rho)
+        if cover is None or R - cover.radius_m < CERT_MARGIN_M:
+            continue
+        c = cover.centres.copy()
+        floor = _inward_floor(cover, v_min, v_max, load_max, scenario.g)
+        r = np.hypot(c[:, 0], c[:, 1])
+        need = np.clip(floor - r, 0.0, None)
+        if need.max() > 0 and need.max() < R - cover.radius_m - CERT_MARGIN_M:
+            direction = np.where((r > 0)[:, None], c / np.where(r > 0, r, 1.0)[:, None], np.array([[1.0, 0.0]]))
+            c = np.where((r < floor)[:, None], floor * direction, c)
+        c = np.where((np.hypot(c[:, 0], c[:, 1]) == 0)[:, None], np.array([[1.0, 0.0]]), c)  # no UAV at rest
+        cert = static_cover(c, R, rho)
+        if not cert.covered:
+            continue
+        moved = Cover(c, cert.needed_radius_m, float(rho))
+        return FleetAnswer(lower, n, R, n_max, moved, cert.slack_m,
+                           best_period(np.hypot(c[:, 0], c[:, 1]), scenario, v_min, v_max, load_max))
+    return FleetAnswer(lower, None, R, n_max)
