@@ -295,6 +295,20 @@ def auto_folder(entry: Entry, cfg: DictConfig, run_dir: Path, key: str) -> RunFo
     return folder
 
 
+def check_writes(entry: Entry, prepared: Any, where: Path) -> None:
+    """Refuse (ConfigError, one line) a prepared run whose outputs (:attr:`Entry.writes`, bytes) the
+    disk at ``where`` (its run folder, which need not exist yet), or ``limits.disk_gib``, cannot take.
+    Part of every validation (a single run, ``--validate-only``, every job of a sweep), so a run
+    that cannot be written is refused before anything is."""
+    if entry.writes is None:
+        return
+    from uavrl.resources import check_disk
+
+    out = entry.writes(prepared)
+    if out is not None:
+        check_disk(out.bytes, out.limits, where, out.what, out.hint)
+
+
 def run_job(entry: Entry, cfg: DictConfig, run_dir: Path, overrides: list[str], *, unique: bool,
             key: str = "hydra.run.dir") -> int:
     """Validate, open (or resume) the run folder, compute; returns the exit status. The folder's
@@ -336,12 +350,7 @@ def _run_job(entry: Entry, cfg: DictConfig, run_dir: Path, overrides: list[str],
         entry.check_resumable(folder)
     if folder is not None and entry.check_kept is not None:
         entry.check_kept(prepared, folder)
-    if entry.writes is not None:
-        from uavrl.resources import check_disk
-
-        out = entry.writes(prepared)
-        if out is not None:
-            check_disk(out.bytes, out.limits, run_dir if folder is None else folder.path, out.what, out.hint)
+    check_writes(entry, prepared, run_dir if folder is None else folder.path)
     interrupt.pause_point("validated")
     fresh = folder is None
     new_yaml = OmegaConf.to_yaml(cfg, resolve=True)
@@ -417,10 +426,9 @@ def _validate_sweep(entry: Entry, argv: list[str]) -> int:
             sweep_dir = Path(str(cfg.hydra.sweep.dir))
             OmegaConf.set_struct(cfg, False)
             cfg.pop("hydra")
-            entry.prepare(cfg)
-            if cfg.get("resume") == "auto":
-                auto_folder(entry, OmegaConf.create(OmegaConf.to_container(cfg, resolve=True)),
-                            sweep_dir / subdir, "hydra.sweep.dir")
+            prepared = entry.prepare(cfg)
+            if not _finished_job(entry, cfg, sweep_dir / subdir):  # (a finished job writes nothing)
+                check_writes(entry, prepared, sweep_dir / subdir)
         except ConfigError as e:
             raise ConfigError(f"sweep job {i} of {len(jobs)} ({which}): {e}") from None
         if subdir in subdirs:
@@ -429,6 +437,17 @@ def _validate_sweep(entry: Entry, argv: list[str]) -> int:
                               "(the default, or one with ${hydra.job.num})")
         subdirs[subdir] = i
     return len(jobs)
+
+
+def _finished_job(entry: Entry, cfg: DictConfig, run_dir: Path) -> bool:
+    """For a job with ``resume=auto``: whether ``run_dir`` holds its finished run with every output
+    (the job will do nothing); ConfigError (one line) when the folder holds another experiment's run
+    or its inputs changed (:func:`auto_folder`). False for any other job."""
+    if cfg.get("resume") != "auto":
+        return False
+    resolved = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
+    folder = auto_folder(entry, resolved, run_dir, "hydra.sweep.dir")
+    return folder is not None and _unchanged_and_done(folder, resolved, entry, say=False)
 
 
 def settle_sweep(entry: Entry, argv: list[str], wait_s: float = 10.0) -> int:
@@ -656,9 +675,12 @@ def main(entry: Entry, argv: list[str] | None = None) -> int:
                 n = validate_sweep(entry, argv)
             else:
                 cfg = compose(entry.name, argv, return_hydra_config=True)
+                run_dir = Path(str(cfg.hydra.run.dir))
                 OmegaConf.set_struct(cfg, False)
                 cfg.pop("hydra")
-                entry.prepare(cfg)
+                prepared = entry.prepare(cfg)
+                resume = cfg.get("resume")
+                check_writes(entry, prepared, run_dir if resume in (None, "auto") else Path(str(resume)))
                 n = 1
             print(f"{entry.prog}: {n} job(s) valid", file=sys.stderr)
             return 0
