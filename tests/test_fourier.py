@@ -295,3 +295,45 @@ def test_a_ring_beyond_the_cell_names_its_bound():
     with pytest.raises(ConfigError, match=r"^curve.ring=-1 is out of range: allowed >= 0 and <= scenario.rho = 3000 \(m\)$"):
         make_curve("fourier", Scenario(rho=3000.0), ring=-1)
     assert make_curve("fourier", Scenario(rho=3000.0), ring=3000).settings["ring"] == 3000.0
+
+
+def test_the_reach_of_a_search_box_is_its_worst_corner():
+    """box_reach is exact, not a bound: at every sample the largest radius over the box is at a
+    corner of the box (x and y are each linear in the parameters), so it equals the largest sampled
+    radius (what check_design reads) over the 2^3 corners of a box of cx1, cy1, ax1_1."""
+    import itertools
+
+    p = physics("curve.search=[cx1,cy1,ax1_1,tau]", config="optimize")
+    curve, box, cols = p.curve, p.space.full_box, [0, 1, 2]
+    searched = torch.tensor([n not in p.space.fixed for n in curve.param_names])
+    corners = p.design.repeat(8, 1)
+    for r, ends in enumerate(itertools.product((0, 1), repeat=3)):
+        for j, e in zip(cols, ends):
+            corners[r, j] = box[e, j]
+    radius = curve._violations(corners)[1].amax(0)  # (N,): each UAV's largest over the corners
+    assert torch.allclose(curve.box_reach(p.design, box, searched), radius, rtol=1e-12, atol=0.0)
+    assert float(radius[0]) > 4000.0  # UAV 1 leaves the cell; the others fly their 2600 m ring (to rounding)
+    assert torch.allclose(radius[1:], torch.full_like(radius[1:], 2600.0), rtol=1e-12, atol=0.0)
+
+
+def test_a_box_that_flies_a_partly_searched_uav_out_of_the_cell_is_refused_before_the_run(tmp_path, capsys):
+    """curve.search=[cx1,tau] moves UAV 1's centre over curve.box.center=[-2000,2000] with its
+    2600 m ring fixed (so project never scales it back): a solver reaches 4600 m > rho. Refused in
+    validation naming the box and the box that fits (2600 + 1400 = rho), not mid-run after the run
+    folder and a progress bar."""
+    from uavrl.optimize import main
+
+    run = tmp_path / "run"
+    assert main(["curve=fourier", "curve.search=[cx1,tau]", f"hydra.run.dir={run}"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("uavrl.optimize: error: curve.box.center=[-2000,2000]: "), err
+    assert "UAV 1" in err[0] and err[0].endswith("allowed curve.box.center=[-1400,1400] (or search all of that "
+                                                 "UAV's centre and terms)"), err
+    assert not run.exists()
+    fits = physics("curve.search=[cx1,tau]", "curve.box.center=[-1400,1400]", config="optimize")
+    fits.curve.check_box(fits.space.design, fits.space.full_box, fits.space.fixed)  # the suggestion passes
+    wider = physics("curve.search=[cx1,tau]", "curve.box.center=[-1414,1414]", config="optimize")
+    with pytest.raises(ConfigError, match=r"curve.box.center=\[-1414,1414\]"):  # and 1 % more does not
+        wider.curve.check_box(wider.space.design, wider.space.full_box, wider.space.fixed)
+    every = physics("curve.search=[center,coef,tau]", config="optimize")  # fully searched UAVs are projected
+    every.curve.check_box(every.space.design, every.space.full_box, every.space.fixed)

@@ -269,7 +269,10 @@ def build_physics(cfg: DictConfig) -> Physics:
 
 def check_searchable(phys: Physics) -> None:
     """A search ranks designs by their power, so it refuses a reading that is no closed flight's
-    average (``curve.open_methods``: it can fall below the level-flight floor, docs/conventions.md)."""
+    average (``curve.open_methods``: it can fall below the level-flight floor, docs/conventions.md),
+    and a search box from which a solver reaches a design the family refuses
+    (:meth:`~uavrl.physics.curves.base.Curve.check_box`)."""
+    phys.curve.check_box(phys.space.design, phys.space.full_box, phys.space.fixed)
     method = phys.curve.resolve_method(phys.energy.method)
     if method in phys.curve.open_methods:
         closed = [m for m in phys.curve.energy_methods if m not in phys.curve.open_methods]

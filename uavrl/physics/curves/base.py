@@ -434,6 +434,13 @@ class Curve(ABC):
     def check_design(self, params: Tensor, where: Where = "") -> None:
         """Cross-parameter rules (none by default); raise ConfigError naming the first bad row."""
 
+    def check_box(self, design: Tensor, box: Tensor, fixed: frozenset[str]) -> None:
+        """Refuse (ConfigError, one line naming ``curve.box.<key>`` and a box that fits) a search box
+        from which a solver, moving every parameter not in ``fixed`` within ``box`` (2, D) and the
+        rest at ``design`` (1, D), reaches a design that :meth:`project` does not bring back into
+        the family's feasible set. Nothing to refuse by default: the base and the paper's families
+        project every design of their box onto the feasible set (ovals keep a <= b)."""
+
     def project(self, params: Tensor, fixed: frozenset[str] = frozenset()) -> Tensor:
         """The nearest design of the family's feasible set that keeps the parameters named in
         ``fixed`` (those not searched) as they are (identity by default; ovals keep a <= b)."""

@@ -184,6 +184,69 @@ class Fourier(Curve):
         params[:, : n * self.block] = blocks.reshape(-1, n * self.block)
         return params
 
+    def box_extent(self, design: Tensor, box: Tensor, searched: Tensor) -> tuple[Tensor, Tensor]:
+        """What a search box reaches at the samples :meth:`check_design` reads, each (N, M, 2) in m:
+        |x|, |y| of every UAV at the box's middle (the ``searched`` (D,) columns at the middle of
+        ``box`` (2, D), the others at ``design`` (1, D)), and how far the box moves them, the sum over
+        the searched parameters of half the box's width x |its cos or sin| (1 for a centre).
+
+        x(t) and y(t) are each linear in the parameters and every parameter moves only one of them
+        (cx, ax, bx move x; cy, ay, by move y), so at a sample time the positions of the box fill
+        the rectangle |x| <= |x_mid| + spread_x, |y| <= |y_mid| + spread_y, whose corner a corner of
+        the box reaches. The path's shape over a period does not depend on tau."""
+        design = self.complete(design).reshape(1, self.dim)
+        mid = torch.where(searched, 0.5 * (box[0] + box[1]), design[0])[None]
+        half = torch.where(searched, 0.5 * (box[1] - box[0]), torch.zeros_like(mid[0]))[None]
+        t, _ = self._samples(mid)
+        pos = self.state(mid, t).pos[0].abs()  # (N, M, 2)
+        centre, a, b = (x[0].abs() for x in self.terms(half))  # (N, 2), (N, K, 2)
+        h = torch.arange(1, int(self.harmonics) + 1, dtype=mid.dtype)
+        angle = h[:, None] * (2.0 * math.pi / self.tau_of(mid)) * t  # (K, M)
+        spread = (centre[:, None, :] + torch.einsum("nkd,km->nmd", a, torch.cos(angle).abs())
+                  + torch.einsum("nkd,km->nmd", b, torch.sin(angle).abs()))
+        return pos, spread
+
+    def box_reach(self, design: Tensor, box: Tensor, searched: Tensor, scale: float = 1.0) -> Tensor:
+        """(N,): each UAV's largest sampled distance from the cell's centre in m over every design of
+        the box shrunk by ``scale`` about its middle (:meth:`box_extent`; exact, not a bound)."""
+        return _reach(*self.box_extent(design, box, searched), scale)
+
+    def check_box(self, design: Tensor, box: Tensor, fixed: frozenset[str]) -> None:
+        """Refuse a box in which a UAV with some parameters searched and some not (which
+        :meth:`project` leaves as it is) can fly out of the cell (:meth:`box_reach`), naming the
+        boxes of its searched groups and the largest boxes, shrunk about their middles, that keep
+        every such UAV over the cell."""
+        n, block = self.scenario.N, self.block
+        searched = torch.tensor([name not in fixed for name in self.param_names])
+        per_uav = searched[: n * block].reshape(n, block)
+        partial = per_uav.any(-1) & ~per_uav.all(-1)
+        if not partial.any():
+            return
+        allowed = self.scenario.rho * (1.0 + RIM_RTOL)
+        pos, spread = self.box_extent(design, box, searched)
+        reach = _reach(pos, spread, 1.0)
+        bad = torch.nonzero(partial & (reach > allowed)).reshape(-1)
+        if not len(bad):
+            return
+        u = int(bad[0])
+        cols = [j for j in range(u * block, (u + 1) * block) if searched[j]]
+        names = ", ".join(self.param_names[j] for j in cols[:3]) + (", ..." if len(cols) > 3 else "")
+        groups = [g for g in self.groups if any(self.params[j].group == g for j in cols)]
+        first = [self.group_members()[g][0] for g in groups]
+        now = " and ".join(f"curve.box.{g}=[{float(box[0, j]):g},{float(box[1, j]):g}]" for g, j in zip(groups, first))
+        what = (f"{now}: a design of that box flies UAV {u + 1} (searched: {names}; the rest of its centre and "
+                f"terms fixed, so it is never scaled back over the cell) out to {float(reach[u]):.6g} m from the "
+                f"centre, beyond scenario.rho = {self.scenario.rho:g} m")
+        fits = lambda f: float(_reach(pos, spread, f)[partial].max()) <= allowed  # noqa: E731
+        if not fits(0.0):
+            raise ConfigError(f"{what}: even the middle of the box leaves the cell: centre the box on a design "
+                              "inside it, or search all of that UAV's centre and terms")
+        lo, hi = 0.0, 1.0  # the largest shrink factor that keeps every partly searched UAV over the cell
+        for _ in range(60):
+            lo, hi = (0.5 * (lo + hi), hi) if fits(0.5 * (lo + hi)) else (lo, 0.5 * (lo + hi))
+        shown = " and ".join(f"curve.box.{g}=[{a:g},{b:g}]" for g, (a, b) in zip(groups, _shrunk_boxes(box, first, lo)))
+        raise ConfigError(f"{what}: allowed {shown} (or search all of that UAV's centre and terms)")
+
     def feasible(self, params: Tensor) -> Tensor:
         """(B,): every UAV's sampled path inside the cell and never at rest (:meth:`check_design`)."""
         return self._violations(params)[0] < 0
@@ -229,3 +292,24 @@ class Fourier(Curve):
             return power_eq8(self.state(rows, t, derivatives=True), self.scenario).flatten(1)
 
         return sampled_mean(params, self.period(params), dt, True, power)
+
+
+def _reach(pos: Tensor, spread: Tensor, scale: float) -> Tensor:
+    """(N,): the largest corner radius in m over the samples of the rectangles ``pos`` + ``scale`` x
+    ``spread`` (:meth:`Fourier.box_extent`)."""
+    return torch.sqrt(((pos + scale * spread) ** 2).sum(-1)).amax(-1)
+
+
+def _shrunk_boxes(box: Tensor, cols: list[int], scale: float) -> list[tuple[float, float]]:
+    """The boxes (low, high) of columns ``cols`` of ``box`` (2, D) shrunk by ``scale`` about their
+    middles, rounded inwards to 3 significant digits of their half-width (m)."""
+    out = []
+    for j in cols:
+        lo, hi = float(box[0, j]), float(box[1, j])
+        mid, half = 0.5 * (lo + hi), 0.5 * scale * (hi - lo)
+        step = 10.0 ** (math.floor(math.log10(half)) - 2) if half > 0 else 0.0
+        if step:
+            out.append((math.ceil((mid - half) / step) * step, math.floor((mid + half) / step) * step))
+        else:
+            out.append((mid, mid))
+    return out
