@@ -411,6 +411,26 @@ def test_a_disk_limit_is_refused_before_the_run_folder_exists(tmp_path, inproc, 
     assert files(tmp_path) == set()
 
 
+PLAN_TINY = ["plan.uavs=[3]", "plan.requirements=[0.1]", "plan.channels=[0]", "plan.caps=[0]", "pareto.n=5",
+             "env.grid_n=11", "env.dt=5", "coverage.grid_n=21", "coverage.dt=2"]
+
+
+@pytest.mark.parametrize("entry,args,validate_only", [
+    ("plan", [*PLAN_TINY, "plan.dir={out}"], True), ("plan", [*PLAN_TINY, "plan.dir={out}"], False),
+    ("compare", [*TINY, "compare.dir={out}"], True), ("compare", [*TINY, "compare.dir={out}"], False),
+    ("optimize", [*TINY_RUNS["optimize"][0], "hydra.run.dir={out}"], True),
+])
+def test_a_disk_limit_is_part_of_the_validation_of_every_job(tmp_path, inproc, entry, args, validate_only):
+    """limits.disk_gib is checked when each job is validated (app.check_writes), so --validate-only
+    refuses too, and a plan or a comparison refuses before its folder, comparison.json, truth/ or a
+    cell's folder and Hydra's multirun.yaml exist (the check ran only as each job started)."""
+    module = "uavrl.plan.__main__" if entry == "plan" else f"uavrl.{entry}"
+    code, err = inproc(module, *(a.format(out=tmp_path / "out") for a in args), "limits.disk_gib=1e-9",
+                       *(["--validate-only"] if validate_only else []))
+    refused_inproc(code, err, entry, "(limits.disk_gib)")
+    assert files(tmp_path) == set()
+
+
 def test_the_training_estimate_covers_what_a_run_writes(tmp_path, inproc):
     """A finished tiny training run: the estimate bounds every byte it wrote (the checkpoint alone
     within 10 % of its own estimate, so a slipped term shows)."""
