@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import shutil
 import subprocess
 import sys
@@ -210,6 +211,30 @@ def test_a_folder_that_is_not_a_plans_is_refused(tmp_path):
     out.mkdir()
     (out / "notes.txt").write_text("mine")
     refused(plan(f"plan.dir={out}", *TINY, cwd=tmp_path), "plan.dir")
+
+
+@pytest.mark.parametrize("where", ["", "cells", "cells/oval_tau", "cells/oval_tau/N3_K0_snr0.1_rho4000.0_H100.0",
+                                   "cells/oval_tau/N3_K0_snr0.1_rho4000.0_H100.0/cell.json"])
+def test_a_link_in_a_plans_folder_is_refused_writing_nothing(tmp_path, capsys, where):
+    """plan.dir, or any folder or file under it (a finished cell's folder replaced by a link), given
+    as a symbolic link is refused with one line naming it, as every run folder is: the planner
+    neither writes through it (plan.dir: cells, multirun.yaml, PLAN.md) nor reads a cell through it."""
+    from uavrl.plan.__main__ import main
+
+    out, victim = tmp_path / "plan", tmp_path / "victim"
+    victim.mkdir()
+    link = out / where if where else out
+    link.parent.mkdir(parents=True, exist_ok=True)
+    if where.endswith(".json"):
+        (victim / "cell.json").write_text("{}")
+        os.symlink(victim / "cell.json", link)
+    else:
+        os.symlink(victim, link)
+    before = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*"))
+    code = main([f"plan.dir={out}", *TINY])
+    shown = f"plan.dir={str(out)!r} is a symbolic link" if not where else f"{where} is a symbolic link"
+    refused(subprocess.CompletedProcess([], code, "", capsys.readouterr().err), shown)
+    assert sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*")) == before
 
 
 # ---- a tiny plan end to end --------------------------------------------------------------------------

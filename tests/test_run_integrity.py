@@ -72,6 +72,26 @@ def test_run_files_are_never_opened_through_a_link(tmp_path):
         open_nofollow(folder.file("rows.jsonl"), os.O_RDONLY)
 
 
+def test_a_run_folder_that_is_a_link_is_refused_and_left_untouched(tmp_path):
+    """A run folder given as a link to a folder (a new run's hydra.run.dir, resume=) is refused by
+    name: a run writes and reads only the folder it made (create used to say 'a folder that is not
+    empty' of an empty one; open read through the link)."""
+    target = tmp_path / "elsewhere"
+    target.mkdir()
+    link = tmp_path / "run"
+    os.symlink(target, link)
+    with pytest.raises(ConfigError, match=r"run is a symbolic link"):
+        RunFolder.create(link, key="hydra.run.dir", config_yaml="a: 1\n", info={"entry": "evaluate"}, unique=False)
+    assert list(target.iterdir()) == []
+    made = RunFolder.create(link, key="hydra.run.dir", config_yaml="a: 1\n", info={"entry": "evaluate"}, unique=True)
+    assert made.path == tmp_path / "run_2" and not made.path.is_symlink()  # a default name moves on
+    os.rename(made.path, target / "kept")
+    (link.unlink(), os.symlink(target / "kept", link))
+    with pytest.raises(ConfigError, match=r"^resume='[^']*/run' is a symbolic link \(a run folder holds only"):
+        RunFolder.open(link, entry="evaluate")
+    assert RunFolder.open(target / "kept", entry="evaluate").info["entry"] == "evaluate"
+
+
 def test_metric_rows_are_never_truncated_through_a_link(tmp_path):
     from uavrl.loggers import truncate_csv_logs
 

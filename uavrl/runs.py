@@ -16,7 +16,8 @@ Every entry point writes its outputs into a :class:`RunFolder`:
   JSON is strict (no NaN or Infinity); :meth:`append_lines` streams rows that survive an interrupt.
 * Files the user did not make are never followed: every file a run writes, locks, truncates or
   reads back is opened without following symbolic links (``O_NOFOLLOW``), and a run folder that
-  holds a link anywhere (``.lock``, ``maps/pc.npy``, a metrics CSV, ...) is refused when opened.
+  is a link, or holds one anywhere (``.lock``, ``maps/pc.npy``, a metrics CSV, ...), is refused
+  when opened or created (:func:`refuse_links`; the planner's folder and its cells too).
 """
 
 from __future__ import annotations
@@ -99,6 +100,31 @@ def refuse_link(path: Path) -> None:
     """ConfigError (one line) if ``path`` is a symbolic link."""
     if os.path.islink(path):
         raise link_error(path)
+
+
+RUN_FOLDER_WHAT = "a run folder holds only the files its run wrote"
+
+
+def refuse_linked_folder(folder: Path, key: str, what: str = RUN_FOLDER_WHAT) -> None:
+    """Refuse (ConfigError, one line naming ``key``) a ``folder`` that is itself a symbolic link:
+    a run would write through it into a folder it did not make (``what``: what the folder holds)."""
+    if os.path.islink(folder):
+        raise ConfigError(f"{key}={str(folder)!r} is a symbolic link ({what}): give the folder itself")
+
+
+def refuse_links(folder: Path, key: str, what: str = RUN_FOLDER_WHAT,
+                 fix: str = "remove it, or start a new run") -> None:
+    """Refuse (ConfigError, one line naming ``key``) ``folder`` if it is a symbolic link or holds
+    one anywhere below it: where a run's file or folder belongs, a link would make the run write
+    into, or read from, something it did not make (``what``: what the folder holds; ``fix``: what
+    to do). A folder that does not exist holds none. Walks the whole tree: check first that the
+    folder is one of ours (a run folder, :func:`refuse_foreign`)."""
+    refuse_linked_folder(folder, key, what)
+    for root, dirs, files in os.walk(folder):  # (os.walk lists a linked folder, never enters it)
+        for name in sorted(dirs + files):
+            p = Path(root) / name
+            if p.is_symlink():
+                raise ConfigError(f"{key}={str(folder)!r}: {p.relative_to(folder)} is a symbolic link ({what}): {fix}")
 
 
 def atomic_write(path: Path, data: str | bytes) -> None:
@@ -197,6 +223,10 @@ class RunFolder:
                 except OSError as e:
                     if e.errno not in (errno.ENOTEMPTY, errno.EEXIST, errno.ENOTDIR, errno.EISDIR):
                         raise ConfigError(f"{key}={str(target)!r}: cannot create the run folder: {_why(e)}") from None
+                    if os.path.islink(target):
+                        if unique:
+                            continue
+                        raise link_error(target) from None
                     if not unique:
                         what = "a file" if target.is_file() else "a folder that is not empty"
                         hint = f" (continue a run with resume={target})" if resumable else ""
@@ -230,6 +260,7 @@ class RunFolder:
     def open(cls, path: Path, *, entry: str, key: str = "resume") -> RunFolder:
         """Open an existing run of entry point ``entry``; ConfigError (one line) if it is none."""
         path = Path(path)
+        refuse_linked_folder(path, key)
         if not path.exists():
             raise ConfigError(f"{key}={str(path)!r}: no such folder")
         if not path.is_dir():
@@ -244,18 +275,8 @@ class RunFolder:
             raise ConfigError(f"{key}={str(path)!r}: {RUN_FILE} is unreadable: {e}") from None
         if info.get("entry") != entry:
             raise ConfigError(f"{key}={str(path)!r} is a run of uavrl.{info.get('entry')}, not of uavrl.{entry}")
-        folder.check_links(key)
+        refuse_links(path, key)
         return folder
-
-    def check_links(self, key: str = "resume") -> None:
-        """Refuse (one line naming ``key``) a run folder holding a symbolic link anywhere: where a run
-        file belongs, a link would make the run write into, or read from, a file it did not make."""
-        for root, dirs, files in os.walk(self.path):
-            for name in sorted(dirs + files):
-                p = Path(root) / name
-                if p.is_symlink():
-                    raise ConfigError(f"{key}={str(self.path)!r}: {p.relative_to(self.path)} is a symbolic link "
-                                      "(a run folder holds only the files its run wrote): remove it, or start a new run")
 
     @property
     def info(self) -> dict[str, Any]:

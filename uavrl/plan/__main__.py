@@ -29,10 +29,11 @@ from uavrl.plan.report import gaps, markdown, plot_heatmaps
 from uavrl.physics.interference import partitions
 from uavrl.plan.settings import ASSIGNMENT_TEXT, CELL_KEYS, PROXIMITY, PlanSettings
 from uavrl.resources import Limits, duration
-from uavrl.runs import RunFolder, check_writable_folder, refuse_foreign
+from uavrl.runs import RunFolder, check_writable_folder, refuse_foreign, refuse_linked_folder, refuse_links
 
 PROG = "uavrl.plan"
 OURS = (CELLS, "PLAN.md", "plan.json")
+PLAN_WHAT = "a plan's folder holds only the cells, reports and figures the plan wrote"
 SUBDIR = "N${cell.N}_K${cell.channels}_${cell.mode}${cell.requirement}_rho${cell.rho}_H${cell.H}"
 
 
@@ -116,9 +117,11 @@ def _main(argv: list[str]) -> int:
     check_argv(argv)
     cfg = compose("plan", argv)
     s = settings(PlanSettings, cfg.plan, "plan")
-    check_writable_folder(s.dir, "plan.dir")
     out = Path(s.dir)
+    refuse_linked_folder(out, "plan.dir", PLAN_WHAT)
+    check_writable_folder(s.dir, "plan.dir")
     refuse_foreign(out, "plan.dir", "a plan's", OURS, ("plan_",))
+    refuse_links(out, "plan.dir", PLAN_WHAT, "remove it (a re-run of the plan computes that cell again)")
     # the jobs get every override but the plan's own lists (they choose cells, not what a cell computes)
     job_argv = [a for a in argv if not a.split("=", 1)[0].lstrip("+~").startswith("plan.")]
     todo = phases(s, job_argv)

@@ -25,6 +25,7 @@ from typing import Any
 from uavrl.errors import ConfigError
 from uavrl.physics.interference import partitions
 from uavrl.plan.settings import PROXIMITY, CellSettings, PlanSettings
+from uavrl.runs import RunFolder
 
 CELLS = "cells"
 SEP = " "
@@ -98,10 +99,11 @@ def load_cells(out: Path) -> dict[tuple[str, tuple[Any, ...]], dict[str, Any]]:
     if not root.is_dir():
         return found
     for f in sorted(root.glob("*/*/cell.json")):
-        if f.is_symlink() or not f.is_file():
-            raise ConfigError(f"{f}: not a plain file: remove that cell's folder (a re-run computes it again)")
+        if any(p.is_symlink() for p in (f.parent.parent, f.parent, f)) or not f.is_file():
+            raise ConfigError(f"{f}: not a plain file in a cell's folder: remove that cell's folder (a re-run computes "
+                              "it again)")
         try:
-            obj = json.loads(f.read_text())
+            obj = json.loads(RunFolder(f.parent).read_text(f.name))  # (never through a link)
             why = cell_fault(obj)
         except (OSError, ValueError) as e:
             why = f"is not readable JSON ({e})"
