@@ -146,6 +146,67 @@ def test_impossible_numbers_in_a_cell_are_refused(edit, needle):
     assert needle in cell_fault(c)
 
 
+def plan_facts():
+    """The facts of the TINY plan's cells (uavrl.plan.__main__.facts_of), and its settings."""
+    from uavrl.config import compose, settings
+    from uavrl.plan.__main__ import facts_of
+    from uavrl.plan.settings import PlanSettings
+
+    s = settings(PlanSettings, compose("plan", TINY).plan, "plan")
+    return facts_of(s, [a for a in TINY if not a.startswith("plan.")]), s
+
+
+def oval_cell(**design: float) -> dict:
+    """A cell.json of the TINY plan's oval family for N = 3 (own channels) that passes every check."""
+    c = cell([{**row(100.0, 150.0), "design": {"a": 2000.0, "b": 2025.0, "tau": 1000.0, **design}}],
+             impossible=True, n=3)
+    c["cell"]["assignment"] = ""
+    return c
+
+
+@pytest.mark.parametrize("edit, needle", [
+    # the cell's own floor, lowered with its power: consistent with itself, impossible for its scenario
+    (lambda c: (c.update(floor_w=10.0), c["validated"][0].update(avg_power_w=50.0)),
+     f"states floor_w=10.0 W but the scenario's level-flight floor is {FLOOR:.6g} W"),
+    (lambda c: c["validated"][0].update(avg_power_w=50.0), "below the level-flight floor 99.84 W"),
+    (lambda c: (c.update(window_s=5000.0), c["validated"][0].update(tmax_worst_s=3000.0)),
+     "states window_s=5000.0 s but the cell's coverage window is 1000 s"),
+    (lambda c: c["covering"].update(tmax_zero_impossible=False), "the scenario's covering bound says True"),
+    (lambda c: c["validated"][0]["design"].update(tau=-100.0), "curve.tau=-100 is out of range: allowed > 0 (s)"),
+    (lambda c: c["validated"][0]["design"].update(a=3000.0), "curve.a=3000 > curve.b=2025"),
+    (lambda c: c["validated"][0].update(design={"k": 0.5, "zeta": 10.0, "tau": 1000.0}), "not one of curve=oval's"),
+])
+def test_a_cell_is_checked_against_its_scenario_and_family_not_its_own_statements(edit, needle):
+    """cell_fault with the facts the plan computes for a cell (its scenario's floor, window and
+    covering bound; its family's ranges) refuses what the cell's own statements would let through."""
+    facts, _ = plan_facts()
+    c = oval_cell()
+    f = facts("oval_tau", c["cell"])
+    assert f.floor_w == pytest.approx(FLOOR, rel=1e-12) and f.window_s == 1000.0 and f.tmax_zero_impossible
+    assert facts("circle_tau", c["cell"]) is None  # a folder of no family of this plan: never reported
+    assert cell_fault(c, f) is None
+    edit(c)
+    assert needle in cell_fault(c, f)
+
+
+def test_a_tampered_cell_file_is_refused_with_one_line_naming_it_writing_nothing(tmp_path, capsys):
+    """A cell.json claiming a floor of 10 W for its 50 W design (PLAN.md reported it '400 % above
+    the floor'): refused before any job is validated or anything is written, naming the file."""
+    from uavrl.plan.__main__ import main
+
+    out = tmp_path / "plan"
+    f = out / "cells" / "oval_tau" / "N3_K0_snr0.1_rho4000.0_H100.0" / "cell.json"
+    f.parent.mkdir(parents=True)
+    c = oval_cell()
+    c.update(floor_w=10.0)
+    c["validated"][0].update(avg_power_w=50.0)
+    f.write_text(json.dumps(c))
+    before = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*"))
+    code = main([f"plan.dir={out}", *TINY])
+    refused(subprocess.CompletedProcess([], code, "", capsys.readouterr().err), f"cell file {f}: states floor_w=10.0 W")
+    assert sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*")) == before
+
+
 # ---- the command line -------------------------------------------------------------------------------
 @pytest.mark.parametrize("args, needle", [
     (["plan.uavs=[0,2]"], "plan.uavs"),

@@ -16,7 +16,12 @@ starts, so the same command again computes only the missing cells. Writes ``PLAN
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable
+from functools import cache
 from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
 
 from uavrl import interrupt, orchestrator
 from uavrl.config import compose, settings
@@ -24,10 +29,11 @@ from uavrl.errors import ConfigError
 from uavrl.orchestrator import Phase
 from uavrl.physics import CURVES
 from uavrl.plan import cell as cell_job
-from uavrl.plan.assemble import CELLS, assignments_of, expected_cells, family_label, key_of, load_cells, plan_report
+from uavrl.plan.cell import CellFacts, cell_facts
+from uavrl.plan.assemble import CELLS, assignments_of, cell_key, expected_cells, family_label, key_of, load_cells, plan_report
 from uavrl.plan.report import gaps, markdown, plot_heatmaps
 from uavrl.physics.interference import partitions
-from uavrl.plan.settings import ASSIGNMENT_TEXT, CELL_KEYS, PROXIMITY, PlanSettings
+from uavrl.plan.settings import ASSIGNMENT_TEXT, CELL_KEYS, PROXIMITY, CellSettings, PlanSettings
 from uavrl.resources import Limits, duration
 from uavrl.runs import RunFolder, check_writable_folder, refuse_foreign, refuse_linked_folder, refuse_links
 
@@ -66,6 +72,35 @@ def check_argv(argv: list[str]) -> None:
                               "plan.search_tau")
 
 
+def family_overrides(family: str, s: PlanSettings) -> list[str]:
+    """The overrides that make a cell job one of ``family``'s: the family and what it searches (its
+    own parameters, and tau with ``plan.search_tau``)."""
+    own = list(CURVES[family].own_names)
+    search = own + (["tau"] if s.search_tau and "tau" in CURVES[family].param_names and "tau" not in own else [])
+    return [f"curve={family}", f"curve.search=[{','.join(search)}]"]
+
+
+def facts_of(s: PlanSettings, job_argv: list[str]) -> Callable[[str, dict[str, Any]], CellFacts | None]:
+    """(family folder, a cell.json's ``cell``) -> the :class:`~uavrl.plan.cell.CellFacts` its scenario
+    and family fix under the plan's overrides ``job_argv`` (None for a folder of no family of the
+    plan: never reported). Each family's config is composed once, each cell's physics built once."""
+    families = {family_label(f, s): f for f in s.families}
+
+    @cache
+    def config(label: str) -> DictConfig:
+        return compose("plan", [*job_argv, *family_overrides(families[label], s)])
+
+    @cache
+    def of(label: str, key: tuple[Any, ...]) -> CellFacts:
+        fields = dict(zip(("N", "mode", "requirement", "channels", "rho", "H", "assignment"), key))
+        return cell_facts(config(label), settings(CellSettings, OmegaConf.create(fields), "cell"))
+
+    def facts(label: str, cell: dict[str, Any]) -> CellFacts | None:
+        return of(label, cell_key(cell)) if label in families else None
+
+    return facts
+
+
 def phases(s: PlanSettings, job_argv: list[str]) -> list[Phase]:
     """One Hydra multirun per (family, channel count K): every fleet N >= K, requirement, rho, H; with
     ``plan.assignments=all`` one per (family, K >= 1, N), sweeping every partition of the N UAVs into K
@@ -76,10 +111,7 @@ def phases(s: PlanSettings, job_argv: list[str]) -> list[Phase]:
             f"cell.rho={','.join(repr(float(r)) for r in s.rho)}", f"cell.H={','.join(repr(float(h)) for h in s.H)}")
     per_n = len(s.requirements) * len(s.rho) * len(s.H)
     for family in s.families:
-        own = list(CURVES[family].own_names)
-        search = own + (["tau"] if s.search_tau and "tau" in CURVES[family].param_names and "tau" not in own else [])
-        head = (*job_argv, f"curve={family}", f"curve.search=[{','.join(search)}]", *grid,
-                f"hydra.sweep.dir={cells / family_label(family, s)}")
+        head = (*job_argv, *family_overrides(family, s), *grid, f"hydra.sweep.dir={cells / family_label(family, s)}")
         for k in s.channels:
             ns = [n for n in s.uavs if n >= k]
             what = f"{family}, {'own channels' if k == 0 else f'{k} channel(s)'}"
@@ -100,11 +132,12 @@ def phases(s: PlanSettings, job_argv: list[str]) -> list[Phase]:
     return out
 
 
-def finished(out: Path, s: PlanSettings) -> int:
-    """How many of the plan's (family, cell) jobs have finished (their cell.json checked)."""
+def finished(out: Path, s: PlanSettings, facts: Callable[[str, dict[str, Any]], CellFacts | None]) -> int:
+    """How many of the plan's (family, cell) jobs have finished (their cell.json checked against
+    ``facts``, :func:`facts_of`)."""
     want = {(family_label(f, s), key_of(c, a)) for f in s.families for c in expected_cells(s)
             for a in assignments_of(c, s)}
-    return len(want & set(load_cells(out)))
+    return len(want & set(load_cells(out, facts)))
 
 
 def _main(argv: list[str]) -> int:
@@ -125,7 +158,8 @@ def _main(argv: list[str]) -> int:
     # the jobs get every override but the plan's own lists (they choose cells, not what a cell computes)
     job_argv = [a for a in argv if not a.split("=", 1)[0].lstrip("+~").startswith("plan.")]
     todo = phases(s, job_argv)
-    done = finished(out, s)  # every cell already there is checked first
+    facts = facts_of(s, job_argv)
+    done = finished(out, s, facts)  # every cell already there is checked first
     v = orchestrator.validate(todo, launcher, settings(Limits, cfg.limits, "limits"), "the plan's cell jobs")
     if v.error is not None:
         raise ConfigError(f"{v.error} (nothing was run)")
@@ -141,7 +175,7 @@ def _main(argv: list[str]) -> int:
         try:
             for phase in todo:
                 code = orchestrator.run_here(phase, launcher)
-                bar.n = min(n, finished(out, s))  # jobs a launcher ran in other processes count too
+                bar.n = min(n, finished(out, s, facts))  # jobs a launcher ran in other processes count too
                 bar.refresh()
                 if code:
                     print(f"{PROG}: phase {phase.name} stopped (exit {code}); finished cells are kept: run the same "
@@ -149,7 +183,7 @@ def _main(argv: list[str]) -> int:
                     return code
         finally:
             cell_job.progress = None
-    report = plan_report(s, load_cells(out))
+    report = plan_report(s, load_cells(out, facts))
     figures = plot_heatmaps(out, report)
     about = [f"Grid: N in {report['uavs']}, requirement ({s.requirement}) in {report['requirements']} "
              f"{report['unit']}, channels {report['channels']} (0: own; {ASSIGNMENT_TEXT[s.assignments]}), ρ {report['rho']} m, H {report['H']} m; "

@@ -20,9 +20,11 @@ import itertools
 import json
 import math
 from pathlib import Path
+from collections.abc import Callable
 from typing import Any
 
 from uavrl.errors import ConfigError
+from uavrl.physics.evaluator import FLOOR_RTOL
 from uavrl.physics.interference import partitions
 from uavrl.plan.settings import PROXIMITY, CellSettings, PlanSettings
 from uavrl.runs import RunFolder
@@ -71,29 +73,71 @@ def key_of(cell: CellSettings, assignment: str = "") -> tuple[Any, ...]:
                      "rho": cell.rho, "H": cell.H, "assignment": assignment})
 
 
-def cell_fault(obj: Any) -> str | None:
+def cell_fault(obj: Any, facts: Any = None) -> str | None:
     """Why a cell.json cannot be reported (None when it can): missing fields, a power below the
-    level-flight floor or not finite, a worst T_max outside [0, window]."""
+    level-flight floor or not finite, a worst T_max outside [0, window]. With ``facts`` (a
+    :class:`uavrl.plan.cell.CellFacts`, computed from the plan's config for the cell's scenario and
+    family), the floor, the window and the covering bound are the scenario's own, the cell's must
+    agree with them, and every design must be one of the family's (its parameters, in their
+    allowed ranges); without, they are the cell's own statements (a cell of no family the plan
+    reports)."""
     try:
         floor, window = float(obj["floor_w"]), float(obj["window_s"])
         cell_key(obj["cell"])
-        obj["covering"]["tmax_zero_impossible"]
+        impossible = obj["covering"]["tmax_zero_impossible"]
         obj["scenario"]["channels"]
         rows = obj["validated"]
+        if facts is not None and (why := _against(facts, floor, window, impossible)):
+            return why
+        if facts is not None:
+            floor, window = facts.floor_w, facts.window_s
         for r in rows:
             t, p = r["tmax_worst_s"], r["avg_power_w"]
-            if p is not None and not (math.isfinite(p) and p >= floor * (1 - 1e-9)):
+            if p is not None and not (math.isfinite(p) and p >= floor * (1 - FLOOR_RTOL)):
                 return f"holds an average power of {p!r} W below the level-flight floor {floor:.2f} W"
-            if t is not None and not (0.0 <= t <= window + TIME_SLACK_S):
+            if t is not None and not (0.0 <= t <= window * (1 + FLOOR_RTOL)):
                 return f"holds a worst T_max of {t!r} s outside [0, {window:g}] s"
+            if facts is not None and (why := _design_fault(facts.curve, r["design"])):
+                return why
     except (KeyError, TypeError, ValueError) as e:
         return f"lacks or garbles {e}"
     return None
 
 
-def load_cells(out: Path) -> dict[tuple[str, tuple[Any, ...]], dict[str, Any]]:
+def _against(facts: Any, floor: float, window: float, impossible: Any) -> str | None:
+    """Where a cell's own statements differ from what its scenario fixes (:func:`cell_fault`)."""
+    if not math.isclose(floor, facts.floor_w, rel_tol=FLOOR_RTOL, abs_tol=0.0):
+        return f"states floor_w={floor!r} W but the scenario's level-flight floor is {facts.floor_w:.6g} W"
+    if not math.isclose(window, facts.window_s, rel_tol=FLOOR_RTOL, abs_tol=0.0):
+        return f"states window_s={window!r} s but the cell's coverage window is {facts.window_s:g} s"
+    if impossible is not facts.tmax_zero_impossible:
+        return (f"states covering.tmax_zero_impossible={impossible!r} but the scenario's covering bound says "
+                f"{facts.tmax_zero_impossible}")
+    return None
+
+
+def _design_fault(curve: Any, design: Any) -> str | None:
+    """Why a cell's design is none of ``curve``'s (None when it is one): its parameters by name, in
+    their allowed ranges and the family's cross-parameter rules (``Curve.check_params``)."""
+    import torch
+
+    if not isinstance(design, dict) or list(design) != list(curve.param_names):
+        return f"holds a design {design!r} that is not one of curve={curve.name}'s ({', '.join(curve.param_names)})"
+    values = list(design.values())
+    if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+        return f"holds a design {design!r} that is not one of curve={curve.name}'s (numbers by parameter name)"
+    try:
+        curve.check_params(torch.tensor([values], dtype=torch.float64))
+    except ConfigError as e:
+        return f"holds a design the family does not allow: {e}"
+    return None
+
+
+def load_cells(out: Path, facts: Callable[[str, dict[str, Any]], Any] | None = None
+               ) -> dict[tuple[str, tuple[Any, ...]], dict[str, Any]]:
     """Every finished cell under ``out/cells``: (family folder, cell key) -> its cell.json. A file
-    that cannot be read or reported is refused with one line naming it."""
+    that cannot be read or reported (:func:`cell_fault`, against ``facts(family folder, cell)``
+    where that gives the cell's facts) is refused with one line naming it."""
     found: dict[tuple[str, tuple[Any, ...]], dict[str, Any]] = {}
     root = out / CELLS
     if not root.is_dir():
@@ -104,12 +148,18 @@ def load_cells(out: Path) -> dict[tuple[str, tuple[Any, ...]], dict[str, Any]]:
                               "it again)")
         try:
             obj = json.loads(RunFolder(f.parent).read_text(f.name))  # (never through a link)
-            why = cell_fault(obj)
         except (OSError, ValueError) as e:
-            why = f"is not readable JSON ({e})"
+            obj, why = None, f"is not readable JSON ({e})"
+        else:
+            why = cell_fault(obj)
+        if why is None and facts is not None:
+            try:
+                why = cell_fault(obj, facts(f.parent.parent.name, obj["cell"]))
+            except ConfigError as e:
+                why = f"holds a cell that is no scenario of this plan ({e})"
         if why:
-            raise ConfigError(f"cell folder {f.parent}: cell.json {why}: remove that folder (a re-run of the plan "
-                              "computes it again)")
+            raise ConfigError(f"cell file {f}: {why}: remove that cell's folder (a re-run of the plan computes it "
+                              "again)")
         found[(f.parent.parent.name, cell_key(obj["cell"]))] = obj
     return found
 

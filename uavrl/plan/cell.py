@@ -81,6 +81,25 @@ def prepare(cfg: DictConfig) -> CellPlan:
     return CellPlan(cell, front, batch_that_fits(res, front.limits, backend, front.pareto.batch), most)
 
 
+@dataclass(frozen=True)
+class CellFacts:
+    """What a cell's scenario and family fix, computed from the plan's config and the cell's key
+    (never read from its cell.json): what every cell.json is checked against when it is read back."""
+
+    window_s: float  # the coverage window T_max is read over (s)
+    floor_w: float  # the scenario's level-flight floor (W)
+    tmax_zero_impossible: bool  # the static covering bound certifies worst T_max = 0 impossible
+    curve: Any  # the family (its parameters and their allowed ranges: Curve.check_params)
+
+
+def cell_facts(cfg: DictConfig, cell: CellSettings) -> CellFacts:
+    """The :class:`CellFacts` of ``cell`` under ``cfg`` (the plan's config of one family's jobs);
+    ConfigError (one line) when the cell is no scenario of that config."""
+    phys = build_physics(cell_config(cfg, cell))
+    return CellFacts(window_length(phys.curve, phys.coverage, phys.extremes()), phys.scenario.level_flight_min_power,
+                     bool(covering_bound(phys.scenario)["tmax_zero_impossible"]), phys.curve)
+
+
 def outputs(plan: CellPlan) -> Outputs:
     """cell.json (every validated design) and the run's files."""
     return Outputs(plan.most_validated * POINT_BYTES + 8192 + RUN_FILES_BYTES, plan.front.limits,
