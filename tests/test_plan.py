@@ -184,6 +184,7 @@ def test_a_cell_is_checked_against_its_scenario_and_family_not_its_own_statement
     f = facts("oval_tau", c["cell"])
     assert f.floor_w == pytest.approx(FLOOR, rel=1e-12) and f.window_s == 1000.0 and f.tmax_zero_impossible
     assert facts("circle_tau", c["cell"]) is None  # a folder of no family of this plan: never reported
+    assert facts("oval_tau", {**c["cell"], "N": 4}) is None  # nor a cell outside its grid
     assert cell_fault(c, f) is None
     edit(c)
     assert needle in cell_fault(c, f)

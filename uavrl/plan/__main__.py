@@ -82,9 +82,11 @@ def family_overrides(family: str, s: PlanSettings) -> list[str]:
 
 def facts_of(s: PlanSettings, job_argv: list[str]) -> Callable[[str, dict[str, Any]], CellFacts | None]:
     """(family folder, a cell.json's ``cell``) -> the :class:`~uavrl.plan.cell.CellFacts` its scenario
-    and family fix under the plan's overrides ``job_argv`` (None for a folder of no family of the
-    plan: never reported). Each family's config is composed once, each cell's physics built once."""
+    and family fix under the plan's overrides ``job_argv`` (None for a cell the plan does not report:
+    of another family, or outside its grid). Each family's config is composed once, each cell's
+    physics built once."""
     families = {family_label(f, s): f for f in s.families}
+    grid = {key_of(c, a) for c in expected_cells(s) for a in assignments_of(c, s)}
 
     @cache
     def config(label: str) -> DictConfig:
@@ -96,7 +98,8 @@ def facts_of(s: PlanSettings, job_argv: list[str]) -> Callable[[str, dict[str, A
         return cell_facts(config(label), settings(CellSettings, OmegaConf.create(fields), "cell"))
 
     def facts(label: str, cell: dict[str, Any]) -> CellFacts | None:
-        return of(label, cell_key(cell)) if label in families else None
+        key = cell_key(cell)
+        return of(label, key) if label in families and key in grid else None
 
     return facts
 
@@ -158,11 +161,11 @@ def _main(argv: list[str]) -> int:
     # the jobs get every override but the plan's own lists (they choose cells, not what a cell computes)
     job_argv = [a for a in argv if not a.split("=", 1)[0].lstrip("+~").startswith("plan.")]
     todo = phases(s, job_argv)
-    facts = facts_of(s, job_argv)
-    done = finished(out, s, facts)  # every cell already there is checked first
     v = orchestrator.validate(todo, launcher, settings(Limits, cfg.limits, "limits"), "the plan's cell jobs")
-    if v.error is not None:
+    if v.error is not None:  # (first: a folder of another experiment's cells is named as that)
         raise ConfigError(f"{v.error} (nothing was run)")
+    facts = facts_of(s, job_argv)
+    done = finished(out, s, facts)  # every cell already there is checked before the first job runs
     n = v.jobs
     print(f"{PROG}: {n} cell job(s) valid ({len(expected_cells(s))} cell(s), {len(s.families)} famil(ies)); "
           f"at least {duration(v.seconds)} of computing together (a lower bound)", file=sys.stderr)
