@@ -269,10 +269,7 @@ def build_physics(cfg: DictConfig) -> Physics:
 
 def check_searchable(phys: Physics) -> None:
     """A search ranks designs by their power, so it refuses a reading that is no closed flight's
-    average (``curve.open_methods``: it can fall below the level-flight floor, docs/conventions.md),
-    and a search box from which a solver reaches a design the family refuses
-    (:meth:`~uavrl.physics.curves.base.Curve.check_box`)."""
-    phys.curve.check_box(phys.space.design, phys.space.full_box, phys.space.fixed)
+    average (``curve.open_methods``: it can fall below the level-flight floor, docs/conventions.md)."""
     method = phys.curve.resolve_method(phys.energy.method)
     if method in phys.curve.open_methods:
         closed = [m for m in phys.curve.energy_methods if m not in phys.curve.open_methods]
@@ -280,6 +277,13 @@ def check_searchable(phys: Physics) -> None:
                           f"flight: it can fall below the level-flight floor "
                           f"{phys.scenario.level_flight_min_power:.2f} W, so no search ranks by it (uavrl.evaluate "
                           f"and uavrl.paper_check read it): allowed energy.method={', '.join(['default', *closed])}")
+
+
+def check_search_box(space: SearchSpace) -> None:
+    """A search moves the searched parameters anywhere in ``curve.box``: it refuses a box from which
+    a solver reaches a design the family refuses and cannot project back
+    (:meth:`~uavrl.physics.curves.base.Curve.check_box`), before it starts rather than at that design."""
+    space.curve.check_box(space.design, space.full_box, space.fixed)
 
 
 def build_problem(cfg: DictConfig) -> Problem:

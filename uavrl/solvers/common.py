@@ -8,7 +8,7 @@ from omegaconf import DictConfig
 
 from uavrl.config import settings
 from uavrl.envs.env_settings import EnvSettings
-from uavrl.experiment import Physics, build_physics, build_problem, check_searchable
+from uavrl.experiment import Physics, build_physics, build_problem, check_search_box, check_searchable
 from uavrl.objective import search_spec
 from uavrl.physics import CoverageSpec
 from uavrl.physics.coverage import resolve_backend
@@ -47,6 +47,7 @@ def search_setup(cfg: DictConfig) -> Search:
     memory at both resolutions."""
     phys = build_physics(cfg)
     check_searchable(phys)
+    check_search_box(phys.space)
     problem = build_problem(cfg)
     env = settings(EnvSettings, cfg.env, "env")
     limits = settings(Limits, cfg.limits, "limits")

@@ -191,7 +191,7 @@ def front_plan(cfg: DictConfig, phys: Physics, seed: int, spec: CoverageSpec | N
     ``spec`` (None: ``coverage.*``), its memory and time checked; ConfigError (one line) when it does
     not fit."""
     from uavrl.config import settings
-    from uavrl.experiment import check_searchable
+    from uavrl.experiment import check_search_box, check_searchable
     from uavrl.physics.coverage import resolve_backend
     from uavrl.physics.flight import check_flight_dt
     from uavrl.resources import (
@@ -206,6 +206,8 @@ def front_plan(cfg: DictConfig, phys: Physics, seed: int, spec: CoverageSpec | N
 
     check_searchable(phys)
     s = settings(ParetoSettings, cfg.pareto, "pareto")
+    if s.method != "dense":  # (a dense grid evaluates only the box's feasible designs)
+        check_search_box(phys.space)
     limits = settings(Limits, cfg.limits, "limits")
     at = phys.coverage if spec is None else spec
     backend = resolve_backend(at.backend, phys.device, phys.scenario.N)
