@@ -295,8 +295,11 @@ def test_limits_hours_refuses_what_this_machine_cannot_finish(tmp_path, entry, a
     cache = json.loads((tmp_path / "cache" / "uavrl" / "calibration.json").read_text())
     (per,) = cache.values()
     assert 0 < per < 0.05  # measured once, cached per machine
-    # the coverage pairs alone would pass: it is the per-evaluation cost that refuses
-    assert uavrl(entry, *COARSE, *args, "--validate-only", cwd=tmp_path, env={"UAVRL_EVAL_OVERHEAD_S": "0"}).returncode == 0
+    # the coverage pairs alone would pass: it is the per-evaluation cost that refuses (the disk limit
+    # lifted: validation checks the outputs too, and 1e10 evaluations may trace up to 1.6 TB)
+    p = uavrl(entry, *COARSE, *args, "limits.disk_gib=1e6", "--validate-only", cwd=tmp_path,
+              env={"UAVRL_EVAL_OVERHEAD_S": "0"})
+    assert p.returncode == 0, p.stderr
 
 
 # ---- bench ----------------------------------------------------------------------------------------
