@@ -237,7 +237,10 @@ class Fourier(Curve):
         what = (f"{now}: a design of that box flies UAV {u + 1} (searched: {names}; the rest of its centre and "
                 f"terms fixed, so it is never scaled back over the cell) out to {float(reach[u]):.6g} m from the "
                 f"centre, beyond scenario.rho = {self.scenario.rho:g} m")
-        fits = lambda f: float(_reach(pos, spread, f)[partial].max()) <= allowed  # noqa: E731
+
+        def fits(scale: float) -> bool:  # every partly searched UAV over the cell in the box shrunk by ``scale``
+            return float(_reach(pos, spread, scale)[partial].max()) <= allowed
+
         if not fits(0.0):
             raise ConfigError(f"{what}: even the middle of the box leaves the cell: centre the box on a design "
                               "inside it, or search all of that UAV's centre and terms")
