@@ -279,6 +279,13 @@ def check_searchable(phys: Physics) -> None:
                           f"and uavrl.paper_check read it): allowed energy.method={', '.join(['default', *closed])}")
 
 
+def check_search_box(space: SearchSpace) -> None:
+    """A search moves the searched parameters anywhere in ``curve.box``: it refuses a box from which
+    a solver reaches a design the family refuses and cannot project back
+    (:meth:`~uavrl.physics.curves.base.Curve.check_box`), before it starts rather than at that design."""
+    space.curve.check_box(space.design, space.full_box, space.fixed)
+
+
 def build_problem(cfg: DictConfig) -> Problem:
     """``problem.*`` -> the problem class its ``kind`` names, with its settings."""
     kind = check_choice("problem.kind", cfg.problem.get("kind"), PROBLEMS)
