@@ -299,7 +299,8 @@ def test_only_assemble_of_the_untouched_results_passes(comparison, tmp_path, inp
     code, err = inproc("uavrl.compare", "only_assemble=true", f"compare.dir={out}")
     assert code == 0, err[-2000:]
     assert result_fault(strict(out / "truth" / "P1" / "result.json"), TAU, FLOOR) is None
-    assert "-52" not in (out / "COMPARE.md").read_text()
+    # no number -52 (a negative reading) in the report; a folder such as pytest-52 is no number
+    assert re.search(r"(?<![\w./-])-52(?!\w)", (out / "COMPARE.md").read_text()) is None
 
 
 # ---- hints and refusals before writing ----------------------------------------------------------
