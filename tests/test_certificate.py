@@ -10,8 +10,8 @@ import pytest
 import torch
 
 from uavrl.physics import Scenario, make_curve
-from uavrl.physics.certificate import (CERT_MARGIN_M, certify, covering_radius, ring_band, rings_cover,
-                                       static_cover)
+from uavrl.physics.certificate import (CERT_MARGIN_M, certify, core_cover, covering_radius, ring_band,
+                                       rings_cover, static_cover)
 from uavrl.physics.coverage import outage_maps, user_grid
 
 F64 = torch.float64
@@ -214,7 +214,8 @@ def test_only_circling_designs_on_own_channels_get_a_certificate():
     moved[0, 0] = 10.0  # UAV 1's centre off the cell's centre
     assert certify(curve, moved) is None
     uneven = formation(5, regular(5, 2500.0), harmonic=[1, 1, 1, 1, 1], sign=[1, 1, 1, -1, -1])
-    assert certify(*uneven) is None  # three and two of one radius at two speeds: no regular rings
+    cert = certify(*uneven)  # three and two of one radius at two speeds: no regular rings, and the two
+    assert cert.kind == "rigid rotation with inner circles" and not cert.covered  # as inner circles fail
     shared, d = formation(5, regular(5, 2500.0), channels=(0, 0, 1, 1, 2))
     assert certify(shared, d) is None
 
@@ -240,3 +241,26 @@ def test_every_design_summary_states_its_certificate():
     spiral = make_curve("spiral", Scenario())
     assert evaluate_designs(spiral, spiral.default_design(), spec=CoverageSpec(grid_n=11, dt=5.0)).summary(0)[
         "cover_certificate"] is None
+
+
+def test_inner_circles_at_their_own_speed_keep_a_rigid_cover():
+    """The hexagonal seven with its centre UAV flying its own circle of 150 m three times as fast,
+    the other way: the six with a UAV *at* the centre need rho/2 = 2000 m, so the slack is
+    R - 2000 - 150 m; certified, and T_max = 0 in the maps at grid and off-grid points. With an inner
+    circle wider than the slack, not certified."""
+    R = Scenario().coverage_radius
+    xy = hexagonal() + [[150.0, 0.0]] * np.eye(7)[:, :1]
+    curve, design = formation(7, xy, harmonic=[3, 1, 1, 1, 1, 1, 1], sign=[-1, 1, 1, 1, 1, 1, 1], harmonics=3)
+    core = core_cover(hexagonal()[1:], np.array([150.0]), R, RHO)
+    assert core.covered and core.slack_m == pytest.approx(R - 2000.0 - 150.0, rel=1e-9)
+    cert = certify(curve, design)  # the better of this and the rings' bands (here regular: the bands win)
+    assert cert.covered and cert.slack_m >= core.slack_m
+    shaken = xy + np.concatenate(([[0.0, 0.0]], np.random.default_rng(1).normal(0, 30.0, (6, 2))))
+    irregular = certify(*formation(7, shaken, harmonic=[3, 1, 1, 1, 1, 1, 1], sign=[-1, 1, 1, 1, 1, 1, 1],
+                                   harmonics=3))
+    assert irregular.kind == "rigid rotation with inner circles" and irregular.covered
+    grid, _ = user_grid(RHO, 31)
+    off = np.random.default_rng(11).uniform(-RHO / math.sqrt(2), RHO / math.sqrt(2), (100, 2))
+    assert (tmax_at(curve, design, np.concatenate((grid.numpy(), off)), R, dt=0.5) == 0).all()
+    wide = core_cover(hexagonal()[1:], np.array([R - 2000.0 + 1.0]), R, RHO)
+    assert not wide.covered and wide.slack_m == pytest.approx(-1.0, abs=1e-6)

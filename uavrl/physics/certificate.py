@@ -197,12 +197,27 @@ def _regular_rings(xy: np.ndarray) -> list[tuple[int, float]] | None:
     return rings
 
 
+def core_cover(outer: np.ndarray, inner_radii: np.ndarray, radius: float, rho: float) -> Certificate:
+    """Certificate for a rigid rotation of the UAVs at ``outer`` (k, 2) m plus UAVs that circle the
+    centre on their own radii ``inner_radii`` (m) at any speeds and phases: each of those stays within
+    its radius of the centre, a fixed point of the rotation, so if the rotating UAVs together with
+    UAVs *at* the centre cover the cell with a slack of at least the largest inner radius, every
+    point is covered at every instant (1-Lipschitz: moving a disk by d changes the covering radius by
+    at most d). Sufficient, not necessary; the slack reported is that slack less the largest radius."""
+    inner = np.asarray(inner_radii, dtype=np.float64).reshape(-1)
+    at_centre = np.concatenate((np.asarray(outer, dtype=np.float64).reshape(-1, 2), np.zeros((len(inner), 2))))
+    need, witness = covering_radius(at_centre, rho)
+    slack = radius - need - float(inner.max(initial=0.0))
+    return Certificate(slack >= CERT_MARGIN_M, slack, need, witness, "rigid rotation with inner circles")
+
+
 def certify(curve: object, params: object) -> Certificate | None:
     """The grid-free certificate of one design (1, D) of ``curve``, where one applies: orthogonal
     channels (coverage iff the nearest UAV is within R) and every UAV circling the cell's centre
     (a family's ``circling``). One speed and direction for all: :func:`static_cover` (exact).
-    Several: each speed's UAVs must form regular rings, then :func:`rings_cover` (sufficient).
-    None where neither applies."""
+    Several: the best of :func:`rings_cover` (where each speed's UAVs form regular rings) and
+    :func:`core_cover` (the most numerous speed's UAVs as the rigid rotation, the others as inner
+    circles), both sufficient. None where none applies."""
     scenario = curve.scenario  # type: ignore[attr-defined]
     circling = getattr(curve, "circling", None)
     if circling is None or scenario.reuse:
@@ -212,13 +227,20 @@ def certify(curve: object, params: object) -> Certificate | None:
         return None
     xy, harmonic, sign = (x.numpy() for x in got)
     R, rho = scenario.coverage_radius, scenario.rho
-    speeds = {(int(m), float(s)) for m, s in zip(harmonic, sign)}
+    key = [(int(m), float(s)) for m, s in zip(harmonic, sign)]
+    speeds = sorted(set(key), key=lambda k: (-key.count(k), k))
     if len(speeds) == 1:
         return static_cover(xy, R, rho)
-    rings: list[tuple[int, float]] = []
+    found: list[Certificate] = []
+    rings: list[tuple[int, float]] | None = []
     for m, s in speeds:
         group = _regular_rings(xy[(harmonic == m) & (sign == s)])
         if group is None:
-            return None
+            rings = None
+            break
         rings += group
-    return rings_cover(rings, R, rho)
+    if rings is not None:
+        found.append(rings_cover(rings, R, rho))
+    main = np.array([k == speeds[0] for k in key])
+    found.append(core_cover(xy[main], np.hypot(xy[~main, 0], xy[~main, 1]), R, rho))
+    return max(found, key=lambda c: (c.covered, c.slack_m))

@@ -291,11 +291,21 @@ def main(argv: list[str] | None = None) -> int:
     from pathlib import Path
 
     ap = argparse.ArgumentParser(prog="python -m uavrl.physics.formations", description=main.__doc__)
-    ap.add_argument("n", type=int, nargs="+", help="fleet sizes (1 .. 64)")
+    ap.add_argument("n", type=int, nargs="*", help="fleet sizes (1 .. 64) to search covers for")
+    ap.add_argument("--table", type=float, nargs="+", metavar="DB",
+                    help="print the fewest-UAV table (Table 1's cell) for these SNR thresholds in dB instead")
+    ap.add_argument("--command", type=float, metavar="DB",
+                    help="print the uavrl.evaluate command of the fewest formation at this SNR threshold (dB)")
     ap.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "data" / COVERS_FILE))
     ap.add_argument("--starts", type=int, default=12)
     ap.add_argument("--seed", type=int, default=0)
     a = ap.parse_args(argv)
+    if a.table:
+        print(fleet_table(a.table))
+        return 0
+    if a.command is not None:
+        print(evaluate_command(Scenario(gamma_db=a.command)))
+        return 0
     out = Path(a.out)
     for n in a.n:
         if not 1 <= n <= 64:
@@ -314,8 +324,42 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-if __name__ == "__main__":
-    raise SystemExit(main())
+def evaluate_command(scenario: Scenario, n_max: int = 30) -> str:
+    """The ``python -m uavrl.evaluate`` command (curve=fourier, one harmonic, every UAV circling the
+    centre anticlockwise at the common period of least power) of the fewest certified formation for
+    ``scenario``'s cell; values printed in full (repr), so the pasted command is that formation."""
+    a = fewest_uavs(scenario, n_max)
+    if a.cover is None or a.period is None:
+        raise ValueError(f"no certified formation of up to {n_max} UAVs for gamma = {scenario.gamma_db:g} dB")
+    coef = []
+    for x, y in a.cover.centres:
+        coef += [float(x), float(-y), float(y), float(x)]  # ax, bx, ay, by: Q(t) = Rot(w t) (x, y)
+    n = len(a.cover.centres)
+    return (f"python -m uavrl.evaluate curve=fourier curve.harmonics=1 scenario.N={n} "
+            f"scenario.gamma_db={scenario.gamma_db!r} 'curve.center=[{','.join(['0'] * 2 * n)}]' "
+            f"'curve.coef=[{','.join(repr(v) for v in coef)}]' curve.tau={a.period.tau_s!r}")
+
+
+def fleet_table(thresholds_db: list[float], n_max: int = 30) -> str:
+    """The fewest-UAV table (markdown) for Table 1's cell at each SNR threshold (dB): R, the proven
+    lower bound, the fewest certified formation, and its least power within the flight limits."""
+    rows = ["| γ (dB) | R (m) | R/ρ | lower bound (certified) | fewest found (certified formation) | exact | "
+            "slack (m) | least power (W) | τ (s) | speeds (m/s) | within limits |",
+            "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for g in thresholds_db:
+        s = Scenario(gamma_db=g)
+        a = fewest_uavs(s, n_max)
+        low = "—" if a.lower is None else str(a.lower)
+        if a.found is None or a.period is None:
+            rows.append(f"| {g:g} | {a.coverage_radius_m:.1f} | {a.coverage_radius_m / s.rho:.4f} | {low} | "
+                        f"none ≤ {n_max} | no | | | | | |")
+            continue
+        p = a.period
+        rows.append(f"| {g:g} | {a.coverage_radius_m:.1f} | {a.coverage_radius_m / s.rho:.4f} | {low} | {a.found} | "
+                    f"{'yes' if a.exact else 'no'} | {math.floor(a.slack_m * 10) / 10:.1f} | {p.power_w:.2f} | "
+                    f"{p.tau_s:.1f} | {p.speed_min_mps:.1f}–{p.speed_max_mps:.1f} | {'yes' if p.within else 'no'} |")
+    return "\n".join(rows)
+
 
 
 @dataclass(frozen=True)
@@ -398,3 +442,7 @@ def fewest_uavs(scenario: Scenario, n_max: int = 30, v_min: float = 3.0, v_max: 
         return FleetAnswer(lower, n, R, n_max, moved, cert.slack_m,
                            best_period(np.hypot(c[:, 0], c[:, 1]), scenario, v_min, v_max, load_max))
     return FleetAnswer(lower, None, R, n_max)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
