@@ -51,18 +51,67 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def check_argv(argv: list[str]) -> None:
-    """Refuse what the planner sets itself: sweeps, ``resume=``, the cells' scenario keys, the family."""
+    """Refuse what the planner sets itself: sweeps, ``resume=``, the cells' scenario keys, the family;
+    a key a cell sets is refused with the ``plan.*`` override that asks for the same (:func:`plan_override`)."""
+    for a in argv:
+        key, _, value = a.lstrip("+~").partition("=")
+        fix = plan_override(key, value)
+        if fix is not None:
+            where = "per job" if key.startswith("curve") else "per cell"
+            raise ConfigError(f"{a}: the plan sets {key} {where}: use {fix}")
     orchestrator.check_own_sweeps(PROG, argv, "plan", "its cells from plan.uavs, plan.requirements, "
                                                       "plan.channels, plan.rho and plan.H")
-    for a in argv:
-        key = a.split("=", 1)[0].lstrip("+~")
-        if key in {f"scenario.{k}" for k in CELL_KEYS}:
-            raise ConfigError(f"{a}: the plan sets {key} per cell: set the lists plan.uavs, plan.requirements "
-                              "(with plan.requirement=snr|rate), plan.channels, plan.rho, plan.H (channels by "
-                              "proximity: plan.assignments=proximity) instead")
-        if key in ("curve", "curve.search") or key.startswith("cell."):
-            raise ConfigError(f"{a}: the plan sets {key} per job: choose families with plan.families and "
-                              "plan.search_tau")
+
+
+def _as_list(value: str) -> str:
+    """An override's value as a list override's value: ``3`` and a sweep's ``3,4`` as ``[3]``, ``[3,4]``."""
+    value = value.strip()
+    return value if value.startswith("[") else f"[{value}]"
+
+
+def _channel_count(value: str) -> str:
+    """``plan.channels`` for a ``scenario.channels`` override (per-UAV channel labels, or null: 0)."""
+    import yaml
+
+    try:
+        labels = yaml.safe_load(value)
+    except yaml.YAMLError:
+        labels = None
+    return f"[{len(set(map(str, labels)))}]" if isinstance(labels, list) and labels else "[0]"
+
+
+def _assignments(value: str) -> str:
+    """``plan.assignments`` for a ``cell.assignment`` / ``scenario.assignment`` override."""
+    v = value.strip().strip("'\"")
+    return PROXIMITY if v == PROXIMITY else ("all" if v.isdigit() else "roundrobin")
+
+
+_PLAN_KEYS = {
+    "N": ("plan.uavs", _as_list), "channels": ("plan.channels", _as_list), "mode": ("plan.requirement", str),
+    "requirement": ("plan.requirements", _as_list), "rho": ("plan.rho", _as_list), "H": ("plan.H", _as_list),
+    "assignment": ("plan.assignments", _assignments),
+}
+"""``cell.<key>``: the ``plan.*`` key that sets it (and the value it takes from the cell's)."""
+_SCENARIO_KEYS = {**_PLAN_KEYS, "channels": ("plan.channels", _channel_count),
+                  "threshold": ("plan.requirement", str), "gamma_db": ("plan.requirements", _as_list)}
+"""``scenario.<key>`` of :data:`CELL_KEYS`: the ``plan.*`` key that sets it."""
+
+
+def plan_override(key: str, value: str) -> str | None:
+    """The ``plan.*`` override a user gives for ``key=value``, a key the planner sets on every cell or
+    job (``cell.*`` but unknown keys, the cells' ``scenario.*``, ``curve``, ``curve.search``); None for any other key."""
+    table = {f"cell.{k}": v for k, v in _PLAN_KEYS.items()}
+    table.update({f"scenario.{k}": _SCENARIO_KEYS[k] for k in CELL_KEYS})
+    if key in table:
+        plan_key, shown = table[key]
+        return f"{plan_key}={shown(value)}"
+    if key == "curve":
+        return f"plan.families={_as_list(value)} (the families the plan compares)"
+    if key == "curve.search":
+        searched = "true" if "tau" in value else "false"
+        return (f"plan.search_tau={searched} (the plan searches each family's own parameters, with tau when "
+                "plan.search_tau)")
+    return None
 
 
 def phases(s: PlanSettings, job_argv: list[str]) -> list[Phase]:
