@@ -151,6 +151,15 @@ class Physics:
         """The longest flight period in s a search may meet (the design's, or the searched box's top)."""
         return float(self.curve.tau_of(self.extremes()).max())
 
+    def tau_names(self) -> dict[str, str]:
+        """How a memory refusal names the setting behind :meth:`longest_tau` (the ``names`` of
+        :func:`uavrl.resources.check_evaluation`): where tau is searched and the box's top is the
+        longest, the override of the box's top (``curve.box.tau=[<low>,{}]``); else ``curve.tau`` itself."""
+        j = self.curve.tau_index
+        if j not in self.space.index or float(self.box[1, j]) < float(self.design[0, j]):
+            return {}
+        return {"curve.tau": f"curve.box.tau=[{float(self.box[0, j]):g},{{:.6g}}]"}
+
 
 def extremes(space: SearchSpace) -> Tensor:
     """See :meth:`Physics.extremes`."""

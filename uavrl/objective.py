@@ -23,6 +23,10 @@ from uavrl.physics.coverage import check_resolution
 from uavrl.problems import BestTracker, Problem, Scores
 
 
+TRAINING_NAMES = {"coverage.dt": "env.dt", "coverage.grid_n": "env.grid_n"}
+"""The settings behind a :func:`search_spec`'s step and grid, as a refusal names them."""
+
+
 def search_spec(phys: Physics, env: EnvSettings) -> CoverageSpec:
     """The coverage resolution solvers search at: the report spec with ``env.grid_n`` and ``env.dt``."""
     spec = dataclasses.replace(phys.coverage, grid_n=env.grid_n, dt=env.dt)

@@ -163,8 +163,8 @@ def check_evaluation(res: Resolution, limits: Limits, backend: str, keys: dict[s
     ``keys`` gives the settings behind it (``{"coverage.dt": 0.1, "coverage.grid_n": 101,
     "energy.dt": 1.0, "curve.tau": 1000}``, any of them); the message names the largest
     contributor and a value of it that would fit, under its name in ``names`` where the setting
-    has another (``{"coverage.dt": "env.dt"}`` for the training resolution).
-    """
+    has another (``{"coverage.dt": "env.dt"}`` for the training resolution), or as the override
+    template there (``{"curve.tau": "curve.box.tau=[100,{:.6g}]"}`` where tau is searched)."""
     limit = limits.memory_bytes()
     need = res.bytes_per_design(backend) + res.fixed_bytes()
     if need <= limit:
@@ -289,11 +289,18 @@ def _fits_within(res: Resolution, backend: str, target: float, limit: float, key
     tau = _fit(res, backend, keys, ("curve.tau",), target, limit) if "curve.tau" in keys else None
 
     def show(fix: dict[str, float]) -> str:
-        return " and ".join(f"{names.get(k, k)} {'>=' if _COARSER_IS_LARGER[k] else '<='} {v:.6g}"
-                            for k, v in fix.items())
+        return " and ".join(_shown(names.get(k, k), k, v) for k, v in fix.items())
 
     fixes = [show(f) for f in alone] + ([show(tau)] if tau is not None else [])
     return "use " + ", or ".join(fixes) if fixes else ""
+
+
+def _shown(name: str, key: str, value: float) -> str:
+    """One suggested setting: ``name >= value`` (``<=`` where a coarser evaluation has a smaller
+    value), or, where ``name`` is an override template (``curve.box.tau=[100,{:.6g}]``), it filled in."""
+    if "{" in name:
+        return name.format(value)
+    return f"{name} {'>=' if _COARSER_IS_LARGER[key] else '<='} {value:.6g}"
 
 
 def batch_that_fits(res: Resolution, limits: Limits, backend: str, wanted: int) -> int:

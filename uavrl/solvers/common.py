@@ -9,7 +9,7 @@ from omegaconf import DictConfig
 from uavrl.config import settings
 from uavrl.envs.env_settings import EnvSettings
 from uavrl.experiment import Physics, build_physics, build_problem, check_searchable
-from uavrl.objective import search_spec
+from uavrl.objective import TRAINING_NAMES, search_spec
 from uavrl.physics import CoverageSpec
 from uavrl.physics.coverage import resolve_backend
 from uavrl.problems import Problem
@@ -37,7 +37,7 @@ def check_report_resolution(phys: Physics, limits: Limits, backend: str) -> Reso
     res = resolution_of(phys.curve, phys.coverage, phys.energy, phys.extremes())
     check_evaluation(res, limits, backend, {"coverage.dt": phys.coverage.dt, "coverage.grid_n": phys.coverage.grid_n,
                                             "energy.dt": phys.energy.dt, "curve.tau": phys.longest_tau()},
-                     what="one design at the report resolution (coverage.*)")
+                     what="one design at the report resolution (coverage.*)", names=phys.tau_names())
     check_flight_dt(phys.curve, phys.flight, phys.extremes())
     return res
 
@@ -56,6 +56,6 @@ def search_setup(cfg: DictConfig) -> Search:
     check_evaluation(res, limits, backend, {"coverage.dt": env.dt, "coverage.grid_n": env.grid_n,
                                             "energy.dt": phys.energy.dt, "curve.tau": phys.longest_tau()},
                      what="one design at the training resolution (env.grid_n, env.dt)",
-                     names={"coverage.dt": "env.dt", "coverage.grid_n": "env.grid_n"})
+                     names={**TRAINING_NAMES, **phys.tau_names()})
     check_report_resolution(phys, limits, backend)
     return Search(phys, problem, env, limits, spec, backend, res, bool(cfg.get("figures", True)))

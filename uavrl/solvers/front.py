@@ -188,7 +188,7 @@ class FrontPlan:
 
 def front_plan(cfg: DictConfig, phys: Physics, seed: int, spec: CoverageSpec | None = None) -> FrontPlan:
     """The front of ``phys``'s searched parameters under ``pareto.*`` and ``limits.*`` at resolution
-    ``spec`` (None: ``coverage.*``), its memory and time checked; ConfigError (one line) when it does
+    ``spec`` (None: ``coverage.*``; else the training resolution, ``env.*``), its memory and time checked; ConfigError (one line) when it does
     not fit."""
     from uavrl.config import settings
     from uavrl.experiment import check_searchable
@@ -210,8 +210,11 @@ def front_plan(cfg: DictConfig, phys: Physics, seed: int, spec: CoverageSpec | N
     at = phys.coverage if spec is None else spec
     backend = resolve_backend(at.backend, phys.device, phys.scenario.N)
     res = resolution_of(phys.curve, at, phys.energy, phys.extremes())
+    from uavrl.objective import TRAINING_NAMES
+
     check_evaluation(res, limits, backend, {"coverage.dt": at.dt, "coverage.grid_n": at.grid_n,
-                                            "energy.dt": phys.energy.dt, "curve.tau": phys.longest_tau()})
+                                            "energy.dt": phys.energy.dt, "curve.tau": phys.longest_tau()},
+                     names={**({} if spec is None else TRAINING_NAMES), **phys.tau_names()})
     check_flight_dt(phys.curve, phys.flight, phys.extremes())
     dim = phys.space.dim  # the searched parameters (curve.search)
     total = s.n**dim if s.method == "dense" else s.evaluations
