@@ -60,6 +60,12 @@ class ReproduceSettings(Settings):
             check_choice("reproduce.curves", c, CURVES)
         if len(set(curves)) < len(curves):
             raise ConfigError(f"reproduce.curves={list(curves)}: lists a family twice: allowed each family once")
+        free = [c for c in curves if not CURVES[c].own_names]
+        if free:  # its dense front would grid every parameter of every UAV
+            fits = [c for c in curves if c not in free] or [c for c, cls in CURVES.items() if cls.own_names]
+            raise ConfigError(f"reproduce.curves={list(curves)}: curve={free[0]} builds its parameters per fleet "
+                              "(scenario.N), and the front phase grids a family's own few (its NSGA-II front is "
+                              f"phase front_free, reproduce.free_form=true): use reproduce.curves=[{','.join(fits)}]")
         object.__setattr__(self, "curves", curves)
         caps: dict[str, tuple[float, ...]] = {}
         for curve, values in dict(self.t_th).items():
@@ -72,6 +78,11 @@ class ReproduceSettings(Settings):
                 raise ConfigError(f"reproduce.t_th.{curve}={values!r}: allowed a list of caps >= 0 (s)") from None
             if any(not v >= 0 for v in vals):
                 raise ConfigError(f"reproduce.t_th.{curve}={list(vals)}: allowed caps >= 0 (s)")
+            shown = [f"{v:g}" for v in vals]  # as the sweep's jobs (and their folders) are named
+            if len(set(shown)) < len(shown):
+                once = sorted({float(v) for v in shown})
+                raise ConfigError(f"reproduce.t_th.{curve}={list(vals)} lists a cap twice (the jobs are "
+                                  f"{','.join(shown)} s): use reproduce.t_th.{curve}=[{','.join(f'{v:g}' for v in once)}]")
             caps[curve] = vals
         object.__setattr__(self, "t_th", caps)
         known = ("audit", "paper", "truth", "td3", "front", *self.front_tau_phases(),
