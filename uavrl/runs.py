@@ -165,6 +165,23 @@ def check_writable_folder(path: str | Path, key: str) -> None:
                           f"{e.strerror or e}") from None
 
 
+def _taken(target: Path, key: str, resumable: bool) -> str:
+    """Why the run folder ``target`` (chosen by ``key``) cannot be created: a symbolic link (a run
+    never follows one: the folder it points to is named instead, where it is empty), a file, or a
+    folder that holds anything."""
+    if target.is_symlink():
+        to = os.path.realpath(target)
+        empty = os.path.isdir(to) and not os.listdir(to)
+        # a sweep job's folder is hydra.sweep.dir/<subdir>: the key's value is its parent, not the link
+        fix = (f"use {key}={to}" if empty and key != "hydra.sweep.dir"
+               else f"remove the link, or point {key} at a new folder")
+        return (f"{key}={str(target)!r} is a symbolic link to {'the empty folder ' if empty else ''}{to!r} "
+                f"(a run folder is never a link): {fix}")
+    what = "a file" if target.is_file() else "a folder that is not empty"
+    hint = f" (continue a run with resume={target})" if resumable else ""
+    return f"{key}={str(target)!r} is {what}: a new run needs a new or empty folder{hint}"
+
+
 class RunFolder:
     """One run's folder (see the module docstring)."""
 
@@ -198,10 +215,7 @@ class RunFolder:
                     if e.errno not in (errno.ENOTEMPTY, errno.EEXIST, errno.ENOTDIR, errno.EISDIR):
                         raise ConfigError(f"{key}={str(target)!r}: cannot create the run folder: {_why(e)}") from None
                     if not unique:
-                        what = "a file" if target.is_file() else "a folder that is not empty"
-                        hint = f" (continue a run with resume={target})" if resumable else ""
-                        raise ConfigError(f"{key}={str(target)!r} is {what}: a new run needs a new or empty "
-                                          f"folder{hint}") from None
+                        raise ConfigError(_taken(target, key, resumable)) from None
             raise ConfigError(f"{key}={str(path)!r}: no free name found (1000 suffixes taken)")
         except OSError as e:
             raise ConfigError(f"{key}={str(path)!r}: cannot write the run folder: {_why(e)}") from None
