@@ -1,0 +1,104 @@
+"""Every refusal that suggests an override suggests one its own entry point takes.
+
+Each row of :data:`REFUSALS` is a bad command line (an entry point and its overrides, the last one
+the bad one) and the key its one-line message must suggest. The test runs the command in process
+(``--validate-only`` where validation sees the fault), reads the suggested ``key=value`` (or
+``key >= value`` / ``key <= value``) after a ``use`` in the message, puts it in place of the bad
+override (and of any override of the same key), runs again and checks that the command now
+passes, or fails for another reason. A new refusal that suggests a fix is one more row.
+"""
+
+from __future__ import annotations
+
+import importlib
+import re
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import pytest
+
+PLAN = ["plan=quick", "plan.dir={tmp}/plan", "plan.uavs=[2]", "plan.requirements=[0.1]", "plan.channels=[0]",
+        "plan.families=[oval]", "plan.caps=[0]"]
+"""One cell of one family: a fast plan to validate."""
+REPRODUCE = ["reproduce=quick", "reproduce.dir={tmp}/rep", "reproduce.phases=[sweep_spiral]"]
+"""The quick reproduction's one TD3 job of the spiral's trade-off sweep: a fast reproduction to validate."""
+EVALUATE = ["coverage.grid_n=11", "coverage.dt=5", "max_plots=0"]
+
+
+def linked_empty_folder(tmp: Path) -> None:
+    """``{tmp}/link``: a symbolic link to the empty folder ``{tmp}/real``."""
+    (tmp / "real").mkdir()
+    (tmp / "link").symlink_to(tmp / "real")
+
+
+@dataclass(frozen=True)
+class Refusal:
+    entry: str  # the module whose main() the command runs
+    argv: tuple[str, ...]  # the command line; its last override is the bad one ({tmp}: the test's folder)
+    key: str  # the key the message's fix sets
+    validate_only: bool = True  # False: validation cannot see the fault (a run folder), so it runs
+    setup: Callable[[Path], None] | None = None
+
+    def __str__(self) -> str:
+        return f"{self.entry}:{self.argv[-1]}"
+
+
+REFUSALS = [
+    # the plan sets the cells' keys (issue 33: "choose families with plan.families")
+    Refusal("uavrl.plan.__main__", (*PLAN, "cell.N=3"), "plan.uavs"),
+    Refusal("uavrl.plan.__main__", (*PLAN, "cell.channels=2"), "plan.channels"),
+    Refusal("uavrl.plan.__main__", (*PLAN, "cell.N=2,3"), "plan.uavs"),
+    Refusal("uavrl.plan.__main__", (*PLAN, "cell.assignment=proximity"), "plan.assignments"),
+    Refusal("uavrl.plan.__main__", (*PLAN, "cell.mode=rate"), "plan.requirement"),
+    Refusal("uavrl.plan.__main__", (*PLAN, "scenario.N=3"), "plan.uavs"),
+    Refusal("uavrl.plan.__main__", (*PLAN, "scenario.H=200"), "plan.H"),
+    Refusal("uavrl.plan.__main__", (*PLAN, "scenario.channels=[0,0]"), "plan.channels"),
+    Refusal("uavrl.plan.__main__", (*PLAN, "curve=spiral"), "plan.families"),
+    Refusal("uavrl.plan.__main__", (*PLAN, "curve.search=[a,b]"), "plan.search_tau"),
+    # a searched tau's box top sizes the power samples (issue 33: reported as curve.tau)
+    Refusal("uavrl.plan.__main__", (*PLAN, "curve.box.tau=[100,1e9]"), "curve.box.tau"),
+    Refusal("uavrl.frontier", ("curve.search=[k,zeta,tau]", "curve.box.tau=[100,1e9]"), "curve.box.tau"),
+    Refusal("uavrl.optimize", ("curve.search=[k,zeta,tau]", "budget=4", "curve.box.tau=[100,1e9]"), "curve.box.tau"),
+    # the plan's fronts are computed at env.* (the message named coverage.*)
+    Refusal("uavrl.plan.__main__", (*PLAN, "env.grid_n=40001"), "env.grid_n"),
+    # the reproduction's own keys (issue 33: pareto.method=nsga2, hydra.sweep.subdir)
+    Refusal("uavrl.reproduce.__main__", (*REPRODUCE, "reproduce.curves=[spiral,fourier]"), "reproduce.curves"),
+    Refusal("uavrl.reproduce.__main__", (*REPRODUCE, "reproduce.t_th.spiral=[5,5]"), "reproduce.t_th.spiral"),
+    # a run folder that is a link to an empty folder (issue 33: "not empty ... resume=")
+    Refusal("uavrl.evaluate", (*EVALUATE, "hydra.run.dir={tmp}/link"), "hydra.run.dir", validate_only=False,
+            setup=linked_empty_folder),
+]
+
+SUGGESTION = re.compile(r"\b(?:use|or) ([A-Za-z_][\w.]*)(=| >= | <= )(\[[^\]]*\]|[^\s,;()]+)")
+"""A fix a message suggests: ``use key=value``, ``use key >= value`` or ``use key <= value`` (or, of an
+alternative: ``..., or key=value``)."""
+
+
+def suggested(line: str, key: str) -> str:
+    """The override ``key=value`` that ``line`` suggests for ``key`` (a bound as its value)."""
+    fixes = {k: v for k, _, v in SUGGESTION.findall(line)}
+    assert key in fixes, f"no 'use {key}=...' in: {line}"
+    return f"{key}={fixes[key]}"
+
+
+def refusal_line(entry: str, argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str]:
+    """Run ``entry``'s main on ``argv`` in this process: its exit status and its stderr's last line."""
+    code = importlib.import_module(entry).main(argv)
+    err = capsys.readouterr().err.strip().splitlines()
+    return code, err[-1] if err else ""
+
+
+@pytest.mark.parametrize("case", REFUSALS, ids=str)
+def test_a_printed_fix_is_one_the_entry_point_takes(case: Refusal, tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    if case.setup is not None:
+        case.setup(tmp_path)
+    flag = ["--validate-only"] if case.validate_only else []
+    argv = [a.format(tmp=tmp_path) for a in case.argv]
+    code, line = refusal_line(case.entry, [*argv, *flag], capsys)
+    assert code == 2 and ": error: " in line, (code, line)
+    fix = suggested(line, case.key)
+    fixed = [a for a in argv[:-1] if a.split("=", 1)[0] != case.key] + [fix]
+    again, after = refusal_line(case.entry, [*fixed, *flag], capsys)
+    assert again == 0 or (again == 2 and after != line and fix not in after), (fix, after)
