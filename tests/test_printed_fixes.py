@@ -65,6 +65,12 @@ REFUSALS = [
     # the reproduction's own keys (issue 33: pareto.method=nsga2, hydra.sweep.subdir)
     Refusal("uavrl.reproduce.__main__", (*REPRODUCE, "reproduce.curves=[spiral,fourier]"), "reproduce.curves"),
     Refusal("uavrl.reproduce.__main__", (*REPRODUCE, "reproduce.t_th.spiral=[5,5]"), "reproduce.t_th.spiral"),
+    Refusal("uavrl.reproduce.__main__", (*REPRODUCE, "reproduce.problems=[P4,P4]"), "reproduce.problems"),
+    # a list naming a value twice
+    Refusal("uavrl.plan.__main__", (*PLAN, "plan.uavs=[2,2]"), "plan.uavs"),
+    Refusal("uavrl.plan.__main__", (*PLAN, "plan.families=[oval,oval]"), "plan.families"),
+    Refusal("uavrl.compare", ("compare=quick", "compare.dir={tmp}/cmp", "compare.solvers=[random]", "compare.seeds=1",
+                              "compare.cases=[P1,P1]"), "compare.cases"),
     # a run folder that is a link to an empty folder (issue 33: "not empty ... resume=")
     Refusal("uavrl.evaluate", (*EVALUATE, "hydra.run.dir={tmp}/link"), "hydra.run.dir", validate_only=False,
             setup=linked_empty_folder),

@@ -430,7 +430,7 @@ def test_reproduce_refuses_multirun(tmp_path):
     ("reproduce=nope", "reproduce=nope"),
     ("reproduce.t_th.spiral=[-1]", "reproduce.t_th.spiral=[-1.0]: allowed caps >= 0"),
     ("reproduce.curves=[nope]", "reproduce.curves='nope' is not a known option"),
-    ("reproduce.curves=[spiral,spiral]", "lists a family twice"),
+    ("reproduce.curves=[spiral,spiral]", "lists spiral more than once: use reproduce.curves=[spiral]"),
     ("+reproduce.t_th.nope=[1]", "reproduce.t_th.nope: the family='nope' is not a known option"),
     ("reproduce.problems=[]", "reproduce.problems"),
     ("reproduce.nope=1", "reproduce.nope"),

@@ -31,7 +31,7 @@ from omegaconf import DictConfig
 
 from uavrl import app, orchestrator
 from uavrl.config import compose, settings
-from uavrl.errors import ConfigError, check_choice
+from uavrl.errors import ConfigError, check_choice, check_once
 from uavrl.orchestrator import Phase
 from uavrl.resources import Limits
 from uavrl.problems import PROBLEMS, Problem
@@ -70,9 +70,7 @@ class CompareSettings(Settings):
             if not values:
                 raise ConfigError(f"compare.{key}=[]: allowed a non-empty list of options of the {group} group "
                                   f"(conf/{group}/ and hydra.searchpath)")
-            twice = sorted({v for v in values if values.count(v) > 1})
-            if twice:
-                raise ConfigError(f"compare.{key} names {twice[0]} more than once: list each once")
+            check_once(f"compare.{key}", values)
             object.__setattr__(self, key, values)
 
     def check_options(self, argv: list[str]) -> None:

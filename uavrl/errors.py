@@ -80,6 +80,16 @@ def check_choice(key: str, value: Any, allowed: Iterable[str]) -> str:
     return str(value)
 
 
+def check_once(key: str, labels: Iterable[str]) -> None:
+    """Refuse a list setting ``key`` naming a value twice (``labels``: each value as its jobs are named),
+    with the list that names each once, in order: ``use key=[a,b]``."""
+    labels = [str(v) for v in labels]
+    twice = next((v for i, v in enumerate(labels) if v in labels[:i]), None)
+    if twice is not None:
+        once = ",".join(dict.fromkeys(labels))
+        raise ConfigError(f"{key}=[{','.join(labels)}] lists {twice} more than once: use {key}=[{once}]")
+
+
 def _chain(exc: BaseException) -> list[BaseException]:
     out: list[BaseException] = []
     e: BaseException | None = exc

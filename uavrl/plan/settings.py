@@ -13,7 +13,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from uavrl.errors import ConfigError
+from uavrl.errors import ConfigError, check_once
 from uavrl.experiment import CurveConfig, seed_setting
 from uavrl.settings import Settings, setting
 
@@ -37,9 +37,7 @@ def _numbers(name: str, values: tuple[Any, ...], *, low: float, integer: bool = 
     if not values:
         raise ConfigError(f"plan.{name}=[]: allowed a non-empty list")
     out = tuple(check_range(f"plan.{name}", v, low, low_open=low_open, integer=integer) for v in values)
-    twice = sorted({v for v in out if out.count(v) > 1})
-    if twice:
-        raise ConfigError(f"plan.{name} lists {twice[0]:g} more than once: list each value once")
+    check_once(f"plan.{name}", map(str, out))
     return tuple(sorted(out))
 
 
@@ -91,8 +89,7 @@ class PlanSettings(Settings):
                 raise ConfigError(f"plan.families: curve={f} builds its parameters per fleet (scenario.N), and the "
                                   f"planner's dense front grids a family's own few: allowed "
                                   f"{', '.join(g for g, c in CURVES.items() if c.own_names)}")
-        if len(set(fams)) < len(fams):
-            raise ConfigError(f"plan.families={list(fams)} names a family twice: list each once")
+        check_once("plan.families", fams)
         object.__setattr__(self, "families", fams)
         if self.uavs[-1] > MAX_UAVS:
             raise ConfigError(f"plan.uavs={list(self.uavs)}: allowed fleets of 1 .. {MAX_UAVS} UAVs")

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from uavrl.errors import ConfigError, check_choice
+from uavrl.errors import ConfigError, check_choice, check_once
 from uavrl.settings import Settings, setting
 
 
@@ -58,8 +58,7 @@ class ReproduceSettings(Settings):
             raise ConfigError(f"reproduce.curves=[]: allowed a non-empty list of {', '.join(CURVES)}")
         for c in curves:
             check_choice("reproduce.curves", c, CURVES)
-        if len(set(curves)) < len(curves):
-            raise ConfigError(f"reproduce.curves={list(curves)}: lists a family twice: allowed each family once")
+        check_once("reproduce.curves", curves)
         free = [c for c in curves if not CURVES[c].own_names]
         if free:  # its dense front would grid every parameter of every UAV
             fits = [c for c in curves if c not in free] or [c for c, cls in CURVES.items() if cls.own_names]
@@ -78,11 +77,7 @@ class ReproduceSettings(Settings):
                 raise ConfigError(f"reproduce.t_th.{curve}={values!r}: allowed a list of caps >= 0 (s)") from None
             if any(not v >= 0 for v in vals):
                 raise ConfigError(f"reproduce.t_th.{curve}={list(vals)}: allowed caps >= 0 (s)")
-            shown = [f"{v:g}" for v in vals]  # as the sweep's jobs (and their folders) are named
-            if len(set(shown)) < len(shown):
-                once = sorted({float(v) for v in shown})
-                raise ConfigError(f"reproduce.t_th.{curve}={list(vals)} lists a cap twice (the jobs are "
-                                  f"{','.join(shown)} s): use reproduce.t_th.{curve}=[{','.join(f'{v:g}' for v in once)}]")
+            check_once(f"reproduce.t_th.{curve}", (f"{v:g}" for v in vals))  # as its jobs (and folders) are named
             caps[curve] = vals
         object.__setattr__(self, "t_th", caps)
         known = ("audit", "paper", "truth", "td3", "front", *self.front_tau_phases(),
@@ -93,6 +88,7 @@ class ReproduceSettings(Settings):
         probs = tuple(getattr(self, "problems"))
         if not probs:
             raise ConfigError("reproduce.problems=[]: allowed a non-empty list of P1, P2, P3a, P3b, P4")
+        check_once("reproduce.problems", probs)
         object.__setattr__(self, "problems", probs)
 
     def problem_families(self) -> dict[str, tuple[str, ...]]:
