@@ -21,8 +21,14 @@ import pytest
 PLAN = ["plan=quick", "plan.dir={tmp}/plan", "plan.uavs=[2]", "plan.requirements=[0.1]", "plan.channels=[0]",
         "plan.families=[oval]", "plan.caps=[0]"]
 """One cell of one family: a fast plan to validate."""
-REPRODUCE = ["reproduce=quick", "reproduce.dir={tmp}/rep", "reproduce.phases=[sweep_spiral]"]
-"""The quick reproduction's one TD3 job of the spiral's trade-off sweep: a fast reproduction to validate."""
+
+
+def reproduce(phase: str = "sweep_spiral") -> list[str]:
+    """The quick reproduction's one phase (by default its one TD3 job of the spiral's trade-off sweep):
+    a fast reproduction to validate."""
+    return ["reproduce=quick", "reproduce.dir={tmp}/rep", "reproduce.problems=[P4]", f"reproduce.phases=[{phase}]"]
+
+
 EVALUATE = ["coverage.grid_n=11", "coverage.dt=5", "max_plots=0"]
 
 
@@ -63,9 +69,15 @@ REFUSALS = [
     # the plan's fronts are computed at env.* (the message named coverage.*)
     Refusal("uavrl.plan.__main__", (*PLAN, "env.grid_n=40001"), "env.grid_n"),
     # the reproduction's own keys (issue 33: pareto.method=nsga2, hydra.sweep.subdir)
-    Refusal("uavrl.reproduce.__main__", (*REPRODUCE, "reproduce.curves=[spiral,fourier]"), "reproduce.curves"),
-    Refusal("uavrl.reproduce.__main__", (*REPRODUCE, "reproduce.t_th.spiral=[5,5]"), "reproduce.t_th.spiral"),
-    Refusal("uavrl.reproduce.__main__", (*REPRODUCE, "reproduce.problems=[P4,P4]"), "reproduce.problems"),
+    Refusal("uavrl.reproduce.__main__", (*reproduce(), "reproduce.curves=[spiral,fourier]"), "reproduce.curves"),
+    Refusal("uavrl.reproduce.__main__", (*reproduce(), "reproduce.t_th.spiral=[5,5]"), "reproduce.t_th.spiral"),
+    Refusal("uavrl.reproduce.__main__", (*reproduce(), "reproduce.problems=[P4,P4]"), "reproduce.problems"),
+    # a job's key the reproduction gives its jobs through its lists (the message named the job's key)
+    Refusal("uavrl.reproduce.__main__", (*reproduce("audit"), "reproduce.physics=['limits.memory_gib=0.5','coverage.grid_n=20000']"),
+            "reproduce.physics"),
+    Refusal("uavrl.reproduce.__main__", (*reproduce("front"), "reproduce.pareto=['limits.memory_gib=0.5','pareto.n=100000']"),
+            "reproduce.pareto"),
+    Refusal("uavrl.reproduce.__main__", (*reproduce(), "reproduce.search=['limits.memory_gib=0.5','env.grid_n=50001']"), "reproduce.search"),
     # a list naming a value twice
     Refusal("uavrl.plan.__main__", (*PLAN, "plan.uavs=[2,2]"), "plan.uavs"),
     Refusal("uavrl.plan.__main__", (*PLAN, "plan.families=[oval,oval]"), "plan.families"),

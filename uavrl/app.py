@@ -422,7 +422,7 @@ def _validate_sweep(entry: Entry, argv: list[str]) -> int:
                 auto_folder(entry, OmegaConf.create(OmegaConf.to_container(cfg, resolve=True)),
                             sweep_dir / subdir, "hydra.sweep.dir")
         except ConfigError as e:
-            raise ConfigError(f"sweep job {i} of {len(jobs)} ({which}): {e}") from None
+            raise e.within(f"sweep job {i} of {len(jobs)} ({which})") from None
         if subdir in subdirs:
             raise ConfigError(f"hydra.sweep.subdir: sweep jobs {subdirs[subdir]} and {i} of {len(jobs)} would share "
                               f"the run folder {subdir!r}: use a subdir that tells the jobs apart "

@@ -12,7 +12,19 @@ from typing import Any
 
 
 class ConfigError(ValueError):
-    """A configuration key or a design parameter is missing, malformed or out of range."""
+    """A configuration key or a design parameter is missing, malformed or out of range.
+
+    ``fixes``: the overrides ``(key, value)`` of the fix its message suggests first (all of that fix),
+    so that a program that gives a job's keys another way (``uavrl.reproduce``'s lists) can restate it.
+    """
+
+    def __init__(self, message: str = "", fixes: Iterable[tuple[str, str]] = ()) -> None:
+        super().__init__(message)
+        self.fixes = tuple(fixes)
+
+    def within(self, where: str) -> ConfigError:
+        """The same refusal as ``where: message`` (a sweep's job, a phase), its fixes kept."""
+        return ConfigError(f"{where}: {self}", self.fixes)
 
 
 def show(value: Any) -> str:

@@ -31,6 +31,9 @@ class Phase:
     entry: str
     overrides: tuple[str, ...]
     what: str = ""
+    sources: tuple[str, ...] = ()
+    """The list settings of the orchestrating program whose overrides lead ``overrides``, in order
+    (``reproduce.physics``, ...): where a job's refusal suggests a key, the one that sets it."""
 
     def argv(self, launcher: list[str]) -> list[str]:
         return ["-m", *self.overrides, *launcher]
@@ -42,10 +45,12 @@ class Phase:
 
 @dataclass(frozen=True)
 class PhaseError:
-    """Why a phase cannot run: the phase's name and the one-line error of its entry point."""
+    """Why a phase cannot run: the phase's name and the one-line error of its entry point (and the
+    overrides of the fix it suggests, :attr:`uavrl.errors.ConfigError.fixes`)."""
 
     phase: str
     message: str
+    fixes: tuple[tuple[str, str], ...] = ()
 
     def __str__(self) -> str:
         return f"phase {self.phase}: {self.message}" if self.phase else self.message
@@ -85,7 +90,7 @@ def validate(phases: list[Phase], launcher: list[str], limits: Limits | None = N
             try:
                 total += validate_sweep(entry_of(phase), phase.argv(launcher))
             except ConfigError as e:
-                return Validated(total, ledger.pair_seconds, PhaseError(phase.name, str(e)))
+                return Validated(total, ledger.pair_seconds, PhaseError(phase.name, str(e), e.fixes))
     if limits is None:
         return Validated(total, ledger.pair_seconds, None)
     try:

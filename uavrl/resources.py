@@ -169,9 +169,10 @@ def check_evaluation(res: Resolution, limits: Limits, backend: str, keys: dict[s
     need = res.bytes_per_design(backend) + res.fixed_bytes()
     if need <= limit:
         return
+    hint, fixes = _fitting_values(res, backend, limit, keys, names or {})
     raise ConfigError(f"{what} needs about {gib(need)} at this resolution ({res.points} grid points, "
                       f"{res.samples} coverage samples, {res.power_samples} power samples) but limits.memory_gib "
-                      f"allows {gib(limit)}: {_fitting_values(res, backend, limit, keys, names or {})}")
+                      f"allows {gib(limit)}: {hint}", fixes)
 
 
 FIT_MARGIN = 0.8
@@ -261,22 +262,29 @@ def _fit(res: Resolution, backend: str, keys: dict[str, float], which: tuple[str
     return shown if need(shown) <= limit else None
 
 
+Fix = tuple[tuple[str, str], ...]
+"""The overrides ``(key, value)`` of one suggested fix (:attr:`uavrl.errors.ConfigError.fixes`)."""
+
+
 def _fitting_values(res: Resolution, backend: str, limit: float, keys: dict[str, float],
-                    names: dict[str, str]) -> str:
+                    names: dict[str, str]) -> tuple[str, Fix]:
     """Settings that bring one design of ``res`` within the memory ``limit``: each alone where one
     suffices (the largest part first), else the over-sized parts together, then ``curve.tau``
-    alone; every value printed is checked against the same estimate (:func:`_fit`)."""
+    alone; every value printed is checked against the same estimate (:func:`_fit`). Returns the
+    hint and the overrides of its first fix."""
     for target in (FIT_MARGIN * limit, limit):  # a margin where one fits, else the limit itself
-        text = _fits_within(res, backend, target, limit, keys, names)
-        if text:
-            return text
+        fixes = _fits_within(res, backend, target, limit, keys)
+        if fixes:
+            return ("use " + ", or ".join(" and ".join(_shown(names.get(k, k), k, v) for k, v in f.items())
+                                          for f in fixes), tuple(_override(names.get(k, k), v) for k, v in fixes[0].items()))
+    least = _round((res.bytes_per_design(backend) + res.fixed_bytes()) / GIB, True)
     return (f"no coarser resolution fits: the fixed tables alone need {gib(res.fixed_bytes())}; raise "
-            f"limits.memory_gib (>= {_round((res.bytes_per_design(backend) + res.fixed_bytes()) / GIB, True):.3g})")
+            f"limits.memory_gib (>= {least:.3g})", (("limits.memory_gib", f"{least:.3g}"),))
 
 
-def _fits_within(res: Resolution, backend: str, target: float, limit: float, keys: dict[str, float],
-                 names: dict[str, str]) -> str:
-    """The suggestions of :func:`_fitting_values` sized to ``target`` bytes; "" if none fits."""
+def _fits_within(res: Resolution, backend: str, target: float, limit: float,
+                 keys: dict[str, float]) -> list[dict[str, float]]:
+    """The suggestions of :func:`_fitting_values` sized to ``target`` bytes (none: [])."""
     parts = {"coverage.dt": 8 * res.uavs * res.samples * 8.0, "coverage.grid_n": 4 * res.points * 8 + 32.0 * res.points,
              "energy.dt": 24 * res.power_samples * 8.0}
     order = sorted((k for k in parts if k in keys), key=lambda k: -parts[k])
@@ -287,12 +295,15 @@ def _fits_within(res: Resolution, backend: str, target: float, limit: float, key
         joint = _fit(res, backend, keys, big, target, limit) if len(big) > 1 else None
         alone = [joint] if joint is not None else []
     tau = _fit(res, backend, keys, ("curve.tau",), target, limit) if "curve.tau" in keys else None
+    return alone + ([tau] if tau is not None else [])
 
-    def show(fix: dict[str, float]) -> str:
-        return " and ".join(_shown(names.get(k, k), k, v) for k, v in fix.items())
 
-    fixes = [show(f) for f in alone] + ([show(tau)] if tau is not None else [])
-    return "use " + ", or ".join(fixes) if fixes else ""
+def _override(name: str, value: float) -> tuple[str, str]:
+    """A suggested setting as the override ``(key, value)`` that sets it (a template filled in)."""
+    if "{" in name:
+        key, _, shown = name.format(value).partition("=")
+        return key, shown
+    return name, (str(int(value)) if float(value).is_integer() else f"{value:.6g}")
 
 
 def _shown(name: str, key: str, value: float) -> str:
@@ -318,11 +329,17 @@ def grid_hint(key: str, fit: int, dim: int, instead: str) -> str:
     return f"not even 2 points per parameter fit {dim} searched parameters: {instead}"
 
 
-def check_memory(need: float, limits: Limits, what: str, hint: str) -> None:
-    """Refuse ``need`` bytes over ``limits.memory_gib`` with one line: ``what`` needs it, ``hint`` fits."""
+def grid_fix(key: str, fit: int) -> Fix:
+    """The override of :func:`grid_hint`'s fix (none where not even 2 points per parameter fit)."""
+    return ((key, str(fit)),) if fit >= 2 else ()
+
+
+def check_memory(need: float, limits: Limits, what: str, hint: str, fixes: Fix = ()) -> None:
+    """Refuse ``need`` bytes over ``limits.memory_gib`` with one line: ``what`` needs it, ``hint`` fits
+    (``fixes``: the overrides of its fix, :attr:`uavrl.errors.ConfigError.fixes`)."""
     limit = limits.memory_bytes()
     if need > limit:
-        raise ConfigError(f"{what} needs about {gib(need)} but limits.memory_gib allows {gib(limit)}: {hint}")
+        raise ConfigError(f"{what} needs about {gib(need)} but limits.memory_gib allows {gib(limit)}: {hint}", fixes)
 
 
 def check_disk(need: float, limits: Limits, where: Path, what: str, hint: str) -> None:

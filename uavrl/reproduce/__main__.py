@@ -14,7 +14,7 @@ from uavrl import interrupt
 from uavrl.config import compose, settings
 from uavrl.errors import ConfigError
 from uavrl import orchestrator
-from uavrl.reproduce.plan import commands, write_inputs
+from uavrl.reproduce.plan import commands, restate, write_inputs
 from uavrl.reproduce.report import assemble
 from uavrl.reproduce.reproduce_settings import ReproduceConfig, ReproduceSettings
 from uavrl.runs import check_writable_folder, refuse_foreign
@@ -61,7 +61,7 @@ def _main(argv: list[str]) -> int:
         error = orchestrator.validate(phases, launcher).error  # every job of every phase, before the first runs
         if error is not None:
             _remove(created)
-            print(f"uavrl.reproduce: error: {error} (nothing was run)", file=sys.stderr)
+            print(f"uavrl.reproduce: error: {error} (nothing was run){_restated(s, phases, error)}", file=sys.stderr)
             return 2
         if validate_only:
             _remove(created)
@@ -82,6 +82,14 @@ def _main(argv: list[str]) -> int:
     missing = f" ({len(model['missing'])} job(s) missing: see the report)" if model["missing"] else ""
     print(f"written: {out / 'REPORT.md'}, {out / 'report.html'}, {out / 'report.json'}{missing}")
     return 0
+
+
+def _restated(s: ReproduceSettings, phases: list[orchestrator.Phase], error: orchestrator.PhaseError) -> str:
+    """The reproduction's own override for the fix a phase's refusal suggests, as the message's tail
+    (a job's key is set through ``reproduce.<list>``; "" where no list sets it)."""
+    phase = next((p for p in phases if p.name == error.phase), None)
+    fix = restate(s, phase, error.fixes) if phase is not None and error.fixes else None
+    return f"; in uavrl.reproduce: use {fix}" if fix else ""
 
 
 OURS = ("inputs", "jobs", "figures", "REPORT.md", "report.html", "report.json")

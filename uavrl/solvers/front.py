@@ -200,6 +200,7 @@ def front_plan(cfg: DictConfig, phys: Physics, seed: int, spec: CoverageSpec | N
         check_evaluation,
         check_memory,
         check_time,
+        grid_fix,
         grid_hint,
         resolution_of,
     )
@@ -222,7 +223,8 @@ def front_plan(cfg: DictConfig, phys: Physics, seed: int, spec: CoverageSpec | N
     if s.method == "dense":
         fit = int((limits.memory_bytes() / per_design) ** (1 / dim))
         check_memory(total * per_design, limits, f"a dense front of {s.n}^{dim} designs",
-                     grid_hint("pareto.n", fit, dim, "use pareto.method=nsga2 or search fewer (curve.search)"))
+                     grid_hint("pareto.n", fit, dim, "use pareto.method=nsga2 or search fewer (curve.search)"),
+                     grid_fix("pareto.n", fit))
     else:  # every evaluation is kept; NSGA-II's sorting compares parents and offspring pairwise
         check_memory(total * per_design + 8.0 * (2 * s.pop_size) ** 2, limits,
                      f"NSGA-II with pareto.pop_size={s.pop_size}, pareto.evaluations={s.evaluations}",

@@ -28,6 +28,7 @@ from uavrl.resources import (
     batch_that_fits,
     check_memory,
     check_time,
+    grid_fix,
     grid_hint,
     resolution_of,
     solver_outputs,
@@ -95,7 +96,7 @@ def prepare(cfg: DictConfig) -> Plan:
     fit = int((limits.memory_bytes() / per_design) ** (1 / dim))
     instead = "search fewer (curve.search) or use uavrl.optimize"
     check_memory(coarse * per_design, limits, f"a coarse grid of {s.n}^{dim} designs",
-                 grid_hint("scan.n", fit, dim, instead))
+                 grid_hint("scan.n", fit, dim, instead), grid_fix("scan.n", fit))
 
     def fit_n(per_s: float) -> str:  # the coarse grid that fits at ``per_s`` seconds per design
         n = (limits.hours * 3600 / max(per_s, 1e-300)) ** (1 / dim)
