@@ -78,6 +78,10 @@ REFUSALS = [
     Refusal("uavrl.reproduce.__main__", (*reproduce("front"), "reproduce.pareto=['limits.memory_gib=0.5','pareto.n=100000']"),
             "reproduce.pareto"),
     Refusal("uavrl.reproduce.__main__", (*reproduce(), "reproduce.search=['limits.memory_gib=0.5','env.grid_n=50001']"), "reproduce.search"),
+    # the entry points' own resource refusals
+    Refusal("uavrl.evaluate", ("limits.memory_gib=0.5", "coverage.grid_n=20000"), "coverage.grid_n"),
+    Refusal("uavrl.scan", ("scan.n=100000",), "scan.n"),
+    Refusal("uavrl.train", ("agent.batch_size=1000000",), "agent.batch_size"),
     # a list naming a value twice
     Refusal("uavrl.plan.__main__", (*PLAN, "plan.uavs=[2,2]"), "plan.uavs"),
     Refusal("uavrl.plan.__main__", (*PLAN, "plan.families=[oval,oval]"), "plan.families"),

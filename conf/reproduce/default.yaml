@@ -6,7 +6,7 @@ defaults:
 name: default
 dir: runs/reproduce
 problems: [P1, P2, P3a, P3b, P4]
-curves: [spiral, oval]   # families of the paper, front and trade-off phases (any registered family)
+curves: [spiral, oval]   # families of the paper, front and trade-off phases (any registered family with parameters of its own)
 t_th:                    # s: P4 caps of the trade-off sweep per family (TD3 runs; phase sweep_<family>)
   spiral: [40.0, 60.0, 100.0, 200.0]
   oval: [2.0, 5.0, 20.0]

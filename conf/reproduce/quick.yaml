@@ -7,7 +7,7 @@ defaults:
 name: quick
 dir: runs/reproduce-quick
 problems: [P1, P2, P3a, P3b, P4]
-curves: [spiral, oval]   # families of the paper, front and trade-off phases (any registered family)
+curves: [spiral, oval]   # families of the paper, front and trade-off phases (any registered family with parameters of its own)
 t_th:                    # s: P4 caps of the trade-off sweep per family (TD3 runs; phase sweep_<family>)
   spiral: [60.0]
   oval: [5.0]

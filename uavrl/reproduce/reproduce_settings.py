@@ -25,7 +25,8 @@ class ReproduceSettings(Settings):
                                         doc="problems whose ground truth and TD3 run are reported")
     curves: tuple[str, ...] = setting(default_factory=lambda: ("spiral", "oval"),
                                       doc="families of the paper, front and trade-off phases (any registered "
-                                          "family, plugins included; the paper phase runs those the paper reports)")
+                                          "family with parameters of its own, plugins included; the paper phase "
+                                          "runs those the paper reports; the free-form family: phase front_free)")
     t_th: dict[str, tuple[float, ...]] = setting(
         default_factory=lambda: {"spiral": (40.0, 60.0, 100.0, 200.0), "oval": (2.0, 5.0, 20.0)},
         doc="P4 caps (s) of the trade-off sweep per family (TD3 runs; phase sweep_<family>); "
