@@ -124,3 +124,15 @@ def test_a_printed_fix_is_one_the_entry_point_takes(case: Refusal, tmp_path, cap
     fixed = [a for a in argv[:-1] if a.split("=", 1)[0] != case.key] + [fix]
     again, after = refusal_line(case.entry, [*fixed, *flag], capsys)
     assert again == 0 or (again == 2 and after != line and fix not in after), (fix, after)
+
+
+def test_a_designs_files_own_tau_is_named_as_the_file_not_curve_tau(tmp_path, capsys, monkeypatch):
+    """A designs CSV with a tau column sets the longest period: curve.tau would change nothing."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "d.csv").write_text("k,zeta,tau\n0.77,13.4,1e9\n")
+    code, line = refusal_line("uavrl.evaluate", [f"designs={tmp_path / 'd.csv'}", "--validate-only"], capsys)
+    assert code == 2 and f"or the tau of designs={tmp_path / 'd.csv'} <= " in line and "curve.tau" not in line, line
+    (tmp_path / "e.csv").write_text("k,zeta\n0.77,13.4\n")  # no tau column: every design at curve.tau
+    code, line = refusal_line("uavrl.evaluate", [f"designs={tmp_path / 'e.csv'}", "curve.tau=1e9", "--validate-only"],
+                              capsys)
+    assert code == 2 and "or curve.tau <= " in line, line

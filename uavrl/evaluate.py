@@ -109,9 +109,12 @@ def prepare(cfg: DictConfig) -> Plan:
     params = load_designs(root.designs, phys.curve, default=phys.design) if root.designs is not None else phys.design
     res = resolution_of(phys.curve, phys.coverage, phys.energy, params)
     backend = resolve_backend(phys.coverage.backend, phys.device, phys.scenario.N)
+    longest = float(phys.curve.tau_of(params).max())
     keys = {"coverage.dt": phys.coverage.dt, "coverage.grid_n": phys.coverage.grid_n, "energy.dt": phys.energy.dt,
-            "curve.tau": float(phys.curve.tau_of(params).max())}
-    check_evaluation(res, limits, backend, keys)
+            "curve.tau": longest}
+    # a designs file's own tau column, not curve.tau, sets the longest period where they differ
+    file_tau = root.designs is not None and longest != float(phys.curve.tau_of(phys.design).max())
+    check_evaluation(res, limits, backend, keys, names={"curve.tau": f"the tau of designs={root.designs}"} if file_tau else None)
     check_time(len(params), res, limits, f"evaluating {len(params)} design(s)",
                "use fewer designs or a coarser resolution (coverage.dt, coverage.grid_n)")
     check_resolution(phys.curve, phys.coverage, params=params)

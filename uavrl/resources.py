@@ -275,8 +275,9 @@ def _fitting_values(res: Resolution, backend: str, limit: float, keys: dict[str,
     for target in (FIT_MARGIN * limit, limit):  # a margin where one fits, else the limit itself
         fixes = _fits_within(res, backend, target, limit, keys)
         if fixes:
+            first = tuple(_override(names.get(k, k), v) for k, v in fixes[0].items())
             return ("use " + ", or ".join(" and ".join(_shown(names.get(k, k), k, v) for k, v in f.items())
-                                          for f in fixes), tuple(_override(names.get(k, k), v) for k, v in fixes[0].items()))
+                                          for f in fixes), first if all(" " not in k for k, _ in first) else ())
     least = _round((res.bytes_per_design(backend) + res.fixed_bytes()) / GIB, True)
     return (f"no coarser resolution fits: the fixed tables alone need {gib(res.fixed_bytes())}; raise "
             f"limits.memory_gib (>= {least:.3g})", (("limits.memory_gib", f"{least:.3g}"),))
