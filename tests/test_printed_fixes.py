@@ -78,6 +78,8 @@ REFUSALS = [
     Refusal("uavrl.reproduce.__main__", (*reproduce("front"), "reproduce.pareto=['limits.memory_gib=0.5','pareto.n=100000']"),
             "reproduce.pareto"),
     Refusal("uavrl.reproduce.__main__", (*reproduce(), "reproduce.search=['limits.memory_gib=0.5','env.grid_n=50001']"), "reproduce.search"),
+    Refusal("uavrl.reproduce.__main__", (*reproduce(), "reproduce.train=['train=quick','agent.batch_size=100000']"),
+            "reproduce.train"),
     # the entry points' own resource refusals
     Refusal("uavrl.evaluate", ("limits.memory_gib=0.5", "coverage.grid_n=20000"), "coverage.grid_n"),
     Refusal("uavrl.scan", ("scan.n=100000",), "scan.n"),

@@ -85,11 +85,15 @@ def _main(argv: list[str]) -> int:
 
 
 def _restated(s: ReproduceSettings, phases: list[orchestrator.Phase], error: orchestrator.PhaseError) -> str:
-    """The reproduction's own override for the fix a phase's refusal suggests, as the message's tail
-    (a job's key is set through ``reproduce.<list>``; "" where no list sets it)."""
+    """How the reproduction sets what a phase's refusal names, as the message's tail: the
+    ``reproduce.<list>`` override of the fix it suggests, else the lists its jobs take overrides from."""
     phase = next((p for p in phases if p.name == error.phase), None)
-    fix = restate(s, phase, error.fixes) if phase is not None and error.fixes else None
-    return f"; in uavrl.reproduce: use {fix}" if fix else ""
+    if phase is None:
+        return ""
+    fix = restate(s, phase, error.fixes) if error.fixes else None
+    if fix:
+        return f"; in uavrl.reproduce: use {fix}"
+    return f"; in uavrl.reproduce the jobs of phase {phase.name} take overrides from {', '.join(phase.sources)}"
 
 
 OURS = ("inputs", "jobs", "figures", "REPORT.md", "report.html", "report.json")

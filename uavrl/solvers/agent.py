@@ -108,7 +108,8 @@ def prepare(cfg: DictConfig) -> Plan:
                           "not one batch would be collected")
     if t.updates_per_batch and agent.batch_size > total:
         raise ConfigError(f"agent.batch_size={agent.batch_size} exceeds train.total_frames={total}: no gradient "
-                          f"update could run; use agent.batch_size <= {total} (or train.updates_per_batch=0)")
+                          f"update could run; use agent.batch_size <= {total} (or train.updates_per_batch=0)",
+                          (("agent.batch_size", str(total)),))
     res = base.resolution
     per = frame_bytes(phys.curve.dim, len(problem.score_keys) + 1)
     check_memory(min(agent.buffer_size, total) * per, limits, f"a replay buffer of {min(agent.buffer_size, total)} "
