@@ -11,6 +11,7 @@ passes, or fails for another reason. A new refusal that suggests a fix is one mo
 from __future__ import annotations
 
 import importlib
+import os
 import re
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -73,11 +74,12 @@ REFUSALS = [
     Refusal("uavrl.reproduce.__main__", (*reproduce(), "reproduce.t_th.spiral=[5,5]"), "reproduce.t_th.spiral"),
     Refusal("uavrl.reproduce.__main__", (*reproduce(), "reproduce.problems=[P4,P4]"), "reproduce.problems"),
     # a job's key the reproduction gives its jobs through its lists (the message named the job's key)
-    Refusal("uavrl.reproduce.__main__", (*reproduce("audit"), "reproduce.physics=['limits.memory_gib=0.5','coverage.grid_n=20000']"),
-            "reproduce.physics"),
-    Refusal("uavrl.reproduce.__main__", (*reproduce("front"), "reproduce.pareto=['limits.memory_gib=0.5','pareto.n=100000']"),
-            "reproduce.pareto"),
-    Refusal("uavrl.reproduce.__main__", (*reproduce(), "reproduce.search=['limits.memory_gib=0.5','env.grid_n=50001']"), "reproduce.search"),
+    Refusal("uavrl.reproduce.__main__",
+            (*reproduce("audit"), "reproduce.physics=['limits.memory_gib=0.5','coverage.grid_n=20000']"), "reproduce.physics"),
+    Refusal("uavrl.reproduce.__main__",
+            (*reproduce("front"), "reproduce.pareto=['limits.memory_gib=0.5','pareto.n=100000']"), "reproduce.pareto"),
+    Refusal("uavrl.reproduce.__main__",
+            (*reproduce(), "reproduce.search=['limits.memory_gib=0.5','env.grid_n=50001']"), "reproduce.search"),
     Refusal("uavrl.reproduce.__main__", (*reproduce(), "reproduce.train=['train=quick','agent.batch_size=100000']"),
             "reproduce.train"),
     # the entry points' own resource refusals
@@ -115,6 +117,8 @@ def refusal_line(entry: str, argv: list[str], capsys: pytest.CaptureFixture[str]
 
 @pytest.mark.parametrize("case", REFUSALS, ids=str)
 def test_a_printed_fix_is_one_the_entry_point_takes(case: Refusal, tmp_path, capsys, monkeypatch):
+    """The bad command is refused (exit 2, one line); with the fix its line suggests, it passes or is
+    refused for another reason (not again with the same fix)."""
     monkeypatch.chdir(tmp_path)
     if case.setup is not None:
         case.setup(tmp_path)
@@ -138,3 +142,22 @@ def test_a_designs_files_own_tau_is_named_as_the_file_not_curve_tau(tmp_path, ca
     code, line = refusal_line("uavrl.evaluate", [f"designs={tmp_path / 'e.csv'}", "curve.tau=1e9", "--validate-only"],
                               capsys)
     assert code == 2 and "or curve.tau <= " in line, line
+
+
+@pytest.mark.parametrize("content", [None, "notes.txt"])
+def test_a_run_folder_named_by_a_link_is_refused_as_a_link(tmp_path, content):
+    """A link to an empty folder names that folder; a link to one holding files, what to do; neither
+    is "a folder that is not empty" with a resume= hint (the link itself is what a run refuses)."""
+    from uavrl.errors import ConfigError
+    from uavrl.runs import RunFolder
+
+    (tmp_path / "real").mkdir()
+    if content:
+        (tmp_path / "real" / content).write_text("mine")
+    (tmp_path / "link").symlink_to(tmp_path / "real")
+    with pytest.raises(ConfigError) as e:
+        RunFolder.create(tmp_path / "link", key="hydra.run.dir", config_yaml="", info={}, unique=False)
+    line = str(e.value)
+    assert "is a symbolic link to" in line and "not empty" not in line and "resume=" not in line, line
+    assert (f"use hydra.run.dir={os.path.realpath(tmp_path / 'real')}" in line) == (content is None), line
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["link", "real"]

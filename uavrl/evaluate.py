@@ -114,7 +114,8 @@ def prepare(cfg: DictConfig) -> Plan:
             "curve.tau": longest}
     # a designs file's own tau column, not curve.tau, sets the longest period where they differ
     file_tau = root.designs is not None and longest != float(phys.curve.tau_of(phys.design).max())
-    check_evaluation(res, limits, backend, keys, names={"curve.tau": f"the tau of designs={root.designs}"} if file_tau else None)
+    names = {"curve.tau": f"the tau of designs={root.designs}"} if file_tau else None
+    check_evaluation(res, limits, backend, keys, names=names)
     check_time(len(params), res, limits, f"evaluating {len(params)} design(s)",
                "use fewer designs or a coarser resolution (coverage.dt, coverage.grid_n)")
     check_resolution(phys.curve, phys.coverage, params=params)

@@ -99,7 +99,8 @@ _SCENARIO_KEYS = {**_PLAN_KEYS, "channels": ("plan.channels", _channel_count),
 
 def plan_override(key: str, value: str) -> str | None:
     """The ``plan.*`` override a user gives for ``key=value``, a key the planner sets on every cell or
-    job (``cell.*`` but unknown keys, the cells' ``scenario.*``, ``curve``, ``curve.search``); None for any other key."""
+    job (the known ``cell.*``, the cells' ``scenario.*``, ``curve``, ``curve.search``); None for any
+    other key (an unknown ``cell.*`` is Hydra's to refuse)."""
     table = {f"cell.{k}": v for k, v in _PLAN_KEYS.items()}
     table.update({f"scenario.{k}": _SCENARIO_KEYS[k] for k in CELL_KEYS})
     if key in table:
