@@ -430,7 +430,7 @@ def _validate_sweep(entry: Entry, argv: list[str]) -> int:
             if not _finished_job(entry, cfg, sweep_dir / subdir):  # (a finished job writes nothing)
                 check_writes(entry, prepared, sweep_dir / subdir)
         except ConfigError as e:
-            raise ConfigError(f"sweep job {i} of {len(jobs)} ({which}): {e}") from None
+            raise e.within(f"sweep job {i} of {len(jobs)} ({which})") from None
         if subdir in subdirs:
             raise ConfigError(f"hydra.sweep.subdir: sweep jobs {subdirs[subdir]} and {i} of {len(jobs)} would share "
                               f"the run folder {subdir!r}: use a subdir that tells the jobs apart "

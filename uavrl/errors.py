@@ -12,7 +12,19 @@ from typing import Any
 
 
 class ConfigError(ValueError):
-    """A configuration key or a design parameter is missing, malformed or out of range."""
+    """A configuration key or a design parameter is missing, malformed or out of range.
+
+    ``fixes``: the overrides ``(key, value)`` of the fix its message suggests first (all of that fix),
+    so that a program that gives a job's keys another way (``uavrl.reproduce``'s lists) can restate it.
+    """
+
+    def __init__(self, message: str = "", fixes: Iterable[tuple[str, str]] = ()) -> None:
+        super().__init__(message)
+        self.fixes = tuple(fixes)
+
+    def within(self, where: str) -> ConfigError:
+        """The same refusal as ``where: message`` (a sweep's job, a phase), its fixes kept."""
+        return ConfigError(f"{where}: {self}", self.fixes)
 
 
 def show(value: Any) -> str:
@@ -78,6 +90,16 @@ def check_choice(key: str, value: Any, allowed: Iterable[str]) -> str:
     if value not in allowed:
         raise ConfigError(f"{key}={value!r} is not a known option: allowed {', '.join(allowed)}")
     return str(value)
+
+
+def check_once(key: str, labels: Iterable[str]) -> None:
+    """Refuse a list setting ``key`` naming a value twice (``labels``: each value as its jobs are named),
+    with the list that names each once, in order: ``use key=[a,b]``."""
+    labels = [str(v) for v in labels]
+    twice = next((v for i, v in enumerate(labels) if v in labels[:i]), None)
+    if twice is not None:
+        once = ",".join(dict.fromkeys(labels))
+        raise ConfigError(f"{key}=[{','.join(labels)}] lists {twice} more than once: use {key}=[{once}]")
 
 
 def _chain(exc: BaseException) -> list[BaseException]:

@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from uavrl.errors import ConfigError, check_choice
+from uavrl.errors import ConfigError, check_choice, check_once
 from uavrl.settings import Settings, setting
 
 
@@ -25,7 +25,8 @@ class ReproduceSettings(Settings):
                                         doc="problems whose ground truth and TD3 run are reported")
     curves: tuple[str, ...] = setting(default_factory=lambda: ("spiral", "oval"),
                                       doc="families of the paper, front and trade-off phases (any registered "
-                                          "family, plugins included; the paper phase runs those the paper reports)")
+                                          "family with parameters of its own, plugins included; the paper phase "
+                                          "runs those the paper reports; the free-form family: phase front_free)")
     t_th: dict[str, tuple[float, ...]] = setting(
         default_factory=lambda: {"spiral": (40.0, 60.0, 100.0, 200.0), "oval": (2.0, 5.0, 20.0)},
         doc="P4 caps (s) of the trade-off sweep per family (TD3 runs; phase sweep_<family>); "
@@ -58,8 +59,13 @@ class ReproduceSettings(Settings):
             raise ConfigError(f"reproduce.curves=[]: allowed a non-empty list of {', '.join(CURVES)}")
         for c in curves:
             check_choice("reproduce.curves", c, CURVES)
-        if len(set(curves)) < len(curves):
-            raise ConfigError(f"reproduce.curves={list(curves)}: lists a family twice: allowed each family once")
+        check_once("reproduce.curves", curves)
+        free = [c for c in curves if not CURVES[c].own_names]
+        if free:  # its dense front would grid every parameter of every UAV
+            fits = [c for c in curves if c not in free] or [c for c, cls in CURVES.items() if cls.own_names]
+            raise ConfigError(f"reproduce.curves={list(curves)}: curve={free[0]} builds its parameters per fleet "
+                              "(scenario.N), and the front phase grids a family's own few (its NSGA-II front is "
+                              f"phase front_free, reproduce.free_form=true): use reproduce.curves=[{','.join(fits)}]")
         object.__setattr__(self, "curves", curves)
         caps: dict[str, tuple[float, ...]] = {}
         for curve, values in dict(self.t_th).items():
@@ -72,6 +78,7 @@ class ReproduceSettings(Settings):
                 raise ConfigError(f"reproduce.t_th.{curve}={values!r}: allowed a list of caps >= 0 (s)") from None
             if any(not v >= 0 for v in vals):
                 raise ConfigError(f"reproduce.t_th.{curve}={list(vals)}: allowed caps >= 0 (s)")
+            check_once(f"reproduce.t_th.{curve}", (f"{v:g}" for v in vals))  # as its jobs (and folders) are named
             caps[curve] = vals
         object.__setattr__(self, "t_th", caps)
         known = ("audit", "paper", "truth", "td3", "front", *self.front_tau_phases(),
@@ -82,6 +89,7 @@ class ReproduceSettings(Settings):
         probs = tuple(getattr(self, "problems"))
         if not probs:
             raise ConfigError("reproduce.problems=[]: allowed a non-empty list of P1, P2, P3a, P3b, P4")
+        check_once("reproduce.problems", probs)
         object.__setattr__(self, "problems", probs)
 
     def problem_families(self) -> dict[str, tuple[str, ...]]:
