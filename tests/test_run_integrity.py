@@ -80,7 +80,7 @@ def test_a_run_folder_that_is_a_link_is_refused_and_left_untouched(tmp_path):
     target.mkdir()
     link = tmp_path / "run"
     os.symlink(target, link)
-    with pytest.raises(ConfigError, match=r"run is a symbolic link"):
+    with pytest.raises(ConfigError, match=r"run' is a symbolic link to the empty folder"):
         RunFolder.create(link, key="hydra.run.dir", config_yaml="a: 1\n", info={"entry": "evaluate"}, unique=False)
     assert list(target.iterdir()) == []
     made = RunFolder.create(link, key="hydra.run.dir", config_yaml="a: 1\n", info={"entry": "evaluate"}, unique=True)
