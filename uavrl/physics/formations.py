@@ -324,42 +324,34 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def evaluate_command(scenario: Scenario, n_max: int = 30) -> str:
-    """The ``python -m uavrl.evaluate`` command (curve=fourier, one harmonic, every UAV circling the
-    centre anticlockwise at the common period of least power) of the fewest certified formation for
-    ``scenario``'s cell; values printed in full (repr), so the pasted command is that formation."""
-    a = fewest_uavs(scenario, n_max)
-    if a.cover is None or a.period is None:
-        raise ValueError(f"no certified formation of up to {n_max} UAVs for gamma = {scenario.gamma_db:g} dB")
-    coef = []
-    for x, y in a.cover.centres:
-        coef += [float(x), float(-y), float(y), float(x)]  # ax, bx, ay, by: Q(t) = Rot(w t) (x, y)
-    n = len(a.cover.centres)
-    return (f"python -m uavrl.evaluate curve=fourier curve.harmonics=1 scenario.N={n} "
-            f"scenario.gamma_db={scenario.gamma_db!r} 'curve.center=[{','.join(['0'] * 2 * n)}]' "
-            f"'curve.coef=[{','.join(repr(v) for v in coef)}]' curve.tau={a.period.tau_s!r}")
+@dataclass(frozen=True)
+class Formation:
+    """UAVs circling the cell's centre: positions at t = 0 (N, 2) in m, each UAV's laps per period
+    ``harmonic`` (N,), the common period ``tau_s`` (s); its grid-free certificate (``kind``, ``slack_m``),
+    fleet-mean power ``power_w`` (W, closed form) and whether every UAV is within the flight limits."""
+
+    centres: np.ndarray
+    harmonic: np.ndarray
+    tau_s: float
+    kind: str
+    slack_m: float
+    power_w: float
+    within: bool
+    speed_min_mps: float
+    speed_max_mps: float
+    load_factor_max: float
 
 
-def fleet_table(thresholds_db: list[float], n_max: int = 30) -> str:
-    """The fewest-UAV table (markdown) for Table 1's cell at each SNR threshold (dB): R, the proven
-    lower bound, the fewest certified formation, and its least power within the flight limits."""
-    rows = ["| γ (dB) | R (m) | R/ρ | lower bound (certified) | fewest found (certified formation) | exact | "
-            "slack (m) | least power (W) | τ (s) | speeds (m/s) | within limits |",
-            "|---|---|---|---|---|---|---|---|---|---|---|"]
-    for g in thresholds_db:
-        s = Scenario(gamma_db=g)
-        a = fewest_uavs(s, n_max)
-        low = "—" if a.lower is None else str(a.lower)
-        if a.found is None or a.period is None:
-            rows.append(f"| {g:g} | {a.coverage_radius_m:.1f} | {a.coverage_radius_m / s.rho:.4f} | {low} | "
-                        f"none ≤ {n_max} | no | | | | | |")
-            continue
-        p = a.period
-        rows.append(f"| {g:g} | {a.coverage_radius_m:.1f} | {a.coverage_radius_m / s.rho:.4f} | {low} | {a.found} | "
-                    f"{'yes' if a.exact else 'no'} | {math.floor(a.slack_m * 10) / 10:.1f} | {p.power_w:.2f} | "
-                    f"{p.tau_s:.1f} | {p.speed_min_mps:.1f}–{p.speed_max_mps:.1f} | {'yes' if p.within else 'no'} |")
-    return "\n".join(rows)
-
+def flown(centres: np.ndarray, harmonic: np.ndarray, tau_s: float, scenario: Scenario, kind: str, slack_m: float,
+          v_min: float, v_max: float, load_max: float) -> Formation:
+    """The :class:`Formation` of UAVs at ``centres`` (m) flying ``harmonic`` laps per ``tau_s`` (s)
+    anticlockwise: speeds 2 pi m r / tau, power by :func:`circling_power`, limits checked per UAV."""
+    r = np.hypot(centres[:, 0], centres[:, 1])
+    v = 2.0 * math.pi * harmonic * r / tau_s
+    load = np.sqrt(1.0 + (v * v / r / scenario.g) ** 2)
+    within = bool(((v >= v_min * (1 - 1e-9)) & (v <= v_max * (1 + 1e-9)) & (load <= load_max * (1 + 1e-9))).all())
+    return Formation(centres, harmonic, float(tau_s), kind, float(slack_m), float(circling_power(v, r, scenario).mean()),
+                     within, float(v.min()), float(v.max()), float(load.max()))
 
 
 @dataclass(frozen=True)
@@ -368,18 +360,15 @@ class FleetAnswer:
     continuum cell, orthogonal channels), as far as the proven bounds and the shipped covers tell.
 
     ``lower``: no fleet smaller than this can (a proven r_N for N <= 7, the area bound beyond: certified);
-    ``found``: the fewest UAVs whose shipped cover, flown as a rigid rotation, is certified
-    (:func:`uavrl.physics.certificate.static_cover`), None where none up to ``n_max`` is;
-    ``exact``: lower == found. ``cover`` the found formation's positions at t = 0 (m), ``slack_m`` its
-    certificate's slack, ``period`` its common period of least power (:func:`best_period`)."""
+    ``found``: the fewest UAVs whose shipped cover, flown as a formation, is certified
+    (:mod:`uavrl.physics.certificate`), None where none up to ``n_max`` is; ``exact``: lower == found;
+    ``formation`` the cheapest certified way found to fly it."""
 
     lower: int | None
     found: int | None
     coverage_radius_m: float
     n_max: int
-    cover: Cover | None = None
-    slack_m: float = math.nan
-    period: Period | None = None
+    formation: Formation | None = None
 
     @property
     def exact(self) -> bool:
@@ -397,51 +386,119 @@ def fewest_lower_bound(ratio: float, n_max: int) -> int | None:
     return None
 
 
-def _inward_floor(cover: Cover, v_min: float, v_max: float, load_max: float, g: float) -> float:
-    """The least radius (m) a UAV of this cover may circle at so that one common angular velocity keeps
-    every speed within [v_min, v_max] m/s and every load factor <= load_max: v_min / w_max with
-    w_max = min(v_max / r_max, sqrt(g sqrt(n^2 - 1) / r_max))."""
-    r_max = float(np.hypot(cover.centres[:, 0], cover.centres[:, 1]).max())
+def _common_floor(radii: np.ndarray, v_min: float, v_max: float, load_max: float, g: float) -> float:
+    """The least radius (m) at which a UAV can share one angular velocity with UAVs out to
+    max(``radii``) within the flight limits: v_min / w_max, w_max = min(v_max / r_max,
+    sqrt(g sqrt(n^2 - 1) / r_max))."""
+    r_max = float(np.max(radii))
     w_max = v_max / r_max
     if math.isfinite(load_max):
         w_max = min(w_max, math.sqrt(g * math.sqrt(max(load_max**2 - 1.0, 0.0)) / r_max))
     return v_min / w_max
 
 
+def _ways_to_fly(cover: Cover, scenario: Scenario, limits: tuple[float, float, float]) -> list[Formation]:
+    """Certified formations from one static cover: (a) a rigid rotation at the period of least power,
+    UAVs closer in than a common speed allows moved out to the floor where the slack pays for it;
+    (b) the UAVs inside that floor instead near the centre on their own inner circles (as wide as the
+    slack allows, up to the least turn radius at the level-flight speed), a whole number of laps per period."""
+    from uavrl.physics.certificate import CERT_MARGIN_M, core_cover, static_cover
+
+    v_min, v_max, load_max = limits
+    R, rho = scenario.coverage_radius, scenario.rho
+    c = cover.centres.copy()
+    r = np.hypot(c[:, 0], c[:, 1])
+    out: list[Formation] = []
+    floor = _common_floor(r, v_min, v_max, load_max, scenario.g)
+    slack = R - cover.radius_m
+    unit = np.where((r > 0)[:, None], c / np.where(r > 0, r, 1.0)[:, None], np.array([[1.0, 0.0]]))
+    lifted = np.where((r < floor)[:, None], floor * unit, c) if (floor - r).max() < slack - CERT_MARGIN_M else c
+    lifted = np.where((np.hypot(lifted[:, 0], lifted[:, 1]) == 0)[:, None], np.array([[1.0, 0.0]]), lifted)
+    cert = static_cover(lifted, R, rho)
+    if cert.covered:
+        p = best_period(np.hypot(lifted[:, 0], lifted[:, 1]), scenario, v_min, v_max, load_max)
+        out.append(flown(lifted, np.ones(len(c), dtype=np.int64), p.tau_s, scenario, cert.kind, cert.slack_m, *limits))
+    inner = r < floor
+    if inner.any() and not inner.all():
+        outer = c[~inner]
+        k = int(inner.sum())
+        room = core_cover(outer, np.zeros(k), R, rho).slack_m - CERT_MARGIN_M
+        v_star = (scenario.c2 / (3.0 * scenario.c1)) ** 0.25
+        turn = v_star**2 / (scenario.g * math.sqrt(max(load_max**2 - 1.0, 1e-12)))
+        r0 = min(room, turn)
+        if r0 > 0:
+            p = best_period(np.hypot(outer[:, 0], outer[:, 1]), scenario, v_min, v_max, load_max)
+            own = best_period(np.array([r0]), scenario, v_min, v_max, load_max)
+            m = max(1, round(p.tau_s / own.tau_s))
+            centres = c.copy()
+            ang = 2 * math.pi * np.arange(k) / k
+            centres[inner] = r0 * np.stack((np.cos(ang), np.sin(ang)), -1)
+            harmonic = np.where(inner, m, 1).astype(np.int64)
+            cert = core_cover(outer, np.full(k, r0), R, rho)
+            if cert.covered:
+                out.append(flown(centres, harmonic, p.tau_s, scenario, cert.kind, cert.slack_m, *limits))
+    return out
+
+
 def fewest_uavs(scenario: Scenario, n_max: int = 30, v_min: float = 3.0, v_max: float = 100.0,
                 load_max: float = 1.1224) -> FleetAnswer:
     """The fewest UAVs for worst T_max = 0 over the cell of ``scenario`` (its R and rho; N is ignored):
-    the proven lower bound and the fewest shipped cover that certifies, flown as a rigid rotation.
-
-    A cover's UAVs that sit closer to the centre than a common angular velocity allows within the
-    flight limits (:func:`_inward_floor`) are moved out to that radius where the certificate's slack
-    pays for it (moving centres by at most d changes the covering radius by at most d); the moved
-    formation is certified again, exactly, before it is reported."""
-    from uavrl.physics.certificate import CERT_MARGIN_M, static_cover
-
+    the proven lower bound and the fewest shipped cover that certifies as a formation, flown the
+    cheapest certified way found (:func:`_ways_to_fly`; within the flight limits preferred)."""
     R, rho = scenario.coverage_radius, scenario.rho
     lower = fewest_lower_bound(R / rho, n_max)
     if lower is None:
         return FleetAnswer(None, None, R, n_max)
     for n in range(lower, n_max + 1):
         cover = shipped_cover(n, rho)
-        if cover is None or R - cover.radius_m < CERT_MARGIN_M:
+        if cover is None:
             continue
-        c = cover.centres.copy()
-        floor = _inward_floor(cover, v_min, v_max, load_max, scenario.g)
-        r = np.hypot(c[:, 0], c[:, 1])
-        need = np.clip(floor - r, 0.0, None)
-        if need.max() > 0 and need.max() < R - cover.radius_m - CERT_MARGIN_M:
-            direction = np.where((r > 0)[:, None], c / np.where(r > 0, r, 1.0)[:, None], np.array([[1.0, 0.0]]))
-            c = np.where((r < floor)[:, None], floor * direction, c)
-        c = np.where((np.hypot(c[:, 0], c[:, 1]) == 0)[:, None], np.array([[1.0, 0.0]]), c)  # no UAV at rest
-        cert = static_cover(c, R, rho)
-        if not cert.covered:
-            continue
-        moved = Cover(c, cert.needed_radius_m, float(rho))
-        return FleetAnswer(lower, n, R, n_max, moved, cert.slack_m,
-                           best_period(np.hypot(c[:, 0], c[:, 1]), scenario, v_min, v_max, load_max))
+        ways = _ways_to_fly(cover, scenario, (v_min, v_max, load_max))
+        if ways:
+            return FleetAnswer(lower, n, R, n_max, min(ways, key=lambda f: (not f.within, f.power_w)))
     return FleetAnswer(lower, None, R, n_max)
+
+
+def evaluate_command(scenario: Scenario, n_max: int = 30) -> str:
+    """The ``python -m uavrl.evaluate`` command (curve=fourier, every UAV circling the centre
+    anticlockwise at its harmonic of the common period) of the fewest certified formation for
+    ``scenario``'s cell; values printed in full (repr), so the pasted command is that formation."""
+    a = fewest_uavs(scenario, n_max)
+    f = a.formation
+    if f is None:
+        raise ValueError(f"no certified formation of up to {n_max} UAVs for gamma = {scenario.gamma_db:g} dB")
+    k = int(f.harmonic.max())
+    coef: list[float] = []
+    for (x, y), m in zip(f.centres, f.harmonic):
+        terms = [0.0] * (4 * k)
+        terms[4 * (m - 1): 4 * m] = [float(x), float(-y), float(y), float(x)]  # ax, bx, ay, by at harmonic m
+        coef += terms
+    n = len(f.centres)
+    return (f"python -m uavrl.evaluate curve=fourier curve.harmonics={k} scenario.N={n} "
+            f"scenario.gamma_db={scenario.gamma_db!r} 'curve.center=[{','.join(['0'] * 2 * n)}]' "
+            f"'curve.coef=[{','.join(repr(v) for v in coef)}]' curve.tau={f.tau_s!r}")
+
+
+def fleet_table(thresholds_db: list[float], n_max: int = 30) -> str:
+    """The fewest-UAV table (markdown) for Table 1's cell at each SNR threshold (dB): R, the proven
+    lower bound, the fewest certified formation, how it flies and its least power."""
+    rows = ["| γ (dB) | R (m) | R/ρ | lower bound (certified) | fewest found (certified) | exact | formation | "
+            "slack (m) | power (W) | τ (s) | speeds (m/s) | within limits |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for g in thresholds_db:
+        s = Scenario(gamma_db=g)
+        a = fewest_uavs(s, n_max)
+        low = "—" if a.lower is None else str(a.lower)
+        f = a.formation
+        if f is None:
+            rows.append(f"| {g:g} | {a.coverage_radius_m:.1f} | {a.coverage_radius_m / s.rho:.4f} | {low} | "
+                        f"none ≤ {n_max} | no | | | | | | |")
+            continue
+        rows.append(f"| {g:g} | {a.coverage_radius_m:.1f} | {a.coverage_radius_m / s.rho:.4f} | {low} | {a.found} | "
+                    f"{'yes' if a.exact else 'no'} | {f.kind} | {math.floor(f.slack_m * 1000) / 1000:.3f} | "
+                    f"{f.power_w:.2f} | {f.tau_s:.1f} | {f.speed_min_mps:.1f}–{f.speed_max_mps:.1f} | "
+                    f"{'yes' if f.within else 'no'} |")
+    return "\n".join(rows)
 
 
 if __name__ == "__main__":
