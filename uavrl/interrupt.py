@@ -3,6 +3,11 @@
 :func:`install` makes both signals raise :class:`Interrupted` wherever the program is, so that
 ``finally`` blocks clean up (a run folder being created disappears). Inside :func:`deferred` they
 only set a flag: a loop that checkpoints polls :func:`requested` and leaves at its next safe point.
+Either way the signal also asks every long computation of the physics to stop
+(:mod:`uavrl.stop`): the C kernel, the chunked energy, coverage and flight-envelope passes
+raise :class:`Interrupted` at their next chunk (a fraction of a second), so a step in progress is
+abandoned rather than finished, and the loop's last safe point is what stays (an evaluation row is
+written only after its maps, a training resumes from its last checkpoint).
 """
 
 from __future__ import annotations
@@ -11,20 +16,16 @@ import signal
 from collections.abc import Iterator
 from contextlib import contextmanager
 
+from uavrl import stop
+from uavrl.stop import Interrupted
 
-class Interrupted(BaseException):
-    """The run was asked to stop by a signal (``signum``). A BaseException, like KeyboardInterrupt,
-    so that no ``except Exception`` (ours, Hydra's, a library's) swallows it."""
-
-    def __init__(self, signum: int) -> None:
-        super().__init__(f"interrupted by signal {signum}")
-        self.signum = signum
-
+__all__ = ["Interrupted", "deferred", "install", "pause_point", "requested"]
 
 _state = {"depth": 0, "signum": None}
 
 
 def _handler(signum: int, frame: object) -> None:
+    stop.request(signum)  # the long computations (and the C kernel's flag) stop at their next chunk
     if _state["depth"] > 0:
         _state["signum"] = signum
         return
@@ -32,7 +33,9 @@ def _handler(signum: int, frame: object) -> None:
 
 
 def install() -> None:
-    """Route SIGINT and SIGTERM through this module (main thread only)."""
+    """Route SIGINT and SIGTERM through this module (main thread only); a stop requested before
+    (by an earlier run in this process) is forgotten."""
+    stop.clear()
     for s in (signal.SIGINT, signal.SIGTERM):
         signal.signal(s, _handler)
 
@@ -47,12 +50,14 @@ def deferred() -> Iterator[None]:
     """Within the block a signal only sets :func:`requested`; a signal still pending when the block
     ends is raised then."""
     _state["depth"] += 1
+    signum = None
     try:
         yield
     finally:
         _state["depth"] -= 1
-    if _state["depth"] == 0 and _state["signum"] is not None:
-        signum, _state["signum"] = _state["signum"], None
+        if _state["depth"] == 0:  # also when a computation inside raised Interrupted itself
+            signum, _state["signum"] = _state["signum"], None
+    if signum is not None:
         raise Interrupted(signum)
 
 

@@ -29,6 +29,7 @@ from functools import cache, lru_cache
 import torch
 from torch import Tensor
 
+import uavrl.stop as stop
 from uavrl.errors import ConfigError, check_choice
 from uavrl.physics import native
 from uavrl.physics.allocator import keep_freed_memory
@@ -201,6 +202,7 @@ def _fold(cnt: Tensor, pre: Tensor, suf: Tensor, inner: Tensor, lengths: Tensor)
     total, lead, run, longest = cnt[..., 0], pre[..., 0], suf[..., 0], inner[..., 0]
     open_ = lead == lens[0]  # no coverage seen yet
     for j in range(1, len(lens)):
+        stop.check()  # a window of many blocks is a long loop
         p_j = pre[..., j]
         longest = torch.maximum(torch.maximum(longest, inner[..., j]), run + p_j)
         lead = torch.where(open_, lead + p_j, lead)
@@ -282,6 +284,7 @@ class _Hierarchy:
         full = live = None
         d2s = []
         for i in range(N):
+            stop.check()  # a pass's steps are its longest torch ops: a stop check before each
             c = torch.stack((-2 * cx[:, i], -2 * cy[:, i], cx[:, i] ** 2 + cy[:, i] ** 2), 1)  # (B, 3, K)
             d2 = torch.matmul(a, c).add_(p2)
             f, l_ = d2 <= inner[:, None, i], d2 <= outer[:, None, i]
@@ -303,6 +306,7 @@ class _Hierarchy:
                px: Tensor, py: Tensor) -> Stats:
         """Stats of M mixed blocks of size ``levels[level-1]`` (design bb, point bp, index bk),
         given the (block row, UAV) pairs not yet decided for them."""
+        stop.check()
         size = self.levels[level - 1]
         M = bb.numel()
         qb, qp, qk = bb.index_select(0, row), bp.index_select(0, row), bk.index_select(0, row)
@@ -429,6 +433,13 @@ def _warn_fallback(reason: str) -> None:
                   RuntimeWarning, stacklevel=3)
 
 
+HIERARCHY_PASS = 1 << 24
+"""Point-UAV-top-block triples per pass of :func:`hierarchy_maps`: designs are taken together up to
+it, and one design's longer window is cut into slices of whole top blocks (the same maps: the run
+statistics of the blocks are folded across the slices), with a stop check (:mod:`uavrl.stop`)
+between the passes."""
+
+
 def hierarchy_maps(
     uav_xy: Tensor, points: Tensor, radius_sq: float, dt: float, wrap: bool = False,
     levels: tuple[int, ...] | None = None,
@@ -448,13 +459,18 @@ def hierarchy_maps(
     lengths = torch.tensor([top] * K + ([tail] if tail else []), dtype=torch.int32, device=dev)
     points = points.to(uav_xy)
     px, py = points[:, 0].contiguous(), points[:, 1].contiguous()
-    chunk = max(1, (1 << 24) // max(1, points.shape[0] * N * max(K, 1)))
+    per_block = points.shape[0] * N  # point-UAV pairs of one design's top block
+    chunk = max(1, HIERARCHY_PASS // max(1, per_block * max(K, 1)))  # designs per pass
+    span = K if per_block * K <= HIERARCHY_PASS else max(1, HIERARCHY_PASS // max(1, per_block))  # top blocks per pass
+    stop.phase("torch coverage")
     pcs, tms = [], []
     for b0 in range(0, B, chunk):
         xy = uav_xy[b0 : b0 + chunk]
         parts: list[list[Tensor]] = []
-        if K:
-            parts.append(_Hierarchy(xy[:, :, : K * top].contiguous(), levels, radius_sq).top(px, py))
+        for k0 in range(0, K, max(1, span)):  # a long window in slices of whole top blocks, a stop check between
+            stop.check()
+            k1 = min(K, k0 + span)
+            parts.append(_Hierarchy(xy[:, :, k0 * top : k1 * top].contiguous(), levels, radius_sq).top(px, py))
         if tail:
             parts.append([s[..., None] for s in _run_stats(_covered_dense(xy[:, :, K * top :], points, radius_sq))])
         cnt, pre, suf, inner = _fold(*(torch.cat(p, dim=-1) for p in zip(*parts)), lengths)
@@ -485,6 +501,38 @@ def _covered_dense(xy: Tensor, points: Tensor, radius_sq: float) -> Tensor:
     """(B, P, T) covered mask by brute force from (B, N, T, 2) positions (for a short tail)."""
     d2 = ((points[None, :, None, None, :] - xy[:, None]) ** 2).sum(-1)  # (B, P, N, T)
     return (d2 <= radius_sq).any(2)
+
+
+POSITION_PASS = 1 << 20
+"""UAV-samples (designs x UAVs x times) per pass of :func:`positions_in_slices`: a longer window is
+computed in time slices (about 0.1-0.3 s each on 2 cores) with a stop check between them."""
+
+
+def positions_in_slices(curve: Curve, params: Tensor, t: Tensor) -> tuple[Tensor, Tensor]:
+    """Positions (B, N, T, 2) in m of designs ``params`` (B, D) at times ``t`` (T,) in s, in time
+    slices of at most :data:`POSITION_PASS` UAV-samples with a stop check (:mod:`uavrl.stop`)
+    between them (a position is a function of its own time only: the same numbers as one pass),
+    and (B,) bool on the CPU: whether some position of the design is not finite (the largest
+    |coordinate| is NaN or inf; amax propagates NaN, one pass instead of a boolean copy)."""
+    B, N, T = params.shape[0], curve.scenario.N, t.shape[0]
+    step = max(1, POSITION_PASS // max(1, B * N))
+    if step < T:
+        stop.phase("positions")
+    xy: Tensor | None = None
+    worst: Tensor | None = None
+    for j0 in range(0, T, step):
+        stop.check()
+        part = curve.positions(params, t[j0 : j0 + step])
+        if step >= T:
+            xy = part
+        else:
+            if xy is None:
+                xy = torch.empty((*part.shape[:2], T, 2), dtype=part.dtype, device=part.device)
+            xy[:, :, j0 : j0 + step] = part
+        most = part.flatten(1).abs().amax(-1)
+        worst = most if worst is None else torch.maximum(worst, most)
+    assert xy is not None and worst is not None
+    return xy, ~torch.isfinite(worst).cpu()
 
 
 @dataclass
@@ -582,16 +630,13 @@ def coverage(curve: Curve, params: Tensor, spec: CoverageSpec, device: str | tor
         for n, rows in groups.items():
             idx = torch.tensor(rows, dtype=torch.long)
             t = torch.arange(n, dtype=torch.float64) * spec.dt
-            xy = curve.positions(params.index_select(0, idx).to(device), t.to(device))
+            xy, lost = positions_in_slices(curve, params.index_select(0, idx).to(device), t.to(device))
             if s.reuse:  # shared channels: the serving UAV's SINR decides (uavrl.physics.interference)
                 p, m = sinr_maps(xy, points.to(device), s, spec)
             else:
                 p, m = outage_maps(xy, points.to(device), s.coverage_radius_sq, spec.dt, spec.window == "steady",
                                    backend=spec.backend, threads=spec.threads)
             pc[idx], tmax[idx] = p.cpu().to(torch.float64), m.cpu().to(torch.float64)
-            # a position the physics cannot place: the largest |coordinate| is NaN or inf (amax
-            # propagates NaN; one pass instead of a boolean copy of every position)
-            lost = ~torch.isfinite(xy.flatten(1).abs().amax(-1)).cpu()
             if lost.any():
                 pc[idx[lost]] = tmax[idx[lost]] = float("nan")
     tmax = torch.minimum(tmax, lengths[:, None])

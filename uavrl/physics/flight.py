@@ -31,6 +31,7 @@ from typing import Any
 import torch
 from torch import Tensor
 
+import uavrl.stop as stop
 from uavrl.errors import ConfigError
 from uavrl.physics.curves.base import Curve
 from uavrl.physics.scenario import RIM_RTOL, Scenario
@@ -122,6 +123,8 @@ def flight_envelope(curve: Curve, params: Tensor, spec: FlightSpec = FlightSpec(
         groups.setdefault(max(1, math.ceil(p / spec.dt - 1e-9)), []).append(i)
     if groups and max(groups) > MAX_SAMPLES:  # the entry points refuse it first (check_flight_dt)
         check_flight_dt(curve, spec, params)
+    if N * sum(n * len(rows) for n, rows in groups.items()) > CHUNK_SAMPLES:
+        stop.phase("flight")
     for n, rows in groups.items():
         # designs and time in chunks of at most CHUNK_SAMPLES UAV-samples (memory stays bounded)
         per = max(1, CHUNK_SAMPLES // (N * n))
@@ -130,6 +133,7 @@ def flight_envelope(curve: Curve, params: Tensor, spec: FlightSpec = FlightSpec(
             span = periods.index_select(0, idx)
             steps = max(1, CHUNK_SAMPLES // (N * len(idx)))
             for j0 in range(0, n, steps):
+                stop.check()  # between passes: a long period stops within one
                 j1 = min(n, j0 + steps)
                 part = _chunk(curve, params.index_select(0, idx), span, j0, j1, n, spec)
                 for k in acc:

@@ -29,6 +29,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
+import uavrl.stop as stop
 from uavrl.physics.scenario import Scenario
 
 CHUNK_ELEMENTS = 1 << 22
@@ -78,6 +79,7 @@ def proximity_labels(uav_xy: Tensor, k: int) -> Tensor:
     out = torch.empty(B, N, T, dtype=torch.int64, device=dev)
     step = max(1, CHUNK_ELEMENTS // max(1, B * M * pairs))
     for t0 in range(0, T, step):
+        stop.check()
         chunk = d2[:, None, :, t0 : t0 + step]  # (B, 1, pairs, L)
         score = chunk.masked_fill(apart[None, :, :, None], torch.inf).amin(2)  # (B, M, L)
         best = score.argmax(1)  # the first of equal scores
@@ -121,6 +123,7 @@ def sinr_covered(uav_xy: Tensor, points: Tensor, scenario: Scenario, labels: Ten
     out = torch.empty(B, P, T, dtype=torch.bool, device=dev)
     step = max(1, CHUNK_ELEMENTS // max(1, B * P * N))
     for t0 in range(0, T, step):
+        stop.check()
         xy = uav_xy[:, :, t0 : t0 + step]  # (B, N, L, 2)
         lab = labels[:, :, t0 : t0 + step] if labels.shape[2] > 1 else labels  # (B or 1, N, L or 1)
         d2 = []
@@ -160,6 +163,7 @@ def sinr_outage_maps(uav_xy: Tensor, points: Tensor, scenario: Scenario, dt: flo
     span = max(1, MAP_ELEMENTS // max(1, B * T))  # points per pass: the (B, points, T) run tables stay bounded
     labels = channel_labels(uav_xy, scenario)
     for p0 in range(0, P, span):
+        stop.check()
         cov = sinr_covered(uav_xy, points[p0 : p0 + span], scenario, labels)
         count, pre, suf, inner = _run_stats(cov)
         if wrap:

@@ -35,6 +35,7 @@ from typing import ClassVar
 import torch
 from torch import Tensor
 
+import uavrl.stop as stop
 from uavrl.errors import ConfigError, check_choice, check_range, show
 from uavrl.physics.energy import power_eq8
 from uavrl.physics.scenario import Scenario
@@ -551,13 +552,20 @@ def step_groups(lengths: Tensor, dt: float) -> dict[int, Tensor]:
     return {n: torch.tensor(rows, dtype=torch.long, device=lengths.device) for n, rows in groups.items()}
 
 
-def sample_steps(length: Tensor, n: int, midpoint: bool) -> Tensor:
-    """(G, n) sample times in s covering ``[0, length]`` of each row of ``length`` (G, 1) with ``n``
-    equal steps of ``h = length/n``: their midpoints ``(j + 1/2) h`` or ends ``(j + 1) h``. (A ``dt``
-    that does not divide the length neither drops the remainder nor overshoots it.)"""
+def sample_steps(length: Tensor, n: int, midpoint: bool, first: int = 0, end: int | None = None) -> Tensor:
+    """(G, end - first) sample times in s covering ``[0, length]`` of each row of ``length`` (G, 1)
+    with ``n`` equal steps of ``h = length/n``: their midpoints ``(j + 1/2) h`` or ends ``(j + 1) h``,
+    for steps j = ``first`` .. ``end`` - 1 (default: all n). (A ``dt`` that does not divide the
+    length neither drops the remainder nor overshoots it.)"""
     h = length / n
-    j = torch.arange(n, dtype=length.dtype, device=length.device)
+    j = torch.arange(first, n if end is None else end, dtype=length.dtype, device=length.device)
     return (j + 0.5) * h if midpoint else (j + 1.0) * h
+
+
+ENERGY_PASS = 1 << 20
+"""Samples (designs x times) per pass of :func:`sampled_mean`: designs are taken together up to it,
+and one design's longer span is summed in slices of it (about 0.1-0.3 s each on 2 cores), with a
+stop check (:mod:`uavrl.stop`) between the passes."""
 
 
 def sampled_mean(params: Tensor, lengths: Tensor, dt: float, midpoint: bool,
@@ -565,12 +573,31 @@ def sampled_mean(params: Tensor, lengths: Tensor, dt: float, midpoint: bool,
     """(B,): the mean over its samples of ``power(rows, t, length)`` for each design of ``params``
     (B, D), sampled with ``n = ceil(length/dt)`` equal steps over its own ``lengths`` (B,) (s; see
     :func:`sample_steps`). Designs are grouped by ``n``, so each is sampled exactly as alone:
-    ``power`` gets the group's rows (G, D), times (G, n) and lengths (G, 1) and returns (G, ...)."""
+    ``power`` gets the group's rows (G, D), times (G, m) and lengths (G, 1) and returns (G, ...),
+    a function of each time alone. Passes hold at most :data:`ENERGY_PASS` samples: the group's
+    rows a few at a time (each row's mean as in one pass), and a span of more steps than that in
+    slices whose sums are added (the mean then rounds as a sum of slice sums, within 1e-15 of
+    one pass's)."""
     out = torch.empty(params.shape[0], dtype=params.dtype, device=params.device)
-    for n, rows in step_groups(lengths, dt).items():
-        length = lengths.index_select(0, rows)[:, None]
-        sub = params.index_select(0, rows)
-        out[rows] = power(sub, sample_steps(length, n, midpoint), length).mean(-1)
+    groups = step_groups(lengths, dt)
+    if any(rows.numel() * n > ENERGY_PASS for n, rows in groups.items()):
+        stop.phase("energy")
+    for n, rows in groups.items():
+        per = max(1, ENERGY_PASS // n)  # rows per pass
+        for r0 in range(0, rows.numel(), per):
+            stop.check()
+            pick = rows[r0 : r0 + per]
+            length = lengths.index_select(0, pick)[:, None]
+            sub = params.index_select(0, pick)
+            if n <= ENERGY_PASS:
+                out[pick] = power(sub, sample_steps(length, n, midpoint), length).mean(-1)
+                continue
+            total, count = 0.0, 0
+            for j0 in range(0, n, ENERGY_PASS):
+                stop.check()
+                part = power(sub, sample_steps(length, n, midpoint, j0, min(n, j0 + ENERGY_PASS)), length)
+                total, count = total + part.sum(-1), count + part.shape[-1]
+            out[pick] = total / count
     return out
 
 

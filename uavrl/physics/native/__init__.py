@@ -8,6 +8,12 @@ statistics in registers, with grid rows cut into tiles that are decided as a who
 level. Exact at the sample level (the brute force's float64 test d^2 <= R^2; see the comment at
 the top of ``outage.c``).
 
+Interrupts: a call from the main thread runs the kernel on a helper thread while the main thread
+waits where Python's signal handlers run (:func:`_beside`), so a SIGINT / SIGTERM reaches
+:mod:`uavrl.interrupt` at once; it requests a stop (:mod:`uavrl.stop`), which sets the kernel's
+own flag (``uavrl_set_stop``); the kernel reads it once per top block and returns early, and the
+call raises :class:`uavrl.stop.Interrupted`.
+
 The library is built with the system C compiler (``$CC``, else ``cc``) into
 ``$UAVRL_CACHE_DIR`` (default ``~/.cache/uavrl``) under a name that hashes the source, the
 compiler, the flags and the machine type, so a changed source or compiler rebuilds and concurrent processes never
@@ -28,9 +34,14 @@ from dataclasses import dataclass, field
 from functools import cache, lru_cache
 from pathlib import Path
 
+import threading
+from collections.abc import Callable
+from typing import TypeVar
+
 import torch
 from torch import Tensor
 
+import uavrl.stop as stop
 from uavrl.physics.threads import kernel_threads
 
 SOURCE = Path(__file__).with_name("outage.c")
@@ -44,6 +55,7 @@ MAX_TILE = 16  # points per tile (at most UAVRL_MAX_TILE in outage.c)
 TILE_RADIUS = 0.1  # largest tile half-width as a fraction of the coverage radius R
 GRAIN_TILES = 8  # (design, tile) pairs a kernel thread takes at a time
 GRAIN_POINTS = 32  # (design, point) pairs a kernel thread takes at a time under the SINR rule
+STOPPED = 3  # UAVRL_STOPPED in outage.c: a stop was requested and the call returned early
 
 
 class NativeUnavailable(RuntimeError):
@@ -205,7 +217,30 @@ def _load(defines: tuple[str, ...] = ()) -> ctypes.CDLL:
                                                ctypes.c_int, i64, i64, ctypes.c_int, ptr, ptr, ptr, ptr, ptr, ptr, ptr, ptr,
                                                ptr]
     lib.uavrl_outage_stats_threads.restype = ctypes.c_int
+    lib.uavrl_set_stop.argtypes = [ctypes.c_int]
+    lib.uavrl_set_stop.restype = None
+    stop.on_change(lambda on: lib.uavrl_set_stop(int(on)))  # the kernel's flag follows the stop request
     return lib
+
+
+_R = TypeVar("_R")
+
+
+def _beside(call: Callable[[], _R]) -> _R:
+    """``call()`` (a kernel call) on a helper thread while the main thread waits for it, so that
+    Python's signal handlers run during the wait (they run only in the main thread, and only in
+    Python: never during a C call) and a stop requested there reaches the kernel's flag at once.
+    Elsewhere than in the main thread the call runs where it is (one thread hand-off, ~0.1 ms,
+    against an evaluation of milliseconds or more)."""
+    if threading.current_thread() is not threading.main_thread():
+        return call()
+    return _pool(1, os.getpid(), "uavrl-beside").submit(call).result()
+
+
+def _raise_stopped(what: str) -> None:
+    """The kernel returned early (:data:`STOPPED`): raise the stop's :class:`~uavrl.stop.Interrupted`."""
+    stop.check()
+    raise RuntimeError(f"{what} stopped without a stop request")
 
 
 def check_levels(levels: tuple[int, ...]) -> None:
@@ -224,9 +259,9 @@ def available() -> bool:
 
 
 @cache
-def _pool(threads: int, pid: int) -> ThreadPoolExecutor:
-    """One pool per process (``pid``: a forked child must not use its parent's dead threads)."""
-    return ThreadPoolExecutor(max_workers=threads, thread_name_prefix="uavrl-outage")
+def _pool(threads: int, pid: int, name: str = "uavrl-outage") -> ThreadPoolExecutor:
+    """One pool per process and use (``pid``: a forked child must not use its parent's dead threads)."""
+    return ThreadPoolExecutor(max_workers=threads, thread_name_prefix=name)
 
 
 _THREADS: int | None = None
@@ -302,7 +337,9 @@ def block_table(xy: Tensor, levels: tuple[int, ...], radius_sq: float,
         return lib.uavrl_block_table(xy.data_ptr(), N, T, len(levels), sizes.data_ptr(), float(radius_sq),
                                      tab.data_ptr(), per_design, B * N * i // parts, B * N * (i + 1) // parts)
 
-    codes = list(_pool(parts, os.getpid()).map(part, range(parts))) if parts > 1 else [part(0)]
+    codes = list(_pool(parts, os.getpid()).map(part, range(parts))) if parts > 1 else [_beside(lambda: part(0))]
+    if STOPPED in codes:
+        _raise_stopped("uavrl_block_table")
     if any(codes):
         raise RuntimeError("uavrl_block_table failed (out of memory for its scratch)")
     return sizes, offset, per_design, tab
@@ -368,6 +405,7 @@ def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, 
         raise ValueError("the native kernel needs at least one time sample, got T=0")
     check_levels(levels)
     lib = library()
+    stop.phase("kernel")
     xy = uav_xy.detach().to(torch.float64).contiguous()
     pts = points.detach().to("cpu", torch.float64).contiguous()
     P = pts.shape[0]
@@ -403,16 +441,15 @@ def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, 
     if sinr is not None and sinr.mates is not None:
         mates = sinr.mates.to("cpu", torch.int64).contiguous()
         bmates, boff = block_mates(mates, levels)
-    code = lib.uavrl_outage_stats_threads(xy.data_ptr(), tab.data_ptr(), per_design, sizes.data_ptr(),
-                                          offset.data_ptr(), len(levels), pts.data_ptr(), tile_start.data_ptr(),
-                                          n_tiles, N, T, float(radius_sq), int(wrap), total,
-                                          GRAIN_TILES if sinr is None else GRAIN_POINTS, threads,
-                                          None if rule is None else rule.data_ptr(),
-                                          None if channel is None else channel.data_ptr(),
-                                          None if mates is None else mates.data_ptr(),
-                                          None if bmates is None else bmates.data_ptr(),
-                                          None if boff is None else boff.data_ptr(),
-                                          None if kpad is None else kpad.data_ptr(), count.data_ptr(), longest.data_ptr(), work.data_ptr())
+    code = _beside(lambda: lib.uavrl_outage_stats_threads(
+        xy.data_ptr(), tab.data_ptr(), per_design, sizes.data_ptr(), offset.data_ptr(), len(levels), pts.data_ptr(),
+        tile_start.data_ptr(), n_tiles, N, T, float(radius_sq), int(wrap), total,
+        GRAIN_TILES if sinr is None else GRAIN_POINTS, threads, None if rule is None else rule.data_ptr(),
+        None if channel is None else channel.data_ptr(), None if mates is None else mates.data_ptr(),
+        None if bmates is None else bmates.data_ptr(), None if boff is None else boff.data_ptr(),
+        None if kpad is None else kpad.data_ptr(), count.data_ptr(), longest.data_ptr(), work.data_ptr()))
+    if code == STOPPED:
+        _raise_stopped("uavrl_outage_stats")
     if code:
         raise RuntimeError(f"uavrl_outage_stats failed (code {code})")
     w = work.tolist()

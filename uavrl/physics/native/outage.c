@@ -27,6 +27,19 @@
 
 #define UAVRL_MAX_UAVS 64 /* UAV sets are bit masks */
 
+/* A request to stop (uavrl/stop.py: a signal asked the process to end), set from Python by
+ * uavrl_set_stop while the kernel runs on other threads. Every long loop reads it once per block
+ * of time samples (a relaxed load, one per top block: nothing per sample) and returns
+ * UAVRL_STOPPED, leaving its outputs unfinished; the wrapper raises the interrupt. */
+#define UAVRL_STOPPED 3
+static int stop_flag;
+
+void uavrl_set_stop(int on) { __atomic_store_n(&stop_flag, on, __ATOMIC_RELAXED); }
+
+static inline int stopped(void) { return __atomic_load_n(&stop_flag, __ATOMIC_RELAXED); }
+
+#define UAVRL_STOP_EVERY 1024 /* blocks of the table's passes between two reads of the flag */
+
 enum { CX, CY, INNER, OUTER, R_IN, R_OUT, REACH, REC }; /* R_IN = R - r - eps, R_OUT = R + r + eps, REACH = r + eps
                                                           * (infinite for a block with a non-finite sample) */
 
@@ -37,8 +50,8 @@ enum { CX, CY, INNER, OUTER, R_IN, R_OUT, REACH, REC }; /* R_IN = R - r - eps, R
  * filled finest first: a block's bounding box is the box of its children's boxes (min and max
  * compose exactly), so only the radius pass reads the samples again. bb: scratch of
  * 4 ceil(T / sizes[L-1]) doubles. */
-static void block_table_uav(const double *u, int64_t N, int64_t n, int64_t T, int64_t L, const int64_t *sizes,
-                            double R, double eps, double *out, double *bb)
+static int block_table_uav(const double *u, int64_t N, int64_t n, int64_t T, int64_t L, const int64_t *sizes,
+                           double R, double eps, double *out, double *bb)
 {
     int64_t off[64], K_child = 0;
     off[0] = 0;
@@ -47,6 +60,8 @@ static void block_table_uav(const double *u, int64_t N, int64_t n, int64_t T, in
     for (int64_t l = L - 1; l >= 0; l--) {
         const int64_t S = sizes[l], K = (T + S - 1) / S, m = l + 1 < L ? S / sizes[l + 1] : 0;
         for (int64_t k = 0; k < K; k++) {
+            if (k % UAVRL_STOP_EVERY == 0 && stopped())
+                return UAVRL_STOPPED;
             const int64_t t0 = k * S, t1 = t0 + S < T ? t0 + S : T;
             double lx, hx, ly, hy;
             if (m == 0) { /* the finest level: the box of the samples */
@@ -92,10 +107,12 @@ static void block_table_uav(const double *u, int64_t N, int64_t n, int64_t T, in
         }
         K_child = K;
     }
+    return 0;
 }
 
 /* Rows r0 .. r1 - 1 of the (design, UAV) pairs, row = b N + n; xy and tab start at design 0.
- * Returns 0, or 1 when the scratch cannot be allocated or L is out of range (1 .. 64). */
+ * Returns 0, 1 when the scratch cannot be allocated or L is out of range (1 .. 64), or
+ * UAVRL_STOPPED. */
 int uavrl_block_table(const double *xy, int64_t N, int64_t T, int64_t L, const int64_t *sizes, double radius_sq,
                       double *tab, int64_t per_design, int64_t r0, int64_t r1)
 {
@@ -105,10 +122,11 @@ int uavrl_block_table(const double *xy, int64_t N, int64_t T, int64_t L, const i
     double *bb = malloc(sizeof(double) * 4 * (size_t)((T + sizes[L - 1] - 1) / sizes[L - 1]));
     if (!bb)
         return 1;
-    for (int64_t row = r0; row < r1; row++)
-        block_table_uav(xy + row * T * 2, N, row % N, T, L, sizes, R, eps, tab + row / N * per_design, bb);
+    int code = 0;
+    for (int64_t row = r0; row < r1 && !code; row++)
+        code = block_table_uav(xy + row * T * 2, N, row % N, T, L, sizes, R, eps, tab + row / N * per_design, bb);
     free(bb);
-    return 0;
+    return code;
 }
 
 typedef struct {
@@ -321,7 +339,8 @@ static void tile_walk(TileWalk *tw, int64_t l, int64_t k, uint64_t live)
  * missed by a UAV if |c - C| > R + r + eps + rho; otherwise its points walk on their own.
  * The loop runs over top blocks outside and tiles inside, so one block's table entries and
  * samples stay in cache while every point of the range walks them. ``states`` is scratch
- * space for one Walk per point of the range. Returns 0, or -1 for bad sizes. */
+ * space for one Walk per point of the range. Returns 0, -1 for bad sizes, -2 out of memory, or
+ * UAVRL_STOPPED (read once per top block). */
 int uavrl_outage_stats(const double *xy, const double *tab, int64_t per_design, const int64_t *sizes,
                        const int64_t *offset, int64_t L, const double *points, const int64_t *tile_start,
                        int64_t n_tiles, int64_t N, int64_t T, double radius_sq, int wrap, int64_t lo,
@@ -350,7 +369,12 @@ int uavrl_outage_stats(const double *xy, const double *tab, int64_t per_design, 
             ws[i] = w;
         }
         TileWalk tw = {tab + b * per_design, sizes, offset, N, T, L, NULL, 0, 0.0, 0.0, 0.0, 0};
-        for (int64_t k = 0; k < K0; k++)
+        for (int64_t k = 0; k < K0; k++) {
+            if (stopped()) {
+                free(ws);
+                free(disk);
+                return UAVRL_STOPPED;
+            }
             for (int64_t tile = tl; tile < th; tile++) {
                 const int64_t a = tile_start[tile] - p0, G = tile_start[tile + 1] - tile_start[tile];
                 const double *dk = disk + 3 * (tile - tl);
@@ -365,6 +389,7 @@ int uavrl_outage_stats(const double *xy, const double *tab, int64_t per_design, 
                 tw.rho = dk[2];
                 tile_walk(&tw, 0, k, all);
             }
+        }
         tile_tests += tw.tile_tests;
         for (int64_t i = 0; i < np; i++) {
             finish(&ws[i].runs, T, wrap, &count_out[b * P + p0 + i], &longest_out[b * P + p0 + i]);
@@ -801,7 +826,8 @@ void uavrl_sinr_table(const double *tab, int64_t per_design, const int64_t *offs
 /* For flat (design, point) indices q in [lo, hi): covered count and longest outage run under the
  * SINR rule (wrapped when wrap != 0); work[0] += bound tests, work[2] += samples computed.
  * soa: the bounds per design (per_design doubles each), soff / kpad: each level's offset in it and
- * its block count padded to SINR_LANES; channel: (N,) labels. Returns 0, or -1 for bad sizes. */
+ * its block count padded to SINR_LANES; channel: (N,) labels. Returns 0, -1 for bad sizes, -2 out
+ * of memory, or UAVRL_STOPPED (read once per top block). */
 int uavrl_sinr_stats(const double *xy, const float *soa, int64_t per_design, const int64_t *sizes,
                      const int64_t *soff, const int64_t *kpad, int64_t L, const double *points, int64_t P,
                      int64_t N, int64_t T, double g0, double h2, double gamma, double radius_sq,
@@ -849,6 +875,11 @@ int uavrl_sinr_stats(const double *xy, const float *soa, int64_t per_design, con
                                 (float)((fabs(x) + fabs(y)) * 0x1p-23 * (1.0 + 1e-6)), {0, -1, -1, 0}, 0, 0};
             ws[i] = w;
             for (int64_t g = 0; g < K0; g += BOUND_LANES) {
+                if (g % (BOUND_LANES * UAVRL_STOP_EVERY) == 0 && stopped()) {
+                    free(ws);
+                    free(verdict);
+                    return UAVRL_STOPPED;
+                }
                 unsigned in, mixed;
                 sinr_bounds(&ws[i], 0, g, K0, K0, &in, &mixed);
                 for (int64_t k = g; k < K0 && k < g + BOUND_LANES; k++)
@@ -856,6 +887,11 @@ int uavrl_sinr_stats(const double *xy, const float *soa, int64_t per_design, con
             }
         }
         for (int64_t k = 0; k < K0; k++) {
+            if (stopped()) {
+                free(ws);
+                free(verdict);
+                return UAVRL_STOPPED;
+            }
             const int64_t t0 = k * S0, t1 = t0 + S0 < T ? t0 + S0 : T;
             for (int64_t i = 0; i < np; i++) {
                 const int v = verdict[i * K0 + k];
@@ -884,7 +920,8 @@ int uavrl_sinr_stats(const double *xy, const float *soa, int64_t per_design, con
  * {g0, h2, gamma}, channel; indices over (design, point) pairs, n_tiles = P) over [0, total) flat
  * indices on `threads` POSIX threads that take `grain` indices at a time from a shared counter (costly points cluster near the coverage
  * edge, so a fixed split would leave a thread idle). work[0..2] as in uavrl_outage_stats.
- * Returns 0, or the first non-zero code of a range (-3: a thread could not be started). */
+ * Returns 0, or the first non-zero code of a range (-3: a thread could not be started; UAVRL_STOPPED:
+ * a stop was requested, and every thread leaves at its next top block). */
 #include <pthread.h>
 
 typedef struct {
