@@ -176,9 +176,9 @@ def signal_when(phase_file: Path, phase: str, sig: int) -> tuple[threading.Threa
 
 
 def test_the_energy_of_a_run_stops_inside_the_deferred_block(tmp_path, monkeypatch, handlers):
-    """Inside ``interrupt.deferred()`` (an evaluation's batches) a signal only sets a flag for the
-    loop's next safe point; the energy pass of a batch, 52 million samples (a minute here), leaves
-    at its next slice instead (the issue's 46 s)."""
+    """Inside ``interrupt.deferred(abandon=True)`` (an evaluation's batches) a signal sets the flag
+    for the loop's next safe point and stops the computation in progress: the energy pass of a
+    batch, 52 million samples (a minute here), leaves at its next slice (the issue's 46 s)."""
     from uavrl import stop
     from uavrl.physics import Scenario, make_curve
 
@@ -188,11 +188,27 @@ def test_the_energy_of_a_run_stops_inside_the_deferred_block(tmp_path, monkeypat
     design = curve.complete(torch.tensor([[0.77, 13.4163]], dtype=torch.float64))
     design[:, curve.param_names.index("tau")] = 1e12
     thread, sent = signal_when(marker, "energy", signal.SIGINT)
-    with pytest.raises(stop.Interrupted) as caught, handlers.deferred():
+    with pytest.raises(stop.Interrupted) as caught, handlers.deferred(abandon=True):
         curve.average_power(design, "default", 19200.0)
     took = time.monotonic() - sent[0]
     assert caught.value.signum == signal.SIGINT and took <= bound(), f"{took:.2f} s"
     thread.join()
+
+
+def test_a_step_that_is_not_abandoned_finishes(handlers):
+    """``interrupt.deferred()`` without ``abandon`` (a training's iterations, checkpointed at the
+    next safe point): a signal asks no computation to stop; the step runs to its end and the
+    block raises the signal as it closes."""
+    from uavrl import stop
+    from uavrl.physics import Scenario, make_curve
+
+    curve = make_curve("spiral", Scenario())
+    with pytest.raises(stop.Interrupted) as caught, handlers.deferred():
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(0.1)  # the handler runs in this thread at its next bytecode
+        assert handlers.requested() == signal.SIGTERM and stop.requested() is None
+        power = curve.average_power(curve.default_design()[None], "default", 1.0)
+    assert caught.value.signum == signal.SIGTERM and torch.isfinite(power).all()
 
 
 def test_a_stop_reaches_the_power_on_a_helper_thread(tmp_path, monkeypatch):

@@ -194,7 +194,8 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
     done = mapped_rows(pc_map, tmax_map, min(total, len(folder.read_lines(RESULTS)))) if resumed else 0
     folder.keep_lines(RESULTS, done)  # a row is kept only with its maps
     t0, below = time.perf_counter(), 0
-    with interrupt.deferred(), tqdm(total=total, initial=done, desc="evaluate", unit="design", file=sys.stderr,
+    # a batch's rows are written only when it is done (its maps first): a signal abandons it (uavrl.stop)
+    with interrupt.deferred(abandon=True), tqdm(total=total, initial=done, desc="evaluate", unit="design", file=sys.stderr,
                                     disable=total <= 1) as bar:
         for i in range(done, total, plan.batch):
             ev = evaluate_designs(phys.curve, params[i : i + plan.batch], phys.energy, phys.coverage, phys.device,

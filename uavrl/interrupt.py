@@ -3,11 +3,12 @@
 :func:`install` makes both signals raise :class:`Interrupted` wherever the program is, so that
 ``finally`` blocks clean up (a run folder being created disappears). Inside :func:`deferred` they
 only set a flag: a loop that checkpoints polls :func:`requested` and leaves at its next safe point.
-Either way the signal also asks every long computation of the physics to stop
-(:mod:`uavrl.stop`): the C kernel, the chunked energy, coverage and flight-envelope passes
-raise :class:`Interrupted` at their next chunk (a fraction of a second), so a step in progress is
-abandoned rather than finished, and the loop's last safe point is what stays (an evaluation row is
-written only after its maps, a training resumes from its last checkpoint).
+Outside such a block, and inside one opened with ``abandon=True`` (a loop whose step writes nothing
+before it is finished: an evaluation's batch), the signal also asks every long computation of the
+physics to stop (:mod:`uavrl.stop`): the C kernel and the chunked positions, torch coverage, energy
+and flight-envelope passes raise :class:`Interrupted` at their next chunk (a fraction of a second),
+so the step in progress is abandoned and the loop's last safe point is what stays (an evaluation
+row is written only after its maps). A training's step is finished and checkpointed instead.
 """
 
 from __future__ import annotations
@@ -21,11 +22,12 @@ from uavrl.stop import Interrupted
 
 __all__ = ["Interrupted", "deferred", "install", "pause_point", "requested"]
 
-_state = {"depth": 0, "signum": None}
+_state: dict = {"depth": 0, "signum": None, "abandon": []}
 
 
 def _handler(signum: int, frame: object) -> None:
-    stop.request(signum)  # the long computations (and the C kernel's flag) stop at their next chunk
+    if _state["depth"] == 0 or _state["abandon"][-1]:
+        stop.request(signum)  # the long computations (and the C kernel's flag) stop at their next chunk
     if _state["depth"] > 0:
         _state["signum"] = signum
         return
@@ -46,15 +48,19 @@ def requested() -> int | None:
 
 
 @contextmanager
-def deferred() -> Iterator[None]:
+def deferred(abandon: bool = False) -> Iterator[None]:
     """Within the block a signal only sets :func:`requested`; a signal still pending when the block
-    ends is raised then."""
+    ends is raised then. ``abandon``: the signal also stops the computation in progress
+    (:func:`uavrl.stop.request`), which raises :class:`Interrupted` out of the block at its next
+    chunk: for a loop whose step may be dropped whole (it writes nothing until it is done)."""
     _state["depth"] += 1
+    _state["abandon"].append(abandon)
     signum = None
     try:
         yield
     finally:
         _state["depth"] -= 1
+        _state["abandon"].pop()
         if _state["depth"] == 0:  # also when a computation inside raised Interrupted itself
             signum, _state["signum"] = _state["signum"], None
     if signum is not None:

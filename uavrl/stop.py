@@ -1,7 +1,7 @@
 """A process-wide request to stop that the long computations of the physics poll between chunks.
 
 :mod:`uavrl.interrupt` turns SIGINT / SIGTERM into :func:`request` (from its signal handler, in the
-main thread); every pass that can run for long checks :func:`check` between its chunks and leaves
+main thread; not inside a loop that finishes its step first, a training's); every pass that can run for long checks :func:`check` between its chunks and leaves
 by raising :class:`Interrupted`: the chunked passes of the energy (:func:`uavrl.physics.curves.base.sampled_mean`),
 the positions and the torch backend of the coverage maps (:mod:`uavrl.physics.coverage`,
 :mod:`uavrl.physics.interference`) and the flight envelope (:mod:`uavrl.physics.flight`), also

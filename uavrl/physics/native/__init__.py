@@ -8,11 +8,12 @@ statistics in registers, with grid rows cut into tiles that are decided as a who
 level. Exact at the sample level (the brute force's float64 test d^2 <= R^2; see the comment at
 the top of ``outage.c``).
 
-Interrupts: a call from the main thread runs the kernel on a helper thread while the main thread
-waits where Python's signal handlers run (:func:`_beside`), so a SIGINT / SIGTERM reaches
+Interrupts: a long call from the main thread runs the kernel on a helper thread while the main
+thread waits where Python's signal handlers run (:func:`_call`), so a SIGINT / SIGTERM reaches
 :mod:`uavrl.interrupt` at once; it requests a stop (:mod:`uavrl.stop`), which sets the kernel's
 own flag (``uavrl_set_stop``); the kernel reads it once per top block and returns early, and the
-call raises :class:`uavrl.stop.Interrupted`.
+call raises :class:`uavrl.stop.Interrupted`. A short call (below :data:`BESIDE_WORK`) runs where it
+is: it ends within a fraction of a second whatever its data, and the hand-off would cost it more.
 
 The library is built with the system C compiler (``$CC``, else ``cc``) into
 ``$UAVRL_CACHE_DIR`` (default ``~/.cache/uavrl``) under a name that hashes the source, the
@@ -29,13 +30,12 @@ import platform
 import shutil
 import subprocess
 import tempfile
+import threading
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from functools import cache, lru_cache
 from pathlib import Path
-
-import threading
-from collections.abc import Callable
 from typing import TypeVar
 
 import torch
@@ -56,6 +56,13 @@ TILE_RADIUS = 0.1  # largest tile half-width as a fraction of the coverage radiu
 GRAIN_TILES = 8  # (design, tile) pairs a kernel thread takes at a time
 GRAIN_POINTS = 32  # (design, point) pairs a kernel thread takes at a time under the SINR rule
 STOPPED = 3  # UAVRL_STOPPED in outage.c: a stop was requested and the call returned early
+BESIDE_WORK = 1 << 30
+"""Point-UAV-samples of a kernel call (block-table samples times :data:`TABLE_COST`) from which it
+runs beside the main thread (:func:`_call`). Below it, a call that had to test every sample (about
+1 ns each on one core here) still ends within a second; above it, the hand-off (measured: 0.05 ms
+on an idle machine, 6-13 ms when other processes hold every core, as the two wake-ups wait for a
+core) is a small share of the 0.1 s or more such a call takes."""
+TABLE_COST = 32  # a block-table sample costs about as much as this many point-UAV-sample tests
 
 
 class NativeUnavailable(RuntimeError):
@@ -226,13 +233,12 @@ def _load(defines: tuple[str, ...] = ()) -> ctypes.CDLL:
 _R = TypeVar("_R")
 
 
-def _beside(call: Callable[[], _R]) -> _R:
-    """``call()`` (a kernel call) on a helper thread while the main thread waits for it, so that
-    Python's signal handlers run during the wait (they run only in the main thread, and only in
-    Python: never during a C call) and a stop requested there reaches the kernel's flag at once.
-    Elsewhere than in the main thread the call runs where it is (one thread hand-off, ~0.1 ms,
-    against an evaluation of milliseconds or more)."""
-    if threading.current_thread() is not threading.main_thread():
+def _call(call: Callable[[], _R], work: int) -> _R:
+    """``call()``, a kernel call of ``work`` point-UAV-samples: from :data:`BESIDE_WORK` on, and in
+    the main thread, on a helper thread while the main thread waits for it, so that Python's signal
+    handlers run during the wait (they run only in the main thread, and never during a C call) and
+    a stop requested there reaches the kernel's flag at once; otherwise where it is."""
+    if work < BESIDE_WORK or threading.current_thread() is not threading.main_thread():
         return call()
     return _pool(1, os.getpid(), "uavrl-beside").submit(call).result()
 
@@ -337,7 +343,7 @@ def block_table(xy: Tensor, levels: tuple[int, ...], radius_sq: float,
         return lib.uavrl_block_table(xy.data_ptr(), N, T, len(levels), sizes.data_ptr(), float(radius_sq),
                                      tab.data_ptr(), per_design, B * N * i // parts, B * N * (i + 1) // parts)
 
-    codes = list(_pool(parts, os.getpid()).map(part, range(parts))) if parts > 1 else [_beside(lambda: part(0))]
+    codes = list(_pool(parts, os.getpid()).map(part, range(parts))) if parts > 1 else [_call(lambda: part(0), B * N * T * TABLE_COST)]
     if STOPPED in codes:
         _raise_stopped("uavrl_block_table")
     if any(codes):
@@ -441,13 +447,13 @@ def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, 
     if sinr is not None and sinr.mates is not None:
         mates = sinr.mates.to("cpu", torch.int64).contiguous()
         bmates, boff = block_mates(mates, levels)
-    code = _beside(lambda: lib.uavrl_outage_stats_threads(
+    code = _call(lambda: lib.uavrl_outage_stats_threads(
         xy.data_ptr(), tab.data_ptr(), per_design, sizes.data_ptr(), offset.data_ptr(), len(levels), pts.data_ptr(),
         tile_start.data_ptr(), n_tiles, N, T, float(radius_sq), int(wrap), total,
         GRAIN_TILES if sinr is None else GRAIN_POINTS, threads, None if rule is None else rule.data_ptr(),
         None if channel is None else channel.data_ptr(), None if mates is None else mates.data_ptr(),
         None if bmates is None else bmates.data_ptr(), None if boff is None else boff.data_ptr(),
-        None if kpad is None else kpad.data_ptr(), count.data_ptr(), longest.data_ptr(), work.data_ptr()))
+        None if kpad is None else kpad.data_ptr(), count.data_ptr(), longest.data_ptr(), work.data_ptr()), B * P * N * T)
     if code == STOPPED:
         _raise_stopped("uavrl_outage_stats")
     if code:
