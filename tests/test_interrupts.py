@@ -128,7 +128,10 @@ def test_the_flight_envelope_stops_at_sigterm(tmp_path):
 def test_the_energy_while_validating_stops_at_sigint_and_leaves_nothing(tmp_path):
     """curve.tau=1e12 s at energy.dt=19200 s: the average power of one leg is 52 million samples,
     computed while the inputs are checked (before the run folder exists): SIGINT exits 130 within
-    the promise, and nothing is written."""
+    the promise, and nothing is written. (Outside the deferred block the handler raised between
+    torch ops before this fix too, one op of 52 million samples at a time, so the old code mostly
+    met this bound here; the energy of a batch inside it did not: see
+    test_the_energy_of_a_run_stops_inside_the_deferred_block.)"""
     run = tmp_path / "run"
     args = ["curve.tau=1e12", "energy.dt=19200", "flight.dt=4e6", "coverage.grid_n=21", "coverage.dt=1",
             f"hydra.run.dir={run}"]
@@ -243,8 +246,9 @@ def test_a_stop_reaches_the_power_on_a_helper_thread(tmp_path, monkeypatch):
 
 def test_the_kernel_stops_at_a_request_and_computes_the_same_maps_after(scenario):
     """The kernel's flag, set from another thread while a call runs, ends that call within the
-    promise (one read per top block); cleared, the next call gives the maps of a call that was
-    never stopped (the flag changes no result)."""
+    promise (one read per top block); a short call (run in the calling thread) made while a stop
+    is requested ends at once; cleared, the next call gives the maps of a call that was never
+    stopped (the flag changes no result)."""
     from uavrl import stop
     from uavrl.physics import make_curve, native
     from uavrl.physics.coverage import FINEST_BLOCK, default_levels, user_grid
@@ -271,5 +275,53 @@ def test_the_kernel_stops_at_a_request_and_computes_the_same_maps_after(scenario
         timer.cancel()
         stop.clear()
     assert took <= bound(), f"{took:.2f} s"
+    stop.request(signal.SIGTERM)
+    try:
+        with pytest.raises(stop.Interrupted):
+            native.outage_counts(small, pts, scenario.coverage_radius_sq, False, levels)
+    finally:
+        stop.clear()
     after = native.outage_counts(small, pts, scenario.coverage_radius_sq, False, levels)
     assert torch.equal(before[0], after[0]) and torch.equal(before[1], after[1])
+
+
+# ---- the slices that make the passes stoppable change no number -----------------------------------
+def test_energy_slices_give_the_one_pass_mean(monkeypatch, scenario):
+    """Designs taken a few at a time give each row's mean bit for bit; a span cut into slices of
+    steps gives the mean as a sum of slice sums: 1000 samples of ~100 W, each sum rounded within
+    1000 x 2^-53 relative, so 1e-12 relative bounds the difference."""
+    from uavrl.physics import make_curve
+    from uavrl.physics.curves import base
+
+    for name in ("spiral", "oval"):
+        curve = make_curve(name, scenario)
+        designs = curve.complete(curve.default_design().reshape(1, -1)).repeat(5, 1)
+        designs[:, 0] *= torch.linspace(0.9, 1.1, 5, dtype=torch.float64)
+        whole = curve.average_power(designs, "default", 1.0)
+        monkeypatch.setattr(base, "ENERGY_PASS", 2000)  # 2 designs of 1000 steps a pass
+        assert torch.equal(curve.average_power(designs, "default", 1.0), whole)
+        monkeypatch.setattr(base, "ENERGY_PASS", 96)  # 1000 steps in 11 slices
+        torch.testing.assert_close(curve.average_power(designs, "default", 1.0), whole, rtol=1e-12, atol=0.0)
+        monkeypatch.undo()
+
+
+@pytest.mark.parametrize("backend", ["native", "torch"])
+def test_position_and_torch_coverage_slices_give_the_same_maps(monkeypatch, scenario, backend):
+    """Positions computed in time slices are the same numbers (each a function of its own time);
+    the torch backend's window cut into slices of top blocks folds to the same run statistics."""
+    import importlib
+
+    from uavrl.physics import make_curve, native
+
+    cov = importlib.import_module("uavrl.physics.coverage")  # the module (uavrl.physics.coverage is also a function)
+
+    if backend == "native" and not native.available():
+        pytest.skip("no C compiler: the kernel is not built")
+    curve = make_curve("spiral", scenario)
+    designs = curve.complete(torch.tensor([[0.77, 13.4163], [0.6, 25.0]], dtype=torch.float64))
+    spec = cov.CoverageSpec(grid_n=21, dt=1.0, backend=backend)
+    whole = cov.coverage(curve, designs, spec)
+    monkeypatch.setattr(cov, "POSITION_PASS", 1000)  # 2 designs x 5 UAVs x 100 samples a slice
+    monkeypatch.setattr(cov, "HIERARCHY_PASS", 317 * 5 * 3)  # 3 top blocks of one design a pass
+    sliced = cov.coverage(curve, designs, spec)
+    assert torch.equal(sliced.pc, whole.pc) and torch.equal(sliced.tmax, whole.tmax)

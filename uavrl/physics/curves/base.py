@@ -579,26 +579,33 @@ def sampled_mean(params: Tensor, lengths: Tensor, dt: float, midpoint: bool,
     slices whose sums are added (the mean then rounds as a sum of slice sums, within 1e-15 of
     one pass's)."""
     out = torch.empty(params.shape[0], dtype=params.dtype, device=params.device)
-    groups = step_groups(lengths, dt)
-    if any(rows.numel() * n > ENERGY_PASS for n, rows in groups.items()):
+    for n, rows in step_groups(lengths, dt).items():
+        stop.check()
+        if rows.numel() * n <= ENERGY_PASS:  # one pass (the common case)
+            out[rows] = _mean_of(power, params, lengths, rows, n, midpoint)
+            continue
         stop.phase("energy")
-    for n, rows in groups.items():
         per = max(1, ENERGY_PASS // n)  # rows per pass
         for r0 in range(0, rows.numel(), per):
             stop.check()
-            pick = rows[r0 : r0 + per]
-            length = lengths.index_select(0, pick)[:, None]
-            sub = params.index_select(0, pick)
-            if n <= ENERGY_PASS:
-                out[pick] = power(sub, sample_steps(length, n, midpoint), length).mean(-1)
-                continue
-            total, count = 0.0, 0
-            for j0 in range(0, n, ENERGY_PASS):
-                stop.check()
-                part = power(sub, sample_steps(length, n, midpoint, j0, min(n, j0 + ENERGY_PASS)), length)
-                total, count = total + part.sum(-1), count + part.shape[-1]
-            out[pick] = total / count
+            out[rows[r0 : r0 + per]] = _mean_of(power, params, lengths, rows[r0 : r0 + per], n, midpoint)
     return out
+
+
+def _mean_of(power: Callable[[Tensor, Tensor, Tensor], Tensor], params: Tensor, lengths: Tensor, rows: Tensor,
+             n: int, midpoint: bool) -> Tensor:
+    """:func:`sampled_mean` of the designs ``rows`` of one step count ``n``: one pass, or slices of
+    :data:`ENERGY_PASS` steps whose sums are added (a stop check between them)."""
+    length = lengths.index_select(0, rows)[:, None]
+    sub = params.index_select(0, rows)
+    if n <= ENERGY_PASS:
+        return power(sub, sample_steps(length, n, midpoint), length).mean(-1)
+    total, count = 0.0, 0
+    for j0 in range(0, n, ENERGY_PASS):
+        stop.check()
+        part = power(sub, sample_steps(length, n, midpoint, j0, min(n, j0 + ENERGY_PASS)), length)
+        total, count = total + part.sum(-1), count + part.shape[-1]
+    return total / count
 
 
 def sign_of(negative: Tensor, like: Tensor) -> Tensor:
