@@ -505,7 +505,8 @@ def _covered_dense(xy: Tensor, points: Tensor, radius_sq: float) -> Tensor:
 
 POSITION_PASS = 1 << 20
 """UAV-samples (designs x UAVs x times) per pass of :func:`positions_in_slices`: a longer window is
-computed in time slices (about 0.1-0.3 s each on 2 cores) with a stop check between them."""
+computed in time slices with a stop check between them (measured: 0.14 s a slice of the spiral at a
+load of 4 on 2 cores)."""
 
 
 def positions_in_slices(curve: Curve, params: Tensor, t: Tensor) -> tuple[Tensor, Tensor]:

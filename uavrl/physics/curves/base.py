@@ -562,10 +562,11 @@ def sample_steps(length: Tensor, n: int, midpoint: bool, first: int = 0, end: in
     return (j + 0.5) * h if midpoint else (j + 1.0) * h
 
 
-ENERGY_PASS = 1 << 20
+ENERGY_PASS = 1 << 18
 """Samples (designs x times) per pass of :func:`sampled_mean`: designs are taken together up to it,
-and one design's longer span is summed in slices of it (about 0.1-0.3 s each on 2 cores), with a
-stop check (:mod:`uavrl.stop`) between the passes."""
+and one design's longer span is summed in slices of it, with a stop check (:mod:`uavrl.stop`)
+between the passes (measured: 2^20 spiral samples with their derivatives take 0.75-1.2 s on one
+thread at a load of 4 on 2 cores, so a pass takes about 0.2-0.3 s)."""
 
 
 def sampled_mean(params: Tensor, lengths: Tensor, dt: float, midpoint: bool,

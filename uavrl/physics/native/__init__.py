@@ -59,9 +59,9 @@ STOPPED = 3  # UAVRL_STOPPED in outage.c: a stop was requested and the call retu
 BESIDE_WORK = 1 << 30
 """Point-UAV-samples of a kernel call (block-table samples times :data:`TABLE_COST`) from which it
 runs beside the main thread (:func:`_call`). Below it, a call that had to test every sample (about
-1 ns each on one core here) still ends within a second; above it, the hand-off (measured: 0.05 ms
-on an idle machine, 6-13 ms when other processes hold every core, as the two wake-ups wait for a
-core) is a small share of the 0.1 s or more such a call takes."""
+1 ns each on one core here) still ends within a second; above it, the hand-off (measured on 2 cores:
+0.04 ms for an empty call and 0.1 ms on a 0.8 ms kernel call at a load of 4, 6-13 ms at a load of 7,
+as the two wake-ups wait for a core) is a small share of the 0.1 s or more such a call takes."""
 TABLE_COST = 32  # a block-table sample costs about as much as this many point-UAV-sample tests
 
 
