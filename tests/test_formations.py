@@ -92,3 +92,64 @@ def test_every_shipped_cover_is_measured_not_read():
         assert cover is not None and cover.ratio == pytest.approx(entry["ratio"], rel=1e-9)
         assert cover.ratio >= max(COVERING_RATIO.get(n, (0.0,))[0], 1 / math.sqrt(n)) * (1 - 1e-12)
         assert (np.hypot(cover.centres[:, 0], cover.centres[:, 1]) <= 4000.0 * (1 + 1e-12)).all()
+
+
+THRESHOLDS_DB = [0.1, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10]
+
+
+def test_the_documented_fleet_table_is_what_the_code_computes():
+    """docs/planning.md's fewest-UAV table is fleet_table's output to the character (every bound,
+    count, slack, power, period and speed), so a slip in any of them shows."""
+    from pathlib import Path
+
+    from uavrl.physics.formations import fleet_table
+
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "planning.md").read_text()
+    assert fleet_table(THRESHOLDS_DB) in doc
+
+
+@pytest.mark.parametrize(("db", "lower", "found"), [(0.1, 4, 4), (3, 6, 6), (4, 8, 8), (6, 8, 10), (10, 17, 25)])
+def test_the_fewest_uavs_and_their_bounds(db, lower, found):
+    """The lower bound is the least N the proven radii (N <= 7) and the area bound (N >= (rho/R)^2)
+    leave open: 0.1 dB R/rho = 0.781 > r_4; 3 dB 0.559 > r_6 = 0.5559 but < r_5; 4 dB 0.498 < r_7 = 1/2;
+    6 dB 0.395 (area: 6.4, proven r_7: 8); 10 dB 0.249 (area: 16.2 -> 17). The found formation is
+    certified again from scratch here (static or core cover of its own positions)."""
+    from uavrl.physics.certificate import core_cover, static_cover
+    from uavrl.physics.formations import fewest_uavs
+
+    s = Scenario(gamma_db=db)
+    a = fewest_uavs(s)
+    assert (a.lower, a.found, a.exact) == (lower, found, lower == found)
+    f = a.formation
+    assert len(f.centres) == found
+    one = f.harmonic == f.harmonic.min()
+    r = np.hypot(f.centres[:, 0], f.centres[:, 1])
+    again = (static_cover(f.centres, s.coverage_radius, s.rho) if one.all()
+             else core_cover(f.centres[one], r[~one], s.coverage_radius, s.rho))
+    assert again.covered and again.slack_m == pytest.approx(f.slack_m, rel=1e-9, abs=1e-9)
+    v = 2 * math.pi * f.harmonic * r / f.tau_s
+    assert f.power_w == pytest.approx(float(circling_power(v, r, s).mean()), rel=1e-12)
+    assert f.power_w >= s.level_flight_min_power
+
+
+def test_the_printed_formation_reproduces_when_pasted_back(tmp_path):
+    """The command printed for 3 dB (python -m uavrl.physics.formations --command 3), run as printed
+    at a small grid: its certificate, power and T_max = 0 are the table's."""
+    import json
+    import shlex
+    import subprocess
+    import sys
+
+    from uavrl.physics.formations import evaluate_command, fewest_uavs
+
+    cmd = shlex.split(evaluate_command(Scenario(gamma_db=3.0)))
+    assert cmd[:3] == ["python", "-m", "uavrl.evaluate"]
+    p = subprocess.run([sys.executable, *cmd[1:], "coverage.grid_n=21", "coverage.dt=1", f"hydra.run.dir={tmp_path / 'r'}"],
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr[-2000:]
+    row = json.loads(p.stdout.strip().splitlines()[-1])
+    f = fewest_uavs(Scenario(gamma_db=3.0)).formation
+    assert row["cover_certificate"]["status"] == "certified_feasible"
+    assert row["cover_certificate"]["slack_m"] == pytest.approx(f.slack_m, rel=1e-6)
+    assert row["avg_power_w"] == pytest.approx(f.power_w, rel=1e-9)
+    assert row["tmax_worst_s"] == 0.0 and row["flight"]["within_limits"] == f.within
