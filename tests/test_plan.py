@@ -63,7 +63,7 @@ def test_rate_mode_sets_the_rate_and_gamma_k():
     assert shared.n_channels == 2 and shared.gamma_eff == pytest.approx(2.0 ** (r * 2) - 1.0, rel=1e-12)
     snr = scenario_of(CellSettings(N=4, mode="snr", requirement=3.0, channels=2))
     assert snr.gamma_eff == pytest.approx(10 ** 0.3, rel=1e-12)  # snr mode: the threshold whatever K
-    with pytest.raises(ConfigError, match="rate > 0"):
+    with pytest.raises(ConfigError, match=r"^cell.requirement=0 is out of range: allowed >= "):
         CellSettings(mode="rate", requirement=0.0)
 
 

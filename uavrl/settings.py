@@ -43,17 +43,26 @@ class Rule:
             text = f"an integer {text}"
         return f"{text} ({self.unit})" if self.unit else text
 
+    @property
+    def bounded(self) -> bool:
+        """Whether the rule says anything about a number (a bound, or integers only)."""
+        return self.integer or any(x is not None for x in (self.ge, self.gt, self.le, self.lt))
+
     def check(self, key: str, value: Any, kind: Any = float) -> Any:
         """Return ``value`` (numbers as float or int) or raise ConfigError naming ``key``.
 
-        ``kind`` is the field's type: numbers (``int``, ``float``) are range-checked, strings only
-        against ``choices``, anything else is left to :meth:`Settings.check`."""
+        ``kind`` is the field's type: numbers (``int``, ``float``) are range-checked, and so is every
+        element of a list of numbers (``tuple[float, ...]``) whose rule bounds it; strings only
+        against ``choices``; anything else is left to :meth:`Settings.check`."""
         if value is None and self.optional:
             return None
         if self.choices is not None:
             if value not in self.choices:
                 raise ConfigError(f"{key}={show(value)} is not a known option: allowed {self.describe()}")
             return str(value)
+        if get_origin(kind) is tuple and get_args(kind)[-1:] == (Ellipsis,) and get_args(kind)[0] in (int, float) \
+                and self.bounded and isinstance(value, (list, tuple)):
+            return tuple(self.check(key, v, get_args(kind)[0]) for v in value)
         if kind not in (int, float):
             return value
         x = as_number(key, value)
@@ -108,3 +117,14 @@ class Settings:
     def check(self) -> None:
         """Rules across fields; raise ConfigError naming the keys involved."""
 
+
+
+def rule_of(cls: type, name: str) -> Rule:
+    """The rule of field ``name`` of settings class ``cls`` (so another class can share its range)."""
+    return next(f.metadata["rule"] for f in fields(cls) if f.name == name)
+
+
+def same_range(cls: type, name: str) -> dict[str, Any]:
+    """The bounds, integer flag and unit of field ``name`` of ``cls``, as :func:`setting` keywords."""
+    r = rule_of(cls, name)
+    return {"unit": r.unit, "ge": r.ge, "gt": r.gt, "le": r.le, "lt": r.lt, "integer": r.integer}

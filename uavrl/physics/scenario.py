@@ -6,7 +6,12 @@ The flight period tau of Table 1 is a design parameter of every family (``curve.
 
 Every field maps one to one onto ``conf/scenario/*.yaml``. Units: seconds (s), metres (m),
 kilograms (kg), m/s^2, decibels (dB) for the SNR values. The ranges keep the model's numbers
-finite: SNRs within +-300 dB (10^+-30), a cell between 1 m and 10 000 km, an altitude below 100 km.
+finite: SNRs within +-300 dB (10^+-30), a cell between 1 m and 10 000 km, an altitude below 100 km,
+drag coefficients within nine orders of magnitude either side of Table 1's airframe (c1 in [1e-6, 1e3]
+kg/m, c2 in [1e-3, 1e12] kg m^3/s^4: the level-flight speed (c2 / 3 c1)^(1/4) stays within 0.03 m/s
+and 25 km/s) and gravity between 0.1 and 100 m/s^2 (eq. (8) divides by g^2; a load factor needs a
+weight). A threshold far below gamma_0 / rho^2 is legal: its coverage radius is astronomically large
+and every point is covered.
 """
 
 from __future__ import annotations
@@ -34,10 +39,13 @@ class Scenario(Settings):
     H: float = setting(100.0, doc="UAV altitude", unit="m", ge=0.0, le=1e5)
     gamma0_db: float = setting(70.0, doc="reference received SNR at 1 m", unit="dB", ge=-300.0, le=300.0)
     gamma_db: float = setting(0.1, doc="received-SNR threshold", unit="dB", ge=-300.0, le=300.0)
-    c1: float = setting(0.00092, doc="parasitic-drag coefficient of eq. (7): P = c1 v^3", unit="kg/m", gt=0.0)
-    c2: float = setting(2250.0, doc="induced-drag coefficient of eq. (7): P = c2 / v", unit="kg m^3/s^4", gt=0.0)
+    c1: float = setting(0.00092, doc="parasitic-drag coefficient of eq. (7): P = c1 v^3", unit="kg/m", ge=1e-6,
+                        le=1e3)
+    c2: float = setting(2250.0, doc="induced-drag coefficient of eq. (7): P = c2 / v", unit="kg m^3/s^4", ge=1e-3,
+                        le=1e12)
     m: float = setting(10.0, doc="UAV mass", unit="kg", ge=0.0)
-    g: float = setting(9.81, doc="gravity (not in Table 1; 9.81 gives the ring's 104.15 W)", unit="m/s^2", gt=0.0)
+    g: float = setting(9.81, doc="gravity (not in Table 1; 9.81 gives the ring's 104.15 W)", unit="m/s^2", ge=0.1,
+                       le=100.0)
     channels: tuple[int, ...] | None = setting(None, optional=True,
                                                doc="the channel of each UAV, labels 0 .. N-1; null: each its own "
                                                    "(the paper's orthogonal case); [0,0,0,0,0]: full reuse")
@@ -104,15 +112,16 @@ class Scenario(Settings):
     @property
     def rate_bits(self) -> float:
         """r in bit/s/Hz of the whole band: the rate requirement that K = N channels meet at gamma."""
-        return math.log2(1.0 + self.gamma) / self.N
+        return math.log1p(self.gamma) / (self.N * math.log(2.0))
 
     @property
     def gamma_eff(self) -> float:
         """The SINR threshold in force (linear): gamma (``threshold=snr``), or gamma_K = 2^(r K) - 1
-        (``threshold=rate``; K = N gives gamma)."""
+        (``threshold=rate``; K = N gives gamma). Computed as expm1(log1p(gamma) K / N), which keeps
+        gamma_K ~ gamma K / N for thresholds far below 1 (2^(r K) - 1 rounds them to 0)."""
         if self.threshold == "snr" or self.n_channels == self.N:
             return self.gamma
-        return 2.0 ** (self.rate_bits * self.n_channels) - 1.0
+        return math.expm1(math.log1p(self.gamma) * self.n_channels / self.N)
 
     @property
     def coverage_radius_sq(self) -> float:

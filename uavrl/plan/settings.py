@@ -15,7 +15,8 @@ from typing import Any
 
 from uavrl.errors import ConfigError
 from uavrl.experiment import CurveConfig, seed_setting
-from uavrl.settings import Settings, setting
+from uavrl.physics.scenario import Scenario
+from uavrl.settings import Rule, Settings, rule_of, same_range, setting
 
 MODES = ("snr", "rate")
 ASSIGNMENTS = ("roundrobin", "all", "proximity")
@@ -30,13 +31,44 @@ CELL_KEYS = ("N", "rho", "H", "gamma_db", "threshold", "channels", "assignment")
 """The scenario keys a cell sets (``scenario.<key>`` on a plan's command line is refused)."""
 
 
-def _numbers(name: str, values: tuple[Any, ...], *, low: float, integer: bool = False,
-             low_open: bool = False) -> tuple[Any, ...]:
-    from uavrl.errors import check_range
+MAX_UAVS = 64
+"""The largest fleet a plan takes (the native kernels' UAV masks)."""
 
+
+def _bits(db: float) -> float:
+    """log2(1 + gamma) in bit/s/Hz for an SNR of ``db`` dB (exact for gamma far below 1)."""
+    return math.log1p(10.0 ** (db / 10.0)) / math.log(2.0)
+
+
+def requirement_rule(mode: str, n_low: int, n_high: int) -> Rule:
+    """What a requirement may be for fleets of ``n_low`` .. ``n_high`` UAVs: an SNR threshold within
+    ``scenario.gamma_db``'s range (mode snr, dB), or a rate r whose SNR gamma = 2^(r N) - 1 over N own
+    channels lies within that range for every such N (mode rate, bit/s/Hz of the band)."""
+    db = rule_of(Scenario, "gamma_db")
+    if mode == "snr":
+        return db
+    return Rule("rate requirement", "bit/s/Hz", ge=_bits(db.ge) / n_low, le=_bits(db.le) / n_high)
+
+
+def check_requirements(key: str, mode: str, values: tuple[Any, ...], n_low: int, n_high: int) -> tuple[Any, ...]:
+    """``values`` checked against :func:`requirement_rule` (ConfigError naming ``key``, one line)."""
+    try:
+        return requirement_rule(mode, n_low, n_high).check(key, values, tuple[float, ...])
+    except ConfigError as e:
+        if mode == "snr":
+            raise
+        db = rule_of(Scenario, "gamma_db")
+        fleets = f"N = {n_low}" if n_low == n_high else f"N = {n_low} .. {n_high}"
+        raise ConfigError(f"{e} for {fleets} UAVs: the SNR 2^(r N) - 1 of N own channels must lie within "
+                          f"scenario.gamma_db's {db.ge:g} .. {db.le:g} dB") from None
+
+
+def _numbers(name: str, values: tuple[Any, ...]) -> tuple[Any, ...]:
+    """A list of ``plan.<name>`` values (each already checked against its field's range): non-empty,
+    each value once, sorted."""
     if not values:
         raise ConfigError(f"plan.{name}=[]: allowed a non-empty list")
-    out = tuple(check_range(f"plan.{name}", v, low, low_open=low_open, integer=integer) for v in values)
+    out = tuple(values)
     twice = sorted({v for v in out if out.count(v) > 1})
     if twice:
         raise ConfigError(f"plan.{name} lists {twice[0]:g} more than once: list each value once")
@@ -51,18 +83,20 @@ class PlanSettings(Settings):
 
     name: str = setting("default", doc="the preset's name")
     dir: str = setting("runs/plan", doc="folder of the cells' runs and the assembled PLAN.md, plan.json, figures")
-    uavs: tuple[int, ...] = setting(default_factory=lambda: (1, 2, 3, 4, 5, 6, 7, 8), doc="N, the fleet sizes")
+    uavs: tuple[int, ...] = setting(default_factory=lambda: (1, 2, 3, 4, 5, 6, 7, 8), doc="N, the fleet sizes",
+                                    ge=1, le=MAX_UAVS, integer=True)
     requirement: str = setting("snr", choices=MODES,
                                doc="snr: requirements are SNR thresholds gamma in dB | rate: rates r in bit/s/Hz "
                                    "of the whole band, gamma_K = 2^(r K) - 1 over the K channels in use")
     requirements: tuple[float, ...] = setting(default_factory=lambda: (0.1, 3.0, 6.0, 10.0),
                                               doc="the service levels (dB or bit/s/Hz, per plan.requirement)")
     channels: tuple[int, ...] = setting(default_factory=lambda: (0, 1),
-                                        doc="channel counts K: 0 every UAV its own, K >= 1 UAV i on channel i mod K")
-    rho: tuple[float, ...] = setting(default_factory=lambda: (4000.0,), doc="cell radii", unit="m")
-    H: tuple[float, ...] = setting(default_factory=lambda: (100.0,), doc="altitudes", unit="m")
+                                        doc="channel counts K: 0 every UAV its own, K >= 1 UAV i on channel i mod K",
+                                        ge=0, le=MAX_UAVS, integer=True)
+    rho: tuple[float, ...] = setting(default_factory=lambda: (4000.0,), doc="cell radii", **same_range(Scenario, "rho"))
+    H: tuple[float, ...] = setting(default_factory=lambda: (100.0,), doc="altitudes", **same_range(Scenario, "H"))
     caps: tuple[float, ...] = setting(default_factory=lambda: (0.0, 10.0, 30.0, 100.0, 300.0),
-                                      doc="worst-T_max caps the least power is found for", unit="s")
+                                      doc="worst-T_max caps the least power is found for", unit="s", ge=0.0)
     families: tuple[str, ...] = setting(default_factory=tuple, doc="trajectory families ([]: every registered one with a fixed set of "
                                                                   "parameters of its own)")
     search_tau: bool = setting(True, doc="search the flight period tau with each family's own parameters "
@@ -76,14 +110,11 @@ class PlanSettings(Settings):
         from uavrl.errors import check_choice
         from uavrl.physics import CURVES
 
-        object.__setattr__(self, "uavs", _numbers("uavs", tuple(self.uavs), low=1, integer=True))
-        object.__setattr__(self, "channels", _numbers("channels", tuple(self.channels), low=0, integer=True))
-        low = 0.0 if self.requirement == "rate" else -300.0
-        object.__setattr__(self, "requirements", _numbers("requirements", tuple(self.requirements), low=low,
-                                                          low_open=self.requirement == "rate"))
-        object.__setattr__(self, "rho", _numbers("rho", tuple(self.rho), low=1.0))
-        object.__setattr__(self, "H", _numbers("H", tuple(self.H), low=0.0))
-        object.__setattr__(self, "caps", _numbers("caps", tuple(self.caps), low=0.0))
+        for name in ("uavs", "channels", "rho", "H", "caps"):
+            object.__setattr__(self, name, _numbers(name, getattr(self, name)))
+        reqs = check_requirements("plan.requirements", self.requirement, tuple(self.requirements), self.uavs[0],
+                                  self.uavs[-1])
+        object.__setattr__(self, "requirements", _numbers("requirements", reqs))
         fams = tuple(self.families) or tuple(f for f, cls in CURVES.items() if cls.own_names)
         for f in fams:
             check_choice("plan.families", f, CURVES)
@@ -94,8 +125,6 @@ class PlanSettings(Settings):
         if len(set(fams)) < len(fams):
             raise ConfigError(f"plan.families={list(fams)} names a family twice: list each once")
         object.__setattr__(self, "families", fams)
-        if self.uavs[-1] > MAX_UAVS:
-            raise ConfigError(f"plan.uavs={list(self.uavs)}: allowed fleets of 1 .. {MAX_UAVS} UAVs")
         if self.assignments == "all" and self.uavs[-1] > MAX_ENUMERATED:
             raise ConfigError(f"plan.assignments=all enumerates the channel partitions of fleets up to "
                               f"{MAX_ENUMERATED} UAVs; plan.uavs={list(self.uavs)}: allowed N <= {MAX_ENUMERATED}")
@@ -103,10 +132,6 @@ class PlanSettings(Settings):
         if unused:
             raise ConfigError(f"plan.channels={list(self.channels)}: K={unused[0]} channels exceed every fleet of "
                               f"plan.uavs={list(self.uavs)} (at most as many channels as UAVs)")
-
-
-MAX_UAVS = 64
-"""The largest fleet a plan takes (the native kernels' UAV masks)."""
 
 
 @dataclass(frozen=True)
@@ -120,8 +145,8 @@ class CellSettings(Settings):
     requirement: float = setting(0.1, doc="the SNR threshold in dB (mode snr) or the rate in bit/s/Hz (mode rate)")
     channels: int = setting(0, doc="K: 0 every UAV its own channel; K >= 1 UAV i on channel i mod K", ge=0,
                             le=MAX_UAVS, integer=True)
-    rho: float = setting(4000.0, doc="cell radius", unit="m", ge=1.0, le=1e7)
-    H: float = setting(100.0, doc="UAV altitude", unit="m", ge=0.0, le=1e5)
+    rho: float = setting(4000.0, doc="cell radius", **same_range(Scenario, "rho"))
+    H: float = setting(100.0, doc="UAV altitude", **same_range(Scenario, "H"))
     assignment: str = setting("", doc="'': UAV i on channel i mod K | N digits, a partition into K channels in "
                                       "restricted-growth form (first 0, each new channel the next label), e.g. 00111 "
                                       "| proximity: the K channels given out anew at every sample")
@@ -138,8 +163,7 @@ class CellSettings(Settings):
         if self.channels > self.N:
             raise ConfigError(f"cell.channels={self.channels} with cell.N={self.N}: allowed 0 (each UAV its own "
                               f"channel) or 1 .. {self.N} channels (at most as many channels as UAVs)")
-        if self.mode == "rate" and not self.requirement > 0.0:
-            raise ConfigError(f"cell.requirement={self.requirement:g} (mode rate): allowed a rate > 0 bit/s/Hz")
+        check_requirements("cell.requirement", self.mode, (self.requirement,), self.N, self.N)
 
     @property
     def label(self) -> str:
@@ -161,8 +185,10 @@ class CellSettings(Settings):
             channels = None if self.channels in (0, self.N) else [i % self.channels for i in range(self.N)]
         if self.mode == "snr":
             gamma_db = self.requirement
-        else:
+        else:  # within scenario.gamma_db's range (check); clipped to it against rounding at its ends
+            db = rule_of(Scenario, "gamma_db")
             gamma_db = 10.0 * math.log10(math.expm1(self.requirement * self.N * math.log(2.0)))
+            gamma_db = min(max(gamma_db, db.ge), db.le)
         return {"N": self.N, "rho": self.rho, "H": self.H, "gamma_db": gamma_db,
                 "threshold": self.mode, "channels": channels, "assignment": PROXIMITY if moving else "static"}
 
