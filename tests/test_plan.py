@@ -365,3 +365,17 @@ def test_channels_by_proximity_are_one_assignment_per_cell_and_static_where_only
     jobs = {p.name: p.overrides for p in phases(s, [])}
     assert "cell.assignment=proximity" in jobs["oval K=2"] and "cell.assignment=proximity" in jobs["oval K=1"]
     assert not any(a.startswith("cell.assignment") for a in jobs["oval K=0"])
+
+
+def test_an_unknown_family_is_refused_naming_only_the_families_a_plan_takes():
+    """Guards plan.families checked against every registered family: its message offered fourier,
+    which the next check refuses (its parameters are built per fleet)."""
+    from uavrl.physics import CURVES
+    from uavrl.plan.settings import PlanSettings
+
+    plannable = [f for f, c in CURVES.items() if c.own_names]
+    assert "fourier" in CURVES and "fourier" not in plannable
+    with pytest.raises(ConfigError, match=rf"^plan.families='circle' is not a known option: allowed {', '.join(plannable)}$"):
+        PlanSettings(families=("circle",))
+    with pytest.raises(ConfigError, match=rf"curve=fourier builds its parameters per fleet .* allowed {', '.join(plannable)}$"):
+        PlanSettings(families=("fourier",))

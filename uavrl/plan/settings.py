@@ -115,13 +115,13 @@ class PlanSettings(Settings):
         reqs = check_requirements("plan.requirements", self.requirement, tuple(self.requirements), self.uavs[0],
                                   self.uavs[-1])
         object.__setattr__(self, "requirements", _numbers("requirements", reqs))
-        fams = tuple(self.families) or tuple(f for f, cls in CURVES.items() if cls.own_names)
+        plannable = tuple(f for f, cls in CURVES.items() if cls.own_names)
+        fams = tuple(self.families) or plannable
         for f in fams:
-            check_choice("plan.families", f, CURVES)
-            if not CURVES[f].own_names:
+            if f in CURVES and f not in plannable:
                 raise ConfigError(f"plan.families: curve={f} builds its parameters per fleet (scenario.N), and the "
-                                  f"planner's dense front grids a family's own few: allowed "
-                                  f"{', '.join(g for g, c in CURVES.items() if c.own_names)}")
+                                  f"planner's dense front grids a family's own few: allowed {', '.join(plannable)}")
+            check_choice("plan.families", f, plannable)
         if len(set(fams)) < len(fams):
             raise ConfigError(f"plan.families={list(fams)} names a family twice: list each once")
         object.__setattr__(self, "families", fams)
