@@ -295,3 +295,24 @@ def test_a_ring_beyond_the_cell_names_its_bound():
     with pytest.raises(ConfigError, match=r"^curve.ring=-1 is out of range: allowed >= 0 and <= scenario.rho = 3000 \(m\)$"):
         make_curve("fourier", Scenario(rho=3000.0), ring=-1)
     assert make_curve("fourier", Scenario(rho=3000.0), ring=3000).settings["ring"] == 3000.0
+
+
+@pytest.mark.parametrize("edit, culprit", [
+    (lambda names: [n for n in names if n != "by2_3"], "column by2_3 is missing"),
+    (lambda names: [*names, "bz1_1"], "column bz1_1 is no parameter of curve=fourier"),
+    (lambda names: [*names, "cx1"], "column cx1 is given twice"),
+])
+def test_a_designs_file_with_a_wrong_column_names_it(tmp_path, edit, culprit):
+    """Guards the header compared as a whole: a fourier file one column off listed all 71 names and
+    not the one that is missing or extra."""
+    from uavrl.designs import load_designs
+
+    curve = make_curve("fourier", Scenario())
+    header = edit(list(curve.param_names))
+    f = tmp_path / "d.csv"
+    f.write_text(",".join(header) + "\n" + ",".join(["0"] * len(header)) + "\n")
+    with pytest.raises(ConfigError) as e:
+        load_designs(f, curve)
+    line = str(e.value)
+    assert "\n" not in line and line.endswith(f"; {culprit}"), line
+    assert "cx1,cy1,ax1_1,...,tau (71 columns)" in line  # the allowed names, shortened

@@ -125,10 +125,23 @@ def test_a_designs_file_may_leave_the_schedule_out(tmp_path):
     f.write_text("b,a\n3000,1000\n")
     got = load_designs(f, p.curve, default=p.design)
     assert got.tolist() == [[1000.0, 3000.0, *p.design[0, 2:4].tolist(), 0.5, 1.5, 1000.0]]
-    f.write_text("a,b,T1\n1000,3000,5\n")
-    assert load_designs(f, p.curve, default=p.design)[0, 2].item() == 5.0
+    f.write_text("a,b,T1,T2\n1000,3000,5,6\n")
+    assert load_designs(f, p.curve, default=p.design)[0, 2:4].tolist() == [5.0, 6.0]
     f.write_text("a,T1\n1000,5\n")
-    with pytest.raises(ConfigError, match="without tau and the per-UAV parameters"):
+    with pytest.raises(ConfigError, match="without tau, or a whole per-UAV group.*; column b is missing$"):
+        load_designs(f, p.curve, default=p.design)
+
+
+def test_a_designs_file_with_part_of_a_per_uav_group_is_refused_naming_the_missing_column(tmp_path):
+    """Guards the optional schedule columns taken one by one: T1 without T2 gave UAV 2 the run's
+    T2 silently."""
+    from uavrl.designs import load_designs
+
+    p = physics("curve=oval", "scenario.N=2", "curve.per_uav=[T,theta]")
+    f = tmp_path / "d.csv"
+    f.write_text("a,b,T1,theta1,theta2\n1000,3000,5,0,1\n")
+    with pytest.raises(ConfigError, match=r"; column T2 of group T is missing \(T1 given\): give all 2 columns of a "
+                                          r"per-UAV group or none$"):
         load_designs(f, p.curve, default=p.design)
 
 

@@ -40,6 +40,43 @@ def _text(path: Path, key: str) -> str:
                           "save it as UTF-8 CSV") from None
 
 
+SHOWN_NAMES = 12
+"""Column lists longer than this are shown by their ends and their count (fourier has 71)."""
+
+
+def _names(names: tuple[str, ...] | list[str]) -> str:
+    shown = [ascii(n)[1:-1] for n in names]
+    if len(shown) <= SHOWN_NAMES:
+        return ",".join(shown)
+    return f"{','.join(shown[:3])},...,{shown[-1]} ({len(shown)} columns)"
+
+
+def header_fault(header: list[str], curve: Curve) -> str | None:
+    """What is wrong with a designs file's ``header`` for ``curve``, naming the culprit column (None:
+    nothing). tau and the per-UAV schedule groups (T1..TN, theta1..thetaN) may be left out, each
+    group as a whole (its columns are then the run's ``curve.*``); every other parameter is required."""
+    names = curve.param_names
+    unknown = [c for c in header if c not in names]
+    if unknown:
+        return f"column {_names(unknown[:1])} is no parameter of curve={curve.name}"
+    twice = [c for c in header if header.count(c) > 1]
+    if twice:
+        return f"column {_names(twice[:1])} is given twice"
+    optional = curve.params[len(curve.own_names):curve.tau_index]
+    missing = [n for n in names if n not in header and n not in {p.name for p in optional} | {names[curve.tau_index]}]
+    if missing:
+        more = f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""
+        return f"column {_names(missing[:1])}{more} is missing"
+    for group in dict.fromkeys(p.group for p in optional):
+        members = [p.name for p in optional if p.group == group]
+        given = [m for m in members if m in header]
+        if given and len(given) < len(members):
+            lacking = [m for m in members if m not in header]
+            return (f"column {_names(lacking[:1])} of group {group} is missing ({_names(given)} given): give all "
+                    f"{len(members)} columns of a per-UAV group or none")
+    return None
+
+
 def load_designs(path: str | os.PathLike, curve: Curve, key: str = "designs", default: Tensor | None = None) -> Tensor:
     """Read a CSV of designs for ``curve``; returns (B, D) float64, in file order. A header
     without ``tau`` (or without the per-UAV schedule parameters of ``curve.per_uav``) gives every
@@ -62,15 +99,13 @@ def load_designs(path: str | os.PathLike, curve: Curve, key: str = "designs", de
     if not rows:
         raise ConfigError(f"{key}={str(path)!r} is empty: need a header {','.join(names)} and rows")
     header = [c.strip() for c in rows[0][1]]
-    # tau and the per-UAV schedule parameters may be left out: they are then the run's (``default``)
-    optional = {curve.param_names[curve.tau_index], *curve.param_names[len(curve.own_names):curve.tau_index]}
-    given = [n for n in curve.param_names if n in header]
-    if sorted(header) != sorted(given) or not set(curve.param_names) - optional <= set(header):
-        shown = ",".join(ascii(c)[1:-1] for c in header)
-        left_out = "tau and the per-UAV parameters: at their curve.* values" if curve.per_uav else "tau: every design at curve.tau"
-        raise ConfigError(f"{key}={str(path)!r} has columns {shown}: allowed {','.join(names)} for curve={curve.name} "
-                          f"(without {left_out})")
-    names = tuple(given)
+    fault = header_fault(header, curve)
+    if fault:
+        left_out = ("tau, or a whole per-UAV group: at their curve.* values" if curve.per_uav
+                    else "tau: every design at curve.tau")
+        raise ConfigError(f"{key}={str(path)!r} has columns {_names(header)}: allowed {_names(names)} for "
+                          f"curve={curve.name} (without {left_out}); {fault}")
+    names = tuple(n for n in curve.param_names if n in header)
     cols = [header.index(n) for n in names]
     if len(rows) == 1:
         raise ConfigError(f"{key}={str(path)!r} has a header but no rows")
