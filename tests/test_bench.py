@@ -155,3 +155,24 @@ def test_a_workers_peak_memory_is_its_own():
                                  capture_output=True, text=True, check=True).stdout)
     assert parent > 800 and child < parent - 700, (parent, child)
     del ballast
+
+
+@pytest.mark.parametrize("args, line", [
+    (["--curves", "spiral,spiral"], "--curves='spiral,spiral' lists 'spiral' twice: list each once"),
+    (["--curves", ""], "--curves='' has an empty item: allowed a comma-separated list, each item named"),
+    (["--curves", "spiral,"], "--curves='spiral,' has an empty item: allowed a comma-separated list, each item named"),
+    (["--backends", ""], "--backends='' has an empty item: allowed a comma-separated list, each item named"),
+    (["--updates", "eager,eager"], "--updates='eager,eager' lists 'eager' twice: list each once"),
+    (["--min-time", "1e12"], "--min-time=1e+12 is out of range: allowed > 0 and <= 3600 (s)"),
+    (["--min-time", "inf"], "--min-time=inf is out of range: allowed > 0 and <= 3600 (s)"),
+    (["--min-time", "nan"], "--min-time=nan is out of range: allowed > 0 and <= 3600 (s)"),
+])
+def test_a_flag_list_or_time_that_cannot_be_meant_is_one_line(tmp_path, capsys, args, line):
+    """Guards the flags' lists read with empty items dropped (``--curves ''`` timed the default
+    families), duplicates kept (one family timed twice) and --min-time unbounded (1e12 s accepted)."""
+    from uavrl.bench import main
+
+    out = tmp_path / "b"
+    assert main([*args, "--out", str(out)]) == 2
+    assert capsys.readouterr().err.strip().splitlines() == [f"uavrl.bench: error: {line}"]
+    assert not out.exists()

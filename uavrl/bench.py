@@ -248,7 +248,7 @@ class _OneLineParser(argparse.ArgumentParser):
 def main(argv: list[str] | None = None) -> int:
     ap = _OneLineParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default=None, help="run folder (default runs/bench/<time>); must be new or empty")
-    ap.add_argument("--min-time", type=float, default=3.0, help="seconds to time each setting (default 3)")
+    ap.add_argument("--min-time", type=float, default=3.0, help=f"seconds to time each setting (default 3, at most {MAX_MIN_TIME:g})")
     ap.add_argument("--quick", action="store_true", help="batch-1 settings and 1 s of timing only")
     ap.add_argument("--backends", default="native,torch",
                     help="comma-separated coverage backends to time (default native,torch)")
@@ -281,24 +281,40 @@ def main(argv: list[str] | None = None) -> int:
         return 128 + e.signum
 
 
+MAX_MIN_TIME = 3600.0
+"""The longest ``--min-time`` (s): an hour's window per setting already averages out a shared machine,
+and the bench times dozens of settings."""
+
+
+def flag_items(flag: str, text: str) -> list[str]:
+    """The items of a comma-separated flag: none empty, each once (ConfigError naming ``flag``)."""
+    items = [x.strip() for x in text.split(",")]
+    if "" in items:
+        raise ConfigError(f"{flag}={text!r} has an empty item: allowed a comma-separated list, each item named")
+    twice = next((x for x in items if items.count(x) > 1), None)
+    if twice is not None:
+        raise ConfigError(f"{flag}={text!r} lists {twice!r} twice: list each once")
+    return items
+
+
 def _bench(a: argparse.Namespace, argv: list[str] | None) -> int:
-    backends = [x.strip() for x in a.backends.split(",") if x.strip()]
-    updates = [x.strip() for x in a.updates.split(",") if x.strip() and x.strip() != "none"]
     try:
+        backends = flag_items("--backends", a.backends)
+        updates = [x for x in flag_items("--updates", a.updates) if x != "none"]
         for x in backends:
             if x not in ("native", "torch"):
                 raise ConfigError(f"--backends: {x!r} is not a known backend: allowed native, torch")
         for x in updates:
             if x not in ("eager", "compiled"):
                 raise ConfigError(f"--updates: {x!r} is not a known variant: allowed eager, compiled, none")
-        if not a.min_time > 0:
-            raise ConfigError(f"--min-time={a.min_time:g} is out of range: allowed > 0 (s)")
+        if not 0 < a.min_time <= MAX_MIN_TIME:
+            raise ConfigError(f"--min-time={a.min_time:g} is out of range: allowed > 0 and <= {MAX_MIN_TIME:g} (s)")
         from uavrl.physics import CURVES
         from uavrl.plugins import load_plugins
 
         load_plugins()
-        a.curves = [x.strip() for x in (a.curves or ",".join(default_curves())).split(",") if x.strip()]
-        for x in a.curves or [""]:
+        a.curves = flag_items("--curves", ",".join(default_curves()) if a.curves is None else a.curves)
+        for x in a.curves:
             check_choice("--curves", x, CURVES)
         default = a.out is None
         out = Path(a.out or f"runs/bench/{time.strftime('%Y-%m-%d_%H-%M-%S')}")
