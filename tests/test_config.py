@@ -296,3 +296,46 @@ def test_family_schemas_have_plain_defaults_only():
         box = next(f.type for f in fields(schema) if f.name == "box")
         for f in (*fields(schema), *fields(box)):
             assert f.default_factory is MISSING, (name, f.name)
+
+
+SWEEPS = [
+    ("plan", ["cell.N=3", "cell.channels=2", "cell.assignment=001,010,011", "curve=oval",
+              "hydra.sweep.subdir=N${cell.N}_A${cell.assignment}"]),
+    ("evaluate", ["max_plots=1,2", "coverage.dt=0.5,1", "hydra.sweep.subdir=${hydra.job.override_dirname}"]),
+    ("evaluate", ["curve=spiral,oval", "max_plots=3"]),  # a swept group: every job composed in full
+    ("evaluate", ["max_plots=1,2", "+foo=1"]),
+]
+
+
+@pytest.mark.parametrize("name, overrides", SWEEPS)
+def test_a_sweep_composer_gives_every_job_the_config_compose_gives(name, overrides):
+    """Guards the shared config of a sweep's jobs (composed once, the swept values set as Hydra sets
+    them): each job's config, its hydra.overrides.task and override_dirname included, equals a
+    full compose of that job; a refusal is the same line."""
+    from uavrl.config import SweepComposer
+
+    overrides = [*overrides, "hydra.run.dir=r", "hydra.sweep.dir=s"]  # no ${now:} that ticks between two composes
+    swept = {o.split("=", 1)[0] for o in overrides if "," in o}
+    composer = SweepComposer(name, swept)
+    for job in sweep_jobs(name, overrides) if "+foo=1" not in overrides else [["max_plots=1", "+foo=1"]]:
+        try:
+            want = compose(name, job, return_hydra_config=True)
+        except ConfigError as e:
+            with pytest.raises(ConfigError) as got:
+                composer.compose(job)
+            assert str(got.value) == str(e)
+            continue
+        got = composer.compose(job)
+        assert OmegaConf.to_container(got) == OmegaConf.to_container(want), job
+
+
+def test_a_bad_swept_value_is_the_line_compose_gives():
+    from uavrl.config import SweepComposer
+
+    composer = SweepComposer("evaluate", {"coverage.grid_n"})
+    composer.compose(["coverage.grid_n=21"])  # the shared config is composed
+    with pytest.raises(ConfigError) as e:
+        compose("evaluate", ["coverage.grid_n=abc"], return_hydra_config=True)
+    with pytest.raises(ConfigError) as got:
+        composer.compose(["coverage.grid_n=abc"])
+    assert str(got.value) == str(e.value) and "coverage.grid_n" in str(e.value)

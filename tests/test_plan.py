@@ -379,3 +379,23 @@ def test_an_unknown_family_is_refused_naming_only_the_families_a_plan_takes():
         PlanSettings(families=("circle",))
     with pytest.raises(ConfigError, match=rf"curve=fourier builds its parameters per fleet .* allowed {', '.join(plannable)}$"):
         PlanSettings(families=("fourier",))
+
+
+def test_validating_every_assignment_composes_the_shared_config_once(tmp_path, capsys, monkeypatch):
+    """Guards a full Hydra compose per sweep job while validating (about a second each: the documented
+    plan.assignments=all example has 408 jobs): the jobs of one (family, K, N) differ only in
+    cell.assignment, a plain value, so their shared config is composed once."""
+    import hydra
+
+    from uavrl.plan.__main__ import main
+
+    calls = []
+    real = hydra.compose
+    monkeypatch.setattr(hydra, "compose", lambda *a, **k: calls.append(1) or real(*a, **k))
+    out = tmp_path / "plan"
+    args = [f"plan.dir={out}", *TINY, "plan.uavs=[4]", "plan.channels=[2]", "plan.families=[oval]",
+            "plan.assignments=all", "--validate-only"]
+    assert main(args) == 0
+    assert "7 cell job(s) valid" in capsys.readouterr().err  # S(4, 2) = 7 partitions
+    assert len(calls) <= 3, len(calls)  # the plan's own, the sweep's base, the jobs' shared config
+    assert not out.exists()

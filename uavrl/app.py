@@ -35,7 +35,7 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 
 from uavrl import interrupt
-from uavrl.config import compose, config_dir, expand_globs, is_sweep_override, resolve_keys, sweep_jobs
+from uavrl.config import SweepComposer, compose, config_dir, expand_globs, is_sweep_override, resolve_keys, sweep_jobs
 from uavrl.errors import ConfigError
 from uavrl.launchers import check_launcher
 from uavrl.runs import CONFIG_FILE, RUN_FILE, RunFolder, ensure_folder
@@ -407,11 +407,12 @@ def _validate_sweep(entry: Entry, argv: list[str]) -> int:
     overrides = [a for a in argv if not a.startswith("-")]
     jobs = sweep_jobs(entry.name, overrides)
     swept = {o.split("=", 1)[0] for o in overrides if is_sweep_override(o)}
+    composer = SweepComposer(entry.name, swept)
     subdirs: dict[str, int] = {}
     for i, job in enumerate(jobs):
         which = " ".join(o for o in job if o.split("=", 1)[0] in swept) or "(defaults)"
         try:
-            cfg = compose(entry.name, job, return_hydra_config=True)
+            cfg = composer.compose(job)
             check_launcher(cfg.hydra.launcher)
             subdir = _job_subdir(cfg, i)
             sweep_dir = Path(str(cfg.hydra.sweep.dir))

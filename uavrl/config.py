@@ -51,17 +51,7 @@ def compose(config_name: str, overrides: list[str], return_hydra_config: bool = 
     try:
         with initialize_config_dir(config_dir=str(config_dir()), version_base=None):
             cfg = hydra_compose(config_name, overrides=list(overrides), return_hydra_config=return_hydra_config)
-        check_strict(cfg)
-        _check_deletions(cfg, overrides)
-        hydra_node = cfg.get("hydra") if return_hydra_config else None
-        OmegaConf.set_struct(cfg, False)
-        if hydra_node is not None:
-            cfg.pop("hydra")
-        resolve_each(cfg)
-        if hydra_node is not None:
-            cfg["hydra"] = hydra_node
-            resolve_keys(cfg, RUN_FOLDER_KEYS)
-        return cfg
+        return _finish(cfg, overrides, return_hydra_config)
     except ConfigError:
         raise
     except hydra_errors() as exc:
@@ -69,6 +59,92 @@ def compose(config_name: str, overrides: list[str], return_hydra_config: bool = 
         raise ConfigError(null or config_error_line(exc)) from None
     finally:
         GlobalHydra.instance().clear()
+
+
+def _finish(cfg: DictConfig, overrides: list[str], return_hydra_config: bool) -> DictConfig:
+    """What :func:`compose` does after Hydra: strict keys, deletions, every interpolation resolved."""
+    check_strict(cfg)
+    _check_deletions(cfg, overrides)
+    hydra_node = cfg.get("hydra") if return_hydra_config else None
+    OmegaConf.set_struct(cfg, False)
+    if hydra_node is not None:
+        cfg.pop("hydra")
+    resolve_each(cfg)
+    if hydra_node is not None:
+        cfg["hydra"] = hydra_node
+        resolve_keys(cfg, RUN_FOLDER_KEYS)
+    return cfg
+
+
+class SweepComposer:
+    """Composes the jobs of one ``-m`` sweep (``return_hydra_config``): the config :func:`compose`
+    gives for each, composing once what the jobs share.
+
+    Hydra builds a config from its defaults list (which only config-group choices change), then sets
+    each plain ``key=value`` override on it (``ConfigLoaderImpl._apply_overrides_to_config``). A job
+    whose swept overrides are all plain values of keys that are no config group is therefore the
+    sweep's shared config (composed once, with the job's other overrides) with those values set the
+    way Hydra sets them, and its ``hydra.overrides.task`` and ``hydra.job.override_dirname`` written
+    as Hydra writes them; any other job (a swept group, ``+``, ``~``, a ``hydra.*`` key) is composed
+    in full. ``tests/test_config.py`` checks both give the same config."""
+
+    def __init__(self, config_name: str, swept: set[str]) -> None:
+        self.config_name = config_name
+        self.swept = swept
+        self._raw: dict[tuple[str, ...], DictConfig] = {}
+
+    def _plain(self, override: str) -> bool:
+        key = override.split("=", 1)[0]
+        return "=" in override and key.replace(".", "").replace("_", "").isalnum() and not key.startswith("hydra")
+
+    def compose(self, job: list[str]) -> DictConfig:
+        varying = [o for o in job if o.split("=", 1)[0] in self.swept]
+        fixed = tuple(o for o in job if o not in varying)
+        if not varying or not all(self._plain(o) for o in varying):
+            return compose(self.config_name, job, return_hydra_config=True)
+        try:
+            raw = self._raw.get(fixed)
+            if raw is None:
+                raw = self._raw[fixed] = self._hydra_compose(list(fixed))
+            choices = raw.hydra.runtime.choices
+            if any(o.split("=", 1)[0] in choices for o in varying):  # a config group: composed in full
+                return compose(self.config_name, job, return_hydra_config=True)
+            return _finish(self._apply(raw, job, varying), job, True)
+        except ConfigError:
+            raise
+        except hydra_errors() as exc:
+            raise ConfigError(config_error_line(exc)) from None
+
+    def _hydra_compose(self, overrides: list[str]) -> DictConfig:
+        from hydra import compose as hydra_compose
+        from hydra import initialize_config_dir
+        from hydra.core.global_hydra import GlobalHydra
+
+        load_plugins()
+        register_schemas(self.config_name)
+        GlobalHydra.instance().clear()
+        try:
+            with initialize_config_dir(config_dir=str(config_dir()), version_base=None):
+                return hydra_compose(self.config_name, overrides=overrides, return_hydra_config=True)
+        finally:
+            GlobalHydra.instance().clear()
+
+    @staticmethod
+    def _apply(raw: DictConfig, job: list[str], varying: list[str]) -> DictConfig:
+        import copy
+
+        from hydra._internal.config_loader_impl import ConfigLoaderImpl, get_overrides_dirname
+        from hydra.core.override_parser.overrides_parser import OverridesParser
+
+        cfg = copy.deepcopy(raw)
+        parser = OverridesParser.create()
+        ConfigLoaderImpl._apply_overrides_to_config(parser.parse_overrides(varying), cfg)  # noqa: SLF001
+        app = [o for o in parser.parse_overrides(job) if not o.is_hydra_override()]
+        cfg.hydra.overrides.task = [o.input_line for o in app]
+        conf = cfg.hydra.job.config.override_dirname
+        cfg.hydra.job.override_dirname = get_overrides_dirname(overrides=app, kv_sep=conf.kv_sep,
+                                                               item_sep=conf.item_sep, exclude_keys=conf.exclude_keys)
+        return cfg
 
 
 def _null_deletion(config_name: str, overrides: list[str], exc: BaseException) -> str | None:
