@@ -11,6 +11,7 @@ node, re-applying its schema (configs read back from a run folder are untyped YA
 from __future__ import annotations
 
 import dataclasses
+from functools import lru_cache
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -320,10 +321,18 @@ def settings(cls: type[S], node: Any, key: str) -> S:
     return construct(cls, typed, key)
 
 
+@lru_cache(maxsize=None)
+def _structured(schema: type) -> DictConfig:
+    """``OmegaConf.structured(schema)``, built once per schema (read-only: merges copy it)."""
+    cfg = OmegaConf.structured(schema)
+    OmegaConf.set_readonly(cfg, True)
+    return cfg
+
+
 def typed_container(node: DictConfig, schema: type, key: str) -> dict[str, Any]:
     """``node`` merged onto ``schema`` (types, strict keys, no missing values) as a plain dict."""
     try:
-        merged = OmegaConf.merge(OmegaConf.structured(schema), node)
+        merged = OmegaConf.merge(_structured(schema), node)  # merge copies its first argument
         check_strict(merged, f"{key}." if key else "")
         return OmegaConf.to_container(merged, resolve=True, throw_on_missing=True)
     except ConfigError:
