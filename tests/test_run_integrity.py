@@ -72,6 +72,26 @@ def test_run_files_are_never_opened_through_a_link(tmp_path):
         open_nofollow(folder.file("rows.jsonl"), os.O_RDONLY)
 
 
+def test_a_run_folder_that_is_a_link_is_refused_and_left_untouched(tmp_path):
+    """A run folder given as a link to a folder (a new run's hydra.run.dir, resume=) is refused by
+    name: a run writes and reads only the folder it made (create used to say 'a folder that is not
+    empty' of an empty one; open read through the link)."""
+    target = tmp_path / "elsewhere"
+    target.mkdir()
+    link = tmp_path / "run"
+    os.symlink(target, link)
+    with pytest.raises(ConfigError, match=r"run' is a symbolic link to the empty folder"):
+        RunFolder.create(link, key="hydra.run.dir", config_yaml="a: 1\n", info={"entry": "evaluate"}, unique=False)
+    assert list(target.iterdir()) == []
+    made = RunFolder.create(link, key="hydra.run.dir", config_yaml="a: 1\n", info={"entry": "evaluate"}, unique=True)
+    assert made.path == tmp_path / "run_2" and not made.path.is_symlink()  # a default name moves on
+    os.rename(made.path, target / "kept")
+    (link.unlink(), os.symlink(target / "kept", link))
+    with pytest.raises(ConfigError, match=r"^resume='[^']*/run' is a symbolic link \(a run folder holds only"):
+        RunFolder.open(link, entry="evaluate")
+    assert RunFolder.open(target / "kept", entry="evaluate").info["entry"] == "evaluate"
+
+
 def test_metric_rows_are_never_truncated_through_a_link(tmp_path):
     from uavrl.loggers import truncate_csv_logs
 
@@ -261,6 +281,32 @@ def test_the_time_estimate_counts_the_channel_assignment_by_proximity(monkeypatc
         check_time(1000, near, Limits(hours=hours), "w", "h")
 
 
+def test_the_memory_estimate_counts_bytes_not_elements():
+    """One design's estimate is at least the bytes of the coverage positions the evaluation really
+    holds ((N, T, 2) float64, measured on a tensor the curve returns), and a resolution whose positions
+    alone exceed limits.memory_gib is refused before anything is allocated. Guards the positions
+    counted in elements instead of bytes (``8 * n * t * 8`` -> ``8 * n * t``: 8x too small, so a
+    request the machine cannot hold passes and the out-of-memory killer ends the run)."""
+    import torch
+
+    from uavrl.physics import CoverageSpec, EnergySpec, Scenario, make_curve
+    from uavrl.resources import GIB, Limits, check_evaluation, resolution_of
+
+    curve = make_curve("spiral", Scenario())
+    res = resolution_of(curve, CoverageSpec(grid_n=5, dt=0.01), EnergySpec(dt=50.0))  # 1e5 samples, few points
+    t = torch.arange(res.samples, dtype=torch.float64) * 0.01
+    pos = curve.positions(curve.default_design(), t)
+    assert pos.shape[-2] == res.samples == 100_000
+    held = pos.numel() * pos.element_size()  # 8e6 bytes for one design
+    assert res.bytes_per_design("native") >= held
+    # 1e9 samples: the positions alone are 80 GB; a 40 GiB limit must refuse without computing them
+    huge = resolution_of(curve, CoverageSpec(grid_n=5, dt=1e-6), EnergySpec(dt=50.0))
+    assert huge.samples == 10**9
+    with pytest.raises(ConfigError, match="limits.memory_gib"):
+        check_evaluation(huge, Limits(memory_gib=16 * huge.uavs * huge.samples / GIB / 2), "native",
+                         {"coverage.dt": 1e-6, "coverage.grid_n": 5})
+
+
 COARSE = ("env.grid_n=3", "env.dt=200")  # 19 grid points, 5 samples: ~1e-9 s of coverage pairs per evaluation
 
 
@@ -275,8 +321,11 @@ def test_limits_hours_refuses_what_this_machine_cannot_finish(tmp_path, entry, a
     cache = json.loads((tmp_path / "cache" / "uavrl" / "calibration.json").read_text())
     (per,) = cache.values()
     assert 0 < per < 0.05  # measured once, cached per machine
-    # the coverage pairs alone would pass: it is the per-evaluation cost that refuses
-    assert uavrl(entry, *COARSE, *args, "--validate-only", cwd=tmp_path, env={"UAVRL_EVAL_OVERHEAD_S": "0"}).returncode == 0
+    # the coverage pairs alone would pass: it is the per-evaluation cost that refuses (the disk limit
+    # lifted: validation checks the outputs too, and 1e10 evaluations may trace up to 1.6 TB)
+    p = uavrl(entry, *COARSE, *args, "limits.disk_gib=1e6", "--validate-only", cwd=tmp_path,
+              env={"UAVRL_EVAL_OVERHEAD_S": "0"})
+    assert p.returncode == 0, p.stderr
 
 
 # ---- bench ----------------------------------------------------------------------------------------

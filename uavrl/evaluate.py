@@ -109,9 +109,13 @@ def prepare(cfg: DictConfig) -> Plan:
     params = load_designs(root.designs, phys.curve, default=phys.design) if root.designs is not None else phys.design
     res = resolution_of(phys.curve, phys.coverage, phys.energy, params)
     backend = resolve_backend(phys.coverage.backend, phys.device, phys.scenario.N)
+    longest = float(phys.curve.tau_of(params).max())
     keys = {"coverage.dt": phys.coverage.dt, "coverage.grid_n": phys.coverage.grid_n, "energy.dt": phys.energy.dt,
-            "curve.tau": float(phys.curve.tau_of(params).max())}
-    check_evaluation(res, limits, backend, keys)
+            "curve.tau": longest}
+    # a designs file's own tau column, not curve.tau, sets the longest period where they differ
+    file_tau = root.designs is not None and longest != float(phys.curve.tau_of(phys.design).max())
+    names = {"curve.tau": f"the tau of designs={root.designs}"} if file_tau else None
+    check_evaluation(res, limits, backend, keys, names=names)
     check_time(len(params), res, limits, f"evaluating {len(params)} design(s)",
                "use fewer designs or a coarser resolution (coverage.dt, coverage.grid_n)")
     check_resolution(phys.curve, phys.coverage, params=params)
@@ -194,7 +198,8 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
     done = mapped_rows(pc_map, tmax_map, min(total, len(folder.read_lines(RESULTS)))) if resumed else 0
     folder.keep_lines(RESULTS, done)  # a row is kept only with its maps
     t0, below = time.perf_counter(), 0
-    with interrupt.deferred(), tqdm(total=total, initial=done, desc="evaluate", unit="design", file=sys.stderr,
+    # a batch's rows are written only when it is done (its maps first): a signal abandons it (uavrl.stop)
+    with interrupt.deferred(abandon=True), tqdm(total=total, initial=done, desc="evaluate", unit="design", file=sys.stderr,
                                     disable=total <= 1) as bar:
         for i in range(done, total, plan.batch):
             ev = evaluate_designs(phys.curve, params[i : i + plan.batch], phys.energy, phys.coverage, phys.device,

@@ -151,6 +151,15 @@ class Physics:
         """The longest flight period in s a search may meet (the design's, or the searched box's top)."""
         return float(self.curve.tau_of(self.extremes()).max())
 
+    def tau_names(self) -> dict[str, str]:
+        """How a memory refusal names the setting behind :meth:`longest_tau` (the ``names`` of
+        :func:`uavrl.resources.check_evaluation`): where tau is searched and the box's top is the
+        longest, the override of the box's top (``curve.box.tau=[<low>,{}]``); else ``curve.tau`` itself."""
+        j = self.curve.tau_index
+        if j not in self.space.index or float(self.box[1, j]) < float(self.design[0, j]):
+            return {}
+        return {"curve.tau": f"curve.box.tau=[{float(self.box[0, j]):g},{{:.6g}}]"}
+
 
 def extremes(space: SearchSpace) -> Tensor:
     """See :meth:`Physics.extremes`."""
@@ -277,6 +286,13 @@ def check_searchable(phys: Physics) -> None:
                           f"flight: it can fall below the level-flight floor "
                           f"{phys.scenario.level_flight_min_power:.2f} W, so no search ranks by it (uavrl.evaluate "
                           f"and uavrl.paper_check read it): allowed energy.method={', '.join(['default', *closed])}")
+
+
+def check_search_box(space: SearchSpace) -> None:
+    """A search moves the searched parameters anywhere in ``curve.box``: it refuses a box from which
+    a solver reaches a design the family refuses and cannot project back
+    (:meth:`~uavrl.physics.curves.base.Curve.check_box`), before it starts rather than at that design."""
+    space.curve.check_box(space.design, space.full_box, space.fixed)
 
 
 def build_problem(cfg: DictConfig) -> Problem:

@@ -16,7 +16,12 @@ starts, so the same command again computes only the missing cells. Writes ``PLAN
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable
+from functools import cache
 from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
 
 from uavrl import interrupt, orchestrator
 from uavrl.config import compose, settings
@@ -24,15 +29,17 @@ from uavrl.errors import ConfigError
 from uavrl.orchestrator import Phase
 from uavrl.physics import CURVES
 from uavrl.plan import cell as cell_job
-from uavrl.plan.assemble import CELLS, assignments_of, expected_cells, family_label, key_of, load_cells, plan_report
+from uavrl.plan.cell import CellFacts, cell_facts
+from uavrl.plan.assemble import CELLS, assignments_of, cell_key, expected_cells, family_label, key_of, load_cells, plan_report
 from uavrl.plan.report import gaps, markdown, plot_heatmaps
 from uavrl.physics.interference import partitions
-from uavrl.plan.settings import ASSIGNMENT_TEXT, CELL_KEYS, PROXIMITY, PlanSettings
+from uavrl.plan.settings import ASSIGNMENT_TEXT, CELL_KEYS, PROXIMITY, CellSettings, PlanSettings
 from uavrl.resources import Limits, duration
-from uavrl.runs import RunFolder, check_writable_folder, refuse_foreign
+from uavrl.runs import RunFolder, check_writable_folder, refuse_foreign, refuse_linked_folder, refuse_links
 
 PROG = "uavrl.plan"
 OURS = (CELLS, "PLAN.md", "plan.json")
+PLAN_WHAT = "a plan's folder holds only the cells, reports and figures the plan wrote"
 SUBDIR = "N${cell.N}_K${cell.channels}_${cell.mode}${cell.requirement}_rho${cell.rho}_H${cell.H}"
 
 
@@ -51,18 +58,100 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def check_argv(argv: list[str]) -> None:
-    """Refuse what the planner sets itself: sweeps, ``resume=``, the cells' scenario keys, the family."""
+    """Refuse what the planner sets itself: sweeps, ``resume=``, the cells' scenario keys, the family;
+    a key a cell sets is refused with the ``plan.*`` override that asks for the same (:func:`plan_override`)."""
+    for a in argv:
+        key, _, value = a.lstrip("+~").partition("=")
+        fix = plan_override(key, value)
+        if fix is not None:
+            where = "per job" if key.startswith("curve") else "per cell"
+            raise ConfigError(f"{a}: the plan sets {key} {where}: use {fix}")
     orchestrator.check_own_sweeps(PROG, argv, "plan", "its cells from plan.uavs, plan.requirements, "
                                                       "plan.channels, plan.rho and plan.H")
-    for a in argv:
-        key = a.split("=", 1)[0].lstrip("+~")
-        if key in {f"scenario.{k}" for k in CELL_KEYS}:
-            raise ConfigError(f"{a}: the plan sets {key} per cell: set the lists plan.uavs, plan.requirements "
-                              "(with plan.requirement=snr|rate), plan.channels, plan.rho, plan.H (channels by "
-                              "proximity: plan.assignments=proximity) instead")
-        if key in ("curve", "curve.search") or key.startswith("cell."):
-            raise ConfigError(f"{a}: the plan sets {key} per job: choose families with plan.families and "
-                              "plan.search_tau")
+
+
+def _as_list(value: str) -> str:
+    """An override's value as a list override's value: ``3`` and a sweep's ``3,4`` as ``[3]``, ``[3,4]``."""
+    value = value.strip()
+    return value if value.startswith("[") else f"[{value}]"
+
+
+def _channel_count(value: str) -> str:
+    """``plan.channels`` for a ``scenario.channels`` override (per-UAV channel labels, or null: 0)."""
+    import yaml
+
+    try:
+        labels = yaml.safe_load(value)
+    except yaml.YAMLError:
+        labels = None
+    return f"[{len(set(map(str, labels)))}]" if isinstance(labels, list) and labels else "[0]"
+
+
+def _assignments(value: str) -> str:
+    """``plan.assignments`` for a ``cell.assignment`` / ``scenario.assignment`` override."""
+    v = value.strip().strip("'\"")
+    return PROXIMITY if v == PROXIMITY else ("all" if v.isdigit() else "roundrobin")
+
+
+_PLAN_KEYS = {
+    "N": ("plan.uavs", _as_list), "channels": ("plan.channels", _as_list), "mode": ("plan.requirement", str),
+    "requirement": ("plan.requirements", _as_list), "rho": ("plan.rho", _as_list), "H": ("plan.H", _as_list),
+    "assignment": ("plan.assignments", _assignments),
+}
+"""``cell.<key>``: the ``plan.*`` key that sets it (and the value it takes from the cell's)."""
+_SCENARIO_KEYS = {**_PLAN_KEYS, "channels": ("plan.channels", _channel_count),
+                  "threshold": ("plan.requirement", str), "gamma_db": ("plan.requirements", _as_list)}
+"""``scenario.<key>`` of :data:`CELL_KEYS`: the ``plan.*`` key that sets it."""
+
+
+def plan_override(key: str, value: str) -> str | None:
+    """The ``plan.*`` override a user gives for ``key=value``, a key the planner sets on every cell or
+    job (the known ``cell.*``, the cells' ``scenario.*``, ``curve``, ``curve.search``); None for any
+    other key (an unknown ``cell.*`` is Hydra's to refuse)."""
+    table = {f"cell.{k}": v for k, v in _PLAN_KEYS.items()}
+    table.update({f"scenario.{k}": _SCENARIO_KEYS[k] for k in CELL_KEYS})
+    if key in table:
+        plan_key, shown = table[key]
+        return f"{plan_key}={shown(value)}"
+    if key == "curve":
+        return f"plan.families={_as_list(value)} (the families the plan compares)"
+    if key == "curve.search":
+        searched = "true" if "tau" in value else "false"
+        return (f"plan.search_tau={searched} (the plan searches each family's own parameters, with tau when "
+                "plan.search_tau)")
+    return None
+
+
+def family_overrides(family: str, s: PlanSettings) -> list[str]:
+    """The overrides that make a cell job one of ``family``'s: the family and what it searches (its
+    own parameters, and tau with ``plan.search_tau``)."""
+    own = list(CURVES[family].own_names)
+    search = own + (["tau"] if s.search_tau and "tau" in CURVES[family].param_names and "tau" not in own else [])
+    return [f"curve={family}", f"curve.search=[{','.join(search)}]"]
+
+
+def facts_of(s: PlanSettings, job_argv: list[str]) -> Callable[[str, dict[str, Any]], CellFacts | None]:
+    """(family folder, a cell.json's ``cell``) -> the :class:`~uavrl.plan.cell.CellFacts` its scenario
+    and family fix under the plan's overrides ``job_argv`` (None for a cell the plan does not report:
+    of another family, or outside its grid). Each family's config is composed once, each cell's
+    physics built once."""
+    families = {family_label(f, s): f for f in s.families}
+    grid = {key_of(c, a) for c in expected_cells(s) for a in assignments_of(c, s)}
+
+    @cache
+    def config(label: str) -> DictConfig:
+        return compose("plan", [*job_argv, *family_overrides(families[label], s)])
+
+    @cache
+    def of(label: str, key: tuple[Any, ...]) -> CellFacts:
+        fields = dict(zip(("N", "mode", "requirement", "channels", "rho", "H", "assignment"), key))
+        return cell_facts(config(label), settings(CellSettings, OmegaConf.create(fields), "cell"))
+
+    def facts(label: str, cell: dict[str, Any]) -> CellFacts | None:
+        key = cell_key(cell)
+        return of(label, key) if label in families and key in grid else None
+
+    return facts
 
 
 def phases(s: PlanSettings, job_argv: list[str]) -> list[Phase]:
@@ -75,10 +164,7 @@ def phases(s: PlanSettings, job_argv: list[str]) -> list[Phase]:
             f"cell.rho={','.join(repr(float(r)) for r in s.rho)}", f"cell.H={','.join(repr(float(h)) for h in s.H)}")
     per_n = len(s.requirements) * len(s.rho) * len(s.H)
     for family in s.families:
-        own = list(CURVES[family].own_names)
-        search = own + (["tau"] if s.search_tau and "tau" in CURVES[family].param_names and "tau" not in own else [])
-        head = (*job_argv, f"curve={family}", f"curve.search=[{','.join(search)}]", *grid,
-                f"hydra.sweep.dir={cells / family_label(family, s)}")
+        head = (*job_argv, *family_overrides(family, s), *grid, f"hydra.sweep.dir={cells / family_label(family, s)}")
         for k in s.channels:
             ns = [n for n in s.uavs if n >= k]
             what = f"{family}, {'own channels' if k == 0 else f'{k} channel(s)'}"
@@ -99,11 +185,12 @@ def phases(s: PlanSettings, job_argv: list[str]) -> list[Phase]:
     return out
 
 
-def finished(out: Path, s: PlanSettings) -> int:
-    """How many of the plan's (family, cell) jobs have finished (their cell.json checked)."""
+def finished(out: Path, s: PlanSettings, facts: Callable[[str, dict[str, Any]], CellFacts | None]) -> int:
+    """How many of the plan's (family, cell) jobs have finished (their cell.json checked against
+    ``facts``, :func:`facts_of`)."""
     want = {(family_label(f, s), key_of(c, a)) for f in s.families for c in expected_cells(s)
             for a in assignments_of(c, s)}
-    return len(want & set(load_cells(out)))
+    return len(want & set(load_cells(out, facts)))
 
 
 def _main(argv: list[str]) -> int:
@@ -116,16 +203,19 @@ def _main(argv: list[str]) -> int:
     check_argv(argv)
     cfg = compose("plan", argv)
     s = settings(PlanSettings, cfg.plan, "plan")
-    check_writable_folder(s.dir, "plan.dir")
     out = Path(s.dir)
+    refuse_linked_folder(out, "plan.dir", PLAN_WHAT)
+    check_writable_folder(s.dir, "plan.dir")
     refuse_foreign(out, "plan.dir", "a plan's", OURS, ("plan_",))
+    refuse_links(out, "plan.dir", PLAN_WHAT, "remove it (a re-run of the plan computes that cell again)")
     # the jobs get every override but the plan's own lists (they choose cells, not what a cell computes)
     job_argv = [a for a in argv if not a.split("=", 1)[0].lstrip("+~").startswith("plan.")]
     todo = phases(s, job_argv)
-    done = finished(out, s)  # every cell already there is checked first
     v = orchestrator.validate(todo, launcher, settings(Limits, cfg.limits, "limits"), "the plan's cell jobs")
-    if v.error is not None:
+    if v.error is not None:  # (first: a folder of another experiment's cells is named as that)
         raise ConfigError(f"{v.error} (nothing was run)")
+    facts = facts_of(s, job_argv)
+    done = finished(out, s, facts)  # every cell already there is checked before the first job runs
     n = v.jobs
     print(f"{PROG}: {n} cell job(s) valid ({len(expected_cells(s))} cell(s), {len(s.families)} famil(ies)); "
           f"at least {duration(v.seconds)} of computing together (a lower bound)", file=sys.stderr)
@@ -138,7 +228,7 @@ def _main(argv: list[str]) -> int:
         try:
             for phase in todo:
                 code = orchestrator.run_here(phase, launcher)
-                bar.n = min(n, finished(out, s))  # jobs a launcher ran in other processes count too
+                bar.n = min(n, finished(out, s, facts))  # jobs a launcher ran in other processes count too
                 bar.refresh()
                 if code:
                     print(f"{PROG}: phase {phase.name} stopped (exit {code}); finished cells are kept: run the same "
@@ -146,7 +236,7 @@ def _main(argv: list[str]) -> int:
                     return code
         finally:
             cell_job.progress = None
-    report = plan_report(s, load_cells(out))
+    report = plan_report(s, load_cells(out, facts))
     figures = plot_heatmaps(out, report)
     about = [f"Grid: N in {report['uavs']}, requirement ({s.requirement}) in {report['requirements']} "
              f"{report['unit']}, channels {report['channels']} (0: own; {ASSIGNMENT_TEXT[s.assignments]}), ρ {report['rho']} m, H {report['H']} m; "

@@ -13,7 +13,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from uavrl.errors import ConfigError
+from uavrl.errors import ConfigError, check_once
 from uavrl.experiment import CurveConfig, seed_setting
 from uavrl.physics.scenario import Scenario
 from uavrl.settings import Rule, Settings, rule_of, same_range, setting
@@ -69,9 +69,7 @@ def _numbers(name: str, values: tuple[Any, ...]) -> tuple[Any, ...]:
     if not values:
         raise ConfigError(f"plan.{name}=[]: allowed a non-empty list")
     out = tuple(values)
-    twice = sorted({v for v in out if out.count(v) > 1})
-    if twice:
-        raise ConfigError(f"plan.{name} lists {twice[0]:g} more than once: list each value once")
+    check_once(f"plan.{name}", map(str, out))
     return tuple(sorted(out))
 
 
@@ -122,8 +120,7 @@ class PlanSettings(Settings):
                 raise ConfigError(f"plan.families: curve={f} builds its parameters per fleet (scenario.N), and the "
                                   f"planner's dense front grids a family's own few: allowed {', '.join(plannable)}")
             check_choice("plan.families", f, plannable)
-        if len(set(fams)) < len(fams):
-            raise ConfigError(f"plan.families={list(fams)} names a family twice: list each once")
+        check_once("plan.families", fams)
         object.__setattr__(self, "families", fams)
         if self.assignments == "all" and self.uavs[-1] > MAX_ENUMERATED:
             raise ConfigError(f"plan.assignments=all enumerates the channel partitions of fleets up to "

@@ -188,10 +188,10 @@ class FrontPlan:
 
 def front_plan(cfg: DictConfig, phys: Physics, seed: int, spec: CoverageSpec | None = None) -> FrontPlan:
     """The front of ``phys``'s searched parameters under ``pareto.*`` and ``limits.*`` at resolution
-    ``spec`` (None: ``coverage.*``), its memory and time checked; ConfigError (one line) when it does
+    ``spec`` (None: ``coverage.*``; else the training resolution, ``env.*``), its memory and time checked; ConfigError (one line) when it does
     not fit."""
     from uavrl.config import settings
-    from uavrl.experiment import check_searchable
+    from uavrl.experiment import check_search_box, check_searchable
     from uavrl.physics.coverage import resolve_backend
     from uavrl.physics.flight import check_flight_dt
     from uavrl.resources import (
@@ -200,18 +200,24 @@ def front_plan(cfg: DictConfig, phys: Physics, seed: int, spec: CoverageSpec | N
         check_evaluation,
         check_memory,
         check_time,
+        grid_fix,
         grid_hint,
         resolution_of,
     )
 
     check_searchable(phys)
     s = settings(ParetoSettings, cfg.pareto, "pareto")
+    if s.method != "dense":  # (a dense grid evaluates only the box's feasible designs)
+        check_search_box(phys.space)
     limits = settings(Limits, cfg.limits, "limits")
     at = phys.coverage if spec is None else spec
     backend = resolve_backend(at.backend, phys.device, phys.scenario.N)
     res = resolution_of(phys.curve, at, phys.energy, phys.extremes())
+    from uavrl.objective import TRAINING_NAMES
+
     check_evaluation(res, limits, backend, {"coverage.dt": at.dt, "coverage.grid_n": at.grid_n,
-                                            "energy.dt": phys.energy.dt, "curve.tau": phys.longest_tau()})
+                                            "energy.dt": phys.energy.dt, "curve.tau": phys.longest_tau()},
+                     names={**({} if spec is None else TRAINING_NAMES), **phys.tau_names()})
     check_flight_dt(phys.curve, phys.flight, phys.extremes())
     dim = phys.space.dim  # the searched parameters (curve.search)
     total = s.n**dim if s.method == "dense" else s.evaluations
@@ -219,7 +225,8 @@ def front_plan(cfg: DictConfig, phys: Physics, seed: int, spec: CoverageSpec | N
     if s.method == "dense":
         fit = int((limits.memory_bytes() / per_design) ** (1 / dim))
         check_memory(total * per_design, limits, f"a dense front of {s.n}^{dim} designs",
-                     grid_hint("pareto.n", fit, dim, "use pareto.method=nsga2 or search fewer (curve.search)"))
+                     grid_hint("pareto.n", fit, dim, "use pareto.method=nsga2 or search fewer (curve.search)"),
+                     grid_fix("pareto.n", fit))
     else:  # every evaluation is kept; NSGA-II's sorting compares parents and offspring pairwise
         check_memory(total * per_design + 8.0 * (2 * s.pop_size) ** 2, limits,
                      f"NSGA-II with pareto.pop_size={s.pop_size}, pareto.evaluations={s.evaluations}",

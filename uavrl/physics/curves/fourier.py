@@ -142,6 +142,53 @@ class Fourier(Curve):
     def local_polar(self, params: Tensor, tl: Tensor, derivatives: bool = False) -> Polar:
         raise NotImplementedError("curve=fourier has no common path: each UAV's is its own (Fourier.state)")
 
+    # ---- formations: UAVs circling the centre ---------------------------------------------------
+    def circling_design(self, xy: Tensor, harmonic: Tensor | Sequence[int] | int = 1,
+                        sign: Tensor | Sequence[int] | int = 1, tau: float | None = None) -> Tensor:
+        """(1, D): UAV i circling the cell's centre through its position ``xy[i]`` (m) at t = 0,
+        ``harmonic[i]`` laps per period tau (s; None: the family's default), anticlockwise where
+        ``sign[i]`` is +1, clockwise where -1: Q_i(t) = Rot(sign m w t) xy_i, i.e. the cosine term
+        A = xy_i and the sine term B = sign J xy_i (J: a quarter turn) at harmonic m."""
+        n, k = self.scenario.N, int(self.harmonics)
+        xy = torch.as_tensor(xy, dtype=torch.float64).reshape(n, 2)
+        m = torch.as_tensor(harmonic, dtype=torch.long).expand(n)
+        sg = torch.as_tensor(sign, dtype=torch.float64).expand(n)
+        if bool(((m < 1) | (m > k)).any()) or not bool((sg.abs() == 1).all()):
+            raise ConfigError(f"circling_design: harmonics {m.tolist()} must lie in 1..curve.harmonics = {k} and "
+                              f"signs {sg.tolist()} be +1 or -1")
+        d = torch.zeros(1, self.dim, dtype=torch.float64)
+        for i in range(n):
+            x, y, h, s_ = float(xy[i, 0]), float(xy[i, 1]), int(m[i]), float(sg[i])
+            at = i * self.block + 2 + 4 * (h - 1)  # ax, bx, ay, by of harmonic h
+            d[0, at: at + 4] = torch.tensor([x, -s_ * y, y, s_ * x], dtype=torch.float64)
+        d[0, -1] = float(self.params[-1].default if tau is None else tau)
+        return d
+
+    def circling(self, params: Tensor) -> tuple[Tensor, Tensor, Tensor] | None:
+        """For one design (1, D) whose every UAV circles the cell's centre (centre 0, one harmonic m_i
+        with B = +-J A): positions at t = 0 (N, 2) in m, harmonics (N,) and signs (N,); else None.
+        Terms are compared to 1e-12 of the path's size (float64 rounding of designs given in m)."""
+        params = self.complete(params).reshape(-1, self.dim)
+        if params.shape[0] != 1:
+            raise ValueError("circling reads one design")
+        centre, a, b = self.terms(params)
+        centre, a, b = centre[0], a[0], b[0]  # (N, 2), (N, K, 2)
+        size = torch.sqrt((a**2).sum(-1) + (b**2).sum(-1))  # (N, K)
+        tol = 1e-12 * float(size.max().clamp_min(1.0))
+        if float(centre.abs().max()) > tol:
+            return None
+        on = size > tol
+        if not bool((on.sum(-1) == 1).all()):
+            return None
+        m = on.to(torch.long).argmax(-1)
+        rows = torch.arange(len(m))
+        am, bm = a[rows, m], b[rows, m]  # (N, 2)
+        turn = torch.stack((-am[:, 1], am[:, 0]), -1)  # J A
+        plus, minus = (bm - turn).abs().amax(-1) <= tol, (bm + turn).abs().amax(-1) <= tol
+        if not bool((plus | minus).all()):
+            return None
+        return am.clone(), m + 1, torch.where(plus, 1.0, -1.0).to(torch.float64)
+
     # ---- staying over the cell ----------------------------------------------------------------
     def _samples(self, params: Tensor) -> tuple[Tensor, Tensor]:
         """(B, M) sample times over one period (s) and the step (B, 1) between them."""
@@ -183,6 +230,72 @@ class Fourier(Curve):
         blocks = params[:, : n * self.block].reshape(-1, n, self.block) * scale[..., None]
         params[:, : n * self.block] = blocks.reshape(-1, n * self.block)
         return params
+
+    def box_extent(self, design: Tensor, box: Tensor, searched: Tensor) -> tuple[Tensor, Tensor]:
+        """What a search box reaches at the samples :meth:`check_design` reads, each (N, M, 2) in m:
+        |x|, |y| of every UAV at the box's middle (the ``searched`` (D,) columns at the middle of
+        ``box`` (2, D), the others at ``design`` (1, D)), and how far the box moves them, the sum over
+        the searched parameters of half the box's width x |its cos or sin| (1 for a centre).
+
+        x(t) and y(t) are each linear in the parameters and every parameter moves only one of them
+        (cx, ax, bx move x; cy, ay, by move y), so at a sample time the positions of the box fill
+        the rectangle |x| <= |x_mid| + spread_x, |y| <= |y_mid| + spread_y, whose corner a corner of
+        the box reaches. The path's shape over a period does not depend on tau."""
+        design = self.complete(design).reshape(1, self.dim)
+        mid = torch.where(searched, 0.5 * (box[0] + box[1]), design[0])[None]
+        half = torch.where(searched, 0.5 * (box[1] - box[0]), torch.zeros_like(mid[0]))[None]
+        t, _ = self._samples(mid)
+        pos = self.state(mid, t).pos[0].abs()  # (N, M, 2)
+        centre, a, b = (x[0].abs() for x in self.terms(half))  # (N, 2), (N, K, 2)
+        h = torch.arange(1, int(self.harmonics) + 1, dtype=mid.dtype)
+        angle = h[:, None] * (2.0 * math.pi / self.tau_of(mid)) * t  # (K, M)
+        spread = (centre[:, None, :] + torch.einsum("nkd,km->nmd", a, torch.cos(angle).abs())
+                  + torch.einsum("nkd,km->nmd", b, torch.sin(angle).abs()))
+        return pos, spread
+
+    def box_reach(self, design: Tensor, box: Tensor, searched: Tensor, scale: float = 1.0) -> Tensor:
+        """(N,): each UAV's largest sampled distance from the cell's centre in m over every design of
+        the box shrunk by ``scale`` about its middle (:meth:`box_extent`; exact, not a bound)."""
+        return _reach(*self.box_extent(design, box, searched), scale)
+
+    def check_box(self, design: Tensor, box: Tensor, fixed: frozenset[str]) -> None:
+        """Refuse a box in which a UAV with some parameters searched and some not (which
+        :meth:`project` leaves as it is) can fly out of the cell (:meth:`box_reach`), naming the
+        boxes of its searched groups and the largest boxes, shrunk about their middles, that keep
+        every such UAV over the cell."""
+        n, block = self.scenario.N, self.block
+        searched = torch.tensor([name not in fixed for name in self.param_names])
+        per_uav = searched[: n * block].reshape(n, block)
+        partial = per_uav.any(-1) & ~per_uav.all(-1)
+        if not partial.any():
+            return
+        allowed = self.scenario.rho * (1.0 + RIM_RTOL)
+        pos, spread = self.box_extent(design, box, searched)
+        reach = _reach(pos, spread, 1.0)
+        bad = torch.nonzero(partial & (reach > allowed)).reshape(-1)
+        if not len(bad):
+            return
+        u = int(bad[0])
+        cols = [j for j in range(u * block, (u + 1) * block) if searched[j]]
+        names = ", ".join(self.param_names[j] for j in cols[:3]) + (", ..." if len(cols) > 3 else "")
+        groups = [g for g in self.groups if any(self.params[j].group == g for j in cols)]
+        first = [self.group_members()[g][0] for g in groups]
+        now = " and ".join(f"curve.box.{g}=[{float(box[0, j]):g},{float(box[1, j]):g}]" for g, j in zip(groups, first))
+        what = (f"{now}: a design of that box flies UAV {u + 1} (searched: {names}; the rest of its centre and "
+                f"terms fixed, so it is never scaled back over the cell) out to {float(reach[u]):.6g} m from the "
+                f"centre, beyond scenario.rho = {self.scenario.rho:g} m")
+
+        def fits(scale: float) -> bool:  # every partly searched UAV over the cell in the box shrunk by ``scale``
+            return float(_reach(pos, spread, scale)[partial].max()) <= allowed
+
+        if not fits(0.0):
+            raise ConfigError(f"{what}: even the middle of the box leaves the cell: centre the box on a design "
+                              "inside it, or search all of that UAV's centre and terms")
+        lo, hi = 0.0, 1.0  # the largest shrink factor that keeps every partly searched UAV over the cell
+        for _ in range(60):
+            lo, hi = (0.5 * (lo + hi), hi) if fits(0.5 * (lo + hi)) else (lo, 0.5 * (lo + hi))
+        shown = " and ".join(f"curve.box.{g}=[{a:g},{b:g}]" for g, (a, b) in zip(groups, _shrunk_boxes(box, first, lo)))
+        raise ConfigError(f"{what}: allowed {shown} (or search all of that UAV's centre and terms)")
 
     def feasible(self, params: Tensor) -> Tensor:
         """(B,): every UAV's sampled path inside the cell and never at rest (:meth:`check_design`)."""
@@ -229,3 +342,24 @@ class Fourier(Curve):
             return power_eq8(self.state(rows, t, derivatives=True), self.scenario).flatten(1)
 
         return sampled_mean(params, self.period(params), dt, True, power)
+
+
+def _reach(pos: Tensor, spread: Tensor, scale: float) -> Tensor:
+    """(N,): the largest corner radius in m over the samples of the rectangles ``pos`` + ``scale`` x
+    ``spread`` (:meth:`Fourier.box_extent`)."""
+    return torch.sqrt(((pos + scale * spread) ** 2).sum(-1)).amax(-1)
+
+
+def _shrunk_boxes(box: Tensor, cols: list[int], scale: float) -> list[tuple[float, float]]:
+    """The boxes (low, high) of columns ``cols`` of ``box`` (2, D) shrunk by ``scale`` about their
+    middles, rounded inwards to 3 significant digits of their half-width (m)."""
+    out = []
+    for j in cols:
+        lo, hi = float(box[0, j]), float(box[1, j])
+        mid, half = 0.5 * (lo + hi), 0.5 * scale * (hi - lo)
+        step = 10.0 ** (math.floor(math.log10(half)) - 2) if half > 0 else 0.0
+        if step:
+            out.append((math.ceil((mid - half) / step) * step, math.floor((mid + half) / step) * step))
+        else:
+            out.append((mid, mid))
+    return out
