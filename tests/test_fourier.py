@@ -359,3 +359,24 @@ def test_a_box_that_flies_a_partly_searched_uav_out_of_the_cell_is_refused_befor
         wider.curve.check_box(wider.space.design, wider.space.full_box, wider.space.fixed)
     every = physics("curve.search=[center,coef,tau]", config="optimize")  # fully searched UAVs are projected
     every.curve.check_box(every.space.design, every.space.full_box, every.space.fixed)
+
+
+@pytest.mark.parametrize("edit, culprit", [
+    (lambda names: [n for n in names if n != "by2_3"], "column by2_3 is missing"),
+    (lambda names: [*names, "bz1_1"], "column bz1_1 is no parameter of curve=fourier"),
+    (lambda names: [*names, "cx1"], "column cx1 is given twice"),
+])
+def test_a_designs_file_with_a_wrong_column_names_it(tmp_path, edit, culprit):
+    """Guards the header compared as a whole: a fourier file one column off listed all 71 names and
+    not the one that is missing or extra."""
+    from uavrl.designs import load_designs
+
+    curve = make_curve("fourier", Scenario())
+    header = edit(list(curve.param_names))
+    f = tmp_path / "d.csv"
+    f.write_text(",".join(header) + "\n" + ",".join(["0"] * len(header)) + "\n")
+    with pytest.raises(ConfigError) as e:
+        load_designs(f, curve)
+    line = str(e.value)
+    assert "\n" not in line and line.endswith(f"; {culprit}"), line
+    assert "cx1,cy1,ax1_1,...,tau (71 columns)" in line  # the allowed names, shortened

@@ -64,7 +64,7 @@ def test_rate_mode_sets_the_rate_and_gamma_k():
     assert shared.n_channels == 2 and shared.gamma_eff == pytest.approx(2.0 ** (r * 2) - 1.0, rel=1e-12)
     snr = scenario_of(CellSettings(N=4, mode="snr", requirement=3.0, channels=2))
     assert snr.gamma_eff == pytest.approx(10 ** 0.3, rel=1e-12)  # snr mode: the threshold whatever K
-    with pytest.raises(ConfigError, match="rate > 0"):
+    with pytest.raises(ConfigError, match=r"^cell.requirement=0 is out of range: allowed >= "):
         CellSettings(mode="rate", requirement=0.0)
 
 
@@ -452,3 +452,37 @@ def test_channels_by_proximity_are_one_assignment_per_cell_and_static_where_only
     jobs = {p.name: p.overrides for p in phases(s, [])}
     assert "cell.assignment=proximity" in jobs["oval K=2"] and "cell.assignment=proximity" in jobs["oval K=1"]
     assert not any(a.startswith("cell.assignment") for a in jobs["oval K=0"])
+
+
+def test_an_unknown_family_is_refused_naming_only_the_families_a_plan_takes():
+    """Guards plan.families checked against every registered family: its message offered fourier,
+    which the next check refuses (its parameters are built per fleet)."""
+    from uavrl.physics import CURVES
+    from uavrl.plan.settings import PlanSettings
+
+    plannable = [f for f, c in CURVES.items() if c.own_names]
+    assert "fourier" in CURVES and "fourier" not in plannable
+    with pytest.raises(ConfigError, match=rf"^plan.families='circle' is not a known option: allowed {', '.join(plannable)}$"):
+        PlanSettings(families=("circle",))
+    with pytest.raises(ConfigError, match=rf"curve=fourier builds its parameters per fleet .* allowed {', '.join(plannable)}$"):
+        PlanSettings(families=("fourier",))
+
+
+def test_validating_every_assignment_composes_the_shared_config_once(tmp_path, capsys, monkeypatch):
+    """Guards a full Hydra compose per sweep job while validating (about a second each: the documented
+    plan.assignments=all example has 408 jobs): the jobs of one (family, K, N) differ only in
+    cell.assignment, a plain value, so their shared config is composed once."""
+    import hydra
+
+    from uavrl.plan.__main__ import main
+
+    calls = []
+    real = hydra.compose
+    monkeypatch.setattr(hydra, "compose", lambda *a, **k: calls.append(1) or real(*a, **k))
+    out = tmp_path / "plan"
+    args = [f"plan.dir={out}", *TINY, "plan.uavs=[4]", "plan.channels=[2]", "plan.families=[oval]",
+            "plan.assignments=all", "--validate-only"]
+    assert main(args) == 0
+    assert "7 cell job(s) valid" in capsys.readouterr().err  # S(4, 2) = 7 partitions
+    assert len(calls) <= 3, len(calls)  # the plan's own, the sweep's base, the jobs' shared config
+    assert not out.exists()
