@@ -91,6 +91,9 @@ REFUSALS = [
     Refusal("uavrl.plan.__main__", (*PLAN, "plan.families=[oval,oval]"), "plan.families"),
     Refusal("uavrl.compare", ("compare=quick", "compare.dir={tmp}/cmp", "compare.solvers=[random]", "compare.seeds=1",
                               "compare.cases=[P1,P1]"), "compare.cases"),
+    # a disk limit below what a run writes (the plan's hint named env.dt, which cannot help a 1e-9 GiB limit)
+    Refusal("uavrl.plan.__main__", (*PLAN, "limits.disk_gib=1e-9"), "limits.disk_gib"),
+    Refusal("uavrl.evaluate", (*EVALUATE, "limits.disk_gib=1e-9"), "limits.disk_gib"),
     # a run folder that is a link to an empty folder (issue 33: "not empty ... resume=")
     Refusal("uavrl.evaluate", (*EVALUATE, "hydra.run.dir={tmp}/link"), "hydra.run.dir", validate_only=False,
             setup=linked_empty_folder),

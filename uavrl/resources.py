@@ -61,12 +61,16 @@ class Limits(Settings):
         return int(self.memory_gib * GIB) if self.memory_gib > 0 else machine_memory() // 2
 
     def disk_bytes(self, where: Path) -> int:
-        if self.disk_gib > 0:
-            return int(self.disk_gib * GIB)
-        probe = Path(where)
-        while not probe.exists() and probe != probe.parent:
-            probe = probe.parent
-        return int(0.9 * shutil.disk_usage(probe).free)
+        """Bytes a run may write under ``where``: ``disk_gib``, or 90 % of the free disk when 0."""
+        return int(self.disk_gib * GIB) if self.disk_gib > 0 else free_disk(where)
+
+
+def free_disk(where: Path) -> int:
+    """90 % of the free bytes of the disk that holds ``where`` (or its nearest existing parent)."""
+    probe = Path(where)
+    while not probe.exists() and probe != probe.parent:
+        probe = probe.parent
+    return int(0.9 * shutil.disk_usage(probe).free)
 
 
 def machine_memory() -> int:
@@ -347,8 +351,12 @@ def check_disk(need: float, limits: Limits, where: Path, what: str, hint: str) -
     """Refuse an output of ``need`` bytes that the disk (or ``limits.disk_gib``) cannot take."""
     limit = limits.disk_bytes(where)
     if need > limit:
+        fixes: Fix = ()
+        if limits.disk_gib > 0 and need <= free_disk(where):  # the limit, not the disk, is what refuses
+            wanted = f"{_round(need / GIB, True):.3g}"
+            hint, fixes = f"use limits.disk_gib >= {wanted}, or {hint}", (("limits.disk_gib", wanted),)
         raise ConfigError(f"{what} would write about {gib(need)} but {where} has room for {gib(limit)} "
-                          f"(limits.disk_gib): {hint}")
+                          f"(limits.disk_gib): {hint}", fixes)
 
 
 FIGURE_BYTES = 1024**2
