@@ -153,3 +153,27 @@ def test_the_printed_formation_reproduces_when_pasted_back(tmp_path):
     assert row["cover_certificate"]["slack_m"] == pytest.approx(f.slack_m, rel=1e-6)
     assert row["avg_power_w"] == pytest.approx(f.power_w, rel=1e-9)
     assert row["tmax_worst_s"] == 0.0 and row["flight"]["within_limits"] == f.within
+
+
+def test_the_formations_command_refuses_bad_input_in_one_line(tmp_path, capsys):
+    """A threshold no formation up to 30 meets, one no ground point reaches, a fleet size out of range,
+    a search without --out: exit 2 with one error line, and no covers file written."""
+    from uavrl.physics.formations import main
+
+    for argv in (["--command", "12"], ["--table", "50"], ["--table", "nan"]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("python -m uavrl.physics.formations: error:"), err
+    for argv in (["0", "--out", str(tmp_path / "c.json")], ["3"], []):
+        with pytest.raises(SystemExit) as e:
+            main(argv)
+        assert e.value.code == 2
+    assert not (tmp_path / "c.json").exists()
+    assert main(["3", "--out", str(tmp_path / "c.json"), "--starts", "2"]) == 0
+    assert json_ratio(tmp_path / "c.json", 3) == pytest.approx(math.sqrt(3) / 2, rel=2e-3)
+
+
+def json_ratio(path, n: int) -> float:
+    import json
+
+    return json.loads(path.read_text())["covers"][str(n)]["ratio"]

@@ -283,45 +283,69 @@ def shipped_cover(n: int, rho: float = 1.0) -> Cover | None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m uavrl.physics.formations N1 N2 ... [--out FILE]``: search covers of the unit disk and
-    merge them into the covers file (an entry is replaced only by a smaller covering radius)."""
+    """``python -m uavrl.physics.formations N1 N2 ... --out FILE``: search covers of the unit disk and
+    merge them into FILE (an entry is replaced only by a smaller covering radius; the shipped one is
+    ``uavrl/data/covers.json``). ``--table DB ...``: the fewest-UAV table; ``--command DB``: the
+    evaluate command of the fewest formation. Bad input: one line on stderr, exit 2."""
     import argparse
-    import json
-    import time
-    from pathlib import Path
+    import sys
+
+    from uavrl.errors import ConfigError
 
     ap = argparse.ArgumentParser(prog="python -m uavrl.physics.formations", description=main.__doc__)
     ap.add_argument("n", type=int, nargs="*", help="fleet sizes (1 .. 64) to search covers for")
     ap.add_argument("--table", type=float, nargs="+", metavar="DB",
-                    help="print the fewest-UAV table (Table 1's cell) for these SNR thresholds in dB instead")
+                    help="print the fewest-UAV table (Table 1's cell) for these SNR thresholds in dB")
     ap.add_argument("--command", type=float, metavar="DB",
                     help="print the uavrl.evaluate command of the fewest formation at this SNR threshold (dB)")
-    ap.add_argument("--out", default=str(Path(__file__).resolve().parents[1] / "data" / COVERS_FILE))
-    ap.add_argument("--starts", type=int, default=12)
+    ap.add_argument("--out", help="the covers file the searched covers are merged into")
+    ap.add_argument("--starts", type=int, default=12, help="starting placements per fleet size (1 .. 1000)")
     ap.add_argument("--seed", type=int, default=0)
     a = ap.parse_args(argv)
-    if a.table:
-        print(fleet_table(a.table))
-        return 0
-    if a.command is not None:
-        print(evaluate_command(Scenario(gamma_db=a.command)))
-        return 0
-    out = Path(a.out)
-    for n in a.n:
-        if not 1 <= n <= 64:
-            ap.error(f"fleet size {n}: allowed 1 .. 64")
-    for n in a.n:
+    if not (a.n or a.table or a.command is not None):
+        ap.error("nothing to do: give fleet sizes with --out FILE, --table DB ... or --command DB")
+    if a.n and not a.out:
+        ap.error("searching covers needs --out FILE (the file the covers are merged into)")
+    bad = [n for n in a.n if not 1 <= n <= 64]
+    if bad or not 1 <= a.starts <= 1000:
+        ap.error(f"fleet size {bad[0]}: allowed 1 .. 64" if bad else f"--starts={a.starts}: allowed 1 .. 1000")
+    try:
+        if a.table:
+            print(fleet_table(a.table))
+        if a.command is not None:
+            print(evaluate_command(Scenario(gamma_db=a.command)))
+        if a.n:
+            _search_into(a.n, a.out, a.starts, a.seed)
+    except (ConfigError, ValueError, OSError) as e:
+        print(f"{ap.prog}: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"{ap.prog}: interrupted; the covers merged so far are kept", file=sys.stderr)
+        return 130
+    return 0
+
+
+def _search_into(sizes: list[int], out_file: str, starts: int, seed: int) -> None:
+    """Search a cover for each of ``sizes`` and merge it into ``out_file`` (atomically, per size)."""
+    import json
+    import os
+    import tempfile
+    import time
+    from pathlib import Path
+
+    out = Path(out_file)
+    for n in sizes:
         t0 = time.time()
-        cover = least_cover(n, starts=a.starts, seed=a.seed, polished=3)
+        cover = least_cover(n, starts=starts, seed=seed, polished=3)
         data = json.loads(out.read_text()) if out.exists() else {"covers": {}}
         old = data["covers"].get(str(n))
         if old is None or cover.ratio < old["ratio"]:
             data["covers"][str(n)] = {"ratio": cover.ratio, "centres": [[float(x), float(y)] for x, y in cover.centres]}
-            tmp = out.with_suffix(".tmp")
-            tmp.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
-            tmp.replace(out)
+            fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", dir=out.parent or ".")
+            with os.fdopen(fd, "w") as f:
+                f.write(json.dumps(data, indent=1, sort_keys=True) + "\n")
+            os.replace(tmp, out)
         print(f"N={n}: {cover.ratio:.6f} rho ({time.time() - t0:.0f} s)", flush=True)
-    return 0
 
 
 @dataclass(frozen=True)
