@@ -339,6 +339,10 @@ def test_a_tiny_plan_end_to_end_resumes_only_missing_cells(tmp_path):
         if a["status"] == "found":
             assert f"| {a['avg_power_w']:.2f}" in md
     assert "## The fewest UAVs" in md and "✗ certified" in md and "(N ≤ 3 certified impossible)" in md
+    # full coverage by formations, beside the families' answers: at 0.1 dB exactly four (docs/planning.md)
+    (row,) = report["formations"]
+    assert (row["lower"], row["found"], row["exact"]) == (4, 4, True) and row["within_flight_limits"]
+    assert f"| 0.1 dB | 4000 | 100 | 4 | 4 | yes | {row['avg_power_w']:.2f} |" in md
     assert md.count("†") == len(flagged) + 1  # one per flagged answer, and the legend
     png = out / "plan_rho4000_H100.png"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -486,3 +490,20 @@ def test_validating_every_assignment_composes_the_shared_config_once(tmp_path, c
     assert "7 cell job(s) valid" in capsys.readouterr().err  # S(4, 2) = 7 partitions
     assert len(calls) <= 3, len(calls)  # the plan's own, the sweep's base, the jobs' shared config
     assert not out.exists()
+
+
+def test_formation_rows_answer_every_snr_requirement_on_own_channels():
+    """One row per (requirement, rho, H) of an SNR plan with own channels, each fewest_uavs' answer for
+    that cell (3 dB: exactly six; 10 dB: at least 17, 25 found); none for a rate plan or a plan
+    without own channels (the certificate needs orthogonal channels and a fixed threshold)."""
+    from uavrl.physics import FlightSpec, Scenario
+    from uavrl.plan.report import formation_rows, formation_table
+    from uavrl.plan.settings import PlanSettings
+
+    s = PlanSettings(requirements=(3.0, 10.0), channels=(0, 1), rho=(4000.0,), H=(100.0,))
+    rows = formation_rows(s, Scenario(), FlightSpec())
+    assert [(r["requirement"], r["lower"], r["found"], r["exact"]) for r in rows] == [(3.0, 6, 6, True), (10.0, 17, 25, False)]
+    text = "\n".join(formation_table({"formations": rows, "unit": "dB"}))
+    assert "| 3 dB | 4000 | 100 | 6 | 6 | yes | 103.79 |" in text and "| 10 dB | 4000 | 100 | 17 | 25 | no |" in text
+    assert formation_rows(PlanSettings(requirement="rate", requirements=(0.2,)), Scenario(), FlightSpec()) == []
+    assert formation_rows(PlanSettings(channels=(1,)), Scenario(), FlightSpec()) == []

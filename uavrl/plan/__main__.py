@@ -27,11 +27,11 @@ from uavrl import interrupt, orchestrator
 from uavrl.config import compose, settings
 from uavrl.errors import ConfigError
 from uavrl.orchestrator import Phase
-from uavrl.physics import CURVES
+from uavrl.physics import CURVES, FlightSpec, Scenario
 from uavrl.plan import cell as cell_job
 from uavrl.plan.cell import CellFacts, cell_facts
 from uavrl.plan.assemble import CELLS, assignments_of, cell_key, expected_cells, family_label, key_of, load_cells, plan_report
-from uavrl.plan.report import gaps, markdown, plot_heatmaps
+from uavrl.plan.report import formation_rows, gaps, markdown, plot_heatmaps
 from uavrl.physics.interference import partitions
 from uavrl.plan.settings import ASSIGNMENT_TEXT, CELL_KEYS, PROXIMITY, CellSettings, PlanSettings
 from uavrl.resources import Limits, duration
@@ -237,6 +237,8 @@ def _main(argv: list[str]) -> int:
         finally:
             cell_job.progress = None
     report = plan_report(s, load_cells(out, facts))
+    report["formations"] = formation_rows(s, settings(Scenario, cfg.scenario, "scenario"),
+                                          settings(FlightSpec, cfg.flight, "flight"))
     figures = plot_heatmaps(out, report)
     about = [f"Grid: N in {report['uavs']}, requirement ({s.requirement}) in {report['requirements']} "
              f"{report['unit']}, channels {report['channels']} (0: own; {ASSIGNMENT_TEXT[s.assignments]}), ρ {report['rho']} m, H {report['H']} m; "

@@ -60,6 +60,53 @@ def fewest_table(report: dict[str, Any]) -> list[str]:
     return lines
 
 
+def formation_rows(s: Any, scenario: Any, flight: Any) -> list[dict[str, Any]]:
+    """The fewest UAVs for full coverage on own channels by formations, for every SNR requirement,
+    rho and H of the plan (:func:`uavrl.physics.formations.fewest_uavs`: the proven lower bound, the
+    fewest certified formation up to 30 UAVs, its least power within ``flight``'s limits), from the
+    plan's ``scenario`` constants; [] for rate requirements or without own channels in the plan."""
+    import dataclasses
+
+    from uavrl.physics.formations import fewest_uavs
+
+    if s.requirement != "snr" or 0 not in s.channels:
+        return []
+    rows = []
+    for req, rho, h in itertools.product(s.requirements, s.rho, s.H):
+        sc = dataclasses.replace(scenario, gamma_db=float(req), rho=float(rho), H=float(h), channels=None,
+                                 threshold="snr", assignment="static")
+        a = fewest_uavs(sc, 30, flight.v_min, flight.v_max, flight.load_max)
+        f = a.formation
+        rows.append({"requirement": float(req), "rho": float(rho), "H": float(h), "coverage_radius_m": sc.coverage_radius,
+                     "lower": a.lower, "found": a.found, "exact": a.exact, "n_max": a.n_max,
+                     "kind": None if f is None else f.kind, "slack_m": None if f is None else f.slack_m,
+                     "avg_power_w": None if f is None else f.power_w, "tau_s": None if f is None else f.tau_s,
+                     "within_flight_limits": None if f is None else f.within})
+    return rows
+
+
+def formation_table(report: dict[str, Any]) -> list[str]:
+    """PLAN.md's rows of :func:`formation_rows` (nothing where there are none)."""
+    rows = report.get("formations") or []
+    if not rows:
+        return []
+    lines = ["## Full coverage by formations (certified without a grid)", "",
+             "Every UAV circles the cell's centre; the cover is certified over the continuum cell "
+             "(`uavrl/physics/certificate.py`), own channels, T_max = 0. *lower*: fewer UAVs are certified "
+             "unable (proven covering radii for N ≤ 7, the area bound beyond); *found*: the fewest shipped "
+             "cover that certifies (a search result, up to 30 UAVs); exact where they meet.", "",
+             "| requirement | ρ (m) | H (m) | lower | found | exact | least power (W) | τ (s) | formation |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        found = f"none ≤ {r['n_max']}" if r["found"] is None else str(r["found"])
+        power = "" if r["avg_power_w"] is None else f"{r['avg_power_w']:.2f}" + ("" if r["within_flight_limits"] else "†")
+        tau = "" if r["tau_s"] is None else f"{r['tau_s']:.1f}"
+        lines.append(f"| {_fmt_req(r['requirement'], report['unit'])} | {r['rho']:g} | {r['H']:g} | "
+                     f"{'—' if r['lower'] is None else r['lower']} | {found} | {'yes' if r['exact'] else 'no'} | "
+                     f"{power} | {tau} | {r['kind'] or ''} |")
+    return lines + [""]
+
+
 def power_tables(report: dict[str, Any]) -> list[str]:
     out: list[str] = []
     uavs = report["uavs"]
@@ -86,7 +133,8 @@ def markdown(report: dict[str, Any], figures: list[str], about: list[str]) -> st
              "*†*: the design leaves the fixed-wing flight limits (`flight.*`; `flight.enforce=true` makes them "
              "binding). "
              "Family letters: " + ", ".join(f"{f.split('_')[0][0]} = {f}" for f in report["families"]) + ".", "",
-             "## The fewest UAVs", "", *fewest_table(report), "", "## Least average power", *power_tables(report), ""]
+             "## The fewest UAVs", "", *fewest_table(report), "", *formation_table(report),
+             "## Least average power", *power_tables(report), ""]
     if figures:
         lines += ["## Heat maps", ""] + [f"![{f}]({f})" for f in figures] + [""]
     if report["missing_cells"]:
