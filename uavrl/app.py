@@ -26,8 +26,10 @@ import hashlib
 import os
 import shlex
 import sys
+import time
 import traceback
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -37,6 +39,7 @@ from omegaconf import DictConfig, OmegaConf
 from uavrl import interrupt
 from uavrl.config import SweepComposer, compose, config_dir, expand_globs, is_sweep_override, resolve_keys, sweep_jobs
 from uavrl.errors import ConfigError
+from uavrl.estimates import clear_progress, expected_words, job_starting, set_progress
 from uavrl.launchers import check_launcher
 from uavrl.runs import CONFIG_FILE, RUN_FILE, RunFolder, ensure_folder
 from uavrl.schema import entry_groups
@@ -302,11 +305,15 @@ def check_writes(entry: Entry, prepared: Any, where: Path) -> None:
     that cannot be written is refused before anything is."""
     if entry.writes is None:
         return
-    from uavrl.resources import check_disk
+    from uavrl.resources import check_disk, current_ledger
 
     out = entry.writes(prepared)
     if out is not None:
         check_disk(out.bytes, out.limits, where, out.what, out.hint)
+        ledger = current_ledger()
+        if ledger is not None and out.figures:
+            ledger.add_figures(out.figures)
+            ledger.add_imports(("matplotlib.pyplot",))
 
 
 def run_job(entry: Entry, cfg: DictConfig, run_dir: Path, overrides: list[str], *, unique: bool,
@@ -420,24 +427,76 @@ def _validate_sweep(entry: Entry, argv: list[str]) -> int:
     subdirs: dict[str, int] = {}
     for i, job in enumerate(jobs):
         which = " ".join(o for o in job if o.split("=", 1)[0] in swept) or "(defaults)"
-        try:
-            cfg = composer.compose(job)
-            check_launcher(cfg.hydra.launcher)
-            subdir = _job_subdir(cfg, i)
-            sweep_dir = Path(str(cfg.hydra.sweep.dir))
-            OmegaConf.set_struct(cfg, False)
-            cfg.pop("hydra")
-            prepared = entry.prepare(cfg)
-            if not _finished_job(entry, cfg, sweep_dir / subdir):  # (a finished job writes nothing)
-                check_writes(entry, prepared, sweep_dir / subdir)
-        except ConfigError as e:
-            raise e.within(f"sweep job {i} of {len(jobs)} ({which})") from None
-        if subdir in subdirs:
-            raise ConfigError(f"hydra.sweep.subdir: sweep jobs {subdirs[subdir]} and {i} of {len(jobs)} would share "
-                              f"the run folder {subdir!r}: use a subdir that tells the jobs apart "
-                              "(the default, or one with ${hydra.job.num})")
-        subdirs[subdir] = i
+        with job_record() as record:
+            record.finished = _validate_job(entry, composer, job, i, len(jobs), which, subdirs)
     return len(jobs)
+
+
+def _estimated_sweep(entry: Entry, argv: list[str]) -> tuple[int, tuple[float, ...]]:
+    """Validate the sweep ``argv``; returns its jobs and, when no study around it announces its own
+    progress (:data:`uavrl.estimates.PROGRESS_ENV`), each job's expected seconds here (else ())."""
+    from uavrl.estimates import PROGRESS_ENV, imports_seconds, job_seconds
+    from uavrl.resources import time_ledger
+
+    if os.environ.get(PROGRESS_ENV):
+        return _validate_sweep(entry, argv), ()
+    with time_ledger() as ledger:
+        n = _validate_sweep(entry, argv)
+    expected = [job_seconds(job) for job in ledger.jobs]
+    if expected:  # the libraries the jobs import, once in this process
+        expected[0] += imports_seconds(ledger.jobs)
+    return n, tuple(expected)
+
+
+@dataclass
+class _Validating:
+    finished: bool = False
+    """Whether the job is already done (``resume=auto``): it will compute nothing."""
+
+
+@contextmanager
+def job_record() -> Iterator[_Validating]:
+    """Record one sweep job's work and the seconds its validation took in the open time ledger
+    (:class:`uavrl.resources.JobRecord`, for :mod:`uavrl.estimates`); nothing outside a ledger.
+    A job found finished records no work."""
+    from uavrl.resources import JobRecord, current_ledger, time_ledger
+
+    state = _Validating()
+    if current_ledger() is None:
+        yield state
+        return
+    t0 = time.perf_counter()
+    with time_ledger() as one:
+        yield state
+    done = state.finished
+    current_ledger().add_job(JobRecord([] if done else one.work, [] if done else one.updates,
+                                       time.perf_counter() - t0, 0 if done else one.figures,
+                                       frozenset() if done else frozenset(one.imports)))
+
+
+def _validate_job(entry: Entry, composer: SweepComposer, job: list[str], i: int, n: int, which: str,
+                  subdirs: dict[str, int]) -> bool:
+    """Check sweep job ``i`` of ``n`` (its run folder not shared with an earlier job's, ``subdirs``);
+    returns whether it is already finished (``resume=auto``)."""
+    try:
+        cfg = composer.compose(job)
+        check_launcher(cfg.hydra.launcher)
+        subdir = _job_subdir(cfg, i)
+        sweep_dir = Path(str(cfg.hydra.sweep.dir))
+        OmegaConf.set_struct(cfg, False)
+        cfg.pop("hydra")
+        prepared = entry.prepare(cfg)
+        finished = _finished_job(entry, cfg, sweep_dir / subdir)
+        if not finished:  # (a finished job writes nothing)
+            check_writes(entry, prepared, sweep_dir / subdir)
+    except ConfigError as e:
+        raise e.within(f"sweep job {i} of {n} ({which})") from None
+    if subdir in subdirs:
+        raise ConfigError(f"hydra.sweep.subdir: sweep jobs {subdirs[subdir]} and {i} of {n} would share "
+                          f"the run folder {subdir!r}: use a subdir that tells the jobs apart "
+                          "(the default, or one with ${hydra.job.num})")
+    subdirs[subdir] = i
+    return finished
 
 
 def _finished_job(entry: Entry, cfg: DictConfig, run_dir: Path) -> bool:
@@ -549,6 +608,7 @@ def _hydra_task(entry: Entry) -> Callable[[DictConfig], Any]:
         unique = not chosen and cfg.get("resume") != "auto"
         try:
             overrides = list(hc.overrides.task) + [o for o in hc.overrides.hydra if o.startswith(SEARCHPATH)]
+            job_starting()
             code = run_job(entry, cfg, run_dir, overrides, unique=unique, key="hydra.sweep.dir")
         except ConfigError as e:
             print(f"{entry.prog}: error: {e}", file=sys.stderr)
@@ -703,10 +763,14 @@ def main(entry: Entry, argv: list[str] | None = None) -> int:
             _check_sweep_resume(argv)
             argv = _pin_sweep_dir(entry, argv)  # validated, checked and run in one folder
             try:
-                n = _validate_sweep(entry, argv)
+                expected: tuple[float, ...] = ()
+                n, expected = _estimated_sweep(entry, argv)
                 interrupt.pause_point("sweep-validated")
                 _check_sweep_dir(entry, argv)
-                print(f"{entry.prog}: {n} sweep job(s) validated", file=sys.stderr)
+                told = f"; expected to take {expected_words(sum(expected))} on this machine" if expected else ""
+                print(f"{entry.prog}: {n} sweep job(s) validated{told}", file=sys.stderr)
+                if expected:
+                    set_progress(entry.prog, expected, time.time(), 0)
                 # the resource tracker of a process-pool launcher (joblib) warns of the semaphores of workers
                 # that an interrupt ended: noise beside the one-line message (it inherits this filter)
                 os.environ.setdefault("PYTHONWARNINGS", "ignore::UserWarning:multiprocessing.resource_tracker")
@@ -714,6 +778,8 @@ def main(entry: Entry, argv: list[str] | None = None) -> int:
                 return _hydra(entry, argv)
             finally:
                 os.environ.pop(PINNED_SWEEP_DIR, None)
+                if expected:
+                    clear_progress()
         return _single(entry, argv)
     except ConfigError as e:
         return _fail(entry, str(e))

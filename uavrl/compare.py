@@ -32,6 +32,7 @@ from omegaconf import DictConfig
 from uavrl import app, orchestrator
 from uavrl.config import compose, settings
 from uavrl.errors import ConfigError, check_choice, check_once
+from uavrl.estimates import announce
 from uavrl.orchestrator import Phase
 from uavrl.resources import Limits
 from uavrl.problems import PROBLEMS, Problem
@@ -165,23 +166,24 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     if not root.only_assemble:
         try:
-            check_total_time(c, argv, settings(Limits, cfg.limits, "limits"))
+            least = check_total_time(c, argv, settings(Limits, cfg.limits, "limits"))
         except ConfigError as e:
             print(f"uavrl.compare: error: {e}", file=sys.stderr)
             return 2
         phases = comparison_phases(c, argv)
-        v = orchestrator.validate(phases, [])  # every job of both phases, before the first runs
+        # every job of both phases, before the first runs
+        v = orchestrator.validate(phases, [], estimate=True, here=True)
         if v.error is not None:
             print(f"uavrl.compare: error: {v.error.message}", file=sys.stderr)
             return 2
-        print(f"uavrl.compare: {v.jobs} job(s) valid", file=sys.stderr)
+        announce("uavrl.compare", v.jobs, v.expected, max(least, v.seconds))
         if validate_only:
             return 0
         import json
 
         before = json.loads((out / RECORD).read_text()) if (out / RECORD).is_file() else None
         RunFolder(out).write_json(RECORD, _record(c, argv, before))
-        for phase in phases:
+        for phase in orchestrator.announced(phases, v, "uavrl.compare"):
             code = orchestrator.run_here(phase, [])
             if code > 128:  # interrupted: the finished jobs are kept and the same command continues
                 print(f"uavrl.compare: interrupted by signal {code - 128}; finished jobs are kept: continue with: "

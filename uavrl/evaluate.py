@@ -191,12 +191,15 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
     """Evaluate the planned designs batch by batch into ``folder``."""
     from tqdm import tqdm
 
+    from uavrl.estimates import say_if_long
+
     phys, params = plan.phys, plan.params
     total = len(params)
     n = phys.coverage.grid_n
     pc_map, tmax_map = _maps(folder, plan, resumed)
     done = mapped_rows(pc_map, tmax_map, min(total, len(folder.read_lines(RESULTS)))) if resumed else 0
     folder.keep_lines(RESULTS, done)  # a row is kept only with its maps
+    say_if_long("uavrl.evaluate", total - done, plan.resolution)
     t0, below = time.perf_counter(), 0
     # a batch's rows are written only when it is done (its maps first): a signal abandons it (uavrl.stop)
     with interrupt.deferred(abandon=True), tqdm(total=total, initial=done, desc="evaluate", unit="design", file=sys.stderr,
@@ -252,7 +255,7 @@ def outputs(plan: Plan) -> Outputs:
     figures = 2 * min(plan.max_plots, total) * FIGURE_BYTES
     return Outputs(2 * total * n * n * 8 + 2048 * total + figures + RUN_FILES_BYTES, plan.limits,
                    f"maps of {total} design(s) and {2 * min(plan.max_plots, total)} figure(s)",
-                   "use fewer designs, a smaller coverage.grid_n or max_plots")
+                   "use fewer designs, a smaller coverage.grid_n or max_plots", 2 * min(plan.max_plots, total))
 
 
 ENTRY = app.Entry("evaluate", prepare, run, may_change=("limits", "max_plots", "batch"), doc=__doc__,

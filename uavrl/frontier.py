@@ -50,7 +50,7 @@ def outputs(plan: Plan) -> Outputs:
     per_design = 8.0 * (plan.phys.curve.dim + 3) + FRONT_POINT_BYTES
     return Outputs(plan.total * per_design + FIGURE_BYTES + RUN_FILES_BYTES, plan.limits,
                    f"the {plan.pareto.method} front ({plan.total} designs)",
-                   "use a smaller pareto.n / pareto.evaluations")
+                   "use a smaller pareto.n / pareto.evaluations", 1)
 
 
 def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:

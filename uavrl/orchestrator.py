@@ -16,6 +16,8 @@ import importlib
 import subprocess
 import sys
 from dataclasses import dataclass
+from collections.abc import Iterator
+from typing import Any
 
 from uavrl import interrupt
 from uavrl.errors import ConfigError
@@ -68,37 +70,92 @@ def entry_of(phase: Phase):  # -> uavrl.app.Entry
 @dataclass(frozen=True)
 class Validated:
     """What :func:`validate` found: the number of jobs, a lower bound on their computing together
-    (s; :func:`uavrl.resources.check_total_time`), and the first error (None when all are valid)."""
+    (s; :func:`uavrl.resources.check_total_time`), and the first error (None when all are valid);
+    ``expected``: each job's expected seconds at this machine's measured rates, in run order
+    (:mod:`uavrl.estimates`; empty when not asked for or on an error)."""
 
     jobs: int
     seconds: float
     error: PhaseError | None
+    expected: tuple[float, ...] = ()
+    per_phase: tuple[int, ...] = ()
+    """Jobs of each phase, in order."""
+
+    @property
+    def estimate_s(self) -> float:
+        """The expected seconds of every job together (0 when not estimated)."""
+        return float(sum(self.expected))
 
 
 def validate(phases: list[Phase], launcher: list[str], limits: Limits | None = None,
-             what: str = "the jobs") -> Validated:
+             what: str = "the jobs", estimate: bool = False, here: bool = False) -> Validated:
     """Check every job of every phase (configs, limits, resume=auto folders, launcher settings)
     and, with ``limits``, all of them together against ``limits.hours`` (each job is checked alone
     by its entry point; ``what`` names them in the refusal), with this machine's per-evaluation
-    cost in the bound (:func:`uavrl.resources.evaluation_overhead_s`). Writes nothing."""
+    cost in the bound (:func:`uavrl.resources.evaluation_overhead_s`). With ``estimate``, each job's
+    expected time (``here``: the phases run in this process, :func:`run_here`; else each as its own
+    process, :func:`run`, which starts Python again). Writes nothing."""
+    import time
+
     from uavrl.app import validate_sweep
     from uavrl.resources import check_total_time, time_ledger
 
-    total = 0
+    total, counts, seen = 0, [], set()
     with time_ledger() as ledger:
         for phase in phases:
+            first, t0 = len(ledger.jobs), time.perf_counter()
             try:
-                total += validate_sweep(entry_of(phase), phase.argv(launcher))
+                counts.append(validate_sweep(entry_of(phase), phase.argv(launcher)))
+                total += counts[-1]
             except ConfigError as e:
                 return Validated(total, ledger.pair_seconds, PhaseError(phase.name, str(e), e.fixes))
+            if estimate and first < len(ledger.jobs):  # the phase checks its sweep again before its first job
+                ledger.jobs[first].fixed_s += time.perf_counter() - t0 + _process_s(ledger.jobs[first:], here, seen)
+    expected = _expected(ledger) if estimate else ()
     if limits is None:
-        return Validated(total, ledger.pair_seconds, None)
+        return Validated(total, ledger.pair_seconds, None, expected, tuple(counts))
     try:
         seconds = check_total_time(ledger, limits, what, "split the work into smaller runs or raise limits.hours",
                                    calibrate=True)
     except ConfigError as e:
         return Validated(total, ledger.pair_seconds, PhaseError("", str(e)))
-    return Validated(total, seconds, None)
+    return Validated(total, seconds, None, expected, tuple(counts))
+
+
+def announced(phases: list[Phase], v: Validated, prog: str, lines: bool = True) -> Iterator[Phase]:
+    """The phases in turn, each with the whole study's progress announced to its jobs (they print
+    "job k of n" and the time left, :func:`uavrl.estimates.job_starting`; ``lines=False``: the study
+    shows its own bar and the jobs print none); cleared at the end."""
+    import time
+
+    from uavrl.estimates import clear_progress, set_progress
+
+    started, done = time.time(), 0
+    try:
+        for phase, n in zip(phases, v.per_phase):
+            if v.expected:
+                set_progress(prog, v.expected, started, done, lines)
+            yield phase
+            done += n
+    finally:
+        clear_progress()
+
+
+def _process_s(jobs: list[Any], here: bool, seen: set[str]) -> float:
+    """What a phase run as its own process pays to start and to import the libraries its ``jobs``
+    need (s); for a phase run in this process (``here``) only the libraries this process has not
+    imported yet and ``seen`` (updated) does not hold: later phases find them loaded."""
+    from uavrl.estimates import imports_seconds, rates
+
+    if here:
+        return imports_seconds(jobs, seen=seen)
+    return rates().startup_s + imports_seconds(jobs, fresh=True)
+
+
+def _expected(ledger: Any) -> tuple[float, ...]:
+    from uavrl.estimates import job_seconds
+
+    return tuple(job_seconds(job) for job in ledger.jobs)
 
 
 def run(phase: Phase, launcher: list[str], say: str = "") -> int:

@@ -103,6 +103,8 @@ class Resolution:
     partition_scores: float = 0.0
     """(partition, UAV pair, sample) scores of the channel assignment by proximity per evaluation
     (S(N, K) N (N - 1) / 2 T; 0 for static channels or a single partition)."""
+    shared: bool = False
+    """Whether some UAVs share a channel (the SINR rule, dearer per pair than the SNR's)."""
 
     def bytes_per_design(self, backend: str) -> float:
         """Peak bytes one design adds to a batched evaluation."""
@@ -140,7 +142,8 @@ def resolution_of(curve: object, spec: object, energy: object, params: object = 
     span = float(curve.energy_span(curve.resolve_method(energy.method), params).max())
     power_samples = max(1, int(span / energy.dt))
     return Resolution(grid_points(spec.grid_n), samples, power_samples, curve.scenario.N, curve.dim, window, span,
-                      spec.window == "steady", partition_scores(curve.scenario, samples))
+                      spec.window == "steady", partition_scores(curve.scenario, samples),
+                      bool(getattr(curve.scenario, "reuse", False)))
 
 
 def partition_scores(scenario: object, samples: int) -> float:
@@ -378,6 +381,8 @@ class Outputs:
     limits: Limits
     what: str
     hint: str
+    figures: int = 0
+    """PNG figures among them (what their drawing costs is part of the run's expected time)."""
 
 
 TRACE_POINT_BYTES = 160
@@ -392,7 +397,7 @@ def solver_outputs(evaluations: int, validated: int, figures: int, limits: Limit
     """A solver's run folder: result.json (a trace point per evaluation at most, a record per
     validated design), ``figures`` PNG figures, ``extra`` bytes of arrays and the run's files."""
     result = evaluations * TRACE_POINT_BYTES + (validated + 2) * RECORD_BYTES
-    return Outputs(result + figures * FIGURE_BYTES + extra + RUN_FILES_BYTES, limits, what, hint)
+    return Outputs(result + figures * FIGURE_BYTES + extra + RUN_FILES_BYTES, limits, what, hint, figures)
 
 
 def mlp_parameters(inputs: int, hidden: tuple[int, ...], outputs: int) -> int:
@@ -417,12 +422,12 @@ CALIBRATION_ENV = "UAVRL_EVAL_OVERHEAD_S"
 """Environment variable that sets the per-evaluation cost in s instead of measuring it."""
 
 
-def _calibration_file() -> Path:
+def calibration_file() -> Path:
     root = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     return Path(root) / "uavrl" / "calibration.json"
 
 
-def _calibration_key() -> str:
+def calibration_key() -> str:
     import platform
 
     import torch
@@ -471,22 +476,46 @@ def evaluation_overhead_s() -> float:
         if value < 0:
             raise ConfigError(f"{CALIBRATION_ENV}={value:g}: allowed a number of seconds >= 0")
         return value
-    path, key = _calibration_file(), _calibration_key()
+    path, key = calibration_file(), calibration_key()
     try:
-        cache = json.loads(path.read_text())
-        value = float(cache[key])
+        value = float(json.loads(path.read_text())[key])
         if math.isfinite(value) and value >= 0:
             return value
     except (OSError, ValueError, KeyError, TypeError):
-        cache = {}
+        pass
     value = measure_overhead_s()
+    atomic_cache_write(path, key, value)
+    return value
+
+
+def atomic_cache_write(path: Path, key: str, value: object) -> None:
+    """Set ``key`` of the JSON cache ``path`` to ``value`` (written through a temporary file; an
+    unreadable cache starts anew, an unwritable one is left: measured again next time)."""
+    import json
+
+    try:
+        cache = json.loads(path.read_text())
+    except (OSError, ValueError):
+        cache = {}
     try:
         from uavrl.runs import atomic_write, strict_json
 
         atomic_write(path, strict_json({**(cache if isinstance(cache, dict) else {}), key: value}))
     except (OSError, ValueError):
-        pass  # an unwritable cache: measured again next time
-    return value
+        pass
+
+
+@dataclass
+class JobRecord:
+    """One job of a sweep as its validation saw it: the work it checked and what composing and
+    checking it cost (s), which the job pays again when it runs (:mod:`uavrl.estimates`)."""
+
+    work: list[tuple[float, Resolution]]
+    updates: list[tuple[float, tuple[int, tuple[int, ...], int]]]
+    fixed_s: float
+    figures: int = 0
+    imports: frozenset[str] = frozenset()
+    """Libraries the job imports only when it runs (an optimiser's, TorchRL's training parts)."""
 
 
 @dataclass
@@ -499,12 +528,64 @@ class TimeLedger:
     """Sum of evaluations x their least time, :meth:`Resolution.least_seconds` (s)."""
     parent: TimeLedger | None = field(default=None, repr=False)
     """The ledger open around this one: it sees everything this one records."""
+    work: list[tuple[float, Resolution]] = field(default_factory=list, repr=False)
+    """Every (evaluations, resolution) checked: what :mod:`uavrl.estimates` times at this machine's rates."""
+    updates: list[tuple[float, tuple[int, tuple[int, ...], int]]] = field(default_factory=list, repr=False)
+    """Every (gradient updates, (parameters, hidden layers, batch)) of a training checked."""
+    jobs: list[JobRecord] = field(default_factory=list, repr=False)
+    """The sweep jobs validated (:func:`uavrl.app.validate_sweep`), in run order."""
+    figures: int = 0
+    """PNG figures the checked runs write."""
+    imports: set[str] = field(default_factory=set, repr=False)
+    """Libraries the checked runs import when they run (:func:`note_imports`)."""
 
-    def add(self, evaluations: float, per_s: float) -> None:
+    def add(self, evaluations: float, res: Resolution) -> None:
         self.evaluations += evaluations
-        self.pair_seconds += evaluations * per_s
+        self.pair_seconds += evaluations * res.least_seconds()
+        self.work.append((evaluations, res))
         if self.parent is not None:
-            self.parent.add(evaluations, per_s)
+            self.parent.add(evaluations, res)
+
+    def add_updates(self, updates: float, size: tuple[int, tuple[int, ...], int]) -> None:
+        self.updates.append((updates, size))
+        if self.parent is not None:
+            self.parent.add_updates(updates, size)
+
+    def add_imports(self, modules: tuple[str, ...]) -> None:
+        self.imports.update(modules)
+        if self.parent is not None:
+            self.parent.add_imports(modules)
+
+    def add_figures(self, figures: int) -> None:
+        self.figures += figures
+        if self.parent is not None:
+            self.parent.add_figures(figures)
+
+    def add_job(self, job: JobRecord) -> None:
+        self.jobs.append(job)
+        if self.parent is not None:
+            self.parent.add_job(job)
+
+
+def current_ledger() -> TimeLedger | None:
+    """The innermost open :func:`time_ledger` (None outside one)."""
+    return _LEDGER.get()
+
+
+def note_imports(*modules: str) -> None:
+    """Record in the open ledger the libraries a checked run imports only when it runs (importing
+    them is part of its expected time, :mod:`uavrl.estimates`)."""
+    ledger = _LEDGER.get()
+    if ledger is not None:
+        ledger.add_imports(modules)
+
+
+def note_updates(updates: float, dim: int, hidden: tuple[int, ...], batch: int) -> None:
+    """Record a training's gradient updates (``dim`` parameters, ``hidden`` layers, ``batch``
+    transitions) in the open ledger, for the estimate of its time."""
+    ledger = _LEDGER.get()
+    if ledger is not None:
+        ledger.add_updates(updates, (dim, tuple(hidden), batch))
 
 
 _LEDGER: ContextVar[TimeLedger | None] = ContextVar("uavrl_time_ledger", default=None)
@@ -562,7 +643,7 @@ def check_time(evaluations: float, res: Resolution, limits: Limits, what: str,
     seconds = evaluations * per
     ledger = _LEDGER.get()
     if ledger is not None:
-        ledger.add(evaluations, res.least_seconds())
+        ledger.add(evaluations, res)
     if seconds > limit:
         hint = hint(per) if callable(hint) else hint
         raise ConfigError(f"{what} ({evaluations:.3g} evaluations) takes at least {seconds / 3600:.3g} h on this "

@@ -40,6 +40,8 @@ class Optimizer(ABC):
     name: ClassVar[str]
     Config: ClassVar[type[OptimizerConfig]] = OptimizerConfig
     library: ClassVar[str] = ""
+    imports: ClassVar[tuple[str, ...]] = ()
+    """Modules a run imports when it starts (timed for the run's expected time, :mod:`uavrl.estimates`)."""
 
     start: np.ndarray | None = None
     """The design in ``curve.*`` as a point of the unit cube (D,), for a method that can start from

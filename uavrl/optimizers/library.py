@@ -84,6 +84,7 @@ class CMAES(Optimizer):
     name = "cmaes"
     Config = CmaesConfig
     library = "cma"
+    imports = ("cma",)
 
     def run(self, f: UnitObjective) -> None:
         import cma
@@ -124,6 +125,7 @@ class DifferentialEvolution(Optimizer):
     name = "de"
     Config = DeConfig
     library = "scipy"
+    imports = ("scipy.optimize",)
 
     def run(self, f: UnitObjective) -> None:
         from scipy.optimize import differential_evolution
@@ -140,6 +142,7 @@ class DifferentialEvolution(Optimizer):
 class Sobol(Optimizer):
     name = "sobol"
     library = "scipy"
+    imports = ("scipy.stats",)
 
     def run(self, f: UnitObjective) -> None:
         from scipy.stats import qmc
@@ -172,6 +175,7 @@ class TPE(Optimizer):
     name = "tpe"
     Config = TpeConfig
     library = "optuna"
+    imports = ("optuna",)
 
     def run(self, f: UnitObjective) -> None:
         import optuna

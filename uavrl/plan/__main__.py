@@ -34,6 +34,7 @@ from uavrl.plan.assemble import CELLS, assignments_of, cell_key, expected_cells,
 from uavrl.plan.report import formation_rows, gaps, markdown, plot_heatmaps
 from uavrl.physics.interference import partitions
 from uavrl.plan.settings import ASSIGNMENT_TEXT, CELL_KEYS, PROXIMITY, CellSettings, PlanSettings
+from uavrl.estimates import expected_words
 from uavrl.resources import Limits, duration
 from uavrl.runs import RunFolder, check_writable_folder, refuse_foreign, refuse_linked_folder, refuse_links
 
@@ -211,14 +212,16 @@ def _main(argv: list[str]) -> int:
     # the jobs get every override but the plan's own lists (they choose cells, not what a cell computes)
     job_argv = [a for a in argv if not a.split("=", 1)[0].lstrip("+~").startswith("plan.")]
     todo = phases(s, job_argv)
-    v = orchestrator.validate(todo, launcher, settings(Limits, cfg.limits, "limits"), "the plan's cell jobs")
+    v = orchestrator.validate(todo, launcher, settings(Limits, cfg.limits, "limits"), "the plan's cell jobs",
+                              estimate=True, here=True)
     if v.error is not None:  # (first: a folder of another experiment's cells is named as that)
         raise ConfigError(f"{v.error} (nothing was run)")
     facts = facts_of(s, job_argv)
     done = finished(out, s, facts)  # every cell already there is checked before the first job runs
     n = v.jobs
     print(f"{PROG}: {n} cell job(s) valid ({len(expected_cells(s))} cell(s), {len(s.families)} famil(ies)); "
-          f"at least {duration(v.seconds)} of computing together (a lower bound)", file=sys.stderr)
+          f"expected to take {expected_words(v.estimate_s)} on this machine (from its measured rates; "
+          f"at least {duration(v.seconds)} of computing together)", file=sys.stderr)
     if validate_only:
         return 0
     from tqdm import tqdm
@@ -226,7 +229,7 @@ def _main(argv: list[str]) -> int:
     with tqdm(total=n, initial=min(done, n), desc="plan cells", unit="cell", file=sys.stderr) as bar:
         cell_job.progress = bar.update
         try:
-            for phase in todo:
+            for phase in orchestrator.announced(todo, v, PROG, lines=False):
                 code = orchestrator.run_here(phase, launcher)
                 bar.n = min(n, finished(out, s, facts))  # jobs a launcher ran in other processes count too
                 bar.refresh()

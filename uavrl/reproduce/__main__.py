@@ -13,6 +13,7 @@ from pathlib import Path
 from uavrl import interrupt
 from uavrl.config import compose, settings
 from uavrl.errors import ConfigError
+from uavrl.estimates import announce
 from uavrl import orchestrator
 from uavrl.reproduce.plan import commands, restate, write_inputs
 from uavrl.reproduce.report import assemble
@@ -58,7 +59,8 @@ def _main(argv: list[str]) -> int:
             print(f"uavrl.reproduce: error: reproduce.dir={s.dir!r}: {e.strerror or e}: {e.filename}", file=sys.stderr)
             return 2
         phases = [p for p in commands(s) if not s.phases or p.name in s.phases]
-        error = orchestrator.validate(phases, launcher).error  # every job of every phase, before the first runs
+        v = orchestrator.validate(phases, launcher, estimate=True)  # every job of every phase, before the first runs
+        error = v.error
         if error is not None:
             _remove(created)
             print(f"uavrl.reproduce: error: {error} (nothing was run){_restated(s, phases, error)}", file=sys.stderr)
@@ -66,8 +68,10 @@ def _main(argv: list[str]) -> int:
         if validate_only:
             _remove(created)
             print(f"uavrl.reproduce: {len(phases)} phase(s) valid", file=sys.stderr)
+        announce("uavrl.reproduce", v.jobs, v.expected, v.seconds)
+        if validate_only:
             return 0
-        for phase in phases:
+        for phase in orchestrator.announced(phases, v, "uavrl.reproduce"):
             code = orchestrator.run(phase, launcher, say="uavrl.reproduce")
             if code:
                 print(f"uavrl.reproduce: phase {phase.name} stopped (exit {code}); finished jobs are kept: run the same "

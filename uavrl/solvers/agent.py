@@ -45,6 +45,8 @@ from uavrl.resources import (
     check_time,
     checkpoint_bytes,
     mlp_parameters,
+    note_imports,
+    note_updates,
 )
 from uavrl.results import solver_result, summary_line, validate, write_figures
 from uavrl.runs import RunFolder
@@ -123,6 +125,9 @@ def prepare(cfg: DictConfig) -> Plan:
                  f"the networks (agent.hidden={list(agent.hidden)}, agent.batch_size={agent.batch_size})",
                  "use smaller agent.hidden layers or a smaller agent.batch_size")
     check_time(total * 1.1, res, limits, "training", "use a smaller train.total_frames or env.grid_n / a larger env.dt")
+    batches = total // t.frames_per_batch - max(0, -(-t.init_random_frames // t.frames_per_batch) - 1)
+    note_updates(max(0, batches) * t.updates_per_batch, d, tuple(agent.hidden), agent.batch_size)
+    note_imports("torchrl.collectors", "torchrl.objectives", "torchrl.data", "torchrl.envs")
     chunk = batch_that_fits(res, limits, base.backend, max(64, env.batch_size // env.num_workers))
     return Plan(int(cfg.seed), settings(CompileSettings, cfg.compile, "compile"), phys, problem, env, agent, logger, t,
                 search, total, chunk, base.figures, limits)
@@ -137,7 +142,7 @@ def outputs(plan: Plan) -> Outputs:
     logs = math.ceil(plan.total_frames / plan.train.frames_per_batch) * LOG_BYTES_PER_ITERATION
     return Outputs(ckpt + logs + (3 if plan.figures else 1) * FIGURE_BYTES + RUN_FILES_BYTES, plan.limits,
                    f"training ({frames} buffered frames in the checkpoint, its logs and figures)",
-                   "use a smaller agent.buffer_size, agent.hidden or train.total_frames")
+                   "use a smaller agent.buffer_size, agent.hidden or train.total_frames", 3 if plan.figures else 1)
 
 
 @dataclass

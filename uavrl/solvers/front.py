@@ -202,6 +202,7 @@ def front_plan(cfg: DictConfig, phys: Physics, seed: int, spec: CoverageSpec | N
         check_time,
         grid_fix,
         grid_hint,
+        note_imports,
         resolution_of,
     )
 
@@ -233,6 +234,8 @@ def front_plan(cfg: DictConfig, phys: Physics, seed: int, spec: CoverageSpec | N
                      "use a smaller pareto.pop_size / pareto.evaluations")
     check_time(total, res, limits, f"the {s.method} front ({total} designs at {at.grid_n}^2 points, dt {at.dt:g} s)",
                "use a smaller pareto.n / pareto.evaluations or a coarser resolution")
+    if s.method == "nsga2":
+        note_imports("pymoo.algorithms.moo.nsga2", "pymoo.optimize", "pymoo.indicators.hv")
     return FrontPlan(phys, s, seed, batch_that_fits(res, limits, backend, s.batch), total, limits, spec)
 
 

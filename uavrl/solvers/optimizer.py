@@ -22,7 +22,7 @@ from uavrl.objective import Budget, BudgetSpent, Objective
 from uavrl.optimizers import OPTIMIZERS, OptimizerConfig, make_optimizer
 from uavrl.physics import CoverageSpec
 from uavrl.problems import BestTracker, Problem
-from uavrl.resources import Limits, Outputs, batch_that_fits, check_time, solver_outputs
+from uavrl.resources import Limits, Outputs, batch_that_fits, check_time, note_imports, solver_outputs
 from uavrl.results import solver_result, summary_line, validate, write_figures
 from uavrl.runs import RunFolder
 from uavrl.settings import Settings, setting
@@ -74,6 +74,7 @@ def prepare(cfg: DictConfig) -> Plan:
     opt = settings(OPTIMIZERS[name].Config, cfg.optimizer, "optimizer")
     res = base.resolution
     check_time(keys.budget, res, base.limits, f"budget={keys.budget}", "use a smaller budget")
+    note_imports(*OPTIMIZERS[name].imports)
     return Plan(int(cfg.seed), keys, base.phys, base.problem, opt, base.spec,
                 batch_that_fits(res, base.limits, base.backend, 256), base.figures, base.limits)
 

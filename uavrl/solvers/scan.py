@@ -30,6 +30,7 @@ from uavrl.resources import (
     check_time,
     grid_fix,
     grid_hint,
+    note_imports,
     resolution_of,
     solver_outputs,
 )
@@ -104,6 +105,8 @@ def prepare(cfg: DictConfig) -> Plan:
 
     check_time(coarse + s.refine_evaluations(dim), res, limits, f"the scan ({s.n}^{dim} coarse designs)", fit_n)
     report = resolution_of(phys.curve, phys.coverage, phys.energy, phys.extremes())
+    if s.refine == "local":
+        note_imports("scipy.optimize")
     check_time(3 * s.validate + s.polish_evaluations(dim), report, limits,  # validation, polish, re-validation
                f"the validation and polish at the report resolution (scan.polish_top={s.polish_top})",
                "lower scan.polish_top, scan.polish_levels or scan.zoom_n, or coarsen coverage.grid_n / coverage.dt")

@@ -1,0 +1,410 @@
+"""Time estimates from this machine's measured rates, and the whole job's progress line.
+
+:mod:`uavrl.resources` refuses work on a *lower bound* (coverage pairs at an optimistic rate), so
+that a refusal is certain. A user planning a comparison, a reproduction or a plan wants the other
+number: about how long it will take here. This module gives it, from rates measured on this
+machine (once a week, a few seconds, cached beside the lower bound's calibration in
+``$XDG_CACHE_HOME/uavrl/calibration.json``):
+
+* **evaluations**: seconds per evaluation of the default spiral through
+  :func:`uavrl.physics.evaluate_designs` at three resolutions (:data:`PROBES`), interpolated in
+  log-log over the coverage pairs (points x UAVs x samples) of the resolution asked for, times the
+  measured cost ratio of shared channels (SINR) where the scenario reuses a channel;
+* **gradient updates**: seconds per TD3 update at the agent's sizes (measured per size, a few ms);
+* **figures**: seconds to draw and write one PNG (a maps and a paths figure of :mod:`uavrl.plots`);
+* **libraries** a job imports only when it runs (cma, optuna, pymoo, TorchRL's training parts,
+  pyplot): seconds to import each, measured in a child process (:func:`import_seconds`);
+* **jobs**: what a study pays per job beyond its evaluations, measured while it is validated
+  (each job composes and checks its config again when it runs), and for a phase run as its own
+  process the wall time of a child Python importing torch, Hydra and the physics.
+
+The estimate is printed before a comparison, reproduction, plan, sweep or large evaluation, beside
+the lower bound; :func:`job_starting` prints "job k of n" with the time left for the whole study.
+``$UAVRL_RATES`` (JSON of :class:`Rates`' fields) sets the rates instead of measuring them.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from typing import TYPE_CHECKING
+
+from uavrl.errors import ConfigError
+
+if TYPE_CHECKING:  # (no torch at import: refusals stay cheap)
+    from uavrl.resources import JobRecord, Resolution
+
+RATES_ENV = "UAVRL_RATES"
+"""Environment variable holding :class:`Rates` as JSON (tests, or a machine measured elsewhere)."""
+PROBES = ((9, 100.0), (41, 0.5), (101, 0.1))
+"""(grid_n, coverage dt in s) of the timed evaluations, over the 1000 s horizon of Table 1."""
+PROBE_BATCH = 4
+"""Designs per timed call (the solvers evaluate in batches; per-call costs are shared)."""
+PROXIMITY_SCORES_PER_S = 1.5e9
+"""(partition, UAV pair, sample) scores per second of the channel assignment by proximity, as measured
+on 2 cores (:data:`uavrl.resources.PARTITION_OPS_PER_S` is six times it, an optimistic bound)."""
+
+
+@dataclass(frozen=True)
+class Rates:
+    """This machine's measured rates (s)."""
+
+    pairs: tuple[float, ...]
+    """Coverage pairs (points x UAVs x samples) of each probe of :data:`PROBES`."""
+    seconds: tuple[float, ...]
+    """Seconds per evaluation at each probe (own channels)."""
+    shared_factor: float
+    """Cost of an evaluation with every UAV on one channel over its cost on own channels (at the middle probe)."""
+    figure_s: float
+    """Seconds to draw and write one PNG figure (the mean of a maps and a paths figure of :mod:`uavrl.plots`)."""
+    first_figures_s: float
+    """Extra seconds of a process's first figures (matplotlib's warm-up), paid once per process that draws."""
+    startup_s: float
+    """Seconds a phase run as its own process takes to start and end around its work: Python with torch,
+    Hydra and uavrl's physics imported (timed as a whole child process)."""
+
+    def evaluation_s(self, pairs: float, shared: bool = False) -> float:
+        """Seconds per evaluation of ``pairs`` coverage pairs: log-log interpolation between the probes,
+        the coarsest probe's time below it, proportional to the pairs beyond the finest."""
+        xs, ys = self.pairs, self.seconds
+        if pairs <= xs[0]:
+            t = ys[0]
+        elif pairs >= xs[-1]:
+            t = ys[-1] * pairs / xs[-1]
+        else:
+            i = next(i for i in range(1, len(xs)) if pairs <= xs[i])
+            w = math.log(pairs / xs[i - 1]) / math.log(xs[i] / xs[i - 1])
+            t = math.exp((1 - w) * math.log(ys[i - 1]) + w * math.log(ys[i]))
+        return t * (self.shared_factor if shared else 1.0)
+
+
+def _probe_pairs(grid_n: int, dt: float, uavs: int = 5, horizon: float = 1000.0) -> float:
+    from uavrl.resources import grid_points
+
+    return float(grid_points(grid_n)) * uavs * math.ceil(horizon / dt - 1e-9)
+
+
+def measure_rates() -> Rates:
+    """Time the probes (about a second): the default spiral, :data:`PROBE_BATCH` designs per call,
+    the faster of two calls after a warm-up."""
+    import dataclasses
+
+    import torch
+
+    from uavrl.physics import Scenario, evaluate_designs
+    from uavrl.physics.coverage import CoverageSpec
+    from uavrl.physics.curves import make_curve
+    from uavrl.physics.evaluator import EnergySpec
+
+    def per_eval(scenario: Scenario, grid_n: int, dt: float) -> float:
+        curve = make_curve("spiral", scenario)
+        params = torch.tensor([[0.77, 13.4163]], dtype=torch.float64).repeat(PROBE_BATCH, 1)
+        params[:, 0] += torch.linspace(-0.05, 0.05, PROBE_BATCH, dtype=torch.float64)
+        spec = CoverageSpec(grid_n=grid_n, dt=dt)
+        best = math.inf
+        for _ in range(2):
+            t0 = time.perf_counter()
+            evaluate_designs(curve, params, EnergySpec(), spec, "cpu")
+            best = min(best, time.perf_counter() - t0)
+        return best / PROBE_BATCH
+
+    own = Scenario()
+    per_eval(own, *PROBES[0])  # warm-up: first-call costs are not per evaluation
+    seconds = tuple(per_eval(own, n, dt) for n, dt in PROBES)
+    shared = dataclasses.replace(own, channels=(0,) * own.N)
+    factor = max(1.0, per_eval(shared, *PROBES[1]) / seconds[1])
+    return Rates(tuple(_probe_pairs(n, dt) for n, dt in PROBES), seconds, factor, *_figure_seconds(),
+                 _child_seconds(STARTUP_IMPORTS))
+
+
+def _child_seconds(code: str) -> float:
+    """Wall seconds of a fresh Python running ``code``, start to exit."""
+    import subprocess
+
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=300, check=True)
+    return time.perf_counter() - t0
+
+
+FIGURE_PROBE = """
+import json, math, sys, tempfile, time
+from pathlib import Path
+import numpy as np
+from uavrl.physics import Scenario
+from uavrl.physics.curves import make_curve
+from uavrl.plots import plot_maps, plot_paths
+curve = make_curve("spiral", Scenario())
+params = np.array([0.77, 13.4163, 1000.0])
+maps = np.where(np.hypot(*np.meshgrid(np.linspace(-1, 1, 41), np.linspace(-1, 1, 41))) <= 1, 1.0, np.nan)
+rounds = []
+with tempfile.TemporaryDirectory() as d:
+    for _ in range(3):
+        t0 = time.perf_counter()
+        plot_maps(Path(d) / "maps.png", curve, params, maps, 10 * maps)
+        plot_paths(Path(d) / "paths.png", curve, params)
+        rounds.append((time.perf_counter() - t0) / 2)
+print(json.dumps(rounds))
+"""
+"""Draws a maps and a paths figure of the default spiral three times in a fresh process: seconds per
+figure of each round (the first pays matplotlib's warm-up: fonts, layout caches)."""
+
+
+def _figure_seconds() -> tuple[float, float]:
+    """(seconds per figure once warm, extra seconds of a process's first round of figures)."""
+    import subprocess
+
+    out = subprocess.run([sys.executable, "-c", FIGURE_PROBE], capture_output=True, text=True, timeout=300,
+                         check=True)
+    rounds = json.loads(out.stdout.strip().splitlines()[-1])
+    steady = min(rounds[1:])
+    return steady, max(0.0, 2 * (rounds[0] - steady))
+
+
+RATES_MAX_AGE_S = 7 * 86400.0
+"""A cached measurement older than this (s) is measured again (a machine's load and software change)."""
+
+
+_RATES: Rates | None = None
+
+
+def rates() -> Rates:
+    """This machine's rates: ``$UAVRL_RATES``, else the cached measurement, else measured now and cached
+    (per machine, torch and uavrl version, as :func:`uavrl.resources.evaluation_overhead_s`)."""
+    global _RATES
+    if os.environ.get(RATES_ENV):
+        try:
+            given = _rates_of(json.loads(os.environ[RATES_ENV]))
+        except (ValueError, KeyError, TypeError) as e:
+            raise ConfigError(f"{RATES_ENV}: allowed JSON with pairs, seconds (lists of {len(PROBES)} numbers), "
+                              f"shared_factor, figure_s, first_figures_s and startup_s ({e})") from None
+        if len(given.pairs) != len(given.seconds) or len(given.pairs) < 2 or not all(
+                math.isfinite(v) and v > 0 for v in (*given.pairs, *given.seconds, given.shared_factor)) or \
+                not all(math.isfinite(v) and v >= 0 for v in (given.figure_s, given.first_figures_s, given.startup_s)):
+            raise ConfigError(f"{RATES_ENV}: allowed as many positive pairs as seconds (at least 2), "
+                              "shared_factor > 0, figure_s, first_figures_s and startup_s >= 0")
+        return given
+    if _RATES is not None:
+        return _RATES
+    from uavrl.resources import calibration_file, calibration_key, atomic_cache_write
+
+    path, key = calibration_file(), "rates|" + calibration_key()
+    try:
+        raw = json.loads(path.read_text())[key]
+        if 0 <= time.time() - float(raw["measured_at"]) <= RATES_MAX_AGE_S:
+            _RATES = _rates_of(raw)
+            return _RATES
+    except (OSError, ValueError, KeyError, TypeError):
+        pass
+    _RATES = measure_rates()
+    atomic_cache_write(path, key, {**asdict(_RATES), "measured_at": time.time()})
+    return _RATES
+
+
+def _rates_of(raw: dict) -> Rates:
+    return Rates(tuple(map(float, raw["pairs"])), tuple(map(float, raw["seconds"])), float(raw["shared_factor"]),
+                 float(raw["figure_s"]), float(raw["first_figures_s"]), float(raw["startup_s"]))
+
+
+_UPDATES: dict[tuple[int, tuple[int, ...], int], float] = {}
+
+
+def update_seconds(dim: int, hidden: tuple[int, ...], batch: int) -> float:
+    """Seconds per TD3 gradient update (two critics, one actor, Adam) with ``dim`` parameters,
+    ``hidden`` layers and ``batch`` transitions, on one torch thread (``train.torch_threads``'s default):
+    measured once per size in this process (a few ms)."""
+    key = (dim, tuple(hidden), batch)
+    if key in _UPDATES:
+        return _UPDATES[key]
+    import torch
+
+    def mlp(i: int, o: int) -> torch.nn.Sequential:
+        sizes, layers = [i, *hidden, o], []
+        for a, b in zip(sizes[:-1], sizes[1:]):
+            layers += [torch.nn.Linear(a, b), torch.nn.ReLU()]
+        return torch.nn.Sequential(*layers[:-1])
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        actor, critics = mlp(dim, dim), [mlp(2 * dim, 1), mlp(2 * dim, 1)]
+        opt = torch.optim.Adam([p for m in (actor, *critics) for p in m.parameters()])
+        obs = torch.randn(batch, dim)
+        best = math.inf
+        for rep in range(6):
+            t0 = time.perf_counter()
+            act = actor(obs)
+            q = sum(c(torch.cat([obs, act.detach()], -1)).square().mean() for c in critics)
+            pi = -critics[0](torch.cat([obs, act], -1)).mean()
+            opt.zero_grad()
+            (q + pi).backward()
+            opt.step()
+            if rep:
+                best = min(best, time.perf_counter() - t0)
+    finally:
+        torch.set_num_threads(threads)
+    _UPDATES[key] = best
+    return best
+
+
+def work_seconds(work: list[tuple[float, Resolution]],
+                 updates: list[tuple[float, tuple[int, tuple[int, ...], int]]]) -> float:
+    """Expected seconds of ``work`` ((evaluations, resolution) pairs) and ``updates`` ((gradient
+    updates, size) pairs) at this machine's measured rates."""
+    r = rates()
+    evals = sum(n * (r.evaluation_s(res.pair_tests(), res.shared) + res.partition_scores / PROXIMITY_SCORES_PER_S)
+                for n, res in work)
+    return evals + sum(n * update_seconds(*size) for n, size in updates)
+
+
+def job_seconds(job: JobRecord) -> float:
+    """Expected seconds of one validated sweep job: its work and figures at this machine's rates plus
+    what its validation cost (each job composes and checks its config again when it runs)."""
+    return work_seconds(job.work, job.updates) + job.figures * rates().figure_s + job.fixed_s
+
+
+STARTUP_IMPORTS = "import torch, hydra, uavrl.app, uavrl.physics"
+"""What every phase run as its own process imports before its work (:attr:`Rates.startup_s`)."""
+
+_IMPORTS: dict[str, float] = {}
+
+
+def import_seconds(modules: set[str]) -> dict[str, float]:
+    """Seconds to import each of ``modules`` in a process that has done :data:`STARTUP_IMPORTS`
+    (each after the ones before it, in sorted order), measured in one child process for those not yet
+    measured here or cached (``$UAVRL_RATES`` with an ``imports`` mapping sets them; a module it
+    does not name costs 0 there)."""
+    if os.environ.get(RATES_ENV):
+        given = json.loads(os.environ[RATES_ENV]).get("imports", {})
+        return {m: float(given.get(m, 0.0)) for m in modules}
+    from uavrl.resources import atomic_cache_write, calibration_file, calibration_key
+
+    path, key = calibration_file(), "imports|" + calibration_key()
+    if not _IMPORTS:
+        try:
+            raw = json.loads(path.read_text())[key]
+            if 0 <= time.time() - float(raw.pop("measured_at")) <= RATES_MAX_AGE_S:
+                _IMPORTS.update({str(m): float(v) for m, v in raw.items()})
+        except (OSError, ValueError, KeyError, TypeError, AttributeError):
+            pass
+    todo = sorted(m for m in modules if m not in _IMPORTS)
+    if todo:
+        import subprocess
+
+        code = (f"{STARTUP_IMPORTS}\nimport importlib, json, time\nout = {{}}\nfor m in {todo!r}:\n"
+                "    t = time.perf_counter(); importlib.import_module(m); out[m] = time.perf_counter() - t\n"
+                "print(json.dumps(out))")
+        try:
+            done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=True)
+            _IMPORTS.update({m: float(v) for m, v in json.loads(done.stdout.strip().splitlines()[-1]).items()})
+        except (OSError, subprocess.SubprocessError, ValueError, IndexError):
+            _IMPORTS.update({m: 0.0 for m in todo})  # (a library that fails to import fails its job anyway)
+        atomic_cache_write(path, key, {**_IMPORTS, "measured_at": time.time()})
+    return {m: _IMPORTS[m] for m in modules}
+
+
+def imports_seconds(jobs: list[JobRecord], fresh: bool = False, seen: set[str] | None = None) -> float:
+    """Seconds to import the libraries ``jobs`` need when they run: in a fresh process (``fresh``),
+    all of them; else those this process has not imported and ``seen`` (updated) does not hold."""
+    modules = set().union(*(job.imports for job in jobs)) if jobs else set()
+    if not fresh:
+        modules = {m for m in modules if m not in sys.modules and m not in (seen or set())}
+        if seen is not None:
+            seen.update(modules)
+    warm_up = rates().first_figures_s if "matplotlib.pyplot" in modules else 0.0  # (its first figures)
+    return sum(import_seconds(modules).values()) + warm_up if modules else 0.0
+
+
+def duration_words(seconds: float) -> str:
+    from uavrl.resources import duration
+
+    return duration(seconds)
+
+
+PROGRESS_ENV = "UAVRL_PROGRESS"
+"""Environment variable through which a study tells its sweep jobs (in this process or a child) the
+whole study's progress: JSON with ``prog``, ``expected`` (s per job), ``started`` (wall clock, s)
+and ``done`` (jobs before the current phase)."""
+
+_COUNTED: dict[str, int] = {}
+"""Jobs started under each value of :data:`PROGRESS_ENV` in this process."""
+
+
+def set_progress(prog: str, expected: tuple[float, ...], started: float, done: int, lines: bool = True) -> None:
+    """Announce the study's progress to the jobs of its next phase (``done`` jobs before it);
+    ``lines=False``: the study shows its own bar, its jobs print no progress lines."""
+    os.environ[PROGRESS_ENV] = json.dumps({"prog": prog, "expected": list(expected), "started": started,
+                                           "done": done, "lines": lines})
+
+
+def clear_progress() -> None:
+    os.environ.pop(PROGRESS_ENV, None)
+
+
+def progress_line(prog: str, expected: list[float], elapsed: float, k: int) -> str:
+    """"job k + 1 of n" with the time left for the whole study: the expected seconds of the jobs left,
+    scaled by how the finished ones ran against their expectation (``elapsed`` s so far)."""
+    before = sum(expected[:k])
+    pace = elapsed / before if k and before > 0 else 1.0
+    left = pace * sum(expected[k:])
+    return (f"{prog}: job {k + 1} of {len(expected)}, {duration_words(elapsed)} elapsed, "
+            f"about {duration_words(left)} left")
+
+
+def job_starting() -> None:
+    """Print the study's progress line as a sweep job starts (nothing outside a study)."""
+    raw = os.environ.get(PROGRESS_ENV)
+    if not raw:
+        return
+    try:
+        p = json.loads(raw)
+        expected, k = [float(x) for x in p["expected"]], int(p["done"]) + _COUNTED.get(raw, 0)
+        prog, started, lines = str(p["prog"]), float(p["started"]), bool(p.get("lines", True))
+    except (ValueError, KeyError, TypeError):
+        return  # (a value of another version: no line rather than a wrong one)
+    _COUNTED[raw] = _COUNTED.get(raw, 0) + 1
+    if lines and k < len(expected):
+        print(progress_line(prog, expected, max(0.0, time.time() - started), k), file=sys.stderr, flush=True)
+
+
+def process_age_s() -> float:
+    """Wall seconds since this process started (0 where the system does not say)."""
+    try:
+        with open("/proc/self/stat") as f:
+            start_ticks = float(f.read().rsplit(")", 1)[1].split()[19])
+        with open("/proc/uptime") as f:
+            uptime = float(f.read().split()[0])
+        return max(0.0, uptime - start_ticks / os.sysconf("SC_CLK_TCK"))
+    except (OSError, ValueError, IndexError, AttributeError):
+        return 0.0
+
+
+def expected_words(seconds: float) -> str:
+    """``about 2.1 min more (2.6 min in all)``: the time left and, with what this process has spent
+    so far (start-up and validation), the whole command's."""
+    return f"about {duration_words(seconds)} more ({duration_words(seconds + process_age_s())} in all)"
+
+
+def announce(prog: str, jobs: int, expected: tuple[float, ...], least_s: float) -> None:
+    """The line before a study runs: its jobs, the expected time here and the lower bound."""
+    print(f"{prog}: {jobs} job(s) valid; expected to take {expected_words(sum(expected))} on this machine "
+          f"(from its measured rates; at least {duration_words(least_s)} of computing)", file=sys.stderr, flush=True)
+
+
+LONG_S = 30.0
+"""An evaluation of a designs file expected to take longer than this (s) says so before it starts."""
+
+
+def say_if_long(prog: str, evaluations: int, res: Resolution) -> None:
+    """Print the expected time of ``evaluations`` at ``res`` when over :data:`LONG_S` (the lower bound
+    beside it)."""
+    least = evaluations * res.least_seconds()
+    if evaluations < 100 and least <= LONG_S:  # (certainly short: the rates need not be measured)
+        return
+    seconds = work_seconds([(evaluations, res)], [])
+    if seconds > LONG_S:
+        print(f"{prog}: {evaluations:,} design(s): expected to take about {duration_words(seconds)} on this machine "
+              f"(from its measured rates; at least {duration_words(least)})", file=sys.stderr, flush=True)
