@@ -263,3 +263,30 @@ def test_a_best_known_case_has_no_ground_truth_job(monkeypatch):
     assert [p.name for p in only] == ["jobs"]
     monkeypatch.undo()
     assert compare.truth_kind("P3a_schedule", []) == "best_known" and compare.truth_kind("P3a", []) == "scan"
+
+
+# ---- spreads that suit few seeds ----------------------------------------------------------------
+def test_few_seeds_give_min_median_max_and_many_an_iqm_with_a_bootstrap_interval():
+    """< 5 seeds: min / median / max (a 95 % t-interval of 2 seeds spans thousands of seconds for a
+    value in [0, 1000]); >= 5: the interquartile mean (the middle half of the sorted values) with a
+    percentile-bootstrap interval inside the values' range."""
+    from uavrl.compare import FEW_SEEDS, spread, spread_text
+
+    assert spread([30.0, 48.0, 35.0]) == {"min": 30.0, "median": 35.0, "max": 48.0}
+    assert spread_text(spread([30.0, 48.0, 35.0])) == "30 / 35 / 48"
+    assert spread_text(spread([7.0, 7.0])) == "7"
+    values = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 100.0]
+    assert FEW_SEEDS <= len(values)
+    s = spread(values)
+    assert s["iqm"] == pytest.approx(statistics.fmean([3.0, 4.0, 5.0, 6.0]), rel=1e-12)  # not the mean, 16
+    assert values[0] <= s["iqm_lo"] < s["iqm"] < s["iqm_hi"] <= values[-1]
+    assert s == spread(values)  # a fixed generator: the same report twice
+    assert spread_text(s).startswith("IQM 4.5 [")
+
+
+def test_an_infeasible_case_headline_shows_the_seeds_spread_of_least_tmax():
+    truth = _result("min_power_outage_cap", 500.0, feasible=False, tmax=34.0)
+    runs = [_result("min_power_outage_cap", 500.0, seed=i, feasible=False, tmax=t) for i, t in enumerate((44.5, 34.0))]
+    got = summarise(truth, runs, within=0.01)
+    case = {"truth": {"feasible": False, "problem": truth["problem"]}}
+    assert headline_cell(case, got) == "least T_max 34 / 39.25 / 44.5 s (0/2 feasible)"

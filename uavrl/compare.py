@@ -391,6 +391,43 @@ def _mean_ci(values: list[float]) -> tuple[float, float]:
     return mean, float(t.ppf(0.975, n - 1)) * sd / math.sqrt(n)
 
 
+FEW_SEEDS = 5
+"""Below this many seeds a spread is shown as min / median / max; from it on as the interquartile
+mean with a 95 % percentile-bootstrap interval (Agarwal et al., "Deep reinforcement learning at the
+edge of the statistical precipice", NeurIPS 2021: the statistics of rliable)."""
+BOOTSTRAP = 2000
+"""Resamples of the seeds for the interquartile mean's interval (a fixed generator: the report is reproducible)."""
+
+
+def spread(values: list[float]) -> dict[str, float]:
+    """Statistics that suit the number of seeds: ``min``, ``median``, ``max`` with fewer than
+    :data:`FEW_SEEDS` values; with more, also ``iqm`` (the mean of the middle half, 25 % trimmed
+    each side) and its 95 % percentile-bootstrap interval ``iqm_lo`` .. ``iqm_hi``."""
+    import numpy as np
+
+    x = np.sort(np.asarray(values, dtype=np.float64))
+    out = {"min": float(x[0]), "median": float(np.median(x)), "max": float(x[-1])}
+    if len(x) >= FEW_SEEDS:
+        from scipy.stats import trim_mean
+
+        rng = np.random.default_rng(0)
+        boot = trim_mean(rng.choice(x, size=(BOOTSTRAP, len(x)), replace=True), 0.25, axis=1)
+        out.update(iqm=float(trim_mean(x, 0.25)), iqm_lo=float(np.percentile(boot, 2.5)),
+                   iqm_hi=float(np.percentile(boot, 97.5)))
+    return out
+
+
+def spread_text(s: dict[str, float] | None, digits: int = 4) -> str:
+    """A :func:`spread` in words: ``101.2 / 101.5 / 103`` (min / median / max) or ``IQM 101.4 [101.2, 101.9]``."""
+    if not s:
+        return "-"
+    if "iqm" in s:
+        return f"IQM {_fmt(s['iqm'], digits)} [{_fmt(s['iqm_lo'], digits)}, {_fmt(s['iqm_hi'], digits)}]"
+    if s["min"] == s["max"]:
+        return _fmt(s["min"], digits)
+    return f"{_fmt(s['min'], digits)} / {_fmt(s['median'], digits)} / {_fmt(s['max'], digits)}"
+
+
 def _reach(result: dict[str, Any], target: float) -> tuple[float | None, float | None]:
     """Evaluations and seconds until the best-so-far (search resolution, feasible) reaches ``target``
     (None, None if it never does)."""
@@ -445,16 +482,19 @@ def summarise(truth: dict[str, Any], runs: list[dict[str, Any]], within: float) 
     feasible_objs = [s["objective"] for s in seeds if s["feasible"]] if gt_feasible else []
     if gt_feasible and feasible_objs:
         agg["objective_mean"], agg["objective_ci95"] = _mean_ci(feasible_objs)
+        agg["objective_spread"] = spread(feasible_objs)
         gaps = [s["gap"] for s in seeds if s["feasible"]]
         agg["gap_mean"], agg["gap_ci95"] = _mean_ci(gaps)
         agg["reached"] = sum(s["evals_to_target"] is not None for s in seeds)
         agg["evals_to_target_median"] = _median([s["evals_to_target"] for s in seeds])
         agg["seconds_to_target_median"] = _median([s["seconds_to_target"] for s in seeds])
     agg["tmax_worst_s_mean"], agg["tmax_worst_s_ci95"] = _mean_ci([s["tmax_worst_s"] for s in seeds])
+    agg["tmax_worst_s_spread"] = spread([s["tmax_worst_s"] for s in seeds])
     if seeds and "greedy_objective" in seeds[0]:
         greedy = [s["greedy_objective"] for s in seeds if s["greedy_feasible"]]
         if greedy:
             agg["greedy_mean"], agg["greedy_ci95"] = _mean_ci(greedy)
+            agg["greedy_spread"] = spread(greedy)
         agg["greedy_feasible"] = sum(s["greedy_feasible"] for s in seeds)
     agg["wall_time_s_mean"] = sum(s["wall_time_s"] for s in seeds) / len(seeds)
     agg["evaluations_mean"] = sum(s["evaluations"] for s in seeds) / len(seeds)
@@ -553,12 +593,14 @@ def _fmt(x: float | None, digits: int = 4) -> str:
     return f"{x:.{digits}g}"
 
 
+SPREAD_HEAD = f"min / median / max over seeds, or with ≥ {FEW_SEEDS} seeds IQM [95 % bootstrap CI]"
+
+
 def headline_cell(case: dict[str, Any], s: dict[str, Any]) -> str:
     """One cell of the headline table: the gap to the ground truth (mean over seeds) and feasibility."""
     t = case["truth"]
     if not t["feasible"]:
-        return (f"least T_max {_fmt(s['tmax_worst_s_mean'])} ± {_fmt(s['tmax_worst_s_ci95'], 2)} s "
-                f"({s['feasible']}/{s['n']} feasible)")
+        return f"least T_max {spread_text(s['tmax_worst_s_spread'])} s ({s['feasible']}/{s['n']} feasible)"
     if "gap_mean" not in s:
         return f"0/{s['n']} feasible"
     gap = problem_class(t["problem"]).format_gap(s["gap_mean"])
@@ -589,13 +631,13 @@ def markdown(report: dict[str, Any]) -> tuple[str, str]:
         t = case["truth"]
         unit = t["unit"]
         lines += [f"## {name}: {t['problem']['name']} on {t['curve']}", "", truth_line(name, t), "",
-                  f"| solver | seeds | best ({unit}, mean ± 95 % CI) | gap | greedy final ({unit}) | feasible | reached | "
+                  f"| solver | seeds | best ({unit}; {SPREAD_HEAD}) | gap | greedy final ({unit}) | feasible | reached | "
                   "evaluations to target (median) | seconds to target (median) | wall s per run |",
                   "|---|---|---|---|---|---|---|---|---|---|"]
         for s, v in case["solvers"].items():
-            best = f"{_fmt(v.get('objective_mean'), 6)} ± {_fmt(v.get('objective_ci95'), 2)}" if "objective_mean" in v else "-"
+            best = spread_text(v.get("objective_spread"), 6)
             gap = headline_cell(case, v)
-            greedy = f"{_fmt(v.get('greedy_mean'), 6)} ± {_fmt(v.get('greedy_ci95'), 2)}" if "greedy_mean" in v else "-"
+            greedy = spread_text(v.get("greedy_spread"), 6)
             reached = f"{v['reached']}/{v['n']}" if "reached" in v else "-"
             lines.append(f"| {s} | {v['n']} | {best} | {gap} | {greedy} | {v['feasible']}/{v['n']} | {reached} | "
                          f"{_fmt(v.get('evals_to_target_median'))} | {_fmt(v.get('seconds_to_target_median'), 3)} | "
