@@ -290,3 +290,14 @@ def test_an_infeasible_case_headline_shows_the_seeds_spread_of_least_tmax():
     got = summarise(truth, runs, within=0.01)
     case = {"truth": {"feasible": False, "problem": truth["problem"]}}
     assert headline_cell(case, got) == "least T_max 34 / 39.25 / 44.5 s (0/2 feasible)"
+
+
+@pytest.mark.parametrize("solver,kind", [("td3_nolearn", "agent"), ("cmaes_bipop", "optimizer")])
+def test_a_compared_job_reports_the_solver_by_its_compared_name(solver, kind):
+    """result.json's ``solver`` (and the job's summary line) is the name compared, not the agent's or
+    optimiser's (``td3_nolearn`` is TD3 without gradient steps, not "td3")."""
+    from uavrl.compare import job_prepare
+    from uavrl.config import compose
+
+    got, plan = job_prepare(compose("compare", ["case=P1", f"solver={solver}", "compare=quick"]))
+    assert got == kind and plan.name == solver

@@ -18,6 +18,7 @@ machines copied in, say). Launchers: ``hydra/launcher=joblib`` (local processes)
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import shlex
 import sys
@@ -119,7 +120,10 @@ class CompareConfig(TrainConfig, OptimizeConfig):
 def job_prepare(cfg: DictConfig) -> tuple[str, Any]:
     settings(CompareSettings, cfg.compare, "compare")
     root = settings(CompareConfig, cfg, "")
-    return root.solver.kind, KINDS[root.solver.kind].prepare(cfg)
+    plan = KINDS[root.solver.kind].prepare(cfg)
+    if root.solver.kind in ("agent", "optimizer"):  # (the scan names its refinement: scan_zoom)
+        plan = dataclasses.replace(plan, name=root.solver.name)
+    return root.solver.kind, plan
 
 
 def job_outputs(prepared: tuple[str, Any]) -> Any:

@@ -90,6 +90,9 @@ class Plan:
     chunk: int
     figures: bool = True
     limits: Limits | None = None
+    name: str = ""
+    """The solver's name in results and summaries (a comparison's ``solver.name``, e.g. ``td3_nolearn``);
+    empty: the agent's."""
 
 
 def prepare(cfg: DictConfig) -> Plan:
@@ -333,7 +336,7 @@ def finish(plan: Plan, folder: RunFolder, tracker: BestTracker, greedy: list[flo
     p = plan
     val = validate(p.phys, p.problem, tracker.candidates())
     greedy_val = validate(p.phys, p.problem, [Candidate(greedy, {}, 0)])
-    result = solver_result("agent", p.agent.name, p.phys, p.problem, tracker, val, p.search, p.seed,
+    result = solver_result("agent", p.name or p.agent.name, p.phys, p.problem, tracker, val, p.search, p.seed,
                            greedy_final=greedy_val.record(0, p.problem), frames=frames,
                            gradient_updates=updater.count, group_steps=dict(updater.steps))
     folder.write_json("result.json", result)

@@ -65,6 +65,9 @@ class Plan:
     chunk: int
     figures: bool = True
     limits: Limits | None = None
+    name: str = ""
+    """The solver's name in results and summaries (a comparison's ``solver.name``, e.g. ``cmaes_bipop``);
+    empty: the optimiser's."""
 
 
 def prepare(cfg: DictConfig) -> Plan:
@@ -127,7 +130,7 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
             pass
     tracker.close_trace()
     val = validate(p.phys, p.problem, tracker.candidates())
-    result = solver_result("optimizer", p.optimizer.name, p.phys, p.problem, tracker, val, p.search, p.seed,
+    result = solver_result("optimizer", p.name or p.optimizer.name, p.phys, p.problem, tracker, val, p.search, p.seed,
                            budget=p.keys.budget, library=OPTIMIZERS[p.optimizer.name].library)
     folder.write_json("result.json", result)
     if p.figures:
