@@ -385,3 +385,31 @@ def test_a_folder_where_none_can_be_made_is_refused_up_front(tmp_path):
         check_writable_folder("/proc/x/y", "plan.dir")
     check_writable_folder(tmp_path / "new" / "run", "plan.dir")  # a writable ancestor passes
     assert sorted(p.name for p in tmp_path.iterdir()) == []  # and nothing is left there
+
+
+def test_a_run_folder_keeps_hydras_overrides_a_log_and_the_source_commit(tmp_path):
+    """.hydra/overrides.yaml lists the overrides (YAML that reads back to them), run.log the lines
+    printed (a bar's last state, no escape codes), run.json the git commit of this checkout."""
+    import subprocess
+
+    import yaml
+
+    from uavrl.runs import LOG_FILE, OVERRIDES_FILE, logged_stderr, source_revision
+
+    out = tmp_path / "run"
+    p = uavrl("evaluate", "coverage.grid_n=11", "coverage.dt=10", "curve.k=0.7", f"hydra.run.dir={out}", cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-2000:]
+    # the task's overrides, as Hydra's own overrides.yaml (hydra.* settings are not the experiment's)
+    assert yaml.safe_load((out / OVERRIDES_FILE).read_text()) == ["coverage.grid_n=11", "coverage.dt=10",
+                                                                   "curve.k=0.7"]
+    log = (out / LOG_FILE).read_text().splitlines()
+    assert log[0] == f"run folder: {out}" and any(line.startswith("1 design(s) in ") for line in log)
+    info = json.loads((out / "run.json").read_text())
+    here = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=Path(__file__).parent)
+    if here.returncode == 0:  # (a checkout: the commit this test runs)
+        assert info["source"]["commit"] == here.stdout.strip() == source_revision()["commit"]
+    # a bar redrawn in place and escape codes: the log keeps the bar's last state only
+    import sys
+    with logged_stderr(tmp_path / "bar.log"):
+        sys.stderr.write("bar  10%\rbar  50%\rbar 100%\n\x1b[Aline two\n")
+    assert (tmp_path / "bar.log").read_text() == "bar 100%\nline two\n"

@@ -41,7 +41,7 @@ from uavrl.config import SweepComposer, compose, config_dir, expand_globs, is_sw
 from uavrl.errors import ConfigError
 from uavrl.estimates import clear_progress, expected_words, job_starting, set_progress
 from uavrl.launchers import check_launcher
-from uavrl.runs import CONFIG_FILE, RUN_FILE, RunFolder, ensure_folder
+from uavrl.runs import CONFIG_FILE, LOG_FILE, RUN_FILE, RunFolder, ensure_folder, logged_stderr, source_revision
 from uavrl.schema import entry_groups
 
 HYDRA_FLAGS = ("--cfg", "-c", "--info", "-i", "--hydra-help", "--shell-completion", "-sc", "--package", "-p",
@@ -368,7 +368,8 @@ def _run_job(entry: Entry, cfg: DictConfig, run_dir: Path, overrides: list[str],
     if fresh:
         OmegaConf.set_struct(cfg, False)
         info = {"entry": entry.name, "overrides": overrides, "fingerprint": fingerprint(cfg, entry.may_change),
-                "argv": sys.argv[1:], "pid": os.getpid(), "inputs": input_digests(entry, cfg)}
+                "argv": sys.argv[1:], "pid": os.getpid(), "inputs": input_digests(entry, cfg),
+                "source": source_revision()}
         folder = RunFolder.create(run_dir, key=key, config_yaml=new_yaml, info=info, unique=unique)
     try:  # from here on the folder exists: whatever happens, it stays a resumable run
         if fresh:
@@ -378,8 +379,9 @@ def _run_job(entry: Entry, cfg: DictConfig, run_dir: Path, overrides: list[str],
             folder.write_text(CONFIG_FILE, new_yaml)
         folder.update_info(status="running", pid=os.getpid())
         interrupt.pause_point("created")
-        print(f"run folder: {folder.path}", file=sys.stderr)
-        code = entry.run(prepared, folder, resumed)
+        with logged_stderr(folder.path / LOG_FILE):
+            print(f"run folder: {folder.path}", file=sys.stderr)
+            code = entry.run(prepared, folder, resumed)
     except interrupt.Interrupted as e:
         folder.update_info(status="interrupted")
         if entry.continues_alone:

@@ -26,6 +26,7 @@ import errno
 import json
 import math
 import os
+import re
 import shutil
 import socket
 import tempfile
@@ -38,6 +39,15 @@ from uavrl.errors import ConfigError
 
 RUN_FILE = "run.json"
 CONFIG_FILE = "config.yaml"
+OVERRIDES_FILE = ".hydra/overrides.yaml"
+"""The run's command-line overrides as Hydra writes them (a YAML list), for tools that read Hydra's run folders."""
+LOG_FILE = "run.log"
+"""What the run printed on stderr (complete lines; a progress bar's last state, no escape codes)."""
+
+
+def overrides_yaml(overrides: list[str]) -> str:
+    """``overrides`` as a YAML list (each item a quoted string: any override text stays one item)."""
+    return "".join(f"- {json.dumps(o)}\n" for o in overrides) or "[]\n"
 LOCK_FILE = ".lock"
 _TMP_SUFFIX = ".tmp"
 
@@ -231,6 +241,8 @@ class RunFolder:
         try:
             tmp.mkdir()
             atomic_write(tmp / CONFIG_FILE, config_yaml)
+            (tmp / OVERRIDES_FILE).parent.mkdir()
+            atomic_write(tmp / OVERRIDES_FILE, overrides_yaml([str(o) for o in info.get("overrides", [])]))
             atomic_write(tmp / RUN_FILE, strict_json({**info, "status": "created", "created": time.time()}))
             for attempt in range(1, 1000):
                 target = path if attempt == 1 else path.with_name(f"{path.name}_{attempt}")
@@ -368,3 +380,93 @@ class RunFolder:
         """Cut a stream back to its first ``n`` complete lines (before appending again on resume)."""
         lines = self.read_lines(rel)[:n]
         self.write_text(rel, "".join(ln + "\n" for ln in lines))
+
+
+_SOURCE: list[dict[str, Any] | None] = []
+
+
+def source_revision() -> dict[str, Any] | None:
+    """The git commit of the uavrl source this process runs (``{"commit": sha, "dirty": bool}``,
+    dirty: tracked files changed), or None outside a git checkout or without git. Read once."""
+    if _SOURCE:
+        return _SOURCE[0]
+    import subprocess
+
+    here = Path(__file__).resolve().parent
+    try:
+        sha = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True, text=True,
+                             timeout=10, check=True).stdout.strip()
+        status = subprocess.run(["git", "-C", str(here), "status", "--porcelain", "--untracked-files=no"],
+                                capture_output=True, text=True, timeout=30, check=True).stdout
+        found: dict[str, Any] | None = {"commit": sha, "dirty": bool(status.strip())} if sha else None
+    except (OSError, subprocess.SubprocessError):
+        found = None
+    _SOURCE.append(found)
+    return found
+
+
+_ESCAPES = re.compile(r"\x1b\[[0-9;?]*[A-Za-z]")
+"""Terminal escape codes (cursor moves of nested progress bars, colours)."""
+
+
+class _LoggedStream:
+    """A text stream that writes through to ``shown`` and keeps each complete line in ``log``: a
+    carriage return (a progress bar redrawn in place) keeps only what follows it, terminal escape
+    codes are dropped."""
+
+    def __init__(self, shown: Any, log: Any) -> None:
+        self.shown, self.log, self.pending = shown, log, ""
+
+    def write(self, text: str) -> int:
+        n = self.shown.write(text)
+        *lines, self.pending = (self.pending + _ESCAPES.sub("", text)).split("\n")
+        for line in lines:
+            line = line.rsplit("\r", 1)[-1]
+            if line.strip():
+                self.log.write(line + "\n")
+        if lines:
+            self.log.flush()
+        return n
+
+    def flush(self) -> None:
+        self.shown.flush()
+
+    def close_log(self) -> None:
+        last = self.pending.rsplit("\r", 1)[-1]
+        if last.strip():
+            self.log.write(last + "\n")
+        self.log.close()
+
+    def __getattr__(self, name: str) -> Any:  # isatty, fileno, encoding: those of the shown stream
+        return getattr(self.shown, name)
+
+
+class logged_stderr:  # noqa: N801 (used as a context manager, like contextlib's)
+    """Within the block, everything written to ``sys.stderr`` also goes, line by line, to the file
+    ``path`` (appended: a resumed run adds to its log); a log that cannot be opened is skipped."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = Path(path)
+        self.stream: _LoggedStream | None = None
+        self.saved: Any = None
+
+    def __enter__(self) -> logged_stderr:
+        import sys
+
+        try:  # (never through a link planted at the log's name)
+            fd = os.open(self.path, os.O_WRONLY | os.O_CREAT | os.O_APPEND | os.O_NOFOLLOW, 0o644)
+            log = os.fdopen(fd, "a", encoding="utf-8")
+        except OSError:
+            return self
+        self.saved = sys.stderr
+        self.stream = _LoggedStream(sys.stderr, log)
+        sys.stderr = self.stream
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        import sys
+
+        if self.stream is not None:
+            if sys.stderr is self.stream:
+                sys.stderr = self.saved
+            self.stream.close_log()
