@@ -503,3 +503,28 @@ def test_a_comparison_folder_keeps_the_settings_its_jobs_ran_with(tmp_path):
     (out / RECORD).write_text("{")
     with pytest.raises(ConfigError, match="unreadable"):
         check_record(out, c, [], assemble_only=True)
+
+
+def _summary_result(feasible: bool, **kw) -> dict:
+    """A result.json with the fields summary_line reads."""
+    return {"problem": {"name": "P4", "kind": "min_power_outage_cap", "objective_unit": "W", "t_th_s": 1.0},
+            "objective_unit": "W", "curve": "spiral", "solver": "td3", "seed": 3, "feasible": feasible,
+            "design": {"k": 0.525, "zeta": 59.5}, "candidates": [{}, {}],
+            "best": {"objective": 1389.59, "avg_power_w": 1389.59, "tmax_worst_s": 33.2, "feasible": feasible},
+            "least_tmax": {"tmax_worst_s": 34.0}, "on_box_edge": {}, "flight": None, **kw}
+
+
+def test_a_runs_last_line_names_the_result_the_seed_and_the_folder():
+    line = summary_line(_summary_result(True), "runs/train/x")
+    assert line.startswith("P4 on spiral (td3, seed 3): best 1389.59 W at k=0.525, zeta=59.5 (report resolution: "
+                           "1389.59 W, worst T_max 33.2 s, feasible)")
+    assert line.endswith(" -> runs/train/x")
+
+
+def test_an_unmet_cap_says_what_the_search_reached_and_what_to_try():
+    """The design card's P4 on the spiral (T_th = 1 s): the line names the closest design's worst
+    T_max as the cap to try (rounded up: 33.2 -> 34, a cap that design meets) and the other families."""
+    line = summary_line(_summary_result(False))
+    assert "INFEASIBLE" in line
+    assert "problem.t_th=1 s is below what this search reached on spiral: try problem.t_th=34 (the closest " \
+           "design's worst T_max), or curve=fourier or curve=oval" in line

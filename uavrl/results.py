@@ -155,13 +155,17 @@ def design_text(values: dict[str, float], fmt: str, where: str) -> str:
     return f"a design of {len(values)} parameters ({tau}all in {where})"
 
 
-def summary_line(result: dict[str, Any]) -> str:
-    """One human line: the best design, its objective, feasibility and any box edge."""
+def summary_line(result: dict[str, Any], folder: Any = None) -> str:
+    """One human line, a run's last: the problem, family, solver and seed; the best design with its
+    objective, average power (W), worst T_max (s) and feasibility at the report resolution (or why
+    none is feasible, and what to try), any box edge; the run folder."""
     best, unit = result["best"], result["objective_unit"]
     design = design_text(result["design"], ".6g", "result.json")
-    text = f"{result['problem']['name']} on {result['curve']} ({result['solver']}): "
+    seed = "" if result.get("seed") is None else f", seed {result['seed']}"
+    text = f"{result['problem']['name']} on {result['curve']} ({result['solver']}{seed}): "
     if result["feasible"]:
-        text += f"best {best['objective']:.6g} {unit} at {design} (report resolution)"
+        text += (f"best {best['objective']:.6g} {unit} at {design} (report resolution: {best['avg_power_w']:.6g} W, "
+                 f"worst T_max {best['tmax_worst_s']:.4g} s, feasible)")
     elif _outside_enforced_limits(result):
         f = result["flight"]
         speed = "unbounded" if f["speed_max_mps"] is None else f"{f['speed_max_mps']:.4g} m/s"
@@ -176,6 +180,7 @@ def summary_line(result: dict[str, Any]) -> str:
         text += (f"INFEASIBLE at the report resolution: none of the {len(result['candidates'])} validated designs "
                  f"meets the constraint (least worst T_max reached while searching: {reached}); closest design {design} "
                  f"with worst T_max {best['tmax_worst_s']:.4g} s")
+        text += _what_to_try(result, best["tmax_worst_s"])
     if result["on_box_edge"]:
         can = result.get("box_edge_widenable", {})
         edges = ", ".join(f"{k} at its {v} edge" + ("" if can.get(k, True) else " (the family's limit)")
@@ -184,7 +189,20 @@ def summary_line(result: dict[str, Any]) -> str:
         text += f"; on the box edge ({edges})"
         if wider:
             text += ": widen " + ", ".join(f"curve.box.{k}" for k in wider)
-    return text
+    return text + ("" if folder is None else f" -> {folder}")
+
+
+def _what_to_try(result: dict[str, Any], closest_s: float) -> str:
+    """For a cap no design met: the cap the closest design meets and the other families (a search
+    result: a better design may exist)."""
+    cap = (result.get("problem") or {}).get("t_th_s")
+    if cap is None or not math.isfinite(closest_s):
+        return ""
+    from uavrl.physics.curves import CURVES
+
+    others = " or ".join(f"curve={c}" for c in sorted(CURVES) if c != result["curve"])
+    return (f"; problem.t_th={cap:g} s is below what this search reached on {result['curve']}: try "
+            f"problem.t_th={math.ceil(closest_s):g} (the closest design's worst T_max)" + (f", or {others}" if others else ""))
 
 
 def _outside_enforced_limits(result: dict[str, Any]) -> bool:

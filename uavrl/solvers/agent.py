@@ -344,7 +344,7 @@ def finish(plan: Plan, folder: RunFolder, tracker: BestTracker, greedy: list[flo
         write_figures(folder, p.phys, val)
         plot_learning_curve(folder.file("learning_curve.png"), [(x.evaluations, x.objective) for x in tracker.trace],
                             f"{p.problem.name} best objective [{p.problem.unit}]")
-    print(summary_line(result))
+    print(summary_line(result, folder.path))
 
 
 def check_resumable(folder: RunFolder) -> None:

@@ -139,7 +139,7 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
         write_figures(folder, p.phys, val)
         plot_learning_curve(folder.file("convergence.png"), [(t.evaluations, t.objective) for t in tracker.trace],
                             f"{p.problem.name} best objective [{p.problem.unit}]")
-    print(summary_line(result))
+    print(summary_line(result, folder.path))
     return 0
 
 

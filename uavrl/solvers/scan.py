@@ -158,7 +158,7 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
     if p.figures:
         plot_landscape(folder.file("landscape.png"), p.phys, p.problem, axes, landscape, result)
         write_figures(folder, p.phys, val)
-    print(summary_line(result))
+    print(summary_line(result, folder.path))
     return 0
 
 
