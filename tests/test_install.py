@@ -15,10 +15,14 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_the_package_list_is_complete():
-    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    tool = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    listed = set(tool["packages"])
     code = {".".join(p.parent.relative_to(ROOT).parts) for p in (ROOT / "uavrl").rglob("__init__.py")}
     conf = {"uavrl.conf"} | {f"uavrl.conf.{p.name}" for p in (ROOT / "conf").iterdir() if p.is_dir()}
-    assert listed == code | conf
+    # folders of data files only (the report's templates): packages of their own, or setuptools warns
+    data = {k for k in tool["package-data"] if k not in ("uavrl", "*")}
+    assert all((ROOT / k.replace(".", "/")).is_dir() for k in data)
+    assert listed == code | conf | data
 
 
 def install_wheel(tmp_path: Path) -> tuple[Path, dict[str, str], Path]:
