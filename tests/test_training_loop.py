@@ -75,3 +75,38 @@ def test_training_logs_loss_means_and_speed(tmp_path):
     assert len(speed) == 2 and all(0 < s < 1e7 for s in speed)
     losses = [float(r.split(",")[1]) for r in (scalars / "loss" / "critic.csv").read_text().split()]
     assert losses and all(v >= 0 for v in losses)  # a squared TD error
+
+
+def test_the_wandb_logger_names_the_run_sends_the_config_and_keeps_the_csv(tmp_path, monkeypatch):
+    """logger=wandb: the run is named by its folder, wandb gets the resolved config, the experiment
+    (<problem>_<curve>_<solver>) as group and problem, family, solver, seed as tags; the CSV metrics
+    are written beside it unless logger.csv=false."""
+    import torchrl.record.loggers as tl
+
+    from uavrl.loggers import CsvLogger, Fanout, RunMeta, WandbConfig, WandbLogger
+
+    made = []
+
+    class Fake:
+        def __init__(self, kind, **kw):
+            self.kind, self.kw, self.rows = kind, kw, []
+            made.append(self)
+
+        def log_metrics(self, metrics, step=None):
+            self.rows.append((step, dict(metrics)))
+
+    monkeypatch.setattr(tl, "get_logger", lambda kind, **kw: Fake(kind, **kw))
+    meta = RunMeta({"problem": {"name": "P4"}}, "P4", "spiral", "td3_nolearn", 2)
+    lg = WandbLogger.make(WandbConfig(name="wandb", tags=("mine",)), tmp_path / "run_7", meta)
+    assert isinstance(lg, Fanout) and sorted(m.kind for m in made) == ["csv", "wandb"]
+    made.sort(key=lambda m: m.kind)
+    wandb = made[1].kw
+    assert wandb["experiment_name"] == "run_7" and wandb["wandb_kwargs"]["config"] == meta.config
+    assert wandb["wandb_kwargs"]["group"] == "P4_spiral_td3_nolearn"
+    assert wandb["wandb_kwargs"]["tags"] == ["P4", "spiral", "td3_nolearn", "seed2", "mine"]
+    lg.log_metrics({"a": 1.0}, step=5)
+    assert made[0].rows == made[1].rows == [(5, {"a": 1.0})]
+    made.clear()
+    alone = WandbLogger.make(WandbConfig(name="wandb", csv=False, group="g"), tmp_path / "r", meta)
+    assert [m.kind for m in made] == ["wandb"] and alone is made[0] and made[0].kw["wandb_kwargs"]["group"] == "g"
+    assert CsvLogger.make(WandbConfig(name="csv"), tmp_path / "c", meta).kind == "csv"

@@ -26,6 +26,31 @@ class LoggerConfig(Settings):
 class WandbConfig(LoggerConfig):
     project: str = setting("uavrl", doc="wandb project")
     mode: str = setting("offline", doc="wandb mode (WANDB_MODE wins when set)", choices=("offline", "online", "disabled"))
+    group: str | None = setting(None, optional=True, doc="wandb group (null: <problem>_<curve>_<solver>, the experiment)")
+    tags: tuple[str, ...] = setting(default_factory=tuple, doc="wandb tags beside the problem, family, solver and seed")
+    csv: bool = setting(True, doc="also write the CSV metrics (metrics/scalars/*.csv) the csv logger writes")
+
+
+@dataclass(frozen=True)
+class RunMeta:
+    """What a run tells its logger beyond the metrics: the resolved config and the experiment it is part of."""
+
+    config: dict[str, Any]
+    problem: str
+    curve: str
+    solver: str
+    seed: int
+
+
+class Fanout:
+    """Several loggers as one (``log_metrics`` to each)."""
+
+    def __init__(self, loggers: list[Any]) -> None:
+        self.loggers = loggers
+
+    def log_metrics(self, metrics: dict[str, Any], step: int | None = None) -> None:
+        for lg in self.loggers:
+            lg.log_metrics(metrics, step=step)
 
 
 class CsvLogger:
@@ -35,25 +60,32 @@ class CsvLogger:
     Config: ClassVar[type[LoggerConfig]] = LoggerConfig
 
     @staticmethod
-    def make(config: LoggerConfig, run_dir: Path) -> Any:
+    def make(config: LoggerConfig, run_dir: Path, meta: RunMeta | None = None) -> Any:
         from torchrl.record.loggers import get_logger
 
         return get_logger("csv", logger_name=str(run_dir), experiment_name="metrics")
 
 
 class WandbLogger:
-    """TorchRL's wandb logger, offline unless told otherwise."""
+    """TorchRL's wandb logger, offline unless told otherwise: the run named by its run folder, the
+    resolved config, the experiment as its group, the problem, family, solver and seed as tags; the
+    CSV metrics beside it (``logger.csv``)."""
 
     name: ClassVar[str] = "wandb"
     Config: ClassVar[type[LoggerConfig]] = WandbConfig
 
     @staticmethod
-    def make(config: WandbConfig, run_dir: Path) -> Any:
+    def make(config: WandbConfig, run_dir: Path, meta: RunMeta | None = None) -> Any:
         from torchrl.record.loggers import get_logger
 
         os.environ.setdefault("WANDB_MODE", config.mode)
-        return get_logger("wandb", logger_name=str(run_dir), experiment_name="metrics",
-                          wandb_kwargs={"project": config.project, "dir": str(run_dir)})
+        run_dir = Path(run_dir)
+        extra: dict[str, Any] = {"project": config.project, "dir": str(run_dir)}
+        if meta is not None:
+            extra.update(config=meta.config, group=config.group or f"{meta.problem}_{meta.curve}_{meta.solver}",
+                         tags=[meta.problem, meta.curve, meta.solver, f"seed{meta.seed}", *config.tags])
+        wandb = get_logger("wandb", logger_name=str(run_dir), experiment_name=run_dir.name, wandb_kwargs=extra)
+        return Fanout([CsvLogger.make(config, run_dir), wandb]) if config.csv else wandb
 
 
 class NoLogger:
@@ -63,7 +95,7 @@ class NoLogger:
     Config: ClassVar[type[LoggerConfig]] = LoggerConfig
 
     @staticmethod
-    def make(config: LoggerConfig, run_dir: Path) -> None:
+    def make(config: LoggerConfig, run_dir: Path, meta: RunMeta | None = None) -> None:
         return None
 
 

@@ -6,3 +6,6 @@ defaults:
 name: wandb
 project: uavrl
 mode: offline
+group: null     # null: <problem>_<curve>_<solver>, the experiment
+tags: []        # beside the problem, family, solver and seed
+csv: true       # also write the CSV metrics (metrics/scalars/*.csv)

@@ -30,7 +30,7 @@ from uavrl.config import settings
 from uavrl.envs.env_settings import EnvSettings
 from uavrl.errors import ConfigError, check_choice
 from uavrl.experiment import Physics, SeededSearchConfig
-from uavrl.loggers import LOGGERS, LoggerConfig, truncate_csv_logs
+from uavrl.loggers import LOGGERS, LoggerConfig, RunMeta, truncate_csv_logs
 from uavrl.objective import Objective
 from uavrl.physics import CoverageSpec
 from uavrl.problems import BestTracker, Problem
@@ -291,13 +291,23 @@ def loop(s: Session) -> bool:
     return True
 
 
+def run_meta(plan: Plan, folder: RunFolder) -> RunMeta:
+    """What the logger is told of the run: its resolved config (``config.yaml``) and experiment."""
+    import yaml
+
+    from uavrl.runs import CONFIG_FILE
+
+    return RunMeta(yaml.safe_load(folder.file(CONFIG_FILE).read_text()) or {}, plan.problem.name,
+                   plan.phys.curve.name, plan.name or plan.agent.name, plan.seed)
+
+
 def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
     """The training job (the paper's Algorithm 1 with TorchRL pieces): build, restore, loop, finish."""
     logging.getLogger("torchrl").setLevel(logging.WARNING)
     s = build(plan, folder)
     if resumed:
         restore(s)
-    s.logger = LOGGERS[plan.logger.name].make(plan.logger, folder.path)
+    s.logger = LOGGERS[plan.logger.name].make(plan.logger, folder.path, run_meta(plan, folder))
     with interrupt.deferred():
         if not loop(s):
             return 0  # leaving the deferred block raises Interrupted: the app reports it
