@@ -227,7 +227,7 @@ def certify(curve: object, params: object) -> Certificate | None:
         return None
     xy, harmonic, sign = (x.numpy() for x in got)
     R, rho = scenario.coverage_radius, scenario.rho
-    key = [(int(m), float(s)) for m, s in zip(harmonic, sign)]
+    key = [(float(m), float(s)) for m, s in zip(harmonic, sign)]  # (laps per period, direction): a speed
     speeds = sorted(set(key), key=lambda k: (-key.count(k), k))
     if len(speeds) == 1:
         return static_cover(xy, R, rho)

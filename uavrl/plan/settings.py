@@ -114,7 +114,7 @@ class PlanSettings(Settings):
                                   self.uavs[-1])
         object.__setattr__(self, "requirements", _numbers("requirements", reqs))
         plannable = tuple(f for f, cls in CURVES.items() if cls.own_names)
-        fams = tuple(self.families) or plannable
+        fams = tuple(self.families) or tuple(f for f in plannable if CURVES[f].plan_default)
         for f in fams:
             if f in CURVES and f not in plannable:
                 raise ConfigError(f"plan.families: curve={f} builds its parameters per fleet (scenario.N), and the "

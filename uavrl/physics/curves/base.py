@@ -210,6 +210,9 @@ class Curve(ABC):
     ``curve.box.<group>``, and names ``curve.search`` may use for all of them."""
     extras: ClassVar[tuple[Extra, ...]] = ()
     """The family's settings beyond parameters and options (:class:`Extra`), e.g. a count of terms."""
+    plan_default: ClassVar[bool] = True
+    """Whether the planner grids the family by default (``plan.families=[]``; a family whose fronts
+    repeat another's, as one ring of the formation family repeats the oval's, says False)."""
     flight_limits: ClassVar[bool] = False
     """Whether the fixed-wing limits bind by default (``flight.enforce: null``): the paper's families
     impose none; a free-form family must keep to them."""
