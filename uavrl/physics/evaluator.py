@@ -54,6 +54,7 @@ class Evaluation:
     cov: CoverageResult
     flight: FlightSpec = FlightSpec()
     _envelope: dict[str, Tensor] | None = None
+    _numbers: dict[str, list[Any]] | None = None
 
     def __len__(self) -> int:
         return self.params.shape[0]
@@ -108,23 +109,40 @@ class Evaluation:
         applies (``cover_certificate``, :meth:`certificate`) and its flight envelope against ``flight.*``
         (``flight``: :func:`uavrl.physics.flight.envelope_summary`)."""
         s = self.curve.scenario
+        num = self.numbers()
         return {
-            **self.design(i),
-            "avg_power_w": float(self.avg_power_w[i]),
-            "tmax_worst_s": float(self.cov.tmax_worst[i]),
-            "coverage_min": float(self.cov.coverage_min[i]),
-            "coverage_mean": float(self.cov.coverage_mean[i]),
-            "hole_fraction": float(self.cov.hole_fraction[i]),
+            **{n: num[n][i] for n in self.curve.param_names},
+            "avg_power_w": num["avg_power_w"][i],
+            "tmax_worst_s": num["tmax_worst_s"][i],
+            "coverage_min": num["coverage_min"][i],
+            "coverage_mean": num["coverage_mean"][i],
+            "hole_fraction": num["hole_fraction"][i],
             "coverage_radius_m": s.coverage_radius,
             "grid_points": int(self.cov.points.shape[0]),
             "level_flight_min_power_w": s.level_flight_min_power,
-            **floor_gap(float(self.avg_power_w[i]), s),
-            "below_level_flight_floor": bool(self.below_floor()[i]),
+            **floor_gap(num["avg_power_w"][i], s),
+            "below_level_flight_floor": num["below_level_flight_floor"][i],
             "covering_bound": covering_bound(s),
             "cover_certificate": self.certificate(i),
             "flight": self.flight_summary(i),
             "conventions": self.conventions(),
         }
+
+    def numbers(self) -> dict[str, list[Any]]:
+        """Every design's parameters and summary numbers as Python lists, each reduction over the
+        batch's maps taken once (what :meth:`summary` reads; a batch's rows cost no pass per row)."""
+        if self._numbers is None:
+            cov = self.cov
+            self._numbers = {
+                **{n: self.params[:, j].tolist() for j, n in enumerate(self.curve.param_names)},
+                "avg_power_w": self.avg_power_w.to(torch.float64).tolist(),
+                "tmax_worst_s": cov.tmax_worst.to(torch.float64).tolist(),
+                "coverage_min": cov.coverage_min.to(torch.float64).tolist(),
+                "coverage_mean": cov.coverage_mean.to(torch.float64).tolist(),
+                "hole_fraction": cov.hole_fraction.tolist(),
+                "below_level_flight_floor": self.below_floor().tolist(),
+            }
+        return self._numbers
 
     def certificate(self, i: int) -> dict[str, Any] | None:
         """Design ``i``'s grid-free certificate of worst T_max = 0 over the continuum cell

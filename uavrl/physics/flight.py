@@ -33,8 +33,9 @@ from torch import Tensor
 
 import uavrl.stop as stop
 from uavrl.errors import ConfigError
-from uavrl.physics.curves.base import Curve
+from uavrl.physics.curves.base import Curve, Kinematics
 from uavrl.physics.scenario import RIM_RTOL, Scenario
+from uavrl.physics.threads import torch_threads, torch_threads_for
 from uavrl.settings import Settings, setting
 
 ZENG_ZHANG_ACCEL_MAX = 5.0
@@ -109,20 +110,41 @@ def flight_envelope(curve: Curve, params: Tensor, spec: FlightSpec = FlightSpec(
     (largest distance from the cell's centre, m), ``time_outside_s`` (the most time any one UAV
     spends outside the limits in one period, s: samples x ``flight.dt``), ``period_s``, and
     ``within`` (bool: no sample outside). A sample whose state is not finite (a spiral's centre
-    hit exactly) counts as outside, with an infinite speed and load factor."""
+    hit exactly) counts as outside, with an infinite speed and load factor.
+
+    The numbers are those of every sample read (:func:`sampled_envelope`, the reference); where the
+    family names the corners of its motion (:meth:`Curve.flight_corners`) only the samples that can
+    decide them are read (:func:`searched_envelope`). On the hot path's thread policy
+    (:mod:`uavrl.physics.threads`: its ops are small, one torch thread)."""
     params = curve.complete(params).reshape(-1, curve.dim)
+    with torch_threads(torch_threads_for(CHUNK_SAMPLES, torch.get_num_threads())):
+        corners = curve.flight_corners(params)
+        if corners is None:
+            return sampled_envelope(curve, params, spec)
+        return searched_envelope(curve, params, corners, spec)
+
+
+def _step_counts(curve: Curve, params: Tensor, spec: FlightSpec) -> tuple[Tensor, list[int]]:
+    """Periods (B,) s and sample counts ``ceil(period / flight.dt)`` (at least 1), refused beyond
+    :data:`MAX_SAMPLES` (the entry points refuse it first, :func:`check_flight_dt`)."""
     periods = curve.period(params).to(torch.float64)
+    counts = [max(1, math.ceil(p / spec.dt - 1e-9)) for p in periods.tolist()]
+    if counts and max(counts) > MAX_SAMPLES:
+        check_flight_dt(curve, spec, params)
+    return periods, counts
+
+
+def sampled_envelope(curve: Curve, params: Tensor, spec: FlightSpec = FlightSpec()) -> dict[str, Tensor]:
+    """:func:`flight_envelope` from every sample of every UAV: the reference, and the envelope of a
+    family whose corners are unknown. Memory stays bounded (passes of :data:`CHUNK_SAMPLES`)."""
+    params = curve.complete(params).reshape(-1, curve.dim)
+    periods, counts = _step_counts(curve, params, spec)
     B, N = params.shape[0], curve.scenario.N
-    acc = {"speed_min_mps": torch.full((B,), math.inf, dtype=torch.float64),
-           "speed_max_mps": torch.full((B,), -math.inf, dtype=torch.float64),
-           "load_factor_max": torch.full((B,), -math.inf, dtype=torch.float64),
-           "radius_max_m": torch.full((B,), -math.inf, dtype=torch.float64)}
+    acc = _no_extremes(B)
     time_out = torch.zeros(B, N, dtype=torch.float64)
     groups: dict[int, list[int]] = {}
-    for i, p in enumerate(periods.tolist()):
-        groups.setdefault(max(1, math.ceil(p / spec.dt - 1e-9)), []).append(i)
-    if groups and max(groups) > MAX_SAMPLES:  # the entry points refuse it first (check_flight_dt)
-        check_flight_dt(curve, spec, params)
+    for i, n in enumerate(counts):
+        groups.setdefault(n, []).append(i)
     if N * sum(n * len(rows) for n, rows in groups.items()) > CHUNK_SAMPLES:
         stop.phase("flight")
     for n, rows in groups.items():
@@ -140,13 +162,24 @@ def flight_envelope(curve: Curve, params: Tensor, spec: FlightSpec = FlightSpec(
                     pick = torch.minimum if k == "speed_min_mps" else torch.maximum
                     acc[k][idx] = pick(acc[k][idx], part[k])
                 time_out[idx] += part["time_out"]
+    return _result(acc, time_out, periods)
+
+
+def _no_extremes(B: int) -> dict[str, Tensor]:
+    return {"speed_min_mps": torch.full((B,), math.inf, dtype=torch.float64),
+            "speed_max_mps": torch.full((B,), -math.inf, dtype=torch.float64),
+            "load_factor_max": torch.full((B,), -math.inf, dtype=torch.float64),
+            "radius_max_m": torch.full((B,), -math.inf, dtype=torch.float64)}
+
+
+def _result(acc: dict[str, Tensor], time_out: Tensor, periods: Tensor) -> dict[str, Tensor]:
     out = {**acc, "time_outside_s": time_out.amax(-1), "period_s": periods.clone()}
     out["within"] = time_out.amax(-1) == 0
     return out
 
 
 CHUNK_SAMPLES = 1 << 18
-"""UAV-samples (designs x UAVs x times) per pass of :func:`flight_envelope`: about 70 MB of
+"""UAV-samples (designs x UAVs x times) per pass of :func:`sampled_envelope`: about 70 MB of
 temporaries at most, whatever the period and ``flight.dt``."""
 
 
@@ -154,13 +187,10 @@ def _chunk(curve: Curve, params: Tensor, span: Tensor, j0: int, j1: int, n: int,
     """The envelope of samples j0 .. j1 - 1 of n (designs ``params`` (b, D), periods ``span`` (b,)):
     per design the extremes, and per design and UAV the time outside (b, N). Sample j1 (the next
     period's first when j1 = n) is evaluated too, for the turn out of j1 - 1."""
-    s = curve.scenario
     j = torch.arange(j0, j1 + 1, dtype=torch.float64)
     t = (j + 0.5) * spec.dt  # the last one, at (n + 1/2) dt when j1 = n, is replaced per design below
     kin = curve.kinematics(params, t, derivatives=True)  # (b, N, L + 1, 2)
-    if kin.vel is None or kin.acc is None:
-        raise FlightUnavailable(f"curve={curve.name} gives no velocities and accelerations (local_polar with "
-                                "derivatives), so its flight envelope cannot be read")
+    _require_derivatives(curve, kin)
     if j1 == n:  # the next period's first sample, at period + dt/2: its state, by periodicity
         first = curve.kinematics(params, torch.tensor([0.5 * spec.dt], dtype=torch.float64), derivatives=True)
         for x, y in ((kin.pos, first.pos), (kin.vel, first.vel), (kin.acc, first.acc)):
@@ -172,19 +202,243 @@ def _chunk(curve: Curve, params: Tensor, span: Tensor, j0: int, j1: int, n: int,
     vel = kin.vel
     speed_all = torch.hypot(vel[..., 0], vel[..., 1])
     turn = turn_rate_accel(vel, speed_all, share)  # (b, N, L)
-    vel, acc, pos, speed = vel[:, :, :-1], kin.acc[:, :, :-1], kin.pos[:, :, :-1], speed_all[..., :-1]
-    normal = torch.maximum((vel[..., 0] * acc[..., 1] - vel[..., 1] * acc[..., 0]).abs() / speed, turn)
-    load = torch.sqrt(1.0 + (normal / s.g) ** 2)
-    radius = torch.hypot(pos[..., 0], pos[..., 1])
-    bad_state = ~(torch.isfinite(speed) & torch.isfinite(load) & torch.isfinite(radius))
-    speed = torch.where(bad_state, math.inf, speed)
-    load = torch.where(bad_state, math.inf, load)
-    radius = torch.where(bad_state, math.inf, radius)
-    outside = (bad_state | (speed < spec.v_min) | (speed > spec.v_max) | (load > spec.load_max)
-               | (radius > s.rho * (1.0 + RIM_RTOL)))
+    got = _limits(curve, vel[:, :, :-1], kin.acc[:, :, :-1], kin.pos[:, :, :-1], speed_all[..., :-1], turn, spec)
+    speed, load, radius = got["speed"], got["load"], got["radius"]
     return {"speed_min_mps": speed.flatten(1).amin(-1), "speed_max_mps": speed.flatten(1).amax(-1),
             "load_factor_max": load.flatten(1).amax(-1), "radius_max_m": radius.flatten(1).amax(-1),
-            "time_out": (outside.to(torch.float64) * share).sum(-1)}
+            "time_out": (got["outside"].to(torch.float64) * share).sum(-1)}
+
+
+def _require_derivatives(curve: Curve, kin: Kinematics) -> None:
+    if kin.vel is None or kin.acc is None:
+        raise FlightUnavailable(f"curve={curve.name} gives no velocities and accelerations (local_polar with "
+                                "derivatives), so its flight envelope cannot be read")
+
+
+def _limits(curve: Curve, vel: Tensor, acc: Tensor, pos: Tensor, speed: Tensor, turn: Tensor, spec: FlightSpec,
+            parts: bool = False) -> dict[str, Tensor]:
+    """Per sample: speed (m/s), load factor, radius (m) (each infinite where the state is not finite),
+    whether the state is not finite (``bad``) and whether the sample is outside the limits; with
+    ``parts`` also the load factors of the exact normal acceleration and of the turn alone, whose
+    larger is ``load`` (sqrt(1 + (a/g)^2) is monotone in rounding too)."""
+    s = curve.scenario
+    exact = (vel[..., 0] * acc[..., 1] - vel[..., 1] * acc[..., 0]).abs() / speed
+    normal = torch.maximum(exact, turn)
+    load = torch.sqrt(1.0 + (normal / s.g) ** 2)
+    radius = torch.hypot(pos[..., 0], pos[..., 1])
+    bad = ~(torch.isfinite(speed) & torch.isfinite(load) & torch.isfinite(radius))
+    speed = torch.where(bad, math.inf, speed)
+    load = torch.where(bad, math.inf, load)
+    radius = torch.where(bad, math.inf, radius)
+    outside = bad | (speed < spec.v_min) | (speed > spec.v_max) | (load > spec.load_max) | (radius > s.rho * (1.0 + RIM_RTOL))
+    out = {"speed": speed, "load": load, "radius": radius, "bad": bad, "outside": outside}
+    if parts:
+        out["load_exact"] = torch.where(bad, math.inf, torch.sqrt(1.0 + (exact / s.g) ** 2))
+        out["load_turn"] = torch.where(bad, math.inf, torch.sqrt(1.0 + (turn / s.g) ** 2))
+    return out
+
+
+# ---- the searched envelope: the samples that decide it, on the families' closed forms ---------------
+WINDOW = 3
+"""Samples either side of a corner (and at either end of the period) read one by one: a corner's
+place in sample time is known to rounding, so the two samples around it are read and three more
+each side: a stretch between corners ends and is flanked by samples whose turn to the next stays
+in the stretch's piece."""
+
+SUB_KNOTS = 4
+"""Knots into which a stretch that may hold an extremum or a limit crossing is split again."""
+
+FLAT_RTOL = 1e-12
+"""A quantity that varies by no more than this (relative) over a stretch's knots is flat there: no
+extremum is searched (a ring's speed is the same at every sample to rounding, 1e-16)."""
+
+
+def searched_envelope(curve: Curve, params: Tensor, corners: Tensor, spec: FlightSpec = FlightSpec()) -> dict[str, Tensor]:
+    """:func:`sampled_envelope`'s numbers from the samples that decide them.
+
+    Each UAV's samples j = 0 .. n-1 (at (j + 1/2) ``flight.dt``) are split at its corners (the
+    family's :meth:`Curve.flight_corners` shifted by its start offset): the samples within
+    :data:`WINDOW` of a corner or an end of the period are read one by one; between them the motion
+    is smooth and each of speed, load factor (of the exact normal acceleration and of the turn to
+    the next sample) and radius has at most one extremum between neighbouring knots
+    (:attr:`Curve.flight_knots` per stretch; the spiral's speed is convex in 1/u, the oval's every
+    quantity monotone in its radius on a quarter). A stretch is read at its knots; the cells next to
+    a knot that is a local extremum, or whose two knots differ in any limit they break, are split
+    again (:data:`SUB_KNOTS`), down to single samples; every other cell's samples break exactly the
+    limits its knots break and lie between their values, so they count as dt each without being read.
+    Every sample read is read as the reference reads it (:meth:`Curve.uav_kinematics`, the same
+    arithmetic), so the extremes are the reference's samples and the time outside counts the same
+    samples."""
+    B, N = params.shape[0], curve.scenario.N
+    periods, counts = _step_counts(curve, params, spec)
+    n = torch.tensor(counts, dtype=torch.long)
+    start, _ = curve.uav_schedule(params)  # (B, N) s
+    acc = _no_extremes(B)
+    time_out = torch.zeros(B * N, dtype=torch.float64)
+    ctx = _Search(curve, params, periods, n, spec, acc, time_out)
+    # the corners of every UAV in sample time, over the copies of the period its samples span
+    period = periods[:, None, None, None]
+    copies = int(math.ceil(max(counts) * spec.dt / float(periods.min()))) + 3
+    shift = torch.floor(-start / periods[:, None])[:, :, None, None] - 1.0  # (B, N, 1, 1)
+    m = shift + torch.arange(copies, dtype=torch.float64)[None, None, None, :]
+    at = (corners[:, None, :, None] + start[:, :, None, None] + m * period) / spec.dt - 0.5
+    near = torch.arange(-WINDOW, WINDOW + 2, dtype=torch.float64)
+    idx = (torch.floor(at)[..., None] + near).reshape(B, N, -1)
+    last = (n - 1)[:, None, None].to(torch.float64)
+    ends = torch.cat((torch.arange(WINDOW + 1, dtype=torch.float64).expand(B, N, -1),
+                      (last - torch.arange(WINDOW + 1, dtype=torch.float64)).expand(B, N, -1)), -1)
+    idx = torch.cat((idx, ends), -1)
+    idx = torch.minimum(idx.clamp(min=0.0), last).to(torch.long)
+    idx, _ = torch.sort(idx, -1)
+    fresh = torch.ones_like(idx, dtype=torch.bool)
+    fresh[..., 1:] = idx[..., 1:] != idx[..., :-1]
+    bi = torch.arange(B * N).reshape(B, N, 1).expand_as(idx)
+    got = ctx.read(bi[fresh], idx[fresh], torch.ones(int(fresh.sum()), dtype=torch.bool))
+    # each read sample's record, at every place of idx (a repeat reads as its first)
+    first_of = (torch.cumsum(fresh.reshape(-1), 0) - 1).reshape(idx.shape)
+    rec = _record(got)
+    # the stretches between them: (UAV row, first, last sample: both read), with the records of
+    # those two and the shape numbers of the samples just outside them (read too, or unknown)
+    keep = idx[..., 1:] - idx[..., :-1] >= 2
+    lo, hi = idx[..., :-1][keep], idx[..., 1:][keep]
+    rows = bi[..., 1:][keep]
+
+    def beside(j: Tensor) -> Tensor:
+        pos = torch.searchsorted(idx, j).clamp(max=idx.shape[-1] - 1)  # (B, N, M): first place of j
+        shape = rec[first_of.gather(-1, pos)][..., :SHAPE]
+        return torch.where((idx.gather(-1, pos) == j)[..., None], shape, -math.inf)
+
+    where = torch.zeros(idx.shape[:-1] + (idx.shape[-1] - 1,), dtype=torch.long)
+    out_lo = beside(torch.where(keep, idx[..., :-1] - 1, where))[keep]
+    out_hi = beside(torch.where(keep, idx[..., 1:] + 1, where))[keep]
+    segs = (rows, lo, hi, rec[first_of[..., :-1][keep]], rec[first_of[..., 1:][keep]], out_lo, out_hi)
+    knots = int(curve.flight_knots)
+    while segs[0].numel():
+        stop.check()
+        segs = ctx.search(*segs, knots)
+        knots = SUB_KNOTS
+    return _result(acc, time_out.reshape(B, N), periods)
+
+
+class _Search:
+    """The state of one :func:`searched_envelope`: reads samples, keeps the extremes and the time outside."""
+
+    def __init__(self, curve: Curve, params: Tensor, periods: Tensor, n: Tensor, spec: FlightSpec,
+                 acc: dict[str, Tensor], time_out: Tensor) -> None:
+        self.curve, self.params, self.periods, self.n, self.spec = curve, params, periods, n, spec
+        self.N = curve.scenario.N
+        self.acc, self.time_out = acc, time_out
+
+    def evaluate(self, row: Tensor, j: Tensor) -> dict[str, Tensor]:
+        """Samples ``j`` (S,) of the UAVs ``row`` (S,) (design * N + UAV), as the reference reads them."""
+        b, uav = row // self.N, row % self.N
+        dt = self.spec.dt
+        n = self.n.index_select(0, b)
+        last = j == n - 1
+        t = (j.to(torch.float64) + 0.5) * dt
+        t_next = torch.where(last, 0.5 * dt, ((j + 1).to(torch.float64) + 0.5) * dt)
+        rows = self.params.index_select(0, b)
+        kin = self.curve.uav_kinematics(torch.cat((rows, rows)), torch.cat((uav, uav)), torch.cat((t, t_next)))
+        _require_derivatives(self.curve, kin)
+        assert kin.vel is not None and kin.acc is not None
+        S = j.shape[0]
+        share = torch.where(last, self.periods.index_select(0, b) - (n - 1).to(torch.float64) * dt,
+                            torch.full_like(t, dt))
+        pair = torch.stack((kin.vel[:S], kin.vel[S:]), -2)  # (S, 2, 2): this sample's velocity, the next's
+        speed_pair = torch.hypot(pair[..., 0], pair[..., 1])
+        turn = turn_rate_accel(pair, speed_pair, share[:, None])[:, 0]
+        got = _limits(self.curve, kin.vel[:S], kin.acc[:S], kin.pos[:S], speed_pair[:, 0], turn, self.spec, parts=True)
+        got["share"] = share
+        return got
+
+    def absorb(self, row: Tensor, got: dict[str, Tensor], counted: Tensor) -> None:
+        """Fold samples into the extremes (all of them) and the time outside (those ``counted``)."""
+        b = row // self.N
+        for key, q, how in (("speed_min_mps", "speed", "amin"), ("speed_max_mps", "speed", "amax"),
+                            ("load_factor_max", "load", "amax"), ("radius_max_m", "radius", "amax")):
+            self.acc[key].scatter_reduce_(0, b, got[q], how)
+        spent = torch.where(counted & got["outside"], got["share"], 0.0)
+        self.time_out.index_add_(0, row, spent)
+
+    def read(self, row: Tensor, j: Tensor, counted: Tensor) -> dict[str, Tensor]:
+        got = self.evaluate(row, j)
+        self.absorb(row, got, counted)
+        return got
+
+    def search(self, row: Tensor, lo: Tensor, hi: Tensor, rec_lo: Tensor, rec_hi: Tensor, out_lo: Tensor,
+               out_hi: Tensor, knots: int) -> tuple[Tensor, ...]:
+        """Stretches ``lo .. hi`` of UAV rows ``row`` (G,), both ends read (their records
+        :func:`_record` ``rec_lo``, ``rec_hi``), beside samples whose shape numbers are ``out_lo``,
+        ``out_hi`` (G, Q): a stretch of at most ``knots`` steps is read whole; a longer one at
+        ``knots - 1`` inner knots, and its cells that may hold more are returned, the next round's
+        stretches."""
+        r = torch.arange(1, knots)
+        span = hi - lo
+        small = span <= knots
+        j = torch.where(small[:, None], lo[:, None] + r, lo[:, None] + (r * span[:, None]) // knots)  # (G, K - 1)
+        real = ~small[:, None] | (r < span[:, None])
+        rows = row[:, None].expand_as(j)
+        got = self.read(rows[real], j[real], torch.ones(int(real.sum()), dtype=torch.bool))
+        big = ~small
+        if not bool(big.any()):
+            return tuple(x[:0] for x in (row, lo, hi, rec_lo, rec_hi, out_lo, out_hi))
+        # the knots of the long stretches, (G', K + 1) each, between the samples outside them
+        at = torch.zeros(real.shape, dtype=torch.long)
+        at[real] = torch.arange(int(real.sum()))
+        inner_rec = _record(got)[at[big]]
+        rec = torch.cat((rec_lo[big][:, None], inner_rec, rec_hi[big][:, None]), 1)  # (G', K + 1, R)
+        line = torch.cat((out_lo[big][:, None], rec[..., :SHAPE], out_hi[big][:, None]), 1)  # (G', K + 3, Q)
+        cells = _cells_to_split(rec, line, self.spec, self.curve.scenario)  # (G', K)
+        kj = torch.cat((lo[big][:, None], j[big], hi[big][:, None]), 1)
+        inner = kj[:, 1:] - kj[:, :-1] - 1  # samples inside each cell
+        settled = ~cells & (inner > 0)
+        # a settled cell's samples break what its knots break: dt each where outside
+        outside = rec[:, :-1, SHAPE + 1] > 0
+        spent = (inner * settled * outside).sum(-1).to(torch.float64) * self.spec.dt
+        self.time_out.index_add_(0, row[big], spent)
+        split = cells & (inner > 0)
+        rows2 = row[big][:, None].expand_as(split)
+        return (rows2[split], kj[:, :-1][split], kj[:, 1:][split], rec[:, :-1][split], rec[:, 1:][split],
+                line[:, :-3][split], line[:, 3:][split])
+
+
+SHAPE = 5
+"""Columns of :func:`_shape`: speed, -speed, the load factors of the exact normal acceleration and
+of the turn, radius (each to be maximised)."""
+
+
+def _shape(got: dict[str, Tensor]) -> Tensor:
+    """(..., SHAPE): the numbers whose extremes are searched, each to be maximised."""
+    return torch.stack((got["speed"], -got["speed"], got["load_exact"], got["load_turn"], got["radius"]), -1)
+
+
+def _record(got: dict[str, Tensor]) -> Tensor:
+    """(S, SHAPE + 2): a read sample's shape numbers, then 1.0 where its state is not finite, and
+    1.0 where it is outside the limits (what the search keeps of the ends of a stretch)."""
+    flags = torch.stack((got["bad"], got["outside"]), -1).to(torch.float64)
+    return torch.cat((_shape(got), flags), -1)
+
+
+def _cells_to_split(rec: Tensor, line: Tensor, spec: FlightSpec, s: Scenario) -> Tensor:
+    """(G, K) bool: the cells between knots (records ``rec`` (G, K + 1, R), :func:`_record`) that
+    must be read further: those whose two knots differ in a limit they break, unless both break
+    another (every sample between them is then outside), those with a state that is not finite,
+    and those next to a knot that is a local maximum of a shape number not flat over the stretch
+    (``line`` (G, K + 3, Q): the knots' numbers between those of the samples just outside)."""
+    speed, load_exact, load_turn, radius = rec[..., 0], rec[..., 2], rec[..., 3], rec[..., 4]
+    bad = rec[..., SHAPE] > 0
+    breaks = torch.stack((speed < spec.v_min, speed > spec.v_max, load_exact > spec.load_max,
+                          load_turn > spec.load_max, radius > s.rho * (1.0 + RIM_RTOL), bad), -1)
+    # a limit crossed inside a cell matters unless another is broken all through it (both knots)
+    held = (breaks[:, 1:] & breaks[:, :-1]).any(-1)
+    split = ((breaks[:, 1:] != breaks[:, :-1]).any(-1) & ~held) | bad[:, 1:] | bad[:, :-1]
+    v = line[:, 1:-1]  # the knots
+    top, low = v.amax(1, keepdim=True), v.amin(1, keepdim=True)
+    flat = (top - low) <= FLAT_RTOL * torch.maximum(top.abs(), low.abs())  # (G, 1, Q)
+    # above the sample before, not below the one after (a NaN neighbour: as if lower)
+    peak = ~(line[:, :-2] >= v) & ~(line[:, 2:] > v) & ~flat
+    peak = peak.any(-1)  # (G, K + 1)
+    return split | peak[:, 1:] | peak[:, :-1]
 
 
 def turn_rate_accel(vel: Tensor, speed: Tensor, step: Tensor) -> Tensor:

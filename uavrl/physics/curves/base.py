@@ -493,6 +493,34 @@ class Curve(ABC):
         polar.psi = polar.psi + theta_i[:, :, None]
         return polar.to_cartesian()
 
+    def uav_kinematics(self, params: Tensor, uav: Tensor, t: Tensor) -> Kinematics:
+        """State of one UAV per sample: UAV ``uav[s]`` (S,) of design ``params[s]`` (S, D) at absolute
+        time ``t[s]`` (S,) s, with velocity and acceleration, each (S, 2). Element by element the
+        same arithmetic as :meth:`kinematics` (the flight envelope reads single samples with it)."""
+        T_i, theta_i = self.uav_schedule(params)
+        pick = uav[:, None]
+        tl = t - T_i.gather(1, pick)[:, 0]
+        if self._family is not None:  # each UAV its own family parameters
+            rows = torch.stack([self.uav_rows(params, i) for i in range(self.scenario.N)], 1)
+            rows = rows.gather(1, pick[:, :, None].expand(-1, 1, rows.shape[-1]))[:, 0]
+            polar = self._family.local_polar(rows, tl, True)
+        else:
+            polar = self.local_polar(params, tl, True)
+        polar.psi = polar.psi + theta_i.gather(1, pick)[:, 0]
+        return polar.to_cartesian()
+
+    def flight_corners(self, params: Tensor) -> Tensor | None:
+        """(B, C): local times in [0, period) (s) of the joins between the pieces on which one UAV's
+        motion is smooth (a corner, a U-turn, a jump may sit there; nowhere else), or None where the
+        family does not know them (the flight envelope then reads every sample,
+        :func:`uavrl.physics.flight.sampled_envelope`). The default: None."""
+        return None
+
+    flight_knots: int = 16
+    """Samples at which the flight envelope first reads each smooth stretch of a UAV's motion
+    (:func:`uavrl.physics.flight.flight_envelope`): its speed, load factor and radius have at most
+    one extremum between two neighbouring ones (docs/physics.md)."""
+
     def positions(self, params: Tensor, t: Tensor) -> Tensor:
         """Positions in m of all N UAVs at times ``t`` (s): shape (B, N, T, 2).
 

@@ -134,6 +134,23 @@ class Fourier(Curve):
         params = self.complete(params).reshape(-1, self.dim).to(device=t.device, dtype=t.dtype)
         return self.state(params, t, derivatives)
 
+    def uav_kinematics(self, params: Tensor, uav: Tensor, t: Tensor) -> Kinematics:
+        """UAV ``uav[s]`` of design ``params[s]`` (S, D) at time ``t[s]`` (S,) s, each (S, 2) (the series'
+        exact derivatives, as :meth:`state`)."""
+        kin = self.state(params, t[:, None], derivatives=True)  # (S, N, 1, 2)
+        pick = uav[:, None, None, None].expand(-1, 1, 1, 2)
+        assert kin.vel is not None and kin.acc is not None
+        return Kinematics(*(x.gather(1, pick)[:, 0, 0] for x in (kin.pos, kin.vel, kin.acc)))
+
+    def flight_corners(self, params: Tensor) -> Tensor:
+        """No corners (B, 0): every UAV's series is smooth all round."""
+        return torch.zeros(params.shape[0], 0, dtype=torch.float64, device=params.device)
+
+    @property
+    def flight_knots(self) -> int:  # type: ignore[override]
+        """16 per harmonic: the fastest term turns K times a period."""
+        return 16 * int(self.harmonics)
+
     def offsets(self, params: Tensor) -> tuple[Tensor, Tensor]:
         """No common schedule: each UAV's offset and rotation are in its coefficients (zeros)."""
         zero = torch.zeros(self.scenario.N, dtype=torch.float64, device=params.device)

@@ -90,6 +90,11 @@ class Oval(Curve):
         phase = 2.0 * math.pi * i / n if self.schedule in ("rotate", "both") else zero
         return delay, phase
 
+    def flight_corners(self, params: Tensor) -> Tensor:
+        """The quarter joins, every tau/4 (s), where the radial velocity flips (or the UAV jumps)."""
+        tau = self.tau_of(params)[:, None]
+        return torch.arange(4, dtype=torch.float64, device=params.device) * (tau / 4.0)
+
     def local_polar(self, params: Tensor, tl: Tensor, derivatives: bool = False) -> Polar:
         a, b, tau = params[..., 0], params[..., 1], self.tau_of(params)
         quarter_s = tau / 4.0

@@ -56,6 +56,12 @@ class Spiral(Curve):
     def period(self, params: Tensor) -> Tensor:
         return self.LEGS[self.wrap] * super().period(params)
 
+    def flight_corners(self, params: Tensor) -> Tensor:
+        """The leg ends: the centre and the rim, every tau (s), where the path turns back or jumps."""
+        tau = self.tau_of(params)[:, None]
+        legs = torch.arange(self.LEGS[self.wrap], dtype=torch.float64, device=params.device)
+        return legs * tau
+
     def leg_polar(self, params: Tensor, u: Tensor, du_dt: Tensor | float, derivatives: bool) -> Polar:
         """Polar state at leg fraction ``u`` in [0, 1] moving with du/dt = ``du_dt`` (1/s)."""
         k, zeta = params[..., 0], params[..., 1]
