@@ -84,10 +84,17 @@ before anything is computed."""
 
 def check_powers(phys: Physics, params: Tensor, where: str) -> None:
     """Refuse designs whose average power or UAV positions (at the report's sample times) are not
-    finite (cheap: no coverage maps), before computing."""
+    finite (cheap: no coverage maps), before computing (small ops: on the hot path's thread policy)."""
+    from uavrl.physics.threads import torch_threads, torch_threads_for
+
     times, _ = sample_times(phys.curve, phys.coverage)
     times = times[:: max(1, len(times) // POSITION_CHECKS)]  # (the maps of a NaN missed here are NaN: refused)
     chunk = max(1, min(4096, 2**22 // (phys.scenario.N * len(times))))
+    with torch_threads(torch_threads_for(chunk * phys.scenario.N * len(times), torch.get_num_threads())):
+        _check_chunks(phys, params, where, times, chunk)
+
+
+def _check_chunks(phys: Physics, params: Tensor, where: str, times: Tensor, chunk: int) -> None:
     for i in range(0, len(params), chunk):
         power = phys.curve.average_power(params[i : i + chunk], phys.energy.method, phys.energy.dt)
         lost = ~torch.isfinite(phys.curve.positions(params[i : i + chunk], times)).flatten(1).all(-1)
@@ -191,6 +198,8 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
     """Evaluate the planned designs batch by batch into ``folder``."""
     from tqdm import tqdm
 
+    from uavrl.physics.threads import torch_threads, torch_threads_for
+
     phys, params = plan.phys, plan.params
     total = len(params)
     n = phys.coverage.grid_n
@@ -204,15 +213,17 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
         for i in range(done, total, plan.batch):
             ev = evaluate_designs(phys.curve, params[i : i + plan.batch], phys.energy, phys.coverage, phys.device,
                                   phys.flight)
-            # a reading below the level-flight floor (spiral leg) is reported, flagged below_level_flight_floor
-            ev.check_reportable(where=lambda r, i=i: f"design row {i + r + 1}: " if total > 1 else "", floor=False)
-            below += int(ev.below_floor().sum())
             k = len(ev)
-            pc_map[i : i + k] = ev.cov.as_grid(ev.cov.pc).numpy()
-            tmax_map[i : i + k] = ev.cov.as_grid(ev.cov.tmax).numpy()
-            pc_map.flush()  # the maps reach the disk before the rows that report them
-            tmax_map.flush()
-            lines = [json.dumps(ev.summary(j), allow_nan=False) for j in range(k)]
+            # the batch's checks, maps and rows: small ops, on the hot path's thread policy
+            with torch_threads(torch_threads_for(k * ev.cov.pc.shape[-1], torch.get_num_threads())):
+                # a reading below the level-flight floor (spiral leg) is reported, flagged below_level_flight_floor
+                ev.check_reportable(where=lambda r, i=i: f"design row {i + r + 1}: " if total > 1 else "", floor=False)
+                below += int(ev.below_floor().sum())
+                pc_map[i : i + k] = ev.cov.as_grid(ev.cov.pc).numpy()
+                tmax_map[i : i + k] = ev.cov.as_grid(ev.cov.tmax).numpy()
+                pc_map.flush()  # the maps reach the disk before the rows that report them
+                tmax_map.flush()
+                lines = [json.dumps(ev.summary(j), allow_nan=False) for j in range(k)]
             folder.append_lines(RESULTS, lines)
             print("\n".join(lines), flush=True)
             bar.update(k)
@@ -232,14 +243,16 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
 
 
 def _finish(plan: Plan, folder: RunFolder, pc_map: np.ndarray, tmax_map: np.ndarray) -> None:
-    from uavrl.plots import plot_maps, plot_paths
-
     phys = plan.phys
     rho = phys.scenario.rho
     axis = np.linspace(-rho, rho, phys.coverage.grid_n)
     folder.write_npz("maps/grid.npz", x_m=axis, y_m=axis, param_names=np.array(phys.curve.param_names),
                      params=plan.params.numpy())
     count = min(plan.max_plots, len(plan.params))
+    if not count:
+        return  # (matplotlib is imported only to plot)
+    from uavrl.plots import plot_maps, plot_paths
+
     for i in range(count):
         p = plan.params[i].numpy()
         plot_maps(folder.file(f"design_{i:03d}_maps.png"), phys.curve, p, pc_map[i], tmax_map[i])

@@ -328,6 +328,8 @@ class _Search:
         self.curve, self.params, self.periods, self.n, self.spec = curve, params, periods, n, spec
         self.N = curve.scenario.N
         self.acc, self.time_out = acc, time_out
+        start, phase = curve.uav_schedule(params)  # (B, N) each: per UAV row below
+        self.start, self.phase = start.reshape(-1), phase.reshape(-1)
 
     def evaluate(self, row: Tensor, j: Tensor) -> dict[str, Tensor]:
         """Samples ``j`` (S,) of the UAVs ``row`` (S,) (design * N + UAV), as the reference reads them."""
@@ -338,7 +340,9 @@ class _Search:
         t = (j.to(torch.float64) + 0.5) * dt
         t_next = torch.where(last, 0.5 * dt, ((j + 1).to(torch.float64) + 0.5) * dt)
         rows = self.params.index_select(0, b)
-        kin = self.curve.uav_kinematics(torch.cat((rows, rows)), torch.cat((uav, uav)), torch.cat((t, t_next)))
+        start, phase = self.start.index_select(0, row), self.phase.index_select(0, row)
+        kin = self.curve.uav_kinematics(torch.cat((rows, rows)), torch.cat((uav, uav)), torch.cat((t, t_next)),
+                                        (torch.cat((start, start)), torch.cat((phase, phase))))
         _require_derivatives(self.curve, kin)
         assert kin.vel is not None and kin.acc is not None
         S = j.shape[0]
@@ -388,8 +392,9 @@ class _Search:
         inner_rec = _record(got)[at[big]]
         rec = torch.cat((rec_lo[big][:, None], inner_rec, rec_hi[big][:, None]), 1)  # (G', K + 1, R)
         line = torch.cat((out_lo[big][:, None], rec[..., :SHAPE], out_hi[big][:, None]), 1)  # (G', K + 3, Q)
-        cells = _cells_to_split(rec, line, self.spec, self.curve.scenario)  # (G', K)
         kj = torch.cat((lo[big][:, None], j[big], hi[big][:, None]), 1)
+        cells, peak = _cells_to_split(rec, line, self.spec, self.curve.scenario)  # (G', K), (G', K + 1, Q)
+        cells |= self._peak_sides(row[big], kj, rec[..., :SHAPE], peak)
         inner = kj[:, 1:] - kj[:, :-1] - 1  # samples inside each cell
         settled = ~cells & (inner > 0)
         # a settled cell's samples break what its knots break: dt each where outside
@@ -400,6 +405,30 @@ class _Search:
         rows2 = row[big][:, None].expand_as(split)
         return (rows2[split], kj[:, :-1][split], kj[:, 1:][split], rec[:, :-1][split], rec[:, 1:][split],
                 line[:, :-3][split], line[:, 3:][split])
+
+
+    def _peak_sides(self, row: Tensor, kj: Tensor, shape: Tensor, peak: Tensor) -> Tensor:
+        """(G, K) bool: for each knot ``kj`` (G, K + 1) that is a local maximum of a shape number
+        (``peak``), the cell on the side where the sample next to it is higher (none where neither
+        is: the knot is the stretch's maximum of that number, at most one extremum lying between
+        neighbouring knots). The samples next to it are read, not counted (their cells count them)."""
+        G, K1 = kj.shape
+        split = torch.zeros(G, K1 - 1, dtype=torch.bool)
+        at = peak.any(-1)  # (G, K + 1)
+        if not bool(at.any()):
+            return split
+        r = torch.arange(K1)
+        both = torch.stack((at & (r > 0), at & (r < K1 - 1)), -1)  # (G, K + 1, 2): the neighbours inside
+        rows = row[:, None, None].expand_as(both)
+        js = kj[..., None] + torch.tensor([-1, 1])
+        got = self.read(rows[both], js[both], torch.zeros(int(both.sum()), dtype=torch.bool))
+        nb = torch.full((*both.shape, SHAPE), -math.inf, dtype=torch.float64)
+        nb[both] = _shape(got)
+        higher = (nb > shape[:, :, None, :]) & peak[:, :, None, :]  # (G, K + 1, 2, Q)
+        higher = higher.any(-1)
+        split |= higher[:, 1:, 0]  # knot r + 1's left neighbour higher: cell r
+        split |= higher[:, :-1, 1]  # knot r's right neighbour higher: cell r
+        return split
 
 
 SHAPE = 5
@@ -419,12 +448,13 @@ def _record(got: dict[str, Tensor]) -> Tensor:
     return torch.cat((_shape(got), flags), -1)
 
 
-def _cells_to_split(rec: Tensor, line: Tensor, spec: FlightSpec, s: Scenario) -> Tensor:
-    """(G, K) bool: the cells between knots (records ``rec`` (G, K + 1, R), :func:`_record`) that
-    must be read further: those whose two knots differ in a limit they break, unless both break
-    another (every sample between them is then outside), those with a state that is not finite,
-    and those next to a knot that is a local maximum of a shape number not flat over the stretch
-    (``line`` (G, K + 3, Q): the knots' numbers between those of the samples just outside)."""
+def _cells_to_split(rec: Tensor, line: Tensor, spec: FlightSpec, s: Scenario) -> tuple[Tensor, Tensor]:
+    """The cells between knots (records ``rec`` (G, K + 1, R), :func:`_record`) that must be read
+    further for the time outside, (G, K) bool: those whose two knots differ in a limit they break,
+    unless both break another (every sample between them is then outside), and those with a state
+    that is not finite; and (G, K + 1, Q) bool, the knots that are a local maximum of a shape number
+    not flat over the stretch (``line`` (G, K + 3, Q): the knots' numbers between those of the
+    samples just outside), next to which the stretch's maximum of that number may lie."""
     speed, load_exact, load_turn, radius = rec[..., 0], rec[..., 2], rec[..., 3], rec[..., 4]
     bad = rec[..., SHAPE] > 0
     breaks = torch.stack((speed < spec.v_min, speed > spec.v_max, load_exact > spec.load_max,
@@ -437,8 +467,7 @@ def _cells_to_split(rec: Tensor, line: Tensor, spec: FlightSpec, s: Scenario) ->
     flat = (top - low) <= FLAT_RTOL * torch.maximum(top.abs(), low.abs())  # (G, 1, Q)
     # above the sample before, not below the one after (a NaN neighbour: as if lower)
     peak = ~(line[:, :-2] >= v) & ~(line[:, 2:] > v) & ~flat
-    peak = peak.any(-1)  # (G, K + 1)
-    return split | peak[:, 1:] | peak[:, :-1]
+    return split, peak
 
 
 def turn_rate_accel(vel: Tensor, speed: Tensor, step: Tensor) -> Tensor:

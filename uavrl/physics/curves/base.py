@@ -493,20 +493,25 @@ class Curve(ABC):
         polar.psi = polar.psi + theta_i[:, :, None]
         return polar.to_cartesian()
 
-    def uav_kinematics(self, params: Tensor, uav: Tensor, t: Tensor) -> Kinematics:
+    def uav_kinematics(self, params: Tensor, uav: Tensor, t: Tensor,
+                       schedule: tuple[Tensor, Tensor] | None = None) -> Kinematics:
         """State of one UAV per sample: UAV ``uav[s]`` (S,) of design ``params[s]`` (S, D) at absolute
-        time ``t[s]`` (S,) s, with velocity and acceleration, each (S, 2). Element by element the
-        same arithmetic as :meth:`kinematics` (the flight envelope reads single samples with it)."""
-        T_i, theta_i = self.uav_schedule(params)
+        time ``t[s]`` (S,) s, with velocity and acceleration, each (S, 2); ``schedule``: that UAV's
+        start offset and rotation per sample, (S,) each, where known (:meth:`uav_schedule`). Element
+        by element the same arithmetic as :meth:`kinematics` (the flight envelope reads single
+        samples with it)."""
         pick = uav[:, None]
-        tl = t - T_i.gather(1, pick)[:, 0]
+        if schedule is None:
+            T_i, theta_i = self.uav_schedule(params)
+            schedule = T_i.gather(1, pick)[:, 0], theta_i.gather(1, pick)[:, 0]
+        tl = t - schedule[0]
         if self._family is not None:  # each UAV its own family parameters
             rows = torch.stack([self.uav_rows(params, i) for i in range(self.scenario.N)], 1)
             rows = rows.gather(1, pick[:, :, None].expand(-1, 1, rows.shape[-1]))[:, 0]
             polar = self._family.local_polar(rows, tl, True)
         else:
             polar = self.local_polar(params, tl, True)
-        polar.psi = polar.psi + theta_i.gather(1, pick)[:, 0]
+        polar.psi = polar.psi + schedule[1]
         return polar.to_cartesian()
 
     def flight_corners(self, params: Tensor) -> Tensor | None:

@@ -134,9 +134,10 @@ class Fourier(Curve):
         params = self.complete(params).reshape(-1, self.dim).to(device=t.device, dtype=t.dtype)
         return self.state(params, t, derivatives)
 
-    def uav_kinematics(self, params: Tensor, uav: Tensor, t: Tensor) -> Kinematics:
+    def uav_kinematics(self, params: Tensor, uav: Tensor, t: Tensor,
+                       schedule: tuple[Tensor, Tensor] | None = None) -> Kinematics:
         """UAV ``uav[s]`` of design ``params[s]`` (S, D) at time ``t[s]`` (S,) s, each (S, 2) (the series'
-        exact derivatives, as :meth:`state`)."""
+        exact derivatives, as :meth:`state`; no schedule: it is in the coefficients)."""
         kin = self.state(params, t[:, None], derivatives=True)  # (S, N, 1, 2)
         pick = uav[:, None, None, None].expand(-1, 1, 1, 2)
         assert kin.vel is not None and kin.acc is not None
