@@ -245,3 +245,123 @@ def test_a_family_without_derivatives_reports_no_envelope_and_cannot_enforce():
     with pytest.raises(ConfigError, match="flight.enforce=true needs velocities and accelerations, and "
                                           "curve=positions_only gives positions only"):
         check_enforceable(c, FlightSpec(enforce=True))
+
+
+# ---- the searched envelope against the sampled reference -----------------------------------------
+def box_designs(curve: Curve, count: int, seed: int) -> torch.Tensor:
+    """``count`` designs uniform over the family's whole search box (projected into its feasible set)."""
+    g = torch.Generator().manual_seed(seed)
+    lo = torch.tensor([p.box[0] for p in curve.params], dtype=F64)
+    hi = torch.tensor([p.box[1] for p in curve.params], dtype=F64)
+    return curve.project(lo + (hi - lo) * torch.rand(count, curve.dim, generator=g, dtype=F64))
+
+
+def assert_same_envelope(curve: Curve, params: torch.Tensor, spec: FlightSpec) -> dict:
+    """flight_envelope against sampled_envelope (every sample read). The searched envelope reads the
+    samples it reads with the reference's arithmetic, so its extremes are the reference's numbers;
+    where a quantity is flat over a stretch to 1e-12 (a ring: every sample the same to rounding,
+    1e-16) another sample's rounding may be the largest, hence rtol 1e-12. The time outside sums the
+    same samples' shares in another order: within 1e-12 of a period (float64 sums of <= 10^6 terms)."""
+    from uavrl.physics.flight import sampled_envelope
+
+    got, ref = flight_envelope(curve, params, spec), sampled_envelope(curve, params, spec)
+    for k in ("speed_min_mps", "speed_max_mps", "load_factor_max", "radius_max_m", "period_s"):
+        torch.testing.assert_close(got[k], ref[k], rtol=1e-12, atol=0.0, msg=lambda m, k=k: f"{k}: {m}")
+    torch.testing.assert_close(got["time_outside_s"], ref["time_outside_s"], rtol=0.0,
+                               atol=1e-12 * float(ref["period_s"].max()))
+    assert torch.equal(got["within"], ref["within"])
+    return ref
+
+
+@pytest.mark.parametrize("name, options", [
+    ("spiral", {}), ("spiral", {"wrap": "period2"}), ("spiral", {"wrap": "sawtooth"}),
+    ("oval", {}), ("oval", {"traverse": "jump"}), ("oval", {"schedule": "rotate"}),
+    ("spiral", {"per_uav": ["T", "theta"]}), ("spiral", {"per_uav": ["k", "zeta"]}), ("oval", {"per_uav": ["T"]}),
+])
+def test_the_searched_envelope_is_the_sampled_one_over_the_box(name, options):
+    """Designs uniform over the whole search box (centres, rims, quarter joins, U-turns and jumps at
+    every phase of every UAV), at a step that does not divide the period (0.7 s) and a coarse one:
+    the searched envelope gives the sampled reference's numbers."""
+    curve = make_curve(name, Scenario(), **options)
+    seen_outside = 0
+    for dt, count, seed in ((0.7, 4, 1), (3.0, 6, 2)):
+        ref = assert_same_envelope(curve, box_designs(curve, count, seed), FlightSpec(dt=dt))
+        seen_outside += int((~ref["within"]).sum())
+    assert seen_outside > 0  # corners and limits are in play
+
+
+def test_the_searched_envelope_is_the_sampled_one_at_the_default_step():
+    """flight.dt = 0.1 s over Table 2's and Table 3's designs and box designs of both families (at
+    Table 1's tau, so that the reference's million samples stay a few seconds)."""
+    for name in ("spiral", "oval"):
+        curve = make_curve(name, Scenario())
+        designs = torch.cat((curve.default_design(), box_designs(curve, 3, 5)))
+        designs[:, curve.tau_index] = 1000.0
+        assert_same_envelope(curve, designs, FlightSpec(dt=0.1))
+
+
+def test_the_free_form_envelope_is_the_sampled_one():
+    """curve=fourier (each UAV its own path, no corners): the ring of the default design, random
+    paths kept over the cell, and a formation of UAVs circling the centre (Fourier.circling_design)."""
+    curve = make_curve("fourier", Scenario())
+    g = torch.Generator().manual_seed(3)
+    base = curve.default_design().repeat(4, 1)
+    noise = 300.0 * torch.randn(base.shape, generator=g, dtype=F64)
+    noise[:, -1] = 0.0
+    xy = torch.tensor([[1000.0 * math.cos(a), 1000.0 * math.sin(a)] for a in range(5)], dtype=F64)
+    circling = curve.circling_design(xy, harmonic=[1, 2, 1, 3, 1], sign=[1, -1, 1, 1, -1], tau=600.0)
+    designs = torch.cat((base[:1], curve.project(base[1:] + noise[1:]), circling))
+    for dt in (0.1, 0.7):
+        assert_same_envelope(curve, designs, FlightSpec(dt=dt))
+
+
+def test_a_spirals_centre_hit_exactly_is_outside_in_both():
+    """tau = 298.5 s at dt = 0.5 s: UAV 1 starts at T_1 = tau / 6 = 49.75 s = (99 + 1/2) dt, so its
+    sample 99 sits on the centre exactly (u = 0: infinite radial speed), and again 2 tau later (the
+    period4 leg back through the centre): an infinite speed and load factor, counted outside."""
+    curve = make_curve("spiral", Scenario())
+    design = torch.tensor([[0.77, 13.4163, 298.5]], dtype=F64)
+    assert 298.5 / 6 == (99 + 0.5) * 0.5
+    ref = assert_same_envelope(curve, design, FlightSpec(dt=0.5))
+    assert ref["speed_max_mps"].item() == math.inf and ref["load_factor_max"].item() == math.inf
+
+
+def test_the_envelope_reads_a_few_thousand_samples_a_design(monkeypatch):
+    """At flight.dt = 0.1 s the default spiral has 5 x 40 000 samples a period: the searched envelope
+    reads under 3 000 of them (the corners, the knots, the cells that decide an extremum or a limit
+    crossing) and gives the same numbers. Guards a search that silently reads every sample."""
+    curve = make_curve("spiral", Scenario())
+    read = []
+    real = curve.uav_kinematics
+
+    def counting(params, uav, t, schedule=None):
+        read.append(t.numel())
+        return real(params, uav, t, schedule)
+
+    monkeypatch.setattr(curve, "uav_kinematics", counting)
+    monkeypatch.setattr(curve, "kinematics", lambda *a, **k: pytest.fail("a sampled pass"))
+    designs = torch.cat((curve.default_design(), box_designs(curve, 7, 9)))
+    flight_envelope(curve, designs, FlightSpec(dt=0.1))
+    per_design = sum(read) / 2 / len(designs)  # each read sample and the next one's velocity
+    assert per_design < 3000, per_design
+
+
+def test_the_envelope_speeds_match_finite_differences_of_the_positions():
+    """The oval's speeds from central differences of the positions, h = 1e-4 s, at every UAV's
+    sample times (none within h of a quarter join): truncation h^2 |Q'''| / 6 / |Q'| ~ 1e-11 and
+    rounding ulp(3000 m) / h / |Q'| ~ 1e-10 relative, so 1e-8."""
+    curve = make_curve("oval", Scenario())
+    p = torch.tensor([[1000.0, 3000.0, 700.0]], dtype=F64)
+    dt, h = 0.7, 1e-4
+    env = flight_envelope(curve, p, FlightSpec(dt=dt))
+    n = math.ceil(700.0 / dt - 1e-9)
+    t = (torch.arange(n, dtype=F64) + 0.5) * dt
+    start, _ = curve.uav_schedule(p)
+    local = torch.remainder(t[None, :] - start[0][:, None], 700.0 / 4)
+    assert float(torch.minimum(local, 700.0 / 4 - local).min()) > 10 * h
+    diff = (curve.positions(p, t + h) - curve.positions(p, t - h)) / (2 * h)
+    speed = torch.hypot(diff[..., 0], diff[..., 1])
+    assert env["speed_min_mps"].item() == pytest.approx(float(speed.min()), rel=1e-8)
+    assert env["speed_max_mps"].item() == pytest.approx(float(speed.max()), rel=1e-8)
+    radius = curve.positions(p, t).norm(dim=-1)
+    assert env["radius_max_m"].item() == pytest.approx(float(radius.max()), rel=1e-12)

@@ -110,19 +110,25 @@ def test_the_torch_backend_stops_at_sigint(tmp_path):
     assert_resumable(run, p)
 
 
-def test_the_flight_envelope_stops_at_sigterm(tmp_path):
-    """The flight envelope of 20 designs at a million samples a period (minutes here), read after
-    their maps are written and before their rows: SIGTERM exits 143 within the promise, and the
-    run resumes (the rows are not there, so a resume recomputes them)."""
-    csv = tmp_path / "d.csv"
-    csv.write_text("k,zeta\n" + "".join(f"{0.5 + 0.02 * i},{10 + i}\n" for i in range(20)))
-    run = tmp_path / "run"
-    args = [f"designs={csv}", "batch=20", "flight.dt=0.004", "coverage.grid_n=11", "coverage.dt=10", "max_plots=0",
-            f"hydra.run.dir={run}"]
-    p, took, allowed = signal_in_phase(args, "flight", signal.SIGTERM, tmp_path)
-    assert took <= allowed, f"exited {took:.2f} s after SIGTERM (allowed {allowed:.2f} s)"
-    assert p.returncode == 143, p.stderr[-2000:]
-    assert_resumable(run, p)
+def test_the_flight_envelope_stops_at_sigterm(tmp_path, monkeypatch, handlers):
+    """The sampled flight envelope (the reference, and the envelope of a family that names no
+    corners) of 20 designs at a million samples a period (minutes here), inside an evaluation's
+    deferred block: SIGTERM stops it within the promise, at its next pass. (The searched envelope
+    of the paper's families reads a few thousand samples a design and has no long pass.)"""
+    from uavrl import stop
+    from uavrl.physics import FlightSpec, Scenario, make_curve
+    from uavrl.physics.flight import sampled_envelope
+
+    marker = tmp_path / "phases"
+    monkeypatch.setenv("UAVRL_PHASE_FILE", str(marker))
+    curve = make_curve("spiral", Scenario())
+    designs = torch.tensor([[0.5 + 0.02 * i, 10.0 + i] for i in range(20)], dtype=torch.float64)
+    thread, sent = signal_when(marker, "flight", signal.SIGTERM)
+    with pytest.raises(stop.Interrupted) as caught, handlers.deferred(abandon=True):
+        sampled_envelope(curve, designs, FlightSpec(dt=0.004))
+    took = time.monotonic() - sent[0]
+    assert caught.value.signum == signal.SIGTERM and took <= bound(), f"{took:.2f} s"
+    thread.join()
 
 
 def test_the_energy_while_validating_stops_at_sigint_and_leaves_nothing(tmp_path):

@@ -14,6 +14,13 @@
 * Evaluations per second of the free-form family (``curve=fourier``, D = 71) through the same
   evaluator and kernel (:data:`FREE_FORM_SETTINGS`), quiet, against :data:`FREE_FORM_FLOORS`
   (``free_form`` in bench.json).
+* Evaluations per second of designs drawn uniformly over each family's whole search box
+  (:data:`BOX_SETTINGS`; the floors' designs stay within +-JITTER of the default), quiet, with the
+  NumPy reference timed on the same designs (``box`` in bench.json).
+* The command line over a designs file (``python -m uavrl.evaluate designs=FILE``, box designs,
+  maps and rows written, no figures) against :func:`~uavrl.physics.evaluate_designs` on the same
+  designs at the same batch, windows in turn in one process (:data:`CLI_SETTINGS`), with the
+  reference's rate (``cli`` in bench.json).
 * Gradient updates per second of the agents' update step (TD3, Table 1 sizes), eager and wrapped in
   ``torch.compile`` (``compile.enabled``), compile time apart.
 
@@ -33,7 +40,7 @@ import shutil
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import NoReturn
@@ -85,6 +92,13 @@ FREE_FORM_SETTINGS = [("fourier", 41, 1.0, 64), ("fourier", 101, 0.1, 16)]
 evaluator and kernel (``--quick``: the first only)."""
 FREE_FORM_FLOORS = {(41, 1.0, 64): 1000.0}
 """Evaluations/s the free-form family should reach, as the paper's families do (docs/performance.md)."""
+BOX_SETTINGS = [(101, 0.1, 16)]
+"""(grid_n, dt_s, batch) of the box-random designs' rows, for every family timed."""
+CLI_SETTINGS = [(101, 0.1, 16), (101, 50.0, 16)]
+"""(grid_n, dt_s, batch) of the command line's rows over a designs file, for every family timed
+(``--quick``: the first family at the first setting only)."""
+CLI_DESIGNS = 64
+"""Designs in the command line's file (box-random, :func:`_designs` ``spread="box"``)."""
 NEIGHBOUR_LIFETIME_S = 900.0
 """The neighbour process ends by itself after this long, or as soon as the bench that started it is gone."""
 REPO = Path(__file__).resolve().parent.parent
@@ -109,9 +123,15 @@ def default_curves() -> tuple[str, ...]:
     return tuple(dict.fromkeys(r.curve for r in paper_rows()))
 
 
-def _designs(curve: str, batch: int) -> torch.Tensor:
-    """``batch`` distinct designs of family ``curve`` around its default design (see :data:`JITTER`),
-    fixed by a seed: the family, its parameters, box and searched set all come from its config."""
+SPREADS = ("jitter", "box")
+"""How the bench draws designs: ``jitter`` around the default (:data:`JITTER`), ``box`` uniformly
+over each searched parameter's whole search box."""
+
+
+def _designs(curve: str, batch: int, spread: str = "jitter") -> torch.Tensor:
+    """``batch`` distinct designs of family ``curve`` (see :data:`SPREADS`: around its default design
+    within :data:`JITTER`, or uniform over the search box), fixed by a seed: the family, its
+    parameters, box and searched set all come from its config."""
     from uavrl.config import compose
     from uavrl.experiment import build_curve, search_index
     from uavrl.physics import Scenario
@@ -122,8 +142,12 @@ def _designs(curve: str, batch: int) -> torch.Tensor:
     params = design.expand(batch, -1).clone()
     for j in search_index(family, cfg.get("search")):
         lo, hi = float(box[0, j]), float(box[1, j])
-        params[:, j] += (torch.rand(batch, generator=g, dtype=torch.float64) * 2 - 1) * JITTER * (hi - lo)
-        params[:, j] = params[:, j].clamp(lo, hi)
+        u = torch.rand(batch, generator=g, dtype=torch.float64)
+        if spread == "box":
+            params[:, j] = lo + u * (hi - lo)
+        else:
+            params[:, j] += (u * 2 - 1) * JITTER * (hi - lo)
+            params[:, j] = params[:, j].clamp(lo, hi)
     return family.project(params)
 
 
@@ -142,11 +166,12 @@ def _fix_threads() -> None:
 
 
 def worker(curve: str, grid_n: int, dt: float, batch: int, backend: str, min_time: float,
-           policy: str = "measured", channels: str = "own") -> dict:
+           policy: str = "measured", channels: str = "own", spread: str = "jitter") -> dict:
     """Time one setting in this process and return its rate and memory (``backend`` ``reference``:
     the NumPy brute force; ``policy``: see :data:`POLICIES`; ``channels``: ``own`` (the paper's
     orthogonal channels), ``shared`` (every UAV on one channel: the SINR rule) or ``proximity``
-    (:data:`PROXIMITY_CHANNELS` given out by proximity at every sample))."""
+    (:data:`PROXIMITY_CHANNELS` given out by proximity at every sample); ``spread``: the designs,
+    :data:`SPREADS`)."""
     if policy == "fixed":
         _fix_threads()
     from uavrl.physics import (
@@ -164,7 +189,7 @@ def worker(curve: str, grid_n: int, dt: float, batch: int, backend: str, min_tim
     c = make_curve(curve, Scenario(**scenarios[channels]))
     reference = backend == "reference"
     spec = CoverageSpec(grid_n=grid_n, dt=dt, backend="auto" if reference else backend)
-    params = _designs(curve, batch)
+    params = _designs(curve, batch, spread)
     base_rss = _rss_mb()
     if reference:
         from uavrl.physics import reference as ref  # the brute force the test suite checks the kernels against
@@ -182,6 +207,14 @@ def worker(curve: str, grid_n: int, dt: float, batch: int, backend: str, min_tim
             evaluate_designs(c, params, EnergySpec(), spec)
 
     once()  # warm-up
+    got = timed(once, batch, min_time)
+    return {**got, "peak_rss_mb": _rss_mb(), "rss_before_mb": base_rss,
+            "kernel_threads": native.LAST_WORK.get("threads") if backend == "native" else None}
+
+
+def timed(once: Callable[[], object], evals: int, min_time: float) -> dict:
+    """Call ``once`` (``evals`` evaluations a call) for a window of at least ``min_time`` s: its rate,
+    calls, seconds and median call (ms)."""
     calls, t0 = [], time.perf_counter()
     while True:  # the whole window, however many calls: on a shared machine a short one is mostly noise
         t1 = time.perf_counter()
@@ -191,10 +224,61 @@ def worker(curve: str, grid_n: int, dt: float, batch: int, backend: str, min_tim
         if elapsed >= min_time:
             break
     reps = len(calls)
-    return {"evals_per_s": batch * reps / elapsed, "reps": reps, "seconds": elapsed,
-            "median_call_ms": 1e3 * sorted(calls)[reps // 2],
-            "peak_rss_mb": _rss_mb(), "rss_before_mb": base_rss,
-            "kernel_threads": native.LAST_WORK.get("threads") if backend == "native" else None}
+    return {"evals_per_s": evals * reps / elapsed, "reps": reps, "seconds": elapsed,
+            "median_call_ms": 1e3 * sorted(calls)[reps // 2]}
+
+
+CLI_ROUNDS = 3
+"""Windows of each side of a command-line row (the command, then evaluate_designs, in turn): each
+side reports its median window."""
+
+
+def cli_worker(curve: str, grid_n: int, dt: float, batch: int, min_time: float) -> dict:
+    """The command line over a file of :data:`CLI_DESIGNS` box designs (``uavrl.evaluate.main`` in
+    this process: maps and rows written, ``max_plots=0``) against ``evaluate_designs`` over the same
+    designs at the same batch, :data:`CLI_ROUNDS` windows of each in turn."""
+    import contextlib
+    import io
+    import tempfile
+
+    from uavrl.evaluate import main as evaluate_main
+    from uavrl.physics import CoverageSpec, EnergySpec, Scenario, evaluate_designs, make_curve
+
+    c = make_curve(curve, Scenario())
+    params = _designs(curve, CLI_DESIGNS, "box")
+    spec = CoverageSpec(grid_n=grid_n, dt=dt)
+    with tempfile.TemporaryDirectory(prefix="uavrl-bench-cli-") as tmp:
+        csv = Path(tmp) / "designs.csv"
+        rows = [",".join(c.param_names)] + [",".join(repr(float(v)) for v in r) for r in params.tolist()]
+        csv.write_text("\n".join(rows) + "\n")
+        runs = iter(range(10**9))
+
+        def command() -> None:
+            run = Path(tmp) / f"run{next(runs)}"
+            with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+                status = evaluate_main([f"curve={curve}", f"designs={csv}", f"coverage.grid_n={grid_n}",
+                                        f"coverage.dt={dt:g}", f"batch={batch}", "max_plots=0",
+                                        f"hydra.run.dir={run}"])
+            if status != 0:
+                raise RuntimeError(f"uavrl.evaluate exited {status}")
+            shutil.rmtree(run)
+
+        def library() -> None:
+            for i in range(0, len(params), batch):
+                evaluate_designs(c, params[i : i + batch], EnergySpec(), spec)
+
+        command()  # warm-up: imports, the kernel
+        library()
+        sides: dict[str, list[dict]] = {"cli": [], "evaluate_designs": []}
+        for _ in range(CLI_ROUNDS):
+            sides["cli"].append(timed(command, len(params), min_time))
+            sides["evaluate_designs"].append(timed(library, len(params), min_time))
+    cli, lib = median_window(sides["cli"]), median_window(sides["evaluate_designs"])
+    return {"evals_per_s": cli["evals_per_s"], "evaluate_designs_evals_per_s": lib["evals_per_s"],
+            "cli_over_evaluate_designs": cli["evals_per_s"] / lib["evals_per_s"], "designs": len(params),
+            "windows_evals_per_s": [w["evals_per_s"] for w in sides["cli"]],
+            "evaluate_designs_windows_evals_per_s": [w["evals_per_s"] for w in sides["evaluate_designs"]],
+            "peak_rss_mb": _rss_mb()}
 
 
 _SPIN = """
@@ -258,16 +342,23 @@ def main(argv: list[str] | None = None) -> int:
                          f"{','.join(default_curves())}; any registered family, plugins included)")
     ap.add_argument("--neighbour", choices=("both", "quiet"), default="both",
                     help="both: time every setting quiet and beside a busy neighbour (default); quiet: quiet only")
-    ap.add_argument("--worker", nargs=7, help=argparse.SUPPRESS)
+    ap.add_argument("--worker", nargs="+", help=argparse.SUPPRESS)  # 7 items, an 8th: the designs' spread
+    ap.add_argument("--cli-worker", nargs=4, help=argparse.SUPPRESS)
     ap.add_argument("--update-worker", choices=("eager", "compiled"), help=argparse.SUPPRESS)
     try:
         a = ap.parse_args(argv)
     except SystemExit as e:
         return int(e.code or 0)
     if a.worker:
-        curve, n, dt, b, backend, policy, channels = a.worker
+        if len(a.worker) not in (7, 8):
+            ap.error("--worker takes curve grid_n dt batch backend policy channels [spread]")
+        curve, n, dt, b, backend, policy, channels, spread = (*a.worker, "jitter")[:8]
         interrupt.pause_point("worker")
-        print(json.dumps(worker(curve, int(n), float(dt), int(b), backend, a.min_time, policy, channels)))
+        print(json.dumps(worker(curve, int(n), float(dt), int(b), backend, a.min_time, policy, channels, spread)))
+        return 0
+    if a.cli_worker:
+        curve, n, dt, b = a.cli_worker
+        print(json.dumps(cli_worker(curve, int(n), float(dt), int(b), a.min_time)))
         return 0
     if a.update_worker:
         print(json.dumps(update_worker(a.update_worker == "compiled", a.min_time)))
@@ -384,6 +475,8 @@ def _measure(a: argparse.Namespace, folder: RunFolder, backends: list[str], upda
     report["sinr"] = sinr_rows(a.curves, backends, a.quick, min_time)
     report["proximity"] = proximity_rows(a.curves, backends, a.quick, min_time)
     report["free_form"] = free_form_rows(backends, a.quick, min_time)
+    report["box"] = box_rows(a.curves, backends, a.quick, min_time)
+    report["cli"] = cli_rows(a.curves, backends, a.quick, min_time)
     report["update_step"] = [{"variant": v, **_spawn_update(v, min_time)} for v in tqdm(updates, desc="updates", file=sys.stderr)]
     folder.write_json("bench.json", report)
     folder.update_info(status="done")
@@ -403,6 +496,13 @@ def _measure(a: argparse.Namespace, folder: RunFolder, backends: list[str], upda
         verdict = "" if r["met"] is None else f" against >= {r['floor_evals_per_s']:g}: {'met' if r['met'] else 'NOT met'}"
         print(f"free-form {r['curve']} ({r['grid_n']}, {r['dt_s']:g} s, batch {r['batch']}) {r['backend']}: "
               f"{r['evals_per_s']:.1f} evals/s{verdict}")
+    for r in report["box"]:
+        print(f"box designs {r['curve']} ({r['grid_n']}, {r['dt_s']:g} s, batch {r['batch']}) {r['backend']}: "
+              f"{r['evals_per_s']:.1f} evals/s, reference {r['reference_evals_per_s']:.2f} evals/s")
+    for r in report["cli"]:
+        print(f"command line {r['curve']} ({r['grid_n']}, {r['dt_s']:g} s, batch {r['batch']}) over {r['designs']} "
+              f"designs: {r['evals_per_s']:.1f} evals/s, evaluate_designs {r['evaluate_designs_evals_per_s']:.1f} "
+              f"({r['cli_over_evaluate_designs']:.2f}x), reference {r['reference_evals_per_s']:.2f} evals/s")
     for u in report["update_step"]:
         print(f"update step ({u['variant']}): {u['updates_per_s']:.1f} updates/s "
               f"(first call {u['first_call_s']:.2f} s)")
@@ -527,10 +627,43 @@ def _spawn_update(variant: str, min_time: str) -> dict:
 
 
 def _spawn_setting(curve: str, n: int, dt: float, b: int, backend: str, min_time: str,
-                   policy: str = "measured", channels: str = "own") -> dict:
+                   policy: str = "measured", channels: str = "own", spread: str = "jitter") -> dict:
     """Run one setting in a fresh process (so its peak RSS is its own) and return its figures."""
-    return _spawn(["--min-time", min_time, "--worker", curve, str(n), str(dt), str(b), backend, policy, channels],
-                  "bench worker")
+    return _spawn(["--min-time", min_time, "--worker", curve, str(n), str(dt), str(b), backend, policy, channels,
+                   *([spread] if spread != "jitter" else [])], "bench worker")
+
+
+def box_rows(curves: list[str], backends: list[str], quick: bool, min_time: str) -> list[dict]:
+    """Evaluations/s of designs uniform over each family's search box (:data:`BOX_SETTINGS`), quiet,
+    native, each in its own process, with the NumPy reference on the same designs."""
+    from tqdm import tqdm
+
+    jobs = [(c, *s) for c in curves[:1 if quick else None] for s in BOX_SETTINGS if "native" in backends]
+    rows = []
+    for curve, n, dt, b in tqdm(jobs, desc="bench (box designs)", file=sys.stderr):
+        got = _spawn_setting(curve, n, dt, b, "native", min_time, spread="box")
+        ref = _spawn_setting(curve, n, dt, 1, "reference", "1", spread="box")["evals_per_s"]
+        rows.append({"curve": curve, "grid_n": n, "dt_s": dt, "batch": b, "backend": "native", "designs": "box",
+                     "evals_per_s": got["evals_per_s"], "peak_rss_mb": got["peak_rss_mb"],
+                     "kernel_threads": got["kernel_threads"], "reference_evals_per_s": ref,
+                     "speedup_vs_reference": got["evals_per_s"] / ref})
+    return rows
+
+
+def cli_rows(curves: list[str], backends: list[str], quick: bool, min_time: str) -> list[dict]:
+    """The command line over a designs file against evaluate_designs (:data:`CLI_SETTINGS`, quiet,
+    native), each setting in its own process, with the NumPy reference's rate on the same designs."""
+    from tqdm import tqdm
+
+    settings = CLI_SETTINGS[:1] if quick else CLI_SETTINGS
+    jobs = [(c, *s) for c in curves[:1 if quick else None] for s in settings if "native" in backends]
+    rows = []
+    for curve, n, dt, b in tqdm(jobs, desc="bench (command line)", file=sys.stderr):
+        got = _spawn(["--min-time", min_time, "--cli-worker", curve, str(n), str(dt), str(b)], "bench CLI worker")
+        ref = _spawn_setting(curve, n, dt, 1, "reference", "1", spread="box")["evals_per_s"]
+        rows.append({"curve": curve, "grid_n": n, "dt_s": dt, "batch": b, "backend": "native", **got,
+                     "reference_evals_per_s": ref, "speedup_vs_reference": got["evals_per_s"] / ref})
+    return rows
 
 
 def sinr_rows(curves: list[str], backends: list[str], quick: bool, min_time: str) -> list[dict]:
