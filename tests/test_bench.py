@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import pytest
+import torch
 
 
 def bench(*args: str) -> subprocess.CompletedProcess:
@@ -63,6 +64,15 @@ def test_quick_bench_writes_results(tmp_path):
     assert (free["curve"], free["grid_n"], free["batch"], free["floor_evals_per_s"]) == ("fourier", 41, 64, 1000.0)
     assert free["evals_per_s"] > 0 and free["met"] == (free["evals_per_s"] >= 1000.0)
     assert "free-form fourier (41, 1 s, batch 64) native:" in p.stdout
+    # box designs and the command line over a designs file: the first family at the first setting
+    (box,) = report["box"]
+    assert (box["curve"], box["grid_n"], box["batch"], box["designs"]) == ("spiral", 101, 16, "box")
+    assert box["evals_per_s"] > 0 and box["speedup_vs_reference"] == box["evals_per_s"] / box["reference_evals_per_s"]
+    (cli,) = report["cli"]
+    assert (cli["curve"], cli["grid_n"], cli["dt_s"], cli["batch"]) == ("spiral", 101, 0.1, 16)
+    assert cli["evals_per_s"] > 0 and cli["evaluate_designs_evals_per_s"] > 0 and cli["reference_evals_per_s"] > 0
+    assert "box designs spiral (101, 0.1 s, batch 16) native:" in p.stdout
+    assert "command line spiral (101, 0.1 s, batch 16) over 64 designs:" in p.stdout
 
 
 def test_floors_are_judged_on_the_right_column():
@@ -176,3 +186,68 @@ def test_a_flag_list_or_time_that_cannot_be_meant_is_one_line(tmp_path, capsys, 
     assert main([*args, "--out", str(out)]) == 2
     assert capsys.readouterr().err.strip().splitlines() == [f"uavrl.bench: error: {line}"]
     assert not out.exists()
+
+
+def test_box_designs_cover_the_whole_search_box():
+    """spread="box": each searched parameter uniform over its whole box (well past the +-20 % of the
+    floors' designs), unsearched ones at their value; distinct and fixed by the seed."""
+    from uavrl.bench import JITTER, _designs, default_curves
+    from uavrl.config import compose
+    from uavrl.physics import CURVES
+
+    for curve in default_curves():
+        cfg = compose("evaluate", [f"curve={curve}"]).curve
+        d = _designs(curve, 64, "box")
+        assert torch.equal(d, _designs(curve, 64, "box")) and len({tuple(r) for r in d.tolist()}) == 64
+        for j, n in enumerate(CURVES[curve].param_names):
+            lo, hi = cfg.box[n]
+            assert bool((d[:, j] >= lo).all() and (d[:, j] <= hi).all()), n
+            if n in cfg.search:  # 64 uniform draws reach both outer fifths of the box, past the jitter
+                assert float(d[:, j].min()) < lo + 0.2 * (hi - lo) and float(d[:, j].max()) > hi - 0.2 * (hi - lo), n
+                assert float((d[:, j] - cfg[n]).abs().max()) > JITTER * (hi - lo), n
+            elif n != "a":  # (the oval keeps a <= b: a may be lowered to b)
+                assert bool((d[:, j] == cfg[n]).all()), n
+
+
+def test_box_and_command_line_rows_carry_the_reference_of_their_designs(monkeypatch):
+    """The rows' figures: the native rate, the reference timed on the same (box) designs in the same
+    run, the speed-up; the command line's row with evaluate_designs beside it. --quick: the first
+    family, the first setting."""
+    from uavrl import bench as b
+
+    calls = []
+
+    def fake(args, what):
+        calls.append(args)
+        if "--cli-worker" in args:
+            return {"evals_per_s": 90.0, "evaluate_designs_evals_per_s": 100.0, "cli_over_evaluate_designs": 0.9,
+                    "designs": b.CLI_DESIGNS, "peak_rss_mb": 1.0}
+        rate = 2.0 if "reference" in args else 400.0
+        return {"evals_per_s": rate, "peak_rss_mb": 1.0, "kernel_threads": 1}
+
+    monkeypatch.setattr(b, "_spawn", fake)
+    box = b.box_rows(["spiral", "oval"], ["native"], False, "1")
+    assert [(r["curve"], r["designs"]) for r in box] == [("spiral", "box"), ("oval", "box")]
+    assert all(r["reference_evals_per_s"] == 2.0 and r["speedup_vs_reference"] == 200.0 for r in box)
+    refs = [a for a in calls if "reference" in a]
+    assert refs and all(a[-1] == "box" for a in refs)  # the reference reads the same box designs
+    calls.clear()
+    cli = b.cli_rows(["spiral", "oval"], ["native"], False, "1")
+    assert [(r["curve"], r["grid_n"], r["dt_s"]) for r in cli] == [(c, n, dt) for c in ("spiral", "oval")
+                                                                    for n, dt, _ in b.CLI_SETTINGS]
+    assert all(r["cli_over_evaluate_designs"] == 0.9 and r["speedup_vs_reference"] == 45.0 for r in cli)
+    assert len(b.cli_rows(["spiral", "oval"], ["native"], True, "1")) == 1
+    assert b.box_rows(["spiral"], ["torch"], False, "1") == []  # native rows only
+
+
+def test_the_command_line_worker_times_the_command_against_evaluate_designs(monkeypatch, tmp_path):
+    """cli_worker in this process at a tiny setting: both sides timed over the same file's designs,
+    three windows each, their medians and ratio reported."""
+    from uavrl import bench as b
+
+    monkeypatch.setattr(b, "CLI_DESIGNS", 6)
+    got = b.cli_worker("spiral", 11, 50.0, 2, 0.01)
+    assert got["designs"] == 6 and got["evals_per_s"] > 0 and got["evaluate_designs_evals_per_s"] > 0
+    assert len(got["windows_evals_per_s"]) == len(got["evaluate_designs_windows_evals_per_s"]) == b.CLI_ROUNDS
+    assert got["evals_per_s"] == sorted(got["windows_evals_per_s"])[1]
+    assert got["cli_over_evaluate_designs"] == pytest.approx(got["evals_per_s"] / got["evaluate_designs_evals_per_s"])

@@ -365,3 +365,59 @@ def test_the_envelope_speeds_match_finite_differences_of_the_positions():
     assert env["speed_max_mps"].item() == pytest.approx(float(speed.max()), rel=1e-8)
     radius = curve.positions(p, t).norm(dim=-1)
     assert env["radius_max_m"].item() == pytest.approx(float(radius.max()), rel=1e-12)
+
+
+def test_a_batchs_summaries_take_each_reduction_once(monkeypatch):
+    """summary(i) of every design of a batch reads the batch's reductions (worst T_max, coverage,
+    hole fraction) once, not once a row (a designs file's rows cost a pass over every map each
+    before), and gives the numbers of the tensors themselves."""
+    from uavrl.physics.coverage import CoverageResult
+
+    curve = make_curve("spiral", Scenario())
+    designs = torch.cat((curve.default_design(), box_designs(curve, 7, 4)))
+    designs[:, curve.tau_index] = 1000.0
+    ev = evaluate_designs(curve, designs, spec=COARSE, flight=FlightSpec(dt=5.0))
+    calls = []
+    real = CoverageResult.hole_fraction.fget
+
+    def counted(self):
+        calls.append(1)
+        return real(self)
+
+    monkeypatch.setattr(CoverageResult, "hole_fraction", property(counted))
+    rows = [ev.summary(i) for i in range(len(ev))]
+    assert len(calls) == 1
+    for i, r in enumerate(rows):
+        assert r["tmax_worst_s"] == float(ev.cov.tmax_worst[i]) and r["coverage_mean"] == float(ev.cov.coverage_mean[i])
+        assert r["hole_fraction"] == float(real(ev.cov)[i]) and r["avg_power_w"] == float(ev.avg_power_w[i])
+        assert r["k"] == float(designs[i, 0]) and r["flight"]["period_s"] == 4000.0
+
+
+def test_the_command_line_reads_a_files_envelope_in_long_chunks(tmp_path, monkeypatch, capsys):
+    """python -m uavrl.evaluate designs=FILE (in this process): 20 designs in batches of 4 get their
+    flight envelope from one searched pass over all 20 (ENVELOPE_ROWS), the same rows as each
+    design's own envelope, and no figures means matplotlib is never needed."""
+    import json
+    import sys
+
+    from uavrl import evaluate
+    from uavrl.physics import flight
+
+    csv = tmp_path / "d.csv"
+    csv.write_text("k,zeta\n" + "".join(f"{0.4 + 0.04 * i},{2 + i}\n" for i in range(20)))
+    passes = []
+    real = flight.searched_envelope
+    monkeypatch.setattr(flight, "searched_envelope", lambda c, p, *a: passes.append(len(p)) or real(c, p, *a))
+    monkeypatch.setitem(sys.modules, "uavrl.plots", None)  # an import of it would fail
+    run = tmp_path / "run"
+    assert evaluate.main([f"designs={csv}", "batch=4", "coverage.grid_n=11", "coverage.dt=50", "max_plots=0",
+                          "flight.dt=0.5", f"hydra.run.dir={run}"]) == 0
+    capsys.readouterr()
+    assert passes == [20]
+    rows = [json.loads(x) for x in (run / "results.jsonl").read_text().splitlines()]
+    c = make_curve("spiral", Scenario())
+    alone = [flight.sampled_envelope(c, torch.tensor([[r["k"], r["zeta"], 1000.0]], dtype=F64), FlightSpec(dt=0.5))
+             for r in rows[:3]]
+    for r, env in zip(rows, alone):
+        assert r["flight"]["speed_max_mps"] == pytest.approx(float(env["speed_max_mps"]), rel=1e-12)
+        assert r["flight"]["time_outside_s"] == pytest.approx(float(env["time_outside_s"]), rel=1e-12)

@@ -207,6 +207,7 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
     done = mapped_rows(pc_map, tmax_map, min(total, len(folder.read_lines(RESULTS)))) if resumed else 0
     folder.keep_lines(RESULTS, done)  # a row is kept only with its maps
     t0, below = time.perf_counter(), 0
+    flight = _Envelopes(plan)
     # a batch's rows are written only when it is done (its maps first): a signal abandons it (uavrl.stop)
     with interrupt.deferred(abandon=True), tqdm(total=total, initial=done, desc="evaluate", unit="design", file=sys.stderr,
                                     disable=total <= 1) as bar:
@@ -214,6 +215,8 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
             ev = evaluate_designs(phys.curve, params[i : i + plan.batch], phys.energy, phys.coverage, phys.device,
                                   phys.flight)
             k = len(ev)
+            if not phys.flight.enforce:  # (enforced, each batch reads its own for its feasibility)
+                ev.given_envelope(flight.rows(i, i + k))
             # the batch's checks, maps and rows: small ops, on the hot path's thread policy
             with torch_threads(torch_threads_for(k * ev.cov.pc.shape[-1], torch.get_num_threads())):
                 # a reading below the level-flight floor (spiral leg) is reported, flagged below_level_flight_floor
@@ -240,6 +243,34 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
               file=sys.stderr)
     print(f"{total} design(s) in {time.perf_counter() - t0:.2f} s -> {folder.path}", file=sys.stderr)
     return 0
+
+
+ENVELOPE_ROWS = 256
+"""Designs whose flight envelope is computed together where the family names its corners (the
+searched envelope's passes cost per pass, not per design; a few thousand samples a design, a few
+MB), however small the coverage batch; a family read at every sample gets each batch's own."""
+
+
+class _Envelopes:
+    """The flight envelope of a run's designs, :data:`ENVELOPE_ROWS` at a time as the batches reach them."""
+
+    def __init__(self, plan: Plan) -> None:
+        phys = plan.phys
+        self.plan, self.start, self.env = plan, 0, None
+        self.ahead = ENVELOPE_ROWS if phys.curve.flight_corners(plan.params[:1]) is not None else 1
+
+    def rows(self, start: int, stop: int) -> dict:
+        """The envelope of designs ``start`` .. ``stop`` - 1 (or why there is none)."""
+        from uavrl.physics.evaluator import envelope_or_why
+        from uavrl.physics.flight import envelope_rows
+
+        if self.env is not None and "unavailable" in self.env:
+            return self.env
+        if self.env is None or not (self.start <= start and stop <= self.start + len(self.env["period_s"])):
+            self.start = start
+            chunk = self.plan.params[start : max(stop, start + self.ahead)]
+            self.env = envelope_or_why(self.plan.phys.curve, chunk, self.plan.phys.flight)
+        return envelope_rows(self.env, start - self.start, stop - self.start)
 
 
 def _finish(plan: Plan, folder: RunFolder, pc_map: np.ndarray, tmax_map: np.ndarray) -> None:

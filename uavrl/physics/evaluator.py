@@ -75,13 +75,15 @@ class Evaluation:
 
     def envelope(self) -> dict[str, Tensor]:
         """The flight envelope of every design against ``flight.*`` (:func:`~uavrl.physics.flight.flight_envelope`),
-        computed on first use."""
+        computed on first use (or given, :meth:`given_envelope`)."""
         if self._envelope is None:
-            try:
-                self._envelope = flight_envelope(self.curve, self.params, self.flight)
-            except FlightUnavailable as e:
-                self._envelope = {"unavailable": str(e)}  # type: ignore[dict-item]
+            self._envelope = envelope_or_why(self.curve, self.params, self.flight)
         return self._envelope
+
+    def given_envelope(self, env: dict[str, Tensor]) -> None:
+        """Use ``env``, these designs' envelope computed with more designs at once
+        (:func:`envelope_or_why` of a longer batch, :func:`~uavrl.physics.flight.envelope_rows`)."""
+        self._envelope = env
 
     def flight_summary(self, i: int) -> dict[str, Any]:
         """Design ``i``'s flight envelope as JSON-ready numbers (:func:`~uavrl.physics.flight.envelope_summary`),
@@ -175,6 +177,15 @@ class Evaluation:
             raise ConfigError(f"{design_prefix(where, i, len(self))}design {design}: the physics gives no "
                               f"finite, physical result (average power {p:g} W{lost}); such a design is outside "
                               "the model's numerical range")
+
+
+def envelope_or_why(curve: Curve, params: Tensor, flight: FlightSpec) -> dict[str, Tensor]:
+    """:func:`~uavrl.physics.flight.flight_envelope` of ``params``, or ``{"unavailable": why}`` for a
+    family that gives positions only."""
+    try:
+        return flight_envelope(curve, params, flight)
+    except FlightUnavailable as e:
+        return {"unavailable": str(e)}  # type: ignore[dict-item]
 
 
 FLOOR_RTOL = 1e-12

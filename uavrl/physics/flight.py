@@ -485,6 +485,13 @@ def turn_rate_accel(vel: Tensor, speed: Tensor, step: Tensor) -> Tensor:
     return 0.5 * (speed[..., :-1] + speed[..., 1:]) * turn / step
 
 
+def envelope_rows(env: dict[str, Tensor], start: int, stop_: int) -> dict[str, Tensor]:
+    """Designs ``start`` .. ``stop_`` - 1 of an envelope (or its ``unavailable`` reason as it is)."""
+    if "unavailable" in env:
+        return env
+    return {k: v[start:stop_] for k, v in env.items()}
+
+
 def envelope_summary(env: dict[str, Tensor], i: int, spec: FlightSpec) -> dict[str, Any]:
     """Design ``i`` of :func:`flight_envelope` as JSON-ready numbers, with the limits beside them
     (an unbounded speed or load factor, a state the physics cannot place, is ``None``)."""
