@@ -229,8 +229,8 @@ def timed(once: Callable[[], object], evals: int, min_time: float) -> dict:
 
 
 CLI_ROUNDS = 3
-"""Windows of each side of a command-line row (the command, then evaluate_designs, in turn): each
-side reports its median window."""
+"""Windows of each side of a command-line row (the command, then evaluate_designs, in turn, each a
+third of ``--min-time``): each side reports its median window."""
 
 
 def cli_worker(curve: str, grid_n: int, dt: float, batch: int, min_time: float) -> dict:
@@ -270,9 +270,9 @@ def cli_worker(curve: str, grid_n: int, dt: float, batch: int, min_time: float) 
         command()  # warm-up: imports, the kernel
         library()
         sides: dict[str, list[dict]] = {"cli": [], "evaluate_designs": []}
-        for _ in range(CLI_ROUNDS):
-            sides["cli"].append(timed(command, len(params), min_time))
-            sides["evaluate_designs"].append(timed(library, len(params), min_time))
+        for _ in range(CLI_ROUNDS):  # the setting's time split between the rounds of both sides
+            sides["cli"].append(timed(command, len(params), min_time / CLI_ROUNDS))
+            sides["evaluate_designs"].append(timed(library, len(params), min_time / CLI_ROUNDS))
     cli, lib = median_window(sides["cli"]), median_window(sides["evaluate_designs"])
     return {"evals_per_s": cli["evals_per_s"], "evaluate_designs_evals_per_s": lib["evals_per_s"],
             "cli_over_evaluate_designs": cli["evals_per_s"] / lib["evals_per_s"], "designs": len(params),

@@ -10,6 +10,10 @@ derivatives (:meth:`~uavrl.physics.curves.base.Curve.kinematics`) and checked ag
   acceleration a_n = |V x A| / |V| (m/s^2) (the lift L = n W that keeps the turn level);
 * position: inside the cell, |Q| <= ``scenario.rho`` (m).
 
+Where the family names the corners of its motion the samples that decide these numbers are found
+and read (:func:`searched_envelope`, a few thousand a design); otherwise every sample is
+(:func:`sampled_envelope`, the reference): the same numbers either way.
+
 Defaults follow the numerical examples of Zeng & Zhang, "Energy-efficient UAV communication with
 trajectory optimization", IEEE Trans. Wireless Commun. 16(6), 2017, whose propulsion model eq. (6)
 is the paper's: v_min = 3 m/s, v_max = 100 m/s and an acceleration of at most 5 m/s^2, here applied
@@ -261,10 +265,12 @@ def searched_envelope(curve: Curve, params: Tensor, corners: Tensor, spec: Fligh
     :data:`WINDOW` of a corner or an end of the period are read one by one; between them the motion
     is smooth and each of speed, load factor (of the exact normal acceleration and of the turn to
     the next sample) and radius has at most one extremum between neighbouring knots
-    (:attr:`Curve.flight_knots` per stretch; the spiral's speed is convex in 1/u, the oval's every
-    quantity monotone in its radius on a quarter). A stretch is read at its knots; the cells next to
-    a knot that is a local extremum, or whose two knots differ in any limit they break, are split
-    again (:data:`SUB_KNOTS`), down to single samples; every other cell's samples break exactly the
+    (:attr:`Curve.flight_knots` per stretch; a spiral's speed has at most one minimum on a leg,
+    speed^2 = (rho/tau)^2 (1/(4u) + (zeta alpha)^2 u^(2 alpha - 1)), alpha = 1/(2k); on an oval's
+    quarter every quantity is monotone in the radius). A stretch is read at its knots; the cell next
+    to a knot that is a local extremum on the side where the knot's neighbouring sample is higher,
+    and the cells whose two knots differ in a limit they break, are split again
+    (:data:`SUB_KNOTS`), down to single samples; every other cell's samples break exactly the
     limits its knots break and lie between their values, so they count as dt each without being read.
     Every sample read is read as the reference reads it (:meth:`Curve.uav_kinematics`, the same
     arithmetic), so the extremes are the reference's samples and the time outside counts the same
