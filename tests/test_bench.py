@@ -226,6 +226,7 @@ def test_box_and_command_line_rows_carry_the_reference_of_their_designs(monkeypa
         return {"evals_per_s": rate, "peak_rss_mb": 1.0, "kernel_threads": 1}
 
     monkeypatch.setattr(b, "_spawn", fake)
+    monkeypatch.setattr(b, "_BOX_REFERENCE", {})
     box = b.box_rows(["spiral", "oval"], ["native"], False, "1")
     assert [(r["curve"], r["designs"]) for r in box] == [("spiral", "box"), ("oval", "box")]
     assert all(r["reference_evals_per_s"] == 2.0 and r["speedup_vs_reference"] == 200.0 for r in box)
@@ -236,6 +237,9 @@ def test_box_and_command_line_rows_carry_the_reference_of_their_designs(monkeypa
     assert [(r["curve"], r["grid_n"], r["dt_s"]) for r in cli] == [(c, n, dt) for c in ("spiral", "oval")
                                                                     for n, dt, _ in b.CLI_SETTINGS]
     assert all(r["cli_over_evaluate_designs"] == 0.9 and r["speedup_vs_reference"] == 45.0 for r in cli)
+    # the reference of the box designs at (101, 0.1 s) is timed once for both kinds of row
+    assert [a for a in calls if "reference" in a] == [
+        ["--min-time", "1", "--worker", c, "101", "50.0", "1", "reference", "measured", "own", "box"] for c in ("spiral", "oval")]
     assert len(b.cli_rows(["spiral", "oval"], ["native"], True, "1")) == 1
     assert b.box_rows(["spiral"], ["torch"], False, "1") == []  # native rows only
 

@@ -333,7 +333,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = _OneLineParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default=None, help="run folder (default runs/bench/<time>); must be new or empty")
     ap.add_argument("--min-time", type=float, default=3.0, help=f"seconds to time each setting (default 3, at most {MAX_MIN_TIME:g})")
-    ap.add_argument("--quick", action="store_true", help="batch-1 settings and 1 s of timing only")
+    ap.add_argument("--quick", action="store_true", help="batch-1 settings (and the first family's box and command-line rows at their first setting), 1 s of timing only")
     ap.add_argument("--backends", default="native,torch",
                     help="comma-separated coverage backends to time (default native,torch)")
     ap.add_argument("--updates", default="eager,compiled", help="update-step variants to time: eager,compiled or none")
@@ -633,6 +633,18 @@ def _spawn_setting(curve: str, n: int, dt: float, b: int, backend: str, min_time
                    *([spread] if spread != "jitter" else [])], "bench worker")
 
 
+_BOX_REFERENCE: dict[tuple, float] = {}
+"""The reference's evaluations/s on box designs per (curve, grid_n, dt_s), timed once a run."""
+
+
+def box_reference(curve: str, n: int, dt: float) -> float:
+    """The NumPy reference's rate on the box designs at (``n``, ``dt``), timed once per bench run
+    (the box rows and the command line's rows read the same designs)."""
+    if (curve, n, dt) not in _BOX_REFERENCE:
+        _BOX_REFERENCE[curve, n, dt] = _spawn_setting(curve, n, dt, 1, "reference", "1", spread="box")["evals_per_s"]
+    return _BOX_REFERENCE[curve, n, dt]
+
+
 def box_rows(curves: list[str], backends: list[str], quick: bool, min_time: str) -> list[dict]:
     """Evaluations/s of designs uniform over each family's search box (:data:`BOX_SETTINGS`), quiet,
     native, each in its own process, with the NumPy reference on the same designs."""
@@ -642,7 +654,7 @@ def box_rows(curves: list[str], backends: list[str], quick: bool, min_time: str)
     rows = []
     for curve, n, dt, b in tqdm(jobs, desc="bench (box designs)", file=sys.stderr):
         got = _spawn_setting(curve, n, dt, b, "native", min_time, spread="box")
-        ref = _spawn_setting(curve, n, dt, 1, "reference", "1", spread="box")["evals_per_s"]
+        ref = box_reference(curve, n, dt)
         rows.append({"curve": curve, "grid_n": n, "dt_s": dt, "batch": b, "backend": "native", "designs": "box",
                      "evals_per_s": got["evals_per_s"], "peak_rss_mb": got["peak_rss_mb"],
                      "kernel_threads": got["kernel_threads"], "reference_evals_per_s": ref,
@@ -660,7 +672,7 @@ def cli_rows(curves: list[str], backends: list[str], quick: bool, min_time: str)
     rows = []
     for curve, n, dt, b in tqdm(jobs, desc="bench (command line)", file=sys.stderr):
         got = _spawn(["--min-time", min_time, "--cli-worker", curve, str(n), str(dt), str(b)], "bench CLI worker")
-        ref = _spawn_setting(curve, n, dt, 1, "reference", "1", spread="box")["evals_per_s"]
+        ref = box_reference(curve, n, dt)
         rows.append({"curve": curve, "grid_n": n, "dt_s": dt, "batch": b, "backend": "native", **got,
                      "reference_evals_per_s": ref, "speedup_vs_reference": got["evals_per_s"] / ref})
     return rows
