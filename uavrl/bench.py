@@ -18,9 +18,9 @@
   (:data:`BOX_SETTINGS`; the floors' designs stay within +-JITTER of the default), quiet, with the
   NumPy reference timed on the same designs (``box`` in bench.json).
 * The command line over a designs file (``python -m uavrl.evaluate designs=FILE``, box designs,
-  maps and rows written, no figures) against :func:`~uavrl.physics.evaluate_designs` on the same
-  designs at the same batch, windows in turn in one process (:data:`CLI_SETTINGS`), with the
-  reference's rate (``cli`` in bench.json).
+  maps and rows written, no figures; the run's own figure, start-up apart) against
+  :func:`~uavrl.physics.evaluate_designs` on the same designs at the same batch, windows in turn
+  (:data:`CLI_SETTINGS`), with the reference's rate (``cli`` in bench.json).
 * Gradient updates per second of the agents' update step (TD3, Table 1 sizes), eager and wrapped in
   ``torch.compile`` (``compile.enabled``), compile time apart.
 
@@ -234,14 +234,14 @@ third of ``--min-time``): each side reports its median window."""
 
 
 def cli_worker(curve: str, grid_n: int, dt: float, batch: int, min_time: float) -> dict:
-    """The command line over a file of :data:`CLI_DESIGNS` box designs (``uavrl.evaluate.main`` in
-    this process: maps and rows written, ``max_plots=0``) against ``evaluate_designs`` over the same
-    designs at the same batch, :data:`CLI_ROUNDS` windows of each in turn."""
-    import contextlib
-    import io
+    """The command line over a file of :data:`CLI_DESIGNS` box designs (``python -m uavrl.evaluate
+    designs=FILE``, maps and rows written, ``max_plots=0``; its own figure, ``N design(s) in X s``:
+    the batches, maps, rows and grid file, not the interpreter's start-up) against
+    ``evaluate_designs`` over the same designs at the same batch in this process,
+    :data:`CLI_ROUNDS` windows of each in turn."""
+    import re
     import tempfile
 
-    from uavrl.evaluate import main as evaluate_main
     from uavrl.physics import CoverageSpec, EnergySpec, Scenario, evaluate_designs, make_curve
 
     c = make_curve(curve, Scenario())
@@ -253,25 +253,33 @@ def cli_worker(curve: str, grid_n: int, dt: float, batch: int, min_time: float) 
         csv.write_text("\n".join(rows) + "\n")
         runs = iter(range(10**9))
 
-        def command() -> None:
+        def command() -> float:
+            """One run of the command; the seconds it reports."""
             run = Path(tmp) / f"run{next(runs)}"
-            with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
-                status = evaluate_main([f"curve={curve}", f"designs={csv}", f"coverage.grid_n={grid_n}",
-                                        f"coverage.dt={dt:g}", f"batch={batch}", "max_plots=0",
-                                        f"hydra.run.dir={run}"])
-            if status != 0:
-                raise RuntimeError(f"uavrl.evaluate exited {status}")
+            p = subprocess.run([sys.executable, "-m", "uavrl.evaluate", f"curve={curve}", f"designs={csv}",
+                                f"coverage.grid_n={grid_n}", f"coverage.dt={dt:g}", f"batch={batch}", "max_plots=0",
+                                f"hydra.run.dir={run}"], capture_output=True, text=True, cwd=REPO)
+            took = re.search(r"(\d+) design\(s\) in ([0-9.]+) s", p.stderr)
+            if p.returncode != 0 or took is None:
+                raise RuntimeError(p.stderr.strip().splitlines()[-1] if p.stderr.strip() else "uavrl.evaluate failed")
             shutil.rmtree(run)
+            return float(took.group(2))
+
+        def command_window(seconds: float) -> dict:
+            spent, reps = 0.0, 0
+            while spent < seconds or reps == 0:
+                spent += command()
+                reps += 1
+            return {"evals_per_s": len(params) * reps / spent, "reps": reps, "seconds": spent}
 
         def library() -> None:
             for i in range(0, len(params), batch):
                 evaluate_designs(c, params[i : i + batch], EnergySpec(), spec)
 
-        command()  # warm-up: imports, the kernel
-        library()
+        library()  # warm-up: the kernel
         sides: dict[str, list[dict]] = {"cli": [], "evaluate_designs": []}
         for _ in range(CLI_ROUNDS):  # the setting's time split between the rounds of both sides
-            sides["cli"].append(timed(command, len(params), min_time / CLI_ROUNDS))
+            sides["cli"].append(command_window(min_time / CLI_ROUNDS))
             sides["evaluate_designs"].append(timed(library, len(params), min_time / CLI_ROUNDS))
     cli, lib = median_window(sides["cli"]), median_window(sides["evaluate_designs"])
     return {"evals_per_s": cli["evals_per_s"], "evaluate_designs_evals_per_s": lib["evals_per_s"],
