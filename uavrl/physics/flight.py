@@ -412,7 +412,6 @@ class _Search:
         return (rows2[split], kj[:, :-1][split], kj[:, 1:][split], rec[:, :-1][split], rec[:, 1:][split],
                 line[:, :-3][split], line[:, 3:][split])
 
-
     def _peak_sides(self, row: Tensor, kj: Tensor, shape: Tensor, peak: Tensor) -> Tensor:
         """(G, K) bool: for each knot ``kj`` (G, K + 1) that is a local maximum of a shape number
         (``peak``), the cell on the side where the sample next to it is higher (none where neither
