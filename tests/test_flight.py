@@ -277,6 +277,7 @@ def assert_same_envelope(curve: Curve, params: torch.Tensor, spec: FlightSpec) -
     ("spiral", {}), ("spiral", {"wrap": "period2"}), ("spiral", {"wrap": "sawtooth"}),
     ("oval", {}), ("oval", {"traverse": "jump"}), ("oval", {"schedule": "rotate"}),
     ("spiral", {"per_uav": ["T", "theta"]}), ("spiral", {"per_uav": ["k", "zeta"]}), ("oval", {"per_uav": ["T"]}),
+    ("formation", {}), ("formation", {"per_uav": ["r", "theta"]}),
 ])
 def test_the_searched_envelope_is_the_sampled_one_over_the_box(name, options):
     """Designs uniform over the whole search box (centres, rims, quarter joins, U-turns and jumps at

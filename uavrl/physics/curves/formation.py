@@ -134,6 +134,11 @@ class Formation(Curve):
         turns = self._turns(params)[0]
         return start.clone(), turns.abs().to(torch.float64), torch.sign(turns).to(torch.float64)
 
+    def flight_corners(self, params: Tensor) -> Tensor:
+        """No corners (B, 0): a steady circle is smooth all round (its speed, load factor and radius
+        are constant, so the flight envelope's knots read them at once)."""
+        return torch.zeros(params.reshape(-1, self.dim).shape[0], 0, dtype=torch.float64, device=params.device)
+
     def speed(self, params: Tensor) -> Tensor:
         """(B,) speed in m/s of each design's UAV (one family row)."""
         return 2.0 * math.pi * params[..., 1].abs() * params[..., 0] / self.tau_of(params)
