@@ -23,7 +23,7 @@ def rates() -> estimates.Rates:
 def test_evaluation_seconds_interpolate_the_probes_in_log_log():
     """Exact at each probe, the geometric mean half-way (in log pairs) between two, the coarsest
     probe's time below it, proportional beyond the finest, x shared_factor with shared channels."""
-    r = estimates.Rates((1e4, 1e6, 1e8), (0.001, 0.004, 0.1), 3.0, 0.2, 0.5, 2.0)
+    r = estimates.Rates((1e4, 1e6, 1e8), (0.001, 0.004, 0.1), 3.0)
     for p, s in zip(r.pairs, r.seconds):
         assert r.evaluation_s(p) == pytest.approx(s, rel=1e-12)
     assert r.evaluation_s(1e5) == pytest.approx(math.sqrt(0.001 * 0.004), rel=1e-12)
@@ -77,28 +77,35 @@ def test_jobs_print_the_studys_progress_under_its_announcement(monkeypatch, caps
 
 def test_rates_from_the_environment_are_checked(monkeypatch):
     monkeypatch.setenv(estimates.RATES_ENV, '{"pairs": [1, 2], "seconds": [1]}')
-    with pytest.raises(Exception, match="UAVRL_RATES: allowed JSON with pairs"):
+    with pytest.raises(Exception, match="UAVRL_RATES: allowed JSON with pairs, seconds, shared_factor"):
         estimates.rates()
     monkeypatch.setenv(estimates.RATES_ENV, json.dumps({**FIXED, "seconds": [0.1, -1, 0.2]}))
     with pytest.raises(Exception, match="as many positive pairs as seconds"):
         estimates.rates()
+    monkeypatch.setenv(estimates.RATES_ENV, json.dumps({k: v for k, v in FIXED.items() if k != "startup_s"}))
+    assert estimates.rates().shared_factor == FIXED["shared_factor"]  # (evaluations need no process rates)
+    with pytest.raises(Exception, match="allowed JSON with figure_s, first_figures_s, startup_s"):
+        estimates.process_rates()
 
 
 def test_rates_are_measured_once_and_cached(tmp_path, monkeypatch):
     """The real probes (a few seconds): positive, growing with the pairs, cached in calibration.json
-    and read back without measuring again."""
+    and read back without measuring again; the process rates only when asked for."""
     monkeypatch.delenv(estimates.RATES_ENV)
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
-    monkeypatch.setattr(estimates, "_RATES", None)
+    monkeypatch.setattr(estimates, "_MEASURED", {})
     r = estimates.rates()
     assert all(s > 0 for s in r.seconds) and r.seconds[0] < r.seconds[-1]
     assert r.pairs == tuple(estimates._probe_pairs(n, dt) for n, dt in estimates.PROBES)
-    assert r.figure_s > 0 and r.startup_s > 0 and r.shared_factor >= 1
+    assert r.shared_factor >= 1
     cache = json.loads((tmp_path / "uavrl" / "calibration.json").read_text())
-    assert any(k.startswith("rates|") for k in cache)
-    monkeypatch.setattr(estimates, "_RATES", None)
+    assert any(k.startswith("rates|") for k in cache) and not any(k.startswith("process|") for k in cache)
+    p = estimates.process_rates()
+    assert p.figure_s > 0 and p.startup_s > 0 and p.first_figures_s >= 0
+    monkeypatch.setattr(estimates, "_MEASURED", {})
     monkeypatch.setattr(estimates, "measure_rates", lambda: pytest.fail("measured again"))
-    assert estimates.rates() == r
+    monkeypatch.setattr(estimates, "measure_process_rates", lambda: pytest.fail("measured again"))
+    assert estimates.rates() == r and estimates.process_rates() == p
 
 
 def test_a_training_records_the_gradient_updates_it_runs(tmp_path):

@@ -20,7 +20,9 @@ machine (once a week, a few seconds, cached beside the lower bound's calibration
 
 The estimate is printed before a comparison, reproduction, plan, sweep or large evaluation, beside
 the lower bound; :func:`job_starting` prints "job k of n" with the time left for the whole study.
-``$UAVRL_RATES`` (JSON of :class:`Rates`' fields) sets the rates instead of measuring them.
+``$UAVRL_RATES`` (JSON of the fields of :class:`Rates` and :class:`ProcessRates`) sets the rates
+instead of measuring them. The evaluation rates take about a second to measure; the process and
+figure rates, a few seconds in child processes, are measured only for a study's estimate.
 """
 
 from __future__ import annotations
@@ -30,7 +32,8 @@ import math
 import os
 import sys
 import time
-from dataclasses import asdict, dataclass, field
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, fields
 from typing import TYPE_CHECKING
 
 from uavrl.errors import ConfigError
@@ -59,13 +62,6 @@ class Rates:
     """Seconds per evaluation at each probe (own channels)."""
     shared_factor: float
     """Cost of an evaluation with every UAV on one channel over its cost on own channels (at the middle probe)."""
-    figure_s: float
-    """Seconds to draw and write one PNG figure (the mean of a maps and a paths figure of :mod:`uavrl.plots`)."""
-    first_figures_s: float
-    """Extra seconds of a process's first figures (matplotlib's warm-up), paid once per process that draws."""
-    startup_s: float
-    """Seconds a phase run as its own process takes to start and end around its work: Python with torch,
-    Hydra and uavrl's physics imported (timed as a whole child process)."""
 
     def evaluation_s(self, pairs: float, shared: bool = False) -> float:
         """Seconds per evaluation of ``pairs`` coverage pairs: log-log interpolation between the probes,
@@ -117,8 +113,25 @@ def measure_rates() -> Rates:
     seconds = tuple(per_eval(own, n, dt) for n, dt in PROBES)
     shared = dataclasses.replace(own, channels=(0,) * own.N)
     factor = max(1.0, per_eval(shared, *PROBES[1]) / seconds[1])
-    return Rates(tuple(_probe_pairs(n, dt) for n, dt in PROBES), seconds, factor, *_figure_seconds(),
-                 _child_seconds(STARTUP_IMPORTS))
+    return Rates(tuple(_probe_pairs(n, dt) for n, dt in PROBES), seconds, factor)
+
+
+@dataclass(frozen=True)
+class ProcessRates:
+    """What processes and figures cost on this machine (s): measured in child processes (a few
+    seconds), only for the estimate of a study (a sweep, a comparison, a reproduction, a plan)."""
+
+    figure_s: float
+    """Seconds to draw and write one PNG figure (the mean of a maps and a paths figure of :mod:`uavrl.plots`)."""
+    first_figures_s: float
+    """Extra seconds of a process's first figures (matplotlib's warm-up), paid once per process that draws."""
+    startup_s: float
+    """Seconds a phase run as its own process takes to start and end around its work: Python with torch,
+    Hydra and uavrl's physics imported (timed as a whole child process)."""
+
+
+def measure_process_rates() -> ProcessRates:
+    return ProcessRates(*_figure_seconds(), _child_seconds(STARTUP_IMPORTS))
 
 
 def _child_seconds(code: str) -> float:
@@ -168,45 +181,70 @@ RATES_MAX_AGE_S = 7 * 86400.0
 """A cached measurement older than this (s) is measured again (a machine's load and software change)."""
 
 
-_RATES: Rates | None = None
+_MEASURED: dict[str, object] = {}
+"""This process's measurements (or reads of the cache), by kind."""
 
 
-def rates() -> Rates:
-    """This machine's rates: ``$UAVRL_RATES``, else the cached measurement, else measured now and cached
-    (per machine, torch and uavrl version, as :func:`uavrl.resources.evaluation_overhead_s`)."""
-    global _RATES
-    if os.environ.get(RATES_ENV):
-        try:
-            given = _rates_of(json.loads(os.environ[RATES_ENV]))
-        except (ValueError, KeyError, TypeError) as e:
-            raise ConfigError(f"{RATES_ENV}: allowed JSON with pairs, seconds (lists of {len(PROBES)} numbers), "
-                              f"shared_factor, figure_s, first_figures_s and startup_s ({e})") from None
-        if len(given.pairs) != len(given.seconds) or len(given.pairs) < 2 or not all(
-                math.isfinite(v) and v > 0 for v in (*given.pairs, *given.seconds, given.shared_factor)) or \
-                not all(math.isfinite(v) and v >= 0 for v in (given.figure_s, given.first_figures_s, given.startup_s)):
-            raise ConfigError(f"{RATES_ENV}: allowed as many positive pairs as seconds (at least 2), "
-                              "shared_factor > 0, figure_s, first_figures_s and startup_s >= 0")
+def _env_rates() -> dict | None:
+    raw = os.environ.get(RATES_ENV)
+    if not raw:
+        return None
+    try:
+        given = json.loads(raw)
+        if not isinstance(given, dict):
+            raise TypeError("not a JSON object")
         return given
-    if _RATES is not None:
-        return _RATES
-    from uavrl.resources import calibration_file, calibration_key, atomic_cache_write
+    except (ValueError, TypeError) as e:
+        raise ConfigError(f"{RATES_ENV}: allowed a JSON object ({e})") from None
 
-    path, key = calibration_file(), "rates|" + calibration_key()
+
+def _cached(kind: str, build: type, measure: Callable[[], object], check: Callable[[object], bool]) -> object:
+    """A measurement of ``kind``: from ``$UAVRL_RATES``, this process, the cache (younger than
+    :data:`RATES_MAX_AGE_S`), else measured now and cached (per machine, torch and uavrl version,
+    as :func:`uavrl.resources.evaluation_overhead_s`)."""
+    given = _env_rates()
+    names = [f.name for f in fields(build)]
+    if given is not None:
+        try:
+            got = build(**{n: tuple(map(float, given[n])) if isinstance(given[n], list) else float(given[n])
+                           for n in names})
+        except (KeyError, TypeError, ValueError) as e:
+            raise ConfigError(f"{RATES_ENV}: allowed JSON with {', '.join(names)} ({type(e).__name__}: {e})") from None
+        if not check(got):
+            raise ConfigError(f"{RATES_ENV}: {kind}: allowed as many positive pairs as seconds (at least 2), positive "
+                              "factors and seconds >= 0")
+        return got
+    if kind in _MEASURED:
+        return _MEASURED[kind]
+    from uavrl.resources import atomic_cache_write, calibration_file, calibration_key
+
+    path, key = calibration_file(), f"{kind}|" + calibration_key()
     try:
         raw = json.loads(path.read_text())[key]
         if 0 <= time.time() - float(raw["measured_at"]) <= RATES_MAX_AGE_S:
-            _RATES = _rates_of(raw)
-            return _RATES
+            _MEASURED[kind] = build(**{n: tuple(raw[n]) if isinstance(raw[n], list) else float(raw[n]) for n in names})
+            return _MEASURED[kind]
     except (OSError, ValueError, KeyError, TypeError):
         pass
-    _RATES = measure_rates()
-    atomic_cache_write(path, key, {**asdict(_RATES), "measured_at": time.time()})
-    return _RATES
+    _MEASURED[kind] = measure()
+    atomic_cache_write(path, key, {**asdict(_MEASURED[kind]), "measured_at": time.time()})
+    return _MEASURED[kind]
 
 
-def _rates_of(raw: dict) -> Rates:
-    return Rates(tuple(map(float, raw["pairs"])), tuple(map(float, raw["seconds"])), float(raw["shared_factor"]),
-                 float(raw["figure_s"]), float(raw["first_figures_s"]), float(raw["startup_s"]))
+def _good_rates(r: Rates) -> bool:
+    return len(r.pairs) == len(r.seconds) >= 2 and r.shared_factor > 0 and \
+        all(math.isfinite(v) and v > 0 for v in (*r.pairs, *r.seconds))
+
+
+def rates() -> Rates:
+    """This machine's evaluation rates (about a second to measure, then cached)."""
+    return _cached("rates", Rates, measure_rates, _good_rates)  # type: ignore[return-value]
+
+
+def process_rates() -> ProcessRates:
+    """What processes and figures cost here (a few seconds to measure in child processes, then cached)."""
+    return _cached("process", ProcessRates, measure_process_rates,  # type: ignore[return-value]
+                   lambda p: all(math.isfinite(v) and v >= 0 for v in asdict(p).values()))
 
 
 _UPDATES: dict[tuple[int, tuple[int, ...], int], float] = {}
@@ -263,7 +301,8 @@ def work_seconds(work: list[tuple[float, Resolution]],
 def job_seconds(job: JobRecord) -> float:
     """Expected seconds of one validated sweep job: its work and figures at this machine's rates plus
     what its validation cost (each job composes and checks its config again when it runs)."""
-    return work_seconds(job.work, job.updates) + job.figures * rates().figure_s + job.fixed_s
+    return work_seconds(job.work, job.updates) + (job.figures * process_rates().figure_s if job.figures else 0.0) + \
+        job.fixed_s
 
 
 STARTUP_IMPORTS = "import torch, hydra, uavrl.app, uavrl.physics"
@@ -314,7 +353,7 @@ def imports_seconds(jobs: list[JobRecord], fresh: bool = False, seen: set[str] |
         modules = {m for m in modules if m not in sys.modules and m not in (seen or set())}
         if seen is not None:
             seen.update(modules)
-    warm_up = rates().first_figures_s if "matplotlib.pyplot" in modules else 0.0  # (its first figures)
+    warm_up = process_rates().first_figures_s if "matplotlib.pyplot" in modules else 0.0  # (its first figures)
     return sum(import_seconds(modules).values()) + warm_up if modules else 0.0
 
 

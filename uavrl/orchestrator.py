@@ -145,11 +145,11 @@ def _process_s(jobs: list[Any], here: bool, seen: set[str]) -> float:
     """What a phase run as its own process pays to start and to import the libraries its ``jobs``
     need (s); for a phase run in this process (``here``) only the libraries this process has not
     imported yet and ``seen`` (updated) does not hold: later phases find them loaded."""
-    from uavrl.estimates import imports_seconds, rates
+    from uavrl.estimates import imports_seconds, process_rates
 
     if here:
         return imports_seconds(jobs, seen=seen)
-    return rates().startup_s + imports_seconds(jobs, fresh=True)
+    return process_rates().startup_s + imports_seconds(jobs, fresh=True)
 
 
 def _expected(ledger: Any) -> tuple[float, ...]:
