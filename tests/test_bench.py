@@ -147,7 +147,7 @@ def test_bench_refuses_an_unknown_family_on_one_line(tmp_path):
 
     p = uavrl("bench", "--curves", "spiral,nope", "--out", str(tmp_path / "b"), cwd=tmp_path)
     assert p.returncode == 2 and p.stderr.strip().splitlines() == [
-        "uavrl.bench: error: --curves='nope' is not a known option: allowed fourier, oval, spiral"], p.stderr
+        "uavrl.bench: error: --curves='nope' is not a known option: allowed formation, fourier, oval, spiral"], p.stderr
     assert not (tmp_path / "b").exists()
 
 
