@@ -51,7 +51,7 @@ from uavrl.resources import (
     check_time,
     resolution_of,
 )
-from uavrl.runs import RunFolder, link_error, refuse_link
+from uavrl.runs import RunFolder, link_error, open_nofollow, refuse_link
 from uavrl.settings import setting
 
 RESULTS = "results.jsonl"
@@ -178,11 +178,26 @@ def _maps(folder: RunFolder, plan: Plan, resumed: bool) -> tuple[np.memmap, np.m
         if resumed and path.exists():
             m = _kept_map(path, shape, "r+")
         else:
-            m = np.lib.format.open_memmap(path, mode="w+", dtype=np.float64, shape=shape)
-            m[:] = np.nan
-            m.flush()
+            m = _nan_map(path, shape)
         out.append(m)
     return out[0], out[1]
+
+
+def _nan_map(path: Path, shape: tuple[int, int, int]) -> np.memmap:
+    """A new float64 .npy map file of ``shape``, NaN everywhere, open for writing. The NaN rows are
+    written through the file (a few times faster than through the mapping, whose every page would
+    fault on its first touch), then flushed before the mapping opens."""
+    header = np.lib.format.open_memmap(path, mode="w+", dtype=np.float64, shape=shape)  # (a sparse file)
+    offset = header.offset
+    del header
+    row = np.full(shape[1:], np.nan, dtype=np.float64).tobytes()
+    with os.fdopen(open_nofollow(path, os.O_WRONLY), "wb") as f:
+        f.seek(offset)
+        for _ in range(shape[0]):
+            f.write(row)
+        f.flush()
+        os.fsync(f.fileno())
+    return np.lib.format.open_memmap(path, mode="r+")
 
 
 def mapped_rows(pc_map: np.ndarray, tmax_map: np.ndarray, rows: int) -> int:
