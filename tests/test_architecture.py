@@ -10,7 +10,7 @@ import pytest
 
 PKG = Path(__file__).resolve().parent.parent / "uavrl"
 ENTRY_POINTS = ("evaluate", "train", "scan", "optimize", "compare", "frontier", "paper_check", "bench", "reproduce", "plan")
-PHYSICS_MAY_IMPORT = ("uavrl.physics", "uavrl.errors", "uavrl.settings", "uavrl.registry", "uavrl.stop")
+PHYSICS_MAY_IMPORT = ("uavrl.physics", "uavrl.errors", "uavrl.settings", "uavrl.registry", "uavrl.stop", "uavrl.lazy")
 
 
 def module_name(path: Path) -> str:

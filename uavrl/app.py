@@ -35,7 +35,16 @@ from typing import Any
 from omegaconf import DictConfig, OmegaConf
 
 from uavrl import interrupt
-from uavrl.config import SweepComposer, compose, config_dir, expand_globs, is_sweep_override, resolve_keys, sweep_jobs
+from uavrl.config import (
+    SweepComposer,
+    check_sections,
+    compose,
+    config_dir,
+    expand_globs,
+    is_sweep_override,
+    resolve_keys,
+    sweep_jobs,
+)
 from uavrl.errors import ConfigError
 from uavrl.launchers import check_launcher
 from uavrl.runs import CONFIG_FILE, RUN_FILE, RunFolder, ensure_folder
@@ -135,6 +144,14 @@ def print_help(doc: str, config_name: str) -> None:
 
 
 # ---- the run of one job -------------------------------------------------------------------------
+def prepare(entry: Entry, cfg: DictConfig) -> Any:
+    """``entry.prepare(cfg)`` after every group section's own settings are checked
+    (:func:`uavrl.config.check_sections`: the refusals that need no physics come first, without
+    importing torch)."""
+    check_sections(entry.name, cfg)
+    return entry.prepare(cfg)
+
+
 class _Unset:
     def __repr__(self) -> str:
         return "(unset)"
@@ -345,7 +362,7 @@ def _run_job(entry: Entry, cfg: DictConfig, run_dir: Path, overrides: list[str],
         folder.lock()
         held.append(folder)
         resumed = True
-    prepared = entry.prepare(cfg)
+    prepared = prepare(entry, cfg)
     if folder is not None and entry.check_resumable is not None:
         entry.check_resumable(folder)
     if folder is not None and entry.check_kept is not None:
@@ -427,7 +444,7 @@ def _validate_sweep(entry: Entry, argv: list[str]) -> int:
             sweep_dir = Path(str(cfg.hydra.sweep.dir))
             OmegaConf.set_struct(cfg, False)
             cfg.pop("hydra")
-            prepared = entry.prepare(cfg)
+            prepared = prepare(entry, cfg)
             if not _finished_job(entry, cfg, sweep_dir / subdir):  # (a finished job writes nothing)
                 check_writes(entry, prepared, sweep_dir / subdir)
         except ConfigError as e:
@@ -679,7 +696,7 @@ def main(entry: Entry, argv: list[str] | None = None) -> int:
                 run_dir = Path(str(cfg.hydra.run.dir))
                 OmegaConf.set_struct(cfg, False)
                 cfg.pop("hydra")
-                prepared = entry.prepare(cfg)
+                prepared = prepare(entry, cfg)
                 resume = cfg.get("resume")
                 check_writes(entry, prepared, run_dir if resume in (None, "auto") else Path(str(resume)))
                 n = 1

@@ -38,11 +38,12 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import NoReturn
 
-import torch
-
 from uavrl import interrupt
 from uavrl.errors import ConfigError, check_choice
+from uavrl.lazy import lazy_import
 from uavrl.runs import RunFolder
+
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
 
 SETTINGS = [  # (grid_n, dt_s, batch)
     (101, 0.1, 1), (101, 0.1, 16), (101, 0.1, 64),

@@ -30,7 +30,7 @@ from typing import Any
 from omegaconf import DictConfig
 
 from uavrl import app, orchestrator
-from uavrl.config import compose, settings
+from uavrl.config import check_sections, compose, settings
 from uavrl.errors import ConfigError, check_choice, check_once
 from uavrl.orchestrator import Phase
 from uavrl.resources import Limits
@@ -152,6 +152,7 @@ def main(argv: list[str] | None = None) -> int:
         c = settings(CompareSettings, cfg.compare, "compare")  # first: the root's budget follows compare.budget
         c.check_options(argv)
         root = settings(CompareConfig, cfg, "")
+        check_sections("compare", cfg)
         if not root.only_assemble:
             check_writable_folder(c.dir, "compare.dir")
     except ConfigError as e:

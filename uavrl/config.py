@@ -19,7 +19,7 @@ from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from uavrl.errors import ConfigError, config_error_line
 from uavrl.plugins import load_plugins
-from uavrl.schema import check_strict, register_schemas, schema_of
+from uavrl.schema import GROUPS, check_strict, entry_groups, register_schemas, schema_of
 from uavrl.settings import Settings, field_types
 
 
@@ -355,3 +355,18 @@ def construct(cls: type[S], values: dict[str, Any], key: str) -> S:
             v = construct(sub, v, f"{key}.{f.name}")
         kwargs[f.name] = v
     return cls(**kwargs)
+
+
+def check_sections(config_name: str, cfg: DictConfig) -> None:
+    """Build the settings class of every group section of a composed ``conf/<config_name>.yaml``
+    (in the order of its defaults list), so a value out of range or a rule within one group is one
+    ConfigError line before the entry point builds anything. The entry point builds them again
+    where it needs them; the trajectory family is checked with its design
+    (:func:`uavrl.experiment.build_curve`), and a registry's name nobody registered is the entry
+    point's to refuse. These classes import no torch (uavrl/lazy.py): such a refusal costs the
+    composition alone (docs/performance.md, "Start-up")."""
+    for group in entry_groups(config_name):
+        node = cfg.get(group)
+        cls = GROUPS[group].settings_for(node) if isinstance(node, DictConfig) else None
+        if cls is not None:
+            settings(cls, node, group)

@@ -25,17 +25,17 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import torch
 from omegaconf import DictConfig
-from torch import Tensor
 
 from uavrl import app, interrupt
 from uavrl.config import settings
 from uavrl.designs import load_designs
 from uavrl.errors import ConfigError
 from uavrl.experiment import CurveConfig, Physics, build_physics
+from uavrl.lazy import lazy_import
 from uavrl.physics import evaluate_designs
 from uavrl.physics.coverage import check_resolution, resolve_backend, sample_times
 from uavrl.physics.flight import check_flight_dt
@@ -53,6 +53,10 @@ from uavrl.resources import (
 )
 from uavrl.runs import RunFolder, link_error, refuse_link
 from uavrl.settings import setting
+
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+if TYPE_CHECKING:
+    from torch import Tensor
 
 RESULTS = "results.jsonl"
 

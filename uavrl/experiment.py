@@ -10,14 +10,13 @@ imports another; they all import this.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import torch
 from omegaconf import DictConfig
-from torch import Tensor
 
 from uavrl.config import settings, typed_container
 from uavrl.errors import ConfigError, as_number, check_choice
+from uavrl.lazy import lazy_import
 from uavrl.physics import CURVES, CoverageSpec, Curve, EnergySpec, FlightSpec, Scenario, make_curve
 from uavrl.physics.coverage import check_resolution, resolve_backend
 from uavrl.physics.curves.base import PER_UAV
@@ -25,6 +24,10 @@ from uavrl.physics.flight import check_enforceable, resolve_enforce
 from uavrl.problems import PROBLEMS, Problem, make_problem
 from uavrl.schema import curve_schema
 from uavrl.settings import Settings, setting
+
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+if TYPE_CHECKING:
+    from torch import Tensor
 
 DEVICES = ("cpu", "cuda")
 

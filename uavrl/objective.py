@@ -12,15 +12,18 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-
-import torch
-from torch import Tensor
+from typing import TYPE_CHECKING
 
 from uavrl.envs.env_settings import EnvSettings
 from uavrl.experiment import Physics
+from uavrl.lazy import lazy_import
 from uavrl.physics import CoverageSpec, evaluate_designs
 from uavrl.physics.coverage import check_resolution
 from uavrl.problems import BestTracker, Problem, Scores
+
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+if TYPE_CHECKING:
+    from torch import Tensor
 
 
 TRAINING_NAMES = {"coverage.dt": "env.dt", "coverage.grid_n": "env.grid_n"}

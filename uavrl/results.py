@@ -26,16 +26,18 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
-
-import torch
-from torch import Tensor
+from typing import TYPE_CHECKING, Any
 
 from uavrl.errors import ConfigError
 from uavrl.experiment import Physics
+from uavrl.lazy import lazy_import
 from uavrl.physics import CoverageSpec, Evaluation, evaluate_designs
 from uavrl.physics.evaluator import record_fault
 from uavrl.problems import BestTracker, Candidate, Problem, Scores, rank
+
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+if TYPE_CHECKING:
+    from torch import Tensor
 
 EDGE_TOL = 1e-9
 """A parameter within this fraction of the box width of an edge is on it."""

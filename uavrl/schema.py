@@ -16,8 +16,7 @@ parameters and options, ``problem/<kind>_schema``, ``agent/<name>_schema`` and
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable
-from dataclasses import field, fields, make_dataclass
+from dataclasses import dataclass, field, fields, make_dataclass
 from functools import cache, lru_cache
 from types import UnionType
 from typing import (
@@ -25,6 +24,7 @@ from typing import (
     Dict,
     List,
     Optional,
+    Protocol,
     Union,
     get_args,
     get_origin,
@@ -99,55 +99,88 @@ def curve_schema(curve_cls: type) -> type:
 
 
 # ---- group providers: option name -> the settings class (or schema) it is validated against --------
-def _curves() -> dict[str, type]:
-    from uavrl.physics.curves import CURVES
+class Provider(Protocol):
+    """A config group's options: their schemas (called), and the settings class that validates a
+    composed section of the group (:func:`uavrl.config.check_sections`)."""
 
-    return {name: curve_schema(cls) for name, cls in CURVES.items()}
+    def __call__(self) -> dict[str, type]: ...
 
-
-def _problems() -> dict[str, type]:
-    from uavrl.problems import PROBLEMS
-
-    return {kind: schema_of(cls.Config) for kind, cls in PROBLEMS.items()}
+    def settings_for(self, node: DictConfig) -> type | None: ...
 
 
-def _single(module: str, name: str, option: str) -> Callable[[], dict[str, type]]:
-    def provide() -> dict[str, type]:
+class _Family:
+    """The ``curve`` group: one schema per registered family (its keys are the family's design,
+    validated with it by :func:`uavrl.experiment.build_curve`, so it has no settings class here)."""
+
+    def __call__(self) -> dict[str, type]:
+        from uavrl.physics.curves import CURVES
+
+        return {name: curve_schema(cls) for name, cls in CURVES.items()}
+
+    def settings_for(self, node: DictConfig) -> type | None:
+        return None
+
+
+@dataclass(frozen=True)
+class _Single:
+    """A group of one settings class (``module:name``), stored as option ``option``."""
+
+    module: str
+    name: str
+    option: str
+
+    def __call__(self) -> dict[str, type]:
+        return {self.option: schema_of(self.settings_for(None))}
+
+    def settings_for(self, node: DictConfig | None) -> type | None:
+        """The settings class of the group (whatever ``node`` holds)."""
         import importlib
 
-        return {option: schema_of(getattr(importlib.import_module(module), name))}
-
-    return provide
+        return getattr(importlib.import_module(self.module), self.name)
 
 
-def _registry(module: str, name: str) -> Callable[[], dict[str, type]]:
-    def provide() -> dict[str, type]:
+@dataclass(frozen=True)
+class _Registry:
+    """A group whose options are the classes of a :class:`~uavrl.registry.Registry` (``module:name``),
+    each validated by its ``Config``."""
+
+    module: str
+    name: str
+
+    def _registry(self) -> Any:
         import importlib
 
-        reg = getattr(importlib.import_module(module), name)
-        return {key: schema_of(cls.Config) for key, cls in reg.items()}
+        return getattr(importlib.import_module(self.module), self.name)
 
-    return provide
+    def __call__(self) -> dict[str, type]:
+        return {key: schema_of(cls.Config) for key, cls in self._registry().items()}
+
+    def settings_for(self, node: DictConfig) -> type | None:
+        """The ``Config`` of the class ``node``'s key (``name``, ``kind``) names; None for a name no
+        class registered (the entry point refuses it, naming the registered ones)."""
+        reg = self._registry()
+        cls = reg.get(node.get(reg.key)) if isinstance(node, DictConfig) else None
+        return None if cls is None else cls.Config
 
 
-GROUPS: dict[str, Callable[[], dict[str, type]]] = {
-    "scenario": _single("uavrl.physics.scenario", "Scenario", "scenario"),
-    "energy": _single("uavrl.physics.evaluator", "EnergySpec", "energy"),
-    "coverage": _single("uavrl.physics.coverage", "CoverageSpec", "coverage"),
-    "flight": _single("uavrl.physics.flight", "FlightSpec", "flight"),
-    "curve": _curves,
-    "problem": _problems,
-    "limits": _single("uavrl.resources", "Limits", "limits"),
-    "env": _single("uavrl.envs.env_settings", "EnvSettings", "env"),
-    "train": _single("uavrl.solvers.agent_parts", "TrainSettings", "train"),
-    "logger": _registry("uavrl.loggers", "LOGGERS"),
-    "agent": _registry("uavrl.agents", "ALGORITHMS"),
-    "scan": _single("uavrl.solvers.grid_search", "ScanSettings", "scan"),
-    "optimizer": _registry("uavrl.optimizers", "OPTIMIZERS"),
-    "compare": _single("uavrl.compare", "CompareSettings", "compare"),
-    "pareto": _single("uavrl.solvers.front", "ParetoSettings", "pareto"),
-    "reproduce": _single("uavrl.reproduce.reproduce_settings", "ReproduceSettings", "reproduce"),
-    "plan": _single("uavrl.plan.settings", "PlanSettings", "plan"),
+GROUPS: dict[str, Provider] = {
+    "scenario": _Single("uavrl.physics.scenario", "Scenario", "scenario"),
+    "energy": _Single("uavrl.physics.evaluator", "EnergySpec", "energy"),
+    "coverage": _Single("uavrl.physics.coverage", "CoverageSpec", "coverage"),
+    "flight": _Single("uavrl.physics.flight", "FlightSpec", "flight"),
+    "curve": _Family(),
+    "problem": _Registry("uavrl.problems", "PROBLEMS"),
+    "limits": _Single("uavrl.resources", "Limits", "limits"),
+    "env": _Single("uavrl.envs.env_settings", "EnvSettings", "env"),
+    "train": _Single("uavrl.solvers.agent_parts", "TrainSettings", "train"),
+    "logger": _Registry("uavrl.loggers", "LOGGERS"),
+    "agent": _Registry("uavrl.agents", "ALGORITHMS"),
+    "scan": _Single("uavrl.solvers.grid_search", "ScanSettings", "scan"),
+    "optimizer": _Registry("uavrl.optimizers", "OPTIMIZERS"),
+    "compare": _Single("uavrl.compare", "CompareSettings", "compare"),
+    "pareto": _Single("uavrl.solvers.front", "ParetoSettings", "pareto"),
+    "reproduce": _Single("uavrl.reproduce.reproduce_settings", "ReproduceSettings", "reproduce"),
+    "plan": _Single("uavrl.plan.settings", "PlanSettings", "plan"),
 }
 """Config group -> its options' schemas, stored in ConfigStore as ``<group>/<option>_schema``."""
 

@@ -11,10 +11,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-import torch
-
 from uavrl.agents.base import Algorithm
+from uavrl.lazy import lazy_import
 from uavrl.settings import Settings, setting
+
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
 
 
 @dataclass(frozen=True)

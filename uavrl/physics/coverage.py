@@ -25,10 +25,9 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import cache, lru_cache
+from typing import TYPE_CHECKING
 
-import torch
-from torch import Tensor
-
+from uavrl.lazy import lazy_import
 import uavrl.stop as stop
 from uavrl.errors import ConfigError, check_choice
 from uavrl.physics import native
@@ -39,6 +38,10 @@ from uavrl.physics.scenario import Scenario
 from uavrl.physics import threads as thread_policy
 from uavrl.physics.threads import torch_threads, torch_threads_for
 from uavrl.settings import Settings, setting
+
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+if TYPE_CHECKING:
+    from torch import Tensor
 
 WINDOWS = ("horizon", "steady")
 BACKENDS = ("auto", "native", "torch")
@@ -90,15 +93,16 @@ def check_resolution(curve: Curve, spec: CoverageSpec, section: str = "coverage"
                           f"({spec.window}) = {length:g} (s)")
 
 
-def user_grid(rho: float, n: int, dtype: torch.dtype = torch.float64) -> tuple[Tensor, Tensor]:
-    """Ground points (P, 2) in m inside the disk of radius ``rho``, and the (n, n) mask they fill.
+def user_grid(rho: float, n: int, dtype: torch.dtype | None = None) -> tuple[Tensor, Tensor]:
+    """Ground points (P, 2) in m inside the disk of radius ``rho`` (``dtype``, None: float64), and
+    the (n, n) mask they fill.
 
     The mask is indexed ``[iy, ix]`` (row = y), so ``map[mask] = values`` lays values out for imshow.
     Built once per (rho, n) and copied out (an evaluation at batch 1 would otherwise spend about as
     long on the grid as on its positions).
     """
     points, mask = _user_grid(float(rho), int(n))
-    return points.to(dtype, copy=True), mask.clone()
+    return points.to(torch.float64 if dtype is None else dtype, copy=True), mask.clone()
 
 
 @lru_cache(maxsize=16)
@@ -114,15 +118,15 @@ def sample_count(length: float, dt: float) -> int:
     return max(1, math.ceil(length / dt - 1e-9))
 
 
-def sample_times(curve: Curve, spec: CoverageSpec, dtype: torch.dtype = torch.float64,
+def sample_times(curve: Curve, spec: CoverageSpec, dtype: torch.dtype | None = None,
                  params: Tensor | None = None) -> tuple[Tensor, bool]:
-    """Sample times in s for the (longest) window of ``params`` (None: the default design), and
-    whether outage runs wrap around the end."""
+    """Sample times in s (``dtype``, None: float64) for the (longest) window of ``params`` (None: the
+    default design), and whether outage runs wrap around the end."""
     n = sample_count(window_length(curve, spec, params), spec.dt)
-    return torch.arange(n, dtype=dtype) * spec.dt, spec.window == "steady"
+    return torch.arange(n, dtype=torch.float64 if dtype is None else dtype) * spec.dt, spec.window == "steady"
 
 
-Stats = tuple[Tensor, Tensor, Tensor, Tensor]
+Stats = tuple["Tensor", "Tensor", "Tensor", "Tensor"]
 """Run statistics of a time block, in samples: covered count, outage prefix, outage suffix, longest outage."""
 
 TOP_BLOCK_S = 40.0

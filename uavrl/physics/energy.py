@@ -10,12 +10,13 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
-import torch
-from torch import Tensor
-
+from uavrl.lazy import lazy_import
 from uavrl.physics.scenario import Scenario
 
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
 if TYPE_CHECKING:
+    from torch import Tensor
+
     from uavrl.physics.curves.base import Kinematics
 
 

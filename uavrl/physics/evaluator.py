@@ -10,12 +10,10 @@ import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from functools import cache
-from typing import Any
-
-import torch
-from torch import Tensor
+from typing import TYPE_CHECKING, Any
 
 from uavrl.errors import ConfigError
+from uavrl.lazy import lazy_import
 from uavrl.physics.bounds import covering_bound, floor_gap
 from uavrl.physics.certificate import certify
 from uavrl.physics.coverage import (
@@ -29,6 +27,10 @@ from uavrl.physics.coverage import (
 from uavrl.physics.curves.base import Curve, Where, design_prefix
 from uavrl.physics.flight import FlightSpec, FlightUnavailable, envelope_summary, flight_envelope
 from uavrl.settings import Settings, setting
+
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+if TYPE_CHECKING:
+    from torch import Tensor
 
 
 @dataclass(frozen=True)

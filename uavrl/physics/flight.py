@@ -26,16 +26,18 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import torch
-from torch import Tensor
-
+from uavrl.lazy import lazy_import
 import uavrl.stop as stop
 from uavrl.errors import ConfigError
 from uavrl.physics.curves.base import Curve
 from uavrl.physics.scenario import RIM_RTOL, Scenario
 from uavrl.settings import Settings, setting
+
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+if TYPE_CHECKING:
+    from torch import Tensor
 
 ZENG_ZHANG_ACCEL_MAX = 5.0
 """m/s^2: the acceleration limit of Zeng & Zhang (2017)'s numerical examples."""

@@ -26,11 +26,14 @@ statistics of the disk path. The NumPy oracle is :func:`uavrl.physics.reference.
 
 from __future__ import annotations
 
-import torch
-from torch import Tensor
-
+from typing import TYPE_CHECKING
+from uavrl.lazy import lazy_import
 import uavrl.stop as stop
 from uavrl.physics.scenario import Scenario
+
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+if TYPE_CHECKING:
+    from torch import Tensor
 
 CHUNK_ELEMENTS = 1 << 22
 """Point-UAV-samples per pass of :func:`sinr_covered` (B P N T_chunk): about 300 MB of float64 temporaries."""

@@ -24,7 +24,9 @@ import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
-import torch
+from uavrl.lazy import lazy_import
+
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
 
 TORCH_PARALLEL_ELEMENTS = 4_000_000
 """Above this many elements per op (B N T positions) torch's own threads pay off; below, one thread."""

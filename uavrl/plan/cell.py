@@ -16,13 +16,13 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import torch
 from omegaconf import DictConfig, OmegaConf
 
 from uavrl import app
 from uavrl.config import settings
 from uavrl.errors import ConfigError
 from uavrl.experiment import Physics, build_physics
+from uavrl.lazy import lazy_import
 from uavrl.physics.bounds import covering_bound
 from uavrl.physics.coverage import resolve_backend, window_length
 from uavrl.plan.settings import CellSettings, PlanConfig, PlanSettings
@@ -30,6 +30,8 @@ from uavrl.resources import RUN_FILES_BYTES, Outputs, batch_that_fits, check_eva
 from uavrl.runs import RunFolder
 from uavrl.physics import evaluate_designs
 from uavrl.solvers.front import FrontPlan, compute_front, front_plan, readings
+
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
 
 CELL_FILE = "cell.json"
 POINT_BYTES = 512

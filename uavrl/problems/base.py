@@ -13,17 +13,19 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import Any, ClassVar, TypeVar
-
-import torch
-from torch import Tensor
+from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 
 from uavrl.errors import ConfigError
+from uavrl.lazy import lazy_import
 from uavrl.registry import Registry
 from uavrl.physics import Evaluation
 from uavrl.settings import Settings, setting
 
-Scores = dict[str, Tensor]
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+if TYPE_CHECKING:
+    from torch import Tensor
+
+Scores = dict[str, "Tensor"]
 """Per-design numbers of a problem: (B,) tensors; ``objective`` and ``feasible`` always present."""
 
 SAME_TOL = 1e-9

@@ -15,11 +15,9 @@ Every problem runs with either curve; ``conf/problem/*.yaml`` pick the paper's p
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import torch
-from torch import Tensor
-
+from uavrl.lazy import lazy_import
 from uavrl.physics import Evaluation
 from uavrl.problems.base import (
     Problem,
@@ -29,6 +27,10 @@ from uavrl.problems.base import (
     register_problem,
 )
 from uavrl.settings import setting
+
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+if TYPE_CHECKING:
+    from torch import Tensor
 
 CAP_SLACK_S = 1e-9
 """T_max <= T_th is tested with this slack in s (T_max is a multiple of the sample step)."""

@@ -20,7 +20,6 @@ import sys
 from dataclasses import dataclass
 from typing import Any
 
-import torch
 from omegaconf import DictConfig
 
 from uavrl import interrupt
@@ -30,6 +29,7 @@ from uavrl.config import settings
 from uavrl.envs.env_settings import EnvSettings
 from uavrl.errors import ConfigError, check_choice
 from uavrl.experiment import Physics, SeededSearchConfig
+from uavrl.lazy import lazy_import
 from uavrl.loggers import LOGGERS, LoggerConfig, truncate_csv_logs
 from uavrl.objective import Objective
 from uavrl.physics import CoverageSpec
@@ -61,6 +61,8 @@ from uavrl.solvers.agent_parts import (
     make_replay_buffer,
     track,
 )
+
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
 
 
 @dataclass(frozen=True)

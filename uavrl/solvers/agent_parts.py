@@ -12,12 +12,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import torch
-
 from uavrl.errors import ConfigError
+from uavrl.lazy import lazy_import
 from uavrl.problems import BestTracker
 from uavrl.runs import atomic_write
 from uavrl.settings import Settings, setting
+
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
 
 
 @dataclass(frozen=True)

@@ -18,9 +18,8 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-import torch
-from torch import Tensor
 
+from uavrl.lazy import lazy_import
 from uavrl.solvers.grid_search import grid, grid_axes
 from uavrl.physics import CoverageSpec, EnergySpec, FlightSpec, evaluate_designs
 from uavrl.physics.coverage import window_length
@@ -29,8 +28,10 @@ from uavrl.physics.curves import Curve
 from uavrl.errors import ConfigError
 from uavrl.settings import Settings, setting
 
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
 if TYPE_CHECKING:
     from omegaconf import DictConfig
+    from torch import Tensor
 
     from uavrl.experiment import Physics, SearchSpace
     from uavrl.resources import Limits
@@ -75,7 +76,7 @@ class Points:
         return pareto_indices(self.tmax_s, self.power_w)
 
 
-Evaluate = Callable[[Tensor], tuple[np.ndarray, np.ndarray]]
+Evaluate = Callable[["Tensor"], tuple[np.ndarray, np.ndarray]]
 
 
 def evaluator(curve: Curve, energy: EnergySpec, spec: CoverageSpec, device: str, batch: int,

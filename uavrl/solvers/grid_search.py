@@ -26,16 +26,19 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-
-import torch
-from torch import Tensor
+from typing import TYPE_CHECKING
 
 from uavrl.errors import ConfigError
+from uavrl.lazy import lazy_import
 from uavrl.problems import BestTracker, Problem, Scores, rank
 from uavrl.problems.base import nan_as_inf
 from uavrl.settings import Settings, setting
 
-ScoreFn = Callable[[Tensor], Scores]
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+if TYPE_CHECKING:
+    from torch import Tensor
+
+ScoreFn = Callable[["Tensor"], Scores]
 
 
 @dataclass(frozen=True)

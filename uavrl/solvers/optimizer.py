@@ -12,12 +12,12 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import torch
 from omegaconf import DictConfig
 
 from uavrl.config import settings
 from uavrl.errors import check_choice
 from uavrl.experiment import Physics, SeededSearchConfig
+from uavrl.lazy import lazy_import
 from uavrl.objective import Budget, BudgetSpent, Objective
 from uavrl.optimizers import OPTIMIZERS, OptimizerConfig, make_optimizer
 from uavrl.physics import CoverageSpec
@@ -27,6 +27,8 @@ from uavrl.results import solver_result, summary_line, validate, write_figures
 from uavrl.runs import RunFolder
 from uavrl.settings import Settings, setting
 from uavrl.solvers.common import search_setup
+
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
 
 
 def budget_setting() -> Any:

@@ -12,11 +12,11 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import torch
 from omegaconf import DictConfig
 
 from uavrl.config import settings
 from uavrl.experiment import Physics, SearchConfig, SearchSpace
+from uavrl.lazy import lazy_import
 from uavrl.solvers.grid_search import ScanSettings, search, zoom
 from uavrl.objective import Objective
 from uavrl.physics import CoverageSpec
@@ -36,6 +36,8 @@ from uavrl.resources import (
 from uavrl.results import solver_result, summary_line, validate, write_figures
 from uavrl.runs import RunFolder
 from uavrl.solvers.common import search_setup
+
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
 
 
 @dataclass(frozen=True)

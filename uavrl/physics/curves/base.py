@@ -30,15 +30,17 @@ import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
-import torch
-from torch import Tensor
-
+from uavrl.lazy import lazy_import
 import uavrl.stop as stop
 from uavrl.errors import ConfigError, check_choice, check_range, show
 from uavrl.physics.energy import power_eq8
 from uavrl.physics.scenario import Scenario
+
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+if TYPE_CHECKING:
+    from torch import Tensor
 
 
 @dataclass(frozen=True)

@@ -38,15 +38,18 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-
-import torch
-from torch import Tensor
+from typing import TYPE_CHECKING
 
 from uavrl.errors import ConfigError
+from uavrl.lazy import lazy_import
 from uavrl.physics.curves.base import Curve, Extra, Kinematics, Param, Polar, Where, design_prefix, sampled_mean
 from uavrl.physics.curves.registry import register_curve
 from uavrl.physics.energy import power_eq8
 from uavrl.physics.scenario import RIM_RTOL
+
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+if TYPE_CHECKING:
+    from torch import Tensor
 
 CHECK_SAMPLES_PER_HARMONIC = 64
 """Samples of one period per harmonic at which :meth:`Fourier.radius_bound` and

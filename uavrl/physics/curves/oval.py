@@ -28,11 +28,10 @@ Energy methods:
 from __future__ import annotations
 
 import math
-
-import torch
-from torch import Tensor
+from typing import TYPE_CHECKING
 
 from uavrl.errors import ConfigError
+from uavrl.lazy import lazy_import
 from uavrl.physics.curves.base import (
     Curve,
     Param,
@@ -44,6 +43,10 @@ from uavrl.physics.curves.base import (
 )
 from uavrl.physics.curves.registry import register_curve
 from uavrl.physics.energy import oval_power_eq16
+
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+if TYPE_CHECKING:
+    from torch import Tensor
 
 
 @register_curve

@@ -23,13 +23,16 @@ Energy methods (each sampled every ``energy.dt`` s at t = dt, 2 dt, ..., tau of 
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
-import torch
-from torch import Tensor
-
+from uavrl.lazy import lazy_import
 from uavrl.physics.curves.base import Curve, Param, Polar, sampled_mean
 from uavrl.physics.curves.registry import register_curve
 from uavrl.physics.energy import power_eq8
+
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+if TYPE_CHECKING:
+    from torch import Tensor
 
 
 @register_curve
