@@ -1,0 +1,98 @@
+"""Start-up: ``--help``, ``--cfg job`` and the refusals of bad input that need no physics import no
+torch (about 2 s of a 3 s start, docs/performance.md "Start-up"), for every entry point."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import textwrap
+
+from test_faults import ENV
+
+HEAVY = ("torch", "torchrl", "tensordict", "matplotlib")
+
+CALLS = [  # (module with main, argv, exit status, a piece of its stderr / stdout)
+    ("uavrl.evaluate", ["--help"], 0, "Config groups"),
+    ("uavrl.evaluate", ["--cfg", "job"], 0, "grid_n: 101"),
+    ("uavrl.evaluate", ["coverage.grid_n=-3"], 2, "coverage.grid_n=-3 is out of range"),
+    ("uavrl.evaluate", ["nope=1"], 2, "nope"),
+    ("uavrl.evaluate", ["curve=nope"], 2, "nope"),
+    ("uavrl.evaluate", ["-m", "coverage.grid_n=-3,21"], 2, "sweep job 0 of 2"),
+    ("uavrl.train", ["--help"], 0, "Config groups"),
+    ("uavrl.train", ["--cfg", "job"], 0, "total_frames"),
+    ("uavrl.train", ["train.total_frames=-5"], 2, "train.total_frames=-5"),
+    ("uavrl.train", ["agent.hidden=[0]"], 2, "agent.hidden=[0]"),
+    ("uavrl.train", ["problem=P4", "problem.t_th=-1"], 2, "problem.t_th=-1"),
+    ("uavrl.train", ["logger=wandb", "logger.mode=loud"], 2, "logger.mode='loud' is not a known option"),
+    ("uavrl.scan", ["--help"], 0, "Config groups"),
+    ("uavrl.scan", ["scan.n=-1"], 2, "scan.n=-1"),
+    ("uavrl.optimize", ["--help"], 0, "Config groups"),
+    ("uavrl.optimize", ["budget=-1"], 2, "budget=-1"),
+    ("uavrl.optimize", ["optimizer=cmaes", "optimizer.popsize=-1"], 2, "optimizer.popsize=-1"),
+    ("uavrl.optimize", ["optimizer=de", "optimizer.popsize=0"], 2, "optimizer.popsize=0"),
+    ("uavrl.frontier", ["--help"], 0, "Config groups"),
+    ("uavrl.frontier", ["pareto.batch=0"], 2, "pareto.batch=0"),
+    ("uavrl.paper_check", ["--help"], 0, "Config groups"),
+    ("uavrl.paper_check", ["scenario.N=0"], 2, "scenario.N=0"),
+    ("uavrl.compare", ["--help"], 0, "Config groups"),
+    ("uavrl.compare", ["--cfg", "job"], 0, "solver"),
+    ("uavrl.compare", ["coverage.grid_n=-3"], 2, "coverage.grid_n=-3 is out of range"),
+    ("uavrl.reproduce.__main__", ["--help"], 0, "Config groups"),
+    ("uavrl.reproduce.__main__", ["reproduce.nope=1"], 2, "reproduce.nope"),
+    ("uavrl.plan.__main__", ["--help"], 0, "Config groups"),
+    ("uavrl.plan.__main__", ["coverage.grid_n=-3"], 2, "coverage.grid_n=-3 is out of range"),
+    ("uavrl.bench", ["--help"], 0, "usage"),
+    ("uavrl.bench", ["--min-time", "-1"], 2, "--min-time=-1"),
+    ("uavrl.physics.formations", ["--help"], 0, "usage"),
+    ("uavrl.physics.formations", ["--table", "x"], 2, "invalid float value"),
+]
+
+DRIVER = textwrap.dedent("""
+    import contextlib, importlib, io, json, sys
+    heavy, calls = json.loads(sys.argv[1])
+    for module, argv, _, _ in calls:
+        out, err = io.StringIO(), io.StringIO()
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                code = importlib.import_module(module).main(argv)
+            except SystemExit as e:  # argparse's --help and its refusals
+                code = e.code
+        loaded = [m for m in heavy if m in sys.modules]
+        print(json.dumps([code, out.getvalue() + err.getvalue(), loaded]), flush=True)
+        if loaded:
+            break
+""")
+
+
+def test_help_cfg_and_refusals_import_no_torch(tmp_path):
+    """Every call in one fresh interpreter, in turn: each gives its exit status and line, and none
+    imports torch, torchrl, tensordict or matplotlib (a module-level ``import torch`` on the path
+    of composing and checking the settings, or a group's settings checked only after the physics is
+    built, fails it)."""
+    p = subprocess.run([sys.executable, "-c", DRIVER, json.dumps([HEAVY, CALLS])], cwd=tmp_path, env=ENV,
+                       capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr[-3000:]
+    results = [json.loads(line) for line in p.stdout.splitlines()]
+    for (module, argv, code, piece), (got, text, loaded) in zip(CALLS, results):
+        call = f"{module} {' '.join(argv)}"
+        assert got == code, f"{call}: exit {got}, not {code}: {text[-500:]}"
+        assert piece in text, f"{call}: {piece!r} not in {text[-500:]!r}"
+        assert not loaded, f"{call} imported {loaded}"
+    assert len(results) == len(CALLS)
+    assert not list(tmp_path.iterdir()), "a refusal wrote something"
+
+
+def test_lazy_module_imports_on_first_use_and_rebinds():
+    """The stand-in imports its module on the first attribute read and puts the real module in
+    its place in the namespace, so later uses cost a plain global lookup."""
+    from uavrl.lazy import lazy_import
+
+    sys.modules.pop("xml.dom.minidom", None)
+    ns: dict = {}
+    ns["minidom"] = lazy_import("xml.dom.minidom", ns)
+    assert "xml.dom.minidom" not in sys.modules
+    assert ns["minidom"].parseString("<a/>").documentElement.tagName == "a"
+    import xml.dom.minidom
+
+    assert ns["minidom"] is xml.dom.minidom
