@@ -338,10 +338,12 @@ def test_a_sweep_interrupted_while_it_validates_says_nothing_was_written(tmp_pat
 
 @pytest.mark.parametrize("fraction", [0.15, 0.6])
 def test_an_interrupt_while_starting_is_one_line(tmp_path, fraction):
-    """Ctrl-C while the entry point is still importing (torch, Hydra): one line, exit 130, nothing
-    written (not a KeyboardInterrupt traceback from inside an import). The signal is sent at a
-    fraction of the time this machine takes to reach validation (a fixed delay is past start-up
-    on a fast machine: 1 s already was)."""
+    """Ctrl-C while the entry point is still starting (importing Hydra, composing, importing torch
+    for the physics checks): one line, exit 130, nothing written (not a KeyboardInterrupt traceback
+    from inside an import, nor a library's error). The signal is sent at a fraction of the time this
+    machine takes to reach validation (a fixed delay is past start-up on a fast machine: 1 s already
+    was); before the entry point's own handlers are installed the line says "while starting", after
+    it (torch is imported during validation, uavrl/lazy.py) it is the validation's line."""
     import signal
     import subprocess
     import time
@@ -363,7 +365,8 @@ def test_an_interrupt_while_starting_is_one_line(tmp_path, fraction):
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err[-3000:]
     lines = err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("uavrl.evaluate: interrupted by signal 2 while starting"), err[-3000:]
+    assert len(lines) == 1 and lines[0] in ("uavrl.evaluate: interrupted by signal 2 while starting; nothing was written",
+                                            "uavrl.evaluate: interrupted by signal 2; nothing was written"), err[-3000:]
     assert files(work) == set()
 
 

@@ -96,3 +96,39 @@ def test_lazy_module_imports_on_first_use_and_rebinds():
     import xml.dom.minidom
 
     assert ns["minidom"] is xml.dom.minidom
+
+
+def test_a_signal_inside_a_library_is_the_interrupt(monkeypatch, capsys):
+    """A SIGINT raised inside Hydra's or OmegaConf's code can come out as their error (OmegaConf's
+    clean-up of a half-built node raises AttributeError; compose turns a library error into a
+    ConfigError): with a stop requested it is the interrupt, one line and 128 + 2, not a traceback
+    or a refusal (exit 2); without one the error stays the error."""
+    import signal
+
+    import pytest
+
+    from uavrl import app, stop
+    from uavrl.evaluate import ENTRY
+
+    def raising(error: BaseException, signum: int | None):
+        def compose(*args, **kwargs):
+            if signum is not None:
+                stop.request(signum)  # what the handler does before it raises inside the library
+            raise error
+
+        return compose
+
+    handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        for error in (AttributeError("'NoneType' object has no attribute '_invalidate_flags_cache'"),
+                      app.ConfigError("defaults: a library's message")):
+            monkeypatch.setattr(app, "compose", raising(error, 2))
+            assert app.main(ENTRY, ["coverage.grid_n=21"]) == 130
+            assert capsys.readouterr().err.splitlines() == ["uavrl.evaluate: interrupted by signal 2; nothing was written"]
+        monkeypatch.setattr(app, "compose", raising(AttributeError("a bug"), None))
+        with pytest.raises(AttributeError, match="a bug"):
+            app.main(ENTRY, ["coverage.grid_n=21"])
+    finally:
+        stop.clear()
+        for s, h in handlers.items():
+            signal.signal(s, h)

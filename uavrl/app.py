@@ -34,7 +34,7 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from uavrl import interrupt
+from uavrl import interrupt, stop
 from uavrl.config import (
     SweepComposer,
     check_sections,
@@ -733,20 +733,11 @@ def main(entry: Entry, argv: list[str] | None = None) -> int:
                 os.environ.pop(PINNED_SWEEP_DIR, None)
         return _single(entry, argv)
     except ConfigError as e:
+        if stop.requested() is not None:  # a signal inside Hydra's or OmegaConf's code, reported as their error
+            return _interrupted(entry, argv, launched, interrupt.Interrupted(stop.requested()))
         return _fail(entry, str(e))
     except interrupt.Interrupted as e:
-        try:
-            stopped = settle_sweep(entry, argv) if launched else 0
-        except interrupt.Interrupted:  # a second signal: leave the folders as they are
-            stopped = 0
-        if not getattr(e, "reported", False) and entry.continues_alone:
-            where = next((a.split("=", 1)[1] for a in argv if a.startswith("hydra.sweep.dir=")), "")
-            what = (f"the finished jobs are kept: the same command with resume=auto and hydra.sweep.dir={where} "
-                    "continues the sweep" if launched else "nothing was written")
-            if stopped:
-                what += f" ({stopped} job(s) stopped mid-run are marked interrupted)"
-            print(f"{entry.prog}: interrupted by signal {e.signum}; {what}", file=sys.stderr)
-        return 128 + e.signum
+        return _interrupted(entry, argv, launched, e)
     except SystemExit as e:
         return int(e.code or 0) if not isinstance(e.code, str) else _fail(entry, e.code)
     except MemoryError:
@@ -756,3 +747,26 @@ def main(entry: Entry, argv: list[str] | None = None) -> int:
         if os.environ.get("UAVRL_DEBUG"):
             traceback.print_exc()
         return _fail(entry, f"{e.strerror or e}: {e.filename or ''}".rstrip(": "))
+    except Exception:
+        # a signal raised inside a library's code can come out as another error (OmegaConf's clean-up
+        # of a half-built node fails with AttributeError): with a stop requested, it is the interrupt
+        if stop.requested() is None:
+            raise
+        return _interrupted(entry, argv, launched, interrupt.Interrupted(stop.requested()))
+
+
+def _interrupted(entry: Entry, argv: list[str], launched: bool, e: interrupt.Interrupted) -> int:
+    """The one line of an interrupted command (unless the run reported it) and its exit status
+    128 + the signal's number; after a sweep launched, its jobs stopped mid-run are marked."""
+    try:
+        stopped = settle_sweep(entry, argv) if launched else 0
+    except interrupt.Interrupted:  # a second signal: leave the folders as they are
+        stopped = 0
+    if not getattr(e, "reported", False) and entry.continues_alone:
+        where = next((a.split("=", 1)[1] for a in argv if a.startswith("hydra.sweep.dir=")), "")
+        what = (f"the finished jobs are kept: the same command with resume=auto and hydra.sweep.dir={where} "
+                "continues the sweep" if launched else "nothing was written")
+        if stopped:
+            what += f" ({stopped} job(s) stopped mid-run are marked interrupted)"
+        print(f"{entry.prog}: interrupted by signal {e.signum}; {what}", file=sys.stderr)
+    return 128 + e.signum
