@@ -86,6 +86,9 @@ class Entry:
     """The input files a config reads, by key (``{"designs": "A.csv"}``): their digests are recorded."""
     outputs: tuple[str, ...] = ("result.json",)
     """The files a finished run holds (relative paths); one missing or corrupt makes it unfinished."""
+    sections: tuple[str, ...] = ()
+    """The config groups whose own settings ``prepare`` always validates: checked first
+    (:func:`uavrl.config.check_sections`), so their refusals need no physics (no torch)."""
 
     @property
     def prog(self) -> str:
@@ -145,10 +148,10 @@ def print_help(doc: str, config_name: str) -> None:
 
 # ---- the run of one job -------------------------------------------------------------------------
 def prepare(entry: Entry, cfg: DictConfig) -> Any:
-    """``entry.prepare(cfg)`` after every group section's own settings are checked
+    """``entry.prepare(cfg)`` after the settings of its :attr:`Entry.sections` are checked
     (:func:`uavrl.config.check_sections`: the refusals that need no physics come first, without
     importing torch)."""
-    check_sections(entry.name, cfg)
+    check_sections(entry.name, cfg, entry.sections)
     return entry.prepare(cfg)
 
 

@@ -39,6 +39,7 @@ from uavrl.runs import RunFolder, check_writable_folder, refuse_foreign
 from uavrl.results import design_text
 from uavrl.settings import Settings, setting
 from uavrl.solvers import agent, optimizer, scan
+from uavrl.solvers.common import SEARCH_SECTIONS
 from uavrl.solvers.agent import TrainConfig
 from uavrl.solvers.optimizer import OptimizeConfig
 
@@ -134,7 +135,8 @@ def job_run(prepared: tuple[str, Any], folder: RunFolder, resumed: bool) -> int:
 
 ENTRY = JOB = app.Entry("compare", job_prepare, job_run,
                 may_change=tuple(sorted({*agent.MAY_CHANGE, *optimizer.MAY_CHANGE, *scan.MAY_CHANGE})),
-                doc=__doc__, check_resumable=agent.check_resumable, continues_alone=False, writes=job_outputs)
+                doc=__doc__, check_resumable=agent.check_resumable, continues_alone=False, writes=job_outputs,
+                sections=("compare", *SEARCH_SECTIONS))
 
 
 # ---- the whole comparison ---------------------------------------------------------------------
@@ -152,7 +154,7 @@ def main(argv: list[str] | None = None) -> int:
         c = settings(CompareSettings, cfg.compare, "compare")  # first: the root's budget follows compare.budget
         c.check_options(argv)
         root = settings(CompareConfig, cfg, "")
-        check_sections("compare", cfg)
+        check_sections("compare", cfg, JOB.sections)
         if not root.only_assemble:
             check_writable_folder(c.dir, "compare.dir")
     except ConfigError as e:

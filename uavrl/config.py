@@ -357,15 +357,15 @@ def construct(cls: type[S], values: dict[str, Any], key: str) -> S:
     return cls(**kwargs)
 
 
-def check_sections(config_name: str, cfg: DictConfig) -> None:
-    """Build the settings class of every group section of a composed ``conf/<config_name>.yaml``
-    (in the order of its defaults list), so a value out of range or a rule within one group is one
-    ConfigError line before the entry point builds anything. The entry point builds them again
-    where it needs them; the trajectory family is checked with its design
-    (:func:`uavrl.experiment.build_curve`), and a registry's name nobody registered is the entry
-    point's to refuse. These classes import no torch (uavrl/lazy.py): such a refusal costs the
-    composition alone (docs/performance.md, "Start-up")."""
-    for group in entry_groups(config_name):
+def check_sections(config_name: str, cfg: DictConfig, groups: tuple[str, ...]) -> None:
+    """Build the settings class of each section ``groups`` names of a composed
+    ``conf/<config_name>.yaml`` (in the order of its defaults list), so a value out of range or a
+    rule within one group is one ConfigError line before the entry point builds anything. They are
+    the sections the entry point always validates itself (:attr:`uavrl.app.Entry.sections`): it
+    builds them again where it needs them; a registry's name nobody registered is its to refuse.
+    These classes import no torch (uavrl/lazy.py): such a refusal costs the composition alone
+    (docs/performance.md, "Start-up")."""
+    for group in (g for g in entry_groups(config_name) if g in groups):
         node = cfg.get(group)
         cls = GROUPS[group].settings_for(node) if isinstance(node, DictConfig) else None
         if cls is not None:

@@ -261,7 +261,8 @@ def outputs(plan: Plan) -> Outputs:
 
 ENTRY = app.Entry("evaluate", prepare, run, may_change=("limits", "max_plots", "batch"), doc=__doc__,
                   check_kept=check_kept, inputs=lambda cfg: {"designs": cfg.get("designs")},
-                  outputs=(RESULTS, "maps/pc.npy", "maps/tmax_s.npy", "maps/grid.npz"), writes=outputs)
+                  outputs=(RESULTS, "maps/pc.npy", "maps/tmax_s.npy", "maps/grid.npz"), writes=outputs,
+                  sections=("limits",))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -264,17 +264,20 @@ def check_device(device: str, spec: CoverageSpec, scenario: Scenario) -> str:
 
 
 def build_physics(cfg: DictConfig) -> Physics:
-    """Validate the physics part of a composed config and build the objects it names."""
+    """Validate the physics part of a composed config and build the objects it names: the settings
+    of each group first (their refusals need no torch, uavrl/lazy.py), then the family and its
+    design (tensors), then the rules across them."""
     scenario = settings(Scenario, cfg.scenario, "scenario")
-    curve, design, box = build_curve(scenario, cfg.curve)
     energy = settings(EnergySpec, cfg.energy, "energy")
+    spec = settings(CoverageSpec, cfg.coverage, "coverage")
+    flight_spec = settings(FlightSpec, cfg.flight, "flight") if "flight" in cfg else FlightSpec()
+    curve, design, box = build_curve(scenario, cfg.curve)
     space = SearchSpace(curve, design, box, search_index(curve, cfg.curve.get("search")))
     corners = extremes(space)
     curve.check_energy_dt(energy.method, energy.dt, corners)
-    spec = settings(CoverageSpec, cfg.coverage, "coverage")
     check_resolution(curve, spec, params=corners)
     device = check_device(str(cfg.get("device", "cpu")), spec, scenario)
-    flight = resolve_enforce(curve, settings(FlightSpec, cfg.flight, "flight") if "flight" in cfg else FlightSpec())
+    flight = resolve_enforce(curve, flight_spec)
     check_enforceable(curve, flight)
     return Physics(scenario, curve, design, box, energy, spec, device, space, flight)
 

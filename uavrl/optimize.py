@@ -27,7 +27,8 @@ def prepare(cfg: DictConfig) -> Plan:
     return optimizer.prepare(cfg)
 
 
-ENTRY = app.Entry("optimize", prepare, run, may_change=optimizer.MAY_CHANGE, doc=__doc__, writes=optimizer.outputs)
+ENTRY = app.Entry("optimize", prepare, run, may_change=optimizer.MAY_CHANGE, doc=__doc__, writes=optimizer.outputs,
+                  sections=optimizer.SECTIONS)
 
 
 def main(argv: list[str] | None = None) -> int:

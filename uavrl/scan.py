@@ -30,7 +30,8 @@ def prepare(cfg: DictConfig) -> Plan:
     return solver.prepare(cfg)
 
 
-ENTRY = app.Entry("scan", prepare, run, may_change=solver.MAY_CHANGE, doc=__doc__, writes=solver.outputs)
+ENTRY = app.Entry("scan", prepare, run, may_change=solver.MAY_CHANGE, doc=__doc__, writes=solver.outputs,
+                  sections=solver.SECTIONS)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -31,7 +31,7 @@ def prepare(cfg: DictConfig) -> Plan:
 
 
 ENTRY = app.Entry("train", prepare, run, may_change=agent.MAY_CHANGE, doc=__doc__,
-                  check_resumable=agent.check_resumable, writes=agent.outputs)
+                  check_resumable=agent.check_resumable, writes=agent.outputs, sections=agent.SECTIONS)
 
 
 def main(argv: list[str] | None = None) -> int:

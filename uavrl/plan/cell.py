@@ -159,4 +159,5 @@ def run(plan: CellPlan, folder: RunFolder, resumed: bool) -> int:
 
 
 ENTRY = app.Entry("plan", prepare, run, may_change=("limits", "pareto.batch", "plan"), doc=__doc__,
-                  outputs=(CELL_FILE,), writes=outputs, continues_alone=False)
+                  outputs=(CELL_FILE,), writes=outputs, continues_alone=False,
+                  sections=("env", "pareto", "limits"))

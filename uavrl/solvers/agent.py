@@ -49,7 +49,7 @@ from uavrl.resources import (
 from uavrl.results import solver_result, summary_line, validate, write_figures
 from uavrl.runs import RunFolder
 from uavrl.settings import setting
-from uavrl.solvers.common import search_setup
+from uavrl.solvers.common import SEARCH_SECTIONS, search_setup
 from uavrl.solvers.agent_parts import (
     Checkpoint,
     TrainSettings,
@@ -351,3 +351,5 @@ def check_resumable(folder: RunFolder) -> None:
 MAY_CHANGE = ("train.total_frames", "train.budget", "train.checkpoint_every", "train.eval_every", "train.validate",
               "coverage", "logger", "limits", "figures")
 """Keys a resumed training may change: the budget and rhythm, the report resolution, the logger, the limits."""
+SECTIONS = (*SEARCH_SECTIONS, "agent", "logger", "train")
+"""The config groups ``prepare`` validates with their settings classes (``Entry.sections``)."""

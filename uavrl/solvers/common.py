@@ -17,6 +17,11 @@ from uavrl.physics.flight import check_flight_dt
 from uavrl.resources import Limits, Resolution, check_evaluation, resolution_of
 
 
+SEARCH_SECTIONS = ("problem", "env", "limits")
+"""The config groups :func:`search_setup` validates with their settings classes after the physics
+(``Entry.sections``)."""
+
+
 @dataclass
 class Search:
     """A solver's common ground: the physics, the problem, the MDP settings (``env.*``), the limits,

@@ -26,7 +26,7 @@ from uavrl.resources import Limits, Outputs, batch_that_fits, check_time, solver
 from uavrl.results import solver_result, summary_line, validate, write_figures
 from uavrl.runs import RunFolder
 from uavrl.settings import Settings, setting
-from uavrl.solvers.common import search_setup
+from uavrl.solvers.common import SEARCH_SECTIONS, search_setup
 
 torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
 
@@ -143,3 +143,5 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
 
 MAY_CHANGE = ("limits", "validate", "coverage", "figures")
 """Keys a resumed optimisation may change (it restarts from scratch: the optimisers keep no checkpoint)."""
+SECTIONS = (*SEARCH_SECTIONS, "optimizer")
+"""The config groups ``prepare`` validates with their settings classes (``Entry.sections``)."""

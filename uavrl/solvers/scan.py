@@ -35,7 +35,7 @@ from uavrl.resources import (
 )
 from uavrl.results import solver_result, summary_line, validate, write_figures
 from uavrl.runs import RunFolder
-from uavrl.solvers.common import search_setup
+from uavrl.solvers.common import SEARCH_SECTIONS, search_setup
 
 torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
 
@@ -228,3 +228,5 @@ def plot_landscape(path: Any, phys: Physics, problem: Problem, axes: list[torch.
 
 MAY_CHANGE = ("limits", "scan.batch", "scan.validate", "coverage", "figures")
 """Keys a resumed scan may change (it restarts from scratch)."""
+SECTIONS = (*SEARCH_SECTIONS, "scan")
+"""The config groups ``prepare`` validates with their settings classes (``Entry.sections``)."""
