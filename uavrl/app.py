@@ -36,8 +36,17 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from uavrl import interrupt
-from uavrl.config import SweepComposer, compose, config_dir, expand_globs, is_sweep_override, resolve_keys, sweep_jobs
+from uavrl import interrupt, stop
+from uavrl.config import (
+    SweepComposer,
+    check_sections,
+    compose,
+    config_dir,
+    expand_globs,
+    is_sweep_override,
+    resolve_keys,
+    sweep_jobs,
+)
 from uavrl.errors import ConfigError
 from uavrl.estimates import clear_progress, expected_words, job_starting, set_progress
 from uavrl.launchers import check_launcher
@@ -80,6 +89,9 @@ class Entry:
     """The input files a config reads, by key (``{"designs": "A.csv"}``): their digests are recorded."""
     outputs: tuple[str, ...] = ("result.json",)
     """The files a finished run holds (relative paths); one missing or corrupt makes it unfinished."""
+    sections: tuple[str, ...] = ()
+    """The config groups whose own settings ``prepare`` always validates: checked first
+    (:func:`uavrl.config.check_sections`), so their refusals need no physics (no torch)."""
 
     @property
     def prog(self) -> str:
@@ -138,6 +150,14 @@ def print_help(doc: str, config_name: str) -> None:
 
 
 # ---- the run of one job -------------------------------------------------------------------------
+def prepare(entry: Entry, cfg: DictConfig) -> Any:
+    """``entry.prepare(cfg)`` after the settings of its :attr:`Entry.sections` are checked
+    (:func:`uavrl.config.check_sections`: the refusals that need no physics come first, without
+    importing torch)."""
+    check_sections(entry.name, cfg, entry.sections)
+    return entry.prepare(cfg)
+
+
 class _Unset:
     def __repr__(self) -> str:
         return "(unset)"
@@ -352,7 +372,7 @@ def _run_job(entry: Entry, cfg: DictConfig, run_dir: Path, overrides: list[str],
         folder.lock()
         held.append(folder)
         resumed = True
-    prepared = entry.prepare(cfg)
+    prepared = prepare(entry, cfg)
     if folder is not None and entry.check_resumable is not None:
         entry.check_resumable(folder)
     if folder is not None and entry.check_kept is not None:
@@ -487,7 +507,7 @@ def _validate_job(entry: Entry, composer: SweepComposer, job: list[str], i: int,
         sweep_dir = Path(str(cfg.hydra.sweep.dir))
         OmegaConf.set_struct(cfg, False)
         cfg.pop("hydra")
-        prepared = entry.prepare(cfg)
+        prepared = prepare(entry, cfg)
         finished = _finished_job(entry, cfg, sweep_dir / subdir)
         if not finished:  # (a finished job writes nothing)
             check_writes(entry, prepared, sweep_dir / subdir)
@@ -741,7 +761,7 @@ def main(entry: Entry, argv: list[str] | None = None) -> int:
                 run_dir = Path(str(cfg.hydra.run.dir))
                 OmegaConf.set_struct(cfg, False)
                 cfg.pop("hydra")
-                prepared = entry.prepare(cfg)
+                prepared = prepare(entry, cfg)
                 resume = cfg.get("resume")
                 check_writes(entry, prepared, run_dir if resume in (None, "auto") else Path(str(resume)))
                 n = 1
@@ -784,20 +804,11 @@ def main(entry: Entry, argv: list[str] | None = None) -> int:
                     clear_progress()
         return _single(entry, argv)
     except ConfigError as e:
+        if stop.requested() is not None:  # a signal inside Hydra's or OmegaConf's code, reported as their error
+            return _interrupted(entry, argv, launched, interrupt.Interrupted(stop.requested()))
         return _fail(entry, str(e))
     except interrupt.Interrupted as e:
-        try:
-            stopped = settle_sweep(entry, argv) if launched else 0
-        except interrupt.Interrupted:  # a second signal: leave the folders as they are
-            stopped = 0
-        if not getattr(e, "reported", False) and entry.continues_alone:
-            where = next((a.split("=", 1)[1] for a in argv if a.startswith("hydra.sweep.dir=")), "")
-            what = (f"the finished jobs are kept: the same command with resume=auto and hydra.sweep.dir={where} "
-                    "continues the sweep" if launched else "nothing was written")
-            if stopped:
-                what += f" ({stopped} job(s) stopped mid-run are marked interrupted)"
-            print(f"{entry.prog}: interrupted by signal {e.signum}; {what}", file=sys.stderr)
-        return 128 + e.signum
+        return _interrupted(entry, argv, launched, e)
     except SystemExit as e:
         return int(e.code or 0) if not isinstance(e.code, str) else _fail(entry, e.code)
     except MemoryError:
@@ -807,3 +818,26 @@ def main(entry: Entry, argv: list[str] | None = None) -> int:
         if os.environ.get("UAVRL_DEBUG"):
             traceback.print_exc()
         return _fail(entry, f"{e.strerror or e}: {e.filename or ''}".rstrip(": "))
+    except Exception:
+        # a signal raised inside a library's code can come out as another error (OmegaConf's clean-up
+        # of a half-built node fails with AttributeError): with a stop requested, it is the interrupt
+        if stop.requested() is None:
+            raise
+        return _interrupted(entry, argv, launched, interrupt.Interrupted(stop.requested()))
+
+
+def _interrupted(entry: Entry, argv: list[str], launched: bool, e: interrupt.Interrupted) -> int:
+    """The one line of an interrupted command (unless the run reported it) and its exit status
+    128 + the signal's number; after a sweep launched, its jobs stopped mid-run are marked."""
+    try:
+        stopped = settle_sweep(entry, argv) if launched else 0
+    except interrupt.Interrupted:  # a second signal: leave the folders as they are
+        stopped = 0
+    if not getattr(e, "reported", False) and entry.continues_alone:
+        where = next((a.split("=", 1)[1] for a in argv if a.startswith("hydra.sweep.dir=")), "")
+        what = (f"the finished jobs are kept: the same command with resume=auto and hydra.sweep.dir={where} "
+                "continues the sweep" if launched else "nothing was written")
+        if stopped:
+            what += f" ({stopped} job(s) stopped mid-run are marked interrupted)"
+        print(f"{entry.prog}: interrupted by signal {e.signum}; {what}", file=sys.stderr)
+    return 128 + e.signum

@@ -25,17 +25,17 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import torch
 from omegaconf import DictConfig
-from torch import Tensor
 
 from uavrl import app, interrupt
 from uavrl.config import settings
 from uavrl.designs import load_designs
 from uavrl.errors import ConfigError
 from uavrl.experiment import CurveConfig, Physics, build_physics
+from uavrl.lazy import lazy_import
 from uavrl.physics import evaluate_designs
 from uavrl.physics.coverage import check_resolution, resolve_backend, sample_times
 from uavrl.physics.flight import check_flight_dt
@@ -53,6 +53,10 @@ from uavrl.resources import (
 )
 from uavrl.runs import RunFolder, link_error, open_nofollow, refuse_link
 from uavrl.settings import setting
+
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+if TYPE_CHECKING:
+    from torch import Tensor
 
 RESULTS = "results.jsonl"
 
@@ -318,7 +322,8 @@ def outputs(plan: Plan) -> Outputs:
 
 ENTRY = app.Entry("evaluate", prepare, run, may_change=("limits", "max_plots", "batch"), doc=__doc__,
                   check_kept=check_kept, inputs=lambda cfg: {"designs": cfg.get("designs")},
-                  outputs=(RESULTS, "maps/pc.npy", "maps/tmax_s.npy", "maps/grid.npz"), writes=outputs)
+                  outputs=(RESULTS, "maps/pc.npy", "maps/tmax_s.npy", "maps/grid.npz"), writes=outputs,
+                  sections=("limits",))
 
 
 def main(argv: list[str] | None = None) -> int:

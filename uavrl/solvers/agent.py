@@ -20,7 +20,6 @@ import sys
 from dataclasses import dataclass
 from typing import Any
 
-import torch
 from omegaconf import DictConfig
 
 from uavrl import interrupt
@@ -30,6 +29,7 @@ from uavrl.config import settings
 from uavrl.envs.env_settings import EnvSettings
 from uavrl.errors import ConfigError, check_choice
 from uavrl.experiment import Physics, SeededSearchConfig
+from uavrl.lazy import lazy_import
 from uavrl.loggers import LOGGERS, LoggerConfig, RunMeta, truncate_csv_logs
 from uavrl.objective import Objective
 from uavrl.physics import CoverageSpec
@@ -51,7 +51,7 @@ from uavrl.resources import (
 from uavrl.results import solver_result, summary_line, validate, write_figures
 from uavrl.runs import RunFolder
 from uavrl.settings import setting
-from uavrl.solvers.common import search_setup
+from uavrl.solvers.common import SEARCH_SECTIONS, search_setup
 from uavrl.solvers.agent_parts import (
     Checkpoint,
     TrainSettings,
@@ -63,6 +63,8 @@ from uavrl.solvers.agent_parts import (
     make_replay_buffer,
     track,
 )
+
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
 
 
 @dataclass(frozen=True)
@@ -367,3 +369,5 @@ def check_resumable(folder: RunFolder) -> None:
 MAY_CHANGE = ("train.total_frames", "train.budget", "train.checkpoint_every", "train.eval_every", "train.validate",
               "coverage", "logger", "limits", "figures")
 """Keys a resumed training may change: the budget and rhythm, the report resolution, the logger, the limits."""
+SECTIONS = (*SEARCH_SECTIONS, "agent", "logger", "train")
+"""The config groups ``prepare`` validates with their settings classes (``Entry.sections``)."""

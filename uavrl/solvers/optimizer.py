@@ -12,12 +12,12 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import torch
 from omegaconf import DictConfig
 
 from uavrl.config import settings
 from uavrl.errors import check_choice
 from uavrl.experiment import Physics, SeededSearchConfig
+from uavrl.lazy import lazy_import
 from uavrl.objective import Budget, BudgetSpent, Objective
 from uavrl.optimizers import OPTIMIZERS, OptimizerConfig, make_optimizer
 from uavrl.physics import CoverageSpec
@@ -26,7 +26,9 @@ from uavrl.resources import Limits, Outputs, batch_that_fits, check_time, note_i
 from uavrl.results import solver_result, summary_line, validate, write_figures
 from uavrl.runs import RunFolder
 from uavrl.settings import Settings, setting
-from uavrl.solvers.common import search_setup
+from uavrl.solvers.common import SEARCH_SECTIONS, search_setup
+
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
 
 
 def budget_setting() -> Any:
@@ -145,3 +147,5 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
 
 MAY_CHANGE = ("limits", "validate", "coverage", "figures")
 """Keys a resumed optimisation may change (it restarts from scratch: the optimisers keep no checkpoint)."""
+SECTIONS = (*SEARCH_SECTIONS, "optimizer")
+"""The config groups ``prepare`` validates with their settings classes (``Entry.sections``)."""

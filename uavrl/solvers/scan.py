@@ -12,11 +12,11 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import torch
 from omegaconf import DictConfig
 
 from uavrl.config import settings
 from uavrl.experiment import Physics, SearchConfig, SearchSpace
+from uavrl.lazy import lazy_import
 from uavrl.solvers.grid_search import ScanSettings, search, zoom
 from uavrl.objective import Objective
 from uavrl.physics import CoverageSpec
@@ -36,7 +36,9 @@ from uavrl.resources import (
 )
 from uavrl.results import solver_result, summary_line, validate, write_figures
 from uavrl.runs import RunFolder
-from uavrl.solvers.common import search_setup
+from uavrl.solvers.common import SEARCH_SECTIONS, search_setup
+
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
 
 
 @dataclass(frozen=True)
@@ -229,3 +231,5 @@ def plot_landscape(path: Any, phys: Physics, problem: Problem, axes: list[torch.
 
 MAY_CHANGE = ("limits", "scan.batch", "scan.validate", "coverage", "figures")
 """Keys a resumed scan may change (it restarts from scratch)."""
+SECTIONS = (*SEARCH_SECTIONS, "scan")
+"""The config groups ``prepare`` validates with their settings classes (``Entry.sections``)."""

@@ -27,15 +27,18 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Sequence
-
-import torch
-from torch import Tensor
+from typing import TYPE_CHECKING
 
 from uavrl.errors import ConfigError
+from uavrl.lazy import lazy_import
 from uavrl.physics.curves.base import TAU, Curve, Param, Polar, Where, design_prefix
 from uavrl.physics.curves.registry import register_curve
 from uavrl.physics.energy import oval_power_eq16
 from uavrl.physics.scenario import Scenario
+
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+if TYPE_CHECKING:
+    from torch import Tensor
 
 MAX_TURNS = 16.0
 """Laps per period a UAV may fly (either way): beyond, a 100 s period at the rim is > 4000 m/s."""
