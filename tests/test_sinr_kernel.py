@@ -219,3 +219,55 @@ def test_the_instruction_set_a_cpu_runs(monkeypatch):
         native.library_for("avx2")
     with pytest.raises(ValueError, match="isa must be one of"):
         native.library_for("sse5")
+
+
+def sinr_at_sample(p: np.ndarray, uavs: np.ndarray, s: Scenario) -> float:
+    """SINR at ground point p of UAV 0 with the UAVs on the channels of ``s`` (UAV 0's mates interfering;
+    alone on its channel: gamma R'^2 / d'^2 with the slant distances, gamma at the disk's edge)."""
+    snr = s.gamma0 / (s.H * s.H + ((uavs - p) ** 2).sum(1))
+    mates = [j for j in range(1, len(uavs)) if s.channels[j] == s.channels[0]]
+    if not mates:  # alone: the disk test d^2 <= R^2, as a ratio that reaches gamma at the disk's edge
+        return float(s.gamma_eff * snr[0] * (s.H * s.H + s.coverage_radius_sq) / s.gamma0)
+    return float(snr[0] / (1.0 + snr[mates].sum()))
+
+
+def edge_on_x(uavs: np.ndarray, s: Scenario) -> float:
+    """x (m) on the x axis where UAV 0's SINR (its SNR against the disk's where it is alone) falls to gamma."""
+    lo, hi = 0.0, 2.0 * math.sqrt(s.coverage_radius_sq)
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if sinr_at_sample(np.array([mid, 0.0]), uavs, s) >= s.gamma_eff else (lo, mid)
+    return lo
+
+
+@pytest.mark.parametrize("channels", [(0, 0, 0), (0, 1, 1)])
+def test_a_box_decides_blocks_a_hair_either_side_of_its_worst_sample(channels):
+    # UAV 0 moves along y only (y = -a, 0, a, 0 in every block of 4 samples), the others stand
+    # still: per block its box is a segment, so the bounds on the x axis are exact: the farthest
+    # sample is at (0, +-a), the nearest at (0, 0). A point inside the edge of the farthest sample
+    # is covered throughout and one beyond the edge of the nearest in outage throughout, and the
+    # bounds must say so without computing a sample (a disk of radius a would decide neither
+    # within 2 % of the edges); points between the two edges, and a hair either side of them, must
+    # be the oracle's. Guards the box's axis terms: dropping the y width, or max(a - w, 0) taken
+    # as a - w, decides points between the edges wrongly; a width counted twice leaves the
+    # decided points undecided.
+    s = Scenario(N=3, channels=channels)
+    a = 500.0
+    still = np.array([[9000.0, 0.0], [9000.0, 2500.0]]) if channels[1] else np.array([[5200.0, 2600.0], [-3100.0, -3900.0]])
+    far = edge_on_x(np.vstack([[0.0, a], still]), s)  # the edge of the sample farthest from the x axis
+    near = edge_on_x(np.vstack([[0.0, 0.0], still]), s)
+    assert near * (1 - 1e-2) > far  # the two edges lie well apart
+    T = 64
+    y = np.array([-a, 0.0, a, 0.0])[np.arange(T) % 4]
+    xy = torch.tensor(np.vstack([np.stack([np.zeros(T), y], 1)[None], np.repeat(still[:, None], T, 1)]), dtype=F64)[None]
+    xy = xy.contiguous()
+    decided = [far * (1.0 - off) for off in (1e-3, 3e-3, 1e-2)] + [near * (1.0 + off) for off in (1e-3, 3e-3, 1e-2)]
+    close = [e * (1.0 + off) for e in (far, near) for off in OFFSETS] + list(np.linspace(far, near, 9))
+    for xs in (decided, close):
+        pts = torch.tensor([[x, 0.0] for x in xs], dtype=F64)
+        want = oracle_counts(xy, pts, s)
+        for levels in [(4,), (32, 4), (16, 4)]:
+            assert np.array_equal(kernel_counts(xy, pts, s, levels), want), (xs is decided, levels)
+            if xs is decided:
+                assert list(want) == [T] * 3 + [0] * 3  # covered throughout, then in outage throughout
+                assert native.LAST_WORK["sample_tests"] == 0, levels  # every block decided by its bounds

@@ -213,8 +213,8 @@ def _load(defines: tuple[str, ...] = ()) -> ctypes.CDLL:
     i64, ptr = ctypes.c_int64, ctypes.c_void_p
     lib.uavrl_block_table.argtypes = [ptr, i64, i64, i64, ptr, ctypes.c_double, ptr, i64, i64, i64]
     lib.uavrl_block_table.restype = ctypes.c_int
-    lib.uavrl_sinr_table.argtypes = [ptr, i64, ptr, ptr, i64, i64, i64, ptr, i64, ptr, ptr, i64, i64]
-    lib.uavrl_sinr_table.restype = None
+    lib.uavrl_sinr_table.argtypes = [ptr, i64, i64, i64, ptr, ptr, i64, ptr, ptr, i64, i64]
+    lib.uavrl_sinr_table.restype = ctypes.c_int
     lib.uavrl_tiles.argtypes = [ptr, i64, i64, ctypes.c_double, ptr]
     lib.uavrl_tiles.restype = i64
     lib.uavrl_outage_stats.argtypes = [ptr, ptr, i64, ptr, ptr, i64, ptr, ptr, i64, i64, i64, ctypes.c_double,
@@ -352,24 +352,39 @@ def block_table(xy: Tensor, levels: tuple[int, ...], radius_sq: float,
 
 
 SINR_LANES = 8  # blocks bounded together under the SINR rule (BOUND_LANES in outage.c)
-SINR_RECORD = 3  # floats per (block, UAV) of the SINR table: centre x, y and reach (SREC in outage.c)
+SINR_RECORD = 4  # floats per (block, UAV) of the SINR table: centre x, y and half-widths x, y (SREC in outage.c)
 
 
-def sinr_table(tab: Tensor, offset: Tensor, sizes: Tensor, N: int, T: int) -> tuple[Tensor, Tensor, Tensor]:
-    """The block table of :func:`block_table` (``tab`` (B, per_design), its level ``offset`` and
-    ``sizes``) in the SINR kernel's float layout: per design and level (N, 3, K_l +
-    :data:`SINR_LANES` - 1 rounded up to a multiple of it), float32, fields centre x, centre y (m,
-    rounded to float) and a reach (m) that also covers that rounding, (reach + 2^-23 (|x| + |y|))
-    (1 + 1e-6) (infinite for a centre beyond 1e11 m: the kernel leaves such blocks undecided), so
-    that the bounds of consecutive blocks are adjacent. Returns the table (B, per_design), each
-    level's first float (L + 1,) and the padded block counts (L,), int64; the padding is zero."""
-    kpad = [-(-(-(-T // int(s)) + SINR_LANES - 1) // SINR_LANES) * SINR_LANES for s in sizes.tolist()]
+def sinr_table(xy: Tensor, levels: tuple[int, ...], threads: int = 1) -> tuple[Tensor, Tensor, Tensor]:
+    """The SINR kernel's float block table of positions ``xy`` (B, N, T, 2) in m (float64,
+    contiguous, CPU): per design and level (N, 4, K_l + :data:`SINR_LANES` - 1 rounded down to a
+    multiple of it), float32, fields centre x, centre y (m, rounded to float) and the half-widths
+    of the box of the block's samples about that centre (m, widened by 2^-20 |centre| and 2e-6 of
+    themselves, rounded up; centre 0 and infinite widths for a block with a sample that is not
+    finite or a centre beyond 1e11 m: the kernel leaves such blocks undecided), so that the bounds
+    of consecutive blocks are adjacent (outage.c, "Block bounds in float"). Returns the table (B,
+    per_design), each level's first float (L + 1,) and the padded block counts (L,), int64; the
+    padding is zero. Rows of (design, UAV) are split over ``threads`` as in :func:`block_table`."""
+    check_levels(levels)
+    B, N, T, _ = xy.shape
+    kpad = [-(-(-(-T // int(s)) + SINR_LANES - 1) // SINR_LANES) * SINR_LANES for s in levels]
     first = torch.tensor([0] + kpad, dtype=torch.int64).mul_(N * SINR_RECORD).cumsum(0)
     kp = torch.tensor(kpad, dtype=torch.int64)
-    B, per = tab.shape[0], int(first[-1])
+    sizes = torch.tensor(levels, dtype=torch.int64)
+    per = int(first[-1])
     out = torch.empty(B, per, dtype=torch.float32)
-    library().uavrl_sinr_table(tab.data_ptr(), tab.shape[1], offset.data_ptr(), sizes.data_ptr(), N, T, len(kpad),
-                               out.data_ptr(), per, first.data_ptr(), kp.data_ptr(), 0, B)
+    lib = library()
+    parts = max(1, min(threads, B * N, B * N * T // TABLE_GRAIN))
+
+    def part(i: int) -> int:
+        return lib.uavrl_sinr_table(xy.data_ptr(), N, T, len(levels), sizes.data_ptr(), out.data_ptr(), per,
+                                    first.data_ptr(), kp.data_ptr(), B * N * i // parts, B * N * (i + 1) // parts)
+
+    codes = list(_pool(parts, os.getpid()).map(part, range(parts))) if parts > 1 else [_call(lambda: part(0), B * N * T * TABLE_COST)]
+    if STOPPED in codes:
+        _raise_stopped("uavrl_sinr_table")
+    if any(codes):
+        raise RuntimeError("uavrl_sinr_table failed (out of memory for its scratch)")
     return out, first, kp
 
 
@@ -416,9 +431,11 @@ def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, 
     pts = points.detach().to("cpu", torch.float64).contiguous()
     P = pts.shape[0]
     threads = kernel_threads(B * P * N * T, threads, default_threads())
-    # the SINR rule's bounds take no disk: its table's reach is the samples' spread plus 1e-9 m
-    # (the disk's slack, 1e-6 R, would loosen them by metres where gamma0 is large)
-    sizes, offset, per_design, tab = block_table(xy, levels, radius_sq if sinr is None else 0.0, threads)
+    if sinr is None:
+        sizes, offset, per_design, tab = block_table(xy, levels, radius_sq, threads)
+    else:  # the SINR rule's own table: the boxes of the samples, in float
+        tab, offset, kpad = sinr_table(xy, levels, threads)
+        sizes, per_design = torch.tensor(levels, dtype=torch.int64), tab.shape[1]
     tile_start = torch.empty(P + 1, dtype=torch.int64)
     if sinr is None:
         n_tiles = lib.uavrl_tiles(pts.data_ptr(), P, MAX_TILE, TILE_RADIUS * float(radius_sq) ** 0.5,
@@ -440,10 +457,9 @@ def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, 
     # The kernel's own threads take GRAIN_TILES tiles (GRAIN_POINTS points) at a time: points near
     # the coverage edge cost more, so equal slices of the grid would leave a thread idle.
     work = torch.zeros(3, dtype=torch.int64)
-    mates = bmates = boff = kpad = None
-    if sinr is not None:
-        tab, offset, kpad = sinr_table(tab, offset, sizes, N, T)
-        per_design = tab.shape[1]
+    mates = bmates = boff = None
+    if sinr is None:
+        kpad = None
     if sinr is not None and sinr.mates is not None:
         mates = sinr.mates.to("cpu", torch.int64).contiguous()
         bmates, boff = block_mates(mates, levels)

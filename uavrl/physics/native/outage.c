@@ -430,7 +430,7 @@ int uavrl_outage_stats(const double *xy, const double *tab, int64_t per_design, 
  * adjacent. A range of points walks the top blocks in turn, so a block's samples and table stay in
  * cache while the range walks it. */
 #define SINR_LANES 4
-enum { SX, SY, SREACH, SREC };
+enum { SX, SY, SWX, SWY, SREC };
 
 #if defined(UAVRL_ONE_TARGET) /* a build for one instruction set only (native.library_for) */
 #define UAVRL_CLONES UAVRL_ONE_TARGET
@@ -479,7 +479,7 @@ typedef struct {
     const int64_t *bmates, *boff;       /* per (block, UAV): union, intersection of smates over the block */
     int float_ok;                       /* float_bounds_ok() of the scenario */
     int full;                           /* static channels, all one: every other UAV interferes */
-    float pxf, pyf, ep;                 /* the point in float and the distance that rounding moved it (m) */
+    float pxf, pyf, epx, epy;           /* the point in float and its margins for rounding, 2^-20 |p_x|, |p_y| (m) */
     Runs runs;
     int64_t bound_tests, sample_tests;
 } SinrWalk;
@@ -546,34 +546,43 @@ static inline __attribute__((always_inline)) void leaf_body(SinrWalk *w, int64_t
 
 
 /* Block bounds in float, BOUND_LANES blocks at a time, from the float table of
- * uavrl.physics.native.sinr_table: per block and UAV the centre C rounded to float and a reach
- * that covers the samples' largest distance from C, C's rounding (2^-23 (|C_x| + |C_y|)) and
- * 1e-6 of itself (infinite where |C| > 1e11 m or a sample is not finite). Every float step is
- * rounded at most 2^-24 relative, and each bound is widened on the safe side by far more:
- *   - the point p rounded to float moves at most e_p = 2^-23 (|p_x| + |p_y|), added to the reach;
- *     the distance c of the two floats, computed in float, lies within 3e-7 of the exact one:
- *     c (1 -+ WIDEN_C); so lo = max(c_lo - reach, 0) <= d and hi = c_hi + reach >= d at every
- *     sample of the block (the widenings dwarf the roundings of these sums, 2^-24 max(c, reach));
+ * uavrl.physics.native.sinr_table: per block and UAV the box of its samples as a centre C rounded
+ * to float and half-widths W_x, W_y (m) that cover every sample, |u_x - C_x| <= W_x, widened by
+ * 2^-20 |C_x| and then by 2e-6 of themselves before they are rounded to float (centre 0 and
+ * widths infinite where |C| > 1e11 m or a sample is not finite). Per axis the distance of the
+ * point p to the samples lies in [max(|p_x - C_x| - W_x, 0), |p_x - C_x| + W_x], so
+ *   lo^2 = max(a_x - w_x, 0)^2 + max(a_y - w_y, 0)^2 <= d^2 <= (a_x + w_x)^2 + (a_y + w_y)^2 = hi^2
+ * at every sample of the block, a = |p_f - C| in float, w = W + e_p with e_p = 2^-20 |p| (>= the
+ * 2^-24 |p| by which p moved when it was rounded to float): no square root, and a box is tighter
+ * than its circumscribed disk (exact for a UAV that moves along one axis). Rounding: every float
+ * step is rounded at most u = 2^-24 relative; the subtraction p_f - C errs by at most
+ * u (|p| + |C|) and a - w, a + w by u of their terms; the margins 16 u (|p| + |C|) and 2e-6 W
+ * exceed those by over 13 u (|p| + |C|) + 1.8e-6 W, which is over 7e-7 of a, w and so of each
+ * axis bound: each axis bound is off the true one on the safe side by 7e-7 relative before it is
+ * squared, more than the 3u of the squares and their sum, so lo^2 and hi^2 are sound by 1e-6 relative.
  *   - SNR(hi) = g0 (1 - WIDEN_S) / (h2 + hi^2) and SNR(lo) = g0 (1 + WIDEN_S) / (h2 + lo^2)
  *     (each within 3e-7 before the widening);
  *   - the SINR tests against gamma (1 -+ FLOAT_SLACK) (1 + sum) (sums of up to 63 terms round
- *     within 4e-6), the disk tests against R^2 (1 -+ WIDEN_S).
- * Range: a reach over 1e12 m (a block with a sample that is not finite has an infinite one)
+ *     within 4e-6), the disk tests against R^2 (1 -+ WIDEN_S);
+ *   - a UAV j is no candidate (never the closest, nor tied) where lo_j^2 > min_k hi_k^2: its
+ *     samples are then farther than k's by 2e-6 relative, far beyond the double rounding of d^2.
+ * Range: a width over 1e12 m (a block with a sample that is not finite has an infinite one)
  * leaves its block undecided (walked further, its samples computed exactly), as do every block
- * of a point beyond 1e11 m, of a centre beyond 1e11 m (the table makes its reach infinite) and of
+ * of a point beyond 1e11 m, of a centre beyond 1e11 m (the table makes its widths infinite) and of
  * a scenario whose g0, gamma, h2 or R^2 lies outside [1e-10, 1e20]. Inside it no float overflows
- * or underflows before a test (h2 + hi^2 < 2e24, SNR bounds within [5e-35, 1e30]; a threshold
+ * or underflows before a test (h2 + hi^2 < 3e24, SNR bounds within [3e-35, 1e30]; a threshold
  * gamma (1 + sum) that overflows to infinity exceeds every SNR bound, as the exact one does). A
  * sample that is not finite must not be bounded: a NaN position is no position, and a NaN in the
  * interference leaves the exact rule's point uncovered where bounds that take the UAV to be
- * anywhere could find it covered throughout: the one-channel tests check the reach; the
- * candidate tests need not, as such a UAV (lo = 0) is a candidate whose own test for covered
+ * anywhere (lo = 0, hi infinite) could find it covered throughout: the one-channel tests check the
+ * widths; the candidate tests need not, as such a UAV (lo = 0) is a candidate whose own test for covered
  * throughout fails, and an outage verdict holds at its other samples by the bounds and at its
  * own (the UAV serves no one there, and a NaN in a sum uncovers). Only bounds are
  * computed in float: a sample's verdict is always the exact rule's, in double. */
 #define BOUND_LANES 8
 enum { MIXED, IN, OUT }; /* a block's verdict */
-#define WIDEN_C 1e-6f
+#define BOX_MARGIN 0x1p-20      /* of |C| and |p|, per axis (see above) */
+#define BOX_WIDEN (1.0 + 2e-6) /* of the half-widths */
 #define WIDEN_S 1e-5f
 #define FLOAT_SLACK 1e-4f
 #define SUM_SLACK 1e-5f /* a float sum of up to 64 positive terms less one of them: within 64 2^-24 of the total */
@@ -582,12 +591,21 @@ typedef int vfi __attribute__((vector_size(4 * BOUND_LANES)));
 
 UAVRL_VECTOR_OPS(vf, vfi, float, floadv, fsel)
 
-static inline __attribute__((always_inline)) vf fsqrt(vf a) /* correctly rounded, as sqrtf() */
+static inline __attribute__((always_inline)) vf fabsv(vf a) { return (vf)((vfi)a & 0x7fffffff); }
+
+/* One UAV's squared distance bounds lo2 <= d^2 <= hi2 (m^2) over BOUND_LANES blocks from its
+ * table rows f (fields SX, SY, SWX, SWY, each Kp long), and its widths with the point's margins. */
+static inline __attribute__((always_inline)) void box_bounds(const float *f, int64_t Kp, vf px, vf py, vf epx, vf epy,
+                                                             vf *lo2, vf *hi2, vf *wx, vf *wy)
 {
-    vf r;
-    for (int i = 0; i < BOUND_LANES; i++)
-        r[i] = __builtin_sqrtf(a[i]);
-    return r;
+    const vf zero = {0.0f};
+    const vf ax = fabsv(px - floadv(f + SX * Kp)), ay = fabsv(py - floadv(f + SY * Kp));
+    *wx = floadv(f + SWX * Kp) + epx;
+    *wy = floadv(f + SWY * Kp) + epy;
+    const vf hx = ax + *wx, hy = ay + *wy, gx = ax - *wx, gy = ay - *wy;
+    const vf lx = fsel(gx > 0.0f, gx, zero), ly = fsel(gy > 0.0f, gy, zero);
+    *lo2 = lx * lx + ly * ly;
+    *hi2 = hx * hx + hy * hy;
 }
 
 typedef float vf4 __attribute__((vector_size(16)));
@@ -631,11 +649,12 @@ static inline __attribute__((always_inline)) void bounds_body(SinrWalk *w, int64
 {
     const int64_t Kp = w->kpad[l];
     const float *base = w->soa + w->soff[l] + g;
-    const vf zero = {0.0f}, px = zero + w->pxf, py = zero + w->pyf, h2 = zero + (float)w->h2, ep = zero + w->ep;
+    const vf zero = {0.0f}, px = zero + w->pxf, py = zero + w->pyf, h2 = zero + (float)w->h2;
+    const vf epx = zero + w->epx, epy = zero + w->epy;
     const vf g0_lo = zero + (float)w->g0 * (1.0f - WIDEN_S), g0_hi = zero + (float)w->g0 * (1.0f + WIDEN_S);
     const vf gam_in = zero + (float)w->gamma * (1.0f + FLOAT_SLACK), gam_out = zero + (float)w->gamma * (1.0f - FLOAT_SLACK);
     const vf r2_lo = zero + (float)w->radius_sq * (1.0f - WIDEN_S), r2_hi = zero + (float)w->radius_sq * (1.0f + WIDEN_S);
-    vf lo[UAVRL_MAX_UAVS], hi[UAVRL_MAX_UAVS], smin[UAVRL_MAX_UAVS], smax[UAVRL_MAX_UAVS];
+    vf lo[UAVRL_MAX_UAVS], hi[UAVRL_MAX_UAVS], smin[UAVRL_MAX_UAVS], smax[UAVRL_MAX_UAVS]; /* lo, hi: squared (m^2) */
     vf min_hi = zero + INFINITY;
     vfi ok = (vfi){0} == 0, all_in = ok, all_out = ok;
     if (full) {
@@ -646,12 +665,10 @@ static inline __attribute__((always_inline)) void bounds_body(SinrWalk *w, int64
          * as the serving UAV's own spread counts twice, but sound). */
         vf tot_max = zero, tot_min = zero, s_min = zero, s_max = zero, top_max = zero;
         for (int64_t n = 0; n < N; n++) {
-            const float *f = base + n * SREC * Kp;
-            const vf dx = px - floadv(f + SX * Kp), dy = py - floadv(f + SY * Kp), reach = floadv(f + SREACH * Kp) + ep;
-            const vf c = fsqrt(dx * dx + dy * dy), l0 = c * (1.0f - WIDEN_C) - reach;
-            ok &= reach <= 1e12f;
-            lo[n] = fsel(l0 > 0.0f, l0, zero);
-            const vf h = c * (1.0f + WIDEN_C) + reach, a = g0_lo / (h2 + h * h), b = g0_hi / (h2 + lo[n] * lo[n]);
+            vf h, wx, wy;
+            box_bounds(base + n * SREC * Kp, Kp, px, py, epx, epy, &lo[n], &h, &wx, &wy);
+            ok &= (wx <= 1e12f) & (wy <= 1e12f);
+            const vf a = g0_lo / (h2 + h), b = g0_hi / (h2 + lo[n]);
             const vfi closer = h < min_hi;
             min_hi = fsel(closer, h, min_hi);
             s_min = fsel(closer, a, s_min);
@@ -672,14 +689,11 @@ static inline __attribute__((always_inline)) void bounds_body(SinrWalk *w, int64
         all_out = (one & out_one) | (~one & out_any);
     } else {
         for (int64_t n = 0; n < N; n++) {
-            const float *f = base + n * SREC * Kp;
-            const vf dx = px - floadv(f + SX * Kp), dy = py - floadv(f + SY * Kp), reach = floadv(f + SREACH * Kp) + ep;
-            const vf c = fsqrt(dx * dx + dy * dy), l0 = c * (1.0f - WIDEN_C) - reach;
-            lo[n] = fsel(l0 > 0.0f, l0, zero); /* no reach check: see "A sample that is not finite" */
-            hi[n] = c * (1.0f + WIDEN_C) + reach;
+            vf wx, wy; /* no check of the widths: see "A sample that is not finite" */
+            box_bounds(base + n * SREC * Kp, Kp, px, py, epx, epy, &lo[n], &hi[n], &wx, &wy);
             min_hi = fsel(hi[n] < min_hi, hi[n], min_hi);
-            smin[n] = g0_lo / (h2 + hi[n] * hi[n]);
-            smax[n] = g0_hi / (h2 + lo[n] * lo[n]);
+            smin[n] = g0_lo / (h2 + hi[n]);
+            smax[n] = g0_hi / (h2 + lo[n]);
         }
         for (int64_t s = 0; s < N; s++) {
             const vfi cand = lo[s] <= min_hi; /* a UAV that is never the closest decides nothing */
@@ -704,11 +718,11 @@ static inline __attribute__((always_inline)) void bounds_body(SinrWalk *w, int64
                 /* alone throughout: the disk test; else the SINR bounds, which imply the disk test's
                  * answer at samples where s is alone (SNR >= gamma (1 + SLACK) puts d^2 below R^2,
                  * SNR < gamma (1 - SLACK) above it, far beyond rounding) */
-                in_ok = (mated & (smin[s] >= gam_in * (1.0f + most))) | (~mated & (hi[s] * hi[s] <= r2_lo));
-                out_ok = (mated & (smax[s] < gam_out * (1.0f + least))) | (~mated & (lo[s] * lo[s] > r2_hi));
+                in_ok = (mated & (smin[s] >= gam_in * (1.0f + most))) | (~mated & (hi[s] <= r2_lo));
+                out_ok = (mated & (smax[s] < gam_out * (1.0f + least))) | (~mated & (lo[s] > r2_hi));
             } else if (!w->mates[s]) {
-                in_ok = hi[s] * hi[s] <= r2_lo;
-                out_ok = lo[s] * lo[s] > r2_hi;
+                in_ok = hi[s] <= r2_lo;
+                out_ok = lo[s] > r2_hi;
             } else {
                 vf most = zero, least = zero;
                 for (uint64_t mm = (uint64_t)w->mates[s]; mm; mm &= mm - 1) {
@@ -795,37 +809,96 @@ static void sinr_walk(SinrWalk *w, int64_t l, int64_t j0, int64_t j1)
     }
 }
 
-/* The float table of the SINR bounds (layout and reach as uavrl.physics.native.sinr_table says)
- * for designs b0 .. b1 - 1 from their block tables (tab: per_design doubles each, level offsets
- * offset[l]; out: out_per_design floats each, level offsets soff[l], padded block counts kpad[l];
- * the padding is zero). */
-void uavrl_sinr_table(const double *tab, int64_t per_design, const int64_t *offset, const int64_t *sizes, int64_t N,
-                      int64_t T, int64_t L, float *out, int64_t out_per_design, const int64_t *soff, const int64_t *kpad,
-                      int64_t b0, int64_t b1)
+/* A double rounded up to float (+inf stays). */
+static inline float float_up(double v)
 {
-    for (int64_t b = b0; b < b1; b++) {
-        float *o = out + b * out_per_design;
-        for (int64_t i = 0; i < out_per_design; i++)
-            o[i] = 0.0f;
-        for (int64_t l = 0; l < L; l++) {
-            const int64_t K = (T + sizes[l] - 1) / sizes[l], Kp = kpad[l];
-            const double *e = tab + b * per_design + offset[l];
-            float *f = o + soff[l];
-            for (int64_t k = 0; k < K; k++)
-                for (int64_t n = 0; n < N; n++) {
-                    const double *r = e + (k * N + n) * REC, cx = r[CX], cy = r[CY];
-                    const double reach = (r[REACH] + (fabs(cx) + fabs(cy)) * 0x1p-23) * (1.0 + 1e-6);
-                    f[(n * SREC + SX) * Kp + k] = (float)cx;
-                    f[(n * SREC + SY) * Kp + k] = (float)cy;
-                    f[(n * SREC + SREACH) * Kp + k] = fabs(cx) <= 1e11 && fabs(cy) <= 1e11 ? (float)reach : INFINITY;
+    const float f = (float)v;
+    return (double)f < v ? nextafterf(f, INFINITY) : f;
+}
+
+/* The float table of the SINR bounds (layout as uavrl.physics.native.sinr_table says) for rows
+ * r0 .. r1 - 1 of the (design, UAV) pairs, row = b N + n, straight from the positions xy
+ * (B, N, T, 2): per level and block the box of the UAV's samples (finest level first; a block's
+ * box is the box of its children's boxes: min and max compose exactly), as the float centre and
+ * the half-widths rounded up (see "Block bounds in float"). A block with a sample that is not
+ * finite, or whose centre lies beyond 1e11 m, gets centre 0 and infinite widths (its bounds
+ * decide nothing in the one-channel tests; the candidate tests take such a UAV to be anywhere).
+ * out: out_per_design floats per design, level offsets soff[l], padded block counts kpad[l]; the
+ * padding is zero. Returns 0, 1 out of memory for the scratch (4 ceil(T / sizes[L-1]) doubles)
+ * or UAVRL_STOPPED. */
+int uavrl_sinr_table(const double *xy, int64_t N, int64_t T, int64_t L, const int64_t *sizes, float *out,
+                     int64_t out_per_design, const int64_t *soff, const int64_t *kpad, int64_t r0, int64_t r1)
+{
+    double *bb = malloc(sizeof(double) * 4 * (size_t)((T + sizes[L - 1] - 1) / sizes[L - 1]));
+    if (!bb)
+        return 1;
+    for (int64_t row = r0; row < r1; row++) {
+        const double *u = xy + row * T * 2;
+        float *o = out + row / N * out_per_design;
+        const int64_t n = row % N;
+        int64_t K_child = 0;
+        if (stopped()) {
+            free(bb);
+            return UAVRL_STOPPED;
+        }
+        for (int64_t l = L - 1; l >= 0; l--) {
+            const int64_t S = sizes[l], K = (T + S - 1) / S, Kp = kpad[l], m = l + 1 < L ? S / sizes[l + 1] : 0;
+            float *f = o + soff[l] + n * SREC * Kp;
+            for (int64_t k = 0; k < K; k++) {
+                double lx, hx, ly, hy;
+                if (m == 0) { /* the samples; one that is not finite makes the box everything */
+                    const int64_t t0 = k * S, t1 = t0 + S < T ? t0 + S : T;
+                    lx = ly = INFINITY;
+                    hx = hy = -INFINITY;
+                    int finite = 1;
+                    for (int64_t t = t0; t < t1; t++) {
+                        const double x = u[2 * t], y = u[2 * t + 1];
+                        finite &= fabs(x) <= DBL_MAX && fabs(y) <= DBL_MAX;
+                        lx = x < lx ? x : lx;
+                        hx = x > hx ? x : hx;
+                        ly = y < ly ? y : ly;
+                        hy = y > hy ? y : hy;
+                    }
+                    if (!finite)
+                        lx = ly = -INFINITY, hx = hy = INFINITY;
+                } else { /* children k m .. k m + m - 1 (fewer at the tail), read before bb[k] is written */
+                    const int64_t j0 = k * m, j1 = j0 + m < K_child ? j0 + m : K_child;
+                    lx = bb[4 * j0], hx = bb[4 * j0 + 1], ly = bb[4 * j0 + 2], hy = bb[4 * j0 + 3];
+                    for (int64_t j = j0 + 1; j < j1; j++) {
+                        const double *c = bb + 4 * j;
+                        lx = c[0] < lx ? c[0] : lx;
+                        hx = c[1] > hx ? c[1] : hx;
+                        ly = c[2] < ly ? c[2] : ly;
+                        hy = c[3] > hy ? c[3] : hy;
+                    }
                 }
+                bb[4 * k] = lx, bb[4 * k + 1] = hx, bb[4 * k + 2] = ly, bb[4 * k + 3] = hy;
+                const double cx = 0.5 * lx + 0.5 * hx, cy = 0.5 * ly + 0.5 * hy; /* NaN for an infinite box */
+                float fx = (float)cx, fy = (float)cy, wx = INFINITY, wy = INFINITY;
+                if (fabs(cx) <= 1e11 && fabs(cy) <= 1e11) {
+                    const double ex = hx - fx > fx - lx ? hx - fx : fx - lx, ey = hy - fy > fy - ly ? hy - fy : fy - ly;
+                    wx = float_up((ex + fabs((double)fx) * BOX_MARGIN) * BOX_WIDEN);
+                    wy = float_up((ey + fabs((double)fy) * BOX_MARGIN) * BOX_WIDEN);
+                } else
+                    fx = fy = 0.0f;
+                f[SX * Kp + k] = fx;
+                f[SY * Kp + k] = fy;
+                f[SWX * Kp + k] = wx;
+                f[SWY * Kp + k] = wy;
+            }
+            for (int64_t k = K; k < Kp; k++)
+                for (int i = 0; i < SREC; i++)
+                    f[i * Kp + k] = 0.0f;
+            K_child = K;
         }
     }
+    free(bb);
+    return 0;
 }
 
 /* For flat (design, point) indices q in [lo, hi): covered count and longest outage run under the
  * SINR rule (wrapped when wrap != 0); work[0] += bound tests, work[2] += samples computed.
- * soa: the bounds per design (per_design doubles each), soff / kpad: each level's offset in it and
+ * soa: the bounds per design (per_design floats each), soff / kpad: each level's offset in it and
  * its block count padded to SINR_LANES; channel: (N,) labels. Returns 0, -1 for bad sizes, -2 out
  * of memory, or UAVRL_STOPPED (read once per top block). */
 int uavrl_sinr_stats(const double *xy, const float *soa, int64_t per_design, const int64_t *sizes,
@@ -872,7 +945,8 @@ int uavrl_sinr_stats(const double *xy, const float *soa, int64_t per_design, con
             const SinrWalk w = {xy + b * N * T * 2, soa + b * per_design, sizes, soff, kpad, nblk, N, T, L, x, y, g0, h2,
                                 gamma, radius_sq, mates, channel, smates ? smates + b * T * N : NULL,
                                 bmates ? bmates + b * boff[L] * N * 2 : NULL, boff, near, full, (float)x, (float)y,
-                                (float)((fabs(x) + fabs(y)) * 0x1p-23 * (1.0 + 1e-6)), {0, -1, -1, 0}, 0, 0};
+                                (float)(fabs(x) * BOX_MARGIN * (1.0 + 1e-6)), (float)(fabs(y) * BOX_MARGIN * (1.0 + 1e-6)),
+                                {0, -1, -1, 0}, 0, 0};
             ws[i] = w;
             for (int64_t g = 0; g < K0; g += BOUND_LANES) {
                 if (g % (BOUND_LANES * UAVRL_STOP_EVERY) == 0 && stopped()) {
