@@ -143,12 +143,33 @@ def test_bad_proximity_settings_give_one_line():
 
 
 def test_block_mates_are_the_union_and_intersection_over_each_block():
-    # three UAVs over 5 samples, blocks of 2 (the last one partial): masks of UAV 0's mates
-    # 0b010, 0b010, 0b110, 0b000, 0b100 -> union 0b010 | 0b110 | 0b100, intersection 0b010 | 0 | 0b100
+    # three UAVs over 5 samples, blocks of 4 and 2 (the last ones partial): masks of UAV 0's mates
+    # 0b010, 0b010, 0b110, 0b000, 0b100 -> union 0b010 | 0b110 | 0b100, intersection 0b010 | 0 | 0b100;
+    # the kernel's layout: per level, UAV, union / intersection, blocks padded to 8 with zeros
     m = torch.zeros(1, 5, 3, dtype=torch.int64)
     m[0, :, 0] = torch.tensor([0b010, 0b010, 0b110, 0b000, 0b100])
-    got, first = native.block_mates(m, (4, 2))
-    assert first.tolist() == [0, 2, 5]  # ceil(5/4) = 2 blocks of 4, ceil(5/2) = 3 blocks of 2
-    assert got[0, :, 0].tolist() == [[0b110, 0b000], [0b100, 0b100],                    # level of 4
-                                     [0b010, 0b010], [0b110, 0b000], [0b100, 0b100]]    # level of 2
-    assert (got[0, :, 1:] == 0).all()
+    m[0, :, 2] = 0b001
+    kpad = torch.tensor([8, 8])
+    got, first = native.mate_table(m, (4, 2), kpad)
+    assert first.tolist() == [0, 48, 96]  # 3 UAVs x 2 masks x 8 padded blocks per level
+    lv = got[0].reshape(2, 3, 2, 8)  # (level, UAV, union / intersection, block)
+    assert lv[0, 0, :, :2].tolist() == [[0b110, 0b100], [0b000, 0b100]]                 # level of 4
+    assert lv[1, 0, :, :3].tolist() == [[0b010, 0b110, 0b100], [0b010, 0b000, 0b100]]  # level of 2
+    assert (lv[:, 1] == 0).all() and (lv[0, 2, :, :2] == 1).all() and (lv[1, 2, :, :3] == 1).all()
+    assert (lv[0, :, :, 2:] == 0).all() and (lv[1, :, :, 3:] == 0).all()  # the padding
+
+
+@pytest.mark.parametrize("N,k", [(5, 2), (4, 2), (6, 3), (8, 4), (3, 3), (2, 1)])
+def test_the_kernels_channels_by_proximity_are_the_torch_paths(N, k):
+    # native.proximity_mates (C) against proximity_labels + sample_mates (torch) on random flights
+    # with UAVs that meet (equal scores: the first partition) and coincide; a position that is not
+    # finite leaves it to the torch path (None)
+    g = torch.Generator().manual_seed(N * 10 + k)
+    xy = torch.cumsum(torch.randn(2, N, 300, 2, generator=g, dtype=F64) * 40.0, dim=2)
+    xy[:, :, ::7] = torch.round(xy[:, :, ::7] / 500.0) * 500.0  # some samples on a 500 m lattice: ties
+    xy[0, 1, 5] = xy[0, 0, 5]  # two UAVs at one point
+    want = sample_mates(proximity_labels(xy, k))
+    got = native.proximity_mates(xy, k, threads=2)
+    assert torch.equal(got, want)
+    xy[1, 0, 3, 1] = float("nan")
+    assert native.proximity_mates(xy, k) is None

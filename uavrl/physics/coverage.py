@@ -419,7 +419,11 @@ def sinr_maps(uav_xy: Tensor, points: Tensor, scenario: Scenario, spec: Coverage
     if resolve_backend(spec.backend, uav_xy.device, N) == "torch":
         return sinr_outage_maps(uav_xy, points, scenario, spec.dt, wrap)
     levels = sinr_levels(spec.dt)
-    mates = sample_mates(proximity_labels(uav_xy, scenario.n_channels)) if scenario.assignment == "proximity" else None
+    mates = None
+    if scenario.assignment == "proximity":  # in C where it applies, else in torch: the same masks
+        mates = native.proximity_mates(uav_xy, scenario.n_channels, spec.threads or native.default_threads())
+        if mates is None:
+            mates = sample_mates(proximity_labels(uav_xy, scenario.n_channels))
     rule = native.Sinr(scenario.gamma0, scenario.H * scenario.H, scenario.gamma_eff,
                        tuple(scenario.channels or range(N)), mates)
     count, longest = native.outage_counts(uav_xy, points, scenario.coverage_radius_sq, wrap, levels,

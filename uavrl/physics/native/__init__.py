@@ -215,6 +215,10 @@ def _load(defines: tuple[str, ...] = ()) -> ctypes.CDLL:
     lib.uavrl_block_table.restype = ctypes.c_int
     lib.uavrl_sinr_table.argtypes = [ptr, i64, i64, i64, ptr, ptr, i64, ptr, ptr, i64, i64]
     lib.uavrl_sinr_table.restype = ctypes.c_int
+    lib.uavrl_proximity_mates.argtypes = [ptr, i64, i64, ptr, i64, i64, i64, ptr]
+    lib.uavrl_proximity_mates.restype = ctypes.c_int
+    lib.uavrl_block_mates.argtypes = [ptr, i64, i64, i64, ptr, ptr, ptr, ptr, i64, i64]
+    lib.uavrl_block_mates.restype = None
     lib.uavrl_tiles.argtypes = [ptr, i64, i64, ctypes.c_double, ptr]
     lib.uavrl_tiles.restype = i64
     lib.uavrl_outage_stats.argtypes = [ptr, ptr, i64, ptr, ptr, i64, ptr, ptr, i64, i64, i64, ctypes.c_double,
@@ -388,22 +392,51 @@ def sinr_table(xy: Tensor, levels: tuple[int, ...], threads: int = 1) -> tuple[T
     return out, first, kp
 
 
-def block_mates(mates: Tensor, levels: tuple[int, ...]) -> tuple[Tensor, Tensor]:
-    """Per design, block of every level (coarsest first) and UAV the union and the intersection of
-    the per-sample mate masks ``mates`` (B, T, N) over the block's samples: (B, blocks, N, 2) int64,
-    and each level's first block (L + 1,) int64 (the last entry: all blocks)."""
+PROXIMITY_GRAIN = 50_000  # samples of channels by proximity worth a thread of their own
+
+
+def proximity_mates(uav_xy: Tensor, k: int, threads: int = 1) -> Tensor | None:
+    """The kernel's channels by proximity: per design, sample and UAV the bit mask of the other UAVs
+    on its channel, (B, T, N) int64, from positions (B, N, T, 2) in m and ``k`` channels; the same
+    masks as :func:`uavrl.physics.interference.sample_mates` of
+    :func:`~uavrl.physics.interference.proximity_labels` (squared distances rounded as torch rounds
+    them, the first of equal scores). None where this path does not apply (fewer than 2 or more
+    than 8 UAVs, a position that is not finite, or positions off the CPU): the torch path then gives them."""
+    from uavrl.physics.interference import partitions
+
+    B, N, T, _ = uav_xy.shape
+    if uav_xy.device.type != "cpu" or not 2 <= N <= 8 or not bool(torch.isfinite(uav_xy).all()):
+        return None
+    xy = uav_xy.detach().to(torch.float64).contiguous()
+    parts = torch.tensor([[int(c) for c in p] for p in partitions(N, k)], dtype=torch.int64)
+    out = torch.empty(B, T, N, dtype=torch.int64)
+    lib, total = library(), B * T
+    n = max(1, min(threads, total // PROXIMITY_GRAIN))
+
+    def part(i: int) -> int:
+        return lib.uavrl_proximity_mates(xy.data_ptr(), N, T, parts.data_ptr(), parts.shape[0], total * i // n,
+                                         total * (i + 1) // n, out.data_ptr())
+
+    codes = list(_pool(n, os.getpid()).map(part, range(n))) if n > 1 else [part(0)]
+    if any(codes):
+        raise RuntimeError(f"uavrl_proximity_mates failed (code {max(codes, key=abs)})")
+    return out
+
+
+def mate_table(mates: Tensor, levels: tuple[int, ...], kpad: Tensor) -> tuple[Tensor, Tensor]:
+    """The SINR kernel's block mates of per-sample masks ``mates`` (B, T, N) int64 (N <= 32): per
+    design, level (each level's first int32 in the second tensor, (L + 1,)), UAV, union then
+    intersection, and block (padded to ``kpad``, zero) the union and the intersection of the masks
+    over the block's samples, int32 (the bounds read a lane's masks side by side)."""
     B, T, N = mates.shape
-    bit = torch.tensor([1 << j for j in range(N)], dtype=torch.int64)
-    on = (mates[..., None] & bit) != 0  # (B, T, N, N): UAV j on s's channel at t
-    out, first = [], [0]
-    for size in levels:
-        k = -(-T // size)
-        spec, shape = (0, 0, 0, 0, 0, k * size - T), (B, k, size, N, N)  # the last block padded
-        some = torch.nn.functional.pad(on, spec, value=False).reshape(shape).any(2)
-        every = torch.nn.functional.pad(on, spec, value=True).reshape(shape).all(2)
-        out.append(torch.stack([(some.to(torch.int64) * bit).sum(-1), (every.to(torch.int64) * bit).sum(-1)], dim=-1))
-        first.append(first[-1] + k)
-    return torch.cat(out, dim=1).contiguous(), torch.tensor(first, dtype=torch.int64)
+    if N > 32:
+        raise ValueError(f"per-sample channels serve up to 32 UAVs in the native kernel, got {N}")
+    first = torch.tensor([0] + kpad.tolist(), dtype=torch.int64).mul_(2 * N).cumsum(0)
+    out = torch.empty(B, int(first[-1]), dtype=torch.int32)
+    sizes = torch.tensor(levels, dtype=torch.int64)
+    library().uavrl_block_mates(mates.data_ptr(), N, T, len(levels), sizes.data_ptr(), kpad.data_ptr(),
+                                first.data_ptr(), out.data_ptr(), 0, B)
+    return out, first
 
 
 def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, levels: tuple[int, ...],
@@ -462,7 +495,7 @@ def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, 
         kpad = None
     if sinr is not None and sinr.mates is not None:
         mates = sinr.mates.to("cpu", torch.int64).contiguous()
-        bmates, boff = block_mates(mates, levels)
+        bmates, boff = mate_table(mates, levels, kpad)
     code = _call(lambda: lib.uavrl_outage_stats_threads(
         xy.data_ptr(), tab.data_ptr(), per_design, sizes.data_ptr(), offset.data_ptr(), len(levels), pts.data_ptr(),
         tile_start.data_ptr(), n_tiles, N, T, float(radius_sq), int(wrap), total,

@@ -461,7 +461,8 @@ UAVRL_VECTOR_OPS(vd, vi, double, vload, vsel)
 
 /* Channels that change from sample to sample (scenario.assignment=proximity) come as smates: per
  * sample t and UAV s the bit mask of the UAVs on s's channel at t (0: s alone, the disk test), and
- * bmates: per block (level offset boff[l] + block k) and UAV s the union and the intersection of
+ * bmates: per level l, UAV s and block k the union (at boff[l] + 2 s kpad[l] + k, int32) and the
+ * intersection (kpad[l] further on) of
  * those masks over the block's samples. The interference at any of its samples lies between the
  * least signal of the intersection's UAVs and the most of the union's; where s may be alone at
  * some samples and mated at others those SINR bounds decide, as they imply the disk test's answer. */
@@ -476,7 +477,8 @@ typedef struct {
     const int64_t *mates;               /* per UAV: the other UAVs on its channel (static channels) */
     const int64_t *channel;             /* per UAV: its channel (static channels) */
     const int64_t *smates;              /* NULL, or per (sample, UAV) the mates at that sample (T x N) */
-    const int64_t *bmates, *boff;       /* per (block, UAV): union, intersection of smates over the block */
+    const int32_t *bmates;              /* per (level, UAV, union / intersection, block) of smates over the block */
+    const int64_t *boff;                /* each level's first int32 in bmates */
     int float_ok;                       /* float_bounds_ok() of the scenario */
     int full;                           /* static channels, all one: every other UAV interferes */
     float pxf, pyf, epx, epy;           /* the point in float and its margins for rounding, 2^-20 |p_x|, |p_y| (m) */
@@ -591,6 +593,13 @@ typedef int vfi __attribute__((vector_size(4 * BOUND_LANES)));
 
 UAVRL_VECTOR_OPS(vf, vfi, float, floadv, fsel)
 
+static inline __attribute__((always_inline)) vfi iloadv(const int32_t *p)
+{
+    vfi v;
+    __builtin_memcpy(&v, p, sizeof v);
+    return v;
+}
+
 static inline __attribute__((always_inline)) vf fabsv(vf a) { return (vf)((vfi)a & 0x7fffffff); }
 
 /* One UAV's squared distance bounds lo2 <= d^2 <= hi2 (m^2) over BOUND_LANES blocks from its
@@ -609,14 +618,6 @@ static inline __attribute__((always_inline)) void box_bounds(const float *f, int
 }
 
 typedef float vf4 __attribute__((vector_size(16)));
-
-static inline __attribute__((always_inline)) vfi bit_lanes(const int64_t *mask, int64_t j) /* bit j of each lane's mask */
-{
-    vfi r;
-    for (int i = 0; i < BOUND_LANES; i++)
-        r[i] = -(int)((uint64_t)mask[i] >> j & 1);
-    return r;
-}
 
 static inline __attribute__((always_inline)) unsigned lane_bits(vfi m) /* bit i: lane i set (all bits or none) */
 {
@@ -701,18 +702,14 @@ static inline __attribute__((always_inline)) void bounds_body(SinrWalk *w, int64
                 continue;
             vfi in_ok, out_ok;
             if (w->smates) { /* mates that change: bounded by their union and intersection */
-                int64_t some[BOUND_LANES], every[BOUND_LANES];
-                for (int i = 0; i < BOUND_LANES; i++) {
-                    const int64_t *bm = w->bmates + ((w->boff[l] + (g + i < K ? g + i : g)) * N + s) * 2;
-                    some[i] = bm[0];
-                    every[i] = bm[1];
-                }
+                const int32_t *bm = w->bmates + w->boff[l] + 2 * s * Kp + g; /* the lanes' masks, adjacent */
+                const vfi some = iloadv(bm), every = iloadv(bm + Kp), one = some - some + 1;
                 vf most = zero, least = zero;
                 vfi mated = (vfi){0};
                 for (int64_t j = 0; j < N; j++) {
-                    const vfi on = bit_lanes(some, j);
+                    const vfi on = ((some >> j) & one) != 0;
                     most = most + fsel(on, smax[j], zero);
-                    least = least + fsel(bit_lanes(every, j), smin[j], zero);
+                    least = least + fsel(((every >> j) & one) != 0, smin[j], zero);
                     mated |= on;
                 }
                 /* alone throughout: the disk test; else the SINR bounds, which imply the disk test's
@@ -805,6 +802,97 @@ static void sinr_walk(SinrWalk *w, int64_t l, int64_t j0, int64_t j1)
             } else
                 sinr_leaf(w, t0, t0 + S < T ? t0 + S : T);
             todo &= todo - 1;
+        }
+    }
+}
+
+/* Channels by proximity (uavrl/physics/interference.py, proximity_labels and sample_mates) for flat
+ * (design, sample) indices q in [q0, q1) of positions xy (B, N, T, 2), every one finite: at each
+ * sample the first of the M partitions parts (M, N) (restricted-growth order) whose closest
+ * co-channel pair is farthest apart (squared distances dx dx + dy dy, as torch computes them; a
+ * partition without a co-channel pair scores +inf), then per UAV the bit mask of the other UAVs on
+ * its channel: out (B, T, N). Returns 0, or -1 for N outside 2 .. 8 (the pairs are a 32-bit mask). */
+int uavrl_proximity_mates(const double *xy, int64_t N, int64_t T, const int64_t *parts, int64_t M, int64_t q0,
+                          int64_t q1, int64_t *out)
+{
+    if (N < 2 || N > 8)
+        return -1;
+    int pa[28], pb[28], np = 0;
+    for (int a = 0; a < N; a++)
+        for (int b = a + 1; b < N; b++)
+            pa[np] = a, pb[np] = b, np++;
+    uint32_t *same = malloc(sizeof(uint32_t) * (size_t)(M > 0 ? M : 1));
+    if (!same)
+        return -2;
+    for (int64_t m = 0; m < M; m++) {
+        uint32_t bits = 0;
+        for (int i = 0; i < np; i++)
+            bits |= (uint32_t)(parts[m * N + pa[i]] == parts[m * N + pb[i]]) << i;
+        same[m] = bits;
+    }
+    for (int64_t q = q0; q < q1; q++) {
+        const int64_t b = q / T, t = q % T;
+        double x[8], y[8], d2[28];
+        for (int n = 0; n < N; n++) {
+            x[n] = xy[((b * N + n) * T + t) * 2];
+            y[n] = xy[((b * N + n) * T + t) * 2 + 1];
+        }
+        for (int i = 0; i < np; i++) {
+            const double dx = x[pa[i]] - x[pb[i]], dy = y[pa[i]] - y[pb[i]];
+            d2[i] = dx * dx + dy * dy;
+        }
+        int64_t best = 0;
+        double best_score = -INFINITY;
+        for (int64_t m = 0; m < M; m++) {
+            double score = INFINITY;
+            for (uint32_t bits = same[m]; bits; bits &= bits - 1) {
+                const double d = d2[__builtin_ctz(bits)];
+                score = d < score ? d : score;
+            }
+            if (score > best_score || m == 0)
+                best = m, best_score = score;
+        }
+        const int64_t *lab = parts + best * N;
+        for (int s = 0; s < N; s++) {
+            int64_t mask = 0;
+            for (int j = 0; j < N; j++)
+                mask |= (int64_t)(j != s && lab[j] == lab[s]) << j;
+            out[(b * T + t) * N + s] = mask;
+        }
+    }
+    free(same);
+    return 0;
+}
+
+/* The SINR kernel's table of block mates for designs b0 .. b1 - 1 of smates (B, T, N) (N <= 32):
+ * per design (per_design int32 each), level l (first int32 boff[l]), UAV s and block k the union
+ * of the masks over the block's samples at 2 s kpad[l] + k and their intersection kpad[l] further
+ * on; the padding is zero. */
+void uavrl_block_mates(const int64_t *smates, int64_t N, int64_t T, int64_t L, const int64_t *sizes,
+                       const int64_t *kpad, const int64_t *boff, int32_t *out, int64_t b0, int64_t b1)
+{
+    const int64_t per = boff[L];
+    for (int64_t b = b0; b < b1; b++) {
+        const int64_t *sm = smates + b * T * N;
+        int32_t *o = out + b * per;
+        for (int64_t i = 0; i < per; i++)
+            o[i] = 0;
+        for (int64_t l = 0; l < L; l++) {
+            const int64_t S = sizes[l], K = (T + S - 1) / S, Kp = kpad[l];
+            for (int64_t s = 0; s < N; s++) {
+                int32_t *some = o + boff[l] + 2 * s * Kp, *every = some + Kp;
+                for (int64_t k = 0; k < K; k++) {
+                    const int64_t t0 = k * S, t1 = t0 + S < T ? t0 + S : T;
+                    uint32_t u = 0, v = ~(uint32_t)0;
+                    for (int64_t t = t0; t < t1; t++) {
+                        const uint32_t m = (uint32_t)sm[t * N + s];
+                        u |= m;
+                        v &= m;
+                    }
+                    some[k] = (int32_t)u;
+                    every[k] = (int32_t)v;
+                }
+            }
         }
     }
 }
@@ -904,7 +992,7 @@ int uavrl_sinr_table(const double *xy, int64_t N, int64_t T, int64_t L, const in
 int uavrl_sinr_stats(const double *xy, const float *soa, int64_t per_design, const int64_t *sizes,
                      const int64_t *soff, const int64_t *kpad, int64_t L, const double *points, int64_t P,
                      int64_t N, int64_t T, double g0, double h2, double gamma, double radius_sq,
-                     const int64_t *channel, const int64_t *smates, const int64_t *bmates, const int64_t *boff,
+                     const int64_t *channel, const int64_t *smates, const int32_t *bmates, const int64_t *boff,
                      int wrap, int64_t lo, int64_t hi, int32_t *count_out, int32_t *longest_out, int64_t *work)
 {
     if (N > UAVRL_MAX_UAVS || N < 1 || L < 1)
@@ -944,7 +1032,7 @@ int uavrl_sinr_stats(const double *xy, const float *soa, int64_t per_design, con
             const int near = ok && fabs(x) <= 1e11 && fabs(y) <= 1e11;
             const SinrWalk w = {xy + b * N * T * 2, soa + b * per_design, sizes, soff, kpad, nblk, N, T, L, x, y, g0, h2,
                                 gamma, radius_sq, mates, channel, smates ? smates + b * T * N : NULL,
-                                bmates ? bmates + b * boff[L] * N * 2 : NULL, boff, near, full, (float)x, (float)y,
+                                bmates ? bmates + b * boff[L] : NULL, boff, near, full, (float)x, (float)y,
                                 (float)(fabs(x) * BOX_MARGIN * (1.0 + 1e-6)), (float)(fabs(y) * BOX_MARGIN * (1.0 + 1e-6)),
                                 {0, -1, -1, 0}, 0, 0};
             ws[i] = w;
@@ -1007,7 +1095,8 @@ typedef struct {
     const double *sinr;      /* NULL: the disk rule over (design, tile) pairs; else {g0, h2, gamma} */
     const int64_t *channel;  /* the SINR rule's channels, over (design, point) pairs (n_tiles = P) */
     const int64_t *smates;   /* NULL, or per (design, sample, UAV) the mates at that sample */
-    const int64_t *bmates, *boff; /* with smates: per (design, block, UAV) their union and intersection */
+    const int32_t *bmates;        /* with smates: per design, level, UAV and block their union and intersection */
+    const int64_t *boff;
     const int64_t *kpad;     /* the SINR rule: tab is the (level, UAV, field, block) table, kpad its padded block counts */
     int32_t *count_out, *longest_out;
     int64_t next; /* taken with __atomic_fetch_add */
@@ -1049,7 +1138,7 @@ int uavrl_outage_stats_threads(const double *xy, const double *tab, int64_t per_
                                const int64_t *offset, int64_t L, const double *points, const int64_t *tile_start,
                                int64_t n_tiles, int64_t N, int64_t T, double radius_sq, int wrap, int64_t total,
                                int64_t grain, int threads, const double *sinr, const int64_t *channel,
-                               const int64_t *smates, const int64_t *bmates, const int64_t *boff,
+                               const int64_t *smates, const int32_t *bmates, const int64_t *boff,
                                const int64_t *kpad, int32_t *count_out, int32_t *longest_out, int64_t *work)
 {
     Shared s = {xy, tab, points, sizes, offset, tile_start, per_design, L, n_tiles, N, T, total,
