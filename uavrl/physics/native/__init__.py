@@ -213,7 +213,7 @@ def _load(defines: tuple[str, ...] = ()) -> ctypes.CDLL:
     i64, ptr = ctypes.c_int64, ctypes.c_void_p
     lib.uavrl_block_table.argtypes = [ptr, i64, i64, i64, ptr, ctypes.c_double, ptr, i64, i64, i64]
     lib.uavrl_block_table.restype = ctypes.c_int
-    lib.uavrl_sinr_table.argtypes = [ptr, i64, i64, i64, ptr, ptr, i64, ptr, ptr, i64, i64]
+    lib.uavrl_sinr_table.argtypes = [ptr, i64, i64, i64, ptr, ctypes.c_double, ctypes.c_double, ptr, i64, ptr, ptr, i64, i64]
     lib.uavrl_sinr_table.restype = ctypes.c_int
     lib.uavrl_proximity_mates.argtypes = [ptr, i64, i64, ptr, i64, i64, i64, ptr]
     lib.uavrl_proximity_mates.restype = ctypes.c_int
@@ -359,12 +359,14 @@ SINR_LANES = 8  # blocks bounded together under the SINR rule (BOUND_LANES in ou
 SINR_RECORD = 4  # floats per (block, UAV) of the SINR table: centre x, y and half-widths x, y (SREC in outage.c)
 
 
-def sinr_table(xy: Tensor, levels: tuple[int, ...], threads: int = 1) -> tuple[Tensor, Tensor, Tensor]:
+def sinr_table(xy: Tensor, levels: tuple[int, ...], threads: int = 1,
+               reach: tuple[float, float] = (0.0, 0.0)) -> tuple[Tensor, Tensor, Tensor]:
     """The SINR kernel's float block table of positions ``xy`` (B, N, T, 2) in m (float64,
     contiguous, CPU): per design and level (N, 4, K_l + :data:`SINR_LANES` - 1 rounded down to a
     multiple of it), float32, fields centre x, centre y (m, rounded to float) and the half-widths
-    of the box of the block's samples about that centre (m, widened by 2^-20 |centre| and 2e-6 of
-    themselves, rounded up; centre 0 and infinite widths for a block with a sample that is not
+    of the box of the block's samples about that centre (m, widened by 2^-20 (|centre| + the
+    ``reach`` of the points in that axis: the largest |x|, |y| of the points the kernel bounds
+    against it) and 2e-6 of themselves, rounded up; centre 0 and infinite widths for a block with a sample that is not
     finite or a centre beyond 1e11 m: the kernel leaves such blocks undecided), so that the bounds
     of consecutive blocks are adjacent (outage.c, "Block bounds in float"). Returns the table (B,
     per_design), each level's first float (L + 1,) and the padded block counts (L,), int64; the
@@ -381,7 +383,8 @@ def sinr_table(xy: Tensor, levels: tuple[int, ...], threads: int = 1) -> tuple[T
     parts = max(1, min(threads, B * N, B * N * T // TABLE_GRAIN))
 
     def part(i: int) -> int:
-        return lib.uavrl_sinr_table(xy.data_ptr(), N, T, len(levels), sizes.data_ptr(), out.data_ptr(), per,
+        return lib.uavrl_sinr_table(xy.data_ptr(), N, T, len(levels), sizes.data_ptr(), reach[0], reach[1],
+                                    out.data_ptr(), per,
                                     first.data_ptr(), kp.data_ptr(), B * N * i // parts, B * N * (i + 1) // parts)
 
     codes = list(_pool(parts, os.getpid()).map(part, range(parts))) if parts > 1 else [_call(lambda: part(0), B * N * T * TABLE_COST)]
@@ -467,7 +470,9 @@ def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, 
     if sinr is None:
         sizes, offset, per_design, tab = block_table(xy, levels, radius_sq, threads)
     else:  # the SINR rule's own table: the boxes of the samples, in float
-        tab, offset, kpad = sinr_table(xy, levels, threads)
+        near = pts[(pts.abs() <= 1e11).all(1)].abs()  # the points the bounds serve (beyond 1e11 m: none)
+        reach = (float(near[:, 0].max()), float(near[:, 1].max())) if near.numel() else (0.0, 0.0)
+        tab, offset, kpad = sinr_table(xy, levels, threads, reach)
         sizes, per_design = torch.tensor(levels, dtype=torch.int64), tab.shape[1]
     tile_start = torch.empty(P + 1, dtype=torch.int64)
     if sinr is None:
@@ -478,7 +483,7 @@ def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, 
         if len(sinr.channels) != N:
             raise ValueError(f"sinr.channels has {len(sinr.channels)} labels for {N} UAVs")
         n_tiles = P
-        rule = torch.tensor([sinr.gamma0, sinr.h2, sinr.gamma], dtype=torch.float64)
+        rule = torch.tensor([sinr.gamma0, sinr.h2, sinr.gamma, *reach], dtype=torch.float64)
         channel = torch.tensor(sinr.channels, dtype=torch.int64)
         if sinr.mates is not None and tuple(sinr.mates.shape) != (B, T, N):
             raise ValueError(f"sinr.mates has shape {tuple(sinr.mates.shape)}, want (B, T, N) = {(B, T, N)}")

@@ -481,7 +481,7 @@ typedef struct {
     const int64_t *boff;                /* each level's first int32 in bmates */
     int float_ok;                       /* float_bounds_ok() of the scenario */
     int full;                           /* static channels, all one: every other UAV interferes */
-    float pxf, pyf, epx, epy;           /* the point in float and its margins for rounding, 2^-20 |p_x|, |p_y| (m) */
+    float pxf, pyf;                     /* the point in float */
     Runs runs;
     int64_t bound_tests, sample_tests;
 } SinrWalk;
@@ -550,12 +550,13 @@ static inline __attribute__((always_inline)) void leaf_body(SinrWalk *w, int64_t
 /* Block bounds in float, BOUND_LANES blocks at a time, from the float table of
  * uavrl.physics.native.sinr_table: per block and UAV the box of its samples as a centre C rounded
  * to float and half-widths W_x, W_y (m) that cover every sample, |u_x - C_x| <= W_x, widened by
- * 2^-20 |C_x| and then by 2e-6 of themselves before they are rounded to float (centre 0 and
- * widths infinite where |C| > 1e11 m or a sample is not finite). Per axis the distance of the
- * point p to the samples lies in [max(|p_x - C_x| - W_x, 0), |p_x - C_x| + W_x], so
- *   lo^2 = max(a_x - w_x, 0)^2 + max(a_y - w_y, 0)^2 <= d^2 <= (a_x + w_x)^2 + (a_y + w_y)^2 = hi^2
- * at every sample of the block, a = |p_f - C| in float, w = W + e_p with e_p = 2^-20 |p| (>= the
- * 2^-24 |p| by which p moved when it was rounded to float): no square root, and a box is tighter
+ * 2^-20 (|C_x| + x_max) (x_max: the largest |p_x| of the call's points) and then by 2e-6 of
+ * themselves before they are rounded up to float (centre 0 and widths infinite where |C| > 1e11 m
+ * or a sample is not finite). Per axis the distance of the point p to the samples lies in
+ * [max(|p_x - C_x| - W_x, 0), |p_x - C_x| + W_x], so
+ *   lo^2 = max(a_x - W_x, 0)^2 + max(a_y - W_y, 0)^2 <= d^2 <= (a_x + W_x)^2 + (a_y + W_y)^2 = hi^2
+ * at every sample of the block, a = |p_f - C| in float (the table's 2^-20 x_max >= 2^-20 |p_x|
+ * covers the 2^-24 |p| by which p moved when it was rounded to float): no square root, and a box is tighter
  * than its circumscribed disk (exact for a UAV that moves along one axis). Rounding: every float
  * step is rounded at most u = 2^-24 relative; the subtraction p_f - C errs by at most
  * u (|p| + |C|) and a - w, a + w by u of their terms; the margins 16 u (|p| + |C|) and 2e-6 W
@@ -568,16 +569,16 @@ static inline __attribute__((always_inline)) void leaf_body(SinrWalk *w, int64_t
  *     within 4e-6), the disk tests against R^2 (1 -+ WIDEN_S);
  *   - a UAV j is no candidate (never the closest, nor tied) where lo_j^2 > min_k hi_k^2: its
  *     samples are then farther than k's by 2e-6 relative, far beyond the double rounding of d^2.
- * Range: a width over 1e12 m (a block with a sample that is not finite has an infinite one)
+ * Range: an hi^2 over 4e24 m^2 (a block with a sample that is not finite has infinite widths)
  * leaves its block undecided (walked further, its samples computed exactly), as do every block
- * of a point beyond 1e11 m, of a centre beyond 1e11 m (the table makes its widths infinite) and of
+ * of a point beyond 1e11 m (or beyond the table's x_max, y_max), of a centre beyond 1e11 m (the table makes its widths infinite) and of
  * a scenario whose g0, gamma, h2 or R^2 lies outside [1e-10, 1e20]. Inside it no float overflows
- * or underflows before a test (h2 + hi^2 < 3e24, SNR bounds within [3e-35, 1e30]; a threshold
+ * or underflows before a test (h2 + hi^2 < 5e24, SNR bounds within [2e-35, 1e30]; a threshold
  * gamma (1 + sum) that overflows to infinity exceeds every SNR bound, as the exact one does). A
  * sample that is not finite must not be bounded: a NaN position is no position, and a NaN in the
  * interference leaves the exact rule's point uncovered where bounds that take the UAV to be
- * anywhere (lo = 0, hi infinite) could find it covered throughout: the one-channel tests check the
- * widths; the candidate tests need not, as such a UAV (lo = 0) is a candidate whose own test for covered
+ * anywhere (lo = 0, hi infinite) could find it covered throughout: the one-channel tests check
+ * hi^2; the candidate tests need not, as such a UAV (lo = 0) is a candidate whose own test for covered
  * throughout fails, and an outage verdict holds at its other samples by the bounds and at its
  * own (the UAV serves no one there, and a NaN in a sum uncovers). Only bounds are
  * computed in float: a sample's verdict is always the exact rule's, in double. */
@@ -603,15 +604,13 @@ static inline __attribute__((always_inline)) vfi iloadv(const int32_t *p)
 static inline __attribute__((always_inline)) vf fabsv(vf a) { return (vf)((vfi)a & 0x7fffffff); }
 
 /* One UAV's squared distance bounds lo2 <= d^2 <= hi2 (m^2) over BOUND_LANES blocks from its
- * table rows f (fields SX, SY, SWX, SWY, each Kp long), and its widths with the point's margins. */
-static inline __attribute__((always_inline)) void box_bounds(const float *f, int64_t Kp, vf px, vf py, vf epx, vf epy,
-                                                             vf *lo2, vf *hi2, vf *wx, vf *wy)
+ * table rows f (fields SX, SY, SWX, SWY, each Kp long; the widths hold the points' margins). */
+static inline __attribute__((always_inline)) void box_bounds(const float *f, int64_t Kp, vf px, vf py, vf *lo2, vf *hi2)
 {
     const vf zero = {0.0f};
     const vf ax = fabsv(px - floadv(f + SX * Kp)), ay = fabsv(py - floadv(f + SY * Kp));
-    *wx = floadv(f + SWX * Kp) + epx;
-    *wy = floadv(f + SWY * Kp) + epy;
-    const vf hx = ax + *wx, hy = ay + *wy, gx = ax - *wx, gy = ay - *wy;
+    const vf wx = floadv(f + SWX * Kp), wy = floadv(f + SWY * Kp);
+    const vf hx = ax + wx, hy = ay + wy, gx = ax - wx, gy = ay - wy;
     const vf lx = fsel(gx > 0.0f, gx, zero), ly = fsel(gy > 0.0f, gy, zero);
     *lo2 = lx * lx + ly * ly;
     *hi2 = hx * hx + hy * hy;
@@ -651,7 +650,6 @@ static inline __attribute__((always_inline)) void bounds_body(SinrWalk *w, int64
     const int64_t Kp = w->kpad[l];
     const float *base = w->soa + w->soff[l] + g;
     const vf zero = {0.0f}, px = zero + w->pxf, py = zero + w->pyf, h2 = zero + (float)w->h2;
-    const vf epx = zero + w->epx, epy = zero + w->epy;
     const vf g0_lo = zero + (float)w->g0 * (1.0f - WIDEN_S), g0_hi = zero + (float)w->g0 * (1.0f + WIDEN_S);
     const vf gam_in = zero + (float)w->gamma * (1.0f + FLOAT_SLACK), gam_out = zero + (float)w->gamma * (1.0f - FLOAT_SLACK);
     const vf r2_lo = zero + (float)w->radius_sq * (1.0f - WIDEN_S), r2_hi = zero + (float)w->radius_sq * (1.0f + WIDEN_S);
@@ -666,9 +664,9 @@ static inline __attribute__((always_inline)) void bounds_body(SinrWalk *w, int64
          * as the serving UAV's own spread counts twice, but sound). */
         vf tot_max = zero, tot_min = zero, s_min = zero, s_max = zero, top_max = zero;
         for (int64_t n = 0; n < N; n++) {
-            vf h, wx, wy;
-            box_bounds(base + n * SREC * Kp, Kp, px, py, epx, epy, &lo[n], &h, &wx, &wy);
-            ok &= (wx <= 1e12f) & (wy <= 1e12f);
+            vf h;
+            box_bounds(base + n * SREC * Kp, Kp, px, py, &lo[n], &h);
+            ok &= h <= 4e24f; /* false for a block whose widths are infinite */
             const vf a = g0_lo / (h2 + h), b = g0_hi / (h2 + lo[n]);
             const vfi closer = h < min_hi;
             min_hi = fsel(closer, h, min_hi);
@@ -690,8 +688,7 @@ static inline __attribute__((always_inline)) void bounds_body(SinrWalk *w, int64
         all_out = (one & out_one) | (~one & out_any);
     } else {
         for (int64_t n = 0; n < N; n++) {
-            vf wx, wy; /* no check of the widths: see "A sample that is not finite" */
-            box_bounds(base + n * SREC * Kp, Kp, px, py, epx, epy, &lo[n], &hi[n], &wx, &wy);
+            box_bounds(base + n * SREC * Kp, Kp, px, py, &lo[n], &hi[n]); /* no check: see "A sample that is not finite" */
             min_hi = fsel(hi[n] < min_hi, hi[n], min_hi);
             smin[n] = g0_lo / (h2 + hi[n]);
             smax[n] = g0_hi / (h2 + lo[n]);
@@ -908,14 +905,17 @@ static inline float float_up(double v)
  * r0 .. r1 - 1 of the (design, UAV) pairs, row = b N + n, straight from the positions xy
  * (B, N, T, 2): per level and block the box of the UAV's samples (finest level first; a block's
  * box is the box of its children's boxes: min and max compose exactly), as the float centre and
- * the half-widths rounded up (see "Block bounds in float"). A block with a sample that is not
+ * the half-widths rounded up, with the margins of points up to x_max, y_max (m) from the origin in
+ * each axis (see "Block bounds in float"; the kernel decides nothing by bounds for a point beyond
+ * them). A block with a sample that is not
  * finite, or whose centre lies beyond 1e11 m, gets centre 0 and infinite widths (its bounds
  * decide nothing in the one-channel tests; the candidate tests take such a UAV to be anywhere).
  * out: out_per_design floats per design, level offsets soff[l], padded block counts kpad[l]; the
  * padding is zero. Returns 0, 1 out of memory for the scratch (4 ceil(T / sizes[L-1]) doubles)
  * or UAVRL_STOPPED. */
-int uavrl_sinr_table(const double *xy, int64_t N, int64_t T, int64_t L, const int64_t *sizes, float *out,
-                     int64_t out_per_design, const int64_t *soff, const int64_t *kpad, int64_t r0, int64_t r1)
+int uavrl_sinr_table(const double *xy, int64_t N, int64_t T, int64_t L, const int64_t *sizes, double x_max,
+                     double y_max, float *out, int64_t out_per_design, const int64_t *soff, const int64_t *kpad,
+                     int64_t r0, int64_t r1)
 {
     double *bb = malloc(sizeof(double) * 4 * (size_t)((T + sizes[L - 1] - 1) / sizes[L - 1]));
     if (!bb)
@@ -965,8 +965,8 @@ int uavrl_sinr_table(const double *xy, int64_t N, int64_t T, int64_t L, const in
                 float fx = (float)cx, fy = (float)cy, wx = INFINITY, wy = INFINITY;
                 if (fabs(cx) <= 1e11 && fabs(cy) <= 1e11) {
                     const double ex = hx - fx > fx - lx ? hx - fx : fx - lx, ey = hy - fy > fy - ly ? hy - fy : fy - ly;
-                    wx = float_up((ex + fabs((double)fx) * BOX_MARGIN) * BOX_WIDEN);
-                    wy = float_up((ey + fabs((double)fy) * BOX_MARGIN) * BOX_WIDEN);
+                    wx = float_up((ex + (fabs((double)fx) + x_max) * BOX_MARGIN) * BOX_WIDEN);
+                    wy = float_up((ey + (fabs((double)fy) + y_max) * BOX_MARGIN) * BOX_WIDEN);
                 } else
                     fx = fy = 0.0f;
                 f[SX * Kp + k] = fx;
@@ -993,7 +993,7 @@ int uavrl_sinr_stats(const double *xy, const float *soa, int64_t per_design, con
                      const int64_t *soff, const int64_t *kpad, int64_t L, const double *points, int64_t P,
                      int64_t N, int64_t T, double g0, double h2, double gamma, double radius_sq,
                      const int64_t *channel, const int64_t *smates, const int32_t *bmates, const int64_t *boff,
-                     int wrap, int64_t lo, int64_t hi, int32_t *count_out, int32_t *longest_out, int64_t *work)
+                     const double *pmax, int wrap, int64_t lo, int64_t hi, int32_t *count_out, int32_t *longest_out, int64_t *work)
 {
     if (N > UAVRL_MAX_UAVS || N < 1 || L < 1)
         return -1;
@@ -1029,11 +1029,10 @@ int uavrl_sinr_stats(const double *xy, const float *soa, int64_t per_design, con
         for (int64_t i = 0; i < np; i++) {
             const int64_t p = (q0 + i) % P;
             const double x = points[2 * p], y = points[2 * p + 1];
-            const int near = ok && fabs(x) <= 1e11 && fabs(y) <= 1e11;
+            const int near = ok && fabs(x) <= 1e11 && fabs(y) <= 1e11 && fabs(x) <= pmax[0] && fabs(y) <= pmax[1];
             const SinrWalk w = {xy + b * N * T * 2, soa + b * per_design, sizes, soff, kpad, nblk, N, T, L, x, y, g0, h2,
                                 gamma, radius_sq, mates, channel, smates ? smates + b * T * N : NULL,
                                 bmates ? bmates + b * boff[L] : NULL, boff, near, full, (float)x, (float)y,
-                                (float)(fabs(x) * BOX_MARGIN * (1.0 + 1e-6)), (float)(fabs(y) * BOX_MARGIN * (1.0 + 1e-6)),
                                 {0, -1, -1, 0}, 0, 0};
             ws[i] = w;
             for (int64_t g = 0; g < K0; g += BOUND_LANES) {
@@ -1092,7 +1091,7 @@ typedef struct {
     int64_t per_design, L, n_tiles, N, T, total, grain;
     double radius_sq;
     int wrap;
-    const double *sinr;      /* NULL: the disk rule over (design, tile) pairs; else {g0, h2, gamma} */
+    const double *sinr;      /* NULL: the disk rule over (design, tile) pairs; else {g0, h2, gamma, x_max, y_max} */
     const int64_t *channel;  /* the SINR rule's channels, over (design, point) pairs (n_tiles = P) */
     const int64_t *smates;   /* NULL, or per (design, sample, UAV) the mates at that sample */
     const int32_t *bmates;        /* with smates: per design, level, UAV and block their union and intersection */
@@ -1117,7 +1116,7 @@ static void *worker(void *arg)
         const int code = s->sinr
             ? uavrl_sinr_stats(s->xy, (const float *)s->tab, s->per_design, s->sizes, s->offset, s->kpad, s->L, s->points, s->n_tiles, s->N,
                                s->T, s->sinr[0], s->sinr[1], s->sinr[2], s->radius_sq, s->channel, s->smates,
-                               s->bmates, s->boff, s->wrap, lo, hi, s->count_out, s->longest_out, work)
+                               s->bmates, s->boff, s->sinr + 3, s->wrap, lo, hi, s->count_out, s->longest_out, work)
             : uavrl_outage_stats(s->xy, s->tab, s->per_design, s->sizes, s->offset, s->L, s->points,
                                  s->tile_start, s->n_tiles, s->N, s->T, s->radius_sq, s->wrap, lo, hi,
                                  s->count_out, s->longest_out, work);
