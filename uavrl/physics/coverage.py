@@ -421,7 +421,7 @@ def sinr_maps(uav_xy: Tensor, points: Tensor, scenario: Scenario, spec: Coverage
     levels = sinr_levels(spec.dt)
     mates = None
     if scenario.assignment == "proximity":  # in C where it applies, else in torch: the same masks
-        mates = native.proximity_mates(uav_xy, scenario.n_channels, spec.threads or native.default_threads())
+        mates = native.proximity_mates(uav_xy, scenario.n_channels, spec.threads or 1)  # ~1 ms per design
         if mates is None:
             mates = sample_mates(proximity_labels(uav_xy, scenario.n_channels))
     rule = native.Sinr(scenario.gamma0, scenario.H * scenario.H, scenario.gamma_eff,

@@ -471,7 +471,7 @@ typedef struct {
     const double *xy;                   /* this design's positions (N, T, 2) */
     const float *soa;                   /* this design's float bounds, (level, UAV, field, block) */
     const int64_t *sizes, *soff, *kpad; /* block sizes, floats before each level, padded block counts */
-    const int64_t *nblk;                /* block count of each level */
+    const int64_t *nblk, *fan;          /* block count of each level, children per block (sizes[l] / sizes[l + 1]) */
     int64_t N, T, L;
     double px, py, g0, h2, gamma, radius_sq;
     const int64_t *mates;               /* per UAV: the other UAVs on its channel (static channels) */
@@ -776,7 +776,7 @@ static void sinr_bounds(SinrWalk *w, int64_t l, int64_t g, int64_t j1, int64_t K
 
 /* Blocks j0 .. j1 - 1 of level l, in time order (a run of covered blocks extends the runs once).
  * w->nblk[l]: the level's block count; block k's children are k m .. k m + m - 1 (m =
- * sizes[l] / sizes[l + 1]; fewer at the tail), so the walk divides nothing. */
+ * w->fan[l] = sizes[l] / sizes[l + 1]; fewer at the tail), so the walk divides nothing. */
 static void sinr_walk(SinrWalk *w, int64_t l, int64_t j0, int64_t j1)
 {
     const int64_t S = w->sizes[l], T = w->T, K = w->nblk[l];
@@ -794,7 +794,7 @@ static void sinr_walk(SinrWalk *w, int64_t l, int64_t j0, int64_t j1)
                 continue;
             }
             if (l + 1 < w->L) {
-                const int64_t m = S / w->sizes[l + 1], c1 = (k + 1) * m;
+                const int64_t m = w->fan[l], c1 = (k + 1) * m;
                 sinr_walk(w, l + 1, k * m, c1 < w->nblk[l + 1] ? c1 : w->nblk[l + 1]);
             } else
                 sinr_leaf(w, t0, t0 + S < T ? t0 + S : T);
@@ -1007,9 +1007,11 @@ int uavrl_sinr_stats(const double *xy, const float *soa, int64_t per_design, con
     }
     if (L > 64)
         return -1;
-    int64_t nblk[64];
-    for (int64_t l = 0; l < L; l++)
+    int64_t nblk[64], fan[64];
+    for (int64_t l = 0; l < L; l++) {
         nblk[l] = (T + sizes[l] - 1) / sizes[l];
+        fan[l] = l + 1 < L ? sizes[l] / sizes[l + 1] : 0;
+    }
     const int64_t K0 = nblk[0], S0 = sizes[0];
     const int ok = float_bounds_ok(g0, h2, gamma, radius_sq);
     int full = !smates && N > 1;
@@ -1030,7 +1032,7 @@ int uavrl_sinr_stats(const double *xy, const float *soa, int64_t per_design, con
             const int64_t p = (q0 + i) % P;
             const double x = points[2 * p], y = points[2 * p + 1];
             const int near = ok && fabs(x) <= 1e11 && fabs(y) <= 1e11 && fabs(x) <= pmax[0] && fabs(y) <= pmax[1];
-            const SinrWalk w = {xy + b * N * T * 2, soa + b * per_design, sizes, soff, kpad, nblk, N, T, L, x, y, g0, h2,
+            const SinrWalk w = {xy + b * N * T * 2, soa + b * per_design, sizes, soff, kpad, nblk, fan, N, T, L, x, y, g0, h2,
                                 gamma, radius_sq, mates, channel, smates ? smates + b * T * N : NULL,
                                 bmates ? bmates + b * boff[L] : NULL, boff, near, full, (float)x, (float)y,
                                 {0, -1, -1, 0}, 0, 0};
@@ -1059,7 +1061,7 @@ int uavrl_sinr_stats(const double *xy, const float *soa, int64_t per_design, con
                 if (v == IN)
                     cover(&ws[i].runs, t0, t1 - 1);
                 else if (v == MIXED && L > 1) {
-                    const int64_t m = S0 / sizes[1], c1 = (k + 1) * m;
+                    const int64_t m = fan[0], c1 = (k + 1) * m;
                     sinr_walk(&ws[i], 1, k * m, c1 < nblk[1] ? c1 : nblk[1]);
                 } else if (v == MIXED)
                     sinr_leaf(&ws[i], t0, t1);
