@@ -173,3 +173,22 @@ def test_the_kernels_channels_by_proximity_are_the_torch_paths(N, k):
     assert torch.equal(got, want)
     xy[1, 0, 3, 1] = float("nan")
     assert native.proximity_mates(xy, k) is None
+
+
+def test_the_kernels_channels_by_proximity_stop_at_a_request():
+    # a stop requested (uavrl.stop) before the call ends it at its first read of the kernel's flag
+    # with the stop's Interrupted; cleared, the next call gives the masks of one never stopped
+    import signal
+
+    from uavrl import stop
+
+    g = torch.Generator().manual_seed(1)
+    xy = torch.cumsum(torch.randn(1, 5, 200, 2, generator=g, dtype=F64) * 40.0, dim=2)
+    want = native.proximity_mates(xy, 2)
+    stop.request(signal.SIGTERM)
+    try:
+        with pytest.raises(stop.Interrupted):
+            native.proximity_mates(xy, 2)
+    finally:
+        stop.clear()
+    assert torch.equal(native.proximity_mates(xy, 2), want)

@@ -420,7 +420,10 @@ def proximity_mates(uav_xy: Tensor, k: int, threads: int = 1) -> Tensor | None:
         return lib.uavrl_proximity_mates(xy.data_ptr(), N, T, parts.data_ptr(), parts.shape[0], total * i // n,
                                          total * (i + 1) // n, out.data_ptr())
 
-    codes = list(_pool(n, os.getpid()).map(part, range(n))) if n > 1 else [part(0)]
+    work = total * parts.shape[0] * N * (N - 1) // 2  # pair distances read per call, about one test each
+    codes = list(_pool(n, os.getpid()).map(part, range(n))) if n > 1 else [_call(lambda: part(0), work)]
+    if STOPPED in codes:
+        _raise_stopped("uavrl_proximity_mates")
     if any(codes):
         raise RuntimeError(f"uavrl_proximity_mates failed (code {max(codes, key=abs)})")
     return out

@@ -808,7 +808,8 @@ static void sinr_walk(SinrWalk *w, int64_t l, int64_t j0, int64_t j1)
  * sample the first of the M partitions parts (M, N) (restricted-growth order) whose closest
  * co-channel pair is farthest apart (squared distances dx dx + dy dy, as torch computes them; a
  * partition without a co-channel pair scores +inf), then per UAV the bit mask of the other UAVs on
- * its channel: out (B, T, N). Returns 0, or -1 for N outside 2 .. 8 (the pairs are a 32-bit mask). */
+ * its channel: out (B, T, N). Returns 0, -1 for N outside 2 .. 8 (the pairs are a 32-bit mask), -2
+ * out of memory, or UAVRL_STOPPED (read every UAVRL_STOP_EVERY samples). */
 int uavrl_proximity_mates(const double *xy, int64_t N, int64_t T, const int64_t *parts, int64_t M, int64_t q0,
                           int64_t q1, int64_t *out)
 {
@@ -828,6 +829,10 @@ int uavrl_proximity_mates(const double *xy, int64_t N, int64_t T, const int64_t 
         same[m] = bits;
     }
     for (int64_t q = q0; q < q1; q++) {
+        if ((q - q0) % UAVRL_STOP_EVERY == 0 && stopped()) {
+            free(same);
+            return UAVRL_STOPPED;
+        }
         const int64_t b = q / T, t = q % T;
         double x[8], y[8], d2[28];
         for (int n = 0; n < N; n++) {
