@@ -35,7 +35,10 @@ PARTITION_OPS_PER_S = 1e10
 """Optimistic rate of the channel assignment by proximity (``scenario.assignment=proximity``):
 (partition, UAV pair, sample) scores per second, about 6x the best of
 :func:`uavrl.physics.interference.proximity_labels` on 2 cores (1.4e9 at N = 8, K = 4; 1.7e9 at
-N = 7, K = 3; 3e8 to 4e8 at N = 5, K = 2). Added to the coverage pairs' time, so a lower bound too."""
+N = 7, K = 3; 3e8 to 4e8 at N = 5, K = 2) and about 3x the C path the native backend takes
+(:func:`uavrl.physics.native.proximity_mates`: 3.6e9 at N = 8, K = 4 and 4e8 at N = 5, K = 2 per
+CPU second on one core of the Zen 3 machine, 2026-12-24). Added to the coverage pairs' time, so a
+lower bound too."""
 
 
 MAX_GIB = 2.0**30
