@@ -643,8 +643,8 @@ static int float_bounds_ok(double g0, double h2, double gamma, double radius_sq)
 
 /* Blocks g .. g + BOUND_LANES - 1 of level l: bit i of *in set when block g + i is covered
  * throughout, of *mixed when it is undecided (lanes at or past j1 are computed from padding and
- * cleared; K: the level's block count). */
-static inline __attribute__((always_inline)) void bounds_body(SinrWalk *w, int64_t l, int64_t g, int64_t j1, int64_t K,
+ * cleared). */
+static inline __attribute__((always_inline)) void bounds_body(SinrWalk *w, int64_t l, int64_t g, int64_t j1,
                                                               unsigned *in, unsigned *mixed, const int64_t N, const int full)
 {
     const int64_t Kp = w->kpad[l];
@@ -762,10 +762,10 @@ static void sinr_leaf(SinrWalk *w, int64_t t0, int64_t t1)
 }
 
 UAVRL_CLONES
-static void sinr_bounds(SinrWalk *w, int64_t l, int64_t g, int64_t j1, int64_t K, unsigned *in, unsigned *mixed)
+static void sinr_bounds(SinrWalk *w, int64_t l, int64_t g, int64_t j1, unsigned *in, unsigned *mixed)
 {
-#define UAVRL_BOUNDS(n) bounds_body(w, l, g, j1, K, in, mixed, n, 0)
-#define UAVRL_BOUNDS_FULL(n) bounds_body(w, l, g, j1, K, in, mixed, n, 1)
+#define UAVRL_BOUNDS(n) bounds_body(w, l, g, j1, in, mixed, n, 0)
+#define UAVRL_BOUNDS_FULL(n) bounds_body(w, l, g, j1, in, mixed, n, 1)
     if (w->full)
         UAVRL_BY_N(UAVRL_BOUNDS_FULL, w->N)
     else
@@ -779,10 +779,10 @@ static void sinr_bounds(SinrWalk *w, int64_t l, int64_t g, int64_t j1, int64_t K
  * w->fan[l] = sizes[l] / sizes[l + 1]; fewer at the tail), so the walk divides nothing. */
 static void sinr_walk(SinrWalk *w, int64_t l, int64_t j0, int64_t j1)
 {
-    const int64_t S = w->sizes[l], T = w->T, K = w->nblk[l];
+    const int64_t S = w->sizes[l], T = w->T;
     for (int64_t g = j0; g < j1; g += BOUND_LANES) {
         unsigned in, mixed;
-        sinr_bounds(w, l, g, j1, K, &in, &mixed);
+        sinr_bounds(w, l, g, j1, &in, &mixed);
         for (unsigned todo = in | mixed; todo;) {
             const int i = __builtin_ctz(todo);
             const int64_t k = g + i, t0 = k * S;
@@ -1049,7 +1049,7 @@ int uavrl_sinr_stats(const double *xy, const float *soa, int64_t per_design, con
                     return UAVRL_STOPPED;
                 }
                 unsigned in, mixed;
-                sinr_bounds(&ws[i], 0, g, K0, K0, &in, &mixed);
+                sinr_bounds(&ws[i], 0, g, K0, &in, &mixed);
                 for (int64_t k = g; k < K0 && k < g + BOUND_LANES; k++)
                     verdict[i * K0 + k] = in >> (k - g) & 1 ? IN : mixed >> (k - g) & 1 ? MIXED : OUT;
             }
