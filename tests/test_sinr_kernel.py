@@ -271,3 +271,57 @@ def test_a_box_decides_blocks_a_hair_either_side_of_its_worst_sample(channels):
             if xs is decided:
                 assert list(want) == [T] * 3 + [0] * 3  # covered throughout, then in outage throughout
                 assert native.LAST_WORK["sample_tests"] == 0, levels  # every block decided by its bounds
+
+
+def covered_at(p: np.ndarray, uavs: np.ndarray, s: Scenario) -> bool:
+    """Whether ground point p is covered by its closest UAV under full reuse (double)."""
+    return sinr_at(p, uavs, s) >= s.gamma_eff
+
+
+def edge_along(direction: np.ndarray, reach: float, uavs: np.ndarray, s: Scenario) -> float:
+    """Distance (m) from the origin along ``direction`` (within ``reach``, where the coverage differs
+    from the origin's) at which it changes, by bisection."""
+    lo, hi = 0.0, reach
+    c0 = covered_at(np.zeros(2), uavs, s)
+    assert covered_at(reach * direction, uavs, s) != c0
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if covered_at(mid * direction, uavs, s) == c0 else (lo, mid)
+    return lo
+
+
+@pytest.mark.parametrize("gamma_db,delta,want,directions", [(0.1, 35.0, 0, ((1.0, 0.0), (-1.0, 0.0))),
+                                                             (-3.0, 100.0, 64, ((0.0, -1.0),))])
+def test_full_reuse_blocks_whose_server_changes_are_decided_per_candidate(gamma_db, delta, want, directions):
+    # every UAV on one channel; UAVs 0 and 1 stand at x = -a and a and sway together by +-delta
+    # from sample to sample, UAV 2 stands far off: near the origin the closest UAV alternates
+    # between 0 and 1 in every block, both are candidates. Each candidate's own test (its signal
+    # against the others' bounds) decides such a block: in outage throughout at a threshold of
+    # 0.1 dB (two equal signals give about 0 dB), covered throughout at -3 dB; the fleet-total
+    # test alone decides neither (it counts the server's spread twice), so these points fail on
+    # the kernel without the per-candidate test (samples computed). Points a hair either side of
+    # the coverage edges of both sway positions (on the x axis at 0.1 dB, on the y axis at -3 dB;
+    # two candidates there too) must be the oracle's. Guards the candidate's test: taking the
+    # others' least interference as the fleet's total (not less the candidate's own least signal)
+    # finds covered points in outage.
+    s = Scenario(N=3, channels=(0, 0, 0), gamma_db=gamma_db)
+    a, T, far = 1000.0, 64, [300.0, 3500.0]
+    sway = np.where(np.arange(T) % 2 == 0, delta, -delta)
+    xy = np.zeros((1, 3, T, 2))
+    xy[0, 0, :, 0], xy[0, 1, :, 0], xy[0, 2] = -a + sway, a + sway, far
+    xy = torch.tensor(xy, dtype=F64)
+    decided = torch.tensor([[x, 0.0] for x in (-0.2 * delta, 0.0, 0.1 * delta, 0.2 * delta)], dtype=F64)
+    for levels in [(4,), (32, 4), (16, 4)]:
+        assert list(kernel_counts(xy, decided, s, levels)) == list(oracle_counts(xy, decided, s)) == [want] * 4
+        assert native.LAST_WORK["sample_tests"] == 0, levels  # every block decided by its bounds
+    close = []
+    for e in (delta, -delta):
+        uavs = np.array([[-a + e, 0.0], [a + e, 0.0], far])
+        for d in map(np.array, directions):
+            r = edge_along(d, 0.3 * a if d[0] else 4000.0, uavs, s)
+            close += [r * (1.0 + off) * d for off in OFFSETS]
+    pts = torch.tensor(np.array(close), dtype=F64)
+    want_close = oracle_counts(xy, pts, s)
+    assert want_close.min() < want_close.max()  # both sides of the edges
+    for levels in [(4,), (32, 4), (16, 4)]:
+        assert np.array_equal(kernel_counts(xy, pts, s, levels), want_close), levels

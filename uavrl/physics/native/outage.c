@@ -657,35 +657,42 @@ static inline __attribute__((always_inline)) void bounds_body(SinrWalk *w, int64
     vf min_hi = zero + INFINITY;
     vfi ok = (vfi){0} == 0, all_in = ok, all_out = ok;
     if (full) {
-        /* every UAV on one channel. At any sample the closest UAV has the largest SNR M and the
-         * interference is the total S less M: covered iff (1 + gamma) M >= gamma (1 + S). With one
-         * candidate s (every other UAV farther throughout) the bounds of s and the totals of the
-         * others decide; with several, M >= max smin, M <= max smax and the totals do (weaker,
-         * as the serving UAV's own spread counts twice, but sound). */
-        vf tot_max = zero, tot_min = zero, s_min = zero, s_max = zero, top_max = zero;
+        /* every UAV on one channel. At any sample the closest UAV s has the largest SNR M and the
+         * interference is the total S less M: covered iff (1 + gamma) M >= gamma (1 + S). The
+         * serving UAV is a candidate (lo_s <= d_s <= d_k <= hi_k for every k), so the block is
+         * covered throughout if every candidate s covers it with its least signal against the
+         * others' most (the totals less s's own bound), in outage throughout if none does with its
+         * most signal against the others' least; or, from the fleet's totals alone, covered if
+         * (1 + gamma) max smin >= gamma (1 + total of smax), in outage if
+         * (1 + gamma) max smax < gamma (1 + total of smin) (weaker where one candidate is clear, as
+         * the serving UAV's own spread counts twice, but it holds wherever the serving UAV changes
+         * between candidates with close bounds). */
+        vf tot_max = zero, tot_min = zero, s_min = zero, top_max = zero;
         for (int64_t n = 0; n < N; n++) {
             vf h;
             box_bounds(base + n * SREC * Kp, Kp, px, py, &lo[n], &h);
             ok &= h <= 4e24f; /* false for a block whose widths are infinite */
-            const vf a = g0_lo / (h2 + h), b = g0_hi / (h2 + lo[n]);
+            smin[n] = g0_lo / (h2 + h);
+            smax[n] = g0_hi / (h2 + lo[n]);
             const vfi closer = h < min_hi;
             min_hi = fsel(closer, h, min_hi);
-            s_min = fsel(closer, a, s_min);
-            s_max = fsel(closer, b, s_max);
-            top_max = fsel(b > top_max, b, top_max);
-            tot_max = tot_max + b;
-            tot_min = tot_min + a;
+            s_min = fsel(closer, smin[n], s_min);
+            top_max = fsel(smax[n] > top_max, smax[n], top_max);
+            tot_max = tot_max + smax[n];
+            tot_min = tot_min + smin[n];
         }
-        vfi cands = (vfi){0};
-        for (int64_t n = 0; n < N; n++)
-            cands -= lo[n] <= min_hi; /* counts lanes' candidates (a mask is -1) */
-        const vfi one = cands == 1;
-        const vf most = tot_max - s_max + tot_max * SUM_SLACK, least = tot_min - s_min - tot_min * SUM_SLACK;
+        const vf most_all = tot_max + tot_max * SUM_SLACK, least_all = tot_min - tot_min * SUM_SLACK;
+        vfi each_in = ok, each_out = ok;
+        for (int64_t n = 0; n < N; n++) {
+            const vfi cand = lo[n] <= min_hi;
+            const vf most = most_all - smax[n], least = least_all - smin[n]; /* the others' bounds */
+            each_in &= ~cand | (smin[n] >= gam_in * (1.0f + most));
+            each_out &= ~cand | (smax[n] < gam_out * (1.0f + least));
+        }
         const vf g1 = zero + (float)(1.0 + w->gamma);
-        const vfi in_one = s_min >= gam_in * (1.0f + most), out_one = s_max < gam_out * (1.0f + least);
         const vfi in_any = g1 * s_min >= gam_in * (1.0f + tot_max), out_any = g1 * top_max < gam_out * (1.0f + tot_min);
-        all_in = (one & in_one) | (~one & in_any);
-        all_out = (one & out_one) | (~one & out_any);
+        all_in = each_in | in_any;
+        all_out = each_out | out_any;
     } else {
         for (int64_t n = 0; n < N; n++) {
             box_bounds(base + n * SREC * Kp, Kp, px, py, &lo[n], &hi[n]); /* no check: see "A sample that is not finite" */
