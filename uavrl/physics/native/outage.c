@@ -482,6 +482,7 @@ typedef struct {
     int float_ok;                       /* float_bounds_ok() of the scenario */
     int full;                           /* static channels, all one: every other UAV interferes */
     float pxf, pyf;                     /* the point in float */
+    float f_h2, g0_lo, g0_hi, gam_in, gam_out, r2_lo, r2_hi, g1; /* the bounds' constants (see bounds_body) */
     Runs runs;
     int64_t bound_tests, sample_tests;
 } SinrWalk;
@@ -649,25 +650,27 @@ static inline __attribute__((always_inline)) void bounds_body(SinrWalk *w, int64
 {
     const int64_t Kp = w->kpad[l];
     const float *base = w->soa + w->soff[l] + g;
-    const vf zero = {0.0f}, px = zero + w->pxf, py = zero + w->pyf, h2 = zero + (float)w->h2;
-    const vf g0_lo = zero + (float)w->g0 * (1.0f - WIDEN_S), g0_hi = zero + (float)w->g0 * (1.0f + WIDEN_S);
-    const vf gam_in = zero + (float)w->gamma * (1.0f + FLOAT_SLACK), gam_out = zero + (float)w->gamma * (1.0f - FLOAT_SLACK);
-    const vf r2_lo = zero + (float)w->radius_sq * (1.0f - WIDEN_S), r2_hi = zero + (float)w->radius_sq * (1.0f + WIDEN_S);
+    const vf zero = {0.0f}, px = zero + w->pxf, py = zero + w->pyf, h2 = zero + w->f_h2;
+    const vf g0_lo = zero + w->g0_lo, g0_hi = zero + w->g0_hi, gam_in = zero + w->gam_in, gam_out = zero + w->gam_out;
+    const vf r2_lo = zero + w->r2_lo, r2_hi = zero + w->r2_hi;
     vf lo[UAVRL_MAX_UAVS], hi[UAVRL_MAX_UAVS], smin[UAVRL_MAX_UAVS], smax[UAVRL_MAX_UAVS]; /* lo, hi: squared (m^2) */
     vf min_hi = zero + INFINITY;
     vfi ok = (vfi){0} == 0, all_in = ok, all_out = ok;
     if (full) {
         /* every UAV on one channel. At any sample the closest UAV s has the largest SNR M and the
          * interference is the total S less M: covered iff (1 + gamma) M >= gamma (1 + S). The
-         * serving UAV is a candidate (lo_s <= d_s <= d_k <= hi_k for every k), so the block is
-         * covered throughout if every candidate s covers it with its least signal against the
-         * others' most (the totals less s's own bound), in outage throughout if none does with its
-         * most signal against the others' least; or, from the fleet's totals alone, covered if
-         * (1 + gamma) max smin >= gamma (1 + total of smax), in outage if
-         * (1 + gamma) max smax < gamma (1 + total of smin) (weaker where one candidate is clear, as
-         * the serving UAV's own spread counts twice, but it holds wherever the serving UAV changes
-         * between candidates with close bounds). */
-        vf tot_max = zero, tot_min = zero, s_min = zero, top_max = zero;
+         * serving UAV is a candidate (lo_s <= d_s <= d_k <= hi_k for every k). With one candidate
+         * (every other UAV farther throughout) its bounds against the others' (the totals less its
+         * own) decide; with several, the fleet's totals: covered if (1 + gamma) max smin >=
+         * gamma (1 + total smax), in outage if (1 + gamma) max smax < gamma (1 + total smin)
+         * (weaker, as the serving UAV's own spread counts twice, but sound); where that leaves a
+         * lane with several candidates undecided, each candidate's own test against the others'
+         * bounds: covered throughout if every candidate covers it so, in outage if none can.
+         * The others' bounds: the totals widened by SUM_SLACK (1e-5) before the candidate's own
+         * bound is taken off, so the float sum of the others (up to 63 terms, each step within
+         * 2^-24) and the subtraction (within 2^-24 of a result below the total) stay on the safe
+         * side by 1e-5 - 66 2^-24 > 6e-6 of the total. */
+        vf tot_max = zero, tot_min = zero, s_min = zero, s_max = zero, top_max = zero;
         for (int64_t n = 0; n < N; n++) {
             vf h;
             box_bounds(base + n * SREC * Kp, Kp, px, py, &lo[n], &h);
@@ -677,22 +680,32 @@ static inline __attribute__((always_inline)) void bounds_body(SinrWalk *w, int64
             const vfi closer = h < min_hi;
             min_hi = fsel(closer, h, min_hi);
             s_min = fsel(closer, smin[n], s_min);
+            s_max = fsel(closer, smax[n], s_max);
             top_max = fsel(smax[n] > top_max, smax[n], top_max);
             tot_max = tot_max + smax[n];
             tot_min = tot_min + smin[n];
         }
+        vfi cands = (vfi){0};
+        for (int64_t n = 0; n < N; n++)
+            cands -= lo[n] <= min_hi; /* counts lanes' candidates (a mask is -1) */
+        const vfi one = cands == 1; /* the one candidate is the UAV of the least hi */
         const vf most_all = tot_max + tot_max * SUM_SLACK, least_all = tot_min - tot_min * SUM_SLACK;
-        vfi each_in = ok, each_out = ok;
-        for (int64_t n = 0; n < N; n++) {
-            const vfi cand = lo[n] <= min_hi;
-            const vf most = most_all - smax[n], least = least_all - smin[n]; /* the others' bounds */
-            each_in &= ~cand | (smin[n] >= gam_in * (1.0f + most));
-            each_out &= ~cand | (smax[n] < gam_out * (1.0f + least));
-        }
-        const vf g1 = zero + (float)(1.0 + w->gamma);
+        const vf g1 = zero + w->g1;
+        const vfi in_one = s_min >= gam_in * (1.0f + (most_all - s_max)), out_one = s_max < gam_out * (1.0f + (least_all - s_min));
         const vfi in_any = g1 * s_min >= gam_in * (1.0f + tot_max), out_any = g1 * top_max < gam_out * (1.0f + tot_min);
-        all_in = each_in | in_any;
-        all_out = each_out | out_any;
+        all_in = (one & in_one) | (~one & in_any);
+        all_out = (one & out_one) | (~one & out_any);
+        if (lane_bits(~one & ok & ~(all_in | all_out))) { /* several candidates, undecided: each one's own test */
+            vfi each_in = ok, each_out = ok;
+            for (int64_t n = 0; n < N; n++) {
+                const vfi cand = lo[n] <= min_hi;
+                const vf most = most_all - smax[n], least = least_all - smin[n]; /* the others' bounds */
+                each_in &= ~cand | (smin[n] >= gam_in * (1.0f + most));
+                each_out &= ~cand | (smax[n] < gam_out * (1.0f + least));
+            }
+            all_in |= each_in;
+            all_out |= each_out;
+        }
     } else {
         for (int64_t n = 0; n < N; n++) {
             box_bounds(base + n * SREC * Kp, Kp, px, py, &lo[n], &hi[n]); /* no check: see "A sample that is not finite" */
@@ -1026,6 +1039,11 @@ int uavrl_sinr_stats(const double *xy, const float *soa, int64_t per_design, con
     }
     const int64_t K0 = nblk[0], S0 = sizes[0];
     const int ok = float_bounds_ok(g0, h2, gamma, radius_sq);
+    /* the bounds' constants, rounded to float once: h2, g0 (1 -+ WIDEN_S), gamma (1 +- FLOAT_SLACK),
+     * R^2 (1 -+ WIDEN_S), 1 + gamma (each product rounded as the widening's margin allows) */
+    const float w0[8] = {(float)h2, (float)g0 * (1.0f - WIDEN_S), (float)g0 * (1.0f + WIDEN_S),
+                          (float)gamma * (1.0f + FLOAT_SLACK), (float)gamma * (1.0f - FLOAT_SLACK),
+                          (float)radius_sq * (1.0f - WIDEN_S), (float)radius_sq * (1.0f + WIDEN_S), (float)(1.0 + gamma)};
     int full = !smates && N > 1;
     for (int64_t a = 1; a < N; a++)
         full &= channel[a] == channel[0];
@@ -1047,7 +1065,8 @@ int uavrl_sinr_stats(const double *xy, const float *soa, int64_t per_design, con
             const SinrWalk w = {xy + b * N * T * 2, soa + b * per_design, sizes, soff, kpad, nblk, fan, N, T, L, x, y, g0, h2,
                                 gamma, radius_sq, mates, channel, smates ? smates + b * T * N : NULL,
                                 bmates ? bmates + b * boff[L] : NULL, boff, near, full, (float)x, (float)y,
-                                {0, -1, -1, 0}, 0, 0};
+                                w0[0], w0[1], w0[2], w0[3], w0[4], w0[5],
+                                w0[6], w0[7], {0, -1, -1, 0}, 0, 0};
             ws[i] = w;
             for (int64_t g = 0; g < K0; g += BOUND_LANES) {
                 if (g % (BOUND_LANES * UAVRL_STOP_EVERY) == 0 && stopped()) {
