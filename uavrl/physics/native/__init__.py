@@ -215,8 +215,12 @@ def _load(defines: tuple[str, ...] = ()) -> ctypes.CDLL:
     i64, ptr = ctypes.c_int64, ctypes.c_void_p
     lib.uavrl_block_table.argtypes = [ptr, i64, i64, i64, ptr, ctypes.c_double, ptr, i64, i64, i64]
     lib.uavrl_block_table.restype = ctypes.c_int
-    lib.uavrl_sinr_table.argtypes = [ptr, i64, ptr, ptr, i64, i64, i64, ptr, i64, ptr, ptr, i64, i64]
-    lib.uavrl_sinr_table.restype = None
+    lib.uavrl_sinr_table.argtypes = [ptr, i64, i64, i64, ptr, ctypes.c_double, ctypes.c_double, ptr, i64, ptr, ptr, i64, i64]
+    lib.uavrl_sinr_table.restype = ctypes.c_int
+    lib.uavrl_proximity_mates.argtypes = [ptr, i64, i64, ptr, i64, i64, i64, ptr]
+    lib.uavrl_proximity_mates.restype = ctypes.c_int
+    lib.uavrl_block_mates.argtypes = [ptr, i64, i64, i64, ptr, ptr, ptr, ptr, i64, i64]
+    lib.uavrl_block_mates.restype = None
     lib.uavrl_tiles.argtypes = [ptr, i64, i64, ctypes.c_double, ptr]
     lib.uavrl_tiles.restype = i64
     lib.uavrl_outage_stats.argtypes = [ptr, ptr, i64, ptr, ptr, i64, ptr, ptr, i64, i64, i64, ctypes.c_double,
@@ -354,43 +358,93 @@ def block_table(xy: Tensor, levels: tuple[int, ...], radius_sq: float,
 
 
 SINR_LANES = 8  # blocks bounded together under the SINR rule (BOUND_LANES in outage.c)
-SINR_RECORD = 3  # floats per (block, UAV) of the SINR table: centre x, y and reach (SREC in outage.c)
+SINR_RECORD = 4  # floats per (block, UAV) of the SINR table: centre x, y and half-widths x, y (SREC in outage.c)
 
 
-def sinr_table(tab: Tensor, offset: Tensor, sizes: Tensor, N: int, T: int) -> tuple[Tensor, Tensor, Tensor]:
-    """The block table of :func:`block_table` (``tab`` (B, per_design), its level ``offset`` and
-    ``sizes``) in the SINR kernel's float layout: per design and level (N, 3, K_l +
-    :data:`SINR_LANES` - 1 rounded up to a multiple of it), float32, fields centre x, centre y (m,
-    rounded to float) and a reach (m) that also covers that rounding, (reach + 2^-23 (|x| + |y|))
-    (1 + 1e-6) (infinite for a centre beyond 1e11 m: the kernel leaves such blocks undecided), so
-    that the bounds of consecutive blocks are adjacent. Returns the table (B, per_design), each
-    level's first float (L + 1,) and the padded block counts (L,), int64; the padding is zero."""
-    kpad = [-(-(-(-T // int(s)) + SINR_LANES - 1) // SINR_LANES) * SINR_LANES for s in sizes.tolist()]
+def sinr_table(xy: Tensor, levels: tuple[int, ...], threads: int = 1,
+               reach: tuple[float, float] = (0.0, 0.0)) -> tuple[Tensor, Tensor, Tensor]:
+    """The SINR kernel's float block table of positions ``xy`` (B, N, T, 2) in m (float64,
+    contiguous, CPU): per design and level (N, 4, K_l + :data:`SINR_LANES` - 1 rounded down to a
+    multiple of it), float32, fields centre x, centre y (m, rounded to float) and the half-widths
+    of the box of the block's samples about that centre (m, widened by 2^-20 (|centre| + the
+    ``reach`` of the points in that axis: the largest |x|, |y| of the points the kernel bounds
+    against it) and 2e-6 of themselves, rounded up; centre 0 and infinite widths for a block with a sample that is not
+    finite or a centre beyond 1e11 m: the kernel leaves such blocks undecided), so that the bounds
+    of consecutive blocks are adjacent (outage.c, "Block bounds in float"). Returns the table (B,
+    per_design), each level's first float (L + 1,) and the padded block counts (L,), int64; the
+    padding is zero. Rows of (design, UAV) are split over ``threads`` as in :func:`block_table`."""
+    check_levels(levels)
+    B, N, T, _ = xy.shape
+    kpad = [-(-(-(-T // int(s)) + SINR_LANES - 1) // SINR_LANES) * SINR_LANES for s in levels]
     first = torch.tensor([0] + kpad, dtype=torch.int64).mul_(N * SINR_RECORD).cumsum(0)
     kp = torch.tensor(kpad, dtype=torch.int64)
-    B, per = tab.shape[0], int(first[-1])
+    sizes = torch.tensor(levels, dtype=torch.int64)
+    per = int(first[-1])
     out = torch.empty(B, per, dtype=torch.float32)
-    library().uavrl_sinr_table(tab.data_ptr(), tab.shape[1], offset.data_ptr(), sizes.data_ptr(), N, T, len(kpad),
-                               out.data_ptr(), per, first.data_ptr(), kp.data_ptr(), 0, B)
+    lib = library()
+    parts = max(1, min(threads, B * N, B * N * T // TABLE_GRAIN))
+
+    def part(i: int) -> int:
+        return lib.uavrl_sinr_table(xy.data_ptr(), N, T, len(levels), sizes.data_ptr(), reach[0], reach[1],
+                                    out.data_ptr(), per,
+                                    first.data_ptr(), kp.data_ptr(), B * N * i // parts, B * N * (i + 1) // parts)
+
+    codes = list(_pool(parts, os.getpid()).map(part, range(parts))) if parts > 1 else [_call(lambda: part(0), B * N * T * TABLE_COST)]
+    if STOPPED in codes:
+        _raise_stopped("uavrl_sinr_table")
+    if any(codes):
+        raise RuntimeError("uavrl_sinr_table failed (out of memory for its scratch)")
     return out, first, kp
 
 
-def block_mates(mates: Tensor, levels: tuple[int, ...]) -> tuple[Tensor, Tensor]:
-    """Per design, block of every level (coarsest first) and UAV the union and the intersection of
-    the per-sample mate masks ``mates`` (B, T, N) over the block's samples: (B, blocks, N, 2) int64,
-    and each level's first block (L + 1,) int64 (the last entry: all blocks)."""
+PROXIMITY_GRAIN = 50_000  # samples of channels by proximity worth a thread of their own
+
+
+def proximity_mates(uav_xy: Tensor, k: int, threads: int = 1) -> Tensor | None:
+    """The kernel's channels by proximity: per design, sample and UAV the bit mask of the other UAVs
+    on its channel, (B, T, N) int64, from positions (B, N, T, 2) in m and ``k`` channels; the same
+    masks as :func:`uavrl.physics.interference.sample_mates` of
+    :func:`~uavrl.physics.interference.proximity_labels` (squared distances rounded as torch rounds
+    them, the first of equal scores). None where this path does not apply (fewer than 2 or more
+    than 8 UAVs, a position that is not finite, or positions off the CPU): the torch path then gives them."""
+    from uavrl.physics.interference import partitions
+
+    B, N, T, _ = uav_xy.shape
+    if uav_xy.device.type != "cpu" or not 2 <= N <= 8 or not bool(torch.isfinite(uav_xy).all()):
+        return None
+    xy = uav_xy.detach().to(torch.float64).contiguous()
+    parts = torch.tensor([[int(c) for c in p] for p in partitions(N, k)], dtype=torch.int64)
+    out = torch.empty(B, T, N, dtype=torch.int64)
+    lib, total = library(), B * T
+    n = max(1, min(threads, total // PROXIMITY_GRAIN))
+
+    def part(i: int) -> int:
+        return lib.uavrl_proximity_mates(xy.data_ptr(), N, T, parts.data_ptr(), parts.shape[0], total * i // n,
+                                         total * (i + 1) // n, out.data_ptr())
+
+    work = total * parts.shape[0] * N * (N - 1) // 2  # pair distances read per call, about one test each
+    codes = list(_pool(n, os.getpid()).map(part, range(n))) if n > 1 else [_call(lambda: part(0), work)]
+    if STOPPED in codes:
+        _raise_stopped("uavrl_proximity_mates")
+    if any(codes):
+        raise RuntimeError(f"uavrl_proximity_mates failed (code {max(codes, key=abs)})")
+    return out
+
+
+def mate_table(mates: Tensor, levels: tuple[int, ...], kpad: Tensor) -> tuple[Tensor, Tensor]:
+    """The SINR kernel's block mates of per-sample masks ``mates`` (B, T, N) int64 (N <= 32): per
+    design, level (each level's first int32 in the second tensor, (L + 1,)), UAV, union then
+    intersection, and block (padded to ``kpad``, zero) the union and the intersection of the masks
+    over the block's samples, int32 (the bounds read a lane's masks side by side)."""
     B, T, N = mates.shape
-    bit = torch.tensor([1 << j for j in range(N)], dtype=torch.int64)
-    on = (mates[..., None] & bit) != 0  # (B, T, N, N): UAV j on s's channel at t
-    out, first = [], [0]
-    for size in levels:
-        k = -(-T // size)
-        spec, shape = (0, 0, 0, 0, 0, k * size - T), (B, k, size, N, N)  # the last block padded
-        some = torch.nn.functional.pad(on, spec, value=False).reshape(shape).any(2)
-        every = torch.nn.functional.pad(on, spec, value=True).reshape(shape).all(2)
-        out.append(torch.stack([(some.to(torch.int64) * bit).sum(-1), (every.to(torch.int64) * bit).sum(-1)], dim=-1))
-        first.append(first[-1] + k)
-    return torch.cat(out, dim=1).contiguous(), torch.tensor(first, dtype=torch.int64)
+    if N > 32:
+        raise ValueError(f"per-sample channels serve up to 32 UAVs in the native kernel, got {N}")
+    first = torch.tensor([0] + kpad.tolist(), dtype=torch.int64).mul_(2 * N).cumsum(0)
+    out = torch.empty(B, int(first[-1]), dtype=torch.int32)
+    sizes = torch.tensor(levels, dtype=torch.int64)
+    library().uavrl_block_mates(mates.data_ptr(), N, T, len(levels), sizes.data_ptr(), kpad.data_ptr(),
+                                first.data_ptr(), out.data_ptr(), 0, B)
+    return out, first
 
 
 def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, levels: tuple[int, ...],
@@ -418,9 +472,13 @@ def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, 
     pts = points.detach().to("cpu", torch.float64).contiguous()
     P = pts.shape[0]
     threads = kernel_threads(B * P * N * T, threads, default_threads())
-    # the SINR rule's bounds take no disk: its table's reach is the samples' spread plus 1e-9 m
-    # (the disk's slack, 1e-6 R, would loosen them by metres where gamma0 is large)
-    sizes, offset, per_design, tab = block_table(xy, levels, radius_sq if sinr is None else 0.0, threads)
+    if sinr is None:
+        sizes, offset, per_design, tab = block_table(xy, levels, radius_sq, threads)
+    else:  # the SINR rule's own table: the boxes of the samples, in float
+        near = pts[(pts.abs() <= 1e11).all(1)].abs()  # the points the bounds serve (beyond 1e11 m: none)
+        reach = (float(near[:, 0].max()), float(near[:, 1].max())) if near.numel() else (0.0, 0.0)
+        tab, offset, kpad = sinr_table(xy, levels, threads, reach)
+        sizes, per_design = torch.tensor(levels, dtype=torch.int64), tab.shape[1]
     tile_start = torch.empty(P + 1, dtype=torch.int64)
     if sinr is None:
         n_tiles = lib.uavrl_tiles(pts.data_ptr(), P, MAX_TILE, TILE_RADIUS * float(radius_sq) ** 0.5,
@@ -430,7 +488,7 @@ def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, 
         if len(sinr.channels) != N:
             raise ValueError(f"sinr.channels has {len(sinr.channels)} labels for {N} UAVs")
         n_tiles = P
-        rule = torch.tensor([sinr.gamma0, sinr.h2, sinr.gamma], dtype=torch.float64)
+        rule = torch.tensor([sinr.gamma0, sinr.h2, sinr.gamma, *reach], dtype=torch.float64)
         channel = torch.tensor(sinr.channels, dtype=torch.int64)
         if sinr.mates is not None and tuple(sinr.mates.shape) != (B, T, N):
             raise ValueError(f"sinr.mates has shape {tuple(sinr.mates.shape)}, want (B, T, N) = {(B, T, N)}")
@@ -442,13 +500,12 @@ def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, 
     # The kernel's own threads take GRAIN_TILES tiles (GRAIN_POINTS points) at a time: points near
     # the coverage edge cost more, so equal slices of the grid would leave a thread idle.
     work = torch.zeros(3, dtype=torch.int64)
-    mates = bmates = boff = kpad = None
-    if sinr is not None:
-        tab, offset, kpad = sinr_table(tab, offset, sizes, N, T)
-        per_design = tab.shape[1]
+    mates = bmates = boff = None
+    if sinr is None:
+        kpad = None
     if sinr is not None and sinr.mates is not None:
         mates = sinr.mates.to("cpu", torch.int64).contiguous()
-        bmates, boff = block_mates(mates, levels)
+        bmates, boff = mate_table(mates, levels, kpad)
     code = _call(lambda: lib.uavrl_outage_stats_threads(
         xy.data_ptr(), tab.data_ptr(), per_design, sizes.data_ptr(), offset.data_ptr(), len(levels), pts.data_ptr(),
         tile_start.data_ptr(), n_tiles, N, T, float(radius_sq), int(wrap), total,

@@ -430,7 +430,7 @@ int uavrl_outage_stats(const double *xy, const double *tab, int64_t per_design, 
  * adjacent. A range of points walks the top blocks in turn, so a block's samples and table stay in
  * cache while the range walks it. */
 #define SINR_LANES 4
-enum { SX, SY, SREACH, SREC };
+enum { SX, SY, SWX, SWY, SREC };
 
 #if defined(UAVRL_ONE_TARGET) /* a build for one instruction set only (native.library_for) */
 #define UAVRL_CLONES UAVRL_ONE_TARGET
@@ -461,7 +461,8 @@ UAVRL_VECTOR_OPS(vd, vi, double, vload, vsel)
 
 /* Channels that change from sample to sample (scenario.assignment=proximity) come as smates: per
  * sample t and UAV s the bit mask of the UAVs on s's channel at t (0: s alone, the disk test), and
- * bmates: per block (level offset boff[l] + block k) and UAV s the union and the intersection of
+ * bmates: per level l, UAV s and block k the union (at boff[l] + 2 s kpad[l] + k, int32) and the
+ * intersection (kpad[l] further on) of
  * those masks over the block's samples. The interference at any of its samples lies between the
  * least signal of the intersection's UAVs and the most of the union's; where s may be alone at
  * some samples and mated at others those SINR bounds decide, as they imply the disk test's answer. */
@@ -470,16 +471,18 @@ typedef struct {
     const double *xy;                   /* this design's positions (N, T, 2) */
     const float *soa;                   /* this design's float bounds, (level, UAV, field, block) */
     const int64_t *sizes, *soff, *kpad; /* block sizes, floats before each level, padded block counts */
-    const int64_t *nblk;                /* block count of each level */
+    const int64_t *nblk, *fan;          /* block count of each level, children per block (sizes[l] / sizes[l + 1]) */
     int64_t N, T, L;
     double px, py, g0, h2, gamma, radius_sq;
     const int64_t *mates;               /* per UAV: the other UAVs on its channel (static channels) */
     const int64_t *channel;             /* per UAV: its channel (static channels) */
     const int64_t *smates;              /* NULL, or per (sample, UAV) the mates at that sample (T x N) */
-    const int64_t *bmates, *boff;       /* per (block, UAV): union, intersection of smates over the block */
+    const int32_t *bmates;              /* per (level, UAV, union / intersection, block) of smates over the block */
+    const int64_t *boff;                /* each level's first int32 in bmates */
     int float_ok;                       /* float_bounds_ok() of the scenario */
     int full;                           /* static channels, all one: every other UAV interferes */
-    float pxf, pyf, ep;                 /* the point in float and the distance that rounding moved it (m) */
+    float pxf, pyf;                     /* the point in float */
+    float f_h2, g0_lo, g0_hi, gam_in, gam_out, r2_lo, r2_hi, g1; /* the bounds' constants (see bounds_body) */
     Runs runs;
     int64_t bound_tests, sample_tests;
 } SinrWalk;
@@ -546,34 +549,44 @@ static inline __attribute__((always_inline)) void leaf_body(SinrWalk *w, int64_t
 
 
 /* Block bounds in float, BOUND_LANES blocks at a time, from the float table of
- * uavrl.physics.native.sinr_table: per block and UAV the centre C rounded to float and a reach
- * that covers the samples' largest distance from C, C's rounding (2^-23 (|C_x| + |C_y|)) and
- * 1e-6 of itself (infinite where |C| > 1e11 m or a sample is not finite). Every float step is
- * rounded at most 2^-24 relative, and each bound is widened on the safe side by far more:
- *   - the point p rounded to float moves at most e_p = 2^-23 (|p_x| + |p_y|), added to the reach;
- *     the distance c of the two floats, computed in float, lies within 3e-7 of the exact one:
- *     c (1 -+ WIDEN_C); so lo = max(c_lo - reach, 0) <= d and hi = c_hi + reach >= d at every
- *     sample of the block (the widenings dwarf the roundings of these sums, 2^-24 max(c, reach));
+ * uavrl.physics.native.sinr_table: per block and UAV the box of its samples as a centre C rounded
+ * to float and half-widths W_x, W_y (m) that cover every sample, |u_x - C_x| <= W_x, widened by
+ * 2^-20 (|C_x| + x_max) (x_max: the largest |p_x| of the call's points) and then by 2e-6 of
+ * themselves before they are rounded up to float (centre 0 and widths infinite where |C| > 1e11 m
+ * or a sample is not finite). Per axis the distance of the point p to the samples lies in
+ * [max(|p_x - C_x| - W_x, 0), |p_x - C_x| + W_x], so
+ *   lo^2 = max(a_x - W_x, 0)^2 + max(a_y - W_y, 0)^2 <= d^2 <= (a_x + W_x)^2 + (a_y + W_y)^2 = hi^2
+ * at every sample of the block, a = |p_f - C| in float (the table's 2^-20 x_max >= 2^-20 |p_x|
+ * covers the 2^-24 |p| by which p moved when it was rounded to float): no square root, and a box is tighter
+ * than its circumscribed disk (exact for a UAV that moves along one axis). Rounding: every float
+ * step is rounded at most u = 2^-24 relative; the subtraction p_f - C errs by at most
+ * u (|p| + |C|) and a - w, a + w by u of their terms; the margins 16 u (|p| + |C|) and 2e-6 W
+ * exceed those by over 13 u (|p| + |C|) + 1.8e-6 W, which is over 7e-7 of a, w and so of each
+ * axis bound: each axis bound is off the true one on the safe side by 7e-7 relative before it is
+ * squared, more than the 3u of the squares and their sum, so lo^2 and hi^2 are sound by 1e-6 relative.
  *   - SNR(hi) = g0 (1 - WIDEN_S) / (h2 + hi^2) and SNR(lo) = g0 (1 + WIDEN_S) / (h2 + lo^2)
  *     (each within 3e-7 before the widening);
  *   - the SINR tests against gamma (1 -+ FLOAT_SLACK) (1 + sum) (sums of up to 63 terms round
- *     within 4e-6), the disk tests against R^2 (1 -+ WIDEN_S).
- * Range: a reach over 1e12 m (a block with a sample that is not finite has an infinite one)
+ *     within 4e-6), the disk tests against R^2 (1 -+ WIDEN_S);
+ *   - a UAV j is no candidate (never the closest, nor tied) where lo_j^2 > min_k hi_k^2: its
+ *     samples are then farther than k's by 2e-6 relative, far beyond the double rounding of d^2.
+ * Range: an hi^2 over 4e24 m^2 (a block with a sample that is not finite has infinite widths)
  * leaves its block undecided (walked further, its samples computed exactly), as do every block
- * of a point beyond 1e11 m, of a centre beyond 1e11 m (the table makes its reach infinite) and of
+ * of a point beyond 1e11 m (or beyond the table's x_max, y_max), of a centre beyond 1e11 m (the table makes its widths infinite) and of
  * a scenario whose g0, gamma, h2 or R^2 lies outside [1e-10, 1e20]. Inside it no float overflows
- * or underflows before a test (h2 + hi^2 < 2e24, SNR bounds within [5e-35, 1e30]; a threshold
+ * or underflows before a test (h2 + hi^2 < 5e24, SNR bounds within [2e-35, 1e30]; a threshold
  * gamma (1 + sum) that overflows to infinity exceeds every SNR bound, as the exact one does). A
  * sample that is not finite must not be bounded: a NaN position is no position, and a NaN in the
  * interference leaves the exact rule's point uncovered where bounds that take the UAV to be
- * anywhere could find it covered throughout: the one-channel tests check the reach; the
- * candidate tests need not, as such a UAV (lo = 0) is a candidate whose own test for covered
+ * anywhere (lo = 0, hi infinite) could find it covered throughout: the one-channel tests check
+ * hi^2; the candidate tests need not, as such a UAV (lo = 0) is a candidate whose own test for covered
  * throughout fails, and an outage verdict holds at its other samples by the bounds and at its
  * own (the UAV serves no one there, and a NaN in a sum uncovers). Only bounds are
  * computed in float: a sample's verdict is always the exact rule's, in double. */
 #define BOUND_LANES 8
 enum { MIXED, IN, OUT }; /* a block's verdict */
-#define WIDEN_C 1e-6f
+#define BOX_MARGIN 0x1p-20      /* of |C| and |p|, per axis (see above) */
+#define BOX_WIDEN (1.0 + 2e-6) /* of the half-widths */
 #define WIDEN_S 1e-5f
 #define FLOAT_SLACK 1e-4f
 #define SUM_SLACK 1e-5f /* a float sum of up to 64 positive terms less one of them: within 64 2^-24 of the total */
@@ -582,23 +595,29 @@ typedef int vfi __attribute__((vector_size(4 * BOUND_LANES)));
 
 UAVRL_VECTOR_OPS(vf, vfi, float, floadv, fsel)
 
-static inline __attribute__((always_inline)) vf fsqrt(vf a) /* correctly rounded, as sqrtf() */
+static inline __attribute__((always_inline)) vfi iloadv(const int32_t *p)
 {
-    vf r;
-    for (int i = 0; i < BOUND_LANES; i++)
-        r[i] = __builtin_sqrtf(a[i]);
-    return r;
+    vfi v;
+    __builtin_memcpy(&v, p, sizeof v);
+    return v;
+}
+
+static inline __attribute__((always_inline)) vf fabsv(vf a) { return (vf)((vfi)a & 0x7fffffff); }
+
+/* One UAV's squared distance bounds lo2 <= d^2 <= hi2 (m^2) over BOUND_LANES blocks from its
+ * table rows f (fields SX, SY, SWX, SWY, each Kp long; the widths hold the points' margins). */
+static inline __attribute__((always_inline)) void box_bounds(const float *f, int64_t Kp, vf px, vf py, vf *lo2, vf *hi2)
+{
+    const vf zero = {0.0f};
+    const vf ax = fabsv(px - floadv(f + SX * Kp)), ay = fabsv(py - floadv(f + SY * Kp));
+    const vf wx = floadv(f + SWX * Kp), wy = floadv(f + SWY * Kp);
+    const vf hx = ax + wx, hy = ay + wy, gx = ax - wx, gy = ay - wy;
+    const vf lx = fsel(gx > 0.0f, gx, zero), ly = fsel(gy > 0.0f, gy, zero);
+    *lo2 = lx * lx + ly * ly;
+    *hi2 = hx * hx + hy * hy;
 }
 
 typedef float vf4 __attribute__((vector_size(16)));
-
-static inline __attribute__((always_inline)) vfi bit_lanes(const int64_t *mask, int64_t j) /* bit j of each lane's mask */
-{
-    vfi r;
-    for (int i = 0; i < BOUND_LANES; i++)
-        r[i] = -(int)((uint64_t)mask[i] >> j & 1);
-    return r;
-}
 
 static inline __attribute__((always_inline)) unsigned lane_bits(vfi m) /* bit i: lane i set (all bits or none) */
 {
@@ -625,61 +644,74 @@ static int float_bounds_ok(double g0, double h2, double gamma, double radius_sq)
 
 /* Blocks g .. g + BOUND_LANES - 1 of level l: bit i of *in set when block g + i is covered
  * throughout, of *mixed when it is undecided (lanes at or past j1 are computed from padding and
- * cleared; K: the level's block count). */
-static inline __attribute__((always_inline)) void bounds_body(SinrWalk *w, int64_t l, int64_t g, int64_t j1, int64_t K,
+ * cleared). */
+static inline __attribute__((always_inline)) void bounds_body(SinrWalk *w, int64_t l, int64_t g, int64_t j1,
                                                               unsigned *in, unsigned *mixed, const int64_t N, const int full)
 {
     const int64_t Kp = w->kpad[l];
     const float *base = w->soa + w->soff[l] + g;
-    const vf zero = {0.0f}, px = zero + w->pxf, py = zero + w->pyf, h2 = zero + (float)w->h2, ep = zero + w->ep;
-    const vf g0_lo = zero + (float)w->g0 * (1.0f - WIDEN_S), g0_hi = zero + (float)w->g0 * (1.0f + WIDEN_S);
-    const vf gam_in = zero + (float)w->gamma * (1.0f + FLOAT_SLACK), gam_out = zero + (float)w->gamma * (1.0f - FLOAT_SLACK);
-    const vf r2_lo = zero + (float)w->radius_sq * (1.0f - WIDEN_S), r2_hi = zero + (float)w->radius_sq * (1.0f + WIDEN_S);
-    vf lo[UAVRL_MAX_UAVS], hi[UAVRL_MAX_UAVS], smin[UAVRL_MAX_UAVS], smax[UAVRL_MAX_UAVS];
+    const vf zero = {0.0f}, px = zero + w->pxf, py = zero + w->pyf, h2 = zero + w->f_h2;
+    const vf g0_lo = zero + w->g0_lo, g0_hi = zero + w->g0_hi, gam_in = zero + w->gam_in, gam_out = zero + w->gam_out;
+    const vf r2_lo = zero + w->r2_lo, r2_hi = zero + w->r2_hi;
+    vf lo[UAVRL_MAX_UAVS], hi[UAVRL_MAX_UAVS], smin[UAVRL_MAX_UAVS], smax[UAVRL_MAX_UAVS]; /* lo, hi: squared (m^2) */
     vf min_hi = zero + INFINITY;
     vfi ok = (vfi){0} == 0, all_in = ok, all_out = ok;
     if (full) {
-        /* every UAV on one channel. At any sample the closest UAV has the largest SNR M and the
-         * interference is the total S less M: covered iff (1 + gamma) M >= gamma (1 + S). With one
-         * candidate s (every other UAV farther throughout) the bounds of s and the totals of the
-         * others decide; with several, M >= max smin, M <= max smax and the totals do (weaker,
-         * as the serving UAV's own spread counts twice, but sound). */
+        /* every UAV on one channel. At any sample the closest UAV s has the largest SNR M and the
+         * interference is the total S less M: covered iff (1 + gamma) M >= gamma (1 + S). The
+         * serving UAV is a candidate (lo_s <= d_s <= d_k <= hi_k for every k). With one candidate
+         * (every other UAV farther throughout) its bounds against the others' (the totals less its
+         * own) decide; with several, the fleet's totals: covered if (1 + gamma) max smin >=
+         * gamma (1 + total smax), in outage if (1 + gamma) max smax < gamma (1 + total smin)
+         * (weaker, as the serving UAV's own spread counts twice, but sound); where that leaves a
+         * lane with several candidates undecided, each candidate's own test against the others'
+         * bounds: covered throughout if every candidate covers it so, in outage if none can.
+         * The others' bounds: the totals widened by SUM_SLACK (1e-5) before the candidate's own
+         * bound is taken off, so the float sum of the others (up to 63 terms, each step within
+         * 2^-24) and the subtraction (within 2^-24 of a result below the total) stay on the safe
+         * side by 1e-5 - 66 2^-24 > 6e-6 of the total. */
         vf tot_max = zero, tot_min = zero, s_min = zero, s_max = zero, top_max = zero;
         for (int64_t n = 0; n < N; n++) {
-            const float *f = base + n * SREC * Kp;
-            const vf dx = px - floadv(f + SX * Kp), dy = py - floadv(f + SY * Kp), reach = floadv(f + SREACH * Kp) + ep;
-            const vf c = fsqrt(dx * dx + dy * dy), l0 = c * (1.0f - WIDEN_C) - reach;
-            ok &= reach <= 1e12f;
-            lo[n] = fsel(l0 > 0.0f, l0, zero);
-            const vf h = c * (1.0f + WIDEN_C) + reach, a = g0_lo / (h2 + h * h), b = g0_hi / (h2 + lo[n] * lo[n]);
+            vf h;
+            box_bounds(base + n * SREC * Kp, Kp, px, py, &lo[n], &h);
+            ok &= h <= 4e24f; /* false for a block whose widths are infinite */
+            smin[n] = g0_lo / (h2 + h);
+            smax[n] = g0_hi / (h2 + lo[n]);
             const vfi closer = h < min_hi;
             min_hi = fsel(closer, h, min_hi);
-            s_min = fsel(closer, a, s_min);
-            s_max = fsel(closer, b, s_max);
-            top_max = fsel(b > top_max, b, top_max);
-            tot_max = tot_max + b;
-            tot_min = tot_min + a;
+            s_min = fsel(closer, smin[n], s_min);
+            s_max = fsel(closer, smax[n], s_max);
+            top_max = fsel(smax[n] > top_max, smax[n], top_max);
+            tot_max = tot_max + smax[n];
+            tot_min = tot_min + smin[n];
         }
         vfi cands = (vfi){0};
         for (int64_t n = 0; n < N; n++)
             cands -= lo[n] <= min_hi; /* counts lanes' candidates (a mask is -1) */
-        const vfi one = cands == 1;
-        const vf most = tot_max - s_max + tot_max * SUM_SLACK, least = tot_min - s_min - tot_min * SUM_SLACK;
-        const vf g1 = zero + (float)(1.0 + w->gamma);
-        const vfi in_one = s_min >= gam_in * (1.0f + most), out_one = s_max < gam_out * (1.0f + least);
+        const vfi one = cands == 1; /* the one candidate is the UAV of the least hi */
+        const vf most_all = tot_max + tot_max * SUM_SLACK, least_all = tot_min - tot_min * SUM_SLACK;
+        const vf g1 = zero + w->g1;
+        const vfi in_one = s_min >= gam_in * (1.0f + (most_all - s_max)), out_one = s_max < gam_out * (1.0f + (least_all - s_min));
         const vfi in_any = g1 * s_min >= gam_in * (1.0f + tot_max), out_any = g1 * top_max < gam_out * (1.0f + tot_min);
         all_in = (one & in_one) | (~one & in_any);
         all_out = (one & out_one) | (~one & out_any);
+        if (lane_bits(~one & ok & ~(all_in | all_out))) { /* several candidates, undecided: each one's own test */
+            vfi each_in = ok, each_out = ok;
+            for (int64_t n = 0; n < N; n++) {
+                const vfi cand = lo[n] <= min_hi;
+                const vf most = most_all - smax[n], least = least_all - smin[n]; /* the others' bounds */
+                each_in &= ~cand | (smin[n] >= gam_in * (1.0f + most));
+                each_out &= ~cand | (smax[n] < gam_out * (1.0f + least));
+            }
+            all_in |= each_in;
+            all_out |= each_out;
+        }
     } else {
         for (int64_t n = 0; n < N; n++) {
-            const float *f = base + n * SREC * Kp;
-            const vf dx = px - floadv(f + SX * Kp), dy = py - floadv(f + SY * Kp), reach = floadv(f + SREACH * Kp) + ep;
-            const vf c = fsqrt(dx * dx + dy * dy), l0 = c * (1.0f - WIDEN_C) - reach;
-            lo[n] = fsel(l0 > 0.0f, l0, zero); /* no reach check: see "A sample that is not finite" */
-            hi[n] = c * (1.0f + WIDEN_C) + reach;
+            box_bounds(base + n * SREC * Kp, Kp, px, py, &lo[n], &hi[n]); /* no check: see "A sample that is not finite" */
             min_hi = fsel(hi[n] < min_hi, hi[n], min_hi);
-            smin[n] = g0_lo / (h2 + hi[n] * hi[n]);
-            smax[n] = g0_hi / (h2 + lo[n] * lo[n]);
+            smin[n] = g0_lo / (h2 + hi[n]);
+            smax[n] = g0_hi / (h2 + lo[n]);
         }
         for (int64_t s = 0; s < N; s++) {
             const vfi cand = lo[s] <= min_hi; /* a UAV that is never the closest decides nothing */
@@ -687,28 +719,24 @@ static inline __attribute__((always_inline)) void bounds_body(SinrWalk *w, int64
                 continue;
             vfi in_ok, out_ok;
             if (w->smates) { /* mates that change: bounded by their union and intersection */
-                int64_t some[BOUND_LANES], every[BOUND_LANES];
-                for (int i = 0; i < BOUND_LANES; i++) {
-                    const int64_t *bm = w->bmates + ((w->boff[l] + (g + i < K ? g + i : g)) * N + s) * 2;
-                    some[i] = bm[0];
-                    every[i] = bm[1];
-                }
+                const int32_t *bm = w->bmates + w->boff[l] + 2 * s * Kp + g; /* the lanes' masks, adjacent */
+                const vfi some = iloadv(bm), every = iloadv(bm + Kp), one = some - some + 1;
                 vf most = zero, least = zero;
                 vfi mated = (vfi){0};
                 for (int64_t j = 0; j < N; j++) {
-                    const vfi on = bit_lanes(some, j);
+                    const vfi on = ((some >> j) & one) != 0;
                     most = most + fsel(on, smax[j], zero);
-                    least = least + fsel(bit_lanes(every, j), smin[j], zero);
+                    least = least + fsel(((every >> j) & one) != 0, smin[j], zero);
                     mated |= on;
                 }
                 /* alone throughout: the disk test; else the SINR bounds, which imply the disk test's
                  * answer at samples where s is alone (SNR >= gamma (1 + SLACK) puts d^2 below R^2,
                  * SNR < gamma (1 - SLACK) above it, far beyond rounding) */
-                in_ok = (mated & (smin[s] >= gam_in * (1.0f + most))) | (~mated & (hi[s] * hi[s] <= r2_lo));
-                out_ok = (mated & (smax[s] < gam_out * (1.0f + least))) | (~mated & (lo[s] * lo[s] > r2_hi));
+                in_ok = (mated & (smin[s] >= gam_in * (1.0f + most))) | (~mated & (hi[s] <= r2_lo));
+                out_ok = (mated & (smax[s] < gam_out * (1.0f + least))) | (~mated & (lo[s] > r2_hi));
             } else if (!w->mates[s]) {
-                in_ok = hi[s] * hi[s] <= r2_lo;
-                out_ok = lo[s] * lo[s] > r2_hi;
+                in_ok = hi[s] <= r2_lo;
+                out_ok = lo[s] > r2_hi;
             } else {
                 vf most = zero, least = zero;
                 for (uint64_t mm = (uint64_t)w->mates[s]; mm; mm &= mm - 1) {
@@ -754,10 +782,10 @@ static void sinr_leaf(SinrWalk *w, int64_t t0, int64_t t1)
 }
 
 UAVRL_CLONES
-static void sinr_bounds(SinrWalk *w, int64_t l, int64_t g, int64_t j1, int64_t K, unsigned *in, unsigned *mixed)
+static void sinr_bounds(SinrWalk *w, int64_t l, int64_t g, int64_t j1, unsigned *in, unsigned *mixed)
 {
-#define UAVRL_BOUNDS(n) bounds_body(w, l, g, j1, K, in, mixed, n, 0)
-#define UAVRL_BOUNDS_FULL(n) bounds_body(w, l, g, j1, K, in, mixed, n, 1)
+#define UAVRL_BOUNDS(n) bounds_body(w, l, g, j1, in, mixed, n, 0)
+#define UAVRL_BOUNDS_FULL(n) bounds_body(w, l, g, j1, in, mixed, n, 1)
     if (w->full)
         UAVRL_BY_N(UAVRL_BOUNDS_FULL, w->N)
     else
@@ -768,13 +796,13 @@ static void sinr_bounds(SinrWalk *w, int64_t l, int64_t g, int64_t j1, int64_t K
 
 /* Blocks j0 .. j1 - 1 of level l, in time order (a run of covered blocks extends the runs once).
  * w->nblk[l]: the level's block count; block k's children are k m .. k m + m - 1 (m =
- * sizes[l] / sizes[l + 1]; fewer at the tail), so the walk divides nothing. */
+ * w->fan[l] = sizes[l] / sizes[l + 1]; fewer at the tail), so the walk divides nothing. */
 static void sinr_walk(SinrWalk *w, int64_t l, int64_t j0, int64_t j1)
 {
-    const int64_t S = w->sizes[l], T = w->T, K = w->nblk[l];
+    const int64_t S = w->sizes[l], T = w->T;
     for (int64_t g = j0; g < j1; g += BOUND_LANES) {
         unsigned in, mixed;
-        sinr_bounds(w, l, g, j1, K, &in, &mixed);
+        sinr_bounds(w, l, g, j1, &in, &mixed);
         for (unsigned todo = in | mixed; todo;) {
             const int i = __builtin_ctz(todo);
             const int64_t k = g + i, t0 = k * S;
@@ -786,7 +814,7 @@ static void sinr_walk(SinrWalk *w, int64_t l, int64_t j0, int64_t j1)
                 continue;
             }
             if (l + 1 < w->L) {
-                const int64_t m = S / w->sizes[l + 1], c1 = (k + 1) * m;
+                const int64_t m = w->fan[l], c1 = (k + 1) * m;
                 sinr_walk(w, l + 1, k * m, c1 < w->nblk[l + 1] ? c1 : w->nblk[l + 1]);
             } else
                 sinr_leaf(w, t0, t0 + S < T ? t0 + S : T);
@@ -795,44 +823,202 @@ static void sinr_walk(SinrWalk *w, int64_t l, int64_t j0, int64_t j1)
     }
 }
 
-/* The float table of the SINR bounds (layout and reach as uavrl.physics.native.sinr_table says)
- * for designs b0 .. b1 - 1 from their block tables (tab: per_design doubles each, level offsets
- * offset[l]; out: out_per_design floats each, level offsets soff[l], padded block counts kpad[l];
- * the padding is zero). */
-void uavrl_sinr_table(const double *tab, int64_t per_design, const int64_t *offset, const int64_t *sizes, int64_t N,
-                      int64_t T, int64_t L, float *out, int64_t out_per_design, const int64_t *soff, const int64_t *kpad,
-                      int64_t b0, int64_t b1)
+/* Channels by proximity (uavrl/physics/interference.py, proximity_labels and sample_mates) for flat
+ * (design, sample) indices q in [q0, q1) of positions xy (B, N, T, 2), every one finite: at each
+ * sample the first of the M partitions parts (M, N) (restricted-growth order) whose closest
+ * co-channel pair is farthest apart (squared distances dx dx + dy dy, as torch computes them; a
+ * partition without a co-channel pair scores +inf), then per UAV the bit mask of the other UAVs on
+ * its channel: out (B, T, N). Returns 0, -1 for N outside 2 .. 8 (the pairs are a 32-bit mask), -2
+ * out of memory, or UAVRL_STOPPED (read every UAVRL_STOP_EVERY samples). */
+int uavrl_proximity_mates(const double *xy, int64_t N, int64_t T, const int64_t *parts, int64_t M, int64_t q0,
+                          int64_t q1, int64_t *out)
 {
+    if (N < 2 || N > 8)
+        return -1;
+    int pa[28], pb[28], np = 0;
+    for (int a = 0; a < N; a++)
+        for (int b = a + 1; b < N; b++)
+            pa[np] = a, pb[np] = b, np++;
+    uint32_t *same = malloc(sizeof(uint32_t) * (size_t)(M > 0 ? M : 1));
+    if (!same)
+        return -2;
+    for (int64_t m = 0; m < M; m++) {
+        uint32_t bits = 0;
+        for (int i = 0; i < np; i++)
+            bits |= (uint32_t)(parts[m * N + pa[i]] == parts[m * N + pb[i]]) << i;
+        same[m] = bits;
+    }
+    for (int64_t q = q0; q < q1; q++) {
+        if ((q - q0) % UAVRL_STOP_EVERY == 0 && stopped()) {
+            free(same);
+            return UAVRL_STOPPED;
+        }
+        const int64_t b = q / T, t = q % T;
+        double x[8], y[8], d2[28];
+        for (int n = 0; n < N; n++) {
+            x[n] = xy[((b * N + n) * T + t) * 2];
+            y[n] = xy[((b * N + n) * T + t) * 2 + 1];
+        }
+        for (int i = 0; i < np; i++) {
+            const double dx = x[pa[i]] - x[pb[i]], dy = y[pa[i]] - y[pb[i]];
+            d2[i] = dx * dx + dy * dy;
+        }
+        int64_t best = 0;
+        double best_score = -INFINITY;
+        for (int64_t m = 0; m < M; m++) {
+            double score = INFINITY;
+            for (uint32_t bits = same[m]; bits; bits &= bits - 1) {
+                const double d = d2[__builtin_ctz(bits)];
+                score = d < score ? d : score;
+            }
+            if (score > best_score || m == 0)
+                best = m, best_score = score;
+        }
+        const int64_t *lab = parts + best * N;
+        for (int s = 0; s < N; s++) {
+            int64_t mask = 0;
+            for (int j = 0; j < N; j++)
+                mask |= (int64_t)(j != s && lab[j] == lab[s]) << j;
+            out[(b * T + t) * N + s] = mask;
+        }
+    }
+    free(same);
+    return 0;
+}
+
+/* The SINR kernel's table of block mates for designs b0 .. b1 - 1 of smates (B, T, N) (N <= 32):
+ * per design (per_design int32 each), level l (first int32 boff[l]), UAV s and block k the union
+ * of the masks over the block's samples at 2 s kpad[l] + k and their intersection kpad[l] further
+ * on; the padding is zero. */
+void uavrl_block_mates(const int64_t *smates, int64_t N, int64_t T, int64_t L, const int64_t *sizes,
+                       const int64_t *kpad, const int64_t *boff, int32_t *out, int64_t b0, int64_t b1)
+{
+    const int64_t per = boff[L];
     for (int64_t b = b0; b < b1; b++) {
-        float *o = out + b * out_per_design;
-        for (int64_t i = 0; i < out_per_design; i++)
-            o[i] = 0.0f;
+        const int64_t *sm = smates + b * T * N;
+        int32_t *o = out + b * per;
+        for (int64_t i = 0; i < per; i++)
+            o[i] = 0;
         for (int64_t l = 0; l < L; l++) {
-            const int64_t K = (T + sizes[l] - 1) / sizes[l], Kp = kpad[l];
-            const double *e = tab + b * per_design + offset[l];
-            float *f = o + soff[l];
-            for (int64_t k = 0; k < K; k++)
-                for (int64_t n = 0; n < N; n++) {
-                    const double *r = e + (k * N + n) * REC, cx = r[CX], cy = r[CY];
-                    const double reach = (r[REACH] + (fabs(cx) + fabs(cy)) * 0x1p-23) * (1.0 + 1e-6);
-                    f[(n * SREC + SX) * Kp + k] = (float)cx;
-                    f[(n * SREC + SY) * Kp + k] = (float)cy;
-                    f[(n * SREC + SREACH) * Kp + k] = fabs(cx) <= 1e11 && fabs(cy) <= 1e11 ? (float)reach : INFINITY;
+            const int64_t S = sizes[l], K = (T + S - 1) / S, Kp = kpad[l];
+            for (int64_t s = 0; s < N; s++) {
+                int32_t *some = o + boff[l] + 2 * s * Kp, *every = some + Kp;
+                for (int64_t k = 0; k < K; k++) {
+                    const int64_t t0 = k * S, t1 = t0 + S < T ? t0 + S : T;
+                    uint32_t u = 0, v = ~(uint32_t)0;
+                    for (int64_t t = t0; t < t1; t++) {
+                        const uint32_t m = (uint32_t)sm[t * N + s];
+                        u |= m;
+                        v &= m;
+                    }
+                    some[k] = (int32_t)u;
+                    every[k] = (int32_t)v;
                 }
+            }
         }
     }
 }
 
+/* A double rounded up to float (+inf stays). */
+static inline float float_up(double v)
+{
+    const float f = (float)v;
+    return (double)f < v ? nextafterf(f, INFINITY) : f;
+}
+
+/* The float table of the SINR bounds (layout as uavrl.physics.native.sinr_table says) for rows
+ * r0 .. r1 - 1 of the (design, UAV) pairs, row = b N + n, straight from the positions xy
+ * (B, N, T, 2): per level and block the box of the UAV's samples (finest level first; a block's
+ * box is the box of its children's boxes: min and max compose exactly), as the float centre and
+ * the half-widths rounded up, with the margins of points up to x_max, y_max (m) from the origin in
+ * each axis (see "Block bounds in float"; the kernel decides nothing by bounds for a point beyond
+ * them). A block with a sample that is not
+ * finite, or whose centre lies beyond 1e11 m, gets centre 0 and infinite widths (its bounds
+ * decide nothing in the one-channel tests; the candidate tests take such a UAV to be anywhere).
+ * out: out_per_design floats per design, level offsets soff[l], padded block counts kpad[l]; the
+ * padding is zero. Returns 0, 1 out of memory for the scratch (4 ceil(T / sizes[L-1]) doubles)
+ * or UAVRL_STOPPED. */
+int uavrl_sinr_table(const double *xy, int64_t N, int64_t T, int64_t L, const int64_t *sizes, double x_max,
+                     double y_max, float *out, int64_t out_per_design, const int64_t *soff, const int64_t *kpad,
+                     int64_t r0, int64_t r1)
+{
+    double *bb = malloc(sizeof(double) * 4 * (size_t)((T + sizes[L - 1] - 1) / sizes[L - 1]));
+    if (!bb)
+        return 1;
+    for (int64_t row = r0; row < r1; row++) {
+        const double *u = xy + row * T * 2;
+        float *o = out + row / N * out_per_design;
+        const int64_t n = row % N;
+        int64_t K_child = 0;
+        if (stopped()) {
+            free(bb);
+            return UAVRL_STOPPED;
+        }
+        for (int64_t l = L - 1; l >= 0; l--) {
+            const int64_t S = sizes[l], K = (T + S - 1) / S, Kp = kpad[l], m = l + 1 < L ? S / sizes[l + 1] : 0;
+            float *f = o + soff[l] + n * SREC * Kp;
+            for (int64_t k = 0; k < K; k++) {
+                double lx, hx, ly, hy;
+                if (m == 0) { /* the samples; one that is not finite makes the box everything */
+                    const int64_t t0 = k * S, t1 = t0 + S < T ? t0 + S : T;
+                    lx = ly = INFINITY;
+                    hx = hy = -INFINITY;
+                    int finite = 1;
+                    for (int64_t t = t0; t < t1; t++) {
+                        const double x = u[2 * t], y = u[2 * t + 1];
+                        finite &= fabs(x) <= DBL_MAX && fabs(y) <= DBL_MAX;
+                        lx = x < lx ? x : lx;
+                        hx = x > hx ? x : hx;
+                        ly = y < ly ? y : ly;
+                        hy = y > hy ? y : hy;
+                    }
+                    if (!finite)
+                        lx = ly = -INFINITY, hx = hy = INFINITY;
+                } else { /* children k m .. k m + m - 1 (fewer at the tail), read before bb[k] is written */
+                    const int64_t j0 = k * m, j1 = j0 + m < K_child ? j0 + m : K_child;
+                    lx = bb[4 * j0], hx = bb[4 * j0 + 1], ly = bb[4 * j0 + 2], hy = bb[4 * j0 + 3];
+                    for (int64_t j = j0 + 1; j < j1; j++) {
+                        const double *c = bb + 4 * j;
+                        lx = c[0] < lx ? c[0] : lx;
+                        hx = c[1] > hx ? c[1] : hx;
+                        ly = c[2] < ly ? c[2] : ly;
+                        hy = c[3] > hy ? c[3] : hy;
+                    }
+                }
+                bb[4 * k] = lx, bb[4 * k + 1] = hx, bb[4 * k + 2] = ly, bb[4 * k + 3] = hy;
+                const double cx = 0.5 * lx + 0.5 * hx, cy = 0.5 * ly + 0.5 * hy; /* NaN for an infinite box */
+                float fx = (float)cx, fy = (float)cy, wx = INFINITY, wy = INFINITY;
+                if (fabs(cx) <= 1e11 && fabs(cy) <= 1e11) {
+                    const double ex = hx - fx > fx - lx ? hx - fx : fx - lx, ey = hy - fy > fy - ly ? hy - fy : fy - ly;
+                    wx = float_up((ex + (fabs((double)fx) + x_max) * BOX_MARGIN) * BOX_WIDEN);
+                    wy = float_up((ey + (fabs((double)fy) + y_max) * BOX_MARGIN) * BOX_WIDEN);
+                } else
+                    fx = fy = 0.0f;
+                f[SX * Kp + k] = fx;
+                f[SY * Kp + k] = fy;
+                f[SWX * Kp + k] = wx;
+                f[SWY * Kp + k] = wy;
+            }
+            for (int64_t k = K; k < Kp; k++)
+                for (int i = 0; i < SREC; i++)
+                    f[i * Kp + k] = 0.0f;
+            K_child = K;
+        }
+    }
+    free(bb);
+    return 0;
+}
+
 /* For flat (design, point) indices q in [lo, hi): covered count and longest outage run under the
  * SINR rule (wrapped when wrap != 0); work[0] += bound tests, work[2] += samples computed.
- * soa: the bounds per design (per_design doubles each), soff / kpad: each level's offset in it and
+ * soa: the bounds per design (per_design floats each), soff / kpad: each level's offset in it and
  * its block count padded to SINR_LANES; channel: (N,) labels. Returns 0, -1 for bad sizes, -2 out
  * of memory, or UAVRL_STOPPED (read once per top block). */
 int uavrl_sinr_stats(const double *xy, const float *soa, int64_t per_design, const int64_t *sizes,
                      const int64_t *soff, const int64_t *kpad, int64_t L, const double *points, int64_t P,
                      int64_t N, int64_t T, double g0, double h2, double gamma, double radius_sq,
-                     const int64_t *channel, const int64_t *smates, const int64_t *bmates, const int64_t *boff,
-                     int wrap, int64_t lo, int64_t hi, int32_t *count_out, int32_t *longest_out, int64_t *work)
+                     const int64_t *channel, const int64_t *smates, const int32_t *bmates, const int64_t *boff,
+                     const double *pmax, int wrap, int64_t lo, int64_t hi, int32_t *count_out, int32_t *longest_out, int64_t *work)
 {
     if (N > UAVRL_MAX_UAVS || N < 1 || L < 1)
         return -1;
@@ -846,11 +1032,18 @@ int uavrl_sinr_stats(const double *xy, const float *soa, int64_t per_design, con
     }
     if (L > 64)
         return -1;
-    int64_t nblk[64];
-    for (int64_t l = 0; l < L; l++)
+    int64_t nblk[64], fan[64];
+    for (int64_t l = 0; l < L; l++) {
         nblk[l] = (T + sizes[l] - 1) / sizes[l];
+        fan[l] = l + 1 < L ? sizes[l] / sizes[l + 1] : 0;
+    }
     const int64_t K0 = nblk[0], S0 = sizes[0];
     const int ok = float_bounds_ok(g0, h2, gamma, radius_sq);
+    /* the bounds' constants, rounded to float once: h2, g0 (1 -+ WIDEN_S), gamma (1 +- FLOAT_SLACK),
+     * R^2 (1 -+ WIDEN_S), 1 + gamma (each product rounded as the widening's margin allows) */
+    const float w0[8] = {(float)h2, (float)g0 * (1.0f - WIDEN_S), (float)g0 * (1.0f + WIDEN_S),
+                          (float)gamma * (1.0f + FLOAT_SLACK), (float)gamma * (1.0f - FLOAT_SLACK),
+                          (float)radius_sq * (1.0f - WIDEN_S), (float)radius_sq * (1.0f + WIDEN_S), (float)(1.0 + gamma)};
     int full = !smates && N > 1;
     for (int64_t a = 1; a < N; a++)
         full &= channel[a] == channel[0];
@@ -868,11 +1061,12 @@ int uavrl_sinr_stats(const double *xy, const float *soa, int64_t per_design, con
         for (int64_t i = 0; i < np; i++) {
             const int64_t p = (q0 + i) % P;
             const double x = points[2 * p], y = points[2 * p + 1];
-            const int near = ok && fabs(x) <= 1e11 && fabs(y) <= 1e11;
-            const SinrWalk w = {xy + b * N * T * 2, soa + b * per_design, sizes, soff, kpad, nblk, N, T, L, x, y, g0, h2,
+            const int near = ok && fabs(x) <= 1e11 && fabs(y) <= 1e11 && fabs(x) <= pmax[0] && fabs(y) <= pmax[1];
+            const SinrWalk w = {xy + b * N * T * 2, soa + b * per_design, sizes, soff, kpad, nblk, fan, N, T, L, x, y, g0, h2,
                                 gamma, radius_sq, mates, channel, smates ? smates + b * T * N : NULL,
-                                bmates ? bmates + b * boff[L] * N * 2 : NULL, boff, near, full, (float)x, (float)y,
-                                (float)((fabs(x) + fabs(y)) * 0x1p-23 * (1.0 + 1e-6)), {0, -1, -1, 0}, 0, 0};
+                                bmates ? bmates + b * boff[L] : NULL, boff, near, full, (float)x, (float)y,
+                                w0[0], w0[1], w0[2], w0[3], w0[4], w0[5],
+                                w0[6], w0[7], {0, -1, -1, 0}, 0, 0};
             ws[i] = w;
             for (int64_t g = 0; g < K0; g += BOUND_LANES) {
                 if (g % (BOUND_LANES * UAVRL_STOP_EVERY) == 0 && stopped()) {
@@ -881,7 +1075,7 @@ int uavrl_sinr_stats(const double *xy, const float *soa, int64_t per_design, con
                     return UAVRL_STOPPED;
                 }
                 unsigned in, mixed;
-                sinr_bounds(&ws[i], 0, g, K0, K0, &in, &mixed);
+                sinr_bounds(&ws[i], 0, g, K0, &in, &mixed);
                 for (int64_t k = g; k < K0 && k < g + BOUND_LANES; k++)
                     verdict[i * K0 + k] = in >> (k - g) & 1 ? IN : mixed >> (k - g) & 1 ? MIXED : OUT;
             }
@@ -898,7 +1092,7 @@ int uavrl_sinr_stats(const double *xy, const float *soa, int64_t per_design, con
                 if (v == IN)
                     cover(&ws[i].runs, t0, t1 - 1);
                 else if (v == MIXED && L > 1) {
-                    const int64_t m = S0 / sizes[1], c1 = (k + 1) * m;
+                    const int64_t m = fan[0], c1 = (k + 1) * m;
                     sinr_walk(&ws[i], 1, k * m, c1 < nblk[1] ? c1 : nblk[1]);
                 } else if (v == MIXED)
                     sinr_leaf(&ws[i], t0, t1);
@@ -930,10 +1124,11 @@ typedef struct {
     int64_t per_design, L, n_tiles, N, T, total, grain;
     double radius_sq;
     int wrap;
-    const double *sinr;      /* NULL: the disk rule over (design, tile) pairs; else {g0, h2, gamma} */
+    const double *sinr;      /* NULL: the disk rule over (design, tile) pairs; else {g0, h2, gamma, x_max, y_max} */
     const int64_t *channel;  /* the SINR rule's channels, over (design, point) pairs (n_tiles = P) */
     const int64_t *smates;   /* NULL, or per (design, sample, UAV) the mates at that sample */
-    const int64_t *bmates, *boff; /* with smates: per (design, block, UAV) their union and intersection */
+    const int32_t *bmates;        /* with smates: per design, level, UAV and block their union and intersection */
+    const int64_t *boff;
     const int64_t *kpad;     /* the SINR rule: tab is the (level, UAV, field, block) table, kpad its padded block counts */
     int32_t *count_out, *longest_out;
     int64_t next; /* taken with __atomic_fetch_add */
@@ -954,7 +1149,7 @@ static void *worker(void *arg)
         const int code = s->sinr
             ? uavrl_sinr_stats(s->xy, (const float *)s->tab, s->per_design, s->sizes, s->offset, s->kpad, s->L, s->points, s->n_tiles, s->N,
                                s->T, s->sinr[0], s->sinr[1], s->sinr[2], s->radius_sq, s->channel, s->smates,
-                               s->bmates, s->boff, s->wrap, lo, hi, s->count_out, s->longest_out, work)
+                               s->bmates, s->boff, s->sinr + 3, s->wrap, lo, hi, s->count_out, s->longest_out, work)
             : uavrl_outage_stats(s->xy, s->tab, s->per_design, s->sizes, s->offset, s->L, s->points,
                                  s->tile_start, s->n_tiles, s->N, s->T, s->radius_sq, s->wrap, lo, hi,
                                  s->count_out, s->longest_out, work);
@@ -975,7 +1170,7 @@ int uavrl_outage_stats_threads(const double *xy, const double *tab, int64_t per_
                                const int64_t *offset, int64_t L, const double *points, const int64_t *tile_start,
                                int64_t n_tiles, int64_t N, int64_t T, double radius_sq, int wrap, int64_t total,
                                int64_t grain, int threads, const double *sinr, const int64_t *channel,
-                               const int64_t *smates, const int64_t *bmates, const int64_t *boff,
+                               const int64_t *smates, const int32_t *bmates, const int64_t *boff,
                                const int64_t *kpad, int32_t *count_out, int32_t *longest_out, int64_t *work)
 {
     Shared s = {xy, tab, points, sizes, offset, tile_start, per_design, L, n_tiles, N, T, total,
