@@ -63,7 +63,7 @@ def test_designs_csv_in_order_and_equal_to_single_runs(tmp_path):
     (["curve.wrap=loop"], "curve.wrap='loop' is not a known option"),
     (["coverage.window=forever"], "coverage.window='forever' is not a known option"),
     (["coverage.backend=fast"], "coverage.backend='fast' is not a known option"),
-    (["curve=ellipse"], "unknown option curve=ellipse: allowed fourier, oval, spiral"),
+    (["curve=ellipse"], "unknown option curve=ellipse: allowed formation, fourier, oval, spiral"),
     (["curve.kk=1"], "unknown config key 'curve.kk'"),
     (["energy.method=eq16"], "energy.method (curve=spiral)='eq16' is not a known option"),
     (["+foo=1"], "unknown config key 'foo'"),

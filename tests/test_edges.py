@@ -256,13 +256,13 @@ def test_nan_positions_give_nan_maps_never_never_covered(monkeypatch, request):
 def test_a_glob_sweeps_the_options_not_their_schemas(tmp_path):
     from uavrl.config import expand_globs
 
-    assert expand_globs("evaluate", ["-m", "curve=glob(*)", "coverage.dt=10"]) == ["-m", "curve=fourier,oval,spiral",
+    assert expand_globs("evaluate", ["-m", "curve=glob(*)", "coverage.dt=10"]) == ["-m", "curve=formation,fourier,oval,spiral",
                                                                                     "coverage.dt=10"]
-    assert expand_globs("evaluate", ["curve=glob(*,exclude=oval)"]) == ["curve=fourier,spiral"]
+    assert expand_globs("evaluate", ["curve=glob(*,exclude=oval)"]) == ["curve=formation,fourier,spiral"]
     with pytest.raises(ConfigError, match="curve=glob\\(x\\*\\): the glob matches no option of curve"):
         expand_globs("evaluate", ["curve=glob(x*)"])
     p = uavrl("evaluate", "-m", "curve=glob(*)", *EVAL, "--validate-only", cwd=tmp_path)
-    assert p.returncode == 0 and p.stderr.strip() == "uavrl.evaluate: 3 job(s) valid", p.stderr
+    assert p.returncode == 0 and p.stderr.strip() == "uavrl.evaluate: 4 job(s) valid", p.stderr
 
 
 def test_an_empty_resume_is_refused_as_written(tmp_path):

@@ -337,7 +337,7 @@ def test_plugin_yaml_without_its_module_exits_2_with_one_line(tmp_path):
 def test_plugin_module_without_its_yaml_exits_2_with_one_line(tmp_path):
     p, out = run_entry("evaluate", ["curve=wobble"], tmp_path, "noyaml", plugins="wobble", searchpath=False)
     line = one_error_line(p)
-    assert "curve=wobble" in line and "allowed fourier, oval, spiral" in line
+    assert "curve=wobble" in line and "allowed formation, fourier, oval, spiral" in line
     assert not out.exists()
 
 

@@ -278,7 +278,7 @@ def test_box_edge_advice_can_be_followed():
     phys = build_physics(compose("scan", ["problem=P2"]))
     edges = box_edges(phys, [4000.0, 4000.0])  # the ring of radius rho: P2's optimum
     result = {"problem": {"name": "P2"}, "curve": "oval", "solver": "scan_zoom", "objective_unit": "W",
-              "feasible": True, "best": {"objective": 104.0}, "design": {"a": 4000.0, "b": 4000.0},
+              "feasible": True, "best": {"objective": 104.0, "avg_power_w": 104.0, "tmax_worst_s": 0.0}, "design": {"a": 4000.0, "b": 4000.0},
               "on_box_edge": edges, "box_edge_widenable": widenable(phys, [4000.0, 4000.0], edges), "candidates": []}
     assert edges == {"a": "high", "b": "high"}
     if "widen curve.box" in summary_line(result):
@@ -527,4 +527,4 @@ def test_an_unmet_cap_says_what_the_search_reached_and_what_to_try():
     line = summary_line(_summary_result(False))
     assert "INFEASIBLE" in line
     assert "problem.t_th=1 s is below what this search reached on spiral: try problem.t_th=34 (the closest " \
-           "design's worst T_max), or curve=fourier or curve=oval" in line
+           "design's worst T_max), or curve=formation or curve=fourier or curve=oval" in line
