@@ -146,10 +146,14 @@ def test_refinement_finds_a_planted_optimum_between_grid_points(curve, optimum, 
     def project(x: torch.Tensor) -> torch.Tensor:
         return space.restrict(space.project(space.expand(x)))
 
-    search(score, tracker, project, phys.curve.feasible, box, s)
+    totals = []  # a progress bar's total after each step: the evaluations so far and the most to come
+    search(score, tracker, project, phys.curve.feasible, box, s, lambda left: totals.append(tracker.evaluations + left))
     # every design scored was seen by the tracker, and the refinement stays within what it may spend
     assert tracker.evaluations == sum(calls)
     assert tracker.evaluations <= coarse.shape[0] + s.refine_evaluations(2)
+    # the total never grows (each step only learns there is less to do) and ends at the work done
+    assert totals[0] == coarse.shape[0] + s.refine_evaluations(2)
+    assert all(a >= b for a, b in zip(totals, totals[1:])) and totals[-1] == tracker.evaluations, totals
     best = torch.tensor(tracker.best.params, dtype=torch.float64)
     coarse_best = float(score(coarse)["objective"].min())
     assert tracker.best.objective < coarse_best  # strictly better than any coarse point

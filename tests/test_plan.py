@@ -308,6 +308,8 @@ def test_a_tiny_plan_end_to_end_resumes_only_missing_cells(tmp_path):
     out = tmp_path / "plan"
     p = plan(f"plan.dir={out}", *TINY, cwd=tmp_path)
     assert p.returncode == 0, p.stderr[-3000:]
+    # nested bars (the plan's cells, each cell's front) piped: plain lines, no cursor movement
+    assert "\x1b[" not in p.stderr and "\r" not in p.stderr, repr(p.stderr[-2000:])
     cells = cells_of(out)
     assert len(cells) == 4  # (spiral, oval) x (own channels, full reuse) for N = 3
     report = json.loads((out / "plan.json").read_text())

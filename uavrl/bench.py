@@ -435,12 +435,12 @@ def _measure(a: argparse.Namespace, folder: RunFolder, backends: list[str], upda
     settings = [s for s in SETTINGS if s[2] == 1] if a.quick else SETTINGS
     min_time = "1" if a.quick else str(a.min_time)
     rows = []
-    from tqdm import tqdm
+    from uavrl.progress import progress_bar
 
     jobs = [(c, *s, x) for c in a.curves for s in settings for x in backends]
     refs: dict[tuple, float] = {}
     conditions = ("quiet", "busy") if a.neighbour == "both" else ("quiet",)
-    for curve, n, dt, b, backend in tqdm(jobs, desc="bench", file=sys.stderr):
+    for curve, n, dt, b, backend in progress_bar(jobs, desc="bench"):
         row = {"curve": curve, "grid_n": n, "dt_s": dt, "batch": b, "backend": backend}
         rounds = FLOOR_ROUNDS if any((n, dt, b) == f[:3] for f in FLOORS) and backend == "native" else 1
         windows: dict[str, list[dict]] = {}
@@ -486,7 +486,7 @@ def _measure(a: argparse.Namespace, folder: RunFolder, backends: list[str], upda
     report["free_form"] = free_form_rows(backends, a.quick, min_time)
     report["box"] = box_rows(a.curves, backends, a.quick, min_time)
     report["cli"] = cli_rows(a.curves, backends, a.quick, min_time)
-    report["update_step"] = [{"variant": v, **_spawn_update(v, min_time)} for v in tqdm(updates, desc="updates", file=sys.stderr)]
+    report["update_step"] = [{"variant": v, **_spawn_update(v, min_time)} for v in progress_bar(updates, desc="updates")]
     folder.write_json("bench.json", report)
     folder.update_info(status="done")
     print(format_table(rows))
@@ -657,11 +657,11 @@ def box_reference(curve: str, n: int, dt: float) -> float:
 def box_rows(curves: list[str], backends: list[str], quick: bool, min_time: str) -> list[dict]:
     """Evaluations/s of designs uniform over each family's search box (:data:`BOX_SETTINGS`), quiet,
     native, each in its own process, with the NumPy reference on the same designs."""
-    from tqdm import tqdm
+    from uavrl.progress import progress_bar
 
     jobs = [(c, *s) for c in curves[:1 if quick else None] for s in BOX_SETTINGS if "native" in backends]
     rows = []
-    for curve, n, dt, b in tqdm(jobs, desc="bench (box designs)", file=sys.stderr):
+    for curve, n, dt, b in progress_bar(jobs, desc="bench (box designs)"):
         got = _spawn_setting(curve, n, dt, b, "native", min_time, spread="box")
         ref = box_reference(curve, n, dt)
         rows.append({"curve": curve, "grid_n": n, "dt_s": dt, "batch": b, "backend": "native", "designs": "box",
@@ -674,12 +674,12 @@ def box_rows(curves: list[str], backends: list[str], quick: bool, min_time: str)
 def cli_rows(curves: list[str], backends: list[str], quick: bool, min_time: str) -> list[dict]:
     """The command line over a designs file against evaluate_designs (:data:`CLI_SETTINGS`, quiet,
     native), each setting in its own process, with the NumPy reference's rate on the same designs."""
-    from tqdm import tqdm
+    from uavrl.progress import progress_bar
 
     settings = CLI_SETTINGS[:1] if quick else CLI_SETTINGS
     jobs = [(c, *s) for c in curves[:1 if quick else None] for s in settings if "native" in backends]
     rows = []
-    for curve, n, dt, b in tqdm(jobs, desc="bench (command line)", file=sys.stderr):
+    for curve, n, dt, b in progress_bar(jobs, desc="bench (command line)"):
         got = _spawn(["--min-time", min_time, "--cli-worker", curve, str(n), str(dt), str(b)], "bench CLI worker")
         ref = box_reference(curve, n, dt)
         rows.append({"curve": curve, "grid_n": n, "dt_s": dt, "batch": b, "backend": "native", **got,
@@ -713,10 +713,10 @@ def free_form_rows(backends: list[str], quick: bool, min_time: str) -> list[dict
 def quiet_rows(jobs: list[tuple], floors: dict[tuple, float], min_time: str, channels: str, desc: str) -> list[dict]:
     """Each (curve, grid_n, dt, batch, backend) of ``jobs`` timed quiet in its own process, with the
     floor of ``floors[(grid_n, dt, batch)]`` beside the native rows."""
-    from tqdm import tqdm
+    from uavrl.progress import progress_bar
 
     rows = []
-    for curve, n, dt, b, backend in tqdm(jobs, desc=desc, file=sys.stderr):
+    for curve, n, dt, b, backend in progress_bar(jobs, desc=desc):
         got = _spawn_setting(curve, n, dt, b, backend, min_time, channels=channels)
         floor = floors.get((n, dt, b)) if backend == "native" else None
         rows.append({"curve": curve, "grid_n": n, "dt_s": dt, "batch": b, "backend": backend, "channels": channels,

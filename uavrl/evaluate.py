@@ -215,10 +215,9 @@ def mapped_rows(pc_map: np.ndarray, tmax_map: np.ndarray, rows: int) -> int:
 
 def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
     """Evaluate the planned designs batch by batch into ``folder``."""
-    from tqdm import tqdm
-
     from uavrl.estimates import say_if_long
     from uavrl.physics.threads import torch_threads, torch_threads_for
+    from uavrl.progress import progress_bar
 
     phys, params = plan.phys, plan.params
     total = len(params)
@@ -230,8 +229,8 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
     t0, below = time.perf_counter(), 0
     flight = _Envelopes(plan)
     # a batch's rows are written only when it is done (its maps first): a signal abandons it (uavrl.stop)
-    with interrupt.deferred(abandon=True), tqdm(total=total, initial=done, desc="evaluate", unit="design", file=sys.stderr,
-                                    disable=total <= 1) as bar:
+    with interrupt.deferred(abandon=True), progress_bar(total=total, initial=done, desc="evaluate", unit="design",
+                                                        disable=total <= 1) as bar:
         for i in range(done, total, plan.batch):
             ev = evaluate_designs(phys.curve, params[i : i + plan.batch], phys.energy, phys.coverage, phys.device,
                                   phys.flight)

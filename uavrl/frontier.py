@@ -54,10 +54,10 @@ def outputs(plan: Plan) -> Outputs:
 
 
 def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
-    from tqdm import tqdm
+    from uavrl.progress import progress_bar
 
     p, s = plan.phys, plan.pareto
-    with tqdm(total=plan.total, desc=f"{s.method} front {p.curve.name}", unit="design", file=sys.stderr) as bar:
+    with progress_bar(total=plan.total, desc=f"{s.method} front {p.curve.name}", unit="design") as bar:
         points = compute_front(plan, bar.update)
     front = points.front()
     folder.write_npz("points.npz", params=points.params, tmax_s=points.tmax_s, power_w=points.power_w, front=front,

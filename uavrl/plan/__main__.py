@@ -224,9 +224,9 @@ def _main(argv: list[str]) -> int:
           f"at least {duration(v.seconds)} of computing together)", file=sys.stderr)
     if validate_only:
         return 0
-    from tqdm import tqdm
+    from uavrl.progress import progress_bar
 
-    with tqdm(total=n, initial=min(done, n), desc="plan cells", unit="cell", file=sys.stderr) as bar:
+    with progress_bar(total=n, initial=min(done, n), desc="plan cells", unit="cell") as bar:
         cell_job.progress = bar.update
         try:
             for phase in orchestrator.announced(todo, v, PROG, lines=False):

@@ -10,7 +10,6 @@ coarse search resolution is never reported as meeting it.
 
 from __future__ import annotations
 
-import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -133,11 +132,11 @@ def _number(x: float) -> float | None:
 
 
 def run(plan: CellPlan, folder: RunFolder, resumed: bool) -> int:
-    from tqdm import tqdm
+    from uavrl.progress import progress_bar
 
     p = plan.front.phys
-    with tqdm(total=plan.front.total, desc=plan.cell.label + f" {p.curve.name}", unit="design", file=sys.stderr,
-              leave=False) as bar:
+    with progress_bar(total=plan.front.total, desc=plan.cell.label + f" {p.curve.name}", unit="design",
+                      leave=False) as bar:
         points = compute_front(plan.front, bar.update)
     front = points.front()
     params = torch.as_tensor(points.params[front], dtype=torch.float64)

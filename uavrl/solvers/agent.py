@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import logging
 import math
-import sys
 from dataclasses import dataclass
 from typing import Any
 
@@ -233,15 +232,15 @@ def loop(s: Session) -> bool:
 
     from torchrl._utils import timeit
     from torchrl.collectors import Collector
-    from tqdm import tqdm
+    from uavrl.progress import progress_bar
 
     p, t = s.plan, s.plan.train
     remaining = p.total_frames - s.frames
     if remaining <= 0:
         return True
     timeit.reset()
-    bar = tqdm(total=p.total_frames, initial=s.frames, desc=f"{p.problem.name}/{p.phys.curve.name}/{p.agent.name}",
-               unit="frame", file=sys.stderr)
+    bar = progress_bar(total=p.total_frames, initial=s.frames, unit="frame",
+                       desc=f"{p.problem.name}/{p.phys.curve.name}/{p.agent.name}")
     collector = Collector(s.env, s.algo.exploration, frames_per_batch=t.frames_per_batch, total_frames=remaining,
                           init_random_frames=max(0, t.init_random_frames - s.frames), device=p.phys.device,
                           auto_register_policy_transforms=False)
@@ -305,7 +304,9 @@ def run_meta(plan: Plan, folder: RunFolder) -> RunMeta:
 
 def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
     """The training job (the paper's Algorithm 1 with TorchRL pieces): build, restore, loop, finish."""
-    logging.getLogger("torchrl").setLevel(logging.WARNING)
+    from torchrl._utils import logger as torchrl_logger  # (importing torchrl sets its level to INFO)
+
+    torchrl_logger.setLevel(logging.WARNING)  # no coloured INFO lines ("Initialized LazyTensorStorage") on stdout
     s = build(plan, folder)
     if resumed:
         restore(s)

@@ -39,6 +39,9 @@ if TYPE_CHECKING:
     from torch import Tensor
 
 ScoreFn = Callable[["Tensor"], Scores]
+Progress = Callable[[int], None]
+"""Told, after each step of a search, the most evaluations still to come (0 when it is done): a
+progress bar's total is the evaluations so far plus this, the work the search will really do."""
 
 
 @dataclass(frozen=True)
@@ -92,9 +95,10 @@ def grid(axes: list[Tensor]) -> Tensor:
 
 
 def evaluate_grid(score: ScoreFn, tracker: BestTracker, params: Tensor, feasible: Tensor, batch: int,
-                  progress: Callable[[int], None] | None = None) -> Scores:
+                  progress: Progress | None = None) -> Scores:
     """Score the feasible rows of ``params`` in batches; returns every row's scores (rows outside the
-    feasible set: infinite objective, not feasible)."""
+    feasible set: infinite objective, not feasible). ``progress(left)`` after each batch: the rows
+    still to score."""
     rows = torch.nonzero(feasible).reshape(-1)
     out: Scores = {}
     for i in range(0, rows.numel(), batch):
@@ -107,7 +111,7 @@ def evaluate_grid(score: ScoreFn, tracker: BestTracker, params: Tensor, feasible
                 out[k] = torch.full((params.shape[0],), fill, dtype=v.dtype)
             out[k][idx] = v
         if progress is not None:
-            progress(idx.numel())
+            progress(rows.numel() - i - idx.numel())
     return out
 
 
@@ -133,10 +137,12 @@ def separate_best(problem: Problem, params: Tensor, scores: Scores, cell: Tensor
 
 
 def zoom(score: ScoreFn, tracker: BestTracker, project: Callable[[Tensor], Tensor], box: Tensor, centre: Tensor,
-         half: Tensor, n: int, levels: int) -> None:
-    """Nested ``n``-point grids over ``centre +- half``, each re-centred on the best so far of its grid."""
+         half: Tensor, n: int, levels: int, progress: Progress | None = None) -> None:
+    """Nested ``n``-point grids over ``centre +- half``, each re-centred on the best so far of its grid;
+    ``progress(left)`` after each: at most ``n``^D points for each level still to come (fewer where
+    the box clips a grid or the projection merges its points)."""
     problem = tracker.problem
-    for _ in range(levels):
+    for level in range(levels):
         lo = torch.maximum(centre - half, box[0])
         hi = torch.minimum(centre + half, box[1])
         pts = project(grid([torch.linspace(float(lo[j]), float(hi[j]), n, dtype=torch.float64)
@@ -146,6 +152,8 @@ def zoom(score: ScoreFn, tracker: BestTracker, project: Callable[[Tensor], Tenso
         tracker.update(pts, s)
         centre = pts[int(rank(problem, s)[0])]
         half = 2.0 * half / (n - 1)
+        if progress is not None:
+            progress((levels - level - 1) * n ** centre.numel())
 
 
 def local(score: ScoreFn, tracker: BestTracker, project: Callable[[Tensor], Tensor], box: Tensor, start: Tensor,
@@ -178,24 +186,31 @@ def local(score: ScoreFn, tracker: BestTracker, project: Callable[[Tensor], Tens
 
 def search(score: ScoreFn, tracker: BestTracker, project: Callable[[Tensor], Tensor],
            feasible: Callable[[Tensor], Tensor], box: Tensor, s: ScanSettings,
-           progress: Callable[[int], None] | None = None) -> tuple[list[Tensor], Tensor]:
+           progress: Progress | None = None) -> tuple[list[Tensor], Tensor]:
     """Coarse grid, then refinement; returns the axes and the coarse objective on the grid (inf
-    outside the family's feasible set)."""
+    outside the family's feasible set). ``progress(left)`` (:data:`Progress`) after every batch of
+    the grid and every refinement step; its last call says 0."""
+    tell = progress or (lambda left: None)
     axes = grid_axes(box, s.n)
     params = grid(axes)
-    scores = evaluate_grid(score, tracker, params, feasible(params), s.batch, progress)
+    dim = params.shape[1]
+    most = s.refine_evaluations(dim)  # the refinement, before its seeds are known
+    scores = evaluate_grid(score, tracker, params, feasible(params), s.batch, lambda left: tell(left + most))
     if not scores:
         raise ConfigError("scan: no design of the coarse grid lies in the family's feasible set; widen curve.box")
     if s.refine != "none":
         cell = (box[1] - box[0]) / (s.n - 1)
         seeds = separate_best(tracker.problem, params, scores, cell, s.refine_top)
         seeds = separate_best(tracker.problem, params, scores, cell, s.refine_top, chosen=seeds, penalised=True)
-        for centre in seeds:
+        per = s.zoom_n**dim * s.zoom_levels if s.refine == "zoom" else s.local_evals  # at most, per seed
+        for k, centre in enumerate(seeds):
+            later = (len(seeds) - k - 1) * per
             if s.refine == "zoom":
-                zoom(score, tracker, project, box, centre, cell, s.zoom_n, s.zoom_levels)
+                zoom(score, tracker, project, box, centre, cell, s.zoom_n, s.zoom_levels,
+                     lambda left, later=later: tell(left + later))
             else:
                 local(score, tracker, project, box, centre, s.local_evals)
-            if progress is not None:
-                progress(0)
+            tell(later)
+    tell(0)
     objective = nan_as_inf(scores["objective"])
     return axes, objective.reshape(*[a.numel() for a in axes])

@@ -7,7 +7,6 @@ best ``validate`` designs are re-evaluated at the report resolution (:mod:`uavrl
 
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass
 from typing import Any
 
@@ -111,19 +110,19 @@ def unit_start(phys: Physics) -> np.ndarray:
 
 
 def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
-    from tqdm import tqdm
+    from uavrl.progress import progress_bar
 
     p = plan
     tracker = BestTracker(p.problem, keep=p.keys.validate)
     budget = Budget(Objective(p.phys, p.problem, p.search, chunk=p.chunk), tracker, p.keys.budget)
     f = unit_objective(budget, p.phys, p.problem)
     label = f"{p.optimizer.name} {p.problem.name}/{p.phys.curve.name}"
-    with tqdm(total=p.keys.budget, desc=label, unit="eval", file=sys.stderr) as bar:
+    with progress_bar(total=p.keys.budget, desc=label, unit="eval") as bar:
         def counted(x: np.ndarray) -> np.ndarray:
             out = f(x)
-            bar.n = tracker.evaluations
             best = tracker.best
-            bar.set_postfix_str(f"best {best.objective:.5g} {p.problem.unit}" if best else "", refresh=True)
+            bar.set_postfix_str(f"best {best.objective:.5g} {p.problem.unit}" if best else "", refresh=False)
+            bar.update(tracker.evaluations - bar.n)
             return out
 
         try:

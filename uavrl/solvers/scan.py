@@ -7,7 +7,6 @@ the optimum is chosen; ``result.json`` in the schema of every solver, plus the l
 
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass
 from typing import Any
 
@@ -128,16 +127,16 @@ def outputs(plan: Plan) -> Outputs:
 
 
 def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
-    from tqdm import tqdm
+    from uavrl.progress import progress_bar
 
     p = plan
     objective = Objective(p.phys, p.problem, p.search, chunk=p.batch)
     tracker = BestTracker(p.problem, keep=p.scan.validate)
-    total = p.coarse + p.scan.refine_evaluations(p.phys.space.dim)
-    with tqdm(total=total, desc=f"scan {p.problem.name}/{p.phys.curve.name}", unit="design", file=sys.stderr) as bar:
-        def progress(n: int) -> None:
-            bar.n = tracker.evaluations
-            bar.refresh()
+    most = p.coarse + p.scan.refine_evaluations(p.phys.space.dim)  # until the search knows better
+    with progress_bar(total=most, desc=f"scan {p.problem.name}/{p.phys.curve.name}", unit="design") as bar:
+        def progress(left: int) -> None:  # the total: what is spent and the most still to come
+            bar.total = tracker.evaluations + left
+            bar.update(tracker.evaluations - bar.n)
 
         sub = Subspace(objective, tracker)
         axes, landscape = search(sub, sub, sub.project, sub.feasible, p.phys.space.box, p.scan, progress)

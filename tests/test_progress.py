@@ -1,0 +1,77 @@
+"""What a run's progress bars leave in a log: plain lines (no carriage return, no cursor movement)
+and a final count equal to the total."""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+from uavrl.progress import LogBar, progress_bar
+
+ENV = {**os.environ, "WANDB_MODE": "disabled", "PYTHONUNBUFFERED": "1"}
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def run_logged(entry: str, args: list[str], tmp_path: Path, timeout: float = 300) -> tuple[int, str, str]:
+    """``python -m uavrl.<entry>`` with stderr to a file (a log, not a terminal): exit, stdout, stderr."""
+    log = tmp_path / f"{entry}.log"
+    with log.open("w") as err:
+        p = subprocess.run([sys.executable, "-m", f"uavrl.{entry}", *args], cwd=tmp_path, stdout=subprocess.PIPE,
+                           stderr=err, text=True, timeout=timeout, env={**ENV, "PYTHONPATH": str(ROOT)})
+    return p.returncode, p.stdout, log.read_text()
+
+
+def assert_plain(text: str) -> None:
+    assert "\x1b[" not in text and "\r" not in text, repr(text[-2000:])
+
+
+def bar_lines(log: str, desc: str) -> list[tuple[int, int, str]]:
+    """The lines of the bar named ``desc``: (count, total, what follows the rate)."""
+    pattern = re.compile(rf"^{re.escape(desc)}: +\d+% (\d+)/(\d+) \[[^,\]]*, [^,\]]*(?:, (.*))?\]$")
+    return [(int(m.group(1)), int(m.group(2)), m.group(3) or "") for m in map(pattern.match, log.splitlines()) if m]
+
+
+def test_nested_bars_in_a_log_are_plain_lines_with_their_final_counts(monkeypatch):
+    err = io.StringIO()
+    monkeypatch.setattr(sys, "stderr", err)
+    with progress_bar(total=3, desc="outer", unit="cell") as outer:
+        for _ in range(3):
+            with progress_bar(total=5, desc="inner", unit="design", leave=False) as inner:
+                assert isinstance(inner, LogBar)
+                for _ in range(5):
+                    inner.update(1)
+                inner.set_postfix_str("best 1 W")  # an explicit refresh: within LOG_EVERY_S, no line
+            outer.update(1)
+    text = err.getvalue()
+    assert_plain(text)
+    inner_lines, outer_lines = bar_lines(text, "inner"), bar_lines(text, "outer")
+    # each bar: its first line (0 of its total) and its final count, nothing between (under 30 s)
+    assert [(n, t) for n, t, _ in outer_lines] == [(0, 3), (3, 3)]
+    assert [(n, t) for n, t, _ in inner_lines] == [(0, 5), (5, 5)] * 3
+    assert all(post == "best 1 W" for n, _, post in inner_lines if n == 5)
+    assert len(text.splitlines()) == len(inner_lines) + len(outer_lines)
+
+
+def test_a_redirected_scan_logs_plain_lines_and_its_bar_ends_at_its_total(tmp_path):
+    """The scan's total is what it evaluates: the coarse grid (only the family's feasible designs,
+    a <= b for the oval) and the refinement's zoomed grids (clipped by the box and merged)."""
+    out = tmp_path / "scan"
+    code, stdout, log = run_logged("scan", ["problem=P1", "curve=oval", "env.grid_n=11", "env.dt=10",
+                                            "coverage.grid_n=11", "coverage.dt=10", "scan.n=6", "scan.zoom_n=5",
+                                            "scan.zoom_levels=2", "scan.validate=4", "scan.refine_top=2",
+                                            "scan.polish_top=0", "figures=false", f"hydra.run.dir={out}"], tmp_path)
+    assert code == 0, log[-3000:]
+    assert_plain(log)
+    assert_plain(stdout)
+    lines = bar_lines(log, "scan P1/oval")
+    assert len(lines) >= 2, log
+    n, total, _ = lines[-1]
+    res = json.loads((out / "result.json").read_text())
+    assert n == total == res["evaluations"]  # 100 %, of the evaluations the scan really did
+    assert res["evaluations"] < 6**2 + 2 * 2 * 2 * 5**2  # a <= b drops some coarse designs: the old total
+
