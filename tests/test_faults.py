@@ -384,7 +384,7 @@ def test_stopped_evaluation_keeps_what_it_computed(tmp_path):
     ("evaluate", ["energy.dt=1e-7"], "use energy.dt >="),
     ("evaluate", ["curve.tau=1e9"], "or curve.tau <="),
     ("evaluate", ["limits.memory_gib=0.05"], "limits.memory_gib allows"),
-    ("train", ["train.frames_per_batch=100000"], "exceeds train.total_frames=20000"),
+    ("train", ["train.frames_per_batch=100000"], "exceeds train.total_frames=20032"),
     ("train", ["agent.buffer_size=1e9"], "agent.buffer_size=1e+09: Value"),
     ("train", ["agent.buffer_size=1000000000"], "agent.buffer_size=1000000000 is out of range"),
     ("train", ["train.total_frames=10000000000", "env.grid_n=101", "env.dt=0.1"], "limits.hours"),
@@ -412,6 +412,19 @@ def test_requests_the_machine_cannot_hold_are_refused(tmp_path, entry, args, nee
 def test_non_finite_or_impossible_results_are_refused(tmp_path, args, needle):
     p = uavrl("evaluate", *EVAL, *args, cwd=tmp_path)
     refused(p, "evaluate", needle)
+    assert files(tmp_path) == set()
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["train.total_frames=20000"], "train.total_frames=20000 is not a multiple of train.frames_per_batch=64 "
+                                   "(the collector gathers whole batches): use train.total_frames=20032 or 19968"),
+    (["train.total_frames=100", "train.frames_per_batch=128"], "exceeds train.total_frames=100"),
+    (["train.total_frames=100", "train.frames_per_batch=64"], "use train.total_frames=128 or 64"),
+])
+def test_frames_that_are_not_whole_batches_are_refused_naming_the_nearest(tmp_path, args, needle):
+    """TorchRL's collector would gather up to the next whole batch, past train.total_frames."""
+    p = uavrl("train", *args, cwd=tmp_path)
+    refused(p, "train", needle)
     assert files(tmp_path) == set()
 
 
@@ -477,8 +490,8 @@ def test_designs_file_encodings(tmp_path, payload, needle):
 
 # ---- sweeps --------------------------------------------------------------------------------------
 def test_a_bad_combination_in_a_sweep_is_found_before_any_job_runs(tmp_path):
-    p = uavrl("train", "-m", "env.batch_size=16,64", "train.frames_per_batch=48,64", *TRAIN[4:], cwd=tmp_path)
-    refused(p, "train", "sweep job 2 of 4 (env.batch_size=64 train.frames_per_batch=48)")
+    p = uavrl("train", "-m", "env.batch_size=16,64", "train.frames_per_batch=32,64", *TRAIN[4:], cwd=tmp_path)
+    refused(p, "train", "sweep job 2 of 4 (env.batch_size=64 train.frames_per_batch=32)")
     assert files(tmp_path) == set()
 
 

@@ -4,7 +4,7 @@ defaults:
   - _self_
 
 name: default
-total_frames: 20000       # environment steps x designs
+total_frames: 20032       # environment steps x designs: a multiple of frames_per_batch (313 x 64)
 budget: 0                 # > 0: objective evaluations in all (steps, resets, greedy episodes); lowers total_frames
 frames_per_batch: 64      # collected between gradient phases
 init_random_frames: 1024  # uniform random actions first

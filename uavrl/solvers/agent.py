@@ -55,6 +55,7 @@ from uavrl.solvers.agent_parts import (
     Checkpoint,
     TrainSettings,
     buffer_state,
+    check_whole_batches,
     frame_bytes,
     frames_within,
     greedy_episode,
@@ -107,11 +108,12 @@ def prepare(cfg: DictConfig) -> Plan:
         raise ConfigError(f"train.frames_per_batch={t.frames_per_batch} must be a multiple of "
                           f"env.batch_size={env.batch_size}")
     total = t.total_frames
-    if t.budget:
+    if t.budget:  # whole batches within the budget
         total = frames_within(t.budget, t.frames_per_batch, env.batch_size, env.n_steps, t.eval_every, total)
     if t.frames_per_batch > total:
         raise ConfigError(f"train.frames_per_batch={t.frames_per_batch} exceeds train.total_frames={total}: "
                           "not one batch would be collected")
+    check_whole_batches(total, t.frames_per_batch)  # the bar's total is what the collector gathers
     if t.updates_per_batch and agent.batch_size > total:
         raise ConfigError(f"agent.batch_size={agent.batch_size} exceeds train.total_frames={total}: no gradient "
                           f"update could run; use agent.batch_size <= {total} (or train.updates_per_batch=0)",

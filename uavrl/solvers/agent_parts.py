@@ -28,7 +28,8 @@ class TrainSettings(Settings):
     section = "train"
 
     name: str = setting("default", doc="the preset's name")
-    total_frames: int = setting(20_000, doc="environment steps x designs to collect", ge=1, le=10**10, integer=True)
+    total_frames: int = setting(20_032, doc="environment steps x designs to collect, a multiple of frames_per_batch "
+                                            "(whole collector batches)", ge=1, le=10**10, integer=True)
     budget: int = setting(0, doc="if > 0: objective evaluations in all (steps, resets and greedy episodes); "
                                  "total_frames is lowered to fit", ge=0, le=10**10, integer=True)
     frames_per_batch: int = setting(64, doc="frames collected between gradient phases", ge=1, le=10**7, integer=True)
@@ -42,6 +43,19 @@ class TrainSettings(Settings):
     torch_threads: int = setting(1, doc="torch threads of the training process (the networks are small: one "
                                         "thread is fastest, and never oversubscribes the cores); the coverage "
                                         "kernel has its own (coverage.threads)", ge=1, le=1024, integer=True)
+
+
+def check_whole_batches(total: int, frames_per_batch: int) -> None:
+    """Refuse a ``train.total_frames`` that is not a whole number of collector batches: TorchRL's
+    collector gathers whole batches and would run past it to the next multiple."""
+    if total % frames_per_batch == 0:
+        return
+    below = total // frames_per_batch * frames_per_batch
+    above = below + frames_per_batch
+    near = f"{above} or {below}" if below else f"{above}"
+    raise ConfigError(f"train.total_frames={total} is not a multiple of train.frames_per_batch={frames_per_batch} "
+                      f"(the collector gathers whole batches): use train.total_frames={near}",
+                      (("train.total_frames", str(above)),))
 
 
 def evaluations_after(batches: int, frames_per_batch: int, envs: int, n_steps: int, eval_every: int) -> int:
