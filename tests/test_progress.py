@@ -1,5 +1,6 @@
-"""What a run's progress bars leave in a log: plain lines (no carriage return, no cursor movement)
-and a final count equal to the total."""
+"""What a run's progress bars leave in a log: plain lines (no carriage return, no cursor movement),
+a final count equal to the total (the scan's, the training's), and a training's ``best`` in the
+problem's order, equal to the best the last line reports."""
 
 from __future__ import annotations
 
@@ -75,3 +76,44 @@ def test_a_redirected_scan_logs_plain_lines_and_its_bar_ends_at_its_total(tmp_pa
     assert n == total == res["evaluations"]  # 100 %, of the evaluations the scan really did
     assert res["evaluations"] < 6**2 + 2 * 2 * 2 * 5**2  # a <= b drops some coarse designs: the old total
 
+
+TRAIN = ["train=quick", "train.total_frames=128", "train.init_random_frames=64", "env.grid_n=11", "env.dt=10",
+         "env.n_steps=3", "coverage.grid_n=15", "coverage.dt=5", "agent.batch_size=32", "logger=none", "figures=false"]
+
+
+def test_a_redirected_training_ends_its_bar_at_the_frames_collected_with_the_last_lines_best(tmp_path):
+    out = tmp_path / "train"
+    code, stdout, log = run_logged("train", ["problem=P4", "curve=spiral", *TRAIN, f"hydra.run.dir={out}"], tmp_path)
+    assert code == 0, log[-3000:]
+    assert_plain(log)
+    assert_plain(stdout)  # (TorchRL's INFO lines are coloured: kept off)
+    assert "divisible" not in log, log  # TorchRL's warning: the total is whole batches
+    n, total, best = bar_lines(log, "P4/spiral/td3")[-1]
+    res = json.loads((out / "result.json").read_text())
+    assert n == total == res["frames"] == 128
+    last = stdout.strip().splitlines()[-1]
+    _, _, objective, feasible, least = res["trace"][-1]  # the tracker's best at the search resolution
+    if feasible:
+        assert best == f"best {objective:.5g} W", (best, res["trace"][-1])
+    else:  # P4 ranks T_max first until a design meets the cap: the last line's least worst T_max
+        assert best == f"none under the cap yet: least worst T_max {least:.4g} s (T_th 1 s)", best
+        assert f"least worst T_max reached while searching: {least:.4g} s" in last, last
+
+
+def test_the_best_so_far_follows_the_problems_order():
+    """P4 ranks designs over the cap by worst T_max, then the feasible by power: the best's words
+    name the number it is ranked on, which never gets worse (the power of the closest design may)."""
+    import torch
+
+    from uavrl.problems import BestTracker, MinPowerOutageCap, OutageCapConfig
+
+    tracker = BestTracker(MinPowerOutageCap(OutageCapConfig(t_th=1.0)))
+    seen = []
+    for tmax, power in [(50.0, 100.0), (40.0, 300.0), (45.0, 50.0), (1.0, 500.0), (0.5, 400.0), (0.0, 450.0)]:
+        t, w = torch.tensor([tmax], dtype=torch.float64), torch.tensor([power], dtype=torch.float64)
+        tracker.update(torch.tensor([[tmax, power]], dtype=torch.float64),
+                       {"objective": w, "feasible": t <= 1.0, "avg_power_w": w, "tmax_worst_s": t,
+                        "violations": (t > 1.0).to(torch.float64)})
+        seen.append(tracker.best_words())
+    over = "none under the cap yet: least worst T_max {} s (T_th 1 s)"
+    assert seen == [over.format(50), over.format(40), over.format(40), "best 500 W", "best 400 W", "best 400 W"]

@@ -98,6 +98,12 @@ class Problem(ABC):
         tie = nan_as_inf(self.tie_break(scores))
         return [(~scores["feasible"].bool()).to(torch.float64), obj, tie]
 
+    def best_words(self, scores: dict[str, Any]) -> str:
+        """The best design so far in words, by what :meth:`order` ranks it on (a progress bar's
+        ``best``, at the search resolution): its objective in :attr:`unit`, marked if infeasible."""
+        text = f"best {float(scores['objective']):.5g} {self.unit}"
+        return text if bool(scores["feasible"]) else text + " (infeasible)"
+
     def robust_candidates(self, front: list[Any], keep: int) -> list[Any]:
         """Designs of the energy-outage front (candidates sorted by worst T_max) worth validating
         besides the best few (none by default)."""

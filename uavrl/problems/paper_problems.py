@@ -106,6 +106,14 @@ class MinPowerOutageCap(Problem):
         tmax = nan_as_inf(scores["tmax_worst_s"])
         return [infeasible, torch.where(infeasible > 0, tmax, power), power]
 
+    def best_words(self, scores: dict[str, Any]) -> str:
+        """Before any design meets the cap, the best is the one closest to it: its worst T_max (s),
+        the number the summary line reports as the least reached while searching."""
+        if bool(scores["feasible"]):
+            return super().best_words(scores)
+        return (f"none under the cap yet: least worst T_max {float(scores['tmax_worst_s']):.4g} s "
+                f"(T_th {self.config.t_th:g} s)")
+
     MARGINS_S: tuple[float, ...] = (0.0, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0)
     """Margins in s below the cap at which the cheapest design of the front is also validated."""
 

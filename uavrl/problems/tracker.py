@@ -98,6 +98,10 @@ class BestTracker:
         """The best design so far (None before the first evaluation)."""
         return self.pool[0] if self.pool else None
 
+    def best_words(self) -> str:
+        """The best design so far in the problem's words (:meth:`Problem.best_words`; "" before the first)."""
+        return self.problem.best_words(self.best.scores) if self.best else ""
+
     def wall_s(self) -> float:
         """Seconds since the tracker started (plus those of earlier sessions, after a resume)."""
         return self.elapsed_before + time.perf_counter() - self.started

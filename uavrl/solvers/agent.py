@@ -228,21 +228,19 @@ class LossMeans:
         return {f"loss/{n}": float(v) / self.counts[n] for n, v in self.sums.items()}
 
 
-def loop(s: Session) -> bool:
-    """Collect and update until the budget is spent; False when interrupted (a checkpoint is saved)."""
+def loop(s: Session, bar: Any) -> bool:
+    """Collect and update until the budget is spent, counting frames on ``bar`` with the best so far;
+    False when interrupted (a checkpoint is saved)."""
     import time
 
     from torchrl._utils import timeit
     from torchrl.collectors import Collector
-    from uavrl.progress import progress_bar
 
     p, t = s.plan, s.plan.train
     remaining = p.total_frames - s.frames
     if remaining <= 0:
         return True
     timeit.reset()
-    bar = progress_bar(total=p.total_frames, initial=s.frames, unit="frame",
-                       desc=f"{p.problem.name}/{p.phys.curve.name}/{p.agent.name}")
     collector = Collector(s.env, s.algo.exploration, frames_per_batch=t.frames_per_batch, total_frames=remaining,
                           init_random_frames=max(0, t.init_random_frames - s.frames), device=p.phys.device,
                           auto_register_policy_transforms=False)
@@ -277,9 +275,8 @@ def loop(s: Session) -> bool:
             now = time.perf_counter()
             metrics["time/speed"] = data.numel() / max(now - clock, 1e-9)  # frames per second of this batch
             clock = now
+            bar.set_postfix_str(s.tracker.best_words(), refresh=False)
             bar.update(data.numel())
-            best = s.tracker.best
-            bar.set_postfix_str(f"best {best.objective:.5g} {p.problem.unit}" if best else "")
             if s.logger is not None:
                 s.logger.log_metrics({**metrics, **timeit.todict(prefix="time"),
                                       "evaluations": s.tracker.evaluations}, step=s.frames)
@@ -290,7 +287,6 @@ def loop(s: Session) -> bool:
                 return False
     finally:
         collector.shutdown()
-        bar.close()
     return True
 
 
@@ -308,19 +304,23 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
     """The training job (the paper's Algorithm 1 with TorchRL pieces): build, restore, loop, finish."""
     from torchrl._utils import logger as torchrl_logger  # (importing torchrl sets its level to INFO)
 
+    from uavrl.progress import progress_bar
+
     torchrl_logger.setLevel(logging.WARNING)  # no coloured INFO lines ("Initialized LazyTensorStorage") on stdout
     s = build(plan, folder)
     if resumed:
         restore(s)
     s.logger = LOGGERS[plan.logger.name].make(plan.logger, folder.path, run_meta(plan, folder))
-    with interrupt.deferred():
-        if not loop(s):
+    name = f"{plan.problem.name}/{plan.phys.curve.name}/{plan.name or plan.agent.name}"  # the solver as compared
+    with interrupt.deferred(), progress_bar(total=plan.total_frames, initial=s.frames, unit="frame", desc=name) as bar:
+        if not loop(s, bar):
             return 0  # leaving the deferred block raises Interrupted: the app reports it
         if s.last is not None:  # episodes that ended at the very last step were reset (evaluated) unseen
             s.tracker.count(int(s.last["next", "done"][..., -1, :].sum()))
         s.save()
         episode = greedy_episode(s.algo.actor, s.eval_env, plan.env.n_steps)
         track(s.tracker, episode, s.keys)
+        bar.set_postfix_str(s.tracker.best_words())  # the final greedy episode's design counts too
         greedy = [float(x) for x in episode["next", "params"].reshape(-1, plan.phys.curve.dim)[-1]]
     s.tracker.close_trace()
     finish(plan, folder, s.tracker, greedy, s.updater, s.frames)

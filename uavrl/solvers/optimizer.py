@@ -120,8 +120,7 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
     with progress_bar(total=p.keys.budget, desc=label, unit="eval") as bar:
         def counted(x: np.ndarray) -> np.ndarray:
             out = f(x)
-            best = tracker.best
-            bar.set_postfix_str(f"best {best.objective:.5g} {p.problem.unit}" if best else "", refresh=False)
+            bar.set_postfix_str(tracker.best_words(), refresh=False)
             bar.update(tracker.evaluations - bar.n)
             return out
 
