@@ -140,6 +140,33 @@ def test_a_study_expects_each_job_and_a_process_start_per_phase(tmp_path, monkey
     assert not (tmp_path / "sweep").exists()
 
 
+def test_a_study_shows_it_is_checking_on_a_terminal_and_leaves_no_trace(tmp_path, monkeypatch):
+    """A study's validation (about a second a job for compare) shows one line on a terminal while it
+    runs and erases it after, so a refusal stays one line; a redirected stream gets nothing."""
+    import io
+
+    class Tty(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    tty, log = Tty(), io.StringIO()
+    with estimates.transient_line("uavrl.x: checking", tty):
+        tty.write("|inside|")
+    assert tty.getvalue() == "uavrl.x: checking|inside|\r\x1b[K"
+    with estimates.transient_line("uavrl.x: checking", log):
+        pass
+    assert log.getvalue() == ""
+    monkeypatch.setattr("sys.stderr", tty)
+    phase = orchestrator.Phase("ev", "evaluate", ("coverage.grid_n=11", "coverage.dt=10", "curve.k=0.7,0.8",
+                                                  f"hydra.sweep.dir={tmp_path / 'sweep'}"), "two designs")
+    before = len(tty.getvalue())
+    orchestrator.validate([phase, phase], [], what="the cells", prog="uavrl.x")
+    assert tty.getvalue()[before:].startswith("uavrl.x: checking the cells of 2 phase(s) before the first runs "
+                                              "(configs, limits, run folders)")
+    assert tty.getvalue().endswith("\r\x1b[K")
+
+
+
 def test_a_sweep_says_what_it_expects_and_counts_its_jobs(tmp_path):
     out = tmp_path / "sweep"
     p = uavrl("evaluate", "-m", "coverage.grid_n=11", "coverage.dt=10", "curve.k=0.7,0.8", f"hydra.sweep.dir={out}",

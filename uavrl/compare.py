@@ -179,7 +179,7 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         phases = comparison_phases(c, argv)
         # every job of both phases, before the first runs
-        v = orchestrator.validate(phases, [], estimate=True, here=True)
+        v = orchestrator.validate(phases, [], estimate=True, here=True, prog="uavrl.compare")
         if v.error is not None:
             print(f"uavrl.compare: error: {v.error.message}", file=sys.stderr)
             return 2

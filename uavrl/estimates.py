@@ -27,14 +27,15 @@ figure rates, a few seconds in child processes, are measured only for a study's 
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass, fields
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TextIO
 
 from uavrl.errors import ConfigError
 
@@ -431,6 +432,24 @@ def announce(prog: str, jobs: int, expected: tuple[float, ...], least_s: float) 
     """The line before a study runs: its jobs, the expected time here and the lower bound."""
     print(f"{prog}: {jobs} job(s) valid; expected to take {expected_words(sum(expected))} on this machine "
           f"(from its measured rates; at least {duration_words(least_s)} of computing)", file=sys.stderr, flush=True)
+
+
+@contextlib.contextmanager
+def transient_line(text: str, stream: TextIO | None = None) -> Iterator[None]:
+    """Show ``text`` on ``stream`` (stderr) while the block runs, on a terminal only, and erase it
+    after: what the block prints next (a one-line refusal, the jobs' count) stands alone. Nothing
+    in a redirected stream (no escape codes in logs)."""
+    stream = sys.stderr if stream is None else stream
+    shown = bool(text) and stream.isatty()
+    if shown:
+        stream.write(text)
+        stream.flush()
+    try:
+        yield
+    finally:
+        if shown:
+            stream.write("\r\x1b[K")
+            stream.flush()
 
 
 LONG_S = 30.0

@@ -88,20 +88,24 @@ class Validated:
 
 
 def validate(phases: list[Phase], launcher: list[str], limits: Limits | None = None,
-             what: str = "the jobs", estimate: bool = False, here: bool = False) -> Validated:
+             what: str = "the jobs", estimate: bool = False, here: bool = False, prog: str = "") -> Validated:
     """Check every job of every phase (configs, limits, resume=auto folders, launcher settings)
     and, with ``limits``, all of them together against ``limits.hours`` (each job is checked alone
     by its entry point; ``what`` names them in the refusal), with this machine's per-evaluation
     cost in the bound (:func:`uavrl.resources.evaluation_overhead_s`). With ``estimate``, each job's
     expected time (``here``: the phases run in this process, :func:`run_here`; else each as its own
-    process, :func:`run`, which starts Python again). Writes nothing."""
+    process, :func:`run`, which starts Python again); ``prog`` set: on a terminal, a line says the
+    validation is under way until it ends (:func:`uavrl.estimates.transient_line`). Writes nothing."""
     import time
 
     from uavrl.app import validate_sweep
+    from uavrl.estimates import transient_line
     from uavrl.resources import check_total_time, time_ledger
 
     total, counts, seen = 0, [], set()
-    with time_ledger() as ledger:
+    checking = (f"{prog}: checking {what} of {len(phases)} phase(s) before the first runs (configs, limits, "
+                "run folders)") if prog else ""
+    with time_ledger() as ledger, transient_line(checking):
         for phase in phases:
             first, t0 = len(ledger.jobs), time.perf_counter()
             try:

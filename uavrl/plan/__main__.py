@@ -213,7 +213,7 @@ def _main(argv: list[str]) -> int:
     job_argv = [a for a in argv if not a.split("=", 1)[0].lstrip("+~").startswith("plan.")]
     todo = phases(s, job_argv)
     v = orchestrator.validate(todo, launcher, settings(Limits, cfg.limits, "limits"), "the plan's cell jobs",
-                              estimate=True, here=True)
+                              estimate=True, here=True, prog=PROG)
     if v.error is not None:  # (first: a folder of another experiment's cells is named as that)
         raise ConfigError(f"{v.error} (nothing was run)")
     facts = facts_of(s, job_argv)

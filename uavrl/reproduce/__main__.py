@@ -59,7 +59,7 @@ def _main(argv: list[str]) -> int:
             print(f"uavrl.reproduce: error: reproduce.dir={s.dir!r}: {e.strerror or e}: {e.filename}", file=sys.stderr)
             return 2
         phases = [p for p in commands(s) if not s.phases or p.name in s.phases]
-        v = orchestrator.validate(phases, launcher, estimate=True)  # every job of every phase, before the first runs
+        v = orchestrator.validate(phases, launcher, estimate=True, prog="uavrl.reproduce")  # every job of every phase, before the first runs
         error = v.error
         if error is not None:
             _remove(created)
