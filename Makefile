@@ -1,9 +1,9 @@
 # make test        : create .venv, install uavrl with its test extras, run the default (fast) suite
 # make test-slow   : the slow tests (the quick comparison and reproduction, the browser check, ...)
 # make demo        : evaluate the default design on a small grid (the README's main command)
-# make reproduce   : the paper's tables and figures -> runs/reproduce/REPORT.md (QUICK=1: the 5-minute preset)
-# make compare     : every solver on every problem -> runs/compare/COMPARE.md (QUICK=1: the 5-minute preset)
-# make plan        : the fleet planner -> runs/plan/PLAN.md (QUICK=1: the 5-minute preset)
+# make reproduce   : the paper's tables and figures -> runs/reproduce/REPORT.md (QUICK=1: the quick preset, ~2.5 min)
+# make compare     : every solver on every problem -> runs/compare/COMPARE.md (QUICK=1: the quick preset, ~2.5 min)
+# make plan        : the fleet planner -> runs/plan/PLAN.md (QUICK=1: the quick preset, ~1 min)
 # make bench       : evaluator and update-step speed -> runs/bench/<time>/bench.json
 PY      ?= python3
 VENV    := .venv
