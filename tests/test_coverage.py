@@ -2,6 +2,7 @@
 
 import dataclasses
 import math
+import zlib
 
 import numpy as np
 import pytest
@@ -49,7 +50,8 @@ def test_coverage_radius(scenario):
 @pytest.mark.parametrize("window", ["horizon", "steady"])
 def test_fast_path_equals_brute_force(scenario, name, opts, window, backend):
     # Same test d^2 <= R^2 in float64 on the same samples: the maps must be identical.
-    gen = torch.Generator().manual_seed(hash((name, tuple(opts.items()), window)) % 2**31)
+    # a seed from the case's text (str hashes are salted per process: zlib's CRC is not)
+    gen = torch.Generator().manual_seed(zlib.crc32(repr((name, sorted(opts.items()), window)).encode()))
     curve = make_curve(name, scenario, **opts)
     spec = CoverageSpec(grid_n=17, dt=4.0, window=window, backend=backend)
     params = random_designs(name, 3, gen)

@@ -32,7 +32,9 @@ from uavrl.problems import (BestTracker, Candidate, MinOutage, MinPower, MinPowe
                             OutageConfig, ProblemConfig, best_index, rank)
 from uavrl.results import EDGE_TOL, box_edges, solver_result, summary_line, validate, widenable
 
-ENV = {**os.environ, "WANDB_MODE": "disabled", "PYTHONUNBUFFERED": "1"}
+import test_faults
+from test_faults import ENV, files, refused, strict
+
 TINY = ["env.grid_n=11", "env.dt=10", "coverage.grid_n=11", "coverage.dt=10"]
 SCAN = [*TINY, "scan.n=5"]
 OPTIMIZERS = ["cmaes", "de", "sobol", "random", "tpe"]
@@ -40,28 +42,8 @@ BUDGET = 37  # awkward: no optimiser's batch (CMA-ES 6, DE 30, the others 16) di
 
 
 def uavrl(entry: str, *args: str, cwd: Path, timeout: float = 600) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", f"uavrl.{entry}", *args], cwd=cwd, capture_output=True, text=True,
-                          timeout=timeout, env=ENV)
-
-
-def refused(p: subprocess.CompletedProcess, entry: str, needle: str) -> None:
-    """Exit 2, exactly one stderr line naming the problem, no traceback."""
-    lines = p.stderr.strip().splitlines()
-    assert p.returncode == 2, (p.returncode, p.stderr[-3000:])
-    assert len(lines) == 1, p.stderr
-    assert lines[0].startswith(f"uavrl.{entry}: error: ") and needle in lines[0], lines[0]
-
-
-def strict(path: Path) -> dict:
-    """Parse JSON refusing NaN and Infinity (not JSON)."""
-    def bad(x: str) -> None:
-        raise ValueError(f"{path}: {x} is not JSON")
-
-    return json.loads(path.read_text(), parse_constant=bad)
-
-
-def files(root: Path) -> set[str]:
-    return {str(p.relative_to(root)) for p in root.rglob("*")} if root.exists() else set()
+    """:func:`test_faults.uavrl` as a process of its own (what these tests time and signal)."""
+    return test_faults.uavrl(entry, *args, cwd=cwd, timeout=timeout, separate=True)
 
 
 # ---- the subprocess runs of the default suite, started together ---------------------------------

@@ -4,6 +4,7 @@ NumPy oracle (uavrl.physics.reference.sinr_covered_mask), and orthogonal channel
 from __future__ import annotations
 
 import math
+import zlib
 
 import numpy as np
 import pytest
@@ -138,7 +139,7 @@ def test_the_native_sinr_kernel_equals_the_oracle(channels, threshold):
     # the paper's families (smooth paths) and on random walks (jumps, stops, a NaN-free mess)
     s = Scenario(channels=channels, threshold=threshold)
     pts, _ = user_grid(s.rho, 9)
-    g = torch.Generator().manual_seed(hash((channels, threshold)) % 2**31)
+    g = torch.Generator().manual_seed(zlib.crc32(repr((channels, threshold)).encode()))  # (not str's salted hash)
     walk = torch.cumsum(torch.randn(1, 5, 150, 2, generator=g, dtype=F64) * 300, dim=2)
     walk[:, :, 40:60] = walk[:, :, 40:41]  # standing still
     for xy in [make_curve(n, s).positions(make_curve(n, s).default_design(), torch.arange(150, dtype=F64) * 6.0)

@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 import pytest
+import test_faults
 
 from uavrl.errors import ConfigError
 from uavrl.physics import Scenario
@@ -34,10 +35,8 @@ def plan(*args: str, cwd: Path, timeout: float = 600) -> subprocess.CompletedPro
 
 
 def refused(p: subprocess.CompletedProcess, needle: str) -> None:
-    lines = p.stderr.strip().splitlines()
-    assert p.returncode == 2, (p.returncode, p.stderr[-3000:])
-    assert len(lines) == 1, p.stderr
-    assert lines[0].startswith("uavrl.plan: error: ") and needle in lines[0], lines[0]
+    """:func:`test_faults.refused` of the planner."""
+    test_faults.refused(p, "plan", needle)
 
 
 # ---- a cell's scenario ----------------------------------------------------------------------------

@@ -19,7 +19,6 @@ import json
 import os
 import re
 import subprocess
-import sys
 import tempfile
 import time
 from dataclasses import dataclass
@@ -27,34 +26,23 @@ from html.parser import HTMLParser
 from pathlib import Path
 
 import pytest
+import test_faults
+from test_faults import files, refused
 
-ENV = {**os.environ, "WANDB_MODE": "disabled", "PYTHONUNBUFFERED": "1"}
 PAPER_TABLES = Path(__file__).resolve().parents[1] / "uavrl" / "data" / "paper_tables.csv"
 OUTPUTS = ("REPORT.md", "report.html", "report.json")
 PNG = b"\x89PNG\r\n\x1a\n"
 
 
 def uavrl(entry: str, *args: str, cwd: Path, timeout: float = 600) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", f"uavrl.{entry}", *args], check=False, cwd=cwd, capture_output=True,
-                          text=True, timeout=timeout, env=ENV)
+    """:func:`test_faults.uavrl` as a process of its own (what these tests time and signal)."""
+    return test_faults.uavrl(entry, *args, cwd=cwd, timeout=timeout, separate=True)
 
 
 def timed(entry: str, *args: str, cwd: Path, timeout: float = 600) -> tuple[subprocess.CompletedProcess, float]:
     t0 = time.monotonic()
     p = uavrl(entry, *args, cwd=cwd, timeout=timeout)
     return p, time.monotonic() - t0
-
-
-def refused(p: subprocess.CompletedProcess, entry: str, needle: str) -> None:
-    """Exit 2, exactly one stderr line naming the problem, no traceback."""
-    lines = p.stderr.strip().splitlines()
-    assert p.returncode == 2, (p.returncode, p.stderr[-3000:])
-    assert len(lines) == 1, p.stderr
-    assert lines[0].startswith(f"uavrl.{entry}: error: ") and needle in lines[0], lines[0]
-
-
-def files(root: Path) -> set[str]:
-    return {str(p.relative_to(root)) for p in root.rglob("*")} if root.exists() else set()
 
 
 def paper_rows() -> list[dict[str, str]]:
