@@ -1,4 +1,5 @@
 # make test        : create .venv, install uavrl with its test extras, run the default (fast) suite
+# make lint        : ruff's checks (pyflakes, pycodestyle) over uavrl/ and tests/
 # make test-slow   : the slow tests (the quick comparison and reproduction, the browser check, ...)
 # make demo        : evaluate the default design on a small grid (the README's main command)
 # make reproduce   : the paper's tables and figures -> runs/reproduce/REPORT.md (QUICK=1: the quick preset, ~2.5 min)
@@ -12,7 +13,7 @@ STAMP   := $(VENV)/.installed
 JOBS    ?= 2
 export WANDB_MODE ?= disabled
 
-.PHONY: install test test-slow browser bench demo reproduce compare plan clean
+.PHONY: install lint test test-slow browser bench demo reproduce compare plan clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -23,6 +24,9 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 install: $(STAMP)
+
+lint: $(STAMP)
+	$(BIN)/ruff check uavrl tests
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q -n $(JOBS)

@@ -222,7 +222,6 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
 
     phys, params = plan.phys, plan.params
     total = len(params)
-    n = phys.coverage.grid_n
     pc_map, tmax_map = _maps(folder, plan, resumed)
     done = mapped_rows(pc_map, tmax_map, min(total, len(folder.read_lines(RESULTS)))) if resumed else 0
     folder.keep_lines(RESULTS, done)  # a row is kept only with its maps

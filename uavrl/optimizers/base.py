@@ -60,10 +60,10 @@ class Optimizer(ABC):
 OPTIMIZERS: Registry[type[Optimizer]] = Registry("optimizer")
 """Optimiser class by ``optimizer.name``. Built-in: cmaes, de, sobol, random, tpe."""
 
-O = TypeVar("O", bound=type[Optimizer])
+OptimizerClass = TypeVar("OptimizerClass", bound=type[Optimizer])
 
 
-def register_optimizer(cls: O) -> O:
+def register_optimizer(cls: OptimizerClass) -> OptimizerClass:
     """Class decorator: make an :class:`Optimizer` subclass selectable as ``optimizer=<cls.name>``."""
     return OPTIMIZERS.register(cls)
 
