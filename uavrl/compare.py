@@ -708,7 +708,7 @@ def plot_convergence(path: Path, case: str, truth: dict[str, Any], runs: dict[st
     name = BEST_KNOWN if truth.get("truth_kind") == BEST_KNOWN else "ground truth"
     import numpy as np
 
-    from uavrl.plots import plt
+    from uavrl.plots import plt, save_figure
 
     problem = problem_class(truth["problem"])
     feasible = truth["feasible"]
@@ -759,7 +759,7 @@ def plot_convergence(path: Path, case: str, truth: dict[str, Any], runs: dict[st
             ax.legend(fontsize=7, ncol=2)
     title = f"{case}: {truth['problem']['name']} on {truth['curve']} (training resolution)"
     fig.suptitle(title + ("" if feasible else ": infeasible, progress towards the cap"))
-    fig.savefig(path, dpi=100)
+    save_figure(fig, path)
     plt.close(fig)
 
 

@@ -149,7 +149,7 @@ from pathlib import Path
 import numpy as np
 from uavrl.physics import Scenario
 from uavrl.physics.curves import make_curve
-from uavrl.plots import plot_maps, plot_paths
+from uavrl.plots import MapFacts, plot_maps, plot_paths
 curve = make_curve("spiral", Scenario())
 params = np.array([0.77, 13.4163, 1000.0])
 maps = np.where(np.hypot(*np.meshgrid(np.linspace(-1, 1, 41), np.linspace(-1, 1, 41))) <= 1, 1.0, np.nan)
@@ -157,7 +157,7 @@ rounds = []
 with tempfile.TemporaryDirectory() as d:
     for _ in range(3):
         t0 = time.perf_counter()
-        plot_maps(Path(d) / "maps.png", curve, params, maps, 10 * maps)
+        plot_maps(Path(d) / "maps.png", curve, params, maps, 10 * maps, MapFacts(1000.0, 0.9, 1.0, 100.0, 10.0, False))
         plot_paths(Path(d) / "paths.png", curve, params)
         rounds.append((time.perf_counter() - t0) / 2)
 print(json.dumps(rounds))

@@ -303,11 +303,13 @@ def _finish(plan: Plan, folder: RunFolder, pc_map: np.ndarray, tmax_map: np.ndar
     count = min(plan.max_plots, len(plan.params))
     if not count:
         return  # (matplotlib is imported only to plot)
-    from uavrl.plots import plot_maps, plot_paths
+    from uavrl.plots import map_facts, plot_maps, plot_paths
 
+    rows = folder.read_lines(RESULTS)
     for i in range(count):
         p = plan.params[i].numpy()
-        plot_maps(folder.file(f"design_{i:03d}_maps.png"), phys.curve, p, pc_map[i], tmax_map[i])
+        facts = map_facts(phys.curve, phys.coverage, p, json.loads(rows[i]))  # no problem: feasibility not judged
+        plot_maps(folder.file(f"design_{i:03d}_maps.png"), phys.curve, p, pc_map[i], tmax_map[i], facts)
         plot_paths(folder.file(f"design_{i:03d}_paths.png"), phys.curve, p)
 
 

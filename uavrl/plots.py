@@ -1,8 +1,21 @@
-"""Figures in the style of the paper's Figs. 1-2: T_max and P_c heat maps, and the UAV paths."""
+"""Figures and their conventions, the one place for them: T_max and P_c heat maps in the style of
+the paper's Figs. 1-2 (:func:`plot_maps`), the UAV paths (:func:`plot_paths`), the optimisers'
+convergence (:func:`plot_learning_curve`), and :func:`save_figure`, which every figure writer of
+uavrl (the reproduction's, the plan's, the comparison's, the front's, the scan's) writes through.
+
+Maps: T_max from 0 to the coverage window in s, P_c from 0 to 1, whatever the design (maps side by
+side compare by colour); the rim drawn; the hole threshold (``coverage.hole_threshold``) and a
+problem's cap on T_max contoured; titles with units, the design's average power, worst T_max and
+feasibility (:class:`MapFacts`, from the caller).
+"""
 
 from __future__ import annotations
 
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import matplotlib
 
@@ -12,6 +25,9 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 from uavrl.physics import Curve  # noqa: E402
+
+if TYPE_CHECKING:
+    from uavrl.physics.coverage import CoverageSpec
 
 
 def save_figure(fig: object, path: Path) -> None:
@@ -31,29 +47,205 @@ the run's results)."""
 
 
 def _title(curve: Curve, params: np.ndarray) -> str:
+    """The design as ``name=value unit`` pairs (``k=0.77, zeta=13.4163 rad, tau=1000 s``); a design of
+    more than :data:`TITLE_PARAMS` parameters by its size and tau."""
+    tau = f"tau={float(params[curve.tau_index]):g} s"
     if len(params) > TITLE_PARAMS:
-        return f"{len(params)} parameters, tau={float(params[curve.tau_index]):g} s"
-    return ", ".join(f"{n}={v:g}" for n, v in zip(curve.param_names, params))
+        return f"{len(params)} parameters, {tau}"
+    return ", ".join(f"{p.name}={v:g}" + (f" {p.unit}" if p.unit else "") for p, v in zip(curve.params, params))
 
 
-def plot_maps(path: Path, curve: Curve, params: np.ndarray, pc: np.ndarray, tmax: np.ndarray) -> None:
-    """Two panels: (a) T_max heat map in s, (b) coverage-probability heat map; NaN outside the cell."""
+# ---- coverage maps ------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class MapFacts:
+    """What a maps figure states beside the maps: the colour scale's top (the coverage window), the
+    levels it contours and the design's numbers for its title (None: not known to the caller, left out)."""
+
+    window_s: float
+    """The coverage window in s: T_max is drawn from 0 to it (a point never covered has T_max = the window)."""
+    hole_threshold: float = 0.9
+    """P_c below this is a coverage hole (``coverage.hole_threshold``): contoured on the P_c map."""
+    t_th_s: float | None = None
+    """The problem's cap on T_max in s (P4's T_th), contoured on the T_max map; None: no cap."""
+    power_w: float | None = None
+    """The design's average power in W."""
+    tmax_worst_s: float | None = None
+    """The design's worst T_max over the cell in s."""
+    feasible: bool | None = None
+    """Whether the design is feasible for ``problem``; None: no problem judged it (``uavrl.evaluate``)."""
+    problem: str | None = None
+    """The problem's name (``P4``)."""
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.window_s) and self.window_s > 0):
+            raise ValueError(f"window_s={self.window_s!r} is out of range: allowed > 0 (s)")
+        if not 0.0 <= self.hole_threshold <= 1.0:
+            raise ValueError(f"hole_threshold={self.hole_threshold!r} is out of range: allowed 0 to 1")
+
+
+def map_facts(curve: Curve, spec: CoverageSpec, params: np.ndarray, record: Mapping[str, Any] | None = None,
+              problem: Mapping[str, Any] | None = None) -> MapFacts:
+    """The facts of design ``params``'s maps at ``spec``: its window (s), the hole threshold, and from
+    ``record`` (a design's summary: ``avg_power_w``, ``tmax_worst_s``, ``feasible``) and ``problem``
+    (a result's ``problem``: ``name``, ``t_th_s``) the numbers of its title."""
+    from uavrl.physics.coverage import window_lengths
+
+    window = float(window_lengths(curve, spec, torch.as_tensor(params, dtype=torch.float64)[None])[0])
+    record, problem = record or {}, problem or {}
+    feasible = record.get("feasible") if problem else None
+    return MapFacts(window, spec.hole_threshold, problem.get("t_th_s"), record.get("avg_power_w"),
+                    record.get("tmax_worst_s"), None if feasible is None else bool(feasible), problem.get("name"))
+
+
+def map_limits(facts: MapFacts) -> dict[str, tuple[float, float]]:
+    """The fixed colour limits of the two maps: T_max in s from 0 to the window, P_c from 0 to 1 (the
+    same for every design of a window, so maps side by side compare by colour)."""
+    return {"tmax": (0.0, facts.window_s), "pc": (0.0, 1.0)}
+
+
+def contour_levels(data: np.ndarray, levels: Sequence[float | None]) -> list[float]:
+    """The levels a contour of ``data`` draws: those strictly between its least and greatest finite
+    value (a level the map does not cross has no line; None: no such level)."""
+    finite = data[np.isfinite(data)]
+    if not finite.size:
+        return []
+    lo, hi = float(finite.min()), float(finite.max())
+    return [float(v) for v in levels if v is not None and lo < v < hi]
+
+
+def all_covered(pc: np.ndarray, tmax: np.ndarray) -> bool:
+    """Whether every point of the cell is always covered: T_max = 0 s and P_c = 1 at every point."""
+    ok = np.isfinite(pc) & np.isfinite(tmax)
+    return bool(ok.any()) and float(np.nanmax(tmax)) == 0.0 and float(np.nanmin(pc)) == 1.0
+
+
+def map_notes(pc: np.ndarray, tmax: np.ndarray, facts: MapFacts) -> dict[str, str | None]:
+    """One line a map panel prints where its picture alone could mislead: a fully covered cell
+    ("all covered"), a level the map does not cross (no line to see), or no map at all."""
+    finite = np.isfinite(pc) & np.isfinite(tmax)
+    if not finite.any():
+        return {"tmax": "not computed", "pc": "not computed"}
+    if all_covered(pc, tmax):
+        return {"tmax": "all covered: T_max = 0 s at every point", "pc": "all covered: P_c = 1 at every point"}
+    h = facts.hole_threshold
+    lo, hi = float(np.nanmin(pc)), float(np.nanmax(pc))
+    pc_note = (f"no hole: P_c >= {h:g} at every point" if lo >= h else
+               f"P_c < {h:g} at every point" if hi < h else None)
+    tmax_note = None
+    if facts.t_th_s is not None:
+        c, worst, least = facts.t_th_s, float(np.nanmax(tmax)), float(np.nanmin(tmax))
+        tmax_note = (f"T_max <= T_th = {c:g} s at every point" if worst <= c else
+                     f"T_max > T_th = {c:g} s at every point" if least > c else None)
+    return {"tmax": tmax_note, "pc": pc_note}
+
+
+def facts_text(facts: MapFacts) -> str:
+    """The title's line of numbers: ``average power 101.8 W, worst T_max 0 s, P4 (T_th = 1 s): feasible``
+    (each left out where not known)."""
+    parts = []
+    if facts.power_w is not None:
+        parts.append(f"average power {facts.power_w:.4g} W")
+    if facts.tmax_worst_s is not None:
+        parts.append(f"worst T_max {facts.tmax_worst_s:.4g} s")
+    if facts.feasible is not None:
+        who = facts.problem or "the problem"
+        cap = f" (T_th = {facts.t_th_s:g} s)" if facts.t_th_s is not None else ""
+        parts.append(f"{who}{cap}: {'feasible' if facts.feasible else 'INFEASIBLE'}")
+    return ", ".join(parts)
+
+
+def maps_title(curve: Curve, params: np.ndarray, facts: MapFacts) -> str:
+    """The maps figure's title: the family and design (units included), then its numbers."""
+    numbers = facts_text(facts)
+    return f"{curve.name}: {_title(curve, params)}" + (f"\n{numbers}" if numbers else "")
+
+
+def filled_to_rim(data: np.ndarray) -> np.ndarray:
+    """``data`` with every non-finite pixel given its nearest finite pixel's value (none finite:
+    unchanged). Drawn clipped to the rim, a pixel that straddles the rim shows its nearest grid point
+    instead of the grid's staircase: the points exactly on the rim, (+-rho, 0) and (0, +-rho) on
+    an odd grid, would otherwise stand out of the disk as single-pixel spikes (their neighbours
+    along the rim lie outside it)."""
+    from scipy import ndimage
+
+    bad = ~np.isfinite(data)
+    if bad.all() or not bad.any():
+        return data
+    idx = ndimage.distance_transform_edt(bad, return_distances=False, return_indices=True)
+    return data[tuple(idx)]
+
+
+def map_extent(rho: float, n: int) -> tuple[float, float, float, float]:
+    """``imshow``'s extent of an (n, n) map on ``linspace(-rho, rho, n)``: each pixel centred on its
+    grid point, so the outer pixels reach half a step beyond the rim (then clipped to it)."""
+    half = rho / (n - 1)
+    return (-rho - half, rho + half, -rho - half, rho + half)
+
+
+MAP_STYLE = {"tmax": ("magma_r", "T_max: longest outage [s]"), "pc": ("viridis", "coverage probability P_c")}
+"""Colour map and colour-bar label of each map."""
+LEVEL_COLOURS = {"tmax": "tab:cyan", "pc": "tab:red"}
+"""The colour of each map's contour (the cap on T_max, the hole threshold on P_c)."""
+
+
+def _map_panel(fig: Any, ax: Any, kind: str, data: np.ndarray, rho_km: float, facts: MapFacts,
+               note: str | None) -> None:
+    """One map: fixed colour limits, clipped to the rim (drawn), its level contoured and marked on
+    the labelled colour bar, and ``note`` over it."""
+    from matplotlib.patches import Circle
+
+    cmap, label = MAP_STYLE[kind]
+    lo, hi = map_limits(facts)[kind]
+    im = ax.imshow(filled_to_rim(data), origin="lower", extent=map_extent(rho_km, data.shape[0]), cmap=cmap,
+                   vmin=lo, vmax=hi, interpolation="nearest")
+    rim = Circle((0.0, 0.0), rho_km, transform=ax.transData, facecolor="none", edgecolor="k", lw=1.0)
+    im.set_clip_path(rim)
+    ax.add_patch(rim)
+    bar = fig.colorbar(im, ax=ax, shrink=0.85,
+                       label=label + (f" (0 to the {facts.window_s:g} s window)" if kind == "tmax" else ""))
+    level = facts.t_th_s if kind == "tmax" else facts.hole_threshold
+    drawn = contour_levels(data, [level])
+    if drawn:
+        axis = np.linspace(-rho_km, rho_km, data.shape[0])
+        cs = ax.contour(axis, axis, filled_to_rim(data), levels=drawn, colors=LEVEL_COLOURS[kind], linewidths=1.2)
+        cs.set_clip_path(rim)
+        bar.add_lines(cs)
+        what = f"T_th = {level:g} s (the cap)" if kind == "tmax" else f"P_c = {level:g} (hole threshold)"
+        ax.plot([], [], color=LEVEL_COLOURS[kind], lw=1.2, label=what)
+        ax.legend(fontsize=7, loc="upper right", framealpha=0.8)
+    if note:
+        ax.text(0.5, 0.5, note, transform=ax.transAxes, ha="center", va="center", fontsize=9,
+                bbox={"boxstyle": "round", "facecolor": "white", "alpha": 0.85})
+    ax.set_xlim(-rho_km * 1.04, rho_km * 1.04)
+    ax.set_ylim(-rho_km * 1.04, rho_km * 1.04)
+    ax.set_xlabel("x [km]")
+    ax.set_ylabel("y [km]")
+
+
+def maps_figure(curve: Curve, params: np.ndarray, pc: np.ndarray, tmax: np.ndarray, facts: MapFacts) -> Any:
+    """The figure of :func:`plot_maps` (the caller closes it)."""
     rho = curve.scenario.rho / 1000.0
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.6), constrained_layout=True)
-    for ax, data, label, cmap in (
-        (axes[0], tmax, "(a) $T_{max}$ [s]", "magma_r"),
-        (axes[1], pc, "(b) coverage probability $P_c$", "viridis"),
-    ):
-        im = ax.imshow(data, origin="lower", extent=(-rho, rho, -rho, rho), cmap=cmap, interpolation="nearest")
+    notes = map_notes(pc, tmax, facts)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.9), constrained_layout=True)
+    for ax, kind, data, label in ((axes[0], "tmax", tmax, "(a) $T_{max}$ [s]"),
+                                  (axes[1], "pc", pc, "(b) coverage probability $P_c$")):
+        _map_panel(fig, ax, kind, data, rho, facts, notes[kind])
         ax.set_title(label)
-        ax.set_xlabel("x [km]")
-        ax.set_ylabel("y [km]")
-        fig.colorbar(im, ax=ax, shrink=0.85)
-    fig.suptitle(f"{curve.name}: {_title(curve, params)}")
+    fig.suptitle(maps_title(curve, params, facts), fontsize=11)
+    return fig
+
+
+def plot_maps(path: Path, curve: Curve, params: np.ndarray, pc: np.ndarray, tmax: np.ndarray, facts: MapFacts) -> None:
+    """Two panels, (a) T_max in s and (b) P_c, NaN outside the cell, in the conventions of
+    :class:`MapFacts`: fixed colour limits (:func:`map_limits`), the rim, the cap and the hole
+    threshold contoured, notes where a picture alone misleads (:func:`map_notes`), and a title with
+    the design and its numbers (:func:`maps_title`)."""
+    fig = maps_figure(curve, params, pc, tmax, facts)
     save_figure(fig, path)
     plt.close(fig)
 
 
+# ---- paths --------------------------------------------------------------------------------------
 MAX_PATHS = 12
 """UAV paths a figure draws (evenly picked); every UAV's position at t = 0 is drawn either way."""
 PATH_POINTS = 4_000_000

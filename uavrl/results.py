@@ -213,14 +213,17 @@ def _outside_enforced_limits(result: dict[str, Any]) -> bool:
     return bool(f.get("limits", {}).get("enforced")) and not f.get("within_limits", True)
 
 
-def write_figures(folder: Any, phys: Physics, val: Validation) -> None:
-    """``best_maps.png`` and ``best_paths.png`` of the validated best design."""
-    from uavrl.plots import plot_maps, plot_paths
+def write_figures(folder: Any, phys: Physics, val: Validation, result: dict[str, Any]) -> None:
+    """``best_maps.png`` and ``best_paths.png`` of the validated best design; the maps' title gives
+    the numbers ``result`` reports of it (its ``best`` and ``problem``)."""
+    from uavrl.plots import map_facts, plot_maps, plot_paths
 
     i = val.best
     p = val.ev.params[i].numpy()
     grid = val.ev.cov.as_grid
-    plot_maps(folder.file("best_maps.png"), phys.curve, p, grid(val.ev.cov.pc)[i].numpy(), grid(val.ev.cov.tmax)[i].numpy())
+    facts = map_facts(phys.curve, val.ev.spec, p, result["best"], result["problem"])
+    plot_maps(folder.file("best_maps.png"), phys.curve, p, grid(val.ev.cov.pc)[i].numpy(), grid(val.ev.cov.tmax)[i].numpy(),
+              facts)
     plot_paths(folder.file("best_paths.png"), phys.curve, p)
 
 

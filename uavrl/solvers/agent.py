@@ -353,7 +353,7 @@ def finish(plan: Plan, folder: RunFolder, tracker: BestTracker, greedy: list[flo
                            gradient_updates=updater.count, group_steps=dict(updater.steps))
     folder.write_json("result.json", result)
     if p.figures:
-        write_figures(folder, p.phys, val)
+        write_figures(folder, p.phys, val, result)
         plot_learning_curve(folder.file("learning_curve.png"), [(x.evaluations, x.objective) for x in tracker.trace],
                             f"{p.problem.name} best objective [{p.problem.unit}]")
     print(summary_line(result, folder.path))

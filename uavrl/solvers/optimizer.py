@@ -138,7 +138,7 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
     if p.figures:
         from uavrl.plots import plot_learning_curve
 
-        write_figures(folder, p.phys, val)
+        write_figures(folder, p.phys, val, result)
         plot_learning_curve(folder.file("convergence.png"), [(t.evaluations, t.objective) for t in tracker.trace],
                             f"{p.problem.name} best objective [{p.problem.unit}]")
     print(summary_line(result, folder.path))

@@ -159,7 +159,7 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
                      **{f"axis_{n}": a.numpy() for n, a in zip(p.phys.space.names, axes)})
     if p.figures:
         plot_landscape(folder.file("landscape.png"), p.phys, p.problem, axes, landscape, result)
-        write_figures(folder, p.phys, val)
+        write_figures(folder, p.phys, val, result)
     print(summary_line(result, folder.path))
     return 0
 

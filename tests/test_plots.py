@@ -1,0 +1,138 @@
+"""The figure conventions of :mod:`uavrl.plots`: fixed colour limits, levels, notes and titles."""
+
+import numpy as np
+import pytest
+from matplotlib.patches import Circle
+
+from uavrl import plots
+from uavrl.physics import CoverageSpec, Scenario
+from uavrl.physics.coverage import user_grid
+from uavrl.physics.curves import make_curve
+
+
+def disk(n: int, value: float) -> np.ndarray:
+    """An (n, n) map of ``value`` inside the cell's grid points, NaN outside (as CoverageResult.as_grid)."""
+    mask = user_grid(Scenario().rho, n)[1].numpy()
+    return np.where(mask, value, np.nan)
+
+
+@pytest.fixture
+def spiral():
+    return make_curve("spiral", Scenario())
+
+
+def test_limits_are_the_window_and_zero_to_one():
+    facts = plots.MapFacts(1000.0)
+    assert plots.map_limits(facts) == {"tmax": (0.0, 1000.0), "pc": (0.0, 1.0)}
+    assert plots.map_limits(plots.MapFacts(4000.0))["tmax"] == (0.0, 4000.0)
+
+
+def test_facts_take_the_window_of_the_design(spiral):
+    p = spiral.default_design().reshape(-1).numpy()
+    assert plots.map_facts(spiral, CoverageSpec(), p).window_s == 1000.0
+    # steady: one period of the design's motion, 4 legs of tau = 1000 s (period4)
+    assert plots.map_facts(spiral, CoverageSpec(window="steady"), p).window_s == 4000.0
+    f = plots.map_facts(spiral, CoverageSpec(hole_threshold=0.8), p,
+                        {"avg_power_w": 101.8, "tmax_worst_s": 34.2, "feasible": False}, {"name": "P4", "t_th_s": 1.0})
+    assert (f.hole_threshold, f.t_th_s, f.power_w, f.tmax_worst_s, f.feasible, f.problem) == (0.8, 1.0, 101.8, 34.2,
+                                                                                                False, "P4")
+    # no problem (uavrl.evaluate): feasibility is not judged
+    assert plots.map_facts(spiral, CoverageSpec(), p, {"feasible": True}).feasible is None
+
+
+def test_bad_facts_name_the_field():
+    with pytest.raises(ValueError, match="window_s"):
+        plots.MapFacts(0.0)
+    with pytest.raises(ValueError, match="hole_threshold"):
+        plots.MapFacts(1000.0, 1.5)
+
+
+def test_contour_levels_only_where_the_map_crosses_them():
+    pc = disk(21, 1.0)
+    pc[10, 3:8] = [0.5, 0.7, 0.9, 0.95, 0.99]
+    assert plots.contour_levels(pc, [0.9]) == [0.9]
+    assert plots.contour_levels(pc, [0.4, None, 1.0]) == []  # below the least, no level, the greatest itself
+    assert plots.contour_levels(disk(21, 0.93), [0.9]) == []
+    assert plots.contour_levels(np.full((5, 5), np.nan), [0.9]) == []
+
+
+def test_a_fully_covered_cell_reads_all_covered(spiral):
+    """T_max = 0 and P_c = 1 everywhere: the fixed scales, not -0.1..0.1 s and 0.9..1.1, and a note."""
+    facts = plots.MapFacts(1000.0, 0.9, 1.0)
+    pc, tmax = disk(41, 1.0), disk(41, 0.0)
+    assert plots.all_covered(pc, tmax)
+    notes = plots.map_notes(pc, tmax, facts)
+    assert notes["tmax"].startswith("all covered") and notes["pc"].startswith("all covered")
+    fig = plots.maps_figure(spiral, spiral.default_design().reshape(-1).numpy(), pc, tmax, facts)
+    try:
+        images = [im for ax in fig.axes for im in ax.get_images()]
+        assert [im.get_clim() for im in images] == [(0.0, 1000.0), (0.0, 1.0)]
+        texts = [t.get_text() for ax in fig.axes for t in ax.texts]
+        assert "all covered: T_max = 0 s at every point" in texts and "all covered: P_c = 1 at every point" in texts
+        assert not any(ax.collections for ax in fig.axes[:2])  # no level crossed: no contour
+    finally:
+        plots.plt.close(fig)
+
+
+def test_a_level_the_map_does_not_cross_gets_a_note():
+    facts = plots.MapFacts(1000.0, 0.9, 1.0)
+    pc, tmax = disk(21, 0.95), disk(21, 0.5)
+    pc[10, 10], tmax[10, 10] = 1.0, 0.0
+    assert plots.map_notes(pc, tmax, facts) == {"tmax": "T_max <= T_th = 1 s at every point",
+                                                "pc": "no hole: P_c >= 0.9 at every point"}
+    assert plots.map_notes(disk(21, 0.5), disk(21, 30.0) + np.eye(21), facts) == {
+        "tmax": "T_max > T_th = 1 s at every point", "pc": "P_c < 0.9 at every point"}
+    assert plots.map_notes(np.full((3, 3), np.nan), np.full((3, 3), np.nan), facts)["pc"] == "not computed"
+
+
+def test_contours_at_the_hole_threshold_and_the_cap(spiral):
+    r = np.hypot(*np.meshgrid(np.linspace(-1, 1, 41), np.linspace(-1, 1, 41)))
+    pc, tmax = np.where(r <= 1, 1.0 - 0.5 * r, np.nan), np.where(r <= 1, 50.0 * r, np.nan)
+    fig = plots.maps_figure(spiral, spiral.default_design().reshape(-1).numpy(), pc, tmax,
+                            plots.MapFacts(1000.0, 0.9, 10.0))
+    try:
+        levels = [list(c.levels) for ax in fig.axes[:2] for c in ax.collections if hasattr(c, "levels")]
+        assert levels == [[10.0], [0.9]]
+        labels = [t.get_text() for ax in fig.axes[:2] for t in ax.get_legend().get_texts()]
+        assert labels == ["T_th = 10 s (the cap)", "P_c = 0.9 (hole threshold)"]
+        assert "T_max: longest outage [s] (0 to the 1000 s window)" in [ax.get_ylabel() for ax in fig.axes]
+        assert "coverage probability P_c" in [ax.get_ylabel() for ax in fig.axes]
+    finally:
+        plots.plt.close(fig)
+
+
+def test_title_gives_units_and_the_numbers(spiral):
+    p = np.array([0.77, 13.4163, 1000.0])
+    facts = plots.MapFacts(1000.0, 0.9, 1.0, 101.84, 34.25, False, "P4")
+    assert plots.maps_title(spiral, p, facts) == ("spiral: k=0.77, zeta=13.4163 rad, tau=1000 s\n"
+                                                  "average power 101.8 W, worst T_max 34.25 s, P4 (T_th = 1 s): INFEASIBLE")
+    assert plots.facts_text(plots.MapFacts(1000.0, power_w=98.3, tmax_worst_s=0.0, feasible=True, problem="P1")) == (
+        "average power 98.3 W, worst T_max 0 s, P1: feasible")
+    assert plots.facts_text(plots.MapFacts(1000.0)) == ""
+    assert plots.maps_title(spiral, p, plots.MapFacts(1000.0)) == "spiral: k=0.77, zeta=13.4163 rad, tau=1000 s"
+
+
+def test_rim_pixels_take_their_nearest_point_and_the_image_is_clipped(spiral):
+    """The grid points exactly on the rim ((+-rho, 0), (0, +-rho) of an odd grid) stood out of the
+    disk as single pixels; filled to the rim and clipped to the circle they do not."""
+    n = 101
+    mask = user_grid(Scenario().rho, n)[1].numpy()
+    assert mask[50, 100] and mask[50, 0] and mask[0, 50] and mask[100, 50]  # the points on the rim
+    assert not mask[49, 100] and not mask[51, 100]  # their neighbours along the rim are outside
+    data = np.where(mask, np.add.outer(np.arange(n), np.arange(n)).astype(float), np.nan)
+    filled = plots.filled_to_rim(data)
+    assert np.isfinite(filled).all() and np.array_equal(filled[mask], data[mask])
+    assert filled[49, 100] in (data[50, 100], data[49, 99])  # a nearest grid point of the cell
+    fig = plots.maps_figure(spiral, spiral.default_design().reshape(-1).numpy(), disk(n, 1.0), disk(n, 5.0),
+                            plots.MapFacts(1000.0))
+    try:
+        for ax in fig.axes[:2]:
+            rims = [c for c in ax.patches if isinstance(c, Circle)]
+            assert [c.radius for c in rims] == [pytest.approx(Scenario().rho / 1000.0)]  # the rim drawn, in km
+            assert ax.get_images()[0].get_clip_path() is not None
+            # pixels centred on the grid's points linspace(-rho, rho, n): the rim points drawn on the rim
+            half = Scenario().rho / 1000.0 / (n - 1)
+            rho = Scenario().rho / 1000.0
+            assert ax.get_images()[0].get_extent() == pytest.approx([-rho - half, rho + half, -rho - half, rho + half])
+    finally:
+        plots.plt.close(fig)
