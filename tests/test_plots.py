@@ -1,4 +1,6 @@
-"""The figure conventions of :mod:`uavrl.plots`: fixed colour limits, levels, notes and titles."""
+"""The figure conventions of :mod:`uavrl.plots`: fixed colour limits, levels, notes and titles; paths."""
+
+import math
 
 import numpy as np
 import pytest
@@ -134,5 +136,54 @@ def test_rim_pixels_take_their_nearest_point_and_the_image_is_clipped(spiral):
             half = Scenario().rho / 1000.0 / (n - 1)
             rho = Scenario().rho / 1000.0
             assert ax.get_images()[0].get_extent() == pytest.approx([-rho - half, rho + half, -rho - half, rho + half])
+    finally:
+        plots.plt.close(fig)
+
+
+# ---- paths ------------------------------------------------------------------------------------------
+def test_path_spacing_and_length():
+    rho = 3000.0
+    assert plots.path_spacing(20 * math.pi * rho, rho) == pytest.approx(rho / 20)  # 10 circles of radius rho
+    assert plots.path_spacing(0.0, rho) == math.inf
+    square = np.array([[[0, 0], [1, 0], [1, 1], [0, 1], [0, 0]]], dtype=float)
+    assert plots.path_length(square) == pytest.approx(4.0)
+    assert plots.path_length(np.concatenate([square, 2 * square])) == pytest.approx(12.0)
+
+
+def test_headings_point_along_the_first_move():
+    xy = np.array([[[0, 0], [0, 0], [2, 0]], [[1, 1], [1, 3], [1, 5]], [[1, 1], [1, 1], [1, 1]]], dtype=float)
+    assert plots.headings(xy).tolist() == [[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]]
+
+
+def test_uavs_on_one_circle_are_told_apart():
+    """Five UAVs of a formation fly one circle: each a colour, a dot at t = 0 and an arrow."""
+    curve = make_curve("formation", Scenario())
+    fig = plots.paths_figure(curve, curve.default_design().reshape(-1).numpy())
+    try:
+        (ax,) = fig.axes
+        labels = ax.get_legend_handles_labels()[1]
+        assert [x for x in labels if x.startswith("UAV ")] == [f"UAV {i}" for i in range(1, 6)]
+        dots = [ln for ln in ax.lines if ln.get_marker() == "o"]
+        assert len(dots) == 5 and len({ln.get_color() for ln in dots}) == 5
+        arrows = [a for a in ax.texts if getattr(a, "arrow_patch", None) is not None]
+        assert len(arrows) == 5
+        rho = Scenario().rho / 1000.0
+        assert ax.get_xlim() == pytest.approx((-1.08 * rho, 1.08 * rho)) and ax.get_ylim() == ax.get_xlim()
+    finally:
+        plots.plt.close(fig)
+
+
+def test_a_dense_spiral_draws_one_leg():
+    """Table 4a's spiral (zeta = 65.7 rad, Fig. 8): one leg of UAV 1, the others by their dots and arrows."""
+    curve = make_curve("spiral", Scenario())
+    p = np.array([0.49962, 65.69698557, 1000.0])
+    fig = plots.paths_figure(curve, p)
+    try:
+        (ax,) = fig.axes
+        paths = [ln for ln in ax.lines if len(ln.get_xdata()) > 2 and ln.get_linestyle() == "-"]
+        assert [ln.get_label() for ln in paths] == ["one leg of UAV 1's path (1000 s)"]
+        r = np.hypot(paths[0].get_xdata(), paths[0].get_ydata())
+        assert r[0] == pytest.approx(0.0, abs=1e-9) and r[-1] == pytest.approx(Scenario().rho / 1000.0)  # centre to rim
+        assert len([ln for ln in ax.lines if ln.get_marker() == "o"]) == 5
     finally:
         plots.plt.close(fig)

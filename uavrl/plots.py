@@ -250,31 +250,95 @@ MAX_PATHS = 12
 """UAV paths a figure draws (evenly picked); every UAV's position at t = 0 is drawn either way."""
 PATH_POINTS = 4_000_000
 """Positions (UAVs x samples) a path figure computes at most: many UAVs get fewer samples each."""
+DENSE_SPACING = 0.05
+"""Paths are dense when their lines, spread over the cell, would lie closer than this fraction of
+rho on average (:func:`path_spacing`; about 15 pixels of a path figure): then, as the paper's Fig. 8,
+one UAV's path over one leg is drawn, and the others by where they are at t = 0 and where they head."""
+ARROW = 0.12
+"""Length of a direction-of-flight arrow as a fraction of rho."""
 
 
-def plot_paths(path: Path, curve: Curve, params: np.ndarray, samples: int = 4000) -> None:
-    """The UAV paths over one period (at most :data:`MAX_PATHS`, evenly picked, of N), with the
-    cell edge and every UAV's position at t = 0; the work is bounded for any N."""
+def path_spacing(length_m: float, rho_m: float) -> float:
+    """Mean distance in m between neighbouring lines of paths ``length_m`` long in all, spread over
+    the cell of radius ``rho_m``: the cell's area over the length (inf for no length)."""
+    return math.pi * rho_m**2 / length_m if length_m > 0 else math.inf
+
+
+def path_length(xy: np.ndarray) -> float:
+    """Length of the polyline(s) ``xy`` (..., T, 2) summed over all of them, in the units of ``xy``."""
+    return float(np.nansum(np.hypot(*np.moveaxis(np.diff(xy, axis=-2), -1, 0))))
+
+
+def uav_colours(count: int) -> list[Any]:
+    """One distinct colour per drawn UAV (tab10, or tab20 beyond 10)."""
+    cmap = plt.get_cmap("tab10" if count <= 10 else "tab20")
+    return [cmap(i % cmap.N) for i in range(count)]
+
+
+def headings(xy: np.ndarray) -> np.ndarray:
+    """(U, 2) unit vectors of each UAV's direction of flight at t = 0, from its first two distinct
+    samples of ``xy`` (U, T, 2) (zeros for a UAV that does not move)."""
+    step = xy[:, 1:, :] - xy[:, :1, :]
+    size = np.hypot(step[..., 0], step[..., 1])
+    first = np.argmax(size > 1e-9 * max(1.0, float(np.nanmax(np.abs(xy)))), axis=1)
+    d = step[np.arange(len(xy)), first]
+    n = np.hypot(d[:, 0], d[:, 1])
+    return np.where(n[:, None] > 0, d / np.where(n > 0, n, 1.0)[:, None], 0.0)
+
+
+def paths_figure(curve: Curve, params: np.ndarray, samples: int = 4000) -> Any:
+    """The figure of :func:`plot_paths` (the caller closes it)."""
     s = curve.scenario
+    rho = s.rho / 1000.0
     samples = max(2, min(samples, PATH_POINTS // s.N))
-    period = float(curve.period(curve.complete(torch.as_tensor(params, dtype=torch.float64)))[0])
+    design = curve.complete(torch.as_tensor(params, dtype=torch.float64)).reshape(1, -1)
+    period = float(curve.period(design)[0])
     t = torch.linspace(0.0, period, samples, dtype=torch.float64)
-    xy = curve.positions(torch.as_tensor(params, dtype=torch.float64)[None], t)[0].numpy() / 1000.0
-    fig, ax = plt.subplots(figsize=(5.6, 5.6), constrained_layout=True)
-    edge = np.linspace(0, 2 * np.pi, 361)
-    ax.plot(s.rho / 1000 * np.cos(edge), s.rho / 1000 * np.sin(edge), "k--", lw=0.8, label="cell edge")
+    xy = curve.positions(design, t)[0].numpy() / 1000.0
     shown = np.unique(np.linspace(0, xy.shape[0] - 1, min(xy.shape[0], MAX_PATHS)).round().astype(int))
-    for i in shown:
-        (line,) = ax.plot(xy[i, :, 0], xy[i, :, 1], lw=0.9, label=f"UAV {i + 1}")
-        ax.plot(xy[i, 0, 0], xy[i, 0, 1], "o", color=line.get_color(), ms=5)
+    colours = uav_colours(len(shown))
+    dense = path_spacing(path_length(xy[shown]), rho) < DENSE_SPACING * rho
+    fig, ax = plt.subplots(figsize=(7.4, 5.4), constrained_layout=True)
+    edge = np.linspace(0, 2 * np.pi, 361)
+    ax.plot(rho * np.cos(edge), rho * np.sin(edge), "k--", lw=0.8, label="cell edge")
+    if dense:  # one leg of the first drawn UAV, from its own start T_i
+        leg = min(period, float(curve.tau_of(design)[0]))
+        start = float(curve.uav_schedule(design)[0][0, shown[0]])
+        tl = start + torch.linspace(0.0, leg, samples, dtype=torch.float64)
+        one = curve.positions(design, tl)[0, shown[0]].numpy() / 1000.0
+        ax.plot(one[:, 0], one[:, 1], lw=0.7, color=colours[0],
+                label=f"one leg of UAV {shown[0] + 1}'s path ({leg:g} s)")
+    heads = headings(xy[shown])
+    for c, i, h in zip(colours, shown, heads):
+        if not dense:
+            ax.plot(xy[i, :, 0], xy[i, :, 1], lw=0.9, color=c, alpha=0.8)
+        ax.plot(xy[i, 0, 0], xy[i, 0, 1], "o", color=c, mec="k", ms=6, zorder=5, label=f"UAV {i + 1}")
+        if h.any():
+            ax.annotate("", xy=tuple(xy[i, 0] + ARROW * rho * h), xytext=tuple(xy[i, 0]), zorder=6,
+                        arrowprops={"arrowstyle": "-|>", "color": c, "lw": 1.6, "shrinkA": 0, "shrinkB": 0})
     if len(shown) < xy.shape[0]:
         ax.plot(xy[:, 0, 0], xy[:, 0, 1], ".", color="0.4", ms=2, label="every UAV at t = 0")
+    reach = max(1.08 * rho, 1.02 * float(np.nanmax(np.abs(xy))) if np.isfinite(xy).any() else 0.0)
+    ax.set_xlim(-reach, reach)
+    ax.set_ylim(-reach, reach)
     ax.set_aspect("equal")
     ax.set_xlabel("x [km]")
     ax.set_ylabel("y [km]")
-    some = f" ({len(shown)} of {xy.shape[0]} UAVs)" if len(shown) < xy.shape[0] else ""
-    ax.set_title(f"{curve.name} paths over {period:g} s{some}: {_title(curve, params)}", fontsize=9)
-    ax.legend(fontsize=7, loc="upper right")
+    some = f", {len(shown)} of {xy.shape[0]} UAVs" if len(shown) < xy.shape[0] else ""
+    what = "dense paths: one leg drawn" if dense else f"paths over {period:g} s"
+    ax.set_title(f"{curve.name}: {_title(curve, params)}\n{what}{some}; dots: t = 0, arrows: direction of flight",
+                 fontsize=9)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+    return fig
+
+
+def plot_paths(path: Path, curve: Curve, params: np.ndarray, samples: int = 4000) -> None:
+    """The UAV paths over one period (at most :data:`MAX_PATHS`, evenly picked, of N), each UAV in its
+    own colour with a dot at t = 0 and an arrow along its direction of flight; dense paths
+    (:data:`DENSE_SPACING`) as one leg of one UAV. The cell edge, and every UAV's position at t = 0
+    where not all are drawn; the work is bounded for any N; the axes span the cell (and any path
+    beyond it), so paths of designs side by side share one scale."""
+    fig = paths_figure(curve, params, samples)
     save_figure(fig, path)
     plt.close(fig)
 
