@@ -187,3 +187,81 @@ def test_a_dense_spiral_draws_one_leg():
         assert len([ln for ln in ax.lines if ln.get_marker() == "o"]) == 5
     finally:
         plots.plt.close(fig)
+
+
+# ---- log colour scales ----------------------------------------------------------------------------
+def test_two_huge_cells_do_not_squash_the_rest():
+    """18 answers of 100-200 W and two of 24 kW and 310 kW: the scale spans the 100-200 W, the two
+    take the top colour (the bar's arrow)."""
+    values = [100.0 + 100.0 * i / 17 for i in range(18)] + [2.4e4, 3.1e5]
+    lo, hi = plots.robust_log_limits(values)
+    assert lo == 100.0 and 200.0 <= hi <= 400.0
+    norm, extend = plots.log_norm(values)
+    assert (norm.vmin, norm.vmax, extend) == (lo, hi, "max")
+    assert plots.robust_log_limits([150.0] * 4) == pytest.approx((130.0, 170.0))  # 150 W +-10 %, outward
+    assert plots.robust_log_limits([]) == (100.0, 1000.0)
+    assert plots.log_norm([100.0, 1e3, 1e4])[1] == "neither"
+
+
+def test_log_ticks_are_readable():
+    assert plots.log_ticks(100.0, 250.0) == [100.0, 150.0, 200.0]
+    assert plots.log_ticks(98.0, 3.1e5) == [100.0, 200.0, 500.0, 1e3, 2e3, 5e3, 1e4, 2e4, 5e4, 1e5, 2e5]
+    assert plots.log_ticks(120.0, 480.0) == [150.0, 200.0, 300.0, 400.0]
+    assert plots.log_ticks(120.0, 180.0) == [120.0, 150.0, 180.0]
+    assert plots.log_ticks(121.0, 129.0) == [120.0, 130.0]
+    assert [plots.power_label(w) for w in (200.0, 1500.0, 2e4, 3e6)] == ["200", "1500", "20k", "3M"]
+    with pytest.raises(ValueError):
+        plots.log_ticks(0.0, 1.0)
+
+
+def test_log_colour_bar_shows_its_ticks():
+    fig, ax = plots.plt.subplots()
+    try:
+        norm, extend = plots.log_norm([100.0 + i for i in range(0, 101, 5)] + [3e5])
+        bar = plots.log_colour_bar(fig, ax, plots.plt.get_cmap("viridis"), norm, extend, "least average power [W]")
+        assert list(bar.get_ticks()) == plots.log_ticks(norm.vmin, norm.vmax)
+        assert [t.get_text() for t in bar.ax.get_yticklabels()] == [plots.power_label(t) for t in bar.get_ticks()]
+        assert bar.extend == "max" and bar.ax.get_ylabel() == "least average power [W]"
+    finally:
+        plots.plt.close(fig)
+
+
+def test_fig12_names_its_fronts_points():
+    """Each panel's box gives the dense front's points of the scan's designs (not the scan's size as
+    the front's); one legend for the panels, in columns."""
+    from uavrl.reproduce.figures import LEGEND_COLUMNS, front_notes, tradeoff_figure
+
+    front = [{"tmax_worst_s": 10.0, "avg_power_w": 300.0}, {"tmax_worst_s": 50.0, "avg_power_w": 110.0}]
+    t = {"dense": {"front": front, "evaluations": 81}, "nsga2": {"front": front[:1], "evaluations": 200, "hv_ratio": 0.99}}
+    notes = ["dense front: 2 of 81 designs", "no design of the dense scan below T_max = 10 s",
+             "NSGA-II front: 1 of 200 evaluations, HV 99.000 % of the dense front's"]
+    assert front_notes(t) == notes
+    assert front_notes(t, {"front": front, "evaluations": 300})[-1] == "free-form, tau searched: 2 of 300 evaluations"
+    fig = tradeoff_figure({"spiral": t, "oval": t})
+    try:
+        (legend,) = fig.legends
+        labels = [x.get_text() for x in legend.get_texts()]
+        assert labels == ["dense front", "caps T_th no design of the dense scan meets", "NSGA-II front"]  # once each
+        assert legend._ncols == LEGEND_COLUMNS == 3
+        assert [x.get_text() for x in fig.axes[0].texts] == ["\n".join(notes)]
+    finally:
+        plots.plt.close(fig)
+
+
+def test_the_reproductions_pairs_share_one_scale():
+    """fig05 (the paper's Oval 2 beside our optimum, P2): two designs, the same colour limits and axes."""
+    curve = make_curve("oval", Scenario())
+    figs = []
+    try:
+        for design, tmax in (([2510.0, 4000.0, 1000.0], 0.0), ([2000.0, 3000.0, 1000.0], 40.0)):
+            p = np.array(design)
+            facts = plots.map_facts(curve, CoverageSpec(), p)
+            figs.append(plots.maps_figure(curve, p, disk(21, 1.0), disk(21, tmax), facts))
+            figs.append(plots.paths_figure(curve, p, samples=400))
+        clims = [[im.get_clim() for ax in f.axes for im in ax.get_images()] for f in figs[::2]]
+        assert clims[0] == clims[1] == [(0.0, 1000.0), (0.0, 1.0)]
+        limits = [(f.axes[0].get_xlim(), f.axes[0].get_ylim()) for f in figs[1::2]]
+        assert limits[0] == limits[1]
+    finally:
+        for f in figs:
+            plots.plt.close(f)

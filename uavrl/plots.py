@@ -358,3 +358,71 @@ def plot_learning_curve(path: Path, points: list[tuple[int, float]], ylabel: str
     ax.legend()
     save_figure(fig, path)
     plt.close(fig)
+
+
+# ---- log colour scales (the plan's heat maps) -----------------------------------------------------
+FENCE = 1.5
+"""Tukey's fences: a robust colour scale spans the values but at most this many interquartile ranges
+(of their logarithms) beyond the quartiles (the 25th and 75th percentiles), so a few far values (two
+huge cells among tens) take its end colours, marked by the colour bar's arrows, instead of squashing
+the rest into one colour."""
+
+
+def robust_log_limits(values: Sequence[float]) -> tuple[float, float]:
+    """Limits of a log colour scale over the positive finite ``values``: their least and greatest,
+    narrowed to Tukey's fences (:data:`FENCE`) on their logarithms (all equal: 10 % either side),
+    rounded outward to two significant digits (a tick at each end); none: 100 to 1000 (an empty map's scale)."""
+    v = np.log10(np.asarray([x for x in values if math.isfinite(x) and x > 0], dtype=float))
+    if not v.size:
+        return 100.0, 1000.0
+    q1, q3 = np.percentile(v, [25.0, 75.0])
+    lo = 10.0 ** max(float(v.min()), q1 - FENCE * (q3 - q1))
+    hi = 10.0 ** min(float(v.max()), q3 + FENCE * (q3 - q1))
+    if hi <= lo * (1 + 1e-12):
+        lo, hi = lo / 1.1, hi * 1.1
+    return _two_digits(lo, up=False), _two_digits(hi, up=True)
+
+
+def _two_digits(x: float, up: bool) -> float:
+    """``x`` > 0 rounded outward (``up``: to the next, else the previous) to two significant digits."""
+    q = 10.0 ** (math.floor(math.log10(x)) - 1)
+    return float((math.ceil(x / q - 1e-9) if up else math.floor(x / q + 1e-9)) * q)
+
+
+def log_norm(values: Sequence[float]) -> tuple[Any, str]:
+    """The log norm of ``values``' robust limits (:func:`robust_log_limits`) and the colour bar's
+    ``extend`` (``min``, ``max``, ``both``, ``neither``): which ends have values beyond them."""
+    from matplotlib.colors import LogNorm
+
+    lo, hi = robust_log_limits(values)
+    beyond = (any(v < lo * (1 - 1e-9) for v in values), any(v > hi * (1 + 1e-9) for v in values))
+    return LogNorm(vmin=lo, vmax=hi), {(True, True): "both", (True, False): "min", (False, True): "max"}.get(beyond, "neither")
+
+
+def log_ticks(lo: float, hi: float) -> list[float]:
+    """Major ticks of a log scale from ``lo`` to ``hi`` (0 < lo <= hi): the 1-2-5 values between
+    them, or the 1, 1.5, 2, 3, ..., 9 x 10^k where those are fewer than three; fewer still: with the
+    two ends (two significant digits)."""
+    if not 0 < lo <= hi:
+        raise ValueError(f"log_ticks needs 0 < lo <= hi, got {lo!r}, {hi!r}")
+    decades = range(math.floor(math.log10(lo)), math.ceil(math.log10(hi)) + 1)
+    for mantissas in ((1, 2, 5), (1, 1.5, 2, 3, 4, 5, 6, 7, 8, 9)):
+        ticks = [m * 10.0**e for e in decades for m in mantissas if lo <= m * 10.0**e * (1 + 1e-9) and m * 10.0**e <= hi * (1 + 1e-9)]
+        if len(ticks) >= 3:
+            return ticks
+    return sorted({float(f"{lo:.2g}"), *ticks, float(f"{hi:.2g}")})
+
+
+def power_label(w: float) -> str:
+    """A tick's power in W: ``200``, ``1500``, ``20k``, ``3M``."""
+    return f"{w:g}" if w < 1e4 else (f"{w / 1e3:g}k" if w < 1e6 else f"{w / 1e6:g}M")
+
+
+def log_colour_bar(fig: Any, axes: Any, cmap: Any, norm: Any, extend: str, label: str) -> Any:
+    """A log colour bar of powers in W for ``norm`` (:func:`log_norm`): readable major ticks
+    (:func:`log_ticks`, :func:`power_label`), no minor ones, arrows at the ends with values beyond."""
+    bar = fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap=cmap), ax=axes, shrink=0.8, label=label, extend=extend)
+    ticks = log_ticks(norm.vmin, norm.vmax)
+    bar.set_ticks(ticks, labels=[power_label(t) for t in ticks])
+    bar.ax.minorticks_off()
+    return bar

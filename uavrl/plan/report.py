@@ -144,18 +144,18 @@ def markdown(report: dict[str, Any], figures: list[str], about: list[str]) -> st
 
 def plot_heatmaps(out: Path, report: dict[str, Any]) -> list[str]:
     """One figure per (rho, H): panels of (channels K) x (cap), each a map of the least power over
-    (N, requirement); certified-infeasible cells hatched, not-found cells grey with a dash."""
-    from matplotlib.colors import LogNorm
+    (N, requirement), every found power printed in its cell; certified-infeasible cells hatched,
+    not-found cells grey with a dash. The colours span the powers' robust limits
+    (:func:`uavrl.plots.log_norm`; beyond them, the end colours and the bar's arrows)."""
     from matplotlib.patches import Rectangle
 
-    from uavrl.plots import plt, save_figure
+    from uavrl.plots import log_colour_bar, log_norm, plt, save_figure
 
     names = []
     uavs, reqs, caps, ks = report["uavs"], report["requirements"], report["caps_s"], report["channels"]
     index = {(c["N"], c["requirement"], c["channels"], c["rho"], c["H"]): c for c in report["cells"]}
     powers = [a["avg_power_w"] for c in report["cells"] for a in c["answers"].values() if a["status"] == "found"]
-    lo, hi = (min(powers), max(powers)) if powers else (100.0, 1000.0)  # W: a scale for an empty map
-    norm = LogNorm(vmin=lo, vmax=max(hi, lo * 1.001 + 1e-9))
+    norm, extend = log_norm(powers)  # robust limits: a few huge answers do not squash the rest into one colour
     cmap = plt.get_cmap("viridis")
     for rho, h in _groups(report):
         fig, axes = plt.subplots(len(ks), len(caps), figsize=(2.6 * len(caps) + 1.2, 2.4 * len(ks) + 0.8),
@@ -185,8 +185,7 @@ def plot_heatmaps(out: Path, report: dict[str, Any]) -> list[str]:
                 ax.set_xlabel("N (UAVs)", fontsize=8)
             if j == 0:
                 ax.set_ylabel(f"requirement ({report['unit']})", fontsize=8)
-        sm = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
-        fig.colorbar(sm, ax=axes, shrink=0.8, label="least average power [W]")
+        log_colour_bar(fig, axes, cmap, norm, extend, "least average power [W]")
         moving = ", channels given out by proximity" if report.get("assignments") == "proximity" else ""
         fig.suptitle(f"least average power, ρ = {rho:g} m, H = {h:g} m{moving}\n"
                      "hatched: certified infeasible · grey –: not found · †: outside the flight limits", fontsize=9)

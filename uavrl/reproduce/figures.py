@@ -7,52 +7,67 @@ from typing import Any
 
 import numpy as np
 
+LEGEND_COLUMNS = 3
+"""Columns of the figure's one legend below the panels (about 14 entries: the fronts, the bounds, P4's
+answers, the paper's points); each panel's own numbers are in a box in its corner (:func:`front_notes`)."""
+
 
 def plot_tradeoff(path: Path, tradeoff: dict[str, Any], bounds: dict[str, Any] | None = None,
                   free_form: dict[str, Any] | None = None) -> None:
+    """Fig. 12 (:func:`tradeoff_figure`) as a PNG at ``path``."""
+    from uavrl.plots import plt, save_figure
+
+    fig = tradeoff_figure(tradeoff, bounds, free_form)
+    save_figure(fig, path)
+    plt.close(fig)
+
+
+def tradeoff_figure(tradeoff: dict[str, Any], bounds: dict[str, Any] | None = None,
+                    free_form: dict[str, Any] | None = None) -> Any:
     """One panel per family: every design of the dense scan, its front, NSGA-II's front, NSGA-II's
     front with tau searched, the free-form family's front (``free_form``, in every panel), the
     cheapest design of the dense scan and TD3's solution of P4 at each cap T_th, the paper's points (as reported and as our physics evaluates their designs), the caps
-    no design of the box can meet (shaded), the level-flight floor and the static covering bound."""
+    no design of the box can meet (shaded), the level-flight floor and the static covering bound.
+    One legend for all panels below them (:data:`LEGEND_COLUMNS`); each panel's numbers (the
+    fronts' points and what they were picked from) in a box in its corner (:func:`front_notes`).
+    The caller closes the figure."""
     from uavrl.plots import plt
 
     curves = list(tradeoff)
-    fig, axes = plt.subplots(1, len(curves), figsize=(6.6 * len(curves), 7.4), constrained_layout=True, squeeze=False)
+    fig, axes = plt.subplots(1, len(curves), figsize=(6.6 * len(curves), 6.8), layout="constrained", squeeze=False)
     for ax, curve in zip(axes[0], curves):
         t = tradeoff[curve]
         pts = t.get("dense_points")
         if pts is not None:
             ok = np.isfinite(pts["power_w"])
-            ax.scatter(pts["tmax_s"][ok], pts["power_w"][ok], s=3, c="0.82", label="dense scan (every design)", zorder=1)
+            ax.scatter(pts["tmax_s"][ok], pts["power_w"][ok], s=3, c="0.82", label="dense scan: every design", zorder=1)
         dense = t.get("dense")
         if dense:
             f = dense["front"]
             ax.step([p["tmax_worst_s"] for p in f], [p["avg_power_w"] for p in f], where="post", color="k", lw=1.6,
-                    label=f"dense front ({dense['evaluations']} designs)", zorder=3)
+                    label="dense front", zorder=3)
             least = f[0]["tmax_worst_s"]
             if least > 0:
-                ax.axvspan(0, least, color="C3", alpha=0.10, label=f"T_th < {least:g} s: no design of the dense scan")
+                ax.axvspan(0, least, color="C3", alpha=0.10, label="caps T_th no design of the dense scan meets")
         nsga = t.get("nsga2")
         if nsga:
             f = nsga["front"]
             ax.plot([p["tmax_worst_s"] for p in f], [p["avg_power_w"] for p in f], "s", ms=4, mfc="none", color="C0",
-                    label=f"NSGA-II front ({nsga['evaluations']} evaluations, HV {100 * (nsga.get('hv_ratio') or 0):.3f} % of the dense front's)",
-                    zorder=4)
+                    label="NSGA-II front", zorder=4)
         free = t.get("nsga2_tau")
         if free and free["front"]:
             f = free["front"]
             ax.step([p["tmax_worst_s"] for p in f], [p["avg_power_w"] for p in f], where="post", color="C3", lw=1.4,
-                    marker="o", ms=3, label=f"NSGA-II front, tau searched ({free['evaluations']} evaluations)", zorder=4)
+                    marker="o", ms=3, label="NSGA-II front, tau searched", zorder=4)
         if free_form and free_form["front"]:
             f = free_form["front"]
             ax.step([p["tmax_worst_s"] for p in f], [p["avg_power_w"] for p in f], where="post", color="C5", lw=1.2,
-                    marker="*", ms=8, label=f"free-form (fourier) front, tau searched ({free_form['evaluations']} "
-                                            "evaluations)", zorder=5)
+                    marker="*", ms=8, label="free-form (fourier) front, tau searched", zorder=5)
         _bounds(ax, bounds or {})
         for i, s in enumerate(t.get("p4", [])):
             if s.get("dense"):
                 ax.plot(s["dense"]["tmax_worst_s"], s["dense"]["avg_power_w"], "D", color="k", ms=6, zorder=5,
-                        label="P4 at each T_th: cheapest of the dense scan" if i == 0 else None)
+                        label="P4 at each cap T_th (dotted): cheapest of the dense scan" if i == 0 else None)
             if s.get("td3"):
                 ok = s["td3"]["feasible"]
                 ax.plot(s["td3"]["tmax_worst_s"], s["td3"]["avg_power_w"], "^", color="C2", ms=7, zorder=6,
@@ -79,11 +94,39 @@ def plot_tradeoff(path: Path, tradeoff: dict[str, Any], bounds: dict[str, Any] |
         ax.set_xlabel("worst T_max over the cell [s]")
         ax.set_ylabel("average power [W]")
         ax.set_title(f"{curve}: energy-outage trade-off (report resolution)", fontsize=10)
-        if ax.get_legend_handles_labels()[0]:  # a partial reproduction may have nothing to draw yet
-            ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=1)
+        notes = front_notes(t, free_form)
+        if notes:
+            ax.text(0.98, 0.98, "\n".join(notes), transform=ax.transAxes, ha="right", va="top", fontsize=7,
+                    bbox={"boxstyle": "round", "facecolor": "white", "alpha": 0.85}, zorder=8)
+    entries: dict[str, Any] = {}
+    for ax in axes[0]:
+        for handle, label in zip(*ax.get_legend_handles_labels()):
+            entries.setdefault(label, handle)
+    if entries:  # a partial reproduction may have nothing to draw yet
+        fig.legend(list(entries.values()), list(entries), loc="outside lower center", ncol=LEGEND_COLUMNS, fontsize=8)
     fig.suptitle("Fig. 12 and beyond: the energy-outage trade-off for each family")
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    return fig
+
+
+def front_notes(t: dict[str, Any], free_form: dict[str, Any] | None = None) -> list[str]:
+    """A panel's numbers: each front's points of what it was picked from (the dense scan's designs,
+    the evaluations), NSGA-II's hypervolume against the dense front's, and the least worst T_max of
+    the dense scan (below it, no cap is met)."""
+    out = []
+    dense = t.get("dense")
+    if dense and dense["front"]:
+        out.append(f"dense front: {len(dense['front'])} of {dense['evaluations']} designs")
+        least = dense["front"][0]["tmax_worst_s"]
+        if least > 0:
+            out.append(f"no design of the dense scan below T_max = {least:.3g} s")
+    nsga = t.get("nsga2")
+    if nsga:
+        hv = f", HV {100 * nsga['hv_ratio']:.3f} % of the dense front's" if nsga.get("hv_ratio") is not None else ""
+        out.append(f"NSGA-II front: {len(nsga['front'])} of {nsga['evaluations']} evaluations{hv}")
+    for name, run in (("NSGA-II, tau searched", t.get("nsga2_tau")), ("free-form, tau searched", free_form)):
+        if run and run["front"]:
+            out.append(f"{name}: {len(run['front'])} of {run['evaluations']} evaluations")
+    return out
 
 
 def _bounds(ax: Any, bounds: dict[str, Any]) -> None:
