@@ -209,7 +209,7 @@ def test_log_ticks_are_readable():
     assert plots.log_ticks(120.0, 480.0) == [150.0, 200.0, 300.0, 400.0]
     assert plots.log_ticks(120.0, 180.0) == [120.0, 150.0, 180.0]
     assert plots.log_ticks(121.0, 129.0) == [120.0, 130.0]
-    assert [plots.power_label(w) for w in (200.0, 1500.0, 2e4, 3e6)] == ["200", "1500", "20k", "3M"]
+    assert [plots.tick_label(w) for w in (200.0, 1500.0, 2e4, 3e6)] == ["200", "1500", "20k", "3M"]
     with pytest.raises(ValueError):
         plots.log_ticks(0.0, 1.0)
 
@@ -220,7 +220,7 @@ def test_log_colour_bar_shows_its_ticks():
         norm, extend = plots.log_norm([100.0 + i for i in range(0, 101, 5)] + [3e5])
         bar = plots.log_colour_bar(fig, ax, plots.plt.get_cmap("viridis"), norm, extend, "least average power [W]")
         assert list(bar.get_ticks()) == plots.log_ticks(norm.vmin, norm.vmax)
-        assert [t.get_text() for t in bar.ax.get_yticklabels()] == [plots.power_label(t) for t in bar.get_ticks()]
+        assert [t.get_text() for t in bar.ax.get_yticklabels()] == [plots.tick_label(t) for t in bar.get_ticks()]
         assert bar.extend == "max" and bar.ax.get_ylabel() == "least average power [W]"
     finally:
         plots.plt.close(fig)

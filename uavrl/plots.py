@@ -360,7 +360,7 @@ def plot_learning_curve(path: Path, points: list[tuple[int, float]], ylabel: str
     plt.close(fig)
 
 
-# ---- log colour scales (the plan's heat maps) -----------------------------------------------------
+# ---- log colour scales (the plan's heat maps, the scan's landscape) -----------------------------------------------------
 FENCE = 1.5
 """Tukey's fences: a robust colour scale spans the values but at most this many interquartile ranges
 (of their logarithms) beyond the quartiles (the 25th and 75th percentiles), so a few far values (two
@@ -413,16 +413,16 @@ def log_ticks(lo: float, hi: float) -> list[float]:
     return sorted({float(f"{lo:.2g}"), *ticks, float(f"{hi:.2g}")})
 
 
-def power_label(w: float) -> str:
-    """A tick's power in W: ``200``, ``1500``, ``20k``, ``3M``."""
-    return f"{w:g}" if w < 1e4 else (f"{w / 1e3:g}k" if w < 1e6 else f"{w / 1e6:g}M")
+def tick_label(x: float) -> str:
+    """A log scale's tick in at most four characters or so: ``200``, ``1500``, ``20k``, ``3M``."""
+    return f"{x:g}" if x < 1e4 else (f"{x / 1e3:g}k" if x < 1e6 else f"{x / 1e6:g}M")
 
 
 def log_colour_bar(fig: Any, axes: Any, cmap: Any, norm: Any, extend: str, label: str) -> Any:
-    """A log colour bar of powers in W for ``norm`` (:func:`log_norm`): readable major ticks
-    (:func:`log_ticks`, :func:`power_label`), no minor ones, arrows at the ends with values beyond."""
+    """A log colour bar (powers in W, objectives) for ``norm`` (:func:`log_norm`): readable major ticks
+    (:func:`log_ticks`, :func:`tick_label`), no minor ones, arrows at the ends with values beyond."""
     bar = fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap=cmap), ax=axes, shrink=0.8, label=label, extend=extend)
     ticks = log_ticks(norm.vmin, norm.vmax)
-    bar.set_ticks(ticks, labels=[power_label(t) for t in ticks])
+    bar.set_ticks(ticks, labels=[tick_label(t) for t in ticks])
     bar.ax.minorticks_off()
     return bar

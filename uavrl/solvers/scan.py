@@ -189,7 +189,7 @@ def plot_landscape(path: Any, phys: Physics, problem: Problem, axes: list[torch.
     """The coarse objective over the first two searched parameters (the minimum over any others),
     with the validated candidates, the optimum and the paper's design for the problem marked."""
     from uavrl.paper_tables import paper_designs
-    from uavrl.plots import plt
+    from uavrl.plots import log_colour_bar, log_norm, plt
 
     names = phys.space.names
     z = landscape.numpy()
@@ -200,14 +200,17 @@ def plot_landscape(path: Any, phys: Physics, problem: Problem, axes: list[torch.
     z = np.where(np.isfinite(z), z, np.nan)
     fig, ax = plt.subplots(figsize=(6.4, 5.0), constrained_layout=True)
     finite = z[np.isfinite(z)]
-    norm = None
-    if finite.size and finite.min() > 0 and finite.max() / finite.min() > 20:
-        import matplotlib
-
-        norm = matplotlib.colors.LogNorm()
+    norm, extend = None, "neither"
+    if finite.size and finite.min() > 0 and finite.max() / finite.min() > 20:  # robust log limits (uavrl.plots)
+        norm, extend = log_norm(finite.tolist())
     x = axes[1].numpy() if len(axes) > 1 else np.array([0.0])
-    im = ax.pcolormesh(x, axes[0].numpy(), z, shading="auto", norm=norm, cmap="viridis")
-    fig.colorbar(im, ax=ax, label=f"{problem.name} objective [{problem.unit}] (training resolution)")
+    cmap = plt.get_cmap("viridis")
+    im = ax.pcolormesh(x, axes[0].numpy(), z, shading="auto", norm=norm, cmap=cmap)
+    label = f"{problem.name} objective [{problem.unit}] (training resolution)"
+    if norm is None:
+        fig.colorbar(im, ax=ax, label=label)
+    else:
+        log_colour_bar(fig, ax, cmap, norm, extend, label)
     j1 = 1 if len(names) > 1 else 0
     cands = result["candidates"]
     ax.plot([c[names[j1]] for c in cands], [c[names[0]] for c in cands], "o", mfc="none", mec="w", ms=7,
