@@ -1,4 +1,4 @@
-# make test        : create .venv, install uavrl with its test extras, run the default (fast) suite
+# make test        : create .venv, install uavrl with every optional part and the test extras (.[all,test]), run the default (fast) suite
 # make test-slow   : the slow tests (the quick comparison and reproduction, the browser check, ...)
 # make demo        : evaluate the default design on a small grid (the README's main command)
 # make reproduce   : the paper's tables and figures -> runs/reproduce/REPORT.md (QUICK=1: the 5-minute preset)
@@ -19,7 +19,7 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install -q --upgrade pip
 	# torch first: 2.13.0 is the CPU build on this machine's disk; a newer one would pull CUDA wheels
 	$(BIN)/python -m pip install -q "torch==2.13.0" || $(BIN)/python -m pip install -q "torch>=2.4,<=2.14.1"
-	$(BIN)/python -m pip install -q -e ".[test]"
+	$(BIN)/python -m pip install -q -e ".[all,test]"
 	touch $(STAMP)
 
 install: $(STAMP)

@@ -1,4 +1,4 @@
-# python -m uavrl.optimize optimizer=cmaes problem=P1 [budget=2000] [seed=0] [any override of uavrl.train's tree]
+# python -m uavrl.optimize optimizer=cmaes problem=P1 [case=P1] [budget=2000] [seed=0] [any override of uavrl.train's tree]
 defaults:
   - optimize_schema
   - scenario: paper
@@ -10,9 +10,10 @@ defaults:
   - problem: P1
   - optimizer: cmaes
   - limits: default
+  - _self_
+  - case: null          # case=<name>: an experiment preset of overrides (conf/case/), applied last
   - override hydra/job_logging: none
   - override hydra/hydra_logging: none
-  - _self_
 
 budget: 2000      # objective evaluations, exactly
 validate: 4       # best distinct designs re-evaluated at the report resolution
@@ -20,6 +21,7 @@ seed: 0
 device: cpu
 figures: true          # the run's PNG figures (the numbers are written either way)
 resume: null
+case: null        # set by case=<name> (conf/case/): the case's name, label and ground truth
 
 hydra:
   run:

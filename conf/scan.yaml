@@ -1,4 +1,4 @@
-# python -m uavrl.scan problem=P3b curve=oval [scan.n=61] [scan.refine=local] [any override of uavrl.train's tree]
+# python -m uavrl.scan problem=P3b curve=oval [case=P3b] [scan.n=61] [scan.refine=local] [any override of uavrl.train's tree]
 defaults:
   - scan_schema
   - scenario: paper
@@ -10,13 +10,15 @@ defaults:
   - problem: P1
   - scan: default
   - limits: default
+  - _self_
+  - case: null          # case=<name>: an experiment preset of overrides (conf/case/), applied last
   - override hydra/job_logging: none
   - override hydra/hydra_logging: none
-  - _self_
 
 device: cpu
 figures: true          # the run's PNG figures (the numbers are written either way)
 resume: null
+case: null        # set by case=<name> (conf/case/): the case's name, label and ground truth
 
 hydra:
   run:

@@ -1,4 +1,4 @@
-# python -m uavrl.train problem=P4 curve=spiral [agent=ddpg] [train=quick] [logger=wandb] [resume=RUN_DIR]
+# python -m uavrl.train problem=P4 curve=spiral [case=P4_oval] [agent=ddpg] [train=quick] [logger=[csv,wandb]] [resume=RUN_DIR]
 defaults:
   - train_schema
   - scenario: paper
@@ -12,14 +12,16 @@ defaults:
   - logger: csv
   - train: default
   - limits: default
+  - _self_
+  - case: null          # case=<name>: an experiment preset of overrides (conf/case/), applied last
   - override hydra/job_logging: none
   - override hydra/hydra_logging: none
-  - _self_
 
 seed: 0
 device: cpu
 figures: true          # the run's PNG figures (the numbers are written either way)
-resume: null      # a run folder to continue, or auto (continue the run in this run's own folder if any)
+resume: null
+case: null        # set by case=<name> (conf/case/): the case's name, label and ground truth      # a run folder to continue, or auto (continue the run in this run's own folder if any)
 compile:          # torch.compile of the update step
   enabled: false
   mode: default

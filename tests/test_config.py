@@ -57,6 +57,15 @@ def test_the_groups_of_the_brief_have_options():
 
 
 @cache
+def package(group: str, option: str) -> str:
+    """Where the option's own keys sit in the composed config: its ``# @package`` header's path
+    (``logger.csv``: a group of which several options may be selected at once), else the group."""
+    first = (CONF / group / f"{option}.yaml").read_text().lstrip().splitlines()[0]
+    header = first.removeprefix("# @package").strip() if first.startswith("# @package") else ""
+    return header if header and header != "_global_" else group
+
+
+@cache
 def option_yaml(group: str, option: str) -> tuple[dict[str, Any], str]:
     """The option's own keys (``defaults`` dropped; a ``_global_`` package unwrapped) and the name
     of the schema its defaults list starts from."""
@@ -98,7 +107,8 @@ def key_mismatch(values: dict[str, Any], schema: type, path: str) -> list[str]:
 def composed(group: str, option: str) -> tuple[type, dict[str, Any]]:
     """The type and the values of the group's node, the option composed in its primary config."""
     cfg = compose(primary(group), [f"{group}={option}"])
-    return OmegaConf.get_type(cfg[group]), OmegaConf.to_container(cfg[group], resolve=True)
+    node = OmegaConf.select(cfg, package(group, option))
+    return OmegaConf.get_type(node), OmegaConf.to_container(node, resolve=True)
 
 
 def same(a: Any, b: Any) -> bool:
@@ -221,7 +231,9 @@ def wrong_type_cases(group: str, option: str) -> list[tuple[str, str, str]]:
     options take turns through their keys (read from the YAML, not the schema), and the first
     option of the brief's groups holding a kind of value also tries a key of that kind, so every
     kind is tried whatever other groups come and go."""
-    keys = yaml_leaves(option_yaml(group, option)[0], f"{group}.")
+    keys = yaml_leaves(option_yaml(group, option)[0], f"{package(group, option)}.")
+    if not keys:  # an option of no keys (logger=csv)
+        return []
     picks = [keys[OPTIONS.index((group, option)) % len(keys)]]
     for k in sorted({kind(v) for _, v in keys}):
         first = next(go for go in OPTIONS if go[0] in BRIEF and k in {kind(v) for _, v in
@@ -243,8 +255,8 @@ def test_wrong_type_cases_cover_every_kind_of_value():
 @pytest.mark.parametrize("group,option", OPTIONS)
 def test_unknown_key_wrong_type_and_deletion_are_refused(group, option):
     root, select = primary(group), f"{group}={option}"
-    keys = typed_fields(schema_for(group, option), f"{group}.")
-    sections = [f"{group}."] + [f"{k}." for k, h in keys if dataclasses.is_dataclass(h)]
+    keys = typed_fields(schema_for(group, option), f"{package(group, option)}.")
+    sections = [f"{package(group, option)}."] + [f"{k}." for k, h in keys if dataclasses.is_dataclass(h)]
     # an unknown key: a plain override fails in Hydra's struct mode, a '+' one (which Hydra lets
     # through) in check_strict; the options take turns, nested sections always get the '+'
     plus = "+" if OPTIONS.index((group, option)) % 2 else ""
@@ -254,9 +266,10 @@ def test_unknown_key_wrong_type_and_deletion_are_refused(group, option):
     for key, value, _ in wrong_type_cases(group, option):
         msg = refused(root, [select, f"{key}={value}"], key)
         assert msg.startswith(f"{key}="), msg
-    for section in sections:  # the last field of each section
-        last = [k for k, _ in keys if k.startswith(section) and "." not in k[len(section):]][-1]
-        refused(root, [select, f"~{last}"], f"{last} cannot be deleted")
+    for section in sections:  # the last field of each section (a section of no keys has none)
+        own = [k for k, _ in keys if k.startswith(section) and "." not in k[len(section):]]
+        if own:
+            refused(root, [select, f"~{own[-1]}"], f"{own[-1]} cannot be deleted")
 
 
 # ---- sweeps ----------------------------------------------------------------------------------------

@@ -80,10 +80,10 @@ def test_training_logs_loss_means_and_speed(tmp_path):
 def test_the_wandb_logger_names_the_run_sends_the_config_and_keeps_the_csv(tmp_path, monkeypatch):
     """logger=wandb: the run is named by its folder, wandb gets the resolved config, the experiment
     (<problem>_<curve>_<solver>) as group and problem, family, solver, seed as tags; the CSV metrics
-    are written beside it unless logger.csv=false."""
+    are written beside it unless logger.wandb.csv=false."""
     import torchrl.record.loggers as tl
 
-    from uavrl.loggers import CsvLogger, Fanout, RunMeta, WandbConfig, WandbLogger
+    from uavrl.loggers import CsvLogger, Fanout, LoggerConfig, RunMeta, WandbConfig, WandbLogger
 
     made = []
 
@@ -97,7 +97,7 @@ def test_the_wandb_logger_names_the_run_sends_the_config_and_keeps_the_csv(tmp_p
 
     monkeypatch.setattr(tl, "get_logger", lambda kind, **kw: Fake(kind, **kw))
     meta = RunMeta({"problem": {"name": "P4"}}, "P4", "spiral", "td3_nolearn", 2)
-    lg = WandbLogger.make(WandbConfig(name="wandb", tags=("mine",)), tmp_path / "run_7", meta)
+    lg = WandbLogger.make(WandbConfig(tags=("mine",)), tmp_path / "run_7", meta)
     assert isinstance(lg, Fanout) and sorted(m.kind for m in made) == ["csv", "wandb"]
     made.sort(key=lambda m: m.kind)
     wandb = made[1].kw
@@ -107,6 +107,6 @@ def test_the_wandb_logger_names_the_run_sends_the_config_and_keeps_the_csv(tmp_p
     lg.log_metrics({"a": 1.0}, step=5)
     assert made[0].rows == made[1].rows == [(5, {"a": 1.0})]
     made.clear()
-    alone = WandbLogger.make(WandbConfig(name="wandb", csv=False, group="g"), tmp_path / "r", meta)
+    alone = WandbLogger.make(WandbConfig(csv=False, group="g"), tmp_path / "r", meta)
     assert [m.kind for m in made] == ["wandb"] and alone is made[0] and made[0].kw["wandb_kwargs"]["group"] == "g"
-    assert CsvLogger.make(WandbConfig(name="csv"), tmp_path / "c", meta).kind == "csv"
+    assert CsvLogger.make(LoggerConfig(), tmp_path / "c", meta).kind == "csv"

@@ -34,6 +34,7 @@ from uavrl import app, orchestrator
 from uavrl.config import check_sections, compose, settings
 from uavrl.errors import ConfigError, check_choice, check_once
 from uavrl.estimates import announce
+from uavrl.experiment import CaseSettings
 from uavrl.orchestrator import Phase
 from uavrl.resources import Limits
 from uavrl.problems import PROBLEMS, Problem
@@ -46,7 +47,6 @@ from uavrl.solvers.agent import TrainConfig
 from uavrl.solvers.optimizer import OptimizeConfig
 
 KINDS = {"agent": agent, "optimizer": optimizer, "scan": scan}
-TRUTHS = ("scan", "best_known")
 BEST_KNOWN = "best known"
 """How reports name a ground truth that is the best design of the comparison's own runs."""
 
@@ -85,17 +85,6 @@ class CompareSettings(Settings):
             allowed = group_options("compare", group, argv)
             for v in getattr(self, key):
                 check_choice(f"compare.{key}", v, allowed)
-
-
-@dataclass(frozen=True)
-class CaseSettings(Settings):
-    section = "case"
-
-    name: str = setting("P1", doc="the case's name (its file in conf/case/)")
-    label: str = setting("", doc="how reports name it")
-    truth: str = setting("scan", doc="scan: uavrl.scan's validated grid is the ground truth | best_known: the best "
-                                     "validated design of every solver and seed (where no grid is affordable, D > 3)",
-                         choices=TRUTHS)
 
 
 @dataclass(frozen=True)

@@ -47,6 +47,7 @@ def compose(config_name: str, overrides: list[str], return_hydra_config: bool = 
     from hydra.core.global_hydra import GlobalHydra
 
     load_plugins()
+    check_groups(config_name, overrides)
     register_schemas(config_name)
     GlobalHydra.instance().clear()
     try:
@@ -56,10 +57,28 @@ def compose(config_name: str, overrides: list[str], return_hydra_config: bool = 
     except ConfigError:
         raise
     except hydra_errors() as exc:
-        null = _null_deletion(config_name, overrides, exc)
-        raise ConfigError(null or config_error_line(exc)) from None
+        line = _null_deletion(config_name, overrides, exc) or _missing_option(config_name, overrides, exc)
+        raise ConfigError(line or config_error_line(exc)) from None
     finally:
         GlobalHydra.instance().clear()
+
+
+def check_groups(config_name: str, overrides: list[str]) -> None:
+    """Refuse ``group=option`` of a config group (:data:`uavrl.schema.GROUPS`) that
+    ``conf/<config_name>.yaml`` does not compose (``case=P1`` for uavrl.evaluate, which has no
+    problem): one line naming its groups and the entry points whose configs compose that group.
+    (Hydra's own message would suggest ``+group=option``, which cannot work either.)"""
+    from uavrl.schema import roots
+
+    own = entry_groups(config_name)
+    for o in overrides:
+        if o.startswith("-") or "=" not in o:
+            continue
+        key = o.split("=", 1)[0].lstrip("+~").split("@", 1)[0]
+        if key in GROUPS and key not in own:
+            users = sorted(f"uavrl.{n}" for n, (_, groups) in roots().items() if key in groups)
+            raise ConfigError(f"{o}: python -m uavrl.{config_name} composes no {key} group (its groups: "
+                              f"{', '.join(own)}); the entry points with a {key} group: {', '.join(users)}")
 
 
 def _finish(cfg: DictConfig, overrides: list[str], return_hydra_config: bool) -> DictConfig:
@@ -173,6 +192,20 @@ def _null_deletion(config_name: str, overrides: list[str], exc: BaseException) -
     if isinstance(node, DictConfig) and leaf in node:
         return f"~{key}: {key} cannot be deleted: every run needs it (set {key}=... instead)"
     return None
+
+
+def _missing_option(config_name: str, overrides: list[str], exc: BaseException) -> str | None:
+    """Hydra names no options for an unknown entry of a list of a group (``logger=[csv,nope]``):
+    the line that names them, as for a single option (else None)."""
+    from hydra.errors import MissingConfigException
+
+    e = next((e for e in (exc, exc.__cause__, exc.__context__) if isinstance(e, MissingConfigException)), None)
+    if e is None or e.options is not None or not e.missing_cfg_file:
+        return None
+    group, _, name = e.missing_cfg_file.rpartition("/")
+    if group not in entry_groups(config_name):
+        return None
+    return f"unknown option {group}={name}: allowed {', '.join(group_options(config_name, group, overrides))}"
 
 
 def _check_deletions(cfg: DictConfig, overrides: list[str]) -> None:
@@ -366,7 +399,4 @@ def check_sections(config_name: str, cfg: DictConfig, groups: tuple[str, ...]) -
     These classes import no torch (uavrl/lazy.py): such a refusal costs the composition alone
     (docs/performance.md, "Start-up")."""
     for group in (g for g in entry_groups(config_name) if g in groups):
-        node = cfg.get(group)
-        cls = GROUPS[group].settings_for(node) if isinstance(node, DictConfig) else None
-        if cls is not None:
-            settings(cls, node, group)
+        GROUPS[group].check(cfg.get(group), group)

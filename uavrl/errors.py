@@ -137,9 +137,12 @@ def config_error_line(exc: BaseException) -> str:
     chain = _chain(exc)
     for e in chain:
         if isinstance(e, MissingConfigException) and e.missing_cfg_file and e.options is not None:
+            from uavrl.launchers import launcher_hint
+
             group, _, name = e.missing_cfg_file.rpartition("/")
             options = sorted(o for o in e.options if not o.endswith("_schema"))
-            return f"unknown option {group}={name}: allowed {', '.join(options)}"
+            hint = launcher_hint(name) if group == "hydra/launcher" else ""
+            return f"unknown option {group}={name}: allowed {', '.join(options)}{hint}"
         if isinstance(e, MissingConfigException) and e.missing_cfg_file:
             return (f"config '{e.missing_cfg_file}' not found (a schema of a plugin that is not loaded? "
                     "set UAVRL_PLUGINS; or a config dir missing from hydra.searchpath)")

@@ -62,13 +62,35 @@ class CurveConfig(PhysicsConfig):
     curve: Any = None
 
 
+TRUTHS = ("scan", "best_known")
+"""What a case's ground truth is (``case.truth``; read by uavrl.compare)."""
+
+
+@dataclass(frozen=True)
+class CaseSettings(Settings):
+    """``case.*``: a case (``conf/case/<name>.yaml``, an experiment preset of overrides: the problem,
+    the family and what else it fixes) names itself; ``case=<name>`` selects one for every entry
+    point whose config composes the ``case`` group (train, scan, optimize, compare)."""
+
+    section = "case"
+
+    name: str = setting("P1", doc="the case's name (its file in conf/case/)")
+    label: str = setting("", doc="how reports name it")
+    truth: str = setting("scan", doc="scan: uavrl.scan's validated grid is the ground truth | best_known: the best "
+                                     "validated design of every solver and seed (where no grid is affordable, D > 3)",
+                         choices=TRUTHS)
+
+
 @dataclass(frozen=True)
 class SearchConfig(CurveConfig):
-    """... and a problem searched at the training resolution (``env``, ``problem``) by a solver."""
+    """... and a problem searched at the training resolution (``env``, ``problem``) by a solver, and
+    the case (``case=``) it comes from, if any."""
 
     env: Any = None
     problem: Any = None
     figures: bool = setting(True, doc="write the run's PNG figures (the numbers are written either way)")
+    case: CaseSettings | None = setting(None, optional=True, doc="the case (case=<name>) the run's overrides "
+                                                                 "come from; null: none")
 
 
 @dataclass(frozen=True)

@@ -23,6 +23,10 @@ _BOUNDS: dict[str, dict[str, tuple[float, bool]]] = {
     "LocalLauncher": _SUBMITIT,
     "SlurmLauncher": _SUBMITIT,
 }
+LAUNCHER_EXTRAS = {"joblib": "launchers", "submitit_local": "launchers", "submitit_slurm": "launchers",
+                   "ray": "ray"}
+"""The launchers uavrl documents (``hydra/launcher=<name>``) and the pyproject extra that installs each."""
+
 _FLOATS = {"timeout", "mem_gb"}
 """Fields that take a fraction (the others count processes, nodes, minutes)."""
 
@@ -42,3 +46,9 @@ def check_launcher(launcher: Any) -> None:
         value = launcher.get(name)
         if value is not None:
             check_range(f"hydra.launcher.{name}", value, low, low_open=low_open, integer=name not in _FLOATS)
+
+
+def launcher_hint(name: str) -> str:
+    """What to install for a documented launcher Hydra does not find (its plugin is an extra), or ""."""
+    extra = LAUNCHER_EXTRAS.get(name)
+    return f" (hydra/launcher={name} is installed by pip install 'uavrl[{extra}]')" if extra else ""

@@ -16,8 +16,11 @@ every entry point import no torch.
 from __future__ import annotations
 
 import importlib
+import importlib.util
 from types import ModuleType
 from typing import Any
+
+from uavrl.errors import ConfigError
 
 
 class LazyModule:
@@ -47,3 +50,21 @@ def lazy_import(name: str, namespace: dict[str, Any], alias: str | None = None) 
     """Module ``name`` as a stand-in that imports it on first use (``alias``: the global it is
     bound to in ``namespace``, default the last part of ``name``)."""
     return LazyModule(name, namespace, alias or name.rpartition(".")[2])
+
+
+def installed(module: str) -> bool:
+    """Whether ``module`` can be imported (found on the path; nothing is imported)."""
+    try:
+        return importlib.util.find_spec(module) is not None
+    except (ImportError, ValueError):
+        return False
+
+
+def require(module: str, extra: str, what: str) -> None:
+    """Refuse ``what`` (a choice on the command line: ``logger=wandb``) when the optional package
+    ``module`` is not installed: one ConfigError line naming the extra that installs it
+    (``pip install 'uavrl[<extra>]'``; pyproject.toml's ``[project.optional-dependencies]``).
+    Nothing is imported: the check costs a look at the path, so validation stays import-free."""
+    if not installed(module):
+        raise ConfigError(f"{what} needs the optional package {module}, which is not installed: "
+                          f"pip install 'uavrl[{extra}]' (or 'uavrl[all]')")

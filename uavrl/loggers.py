@@ -1,34 +1,46 @@
 """Metric loggers of the training runs (``conf/logger/``): TorchRL's csv (default) and wandb, or none.
 
-Every logger writes under the run folder; ``wandb`` runs offline unless ``logger.mode`` (or
-``WANDB_MODE``) says otherwise, so nothing needs the network.
+``logger=`` selects one (``logger=wandb``) or several at once (``logger=[csv,wandb]``, Hydra's list
+of a config group): each option's settings sit under its own name (``logger.wandb.project``; the
+option's ``# @package logger.<name>`` header), so a list composes them side by side, and
+:func:`chosen` reads the names selected from the composed ``logger`` node. Every logger writes
+under the run folder; ``wandb`` runs offline unless ``logger.wandb.mode`` (or ``WANDB_MODE``) says
+otherwise, so nothing needs the network.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
 
+from uavrl.errors import ConfigError, check_choice
+from uavrl.lazy import require
 from uavrl.registry import Registry
 from uavrl.settings import Settings, setting
 
 
 @dataclass(frozen=True)
 class LoggerConfig(Settings):
-    section = "logger"
+    """A logger's own settings (``logger.<name>.*``): none for csv and none."""
 
-    name: str = setting("csv", doc="csv | wandb | none")
+    section = "logger"
 
 
 @dataclass(frozen=True)
 class WandbConfig(LoggerConfig):
+    section = "logger.wandb"
+
     project: str = setting("uavrl", doc="wandb project")
     mode: str = setting("offline", doc="wandb mode (WANDB_MODE wins when set)", choices=("offline", "online", "disabled"))
-    group: str | None = setting(None, optional=True, doc="wandb group (null: <problem>_<curve>_<solver>, the experiment)")
-    tags: tuple[str, ...] = setting(default_factory=tuple, doc="wandb tags beside the problem, family, solver and seed")
-    csv: bool = setting(True, doc="also write the CSV metrics (metrics/scalars/*.csv) the csv logger writes")
+    group: str | None = setting(None, optional=True,
+                                doc="wandb group (null: <case> or <problem>_<curve>, then _<solver>: the experiment)")
+    tags: tuple[str, ...] = setting(default_factory=tuple,
+                                    doc="wandb tags beside the case, problem, family, solver and seed")
+    csv: bool = setting(True, doc="also write the CSV metrics (metrics/scalars/*.csv) the csv logger writes "
+                                  "(once, when logger=[csv,wandb] lists it too)")
 
 
 @dataclass(frozen=True)
@@ -40,6 +52,8 @@ class RunMeta:
     curve: str
     solver: str
     seed: int
+    case: str | None = None
+    """The case (``case=``, conf/case/) the run is an instance of, if any."""
 
 
 class Fanout:
@@ -73,6 +87,8 @@ class WandbLogger:
 
     name: ClassVar[str] = "wandb"
     Config: ClassVar[type[LoggerConfig]] = WandbConfig
+    requires: ClassVar[tuple[str, str]] = ("wandb", "wandb")
+    """The optional package it needs and the extra that installs it (pyproject.toml)."""
 
     @staticmethod
     def make(config: WandbConfig, run_dir: Path, meta: RunMeta | None = None) -> Any:
@@ -82,8 +98,10 @@ class WandbLogger:
         run_dir = Path(run_dir)
         extra: dict[str, Any] = {"project": config.project, "dir": str(run_dir)}
         if meta is not None:
-            extra.update(config=meta.config, group=config.group or f"{meta.problem}_{meta.curve}_{meta.solver}",
-                         tags=[meta.problem, meta.curve, meta.solver, f"seed{meta.seed}", *config.tags])
+            group = config.group or f"{meta.case or f'{meta.problem}_{meta.curve}'}_{meta.solver}"
+            case = [meta.case] if meta.case else []
+            extra.update(config=meta.config, group=group,
+                         tags=[*case, meta.problem, meta.curve, meta.solver, f"seed{meta.seed}", *config.tags])
         wandb = get_logger("wandb", logger_name=str(run_dir), experiment_name=run_dir.name, wandb_kwargs=extra)
         return Fanout([CsvLogger.make(config, run_dir), wandb]) if config.csv else wandb
 
@@ -100,9 +118,50 @@ class NoLogger:
 
 
 LOGGERS: Registry[Any] = Registry("logger")
-"""Logger class by ``logger.name``: ``csv``, ``wandb``, ``none``."""
+"""Logger class by its option's name (``logger=<name>``): ``csv``, ``wandb``, ``none``."""
 for _cls in (CsvLogger, WandbLogger, NoLogger):
     LOGGERS.register(_cls)
+
+
+def chosen(node: Any) -> dict[str, LoggerConfig]:
+    """The loggers a composed ``logger`` node selects, in the order given, each with its settings
+    (``logger.<name>.*``, range-checked); ``none`` selects no logger and is refused beside others.
+    ConfigError (one line naming the choices) for a name no logger registered."""
+    from omegaconf import DictConfig
+
+    from uavrl.config import settings
+
+    if not isinstance(node, DictConfig) or len(node) == 0:
+        raise ConfigError(f"logger: no logger selected: allowed logger=<name> or logger=[<name>,...] of "
+                          f"{', '.join(LOGGERS)}")
+    names = [str(k) for k in node.keys()]
+    for name in names:
+        check_choice("logger", name, LOGGERS)
+    if "none" in names and len(names) > 1:
+        rest = [n for n in names if n != "none"]
+        raise ConfigError(f"logger=[{','.join(names)}]: none selects no logger and cannot be listed with others: "
+                          f"use logger=none or logger=[{','.join(rest)}]")
+    for name in names:
+        needs = getattr(LOGGERS[name], "requires", None)
+        if needs is not None:
+            require(*needs, f"logger={name}")
+    return {name: settings(LOGGERS[name].Config, node[name], f"logger.{name}") for name in names}
+
+
+def make_loggers(configs: dict[str, LoggerConfig], run_dir: Path, meta: RunMeta | None = None) -> Any:
+    """One logger for the selected ``configs`` (:func:`chosen`): None when none logs, the one, or a
+    :class:`Fanout` of several. With ``csv`` listed beside ``wandb``, the CSV metrics are written once
+    (by the csv logger; wandb's ``logger.wandb.csv`` is then moot)."""
+    made = []
+    for name, config in configs.items():
+        if isinstance(config, WandbConfig) and config.csv and "csv" in configs:
+            config = dataclasses.replace(config, csv=False)
+        lg = LOGGERS[name].make(config, run_dir, meta)
+        if lg is not None:
+            made.append(lg)
+    if not made:
+        return None
+    return made[0] if len(made) == 1 else Fanout(made)
 
 
 def truncate_csv_logs(run_dir: Path, step: int) -> None:

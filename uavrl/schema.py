@@ -100,15 +100,33 @@ def curve_schema(curve_cls: type) -> type:
 
 # ---- group providers: option name -> the settings class (or schema) it is validated against --------
 class Provider(Protocol):
-    """A config group's options: their schemas (called), and the settings class that validates a
-    composed section of the group (:func:`uavrl.config.check_sections`)."""
+    """A config group's options: their schemas (called), the settings class that validates a
+    composed section of the group, and that validation (:func:`uavrl.config.check_sections`)."""
 
     def __call__(self) -> dict[str, type]: ...
 
     def settings_for(self, node: DictConfig) -> type | None: ...
 
+    def check(self, node: Any, key: str) -> None: ...
 
-class _Family:
+
+class _Checked:
+    """The check of a group with one settings class per composed section (:meth:`settings_for`)."""
+
+    def settings_for(self, node: Any) -> type | None:
+        raise NotImplementedError
+
+    def check(self, node: Any, key: str) -> None:
+        """Build the section's settings (ConfigError, one line, for a value out of range); a section
+        no class validates here (a family's design, an unset optional group) is left to its user."""
+        from uavrl.config import settings
+
+        cls = self.settings_for(node) if isinstance(node, DictConfig) else None
+        if cls is not None:
+            settings(cls, node, key)
+
+
+class _Family(_Checked):
     """The ``curve`` group: one schema per registered family (its keys are the family's design,
     validated with it by :func:`uavrl.experiment.build_curve`, so it has no settings class here)."""
 
@@ -122,7 +140,7 @@ class _Family:
 
 
 @dataclass(frozen=True)
-class _Single:
+class _Single(_Checked):
     """A group of one settings class (``module:name``), stored as option ``option``."""
 
     module: str
@@ -140,7 +158,7 @@ class _Single:
 
 
 @dataclass(frozen=True)
-class _Registry:
+class _Registry(_Checked):
     """A group whose options are the classes of a :class:`~uavrl.registry.Registry` (``module:name``),
     each validated by its ``Config``."""
 
@@ -163,6 +181,23 @@ class _Registry:
         return None if cls is None else cls.Config
 
 
+@dataclass(frozen=True)
+class _Several(_Registry):
+    """A group of which a config may select several options at once (``logger=[csv,wandb]``): each
+    option's section sits under its own name (``logger.<name>``, the option's package header), and
+    ``module:chooser`` reads the names selected and validates each section."""
+
+    chooser: str = "chosen"
+
+    def settings_for(self, node: DictConfig) -> type | None:
+        return None  # (several classes: :meth:`check`)
+
+    def check(self, node: Any, key: str) -> None:
+        import importlib
+
+        getattr(importlib.import_module(self.module), self.chooser)(node)
+
+
 GROUPS: dict[str, Provider] = {
     "scenario": _Single("uavrl.physics.scenario", "Scenario", "scenario"),
     "energy": _Single("uavrl.physics.evaluator", "EnergySpec", "energy"),
@@ -173,7 +208,7 @@ GROUPS: dict[str, Provider] = {
     "limits": _Single("uavrl.resources", "Limits", "limits"),
     "env": _Single("uavrl.envs.env_settings", "EnvSettings", "env"),
     "train": _Single("uavrl.solvers.agent_parts", "TrainSettings", "train"),
-    "logger": _Registry("uavrl.loggers", "LOGGERS"),
+    "logger": _Several("uavrl.loggers", "LOGGERS"),
     "agent": _Registry("uavrl.agents", "ALGORITHMS"),
     "scan": _Single("uavrl.solvers.grid_search", "ScanSettings", "scan"),
     "optimizer": _Registry("uavrl.optimizers", "OPTIMIZERS"),
@@ -181,6 +216,7 @@ GROUPS: dict[str, Provider] = {
     "pareto": _Single("uavrl.solvers.front", "ParetoSettings", "pareto"),
     "reproduce": _Single("uavrl.reproduce.reproduce_settings", "ReproduceSettings", "reproduce"),
     "plan": _Single("uavrl.plan.settings", "PlanSettings", "plan"),
+    "case": _Single("uavrl.experiment", "CaseSettings", "case"),
 }
 """Config group -> its options' schemas, stored in ConfigStore as ``<group>/<option>_schema``."""
 
@@ -250,7 +286,8 @@ def check_strict(cfg: DictConfig, path: str = "") -> None:
         if key == "hydra" and not path:
             continue
         if names is not None and key not in names:
-            raise ConfigError(f"unknown config key '{full}': allowed {', '.join(sorted(names))}")
+            allowed = ', '.join(sorted(names)) or "none (the section takes no keys)"
+            raise ConfigError(f"unknown config key '{full}': allowed {allowed}")
         node = cfg._get_node(key)  # noqa: SLF001 (the node itself, without resolving its value)
         if isinstance(node, DictConfig):
             check_strict(node, f"{full}.")

@@ -1,6 +1,7 @@
 # @package _global_
 # P1 on its paper curve (spiral).
 defaults:
+  - /case/case_schema@case
   - override /problem: P1
   - override /curve: spiral
 

@@ -1,6 +1,7 @@
 # @package _global_
 # P1 as eq. (12) states it: min over tau, k, zeta on the spiral (tau searched in curve.box.tau).
 defaults:
+  - /case/case_schema@case
   - override /problem: P1
   - override /curve: spiral
 

@@ -1,6 +1,7 @@
 # @package _global_
 # P2 on its paper curve (oval).
 defaults:
+  - /case/case_schema@case
   - override /problem: P2
   - override /curve: oval
 

@@ -1,6 +1,7 @@
 # @package _global_
 # P2 as eq. (15) states it: min over tau, a, b on the oval (tau searched in curve.box.tau).
 defaults:
+  - /case/case_schema@case
   - override /problem: P2
   - override /curve: oval
 

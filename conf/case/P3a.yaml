@@ -1,6 +1,7 @@
 # @package _global_
 # P3a on its paper curve (spiral).
 defaults:
+  - /case/case_schema@case
   - override /problem: P3a
   - override /curve: spiral
 

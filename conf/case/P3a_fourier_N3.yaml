@@ -3,6 +3,7 @@
 # the coverage radius cannot cover the cell, so T_max = 0 is certified impossible. The ground truth
 # is the best validated design of every solver and seed.
 defaults:
+  - /case/case_schema@case
   - override /problem: P3a
   - override /curve: fourier
 

@@ -3,6 +3,7 @@
 # curve.per_uav, docs/problems.md). No grid is affordable at this dimension: the ground truth is
 # the best validated design of every solver and seed (case.truth=best_known).
 defaults:
+  - /case/case_schema@case
   - override /problem: P3a
   - override /curve: spiral
 

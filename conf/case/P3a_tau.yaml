@@ -1,6 +1,7 @@
 # @package _global_
 # P3a (least worst T_max, spiral) with tau searched: min over k, zeta, tau (D = 3).
 defaults:
+  - /case/case_schema@case
   - override /problem: P3a
   - override /curve: spiral
 

@@ -1,6 +1,7 @@
 # @package _global_
 # P3b on its paper curve (oval).
 defaults:
+  - /case/case_schema@case
   - override /problem: P3b
   - override /curve: oval
 

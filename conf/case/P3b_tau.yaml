@@ -1,6 +1,7 @@
 # @package _global_
 # P3b (least worst T_max, oval) with tau searched: min over a, b, tau (D = 3).
 defaults:
+  - /case/case_schema@case
   - override /problem: P3b
   - override /curve: oval
 

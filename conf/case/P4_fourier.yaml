@@ -3,6 +3,7 @@
 # D = 71 for N = 5 (docs/physics.md). The fixed-wing limits bind (the family's default). No grid is
 # affordable: the ground truth is the best validated design of every solver and seed.
 defaults:
+  - /case/case_schema@case
   - override /problem: P4
   - override /curve: fourier
 

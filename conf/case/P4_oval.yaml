@@ -1,6 +1,7 @@
 # @package _global_
 # P4 on ovals (beyond the paper, which leaves it out): T_th = 5 s.
 defaults:
+  - /case/case_schema@case
   - override /problem: P4
   - override /curve: oval
 

@@ -1,6 +1,7 @@
 # @package _global_
 # P4 (least power with every point's T_max <= 5 s, oval) with tau searched: min over a, b, tau (D = 3).
 defaults:
+  - /case/case_schema@case
   - override /problem: P4
   - override /curve: oval
 

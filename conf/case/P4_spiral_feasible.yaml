@@ -1,6 +1,7 @@
 # @package _global_
 # P4 on spirals with a cap the box can meet (the least worst T_max reachable is ~34 s at the training resolution).
 defaults:
+  - /case/case_schema@case
   - override /problem: P4
   - override /curve: spiral
 

@@ -1,6 +1,7 @@
 # @package _global_
 # P4 on spirals with the paper's cap, 1 s, which no spiral of the box meets (docs/physics.md).
 defaults:
+  - /case/case_schema@case
   - override /problem: P4
   - override /curve: spiral
 

@@ -1,6 +1,5 @@
-# no metrics logged (result.json and plots are still written)
+# @package logger.none
+# no metrics logged (result.json and plots are still written); not listed beside other loggers
 defaults:
   - none_schema
   - _self_
-
-name: none

@@ -42,6 +42,9 @@ class Optimizer(ABC):
     library: ClassVar[str] = ""
     imports: ClassVar[tuple[str, ...]] = ()
     """Modules a run imports when it starts (timed for the run's expected time, :mod:`uavrl.estimates`)."""
+    extra: ClassVar[str] = ""
+    """The pyproject extra that installs ``imports[0]`` when it is an optional package (``optuna``);
+    empty: a package every install has."""
 
     start: np.ndarray | None = None
     """The design in ``curve.*`` as a point of the unit cube (D,), for a method that can start from

@@ -176,6 +176,7 @@ class TPE(Optimizer):
     Config = TpeConfig
     library = "optuna"
     imports = ("optuna",)
+    extra = "optuna"
 
     def run(self, f: UnitObjective) -> None:
         import optuna

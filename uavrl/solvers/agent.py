@@ -30,7 +30,7 @@ from uavrl.envs.env_settings import EnvSettings
 from uavrl.errors import ConfigError, check_choice
 from uavrl.experiment import Physics, SeededSearchConfig
 from uavrl.lazy import lazy_import
-from uavrl.loggers import LOGGERS, LoggerConfig, RunMeta, truncate_csv_logs
+from uavrl.loggers import LoggerConfig, RunMeta, chosen, make_loggers, truncate_csv_logs
 from uavrl.objective import Objective
 from uavrl.physics import CoverageSpec
 from uavrl.problems import BestTracker, Problem
@@ -85,7 +85,8 @@ class Plan:
     problem: Problem
     env: EnvSettings
     agent: AgentConfig
-    logger: LoggerConfig
+    loggers: dict[str, LoggerConfig]
+    """The loggers ``logger=`` selects, by name (``logger=none``: ``none``, which logs nothing)."""
     train: TrainSettings
     search: CoverageSpec
     total_frames: int
@@ -102,7 +103,7 @@ def prepare(cfg: DictConfig) -> Plan:
     base = search_setup(cfg)
     phys, problem, env, limits, search = base.phys, base.problem, base.env, base.limits, base.spec
     agent = settings(ALGORITHMS[check_choice("agent.name", cfg.agent.get("name"), ALGORITHMS)].Config, cfg.agent, "agent")
-    logger = settings(LOGGERS[check_choice("logger.name", cfg.logger.get("name"), LOGGERS)].Config, cfg.logger, "logger")
+    loggers = chosen(cfg.logger)
     t = settings(TrainSettings, cfg.train, "train")
     if t.frames_per_batch % env.batch_size:
         raise ConfigError(f"train.frames_per_batch={t.frames_per_batch} must be a multiple of "
@@ -134,7 +135,7 @@ def prepare(cfg: DictConfig) -> Plan:
     note_updates(max(0, batches) * t.updates_per_batch, d, tuple(agent.hidden), agent.batch_size)
     note_imports("torchrl.collectors", "torchrl.objectives", "torchrl.data", "torchrl.envs")
     chunk = batch_that_fits(res, limits, base.backend, max(64, env.batch_size // env.num_workers))
-    return Plan(int(cfg.seed), settings(CompileSettings, cfg.compile, "compile"), phys, problem, env, agent, logger, t,
+    return Plan(int(cfg.seed), settings(CompileSettings, cfg.compile, "compile"), phys, problem, env, agent, loggers, t,
                 search, total, chunk, base.figures, limits)
 
 
@@ -299,8 +300,9 @@ def run_meta(plan: Plan, folder: RunFolder) -> RunMeta:
 
     from uavrl.runs import CONFIG_FILE
 
-    return RunMeta(yaml.safe_load(folder.file(CONFIG_FILE).read_text()) or {}, plan.problem.name,
-                   plan.phys.curve.name, plan.name or plan.agent.name, plan.seed)
+    config = yaml.safe_load(folder.file(CONFIG_FILE).read_text()) or {}
+    case = (config.get("case") or {}).get("name")
+    return RunMeta(config, plan.problem.name, plan.phys.curve.name, plan.name or plan.agent.name, plan.seed, case)
 
 
 def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
@@ -309,7 +311,7 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
     s = build(plan, folder)
     if resumed:
         restore(s)
-    s.logger = LOGGERS[plan.logger.name].make(plan.logger, folder.path, run_meta(plan, folder))
+    s.logger = make_loggers(plan.loggers, folder.path, run_meta(plan, folder))
     with interrupt.deferred():
         if not loop(s):
             return 0  # leaving the deferred block raises Interrupted: the app reports it

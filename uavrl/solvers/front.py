@@ -3,9 +3,10 @@
 * :func:`dense_front`: every design of an ``n``-point-per-parameter grid over ``curve.box`` (the
   family's feasible set) evaluated at the report resolution; the front is its non-dominated subset
   (the *exact* front at that sampling: no design of the grid is better in both objectives).
-* :func:`nsga2_front`: pymoo's NSGA-II on the same batched evaluation, for a budget of evaluations.
-* :func:`hypervolume`: pymoo's hypervolume indicator of a front against a reference point, so the
-  two fronts can be scored against each other.
+* :func:`nsga2_front`: pymoo's NSGA-II on the same batched evaluation, for a budget of evaluations
+  (pymoo is optional: ``pip install 'uavrl[pymoo]'``).
+* :func:`hypervolume`: the exact 2-D hypervolume of a front against a reference point (the area
+  pymoo's indicator gives), so the two fronts can be scored against each other.
 * :func:`cheapest_within`: the least power of the front at worst T_max <= T_th: P4's ground truth
   for every T_th at once.
 """
@@ -19,7 +20,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from uavrl.lazy import lazy_import
+from uavrl.lazy import lazy_import, require
 from uavrl.solvers.grid_search import grid, grid_axes
 from uavrl.physics import CoverageSpec, EnergySpec, FlightSpec, evaluate_designs
 from uavrl.physics.coverage import window_length
@@ -236,7 +237,8 @@ def front_plan(cfg: DictConfig, phys: Physics, seed: int, spec: CoverageSpec | N
     check_time(total, res, limits, f"the {s.method} front ({total} designs at {at.grid_n}^2 points, dt {at.dt:g} s)",
                "use a smaller pareto.n / pareto.evaluations or a coarser resolution")
     if s.method == "nsga2":
-        note_imports("pymoo.algorithms.moo.nsga2", "pymoo.optimize", "pymoo.indicators.hv")
+        require("pymoo", "pymoo", "pareto.method=nsga2")
+        note_imports("pymoo.algorithms.moo.nsga2", "pymoo.optimize")
     return FrontPlan(phys, s, seed, batch_that_fits(res, limits, backend, s.batch), total, limits, spec)
 
 
@@ -250,12 +252,18 @@ def compute_front(plan: FrontPlan, progress: Callable[[int], None] | None = None
 
 
 def hypervolume(tmax: np.ndarray, power: np.ndarray, ref: tuple[float, float]) -> float:
-    """Area (s W) dominated by the points and bounded by the reference point ``ref`` (pymoo's HV)."""
-    from pymoo.indicators.hv import HV
-
-    f = np.stack((tmax, power), -1)
-    f = f[(f[:, 0] <= ref[0]) & (f[:, 1] <= ref[1])]
-    return float(HV(ref_point=np.array(ref))(f)) if len(f) else 0.0
+    """Area (s W) dominated by the points (worst T_max in s, power in W) and bounded by the reference
+    point ``ref``: the union of the boxes [t, ref_t] x [p, ref_p], swept in T_max order (exact in 2-D;
+    points beyond ``ref`` in either objective add nothing)."""
+    t, p = np.asarray(tmax, dtype=float), np.asarray(power, dtype=float)
+    keep = (t <= ref[0]) & (p <= ref[1])
+    t, p = t[keep], p[keep]
+    if not len(t):
+        return 0.0
+    order = np.argsort(t, kind="stable")
+    t, low = t[order], np.minimum.accumulate(p[order])  # the least power of the points up to each T_max
+    widths = np.diff(np.append(t, ref[0]))
+    return float(np.sum(widths * (ref[1] - low)))
 
 
 def cheapest_within(points: Points, t_th: float) -> int | None:

@@ -17,7 +17,7 @@ from omegaconf import DictConfig
 from uavrl.config import settings
 from uavrl.errors import check_choice
 from uavrl.experiment import Physics, SeededSearchConfig
-from uavrl.lazy import lazy_import
+from uavrl.lazy import lazy_import, require
 from uavrl.objective import Budget, BudgetSpent, Objective
 from uavrl.optimizers import OPTIMIZERS, OptimizerConfig, make_optimizer
 from uavrl.physics import CoverageSpec
@@ -77,6 +77,8 @@ def prepare(cfg: DictConfig) -> Plan:
     base = search_setup(cfg)
     name = check_choice("optimizer.name", cfg.optimizer.get("name"), OPTIMIZERS)
     opt = settings(OPTIMIZERS[name].Config, cfg.optimizer, "optimizer")
+    if OPTIMIZERS[name].extra:
+        require(OPTIMIZERS[name].imports[0], OPTIMIZERS[name].extra, f"optimizer={name}")
     res = base.resolution
     check_time(keys.budget, res, base.limits, f"budget={keys.budget}", "use a smaller budget")
     note_imports(*OPTIMIZERS[name].imports)

@@ -2,6 +2,7 @@
 # A test plugin case for uavrl.compare: the plugin problem Pcov (in %) on the plugin family wobble.
 # Load with UAVRL_PLUGINS=wobble,mean_outage and hydra.searchpath=[file:///<abs path>/tests/plugins/conf].
 defaults:
+  - /case/case_schema@case
   - override /problem: Pcov
   - override /curve: wobble
 

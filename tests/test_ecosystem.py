@@ -1,0 +1,240 @@
+"""What users of Hydra, wandb and pip expect: several loggers at once (``logger=[csv,wandb]``),
+``case=`` (an experiment preset) for every entry point that searches a problem, and the optional
+parts (wandb, optuna, pymoo, the launchers) as extras that a command names when they are missing."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from uavrl.config import compose
+from uavrl.errors import ConfigError
+
+ROOT = Path(__file__).resolve().parent.parent
+ENV = {**os.environ, "WANDB_MODE": "disabled", "PYTHONPATH": str(ROOT)}
+
+
+def run(module: str, argv: list[str], cwd: Path) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", module, *argv], cwd=cwd, env=ENV, capture_output=True, text=True,
+                          timeout=300)
+
+
+# ---- several loggers -------------------------------------------------------------------------------
+class FakeLogger:
+    def __init__(self, kind: str, made: list, **kw) -> None:
+        self.kind, self.kw, self.rows = kind, kw, []
+        made.append(self)
+
+    def log_metrics(self, metrics, step=None):
+        self.rows.append((step, dict(metrics)))
+
+
+@pytest.fixture
+def made(monkeypatch):
+    import torchrl.record.loggers as tl
+
+    out: list = []
+    monkeypatch.setattr(tl, "get_logger", lambda kind, **kw: FakeLogger(kind, out, **kw))
+    return out
+
+
+def test_a_list_of_loggers_composes_each_under_its_name():
+    from uavrl.loggers import LoggerConfig, WandbConfig, chosen
+
+    cfg = compose("train", ["logger=[csv,wandb]", "logger.wandb.project=p", "logger.wandb.tags=[a]"])
+    assert list(cfg.logger) == ["csv", "wandb"]
+    got = chosen(cfg.logger)
+    assert list(got) == ["csv", "wandb"] and type(got["csv"]) is LoggerConfig
+    assert got["wandb"].project == "p" and list(got["wandb"].tags) == ["a"] and type(got["wandb"]) is WandbConfig
+    assert list(chosen(compose("train", []).logger)) == ["csv"]  # the default
+    assert list(chosen(compose("train", ["logger=none"]).logger)) == ["none"]
+
+
+def test_csv_beside_wandb_writes_the_csv_metrics_once(made, tmp_path):
+    """logger=[csv,wandb]: one csv logger (not a second one inside wandb's), one wandb run; every
+    row reaches both. logger=wandb alone keeps its CSV (logger.wandb.csv); logger=none logs nothing."""
+    from uavrl.loggers import Fanout, RunMeta, chosen, make_loggers
+
+    meta = RunMeta({}, "P4", "oval", "td3", 1, case="P4_oval")
+    lg = make_loggers(chosen(compose("train", ["logger=[csv,wandb]"]).logger), tmp_path, meta)
+    assert isinstance(lg, Fanout) and [m.kind for m in made] == ["csv", "wandb"]
+    lg.log_metrics({"x": 2.0}, step=3)
+    assert made[0].rows == made[1].rows == [(3, {"x": 2.0})]
+    # the case is the experiment: the group and the first tag
+    assert made[1].kw["wandb_kwargs"]["group"] == "P4_oval_td3"
+    assert made[1].kw["wandb_kwargs"]["tags"][:2] == ["P4_oval", "P4"]
+    made.clear()
+    make_loggers(chosen(compose("train", ["logger=wandb"]).logger), tmp_path, meta)
+    assert sorted(m.kind for m in made) == ["csv", "wandb"]
+    made.clear()
+    assert make_loggers(chosen(compose("train", ["logger=none"]).logger), tmp_path, meta) is None and not made
+    assert make_loggers(chosen(compose("train", ["logger=csv"]).logger), tmp_path, meta) is made[0]
+
+
+def test_none_beside_another_logger_is_one_line():
+    from uavrl.loggers import chosen
+
+    with pytest.raises(ConfigError) as e:
+        chosen(compose("train", ["logger=[csv,none]"]).logger)
+    assert str(e.value) == ("logger=[csv,none]: none selects no logger and cannot be listed with others: "
+                            "use logger=none or logger=[csv]")
+
+
+def test_an_unknown_logger_in_a_list_is_refused_before_anything_is_written(tmp_path):
+    p = run("uavrl.train", ["logger=[csv,nope]", f"hydra.run.dir={tmp_path / 'run'}"], tmp_path)
+    assert p.returncode == 2
+    assert p.stderr.strip() == "uavrl.train: error: unknown option logger=nope: allowed csv, none, wandb"
+    assert not list(tmp_path.iterdir())
+
+
+def test_a_training_with_two_loggers_writes_its_metrics_once(tmp_path):
+    """A real (tiny) training with logger=[csv,wandb] and wandb disabled: no network, each CSV row once."""
+    from test_train import TINY
+
+    args = [a for a in TINY if not a.startswith("logger=")]
+    p = run("uavrl.train", [*args, "logger=[csv,wandb]", f"hydra.run.dir={tmp_path / 'run'}"], tmp_path)
+    assert p.returncode == 0, p.stderr[-2000:]
+    rows = (tmp_path / "run" / "metrics" / "scalars" / "train" / "reward.csv").read_text().split()
+    steps = [float(r.split(",")[0]) for r in rows]
+    assert steps and len(steps) == len(set(steps)), rows
+
+
+# ---- case= -----------------------------------------------------------------------------------------
+def cfg_job(module: str, argv: list[str], cwd: Path) -> dict:
+    p = run(module, [*argv, "--cfg", "job"], cwd)
+    assert p.returncode == 0, p.stderr[-2000:]
+    return yaml.safe_load(p.stdout)
+
+
+def test_a_case_sets_its_overrides_in_train_and_optimize(tmp_path):
+    """case=P4_oval (conf/case/P4_oval.yaml: P4 on ovals, T_th = 5 s) in uavrl.train and
+    uavrl.optimize as in the comparison; the command line still wins over the case."""
+    for module in ("uavrl.train", "uavrl.optimize"):
+        cfg = cfg_job(module, ["case=P4_oval"], tmp_path)
+        assert cfg["case"]["name"] == "P4_oval" and cfg["problem"]["name"] == "P4"
+        assert cfg["curve"]["name"] == "oval" and cfg["problem"]["t_th"] == 5.0
+    cfg = cfg_job("uavrl.train", ["case=P4_oval", "problem.t_th=7"], tmp_path)
+    assert cfg["problem"]["t_th"] == 7.0
+    assert cfg_job("uavrl.train", [], tmp_path)["case"] is None
+    assert not list(tmp_path.iterdir())
+
+
+def test_a_case_validates_in_scan():
+    """--validate-only of uavrl.scan with a case: its physics (N = 3 fourier curves) is the one composed."""
+    cfg = compose("scan", ["case=P3a_fourier_N3"])
+    assert cfg.scenario.N == 3 and cfg.curve.name == "fourier" and cfg.case.truth == "best_known"
+    from uavrl.scan import ENTRY
+    from uavrl.app import main
+
+    assert main(ENTRY, ["case=P3b", "scan.n=5", "coverage.grid_n=11", "coverage.dt=10", "env.grid_n=11",
+                        "env.dt=10", "--validate-only"]) == 0
+
+
+def test_a_case_where_there_is_none_is_one_line_naming_the_choices(tmp_path):
+    p = run("uavrl.evaluate", ["case=P1"], tmp_path)
+    assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1, p.stderr
+    assert p.stderr.strip().endswith("the entry points with a case group: uavrl.compare, uavrl.optimize, "
+                                     "uavrl.scan, uavrl.train"), p.stderr
+    with pytest.raises(ConfigError) as e:
+        compose("scan", ["case=nope"])
+    options = sorted(f.stem for f in (ROOT / "conf" / "case").glob("*.yaml"))
+    assert str(e.value) == f"unknown option case=nope: allowed {', '.join(options)}"
+    assert not list(tmp_path.iterdir())
+
+
+# ---- optional extras -------------------------------------------------------------------------------
+def pyproject() -> dict:
+    return tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+
+
+OPTIONAL = {"wandb": "wandb", "optuna": "optuna", "pymoo": "pymoo",
+            "hydra-joblib-launcher": "launchers", "hydra-submitit-launcher": "launchers"}
+"""Each optional package and the extra that installs it."""
+
+
+def name_of(requirement: str) -> str:
+    return requirement.split(">")[0].split("<")[0].split("=")[0].split("[")[0].strip()
+
+
+def test_the_optional_parts_are_extras_and_make_install_installs_them():
+    project = pyproject()
+    extras = project["optional-dependencies"]
+    assert not {name_of(r) for r in project["dependencies"]} & set(OPTIONAL)
+    for package, extra in OPTIONAL.items():
+        assert package in {name_of(r) for r in extras[extra]}, (package, extra)
+    assert extras["all"] == [f"uavrl[{','.join(sorted(set(OPTIONAL.values()), key=list(extras).index))}]"]
+    # make test runs the whole suite: it installs every optional part with the test extras
+    assert '-e ".[all,test]"' in (ROOT / "Makefile").read_text()
+
+
+@pytest.mark.parametrize("argv,line", [
+    (["logger=[csv,wandb]"], "logger=wandb needs the optional package wandb, which is not installed: "
+                             "pip install 'uavrl[wandb]' (or 'uavrl[all]')"),
+])
+def test_a_missing_optional_package_is_one_line_naming_its_extra(monkeypatch, capsys, argv, line):
+    import uavrl.lazy
+    from uavrl.app import main
+    from uavrl.train import ENTRY
+
+    monkeypatch.setattr(uavrl.lazy, "installed", lambda module: module != "wandb")
+    assert main(ENTRY, [*argv, "--validate-only"]) == 2
+    assert capsys.readouterr().err.strip() == f"uavrl.train: error: {line}"
+
+
+def test_the_optimiser_and_the_front_that_need_an_extra_name_it(monkeypatch):
+    import uavrl.lazy
+    from uavrl.optimizers import OPTIMIZERS
+    from uavrl.frontier import prepare as front_prepare
+    from uavrl.solvers.optimizer import prepare
+
+    monkeypatch.setattr(uavrl.lazy, "installed", lambda module: module not in ("optuna", "pymoo"))
+    assert OPTIMIZERS["tpe"].extra == "optuna" and not OPTIMIZERS["cmaes"].extra
+    with pytest.raises(ConfigError, match=r"^optimizer=tpe needs the optional package optuna, .*'uavrl\[optuna\]'"):
+        prepare(compose("optimize", ["optimizer=tpe", "env.grid_n=11", "env.dt=10"]))
+    prepare(compose("optimize", ["optimizer=cmaes", "env.grid_n=11", "env.dt=10"]))  # no extra needed
+    with pytest.raises(ConfigError, match=r"^pareto.method=nsga2 needs the optional package pymoo, .*'uavrl\[pymoo\]'"):
+        front_prepare(compose("frontier", ["pareto.method=nsga2", "coverage.grid_n=11", "coverage.dt=10"]))
+
+
+def test_a_launcher_hydra_does_not_find_names_its_extra():
+    from hydra.errors import MissingConfigException
+
+    from uavrl.errors import config_error_line
+
+    e = MissingConfigException("missing", missing_cfg_file="hydra/launcher/joblib", options=["basic"])
+    assert config_error_line(e) == ("unknown option hydra/launcher=joblib: allowed basic (hydra/launcher=joblib is "
+                                    "installed by pip install 'uavrl[launchers]')")
+    e = MissingConfigException("missing", missing_cfg_file="hydra/launcher/nope", options=["basic", "joblib"])
+    assert config_error_line(e) == "unknown option hydra/launcher=nope: allowed basic, joblib"
+
+
+def test_the_hypervolume_is_the_area_the_boxes_cover():
+    """The 2-D hypervolume (no pymoo): one box, two overlapping boxes, a dominated point that adds
+    nothing, points beyond the reference that add nothing, and random fronts against a fine raster
+    (pixel centres of a 2000^2 raster: the area to within a perimeter of pixels) and pymoo's HV."""
+    from uavrl.solvers.front import hypervolume
+
+    assert hypervolume(np.array([1.0]), np.array([2.0]), (3.0, 5.0)) == 6.0
+    assert hypervolume(np.array([1.0, 2.0]), np.array([3.0, 1.0]), (4.0, 4.0)) == 3 * 1 + 2 * 3 - 2 * 1  # less the overlap
+    assert hypervolume(np.array([1.0, 2.0, 3.0]), np.array([3.0, 1.0, 2.0]), (4.0, 4.0)) == 7.0
+    assert hypervolume(np.array([5.0, 1.0]), np.array([0.0, 9.0]), (4.0, 4.0)) == 0.0
+    rng = np.random.default_rng(0)
+    n = 2000
+    c = (np.arange(n) + 0.5) / n
+    for _ in range(3):
+        t, p = rng.random(12), rng.random(12)
+        covered = ((t[:, None, None] <= c[None, :, None]) & (p[:, None, None] <= c[None, None, :])).any(0)
+        assert abs(hypervolume(t, p, (1.0, 1.0)) - covered.mean()) < 4 / n
+        try:
+            from pymoo.indicators.hv import HV
+        except ImportError:
+            continue
+        assert hypervolume(t, p, (1.0, 1.0)) == pytest.approx(HV(ref_point=np.array([1.0, 1.0]))(np.stack((t, p), -1)),
+                                                              rel=1e-12)
