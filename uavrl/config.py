@@ -203,7 +203,9 @@ def _missing_option(config_name: str, overrides: list[str], exc: BaseException) 
     if e is None or e.options is not None or not e.missing_cfg_file:
         return None
     group, _, name = e.missing_cfg_file.rpartition("/")
-    if group not in entry_groups(config_name):
+    listed = any(o.split("=", 1)[0].lstrip("+") == group and o.split("=", 1)[1].strip().startswith("[")
+                 and name in o.split("=", 1)[1].strip("[] ").replace(" ", "").split(",") for o in overrides if "=" in o)
+    if group not in entry_groups(config_name) or not listed:  # (a missing schema: config_error_line's line)
         return None
     return f"unknown option {group}={name}: allowed {', '.join(group_options(config_name, group, overrides))}"
 
