@@ -149,6 +149,22 @@ def test_a_case_where_there_is_none_is_one_line_naming_the_choices(tmp_path):
     assert not list(tmp_path.iterdir())
 
 
+def test_a_case_that_sets_a_group_the_entry_point_lacks_names_the_cases_it_takes(tmp_path):
+    """A plugin case that also picks the agent: fine for uavrl.train, one line for uavrl.scan (no
+    agent there) naming the group and the cases the scan takes (the package's, not this one)."""
+    (tmp_path / "case").mkdir()
+    (tmp_path / "case" / "P1_ddpg.yaml").write_text(
+        "# @package _global_\ndefaults:\n  - /case/case_schema@case\n  - override /problem: P1\n"
+        "  - override /agent: ddpg\n\ncase:\n  name: P1_ddpg\n  label: P1 with DDPG\n  truth: scan\n")
+    argv = [f"hydra.searchpath=[file://{tmp_path}]", "case=P1_ddpg"]
+    assert compose("train", argv).agent.name == "ddpg"
+    with pytest.raises(ConfigError) as e:
+        compose("scan", argv)
+    options = sorted(f.stem for f in (ROOT / "conf" / "case").glob("*.yaml"))
+    assert str(e.value) == (f"case=P1_ddpg sets agent, which python -m uavrl.scan does not compose: the cases it "
+                            f"takes: {', '.join(options)}")
+
+
 # ---- optional extras -------------------------------------------------------------------------------
 def pyproject() -> dict:
     return tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]

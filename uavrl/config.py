@@ -57,7 +57,8 @@ def compose(config_name: str, overrides: list[str], return_hydra_config: bool = 
     except ConfigError:
         raise
     except hydra_errors() as exc:
-        line = _null_deletion(config_name, overrides, exc) or _missing_option(config_name, overrides, exc)
+        line = (_null_deletion(config_name, overrides, exc) or _missing_option(config_name, overrides, exc)
+                or _foreign_case(config_name, overrides, exc))
         raise ConfigError(line or config_error_line(exc)) from None
     finally:
         GlobalHydra.instance().clear()
@@ -208,6 +209,39 @@ def _missing_option(config_name: str, overrides: list[str], exc: BaseException) 
     if group not in entry_groups(config_name) or not listed:  # (a missing schema: config_error_line's line)
         return None
     return f"unknown option {group}={name}: allowed {', '.join(group_options(config_name, group, overrides))}"
+
+
+def _case_groups(case: str, overrides: list[str]) -> set[str] | None:
+    """The groups case ``case`` overrides (``override /problem: P1`` ...), read from its YAML in the
+    package's config tree or a ``file://`` folder of ``hydra.searchpath``; None where it is not found."""
+    folders = [config_dir()]
+    for o in overrides:
+        if o.startswith("hydra.searchpath="):
+            folders += [Path(x.strip()[len("file://"):]) for x in o.split("=", 1)[1].strip("[] ").split(",")
+                        if x.strip().startswith("file://")]
+    path = next((f / "case" / f"{case}.yaml" for f in folders if (f / "case" / f"{case}.yaml").is_file()), None)
+    if path is None:
+        return None
+    defaults = OmegaConf.to_container(OmegaConf.load(path)).get("defaults") or []
+    return {str(k).removeprefix("override ").lstrip("/") for d in defaults if isinstance(d, dict) for k in d
+            if str(k).startswith("override ")}
+
+
+def _foreign_case(config_name: str, overrides: list[str], exc: BaseException) -> str | None:
+    """A case (``case=<name>``) that overrides a group ``conf/<config_name>.yaml`` does not compose
+    (Hydra: "Could not override 'agent'"): the line naming that group and the cases this entry point
+    takes (else None)."""
+    import re
+
+    m = re.search(r"In 'case/([^']+)': Could not override '([^']+)'", str(exc))
+    if not m:
+        return None
+    case, group = m.group(1), m.group(2).lstrip("/")
+    own = set(entry_groups(config_name))
+    takes = [c for c in group_options(config_name, "case", overrides)
+             if (g := _case_groups(c, overrides)) is not None and g <= own]
+    return (f"case={case} sets {group}, which python -m uavrl.{config_name} does not compose: the cases it takes: "
+            f"{', '.join(takes)}")
 
 
 def _check_deletions(cfg: DictConfig, overrides: list[str]) -> None:
