@@ -78,6 +78,18 @@ def test_csv_beside_wandb_writes_the_csv_metrics_once(made, tmp_path):
     assert make_loggers(chosen(compose("train", ["logger=csv"]).logger), tmp_path, meta) is made[0]
 
 
+def test_a_run_folder_from_before_logger_lists_still_reads():
+    """config.yaml of an older run: logger.name and its keys beside it (what resume= reads back)."""
+    from omegaconf import OmegaConf
+
+    from uavrl.loggers import WandbConfig, chosen
+
+    got = chosen(OmegaConf.create({"name": "wandb", "project": "old", "mode": "offline", "group": None,
+                                   "tags": [], "csv": False}))
+    assert list(got) == ["wandb"] and got["wandb"].project == "old" and got["wandb"].csv is False
+    assert type(got["wandb"]) is WandbConfig and list(chosen(OmegaConf.create({"name": "csv"}))) == ["csv"]
+
+
 def test_none_beside_another_logger_is_one_line():
     from uavrl.loggers import chosen
 

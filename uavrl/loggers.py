@@ -127,10 +127,14 @@ def chosen(node: Any) -> dict[str, LoggerConfig]:
     """The loggers a composed ``logger`` node selects, in the order given, each with its settings
     (``logger.<name>.*``, range-checked); ``none`` selects no logger and is refused beside others.
     ConfigError (one line naming the choices) for a name no logger registered."""
-    from omegaconf import DictConfig
+    from omegaconf import DictConfig, OmegaConf
 
     from uavrl.config import settings
 
+    if isinstance(node, DictConfig) and isinstance(node.get("name"), str):
+        # a run folder written before logger lists (logger.name and that logger's keys beside it)
+        legacy = OmegaConf.to_container(node, resolve=True)
+        node = OmegaConf.create({legacy.pop("name"): legacy})
     if not isinstance(node, DictConfig) or len(node) == 0:
         raise ConfigError(f"logger: no logger selected: allowed logger=<name> or logger=[<name>,...] of "
                           f"{', '.join(LOGGERS)}")
