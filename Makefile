@@ -1,9 +1,10 @@
-# make test        : create .venv, install uavrl with its test extras, run the default (fast) suite
+# make test        : create .venv, install uavrl with every optional part and the test extras (.[all,test]), run the default (fast) suite
+# make lint        : ruff's checks (pyflakes, pycodestyle) over uavrl/ and tests/
 # make test-slow   : the slow tests (the quick comparison and reproduction, the browser check, ...)
 # make demo        : evaluate the default design on a small grid (the README's main command)
-# make reproduce   : the paper's tables and figures -> runs/reproduce/REPORT.md (QUICK=1: the 5-minute preset)
-# make compare     : every solver on every problem -> runs/compare/COMPARE.md (QUICK=1: the 5-minute preset)
-# make plan        : the fleet planner -> runs/plan/PLAN.md (QUICK=1: the 5-minute preset)
+# make reproduce   : the paper's tables and figures -> runs/reproduce/REPORT.md (QUICK=1: the quick preset, ~2.5 min)
+# make compare     : every solver on every problem -> runs/compare/COMPARE.md (QUICK=1: the quick preset, ~2.5 min)
+# make plan        : the fleet planner -> runs/plan/PLAN.md (QUICK=1: the quick preset, ~1 min)
 # make bench       : evaluator and update-step speed -> runs/bench/<time>/bench.json
 PY      ?= python3
 VENV    := .venv
@@ -12,17 +13,20 @@ STAMP   := $(VENV)/.installed
 JOBS    ?= 2
 export WANDB_MODE ?= disabled
 
-.PHONY: install test test-slow browser bench demo reproduce compare plan clean
+.PHONY: install lint test test-slow browser bench demo reproduce compare plan clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
 	# torch first: 2.13.0 is the CPU build on this machine's disk; a newer one would pull CUDA wheels
 	$(BIN)/python -m pip install -q "torch==2.13.0" || $(BIN)/python -m pip install -q "torch>=2.4,<=2.14.1"
-	$(BIN)/python -m pip install -q -e ".[test]"
+	$(BIN)/python -m pip install -q -e ".[all,test]"
 	touch $(STAMP)
 
 install: $(STAMP)
+
+lint: $(STAMP)
+	$(BIN)/ruff check uavrl tests
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q -n $(JOBS)

@@ -34,6 +34,7 @@ from uavrl import app, orchestrator
 from uavrl.config import check_sections, compose, settings
 from uavrl.errors import ConfigError, check_choice, check_once
 from uavrl.estimates import announce
+from uavrl.experiment import CaseSettings
 from uavrl.orchestrator import Phase
 from uavrl.resources import Limits
 from uavrl.problems import PROBLEMS, Problem
@@ -46,7 +47,6 @@ from uavrl.solvers.agent import TrainConfig
 from uavrl.solvers.optimizer import OptimizeConfig
 
 KINDS = {"agent": agent, "optimizer": optimizer, "scan": scan}
-TRUTHS = ("scan", "best_known")
 BEST_KNOWN = "best known"
 """How reports name a ground truth that is the best design of the comparison's own runs."""
 
@@ -85,17 +85,6 @@ class CompareSettings(Settings):
             allowed = group_options("compare", group, argv)
             for v in getattr(self, key):
                 check_choice(f"compare.{key}", v, allowed)
-
-
-@dataclass(frozen=True)
-class CaseSettings(Settings):
-    section = "case"
-
-    name: str = setting("P1", doc="the case's name (its file in conf/case/)")
-    label: str = setting("", doc="how reports name it")
-    truth: str = setting("scan", doc="scan: uavrl.scan's validated grid is the ground truth | best_known: the best "
-                                     "validated design of every solver and seed (where no grid is affordable, D > 3)",
-                         choices=TRUTHS)
 
 
 @dataclass(frozen=True)
@@ -179,7 +168,7 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         phases = comparison_phases(c, argv)
         # every job of both phases, before the first runs
-        v = orchestrator.validate(phases, [], estimate=True, here=True)
+        v = orchestrator.validate(phases, [], estimate=True, here=True, prog="uavrl.compare")
         if v.error is not None:
             print(f"uavrl.compare: error: {v.error.message}", file=sys.stderr)
             return 2
@@ -708,7 +697,7 @@ def plot_convergence(path: Path, case: str, truth: dict[str, Any], runs: dict[st
     name = BEST_KNOWN if truth.get("truth_kind") == BEST_KNOWN else "ground truth"
     import numpy as np
 
-    from uavrl.plots import plt
+    from uavrl.plots import plt, save_figure
 
     problem = problem_class(truth["problem"])
     feasible = truth["feasible"]
@@ -759,7 +748,7 @@ def plot_convergence(path: Path, case: str, truth: dict[str, Any], runs: dict[st
             ax.legend(fontsize=7, ncol=2)
     title = f"{case}: {truth['problem']['name']} on {truth['curve']} (training resolution)"
     fig.suptitle(title + ("" if feasible else ": infeasible, progress towards the cap"))
-    fig.savefig(path, dpi=100)
+    save_figure(fig, path)
     plt.close(fig)
 
 

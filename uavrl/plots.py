@@ -1,8 +1,21 @@
-"""Figures in the style of the paper's Figs. 1-2: T_max and P_c heat maps, and the UAV paths."""
+"""Figures and their conventions, the one place for them: T_max and P_c heat maps in the style of
+the paper's Figs. 1-2 (:func:`plot_maps`), the UAV paths (:func:`plot_paths`), the optimisers'
+convergence (:func:`plot_learning_curve`), and :func:`save_figure`, which every figure writer of
+uavrl (the reproduction's, the plan's, the comparison's, the front's, the scan's) writes through.
+
+Maps: T_max from 0 to the coverage window in s, P_c from 0 to 1, whatever the design (maps side by
+side compare by colour); the rim drawn; the hole threshold (``coverage.hole_threshold``) and a
+problem's cap on T_max contoured; titles with units, the design's average power, worst T_max and
+feasibility (:class:`MapFacts`, from the caller).
+"""
 
 from __future__ import annotations
 
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import matplotlib
 
@@ -12,6 +25,9 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 
 from uavrl.physics import Curve  # noqa: E402
+
+if TYPE_CHECKING:
+    from uavrl.physics.coverage import CoverageSpec
 
 
 def save_figure(fig: object, path: Path) -> None:
@@ -31,58 +47,298 @@ the run's results)."""
 
 
 def _title(curve: Curve, params: np.ndarray) -> str:
+    """The design as ``name=value unit`` pairs (``k=0.77, zeta=13.4163 rad, tau=1000 s``); a design of
+    more than :data:`TITLE_PARAMS` parameters by its size and tau."""
+    tau = f"tau={float(params[curve.tau_index]):g} s"
     if len(params) > TITLE_PARAMS:
-        return f"{len(params)} parameters, tau={float(params[curve.tau_index]):g} s"
-    return ", ".join(f"{n}={v:g}" for n, v in zip(curve.param_names, params))
+        return f"{len(params)} parameters, {tau}"
+    return ", ".join(f"{p.name}={v:g}" + (f" {p.unit}" if p.unit else "") for p, v in zip(curve.params, params))
 
 
-def plot_maps(path: Path, curve: Curve, params: np.ndarray, pc: np.ndarray, tmax: np.ndarray) -> None:
-    """Two panels: (a) T_max heat map in s, (b) coverage-probability heat map; NaN outside the cell."""
+# ---- coverage maps ------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class MapFacts:
+    """What a maps figure states beside the maps: the colour scale's top (the coverage window), the
+    levels it contours and the design's numbers for its title (None: not known to the caller, left out)."""
+
+    window_s: float
+    """The coverage window in s: T_max is drawn from 0 to it (a point never covered has T_max = the window)."""
+    hole_threshold: float = 0.9
+    """P_c below this is a coverage hole (``coverage.hole_threshold``): contoured on the P_c map."""
+    t_th_s: float | None = None
+    """The problem's cap on T_max in s (P4's T_th), contoured on the T_max map; None: no cap."""
+    power_w: float | None = None
+    """The design's average power in W."""
+    tmax_worst_s: float | None = None
+    """The design's worst T_max over the cell in s."""
+    feasible: bool | None = None
+    """Whether the design is feasible for ``problem``; None: no problem judged it (``uavrl.evaluate``)."""
+    problem: str | None = None
+    """The problem's name (``P4``)."""
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.window_s) and self.window_s > 0):
+            raise ValueError(f"window_s={self.window_s!r} is out of range: allowed > 0 (s)")
+        if not 0.0 <= self.hole_threshold <= 1.0:
+            raise ValueError(f"hole_threshold={self.hole_threshold!r} is out of range: allowed 0 to 1")
+
+
+def map_facts(curve: Curve, spec: CoverageSpec, params: np.ndarray, record: Mapping[str, Any] | None = None,
+              problem: Mapping[str, Any] | None = None) -> MapFacts:
+    """The facts of design ``params``'s maps at ``spec``: its window (s), the hole threshold, and from
+    ``record`` (a design's summary: ``avg_power_w``, ``tmax_worst_s``, ``feasible``) and ``problem``
+    (a result's ``problem``: ``name``, ``t_th_s``) the numbers of its title."""
+    from uavrl.physics.coverage import window_lengths
+
+    window = float(window_lengths(curve, spec, torch.as_tensor(params, dtype=torch.float64)[None])[0])
+    record, problem = record or {}, problem or {}
+    feasible = record.get("feasible") if problem else None
+    return MapFacts(window, spec.hole_threshold, problem.get("t_th_s"), record.get("avg_power_w"),
+                    record.get("tmax_worst_s"), None if feasible is None else bool(feasible), problem.get("name"))
+
+
+def map_limits(facts: MapFacts) -> dict[str, tuple[float, float]]:
+    """The fixed colour limits of the two maps: T_max in s from 0 to the window, P_c from 0 to 1 (the
+    same for every design of a window, so maps side by side compare by colour)."""
+    return {"tmax": (0.0, facts.window_s), "pc": (0.0, 1.0)}
+
+
+def contour_levels(data: np.ndarray, levels: Sequence[float | None]) -> list[float]:
+    """The levels a contour of ``data`` draws: those strictly between its least and greatest finite
+    value (a level the map does not cross has no line; None: no such level)."""
+    finite = data[np.isfinite(data)]
+    if not finite.size:
+        return []
+    lo, hi = float(finite.min()), float(finite.max())
+    return [float(v) for v in levels if v is not None and lo < v < hi]
+
+
+def all_covered(pc: np.ndarray, tmax: np.ndarray) -> bool:
+    """Whether every point of the cell is always covered: T_max = 0 s and P_c = 1 at every point."""
+    ok = np.isfinite(pc) & np.isfinite(tmax)
+    return bool(ok.any()) and float(np.nanmax(tmax)) == 0.0 and float(np.nanmin(pc)) == 1.0
+
+
+def map_notes(pc: np.ndarray, tmax: np.ndarray, facts: MapFacts) -> dict[str, str | None]:
+    """One line a map panel prints where its picture alone could mislead: a fully covered cell
+    ("all covered"), a level the map does not cross (no line to see), or no map at all."""
+    finite = np.isfinite(pc) & np.isfinite(tmax)
+    if not finite.any():
+        return {"tmax": "not computed", "pc": "not computed"}
+    if all_covered(pc, tmax):
+        return {"tmax": "all covered: T_max = 0 s at every point", "pc": "all covered: P_c = 1 at every point"}
+    h = facts.hole_threshold
+    lo, hi = float(np.nanmin(pc)), float(np.nanmax(pc))
+    pc_note = (f"no hole: P_c >= {h:g} at every point" if lo >= h else
+               f"P_c < {h:g} at every point" if hi < h else None)
+    tmax_note = None
+    if facts.t_th_s is not None:
+        c, worst, least = facts.t_th_s, float(np.nanmax(tmax)), float(np.nanmin(tmax))
+        tmax_note = (f"T_max <= T_th = {c:g} s at every point" if worst <= c else
+                     f"T_max > T_th = {c:g} s at every point" if least > c else None)
+    return {"tmax": tmax_note, "pc": pc_note}
+
+
+def facts_text(facts: MapFacts) -> str:
+    """The title's line of numbers: ``average power 101.8 W, worst T_max 0 s, P4 (T_th = 1 s): feasible``
+    (each left out where not known)."""
+    parts = []
+    if facts.power_w is not None:
+        parts.append(f"average power {facts.power_w:.4g} W")
+    if facts.tmax_worst_s is not None:
+        parts.append(f"worst T_max {facts.tmax_worst_s:.4g} s")
+    if facts.feasible is not None:
+        who = facts.problem or "the problem"
+        cap = f" (T_th = {facts.t_th_s:g} s)" if facts.t_th_s is not None else ""
+        parts.append(f"{who}{cap}: {'feasible' if facts.feasible else 'INFEASIBLE'}")
+    return ", ".join(parts)
+
+
+def maps_title(curve: Curve, params: np.ndarray, facts: MapFacts) -> str:
+    """The maps figure's title: the family and design (units included), then its numbers."""
+    numbers = facts_text(facts)
+    return f"{curve.name}: {_title(curve, params)}" + (f"\n{numbers}" if numbers else "")
+
+
+def filled_to_rim(data: np.ndarray) -> np.ndarray:
+    """``data`` with every non-finite pixel given its nearest finite pixel's value (none finite:
+    unchanged). Drawn clipped to the rim, a pixel that straddles the rim shows its nearest grid point
+    instead of the grid's staircase: the points exactly on the rim, (+-rho, 0) and (0, +-rho) on
+    an odd grid, would otherwise stand out of the disk as single-pixel spikes (their neighbours
+    along the rim lie outside it)."""
+    from scipy import ndimage
+
+    bad = ~np.isfinite(data)
+    if bad.all() or not bad.any():
+        return data
+    idx = ndimage.distance_transform_edt(bad, return_distances=False, return_indices=True)
+    return data[tuple(idx)]
+
+
+def map_extent(rho: float, n: int) -> tuple[float, float, float, float]:
+    """``imshow``'s extent of an (n, n) map on ``linspace(-rho, rho, n)``: each pixel centred on its
+    grid point, so the outer pixels reach half a step beyond the rim (then clipped to it)."""
+    half = rho / (n - 1)
+    return (-rho - half, rho + half, -rho - half, rho + half)
+
+
+MAP_STYLE = {"tmax": ("magma_r", "T_max: longest outage [s]"), "pc": ("viridis", "coverage probability P_c")}
+"""Colour map and colour-bar label of each map."""
+LEVEL_COLOURS = {"tmax": "tab:cyan", "pc": "tab:red"}
+"""The colour of each map's contour (the cap on T_max, the hole threshold on P_c)."""
+
+
+def _map_panel(fig: Any, ax: Any, kind: str, data: np.ndarray, rho_km: float, facts: MapFacts,
+               note: str | None) -> None:
+    """One map: fixed colour limits, clipped to the rim (drawn), its level contoured and marked on
+    the labelled colour bar, and ``note`` over it."""
+    from matplotlib.patches import Circle
+
+    cmap, label = MAP_STYLE[kind]
+    lo, hi = map_limits(facts)[kind]
+    im = ax.imshow(filled_to_rim(data), origin="lower", extent=map_extent(rho_km, data.shape[0]), cmap=cmap,
+                   vmin=lo, vmax=hi, interpolation="nearest")
+    rim = Circle((0.0, 0.0), rho_km, transform=ax.transData, facecolor="none", edgecolor="k", lw=1.0)
+    im.set_clip_path(rim)
+    ax.add_patch(rim)
+    bar = fig.colorbar(im, ax=ax, shrink=0.85,
+                       label=label + (f" (0 to the {facts.window_s:g} s window)" if kind == "tmax" else ""))
+    level = facts.t_th_s if kind == "tmax" else facts.hole_threshold
+    drawn = contour_levels(data, [level])
+    if drawn:
+        axis = np.linspace(-rho_km, rho_km, data.shape[0])
+        cs = ax.contour(axis, axis, filled_to_rim(data), levels=drawn, colors=LEVEL_COLOURS[kind], linewidths=1.2)
+        cs.set_clip_path(rim)
+        bar.add_lines(cs)
+        what = f"T_th = {level:g} s (the cap)" if kind == "tmax" else f"P_c = {level:g} (hole threshold)"
+        ax.plot([], [], color=LEVEL_COLOURS[kind], lw=1.2, label=what)
+        ax.legend(fontsize=7, loc="upper right", framealpha=0.8)
+    if note:
+        ax.text(0.5, 0.5, note, transform=ax.transAxes, ha="center", va="center", fontsize=9,
+                bbox={"boxstyle": "round", "facecolor": "white", "alpha": 0.85})
+    ax.set_xlim(-rho_km * 1.04, rho_km * 1.04)
+    ax.set_ylim(-rho_km * 1.04, rho_km * 1.04)
+    ax.set_xlabel("x [km]")
+    ax.set_ylabel("y [km]")
+
+
+def maps_figure(curve: Curve, params: np.ndarray, pc: np.ndarray, tmax: np.ndarray, facts: MapFacts) -> Any:
+    """The figure of :func:`plot_maps` (the caller closes it)."""
     rho = curve.scenario.rho / 1000.0
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.6), constrained_layout=True)
-    for ax, data, label, cmap in (
-        (axes[0], tmax, "(a) $T_{max}$ [s]", "magma_r"),
-        (axes[1], pc, "(b) coverage probability $P_c$", "viridis"),
-    ):
-        im = ax.imshow(data, origin="lower", extent=(-rho, rho, -rho, rho), cmap=cmap, interpolation="nearest")
+    notes = map_notes(pc, tmax, facts)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.9), constrained_layout=True)
+    for ax, kind, data, label in ((axes[0], "tmax", tmax, "(a) $T_{max}$ [s]"),
+                                  (axes[1], "pc", pc, "(b) coverage probability $P_c$")):
+        _map_panel(fig, ax, kind, data, rho, facts, notes[kind])
         ax.set_title(label)
-        ax.set_xlabel("x [km]")
-        ax.set_ylabel("y [km]")
-        fig.colorbar(im, ax=ax, shrink=0.85)
-    fig.suptitle(f"{curve.name}: {_title(curve, params)}")
+    fig.suptitle(maps_title(curve, params, facts), fontsize=11)
+    return fig
+
+
+def plot_maps(path: Path, curve: Curve, params: np.ndarray, pc: np.ndarray, tmax: np.ndarray, facts: MapFacts) -> None:
+    """Two panels, (a) T_max in s and (b) P_c, NaN outside the cell, in the conventions of
+    :class:`MapFacts`: fixed colour limits (:func:`map_limits`), the rim, the cap and the hole
+    threshold contoured, notes where a picture alone misleads (:func:`map_notes`), and a title with
+    the design and its numbers (:func:`maps_title`)."""
+    fig = maps_figure(curve, params, pc, tmax, facts)
     save_figure(fig, path)
     plt.close(fig)
 
 
+# ---- paths --------------------------------------------------------------------------------------
 MAX_PATHS = 12
 """UAV paths a figure draws (evenly picked); every UAV's position at t = 0 is drawn either way."""
 PATH_POINTS = 4_000_000
 """Positions (UAVs x samples) a path figure computes at most: many UAVs get fewer samples each."""
+DENSE_SPACING = 0.05
+"""Paths are dense when their lines, spread over the cell, would lie closer than this fraction of
+rho on average (:func:`path_spacing`; about 15 pixels of a path figure): then, as the paper's Fig. 8,
+one UAV's path over one leg is drawn, and the others by where they are at t = 0 and where they head."""
+ARROW = 0.12
+"""Length of a direction-of-flight arrow as a fraction of rho."""
 
 
-def plot_paths(path: Path, curve: Curve, params: np.ndarray, samples: int = 4000) -> None:
-    """The UAV paths over one period (at most :data:`MAX_PATHS`, evenly picked, of N), with the
-    cell edge and every UAV's position at t = 0; the work is bounded for any N."""
+def path_spacing(length_m: float, rho_m: float) -> float:
+    """Mean distance in m between neighbouring lines of paths ``length_m`` long in all, spread over
+    the cell of radius ``rho_m``: the cell's area over the length (inf for no length)."""
+    return math.pi * rho_m**2 / length_m if length_m > 0 else math.inf
+
+
+def path_length(xy: np.ndarray) -> float:
+    """Length of the polyline(s) ``xy`` (..., T, 2) summed over all of them, in the units of ``xy``."""
+    return float(np.nansum(np.hypot(*np.moveaxis(np.diff(xy, axis=-2), -1, 0))))
+
+
+def uav_colours(count: int) -> list[Any]:
+    """One distinct colour per drawn UAV (tab10, or tab20 beyond 10)."""
+    cmap = plt.get_cmap("tab10" if count <= 10 else "tab20")
+    return [cmap(i % cmap.N) for i in range(count)]
+
+
+def headings(xy: np.ndarray) -> np.ndarray:
+    """(U, 2) unit vectors of each UAV's direction of flight at t = 0, from its first two distinct
+    samples of ``xy`` (U, T, 2) (zeros for a UAV that does not move)."""
+    step = xy[:, 1:, :] - xy[:, :1, :]
+    size = np.hypot(step[..., 0], step[..., 1])
+    first = np.argmax(size > 1e-9 * max(1.0, float(np.nanmax(np.abs(xy)))), axis=1)
+    d = step[np.arange(len(xy)), first]
+    n = np.hypot(d[:, 0], d[:, 1])
+    return np.where(n[:, None] > 0, d / np.where(n > 0, n, 1.0)[:, None], 0.0)
+
+
+def paths_figure(curve: Curve, params: np.ndarray, samples: int = 4000) -> Any:
+    """The figure of :func:`plot_paths` (the caller closes it)."""
     s = curve.scenario
+    rho = s.rho / 1000.0
     samples = max(2, min(samples, PATH_POINTS // s.N))
-    period = float(curve.period(curve.complete(torch.as_tensor(params, dtype=torch.float64)))[0])
+    design = curve.complete(torch.as_tensor(params, dtype=torch.float64)).reshape(1, -1)
+    period = float(curve.period(design)[0])
     t = torch.linspace(0.0, period, samples, dtype=torch.float64)
-    xy = curve.positions(torch.as_tensor(params, dtype=torch.float64)[None], t)[0].numpy() / 1000.0
-    fig, ax = plt.subplots(figsize=(5.6, 5.6), constrained_layout=True)
-    edge = np.linspace(0, 2 * np.pi, 361)
-    ax.plot(s.rho / 1000 * np.cos(edge), s.rho / 1000 * np.sin(edge), "k--", lw=0.8, label="cell edge")
+    xy = curve.positions(design, t)[0].numpy() / 1000.0
     shown = np.unique(np.linspace(0, xy.shape[0] - 1, min(xy.shape[0], MAX_PATHS)).round().astype(int))
-    for i in shown:
-        (line,) = ax.plot(xy[i, :, 0], xy[i, :, 1], lw=0.9, label=f"UAV {i + 1}")
-        ax.plot(xy[i, 0, 0], xy[i, 0, 1], "o", color=line.get_color(), ms=5)
+    colours = uav_colours(len(shown))
+    dense = path_spacing(path_length(xy[shown]), rho) < DENSE_SPACING * rho
+    fig, ax = plt.subplots(figsize=(7.4, 5.4), constrained_layout=True)
+    edge = np.linspace(0, 2 * np.pi, 361)
+    ax.plot(rho * np.cos(edge), rho * np.sin(edge), "k--", lw=0.8, label="cell edge")
+    if dense:  # one leg of the first drawn UAV, from its own start T_i
+        leg = min(period, float(curve.tau_of(design)[0]))
+        start = float(curve.uav_schedule(design)[0][0, shown[0]])
+        tl = start + torch.linspace(0.0, leg, samples, dtype=torch.float64)
+        one = curve.positions(design, tl)[0, shown[0]].numpy() / 1000.0
+        ax.plot(one[:, 0], one[:, 1], lw=0.7, color=colours[0],
+                label=f"one leg of UAV {shown[0] + 1}'s path ({leg:g} s)")
+    heads = headings(xy[shown])
+    for c, i, h in zip(colours, shown, heads):
+        if not dense:
+            ax.plot(xy[i, :, 0], xy[i, :, 1], lw=0.9, color=c, alpha=0.8)
+        ax.plot(xy[i, 0, 0], xy[i, 0, 1], "o", color=c, mec="k", ms=6, zorder=5, label=f"UAV {i + 1}")
+        if h.any():
+            ax.annotate("", xy=tuple(xy[i, 0] + ARROW * rho * h), xytext=tuple(xy[i, 0]), zorder=6,
+                        arrowprops={"arrowstyle": "-|>", "color": c, "lw": 1.6, "shrinkA": 0, "shrinkB": 0})
     if len(shown) < xy.shape[0]:
         ax.plot(xy[:, 0, 0], xy[:, 0, 1], ".", color="0.4", ms=2, label="every UAV at t = 0")
+    reach = max(1.08 * rho, 1.02 * float(np.nanmax(np.abs(xy))) if np.isfinite(xy).any() else 0.0)
+    ax.set_xlim(-reach, reach)
+    ax.set_ylim(-reach, reach)
     ax.set_aspect("equal")
     ax.set_xlabel("x [km]")
     ax.set_ylabel("y [km]")
-    some = f" ({len(shown)} of {xy.shape[0]} UAVs)" if len(shown) < xy.shape[0] else ""
-    ax.set_title(f"{curve.name} paths over {period:g} s{some}: {_title(curve, params)}", fontsize=9)
-    ax.legend(fontsize=7, loc="upper right")
+    some = f", {len(shown)} of {xy.shape[0]} UAVs" if len(shown) < xy.shape[0] else ""
+    what = "dense paths: one leg drawn" if dense else f"paths over {period:g} s"
+    ax.set_title(f"{curve.name}: {_title(curve, params)}\n{what}{some}; dots: t = 0, arrows: direction of flight",
+                 fontsize=9)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+    return fig
+
+
+def plot_paths(path: Path, curve: Curve, params: np.ndarray, samples: int = 4000) -> None:
+    """The UAV paths over one period (at most :data:`MAX_PATHS`, evenly picked, of N), each UAV in its
+    own colour with a dot at t = 0 and an arrow along its direction of flight; dense paths
+    (:data:`DENSE_SPACING`) as one leg of one UAV. The cell edge, and every UAV's position at t = 0
+    where not all are drawn; the work is bounded for any N; the axes span the cell (and any path
+    beyond it), so paths of designs side by side share one scale."""
+    fig = paths_figure(curve, params, samples)
     save_figure(fig, path)
     plt.close(fig)
 
@@ -102,3 +358,71 @@ def plot_learning_curve(path: Path, points: list[tuple[int, float]], ylabel: str
     ax.legend()
     save_figure(fig, path)
     plt.close(fig)
+
+
+# ---- log colour scales (the plan's heat maps, the scan's landscape) -----------------------------------------------------
+FENCE = 1.5
+"""Tukey's fences: a robust colour scale spans the values but at most this many interquartile ranges
+(of their logarithms) beyond the quartiles (the 25th and 75th percentiles), so a few far values (two
+huge cells among tens) take its end colours, marked by the colour bar's arrows, instead of squashing
+the rest into one colour."""
+
+
+def robust_log_limits(values: Sequence[float]) -> tuple[float, float]:
+    """Limits of a log colour scale over the positive finite ``values``: their least and greatest,
+    narrowed to Tukey's fences (:data:`FENCE`) on their logarithms (all equal: 10 % either side),
+    rounded outward to two significant digits (a tick at each end); none: 100 to 1000 (an empty map's scale)."""
+    v = np.log10(np.asarray([x for x in values if math.isfinite(x) and x > 0], dtype=float))
+    if not v.size:
+        return 100.0, 1000.0
+    q1, q3 = np.percentile(v, [25.0, 75.0])
+    lo = 10.0 ** max(float(v.min()), q1 - FENCE * (q3 - q1))
+    hi = 10.0 ** min(float(v.max()), q3 + FENCE * (q3 - q1))
+    if hi <= lo * (1 + 1e-12):
+        lo, hi = lo / 1.1, hi * 1.1
+    return _two_digits(lo, up=False), _two_digits(hi, up=True)
+
+
+def _two_digits(x: float, up: bool) -> float:
+    """``x`` > 0 rounded outward (``up``: to the next, else the previous) to two significant digits."""
+    q = 10.0 ** (math.floor(math.log10(x)) - 1)
+    return float((math.ceil(x / q - 1e-9) if up else math.floor(x / q + 1e-9)) * q)
+
+
+def log_norm(values: Sequence[float]) -> tuple[Any, str]:
+    """The log norm of ``values``' robust limits (:func:`robust_log_limits`) and the colour bar's
+    ``extend`` (``min``, ``max``, ``both``, ``neither``): which ends have values beyond them."""
+    from matplotlib.colors import LogNorm
+
+    lo, hi = robust_log_limits(values)
+    beyond = (any(v < lo * (1 - 1e-9) for v in values), any(v > hi * (1 + 1e-9) for v in values))
+    return LogNorm(vmin=lo, vmax=hi), {(True, True): "both", (True, False): "min", (False, True): "max"}.get(beyond, "neither")
+
+
+def log_ticks(lo: float, hi: float) -> list[float]:
+    """Major ticks of a log scale from ``lo`` to ``hi`` (0 < lo <= hi): the 1-2-5 values between
+    them, or the 1, 1.5, 2, 3, ..., 9 x 10^k where those are fewer than three; fewer still: with the
+    two ends (two significant digits)."""
+    if not 0 < lo <= hi:
+        raise ValueError(f"log_ticks needs 0 < lo <= hi, got {lo!r}, {hi!r}")
+    decades = range(math.floor(math.log10(lo)), math.ceil(math.log10(hi)) + 1)
+    for mantissas in ((1, 2, 5), (1, 1.5, 2, 3, 4, 5, 6, 7, 8, 9)):
+        ticks = [m * 10.0**e for e in decades for m in mantissas if lo <= m * 10.0**e * (1 + 1e-9) and m * 10.0**e <= hi * (1 + 1e-9)]
+        if len(ticks) >= 3:
+            return ticks
+    return sorted({float(f"{lo:.2g}"), *ticks, float(f"{hi:.2g}")})
+
+
+def tick_label(x: float) -> str:
+    """A log scale's tick in at most four characters or so: ``200``, ``1500``, ``20k``, ``3M``."""
+    return f"{x:g}" if x < 1e4 else (f"{x / 1e3:g}k" if x < 1e6 else f"{x / 1e6:g}M")
+
+
+def log_colour_bar(fig: Any, axes: Any, cmap: Any, norm: Any, extend: str, label: str) -> Any:
+    """A log colour bar (powers in W, objectives) for ``norm`` (:func:`log_norm`): readable major ticks
+    (:func:`log_ticks`, :func:`tick_label`), no minor ones, arrows at the ends with values beyond."""
+    bar = fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap=cmap), ax=axes, shrink=0.8, label=label, extend=extend)
+    ticks = log_ticks(norm.vmin, norm.vmax)
+    bar.set_ticks(ticks, labels=[tick_label(t) for t in ticks])
+    bar.ax.minorticks_off()
+    return bar

@@ -16,7 +16,7 @@ from omegaconf import DictConfig
 from uavrl.config import settings
 from uavrl.errors import check_choice
 from uavrl.experiment import Physics, SeededSearchConfig
-from uavrl.lazy import lazy_import
+from uavrl.lazy import lazy_import, require
 from uavrl.objective import Budget, BudgetSpent, Objective
 from uavrl.optimizers import OPTIMIZERS, OptimizerConfig, make_optimizer
 from uavrl.physics import CoverageSpec
@@ -76,6 +76,8 @@ def prepare(cfg: DictConfig) -> Plan:
     base = search_setup(cfg)
     name = check_choice("optimizer.name", cfg.optimizer.get("name"), OPTIMIZERS)
     opt = settings(OPTIMIZERS[name].Config, cfg.optimizer, "optimizer")
+    if OPTIMIZERS[name].extra:
+        require(OPTIMIZERS[name].imports[0], OPTIMIZERS[name].extra, f"optimizer={name}")
     res = base.resolution
     check_time(keys.budget, res, base.limits, f"budget={keys.budget}", "use a smaller budget")
     note_imports(*OPTIMIZERS[name].imports)
@@ -136,7 +138,7 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
     if p.figures:
         from uavrl.plots import plot_learning_curve
 
-        write_figures(folder, p.phys, val)
+        write_figures(folder, p.phys, val, result)
         plot_learning_curve(folder.file("convergence.png"), [(t.evaluations, t.objective) for t in tracker.trace],
                             f"{p.problem.name} best objective [{p.problem.unit}]")
     print(summary_line(result, folder.path))
