@@ -3,26 +3,33 @@
 from __future__ import annotations
 
 import json
+import runpy
 import os
 import shutil
 import subprocess
 import sys
 import sysconfig
-import tomllib
+import zipfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def test_the_package_list_is_complete():
-    tool = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
-    listed = set(tool["packages"])
-    code = {".".join(p.parent.relative_to(ROOT).parts) for p in (ROOT / "uavrl").rglob("__init__.py")}
-    conf = {"uavrl.conf"} | {f"uavrl.conf.{p.name}" for p in (ROOT / "conf").iterdir() if p.is_dir()}
-    # folders of data files only (the report's templates): packages of their own, or setuptools warns
-    data = {k for k in tool["package-data"] if k not in ("uavrl", "*")}
-    assert all((ROOT / k.replace(".", "/")).is_dir() for k in data)
-    assert listed == code | conf | data
+def test_every_folder_of_the_code_and_the_configs_is_a_package():
+    """setup.py finds the packages from the tree: every folder of uavrl/ and conf/ (as uavrl.conf.*),
+    no cache folder."""
+    found = set(runpy.run_path(str(ROOT / "setup.py"), run_name="setup_under_test")["packages"]())
+    code = {".".join(p.relative_to(ROOT).parts) for p in [ROOT / "uavrl", *(ROOT / "uavrl").rglob("*")]
+            if p.is_dir() and p.name != "__pycache__" and "__pycache__" not in p.parts}
+    conf = {"uavrl.conf"} | {"uavrl.conf." + ".".join(p.relative_to(ROOT / "conf").parts)
+                             for p in (ROOT / "conf").rglob("*") if p.is_dir() and "__pycache__" not in p.parts}
+    assert found == code | conf
+
+
+def tracked(folder: str) -> list[str]:
+    """The files git tracks under ``folder`` of the checkout (paths relative to the checkout)."""
+    out = subprocess.run(["git", "-C", str(ROOT), "ls-files", folder], capture_output=True, text=True, check=True)
+    return out.stdout.split()
 
 
 def install_wheel(tmp_path: Path) -> tuple[Path, dict[str, str], Path]:
@@ -36,6 +43,11 @@ def install_wheel(tmp_path: Path) -> tuple[Path, dict[str, str], Path]:
     subprocess.run([sys.executable, "-m", "pip", "wheel", str(src), "--no-deps", "--no-build-isolation", "-q",
                     "-w", str(dist)], check=True, capture_output=True, text=True)
     wheel = next(dist.glob("uavrl-*.whl"))
+    # every tracked file of the code and the configs is in the wheel (conf/ as uavrl/conf/)
+    with zipfile.ZipFile(wheel) as z:
+        names = set(z.namelist())
+    shipped = [f for f in tracked("uavrl") if not f.endswith(".pyc")] + ["uavrl/" + f for f in tracked("conf")]
+    assert not [f for f in shipped if f not in names], "files missing from the wheel"
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True)
     py = venv / "bin" / "python"
