@@ -1,6 +1,7 @@
-"""What users of Hydra, wandb and pip expect: several loggers at once (``logger=[csv,wandb]``),
-``case=`` (an experiment preset) for every entry point that searches a problem, and the optional
-parts (wandb, optuna, pymoo, the launchers) as extras that a command names when they are missing."""
+"""What users of Hydra, wandb, TensorBoard and pip expect: several loggers at once
+(``logger=[csv,wandb]``, ``logger=[csv,tensorboard]``), ``case=`` (an experiment preset) for every
+entry point that poses a problem and one line from every other, and the optional parts (wandb,
+tensorboard, optuna, pymoo, the launchers) as extras that a command names when they are missing."""
 
 from __future__ import annotations
 
@@ -102,7 +103,7 @@ def test_none_beside_another_logger_is_one_line():
 def test_an_unknown_logger_in_a_list_is_refused_before_anything_is_written(tmp_path):
     p = run("uavrl.train", ["logger=[csv,nope]", f"hydra.run.dir={tmp_path / 'run'}"], tmp_path)
     assert p.returncode == 2
-    assert p.stderr.strip() == "uavrl.train: error: unknown option logger=nope: allowed csv, none, wandb"
+    assert p.stderr.strip() == "uavrl.train: error: unknown option logger=nope: allowed csv, none, tensorboard, wandb"
     assert not list(tmp_path.iterdir())
 
 
@@ -116,6 +117,59 @@ def test_a_training_with_two_loggers_writes_its_metrics_once(tmp_path):
     rows = (tmp_path / "run" / "metrics" / "scalars" / "train" / "reward.csv").read_text().split()
     steps = [float(r.split(",")[0]) for r in rows]
     assert steps and len(steps) == len(set(steps)), rows
+
+
+def scalars_of(events: Path) -> dict[str, list[tuple[int, float]]]:
+    """The scalars of a TensorBoard event folder, read back with TensorBoard's own reader (which
+    applies the purge marks a resume writes): tag -> [(step, value)]."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    ea = EventAccumulator(str(events), size_guidance={"scalars": 0, "tensors": 0})
+    ea.Reload()
+    return {t: [(e.step, e.value) for e in ea.Scalars(t)] for t in ea.Tags()["scalars"]}
+
+
+def test_a_training_with_csv_and_tensorboard_logs_the_same_scalars(tmp_path):
+    """logger=[csv,tensorboard]: the event file holds every CSV metric (tag = its path under
+    metrics/scalars) at the same steps, each value the CSV's rounded to float32 (what an event
+    stores); the run and its resolved config as text."""
+    pytest.importorskip("tensorboard")
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    from test_train import TINY
+
+    args = [a for a in TINY if not a.startswith("logger=")]
+    p = run("uavrl.train", [*args, "case=P4_oval", "logger=[csv,tensorboard]", "figures=false",
+                            f"hydra.run.dir={tmp_path / 'run'}"], tmp_path)
+    assert p.returncode == 0, p.stderr[-2000:]
+    root = tmp_path / "run" / "metrics" / "scalars"
+    csv = {f.relative_to(root).with_suffix("").as_posix(): [tuple(map(float, r.split(","))) for r in f.read_text().split()]
+           for f in root.rglob("*.csv")}
+    events = tmp_path / "run" / "tensorboard"
+    got = scalars_of(events)
+    assert "train/reward" in csv and sorted(got) == sorted(csv)
+    for tag, rows in csv.items():
+        assert [s for s, _ in got[tag]] == [int(s) for s, _ in rows], tag
+        assert [v for _, v in got[tag]] == [float(np.float32(v)) for _, v in rows], tag
+    ea = EventAccumulator(str(events), size_guidance={"tensors": 0})
+    ea.Reload()
+    text = {t.split("/")[0]: ea.Tensors(t)[0].tensor_proto.string_val[0].decode() for t in ea.Tags()["tensors"]}
+    assert "experiment `P4_oval_td3`" in text["run"] and "`P4_oval`, `P4`, `oval`, `td3`, `seed0`" in text["run"]
+    assert "    problem:" in text["config"] and "      t_th: 5.0" in text["config"]
+
+
+def test_a_resumed_run_hides_the_events_after_its_checkpoint(tmp_path):
+    """Resuming from the checkpoint at step 128 (truncate_csv_logs, which drops the CSV rows after it):
+    the events logged after it (step 192) are hidden, and the resumed run's own step 192 is the one read."""
+    pytest.importorskip("tensorboard")
+    from uavrl.loggers import LoggerConfig, TensorboardLogger, truncate_csv_logs
+
+    first = TensorboardLogger.make(LoggerConfig(), tmp_path)
+    for step in (64, 128, 192):
+        first.log_metrics({"train/reward": float(step)}, step=step)
+    truncate_csv_logs(tmp_path, 128)
+    TensorboardLogger.make(LoggerConfig(), tmp_path).log_metrics({"train/reward": -1.0}, step=192)
+    assert scalars_of(tmp_path / "tensorboard") == {"train/reward": [(64, 64.0), (128, 128.0), (192, -1.0)]}
 
 
 # ---- case= -----------------------------------------------------------------------------------------
@@ -149,15 +203,55 @@ def test_a_case_validates_in_scan():
                         "env.dt=10", "--validate-only"]) == 0
 
 
-def test_a_case_where_there_is_none_is_one_line_naming_the_choices(tmp_path):
-    p = run("uavrl.evaluate", ["case=P1"], tmp_path)
+TAKES = "the entry points that take a case: uavrl.compare, uavrl.optimize, uavrl.scan, uavrl.train"
+CASES = sorted(f.stem for f in (ROOT / "conf" / "case").glob("*.yaml"))
+
+
+@pytest.mark.parametrize("module,why", [
+    ("uavrl.evaluate", "poses no problem: it evaluates a designs file on one family"),
+    ("uavrl.frontier", "poses no problem: its front holds the answers of every problem on one family"),
+    ("uavrl.plan", "poses none: it plans every family over a grid of cells (pick a preset with plan=)"),
+    ("uavrl.reproduce", "sets the problem and family of each of its jobs"),
+    ("uavrl.paper_check", "poses none: it audits every row of the paper's tables"),
+    ("uavrl.bench", "poses none: it times fixed settings of the evaluator and the update step"),
+])
+def test_a_case_where_there_is_none_is_one_line_saying_why(tmp_path, module, why):
+    """Every entry point without a problem refuses case= with one line: why, and where a case goes."""
+    p = run(module, ["case=P1"], tmp_path)
     assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1, p.stderr
-    assert p.stderr.strip().endswith("the entry points with a case group: uavrl.compare, uavrl.optimize, "
-                                     "uavrl.scan, uavrl.train"), p.stderr
-    with pytest.raises(ConfigError) as e:
-        compose("scan", ["case=nope"])
-    options = sorted(f.stem for f in (ROOT / "conf" / "case").glob("*.yaml"))
-    assert str(e.value) == f"unknown option case=nope: allowed {', '.join(options)}"
+    line = p.stderr.strip()
+    assert line.startswith(f"{module}: error: case=P1: a case (conf/case/) is one problem on one family, and "
+                           f"python -m {module} {why}"), line
+    assert TAKES in line, line
+    assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("module,folder", [("uavrl.train", "hydra.run.dir"), ("uavrl.scan", "hydra.run.dir"),
+                                           ("uavrl.optimize", "hydra.run.dir"), ("uavrl.compare", "compare.dir")])
+def test_an_unknown_case_is_one_line_naming_the_choices(tmp_path, module, folder):
+    p = run(module, ["case=nope", f"{folder}={tmp_path / 'run'}"], tmp_path)
+    assert p.returncode == 2, p.stderr
+    assert p.stderr.strip() == f"{module}: error: unknown option case=nope: allowed {', '.join(CASES)}"
+    assert not list(tmp_path.iterdir())
+
+
+def test_a_case_is_the_comparison_of_that_case(tmp_path):
+    """uavrl.compare case=P4_oval: the comparison of that one case (compare.cases=[P4_oval]): its
+    ground truth and every solver x seed of the preset, nothing else; refused beside compare.cases=."""
+    from uavrl.compare import one_case
+
+    cfg = compose("compare", one_case(["compare=quick", "case=P4_oval"]))
+    assert list(cfg.compare.cases) == ["P4_oval"]
+    jobs = 1 + len(cfg.compare.solvers) * cfg.compare.seeds  # the scan's ground truth, then every solver x seed
+    p = run("uavrl.compare", ["compare=quick", "case=P4_oval", f"compare.dir={tmp_path / 'cmp'}", "--validate-only"],
+            tmp_path)
+    assert p.returncode == 0, p.stderr
+    assert p.stderr.startswith(f"uavrl.compare: {jobs} job(s) valid"), p.stderr
+    assert not list(tmp_path.iterdir())
+    p = run("uavrl.compare", ["case=P1", "compare.cases=[P2]", f"compare.dir={tmp_path / 'cmp'}"], tmp_path)
+    assert p.returncode == 2 and p.stderr.strip() == (
+        "uavrl.compare: error: case=P1 beside compare.cases=[P2]: a case is the comparison of that one case "
+        "(compare.cases=[<name>]): give one of them"), p.stderr
     assert not list(tmp_path.iterdir())
 
 
@@ -172,9 +266,15 @@ def test_a_case_that_sets_a_group_the_entry_point_lacks_names_the_cases_it_takes
     assert compose("train", argv).agent.name == "ddpg"
     with pytest.raises(ConfigError) as e:
         compose("scan", argv)
-    options = sorted(f.stem for f in (ROOT / "conf" / "case").glob("*.yaml"))
     assert str(e.value) == (f"case=P1_ddpg sets agent, which python -m uavrl.scan does not compose: the cases it "
-                            f"takes: {', '.join(options)}")
+                            f"takes: {', '.join(CASES)}")
+    for module in ("uavrl.scan", "uavrl.optimize"):  # on the command line: exit 2, nothing written
+        out = tmp_path / "out"
+        p = run(module, [*argv, f"hydra.run.dir={out}"], tmp_path)
+        assert p.returncode == 2 and p.stderr.strip() == (
+            f"{module}: error: case=P1_ddpg sets agent, which python -m {module} does not compose: the cases it "
+            f"takes: {', '.join(CASES)}"), p.stderr
+        assert not out.exists()
 
 
 # ---- optional extras -------------------------------------------------------------------------------
@@ -182,7 +282,7 @@ def pyproject() -> dict:
     return tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
 
 
-OPTIONAL = {"wandb": "wandb", "optuna": "optuna", "pymoo": "pymoo",
+OPTIONAL = {"wandb": "wandb", "tensorboard": "tensorboard", "optuna": "optuna", "pymoo": "pymoo",
             "hydra-joblib-launcher": "launchers", "hydra-submitit-launcher": "launchers"}
 """Each optional package and the extra that installs it."""
 
@@ -202,16 +302,18 @@ def test_the_optional_parts_are_extras_and_make_install_installs_them():
     assert '-e ".[all,test]"' in (ROOT / "Makefile").read_text()
 
 
-@pytest.mark.parametrize("argv,line", [
-    (["logger=[csv,wandb]"], "logger=wandb needs the optional package wandb, which is not installed: "
-                             "pip install 'uavrl[wandb]' (or 'uavrl[all]')"),
+@pytest.mark.parametrize("argv,missing,line", [
+    (["logger=[csv,wandb]"], "wandb", "logger=wandb needs the optional package wandb, which is not installed: "
+                                      "pip install 'uavrl[wandb]' (or 'uavrl[all]')"),
+    (["logger=[csv,tensorboard]"], "tensorboard", "logger=tensorboard needs the optional package tensorboard, which "
+                                                  "is not installed: pip install 'uavrl[tensorboard]' (or 'uavrl[all]')"),
 ])
-def test_a_missing_optional_package_is_one_line_naming_its_extra(monkeypatch, capsys, argv, line):
+def test_a_missing_optional_package_is_one_line_naming_its_extra(monkeypatch, capsys, argv, missing, line):
     import uavrl.lazy
     from uavrl.app import main
     from uavrl.train import ENTRY
 
-    monkeypatch.setattr(uavrl.lazy, "installed", lambda module: module != "wandb")
+    monkeypatch.setattr(uavrl.lazy, "installed", lambda module: module != missing)
     assert main(ENTRY, [*argv, "--validate-only"]) == 2
     assert capsys.readouterr().err.strip() == f"uavrl.train: error: {line}"
 

@@ -354,7 +354,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--worker", nargs="+", help=argparse.SUPPRESS)  # 7 items, an 8th: the designs' spread
     ap.add_argument("--cli-worker", nargs=4, help=argparse.SUPPRESS)
     ap.add_argument("--update-worker", choices=("eager", "compiled"), help=argparse.SUPPRESS)
+    case = next((x for x in (sys.argv[1:] if argv is None else argv) if x.startswith("case=")), None)
     try:
+        if case is not None:  # (argparse's line would call it an unrecognized argument)
+            from uavrl.config import no_case_line
+
+            ap.error(no_case_line("bench", case))
         a = ap.parse_args(argv)
     except SystemExit as e:
         return int(e.code or 0)

@@ -144,6 +144,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         orchestrator.check_own_sweeps("uavrl.compare", argv, "compare",
                                       "compare.cases, compare.solvers and compare.seeds")
+        cfg = compose("compare", argv)  # case=<name> checked as any group's option
+        argv = one_case(argv)
         cfg = compose("compare", argv)
         c = settings(CompareSettings, cfg.compare, "compare")  # first: the root's budget follows compare.budget
         c.check_options(argv)
@@ -195,6 +197,19 @@ def main(argv: list[str] | None = None) -> int:
     print(report["headline_markdown"])
     print(f"written: {out / 'COMPARE.md'}, {out / 'compare.json'}", file=sys.stderr)
     return 0
+
+
+def one_case(argv: list[str]) -> list[str]:
+    """``case=<name>`` of the whole comparison: the comparison of that case alone
+    (``compare.cases=[<name>]``; the jobs set ``case`` themselves); ConfigError beside ``compare.cases=``."""
+    cases = [a for a in argv if a.startswith("case=")]
+    if not cases:
+        return argv
+    listed = [a for a in argv if a.split("=", 1)[0].lstrip("+") == "compare.cases"]
+    if listed:
+        raise ConfigError(f"{cases[-1]} beside {listed[-1]}: a case is the comparison of that one case "
+                          "(compare.cases=[<name>]): give one of them")
+    return [*(a for a in argv if a not in cases), f"compare.cases=[{cases[-1].split('=', 1)[1]}]"]
 
 
 def comparison_phases(c: CompareSettings, argv: list[str]) -> list[Phase]:

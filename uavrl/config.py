@@ -76,10 +76,36 @@ def check_groups(config_name: str, overrides: list[str]) -> None:
         if o.startswith("-") or "=" not in o:
             continue
         key = o.split("=", 1)[0].lstrip("+~").split("@", 1)[0]
+        if key == "case" and key not in own:
+            raise ConfigError(no_case_line(config_name, o))
         if key in GROUPS and key not in own:
             users = sorted(f"uavrl.{n}" for n, (_, groups) in roots().items() if key in groups)
             raise ConfigError(f"{o}: python -m uavrl.{config_name} composes no {key} group (its groups: "
                               f"{', '.join(own)}); the entry points with a {key} group: {', '.join(users)}")
+
+
+NO_CASE: dict[str, str] = {
+    "evaluate": "poses no problem: it evaluates a designs file on one family (set curve= and the physics)",
+    "frontier": "poses no problem: its front holds the answers of every problem on one family (set curve=)",
+    "plan": "poses none: it plans every family over a grid of cells (pick a preset with plan=)",
+    "reproduce": "sets the problem and family of each of its jobs (reproduce.problems, reproduce.curves; "
+                 "pick a preset with reproduce=)",
+    "paper_check": "poses none: it audits every row of the paper's tables",
+    "bench": "poses none: it times fixed settings of the evaluator and the update step (--quick, --curves)",
+}
+"""Why an entry point takes no case (a case, ``conf/case/``, is one problem on one family): the tail
+of its refusal."""
+
+
+def no_case_line(entry: str, override: str) -> str:
+    """The one line refusing ``override`` (``case=<name>``) of ``python -m uavrl.<entry>``, which
+    composes no case group: why (:data:`NO_CASE`) and the entry points that take one."""
+    from uavrl.schema import roots
+
+    takes = sorted(f"uavrl.{n}" for n, (_, groups) in roots().items() if "case" in groups)
+    why = NO_CASE.get(entry, "composes no case group")
+    return (f"{override}: a case (conf/case/) is one problem on one family, and python -m uavrl.{entry} {why}; "
+            f"the entry points that take a case: {', '.join(takes)}")
 
 
 def _finish(cfg: DictConfig, overrides: list[str], return_hydra_config: bool) -> DictConfig:

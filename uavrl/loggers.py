@@ -1,4 +1,5 @@
-"""Metric loggers of the training runs (``conf/logger/``): TorchRL's csv (default) and wandb, or none.
+"""Metric loggers of the training runs (``conf/logger/``): TorchRL's csv (default), wandb and
+tensorboard, or none.
 
 ``logger=`` selects one (``logger=wandb``) or several at once (``logger=[csv,wandb]``, Hydra's list
 of a config group): each option's settings sit under its own name (``logger.wandb.project``; the
@@ -55,6 +56,15 @@ class RunMeta:
     case: str | None = None
     """The case (``case=``, conf/case/) the run is an instance of, if any."""
 
+    def group(self, given: str | None = None) -> str:
+        """The experiment the run is part of: ``given``, else ``<case>_<solver>`` (``<problem>_<curve>_<solver>``
+        without a case): what runs of other seeds share."""
+        return given or f"{self.case or f'{self.problem}_{self.curve}'}_{self.solver}"
+
+    def tags(self, extra: tuple[str, ...] = ()) -> list[str]:
+        """The case (if any), problem, family, solver and seed, then ``extra``."""
+        return [*([self.case] if self.case else []), self.problem, self.curve, self.solver, f"seed{self.seed}", *extra]
+
 
 class Fanout:
     """Several loggers as one (``log_metrics`` to each)."""
@@ -98,12 +108,62 @@ class WandbLogger:
         run_dir = Path(run_dir)
         extra: dict[str, Any] = {"project": config.project, "dir": str(run_dir)}
         if meta is not None:
-            group = config.group or f"{meta.case or f'{meta.problem}_{meta.curve}'}_{meta.solver}"
-            case = [meta.case] if meta.case else []
-            extra.update(config=meta.config, group=group,
-                         tags=[*case, meta.problem, meta.curve, meta.solver, f"seed{meta.seed}", *config.tags])
+            extra.update(config=meta.config, group=meta.group(config.group), tags=meta.tags(config.tags))
         wandb = get_logger("wandb", logger_name=str(run_dir), experiment_name=run_dir.name, wandb_kwargs=extra)
         return Fanout([CsvLogger.make(config, run_dir), wandb]) if config.csv else wandb
+
+
+class TensorboardLogger:
+    """TorchRL's tensorboard logger (``torch.utils.tensorboard.SummaryWriter``): the event file
+    ``tensorboard/events.out.tfevents.*`` under the run folder, the same tags and steps as the CSV
+    metrics (``train/reward`` at each frame count), flushed after every row (an interrupted run
+    loses none); the run's folder, experiment and tags (as wandb's group and tags) and its resolved
+    config as the text summaries ``run`` and ``config``."""
+
+    name: ClassVar[str] = "tensorboard"
+    Config: ClassVar[type[LoggerConfig]] = LoggerConfig
+    requires: ClassVar[tuple[str, str]] = ("tensorboard", "tensorboard")
+    """The optional package it needs and the extra that installs it (pyproject.toml)."""
+    folder: ClassVar[str] = "tensorboard"
+    """Where under the run folder the event files go (``tensorboard --logdir runs/train`` lists every run)."""
+
+    def __init__(self, inner: Any) -> None:
+        self.inner = inner
+
+    @classmethod
+    def make(cls, config: LoggerConfig, run_dir: Path, meta: RunMeta | None = None) -> TensorboardLogger:
+        import yaml
+        from torchrl.record.loggers import get_logger
+
+        run_dir = Path(run_dir)
+        inner = get_logger("tensorboard", logger_name=str(run_dir), experiment_name=cls.folder)
+        if meta is not None:
+            writer = inner.experiment
+            writer.add_text("run", f"run folder `{run_dir.name}`, experiment `{meta.group()}`, tags "
+                                   f"{', '.join(f'`{t}`' for t in meta.tags())}", global_step=0)
+            text = yaml.safe_dump(meta.config, sort_keys=False)
+            writer.add_text("config", "".join(f"    {line}\n" for line in text.splitlines()), global_step=0)
+            writer.flush()
+        return cls(inner)
+
+    def log_metrics(self, metrics: dict[str, Any], step: int | None = None) -> None:
+        self.inner.log_metrics(metrics, step=step)
+        self.inner.experiment.flush()
+
+    @classmethod
+    def purge_after(cls, run_dir: Path, step: int) -> None:
+        """Hide the events logged after ``step`` (not checkpointed) from TensorBoard: the writer's own
+        ``purge_step`` mark (a START session event at ``step + 1``), in a new event file of the run's
+        folder, which readers apply to the files before it. Nothing is written where the run logged
+        no events."""
+        from uavrl.lazy import installed
+
+        folder = Path(run_dir) / cls.folder
+        if not installed("tensorboard") or not any(folder.glob("events.out.tfevents.*")):
+            return
+        from torch.utils.tensorboard import SummaryWriter
+
+        SummaryWriter(log_dir=str(folder), purge_step=step + 1).close()
 
 
 class NoLogger:
@@ -118,8 +178,8 @@ class NoLogger:
 
 
 LOGGERS: Registry[Any] = Registry("logger")
-"""Logger class by its option's name (``logger=<name>``): ``csv``, ``wandb``, ``none``."""
-for _cls in (CsvLogger, WandbLogger, NoLogger):
+"""Logger class by its option's name (``logger=<name>``): ``csv``, ``wandb``, ``tensorboard``, ``none``."""
+for _cls in (CsvLogger, WandbLogger, TensorboardLogger, NoLogger):
     LOGGERS.register(_cls)
 
 
@@ -170,9 +230,11 @@ def make_loggers(configs: dict[str, LoggerConfig], run_dir: Path, meta: RunMeta 
 
 def truncate_csv_logs(run_dir: Path, step: int) -> None:
     """Drop metric rows logged after ``step`` (not checkpointed) and any half-written last row, so
-    that no step repeats after a resume. A linked CSV is refused, never rewritten through."""
+    that no step repeats after a resume (and hide the TensorBoard events after it,
+    :meth:`TensorboardLogger.purge_after`). A linked CSV is refused, never rewritten through."""
     from uavrl.runs import atomic_write, refuse_link
 
+    TensorboardLogger.purge_after(run_dir, step)
     for f in (run_dir / "metrics" / "scalars").rglob("*.csv"):
         refuse_link(f)
         keep = []
