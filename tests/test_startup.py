@@ -25,11 +25,13 @@ CALLS = [  # (module with main, argv, exit status, a piece of its stderr / stdou
     ("uavrl.train", ["agent.hidden=[0]"], 2, "agent.hidden=[0]"),
     ("uavrl.train", ["problem=P4", "problem.t_th=-1"], 2, "problem.t_th=-1"),
     ("uavrl.train", ["logger=wandb", "logger.wandb.mode=loud"], 2, "logger.wandb.mode='loud' is not a known option"),
-    ("uavrl.train", ["logger=[csv,nope]"], 2, "unknown option logger=nope: allowed csv, none, wandb"),
+    ("uavrl.train", ["logger=[csv,nope]"], 2, "unknown option logger=nope: allowed csv, none, tensorboard, wandb"),
     ("uavrl.train", ["logger=[none,csv]"], 2, "none selects no logger and cannot be listed with others"),
     ("uavrl.train", ["case=nope"], 2, "unknown option case=nope: allowed P1, P1_tau,"),
     ("uavrl.train", ["case=P4_oval", "--cfg", "job"], 0, "P4_oval"),
-    ("uavrl.evaluate", ["case=P1"], 2, "case=P1: python -m uavrl.evaluate composes no case group"),
+    ("uavrl.evaluate", ["case=P1"], 2, "case=P1: a case (conf/case/) is one problem on one family, and python -m "
+                                       "uavrl.evaluate poses no problem"),
+    ("uavrl.train", ["logger=[csv,tensorboard]", "--cfg", "job"], 0, "tensorboard"),
     ("uavrl.scan", ["--help"], 0, "Config groups"),
     ("uavrl.scan", ["scan.n=-1"], 2, "scan.n=-1"),
     ("uavrl.optimize", ["--help"], 0, "Config groups"),
@@ -49,6 +51,7 @@ CALLS = [  # (module with main, argv, exit status, a piece of its stderr / stdou
     ("uavrl.plan.__main__", ["coverage.grid_n=-3"], 2, "coverage.grid_n=-3 is out of range"),
     ("uavrl.bench", ["--help"], 0, "usage"),
     ("uavrl.bench", ["--min-time", "-1"], 2, "--min-time=-1"),
+    ("uavrl.bench", ["case=P1"], 2, "case=P1: a case (conf/case/) is one problem on one family"),
     ("uavrl.physics.formations", ["--help"], 0, "usage"),
     ("uavrl.physics.formations", ["--table", "x"], 2, "invalid float value"),
 ]
