@@ -1,12 +1,18 @@
 """Figures and their conventions, the one place for them: T_max and P_c heat maps in the style of
-the paper's Figs. 1-2 (:func:`plot_maps`), the UAV paths (:func:`plot_paths`), the optimisers'
-convergence (:func:`plot_learning_curve`), and :func:`save_figure`, which every figure writer of
-uavrl (the reproduction's, the plan's, the comparison's, the front's, the scan's) writes through.
+the paper's Figs. 1-2 (:func:`plot_maps`), the UAV paths (:func:`plot_paths`), every solver's
+convergence (:func:`plot_best_so_far`, ``convergence.png``), the training curves of ``uavrl.train``
+(:func:`plot_training`, ``learning_curve.png``), and :func:`save_figure`, which every figure writer
+of uavrl (the reproduction's, the plan's, the comparison's, the front's, the scan's) writes through.
 
 Maps: T_max from 0 to the coverage window in s, P_c from 0 to 1, whatever the design (maps side by
 side compare by colour); the rim drawn; the hole threshold (``coverage.hole_threshold``) and a
 problem's cap on T_max contoured; titles with units, the design's average power, worst T_max and
 feasibility (:class:`MapFacts`, from the caller).
+
+Curves: x is objective evaluations (convergence) or frames (training), from 0 to the run's end;
+the best so far is drawn in the problem's order (:func:`best_so_far`), never getting worse, one panel
+per feasibility phase; a curve of few points (a short run) gets markers; a panel of positive values
+spanning more than :data:`LOG_SPAN` is on a log scale; a panel with nothing to draw says why.
 """
 
 from __future__ import annotations
@@ -343,19 +349,223 @@ def plot_paths(path: Path, curve: Curve, params: np.ndarray, samples: int = 4000
     plt.close(fig)
 
 
-def plot_learning_curve(path: Path, points: list[tuple[int, float]], ylabel: str) -> None:
-    """Best objective so far (a step curve) against objective evaluations."""
-    fig, ax = plt.subplots(figsize=(6.4, 4.0), constrained_layout=True)
-    if points:
-        x, y = (np.array(c, dtype=float) for c in zip(*points))
-        ok = np.isfinite(y)
-        ax.step(x[ok], y[ok], where="post", lw=1.6, label="best so far")
-        pos = y[ok]
-        if pos.size and pos.min() > 0 and pos.max() / pos.min() > 20:
-            ax.set_yscale("log")
-    ax.set_xlabel("objective evaluations")
-    ax.set_ylabel(ylabel)
-    ax.legend()
+# ---- convergence and training curves ------------------------------------------------------------
+MARKERS_UP_TO = 40
+"""A curve of at most this many points gets a marker at each (a short run's few points stay visible)."""
+LOG_SPAN = 5.0
+"""A panel of positive values spanning more than this factor is drawn on a log scale."""
+
+
+@dataclass(frozen=True)
+class BestSoFar:
+    """A solver's best so far after each improvement (a tracker's trace), by what the problem ranks it
+    on (:attr:`~uavrl.problems.TracePoint.ranked`), split at the first feasible best."""
+
+    evaluations: np.ndarray
+    """(n,) objective evaluations spent when the best improved (rising)."""
+    value: np.ndarray
+    """(n,) what the problem ranked that best on after feasibility (:meth:`Problem.ranked_on`'s unit;
+    NaN: not known)."""
+    feasible: np.ndarray
+    """(n,) bool: whether that best was feasible (False, then True: feasible designs rank first)."""
+    total: int
+    """Evaluations spent in all (the curve runs to here)."""
+
+    @property
+    def first_feasible(self) -> int | None:
+        """The evaluation at which the best first became feasible (None: never)."""
+        return int(self.evaluations[self.feasible][0]) if self.feasible.any() else None
+
+
+def best_so_far(trace: Sequence[Any]) -> BestSoFar:
+    """The :class:`BestSoFar` of a tracker's ``trace`` (its :class:`~uavrl.problems.TracePoint`
+    points, in order). Within each phase (before and after the first feasible best) the value never grows: the
+    problem's order puts every feasible design first and ranks each phase on one number."""
+    ev = np.array([t.evaluations for t in trace], dtype=np.int64)
+    value = np.array([math.nan if t.ranked is None else t.ranked for t in trace], dtype=float)
+    feasible = np.array([bool(t.feasible) for t in trace], dtype=bool)
+    return BestSoFar(ev, value, feasible, int(ev[-1]) if ev.size else 0)
+
+
+def _log_if_wide(ax: Any, values: np.ndarray) -> None:
+    """A log y scale where the finite values are positive and span more than :data:`LOG_SPAN`."""
+    v = values[np.isfinite(values)]
+    if v.size and v.min() > 0 and v.max() / v.min() > LOG_SPAN:
+        ax.set_yscale("log")
+        ticks = log_ticks(*(float(y) for y in ax.get_ylim()))  # the axis's range, its margins included
+        ax.set_yticks(ticks, labels=[tick_label(t) for t in ticks])
+        ax.minorticks_off()
+
+
+def _note(ax: Any, text: str) -> None:
+    """``text`` in the middle of an empty (or partly empty) panel."""
+    ax.text(0.5, 0.5, text, transform=ax.transAxes, ha="center", va="center", fontsize=9, wrap=True,
+            bbox={"boxstyle": "round", "facecolor": "white", "alpha": 0.85})
+
+
+def _steps(ax: Any, x: np.ndarray, y: np.ndarray, end: float, **style: Any) -> bool:
+    """The best so far as a step curve: each finite value held from its x to the next (the last to
+    ``end``), markers where few; False when no value is finite (nothing drawn)."""
+    ok = np.isfinite(y)
+    if not ok.any():
+        return False
+    x, y = x[ok].astype(float), y[ok]
+    ax.step(np.append(x, max(end, x[-1])), np.append(y, y[-1]), where="post", lw=1.6, **style)
+    if x.size <= MARKERS_UP_TO:
+        ax.plot(x, y, "o", ms=4, color=ax.lines[-1].get_color())
+    return True
+
+
+def convergence_figure(trace: Sequence[Any], problem: Any, title: str) -> Any:
+    """The figure of :func:`plot_best_so_far` (the caller closes it)."""
+    b = best_so_far(trace)
+    phases = [f for f in (False, True) if (b.feasible == f).any()] or [True]
+    fig, axes = plt.subplots(len(phases), 1, figsize=(7.0, 2.0 + 2.4 * len(phases)), sharex=True,
+                             constrained_layout=True, squeeze=False)
+    first = b.first_feasible
+    cap = problem.describe().get("t_th_s")
+    for ax, feasible in zip(axes[:, 0], phases):
+        name, unit = problem.ranked_on(feasible)
+        rows = b.feasible == feasible
+        end = b.total if feasible or first is None else first
+        what = ("feasible" if feasible else "infeasible, before the first feasible" if first is not None else
+                f"infeasible: none met the constraints in {b.total} evaluations")
+        last = b.value[rows][np.isfinite(b.value[rows])]
+        reached = f", {last[-1]:.5g} {unit} at the end" if last.size and (feasible or first is None) else ""
+        drawn = _steps(ax, b.evaluations[rows], b.value[rows], end, label=f"best so far ({what}{reached})")
+        if not b.evaluations.size:
+            _note(ax, "no design was evaluated")
+        elif not drawn:
+            _note(ax, f"no finite {name} (a UAV at rest has infinite power)")
+        if not feasible and unit == "s" and cap is not None:
+            ax.axhline(cap, color="tab:cyan", ls="--", lw=1.2, label=f"T_th = {cap:g} s (the cap)")
+        if first is not None and len(phases) > 1:
+            ax.axvline(first, color="tab:green", ls=":", lw=1.4, label=f"first feasible: evaluation {first}")
+        _log_if_wide(ax, b.value[rows])
+        ax.set_ylabel(f"{name} [{unit}]" if feasible else f"{name} [{unit}]\n(before the first feasible)")
+        ax.grid(alpha=0.3)
+        if drawn:
+            ax.legend(fontsize=7, loc="upper right")
+    axes[-1, 0].set_xlabel("objective evaluations")
+    axes[-1, 0].set_xlim(0, max(b.total, 1) * 1.02)
+    fig.suptitle(title, fontsize=10)
+    return fig
+
+
+def plot_best_so_far(path: Path, trace: Sequence[Any], problem: Any, title: str) -> None:
+    """``convergence.png`` of every solver: the best so far in the problem's order (:func:`best_so_far`)
+    against objective evaluations, so it never gets worse; a problem whose best was infeasible first
+    (P4 before any design meets the cap) gets a panel for that phase (what the order ranked it on:
+    P4's least worst T_max in s, with the cap) above the feasible one (the objective, P4's power in
+    W), with the evaluation where the best first became feasible marked on both."""
+    fig = convergence_figure(trace, problem, title)
+    save_figure(fig, path)
+    plt.close(fig)
+
+
+Series = Sequence[tuple[float, float]]
+"""(frames, value) points of one training metric, in order."""
+
+
+def _xy(points: Series) -> tuple[np.ndarray, np.ndarray]:
+    if not points:
+        return np.zeros(0), np.zeros(0)
+    x, y = (np.array(c, dtype=float) for c in zip(*points))
+    return x, y
+
+
+def _line(ax: Any, points: Series, **style: Any) -> bool:
+    """One metric against frames: a line, with markers where few points; False: no finite point."""
+    x, y = _xy(points)
+    ok = np.isfinite(y)
+    if not ok.any():
+        return False
+    ax.plot(x[ok], y[ok], marker="o" if ok.sum() <= MARKERS_UP_TO else None, ms=4, lw=1.3, **style)
+    return True
+
+
+def training_figure(history: Mapping[str, Series], problem: Any, title: str, total_frames: int,
+                    notes: Mapping[str, str] | None = None) -> Any:
+    """The figure of :func:`plot_training` (the caller closes it)."""
+    notes = notes or {}
+    groups = [k for k in history if k.startswith("loss/")]
+    rows = -(-(3 + max(1, len(groups))) // 2)  # reward, greedy objective, the losses, feasibility: two a row
+    fig, axes = plt.subplots(rows, 2, figsize=(11.0, 3.0 * rows), constrained_layout=True, sharex=True, squeeze=False)
+    panels = list(axes.flat)
+    ax = panels.pop(0)
+    a = _line(ax, history.get("train/episode_reward", ()), label="training episodes (with exploration noise)")
+    b = _line(ax, history.get("eval/reward", ()), label="greedy episodes", color="tab:orange")
+    if a or b:
+        ax.legend(fontsize=7)
+    if not a:
+        _note(ax, notes.get("train/episode_reward", "no training episode ended"))
+    ax.set_ylabel("episode reward (sum)")
+    ax.set_title("(a) episode reward", fontsize=9)
+
+    ax = panels.pop(0)
+    x, y = _xy(history.get("eval/objective", ()))
+    ok = _xy(history.get("eval/feasible", ()))[1]
+    feas = ok > 0.5 if ok.size == y.size else np.ones(y.size, bool)
+    fin = np.isfinite(y)
+    if fin.any():
+        ax.plot(x[fin], y[fin], lw=1.0, color="0.6")
+        ax.plot(x[fin & feas], y[fin & feas], "o", ms=5, color="tab:orange", label="feasible")
+        ax.plot(x[fin & ~feas], y[fin & ~feas], "o", ms=5, mfc="none", color="tab:red", label="infeasible")
+        ax.legend(fontsize=7)
+        _log_if_wide(ax, y)
+    else:
+        _note(ax, notes.get("eval/objective", "no greedy episode"))
+    ax.set_ylabel(f"objective [{problem.unit}]")
+    ax.set_title("(b) the greedy episode's final design", fontsize=9)
+
+    for i, key in enumerate(groups or ["loss/"]):
+        ax = panels.pop(0)
+        pts = history.get(key, ())
+        if _line(ax, pts, color=f"C{2 + i}"):
+            _log_if_wide(ax, _xy(pts)[1])
+        else:
+            _note(ax, notes.get("loss/", "no gradient update"))
+        name = key.split("/", 1)[1] or "losses"
+        ax.set_ylabel(f"{name} loss" if groups else name)
+        ax.set_title(f"({chr(ord('c') + i)}) {name} loss: mean over a batch's updates" if groups else "(c) losses",
+                     fontsize=9)
+
+    ax = panels.pop(0)
+    x, y = _xy(history.get("train/best_feasible", ()))
+    if y.size:
+        ax.step(x, y, where="post", lw=3.0, alpha=0.6, color="tab:green", label="best so far (1: feasible)")
+    a = _line(ax, history.get("train/feasible_share", ()), color="tab:blue", label="share of the batch's designs")
+    if a or y.size:
+        ax.legend(fontsize=7)
+    else:
+        _note(ax, "no batch collected")
+    ax.set_ylim(-0.05, 1.05)
+    ax.set_ylabel("feasible")
+    ax.set_title(f"({chr(ord('c') + max(1, len(groups)))}) feasibility ({problem.name})", fontsize=9)
+    for ax in panels:
+        ax.set_visible(False)
+    for ax in axes.flat:
+        ax.grid(alpha=0.3)
+        ax.set_xlim(0, max(total_frames, 1) * 1.02)
+    for ax in axes[-1]:
+        ax.set_xlabel("frames (environment steps x designs)")
+    if panels:  # the bottom right panel is hidden: label the x axis of the one above it
+        axes[-2, -1].xaxis.set_tick_params(labelbottom=True)
+        axes[-2, -1].set_xlabel("frames (environment steps x designs)")
+    fig.suptitle(title, fontsize=10)
+    return fig
+
+
+def plot_training(path: Path, history: Mapping[str, Series], problem: Any, title: str, total_frames: int,
+                  notes: Mapping[str, str] | None = None) -> None:
+    """``learning_curve.png`` of ``uavrl.train``, against frames: (a) the episode reward of training
+    episodes (``train/episode_reward``) and of the greedy ones (``eval/reward``); (b) the objective of
+    the greedy episode's final design (``eval/objective``, hollow where infeasible); one panel per
+    loss group (``loss/critic``, ``loss/actor``, ...: the mean over a batch's updates); and the
+    feasibility of the best so far (``train/best_feasible``) with the share of each batch's designs
+    that are feasible (``train/feasible_share``). A panel with nothing to draw says why
+    (``notes``, by metric: ``loss/`` for every loss)."""
+    fig = training_figure(history, problem, title, total_frames, notes)
     save_figure(fig, path)
     plt.close(fig)
 

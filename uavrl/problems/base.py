@@ -98,6 +98,12 @@ class Problem(ABC):
         tie = nan_as_inf(self.tie_break(scores))
         return [(~scores["feasible"].bool()).to(torch.float64), obj, tie]
 
+    def ranked_on(self, feasible: bool) -> tuple[str, str]:
+        """What :meth:`order` ranks designs of this feasibility on after feasibility (its second key),
+        in words, and its unit: the objective in :attr:`unit` (a problem whose order ranks infeasible
+        designs on something else says so: P4, their worst T_max in s)."""
+        return "objective", self.unit
+
     def best_words(self, scores: dict[str, Any]) -> str:
         """The best design so far in words, by what :meth:`order` ranks it on (a progress bar's
         ``best``, at the search resolution): its objective in :attr:`unit`, marked if infeasible."""

@@ -106,6 +106,10 @@ class MinPowerOutageCap(Problem):
         tmax = nan_as_inf(scores["tmax_worst_s"])
         return [infeasible, torch.where(infeasible > 0, tmax, power), power]
 
+    def ranked_on(self, feasible: bool) -> tuple[str, str]:
+        """Designs under the cap rank on their average power (W), those over it on their worst T_max (s)."""
+        return ("objective", self.unit) if feasible else ("worst T_max", "s")
+
     def best_words(self, scores: dict[str, Any]) -> str:
         """Before any design meets the cap, the best is the one closest to it: its worst T_max (s),
         the number the summary line reports as the least reached while searching."""

@@ -9,7 +9,8 @@
   problem may draw more designs to validate from it (:meth:`Problem.robust_candidates`: P4 takes
   the cheapest ones with margins below its cap, since a design just under the cap at the training
   resolution may break it at the report resolution);
-* a trace of every improvement with the number of evaluations and the wall time it took.
+* a trace of every improvement with the number of evaluations and the wall time it took, and the
+  number the problem ranked the best on (:attr:`TracePoint.ranked`: what a convergence figure draws).
 """
 
 from __future__ import annotations
@@ -48,13 +49,18 @@ class Candidate:
 @dataclass
 class TracePoint:
     """The best design so far after ``evaluations`` evaluations and ``wall_s`` seconds: its objective,
-    feasibility, and the least worst T_max (s) seen so far (progress on infeasible constrained problems)."""
+    feasibility, the least worst T_max (s) seen so far (progress on infeasible constrained problems), and
+    what the problem ranks it on among designs of its feasibility."""
 
     evaluations: int
     wall_s: float
     objective: float
     feasible: bool
     least_tmax_s: float = math.inf
+    ranked: float | None = None
+    """The best's :meth:`Problem.order` key after feasibility, in :meth:`Problem.ranked_on`'s unit: its
+    objective, or P4's worst T_max in s before any design meets the cap. It never grows while the
+    best's feasibility stays the same. None: a trace read from a checkpoint written before it was kept."""
 
 
 def _key(problem: Problem, c: Candidate) -> tuple[float, ...]:
@@ -125,7 +131,7 @@ class BestTracker:
             self._merge_front(cand)
             if best_key is None or key < best_key:
                 best_key = key
-                self.trace.append(TracePoint(n, now, cand.objective, cand.feasible, self._least()))
+                self.trace.append(TracePoint(n, now, cand.objective, cand.feasible, self._least(), key[1]))
             fresh.append((key, cand))
         self.evaluations += m
         pool = sorted([(_key(self.problem, c), c) for c in self.pool] + fresh, key=lambda kc: kc[0])
@@ -171,7 +177,7 @@ class BestTracker:
         """Add a last point at the final evaluation count (so curves run to the end of the budget)."""
         if self.best is not None and (not self.trace or self.trace[-1].evaluations < self.evaluations):
             self.trace.append(TracePoint(self.evaluations, self.wall_s(), self.best.objective, self.best.feasible,
-                                         self._least()))
+                                         self._least(), _key(self.problem, self.best)[1]))
 
     def state_dict(self) -> dict[str, Any]:
         """Everything but the problem, as plain JSON-able data (for checkpoints)."""

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from omegaconf import DictConfig
@@ -53,9 +53,11 @@ from uavrl.settings import setting
 from uavrl.solvers.common import SEARCH_SECTIONS, search_setup
 from uavrl.solvers.agent_parts import (
     Checkpoint,
+    History,
     TrainSettings,
     buffer_state,
     check_whole_batches,
+    episode_metrics,
     frame_bytes,
     frames_within,
     greedy_episode,
@@ -142,14 +144,15 @@ def prepare(cfg: DictConfig) -> Plan:
 
 def outputs(plan: Plan) -> Outputs:
     """The checkpoint (networks, optimiser state, replay buffer), the logger's scalars of every
-    iteration, the figures (learning curve, best maps and paths) and the run's files."""
+    iteration, the figures (convergence, learning curve, best maps and paths) and the run's files."""
     frames = min(plan.agent.buffer_size, plan.total_frames)
     ckpt = checkpoint_bytes(plan.phys.curve.dim, plan.agent.hidden, frames,
                             frame_bytes(plan.phys.curve.dim, len(plan.problem.score_keys) + 1))
     logs = math.ceil(plan.total_frames / plan.train.frames_per_batch) * LOG_BYTES_PER_ITERATION
-    return Outputs(ckpt + logs + (3 if plan.figures else 1) * FIGURE_BYTES + RUN_FILES_BYTES, plan.limits,
+    figures = 4 if plan.figures else 1  # convergence, learning curve, best maps, best paths
+    return Outputs(ckpt + logs + figures * FIGURE_BYTES + RUN_FILES_BYTES, plan.limits,
                    f"training ({frames} buffered frames in the checkpoint, its logs and figures)",
-                   "use a smaller agent.buffer_size, agent.hidden or train.total_frames", 3 if plan.figures else 1)
+                   "use a smaller agent.buffer_size, agent.hidden or train.total_frames", figures)
 
 
 @dataclass
@@ -170,11 +173,14 @@ class Session:
     frames: int = 0
     iteration: int = 0
     last: Any = None
+    history: History = field(default_factory=History)
+    """The metrics ``learning_curve.png`` draws, whatever the logger."""
 
     def save(self) -> None:
-        """Checkpoint everything a resume needs (networks, optimisers, buffer, tracker, progress, RNG)."""
+        """Checkpoint everything a resume needs (networks, optimisers, buffer, tracker, history, progress, RNG)."""
         self.ckpt.save({"algorithm": self.algo.state_dict(), "updater": self.updater.state_dict(),
                         "buffer": buffer_state(self.rb), "tracker": self.tracker.state_dict(),
+                        "history": self.history.state_dict(),
                         "progress": {"frames": self.frames, "iteration": self.iteration},
                         "torch_rng": torch.get_rng_state()})
 
@@ -206,6 +212,7 @@ def restore(s: Session) -> None:
         s.updater.load_state_dict(state["updater"])
         load_buffer(s.rb, state["buffer"])
         s.tracker.load_state_dict(state["tracker"])
+        s.history.load_state_dict(state.get("history"))
         s.frames, s.iteration = int(state["progress"]["frames"]), int(state["progress"]["iteration"])
         torch.set_rng_state(state["torch_rng"])
         s.env.set_seed(s.plan.seed + 7919 * s.iteration)  # episodes in flight restart (documented)
@@ -271,11 +278,11 @@ def loop(s: Session, bar: Any) -> bool:
                 with timeit("eval"):
                     episode = greedy_episode(s.algo.actor, s.eval_env, p.env.n_steps)
                 track(s.tracker, episode, s.keys)
-                metrics["eval/reward"] = float(episode["next", "reward"].sum())
-                metrics["eval/objective"] = float(episode["next", "objective"][..., -1, 0])
+                metrics.update(episode_metrics(episode))
             now = time.perf_counter()
             metrics["time/speed"] = data.numel() / max(now - clock, 1e-9)  # frames per second of this batch
             clock = now
+            s.history.add(s.frames, metrics)
             bar.set_postfix_str(s.tracker.best_words(), refresh=False)
             bar.update(data.numel())
             if s.logger is not None:
@@ -322,16 +329,19 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
         s.save()
         episode = greedy_episode(s.algo.actor, s.eval_env, plan.env.n_steps)
         track(s.tracker, episode, s.keys)
+        if s.history.last_frames("eval/objective") != s.frames:  # the policy's last word, unless just drawn
+            s.history.add(s.frames, episode_metrics(episode))
         bar.set_postfix_str(s.tracker.best_words())  # the final greedy episode's design counts too
         greedy = [float(x) for x in episode["next", "params"].reshape(-1, plan.phys.curve.dim)[-1]]
     s.tracker.close_trace()
-    finish(plan, folder, s.tracker, greedy, s.updater, s.frames)
+    finish(plan, folder, s.tracker, greedy, s.updater, s.frames, s.history)
     return 0
 
 
 def _batch_metrics(data: Any, tracker: BestTracker, p: Plan) -> dict[str, float]:
     nxt = data["next"]
-    out = {"train/reward": float(nxt["reward"].mean()), "train/objective_mean": float(nxt["objective"].mean())}
+    out = {"train/reward": float(nxt["reward"].mean()), "train/objective_mean": float(nxt["objective"].mean()),
+           "train/feasible_share": float(nxt["feasible"].float().mean())}
     ends = nxt["done"].reshape(-1)
     if bool(ends.any()):
         out["train/episode_reward"] = float(nxt["episode_reward"].reshape(-1)[ends].mean())
@@ -345,9 +355,9 @@ def _batch_metrics(data: Any, tracker: BestTracker, p: Plan) -> dict[str, float]
     return out
 
 
-def finish(plan: Plan, folder: RunFolder, tracker: BestTracker, greedy: list[float], updater: Any, frames: int) -> None:
+def finish(plan: Plan, folder: RunFolder, tracker: BestTracker, greedy: list[float], updater: Any, frames: int,
+           history: History | None = None) -> None:
     """Validate the best designs at the report resolution; write result.json and the figures."""
-    from uavrl.plots import plot_learning_curve
     from uavrl.problems import Candidate
 
     p = plan
@@ -359,9 +369,26 @@ def finish(plan: Plan, folder: RunFolder, tracker: BestTracker, greedy: list[flo
     folder.write_json("result.json", result)
     if p.figures:
         write_figures(folder, p.phys, val, result)
-        plot_learning_curve(folder.file("learning_curve.png"), [(x.evaluations, x.objective) for x in tracker.trace],
-                            f"{p.problem.name} best objective [{p.problem.unit}]")
+        write_curves(p, folder, tracker, history or History(), frames, updater.count)
     print(summary_line(result, folder.path))
+
+
+def write_curves(p: Plan, folder: RunFolder, tracker: BestTracker, history: History, frames: int, updates: int) -> None:
+    """``convergence.png`` (the best so far against evaluations, as every solver draws it) and
+    ``learning_curve.png`` (reward, the greedy episodes, losses, feasibility against frames)."""
+    from uavrl.plots import plot_best_so_far, plot_training
+
+    who = f"{p.name or p.agent.name} on {p.problem.name}/{p.phys.curve.name}"
+    plot_best_so_far(folder.file("convergence.png"), tracker.trace, p.problem,
+                     f"{who}: best so far in {p.problem.name}'s order (training resolution)")
+    t, e = p.train, p.env
+    why = ("no gradient update: train.updates_per_batch=0" if not t.updates_per_batch else
+           f"no gradient update yet: they start after train.init_random_frames={t.init_random_frames} frames\n"
+           f"with agent.batch_size={p.agent.batch_size} transitions stored")
+    ended = (f"no training episode ended in {frames} frames\n(an episode: env.n_steps={e.n_steps} steps "
+             f"of env.batch_size={e.batch_size} designs)")
+    plot_training(folder.file("learning_curve.png"), history.points, p.problem, f"{who}: {updates} gradient updates",
+                  frames, {"loss/": why, "train/episode_reward": ended})
 
 
 def check_resumable(folder: RunFolder) -> None:

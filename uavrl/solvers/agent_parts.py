@@ -1,5 +1,6 @@
 """The pieces ``uavrl.train`` composes: its settings, the budget, the replay buffer, checkpoints,
-evaluation bookkeeping from the collected data, and the greedy episode.
+evaluation bookkeeping from the collected data, the greedy episode and the history of the metrics
+``learning_curve.png`` draws.
 
 Kept apart from the loop (:mod:`uavrl.solvers.agent`: build, restore, loop, finish) so that it reads
 top to bottom like TorchRL's ``sota-implementations/td3/td3.py``.
@@ -8,7 +9,7 @@ top to bottom like TorchRL's ``sota-implementations/td3/td3.py``.
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -202,3 +203,43 @@ def greedy_episode(actor: Any, env: Any, n_steps: int) -> Any:
 
     with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
         return env.rollout(n_steps, actor, break_when_any_done=False)
+
+
+def episode_metrics(episode: Any) -> dict[str, float]:
+    """A greedy episode's ``eval/reward`` (its summed reward), ``eval/objective`` (its final design's,
+    in the problem's unit) and ``eval/feasible`` (1: that design is feasible, 0: not)."""
+    return {"eval/reward": float(episode["next", "reward"].sum()),
+            "eval/objective": float(episode["next", "objective"][..., -1, 0]),
+            "eval/feasible": float(episode["next", "feasible"][..., -1, 0])}
+
+
+# ---- the history learning_curve.png draws ----------------------------------------------------------
+HISTORY_KEYS = ("train/episode_reward", "train/best_feasible", "train/feasible_share", "eval/", "loss/")
+"""The metrics (names, or prefixes ending in ``/``) :class:`History` keeps for ``learning_curve.png``."""
+
+
+@dataclass
+class History:
+    """The training metrics ``learning_curve.png`` draws (:data:`HISTORY_KEYS`), each as (frames,
+    value) points, kept in memory whatever logger the run chose and saved in the checkpoint (a resume
+    draws the whole run)."""
+
+    points: dict[str, list[tuple[int, float]]] = field(default_factory=dict)
+
+    def add(self, frames: int, metrics: dict[str, float]) -> None:
+        """Keep the metrics of :data:`HISTORY_KEYS` measured after ``frames`` frames."""
+        for name, value in metrics.items():
+            if any(name == k or (k.endswith("/") and name.startswith(k)) for k in HISTORY_KEYS):
+                self.points.setdefault(name, []).append((int(frames), float(value)))
+
+    def last_frames(self, name: str) -> int | None:
+        """Frames of the last point of ``name`` (None: none)."""
+        pts = self.points.get(name)
+        return pts[-1][0] if pts else None
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"points": {k: [list(p) for p in v] for k, v in self.points.items()}}
+
+    def load_state_dict(self, state: dict[str, Any] | None) -> None:
+        """Points of a checkpoint (one written before the history was kept: none)."""
+        self.points = {k: [(int(f), float(v)) for f, v in pts] for k, pts in ((state or {}).get("points") or {}).items()}

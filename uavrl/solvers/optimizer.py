@@ -136,11 +136,12 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
                            budget=p.keys.budget, library=OPTIMIZERS[p.optimizer.name].library)
     folder.write_json("result.json", result)
     if p.figures:
-        from uavrl.plots import plot_learning_curve
+        from uavrl.plots import plot_best_so_far
 
         write_figures(folder, p.phys, val, result)
-        plot_learning_curve(folder.file("convergence.png"), [(t.evaluations, t.objective) for t in tracker.trace],
-                            f"{p.problem.name} best objective [{p.problem.unit}]")
+        plot_best_so_far(folder.file("convergence.png"), tracker.trace, p.problem,
+                         f"{p.name or p.optimizer.name} on {p.problem.name}/{p.phys.curve.name}: best so far in "
+                         f"{p.problem.name}'s order (training resolution)")
     print(summary_line(result, folder.path))
     return 0
 
