@@ -85,7 +85,8 @@ def test_smoke_run(tmp_path, problem, agent):
     # each of the two episodes that end (steps 3 and 6); two greedy episodes (after batch 2 and at
     # the end) of one reset and 3 steps
     assert res["evaluations"] == 128 + 16 * (1 + 8 // 3) + 4 * (128 // 64 // 2 + 1)
-    for f in ("config.yaml", "checkpoints/last.pt", "learning_curve.png", "best_maps.png", "best_paths.png"):
+    for f in ("config.yaml", "checkpoints/last.pt", "convergence.png", "learning_curve.png", "best_maps.png",
+              "best_paths.png"):
         assert (out / f).is_file(), f
     assert (out / "metrics" / "scalars" / "train" / "objective_best.csv").is_file()
 

@@ -4,7 +4,8 @@ Runs one optimiser (``conf/optimizer/``: cmaes, de, sobol, random, tpe; :mod:`ua
 the problem's objective at the training resolution (``env.grid_n``, ``env.dt``) through the objective
 function the environment uses, for exactly ``budget`` objective evaluations, then re-evaluates the
 best ``validate`` designs at the report resolution (``coverage.*``) and writes ``result.json`` in the
-schema of ``uavrl.train`` and ``uavrl.scan`` (plus ``convergence.png``, ``best_maps.png``,
+schema of ``uavrl.train`` and ``uavrl.scan`` (plus ``convergence.png``: the best so far in the
+problem's order against objective evaluations, as ``uavrl.train`` draws it; ``best_maps.png``,
 ``best_paths.png``) into its run folder (default
 ``runs/optimize/<time>_<problem>_<curve>_<optimizer>_s<seed>``). An interrupted run restarts from
 scratch on ``resume=`` (the optimisers keep no checkpoint).

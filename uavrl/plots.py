@@ -410,7 +410,8 @@ def _steps(ax: Any, x: np.ndarray, y: np.ndarray, end: float, **style: Any) -> b
     if not ok.any():
         return False
     x, y = x[ok].astype(float), y[ok]
-    ax.step(np.append(x, max(end, x[-1])), np.append(y, y[-1]), where="post", lw=1.6, **style)
+    held = (np.append(x, end), np.append(y, y[-1])) if end > x[-1] else (x, y)
+    ax.step(*held, where="post", lw=1.6, **style)
     if x.size <= MARKERS_UP_TO:
         ax.plot(x, y, "o", ms=4, color=ax.lines[-1].get_color())
     return True
@@ -525,6 +526,7 @@ def training_figure(history: Mapping[str, Series], problem: Any, title: str, tot
             _log_if_wide(ax, _xy(pts)[1])
         else:
             _note(ax, notes.get("loss/", "no gradient update"))
+            ax.set_yticks([])
         name = key.split("/", 1)[1] or "losses"
         ax.set_ylabel(f"{name} loss" if groups else name)
         ax.set_title(f"({chr(ord('c') + i)}) {name} loss: mean over a batch's updates" if groups else "(c) losses",

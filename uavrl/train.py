@@ -6,8 +6,10 @@ replay buffer and the update step; then collects and updates (:mod:`uavrl.solver
 like TorchRL's ``sota-implementations/td3/td3.py``). Every evaluated design is tracked from the
 collected data; at the end the best few are re-evaluated at the report resolution. Writes into the
 run folder: ``config.yaml``, ``run.json``, the logger's metrics (``metrics/``),
-``checkpoints/last.pt``, ``result.json``, ``learning_curve.png``, ``best_maps.png``,
-``best_paths.png``. SIGINT / SIGTERM save a checkpoint and exit (130 / 143); ``resume=<run folder>``
+``checkpoints/last.pt``, ``result.json``, ``convergence.png`` (the best so far against objective
+evaluations in the problem's order, as ``uavrl.optimize`` draws it), ``learning_curve.png`` (episode
+rewards, the greedy episodes' objective, the losses and feasibility against frames),
+``best_maps.png``, ``best_paths.png``. SIGINT / SIGTERM save a checkpoint and exit (130 / 143); ``resume=<run folder>``
 continues it, and may raise ``train.total_frames`` or change ``coverage.*`` (the report),
 ``logger.*`` and ``limits.*``.
 """

@@ -7,7 +7,8 @@ checkpoint; :func:`loop` collects and updates (losses kept as tensors and logged
 means, ``timeit`` phases and ``time/speed`` in frames/s); :func:`finish` validates and writes. Every evaluated design is tracked from the collected data; at the end the best
 few are re-evaluated at the report resolution (``uavrl.results``). Writes into the run folder:
 ``config.yaml``, ``run.json``, the logger's metrics (``metrics/``), ``checkpoints/last.pt``,
-``result.json``, ``learning_curve.png``, ``best_maps.png``, ``best_paths.png``.
+``result.json``, ``convergence.png`` and ``learning_curve.png`` (:func:`write_curves`), ``best_maps.png``,
+``best_paths.png``.
 SIGINT / SIGTERM save a checkpoint and exit (130 / 143); ``resume=<run folder>`` continues it, and may
 raise ``train.total_frames`` or change ``coverage.*`` (the report), ``logger.*`` and ``limits.*``.
 """
