@@ -121,7 +121,7 @@ def test_a_training_records_the_gradient_updates_it_runs(tmp_path):
     result = json.loads((out / "result.json").read_text())
     assert result["gradient_updates"] == 12
     assert sum(n for n, _ in ledger.updates) == 12
-    assert "torchrl.collectors" in ledger.imports and ledger.figures == 3
+    assert "torchrl.collectors" in ledger.imports and ledger.figures == 4  # convergence, learning curve, best maps, paths
 
 
 def test_a_study_expects_each_job_and_a_process_start_per_phase(tmp_path, monkeypatch):
