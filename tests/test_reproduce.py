@@ -203,7 +203,8 @@ def test_quick_reproduction_writes_a_complete_consistent_report(reproduction):
     detail = section(md, "Tables 2-5 in detail")
     assert all(row["label"].startswith(f"Table {row['table']} ") for row in rows)
     assert headings(detail, 3) == [row["label"] for row in rows]
-    assert headings(md, 3) == headings(detail, 3)  # no subsection elsewhere
+    figures = section(md, "Figures 1-11")
+    assert headings(md, 3) == headings(detail, 3) + headings(figures, 3)  # no subsection elsewhere
     headline_header, headline_rows = tables(section(md, "Headline"))[0]
     assert headline_header[:2] == ["table", "problem"]
     assert [(c[0], c[1]) for c in headline_rows] == [(row["table"], row["label"]) for row in rows]
@@ -223,21 +224,26 @@ def test_quick_reproduction_writes_a_complete_consistent_report(reproduction):
         assert any(k.startswith("our validated optimum") for k in body) and "TD3, best visited" in body
 
     # ---- figures: every link exists; Figs. 1-11 side by side, Fig. 12 ----------------------------
+    from uavrl.reproduce.report import anchor
+
     links = LINK.findall(md)
     local = [x for x in links if not x.startswith(("http://", "https://", "#", "data:"))]
-    assert local == links, links
+    contents = [x for x in links if x.startswith("#")]  # the table of contents: every heading, by its anchor
+    assert local + contents == links, links
+    assert contents == [f"#{anchor(h)}" for h in re.findall(r"^#{2,3} (.+)$", md, flags=re.MULTILINE)]
     missing = [x for x in local if not (r.dir / x).is_file()]
     assert not missing, missing
     for x in local:
         assert (r.dir / x).read_bytes()[:8] == PNG, x
-    figs = tables(section(md, "Figures 1-11"))[0][1]
     want = []
     for row in rows:
         numbers = [int(f) for f in row["figures"].split(";")]
         want += [f"Fig. {n} ({kind}), {row['label']}" for n, kind in zip(numbers, ["maps", "paths"] if len(numbers) == 2
                                                                       else ["paths"])]
-    assert [c[0] for c in figs] == want and len(want) == 11
-    assert all(IMAGE.fullmatch(c[1]) and IMAGE.fullmatch(c[2]) for c in figs), figs  # both sides present
+    assert headings(figures, 3) == want and len(want) == 11
+    blocks = re.split(r"^### .*$", figures, flags=re.MULTILINE)[1:]
+    assert all(len(IMAGE.findall(b)) == 2 for b in blocks), blocks  # both sides present
+    assert not tables(figures)
     assert [Path(x).name for x in IMAGE.findall(section(md, "Fig. 12"))] == ["fig12_tradeoff.png"]
     assert len(IMAGE.findall(md)) == 2 * 11 + 1
 
@@ -404,6 +410,19 @@ def test_report_html_in_a_headless_browser(reproduction, tmp_path):
         lo, hi = gray.getextrema()
         colours = im.convert("RGB").getcolors(maxcolors=1 << 20)
     assert hi - lo > 100 and (colours is None or len(colours) > 16), (lo, hi)  # text and figures, not a blank page
+
+
+@pytest.mark.slow
+def test_quick_report_html_reads_in_headless_chromium(reproduction, tmp_path):
+    """The real page (not the stand-ins of tests/test_report_html.py): contents, figures' widths,
+    offline; needs only the chromium binary, not chromedriver."""
+    from test_report_html import check_in_chromium, check_page, chromium_or_skip
+
+    chromium_or_skip()
+    r = reproduction
+    assert r.proc.returncode == 0, r.proc.stderr[-4000:]
+    check_page(r.dir / "report.html")
+    check_in_chromium(r.dir / "report.html", tmp_path)
 
 
 # ---- refusals and --validate-only (fast) ---------------------------------------------------------

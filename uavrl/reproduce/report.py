@@ -13,6 +13,7 @@ from __future__ import annotations
 import base64
 import json
 import math
+import re
 import shlex
 import shutil
 import time
@@ -297,32 +298,171 @@ def _env() -> Any:
 
 
 def render_markdown(model: dict[str, Any], numbers: Numbers) -> str:
+    """REPORT.md's body from the model (no table of contents: :func:`with_contents` adds it)."""
     env = _env()
     env.filters["num"] = numbers
     env.filters["design"] = lambda d: ", ".join(f"{k}={numbers(v, 'p')}" for k, v in d.items())
     return env.get_template("REPORT.md.j2").render(m=model)
 
 
+def anchor(text: str) -> str:
+    """The anchor GitHub gives a heading, and the id ``report.html`` gives it: lower case, every
+    character but letters, digits, ``_``, ``-`` and spaces dropped, each space a hyphen
+    ("Fig. 3 (maps), Table 3 Oval 1 (P2)" -> ``fig-3-maps-table-3-oval-1-p2``)."""
+    return re.sub(r"[^\w\- ]", "", text.strip().lower()).replace(" ", "-")
+
+
+HEADING = re.compile(r"^(#{2,3}) (.+?)\s*$")
+CONTENTS_TITLE = "**Contents**"
+
+
+def with_contents(md: str) -> str:
+    """The Markdown with a table of contents (its ``##`` and ``###`` headings, linked by
+    :func:`anchor`) before its first ``##`` heading. Fails on two headings with one anchor."""
+    lines = md.splitlines(keepends=True)
+    entries, seen, first = [], set(), None
+    for i, line in enumerate(lines):
+        m = HEADING.match(line)
+        if not m:
+            continue
+        first = i if first is None else first
+        text = m.group(2)
+        a = anchor(text)
+        if a in seen:
+            raise ValueError(f"two headings of REPORT.md share the anchor #{a}: {text!r}")
+        seen.add(a)
+        entries.append(f"{'    ' * (len(m.group(1)) - 2)}- [{text}](#{a})\n")
+    if first is None:
+        return md
+    return "".join([*lines[:first], CONTENTS_TITLE + "\n\n", *entries, "\n", *lines[first:]])
+
+
+CAPTION = "Table: "
+"""A paragraph that starts so, right before a table, is that table's caption (Pandoc's convention);
+``report.html`` makes it the table's ``<caption>`` and gives the table an anchor of its own."""
+NUMERIC_CELL = re.compile(r"^[+-]?\d[\d.]*(?:e[+-]?\d+)?(?: \((?:infeasible)\))?$|^-$")
+
+
+def _layout(root: Any, used: set[str]) -> list[dict[str, Any]]:
+    """Shape the rendered Markdown's tree (``root``, its blocks as children) for reading, in place,
+    and return its table of contents (``used``: the ids already taken, the headings').
+
+    A ``Table: ...`` paragraph before a table becomes the table's caption; every table is wrapped in
+    a horizontally scrolling box and gets an id of its own; a column whose every cell is a number,
+    ``-`` or empty gets class ``num`` (right aligned). A paragraph of images alone becomes a grid of
+    ``<figure>``, each image with its alt text as caption and an id of its own (side by side where
+    the page is wide enough, else one under the other), linked to its file (an embedded image's
+    ``data-file``: its path relative to the page). The contents: each ``h2``, each ``h3``
+    under it, and under a section without subsections its captioned tables and its figures (a
+    subsection's are reached through the subsection). The ``h1`` is taken out (the page's header
+    holds the title)."""
+    from xml.etree import ElementTree as ET
+
+    def unique(base: str) -> str:
+        name, k = base, 1
+        while name in used:
+            k += 1
+            name = f"{base}-{k}"
+        used.add(name)
+        return name
+
+    def text(el: Any) -> str:
+        return " ".join("".join(el.itertext()).split())
+
+    toc: list[dict[str, Any]] = []
+    current: list[dict[str, Any]] | None = None  # where a table or figure entry goes (None: under an h3)
+    heading = "table"  # the last heading's text: an uncaptioned table's id
+    children = list(root)
+    i = 0
+    while i < len(children):
+        el = children[i]
+        if el.tag == "h1":  # the page's title, above the contents and the text (the template's header)
+            root.remove(el)
+        elif el.tag in ("h2", "h3"):
+            entry = {"id": el.get("id"), "text": text(el), "kind": "section", "children": []}
+            heading = entry["text"]
+            if el.tag == "h2" or not toc:
+                toc.append(entry)
+                current = entry["children"]
+            else:
+                toc[-1]["children"].append(entry)
+                current = None
+        elif el.tag == "p" and (el.text or "").startswith(CAPTION) and i + 1 < len(children) \
+                and children[i + 1].tag == "table":
+            table = children[i + 1]
+            caption = ET.Element("caption")
+            caption.text = el.text[len(CAPTION):]
+            caption.extend(list(el))
+            table.insert(0, caption)
+            root.remove(el)
+            table.set("data-caption", text(caption))
+            children.pop(i)
+            continue
+        elif el.tag == "table":
+            label = el.attrib.pop("data-caption", None)
+            el.set("id", unique("tab-" + anchor(label or heading)))
+            rows = [list(tr.iter("td")) for tr in el.iter("tr")]
+            for column in zip(*[r for r in rows if r]):
+                if all(NUMERIC_CELL.match(text(td)) or not text(td) for td in column):
+                    for td in column:
+                        td.set("class", "num")
+            box = ET.Element("div", {"class": "table-box"})
+            root.insert(list(root).index(el), box)
+            root.remove(el)
+            box.append(el)
+            if label and current is not None:
+                current.append({"id": el.get("id"), "text": label, "kind": "table", "children": []})
+        elif el.tag == "p" and len(el) and all(c.tag == "img" for c in el) and not (el.text or "").strip() \
+                and all(not (c.tail or "").strip() for c in el):
+            imgs = list(el)
+            el.tag, el.text = "div", None
+            el.set("class", "figures" + (" pair" if len(imgs) > 1 else ""))
+            for img in imgs:
+                el.remove(img)
+                alt = img.get("alt", "")
+                fig = ET.SubElement(el, "figure", {"id": unique(anchor(alt) or "figure")})
+                img.tail = None
+                src = img.attrib.pop("data-file", None)
+                if src:  # the PNG beside the page, at full size (where the page is opened from its run folder)
+                    link = ET.SubElement(fig, "a", {"href": src, "title": "the PNG at full size"})
+                    link.append(img)
+                else:
+                    fig.append(img)
+                ET.SubElement(fig, "figcaption").text = alt
+                if current is not None:
+                    current.append({"id": fig.get("id"), "text": alt, "kind": "figure", "children": []})
+        i += 1
+    return toc
+
+
 def render_html(markdown_text: str, root: Path, title: str) -> str:
-    """The Markdown as one self-contained HTML page (figures embedded as data URIs)."""
+    """The Markdown as one self-contained HTML page: figures embedded as data URIs, a table of
+    contents (:func:`_layout`) beside the text, maps at a readable width."""
     import markdown
     from markdown.extensions import Extension
+    from markdown.extensions.toc import TocExtension
     from markdown.treeprocessors import Treeprocessor
 
-    class Embed(Treeprocessor):
+    contents: list[dict[str, Any]] = []
+
+    class Layout(Treeprocessor):
         def run(self, tree: Any) -> None:
             for img in tree.iter("img"):
                 src = img.get("src", "")
                 path = root / src
                 if src and not src.startswith("data:") and path.is_file():
                     img.set("src", "data:image/png;base64," + base64.b64encode(path.read_bytes()).decode())
+                    img.set("data-file", src)
+            used = {el.get("id") for el in tree.iter() if el.get("id")}
+            contents.extend(_layout(tree, used))
 
-    class EmbedImages(Extension):
+    class ReportLayout(Extension):
         def extendMarkdown(self, md: Any) -> None:  # noqa: N802 (Python-Markdown's name)
-            md.treeprocessors.register(Embed(md), "embed_images", 0)
+            md.treeprocessors.register(Layout(md), "report_layout", 0)  # after the toc extension's ids (5)
 
-    body = markdown.markdown(markdown_text, extensions=["tables", "toc", EmbedImages()])
-    return _env().get_template("report.html.j2").render(title=title, body=body)
+    body = markdown.markdown(markdown_text, extensions=["tables", TocExtension(slugify=lambda v, _sep: anchor(v)),
+                                                         ReportLayout()])
+    return _env().get_template("report.html.j2").render(title=title, body=body, contents=contents)
 
 
 def jsonable(x: Any) -> Any:
@@ -351,6 +491,7 @@ def assemble(s: ReproduceSettings, overrides: Sequence[str] = ()) -> dict[str, A
     numbers = Numbers()
     md = render_markdown(model, numbers)
     html = render_html(md, root, model["title"])
+    md = with_contents(md)
     model["numbers"] = numbers.seen
     for t in model.get("tradeoff", {}).values():
         t.pop("dense_points", None)
@@ -361,4 +502,4 @@ def assemble(s: ReproduceSettings, overrides: Sequence[str] = ()) -> dict[str, A
     return model
 
 
-__all__ = ["Numbers", "Phase", "assemble", "gather", "render_html", "render_markdown"]
+__all__ = ["Numbers", "Phase", "anchor", "assemble", "gather", "render_html", "render_markdown", "with_contents"]
