@@ -152,6 +152,7 @@ def check_page(html: Path) -> Dom:
     assert not d.tags & {"script", "link", "iframe"}, d.tags & {"script", "link", "iframe"}
     assert not re.search(r"""(?:src|href)\s*=\s*["']?(?:https?:)?//""", text), "a reference out of the page"
     assert "@import" not in text and "url(" not in text
+    assert f"minmax(min(100%, {MAP_MIN_PX}px), 1fr)" in text  # the figures' grid: what docs/results.md says
     return d
 
 
@@ -284,6 +285,28 @@ def test_report_html_contents_tables_and_figures(page):
 def test_report_html_in_headless_chromium(page, tmp_path):
     chromium_or_skip()
     check_in_chromium(page, tmp_path)
+
+
+def test_fig12_joins_each_paper_point_to_our_evaluation_of_its_design():
+    """Which X is which row's: a dotted line from the paper's number to the circle of our evaluation,
+    the row's label at the circle, to its left near the window's end (inside the panel)."""
+    from uavrl.plots import plt
+    from uavrl.reproduce.figures import PAIR_LABEL, tradeoff_figure
+
+    paper = [{"label": "Table 2 (P1)", "paper": {"tmax_s": 50.0, "power_w": 98.3}, "ours": {"tmax_s": 200.0, "power_w": 102.2}},
+             {"label": "Oval 1", "paper": {"tmax_s": 1000.0, "power_w": 104.0}, "ours": {"tmax_s": 1000.0, "power_w": 108.7}}]
+    fig = tradeoff_figure({"spiral": {"paper": paper, "window_s": 1000.0}})
+    try:
+        ax = fig.axes[0]
+        joins = [line for line in ax.get_lines() if line.get_linestyle() == ":" and len(line.get_xdata()) == 2]
+        assert [(list(j.get_xdata()), list(j.get_ydata())) for j in joins] == [
+            ([p["paper"]["tmax_s"], p["ours"]["tmax_s"]], [p["paper"]["power_w"], p["ours"]["power_w"]]) for p in paper]
+        assert [j.get_label() for j in joins][0] == PAIR_LABEL
+        assert PAIR_LABEL in [t.get_text() for t in fig.legends[0].get_texts()]
+        labels = {t.get_text(): t.get_horizontalalignment() for t in ax.texts}
+        assert labels == {"Table 2 (P1)": "left", "Oval 1": "right"}
+    finally:
+        plt.close(fig)
 
 
 if __name__ == "__main__":  # python tests/test_report_html.py runs/reproduce-quick/report.json

@@ -229,7 +229,7 @@ def test_quick_reproduction_writes_a_complete_consistent_report(reproduction):
     links = LINK.findall(md)
     local = [x for x in links if not x.startswith(("http://", "https://", "#", "data:"))]
     contents = [x for x in links if x.startswith("#")]  # the table of contents: every heading, by its anchor
-    assert local + contents == links, links
+    assert contents + local == links, links
     assert contents == [f"#{anchor(h)}" for h in re.findall(r"^#{2,3} (.+)$", md, flags=re.MULTILINE)]
     missing = [x for x in local if not (r.dir / x).is_file()]
     assert not missing, missing

@@ -10,6 +10,12 @@ import numpy as np
 LEGEND_COLUMNS = 3
 """Columns of the figure's one legend below the panels (about 14 entries: the fronts, the bounds, P4's
 answers, the paper's points); each panel's own numbers are in a box in its corner (:func:`front_notes`)."""
+PAIR_LABEL = "paper's number to our evaluation of its design (dotted)"
+"""The legend's entry of the dotted line joining each paper point as reported to the same design as
+uavrl evaluates it (which X is which row's: the row's label is at the circle)."""
+LABEL_LEFT_OF = 0.5
+"""A paper point's label goes to the left of a circle beyond this fraction of the window (s / s), so
+that labels at T_max = window stay inside the panel."""
 
 
 def plot_tradeoff(path: Path, tradeoff: dict[str, Any], bounds: dict[str, Any] | None = None,
@@ -26,8 +32,9 @@ def tradeoff_figure(tradeoff: dict[str, Any], bounds: dict[str, Any] | None = No
                     free_form: dict[str, Any] | None = None) -> Any:
     """One panel per family: every design of the dense scan, its front, NSGA-II's front, NSGA-II's
     front with tau searched, the free-form family's front (``free_form``, in every panel), the
-    cheapest design of the dense scan and TD3's solution of P4 at each cap T_th, the paper's points (as reported and as our physics evaluates their designs), the caps
-    no design of the box can meet (shaded), the level-flight floor and the static covering bound.
+    cheapest design of the dense scan and TD3's solution of P4 at each cap T_th, the paper's points
+    (as reported and as our physics evaluates their designs, joined by a dotted line), the caps no
+    design of the box can meet (shaded), the level-flight floor and the static covering bound.
     One legend for all panels below them (:data:`LEGEND_COLUMNS`); each panel's numbers (the
     fronts' points and what they were picked from) in a box in its corner (:func:`front_notes`).
     The caller closes the figure."""
@@ -75,12 +82,17 @@ def tradeoff_figure(tradeoff: dict[str, Any], bounds: dict[str, Any] | None = No
                         label=("P4 TD3 at each T_th" + ("" if ok else " (hollow: breaks T_th at the report resolution)"))
                         if i == 0 else None)
             ax.axvline(s["t_th_s"], color="C2", ls=":", lw=0.8, zorder=2)
+        window = t.get("window_s", 1000.0)
         for j, p in enumerate(t.get("paper", [])):
             ax.plot(p["paper"]["tmax_s"], p["paper"]["power_w"], "X", color="C1", ms=10, mec="k", zorder=7,
                     label="paper (as reported)" if j == 0 else None)
             ax.plot(p["ours"]["tmax_s"], p["ours"]["power_w"], "o", color="C1", ms=8, mfc="none", zorder=7,
                     label="paper's design, our evaluation" if j == 0 else None)
-            ax.annotate(p["label"], (p["ours"]["tmax_s"], p["ours"]["power_w"]), fontsize=7, xytext=(4, 4),
+            ax.plot([p["paper"]["tmax_s"], p["ours"]["tmax_s"]], [p["paper"]["power_w"], p["ours"]["power_w"]],
+                    ":", color="C1", lw=1.0, zorder=6, label=PAIR_LABEL if j == 0 else None)
+            right = p["ours"]["tmax_s"] > LABEL_LEFT_OF * window  # near the right edge: the label to the left
+            ax.annotate(p["label"], (p["ours"]["tmax_s"], p["ours"]["power_w"]), fontsize=7,
+                        xytext=(-4, 4) if right else (4, 4), ha="right" if right else "left",
                         textcoords="offset points")
         ax.set_yscale("log")
         shown = [p["avg_power_w"] for k in ("dense", "nsga2", "nsga2_tau") for p in (t.get(k) or {}).get("front", [])]
@@ -90,7 +102,7 @@ def tradeoff_figure(tradeoff: dict[str, Any], bounds: dict[str, Any] | None = No
         if shown:  # the fronts and the paper's points, not the far tail of the dense scan, set the scale
             ax.set_ylim(0.9 * min(shown), 2.5 * max(shown))
         ax.set_xscale("symlog", linthresh=10.0, linscale=0.6)
-        ax.set_xlim(-1, t.get("window_s", 1000.0) * 1.1)
+        ax.set_xlim(-1, window * 1.1)
         ax.set_xlabel("worst T_max over the cell [s]")
         ax.set_ylabel("average power [W]")
         ax.set_title(f"{curve}: energy-outage trade-off (report resolution)", fontsize=10)
