@@ -97,10 +97,24 @@ def test_contours_at_the_hole_threshold_and_the_cap(spiral):
         assert levels == [[10.0], [0.9]]
         labels = [t.get_text() for ax in fig.axes[:2] for t in ax.get_legend().get_texts()]
         assert labels == ["T_th = 10 s (the cap)", "P_c = 0.9 (hole threshold)"]
-        assert "T_max: longest outage [s] (0 to the 1000 s window)" in [ax.get_ylabel() for ax in fig.axes]
+        assert "T_max: longest outage [s]\n0 to the 1000 s window, square-root scale" in [
+            ax.get_ylabel() for ax in fig.axes]
         assert "coverage probability P_c" in [ax.get_ylabel() for ax in fig.axes]
     finally:
         plots.plt.close(fig)
+
+
+def test_a_short_outage_stands_out_from_full_coverage():
+    """On the T_max map's square-root scale an outage of 4.2 % of the window (Fig. 9's 42 s of 1000 s)
+    sits at sqrt(0.042) = 0.205 of the colour range (a linear scale: 0.042), the window's end at 1
+    and full coverage at 0, whatever the window; P_c stays linear from 0 to 1."""
+    for window in (40.0, 1000.0):
+        norm = plots.map_norm("tmax", plots.MapFacts(window))
+        assert float(norm(0.042 * window)) == pytest.approx(0.042 ** 0.5, rel=1e-12)
+        assert (float(norm(0.0)), float(norm(window))) == (0.0, 1.0)
+    assert float(plots.map_norm("pc", plots.MapFacts(1000.0))(0.9)) == pytest.approx(0.9, rel=1e-12)
+    assert plots.tmax_ticks(1000.0) == [0.0, 20.0, 50.0, 100.0, 200.0, 500.0, 1000.0]
+    assert plots.tmax_ticks(40.0) == [0.0, 1.0, 2.0, 5.0, 10.0, 20.0, 40.0]
 
 
 def test_title_gives_units_and_the_numbers(spiral):

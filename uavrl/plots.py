@@ -4,7 +4,8 @@ convergence (:func:`plot_best_so_far`, ``convergence.png``), the training curves
 (:func:`plot_training`, ``learning_curve.png``), and :func:`save_figure`, which every figure writer
 of uavrl (the reproduction's, the plan's, the comparison's, the front's, the scan's) writes through.
 
-Maps: T_max from 0 to the coverage window in s, P_c from 0 to 1, whatever the design (maps side by
+Maps: T_max from 0 to the coverage window in s on a square-root scale (a short outage stands out
+from full coverage), P_c from 0 to 1, whatever the design (maps side by
 side compare by colour); the rim drawn; the hole threshold (``coverage.hole_threshold``) and a
 problem's cap on T_max contoured; titles with units, the design's average power, worst T_max and
 feasibility (:class:`MapFacts`, from the caller).
@@ -109,6 +110,30 @@ def map_limits(facts: MapFacts) -> dict[str, tuple[float, float]]:
     return {"tmax": (0.0, facts.window_s), "pc": (0.0, 1.0)}
 
 
+TMAX_GAMMA = 0.5
+"""The T_max map's colour scale is (T_max / window)^TMAX_GAMMA: a square root, so that an outage of a
+few per cent of the window (Fig. 9's 42 s of 1000 s: 0.2 of the scale) stands out from full
+coverage, which a linear scale draws in nearly the same colour."""
+
+
+def map_norm(kind: str, facts: MapFacts) -> Any:
+    """The colour normalisation of map ``kind`` over its fixed limits (:func:`map_limits`): T_max on
+    the square-root scale of :data:`TMAX_GAMMA`, P_c linear."""
+    from matplotlib.colors import Normalize, PowerNorm
+
+    lo, hi = map_limits(facts)[kind]
+    return PowerNorm(TMAX_GAMMA, vmin=lo, vmax=hi) if kind == "tmax" else Normalize(vmin=lo, vmax=hi)
+
+
+def tmax_ticks(window_s: float) -> list[float]:
+    """Colour-bar ticks of the T_max map: 0, the window, and round values between that the square-root
+    scale spreads evenly (1, 2, 5 x 10^k from 2 % to 70 % of the window)."""
+    ticks = [0.0]
+    for e in range(math.floor(math.log10(window_s)) - 2, math.floor(math.log10(window_s)) + 1):
+        ticks += [m * 10.0**e for m in (1, 2, 5) if 0.02 * window_s <= m * 10.0**e <= 0.7 * window_s]
+    return ticks + [window_s]
+
+
 def contour_levels(data: np.ndarray, levels: Sequence[float | None]) -> list[float]:
     """The levels a contour of ``data`` draws: those strictly between its least and greatest finite
     value (a level the map does not cross has no line; None: no such level)."""
@@ -201,14 +226,16 @@ def _map_panel(fig: Any, ax: Any, kind: str, data: np.ndarray, rho_km: float, fa
     from matplotlib.patches import Circle
 
     cmap, label = MAP_STYLE[kind]
-    lo, hi = map_limits(facts)[kind]
     im = ax.imshow(filled_to_rim(data), origin="lower", extent=map_extent(rho_km, data.shape[0]), cmap=cmap,
-                   vmin=lo, vmax=hi, interpolation="nearest")
+                   norm=map_norm(kind, facts), interpolation="nearest")
     rim = Circle((0.0, 0.0), rho_km, transform=ax.transData, facecolor="none", edgecolor="k", lw=1.0)
     im.set_clip_path(rim)
     ax.add_patch(rim)
     bar = fig.colorbar(im, ax=ax, shrink=0.85,
-                       label=label + (f" (0 to the {facts.window_s:g} s window)" if kind == "tmax" else ""))
+                       label=label + (f"\n0 to the {facts.window_s:g} s window, square-root scale"
+                                      if kind == "tmax" else ""))
+    if kind == "tmax":
+        bar.set_ticks(tmax_ticks(facts.window_s))
     level = facts.t_th_s if kind == "tmax" else facts.hole_threshold
     drawn = contour_levels(data, [level])
     if drawn:
