@@ -301,3 +301,33 @@ def test_a_compared_job_reports_the_solver_by_its_compared_name(solver, kind):
 
     got, plan = job_prepare(compose("compare", ["case=P1", f"solver={solver}", "compare=quick"]))
     assert got == kind and plan.name == solver
+
+
+def test_the_convergence_median_never_rises_when_a_seed_starts_later(monkeypatch, tmp_path):
+    """Two seeds of one solver, the second's first design (at 3 s, 40 % above the truth) arriving after
+    the first seed reached 0.5 %: the median over seeds is drawn from where both have a design, so it
+    is non-increasing (drawn from the first seed's start it would jump from 0.5 % to 20 %)."""
+    from uavrl import compare, plots
+
+    figs = []
+    monkeypatch.setattr(plots, "save_figure", lambda fig, path: figs.append(fig))
+    truth = {"truth_kind": "scan", "problem": {"name": "P1", "kind": "min_power", "objective_unit": "W"},
+             "feasible": True, "best": {"search_objective": 100.0}, "curve": "spiral"}
+    # trace points: evaluations, wall time (s), objective (W), feasible, worst T_max (s)
+    early = {"trace": [[1, 0.1, 110.0, True, 5.0], [5, 0.5, 100.5, True, 5.0]]}
+    late = {"trace": [[30, 3.0, 140.0, True, 5.0], [40, 4.0, 100.2, True, 5.0]]}
+    compare.plot_convergence(tmp_path / "c.png", "P1", truth, {"cmaes": [early, late]})
+    (fig,) = figs
+    for ax in fig.axes:
+        (line,) = [ln for ln in ax.get_lines() if ln.get_label() == "cmaes"]
+        y = np.asarray(line.get_ydata(), dtype=float)
+        y = y[np.isfinite(y)]
+        assert y.size and np.all(np.diff(y) <= 0)
+        assert y[0] == pytest.approx(max(compare_gap(140.0), compare_gap(100.5)) / 2 + min(
+            compare_gap(140.0), compare_gap(100.5)) / 2, rel=1e-12)  # the median of the two seeds at the later start
+    plots.plt.close(fig)
+
+
+def compare_gap(objective_w: float, truth_w: float = 100.0) -> float:
+    """The relative gap in % the convergence figure draws for P1."""
+    return 100.0 * (objective_w - truth_w) / truth_w

@@ -712,7 +712,7 @@ def plot_convergence(path: Path, case: str, truth: dict[str, Any], runs: dict[st
     name = BEST_KNOWN if truth.get("truth_kind") == BEST_KNOWN else "ground truth"
     import numpy as np
 
-    from uavrl.plots import plt, save_figure
+    from uavrl.plots import log_if_wide, plt, save_figure
 
     problem = problem_class(truth["problem"])
     feasible = truth["feasible"]
@@ -729,7 +729,7 @@ def plot_convergence(path: Path, case: str, truth: dict[str, Any], runs: dict[st
 
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.4), constrained_layout=True)
     for ax, col, label in ((axes[0], 0, "objective evaluations"), (axes[1], 1, "wall time [s]")):
-        drawn = False
+        drawn, shown = False, []  # shown: every value drawn (medians and ranges)
         for solver, rs in runs.items():
             curves = [np.array([[p[col], y_of(p)] for p in r["trace"]], dtype=float) for r in rs if r["trace"]]
             if not curves:
@@ -739,6 +739,9 @@ def plot_convergence(path: Path, case: str, truth: dict[str, Any], runs: dict[st
             for k, c in enumerate(curves):  # step curves: the best so far holds until the next improvement
                 idx = np.searchsorted(c[:, 0], xs, side="right") - 1
                 ys[k] = np.where(idx >= 0, c[np.clip(idx, 0, None), 1], np.nan)
+            # drawn from where every seed has a first design: the median of best-so-far curves then
+            # never rises (before that, a seed starting later with a worse design would lift it)
+            ys[:, xs < max(c[0, 0] for c in curves)] = np.nan
             if not np.isfinite(ys).any():
                 continue
             with np.errstate(all="ignore"), warnings.catch_warnings():
@@ -746,12 +749,13 @@ def plot_convergence(path: Path, case: str, truth: dict[str, Any], runs: dict[st
                 med, lo, hi = np.nanmedian(ys, 0), np.nanmin(ys, 0), np.nanmax(ys, 0)
             (line,) = ax.step(xs, med, where="post", lw=1.4, label=solver)
             ax.fill_between(xs, lo, hi, step="post", alpha=0.12, color=line.get_color())
-            drawn = True
+            drawn, shown = True, [*shown, lo, hi]
         ax.set_xlabel(label)
         if not feasible:
             if gt_least is not None:
                 ax.axhline(gt_least, color="k", ls="--", lw=1, label=f"{name} (least)")
             ax.set_ylabel("least worst T_max so far [s]")
+            log_if_wide(ax, np.concatenate([*shown, [gt_least if gt_least is not None else np.nan]]))
         elif problem.relative_gap:
             ax.set_yscale("log")
             ax.axhline(1.0, color="k", ls=":", lw=1, label=f"1 % of the {name}")

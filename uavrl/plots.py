@@ -414,7 +414,7 @@ def best_so_far(trace: Sequence[Any]) -> BestSoFar:
     return BestSoFar(ev, value, feasible, int(ev[-1]) if ev.size else 0)
 
 
-def _log_if_wide(ax: Any, values: np.ndarray) -> None:
+def log_if_wide(ax: Any, values: np.ndarray) -> None:
     """A log y scale where the finite values are positive and span more than :data:`LOG_SPAN`."""
     v = values[np.isfinite(values)]
     if v.size and v.min() > 0 and v.max() / v.min() > LOG_SPAN:
@@ -469,7 +469,7 @@ def convergence_figure(trace: Sequence[Any], problem: Any, title: str) -> Any:
             ax.axhline(cap, color="tab:cyan", ls="--", lw=1.2, label=f"T_th = {cap:g} s (the cap)")
         if first is not None and len(phases) > 1:
             ax.axvline(first, color="tab:green", ls=":", lw=1.4, label=f"first feasible: evaluation {first}")
-        _log_if_wide(ax, b.value[rows])
+        log_if_wide(ax, b.value[rows])
         ax.set_ylabel(f"{name} [{unit}]" if feasible else f"{name} [{unit}]\n(before the first feasible)")
         ax.grid(alpha=0.3)
         if drawn:
@@ -540,7 +540,7 @@ def training_figure(history: Mapping[str, Series], problem: Any, title: str, tot
         ax.plot(x[fin & feas], y[fin & feas], "o", ms=5, color="tab:orange", label="feasible")
         ax.plot(x[fin & ~feas], y[fin & ~feas], "o", ms=5, mfc="none", color="tab:red", label="infeasible")
         ax.legend(fontsize=7)
-        _log_if_wide(ax, y)
+        log_if_wide(ax, y)
     else:
         _note(ax, notes.get("eval/objective", "no greedy episode"))
     ax.set_ylabel(f"objective [{problem.unit}]")
@@ -550,7 +550,7 @@ def training_figure(history: Mapping[str, Series], problem: Any, title: str, tot
         ax = panels.pop(0)
         pts = history.get(key, ())
         if _line(ax, pts, color=f"C{2 + i}"):
-            _log_if_wide(ax, _xy(pts)[1])
+            log_if_wide(ax, _xy(pts)[1])
         else:
             _note(ax, notes.get("loss/", "no gradient update"))
             ax.set_yticks([])
