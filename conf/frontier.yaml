@@ -8,13 +8,17 @@ defaults:
   - coverage: default   # the resolution of the front
   - pareto: default
   - limits: default
+  - _self_
+  - problem: null       # problem=<name> (conf/problem/), or the case's: its verdict is reported too
+  - case: null          # case=<name>: an experiment preset of overrides (conf/case/), applied last
   - override hydra/job_logging: none
   - override hydra/hydra_logging: none
-  - _self_
 
 seed: 0
 device: cpu
 resume: null
+problem: null     # set by problem=<name> or the case's problem: its verdict is reported beside the numbers
+case: null        # set by case=<name> (conf/case/): the case's name, label and ground truth
 
 hydra:
   run:

@@ -1,10 +1,11 @@
 """What users of Hydra, wandb, TensorBoard and pip expect: several loggers at once
 (``logger=[csv,wandb]``, ``logger=[csv,tensorboard]``), ``case=`` (an experiment preset) for every
-entry point that poses a problem and one line from every other, and the optional parts (wandb,
+entry point that solves or judges a problem and one line from every other, and the optional parts (wandb,
 tensorboard, optuna, pymoo, the launchers) as extras that a command names when they are missing."""
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -203,13 +204,12 @@ def test_a_case_validates_in_scan():
                         "env.dt=10", "--validate-only"]) == 0
 
 
-TAKES = "the entry points that take a case: uavrl.compare, uavrl.optimize, uavrl.scan, uavrl.train"
+TAKES = ("the entry points that take a case: uavrl.compare, uavrl.evaluate, uavrl.frontier, uavrl.optimize, "
+         "uavrl.scan, uavrl.train")
 CASES = sorted(f.stem for f in (ROOT / "conf" / "case").glob("*.yaml"))
 
 
 @pytest.mark.parametrize("module,why", [
-    ("uavrl.evaluate", "poses no problem: it evaluates a designs file on one family"),
-    ("uavrl.frontier", "poses no problem: its front holds the answers of every problem on one family"),
     ("uavrl.plan", "poses none: it plans every family over a grid of cells (pick a preset with plan=)"),
     ("uavrl.reproduce", "sets the problem and family of each of its jobs"),
     ("uavrl.paper_check", "poses none: it audits every row of the paper's tables"),
@@ -226,8 +226,94 @@ def test_a_case_where_there_is_none_is_one_line_saying_why(tmp_path, module, why
     assert not list(tmp_path.iterdir())
 
 
+# P4_oval (T_th = 5 s) on four ovals at an 11^2 grid, dt 10 s: the default (Table 3's Oval 2) covers the
+# cell throughout; the three others leave holes for the whole horizon (worst T_max 1000 s), two of them
+# cheaper than the default: a verdict that forgets the cap, or scores another problem, ranks one first.
+P4_DESIGNS = "a,b\n2510,4000\n0,200\n3500,4000\n4000,4000\n"
+COARSE = ["coverage.grid_n=11", "coverage.dt=10"]
+
+
+def own_scores(argv: list[str], params: list[list[float]]) -> dict:
+    """P4's scores of ``params`` as the problem itself gives them (the registry's class, T_th from
+    conf/case/P4_oval.yaml), on the physics ``argv`` composes for uavrl.evaluate."""
+    import torch
+
+    from uavrl.experiment import build_physics
+    from uavrl.physics import evaluate_designs
+    from uavrl.problems import PROBLEMS, OutageCapConfig
+
+    case = yaml.safe_load((ROOT / "conf" / "case" / "P4_oval.yaml").read_text())
+    problem = PROBLEMS["min_power_outage_cap"](OutageCapConfig(name="P4", kind="min_power_outage_cap",
+                                                               t_th=case["problem"]["t_th"]))
+    phys = build_physics(compose("evaluate", argv))
+    ev = evaluate_designs(phys.curve, torch.tensor(params, dtype=torch.float64), phys.energy, phys.coverage, "cpu",
+                          phys.flight)
+    return {k: v.tolist() for k, v in problem.score(ev).items()}
+
+
+def test_evaluate_with_a_case_reports_its_problems_verdict(tmp_path, capsys):
+    """uavrl.evaluate case=P4_oval: the case's family (oval) and T_th; every row's ``problem`` is P4's
+    own scoring of that design (objective = average power in W, feasible = worst T_max <= 5 s), and
+    the summary names the best by P4's order: the one feasible design, not the cheaper ones over the cap."""
+    from uavrl.app import main
+    from uavrl.evaluate import ENTRY
+
+    cfg = compose("evaluate", ["case=P4_oval"])
+    assert cfg.curve.name == "oval" and cfg.problem.name == "P4" and cfg.problem.t_th == 5.0
+    assert cfg.case.name == "P4_oval"
+    (tmp_path / "d.csv").write_text(P4_DESIGNS)
+    argv = ["case=P4_oval", *COARSE, f"designs={tmp_path / 'd.csv'}", "max_plots=0"]
+    assert main(ENTRY, [*argv, f"hydra.run.dir={tmp_path / 'run'}"]) == 0
+    rows = [json.loads(x) for x in (tmp_path / "run" / "results.jsonl").read_text().splitlines()]
+    own = own_scores(argv, [[r["a"], r["b"]] for r in rows])
+    assert [r["problem"]["feasible"] for r in rows] == own["feasible"] == [True, False, False, False]
+    for r, objective, violations in zip(rows, own["objective"], own["violations"]):
+        assert r["problem"]["objective"] == pytest.approx(objective, rel=1e-12) == r["avg_power_w"]
+        assert r["problem"]["violations"] == violations and r["problem"]["objective_unit"] == "W"
+        assert r["problem"]["name"] == "P4" and r["problem"]["t_th_s"] == 5.0
+    assert min(r["avg_power_w"] for r in rows[1:]) < rows[0]["avg_power_w"]  # cheaper ones break the cap
+    err = capsys.readouterr().err
+    assert (f"uavrl.evaluate: P4 (oval), T_th = 5 s: problem P4 (min_power_outage_cap; t_th_s 5, lambda_c_w 1): "
+            f"1 of 4 design(s) feasible; the best (row 1): objective {rows[0]['avg_power_w']:.6g} W, feasible "
+            f"(worst T_max {rows[0]['tmax_worst_s']:.6g} s, average power {rows[0]['avg_power_w']:.6g} W)") in err, err
+    # without a case: the rows as before (no verdict) and no summary of one
+    assert main(ENTRY, [*COARSE, "curve=oval", "max_plots=0", f"hydra.run.dir={tmp_path / 'plain'}"]) == 0
+    plain = json.loads((tmp_path / "plain" / "results.jsonl").read_text())
+    assert "problem" not in plain and plain == {k: v for k, v in rows[0].items() if k != "problem"}
+    assert "problem" not in capsys.readouterr().err
+
+
+def test_frontier_with_a_case_says_its_answer_on_the_front(tmp_path, capsys):
+    """uavrl.frontier case=P4_oval: the front of the oval; P4's answer on it is the cheapest front
+    design with worst T_max <= T_th = 5 s (read off front.json's own front), said on stdout."""
+    from uavrl.app import main
+    from uavrl.frontier import ENTRY
+
+    out = tmp_path / "run"
+    assert main(ENTRY, ["case=P4_oval", *COARSE, "pareto.n=6", f"hydra.run.dir={out}"]) == 0
+    doc = json.loads((out / "front.json").read_text())
+    assert doc["curve"] == "oval"
+    under = [f for f in doc["front"] if f["tmax_worst_s"] <= 5.0]
+    cheapest = min(under, key=lambda f: f["avg_power_w"])
+    answer = doc["problem"]
+    assert answer["name"] == "P4" and answer["feasible"] and answer["feasible_on_front"] == len(under)
+    assert answer["objective"] == pytest.approx(cheapest["avg_power_w"], rel=1e-12)
+    assert answer["tmax_worst_s"] == cheapest["tmax_worst_s"]
+    assert answer["design"] == {k: cheapest[k] for k in ("a", "b", "tau")}
+    assert min(f["avg_power_w"] for f in doc["front"]) < cheapest["avg_power_w"]  # the cap binds on this front
+    said = capsys.readouterr().out
+    assert (f"P4 (oval), T_th = 5 s: problem P4 (min_power_outage_cap; t_th_s 5, lambda_c_w 1): its answer on the "
+            f"front (the best of its {len(under)} feasible front design(s)): ") in said, said
+    assert f"objective {cheapest['avg_power_w']:.6g} W" in said
+    assert main(ENTRY, [*COARSE, "curve=oval", "pareto.n=6", f"hydra.run.dir={tmp_path / 'plain'}"]) == 0
+    plain = json.loads((tmp_path / "plain" / "front.json").read_text())
+    assert "problem" not in plain and plain["front"] == doc["front"]
+    assert "problem P4" not in capsys.readouterr().out
+
+
 @pytest.mark.parametrize("module,folder", [("uavrl.train", "hydra.run.dir"), ("uavrl.scan", "hydra.run.dir"),
-                                           ("uavrl.optimize", "hydra.run.dir"), ("uavrl.compare", "compare.dir")])
+                                           ("uavrl.optimize", "hydra.run.dir"), ("uavrl.compare", "compare.dir"),
+                                           ("uavrl.evaluate", "hydra.run.dir"), ("uavrl.frontier", "hydra.run.dir")])
 def test_an_unknown_case_is_one_line_naming_the_choices(tmp_path, module, folder):
     p = run(module, ["case=nope", f"{folder}={tmp_path / 'run'}"], tmp_path)
     assert p.returncode == 2, p.stderr
@@ -264,10 +350,11 @@ def test_a_case_that_sets_a_group_the_entry_point_lacks_names_the_cases_it_takes
         "  - override /agent: ddpg\n\ncase:\n  name: P1_ddpg\n  label: P1 with DDPG\n  truth: scan\n")
     argv = [f"hydra.searchpath=[file://{tmp_path}]", "case=P1_ddpg"]
     assert compose("train", argv).agent.name == "ddpg"
-    with pytest.raises(ConfigError) as e:
-        compose("scan", argv)
-    assert str(e.value) == (f"case=P1_ddpg sets agent, which python -m uavrl.scan does not compose: the cases it "
-                            f"takes: {', '.join(CASES)}")
+    for entry in ("scan", "evaluate", "frontier"):
+        with pytest.raises(ConfigError) as e:
+            compose(entry, argv)
+        assert str(e.value) == (f"case=P1_ddpg sets agent, which python -m uavrl.{entry} does not compose: the cases "
+                                f"it takes: {', '.join(CASES)}")
     for module in ("uavrl.scan", "uavrl.optimize"):  # on the command line: exit 2, nothing written
         out = tmp_path / "out"
         p = run(module, [*argv, f"hydra.run.dir={out}"], tmp_path)

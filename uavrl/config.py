@@ -66,7 +66,7 @@ def compose(config_name: str, overrides: list[str], return_hydra_config: bool = 
 
 def check_groups(config_name: str, overrides: list[str]) -> None:
     """Refuse ``group=option`` of a config group (:data:`uavrl.schema.GROUPS`) that
-    ``conf/<config_name>.yaml`` does not compose (``case=P1`` for uavrl.evaluate, which has no
+    ``conf/<config_name>.yaml`` does not compose (``case=P1`` for uavrl.plan, which poses no
     problem): one line naming its groups and the entry points whose configs compose that group.
     (Hydra's own message would suggest ``+group=option``, which cannot work either.)"""
     from uavrl.schema import roots
@@ -85,8 +85,6 @@ def check_groups(config_name: str, overrides: list[str]) -> None:
 
 
 NO_CASE: dict[str, str] = {
-    "evaluate": "poses no problem: it evaluates a designs file on one family (set curve= and the physics)",
-    "frontier": "poses no problem: its front holds the answers of every problem on one family (set curve=)",
     "plan": "poses none: it plans every family over a grid of cells (pick a preset with plan=)",
     "reproduce": "sets the problem and family of each of its jobs (reproduce.problems, reproduce.curves; "
                  "pick a preset with reproduce=)",
@@ -94,7 +92,8 @@ NO_CASE: dict[str, str] = {
     "bench": "poses none: it times fixed settings of the evaluator and the update step (--quick, --curves)",
 }
 """Why an entry point takes no case (a case, ``conf/case/``, is one problem on one family): the tail
-of its refusal."""
+of its refusal. Every other entry point composes the ``case`` group: train, scan, optimize and
+compare solve the case's problem; evaluate and frontier report its verdict on their designs."""
 
 
 def no_case_line(entry: str, override: str) -> str:

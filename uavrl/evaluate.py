@@ -14,6 +14,13 @@ finishes it:
 * ``design_XXX_maps.png`` and ``design_XXX_paths.png`` for the first ``max_plots`` designs;
 * ``config.yaml`` (the resolved config) and ``run.json`` (what the run is and its status).
 
+With a problem (``case=<name>``, conf/case/, which also sets the family, the scenario and the curve
+settings; or ``problem=<name>``) each row also holds ``problem``: the problem's verdict on the
+design, as the problem itself scores it (:meth:`uavrl.problems.Problem.score`): its settings
+(:meth:`~uavrl.problems.Problem.describe`), ``objective`` in its ``objective_unit``, ``feasible``
+(its constraint, e.g. P4's cap T_th on the worst T_max, and binding flight limits) and its other
+scores; stderr says how many designs are feasible and which is best by the problem's order.
+
 Bad input exits with status 2 and one line on stderr, before any folder is created.
 """
 
@@ -25,7 +32,7 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from omegaconf import DictConfig
@@ -34,7 +41,7 @@ from uavrl import app, interrupt
 from uavrl.config import settings
 from uavrl.designs import load_designs
 from uavrl.errors import ConfigError
-from uavrl.experiment import CurveConfig, Physics, build_physics
+from uavrl.experiment import CaseSettings, CurveConfig, Physics, build_physics, build_problem
 from uavrl.lazy import lazy_import
 from uavrl.physics import evaluate_designs
 from uavrl.physics.coverage import check_resolution, resolve_backend, sample_times
@@ -58,11 +65,69 @@ torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
 if TYPE_CHECKING:
     from torch import Tensor
 
+    from uavrl.problems import Problem, Scores
+
 RESULTS = "results.jsonl"
 
 
 @dataclass(frozen=True)
-class EvaluateConfig(CurveConfig):
+class PosedConfig(CurveConfig):
+    """... and, optionally, a problem posed on the family (``problem=``, or a case's: ``case=``),
+    whose verdict an entry point that poses none itself reports beside its numbers."""
+
+    problem: Any = None
+    case: CaseSettings | None = setting(None, optional=True, doc="the case (case=<name>) the run's overrides "
+                                                                 "come from; null: none")
+
+
+def posed_problem(cfg: DictConfig) -> Problem | None:
+    """The problem ``cfg`` poses (``problem.*``, set by ``problem=`` or ``case=``), built through the
+    problem registry; None where it poses none."""
+    return None if cfg.get("problem") is None else build_problem(cfg)
+
+
+def verdict(problem: Problem, scores: Scores, i: int, row: dict[str, Any]) -> dict[str, Any]:
+    """Design ``i``'s verdict under ``problem``: its settings (``describe``), ``objective`` in
+    ``objective_unit``, ``feasible`` and every other score the design's ``row`` does not hold already."""
+    out: dict[str, Any] = dict(problem.describe())
+    for k, v in scores.items():
+        if k == "objective" or k == "feasible" or k not in row:
+            out[k] = bool(v[i]) if v.dtype == torch.bool else float(v[i])
+    return out
+
+
+def verdict_line(problem: Problem, rows: list[dict[str, Any]], label: str) -> str:
+    """What ``problem`` says of the evaluated designs (``rows``, each with its :func:`verdict`
+    under ``problem``): how many are feasible and the best by the problem's order (its objective in
+    its unit, its worst T_max in s and average power in W)."""
+    from uavrl.problems import rank
+
+    def score(r: dict[str, Any], k: str) -> Any:
+        return r["problem"][k] if k in r["problem"] else r[k]
+
+    keys = {*problem.score_keys, "feasible"}
+    scores = {k: torch.tensor([score(r, k) for r in rows], dtype=torch.bool if k == "feasible" else torch.float64)
+              for k in keys}
+    best = int(rank(problem, scores)[0])
+    r = rows[best]
+    ok = int(scores["feasible"].sum())
+    where = f" (row {best + 1})" if len(rows) > 1 else ""
+    return (f"{label}problem {problem_words(problem)}: {ok} of {len(rows)} design(s) feasible; the best{where}: "
+            f"objective {score(r, 'objective'):.6g} {problem.unit}, {'feasible' if score(r, 'feasible') else 'infeasible'}"
+            f" (worst T_max {r['tmax_worst_s']:.6g} s, average power {r['avg_power_w']:.6g} W)")
+
+
+def problem_words(problem: Problem) -> str:
+    """``P4 (min_power_outage_cap; t_th_s 5, lambda_c_w 1)``: the problem's name, kind and settings
+    as :meth:`~uavrl.problems.Problem.describe` reports them."""
+    d = problem.describe()
+    rest = ", ".join(f"{k} {v:g}" if isinstance(v, float) else f"{k} {v}" for k, v in d.items()
+                     if k not in ("name", "kind", "objective_unit"))
+    return f"{problem.name} ({problem.kind}{'; ' + rest if rest else ''})"
+
+
+@dataclass(frozen=True)
+class EvaluateConfig(PosedConfig):
     """``conf/evaluate.yaml``: its own keys (the groups are validated by their own classes)."""
 
     designs: str | None = setting(None, doc="CSV of designs (header: the curve's parameters)", optional=True)
@@ -79,6 +144,10 @@ class Plan:
     max_plots: int
     limits: Limits
     resolution: Resolution
+    problem: Problem | None = None
+    """The problem posed (``case=``, ``problem=``): each row gets its verdict; None: none posed."""
+    label: str = ""
+    """What the summary line calls the case (its label), if any."""
 
 
 POSITION_CHECKS = 10_000
@@ -116,6 +185,7 @@ def prepare(cfg: DictConfig) -> Plan:
     """Validate everything and plan the batches (nothing is computed but the designs' powers)."""
     root = settings(EvaluateConfig, cfg, "")
     phys = build_physics(cfg)
+    problem = posed_problem(cfg)
     limits = settings(Limits, cfg.limits, "limits")
     params = load_designs(root.designs, phys.curve, default=phys.design) if root.designs is not None else phys.design
     res = resolution_of(phys.curve, phys.coverage, phys.energy, params)
@@ -133,7 +203,8 @@ def prepare(cfg: DictConfig) -> Plan:
     check_flight_dt(phys.curve, phys.flight, params)
     check_powers(phys, params, f"designs={root.designs!r}")
     batch = batch_that_fits(res, limits, backend, root.batch)
-    return Plan(phys, params, batch, root.max_plots, limits, res)
+    label = f"{root.case.label or root.case.name}: " if root.case is not None else ""
+    return Plan(phys, params, batch, root.max_plots, limits, res, problem, label)
 
 
 MAPS = ("pc", "tmax_s")
@@ -245,7 +316,8 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
                 tmax_map[i : i + k] = ev.cov.as_grid(ev.cov.tmax).numpy()
                 pc_map.flush()  # the maps reach the disk before the rows that report them
                 tmax_map.flush()
-                lines = [json.dumps(ev.summary(j), allow_nan=False) for j in range(k)]
+                scores = None if plan.problem is None else plan.problem.score(ev)
+                lines = [json.dumps(_row(ev, plan.problem, scores, j), allow_nan=False) for j in range(k)]
             folder.append_lines(RESULTS, lines)
             print("\n".join(lines), flush=True)
             bar.update(k)
@@ -260,8 +332,20 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
               f"{phys.scenario.level_flight_min_power:.2f} W (flagged below_level_flight_floor): "
               f"energy.method={phys.energy.method} is no closed flight's average, never a result (docs/conventions.md)",
               file=sys.stderr)
+    if plan.problem is not None:
+        rows = [json.loads(r) for r in folder.read_lines(RESULTS)]
+        print(f"uavrl.evaluate: {verdict_line(plan.problem, rows, plan.label)}", file=sys.stderr)
     print(f"{total} design(s) in {time.perf_counter() - t0:.2f} s -> {folder.path}", file=sys.stderr)
     return 0
+
+
+def _row(ev: Any, problem: Problem | None, scores: Scores | None, j: int) -> dict[str, Any]:
+    """Design ``j``'s row of results.jsonl: its summary and, with a problem, its verdict (``problem``,
+    from the batch's ``scores`` under it)."""
+    row = ev.summary(j)
+    if problem is not None and scores is not None:
+        row["problem"] = verdict(problem, scores, j, row)
+    return row
 
 
 ENVELOPE_ROWS = 256
