@@ -29,8 +29,11 @@ CALLS = [  # (module with main, argv, exit status, a piece of its stderr / stdou
     ("uavrl.train", ["logger=[none,csv]"], 2, "none selects no logger and cannot be listed with others"),
     ("uavrl.train", ["case=nope"], 2, "unknown option case=nope: allowed P1, P1_tau,"),
     ("uavrl.train", ["case=P4_oval", "--cfg", "job"], 0, "P4_oval"),
-    ("uavrl.evaluate", ["case=P1"], 2, "case=P1: a case (conf/case/) is one problem on one family, and python -m "
-                                       "uavrl.evaluate poses no problem"),
+    ("uavrl.evaluate", ["case=P4_oval", "--cfg", "job"], 0, "t_th: 5.0"),
+    ("uavrl.evaluate", ["case=P4_oval", "problem.t_th=-1"], 2, "problem.t_th=-1"),
+    ("uavrl.evaluate", ["case=nope"], 2, "unknown option case=nope: allowed P1, P1_tau,"),
+    ("uavrl.plan.__main__", ["case=P1"], 2, "case=P1: a case (conf/case/) is one problem on one family, and python "
+                                            "-m uavrl.plan poses none"),
     ("uavrl.train", ["logger=[csv,tensorboard]", "--cfg", "job"], 0, "tensorboard"),
     ("uavrl.scan", ["--help"], 0, "Config groups"),
     ("uavrl.scan", ["scan.n=-1"], 2, "scan.n=-1"),
@@ -40,6 +43,7 @@ CALLS = [  # (module with main, argv, exit status, a piece of its stderr / stdou
     ("uavrl.optimize", ["optimizer=de", "optimizer.popsize=0"], 2, "optimizer.popsize=0"),
     ("uavrl.frontier", ["--help"], 0, "Config groups"),
     ("uavrl.frontier", ["pareto.batch=0"], 2, "pareto.batch=0"),
+    ("uavrl.frontier", ["case=P4_oval", "--cfg", "job"], 0, "P4_oval"),
     ("uavrl.paper_check", ["--help"], 0, "Config groups"),
     ("uavrl.paper_check", ["scenario.N=0"], 2, "scenario.N=0"),
     ("uavrl.compare", ["--help"], 0, "Config groups"),

@@ -407,7 +407,7 @@ def outputs(plan: Plan) -> Outputs:
 ENTRY = app.Entry("evaluate", prepare, run, may_change=("limits", "max_plots", "batch"), doc=__doc__,
                   check_kept=check_kept, inputs=lambda cfg: {"designs": cfg.get("designs")},
                   outputs=(RESULTS, "maps/pc.npy", "maps/tmax_s.npy", "maps/grid.npz"), writes=outputs,
-                  sections=("limits",))
+                  sections=("problem", "limits"))
 
 
 def main(argv: list[str] | None = None) -> int:

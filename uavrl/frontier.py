@@ -163,7 +163,7 @@ def plot_front(path: Any, curve: str, method: str, points: Any, front: np.ndarra
 
 
 ENTRY = app.Entry("frontier", prepare, run, may_change=("limits", "pareto.batch"), doc=__doc__,
-                  outputs=("front.json", "points.npz"), writes=outputs, sections=("pareto", "limits"))
+                  outputs=("front.json", "points.npz"), writes=outputs, sections=("problem", "pareto", "limits"))
 
 
 def main(argv: list[str] | None = None) -> int:
