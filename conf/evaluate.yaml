@@ -1,4 +1,4 @@
-# python -m uavrl.evaluate [curve=spiral|oval] [curve.k=...] [designs=FILE.csv] [any override]
+# python -m uavrl.evaluate [curve=spiral|oval] [curve.k=...] [designs=FILE.csv] [case=P4_oval | problem=P4] [any override]
 defaults:
   - evaluate_schema
   - scenario: paper

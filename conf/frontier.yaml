@@ -1,4 +1,4 @@
-# python -m uavrl.frontier curve=spiral|oval [pareto.method=dense|nsga2] [pareto.n=61]
+# python -m uavrl.frontier curve=spiral|oval [pareto.method=dense|nsga2] [pareto.n=61] [case=P4_oval | problem=P4]
 defaults:
   - frontier_schema
   - scenario: paper

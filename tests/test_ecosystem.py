@@ -251,7 +251,7 @@ def own_scores(argv: list[str], params: list[list[float]]) -> dict:
     return {k: v.tolist() for k, v in problem.score(ev).items()}
 
 
-def test_evaluate_with_a_case_reports_its_problems_verdict(tmp_path, capsys):
+def test_evaluate_with_a_case_reports_its_problems_verdict(tmp_path, capsys, monkeypatch):
     """uavrl.evaluate case=P4_oval: the case's family (oval) and T_th; every row's ``problem`` is P4's
     own scoring of that design (objective = average power in W, feasible = worst T_max <= 5 s), and
     the summary names the best by P4's order: the one feasible design, not the cheaper ones over the cap."""
@@ -262,8 +262,14 @@ def test_evaluate_with_a_case_reports_its_problems_verdict(tmp_path, capsys):
     assert cfg.curve.name == "oval" and cfg.problem.name == "P4" and cfg.problem.t_th == 5.0
     assert cfg.case.name == "P4_oval"
     (tmp_path / "d.csv").write_text(P4_DESIGNS)
-    argv = ["case=P4_oval", *COARSE, f"designs={tmp_path / 'd.csv'}", "max_plots=0"]
+    import uavrl.plots
+
+    facts: list = []  # the maps' titles: P4's T_th and each design's verdict (the figures themselves: test_plots)
+    monkeypatch.setattr(uavrl.plots, "plot_maps", lambda path, curve, p, pc, tmax, f: facts.append(f))
+    monkeypatch.setattr(uavrl.plots, "plot_paths", lambda *a, **k: None)
+    argv = ["case=P4_oval", *COARSE, f"designs={tmp_path / 'd.csv'}"]
     assert main(ENTRY, [*argv, f"hydra.run.dir={tmp_path / 'run'}"]) == 0
+    assert [(f.problem, f.t_th_s, f.feasible) for f in facts] == [("P4", 5.0, True)] + [("P4", 5.0, False)] * 3
     rows = [json.loads(x) for x in (tmp_path / "run" / "results.jsonl").read_text().splitlines()]
     own = own_scores(argv, [[r["a"], r["b"]] for r in rows])
     assert [r["problem"]["feasible"] for r in rows] == own["feasible"] == [True, False, False, False]
@@ -277,7 +283,9 @@ def test_evaluate_with_a_case_reports_its_problems_verdict(tmp_path, capsys):
             f"1 of 4 design(s) feasible; the best (row 1): objective {rows[0]['avg_power_w']:.6g} W, feasible "
             f"(worst T_max {rows[0]['tmax_worst_s']:.6g} s, average power {rows[0]['avg_power_w']:.6g} W)") in err, err
     # without a case: the rows as before (no verdict) and no summary of one
-    assert main(ENTRY, [*COARSE, "curve=oval", "max_plots=0", f"hydra.run.dir={tmp_path / 'plain'}"]) == 0
+    facts.clear()
+    assert main(ENTRY, [*COARSE, "curve=oval", "max_plots=1", f"hydra.run.dir={tmp_path / 'plain'}"]) == 0
+    assert [(f.problem, f.t_th_s, f.feasible) for f in facts] == [(None, None, None)]
     plain = json.loads((tmp_path / "plain" / "results.jsonl").read_text())
     assert "problem" not in plain and plain == {k: v for k, v in rows[0].items() if k != "problem"}
     assert "problem" not in capsys.readouterr().err

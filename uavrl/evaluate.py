@@ -390,7 +390,10 @@ def _finish(plan: Plan, folder: RunFolder, pc_map: np.ndarray, tmax_map: np.ndar
     rows = folder.read_lines(RESULTS)
     for i in range(count):
         p = plan.params[i].numpy()
-        facts = map_facts(phys.curve, phys.coverage, p, json.loads(rows[i]))  # no problem: feasibility not judged
+        row = json.loads(rows[i])
+        verdict_of = row.get("problem")  # (no problem posed: feasibility not judged)
+        record = row if verdict_of is None else {**row, "feasible": verdict_of["feasible"]}
+        facts = map_facts(phys.curve, phys.coverage, p, record, verdict_of)
         plot_maps(folder.file(f"design_{i:03d}_maps.png"), phys.curve, p, pc_map[i], tmax_map[i], facts)
         plot_paths(folder.file(f"design_{i:03d}_paths.png"), phys.curve, p)
 
