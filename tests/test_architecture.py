@@ -59,7 +59,7 @@ def test_the_checker_sees_a_forbidden_import(tmp_path):
 
 @pytest.mark.parametrize("entry,has,lacks", [
     ("scan", {"scenario", "curve", "problem", "scan", "limits"}, {"agent", "optimizer", "compare", "reproduce", "logger"}),
-    ("evaluate", {"scenario", "curve", "energy", "coverage", "limits"}, {"problem", "env", "scan", "agent"}),
+    ("evaluate", {"scenario", "curve", "energy", "coverage", "limits", "problem", "case"}, {"env", "scan", "agent"}),
     ("reproduce", {"reproduce"}, {"scenario", "curve", "agent"}),
 ])
 def test_help_lists_only_the_groups_an_entry_point_composes(entry, has, lacks):

@@ -26,12 +26,12 @@ from omegaconf import DictConfig
 
 from uavrl import app
 from uavrl.config import settings
-from uavrl.evaluate import PosedConfig, posed_problem, problem_words
 from uavrl.experiment import build_physics, seed_setting
 from uavrl.solvers.front import FrontPlan, Points, compute_front, front_plan
 from uavrl.physics.coverage import window_length
 from uavrl.resources import FIGURE_BYTES, RUN_FILES_BYTES, Outputs
 from uavrl.runs import RunFolder
+from uavrl.verdicts import PosedConfig, posed_problem, problem_words, verdict
 
 if TYPE_CHECKING:
     from uavrl.problems import Problem
@@ -108,7 +108,6 @@ def answer_on_front(plan: Plan, points: Points, front: np.ndarray) -> dict[str, 
     front's resolution (:func:`uavrl.results.validate`) and the best by its order (P4: the cheapest
     meeting its cap), as ``{problem settings..., "design": {...}, "objective", "feasible", ...,
     "feasible_on_front"}``; None for an empty front."""
-    from uavrl.evaluate import verdict
     from uavrl.problems import Candidate
     from uavrl.results import validate
 
