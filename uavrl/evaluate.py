@@ -14,6 +14,13 @@ finishes it:
 * ``design_XXX_maps.png`` and ``design_XXX_paths.png`` for the first ``max_plots`` designs;
 * ``config.yaml`` (the resolved config) and ``run.json`` (what the run is and its status).
 
+With a problem (``case=<name>``, conf/case/, which also sets the family, the scenario and the curve
+settings; or ``problem=<name>``) each row also holds ``problem``: the problem's verdict on the
+design, as the problem itself scores it (:meth:`uavrl.problems.Problem.score`): its settings
+(:meth:`~uavrl.problems.Problem.describe`), ``objective`` in its ``objective_unit``, ``feasible``
+(its constraint, e.g. P4's cap T_th on the worst T_max, and binding flight limits) and its other
+scores; stderr says how many designs are feasible and which is best by the problem's order.
+
 Bad input exits with status 2 and one line on stderr, before any folder is created.
 """
 
@@ -25,7 +32,7 @@ import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from omegaconf import DictConfig
@@ -34,7 +41,7 @@ from uavrl import app, interrupt
 from uavrl.config import settings
 from uavrl.designs import load_designs
 from uavrl.errors import ConfigError
-from uavrl.experiment import CurveConfig, Physics, build_physics
+from uavrl.experiment import Physics, build_physics
 from uavrl.lazy import lazy_import
 from uavrl.physics import evaluate_designs
 from uavrl.physics.coverage import check_resolution, resolve_backend, sample_times
@@ -53,16 +60,19 @@ from uavrl.resources import (
 )
 from uavrl.runs import RunFolder, link_error, open_nofollow, refuse_link
 from uavrl.settings import setting
+from uavrl.verdicts import PosedConfig, posed_problem, verdict, verdict_line
 
 torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
 if TYPE_CHECKING:
     from torch import Tensor
 
+    from uavrl.problems import Problem, Scores
+
 RESULTS = "results.jsonl"
 
 
 @dataclass(frozen=True)
-class EvaluateConfig(CurveConfig):
+class EvaluateConfig(PosedConfig):
     """``conf/evaluate.yaml``: its own keys (the groups are validated by their own classes)."""
 
     designs: str | None = setting(None, doc="CSV of designs (header: the curve's parameters)", optional=True)
@@ -79,6 +89,10 @@ class Plan:
     max_plots: int
     limits: Limits
     resolution: Resolution
+    problem: Problem | None = None
+    """The problem posed (``case=``, ``problem=``): each row gets its verdict; None: none posed."""
+    label: str = ""
+    """What the summary line calls the case (its label), if any."""
 
 
 POSITION_CHECKS = 10_000
@@ -116,6 +130,7 @@ def prepare(cfg: DictConfig) -> Plan:
     """Validate everything and plan the batches (nothing is computed but the designs' powers)."""
     root = settings(EvaluateConfig, cfg, "")
     phys = build_physics(cfg)
+    problem = posed_problem(cfg)
     limits = settings(Limits, cfg.limits, "limits")
     params = load_designs(root.designs, phys.curve, default=phys.design) if root.designs is not None else phys.design
     res = resolution_of(phys.curve, phys.coverage, phys.energy, params)
@@ -133,7 +148,8 @@ def prepare(cfg: DictConfig) -> Plan:
     check_flight_dt(phys.curve, phys.flight, params)
     check_powers(phys, params, f"designs={root.designs!r}")
     batch = batch_that_fits(res, limits, backend, root.batch)
-    return Plan(phys, params, batch, root.max_plots, limits, res)
+    label = f"{root.case.label or root.case.name}: " if root.case is not None else ""
+    return Plan(phys, params, batch, root.max_plots, limits, res, problem, label)
 
 
 MAPS = ("pc", "tmax_s")
@@ -245,7 +261,8 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
                 tmax_map[i : i + k] = ev.cov.as_grid(ev.cov.tmax).numpy()
                 pc_map.flush()  # the maps reach the disk before the rows that report them
                 tmax_map.flush()
-                lines = [json.dumps(ev.summary(j), allow_nan=False) for j in range(k)]
+                scores = None if plan.problem is None else plan.problem.score(ev)
+                lines = [json.dumps(_row(ev, plan.problem, scores, j), allow_nan=False) for j in range(k)]
             folder.append_lines(RESULTS, lines)
             print("\n".join(lines), flush=True)
             bar.update(k)
@@ -260,8 +277,20 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
               f"{phys.scenario.level_flight_min_power:.2f} W (flagged below_level_flight_floor): "
               f"energy.method={phys.energy.method} is no closed flight's average, never a result (docs/conventions.md)",
               file=sys.stderr)
+    if plan.problem is not None:
+        rows = [json.loads(r) for r in folder.read_lines(RESULTS)]
+        print(f"uavrl.evaluate: {verdict_line(plan.problem, rows, plan.label)}", file=sys.stderr)
     print(f"{total} design(s) in {time.perf_counter() - t0:.2f} s -> {folder.path}", file=sys.stderr)
     return 0
+
+
+def _row(ev: Any, problem: Problem | None, scores: Scores | None, j: int) -> dict[str, Any]:
+    """Design ``j``'s row of results.jsonl: its summary and, with a problem, its verdict (``problem``,
+    from the batch's ``scores`` under it)."""
+    row = ev.summary(j)
+    if problem is not None and scores is not None:
+        row["problem"] = verdict(problem, scores, j, row)
+    return row
 
 
 ENVELOPE_ROWS = 256
@@ -306,7 +335,10 @@ def _finish(plan: Plan, folder: RunFolder, pc_map: np.ndarray, tmax_map: np.ndar
     rows = folder.read_lines(RESULTS)
     for i in range(count):
         p = plan.params[i].numpy()
-        facts = map_facts(phys.curve, phys.coverage, p, json.loads(rows[i]))  # no problem: feasibility not judged
+        row = json.loads(rows[i])
+        verdict_of = row.get("problem")  # (no problem posed: feasibility not judged)
+        record = row if verdict_of is None else {**row, "feasible": verdict_of["feasible"]}
+        facts = map_facts(phys.curve, phys.coverage, p, record, verdict_of)
         plot_maps(folder.file(f"design_{i:03d}_maps.png"), phys.curve, p, pc_map[i], tmax_map[i], facts)
         plot_paths(folder.file(f"design_{i:03d}_paths.png"), phys.curve, p)
 
@@ -323,7 +355,7 @@ def outputs(plan: Plan) -> Outputs:
 ENTRY = app.Entry("evaluate", prepare, run, may_change=("limits", "max_plots", "batch"), doc=__doc__,
                   check_kept=check_kept, inputs=lambda cfg: {"designs": cfg.get("designs")},
                   outputs=(RESULTS, "maps/pc.npy", "maps/tmax_s.npy", "maps/grid.npz"), writes=outputs,
-                  sections=("limits",))
+                  sections=("problem", "limits"))
 
 
 def main(argv: list[str] | None = None) -> int:
