@@ -70,7 +70,8 @@ TRUTHS = ("scan", "best_known")
 class CaseSettings(Settings):
     """``case.*``: a case (``conf/case/<name>.yaml``, an experiment preset of overrides: the problem,
     the family and what else it fixes) names itself; ``case=<name>`` selects one for every entry
-    point whose config composes the ``case`` group (train, scan, optimize, compare)."""
+    point whose config composes the ``case`` group (train, scan, optimize, compare, evaluate, frontier;
+    plan, reproduce, paper_check and bench pose no single problem and refuse one)."""
 
     section = "case"
 
