@@ -177,3 +177,18 @@ def json_ratio(path, n: int) -> float:
     import json
 
     return json.loads(path.read_text())["covers"][str(n)]["ratio"]
+
+
+def test_every_formation_pastes_back_into_a_family_that_states_its_laps():
+    """MAX_LAPS is what curve=fourier (curve.harmonics) and curve=formation (turns) can state, and no
+    formation of Table 1's cell at 0.1-10 dB and N = 1-30 flies more laps per period (inner circles
+    would otherwise ask 17-278: curve.harmonics=21 is refused when pasted)."""
+    from uavrl.physics.curves.formation import MAX_TURNS
+    from uavrl.physics.curves.fourier import Fourier
+    from uavrl.physics.formations import MAX_LAPS, formation_of
+
+    high = next(e.high for e in Fourier.extras if e.name == "harmonics")
+    assert MAX_LAPS == high == MAX_TURNS
+    most = max(int(f.harmonic.max()) for db in THRESHOLDS_DB for n in range(1, 31)
+               if (f := formation_of(n, Scenario(gamma_db=db))) is not None)
+    assert most == MAX_LAPS

@@ -74,7 +74,7 @@ def row(t: float | None, p: float | None, search_t: float = 0.0, x: float = 1.0)
 
 
 def cell(rows: list[dict], impossible: bool = False, n: int = 5) -> dict:
-    return {"cell": {"N": n, "mode": "snr", "requirement": 0.1, "channels": 0, "rho": 4000.0, "H": 100.0},
+    return {"cell": {"N": n, "mode": "snr", "requirement": 0.1, "channels": 0, "rho": 4000.0, "H": 100.0}, "curve": "oval",
             "floor_w": FLOOR, "window_s": 1000.0, "validated": rows, "scenario": {"channels": None},
             "covering": {"tmax_zero_impossible": impossible, "static_cover": "impossible" if impossible else "possible",
                          "statement": "cannot cover" if impossible else "can cover"}}
@@ -124,11 +124,12 @@ def test_fewest_uavs_and_the_certified_prefix():
     status = {1: "certified_infeasible", 2: "certified_infeasible", 3: "not_found", 4: "found", 5: "found"}
     rows = [{"N": n, "answer": {"status": s}} for n, s in status.items()]
     got = fewest_uavs(rows, (1, 2, 3, 4, 5))
-    assert got == {"fewest": 4, "certified_infeasible_up_to": 2, "complete": True}
+    assert got == {"fewest": 4, "certified_infeasible_up_to": 2, "lower_bound": None, "exact": False, "complete": True}
     rows[2]["answer"]["status"] = "missing"
     assert fewest_uavs(rows, (1, 2, 3, 4, 5))["complete"] is False
     none = [{"N": n, "answer": {"status": "not_found"}} for n in (1, 2)]
-    assert fewest_uavs(none, (1, 2)) == {"fewest": None, "certified_infeasible_up_to": None, "complete": True}
+    assert fewest_uavs(none, (1, 2)) == {"fewest": None, "certified_infeasible_up_to": None, "lower_bound": None,
+                                         "exact": False, "complete": True}
 
 
 @pytest.mark.parametrize("edit, needle", [
@@ -225,6 +226,10 @@ def test_a_tampered_cell_file_is_refused_with_one_line_naming_it_writing_nothing
     (["plan.requirements=[40]", "plan.uavs=[2]"], "no ground point reaches the SNR threshold"),
     (["plan.rho=[0.5]"], "plan.rho"),
     (["plan.assignments=all"], "plan.assignments=all enumerates"),
+    (["plan.uavs=[2,31]"], "plan.uavs=31 is out of range: allowed an integer >= 1 and <= 30"),
+    (["plan.families_up_to=2", "plan.uavs=[2,3]"], "plan.families_up_to=2: cells of N = 3 .. 3 are answered by "
+                                                    "formations alone, which need plan.channels=[0]"),
+    (["plan.families_up_to=31"], "plan.families_up_to=31 is out of range"),
 ])
 def test_bad_plans_are_refused_with_one_line_writing_nothing(tmp_path, capsys, args, needle):
     from uavrl.plan.__main__ import main
@@ -344,7 +349,20 @@ def test_a_tiny_plan_end_to_end_resumes_only_missing_cells(tmp_path):
     (row,) = report["formations"]
     assert (row["lower"], row["found"], row["exact"]) == (4, 4, True) and row["within_flight_limits"]
     assert f"| 0.1 dB | 4000 | 100 | 4 | 4 | yes | {row['avg_power_w']:.2f} |" in md
-    assert md.count("†") == len(flagged) + 1  # one per flagged answer, and the legend
+    off = [f for f in report["fewest_uavs"] if f["within_flight_limits"] is False]
+    assert md.count("†") == len(flagged) + len(off) + 1  # one per flagged answer and fewest, and the legend
+    # the fewest-UAV answers' designs are printed as commands that evaluate them when pasted back
+    own = next(c for c in report["cells"] if c["channels"] == 0)["answers"]["100.0"]
+    if own["status"] == "found":
+        import shlex
+
+        assert f"  {own['command']}\n" in md
+        ev = subprocess.run([sys.executable, *shlex.split(own["command"])[1:], f"hydra.run.dir={tmp_path / 'ev'}"],
+                            capture_output=True, text=True, timeout=600)
+        assert ev.returncode == 0, ev.stderr[-2000:]
+        got = json.loads(ev.stdout.strip().splitlines()[-1])
+        assert got["avg_power_w"] == pytest.approx(own["avg_power_w"], rel=1e-12)
+        assert got["tmax_worst_s"] == own["tmax_worst_s"]
     png = out / "plan_rho4000_H100.png"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
@@ -508,3 +526,122 @@ def test_formation_rows_answer_every_snr_requirement_on_own_channels():
     assert "| 3 dB | 4000 | 100 | 6 | 6 | yes | 103.79 |" in text and "| 10 dB | 4000 | 100 | 17 | 25 | no |" in text
     assert formation_rows(PlanSettings(requirement="rate", requirements=(0.2,)), Scenario(), FlightSpec()) == []
     assert formation_rows(PlanSettings(channels=(1,)), Scenario(), FlightSpec()) == []
+
+
+# ---- certified formations among the answers -----------------------------------------------------------
+def formation_plan(**kw):
+    """A plan of own-channel SNR cells and its :func:`cell_physics` (the formations of Table 1's cell)."""
+    from uavrl.physics import FlightSpec
+    from uavrl.plan.assemble import cell_physics
+    from uavrl.plan.settings import PlanSettings
+
+    s = PlanSettings(**{"channels": (0,), "families": ("oval",), "search_tau": False, **kw})
+    return s, cell_physics(s, Scenario(), FlightSpec())
+
+
+def test_a_formation_cheaper_than_the_families_answers_at_every_cap_and_the_fewest_table_picks_it():
+    """0.1 dB, N = 3, 4: the shipped 4-cover circled at 99.92 W (T_max = 0 certified over the continuum)
+    beats the oval's 100.08 W at T_max = 0 and 10 s and answers both caps, marked F certified with its
+    slack; at 100 s an oval design 0.01 W cheaper wins (the least over both, not the formation always).
+    A tie goes to the certified formation. N = 3 has none (three disks cannot cover: r_3 = 0.866 rho >
+    R = 0.781 rho) and is certified infeasible at T_max = 0, so the fewest there is 4, exact (the proven
+    lower bound 4 met by a certified fleet); at 10 s the oval's 3 UAVs are the fewest, not exact."""
+    from uavrl.plan.assemble import FORMATION, key_of, plan_report
+    from uavrl.plan.report import fewest_table, markdown, power_tables
+
+    s, physics = formation_plan(uavs=(3, 4), requirements=(0.1,), caps=(0.0, 10.0, 100.0))
+    f = physics[key_of(CellSettings(N=4, channels=0))]["formation"]
+    assert f["certified"] and f["tmax_worst_s"] == 0.0 and f["within_flight_limits"]
+    assert f["avg_power_w"] == pytest.approx(99.92, abs=0.005)
+    assert physics[key_of(CellSettings(N=3, channels=0))]["formation"] is None
+    cheaper = f["avg_power_w"] - 0.01
+    found = {("oval", key_of(CellSettings(N=4, channels=0))): cell([row(0.0, 100.08), row(50.0, cheaper)], n=4),
+             ("oval", key_of(CellSettings(N=3, channels=0))): cell([row(5.0, 993.0)], impossible=True, n=3)}
+    report = plan_report(s, found, physics)
+    four = next(c for c in report["cells"] if c["N"] == 4)
+    for cap in ("0.0", "10.0"):
+        assert four["answers"][cap] is f and four["answers"][cap]["family"] == FORMATION
+    assert four["answers"]["100.0"]["family"] == "oval" and four["answers"]["100.0"]["avg_power_w"] == cheaper
+    # a tie: the certified formation answers; a family a hair cheaper: the family does
+    tie = cell([row(0.0, f["avg_power_w"])], n=4)
+    assert plan_report(s, {**found, ("oval", key_of(CellSettings(N=4, channels=0))): tie}, physics)[
+        "cells"][1]["answers"]["0.0"]["family"] == FORMATION
+    hair = cell([row(0.0, f["avg_power_w"] - 1e-9)], n=4)
+    assert plan_report(s, {**found, ("oval", key_of(CellSettings(N=4, channels=0))): hair}, physics)[
+        "cells"][1]["answers"]["0.0"]["family"] == "oval"
+    three = next(c for c in report["cells"] if c["N"] == 3)
+    assert three["answers"]["0.0"]["status"] == "certified_infeasible"
+    fewest = {r["cap_s"]: r for r in report["fewest_uavs"]}
+    assert (fewest[0.0]["fewest"], fewest[0.0]["lower_bound"], fewest[0.0]["exact"]) == (4, 4, True)
+    assert (fewest[10.0]["fewest"], fewest[10.0]["exact"]) == (3, False)
+    table = "\n".join(fewest_table(report))
+    assert "| 0.1 dB | own | 4000 | 100 | 4 exact (N ≤ 3 certified impossible) | 3 | 3 |" in table
+    slack = f"{math.floor(f['certificate']['slack_m'] * 1000) / 1000:.3f}"
+    powers = "\n".join(power_tables(report))
+    assert f"| {f['avg_power_w']:.2f} (F certified, slack {slack} m) |" in powers
+    md = markdown(report, [], [])
+    assert "F = the cell's certified formation" in md and f["command"] in md
+
+
+def test_exact_only_where_the_proven_lower_bound_is_met_by_a_certified_fleet():
+    """5 dB: R = 0.444 rho, the area bound leaves N = 8 open, the shipped 8-cover does not certify and
+    the 9-cover does (inner circles): with the families off (plan.families_up_to=0) the fewest is 9,
+    not exact (lower 8). A found answer at the lower bound that is not certified (a grid's T_max = 0)
+    is not exact either."""
+    from uavrl.plan.assemble import plan_report
+
+    s, physics = formation_plan(uavs=(8, 9), requirements=(5.0,), caps=(0.0, 30.0), families_up_to=0)
+    report = plan_report(s, {}, physics)
+    assert report["missing_cells"] == 0 and all(c["fronts"] == {} for c in report["cells"])
+    eight, nine = report["cells"]
+    assert eight["answers"]["0.0"]["status"] == "not_found" and eight["covering"] == "unknown"
+    assert nine["answers"]["0.0"]["certified"] and nine["answers"]["30.0"]["certified"]
+    (zero, thirty) = report["fewest_uavs"]
+    assert (zero["fewest"], zero["lower_bound"], zero["exact"]) == (9, 8, False)
+    assert thirty["fewest"] == 9 and thirty["exact"] is False
+    rows = [{"N": 4, "answer": {"status": "found"}, "certified": False}]
+    assert fewest_uavs(rows, (4,), 4)["exact"] is False
+    rows[0]["certified"] = True
+    assert fewest_uavs(rows, (4,), 4)["exact"] is True and fewest_uavs(rows, (4,), 3)["exact"] is False
+
+
+def test_the_printed_fewest_design_pasted_back_certifies_with_the_printed_slack(tmp_path):
+    """5 dB, N = 9 (formations alone): PLAN.md's command for the fewest fleet, pasted as printed and run
+    at a small grid, certifies the cover with at least the printed slack (the certificate's, rounded
+    down to the mm) and gives the answer's power and T_max = 0. Its inner circles spend the slack down
+    to formations.KNIFE_EDGE margins: a knife edge of one margin would fail here by rounding."""
+    import re
+    import shlex
+
+    from uavrl.physics.certificate import CERT_MARGIN_M
+    from uavrl.physics.formations import KNIFE_EDGE
+    from uavrl.plan.assemble import plan_report
+    from uavrl.plan.report import markdown
+
+    s, physics = formation_plan(uavs=(9,), requirements=(5.0,), caps=(0.0,), families_up_to=0)
+    report = plan_report(s, {}, physics)
+    md = markdown(report, [], [])
+    (cmd,) = re.findall(r"^  (python -m uavrl\.evaluate .*)$", md, re.M)
+    (printed,) = re.findall(r"certified formation \([^,]+, slack ([0-9.]+) m", md)
+    a = report["cells"][0]["answers"]["0.0"]
+    assert a["certificate"]["slack_m"] == pytest.approx(KNIFE_EDGE * CERT_MARGIN_M, abs=1e-9)
+    args = shlex.split(cmd)
+    p = subprocess.run([sys.executable, *args[1:], "coverage.grid_n=21", "coverage.dt=1",
+                        f"hydra.run.dir={tmp_path / 'r'}"], capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr[-2000:]
+    got = json.loads(p.stdout.strip().splitlines()[-1])
+    assert got["cover_certificate"]["status"] == "certified_feasible"
+    assert got["cover_certificate"]["slack_m"] >= float(printed) and float(printed) == 0.002  # 2.5 mm, rounded down
+    assert got["cover_certificate"]["slack_m"] == pytest.approx(a["certificate"]["slack_m"], abs=1e-9)
+    assert got["avg_power_w"] == pytest.approx(a["avg_power_w"], rel=1e-9) and got["tmax_worst_s"] == 0.0
+
+
+def test_the_largest_plan_is_the_shipped_covers_largest_fleet():
+    """plan.uavs is bounded by uavrl/data/covers.json (every fleet has its formation): MAX_UAVS is its
+    largest N, and every N up to it is in the file."""
+    from importlib import resources
+
+    from uavrl.plan.settings import MAX_UAVS
+
+    covers = json.loads(resources.files("uavrl.data").joinpath("covers.json").read_text())["covers"]
+    assert set(map(int, covers)) == set(range(1, MAX_UAVS + 1))

@@ -19,7 +19,7 @@ import pytest
 from uavrl.config import compose
 from uavrl.errors import ConfigError
 from uavrl.physics import Scenario
-from uavrl.plan.settings import CellSettings, PlanSettings, requirement_rule
+from uavrl.plan.settings import MAX_UAVS, CellSettings, PlanSettings, requirement_rule
 from uavrl.settings import Rule, field_types
 
 BIG = sys.float_info.max
@@ -134,7 +134,7 @@ def test_every_plan_range_end_computes_or_is_refused_in_one_line(name, x, mode):
 
 
 @pytest.mark.parametrize("mode", ["snr", "rate"])
-@pytest.mark.parametrize("n", [1, 2, 64])
+@pytest.mark.parametrize("n", [1, 2, MAX_UAVS])
 def test_every_requirement_end_computes(mode, n):
     """The ends of plan.requirements (which depend on plan.requirement and the fleets) for one fleet:
     each computes, with each UAV on its own channel and with all on one."""

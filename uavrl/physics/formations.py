@@ -421,11 +421,26 @@ def _common_floor(radii: np.ndarray, v_min: float, v_max: float, load_max: float
     return v_min / w_max
 
 
+MAX_LAPS = 16
+"""The most laps per period an inner circle flies: the most a printed design states
+(``curve=fourier``'s ``curve.harmonics`` and ``curve=formation``'s turns stop at 16), so that every
+formation found pastes back into ``python -m uavrl.evaluate``."""
+KNIFE_EDGE = 2.5
+"""Where a formation's radius is set by the slack it spends (inner circles, a ring replacing UAVs at
+the centre), it leaves this many :data:`~uavrl.physics.certificate.CERT_MARGIN_M` of slack (2.5 mm),
+not one: a slack of exactly the margin is a knife edge that the rounding of a design printed and
+read back (its positions through cos and sin) can tip below the margin, and a slack of exactly two
+prints, rounded down to the mm, as 1 mm. At 2.5 mm the pasted design certifies with at least the
+printed 0.002 m."""
+
+
 def _ways_to_fly(cover: Cover, scenario: Scenario, limits: tuple[float, float, float]) -> list[Formation]:
     """Certified formations from one static cover: (a) a rigid rotation at the period of least power,
     UAVs closer in than a common speed allows moved out to the floor where the slack pays for it;
     (b) the UAVs inside that floor instead near the centre on their own inner circles (as wide as the
-    slack allows, up to the least turn radius at the level-flight speed), a whole number of laps per period."""
+    slack allows less :data:`KNIFE_EDGE` margins, up to the least turn radius at the level-flight
+    speed), a whole number of laps per period (at most :data:`MAX_LAPS`). A cover with every UAV at the centre (N <= 2) is
+    flown as one ring of radius R - rho less those margins."""
     from uavrl.physics.certificate import CERT_MARGIN_M, core_cover, static_cover
 
     v_min, v_max, load_max = limits
@@ -433,6 +448,17 @@ def _ways_to_fly(cover: Cover, scenario: Scenario, limits: tuple[float, float, f
     c = cover.centres.copy()
     r = np.hypot(c[:, 0], c[:, 1])
     out: list[Formation] = []
+    if not r.any():  # every UAV at the centre (N <= 2, R >= rho): one ring as wide as the slack allows
+        ring = R - cover.radius_m - KNIFE_EDGE * CERT_MARGIN_M
+        if ring <= 0:
+            return out
+        ang = 2 * math.pi * np.arange(len(c)) / len(c)
+        c = ring * np.stack((np.cos(ang), np.sin(ang)), -1)
+        cert = static_cover(c, R, rho)
+        if cert.covered:
+            p = best_period(np.full(len(c), ring), scenario, v_min, v_max, load_max)
+            out.append(flown(c, np.ones(len(c), dtype=np.int64), p.tau_s, scenario, cert.kind, cert.slack_m, *limits))
+        return out
     floor = _common_floor(r, v_min, v_max, load_max, scenario.g)
     slack = R - cover.radius_m
     unit = np.where((r > 0)[:, None], c / np.where(r > 0, r, 1.0)[:, None], np.array([[1.0, 0.0]]))
@@ -446,14 +472,14 @@ def _ways_to_fly(cover: Cover, scenario: Scenario, limits: tuple[float, float, f
     if inner.any() and not inner.all():
         outer = c[~inner]
         k = int(inner.sum())
-        room = core_cover(outer, np.zeros(k), R, rho).slack_m - CERT_MARGIN_M
+        room = core_cover(outer, np.zeros(k), R, rho).slack_m - KNIFE_EDGE * CERT_MARGIN_M
         v_star = (scenario.c2 / (3.0 * scenario.c1)) ** 0.25
         turn = v_star**2 / (scenario.g * math.sqrt(max(load_max**2 - 1.0, 1e-12)))
         r0 = min(room, turn)
         if r0 > 0:
             p = best_period(np.hypot(outer[:, 0], outer[:, 1]), scenario, v_min, v_max, load_max)
             own = best_period(np.array([r0]), scenario, v_min, v_max, load_max)
-            m = max(1, round(p.tau_s / own.tau_s))
+            m = min(max(1, round(p.tau_s / own.tau_s)), MAX_LAPS)
             centres = c.copy()
             ang = 2 * math.pi * np.arange(k) / k
             centres[inner] = r0 * np.stack((np.cos(ang), np.sin(ang)), -1)
@@ -474,23 +500,44 @@ def fewest_uavs(scenario: Scenario, n_max: int = 30, v_min: float = 3.0, v_max: 
     if lower is None:
         return FleetAnswer(None, None, R, n_max)
     for n in range(lower, n_max + 1):
-        cover = shipped_cover(n, rho)
-        if cover is None:
-            continue
-        ways = _ways_to_fly(cover, scenario, (v_min, v_max, load_max))
-        if ways:
-            return FleetAnswer(lower, n, R, n_max, min(ways, key=lambda f: (not f.within, f.power_w)))
+        f = formation_of(n, scenario, v_min, v_max, load_max)
+        if f is not None:
+            return FleetAnswer(lower, n, R, n_max, f)
     return FleetAnswer(lower, None, R, n_max)
+
+
+def formation_of(n: int, scenario: Scenario, v_min: float = 3.0, v_max: float = 100.0,
+                 load_max: float = 1.1224) -> Formation | None:
+    """The shipped cover of ``n`` UAVs (:func:`shipped_cover`) over ``scenario``'s cell, flown the
+    cheapest certified way found (:func:`_ways_to_fly`: within the flight limits, speeds
+    [``v_min``, ``v_max``] m/s and load factor <= ``load_max``, preferred, then least fleet-mean power
+    in W); None where the file has no cover for ``n`` or no way of flying it certifies at
+    ``scenario``'s coverage radius (worst T_max = 0 over the continuum cell, own channels)."""
+    cover = shipped_cover(n, scenario.rho)
+    if cover is None:
+        return None
+    ways = _ways_to_fly(cover, scenario, (v_min, v_max, load_max))
+    return min(ways, key=lambda f: (not f.within, f.power_w)) if ways else None
 
 
 def evaluate_command(scenario: Scenario, n_max: int = 30) -> str:
     """The ``python -m uavrl.evaluate`` command (curve=fourier, every UAV circling the centre
     anticlockwise at its harmonic of the common period) of the fewest certified formation for
     ``scenario``'s cell; values printed in full (repr), so the pasted command is that formation."""
-    a = fewest_uavs(scenario, n_max)
-    f = a.formation
+    f = fewest_uavs(scenario, n_max).formation
     if f is None:
         raise ValueError(f"no certified formation of up to {n_max} UAVs for gamma = {scenario.gamma_db:g} dB")
+    return formation_command(f, scenario)
+
+
+def formation_command(f: Formation, scenario: Scenario, extra: tuple[str, ...] = ()) -> str:
+    """The ``python -m uavrl.evaluate`` command that flies formation ``f`` in ``scenario``'s cell
+    (curve=fourier, every UAV circling the centre anticlockwise at its harmonic of the common period;
+    N, gamma_db and, where they are not the defaults', rho and H as ``scenario.*``), then ``extra``
+    overrides (the caller's other physics, e.g. ``flight.v_min=5``), each quoted for a POSIX shell.
+    Every value is printed in full (repr), so the pasted command is that formation to the bit."""
+    import shlex
+
     k = int(f.harmonic.max())
     coef: list[float] = []
     for (x, y), m in zip(f.centres, f.harmonic):
@@ -498,9 +545,13 @@ def evaluate_command(scenario: Scenario, n_max: int = 30) -> str:
         terms[4 * (m - 1): 4 * m] = [float(x), float(-y), float(y), float(x)]  # ax, bx, ay, by at harmonic m
         coef += terms
     n = len(f.centres)
+    default = Scenario()
+    cell = "".join(f" scenario.{name}={getattr(scenario, name)!r}" for name in ("rho", "H")
+                   if getattr(scenario, name) != getattr(default, name))
+    tail = "".join(f" {shlex.quote(a)}" for a in extra)
     return (f"python -m uavrl.evaluate curve=fourier curve.harmonics={k} scenario.N={n} "
-            f"scenario.gamma_db={scenario.gamma_db!r} 'curve.center=[{','.join(['0'] * 2 * n)}]' "
-            f"'curve.coef=[{','.join(repr(v) for v in coef)}]' curve.tau={f.tau_s!r}")
+            f"scenario.gamma_db={scenario.gamma_db!r}{cell} 'curve.center=[{','.join(['0'] * 2 * n)}]' "
+            f"'curve.coef=[{','.join(repr(v) for v in coef)}]' curve.tau={f.tau_s!r}{tail}")
 
 
 def fleet_table(thresholds_db: list[float], n_max: int = 30) -> str:

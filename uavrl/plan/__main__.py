@@ -30,7 +30,8 @@ from uavrl.orchestrator import Phase
 from uavrl.physics import CURVES, FlightSpec, Scenario
 from uavrl.plan import cell as cell_job
 from uavrl.plan.cell import CellFacts, cell_facts
-from uavrl.plan.assemble import CELLS, assignments_of, cell_key, expected_cells, family_label, key_of, load_cells, plan_report
+from uavrl.plan.assemble import (CELLS, assignments_of, cell_key, cell_physics, expected_cells, families_of, family_label,
+                                 key_of, load_cells, plan_report)
 from uavrl.plan.report import formation_rows, gaps, markdown, plot_heatmaps
 from uavrl.physics.interference import partitions
 from uavrl.plan.settings import ASSIGNMENT_TEXT, CELL_KEYS, PROXIMITY, CellSettings, PlanSettings
@@ -41,6 +42,8 @@ from uavrl.runs import RunFolder, check_writable_folder, refuse_foreign, refuse_
 PROG = "uavrl.plan"
 OURS = (CELLS, "PLAN.md", "plan.json")
 PLAN_WHAT = "a plan's folder holds only the cells, reports and figures the plan wrote"
+PHYSICS_KEYS = ("scenario.", "flight.", "energy.", "coverage.")
+"""The plan's overrides that a pasted ``uavrl.evaluate`` command of an answer needs too."""
 SUBDIR = "N${cell.N}_K${cell.channels}_${cell.mode}${cell.requirement}_rho${cell.rho}_H${cell.H}"
 
 
@@ -137,7 +140,8 @@ def facts_of(s: PlanSettings, job_argv: list[str]) -> Callable[[str, dict[str, A
     of another family, or outside its grid). Each family's config is composed once, each cell's
     physics built once."""
     families = {family_label(f, s): f for f in s.families}
-    grid = {key_of(c, a) for c in expected_cells(s) for a in assignments_of(c, s)}
+    grid = {(family_label(f, s), key_of(c, a)) for c in expected_cells(s) for f in families_of(c, s)
+            for a in assignments_of(c, s)}
 
     @cache
     def config(label: str) -> DictConfig:
@@ -150,7 +154,7 @@ def facts_of(s: PlanSettings, job_argv: list[str]) -> Callable[[str, dict[str, A
 
     def facts(label: str, cell: dict[str, Any]) -> CellFacts | None:
         key = cell_key(cell)
-        return of(label, key) if label in families and key in grid else None
+        return of(label, key) if (label, key) in grid else None
 
     return facts
 
@@ -167,7 +171,9 @@ def phases(s: PlanSettings, job_argv: list[str]) -> list[Phase]:
     for family in s.families:
         head = (*job_argv, *family_overrides(family, s), *grid, f"hydra.sweep.dir={cells / family_label(family, s)}")
         for k in s.channels:
-            ns = [n for n in s.uavs if n >= k]
+            ns = [n for n in s.uavs if n >= k and (s.families_up_to is None or n <= s.families_up_to)]
+            if not ns:  # every fleet of this K is answered by formations alone
+                continue
             what = f"{family}, {'own channels' if k == 0 else f'{k} channel(s)'}"
             if s.assignments == "all" and k >= 1:
                 for n in ns:
@@ -189,7 +195,7 @@ def phases(s: PlanSettings, job_argv: list[str]) -> list[Phase]:
 def finished(out: Path, s: PlanSettings, facts: Callable[[str, dict[str, Any]], CellFacts | None]) -> int:
     """How many of the plan's (family, cell) jobs have finished (their cell.json checked against
     ``facts``, :func:`facts_of`)."""
-    want = {(family_label(f, s), key_of(c, a)) for f in s.families for c in expected_cells(s)
+    want = {(family_label(f, s), key_of(c, a)) for c in expected_cells(s) for f in families_of(c, s)
             for a in assignments_of(c, s)}
     return len(want & set(load_cells(out, facts)))
 
@@ -239,9 +245,12 @@ def _main(argv: list[str]) -> int:
                     return code
         finally:
             cell_job.progress = None
-    report = plan_report(s, load_cells(out, facts))
-    report["formations"] = formation_rows(s, settings(Scenario, cfg.scenario, "scenario"),
-                                          settings(FlightSpec, cfg.flight, "flight"))
+    scenario, flight = settings(Scenario, cfg.scenario, "scenario"), settings(FlightSpec, cfg.flight, "flight")
+    physics = tuple(a for a in job_argv if a.lstrip("+~").startswith(PHYSICS_KEYS))
+    resolution = tuple(f"coverage.{k}={cfg.coverage[k]!r}" for k in ("grid_n", "dt"))  # a preset's, too
+    extra = (*(a for a in physics if a.split("=", 1)[0] not in ("coverage.grid_n", "coverage.dt")), *resolution)
+    report = plan_report(s, load_cells(out, facts), cell_physics(s, scenario, flight, physics), extra)
+    report["formations"] = formation_rows(s, scenario, flight)
     figures = plot_heatmaps(out, report)
     about = [f"Grid: N in {report['uavs']}, requirement ({s.requirement}) in {report['requirements']} "
              f"{report['unit']}, channels {report['channels']} (0: own; {ASSIGNMENT_TEXT[s.assignments]}), ρ {report['rho']} m, H {report['H']} m; "

@@ -12,6 +12,13 @@ least average power, over every family, whose worst T_max *at the report resolut
 * ``not_found``: no validated design meets T, the bound does not exclude it (a search result, not a
   fact), with the least worst T_max that was validated;
 * ``missing``: a family's cell has not run (an interrupted plan): no answer yet.
+
+On own channels with an SNR requirement every cell also has a candidate that needs no grid: the
+shipped cover of its N UAVs flown as a formation (:func:`uavrl.physics.formations.formation_of`),
+whose worst T_max over the continuum cell is certified 0 (:mod:`uavrl.physics.certificate`), so it
+meets every cap; it answers (family :data:`FORMATION`, ``certified``, the certificate's slack in m)
+wherever it costs no more than the families' best. Cells above ``plan.families_up_to`` are
+answered by it alone.
 """
 
 from __future__ import annotations
@@ -32,6 +39,8 @@ from uavrl.runs import RunFolder
 CELLS = "cells"
 SEP = " "
 """Between a family and a channel assignment in an answer's ``family`` (``oval_tau 00111``)."""
+FORMATION = "certified_formation"
+"""The ``family`` of an answer that is a certified formation (PLAN.md's letter F)."""
 TIME_SLACK_S = 1e-9
 """Worst T_max is a multiple of the coverage step; a cap is met when T_max <= cap + this (s)."""
 
@@ -39,6 +48,12 @@ TIME_SLACK_S = 1e-9
 def family_label(family: str, s: PlanSettings) -> str:
     """The folder of a family's cells: its name, ``_tau`` when tau is searched too."""
     return f"{family}_tau" if s.search_tau else family
+
+
+def families_of(cell: CellSettings, s: PlanSettings) -> tuple[str, ...]:
+    """The families whose fronts a cell is solved with: every one of the plan's, none above
+    ``plan.families_up_to`` (those cells are answered by formations alone)."""
+    return s.families if s.families_up_to is None or cell.N <= s.families_up_to else ()
 
 
 def expected_cells(s: PlanSettings) -> list[CellSettings]:
@@ -164,14 +179,18 @@ def load_cells(out: Path, facts: Callable[[str, dict[str, Any]], Any] | None = N
     return found
 
 
-def answer(cells: dict[str, dict[str, Any] | None], cap: float) -> dict[str, Any]:
+def answer(cells: dict[str, dict[str, Any] | None], cap: float, physics: dict[str, Any] | None = None
+           ) -> dict[str, Any]:
     """The least-power design of every family's cell (family -> cell.json, None when it has not run)
-    whose validated worst T_max is <= ``cap`` s; see the module's statuses."""
+    whose validated worst T_max is <= ``cap`` s, and of the cell's certified formation
+    (``physics["formation"]``, :func:`cell_physics`: T_max = 0 certified, so it meets every cap; it
+    answers where its power is at most the families' best); see the module's statuses. ``physics``'s
+    covering bound decides certified infeasibility where no family's cell states one."""
     done = {f: c for f, c in cells.items() if c is not None}
-    if cap == 0.0 and any(c["covering"]["tmax_zero_impossible"] for c in done.values()):
+    covering = [c["covering"] for c in done.values()] + ([physics["covering"]] if physics else [])
+    if cap == 0.0 and any(c["tmax_zero_impossible"] for c in covering):
         reads = [f for f, c in done.items() for r in c["validated"] if r["tmax_worst_s"] == 0.0]
-        first = next(iter(done.values()))
-        return {"status": "certified_infeasible", "statement": first["covering"]["statement"],
+        return {"status": "certified_infeasible", "statement": covering[0]["statement"],
                 "grid_reads_zero": sorted(set(reads))}
     if len(done) < len(cells):
         return {"status": "missing", "families": sorted(f for f, c in cells.items() if c is None)}
@@ -186,19 +205,25 @@ def answer(cells: dict[str, dict[str, Any] | None], cap: float) -> dict[str, Any
                 least = (t, family)
             if t <= cap + TIME_SLACK_S and (best is None or p < best["avg_power_w"]):
                 floor = c["floor_w"]
-                best = {"status": "found", "family": family, "design": r["design"], "avg_power_w": p,
+                best = {"status": "found", "family": family, "curve": c.get("curve"), "design": r["design"], "avg_power_w": p,
                         "tmax_worst_s": t, "gap_to_floor_w": p - floor, "gap_to_floor_pct": 100.0 * (p - floor) / floor,
                         "within_flight_limits": (r.get("flight") or {}).get("within_limits"),
                         "channel_labels": c["scenario"]["channels"]}
+    formation = None if physics is None else physics.get("formation")
+    if formation is not None and (best is None or formation["avg_power_w"] <= best["avg_power_w"]):
+        return formation  # on a tie the certified design answers (its T_max = 0 holds off the grid too)
     if best is not None:
         return best
     return {"status": "not_found", "least_tmax_s": None if least is None else least[0],
             "least_tmax_family": None if least is None else least[1]}
 
 
-def fewest_uavs(rows: list[dict[str, Any]], uavs: tuple[int, ...]) -> dict[str, Any]:
-    """For one (requirement, K, rho, H, cap): the fewest N of ``uavs`` with a found design, and the
-    largest N up to which every fleet of the plan is certified infeasible (None: none is)."""
+def fewest_uavs(rows: list[dict[str, Any]], uavs: tuple[int, ...], lower: int | None = None) -> dict[str, Any]:
+    """For one (requirement, K, rho, H, cap): the fewest N of ``uavs`` with a found design, the
+    largest N up to which every fleet of the plan is certified infeasible (None: none is), and
+    whether that fewest is ``exact``: the proven ``lower`` bound on N for full coverage
+    (:func:`uavrl.physics.formations.fewest_lower_bound`) equals it and its cell has a certified
+    formation (a row's ``certified``: T_max = 0 holds over the continuum cell, not just on a grid)."""
     by_n = {r["N"]: r["answer"]["status"] for r in rows}
     found = [n for n in uavs if by_n.get(n) == "found"]
     certified = None
@@ -206,32 +231,124 @@ def fewest_uavs(rows: list[dict[str, Any]], uavs: tuple[int, ...]) -> dict[str, 
         if by_n.get(n) != "certified_infeasible":
             break
         certified = n
-    return {"fewest": found[0] if found else None, "certified_infeasible_up_to": certified,
+    fewest = found[0] if found else None
+    sure = {r["N"] for r in rows if r.get("certified")}
+    return {"fewest": fewest, "certified_infeasible_up_to": certified, "lower_bound": lower,
+            "exact": fewest is not None and fewest == lower and fewest in sure,
             "complete": all(by_n.get(n) not in (None, "missing") for n in uavs if not found or n <= found[0])}
 
 
-def plan_report(s: PlanSettings, found: dict[tuple[str, tuple[Any, ...]], dict[str, Any]]) -> dict[str, Any]:
-    """The plan's answers (what plan.json holds) from the finished cells ``found``."""
+def formation_answer(f: Any, scenario: Any, command: str) -> dict[str, Any]:
+    """A certified formation ``f`` (:class:`uavrl.physics.formations.Formation`) in ``scenario``'s
+    cell as a found answer: T_max = 0 (certified over the continuum cell), its power (W) and gap to
+    the level-flight floor, its certificate (kind, slack in m), its design (positions at t = 0 in m,
+    laps per period, period in s) and the ``command`` that evaluates it."""
+    floor = scenario.level_flight_min_power
+    return {"status": "found", "family": FORMATION, "certified": True,
+            "certificate": {"kind": f.kind, "slack_m": f.slack_m},
+            "design": {"centres_m": [[float(x), float(y)] for x, y in f.centres],
+                       "harmonic": [int(m) for m in f.harmonic], "tau_s": f.tau_s},
+            "avg_power_w": f.power_w, "tmax_worst_s": 0.0, "gap_to_floor_w": f.power_w - floor,
+            "gap_to_floor_pct": 100.0 * (f.power_w - floor) / floor, "within_flight_limits": f.within,
+            "speeds_mps": [f.speed_min_mps, f.speed_max_mps], "load_factor_max": f.load_factor_max,
+            "channel_labels": None, "command": command}
+
+
+def cell_physics(s: PlanSettings, scenario: Any, flight: Any, extra: tuple[str, ...] = ()
+                 ) -> dict[tuple[Any, ...], dict[str, Any]]:
+    """For every cell of the plan (by :func:`key_of`), what its scenario fixes without any grid, from
+    the plan's ``scenario`` constants and ``flight`` limits: the covering bound, the level-flight
+    floor (W), the coverage radius (m), the proven lower bound on N for full coverage, and on own
+    channels with an SNR requirement its certified formation as an answer (:func:`formation_answer`;
+    None where none certifies, or where ``flight.enforce`` and it leaves the limits). ``extra``: the
+    plan's overrides a pasted formation command needs too (other physics)."""
+    import dataclasses
+
+    from uavrl.physics.bounds import covering_bound
+    from uavrl.physics.formations import fewest_lower_bound, formation_command, formation_of
+    from uavrl.plan.settings import MAX_UAVS
+
+    out = {}
+    for cell in expected_cells(s):
+        values = cell.scenario_values()
+        if values["channels"] is not None:
+            values["channels"] = tuple(values["channels"])
+        sc = dataclasses.replace(scenario, **values)
+        facts = {"covering": covering_bound(sc), "floor_w": sc.level_flight_min_power,
+                 "coverage_radius_m": sc.coverage_radius,
+                 "lower": fewest_lower_bound(sc.coverage_radius / sc.rho, MAX_UAVS), "formation": None}
+        if cell.channels == 0 and cell.mode == "snr":
+            f = formation_of(cell.N, sc, flight.v_min, flight.v_max, flight.load_max)
+            if f is not None and (f.within or not flight.enforce):
+                facts["formation"] = formation_answer(f, sc, formation_command(f, sc, extra))
+        for a in assignments_of(cell, s):
+            out[key_of(cell, a)] = facts
+    return out
+
+
+def design_command(curve: str, design: dict[str, float], cell: CellSettings, assignment: str = "",
+                   extra: tuple[str, ...] = ()) -> str:
+    """The ``python -m uavrl.evaluate`` command of a family's ``design`` (parameter -> value) in
+    ``cell``'s scenario (every ``scenario.*`` the cell sets), then ``extra`` (the plan's other
+    physics and its report resolution), each quoted for a POSIX shell; values in full (repr)."""
+    import dataclasses
+    import shlex
+
+    values = dataclasses.replace(cell, assignment=assignment).scenario_values()
+    words = [f"curve={curve}", *(f"curve.{k}={float(v)!r}" for k, v in design.items()),
+             *(f"scenario.{k}={_hydra(v)}" for k, v in values.items()), *extra]
+    return "python -m uavrl.evaluate " + " ".join(shlex.quote(w) for w in words)
+
+
+def _hydra(value: Any) -> str:
+    """A scenario value as a Hydra override's value (None: null; a list without spaces)."""
+    if value is None:
+        return "null"
+    if isinstance(value, (list, tuple)):
+        return "[" + ",".join(str(v) for v in value) + "]"
+    return repr(value) if isinstance(value, float) else str(value)
+
+
+def plan_report(s: PlanSettings, found: dict[tuple[str, tuple[Any, ...]], dict[str, Any]],
+                physics: dict[tuple[Any, ...], dict[str, Any]] | None = None, extra: tuple[str, ...] = ()
+                ) -> dict[str, Any]:
+    """The plan's answers (what plan.json holds) from the finished cells ``found`` and each cell's
+    :func:`cell_physics` (``physics``; None: the families' cells alone, no formations). Every found
+    answer carries the ``command`` that evaluates its design (:func:`design_command` with ``extra``,
+    or the formation's own)."""
     families = [family_label(f, s) for f in s.families]
     cells_out = []
     for cell in expected_cells(s):
         per = {f"{f}{SEP}{a}" if a else f: found.get((f, key_of(cell, a)))
-               for f in families for a in assignments_of(cell, s)}
+               for f in (family_label(g, s) for g in families_of(cell, s)) for a in assignments_of(cell, s)}
+        phys = None if physics is None else physics[key_of(cell, assignments_of(cell, s)[0])]
         any_cell = next((c for c in per.values() if c is not None), None)
         entry = {"N": cell.N, "requirement": cell.requirement, "channels": cell.channels, "rho": cell.rho, "H": cell.H,
                  "scenario": None if any_cell is None else any_cell["scenario"],
-                 "covering": None if any_cell is None else any_cell["covering"]["static_cover"],
-                 "floor_w": None if any_cell is None else any_cell["floor_w"],
+                 "covering": (any_cell["covering"]["static_cover"] if any_cell is not None
+                              else None if phys is None else phys["covering"]["static_cover"]),
+                 "floor_w": any_cell["floor_w"] if any_cell is not None else None if phys is None else phys["floor_w"],
                  "fronts": {f: None if c is None else len(c["validated"]) for f, c in per.items()},
-                 "answers": {repr(float(cap)): answer(per, float(cap)) for cap in s.caps}}
+                 "formation": None if phys is None else phys["formation"],
+                 "answers": {repr(float(cap)): answer(per, float(cap), phys) for cap in s.caps}}
+        for a in entry["answers"].values():
+            if a["status"] == "found" and a["family"] != FORMATION and a.get("curve"):
+                a["command"] = design_command(a["curve"], a["design"], cell, a["family"].partition(SEP)[2], extra)
         cells_out.append(entry)
     fewest = []
     for req, k, rho, h in itertools.product(s.requirements, s.channels, s.rho, s.H):
         group = [c for c in cells_out if (c["requirement"], c["channels"], c["rho"], c["H"]) == (req, k, rho, h)]
+        lower = None
+        if physics is not None and group:
+            first = next(c for c in expected_cells(s) if (c.requirement, c.channels, c.rho, c.H) == (req, k, rho, h))
+            lower = physics[key_of(first, assignments_of(first, s)[0])]["lower"]
         for cap in s.caps:
-            rows = [{"N": c["N"], "answer": c["answers"][repr(float(cap))]} for c in group]
-            fewest.append({"requirement": req, "channels": k, "rho": rho, "H": h, "cap_s": float(cap),
-                           **fewest_uavs(rows, tuple(n for n in s.uavs if n >= k))})
+            rows = [{"N": c["N"], "answer": c["answers"][repr(float(cap))], "certified": c["formation"] is not None}
+                    for c in group]
+            got = fewest_uavs(rows, tuple(n for n in s.uavs if n >= k), lower if cap == 0.0 else None)
+            at = next((r["answer"] for r in rows if r["N"] == got["fewest"]), {})
+            fewest.append({"requirement": req, "channels": k, "rho": rho, "H": h, "cap_s": float(cap), **got,
+                           "within_flight_limits": at.get("within_flight_limits")})
     missing = sorted({f"{f}/{c['N']}/{c['requirement']}/{c['channels']}/{c['rho']}/{c['H']}"
                       for c in cells_out for f, n in c["fronts"].items() if n is None})
     return {"name": s.name, "requirement": s.requirement, "unit": "dB" if s.requirement == "snr" else "bit/s/Hz",

@@ -3,12 +3,20 @@
 from __future__ import annotations
 
 import itertools
+import math
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from uavrl.plan.assemble import FORMATION
+
 SYMBOL = {"certified_infeasible": "✗ certified", "not_found": "— not found", "missing": "… missing"}
+
+
+def slack_text(slack_m: float) -> str:
+    """A certificate's slack in m, rounded down to the millimetre (never more than certified)."""
+    return f"{math.floor(slack_m * 1000.0) / 1000.0:.3f}"
 
 
 def _fmt_req(x: float, unit: str) -> str:
@@ -24,6 +32,8 @@ def _cell_text(a: dict[str, Any] | None) -> str:
         return ""
     if a["status"] == "found":
         mark = "†" if a.get("within_flight_limits") is False else ""
+        if a["family"] == FORMATION:
+            return f"{a['avg_power_w']:.2f}{mark} (F certified, slack {slack_text(a['certificate']['slack_m'])} m)"
         name, _, assignment = a["family"].partition(" ")
         return f"{a['avg_power_w']:.2f}{mark} ({name.split('_')[0][0]}{' ' + assignment if assignment else ''})"
     return SYMBOL[a["status"]]
@@ -51,12 +61,48 @@ def fewest_table(report: dict[str, Any]) -> list[str]:
         for c in caps:
             f = by_cap[c]
             text = str(f["fewest"]) if f["fewest"] is not None else f"none ≤ {top}"
+            if f.get("within_flight_limits") is False:
+                text += "†"
+            if f.get("exact"):
+                text += " exact"
             if f["certified_infeasible_up_to"] is not None:
                 text += f" (N ≤ {f['certified_infeasible_up_to']} certified impossible)"
             if not f["complete"]:
                 text += " (cells missing)"
             cells.append(text)
         lines.append(f"| {_fmt_req(req, report['unit'])} | {_k(k)} | {rho:g} | {h:g} | " + " | ".join(cells) + " |")
+    return lines
+
+
+def fewest_designs(report: dict[str, Any]) -> list[str]:
+    """PLAN.md's designs of the fewest-UAV answers: each (cell, design) once, with the caps it
+    answers, its family, power, worst T_max (a certified formation: its certificate and slack) and
+    the ``python -m uavrl.evaluate`` command that evaluates it when pasted back."""
+    index = {(c["N"], c["requirement"], c["channels"], c["rho"], c["H"]): c for c in report["cells"]}
+    seen: dict[tuple[Any, ...], tuple[dict[str, Any], dict[str, Any], list[float]]] = {}
+    for f in report["fewest_uavs"]:
+        if f["fewest"] is None:
+            continue
+        c = index[(f["fewest"], f["requirement"], f["channels"], f["rho"], f["H"])]
+        a = c["answers"][repr(float(f["cap_s"]))]
+        key = (c["N"], c["requirement"], c["channels"], c["rho"], c["H"], a["command"])
+        seen.setdefault(key, (c, a, []))[2].append(f["cap_s"])
+    if not seen:
+        return []
+    lines = ["### The fewest-UAV answers' designs", "",
+             "Each pasted into a shell evaluates that design in its cell (at the plan's report resolution; "
+             "a formation's certificate is grid-free).", ""]
+    for c, a, caps in seen.values():
+        where = (f"{_fmt_req(c['requirement'], report['unit'])}, channels {_k(c['channels'])}, ρ = {c['rho']:g} m, "
+                 f"H = {c['H']:g} m, N = {c['N']}, T_max ≤ {', '.join(f'{x:g}' for x in caps)} s")
+        mark = "" if a.get("within_flight_limits") is not False else ", outside the flight limits"
+        if a["family"] == FORMATION:
+            what = (f"certified formation ({a['certificate']['kind']}, slack {slack_text(a['certificate']['slack_m'])} m, "
+                    f"worst T_max = 0 over the continuum cell), {a['avg_power_w']:.2f} W, τ = {a['design']['tau_s']:.1f} s")
+        else:
+            what = (f"{a['family']} (a search result), {a['avg_power_w']:.2f} W, worst T_max {a['tmax_worst_s']:g} s at "
+                    "the report resolution")
+        lines += [f"- {where}: {what}{mark}", "", "  ```", f"  {a['command']}", "  ```", ""]
     return lines
 
 
@@ -132,14 +178,29 @@ def markdown(report: dict[str, Any], figures: list[str], about: list[str]) -> st
              "result). *— not found*: no validated design met the cap (the bound does not exclude one). "
              "*†*: the design leaves the fixed-wing flight limits (`flight.*`; `flight.enforce=true` makes them "
              "binding). "
-             "Family letters: " + ", ".join(f"{f.split('_')[0][0]} = {f}" for f in report["families"]) + ".", "",
-             "## The fewest UAVs", "", *fewest_table(report), "", *formation_table(report),
+             "Family letters: " + ", ".join([f"{f.split('_')[0][0]} = {f}" for f in report["families"]]
+                                            + ["F = the cell's certified formation"] * _any_formation(report)) + ".",
+             *([_FORMATION_LEGEND, ""] if _any_formation(report) else [""]),
+             "## The fewest UAVs", "", *fewest_table(report), "", *fewest_designs(report), *formation_table(report),
              "## Least average power", *power_tables(report), ""]
     if figures:
         lines += ["## Heat maps", ""] + [f"![{f}]({f})" for f in figures] + [""]
     if report["missing_cells"]:
         lines += [f"**{report['missing_cells']} cell run(s) missing**: run the same command again to compute them.", ""]
     return "\n".join(lines)
+
+
+_FORMATION_LEGEND = (
+    "*F certified, slack s m*: on own channels with an SNR requirement, the shipped cover of the cell's N UAVs "
+    "flown as a formation circling the centre, whose worst T_max over the continuum cell is certified 0 "
+    "(`uavrl/physics/certificate.py`, no grid), s its certificate's slack (R less the least radius that still "
+    "covers, rounded down to the mm); it meets every cap and answers where it costs no more than the families' "
+    "best. *exact* (T_max = 0): the fewest found equals the proven lower bound and that fleet's formation is "
+    "certified. Every other number is a search result over the families.")
+
+
+def _any_formation(report: dict[str, Any]) -> bool:
+    return any(c.get("formation") is not None for c in report["cells"])
 
 
 def plot_heatmaps(out: Path, report: dict[str, Any]) -> list[str]:

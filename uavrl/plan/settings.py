@@ -31,8 +31,10 @@ CELL_KEYS = ("N", "rho", "H", "gamma_db", "threshold", "channels", "assignment")
 """The scenario keys a cell sets (``scenario.<key>`` on a plan's command line is refused)."""
 
 
-MAX_UAVS = 64
-"""The largest fleet a plan takes (the native kernels' UAV masks)."""
+MAX_UAVS = 30
+"""The largest fleet a plan takes: the largest the shipped covers reach (``uavrl/data/covers.json``,
+N = 1 .. 30), so that every cell on own channels with an SNR requirement has its formation
+(:func:`uavrl.physics.formations.formation_of`); the native kernels' UAV masks would take 64."""
 
 
 def _bits(db: float) -> float:
@@ -99,6 +101,10 @@ class PlanSettings(Settings):
                                                                   "parameters of its own)")
     search_tau: bool = setting(True, doc="search the flight period tau with each family's own parameters "
                                          "(P1/P2 as eqs. 12 and 15 state them)")
+    families_up_to: int | None = setting(None, optional=True, ge=0, le=MAX_UAVS, integer=True,
+                                         doc="the largest N whose cells the families' dense fronts are computed "
+                                             "for (null: every N); the cells above are answered by certified "
+                                             "formations alone, so they need own channels and an SNR requirement")
     assignments: str = setting("roundrobin", choices=ASSIGNMENTS,
                                doc="roundrobin: UAV i on channel i mod K | all: every partition of the N UAVs into "
                                    "K channels is a design (N <= 7), the least power over them answers | proximity: "
@@ -125,6 +131,12 @@ class PlanSettings(Settings):
         if self.assignments == "all" and self.uavs[-1] > MAX_ENUMERATED:
             raise ConfigError(f"plan.assignments=all enumerates the channel partitions of fleets up to "
                               f"{MAX_ENUMERATED} UAVs; plan.uavs={list(self.uavs)}: allowed N <= {MAX_ENUMERATED}")
+        above = [n for n in self.uavs if self.families_up_to is not None and n > self.families_up_to]
+        if above and (self.requirement != "snr" or self.channels != (0,)):
+            raise ConfigError(f"plan.families_up_to={self.families_up_to}: cells of N = {above[0]} .. {above[-1]} are "
+                              "answered by formations alone, which need plan.channels=[0] and plan.requirement=snr "
+                              f"(this plan: plan.channels={list(self.channels)}, plan.requirement={self.requirement}): "
+                              f"allowed {self.uavs[-1]} .. {MAX_UAVS} or null here")
         unused = [k for k in self.channels if k > self.uavs[-1]]
         if unused:
             raise ConfigError(f"plan.channels={list(self.channels)}: K={unused[0]} channels exceed every fleet of "
