@@ -219,10 +219,13 @@ def plot_heatmaps(out: Path, report: dict[str, Any]) -> list[str]:
     norm, extend = log_norm(powers)  # robust limits: a few huge answers do not squash the rest into one colour
     cmap = plt.get_cmap("viridis")
     for rho, h in _groups(report):
-        fig, axes = plt.subplots(len(ks), len(caps), figsize=(2.6 * len(caps) + 1.2, 2.4 * len(ks) + 0.8),
+        wide = max(2.6, 0.42 * len(uavs))  # a panel's width (in): every power label readable up to N = 30
+        fig, axes = plt.subplots(len(caps), len(ks), figsize=(wide * len(ks) + 1.2, 0.3 * len(reqs) * len(caps) + 1.4),
+                                 squeeze=False, constrained_layout=True) if len(uavs) > 12 else plt.subplots(
+                                 len(ks), len(caps), figsize=(2.6 * len(caps) + 1.2, 2.4 * len(ks) + 0.8),
                                  squeeze=False, constrained_layout=True)
         for (i, k), (j, cap) in itertools.product(enumerate(ks), enumerate(caps)):
-            ax = axes[i, j]
+            ax = axes[j, i] if len(uavs) > 12 else axes[i, j]  # many fleets: one cap per row
             for (x, n), (y, req) in itertools.product(enumerate(uavs), enumerate(reqs)):
                 c = index.get((n, req, k, rho, h))
                 if c is None:
@@ -242,9 +245,9 @@ def plot_heatmaps(out: Path, report: dict[str, Any]) -> list[str]:
             ax.set_xticks(range(len(uavs)), [str(n) for n in uavs], fontsize=7)
             ax.set_yticks(range(len(reqs)), [f"{r:g}" for r in reqs], fontsize=7)
             ax.set_title(f"T_max ≤ {cap:g} s, channels {_k(k)}", fontsize=8)
-            if i == len(ks) - 1:
+            if ax is axes[-1, 0] or len(uavs) <= 12 and i == len(ks) - 1:
                 ax.set_xlabel("N (UAVs)", fontsize=8)
-            if j == 0:
+            if ax is axes[0, 0] or len(uavs) > 12 or j == 0:
                 ax.set_ylabel(f"requirement ({report['unit']})", fontsize=8)
         log_colour_bar(fig, axes, cmap, norm, extend, "least average power [W]")
         moving = ", channels given out by proximity" if report.get("assignments") == "proximity" else ""
