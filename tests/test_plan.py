@@ -93,6 +93,23 @@ def test_the_answer_is_the_least_validated_power_within_the_cap_over_every_famil
     assert answer({"a": a, "b": b}, 1000.0)["family"] == "b"
 
 
+def test_a_design_within_the_flight_limits_answers_before_a_cheaper_one_outside_them():
+    """Answers within the fixed-wing limits are preferred: 120 W within beats 101 W outside (the
+    cheaper marked by nothing but its †); with none within, the least power outside answers; a design
+    whose limits were not read (no envelope) ranks as within."""
+    def flown(t: float, p: float, within: bool | None) -> dict:
+        return {**row(t, p), "flight": None if within is None else {"within_limits": within}}
+
+    a = cell([flown(0.0, 101.0, False), flown(0.0, 120.0, True)])
+    b = cell([flown(0.0, 110.0, False)])
+    got = answer({"a": a, "b": b}, 0.0)
+    assert (got["family"], got["avg_power_w"], got["within_flight_limits"]) == ("a", 120.0, True)
+    outside = answer({"a": cell([flown(0.0, 101.0, False)]), "b": b}, 0.0)
+    assert (outside["avg_power_w"], outside["within_flight_limits"]) == (101.0, False)
+    unknown = answer({"a": a, "b": cell([flown(0.0, 115.0, None)])}, 0.0)
+    assert (unknown["family"], unknown["avg_power_w"]) == ("b", 115.0)
+
+
 def test_only_the_report_resolution_answers_a_cap():
     # met at the search resolution (5 s) but not when validated (12 s): not an answer for 10 s
     c = cell([row(12.0, 110.0, search_t=5.0), row(8.0, 200.0, search_t=9.0), row(None, None), row(3.0, None)])
@@ -322,13 +339,15 @@ def test_a_tiny_plan_end_to_end_resumes_only_missing_cells(tmp_path):
         # 3 disks of R = 3124 m (0.781 rho) cannot cover the cell (r_3 = 0.866 rho): certified for T_max = 0
         assert c["covering"] == "impossible"
         assert c["answers"]["0.0"]["status"] == "certified_infeasible"
-        # the answer for 100 s is the least validated power within 100 s over both families' cells
-        mine = [(r["avg_power_w"], k) for k, v in cells.items() if v["cell"]["channels"] == c["channels"]
+        # the answer for 100 s is the least validated power within 100 s over both families' cells,
+        # a design within the flight limits first
+        mine = [(r["flight"]["within_limits"] is False, r["avg_power_w"], k) for k, v in cells.items()
+                if v["cell"]["channels"] == c["channels"]
                 for r in v["validated"] if r["avg_power_w"] is not None and r["tmax_worst_s"] <= 100.0]
         a = c["answers"]["100.0"]
         if mine:
-            assert a["status"] == "found" and a["avg_power_w"] == min(mine)[0]
-            assert a["family"] == min(mine)[1].split("/")[1]
+            assert a["status"] == "found" and a["avg_power_w"] == min(mine)[1]
+            assert a["family"] == min(mine)[2].split("/")[1]
         else:
             assert a["status"] == "not_found"
     # every validated design carries its flight envelope; an answer outside the limits is marked

@@ -179,9 +179,21 @@ def load_cells(out: Path, facts: Callable[[str, dict[str, Any]], Any] | None = N
     return found
 
 
+def preference(within_flight_limits: bool | None, power_w: float) -> tuple[bool, float]:
+    """How answers that meet a cap rank (least first): a design within the fixed-wing flight limits
+    before one outside them (None: not known, ranked as within), then the least average power (W)."""
+    return within_flight_limits is False, power_w
+
+
+def preference_of(a: dict[str, Any]) -> tuple[bool, float]:
+    """:func:`preference` of a found answer."""
+    return preference(a.get("within_flight_limits"), a["avg_power_w"])
+
+
 def answer(cells: dict[str, dict[str, Any] | None], cap: float, physics: dict[str, Any] | None = None
            ) -> dict[str, Any]:
-    """The least-power design of every family's cell (family -> cell.json, None when it has not run)
+    """The least-power design (within the flight limits where one is: :func:`preference`) of every
+    family's cell (family -> cell.json, None when it has not run)
     whose validated worst T_max is <= ``cap`` s, and of the cell's certified formation
     (``physics["formation"]``, :func:`cell_physics`: T_max = 0 certified, so it meets every cap; it
     answers where its power is at most the families' best); see the module's statuses. ``physics``'s
@@ -203,14 +215,14 @@ def answer(cells: dict[str, dict[str, Any] | None], cap: float, physics: dict[st
                 continue
             if least is None or t < least[0]:
                 least = (t, family)
-            if t <= cap + TIME_SLACK_S and (best is None or p < best["avg_power_w"]):
+            within = (r.get("flight") or {}).get("within_limits")
+            if t <= cap + TIME_SLACK_S and (best is None or preference(within, p) < preference_of(best)):
                 floor = c["floor_w"]
                 best = {"status": "found", "family": family, "curve": c.get("curve"), "design": r["design"], "avg_power_w": p,
                         "tmax_worst_s": t, "gap_to_floor_w": p - floor, "gap_to_floor_pct": 100.0 * (p - floor) / floor,
-                        "within_flight_limits": (r.get("flight") or {}).get("within_limits"),
-                        "channel_labels": c["scenario"]["channels"]}
+                        "within_flight_limits": within, "channel_labels": c["scenario"]["channels"]}
     formation = None if physics is None else physics.get("formation")
-    if formation is not None and (best is None or formation["avg_power_w"] <= best["avg_power_w"]):
+    if formation is not None and (best is None or preference_of(formation) <= preference_of(best)):
         return formation  # on a tie the certified design answers (its T_max = 0 holds off the grid too)
     if best is not None:
         return best
