@@ -49,6 +49,9 @@ from uavrl.solvers.optimizer import OptimizeConfig
 KINDS = {"agent": agent, "optimizer": optimizer, "scan": scan}
 BEST_KNOWN = "best known"
 """How reports name a ground truth that is the best design of the comparison's own runs."""
+CERTIFIED = "certified"
+"""``case.truth: certified``: the optimum known in closed form and certified without a grid
+(:func:`certified_truth`), validated at the report resolution; no truth job runs for it."""
 
 
 @dataclass(frozen=True)
@@ -159,6 +162,10 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(c.dir)
     try:
         c = check_record(out, c, argv, assemble_only=root.only_assemble)
+        exp = experiment_argv(out, c, argv, root.only_assemble)
+        kinds = {case: truth_kind(case, exp) for case in c.cases}
+        # computed before any job runs: a case the closed form does not fit is refused first
+        certified = {case: certified_truth(case, exp) for case, kind in kinds.items() if kind == CERTIFIED}
     except ConfigError as e:
         print(f"uavrl.compare: error: {e}", file=sys.stderr)
         return 2
@@ -189,8 +196,7 @@ def main(argv: list[str] | None = None) -> int:
             if code:
                 return code
     try:
-        exp = experiment_argv(out, c, argv, root.only_assemble)
-        report = assemble(out, c, case_physics(exp), {case: truth_kind(case, exp) for case in c.cases})
+        report = assemble(out, c, case_physics(exp), kinds, certified)
     except ConfigError as e:
         print(f"uavrl.compare: error: {e}", file=sys.stderr)
         return 2
@@ -228,7 +234,8 @@ def comparison_phases(c: CompareSettings, argv: list[str]) -> list[Phase]:
 
 
 def truth_kind(case: str, argv: list[str]) -> str:
-    """``case.truth`` of ``case`` under the comparison's overrides ``argv``: ``scan`` or ``best_known``."""
+    """``case.truth`` of ``case`` under the comparison's overrides ``argv``: ``scan``, ``best_known``
+    or ``certified``."""
     return settings(CaseSettings, compose("compare", [*argv, f"case={case}"]).case, "case").truth
 
 
@@ -248,6 +255,49 @@ def best_known(runs: dict[str, list[dict[str, Any]]]) -> dict[str, Any] | None:
 
     solver, r = min(every, key=rank)
     return {**r, "known_from": f"{solver} seed {r.get('seed')}", "truth_kind": BEST_KNOWN}
+
+
+def certified_truth(case: str, argv: list[str]) -> dict[str, Any]:
+    """The ground truth of a ``certified`` case: the optimum of one regular ring of the formation
+    family (:func:`uavrl.physics.formations.ring_optimum`: P4 at T_th = 0 s with r and tau searched,
+    own channels), evaluated at the training resolution and validated at the report resolution like
+    any solver's best (``result.json``'s schema, ``truth_kind`` :data:`CERTIFIED`). ConfigError,
+    naming the case, where the closed form does not apply or its design fails at the report resolution."""
+    from uavrl.physics import evaluate_designs
+    from uavrl.physics.formations import ring_optimum
+    from uavrl.problems import BestTracker
+    from uavrl.results import solver_result, validate
+    from uavrl.solvers.common import search_setup
+
+    s = search_setup(compose("compare", [*argv, f"case={case}"]))
+    phys, problem, names = s.phys, s.problem, list(s.phys.curve.param_names)
+    t_th = getattr(problem.config, "t_th", None)
+    if (phys.curve.name != "formation" or phys.curve.per_uav or set(phys.space.names) != {"r", "tau"}
+            or problem.kind != "min_power_outage_cap" or t_th != 0 or phys.scenario.reuse):
+        raise ConfigError(f"case {case}: case.truth=certified: allowed for P4 at problem.t_th=0 on curve=formation "
+                          "with curve.search=[r,tau], no curve.per_uav and own channels (one regular ring, "
+                          "uavrl.physics.formations.ring_optimum): use case.truth=scan")
+    j_r, j_tau = names.index("r"), names.index("tau")
+    design = phys.design.clone()
+    opt = ring_optimum(phys.scenario, float(design[0, names.index("turns")]),
+                       (float(phys.box[0, j_r]), float(phys.box[1, j_r])), (float(phys.box[0, j_tau]), float(phys.box[1, j_tau])))
+    if opt is None:
+        raise ConfigError(f"case {case}: case.truth=certified: no ring of {phys.scenario.N} UAVs in curve.box.r covers "
+                          "the cell: there is no certified optimum (use case.truth=scan)")
+    design[0, j_r], design[0, j_tau] = opt.radius_m, opt.tau_s
+    tracker = BestTracker(problem)
+    ev = evaluate_designs(phys.curve, design, phys.energy, s.spec, phys.device, phys.flight)
+    tracker.update(design, problem.score(ev))
+    result = solver_result(CERTIFIED, "ring_optimum", phys, problem, tracker, validate(phys, problem, tracker.candidates()),
+                           s.spec, None)
+    if not result["feasible"]:
+        raise ConfigError(f"case {case}: case.truth=certified: the certified design r={opt.radius_m:.6g} m, "
+                          f"tau={opt.tau_s:.6g} s is infeasible at the report resolution (outside enforced flight "
+                          "limits?): use case.truth=scan")
+    return {**result, "truth_kind": CERTIFIED,
+            "known_from": f"closed form: r = {opt.radius_high_m:.7g} m less 2.5 mm (covering for r in "
+                          f"[{opt.radius_low_m:.7g}, {opt.radius_high_m:.7g}] m), the speed of least power there; "
+                          f"infimum {opt.infimum_w:.8g} W"}
 
 
 def continue_command(argv: list[str]) -> str:
@@ -513,19 +563,20 @@ def summarise(truth: dict[str, Any], runs: list[dict[str, Any]], within: float) 
 
 
 def assemble(out: Path, c: CompareSettings, physics: Callable[[str], tuple[float, float]],
-             kinds: dict[str, str] | None = None) -> dict[str, Any]:
+             kinds: dict[str, str] | None = None, certified: dict[str, dict[str, Any]] | None = None) -> dict[str, Any]:
     """Read every job folder under ``out`` (each result checked against its case's ``physics``,
     :func:`case_physics`) and write COMPARE.md, compare.json and the plots. ``kinds``: each case's
     ``case.truth`` (missing: ``scan``); a ``best_known`` case's ground truth is :func:`best_known`
-    of its runs."""
-    kinds = kinds or {}
+    of its runs, a ``certified`` case's is ``certified[case]`` (:func:`certified_truth`)."""
+    kinds, certified = kinds or {}, certified or {}
     if not out.is_dir():
         raise ConfigError(f"compare.dir={str(out)!r}: no such folder (run the comparison first)")
     cases: dict[str, Any] = {}
     missing, plots = [], []
     for case in c.cases:
         known = kinds.get(case, "scan") == "best_known"
-        truth = None if known else _load(out / "truth" / case, lambda case=case: physics(case))
+        truth = certified.get(case) if kinds.get(case) == CERTIFIED else \
+            None if known else _load(out / "truth" / case, lambda case=case: physics(case))
         if truth is None and not known:
             missing.append(f"truth/{case}")
             continue
@@ -626,7 +677,7 @@ def markdown(report: dict[str, Any]) -> tuple[str, str]:
         t = case["truth"]
         gt = f"{_fmt(t['objective'], 6)} {t['unit']}" if t["feasible"] else \
             f"infeasible (least T_max {_fmt(t['tmax_worst_s'])} s)"
-        gt += " (best known)" if t.get("kind") == BEST_KNOWN else ""
+        gt += {BEST_KNOWN: " (best known)", CERTIFIED: " (certified)"}.get(t.get("kind"), "")
         cells = [headline_cell(case, case["solvers"][s]) if s in case["solvers"] else "not run" for s in solvers]
         head.append(f"| {name} | {gt} | " + " | ".join(cells) + " |")
     headline = "\n".join(head)
@@ -685,7 +736,10 @@ def truth_line(name: str, t: dict[str, Any]) -> str:
     """The ground truth of case ``name`` in words, with the bounds beside it (:func:`bounds_of`)."""
     design = design_text(t["design"], ".5g", "compare.json")
     state = "feasible" if t["feasible"] else "INFEASIBLE"
-    if t.get("kind") == BEST_KNOWN:
+    if t.get("kind") == CERTIFIED:
+        head = (f"Ground truth: the certified optimum ({t['known_from']}; validated at the report resolution): "
+                f"{_fmt(t['objective'], 6)} {t['unit']} at {design} ({state}).")
+    elif t.get("kind") == BEST_KNOWN:
         head = (f"Best known (no grid at this dimension: the best validated design of every solver and seed, "
                 f"{t['known_from']}; not a proven optimum, every gap is measured from it): "
                 f"{_fmt(t['objective'], 6)} {t['unit']} at {design} ({state}).")

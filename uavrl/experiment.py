@@ -62,7 +62,7 @@ class CurveConfig(PhysicsConfig):
     curve: Any = None
 
 
-TRUTHS = ("scan", "best_known")
+TRUTHS = ("scan", "best_known", "certified")
 """What a case's ground truth is (``case.truth``; read by uavrl.compare)."""
 
 
@@ -78,7 +78,9 @@ class CaseSettings(Settings):
     name: str = setting("P1", doc="the case's name (its file in conf/case/)")
     label: str = setting("", doc="how reports name it")
     truth: str = setting("scan", doc="scan: uavrl.scan's validated grid is the ground truth | best_known: the best "
-                                     "validated design of every solver and seed (where no grid is affordable, D > 3)",
+                                     "validated design of every solver and seed (where no grid is affordable, D > 3) | "
+                                     "certified: the optimum known in closed form and certified without a grid "
+                                     "(one ring of curve=formation, uavrl.compare.certified_truth)",
                          choices=TRUTHS)
 
 

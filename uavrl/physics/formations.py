@@ -576,5 +576,68 @@ def fleet_table(thresholds_db: list[float], n_max: int = 30) -> str:
     return "\n".join(rows)
 
 
+@dataclass(frozen=True)
+class RingOptimum:
+    """The least power of one regular ring of N UAVs rotating rigidly about the centre (radius r,
+    period tau, ``turns`` laps per period) subject to full coverage (worst T_max = 0 over the
+    continuum cell, own channels), within a box of r and tau (:func:`ring_optimum`).
+
+    ``radius_low_m`` .. ``radius_high_m``: the radii (m) at which the ring covers the cell;
+    ``infimum_w``: the least power (W) over them, at ``radius_high_m``; ``radius_m``, ``tau_s``,
+    ``speed_mps``, ``power_w``: the design that certifies (``radius_high_m`` less
+    :data:`KNIFE_EDGE` certificate margins) at its best period, and its power."""
+
+    radius_low_m: float
+    radius_high_m: float
+    infimum_w: float
+    radius_m: float
+    tau_s: float
+    speed_mps: float
+    power_w: float
+
+
+def ring_speed(radius: float, scenario: Scenario) -> float:
+    """The speed (m/s) of least circling power on a circle of ``radius`` m: d/dv of
+    c1 v^3 + c2 / v + c2 v^3 / (g^2 r^2) vanishes at v^4 = c2 / (3 (c1 + c2 / (g^2 r^2)))."""
+    return (scenario.c2 / (3.0 * (scenario.c1 + scenario.c2 / (scenario.g * radius) ** 2))) ** 0.25
+
+
+def ring_optimum(scenario: Scenario, turns: float = 1.0, r_box: tuple[float, float] = (0.0, math.inf),
+                 tau_box: tuple[float, float] = (0.0, math.inf)) -> RingOptimum | None:
+    """The certified optimum of one regular ring of ``scenario.N`` UAVs (``turns`` laps per tau),
+    r in ``r_box`` (m) and tau in ``tau_box`` (s); None where no radius of the box covers the cell.
+
+    Coverage: the farthest point of the cell from a regular ring of n at radius r is the centre
+    (distance r) or the rim midway between two UAVs (distance sqrt(rho^2 + r^2 - 2 rho r cos(pi/n)));
+    every other candidate of :func:`uavrl.physics.certificate.covering_radius` is nearer a UAV. So the
+    ring covers iff r <= R and rho cos(pi/n) - s <= r <= rho cos(pi/n) + s, s = sqrt(R^2 - rho^2
+    sin^2(pi/n)) (no radius where R < rho sin(pi/n)). Power: every UAV flies the same steady circle,
+    c1 v^3 + (c2/v)(1 + v^4/(g^2 r^2)), which falls with r at every v: the optimum is the largest
+    covering radius, at the speed of :func:`ring_speed` (the power is convex in v, so a box on tau
+    clips it), tau = 2 pi |turns| r / v."""
+    n, R, rho = scenario.N, scenario.coverage_radius, scenario.rho
+    if n < 2:
+        raise ValueError("ring_optimum needs a ring of N >= 2 UAVs")
+    half = math.pi / n
+    reach = R * R - (rho * math.sin(half)) ** 2
+    if reach < 0:
+        return None
+    low = max(rho * math.cos(half) - math.sqrt(reach), r_box[0])
+    high = min(R, rho * math.cos(half) + math.sqrt(reach), r_box[1], rho)
+    from uavrl.physics.certificate import CERT_MARGIN_M
+
+    r = high - KNIFE_EDGE * CERT_MARGIN_M
+    if r < low or r <= 0:
+        return None
+
+    def best(radius: float) -> tuple[float, float]:
+        lap = 2.0 * math.pi * abs(turns) * radius  # m flown per tau
+        v = min(max(ring_speed(radius, scenario), lap / tau_box[1]), lap / tau_box[0] if tau_box[0] > 0 else math.inf)
+        return v, float(circling_power(v, radius, scenario))
+
+    v, p = best(r)
+    return RingOptimum(low, high, best(high)[1], r, 2.0 * math.pi * abs(turns) * r / v, v, p)
+
+
 if __name__ == "__main__":
     raise SystemExit(main())
