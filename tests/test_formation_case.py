@@ -24,7 +24,8 @@ from uavrl.errors import ConfigError
 from uavrl.experiment import build_physics
 from uavrl.physics import make_curve
 from uavrl.physics.certificate import CERT_MARGIN_M, static_cover
-from uavrl.physics.formations import KNIFE_EDGE, best_period, circling_power, ring_optimum, ring_speed
+from uavrl.physics.formations import KNIFE_EDGE, best_period, circling_power, formation_of, ring_optimum, \
+    ring_speed
 from uavrl.runs import RunFolder
 
 CASE = "P4_formation"
@@ -106,7 +107,11 @@ def test_the_documented_numbers():
                                              rel=1e-12)
     assert round(opt.infimum_w, 4) == 99.9402 and round(opt.tau_s, 2) == 525.36 and round(opt.speed_mps, 3) == 30.018
     assert opt.power_w - opt.infimum_w == pytest.approx(2e-7, rel=0.05)
-    assert round(s.level_flight_min_power, 4) == 99.8396
+    assert round(s.level_flight_min_power, 4) == 99.8396 and round(opt.infimum_w - s.level_flight_min_power, 4) == 0.1005
+    assert round(100 * (opt.radius_high_m - opt.radius_low_m) / (4000.0 - 50.0), 1) == 3.9  # of the box's radii
+    assert round(math.sqrt(1 + (opt.speed_mps**2 / (opt.radius_m * s.g)) ** 2), 4) == 1.0007
+    # the planner's five at 2 dB fly the least covering radius's cover, dearer than the ring
+    assert round(formation_of(5, s).power_w, 2) == 101.73
 
 
 def test_its_truth_is_the_certified_design_and_the_comparison_reads_it(tmp_path):
