@@ -110,8 +110,11 @@ def test_the_documented_numbers():
     assert round(s.level_flight_min_power, 4) == 99.8396 and round(opt.infimum_w - s.level_flight_min_power, 4) == 0.1005
     assert round(100 * (opt.radius_high_m - opt.radius_low_m) / (4000.0 - 50.0), 1) == 3.9  # of the box's radii
     assert round(math.sqrt(1 + (opt.speed_mps**2 / (opt.radius_m * s.g)) ** 2), 4) == 1.0007
-    # the planner's five at 2 dB fly the least covering radius's cover, dearer than the ring
-    assert round(formation_of(5, s).power_w, 2) == 101.73
+    # the planner's five at 2 dB fly this ring (formations.widest_ring), not the least covering
+    # radius's cover (101.73 W)
+    flown = formation_of(5, s)
+    assert flown.power_w == pytest.approx(opt.power_w, rel=1e-9) and flown.within
+    assert np.hypot(*flown.centres.T) == pytest.approx(np.full(5, opt.radius_m), rel=1e-12)
 
 
 def test_its_truth_is_the_certified_design_and_the_comparison_reads_it(tmp_path):

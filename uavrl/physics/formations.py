@@ -22,6 +22,7 @@ the least covering radius r_N, compared with the published best covers in docs/p
 from __future__ import annotations
 
 import math
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -516,8 +517,26 @@ def formation_of(n: int, scenario: Scenario, v_min: float = 3.0, v_max: float = 
     cover = shipped_cover(n, scenario.rho)
     if cover is None:
         return None
-    ways = _ways_to_fly(cover, scenario, (v_min, v_max, load_max))
+    limits = (v_min, v_max, load_max)
+    ways = _ways_to_fly(cover, scenario, limits)
+    ring = widest_ring(n, scenario)
+    if ring is not None:  # the least radius is not the least power: a wider regular ring flies closer to v*
+        ways += _ways_to_fly(ring, scenario, limits)
     return min(ways, key=lambda f: (not f.within, f.power_w)) if ways else None
+
+
+def widest_ring(n: int, scenario: Scenario) -> Cover | None:
+    """The regular ring of ``n`` UAVs at the largest radius that covers ``scenario``'s cell
+    (:func:`ring_optimum`: power falls with the radius at every speed), as a static cover; None for
+    n < 2 or where no ring of ``n`` covers the cell."""
+    if n < 2:
+        return None
+    best = ring_optimum(dataclasses.replace(scenario, N=n))
+    if best is None:
+        return None
+    ang = 2.0 * math.pi * np.arange(n) / n
+    c = best.radius_m * np.stack((np.cos(ang), np.sin(ang)), -1)
+    return Cover(c, covering_radius(c, scenario.rho)[0], float(scenario.rho))
 
 
 def evaluate_command(scenario: Scenario, n_max: int = 30) -> str:

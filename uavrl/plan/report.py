@@ -174,7 +174,7 @@ def markdown(report: dict[str, Any], figures: list[str], about: list[str]) -> st
     lines = [f"# Fleet plan `{report['name']}`", "", *about, "",
              "Each answer is the least average power over every family whose worst T_max over the cell, "
              "validated at the report resolution, meets the cap, a design within the fixed-wing flight limits "
-             "first (one outside them, marked †, answers only where none within meets the cap). *✗ certified*: N disks of the coverage radius "
+             "first (one outside them answers only where none within meets the cap). *✗ certified*: N disks of the coverage radius "
              "cannot cover the cell, so no design of any family reaches T_max = 0 (a fact, not a search "
              "result). *— not found*: no validated design met the cap (the bound does not exclude one). "
              "*†*: the design leaves the fixed-wing flight limits (`flight.*`; `flight.enforce=true` makes them "
