@@ -559,7 +559,7 @@ def formation_plan(**kw):
 
 
 def test_a_formation_cheaper_than_the_families_answers_at_every_cap_and_the_fewest_table_picks_it():
-    """0.1 dB, N = 3, 4: the shipped 4-cover circled at 99.92 W (T_max = 0 certified over the continuum)
+    """0.1 dB, N = 3, 4: four UAVs on the widest covering ring circled at 99.90 W (T_max = 0 certified over the continuum)
     beats the oval's 100.08 W at T_max = 0 and 10 s and answers both caps, marked F certified with its
     slack; at 100 s an oval design 0.01 W cheaper wins (the least over both, not the formation always).
     A tie goes to the certified formation. N = 3 has none (three disks cannot cover: r_3 = 0.866 rho >
@@ -571,7 +571,7 @@ def test_a_formation_cheaper_than_the_families_answers_at_every_cap_and_the_fewe
     s, physics = formation_plan(uavs=(3, 4), requirements=(0.1,), caps=(0.0, 10.0, 100.0))
     f = physics[key_of(CellSettings(N=4, channels=0))]["formation"]
     assert f["certified"] and f["tmax_worst_s"] == 0.0 and f["within_flight_limits"]
-    assert f["avg_power_w"] == pytest.approx(99.92, abs=0.005)
+    assert f["avg_power_w"] == pytest.approx(99.9045, abs=5e-5)
     assert physics[key_of(CellSettings(N=3, channels=0))]["formation"] is None
     cheaper = f["avg_power_w"] - 0.01
     found = {("oval", key_of(CellSettings(N=4, channels=0))): cell([row(0.0, 100.08), row(50.0, cheaper)], n=4),
