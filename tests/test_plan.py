@@ -3,9 +3,11 @@ certified cells, refusals, a tiny plan end to end with resume, and the quick pre
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -369,7 +371,7 @@ def test_a_tiny_plan_end_to_end_resumes_only_missing_cells(tmp_path):
     assert (row["lower"], row["found"], row["exact"]) == (4, 4, True) and row["within_flight_limits"]
     assert f"| 0.1 dB | 4000 | 100 | 4 | 4 | yes | {row['avg_power_w']:.2f} |" in md
     off = [f for f in report["fewest_uavs"] if f["within_flight_limits"] is False]
-    assert md.count("†") == len(flagged) + len(off) + 1  # one per flagged answer and fewest, and the legend
+    assert md.count("†") == len(flagged) + len(off) + 2  # one per flagged answer and fewest, and the legend's two
     # the fewest-UAV answers' designs are printed as commands that evaluate them when pasted back
     own = next(c for c in report["cells"] if c["channels"] == 0)["answers"]["100.0"]
     if own["status"] == "found":
@@ -664,3 +666,106 @@ def test_the_largest_plan_is_the_shipped_covers_largest_fleet():
 
     covers = json.loads(resources.files("uavrl.data").joinpath("covers.json").read_text())["covers"]
     assert set(map(int, covers)) == set(range(1, MAX_UAVS + 1))
+
+
+# ---- every formation answer validated at the report resolution -----------------------------------------
+REPORT = ("coverage.grid_n=21", "coverage.dt=2")
+"""A small report resolution (the search one of :data:`TINY` is env.grid_n=11, env.dt=5)."""
+
+
+def evaluated(command: str, cwd: Path) -> dict:
+    """``command`` (a ``python -m uavrl.evaluate`` line) pasted into a shell: its JSON line."""
+    import shlex
+
+    p = subprocess.run([sys.executable, *shlex.split(command)[1:], f"hydra.run.dir={cwd / 'ev'}"], cwd=cwd,
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr[-2000:]
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+def test_a_formation_answer_carries_its_validation_equal_to_its_printed_command_evaluated(tmp_path):
+    """0.1 dB, N = 4: the formation answer holds, beside its certificate, what its printed design read
+    at the report resolution (grid 21, dt 2 s: worst T_max 0 s, P_c 1 at all 317 points, 4 UAVs) and
+    exactly what ``python -m uavrl.evaluate`` gives for its command; the maps' power equals the closed
+    form (eq. 16 on circles) to rounding (a steady circle's eq. 8 is the same at every instant)."""
+    from uavrl.physics import FlightSpec
+    from uavrl.plan.assemble import cell_physics, key_of
+
+    s, _ = formation_plan(uavs=(4,), requirements=(0.1,), caps=(0.0,))
+    f = cell_physics(s, Scenario(), FlightSpec(), REPORT)[key_of(CellSettings(N=4, channels=0))]["formation"]
+    v = f["validated"]
+    assert f["certificate"]["slack_m"] > 0 and f["tmax_worst_s"] == 0.0
+    assert (v["grid_n"], v["dt_s"], v["uavs"], v["tmax_worst_s"], v["pc_min"]) == (21, 2.0, 4, 0.0, 1.0)
+    assert v["avg_power_w"] == pytest.approx(f["avg_power_w"], rel=1e-12)
+    got = evaluated(f["command"], tmp_path)
+    assert (got["avg_power_w"], got["tmax_worst_s"], got["coverage_min"], got["grid_points"]) == (
+        v["avg_power_w"], v["tmax_worst_s"], v["pc_min"], v["grid_points"])
+    assert (got["conventions"]["grid_n"], got["conventions"]["coverage_dt_s"]) == (v["grid_n"], v["dt_s"])
+    assert got["covering_bound"]["uavs"] == v["uavs"]
+
+
+def _slipped(monkeypatch, slip):
+    """formations.formation_of with ``slip`` applied to what it returns (the certificate kept)."""
+    from uavrl.physics import formations
+
+    real = formations.formation_of
+    monkeypatch.setattr(formations, "formation_of", lambda *a, **k: slip(real(*a, **k)))
+
+
+@pytest.mark.parametrize("slip, needle", [
+    (lambda f: dataclasses.replace(f, centres=f.centres[:-1], harmonic=f.harmonic[:-1]), "flies 3 UAV(s), the cell has 4"),
+    (lambda f: dataclasses.replace(f, centres=0.5 * f.centres), "reads worst T_max"),
+    (lambda f: dataclasses.replace(f, power_w=f.power_w * (1 + 1e-6)), "its closed form (eq. 16 on circles)"),
+])
+def test_a_formation_whose_design_contradicts_its_certificate_is_an_internal_error_naming_the_cell(
+        monkeypatch, slip, needle):
+    """A slip between a certified formation and the design it prints (a UAV skipped, the circles
+    shrunk, a power other than its design's) is never reported: the validation raises, naming the cell."""
+    from uavrl.physics import FlightSpec
+    from uavrl.plan.assemble import cell_physics
+    from uavrl.plan.cell import FormationError
+
+    s, _ = formation_plan(uavs=(4,), requirements=(0.1,), caps=(0.0,))
+    _slipped(monkeypatch, slip)
+    with pytest.raises(FormationError, match=r"internal error: cell N=4, 0\.1 dB, own channels.*" + re.escape(needle)):
+        cell_physics(s, Scenario(), FlightSpec(), REPORT)
+
+
+def test_a_plan_validates_its_formations_at_the_report_resolution_once_and_says_so(tmp_path, monkeypatch):
+    """A formations-only plan (N = 4, 0.1 dB) searched at grid 11, dt 5 s and reported at grid 21,
+    dt 2 s: the answer's validation is the report resolution's (a slip to the search resolution reads
+    another grid), PLAN.md's formation rows say so, a second run reads the kept validation back
+    (evaluating nothing), and a planted slip in the formation stops the plan (exit 1, one line naming
+    the cell) writing no PLAN.md."""
+    out = tmp_path / "plan"
+    args = (f"plan.dir={out}", "plan.uavs=[4]", "plan.requirements=[0.1]", "plan.channels=[0]", "plan.families_up_to=0",
+            "plan.caps=[0,10]", "env.grid_n=11", "env.dt=5", *REPORT)
+    p = plan(*args, cwd=tmp_path)
+    assert p.returncode == 0, p.stderr[-3000:]
+    report = json.loads((out / "plan.json").read_text())
+    a = report["cells"][0]["answers"]["0.0"]
+    v = a["validated"]
+    assert a["family"] == "certified_formation" and (v["grid_n"], v["dt_s"], v["tmax_worst_s"]) == (21, 2.0, 0.0)
+    assert report["formations"][0]["validated"] == v
+    got = evaluated(a["command"], tmp_path)
+    assert (got["grid_points"], got["avg_power_w"], got["tmax_worst_s"]) == (v["grid_points"], v["avg_power_w"], 0.0)
+    md = (out / "PLAN.md").read_text()
+    assert md.count("validated: worst T_max 0 s at grid 21, dt 2 s") == 1  # the fewest-UAV design's line
+    assert "| rigid rotation | worst T_max 0 s at grid 21, dt 2 s |" in md
+    assert "evaluated at the report resolution (grid 21, dt 2 s), reads worst T_max 0 s, least P_c 1" in md
+    (kept,) = (out / "cells" / "certified_formation").glob("N4_*.json")
+    stamp = kept.stat().st_mtime_ns
+    p = plan(*args, cwd=tmp_path)
+    assert p.returncode == 0 and kept.stat().st_mtime_ns == stamp, p.stderr[-3000:]
+    assert json.loads((out / "plan.json").read_text())["cells"] == report["cells"]
+    (out / "PLAN.md").unlink()
+    broken = tmp_path / "broken"  # formation_of flying three of the four UAVs, in the planner's own process
+    broken.mkdir()
+    (broken / "sitecustomize.py").write_text(
+        "import dataclasses\nfrom uavrl.physics import formations\nreal = formations.formation_of\n"
+        "formations.formation_of = lambda *a, **k: (lambda f: f and dataclasses.replace(f, centres=f.centres[:-1], "
+        "harmonic=f.harmonic[:-1]))(real(*a, **k))\n")
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(broken), str(ROOT)]))
+    p = plan(*args, cwd=tmp_path)
+    assert p.returncode == 1 and not (out / "PLAN.md").exists(), p.stderr[-3000:]
+    assert "uavrl.plan: internal error: cell N=4, 0.1 dB, own channels" in p.stderr and "flies 3 UAV(s)" in p.stderr

@@ -29,8 +29,8 @@ from uavrl.errors import ConfigError
 from uavrl.orchestrator import Phase
 from uavrl.physics import CURVES, FlightSpec, Scenario
 from uavrl.plan import cell as cell_job
-from uavrl.plan.cell import CellFacts, cell_facts
-from uavrl.plan.assemble import (CELLS, assignments_of, cell_key, cell_physics, expected_cells, families_of, family_label,
+from uavrl.plan.cell import CellFacts, FormationError, FormationValidator, cell_facts
+from uavrl.plan.assemble import (CELLS, FORMATION, assignments_of, cell_key, cell_physics, expected_cells, families_of, family_label,
                                  key_of, load_cells, plan_report)
 from uavrl.plan.report import formation_rows, gaps, markdown, plot_heatmaps
 from uavrl.physics.interference import partitions
@@ -59,6 +59,9 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as e:
         print(f"{PROG}: error: {e}", file=sys.stderr)
         return 2
+    except FormationError as e:  # a bug, not bad input: nothing written, the cells kept
+        print(f"{PROG}: {e}", file=sys.stderr)
+        return 1
 
 
 def check_argv(argv: list[str]) -> None:
@@ -228,6 +231,11 @@ def _main(argv: list[str]) -> int:
     print(f"{PROG}: {n} cell job(s) valid ({len(expected_cells(s))} cell(s), {len(s.families)} famil(ies)); "
           f"expected to take {expected_words(v.estimate_s)} on this machine (from its measured rates; "
           f"at least {duration(v.seconds)} of computing together)", file=sys.stderr)
+    own = sum(c.channels == 0 and c.mode == "snr" for c in expected_cells(s))
+    if own:
+        print(f"{PROG}: then the certified formations of {own} own-channel cell(s) validated at the report "
+              f"resolution (grid {cfg.coverage.grid_n}, dt {cfg.coverage.dt:g} s; each once, kept under "
+              f"{out / CELLS / FORMATION})", file=sys.stderr)
     if validate_only:
         return 0
     from uavrl.progress import progress_bar
@@ -249,8 +257,11 @@ def _main(argv: list[str]) -> int:
     physics = tuple(a for a in job_argv if a.lstrip("+~").startswith(PHYSICS_KEYS))
     resolution = tuple(f"coverage.{k}={cfg.coverage[k]!r}" for k in ("grid_n", "dt"))  # a preset's, too
     extra = (*(a for a in physics if a.split("=", 1)[0] not in ("coverage.grid_n", "coverage.dt")), *resolution)
-    report = plan_report(s, load_cells(out, facts), cell_physics(s, scenario, flight, physics), extra)
-    report["formations"] = formation_rows(s, scenario, flight)
+    validator = FormationValidator(job_argv, out / CELLS / FORMATION)
+    with progress_bar(total=own, desc="formations validated", unit="cell") as bar:
+        physics_of = cell_physics(s, scenario, flight, extra, validator, bar.update)
+    report = plan_report(s, load_cells(out, facts), physics_of, extra)
+    report["formations"] = formation_rows(s, scenario, flight, extra, validator)
     figures = plot_heatmaps(out, report)
     about = [f"Grid: N in {report['uavs']}, requirement ({s.requirement}) in {report['requirements']} "
              f"{report['unit']}, channels {report['channels']} (0: own; {ASSIGNMENT_TEXT[s.assignments]}), ρ {report['rho']} m, H {report['H']} m; "

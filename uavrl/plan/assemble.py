@@ -250,14 +250,15 @@ def fewest_uavs(rows: list[dict[str, Any]], uavs: tuple[int, ...], lower: int | 
             "complete": all(by_n.get(n) not in (None, "missing") for n in uavs if not found or n <= found[0])}
 
 
-def formation_answer(f: Any, scenario: Any, command: str) -> dict[str, Any]:
+def formation_answer(f: Any, scenario: Any, command: str, validated: dict[str, Any]) -> dict[str, Any]:
     """A certified formation ``f`` (:class:`uavrl.physics.formations.Formation`) in ``scenario``'s
     cell as a found answer: T_max = 0 (certified over the continuum cell), its power (W) and gap to
-    the level-flight floor, its certificate (kind, slack in m), its design (positions at t = 0 in m,
-    laps per period, period in s) and the ``command`` that evaluates it."""
+    the level-flight floor, its certificate (kind, slack in m), beside it what its design read at
+    the report resolution (``validated``: :class:`uavrl.plan.cell.FormationValidator`), its design
+    (positions at t = 0 in m, laps per period, period in s) and the ``command`` that evaluates it."""
     floor = scenario.level_flight_min_power
     return {"status": "found", "family": FORMATION, "certified": True,
-            "certificate": {"kind": f.kind, "slack_m": f.slack_m},
+            "certificate": {"kind": f.kind, "slack_m": f.slack_m}, "validated": validated,
             "design": {"centres_m": [[float(x), float(y)] for x, y in f.centres],
                        "harmonic": [int(m) for m in f.harmonic], "tau_s": f.tau_s},
             "avg_power_w": f.power_w, "tmax_worst_s": 0.0, "gap_to_floor_w": f.power_w - floor,
@@ -266,20 +267,24 @@ def formation_answer(f: Any, scenario: Any, command: str) -> dict[str, Any]:
             "channel_labels": None, "command": command}
 
 
-def cell_physics(s: PlanSettings, scenario: Any, flight: Any, extra: tuple[str, ...] = ()
-                 ) -> dict[tuple[Any, ...], dict[str, Any]]:
+def cell_physics(s: PlanSettings, scenario: Any, flight: Any, extra: tuple[str, ...] = (), validator: Any = None,
+                 progress: Callable[[int], None] | None = None) -> dict[tuple[Any, ...], dict[str, Any]]:
     """For every cell of the plan (by :func:`key_of`), what its scenario fixes without any grid, from
     the plan's ``scenario`` constants and ``flight`` limits: the covering bound, the level-flight
     floor (W), the coverage radius (m), the proven lower bound on N for full coverage, and on own
     channels with an SNR requirement its certified formation as an answer (:func:`formation_answer`;
-    None where none certifies, or where ``flight.enforce`` and it leaves the limits). ``extra``: the
-    plan's overrides a pasted formation command needs too (other physics)."""
+    None where none certifies, or where ``flight.enforce`` and it leaves the limits), validated at
+    the report resolution by ``validator`` (a :class:`uavrl.plan.cell.FormationValidator`; None: one
+    of the plan's config without overrides), ``progress(1)`` after each such cell. ``extra``: the plan's
+    overrides a pasted formation command needs too (other physics, the report resolution)."""
     import dataclasses
 
     from uavrl.physics.bounds import covering_bound
     from uavrl.physics.formations import fewest_lower_bound, formation_command, formation_of
+    from uavrl.plan.cell import FormationValidator
     from uavrl.plan.settings import MAX_UAVS
 
+    validator = FormationValidator() if validator is None else validator
     out = {}
     for cell in expected_cells(s):
         values = cell.scenario_values()
@@ -292,7 +297,10 @@ def cell_physics(s: PlanSettings, scenario: Any, flight: Any, extra: tuple[str, 
         if cell.channels == 0 and cell.mode == "snr":
             f = formation_of(cell.N, sc, flight.v_min, flight.v_max, flight.load_max)
             if f is not None and (f.within or not flight.enforce):
-                facts["formation"] = formation_answer(f, sc, formation_command(f, sc, extra))
+                command = formation_command(f, sc, extra)
+                facts["formation"] = formation_answer(f, sc, command, validator(command, cell.N, f.power_w, cell.label))
+            if progress is not None:
+                progress(1)
         for a in assignments_of(cell, s):
             out[key_of(cell, a)] = facts
     return out

@@ -10,15 +10,20 @@ coarse search resolution is never reported as meeting it.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import copy
+import json
+import math
+import shlex
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from uavrl import app
-from uavrl.config import settings
+from uavrl.config import compose, settings
 from uavrl.errors import ConfigError
 from uavrl.experiment import Physics, build_physics
 from uavrl.lazy import lazy_import
@@ -131,6 +136,18 @@ def _number(x: float) -> float | None:
     return float(x) if np.isfinite(x) else None
 
 
+def report_readings(p: Physics, params: Any, batch: int) -> Iterator[tuple[int, Any, np.ndarray, np.ndarray]]:
+    """Designs ``params`` (M, D) of ``p``'s family evaluated at the report resolution (``p.coverage``)
+    in batches of ``batch``: per batch its first row, its :class:`~uavrl.physics.evaluator.Evaluation`
+    and its readings (worst T_max in s, average power in W: :func:`uavrl.solvers.front.readings`).
+    What every answer of a plan is read from: a front's designs (:func:`run`) and the certified
+    formations (:class:`FormationValidator`)."""
+    window_s, floor_w = window_length(p.curve, p.coverage, p.extremes()), p.scenario.level_flight_min_power
+    for lo in range(0, params.shape[0], batch):
+        ev = evaluate_designs(p.curve, params[lo : lo + batch], p.energy, p.coverage, p.device, p.flight)
+        yield (lo, ev, *readings(ev, window_s, floor_w))
+
+
 def run(plan: CellPlan, folder: RunFolder, resumed: bool) -> int:
     from uavrl.progress import progress_bar
 
@@ -140,11 +157,8 @@ def run(plan: CellPlan, folder: RunFolder, resumed: bool) -> int:
         points = compute_front(plan.front, bar.update)
     front = points.front()
     params = torch.as_tensor(points.params[front], dtype=torch.float64)
-    window_s, floor_w = window_length(p.curve, p.coverage, p.extremes()), p.scenario.level_flight_min_power
     validated = []
-    for lo in range(0, params.shape[0], plan.batch):  # every front design again, at the report resolution
-        ev = evaluate_designs(p.curve, params[lo : lo + plan.batch], p.energy, p.coverage, p.device, p.flight)
-        tmax, power = readings(ev, window_s, floor_w)
+    for lo, ev, tmax, power in report_readings(p, params, plan.batch):  # every front design again
         for i in range(len(ev)):
             k = front[lo + i]
             validated.append({"design": ev.design(i), "search_tmax_s": float(points.tmax_s[k]),
@@ -155,6 +169,127 @@ def run(plan: CellPlan, folder: RunFolder, resumed: bool) -> int:
     if progress is not None:
         progress(1)
     return 0
+
+
+FORMATION_KEYS = ("curve.harmonics", "curve.center", "curve.coef", "curve.tau", "scenario.N", "scenario.gamma_db",
+                  "scenario.rho", "scenario.H")
+"""The keys a formation's printed command (:func:`uavrl.physics.formations.formation_command`) sets
+per cell, each a number or a list of numbers: set on the plan's config composed once with the rest
+(Hydra's override parser takes seconds over a list of a thousand coefficients)."""
+VALIDATION_KEYS = ("grid_n", "dt_s", "window_s", "grid_points", "uavs", "tmax_worst_s", "pc_min", "avg_power_w")
+"""What a formation answer's ``validated`` holds (:class:`FormationValidator`)."""
+POWER_RTOL = 1e-9
+"""How far a formation's power from the maps' evaluator may lie from its closed form (relative):
+on a steady circle eq. (8) is the same at every instant, so the sampled mean of ``curve=fourier``
+differs from c1 v^3 + (c2/v)(1 + v^4/(g^2 r^2)) by rounding alone (measured: at most a few 1e-15
+over the fleet plan's formations)."""
+
+
+class FormationError(RuntimeError):
+    """A certified formation whose printed design, evaluated at the report resolution, reads a worst
+    T_max above 0, another fleet or a power other than its closed form: its certificate and its design
+    disagree, a bug of the planner or of :mod:`uavrl.physics.formations`, never bad input."""
+
+
+class FormationValidator:
+    """Evaluates certified formations at a plan's report resolution, as every answer is
+    (:func:`report_readings`): each formation's printed ``python -m uavrl.evaluate`` command, its
+    words set on the plan's config with the plan's overrides ``base`` (composed once; the command's
+    own keys win), so the physics, the flight limits and ``coverage.*`` are the cells'. Each
+    command is evaluated once; with ``store`` (a folder) its validation is kept there
+    (``N<N>_<hash of the command>.json``), so a plan run again, or after an interrupt, reads it back
+    (checked as a fresh one is) instead of evaluating it again."""
+
+    def __init__(self, base: Sequence[str] = (), store: Path | None = None) -> None:
+        self.base = tuple(base)
+        self.store = store
+        self._configs: dict[tuple[str, ...], dict[str, Any]] = {}
+        self._done: dict[str, dict[str, Any]] = {}
+
+    def __call__(self, command: str, uavs: int, closed_w: float, label: str) -> dict[str, Any]:
+        """The validation of the formation of ``uavs`` UAVs that ``command`` flies, whose closed-form
+        fleet-mean power is ``closed_w`` (W): the resolution it was read at (``grid_n``, ``dt_s`` in s,
+        ``window_s`` in s, ``grid_points``), the ``uavs`` it flew, its worst T_max (s), least P_c and
+        average power (W) there. :class:`FormationError` naming ``label`` (the cell) where the worst
+        T_max is not 0, the fleet is not ``uavs`` or the power differs from ``closed_w`` beyond
+        :data:`POWER_RTOL`."""
+        if command not in self._done:
+            kept = self._kept(command, uavs)
+            if kept is None or _fault(kept, uavs, closed_w):  # a kept file that fails is evaluated again
+                kept = self._validate(command, uavs)
+            self._done[command] = kept
+        v = self._done[command]
+        why = _fault(v, uavs, closed_w)
+        if why:
+            raise FormationError(f"internal error: {label}: the certified formation's design, evaluated at the report "
+                                 f"resolution (grid {v['grid_n']}, dt {v['dt_s']:g} s), {why}")
+        return v
+
+    def _file(self, command: str, uavs: int) -> str:
+        import hashlib
+
+        return f"N{uavs}_{hashlib.sha256(command.encode()).hexdigest()[:16]}.json"
+
+    def _kept(self, command: str, uavs: int) -> dict[str, Any] | None:
+        """The kept validation of ``command`` (None: none, or one of another command or resolution)."""
+        if self.store is None or not (self.store / self._file(command, uavs)).is_file():
+            return None
+        try:
+            obj = json.loads(RunFolder(self.store).read_text(self._file(command, uavs)))
+            v = obj["validated"]
+            spec = self._config(command)["coverage"]
+            keep = (obj["command"] == command and (v["grid_n"], v["dt_s"]) == (spec["grid_n"], float(spec["dt"]))
+                    and all(isinstance(v[k], (int, float)) for k in VALIDATION_KEYS))
+        except (OSError, ValueError, KeyError, TypeError):
+            return None
+        return {k: v[k] for k in VALIDATION_KEYS} if keep else None
+
+    def _words(self, command: str) -> tuple[tuple[str, ...], list[str]]:
+        """A formation's command as (the plan's config's overrides it shares with other cells, its own words)."""
+        words = shlex.split(command)
+        if words[:3] != ["python", "-m", "uavrl.evaluate"]:
+            raise FormationError(f"internal error: a formation's command is no uavrl.evaluate command: {command}")
+        words = words[3:]
+        per_cell = [w for w in words if w.split("=", 1)[0] in FORMATION_KEYS]
+        keys = {w.split("=", 1)[0] for w in words}
+        fixed = tuple(a for a in self.base if a.split("=", 1)[0].lstrip("+~") not in keys)
+        return fixed + tuple(w for w in words if w not in per_cell), per_cell
+
+    def _config(self, command: str) -> dict[str, Any]:
+        """The plan's config (a plain dict) of ``command``'s shared words, composed once per such words."""
+        fixed, _ = self._words(command)
+        if fixed not in self._configs:
+            self._configs[fixed] = OmegaConf.to_container(compose("plan", list(fixed)), resolve=True)
+        return self._configs[fixed]
+
+    def _validate(self, command: str, uavs: int) -> dict[str, Any]:
+        cfg = copy.deepcopy(self._config(command))
+        for w in self._words(command)[1]:  # numbers and lists of numbers (formation_command prints them with repr)
+            key, _, value = w.partition("=")
+            group, _, name = key.partition(".")
+            cfg[group][name] = json.loads(value)
+        p = build_physics(OmegaConf.create(cfg))
+        ((_, ev, tmax, power),) = report_readings(p, p.design.reshape(1, -1), 1)
+        v = {"grid_n": int(ev.spec.grid_n), "dt_s": float(ev.spec.dt),
+             "window_s": window_length(p.curve, p.coverage, p.extremes()),
+             "grid_points": int(ev.cov.points.shape[0]), "uavs": int(p.scenario.N),
+             "tmax_worst_s": float(tmax[0]), "pc_min": float(ev.cov.coverage_min[0]), "avg_power_w": float(power[0])}
+        if self.store is not None:
+            RunFolder(self.store).write_json(self._file(command, uavs), {"command": command, "validated": v})
+        return v
+
+
+def _fault(v: dict[str, Any], uavs: int, closed_w: float) -> str | None:
+    """Where a formation's validation ``v`` contradicts its certificate (T_max = 0 over the continuum
+    cell, so P_c = 1 on any grid), its fleet of ``uavs`` or its closed-form power ``closed_w`` (W)."""
+    if v["uavs"] != uavs:
+        return f"flies {v['uavs']} UAV(s), the cell has {uavs}"
+    if not (v["tmax_worst_s"] == 0.0 and v["pc_min"] == 1.0):
+        return (f"reads worst T_max {v['tmax_worst_s']!r} s, least P_c {v['pc_min']!r}; its certificate says T_max = 0 "
+                "over the continuum cell")
+    if not math.isclose(v["avg_power_w"], closed_w, rel_tol=POWER_RTOL, abs_tol=0.0):
+        return f"gives {v['avg_power_w']!r} W, its closed form (eq. 16 on circles) {closed_w!r} W"
+    return None
 
 
 ENTRY = app.Entry("plan", prepare, run, may_change=("limits", "pareto.batch", "plan"), doc=__doc__,

@@ -19,6 +19,14 @@ def slack_text(slack_m: float) -> str:
     return f"{math.floor(slack_m * 1000.0) / 1000.0:.3f}"
 
 
+def validated_text(v: dict[str, Any] | None) -> str:
+    """What a formation's validation at the report resolution (:class:`uavrl.plan.cell.FormationValidator`)
+    reads, as PLAN.md prints it ("" without one)."""
+    if not v:
+        return ""
+    return f"worst T_max {v['tmax_worst_s']:g} s at grid {v['grid_n']}, dt {v['dt_s']:g} s"
+
+
 def _fmt_req(x: float, unit: str) -> str:
     return f"{x:g} {unit}"
 
@@ -98,7 +106,8 @@ def fewest_designs(report: dict[str, Any]) -> list[str]:
         mark = "" if a.get("within_flight_limits") is not False else ", outside the flight limits"
         if a["family"] == FORMATION:
             what = (f"certified formation ({a['certificate']['kind']}, slack {slack_text(a['certificate']['slack_m'])} m, "
-                    f"worst T_max = 0 over the continuum cell), {a['avg_power_w']:.2f} W, τ = {a['design']['tau_s']:.1f} s")
+                    f"worst T_max = 0 over the continuum cell; validated: {validated_text(a['validated'])}), "
+                    f"{a['avg_power_w']:.2f} W, τ = {a['design']['tau_s']:.1f} s")
         else:
             what = (f"{a['family']} (a search result), {a['avg_power_w']:.2f} W, worst T_max {a['tmax_worst_s']:g} s at "
                     "the report resolution")
@@ -106,14 +115,21 @@ def fewest_designs(report: dict[str, Any]) -> list[str]:
     return lines
 
 
-def formation_rows(s: Any, scenario: Any, flight: Any) -> list[dict[str, Any]]:
+def formation_rows(s: Any, scenario: Any, flight: Any, extra: tuple[str, ...] = (), validator: Any = None
+                   ) -> list[dict[str, Any]]:
     """The fewest UAVs for full coverage on own channels by formations, for every SNR requirement,
     rho and H of the plan (:func:`uavrl.physics.formations.fewest_uavs`: the proven lower bound, the
     fewest certified formation up to 30 UAVs, its least power within ``flight``'s limits), from the
-    plan's ``scenario`` constants; [] for rate requirements or without own channels in the plan."""
+    plan's ``scenario`` constants, each formation validated at the report resolution by
+    ``validator`` (:class:`uavrl.plan.cell.FormationValidator`; None: one of the plan's config
+    without overrides) from its command with ``extra`` (:func:`uavrl.plan.assemble.cell_physics`'s);
+    [] for rate requirements or without own channels in the plan."""
     import dataclasses
 
-    from uavrl.physics.formations import fewest_uavs
+    from uavrl.physics.formations import fewest_uavs, formation_command
+    from uavrl.plan.cell import FormationValidator
+
+    validator = FormationValidator() if validator is None else validator
 
     if s.requirement != "snr" or 0 not in s.channels:
         return []
@@ -123,11 +139,13 @@ def formation_rows(s: Any, scenario: Any, flight: Any) -> list[dict[str, Any]]:
                                  threshold="snr", assignment="static")
         a = fewest_uavs(sc, 30, flight.v_min, flight.v_max, flight.load_max)
         f = a.formation
+        label = f"formations for {req:g} dB, rho={rho:g} m, H={h:g} m (N = {a.found})"
+        checked = None if f is None else validator(formation_command(f, sc, extra), a.found, f.power_w, label)
         rows.append({"requirement": float(req), "rho": float(rho), "H": float(h), "coverage_radius_m": sc.coverage_radius,
                      "lower": a.lower, "found": a.found, "exact": a.exact, "n_max": a.n_max,
                      "kind": None if f is None else f.kind, "slack_m": None if f is None else f.slack_m,
                      "avg_power_w": None if f is None else f.power_w, "tau_s": None if f is None else f.tau_s,
-                     "within_flight_limits": None if f is None else f.within})
+                     "within_flight_limits": None if f is None else f.within, "validated": checked})
     return rows
 
 
@@ -140,16 +158,17 @@ def formation_table(report: dict[str, Any]) -> list[str]:
              "Every UAV circles the cell's centre; the cover is certified over the continuum cell "
              "(`uavrl/physics/certificate.py`), own channels, T_max = 0. *lower*: fewer UAVs are certified "
              "unable (proven covering radii for N ≤ 7, the area bound beyond); *found*: the fewest shipped "
-             "cover that certifies (a search result, up to 30 UAVs); exact where they meet.", "",
-             "| requirement | ρ (m) | H (m) | lower | found | exact | least power (W) | τ (s) | formation |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "cover that certifies (a search result, up to 30 UAVs); exact where they meet; *validated*: the "
+             "formation's design evaluated at the report resolution, as every answer is.", "",
+             "| requirement | ρ (m) | H (m) | lower | found | exact | least power (W) | τ (s) | formation | validated |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         found = f"none ≤ {r['n_max']}" if r["found"] is None else str(r["found"])
         power = "" if r["avg_power_w"] is None else f"{r['avg_power_w']:.2f}" + ("" if r["within_flight_limits"] else "†")
         tau = "" if r["tau_s"] is None else f"{r['tau_s']:.1f}"
         lines.append(f"| {_fmt_req(r['requirement'], report['unit'])} | {r['rho']:g} | {r['H']:g} | "
                      f"{'—' if r['lower'] is None else r['lower']} | {found} | {'yes' if r['exact'] else 'no'} | "
-                     f"{power} | {tau} | {r['kind'] or ''} |")
+                     f"{power} | {tau} | {r['kind'] or ''} | {validated_text(r.get('validated'))} |")
     return lines + [""]
 
 
@@ -181,7 +200,7 @@ def markdown(report: dict[str, Any], figures: list[str], about: list[str]) -> st
              "binding). "
              "Family letters: " + ", ".join([f"{f.split('_')[0][0]} = {f}" for f in report["families"]]
                                             + ["F = the cell's certified formation"] * _any_formation(report)) + ".",
-             *([_FORMATION_LEGEND, ""] if _any_formation(report) else [""]),
+             *([formation_legend(report), ""] if _any_formation(report) else [""]),
              "## The fewest UAVs", "", *fewest_table(report), "", *fewest_designs(report), *formation_table(report),
              "## Least average power", *power_tables(report), ""]
     if figures:
@@ -191,13 +210,20 @@ def markdown(report: dict[str, Any], figures: list[str], about: list[str]) -> st
     return "\n".join(lines)
 
 
-_FORMATION_LEGEND = (
-    "*F certified, slack s m*: on own channels with an SNR requirement, the shipped cover of the cell's N UAVs "
-    "flown as a formation circling the centre, whose worst T_max over the continuum cell is certified 0 "
-    "(`uavrl/physics/certificate.py`, no grid), s its certificate's slack (R less the least radius that still "
-    "covers, rounded down to the mm); it meets every cap and answers where it costs no more than the families' "
-    "best. *exact* (T_max = 0): the fewest found equals the proven lower bound and that fleet's formation is "
-    "certified. Every other number is a search result over the families.")
+def formation_legend(report: dict[str, Any]) -> str:
+    """PLAN.md's legend of the certified formations among the answers, with what their validation at
+    the report resolution read in this run (:class:`uavrl.plan.cell.FormationValidator`)."""
+    checks = [c["formation"]["validated"] for c in report["cells"] if c.get("formation") is not None]
+    at = " and ".join(f"grid {g}, dt {d:g} s" for g, d in sorted({(v["grid_n"], v["dt_s"]) for v in checks}))
+    return ("*F certified, slack s m*: on own channels with an SNR requirement, the shipped cover of the cell's N UAVs "
+            "flown as a formation circling the centre, whose worst T_max over the continuum cell is certified 0 "
+            "(`uavrl/physics/certificate.py`, no grid), s its certificate's slack (R less the least radius that still "
+            "covers, rounded down to the mm); it meets every cap and answers where it costs no more than the families' "
+            "best. Each is validated like every answer: its printed design, evaluated at the report resolution "
+            f"({at}), reads worst T_max {max(v['tmax_worst_s'] for v in checks):g} s, least P_c "
+            f"{min(v['pc_min'] for v in checks):g} and its closed-form power. "
+            "*exact* (T_max = 0): the fewest found equals the proven lower bound and that fleet's formation is "
+            "certified. Every other number is a search result over the families.")
 
 
 def _any_formation(report: dict[str, Any]) -> bool:
