@@ -747,8 +747,7 @@ def test_a_plan_validates_its_formations_at_the_report_resolution_once_and_says_
     v = a["validated"]
     assert a["family"] == "certified_formation" and (v["grid_n"], v["dt_s"], v["tmax_worst_s"]) == (21, 2.0, 0.0)
     assert report["formations"][0]["validated"] == v
-    got = evaluated(a["command"], tmp_path)
-    assert (got["grid_points"], got["avg_power_w"], got["tmax_worst_s"]) == (v["grid_points"], v["avg_power_w"], 0.0)
+    assert v["grid_points"] == 317  # grid 21's (the evaluate of the test above); grid 11 holds fewer
     md = (out / "PLAN.md").read_text()
     assert md.count("validated: worst T_max 0 s at grid 21, dt 2 s") == 1  # the fewest-UAV design's line
     assert "| rigid rotation | worst T_max 0 s at grid 21, dt 2 s |" in md

@@ -16,7 +16,8 @@ least average power, over every family, whose worst T_max *at the report resolut
 On own channels with an SNR requirement every cell also has a candidate that needs no grid: the
 shipped cover of its N UAVs flown as a formation (:func:`uavrl.physics.formations.formation_of`),
 whose worst T_max over the continuum cell is certified 0 (:mod:`uavrl.physics.certificate`), so it
-meets every cap; it answers (family :data:`FORMATION`, ``certified``, the certificate's slack in m)
+meets every cap (its printed design validated at the report resolution too, like every answer:
+:class:`uavrl.plan.cell.FormationValidator`); it answers (family :data:`FORMATION`, ``certified``, the certificate's slack in m)
 wherever it costs no more than the families' best. Cells above ``plan.families_up_to`` are
 answered by it alone.
 """

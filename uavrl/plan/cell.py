@@ -5,7 +5,8 @@ at the search resolution (``env.grid_n``, ``env.dt``) and validated at the repor
 
 Every design on the searched front is evaluated again at the report resolution, and only those
 numbers answer a cap (:mod:`uavrl.plan.assemble`): a design whose worst T_max meets a cap only at the
-coarse search resolution is never reported as meeting it.
+coarse search resolution is never reported as meeting it. The certified formations that answer
+beside the families are validated there too, through the same path (:class:`FormationValidator`).
 """
 
 from __future__ import annotations
