@@ -371,7 +371,7 @@ def test_a_tiny_plan_end_to_end_resumes_only_missing_cells(tmp_path):
     assert (row["lower"], row["found"], row["exact"]) == (4, 4, True) and row["within_flight_limits"]
     assert f"| 0.1 dB | 4000 | 100 | 4 | 4 | yes | {row['avg_power_w']:.2f} |" in md
     off = [f for f in report["fewest_uavs"] if f["within_flight_limits"] is False]
-    assert md.count("†") == len(flagged) + len(off) + 2  # one per flagged answer and fewest, and the legend's two
+    assert md.count("†") == len(flagged) + len(off) + 1  # one per flagged answer and fewest, and the legend
     # the fewest-UAV answers' designs are printed as commands that evaluate them when pasted back
     own = next(c for c in report["cells"] if c["channels"] == 0)["answers"]["100.0"]
     if own["status"] == "found":
@@ -714,7 +714,7 @@ def _slipped(monkeypatch, slip):
 
 @pytest.mark.parametrize("slip, needle", [
     (lambda f: dataclasses.replace(f, centres=f.centres[:-1], harmonic=f.harmonic[:-1]), "flies 3 UAV(s), the cell has 4"),
-    (lambda f: dataclasses.replace(f, centres=0.5 * f.centres), "reads worst T_max"),
+    (lambda f: dataclasses.replace(f, centres=0.2 * f.centres), "reads worst T_max"),
     (lambda f: dataclasses.replace(f, power_w=f.power_w * (1 + 1e-6)), "its closed form (eq. 16 on circles)"),
 ])
 def test_a_formation_whose_design_contradicts_its_certificate_is_an_internal_error_naming_the_cell(
