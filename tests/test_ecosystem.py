@@ -329,6 +329,20 @@ def test_an_unknown_case_is_one_line_naming_the_choices(tmp_path, module, folder
     assert not list(tmp_path.iterdir())
 
 
+def test_another_problem_beside_a_case_names_the_key_the_case_sets(tmp_path):
+    """case=P4_oval sets problem.t_th for its P4; problem=P1 beside it has no t_th: the one line says
+    the key comes from the case (exit 2, nothing written); a key the case does not set gets no tail."""
+    p = run("uavrl.train", ["case=P4_oval", "problem=P1", f"hydra.run.dir={tmp_path / 'run'}"], tmp_path)
+    assert p.returncode == 2, p.stderr
+    assert p.stderr.strip() == (
+        "uavrl.train: error: unknown config key 'problem.t_th': allowed kind, name, reward_scale (case=P4_oval "
+        "sets problem.t_th for the problem it picks, which the problem= beside it replaces: keep the case's "
+        "problem, or leave the case out)")
+    assert not list(tmp_path.iterdir())
+    p = run("uavrl.train", ["case=P4_oval", "+problem.zz=1", f"hydra.run.dir={tmp_path / 'run'}"], tmp_path)
+    assert p.returncode == 2 and "(case=" not in p.stderr, p.stderr
+
+
 def test_a_case_is_the_comparison_of_that_case(tmp_path):
     """uavrl.compare case=P4_oval: the comparison of that one case (compare.cases=[P4_oval]): its
     ground truth and every solver x seed of the preset, nothing else; refused beside compare.cases=."""

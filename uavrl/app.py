@@ -806,7 +806,9 @@ def main(entry: Entry, argv: list[str] | None = None) -> int:
     except ConfigError as e:
         if stop.requested() is not None:  # a signal inside Hydra's or OmegaConf's code, reported as their error
             return _interrupted(entry, argv, launched, interrupt.Interrupted(stop.requested()))
-        return _fail(entry, str(e))
+        from uavrl.config import case_key_tail
+
+        return _fail(entry, str(e) + case_key_tail(str(e), argv))
     except interrupt.Interrupted as e:
         return _interrupted(entry, argv, launched, e)
     except SystemExit as e:

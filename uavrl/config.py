@@ -252,6 +252,24 @@ def _case_groups(case: str, overrides: list[str]) -> set[str] | None:
             if str(k).startswith("override ")}
 
 
+def case_key_tail(line: str, overrides: list[str]) -> str:
+    """Where the unknown key of ``line`` ("unknown config key 'problem.t_th'") is one the selected case
+    sets (``case=P4_oval`` sets ``problem.t_th`` for its P4, which ``problem=P1`` does not have): a tail
+    saying so, to append to the line; else ""."""
+    import re
+
+    m = re.search(r"unknown config key '([^']+)'", line)
+    case = next((o.split("=", 1)[1] for o in overrides if o.startswith("case=")), None)
+    path = config_dir() / "case" / f"{case}.yaml" if case else None
+    if not m or path is None or not path.is_file():
+        return ""
+    if OmegaConf.select(OmegaConf.load(path), m.group(1), default=None) is None:
+        return ""
+    group = m.group(1).split(".", 1)[0]
+    return (f" (case={case} sets {m.group(1)} for the {group} it picks, which the {group}= beside it replaces: "
+            f"keep the case's {group}, or leave the case out)")
+
+
 def _foreign_case(config_name: str, overrides: list[str], exc: BaseException) -> str | None:
     """A case (``case=<name>``) that overrides a group ``conf/<config_name>.yaml`` does not compose
     (Hydra: "Could not override 'agent'"): the line naming that group and the cases this entry point
