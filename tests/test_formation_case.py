@@ -49,8 +49,9 @@ def test_the_case_composes_for_compare_train_and_optimize():
         assert cfg.problem.name == "P4" and cfg.problem.t_th == 0.0
         assert cfg.curve.name == "formation" and list(cfg.curve.search) == ["r", "tau"] and not cfg.curve.per_uav
         assert cfg.scenario.gamma_db == 2.0 and cfg.scenario.N == 5
-    default = yaml.safe_load(open("conf/compare/default.yaml"))["compare"]["cases"]
-    assert CASE in default
+    # run on its own (case=P4_formation): the default preset's cases are those docs/compare.md reports
+    for preset in ("default", "quick"):
+        assert CASE not in yaml.safe_load(open(f"conf/compare/{preset}.yaml"))["compare"]["cases"]
 
 
 def test_the_closed_form_optimum_is_the_brute_force_over_radius_and_period():

@@ -7,7 +7,7 @@ compare:
   name: default
   budget: 1000
   seeds: 5
-  cases: [P1, P2, P3a, P3b, P4_spiral_feasible, P4_spiral_infeasible, P4_oval, P4_formation]
+  cases: [P1, P2, P3a, P3b, P4_spiral_feasible, P4_spiral_infeasible, P4_oval]
   solvers: [td3, ddpg, td3_nolearn, cmaes, de, sobol, random, tpe]
   dir: runs/compare
   within: 0.01
