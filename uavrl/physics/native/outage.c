@@ -43,6 +43,22 @@ static inline int stopped(void) { return __atomic_load_n(&stop_flag, __ATOMIC_RE
 enum { CX, CY, INNER, OUTER, R_IN, R_OUT, REACH, REC }; /* R_IN = R - r - eps, R_OUT = R + r + eps, REACH = r + eps
                                                           * (infinite for a block with a non-finite sample) */
 
+/* The bounding box (lx, hx, ly, hy) of children j0 .. j1 - 1 of a level's boxes (4 doubles each in bb,
+   j1 > j0): the parent's box, read before the parent's slot is written. */
+static inline void children_box(const double *bb, int64_t j0, int64_t j1, double *lx, double *hx, double *ly,
+                                double *hy)
+{
+    double a = bb[4 * j0], b = bb[4 * j0 + 1], c = bb[4 * j0 + 2], d = bb[4 * j0 + 3];
+    for (int64_t j = j0 + 1; j < j1; j++) {
+        const double *q = bb + 4 * j;
+        a = q[0] < a ? q[0] : a;
+        b = q[1] > b ? q[1] : b;
+        c = q[2] < c ? q[2] : c;
+        d = q[3] > d ? q[3] : d;
+    }
+    *lx = a, *hx = b, *ly = c, *hy = d;
+}
+
 /* Fills the table of nd designs for UAVs n0 .. n1 - 1: design b, level l starts at
  * tab + b * per_design + offset[l] and is (K_l, N, REC) with K_l = ceil(T / sizes[l]) blocks (the
  * last one may be short). A block with a non-finite sample gets bounds that decide nothing, so its
@@ -75,15 +91,7 @@ static int block_table_uav(const double *u, int64_t N, int64_t n, int64_t T, int
                     hy = y > hy ? y : hy;
                 }
             } else { /* children k m .. k m + m - 1 (fewer at the tail), read before bb[k] is written */
-                const int64_t j0 = k * m, j1 = j0 + m < K_child ? j0 + m : K_child;
-                lx = bb[4 * j0], hx = bb[4 * j0 + 1], ly = bb[4 * j0 + 2], hy = bb[4 * j0 + 3];
-                for (int64_t j = j0 + 1; j < j1; j++) {
-                    const double *c = bb + 4 * j;
-                    lx = c[0] < lx ? c[0] : lx;
-                    hx = c[1] > hx ? c[1] : hx;
-                    ly = c[2] < ly ? c[2] : ly;
-                    hy = c[3] > hy ? c[3] : hy;
-                }
+                children_box(bb, k * m, k * m + m < K_child ? k * m + m : K_child, &lx, &hx, &ly, &hy);
             }
             bb[4 * k] = lx, bb[4 * k + 1] = hx, bb[4 * k + 2] = ly, bb[4 * k + 3] = hy;
             const double cx = 0.5 * (lx + hx), cy = 0.5 * (ly + hy);
@@ -975,15 +983,7 @@ int uavrl_sinr_table(const double *xy, int64_t N, int64_t T, int64_t L, const in
                     if (!finite)
                         lx = ly = -INFINITY, hx = hy = INFINITY;
                 } else { /* children k m .. k m + m - 1 (fewer at the tail), read before bb[k] is written */
-                    const int64_t j0 = k * m, j1 = j0 + m < K_child ? j0 + m : K_child;
-                    lx = bb[4 * j0], hx = bb[4 * j0 + 1], ly = bb[4 * j0 + 2], hy = bb[4 * j0 + 3];
-                    for (int64_t j = j0 + 1; j < j1; j++) {
-                        const double *c = bb + 4 * j;
-                        lx = c[0] < lx ? c[0] : lx;
-                        hx = c[1] > hx ? c[1] : hx;
-                        ly = c[2] < ly ? c[2] : ly;
-                        hy = c[3] > hy ? c[3] : hy;
-                    }
+                    children_box(bb, k * m, k * m + m < K_child ? k * m + m : K_child, &lx, &hx, &ly, &hy);
                 }
                 bb[4 * k] = lx, bb[4 * k + 1] = hx, bb[4 * k + 2] = ly, bb[4 * k + 3] = hy;
                 const double cx = 0.5 * lx + 0.5 * hx, cy = 0.5 * ly + 0.5 * hy; /* NaN for an infinite box */
