@@ -561,6 +561,15 @@ class Curve(ABC):
         span = float(self.energy_span(self.resolve_method(method), self.complete(params).reshape(-1, self.dim)).min())
         check_range("energy.dt", dt, low=0.0, low_open=True, high=span)
 
+    def energy_rows(self, params: Tensor, method: str, dt: float) -> tuple[str, Tensor]:
+        """The energy ``method`` resolved (``default``: the family's) and ``params`` as complete (B, D)
+        rows, with ``energy.dt`` (s) checked against their shortest sampled span: what every
+        :meth:`average_power` starts from."""
+        method = self.resolve_method(method)
+        params = self.complete(params).reshape(-1, self.dim)
+        self.check_energy_dt(method, dt, params)
+        return method, params
+
     def average_power(self, params: Tensor, method: str = "default", dt: float = 1.0) -> Tensor:
         """Average propulsion power in W of one UAV for each design row of ``params`` (B, D),
         over the design's own period.
@@ -569,9 +578,7 @@ class Curve(ABC):
         The base class offers ``exact``: eq. (8) from the exact derivatives at the midpoints of
         ``dt``-long steps over one period.
         """
-        method = self.resolve_method(method)
-        params = self.complete(params).reshape(-1, self.dim)
-        self.check_energy_dt(method, dt, params)
+        method, params = self.energy_rows(params, method, dt)
         return self._exact_power(params, dt)
 
     smooth_pieces: ClassVar[int] = 1

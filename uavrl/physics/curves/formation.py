@@ -147,9 +147,7 @@ class Formation(Curve):
         return 2.0 * math.pi * params[..., 1].abs() * params[..., 0] / self.tau_of(params)
 
     def average_power(self, params: Tensor, method: str = "default", dt: float = 1.0) -> Tensor:
-        method = self.resolve_method(method)
-        params = self.complete(params).reshape(-1, self.dim)
-        self.check_energy_dt(method, dt, params)
+        method, params = self.energy_rows(params, method, dt)
         if method == "exact":
             return self._exact_power(params, dt)
         # eq. (16) for a ring of radius r flown once per tau / |turns| (eq. 8 with v^2/r, constant)

@@ -355,9 +355,7 @@ class Fourier(Curve):
     def average_power(self, params: Tensor, method: str = "default", dt: float = 1.0) -> Tensor:
         """Mean over the N UAVs of each UAV's average power in W over one period: eq. (8) with
         m A.V at the midpoints of ``dt``-long steps (``exact``, the only method)."""
-        method = self.resolve_method(method)
-        params = self.complete(params).reshape(-1, self.dim)
-        self.check_energy_dt(method, dt, params)
+        method, params = self.energy_rows(params, method, dt)
 
         def power(rows: Tensor, t: Tensor, length: Tensor) -> Tensor:
             return power_eq8(self.state(rows, t, derivatives=True), self.scenario).flatten(1)

@@ -129,9 +129,7 @@ class Oval(Curve):
         return self.period(params) / 4.0 if method == "eq16" else self.period(params)
 
     def average_power(self, params: Tensor, method: str = "default", dt: float = 1.0) -> Tensor:
-        method = self.resolve_method(method)
-        params = self.complete(params).reshape(-1, self.dim)
-        self.check_energy_dt(method, dt, params)
+        method, params = self.energy_rows(params, method, dt)
         if method == "exact":
             return self._exact_power(params, dt)
 

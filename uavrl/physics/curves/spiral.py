@@ -101,9 +101,7 @@ class Spiral(Curve):
         return self.tau_of(self.complete(params).reshape(-1, self.dim))  # one outbound leg
 
     def average_power(self, params: Tensor, method: str = "default", dt: float = 1.0) -> Tensor:
-        method = self.resolve_method(method)
-        params = self.complete(params).reshape(-1, self.dim)
-        self.check_energy_dt(method, dt, params)
+        method, params = self.energy_rows(params, method, dt)
 
         def power(rows: Tensor, t: Tensor, tau: Tensor) -> Tensor:
             kin = self.leg_polar(rows[:, None, :], t / tau, 1.0 / tau, derivatives=True).to_cartesian()
