@@ -54,7 +54,9 @@ def run_here(entry: str, args: list[str], cwd: Path) -> subprocess.CompletedProc
     out, err = io.StringIO(), io.StringIO()
     handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
     environ, argv, here, threads = dict(os.environ), sys.argv, os.getcwd(), torch.get_num_threads()
-    module = importlib.import_module(f"uavrl.{entry}.__main__" if entry == "reproduce" else f"uavrl.{entry}")
+    module = importlib.import_module(f"uavrl.{entry}")
+    if not hasattr(module, "main"):  # a package whose command is its __main__ (reproduce, amortize)
+        module = importlib.import_module(f"uavrl.{entry}.__main__")
     try:
         os.environ["WANDB_MODE"] = "disabled"
         os.chdir(cwd)

@@ -93,9 +93,12 @@ class Entry:
     """The config groups whose own settings ``prepare`` always validates: checked first
     (:func:`uavrl.config.check_sections`), so their refusals need no physics (no torch)."""
 
+    command: str = ""
+    """How the user runs it, when not ``uavrl.<name>`` (``uavrl.amortize query``)."""
+
     @property
     def prog(self) -> str:
-        return f"uavrl.{self.name}"
+        return self.command or f"uavrl.{self.name}"
 
 
 # ---- helpers ------------------------------------------------------------------------------------

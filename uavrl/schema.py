@@ -217,6 +217,7 @@ GROUPS: dict[str, Provider] = {
     "reproduce": _Single("uavrl.reproduce.reproduce_settings", "ReproduceSettings", "reproduce"),
     "plan": _Single("uavrl.plan.settings", "PlanSettings", "plan"),
     "case": _Single("uavrl.experiment", "CaseSettings", "case"),
+    "context": _Single("uavrl.amortize.context", "ContextSettings", "context"),
 }
 """Config group -> its options' schemas, stored in ConfigStore as ``<group>/<option>_schema``."""
 
@@ -232,6 +233,9 @@ ROOT_CLASSES: dict[str, str] = {
     "frontier": "uavrl.frontier:FrontierConfig",
     "reproduce": "uavrl.reproduce.reproduce_settings:ReproduceConfig",
     "plan": "uavrl.plan.settings:PlanConfig",
+    "amortize": "uavrl.amortize.train:AmortizeConfig",
+    "amortize_query": "uavrl.amortize.query:QueryConfig",
+    "amortize_judge": "uavrl.amortize.judge:JudgeConfig",
 }
 """Primary config name -> its root settings class."""
 

@@ -1,0 +1,294 @@
+"""Amortised planning (uavrl.amortize): the context distribution, the contextual environment, a policy
+trained on it, its queries and the judgement's arithmetic."""
+
+import dataclasses
+import json
+import math
+
+import pytest
+import torch
+from torchrl.envs.utils import check_env_specs
+
+from uavrl.amortize.context import FEATURES, KEYS, ContextSettings, features, reach
+from uavrl.amortize.env import ContextEnv, problem_of
+from uavrl.amortize.judge import JudgeConfig, equal_quality, gaps, summarise
+from uavrl.amortize.space import ContextSpace
+from uavrl.config import compose
+from uavrl.errors import ConfigError
+from uavrl.experiment import build_physics, build_problem
+from uavrl.physics import evaluate_designs
+
+QUICK = ["train=amortize_quick", "train.total_frames=512", "train.init_random_frames=128", "env.grid_n=15",
+         "env.dt=5", "coverage.grid_n=21", "coverage.dt=2", "validation=8", "logger=csv"]
+
+
+def _base(overrides=()):
+    cfg = compose("amortize", list(overrides))
+    return build_physics(cfg), build_problem(cfg), cfg
+
+
+# ---- the distribution -------------------------------------------------------------------------------
+@pytest.mark.parametrize("kw,needle", [
+    ({"rho": (6000.0, 2000.0)}, "context.rho=[6000.0, 2000.0] is inverted"),
+    ({"N": ()}, "context.N=[]: allowed [low, high]"),
+    ({"gamma_db": (1.0, 2.0, 3.0)}, "context.gamma_db=[1.0, 2.0, 3.0]: allowed [low, high]"),
+    ({"N": (3.2, 3.8)}, "context.N=3.2 must be an integer"),
+    ({"rho": (0.0, 10.0)}, "context.rho=0 is out of range"),
+    ({"t_th": (-1.0, 5.0)}, "allowed caps in [0"),
+])
+def test_bad_distribution_is_refused_naming_the_field(kw, needle):
+    with pytest.raises(ConfigError) as e:
+        ContextSettings(**kw)
+    assert needle in str(e.value)
+
+
+def test_samples_lie_in_their_ranges():
+    d = ContextSettings()
+    x = d.sample(4000, torch.Generator().manual_seed(1))
+    lo, hi = d.bounds()
+    assert bool(((x >= lo) & (x <= hi)).all())
+    assert torch.equal(x[:, 0], x[:, 0].round()) and set(x[:, 0].long().tolist()) == set(range(3, 11))
+    zero = float((x[:, 4] == 0).double().mean())
+    assert abs(zero - d.zero_cap_share) < 0.03  # binomial sd at n = 4000: 0.007
+    assert all(d.outside(row) == [] for row in x[:50])
+    assert d.outside(torch.tensor([11.0, 1.0, 3000.0, 100.0, 0.0])) == ["N=11 UAVs outside [3, 10]"]
+
+
+def test_features_are_normalised_and_carry_the_geometry():
+    d = ContextSettings()
+    x = d.sample(256, torch.Generator().manual_seed(2))
+    z = features(x, d, 70.0)
+    assert z.shape == (256, len(FEATURES)) and z.dtype == torch.float32
+    assert float(z.abs().max()) <= 1.0
+    # R / rho from eq. (10): gamma0 / (H^2 + R^2) = gamma
+    ctx = torch.tensor([5.0, 0.1, 4000.0, 100.0, 0.0], dtype=torch.float64)
+    r = float(reach(ctx, 70.0)) * 4000.0
+    assert 10 ** 7.0 / (100.0**2 + r**2) == pytest.approx(10 ** 0.01, rel=1e-12)
+    fixed = ContextSettings(N=(5, 5), gamma_db=(0.1, 0.1), rho=(4000.0, 4000.0), H=(100.0, 100.0))
+    zf = features(fixed.sample(8, torch.Generator().manual_seed(0)), fixed, 70.0)
+    assert torch.all(zf[:, [0, 1, 2, 3, 5, 6]] == 0)  # what the distribution fixes reads 0
+    pair = ContextSettings(N=(5, 5), t_th=(300.0, 300.0), zero_cap_share=0.5)
+    caps = features(torch.tensor([[5.0, 1.0, 3000.0, 100.0, 0.0], [5.0, 1.0, 3000.0, 100.0, 300.0]]), pair, 70.0)
+    assert caps[:, 4].tolist() == [-1.0, 1.0]  # a zero cap drawn outside t_th's range is seen apart from it
+
+
+# ---- one family across contexts ---------------------------------------------------------------------
+def test_lengths_scale_with_the_cell():
+    phys, _, _ = _base()
+    space = ContextSpace(phys, ContextSettings())
+    action = torch.tensor([0.2, 0.6, -0.3])
+    shapes = []
+    for rho in (2000.0, 5000.0):
+        p = space.physics(torch.tensor([5.0, 1.0, rho, 100.0, 0.0], dtype=torch.float64))
+        assert p.scenario.rho == rho and float(p.space.box[1, 1]) == pytest.approx(rho)
+        d = space.design(p, action)[0]
+        shapes.append((float(d[0]) / rho, float(d[1]) / rho, float(d[2])))
+        assert torch.allclose(space.action(p, d[None]), action.double(), atol=1e-12)
+    assert shapes[0] == pytest.approx(shapes[1], rel=1e-12)
+
+
+@pytest.mark.parametrize("overrides,needle", [
+    (["curve.per_uav=[T]"], "would change size with N"),
+    (["curve=fourier", "curve.search=null"], "a policy needs one design size for every context"),
+])
+def test_family_whose_design_depends_on_n_is_refused(overrides, needle):
+    phys, _, _ = _base(overrides)
+    with pytest.raises(ConfigError) as e:
+        ContextSpace(phys, ContextSettings())
+    assert needle in str(e.value)
+
+
+# ---- the environment --------------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def small_env():
+    phys, problem, _ = _base()
+    spec = dataclasses.replace(phys.coverage, grid_n=15, dt=5.0)
+    return ContextEnv(ContextSpace(phys, ContextSettings()), problem, spec, 6, seed=3), spec
+
+
+def test_env_specs(small_env):
+    check_env_specs(small_env[0])
+
+
+def test_each_rows_reward_is_its_own_scenarios_objective(small_env):
+    """Every row scored again from a config of its own (scenario.*, problem.t_th): a slip that mixes the rows'
+    scenarios, caps or designs changes a row's number."""
+    env, spec = small_env
+    td = env.rand_step(env.reset())
+    nxt = td["next"]
+    ctxs = td["context"]
+    assert len({tuple(c.tolist()) for c in ctxs}) == ctxs.shape[0]
+    for i in range(ctxs.shape[0]):
+        c = ctxs[i]
+        cfg = compose("amortize", [f"scenario.N={int(c[0])}", f"scenario.gamma_db={float(c[1])!r}",
+                                   f"scenario.rho={float(c[2])!r}", f"scenario.H={float(c[3])!r}",
+                                   f"problem.t_th={float(c[4])!r}", f"curve.a={float(nxt['params'][i, 0])!r}",
+                                   f"curve.b={float(nxt['params'][i, 1])!r}", f"curve.tau={float(nxt['params'][i, 2])!r}",
+                                   f"curve.box.a=[0,{float(c[2])!r}]",
+                                   f"curve.box.b=[{50 * float(c[2]) / 4000!r},{float(c[2])!r}]"])
+        phys, problem = build_physics(cfg), build_problem(cfg)
+        assert torch.equal(phys.design[0], nxt["params"][i])
+        ev = evaluate_designs(phys.curve, phys.design, phys.energy, spec, "cpu", phys.flight)
+        scores = problem.score(ev)
+        assert float(nxt["avg_power_w"][i]) == float(scores["avg_power_w"][0])
+        assert bool(nxt["feasible"][i]) == bool(scores["feasible"][0])
+        assert float(nxt["reward"][i]) == pytest.approx(float(problem.reward(scores)[0]), rel=1e-6)  # float32
+        assert float(phys.space.box[1, 1]) == float(c[2])  # b's box top is the row's rho
+    assert bool(nxt["terminated"].all())  # one step per episode: the critic's target is the reward
+
+
+def test_problem_of_sets_only_the_cap():
+    _, problem, _ = _base()
+    p = problem_of(problem, 42.0)
+    assert p.config.t_th == 42.0 and p.config.lambda_c == problem.config.lambda_c and p.kind == problem.kind
+
+
+def test_blind_env_sees_nothing(small_env):
+    env, spec = small_env
+    blind = ContextEnv(env.space, env.problem, spec, 6, seed=3, blind=True)
+    td = blind.reset()
+    assert torch.all(td["observation"] == 0) and not torch.all(td["context"] == 0)
+
+
+# ---- the judgement's arithmetic ---------------------------------------------------------------------
+def _row(powers, feasible=None, ladder=None):
+    feasible = feasible or {m: True for m in powers}
+    row = {m: {"avg_power_w": p, "feasible": feasible[m], "seconds": 0.5 if m == "search" else 0.001,
+               "evaluations": 1000 if m == "search" else 0} for m, p in powers.items()}
+    row["ladder"] = {str(k): {"avg_power_w": p, "feasible": True, "seconds": k / 1000.0, "evaluations": k}
+                     for k, p in (ladder or {}).items()}
+    return row
+
+
+def test_gaps_are_relative_to_the_best_of_all_answers():
+    row = _row({"zero_shot": 102.0, "search": 100.0}, ladder={10: 101.0, 1000: 100.0})
+    g = gaps(row, ["zero_shot", "search"])
+    assert g["zero_shot"] == pytest.approx(2.0) and g["search"] == 0.0 and g["search@10"] == pytest.approx(1.0)
+    row = _row({"zero_shot": 90.0, "search": 100.0}, {"zero_shot": False, "search": True})
+    assert gaps(row, ["zero_shot", "search"])["zero_shot"] == math.inf  # breaks the cap another meets
+    row = _row({"zero_shot": 90.0, "search": 100.0}, {"zero_shot": False, "search": False})
+    assert gaps(row, ["zero_shot", "search"])["zero_shot"] is None  # nobody meets it: not counted
+
+
+def test_summary_shares_and_break_even():
+    rows = [_row({"zero_shot": 101.0, "search": 100.0}, ladder={10: 103.0, 100: 100.5, 1000: 100.0}),
+            _row({"zero_shot": 110.0, "search": 100.0}, ladder={10: 101.0, 100: 100.0, 1000: 100.0}),
+            _row({"zero_shot": 90.0, "search": 95.0}, {"zero_shot": False, "search": False}, ladder={10: 96.0})]
+    rows[2]["ladder"] = {str(k): {**v, "feasible": False} for k, v in rows[2]["ladder"].items()}
+    s = summarise(rows, ["zero_shot", "search"], {"train_seconds": 99.0, "evaluations": 5000}, JudgeConfig())
+    assert s["contexts"] == 3 and s["solvable"] == 2
+    z = s["methods"]["zero_shot"]
+    assert z["within_2_pct"] == 0.5 and z["within_0.2_pct"] == 0.0 and z["median_gap_pct"] == pytest.approx(5.5)
+    assert s["ladder"][10]["within_2_pct"] == 0.5 and s["ladder"][100]["within_2_pct"] == 1.0
+    be = s["break_even"]["zero_shot"]
+    assert be["search_evaluations"] == 10  # 50 % within 2 % as CMA-ES stopped at 10
+    assert be["queries_by_evaluations"] == math.ceil(5000 / 10)
+    mean_s = (0.01 + 0.01 + 0.01) / 3  # the rung's mean seconds over the rows that have it
+    assert be["queries_by_time"] == math.ceil(99.0 / (mean_s - 0.001))
+    assert equal_quality(1.0, s["ladder"], "within_2_pct") == 100 and equal_quality(None, s["ladder"], "x") is None
+
+
+# ---- the commands, as a user runs them --------------------------------------------------------------
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    from test_faults import uavrl
+
+    root = tmp_path_factory.mktemp("amortized")
+    p = uavrl("amortize", f"hydra.run.dir={root / 'policy'}", "context=pair", *QUICK, cwd=root)
+    assert p.returncode == 0, p.stderr
+    return root
+
+
+def test_training_writes_a_policy(trained):
+    run = trained / "policy"
+    for f in ("policy.pt", "result.json", "learning_curve.png", "checkpoints/last.pt", "config.yaml"):
+        assert (run / f).is_file(), f
+    res = json.loads((run / "result.json").read_text())
+    assert res["frames"] == 512 and res["evaluations"] == 512 + 8 * (512 // 64 // 4 + 1)
+
+
+def test_policy_tells_the_two_scenarios_apart(trained):
+    """Trained a few hundred frames on two contexts that differ only in the cap (0 s and 300 s): its answers
+    to them differ (a policy blind to the context, or reading another row's, gives one answer)."""
+    from uavrl.amortize.policy import Policy, load_policy
+
+    pol = Policy(load_policy(str(trained / "policy")))
+    a = pol.answer(torch.tensor([5.0, 0.1, 4000.0, 100.0, 0.0], dtype=torch.float64)).params
+    b = pol.answer(torch.tensor([5.0, 0.1, 4000.0, 100.0, 300.0], dtype=torch.float64)).params
+    assert max(abs(x - y) for x, y in zip(a, b)) > 1.0  # m or s: a different design
+
+
+def test_query_answers_and_its_command_scores_it_again(trained):
+    from test_faults import uavrl
+
+    from uavrl.amortize.policy import Policy, context_tensor, load_policy
+
+    out = trained / "q"
+    p = uavrl("amortize", "query", f"policy={trained / 'policy'}", "t_th=300", f"hydra.run.dir={out}", cwd=trained)
+    assert p.returncode == 0, p.stderr
+    res = json.loads((out / "result.json").read_text())
+    z = res["zero_shot"]
+    assert z["forward_ms"] < 100.0
+    cmd = z["evaluate"].split()[3:]  # past "python -m uavrl.evaluate"
+    assert "score it again: python -m uavrl.evaluate" in p.stdout
+    cfg = compose("evaluate", [c for c in cmd if not c.startswith("problem")])
+    phys = build_physics(cfg)
+    ev = evaluate_designs(phys.curve, phys.design, phys.energy, phys.coverage, "cpu", phys.flight)
+    pol = Policy(load_policy(str(trained / "policy")))
+    rec = pol.validate(context_tensor(res["context"]), [list(z["params"].values())])[0]
+    assert float(ev.avg_power_w[0]) == rec["avg_power_w"] == z["avg_power_w"]
+    assert float(ev.cov.tmax_worst[0]) == z["tmax_worst_s"]
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["N=7"], "N=7 UAVs outside [5, 5]"),
+    (["policy=/nonexistent"], "no policy.pt there"),
+    (["gamma_db=abc"], "gamma_db"),
+])
+def test_query_refusals_are_one_line_and_write_nothing(trained, args, needle):
+    from test_faults import uavrl
+
+    out = trained / f"refused_{len(args[0])}"
+    given = [a for a in args if a.startswith("policy=")] or [f"policy={trained / 'policy'}"]
+    p = uavrl("amortize", "query", *given, *[a for a in args if not a.startswith("policy=")],
+              f"hydra.run.dir={out}", cwd=trained)
+    assert p.returncode == 2 and needle in p.stderr and len(p.stderr.strip().splitlines()) == 1, p.stderr
+    assert p.stderr.startswith("uavrl.amortize query: error:")
+    assert not out.exists()
+
+
+def test_query_extrapolates_when_asked(trained):
+    from test_faults import uavrl
+
+    out = trained / "extra"
+    p = uavrl("amortize", "query", f"policy={trained / 'policy'}", "N=7", "extrapolate=true", f"hydra.run.dir={out}",
+              cwd=trained)
+    assert p.returncode == 0, p.stderr
+    assert "warning: extrapolating: N=7 UAVs outside [5, 5]" in p.stderr
+    assert json.loads((out / "result.json").read_text())["outside"] == ["N=7 UAVs outside [5, 5]"]
+
+
+def test_a_file_that_is_no_policy_is_refused(trained):
+    from test_faults import uavrl
+
+    bad = trained / "bad.pt"
+    torch.save({"format": 99}, bad)
+    p = uavrl("amortize", "query", f"policy={bad}", f"hydra.run.dir={trained / 'bad_q'}", cwd=trained)
+    assert p.returncode == 2 and "is not a policy of format 1" in p.stderr
+    p = uavrl("amortize", "judge", f"policy={trained / 'policy'}", f"blind_policy={trained / 'policy'}",
+              f"hydra.run.dir={trained / 'bad_j'}", cwd=trained)
+    assert p.returncode == 2 and "sees the context: allowed a run trained with blind=true" in p.stderr
+    assert not (trained / "bad_j").exists()
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["context.rho=[6000,2000]"], "context.rho=[6000.0, 2000.0] is inverted"),
+    (["problem=P1"], "amortised planning poses P4"),
+    (["train.total_frames=1000"], "train.total_frames=1000 is not a multiple"),
+])
+def test_training_refusals(tmp_path, args, needle):
+    from test_faults import uavrl
+
+    p = uavrl("amortize", *QUICK, *args, f"hydra.run.dir={tmp_path / 'r'}", cwd=tmp_path)
+    assert p.returncode == 2 and needle in p.stderr, p.stderr
+    assert not (tmp_path / "r").exists()

@@ -1,0 +1,77 @@
+"""The amortised runs' figures: the training curve and the judgement's gaps."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from uavrl.plots import _line, _note, plt, save_figure
+
+Series = Sequence[tuple[int, float]]
+
+
+def plot_learning(path: Path, history: Mapping[str, Series], title: str, total_frames: int) -> None:
+    """``learning_curve.png``: (a) the mean reward of training batches (with exploration noise) and of the
+    greedy policy on the validation contexts; (b) the share of feasible answers, both; (c) the mean power
+    (W) of the feasible validation answers; (d) the critic and actor losses (mean over a batch's updates)."""
+    fig, axes = plt.subplots(2, 2, figsize=(11.0, 6.4), constrained_layout=True, sharex=True)
+    a, b, c, d = axes.flat
+    _line(a, history.get("train/reward", ()), label="training batches (exploration noise)")
+    _line(a, history.get("eval/reward", ()), label="greedy, validation contexts", color="tab:orange")
+    a.set_ylabel("mean reward")
+    a.set_title("(a) reward (P4, eq. 22-23, per context)", fontsize=9)
+    a.legend(fontsize=7)
+    _line(b, history.get("train/feasible_share", ()), label="training batches")
+    _line(b, history.get("eval/feasible_share", ()), label="greedy, validation contexts", color="tab:orange")
+    b.set_ylim(-0.05, 1.05)
+    b.set_ylabel("share feasible")
+    b.set_title("(b) answers under their context's cap", fontsize=9)
+    b.legend(fontsize=7)
+    if not _line(c, history.get("eval/power_w", ()), color="tab:orange"):
+        _note(c, "no feasible validation answer yet")
+    c.set_ylabel("mean power of feasible answers [W]")
+    c.set_title("(c) validation: power of the feasible answers", fontsize=9)
+    drawn = False
+    for i, key in enumerate(k for k in history if k.startswith("loss/")):
+        drawn |= _line(d, history[key], color=f"C{2 + i}", label=key.split("/", 1)[1])
+    if drawn:
+        d.set_yscale("symlog", linthresh=1e-2)
+        d.legend(fontsize=7)
+    else:
+        _note(d, "no gradient update")
+    d.set_ylabel("loss")
+    d.set_title("(d) losses", fontsize=9)
+    for ax in axes.flat:
+        ax.grid(alpha=0.3)
+        ax.set_xlim(0, max(total_frames, 1) * 1.02)
+    for ax in axes[-1]:
+        ax.set_xlabel("frames (contexts answered)")
+    fig.suptitle(title, fontsize=10)
+    save_figure(fig, path)
+    plt.close(fig)
+
+
+def plot_gaps(path: Path, gaps: Mapping[str, Sequence[float]], title: str) -> None:
+    """``gaps.png``: for each method, the share of held-out contexts whose validated answer is within a gap
+    (%) of the best known (a cumulative curve; infeasible answers never reach it)."""
+    fig, ax = plt.subplots(figsize=(7.5, 4.2), constrained_layout=True)
+    for i, (name, values) in enumerate(gaps.items()):
+        v = np.sort(np.asarray([x for x in values if np.isfinite(x)], dtype=float))
+        n = max(len(values), 1)
+        if v.size:
+            x = np.maximum(v, 1e-4)
+            ax.step(np.concatenate(([1e-4], x)), np.arange(v.size + 1) / n, where="post", color=f"C{i}", label=name)
+    ax.set_xscale("log")
+    ax.set_xlim(1e-4, 1e3)
+    ax.set_ylim(0, 1.02)
+    ax.axvline(2.0, color="0.5", lw=0.8, ls="--")
+    ax.axvline(0.2, color="0.5", lw=0.8, ls=":")
+    ax.set_xlabel("gap to the best known [%] (validated; 0 drawn at 1e-4)")
+    ax.set_ylabel("share of held-out contexts")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8, loc="lower right")
+    ax.set_title(title, fontsize=9)
+    save_figure(fig, path)
+    plt.close(fig)

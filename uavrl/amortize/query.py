@@ -1,0 +1,95 @@
+"""Answer one planning question with a trained policy:
+``python -m uavrl.amortize query policy=RUN N=7 gamma_db=2 rho=3000 H=120 t_th=0 [refine=100]``.
+
+The zero-shot design is one forward pass of the actor (its time is reported apart from the start-up and
+the validation); ``refine=K`` adds a CMA-ES of K evaluations at the training resolution warm-started
+there. Both are validated at the report resolution of the training run (``coverage.*``) in the query's
+scenario. A scenario outside the trained distribution is refused in one line (``extrapolate=true``
+answers it anyway, and says which quantities are outside). Writes ``result.json`` into the run folder and
+prints the design, its power and worst T_max, and the ``python -m uavrl.evaluate`` command that scores it again.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from omegaconf import DictConfig
+
+from uavrl.amortize.context import KEYS, describe
+from uavrl.config import settings
+from uavrl.experiment import RootConfig, seed_setting
+from uavrl.runs import RunFolder
+from uavrl.settings import setting
+
+
+@dataclass(frozen=True)
+class QueryConfig(RootConfig):
+    """``conf/amortize_query.yaml``."""
+
+    policy: str | None = setting(None, optional=True, doc="a run folder of python -m uavrl.amortize (or its policy.pt)")
+    N: int = setting(5, doc="number of UAVs", ge=1, le=10_000, integer=True)
+    gamma_db: float = setting(0.1, doc="SNR threshold", unit="dB", ge=-300.0, le=300.0)
+    rho: float = setting(4000.0, doc="cell radius", unit="m", ge=1.0, le=1e7)
+    H: float = setting(100.0, doc="UAV altitude", unit="m", ge=0.0, le=1e5)
+    t_th: float = setting(0.0, doc="cap on every point's T_max", unit="s", ge=0.0, le=1e6)
+    refine: int = setting(0, doc="CMA-ES evaluations warm-started at the policy's design (0: zero-shot only)",
+                          ge=0, le=1_000_000, integer=True)
+    extrapolate: bool = setting(False, doc="answer a scenario outside the trained distribution (with a warning)")
+    seed: int = seed_setting()
+
+
+@dataclass
+class Plan:
+    policy: Any
+    ctx: Any
+    outside: list[str]
+    refine: int
+    seed: int
+
+
+def prepare(cfg: DictConfig) -> Plan:
+    from uavrl.amortize.policy import Policy, context_tensor, load_policy
+
+    c = settings(QueryConfig, cfg, "")
+    policy = Policy(load_policy(c.policy))
+    ctx = context_tensor({k: getattr(c, k) for k in KEYS})
+    outside = policy.check_context(ctx, c.extrapolate)
+    return Plan(policy, ctx, outside, c.refine, c.seed)
+
+
+def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
+    import sys
+
+    p = plan.policy
+    ctx = plan.ctx
+    if plan.outside:
+        print(f"uavrl.amortize query: warning: extrapolating: {'; '.join(plan.outside)}", file=sys.stderr)
+    phys = p.physics(ctx)
+    zero = p.answer(ctx, phys)
+    designs = [zero.params]
+    refined = None
+    if plan.refine:
+        found = p.search(ctx, plan.refine, plan.seed, start=zero.params, phys=phys)
+        refined = found.answer
+        designs += [list(c.params) for c in found.candidates if list(c.params) != zero.params]
+    records = p.validate(ctx, designs, phys)
+    out: dict[str, Any] = {"kind": "amortized_query", "context": {k: float(ctx[j]) for j, k in enumerate(KEYS)},
+                           "family": p.family, "outside": plan.outside,
+                           "zero_shot": {**records[0], "forward_ms": round(1e3 * zero.seconds, 3),
+                                         "evaluate": p.evaluate_command(ctx, records[0]["params"])}}
+    best = records[0]
+    if refined is not None:
+        best = p.best_of(records)
+        out["refined"] = {**best, "evaluations": refined.evaluations, "search_s": round(refined.seconds, 3),
+                          "evaluate": p.evaluate_command(ctx, best["params"])}
+    folder.write_json("result.json", out)
+    which = "refined" if refined is not None else "zero-shot"
+    design = ", ".join(f"{k}={v:.6g}" for k, v in best["params"].items())
+    verdict = "feasible" if best["feasible"] else f"over the cap T_th={float(ctx[4]):g} s"
+    print(f"{describe(ctx)}: {which} {p.family} {design}: {best['avg_power_w']:.3f} W, worst T_max "
+          f"{best['tmax_worst_s']:.4g} s ({verdict}; forward pass {1e3 * zero.seconds:.2f} ms); "
+          f"{folder.file('result.json')}")
+    print(f"  score it again: {out[which.replace('-', '_')]['evaluate']}")
+    return 0
+
