@@ -26,6 +26,7 @@ agent:
   gamma: 0.0            # one step per episode: the critic's target is the reward itself
 blind: false            # true: the context-blind ablation (the policy sees zeros)
 validation: 32          # fixed validation contexts the greedy policy answers every train.eval_every batches
+reward: log             # log: -ln(P4's reward objective / the level-flight floor), the same order | problem: P4's eq. 22-23
 seed: 0
 device: cpu
 figures: true

@@ -13,6 +13,7 @@ H: 100.0            # m: altitude
 t_th: 0.0           # s: cap on every point's T_max (0: no coverage hole anywhere, ever)
 refine: 0           # CMA-ES evaluations warm-started at the policy's design (0: zero-shot only)
 extrapolate: false  # true: answer a scenario outside the trained distribution (with a warning)
+refine_sigma: 0.03  # the refinement's initial CMA-ES step, a fraction of the box
 seed: 0
 device: cpu
 resume: null

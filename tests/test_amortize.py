@@ -9,7 +9,7 @@ import pytest
 import torch
 from torchrl.envs.utils import check_env_specs
 
-from uavrl.amortize.context import FEATURES, KEYS, ContextSettings, features, reach
+from uavrl.amortize.context import FEATURES, ContextSettings, features, reach
 from uavrl.amortize.env import ContextEnv, problem_of
 from uavrl.amortize.judge import JudgeConfig, equal_quality, gaps, summarise
 from uavrl.amortize.space import ContextSpace
@@ -132,9 +132,26 @@ def test_each_rows_reward_is_its_own_scenarios_objective(small_env):
         scores = problem.score(ev)
         assert float(nxt["avg_power_w"][i]) == float(scores["avg_power_w"][0])
         assert bool(nxt["feasible"][i]) == bool(scores["feasible"][0])
-        assert float(nxt["reward"][i]) == pytest.approx(float(problem.reward(scores)[0]), rel=1e-6)  # float32
+        paid = float(scores["avg_power_w"][0]) + problem.config.lambda_c * float(scores["violations"][0]) \
+            + 100.0 * float(scores["flight_outside_s"][0])  # eq. (22)-(23) and the flight penalty
+        floor = phys.scenario.level_flight_min_power  # 99.84 W: no closed flight pays less
+        assert float(nxt["reward"][i]) == pytest.approx(-math.log(paid / floor), rel=1e-6, abs=1e-7)  # float32
         assert float(phys.space.box[1, 1]) == float(c[2])  # b's box top is the row's rho
     assert bool(nxt["terminated"].all())  # one step per episode: the critic's target is the reward
+
+
+def test_reward_kinds_rank_as_the_problem():
+    from uavrl.amortize.env import context_reward
+
+    _, problem, _ = _base()
+    scores = {"objective": torch.tensor([100.0, 102.0, 120.0, 100.0]), "feasible": torch.tensor([True, True, True, False]),
+              "avg_power_w": torch.tensor([100.0, 102.0, 120.0, 100.0]), "tmax_worst_s": torch.tensor([0.0, 0, 0, 9]),
+              "flight_outside_s": torch.zeros(4), "violations": torch.tensor([0.0, 0.0, 0.0, 30.0])}
+    lin = context_reward(problem, scores, "problem", 99.84)
+    log = context_reward(problem, scores, "log", 99.84)
+    assert torch.equal(lin.argsort(), log.argsort())
+    assert float(log[0] - log[1]) == pytest.approx(math.log(1.02))  # a 2 % gap reads ln 1.02 in any context
+    assert float(lin[3]) == pytest.approx(-0.01 * 130.0)  # eq. (23): 30 points over the cap at 1 W each
 
 
 def test_problem_of_sets_only_the_cap():
@@ -168,6 +185,17 @@ def test_gaps_are_relative_to_the_best_of_all_answers():
     assert gaps(row, ["zero_shot", "search"])["zero_shot"] == math.inf  # breaks the cap another meets
     row = _row({"zero_shot": 90.0, "search": 100.0}, {"zero_shot": False, "search": False})
     assert gaps(row, ["zero_shot", "search"])["zero_shot"] is None  # nobody meets it: not counted
+
+
+def test_formation_reference_counts():
+    from uavrl.amortize.judge import formation_summary
+
+    rows = [_row({"zero_shot": 101.0, "search": 100.0}), _row({"zero_shot": 101.0, "search": 100.0}),
+            _row({"zero_shot": 101.0, "search": 100.0}, {"zero_shot": False, "search": False}), _row({"search": 100.0})]
+    for r, f in zip(rows, (99.0, 100.5, 99.9, None)):
+        r["formation"] = None if f is None else {"avg_power_w": f, "within_limits": True}
+    s = formation_summary(rows, ["zero_shot", "search"])
+    assert s == {"contexts": 3, "cheaper": 1, "median_excess_pct": pytest.approx(100.0 / 99.0), "only_formation": 1}
 
 
 def test_summary_shares_and_break_even():

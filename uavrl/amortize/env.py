@@ -6,7 +6,8 @@ context-blind ablation). The action is the searched design parameters normalised
 context's box (:class:`~uavrl.amortize.space.ContextSpace`): the policy answers the question in one
 forward pass. The step evaluates each row's design in its own scenario at the training resolution
 (``env.grid_n``, ``env.dt``) and rewards it by P4 with the row's cap (eq. 22-23, infeasible designs
-penalised per grid point over the cap, as for one problem); the episode then terminates, so a critic's
+penalised per grid point over the cap, as for one problem; by default on a log scale,
+:func:`context_reward`); the episode then terminates, so a critic's
 target is the reward itself (a contextual bandit, TorchRL's ``terminated``). The context, the design and
 its scores are part of the observation, so the run tracks every evaluation from the collected data.
 """
@@ -14,6 +15,7 @@ its scores are part of the observation, so the run tracks every evaluation from 
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any
 
 import torch
@@ -26,9 +28,27 @@ from uavrl.amortize.space import ContextSpace
 from uavrl.experiment import Physics
 from uavrl.physics import CoverageSpec, evaluate_designs
 from uavrl.problems import Problem, Scores
+from uavrl.problems.base import REWARD_FLOOR
 
 FEATURE_DIM = 7
 SCORE_KEYS = ("objective", "avg_power_w", "tmax_worst_s", "flight_outside_s", "violations")
+
+
+REWARDS = ("log", "problem")
+"""``reward``: ``log`` (default), -ln(reward objective / level-flight floor); ``problem``, the problem's own."""
+
+
+def context_reward(problem: Problem, scores: Scores, kind: str, floor_w: float) -> torch.Tensor:
+    """The reward of scored designs (M,): the problem's (eq. 22-23: minus the power plus lambda_c W per grid
+    point over the cap, scaled) for ``problem``, or ``log``: -ln of that same reward objective over the
+    level-flight floor ``floor_w`` (W). The log is monotone, so it ranks designs exactly as the problem does,
+    but a 2 % power gap reads 0.02 in every context while a design at 49 kW (a short period in a wide cell)
+    reads -6 instead of -490: the critic's squared error is not spent on the far designs."""
+    if kind == "problem":
+        return problem.reward(scores)
+    ratio = problem.reward_objective(scores) / floor_w
+    r = -torch.log(torch.nan_to_num(ratio, nan=math.inf).clamp(min=1e-12))
+    return torch.nan_to_num(r, neginf=-math.log(-REWARD_FLOOR)).clamp(min=-math.log(-REWARD_FLOOR))
 
 
 def problem_of(base: Problem, cap_s: float) -> Problem:
@@ -50,9 +70,10 @@ class ContextEnv(EnvBase):
     batch_locked = True
 
     def __init__(self, space: ContextSpace, problem: Problem, spec: CoverageSpec, batch: int, seed: int = 0,
-                 fixed: torch.Tensor | None = None, blind: bool = False) -> None:
+                 fixed: torch.Tensor | None = None, blind: bool = False, reward: str = "log") -> None:
         super().__init__(device="cpu", batch_size=torch.Size((batch,)))
-        self.space, self.problem, self.spec, self.blind = space, problem, spec, blind
+        self.space, self.problem, self.spec, self.blind, self.reward_kind = space, problem, spec, blind, reward
+        self.floor_w = float(space.base.scenario.level_flight_min_power)  # the airframe's: the same in every context
         self.fixed = None if fixed is None else fixed.to(torch.float64).reshape(-1, len(KEYS))
         if self.fixed is not None and self.fixed.shape[0] != batch:
             raise ValueError(f"{self.fixed.shape[0]} fixed contexts for a batch of {batch}")
@@ -122,7 +143,7 @@ class ContextEnv(EnvBase):
             params = self.space.design(phys, action[i])
             scores = score_context(self.space, self.problem, self.spec, ctx, params, phys)
             problem = problem_of(self.problem, float(ctx[KEYS.index("t_th")]))
-            rewards[i, 0] = float(problem.reward(scores)[0])
+            rewards[i, 0] = float(context_reward(problem, scores, self.reward_kind, self.floor_w)[0])
             out["params"][i] = params[0]
             out["feasible"][i, 0] = bool(scores["feasible"][0])
             for k in SCORE_KEYS:

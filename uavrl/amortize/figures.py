@@ -7,21 +7,26 @@ from pathlib import Path
 
 import numpy as np
 
-from uavrl.plots import _line, _note, plt, save_figure
+from uavrl.plots import _line, _note, log_if_wide, plt, save_figure
 
 Series = Sequence[tuple[int, float]]
 
 
-def plot_learning(path: Path, history: Mapping[str, Series], title: str, total_frames: int) -> None:
+REWARD_WORDS = {"log": "reward: -ln(P4's penalised power / level-flight floor)",
+                "problem": "reward (P4, eq. 22-23, per context)"}
+
+
+def plot_learning(path: Path, history: Mapping[str, Series], title: str, total_frames: int,
+                  reward: str = "log") -> None:
     """``learning_curve.png``: (a) the mean reward of training batches (with exploration noise) and of the
     greedy policy on the validation contexts; (b) the share of feasible answers, both; (c) the mean power
-    (W) of the feasible validation answers; (d) the critic and actor losses (mean over a batch's updates)."""
+    (W) of the feasible validation answers; (d) the critic loss (log scale) and the actor's."""
     fig, axes = plt.subplots(2, 2, figsize=(11.0, 6.4), constrained_layout=True, sharex=True)
     a, b, c, d = axes.flat
-    _line(a, history.get("train/reward", ()), label="training batches (exploration noise)")
+    _line(a, history.get("train/episode_reward", ()), label="training batches (exploration noise)")
     _line(a, history.get("eval/reward", ()), label="greedy, validation contexts", color="tab:orange")
     a.set_ylabel("mean reward")
-    a.set_title("(a) reward (P4, eq. 22-23, per context)", fontsize=9)
+    a.set_title(f"(a) {REWARD_WORDS[reward]}", fontsize=9)
     a.legend(fontsize=7)
     _line(b, history.get("train/feasible_share", ()), label="training batches")
     _line(b, history.get("eval/feasible_share", ()), label="greedy, validation contexts", color="tab:orange")
@@ -29,20 +34,22 @@ def plot_learning(path: Path, history: Mapping[str, Series], title: str, total_f
     b.set_ylabel("share feasible")
     b.set_title("(b) answers under their context's cap", fontsize=9)
     b.legend(fontsize=7)
-    if not _line(c, history.get("eval/power_w", ()), color="tab:orange"):
+    if _line(c, history.get("eval/power_w", ()), color="tab:orange"):
+        log_if_wide(c, np.array([v for _, v in history["eval/power_w"]]))
+    else:
         _note(c, "no feasible validation answer yet")
     c.set_ylabel("mean power of feasible answers [W]")
     c.set_title("(c) validation: power of the feasible answers", fontsize=9)
-    drawn = False
-    for i, key in enumerate(k for k in history if k.startswith("loss/")):
-        drawn |= _line(d, history[key], color=f"C{2 + i}", label=key.split("/", 1)[1])
-    if drawn:
-        d.set_yscale("symlog", linthresh=1e-2)
-        d.legend(fontsize=7)
+    if _line(d, history.get("loss/critic", ()), color="tab:green", label="critic (log scale, left)"):
+        d.set_yscale("log")
+        twin = d.twinx()
+        _line(twin, history.get("loss/actor", ()), color="tab:red", label="actor (right)")
+        twin.set_ylabel("actor loss (-Q)")
+        d.legend(handles=d.get_lines() + twin.get_lines(), fontsize=7)
     else:
         _note(d, "no gradient update")
-    d.set_ylabel("loss")
-    d.set_title("(d) losses", fontsize=9)
+    d.set_ylabel("critic loss")
+    d.set_title("(d) losses: mean over a batch's updates", fontsize=9)
     for ax in axes.flat:
         ax.grid(alpha=0.3)
         ax.set_xlim(0, max(total_frames, 1) * 1.02)

@@ -59,6 +59,7 @@ class JudgeConfig(RootConfig):
     refine: int = setting(100, doc="evaluations of the warm-started refinement (0: none)", ge=0, le=10**7, integer=True)
     keep: int = setting(2, doc="best distinct designs of each search validated at the report resolution", ge=1,
                         le=100, integer=True)
+    refine_sigma: float = setting(0.03, doc="the refinement's initial CMA-ES step, a fraction of the box", gt=0.0, le=1.0)
     seed: int = seed_setting()
 
 
@@ -122,7 +123,7 @@ def judge_one(plan: Plan, i: int) -> dict[str, Any]:
     seconds = {"zero_shot": zero.seconds}
     evaluations = {"zero_shot": 0}
     if c.refine:
-        ref = p.search(ctx, c.refine, c.seed + i, start=zero.params, phys=phys, keep=c.keep)
+        ref = p.search(ctx, c.refine, c.seed + i, start=zero.params, phys=phys, keep=c.keep, sigma=c.refine_sigma)
         designs["refined"] = [zero.params, *[list(x.params) for x in ref.candidates]]
         seconds["refined"] = zero.seconds + ref.answer.seconds
         evaluations["refined"] = ref.answer.evaluations
@@ -134,7 +135,7 @@ def judge_one(plan: Plan, i: int) -> dict[str, Any]:
         designs["blind"] = [b.params]
         seconds["blind"], evaluations["blind"] = b.seconds, 0
     steps = sorted(full.ladder)
-    flat = [d for m in designs for d in designs[m]] + [full.ladder[k][0] for k in steps]
+    flat = [d for m in designs for d in designs[m]] + [d for k in steps for d in full.ladder[k][0]]
     t0 = time.perf_counter()
     records = p.validate(ctx, flat, phys)
     validation_s = time.perf_counter() - t0
@@ -144,9 +145,45 @@ def judge_one(plan: Plan, i: int) -> dict[str, Any]:
     for m, ds in designs.items():
         out[m] = {**p.best_of(records[n:n + len(ds)]), "seconds": seconds[m], "evaluations": evaluations[m]}
         n += len(ds)
-    out["ladder"] = {str(k): {**records[n + j], "seconds": full.ladder[k][1], "evaluations": k}
-                     for j, k in enumerate(steps)}
+    out["formation"] = certified_formation(p, ctx)
+    out["ladder"] = {}
+    for k in steps:
+        ds = full.ladder[k][0]
+        out["ladder"][str(k)] = {**p.best_of(records[n:n + len(ds)]), "seconds": full.ladder[k][1], "evaluations": k}
+        n += len(ds)
     return out
+
+
+def certified_formation(p: Any, ctx: Any) -> dict[str, Any] | None:
+    """The planner's certified formation for the context (:func:`uavrl.physics.formations.formation_of`: every
+    UAV circling the centre, worst T_max = 0 over the continuum cell, so under any cap): its fleet-mean power
+    (W, closed form) and whether it keeps to the flight limits; None where none certifies. Another family
+    than the policy's (each UAV its own circle): a reference for what the family leaves, not a rival answer."""
+    from uavrl.amortize.context import scenario_of
+    from uavrl.physics.formations import formation_of
+
+    scenario = scenario_of(p.phys.scenario, ctx)
+    f = formation_of(scenario.N, scenario)
+    return None if f is None else {"avg_power_w": f.power_w, "within_limits": f.within, "tau_s": f.tau_s}
+
+
+def formation_summary(rows: list[dict[str, Any]], methods: list[str]) -> dict[str, Any]:
+    """How the family's best answer of each context compares with the certified formation: the contexts with
+    one, those where it is cheaper than every answer (and by how much, median %), and those it serves where
+    no answer of the family meets the cap."""
+    have, cheaper, only = 0, [], 0
+    for r in rows:
+        f = r.get("formation")
+        if f is None:
+            continue
+        have += 1
+        answers = [a["avg_power_w"] for a in _answers(r, methods).values() if a["feasible"]]
+        if not answers:
+            only += 1
+        elif f["avg_power_w"] < min(answers):
+            cheaper.append(100.0 * (min(answers) - f["avg_power_w"]) / f["avg_power_w"])
+    return {"contexts": have, "cheaper": len(cheaper), "median_excess_pct": float(np.median(cheaper)) if cheaper else None,
+            "only_formation": only}
 
 
 def _answers(row: dict[str, Any], methods: list[str]) -> dict[str, dict[str, Any]]:
@@ -205,6 +242,7 @@ def summarise(rows: list[dict[str, Any]], methods: list[str], train: dict[str, A
         out["ladder"][k] = {"mean_seconds": float(np.mean([r["ladder"][str(k)]["seconds"] for r in have])),
                             "feasible_share": float(np.mean([r["ladder"][str(k)]["feasible"] for r in have])),
                             **_shares(values)}
+    out["formation"] = formation_summary(rows, methods)
     train_s = float(train.get("train_seconds", 0.0)) or None
     frames = int(train.get("evaluations", 0)) or None
     out["train"] = {"seconds": train_s, "evaluations": frames}
@@ -224,6 +262,11 @@ def summarise(rows: list[dict[str, Any]], methods: list[str], train: dict[str, A
     return out
 
 
+def pct(share: float | None) -> str:
+    """A share in [0, 1] as a whole percentage ("–" for none)."""
+    return "–" if share is None else f"{100 * share:.0f} %"
+
+
 def table(summary: dict[str, Any], methods: list[str], config: JudgeConfig) -> str:
     """``judge.md``: the held-out table in Markdown."""
     head = ("| method | feasible | within 0.2 % | within 2 % | median gap | wall time per query | evaluations per query |\n"
@@ -232,7 +275,6 @@ def table(summary: dict[str, Any], methods: list[str], config: JudgeConfig) -> s
     for m in methods:
         s = summary["methods"][m]
         label = LABELS[m].format(refine=config.refine, budget=config.budget)
-        pct = (lambda v: "–" if v is None else f"{100 * v:.0f} %")
         gap = s["median_gap_pct"]
         gap_text = "–" if gap is None else ("∞" if not math.isfinite(gap) else f"{gap:.3g} %")
         secs = s["mean_seconds"]
@@ -247,9 +289,15 @@ def table(summary: dict[str, Any], methods: list[str], config: JudgeConfig) -> s
     lines.append("| CMA-ES stopped at | feasible | within 0.2 % | within 2 % | wall time per query |")
     lines.append("|---|---|---|---|---|")
     for k, s in summary["ladder"].items():
-        pct = (lambda v: "–" if v is None else f"{100 * v:.0f} %")
         lines.append(f"| {k} evaluations | {pct(s['feasible_share'])} | {pct(s['within_0.2_pct'])} | "
                      f"{pct(s['within_2_pct'])} | {s['mean_seconds']:.3f} s |")
+    f = summary.get("formation")
+    if f and f["contexts"]:
+        excess = "" if f["median_excess_pct"] is None else f" (the family's best {f['median_excess_pct']:.3g} % above, median)"
+        lines.append("")
+        lines.append(f"The planner's certified formation (each UAV its own circle, T_max = 0 over the continuum cell) "
+                     f"exists in {f['contexts']} of {summary['contexts']} contexts: cheaper than every answer of the "
+                     f"family in {f['cheaper']}{excess}, and the only design meeting the cap in {f['only_formation']}.")
     t = summary["train"]
     if t["seconds"]:
         lines.append("")
@@ -258,6 +306,10 @@ def table(summary: dict[str, Any], methods: list[str], config: JudgeConfig) -> s
         label = LABELS[m].format(refine=config.refine, budget=config.budget)
         gap = "2 %" if be["quality"] == "within_2_pct" else "0.2 %"
         share = "–" if be["share"] is None else f"{100 * be['share']:.0f} %"
+        if not be["share"]:
+            lines.append(f"{label}: within {gap} on none of the solvable contexts: no search of equal quality to "
+                         "break even against.")
+            continue
         if be["search_evaluations"] is None:
             lines.append(f"{label}: {share} of the solvable contexts within {gap}; CMA-ES does not reach that share "
                          f"in {config.budget} evaluations.")

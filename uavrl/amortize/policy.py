@@ -30,7 +30,7 @@ from uavrl.objective import Budget, BudgetSpent, Objective, search_spec
 from uavrl.envs.env_settings import EnvSettings
 from uavrl.problems import BestTracker, Candidate
 
-REFINE_SIGMA = 0.1
+REFINE_SIGMA = 0.03
 """CMA-ES's initial step (a fraction of the box) when warm-started at the policy's design: a local search."""
 
 
@@ -78,7 +78,8 @@ class Search:
 
     answer: Answer
     candidates: list[Candidate]
-    ladder: dict[int, tuple[list[float], float]]
+    ladder: dict[int, tuple[list[list[float]], float]]
+    """Evaluations k -> the candidates the search stopped at k validates, and the seconds it had taken."""
 
 
 class Policy:
@@ -131,13 +132,14 @@ class Policy:
         return Answer([float(v) for v in params[0]], time.perf_counter() - start)
 
     def search(self, ctx: torch.Tensor, budget: int, seed: int, start: list[float] | None = None,
-               phys: Physics | None = None, keep: int = 2, ladder: tuple[int, ...] = ()) -> Search:
+               phys: Physics | None = None, keep: int = 2, ladder: tuple[int, ...] = (),
+               sigma: float = REFINE_SIGMA) -> Search:
         """CMA-ES for ``budget`` evaluations at the training resolution (from the box's centre, or
-        warm-started at design ``start`` with a step of :data:`REFINE_SIGMA`): its best design, the
-        ``keep`` best distinct candidates to validate, and for each ``ladder`` count k <= budget the best of
-        its first k evaluations (what the same search stopped at k returns) with the seconds it took."""
+        warm-started at design ``start`` with a step of ``sigma``, a fraction of the box): its best design, the
+        candidates to validate (the ``keep`` best and the robust ones of :meth:`BestTracker.candidates`), and
+        for each ``ladder`` count k <= budget the candidates of its first k evaluations (what the same search
+        stopped at k validates) with the seconds it took."""
         from uavrl.optimizers import OPTIMIZERS, make_optimizer
-        from uavrl.problems.base import best_index
         from uavrl.solvers.optimizer import unit_objective
 
         phys = phys or self.physics(ctx)
@@ -157,7 +159,7 @@ class Policy:
 
         f = unit_objective(logged, phys, problem)
         cls = OPTIMIZERS["cmaes"]
-        config = cls.Config(name="cmaes", **({"start": "design", "sigma0": REFINE_SIGMA} if start else {}))
+        config = cls.Config(name="cmaes", **({"start": "design", "sigma0": sigma} if start else {}))
         unit = None
         if start is not None:
             lo, hi = phys.space.box
@@ -170,15 +172,19 @@ class Policy:
         seconds = time.perf_counter() - t0
         best = tracker.best
         params = list(best.params) if best is not None else list(start or [])
-        steps: dict[int, tuple[list[float], float]] = {}
+        steps: dict[int, tuple[list[list[float]], float]] = {}
         if seen:
-            allp = torch.cat([p for p, _, _ in seen])
-            alls = {k: torch.cat([sc[k] for _, sc, _ in seen]) for k in seen[0][1]}
             ends = np.cumsum([p.shape[0] for p, _, _ in seen])
-            for k in (k for k in ladder if k <= allp.shape[0]):
-                j = best_index(problem, {n: v[:k] for n, v in alls.items()})
+            for k in (k for k in ladder if k <= int(ends[-1])):
+                rung = BestTracker(problem, keep=keep)  # the same search stopped at k: what it would validate
+                left = k
+                for p_, sc, _ in seen:
+                    if left <= 0:
+                        break
+                    rung.update(p_[:left], {n: v[:left] for n, v in sc.items()})
+                    left -= p_.shape[0]
                 batch = int(np.searchsorted(ends, k))  # the batch holding evaluation k: its end time
-                steps[k] = ([float(v) for v in allp[j]], seen[batch][2])
+                steps[k] = ([list(c.params) for c in rung.candidates()], seen[batch][2])
         return Search(Answer([float(v) for v in params], seconds, tracker.evaluations), tracker.candidates(), steps)
 
     def validate(self, ctx: torch.Tensor, designs: list[list[float]], phys: Physics | None = None) -> list[dict[str, Any]]:

@@ -36,6 +36,7 @@ class QueryConfig(RootConfig):
     refine: int = setting(0, doc="CMA-ES evaluations warm-started at the policy's design (0: zero-shot only)",
                           ge=0, le=1_000_000, integer=True)
     extrapolate: bool = setting(False, doc="answer a scenario outside the trained distribution (with a warning)")
+    refine_sigma: float = setting(0.03, doc="the refinement's initial CMA-ES step, a fraction of the box", gt=0.0, le=1.0)
     seed: int = seed_setting()
 
 
@@ -46,6 +47,7 @@ class Plan:
     outside: list[str]
     refine: int
     seed: int
+    sigma: float
 
 
 def prepare(cfg: DictConfig) -> Plan:
@@ -55,7 +57,7 @@ def prepare(cfg: DictConfig) -> Plan:
     policy = Policy(load_policy(c.policy))
     ctx = context_tensor({k: getattr(c, k) for k in KEYS})
     outside = policy.check_context(ctx, c.extrapolate)
-    return Plan(policy, ctx, outside, c.refine, c.seed)
+    return Plan(policy, ctx, outside, c.refine, c.seed, c.refine_sigma)
 
 
 def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
@@ -70,7 +72,7 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
     designs = [zero.params]
     refined = None
     if plan.refine:
-        found = p.search(ctx, plan.refine, plan.seed, start=zero.params, phys=phys)
+        found = p.search(ctx, plan.refine, plan.seed, start=zero.params, phys=phys, sigma=plan.sigma)
         refined = found.answer
         designs += [list(c.params) for c in found.candidates if list(c.params) != zero.params]
     records = p.validate(ctx, designs, phys)

@@ -58,6 +58,8 @@ class AmortizeConfig(SeededSearchConfig):
     blind: bool = setting(False, doc="the context-blind ablation: the policy sees zeros instead of the context")
     validation: int = setting(32, doc="contexts of the fixed validation set the greedy policy answers",
                               ge=1, le=4096, integer=True)
+    reward: str = setting("log", doc="log: -ln(P4's reward objective / the level-flight floor) | problem: P4's reward "
+                                     "(eq. 22-23) as uavrl.train uses it", choices=("log", "problem"))
 
 
 @dataclass
@@ -73,6 +75,7 @@ class Plan:
     space: ContextSpace
     blind: bool
     validation: int
+    reward: str
     limits: Limits | None = None
     figures: bool = True
 
@@ -112,7 +115,7 @@ def prepare(cfg: DictConfig) -> Plan:
                base.resolution, base.limits, "amortised training",
                "use a smaller train.total_frames or env.grid_n / a larger env.dt")
     return Plan(int(cfg.seed), base.phys, base.problem, e, agent, chosen(cfg.logger), t, base.spec, space,
-                bool(cfg.blind), validation, base.limits, base.figures)
+                bool(cfg.blind), validation, str(cfg.reward), base.limits, base.figures)
 
 
 def validation_contexts(plan: Plan) -> Any:
@@ -156,8 +159,9 @@ def build(plan: Plan, folder: RunFolder) -> Session:
     p = plan
     torch.set_num_threads(p.train.torch_threads)
     torch.manual_seed(p.seed)
-    env = ContextEnv(p.space, p.problem, p.search, p.env.batch_size, seed=p.seed, blind=p.blind)
-    eval_env = ContextEnv(p.space, p.problem, p.search, p.validation, fixed=validation_contexts(p), blind=p.blind)
+    env = ContextEnv(p.space, p.problem, p.search, p.env.batch_size, seed=p.seed, blind=p.blind, reward=p.reward)
+    eval_env = ContextEnv(p.space, p.problem, p.search, p.validation, fixed=validation_contexts(p), blind=p.blind,
+                          reward=p.reward)
     algo = make_algorithm(p.agent, env)
     rb = make_replay_buffer(min(p.agent.buffer_size, p.train.total_frames), p.agent.batch_size, "cpu")
     return Session(p, folder, env, eval_env, algo, Updater(algo), rb, Checkpoint(folder.path))
@@ -192,7 +196,8 @@ def answer_metrics(nxt: Any, prefix: str) -> dict[str, float]:
     """Mean reward, share feasible and the mean power (W) of the feasible answers of a step's ``next``."""
     feasible = nxt["feasible"].reshape(-1)
     power = nxt["avg_power_w"].reshape(-1)
-    out = {f"{prefix}/reward": float(nxt["reward"].mean()), f"{prefix}/feasible_share": float(feasible.float().mean())}
+    reward = "train/episode_reward" if prefix == "train" else f"{prefix}/reward"  # (one step: the episode's reward)
+    out = {reward: float(nxt["reward"].mean()), f"{prefix}/feasible_share": float(feasible.float().mean())}
     if bool(feasible.any()):
         out[f"{prefix}/power_w"] = float(power[feasible].mean())
     return out
@@ -287,7 +292,7 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
     torch.save(policy_state(plan, folder, s.algo.actor), folder.file(POLICY_FILE))
     result = {"kind": "amortized", "agent": plan.agent.name, "family": plan.phys.curve.name,
               "search": list(plan.phys.space.names), "context": OmegaConf.to_container(OmegaConf.create(
-                  config.get("context", {}))), "blind": plan.blind, "seed": plan.seed, "frames": s.frames,
+                  config.get("context", {}))), "blind": plan.blind, "reward": plan.reward, "seed": plan.seed, "frames": s.frames,
               "evaluations": s.evaluations, "gradient_updates": s.updater.count, "train_seconds": round(s.seconds, 3),
               "validation": {"contexts": plan.validation, **final}}
     folder.write_json("result.json", result)
@@ -295,7 +300,8 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
         from uavrl.amortize.figures import plot_learning
 
         plot_learning(folder.file("learning_curve.png"), s.history.points,
-                      f"{label}: {s.updater.count} gradient updates, {s.frames} frames", plan.train.total_frames)
+                      f"{label}: {s.updater.count} gradient updates, {s.frames} frames", plan.train.total_frames,
+                      plan.reward)
     share = final.get("eval/feasible_share", 0.0)
     power = final.get("eval/power_w")
     words = f"mean feasible power {power:.2f} W" if power is not None else "no feasible answer"
