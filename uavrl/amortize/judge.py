@@ -29,6 +29,7 @@ from omegaconf import DictConfig
 
 from uavrl import interrupt
 from uavrl.amortize.context import KEYS, describe
+from uavrl.amortize.query import refine_setting, refine_sigma_setting
 from uavrl.config import settings
 from uavrl.errors import ConfigError
 from uavrl.experiment import RootConfig, seed_setting
@@ -56,10 +57,10 @@ class JudgeConfig(RootConfig):
     blind_policy: str | None = setting(None, optional=True, doc="the context-blind ablation's run folder (blind=true)")
     heldout: int = setting(100, doc="held-out contexts", ge=1, le=100_000, integer=True)
     budget: int = setting(1000, doc="evaluations of the per-query CMA-ES", ge=1, le=10**7, integer=True)
-    refine: int = setting(100, doc="evaluations of the warm-started refinement (0: none)", ge=0, le=10**7, integer=True)
+    refine: int = refine_setting(100)
     keep: int = setting(2, doc="best distinct designs of each search validated at the report resolution", ge=1,
                         le=100, integer=True)
-    refine_sigma: float = setting(0.03, doc="the refinement's initial CMA-ES step, a fraction of the box", gt=0.0, le=1.0)
+    refine_sigma: float = refine_sigma_setting()
     seed: int = seed_setting()
 
 

@@ -23,6 +23,15 @@ from uavrl.runs import RunFolder
 from uavrl.settings import setting
 
 
+def refine_setting(default: int) -> Any:
+    return setting(default, doc="CMA-ES evaluations warm-started at the policy's design (0: zero-shot only)",
+                   ge=0, le=10**7, integer=True)
+
+
+def refine_sigma_setting() -> Any:
+    return setting(0.03, doc="the refinement's initial CMA-ES step, a fraction of the box", gt=0.0, le=1.0)
+
+
 @dataclass(frozen=True)
 class QueryConfig(RootConfig):
     """``conf/amortize_query.yaml``."""
@@ -33,10 +42,9 @@ class QueryConfig(RootConfig):
     rho: float = setting(4000.0, doc="cell radius", unit="m", ge=1.0, le=1e7)
     H: float = setting(100.0, doc="UAV altitude", unit="m", ge=0.0, le=1e5)
     t_th: float = setting(0.0, doc="cap on every point's T_max", unit="s", ge=0.0, le=1e6)
-    refine: int = setting(0, doc="CMA-ES evaluations warm-started at the policy's design (0: zero-shot only)",
-                          ge=0, le=1_000_000, integer=True)
+    refine: int = refine_setting(0)
     extrapolate: bool = setting(False, doc="answer a scenario outside the trained distribution (with a warning)")
-    refine_sigma: float = setting(0.03, doc="the refinement's initial CMA-ES step, a fraction of the box", gt=0.0, le=1.0)
+    refine_sigma: float = refine_sigma_setting()
     seed: int = seed_setting()
 
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 import logging
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
@@ -34,7 +34,7 @@ from uavrl.problems import Problem
 from uavrl.resources import Limits, check_time
 from uavrl.runs import CONFIG_FILE, RunFolder
 from uavrl.settings import setting
-from uavrl.solvers.agent_parts import Checkpoint, History, TrainSettings, check_whole_batches, make_replay_buffer
+from uavrl.solvers.agent_parts import Checkpoint, Learning, TrainSettings, check_whole_batches, make_replay_buffer
 from uavrl.solvers.common import SEARCH_SECTIONS, search_setup
 
 torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
@@ -124,31 +124,19 @@ def validation_contexts(plan: Plan) -> Any:
     return plan.space.dist.sample(plan.validation, g)
 
 
-@dataclass
-class Session:
-    plan: Plan
-    folder: RunFolder
-    env: Any
-    eval_env: Any
-    algo: Any
-    updater: Any
-    rb: Any
-    ckpt: Checkpoint
-    logger: Any = None
-    frames: int = 0
-    iteration: int = 0
+@dataclass(kw_only=True)
+class Session(Learning):
+    """An amortised training run: the learner, with the evaluations and seconds counted across resumes."""
+
     evaluations: int = 0
     seconds: float = 0.0
-    history: History = field(default_factory=History)
 
     def save(self) -> None:
-        from uavrl.solvers.agent_parts import buffer_state
+        from uavrl.solvers.agent_parts import learner_state
 
-        self.ckpt.save({"algorithm": self.algo.state_dict(), "updater": self.updater.state_dict(),
-                        "buffer": buffer_state(self.rb), "history": self.history.state_dict(),
-                        "progress": {"frames": self.frames, "iteration": self.iteration,
-                                     "evaluations": self.evaluations, "seconds": self.seconds},
-                        "torch_rng": torch.get_rng_state()})
+        self.ckpt.save(learner_state(self.algo, self.updater, self.rb, self.history,
+                                     {"frames": self.frames, "iteration": self.iteration,
+                                      "evaluations": self.evaluations, "seconds": self.seconds}))
 
 
 def build(plan: Plan, folder: RunFolder) -> Session:
@@ -168,18 +156,12 @@ def build(plan: Plan, folder: RunFolder) -> Session:
 
 
 def restore(s: Session) -> None:
-    from uavrl.solvers.agent_parts import load_buffer
+    from uavrl.solvers.agent_parts import load_learner
 
     if s.ckpt.exists():
-        state = s.ckpt.load()
-        s.algo.load_state_dict(state["algorithm"])
-        s.updater.load_state_dict(state["updater"])
-        load_buffer(s.rb, state["buffer"])
-        s.history.load_state_dict(state.get("history"))
-        prog = state["progress"]
+        prog = load_learner(s.ckpt.load(), s.algo, s.updater, s.rb, s.history)
         s.frames, s.iteration = int(prog["frames"]), int(prog["iteration"])
         s.evaluations, s.seconds = int(prog.get("evaluations", 0)), float(prog.get("seconds", 0.0))
-        torch.set_rng_state(state["torch_rng"])
         s.env.set_seed(s.plan.seed + 7919 * s.iteration)
     truncate_csv_logs(s.folder.path, s.frames)
 
@@ -245,10 +227,7 @@ def loop(s: Session, bar: Any) -> bool:
             if shown:
                 bar.set_postfix_str(f"validation feasible {shown[-1][1]:.0%}", refresh=False)
             bar.update(data.numel())
-            interrupt.pause_point("iteration")
-            if s.iteration % t.checkpoint_every == 0 or interrupt.requested():
-                s.save()
-            if interrupt.requested():
+            if s.safe_point(t.checkpoint_every):
                 return False
     finally:
         collector.shutdown()

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 from omegaconf import DictConfig
@@ -55,14 +55,15 @@ from uavrl.solvers.common import SEARCH_SECTIONS, search_setup
 from uavrl.solvers.agent_parts import (
     Checkpoint,
     History,
+    Learning,
     TrainSettings,
-    buffer_state,
     check_whole_batches,
     episode_metrics,
     frame_bytes,
     frames_within,
     greedy_episode,
-    load_buffer,
+    learner_state,
+    load_learner,
     make_replay_buffer,
     track,
 )
@@ -156,34 +157,20 @@ def outputs(plan: Plan) -> Outputs:
                    "use a smaller agent.buffer_size, agent.hidden or train.total_frames", figures)
 
 
-@dataclass
-class Session:
-    """What a training run holds while it runs (built by :func:`build`, continued by :func:`restore`)."""
+@dataclass(kw_only=True)
+class Session(Learning):
+    """A training run of :func:`build` (continued by :func:`restore`): the learner, and the tracker of every
+    evaluated design with the score keys it reads."""
 
-    plan: Plan
-    folder: RunFolder
-    env: Any
-    eval_env: Any
-    algo: Any
-    updater: Any
-    rb: Any
     tracker: BestTracker
     keys: tuple[str, ...]
-    ckpt: Checkpoint
-    logger: Any = None
-    frames: int = 0
-    iteration: int = 0
     last: Any = None
-    history: History = field(default_factory=History)
-    """The metrics ``learning_curve.png`` draws, whatever the logger."""
 
     def save(self) -> None:
         """Checkpoint everything a resume needs (networks, optimisers, buffer, tracker, history, progress, RNG)."""
-        self.ckpt.save({"algorithm": self.algo.state_dict(), "updater": self.updater.state_dict(),
-                        "buffer": buffer_state(self.rb), "tracker": self.tracker.state_dict(),
-                        "history": self.history.state_dict(),
-                        "progress": {"frames": self.frames, "iteration": self.iteration},
-                        "torch_rng": torch.get_rng_state()})
+        self.ckpt.save(learner_state(self.algo, self.updater, self.rb, self.history,
+                                     {"frames": self.frames, "iteration": self.iteration},
+                                     tracker=self.tracker.state_dict()))
 
 
 def build(plan: Plan, folder: RunFolder) -> Session:
@@ -202,20 +189,17 @@ def build(plan: Plan, folder: RunFolder) -> Session:
     algo = make_algorithm(p.agent, env)
     return Session(plan, folder, env, eval_env, algo, Updater(algo, p.compile),
                    make_replay_buffer(min(p.agent.buffer_size, plan.total_frames), p.agent.batch_size, p.phys.device),
-                   BestTracker(p.problem, keep=t.validate), ("feasible", *p.problem.score_keys), Checkpoint(folder.path))
+                   Checkpoint(folder.path), tracker=BestTracker(p.problem, keep=t.validate),
+                   keys=("feasible", *p.problem.score_keys))
 
 
 def restore(s: Session) -> None:
     """Continue from the checkpoint (if any); metric rows logged after it are dropped."""
     if s.ckpt.exists():
         state = s.ckpt.load()
-        s.algo.load_state_dict(state["algorithm"])
-        s.updater.load_state_dict(state["updater"])
-        load_buffer(s.rb, state["buffer"])
+        progress = load_learner(state, s.algo, s.updater, s.rb, s.history)
         s.tracker.load_state_dict(state["tracker"])
-        s.history.load_state_dict(state.get("history"))
-        s.frames, s.iteration = int(state["progress"]["frames"]), int(state["progress"]["iteration"])
-        torch.set_rng_state(state["torch_rng"])
+        s.frames, s.iteration = int(progress["frames"]), int(progress["iteration"])
         s.env.set_seed(s.plan.seed + 7919 * s.iteration)  # episodes in flight restart (documented)
     truncate_csv_logs(s.folder.path, s.frames)  # rows logged after the last checkpoint (all, without one)
 
@@ -289,10 +273,7 @@ def loop(s: Session, bar: Any) -> bool:
             if s.logger is not None:
                 s.logger.log_metrics({**metrics, **timeit.todict(prefix="time"),
                                       "evaluations": s.tracker.evaluations}, step=s.frames)
-            interrupt.pause_point("iteration")
-            if s.iteration % t.checkpoint_every == 0 or interrupt.requested():
-                s.save()
-            if interrupt.requested():
+            if s.safe_point(t.checkpoint_every):
                 return False
     finally:
         collector.shutdown()

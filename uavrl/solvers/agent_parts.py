@@ -243,3 +243,55 @@ class History:
     def load_state_dict(self, state: dict[str, Any] | None) -> None:
         """Points of a checkpoint (one written before the history was kept: none)."""
         self.points = {k: [(int(f), float(v)) for f, v in pts] for k, pts in ((state or {}).get("points") or {}).items()}
+
+
+@dataclass
+class Learning:
+    """What a training run holds while it runs, whatever its environment: the plan, its folder, the training
+    and evaluation environments, the agent, its update step, the replay buffer, the checkpoint, the logger,
+    the progress counters and the history ``learning_curve.png`` draws (whatever the logger)."""
+
+    plan: Any
+    folder: Any
+    env: Any
+    eval_env: Any
+    algo: Any
+    updater: Any
+    rb: Any
+    ckpt: Checkpoint
+    logger: Any = None
+    frames: int = 0
+    iteration: int = 0
+    history: History = field(default_factory=History)
+
+    def save(self) -> None:
+        """Checkpoint everything a resume needs (:func:`learner_state` and the run's own)."""
+        raise NotImplementedError
+
+    def safe_point(self, every: int) -> bool:
+        """The end of a collector iteration: checkpoint every ``every`` iterations and at once on SIGINT /
+        SIGTERM; True when the run must stop (interrupted, its checkpoint saved)."""
+        from uavrl import interrupt
+
+        interrupt.pause_point("iteration")
+        if self.iteration % every == 0 or interrupt.requested():
+            self.save()
+        return bool(interrupt.requested())
+
+
+def learner_state(algo: Any, updater: Any, rb: Any, history: History, progress: dict[str, Any],
+                  **extra: Any) -> dict[str, Any]:
+    """What a training checkpoint holds of its learner: networks and schedules, optimisers, the replay buffer,
+    the drawn history, the progress counters, torch's RNG (and ``extra`` of the caller's, e.g. its tracker)."""
+    return {"algorithm": algo.state_dict(), "updater": updater.state_dict(), "buffer": buffer_state(rb),
+            "history": history.state_dict(), "progress": progress, "torch_rng": torch.get_rng_state(), **extra}
+
+
+def load_learner(state: dict[str, Any], algo: Any, updater: Any, rb: Any, history: History) -> dict[str, Any]:
+    """Put a :func:`learner_state` back; returns its progress counters."""
+    algo.load_state_dict(state["algorithm"])
+    updater.load_state_dict(state["updater"])
+    load_buffer(rb, state["buffer"])
+    history.load_state_dict(state.get("history"))
+    torch.set_rng_state(state["torch_rng"])
+    return state["progress"]
