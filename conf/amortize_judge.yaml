@@ -1,6 +1,7 @@
 # python -m uavrl.amortize judge policy=RUN_DIR [blind_policy=RUN_DIR] [heldout=100] [budget=1000] [refine=100]
 defaults:
   - amortize_judge_schema
+  - limits: default
   - _self_
   - override hydra/job_logging: none
   - override hydra/hydra_logging: none

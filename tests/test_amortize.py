@@ -268,6 +268,21 @@ def test_query_answers_and_its_command_scores_it_again(trained):
     assert float(ev.cov.tmax_worst[0]) == z["tmax_worst_s"]
 
 
+def test_query_refinement_keeps_the_better_design(trained):
+    from test_faults import uavrl
+
+    out = trained / "qr"
+    p = uavrl("amortize", "query", f"policy={trained / 'policy'}", "t_th=0", "refine=12", f"hydra.run.dir={out}",
+              cwd=trained)
+    assert p.returncode == 0, p.stderr
+    res = json.loads((out / "result.json").read_text())
+    z, r = res["zero_shot"], res["refined"]
+    assert r["evaluations"] == 12
+    if z["feasible"]:  # the zero-shot design is among the refinement's candidates: never worse
+        assert r["feasible"] and r["avg_power_w"] <= z["avg_power_w"]
+    assert ": refined oval " in p.stdout
+
+
 @pytest.mark.parametrize("args,needle", [
     (["N=7"], "N=7 UAVs outside [5, 5]"),
     (["policy=/nonexistent"], "no policy.pt there"),
@@ -320,3 +335,33 @@ def test_training_refusals(tmp_path, args, needle):
     p = uavrl("amortize", *QUICK, *args, f"hydra.run.dir={tmp_path / 'r'}", cwd=tmp_path)
     assert p.returncode == 2 and needle in p.stderr, p.stderr
     assert not (tmp_path / "r").exists()
+
+
+def test_interrupted_training_resumes_to_the_same_budget(tmp_path):
+    """SIGINT after a few checkpoints: exit 130, a checkpoint and no policy; resume=: every batch logged once."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from test_faults import ENV
+
+    out = tmp_path / "run"
+    args = [*QUICK, "train.total_frames=1280", "train.checkpoint_every=1"]
+    proc = subprocess.Popen([sys.executable, "-m", "uavrl.amortize", f"hydra.run.dir={out}", *args],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+    csv = out / "metrics/scalars/train/feasible_share.csv"
+    deadline = time.time() + 240
+    while time.time() < deadline and (not csv.is_file() or len(csv.read_text().split()) < 3):
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130 and "Traceback" not in err, err[-2000:]
+    assert (out / "checkpoints/last.pt").is_file() and not (out / "policy.pt").exists()
+    p = subprocess.run([sys.executable, "-m", "uavrl.amortize", f"resume={out}"], capture_output=True, text=True,
+                       timeout=300, env=ENV)
+    assert p.returncode == 0, p.stderr[-2000:]
+    steps = [int(float(line.split(",")[0])) for line in csv.read_text().split()]
+    assert steps == list(range(64, 1280 + 1, 64))  # every batch logged once: none lost, none repeated
+    res = json.loads((out / "result.json").read_text())
+    assert res["frames"] == 1280 and (out / "policy.pt").is_file()

@@ -60,6 +60,7 @@ class JudgeConfig(RootConfig):
     refine: int = refine_setting(100)
     keep: int = setting(2, doc="best distinct designs of each search validated at the report resolution", ge=1,
                         le=100, integer=True)
+    limits: Any = None
     refine_sigma: float = refine_sigma_setting()
     seed: int = seed_setting()
 
@@ -80,6 +81,18 @@ def _train_result(path: Any) -> dict[str, Any]:
 
     res = Path(policy_path(str(path))).parent / "result.json"
     return json.loads(res.read_text()) if res.is_file() else {}
+
+
+def check_budget(c: JudgeConfig, policy: Any, cfg: DictConfig) -> None:
+    """Refuse a judgement that cannot finish within ``limits.hours`` (its searches at the training resolution,
+    sized at the distribution's largest fleet and cell: a lower bound)."""
+    from uavrl.resources import Limits, check_time, resolution_of
+
+    limits = settings(Limits, cfg.limits, "limits")
+    phys = policy.physics(policy.dist.bounds()[1])
+    res = resolution_of(phys.curve, policy.search_res, phys.energy, phys.extremes())
+    check_time(c.heldout * (c.budget + c.refine), res, limits, f"judging {c.heldout} held-out contexts",
+               "use a smaller heldout, budget or refine")
 
 
 def prepare(cfg: DictConfig) -> Plan:
@@ -103,6 +116,7 @@ def prepare(cfg: DictConfig) -> Plan:
                                   "allowed a blind run of the same family and distribution")
         if not blind.blind:
             raise ConfigError(f"blind_policy={c.blind_policy} sees the context: allowed a run trained with blind=true")
+    check_budget(c, policy, cfg)
     g = torch.Generator().manual_seed(c.seed + HELDOUT_SEED)
     contexts = policy.dist.sample(c.heldout, g)
     return Plan(c, policy, blind, _train_result(c.policy), contexts)

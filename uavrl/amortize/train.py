@@ -152,7 +152,7 @@ def build(plan: Plan, folder: RunFolder) -> Session:
                           reward=p.reward)
     algo = make_algorithm(p.agent, env)
     rb = make_replay_buffer(min(p.agent.buffer_size, p.train.total_frames), p.agent.batch_size, "cpu")
-    return Session(p, folder, env, eval_env, algo, Updater(algo), rb, Checkpoint(folder.path))
+    return Session(p, folder, env, eval_env, algo, Updater(algo), rb, Checkpoint(folder.path, tracked=False))
 
 
 def restore(s: Session) -> None:
@@ -290,7 +290,7 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
 
 
 def check_resumable(folder: RunFolder) -> None:
-    ckpt = Checkpoint(folder.path)
+    ckpt = Checkpoint(folder.path, tracked=False)
     if ckpt.exists():
         ckpt.load()
 

@@ -128,8 +128,11 @@ def _leaves(d: dict[str, Any]) -> Any:
 class Checkpoint:
     """``checkpoints/last.pt`` of a run: written atomically, read back with a one-line error."""
 
-    def __init__(self, run_dir: Path) -> None:
+    def __init__(self, run_dir: Path, tracked: bool = True) -> None:
         self.path = Path(run_dir) / "checkpoints" / "last.pt"
+        self.tracked = tracked
+        """Whether the run tracks its designs (``tracker``, whose count bounds the frames); else ``progress``
+        counts the evaluations itself (an amortised run)."""
 
     def exists(self) -> bool:
         return self.path.is_file()
@@ -149,27 +152,29 @@ class Checkpoint:
             reason = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
             raise ConfigError(f"{rel} of {self.path.parent.parent} is unreadable ({reason[:160]}); delete it to "
                               "restart the run from its beginning") from None
-        needed = {"algorithm", "updater", "buffer", "tracker", "progress", "torch_rng"}
+        needed = {"algorithm", "updater", "buffer", "progress", "torch_rng"} | ({"tracker"} if self.tracked else set())
         if not isinstance(state, dict) or not needed <= set(state):
             raise ConfigError(f"{rel} of {self.path.parent.parent} is not a uavrl checkpoint (missing "
                               f"{sorted(needed - set(state) if isinstance(state, dict) else needed)}); delete it to "
                               "restart the run from its beginning")
-        wrong = _progress_error(state)
+        wrong = _progress_error(state, self.tracked)
         if wrong:
             raise ConfigError(f"{rel} of {self.path.parent.parent} does not hold the run it claims ({wrong}): it was "
                               "changed after it was written; delete it to restart the run from its beginning")
         return state
 
 
-def _progress_error(state: dict[str, Any]) -> str:
+def _progress_error(state: dict[str, Any], tracked: bool = True) -> str:
     """What is impossible about a checkpoint's progress ("" if nothing): frames and iterations are
     counts, an iteration collects at least one frame and every frame evaluates at least one design
-    (the tracker's count)."""
-    progress, tracker = state.get("progress"), state.get("tracker")
-    if not isinstance(progress, dict) or not isinstance(tracker, dict):
+    (the tracker's count, or the progress's own where the run has no tracker)."""
+    progress = state.get("progress")
+    counter = state.get("tracker") if tracked else progress
+    if not isinstance(progress, dict) or not isinstance(counter, dict):
         return "progress or tracker is not a mapping"
+    where = "tracker" if tracked else "progress"
     counts = {"progress.frames": progress.get("frames"), "progress.iteration": progress.get("iteration"),
-              "tracker.evaluations": tracker.get("evaluations")}
+              f"{where}.evaluations": counter.get("evaluations")}
     for key, value in counts.items():
         if isinstance(value, bool) or not isinstance(value, (int, float)) or value != value or value < 0 \
                 or float(value) != int(value):
@@ -178,7 +183,7 @@ def _progress_error(state: dict[str, Any]) -> str:
     if iteration > frames:
         return f"progress.iteration={iteration} > progress.frames={frames}"
     if frames > evaluations:
-        return f"progress.frames={frames} > tracker.evaluations={evaluations}, the designs it evaluated"
+        return f"progress.frames={frames} > {where}.evaluations={evaluations}, the designs it evaluated"
     return ""
 
 
