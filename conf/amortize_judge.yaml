@@ -10,7 +10,7 @@ policy: null        # a run folder of python -m uavrl.amortize
 blind_policy: null  # the context-blind ablation (python -m uavrl.amortize blind=true), or null
 heldout: 100        # held-out contexts (drawn with seed + 2 000 003: none is a training context)
 budget: 1000        # evaluations of the per-query CMA-ES from the box's centre
-refine: 100         # evaluations of the CMA-ES warm-started at the policy's design (0: none)
+refine: 200         # evaluations of the CMA-ES warm-started at the policy's design (0: none)
 keep: 2             # best distinct designs of each search validated at the report resolution
 refine_sigma: 0.03  # the refinement's initial CMA-ES step, a fraction of the box
 seed: 0

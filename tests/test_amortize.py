@@ -365,3 +365,25 @@ def test_interrupted_training_resumes_to_the_same_budget(tmp_path):
     assert steps == list(range(64, 1280 + 1, 64))  # every batch logged once: none lost, none repeated
     res = json.loads((out / "result.json").read_text())
     assert res["frames"] == 1280 and (out / "policy.pt").is_file()
+
+
+def test_the_documented_judgement_is_its_rows_summarised():
+    """docs/amortized.md's held-out table is ``judge.md`` of the stored rows (tests/data/amortized_judge.json.gz:
+    the default run's 100 validated rows, trimmed to what the summary reads): a slip in a share, a gap, the
+    ladder or the break-even changes a printed number."""
+    import gzip
+    from pathlib import Path
+
+    from uavrl.amortize.judge import table
+
+    root = Path(__file__).resolve().parent
+    with gzip.open(root / "data/amortized_judge.json.gz", "rt") as fh:
+        stored = json.load(fh)
+    config = JudgeConfig(**stored["config"])
+    methods = ["zero_shot", "refined", "search", "blind"]
+    summary = summarise(stored["rows"], methods, stored["train"], config)
+    doc = (root.parent / "docs/amortized.md").read_text()
+    assert table(summary, methods, config) in doc
+    z, r = summary["methods"]["zero_shot"], summary["methods"]["refined"]
+    assert f"{100 * z['within_2_pct']:.0f} %" in (root.parent / "README.md").read_text()
+    assert f"{100 * r['within_0.2_pct']:.0f} %" in (root.parent / "README.md").read_text()

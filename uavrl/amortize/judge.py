@@ -57,7 +57,7 @@ class JudgeConfig(RootConfig):
     blind_policy: str | None = setting(None, optional=True, doc="the context-blind ablation's run folder (blind=true)")
     heldout: int = setting(100, doc="held-out contexts", ge=1, le=100_000, integer=True)
     budget: int = setting(1000, doc="evaluations of the per-query CMA-ES", ge=1, le=10**7, integer=True)
-    refine: int = refine_setting(100)
+    refine: int = refine_setting(200)
     keep: int = setting(2, doc="best distinct designs of each search validated at the report resolution", ge=1,
                         le=100, integer=True)
     limits: Any = None
