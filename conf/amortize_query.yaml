@@ -1,6 +1,7 @@
 # python -m uavrl.amortize query policy=RUN_DIR N=7 gamma_db=2 rho=3000 H=120 t_th=0 [refine=100] [extrapolate=true]
 defaults:
   - amortize_query_schema
+  - limits: default
   - _self_
   - override hydra/job_logging: none
   - override hydra/hydra_logging: none

@@ -252,14 +252,15 @@ def test_query_answers_and_its_command_scores_it_again(trained):
     from uavrl.amortize.policy import Policy, context_tensor, load_policy
 
     out = trained / "q"
-    p = uavrl("amortize", "query", f"policy={trained / 'policy'}", "t_th=300", f"hydra.run.dir={out}", cwd=trained)
+    p = uavrl("amortize", "query", f"policy={trained / 'policy'}", "t_th=300", "rho=2500", "extrapolate=true",
+              f"hydra.run.dir={out}", cwd=trained)  # a cell smaller than the configured box: the command carries its own
     assert p.returncode == 0, p.stderr
     res = json.loads((out / "result.json").read_text())
     z = res["zero_shot"]
     assert z["forward_ms"] < 100.0
     cmd = z["evaluate"].split()[3:]  # past "python -m uavrl.evaluate"
     assert "score it again: python -m uavrl.evaluate" in p.stdout
-    cfg = compose("evaluate", [c for c in cmd if not c.startswith("problem")])
+    cfg = compose("evaluate", cmd)
     phys = build_physics(cfg)
     ev = evaluate_designs(phys.curve, phys.design, phys.energy, phys.coverage, "cpu", phys.flight)
     pol = Policy(load_policy(str(trained / "policy")))

@@ -220,6 +220,9 @@ class Policy:
         if s.gamma0_db != 70.0:
             parts.append(f"scenario.gamma0_db={s.gamma0_db!r}")
         parts += [f"curve.{k}={v!r}" for k, v in params.items()]
+        box = self.physics(ctx).box  # the context's box: the configured one would not fit a smaller cell
+        parts += [f"curve.box.{self.phys.curve.param_names[j]}=[{float(box[0, j])!r},{float(box[1, j])!r}]"
+                  for j in self.space.metres]
         for k, v in self.phys.curve.choices.items():
             parts.append(f"curve.{k}={v}")
         return " ".join(parts)

@@ -18,6 +18,7 @@ from omegaconf import DictConfig
 
 from uavrl.amortize.context import KEYS, describe
 from uavrl.config import settings
+from uavrl.errors import ConfigError
 from uavrl.experiment import RootConfig, seed_setting
 from uavrl.runs import RunFolder
 from uavrl.settings import setting
@@ -46,6 +47,7 @@ class QueryConfig(RootConfig):
     extrapolate: bool = setting(False, doc="answer a scenario outside the trained distribution (with a warning)")
     refine_sigma: float = refine_sigma_setting()
     seed: int = seed_setting()
+    limits: Any = None
 
 
 @dataclass
@@ -58,6 +60,23 @@ class Plan:
     sigma: float
 
 
+def check_fits(policy: Any, ctx: Any, cfg: DictConfig) -> None:
+    """One design of the query's scenario must fit in memory at the report resolution (an extrapolated N or
+    cell can be far larger than the trained ones)."""
+    from uavrl.physics.coverage import resolve_backend
+    from uavrl.resources import Limits
+    from uavrl.solvers.common import check_report_resolution
+
+    limits = settings(Limits, cfg.limits, "limits")
+    phys = policy.physics(ctx)
+    try:
+        check_report_resolution(phys, limits, resolve_backend(phys.coverage.backend, phys.device, phys.scenario.N))
+    except ConfigError as e:  # the report resolution is the policy's: the remedy is the scenario or the limit
+        why = str(e).split(": use ")[0]
+        raise ConfigError(f"{describe(ctx)}: {why} (the policy's report resolution): allowed a smaller scenario, or "
+                          "a larger limits.memory_gib") from None
+
+
 def prepare(cfg: DictConfig) -> Plan:
     from uavrl.amortize.policy import Policy, context_tensor, load_policy
 
@@ -65,6 +84,7 @@ def prepare(cfg: DictConfig) -> Plan:
     policy = Policy(load_policy(c.policy))
     ctx = context_tensor({k: getattr(c, k) for k in KEYS})
     outside = policy.check_context(ctx, c.extrapolate)
+    check_fits(policy, ctx, cfg)
     return Plan(policy, ctx, outside, c.refine, c.seed, c.refine_sigma)
 
 

@@ -244,6 +244,17 @@ def policy_state(plan: Plan, folder: RunFolder, actor: Any) -> dict[str, Any]:
             "actor": {k: v.detach().cpu() for k, v in actor.state_dict().items()}}
 
 
+def save_policy(folder: RunFolder, state: dict[str, Any]) -> None:
+    """``policy.pt``, written atomically (never through a link planted where it belongs)."""
+    import io
+
+    from uavrl.runs import atomic_write
+
+    buf = io.BytesIO()
+    torch.save(state, buf)
+    atomic_write(folder.file(POLICY_FILE), buf.getvalue())
+
+
 def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
     from torchrl._utils import logger as torchrl_logger
 
@@ -268,7 +279,7 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
         s.evaluations += plan.validation
         if s.history.last_frames("eval/reward") != s.frames:
             s.history.add(s.frames, final)
-    torch.save(policy_state(plan, folder, s.algo.actor), folder.file(POLICY_FILE))
+    save_policy(folder, policy_state(plan, folder, s.algo.actor))
     result = {"kind": "amortized", "agent": plan.agent.name, "family": plan.phys.curve.name,
               "search": list(plan.phys.space.names), "context": OmegaConf.to_container(OmegaConf.create(
                   config.get("context", {}))), "blind": plan.blind, "reward": plan.reward, "seed": plan.seed, "frames": s.frames,
