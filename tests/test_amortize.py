@@ -329,6 +329,8 @@ def test_a_file_that_is_no_policy_is_refused(trained):
     (["context.rho=[6000,2000]"], "context.rho=[6000.0, 2000.0] is inverted"),
     (["problem=P1"], "amortised planning poses P4"),
     (["train.total_frames=1000"], "train.total_frames=1000 is not a multiple"),
+    (["curve=formation"], "is the oval's (conf/amortize.yaml): with curve=formation"),
+    (["curve.per_uav=[T]"], "would change size with N"),
 ])
 def test_training_refusals(tmp_path, args, needle):
     from test_faults import uavrl

@@ -87,9 +87,26 @@ def check_cap_problem(problem: Problem) -> None:
                           f"amortised planning poses P4: allowed problem=P4 (problem.kind={CAP_KIND})")
 
 
+OVAL_SEARCH = ["a", "b", "tau"]
+"""``curve.search`` of conf/amortize.yaml: the oval with its period."""
+
+
+def check_search_names(cfg: DictConfig) -> None:
+    """``curve=<another family>`` keeps conf/amortize.yaml's oval search: say what to give instead."""
+    from uavrl.physics import CURVES
+
+    name = cfg.curve.get("name")
+    if name != "oval" and name in CURVES and list(cfg.curve.get("search") or []) == OVAL_SEARCH:
+        params = [p.name for p in CURVES[name].params]
+        raise ConfigError(f"curve.search=[{','.join(OVAL_SEARCH)}] is the oval's (conf/amortize.yaml): with "
+                          f"curve={name} name its parameters ({', '.join(params)}), e.g. "
+                          f"curve.search=[{','.join(p for p in params if p != 'turns')}]")
+
+
 def prepare(cfg: DictConfig) -> Plan:
     """Validate the whole config (every group, the family across the distribution, the budget)."""
     settings(AmortizeConfig, cfg, "")
+    check_search_names(cfg)
     base = search_setup(cfg)
     check_cap_problem(base.problem)
     dist = settings(ContextSettings, cfg.context, "context")
