@@ -284,6 +284,11 @@ def test_the_plan_is_checked_as_a_whole_against_limits_hours(tmp_path, capsys, m
     total = ledger.pair_seconds + ledger.evaluations * 0.01
     assert 10.0 < total < 10.1  # the coverage pairs at the optimistic rate add a few ms
     assert f"at least {resources.duration(total)} of computing together" in capsys.readouterr().err
+    # the estimate times what a front is expected to validate, not the bound: 125 searched, 16 validated
+    from uavrl.plan.cell import EXPECTED_FRONT
+
+    counts = sorted({n for n, _ in ledger.work})
+    assert counts == [EXPECTED_FRONT, 125] and sum(n for n, _ in ledger.work) == 4 * (125 + EXPECTED_FRONT)
     # each job alone fits 5 s (2.5 s), all four do not (10 s): refused before anything runs
     code = main([f"plan.dir={out}", *TINY, "limits.hours=0.0014"])
     refused(subprocess.CompletedProcess([], code, "", capsys.readouterr().err), "the plan's cell jobs (1,000 evaluations) "

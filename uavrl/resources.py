@@ -542,12 +542,14 @@ class TimeLedger:
     imports: set[str] = field(default_factory=set, repr=False)
     """Libraries the checked runs import when they run (:func:`note_imports`)."""
 
-    def add(self, evaluations: float, res: Resolution) -> None:
+    def add(self, evaluations: float, res: Resolution, expected: float | None = None) -> None:
+        """Record ``evaluations`` at ``res`` for the bound, and ``expected`` of them (all, if None) for the
+        estimate: work whose size is known only as a bound (a front's validation) is timed as expected."""
         self.evaluations += evaluations
         self.pair_seconds += evaluations * res.least_seconds()
-        self.work.append((evaluations, res))
+        self.work.append((evaluations if expected is None else expected, res))
         if self.parent is not None:
-            self.parent.add(evaluations, res)
+            self.parent.add(evaluations, res, expected)
 
     def add_updates(self, updates: float, size: tuple[int, tuple[int, ...], int]) -> None:
         self.updates.append((updates, size))
@@ -634,11 +636,12 @@ def check_total_time(ledger: TimeLedger, limits: Limits, what: str, hint: str, c
 
 
 def check_time(evaluations: float, res: Resolution, limits: Limits, what: str,
-               hint: str | Callable[[float], str]) -> float:
+               hint: str | Callable[[float], str], expected: float | None = None) -> float:
     """Refuse work that takes longer than ``limits.hours`` even at :data:`PAIR_TESTS_PER_S` plus this
     machine's per-evaluation cost (:func:`evaluation_overhead_s`, measured only when it could
     matter); returns the lower-bound estimate in s. ``hint`` may be a function of the lower-bound
-    seconds per evaluation (to say what would fit)."""
+    seconds per evaluation (to say what would fit). ``expected``: how many of the ``evaluations`` the
+    work is expected to make, where they are a bound (what the printed estimate times)."""
     limit = limits.hours * 3600
     per = res.least_seconds()
     if evaluations * per <= limit < evaluations * (per + PLAUSIBLE_OVERHEAD_S):
@@ -646,7 +649,7 @@ def check_time(evaluations: float, res: Resolution, limits: Limits, what: str,
     seconds = evaluations * per
     ledger = _LEDGER.get()
     if ledger is not None:
-        ledger.add(evaluations, res)
+        ledger.add(evaluations, res, expected)
     if seconds > limit:
         hint = hint(per) if callable(hint) else hint
         raise ConfigError(f"{what} ({evaluations:.3g} evaluations) takes at least {seconds / 3600:.3g} h on this "

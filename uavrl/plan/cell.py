@@ -63,6 +63,13 @@ def cell_config(cfg: DictConfig, cell: CellSettings) -> DictConfig:
     return out
 
 
+EXPECTED_FRONT = 16
+"""Front designs a cell is expected to validate, for the printed estimate (the bound, one per distinct worst
+T_max of the search resolution, is what a refusal uses): measured 15.2 per cell on the default plan (median 8,
+at most 69; spiral fronts 28 on average, oval ones 2) and 9 on plan=quick (at most 26), where the bound is 1002
+and 343."""
+
+
 def prepare(cfg: DictConfig) -> CellPlan:
     root = settings(PlanConfig, cfg, "")
     settings(PlanSettings, cfg.plan, "plan")
@@ -84,7 +91,7 @@ def prepare(cfg: DictConfig) -> CellPlan:
     check_evaluation(res, front.limits, backend, {"coverage.dt": phys.coverage.dt,
                                                   "coverage.grid_n": phys.coverage.grid_n})
     check_time(most, res, front.limits, f"validating up to {most} front designs of {cell.label} "
-               "at the report resolution", "use a coarser coverage.* or env.dt")
+               "at the report resolution", "use a coarser coverage.* or env.dt", expected=min(most, EXPECTED_FRONT))
     return CellPlan(cell, front, batch_that_fits(res, front.limits, backend, front.pareto.batch), most)
 
 
