@@ -96,11 +96,17 @@ def check_budget(c: JudgeConfig, policy: Any, cfg: DictConfig) -> None:
 
 
 def prepare(cfg: DictConfig) -> Plan:
+    from uavrl.amortize.train import policy_path
+
+    c = settings(JudgeConfig, cfg, "")
+    policy_path(c.policy)  # missing policies are refused before torch is imported
+    if c.blind_policy:
+        policy_path(c.blind_policy, "blind_policy")
+
     import torch
 
     from uavrl.amortize.policy import Policy, load_policy
 
-    c = settings(JudgeConfig, cfg, "")
     policy = Policy(load_policy(c.policy))
     if policy.blind:
         raise ConfigError(f"policy={c.policy} is a context-blind policy (blind=true): allowed the policy that sees "

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -22,7 +21,7 @@ from omegaconf import OmegaConf
 from uavrl.amortize.context import FEATURES, KEYS, ContextSettings, describe
 from uavrl.amortize.env import ContextEnv, problem_of
 from uavrl.amortize.space import ContextSpace
-from uavrl.amortize.train import POLICY_FILE, POLICY_FORMAT, check_cap_problem
+from uavrl.amortize.train import POLICY_FORMAT, check_cap_problem, policy_path
 from uavrl.config import settings
 from uavrl.errors import ConfigError
 from uavrl.experiment import Physics, build_physics, build_problem
@@ -32,19 +31,6 @@ from uavrl.problems import BestTracker, Candidate
 
 REFINE_SIGMA = 0.03
 """CMA-ES's initial step (a fraction of the box) when warm-started at the policy's design: a local search."""
-
-
-def policy_path(given: str | None, key: str = "policy") -> Path:
-    """The ``policy.pt`` that ``given`` names (the file, or a run folder of ``python -m uavrl.amortize``)."""
-    if not given:
-        raise ConfigError(f"{key}=null: allowed a run folder of python -m uavrl.amortize (or its {POLICY_FILE})")
-    path = Path(str(given))
-    if path.is_dir():
-        path = path / POLICY_FILE
-    if not path.is_file():
-        raise ConfigError(f"{key}={given}: no {POLICY_FILE} there: allowed a finished run folder of "
-                          "python -m uavrl.amortize (or its policy file)")
-    return path
 
 
 def load_policy(given: str | None, key: str = "policy") -> dict[str, Any]:

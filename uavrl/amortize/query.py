@@ -78,9 +78,13 @@ def check_fits(policy: Any, ctx: Any, cfg: DictConfig) -> None:
 
 
 def prepare(cfg: DictConfig) -> Plan:
-    from uavrl.amortize.policy import Policy, context_tensor, load_policy
+    from uavrl.amortize.train import policy_path
 
     c = settings(QueryConfig, cfg, "")
+    policy_path(c.policy)  # a missing policy is refused before torch is imported
+
+    from uavrl.amortize.policy import Policy, context_tensor, load_policy
+
     policy = Policy(load_policy(c.policy))
     ctx = context_tensor({k: getattr(c, k) for k in KEYS})
     outside = policy.check_context(ctx, c.extrapolate)

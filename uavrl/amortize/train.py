@@ -15,6 +15,7 @@ import logging
 import math
 import time
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
@@ -259,6 +260,19 @@ def policy_state(plan: Plan, folder: RunFolder, actor: Any) -> dict[str, Any]:
     return {"format": POLICY_FORMAT, "features": list(FEATURES), "family": plan.phys.curve.name,
             "search": list(plan.phys.space.names), "blind": plan.blind, "config": config,
             "actor": {k: v.detach().cpu() for k, v in actor.state_dict().items()}}
+
+
+def policy_path(given: str | None, key: str = "policy") -> Path:
+    """The ``policy.pt`` that ``given`` names (the file, or a run folder of ``python -m uavrl.amortize``)."""
+    if not given:
+        raise ConfigError(f"{key}=null: allowed a run folder of python -m uavrl.amortize (or its {POLICY_FILE})")
+    path = Path(str(given))
+    if path.is_dir():
+        path = path / POLICY_FILE
+    if not path.is_file():
+        raise ConfigError(f"{key}={given}: no {POLICY_FILE} there: allowed a finished run folder of "
+                          "python -m uavrl.amortize (or its policy file)")
+    return path
 
 
 def save_policy(folder: RunFolder, state: dict[str, Any]) -> None:
