@@ -72,6 +72,12 @@ def test_quick_bench_writes_results(tmp_path):
     assert (cli["curve"], cli["grid_n"], cli["dt_s"], cli["batch"]) == ("spiral", 101, 0.1, 16)
     assert cli["evals_per_s"] > 0 and cli["evaluate_designs_evals_per_s"] > 0 and cli["reference_evals_per_s"] > 0
     assert "box designs spiral (101, 0.1 s, batch 16) native:" in p.stdout
+    # the flight envelope's CPU time a design against its target (the first family with --quick)
+    (env,) = report["envelope"]
+    assert (env["curve"], env["batch"], env["target_ms"]) == ("spiral", 256, 1.0) and len(env["rounds_cpu_ms_per_design"]) == 3
+    assert env["cpu_ms_per_design"] == sorted(env["rounds_cpu_ms_per_design"])[1]  # the median round
+    assert env["met"] == (env["cpu_ms_per_design"] <= 1.0)
+    assert f"flight envelope spiral (box designs, batch 256, flight.dt 0.1 s): {env['cpu_ms_per_design']:.2f}" in p.stdout
     assert "command line spiral (101, 0.1 s, batch 16) over 64 designs:" in p.stdout
 
 
@@ -255,3 +261,14 @@ def test_the_command_line_worker_times_the_command_against_evaluate_designs(monk
     assert len(got["windows_evals_per_s"]) == len(got["evaluate_designs_windows_evals_per_s"]) == b.CLI_ROUNDS
     assert got["evals_per_s"] == sorted(got["windows_evals_per_s"])[1]
     assert got["cli_over_evaluate_designs"] == pytest.approx(got["evals_per_s"] / got["evaluate_designs_evals_per_s"])
+
+
+def test_envelope_rows_report_the_median_round_against_the_target():
+    from uavrl.bench import ENVELOPE_BATCH, ENVELOPE_TARGETS_MS, envelope_rows
+
+    (row,) = envelope_rows(["oval"], quick=True)
+    rounds = row["rounds_cpu_ms_per_design"]
+    assert row["curve"] == "oval" and row["batch"] == ENVELOPE_BATCH and len(rounds) == 3
+    assert row["cpu_ms_per_design"] == sorted(rounds)[1] > 0
+    assert row["target_ms"] == ENVELOPE_TARGETS_MS["oval"] == 1.0
+    assert row["met"] == (row["cpu_ms_per_design"] <= 1.0)

@@ -98,6 +98,12 @@ BOX_SETTINGS = [(101, 0.1, 16)]
 CLI_SETTINGS = [(101, 0.1, 16), (101, 50.0, 16)]
 """(grid_n, dt_s, batch) of the command line's rows over a designs file, for every family timed
 (``--quick``: the first family at the first setting only)."""
+ENVELOPE_TARGETS_MS = {"spiral": 1.0, "oval": 1.0, "fourier": 5.0, "formation": 5.0}
+"""CPU ms a design the flight envelope may take (``flight.dt`` = 0.1 s, box designs, one torch thread) at
+:data:`ENVELOPE_BATCH` (the command line's batch, ``uavrl.evaluate.ENVELOPE_ROWS``): docs/performance.md."""
+ENVELOPE_BATCH = 256
+ENVELOPE_ROUNDS = 3
+
 CLI_DESIGNS = 64
 """Designs in the command line's file (box-random, :func:`_designs` ``spread="box"``)."""
 NEIGHBOUR_LIFETIME_S = 900.0
@@ -491,6 +497,7 @@ def _measure(a: argparse.Namespace, folder: RunFolder, backends: list[str], upda
     report["free_form"] = free_form_rows(backends, a.quick, min_time)
     report["box"] = box_rows(a.curves, backends, a.quick, min_time)
     report["cli"] = cli_rows(a.curves, backends, a.quick, min_time)
+    report["envelope"] = envelope_rows(a.curves, a.quick)
     report["update_step"] = [{"variant": v, **_spawn_update(v, min_time)} for v in progress_bar(updates, desc="updates")]
     folder.write_json("bench.json", report)
     folder.update_info(status="done")
@@ -517,6 +524,10 @@ def _measure(a: argparse.Namespace, folder: RunFolder, backends: list[str], upda
         print(f"command line {r['curve']} ({r['grid_n']}, {r['dt_s']:g} s, batch {r['batch']}) over {r['designs']} "
               f"designs: {r['evals_per_s']:.1f} evals/s, evaluate_designs {r['evaluate_designs_evals_per_s']:.1f} "
               f"({r['cli_over_evaluate_designs']:.2f}x), reference {r['reference_evals_per_s']:.2f} evals/s")
+    for r in report["envelope"]:
+        verdict = "" if r["met"] is None else f" against <= {r['target_ms']:g}: {'met' if r['met'] else 'NOT met'}"
+        print(f"flight envelope {r['curve']} (box designs, batch {r['batch']}, flight.dt 0.1 s): "
+              f"{r['cpu_ms_per_design']:.2f} CPU ms a design{verdict}")
     for u in report["update_step"]:
         print(f"update step ({u['variant']}): {u['updates_per_s']:.1f} updates/s "
               f"(first call {u['first_call_s']:.2f} s)")
@@ -689,6 +700,38 @@ def cli_rows(curves: list[str], backends: list[str], quick: bool, min_time: str)
         ref = box_reference(curve, n, dt)
         rows.append({"curve": curve, "grid_n": n, "dt_s": dt, "batch": b, "backend": "native", **got,
                      "reference_evals_per_s": ref, "speedup_vs_reference": got["evals_per_s"] / ref})
+    return rows
+
+
+def envelope_rows(curves: list[str], quick: bool) -> list[dict]:
+    """CPU time of the flight envelope per design (:data:`ENVELOPE_BATCH` designs uniform over each family's
+    box, ``flight.dt`` = 0.1 s, one torch thread, the median of :data:`ENVELOPE_ROUNDS` rounds; in this
+    process) against :data:`ENVELOPE_TARGETS_MS`; the first family only with ``quick``."""
+    from uavrl.physics import Scenario, make_curve
+    from uavrl.physics.flight import flight_envelope
+    from uavrl.progress import progress_bar
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    rows = []
+    try:
+        families = list(dict.fromkeys([*curves, *(ENVELOPE_TARGETS_MS if not quick else ())]))[:1 if quick else None]
+        for curve in progress_bar(families, desc="bench (flight envelope)"):
+            family = make_curve(curve, Scenario())
+            params = _designs(curve, ENVELOPE_BATCH, "box")
+            flight_envelope(family, params[:8])  # (first-call costs apart)
+            rounds = []
+            for _ in range(ENVELOPE_ROUNDS):
+                t0 = time.process_time()
+                flight_envelope(family, params)
+                rounds.append(1e3 * (time.process_time() - t0) / ENVELOPE_BATCH)
+            ms = sorted(rounds)[len(rounds) // 2]
+            target = ENVELOPE_TARGETS_MS.get(curve)
+            rows.append({"curve": curve, "batch": ENVELOPE_BATCH, "flight_dt_s": 0.1, "designs": "box",
+                         "cpu_ms_per_design": ms, "rounds_cpu_ms_per_design": rounds, "target_ms": target,
+                         "met": None if target is None else ms <= target})
+    finally:
+        torch.set_num_threads(threads)
     return rows
 
 

@@ -311,14 +311,20 @@ def searched_envelope(curve: Curve, params: Tensor, corners: Tensor, spec: Fligh
     lo, hi = idx[..., :-1][keep], idx[..., 1:][keep]
     rows = bi[..., 1:][keep]
 
-    def beside(j: Tensor) -> Tensor:
-        pos = torch.searchsorted(idx, j).clamp(max=idx.shape[-1] - 1)  # (B, N, M): first place of j
-        shape = rec[first_of.gather(-1, pos)][..., :SHAPE]
-        return torch.where((idx.gather(-1, pos) == j)[..., None], shape, -math.inf)
+    # every UAV row's sorted samples as one sorted list of keys row * stride + j (stride > the last
+    # sample + 2: a neighbour -1 or n of a row never reads as another row's sample)
+    stride = int(n.max()) + 2
+    keys = (bi * stride + idx).reshape(-1)
+    first_flat = first_of.reshape(-1)
 
-    where = torch.zeros(idx.shape[:-1] + (idx.shape[-1] - 1,), dtype=torch.long)
-    out_lo = beside(torch.where(keep, idx[..., :-1] - 1, where))[keep]
-    out_hi = beside(torch.where(keep, idx[..., 1:] + 1, where))[keep]
+    def beside(j: Tensor) -> Tensor:
+        """Shape numbers of the samples ``j`` of the stretches' rows where read, else -inf (G, SHAPE)."""
+        q = rows * stride + j
+        pos = torch.searchsorted(keys, q).clamp(max=keys.numel() - 1)
+        return torch.where((keys[pos] == q)[:, None], rec[first_flat[pos], :SHAPE], -math.inf)
+
+    out_lo = beside(lo - 1)
+    out_hi = beside(hi + 1)
     segs = (rows, lo, hi, rec[first_of[..., :-1][keep]], rec[first_of[..., 1:][keep]], out_lo, out_hi)
     knots = int(curve.flight_knots)
     while segs[0].numel():
@@ -422,8 +428,12 @@ class _Search:
         G, K1 = kj.shape
         split = torch.zeros(G, K1 - 1, dtype=torch.bool)
         at = peak.any(-1)  # (G, K + 1)
-        if not bool(at.any()):
+        some = at.any(-1)
+        if not bool(some.any()):
             return split
+        # only the stretches with a peak (the others split nothing here)
+        g = torch.nonzero(some).squeeze(-1)
+        row, kj, shape, peak, at = row[g], kj[g], shape[g], peak[g], at[g]
         r = torch.arange(K1)
         both = torch.stack((at & (r > 0), at & (r < K1 - 1)), -1)  # (G, K + 1, 2): the neighbours inside
         rows = row[:, None, None].expand_as(both)
@@ -433,8 +443,7 @@ class _Search:
         nb[both] = _shape(got)
         higher = (nb > shape[:, :, None, :]) & peak[:, :, None, :]  # (G, K + 1, 2, Q)
         higher = higher.any(-1)
-        split |= higher[:, 1:, 0]  # knot r + 1's left neighbour higher: cell r
-        split |= higher[:, :-1, 1]  # knot r's right neighbour higher: cell r
+        split[g] = higher[:, 1:, 0] | higher[:, :-1, 1]  # knot r + 1's left or knot r's right neighbour higher: cell r
         return split
 
 
