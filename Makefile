@@ -5,6 +5,8 @@
 # make reproduce   : the paper's tables and figures -> runs/reproduce/REPORT.md (QUICK=1: the quick preset, ~2.5 min)
 # make compare     : every solver on every problem -> runs/compare/COMPARE.md (QUICK=1: the quick preset, ~2.5 min)
 # make plan        : the fleet planner -> runs/plan/PLAN.md (QUICK=1: the quick preset, ~1 min)
+# make amortize    : one policy across scenarios, its context-blind twin and their held-out judgement
+#                    -> runs/amortize-study/judge/judge.md (about 17 min; QUICK=1: the quick presets, ~1 min)
 # make bench       : evaluator and update-step speed -> runs/bench/<time>/bench.json
 PY      ?= python3
 VENV    := .venv
@@ -13,7 +15,7 @@ STAMP   := $(VENV)/.installed
 JOBS    ?= 2
 export WANDB_MODE ?= disabled
 
-.PHONY: install lint test test-slow browser bench demo reproduce compare plan clean
+.PHONY: install lint test test-slow browser bench demo reproduce compare plan amortize clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -69,6 +71,13 @@ reproduce: $(STAMP)
 
 compare: $(STAMP)
 	$(BIN)/python -m uavrl.compare $(if $(QUICK),compare=quick,)
+
+STUDY := runs/amortize-study$(if $(QUICK),-quick,)
+amortize: $(STAMP)
+	$(BIN)/python -m uavrl.amortize hydra.run.dir=$(STUDY)/policy resume=auto $(if $(QUICK),train=amortize_quick,)
+	$(BIN)/python -m uavrl.amortize blind=true hydra.run.dir=$(STUDY)/blind resume=auto $(if $(QUICK),train=amortize_quick,)
+	$(BIN)/python -m uavrl.amortize judge policy=$(STUDY)/policy blind_policy=$(STUDY)/blind \
+	  hydra.run.dir=$(STUDY)/judge resume=auto $(if $(QUICK),heldout=10 budget=200 refine=50,)
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache .hypothesis
