@@ -342,24 +342,16 @@ def test_training_refusals(tmp_path, args, needle):
 
 def test_interrupted_training_resumes_to_the_same_budget(tmp_path):
     """SIGINT after a few checkpoints: exit 130, a checkpoint and no policy; resume=: every batch logged once."""
-    import signal
     import subprocess
     import sys
-    import time
 
-    from test_faults import ENV
+    from test_faults import ENV, interrupted
 
     out = tmp_path / "run"
-    args = [*QUICK, "train.total_frames=1280", "train.checkpoint_every=1"]
-    proc = subprocess.Popen([sys.executable, "-m", "uavrl.amortize", f"hydra.run.dir={out}", *args],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
     csv = out / "metrics/scalars/train/feasible_share.csv"
-    deadline = time.time() + 240
-    while time.time() < deadline and (not csv.is_file() or len(csv.read_text().split()) < 3):
-        time.sleep(0.2)
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 130 and "Traceback" not in err, err[-2000:]
+    code, err = interrupted("amortize", [f"hydra.run.dir={out}", *QUICK, "train.total_frames=1280",
+                                         "train.checkpoint_every=1"], csv)
+    assert code == 130 and "Traceback" not in err, err[-2000:]
     assert (out / "checkpoints/last.pt").is_file() and not (out / "policy.pt").exists()
     p = subprocess.run([sys.executable, "-m", "uavrl.amortize", f"resume={out}"], capture_output=True, text=True,
                        timeout=300, env=ENV)

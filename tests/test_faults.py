@@ -41,6 +41,19 @@ def uavrl(entry: str, *args: str, cwd: Path, env: dict | None = None, timeout: f
     return run_here(entry, list(args), cwd)
 
 
+def interrupted(entry: str, args: list[str], csv: Path, rows: int = 3, wait_s: float = 240) -> tuple[int, str]:
+    """``python -m uavrl.<entry> args`` as a process of its own, sent SIGINT once the metrics file ``csv``
+    holds ``rows`` lines (or after ``wait_s``): its exit status and stderr."""
+    proc = subprocess.Popen([sys.executable, "-m", f"uavrl.{entry}", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=ENV)
+    deadline = time.time() + wait_s
+    while time.time() < deadline and (not csv.is_file() or len(csv.read_text().split()) < rows):
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    return proc.returncode, err
+
+
 def run_here(entry: str, args: list[str], cwd: Path) -> subprocess.CompletedProcess:
     """An entry point's ``main(args)`` in this process with ``cwd`` as the working directory, its
     stdout and stderr captured; the signal handlers, environment, ``sys.argv``, working directory

@@ -5,7 +5,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -116,15 +115,10 @@ def test_kill_and_resume(tmp_path):
     # A real run, interrupted with SIGINT after a few iterations, then resumed to the same budget.
     args = ["problem=P1", *TINY, "train.total_frames=1280", "train.checkpoint_every=1"]
     out = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, "-m", "uavrl.train", f"hydra.run.dir={out}", *args],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
-    csv = out / "metrics/scalars/train/objective_best.csv"
-    deadline = time.time() + 240
-    while time.time() < deadline and (not csv.is_file() or len(csv.read_text().split()) < 3):
-        time.sleep(0.2)
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 128 + signal.SIGINT, err[-2000:]
+    from test_faults import interrupted
+
+    code, err = interrupted("train", [f"hydra.run.dir={out}", *args], out / "metrics/scalars/train/objective_best.csv")
+    assert code == 128 + signal.SIGINT, err[-2000:]
     assert "Traceback" not in err and (out / "checkpoints/last.pt").is_file()
     first = _steps(out)
     assert 0 < first[-1] < 1280 and not (out / "result.json").exists()
