@@ -116,10 +116,14 @@ class Fourier(Curve):
     def state(self, params: Tensor, t: Tensor, derivatives: bool = False) -> Kinematics:
         """All N UAVs at times ``t`` (s; (T,) shared or (B, T) per design) for designs (B, D):
         (B, N, T, 2) positions in m, and with ``derivatives`` velocities (m/s) and accelerations (m/s^2)."""
-        k = int(self.harmonics)
         centre, a, b = self.terms(params)
-        omega = 2.0 * math.pi / self.tau_of(params)  # (B,)
-        h = torch.arange(1, k + 1, dtype=params.dtype, device=params.device)
+        return self._series(centre, a, b, 2.0 * math.pi / self.tau_of(params), t, derivatives)
+
+    def _series(self, centre: Tensor, a: Tensor, b: Tensor, omega: Tensor, t: Tensor, derivatives: bool) -> Kinematics:
+        """The series of centres (B, M, 2) and terms (B, M, K, 2) of M UAVs at angular rate ``omega`` (B,)
+        rad/s and times ``t`` (s; (T,) or (B, T)): (B, M, T, 2) positions, velocities, accelerations."""
+        k = int(self.harmonics)
+        h = torch.arange(1, k + 1, dtype=centre.dtype, device=centre.device)
         t = t if t.dim() == 2 else t[None, :]
         angle = (omega[:, None] * t)[:, None, :] * h[None, :, None]  # (B, K, T)
         cos, sin = torch.cos(angle), torch.sin(angle)
@@ -141,10 +145,14 @@ class Fourier(Curve):
                        schedule: tuple[Tensor, Tensor] | None = None) -> Kinematics:
         """UAV ``uav[s]`` of design ``params[s]`` (S, D) at time ``t[s]`` (S,) s, each (S, 2) (the series'
         exact derivatives, as :meth:`state`; no schedule: it is in the coefficients)."""
-        kin = self.state(params, t[:, None], derivatives=True)  # (S, N, 1, 2)
-        pick = uav[:, None, None, None].expand(-1, 1, 1, 2)
+        centre, a, b = self.terms(params)  # only UAV uav[s]'s series is summed: (S, 1, ...)
+        k = a.shape[2]
+        pick = uav[:, None, None]
+        centre = centre.gather(1, pick.expand(-1, 1, 2))
+        a, b = (x.gather(1, pick[..., None].expand(-1, 1, k, 2)) for x in (a, b))
+        kin = self._series(centre, a, b, 2.0 * math.pi / self.tau_of(params), t[:, None], True)  # (S, 1, 1, 2)
         assert kin.vel is not None and kin.acc is not None
-        return Kinematics(*(x.gather(1, pick)[:, 0, 0] for x in (kin.pos, kin.vel, kin.acc)))
+        return Kinematics(*(x[:, 0, 0] for x in (kin.pos, kin.vel, kin.acc)))
 
     def flight_corners(self, params: Tensor) -> Tensor:
         """No corners (B, 0): every UAV's series is smooth all round."""
