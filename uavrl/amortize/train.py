@@ -7,6 +7,8 @@ episode) with the same agents (``agent=td3|ddpg``), collector, replay buffer and
 ``config.yaml``, ``run.json``, the logger's metrics, ``checkpoints/last.pt`` (resumable: ``resume=<run
 folder>``, SIGINT / SIGTERM save and exit 130 / 143), ``policy.pt`` (what ``query`` and ``judge`` read:
 the actor, the resolved config, the feature layout), ``result.json`` and ``learning_curve.png``.
+The policy's other commands: ``python -m uavrl.amortize query --help`` (answer one scenario) and
+``python -m uavrl.amortize judge --help`` (held-out scenarios against per-query CMA-ES); docs/amortized.md.
 """
 
 from __future__ import annotations
