@@ -382,3 +382,24 @@ def test_the_documented_judgement_is_its_rows_summarised():
     z, r = summary["methods"]["zero_shot"], summary["methods"]["refined"]
     assert f"{100 * z['within_2_pct']:.0f} %" in (root.parent / "README.md").read_text()
     assert f"{100 * r['within_0.2_pct']:.0f} %" in (root.parent / "README.md").read_text()
+
+
+def test_a_judgement_is_not_resumed_on_a_changed_policy(trained, tmp_path):
+    """The policy files are the judgement's inputs: their digests are recorded, and a resume after one changed
+    is refused in one line (its rows would mix two policies)."""
+    import shutil
+
+    from test_faults import uavrl
+
+    pol = tmp_path / "pol"
+    shutil.copytree(trained / "policy", pol)
+    out = tmp_path / "judge"
+    p = uavrl("amortize", "judge", f"policy={pol}", "heldout=2", "budget=20", "refine=0", f"hydra.run.dir={out}",
+              cwd=tmp_path)
+    assert p.returncode == 0, p.stderr
+    state = torch.load(pol / "policy.pt", weights_only=True)
+    key = next(iter(state["actor"]))
+    state["actor"][key] = state["actor"][key] + 1.0
+    torch.save(state, pol / "policy.pt")
+    p = uavrl("amortize", "judge", f"resume={out}", cwd=tmp_path)
+    assert p.returncode == 2 and "changed since the run started" in p.stderr, p.stderr
