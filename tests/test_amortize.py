@@ -381,7 +381,14 @@ def test_the_documented_judgement_is_its_rows_summarised():
     assert table(summary, methods, config) in doc
     z, r = summary["methods"]["zero_shot"], summary["methods"]["refined"]
     assert f"{100 * z['within_2_pct']:.0f} %" in (root.parent / "README.md").read_text()
-    assert f"{100 * r['within_0.2_pct']:.0f} %" in (root.parent / "README.md").read_text()
+    readme = " ".join((root.parent / "README.md").read_text().split())
+    assert f"{100 * r['within_0.2_pct']:.0f} %" in readme
+    be = summary["break_even"]  # the README quotes the break-even counts by wall time
+    assert (f"after {be['zero_shot']['queries_by_time']} queries (zero-shot) or "
+            f"{be['refined']['queries_by_time']} (refined) by wall time") in readme
+    ladder = summary["ladder"]  # and the shares of the search it is measured against
+    assert f"CMA-ES stopped at 200 evaluations: {100 * ladder[200]['within_2_pct']:.0f} %" in readme
+    assert f"CMA-ES from scratch at 1000: {100 * ladder[1000]['within_0.2_pct']:.0f} %" in readme
 
 
 def test_a_judgement_is_not_resumed_on_a_changed_policy(trained, tmp_path):
