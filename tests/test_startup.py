@@ -4,6 +4,7 @@ torch (about 2 s of a 3 s start, docs/performance.md "Start-up"), for every entr
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import textwrap
@@ -116,6 +117,26 @@ def test_lazy_module_imports_on_first_use_and_rebinds():
     import xml.dom.minidom
 
     assert ns["minidom"] is xml.dom.minidom
+
+
+def test_a_signal_during_a_lazy_import_is_raised_once_the_module_is_whole(tmp_path):
+    """A SIGINT that lands inside the first use's import (torch's takes 1-2 s of every start-up)
+    must not cut the import in half: an exception out of the middle of torch's import left its C++
+    half-initialised and the process aborted (SIGABRT) instead of ending with 130. The module here
+    signals itself halfway through its own import; the import must finish (its last line runs) and
+    the interrupt come out after it, from the attribute read."""
+    import subprocess
+
+    (tmp_path / "selfsignal.py").write_text(
+        "import os, signal, time\nos.kill(os.getpid(), signal.SIGINT)\ntime.sleep(0.2)\nWHOLE = True\n")
+    code = ("import sys\nfrom uavrl import interrupt\nfrom uavrl.lazy import lazy_import\ninterrupt.install()\n"
+            "m = lazy_import('selfsignal', globals())\n"
+            "try:\n    m.WHOLE\nexcept interrupt.Interrupted as e:\n"
+            "    print('interrupted', e.signum, sys.modules['selfsignal'].WHOLE)\n    sys.exit(130)\n")
+    p = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=120,
+                       env={**os.environ, "PYTHONPATH": str(tmp_path)})
+    assert p.returncode == 130 and p.stdout.split() == ["interrupted", "2", "True"], (p.returncode, p.stdout,
+                                                                                      p.stderr[-2000:])
 
 
 def test_a_signal_inside_a_library_is_the_interrupt(monkeypatch, capsys):

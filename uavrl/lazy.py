@@ -20,6 +20,7 @@ import importlib.util
 from types import ModuleType
 from typing import Any
 
+from uavrl import interrupt
 from uavrl.errors import ConfigError
 
 
@@ -31,7 +32,11 @@ class LazyModule:
 
     def _load(self) -> ModuleType:
         name, namespace, alias = object.__getattribute__(self, "_lazy")
-        module = importlib.import_module(name)
+        # a SIGINT / SIGTERM during the import is raised once the module is whole: an exception out
+        # of the middle of torch's import leaves its C++ half-initialised and the process may abort
+        # (SIGABRT) at exit instead of ending with the one-line message and 130
+        with interrupt.deferred():
+            module = importlib.import_module(name)
         if namespace.get(alias) is self:
             namespace[alias] = module
         return module
