@@ -1,7 +1,7 @@
 """The comparison's arithmetic on hand-made job results, and compare driven with plugins.
 
-:func:`uavrl.compare.summarise` and :func:`beats_truth` read ``result.json`` dicts; here they are
-written by hand so every number has an independent expected value: the gap to the ground truth
+:func:`uavrl.compare.summarise` and :func:`beats_truth` read ``result.json`` files
+(:class:`~uavrl.records.SolverResult`); here they are written by hand so every number has an independent expected value: the gap to the ground truth
 (relative to the ground truth for energies, a difference for outages and for a plugin problem in %),
 its sign, the target a best-so-far must reach, what beats the ground truth, the 95 % t-interval.
 Then the real ``uavrl.compare`` runs a plugin case (the test-local family ``wobble`` and problem
@@ -28,20 +28,21 @@ from scipy.stats import t as student_t
 from uavrl.compare import beats_truth, headline_cell, summarise
 from uavrl.experiment import SearchSpace
 from uavrl.problems import PROBLEMS
+from uavrl.records import SolverResult
 
 PLUGINS = Path(__file__).resolve().parent / "plugins"
 
 
 def _result(kind: str, objective: float, *, search: float | None = None, feasible: bool = True, seed: int = 0,
-            trace: list[list] | None = None, tmax: float = 30.0) -> dict:
-    """A ``result.json`` as every solver writes it (the fields compare reads)."""
+            trace: list[list] | None = None, tmax: float = 30.0) -> SolverResult:
+    """A ``result.json`` as every solver writes it (the fields compare reads), read back."""
     unit = PROBLEMS[kind].unit
-    return {"problem": {"name": kind, "kind": kind, "objective_unit": unit}, "objective_unit": unit,
+    return SolverResult.from_json({"problem": {"name": kind, "kind": kind, "objective_unit": unit}, "objective_unit": unit,
             "feasible": feasible, "seed": seed, "design": {"k": 0.5 + seed, "zeta": 12.0},
             "best": {"objective": objective, "search_objective": objective if search is None else search,
                      "tmax_worst_s": tmax, "avg_power_w": 500.0, "feasible": feasible},
             "evaluations": 100, "wall_time_s": 2.0 + seed, "trace": trace or [[1, 0.1, objective, feasible, None]],
-            "least_tmax": None}
+            "least_tmax": None})
 
 
 # ---- the gap, its sign, the target, the interval ------------------------------------------------
@@ -71,7 +72,7 @@ def test_a_better_design_has_a_negative_gap_and_beats_the_ground_truth():
     got = summarise(truth, runs, within=0.01)
     assert [s["gap"] for s in got["seeds"]][:2] == pytest.approx([-5.0, 5.0], rel=1e-12)
     report = {"cases": {"P1": {"truth": {"objective": 200.0, "feasible": True, "unit": "W", "tmax_worst_s": 30.0,
-                                         "problem": truth["problem"]}, "solvers": {"cmaes": got}}}}
+                                         "problem": truth.problem}, "solvers": {"cmaes": got}}}}
     beaten = beats_truth(report)
     assert [(b["seed"], b["by"]) for b in beaten] == [(0, pytest.approx(-10.0))]
     assert headline_cell(report["cases"]["P1"], got) == f"{got['gap_mean']:+.2f} % (3/4 feasible)"
@@ -100,7 +101,7 @@ def test_outage_gap_is_a_difference_in_seconds():
     assert [s["gap"] for s in got["seeds"]] == pytest.approx([2.5, -0.5], abs=1e-12)
     assert got["seeds"][0]["evals_to_target"] == 5.0 and got["seeds"][1]["evals_to_target"] is None
     case = {"truth": {"objective": 34.0, "feasible": True, "unit": "s", "tmax_worst_s": 34.0,
-                      "problem": truth["problem"]}, "solvers": {"de": got}}
+                      "problem": truth.problem}, "solvers": {"de": got}}
     assert headline_cell(case, got) == f"{got['gap_mean']:+.3g} s"
     assert [b["seed"] for b in beats_truth({"cases": {"P3a": case}})] == [1]
 
@@ -122,7 +123,7 @@ def test_a_plugin_problem_in_percent_is_reported_in_its_own_unit(mean_outage):
     got = summarise(truth, [_result("min_mean_outage", 13.5), _result("min_mean_outage", 11.0, seed=1)], within=0.01)
     assert [s["gap"] for s in got["seeds"]] == pytest.approx([1.5, -1.0], abs=1e-12)  # percentage points
     case = {"truth": {"objective": 12.0, "feasible": True, "unit": "%", "tmax_worst_s": 30.0,
-                      "problem": truth["problem"]}, "solvers": {"sac": got}}
+                      "problem": truth.problem}, "solvers": {"sac": got}}
     assert headline_cell(case, got) == "+0.25 %"
     assert "s" not in headline_cell(case, got)
 
@@ -225,13 +226,13 @@ def test_best_known_is_the_best_validated_run_and_every_gap_is_measured_from_it(
             "random": [_result("min_outage", 20.0, seed=0, feasible=False),  # infeasible: never the truth
                        _result("min_outage", 23.5, seed=1)]}  # a tie: the first in order stays
     truth = best_known(runs)
-    assert truth["best"]["objective"] == 23.5 and truth["known_from"] == "cmaes seed 1"
-    assert truth["truth_kind"] == BEST_KNOWN
+    assert truth.best.objective == 23.5 and truth.extra["known_from"] == "cmaes seed 1"
+    assert truth.extra["truth_kind"] == BEST_KNOWN
     got = {s: summarise(truth, rs, within=0.01) for s, rs in runs.items()}
     assert [r["gap"] for r in got["cmaes"]["seeds"]] == pytest.approx([2.5, 0.0], abs=1e-12)  # seconds, >= 0
     assert got["cmaes"]["gap_mean"] == pytest.approx(1.25, rel=1e-12)
     assert got["random"]["seeds"][1]["gap"] == 0.0
-    t = {"objective": 23.5, "feasible": True, "unit": "s", "tmax_worst_s": 30.0, "problem": truth["problem"],
+    t = {"objective": 23.5, "feasible": True, "unit": "s", "tmax_worst_s": 30.0, "problem": truth.problem,
          "design": {"k": 1.5}, "curve": "spiral", "kind": BEST_KNOWN, "known_from": "cmaes seed 1", "avg_power_w": 500.0,
          "evaluations": 100, "wall_time_s": 1.0,
          "bounds": {"gap_to_floor_w": 400.16, "gap_to_floor_pct": 400.8, "level_flight_min_power_w": 99.84,
@@ -246,7 +247,7 @@ def test_best_known_is_the_best_validated_run_and_every_gap_is_measured_from_it(
     # all infeasible: the least worst T_max
     worst = best_known({"de": [_result("min_power_outage_cap", 300.0, feasible=False, tmax=80.0),
                                _result("min_power_outage_cap", 900.0, seed=1, feasible=False, tmax=61.0)]})
-    assert worst["best"]["tmax_worst_s"] == 61.0 and worst["known_from"] == "de seed 1"
+    assert worst.best.tmax_worst_s == 61.0 and worst.extra["known_from"] == "de seed 1"
     assert best_known({"de": []}) is None
 
 
@@ -288,7 +289,7 @@ def test_an_infeasible_case_headline_shows_the_seeds_spread_of_least_tmax():
     truth = _result("min_power_outage_cap", 500.0, feasible=False, tmax=34.0)
     runs = [_result("min_power_outage_cap", 500.0, seed=i, feasible=False, tmax=t) for i, t in enumerate((44.5, 34.0))]
     got = summarise(truth, runs, within=0.01)
-    case = {"truth": {"feasible": False, "problem": truth["problem"]}}
+    case = {"truth": {"feasible": False, "problem": truth.problem}}
     assert headline_cell(case, got) == "least T_max 34 / 39.25 / 44.5 s (0/2 feasible)"
 
 
@@ -311,11 +312,10 @@ def test_the_convergence_median_never_rises_when_a_seed_starts_later(monkeypatch
 
     figs = []
     monkeypatch.setattr(plots, "save_figure", lambda fig, path: figs.append(fig))
-    truth = {"truth_kind": "scan", "problem": {"name": "P1", "kind": "min_power", "objective_unit": "W"},
-             "feasible": True, "best": {"search_objective": 100.0}, "curve": "spiral"}
+    truth = _result("min_power", 100.0).with_extra(truth_kind="scan")
     # trace points: evaluations, wall time (s), objective (W), feasible, worst T_max (s)
-    early = {"trace": [[1, 0.1, 110.0, True, 5.0], [5, 0.5, 100.5, True, 5.0]]}
-    late = {"trace": [[30, 3.0, 140.0, True, 5.0], [40, 4.0, 100.2, True, 5.0]]}
+    early = _result("min_power", 100.5, trace=[[1, 0.1, 110.0, True, 5.0], [5, 0.5, 100.5, True, 5.0]])
+    late = _result("min_power", 100.2, trace=[[30, 3.0, 140.0, True, 5.0], [40, 4.0, 100.2, True, 5.0]])
     compare.plot_convergence(tmp_path / "c.png", "P1", truth, {"cmaes": [early, late]})
     (fig,) = figs
     for ax in fig.axes:

@@ -128,16 +128,16 @@ def test_its_truth_is_the_certified_design_and_the_comparison_reads_it(tmp_path)
     assert "case=P1" in truth_phase.overrides and not any(CASE in a for a in truth_phase.overrides)
     t = certified_truth(CASE, COARSE)
     opt = ring_optimum(scenario(), 1.0, (50.0, 4000.0), (100.0, 4000.0))
-    assert t["truth_kind"] == CERTIFIED and t["feasible"] and t["best"]["tmax_worst_s"] == 0.0
-    assert t["design"]["r"] == opt.radius_m and t["design"]["tau"] == opt.tau_s
-    assert t["best"]["objective"] == pytest.approx(opt.power_w, rel=1e-12)
-    assert t["best"]["cover_certificate"]["status"] == "certified_feasible"
+    assert t.extra["truth_kind"] == CERTIFIED and t.feasible and t.best.tmax_worst_s == 0.0
+    assert t.design["r"] == opt.radius_m and t.design["tau"] == opt.tau_s
+    assert t.best.objective == pytest.approx(opt.power_w, rel=1e-12)
+    assert t.best.numbers["cover_certificate"]["status"] == "certified_feasible"
     job = tmp_path / "jobs" / CASE / "cmaes" / "s0"
-    RunFolder(job).write_json("result.json", {**t, "seed": 0})
+    RunFolder(job).write_json("result.json", {**t.to_json(), "seed": 0})
     c = CompareSettings(cases=(CASE,), solvers=("cmaes",), seeds=1, dir=str(tmp_path))
     report = assemble(tmp_path, c, case_physics(COARSE), {CASE: CERTIFIED}, {CASE: t})
     case = report["cases"][CASE]
-    assert case["truth"]["kind"] == CERTIFIED and case["truth"]["objective"] == t["best"]["objective"]
+    assert case["truth"]["kind"] == CERTIFIED and case["truth"]["objective"] == t.best.objective
     assert case["solvers"]["cmaes"]["gap_mean"] == 0.0 and report["beats_truth"] == []
     md = (tmp_path / "COMPARE.md").read_text()
     assert "(certified)" in md and "the certified optimum (closed form: r = 2509.895 m less 2.5 mm" in md

@@ -30,6 +30,7 @@ from uavrl.objective import Objective, search_spec
 from uavrl.physics import evaluate_designs
 from uavrl.problems import (BestTracker, Candidate, MinOutage, MinPower, MinPowerOutageCap, OutageCapConfig,
                             OutageConfig, ProblemConfig, best_index, rank)
+from uavrl.records import SolverResult
 from uavrl.results import EDGE_TOL, box_edges, solver_result, summary_line, validate, widenable
 
 import test_faults
@@ -188,15 +189,15 @@ def test_validation_drops_a_design_feasible_only_at_the_training_resolution(p4_t
     ok = [index[tuple(c.params)] for c in cands
           if float(fine.cov.tmax_worst[index[tuple(c.params)]]) <= problem.config.t_th + 1e-9]
     result = solver_result("scan", "test", phys, problem, tracker, val, train, None)
-    assert result["design"] == dict(zip(phys.curve.param_names, best))
-    assert result["feasible"] is bool(ok)
-    assert best != designs[trap].tolist() or not result["feasible"]
+    assert result.design == dict(zip(phys.curve.param_names, best))
+    assert result.feasible is bool(ok)
+    assert best != designs[trap].tolist() or not result.feasible
     if ok:  # the cheapest candidate feasible at the report resolution
         assert best != designs[trap].tolist()
         cheapest = min(ok, key=lambda i: float(fine.avg_power_w[i]))
         assert best == designs[cheapest].tolist()
         # the physics is per design: another batch gives the same power to rounding (1e-12)
-        assert result["best"]["objective"] == pytest.approx(float(fine.avg_power_w[cheapest]), rel=1e-12)
+        assert result.best.objective == pytest.approx(float(fine.avg_power_w[cheapest]), rel=1e-12)
     if keep == 1:  # the pool is the trap alone: the least-T_max fallback and the front's robust picks are the rest
         robust = [c.params for c in problem.robust_candidates(tracker.front, 1)]
         want = {tuple(designs[trap].tolist()), tuple(designs[least].tolist()), *map(tuple, robust)}
@@ -264,8 +265,10 @@ def test_box_edge_advice_can_be_followed():
     phys = build_physics(compose("scan", ["problem=P2"]))
     edges = box_edges(phys, [4000.0, 4000.0])  # the ring of radius rho: P2's optimum
     result = {"problem": {"name": "P2"}, "curve": "oval", "solver": "scan_zoom", "objective_unit": "W",
-              "feasible": True, "best": {"objective": 104.0, "avg_power_w": 104.0, "tmax_worst_s": 0.0}, "design": {"a": 4000.0, "b": 4000.0},
-              "on_box_edge": edges, "box_edge_widenable": widenable(phys, [4000.0, 4000.0], edges), "candidates": []}
+              "feasible": True, "best": {"objective": 104.0, "avg_power_w": 104.0, "tmax_worst_s": 0.0, "feasible": True}, "design": {"a": 4000.0, "b": 4000.0},
+              "on_box_edge": edges, "box_edge_widenable": widenable(phys, [4000.0, 4000.0], edges), "candidates": [],
+              "trace": []}
+    result = SolverResult.from_json(result)
     assert edges == {"a": "high", "b": "high"}
     if "widen curve.box" in summary_line(result):
         for j, name in enumerate(phys.curve.param_names):
@@ -385,6 +388,12 @@ def test_quick_comparison_end_to_end_and_rerun(tmp_path):
     cases, solvers, seeds = list(preset.cases), list(preset.solvers), int(preset.seeds)
     assert (out / "COMPARE.md").is_file() and (out / "compare.json").is_file()
     report = strict(out / "compare.json")
+    # every job's result.json is read back as the typed result and written again exactly (uavrl/records.py)
+    written = sorted(out.rglob("result.json"))
+    assert len(written) >= len(solvers) * seeds
+    for f in written:
+        data = json.loads(f.read_text())
+        assert SolverResult.from_json(data).to_json() == data, f
     md = (out / "COMPARE.md").read_text()
     assert report["missing"] == []
     assert list(report["cases"]) == cases
@@ -491,13 +500,15 @@ def test_a_comparison_folder_keeps_the_settings_its_jobs_ran_with(tmp_path):
         check_record(out, c, [], assemble_only=True)
 
 
-def _summary_result(feasible: bool, **kw) -> dict:
+def _summary_result(feasible: bool, **kw) -> SolverResult:
     """A result.json with the fields summary_line reads."""
-    return {"problem": {"name": "P4", "kind": "min_power_outage_cap", "objective_unit": "W", "t_th_s": 1.0},
-            "objective_unit": "W", "curve": "spiral", "solver": "td3", "seed": 3, "feasible": feasible,
-            "design": {"k": 0.525, "zeta": 59.5}, "candidates": [{}, {}],
-            "best": {"objective": 1389.59, "avg_power_w": 1389.59, "tmax_worst_s": 33.2, "feasible": feasible},
-            "least_tmax": {"tmax_worst_s": 34.0}, "on_box_edge": {}, "flight": None, **kw}
+    best = {"k": 0.525, "zeta": 59.5, "objective": 1389.59, "avg_power_w": 1389.59, "tmax_worst_s": 33.2,
+            "feasible": feasible}
+    return SolverResult.from_json(
+        {"problem": {"name": "P4", "kind": "min_power_outage_cap", "objective_unit": "W", "t_th_s": 1.0},
+         "objective_unit": "W", "curve": "spiral", "solver": "td3", "seed": 3, "feasible": feasible,
+         "design": {"k": 0.525, "zeta": 59.5}, "candidates": [best, best], "best": best, "trace": [],
+         "least_tmax": {"tmax_worst_s": 34.0}, "on_box_edge": {}, "flight": None, **kw})
 
 
 def test_a_runs_last_line_names_the_result_the_seed_and_the_folder():

@@ -186,6 +186,10 @@ def test_quick_reproduction_writes_a_complete_consistent_report(reproduction):
     assert r.proc.returncode == 0, r.proc.stderr[-4000:]
     for name in OUTPUTS:
         assert (r.dir / name).is_file() and (r.dir / name).stat().st_size > 0, name
+    from uavrl.records import SolverResult
+
+    results = sorted((r.dir / "jobs").rglob("result.json"))  # every solver job's, read back typed and written again
+    assert results and all(SolverResult.from_json(d).to_json() == d for d in (json.loads(f.read_text()) for f in results))
     assert r.proc.stdout.strip().splitlines()[-1] == (f"written: {r.dir / 'REPORT.md'}, {r.dir / 'report.html'}, "
                                                       f"{r.dir / 'report.json'}")
     md = (r.dir / "REPORT.md").read_text()
@@ -536,6 +540,7 @@ def test_the_tau_table_sets_each_problem_beside_its_ground_truth(tmp_path):
     """Fabricated job folders: the change is the searched objective minus the ground truth's, for
     feasible pairs only; a missing tau job is named."""
     from uavrl.config import compose, settings
+    from uavrl.records import SolverResult
     from uavrl.reproduce.report import _tau_rows
     from uavrl.reproduce.reproduce_settings import ReproduceSettings
 
@@ -546,13 +551,14 @@ def test_the_tau_table_sets_each_problem_beside_its_ground_truth(tmp_path):
     def result(objective: float, feasible: bool, tau: float) -> dict:
         return {"objective_unit": "W", "feasible": feasible, "searched": ["k", "zeta", "tau"], "design": {"tau": tau},
                 "best": {"objective": objective, "avg_power_w": objective, "tmax_worst_s": 5.0, "feasible": feasible,
-                         "flight": {"within_limits": True}}}
+                         "flight": {"within_limits": True}}, "trace": []}
 
     jobs = tmp_path / "jobs"
     for p, r in (("P1", result(100.5, True, 650.0)), ("P4", result(900.0, False, 100.0))):
         (jobs / "tau" / p).mkdir(parents=True)
         (jobs / "tau" / p / "result.json").write_text(json.dumps(r))
-    truth = {"P1": result(100.8, True, 1000.0), "P2": result(104.2, True, 1000.0), "P4": result(3471.7, False, 1000.0)}
+    truth = {p: SolverResult.from_json(result(*args)) for p, args in
+             (("P1", (100.8, True, 1000.0)), ("P2", (104.2, True, 1000.0)), ("P4", (3471.7, False, 1000.0)))}
     missing: list[str] = []
     rows = {r["problem"]: r for r in _tau_rows(jobs, s, truth, missing)}
     assert missing == ["jobs/tau/P2"]

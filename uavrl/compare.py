@@ -40,6 +40,7 @@ from uavrl.resources import Limits
 from uavrl.problems import PROBLEMS, Problem
 from uavrl.runs import RunFolder, check_writable_folder, refuse_foreign
 from uavrl.results import design_text
+from uavrl.records import DesignRecord, SolverResult, TracePoint
 from uavrl.settings import Settings, setting
 from uavrl.solvers import agent, optimizer, scan
 from uavrl.solvers.common import SEARCH_SECTIONS
@@ -239,25 +240,25 @@ def truth_kind(case: str, argv: list[str]) -> str:
     return settings(CaseSettings, compose("compare", [*argv, f"case={case}"]).case, "case").truth
 
 
-def best_known(runs: dict[str, list[dict[str, Any]]]) -> dict[str, Any] | None:
+def best_known(runs: dict[str, list[SolverResult]]) -> SolverResult | None:
     """The ground truth of a ``best_known`` case: the best validated result (report resolution) of
     every solver and seed in ``runs`` (solver -> results): a feasible one before any infeasible,
     then the lowest objective (every problem minimises), for infeasible ones the least worst T_max;
     ties keep the first (solvers in order, seeds in order). None without any result. It carries
     ``known_from`` (``"<solver> seed <s>"``) and ``truth_kind`` :data:`BEST_KNOWN`."""
-    every = [(solver, r) for solver, rs in runs.items() for r in sorted(rs, key=lambda r: r.get("seed") or 0)]
+    every = [(solver, r) for solver, rs in runs.items() for r in sorted(rs, key=lambda r: r.seed or 0)]
     if not every:
         return None
 
-    def rank(item: tuple[str, dict[str, Any]]) -> tuple[int, float]:
+    def rank(item: tuple[str, SolverResult]) -> tuple[int, float]:
         r = item[1]
-        return (0, r["best"]["objective"]) if r["feasible"] else (1, r["best"]["tmax_worst_s"])
+        return (0, r.best.objective) if r.feasible else (1, r.best.tmax_worst_s)
 
     solver, r = min(every, key=rank)
-    return {**r, "known_from": f"{solver} seed {r.get('seed')}", "truth_kind": BEST_KNOWN}
+    return r.with_extra(known_from=f"{solver} seed {r.seed}", truth_kind=BEST_KNOWN)
 
 
-def certified_truth(case: str, argv: list[str]) -> dict[str, Any]:
+def certified_truth(case: str, argv: list[str]) -> SolverResult:
     """The ground truth of a ``certified`` case: the optimum of one regular ring of the formation
     family (:func:`uavrl.physics.formations.ring_optimum`: P4 at T_th = 0 s with r and tau searched,
     own channels), evaluated at the training resolution and validated at the report resolution like
@@ -290,14 +291,14 @@ def certified_truth(case: str, argv: list[str]) -> dict[str, Any]:
     tracker.update(design, problem.score(ev))
     result = solver_result(CERTIFIED, "ring_optimum", phys, problem, tracker, validate(phys, problem, tracker.candidates()),
                            s.spec, None)
-    if not result["feasible"]:
+    if not result.feasible:
         raise ConfigError(f"case {case}: case.truth=certified: the certified design r={opt.radius_m:.6g} m, "
                           f"tau={opt.tau_s:.6g} s is infeasible at the report resolution (outside enforced flight "
                           "limits?): use case.truth=scan")
-    return {**result, "truth_kind": CERTIFIED,
-            "known_from": f"closed form: r = {opt.radius_high_m:.7g} m less 2.5 mm (covering for r in "
-                          f"[{opt.radius_low_m:.7g}, {opt.radius_high_m:.7g}] m), the speed of least power there; "
-                          f"infimum {opt.infimum_w:.8g} W"}
+    return result.with_extra(truth_kind=CERTIFIED,
+                             known_from=f"closed form: r = {opt.radius_high_m:.7g} m less 2.5 mm (covering for r in "
+                                        f"[{opt.radius_low_m:.7g}, {opt.radius_high_m:.7g}] m), the speed of least "
+                                        f"power there; infimum {opt.infimum_w:.8g} W")
 
 
 def continue_command(argv: list[str]) -> str:
@@ -377,7 +378,7 @@ def check_record(out: Path, c: CompareSettings, argv: list[str], assemble_only: 
 
 
 # ---- assembling -------------------------------------------------------------------------------
-def _load(path: Path, physics: Callable[[], tuple[float, float]]) -> dict[str, Any] | None:
+def _load(path: Path, physics: Callable[[], tuple[float, float]]) -> SolverResult | None:
     """The job's ``result.json`` (None while the job has not finished), refused with one line naming
     the folder when it does not pass the result schema and the physics (``physics()``: the case's
     window in s and level-flight floor in W; :func:`uavrl.results.result_fault`)."""
@@ -395,7 +396,7 @@ def _load(path: Path, physics: Callable[[], tuple[float, float]]) -> dict[str, A
     if why:
         raise ConfigError(f"job folder {path}: result.json {why}: remove that folder (the job is then reported "
                           "missing, and a re-run of the comparison runs it again)")
-    return json.loads(f.read_text())
+    return SolverResult.from_json(json.loads(f.read_text()))
 
 
 def check_total_time(c: CompareSettings, argv: list[str], limits: Limits) -> float:
@@ -489,12 +490,12 @@ def spread_text(s: dict[str, float] | None, digits: int = 4) -> str:
     return f"{_fmt(s['min'], digits)} / {_fmt(s['median'], digits)} / {_fmt(s['max'], digits)}"
 
 
-def _reach(result: dict[str, Any], target: float) -> tuple[float | None, float | None]:
+def _reach(result: SolverResult, target: float) -> tuple[float | None, float | None]:
     """Evaluations and seconds until the best-so-far (search resolution, feasible) reaches ``target``
     (None, None if it never does)."""
-    for evals, wall, obj, feasible, *_ in result["trace"]:
-        if feasible and obj <= target:
-            return float(evals), float(wall)
+    for point in result.trace:
+        if point.feasible and point.objective <= target:
+            return float(point.evaluations), float(point.wall_s)
     return None, None
 
 
@@ -519,25 +520,25 @@ def problem_class(described: dict[str, Any]) -> type[Problem]:
     return PROBLEMS[kind]
 
 
-def summarise(truth: dict[str, Any], runs: list[dict[str, Any]], within: float) -> dict[str, Any]:
+def summarise(truth: SolverResult, runs: list[SolverResult], within: float) -> dict[str, Any]:
     """The numbers of one (case, solver): per seed and aggregated."""
-    problem = problem_class(truth["problem"])
-    gt_feasible = truth["feasible"]
-    gt = truth["best"]["objective"]
-    gt_search = truth["best"]["search_objective"]
+    problem = problem_class(truth.problem)
+    gt_feasible = truth.feasible
+    gt = truth.best.objective
+    gt_search = truth.best.search_objective
     target = problem.target(gt_search, within)
     seeds = []
-    for r in sorted(runs, key=lambda r: r.get("seed") or 0):
-        best = r["best"]
-        row = {"seed": r.get("seed"), "objective": best["objective"], "feasible": bool(r["feasible"]),
-               "tmax_worst_s": best["tmax_worst_s"], "avg_power_w": best["avg_power_w"],
-               "evaluations": r["evaluations"], "wall_time_s": r["wall_time_s"], "design": r["design"]}
+    for r in sorted(runs, key=lambda r: r.seed or 0):
+        best = r.best
+        row = {"seed": r.seed, "objective": best.objective, "feasible": bool(r.feasible),
+               "tmax_worst_s": best.tmax_worst_s, "avg_power_w": best.avg_power_w,
+               "evaluations": r.evaluations, "wall_time_s": r.wall_time_s, "design": r.design}
         if gt_feasible:
-            row["gap"] = problem.gap(best["objective"], gt)
+            row["gap"] = problem.gap(best.objective, gt)
             row["evals_to_target"], row["seconds_to_target"] = _reach(r, target)
-        if "greedy_final" in r:
-            row["greedy_objective"] = r["greedy_final"]["objective"]
-            row["greedy_feasible"] = bool(r["greedy_final"]["feasible"])
+        if "greedy_final" in r.extra:
+            row["greedy_objective"] = r.extra["greedy_final"]["objective"]
+            row["greedy_feasible"] = bool(r.extra["greedy_final"]["feasible"])
         seeds.append(row)
     agg: dict[str, Any] = {"n": len(seeds), "feasible": sum(s["feasible"] for s in seeds)}
     feasible_objs = [s["objective"] for s in seeds if s["feasible"]] if gt_feasible else []
@@ -563,7 +564,7 @@ def summarise(truth: dict[str, Any], runs: list[dict[str, Any]], within: float) 
 
 
 def assemble(out: Path, c: CompareSettings, physics: Callable[[str], tuple[float, float]],
-             kinds: dict[str, str] | None = None, certified: dict[str, dict[str, Any]] | None = None) -> dict[str, Any]:
+             kinds: dict[str, str] | None = None, certified: dict[str, SolverResult] | None = None) -> dict[str, Any]:
     """Read every job folder under ``out`` (each result checked against its case's ``physics``,
     :func:`case_physics`) and write COMPARE.md, compare.json and the plots. ``kinds``: each case's
     ``case.truth`` (missing: ``scan``); a ``best_known`` case's ground truth is :func:`best_known`
@@ -590,14 +591,15 @@ def assemble(out: Path, c: CompareSettings, physics: Callable[[str], tuple[float
             if truth is None:
                 continue
         solvers = {solver: summarise(truth, runs, c.within) for solver, runs in loaded.items() if runs}
-        best = truth["best"]
-        cases[case] = {"truth": {"objective": best["objective"], "search_objective": best["search_objective"],
-                                 "feasible": truth["feasible"], "design": truth["design"], "unit": truth["objective_unit"],
-                                 "problem": truth["problem"], "curve": truth["curve"],
-                                 "tmax_worst_s": best["tmax_worst_s"], "avg_power_w": best["avg_power_w"],
-                                 "least_tmax": truth.get("least_tmax"), "evaluations": truth["evaluations"],
-                                 "wall_time_s": truth["wall_time_s"], "kind": truth.get("truth_kind", "scan"),
-                                 "known_from": truth.get("known_from"), "bounds": bounds_of(best)},
+        best = truth.best
+        least = None if truth.least_tmax is None else truth.least_tmax.to_json()
+        cases[case] = {"truth": {"objective": best.objective, "search_objective": best.search_objective,
+                                 "feasible": truth.feasible, "design": truth.design, "unit": truth.objective_unit,
+                                 "problem": truth.problem, "curve": truth.curve,
+                                 "tmax_worst_s": best.tmax_worst_s, "avg_power_w": best.avg_power_w,
+                                 "least_tmax": least, "evaluations": truth.evaluations,
+                                 "wall_time_s": truth.wall_time_s, "kind": truth.extra.get("truth_kind", "scan"),
+                                 "known_from": truth.extra.get("known_from"), "bounds": bounds_of(best)},
                        "solvers": solvers}
         plots.append((out / f"convergence_{case}.png", case, truth, loaded))
     if not cases:
@@ -640,12 +642,13 @@ def beats_truth(report: dict[str, Any]) -> list[dict[str, Any]]:
     return out
 
 
-def bounds_of(best: dict[str, Any]) -> dict[str, Any]:
+def bounds_of(best: DesignRecord) -> dict[str, Any]:
     """The certified bounds beside a ground truth (from its validated best): the gap to the
     level-flight floor (W and %) and the static covering bound's statement (where reported)."""
-    cover = best.get("covering_bound")
-    return {"gap_to_floor_w": best.get("gap_to_floor_w"), "gap_to_floor_pct": best.get("gap_to_floor_pct"),
-            "level_flight_min_power_w": best.get("level_flight_min_power_w"),
+    num = best.numbers
+    cover = num.get("covering_bound")
+    return {"gap_to_floor_w": num.get("gap_to_floor_w"), "gap_to_floor_pct": num.get("gap_to_floor_pct"),
+            "level_flight_min_power_w": num.get("level_flight_min_power_w"),
             "covering": cover.get("statement") if isinstance(cover, dict) else None}
 
 
@@ -757,35 +760,36 @@ def truth_line(name: str, t: dict[str, Any]) -> str:
     return head + (f" Bounds: {'; '.join(bound)}." if bound else "") + f" ![convergence](convergence_{name}.png)"
 
 
-def plot_convergence(path: Path, case: str, truth: dict[str, Any], runs: dict[str, list[dict[str, Any]]]) -> None:
+def plot_convergence(path: Path, case: str, truth: SolverResult, runs: dict[str, list[SolverResult]]) -> None:
     """Best so far against evaluations and against seconds for every solver (median over seeds as a
     line, the range over seeds shaded), measured against the ground truth at the training
     resolution (where the traces are): the relative gap in % for energy problems (log scale), the
     excess worst T_max in s for outage problems, and for an infeasible constrained problem the least
     worst T_max reached (the ground truth's least as a line)."""
-    name = BEST_KNOWN if truth.get("truth_kind") == BEST_KNOWN else "ground truth"
+    name = BEST_KNOWN if truth.extra.get("truth_kind") == BEST_KNOWN else "ground truth"
     import numpy as np
 
     from uavrl.plots import log_if_wide, plt, save_figure
 
-    problem = problem_class(truth["problem"])
-    feasible = truth["feasible"]
-    gt = truth["best"]["search_objective"]
-    gt_least = (truth.get("least_tmax") or {}).get("tmax_worst_s")
+    problem = problem_class(truth.problem)
+    feasible = truth.feasible
+    gt = truth.best.search_objective
+    gt_least = None if truth.least_tmax is None else truth.least_tmax.tmax_worst_s
 
-    def y_of(point: list[Any]) -> float:
-        evals, wall, obj, ok, least = (*point, None)[:5]
+    def y_of(point: TracePoint) -> float:
         if not feasible:
-            return least if least is not None else np.nan
-        if not ok:
+            return point.least_tmax_s if math.isfinite(point.least_tmax_s) else np.nan
+        if not point.feasible:
             return np.nan
-        return max(problem.gap(obj, gt), 1e-4) if problem.relative_gap else problem.gap(obj, gt)
+        gap = problem.gap(point.objective, gt)
+        return max(gap, 1e-4) if problem.relative_gap else gap
 
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.4), constrained_layout=True)
     for ax, col, label in ((axes[0], 0, "objective evaluations"), (axes[1], 1, "wall time [s]")):
         drawn, shown = False, []  # shown: every value drawn (medians and ranges)
         for solver, rs in runs.items():
-            curves = [np.array([[p[col], y_of(p)] for p in r["trace"]], dtype=float) for r in rs if r["trace"]]
+            curves = [np.array([[(p.evaluations, p.wall_s)[col], y_of(p)] for p in r.trace], dtype=float)
+                      for r in rs if r.trace]
             if not curves:
                 continue
             xs = np.linspace(0, max(c[-1, 0] for c in curves), 300)
@@ -819,7 +823,7 @@ def plot_convergence(path: Path, case: str, truth: dict[str, Any], runs: dict[st
             ax.set_ylabel(f"objective - {name} [{problem.unit}]")
         if drawn:
             ax.legend(fontsize=7, ncol=2)
-    title = f"{case}: {truth['problem']['name']} on {truth['curve']} (training resolution)"
+    title = f"{case}: {truth.problem_name} on {truth.curve} (training resolution)"
     fig.suptitle(title + ("" if feasible else ": infeasible, progress towards the cap"))
     save_figure(fig, path)
     plt.close(fig)

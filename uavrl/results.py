@@ -25,7 +25,7 @@ there, so a constrained optimum counts only if it is feasible at the report reso
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 from typing import TYPE_CHECKING, Any
 
 from uavrl.errors import ConfigError
@@ -34,6 +34,7 @@ from uavrl.lazy import lazy_import
 from uavrl.physics import CoverageSpec, Evaluation, evaluate_designs
 from uavrl.physics.evaluator import record_fault
 from uavrl.problems import BestTracker, Candidate, Problem, Scores, rank
+from uavrl.records import DesignRecord, LeastTmax, Resolution, SolverResult
 
 torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
 if TYPE_CHECKING:
@@ -111,37 +112,35 @@ def widenable(phys: Physics, params: list[float], edges: dict[str, str]) -> dict
     return out
 
 
-def resolution(spec: CoverageSpec) -> dict[str, float]:
-    return {"grid_n": spec.grid_n, "dt_s": spec.dt}
+def resolution(spec: CoverageSpec) -> Resolution:
+    return Resolution(spec.grid_n, spec.dt)
 
 
 def solver_result(kind: str, solver: str, phys: Physics, problem: Problem, tracker: BestTracker, val: Validation,
-                  search: CoverageSpec, seed: int | None, **extra: Any) -> dict[str, Any]:
-    """``result.json`` of a solver of ``kind`` agent, optimizer or scan (see the module docstring)."""
-    best = val.record(val.best, problem)
+                  search: CoverageSpec, seed: int | None, **extra: Any) -> SolverResult:
+    """``result.json`` of a solver of ``kind`` agent, optimizer or scan (see the module docstring);
+    ``extra``: what the solver adds (a key of :class:`~uavrl.records.SolverResult`'s own, such as
+    ``validation_evaluations``, replaces the value given here)."""
+    names = list(phys.curve.param_names)
     params = [float(x) for x in val.ev.params[val.best]]
-    out: dict[str, Any] = {
-        "kind": kind, "solver": solver, "problem": problem.describe(), "curve": phys.curve.name, "seed": seed,
-        "objective_unit": problem.unit, "feasible": bool(best["feasible"]),
-        "searched": list(phys.space.names),
-        "design": dict(zip(phys.curve.param_names, params)), "best": best,
-        "on_box_edge": box_edges(phys, params),
-        "box_edge_widenable": widenable(phys, params, box_edges(phys, params)),
-        "candidates": [val.record(int(i), problem) for i in val.order],
-        "evaluations": tracker.evaluations, "validation_evaluations": len(val.ev),
-        "wall_time_s": tracker.wall_s(),
-        "trace": [[t.evaluations, t.wall_s, t.objective, t.feasible, t.least_tmax_s if math.isfinite(t.least_tmax_s) else None]
-                  for t in tracker.trace],
-        "search_resolution": resolution(search), "report_resolution": resolution(phys.coverage),
-        "flight": val.ev.flight_summary(val.best),
-    }
-    if tracker.least_tmax is not None:
-        lt = tracker.least_tmax
-        out["least_tmax"] = {**dict(zip(phys.curve.param_names, lt.params)),
-                             "tmax_worst_s": lt.scores.get("tmax_worst_s"), "avg_power_w": lt.scores.get("avg_power_w"),
-                             "resolution": "search"}
-    out.update(extra)
-    return out
+    edges = box_edges(phys, params)
+    lt = tracker.least_tmax
+    own = {f.name for f in fields(SolverResult)}
+    result = SolverResult(
+        kind=kind, solver=solver, problem=problem.describe(), curve=phys.curve.name, seed=seed,
+        objective_unit=problem.unit, feasible=bool(val.record(val.best, problem)["feasible"]),
+        searched=list(phys.space.names), design=dict(zip(names, params)),
+        best=DesignRecord.from_json(val.record(val.best, problem), names), on_box_edge=edges,
+        box_edge_widenable=widenable(phys, params, edges),
+        candidates=[DesignRecord.from_json(val.record(int(i), problem), names) for i in val.order],
+        evaluations=tracker.evaluations, validation_evaluations=len(val.ev), wall_time_s=tracker.wall_s(),
+        trace=list(tracker.trace),
+        search_resolution=resolution(search), report_resolution=resolution(phys.coverage),
+        flight=val.ev.flight_summary(val.best),
+        least_tmax=None if lt is None else LeastTmax(dict(zip(names, lt.params)), lt.scores.get("tmax_worst_s"),
+                                                     lt.scores.get("avg_power_w")),
+        extra={k: v for k, v in extra.items() if k not in own})
+    return replace(result, **{k: v for k, v in extra.items() if k in own})
 
 
 LINE_PARAMS = 8
@@ -157,63 +156,63 @@ def design_text(values: dict[str, float], fmt: str, where: str) -> str:
     return f"a design of {len(values)} parameters ({tau}all in {where})"
 
 
-def summary_line(result: dict[str, Any], folder: Any = None) -> str:
+def summary_line(result: SolverResult, folder: Any = None) -> str:
     """One human line, a run's last: the problem, family, solver and seed; the best design with its
     objective, average power (W), worst T_max (s) and feasibility at the report resolution (or why
     none is feasible, and what to try), any box edge; the run folder."""
-    best, unit = result["best"], result["objective_unit"]
-    design = design_text(result["design"], ".6g", "result.json")
-    seed = "" if result.get("seed") is None else f", seed {result['seed']}"
-    text = f"{result['problem']['name']} on {result['curve']} ({result['solver']}{seed}): "
-    if result["feasible"]:
-        text += (f"best {best['objective']:.6g} {unit} at {design} (report resolution: {best['avg_power_w']:.6g} W, "
-                 f"worst T_max {best['tmax_worst_s']:.4g} s, feasible)")
+    best, unit = result.best, result.objective_unit
+    design = design_text(result.design, ".6g", "result.json")
+    seed = "" if result.seed is None else f", seed {result.seed}"
+    text = f"{result.problem_name} on {result.curve} ({result.solver}{seed}): "
+    if result.feasible:
+        text += (f"best {best.objective:.6g} {unit} at {design} (report resolution: {best.avg_power_w:.6g} W, "
+                 f"worst T_max {best.tmax_worst_s:.4g} s, feasible)")
     elif _outside_enforced_limits(result):
-        f = result["flight"]
+        f = result.flight
         speed = "unbounded" if f["speed_max_mps"] is None else f"{f['speed_max_mps']:.4g} m/s"
         load = "unbounded" if f["load_factor_max"] is None else f"{f['load_factor_max']:.4g}"
-        text += (f"INFEASIBLE at the report resolution: none of the {len(result['candidates'])} validated designs "
+        text += (f"INFEASIBLE at the report resolution: none of the {len(result.candidates)} validated designs "
                  f"meets the constraints; the closest, {design}, is outside the fixed-wing limits "
                  f"(flight.enforce=true) for {f['time_outside_s']:.4g} s of each {f['period_s']:.4g} s period "
                  f"(speed up to {speed}, load factor up to {load})")
     else:
-        lt = result.get("least_tmax") or {}
-        reached = f"{lt['tmax_worst_s']:.4g} s" if lt.get("tmax_worst_s") is not None else "unknown"
-        text += (f"INFEASIBLE at the report resolution: none of the {len(result['candidates'])} validated designs "
+        lt = result.least_tmax
+        reached = f"{lt.tmax_worst_s:.4g} s" if lt is not None and lt.tmax_worst_s is not None else "unknown"
+        text += (f"INFEASIBLE at the report resolution: none of the {len(result.candidates)} validated designs "
                  f"meets the constraint (least worst T_max reached while searching: {reached}); closest design {design} "
-                 f"with worst T_max {best['tmax_worst_s']:.4g} s")
-        text += _what_to_try(result, best["tmax_worst_s"])
-    if result["on_box_edge"]:
-        can = result.get("box_edge_widenable", {})
+                 f"with worst T_max {best.tmax_worst_s:.4g} s")
+        text += _what_to_try(result, best.tmax_worst_s)
+    if result.on_box_edge:
+        can = result.box_edge_widenable
         edges = ", ".join(f"{k} at its {v} edge" + ("" if can.get(k, True) else " (the family's limit)")
-                          for k, v in result["on_box_edge"].items())
-        wider = [k for k in result["on_box_edge"] if can.get(k, True)]
+                          for k, v in result.on_box_edge.items())
+        wider = [k for k in result.on_box_edge if can.get(k, True)]
         text += f"; on the box edge ({edges})"
         if wider:
             text += ": widen " + ", ".join(f"curve.box.{k}" for k in wider)
     return text + ("" if folder is None else f" -> {folder}")
 
 
-def _what_to_try(result: dict[str, Any], closest_s: float) -> str:
+def _what_to_try(result: SolverResult, closest_s: float) -> str:
     """For a cap no design met: the cap the closest design meets and the other families (a search
     result: a better design may exist)."""
-    cap = (result.get("problem") or {}).get("t_th_s")
+    cap = result.t_th_s
     if cap is None or not math.isfinite(closest_s):
         return ""
     from uavrl.physics.curves import CURVES
 
-    others = " or ".join(f"curve={c}" for c in sorted(CURVES) if c != result["curve"])
-    return (f"; problem.t_th={cap:g} s is below what this search reached on {result['curve']}: try "
+    others = " or ".join(f"curve={c}" for c in sorted(CURVES) if c != result.curve)
+    return (f"; problem.t_th={cap:g} s is below what this search reached on {result.curve}: try "
             f"problem.t_th={math.ceil(closest_s):g} (the closest design's worst T_max)" + (f", or {others}" if others else ""))
 
 
-def _outside_enforced_limits(result: dict[str, Any]) -> bool:
+def _outside_enforced_limits(result: SolverResult) -> bool:
     """Whether the result's best design breaks flight limits that bind (``flight.enforce``)."""
-    f = result.get("flight") or {}
+    f = result.flight
     return bool(f.get("limits", {}).get("enforced")) and not f.get("within_limits", True)
 
 
-def write_figures(folder: Any, phys: Physics, val: Validation, result: dict[str, Any]) -> None:
+def write_figures(folder: Any, phys: Physics, val: Validation, result: SolverResult) -> None:
     """``best_maps.png`` and ``best_paths.png`` of the validated best design; the maps' title gives
     the numbers ``result`` reports of it (its ``best`` and ``problem``)."""
     from uavrl.plots import map_facts, plot_maps, plot_paths
@@ -221,7 +220,7 @@ def write_figures(folder: Any, phys: Physics, val: Validation, result: dict[str,
     i = val.best
     p = val.ev.params[i].numpy()
     grid = val.ev.cov.as_grid
-    facts = map_facts(phys.curve, val.ev.spec, p, result["best"], result["problem"])
+    facts = map_facts(phys.curve, val.ev.spec, p, result.best.to_json(), result.problem)
     plot_maps(folder.file("best_maps.png"), phys.curve, p, grid(val.ev.cov.pc)[i].numpy(), grid(val.ev.cov.tmax)[i].numpy(),
               facts)
     plot_paths(folder.file("best_paths.png"), phys.curve, p)

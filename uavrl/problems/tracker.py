@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any
 
 from uavrl.lazy import lazy_import
 from uavrl.problems.base import Problem, Scores
+from uavrl.records import TracePoint
 
 torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
 if TYPE_CHECKING:
@@ -44,23 +45,6 @@ class Candidate:
     @property
     def feasible(self) -> bool:
         return bool(self.scores["feasible"])
-
-
-@dataclass
-class TracePoint:
-    """The best design so far after ``evaluations`` evaluations and ``wall_s`` seconds: its objective,
-    feasibility, the least worst T_max (s) seen so far (progress on infeasible constrained problems), and
-    what the problem ranks it on among designs of its feasibility."""
-
-    evaluations: int
-    wall_s: float
-    objective: float
-    feasible: bool
-    least_tmax_s: float = math.inf
-    ranked: float | None = None
-    """The best's :meth:`Problem.order` key after feasibility, in :meth:`Problem.ranked_on`'s unit: its
-    objective, or P4's worst T_max in s before any design meets the cap. It never grows while the
-    best's feasibility stays the same. None: a trace read from a checkpoint written before it was kept."""
 
 
 def _key(problem: Problem, c: Candidate) -> tuple[float, ...]:

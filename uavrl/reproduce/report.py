@@ -30,6 +30,7 @@ from uavrl.reproduce.figures import plot_tradeoff
 from uavrl.orchestrator import Phase
 from uavrl.reproduce.plan import commands
 from uavrl.reproduce.reproduce_settings import ReproduceSettings
+from uavrl.records import DesignRecord, SolverResult
 from uavrl.runs import RunFolder
 
 TEMPLATES = Path(__file__).with_name("templates")
@@ -39,6 +40,16 @@ def _json(path: Path) -> Any:
     try:
         return json.loads(path.read_text()) if path.is_file() else None
     except ValueError:
+        return None
+
+
+def _result(path: Path) -> SolverResult | None:
+    """A job's ``result.json`` as a :class:`~uavrl.records.SolverResult` (None while the job has not
+    finished, or when the file is not a readable result)."""
+    data = _json(path)
+    try:
+        return None if data is None else SolverResult.from_json(data)
+    except (KeyError, TypeError, IndexError):
         return None
 
 
@@ -69,10 +80,12 @@ class Numbers:
         return text
 
 
-def _summary(r: dict[str, Any] | None) -> dict[str, Any] | None:
+def _summary(r: dict[str, Any] | DesignRecord | None) -> dict[str, Any] | None:
     """The reported numbers of one evaluated design (a result's best, a results.jsonl row)."""
     if r is None:
         return None
+    if isinstance(r, DesignRecord):
+        r = r.to_json()
     keys = ("avg_power_w", "tmax_worst_s", "coverage_min", "coverage_mean", "hole_fraction", "objective", "feasible")
     return {k: r[k] for k in keys if k in r}
 
@@ -102,8 +115,8 @@ def gather(s: ReproduceSettings, overrides: Sequence[str] = ()) -> dict[str, Any
     if audit is None:
         missing.append("jobs/audit/all")
     paper_eval = {c: _lines(jobs / "paper" / c / "results.jsonl") for c in s.paper_curves()}
-    truth = {p: _json(jobs / "truth" / p / "result.json") for p in s.problems}
-    td3 = {p: _json(jobs / "td3" / p / "result.json") for p in s.problems}
+    truth = {p: _result(jobs / "truth" / p / "result.json") for p in s.problems}
+    td3 = {p: _result(jobs / "td3" / p / "result.json") for p in s.problems}
     missing += [f"jobs/paper/{c}" for c, v in paper_eval.items() if not v]
     missing += [f"jobs/truth/{p}" for p, v in truth.items() if v is None]
     missing += [f"jobs/td3/{p}" for p, v in td3.items() if v is None]
@@ -120,12 +133,13 @@ def gather(s: ReproduceSettings, overrides: Sequence[str] = ()) -> dict[str, Any
             "figures": list(row.figures), "paper_index": i,
             "paper": {"design": row.design, "power_w": row.power_w, "tmax_s": row.tmax_s, "t_th_s": row.t_th_s},
             "ours_paper_design": _summary(ours),
-            "optimum": None if t is None else {"design": t["design"], "feasible": t["feasible"], **_summary(t["best"]),
-                                               "least_tmax": t.get("least_tmax"), "unit": t["objective_unit"]},
-            "td3": None if a is None else {"design": a["design"], "feasible": a["feasible"], "best": _summary(a["best"]),
-                                           "greedy_final": _summary(a["greedy_final"]),
-                                           "greedy_design": {k: a["greedy_final"][k] for k in a["design"]},
-                                           "evaluations": a["evaluations"], "wall_time_s": a["wall_time_s"]},
+            "optimum": None if t is None else {"design": t.design, "feasible": t.feasible, **_summary(t.best),
+                                               "least_tmax": None if t.least_tmax is None else t.least_tmax.to_json(),
+                                               "unit": t.objective_unit},
+            "td3": None if a is None else {"design": a.design, "feasible": a.feasible, "best": _summary(a.best),
+                                           "greedy_final": _summary(a.extra["greedy_final"]),
+                                           "greedy_design": {k: a.extra["greedy_final"][k] for k in a.design},
+                                           "evaluations": a.evaluations, "wall_time_s": a.wall_time_s},
         })
     tau_rows = _tau_rows(jobs, s, truth, missing)
     bounds = _bounds(truth)
@@ -152,39 +166,40 @@ def gather(s: ReproduceSettings, overrides: Sequence[str] = ()) -> dict[str, Any
             "resolutions": _resolutions(truth, audit)}
 
 
-def _bounds(truth: dict[str, Any]) -> dict[str, Any]:
+def _bounds(truth: dict[str, SolverResult | None]) -> dict[str, Any]:
     """The bounds every design of the scenario shares, from any ground truth's best: the level-flight
     floor (W) and the static covering bound (N disks of the coverage radius)."""
-    best = next((t["best"] for t in truth.values() if t is not None), None)
+    best = next((t.best for t in truth.values() if t is not None), None)
     if best is None:
         return {"floor_w": None, "covering": None}
-    return {"floor_w": best.get("level_flight_min_power_w"), "covering": best.get("covering_bound")}
+    return {"floor_w": best.numbers.get("level_flight_min_power_w"), "covering": best.numbers.get("covering_bound")}
 
 
-def _tau_rows(jobs: Path, s: ReproduceSettings, truth: dict[str, Any], missing: list[str]) -> list[dict[str, Any]]:
+def _tau_rows(jobs: Path, s: ReproduceSettings, truth: dict[str, SolverResult | None],
+              missing: list[str]) -> list[dict[str, Any]]:
     """Each problem in the paper's frame (its ground truth, tau fixed) beside the same problem with
     tau searched (phase ``tau_<family>``): objective, power, worst T_max, tau and the flight limits."""
     out = []
     for curve, probs in s.problem_families().items():
         for p in probs:
-            run = _json(jobs / "tau" / p / "result.json")
+            run = _result(jobs / "tau" / p / "result.json")
             if run is None:
                 missing.append(f"jobs/tau/{p}")
             t = truth.get(p)
 
-            def side(r: dict[str, Any] | None) -> dict[str, Any] | None:
+            def side(r: SolverResult | None) -> dict[str, Any] | None:
                 if r is None:
                     return None
-                flight = r["best"].get("flight") or {}
-                return {**_summary(r["best"]), "feasible": r["feasible"], "tau_s": r["design"].get("tau"),
-                        "design": r["design"], "within_limits": flight.get("within_limits")}
+                return {**_summary(r.best), "feasible": r.feasible, "tau_s": r.design.get("tau"),
+                        "design": r.design, "within_limits": r.best.flight.get("within_limits")}
 
             frame, free = side(t), side(run)
             # the objective's change where both designs meet the problem (infeasible objectives do not compare)
             change = (free["objective"] - frame["objective"]
                       if frame is not None and free is not None and frame["feasible"] and free["feasible"] else None)
-            out.append({"problem": p, "curve": curve, "unit": (run or t or {}).get("objective_unit"),
-                        "searched": (run or {}).get("searched"), "frame": frame, "tau_searched": free,
+            either = run or t
+            out.append({"problem": p, "curve": curve, "unit": None if either is None else either.objective_unit,
+                        "searched": None if run is None else run.searched, "frame": frame, "tau_searched": free,
                         "change": change})
     return out
 
@@ -195,12 +210,13 @@ def _settings(s: ReproduceSettings) -> dict[str, Any]:
             "train": list(s.train), "scan": list(s.scan), "pareto": list(s.pareto)}
 
 
-def _resolutions(truth: dict[str, Any], audit: Any) -> dict[str, Any]:
+def _resolutions(truth: dict[str, SolverResult | None], audit: Any) -> dict[str, Any]:
     any_truth = next((t for t in truth.values() if t is not None), None)
     if any_truth is None:
         return {}
-    return {"report": any_truth["report_resolution"], "search": any_truth["search_resolution"],
-            "conventions": any_truth["best"]["conventions"]}
+    report, search = any_truth.report_resolution, any_truth.search_resolution
+    return {"report": None if report is None else report.to_json(), "search": None if search is None else search.to_json(),
+            "conventions": any_truth.best.numbers["conventions"]}
 
 
 def _tradeoff(jobs: Path, curve: str, s: ReproduceSettings, rows: list[dict[str, Any]], missing: list[str]) -> dict[str, Any]:
@@ -239,13 +255,13 @@ def _tradeoff(jobs: Path, curve: str, s: ReproduceSettings, rows: list[dict[str,
     sweep = []
     caps = s.t_th.get(curve, ())
     for cap in caps:
-        run = _json(jobs / "sweep" / f"{curve}_t{cap}" / "result.json")
+        run = _result(jobs / "sweep" / f"{curve}_t{cap}" / "result.json")
         if run is None:
             missing.append(f"jobs/sweep/{curve}_t{cap}")
-        names = names or (list(run["design"]) if run else None)
+        names = names or (list(run.design) if run else None)
         entry: dict[str, Any] = {"t_th_s": cap, "td3": None, "dense": None, "nsga2": None}
         if run is not None:
-            entry["td3"] = {"design": run["design"], "feasible": run["feasible"], **_summary(run["best"])}
+            entry["td3"] = {"design": run.design, "feasible": run.feasible, **_summary(run.best)}
         for method, pts in loaded.items():
             i = cheapest_within(pts, cap)
             if i is not None:

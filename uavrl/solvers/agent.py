@@ -348,7 +348,7 @@ def finish(plan: Plan, folder: RunFolder, tracker: BestTracker, greedy: list[flo
     result = solver_result("agent", p.name or p.agent.name, p.phys, p.problem, tracker, val, p.search, p.seed,
                            greedy_final=greedy_val.record(0, p.problem), frames=frames,
                            gradient_updates=updater.count, group_steps=dict(updater.steps))
-    folder.write_json("result.json", result)
+    folder.write_json("result.json", result.to_json())
     if p.figures:
         write_figures(folder, p.phys, val, result)
         write_curves(p, folder, tracker, history or History(), frames, updater.count)

@@ -134,7 +134,7 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
     val = validate(p.phys, p.problem, tracker.candidates())
     result = solver_result("optimizer", p.name or p.optimizer.name, p.phys, p.problem, tracker, val, p.search, p.seed,
                            budget=p.keys.budget, library=OPTIMIZERS[p.optimizer.name].library)
-    folder.write_json("result.json", result)
+    folder.write_json("result.json", result.to_json())
     if p.figures:
         from uavrl.plots import plot_best_so_far
 

@@ -34,6 +34,7 @@ from uavrl.resources import (
     solver_outputs,
 )
 from uavrl.results import solver_result, summary_line, validate, write_figures
+from uavrl.records import SolverResult
 from uavrl.runs import RunFolder
 from uavrl.solvers.common import SEARCH_SECTIONS, search_setup
 
@@ -153,7 +154,7 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
                            scan={"n": p.scan.n, "refine": p.scan.refine, "coarse_designs": int(torch.isfinite(landscape).sum()),
                                  "polish_seeds": 2 * p.scan.polish_top if polished else 0},
                            validation_evaluations=report_evaluations)
-    folder.write_json("result.json", result)
+    folder.write_json("result.json", result.to_json())
     folder.write_npz("landscape.npz", objective=landscape.numpy(), param_names=np.array(p.phys.space.names),
                      **{f"axis_{n}": a.numpy() for n, a in zip(p.phys.space.names, axes)})
     if p.figures:
@@ -184,7 +185,7 @@ def polish(p: Plan, val: Any) -> tuple[list[Candidate], int]:
 
 
 def plot_landscape(path: Any, phys: Physics, problem: Problem, axes: list[torch.Tensor], landscape: torch.Tensor,
-                   result: dict[str, Any]) -> None:
+                   result: SolverResult) -> None:
     """The coarse objective over the first two searched parameters (the minimum over any others),
     with the validated candidates, the optimum and the paper's design for the problem marked."""
     from uavrl.paper_tables import paper_designs
@@ -211,10 +212,10 @@ def plot_landscape(path: Any, phys: Physics, problem: Problem, axes: list[torch.
     else:
         log_colour_bar(fig, ax, cmap, norm, extend, label)
     j1 = 1 if len(names) > 1 else 0
-    cands = result["candidates"]
+    cands = [c.design for c in result.candidates]
     ax.plot([c[names[j1]] for c in cands], [c[names[0]] for c in cands], "o", mfc="none", mec="w", ms=7,
             label="validated candidates")
-    best = result["best"]
+    best = result.best.design
     ax.plot(best[names[j1]], best[names[0]], "r*", ms=14, label="optimum (report resolution)")
     for row in paper_designs(problem.name, phys.curve.name):
         if set(names) <= set(row.design):
@@ -222,7 +223,7 @@ def plot_landscape(path: Any, phys: Physics, problem: Problem, axes: list[torch.
                     label=f"paper: {row.label}")
     ax.set_xlabel(names[j1])
     ax.set_ylabel(names[0])
-    feas = "" if result["feasible"] else " - INFEASIBLE"
+    feas = "" if result.feasible else " - INFEASIBLE"
     ax.set_title(f"{problem.name} on {phys.curve.name}: {len(axes[0])}^{len(axes)} grid{feas}", fontsize=10)
     ax.legend(fontsize=7, loc="best")
     from uavrl.plots import save_figure
