@@ -32,6 +32,7 @@ import uavrl.stop as stop
 from uavrl.errors import ConfigError, check_choice
 from uavrl.physics import native
 from uavrl.physics.allocator import keep_freed_memory
+from uavrl.physics.outage import Stats, run_stats
 from uavrl.physics.interference import proximity_labels, sample_mates, sinr_outage_maps
 from uavrl.physics.curves.base import Curve
 from uavrl.physics.scenario import Scenario
@@ -126,9 +127,6 @@ def sample_times(curve: Curve, spec: CoverageSpec, dtype: torch.dtype | None = N
     return torch.arange(n, dtype=torch.float64 if dtype is None else dtype) * spec.dt, spec.window == "steady"
 
 
-Stats = tuple["Tensor", "Tensor", "Tensor", "Tensor"]
-"""Run statistics of a time block, in samples: covered count, outage prefix, outage suffix, longest outage."""
-
 TOP_BLOCK_S = 40.0
 """Duration in s of the coarsest blocks; each finer level is about 5 times shorter. Chosen by
 measurement over chains of 10-40 s top blocks (docs/performance.md): 40 s, i.e. (400, 80, 16, 4)
@@ -183,16 +181,6 @@ def default_levels(dt: float, T: int, finest: int = FINEST_BLOCK["torch"]) -> tu
             break
         levels.append(min(divs, key=lambda d: abs(d - s / 5)))
     return tuple(levels)
-
-
-def _run_stats(covered: Tensor) -> Stats:
-    """Stats of each row of a (..., L) covered mask."""
-    L = covered.shape[-1]
-    idx = torch.arange(L, device=covered.device, dtype=torch.int32)
-    last = torch.where(covered, idx, -1).cummax(dim=-1).values  # last covered index at or before
-    run = idx - last  # outage run length ending at each sample (0 where covered)
-    pre = torch.where(covered.any(-1), covered.to(torch.int8).argmax(-1), L)
-    return covered.sum(-1, dtype=torch.int32), pre.int(), run[..., -1].int(), run.amax(-1).int()
 
 
 def _fold(cnt: Tensor, pre: Tensor, suf: Tensor, inner: Tensor, lengths: Tensor) -> Stats:
@@ -326,7 +314,7 @@ class _Hierarchy:
             d2 = (seg[..., 0] - qx) ** 2 + (seg[..., 1] - qy) ** 2
             hits = torch.zeros(M, size, dtype=torch.int32, device=seg.device)
             hits.index_add_(0, row, (d2 <= self.radius_sq).to(torch.int32))
-            return _run_stats(hits > 0)
+            return run_stats(hits > 0)
         child = self.levels[level]
         F = size // child
         K = self.tables[level].shape[2] // F
@@ -480,7 +468,7 @@ def hierarchy_maps(
             k1 = min(K, k0 + span)
             parts.append(_Hierarchy(xy[:, :, k0 * top : k1 * top].contiguous(), levels, radius_sq).top(px, py))
         if tail:
-            parts.append([s[..., None] for s in _run_stats(_covered_dense(xy[:, :, K * top :], points, radius_sq))])
+            parts.append([s[..., None] for s in run_stats(_covered_dense(xy[:, :, K * top :], points, radius_sq))])
         cnt, pre, suf, inner = _fold(*(torch.cat(p, dim=-1) for p in zip(*parts)), lengths)
         if wrap:
             inner = torch.where(pre == T, inner, torch.maximum(inner, pre + suf))

@@ -17,7 +17,7 @@ torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
 if TYPE_CHECKING:
     from torch import Tensor
 
-    from uavrl.physics.curves.base import Kinematics
+    from uavrl.physics.kinematics import Kinematics
 
 
 def power_eq8(kin: Kinematics, scenario: Scenario, kinetic: bool = True) -> Tensor:

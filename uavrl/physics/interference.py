@@ -29,7 +29,8 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 from uavrl.lazy import lazy_import
 import uavrl.stop as stop
-from uavrl.physics.scenario import Scenario
+from uavrl.physics.outage import run_stats
+from uavrl.physics.scenario import MAX_PROXIMITY_UAVS, Scenario  # noqa: F401 (MAX_PROXIMITY_UAVS: its former home)
 
 torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
 if TYPE_CHECKING:
@@ -40,10 +41,6 @@ CHUNK_ELEMENTS = 1 << 22
 
 MAP_ELEMENTS = 1 << 23
 """Point-samples per pass of :func:`sinr_outage_maps` (B P_chunk T): its run tables stay under ~200 MB."""
-
-
-MAX_PROXIMITY_UAVS = 8
-"""The largest fleet ``scenario.assignment=proximity`` serves (S(8, 4) = 1701 partitions per sample)."""
 
 
 def partitions(n: int, k: int) -> list[str]:
@@ -157,8 +154,6 @@ def sinr_outage_maps(uav_xy: Tensor, points: Tensor, scenario: Scenario, dt: flo
                      wrap: bool = False) -> tuple[Tensor, Tensor]:
     """P_c (fraction) and T_max (s) per design and point (B, P) under the SINR rule, from positions
     (B, N, T, 2): the results of :func:`uavrl.physics.coverage.outage_maps` for shared channels."""
-    from uavrl.physics.coverage import _run_stats
-
     B, _, T, _ = uav_xy.shape
     P = points.shape[0]
     pc = torch.empty(B, P, dtype=torch.float64, device=uav_xy.device)
@@ -168,7 +163,7 @@ def sinr_outage_maps(uav_xy: Tensor, points: Tensor, scenario: Scenario, dt: flo
     for p0 in range(0, P, span):
         stop.check()
         cov = sinr_covered(uav_xy, points[p0 : p0 + span], scenario, labels)
-        count, pre, suf, inner = _run_stats(cov)
+        count, pre, suf, inner = run_stats(cov)
         if wrap:
             inner = torch.where(pre == T, inner, torch.maximum(inner, pre + suf))
         pc[:, p0 : p0 + span] = count.to(torch.float64) / T

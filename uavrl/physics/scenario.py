@@ -27,6 +27,9 @@ THRESHOLDS = ("snr", "rate")
 RIM_RTOL = 1e-9
 """Relative slack of the cell's rim: a path on the rim, r = rho, is inside (within rho (1 + RIM_RTOL) m)."""
 
+MAX_PROXIMITY_UAVS = 8
+"""The largest fleet ``scenario.assignment=proximity`` serves (S(8, 4) = 1701 partitions per sample)."""
+
 
 @dataclass(frozen=True)
 class Scenario(Settings):
@@ -74,8 +77,6 @@ class Scenario(Settings):
                     raise ConfigError(f"{shown}: {c!r} is not a channel label: allowed integers 0 .. {self.N - 1} "
                                       f"(at most as many channels as UAVs)")
         if self.assignment == "proximity":
-            from uavrl.physics.interference import MAX_PROXIMITY_UAVS
-
             if self.channels is None:
                 raise ConfigError("scenario.assignment=proximity gives out the K channels of scenario.channels anew at "
                                   "every sample; scenario.channels=null gives each UAV its own: allowed a list of "

@@ -36,6 +36,7 @@ from uavrl.lazy import lazy_import
 import uavrl.stop as stop
 from uavrl.errors import ConfigError, check_choice, check_range, show
 from uavrl.physics.energy import power_eq8
+from uavrl.physics.kinematics import Kinematics
 from uavrl.physics.scenario import Scenario
 
 torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
@@ -96,15 +97,6 @@ class Extra:
     high: float | str | None = None
     unit: str = ""
     doc: str = ""
-
-
-@dataclass
-class Kinematics:
-    """Cartesian state on the path: ``pos`` in m, ``vel`` in m/s, ``acc`` in m/s^2, last dim (x, y)."""
-
-    pos: Tensor
-    vel: Tensor | None = None
-    acc: Tensor | None = None
 
 
 @dataclass
