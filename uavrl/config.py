@@ -10,32 +10,15 @@ node, re-applying its schema (configs read back from a run folder are untyped YA
 
 from __future__ import annotations
 
-import dataclasses
-from functools import lru_cache
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import Any
 
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
 from uavrl.errors import ConfigError, config_error_line
 from uavrl.plugins import load_plugins
-from uavrl.schema import GROUPS, check_strict, entry_groups, register_schemas, schema_of
-from uavrl.settings import Settings, field_types
-
-
-def config_dir() -> Path:
-    """The config tree: ``uavrl/conf`` inside an installed package, else the checkout's ``conf/``."""
-    here = Path(__file__).resolve().parent
-    installed = here / "conf"
-    return installed if installed.is_dir() else here.parent / "conf"
-
-
-def hydra_errors() -> tuple[type[BaseException], ...]:
-    """The exceptions Hydra and OmegaConf raise for a config or command line they cannot use."""
-    from hydra.errors import HydraException
-    from omegaconf.errors import OmegaConfBaseException
-
-    return (HydraException, OmegaConfBaseException, ValueError, KeyError, TypeError, AttributeError, IndexError)
+from uavrl.schema import GROUPS, check_strict, config_dir, entry_groups, hydra_errors, register_schemas
+from uavrl.schema import construct, settings, typed_container  # noqa: F401 (moved to uavrl.schema; imported from here)
 
 
 def compose(config_name: str, overrides: list[str], return_hydra_config: bool = False) -> DictConfig:
@@ -420,53 +403,6 @@ def sweep_jobs(config_name: str, overrides: list[str]) -> list[list[str]]:
     except Exception as exc:
         raise ConfigError(config_error_line(exc)) from None
     return [list(job) for batch in batches for job in batch]
-
-
-S = TypeVar("S", bound=Settings)
-
-
-def settings(cls: type[S], node: Any, key: str) -> S:
-    """Build settings class ``cls`` from the config node at ``key`` (re-typed by its schema)."""
-    if not isinstance(node, DictConfig):
-        raise ConfigError(f"{key}: expected a config section, got {node!r}")
-    typed = typed_container(node, schema_of(cls), key)
-    return construct(cls, typed, key)
-
-
-@lru_cache(maxsize=None)
-def _structured(schema: type) -> DictConfig:
-    """``OmegaConf.structured(schema)``, built once per schema (read-only: merges copy it)."""
-    cfg = OmegaConf.structured(schema)
-    OmegaConf.set_readonly(cfg, True)
-    return cfg
-
-
-def typed_container(node: DictConfig, schema: type, key: str) -> dict[str, Any]:
-    """``node`` merged onto ``schema`` (types, strict keys, no missing values) as a plain dict."""
-    try:
-        merged = OmegaConf.merge(_structured(schema), node)  # merge copies its first argument
-        check_strict(merged, f"{key}." if key else "")
-        return OmegaConf.to_container(merged, resolve=True, throw_on_missing=True)
-    except ConfigError:
-        raise
-    except hydra_errors() as exc:
-        line = config_error_line(exc)
-        raise ConfigError(line if line.startswith(key) or "'" + key in line else f"{key}: {line}") from None
-
-
-def construct(cls: type[S], values: dict[str, Any], key: str) -> S:
-    """``cls(**values)``, building nested settings classes field by field."""
-    hints = field_types(cls)
-    kwargs = {}
-    for f in dataclasses.fields(cls):
-        if not f.init or f.name not in values:
-            continue
-        v = values[f.name]
-        sub = hints[f.name]
-        if isinstance(sub, type) and issubclass(sub, Settings) and isinstance(v, dict):
-            v = construct(sub, v, f"{key}.{f.name}")
-        kwargs[f.name] = v
-    return cls(**kwargs)
 
 
 def check_sections(config_name: str, cfg: DictConfig, groups: tuple[str, ...]) -> None:

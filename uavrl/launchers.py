@@ -11,6 +11,7 @@ from __future__ import annotations
 from typing import Any
 
 from uavrl.errors import ConfigError, check_range
+from uavrl.launcher_extras import LAUNCHER_EXTRAS, launcher_hint  # noqa: F401 (their former home)
 
 _SUBMITIT = {  # field: (lowest value, lowest value excluded)
     "timeout_min": (0, True), "cpus_per_task": (1, False), "gpus_per_node": (0, False),
@@ -23,10 +24,6 @@ _BOUNDS: dict[str, dict[str, tuple[float, bool]]] = {
     "LocalLauncher": _SUBMITIT,
     "SlurmLauncher": _SUBMITIT,
 }
-LAUNCHER_EXTRAS = {"joblib": "launchers", "submitit_local": "launchers", "submitit_slurm": "launchers",
-                   "ray": "ray"}
-"""The launchers uavrl documents (``hydra/launcher=<name>``) and the pyproject extra that installs each."""
-
 _FLOATS = {"timeout", "mem_gb"}
 """Fields that take a fraction (the others count processes, nodes, minutes)."""
 
@@ -46,9 +43,3 @@ def check_launcher(launcher: Any) -> None:
         value = launcher.get(name)
         if value is not None:
             check_range(f"hydra.launcher.{name}", value, low, low_open=low_open, integer=name not in _FLOATS)
-
-
-def launcher_hint(name: str) -> str:
-    """What to install for a documented launcher Hydra does not find (its plugin is an extra), or ""."""
-    extra = LAUNCHER_EXTRAS.get(name)
-    return f" (hydra/launcher={name} is installed by pip install 'uavrl[{extra}]')" if extra else ""

@@ -18,6 +18,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field, fields, make_dataclass
 from functools import cache, lru_cache
+from pathlib import Path
 from types import UnionType
 from typing import (
     Any,
@@ -25,6 +26,7 @@ from typing import (
     List,
     Optional,
     Protocol,
+    TypeVar,
     Union,
     get_args,
     get_origin,
@@ -34,7 +36,8 @@ from typing import (
 from omegaconf import MISSING as REQUIRED
 from omegaconf import DictConfig, OmegaConf
 
-from uavrl.errors import ConfigError
+from uavrl.errors import ConfigError, config_error_line
+from uavrl.settings import Settings, field_types
 
 
 def _omegaconf_type(hint: Any) -> Any:
@@ -119,8 +122,6 @@ class _Checked:
     def check(self, node: Any, key: str) -> None:
         """Build the section's settings (ConfigError, one line, for a value out of range); a section
         no class validates here (a family's design, an unset optional group) is left to its user."""
-        from uavrl.config import settings
-
         cls = self.settings_for(node) if isinstance(node, DictConfig) else None
         if cls is not None:
             settings(cls, node, key)
@@ -244,8 +245,6 @@ ROOT_CLASSES: dict[str, str] = {
 def entry_groups(config_name: str) -> tuple[str, ...]:
     """The config groups primary config ``config_name`` composes, read from the defaults list of
     ``conf/<config_name>.yaml`` (their one source; ``--help`` and the schema registration use it)."""
-    from uavrl.config import config_dir
-
     node = OmegaConf.load(config_dir() / f"{config_name}.yaml")
     out = []
     for item in node.get("defaults", []):
@@ -296,3 +295,65 @@ def check_strict(cfg: DictConfig, path: str = "") -> None:
         if isinstance(node, DictConfig):
             check_strict(node, f"{full}.")
 
+
+# ---- the config tree, and settings built from its nodes (uavrl.config re-exports them) ----------
+def config_dir() -> Path:
+    """The config tree: ``uavrl/conf`` inside an installed package, else the checkout's ``conf/``."""
+    here = Path(__file__).resolve().parent
+    installed = here / "conf"
+    return installed if installed.is_dir() else here.parent / "conf"
+
+
+def hydra_errors() -> tuple[type[BaseException], ...]:
+    """The exceptions Hydra and OmegaConf raise for a config or command line they cannot use."""
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+
+    return (HydraException, OmegaConfBaseException, ValueError, KeyError, TypeError, AttributeError, IndexError)
+
+
+S = TypeVar("S", bound=Settings)
+
+
+def settings(cls: type[S], node: Any, key: str) -> S:
+    """Build settings class ``cls`` from the config node at ``key`` (re-typed by its schema)."""
+    if not isinstance(node, DictConfig):
+        raise ConfigError(f"{key}: expected a config section, got {node!r}")
+    typed = typed_container(node, schema_of(cls), key)
+    return construct(cls, typed, key)
+
+
+@lru_cache(maxsize=None)
+def _structured(schema: type) -> DictConfig:
+    """``OmegaConf.structured(schema)``, built once per schema (read-only: merges copy it)."""
+    cfg = OmegaConf.structured(schema)
+    OmegaConf.set_readonly(cfg, True)
+    return cfg
+
+
+def typed_container(node: DictConfig, schema: type, key: str) -> dict[str, Any]:
+    """``node`` merged onto ``schema`` (types, strict keys, no missing values) as a plain dict."""
+    try:
+        merged = OmegaConf.merge(_structured(schema), node)  # merge copies its first argument
+        check_strict(merged, f"{key}." if key else "")
+        return OmegaConf.to_container(merged, resolve=True, throw_on_missing=True)
+    except ConfigError:
+        raise
+    except hydra_errors() as exc:
+        line = config_error_line(exc)
+        raise ConfigError(line if line.startswith(key) or "'" + key in line else f"{key}: {line}") from None
+
+
+def construct(cls: type[S], values: dict[str, Any], key: str) -> S:
+    """``cls(**values)``, building nested settings classes field by field."""
+    hints = field_types(cls)
+    kwargs = {}
+    for f in dataclasses.fields(cls):
+        if not f.init or f.name not in values:
+            continue
+        v = values[f.name]
+        sub = hints[f.name]
+        if isinstance(sub, type) and issubclass(sub, Settings) and isinstance(v, dict):
+            v = construct(sub, v, f"{key}.{f.name}")
+        kwargs[f.name] = v
+    return cls(**kwargs)
