@@ -363,3 +363,39 @@ def test_physics_is_one_chain():
     for i, m in enumerate(chain):
         later = sorted({w.removesuffix(MODULE_LEVEL) for w in graph[m]} & set(chain[i:]))
         assert not later, f"{m} imports {later}, after it in PHYSICS_CHAIN"
+
+
+# ---- Hydra's internals behind one adapter ------------------------------------------------------------
+HYDRA_ADAPTER = "uavrl.hydra_adapter"
+
+
+def hydra_internal_imports(path: Path) -> set[str]:
+    """The ``hydra._internal...`` modules a file imports (at module level, in functions, anywhere)."""
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.module:
+            names = [node.module] + [f"{node.module}.{a.name}" for a in node.names]
+        elif isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        else:
+            continue
+        out.update(n for n in names if n == "hydra._internal" or n.startswith("hydra._internal."))
+    return out
+
+
+def test_only_the_adapter_imports_hydras_internals():
+    """The command shell's uses of Hydra's internals live in uavrl/hydra_adapter.py, where each has a
+    contract test (tests/test_hydra_adapter.py); the rest of the package uses Hydra's public API."""
+    offenders = {module_name(p): sorted(hydra_internal_imports(p)) for p in sorted(PKG.rglob("*.py"))
+                 if module_name(p) != HYDRA_ADAPTER and hydra_internal_imports(p)}
+    assert not offenders, f"import hydra._internal only in {HYDRA_ADAPTER}: {offenders}"
+    assert hydra_internal_imports(PKG / "hydra_adapter.py")  # the adapter is where they are
+
+
+def test_the_adapter_rule_sees_every_spelling(tmp_path):
+    f = tmp_path / "x.py"
+    f.write_text("import hydra._internal.utils\nfrom hydra import _internal\n"
+                 "def g():\n    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper\n")
+    assert hydra_internal_imports(f) == {"hydra._internal.utils", "hydra._internal",
+                                         "hydra._internal.core_plugins.basic_sweeper",
+                                         "hydra._internal.core_plugins.basic_sweeper.BasicSweeper"}

@@ -162,17 +162,17 @@ class SweepComposer:
     def _apply(raw: DictConfig, job: list[str], varying: list[str]) -> DictConfig:
         import copy
 
-        from hydra._internal.config_loader_impl import ConfigLoaderImpl, get_overrides_dirname
         from hydra.core.override_parser.overrides_parser import OverridesParser
+
+        from uavrl.hydra_adapter import apply_overrides, overrides_dirname
 
         cfg = copy.deepcopy(raw)
         parser = OverridesParser.create()
-        ConfigLoaderImpl._apply_overrides_to_config(parser.parse_overrides(varying), cfg)  # noqa: SLF001
+        apply_overrides(parser.parse_overrides(varying), cfg)
         app = [o for o in parser.parse_overrides(job) if not o.is_hydra_override()]
         cfg.hydra.overrides.task = [o.input_line for o in app]
         conf = cfg.hydra.job.config.override_dirname
-        cfg.hydra.job.override_dirname = get_overrides_dirname(overrides=app, kv_sep=conf.kv_sep,
-                                                               item_sep=conf.item_sep, exclude_keys=conf.exclude_keys)
+        cfg.hydra.job.override_dirname = overrides_dirname(app, conf.kv_sep, conf.item_sep, list(conf.exclude_keys))
         return cfg
 
 
@@ -351,10 +351,9 @@ def is_sweep_override(text: str) -> bool:
 
 
 def _loader() -> Any:
-    from hydra._internal.config_loader_impl import ConfigLoaderImpl
-    from hydra._internal.utils import create_config_search_path
+    from uavrl.hydra_adapter import config_loader
 
-    return ConfigLoaderImpl(config_search_path=create_config_search_path(str(config_dir())))
+    return config_loader(str(config_dir()))
 
 
 def expand_globs(config_name: str, argv: list[str]) -> list[str]:
@@ -390,8 +389,9 @@ def expand_globs(config_name: str, argv: list[str]) -> list[str]:
 def sweep_jobs(config_name: str, overrides: list[str]) -> list[list[str]]:
     """The override list of every job of a ``-m`` sweep, as Hydra's basic sweeper will launch them:
     ``hydra.sweeper.params`` of the config first, then the command line."""
-    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
     from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    from uavrl.hydra_adapter import split_sweep
 
     fixed = [o for o in overrides if not is_sweep_override(o)]
     base = compose(config_name, fixed, return_hydra_config=True)
@@ -399,10 +399,9 @@ def sweep_jobs(config_name: str, overrides: list[str]) -> list[list[str]]:
     args = [f"{k}={v}" for k, v in params.items()] + list(overrides)
     try:
         parsed = OverridesParser.create(config_loader=_loader()).parse_overrides(args)
-        batches = BasicSweeper.split_arguments(parsed, None)
+        return split_sweep(parsed)
     except Exception as exc:
         raise ConfigError(config_error_line(exc)) from None
-    return [list(job) for batch in batches for job in batch]
 
 
 def check_sections(config_name: str, cfg: DictConfig, groups: tuple[str, ...]) -> None:
