@@ -140,6 +140,28 @@ def _fail(entry: Entry, msg: str) -> int:
     return 2
 
 
+def run_study(prog: str, body: Callable[[], int], kept: str | Callable[[], str],
+              internal: tuple[type[BaseException], ...] = ()) -> int:
+    """The exit status of a command that is not one Hydra job (the studies compare, reproduce and
+    plan, and bench), with the entry points' one-line rules (:func:`main` keeps them for a Hydra
+    job): a refusal of bad input (ConfigError) is ``<prog>: error: <why>`` and 2; SIGINT / SIGTERM
+    (:mod:`uavrl.interrupt`, installed here) is ``<prog>: interrupted by signal <n>; <kept>`` and
+    128 + n, ``kept`` saying what stays and how to go on (a callable: computed then); an error of
+    ``internal`` (a bug the command detected, not bad input) is ``<prog>: <error>`` and 1."""
+    interrupt.install()
+    try:
+        return body()
+    except interrupt.Interrupted as e:
+        print(f"{prog}: interrupted by signal {e.signum}; {kept() if callable(kept) else kept}", file=sys.stderr)
+        return 128 + e.signum
+    except ConfigError as e:
+        print(f"{prog}: error: {e}", file=sys.stderr)
+        return 2
+    except internal as e:
+        print(f"{prog}: {e}", file=sys.stderr)
+        return 1
+
+
 def print_help(doc: str, config_name: str) -> None:
     """``--help``: the entry point's docstring and the config groups it composes, with their options."""
     print(doc.strip())

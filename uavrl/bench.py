@@ -383,13 +383,10 @@ def main(argv: list[str] | None = None) -> int:
     if a.update_worker:
         print(json.dumps(update_worker(a.update_worker == "compiled", a.min_time)))
         return 0
-    interrupt.install()
-    try:
-        return _bench(a, argv)
-    except interrupt.Interrupted as e:
-        print(f"uavrl.bench: interrupted by signal {e.signum}; the unfinished run folder was removed (a benchmark "
-              "restarts from its beginning)", file=sys.stderr)
-        return 128 + e.signum
+    from uavrl.app import run_study
+
+    return run_study("uavrl.bench", lambda: _bench(a, argv),
+                     "the unfinished run folder was removed (a benchmark restarts from its beginning)")
 
 
 MAX_MIN_TIME = 3600.0

@@ -141,41 +141,33 @@ ENTRY = JOB = app.Entry("compare", job_prepare, job_run,
 def main(argv: list[str] | None = None) -> int:
     """Run the ground truth, then every solver, then assemble; returns the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
+    return app.run_study("uavrl.compare", lambda: _main(argv),
+                         lambda: f"finished jobs are kept: continue with: {continue_command(argv)}")
+
+
+def _main(argv: list[str]) -> int:
     validate_only = app.VALIDATE_FLAG in argv
     argv = [a for a in argv if a != app.VALIDATE_FLAG]
     if any(a in ("-h", "--help") or a.split("=")[0] in app.HYDRA_FLAGS for a in argv):
         return app.main(JOB, argv)
-    try:
-        orchestrator.check_own_sweeps("uavrl.compare", argv, "compare",
-                                      "compare.cases, compare.solvers and compare.seeds")
-        cfg = compose("compare", argv)  # case=<name> checked as any group's option
-        argv = one_case(argv)
-        cfg = compose("compare", argv)
-        c = settings(CompareSettings, cfg.compare, "compare")  # first: the root's budget follows compare.budget
-        c.check_options(argv)
-        root = settings(CompareConfig, cfg, "")
-        check_sections("compare", cfg, JOB.sections)
-        if not root.only_assemble:
-            check_writable_folder(c.dir, "compare.dir")
-    except ConfigError as e:
-        print(f"uavrl.compare: error: {e}", file=sys.stderr)
-        return 2
-    out = Path(c.dir)
-    try:
-        c = check_record(out, c, argv, assemble_only=root.only_assemble)
-        exp = experiment_argv(out, c, argv, root.only_assemble)
-        kinds = {case: truth_kind(case, exp) for case in c.cases}
-        # computed before any job runs: a case the closed form does not fit is refused first
-        certified = {case: certified_truth(case, exp) for case, kind in kinds.items() if kind == CERTIFIED}
-    except ConfigError as e:
-        print(f"uavrl.compare: error: {e}", file=sys.stderr)
-        return 2
+    orchestrator.check_own_sweeps("uavrl.compare", argv, "compare", "compare.cases, compare.solvers and compare.seeds")
+    cfg = compose("compare", argv)  # case=<name> checked as any group's option
+    argv = one_case(argv)
+    cfg = compose("compare", argv)
+    c = settings(CompareSettings, cfg.compare, "compare")  # first: the root's budget follows compare.budget
+    c.check_options(argv)
+    root = settings(CompareConfig, cfg, "")
+    check_sections("compare", cfg, JOB.sections)
     if not root.only_assemble:
-        try:
-            least = check_total_time(c, argv, settings(Limits, cfg.limits, "limits"))
-        except ConfigError as e:
-            print(f"uavrl.compare: error: {e}", file=sys.stderr)
-            return 2
+        check_writable_folder(c.dir, "compare.dir")
+    out = Path(c.dir)
+    c = check_record(out, c, argv, assemble_only=root.only_assemble)
+    exp = experiment_argv(out, c, argv, root.only_assemble)
+    kinds = {case: truth_kind(case, exp) for case in c.cases}
+    # computed before any job runs: a case the closed form does not fit is refused first
+    certified = {case: certified_truth(case, exp) for case, kind in kinds.items() if kind == CERTIFIED}
+    if not root.only_assemble:
+        least = check_total_time(c, argv, settings(Limits, cfg.limits, "limits"))
         phases = comparison_phases(c, argv)
         # every job of both phases, before the first runs
         v = orchestrator.validate(phases, [], estimate=True, here=True, prog="uavrl.compare")
@@ -196,11 +188,7 @@ def main(argv: list[str] | None = None) -> int:
                       f"{continue_command(argv)}", file=sys.stderr)
             if code:
                 return code
-    try:
-        report = assemble(out, c, case_physics(exp), kinds, certified)
-    except ConfigError as e:
-        print(f"uavrl.compare: error: {e}", file=sys.stderr)
-        return 2
+    report = assemble(out, c, case_physics(exp), kinds, certified)
     print(report["headline_markdown"])
     print(f"written: {out / 'COMPARE.md'}, {out / 'compare.json'}", file=sys.stderr)
     return 0

@@ -23,7 +23,7 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from uavrl import interrupt, orchestrator
+from uavrl import app, orchestrator
 from uavrl.config import compose, settings
 from uavrl.errors import ConfigError
 from uavrl.orchestrator import Phase
@@ -48,20 +48,10 @@ SUBDIR = "N${cell.N}_K${cell.channels}_${cell.mode}${cell.requirement}_rho${cell
 
 
 def main(argv: list[str] | None = None) -> int:
-    interrupt.install()
     argv = list(sys.argv[1:] if argv is None else argv)
-    try:
-        return _main(argv)
-    except interrupt.Interrupted as e:
-        print(f"{PROG}: interrupted by signal {e.signum}; finished cells are kept: run the same command again to "
-              "continue", file=sys.stderr)
-        return 128 + e.signum
-    except ConfigError as e:
-        print(f"{PROG}: error: {e}", file=sys.stderr)
-        return 2
-    except FormationError as e:  # a bug, not bad input: nothing written, the cells kept
-        print(f"{PROG}: {e}", file=sys.stderr)
-        return 1
+    # a FormationError is a bug, not bad input: nothing written, the cells kept
+    return app.run_study(PROG, lambda: _main(argv), "finished cells are kept: run the same command again to continue",
+                         internal=(FormationError,))
 
 
 def check_argv(argv: list[str]) -> None:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from uavrl import interrupt
+from uavrl import app
 from uavrl.config import compose, settings
 from uavrl.errors import ConfigError
 from uavrl.estimates import announce
@@ -22,13 +22,9 @@ from uavrl.runs import check_writable_folder, refuse_foreign
 
 
 def main(argv: list[str] | None = None) -> int:
-    interrupt.install()
-    try:
-        return _main(list(sys.argv[1:] if argv is None else argv))
-    except interrupt.Interrupted as e:
-        print(f"uavrl.reproduce: interrupted by signal {e.signum}; finished jobs are kept: run the same command "
-              "again to continue", file=sys.stderr)
-        return 128 + e.signum
+    argv = list(sys.argv[1:] if argv is None else argv)
+    return app.run_study("uavrl.reproduce", lambda: _main(argv),
+                         "finished jobs are kept: run the same command again to continue")
 
 
 def _main(argv: list[str]) -> int:
