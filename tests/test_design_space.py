@@ -242,8 +242,9 @@ def test_the_environment_moves_only_searched_parameters():
                     batch_size=(4,))
     assert env.action_spec.shape == (4, 1) and env.observation_spec["observation"].shape == (4, 1)
     td = env.reset()
+    g = torch.Generator().manual_seed(0)
     for _ in range(3):
-        td["action"] = torch.rand(4, 1) * 2 - 1
+        td["action"] = torch.rand(4, 1, generator=g) * 2 - 1
         td = env.step(td)["next"]
         assert bool((td["params"][:, 1] == 3500.0).all()) and bool((td["params"][:, 2] == 600.0).all())
     assert len(torch.unique(td["params"][:, 0])) > 1

@@ -201,7 +201,7 @@ def test_search_groups_and_the_limits_that_bind_by_default():
     assert physics("flight.enforce=false").flight.enforce is False
     assert build_physics(compose("evaluate", ["curve=spiral"])).flight.enforce is False
     # a solver moves only the searched: the unsearched coefficients stay at their curve.* values
-    x = torch.rand(9, p.space.dim, dtype=F64)
+    x = torch.rand(9, p.space.dim, generator=torch.Generator().manual_seed(0), dtype=F64)
     lo, hi = p.space.box
     designs = p.space.project(p.space.expand(lo + (hi - lo) * x))
     unsearched = [j for j, n in enumerate(p.curve.param_names) if n not in p.space.names]
