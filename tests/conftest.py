@@ -9,6 +9,9 @@ os.environ.setdefault("WANDB_MODE", "disabled")
 os.environ.setdefault("UAVRL_RATES", '{"pairs": [4950, 14840000, 420750000], "seconds": [0.002, 0.006, 0.02], '
                                      '"shared_factor": 2.5, "figure_s": 0.3, "first_figures_s": 1.0, "startup_s": 3.0}')
 torch.set_num_threads(min(2, torch.get_num_threads()))
+# the shared test helpers' asserts explain their failures as a test module's do (registered before any
+# test module imports them)
+pytest.register_assert_rewrite("helpers")
 
 from uavrl.physics import Scenario  # noqa: E402
 

@@ -219,7 +219,7 @@ def test_summary_shares_and_break_even():
 # ---- the commands, as a user runs them --------------------------------------------------------------
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory):
-    from test_faults import uavrl
+    from helpers import uavrl
 
     root = tmp_path_factory.mktemp("amortized")
     p = uavrl("amortize", f"hydra.run.dir={root / 'policy'}", "context=pair", *QUICK, cwd=root)
@@ -247,7 +247,7 @@ def test_policy_tells_the_two_scenarios_apart(trained):
 
 
 def test_query_answers_and_its_command_scores_it_again(trained):
-    from test_faults import uavrl
+    from helpers import uavrl
 
     from uavrl.amortize.policy import Policy, context_tensor, load_policy
 
@@ -270,7 +270,7 @@ def test_query_answers_and_its_command_scores_it_again(trained):
 
 
 def test_query_refinement_keeps_the_better_design(trained):
-    from test_faults import uavrl
+    from helpers import uavrl
 
     out = trained / "qr"
     p = uavrl("amortize", "query", f"policy={trained / 'policy'}", "t_th=0", "refine=12", f"hydra.run.dir={out}",
@@ -290,19 +290,18 @@ def test_query_refinement_keeps_the_better_design(trained):
     (["gamma_db=abc"], "gamma_db"),
 ])
 def test_query_refusals_are_one_line_and_write_nothing(trained, args, needle):
-    from test_faults import uavrl
+    from helpers import refused, uavrl
 
     out = trained / f"refused_{len(args[0])}"
     given = [a for a in args if a.startswith("policy=")] or [f"policy={trained / 'policy'}"]
     p = uavrl("amortize", "query", *given, *[a for a in args if not a.startswith("policy=")],
               f"hydra.run.dir={out}", cwd=trained)
-    assert p.returncode == 2 and needle in p.stderr and len(p.stderr.strip().splitlines()) == 1, p.stderr
-    assert p.stderr.startswith("uavrl.amortize query: error:")
+    refused(p, "amortize query", needle)
     assert not out.exists()
 
 
 def test_query_extrapolates_when_asked(trained):
-    from test_faults import uavrl
+    from helpers import uavrl
 
     out = trained / "extra"
     p = uavrl("amortize", "query", f"policy={trained / 'policy'}", "N=7", "extrapolate=true", f"hydra.run.dir={out}",
@@ -313,7 +312,7 @@ def test_query_extrapolates_when_asked(trained):
 
 
 def test_a_file_that_is_no_policy_is_refused(trained):
-    from test_faults import uavrl
+    from helpers import uavrl
 
     bad = trained / "bad.pt"
     torch.save({"format": 99}, bad)
@@ -333,7 +332,7 @@ def test_a_file_that_is_no_policy_is_refused(trained):
     (["curve.per_uav=[T]"], "would change size with N"),
 ])
 def test_training_refusals(tmp_path, args, needle):
-    from test_faults import uavrl
+    from helpers import uavrl
 
     p = uavrl("amortize", *QUICK, *args, f"hydra.run.dir={tmp_path / 'r'}", cwd=tmp_path)
     assert p.returncode == 2 and needle in p.stderr, p.stderr
@@ -342,10 +341,8 @@ def test_training_refusals(tmp_path, args, needle):
 
 def test_interrupted_training_resumes_to_the_same_budget(tmp_path):
     """SIGINT after a few checkpoints: exit 130, a checkpoint and no policy; resume=: every batch logged once."""
-    import subprocess
-    import sys
 
-    from test_faults import ENV, interrupted
+    from helpers import ENV, entry_process, interrupted
 
     out = tmp_path / "run"
     csv = out / "metrics/scalars/train/feasible_share.csv"
@@ -353,8 +350,7 @@ def test_interrupted_training_resumes_to_the_same_budget(tmp_path):
                                          "train.checkpoint_every=1"], csv)
     assert code == 130 and "Traceback" not in err, err[-2000:]
     assert (out / "checkpoints/last.pt").is_file() and not (out / "policy.pt").exists()
-    p = subprocess.run([sys.executable, "-m", "uavrl.amortize", f"resume={out}"], capture_output=True, text=True,
-                       timeout=300, env=ENV)
+    p = entry_process("amortize", f"resume={out}", env=ENV, timeout=300)
     assert p.returncode == 0, p.stderr[-2000:]
     steps = [int(float(line.split(",")[0])) for line in csv.read_text().split()]
     assert steps == list(range(64, 1280 + 1, 64))  # every batch logged once: none lost, none repeated
@@ -396,7 +392,7 @@ def test_a_judgement_is_not_resumed_on_a_changed_policy(trained, tmp_path):
     is refused in one line (its rows would mix two policies)."""
     import shutil
 
-    from test_faults import uavrl
+    from helpers import uavrl
 
     pol = tmp_path / "pol"
     shutil.copytree(trained / "policy", pol)

@@ -12,7 +12,7 @@ FAST = ["train=amortize_quick", "env.grid_n=21", "env.dt=2", "coverage.grid_n=41
 
 @pytest.mark.slow
 def test_quick_judgement(tmp_path):
-    from test_faults import uavrl
+    from helpers import uavrl
 
     for name, extra in (("policy", []), ("blind", ["blind=true"])):
         p = uavrl("amortize", f"hydra.run.dir={tmp_path / name}", *FAST, *extra, cwd=tmp_path)

@@ -1,15 +1,18 @@
 """`make bench`: its command line, and (slow) one real quick run."""
 
 import json
+import os
 import subprocess
 import sys
 
 import pytest
 import torch
+from helpers import entry_process
 
 
 def bench(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "uavrl.bench", *args], capture_output=True, text=True)
+    """``python -m uavrl.bench args`` as a process of its own, in this environment, with no time limit."""
+    return entry_process("bench", *args, env=os.environ, timeout=None)
 
 
 def test_unknown_backend_is_refused():
@@ -149,7 +152,7 @@ def test_bench_designs_come_from_the_family_config():
 
 
 def test_bench_refuses_an_unknown_family_on_one_line(tmp_path):
-    from test_faults import uavrl
+    from helpers import uavrl
 
     p = uavrl("bench", "--curves", "spiral,nope", "--out", str(tmp_path / "b"), cwd=tmp_path)
     assert p.returncode == 2 and p.stderr.strip().splitlines() == [

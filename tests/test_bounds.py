@@ -82,7 +82,7 @@ def test_floor_gap_against_an_independent_floor():
 
 def test_evaluate_result_states_the_bounds(tmp_path):
     out = tmp_path / "ev"
-    from test_faults import uavrl
+    from helpers import uavrl
 
     p = uavrl("evaluate", "scenario.N=3", "coverage.grid_n=11", "coverage.dt=10", f"hydra.run.dir={out}", cwd=tmp_path)
     assert p.returncode == 0, p.stderr[-2000:]

@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+from helpers import refused
 
 from uavrl.physics import user_grid
 
@@ -14,7 +15,7 @@ KEYS = {"avg_power_w", "tmax_worst_s", "coverage_min", "coverage_mean", "hole_fr
 
 def run(args, tmp_path, name="run"):
     out = tmp_path / name
-    from test_faults import uavrl
+    from helpers import uavrl
 
     return uavrl("evaluate", f"hydra.run.dir={out}", *args, cwd=tmp_path), out
 
@@ -90,5 +91,5 @@ def test_malformed_csv(tmp_path, content, needle):
     csv = tmp_path / "bad.csv"
     csv.write_text(content)
     p, out = run([f"designs={csv}"], tmp_path)
-    assert p.returncode == 2 and needle in p.stderr and len(p.stderr.strip().splitlines()) == 1, p.stderr
+    refused(p, "evaluate", needle)
     assert not out.exists()

@@ -16,13 +16,13 @@ import json
 import math
 import os
 import statistics
-import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
+from helpers import entry_process
 from scipy.stats import t as student_t
 
 from uavrl.compare import beats_truth, headline_cell, summarise
@@ -200,8 +200,7 @@ def test_compare_runs_a_plugin_case_with_the_plugin_sac_agent(tmp_path, mean_out
             "scan.n=4", "scan.refine=none", "scan.validate=2", "scan.refine_top=2", "scan.polish_top=0",
             "env.grid_n=11", "env.dt=10", "coverage.grid_n=11", "coverage.dt=10", "agent.batch_size=16",
             "train.init_random_frames=32"]
-    p = subprocess.run([sys.executable, "-m", "uavrl.compare", *args], capture_output=True, text=True, timeout=600,
-                       env=env, cwd=tmp_path)
+    p = entry_process("compare", *args, cwd=tmp_path, env=env, timeout=600)
     assert p.returncode == 0, p.stderr[-3000:]
     report = json.loads((out / "compare.json").read_text())
     case = report["cases"]["Pcov_wobble"]

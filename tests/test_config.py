@@ -218,7 +218,8 @@ def typed_fields(schema: type, path: str) -> list[tuple[str, Any]]:
     return out
 
 
-def refused(config: str, overrides: list[str], needle: str) -> str:
+def compose_refused(config: str, overrides: list[str], needle: str) -> str:
+    """``compose`` raises a one-line ConfigError holding ``needle``: the message."""
     with pytest.raises(ConfigError) as info:
         compose(config, overrides)
     msg = str(info.value)
@@ -261,15 +262,15 @@ def test_unknown_key_wrong_type_and_deletion_are_refused(group, option):
     # through) in check_strict; the options take turns, nested sections always get the '+'
     plus = "+" if OPTIONS.index((group, option)) % 2 else ""
     for section in sections:
-        refused(root, [select, f"{plus}{section}no_such_key=1"], f"unknown config key '{section}no_such_key'")
+        compose_refused(root, [select, f"{plus}{section}no_such_key=1"], f"unknown config key '{section}no_such_key'")
         plus = "+"
     for key, value, _ in wrong_type_cases(group, option):
-        msg = refused(root, [select, f"{key}={value}"], key)
+        msg = compose_refused(root, [select, f"{key}={value}"], key)
         assert msg.startswith(f"{key}="), msg
     for section in sections:  # the last field of each section (a section of no keys has none)
         own = [k for k, _ in keys if k.startswith(section) and "." not in k[len(section):]]
         if own:
-            refused(root, [select, f"~{own[-1]}"], f"{own[-1]} cannot be deleted")
+            compose_refused(root, [select, f"~{own[-1]}"], f"{own[-1]} cannot be deleted")
 
 
 # ---- sweeps ----------------------------------------------------------------------------------------

@@ -21,7 +21,7 @@ import pytest
 import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from test_faults import ENV, files, refused, start, strict, uavrl
+from helpers import ENV, files, refused, start, strict, uavrl
 
 from uavrl.errors import ConfigError
 from uavrl.experiment import check_searchable
@@ -75,11 +75,6 @@ def inproc(capsys):
     yield run
     for sig, handler in saved.items():
         signal.signal(sig, handler)
-
-
-def refused_inproc(code: int, err: str, entry: str, needle: str) -> None:
-    """:func:`test_faults.refused` for an in-process run."""
-    refused(subprocess.CompletedProcess([], code, "", err), entry, needle)
 
 
 def _report(root: Path) -> tuple[str, dict]:
@@ -288,7 +283,7 @@ def test_only_assemble_refuses_a_copied_in_result_that_fails_the_checks(comparis
     path.write_text(json.dumps(_corrupt(json.loads(path.read_text()), how)))
     before = files(out)
     code, err = inproc("uavrl.compare", "only_assemble=true", f"compare.dir={out}")
-    refused_inproc(code, err, "compare", f"job folder {out / which}: result.json")
+    refused((code, err), "compare", f"job folder {out / which}: result.json")
     assert needle in err
     assert files(out) == before  # nothing written
 
@@ -354,7 +349,7 @@ def test_a_sweep_re_run_under_other_physics_is_refused_before_any_job_runs(tmp_p
     code, err = inproc("uavrl.evaluate", *sweep)
     assert code == 0 and "1 job(s) valid" in err, err  # the same physics: resume=auto continues it
     code, err = inproc("uavrl.evaluate", *sweep, "scenario.H=200")
-    refused_inproc(code, err, "evaluate", "sweep job 0 of 1 ((defaults)): hydra.sweep.dir=")
+    refused((code, err), "evaluate", "sweep job 0 of 1 ((defaults)): hydra.sweep.dir=")
     assert "holds another experiment's run" in err
     assert {p: p.stat().st_mtime_ns for p in (tmp_path / "sw").rglob("*")} == before
 
@@ -408,7 +403,7 @@ TINY_RUNS = {  # entry -> (arguments of a tiny run, the module whose ``outputs``
 def test_a_disk_limit_is_refused_before_the_run_folder_exists(tmp_path, inproc, entry, args):
     run = tmp_path / "run"
     code, err = inproc(f"uavrl.{entry}", *args, f"hydra.run.dir={run}", "limits.disk_gib=0.0001")  # 107 kB
-    refused_inproc(code, err, entry, "(limits.disk_gib)")
+    refused((code, err), entry, "(limits.disk_gib)")
     assert files(tmp_path) == set()
 
 
@@ -428,7 +423,7 @@ def test_a_disk_limit_is_part_of_the_validation_of_every_job(tmp_path, inproc, e
     module = "uavrl.plan.__main__" if entry == "plan" else f"uavrl.{entry}"
     code, err = inproc(module, *(a.format(out=tmp_path / "out") for a in args), "limits.disk_gib=1e-9",
                        *(["--validate-only"] if validate_only else []))
-    refused_inproc(code, err, entry, "(limits.disk_gib)")
+    refused((code, err), entry, "(limits.disk_gib)")
     assert files(tmp_path) == set()
 
 

@@ -8,13 +8,13 @@ from __future__ import annotations
 import json
 import os
 import subprocess
-import sys
 import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
+from helpers import entry_process
 
 from uavrl.config import compose
 from uavrl.errors import ConfigError
@@ -24,8 +24,9 @@ ENV = {**os.environ, "WANDB_MODE": "disabled", "PYTHONPATH": str(ROOT)}
 
 
 def run(module: str, argv: list[str], cwd: Path) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", module, *argv], cwd=cwd, env=ENV, capture_output=True, text=True,
-                          timeout=300)
+    """``python -m <module> argv`` (an entry point ``uavrl.<entry>``) as a process of its own."""
+    assert module.startswith("uavrl."), module
+    return entry_process(module.removeprefix("uavrl."), *argv, cwd=cwd, env=ENV, timeout=300)
 
 
 # ---- several loggers -------------------------------------------------------------------------------

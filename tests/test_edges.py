@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 import torch
-from test_faults import EVAL, files, refused, uavrl
+from helpers import EVAL, files, refused, uavrl
 
 from uavrl.config import compose
 from uavrl.errors import ConfigError
@@ -325,7 +325,7 @@ def test_a_checkpoint_with_impossible_progress_is_refused(tmp_path, frames, iter
 def test_a_sweep_interrupted_while_it_validates_says_nothing_was_written(tmp_path):
     import signal
 
-    from test_faults import start
+    from helpers import start
 
     proc, _ = start("evaluate", "-m", "coverage.grid_n=11,21", "coverage.dt=10", f"hydra.sweep.dir={tmp_path / 's'}",
                     cwd=tmp_path, pause="sweep-validated", tmp=tmp_path)
@@ -348,7 +348,7 @@ def test_an_interrupt_while_starting_is_one_line(tmp_path, fraction):
     import subprocess
     import time
 
-    from test_faults import ENV, start
+    from helpers import ENV, start
 
     side, work = tmp_path / "probe", tmp_path / "work"
     side.mkdir()

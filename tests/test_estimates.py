@@ -8,7 +8,7 @@ import math
 import subprocess
 
 import pytest
-from test_faults import uavrl
+from helpers import uavrl
 
 from uavrl import estimates, orchestrator, resources
 from uavrl.resources import JobRecord, Resolution

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import pytest
 import torch
+from helpers import entry_process, refused
 
 from uavrl.physics import CoverageSpec, Scenario, evaluate_designs, make_curve, user_grid
 
@@ -45,17 +46,9 @@ def run_entry(entry: str, args: list[str], tmp_path: Path, name: str, plugins: s
     if plugins is not None:
         env["UAVRL_PLUGINS"] = plugins
     env["PYTHONPATH"] = os.pathsep.join([str(PLUGINS), *filter(None, [env.get("PYTHONPATH")])])
-    argv = [sys.executable, "-m", f"uavrl.{entry}", f"hydra.run.dir={out}", *([SEARCHPATH] if searchpath else []),
-            *args]
-    p = subprocess.run(argv, capture_output=True, text=True, timeout=300, env=env, cwd=tmp_path)
+    p = entry_process(entry, f"hydra.run.dir={out}", *([SEARCHPATH] if searchpath else []), *args, cwd=tmp_path,
+                      env=env, timeout=300)
     return p, out
-
-
-def one_error_line(p: subprocess.CompletedProcess) -> str:
-    assert p.returncode == 2, (p.returncode, p.stderr[-2000:])
-    lines = p.stderr.strip().splitlines()
-    assert len(lines) == 1 and "Traceback" not in p.stderr, p.stderr[-2000:]
-    return lines[0]
 
 
 # ---- in-process: the plugin classes -----------------------------------------------------------------
@@ -322,21 +315,21 @@ def test_resume_plugin_run_with_a_larger_budget(sac_run):
 # ---- loading failures: exit 2, one line, nothing written --------------------------------------------
 def test_bad_plugin_name_exits_2_with_one_line(tmp_path):
     p, out = run_entry("evaluate", ["curve=wobble"], tmp_path, "bad", plugins="wobble,no_such_plugin_xyz")
-    line = one_error_line(p)
+    line = refused(p, "evaluate")
     assert "no_such_plugin_xyz" in line and "UAVRL_PLUGINS" in line and "ModuleNotFoundError" in line
     assert not out.exists()
 
 
 def test_plugin_yaml_without_its_module_exits_2_with_one_line(tmp_path):
     p, out = run_entry("evaluate", ["curve=wobble"], tmp_path, "nomod", plugins=None)
-    line = one_error_line(p)
+    line = refused(p, "evaluate")
     assert "curve/wobble_schema" in line and "UAVRL_PLUGINS" in line
     assert not out.exists()
 
 
 def test_plugin_module_without_its_yaml_exits_2_with_one_line(tmp_path):
     p, out = run_entry("evaluate", ["curve=wobble"], tmp_path, "noyaml", plugins="wobble", searchpath=False)
-    line = one_error_line(p)
+    line = refused(p, "evaluate")
     assert "curve=wobble" in line and "allowed formation, fourier, oval, spiral" in line
     assert not out.exists()
 

@@ -10,118 +10,14 @@ malformed input and config syntax, sweeps.
 from __future__ import annotations
 
 import json
-import os
 import shlex
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
-
-ENV = {**os.environ, "WANDB_MODE": "disabled", "PYTHONUNBUFFERED": "1"}
-EVAL = ["coverage.grid_n=11", "coverage.dt=10"]
-TRAIN = ["problem=P1", "train=quick", "train.total_frames=128", "train.init_random_frames=64", "env.grid_n=11",
-         "env.dt=10", "env.n_steps=3", "coverage.grid_n=11", "coverage.dt=10", "agent.batch_size=32", "logger=csv"]
-
-
-SEPARATE = os.environ.get("UAVRL_TEST_SEPARATE") == "1"
-"""Run every :func:`uavrl` call as its own process (``UAVRL_TEST_SEPARATE=1``), as a user would."""
-
-
-def uavrl(entry: str, *args: str, cwd: Path, env: dict | None = None, timeout: float = 300,
-          separate: bool = False) -> subprocess.CompletedProcess:
-    """``python -m uavrl.<entry> args`` in ``cwd``: its exit status, stdout and stderr. In this
-    process (``main(argv)``, no interpreter start-up) unless ``separate``, ``env`` or
-    ``UAVRL_TEST_SEPARATE=1`` asks for a process of its own (signals, plugins, start-up itself)."""
-    if separate or env or SEPARATE:
-        return subprocess.run([sys.executable, "-m", f"uavrl.{entry}", *args], cwd=cwd, capture_output=True,
-                              text=True, timeout=timeout, env={**ENV, **(env or {})})
-    return run_here(entry, list(args), cwd)
-
-
-def interrupted(entry: str, args: list[str], csv: Path, rows: int = 3, wait_s: float = 240) -> tuple[int, str]:
-    """``python -m uavrl.<entry> args`` as a process of its own, sent SIGINT once the metrics file ``csv``
-    holds ``rows`` lines (or after ``wait_s``): its exit status and stderr."""
-    proc = subprocess.Popen([sys.executable, "-m", f"uavrl.{entry}", *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=ENV)
-    deadline = time.time() + wait_s
-    while time.time() < deadline and (not csv.is_file() or len(csv.read_text().split()) < rows):
-        time.sleep(0.2)
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=120)
-    return proc.returncode, err
-
-
-def run_here(entry: str, args: list[str], cwd: Path) -> subprocess.CompletedProcess:
-    """An entry point's ``main(args)`` in this process with ``cwd`` as the working directory, its
-    stdout and stderr captured; the signal handlers, environment, ``sys.argv``, working directory
-    and torch's thread count it may change are put back afterwards."""
-    import contextlib
-    import importlib
-    import io
-
-    import torch
-
-    out, err = io.StringIO(), io.StringIO()
-    handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
-    environ, argv, here, threads = dict(os.environ), sys.argv, os.getcwd(), torch.get_num_threads()
-    module = importlib.import_module(f"uavrl.{entry}")
-    if not hasattr(module, "main"):  # a package whose command is its __main__ (reproduce, amortize)
-        module = importlib.import_module(f"uavrl.{entry}.__main__")
-    try:
-        os.environ["WANDB_MODE"] = "disabled"
-        os.chdir(cwd)
-        sys.argv = [f"uavrl.{entry}", *args]
-        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-            try:
-                code = module.main(list(args))
-            except SystemExit as e:
-                code = e.code if isinstance(e.code, int) else (0 if e.code is None else 1)
-    finally:
-        os.chdir(here)
-        sys.argv = argv
-        os.environ.clear()
-        os.environ.update(environ)
-        torch.set_num_threads(threads)
-        for sig, handler in handlers.items():
-            signal.signal(sig, handler)
-    return subprocess.CompletedProcess([f"uavrl.{entry}", *args], code, out.getvalue(), err.getvalue())
-
-
-def refused(p: subprocess.CompletedProcess, entry: str, needle: str) -> None:
-    """Exit 2, exactly one stderr line naming the problem, no traceback."""
-    lines = p.stderr.strip().splitlines()
-    assert p.returncode == 2, (p.returncode, p.stderr[-3000:])
-    assert len(lines) == 1, p.stderr
-    assert lines[0].startswith(f"uavrl.{entry}: error: ") and needle in lines[0], lines[0]
-
-
-def strict(path: Path) -> object:
-    """Parse JSON refusing NaN and Infinity (not JSON)."""
-    def bad(x: str) -> None:
-        raise ValueError(f"{path}: {x} is not JSON")
-
-    return json.loads(path.read_text(), parse_constant=bad)
-
-
-def files(root: Path) -> set[str]:
-    return {str(p.relative_to(root)) for p in root.rglob("*")} if root.exists() else set()
-
-
-def start(entry: str, *args: str, cwd: Path, pause: str, tmp: Path) -> tuple[subprocess.Popen, Path]:
-    """Start an entry point that will stop at pause point ``pause``; returns it and its marker file."""
-    marker = tmp / f"paused-{pause}-{time.monotonic_ns()}"
-    proc = subprocess.Popen([sys.executable, "-m", f"uavrl.{entry}", *args], cwd=cwd, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True,
-                            env={**ENV, "UAVRL_PAUSE_AT": pause, "UAVRL_PAUSE_FILE": str(marker)})
-    deadline = time.time() + 240
-    while not marker.exists():
-        assert proc.poll() is None, proc.communicate()[1][-3000:]
-        assert time.time() < deadline, "the pause point was never reached"
-        time.sleep(0.05)
-    return proc, marker
+from helpers import ENV, EVAL, TRAIN, entry_process, files, refused, start, strict, uavrl
 
 
 # ---- run folders ---------------------------------------------------------------------------------
@@ -189,8 +85,7 @@ def test_a_folder_holding_other_files_is_refused_as_an_output_folder(tmp_path, e
 
 def test_bench_refuses_an_existing_folder(tmp_path):
     (tmp_path / "x").write_text("")
-    p = subprocess.run([sys.executable, "-m", "uavrl.bench", "--out", str(tmp_path)], capture_output=True, text=True,
-                       env=ENV)
+    p = entry_process("bench", "--out", str(tmp_path), env=ENV, timeout=None)
     refused(p, "bench", "is a folder that is not empty")
     assert files(tmp_path) == {"x"}
 

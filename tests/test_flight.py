@@ -172,7 +172,7 @@ def test_an_enforced_search_says_which_limits_its_closest_design_breaks(tmp_path
     # flies within them and is the one feasible kind of oval (a < b has corners at the joins)
     import json
 
-    from tests.test_faults import uavrl
+    from helpers import uavrl
 
     # (the oval at the default flight.dt = 0.1 s: a corner reads as its whole turn within one step,
     # so at a step of 1 s the small corners of a nearly round oval would pass the load limit)
@@ -213,7 +213,7 @@ def test_chunks_of_designs_and_time_do_not_change_the_envelope(monkeypatch):
 
 def test_a_flight_step_too_fine_for_the_period_is_refused_before_anything_runs(tmp_path):
     # the spiral's period is 4 tau = 4000 s: at most 10^6 samples means flight.dt >= 0.004 s
-    from tests.test_faults import uavrl
+    from helpers import uavrl
 
     p = uavrl("evaluate", "flight.dt=1e-9", f"hydra.run.dir={tmp_path / 'r'}", cwd=tmp_path)
     assert p.returncode == 2

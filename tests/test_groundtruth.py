@@ -32,8 +32,8 @@ from uavrl.problems import (BestTracker, Candidate, MinOutage, MinPower, MinPowe
                             OutageConfig, ProblemConfig, best_index, rank)
 from uavrl.results import EDGE_TOL, box_edges, solver_result, summary_line, validate, widenable
 
-import test_faults
-from test_faults import ENV, files, refused, strict
+import helpers
+from helpers import ENV, files, refused, strict
 
 TINY = ["env.grid_n=11", "env.dt=10", "coverage.grid_n=11", "coverage.dt=10"]
 SCAN = [*TINY, "scan.n=5"]
@@ -42,8 +42,8 @@ BUDGET = 37  # awkward: no optimiser's batch (CMA-ES 6, DE 30, the others 16) di
 
 
 def uavrl(entry: str, *args: str, cwd: Path, timeout: float = 600) -> subprocess.CompletedProcess:
-    """:func:`test_faults.uavrl` as a process of its own (what these tests time and signal)."""
-    return test_faults.uavrl(entry, *args, cwd=cwd, timeout=timeout, separate=True)
+    """:func:`helpers.uavrl` as a process of its own (what these tests time and signal)."""
+    return helpers.uavrl(entry, *args, cwd=cwd, timeout=timeout, separate=True)
 
 
 # ---- the subprocess runs of the default suite, started together ---------------------------------
@@ -420,7 +420,7 @@ def test_quick_comparison_end_to_end_and_rerun(tmp_path):
     # the folder keeps the settings its jobs ran with: a report or a re-run under other ones is refused
     for args in (["only_assemble=true", "compare.budget=128"], ["compare.budget=128"], ["env.grid_n=13"]):
         p3 = uavrl("compare", "compare=quick", f"compare.dir={out}", *args, cwd=tmp_path)
-        assert p3.returncode == 2 and len(p3.stderr.strip().splitlines()) == 1, (args, p3.stderr)
+        refused(p3, "compare")
     assert strict(out / "compare.json")["settings"]["budget"] == preset.budget
 
 

@@ -25,7 +25,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from test_faults import ENV, files, strict
+from helpers import ENV, files, strict
 
 PROMISE_S = 2.0
 """Seconds from a SIGINT / SIGTERM to the exit that the README's interrupt promise allows on an idle core."""

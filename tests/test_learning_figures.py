@@ -143,7 +143,7 @@ TINY = ["env.grid_n=11", "env.dt=10", "coverage.grid_n=11", "coverage.dt=10", "e
     (["logger=csv", "train.updates_per_batch=0", "train.eval_every=100"], set(), [128]),
 ])
 def test_a_quick_training_run_writes_both_figures_whatever_its_logger(tmp_path, monkeypatch, extra, losses, evals):
-    from test_faults import uavrl
+    from helpers import uavrl
 
     drawn = {}
     real = plots.plot_training
@@ -169,7 +169,7 @@ def test_a_quick_training_run_writes_both_figures_whatever_its_logger(tmp_path, 
 
 def test_a_resumed_run_draws_its_whole_history(tmp_path):
     import torch as th
-    from test_faults import uavrl
+    from helpers import uavrl
 
     out = tmp_path / "run"
     args = ("problem=P1", *TINY, "train.eval_every=1", "train.checkpoint_every=1", "logger=none")

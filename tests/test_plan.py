@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 import pytest
-import test_faults
+from helpers import entry_process, refused
 
 from uavrl.errors import ConfigError
 from uavrl.physics import Scenario
@@ -23,22 +23,14 @@ from uavrl.plan.assemble import answer, cell_fault, fewest_uavs
 from uavrl.plan.settings import CellSettings
 
 ROOT = Path(__file__).resolve().parents[1]
-ENV = {"WANDB_MODE": "disabled", "PYTHONUNBUFFERED": "1", "PATH": "/usr/bin:/bin"}
 FLOOR = 99.83961456006172
 TINY = ["plan.uavs=[3]", "plan.requirements=[0.1]", "plan.channels=[0,1]", "plan.caps=[0,100]", "pareto.n=5",
         "env.grid_n=11", "env.dt=5", "coverage.grid_n=21", "coverage.dt=2"]
 
 
 def plan(*args: str, cwd: Path, timeout: float = 600) -> subprocess.CompletedProcess:
-    import os
-
-    return subprocess.run([sys.executable, "-m", "uavrl.plan", *args], check=False, cwd=cwd, capture_output=True,
-                          text=True, timeout=timeout, env={**os.environ, **{k: v for k, v in ENV.items() if k != "PATH"}})
-
-
-def refused(p: subprocess.CompletedProcess, needle: str) -> None:
-    """:func:`test_faults.refused` of the planner."""
-    test_faults.refused(p, "plan", needle)
+    """``python -m uavrl.plan args`` as a process of its own (:func:`helpers.entry_process`)."""
+    return entry_process("plan", *args, cwd=cwd, timeout=timeout)
 
 
 # ---- a cell's scenario ----------------------------------------------------------------------------
@@ -223,7 +215,7 @@ def test_a_tampered_cell_file_is_refused_with_one_line_naming_it_writing_nothing
     f.write_text(json.dumps(c))
     before = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*"))
     code = main([f"plan.dir={out}", *TINY])
-    refused(subprocess.CompletedProcess([], code, "", capsys.readouterr().err), f"cell file {f}: states floor_w=10.0 W")
+    refused((code, capsys.readouterr().err), "plan", f"cell file {f}: states floor_w=10.0 W")
     assert sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*")) == before
 
 
@@ -255,7 +247,7 @@ def test_bad_plans_are_refused_with_one_line_writing_nothing(tmp_path, capsys, a
 
     out = tmp_path / "plan"
     code = main([f"plan.dir={out}", *args])  # in process: the same main the command runs
-    refused(subprocess.CompletedProcess([], code, "", capsys.readouterr().err), needle)
+    refused((code, capsys.readouterr().err), "plan", needle)
     assert not out.exists()
 
 
@@ -291,7 +283,7 @@ def test_the_plan_is_checked_as_a_whole_against_limits_hours(tmp_path, capsys, m
     assert counts == [EXPECTED_FRONT, 125] and sum(n for n, _ in ledger.work) == 4 * (125 + EXPECTED_FRONT)
     # each job alone fits 5 s (2.5 s), all four do not (10 s): refused before anything runs
     code = main([f"plan.dir={out}", *TINY, "limits.hours=0.0014"])
-    refused(subprocess.CompletedProcess([], code, "", capsys.readouterr().err), "the plan's cell jobs (1,000 evaluations) "
+    refused((code, capsys.readouterr().err), "plan", "the plan's cell jobs (1,000 evaluations) "
             f"take at least {total / 3600:.3g} h on this machine together but limits.hours allows 0.0014 h")
     assert not out.exists()
 
@@ -300,7 +292,7 @@ def test_a_folder_that_is_not_a_plans_is_refused(tmp_path):
     out = tmp_path / "plan"
     out.mkdir()
     (out / "notes.txt").write_text("mine")
-    refused(plan(f"plan.dir={out}", *TINY, cwd=tmp_path), "plan.dir")
+    refused(plan(f"plan.dir={out}", *TINY, cwd=tmp_path), "plan", "plan.dir")
 
 
 @pytest.mark.parametrize("where", ["", "cells", "cells/oval_tau", "cells/oval_tau/N3_K0_snr0.1_rho4000.0_H100.0",
@@ -323,7 +315,7 @@ def test_a_link_in_a_plans_folder_is_refused_writing_nothing(tmp_path, capsys, w
     before = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*"))
     code = main([f"plan.dir={out}", *TINY])
     shown = f"plan.dir={str(out)!r} is a symbolic link" if not where else f"{where} is a symbolic link"
-    refused(subprocess.CompletedProcess([], code, "", capsys.readouterr().err), shown)
+    refused((code, capsys.readouterr().err), "plan", shown)
     assert sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*")) == before
 
 
@@ -410,13 +402,13 @@ def test_a_tiny_plan_end_to_end_resumes_only_missing_cells(tmp_path):
     assert set(json.loads((out / "plan.json").read_text())["cells"][0]["answers"]) == {"0.0", "50.0", "1000.0"}
 
     # other physics in the same folder is refused before anything runs
-    refused(plan(f"plan.dir={out}", *TINY, "scenario.gamma0_db=71", cwd=tmp_path), "another experiment")
+    refused(plan(f"plan.dir={out}", *TINY, "scenario.gamma0_db=71", cwd=tmp_path), "plan", "another experiment")
     # a planted impossible number in a cell is refused, naming its folder
     f = next(f for f in out.glob("cells/*/N3_K0*/cell.json") if json.loads(f.read_text())["validated"])
     obj = json.loads(f.read_text())
     obj["validated"][0]["avg_power_w"] = 50.0
     f.write_text(json.dumps(obj))
-    refused(plan(f"plan.dir={out}", *TINY, cwd=tmp_path), "below the level-flight floor")
+    refused(plan(f"plan.dir={out}", *TINY, cwd=tmp_path), "plan", "below the level-flight floor")
 
 
 @pytest.mark.slow

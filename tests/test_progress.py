@@ -6,15 +6,14 @@ from __future__ import annotations
 
 import io
 import json
-import os
 import re
-import subprocess
 import sys
 from pathlib import Path
 
+from helpers import ENV, entry_process
+
 from uavrl.progress import LogBar, progress_bar
 
-ENV = {**os.environ, "WANDB_MODE": "disabled", "PYTHONUNBUFFERED": "1"}
 ROOT = Path(__file__).resolve().parent.parent
 
 
@@ -22,8 +21,8 @@ def run_logged(entry: str, args: list[str], tmp_path: Path, timeout: float = 300
     """``python -m uavrl.<entry>`` with stderr to a file (a log, not a terminal): exit, stdout, stderr."""
     log = tmp_path / f"{entry}.log"
     with log.open("w") as err:
-        p = subprocess.run([sys.executable, "-m", f"uavrl.{entry}", *args], cwd=tmp_path, stdout=subprocess.PIPE,
-                           stderr=err, text=True, timeout=timeout, env={**ENV, "PYTHONPATH": str(ROOT)})
+        p = entry_process(entry, *args, cwd=tmp_path, env={**ENV, "PYTHONPATH": str(ROOT)}, timeout=timeout,
+                          stderr=err)
     return p.returncode, p.stdout, log.read_text()
 
 

@@ -26,8 +26,8 @@ from html.parser import HTMLParser
 from pathlib import Path
 
 import pytest
-import test_faults
-from test_faults import files, refused
+import helpers
+from helpers import files, refused
 
 PAPER_TABLES = Path(__file__).resolve().parents[1] / "uavrl" / "data" / "paper_tables.csv"
 OUTPUTS = ("REPORT.md", "report.html", "report.json")
@@ -35,8 +35,8 @@ PNG = b"\x89PNG\r\n\x1a\n"
 
 
 def uavrl(entry: str, *args: str, cwd: Path, timeout: float = 600) -> subprocess.CompletedProcess:
-    """:func:`test_faults.uavrl` as a process of its own (what these tests time and signal)."""
-    return test_faults.uavrl(entry, *args, cwd=cwd, timeout=timeout, separate=True)
+    """:func:`helpers.uavrl` as a process of its own (what these tests time and signal)."""
+    return helpers.uavrl(entry, *args, cwd=cwd, timeout=timeout, separate=True)
 
 
 def timed(entry: str, *args: str, cwd: Path, timeout: float = 600) -> tuple[subprocess.CompletedProcess, float]:
@@ -496,7 +496,7 @@ def test_a_reproduction_of_a_plugin_family(tmp_path):
     ``hydra.searchpath``, and its own panel of Fig. 12 and rows of the trade-off tables."""
     plugins = Path(__file__).resolve().parent / "plugins"
     env = {"UAVRL_PLUGINS": "wobble", "PYTHONPATH": os.pathsep.join([str(plugins), *filter(None, [os.environ.get("PYTHONPATH")])])}
-    from test_faults import uavrl as run_entry
+    from helpers import uavrl as run_entry
 
     rep = tmp_path / "rep"
     p = run_entry("reproduce", "reproduce=quick", "reproduce.curves=[wobble]", "+reproduce.t_th.wobble=[200]",

@@ -1,6 +1,6 @@
 """Run folders that cannot be turned against their user, resumes that never mix inputs, limits that bound.
 
-The real entry points as subprocesses (helpers from ``test_faults``): a symbolic link where a run file
+The real entry points as subprocesses (tests/helpers.py): a symbolic link where a run file
 belongs is refused and the linked file is left untouched; a resume whose designs CSV changed is
 refused; maps with a wrong header, dtype or shape are one line; a reported row always has its maps;
 a finished run that lost its result is rebuilt; limits are finite and time estimates bound.
@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_faults import EVAL, refused, start, strict, uavrl
+from helpers import EVAL, refused, start, strict, uavrl
 
 from uavrl.errors import ConfigError
 from uavrl.runs import RunFolder, atomic_write, open_nofollow
@@ -122,7 +122,7 @@ def test_resume_refuses_a_run_folder_holding_a_link(tmp_path, finished, rel):
 
 @pytest.mark.slow  # a training run: test_metric_rows_are_never_truncated_through_a_link is the quick check
 def test_resumed_training_refuses_a_linked_metrics_csv(tmp_path):
-    from test_faults import TRAIN
+    from helpers import TRAIN
 
     run = tmp_path / "T"
     proc, _ = start("train", *TRAIN, "train.total_frames=512", "train.checkpoint_every=1", f"hydra.run.dir={run}",

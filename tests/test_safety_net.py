@@ -42,7 +42,8 @@ def p1():
 
 
 def train_cli(args: list[str], out, timeout: float = 300) -> subprocess.CompletedProcess:
-    from test_faults import uavrl
+    """``uavrl.train`` into ``out``, in this process (:func:`helpers.uavrl`)."""
+    from helpers import uavrl
 
     return uavrl("train", f"hydra.run.dir={out}", *args, cwd=out.parent, timeout=timeout)
 
@@ -202,11 +203,11 @@ def test_actor_steps_once_every_policy_delay_updates(p1, agent, delay):
 
 def test_policy_delay_zero_is_refused(tmp_path):
     """Catches: dropping ``ge=1`` from TD3Config.policy_delay (a zero delay would divide by zero)."""
+    from helpers import refused
+
     out = tmp_path / "run"
     p = train_cli(["agent.policy_delay=0"], out, timeout=120)
-    lines = p.stderr.strip().splitlines()
-    assert p.returncode == 2 and len(lines) == 1, p.stderr[-2000:]
-    assert "agent.policy_delay=0 is out of range" in lines[0]
+    refused(p, "train", "agent.policy_delay=0 is out of range")
     assert not out.exists()
 
 

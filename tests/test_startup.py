@@ -8,7 +8,7 @@ import subprocess
 import sys
 import textwrap
 
-from test_faults import ENV
+from helpers import ENV
 
 HEAVY = ("torch", "torchrl", "tensordict", "matplotlib")
 

@@ -3,11 +3,10 @@
 import json
 import os
 import signal
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from helpers import entry_process, interrupted, refused, uavrl
 from torchrl.envs.utils import check_env_specs
 
 from uavrl.config import compose
@@ -59,15 +58,9 @@ def test_check_env_specs(curve, problem, batch):
         assert bool((p[..., 0] <= p[..., 1]).all())
 
 
-def train(args, tmp_path, name="run", timeout=300, **kw):
-    """``uavrl.train`` into ``tmp_path/name``: in this process (:func:`test_faults.uavrl`), or its own
-    process when ``kw`` passes subprocess options."""
+def train(args, tmp_path, name="run", timeout=300):
+    """``uavrl.train`` into ``tmp_path/name``, in this process (:func:`helpers.uavrl`)."""
     out = tmp_path / name
-    if kw:
-        return subprocess.run([sys.executable, "-m", "uavrl.train", f"hydra.run.dir={out}", *args],
-                              capture_output=True, text=True, timeout=timeout, env=ENV, **kw), out
-    from test_faults import uavrl
-
     return uavrl("train", f"hydra.run.dir={out}", *args, cwd=tmp_path, timeout=timeout), out
 
 
@@ -102,8 +95,7 @@ def test_smoke_run(tmp_path, problem, agent):
 ])
 def test_bad_override_exits_2_with_one_line(tmp_path, args, needle):
     p, out = train(args, tmp_path)
-    lines = p.stderr.strip().splitlines()
-    assert p.returncode == 2 and len(lines) == 1 and needle in lines[0], p.stderr
+    refused(p, "train", needle)
     assert not out.exists() and list(tmp_path.iterdir()) == []
 
 
@@ -115,15 +107,12 @@ def test_kill_and_resume(tmp_path):
     # A real run, interrupted with SIGINT after a few iterations, then resumed to the same budget.
     args = ["problem=P1", *TINY, "train.total_frames=1280", "train.checkpoint_every=1"]
     out = tmp_path / "run"
-    from test_faults import interrupted
-
     code, err = interrupted("train", [f"hydra.run.dir={out}", *args], out / "metrics/scalars/train/objective_best.csv")
     assert code == 128 + signal.SIGINT, err[-2000:]
     assert "Traceback" not in err and (out / "checkpoints/last.pt").is_file()
     first = _steps(out)
     assert 0 < first[-1] < 1280 and not (out / "result.json").exists()
-    p = subprocess.run([sys.executable, "-m", "uavrl.train", f"resume={out}"], capture_output=True, text=True,
-                       timeout=300, env=ENV)
+    p = entry_process("train", f"resume={out}", env=ENV, timeout=300)
     assert p.returncode == 0, p.stderr[-2000:]
     steps = _steps(out)
     assert steps == list(range(64, 1280 + 1, 64))  # every batch logged once: none lost, none repeated
