@@ -66,7 +66,7 @@ def test_compiled_step_takes_over_after_the_warmup(monkeypatch):
 
 def test_training_logs_loss_means_and_speed(tmp_path):
     out = tmp_path / "run"
-    from test_faults import uavrl
+    from helpers import uavrl
 
     p = uavrl("train", f"hydra.run.dir={out}", "problem=P1", *TINY, cwd=tmp_path)
     assert p.returncode == 0, p.stderr[-2000:]
@@ -110,3 +110,27 @@ def test_the_wandb_logger_names_the_run_sends_the_config_and_keeps_the_csv(tmp_p
     alone = WandbLogger.make(WandbConfig(csv=False, group="g"), tmp_path / "r", meta)
     assert [m.kind for m in made] == ["wandb"] and alone is made[0] and made[0].kw["wandb_kwargs"]["group"] == "g"
     assert CsvLogger.make(LoggerConfig(), tmp_path / "c", meta).kind == "csv"
+
+
+@pytest.mark.parametrize("capacity,batch", [(5, 3), (16, 16), (16, 70), (64, 16)])
+def test_the_buffer_state_is_its_transitions_oldest_first_through_wraps_and_resumes(capacity, batch):
+    """A checkpoint's replay buffer (``buffer_state``): the transitions it holds, oldest first, after
+    the writer wrapped any number of times, and the same again for a buffer loaded from one."""
+    from tensordict import TensorDict
+
+    from uavrl.solvers.agent_parts import buffer_state, load_buffer, make_replay_buffer
+
+    rb, written = make_replay_buffer(capacity, 4, "cpu"), 0
+    assert buffer_state(rb) == {"data": None}
+    for step in range(7):
+        if step == 3:  # a resume: a fresh buffer loaded from the state, written on
+            state = buffer_state(rb)
+            rb = make_replay_buffer(capacity, 4, "cpu")
+            load_buffer(rb, state)
+        rb.extend(TensorDict({"x": torch.arange(written, written + batch), "next": {"y": -torch.arange(
+            written, written + batch)}}, batch_size=[batch]))
+        written += batch
+        data = buffer_state(rb)["data"]
+        held = min(written, capacity)
+        assert torch.equal(data["x"], torch.arange(written - held, written))
+        assert torch.equal(data["next"]["y"], -data["x"])

@@ -101,9 +101,13 @@ def buffer_state(rb: Any) -> dict[str, Any]:
     n = len(rb)
     if n == 0:
         return {"data": None}
-    cursor = int(rb.writer.state_dict().get("_cursor", 0))
-    full = int(rb.writer.state_dict().get("_write_count", n)) > n
-    order = (torch.arange(n) + cursor) % n if full else torch.arange(n)
+    # from TorchRL's public counters: the buffer's round-robin writer (only ever extended here) has
+    # written ``rb.write_count`` transitions in all; once that passes the ``n`` it holds it has
+    # wrapped, and the next slot it writes (the writer's cursor), which holds the oldest, is
+    # write_count mod n
+    written = int(rb.write_count)
+    full = written > n
+    order = (torch.arange(n) + written % n) % n if full else torch.arange(n)
     data = rb[:n][order].exclude("index")
     return {"data": data.to_dict()}
 
