@@ -88,3 +88,46 @@ def test_a_bipop_search_balances_its_regimes_and_ipop_only_doubles(monkeypatch):
     assert spent["small"] > 0 and len({p for p, _, _ in bipop}) > 2
     # the budget each regime has spent differs by at most the last run's evaluations
     assert abs(spent["large"] - spent["small"]) <= max(e for _, _, e in bipop[-2:])
+
+
+def _designs(search, budget: int) -> list[np.ndarray]:
+    """Every batch of designs ``search(f)`` asks for on a multimodal objective of ``budget`` evaluations."""
+    asked: list[np.ndarray] = []
+
+    def f(x):
+        if sum(len(a) for a in asked) >= budget:
+            raise BudgetSpent
+        asked.append(np.array(x))
+        return np.sum((x - 0.3) ** 2 + 0.5 * (1 - np.cos(12 * (x - 0.3))), axis=1)
+
+    with pytest.raises(BudgetSpent):
+        search(f)
+    return asked
+
+
+def _fmin2_ipop(dim: int, seed: int):
+    """cma's own IPOP restarts (``cma.fmin2``) set up as close to ours as its options allow."""
+    import cma
+
+    rng, runs = np.random.default_rng(seed), [0]
+
+    def x0():  # the first run at the box's centre, the restarts at random points of our generator
+        runs[0] += 1
+        return np.full(dim, 0.5) if runs[0] == 1 else rng.random(dim)
+
+    opts = {"bounds": [0.0, 1.0], "seed": seed * 1000 + 1, "verbose": -9, "verb_log": 0, "verb_disp": 0,
+            "popsize": 4 + int(3 * math.log(dim)), "eval_final_mean": False}
+    return lambda f: cma.fmin2(None, x0, 0.3, opts, parallel_objective=lambda x: list(f(np.asarray(x))),
+                               restarts=10**9)
+
+
+def test_cmas_own_ipop_asks_for_our_designs_until_the_population_cap_binds():
+    """Why CMAES.run keeps its own restart loop (see the comment there): cma.fmin2's IPOP asks for the
+    same designs as ours while the population is below ``max_popsize``, but has no cap."""
+    dim, seed = 3, 1
+    ours = _designs(make_optimizer(CmaesConfig(name="cmaes", sigma0=0.3), dim, seed).run, 5000)
+    theirs = _designs(_fmin2_ipop(dim, seed), 5000)
+    assert max(len(a) for a in ours) < 4096 and len(ours) == len(theirs)
+    assert all(np.array_equal(a, b) for a, b in zip(ours, theirs))
+    capped = _designs(make_optimizer(CmaesConfig(name="cmaes", sigma0=0.3, max_popsize=14), dim, seed).run, 5000)
+    assert max(len(a) for a in capped) == 14 and max(len(a) for a in theirs) > 14

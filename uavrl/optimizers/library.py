@@ -95,6 +95,21 @@ class CMAES(Optimizer):
         run = CmaesRun("large", default, c.sigma0)
         spent = {"large": 0, "small": 0}
         large_popsize = default
+        # Our own restart loop, not cma.fmin2(..., restarts=, bipop=): the budget ends a search the
+        # same way in either (f raises BudgetSpent out of the loop; there is no checkpoint to resume),
+        # and fmin2 can evaluate each population as one batch (parallel_objective=f, and
+        # eval_final_mean=False, else it scores every run's final mean alone, outside the batches).
+        # Set up so (x0 a callable giving the box's centre first and then `rng`'s points, seed
+        # seed * 1000 + 1, restarts=10**9), its IPOP asks for the same designs as this loop
+        # (tests/test_restarts.py) -- until the population reaches max_popsize: fmin2 doubles it
+        # without a cap. Its BIPOP is another algorithm than next_cmaes_run's: it draws U from the
+        # global np.random (not this run's seeded generator: a search would depend on whatever else
+        # drew from it); it draws two U per small run (one for the step 0.01^U1, one for the
+        # population); its small population is default x (2^k)^(U2^2) after k large restarts, i.e.
+        # up to the last large population, where Hansen's (ours) is up to half of it; it caps a
+        # small run's iterations at half the large runs' evaluations over its population; it books
+        # the first run as small and runs small until small has spent `bipop` x max(1, large)
+        # evaluations. Replacing this loop would change every bipop result and every capped ipop one.
         for restart in range(10**9):  # until the budget is spent
             opts = {"bounds": [0.0, 1.0], "seed": int(self.seed * 1000 + restart + 1), "verbose": -9,
                     "verb_log": 0, "verb_disp": 0, "popsize": run.popsize}
