@@ -78,13 +78,13 @@ class Entry:
     check_resumable: Callable[[RunFolder], None] | None = None
     """Checks a run folder about to be continued (its checkpoint, say) before anything is written."""
     writes: Callable[[Any], Any] | None = None
-    """The prepared plan -> :class:`uavrl.resources.Outputs`: everything the run will write (numbers,
+    """The prepared job -> :class:`uavrl.resources.Outputs`: everything the run will write (numbers,
     figures, checkpoints, logs), checked against the disk before the run folder exists."""
     continues_alone: bool = True
     """Whether ``resume=<its run folder>`` continues an interrupted run; a comparison's job does not (the
     comparison's own command continues it, and prints that command)."""
     check_kept: Callable[[Any, RunFolder], None] | None = None
-    """Checks what a run about to be continued kept (its maps, say) against the prepared plan."""
+    """Checks what a run about to be continued kept (its maps, say) against the prepared job."""
     inputs: Callable[[DictConfig], dict[str, str]] | None = None
     """The input files a config reads, by key (``{"designs": "A.csv"}``): their digests are recorded."""
     outputs: tuple[str, ...] = ("result.json",)

@@ -82,7 +82,7 @@ class EvaluateConfig(PosedConfig):
 
 
 @dataclass
-class Plan:
+class Job:
     phys: Physics
     params: Tensor  # (B, D)
     batch: int
@@ -126,7 +126,7 @@ def _check_chunks(phys: Physics, params: Tensor, where: str, times: Tensor, chun
             raise ConfigError(f"{row}design {design}: {what}; such a design is outside the model's numerical range")
 
 
-def prepare(cfg: DictConfig) -> Plan:
+def prepare(cfg: DictConfig) -> Job:
     """Validate everything and plan the batches (nothing is computed but the designs' powers)."""
     root = settings(EvaluateConfig, cfg, "")
     phys = build_physics(cfg)
@@ -149,7 +149,7 @@ def prepare(cfg: DictConfig) -> Plan:
     check_powers(phys, params, f"designs={root.designs!r}")
     batch = batch_that_fits(res, limits, backend, root.batch)
     label = f"{root.case.label or root.case.name}: " if root.case is not None else ""
-    return Plan(phys, params, batch, root.max_plots, limits, res, problem, label)
+    return Job(phys, params, batch, root.max_plots, limits, res, problem, label)
 
 
 MAPS = ("pc", "tmax_s")
@@ -170,23 +170,23 @@ def _kept_map(path: Path, shape: tuple[int, ...], mode: str) -> np.memmap:
     return m
 
 
-def _shape(plan: Plan) -> tuple[int, int, int]:
-    n = plan.phys.coverage.grid_n
-    return (len(plan.params), n, n)
+def _shape(job: Job) -> tuple[int, int, int]:
+    n = job.phys.coverage.grid_n
+    return (len(job.params), n, n)
 
 
-def check_kept(plan: Plan, folder: RunFolder) -> None:
+def check_kept(job: Job, folder: RunFolder) -> None:
     """Refuse, before anything is written, a resumed run whose kept maps are damaged."""
     for name in MAPS:
         path = folder.file(f"maps/{name}.npy")
         if os.path.lexists(path):
-            _kept_map(path, _shape(plan), "r")
+            _kept_map(path, _shape(job), "r")
 
 
-def _maps(folder: RunFolder, plan: Plan, resumed: bool) -> tuple[np.memmap, np.memmap]:
+def _maps(folder: RunFolder, job: Job, resumed: bool) -> tuple[np.memmap, np.memmap]:
     """The (designs, n, n) float64 map files, created NaN-filled (a row not yet computed reads NaN
     everywhere); on resume, the kept ones after checking their header, dtype and shape."""
-    shape = _shape(plan)
+    shape = _shape(job)
     maps = folder.file("maps")
     if os.path.islink(maps):
         raise link_error(maps)
@@ -229,25 +229,25 @@ def mapped_rows(pc_map: np.ndarray, tmax_map: np.ndarray, rows: int) -> int:
     return rows
 
 
-def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
+def run(job: Job, folder: RunFolder, resumed: bool) -> int:
     """Evaluate the planned designs batch by batch into ``folder``."""
     from uavrl.estimates import say_if_long
     from uavrl.physics.threads import torch_threads, torch_threads_for
     from uavrl.progress import progress_bar
 
-    phys, params = plan.phys, plan.params
+    phys, params = job.phys, job.params
     total = len(params)
-    pc_map, tmax_map = _maps(folder, plan, resumed)
+    pc_map, tmax_map = _maps(folder, job, resumed)
     done = mapped_rows(pc_map, tmax_map, min(total, len(folder.read_lines(RESULTS)))) if resumed else 0
     folder.keep_lines(RESULTS, done)  # a row is kept only with its maps
-    say_if_long("uavrl.evaluate", total - done, plan.resolution)
+    say_if_long("uavrl.evaluate", total - done, job.resolution)
     t0, below = time.perf_counter(), 0
-    flight = _Envelopes(plan)
+    flight = _Envelopes(job)
     # a batch's rows are written only when it is done (its maps first): a signal abandons it (uavrl.stop)
     with interrupt.deferred(abandon=True), progress_bar(total=total, initial=done, desc="evaluate", unit="design",
                                                         disable=total <= 1) as bar:
-        for i in range(done, total, plan.batch):
-            ev = evaluate_designs(phys.curve, params[i : i + plan.batch], phys.energy, phys.coverage, phys.device,
+        for i in range(done, total, job.batch):
+            ev = evaluate_designs(phys.curve, params[i : i + job.batch], phys.energy, phys.coverage, phys.device,
                                   phys.flight)
             k = len(ev)
             if not phys.flight.enforce:  # (enforced, each batch reads its own for its feasibility)
@@ -261,8 +261,8 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
                 tmax_map[i : i + k] = ev.cov.as_grid(ev.cov.tmax).numpy()
                 pc_map.flush()  # the maps reach the disk before the rows that report them
                 tmax_map.flush()
-                scores = None if plan.problem is None else plan.problem.score(ev)
-                lines = [json.dumps(_row(ev, plan.problem, scores, j), allow_nan=False) for j in range(k)]
+                scores = None if job.problem is None else job.problem.score(ev)
+                lines = [json.dumps(_row(ev, job.problem, scores, j), allow_nan=False) for j in range(k)]
             folder.append_lines(RESULTS, lines)
             print("\n".join(lines), flush=True)
             bar.update(k)
@@ -271,15 +271,15 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
                 break
     if len(folder.read_lines(RESULTS)) < total:
         return 0  # interrupted: leaving the deferred block raised; not reached
-    _finish(plan, folder, pc_map, tmax_map)
+    _finish(job, folder, pc_map, tmax_map)
     if below:
         print(f"uavrl.evaluate: note: {below} design(s) average below the level-flight floor "
               f"{phys.scenario.level_flight_min_power:.2f} W (flagged below_level_flight_floor): "
               f"energy.method={phys.energy.method} is no closed flight's average, never a result (docs/conventions.md)",
               file=sys.stderr)
-    if plan.problem is not None:
+    if job.problem is not None:
         rows = [json.loads(r) for r in folder.read_lines(RESULTS)]
-        print(f"uavrl.evaluate: {verdict_line(plan.problem, rows, plan.label)}", file=sys.stderr)
+        print(f"uavrl.evaluate: {verdict_line(job.problem, rows, job.label)}", file=sys.stderr)
     print(f"{total} design(s) in {time.perf_counter() - t0:.2f} s -> {folder.path}", file=sys.stderr)
     return 0
 
@@ -302,10 +302,10 @@ MB), however small the coverage batch; a family read at every sample gets each b
 class _Envelopes:
     """The flight envelope of a run's designs, :data:`ENVELOPE_ROWS` at a time as the batches reach them."""
 
-    def __init__(self, plan: Plan) -> None:
-        phys = plan.phys
-        self.plan, self.start, self.env = plan, 0, None
-        self.ahead = ENVELOPE_ROWS if phys.curve.flight_corners(plan.params[:1]) is not None else 1
+    def __init__(self, job: Job) -> None:
+        phys = job.phys
+        self.job, self.start, self.env = job, 0, None
+        self.ahead = ENVELOPE_ROWS if phys.curve.flight_corners(job.params[:1]) is not None else 1
 
     def rows(self, start: int, stop: int) -> dict:
         """The envelope of designs ``start`` .. ``stop`` - 1 (or why there is none)."""
@@ -316,25 +316,25 @@ class _Envelopes:
             return self.env
         if self.env is None or not (self.start <= start and stop <= self.start + len(self.env["period_s"])):
             self.start = start
-            chunk = self.plan.params[start : max(stop, start + self.ahead)]
-            self.env = envelope_or_why(self.plan.phys.curve, chunk, self.plan.phys.flight)
+            chunk = self.job.params[start : max(stop, start + self.ahead)]
+            self.env = envelope_or_why(self.job.phys.curve, chunk, self.job.phys.flight)
         return envelope_rows(self.env, start - self.start, stop - self.start)
 
 
-def _finish(plan: Plan, folder: RunFolder, pc_map: np.ndarray, tmax_map: np.ndarray) -> None:
-    phys = plan.phys
+def _finish(job: Job, folder: RunFolder, pc_map: np.ndarray, tmax_map: np.ndarray) -> None:
+    phys = job.phys
     rho = phys.scenario.rho
     axis = np.linspace(-rho, rho, phys.coverage.grid_n)
     folder.write_npz("maps/grid.npz", x_m=axis, y_m=axis, param_names=np.array(phys.curve.param_names),
-                     params=plan.params.numpy())
-    count = min(plan.max_plots, len(plan.params))
+                     params=job.params.numpy())
+    count = min(job.max_plots, len(job.params))
     if not count:
         return  # (matplotlib is imported only to plot)
     from uavrl.plots import map_facts, plot_maps, plot_paths
 
     rows = folder.read_lines(RESULTS)
     for i in range(count):
-        p = plan.params[i].numpy()
+        p = job.params[i].numpy()
         row = json.loads(rows[i])
         verdict_of = row.get("problem")  # (no problem posed: feasibility not judged)
         record = row if verdict_of is None else {**row, "feasible": verdict_of["feasible"]}
@@ -343,13 +343,13 @@ def _finish(plan: Plan, folder: RunFolder, pc_map: np.ndarray, tmax_map: np.ndar
         plot_paths(folder.file(f"design_{i:03d}_paths.png"), phys.curve, p)
 
 
-def outputs(plan: Plan) -> Outputs:
+def outputs(job: Job) -> Outputs:
     """Maps (two float64 grids a design), results rows, two figures per plotted design, the run's files."""
-    total, n = len(plan.params), plan.phys.coverage.grid_n
-    figures = 2 * min(plan.max_plots, total) * FIGURE_BYTES
-    return Outputs(2 * total * n * n * 8 + 2048 * total + figures + RUN_FILES_BYTES, plan.limits,
-                   f"maps of {total} design(s) and {2 * min(plan.max_plots, total)} figure(s)",
-                   "use fewer designs, a smaller coverage.grid_n or max_plots", 2 * min(plan.max_plots, total))
+    total, n = len(job.params), job.phys.coverage.grid_n
+    figures = 2 * min(job.max_plots, total) * FIGURE_BYTES
+    return Outputs(2 * total * n * n * 8 + 2048 * total + figures + RUN_FILES_BYTES, job.limits,
+                   f"maps of {total} design(s) and {2 * min(job.max_plots, total)} figure(s)",
+                   "use fewer designs, a smaller coverage.grid_n or max_plots", 2 * min(job.max_plots, total))
 
 
 ENTRY = app.Entry("evaluate", prepare, run, may_change=("limits", "max_plots", "batch"), doc=__doc__,

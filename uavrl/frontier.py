@@ -27,7 +27,7 @@ from omegaconf import DictConfig
 from uavrl import app
 from uavrl.config import settings
 from uavrl.experiment import build_physics, seed_setting
-from uavrl.solvers.front import FrontPlan, Points, compute_front, front_plan
+from uavrl.solvers.front import FrontJob, Points, compute_front, front_job
 from uavrl.physics.coverage import window_length
 from uavrl.resources import FIGURE_BYTES, RUN_FILES_BYTES, Outputs
 from uavrl.runs import RunFolder
@@ -46,47 +46,47 @@ class FrontierConfig(PosedConfig):
 
 
 @dataclass
-class Plan:
+class Job:
     """The front to compute and the problem posed on it (``case=``, ``problem=``; None: none)."""
 
-    front: FrontPlan
+    front: FrontJob
     problem: Problem | None = None
     label: str = ""
     """What the summary calls the case (its label), if any."""
 
 
-def prepare(cfg: DictConfig) -> Plan:
+def prepare(cfg: DictConfig) -> Job:
     root = settings(FrontierConfig, cfg, "")
     problem = posed_problem(cfg)
     label = f"{root.case.label or root.case.name}: " if root.case is not None else ""
-    return Plan(front_plan(cfg, build_physics(cfg), root.seed), problem, label)
+    return Job(front_job(cfg, build_physics(cfg), root.seed), problem, label)
 
 
 FRONT_POINT_BYTES = 512
 """One design of the front in front.json (its parameters, T_max and power), with slack."""
 
 
-def outputs(plan: Plan) -> Outputs:
+def outputs(job: Job) -> Outputs:
     """points.npz (every evaluated design's parameters, T_max, power and front index, float64), front.json
     (every design at most on the front), front.png and the run's files."""
-    f = plan.front
+    f = job.front
     per_design = 8.0 * (f.phys.curve.dim + 3) + FRONT_POINT_BYTES
     return Outputs(f.total * per_design + FIGURE_BYTES + RUN_FILES_BYTES, f.limits,
                    f"the {f.pareto.method} front ({f.total} designs)",
                    "use a smaller pareto.n / pareto.evaluations", 1)
 
 
-def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
+def run(job: Job, folder: RunFolder, resumed: bool) -> int:
     from uavrl.progress import progress_bar
 
-    p, s = plan.front.phys, plan.front.pareto
-    with progress_bar(total=plan.front.total, desc=f"{s.method} front {p.curve.name}", unit="design") as bar:
-        points = compute_front(plan.front, bar.update)
+    p, s = job.front.phys, job.front.pareto
+    with progress_bar(total=job.front.total, desc=f"{s.method} front {p.curve.name}", unit="design") as bar:
+        points = compute_front(job.front, bar.update)
     front = points.front()
     folder.write_npz("points.npz", params=points.params, tmax_s=points.tmax_s, power_w=points.power_w, front=front,
                      param_names=np.array(p.curve.param_names))
     names = p.curve.param_names
-    answer = None if plan.problem is None else answer_on_front(plan, points, front)
+    answer = None if job.problem is None else answer_on_front(job, points, front)
     folder.write_json("front.json", {
         "curve": p.curve.name, "method": s.method, "evaluations": int(points.params.shape[0]),
         "searched": list(p.space.names),
@@ -98,12 +98,12 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
     })
     plot_front(folder.file("front.png"), p.curve.name, s.method, points, front, answer)
     print(f"{s.method} front of {p.curve.name}: {len(front)} non-dominated of {points.params.shape[0]} designs")
-    if plan.problem is not None and answer is not None:
-        print(answer_line(plan, answer))
+    if job.problem is not None and answer is not None:
+        print(answer_line(job, answer))
     return 0
 
 
-def answer_on_front(plan: Plan, points: Points, front: np.ndarray) -> dict[str, Any] | None:
+def answer_on_front(job: Job, points: Points, front: np.ndarray) -> dict[str, Any] | None:
     """The posed problem's answer on the front: every front design scored by the problem at the
     front's resolution (:func:`uavrl.results.validate`) and the best by its order (P4: the cheapest
     meeting its cap), as ``{problem settings..., "design": {...}, "objective", "feasible", ...,
@@ -111,12 +111,12 @@ def answer_on_front(plan: Plan, points: Points, front: np.ndarray) -> dict[str, 
     from uavrl.problems import Candidate
     from uavrl.results import validate
 
-    problem, p = plan.problem, plan.front.phys
+    problem, p = job.problem, job.front.phys
     assert problem is not None
     if not len(front):
         return None
     val = validate(p, problem, [Candidate([float(x) for x in points.params[i]], {}, 0) for i in front],
-                   plan.front.spec)
+                   job.front.spec)
     best = val.best
     design = {n: float(val.ev.params[best, j]) for j, n in enumerate(p.curve.param_names)}
     row = {"tmax_worst_s": float(val.scores["tmax_worst_s"][best]), "avg_power_w": float(val.scores["avg_power_w"][best])}
@@ -124,16 +124,16 @@ def answer_on_front(plan: Plan, points: Points, front: np.ndarray) -> dict[str, 
             "feasible_on_front": int(val.scores["feasible"].sum())}
 
 
-def answer_line(plan: Plan, answer: dict[str, Any]) -> str:
+def answer_line(job: Job, answer: dict[str, Any]) -> str:
     """The summary line of the posed problem's answer on the front."""
-    problem = plan.problem
+    problem = job.problem
     assert problem is not None
     design = ", ".join(f"{n}={v:.6g}" for n, v in answer["design"].items())
     if answer["feasible"]:
         head = f"its answer on the front (the best of its {answer['feasible_on_front']} feasible front design(s))"
     else:
         head = "no front design is feasible; the closest by its order"
-    return (f"{plan.label}problem {problem_words(problem)}: {head}: {design}: objective {answer['objective']:.6g} "
+    return (f"{job.label}problem {problem_words(problem)}: {head}: {design}: objective {answer['objective']:.6g} "
             f"{problem.unit} (worst T_max {answer['tmax_worst_s']:.6g} s, average power {answer['avg_power_w']:.6g} W)")
 
 

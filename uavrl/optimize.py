@@ -20,10 +20,10 @@ from omegaconf import DictConfig
 from uavrl import app
 from uavrl.config import settings
 from uavrl.solvers import optimizer
-from uavrl.solvers.optimizer import OptimizeConfig, Plan, run
+from uavrl.solvers.optimizer import OptimizeConfig, Job, run
 
 
-def prepare(cfg: DictConfig) -> Plan:
+def prepare(cfg: DictConfig) -> Job:
     settings(OptimizeConfig, cfg, "")
     return optimizer.prepare(cfg)
 

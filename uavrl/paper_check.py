@@ -49,14 +49,14 @@ class PaperCheckConfig(PhysicsConfig):
 
 
 @dataclass
-class Plan:
+class Job:
     root: PaperCheckConfig
     scenario: Scenario
     spec: CoverageSpec
     limits: Limits | None = None
 
 
-def prepare(cfg: DictConfig) -> Plan:
+def prepare(cfg: DictConfig) -> Job:
     from uavrl.physics import make_curve
     from uavrl.physics.coverage import check_resolution
 
@@ -79,7 +79,7 @@ def prepare(cfg: DictConfig) -> Plan:
                     check_evaluation(resolution_of(curve, spec, EnergySpec(method, dt)), limits, spec.backend,
                                      {"energy.dt": dt}, what=f"the power reading {method} of {name}",
                                      names={"energy.dt": "every step of energy_dts"})
-    return Plan(root, scenario, spec, limits)
+    return Job(root, scenario, spec, limits)
 
 
 READING_BYTES = 1024
@@ -87,20 +87,20 @@ READING_BYTES = 1024
 AUDIT.md together, with slack."""
 
 
-def outputs(plan: Plan) -> Outputs:
+def outputs(job: Job) -> Outputs:
     """audit.json and AUDIT.md: every reading (power at each step of energy_dts under each method and
     schedule, coverage under each window) of every paper row, and the run's files."""
-    readings = 4 * len(plan.root.energy_dts) + len(plan.root.windows) + 8
-    return Outputs(len(paper_rows()) * readings * READING_BYTES + RUN_FILES_BYTES, plan.limits,
+    readings = 4 * len(job.root.energy_dts) + len(job.root.windows) + 8
+    return Outputs(len(paper_rows()) * readings * READING_BYTES + RUN_FILES_BYTES, job.limits,
                    f"the audit of {len(paper_rows())} paper rows", "use fewer energy_dts or windows")
 
 
-def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
-    rows = audit(plan.scenario, plan.spec, list(plan.root.energy_dts), list(plan.root.windows))
-    found = findings(rows, plan.scenario)
+def run(job: Job, folder: RunFolder, resumed: bool) -> int:
+    rows = audit(job.scenario, job.spec, list(job.root.energy_dts), list(job.root.windows))
+    found = findings(rows, job.scenario)
     folder.write_json("audit.json", {"rows": rows, "findings": found,
-                                     "resolution": {"grid_n": plan.spec.grid_n, "dt_s": plan.spec.dt}})
-    md = markdown(rows, found, plan.spec)
+                                     "resolution": {"grid_n": job.spec.grid_n, "dt_s": job.spec.dt}})
+    md = markdown(rows, found, job.spec)
     folder.write_text("AUDIT.md", md)
     print(md)
     return 0

@@ -22,10 +22,10 @@ from omegaconf import DictConfig
 from uavrl import app
 from uavrl.config import settings
 from uavrl.solvers import scan as solver
-from uavrl.solvers.scan import Plan, ScanConfig, run
+from uavrl.solvers.scan import Job, ScanConfig, run
 
 
-def prepare(cfg: DictConfig) -> Plan:
+def prepare(cfg: DictConfig) -> Job:
     settings(ScanConfig, cfg, "")
     return solver.prepare(cfg)
 

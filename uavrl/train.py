@@ -23,10 +23,10 @@ from omegaconf import DictConfig
 from uavrl import app
 from uavrl.config import settings
 from uavrl.solvers import agent
-from uavrl.solvers.agent import Plan, TrainConfig, run
+from uavrl.solvers.agent import Job, TrainConfig, run
 
 
-def prepare(cfg: DictConfig) -> Plan:
+def prepare(cfg: DictConfig) -> Job:
     """Validate the whole config (every group, every rule across groups, the resources)."""
     settings(TrainConfig, cfg, "")
     return agent.prepare(cfg)

@@ -66,7 +66,7 @@ class JudgeConfig(RootConfig):
 
 
 @dataclass
-class Plan:
+class Job:
     config: JudgeConfig
     policy: Any
     blind: Any
@@ -95,7 +95,7 @@ def check_budget(c: JudgeConfig, policy: Any, cfg: DictConfig) -> None:
                "use a smaller heldout, budget or refine")
 
 
-def prepare(cfg: DictConfig) -> Plan:
+def prepare(cfg: DictConfig) -> Job:
     from uavrl.amortize.train import policy_path
 
     c = settings(JudgeConfig, cfg, "")
@@ -125,7 +125,7 @@ def prepare(cfg: DictConfig) -> Plan:
     check_budget(c, policy, cfg)
     g = torch.Generator().manual_seed(c.seed + HELDOUT_SEED)
     contexts = policy.dist.sample(c.heldout, g)
-    return Plan(c, policy, blind, _train_result(c.policy), contexts)
+    return Job(c, policy, blind, _train_result(c.policy), contexts)
 
 
 def ladder_of(budget: int) -> tuple[int, ...]:
@@ -134,10 +134,10 @@ def ladder_of(budget: int) -> tuple[int, ...]:
     return tuple(sorted({k for k in LADDER if k < budget} | {budget}))
 
 
-def judge_one(plan: Plan, i: int) -> dict[str, Any]:
+def judge_one(job: Job, i: int) -> dict[str, Any]:
     """The row of held-out context ``i``: every method's validated answer and its times."""
-    c, p = plan.config, plan.policy
-    ctx = plan.contexts[i]
+    c, p = job.config, job.policy
+    ctx = job.contexts[i]
     phys = p.physics(ctx)
     zero = p.answer(ctx, phys)
     designs: dict[str, list[list[float]]] = {"zero_shot": [zero.params]}
@@ -151,8 +151,8 @@ def judge_one(plan: Plan, i: int) -> dict[str, Any]:
     full = p.search(ctx, c.budget, c.seed + i, phys=phys, keep=c.keep, ladder=ladder_of(c.budget))
     designs["search"] = [list(x.params) for x in full.candidates] or [full.answer.params]
     seconds["search"], evaluations["search"] = full.answer.seconds, full.answer.evaluations
-    if plan.blind is not None:
-        b = plan.blind.answer(ctx, plan.blind.physics(ctx))
+    if job.blind is not None:
+        b = job.blind.answer(ctx, job.blind.physics(ctx))
         designs["blind"] = [b.params]
         seconds["blind"], evaluations["blind"] = b.seconds, 0
     steps = sorted(full.ladder)
@@ -342,34 +342,34 @@ def table(summary: dict[str, Any], methods: list[str], config: JudgeConfig) -> s
     return "\n".join(lines) + "\n"
 
 
-def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
+def run(job: Job, folder: RunFolder, resumed: bool) -> int:
     from uavrl.amortize.figures import plot_gaps
     from uavrl.progress import progress_bar
 
-    c = plan.config
+    c = job.config
     rows = [json.loads(x) for x in folder.read_lines(ROWS)] if resumed else []
     folder.keep_lines(ROWS, len(rows)) if rows else None
-    methods = [m for m in METHODS if (m != "refined" or c.refine) and (m != "blind" or plan.blind is not None)]
+    methods = [m for m in METHODS if (m != "refined" or c.refine) and (m != "blind" or job.blind is not None)]
     with interrupt.deferred(), progress_bar(total=c.heldout, initial=len(rows), unit="context",
                                             desc="judge") as bar:
         for i in range(len(rows), c.heldout):
-            row = judge_one(plan, i)
+            row = judge_one(job, i)
             folder.append_lines(ROWS, [json.dumps(row)])
             rows.append(row)
             bar.update(1)
             interrupt.pause_point("context")
             if interrupt.requested():
                 return 0
-    summary = summarise(rows, methods, plan.train, c)
+    summary = summarise(rows, methods, job.train, c)
     summary.update({"kind": "amortized_judge", "budget": c.budget, "refine": c.refine, "seed": c.seed,
-                    "family": plan.policy.family, "context": plan.policy.state["config"].get("context")})
+                    "family": job.policy.family, "context": job.policy.state["config"].get("context")})
     folder.write_json("result.json", summary)
     folder.write_text("judge.md", table(summary, methods, c))
     all_gaps = [gaps(r, methods) for r in rows]
     per = {LABELS[m].format(refine=c.refine, budget=c.budget): [g[m] for g in all_gaps if g[m] is not None]
            for m in methods}
     plot_gaps(folder.file("gaps.png"), per, f"{summary['solvable']} of {len(rows)} held-out contexts met by some method "
-                                            f"({plan.policy.family}, context={plan.policy.dist.name})")
+                                            f"({job.policy.family}, context={job.policy.dist.name})")
     z = summary["methods"]["zero_shot"]
     words = "–" if z["within_2_pct"] is None else f"{100 * z['within_2_pct']:.0f} %"
     print(f"judge: {len(rows)} held-out contexts ({summary['solvable']} met by some method): zero-shot within 2 % on "

@@ -51,7 +51,7 @@ class QueryConfig(RootConfig):
 
 
 @dataclass
-class Plan:
+class Job:
     policy: Any
     ctx: Any
     outside: list[str]
@@ -77,7 +77,7 @@ def check_fits(policy: Any, ctx: Any, cfg: DictConfig) -> None:
                           "a larger limits.memory_gib") from None
 
 
-def prepare(cfg: DictConfig) -> Plan:
+def prepare(cfg: DictConfig) -> Job:
     from uavrl.amortize.train import policy_path
 
     c = settings(QueryConfig, cfg, "")
@@ -89,27 +89,27 @@ def prepare(cfg: DictConfig) -> Plan:
     ctx = context_tensor({k: getattr(c, k) for k in KEYS})
     outside = policy.check_context(ctx, c.extrapolate)
     check_fits(policy, ctx, cfg)
-    return Plan(policy, ctx, outside, c.refine, c.seed, c.refine_sigma)
+    return Job(policy, ctx, outside, c.refine, c.seed, c.refine_sigma)
 
 
-def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
+def run(job: Job, folder: RunFolder, resumed: bool) -> int:
     import sys
 
-    p = plan.policy
-    ctx = plan.ctx
-    if plan.outside:
-        print(f"uavrl.amortize query: warning: extrapolating: {'; '.join(plan.outside)}", file=sys.stderr)
+    p = job.policy
+    ctx = job.ctx
+    if job.outside:
+        print(f"uavrl.amortize query: warning: extrapolating: {'; '.join(job.outside)}", file=sys.stderr)
     phys = p.physics(ctx)
     zero = p.answer(ctx, phys)
     designs = [zero.params]
     refined = None
-    if plan.refine:
-        found = p.search(ctx, plan.refine, plan.seed, start=zero.params, phys=phys, sigma=plan.sigma)
+    if job.refine:
+        found = p.search(ctx, job.refine, job.seed, start=zero.params, phys=phys, sigma=job.sigma)
         refined = found.answer
         designs += [list(c.params) for c in found.candidates if list(c.params) != zero.params]
     records = p.validate(ctx, designs, phys)
     out: dict[str, Any] = {"kind": "amortized_query", "context": {k: float(ctx[j]) for j, k in enumerate(KEYS)},
-                           "family": p.family, "outside": plan.outside,
+                           "family": p.family, "outside": job.outside,
                            "zero_shot": {**records[0], "forward_ms": round(1e3 * zero.seconds, 3),
                                          "evaluate": p.evaluate_command(ctx, records[0]["params"])}}
     best = records[0]

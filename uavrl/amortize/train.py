@@ -66,7 +66,7 @@ class AmortizeConfig(SeededSearchConfig):
 
 
 @dataclass
-class Plan:
+class Job:
     seed: int
     phys: Physics
     problem: Problem
@@ -106,7 +106,7 @@ def check_search_names(cfg: DictConfig) -> None:
                           f"curve.search=[{','.join(p for p in params if p != 'turns')}]")
 
 
-def prepare(cfg: DictConfig) -> Plan:
+def prepare(cfg: DictConfig) -> Job:
     """Validate the whole config (every group, the family across the distribution, the budget)."""
     settings(AmortizeConfig, cfg, "")
     check_search_names(cfg)
@@ -134,14 +134,14 @@ def prepare(cfg: DictConfig) -> Plan:
     check_time((t.total_frames + validation * math.ceil(t.total_frames / t.frames_per_batch / t.eval_every)) * 1.5,
                base.resolution, base.limits, "amortised training",
                "use a smaller train.total_frames or env.grid_n / a larger env.dt")
-    return Plan(int(cfg.seed), base.phys, base.problem, e, agent, chosen(cfg.logger), t, base.spec, space,
+    return Job(int(cfg.seed), base.phys, base.problem, e, agent, chosen(cfg.logger), t, base.spec, space,
                 bool(cfg.blind), validation, str(cfg.reward), base.limits, base.figures)
 
 
-def validation_contexts(plan: Plan) -> Any:
-    """The fixed validation set: ``plan.validation`` contexts from the run's seed + :data:`VALIDATION_SEED`."""
-    g = torch.Generator().manual_seed(plan.seed + VALIDATION_SEED)
-    return plan.space.dist.sample(plan.validation, g)
+def validation_contexts(job: Job) -> Any:
+    """The fixed validation set: ``job.validation`` contexts from the run's seed + :data:`VALIDATION_SEED`."""
+    g = torch.Generator().manual_seed(job.seed + VALIDATION_SEED)
+    return job.space.dist.sample(job.validation, g)
 
 
 @dataclass(kw_only=True)
@@ -159,12 +159,12 @@ class Session(Learning):
                                       "evaluations": self.evaluations, "seconds": self.seconds}))
 
 
-def build(plan: Plan, folder: RunFolder) -> Session:
+def build(job: Job, folder: RunFolder) -> Session:
     from uavrl.agents import make_algorithm
     from uavrl.agents.update import Updater
     from uavrl.amortize.env import ContextEnv
 
-    p = plan
+    p = job
     torch.set_num_threads(p.train.torch_threads)
     torch.manual_seed(p.seed)
     env = ContextEnv(p.space, p.problem, p.search, p.env.batch_size, seed=p.seed, blind=p.blind, reward=p.reward)
@@ -182,7 +182,7 @@ def restore(s: Session) -> None:
         prog = load_learner(s.ckpt.load(), s.algo, s.updater, s.rb, s.history)
         s.frames, s.iteration = int(prog["frames"]), int(prog["iteration"])
         s.evaluations, s.seconds = int(prog.get("evaluations", 0)), float(prog.get("seconds", 0.0))
-        s.env.set_seed(s.plan.seed + 7919 * s.iteration)
+        s.env.set_seed(s.job.seed + 7919 * s.iteration)
     truncate_csv_logs(s.folder.path, s.frames)
 
 
@@ -211,7 +211,7 @@ def loop(s: Session, bar: Any) -> bool:
 
     from uavrl.solvers.agent import LossMeans
 
-    p, t = s.plan, s.plan.train
+    p, t = s.job, s.job.train
     remaining = t.total_frames - s.frames
     if remaining <= 0:
         return True
@@ -254,13 +254,13 @@ def loop(s: Session, bar: Any) -> bool:
     return True
 
 
-def policy_state(plan: Plan, folder: RunFolder, actor: Any) -> dict[str, Any]:
+def policy_state(job: Job, folder: RunFolder, actor: Any) -> dict[str, Any]:
     """What ``policy.pt`` holds: the actor's weights, the resolved config, the layout of its input and output."""
     import yaml
 
     config = yaml.safe_load(folder.file(CONFIG_FILE).read_text()) or {}
-    return {"format": POLICY_FORMAT, "features": list(FEATURES), "family": plan.phys.curve.name,
-            "search": list(plan.phys.space.names), "blind": plan.blind, "config": config,
+    return {"format": POLICY_FORMAT, "features": list(FEATURES), "family": job.phys.curve.name,
+            "search": list(job.phys.space.names), "blind": job.blind, "config": config,
             "actor": {k: v.detach().cpu() for k, v in actor.state_dict().items()}}
 
 
@@ -288,47 +288,47 @@ def save_policy(folder: RunFolder, state: dict[str, Any]) -> None:
     atomic_write(folder.file(POLICY_FILE), buf.getvalue())
 
 
-def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
+def run(job: Job, folder: RunFolder, resumed: bool) -> int:
     from torchrl._utils import logger as torchrl_logger
 
     from uavrl.progress import progress_bar
 
     torchrl_logger.setLevel(logging.WARNING)
-    s = build(plan, folder)
+    s = build(job, folder)
     if resumed:
         restore(s)
     import yaml
 
     config = yaml.safe_load(folder.file(CONFIG_FILE).read_text()) or {}
-    s.logger = make_loggers(plan.loggers, folder.path, RunMeta(config, plan.problem.name, plan.phys.curve.name,
-                                                               f"amortized_{plan.agent.name}", plan.seed))
-    label = f"amortized {plan.agent.name} {plan.space.dist.name}/{plan.phys.curve.name}" + (" blind" if plan.blind else "")
-    with interrupt.deferred(), progress_bar(total=plan.train.total_frames, initial=s.frames, unit="frame",
+    s.logger = make_loggers(job.loggers, folder.path, RunMeta(config, job.problem.name, job.phys.curve.name,
+                                                               f"amortized_{job.agent.name}", job.seed))
+    label = f"amortized {job.agent.name} {job.space.dist.name}/{job.phys.curve.name}" + (" blind" if job.blind else "")
+    with interrupt.deferred(), progress_bar(total=job.train.total_frames, initial=s.frames, unit="frame",
                                             desc=label) as bar:
         if not loop(s, bar):
             return 0
         s.save()
         final = answer_metrics(greedy(s.algo.actor, s.eval_env)["next"], "eval")
-        s.evaluations += plan.validation
+        s.evaluations += job.validation
         if s.history.last_frames("eval/reward") != s.frames:
             s.history.add(s.frames, final)
-    save_policy(folder, policy_state(plan, folder, s.algo.actor))
-    result = {"kind": "amortized", "agent": plan.agent.name, "family": plan.phys.curve.name,
-              "search": list(plan.phys.space.names), "context": OmegaConf.to_container(OmegaConf.create(
-                  config.get("context", {}))), "blind": plan.blind, "reward": plan.reward, "seed": plan.seed, "frames": s.frames,
+    save_policy(folder, policy_state(job, folder, s.algo.actor))
+    result = {"kind": "amortized", "agent": job.agent.name, "family": job.phys.curve.name,
+              "search": list(job.phys.space.names), "context": OmegaConf.to_container(OmegaConf.create(
+                  config.get("context", {}))), "blind": job.blind, "reward": job.reward, "seed": job.seed, "frames": s.frames,
               "evaluations": s.evaluations, "gradient_updates": s.updater.count, "train_seconds": round(s.seconds, 3),
-              "validation": {"contexts": plan.validation, **final}}
+              "validation": {"contexts": job.validation, **final}}
     folder.write_json("result.json", result)
-    if plan.figures:
+    if job.figures:
         from uavrl.amortize.figures import plot_learning
 
         plot_learning(folder.file("learning_curve.png"), s.history.points,
-                      f"{label}: {s.updater.count} gradient updates, {s.frames} frames", plan.train.total_frames,
-                      plan.reward)
+                      f"{label}: {s.updater.count} gradient updates, {s.frames} frames", job.train.total_frames,
+                      job.reward)
     share = final.get("eval/feasible_share", 0.0)
     power = final.get("eval/power_w")
     words = f"mean feasible power {power:.2f} W" if power is not None else "no feasible answer"
-    print(f"{label}: {s.frames} frames in {s.seconds:.0f} s; on {plan.validation} validation contexts "
+    print(f"{label}: {s.frames} frames in {s.seconds:.0f} s; on {job.validation} validation contexts "
           f"{share:.0%} feasible, {words}; policy: {folder.file(POLICY_FILE)}")
     return 0
 

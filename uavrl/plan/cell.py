@@ -34,7 +34,7 @@ from uavrl.plan.settings import CellSettings, PlanConfig, PlanSettings
 from uavrl.resources import RUN_FILES_BYTES, Outputs, batch_that_fits, check_evaluation, check_time, resolution_of
 from uavrl.runs import RunFolder
 from uavrl.physics import evaluate_designs
-from uavrl.solvers.front import FrontPlan, compute_front, front_plan, readings
+from uavrl.solvers.front import FrontJob, compute_front, front_job, readings
 
 torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
 
@@ -47,9 +47,9 @@ progress: Callable[[int], None] | None = None
 
 
 @dataclass
-class CellPlan:
+class CellJob:
     cell: CellSettings
-    front: FrontPlan
+    front: FrontJob
     batch: int  # designs per physics call at the report resolution
     most_validated: int  # an upper bound on the front's size
 
@@ -70,7 +70,7 @@ at most 69; spiral fronts 28 on average, oval ones 2) and 9 on plan=quick (at mo
 and 343."""
 
 
-def prepare(cfg: DictConfig) -> CellPlan:
+def prepare(cfg: DictConfig) -> CellJob:
     root = settings(PlanConfig, cfg, "")
     settings(PlanSettings, cfg.plan, "plan")
     cell = root.cell
@@ -83,7 +83,7 @@ def prepare(cfg: DictConfig) -> CellPlan:
     from uavrl.objective import search_spec
 
     spec = search_spec(phys, settings(EnvSettings, local.env, "env"))
-    front = front_plan(local, phys, root.seed, spec)
+    front = front_job(local, phys, root.seed, spec)
     # the front holds at most one design per distinct worst T_max of the search resolution
     most = int(min(front.total, window_length(phys.curve, spec, phys.extremes()) / spec.dt + 2))
     res = resolution_of(phys.curve, phys.coverage, phys.energy, phys.extremes())
@@ -92,7 +92,7 @@ def prepare(cfg: DictConfig) -> CellPlan:
                                                   "coverage.grid_n": phys.coverage.grid_n})
     check_time(most, res, front.limits, f"validating up to {most} front designs of {cell.label} "
                "at the report resolution", "use a coarser coverage.* or env.dt", expected=min(most, EXPECTED_FRONT))
-    return CellPlan(cell, front, batch_that_fits(res, front.limits, backend, front.pareto.batch), most)
+    return CellJob(cell, front, batch_that_fits(res, front.limits, backend, front.pareto.batch), most)
 
 
 @dataclass(frozen=True)
@@ -114,10 +114,10 @@ def cell_facts(cfg: DictConfig, cell: CellSettings) -> CellFacts:
                      bool(covering_bound(phys.scenario)["tmax_zero_impossible"]), phys.curve)
 
 
-def outputs(plan: CellPlan) -> Outputs:
+def outputs(job: CellJob) -> Outputs:
     """cell.json (every validated design) and the run's files."""
-    return Outputs(plan.most_validated * POINT_BYTES + 8192 + RUN_FILES_BYTES, plan.front.limits,
-                   f"{plan.cell.label}", "use a coarser env.dt")
+    return Outputs(job.most_validated * POINT_BYTES + 8192 + RUN_FILES_BYTES, job.front.limits,
+                   f"{job.cell.label}", "use a coarser env.dt")
 
 
 def summary(phys: Physics, cell: CellSettings, spec: Any) -> dict[str, Any]:
@@ -156,23 +156,23 @@ def report_readings(p: Physics, params: Any, batch: int) -> Iterator[tuple[int, 
         yield (lo, ev, *readings(ev, window_s, floor_w))
 
 
-def run(plan: CellPlan, folder: RunFolder, resumed: bool) -> int:
+def run(job: CellJob, folder: RunFolder, resumed: bool) -> int:
     from uavrl.progress import progress_bar
 
-    p = plan.front.phys
-    with progress_bar(total=plan.front.total, desc=plan.cell.label + f" {p.curve.name}", unit="design",
+    p = job.front.phys
+    with progress_bar(total=job.front.total, desc=job.cell.label + f" {p.curve.name}", unit="design",
                       leave=False) as bar:
-        points = compute_front(plan.front, bar.update)
+        points = compute_front(job.front, bar.update)
     front = points.front()
     params = torch.as_tensor(points.params[front], dtype=torch.float64)
     validated = []
-    for lo, ev, tmax, power in report_readings(p, params, plan.batch):  # every front design again
+    for lo, ev, tmax, power in report_readings(p, params, job.batch):  # every front design again
         for i in range(len(ev)):
             k = front[lo + i]
             validated.append({"design": ev.design(i), "search_tmax_s": float(points.tmax_s[k]),
                               "search_power_w": float(points.power_w[k]), "tmax_worst_s": _number(tmax[i]),
                               "avg_power_w": _number(power[i]), "flight": ev.flight_summary(i)})
-    folder.write_json(CELL_FILE, {**summary(p, plan.cell, plan.front.resolution),
+    folder.write_json(CELL_FILE, {**summary(p, job.cell, job.front.resolution),
                                   "evaluations": int(points.params.shape[0]), "validated": validated})
     if progress is not None:
         progress(1)

@@ -82,7 +82,7 @@ class TrainConfig(SeededSearchConfig):
 
 
 @dataclass
-class Plan:
+class Job:
     seed: int
     compile: CompileSettings
     phys: Physics
@@ -102,7 +102,7 @@ class Plan:
     empty: the agent's."""
 
 
-def prepare(cfg: DictConfig) -> Plan:
+def prepare(cfg: DictConfig) -> Job:
     """Validate the whole config (every group, every rule across groups, the resources)."""
     base = search_setup(cfg)
     phys, problem, env, limits, search = base.phys, base.problem, base.env, base.limits, base.spec
@@ -140,19 +140,19 @@ def prepare(cfg: DictConfig) -> Plan:
     note_updates(max(0, batches) * t.updates_per_batch, d, tuple(agent.hidden), agent.batch_size)
     note_imports("torchrl.collectors", "torchrl.objectives", "torchrl.data", "torchrl.envs")
     chunk = batch_that_fits(res, limits, base.backend, max(64, env.batch_size // env.num_workers))
-    return Plan(int(cfg.seed), settings(CompileSettings, cfg.compile, "compile"), phys, problem, env, agent, loggers, t,
+    return Job(int(cfg.seed), settings(CompileSettings, cfg.compile, "compile"), phys, problem, env, agent, loggers, t,
                 search, total, chunk, base.figures, limits)
 
 
-def outputs(plan: Plan) -> Outputs:
+def outputs(job: Job) -> Outputs:
     """The checkpoint (networks, optimiser state, replay buffer), the logger's scalars of every
     iteration, the figures (convergence, learning curve, best maps and paths) and the run's files."""
-    frames = min(plan.agent.buffer_size, plan.total_frames)
-    ckpt = checkpoint_bytes(plan.phys.curve.dim, plan.agent.hidden, frames,
-                            frame_bytes(plan.phys.curve.dim, len(plan.problem.score_keys) + 1))
-    logs = math.ceil(plan.total_frames / plan.train.frames_per_batch) * LOG_BYTES_PER_ITERATION
-    figures = 4 if plan.figures else 1  # convergence, learning curve, best maps, best paths
-    return Outputs(ckpt + logs + figures * FIGURE_BYTES + RUN_FILES_BYTES, plan.limits,
+    frames = min(job.agent.buffer_size, job.total_frames)
+    ckpt = checkpoint_bytes(job.phys.curve.dim, job.agent.hidden, frames,
+                            frame_bytes(job.phys.curve.dim, len(job.problem.score_keys) + 1))
+    logs = math.ceil(job.total_frames / job.train.frames_per_batch) * LOG_BYTES_PER_ITERATION
+    figures = 4 if job.figures else 1  # convergence, learning curve, best maps, best paths
+    return Outputs(ckpt + logs + figures * FIGURE_BYTES + RUN_FILES_BYTES, job.limits,
                    f"training ({frames} buffered frames in the checkpoint, its logs and figures)",
                    "use a smaller agent.buffer_size, agent.hidden or train.total_frames", figures)
 
@@ -173,22 +173,22 @@ class Session(Learning):
                                      tracker=self.tracker.state_dict()))
 
 
-def build(plan: Plan, folder: RunFolder) -> Session:
+def build(job: Job, folder: RunFolder) -> Session:
     """The factories, as TorchRL's sota scripts: objective, environments, agent, update step, buffer, tracker."""
     from uavrl.agents import make_algorithm
     from uavrl.agents.update import Updater
     from uavrl.envs import make_env
 
-    p, t, e = plan, plan.train, plan.env
+    p, t, e = job, job.train, job.env
     torch.set_num_threads(t.torch_threads)
     torch.manual_seed(p.seed)
-    objective = Objective(p.phys, p.problem, p.search, chunk=plan.chunk)
+    objective = Objective(p.phys, p.problem, p.search, chunk=job.chunk)
     start = p.phys.design[0]
     env = make_env(objective, e.n_steps, e.step, e.start, start, e.batch_size, p.seed, e.num_workers)
     eval_env = make_env(objective, e.n_steps, e.step, "fixed", start, 1, p.seed)
     algo = make_algorithm(p.agent, env)
-    return Session(plan, folder, env, eval_env, algo, Updater(algo, p.compile),
-                   make_replay_buffer(min(p.agent.buffer_size, plan.total_frames), p.agent.batch_size, p.phys.device),
+    return Session(job, folder, env, eval_env, algo, Updater(algo, p.compile),
+                   make_replay_buffer(min(p.agent.buffer_size, job.total_frames), p.agent.batch_size, p.phys.device),
                    Checkpoint(folder.path), tracker=BestTracker(p.problem, keep=t.validate),
                    keys=("feasible", *p.problem.score_keys))
 
@@ -200,7 +200,7 @@ def restore(s: Session) -> None:
         progress = load_learner(state, s.algo, s.updater, s.rb, s.history)
         s.tracker.load_state_dict(state["tracker"])
         s.frames, s.iteration = int(progress["frames"]), int(progress["iteration"])
-        s.env.set_seed(s.plan.seed + 7919 * s.iteration)  # episodes in flight restart (documented)
+        s.env.set_seed(s.job.seed + 7919 * s.iteration)  # episodes in flight restart (documented)
     truncate_csv_logs(s.folder.path, s.frames)  # rows logged after the last checkpoint (all, without one)
 
 
@@ -229,7 +229,7 @@ def loop(s: Session, bar: Any) -> bool:
     from torchrl._utils import timeit
     from torchrl.collectors import Collector
 
-    p, t = s.plan, s.plan.train
+    p, t = s.job, s.job.train
     remaining = p.total_frames - s.frames
     if remaining <= 0:
         return True
@@ -280,7 +280,7 @@ def loop(s: Session, bar: Any) -> bool:
     return True
 
 
-def run_meta(plan: Plan, folder: RunFolder) -> RunMeta:
+def run_meta(job: Job, folder: RunFolder) -> RunMeta:
     """What the logger is told of the run: its resolved config (``config.yaml``) and experiment."""
     import yaml
 
@@ -288,39 +288,39 @@ def run_meta(plan: Plan, folder: RunFolder) -> RunMeta:
 
     config = yaml.safe_load(folder.file(CONFIG_FILE).read_text()) or {}
     case = (config.get("case") or {}).get("name")
-    return RunMeta(config, plan.problem.name, plan.phys.curve.name, plan.name or plan.agent.name, plan.seed, case)
+    return RunMeta(config, job.problem.name, job.phys.curve.name, job.name or job.agent.name, job.seed, case)
 
 
-def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
+def run(job: Job, folder: RunFolder, resumed: bool) -> int:
     """The training job (the paper's Algorithm 1 with TorchRL pieces): build, restore, loop, finish."""
     from torchrl._utils import logger as torchrl_logger  # (importing torchrl sets its level to INFO)
 
     from uavrl.progress import progress_bar
 
     torchrl_logger.setLevel(logging.WARNING)  # no coloured INFO lines ("Initialized LazyTensorStorage") on stdout
-    s = build(plan, folder)
+    s = build(job, folder)
     if resumed:
         restore(s)
-    s.logger = make_loggers(plan.loggers, folder.path, run_meta(plan, folder))
-    name = f"{plan.problem.name}/{plan.phys.curve.name}/{plan.name or plan.agent.name}"  # the solver as compared
-    with interrupt.deferred(), progress_bar(total=plan.total_frames, initial=s.frames, unit="frame", desc=name) as bar:
+    s.logger = make_loggers(job.loggers, folder.path, run_meta(job, folder))
+    name = f"{job.problem.name}/{job.phys.curve.name}/{job.name or job.agent.name}"  # the solver as compared
+    with interrupt.deferred(), progress_bar(total=job.total_frames, initial=s.frames, unit="frame", desc=name) as bar:
         if not loop(s, bar):
             return 0  # leaving the deferred block raises Interrupted: the app reports it
         if s.last is not None:  # episodes that ended at the very last step were reset (evaluated) unseen
             s.tracker.count(int(s.last["next", "done"][..., -1, :].sum()))
         s.save()
-        episode = greedy_episode(s.algo.actor, s.eval_env, plan.env.n_steps)
+        episode = greedy_episode(s.algo.actor, s.eval_env, job.env.n_steps)
         track(s.tracker, episode, s.keys)
         if s.history.last_frames("eval/objective") != s.frames:  # the policy's last word, unless just drawn
             s.history.add(s.frames, episode_metrics(episode))
         bar.set_postfix_str(s.tracker.best_words())  # the final greedy episode's design counts too
-        greedy = [float(x) for x in episode["next", "params"].reshape(-1, plan.phys.curve.dim)[-1]]
+        greedy = [float(x) for x in episode["next", "params"].reshape(-1, job.phys.curve.dim)[-1]]
     s.tracker.close_trace()
-    finish(plan, folder, s.tracker, greedy, s.updater, s.frames, s.history)
+    finish(job, folder, s.tracker, greedy, s.updater, s.frames, s.history)
     return 0
 
 
-def _batch_metrics(data: Any, tracker: BestTracker, p: Plan) -> dict[str, float]:
+def _batch_metrics(data: Any, tracker: BestTracker, p: Job) -> dict[str, float]:
     nxt = data["next"]
     out = {"train/reward": float(nxt["reward"].mean()), "train/objective_mean": float(nxt["objective"].mean()),
            "train/feasible_share": float(nxt["feasible"].float().mean())}
@@ -337,12 +337,12 @@ def _batch_metrics(data: Any, tracker: BestTracker, p: Plan) -> dict[str, float]
     return out
 
 
-def finish(plan: Plan, folder: RunFolder, tracker: BestTracker, greedy: list[float], updater: Any, frames: int,
+def finish(job: Job, folder: RunFolder, tracker: BestTracker, greedy: list[float], updater: Any, frames: int,
            history: History | None = None) -> None:
     """Validate the best designs at the report resolution; write result.json and the figures."""
     from uavrl.problems import Candidate
 
-    p = plan
+    p = job
     val = validate(p.phys, p.problem, tracker.candidates())
     greedy_val = validate(p.phys, p.problem, [Candidate(greedy, {}, 0)])
     result = solver_result("agent", p.name or p.agent.name, p.phys, p.problem, tracker, val, p.search, p.seed,
@@ -355,7 +355,7 @@ def finish(plan: Plan, folder: RunFolder, tracker: BestTracker, greedy: list[flo
     print(summary_line(result, folder.path))
 
 
-def write_curves(p: Plan, folder: RunFolder, tracker: BestTracker, history: History, frames: int, updates: int) -> None:
+def write_curves(p: Job, folder: RunFolder, tracker: BestTracker, history: History, frames: int, updates: int) -> None:
     """``convergence.png`` (the best so far against evaluations, as every solver draws it) and
     ``learning_curve.png`` (reward, the greedy episodes, losses, feasibility against frames)."""
     from uavrl.plots import plot_best_so_far, plot_training

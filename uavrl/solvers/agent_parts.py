@@ -256,11 +256,11 @@ class History:
 
 @dataclass
 class Learning:
-    """What a training run holds while it runs, whatever its environment: the plan, its folder, the training
+    """What a training run holds while it runs, whatever its environment: the prepared job, its folder, the training
     and evaluation environments, the agent, its update step, the replay buffer, the checkpoint, the logger,
     the progress counters and the history ``learning_curve.png`` draws (whatever the logger)."""
 
-    plan: Any
+    job: Any
     folder: Any
     env: Any
     eval_env: Any

@@ -171,7 +171,7 @@ def nsga2_front(space: SearchSpace, s: ParetoSettings, evaluate: Evaluate, seed:
 
 
 @dataclass
-class FrontPlan:
+class FrontJob:
     """A front to compute: the physics, ``pareto.*``, the seed, the batch, how many designs, the limits."""
 
     phys: Physics
@@ -188,7 +188,7 @@ class FrontPlan:
         return self.phys.coverage if self.spec is None else self.spec
 
 
-def front_plan(cfg: DictConfig, phys: Physics, seed: int, spec: CoverageSpec | None = None) -> FrontPlan:
+def front_job(cfg: DictConfig, phys: Physics, seed: int, spec: CoverageSpec | None = None) -> FrontJob:
     """The front of ``phys``'s searched parameters under ``pareto.*`` and ``limits.*`` at resolution
     ``spec`` (None: ``coverage.*``; else the training resolution, ``env.*``), its memory and time checked; ConfigError (one line) when it does
     not fit."""
@@ -239,16 +239,16 @@ def front_plan(cfg: DictConfig, phys: Physics, seed: int, spec: CoverageSpec | N
     if s.method == "nsga2":
         require("pymoo", "pymoo", "pareto.method=nsga2")
         note_imports("pymoo.algorithms.moo.nsga2", "pymoo.optimize")
-    return FrontPlan(phys, s, seed, batch_that_fits(res, limits, backend, s.batch), total, limits, spec)
+    return FrontJob(phys, s, seed, batch_that_fits(res, limits, backend, s.batch), total, limits, spec)
 
 
-def compute_front(plan: FrontPlan, progress: Callable[[int], None] | None = None) -> Points:
+def compute_front(job: FrontJob, progress: Callable[[int], None] | None = None) -> Points:
     """Every design the front's method evaluates (:class:`Points`; its front is ``points.front()``)."""
-    p, s = plan.phys, plan.pareto
-    evaluate = evaluator(p.curve, p.energy, plan.resolution, p.device, plan.batch, progress, p.flight)
+    p, s = job.phys, job.pareto
+    evaluate = evaluator(p.curve, p.energy, job.resolution, p.device, job.batch, progress, p.flight)
     if s.method == "dense":
         return dense_front(p.space, s.n, evaluate)
-    return nsga2_front(p.space, s, evaluate, plan.seed)
+    return nsga2_front(p.space, s, evaluate, job.seed)
 
 
 def hypervolume(tmax: np.ndarray, power: np.ndarray, ref: tuple[float, float]) -> float:

@@ -56,7 +56,7 @@ class OptimizeConfig(SeededSearchConfig):
 
 
 @dataclass
-class Plan:
+class Job:
     seed: int
     keys: BudgetKeys
     phys: Physics
@@ -71,7 +71,7 @@ class Plan:
     empty: the optimiser's."""
 
 
-def prepare(cfg: DictConfig) -> Plan:
+def prepare(cfg: DictConfig) -> Job:
     keys = BudgetKeys(budget=cfg.budget, validate=cfg.validate)
     base = search_setup(cfg)
     name = check_choice("optimizer.name", cfg.optimizer.get("name"), OPTIMIZERS)
@@ -81,14 +81,14 @@ def prepare(cfg: DictConfig) -> Plan:
     res = base.resolution
     check_time(keys.budget, res, base.limits, f"budget={keys.budget}", "use a smaller budget")
     note_imports(*OPTIMIZERS[name].imports)
-    return Plan(int(cfg.seed), keys, base.phys, base.problem, opt, base.spec,
+    return Job(int(cfg.seed), keys, base.phys, base.problem, opt, base.spec,
                 batch_that_fits(res, base.limits, base.backend, 256), base.figures, base.limits)
 
 
-def outputs(plan: Plan) -> Outputs:
+def outputs(job: Job) -> Outputs:
     """result.json (trace and validated candidates) and three figures (best maps, paths, convergence)."""
-    return solver_outputs(plan.keys.budget, plan.keys.validate, 3 if plan.figures else 0, plan.limits,
-                          f"an optimisation of budget={plan.keys.budget}", "use a smaller budget or validate")
+    return solver_outputs(job.keys.budget, job.keys.validate, 3 if job.figures else 0, job.limits,
+                          f"an optimisation of budget={job.keys.budget}", "use a smaller budget or validate")
 
 
 def unit_objective(budget: Budget, phys: Physics, problem: Problem) -> Any:
@@ -111,10 +111,10 @@ def unit_start(phys: Physics) -> np.ndarray:
     return x.clamp(0.0, 1.0).numpy()
 
 
-def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
+def run(job: Job, folder: RunFolder, resumed: bool) -> int:
     from uavrl.progress import progress_bar
 
-    p = plan
+    p = job
     tracker = BestTracker(p.problem, keep=p.keys.validate)
     budget = Budget(Objective(p.phys, p.problem, p.search, chunk=p.chunk), tracker, p.keys.budget)
     f = unit_objective(budget, p.phys, p.problem)

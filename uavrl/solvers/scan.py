@@ -78,7 +78,7 @@ class Subspace:
 
 
 @dataclass
-class Plan:
+class Job:
     phys: Physics
     problem: Problem
     scan: ScanSettings
@@ -89,7 +89,7 @@ class Plan:
     limits: Limits | None = None
 
 
-def prepare(cfg: DictConfig) -> Plan:
+def prepare(cfg: DictConfig) -> Job:
     base = search_setup(cfg)
     phys, limits, res = base.phys, base.limits, base.resolution
     s = settings(ScanSettings, cfg.scan, "scan")
@@ -113,24 +113,24 @@ def prepare(cfg: DictConfig) -> Plan:
                f"the validation and polish at the report resolution (scan.polish_top={s.polish_top})",
                "lower scan.polish_top, scan.polish_levels or scan.zoom_n, or coarsen coverage.grid_n / coverage.dt")
     batch = batch_that_fits(res, limits, base.backend, s.batch)
-    return Plan(phys, base.problem, s, base.spec, batch, coarse, base.figures, limits)
+    return Job(phys, base.problem, s, base.spec, batch, coarse, base.figures, limits)
 
 
-def outputs(plan: Plan) -> Outputs:
+def outputs(job: Job) -> Outputs:
     """result.json (trace, validated candidates), landscape.npz (the coarse grid's objective, float64,
     and its axes) and three figures (landscape, best maps, best paths)."""
-    dim = plan.phys.space.dim
-    evaluations = plan.coarse + plan.scan.refine_evaluations(dim)
-    landscape = 8.0 * plan.coarse + 8.0 * plan.scan.n * dim
-    return solver_outputs(evaluations, plan.scan.validate, 3 if plan.figures else 0, plan.limits,
-                          f"the scan ({plan.scan.n}^{dim} coarse designs)", "use a smaller scan.n or scan.validate",
+    dim = job.phys.space.dim
+    evaluations = job.coarse + job.scan.refine_evaluations(dim)
+    landscape = 8.0 * job.coarse + 8.0 * job.scan.n * dim
+    return solver_outputs(evaluations, job.scan.validate, 3 if job.figures else 0, job.limits,
+                          f"the scan ({job.scan.n}^{dim} coarse designs)", "use a smaller scan.n or scan.validate",
                           extra=landscape)
 
 
-def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
+def run(job: Job, folder: RunFolder, resumed: bool) -> int:
     from uavrl.progress import progress_bar
 
-    p = plan
+    p = job
     objective = Objective(p.phys, p.problem, p.search, chunk=p.batch)
     tracker = BestTracker(p.problem, keep=p.scan.validate)
     most = p.coarse + p.scan.refine_evaluations(p.phys.space.dim)  # until the search knows better
@@ -164,7 +164,7 @@ def run(plan: Plan, folder: RunFolder, resumed: bool) -> int:
     return 0
 
 
-def polish(p: Plan, val: Any) -> tuple[list[Candidate], int]:
+def polish(p: Job, val: Any) -> tuple[list[Candidate], int]:
     """Zoomed grids at the report resolution (:mod:`uavrl.solvers.grid_search`) around the best validated
     designs under the problem's order and by the number its reward penalises (a capped problem's
     cheap designs just over the cap at the report resolution, with feasible ones next to them);
