@@ -1,4 +1,4 @@
-"""The solvers, each a ``prepare(cfg) -> plan`` and a ``run(plan, folder, resumed) -> status``.
+"""The solvers, each a ``prepare(cfg) -> job`` and a ``run(job, folder, resumed) -> status``.
 
 * :mod:`uavrl.solvers.agent`: an agent (TD3, DDPG, ...) trained on the design MDP (``uavrl.train``);
 * :mod:`uavrl.solvers.optimizer`: a baseline optimiser on the same objective (``uavrl.optimize``);
