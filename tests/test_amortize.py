@@ -13,9 +13,9 @@ from uavrl.amortize.context import FEATURES, ContextSettings, features, reach
 from uavrl.amortize.env import ContextEnv, problem_of
 from uavrl.amortize.judge import JudgeConfig, equal_quality, gaps, summarise
 from uavrl.amortize.space import ContextSpace
-from uavrl.config import compose
-from uavrl.errors import ConfigError
-from uavrl.experiment import build_physics, build_problem
+from uavrl.configuration.config import compose
+from uavrl.core.errors import ConfigError
+from uavrl.configuration.experiment import build_physics, build_problem
 from uavrl.physics import evaluate_designs
 
 QUICK = ["train=amortize_quick", "train.total_frames=512", "train.init_random_frames=128", "env.grid_n=15",

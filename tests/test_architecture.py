@@ -11,7 +11,7 @@ import pytest
 PKG = Path(__file__).resolve().parent.parent / "uavrl"
 ENTRY_POINTS = ("evaluate", "train", "scan", "optimize", "compare", "frontier", "paper_check", "bench", "reproduce", "plan",
                "amortize")
-PHYSICS_MAY_IMPORT = ("uavrl.physics", "uavrl.errors", "uavrl.settings", "uavrl.registry", "uavrl.stop", "uavrl.lazy")
+PHYSICS_MAY_IMPORT = ("uavrl.physics", "uavrl.core.errors", "uavrl.core.settings", "uavrl.core.registry", "uavrl.core.stop", "uavrl.core.lazy")
 
 
 def module_name(path: Path) -> str:
@@ -67,7 +67,7 @@ def test_help_lists_only_the_groups_an_entry_point_composes(entry, has, lacks):
     import subprocess
     import sys
 
-    from uavrl.schema import entry_groups
+    from uavrl.configuration.schema import entry_groups
 
     p = subprocess.run([sys.executable, "-m", f"uavrl.{entry}", "--help"], capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, p.stderr[-2000:]
@@ -79,7 +79,7 @@ def test_help_lists_only_the_groups_an_entry_point_composes(entry, has, lacks):
 def test_the_orchestrator_returns_the_first_error_as_a_value(tmp_path):
     """compare and reproduce validate every job of every phase in one process; the first error comes
     back as a value naming its phase (not scraped from a child's stderr), and nothing is written."""
-    from uavrl.orchestrator import Phase, PhaseError, validate
+    from uavrl.shell.orchestrator import Phase, PhaseError, validate
 
     good = Phase("a", "evaluate", ("coverage.grid_n=11,21", "coverage.dt=10", f"hydra.sweep.dir={tmp_path / 'a'}"))
     bad = Phase("b", "scan", ("scan.n=0", f"hydra.sweep.dir={tmp_path / 'b'}"))
@@ -94,8 +94,8 @@ def test_the_orchestrator_returns_the_first_error_as_a_value(tmp_path):
 
 def test_compare_and_reproduce_share_the_one_phase_type():
     from uavrl.compare import CompareSettings, comparison_phases
-    from uavrl.config import compose, settings
-    from uavrl.orchestrator import Phase
+    from uavrl.configuration.config import compose, settings
+    from uavrl.shell.orchestrator import Phase
     from uavrl.reproduce.plan import commands
     from uavrl.reproduce.reproduce_settings import ReproduceSettings
 
@@ -366,7 +366,7 @@ def test_physics_is_one_chain():
 
 
 # ---- Hydra's internals behind one adapter ------------------------------------------------------------
-HYDRA_ADAPTER = "uavrl.hydra_adapter"
+HYDRA_ADAPTER = "uavrl.configuration.hydra_adapter"
 
 
 def hydra_internal_imports(path: Path) -> set[str]:
@@ -384,12 +384,12 @@ def hydra_internal_imports(path: Path) -> set[str]:
 
 
 def test_only_the_adapter_imports_hydras_internals():
-    """The command shell's uses of Hydra's internals live in uavrl/hydra_adapter.py, where each has a
+    """The command shell's uses of Hydra's internals live in uavrl/configuration/hydra_adapter.py, where each has a
     contract test (tests/test_hydra_adapter.py); the rest of the package uses Hydra's public API."""
     offenders = {module_name(p): sorted(hydra_internal_imports(p)) for p in sorted(PKG.rglob("*.py"))
                  if module_name(p) != HYDRA_ADAPTER and hydra_internal_imports(p)}
     assert not offenders, f"import hydra._internal only in {HYDRA_ADAPTER}: {offenders}"
-    assert hydra_internal_imports(PKG / "hydra_adapter.py")  # the adapter is where they are
+    assert hydra_internal_imports(PKG / "configuration" / "hydra_adapter.py")  # the adapter is where they are
 
 
 def test_the_adapter_rule_sees_every_spelling(tmp_path):
@@ -399,3 +399,56 @@ def test_the_adapter_rule_sees_every_spelling(tmp_path):
     assert hydra_internal_imports(f) == {"hydra._internal.utils", "hydra._internal",
                                          "hydra._internal.core_plugins.basic_sweeper",
                                          "hydra._internal.core_plugins.basic_sweeper.BasicSweeper"}
+
+
+# ---- the layers of docs/architecture.md, bottom first ---------------------------------------------------
+LAYERS = (
+    ("core", ("uavrl.core", "uavrl.data")),
+    ("physics", ("uavrl.physics",)),
+    ("problems", ("uavrl.problems",)),
+    ("configuration", ("uavrl.configuration",)),
+    ("reporting", ("uavrl.reporting",)),
+    ("shell", ("uavrl.shell",)),
+    ("search", ("uavrl.envs", "uavrl.agents", "uavrl.optimizers", "uavrl.solvers")),
+    ("entry points", tuple(f"uavrl.{e}" for e in ENTRY_POINTS)),
+)
+UPWARD_ALLOWED = {("uavrl.reporting.plots", "uavrl.shell.runs")}
+"""Imports across layers the other way, each documented: figures are written through the run folder's
+atomic write."""
+
+
+def layer_of(module: str) -> int | None:
+    module = module.removesuffix(MODULE_LEVEL)
+    for i, (_, prefixes) in enumerate(LAYERS):
+        if any(module == p or module.startswith(p + ".") for p in prefixes):
+            return i
+    return None
+
+
+def upward_imports(graph: dict[str, set[str]]) -> list[str]:
+    out = []
+    for m, deps in sorted(graph.items()):
+        here = layer_of(m)
+        for d in sorted(deps):
+            there = layer_of(d)
+            target = d.removesuffix(MODULE_LEVEL)  # a package's __init__ runs on the way to an allowed module
+            allowed = any(m == a and (t == target or t.startswith(target + ".")) for a, t in UPWARD_ALLOWED)
+            if here is not None and there is not None and there > here and not allowed:
+                out.append(f"{m} ({LAYERS[here][0]}) imports {d} ({LAYERS[there][0]})")
+    return out
+
+
+def test_every_module_has_a_layer():
+    graph = import_graph(PKG)
+    loose = sorted(m for m in graph if layer_of(m) is None and m != "uavrl" and not m.endswith(MODULE_LEVEL))
+    assert not loose, f"place in LAYERS (and docs/architecture.md's table): {loose}"
+
+
+def test_no_module_imports_a_layer_above_its_own():
+    bad = upward_imports(import_graph(PKG))
+    assert not bad, "\n".join(bad)
+
+
+def test_the_layer_check_sees_an_upward_import():
+    graph = {"uavrl.physics.energy": {"uavrl.shell.app"}, "uavrl.shell.app": {"uavrl.physics.energy"}}
+    assert upward_imports(graph) == ["uavrl.physics.energy (physics) imports uavrl.shell.app (shell)"]

@@ -133,7 +133,7 @@ def test_bench_designs_come_from_the_family_config():
     """The batch's designs: the family's default design (its YAML) with each searched parameter moved
     within +-20 % of its box width, inside the box; unsearched ones (tau) at their value."""
     from uavrl.bench import JITTER, _designs, default_curves
-    from uavrl.config import compose
+    from uavrl.configuration.config import compose
     from uavrl.physics import CURVES
 
     assert default_curves() == ("spiral", "oval")
@@ -201,7 +201,7 @@ def test_box_designs_cover_the_whole_search_box():
     """spread="box": each searched parameter uniform over its whole box (well past the +-20 % of the
     floors' designs), unsearched ones at their value; distinct and fixed by the seed."""
     from uavrl.bench import JITTER, _designs, default_curves
-    from uavrl.config import compose
+    from uavrl.configuration.config import compose
     from uavrl.physics import CURVES
 
     for curve in default_curves():

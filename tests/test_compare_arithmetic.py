@@ -1,7 +1,7 @@
 """The comparison's arithmetic on hand-made job results, and compare driven with plugins.
 
 :func:`uavrl.compare.summarise` and :func:`beats_truth` read ``result.json`` files
-(:class:`~uavrl.records.SolverResult`); here they are written by hand so every number has an independent expected value: the gap to the ground truth
+(:class:`~uavrl.reporting.records.SolverResult`); here they are written by hand so every number has an independent expected value: the gap to the ground truth
 (relative to the ground truth for energies, a difference for outages and for a plugin problem in %),
 its sign, the target a best-so-far must reach, what beats the ground truth, the 95 % t-interval.
 Then the real ``uavrl.compare`` runs a plugin case (the test-local family ``wobble`` and problem
@@ -26,9 +26,9 @@ from helpers import entry_process
 from scipy.stats import t as student_t
 
 from uavrl.compare import beats_truth, headline_cell, summarise
-from uavrl.experiment import SearchSpace
+from uavrl.configuration.experiment import SearchSpace
 from uavrl.problems import PROBLEMS
-from uavrl.records import SolverResult
+from uavrl.reporting.records import SolverResult
 
 PLUGINS = Path(__file__).resolve().parent / "plugins"
 
@@ -130,7 +130,7 @@ def test_a_plugin_problem_in_percent_is_reported_in_its_own_unit(mean_outage):
 
 # ---- one-token slips elsewhere the comparison relies on ------------------------------------------
 def test_strict_json_refuses_nan_and_infinity_anywhere():
-    from uavrl.runs import strict_json
+    from uavrl.shell.runs import strict_json
 
     for bad in ({"a": [1.0, math.nan]}, {"a": {"b": math.inf}}, [-math.inf]):
         with pytest.raises(ValueError, match="non-finite"):
@@ -144,10 +144,10 @@ def test_a_resume_refuses_energy_overrides(tmp_path, module):
 
     from omegaconf import OmegaConf
 
-    from uavrl.app import resumed_config
-    from uavrl.config import compose
-    from uavrl.errors import ConfigError
-    from uavrl.runs import RunFolder
+    from uavrl.shell.app import resumed_config
+    from uavrl.configuration.config import compose
+    from uavrl.core.errors import ConfigError
+    from uavrl.shell.runs import RunFolder
 
     mod = importlib.import_module(f"uavrl.{module}")
     entry = getattr(mod, "ENTRY", None) or mod.JOB
@@ -297,7 +297,7 @@ def test_a_compared_job_reports_the_solver_by_its_compared_name(solver, kind):
     """result.json's ``solver`` (and the job's summary line) is the name compared, not the agent's or
     optimiser's (``td3_nolearn`` is TD3 without gradient steps, not "td3")."""
     from uavrl.compare import job_prepare
-    from uavrl.config import compose
+    from uavrl.configuration.config import compose
 
     got, plan = job_prepare(compose("compare", ["case=P1", f"solver={solver}", "compare=quick"]))
     assert got == kind and plan.name == solver
@@ -307,7 +307,8 @@ def test_the_convergence_median_never_rises_when_a_seed_starts_later(monkeypatch
     """Two seeds of one solver, the second's first design (at 3 s, 40 % above the truth) arriving after
     the first seed reached 0.5 %: the median over seeds is drawn from where both have a design, so it
     is non-increasing (drawn from the first seed's start it would jump from 0.5 % to 20 %)."""
-    from uavrl import compare, plots
+    from uavrl import compare
+    from uavrl.reporting import plots
 
     figs = []
     monkeypatch.setattr(plots, "save_figure", lambda fig, path: figs.append(fig))

@@ -19,16 +19,16 @@ from typing import Any
 import pytest
 from omegaconf import OmegaConf
 
-from uavrl.config import compose, config_dir, sweep_jobs
-from uavrl.errors import ConfigError
-from uavrl.schema import GROUPS, curve_schema, roots, schema_of
-from uavrl.settings import Settings
+from uavrl.configuration.config import compose, config_dir, sweep_jobs
+from uavrl.core.errors import ConfigError
+from uavrl.configuration.schema import GROUPS, curve_schema, roots, schema_of
+from uavrl.core.settings import Settings
 
 CONF = config_dir()
 
 
 def primary(group: str) -> str:
-    """A primary config (uavrl.schema.roots()) that composes ``group``: the one with the fewest groups
+    """A primary config (uavrl.configuration.schema.roots()) that composes ``group``: the one with the fewest groups
     (a compose costs ~0.1 s per config group), the first of those listed."""
     found = [(len(groups), i, name) for i, (name, (_, groups)) in enumerate(roots().items())
              if group in groups and (CONF / f"{name}.yaml").is_file()]
@@ -303,7 +303,7 @@ def test_family_schemas_have_plain_defaults_only():
     from dataclasses import MISSING, fields
 
     from uavrl.physics.curves import CURVES
-    from uavrl.schema import curve_schema
+    from uavrl.configuration.schema import curve_schema
 
     for name, cls in CURVES.items():
         schema = curve_schema(cls)
@@ -326,7 +326,7 @@ def test_a_sweep_composer_gives_every_job_the_config_compose_gives(name, overrid
     """Guards the shared config of a sweep's jobs (composed once, the swept values set as Hydra sets
     them): each job's config, its hydra.overrides.task and override_dirname included, equals a
     full compose of that job; a refusal is the same line."""
-    from uavrl.config import SweepComposer
+    from uavrl.configuration.config import SweepComposer
 
     overrides = [*overrides, "hydra.run.dir=r", "hydra.sweep.dir=s"]  # no ${now:} that ticks between two composes
     swept = {o.split("=", 1)[0] for o in overrides if "," in o}
@@ -344,7 +344,7 @@ def test_a_sweep_composer_gives_every_job_the_config_compose_gives(name, overrid
 
 
 def test_a_bad_swept_value_is_the_line_compose_gives():
-    from uavrl.config import SweepComposer
+    from uavrl.configuration.config import SweepComposer
 
     composer = SweepComposer("evaluate", {"coverage.grid_n"})
     composer.compose(["coverage.grid_n=21"])  # the shared config is composed

@@ -159,7 +159,7 @@ def test_batched_equals_one_by_one(scenario, name):
 
 
 def test_spec_validation():
-    from uavrl.errors import ConfigError
+    from uavrl.core.errors import ConfigError
 
     for kw, msg in ((dict(dt=0.0), "coverage.dt=0"), (dict(grid_n=1), "coverage.grid_n=1"),
                     (dict(window="x"), "coverage.window='x'"), (dict(hole_threshold=1.5), "coverage.hole_threshold")):

@@ -15,9 +15,9 @@ import re
 import pytest
 import torch
 
-from uavrl.config import compose
-from uavrl.errors import ConfigError
-from uavrl.experiment import build_physics
+from uavrl.configuration.config import compose
+from uavrl.core.errors import ConfigError
+from uavrl.configuration.experiment import build_physics
 from uavrl.physics import (
     CoverageSpec,
     EnergySpec,
@@ -195,8 +195,8 @@ def test_search_refusal_is_one_line_and_exit_2(tmp_path, capsys):
 
 def _optimize(tmp_path, monkeypatch, overrides: list[str]) -> tuple[dict, torch.Tensor]:
     """Run uavrl.optimize in this process; returns result.json and every design it evaluated."""
-    import uavrl.objective as objective
-    from uavrl.runs import RunFolder
+    import uavrl.solvers.objective as objective
+    from uavrl.shell.runs import RunFolder
     from uavrl.solvers import optimizer
 
     seen: list[torch.Tensor] = []
@@ -233,8 +233,8 @@ def test_a_solver_never_changes_an_unsearched_parameter(tmp_path, monkeypatch, s
 def test_the_environment_moves_only_searched_parameters():
     """TD3's environment: actions of S = len(curve.search) dimensions; tau and b never move."""
     from uavrl.envs import DesignEnv
-    from uavrl.experiment import build_problem
-    from uavrl.objective import Objective, search_spec
+    from uavrl.configuration.experiment import build_problem
+    from uavrl.solvers.objective import Objective, search_spec
 
     cfg = compose("train", ["curve=oval", "curve.search=[a]", "curve.b=3500", "curve.tau=600", "env.grid_n=11", "env.dt=5"])
     phys = build_physics(cfg)
@@ -251,7 +251,7 @@ def test_the_environment_moves_only_searched_parameters():
 
 
 def settings_env(cfg):
-    from uavrl.config import settings
+    from uavrl.configuration.config import settings
     from uavrl.envs.env_settings import EnvSettings
 
     return settings(EnvSettings, cfg.env, "env")
@@ -306,7 +306,7 @@ def test_time_steps_are_checked_against_the_shortest_period_a_search_meets():
 
 
 def test_a_designs_file_without_tau_is_at_curve_tau(tmp_path):
-    from uavrl.designs import load_designs
+    from uavrl.configuration.designs import load_designs
 
     phys = build_physics(compose("evaluate", ["curve=oval", "curve.tau=640"]))
     path = tmp_path / "d.csv"

@@ -23,11 +23,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from helpers import ENV, files, refused, start, strict, uavrl
 
-from uavrl.errors import ConfigError
-from uavrl.experiment import check_searchable
+from uavrl.core.errors import ConfigError
+from uavrl.configuration.experiment import check_searchable
 from uavrl.physics import CURVES, CoverageSpec, EnergySpec, Scenario, evaluate_designs, make_curve
 from uavrl.physics.evaluator import FLOOR_RTOL, impossible, record_fault, unreportable
-from uavrl.results import result_fault
+from uavrl.reporting.results import result_fault
 
 ROOT = Path(__file__).resolve().parent.parent
 FLOOR = Scenario().level_flight_min_power
@@ -196,7 +196,7 @@ def test_every_search_checks_the_reading_before_it_plans(entry):
     """Each search's prepare (what runs before a folder exists) refuses the open reading."""
     import importlib
 
-    from uavrl.config import compose
+    from uavrl.configuration.config import compose
 
     module = importlib.import_module(f"uavrl.{entry}")
     prepare = getattr(module, "prepare", None) or module.ENTRY.prepare
@@ -377,7 +377,7 @@ def test_the_installed_wheel_runs_the_quick_bench(tmp_path):
 def test_mlp_parameters_counts_what_torch_builds():
     from torch import nn
 
-    from uavrl.resources import mlp_parameters
+    from uavrl.shell.resources import mlp_parameters
 
     sizes = [4, 256, 128, 1]
     net = nn.Sequential(*(nn.Linear(a, b) for a, b in zip(sizes[:-1], sizes[1:])))
@@ -430,8 +430,8 @@ def test_a_disk_limit_is_part_of_the_validation_of_every_job(tmp_path, inproc, e
 def test_the_training_estimate_covers_what_a_run_writes(tmp_path, inproc):
     """A finished tiny training run: the estimate bounds every byte it wrote (the checkpoint alone
     within 10 % of its own estimate, so a slipped term shows)."""
-    from uavrl.config import compose
-    from uavrl.resources import checkpoint_bytes
+    from uavrl.configuration.config import compose
+    from uavrl.shell.resources import checkpoint_bytes
     from uavrl.solvers import agent
 
     run = tmp_path / "run"
@@ -453,7 +453,7 @@ def test_the_disk_estimate_covers_what_a_run_writes(tmp_path, inproc, entry):
     256 KiB, figures 1 MiB each) plus a factor of 8 on the rest, so a dropped term shows."""
     import importlib
 
-    from uavrl.config import compose
+    from uavrl.configuration.config import compose
 
     args, module = TINY_RUNS[entry]
     run = tmp_path / "run"

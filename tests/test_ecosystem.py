@@ -16,8 +16,8 @@ import pytest
 import yaml
 from helpers import entry_process
 
-from uavrl.config import compose
-from uavrl.errors import ConfigError
+from uavrl.configuration.config import compose
+from uavrl.core.errors import ConfigError
 
 ROOT = Path(__file__).resolve().parent.parent
 ENV = {**os.environ, "WANDB_MODE": "disabled", "PYTHONPATH": str(ROOT)}
@@ -49,7 +49,7 @@ def made(monkeypatch):
 
 
 def test_a_list_of_loggers_composes_each_under_its_name():
-    from uavrl.loggers import LoggerConfig, WandbConfig, chosen
+    from uavrl.shell.loggers import LoggerConfig, WandbConfig, chosen
 
     cfg = compose("train", ["logger=[csv,wandb]", "logger.wandb.project=p", "logger.wandb.tags=[a]"])
     assert list(cfg.logger) == ["csv", "wandb"]
@@ -63,7 +63,7 @@ def test_a_list_of_loggers_composes_each_under_its_name():
 def test_csv_beside_wandb_writes_the_csv_metrics_once(made, tmp_path):
     """logger=[csv,wandb]: one csv logger (not a second one inside wandb's), one wandb run; every
     row reaches both. logger=wandb alone keeps its CSV (logger.wandb.csv); logger=none logs nothing."""
-    from uavrl.loggers import Fanout, RunMeta, chosen, make_loggers
+    from uavrl.shell.loggers import Fanout, RunMeta, chosen, make_loggers
 
     meta = RunMeta({}, "P4", "oval", "td3", 1, case="P4_oval")
     lg = make_loggers(chosen(compose("train", ["logger=[csv,wandb]"]).logger), tmp_path, meta)
@@ -85,7 +85,7 @@ def test_a_run_folder_from_before_logger_lists_still_reads():
     """config.yaml of an older run: logger.name and its keys beside it (what resume= reads back)."""
     from omegaconf import OmegaConf
 
-    from uavrl.loggers import WandbConfig, chosen
+    from uavrl.shell.loggers import WandbConfig, chosen
 
     got = chosen(OmegaConf.create({"name": "wandb", "project": "old", "mode": "offline", "group": None,
                                    "tags": [], "csv": False}))
@@ -94,7 +94,7 @@ def test_a_run_folder_from_before_logger_lists_still_reads():
 
 
 def test_none_beside_another_logger_is_one_line():
-    from uavrl.loggers import chosen
+    from uavrl.shell.loggers import chosen
 
     with pytest.raises(ConfigError) as e:
         chosen(compose("train", ["logger=[csv,none]"]).logger)
@@ -164,7 +164,7 @@ def test_a_resumed_run_hides_the_events_after_its_checkpoint(tmp_path):
     """Resuming from the checkpoint at step 128 (truncate_csv_logs, which drops the CSV rows after it):
     the events logged after it (step 192) are hidden, and the resumed run's own step 192 is the one read."""
     pytest.importorskip("tensorboard")
-    from uavrl.loggers import LoggerConfig, TensorboardLogger, truncate_csv_logs
+    from uavrl.shell.loggers import LoggerConfig, TensorboardLogger, truncate_csv_logs
 
     first = TensorboardLogger.make(LoggerConfig(), tmp_path)
     for step in (64, 128, 192):
@@ -199,7 +199,7 @@ def test_a_case_validates_in_scan():
     cfg = compose("scan", ["case=P3a_fourier_N3"])
     assert cfg.scenario.N == 3 and cfg.curve.name == "fourier" and cfg.case.truth == "best_known"
     from uavrl.scan import ENTRY
-    from uavrl.app import main
+    from uavrl.shell.app import main
 
     assert main(ENTRY, ["case=P3b", "scan.n=5", "coverage.grid_n=11", "coverage.dt=10", "env.grid_n=11",
                         "env.dt=10", "--validate-only"]) == 0
@@ -239,7 +239,7 @@ def own_scores(argv: list[str], params: list[list[float]]) -> dict:
     conf/case/P4_oval.yaml), on the physics ``argv`` composes for uavrl.evaluate."""
     import torch
 
-    from uavrl.experiment import build_physics
+    from uavrl.configuration.experiment import build_physics
     from uavrl.physics import evaluate_designs
     from uavrl.problems import PROBLEMS, OutageCapConfig
 
@@ -256,18 +256,18 @@ def test_evaluate_with_a_case_reports_its_problems_verdict(tmp_path, capsys, mon
     """uavrl.evaluate case=P4_oval: the case's family (oval) and T_th; every row's ``problem`` is P4's
     own scoring of that design (objective = average power in W, feasible = worst T_max <= 5 s), and
     the summary names the best by P4's order: the one feasible design, not the cheaper ones over the cap."""
-    from uavrl.app import main
+    from uavrl.shell.app import main
     from uavrl.evaluate import ENTRY
 
     cfg = compose("evaluate", ["case=P4_oval"])
     assert cfg.curve.name == "oval" and cfg.problem.name == "P4" and cfg.problem.t_th == 5.0
     assert cfg.case.name == "P4_oval"
     (tmp_path / "d.csv").write_text(P4_DESIGNS)
-    import uavrl.plots
+    import uavrl.reporting.plots
 
     facts: list = []  # the maps' titles: P4's T_th and each design's verdict (the figures themselves: test_plots)
-    monkeypatch.setattr(uavrl.plots, "plot_maps", lambda path, curve, p, pc, tmax, f: facts.append(f))
-    monkeypatch.setattr(uavrl.plots, "plot_paths", lambda *a, **k: None)
+    monkeypatch.setattr(uavrl.reporting.plots, "plot_maps", lambda path, curve, p, pc, tmax, f: facts.append(f))
+    monkeypatch.setattr(uavrl.reporting.plots, "plot_paths", lambda *a, **k: None)
     argv = ["case=P4_oval", *COARSE, f"designs={tmp_path / 'd.csv'}"]
     assert main(ENTRY, [*argv, f"hydra.run.dir={tmp_path / 'run'}"]) == 0
     assert [(f.problem, f.t_th_s, f.feasible) for f in facts] == [("P4", 5.0, True)] + [("P4", 5.0, False)] * 3
@@ -295,7 +295,7 @@ def test_evaluate_with_a_case_reports_its_problems_verdict(tmp_path, capsys, mon
 def test_frontier_with_a_case_says_its_answer_on_the_front(tmp_path, capsys):
     """uavrl.frontier case=P4_oval: the front of the oval; P4's answer on it is the cheapest front
     design with worst T_max <= T_th = 5 s (read off front.json's own front), said on stdout."""
-    from uavrl.app import main
+    from uavrl.shell.app import main
     from uavrl.frontier import ENTRY
 
     out = tmp_path / "run"
@@ -419,22 +419,22 @@ def test_the_optional_parts_are_extras_and_make_install_installs_them():
                                                   "is not installed: pip install 'uavrl[tensorboard]' (or 'uavrl[all]')"),
 ])
 def test_a_missing_optional_package_is_one_line_naming_its_extra(monkeypatch, capsys, argv, missing, line):
-    import uavrl.lazy
-    from uavrl.app import main
+    import uavrl.core.lazy
+    from uavrl.shell.app import main
     from uavrl.train import ENTRY
 
-    monkeypatch.setattr(uavrl.lazy, "installed", lambda module: module != missing)
+    monkeypatch.setattr(uavrl.core.lazy, "installed", lambda module: module != missing)
     assert main(ENTRY, [*argv, "--validate-only"]) == 2
     assert capsys.readouterr().err.strip() == f"uavrl.train: error: {line}"
 
 
 def test_the_optimiser_and_the_front_that_need_an_extra_name_it(monkeypatch):
-    import uavrl.lazy
+    import uavrl.core.lazy
     from uavrl.optimizers import OPTIMIZERS
     from uavrl.frontier import prepare as front_prepare
     from uavrl.solvers.optimizer import prepare
 
-    monkeypatch.setattr(uavrl.lazy, "installed", lambda module: module not in ("optuna", "pymoo"))
+    monkeypatch.setattr(uavrl.core.lazy, "installed", lambda module: module not in ("optuna", "pymoo"))
     assert OPTIMIZERS["tpe"].extra == "optuna" and not OPTIMIZERS["cmaes"].extra
     with pytest.raises(ConfigError, match=r"^optimizer=tpe needs the optional package optuna, .*'uavrl\[optuna\]'"):
         prepare(compose("optimize", ["optimizer=tpe", "env.grid_n=11", "env.dt=10"]))
@@ -446,7 +446,7 @@ def test_the_optimiser_and_the_front_that_need_an_extra_name_it(monkeypatch):
 def test_a_launcher_hydra_does_not_find_names_its_extra():
     from hydra.errors import MissingConfigException
 
-    from uavrl.errors import config_error_line
+    from uavrl.core.errors import config_error_line
 
     e = MissingConfigException("missing", missing_cfg_file="hydra/launcher/joblib", options=["basic"])
     assert config_error_line(e) == ("unknown option hydra/launcher=joblib: allowed basic (hydra/launcher=joblib is "

@@ -20,8 +20,8 @@ import pytest
 import torch
 from helpers import EVAL, files, refused, uavrl
 
-from uavrl.config import compose
-from uavrl.errors import ConfigError
+from uavrl.configuration.config import compose
+from uavrl.core.errors import ConfigError
 
 PLUGINS = Path(__file__).parent / "plugins"
 WOBBLE = [f"hydra.searchpath=[file://{PLUGINS / 'conf'}]", "curve=wobble"]
@@ -58,7 +58,7 @@ def test_launcher_settings_are_checked_with_the_jobs(tmp_path, args, needle):
 
 
 def test_launcher_settings_in_range_pass():
-    from uavrl.launchers import check_launcher
+    from uavrl.shell.launchers import check_launcher
 
     for launcher, n_jobs in (("joblib", -1), ("joblib", 1)):
         cfg = compose("evaluate", [f"hydra/launcher={launcher}", f"hydra.launcher.n_jobs={n_jobs}",
@@ -124,7 +124,7 @@ def test_sweep_jobs_sharing_a_subdir_are_refused_before_the_first(tmp_path):
 
 
 def test_sweep_subdirs_are_resolved_per_job():
-    from uavrl.app import _job_subdir
+    from uavrl.shell.app import _job_subdir
 
     subdirs = []
     for num, grid in enumerate((11, 21)):
@@ -197,7 +197,7 @@ def test_nothing_fits_below_the_fixed_tables_and_the_limit_that_does_is_named():
 def test_a_plugin_that_exits_at_import_is_named(tmp_path):
     (tmp_path / "quitter.py").write_text("import sys\nsys.exit(3)\n")
     p = uavrl("evaluate", *EVAL, cwd=tmp_path, env={"UAVRL_PLUGINS": "quitter", "PYTHONPATH": str(tmp_path)})
-    refused(p, "evaluate", "plugin 'quitter' (UAVRL_PLUGINS / entry point uavrl.plugins) called sys.exit(3)")
+    refused(p, "evaluate", "plugin 'quitter' (UAVRL_PLUGINS / entry point uavrl.core.plugins) called sys.exit(3)")
     assert files(tmp_path) == {"quitter.py"}
 
 
@@ -254,7 +254,7 @@ def test_nan_positions_give_nan_maps_never_never_covered(monkeypatch, request):
 
 # ---- smaller edges -------------------------------------------------------------------------------
 def test_a_glob_sweeps_the_options_not_their_schemas(tmp_path):
-    from uavrl.config import expand_globs
+    from uavrl.configuration.config import expand_globs
 
     assert expand_globs("evaluate", ["-m", "curve=glob(*)", "coverage.dt=10"]) == ["-m", "curve=formation,fourier,oval,spiral",
                                                                                     "coverage.dt=10"]
@@ -279,7 +279,7 @@ def test_a_bad_bench_flag_is_one_line(tmp_path):
 
 @pytest.mark.filterwarnings("ignore:No artists with labels:UserWarning")  # Axes.plot is replaced: no line is drawn
 def test_a_path_figure_of_many_uavs_is_bounded(tmp_path, monkeypatch):
-    from uavrl import plots
+    from uavrl.reporting import plots
     from uavrl.physics import Scenario, make_curve
 
     curve = make_curve("spiral", Scenario(N=10_000))
@@ -343,7 +343,7 @@ def test_an_interrupt_while_starting_is_one_line(tmp_path, fraction):
     from inside an import, nor a library's error). The signal is sent at a fraction of the time this
     machine takes to reach validation (a fixed delay is past start-up on a fast machine: 1 s already
     was); before the entry point's own handlers are installed the line says "while starting", after
-    it (torch is imported during validation, uavrl/lazy.py) it is the validation's line."""
+    it (torch is imported during validation, uavrl/core/lazy.py) it is the validation's line."""
     import signal
     import subprocess
     import time
@@ -388,9 +388,9 @@ def test_an_interrupted_sweep_marks_exactly_the_jobs_it_stopped(tmp_path):
     still locked by a live process are left as they are."""
     import json
 
-    from uavrl.app import settle_sweep
+    from uavrl.shell.app import settle_sweep
     from uavrl.evaluate import ENTRY
-    from uavrl.runs import RunFolder
+    from uavrl.shell.runs import RunFolder
 
     sweep = tmp_path / "sw"
     made = {}

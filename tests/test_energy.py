@@ -124,7 +124,7 @@ def test_cycle_mean_still_grows_like_one_over_sqrt_dt(scenario):
 def test_default_methods_and_bad_choice(scenario):
     assert make_curve("spiral", scenario).resolve_method("default") == "cycle"
     assert make_curve("oval", scenario).resolve_method("default") == "exact"
-    from uavrl.errors import ConfigError
+    from uavrl.core.errors import ConfigError
 
     with pytest.raises(ConfigError, match="energy.method"):
         make_curve("spiral", scenario).resolve_method("eq16")

@@ -1,4 +1,4 @@
-"""Time estimates from this machine's measured rates (uavrl.estimates) and the study's progress lines.
+"""Time estimates from this machine's measured rates (uavrl.shell.estimates) and the study's progress lines.
 
 The suite runs under the fixed rates of conftest.py (``$UAVRL_RATES``), so every printed estimate is
 the same on every machine; ``test_rates_are_measured_once_and_cached`` times the real probes."""
@@ -10,8 +10,8 @@ import subprocess
 import pytest
 from helpers import uavrl
 
-from uavrl import estimates, orchestrator, resources
-from uavrl.resources import JobRecord, Resolution
+from uavrl.shell import estimates, orchestrator, resources
+from uavrl.shell.resources import JobRecord, Resolution
 
 FIXED = json.loads(__import__("os").environ["UAVRL_RATES"])
 
@@ -183,6 +183,6 @@ def test_process_age_is_this_process_wall_time():
     age = estimates.process_age_s()
     assert 0 < age < 3600 * 24 * 30
     child = subprocess.run([__import__("sys").executable, "-c",
-                            "import time; time.sleep(0.3); from uavrl.estimates import process_age_s as a; "
+                            "import time; time.sleep(0.3); from uavrl.shell.estimates import process_age_s as a; "
                             "print(a())"], capture_output=True, text=True, check=True)
     assert 0.3 <= float(child.stdout) < 30

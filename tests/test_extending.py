@@ -125,7 +125,7 @@ def test_wobble_stays_inside_the_cell(plugins):
     ((3000.0, 0.3, -0.1), "curve.surge=-0.1 is out of range: allowed >= 0 and < 1"),
 ])
 def test_wobble_bad_parameters_name_the_field(plugins, bad, needle):
-    from uavrl.errors import ConfigError
+    from uavrl.core.errors import ConfigError
 
     c = make_curve("wobble", Scenario())
     with pytest.raises(ConfigError) as e:
@@ -183,7 +183,7 @@ def test_sac_greedy_policy_is_deterministic_and_every_group_learns(plugins):
 
     from uavrl.agents import make_algorithm
     from uavrl.agents.update import Updater
-    from uavrl.config import construct
+    from uavrl.configuration.config import construct
 
     sac = plugins["sac_agent"]
     torch.manual_seed(0)

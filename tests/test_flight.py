@@ -7,7 +7,7 @@ import math
 import pytest
 import torch
 
-from uavrl.errors import ConfigError
+from uavrl.core.errors import ConfigError
 from uavrl.physics import FlightSpec, Scenario, evaluate_designs, flight_envelope, make_curve
 from uavrl.physics.coverage import CoverageSpec
 from uavrl.physics.curves.base import Curve, Polar
@@ -409,7 +409,7 @@ def test_the_command_line_reads_a_files_envelope_in_long_chunks(tmp_path, monkey
     passes = []
     real = flight.searched_envelope
     monkeypatch.setattr(flight, "searched_envelope", lambda c, p, *a: passes.append(len(p)) or real(c, p, *a))
-    monkeypatch.setitem(sys.modules, "uavrl.plots", None)  # an import of it would fail
+    monkeypatch.setitem(sys.modules, "uavrl.reporting.plots", None)  # an import of it would fail
     run = tmp_path / "run"
     assert evaluate.main([f"designs={csv}", "batch=4", "coverage.grid_n=11", "coverage.dt=50", "max_plots=0",
                           "flight.dt=0.5", f"hydra.run.dir={run}"]) == 0

@@ -19,14 +19,14 @@ from scipy.optimize import minimize_scalar
 
 from uavrl.compare import CERTIFIED, CompareSettings, assemble, case_physics, certified_truth, comparison_phases, \
     main, truth_kind
-from uavrl.config import compose
-from uavrl.errors import ConfigError
-from uavrl.experiment import build_physics
+from uavrl.configuration.config import compose
+from uavrl.core.errors import ConfigError
+from uavrl.configuration.experiment import build_physics
 from uavrl.physics import make_curve
 from uavrl.physics.certificate import CERT_MARGIN_M, static_cover
 from uavrl.physics.formations import KNIFE_EDGE, best_period, circling_power, formation_of, ring_optimum, \
     ring_speed
-from uavrl.runs import RunFolder
+from uavrl.shell.runs import RunFolder
 
 CASE = "P4_formation"
 COARSE = ["coverage.grid_n=21", "coverage.dt=2", "env.grid_n=11", "env.dt=5"]

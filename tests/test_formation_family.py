@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 import torch
 
-from uavrl.errors import ConfigError
+from uavrl.core.errors import ConfigError
 from uavrl.physics import CoverageSpec, Scenario, evaluate_designs, make_curve
 from uavrl.physics.certificate import certify
 from uavrl.physics.flight import FlightSpec, flight_envelope

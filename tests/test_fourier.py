@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 import torch
 
-from uavrl.config import compose
-from uavrl.errors import ConfigError
-from uavrl.experiment import build_physics
+from uavrl.configuration.config import compose
+from uavrl.core.errors import ConfigError
+from uavrl.configuration.experiment import build_physics
 from uavrl.physics import CoverageSpec, EnergySpec, Scenario, evaluate_designs, make_curve
 from uavrl.physics.energy import oval_power_eq16
 from uavrl.physics.flight import flight_envelope
@@ -225,7 +225,7 @@ def test_the_envelope_of_a_ring_is_its_speed_and_turn():
 def test_cmaes_starts_at_the_design_and_goes_separable_for_large_d(monkeypatch):
     import cma
 
-    from uavrl.objective import BudgetSpent
+    from uavrl.solvers.objective import BudgetSpent
     from uavrl.optimizers import make_optimizer
     from uavrl.optimizers.library import CmaesConfig
 
@@ -257,9 +257,9 @@ def test_a_search_pays_for_each_second_outside_binding_limits():
     """With flight.enforce (the fourier default) every solver minimises objective + FLIGHT_PENALTY x
     the time outside (s per period); within the limits nothing is added, and P4 adds its own
     lambda_c x violations on top."""
-    from uavrl.objective import Objective
+    from uavrl.solvers.objective import Objective
     from uavrl.problems.base import FLIGHT_PENALTY
-    from uavrl.experiment import build_problem
+    from uavrl.configuration.experiment import build_problem
 
     cfg = compose("optimize", ["curve=fourier", "problem=P4", "problem.t_th=1000", "env.grid_n=11", "env.dt=10"])
     phys, problem = build_physics(cfg), build_problem(cfg)
@@ -281,7 +281,7 @@ def test_a_search_pays_for_each_second_outside_binding_limits():
 
 def test_grids_over_the_free_form_family_are_refused_with_what_to_do_instead(tmp_path, capsys):
     """41^70 designs cannot be gridded: the one line says so instead of 'use scan.n <= 1'."""
-    from uavrl.resources import grid_hint
+    from uavrl.shell.resources import grid_hint
     from uavrl.scan import main
 
     assert grid_hint("scan.n", 462, 3, "x") == "use scan.n <= 462"
@@ -369,7 +369,7 @@ def test_a_box_that_flies_a_partly_searched_uav_out_of_the_cell_is_refused_befor
 def test_a_designs_file_with_a_wrong_column_names_it(tmp_path, edit, culprit):
     """Guards the header compared as a whole: a fourier file one column off listed all 71 names and
     not the one that is missing or extra."""
-    from uavrl.designs import load_designs
+    from uavrl.configuration.designs import load_designs
 
     curve = make_curve("fourier", Scenario())
     header = edit(list(curve.param_names))

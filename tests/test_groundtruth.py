@@ -21,17 +21,17 @@ import pytest
 import torch
 
 from uavrl.compare import beats_truth, headline_cell
-from uavrl.config import compose, settings
-from uavrl.errors import ConfigError
+from uavrl.configuration.config import compose, settings
+from uavrl.core.errors import ConfigError
 from uavrl.envs.env_settings import EnvSettings
-from uavrl.experiment import build_physics
+from uavrl.configuration.experiment import build_physics
 from uavrl.solvers.grid_search import ScanSettings, grid, grid_axes, search
-from uavrl.objective import Objective, search_spec
+from uavrl.solvers.objective import Objective, search_spec
 from uavrl.physics import evaluate_designs
 from uavrl.problems import (BestTracker, Candidate, MinOutage, MinPower, MinPowerOutageCap, OutageCapConfig,
                             OutageConfig, ProblemConfig, best_index, rank)
-from uavrl.records import SolverResult
-from uavrl.results import EDGE_TOL, box_edges, solver_result, summary_line, validate, widenable
+from uavrl.reporting.records import SolverResult
+from uavrl.reporting.results import EDGE_TOL, box_edges, solver_result, summary_line, validate, widenable
 
 import helpers
 from helpers import ENV, files, refused, strict
@@ -388,7 +388,7 @@ def test_quick_comparison_end_to_end_and_rerun(tmp_path):
     cases, solvers, seeds = list(preset.cases), list(preset.solvers), int(preset.seeds)
     assert (out / "COMPARE.md").is_file() and (out / "compare.json").is_file()
     report = strict(out / "compare.json")
-    # every job's result.json is read back as the typed result and written again exactly (uavrl/records.py)
+    # every job's result.json is read back as the typed result and written again exactly (uavrl/reporting/records.py)
     written = sorted(out.rglob("result.json"))
     assert len(written) >= len(solvers) * seeds
     for f in written:

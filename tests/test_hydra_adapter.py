@@ -1,4 +1,4 @@
-"""Contracts of the Hydra internals the command shell relies on (uavrl/hydra_adapter.py): each test
+"""Contracts of the Hydra internals the command shell relies on (uavrl/configuration/hydra_adapter.py): each test
 states one behaviour of Hydra's own that a sweep's validation assumes, checked against Hydra's public
 composition where one gives the same answer, so a Hydra upgrade that changes it fails here first."""
 
@@ -9,8 +9,8 @@ from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.core.override_parser.types import ValueType
 from omegaconf import OmegaConf
 
-from uavrl.config import compose, config_dir
-from uavrl.hydra_adapter import apply_overrides, config_loader, overrides_dirname, split_sweep
+from uavrl.configuration.config import compose, config_dir
+from uavrl.configuration.hydra_adapter import apply_overrides, config_loader, overrides_dirname, split_sweep
 
 
 def parse(*overrides: str, loader=None) -> list:

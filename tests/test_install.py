@@ -66,7 +66,7 @@ def install_wheel(tmp_path: Path) -> tuple[Path, dict[str, str], Path]:
 def test_wheel_installs_and_runs_from_another_folder(tmp_path):
     py, env, work = install_wheel(tmp_path)
     venv = tmp_path / "venv"
-    where = subprocess.run([str(py), "-c", "import uavrl, uavrl.config as c; print(uavrl.__file__); print(c.config_dir())"],
+    where = subprocess.run([str(py), "-c", "import uavrl, uavrl.configuration.config as c; print(uavrl.__file__); print(c.config_dir())"],
                            cwd=work, check=True, capture_output=True, text=True, env=env).stdout.split()
     assert all(Path(w).is_relative_to(venv) for w in where), where
     assert (Path(where[1]) / "curve" / "spiral.yaml").is_file()

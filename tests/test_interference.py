@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import torch
 
-from uavrl.errors import ConfigError
+from uavrl.core.errors import ConfigError
 from uavrl.physics import CoverageSpec, Scenario, evaluate_designs, make_curve, outage_maps, reference, user_grid
 from uavrl.physics import native
 from uavrl.physics.interference import sinr_covered, sinr_outage_maps

@@ -3,7 +3,7 @@ trust": Ctrl-C / SIGTERM exit 130 / 143 and leave a resumable run or nothing).
 
 The promise is :data:`PROMISE_S` from the signal to the exit, whatever the phase: the C kernel reads
 a stop flag once per top block, the chunked passes (positions, the torch backend, the energy, the
-flight envelope) check the stop request between chunks (``uavrl.stop``). Each case below starts a
+flight envelope) check the stop request between chunks (``uavrl.core.stop``). Each case below starts a
 phase that runs far longer than the promise (tens of seconds to minutes on this machine, so a run
 that waits for the phase to end fails), sends its signal once the process has written the phase's
 name to ``$UAVRL_PHASE_FILE`` (not after a fixed sleep), and allows the promise times
@@ -115,7 +115,7 @@ def test_the_flight_envelope_stops_at_sigterm(tmp_path, monkeypatch, handlers):
     corners) of 20 designs at a million samples a period (minutes here), inside an evaluation's
     deferred block: SIGTERM stops it within the promise, at its next pass. (The searched envelope
     of the paper's families reads a few thousand samples a design and has no long pass.)"""
-    from uavrl import stop
+    from uavrl.core import stop
     from uavrl.physics import FlightSpec, Scenario, make_curve
     from uavrl.physics.flight import sampled_envelope
 
@@ -151,9 +151,9 @@ def test_the_energy_while_validating_stops_at_sigint_and_leaves_nothing(tmp_path
 # ---- in this process: the stop request reaches every long pass ------------------------------------
 @pytest.fixture
 def handlers():
-    """uavrl.interrupt's handlers for the test, this process's own put back afterwards (and the
+    """uavrl.core.interrupt's handlers for the test, this process's own put back afterwards (and the
     stop request forgotten)."""
-    from uavrl import interrupt, stop
+    from uavrl.core import interrupt, stop
 
     saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
     interrupt.install()
@@ -188,7 +188,7 @@ def test_the_energy_of_a_run_stops_inside_the_deferred_block(tmp_path, monkeypat
     """Inside ``interrupt.deferred(abandon=True)`` (an evaluation's batches) a signal sets the flag
     for the loop's next safe point and stops the computation in progress: the energy pass of a
     batch, 52 million samples (a minute here), leaves at its next slice (the issue's 46 s)."""
-    from uavrl import stop
+    from uavrl.core import stop
     from uavrl.physics import Scenario, make_curve
 
     marker = tmp_path / "phases"
@@ -208,7 +208,7 @@ def test_a_step_that_is_not_abandoned_finishes(handlers):
     """``interrupt.deferred()`` without ``abandon`` (a training's iterations, checkpointed at the
     next safe point): a signal asks no computation to stop; the step runs to its end and the
     block raises the signal as it closes."""
-    from uavrl import stop
+    from uavrl.core import stop
     from uavrl.physics import Scenario, make_curve
 
     curve = make_curve("spiral", Scenario())
@@ -226,7 +226,7 @@ def test_a_stop_reaches_the_power_on_a_helper_thread(tmp_path, monkeypatch):
     as the interpreter joins such threads)."""
     from concurrent.futures import ThreadPoolExecutor
 
-    from uavrl import stop
+    from uavrl.core import stop
     from uavrl.physics import Scenario, make_curve
 
     marker = tmp_path / "phases"
@@ -255,7 +255,7 @@ def test_the_kernel_stops_at_a_request_and_computes_the_same_maps_after(scenario
     promise (one read per top block); a short call (run in the calling thread) made while a stop
     is requested ends at once; cleared, the next call gives the maps of a call that was never
     stopped (the flag changes no result)."""
-    from uavrl import stop
+    from uavrl.core import stop
     from uavrl.physics import make_curve, native
     from uavrl.physics.coverage import FINEST_BLOCK, default_levels, user_grid
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import torch
 
-from uavrl import plots
+from uavrl.reporting import plots
 from uavrl.problems import BestTracker, make_problem
 from uavrl.problems.base import ProblemConfig, rank
 from uavrl.problems.paper_problems import OutageCapConfig

@@ -9,7 +9,7 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from uavrl.errors import ConfigError
+from uavrl.core.errors import ConfigError
 from uavrl.physics import native
 from uavrl.physics import reference
 from uavrl.physics.coverage import outage_maps, resolve_backend, user_grid

@@ -7,9 +7,9 @@ import math
 import pytest
 import torch
 
-from uavrl.config import compose
-from uavrl.errors import ConfigError
-from uavrl.experiment import build_physics
+from uavrl.configuration.config import compose
+from uavrl.core.errors import ConfigError
+from uavrl.configuration.experiment import build_physics
 from uavrl.physics import CoverageSpec, EnergySpec, evaluate_designs
 
 F64 = torch.float64
@@ -118,7 +118,7 @@ def test_a_search_over_the_schedule_moves_only_the_schedule(tmp_path, monkeypatc
 
 def test_a_designs_file_may_leave_the_schedule_out(tmp_path):
     """A CSV of the family's own columns gets the run's T_i and theta_i (and tau)."""
-    from uavrl.designs import load_designs
+    from uavrl.configuration.designs import load_designs
 
     p = physics("curve=oval", "scenario.N=2", "curve.per_uav=[T,theta]", "curve.theta=[0.5,1.5]")
     f = tmp_path / "d.csv"
@@ -135,7 +135,7 @@ def test_a_designs_file_may_leave_the_schedule_out(tmp_path):
 def test_a_designs_file_with_part_of_a_per_uav_group_is_refused_naming_the_missing_column(tmp_path):
     """Guards the optional schedule columns taken one by one: T1 without T2 gave UAV 2 the run's
     T2 silently."""
-    from uavrl.designs import load_designs
+    from uavrl.configuration.designs import load_designs
 
     p = physics("curve=oval", "scenario.N=2", "curve.per_uav=[T,theta]")
     f = tmp_path / "d.csv"

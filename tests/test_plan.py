@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 from helpers import entry_process, refused
 
-from uavrl.errors import ConfigError
+from uavrl.core.errors import ConfigError
 from uavrl.physics import Scenario
 from uavrl.plan.assemble import answer, cell_fault, fewest_uavs
 from uavrl.plan.settings import CellSettings
@@ -159,7 +159,7 @@ def test_impossible_numbers_in_a_cell_are_refused(edit, needle):
 
 def plan_facts():
     """The facts of the TINY plan's cells (uavrl.plan.__main__.facts_of), and its settings."""
-    from uavrl.config import compose, settings
+    from uavrl.configuration.config import compose, settings
     from uavrl.plan.__main__ import facts_of
     from uavrl.plan.settings import PlanSettings
 
@@ -261,7 +261,7 @@ def test_validate_only_checks_every_job_and_writes_nothing(tmp_path, capsys):
 
 
 def test_the_plan_is_checked_as_a_whole_against_limits_hours(tmp_path, capsys, monkeypatch):
-    from uavrl import resources
+    from uavrl.shell import resources
     from uavrl.plan.__main__ import main
 
     monkeypatch.setenv(resources.CALIBRATION_ENV, "0.01")  # 10 ms per evaluation: every job's cost is known

@@ -1,4 +1,4 @@
-"""The figure conventions of :mod:`uavrl.plots`: fixed colour limits, levels, notes and titles; paths."""
+"""The figure conventions of :mod:`uavrl.reporting.plots`: fixed colour limits, levels, notes and titles; paths."""
 
 import math
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from matplotlib.patches import Circle
 
-from uavrl import plots
+from uavrl.reporting import plots
 from uavrl.physics import CoverageSpec, Scenario
 from uavrl.physics.coverage import user_grid
 from uavrl.physics.curves import make_curve

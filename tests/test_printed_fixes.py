@@ -151,8 +151,8 @@ def test_a_designs_files_own_tau_is_named_as_the_file_not_curve_tau(tmp_path, ca
 def test_a_run_folder_named_by_a_link_is_refused_as_a_link(tmp_path, content):
     """A link to an empty folder names that folder; a link to one holding files, what to do; neither
     is "a folder that is not empty" with a resume= hint (the link itself is what a run refuses)."""
-    from uavrl.errors import ConfigError
-    from uavrl.runs import RunFolder
+    from uavrl.core.errors import ConfigError
+    from uavrl.shell.runs import RunFolder
 
     (tmp_path / "real").mkdir()
     if content:

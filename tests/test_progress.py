@@ -12,7 +12,7 @@ from pathlib import Path
 
 from helpers import ENV, entry_process
 
-from uavrl.progress import LogBar, progress_bar
+from uavrl.core.progress import LogBar, progress_bar
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import torch
 
-from uavrl.errors import ConfigError
+from uavrl.core.errors import ConfigError
 from uavrl.physics import CoverageSpec, Scenario, evaluate_designs, make_curve, native, reference, user_grid
 from uavrl.physics.interference import partitions, proximity_labels, sample_mates, sinr_covered, sinr_outage_maps
 
@@ -176,11 +176,11 @@ def test_the_kernels_channels_by_proximity_are_the_torch_paths(N, k):
 
 
 def test_the_kernels_channels_by_proximity_stop_at_a_request():
-    # a stop requested (uavrl.stop) before the call ends it at its first read of the kernel's flag
+    # a stop requested (uavrl.core.stop) before the call ends it at its first read of the kernel's flag
     # with the stop's Interrupted; cleared, the next call gives the masks of one never stopped
     import signal
 
-    from uavrl import stop
+    from uavrl.core import stop
 
     g = torch.Generator().manual_seed(1)
     xy = torch.cumsum(torch.randn(1, 5, 200, 2, generator=g, dtype=F64) * 40.0, dim=2)

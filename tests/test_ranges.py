@@ -16,11 +16,11 @@ from typing import Any
 
 import pytest
 
-from uavrl.config import compose
-from uavrl.errors import ConfigError
+from uavrl.configuration.config import compose
+from uavrl.core.errors import ConfigError
 from uavrl.physics import Scenario
 from uavrl.plan.settings import MAX_UAVS, CellSettings, PlanSettings, requirement_rule
-from uavrl.settings import Rule, field_types
+from uavrl.core.settings import Rule, field_types
 
 BIG = sys.float_info.max
 TINY_RUN = ["coverage.grid_n=5", "coverage.dt=20", "coverage.horizon=100", "energy.dt=5", "flight.dt=20", "curve.tau=100"]

@@ -1,4 +1,4 @@
-"""The typed result contract (uavrl/records.py): ``result.json`` written from objects and read back.
+"""The typed result contract (uavrl/reporting/records.py): ``result.json`` written from objects and read back.
 
 Every run writes ``SolverResult.to_json()``; the studies read ``SolverResult.from_json``. The JSON is
 the contract with files already on disk, so the round trip must be exact (as data, and in key order),
@@ -14,10 +14,10 @@ import math
 import pytest
 import torch
 
-from uavrl.config import compose
+from uavrl.configuration.config import compose
 from uavrl.problems import BestTracker
-from uavrl.records import DesignRecord, Resolution, SolverResult, TracePoint
-from uavrl.results import solver_result, summary_line, validate
+from uavrl.reporting.records import DesignRecord, Resolution, SolverResult, TracePoint
+from uavrl.reporting.results import solver_result, summary_line, validate
 from uavrl.solvers.common import search_setup
 
 KEYS = {"kind", "solver", "problem", "curve", "seed", "objective_unit", "feasible", "searched", "design", "best",

@@ -37,7 +37,7 @@ PNG = b"\x89PNG\r\n\x1a\n"
 MAP_MIN_PX = 600
 """The narrowest a map may be shown where the window is wider than that (px)."""
 SIZES = {"maps": (1210, 539), "paths": (814, 594), "fig12": (1452, 748)}
-"""Pixel sizes of the real figures (uavrl.plots at its dpi), for the stand-ins."""
+"""Pixel sizes of the real figures (uavrl.reporting.plots at its dpi), for the stand-ins."""
 
 
 # ---- the page from a stored model -------------------------------------------------------------------
@@ -290,7 +290,7 @@ def test_report_html_in_headless_chromium(page, tmp_path):
 def test_fig12_joins_each_paper_point_to_our_evaluation_of_its_design():
     """Which X is which row's: a dotted line from the paper's number to the circle of our evaluation,
     the row's label at the circle, to its left near the window's end (inside the panel)."""
-    from uavrl.plots import plt
+    from uavrl.reporting.plots import plt
     from uavrl.reproduce.figures import PAIR_LABEL, tradeoff_figure
 
     paper = [{"label": "Table 2 (P1)", "paper": {"tmax_s": 50.0, "power_w": 98.3}, "ours": {"tmax_s": 200.0, "power_w": 102.2}},

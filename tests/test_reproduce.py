@@ -186,7 +186,7 @@ def test_quick_reproduction_writes_a_complete_consistent_report(reproduction):
     assert r.proc.returncode == 0, r.proc.stderr[-4000:]
     for name in OUTPUTS:
         assert (r.dir / name).is_file() and (r.dir / name).stat().st_size > 0, name
-    from uavrl.records import SolverResult
+    from uavrl.reporting.records import SolverResult
 
     results = sorted((r.dir / "jobs").rglob("result.json"))  # every solver job's, read back typed and written again
     assert results and all(SolverResult.from_json(d).to_json() == d for d in (json.loads(f.read_text()) for f in results))
@@ -521,7 +521,7 @@ def test_a_reproduction_of_a_plugin_family(tmp_path):
 
 def test_the_regenerate_commands_carry_the_commands_overrides():
     # a plugin family's report regenerates with its curves, its threshold and its configs' folder
-    from uavrl.config import compose, settings
+    from uavrl.configuration.config import compose, settings
     from uavrl.reproduce.report import redo_command
     from uavrl.reproduce.reproduce_settings import ReproduceSettings
 
@@ -539,8 +539,8 @@ def test_the_regenerate_commands_carry_the_commands_overrides():
 def test_the_tau_table_sets_each_problem_beside_its_ground_truth(tmp_path):
     """Fabricated job folders: the change is the searched objective minus the ground truth's, for
     feasible pairs only; a missing tau job is named."""
-    from uavrl.config import compose, settings
-    from uavrl.records import SolverResult
+    from uavrl.configuration.config import compose, settings
+    from uavrl.reporting.records import SolverResult
     from uavrl.reproduce.report import _tau_rows
     from uavrl.reproduce.reproduce_settings import ReproduceSettings
 

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from uavrl.objective import BudgetSpent
+from uavrl.solvers.objective import BudgetSpent
 from uavrl.optimizers import make_optimizer
 from uavrl.optimizers.library import CmaesConfig, CmaesRun, next_cmaes_run
 

@@ -19,8 +19,8 @@ import numpy as np
 import pytest
 from helpers import EVAL, refused, start, strict, uavrl
 
-from uavrl.errors import ConfigError
-from uavrl.runs import RunFolder, atomic_write, open_nofollow
+from uavrl.core.errors import ConfigError
+from uavrl.shell.runs import RunFolder, atomic_write, open_nofollow
 
 DESIGNS = "k,zeta\n0.77,13.4163\n0.6,12\n0.9,14\n"
 
@@ -93,7 +93,7 @@ def test_a_run_folder_that_is_a_link_is_refused_and_left_untouched(tmp_path):
 
 
 def test_metric_rows_are_never_truncated_through_a_link(tmp_path):
-    from uavrl.loggers import truncate_csv_logs
+    from uavrl.shell.loggers import truncate_csv_logs
 
     scalars = tmp_path / "run" / "metrics" / "scalars"
     scalars.mkdir(parents=True)
@@ -241,7 +241,7 @@ def test_limits_are_finite_and_every_allocation_is_estimated(tmp_path, entry, ar
 
 
 def test_time_estimate_adds_the_per_evaluation_cost(monkeypatch):
-    from uavrl.resources import CALIBRATION_ENV, Limits, Resolution, check_time
+    from uavrl.shell.resources import CALIBRATION_ENV, Limits, Resolution, check_time
 
     res = Resolution(points=100, samples=10, power_samples=10, uavs=2, dim=2)  # 2e4 pairs: 1e-7 s at the rate
     monkeypatch.setenv(CALIBRATION_ENV, "0.01")
@@ -260,7 +260,7 @@ def test_the_time_estimate_counts_the_channel_assignment_by_proximity(monkeypatc
     # (1701 x 28 at N = 8, K = 4); the lower bound adds them at PARTITION_OPS_PER_S, static
     # channels and a single partition (K = 1 or K = N) add nothing
     from uavrl.physics import CoverageSpec, EnergySpec, Scenario, make_curve
-    from uavrl.resources import CALIBRATION_ENV, PAIR_TESTS_PER_S, PARTITION_OPS_PER_S, Limits, check_time, resolution_of
+    from uavrl.shell.resources import CALIBRATION_ENV, PAIR_TESTS_PER_S, PARTITION_OPS_PER_S, Limits, check_time, resolution_of
 
     def res(**kw):
         return resolution_of(make_curve("oval", Scenario(**kw)), CoverageSpec(grid_n=101, dt=0.1), EnergySpec())
@@ -290,7 +290,7 @@ def test_the_memory_estimate_counts_bytes_not_elements():
     import torch
 
     from uavrl.physics import CoverageSpec, EnergySpec, Scenario, make_curve
-    from uavrl.resources import GIB, Limits, check_evaluation, resolution_of
+    from uavrl.shell.resources import GIB, Limits, check_evaluation, resolution_of
 
     curve = make_curve("spiral", Scenario())
     res = resolution_of(curve, CoverageSpec(grid_n=5, dt=0.01), EnergySpec(dt=50.0))  # 1e5 samples, few points
@@ -354,7 +354,7 @@ def test_bench_interrupted_ends_its_worker_and_removes_its_folder(tmp_path, sig,
 def test_resume_refuses_a_plugin_module_that_changed(tmp_path, monkeypatch):
     from omegaconf import OmegaConf
 
-    from uavrl.app import check_inputs, input_digests
+    from uavrl.shell.app import check_inputs, input_digests
     from uavrl.evaluate import ENTRY
 
     module = tmp_path / "my_plugin_mod.py"
@@ -379,7 +379,7 @@ def test_resume_refuses_a_plugin_module_that_changed(tmp_path, monkeypatch):
 @pytest.mark.skipif(not Path("/proc/self").is_dir(), reason="needs Linux's /proc")
 def test_a_folder_where_none_can_be_made_is_refused_up_front(tmp_path):
     # /proc passes the permission bits for root yet holds no new folder: the probe folder finds out
-    from uavrl.runs import check_writable_folder
+    from uavrl.shell.runs import check_writable_folder
 
     with pytest.raises(ConfigError, match=r"plan.dir='/proc/x/y': no folder can be created in '/proc'"):
         check_writable_folder("/proc/x/y", "plan.dir")
@@ -394,7 +394,7 @@ def test_a_run_folder_keeps_hydras_overrides_a_log_and_the_source_commit(tmp_pat
 
     import yaml
 
-    from uavrl.runs import LOG_FILE, OVERRIDES_FILE, logged_stderr, source_revision
+    from uavrl.shell.runs import LOG_FILE, OVERRIDES_FILE, logged_stderr, source_revision
 
     out = tmp_path / "run"
     p = uavrl("evaluate", "coverage.grid_n=11", "coverage.dt=10", "curve.k=0.7", f"hydra.run.dir={out}", cwd=tmp_path)

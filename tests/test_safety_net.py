@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 import torch
 
-from uavrl.config import compose
-from uavrl.objective import Objective, search_spec
+from uavrl.configuration.config import compose
+from uavrl.solvers.objective import Objective, search_spec
 from uavrl.physics import CoverageSpec, Scenario, coverage, evaluate_designs, make_curve, outage_maps, user_grid
 from uavrl.physics import reference
 from uavrl.physics.coverage import sample_times, window_length
@@ -399,7 +399,7 @@ def test_evaluations_are_counted_from_the_collected_data(tmp_path, monkeypatch):
     import uavrl.agents
     import uavrl.envs
     from uavrl.envs.design_env import make_env as real_make_env
-    from uavrl.runs import RunFolder
+    from uavrl.shell.runs import RunFolder
     from uavrl.train import run
     from uavrl.solvers.agent_parts import evaluations_after
 
@@ -500,7 +500,7 @@ def test_compiled_update_training_completes(tmp_path):
 def test_default_configuration_reproduces_documented_p1_numbers():
     """docs/physics.md: the paper's P1 design (k = 0.77, zeta = 13.4163) gives 102.2 W (cycle,
     energy.dt = 1 s) and a worst T_max of 208.4 s at grid 101, coverage.dt 0.1 s (window horizon, 1000 s)."""
-    from uavrl.experiment import build_physics
+    from uavrl.configuration.experiment import build_physics
 
     phys = build_physics(compose("evaluate", []))
     assert phys.design.tolist() == [[0.77, 13.4163, 1000.0]]  # k, zeta, tau (Table 1)

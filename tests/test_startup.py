@@ -107,7 +107,7 @@ def test_help_cfg_and_refusals_import_no_torch(tmp_path):
 def test_lazy_module_imports_on_first_use_and_rebinds():
     """The stand-in imports its module on the first attribute read and puts the real module in
     its place in the namespace, so later uses cost a plain global lookup."""
-    from uavrl.lazy import lazy_import
+    from uavrl.core.lazy import lazy_import
 
     sys.modules.pop("xml.dom.minidom", None)
     ns: dict = {}
@@ -129,7 +129,7 @@ def test_a_signal_during_a_lazy_import_is_raised_once_the_module_is_whole(tmp_pa
 
     (tmp_path / "selfsignal.py").write_text(
         "import os, signal, time\nos.kill(os.getpid(), signal.SIGINT)\ntime.sleep(0.2)\nWHOLE = True\n")
-    code = ("import sys\nfrom uavrl import interrupt\nfrom uavrl.lazy import lazy_import\ninterrupt.install()\n"
+    code = ("import sys\nfrom uavrl.core import interrupt\nfrom uavrl.core.lazy import lazy_import\ninterrupt.install()\n"
             "m = lazy_import('selfsignal', globals())\n"
             "try:\n    m.WHOLE\nexcept interrupt.Interrupted as e:\n"
             "    print('interrupted', e.signum, sys.modules['selfsignal'].WHOLE)\n    sys.exit(130)\n")
@@ -148,7 +148,8 @@ def test_a_signal_inside_a_library_is_the_interrupt(monkeypatch, capsys):
 
     import pytest
 
-    from uavrl import app, stop
+    from uavrl.core import stop
+    from uavrl.shell import app
     from uavrl.evaluate import ENTRY
 
     def raising(error: BaseException, signum: int | None):

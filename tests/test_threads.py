@@ -154,7 +154,7 @@ def test_power_beside_coverage_gives_the_same_numbers(monkeypatch, family):
 
 def test_power_beside_coverage_reports_the_power_error_first(monkeypatch):
     # a family whose power fails while the coverage path fails too: the power's error, as one after the other
-    from uavrl.errors import ConfigError
+    from uavrl.core.errors import ConfigError
     from uavrl.physics import EnergySpec
     from uavrl.physics import evaluator
 

@@ -9,9 +9,9 @@ import pytest
 from helpers import entry_process, interrupted, refused, uavrl
 from torchrl.envs.utils import check_env_specs
 
-from uavrl.config import compose
+from uavrl.configuration.config import compose
 from uavrl.envs import make_env
-from uavrl.objective import Objective, search_spec
+from uavrl.solvers.objective import Objective, search_spec
 from uavrl.train import prepare
 
 PROBLEMS = ["P1", "P2", "P3a", "P3b", "P4"]

@@ -83,7 +83,7 @@ def test_the_wandb_logger_names_the_run_sends_the_config_and_keeps_the_csv(tmp_p
     are written beside it unless logger.wandb.csv=false."""
     import torchrl.record.loggers as tl
 
-    from uavrl.loggers import CsvLogger, Fanout, LoggerConfig, RunMeta, WandbConfig, WandbLogger
+    from uavrl.shell.loggers import CsvLogger, Fanout, LoggerConfig, RunMeta, WandbConfig, WandbLogger
 
     made = []
 

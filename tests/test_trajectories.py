@@ -7,7 +7,7 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from uavrl.errors import ConfigError
+from uavrl.core.errors import ConfigError
 from uavrl.physics import make_curve
 
 F64 = torch.float64

@@ -8,7 +8,7 @@ __version__ = "0.1.0"
 def _quiet_start() -> None:
     """Started as ``python -m uavrl.<entry>`` (``sys.argv[0]`` is ``-m`` while the package is
     imported): a SIGINT / SIGTERM before the entry point installs its own handlers
-    (:func:`uavrl.interrupt.install`) ends the process with one line and 128 + the signal's number,
+    (:func:`uavrl.core.interrupt.install`) ends the process with one line and 128 + the signal's number,
     not a traceback from inside an import. Nothing has been written at that point. Importing uavrl
     as a library leaves the signal handlers alone."""
     import os

@@ -45,12 +45,12 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import NoReturn
 
-from uavrl import interrupt
-from uavrl.errors import ConfigError, check_choice
-from uavrl.lazy import lazy_import
-from uavrl.runs import RunFolder
+from uavrl.core import interrupt
+from uavrl.core.errors import ConfigError, check_choice
+from uavrl.core.lazy import lazy_import
+from uavrl.shell.runs import RunFolder
 
-torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/core/lazy.py)
 
 SETTINGS = [  # (grid_n, dt_s, batch)
     (101, 0.1, 1), (101, 0.1, 16), (101, 0.1, 64),
@@ -125,7 +125,7 @@ def _rss_mb() -> float:
 
 def default_curves() -> tuple[str, ...]:
     """The families timed by default: those the paper reports (``uavrl/data/paper_tables.csv``)."""
-    from uavrl.paper_tables import paper_rows
+    from uavrl.reporting.paper_tables import paper_rows
 
     return tuple(dict.fromkeys(r.curve for r in paper_rows()))
 
@@ -139,8 +139,8 @@ def _designs(curve: str, batch: int, spread: str = "jitter") -> torch.Tensor:
     """``batch`` distinct designs of family ``curve`` (see :data:`SPREADS`: around its default design
     within :data:`JITTER`, or uniform over the search box), fixed by a seed: the family, its
     parameters, box and searched set all come from its config."""
-    from uavrl.config import compose
-    from uavrl.experiment import build_curve, search_index
+    from uavrl.configuration.config import compose
+    from uavrl.configuration.experiment import build_curve, search_index
     from uavrl.physics import Scenario
 
     cfg = compose("evaluate", [f"curve={curve}"]).curve
@@ -363,7 +363,7 @@ def main(argv: list[str] | None = None) -> int:
     case = next((x for x in (sys.argv[1:] if argv is None else argv) if x.startswith("case=")), None)
     try:
         if case is not None:  # (argparse's line would call it an unrecognized argument)
-            from uavrl.config import no_case_line
+            from uavrl.configuration.config import no_case_line
 
             ap.error(no_case_line("bench", case))
         a = ap.parse_args(argv)
@@ -383,7 +383,7 @@ def main(argv: list[str] | None = None) -> int:
     if a.update_worker:
         print(json.dumps(update_worker(a.update_worker == "compiled", a.min_time)))
         return 0
-    from uavrl.app import run_study
+    from uavrl.shell.app import run_study
 
     return run_study("uavrl.bench", lambda: _bench(a, argv),
                      "the unfinished run folder was removed (a benchmark restarts from its beginning)")
@@ -418,7 +418,7 @@ def _bench(a: argparse.Namespace, argv: list[str] | None) -> int:
         if not 0 < a.min_time <= MAX_MIN_TIME:
             raise ConfigError(f"--min-time={a.min_time:g} is out of range: allowed > 0 and <= {MAX_MIN_TIME:g} (s)")
         from uavrl.physics import CURVES
-        from uavrl.plugins import load_plugins
+        from uavrl.core.plugins import load_plugins
 
         load_plugins()
         a.curves = flag_items("--curves", ",".join(default_curves()) if a.curves is None else a.curves)
@@ -443,7 +443,7 @@ def _measure(a: argparse.Namespace, folder: RunFolder, backends: list[str], upda
     settings = [s for s in SETTINGS if s[2] == 1] if a.quick else SETTINGS
     min_time = "1" if a.quick else str(a.min_time)
     rows = []
-    from uavrl.progress import progress_bar
+    from uavrl.core.progress import progress_bar
 
     jobs = [(c, *s, x) for c in a.curves for s in settings for x in backends]
     refs: dict[tuple, float] = {}
@@ -600,9 +600,9 @@ def update_worker(compiled: bool, min_time: float) -> dict:
     """Time the agents' update step (TD3, Table 1: hidden [256, 256], batch 256) in this process."""
     from uavrl.agents import TD3, TD3Config
     from uavrl.agents.update import CompileSettings, Updater
-    from uavrl.config import compose
+    from uavrl.configuration.config import compose
     from uavrl.envs import make_env
-    from uavrl.objective import Objective, search_spec
+    from uavrl.solvers.objective import Objective, search_spec
     from uavrl.solvers.agent import prepare
 
     torch.manual_seed(0)
@@ -670,7 +670,7 @@ def box_reference(curve: str, n: int, dt: float) -> float:
 def box_rows(curves: list[str], backends: list[str], quick: bool, min_time: str) -> list[dict]:
     """Evaluations/s of designs uniform over each family's search box (:data:`BOX_SETTINGS`), quiet,
     native, each in its own process, with the NumPy reference on the same designs."""
-    from uavrl.progress import progress_bar
+    from uavrl.core.progress import progress_bar
 
     jobs = [(c, *s) for c in curves[:1 if quick else None] for s in BOX_SETTINGS if "native" in backends]
     rows = []
@@ -687,7 +687,7 @@ def box_rows(curves: list[str], backends: list[str], quick: bool, min_time: str)
 def cli_rows(curves: list[str], backends: list[str], quick: bool, min_time: str) -> list[dict]:
     """The command line over a designs file against evaluate_designs (:data:`CLI_SETTINGS`, quiet,
     native), each setting in its own process, with the NumPy reference's rate on the same designs."""
-    from uavrl.progress import progress_bar
+    from uavrl.core.progress import progress_bar
 
     settings = CLI_SETTINGS[:1] if quick else CLI_SETTINGS
     jobs = [(c, *s) for c in curves[:1 if quick else None] for s in settings if "native" in backends]
@@ -706,7 +706,7 @@ def envelope_rows(curves: list[str], quick: bool) -> list[dict]:
     process) against :data:`ENVELOPE_TARGETS_MS`; the first family only with ``quick``."""
     from uavrl.physics import Scenario, make_curve
     from uavrl.physics.flight import flight_envelope
-    from uavrl.progress import progress_bar
+    from uavrl.core.progress import progress_bar
 
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
@@ -758,7 +758,7 @@ def free_form_rows(backends: list[str], quick: bool, min_time: str) -> list[dict
 def quiet_rows(jobs: list[tuple], floors: dict[tuple, float], min_time: str, channels: str, desc: str) -> list[dict]:
     """Each (curve, grid_n, dt, batch, backend) of ``jobs`` timed quiet in its own process, with the
     floor of ``floors[(grid_n, dt, batch)]`` beside the native rows."""
-    from uavrl.progress import progress_bar
+    from uavrl.core.progress import progress_bar
 
     rows = []
     for curve, n, dt, b, backend in progress_bar(jobs, desc=desc):

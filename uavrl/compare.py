@@ -30,18 +30,18 @@ from typing import Any
 
 from omegaconf import DictConfig
 
-from uavrl import app, orchestrator
-from uavrl.config import check_sections, compose, settings
-from uavrl.errors import ConfigError, check_choice, check_once
-from uavrl.estimates import announce
-from uavrl.experiment import CaseSettings
-from uavrl.orchestrator import Phase
-from uavrl.resources import Limits
+from uavrl.shell import app, orchestrator
+from uavrl.configuration.config import check_sections, compose, settings
+from uavrl.core.errors import ConfigError, check_choice, check_once
+from uavrl.shell.estimates import announce
+from uavrl.configuration.experiment import CaseSettings
+from uavrl.shell.orchestrator import Phase
+from uavrl.shell.resources import Limits
 from uavrl.problems import PROBLEMS, Problem
-from uavrl.runs import RunFolder, check_writable_folder, refuse_foreign
-from uavrl.results import design_text
-from uavrl.records import DesignRecord, SolverResult, TracePoint
-from uavrl.settings import Settings, setting
+from uavrl.shell.runs import RunFolder, check_writable_folder, refuse_foreign
+from uavrl.reporting.results import design_text
+from uavrl.reporting.records import DesignRecord, SolverResult, TracePoint
+from uavrl.core.settings import Settings, setting
 from uavrl.solvers import agent, optimizer, scan
 from uavrl.solvers.common import SEARCH_SECTIONS
 from uavrl.solvers.agent import TrainConfig
@@ -83,7 +83,7 @@ class CompareSettings(Settings):
     def check_options(self, argv: list[str]) -> None:
         """Every listed case and solver is an option of its group, the package's own or a plugin's
         (``hydra.searchpath`` on ``argv``)."""
-        from uavrl.config import group_options
+        from uavrl.configuration.config import group_options
 
         for key, group in (("cases", "case"), ("solvers", "solver")):
             allowed = group_options("compare", group, argv)
@@ -255,7 +255,7 @@ def certified_truth(case: str, argv: list[str]) -> SolverResult:
     from uavrl.physics import evaluate_designs
     from uavrl.physics.formations import ring_optimum
     from uavrl.problems import BestTracker
-    from uavrl.results import solver_result, validate
+    from uavrl.reporting.results import solver_result, validate
     from uavrl.solvers.common import search_setup
 
     s = search_setup(compose("compare", [*argv, f"case={case}"]))
@@ -369,10 +369,10 @@ def check_record(out: Path, c: CompareSettings, argv: list[str], assemble_only: 
 def _load(path: Path, physics: Callable[[], tuple[float, float]]) -> SolverResult | None:
     """The job's ``result.json`` (None while the job has not finished), refused with one line naming
     the folder when it does not pass the result schema and the physics (``physics()``: the case's
-    window in s and level-flight floor in W; :func:`uavrl.results.result_fault`)."""
+    window in s and level-flight floor in W; :func:`uavrl.reporting.results.result_fault`)."""
     import json
 
-    from uavrl.results import result_fault
+    from uavrl.reporting.results import result_fault
 
     f = path / "result.json"
     if not f.is_file():
@@ -390,12 +390,12 @@ def _load(path: Path, physics: Callable[[], tuple[float, float]]) -> SolverResul
 def check_total_time(c: CompareSettings, argv: list[str], limits: Limits) -> float:
     """Refuse a comparison whose solver jobs together (cases x solvers x seeds, ``compare.budget``
     evaluations each at the training resolution) take longer than ``limits.hours`` even at the
-    optimistic rate of :func:`uavrl.resources.check_time`; returns that lower bound in s. Each job is
+    optimistic rate of :func:`uavrl.shell.resources.check_time`; returns that lower bound in s. Each job is
     also checked alone when it is validated."""
     from uavrl.envs.env_settings import EnvSettings
-    from uavrl.experiment import build_physics
-    from uavrl.objective import search_spec
-    from uavrl.resources import resolution_of
+    from uavrl.configuration.experiment import build_physics
+    from uavrl.solvers.objective import search_spec
+    from uavrl.shell.resources import resolution_of
 
     jobs = len(c.solvers) * c.seeds
     seconds = 0.0
@@ -418,7 +418,7 @@ def case_physics(argv: list[str]) -> Callable[[str], tuple[float, float]]:
     the first of its results is read)."""
     from functools import cache
 
-    from uavrl.experiment import build_physics
+    from uavrl.configuration.experiment import build_physics
     from uavrl.physics.coverage import window_length
 
     @cache
@@ -498,7 +498,7 @@ def _median(values: list[float | None]) -> float | None:
 def problem_class(described: dict[str, Any]) -> type[Problem]:
     """The problem class of a ``result.json``'s ``problem`` (its ``kind``; plugins included): the
     comparison asks it for the gap, the target and what beats the ground truth."""
-    from uavrl.plugins import load_plugins
+    from uavrl.core.plugins import load_plugins
 
     load_plugins()
     kind = described.get("kind") if isinstance(described, dict) else None
@@ -757,7 +757,7 @@ def plot_convergence(path: Path, case: str, truth: SolverResult, runs: dict[str,
     name = BEST_KNOWN if truth.extra.get("truth_kind") == BEST_KNOWN else "ground truth"
     import numpy as np
 
-    from uavrl.plots import log_if_wide, plt, save_figure
+    from uavrl.reporting.plots import log_if_wide, plt, save_figure
 
     problem = problem_class(truth.problem)
     feasible = truth.feasible

@@ -37,17 +37,18 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from omegaconf import DictConfig
 
-from uavrl import app, interrupt
-from uavrl.config import settings
-from uavrl.designs import load_designs
-from uavrl.errors import ConfigError
-from uavrl.experiment import Physics, build_physics
-from uavrl.lazy import lazy_import
+from uavrl.core import interrupt
+from uavrl.shell import app
+from uavrl.configuration.config import settings
+from uavrl.configuration.designs import load_designs
+from uavrl.core.errors import ConfigError
+from uavrl.configuration.experiment import Physics, build_physics
+from uavrl.core.lazy import lazy_import
 from uavrl.physics import evaluate_designs
 from uavrl.physics.coverage import check_resolution, resolve_backend, sample_times
 from uavrl.physics.flight import check_flight_dt
 from uavrl.physics.evaluator import bad_power
-from uavrl.resources import (
+from uavrl.shell.resources import (
     FIGURE_BYTES,
     RUN_FILES_BYTES,
     Limits,
@@ -58,11 +59,11 @@ from uavrl.resources import (
     check_time,
     resolution_of,
 )
-from uavrl.runs import RunFolder, link_error, open_nofollow, refuse_link
-from uavrl.settings import setting
-from uavrl.verdicts import PosedConfig, posed_problem, verdict, verdict_line
+from uavrl.shell.runs import RunFolder, link_error, open_nofollow, refuse_link
+from uavrl.core.settings import setting
+from uavrl.reporting.verdicts import PosedConfig, posed_problem, verdict, verdict_line
 
-torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/core/lazy.py)
 if TYPE_CHECKING:
     from torch import Tensor
 
@@ -231,9 +232,9 @@ def mapped_rows(pc_map: np.ndarray, tmax_map: np.ndarray, rows: int) -> int:
 
 def run(job: Job, folder: RunFolder, resumed: bool) -> int:
     """Evaluate the planned designs batch by batch into ``folder``."""
-    from uavrl.estimates import say_if_long
+    from uavrl.shell.estimates import say_if_long
     from uavrl.physics.threads import torch_threads, torch_threads_for
-    from uavrl.progress import progress_bar
+    from uavrl.core.progress import progress_bar
 
     phys, params = job.phys, job.params
     total = len(params)
@@ -243,7 +244,7 @@ def run(job: Job, folder: RunFolder, resumed: bool) -> int:
     say_if_long("uavrl.evaluate", total - done, job.resolution)
     t0, below = time.perf_counter(), 0
     flight = _Envelopes(job)
-    # a batch's rows are written only when it is done (its maps first): a signal abandons it (uavrl.stop)
+    # a batch's rows are written only when it is done (its maps first): a signal abandons it (uavrl.core.stop)
     with interrupt.deferred(abandon=True), progress_bar(total=total, initial=done, desc="evaluate", unit="design",
                                                         disable=total <= 1) as bar:
         for i in range(done, total, job.batch):
@@ -330,7 +331,7 @@ def _finish(job: Job, folder: RunFolder, pc_map: np.ndarray, tmax_map: np.ndarra
     count = min(job.max_plots, len(job.params))
     if not count:
         return  # (matplotlib is imported only to plot)
-    from uavrl.plots import map_facts, plot_maps, plot_paths
+    from uavrl.reporting.plots import map_facts, plot_maps, plot_paths
 
     rows = folder.read_lines(RESULTS)
     for i in range(count):

@@ -9,7 +9,7 @@ and ``front.png`` into its run folder (default ``runs/frontier/<time>_<curve>_<m
 
 With a problem (``case=<name>``, conf/case/, which also sets the family, the scenario and the curve
 settings; or ``problem=<name>``) the front designs are scored by that problem (at the same report
-resolution, :func:`uavrl.results.validate`) and its answer on the front, the front design best by
+resolution, :func:`uavrl.reporting.results.validate`) and its answer on the front, the front design best by
 the problem's order (P4: the cheapest meeting the cap T_th on the worst T_max; P1: the cheapest;
 P3a: the least worst T_max), is said on stdout, written as ``front.json``'s ``problem`` and starred
 in ``front.png``.
@@ -24,14 +24,14 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from omegaconf import DictConfig
 
-from uavrl import app
-from uavrl.config import settings
-from uavrl.experiment import build_physics, seed_setting
+from uavrl.shell import app
+from uavrl.configuration.config import settings
+from uavrl.configuration.experiment import build_physics, seed_setting
 from uavrl.solvers.front import FrontJob, Points, compute_front, front_job
 from uavrl.physics.coverage import window_length
-from uavrl.resources import FIGURE_BYTES, RUN_FILES_BYTES, Outputs
-from uavrl.runs import RunFolder
-from uavrl.verdicts import PosedConfig, posed_problem, problem_words, verdict
+from uavrl.shell.resources import FIGURE_BYTES, RUN_FILES_BYTES, Outputs
+from uavrl.shell.runs import RunFolder
+from uavrl.reporting.verdicts import PosedConfig, posed_problem, problem_words, verdict
 
 if TYPE_CHECKING:
     from uavrl.problems import Problem
@@ -77,7 +77,7 @@ def outputs(job: Job) -> Outputs:
 
 
 def run(job: Job, folder: RunFolder, resumed: bool) -> int:
-    from uavrl.progress import progress_bar
+    from uavrl.core.progress import progress_bar
 
     p, s = job.front.phys, job.front.pareto
     with progress_bar(total=job.front.total, desc=f"{s.method} front {p.curve.name}", unit="design") as bar:
@@ -105,11 +105,11 @@ def run(job: Job, folder: RunFolder, resumed: bool) -> int:
 
 def answer_on_front(job: Job, points: Points, front: np.ndarray) -> dict[str, Any] | None:
     """The posed problem's answer on the front: every front design scored by the problem at the
-    front's resolution (:func:`uavrl.results.validate`) and the best by its order (P4: the cheapest
+    front's resolution (:func:`uavrl.reporting.results.validate`) and the best by its order (P4: the cheapest
     meeting its cap), as ``{problem settings..., "design": {...}, "objective", "feasible", ...,
     "feasible_on_front"}``; None for an empty front."""
     from uavrl.problems import Candidate
-    from uavrl.results import validate
+    from uavrl.reporting.results import validate
 
     problem, p = job.problem, job.front.phys
     assert problem is not None
@@ -139,7 +139,7 @@ def answer_line(job: Job, answer: dict[str, Any]) -> str:
 
 def plot_front(path: Any, curve: str, method: str, points: Any, front: np.ndarray,
                answer: dict[str, Any] | None = None) -> None:
-    from uavrl.plots import plt
+    from uavrl.reporting.plots import plt
 
     fig, ax = plt.subplots(figsize=(6.4, 4.6), constrained_layout=True)
     ok = np.isfinite(points.power_w)
@@ -155,7 +155,7 @@ def plot_front(path: Any, curve: str, method: str, points: Any, front: np.ndarra
     ax.set_ylabel("average power [W]")
     ax.set_title(f"{curve}: {method} ({points.params.shape[0]} designs, report resolution)", fontsize=10)
     ax.legend(fontsize=8)
-    from uavrl.plots import save_figure
+    from uavrl.reporting.plots import save_figure
 
     save_figure(fig, path)
     plt.close(fig)

@@ -17,8 +17,8 @@ import sys
 
 from omegaconf import DictConfig
 
-from uavrl import app
-from uavrl.config import settings
+from uavrl.shell import app
+from uavrl.configuration.config import settings
 from uavrl.solvers import optimizer
 from uavrl.solvers.optimizer import OptimizeConfig, Job, run
 

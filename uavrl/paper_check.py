@@ -4,7 +4,7 @@ Every design the paper reports (Tables 2-5, ``uavrl/data/paper_tables.csv``), it
 under each energy method and power step (``energy_dts``) and its worst T_max under each trajectory
 convention and coverage window (``windows``) at the report resolution (``coverage.*``), next to the
 paper's numbers; which reading comes closest, and the inconsistencies the numbers reveal
-(:mod:`uavrl.audit`). Writes ``audit.json`` and ``AUDIT.md`` into its run folder (default
+(:mod:`uavrl.reporting.audit`). Writes ``audit.json`` and ``AUDIT.md`` into its run folder (default
 ``runs/paper_check/<time>``) and prints the Markdown.
 """
 
@@ -16,17 +16,17 @@ from dataclasses import dataclass
 
 from omegaconf import DictConfig
 
-from uavrl import app
-from uavrl.audit import audit, findings, markdown
-from uavrl.config import settings
-from uavrl.errors import ConfigError, check_choice
-from uavrl.experiment import PhysicsConfig
+from uavrl.shell import app
+from uavrl.reporting.audit import audit, findings, markdown
+from uavrl.configuration.config import settings
+from uavrl.core.errors import ConfigError, check_choice
+from uavrl.configuration.experiment import PhysicsConfig
 from uavrl.physics import CoverageSpec, Scenario
 from uavrl.physics.coverage import WINDOWS
-from uavrl.paper_tables import paper_rows
-from uavrl.resources import RUN_FILES_BYTES, Limits, Outputs, check_evaluation, resolution_of
-from uavrl.runs import RunFolder
-from uavrl.settings import setting
+from uavrl.reporting.paper_tables import paper_rows
+from uavrl.shell.resources import RUN_FILES_BYTES, Limits, Outputs, check_evaluation, resolution_of
+from uavrl.shell.runs import RunFolder
+from uavrl.core.settings import setting
 
 
 @dataclass(frozen=True)

@@ -19,8 +19,8 @@ import sys
 
 from omegaconf import DictConfig
 
-from uavrl import app
-from uavrl.config import settings
+from uavrl.shell import app
+from uavrl.configuration.config import settings
 from uavrl.solvers import scan as solver
 from uavrl.solvers.scan import Job, ScanConfig, run
 

@@ -20,8 +20,8 @@ import sys
 
 from omegaconf import DictConfig
 
-from uavrl import app
-from uavrl.config import settings
+from uavrl.shell import app
+from uavrl.configuration.config import settings
 from uavrl.solvers import agent
 from uavrl.solvers.agent import Job, TrainConfig, run
 

@@ -1,4 +1,4 @@
-# What a run may plan to use; a request over a limit is refused before anything runs (uavrl/resources.py).
+# What a run may plan to use; a request over a limit is refused before anything runs (uavrl/shell/resources.py).
 defaults:
   - limits_schema
   - _self_

@@ -15,7 +15,7 @@ from torch import Tensor
 
 from uavrl.physics import Evaluation
 from uavrl.problems import Problem, ProblemConfig, Scores, register_problem
-from uavrl.settings import setting
+from uavrl.core.settings import setting
 
 
 @dataclass(frozen=True)

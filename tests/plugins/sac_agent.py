@@ -17,7 +17,7 @@ from typing import Any
 import torch
 
 from uavrl.agents import AgentConfig, Algorithm, ParamGroup, register_algorithm
-from uavrl.settings import setting
+from uavrl.core.settings import setting
 
 
 @dataclass(frozen=True)

@@ -20,9 +20,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, ClassVar, TypeVar
 
-from uavrl.errors import ConfigError
-from uavrl.registry import Registry
-from uavrl.settings import Settings, setting
+from uavrl.core.errors import ConfigError
+from uavrl.core.registry import Registry
+from uavrl.core.settings import Settings, setting
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,7 @@ from uavrl.agents.base import (
     ParamGroup,
     register_algorithm,
 )
-from uavrl.settings import setting
+from uavrl.core.settings import setting
 
 
 @dataclass(frozen=True)

@@ -12,10 +12,10 @@ from dataclasses import dataclass
 from typing import Any
 
 from uavrl.agents.base import Algorithm
-from uavrl.lazy import lazy_import
-from uavrl.settings import Settings, setting
+from uavrl.core.lazy import lazy_import
+from uavrl.core.settings import Settings, setting
 
-torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/core/lazy.py)
 
 
 @dataclass(frozen=True)

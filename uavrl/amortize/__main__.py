@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import sys
 
-from uavrl import app
+from uavrl.shell import app
 
 COMMANDS = ("train", "query", "judge")
 

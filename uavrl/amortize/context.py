@@ -15,12 +15,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from uavrl.errors import ConfigError, show
-from uavrl.lazy import lazy_import
+from uavrl.core.errors import ConfigError, show
+from uavrl.core.lazy import lazy_import
 from uavrl.physics.scenario import Scenario
-from uavrl.settings import Settings, rule_of, setting
+from uavrl.core.settings import Settings, rule_of, setting
 
-torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/core/lazy.py)
 if TYPE_CHECKING:
     from torch import Tensor
 

@@ -25,7 +25,7 @@ from torchrl.envs import EnvBase
 
 from uavrl.amortize.context import KEYS, features
 from uavrl.amortize.space import ContextSpace
-from uavrl.experiment import Physics
+from uavrl.configuration.experiment import Physics
 from uavrl.physics import CoverageSpec, evaluate_designs
 from uavrl.problems import Problem, Scores
 from uavrl.problems.base import REWARD_FLOOR

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from uavrl.plots import _line, _note, log_if_wide, plt, save_figure
+from uavrl.reporting.plots import _line, _note, log_if_wide, plt, save_figure
 
 Series = Sequence[tuple[int, float]]
 

@@ -27,14 +27,14 @@ from typing import Any
 import numpy as np
 from omegaconf import DictConfig
 
-from uavrl import interrupt
+from uavrl.core import interrupt
 from uavrl.amortize.context import KEYS, describe
 from uavrl.amortize.query import refine_setting, refine_sigma_setting
-from uavrl.config import settings
-from uavrl.errors import ConfigError
-from uavrl.experiment import RootConfig, seed_setting
-from uavrl.runs import RunFolder
-from uavrl.settings import setting
+from uavrl.configuration.config import settings
+from uavrl.core.errors import ConfigError
+from uavrl.configuration.experiment import RootConfig, seed_setting
+from uavrl.shell.runs import RunFolder
+from uavrl.core.settings import setting
 
 HELDOUT_SEED = 2_000_003
 """Offset of the held-out contexts' seed (training draws from the run's seed, validation from +1 000 003)."""
@@ -86,7 +86,7 @@ def _train_result(path: Any) -> dict[str, Any]:
 def check_budget(c: JudgeConfig, policy: Any, cfg: DictConfig) -> None:
     """Refuse a judgement that cannot finish within ``limits.hours`` (its searches at the training resolution,
     sized at the distribution's largest fleet and cell: a lower bound)."""
-    from uavrl.resources import Limits, check_time, resolution_of
+    from uavrl.shell.resources import Limits, check_time, resolution_of
 
     limits = settings(Limits, cfg.limits, "limits")
     phys = policy.physics(policy.dist.bounds()[1])
@@ -344,7 +344,7 @@ def table(summary: dict[str, Any], methods: list[str], config: JudgeConfig) -> s
 
 def run(job: Job, folder: RunFolder, resumed: bool) -> int:
     from uavrl.amortize.figures import plot_gaps
-    from uavrl.progress import progress_bar
+    from uavrl.core.progress import progress_bar
 
     c = job.config
     rows = [json.loads(x) for x in folder.read_lines(ROWS)] if resumed else []

@@ -22,10 +22,10 @@ from uavrl.amortize.context import FEATURES, KEYS, ContextSettings, describe
 from uavrl.amortize.env import ContextEnv, problem_of
 from uavrl.amortize.space import ContextSpace
 from uavrl.amortize.train import POLICY_FORMAT, check_cap_problem, policy_path
-from uavrl.config import settings
-from uavrl.errors import ConfigError
-from uavrl.experiment import Physics, build_physics, build_problem
-from uavrl.objective import Budget, BudgetSpent, Objective, search_spec
+from uavrl.configuration.config import settings
+from uavrl.core.errors import ConfigError
+from uavrl.configuration.experiment import Physics, build_physics, build_problem
+from uavrl.solvers.objective import Budget, BudgetSpent, Objective, search_spec
 from uavrl.envs.env_settings import EnvSettings
 from uavrl.problems import BestTracker, Candidate
 

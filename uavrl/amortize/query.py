@@ -17,11 +17,11 @@ from typing import Any
 from omegaconf import DictConfig
 
 from uavrl.amortize.context import KEYS, describe
-from uavrl.config import settings
-from uavrl.errors import ConfigError
-from uavrl.experiment import RootConfig, seed_setting
-from uavrl.runs import RunFolder
-from uavrl.settings import setting
+from uavrl.configuration.config import settings
+from uavrl.core.errors import ConfigError
+from uavrl.configuration.experiment import RootConfig, seed_setting
+from uavrl.shell.runs import RunFolder
+from uavrl.core.settings import setting
 
 
 def refine_setting(default: int) -> Any:
@@ -64,7 +64,7 @@ def check_fits(policy: Any, ctx: Any, cfg: DictConfig) -> None:
     """One design of the query's scenario must fit in memory at the report resolution (an extrapolated N or
     cell can be far larger than the trained ones)."""
     from uavrl.physics.coverage import resolve_backend
-    from uavrl.resources import Limits
+    from uavrl.shell.resources import Limits
     from uavrl.solvers.common import check_report_resolution
 
     limits = settings(Limits, cfg.limits, "limits")

@@ -1,4 +1,4 @@
-"""One family's designs across contexts: a per-context :class:`~uavrl.experiment.Physics` and the map
+"""One family's designs across contexts: a per-context :class:`~uavrl.configuration.experiment.Physics` and the map
 from a policy's action to a design.
 
 The family, its options and ``curve.search`` come from the composed config (built for Table 1's cell);
@@ -17,12 +17,12 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from uavrl.amortize.context import ContextSettings, scenario_of
-from uavrl.errors import ConfigError
-from uavrl.experiment import Physics, SearchSpace, check_searchable
-from uavrl.lazy import lazy_import
+from uavrl.core.errors import ConfigError
+from uavrl.configuration.experiment import Physics, SearchSpace, check_searchable
+from uavrl.core.lazy import lazy_import
 from uavrl.physics import make_curve
 
-torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/core/lazy.py)
 if TYPE_CHECKING:
     from torch import Tensor
 

@@ -22,25 +22,25 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from uavrl import interrupt
+from uavrl.core import interrupt
 from uavrl.agents import ALGORITHMS, AgentConfig
 from uavrl.amortize.context import FEATURES, ContextSettings
 from uavrl.amortize.space import ContextSpace
-from uavrl.config import settings
+from uavrl.configuration.config import settings
 from uavrl.envs.env_settings import EnvSettings
-from uavrl.errors import ConfigError, check_choice
-from uavrl.experiment import Physics, SeededSearchConfig
-from uavrl.lazy import lazy_import
-from uavrl.loggers import LoggerConfig, RunMeta, chosen, make_loggers, truncate_csv_logs
+from uavrl.core.errors import ConfigError, check_choice
+from uavrl.configuration.experiment import Physics, SeededSearchConfig
+from uavrl.core.lazy import lazy_import
+from uavrl.shell.loggers import LoggerConfig, RunMeta, chosen, make_loggers, truncate_csv_logs
 from uavrl.physics import CoverageSpec
 from uavrl.problems import Problem
-from uavrl.resources import Limits, check_time
-from uavrl.runs import CONFIG_FILE, RunFolder
-from uavrl.settings import setting
+from uavrl.shell.resources import Limits, check_time
+from uavrl.shell.runs import CONFIG_FILE, RunFolder
+from uavrl.core.settings import setting
 from uavrl.solvers.agent_parts import Checkpoint, Learning, TrainSettings, check_whole_batches, make_replay_buffer
 from uavrl.solvers.common import SEARCH_SECTIONS, search_setup
 
-torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/core/lazy.py)
 
 POLICY_FILE = "policy.pt"
 POLICY_FORMAT = 1
@@ -281,7 +281,7 @@ def save_policy(folder: RunFolder, state: dict[str, Any]) -> None:
     """``policy.pt``, written atomically (never through a link planted where it belongs)."""
     import io
 
-    from uavrl.runs import atomic_write
+    from uavrl.shell.runs import atomic_write
 
     buf = io.BytesIO()
     torch.save(state, buf)
@@ -291,7 +291,7 @@ def save_policy(folder: RunFolder, state: dict[str, Any]) -> None:
 def run(job: Job, folder: RunFolder, resumed: bool) -> int:
     from torchrl._utils import logger as torchrl_logger
 
-    from uavrl.progress import progress_bar
+    from uavrl.core.progress import progress_bar
 
     torchrl_logger.setLevel(logging.WARNING)
     s = build(job, folder)

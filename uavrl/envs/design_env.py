@@ -6,7 +6,7 @@ Action: S normalised parameter changes in [-1, 1]; one unit moves a parameter by
 half its box; the unsearched parameters never move. Designs are clamped to the box and projected
 onto the family's feasible set (a <= b for ovals). Reward: the
 problem's (eq. 20-23), from one batched evaluation of all B designs through the shared
-:class:`~uavrl.objective.Objective` at the training resolution. Every evaluated design's scores
+:class:`~uavrl.solvers.objective.Objective` at the training resolution. Every evaluated design's scores
 (``objective``, ``feasible``, ``avg_power_w``, ``tmax_worst_s``, ...) are part of the observation,
 so solvers count and track evaluations from the collected data alone.
 
@@ -34,8 +34,8 @@ from torchrl.envs import (
     TransformedEnv,
 )
 
-from uavrl.errors import check_choice
-from uavrl.objective import Objective
+from uavrl.core.errors import check_choice
+from uavrl.solvers.objective import Objective
 
 
 class DesignEnv(EnvBase):

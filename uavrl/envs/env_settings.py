@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from uavrl.errors import ConfigError
-from uavrl.settings import Settings, setting
+from uavrl.core.errors import ConfigError
+from uavrl.core.settings import Settings, setting
 
 
 @dataclass(frozen=True)

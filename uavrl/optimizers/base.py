@@ -3,10 +3,10 @@
 An optimiser is one :class:`Optimizer` subclass (registered with :func:`register_optimizer`) plus one
 YAML in ``conf/optimizer/``. It searches the unit cube [0, 1]^D (the box, normalised) and calls
 ``f(x)`` with a batch ``x`` of shape (M, D); ``f`` maps the batch into the box, scores it through the
-shared :class:`~uavrl.objective.Objective` (the same evaluations the environment makes, counted the
+shared :class:`~uavrl.solvers.objective.Objective` (the same evaluations the environment makes, counted the
 same way, seen by the same tracker) and returns the number the agents' reward penalises (the
 problem's reward objective: power, worst T_max, or P4's penalised power), a finite float per row.
-When the budget is spent ``f`` raises :class:`~uavrl.objective.BudgetSpent`, which ends the search.
+When the budget is spent ``f`` raises :class:`~uavrl.solvers.objective.BudgetSpent`, which ends the search.
 """
 
 from __future__ import annotations
@@ -18,8 +18,8 @@ from typing import ClassVar, TypeVar
 
 import numpy as np
 
-from uavrl.registry import Registry
-from uavrl.settings import Settings, setting
+from uavrl.core.registry import Registry
+from uavrl.core.settings import Settings, setting
 
 UnitObjective = Callable[[np.ndarray], np.ndarray]
 """(M, D) points of the unit cube -> (M,) finite objective values (smaller is better)."""
@@ -41,7 +41,7 @@ class Optimizer(ABC):
     Config: ClassVar[type[OptimizerConfig]] = OptimizerConfig
     library: ClassVar[str] = ""
     imports: ClassVar[tuple[str, ...]] = ()
-    """Modules a run imports when it starts (timed for the run's expected time, :mod:`uavrl.estimates`)."""
+    """Modules a run imports when it starts (timed for the run's expected time, :mod:`uavrl.shell.estimates`)."""
     extra: ClassVar[str] = ""
     """The pyproject extra that installs ``imports[0]`` when it is an optional package (``optuna``);
     empty: a package every install has."""

@@ -26,7 +26,7 @@ from uavrl.optimizers.base import (
     UnitObjective,
     register_optimizer,
 )
-from uavrl.settings import setting
+from uavrl.core.settings import setting
 
 
 @dataclass(frozen=True)

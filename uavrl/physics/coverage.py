@@ -27,9 +27,9 @@ from dataclasses import dataclass
 from functools import cache, lru_cache
 from typing import TYPE_CHECKING
 
-from uavrl.lazy import lazy_import
-import uavrl.stop as stop
-from uavrl.errors import ConfigError, check_choice
+from uavrl.core.lazy import lazy_import
+import uavrl.core.stop as stop
+from uavrl.core.errors import ConfigError, check_choice
 from uavrl.physics import native
 from uavrl.physics.allocator import keep_freed_memory
 from uavrl.physics.outage import Stats, run_stats
@@ -38,9 +38,9 @@ from uavrl.physics.curves.base import Curve
 from uavrl.physics.scenario import Scenario
 from uavrl.physics import threads as thread_policy
 from uavrl.physics.threads import torch_threads, torch_threads_for
-from uavrl.settings import Settings, setting
+from uavrl.core.settings import Settings, setting
 
-torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/core/lazy.py)
 if TYPE_CHECKING:
     from torch import Tensor
 
@@ -380,7 +380,7 @@ def resolve_backend(backend: str, device: torch.device | str = "cpu", n_uavs: in
     """The backend ``outage_maps`` runs: ``native`` or ``torch``.
 
     ``native`` that cannot run (on a GPU, more than 64 UAVs, no C compiler) is a
-    :class:`~uavrl.errors.ConfigError` naming ``coverage.backend``; ``auto`` then uses torch
+    :class:`~uavrl.core.errors.ConfigError` naming ``coverage.backend``; ``auto`` then uses torch
     (with a warning, once, when the kernel does not build).
     """
     check_choice("coverage.backend", backend, BACKENDS)
@@ -432,7 +432,7 @@ def _warn_fallback(reason: str) -> None:
 HIERARCHY_PASS = 1 << 24
 """Point-UAV-top-block triples per pass of :func:`hierarchy_maps`: designs are taken together up to
 it, and one design's longer window is cut into slices of whole top blocks (the same maps: the run
-statistics of the blocks are folded across the slices), with a stop check (:mod:`uavrl.stop`)
+statistics of the blocks are folded across the slices), with a stop check (:mod:`uavrl.core.stop`)
 between the passes."""
 
 
@@ -507,7 +507,7 @@ load of 4 on 2 cores)."""
 
 def positions_in_slices(curve: Curve, params: Tensor, t: Tensor) -> tuple[Tensor, Tensor]:
     """Positions (B, N, T, 2) in m of designs ``params`` (B, D) at times ``t`` (T,) in s, in time
-    slices of at most :data:`POSITION_PASS` UAV-samples with a stop check (:mod:`uavrl.stop`)
+    slices of at most :data:`POSITION_PASS` UAV-samples with a stop check (:mod:`uavrl.core.stop`)
     between them (a position is a function of its own time only: the same numbers as one pass),
     and (B,) bool on the CPU: whether some position of the design is not finite (the largest
     |coordinate| is NaN or inf; amax propagates NaN, one pass instead of a boolean copy)."""

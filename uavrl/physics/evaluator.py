@@ -12,8 +12,8 @@ from dataclasses import dataclass
 from functools import cache
 from typing import TYPE_CHECKING, Any
 
-from uavrl.errors import ConfigError
-from uavrl.lazy import lazy_import
+from uavrl.core.errors import ConfigError
+from uavrl.core.lazy import lazy_import
 from uavrl.physics.bounds import covering_bound, floor_gap
 from uavrl.physics.certificate import certify
 from uavrl.physics.coverage import (
@@ -26,9 +26,9 @@ from uavrl.physics.coverage import (
 )
 from uavrl.physics.curves.base import Curve, Where, design_prefix
 from uavrl.physics.flight import FlightSpec, FlightUnavailable, envelope_summary, flight_envelope
-from uavrl.settings import Settings, setting
+from uavrl.core.settings import Settings, setting
 
-torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/core/lazy.py)
 if TYPE_CHECKING:
     from torch import Tensor
 

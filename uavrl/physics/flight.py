@@ -32,15 +32,15 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from uavrl.lazy import lazy_import
-import uavrl.stop as stop
-from uavrl.errors import ConfigError
+from uavrl.core.lazy import lazy_import
+import uavrl.core.stop as stop
+from uavrl.core.errors import ConfigError
 from uavrl.physics.curves.base import Curve, Kinematics
 from uavrl.physics.scenario import RIM_RTOL, Scenario
 from uavrl.physics.threads import torch_threads, torch_threads_for
-from uavrl.settings import Settings, setting
+from uavrl.core.settings import Settings, setting
 
-torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/core/lazy.py)
 if TYPE_CHECKING:
     from torch import Tensor
 

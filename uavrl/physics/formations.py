@@ -291,7 +291,7 @@ def main(argv: list[str] | None = None) -> int:
     import argparse
     import sys
 
-    from uavrl.errors import ConfigError
+    from uavrl.core.errors import ConfigError
 
     ap = argparse.ArgumentParser(prog="python -m uavrl.physics.formations", description=main.__doc__)
     ap.add_argument("n", type=int, nargs="*", help="fleet sizes (1 .. 64) to search covers for")

@@ -27,12 +27,12 @@ statistics of the disk path. The NumPy oracle is :func:`uavrl.physics.reference.
 from __future__ import annotations
 
 from typing import TYPE_CHECKING
-from uavrl.lazy import lazy_import
-import uavrl.stop as stop
+from uavrl.core.lazy import lazy_import
+import uavrl.core.stop as stop
 from uavrl.physics.outage import run_stats
 from uavrl.physics.scenario import MAX_PROXIMITY_UAVS, Scenario  # noqa: F401 (MAX_PROXIMITY_UAVS: its former home)
 
-torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/core/lazy.py)
 if TYPE_CHECKING:
     from torch import Tensor
 

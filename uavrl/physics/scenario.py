@@ -19,8 +19,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from uavrl.errors import ConfigError
-from uavrl.settings import Settings, setting
+from uavrl.core.errors import ConfigError
+from uavrl.core.settings import Settings, setting
 
 THRESHOLDS = ("snr", "rate")
 

@@ -24,9 +24,9 @@ import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
-from uavrl.lazy import lazy_import
+from uavrl.core.lazy import lazy_import
 
-torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/core/lazy.py)
 
 TORCH_PARALLEL_ELEMENTS = 4_000_000
 """Above this many elements per op (B N T positions) torch's own threads pay off; below, one thread."""

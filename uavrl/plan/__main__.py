@@ -23,10 +23,10 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from uavrl import app, orchestrator
-from uavrl.config import compose, settings
-from uavrl.errors import ConfigError
-from uavrl.orchestrator import Phase
+from uavrl.shell import app, orchestrator
+from uavrl.configuration.config import compose, settings
+from uavrl.core.errors import ConfigError
+from uavrl.shell.orchestrator import Phase
 from uavrl.physics import CURVES, FlightSpec, Scenario
 from uavrl.plan import cell as cell_job
 from uavrl.plan.cell import CellFacts, FormationError, FormationValidator, cell_facts
@@ -35,9 +35,9 @@ from uavrl.plan.assemble import (CELLS, FORMATION, assignments_of, cell_key, cel
 from uavrl.plan.report import formation_rows, gaps, markdown, plot_heatmaps
 from uavrl.physics.interference import partitions
 from uavrl.plan.settings import ASSIGNMENT_TEXT, CELL_KEYS, PROXIMITY, CellSettings, PlanSettings
-from uavrl.estimates import expected_words
-from uavrl.resources import Limits, duration
-from uavrl.runs import RunFolder, check_writable_folder, refuse_foreign, refuse_linked_folder, refuse_links
+from uavrl.shell.estimates import expected_words
+from uavrl.shell.resources import Limits, duration
+from uavrl.shell.runs import RunFolder, check_writable_folder, refuse_foreign, refuse_linked_folder, refuse_links
 
 PROG = "uavrl.plan"
 OURS = (CELLS, "PLAN.md", "plan.json")
@@ -195,7 +195,7 @@ def finished(out: Path, s: PlanSettings, facts: Callable[[str, dict[str, Any]], 
 
 def _main(argv: list[str]) -> int:
     if any(a in ("-h", "--help") for a in argv):
-        from uavrl.app import print_help
+        from uavrl.shell.app import print_help
 
         print_help(__doc__ or "", "plan")
         return 0
@@ -228,7 +228,7 @@ def _main(argv: list[str]) -> int:
               f"{out / CELLS / FORMATION})", file=sys.stderr)
     if validate_only:
         return 0
-    from uavrl.progress import progress_bar
+    from uavrl.core.progress import progress_bar
 
     with progress_bar(total=n, initial=min(done, n), desc="plan cells", unit="cell") as bar:
         cell_job.progress = bar.update

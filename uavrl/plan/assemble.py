@@ -31,11 +31,11 @@ from pathlib import Path
 from collections.abc import Callable
 from typing import Any
 
-from uavrl.errors import ConfigError
+from uavrl.core.errors import ConfigError
 from uavrl.physics.evaluator import FLOOR_RTOL
 from uavrl.physics.interference import partitions
 from uavrl.plan.settings import PROXIMITY, CellSettings, PlanSettings
-from uavrl.runs import RunFolder
+from uavrl.shell.runs import RunFolder
 
 CELLS = "cells"
 SEP = " "

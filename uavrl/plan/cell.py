@@ -23,20 +23,20 @@ from typing import Any
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
-from uavrl import app
-from uavrl.config import compose, settings
-from uavrl.errors import ConfigError
-from uavrl.experiment import Physics, build_physics
-from uavrl.lazy import lazy_import
+from uavrl.shell import app
+from uavrl.configuration.config import compose, settings
+from uavrl.core.errors import ConfigError
+from uavrl.configuration.experiment import Physics, build_physics
+from uavrl.core.lazy import lazy_import
 from uavrl.physics.bounds import covering_bound
 from uavrl.physics.coverage import resolve_backend, window_length
 from uavrl.plan.settings import CellSettings, PlanConfig, PlanSettings
-from uavrl.resources import RUN_FILES_BYTES, Outputs, batch_that_fits, check_evaluation, check_time, resolution_of
-from uavrl.runs import RunFolder
+from uavrl.shell.resources import RUN_FILES_BYTES, Outputs, batch_that_fits, check_evaluation, check_time, resolution_of
+from uavrl.shell.runs import RunFolder
 from uavrl.physics import evaluate_designs
 from uavrl.solvers.front import FrontJob, compute_front, front_job, readings
 
-torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/core/lazy.py)
 
 CELL_FILE = "cell.json"
 POINT_BYTES = 512
@@ -80,7 +80,7 @@ def prepare(cfg: DictConfig) -> CellJob:
     except ConfigError as e:
         raise ConfigError(f"{cell.label}: {e}") from None
     from uavrl.envs.env_settings import EnvSettings
-    from uavrl.objective import search_spec
+    from uavrl.solvers.objective import search_spec
 
     spec = search_spec(phys, settings(EnvSettings, local.env, "env"))
     front = front_job(local, phys, root.seed, spec)
@@ -157,7 +157,7 @@ def report_readings(p: Physics, params: Any, batch: int) -> Iterator[tuple[int, 
 
 
 def run(job: CellJob, folder: RunFolder, resumed: bool) -> int:
-    from uavrl.progress import progress_bar
+    from uavrl.core.progress import progress_bar
 
     p = job.front.phys
     with progress_bar(total=job.front.total, desc=job.cell.label + f" {p.curve.name}", unit="design",

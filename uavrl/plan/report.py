@@ -234,10 +234,10 @@ def plot_heatmaps(out: Path, report: dict[str, Any]) -> list[str]:
     """One figure per (rho, H): panels of (channels K) x (cap), each a map of the least power over
     (N, requirement), every found power printed in its cell; certified-infeasible cells hatched,
     not-found cells grey with a dash. The colours span the powers' robust limits
-    (:func:`uavrl.plots.log_norm`; beyond them, the end colours and the bar's arrows)."""
+    (:func:`uavrl.reporting.plots.log_norm`; beyond them, the end colours and the bar's arrows)."""
     from matplotlib.patches import Rectangle
 
-    from uavrl.plots import log_colour_bar, log_norm, plt, save_figure
+    from uavrl.reporting.plots import log_colour_bar, log_norm, plt, save_figure
 
     names = []
     uavs, reqs, caps, ks = report["uavs"], report["requirements"], report["caps_s"], report["channels"]

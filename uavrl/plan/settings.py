@@ -13,10 +13,10 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from uavrl.errors import ConfigError, check_once
-from uavrl.experiment import CurveConfig, seed_setting
+from uavrl.core.errors import ConfigError, check_once
+from uavrl.configuration.experiment import CurveConfig, seed_setting
 from uavrl.physics.scenario import Scenario
-from uavrl.settings import Rule, Settings, rule_of, same_range, setting
+from uavrl.core.settings import Rule, Settings, rule_of, same_range, setting
 
 MODES = ("snr", "rate")
 ASSIGNMENTS = ("roundrobin", "all", "proximity")
@@ -111,7 +111,7 @@ class PlanSettings(Settings):
                                    "the K channels given out anew at every sample (scenario.assignment=proximity)")
 
     def check(self) -> None:
-        from uavrl.errors import check_choice
+        from uavrl.core.errors import check_choice
         from uavrl.physics import CURVES
 
         for name in ("uavs", "channels", "rho", "H", "caps"):

@@ -15,13 +15,13 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 
-from uavrl.errors import ConfigError
-from uavrl.lazy import lazy_import
-from uavrl.registry import Registry
+from uavrl.core.errors import ConfigError
+from uavrl.core.lazy import lazy_import
+from uavrl.core.registry import Registry
 from uavrl.physics import Evaluation
-from uavrl.settings import Settings, setting
+from uavrl.core.settings import Settings, setting
 
-torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/core/lazy.py)
 if TYPE_CHECKING:
     from torch import Tensor
 

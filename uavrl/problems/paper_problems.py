@@ -17,7 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from uavrl.lazy import lazy_import
+from uavrl.core.lazy import lazy_import
 from uavrl.physics import Evaluation
 from uavrl.problems.base import (
     Problem,
@@ -26,9 +26,9 @@ from uavrl.problems.base import (
     nan_as_inf,
     register_problem,
 )
-from uavrl.settings import setting
+from uavrl.core.settings import setting
 
-torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/core/lazy.py)
 if TYPE_CHECKING:
     from torch import Tensor
 

@@ -20,11 +20,10 @@ import time
 from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING, Any
 
-from uavrl.lazy import lazy_import
+from uavrl.core.lazy import lazy_import
 from uavrl.problems.base import Problem, Scores
-from uavrl.records import TracePoint
 
-torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/core/lazy.py)
 if TYPE_CHECKING:
     from torch import Tensor
 
@@ -45,6 +44,36 @@ class Candidate:
     @property
     def feasible(self) -> bool:
         return bool(self.scores["feasible"])
+
+
+@dataclass(frozen=True)
+class TracePoint:
+    """The best design so far after ``evaluations`` evaluations and ``wall_s`` seconds (search
+    resolution): its objective (the problem's unit; None when not a number), feasibility, the least
+    worst T_max (s) seen so far (progress on infeasible constrained problems; inf while none is
+    finite), and what the problem ranks it on among designs of its feasibility."""
+
+    evaluations: int
+    wall_s: float
+    objective: float | None
+    feasible: bool
+    least_tmax_s: float = math.inf
+    ranked: float | None = None
+    """The best's :meth:`Problem.order` key after feasibility, in :meth:`Problem.ranked_on`'s unit: its
+    objective, or P4's worst T_max in s before any design meets the cap. It never grows while the
+    best's feasibility stays the same. None: a trace read from a checkpoint written before it was
+    kept, or from a result.json (which does not hold it)."""
+
+    def to_json(self) -> list[Any]:
+        """``[evaluations, seconds, objective, feasible, least T_max or null]`` (result.json's trace)."""
+        least = self.least_tmax_s if math.isfinite(self.least_tmax_s) else None
+        return [self.evaluations, self.wall_s, self.objective, self.feasible, least]
+
+    @classmethod
+    def from_json(cls, point: list[Any]) -> TracePoint:
+        """A point of result.json's trace (four entries in older files, five now)."""
+        least = point[4] if len(point) > 4 else None
+        return cls(point[0], point[1], point[2], point[3], math.inf if least is None else least)
 
 
 def _key(problem: Problem, c: Candidate) -> tuple[float, ...]:

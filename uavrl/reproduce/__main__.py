@@ -10,15 +10,15 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from uavrl import app
-from uavrl.config import compose, settings
-from uavrl.errors import ConfigError
-from uavrl.estimates import announce
-from uavrl import orchestrator
+from uavrl.shell import app
+from uavrl.configuration.config import compose, settings
+from uavrl.core.errors import ConfigError
+from uavrl.shell.estimates import announce
+from uavrl.shell import orchestrator
 from uavrl.reproduce.plan import commands, restate, write_inputs
 from uavrl.reproduce.report import assemble
 from uavrl.reproduce.reproduce_settings import ReproduceConfig, ReproduceSettings
-from uavrl.runs import check_writable_folder, refuse_foreign
+from uavrl.shell.runs import check_writable_folder, refuse_foreign
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -29,7 +29,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def _main(argv: list[str]) -> int:
     if any(a in ("-h", "--help") for a in argv):
-        from uavrl.app import print_help
+        from uavrl.shell.app import print_help
 
         print_help(__doc__ or "", "reproduce")
         return 0

@@ -21,7 +21,7 @@ that labels at T_max = window stay inside the panel."""
 def plot_tradeoff(path: Path, tradeoff: dict[str, Any], bounds: dict[str, Any] | None = None,
                   free_form: dict[str, Any] | None = None) -> None:
     """Fig. 12 (:func:`tradeoff_figure`) as a PNG at ``path``."""
-    from uavrl.plots import plt, save_figure
+    from uavrl.reporting.plots import plt, save_figure
 
     fig = tradeoff_figure(tradeoff, bounds, free_form)
     save_figure(fig, path)
@@ -38,7 +38,7 @@ def tradeoff_figure(tradeoff: dict[str, Any], bounds: dict[str, Any] | None = No
     One legend for all panels below them (:data:`LEGEND_COLUMNS`); each panel's numbers (the
     fronts' points and what they were picked from) in a box in its corner (:func:`front_notes`).
     The caller closes the figure."""
-    from uavrl.plots import plt
+    from uavrl.reporting.plots import plt
 
     curves = list(tradeoff)
     fig, axes = plt.subplots(1, len(curves), figsize=(6.6 * len(curves), 6.8), layout="constrained", squeeze=False)

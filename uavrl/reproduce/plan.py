@@ -2,7 +2,7 @@
 command each), and the designs files they read.
 
 Every phase is the command a user could type; :func:`commands` lists them and the report names the
-one behind each table and figure; :mod:`uavrl.orchestrator` validates and runs them. Jobs go to
+one behind each table and figure; :mod:`uavrl.shell.orchestrator` validates and runs them. Jobs go to
 ``<dir>/jobs/<phase>/<job>`` with ``resume=auto``: a finished job is skipped, an unfinished one
 resumed, so re-running the reproduction recomputes only what is missing. Launcher overrides
 (``hydra/launcher=joblib``, ``hydra.launcher.*``) given to ``uavrl.reproduce`` are passed to every phase.
@@ -14,11 +14,11 @@ import csv
 import io
 from pathlib import Path
 
-from uavrl.orchestrator import Phase
-from uavrl.paper_tables import paper_rows
+from uavrl.shell.orchestrator import Phase
+from uavrl.reporting.paper_tables import paper_rows
 from uavrl.physics import CURVES
 from uavrl.reproduce.reproduce_settings import ReproduceSettings
-from uavrl.runs import atomic_write
+from uavrl.shell.runs import atomic_write
 
 
 def paper_csv(curve: str) -> str:
@@ -99,7 +99,7 @@ def commands(s: ReproduceSettings) -> list[Phase]:
 
 def restate(s: ReproduceSettings, phase: Phase, fixes: tuple[tuple[str, str], ...]) -> str | None:
     """The override of a ``reproduce.<list>`` that gives ``phase``'s jobs the fix ``fixes`` (its
-    ``(key, value)`` overrides, :attr:`uavrl.errors.ConfigError.fixes`): the list, with each key's
+    ``(key, value)`` overrides, :attr:`uavrl.core.errors.ConfigError.fixes`): the list, with each key's
     old entry replaced; None where one of them is set by the phase itself or by no list it takes."""
     lists: dict[str, list[str]] = {}
     for key, value in fixes:

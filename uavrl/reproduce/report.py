@@ -23,15 +23,15 @@ from typing import Any
 
 import numpy as np
 
-from uavrl.errors import ConfigError
-from uavrl.paper_tables import paper_rows
+from uavrl.core.errors import ConfigError
+from uavrl.reporting.paper_tables import paper_rows
 from uavrl.solvers.front import Points, cheapest_within, hypervolume
 from uavrl.reproduce.figures import plot_tradeoff
-from uavrl.orchestrator import Phase
+from uavrl.shell.orchestrator import Phase
 from uavrl.reproduce.plan import commands
 from uavrl.reproduce.reproduce_settings import ReproduceSettings
-from uavrl.records import DesignRecord, SolverResult
-from uavrl.runs import RunFolder
+from uavrl.reporting.records import DesignRecord, SolverResult
+from uavrl.shell.runs import RunFolder
 
 TEMPLATES = Path(__file__).with_name("templates")
 
@@ -44,7 +44,7 @@ def _json(path: Path) -> Any:
 
 
 def _result(path: Path) -> SolverResult | None:
-    """A job's ``result.json`` as a :class:`~uavrl.records.SolverResult` (None while the job has not
+    """A job's ``result.json`` as a :class:`~uavrl.reporting.records.SolverResult` (None while the job has not
     finished, or when the file is not a readable result)."""
     data = _json(path)
     try:

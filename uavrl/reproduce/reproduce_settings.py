@@ -5,8 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from uavrl.errors import ConfigError, check_choice, check_once
-from uavrl.settings import Settings, setting
+from uavrl.core.errors import ConfigError, check_choice, check_once
+from uavrl.core.settings import Settings, setting
 
 
 def _strings(key: str, values: Any) -> tuple[str, ...]:
@@ -95,7 +95,7 @@ class ReproduceSettings(Settings):
     def problem_families(self) -> dict[str, tuple[str, ...]]:
         """Family -> the problems of ``reproduce.problems`` posed on it (each problem's config names
         its family), in order."""
-        from uavrl.config import compose
+        from uavrl.configuration.config import compose
 
         out: dict[str, list[str]] = {}
         for p in self.problems:
@@ -116,7 +116,7 @@ class ReproduceSettings(Settings):
 
     def paper_curves(self) -> tuple[str, ...]:
         """The families of ``reproduce.curves`` that the paper's tables report designs of."""
-        from uavrl.paper_tables import paper_rows
+        from uavrl.reporting.paper_tables import paper_rows
 
         reported = {r.curve for r in paper_rows()}
         return tuple(c for c in self.curves if c in reported)

@@ -5,7 +5,7 @@ the environments (TorchRL ``StepCounter`` and ``RewardSum``, ``env.num_workers``
 agent (``uavrl.agents``), the update step and the replay buffer; :func:`restore` continues from a
 checkpoint; :func:`loop` collects and updates (losses kept as tensors and logged as their batch
 means, ``timeit`` phases and ``time/speed`` in frames/s); :func:`finish` validates and writes. Every evaluated design is tracked from the collected data; at the end the best
-few are re-evaluated at the report resolution (``uavrl.results``). Writes into the run folder:
+few are re-evaluated at the report resolution (``uavrl.reporting.results``). Writes into the run folder:
 ``config.yaml``, ``run.json``, the logger's metrics (``metrics/``), ``checkpoints/last.pt``,
 ``result.json``, ``convergence.png`` and ``learning_curve.png`` (:func:`write_curves`), ``best_maps.png``,
 ``best_paths.png``.
@@ -22,19 +22,19 @@ from typing import Any
 
 from omegaconf import DictConfig
 
-from uavrl import interrupt
+from uavrl.core import interrupt
 from uavrl.agents import ALGORITHMS, AgentConfig
 from uavrl.agents.update import CompileSettings
-from uavrl.config import settings
+from uavrl.configuration.config import settings
 from uavrl.envs.env_settings import EnvSettings
-from uavrl.errors import ConfigError, check_choice
-from uavrl.experiment import Physics, SeededSearchConfig
-from uavrl.lazy import lazy_import
-from uavrl.loggers import LoggerConfig, RunMeta, chosen, make_loggers, truncate_csv_logs
-from uavrl.objective import Objective
+from uavrl.core.errors import ConfigError, check_choice
+from uavrl.configuration.experiment import Physics, SeededSearchConfig
+from uavrl.core.lazy import lazy_import
+from uavrl.shell.loggers import LoggerConfig, RunMeta, chosen, make_loggers, truncate_csv_logs
+from uavrl.solvers.objective import Objective
 from uavrl.physics import CoverageSpec
 from uavrl.problems import BestTracker, Problem
-from uavrl.resources import (
+from uavrl.shell.resources import (
     FIGURE_BYTES,
     LOG_BYTES_PER_ITERATION,
     RUN_FILES_BYTES,
@@ -48,9 +48,9 @@ from uavrl.resources import (
     note_imports,
     note_updates,
 )
-from uavrl.results import solver_result, summary_line, validate, write_figures
-from uavrl.runs import RunFolder
-from uavrl.settings import setting
+from uavrl.reporting.results import solver_result, summary_line, validate, write_figures
+from uavrl.shell.runs import RunFolder
+from uavrl.core.settings import setting
 from uavrl.solvers.common import SEARCH_SECTIONS, search_setup
 from uavrl.solvers.agent_parts import (
     Checkpoint,
@@ -68,7 +68,7 @@ from uavrl.solvers.agent_parts import (
     track,
 )
 
-torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/core/lazy.py)
 
 
 @dataclass(frozen=True)
@@ -284,7 +284,7 @@ def run_meta(job: Job, folder: RunFolder) -> RunMeta:
     """What the logger is told of the run: its resolved config (``config.yaml``) and experiment."""
     import yaml
 
-    from uavrl.runs import CONFIG_FILE
+    from uavrl.shell.runs import CONFIG_FILE
 
     config = yaml.safe_load(folder.file(CONFIG_FILE).read_text()) or {}
     case = (config.get("case") or {}).get("name")
@@ -295,7 +295,7 @@ def run(job: Job, folder: RunFolder, resumed: bool) -> int:
     """The training job (the paper's Algorithm 1 with TorchRL pieces): build, restore, loop, finish."""
     from torchrl._utils import logger as torchrl_logger  # (importing torchrl sets its level to INFO)
 
-    from uavrl.progress import progress_bar
+    from uavrl.core.progress import progress_bar
 
     torchrl_logger.setLevel(logging.WARNING)  # no coloured INFO lines ("Initialized LazyTensorStorage") on stdout
     s = build(job, folder)
@@ -358,7 +358,7 @@ def finish(job: Job, folder: RunFolder, tracker: BestTracker, greedy: list[float
 def write_curves(p: Job, folder: RunFolder, tracker: BestTracker, history: History, frames: int, updates: int) -> None:
     """``convergence.png`` (the best so far against evaluations, as every solver draws it) and
     ``learning_curve.png`` (reward, the greedy episodes, losses, feasibility against frames)."""
-    from uavrl.plots import plot_best_so_far, plot_training
+    from uavrl.reporting.plots import plot_best_so_far, plot_training
 
     who = f"{p.name or p.agent.name} on {p.problem.name}/{p.phys.curve.name}"
     plot_best_so_far(folder.file("convergence.png"), tracker.trace, p.problem,

@@ -13,13 +13,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from uavrl.errors import ConfigError
-from uavrl.lazy import lazy_import
+from uavrl.core.errors import ConfigError
+from uavrl.core.lazy import lazy_import
 from uavrl.problems import BestTracker
-from uavrl.runs import atomic_write
-from uavrl.settings import Settings, setting
+from uavrl.shell.runs import atomic_write
+from uavrl.core.settings import Settings, setting
 
-torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/core/lazy.py)
 
 
 @dataclass(frozen=True)
@@ -280,7 +280,7 @@ class Learning:
     def safe_point(self, every: int) -> bool:
         """The end of a collector iteration: checkpoint every ``every`` iterations and at once on SIGINT /
         SIGTERM; True when the run must stop (interrupted, its checkpoint saved)."""
-        from uavrl import interrupt
+        from uavrl.core import interrupt
 
         interrupt.pause_point("iteration")
         if self.iteration % every == 0 or interrupt.requested():

@@ -6,15 +6,15 @@ from dataclasses import dataclass
 
 from omegaconf import DictConfig
 
-from uavrl.config import settings
+from uavrl.configuration.config import settings
 from uavrl.envs.env_settings import EnvSettings
-from uavrl.experiment import Physics, build_physics, build_problem, check_search_box, check_searchable
-from uavrl.objective import TRAINING_NAMES, search_spec
+from uavrl.configuration.experiment import Physics, build_physics, build_problem, check_search_box, check_searchable
+from uavrl.solvers.objective import TRAINING_NAMES, search_spec
 from uavrl.physics import CoverageSpec
 from uavrl.physics.coverage import resolve_backend
 from uavrl.problems import Problem
 from uavrl.physics.flight import check_flight_dt
-from uavrl.resources import Limits, Resolution, check_evaluation, resolution_of
+from uavrl.shell.resources import Limits, Resolution, check_evaluation, resolution_of
 
 
 SEARCH_SECTIONS = ("problem", "env", "limits")

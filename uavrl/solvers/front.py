@@ -20,22 +20,22 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from uavrl.lazy import lazy_import, require
+from uavrl.core.lazy import lazy_import, require
 from uavrl.solvers.grid_search import grid, grid_axes
 from uavrl.physics import CoverageSpec, EnergySpec, FlightSpec, evaluate_designs
 from uavrl.physics.coverage import window_length
 from uavrl.physics.evaluator import Evaluation, impossible
 from uavrl.physics.curves import Curve
-from uavrl.errors import ConfigError
-from uavrl.settings import Settings, setting
+from uavrl.core.errors import ConfigError
+from uavrl.core.settings import Settings, setting
 
-torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/core/lazy.py)
 if TYPE_CHECKING:
     from omegaconf import DictConfig
     from torch import Tensor
 
-    from uavrl.experiment import Physics, SearchSpace
-    from uavrl.resources import Limits
+    from uavrl.configuration.experiment import Physics, SearchSpace
+    from uavrl.shell.resources import Limits
 
 
 @dataclass(frozen=True)
@@ -192,11 +192,11 @@ def front_job(cfg: DictConfig, phys: Physics, seed: int, spec: CoverageSpec | No
     """The front of ``phys``'s searched parameters under ``pareto.*`` and ``limits.*`` at resolution
     ``spec`` (None: ``coverage.*``; else the training resolution, ``env.*``), its memory and time checked; ConfigError (one line) when it does
     not fit."""
-    from uavrl.config import settings
-    from uavrl.experiment import check_search_box, check_searchable
+    from uavrl.configuration.config import settings
+    from uavrl.configuration.experiment import check_search_box, check_searchable
     from uavrl.physics.coverage import resolve_backend
     from uavrl.physics.flight import check_flight_dt
-    from uavrl.resources import (
+    from uavrl.shell.resources import (
         Limits,
         batch_that_fits,
         check_evaluation,
@@ -216,7 +216,7 @@ def front_job(cfg: DictConfig, phys: Physics, seed: int, spec: CoverageSpec | No
     at = phys.coverage if spec is None else spec
     backend = resolve_backend(at.backend, phys.device, phys.scenario.N)
     res = resolution_of(phys.curve, at, phys.energy, phys.extremes())
-    from uavrl.objective import TRAINING_NAMES
+    from uavrl.solvers.objective import TRAINING_NAMES
 
     check_evaluation(res, limits, backend, {"coverage.dt": at.dt, "coverage.grid_n": at.grid_n,
                                             "energy.dt": phys.energy.dt, "curve.tau": phys.longest_tau()},

@@ -28,13 +28,13 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
-from uavrl.errors import ConfigError
-from uavrl.lazy import lazy_import
+from uavrl.core.errors import ConfigError
+from uavrl.core.lazy import lazy_import
 from uavrl.problems import BestTracker, Problem, Scores, rank
 from uavrl.problems.base import nan_as_inf
-from uavrl.settings import Settings, setting
+from uavrl.core.settings import Settings, setting
 
-torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/core/lazy.py)
 if TYPE_CHECKING:
     from torch import Tensor
 

@@ -2,7 +2,7 @@
 
 One optimiser (:mod:`uavrl.optimizers`) on the problem's objective at the training resolution
 through the objective function the environment uses, for exactly ``budget`` evaluations; then the
-best ``validate`` designs are re-evaluated at the report resolution (:mod:`uavrl.results`).
+best ``validate`` designs are re-evaluated at the report resolution (:mod:`uavrl.reporting.results`).
 """
 
 from __future__ import annotations
@@ -13,21 +13,21 @@ from typing import Any
 import numpy as np
 from omegaconf import DictConfig
 
-from uavrl.config import settings
-from uavrl.errors import check_choice
-from uavrl.experiment import Physics, SeededSearchConfig
-from uavrl.lazy import lazy_import, require
-from uavrl.objective import Budget, BudgetSpent, Objective
+from uavrl.configuration.config import settings
+from uavrl.core.errors import check_choice
+from uavrl.configuration.experiment import Physics, SeededSearchConfig
+from uavrl.core.lazy import lazy_import, require
+from uavrl.solvers.objective import Budget, BudgetSpent, Objective
 from uavrl.optimizers import OPTIMIZERS, OptimizerConfig, make_optimizer
 from uavrl.physics import CoverageSpec
 from uavrl.problems import BestTracker, Problem
-from uavrl.resources import Limits, Outputs, batch_that_fits, check_time, note_imports, solver_outputs
-from uavrl.results import solver_result, summary_line, validate, write_figures
-from uavrl.runs import RunFolder
-from uavrl.settings import Settings, setting
+from uavrl.shell.resources import Limits, Outputs, batch_that_fits, check_time, note_imports, solver_outputs
+from uavrl.reporting.results import solver_result, summary_line, validate, write_figures
+from uavrl.shell.runs import RunFolder
+from uavrl.core.settings import Settings, setting
 from uavrl.solvers.common import SEARCH_SECTIONS, search_setup
 
-torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/core/lazy.py)
 
 
 def budget_setting() -> Any:
@@ -112,7 +112,7 @@ def unit_start(phys: Physics) -> np.ndarray:
 
 
 def run(job: Job, folder: RunFolder, resumed: bool) -> int:
-    from uavrl.progress import progress_bar
+    from uavrl.core.progress import progress_bar
 
     p = job
     tracker = BestTracker(p.problem, keep=p.keys.validate)
@@ -136,7 +136,7 @@ def run(job: Job, folder: RunFolder, resumed: bool) -> int:
                            budget=p.keys.budget, library=OPTIMIZERS[p.optimizer.name].library)
     folder.write_json("result.json", result.to_json())
     if p.figures:
-        from uavrl.plots import plot_best_so_far
+        from uavrl.reporting.plots import plot_best_so_far
 
         write_figures(folder, p.phys, val, result)
         plot_best_so_far(folder.file("convergence.png"), tracker.trace, p.problem,

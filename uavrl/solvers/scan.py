@@ -13,15 +13,15 @@ from typing import Any
 import numpy as np
 from omegaconf import DictConfig
 
-from uavrl.config import settings
-from uavrl.experiment import Physics, SearchConfig, SearchSpace
-from uavrl.lazy import lazy_import
+from uavrl.configuration.config import settings
+from uavrl.configuration.experiment import Physics, SearchConfig, SearchSpace
+from uavrl.core.lazy import lazy_import
 from uavrl.solvers.grid_search import ScanSettings, search, zoom
-from uavrl.objective import Objective
+from uavrl.solvers.objective import Objective
 from uavrl.physics import CoverageSpec
 from uavrl.problems import BestTracker, Candidate, Problem, Scores
 from uavrl.problems.base import nan_as_inf
-from uavrl.resources import (
+from uavrl.shell.resources import (
     Limits,
     Outputs,
     batch_that_fits,
@@ -33,12 +33,12 @@ from uavrl.resources import (
     resolution_of,
     solver_outputs,
 )
-from uavrl.results import solver_result, summary_line, validate, write_figures
-from uavrl.records import SolverResult
-from uavrl.runs import RunFolder
+from uavrl.reporting.results import solver_result, summary_line, validate, write_figures
+from uavrl.reporting.records import SolverResult
+from uavrl.shell.runs import RunFolder
 from uavrl.solvers.common import SEARCH_SECTIONS, search_setup
 
-torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/core/lazy.py)
 
 
 @dataclass(frozen=True)
@@ -128,7 +128,7 @@ def outputs(job: Job) -> Outputs:
 
 
 def run(job: Job, folder: RunFolder, resumed: bool) -> int:
-    from uavrl.progress import progress_bar
+    from uavrl.core.progress import progress_bar
 
     p = job
     objective = Objective(p.phys, p.problem, p.search, chunk=p.batch)
@@ -188,8 +188,8 @@ def plot_landscape(path: Any, phys: Physics, problem: Problem, axes: list[torch.
                    result: SolverResult) -> None:
     """The coarse objective over the first two searched parameters (the minimum over any others),
     with the validated candidates, the optimum and the paper's design for the problem marked."""
-    from uavrl.paper_tables import paper_designs
-    from uavrl.plots import log_colour_bar, log_norm, plt
+    from uavrl.reporting.paper_tables import paper_designs
+    from uavrl.reporting.plots import log_colour_bar, log_norm, plt
 
     names = phys.space.names
     z = landscape.numpy()
@@ -201,7 +201,7 @@ def plot_landscape(path: Any, phys: Physics, problem: Problem, axes: list[torch.
     fig, ax = plt.subplots(figsize=(6.4, 5.0), constrained_layout=True)
     finite = z[np.isfinite(z)]
     norm, extend = None, "neither"
-    if finite.size and finite.min() > 0 and finite.max() / finite.min() > 20:  # robust log limits (uavrl.plots)
+    if finite.size and finite.min() > 0 and finite.max() / finite.min() > 20:  # robust log limits (uavrl.reporting.plots)
         norm, extend = log_norm(finite.tolist())
     x = axes[1].numpy() if len(axes) > 1 else np.array([0.0])
     cmap = plt.get_cmap("viridis")
@@ -226,7 +226,7 @@ def plot_landscape(path: Any, phys: Physics, problem: Problem, axes: list[torch.
     feas = "" if result.feasible else " - INFEASIBLE"
     ax.set_title(f"{problem.name} on {phys.curve.name}: {len(axes[0])}^{len(axes)} grid{feas}", fontsize=10)
     ax.legend(fontsize=7, loc="best")
-    from uavrl.plots import save_figure
+    from uavrl.reporting.plots import save_figure
 
     save_figure(fig, path)
     plt.close(fig)

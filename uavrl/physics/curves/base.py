@@ -32,14 +32,14 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, ClassVar
 
-from uavrl.lazy import lazy_import
-import uavrl.stop as stop
-from uavrl.errors import ConfigError, check_choice, check_range, show
+from uavrl.core.lazy import lazy_import
+import uavrl.core.stop as stop
+from uavrl.core.errors import ConfigError, check_choice, check_range, show
 from uavrl.physics.energy import power_eq8
 from uavrl.physics.kinematics import Kinematics
 from uavrl.physics.scenario import Scenario
 
-torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/core/lazy.py)
 if TYPE_CHECKING:
     from torch import Tensor
 
@@ -192,7 +192,7 @@ class Curve(ABC):
     energy_methods: ClassVar[tuple[str, ...]] = ("exact",)
     open_methods: ClassVar[tuple[str, ...]] = ()
     """Energy methods that are not the average power of a closed flight (they can fall below the
-    level-flight floor): evaluated and audited, never searched (:func:`uavrl.experiment.check_searchable`)."""
+    level-flight floor): evaluated and audited, never searched (:func:`uavrl.configuration.experiment.check_searchable`)."""
     doc: ClassVar[str] = ""
 
     per_uav_groups: ClassVar[tuple[str, ...]] = PER_UAV
@@ -608,7 +608,7 @@ def sample_steps(length: Tensor, n: int, midpoint: bool, first: int = 0, end: in
 
 ENERGY_PASS = 1 << 18
 """Samples (designs x times) per pass of :func:`sampled_mean`: designs are taken together up to it,
-and one design's longer span is summed in slices of it, with a stop check (:mod:`uavrl.stop`)
+and one design's longer span is summed in slices of it, with a stop check (:mod:`uavrl.core.stop`)
 between the passes (measured: 2^20 spiral samples with their derivatives take 0.75-1.2 s on one
 thread at a load of 4 on 2 cores, so a pass takes about 0.2-0.3 s)."""
 

@@ -40,14 +40,14 @@ import math
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
-from uavrl.errors import ConfigError
-from uavrl.lazy import lazy_import
+from uavrl.core.errors import ConfigError
+from uavrl.core.lazy import lazy_import
 from uavrl.physics.curves.base import Curve, Extra, Kinematics, Param, Polar, Where, design_prefix, sampled_mean
 from uavrl.physics.curves.registry import register_curve
 from uavrl.physics.energy import power_eq8
 from uavrl.physics.scenario import RIM_RTOL
 
-torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/core/lazy.py)
 if TYPE_CHECKING:
     from torch import Tensor
 

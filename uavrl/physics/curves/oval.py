@@ -30,8 +30,8 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
-from uavrl.errors import ConfigError
-from uavrl.lazy import lazy_import
+from uavrl.core.errors import ConfigError
+from uavrl.core.lazy import lazy_import
 from uavrl.physics.curves.base import (
     Curve,
     Param,
@@ -44,7 +44,7 @@ from uavrl.physics.curves.base import (
 from uavrl.physics.curves.registry import register_curve
 from uavrl.physics.energy import oval_power_eq16
 
-torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/core/lazy.py)
 if TYPE_CHECKING:
     from torch import Tensor
 

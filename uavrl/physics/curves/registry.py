@@ -5,10 +5,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import TypeVar
 
-from uavrl.errors import ConfigError
+from uavrl.core.errors import ConfigError
 from uavrl.physics.curves.base import Curve
 from uavrl.physics.scenario import Scenario
-from uavrl.registry import Registry
+from uavrl.core.registry import Registry
 
 def _declares_parameters(cls: type[Curve]) -> None:
     if not cls.params:

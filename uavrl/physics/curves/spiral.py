@@ -25,12 +25,12 @@ from __future__ import annotations
 import math
 from typing import TYPE_CHECKING
 
-from uavrl.lazy import lazy_import
+from uavrl.core.lazy import lazy_import
 from uavrl.physics.curves.base import Curve, Param, Polar, sampled_mean
 from uavrl.physics.curves.registry import register_curve
 from uavrl.physics.energy import power_eq8
 
-torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/core/lazy.py)
 if TYPE_CHECKING:
     from torch import Tensor
 

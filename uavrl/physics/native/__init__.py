@@ -10,9 +10,9 @@ the top of ``outage.c``).
 
 Interrupts: a long call from the main thread runs the kernel on a helper thread while the main
 thread waits where Python's signal handlers run (:func:`_call`), so a SIGINT / SIGTERM reaches
-:mod:`uavrl.interrupt` at once; it requests a stop (:mod:`uavrl.stop`), which sets the kernel's
+:mod:`uavrl.core.interrupt` at once; it requests a stop (:mod:`uavrl.core.stop`), which sets the kernel's
 own flag (``uavrl_set_stop``); the kernel reads it once per top block and returns early, and the
-call raises :class:`uavrl.stop.Interrupted`. A short call (below :data:`BESIDE_WORK`) runs where it
+call raises :class:`uavrl.core.stop.Interrupted`. A short call (below :data:`BESIDE_WORK`) runs where it
 is: it ends within a fraction of a second whatever its data, and the hand-off would cost it more.
 
 The library is built with the system C compiler (``$CC``, else ``cc``) into
@@ -38,11 +38,11 @@ from functools import cache, lru_cache
 from pathlib import Path
 from typing import TYPE_CHECKING, TypeVar
 
-from uavrl.lazy import lazy_import
-import uavrl.stop as stop
+from uavrl.core.lazy import lazy_import
+import uavrl.core.stop as stop
 from uavrl.physics.threads import kernel_threads
 
-torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/core/lazy.py)
 if TYPE_CHECKING:
     from torch import Tensor
 
@@ -250,7 +250,7 @@ def _call(call: Callable[[], _R], work: int) -> _R:
 
 
 def _raise_stopped(what: str) -> None:
-    """The kernel returned early (:data:`STOPPED`): raise the stop's :class:`~uavrl.stop.Interrupted`."""
+    """The kernel returned early (:data:`STOPPED`): raise the stop's :class:`~uavrl.core.stop.Interrupted`."""
     stop.check()
     raise RuntimeError(f"{what} stopped without a stop request")
 

@@ -27,7 +27,7 @@
 
 #define UAVRL_MAX_UAVS 64 /* UAV sets are bit masks */
 
-/* A request to stop (uavrl/stop.py: a signal asked the process to end), set from Python by
+/* A request to stop (uavrl/core/stop.py: a signal asked the process to end), set from Python by
  * uavrl_set_stop while the kernel runs on other threads. Every long loop reads it once per block
  * of time samples (a relaxed load, one per top block: nothing per sample) and returns
  * UAVRL_STOPPED, leaving its outputs unfinished; the wrapper raises the interrupt. */

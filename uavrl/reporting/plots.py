@@ -41,7 +41,7 @@ def save_figure(fig: object, path: Path) -> None:
     """Write ``fig`` as a PNG to ``path`` atomically (a link at ``path`` is replaced, never written through)."""
     import io
 
-    from uavrl.runs import atomic_write
+    from uavrl.shell.runs import atomic_write
 
     buf = io.BytesIO()
     fig.savefig(buf, dpi=110, format="png")

@@ -2,7 +2,7 @@
 
 Accepted: UTF-8 (with or without the byte-order mark spreadsheets write) and UTF-16 with its mark;
 columns in any order; blank lines. Numbers are plain decimals (``0.77``, ``-3``, ``1e3``): Python's
-``1_3`` or ``nan`` are refused. Every problem is one :class:`~uavrl.errors.ConfigError` naming the
+``1_3`` or ``nan`` are refused. Every problem is one :class:`~uavrl.core.errors.ConfigError` naming the
 file, the line as an editor counts it, and the column.
 """
 
@@ -16,11 +16,11 @@ import re
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from uavrl.errors import ConfigError
-from uavrl.lazy import lazy_import
+from uavrl.core.errors import ConfigError
+from uavrl.core.lazy import lazy_import
 from uavrl.physics import Curve
 
-torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/core/lazy.py)
 if TYPE_CHECKING:
     from torch import Tensor
 

@@ -2,7 +2,7 @@
 Hydra multirun of an entry point (the command a user could type), validated all together before the
 first job runs, then run in order.
 
-Validation runs in this process through :func:`uavrl.app.validate_sweep` and returns the first
+Validation runs in this process through :func:`uavrl.shell.app.validate_sweep` and returns the first
 error as a value (:class:`PhaseError`), never scraped from a child's stderr. Running starts each
 phase as its own process (its own Hydra) in its own session: a Ctrl-C reaches the orchestrator only,
 which passes it on as SIGTERM (a phase still starting ends quietly; a running one stops at its safe
@@ -19,9 +19,9 @@ from dataclasses import dataclass
 from collections.abc import Iterator
 from typing import Any
 
-from uavrl import interrupt
-from uavrl.errors import ConfigError
-from uavrl.resources import Limits
+from uavrl.core import interrupt
+from uavrl.core.errors import ConfigError
+from uavrl.shell.resources import Limits
 
 
 @dataclass(frozen=True)
@@ -48,7 +48,7 @@ class Phase:
 @dataclass(frozen=True)
 class PhaseError:
     """Why a phase cannot run: the phase's name and the one-line error of its entry point (and the
-    overrides of the fix it suggests, :attr:`uavrl.errors.ConfigError.fixes`)."""
+    overrides of the fix it suggests, :attr:`uavrl.core.errors.ConfigError.fixes`)."""
 
     phase: str
     message: str
@@ -62,7 +62,7 @@ def _quote(o: str) -> str:
     return f"'{o}'" if any(c in o for c in "${}[] ") else o
 
 
-def entry_of(phase: Phase):  # -> uavrl.app.Entry
+def entry_of(phase: Phase):  # -> uavrl.shell.app.Entry
     """The entry point a phase runs (the ``ENTRY`` of ``uavrl.<phase.entry>``)."""
     return importlib.import_module(f"uavrl.{phase.entry}").ENTRY
 
@@ -70,9 +70,9 @@ def entry_of(phase: Phase):  # -> uavrl.app.Entry
 @dataclass(frozen=True)
 class Validated:
     """What :func:`validate` found: the number of jobs, a lower bound on their computing together
-    (s; :func:`uavrl.resources.check_total_time`), and the first error (None when all are valid);
+    (s; :func:`uavrl.shell.resources.check_total_time`), and the first error (None when all are valid);
     ``expected``: each job's expected seconds at this machine's measured rates, in run order
-    (:mod:`uavrl.estimates`; empty when not asked for or on an error)."""
+    (:mod:`uavrl.shell.estimates`; empty when not asked for or on an error)."""
 
     jobs: int
     seconds: float
@@ -92,15 +92,15 @@ def validate(phases: list[Phase], launcher: list[str], limits: Limits | None = N
     """Check every job of every phase (configs, limits, resume=auto folders, launcher settings)
     and, with ``limits``, all of them together against ``limits.hours`` (each job is checked alone
     by its entry point; ``what`` names them in the refusal), with this machine's per-evaluation
-    cost in the bound (:func:`uavrl.resources.evaluation_overhead_s`). With ``estimate``, each job's
+    cost in the bound (:func:`uavrl.shell.resources.evaluation_overhead_s`). With ``estimate``, each job's
     expected time (``here``: the phases run in this process, :func:`run_here`; else each as its own
     process, :func:`run`, which starts Python again); ``prog`` set: on a terminal, a line says the
-    validation is under way until it ends (:func:`uavrl.estimates.transient_line`). Writes nothing."""
+    validation is under way until it ends (:func:`uavrl.shell.estimates.transient_line`). Writes nothing."""
     import time
 
-    from uavrl.app import validate_sweep
-    from uavrl.estimates import transient_line
-    from uavrl.resources import check_total_time, time_ledger
+    from uavrl.shell.app import validate_sweep
+    from uavrl.shell.estimates import transient_line
+    from uavrl.shell.resources import check_total_time, time_ledger
 
     total, counts, seen = 0, [], set()
     checking = (f"{prog}: checking {what} of {len(phases)} phase(s) before the first runs (configs, limits, "
@@ -128,11 +128,11 @@ def validate(phases: list[Phase], launcher: list[str], limits: Limits | None = N
 
 def announced(phases: list[Phase], v: Validated, prog: str, lines: bool = True) -> Iterator[Phase]:
     """The phases in turn, each with the whole study's progress announced to its jobs (they print
-    "job k of n" and the time left, :func:`uavrl.estimates.job_starting`; ``lines=False``: the study
+    "job k of n" and the time left, :func:`uavrl.shell.estimates.job_starting`; ``lines=False``: the study
     shows its own bar and the jobs print none); cleared at the end."""
     import time
 
-    from uavrl.estimates import clear_progress, set_progress
+    from uavrl.shell.estimates import clear_progress, set_progress
 
     started, done = time.time(), 0
     try:
@@ -149,7 +149,7 @@ def _process_s(jobs: list[Any], here: bool, seen: set[str]) -> float:
     """What a phase run as its own process pays to start and to import the libraries its ``jobs``
     need (s); for a phase run in this process (``here``) only the libraries this process has not
     imported yet and ``seen`` (updated) does not hold: later phases find them loaded."""
-    from uavrl.estimates import imports_seconds, process_rates
+    from uavrl.shell.estimates import imports_seconds, process_rates
 
     if here:
         return imports_seconds(jobs, seen=seen)
@@ -157,7 +157,7 @@ def _process_s(jobs: list[Any], here: bool, seen: set[str]) -> float:
 
 
 def _expected(ledger: Any) -> tuple[float, ...]:
-    from uavrl.estimates import job_seconds
+    from uavrl.shell.estimates import job_seconds
 
     return tuple(job_seconds(job) for job in ledger.jobs)
 
@@ -182,7 +182,7 @@ def run(phase: Phase, launcher: list[str], say: str = "") -> int:
 def run_here(phase: Phase, launcher: list[str]) -> int:
     """Run one phase in this process (the comparison's jobs, whose entry is this program's own);
     returns its exit status (128 + the signal's number when interrupted)."""
-    from uavrl.app import main
+    from uavrl.shell.app import main
 
     return main(entry_of(phase), phase.argv(launcher))
 
@@ -191,8 +191,8 @@ def check_own_sweeps(prog: str, argv: list[str], preset: str, lists: str) -> Non
     """Refuse, for a program that runs its own sweeps (``prog``: ``uavrl.compare``, ``uavrl.plan``),
     ``-m``, a ``resume=`` other than ``auto`` and a sweep override (``lists``: what the user sets
     instead); ConfigError (one line)."""
-    from uavrl.app import MULTIRUN_FLAGS
-    from uavrl.config import is_sweep_override
+    from uavrl.shell.app import MULTIRUN_FLAGS
+    from uavrl.configuration.config import is_sweep_override
 
     if any(a in MULTIRUN_FLAGS for a in argv):
         raise ConfigError(f"{prog} runs its own sweeps: leave out -m (pick the preset with {preset}=...)")

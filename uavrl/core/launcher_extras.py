@@ -1,6 +1,6 @@
 """The launchers uavrl documents and the pyproject extra that installs each: the hint a one-line
-error gives for a launcher Hydra does not find (:func:`uavrl.errors.config_error_line`), beside the
-checks of their settings (:mod:`uavrl.launchers`). It imports no other uavrl module.
+error gives for a launcher Hydra does not find (:func:`uavrl.core.errors.config_error_line`), beside the
+checks of their settings (:mod:`uavrl.shell.launchers`). It imports no other uavrl module.
 """
 
 from __future__ import annotations

@@ -17,10 +17,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
 
-from uavrl.errors import ConfigError, check_choice
-from uavrl.lazy import require
-from uavrl.registry import Registry
-from uavrl.settings import Settings, setting
+from uavrl.core.errors import ConfigError, check_choice
+from uavrl.core.lazy import require
+from uavrl.core.registry import Registry
+from uavrl.core.settings import Settings, setting
 
 
 @dataclass(frozen=True)
@@ -156,7 +156,7 @@ class TensorboardLogger:
         ``purge_step`` mark (a START session event at ``step + 1``), in a new event file of the run's
         folder, which readers apply to the files before it. Nothing is written where the run logged
         no events."""
-        from uavrl.lazy import installed
+        from uavrl.core.lazy import installed
 
         folder = Path(run_dir) / cls.folder
         if not installed("tensorboard") or not any(folder.glob("events.out.tfevents.*")):
@@ -189,7 +189,7 @@ def chosen(node: Any) -> dict[str, LoggerConfig]:
     ConfigError (one line naming the choices) for a name no logger registered."""
     from omegaconf import DictConfig, OmegaConf
 
-    from uavrl.config import settings
+    from uavrl.configuration.config import settings
 
     if isinstance(node, DictConfig) and isinstance(node.get("name"), str):
         # a run folder written before logger lists (logger.name and that logger's keys beside it)
@@ -232,7 +232,7 @@ def truncate_csv_logs(run_dir: Path, step: int) -> None:
     """Drop metric rows logged after ``step`` (not checkpointed) and any half-written last row, so
     that no step repeats after a resume (and hide the TensorBoard events after it,
     :meth:`TensorboardLogger.purge_after`). A linked CSV is refused, never rewritten through."""
-    from uavrl.runs import atomic_write, refuse_link
+    from uavrl.shell.runs import atomic_write, refuse_link
 
     TensorboardLogger.purge_after(run_dir, step)
     for f in (run_dir / "metrics" / "scalars").rglob("*.csv"):

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from uavrl.errors import ConfigError, check_range
-from uavrl.launcher_extras import LAUNCHER_EXTRAS, launcher_hint  # noqa: F401 (their former home)
+from uavrl.core.errors import ConfigError, check_range
+from uavrl.core.launcher_extras import LAUNCHER_EXTRAS, launcher_hint  # noqa: F401 (their former home)
 
 _SUBMITIT = {  # field: (lowest value, lowest value excluded)
     "timeout_min": (0, True), "cpus_per_task": (1, False), "gpus_per_node": (0, False),

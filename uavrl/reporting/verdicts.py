@@ -11,11 +11,11 @@ from typing import TYPE_CHECKING, Any
 
 from omegaconf import DictConfig
 
-from uavrl.experiment import CaseSettings, CurveConfig, build_problem
-from uavrl.lazy import lazy_import
-from uavrl.settings import setting
+from uavrl.configuration.experiment import CaseSettings, CurveConfig, build_problem
+from uavrl.core.lazy import lazy_import
+from uavrl.core.settings import setting
 
-torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/core/lazy.py)
 if TYPE_CHECKING:
     from uavrl.problems import Problem, Scores
 

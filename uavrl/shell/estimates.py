@@ -1,6 +1,6 @@
 """Time estimates from this machine's measured rates, and the whole job's progress line.
 
-:mod:`uavrl.resources` refuses work on a *lower bound* (coverage pairs at an optimistic rate), so
+:mod:`uavrl.shell.resources` refuses work on a *lower bound* (coverage pairs at an optimistic rate), so
 that a refusal is certain. A user planning a comparison, a reproduction or a plan wants the other
 number: about how long it will take here. This module gives it, from rates measured on this
 machine (once a week, a few seconds, cached beside the lower bound's calibration in
@@ -11,7 +11,7 @@ machine (once a week, a few seconds, cached beside the lower bound's calibration
   log-log over the coverage pairs (points x UAVs x samples) of the resolution asked for, times the
   measured cost ratio of shared channels (SINR) where the scenario reuses a channel;
 * **gradient updates**: seconds per TD3 update at the agent's sizes (measured per size, a few ms);
-* **figures**: seconds to draw and write one PNG (a maps and a paths figure of :mod:`uavrl.plots`);
+* **figures**: seconds to draw and write one PNG (a maps and a paths figure of :mod:`uavrl.reporting.plots`);
 * **libraries** a job imports only when it runs (cma, optuna, pymoo, TorchRL's training parts,
   pyplot): seconds to import each, measured in a child process (:func:`import_seconds`);
 * **jobs**: what a study pays per job beyond its evaluations, measured while it is validated
@@ -37,10 +37,10 @@ from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass, fields
 from typing import TYPE_CHECKING, TextIO
 
-from uavrl.errors import ConfigError
+from uavrl.core.errors import ConfigError
 
 if TYPE_CHECKING:  # (no torch at import: refusals stay cheap)
-    from uavrl.resources import JobRecord, Resolution
+    from uavrl.shell.resources import JobRecord, Resolution
 
 RATES_ENV = "UAVRL_RATES"
 """Environment variable holding :class:`Rates` as JSON (tests, or a machine measured elsewhere)."""
@@ -50,7 +50,7 @@ PROBE_BATCH = 4
 """Designs per timed call (the solvers evaluate in batches; per-call costs are shared)."""
 PROXIMITY_SCORES_PER_S = 1.5e9
 """(partition, UAV pair, sample) scores per second of the channel assignment by proximity, as measured
-on 2 cores (:data:`uavrl.resources.PARTITION_OPS_PER_S` is six times it, an optimistic bound)."""
+on 2 cores (:data:`uavrl.shell.resources.PARTITION_OPS_PER_S` is six times it, an optimistic bound)."""
 
 
 @dataclass(frozen=True)
@@ -80,7 +80,7 @@ class Rates:
 
 
 def _probe_pairs(grid_n: int, dt: float, uavs: int = 5, horizon: float = 1000.0) -> float:
-    from uavrl.resources import grid_points
+    from uavrl.shell.resources import grid_points
 
     return float(grid_points(grid_n)) * uavs * math.ceil(horizon / dt - 1e-9)
 
@@ -123,7 +123,7 @@ class ProcessRates:
     seconds), only for the estimate of a study (a sweep, a comparison, a reproduction, a plan)."""
 
     figure_s: float
-    """Seconds to draw and write one PNG figure (the mean of a maps and a paths figure of :mod:`uavrl.plots`)."""
+    """Seconds to draw and write one PNG figure (the mean of a maps and a paths figure of :mod:`uavrl.reporting.plots`)."""
     first_figures_s: float
     """Extra seconds of a process's first figures (matplotlib's warm-up), paid once per process that draws."""
     startup_s: float
@@ -150,7 +150,7 @@ from pathlib import Path
 import numpy as np
 from uavrl.physics import Scenario
 from uavrl.physics.curves import make_curve
-from uavrl.plots import MapFacts, plot_maps, plot_paths
+from uavrl.reporting.plots import MapFacts, plot_maps, plot_paths
 curve = make_curve("spiral", Scenario())
 params = np.array([0.77, 13.4163, 1000.0])
 maps = np.where(np.hypot(*np.meshgrid(np.linspace(-1, 1, 41), np.linspace(-1, 1, 41))) <= 1, 1.0, np.nan)
@@ -202,7 +202,7 @@ def _env_rates() -> dict | None:
 def _cached(kind: str, build: type, measure: Callable[[], object], check: Callable[[object], bool]) -> object:
     """A measurement of ``kind``: from ``$UAVRL_RATES``, this process, the cache (younger than
     :data:`RATES_MAX_AGE_S`), else measured now and cached (per machine, torch and uavrl version,
-    as :func:`uavrl.resources.evaluation_overhead_s`)."""
+    as :func:`uavrl.shell.resources.evaluation_overhead_s`)."""
     given = _env_rates()
     names = [f.name for f in fields(build)]
     if given is not None:
@@ -217,7 +217,7 @@ def _cached(kind: str, build: type, measure: Callable[[], object], check: Callab
         return got
     if kind in _MEASURED:
         return _MEASURED[kind]
-    from uavrl.resources import atomic_cache_write, calibration_file, calibration_key
+    from uavrl.shell.resources import atomic_cache_write, calibration_file, calibration_key
 
     path, key = calibration_file(), f"{kind}|" + calibration_key()
     try:
@@ -306,7 +306,7 @@ def job_seconds(job: JobRecord) -> float:
         job.fixed_s
 
 
-STARTUP_IMPORTS = "import torch, hydra, uavrl.app, uavrl.physics"
+STARTUP_IMPORTS = "import torch, hydra, uavrl.shell.app, uavrl.physics"
 """What every phase run as its own process imports before its work (:attr:`Rates.startup_s`)."""
 
 _IMPORTS: dict[str, float] = {}
@@ -320,7 +320,7 @@ def import_seconds(modules: set[str]) -> dict[str, float]:
     if os.environ.get(RATES_ENV):
         given = json.loads(os.environ[RATES_ENV]).get("imports", {})
         return {m: float(given.get(m, 0.0)) for m in modules}
-    from uavrl.resources import atomic_cache_write, calibration_file, calibration_key
+    from uavrl.shell.resources import atomic_cache_write, calibration_file, calibration_key
 
     path, key = calibration_file(), "imports|" + calibration_key()
     if not _IMPORTS:
@@ -359,7 +359,7 @@ def imports_seconds(jobs: list[JobRecord], fresh: bool = False, seen: set[str] |
 
 
 def duration_words(seconds: float) -> str:
-    from uavrl.resources import duration
+    from uavrl.shell.resources import duration
 
     return duration(seconds)
 

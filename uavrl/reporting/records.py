@@ -1,21 +1,23 @@
 """The typed contract of ``result.json``: what a solver reports, read and written as objects.
 
-:func:`uavrl.results.solver_result` builds a :class:`SolverResult`; ``to_json()`` gives the
+:func:`uavrl.reporting.results.solver_result` builds a :class:`SolverResult`; ``to_json()`` gives the
 ``result.json`` every run writes (the same keys and values as ever: the JSON schema is the
 contract with files already on disk, other machines and users' scripts) and
 ``SolverResult.from_json`` reads one back, so the studies (compare, reproduce, ...) read attributes
 instead of string keys. ``from_json(x).to_json() == x`` for every result a run writes
 (tests/test_records.py, over the results of every solver kind).
 
-No torch here: reading results back costs no heavy import.
+The trace's points are the tracker's own :class:`~uavrl.problems.tracker.TracePoint` (with their JSON
+form). Nothing here imports torch: reading results back costs no heavy import.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
+
+from uavrl.problems.tracker import TracePoint
 
 __all__ = ["DesignRecord", "LeastTmax", "Resolution", "SolverResult", "TracePoint"]
 
@@ -33,36 +35,6 @@ class Resolution:
     @classmethod
     def from_json(cls, data: Mapping[str, Any]) -> Resolution:
         return cls(data["grid_n"], data["dt_s"])
-
-
-@dataclass(frozen=True)
-class TracePoint:
-    """The best design so far after ``evaluations`` evaluations and ``wall_s`` seconds (search
-    resolution): its objective (the problem's unit; None when not a number), feasibility, the least
-    worst T_max (s) seen so far (progress on infeasible constrained problems; inf while none is
-    finite), and what the problem ranks it on among designs of its feasibility."""
-
-    evaluations: int
-    wall_s: float
-    objective: float | None
-    feasible: bool
-    least_tmax_s: float = math.inf
-    ranked: float | None = None
-    """The best's :meth:`Problem.order` key after feasibility, in :meth:`Problem.ranked_on`'s unit: its
-    objective, or P4's worst T_max in s before any design meets the cap. It never grows while the
-    best's feasibility stays the same. None: a trace read from a checkpoint written before it was
-    kept, or from a result.json (which does not hold it)."""
-
-    def to_json(self) -> list[Any]:
-        """``[evaluations, seconds, objective, feasible, least T_max or null]`` (result.json's trace)."""
-        least = self.least_tmax_s if math.isfinite(self.least_tmax_s) else None
-        return [self.evaluations, self.wall_s, self.objective, self.feasible, least]
-
-    @classmethod
-    def from_json(cls, point: list[Any]) -> TracePoint:
-        """A point of result.json's trace (four entries in older files, five now)."""
-        least = point[4] if len(point) > 4 else None
-        return cls(point[0], point[1], point[2], point[3], math.inf if least is None else least)
 
 
 @dataclass(frozen=True)
@@ -135,7 +107,7 @@ _KEYS = ("kind", "solver", "problem", "curve", "seed", "objective_unit", "feasib
 
 @dataclass(frozen=True)
 class SolverResult:
-    """A solver's ``result.json`` (:mod:`uavrl.results`): the validated best design and how it was found.
+    """A solver's ``result.json`` (:mod:`uavrl.reporting.results`): the validated best design and how it was found.
 
     ``kind``: agent, optimizer, scan (or a study's ground-truth kind); ``problem``: the problem's
     settings (``name``, ``kind``, ``objective_unit``, its cap ``t_th_s`` where it has one);
@@ -183,7 +155,7 @@ class SolverResult:
         return replace(self, extra={**self.extra, **extra})
 
     def to_json(self) -> dict[str, Any]:
-        """``result.json`` as written (keys in the order :func:`uavrl.results.solver_result` gives them)."""
+        """``result.json`` as written (keys in the order :func:`uavrl.reporting.results.solver_result` gives them)."""
         out: dict[str, Any] = {}
         for k in _KEYS:
             v = getattr(self, k)
@@ -199,7 +171,7 @@ class SolverResult:
 
     @classmethod
     def from_json(cls, data: Mapping[str, Any]) -> SolverResult:
-        """A ``result.json`` read back (check it first with :func:`uavrl.results.result_fault`)."""
+        """A ``result.json`` read back (check it first with :func:`uavrl.reporting.results.result_fault`)."""
         names = list(data["design"])
         kw: dict[str, Any] = {k: data.get(k) for k in _KEYS}
         kw["best"] = DesignRecord.from_json(data["best"], names)

@@ -14,18 +14,18 @@ from typing import TYPE_CHECKING, Any
 
 from omegaconf import DictConfig
 
-from uavrl.config import settings, typed_container
-from uavrl.errors import ConfigError, as_number, check_choice
-from uavrl.lazy import lazy_import
+from uavrl.configuration.config import settings, typed_container
+from uavrl.core.errors import ConfigError, as_number, check_choice
+from uavrl.core.lazy import lazy_import
 from uavrl.physics import CURVES, CoverageSpec, Curve, EnergySpec, FlightSpec, Scenario, make_curve
 from uavrl.physics.coverage import check_resolution, resolve_backend
 from uavrl.physics.curves.base import PER_UAV
 from uavrl.physics.flight import check_enforceable, resolve_enforce
 from uavrl.problems import PROBLEMS, Problem, make_problem
-from uavrl.schema import curve_schema
-from uavrl.settings import Settings, setting
+from uavrl.configuration.schema import curve_schema
+from uavrl.core.settings import Settings, setting
 
-torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/core/lazy.py)
 if TYPE_CHECKING:
     from torch import Tensor
 
@@ -181,7 +181,7 @@ class Physics:
 
     def tau_names(self) -> dict[str, str]:
         """How a memory refusal names the setting behind :meth:`longest_tau` (the ``names`` of
-        :func:`uavrl.resources.check_evaluation`): where tau is searched and the box's top is the
+        :func:`uavrl.shell.resources.check_evaluation`): where tau is searched and the box's top is the
         longest, the override of the box's top (``curve.box.tau=[<low>,{}]``); else ``curve.tau`` itself."""
         j = self.curve.tau_index
         if j not in self.space.index or float(self.box[1, j]) < float(self.design[0, j]):
@@ -290,7 +290,7 @@ def check_device(device: str, spec: CoverageSpec, scenario: Scenario) -> str:
 
 def build_physics(cfg: DictConfig) -> Physics:
     """Validate the physics part of a composed config and build the objects it names: the settings
-    of each group first (their refusals need no torch, uavrl/lazy.py), then the family and its
+    of each group first (their refusals need no torch, uavrl/core/lazy.py), then the family and its
     design (tensors), then the rules across them."""
     scenario = settings(Scenario, cfg.scenario, "scenario")
     energy = settings(EnergySpec, cfg.energy, "energy")

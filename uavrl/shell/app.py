@@ -2,7 +2,7 @@
 
 An entry point is an :class:`Entry`: its config name, ``prepare`` (validate the whole config and
 build what the run needs, side-effect free, resource estimates included), ``run`` (compute into a
-:class:`~uavrl.runs.RunFolder`) and the config keys a resume may change. :func:`main` gives it:
+:class:`~uavrl.shell.runs.RunFolder`) and the config keys a resume may change. :func:`main` gives it:
 
 * one line on stderr and exit status 2 for any bad input, before anything is written;
 * ``-m`` sweeps expanded by Hydra's own parser, every job validated before the first starts, then
@@ -36,8 +36,8 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from uavrl import interrupt, stop
-from uavrl.config import (
+from uavrl.core import interrupt, stop
+from uavrl.configuration.config import (
     SweepComposer,
     check_sections,
     compose,
@@ -47,11 +47,11 @@ from uavrl.config import (
     resolve_keys,
     sweep_jobs,
 )
-from uavrl.errors import ConfigError
-from uavrl.estimates import clear_progress, expected_words, job_starting, set_progress
-from uavrl.launchers import check_launcher
-from uavrl.runs import CONFIG_FILE, LOG_FILE, RUN_FILE, RunFolder, ensure_folder, logged_stderr, source_revision
-from uavrl.schema import entry_groups
+from uavrl.core.errors import ConfigError
+from uavrl.shell.estimates import clear_progress, expected_words, job_starting, set_progress
+from uavrl.shell.launchers import check_launcher
+from uavrl.shell.runs import CONFIG_FILE, LOG_FILE, RUN_FILE, RunFolder, ensure_folder, logged_stderr, source_revision
+from uavrl.configuration.schema import entry_groups
 
 HYDRA_FLAGS = ("--cfg", "-c", "--info", "-i", "--hydra-help", "--shell-completion", "-sc", "--package", "-p",
                "--resolve", "--config-path", "-cp", "--config-name", "-cn", "--config-dir", "-cd",
@@ -78,7 +78,7 @@ class Entry:
     check_resumable: Callable[[RunFolder], None] | None = None
     """Checks a run folder about to be continued (its checkpoint, say) before anything is written."""
     writes: Callable[[Any], Any] | None = None
-    """The prepared job -> :class:`uavrl.resources.Outputs`: everything the run will write (numbers,
+    """The prepared job -> :class:`uavrl.shell.resources.Outputs`: everything the run will write (numbers,
     figures, checkpoints, logs), checked against the disk before the run folder exists."""
     continues_alone: bool = True
     """Whether ``resume=<its run folder>`` continues an interrupted run; a comparison's job does not (the
@@ -91,7 +91,7 @@ class Entry:
     """The files a finished run holds (relative paths); one missing or corrupt makes it unfinished."""
     sections: tuple[str, ...] = ()
     """The config groups whose own settings ``prepare`` always validates: checked first
-    (:func:`uavrl.config.check_sections`), so their refusals need no physics (no torch)."""
+    (:func:`uavrl.configuration.config.check_sections`), so their refusals need no physics (no torch)."""
 
     command: str = ""
     """How the user runs it, when not ``uavrl.<name>`` (``uavrl.amortize query``)."""
@@ -145,7 +145,7 @@ def run_study(prog: str, body: Callable[[], int], kept: str | Callable[[], str],
     """The exit status of a command that is not one Hydra job (the studies compare, reproduce and
     plan, and bench), with the entry points' one-line rules (:func:`main` keeps them for a Hydra
     job): a refusal of bad input (ConfigError) is ``<prog>: error: <why>`` and 2; SIGINT / SIGTERM
-    (:mod:`uavrl.interrupt`, installed here) is ``<prog>: interrupted by signal <n>; <kept>`` and
+    (:mod:`uavrl.core.interrupt`, installed here) is ``<prog>: interrupted by signal <n>; <kept>`` and
     128 + n, ``kept`` saying what stays and how to go on (a callable: computed then); an error of
     ``internal`` (a bug the command detected, not bad input) is ``<prog>: <error>`` and 1."""
     interrupt.install()
@@ -177,7 +177,7 @@ def print_help(doc: str, config_name: str) -> None:
 # ---- the run of one job -------------------------------------------------------------------------
 def prepare(entry: Entry, cfg: DictConfig) -> Any:
     """``entry.prepare(cfg)`` after the settings of its :attr:`Entry.sections` are checked
-    (:func:`uavrl.config.check_sections`: the refusals that need no physics come first, without
+    (:func:`uavrl.configuration.config.check_sections`: the refusals that need no physics come first, without
     importing torch)."""
     check_sections(entry.name, cfg, entry.sections)
     return entry.prepare(cfg)
@@ -250,7 +250,7 @@ def input_digests(entry: Entry, cfg: DictConfig) -> dict[str, dict[str, str]]:
     and each plugin module (``plugin:<module>``)."""
     import importlib.util
 
-    from uavrl.plugins import plugin_modules
+    from uavrl.core.plugins import plugin_modules
 
     files = {k: v for k, v in (entry.inputs(cfg) if entry.inputs else {}).items() if v is not None}
     for name in plugin_modules():
@@ -350,7 +350,7 @@ def check_writes(entry: Entry, prepared: Any, where: Path) -> None:
     that cannot be written is refused before anything is."""
     if entry.writes is None:
         return
-    from uavrl.resources import check_disk, current_ledger
+    from uavrl.shell.resources import check_disk, current_ledger
 
     out = entry.writes(prepared)
     if out is not None:
@@ -459,7 +459,7 @@ def _single(entry: Entry, argv: list[str]) -> int:
 def validate_sweep(entry: Entry, argv: list[str]) -> int:
     """Check every job of the sweep ``argv`` (``-m`` and overrides) as ``--validate-only`` does;
     returns the number of jobs, ConfigError (one line) at the first that fails. Writes nothing.
-    :mod:`uavrl.orchestrator` calls it for every phase of a comparison or a reproduction."""
+    :mod:`uavrl.shell.orchestrator` calls it for every phase of a comparison or a reproduction."""
     argv, _ = flags_first(argv)
     argv = expand_globs(entry.name, argv)
     _check_sweep_resume(argv)
@@ -481,9 +481,9 @@ def _validate_sweep(entry: Entry, argv: list[str]) -> int:
 
 def _estimated_sweep(entry: Entry, argv: list[str]) -> tuple[int, tuple[float, ...]]:
     """Validate the sweep ``argv``; returns its jobs and, when no study around it announces its own
-    progress (:data:`uavrl.estimates.PROGRESS_ENV`), each job's expected seconds here (else ())."""
-    from uavrl.estimates import PROGRESS_ENV, imports_seconds, job_seconds
-    from uavrl.resources import time_ledger
+    progress (:data:`uavrl.shell.estimates.PROGRESS_ENV`), each job's expected seconds here (else ())."""
+    from uavrl.shell.estimates import PROGRESS_ENV, imports_seconds, job_seconds
+    from uavrl.shell.resources import time_ledger
 
     if os.environ.get(PROGRESS_ENV):
         return _validate_sweep(entry, argv), ()
@@ -504,9 +504,9 @@ class _Validating:
 @contextmanager
 def job_record() -> Iterator[_Validating]:
     """Record one sweep job's work and the seconds its validation took in the open time ledger
-    (:class:`uavrl.resources.JobRecord`, for :mod:`uavrl.estimates`); nothing outside a ledger.
+    (:class:`uavrl.shell.resources.JobRecord`, for :mod:`uavrl.shell.estimates`); nothing outside a ledger.
     A job found finished records no work."""
-    from uavrl.resources import JobRecord, current_ledger, time_ledger
+    from uavrl.shell.resources import JobRecord, current_ledger, time_ledger
 
     state = _Validating()
     if current_ledger() is None:
@@ -746,8 +746,8 @@ def _hydra(entry: Entry, argv: list[str]) -> int:
     before the task starts is one ConfigError line."""
     import hydra
 
-    from uavrl.config import hydra_errors
-    from uavrl.errors import config_error_line
+    from uavrl.configuration.config import hydra_errors
+    from uavrl.core.errors import config_error_line
 
     started = []
     task = _hydra_task(entry)
@@ -796,8 +796,8 @@ def main(entry: Entry, argv: list[str] | None = None) -> int:
             print_help(entry.doc, entry.name)
             return 0
         if any(f in HYDRA_FLAGS for f in given):
-            from uavrl.plugins import load_plugins
-            from uavrl.schema import register_schemas
+            from uavrl.core.plugins import load_plugins
+            from uavrl.configuration.schema import register_schemas
 
             _check_hydra_flags(entry, given)
             if not any(f in given for f in ("--config-dir", "-cd")):  # (its configs are Hydra's to find)
@@ -831,7 +831,7 @@ def main(entry: Entry, argv: list[str] | None = None) -> int:
     except ConfigError as e:
         if stop.requested() is not None:  # a signal inside Hydra's or OmegaConf's code, reported as their error
             return _interrupted(entry, argv, launched, interrupt.Interrupted(stop.requested()))
-        from uavrl.config import case_key_tail
+        from uavrl.configuration.config import case_key_tail
 
         return _fail(entry, str(e) + case_key_tail(str(e), argv))
     except interrupt.Interrupted as e:

@@ -15,13 +15,13 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 from uavrl.envs.env_settings import EnvSettings
-from uavrl.experiment import Physics
-from uavrl.lazy import lazy_import
+from uavrl.configuration.experiment import Physics
+from uavrl.core.lazy import lazy_import
 from uavrl.physics import CoverageSpec, evaluate_designs
 from uavrl.physics.coverage import check_resolution
 from uavrl.problems import BestTracker, Problem, Scores
 
-torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/core/lazy.py)
 if TYPE_CHECKING:
     from torch import Tensor
 

@@ -3,7 +3,7 @@ problems (``problem.kind=``), agents (``agent=``), optimisers (``optimizer=``) a
 (``logger=``).
 
 A :class:`Registry` is a ``dict`` from name to class, so ``name in CURVES``, ``CURVES[name]`` and
-:func:`uavrl.errors.check_choice` work on it as on any mapping; :meth:`Registry.register` is the
+:func:`uavrl.core.errors.check_choice` work on it as on any mapping; :meth:`Registry.register` is the
 class decorator a module (the package's or a plugin's, docs/extending.md) puts on its class, and
 :meth:`Registry.choose` the one-line refusal of a name nobody registered.
 """
@@ -13,7 +13,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any, Generic, TypeVar
 
-from uavrl.errors import ConfigError, check_choice
+from uavrl.core.errors import ConfigError, check_choice
 
 T = TypeVar("T")
 

@@ -2,9 +2,9 @@
 
 A settings class is a frozen dataclass deriving from :class:`Settings` whose fields are declared
 with :func:`setting`. Constructing one checks every field against its rule (one-line
-:class:`~uavrl.errors.ConfigError` naming ``<section>.<field>``, the value and the allowed range),
+:class:`~uavrl.core.errors.ConfigError` naming ``<section>.<field>``, the value and the allowed range),
 then calls :meth:`Settings.check` for the rules that span several fields. The same classes are
-the schemas of the config tree (:mod:`uavrl.schema` derives the Hydra schema from them), so a
+the schemas of the config tree (:mod:`uavrl.configuration.schema` derives the Hydra schema from them), so a
 range lives in exactly one place: beside the field it constrains.
 """
 
@@ -15,7 +15,7 @@ from functools import lru_cache
 from types import UnionType
 from typing import Any, ClassVar, Union, get_args, get_origin, get_type_hints
 
-from uavrl.errors import ConfigError, as_number, show
+from uavrl.core.errors import ConfigError, as_number, show
 
 
 @dataclass(frozen=True)

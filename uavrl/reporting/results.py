@@ -28,15 +28,15 @@ import math
 from dataclasses import dataclass, fields, replace
 from typing import TYPE_CHECKING, Any
 
-from uavrl.errors import ConfigError
-from uavrl.experiment import Physics
-from uavrl.lazy import lazy_import
+from uavrl.core.errors import ConfigError
+from uavrl.configuration.experiment import Physics
+from uavrl.core.lazy import lazy_import
 from uavrl.physics import CoverageSpec, Evaluation, evaluate_designs
 from uavrl.physics.evaluator import record_fault
 from uavrl.problems import BestTracker, Candidate, Problem, Scores, rank
-from uavrl.records import DesignRecord, LeastTmax, Resolution, SolverResult
+from uavrl.reporting.records import DesignRecord, LeastTmax, Resolution, SolverResult
 
-torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/core/lazy.py)
 if TYPE_CHECKING:
     from torch import Tensor
 
@@ -119,7 +119,7 @@ def resolution(spec: CoverageSpec) -> Resolution:
 def solver_result(kind: str, solver: str, phys: Physics, problem: Problem, tracker: BestTracker, val: Validation,
                   search: CoverageSpec, seed: int | None, **extra: Any) -> SolverResult:
     """``result.json`` of a solver of ``kind`` agent, optimizer or scan (see the module docstring);
-    ``extra``: what the solver adds (a key of :class:`~uavrl.records.SolverResult`'s own, such as
+    ``extra``: what the solver adds (a key of :class:`~uavrl.reporting.records.SolverResult`'s own, such as
     ``validation_evaluations``, replaces the value given here)."""
     names = list(phys.curve.param_names)
     params = [float(x) for x in val.ev.params[val.best]]
@@ -215,7 +215,7 @@ def _outside_enforced_limits(result: SolverResult) -> bool:
 def write_figures(folder: Any, phys: Physics, val: Validation, result: SolverResult) -> None:
     """``best_maps.png`` and ``best_paths.png`` of the validated best design; the maps' title gives
     the numbers ``result`` reports of it (its ``best`` and ``problem``)."""
-    from uavrl.plots import map_facts, plot_maps, plot_paths
+    from uavrl.reporting.plots import map_facts, plot_maps, plot_paths
 
     i = val.best
     p = val.ev.params[i].numpy()

@@ -5,7 +5,7 @@ Every option of every config group (``conf/<group>/<option>.yaml``) starts its d
 configures (:func:`schema_of`: the same fields and types, no defaults, so the YAML stays the one
 place of the user-facing defaults). Hydra then rejects, at compose time, an unknown key, a value of
 the wrong type and a missing value; the ranges and cross-field rules live in the settings classes
-beside their fields (:mod:`uavrl.settings`) and are checked when the objects are built.
+beside their fields (:mod:`uavrl.core.settings`) and are checked when the objects are built.
 
 Group options are found through registries, so a plugin's family, problem, agent or optimiser gets
 its schema the same way as the built-in ones: ``curve/<name>_schema`` from the family's declared
@@ -36,8 +36,8 @@ from typing import (
 from omegaconf import MISSING as REQUIRED
 from omegaconf import DictConfig, OmegaConf
 
-from uavrl.errors import ConfigError, config_error_line
-from uavrl.settings import Settings, field_types
+from uavrl.core.errors import ConfigError, config_error_line
+from uavrl.core.settings import Settings, field_types
 
 
 def _omegaconf_type(hint: Any) -> Any:
@@ -104,7 +104,7 @@ def curve_schema(curve_cls: type) -> type:
 # ---- group providers: option name -> the settings class (or schema) it is validated against --------
 class Provider(Protocol):
     """A config group's options: their schemas (called), the settings class that validates a
-    composed section of the group, and that validation (:func:`uavrl.config.check_sections`)."""
+    composed section of the group, and that validation (:func:`uavrl.configuration.config.check_sections`)."""
 
     def __call__(self) -> dict[str, type]: ...
 
@@ -129,7 +129,7 @@ class _Checked:
 
 class _Family(_Checked):
     """The ``curve`` group: one schema per registered family (its keys are the family's design,
-    validated with it by :func:`uavrl.experiment.build_curve`, so it has no settings class here)."""
+    validated with it by :func:`uavrl.configuration.experiment.build_curve`, so it has no settings class here)."""
 
     def __call__(self) -> dict[str, type]:
         from uavrl.physics.curves import CURVES
@@ -160,7 +160,7 @@ class _Single(_Checked):
 
 @dataclass(frozen=True)
 class _Registry(_Checked):
-    """A group whose options are the classes of a :class:`~uavrl.registry.Registry` (``module:name``),
+    """A group whose options are the classes of a :class:`~uavrl.core.registry.Registry` (``module:name``),
     each validated by its ``Config``."""
 
     module: str
@@ -206,10 +206,10 @@ GROUPS: dict[str, Provider] = {
     "flight": _Single("uavrl.physics.flight", "FlightSpec", "flight"),
     "curve": _Family(),
     "problem": _Registry("uavrl.problems", "PROBLEMS"),
-    "limits": _Single("uavrl.resources", "Limits", "limits"),
+    "limits": _Single("uavrl.shell.resources", "Limits", "limits"),
     "env": _Single("uavrl.envs.env_settings", "EnvSettings", "env"),
     "train": _Single("uavrl.solvers.agent_parts", "TrainSettings", "train"),
-    "logger": _Several("uavrl.loggers", "LOGGERS"),
+    "logger": _Several("uavrl.shell.loggers", "LOGGERS"),
     "agent": _Registry("uavrl.agents", "ALGORITHMS"),
     "scan": _Single("uavrl.solvers.grid_search", "ScanSettings", "scan"),
     "optimizer": _Registry("uavrl.optimizers", "OPTIMIZERS"),
@@ -217,7 +217,7 @@ GROUPS: dict[str, Provider] = {
     "pareto": _Single("uavrl.solvers.front", "ParetoSettings", "pareto"),
     "reproduce": _Single("uavrl.reproduce.reproduce_settings", "ReproduceSettings", "reproduce"),
     "plan": _Single("uavrl.plan.settings", "PlanSettings", "plan"),
-    "case": _Single("uavrl.experiment", "CaseSettings", "case"),
+    "case": _Single("uavrl.configuration.experiment", "CaseSettings", "case"),
     "context": _Single("uavrl.amortize.context", "ContextSettings", "context"),
 }
 """Config group -> its options' schemas, stored in ConfigStore as ``<group>/<option>_schema``."""
@@ -270,7 +270,7 @@ def root_class(config_name: str) -> type:
 
 def register_schemas(config_name: str) -> None:
     """Store the root schema of ``config_name`` and the schemas of every option of its groups
-    (plugins included: call after :func:`uavrl.plugins.load_plugins`)."""
+    (plugins included: call after :func:`uavrl.core.plugins.load_plugins`)."""
     from hydra.core.config_store import ConfigStore
 
     cs = ConfigStore.instance()
@@ -296,12 +296,12 @@ def check_strict(cfg: DictConfig, path: str = "") -> None:
             check_strict(node, f"{full}.")
 
 
-# ---- the config tree, and settings built from its nodes (uavrl.config re-exports them) ----------
+# ---- the config tree, and settings built from its nodes (uavrl.configuration.config re-exports them) ----------
 def config_dir() -> Path:
     """The config tree: ``uavrl/conf`` inside an installed package, else the checkout's ``conf/``."""
-    here = Path(__file__).resolve().parent
-    installed = here / "conf"
-    return installed if installed.is_dir() else here.parent / "conf"
+    package = Path(__file__).resolve().parent.parent  # uavrl/
+    installed = package / "conf"
+    return installed if installed.is_dir() else package.parent / "conf"
 
 
 def hydra_errors() -> tuple[type[BaseException], ...]:

@@ -21,8 +21,8 @@ from contextvars import ContextVar
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from uavrl.errors import ConfigError
-from uavrl.settings import Settings, setting
+from uavrl.core.errors import ConfigError
+from uavrl.core.settings import Settings, setting
 
 GIB = 1024**3
 
@@ -273,7 +273,7 @@ def _fit(res: Resolution, backend: str, keys: dict[str, float], which: tuple[str
 
 
 Fix = tuple[tuple[str, str], ...]
-"""The overrides ``(key, value)`` of one suggested fix (:attr:`uavrl.errors.ConfigError.fixes`)."""
+"""The overrides ``(key, value)`` of one suggested fix (:attr:`uavrl.core.errors.ConfigError.fixes`)."""
 
 
 def _fitting_values(res: Resolution, backend: str, limit: float, keys: dict[str, float],
@@ -347,7 +347,7 @@ def grid_fix(key: str, fit: int) -> Fix:
 
 def check_memory(need: float, limits: Limits, what: str, hint: str, fixes: Fix = ()) -> None:
     """Refuse ``need`` bytes over ``limits.memory_gib`` with one line: ``what`` needs it, ``hint`` fits
-    (``fixes``: the overrides of its fix, :attr:`uavrl.errors.ConfigError.fixes`)."""
+    (``fixes``: the overrides of its fix, :attr:`uavrl.core.errors.ConfigError.fixes`)."""
     limit = limits.memory_bytes()
     if need > limit:
         raise ConfigError(f"{what} needs about {gib(need)} but limits.memory_gib allows {gib(limit)}: {hint}", fixes)
@@ -472,7 +472,7 @@ def evaluation_overhead_s() -> float:
     with :func:`measure_overhead_s` and cached per machine, torch and uavrl version)."""
     import json
 
-    from uavrl.errors import as_number
+    from uavrl.core.errors import as_number
 
     if os.environ.get(CALIBRATION_ENV):
         value = as_number(CALIBRATION_ENV, os.environ[CALIBRATION_ENV])
@@ -501,7 +501,7 @@ def atomic_cache_write(path: Path, key: str, value: object) -> None:
     except (OSError, ValueError):
         cache = {}
     try:
-        from uavrl.runs import atomic_write, strict_json
+        from uavrl.shell.runs import atomic_write, strict_json
 
         atomic_write(path, strict_json({**(cache if isinstance(cache, dict) else {}), key: value}))
     except (OSError, ValueError):
@@ -511,7 +511,7 @@ def atomic_cache_write(path: Path, key: str, value: object) -> None:
 @dataclass
 class JobRecord:
     """One job of a sweep as its validation saw it: the work it checked and what composing and
-    checking it cost (s), which the job pays again when it runs (:mod:`uavrl.estimates`)."""
+    checking it cost (s), which the job pays again when it runs (:mod:`uavrl.shell.estimates`)."""
 
     work: list[tuple[float, Resolution]]
     updates: list[tuple[float, tuple[int, tuple[int, ...], int]]]
@@ -532,11 +532,11 @@ class TimeLedger:
     parent: TimeLedger | None = field(default=None, repr=False)
     """The ledger open around this one: it sees everything this one records."""
     work: list[tuple[float, Resolution]] = field(default_factory=list, repr=False)
-    """Every (evaluations, resolution) checked: what :mod:`uavrl.estimates` times at this machine's rates."""
+    """Every (evaluations, resolution) checked: what :mod:`uavrl.shell.estimates` times at this machine's rates."""
     updates: list[tuple[float, tuple[int, tuple[int, ...], int]]] = field(default_factory=list, repr=False)
     """Every (gradient updates, (parameters, hidden layers, batch)) of a training checked."""
     jobs: list[JobRecord] = field(default_factory=list, repr=False)
-    """The sweep jobs validated (:func:`uavrl.app.validate_sweep`), in run order."""
+    """The sweep jobs validated (:func:`uavrl.shell.app.validate_sweep`), in run order."""
     figures: int = 0
     """PNG figures the checked runs write."""
     imports: set[str] = field(default_factory=set, repr=False)
@@ -579,7 +579,7 @@ def current_ledger() -> TimeLedger | None:
 
 def note_imports(*modules: str) -> None:
     """Record in the open ledger the libraries a checked run imports only when it runs (importing
-    them is part of its expected time, :mod:`uavrl.estimates`)."""
+    them is part of its expected time, :mod:`uavrl.shell.estimates`)."""
     ledger = _LEDGER.get()
     if ledger is not None:
         ledger.add_imports(modules)

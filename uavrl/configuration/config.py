@@ -1,8 +1,8 @@
 """Composing the config tree (``conf/``): typed, strict, every sweep job checked before any runs.
 
-:func:`compose` is Hydra's compose with the schemas of :mod:`uavrl.schema` registered (plugins
+:func:`compose` is Hydra's compose with the schemas of :mod:`uavrl.configuration.schema` registered (plugins
 loaded first), strict keys, and every interpolation resolved; any problem is one
-:class:`~uavrl.errors.ConfigError` line. :func:`sweep_jobs` expands a ``-m`` command line into its
+:class:`~uavrl.core.errors.ConfigError` line. :func:`sweep_jobs` expands a ``-m`` command line into its
 jobs with Hydra's own override parser and basic sweeper, so an entry point can validate every
 combination before the first job starts. :func:`settings` builds a settings object from a config
 node, re-applying its schema (configs read back from a run folder are untyped YAML).
@@ -15,10 +15,10 @@ from typing import Any
 
 from omegaconf import DictConfig, ListConfig, OmegaConf
 
-from uavrl.errors import ConfigError, config_error_line
-from uavrl.plugins import load_plugins
-from uavrl.schema import GROUPS, check_strict, config_dir, entry_groups, hydra_errors, register_schemas
-from uavrl.schema import construct, settings, typed_container  # noqa: F401 (moved to uavrl.schema; imported from here)
+from uavrl.core.errors import ConfigError, config_error_line
+from uavrl.core.plugins import load_plugins
+from uavrl.configuration.schema import GROUPS, check_strict, config_dir, entry_groups, hydra_errors, register_schemas
+from uavrl.configuration.schema import construct, settings, typed_container  # noqa: F401 (moved to uavrl.configuration.schema; imported from here)
 
 
 def compose(config_name: str, overrides: list[str], return_hydra_config: bool = False) -> DictConfig:
@@ -48,11 +48,11 @@ def compose(config_name: str, overrides: list[str], return_hydra_config: bool = 
 
 
 def check_groups(config_name: str, overrides: list[str]) -> None:
-    """Refuse ``group=option`` of a config group (:data:`uavrl.schema.GROUPS`) that
+    """Refuse ``group=option`` of a config group (:data:`uavrl.configuration.schema.GROUPS`) that
     ``conf/<config_name>.yaml`` does not compose (``case=P1`` for uavrl.plan, which poses no
     problem): one line naming its groups and the entry points whose configs compose that group.
     (Hydra's own message would suggest ``+group=option``, which cannot work either.)"""
-    from uavrl.schema import roots
+    from uavrl.configuration.schema import roots
 
     own = entry_groups(config_name)
     for o in overrides:
@@ -82,7 +82,7 @@ compare solve the case's problem; evaluate and frontier report its verdict on th
 def no_case_line(entry: str, override: str) -> str:
     """The one line refusing ``override`` (``case=<name>``) of ``python -m uavrl.<entry>``, which
     composes no case group: why (:data:`NO_CASE`) and the entry points that take one."""
-    from uavrl.schema import roots
+    from uavrl.configuration.schema import roots
 
     takes = sorted(f"uavrl.{n}" for n, (_, groups) in roots().items() if "case" in groups)
     why = NO_CASE.get(entry, "composes no case group")
@@ -164,7 +164,7 @@ class SweepComposer:
 
         from hydra.core.override_parser.overrides_parser import OverridesParser
 
-        from uavrl.hydra_adapter import apply_overrides, overrides_dirname
+        from uavrl.configuration.hydra_adapter import apply_overrides, overrides_dirname
 
         cfg = copy.deepcopy(raw)
         parser = OverridesParser.create()
@@ -351,7 +351,7 @@ def is_sweep_override(text: str) -> bool:
 
 
 def _loader() -> Any:
-    from uavrl.hydra_adapter import config_loader
+    from uavrl.configuration.hydra_adapter import config_loader
 
     return config_loader(str(config_dir()))
 
@@ -391,7 +391,7 @@ def sweep_jobs(config_name: str, overrides: list[str]) -> list[list[str]]:
     ``hydra.sweeper.params`` of the config first, then the command line."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
-    from uavrl.hydra_adapter import split_sweep
+    from uavrl.configuration.hydra_adapter import split_sweep
 
     fixed = [o for o in overrides if not is_sweep_override(o)]
     base = compose(config_name, fixed, return_hydra_config=True)
@@ -408,9 +408,9 @@ def check_sections(config_name: str, cfg: DictConfig, groups: tuple[str, ...]) -
     """Build the settings class of each section ``groups`` names of a composed
     ``conf/<config_name>.yaml`` (in the order of its defaults list), so a value out of range or a
     rule within one group is one ConfigError line before the entry point builds anything. They are
-    the sections the entry point always validates itself (:attr:`uavrl.app.Entry.sections`): it
+    the sections the entry point always validates itself (:attr:`uavrl.shell.app.Entry.sections`): it
     builds them again where it needs them; a registry's name nobody registered is its to refuse.
-    These classes import no torch (uavrl/lazy.py): such a refusal costs the composition alone
+    These classes import no torch (uavrl/core/lazy.py): such a refusal costs the composition alone
     (docs/performance.md, "Start-up")."""
     for group in (g for g in entry_groups(config_name) if g in groups):
         GROUPS[group].check(cfg.get(group), group)

@@ -19,11 +19,11 @@ import itertools
 from dataclasses import replace
 from typing import Any
 
-from uavrl.lazy import lazy_import
-from uavrl.paper_tables import PaperRow, paper_rows
+from uavrl.core.lazy import lazy_import
+from uavrl.reporting.paper_tables import PaperRow, paper_rows
 from uavrl.physics import CURVES, CoverageSpec, EnergySpec, Scenario, coverage, make_curve
 
-torch = lazy_import("torch", globals())  # imported on first use (uavrl/lazy.py)
+torch = lazy_import("torch", globals())  # imported on first use (uavrl/core/lazy.py)
 
 POWER_TOL = 0.01
 """A power reading reproduces the paper's within 1 % (the tables give 3-5 significant digits)."""

@@ -137,7 +137,7 @@ def config_error_line(exc: BaseException) -> str:
     chain = _chain(exc)
     for e in chain:
         if isinstance(e, MissingConfigException) and e.missing_cfg_file and e.options is not None:
-            from uavrl.launcher_extras import launcher_hint
+            from uavrl.core.launcher_extras import launcher_hint
 
             group, _, name = e.missing_cfg_file.rpartition("/")
             options = sorted(o for o in e.options if not o.endswith("_schema"))

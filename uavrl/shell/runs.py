@@ -35,7 +35,7 @@ import uuid
 from pathlib import Path
 from typing import Any
 
-from uavrl.errors import ConfigError
+from uavrl.core.errors import ConfigError
 
 RUN_FILE = "run.json"
 CONFIG_FILE = "config.yaml"

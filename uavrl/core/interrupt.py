@@ -5,7 +5,7 @@
 only set a flag: a loop that checkpoints polls :func:`requested` and leaves at its next safe point.
 Outside such a block, and inside one opened with ``abandon=True`` (a loop whose step writes nothing
 before it is finished: an evaluation's batch), the signal also asks every long computation of the
-physics to stop (:mod:`uavrl.stop`): the C kernel and the chunked positions, torch coverage, energy
+physics to stop (:mod:`uavrl.core.stop`): the C kernel and the chunked positions, torch coverage, energy
 and flight-envelope passes raise :class:`Interrupted` at their next chunk (a fraction of a second),
 so the step in progress is abandoned and the loop's last safe point is what stays (an evaluation
 row is written only after its maps). A training's step is finished and checkpointed instead.
@@ -17,8 +17,8 @@ import signal
 from collections.abc import Iterator
 from contextlib import contextmanager
 
-from uavrl import stop
-from uavrl.stop import Interrupted
+from uavrl.core import stop
+from uavrl.core.stop import Interrupted
 
 __all__ = ["Interrupted", "deferred", "install", "pause_point", "requested"]
 
@@ -51,7 +51,7 @@ def requested() -> int | None:
 def deferred(abandon: bool = False) -> Iterator[None]:
     """Within the block a signal only sets :func:`requested`; a signal still pending when the block
     ends is raised then. ``abandon``: the signal also stops the computation in progress
-    (:func:`uavrl.stop.request`), which raises :class:`Interrupted` out of the block at its next
+    (:func:`uavrl.core.stop.request`), which raises :class:`Interrupted` out of the block at its next
     chunk: for a loop whose step may be dropped whole (it writes nothing until it is done)."""
     _state["depth"] += 1
     _state["abandon"].append(abandon)

@@ -20,8 +20,8 @@ import importlib.util
 from types import ModuleType
 from typing import Any
 
-from uavrl import interrupt
-from uavrl.errors import ConfigError
+from uavrl.core import interrupt
+from uavrl.core.errors import ConfigError
 
 
 class LazyModule:

@@ -1,6 +1,6 @@
 """A process-wide request to stop that the long computations of the physics poll between chunks.
 
-:mod:`uavrl.interrupt` turns SIGINT / SIGTERM into :func:`request` (from its signal handler, in the
+:mod:`uavrl.core.interrupt` turns SIGINT / SIGTERM into :func:`request` (from its signal handler, in the
 main thread; not inside a loop that finishes its step first, a training's); every pass that can run for long checks :func:`check` between its chunks and leaves
 by raising :class:`Interrupted`: the chunked passes of the energy (:func:`uavrl.physics.curves.base.sampled_mean`),
 the positions and the torch backend of the coverage maps (:mod:`uavrl.physics.coverage`,
@@ -59,7 +59,7 @@ def check() -> None:
 
 
 def phase(name: str) -> None:
-    """Mark the start of a long pass (a debugging hook, as :func:`uavrl.interrupt.pause_point`): if
+    """Mark the start of a long pass (a debugging hook, as :func:`uavrl.core.interrupt.pause_point`): if
     ``$UAVRL_PHASE_FILE`` is set, append ``name`` and a newline to that file, so that a test can send
     its signal while the pass runs. Names: ``energy``, ``positions``, ``kernel``, ``torch coverage``,
     ``flight`` (``energy``, ``positions`` and ``flight`` where the pass takes more than one chunk;
