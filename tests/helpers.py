@@ -23,16 +23,28 @@ QUIET = {"WANDB_MODE": "disabled", "PYTHONUNBUFFERED": "1"}
 ENV = {**os.environ, **QUIET}
 """The environment as this process started, with :data:`QUIET`."""
 EVAL = ["coverage.grid_n=11", "coverage.dt=10"]
-TRAIN = ["problem=P1", "train=quick", "train.total_frames=128", "train.init_random_frames=64", "env.grid_n=11",
-         "env.dt=10", "env.n_steps=3", "coverage.grid_n=11", "coverage.dt=10", "agent.batch_size=32", "logger=csv"]
+TRAIN = [
+    "problem=P1",
+    "train=quick",
+    "train.total_frames=128",
+    "train.init_random_frames=64",
+    "env.grid_n=11",
+    "env.dt=10",
+    "env.n_steps=3",
+    "coverage.grid_n=11",
+    "coverage.dt=10",
+    "agent.batch_size=32",
+    "logger=csv",
+]
 
 
 SEPARATE = os.environ.get("UAVRL_TEST_SEPARATE") == "1"
 """Run every :func:`uavrl` call as its own process (``UAVRL_TEST_SEPARATE=1``), as a user would."""
 
 
-def uavrl(entry: str, *args: str, cwd: Path, env: dict | None = None, timeout: float = 300,
-          separate: bool = False) -> subprocess.CompletedProcess:
+def uavrl(
+    entry: str, *args: str, cwd: Path, env: dict | None = None, timeout: float = 300, separate: bool = False
+) -> subprocess.CompletedProcess:
     """``python -m uavrl.<entry> args`` in ``cwd``: its exit status, stdout and stderr. In this
     process (``main(argv)``, no interpreter start-up) unless ``separate``, ``env`` or
     ``UAVRL_TEST_SEPARATE=1`` asks for a process of its own (signals, plugins, start-up itself)."""
@@ -41,23 +53,41 @@ def uavrl(entry: str, *args: str, cwd: Path, env: dict | None = None, timeout: f
     return run_here(entry, list(args), cwd)
 
 
-def entry_process(entry: str, *args: str, cwd: Path | None = None, env: Mapping[str, str] | None = None,
-                  timeout: float | None = 300, stderr: int | IO[str] = subprocess.PIPE) -> subprocess.CompletedProcess:
+def entry_process(
+    entry: str,
+    *args: str,
+    cwd: Path | None = None,
+    env: Mapping[str, str] | None = None,
+    timeout: float | None = 300,
+    stderr: int | IO[str] = subprocess.PIPE,
+) -> subprocess.CompletedProcess:
     """``python -m uavrl.<entry> args`` as a process of its own, run to its end: its exit status,
     stdout and stderr (text). ``cwd``: its working directory (this one if None); ``env``: its whole
     environment (if None, this process's as it is now, a test's ``monkeypatch.setenv`` included, with
     :data:`QUIET`); ``timeout``: seconds, None for none; ``stderr``: where its stderr goes (captured
     unless a file is given: a log rather than a terminal)."""
     env = {**os.environ, **QUIET} if env is None else dict(env)
-    return subprocess.run([sys.executable, "-m", f"uavrl.{entry}", *args], cwd=cwd, stdout=subprocess.PIPE,
-                          stderr=stderr, text=True, timeout=timeout, env=env)
+    return subprocess.run(
+        [sys.executable, "-m", f"uavrl.{entry}", *args],
+        cwd=cwd,
+        stdout=subprocess.PIPE,
+        stderr=stderr,
+        text=True,
+        timeout=timeout,
+        env=env,
+    )
 
 
 def interrupted(entry: str, args: list[str], csv: Path, rows: int = 3, wait_s: float = 240) -> tuple[int, str]:
     """``python -m uavrl.<entry> args`` as a process of its own, sent SIGINT once the metrics file ``csv``
     holds ``rows`` lines (or after ``wait_s``): its exit status and stderr."""
-    proc = subprocess.Popen([sys.executable, "-m", f"uavrl.{entry}", *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=ENV)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", f"uavrl.{entry}", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=ENV,
+    )
     deadline = time.time() + wait_s
     while time.time() < deadline and (not csv.is_file() or len(csv.read_text().split()) < rows):
         time.sleep(0.2)
@@ -115,6 +145,7 @@ def refused(p: subprocess.CompletedProcess | tuple[int, str], entry: str, needle
 
 def strict(path: Path) -> object:
     """Parse JSON refusing NaN and Infinity (not JSON)."""
+
     def bad(x: str) -> None:
         raise ValueError(f"{path}: {x} is not JSON")
 
@@ -128,9 +159,14 @@ def files(root: Path) -> set[str]:
 def start(entry: str, *args: str, cwd: Path, pause: str, tmp: Path) -> tuple[subprocess.Popen, Path]:
     """Start an entry point that will stop at pause point ``pause``; returns it and its marker file."""
     marker = tmp / f"paused-{pause}-{time.monotonic_ns()}"
-    proc = subprocess.Popen([sys.executable, "-m", f"uavrl.{entry}", *args], cwd=cwd, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True,
-                            env={**ENV, "UAVRL_PAUSE_AT": pause, "UAVRL_PAUSE_FILE": str(marker)})
+    proc = subprocess.Popen(
+        [sys.executable, "-m", f"uavrl.{entry}", *args],
+        cwd=cwd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**ENV, "UAVRL_PAUSE_AT": pause, "UAVRL_PAUSE_FILE": str(marker)},
+    )
     deadline = time.time() + 240
     while not marker.exists():
         assert proc.poll() is None, proc.communicate()[1][-3000:]

@@ -18,8 +18,17 @@ from uavrl.core.errors import ConfigError
 from uavrl.configuration.experiment import build_physics, build_problem
 from uavrl.physics import evaluate_designs
 
-QUICK = ["train=amortize_quick", "train.total_frames=512", "train.init_random_frames=128", "env.grid_n=15",
-         "env.dt=5", "coverage.grid_n=21", "coverage.dt=2", "validation=8", "logger=csv"]
+QUICK = [
+    "train=amortize_quick",
+    "train.total_frames=512",
+    "train.init_random_frames=128",
+    "env.grid_n=15",
+    "env.dt=5",
+    "coverage.grid_n=21",
+    "coverage.dt=2",
+    "validation=8",
+    "logger=csv",
+]
 
 
 def _base(overrides=()):
@@ -28,14 +37,17 @@ def _base(overrides=()):
 
 
 # ---- the distribution -------------------------------------------------------------------------------
-@pytest.mark.parametrize("kw,needle", [
-    ({"rho": (6000.0, 2000.0)}, "context.rho=[6000.0, 2000.0] is inverted"),
-    ({"N": ()}, "context.N=[]: allowed [low, high]"),
-    ({"gamma_db": (1.0, 2.0, 3.0)}, "context.gamma_db=[1.0, 2.0, 3.0]: allowed [low, high]"),
-    ({"N": (3.2, 3.8)}, "context.N=3.2 must be an integer"),
-    ({"rho": (0.0, 10.0)}, "context.rho=0 is out of range"),
-    ({"t_th": (-1.0, 5.0)}, "allowed caps in [0"),
-])
+@pytest.mark.parametrize(
+    "kw,needle",
+    [
+        ({"rho": (6000.0, 2000.0)}, "context.rho=[6000.0, 2000.0] is inverted"),
+        ({"N": ()}, "context.N=[]: allowed [low, high]"),
+        ({"gamma_db": (1.0, 2.0, 3.0)}, "context.gamma_db=[1.0, 2.0, 3.0]: allowed [low, high]"),
+        ({"N": (3.2, 3.8)}, "context.N=3.2 must be an integer"),
+        ({"rho": (0.0, 10.0)}, "context.rho=0 is out of range"),
+        ({"t_th": (-1.0, 5.0)}, "allowed caps in [0"),
+    ],
+)
 def test_bad_distribution_is_refused_naming_the_field(kw, needle):
     with pytest.raises(ConfigError) as e:
         ContextSettings(**kw)
@@ -63,7 +75,7 @@ def test_features_are_normalised_and_carry_the_geometry():
     # R / rho from eq. (10): gamma0 / (H^2 + R^2) = gamma
     ctx = torch.tensor([5.0, 0.1, 4000.0, 100.0, 0.0], dtype=torch.float64)
     r = float(reach(ctx, 70.0)) * 4000.0
-    assert 10 ** 7.0 / (100.0**2 + r**2) == pytest.approx(10 ** 0.01, rel=1e-12)
+    assert 10**7.0 / (100.0**2 + r**2) == pytest.approx(10**0.01, rel=1e-12)
     fixed = ContextSettings(N=(5, 5), gamma_db=(0.1, 0.1), rho=(4000.0, 4000.0), H=(100.0, 100.0))
     zf = features(fixed.sample(8, torch.Generator().manual_seed(0)), fixed, 70.0)
     assert torch.all(zf[:, [0, 1, 2, 3, 5, 6]] == 0)  # what the distribution fixes reads 0
@@ -87,10 +99,13 @@ def test_lengths_scale_with_the_cell():
     assert shapes[0] == pytest.approx(shapes[1], rel=1e-12)
 
 
-@pytest.mark.parametrize("overrides,needle", [
-    (["curve.per_uav=[T]"], "would change size with N"),
-    (["curve=fourier", "curve.search=null"], "a policy needs one design size for every context"),
-])
+@pytest.mark.parametrize(
+    "overrides,needle",
+    [
+        (["curve.per_uav=[T]"], "would change size with N"),
+        (["curve=fourier", "curve.search=null"], "a policy needs one design size for every context"),
+    ],
+)
 def test_family_whose_design_depends_on_n_is_refused(overrides, needle):
     phys, _, _ = _base(overrides)
     with pytest.raises(ConfigError) as e:
@@ -120,20 +135,32 @@ def test_each_rows_reward_is_its_own_scenarios_objective(small_env):
     assert len({tuple(c.tolist()) for c in ctxs}) == ctxs.shape[0]
     for i in range(ctxs.shape[0]):
         c = ctxs[i]
-        cfg = compose("amortize", [f"scenario.N={int(c[0])}", f"scenario.gamma_db={float(c[1])!r}",
-                                   f"scenario.rho={float(c[2])!r}", f"scenario.H={float(c[3])!r}",
-                                   f"problem.t_th={float(c[4])!r}", f"curve.a={float(nxt['params'][i, 0])!r}",
-                                   f"curve.b={float(nxt['params'][i, 1])!r}", f"curve.tau={float(nxt['params'][i, 2])!r}",
-                                   f"curve.box.a=[0,{float(c[2])!r}]",
-                                   f"curve.box.b=[{50 * float(c[2]) / 4000!r},{float(c[2])!r}]"])
+        cfg = compose(
+            "amortize",
+            [
+                f"scenario.N={int(c[0])}",
+                f"scenario.gamma_db={float(c[1])!r}",
+                f"scenario.rho={float(c[2])!r}",
+                f"scenario.H={float(c[3])!r}",
+                f"problem.t_th={float(c[4])!r}",
+                f"curve.a={float(nxt['params'][i, 0])!r}",
+                f"curve.b={float(nxt['params'][i, 1])!r}",
+                f"curve.tau={float(nxt['params'][i, 2])!r}",
+                f"curve.box.a=[0,{float(c[2])!r}]",
+                f"curve.box.b=[{50 * float(c[2]) / 4000!r},{float(c[2])!r}]",
+            ],
+        )
         phys, problem = build_physics(cfg), build_problem(cfg)
         assert torch.equal(phys.design[0], nxt["params"][i])
         ev = evaluate_designs(phys.curve, phys.design, phys.energy, spec, "cpu", phys.flight)
         scores = problem.score(ev)
         assert float(nxt["avg_power_w"][i]) == float(scores["avg_power_w"][0])
         assert bool(nxt["feasible"][i]) == bool(scores["feasible"][0])
-        paid = float(scores["avg_power_w"][0]) + problem.config.lambda_c * float(scores["violations"][0]) \
-            + 100.0 * float(scores["flight_outside_s"][0])  # eq. (22)-(23) and the flight penalty
+        paid = (
+            float(scores["avg_power_w"][0])
+            + problem.config.lambda_c * float(scores["violations"][0])
+            + 100.0 * float(scores["flight_outside_s"][0])
+        )  # eq. (22)-(23) and the flight penalty
         floor = phys.scenario.level_flight_min_power  # 99.84 W: no closed flight pays less
         assert float(nxt["reward"][i]) == pytest.approx(-math.log(paid / floor), rel=1e-6, abs=1e-7)  # float32
         assert float(phys.space.box[1, 1]) == float(c[2])  # b's box top is the row's rho
@@ -144,9 +171,14 @@ def test_reward_kinds_rank_as_the_problem():
     from uavrl.amortize.env import context_reward
 
     _, problem, _ = _base()
-    scores = {"objective": torch.tensor([100.0, 102.0, 120.0, 100.0]), "feasible": torch.tensor([True, True, True, False]),
-              "avg_power_w": torch.tensor([100.0, 102.0, 120.0, 100.0]), "tmax_worst_s": torch.tensor([0.0, 0, 0, 9]),
-              "flight_outside_s": torch.zeros(4), "violations": torch.tensor([0.0, 0.0, 0.0, 30.0])}
+    scores = {
+        "objective": torch.tensor([100.0, 102.0, 120.0, 100.0]),
+        "feasible": torch.tensor([True, True, True, False]),
+        "avg_power_w": torch.tensor([100.0, 102.0, 120.0, 100.0]),
+        "tmax_worst_s": torch.tensor([0.0, 0, 0, 9]),
+        "flight_outside_s": torch.zeros(4),
+        "violations": torch.tensor([0.0, 0.0, 0.0, 30.0]),
+    }
     lin = context_reward(problem, scores, "problem", 99.84)
     log = context_reward(problem, scores, "log", 99.84)
     assert torch.equal(lin.argsort(), log.argsort())
@@ -170,10 +202,19 @@ def test_blind_env_sees_nothing(small_env):
 # ---- the judgement's arithmetic ---------------------------------------------------------------------
 def _row(powers, feasible=None, ladder=None):
     feasible = feasible or {m: True for m in powers}
-    row = {m: {"avg_power_w": p, "feasible": feasible[m], "seconds": 0.5 if m == "search" else 0.001,
-               "evaluations": 1000 if m == "search" else 0} for m, p in powers.items()}
-    row["ladder"] = {str(k): {"avg_power_w": p, "feasible": True, "seconds": k / 1000.0, "evaluations": k}
-                     for k, p in (ladder or {}).items()}
+    row = {
+        m: {
+            "avg_power_w": p,
+            "feasible": feasible[m],
+            "seconds": 0.5 if m == "search" else 0.001,
+            "evaluations": 1000 if m == "search" else 0,
+        }
+        for m, p in powers.items()
+    }
+    row["ladder"] = {
+        str(k): {"avg_power_w": p, "feasible": True, "seconds": k / 1000.0, "evaluations": k}
+        for k, p in (ladder or {}).items()
+    }
     return row
 
 
@@ -190,8 +231,12 @@ def test_gaps_are_relative_to_the_best_of_all_answers():
 def test_formation_reference_counts():
     from uavrl.amortize.judge import formation_summary
 
-    rows = [_row({"zero_shot": 101.0, "search": 100.0}), _row({"zero_shot": 101.0, "search": 100.0}),
-            _row({"zero_shot": 101.0, "search": 100.0}, {"zero_shot": False, "search": False}), _row({"search": 100.0})]
+    rows = [
+        _row({"zero_shot": 101.0, "search": 100.0}),
+        _row({"zero_shot": 101.0, "search": 100.0}),
+        _row({"zero_shot": 101.0, "search": 100.0}, {"zero_shot": False, "search": False}),
+        _row({"search": 100.0}),
+    ]
     for r, f in zip(rows, (99.0, 100.5, 99.9, None)):
         r["formation"] = None if f is None else {"avg_power_w": f, "within_limits": True}
     s = formation_summary(rows, ["zero_shot", "search"])
@@ -199,9 +244,11 @@ def test_formation_reference_counts():
 
 
 def test_summary_shares_and_break_even():
-    rows = [_row({"zero_shot": 101.0, "search": 100.0}, ladder={10: 103.0, 100: 100.5, 1000: 100.0}),
-            _row({"zero_shot": 110.0, "search": 100.0}, ladder={10: 101.0, 100: 100.0, 1000: 100.0}),
-            _row({"zero_shot": 90.0, "search": 95.0}, {"zero_shot": False, "search": False}, ladder={10: 96.0})]
+    rows = [
+        _row({"zero_shot": 101.0, "search": 100.0}, ladder={10: 103.0, 100: 100.5, 1000: 100.0}),
+        _row({"zero_shot": 110.0, "search": 100.0}, ladder={10: 101.0, 100: 100.0, 1000: 100.0}),
+        _row({"zero_shot": 90.0, "search": 95.0}, {"zero_shot": False, "search": False}, ladder={10: 96.0}),
+    ]
     rows[2]["ladder"] = {str(k): {**v, "feasible": False} for k, v in rows[2]["ladder"].items()}
     s = summarise(rows, ["zero_shot", "search"], {"train_seconds": 99.0, "evaluations": 5000}, JudgeConfig())
     assert s["contexts"] == 3 and s["solvable"] == 2
@@ -252,8 +299,16 @@ def test_query_answers_and_its_command_scores_it_again(trained):
     from uavrl.amortize.policy import Policy, context_tensor, load_policy
 
     out = trained / "q"
-    p = uavrl("amortize", "query", f"policy={trained / 'policy'}", "t_th=300", "rho=2500", "extrapolate=true",
-              f"hydra.run.dir={out}", cwd=trained)  # a cell smaller than the configured box: the command carries its own
+    p = uavrl(
+        "amortize",
+        "query",
+        f"policy={trained / 'policy'}",
+        "t_th=300",
+        "rho=2500",
+        "extrapolate=true",
+        f"hydra.run.dir={out}",
+        cwd=trained,
+    )  # a cell smaller than the configured box: the command carries its own
     assert p.returncode == 0, p.stderr
     res = json.loads((out / "result.json").read_text())
     z = res["zero_shot"]
@@ -273,8 +328,9 @@ def test_query_refinement_keeps_the_better_design(trained):
     from helpers import uavrl
 
     out = trained / "qr"
-    p = uavrl("amortize", "query", f"policy={trained / 'policy'}", "t_th=0", "refine=12", f"hydra.run.dir={out}",
-              cwd=trained)
+    p = uavrl(
+        "amortize", "query", f"policy={trained / 'policy'}", "t_th=0", "refine=12", f"hydra.run.dir={out}", cwd=trained
+    )
     assert p.returncode == 0, p.stderr
     res = json.loads((out / "result.json").read_text())
     z, r = res["zero_shot"], res["refined"]
@@ -284,18 +340,27 @@ def test_query_refinement_keeps_the_better_design(trained):
     assert ": refined oval " in p.stdout
 
 
-@pytest.mark.parametrize("args,needle", [
-    (["N=7"], "N=7 UAVs outside [5, 5]"),
-    (["policy=/nonexistent"], "no policy.pt there"),
-    (["gamma_db=abc"], "gamma_db"),
-])
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (["N=7"], "N=7 UAVs outside [5, 5]"),
+        (["policy=/nonexistent"], "no policy.pt there"),
+        (["gamma_db=abc"], "gamma_db"),
+    ],
+)
 def test_query_refusals_are_one_line_and_write_nothing(trained, args, needle):
     from helpers import refused, uavrl
 
     out = trained / f"refused_{len(args[0])}"
     given = [a for a in args if a.startswith("policy=")] or [f"policy={trained / 'policy'}"]
-    p = uavrl("amortize", "query", *given, *[a for a in args if not a.startswith("policy=")],
-              f"hydra.run.dir={out}", cwd=trained)
+    p = uavrl(
+        "amortize",
+        "query",
+        *given,
+        *[a for a in args if not a.startswith("policy=")],
+        f"hydra.run.dir={out}",
+        cwd=trained,
+    )
     refused(p, "amortize query", needle)
     assert not out.exists()
 
@@ -304,8 +369,15 @@ def test_query_extrapolates_when_asked(trained):
     from helpers import uavrl
 
     out = trained / "extra"
-    p = uavrl("amortize", "query", f"policy={trained / 'policy'}", "N=7", "extrapolate=true", f"hydra.run.dir={out}",
-              cwd=trained)
+    p = uavrl(
+        "amortize",
+        "query",
+        f"policy={trained / 'policy'}",
+        "N=7",
+        "extrapolate=true",
+        f"hydra.run.dir={out}",
+        cwd=trained,
+    )
     assert p.returncode == 0, p.stderr
     assert "warning: extrapolating: N=7 UAVs outside [5, 5]" in p.stderr
     assert json.loads((out / "result.json").read_text())["outside"] == ["N=7 UAVs outside [5, 5]"]
@@ -318,19 +390,28 @@ def test_a_file_that_is_no_policy_is_refused(trained):
     torch.save({"format": 99}, bad)
     p = uavrl("amortize", "query", f"policy={bad}", f"hydra.run.dir={trained / 'bad_q'}", cwd=trained)
     assert p.returncode == 2 and "is not a policy of format 1" in p.stderr
-    p = uavrl("amortize", "judge", f"policy={trained / 'policy'}", f"blind_policy={trained / 'policy'}",
-              f"hydra.run.dir={trained / 'bad_j'}", cwd=trained)
+    p = uavrl(
+        "amortize",
+        "judge",
+        f"policy={trained / 'policy'}",
+        f"blind_policy={trained / 'policy'}",
+        f"hydra.run.dir={trained / 'bad_j'}",
+        cwd=trained,
+    )
     assert p.returncode == 2 and "sees the context: allowed a run trained with blind=true" in p.stderr
     assert not (trained / "bad_j").exists()
 
 
-@pytest.mark.parametrize("args,needle", [
-    (["context.rho=[6000,2000]"], "context.rho=[6000.0, 2000.0] is inverted"),
-    (["problem=P1"], "amortised planning poses P4"),
-    (["train.total_frames=1000"], "train.total_frames=1000 is not a multiple"),
-    (["curve=formation"], "is the oval's (conf/amortize.yaml): with curve=formation"),
-    (["curve.per_uav=[T]"], "would change size with N"),
-])
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (["context.rho=[6000,2000]"], "context.rho=[6000.0, 2000.0] is inverted"),
+        (["problem=P1"], "amortised planning poses P4"),
+        (["train.total_frames=1000"], "train.total_frames=1000 is not a multiple"),
+        (["curve=formation"], "is the oval's (conf/amortize.yaml): with curve=formation"),
+        (["curve.per_uav=[T]"], "would change size with N"),
+    ],
+)
 def test_training_refusals(tmp_path, args, needle):
     from helpers import uavrl
 
@@ -346,8 +427,9 @@ def test_interrupted_training_resumes_to_the_same_budget(tmp_path):
 
     out = tmp_path / "run"
     csv = out / "metrics/scalars/train/feasible_share.csv"
-    code, err = interrupted("amortize", [f"hydra.run.dir={out}", *QUICK, "train.total_frames=1280",
-                                         "train.checkpoint_every=1"], csv)
+    code, err = interrupted(
+        "amortize", [f"hydra.run.dir={out}", *QUICK, "train.total_frames=1280", "train.checkpoint_every=1"], csv
+    )
     assert code == 130 and "Traceback" not in err, err[-2000:]
     assert (out / "checkpoints/last.pt").is_file() and not (out / "policy.pt").exists()
     p = entry_process("amortize", f"resume={out}", env=ENV, timeout=300)
@@ -380,8 +462,10 @@ def test_the_documented_judgement_is_its_rows_summarised():
     readme = " ".join((root.parent / "README.md").read_text().split())
     assert f"{100 * r['within_0.2_pct']:.0f} %" in readme
     be = summary["break_even"]  # the README quotes the break-even counts by wall time
-    assert (f"after {be['zero_shot']['queries_by_time']} queries (zero-shot) or "
-            f"{be['refined']['queries_by_time']} (refined) by wall time") in readme
+    assert (
+        f"after {be['zero_shot']['queries_by_time']} queries (zero-shot) or "
+        f"{be['refined']['queries_by_time']} (refined) by wall time"
+    ) in readme
     ladder = summary["ladder"]  # and the shares of the search it is measured against
     assert f"CMA-ES stopped at 200 evaluations: {100 * ladder[200]['within_2_pct']:.0f} %" in readme
     assert f"CMA-ES from scratch at 1000: {100 * ladder[1000]['within_0.2_pct']:.0f} %" in readme
@@ -397,8 +481,9 @@ def test_a_judgement_is_not_resumed_on_a_changed_policy(trained, tmp_path):
     pol = tmp_path / "pol"
     shutil.copytree(trained / "policy", pol)
     out = tmp_path / "judge"
-    p = uavrl("amortize", "judge", f"policy={pol}", "heldout=2", "budget=20", "refine=0", f"hydra.run.dir={out}",
-              cwd=tmp_path)
+    p = uavrl(
+        "amortize", "judge", f"policy={pol}", "heldout=2", "budget=20", "refine=0", f"hydra.run.dir={out}", cwd=tmp_path
+    )
     assert p.returncode == 0, p.stderr
     state = torch.load(pol / "policy.pt", weights_only=True)
     key = next(iter(state["actor"]))

@@ -6,8 +6,7 @@ import math
 
 import pytest
 
-FAST = ["train=amortize_quick", "env.grid_n=21", "env.dt=2", "coverage.grid_n=41", "coverage.dt=0.5",
-        "validation=8"]
+FAST = ["train=amortize_quick", "env.grid_n=21", "env.dt=2", "coverage.grid_n=41", "coverage.dt=0.5", "validation=8"]
 
 
 @pytest.mark.slow
@@ -18,8 +17,17 @@ def test_quick_judgement(tmp_path):
         p = uavrl("amortize", f"hydra.run.dir={tmp_path / name}", *FAST, *extra, cwd=tmp_path)
         assert p.returncode == 0, p.stderr
     out = tmp_path / "judge"
-    p = uavrl("amortize", "judge", f"policy={tmp_path / 'policy'}", f"blind_policy={tmp_path / 'blind'}",
-              "heldout=6", "budget=200", "refine=30", f"hydra.run.dir={out}", cwd=tmp_path)
+    p = uavrl(
+        "amortize",
+        "judge",
+        f"policy={tmp_path / 'policy'}",
+        f"blind_policy={tmp_path / 'blind'}",
+        "heldout=6",
+        "budget=200",
+        "refine=30",
+        f"hydra.run.dir={out}",
+        cwd=tmp_path,
+    )
     assert p.returncode == 0, p.stderr
     s = json.loads((out / "result.json").read_text())
     rows = [json.loads(x) for x in (out / "rows.jsonl").read_text().splitlines()]
@@ -29,7 +37,10 @@ def test_quick_judgement(tmp_path):
         assert r["search"]["evaluations"] == 200 and r["refined"]["evaluations"] == 30
         # the refinement keeps the zero-shot design when it finds nothing better
         z, f = r["zero_shot"], r["refined"]
-        assert (f["feasible"], -f["avg_power_w"] if f["feasible"] else 0) >= (z["feasible"], -z["avg_power_w"] if z["feasible"] else 0)
+        assert (f["feasible"], -f["avg_power_w"] if f["feasible"] else 0) >= (
+            z["feasible"],
+            -z["avg_power_w"] if z["feasible"] else 0,
+        )
     assert s["methods"]["zero_shot"]["mean_seconds"] < 0.1  # one forward pass
     table = (out / "judge.md").read_text()
     assert "| policy, zero-shot |" in table and "| context-blind policy |" in table and "CMA-ES stopped at" in table

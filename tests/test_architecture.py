@@ -9,9 +9,27 @@ from pathlib import Path
 import pytest
 
 PKG = Path(__file__).resolve().parent.parent / "uavrl"
-ENTRY_POINTS = ("evaluate", "train", "scan", "optimize", "compare", "frontier", "paper_check", "bench", "reproduce", "plan",
-               "amortize")
-PHYSICS_MAY_IMPORT = ("uavrl.physics", "uavrl.core.errors", "uavrl.core.settings", "uavrl.core.registry", "uavrl.core.stop", "uavrl.core.lazy")
+ENTRY_POINTS = (
+    "evaluate",
+    "train",
+    "scan",
+    "optimize",
+    "compare",
+    "frontier",
+    "paper_check",
+    "bench",
+    "reproduce",
+    "plan",
+    "amortize",
+)
+PHYSICS_MAY_IMPORT = (
+    "uavrl.physics",
+    "uavrl.core.errors",
+    "uavrl.core.settings",
+    "uavrl.core.registry",
+    "uavrl.core.stop",
+    "uavrl.core.lazy",
+)
 
 
 def module_name(path: Path) -> str:
@@ -58,11 +76,22 @@ def test_the_checker_sees_a_forbidden_import(tmp_path):
     assert {"uavrl.train", "uavrl.physics.coverage"} <= uavrl_imports(f)
 
 
-@pytest.mark.parametrize("entry,has,lacks", [
-    ("scan", {"scenario", "curve", "problem", "scan", "limits"}, {"agent", "optimizer", "compare", "reproduce", "logger"}),
-    ("evaluate", {"scenario", "curve", "energy", "coverage", "limits", "problem", "case"}, {"env", "scan", "agent"}),
-    ("reproduce", {"reproduce"}, {"scenario", "curve", "agent"}),
-])
+@pytest.mark.parametrize(
+    "entry,has,lacks",
+    [
+        (
+            "scan",
+            {"scenario", "curve", "problem", "scan", "limits"},
+            {"agent", "optimizer", "compare", "reproduce", "logger"},
+        ),
+        (
+            "evaluate",
+            {"scenario", "curve", "energy", "coverage", "limits", "problem", "case"},
+            {"env", "scan", "agent"},
+        ),
+        ("reproduce", {"reproduce"}, {"scenario", "curve", "agent"}),
+    ],
+)
 def test_help_lists_only_the_groups_an_entry_point_composes(entry, has, lacks):
     import subprocess
     import sys
@@ -71,8 +100,11 @@ def test_help_lists_only_the_groups_an_entry_point_composes(entry, has, lacks):
 
     p = subprocess.run([sys.executable, "-m", f"uavrl.{entry}", "--help"], capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, p.stderr[-2000:]
-    listed = {line.split(":")[0].strip() for line in p.stdout.split("Config groups")[1].splitlines()[1:]
-              if line.startswith("  ")}
+    listed = {
+        line.split(":")[0].strip()
+        for line in p.stdout.split("Config groups")[1].splitlines()[1:]
+        if line.startswith("  ")
+    }
     assert listed == set(entry_groups(entry)) and has <= listed and not (lacks & listed), listed
 
 
@@ -179,8 +211,11 @@ def _edges(name: str, modules: dict[str, Path], trees: dict[str, ast.Module], mo
     def on_the_way(module: str) -> None:
         """The packages above ``module`` whose ``__init__`` runs before it (those not containing ``name``)."""
         bits = module.split(".")
-        out.update(f"{m}{MODULE_LEVEL}" for m in (".".join(bits[:i]) for i in range(1, len(bits)))
-                   if m in packages and m not in containing)
+        out.update(
+            f"{m}{MODULE_LEVEL}"
+            for m in (".".join(bits[:i]) for i in range(1, len(bits)))
+            if m in packages and m not in containing
+        )
 
     for node in import_statements(trees[name], module_level):
         if isinstance(node, ast.Import):
@@ -213,8 +248,9 @@ def import_graph(root: Path) -> dict[str, set[str]]:
     modules = package_modules(root)
     trees = {m: ast.parse(p.read_text(), str(p)) for m, p in modules.items()}
     graph = {m: _edges(m, modules, trees, False) for m in modules}
-    graph.update({f"{m}{MODULE_LEVEL}": _edges(m, modules, trees, True)
-                  for m, p in modules.items() if p.name == "__init__.py"})
+    graph.update(
+        {f"{m}{MODULE_LEVEL}": _edges(m, modules, trees, True) for m, p in modules.items() if p.name == "__init__.py"}
+    )
     return graph
 
 
@@ -297,10 +333,13 @@ def _package(tmp_path: Path, files: dict[str, str]) -> Path:
 
 def test_the_checker_finds_a_planted_cycle(tmp_path):
     # a -> b inside a function, b -> a under TYPE_CHECKING: both count
-    root = _package(tmp_path, {
-        "a.py": "def f():\n    from pkg.b import x\n    return x\n",
-        "b.py": "from typing import TYPE_CHECKING\nx = 1\nif TYPE_CHECKING:\n    import pkg.a\n",
-    })
+    root = _package(
+        tmp_path,
+        {
+            "a.py": "def f():\n    from pkg.b import x\n    return x\n",
+            "b.py": "from typing import TYPE_CHECKING\nx = 1\nif TYPE_CHECKING:\n    import pkg.a\n",
+        },
+    )
     assert import_graph(root) == {"pkg.a": {"pkg.b"}, "pkg.b": {"pkg.a"}}
     assert import_cycles(import_graph(root)) == [["pkg.a", "pkg.b", "pkg.a"]]
 
@@ -312,7 +351,7 @@ def test_the_checker_reads_package_inits_as_python_runs_them(tmp_path):
         "b.py": "from pkg import a\nfrom pkg.a import A\nB = A\n",
         "c.py": "import pkg.b\n",
         "sub/__init__.py": "from pkg.sub.d import D\n\n\ndef __getattr__(name):\n    from pkg.sub import e\n"
-                           "    return e.E\n",
+        "    return e.E\n",
         "sub/d.py": "D = 1\n",
         "sub/e.py": "from pkg.f import F\nE = F\n",
         "f.py": "from pkg.sub.d import D\nF = D\n",
@@ -342,12 +381,29 @@ def test_the_checker_reads_package_inits_as_python_runs_them(tmp_path):
 
 
 PHYSICS_CHAIN = (
-    "threads", "allocator",
-    "kinematics", "scenario", "energy",
-    "curves.base", "curves.registry", "curves.spiral", "curves.oval", "curves.fourier", "curves.formation", "curves",
-    "flight", "bounds", "certificate", "formations",
-    "outage", "interference", "native", "coverage",
-    "evaluator", "reference", "",
+    "threads",
+    "allocator",
+    "kinematics",
+    "scenario",
+    "energy",
+    "curves.base",
+    "curves.registry",
+    "curves.spiral",
+    "curves.oval",
+    "curves.fourier",
+    "curves.formation",
+    "curves",
+    "flight",
+    "bounds",
+    "certificate",
+    "formations",
+    "outage",
+    "interference",
+    "native",
+    "coverage",
+    "evaluator",
+    "reference",
+    "",
 )
 """Every module of uavrl.physics (``""``: its ``__init__``), each importing only modules before it
 (docs/architecture.md): the motion types, Table 1, power, the families, then the outage runs both
@@ -358,8 +414,9 @@ def test_physics_is_one_chain():
     graph = import_graph(PKG)
     chain = [f"uavrl.physics.{m}".rstrip(".") for m in PHYSICS_CHAIN]
     physics = {m for m in graph if m.split(".")[:2] == ["uavrl", "physics"] and not m.endswith(MODULE_LEVEL)}
-    assert set(chain) == physics, (f"place in PHYSICS_CHAIN: {sorted(physics - set(chain))}; "
-                                   f"no longer there: {sorted(set(chain) - physics)}")
+    assert set(chain) == physics, (
+        f"place in PHYSICS_CHAIN: {sorted(physics - set(chain))}; no longer there: {sorted(set(chain) - physics)}"
+    )
     for i, m in enumerate(chain):
         later = sorted({w.removesuffix(MODULE_LEVEL) for w in graph[m]} & set(chain[i:]))
         assert not later, f"{m} imports {later}, after it in PHYSICS_CHAIN"
@@ -386,19 +443,27 @@ def hydra_internal_imports(path: Path) -> set[str]:
 def test_only_the_adapter_imports_hydras_internals():
     """The command shell's uses of Hydra's internals live in uavrl/configuration/hydra_adapter.py, where each has a
     contract test (tests/test_hydra_adapter.py); the rest of the package uses Hydra's public API."""
-    offenders = {module_name(p): sorted(hydra_internal_imports(p)) for p in sorted(PKG.rglob("*.py"))
-                 if module_name(p) != HYDRA_ADAPTER and hydra_internal_imports(p)}
+    offenders = {
+        module_name(p): sorted(hydra_internal_imports(p))
+        for p in sorted(PKG.rglob("*.py"))
+        if module_name(p) != HYDRA_ADAPTER and hydra_internal_imports(p)
+    }
     assert not offenders, f"import hydra._internal only in {HYDRA_ADAPTER}: {offenders}"
     assert hydra_internal_imports(PKG / "configuration" / "hydra_adapter.py")  # the adapter is where they are
 
 
 def test_the_adapter_rule_sees_every_spelling(tmp_path):
     f = tmp_path / "x.py"
-    f.write_text("import hydra._internal.utils\nfrom hydra import _internal\n"
-                 "def g():\n    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper\n")
-    assert hydra_internal_imports(f) == {"hydra._internal.utils", "hydra._internal",
-                                         "hydra._internal.core_plugins.basic_sweeper",
-                                         "hydra._internal.core_plugins.basic_sweeper.BasicSweeper"}
+    f.write_text(
+        "import hydra._internal.utils\nfrom hydra import _internal\n"
+        "def g():\n    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper\n"
+    )
+    assert hydra_internal_imports(f) == {
+        "hydra._internal.utils",
+        "hydra._internal",
+        "hydra._internal.core_plugins.basic_sweeper",
+        "hydra._internal.core_plugins.basic_sweeper.BasicSweeper",
+    }
 
 
 # ---- the layers of docs/architecture.md, bottom first ---------------------------------------------------

@@ -31,7 +31,8 @@ def test_quick_bench_writes_results(tmp_path):
     assert all(u["updates_per_s"] > 0 and u["updates"] > 0 for u in report["update_step"])
     rows = report["results"]
     assert {(r["curve"], r["grid_n"], r["batch"], r["backend"]) for r in rows} == {
-        (c, n, 1, "native") for c in ("spiral", "oval") for n in (101, 41)}
+        (c, n, 1, "native") for c in ("spiral", "oval") for n in (101, 41)
+    }
     for r in rows:
         assert r["evals_per_s"] > 0 and r["reference_evals_per_s"] > 0 and r["tests_per_eval"] > 0
         # quiet and beside the neighbour, under the measured and the fixed thread policy
@@ -77,10 +78,14 @@ def test_quick_bench_writes_results(tmp_path):
     assert "box designs spiral (101, 0.1 s, batch 16) native:" in p.stdout
     # the flight envelope's CPU time a design against its target (the first family with --quick)
     (env,) = report["envelope"]
-    assert (env["curve"], env["batch"], env["target_ms"]) == ("spiral", 256, 1.0) and len(env["rounds_cpu_ms_per_design"]) == 3
+    assert (env["curve"], env["batch"], env["target_ms"]) == ("spiral", 256, 1.0) and len(
+        env["rounds_cpu_ms_per_design"]
+    ) == 3
     assert env["cpu_ms_per_design"] == sorted(env["rounds_cpu_ms_per_design"])[1]  # the median round
     assert env["met"] == (env["cpu_ms_per_design"] <= 1.0)
-    assert f"flight envelope spiral (box designs, batch 256, flight.dt 0.1 s): {env['cpu_ms_per_design']:.2f}" in p.stdout
+    assert (
+        f"flight envelope spiral (box designs, batch 256, flight.dt 0.1 s): {env['cpu_ms_per_design']:.2f}" in p.stdout
+    )
     assert "command line spiral (101, 0.1 s, batch 16) over 64 designs:" in p.stdout
 
 
@@ -88,8 +93,15 @@ def test_floors_are_judged_on_the_right_column():
     # check_floors reads the quiet column for 'quiet' and the neighbour's for 'busy', >= the floor
     from uavrl.bench import FLOORS, check_floors
 
-    row = {"curve": "spiral", "grid_n": 101, "dt_s": 0.1, "batch": 1, "backend": "native",
-           "evals_per_s": 100.0, "busy_evals_per_s": 49.9}
+    row = {
+        "curve": "spiral",
+        "grid_n": 101,
+        "dt_s": 0.1,
+        "batch": 1,
+        "backend": "native",
+        "evals_per_s": 100.0,
+        "busy_evals_per_s": 49.9,
+    }
     out = {f["condition"]: f for f in check_floors([row, {**row, "backend": "torch", "evals_per_s": 1.0}])}
     assert {(n, d, b, cond) for n, d, b, cond, _ in FLOORS} == {(101, 0.1, 1, "quiet"), (101, 0.1, 1, "busy")}
     assert out["quiet"]["curve"] == "spiral"  # every family timed is judged, named by its row
@@ -156,7 +168,8 @@ def test_bench_refuses_an_unknown_family_on_one_line(tmp_path):
 
     p = uavrl("bench", "--curves", "spiral,nope", "--out", str(tmp_path / "b"), cwd=tmp_path)
     assert p.returncode == 2 and p.stderr.strip().splitlines() == [
-        "uavrl.bench: error: --curves='nope' is not a known option: allowed formation, fourier, oval, spiral"], p.stderr
+        "uavrl.bench: error: --curves='nope' is not a known option: allowed formation, fourier, oval, spiral"
+    ], p.stderr
     assert not (tmp_path / "b").exists()
 
 
@@ -170,22 +183,34 @@ def test_a_workers_peak_memory_is_its_own():
     for i in range(0, len(ballast), 4096):
         ballast[i] = 1
     parent = _rss_mb()
-    child = float(subprocess.run([sys.executable, "-c", "from uavrl.bench import _rss_mb; print(_rss_mb())"],
-                                 capture_output=True, text=True, check=True).stdout)
+    child = float(
+        subprocess.run(
+            [sys.executable, "-c", "from uavrl.bench import _rss_mb; print(_rss_mb())"],
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout
+    )
     assert parent > 800 and child < parent - 700, (parent, child)
     del ballast
 
 
-@pytest.mark.parametrize("args, line", [
-    (["--curves", "spiral,spiral"], "--curves='spiral,spiral' lists 'spiral' twice: list each once"),
-    (["--curves", ""], "--curves='' has an empty item: allowed a comma-separated list, each item named"),
-    (["--curves", "spiral,"], "--curves='spiral,' has an empty item: allowed a comma-separated list, each item named"),
-    (["--backends", ""], "--backends='' has an empty item: allowed a comma-separated list, each item named"),
-    (["--updates", "eager,eager"], "--updates='eager,eager' lists 'eager' twice: list each once"),
-    (["--min-time", "1e12"], "--min-time=1e+12 is out of range: allowed > 0 and <= 3600 (s)"),
-    (["--min-time", "inf"], "--min-time=inf is out of range: allowed > 0 and <= 3600 (s)"),
-    (["--min-time", "nan"], "--min-time=nan is out of range: allowed > 0 and <= 3600 (s)"),
-])
+@pytest.mark.parametrize(
+    "args, line",
+    [
+        (["--curves", "spiral,spiral"], "--curves='spiral,spiral' lists 'spiral' twice: list each once"),
+        (["--curves", ""], "--curves='' has an empty item: allowed a comma-separated list, each item named"),
+        (
+            ["--curves", "spiral,"],
+            "--curves='spiral,' has an empty item: allowed a comma-separated list, each item named",
+        ),
+        (["--backends", ""], "--backends='' has an empty item: allowed a comma-separated list, each item named"),
+        (["--updates", "eager,eager"], "--updates='eager,eager' lists 'eager' twice: list each once"),
+        (["--min-time", "1e12"], "--min-time=1e+12 is out of range: allowed > 0 and <= 3600 (s)"),
+        (["--min-time", "inf"], "--min-time=inf is out of range: allowed > 0 and <= 3600 (s)"),
+        (["--min-time", "nan"], "--min-time=nan is out of range: allowed > 0 and <= 3600 (s)"),
+    ],
+)
 def test_a_flag_list_or_time_that_cannot_be_meant_is_one_line(tmp_path, capsys, args, line):
     """Guards the flags' lists read with empty items dropped (``--curves ''`` timed the default
     families), duplicates kept (one family timed twice) and --min-time unbounded (1e12 s accepted)."""
@@ -229,8 +254,13 @@ def test_box_and_command_line_rows_carry_the_reference_of_their_designs(monkeypa
     def fake(args, what):
         calls.append(args)
         if "--cli-worker" in args:
-            return {"evals_per_s": 90.0, "evaluate_designs_evals_per_s": 100.0, "cli_over_evaluate_designs": 0.9,
-                    "designs": b.CLI_DESIGNS, "peak_rss_mb": 1.0}
+            return {
+                "evals_per_s": 90.0,
+                "evaluate_designs_evals_per_s": 100.0,
+                "cli_over_evaluate_designs": 0.9,
+                "designs": b.CLI_DESIGNS,
+                "peak_rss_mb": 1.0,
+            }
         rate = 2.0 if "reference" in args else 400.0
         return {"evals_per_s": rate, "peak_rss_mb": 1.0, "kernel_threads": 1}
 
@@ -243,12 +273,15 @@ def test_box_and_command_line_rows_carry_the_reference_of_their_designs(monkeypa
     assert refs and all(a[-1] == "box" for a in refs)  # the reference reads the same box designs
     calls.clear()
     cli = b.cli_rows(["spiral", "oval"], ["native"], False, "1")
-    assert [(r["curve"], r["grid_n"], r["dt_s"]) for r in cli] == [(c, n, dt) for c in ("spiral", "oval")
-                                                                    for n, dt, _ in b.CLI_SETTINGS]
+    assert [(r["curve"], r["grid_n"], r["dt_s"]) for r in cli] == [
+        (c, n, dt) for c in ("spiral", "oval") for n, dt, _ in b.CLI_SETTINGS
+    ]
     assert all(r["cli_over_evaluate_designs"] == 0.9 and r["speedup_vs_reference"] == 45.0 for r in cli)
     # the reference of the box designs at (101, 0.1 s) is timed once for both kinds of row
     assert [a for a in calls if "reference" in a] == [
-        ["--min-time", "1", "--worker", c, "101", "50.0", "1", "reference", "measured", "own", "box"] for c in ("spiral", "oval")]
+        ["--min-time", "1", "--worker", c, "101", "50.0", "1", "reference", "measured", "own", "box"]
+        for c in ("spiral", "oval")
+    ]
     assert len(b.cli_rows(["spiral", "oval"], ["native"], True, "1")) == 1
     assert b.box_rows(["spiral"], ["torch"], False, "1") == []  # native rows only
 

@@ -23,8 +23,10 @@ def test_known_covering_radii():
     assert covering_ratio(9) == (1.0 / 3.0, None)
 
 
-@pytest.mark.parametrize("n,status", [(1, "impossible"), (2, "impossible"), (3, "impossible"),
-                                      (4, "possible"), (5, "possible"), (7, "possible")])
+@pytest.mark.parametrize(
+    "n,status",
+    [(1, "impossible"), (2, "impossible"), (3, "impossible"), (4, "possible"), (5, "possible"), (7, "possible")],
+)
 def test_table1_cell_by_number_of_uavs(n, status):
     # Table 1: R = sqrt(gamma0/gamma - H^2) = 3124.5 m in a 4000 m cell, R/rho = 0.7811: three
     # disks need 0.866 rho, four need 0.707 rho.
@@ -71,8 +73,9 @@ def test_a_cell_exactly_at_the_covering_radius_is_not_called_impossible(n):
 
 def test_floor_gap_against_an_independent_floor():
     s = Scenario()
-    floor = minimize_scalar(lambda v: s.c1 * v**3 + s.c2 / v, bounds=(1.0, 200.0), method="bounded",
-                            options={"xatol": 1e-10}).fun
+    floor = minimize_scalar(
+        lambda v: s.c1 * v**3 + s.c2 / v, bounds=(1.0, 200.0), method="bounded", options={"xatol": 1e-10}
+    ).fun
     assert floor == pytest.approx(99.8396, abs=1e-3)
     g = floor_gap(104.15, s)
     assert g["gap_to_floor_w"] == pytest.approx(104.15 - floor, rel=1e-9)

@@ -10,8 +10,15 @@ import pytest
 import torch
 
 from uavrl.physics import Scenario, make_curve
-from uavrl.physics.certificate import (CERT_MARGIN_M, certify, core_cover, covering_radius, ring_band,
-                                       rings_cover, static_cover)
+from uavrl.physics.certificate import (
+    CERT_MARGIN_M,
+    certify,
+    core_cover,
+    covering_radius,
+    ring_band,
+    rings_cover,
+    static_cover,
+)
 from uavrl.physics.coverage import outage_maps, user_grid
 
 F64 = torch.float64
@@ -21,22 +28,31 @@ TAU = 1000.0
 
 def hexagonal(rho: float = RHO) -> np.ndarray:
     """Seven UAVs: one at the centre, six at sqrt(3)/2 rho: the optimal cover, r_7 = rho/2."""
-    ring = [(math.sqrt(3) / 2 * rho * math.cos(k * math.pi / 3), math.sqrt(3) / 2 * rho * math.sin(k * math.pi / 3))
-            for k in range(6)]
+    ring = [
+        (math.sqrt(3) / 2 * rho * math.cos(k * math.pi / 3), math.sqrt(3) / 2 * rho * math.sin(k * math.pi / 3))
+        for k in range(6)
+    ]
     return np.array([(0.0, 0.0), *ring])
 
 
 def regular(n: int, radius: float, phase: float = 0.0) -> np.ndarray:
-    return np.array([(radius * math.cos(phase + 2 * math.pi * j / n), radius * math.sin(phase + 2 * math.pi * j / n))
-                     for j in range(n)])
+    return np.array(
+        [
+            (radius * math.cos(phase + 2 * math.pi * j / n), radius * math.sin(phase + 2 * math.pi * j / n))
+            for j in range(n)
+        ]
+    )
 
 
 def test_known_covering_radii_are_reproduced():
     """r_3 = sqrt(3)/2 (three UAVs at rho/2), r_4 = sqrt(2)/2 (four at rho/sqrt(2)), r_7 = 1/2 (the
     hexagonal seven) to float64 rounding (1e-12 relative: a few operations on numbers of order rho);
     one UAV at the centre needs rho, one at x needs rho + |x| (the antipodal rim point)."""
-    cases = [(regular(3, RHO / 2), math.sqrt(3) / 2), (regular(4, RHO / math.sqrt(2)), math.sqrt(2) / 2),
-             (hexagonal(), 0.5)]
+    cases = [
+        (regular(3, RHO / 2), math.sqrt(3) / 2),
+        (regular(4, RHO / math.sqrt(2)), math.sqrt(2) / 2),
+        (hexagonal(), 0.5),
+    ]
     for centres, r in cases:
         need, _ = covering_radius(centres, RHO)
         assert need == pytest.approx(r * RHO, rel=1e-12)
@@ -239,8 +255,12 @@ def test_every_design_summary_states_its_certificate():
     assert round(cert["slack_m"], 1) == 555.2 and round(row["avg_power_w"], 2) == 99.97
     assert row["tmax_worst_s"] == 0.0 and row["flight"]["within_limits"]
     spiral = make_curve("spiral", Scenario())
-    assert evaluate_designs(spiral, spiral.default_design(), spec=CoverageSpec(grid_n=11, dt=5.0)).summary(0)[
-        "cover_certificate"] is None
+    assert (
+        evaluate_designs(spiral, spiral.default_design(), spec=CoverageSpec(grid_n=11, dt=5.0)).summary(0)[
+            "cover_certificate"
+        ]
+        is None
+    )
 
 
 def test_inner_circles_at_their_own_speed_keep_a_rigid_cover():
@@ -256,8 +276,7 @@ def test_inner_circles_at_their_own_speed_keep_a_rigid_cover():
     cert = certify(curve, design)  # the better of this and the rings' bands (here regular: the bands win)
     assert cert.covered and cert.slack_m >= core.slack_m
     shaken = xy + np.concatenate(([[0.0, 0.0]], np.random.default_rng(1).normal(0, 30.0, (6, 2))))
-    irregular = certify(*formation(7, shaken, harmonic=[3, 1, 1, 1, 1, 1, 1], sign=[-1, 1, 1, 1, 1, 1, 1],
-                                   harmonics=3))
+    irregular = certify(*formation(7, shaken, harmonic=[3, 1, 1, 1, 1, 1, 1], sign=[-1, 1, 1, 1, 1, 1, 1], harmonics=3))
     assert irregular.kind == "rigid rotation with inner circles" and irregular.covered
     grid, _ = user_grid(RHO, 31)
     off = np.random.default_rng(11).uniform(-RHO / math.sqrt(2), RHO / math.sqrt(2), (100, 2))

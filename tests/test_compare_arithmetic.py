@@ -33,16 +33,38 @@ from uavrl.reporting.records import SolverResult
 PLUGINS = Path(__file__).resolve().parent / "plugins"
 
 
-def _result(kind: str, objective: float, *, search: float | None = None, feasible: bool = True, seed: int = 0,
-            trace: list[list] | None = None, tmax: float = 30.0) -> SolverResult:
+def _result(
+    kind: str,
+    objective: float,
+    *,
+    search: float | None = None,
+    feasible: bool = True,
+    seed: int = 0,
+    trace: list[list] | None = None,
+    tmax: float = 30.0,
+) -> SolverResult:
     """A ``result.json`` as every solver writes it (the fields compare reads), read back."""
     unit = PROBLEMS[kind].unit
-    return SolverResult.from_json({"problem": {"name": kind, "kind": kind, "objective_unit": unit}, "objective_unit": unit,
-            "feasible": feasible, "seed": seed, "design": {"k": 0.5 + seed, "zeta": 12.0},
-            "best": {"objective": objective, "search_objective": objective if search is None else search,
-                     "tmax_worst_s": tmax, "avg_power_w": 500.0, "feasible": feasible},
-            "evaluations": 100, "wall_time_s": 2.0 + seed, "trace": trace or [[1, 0.1, objective, feasible, None]],
-            "least_tmax": None})
+    return SolverResult.from_json(
+        {
+            "problem": {"name": kind, "kind": kind, "objective_unit": unit},
+            "objective_unit": unit,
+            "feasible": feasible,
+            "seed": seed,
+            "design": {"k": 0.5 + seed, "zeta": 12.0},
+            "best": {
+                "objective": objective,
+                "search_objective": objective if search is None else search,
+                "tmax_worst_s": tmax,
+                "avg_power_w": 500.0,
+                "feasible": feasible,
+            },
+            "evaluations": 100,
+            "wall_time_s": 2.0 + seed,
+            "trace": trace or [[1, 0.1, objective, feasible, None]],
+            "least_tmax": None,
+        }
+    )
 
 
 # ---- the gap, its sign, the target, the interval ------------------------------------------------
@@ -59,20 +81,36 @@ def test_energy_gap_is_relative_to_the_ground_truth_and_positive_when_worse():
     assert got["gap_mean"] == pytest.approx(mean, rel=1e-12)
     assert got["gap_ci95"] == pytest.approx(half, rel=1e-12)
     assert got["objective_mean"] == pytest.approx(statistics.fmean([220.0, 204.0, 202.0]), rel=1e-12)
-    assert got["objective_ci95"] == pytest.approx(student_t.ppf(0.975, 2) * statistics.stdev([220.0, 204.0, 202.0])
-                                                 / math.sqrt(3), rel=1e-12)
+    assert got["objective_ci95"] == pytest.approx(
+        student_t.ppf(0.975, 2) * statistics.stdev([220.0, 204.0, 202.0]) / math.sqrt(3), rel=1e-12
+    )
     assert summarise(truth, runs[:1], within=0.01)["gap_ci95"] == 0.0  # one seed: no interval
 
 
 def test_a_better_design_has_a_negative_gap_and_beats_the_ground_truth():
     truth = _result("min_power", 200.0)
-    runs = [_result("min_power", 190.0, seed=0), _result("min_power", 210.0, seed=1),
-            _result("min_power", 200.0 * (1 - 1e-12), seed=2),  # the same design to rounding: no win
-            _result("min_power", 150.0, seed=3, feasible=False)]  # infeasible: beats nothing
+    runs = [
+        _result("min_power", 190.0, seed=0),
+        _result("min_power", 210.0, seed=1),
+        _result("min_power", 200.0 * (1 - 1e-12), seed=2),  # the same design to rounding: no win
+        _result("min_power", 150.0, seed=3, feasible=False),
+    ]  # infeasible: beats nothing
     got = summarise(truth, runs, within=0.01)
     assert [s["gap"] for s in got["seeds"]][:2] == pytest.approx([-5.0, 5.0], rel=1e-12)
-    report = {"cases": {"P1": {"truth": {"objective": 200.0, "feasible": True, "unit": "W", "tmax_worst_s": 30.0,
-                                         "problem": truth.problem}, "solvers": {"cmaes": got}}}}
+    report = {
+        "cases": {
+            "P1": {
+                "truth": {
+                    "objective": 200.0,
+                    "feasible": True,
+                    "unit": "W",
+                    "tmax_worst_s": 30.0,
+                    "problem": truth.problem,
+                },
+                "solvers": {"cmaes": got},
+            }
+        }
+    }
     beaten = beats_truth(report)
     assert [(b["seed"], b["by"]) for b in beaten] == [(0, pytest.approx(-10.0))]
     assert headline_cell(report["cases"]["P1"], got) == f"{got['gap_mean']:+.2f} % (3/4 feasible)"
@@ -84,8 +122,11 @@ def test_target_reached_at_the_first_trace_point_within_the_fraction():
     trace = [[10, 1.0, 170.0, True, None], [20, 2.0, 150.0, True, None], [30, 3.0, 120.0, True, None]]
     late = [[10, 1.0, 150.0 + 1e-6, True, None], [40, 4.0, 149.0, True, None]]
     never = [[10, 1.0, 100.0, False, None], [50, 5.0, 151.0, True, None]]  # infeasible points do not count
-    runs = [_result("min_power", 110.0, seed=0, trace=trace), _result("min_power", 110.0, seed=1, trace=late),
-            _result("min_power", 110.0, seed=2, trace=never)]
+    runs = [
+        _result("min_power", 110.0, seed=0, trace=trace),
+        _result("min_power", 110.0, seed=1, trace=late),
+        _result("min_power", 110.0, seed=2, trace=never),
+    ]
     got = summarise(truth, runs, within=0.5)
     assert [s["evals_to_target"] for s in got["seeds"]] == [20.0, 40.0, None]
     assert [s["seconds_to_target"] for s in got["seeds"]] == [2.0, 4.0, None]
@@ -100,8 +141,10 @@ def test_outage_gap_is_a_difference_in_seconds():
     got = summarise(truth, runs, within=0.01)
     assert [s["gap"] for s in got["seeds"]] == pytest.approx([2.5, -0.5], abs=1e-12)
     assert got["seeds"][0]["evals_to_target"] == 5.0 and got["seeds"][1]["evals_to_target"] is None
-    case = {"truth": {"objective": 34.0, "feasible": True, "unit": "s", "tmax_worst_s": 34.0,
-                      "problem": truth.problem}, "solvers": {"de": got}}
+    case = {
+        "truth": {"objective": 34.0, "feasible": True, "unit": "s", "tmax_worst_s": 34.0, "problem": truth.problem},
+        "solvers": {"de": got},
+    }
     assert headline_cell(case, got) == f"{got['gap_mean']:+.3g} s"
     assert [b["seed"] for b in beats_truth({"cases": {"P3a": case}})] == [1]
 
@@ -122,8 +165,10 @@ def test_a_plugin_problem_in_percent_is_reported_in_its_own_unit(mean_outage):
     truth = _result("min_mean_outage", 12.0)
     got = summarise(truth, [_result("min_mean_outage", 13.5), _result("min_mean_outage", 11.0, seed=1)], within=0.01)
     assert [s["gap"] for s in got["seeds"]] == pytest.approx([1.5, -1.0], abs=1e-12)  # percentage points
-    case = {"truth": {"objective": 12.0, "feasible": True, "unit": "%", "tmax_worst_s": 30.0,
-                      "problem": truth.problem}, "solvers": {"sac": got}}
+    case = {
+        "truth": {"objective": 12.0, "feasible": True, "unit": "%", "tmax_worst_s": 30.0, "problem": truth.problem},
+        "solvers": {"sac": got},
+    }
     assert headline_cell(case, got) == "+0.25 %"
     assert "s" not in headline_cell(case, got)
 
@@ -152,8 +197,13 @@ def test_a_resume_refuses_energy_overrides(tmp_path, module):
     mod = importlib.import_module(f"uavrl.{module}")
     entry = getattr(mod, "ENTRY", None) or mod.JOB
     cfg = compose(entry.name, [])
-    folder = RunFolder.create(tmp_path / "run", key="hydra.run.dir", config_yaml=OmegaConf.to_yaml(cfg, resolve=True),
-                              info={"entry": entry.name, "overrides": []}, unique=False)
+    folder = RunFolder.create(
+        tmp_path / "run",
+        key="hydra.run.dir",
+        config_yaml=OmegaConf.to_yaml(cfg, resolve=True),
+        info={"entry": entry.name, "overrides": []},
+        unique=False,
+    )
     for override in ("energy.dt=0.5", "energy.method=leg" if module != "frontier" else "energy.dt=2.0"):
         with pytest.raises(ConfigError, match=f"resume: {override} cannot change on resume"):
             resumed_config(entry, folder, [override])
@@ -194,13 +244,32 @@ def test_nsga2_spends_evaluations_not_generations():
 @pytest.mark.slow  # about a minute on 2 busy cores
 def test_compare_runs_a_plugin_case_with_the_plugin_sac_agent(tmp_path, mean_outage):
     out = tmp_path / "cmp"
-    env = {**os.environ, "WANDB_MODE": "disabled", "UAVRL_PLUGINS": "wobble,mean_outage,sac_agent",
-           "PYTHONPATH": os.pathsep.join([str(PLUGINS), *filter(None, [os.environ.get("PYTHONPATH")])])}
-    args = [f"hydra.searchpath=[file://{PLUGINS / 'conf'}]", "compare=quick", f"compare.dir={out}",
-            "compare.cases=[Pcov_wobble]", "compare.solvers=[sac,random]", "compare.seeds=1", "compare.budget=64",
-            "scan.n=4", "scan.refine=none", "scan.validate=2", "scan.refine_top=2", "scan.polish_top=0",
-            "env.grid_n=11", "env.dt=10", "coverage.grid_n=11", "coverage.dt=10", "agent.batch_size=16",
-            "train.init_random_frames=32"]
+    env = {
+        **os.environ,
+        "WANDB_MODE": "disabled",
+        "UAVRL_PLUGINS": "wobble,mean_outage,sac_agent",
+        "PYTHONPATH": os.pathsep.join([str(PLUGINS), *filter(None, [os.environ.get("PYTHONPATH")])]),
+    }
+    args = [
+        f"hydra.searchpath=[file://{PLUGINS / 'conf'}]",
+        "compare=quick",
+        f"compare.dir={out}",
+        "compare.cases=[Pcov_wobble]",
+        "compare.solvers=[sac,random]",
+        "compare.seeds=1",
+        "compare.budget=64",
+        "scan.n=4",
+        "scan.refine=none",
+        "scan.validate=2",
+        "scan.refine_top=2",
+        "scan.polish_top=0",
+        "env.grid_n=11",
+        "env.dt=10",
+        "coverage.grid_n=11",
+        "coverage.dt=10",
+        "agent.batch_size=16",
+        "train.init_random_frames=32",
+    ]
     p = entry_process("compare", *args, cwd=tmp_path, env=env, timeout=600)
     assert p.returncode == 0, p.stderr[-3000:]
     report = json.loads((out / "compare.json").read_text())
@@ -221,9 +290,13 @@ def test_compare_runs_a_plugin_case_with_the_plugin_sac_agent(tmp_path, mean_out
 def test_best_known_is_the_best_validated_run_and_every_gap_is_measured_from_it():
     from uavrl.compare import BEST_KNOWN, best_known, markdown
 
-    runs = {"cmaes": [_result("min_outage", 26.0, seed=0), _result("min_outage", 23.5, seed=1)],
-            "random": [_result("min_outage", 20.0, seed=0, feasible=False),  # infeasible: never the truth
-                       _result("min_outage", 23.5, seed=1)]}  # a tie: the first in order stays
+    runs = {
+        "cmaes": [_result("min_outage", 26.0, seed=0), _result("min_outage", 23.5, seed=1)],
+        "random": [
+            _result("min_outage", 20.0, seed=0, feasible=False),  # infeasible: never the truth
+            _result("min_outage", 23.5, seed=1),
+        ],
+    }  # a tie: the first in order stays
     truth = best_known(runs)
     assert truth.best.objective == 23.5 and truth.extra["known_from"] == "cmaes seed 1"
     assert truth.extra["truth_kind"] == BEST_KNOWN
@@ -231,21 +304,45 @@ def test_best_known_is_the_best_validated_run_and_every_gap_is_measured_from_it(
     assert [r["gap"] for r in got["cmaes"]["seeds"]] == pytest.approx([2.5, 0.0], abs=1e-12)  # seconds, >= 0
     assert got["cmaes"]["gap_mean"] == pytest.approx(1.25, rel=1e-12)
     assert got["random"]["seeds"][1]["gap"] == 0.0
-    t = {"objective": 23.5, "feasible": True, "unit": "s", "tmax_worst_s": 30.0, "problem": truth.problem,
-         "design": {"k": 1.5}, "curve": "spiral", "kind": BEST_KNOWN, "known_from": "cmaes seed 1", "avg_power_w": 500.0,
-         "evaluations": 100, "wall_time_s": 1.0,
-         "bounds": {"gap_to_floor_w": 400.16, "gap_to_floor_pct": 400.8, "level_flight_min_power_w": 99.84,
-                    "covering": "5 disks can cover the cell"}}
-    report = {"settings": {"name": "x", "budget": 10, "seeds": 2, "within": 0.01, "solvers": ["cmaes", "random"]},
-              "cases": {"P3a_schedule": {"truth": t, "solvers": got}}, "missing": []}
+    t = {
+        "objective": 23.5,
+        "feasible": True,
+        "unit": "s",
+        "tmax_worst_s": 30.0,
+        "problem": truth.problem,
+        "design": {"k": 1.5},
+        "curve": "spiral",
+        "kind": BEST_KNOWN,
+        "known_from": "cmaes seed 1",
+        "avg_power_w": 500.0,
+        "evaluations": 100,
+        "wall_time_s": 1.0,
+        "bounds": {
+            "gap_to_floor_w": 400.16,
+            "gap_to_floor_pct": 400.8,
+            "level_flight_min_power_w": 99.84,
+            "covering": "5 disks can cover the cell",
+        },
+    }
+    report = {
+        "settings": {"name": "x", "budget": 10, "seeds": 2, "within": 0.01, "solvers": ["cmaes", "random"]},
+        "cases": {"P3a_schedule": {"truth": t, "solvers": got}},
+        "missing": [],
+    }
     assert beats_truth(report) == []  # the best of these very runs: nothing beats it
     md, headline = markdown({**report, "beats_truth": []})
     assert "| P3a_schedule | 23.5 s (best known) | +1.25 s | +0 s (1/2 feasible) |" in headline
     assert "Best known (no grid at this dimension" in md and "cmaes seed 1" in md
     assert "400.2 W (401 %) above the level-flight floor 99.84 W; 5 disks can cover the cell" in md
     # all infeasible: the least worst T_max
-    worst = best_known({"de": [_result("min_power_outage_cap", 300.0, feasible=False, tmax=80.0),
-                               _result("min_power_outage_cap", 900.0, seed=1, feasible=False, tmax=61.0)]})
+    worst = best_known(
+        {
+            "de": [
+                _result("min_power_outage_cap", 300.0, feasible=False, tmax=80.0),
+                _result("min_power_outage_cap", 900.0, seed=1, feasible=False, tmax=61.0),
+            ]
+        }
+    )
     assert worst.best.tmax_worst_s == 61.0 and worst.extra["known_from"] == "de seed 1"
     assert best_known({"de": []}) is None
 
@@ -323,8 +420,9 @@ def test_the_convergence_median_never_rises_when_a_seed_starts_later(monkeypatch
         y = np.asarray(line.get_ydata(), dtype=float)
         y = y[np.isfinite(y)]
         assert y.size and np.all(np.diff(y) <= 0)
-        assert y[0] == pytest.approx(max(compare_gap(140.0), compare_gap(100.5)) / 2 + min(
-            compare_gap(140.0), compare_gap(100.5)) / 2, rel=1e-12)  # the median of the two seeds at the later start
+        assert y[0] == pytest.approx(
+            max(compare_gap(140.0), compare_gap(100.5)) / 2 + min(compare_gap(140.0), compare_gap(100.5)) / 2, rel=1e-12
+        )  # the median of the two seeds at the later start
     plots.plt.close(fig)
 
 

@@ -30,8 +30,11 @@ CONF = config_dir()
 def primary(group: str) -> str:
     """A primary config (uavrl.configuration.schema.roots()) that composes ``group``: the one with the fewest groups
     (a compose costs ~0.1 s per config group), the first of those listed."""
-    found = [(len(groups), i, name) for i, (name, (_, groups)) in enumerate(roots().items())
-             if group in groups and (CONF / f"{name}.yaml").is_file()]
+    found = [
+        (len(groups), i, name)
+        for i, (name, (_, groups)) in enumerate(roots().items())
+        if group in groups and (CONF / f"{name}.yaml").is_file()
+    ]
     return min(found)[2]
 
 
@@ -48,8 +51,20 @@ def group_options() -> list[tuple[str, str]]:
 OPTIONS = group_options()
 
 
-BRIEF = ("scenario", "curve", "energy", "coverage", "env", "problem", "agent", "logger", "train", "limits", "scan",
-         "optimizer")
+BRIEF = (
+    "scenario",
+    "curve",
+    "energy",
+    "coverage",
+    "env",
+    "problem",
+    "agent",
+    "logger",
+    "train",
+    "limits",
+    "scan",
+    "optimizer",
+)
 
 
 def test_the_groups_of_the_brief_have_options():
@@ -152,8 +167,16 @@ def settings_class(schema: type) -> type:
     raise LookupError(schema)
 
 
-WITH_DEFAULTS = [("scenario", "paper"), ("coverage", "default"), ("energy", "default"), ("env", "default"),
-                 ("train", "default"), ("agent", "td3"), ("limits", "default"), ("scan", "default")]
+WITH_DEFAULTS = [
+    ("scenario", "paper"),
+    ("coverage", "default"),
+    ("energy", "default"),
+    ("env", "default"),
+    ("train", "default"),
+    ("agent", "td3"),
+    ("limits", "default"),
+    ("scan", "default"),
+]
 
 
 @pytest.mark.parametrize("group,option", WITH_DEFAULTS)
@@ -161,8 +184,11 @@ def test_yaml_values_equal_the_settings_defaults(group, option):
     cls = settings_class(schema_for(group, option))
     defaults = cls()  # every field has a default: the Python API's defaults
     _, got = composed(group, option)
-    diff = {f.name: (got[f.name], getattr(defaults, f.name)) for f in dataclasses.fields(cls)
-            if not same(got[f.name], getattr(defaults, f.name))}
+    diff = {
+        f.name: (got[f.name], getattr(defaults, f.name))
+        for f in dataclasses.fields(cls)
+        if not same(got[f.name], getattr(defaults, f.name))
+    }
     assert diff == {}, f"conf/{group}/{option}.yaml differs from {cls.__name__}()"
 
 
@@ -237,8 +263,9 @@ def wrong_type_cases(group: str, option: str) -> list[tuple[str, str, str]]:
         return []
     picks = [keys[OPTIONS.index((group, option)) % len(keys)]]
     for k in sorted({kind(v) for _, v in keys}):
-        first = next(go for go in OPTIONS if go[0] in BRIEF and k in {kind(v) for _, v in
-                                                                   yaml_leaves(option_yaml(*go)[0], "")})
+        first = next(
+            go for go in OPTIONS if go[0] in BRIEF and k in {kind(v) for _, v in yaml_leaves(option_yaml(*go)[0], "")}
+        )
         if first == (group, option) and k not in {kind(v) for _, v in picks}:
             picks.append(next((key, v) for key, v in keys if kind(v) == k))
     # lists are typed on two paths (settings tuples through schema_of, curve boxes through
@@ -268,7 +295,7 @@ def test_unknown_key_wrong_type_and_deletion_are_refused(group, option):
         msg = compose_refused(root, [select, f"{key}={value}"], key)
         assert msg.startswith(f"{key}="), msg
     for section in sections:  # the last field of each section (a section of no keys has none)
-        own = [k for k, _ in keys if k.startswith(section) and "." not in k[len(section):]]
+        own = [k for k, _ in keys if k.startswith(section) and "." not in k[len(section) :]]
         if own:
             compose_refused(root, [select, f"~{own[-1]}"], f"{own[-1]} cannot be deleted")
 
@@ -280,19 +307,20 @@ def test_sweep_range_expands_like_hydra():
 
 def test_sweep_lists_expand_to_the_cartesian_product():
     # Hydra's BasicSweeper: itertools.product over the swept overrides in command-line order
-    assert sweep_jobs("train", ["a=1,2", "b=3,4"]) == [["a=1", "b=3"], ["a=1", "b=4"], ["a=2", "b=3"],
-                                                        ["a=2", "b=4"]]
+    assert sweep_jobs("train", ["a=1,2", "b=3,4"]) == [["a=1", "b=3"], ["a=1", "b=4"], ["a=2", "b=3"], ["a=2", "b=4"]]
     # a fixed override is part of every job, in its place
     assert sweep_jobs("train", ["problem=P4", "seed=range(2)", "problem.t_th=1,4"]) == [
-        ["problem=P4", "seed=0", "problem.t_th=1"], ["problem=P4", "seed=0", "problem.t_th=4"],
-        ["problem=P4", "seed=1", "problem.t_th=1"], ["problem=P4", "seed=1", "problem.t_th=4"]]
+        ["problem=P4", "seed=0", "problem.t_th=1"],
+        ["problem=P4", "seed=0", "problem.t_th=4"],
+        ["problem=P4", "seed=1", "problem.t_th=1"],
+        ["problem=P4", "seed=1", "problem.t_th=4"],
+    ]
 
 
 def test_sweep_of_a_bad_override_is_one_config_error():
     with pytest.raises(ConfigError) as info:
         sweep_jobs("train", ["seed=range(0,"])
     assert "range(0," in str(info.value) and "\n" not in str(info.value)
-
 
 
 def test_family_schemas_have_plain_defaults_only():
@@ -313,8 +341,16 @@ def test_family_schemas_have_plain_defaults_only():
 
 
 SWEEPS = [
-    ("plan", ["cell.N=3", "cell.channels=2", "cell.assignment=001,010,011", "curve=oval",
-              "hydra.sweep.subdir=N${cell.N}_A${cell.assignment}"]),
+    (
+        "plan",
+        [
+            "cell.N=3",
+            "cell.channels=2",
+            "cell.assignment=001,010,011",
+            "curve=oval",
+            "hydra.sweep.subdir=N${cell.N}_A${cell.assignment}",
+        ],
+    ),
     ("evaluate", ["max_plots=1,2", "coverage.dt=0.5,1", "hydra.sweep.subdir=${hydra.job.override_dirname}"]),
     ("evaluate", ["curve=spiral,oval", "max_plots=3"]),  # a swept group: every job composed in full
     ("evaluate", ["max_plots=1,2", "+foo=1"]),

@@ -18,7 +18,9 @@ F64 = torch.float64
 TAU = 1000.0  # s: Table 1's flight period, the default curve.tau
 BACKENDS = ["native", "torch"]
 CONVENTIONS = [
-    ("spiral", {"wrap": "period4"}), ("spiral", {"wrap": "period2"}), ("spiral", {"wrap": "sawtooth"}),
+    ("spiral", {"wrap": "period4"}),
+    ("spiral", {"wrap": "period2"}),
+    ("spiral", {"wrap": "sawtooth"}),
     *[("oval", {"schedule": s, "traverse": t}) for s in ("delay", "rotate", "both") for t in ("continuous", "jump")],
 ]
 
@@ -84,12 +86,16 @@ def test_block_levels_do_not_change_results(scenario, levels, backend):
 
 
 @settings(max_examples=15, deadline=None)
-@given(name=st.sampled_from(["spiral", "oval"]), seed=st.integers(0, 2**31 - 1), window=st.sampled_from(["horizon", "steady"]))
+@given(
+    name=st.sampled_from(["spiral", "oval"]),
+    seed=st.integers(0, 2**31 - 1),
+    window=st.sampled_from(["horizon", "steady"]),
+)
 def test_probability_and_outage_bounds(scenario, name, seed, window):
     curve = make_curve(name, scenario)
     spec = CoverageSpec(grid_n=15, dt=5.0, window=window)
     res = coverage(curve, random_designs(name, 2, torch.Generator().manual_seed(seed)), spec)
-    horizon = (TAU if window == "horizon" else float(curve.period(curve.default_design())))
+    horizon = TAU if window == "horizon" else float(curve.period(curve.default_design()))
     assert float(res.pc.min()) >= 0.0 and float(res.pc.max()) <= 1.0
     assert float(res.tmax.min()) >= 0.0 and float(res.tmax.max()) <= horizon + 1e-9
     # A point in outage for T_max seconds cannot be covered more than the rest of the time.
@@ -122,7 +128,9 @@ def test_rotate_schedule_is_n_fold_symmetric(scenario, seed, window, j):
     # Copies rotated by 2 pi i/N with a common start: turning the cell by 2 pi j/N permutes the UAVs.
     curve = make_curve("oval", scenario, schedule="rotate")
     params = random_designs("oval", 1, torch.Generator().manual_seed(seed))
-    (pc0, tm0), (pc1, tm1) = _rotated_maps(curve, params, CoverageSpec(dt=2.0, window=window), 2 * math.pi * j / scenario.N)
+    (pc0, tm0), (pc1, tm1) = _rotated_maps(
+        curve, params, CoverageSpec(dt=2.0, window=window), 2 * math.pi * j / scenario.N
+    )
     assert torch.equal(pc0, pc1) and torch.equal(tm0, tm1)
 
 
@@ -133,7 +141,9 @@ def test_both_schedule_is_n_fold_symmetric_over_a_period(scenario, seed, travers
     # (wrapped) period the statistics are the same; dt divides tau/N so the samples map onto samples.
     curve = make_curve("oval", scenario, schedule="both", traverse=traverse)
     params = random_designs("oval", 1, torch.Generator().manual_seed(seed))
-    (pc0, tm0), (pc1, tm1) = _rotated_maps(curve, params, CoverageSpec(dt=2.0, window="steady"), 2 * math.pi / scenario.N)
+    (pc0, tm0), (pc1, tm1) = _rotated_maps(
+        curve, params, CoverageSpec(dt=2.0, window="steady"), 2 * math.pi / scenario.N
+    )
     assert torch.allclose(pc0, pc1, atol=0) and torch.equal(tm0, tm1)
 
 
@@ -161,8 +171,12 @@ def test_batched_equals_one_by_one(scenario, name):
 def test_spec_validation():
     from uavrl.core.errors import ConfigError
 
-    for kw, msg in ((dict(dt=0.0), "coverage.dt=0"), (dict(grid_n=1), "coverage.grid_n=1"),
-                    (dict(window="x"), "coverage.window='x'"), (dict(hole_threshold=1.5), "coverage.hole_threshold")):
+    for kw, msg in (
+        (dict(dt=0.0), "coverage.dt=0"),
+        (dict(grid_n=1), "coverage.grid_n=1"),
+        (dict(window="x"), "coverage.window='x'"),
+        (dict(hole_threshold=1.5), "coverage.hole_threshold"),
+    ):
         with pytest.raises(ConfigError, match=msg):
             dataclasses.replace(CoverageSpec(), **kw)
 

@@ -95,8 +95,10 @@ def test_offsets_and_period_scale_with_each_designs_tau():
 def test_a_mixed_batch_evaluates_each_design_as_alone():
     """Per-design tau in one batch: every design's power and maps are exactly its own (both windows)."""
     s = Scenario()
-    for name, rows in (("spiral", [[0.77, 13.4163, 400.0], [0.5, 30.0, 1000.0], [0.9, 5.0, 401.5]]),
-                       ("oval", [[2510.0, 4000.0, 250.0], [800.0, 2500.0, 1000.0], [0.0, 1500.0, 733.0]])):
+    for name, rows in (
+        ("spiral", [[0.77, 13.4163, 400.0], [0.5, 30.0, 1000.0], [0.9, 5.0, 401.5]]),
+        ("oval", [[2510.0, 4000.0, 250.0], [800.0, 2500.0, 1000.0], [0.0, 1500.0, 733.0]]),
+    ):
         curve = make_curve(name, s)
         params = torch.tensor(rows, dtype=F64)
         for window in ("horizon", "steady"):
@@ -105,14 +107,19 @@ def test_a_mixed_batch_evaluates_each_design_as_alone():
             for j in range(len(rows)):
                 one = evaluate_designs(curve, params[j : j + 1], EnergySpec(dt=1.0), spec)
                 assert torch.equal(ev.avg_power_w[j : j + 1], one.avg_power_w), (name, window, j)
-                assert torch.equal(ev.cov.pc[j : j + 1], one.cov.pc) and torch.equal(ev.cov.tmax[j : j + 1], one.cov.tmax)
+                assert torch.equal(ev.cov.pc[j : j + 1], one.cov.pc) and torch.equal(
+                    ev.cov.tmax[j : j + 1], one.cov.tmax
+                )
 
 
 # ---- the horizon ----------------------------------------------------------------------------------
-@pytest.mark.parametrize("name,design,repeats", [
-    ("oval", [800.0, 2500.0, 250.0], 4),   # period tau = 250 s, horizon 1000 s
-    ("spiral", [0.6, 20.0, 100.0], 3),     # period 4 tau = 400 s, horizon 1200 s
-])
+@pytest.mark.parametrize(
+    "name,design,repeats",
+    [
+        ("oval", [800.0, 2500.0, 250.0], 4),  # period tau = 250 s, horizon 1000 s
+        ("spiral", [0.6, 20.0, 100.0], 3),  # period 4 tau = 400 s, horizon 1200 s
+    ],
+)
 def test_maps_over_a_multiple_of_the_period_equal_the_periodic_pattern(name, design, repeats):
     """Over a horizon of whole periods, P_c is that of one period, and T_max the longest cyclic
     outage of one period (the steady window), except at points never covered (T_max = horizon)."""
@@ -130,7 +137,9 @@ def test_maps_over_a_multiple_of_the_period_equal_the_periodic_pattern(name, des
     assert bool((long.tmax[~seen] == horizon).all())
     assert float(steady.tmax[seen].max()) > 0  # the pattern has outages to compare
     # the horizon, not the period, is the span a design is judged over
-    short = evaluate_designs(curve, params, spec=CoverageSpec(grid_n=21, dt=1.0, window="horizon", horizon=period / 2)).cov
+    short = evaluate_designs(
+        curve, params, spec=CoverageSpec(grid_n=21, dt=1.0, window="horizon", horizon=period / 2)
+    ).cov
     assert not torch.equal(short.pc, steady.pc) or not torch.equal(short.tmax, steady.tmax)
 
 
@@ -139,11 +148,42 @@ MAIN = [  # curve, options, N, design, energy.method, window, avg power W, worst
     ("spiral", {}, 5, [0.77, 13.4163], "default", "horizon", 102.15136126200183, 201.0, 295.90999999999997, 11797.0),
     ("spiral", {}, 5, [0.5, 30.0], "default", "steady", 673.5973831306922, 149.0, 259.68649999999997, 36829.0),
     ("spiral", {"wrap": "sawtooth"}, 5, [0.9, 5.0], "leg", "horizon", 167.18393936159796, 463.0, 237.55, 65002.0),
-    ("oval", {"schedule": "both", "traverse": "jump"}, 5, [500.0, 3500.0], "eq16", "steady", 235.13726809242752, 484.0,
-     248.30599999999998, 53020.0),
-    ("oval", {"schedule": "both"}, 5, [800.0, 2500.0], "exact", "horizon", 189.47748912176712, 715.0, 197.314, 100868.0),
-    ("oval", {"schedule": "rotate"}, 3, [0.0, 1500.0], "exact", "steady", 294.9904424048973, 845.0,
-     264.14799999999997, 30068.0),
+    (
+        "oval",
+        {"schedule": "both", "traverse": "jump"},
+        5,
+        [500.0, 3500.0],
+        "eq16",
+        "steady",
+        235.13726809242752,
+        484.0,
+        248.30599999999998,
+        53020.0,
+    ),
+    (
+        "oval",
+        {"schedule": "both"},
+        5,
+        [800.0, 2500.0],
+        "exact",
+        "horizon",
+        189.47748912176712,
+        715.0,
+        197.314,
+        100868.0,
+    ),
+    (
+        "oval",
+        {"schedule": "rotate"},
+        3,
+        [0.0, 1500.0],
+        "exact",
+        "steady",
+        294.9904424048973,
+        845.0,
+        264.14799999999997,
+        30068.0,
+    ),
 ]
 
 
@@ -154,7 +194,9 @@ def test_defaults_reproduce_the_results_of_main(case):
     name, opts, n, design, method, window, power, tmax, pc_sum, tmax_sum = case
     curve = make_curve(name, Scenario(N=n), **opts)
     for params in (torch.tensor([design], dtype=F64), torch.tensor([[*design, 1000.0]], dtype=F64)):
-        ev = evaluate_designs(curve, params, EnergySpec(method=method, dt=1.0), CoverageSpec(grid_n=21, dt=1.0, window=window))
+        ev = evaluate_designs(
+            curve, params, EnergySpec(method=method, dt=1.0), CoverageSpec(grid_n=21, dt=1.0, window=window)
+        )
         assert float(ev.avg_power_w[0]) == power
         assert float(ev.cov.tmax_worst[0]) == tmax
         assert float(ev.cov.pc.sum()) == pytest.approx(pc_sum, rel=1e-13)
@@ -173,11 +215,14 @@ def test_config_defaults_are_table_1_and_one_source():
 
 
 # ---- curve.search --------------------------------------------------------------------------------------
-@pytest.mark.parametrize("search,words", [
-    ("[a,c]", "unknown parameter 'c'"),
-    ("[a,a]", "'a' is listed twice"),
-    ("[]", "allowed a non-empty list of a, b, tau"),
-])
+@pytest.mark.parametrize(
+    "search,words",
+    [
+        ("[a,c]", "unknown parameter 'c'"),
+        ("[a,a]", "'a' is listed twice"),
+        ("[]", "allowed a non-empty list of a, b, tau"),
+    ],
+)
 def test_search_refuses_unknown_duplicate_or_empty(search, words):
     with pytest.raises(ConfigError, match=words):
         build_physics(compose("optimize", ["curve=oval", f"curve.search={search}"]))
@@ -216,8 +261,15 @@ def _optimize(tmp_path, monkeypatch, overrides: list[str]) -> tuple[dict, torch.
 def test_a_solver_never_changes_an_unsearched_parameter(tmp_path, monkeypatch, search, fixed):
     """Every evaluated design keeps the unsearched parameters at their curve.* values; with a fixed,
     a <= b is kept by raising b (the box lets b go down to 50 m), never by moving a."""
-    overrides = ["optimizer=random", "problem=P2", "curve=oval", f"curve.search=[{search}]", "budget=12", "validate=2",
-                 *(f"curve.{k}={v}" for k, v in fixed.items() if k != "a" or search != "a")]
+    overrides = [
+        "optimizer=random",
+        "problem=P2",
+        "curve=oval",
+        f"curve.search=[{search}]",
+        "budget=12",
+        "validate=2",
+        *(f"curve.{k}={v}" for k, v in fixed.items() if k != "a" or search != "a"),
+    ]
     result, designs = _optimize(tmp_path, monkeypatch, overrides)
     names = ["a", "b", "tau"]
     assert designs.shape == (12, 3)
@@ -236,10 +288,11 @@ def test_the_environment_moves_only_searched_parameters():
     from uavrl.configuration.experiment import build_problem
     from uavrl.solvers.objective import Objective, search_spec
 
-    cfg = compose("train", ["curve=oval", "curve.search=[a]", "curve.b=3500", "curve.tau=600", "env.grid_n=11", "env.dt=5"])
+    cfg = compose(
+        "train", ["curve=oval", "curve.search=[a]", "curve.b=3500", "curve.tau=600", "env.grid_n=11", "env.dt=5"]
+    )
     phys = build_physics(cfg)
-    env = DesignEnv(Objective(phys, build_problem(cfg), search_spec(phys, settings_env(cfg))),
-                    batch_size=(4,))
+    env = DesignEnv(Objective(phys, build_problem(cfg), search_spec(phys, settings_env(cfg))), batch_size=(4,))
     assert env.action_spec.shape == (4, 1) and env.observation_spec["observation"].shape == (4, 1)
     td = env.reset()
     g = torch.Generator().manual_seed(0)
@@ -261,8 +314,12 @@ def test_frontier_and_scan_grid_only_the_searched_parameters():
     """A dense front (and the scan's coarse grid) over curve.search=[tau]: n designs, all at curve.a, curve.b."""
     from uavrl.solvers.front import dense_front
 
-    phys = build_physics(compose("frontier", ["curve=oval", "curve.search=[tau]", "curve.box.tau=[200,1800]",
-                                              "coverage.grid_n=11", "coverage.dt=5"]))
+    phys = build_physics(
+        compose(
+            "frontier",
+            ["curve=oval", "curve.search=[tau]", "curve.box.tau=[200,1800]", "coverage.grid_n=11", "coverage.dt=5"],
+        )
+    )
     seen = []
 
     def evaluate(params):
@@ -278,8 +335,18 @@ def test_p2_with_tau_searched_runs_end_to_end(tmp_path, capsys):
     process): P2 as eq. (15) states it, min over tau, a, b."""
     from uavrl.optimize import main
 
-    code = main(["problem=P2", "curve=oval", "curve.search=[a,b,tau]", "optimizer=cmaes", "budget=8", "validate=3",
-                 *TINY, f"hydra.run.dir={tmp_path / 'run'}"])
+    code = main(
+        [
+            "problem=P2",
+            "curve=oval",
+            "curve.search=[a,b,tau]",
+            "optimizer=cmaes",
+            "budget=8",
+            "validate=3",
+            *TINY,
+            f"hydra.run.dir={tmp_path / 'run'}",
+        ]
+    )
     out = capsys.readouterr()
     assert code == 0, out.err[-2000:]
     r = json.loads((tmp_path / "run" / "result.json").read_text())
@@ -299,8 +366,9 @@ def test_time_steps_are_checked_against_the_shortest_period_a_search_meets():
         build_physics(compose("optimize", [*base, "curve.search=[k,zeta,tau]"]))
     with pytest.raises(ConfigError, match="energy.dt=150 is out of range"):
         build_physics(compose("optimize", ["curve=spiral", "energy.dt=150", "curve.search=[k,zeta,tau]"]))
-    build_physics(compose("optimize", ["curve=spiral", "energy.dt=150", "curve.search=[k,zeta,tau]",
-                                       "curve.box.tau=[150,4000]"]))
+    build_physics(
+        compose("optimize", ["curve=spiral", "energy.dt=150", "curve.search=[k,zeta,tau]", "curve.box.tau=[150,4000]"])
+    )
     with pytest.raises(ConfigError, match=r"coverage.dt=5 is out of range: .* \(horizon\) = 4 \(s\)"):
         build_physics(compose("optimize", ["coverage.dt=5", "coverage.horizon=4"]))
 
@@ -311,7 +379,10 @@ def test_a_designs_file_without_tau_is_at_curve_tau(tmp_path):
     phys = build_physics(compose("evaluate", ["curve=oval", "curve.tau=640"]))
     path = tmp_path / "d.csv"
     path.write_text("b,a\n3000,1000\n4000,0\n")
-    assert load_designs(path, phys.curve, default=phys.design).tolist() == [[1000.0, 3000.0, 640.0], [0.0, 4000.0, 640.0]]
+    assert load_designs(path, phys.curve, default=phys.design).tolist() == [
+        [1000.0, 3000.0, 640.0],
+        [0.0, 4000.0, 640.0],
+    ]
     path.write_text("tau,b,a\n300,3000,1000\n")
     assert load_designs(path, phys.curve, default=phys.design).tolist() == [[1000.0, 3000.0, 300.0]]
 
@@ -331,13 +402,17 @@ def test_parameter_ranges_at_their_edges_and_the_first_bad_one_named():
     spiral, oval = make_curve("spiral", Scenario()), make_curve("oval", Scenario())
     spiral.check_params(torch.tensor([[0.77, 0.0, 1000.0]]))  # zeta >= 0: closed at 0
     oval.check_params(torch.tensor([[2000.0, 4000.0, 1000.0]]))  # b <= rho: closed at the rim
-    for design, needle in [([0.0, 1.0, 1000.0], "curve.k=0 is out of range: allowed > 0"),
-                           ([0.77, -1e-9, 1000.0], "curve.zeta=-1e-09 is out of range: allowed >= 0"),
-                           ([0.77, 1.0, math.nan], "curve.tau=nan is out of range"),
-                           ([0.77, math.inf, 1000.0], "curve.zeta=inf is out of range")]:
+    for design, needle in [
+        ([0.0, 1.0, 1000.0], "curve.k=0 is out of range: allowed > 0"),
+        ([0.77, -1e-9, 1000.0], "curve.zeta=-1e-09 is out of range: allowed >= 0"),
+        ([0.77, 1.0, math.nan], "curve.tau=nan is out of range"),
+        ([0.77, math.inf, 1000.0], "curve.zeta=inf is out of range"),
+    ]:
         with pytest.raises(ConfigError, match=re.escape(needle)):
             spiral.check_params(torch.tensor([design]))
-    with pytest.raises(ConfigError, match=re.escape("curve.b=4000.5 is out of range: allowed > 0 and <= scenario.rho = 4000")):
+    with pytest.raises(
+        ConfigError, match=re.escape("curve.b=4000.5 is out of range: allowed > 0 and <= scenario.rho = 4000")
+    ):
         oval.check_params(torch.tensor([[2000.0, 4000.5, 1000.0]]))
     rows = torch.tensor([[0.77, 1.0, 1000.0], [0.77, -1.0, -5.0], [-1.0, -2.0, 1000.0]])
     with pytest.raises(ConfigError, match=re.escape("design row 2: curve.k=-1 is out of range")):

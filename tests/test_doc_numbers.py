@@ -61,8 +61,7 @@ def test_the_near_ring_is_within_the_flight_limits_only_at_the_default_step():
     coarse, fine = (flight_envelope(curve, p, FlightSpec(dt=dt)) for dt in (0.1, 0.01))
     assert bool(coarse["within"][0]) and not bool(fine["within"][0])
     t = text("docs/planning.md")
-    assert f"{float(coarse['load_factor_max'][0]):.2f} at 0.1 s, {float(fine['load_factor_max'][0]):.2f} at 0.01 s" \
-        in t
+    assert f"{float(coarse['load_factor_max'][0]):.2f} at 0.1 s, {float(fine['load_factor_max'][0]):.2f} at 0.01 s" in t
 
 
 def test_the_demo_output_in_readme_is_what_the_demo_computes():
@@ -71,14 +70,19 @@ def test_the_demo_output_in_readme_is_what_the_demo_computes():
     from uavrl.physics import CoverageSpec
 
     curve = make_curve("spiral", Scenario())
-    ev = evaluate_designs(curve, torch.tensor([[0.77, 13.4163, 1000.0]], dtype=torch.float64),
-                          spec=CoverageSpec(grid_n=41, dt=0.5))
+    ev = evaluate_designs(
+        curve, torch.tensor([[0.77, 13.4163, 1000.0]], dtype=torch.float64), spec=CoverageSpec(grid_n=41, dt=0.5)
+    )
     got = ev.summary(0)
     t = text("README.md")
-    assert f'"avg_power_w": {got["avg_power_w"]!r}, "tmax_worst_s": {got["tmax_worst_s"]!r}, ' \
-           f'"coverage_min": {got["coverage_min"]!r}' in t
-    assert (f"averages {got['avg_power_w']:.1f} W per UAV and leaves some ground point uncovered for "
-            f"{got['tmax_worst_s']:g} s at a stretch (P_c = {got['coverage_min']:g} at the worst point") in t
+    assert (
+        f'"avg_power_w": {got["avg_power_w"]!r}, "tmax_worst_s": {got["tmax_worst_s"]!r}, '
+        f'"coverage_min": {got["coverage_min"]!r}' in t
+    )
+    assert (
+        f"averages {got['avg_power_w']:.1f} W per UAV and leaves some ground point uncovered for "
+        f"{got['tmax_worst_s']:g} s at a stretch (P_c = {got['coverage_min']:g} at the worst point"
+    ) in t
 
 
 def test_the_glossarys_radius_and_floor_are_table_1s():
@@ -87,5 +91,5 @@ def test_the_glossarys_radius_and_floor_are_table_1s():
     v = (s.c2 / (3 * s.c1)) ** 0.25
     t = text("README.md")
     assert f"({s.coverage_radius:.4f} m in Table 1)" in t
-    assert f"min_v c1 v³ + c2/v = {s.c1 * v ** 3 + s.c2 / v:.2f} W" in t
+    assert f"min_v c1 v³ + c2/v = {s.c1 * v**3 + s.c2 / v:.2f} W" in t
     assert f"({s.rho:g} m in Table 1)" in t and f"altitude ({s.H:g} m)" in t

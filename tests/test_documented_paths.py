@@ -37,15 +37,20 @@ TAU = 1000.0  # s: the default curve.tau (Table 1)
 # ---- partial reproductions ----------------------------------------------------------------------
 def documented_phase_sets() -> list[str]:
     """Every ``reproduce.phases=[...]`` the docs, the README and the report's template offer."""
-    texts = [p.read_text() for p in (*ROOT.glob("docs/*.md"), ROOT / "README.md",
-                                     *ROOT.glob("uavrl/reproduce/templates/*.j2"))]
+    texts = [
+        p.read_text()
+        for p in (*ROOT.glob("docs/*.md"), ROOT / "README.md", *ROOT.glob("uavrl/reproduce/templates/*.j2"))
+    ]
     return sorted({m for t in texts for m in re.findall(r"reproduce\.phases=\[[a-z0-9_,]*\]", t)})
 
 
-DOCUMENTED = ["reproduce.phases=[audit]",
-              "reproduce.phases=[paper,front,front_tau_spiral,front_tau_oval,front_free,sweep_spiral,sweep_oval]",
-              "reproduce.phases=[paper,truth,td3]", "reproduce.phases=[paper,truth]",
-              "reproduce.phases=[tau_spiral,tau_oval]"]
+DOCUMENTED = [
+    "reproduce.phases=[audit]",
+    "reproduce.phases=[paper,front,front_tau_spiral,front_tau_oval,front_free,sweep_spiral,sweep_oval]",
+    "reproduce.phases=[paper,truth,td3]",
+    "reproduce.phases=[paper,truth]",
+    "reproduce.phases=[tau_spiral,tau_oval]",
+]
 
 
 WITH_A_PLUGIN = {"reproduce.phases=[front,sweep_wobble]": "test_reproduce.py::test_a_reproduction_of_a_plugin_family"}
@@ -84,11 +89,16 @@ def _report(root: Path) -> tuple[str, dict]:
 @pytest.mark.parametrize("phases", [*DOCUMENTED, "reproduce.phases=[audit,paper]"])
 def test_a_partial_reproduction_assembles_with_its_jobs_missing(tmp_path, phases, inproc):
     (tmp_path / "rep" / "jobs").mkdir(parents=True)
-    code, err = inproc("uavrl.reproduce.__main__", "reproduce=quick", phases, f"reproduce.dir={tmp_path / 'rep'}",
-                       "only_assemble=true")
+    code, err = inproc(
+        "uavrl.reproduce.__main__", "reproduce=quick", phases, f"reproduce.dir={tmp_path / 'rep'}", "only_assemble=true"
+    )
     assert code == 0, err[-3000:]
     md, model = _report(tmp_path / "rep")
-    assert "**Missing jobs**" in md and "jobs/truth/P1" in model["missing"] and (tmp_path / "rep" / "report.html").is_file()
+    assert (
+        "**Missing jobs**" in md
+        and "jobs/truth/P1" in model["missing"]
+        and (tmp_path / "rep" / "report.html").is_file()
+    )
 
 
 def test_the_paper_phase_alone_gives_a_report_with_its_numbers(tmp_path, inproc):
@@ -100,12 +110,23 @@ def test_the_paper_phase_alone_gives_a_report_with_its_numbers(tmp_path, inproc)
     rep = tmp_path / "rep"
     write_inputs(ReproduceSettings(dir=str(rep)))
     for curve in ("spiral", "oval"):
-        code, err = inproc("uavrl.evaluate", f"curve={curve}", f"designs={rep / 'inputs' / f'paper_{curve}.csv'}",
-                           "coverage.grid_n=11", "coverage.dt=10", "max_plots=0",
-                           f"hydra.run.dir={rep / 'jobs' / 'paper' / curve}")
+        code, err = inproc(
+            "uavrl.evaluate",
+            f"curve={curve}",
+            f"designs={rep / 'inputs' / f'paper_{curve}.csv'}",
+            "coverage.grid_n=11",
+            "coverage.dt=10",
+            "max_plots=0",
+            f"hydra.run.dir={rep / 'jobs' / 'paper' / curve}",
+        )
         assert code == 0, err[-2000:]
-    code, err = inproc("uavrl.reproduce.__main__", "reproduce=quick", "reproduce.phases=[audit,paper]",
-                       f"reproduce.dir={rep}", "only_assemble=true")
+    code, err = inproc(
+        "uavrl.reproduce.__main__",
+        "reproduce=quick",
+        "reproduce.phases=[audit,paper]",
+        f"reproduce.dir={rep}",
+        "only_assemble=true",
+    )
     assert code == 0, err[-3000:]
     md, model = _report(rep)
     first = model["rows"][0]
@@ -139,11 +160,22 @@ def _one(x: float) -> torch.Tensor:
     return torch.tensor([x], dtype=torch.float64)
 
 
-@pytest.mark.parametrize("power,tmax,bad", [
-    (FLOOR, 0.0, False), (FLOOR * (1 - 10 * FLOOR_RTOL), 0.0, True), (FLOOR * (1 - 0.5 * FLOOR_RTOL), 0.0, False),
-    (-5.0, 0.0, True), (math.inf, 0.0, True), (math.nan, 0.0, True), (500.0, TAU, False),
-    (500.0, TAU * (1 + 10 * FLOOR_RTOL), True), (500.0, -1e-9, True), (500.0, math.nan, True), (500.0, 5000.0, True),
-])
+@pytest.mark.parametrize(
+    "power,tmax,bad",
+    [
+        (FLOOR, 0.0, False),
+        (FLOOR * (1 - 10 * FLOOR_RTOL), 0.0, True),
+        (FLOOR * (1 - 0.5 * FLOOR_RTOL), 0.0, False),
+        (-5.0, 0.0, True),
+        (math.inf, 0.0, True),
+        (math.nan, 0.0, True),
+        (500.0, TAU, False),
+        (500.0, TAU * (1 + 10 * FLOOR_RTOL), True),
+        (500.0, -1e-9, True),
+        (500.0, math.nan, True),
+        (500.0, 5000.0, True),
+    ],
+)
 def test_impossible_is_the_floor_and_the_window(power, tmax, bad):
     assert bool(impossible(_one(power), _one(tmax), TAU, FLOOR)) is bad
 
@@ -153,15 +185,29 @@ def test_unreportable_adds_the_fractions(pc, bad):
     assert bool(unreportable(_one(200.0), _one(pc).reshape(1, 1), _one(1.0), TAU, FLOOR)) is bad
 
 
-RECORD = {"avg_power_w": 104.2, "tmax_worst_s": 12.0, "coverage_min": 0.5, "coverage_mean": 0.9, "hole_fraction": 0.1,
-          "objective": 104.2, "feasible": True}
+RECORD = {
+    "avg_power_w": 104.2,
+    "tmax_worst_s": 12.0,
+    "coverage_min": 0.5,
+    "coverage_mean": 0.9,
+    "hole_fraction": 0.1,
+    "objective": 104.2,
+    "feasible": True,
+}
 
 
-@pytest.mark.parametrize("key,value,needle", [
-    ("avg_power_w", -5, "level-flight floor"), ("tmax_worst_s", 5000, "[0, 1000] s"), ("coverage_min", 1.5, "[0, 1]"),
-    ("hole_fraction", -0.1, "[0, 1]"), ("coverage_mean", "x", "not a number"), ("avg_power_w", True, "not a number"),
-    ("tmax_worst_s", math.nan, "[0, 1000] s"),
-])
+@pytest.mark.parametrize(
+    "key,value,needle",
+    [
+        ("avg_power_w", -5, "level-flight floor"),
+        ("tmax_worst_s", 5000, "[0, 1000] s"),
+        ("coverage_min", 1.5, "[0, 1]"),
+        ("hole_fraction", -0.1, "[0, 1]"),
+        ("coverage_mean", "x", "not a number"),
+        ("avg_power_w", True, "not a number"),
+        ("tmax_worst_s", math.nan, "[0, 1000] s"),
+    ],
+)
 def test_record_fault_names_the_key(key, value, needle):
     assert record_fault(RECORD, TAU, FLOOR) is None
     why = record_fault({**RECORD, key: value}, TAU, FLOOR)
@@ -171,22 +217,43 @@ def test_record_fault_names_the_key(key, value, needle):
 # ---- the open leg reading: flagged by evaluate, refused by every search -------------------------
 def test_evaluate_flags_a_power_below_the_floor(tmp_path):
     run = tmp_path / "leg"
-    p = uavrl("evaluate", "energy.method=leg", "energy.dt=0.1", "coverage.grid_n=11", "coverage.dt=10", "max_plots=0",
-              f"hydra.run.dir={run}", cwd=tmp_path)
+    p = uavrl(
+        "evaluate",
+        "energy.method=leg",
+        "energy.dt=0.1",
+        "coverage.grid_n=11",
+        "coverage.dt=10",
+        "max_plots=0",
+        f"hydra.run.dir={run}",
+        cwd=tmp_path,
+    )
     assert p.returncode == 0, p.stderr[-2000:]
     row = json.loads((run / "results.jsonl").read_text().splitlines()[0])
     assert row["avg_power_w"] == pytest.approx(-219.5, abs=0.05)  # docs/conventions.md's table
     assert row["below_level_flight_floor"] is True and "1 design(s) average below the level-flight floor" in p.stderr
     curve = make_curve("spiral", Scenario())
-    cycle = evaluate_designs(curve, torch.tensor([[0.77, 13.4163]], dtype=torch.float64), EnergySpec("cycle", 0.1),
-                             CoverageSpec(grid_n=11, dt=10.0), "cpu")
+    cycle = evaluate_designs(
+        curve,
+        torch.tensor([[0.77, 13.4163]], dtype=torch.float64),
+        EnergySpec("cycle", 0.1),
+        CoverageSpec(grid_n=11, dt=10.0),
+        "cpu",
+    )
     assert cycle.summary(0)["below_level_flight_floor"] is False
 
 
 def test_a_search_refuses_the_open_leg_reading_writing_nothing(tmp_path):
     run = tmp_path / "run"
-    p = uavrl("optimize", "problem=P1", "optimizer=random", "budget=8", "energy.method=leg", "energy.dt=0.1",
-              f"hydra.run.dir={run}", cwd=tmp_path)
+    p = uavrl(
+        "optimize",
+        "problem=P1",
+        "optimizer=random",
+        "budget=8",
+        "energy.method=leg",
+        "energy.dt=0.1",
+        f"hydra.run.dir={run}",
+        cwd=tmp_path,
+    )
     refused(p, "optimize", "energy.method=leg (curve=spiral) is not the average power of a closed flight")
     assert files(tmp_path) == set()
 
@@ -233,9 +300,23 @@ def test_no_reading_a_search_accepts_averages_below_the_floor(curve, data, dt):
 
 
 # ---- only_assemble over copied-in results -------------------------------------------------------
-TINY = ["compare=quick", "compare.cases=[P1]", "compare.solvers=[random]", "compare.seeds=1", "compare.budget=16",
-        "scan.n=5", "scan.zoom_n=3", "scan.zoom_levels=1", "scan.validate=2", "scan.refine_top=2", "validate=2",
-        "coverage.grid_n=11", "coverage.dt=10", "env.grid_n=11", "env.dt=10"]
+TINY = [
+    "compare=quick",
+    "compare.cases=[P1]",
+    "compare.solvers=[random]",
+    "compare.seeds=1",
+    "compare.budget=16",
+    "scan.n=5",
+    "scan.zoom_n=3",
+    "scan.zoom_levels=1",
+    "scan.validate=2",
+    "scan.refine_top=2",
+    "validate=2",
+    "coverage.grid_n=11",
+    "coverage.dt=10",
+    "env.grid_n=11",
+    "env.dt=10",
+]
 
 
 @pytest.fixture(scope="module")
@@ -265,16 +346,24 @@ def _corrupt(result: dict, how: str) -> object:
     return {**result, "best": {**result["best"], key: float(value)}}
 
 
-BROKEN = [("list", "holds list"), ("empty", "objective_unit"), ("trace", "trace[0]"),
-          ("avg_power_w=-5", "avg_power_w=-5.0 is not physical"),
-          ("tmax_worst_s=5000", "tmax_worst_s=5000.0 is not physical"),
-          ("coverage_min=1.5", "coverage_min=1.5"), ("avg_power_w=nan", "avg_power_w=nan")]
+BROKEN = [
+    ("list", "holds list"),
+    ("empty", "objective_unit"),
+    ("trace", "trace[0]"),
+    ("avg_power_w=-5", "avg_power_w=-5.0 is not physical"),
+    ("tmax_worst_s=5000", "tmax_worst_s=5000.0 is not physical"),
+    ("coverage_min=1.5", "coverage_min=1.5"),
+    ("avg_power_w=nan", "avg_power_w=nan"),
+]
 
 
-@pytest.mark.parametrize("which,how,needle", [*(("jobs/P1/random/s0", h, n) for h, n in BROKEN),
-                                              ("truth/P1", *BROKEN[0]), ("truth/P1", *BROKEN[3])])
-def test_only_assemble_refuses_a_copied_in_result_that_fails_the_checks(comparison, tmp_path, which, how, needle,
-                                                                        inproc):
+@pytest.mark.parametrize(
+    "which,how,needle",
+    [*(("jobs/P1/random/s0", h, n) for h, n in BROKEN), ("truth/P1", *BROKEN[0]), ("truth/P1", *BROKEN[3])],
+)
+def test_only_assemble_refuses_a_copied_in_result_that_fails_the_checks(
+    comparison, tmp_path, which, how, needle, inproc
+):
     out = tmp_path / "c"
     shutil.copytree(comparison, out)
     for f in ("COMPARE.md", "compare.json", "convergence_P1.png"):
@@ -332,8 +421,13 @@ def test_an_interrupted_comparison_prints_a_command_that_continues_it(tmp_path):
 
 
 def test_reproduce_refuses_resume_in_its_override_lists_writing_nothing(tmp_path):
-    p = uavrl("reproduce", "reproduce=quick", 'reproduce.physics=["resume=elsewhere"]',
-              f"reproduce.dir={tmp_path / 'rep'}", cwd=tmp_path)
+    p = uavrl(
+        "reproduce",
+        "reproduce=quick",
+        'reproduce.physics=["resume=elsewhere"]',
+        f"reproduce.dir={tmp_path / 'rep'}",
+        cwd=tmp_path,
+    )
     refused(p, "reproduce", "reproduce.physics: 'resume=elsewhere'")
     assert files(tmp_path) == set()
 
@@ -366,8 +460,25 @@ def test_the_installed_wheel_runs_the_quick_bench(tmp_path):
     from test_install import install_wheel
 
     py, env, work = install_wheel(tmp_path)
-    p = subprocess.run([str(py), "-m", "uavrl.bench", "--quick", "--backends", "native", "--updates", "none", "--out",
-                        str(work / "bench")], cwd=work, capture_output=True, text=True, env=env, timeout=1200)
+    p = subprocess.run(
+        [
+            str(py),
+            "-m",
+            "uavrl.bench",
+            "--quick",
+            "--backends",
+            "native",
+            "--updates",
+            "none",
+            "--out",
+            str(work / "bench"),
+        ],
+        cwd=work,
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=1200,
+    )
     assert p.returncode == 0, p.stderr[-3000:]
     rows = strict(work / "bench" / "bench.json")["results"]
     assert rows and all(r["reference_evals_per_s"] > 0 for r in rows)
@@ -384,22 +495,44 @@ def test_mlp_parameters_counts_what_torch_builds():
     assert mlp_parameters(sizes[0], tuple(sizes[1:-1]), sizes[-1]) == sum(p.numel() for p in net.parameters())
 
 
-TRAIN_TINY = ["problem=P1", "train=quick", "train.total_frames=128", "train.init_random_frames=64", "env.grid_n=11",
-              "env.dt=10", "env.n_steps=3", "coverage.grid_n=11", "coverage.dt=10", "agent.batch_size=32", "logger=csv"]
+TRAIN_TINY = [
+    "problem=P1",
+    "train=quick",
+    "train.total_frames=128",
+    "train.init_random_frames=64",
+    "env.grid_n=11",
+    "env.dt=10",
+    "env.n_steps=3",
+    "coverage.grid_n=11",
+    "coverage.dt=10",
+    "agent.batch_size=32",
+    "logger=csv",
+]
 
 
 SMALL = ["env.grid_n=11", "env.dt=10", "coverage.grid_n=11", "coverage.dt=10"]
 TINY_RUNS = {  # entry -> (arguments of a tiny run, the module whose ``outputs`` estimates it)
     "optimize": ([*SMALL, "optimizer=random", "budget=24", "validate=3"], "uavrl.solvers.optimizer"),
-    "scan": ([*SMALL, "scan.n=5", "scan.refine=none", "scan.validate=3", "scan.refine_top=1", "scan.polish_top=0"],
-             "uavrl.solvers.scan"),
+    "scan": (
+        [*SMALL, "scan.n=5", "scan.refine=none", "scan.validate=3", "scan.refine_top=1", "scan.polish_top=0"],
+        "uavrl.solvers.scan",
+    ),
     "frontier": (["coverage.grid_n=11", "coverage.dt=10", "pareto.n=6"], "uavrl.frontier"),
-    "paper_check": (["coverage.grid_n=11", "coverage.dt=10", "energy_dts=[4.0,10.0]", "windows=[steady]"], "uavrl.paper_check"),
+    "paper_check": (
+        ["coverage.grid_n=11", "coverage.dt=10", "energy_dts=[4.0,10.0]", "windows=[steady]"],
+        "uavrl.paper_check",
+    ),
 }
 
 
-@pytest.mark.parametrize("entry,args", [("train", TRAIN_TINY), ("evaluate", ["coverage.grid_n=11", "coverage.dt=10"]),
-                                        *((e, a) for e, (a, _) in TINY_RUNS.items())])
+@pytest.mark.parametrize(
+    "entry,args",
+    [
+        ("train", TRAIN_TINY),
+        ("evaluate", ["coverage.grid_n=11", "coverage.dt=10"]),
+        *((e, a) for e, (a, _) in TINY_RUNS.items()),
+    ],
+)
 def test_a_disk_limit_is_refused_before_the_run_folder_exists(tmp_path, inproc, entry, args):
     run = tmp_path / "run"
     code, err = inproc(f"uavrl.{entry}", *args, f"hydra.run.dir={run}", "limits.disk_gib=0.0001")  # 107 kB
@@ -407,22 +540,40 @@ def test_a_disk_limit_is_refused_before_the_run_folder_exists(tmp_path, inproc, 
     assert files(tmp_path) == set()
 
 
-PLAN_TINY = ["plan.uavs=[3]", "plan.requirements=[0.1]", "plan.channels=[0]", "plan.caps=[0]", "pareto.n=5",
-             "env.grid_n=11", "env.dt=5", "coverage.grid_n=21", "coverage.dt=2"]
+PLAN_TINY = [
+    "plan.uavs=[3]",
+    "plan.requirements=[0.1]",
+    "plan.channels=[0]",
+    "plan.caps=[0]",
+    "pareto.n=5",
+    "env.grid_n=11",
+    "env.dt=5",
+    "coverage.grid_n=21",
+    "coverage.dt=2",
+]
 
 
-@pytest.mark.parametrize("entry,args,validate_only", [
-    ("plan", [*PLAN_TINY, "plan.dir={out}"], True), ("plan", [*PLAN_TINY, "plan.dir={out}"], False),
-    ("compare", [*TINY, "compare.dir={out}"], True), ("compare", [*TINY, "compare.dir={out}"], False),
-    ("optimize", [*TINY_RUNS["optimize"][0], "hydra.run.dir={out}"], True),
-])
+@pytest.mark.parametrize(
+    "entry,args,validate_only",
+    [
+        ("plan", [*PLAN_TINY, "plan.dir={out}"], True),
+        ("plan", [*PLAN_TINY, "plan.dir={out}"], False),
+        ("compare", [*TINY, "compare.dir={out}"], True),
+        ("compare", [*TINY, "compare.dir={out}"], False),
+        ("optimize", [*TINY_RUNS["optimize"][0], "hydra.run.dir={out}"], True),
+    ],
+)
 def test_a_disk_limit_is_part_of_the_validation_of_every_job(tmp_path, inproc, entry, args, validate_only):
     """limits.disk_gib is checked when each job is validated (app.check_writes), so --validate-only
     refuses too, and a plan or a comparison refuses before its folder, comparison.json, truth/ or a
     cell's folder and Hydra's multirun.yaml exist (the check ran only as each job started)."""
     module = "uavrl.plan.__main__" if entry == "plan" else f"uavrl.{entry}"
-    code, err = inproc(module, *(a.format(out=tmp_path / "out") for a in args), "limits.disk_gib=1e-9",
-                       *(["--validate-only"] if validate_only else []))
+    code, err = inproc(
+        module,
+        *(a.format(out=tmp_path / "out") for a in args),
+        "limits.disk_gib=1e-9",
+        *(["--validate-only"] if validate_only else []),
+    )
     refused((code, err), entry, "(limits.disk_gib)")
     assert files(tmp_path) == set()
 
@@ -468,8 +619,10 @@ def test_the_disk_estimate_covers_what_a_run_writes(tmp_path, inproc, entry):
     assert estimate <= 8 * written + 256 * 1024 + figures * 1024**2, (written, estimate)
 
 
-@pytest.mark.parametrize("argv", [[], ["compare=quick", "compare.cases=[P1,P3b]", "compare.dir=/a b/c"],
-                                  ["curve.tau=900", "compare.solvers=[td3]"]])
+@pytest.mark.parametrize(
+    "argv",
+    [[], ["compare=quick", "compare.cases=[P1,P3b]", "compare.dir=/a b/c"], ["curve.tau=900", "compare.solvers=[td3]"]],
+)
 def test_the_continue_command_is_the_same_command(argv):
     from uavrl.compare import continue_command
 
@@ -477,7 +630,9 @@ def test_the_continue_command_is_the_same_command(argv):
     assert words[:3] == ["python", "-m", "uavrl.compare"] and words[3:] == argv
 
 
-@pytest.mark.parametrize("name, folder, preset", [("default", "runs/compare", []), ("free", "/a b/c", ["compare=free"])])
+@pytest.mark.parametrize(
+    "name, folder, preset", [("default", "runs/compare", []), ("free", "/a b/c", ["compare=free"])]
+)
 def test_the_report_regenerates_from_its_own_preset_and_folder(name, folder, preset):
     # COMPARE.md's regenerate command names the preset and the folder it was assembled from: the
     # default compare.dir of another preset is not where a quick or free comparison lives
@@ -495,13 +650,21 @@ def test_the_tau_front_table_reads_the_fronts_ends(tmp_path, inproc):
     rep = tmp_path / "rep"
     folder = rep / "jobs" / "front" / "spiral_tau_nsga2"
     folder.mkdir(parents=True)
-    front = [{"k": 0.5, "zeta": 1.0, "tau": 900.0, "tmax_worst_s": 0.2, "avg_power_w": 141.3},
-             {"k": 0.6, "zeta": 2.0, "tau": 950.0, "tmax_worst_s": 60.0, "avg_power_w": 104.0},
-             {"k": 0.7, "zeta": 3.0, "tau": 4000.0, "tmax_worst_s": 135.5, "avg_power_w": 100.3}]
-    (folder / "front.json").write_text(_json.dumps({"front": front, "evaluations": 2000,
-                                                    "searched": ["k", "zeta", "tau"]}))
-    code, err = inproc("uavrl.reproduce.__main__", "reproduce=quick", "reproduce.phases=[front_tau_spiral]",
-                       f"reproduce.dir={rep}", "only_assemble=true")
+    front = [
+        {"k": 0.5, "zeta": 1.0, "tau": 900.0, "tmax_worst_s": 0.2, "avg_power_w": 141.3},
+        {"k": 0.6, "zeta": 2.0, "tau": 950.0, "tmax_worst_s": 60.0, "avg_power_w": 104.0},
+        {"k": 0.7, "zeta": 3.0, "tau": 4000.0, "tmax_worst_s": 135.5, "avg_power_w": 100.3},
+    ]
+    (folder / "front.json").write_text(
+        _json.dumps({"front": front, "evaluations": 2000, "searched": ["k", "zeta", "tau"]})
+    )
+    code, err = inproc(
+        "uavrl.reproduce.__main__",
+        "reproduce=quick",
+        "reproduce.phases=[front_tau_spiral]",
+        f"reproduce.dir={rep}",
+        "only_assemble=true",
+    )
     assert code == 0, err[-3000:]
     md, model = _report(rep)
     assert "| spiral | 2000 | 3 | 100.3 | 135.5 | 0.2 | 141.3 |" in md

@@ -87,8 +87,11 @@ def test_a_run_folder_from_before_logger_lists_still_reads():
 
     from uavrl.shell.loggers import WandbConfig, chosen
 
-    got = chosen(OmegaConf.create({"name": "wandb", "project": "old", "mode": "offline", "group": None,
-                                   "tags": [], "csv": False}))
+    got = chosen(
+        OmegaConf.create(
+            {"name": "wandb", "project": "old", "mode": "offline", "group": None, "tags": [], "csv": False}
+        )
+    )
     assert list(got) == ["wandb"] and got["wandb"].project == "old" and got["wandb"].csv is False
     assert type(got["wandb"]) is WandbConfig and list(chosen(OmegaConf.create({"name": "csv"}))) == ["csv"]
 
@@ -98,8 +101,9 @@ def test_none_beside_another_logger_is_one_line():
 
     with pytest.raises(ConfigError) as e:
         chosen(compose("train", ["logger=[csv,none]"]).logger)
-    assert str(e.value) == ("logger=[csv,none]: none selects no logger and cannot be listed with others: "
-                            "use logger=none or logger=[csv]")
+    assert str(e.value) == (
+        "logger=[csv,none]: none selects no logger and cannot be listed with others: use logger=none or logger=[csv]"
+    )
 
 
 def test_an_unknown_logger_in_a_list_is_refused_before_anything_is_written(tmp_path):
@@ -141,12 +145,17 @@ def test_a_training_with_csv_and_tensorboard_logs_the_same_scalars(tmp_path):
     from test_train import TINY
 
     args = [a for a in TINY if not a.startswith("logger=")]
-    p = run("uavrl.train", [*args, "case=P4_oval", "logger=[csv,tensorboard]", "figures=false",
-                            f"hydra.run.dir={tmp_path / 'run'}"], tmp_path)
+    p = run(
+        "uavrl.train",
+        [*args, "case=P4_oval", "logger=[csv,tensorboard]", "figures=false", f"hydra.run.dir={tmp_path / 'run'}"],
+        tmp_path,
+    )
     assert p.returncode == 0, p.stderr[-2000:]
     root = tmp_path / "run" / "metrics" / "scalars"
-    csv = {f.relative_to(root).with_suffix("").as_posix(): [tuple(map(float, r.split(","))) for r in f.read_text().split()]
-           for f in root.rglob("*.csv")}
+    csv = {
+        f.relative_to(root).with_suffix("").as_posix(): [tuple(map(float, r.split(","))) for r in f.read_text().split()]
+        for f in root.rglob("*.csv")
+    }
     events = tmp_path / "run" / "tensorboard"
     got = scalars_of(events)
     assert "train/reward" in csv and sorted(got) == sorted(csv)
@@ -201,28 +210,47 @@ def test_a_case_validates_in_scan():
     from uavrl.scan import ENTRY
     from uavrl.shell.app import main
 
-    assert main(ENTRY, ["case=P3b", "scan.n=5", "coverage.grid_n=11", "coverage.dt=10", "env.grid_n=11",
-                        "env.dt=10", "--validate-only"]) == 0
+    assert (
+        main(
+            ENTRY,
+            [
+                "case=P3b",
+                "scan.n=5",
+                "coverage.grid_n=11",
+                "coverage.dt=10",
+                "env.grid_n=11",
+                "env.dt=10",
+                "--validate-only",
+            ],
+        )
+        == 0
+    )
 
 
-TAKES = ("the entry points that take a case: uavrl.compare, uavrl.evaluate, uavrl.frontier, uavrl.optimize, "
-         "uavrl.scan, uavrl.train")
+TAKES = (
+    "the entry points that take a case: uavrl.compare, uavrl.evaluate, uavrl.frontier, uavrl.optimize, "
+    "uavrl.scan, uavrl.train"
+)
 CASES = sorted(f.stem for f in (ROOT / "conf" / "case").glob("*.yaml"))
 
 
-@pytest.mark.parametrize("module,why", [
-    ("uavrl.plan", "poses none: it plans every family over a grid of cells (pick a preset with plan=)"),
-    ("uavrl.reproduce", "sets the problem and family of each of its jobs"),
-    ("uavrl.paper_check", "poses none: it audits every row of the paper's tables"),
-    ("uavrl.bench", "poses none: it times fixed settings of the evaluator and the update step"),
-])
+@pytest.mark.parametrize(
+    "module,why",
+    [
+        ("uavrl.plan", "poses none: it plans every family over a grid of cells (pick a preset with plan=)"),
+        ("uavrl.reproduce", "sets the problem and family of each of its jobs"),
+        ("uavrl.paper_check", "poses none: it audits every row of the paper's tables"),
+        ("uavrl.bench", "poses none: it times fixed settings of the evaluator and the update step"),
+    ],
+)
 def test_a_case_where_there_is_none_is_one_line_saying_why(tmp_path, module, why):
     """Every entry point without a problem refuses case= with one line: why, and where a case goes."""
     p = run(module, ["case=P1"], tmp_path)
     assert p.returncode == 2 and len(p.stderr.strip().splitlines()) == 1, p.stderr
     line = p.stderr.strip()
-    assert line.startswith(f"{module}: error: case=P1: a case (conf/case/) is one problem on one family, and "
-                           f"python -m {module} {why}"), line
+    assert line.startswith(
+        f"{module}: error: case=P1: a case (conf/case/) is one problem on one family, and python -m {module} {why}"
+    ), line
     assert TAKES in line, line
     assert not list(tmp_path.iterdir())
 
@@ -244,11 +272,13 @@ def own_scores(argv: list[str], params: list[list[float]]) -> dict:
     from uavrl.problems import PROBLEMS, OutageCapConfig
 
     case = yaml.safe_load((ROOT / "conf" / "case" / "P4_oval.yaml").read_text())
-    problem = PROBLEMS["min_power_outage_cap"](OutageCapConfig(name="P4", kind="min_power_outage_cap",
-                                                               t_th=case["problem"]["t_th"]))
+    problem = PROBLEMS["min_power_outage_cap"](
+        OutageCapConfig(name="P4", kind="min_power_outage_cap", t_th=case["problem"]["t_th"])
+    )
     phys = build_physics(compose("evaluate", argv))
-    ev = evaluate_designs(phys.curve, torch.tensor(params, dtype=torch.float64), phys.energy, phys.coverage, "cpu",
-                          phys.flight)
+    ev = evaluate_designs(
+        phys.curve, torch.tensor(params, dtype=torch.float64), phys.energy, phys.coverage, "cpu", phys.flight
+    )
     return {k: v.tolist() for k, v in problem.score(ev).items()}
 
 
@@ -280,9 +310,11 @@ def test_evaluate_with_a_case_reports_its_problems_verdict(tmp_path, capsys, mon
         assert r["problem"]["name"] == "P4" and r["problem"]["t_th_s"] == 5.0
     assert min(r["avg_power_w"] for r in rows[1:]) < rows[0]["avg_power_w"]  # cheaper ones break the cap
     err = capsys.readouterr().err
-    assert (f"uavrl.evaluate: P4 (oval), T_th = 5 s: problem P4 (min_power_outage_cap; t_th_s 5, lambda_c_w 1): "
-            f"1 of 4 design(s) feasible; the best (row 1): objective {rows[0]['avg_power_w']:.6g} W, feasible "
-            f"(worst T_max {rows[0]['tmax_worst_s']:.6g} s, average power {rows[0]['avg_power_w']:.6g} W)") in err, err
+    assert (
+        f"uavrl.evaluate: P4 (oval), T_th = 5 s: problem P4 (min_power_outage_cap; t_th_s 5, lambda_c_w 1): "
+        f"1 of 4 design(s) feasible; the best (row 1): objective {rows[0]['avg_power_w']:.6g} W, feasible "
+        f"(worst T_max {rows[0]['tmax_worst_s']:.6g} s, average power {rows[0]['avg_power_w']:.6g} W)"
+    ) in err, err
     # without a case: the rows as before (no verdict) and no summary of one
     facts.clear()
     assert main(ENTRY, [*COARSE, "curve=oval", "max_plots=1", f"hydra.run.dir={tmp_path / 'plain'}"]) == 0
@@ -311,8 +343,10 @@ def test_frontier_with_a_case_says_its_answer_on_the_front(tmp_path, capsys):
     assert answer["design"] == {k: cheapest[k] for k in ("a", "b", "tau")}
     assert min(f["avg_power_w"] for f in doc["front"]) < cheapest["avg_power_w"]  # the cap binds on this front
     said = capsys.readouterr().out
-    assert (f"P4 (oval), T_th = 5 s: problem P4 (min_power_outage_cap; t_th_s 5, lambda_c_w 1): its answer on the "
-            f"front (the best of its {len(under)} feasible front design(s)): ") in said, said
+    assert (
+        f"P4 (oval), T_th = 5 s: problem P4 (min_power_outage_cap; t_th_s 5, lambda_c_w 1): its answer on the "
+        f"front (the best of its {len(under)} feasible front design(s)): "
+    ) in said, said
     assert f"objective {cheapest['avg_power_w']:.6g} W" in said
     assert main(ENTRY, [*COARSE, "curve=oval", "pareto.n=6", f"hydra.run.dir={tmp_path / 'plain'}"]) == 0
     plain = json.loads((tmp_path / "plain" / "front.json").read_text())
@@ -320,9 +354,17 @@ def test_frontier_with_a_case_says_its_answer_on_the_front(tmp_path, capsys):
     assert "problem P4" not in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("module,folder", [("uavrl.train", "hydra.run.dir"), ("uavrl.scan", "hydra.run.dir"),
-                                           ("uavrl.optimize", "hydra.run.dir"), ("uavrl.compare", "compare.dir"),
-                                           ("uavrl.evaluate", "hydra.run.dir"), ("uavrl.frontier", "hydra.run.dir")])
+@pytest.mark.parametrize(
+    "module,folder",
+    [
+        ("uavrl.train", "hydra.run.dir"),
+        ("uavrl.scan", "hydra.run.dir"),
+        ("uavrl.optimize", "hydra.run.dir"),
+        ("uavrl.compare", "compare.dir"),
+        ("uavrl.evaluate", "hydra.run.dir"),
+        ("uavrl.frontier", "hydra.run.dir"),
+    ],
+)
 def test_an_unknown_case_is_one_line_naming_the_choices(tmp_path, module, folder):
     p = run(module, ["case=nope", f"{folder}={tmp_path / 'run'}"], tmp_path)
     assert p.returncode == 2, p.stderr
@@ -338,7 +380,8 @@ def test_another_problem_beside_a_case_names_the_key_the_case_sets(tmp_path):
     assert p.stderr.strip() == (
         "uavrl.train: error: unknown config key 'problem.t_th': allowed kind, name, reward_scale (case=P4_oval "
         "sets problem.t_th for the problem it picks, which the problem= beside it replaces: keep the case's "
-        "problem, or leave the case out)")
+        "problem, or leave the case out)"
+    )
     assert not list(tmp_path.iterdir())
     p = run("uavrl.train", ["case=P4_oval", "+problem.zz=1", f"hydra.run.dir={tmp_path / 'run'}"], tmp_path)
     assert p.returncode == 2 and "(case=" not in p.stderr, p.stderr
@@ -352,15 +395,19 @@ def test_a_case_is_the_comparison_of_that_case(tmp_path):
     cfg = compose("compare", one_case(["compare=quick", "case=P4_oval"]))
     assert list(cfg.compare.cases) == ["P4_oval"]
     jobs = 1 + len(cfg.compare.solvers) * cfg.compare.seeds  # the scan's ground truth, then every solver x seed
-    p = run("uavrl.compare", ["compare=quick", "case=P4_oval", f"compare.dir={tmp_path / 'cmp'}", "--validate-only"],
-            tmp_path)
+    p = run(
+        "uavrl.compare",
+        ["compare=quick", "case=P4_oval", f"compare.dir={tmp_path / 'cmp'}", "--validate-only"],
+        tmp_path,
+    )
     assert p.returncode == 0, p.stderr
     assert p.stderr.startswith(f"uavrl.compare: {jobs} job(s) valid"), p.stderr
     assert not list(tmp_path.iterdir())
     p = run("uavrl.compare", ["case=P1", "compare.cases=[P2]", f"compare.dir={tmp_path / 'cmp'}"], tmp_path)
     assert p.returncode == 2 and p.stderr.strip() == (
         "uavrl.compare: error: case=P1 beside compare.cases=[P2]: a case is the comparison of that one case "
-        "(compare.cases=[<name>]): give one of them"), p.stderr
+        "(compare.cases=[<name>]): give one of them"
+    ), p.stderr
     assert not list(tmp_path.iterdir())
 
 
@@ -370,20 +417,24 @@ def test_a_case_that_sets_a_group_the_entry_point_lacks_names_the_cases_it_takes
     (tmp_path / "case").mkdir()
     (tmp_path / "case" / "P1_ddpg.yaml").write_text(
         "# @package _global_\ndefaults:\n  - /case/case_schema@case\n  - override /problem: P1\n"
-        "  - override /agent: ddpg\n\ncase:\n  name: P1_ddpg\n  label: P1 with DDPG\n  truth: scan\n")
+        "  - override /agent: ddpg\n\ncase:\n  name: P1_ddpg\n  label: P1 with DDPG\n  truth: scan\n"
+    )
     argv = [f"hydra.searchpath=[file://{tmp_path}]", "case=P1_ddpg"]
     assert compose("train", argv).agent.name == "ddpg"
     for entry in ("scan", "evaluate", "frontier"):
         with pytest.raises(ConfigError) as e:
             compose(entry, argv)
-        assert str(e.value) == (f"case=P1_ddpg sets agent, which python -m uavrl.{entry} does not compose: the cases "
-                                f"it takes: {', '.join(CASES)}")
+        assert str(e.value) == (
+            f"case=P1_ddpg sets agent, which python -m uavrl.{entry} does not compose: the cases "
+            f"it takes: {', '.join(CASES)}"
+        )
     for module in ("uavrl.scan", "uavrl.optimize"):  # on the command line: exit 2, nothing written
         out = tmp_path / "out"
         p = run(module, [*argv, f"hydra.run.dir={out}"], tmp_path)
         assert p.returncode == 2 and p.stderr.strip() == (
             f"{module}: error: case=P1_ddpg sets agent, which python -m {module} does not compose: the cases it "
-            f"takes: {', '.join(CASES)}"), p.stderr
+            f"takes: {', '.join(CASES)}"
+        ), p.stderr
         assert not out.exists()
 
 
@@ -392,8 +443,14 @@ def pyproject() -> dict:
     return tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
 
 
-OPTIONAL = {"wandb": "wandb", "tensorboard": "tensorboard", "optuna": "optuna", "pymoo": "pymoo",
-            "hydra-joblib-launcher": "launchers", "hydra-submitit-launcher": "launchers"}
+OPTIONAL = {
+    "wandb": "wandb",
+    "tensorboard": "tensorboard",
+    "optuna": "optuna",
+    "pymoo": "pymoo",
+    "hydra-joblib-launcher": "launchers",
+    "hydra-submitit-launcher": "launchers",
+}
 """Each optional package and the extra that installs it."""
 
 
@@ -412,12 +469,23 @@ def test_the_optional_parts_are_extras_and_make_install_installs_them():
     assert '-e ".[all,test]"' in (ROOT / "Makefile").read_text()
 
 
-@pytest.mark.parametrize("argv,missing,line", [
-    (["logger=[csv,wandb]"], "wandb", "logger=wandb needs the optional package wandb, which is not installed: "
-                                      "pip install 'uavrl[wandb]' (or 'uavrl[all]')"),
-    (["logger=[csv,tensorboard]"], "tensorboard", "logger=tensorboard needs the optional package tensorboard, which "
-                                                  "is not installed: pip install 'uavrl[tensorboard]' (or 'uavrl[all]')"),
-])
+@pytest.mark.parametrize(
+    "argv,missing,line",
+    [
+        (
+            ["logger=[csv,wandb]"],
+            "wandb",
+            "logger=wandb needs the optional package wandb, which is not installed: "
+            "pip install 'uavrl[wandb]' (or 'uavrl[all]')",
+        ),
+        (
+            ["logger=[csv,tensorboard]"],
+            "tensorboard",
+            "logger=tensorboard needs the optional package tensorboard, which "
+            "is not installed: pip install 'uavrl[tensorboard]' (or 'uavrl[all]')",
+        ),
+    ],
+)
 def test_a_missing_optional_package_is_one_line_naming_its_extra(monkeypatch, capsys, argv, missing, line):
     import uavrl.core.lazy
     from uavrl.shell.app import main
@@ -449,8 +517,10 @@ def test_a_launcher_hydra_does_not_find_names_its_extra():
     from uavrl.core.errors import config_error_line
 
     e = MissingConfigException("missing", missing_cfg_file="hydra/launcher/joblib", options=["basic"])
-    assert config_error_line(e) == ("unknown option hydra/launcher=joblib: allowed basic (hydra/launcher=joblib is "
-                                    "installed by pip install 'uavrl[launchers]')")
+    assert config_error_line(e) == (
+        "unknown option hydra/launcher=joblib: allowed basic (hydra/launcher=joblib is "
+        "installed by pip install 'uavrl[launchers]')"
+    )
     e = MissingConfigException("missing", missing_cfg_file="hydra/launcher/nope", options=["basic", "joblib"])
     assert config_error_line(e) == "unknown option hydra/launcher=nope: allowed basic, joblib"
 
@@ -462,7 +532,9 @@ def test_the_hypervolume_is_the_area_the_boxes_cover():
     from uavrl.solvers.front import hypervolume
 
     assert hypervolume(np.array([1.0]), np.array([2.0]), (3.0, 5.0)) == 6.0
-    assert hypervolume(np.array([1.0, 2.0]), np.array([3.0, 1.0]), (4.0, 4.0)) == 3 * 1 + 2 * 3 - 2 * 1  # less the overlap
+    assert (
+        hypervolume(np.array([1.0, 2.0]), np.array([3.0, 1.0]), (4.0, 4.0)) == 3 * 1 + 2 * 3 - 2 * 1
+    )  # less the overlap
     assert hypervolume(np.array([1.0, 2.0, 3.0]), np.array([3.0, 1.0, 2.0]), (4.0, 4.0)) == 7.0
     assert hypervolume(np.array([5.0, 1.0]), np.array([0.0, 9.0]), (4.0, 4.0)) == 0.0
     rng = np.random.default_rng(0)
@@ -476,5 +548,6 @@ def test_the_hypervolume_is_the_area_the_boxes_cover():
             from pymoo.indicators.hv import HV
         except ImportError:
             continue
-        assert hypervolume(t, p, (1.0, 1.0)) == pytest.approx(HV(ref_point=np.array([1.0, 1.0]))(np.stack((t, p), -1)),
-                                                              rel=1e-12)
+        assert hypervolume(t, p, (1.0, 1.0)) == pytest.approx(
+            HV(ref_point=np.array([1.0, 1.0]))(np.stack((t, p), -1)), rel=1e-12
+        )

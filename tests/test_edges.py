@@ -28,29 +28,46 @@ WOBBLE = [f"hydra.searchpath=[file://{PLUGINS / 'conf'}]", "curve=wobble"]
 
 
 # ---- run-folder names that cannot resolve --------------------------------------------------------
-@pytest.mark.parametrize("entry,args,needle", [
-    ("train", ["~seed"], "~seed: seed cannot be deleted"),
-    ("evaluate", ["~curve"], "~curve: curve cannot be deleted"),
-    ("scan", ["~problem"], "~problem: problem cannot be deleted"),
-    ("train", ["resume=R", "~seed"], "~seed: seed cannot be deleted"),
-    ("evaluate", ["hydra.run.dir=${nope}", *EVAL], "hydra.run.dir='${nope}': Interpolation key 'nope' not found"),
-    ("evaluate", ["--validate-only", "hydra.run.dir=${nope}"], "hydra.run.dir='${nope}'"),
-    ("evaluate", ["-m", "hydra.sweep.dir=${nope}", "coverage.grid_n=11,21", "coverage.dt=10"],
-     "hydra.sweep.dir='${nope}': Interpolation key 'nope' not found"),
-])
+@pytest.mark.parametrize(
+    "entry,args,needle",
+    [
+        ("train", ["~seed"], "~seed: seed cannot be deleted"),
+        ("evaluate", ["~curve"], "~curve: curve cannot be deleted"),
+        ("scan", ["~problem"], "~problem: problem cannot be deleted"),
+        ("train", ["resume=R", "~seed"], "~seed: seed cannot be deleted"),
+        ("evaluate", ["hydra.run.dir=${nope}", *EVAL], "hydra.run.dir='${nope}': Interpolation key 'nope' not found"),
+        ("evaluate", ["--validate-only", "hydra.run.dir=${nope}"], "hydra.run.dir='${nope}'"),
+        (
+            "evaluate",
+            ["-m", "hydra.sweep.dir=${nope}", "coverage.grid_n=11,21", "coverage.dt=10"],
+            "hydra.sweep.dir='${nope}': Interpolation key 'nope' not found",
+        ),
+    ],
+)
 def test_a_run_folder_name_that_cannot_resolve_is_one_line(tmp_path, entry, args, needle):
     refused(uavrl(entry, *args, cwd=tmp_path), entry, needle)
     assert files(tmp_path) == set()
 
 
 # ---- launcher settings ---------------------------------------------------------------------------
-@pytest.mark.parametrize("args,needle", [
-    (["hydra/launcher=joblib", "hydra.launcher.n_jobs=0"], "hydra.launcher.n_jobs=0 has no meaning"),
-    (["hydra/launcher=joblib", "hydra.launcher.timeout=-1"], "hydra.launcher.timeout=-1 is out of range: allowed > 0"),
-    (["hydra/launcher=submitit_local", "hydra.launcher.timeout_min=-5"],
-     "hydra.launcher.timeout_min=-5 is out of range: allowed > 0"),
-    (["hydra/launcher=submitit_local", "hydra.launcher.nodes=0"], "hydra.launcher.nodes=0 is out of range: allowed >= 1"),
-])
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (["hydra/launcher=joblib", "hydra.launcher.n_jobs=0"], "hydra.launcher.n_jobs=0 has no meaning"),
+        (
+            ["hydra/launcher=joblib", "hydra.launcher.timeout=-1"],
+            "hydra.launcher.timeout=-1 is out of range: allowed > 0",
+        ),
+        (
+            ["hydra/launcher=submitit_local", "hydra.launcher.timeout_min=-5"],
+            "hydra.launcher.timeout_min=-5 is out of range: allowed > 0",
+        ),
+        (
+            ["hydra/launcher=submitit_local", "hydra.launcher.nodes=0"],
+            "hydra.launcher.nodes=0 is out of range: allowed >= 1",
+        ),
+    ],
+)
 def test_launcher_settings_are_checked_with_the_jobs(tmp_path, args, needle):
     p = uavrl("evaluate", "-m", "coverage.grid_n=11,21", "coverage.dt=10", *args, cwd=tmp_path)
     refused(p, "evaluate", f"sweep job 0 of 2 (coverage.grid_n=11): {needle}")
@@ -61,29 +78,51 @@ def test_launcher_settings_in_range_pass():
     from uavrl.shell.launchers import check_launcher
 
     for launcher, n_jobs in (("joblib", -1), ("joblib", 1)):
-        cfg = compose("evaluate", [f"hydra/launcher={launcher}", f"hydra.launcher.n_jobs={n_jobs}",
-                                   "hydra.launcher.timeout=0.5"], return_hydra_config=True)
+        cfg = compose(
+            "evaluate",
+            [f"hydra/launcher={launcher}", f"hydra.launcher.n_jobs={n_jobs}", "hydra.launcher.timeout=0.5"],
+            return_hydra_config=True,
+        )
         check_launcher(cfg.hydra.launcher)
-    cfg = compose("evaluate", ["hydra/launcher=submitit_local", "hydra.launcher.timeout_min=1",
-                               "hydra.launcher.nodes=1", "hydra.launcher.gpus_per_node=0"], return_hydra_config=True)
+    cfg = compose(
+        "evaluate",
+        [
+            "hydra/launcher=submitit_local",
+            "hydra.launcher.timeout_min=1",
+            "hydra.launcher.nodes=1",
+            "hydra.launcher.gpus_per_node=0",
+        ],
+        return_hydra_config=True,
+    )
     check_launcher(cfg.hydra.launcher)
-    for launcher, key, edge in (("joblib", "timeout", 0), ("submitit_local", "timeout_min", 0),
-                                ("submitit_slurm", "mem_gb", 0), ("submitit_local", "gpus_per_node", -1),
-                                ("submitit_slurm", "tasks_per_node", 0)):
-        cfg = compose("evaluate", [f"hydra/launcher={launcher}", f"hydra.launcher.{key}={edge}"],
-                      return_hydra_config=True)
+    for launcher, key, edge in (
+        ("joblib", "timeout", 0),
+        ("submitit_local", "timeout_min", 0),
+        ("submitit_slurm", "mem_gb", 0),
+        ("submitit_local", "gpus_per_node", -1),
+        ("submitit_slurm", "tasks_per_node", 0),
+    ):
+        cfg = compose(
+            "evaluate", [f"hydra/launcher={launcher}", f"hydra.launcher.{key}={edge}"], return_hydra_config=True
+        )
         with pytest.raises(ConfigError, match=f"hydra.launcher.{key}={edge} is out of range"):
             check_launcher(cfg.hydra.launcher)
 
 
 # ---- Hydra's own flags ---------------------------------------------------------------------------
-@pytest.mark.parametrize("args,needle", [
-    (["--cfg", "job", "coverage.grid_n=abc"], "coverage.grid_n='abc'"),
-    (["--experimental-rerun", "/missing"], "--experimental-rerun /missing: uavrl runs keep no Hydra pickle"),
-    (["-cd", "/missing"], "-cd '/missing' is not a folder"),
-    (["--config-name", "train"], "--config-name train: python -m uavrl.evaluate composes its own config 'evaluate'"),
-    (["--config-dir"], "--config-dir needs a value"),
-])
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (["--cfg", "job", "coverage.grid_n=abc"], "coverage.grid_n='abc'"),
+        (["--experimental-rerun", "/missing"], "--experimental-rerun /missing: uavrl runs keep no Hydra pickle"),
+        (["-cd", "/missing"], "-cd '/missing' is not a folder"),
+        (
+            ["--config-name", "train"],
+            "--config-name train: python -m uavrl.evaluate composes its own config 'evaluate'",
+        ),
+        (["--config-dir"], "--config-dir needs a value"),
+    ],
+)
 def test_hydra_flags_that_cannot_work_are_one_line(tmp_path, args, needle):
     refused(uavrl("evaluate", *args, cwd=tmp_path), "evaluate", needle)
     assert files(tmp_path) == set()
@@ -91,8 +130,17 @@ def test_hydra_flags_that_cannot_work_are_one_line(tmp_path, args, needle):
 
 def test_hydra_flags_that_can_work_still_do(tmp_path):
     (tmp_path / "extra").mkdir()
-    p = uavrl("evaluate", "coverage.grid_n=21", "--cfg", "job", "-cd", str(tmp_path / "extra"),
-              "--config-name", "evaluate", cwd=tmp_path)
+    p = uavrl(
+        "evaluate",
+        "coverage.grid_n=21",
+        "--cfg",
+        "job",
+        "-cd",
+        str(tmp_path / "extra"),
+        "--config-name",
+        "evaluate",
+        cwd=tmp_path,
+    )
     assert p.returncode == 0, p.stderr
     assert "grid_n: 21" in p.stdout  # the override after the flag's position counts
     assert files(tmp_path) == {"extra"}
@@ -117,8 +165,15 @@ def strict_line(run: Path) -> dict:
 
 # ---- sweep folders that collide ------------------------------------------------------------------
 def test_sweep_jobs_sharing_a_subdir_are_refused_before_the_first(tmp_path):
-    p = uavrl("evaluate", "-m", "coverage.grid_n=11,21,31", "coverage.dt=10", f"hydra.sweep.dir={tmp_path / 's'}",
-              "hydra.sweep.subdir=${curve.name}", cwd=tmp_path)
+    p = uavrl(
+        "evaluate",
+        "-m",
+        "coverage.grid_n=11,21,31",
+        "coverage.dt=10",
+        f"hydra.sweep.dir={tmp_path / 's'}",
+        "hydra.sweep.subdir=${curve.name}",
+        cwd=tmp_path,
+    )
     refused(p, "evaluate", "hydra.sweep.subdir: sweep jobs 0 and 1 of 3 would share the run folder 'spiral'")
     assert files(tmp_path) == set()
 
@@ -128,8 +183,11 @@ def test_sweep_subdirs_are_resolved_per_job():
 
     subdirs = []
     for num, grid in enumerate((11, 21)):
-        cfg = compose("evaluate", [f"coverage.grid_n={grid}", "hydra.sweep.subdir=j${hydra.job.num}_${coverage.grid_n}"],
-                      return_hydra_config=True)
+        cfg = compose(
+            "evaluate",
+            [f"coverage.grid_n={grid}", "hydra.sweep.subdir=j${hydra.job.num}_${coverage.grid_n}"],
+            return_hydra_config=True,
+        )
         subdirs.append(_job_subdir(cfg, num))
     assert subdirs == ["j0_11", "j1_21"]
 
@@ -151,15 +209,18 @@ def _refusal(entry: str, args: list[str]) -> str:
     return str(e.value)
 
 
-@pytest.mark.parametrize("entry,args,what", [
-    ("evaluate", ["coverage.backend=torch", "limits.memory_gib=1", "coverage.grid_n=3000"], "one design needs"),
-    ("train", ["limits.memory_gib=0.0628"], "at the training resolution"),
-    ("train", ["env.dt=0.0001", "limits.memory_gib=0.5"], "at the training resolution"),
-    # the fixed tables take most of 0.1 GiB: a margin on the whole limit alone would suggest a step
-    # more than twice as long as one that fits
-    ("evaluate", ["coverage.dt=0.0001", "limits.memory_gib=0.1"], "one design needs"),
-    ("evaluate", ["coverage.dt=0.0001", "limits.memory_gib=0.5"], "one design needs"),
-])
+@pytest.mark.parametrize(
+    "entry,args,what",
+    [
+        ("evaluate", ["coverage.backend=torch", "limits.memory_gib=1", "coverage.grid_n=3000"], "one design needs"),
+        ("train", ["limits.memory_gib=0.0628"], "at the training resolution"),
+        ("train", ["env.dt=0.0001", "limits.memory_gib=0.5"], "at the training resolution"),
+        # the fixed tables take most of 0.1 GiB: a margin on the whole limit alone would suggest a step
+        # more than twice as long as one that fits
+        ("evaluate", ["coverage.dt=0.0001", "limits.memory_gib=0.1"], "one design needs"),
+        ("evaluate", ["coverage.dt=0.0001", "limits.memory_gib=0.5"], "one design needs"),
+    ],
+)
 def test_every_suggested_value_fits_the_same_estimate(entry, args, what):
     line = _refusal(entry, args)
     assert what in line, line
@@ -240,8 +301,11 @@ def test_nan_positions_give_nan_maps_never_never_covered(monkeypatch, request):
     curve = Wobble(Scenario(), spin="ccw")
     params = torch.tensor([[3000.0, 0.3, 0.3], [3600.0, 0.3, 0.3]], dtype=torch.float64)
     good = curve.positions(params, torch.arange(100, dtype=torch.float64) * 10.0)
-    monkeypatch.setattr(Wobble, "positions", lambda self, p, t: torch.where(p[:, None, None, :1] > 3500, torch.nan,
-                                                                            Wobble.kinematics(self, p, t).pos))
+    monkeypatch.setattr(
+        Wobble,
+        "positions",
+        lambda self, p, t: torch.where(p[:, None, None, :1] > 3500, torch.nan, Wobble.kinematics(self, p, t).pos),
+    )
     spec = CoverageSpec(grid_n=11, dt=10.0, backend="torch")
     cov = coverage(curve, params, spec)
     assert torch.isfinite(good).all()
@@ -256,8 +320,11 @@ def test_nan_positions_give_nan_maps_never_never_covered(monkeypatch, request):
 def test_a_glob_sweeps_the_options_not_their_schemas(tmp_path):
     from uavrl.configuration.config import expand_globs
 
-    assert expand_globs("evaluate", ["-m", "curve=glob(*)", "coverage.dt=10"]) == ["-m", "curve=formation,fourier,oval,spiral",
-                                                                                    "coverage.dt=10"]
+    assert expand_globs("evaluate", ["-m", "curve=glob(*)", "coverage.dt=10"]) == [
+        "-m",
+        "curve=formation,fourier,oval,spiral",
+        "coverage.dt=10",
+    ]
     assert expand_globs("evaluate", ["curve=glob(*,exclude=oval)"]) == ["curve=formation,fourier,spiral"]
     with pytest.raises(ConfigError, match="curve=glob\\(x\\*\\): the glob matches no option of curve"):
         expand_globs("evaluate", ["curve=glob(x*)"])
@@ -272,8 +339,9 @@ def test_an_empty_resume_is_refused_as_written(tmp_path):
 
 def test_a_bad_bench_flag_is_one_line(tmp_path):
     p = uavrl("bench", "--min-time", "abc", cwd=tmp_path)
-    assert p.returncode == 2 and p.stderr.strip() == ("uavrl.bench: error: argument --min-time: invalid float value: "
-                                                      "'abc' (see python -m uavrl.bench --help)"), p.stderr
+    assert p.returncode == 2 and p.stderr.strip() == (
+        "uavrl.bench: error: argument --min-time: invalid float value: 'abc' (see python -m uavrl.bench --help)"
+    ), p.stderr
     assert files(tmp_path) == set()
 
 
@@ -292,7 +360,9 @@ def test_a_path_figure_of_many_uavs_is_bounded(tmp_path, monkeypatch):
 
     drawn = []
     monkeypatch.setattr(type(curve), "positions", counted)
-    monkeypatch.setattr(plots.plt.Axes, "plot", lambda self, *a, **k: drawn.append(k.get("label")) or [plots.plt.Line2D([], [])])
+    monkeypatch.setattr(
+        plots.plt.Axes, "plot", lambda self, *a, **k: drawn.append(k.get("label")) or [plots.plt.Line2D([], [])]
+    )
     plots.plot_paths(tmp_path / "p.png", curve, curve.default_design().reshape(-1).numpy())
     assert sizes and 10_000 * sizes[0] <= plots.PATH_POINTS
     uavs = [x for x in drawn if x and x.startswith("UAV ")]
@@ -300,20 +370,29 @@ def test_a_path_figure_of_many_uavs_is_bounded(tmp_path, monkeypatch):
     assert "every UAV at t = 0" in drawn and (tmp_path / "p.png").is_file()
 
 
-@pytest.mark.parametrize("frames,iteration,evaluations,needle", [
-    (1e9, 2, 200, "progress.frames=1000000000 > tracker.evaluations=200"),
-    (201, 2, 200, "progress.frames=201 > tracker.evaluations=200"),
-    (128, 129, 200, "progress.iteration=129 > progress.frames=128"),
-    (-1, 0, 200, "progress.frames=-1 is not a count"),
-    (1.5, 1, 200, "progress.frames=1.5 is not a count"),
-    (None, 1, 200, "progress.frames=None is not a count"),
-])
+@pytest.mark.parametrize(
+    "frames,iteration,evaluations,needle",
+    [
+        (1e9, 2, 200, "progress.frames=1000000000 > tracker.evaluations=200"),
+        (201, 2, 200, "progress.frames=201 > tracker.evaluations=200"),
+        (128, 129, 200, "progress.iteration=129 > progress.frames=128"),
+        (-1, 0, 200, "progress.frames=-1 is not a count"),
+        (1.5, 1, 200, "progress.frames=1.5 is not a count"),
+        (None, 1, 200, "progress.frames=None is not a count"),
+    ],
+)
 def test_a_checkpoint_with_impossible_progress_is_refused(tmp_path, frames, iteration, evaluations, needle):
     from uavrl.solvers.agent_parts import Checkpoint
 
     ckpt = Checkpoint(tmp_path)
-    state = {"algorithm": {}, "updater": {}, "buffer": {}, "torch_rng": torch.zeros(1),
-             "tracker": {"evaluations": evaluations}, "progress": {"frames": frames, "iteration": iteration}}
+    state = {
+        "algorithm": {},
+        "updater": {},
+        "buffer": {},
+        "torch_rng": torch.zeros(1),
+        "tracker": {"evaluations": evaluations},
+        "progress": {"frames": frames, "iteration": iteration},
+    }
     ckpt.save(state)
     with pytest.raises(ConfigError, match=re.escape(needle)):
         ckpt.load()
@@ -327,8 +406,16 @@ def test_a_sweep_interrupted_while_it_validates_says_nothing_was_written(tmp_pat
 
     from helpers import start
 
-    proc, _ = start("evaluate", "-m", "coverage.grid_n=11,21", "coverage.dt=10", f"hydra.sweep.dir={tmp_path / 's'}",
-                    cwd=tmp_path, pause="sweep-validated", tmp=tmp_path)
+    proc, _ = start(
+        "evaluate",
+        "-m",
+        "coverage.grid_n=11,21",
+        "coverage.dt=10",
+        f"hydra.sweep.dir={tmp_path / 's'}",
+        cwd=tmp_path,
+        pause="sweep-validated",
+        tmp=tmp_path,
+    )
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
@@ -358,15 +445,23 @@ def test_an_interrupt_while_starting_is_one_line(tmp_path, fraction):
     startup = time.monotonic() - t0
     probe.kill()
     probe.communicate()
-    proc = subprocess.Popen([sys.executable, "-m", "uavrl.evaluate", f"hydra.run.dir={work / 'r'}"], cwd=work,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=ENV)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "uavrl.evaluate", f"hydra.run.dir={work / 'r'}"],
+        cwd=work,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=ENV,
+    )
     time.sleep(fraction * startup)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err[-3000:]
     lines = err.strip().splitlines()
-    assert len(lines) == 1 and lines[0] in ("uavrl.evaluate: interrupted by signal 2 while starting; nothing was written",
-                                            "uavrl.evaluate: interrupted by signal 2; nothing was written"), err[-3000:]
+    assert len(lines) == 1 and lines[0] in (
+        "uavrl.evaluate: interrupted by signal 2 while starting; nothing was written",
+        "uavrl.evaluate: interrupted by signal 2; nothing was written",
+    ), err[-3000:]
     assert files(work) == set()
 
 
@@ -375,8 +470,11 @@ def test_an_evaluation_resumes_with_what_the_readme_says_it_may_change(tmp_path)
     not the report resolution its maps are at."""
     run = tmp_path / "run"
     assert uavrl("evaluate", *EVAL, "max_plots=0", f"hydra.run.dir={run}", cwd=tmp_path).returncode == 0
-    refused(uavrl("evaluate", f"resume={run}", "coverage.dt=5", cwd=tmp_path), "evaluate",
-            "resume: coverage.dt=5 cannot change on resume")
+    refused(
+        uavrl("evaluate", f"resume={run}", "coverage.dt=5", cwd=tmp_path),
+        "evaluate",
+        "resume: coverage.dt=5 cannot change on resume",
+    )
     p = uavrl("evaluate", f"resume={run}", "batch=2", "max_plots=1", "limits.hours=2", cwd=tmp_path)
     assert p.returncode == 0, p.stderr[-2000:]
     assert list(run.rglob("*.png")), "max_plots=1 on resume draws the design's figures"
@@ -395,8 +493,9 @@ def test_an_interrupted_sweep_marks_exactly_the_jobs_it_stopped(tmp_path):
     sweep = tmp_path / "sw"
     made = {}
     for name, status in (("0_a", "running"), ("1_b", "done"), ("2_c", "running")):
-        made[name] = RunFolder.create(sweep / name, key="hydra.sweep.dir", config_yaml="{}\n",
-                                      info={"entry": "evaluate"}, unique=False)
+        made[name] = RunFolder.create(
+            sweep / name, key="hydra.sweep.dir", config_yaml="{}\n", info={"entry": "evaluate"}, unique=False
+        )
         made[name].update_info(status=status)
     made["2_c"].lock()  # a job whose process still runs
     try:
@@ -435,7 +534,18 @@ def test_a_default_sweep_folder_is_resolved_once(tmp_path, monkeypatch):
     assert len(runs) == 2 and {r["status"] for r in runs} == {"done"}
     assert "UAVRL_PINNED_SWEEP_DIR" not in os.environ  # the pin ends with the sweep
     # a folder of the user's own with the clock in it: resolved once as well
-    assert main(["-m", "curve.k=0.6,0.7", "coverage.grid_n=11", "coverage.dt=10", "max_plots=0",
-                 "hydra.sweep.dir=mine_${now:%H-%M-%S}"]) == 0
+    assert (
+        main(
+            [
+                "-m",
+                "curve.k=0.6,0.7",
+                "coverage.grid_n=11",
+                "coverage.dt=10",
+                "max_plots=0",
+                "hydra.sweep.dir=mine_${now:%H-%M-%S}",
+            ]
+        )
+        == 0
+    )
     mine = sorted(tmp_path.glob("mine_*"))
     assert len(mine) == 1 and len(list(mine[0].glob("*/run.json"))) == 2, mine

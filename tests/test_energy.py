@@ -64,8 +64,12 @@ def test_spiral_cycle_never_below_level_flight_minimum(scenario, p, dt):
 
 
 @settings(max_examples=40, deadline=None)
-@given(a=st.floats(1.0, 4000.0), frac=st.floats(0.0, 1.0), method=st.sampled_from(["exact", "eq16"]),
-       traverse=st.sampled_from(["continuous", "jump"]))
+@given(
+    a=st.floats(1.0, 4000.0),
+    frac=st.floats(0.0, 1.0),
+    method=st.sampled_from(["exact", "eq16"]),
+    traverse=st.sampled_from(["continuous", "jump"]),
+)
 def test_oval_never_below_level_flight_minimum(scenario, a, frac, method, traverse):
     # continuous: m A.V sums to zero over the closed lap (quarters cancel pairwise); jump: it is >= 0.
     b = a + frac * (scenario.rho - a)

@@ -53,8 +53,7 @@ def test_the_progress_line_scales_what_is_left_by_the_pace_so_far():
     after two that took 40 s (twice their 20 s) the last is expected to take twice its 20 s."""
     assert estimates.progress_line("p", [10.0, 10.0, 20.0], 0.0, 0) == "p: job 1 of 3, 0 s elapsed, about 40 s left"
     assert estimates.progress_line("p", [10.0, 10.0, 20.0], 40.0, 2) == "p: job 3 of 3, 40 s elapsed, about 40 s left"
-    assert estimates.progress_line("p", [10.0, 10.0, 20.0], 10.0, 2) == \
-        "p: job 3 of 3, 10 s elapsed, about 10 s left"
+    assert estimates.progress_line("p", [10.0, 10.0, 20.0], 10.0, 2) == "p: job 3 of 3, 10 s elapsed, about 10 s left"
 
 
 def test_jobs_print_the_studys_progress_under_its_announcement(monkeypatch, capsys):
@@ -111,9 +110,21 @@ def test_rates_are_measured_once_and_cached(tmp_path, monkeypatch):
 def test_a_training_records_the_gradient_updates_it_runs(tmp_path):
     """The ledger's gradient updates of a training equal the updates its result counts: 128 frames in
     batches of 32 after 64 random ones (batches 2-4 update), 4 updates a batch = 12."""
-    args = ["problem=P1", "train=quick", "train.total_frames=128", "train.init_random_frames=64",
-            "train.frames_per_batch=32", "train.updates_per_batch=4", "env.grid_n=11", "env.dt=10",
-            "env.n_steps=3", "coverage.grid_n=11", "coverage.dt=10", "agent.batch_size=32", "logger=none"]
+    args = [
+        "problem=P1",
+        "train=quick",
+        "train.total_frames=128",
+        "train.init_random_frames=64",
+        "train.frames_per_batch=32",
+        "train.updates_per_batch=4",
+        "env.grid_n=11",
+        "env.dt=10",
+        "env.n_steps=3",
+        "coverage.grid_n=11",
+        "coverage.dt=10",
+        "agent.batch_size=32",
+        "logger=none",
+    ]
     out = tmp_path / "run"
     with resources.time_ledger() as ledger:
         p = uavrl("train", f"hydra.run.dir={out}", *args, cwd=tmp_path)
@@ -121,7 +132,9 @@ def test_a_training_records_the_gradient_updates_it_runs(tmp_path):
     result = json.loads((out / "result.json").read_text())
     assert result["gradient_updates"] == 12
     assert sum(n for n, _ in ledger.updates) == 12
-    assert "torchrl.collectors" in ledger.imports and ledger.figures == 4  # convergence, learning curve, best maps, paths
+    assert (
+        "torchrl.collectors" in ledger.imports and ledger.figures == 4
+    )  # convergence, learning curve, best maps, paths
 
 
 def test_a_study_expects_each_job_and_a_process_start_per_phase(tmp_path, monkeypatch):
@@ -129,8 +142,12 @@ def test_a_study_expects_each_job_and_a_process_start_per_phase(tmp_path, monkey
     adds the start-up rate (100 s here, far above the validation's own time) to its first job, one
     run in this process does not."""
     monkeypatch.setenv(estimates.RATES_ENV, json.dumps({**FIXED, "startup_s": 100.0, "first_figures_s": 0.0}))
-    phase = orchestrator.Phase("ev", "evaluate", ("coverage.grid_n=11", "coverage.dt=10", "curve.k=0.7,0.8",
-                                                  f"hydra.sweep.dir={tmp_path / 'sweep'}"), "two designs")
+    phase = orchestrator.Phase(
+        "ev",
+        "evaluate",
+        ("coverage.grid_n=11", "coverage.dt=10", "curve.k=0.7,0.8", f"hydra.sweep.dir={tmp_path / 'sweep'}"),
+        "two designs",
+    )
     apart = orchestrator.validate([phase], [], estimate=True)
     here = orchestrator.validate([phase], [], estimate=True, here=True)
     assert apart.error is None and apart.jobs == 2 and len(apart.expected) == 2 and apart.per_phase == (2,)
@@ -157,32 +174,52 @@ def test_a_study_shows_it_is_checking_on_a_terminal_and_leaves_no_trace(tmp_path
         pass
     assert log.getvalue() == ""
     monkeypatch.setattr("sys.stderr", tty)
-    phase = orchestrator.Phase("ev", "evaluate", ("coverage.grid_n=11", "coverage.dt=10", "curve.k=0.7,0.8",
-                                                  f"hydra.sweep.dir={tmp_path / 'sweep'}"), "two designs")
+    phase = orchestrator.Phase(
+        "ev",
+        "evaluate",
+        ("coverage.grid_n=11", "coverage.dt=10", "curve.k=0.7,0.8", f"hydra.sweep.dir={tmp_path / 'sweep'}"),
+        "two designs",
+    )
     before = len(tty.getvalue())
     orchestrator.validate([phase, phase], [], what="the cells", prog="uavrl.x")
-    assert tty.getvalue()[before:].startswith("uavrl.x: checking the cells of 2 phase(s) before the first runs "
-                                              "(configs, limits, run folders)")
+    assert tty.getvalue()[before:].startswith(
+        "uavrl.x: checking the cells of 2 phase(s) before the first runs (configs, limits, run folders)"
+    )
     assert tty.getvalue().endswith("\r\x1b[K")
-
 
 
 def test_a_sweep_says_what_it_expects_and_counts_its_jobs(tmp_path):
     out = tmp_path / "sweep"
-    p = uavrl("evaluate", "-m", "coverage.grid_n=11", "coverage.dt=10", "curve.k=0.7,0.8", f"hydra.sweep.dir={out}",
-              cwd=tmp_path)
+    p = uavrl(
+        "evaluate",
+        "-m",
+        "coverage.grid_n=11",
+        "coverage.dt=10",
+        "curve.k=0.7,0.8",
+        f"hydra.sweep.dir={out}",
+        cwd=tmp_path,
+    )
     assert p.returncode == 0, p.stderr[-2000:]
     lines = p.stderr.splitlines()
     said = next(x for x in lines if "sweep job(s) validated" in x)
     assert "expected to take about" in said and "in all) on this machine" in said
-    assert [x.split(",")[0] for x in lines if ": job " in x] == ["uavrl.evaluate: job 1 of 2",
-                                                                "uavrl.evaluate: job 2 of 2"]
+    assert [x.split(",")[0] for x in lines if ": job " in x] == [
+        "uavrl.evaluate: job 1 of 2",
+        "uavrl.evaluate: job 2 of 2",
+    ]
 
 
 def test_process_age_is_this_process_wall_time():
     age = estimates.process_age_s()
     assert 0 < age < 3600 * 24 * 30
-    child = subprocess.run([__import__("sys").executable, "-c",
-                            "import time; time.sleep(0.3); from uavrl.shell.estimates import process_age_s as a; "
-                            "print(a())"], capture_output=True, text=True, check=True)
+    child = subprocess.run(
+        [
+            __import__("sys").executable,
+            "-c",
+            "import time; time.sleep(0.3); from uavrl.shell.estimates import process_age_s as a; print(a())",
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     assert 0.3 <= float(child.stdout) < 30

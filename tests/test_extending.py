@@ -37,8 +37,9 @@ INNER_BOX = "curve.box.radius=[300.0,900.0]"
 of a lap, so every design in this box has a mean outage > 0 and the problem's objective is not flat."""
 
 
-def run_entry(entry: str, args: list[str], tmp_path: Path, name: str, plugins: str | None = ALL,
-              searchpath: bool = True) -> tuple[subprocess.CompletedProcess, Path]:
+def run_entry(
+    entry: str, args: list[str], tmp_path: Path, name: str, plugins: str | None = ALL, searchpath: bool = True
+) -> tuple[subprocess.CompletedProcess, Path]:
     """``python -m uavrl.<entry> hydra.run.dir=<tmp>/<name> ...`` with the test plugins loadable."""
     out = tmp_path / name
     env = dict(os.environ)
@@ -46,8 +47,9 @@ def run_entry(entry: str, args: list[str], tmp_path: Path, name: str, plugins: s
     if plugins is not None:
         env["UAVRL_PLUGINS"] = plugins
     env["PYTHONPATH"] = os.pathsep.join([str(PLUGINS), *filter(None, [env.get("PYTHONPATH")])])
-    p = entry_process(entry, f"hydra.run.dir={out}", *([SEARCHPATH] if searchpath else []), *args, cwd=tmp_path,
-                      env=env, timeout=300)
+    p = entry_process(
+        entry, f"hydra.run.dir={out}", *([SEARCHPATH] if searchpath else []), *args, cwd=tmp_path, env=env, timeout=300
+    )
     return p, out
 
 
@@ -103,8 +105,9 @@ def test_wobble_derivatives_match_finite_differences(plugins, spin, p):
 def test_wobble_stays_inside_the_cell(plugins):
     s = Scenario()
     c = make_curve("wobble", s)
-    corners = torch.tensor([[r, d, e] for r in (500.0, s.rho) for d in (0.0, 0.9, 0.999) for e in (0.0, 0.999)],
-                           dtype=F64)
+    corners = torch.tensor(
+        [[r, d, e] for r in (500.0, s.rho) for d in (0.0, 0.9, 0.999) for e in (0.0, 0.999)], dtype=F64
+    )
     t = torch.linspace(0.0, 2 * TAU, 4001, dtype=F64)
     r = c.positions(corners, t).norm(dim=-1)  # (B, N, T)
     # r = radius (1 - depth (1 - cos 3 phi)/2) in [radius (1 - depth), radius]; 1e-9 m of rounding
@@ -119,11 +122,14 @@ def test_wobble_stays_inside_the_cell(plugins):
     assert float(rd.max()) == pytest.approx(s.rho, abs=1.0) and float(rd.min()) == pytest.approx(0.1 * s.rho, abs=1.0)
 
 
-@pytest.mark.parametrize("bad,needle", [
-    ((4001.0, 0.3, 0.3), "curve.radius=4001 is out of range: allowed > 0 and <= scenario.rho = 4000 (m)"),
-    ((3000.0, 1.0, 0.3), "curve.depth=1 is out of range: allowed >= 0 and < 1"),
-    ((3000.0, 0.3, -0.1), "curve.surge=-0.1 is out of range: allowed >= 0 and < 1"),
-])
+@pytest.mark.parametrize(
+    "bad,needle",
+    [
+        ((4001.0, 0.3, 0.3), "curve.radius=4001 is out of range: allowed > 0 and <= scenario.rho = 4000 (m)"),
+        ((3000.0, 1.0, 0.3), "curve.depth=1 is out of range: allowed >= 0 and < 1"),
+        ((3000.0, 0.3, -0.1), "curve.surge=-0.1 is out of range: allowed >= 0 and < 1"),
+    ],
+)
 def test_wobble_bad_parameters_name_the_field(plugins, bad, needle):
     from uavrl.core.errors import ConfigError
 
@@ -170,9 +176,19 @@ class _StubEnv:
         g = torch.Generator().manual_seed(seed)
         obs = lambda: torch.rand(n, self.dim, generator=g) * 2 - 1  # noqa: E731
         false = torch.zeros(n, 1, dtype=torch.bool)
-        return TensorDict({"observation": obs(), "action": obs(),
-                           "next": {"observation": obs(), "reward": -torch.rand(n, 1, generator=g),
-                                    "done": false, "terminated": false.clone()}}, batch_size=[n])
+        return TensorDict(
+            {
+                "observation": obs(),
+                "action": obs(),
+                "next": {
+                    "observation": obs(),
+                    "reward": -torch.rand(n, 1, generator=g),
+                    "done": false,
+                    "terminated": false.clone(),
+                },
+            },
+            batch_size=[n],
+        )
 
     def fake_tensordict(self):
         return self.batch(1)[0]
@@ -221,8 +237,13 @@ def test_sac_greedy_policy_is_deterministic_and_every_group_learns(plugins):
 def test_evaluate_plugin_family(tmp_path):
     csv = tmp_path / "designs.csv"
     csv.write_text("surge,radius,depth\n0.2,3500,0.4\n0,800,0\n")  # columns in any order
-    p, out = run_entry("evaluate", ["curve=wobble", "curve.spin=cw", f"designs={csv}", "max_plots=1",
-                                    "coverage.grid_n=11", "coverage.dt=10"], tmp_path, "ev", plugins="wobble")
+    p, out = run_entry(
+        "evaluate",
+        ["curve=wobble", "curve.spin=cw", f"designs={csv}", "max_plots=1", "coverage.grid_n=11", "coverage.dt=10"],
+        tmp_path,
+        "ev",
+        plugins="wobble",
+    )
     assert p.returncode == 0, p.stderr[-2000:]
     rows = [json.loads(x) for x in (out / "results.jsonl").read_text().splitlines()]
     assert len(rows) == 2
@@ -254,9 +275,24 @@ def _check_problem_result(res: dict, solver: str) -> None:
 
 
 def test_scan_plugin_problem_on_plugin_family(tmp_path):
-    p, out = run_entry("scan", ["problem=Pcov", "curve=wobble", INNER_BOX, *TINY, "scan.n=5", "scan.refine=none",
-                                "scan.validate=4", "scan.polish_top=1", "scan.polish_levels=1", "scan.zoom_n=3"],
-                       tmp_path, "scan", plugins="wobble,mean_outage")
+    p, out = run_entry(
+        "scan",
+        [
+            "problem=Pcov",
+            "curve=wobble",
+            INNER_BOX,
+            *TINY,
+            "scan.n=5",
+            "scan.refine=none",
+            "scan.validate=4",
+            "scan.polish_top=1",
+            "scan.polish_levels=1",
+            "scan.zoom_n=3",
+        ],
+        tmp_path,
+        "scan",
+        plugins="wobble,mean_outage",
+    )
     assert p.returncode == 0, p.stderr[-2000:]
     res = json.loads((out / "result.json").read_text())
     _check_problem_result(res, "scan_none")
@@ -269,16 +305,31 @@ def test_scan_plugin_problem_on_plugin_family(tmp_path):
 
 
 def test_optimize_plugin_problem_on_plugin_family(tmp_path):
-    p, out = run_entry("optimize", ["optimizer=random", "budget=40", "problem=Pcov", "curve=wobble", INNER_BOX,
-                                    *TINY], tmp_path, "opt", plugins="wobble,mean_outage")
+    p, out = run_entry(
+        "optimize",
+        ["optimizer=random", "budget=40", "problem=Pcov", "curve=wobble", INNER_BOX, *TINY],
+        tmp_path,
+        "opt",
+        plugins="wobble,mean_outage",
+    )
     assert p.returncode == 0, p.stderr[-2000:]
     res = json.loads((out / "result.json").read_text())
     _check_problem_result(res, "random")
     assert res["evaluations"] == 40 and res["trace"][-1][0] == 40  # exactly the budget
 
 
-TRAIN = ["train=quick", "agent=sac", "problem=Pcov", "curve=wobble", *TINY, "agent.batch_size=32",
-         "agent.hidden=[32,32]", "train.total_frames=128", "train.init_random_frames=64", "env.n_steps=3"]
+TRAIN = [
+    "train=quick",
+    "agent=sac",
+    "problem=Pcov",
+    "curve=wobble",
+    *TINY,
+    "agent.batch_size=32",
+    "agent.hidden=[32,32]",
+    "train.total_frames=128",
+    "train.init_random_frames=64",
+    "env.n_steps=3",
+]
 
 
 @pytest.fixture(scope="module")
@@ -349,8 +400,12 @@ def test_a_plugin_family_gets_per_uav_schedules_from_its_declaration(plugins):
     positions are the plugin's bit for bit, and a moved offset delays that UAV alone."""
     s = Scenario()
     base, per = make_curve("wobble", s), make_curve("wobble", s, per_uav=["theta", "T"])
-    assert per.param_names == (*base.param_names[:-1], *(f"T{i}" for i in range(1, 6)),
-                               *(f"theta{i}" for i in range(1, 6)), "tau")
+    assert per.param_names == (
+        *base.param_names[:-1],
+        *(f"T{i}" for i in range(1, 6)),
+        *(f"theta{i}" for i in range(1, 6)),
+        "tau",
+    )
     d = per.default_design()
     assert d[0, 3:8].tolist() == [i * 1000.0 / 5 for i in range(1, 6)] and d[0, 8:13].tolist() == [0.0] * 5
     t = torch.linspace(0.0, 2000.0, 999, dtype=F64)

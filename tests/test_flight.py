@@ -51,7 +51,9 @@ def test_time_outside_counts_the_samples_over_a_limit():
     # a tight fast ring over the load limit: r = 500 m at v = 62.8 m/s gives a_n = 7.9 m/s^2, n = 1.28
     curve, p = circle(500.0, 50.0)
     env = flight_envelope(curve, p, FlightSpec(dt=0.1))
-    assert env["load_factor_max"].item() == pytest.approx(math.sqrt(1 + ((2 * math.pi * 10) ** 2 / 500 / 9.81) ** 2), rel=1e-9)
+    assert env["load_factor_max"].item() == pytest.approx(
+        math.sqrt(1 + ((2 * math.pi * 10) ** 2 / 500 / 9.81) ** 2), rel=1e-9
+    )
     assert env["time_outside_s"].item() == pytest.approx(50.0, rel=1e-9)
 
 
@@ -152,8 +154,13 @@ def test_every_summary_states_its_flight_envelope():
     c = make_curve("spiral", Scenario())
     s = evaluate_designs(c, c.default_design(), spec=COARSE).summary(0)
     f = s["flight"]
-    assert f["within_limits"] is False and f["limits"] == {"v_min_mps": 3.0, "v_max_mps": 100.0, "load_max": 1.1224,
-                                                           "dt_s": 0.1, "enforced": False}
+    assert f["within_limits"] is False and f["limits"] == {
+        "v_min_mps": 3.0,
+        "v_max_mps": 100.0,
+        "load_max": 1.1224,
+        "dt_s": 0.1,
+        "enforced": False,
+    }
     assert f["speed_max_mps"] > 100.0 and f["period_s"] == 4000.0
 
 
@@ -176,8 +183,17 @@ def test_an_enforced_search_says_which_limits_its_closest_design_breaks(tmp_path
 
     # (the oval at the default flight.dt = 0.1 s: a corner reads as its whole turn within one step,
     # so at a step of 1 s the small corners of a nearly round oval would pass the load limit)
-    common = ["optimizer=random", "budget=12", "validate=2", "coverage.grid_n=11", "coverage.dt=10", "env.grid_n=11",
-              "env.dt=10", "flight.enforce=true", "figures=false"]
+    common = [
+        "optimizer=random",
+        "budget=12",
+        "validate=2",
+        "coverage.grid_n=11",
+        "coverage.dt=10",
+        "env.grid_n=11",
+        "env.dt=10",
+        "flight.enforce=true",
+        "figures=false",
+    ]
     p = uavrl("optimize", *common, "flight.dt=1", f"hydra.run.dir={tmp_path / 's'}", cwd=tmp_path)
     assert p.returncode == 0, p.stderr
     assert "is outside the fixed-wing limits (flight.enforce=true) for" in p.stdout
@@ -200,8 +216,9 @@ def test_chunks_of_designs_and_time_do_not_change_the_envelope(monkeypatch):
     from uavrl.physics import flight
 
     c = make_curve("oval", Scenario())
-    p = torch.tensor([[2510.0, 4000.0, 1000.0], [1000.0, 3000.0, 333.3], [3000.0, 3000.0, 150.0],
-                      [0.0, 2000.0, 333.3]], dtype=F64)
+    p = torch.tensor(
+        [[2510.0, 4000.0, 1000.0], [1000.0, 3000.0, 333.3], [3000.0, 3000.0, 150.0], [0.0, 2000.0, 333.3]], dtype=F64
+    )
     whole = flight_envelope(c, p, FlightSpec(dt=0.7))
     for chunk in (5, 37, 4000):
         monkeypatch.setattr(flight, "CHUNK_SAMPLES", chunk)
@@ -217,8 +234,10 @@ def test_a_flight_step_too_fine_for_the_period_is_refused_before_anything_runs(t
 
     p = uavrl("evaluate", "flight.dt=1e-9", f"hydra.run.dir={tmp_path / 'r'}", cwd=tmp_path)
     assert p.returncode == 2
-    assert p.stderr.strip() == ("uavrl.evaluate: error: flight.dt=1e-09 is out of range: allowed >= 0.004 (s): at most "
-                                "1,000,000 samples of the longest period (4000 s)")
+    assert p.stderr.strip() == (
+        "uavrl.evaluate: error: flight.dt=1e-09 is out of range: allowed >= 0.004 (s): at most "
+        "1,000,000 samples of the longest period (4000 s)"
+    )
     assert not (tmp_path / "r").exists()
 
 
@@ -239,11 +258,15 @@ def test_a_family_without_derivatives_reports_no_envelope_and_cannot_enforce():
 
     c = PositionsOnly(Scenario())
     s = evaluate_designs(c, torch.tensor([[1000.0]], dtype=F64), spec=COARSE).summary(0)
-    assert s["flight"] == {"unavailable": "curve=positions_only gives no velocities and accelerations (local_polar "
-                                          "with derivatives), so its flight envelope cannot be read"}
+    assert s["flight"] == {
+        "unavailable": "curve=positions_only gives no velocities and accelerations (local_polar "
+        "with derivatives), so its flight envelope cannot be read"
+    }
     check_enforceable(c, FlightSpec())  # reported only: fine
-    with pytest.raises(ConfigError, match="flight.enforce=true needs velocities and accelerations, and "
-                                          "curve=positions_only gives positions only"):
+    with pytest.raises(
+        ConfigError,
+        match="flight.enforce=true needs velocities and accelerations, and curve=positions_only gives positions only",
+    ):
         check_enforceable(c, FlightSpec(enforce=True))
 
 
@@ -267,18 +290,29 @@ def assert_same_envelope(curve: Curve, params: torch.Tensor, spec: FlightSpec) -
     got, ref = flight_envelope(curve, params, spec), sampled_envelope(curve, params, spec)
     for k in ("speed_min_mps", "speed_max_mps", "load_factor_max", "radius_max_m", "period_s"):
         torch.testing.assert_close(got[k], ref[k], rtol=1e-12, atol=0.0, msg=lambda m, k=k: f"{k}: {m}")
-    torch.testing.assert_close(got["time_outside_s"], ref["time_outside_s"], rtol=0.0,
-                               atol=1e-12 * float(ref["period_s"].max()))
+    torch.testing.assert_close(
+        got["time_outside_s"], ref["time_outside_s"], rtol=0.0, atol=1e-12 * float(ref["period_s"].max())
+    )
     assert torch.equal(got["within"], ref["within"])
     return ref
 
 
-@pytest.mark.parametrize("name, options", [
-    ("spiral", {}), ("spiral", {"wrap": "period2"}), ("spiral", {"wrap": "sawtooth"}),
-    ("oval", {}), ("oval", {"traverse": "jump"}), ("oval", {"schedule": "rotate"}),
-    ("spiral", {"per_uav": ["T", "theta"]}), ("spiral", {"per_uav": ["k", "zeta"]}), ("oval", {"per_uav": ["T"]}),
-    ("formation", {}), ("formation", {"per_uav": ["r", "theta"]}),
-])
+@pytest.mark.parametrize(
+    "name, options",
+    [
+        ("spiral", {}),
+        ("spiral", {"wrap": "period2"}),
+        ("spiral", {"wrap": "sawtooth"}),
+        ("oval", {}),
+        ("oval", {"traverse": "jump"}),
+        ("oval", {"schedule": "rotate"}),
+        ("spiral", {"per_uav": ["T", "theta"]}),
+        ("spiral", {"per_uav": ["k", "zeta"]}),
+        ("oval", {"per_uav": ["T"]}),
+        ("formation", {}),
+        ("formation", {"per_uav": ["r", "theta"]}),
+    ],
+)
 def test_the_searched_envelope_is_the_sampled_one_over_the_box(name, options):
     """Designs uniform over the whole search box (centres, rims, quarter joins, U-turns and jumps at
     every phase of every UAV), at a step that does not divide the period (0.7 s) and a coarse one:
@@ -411,14 +445,28 @@ def test_the_command_line_reads_a_files_envelope_in_long_chunks(tmp_path, monkey
     monkeypatch.setattr(flight, "searched_envelope", lambda c, p, *a: passes.append(len(p)) or real(c, p, *a))
     monkeypatch.setitem(sys.modules, "uavrl.reporting.plots", None)  # an import of it would fail
     run = tmp_path / "run"
-    assert evaluate.main([f"designs={csv}", "batch=4", "coverage.grid_n=11", "coverage.dt=50", "max_plots=0",
-                          "flight.dt=0.5", f"hydra.run.dir={run}"]) == 0
+    assert (
+        evaluate.main(
+            [
+                f"designs={csv}",
+                "batch=4",
+                "coverage.grid_n=11",
+                "coverage.dt=50",
+                "max_plots=0",
+                "flight.dt=0.5",
+                f"hydra.run.dir={run}",
+            ]
+        )
+        == 0
+    )
     capsys.readouterr()
     assert passes == [20]
     rows = [json.loads(x) for x in (run / "results.jsonl").read_text().splitlines()]
     c = make_curve("spiral", Scenario())
-    alone = [flight.sampled_envelope(c, torch.tensor([[r["k"], r["zeta"], 1000.0]], dtype=F64), FlightSpec(dt=0.5))
-             for r in rows[:3]]
+    alone = [
+        flight.sampled_envelope(c, torch.tensor([[r["k"], r["zeta"], 1000.0]], dtype=F64), FlightSpec(dt=0.5))
+        for r in rows[:3]
+    ]
     for r, env in zip(rows, alone):
         assert r["flight"]["speed_max_mps"] == pytest.approx(float(env["speed_max_mps"]), rel=1e-12)
         assert r["flight"]["time_outside_s"] == pytest.approx(float(env["time_outside_s"]), rel=1e-12)

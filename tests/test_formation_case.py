@@ -17,15 +17,22 @@ import torch
 import yaml
 from scipy.optimize import minimize_scalar
 
-from uavrl.compare import CERTIFIED, CompareSettings, assemble, case_physics, certified_truth, comparison_phases, \
-    main, truth_kind
+from uavrl.compare import (
+    CERTIFIED,
+    CompareSettings,
+    assemble,
+    case_physics,
+    certified_truth,
+    comparison_phases,
+    main,
+    truth_kind,
+)
 from uavrl.configuration.config import compose
 from uavrl.core.errors import ConfigError
 from uavrl.configuration.experiment import build_physics
 from uavrl.physics import make_curve
 from uavrl.physics.certificate import CERT_MARGIN_M, static_cover
-from uavrl.physics.formations import KNIFE_EDGE, best_period, circling_power, formation_of, ring_optimum, \
-    ring_speed
+from uavrl.physics.formations import KNIFE_EDGE, best_period, circling_power, formation_of, ring_optimum, ring_speed
 from uavrl.shell.runs import RunFolder
 
 CASE = "P4_formation"
@@ -104,11 +111,14 @@ def test_the_documented_numbers():
     assert opt.radius_high_m == pytest.approx(s.coverage_radius, rel=1e-15)  # the centre binds
     assert opt.radius_low_m == pytest.approx(2357.598, abs=5e-4)
     half = math.pi / 5
-    assert opt.radius_low_m == pytest.approx(s.rho * math.cos(half) - math.sqrt(s.coverage_radius**2 - (s.rho * math.sin(half))**2),
-                                             rel=1e-12)
+    assert opt.radius_low_m == pytest.approx(
+        s.rho * math.cos(half) - math.sqrt(s.coverage_radius**2 - (s.rho * math.sin(half)) ** 2), rel=1e-12
+    )
     assert round(opt.infimum_w, 4) == 99.9402 and round(opt.tau_s, 2) == 525.36 and round(opt.speed_mps, 3) == 30.018
     assert opt.power_w - opt.infimum_w == pytest.approx(2e-7, rel=0.05)
-    assert round(s.level_flight_min_power, 4) == 99.8396 and round(opt.infimum_w - s.level_flight_min_power, 4) == 0.1005
+    assert (
+        round(s.level_flight_min_power, 4) == 99.8396 and round(opt.infimum_w - s.level_flight_min_power, 4) == 0.1005
+    )
     assert round(100 * (opt.radius_high_m - opt.radius_low_m) / (4000.0 - 50.0), 1) == 3.9  # of the box's radii
     assert round(math.sqrt(1 + (opt.speed_mps**2 / (opt.radius_m * s.g)) ** 2), 4) == 1.0007
     # the planner's five at 2 dB fly this ring (formations.widest_ring), not the least covering
@@ -145,8 +155,11 @@ def test_its_truth_is_the_certified_design_and_the_comparison_reads_it(tmp_path)
 
 
 def test_a_certified_truth_where_no_closed_form_applies_is_one_line(tmp_path, capsys):
-    with pytest.raises(ConfigError, match=r"^case P1: case.truth=certified: allowed for P4 at problem.t_th=0 on "
-                                          r"curve=formation with curve.search=\[r,tau\]"):
+    with pytest.raises(
+        ConfigError,
+        match=r"^case P1: case.truth=certified: allowed for P4 at problem.t_th=0 on "
+        r"curve=formation with curve.search=\[r,tau\]",
+    ):
         certified_truth("P1", COARSE)
     out = tmp_path / "cmp"
     assert main(["case=P1", "case.truth=certified", f"compare.dir={out}", *COARSE]) == 2

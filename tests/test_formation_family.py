@@ -28,8 +28,9 @@ def design(*rows: list[float]) -> torch.Tensor:
     return torch.tensor(rows, **T)
 
 
-@pytest.mark.parametrize("r,turns,tau", [(2400.0, 1.0, 500.0), (800.0, -2.0, 300.0), (3900.0, 3.5, 4000.0),
-                                         (50.0, 0.25, 100.0)])
+@pytest.mark.parametrize(
+    "r,turns,tau", [(2400.0, 1.0, 500.0), (800.0, -2.0, 300.0), (3900.0, 3.5, 4000.0), (50.0, 0.25, 100.0)]
+)
 def test_closed_form_power_is_eq8_on_the_motion_and_the_circling_power(r, turns, tau):
     s = Scenario()
     curve = make_curve("formation", s)
@@ -103,6 +104,9 @@ def test_rings_repeat_every_tau_over_the_gcd_of_their_turns_and_need_whole_turns
     assert float(make_curve("formation", s).period(design([1000.0, -2.5, 600.0]))) == pytest.approx(240.0)
     half = design([1000.0, 2000.0, 3000.0, 2.0, 1.5, 1.0, 0.0, 1.0, 2.0, 600.0])
     assert curve.feasible(torch.cat([p, half])).tolist() == [True, False]
-    with pytest.raises(ConfigError, match=r"curve.turns of each UAV = \[2, 1.5, 1\]: with curve.per_uav=\[turns\] "
-                                          "allowed whole numbers"):
+    with pytest.raises(
+        ConfigError,
+        match=r"curve.turns of each UAV = \[2, 1.5, 1\]: with curve.per_uav=\[turns\] "
+        "allowed whole numbers",
+    ):
         curve.check_params(half)

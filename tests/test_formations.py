@@ -35,7 +35,8 @@ def test_the_closed_form_is_eq8_on_the_formation_itself():
     # by hand for one UAV: 1200 m at 2 laps per 700 s
     v1 = 2 * math.pi * 2 * 1200.0 / 700.0
     assert circling_power(v1, 1200.0, s) == pytest.approx(
-        s.c1 * v1**3 + s.c2 / v1 * (1 + (v1 * v1 / 1200.0 / s.g) ** 2), rel=1e-14)
+        s.c1 * v1**3 + s.c2 / v1 * (1 + (v1 * v1 / 1200.0 / s.g) ** 2), rel=1e-14
+    )
 
 
 def test_the_best_period_is_the_least_mean_power_within_the_limits():
@@ -124,8 +125,11 @@ def test_the_fewest_uavs_and_their_bounds(db, lower, found):
     assert len(f.centres) == found
     one = f.harmonic == f.harmonic.min()
     r = np.hypot(f.centres[:, 0], f.centres[:, 1])
-    again = (static_cover(f.centres, s.coverage_radius, s.rho) if one.all()
-             else core_cover(f.centres[one], r[~one], s.coverage_radius, s.rho))
+    again = (
+        static_cover(f.centres, s.coverage_radius, s.rho)
+        if one.all()
+        else core_cover(f.centres[one], r[~one], s.coverage_radius, s.rho)
+    )
     assert again.covered and again.slack_m == pytest.approx(f.slack_m, rel=1e-9, abs=1e-9)
     v = 2 * math.pi * f.harmonic * r / f.tau_s
     assert f.power_w == pytest.approx(float(circling_power(v, r, s).mean()), rel=1e-12)
@@ -144,8 +148,12 @@ def test_the_printed_formation_reproduces_when_pasted_back(tmp_path):
 
     cmd = shlex.split(evaluate_command(Scenario(gamma_db=3.0)))
     assert cmd[:3] == ["python", "-m", "uavrl.evaluate"]
-    p = subprocess.run([sys.executable, *cmd[1:], "coverage.grid_n=21", "coverage.dt=1", f"hydra.run.dir={tmp_path / 'r'}"],
-                       capture_output=True, text=True, timeout=600)
+    p = subprocess.run(
+        [sys.executable, *cmd[1:], "coverage.grid_n=21", "coverage.dt=1", f"hydra.run.dir={tmp_path / 'r'}"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert p.returncode == 0, p.stderr[-2000:]
     row = json.loads(p.stdout.strip().splitlines()[-1])
     f = fewest_uavs(Scenario(gamma_db=3.0)).formation
@@ -189,6 +197,10 @@ def test_every_formation_pastes_back_into_a_family_that_states_its_laps():
 
     high = next(e.high for e in Fourier.extras if e.name == "harmonics")
     assert MAX_LAPS == high == MAX_TURNS
-    most = max(int(f.harmonic.max()) for db in THRESHOLDS_DB for n in range(1, 31)
-               if (f := formation_of(n, Scenario(gamma_db=db))) is not None)
+    most = max(
+        int(f.harmonic.max())
+        for db in THRESHOLDS_DB
+        for n in range(1, 31)
+        if (f := formation_of(n, Scenario(gamma_db=db))) is not None
+    )
     assert most == MAX_LAPS

@@ -35,8 +35,9 @@ def ring(curve, radii, tau: float = 1000.0) -> torch.Tensor:
     n, block = curve.scenario.N, curve.block
     for i, r in enumerate(radii):
         phi = 2 * math.pi * (i + 1) / n
-        d[0, i * block + 2: i * block + 6] = torch.tensor([r * math.cos(phi), r * math.sin(phi),
-                                                           -r * math.sin(phi), r * math.cos(phi)], dtype=F64)
+        d[0, i * block + 2 : i * block + 6] = torch.tensor(
+            [r * math.cos(phi), r * math.sin(phi), -r * math.sin(phi), r * math.cos(phi)], dtype=F64
+        )
     d[0, -1] = tau
     return d
 
@@ -90,8 +91,9 @@ def test_a_circle_is_the_oval_family_with_a_equal_b(tau):
     a, b = evaluate_designs(f, fd, EnergySpec(), spec), evaluate_designs(o, od, EnergySpec(), spec)
     assert float(a.avg_power_w[0]) == pytest.approx(float(b.avg_power_w[0]), rel=1e-9)
     # a ring has no radial speed: eq. (16) is its exact power
-    assert float(a.avg_power_w[0]) == pytest.approx(float(oval_power_eq16(torch.tensor(2600.0, dtype=F64), tau, f.scenario)),
-                                                    rel=1e-9)
+    assert float(a.avg_power_w[0]) == pytest.approx(
+        float(oval_power_eq16(torch.tensor(2600.0, dtype=F64), tau, f.scenario)), rel=1e-9
+    )
     assert torch.equal(a.cov.pc, b.cov.pc) and torch.equal(a.cov.tmax, b.cov.tmax)
 
 
@@ -117,8 +119,9 @@ def test_the_radius_bound_holds_where_the_farthest_point_lies_between_samples():
     cx, r = 3000.0, 200.0
     d = torch.zeros(1, c.dim, dtype=F64)
     for i in range(c.scenario.N):  # every UAV on the same circle: x = cx + r cos(w t + phi), y = r sin(w t + phi)
-        d[0, i * c.block: (i + 1) * c.block] = torch.tensor(
-            [cx, 0.0, r * math.cos(phi), -r * math.sin(phi), r * math.sin(phi), r * math.cos(phi)], dtype=F64)
+        d[0, i * c.block : (i + 1) * c.block] = torch.tensor(
+            [cx, 0.0, r * math.cos(phi), -r * math.sin(phi), r * math.sin(phi), r * math.cos(phi)], dtype=F64
+        )
     d[0, -1] = 1000.0
     t = torch.linspace(0.0, 1000.0, 200_001, dtype=F64)
     dense = torch.sqrt((c.positions(d, t) ** 2).sum(-1)).amax(-1)[0]
@@ -150,7 +153,7 @@ def test_the_radius_bound_certifies_and_projection_keeps_every_uav_over_the_cell
     assert torch.equal(c.project(inside), inside)
     kept = c.project(big, fixed=frozenset({"by2_1"}))  # UAV 1 has an unsearched term
     assert torch.equal(kept[0, : c.block], big[0, : c.block])
-    assert not torch.equal(kept[0, c.block: 2 * c.block], big[0, c.block: 2 * c.block])
+    assert not torch.equal(kept[0, c.block : 2 * c.block], big[0, c.block : 2 * c.block])
 
 
 def _coef_override(values) -> str:
@@ -242,10 +245,12 @@ def test_cmaes_starts_at_the_design_and_goes_separable_for_large_d(monkeypatch):
         raise BudgetSpent
 
     start = np.linspace(0.1, 0.9, 31)
-    for cfg, dim, x0, diagonal in ((CmaesConfig(name="cmaes", start="design"), 31, start, True),
-                                   (CmaesConfig(name="cmaes"), 31, np.full(31, 0.5), True),
-                                   (CmaesConfig(name="cmaes", start="design"), 3, start[:3], False),
-                                   (CmaesConfig(name="cmaes", separable="on"), 3, np.full(3, 0.5), True)):
+    for cfg, dim, x0, diagonal in (
+        (CmaesConfig(name="cmaes", start="design"), 31, start, True),
+        (CmaesConfig(name="cmaes"), 31, np.full(31, 0.5), True),
+        (CmaesConfig(name="cmaes", start="design"), 3, start[:3], False),
+        (CmaesConfig(name="cmaes", separable="on"), 3, np.full(3, 0.5), True),
+    ):
         seen.clear()
         with pytest.raises(BudgetSpent):
             make_optimizer(cfg, dim, 0, start=start[:dim]).run(f)
@@ -270,8 +275,12 @@ def test_a_search_pays_for_each_second_outside_binding_limits():
     assert scores["flight_outside_s"][0] == 0.0 and scores["flight_outside_s"][1] == pytest.approx(150.0)
     assert not bool(scores["feasible"][1]) and bool(scores["feasible"][0])
     ro = problem.reward_objective(scores)
-    assert torch.equal(ro, scores["avg_power_w"] + FLIGHT_PENALTY * scores["flight_outside_s"]
-                       + problem.config.lambda_c * scores["violations"])
+    assert torch.equal(
+        ro,
+        scores["avg_power_w"]
+        + FLIGHT_PENALTY * scores["flight_outside_s"]
+        + problem.config.lambda_c * scores["violations"],
+    )
     assert FLIGHT_PENALTY == 100.0
     loose = physics("flight.enforce=false", "problem=P4", config="optimize")
     assert not loose.flight.enforce
@@ -289,8 +298,9 @@ def test_grids_over_the_free_form_family_are_refused_with_what_to_do_instead(tmp
     assert grid_hint("scan.n", 1, 70, "do y") == "not even 2 points per parameter fit 70 searched parameters: do y"
     assert main(["curve=fourier", "problem=P1", f"hydra.run.dir={tmp_path / 'run'}"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].endswith("not even 2 points per parameter fit 70 searched parameters: "
-                                             "search fewer (curve.search) or use uavrl.optimize"), err
+    assert len(err) == 1 and err[0].endswith(
+        "not even 2 points per parameter fit 70 searched parameters: search fewer (curve.search) or use uavrl.optimize"
+    ), err
 
 
 def test_nsga2_can_start_around_the_design():
@@ -312,9 +322,13 @@ def test_nsga2_can_start_around_the_design():
 
 def test_a_ring_beyond_the_cell_names_its_bound():
     # curve.ring's upper bound is the cell radius: the message says so, with the value in force
-    with pytest.raises(ConfigError, match=r"^curve.ring=5000 is out of range: allowed >= 0 and <= scenario.rho = 4000 \(m\)$"):
+    with pytest.raises(
+        ConfigError, match=r"^curve.ring=5000 is out of range: allowed >= 0 and <= scenario.rho = 4000 \(m\)$"
+    ):
         make_curve("fourier", Scenario(), ring=5000)
-    with pytest.raises(ConfigError, match=r"^curve.ring=-1 is out of range: allowed >= 0 and <= scenario.rho = 3000 \(m\)$"):
+    with pytest.raises(
+        ConfigError, match=r"^curve.ring=-1 is out of range: allowed >= 0 and <= scenario.rho = 3000 \(m\)$"
+    ):
         make_curve("fourier", Scenario(rho=3000.0), ring=-1)
     assert make_curve("fourier", Scenario(rho=3000.0), ring=3000).settings["ring"] == 3000.0
 
@@ -349,8 +363,9 @@ def test_a_box_that_flies_a_partly_searched_uav_out_of_the_cell_is_refused_befor
     assert main(["curve=fourier", "curve.search=[cx1,tau]", f"hydra.run.dir={run}"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("uavrl.optimize: error: curve.box.center=[-2000,2000]: "), err
-    assert "UAV 1" in err[0] and err[0].endswith("allowed curve.box.center=[-1400,1400] (or search all of that "
-                                                 "UAV's centre and terms)"), err
+    assert "UAV 1" in err[0] and err[0].endswith(
+        "allowed curve.box.center=[-1400,1400] (or search all of that UAV's centre and terms)"
+    ), err
     assert not run.exists()
     fits = physics("curve.search=[cx1,tau]", "curve.box.center=[-1400,1400]", config="optimize")
     fits.curve.check_box(fits.space.design, fits.space.full_box, fits.space.fixed)  # the suggestion passes
@@ -361,11 +376,14 @@ def test_a_box_that_flies_a_partly_searched_uav_out_of_the_cell_is_refused_befor
     every.curve.check_box(every.space.design, every.space.full_box, every.space.fixed)
 
 
-@pytest.mark.parametrize("edit, culprit", [
-    (lambda names: [n for n in names if n != "by2_3"], "column by2_3 is missing"),
-    (lambda names: [*names, "bz1_1"], "column bz1_1 is no parameter of curve=fourier"),
-    (lambda names: [*names, "cx1"], "column cx1 is given twice"),
-])
+@pytest.mark.parametrize(
+    "edit, culprit",
+    [
+        (lambda names: [n for n in names if n != "by2_3"], "column by2_3 is missing"),
+        (lambda names: [*names, "bz1_1"], "column bz1_1 is no parameter of curve=fourier"),
+        (lambda names: [*names, "cx1"], "column cx1 is given twice"),
+    ],
+)
 def test_a_designs_file_with_a_wrong_column_names_it(tmp_path, edit, culprit):
     """Guards the header compared as a whole: a fourier file one column off listed all 71 names and
     not the one that is missing or extra."""

@@ -28,8 +28,18 @@ from uavrl.configuration.experiment import build_physics
 from uavrl.solvers.grid_search import ScanSettings, grid, grid_axes, search
 from uavrl.solvers.objective import Objective, search_spec
 from uavrl.physics import evaluate_designs
-from uavrl.problems import (BestTracker, Candidate, MinOutage, MinPower, MinPowerOutageCap, OutageCapConfig,
-                            OutageConfig, ProblemConfig, best_index, rank)
+from uavrl.problems import (
+    BestTracker,
+    Candidate,
+    MinOutage,
+    MinPower,
+    MinPowerOutageCap,
+    OutageCapConfig,
+    OutageConfig,
+    ProblemConfig,
+    best_index,
+    rank,
+)
 from uavrl.reporting.records import SolverResult
 from uavrl.reporting.results import EDGE_TOL, box_edges, solver_result, summary_line, validate, widenable
 
@@ -100,8 +110,12 @@ def planted(opt: torch.Tensor, width: torch.Tensor):
         calls.append(p.shape[0])
         z = (p - opt) / width
         obj = 100.0 + 1000.0 * (z[:, 0] ** 2 + 3.0 * z[:, 1] ** 2)
-        return {"objective": obj, "feasible": torch.ones(p.shape[0], dtype=torch.bool), "avg_power_w": obj,
-                "tmax_worst_s": torch.zeros(p.shape[0], dtype=torch.float64)}
+        return {
+            "objective": obj,
+            "feasible": torch.ones(p.shape[0], dtype=torch.bool),
+            "avg_power_w": obj,
+            "tmax_worst_s": torch.zeros(p.shape[0], dtype=torch.float64),
+        }
 
     return score, calls
 
@@ -110,7 +124,9 @@ def planted(opt: torch.Tensor, width: torch.Tensor):
 @pytest.mark.parametrize("refine", ["zoom", "local"])
 def test_refinement_finds_a_planted_optimum_between_grid_points(curve, optimum, refine):
     phys = build_physics(compose("scan", [f"curve={curve}"]))
-    box = phys.space.box  # the real box of the searched k, zeta (spiral: [0.3, 1.2], [0, 70]) or a, b (oval: [0, 4000], [50, 4000])
+    box = (
+        phys.space.box
+    )  # the real box of the searched k, zeta (spiral: [0.3, 1.2], [0, 70]) or a, b (oval: [0, 4000], [50, 4000])
     width = box[1] - box[0]
     opt = torch.tensor(optimum, dtype=torch.float64)
     s = ScanSettings(n=5, refine=refine, refine_top=2, zoom_n=9, zoom_levels=3, local_evals=200, validate=4)
@@ -186,8 +202,11 @@ def test_validation_drops_a_design_feasible_only_at_the_training_resolution(p4_t
     best = val.ev.params[val.best].tolist()
     # what the report resolution says of the candidates (from the separate evaluation above)
     index = {tuple(designs[i].tolist()): i for i in range(len(designs))}
-    ok = [index[tuple(c.params)] for c in cands
-          if float(fine.cov.tmax_worst[index[tuple(c.params)]]) <= problem.config.t_th + 1e-9]
+    ok = [
+        index[tuple(c.params)]
+        for c in cands
+        if float(fine.cov.tmax_worst[index[tuple(c.params)]]) <= problem.config.t_th + 1e-9
+    ]
     result = solver_result("scan", "test", phys, problem, tracker, val, train, None)
     assert result.design == dict(zip(phys.curve.param_names, best))
     assert result.feasible is bool(ok)
@@ -211,10 +230,12 @@ def outage(tie_break: bool) -> MinOutage:
 
 def test_tie_break_orders_equal_worst_tmax_by_power():
     # designs: worse T_max, two equal T_max (the dearer first), and NaN (worst)
-    scores = {"objective": torch.tensor([60.0, 50.0, 50.0, math.nan], dtype=torch.float64),
-              "avg_power_w": torch.tensor([100.0, 300.0, 200.0, 1.0], dtype=torch.float64),
-              "tmax_worst_s": torch.tensor([60.0, 50.0, 50.0, math.nan], dtype=torch.float64),
-              "feasible": torch.ones(4, dtype=torch.bool)}
+    scores = {
+        "objective": torch.tensor([60.0, 50.0, 50.0, math.nan], dtype=torch.float64),
+        "avg_power_w": torch.tensor([100.0, 300.0, 200.0, 1.0], dtype=torch.float64),
+        "tmax_worst_s": torch.tensor([60.0, 50.0, 50.0, math.nan], dtype=torch.float64),
+        "feasible": torch.ones(4, dtype=torch.bool),
+    }
     on, off = outage(True), outage(False)
     assert rank(on, scores).tolist() == [2, 1, 0, 3]
     assert rank(off, scores).tolist() == [1, 2, 0, 3]  # stable: the first of equals
@@ -264,10 +285,19 @@ def test_box_edges_unit_cases():
 def test_box_edge_advice_can_be_followed():
     phys = build_physics(compose("scan", ["problem=P2"]))
     edges = box_edges(phys, [4000.0, 4000.0])  # the ring of radius rho: P2's optimum
-    result = {"problem": {"name": "P2"}, "curve": "oval", "solver": "scan_zoom", "objective_unit": "W",
-              "feasible": True, "best": {"objective": 104.0, "avg_power_w": 104.0, "tmax_worst_s": 0.0, "feasible": True}, "design": {"a": 4000.0, "b": 4000.0},
-              "on_box_edge": edges, "box_edge_widenable": widenable(phys, [4000.0, 4000.0], edges), "candidates": [],
-              "trace": []}
+    result = {
+        "problem": {"name": "P2"},
+        "curve": "oval",
+        "solver": "scan_zoom",
+        "objective_unit": "W",
+        "feasible": True,
+        "best": {"objective": 104.0, "avg_power_w": 104.0, "tmax_worst_s": 0.0, "feasible": True},
+        "design": {"a": 4000.0, "b": 4000.0},
+        "on_box_edge": edges,
+        "box_edge_widenable": widenable(phys, [4000.0, 4000.0], edges),
+        "candidates": [],
+        "trace": [],
+    }
     result = SolverResult.from_json(result)
     assert edges == {"a": "high", "b": "high"}
     if "widen curve.box" in summary_line(result):
@@ -365,8 +395,7 @@ def headline_rows(md: str) -> dict[str, dict[str, str]]:
 def cpu_run(entry: str, *args: str, cwd: Path, timeout: float) -> tuple[subprocess.CompletedProcess, float]:
     """Run an entry point; returns the finished process and the CPU seconds (user + system) it used."""
     with open(cwd / "stdout.txt", "w") as o, open(cwd / "stderr.txt", "w") as e:
-        proc = subprocess.Popen([sys.executable, "-m", f"uavrl.{entry}", *args], cwd=cwd, stdout=o, stderr=e,
-                                env=ENV)
+        proc = subprocess.Popen([sys.executable, "-m", f"uavrl.{entry}", *args], cwd=cwd, stdout=o, stderr=e, env=ENV)
         timer = threading.Timer(timeout, proc.kill)
         timer.start()
         try:
@@ -374,8 +403,9 @@ def cpu_run(entry: str, *args: str, cwd: Path, timeout: float) -> tuple[subproce
         finally:
             timer.cancel()
     proc.returncode = os.waitstatus_to_exitcode(status)
-    done = subprocess.CompletedProcess(proc.args, proc.returncode, (cwd / "stdout.txt").read_text(),
-                                       (cwd / "stderr.txt").read_text())
+    done = subprocess.CompletedProcess(
+        proc.args, proc.returncode, (cwd / "stdout.txt").read_text(), (cwd / "stderr.txt").read_text()
+    )
     return done, usage.ru_utime + usage.ru_stime
 
 
@@ -434,24 +464,36 @@ def test_quick_comparison_end_to_end_and_rerun(tmp_path):
 
 
 def _case(unit: str, objective: float, feasible: bool, tmax: float, seeds: list[tuple[float, bool, float]]):
-    rows = [{"seed": i, "objective": o, "feasible": f, "tmax_worst_s": t, "design": {"k": 0.5}}
-            for i, (o, f, t) in enumerate(seeds)]
+    rows = [
+        {"seed": i, "objective": o, "feasible": f, "tmax_worst_s": t, "design": {"k": 0.5}}
+        for i, (o, f, t) in enumerate(seeds)
+    ]
     kind = {"W": "min_power", "s": "min_outage"}[unit]
-    return {"truth": {"objective": objective, "feasible": feasible, "unit": unit, "tmax_worst_s": tmax,
-                      "problem": {"name": kind, "kind": kind}},
-            "solvers": {"cmaes": {"seeds": rows}}}
+    return {
+        "truth": {
+            "objective": objective,
+            "feasible": feasible,
+            "unit": unit,
+            "tmax_worst_s": tmax,
+            "problem": {"name": kind, "kind": kind},
+        },
+        "solvers": {"cmaes": {"seeds": rows}},
+    }
 
 
 def test_compare_lists_every_seed_that_beats_the_ground_truth():
-    report = {"cases": {
-        # an energy lower by 1e-9 of itself is rounding of the same design; 1e-7 is a better design
-        "E": _case("W", 100.0, True, 5.0, [(100.0 - 1e-8, True, 5.0), (100.0 - 1e-5, True, 5.0),
-                                            (50.0, False, 9.0)]),  # an infeasible design beats nothing
-        # an outage lower by one time step beats the ground truth
-        "T": _case("s", 34.2, True, 34.2, [(34.1, True, 34.1), (34.2, True, 34.2)]),
-        # an infeasible case: a feasible design, or a lower least worst T_max, beats it
-        "I": _case("W", 3000.0, False, 34.1, [(900.0, True, 0.5), (9000.0, False, 34.0), (80.0, False, 40.0)]),
-    }}
+    report = {
+        "cases": {
+            # an energy lower by 1e-9 of itself is rounding of the same design; 1e-7 is a better design
+            "E": _case(
+                "W", 100.0, True, 5.0, [(100.0 - 1e-8, True, 5.0), (100.0 - 1e-5, True, 5.0), (50.0, False, 9.0)]
+            ),  # an infeasible design beats nothing
+            # an outage lower by one time step beats the ground truth
+            "T": _case("s", 34.2, True, 34.2, [(34.1, True, 34.1), (34.2, True, 34.2)]),
+            # an infeasible case: a feasible design, or a lower least worst T_max, beats it
+            "I": _case("W", 3000.0, False, 34.1, [(900.0, True, 0.5), (9000.0, False, 34.0), (80.0, False, 40.0)]),
+        }
+    }
     got = {(b["case"], b["seed"]): b["by"] for b in beats_truth(report)}
     assert set(got) == {("E", 1), ("T", 0), ("I", 0), ("I", 1)}
     assert got[("E", 1)] == pytest.approx(-1e-5, rel=1e-6) and got[("T", 0)] == pytest.approx(-0.1)
@@ -492,8 +534,9 @@ def test_a_comparison_folder_keeps_the_settings_its_jobs_ran_with(tmp_path):
     (out / RECORD).write_text(json.dumps({**rec, "overrides": ["compare=quick", "env.grid_n=13"]}))
     got = check_record(out, dc_replace(c, cases=("P1",)), ["only_assemble=true"], assemble_only=True)
     assert got.cases == tuple(rec["cases"]) and got.solvers == tuple(rec["solvers"])
-    mine = check_record(out, dc_replace(c, cases=("P2",)), ["only_assemble=true", "compare.cases=[P2]"],
-                        assemble_only=True)
+    mine = check_record(
+        out, dc_replace(c, cases=("P2",)), ["only_assemble=true", "compare.cases=[P2]"], assemble_only=True
+    )
     assert mine.cases == ("P2",) and mine.solvers == tuple(rec["solvers"])
     (out / RECORD).write_text("{")
     with pytest.raises(ConfigError, match="unreadable"):
@@ -502,19 +545,40 @@ def test_a_comparison_folder_keeps_the_settings_its_jobs_ran_with(tmp_path):
 
 def _summary_result(feasible: bool, **kw) -> SolverResult:
     """A result.json with the fields summary_line reads."""
-    best = {"k": 0.525, "zeta": 59.5, "objective": 1389.59, "avg_power_w": 1389.59, "tmax_worst_s": 33.2,
-            "feasible": feasible}
+    best = {
+        "k": 0.525,
+        "zeta": 59.5,
+        "objective": 1389.59,
+        "avg_power_w": 1389.59,
+        "tmax_worst_s": 33.2,
+        "feasible": feasible,
+    }
     return SolverResult.from_json(
-        {"problem": {"name": "P4", "kind": "min_power_outage_cap", "objective_unit": "W", "t_th_s": 1.0},
-         "objective_unit": "W", "curve": "spiral", "solver": "td3", "seed": 3, "feasible": feasible,
-         "design": {"k": 0.525, "zeta": 59.5}, "candidates": [best, best], "best": best, "trace": [],
-         "least_tmax": {"tmax_worst_s": 34.0}, "on_box_edge": {}, "flight": None, **kw})
+        {
+            "problem": {"name": "P4", "kind": "min_power_outage_cap", "objective_unit": "W", "t_th_s": 1.0},
+            "objective_unit": "W",
+            "curve": "spiral",
+            "solver": "td3",
+            "seed": 3,
+            "feasible": feasible,
+            "design": {"k": 0.525, "zeta": 59.5},
+            "candidates": [best, best],
+            "best": best,
+            "trace": [],
+            "least_tmax": {"tmax_worst_s": 34.0},
+            "on_box_edge": {},
+            "flight": None,
+            **kw,
+        }
+    )
 
 
 def test_a_runs_last_line_names_the_result_the_seed_and_the_folder():
     line = summary_line(_summary_result(True), "runs/train/x")
-    assert line.startswith("P4 on spiral (td3, seed 3): best 1389.59 W at k=0.525, zeta=59.5 (report resolution: "
-                           "1389.59 W, worst T_max 33.2 s, feasible)")
+    assert line.startswith(
+        "P4 on spiral (td3, seed 3): best 1389.59 W at k=0.525, zeta=59.5 (report resolution: "
+        "1389.59 W, worst T_max 33.2 s, feasible)"
+    )
     assert line.endswith(" -> runs/train/x")
 
 
@@ -523,5 +587,7 @@ def test_an_unmet_cap_says_what_the_search_reached_and_what_to_try():
     T_max as the cap to try (rounded up: 33.2 -> 34, a cap that design meets) and the other families."""
     line = summary_line(_summary_result(False))
     assert "INFEASIBLE" in line
-    assert "problem.t_th=1 s is below what this search reached on spiral: try problem.t_th=34 (the closest " \
-           "design's worst T_max), or curve=formation or curve=fourier or curve=oval" in line
+    assert (
+        "problem.t_th=1 s is below what this search reached on spiral: try problem.t_th=34 (the closest "
+        "design's worst T_max), or curve=formation or curve=fourier or curve=oval" in line
+    )

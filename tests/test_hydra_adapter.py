@@ -46,11 +46,19 @@ def test_the_loader_lists_a_config_groups_options_for_a_glob():
     assert {"spiral", "oval", "fourier", "formation"} <= options
 
 
-@pytest.mark.parametrize("overrides,jobs", [
-    (["seed=1,2", "budget=5,6"], [["seed=1", "budget=5"], ["seed=1", "budget=6"], ["seed=2", "budget=5"],
-                                  ["seed=2", "budget=6"]]),
-    (["seed=range(3)", "problem=P4"], [["seed=0", "problem=P4"], ["seed=1", "problem=P4"], ["seed=2", "problem=P4"]]),
-    (["seed=7"], [["seed=7"]]),
-])
+@pytest.mark.parametrize(
+    "overrides,jobs",
+    [
+        (
+            ["seed=1,2", "budget=5,6"],
+            [["seed=1", "budget=5"], ["seed=1", "budget=6"], ["seed=2", "budget=5"], ["seed=2", "budget=6"]],
+        ),
+        (
+            ["seed=range(3)", "problem=P4"],
+            [["seed=0", "problem=P4"], ["seed=1", "problem=P4"], ["seed=2", "problem=P4"]],
+        ),
+        (["seed=7"], [["seed=7"]]),
+    ],
+)
 def test_the_basic_sweepers_jobs_are_the_cartesian_product_last_fastest(overrides, jobs):
     assert split_sweep(parse(*overrides)) == jobs

@@ -20,8 +20,9 @@ F64 = torch.float64
 
 def oracle(xy: torch.Tensor, pts: torch.Tensor, s: Scenario) -> np.ndarray:
     channels = list(s.channels) if s.channels is not None else list(range(s.N))
-    return reference.sinr_covered_mask(xy[0].numpy(), pts.numpy(), s.gamma0, s.H, s.gamma_eff, s.coverage_radius_sq,
-                                       channels)
+    return reference.sinr_covered_mask(
+        xy[0].numpy(), pts.numpy(), s.gamma0, s.H, s.gamma_eff, s.coverage_radius_sq, channels
+    )
 
 
 def test_two_uavs_on_one_channel_by_hand():
@@ -34,8 +35,11 @@ def test_two_uavs_on_one_channel_by_hand():
     pts = torch.tensor([[500.0, 0.0], [1000.0, 0.0], [3000.0, 0.0]], dtype=F64)
     got = sinr_covered(xy, pts, s)[0, :, 0].tolist()
     snr = lambda d: 1e7 / (1e4 + d * d)  # noqa: E731
-    by_hand = [snr(500) / (1 + snr(1500)) >= s.gamma, snr(1000) / (1 + snr(1000)) >= s.gamma,
-               snr(1000) / (1 + snr(3000)) >= s.gamma]
+    by_hand = [
+        snr(500) / (1 + snr(1500)) >= s.gamma,
+        snr(1000) / (1 + snr(1000)) >= s.gamma,
+        snr(1000) / (1 + snr(3000)) >= s.gamma,
+    ]
     assert by_hand == [True, False, True] and got == by_hand
     # on two channels there is no interference: each point is covered as in the disk model (R = 3124 m)
     orth = sinr_covered(xy, pts, Scenario(N=2))[0, :, 0].tolist()
@@ -142,8 +146,10 @@ def test_the_native_sinr_kernel_equals_the_oracle(channels, threshold):
     g = torch.Generator().manual_seed(zlib.crc32(repr((channels, threshold)).encode()))  # (not str's salted hash)
     walk = torch.cumsum(torch.randn(1, 5, 150, 2, generator=g, dtype=F64) * 300, dim=2)
     walk[:, :, 40:60] = walk[:, :, 40:41]  # standing still
-    for xy in [make_curve(n, s).positions(make_curve(n, s).default_design(), torch.arange(150, dtype=F64) * 6.0)
-               for n in ("spiral", "oval")] + [walk]:
+    for xy in [
+        make_curve(n, s).positions(make_curve(n, s).default_design(), torch.arange(150, dtype=F64) * 6.0)
+        for n in ("spiral", "oval")
+    ] + [walk]:
         for wrap in (False, True):
             ref_pc, ref_tm = oracle_maps(xy, pts, s, 6.0, wrap)
             for levels in LEVELS:
@@ -155,8 +161,16 @@ def test_the_native_sinr_kernel_equals_the_oracle(channels, threshold):
 def test_native_sinr_on_ties_thresholds_and_threads():
     # the integer lattice of ties and exact thresholds, on every level chain; threads change nothing
     s = Scenario(N=3, channels=(0, 1, 0), gamma0_db=10 * math.log10(25.0 + 1e4), gamma_db=0.0)
-    xy = torch.tensor([[[[0.0, 0.0], [4.0, 0.0], [4.0, 0.0]], [[6.0, 0.0], [4.0, 3.0], [6.0, 0.0]],
-                        [[0.0, 8.0], [10.0, 0.0], [0.0, 8.0]]]], dtype=F64)
+    xy = torch.tensor(
+        [
+            [
+                [[0.0, 0.0], [4.0, 0.0], [4.0, 0.0]],
+                [[6.0, 0.0], [4.0, 3.0], [6.0, 0.0]],
+                [[0.0, 8.0], [10.0, 0.0], [0.0, 8.0]],
+            ]
+        ],
+        dtype=F64,
+    )
     g = torch.arange(-3, 11, dtype=F64)
     pts = torch.cartesian_prod(g, g)
     ref_pc, ref_tm = oracle_maps(xy, pts, s, 1.0, False)

@@ -42,13 +42,21 @@ def bound() -> float:
     return PROMISE_S * slowdown()
 
 
-def signal_in_phase(args: list[str], phase: str, sig: int, tmp: Path) -> tuple[subprocess.CompletedProcess, float, float]:
+def signal_in_phase(
+    args: list[str], phase: str, sig: int, tmp: Path
+) -> tuple[subprocess.CompletedProcess, float, float]:
     """``python -m uavrl.evaluate args`` in ``tmp``, sent ``sig`` once it has entered ``phase``;
     returns its result, the seconds from the signal to its exit (inf, and killed, if it had not
     exited within the bound) and the bound."""
     marker = tmp / f"phases-{time.monotonic_ns()}"
-    proc = subprocess.Popen([sys.executable, "-m", "uavrl.evaluate", *args], cwd=tmp, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env={**ENV, "UAVRL_PHASE_FILE": str(marker)})
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "uavrl.evaluate", *args],
+        cwd=tmp,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**ENV, "UAVRL_PHASE_FILE": str(marker)},
+    )
     try:
         deadline = time.monotonic() + 240
         while not (marker.exists() and phase in marker.read_text().splitlines()):
@@ -71,8 +79,9 @@ def signal_in_phase(args: list[str], phase: str, sig: int, tmp: Path) -> tuple[s
 
 def assert_resumable(run: Path, p: subprocess.CompletedProcess) -> None:
     """Stopped with the hint that continues it, marked interrupted, no result row written."""
-    assert p.stderr.strip().splitlines()[-1].endswith(f"continue with: python -m uavrl.evaluate resume={run}"), \
+    assert p.stderr.strip().splitlines()[-1].endswith(f"continue with: python -m uavrl.evaluate resume={run}"), (
         p.stderr[-2000:]
+    )
     assert "Traceback" not in p.stderr
     assert strict(run / "run.json")["status"] == "interrupted"
     rows = run / "results.jsonl"
@@ -139,8 +148,14 @@ def test_the_energy_while_validating_stops_at_sigint_and_leaves_nothing(tmp_path
     met this bound here; the energy of a batch inside it did not: see
     test_the_energy_of_a_run_stops_inside_the_deferred_block.)"""
     run = tmp_path / "run"
-    args = ["curve.tau=1e12", "energy.dt=19200", "flight.dt=4e6", "coverage.grid_n=21", "coverage.dt=1",
-            f"hydra.run.dir={run}"]
+    args = [
+        "curve.tau=1e12",
+        "energy.dt=19200",
+        "flight.dt=4e6",
+        "coverage.grid_n=21",
+        "coverage.dt=1",
+        f"hydra.run.dir={run}",
+    ]
     p, took, allowed = signal_in_phase(args, "energy", signal.SIGINT, tmp_path)
     assert took <= allowed, f"exited {took:.2f} s after SIGINT (allowed {allowed:.2f} s)"
     assert p.returncode == 130, p.stderr[-2000:]

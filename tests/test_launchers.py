@@ -22,10 +22,17 @@ ENV = {**os.environ, "WANDB_MODE": "disabled", "PYTHONUNBUFFERED": "1"}
 SWEEP = ["-m", "curve.k=0.6,0.7", "coverage.grid_n=11", "coverage.dt=10", "max_plots=0"]
 SUBMITIT = "hydra_plugins.hydra_submitit_launcher.submitit_launcher"
 
+
 def uavrl(entry: str, *args: str, cwd: Path, timeout: float = 300) -> tuple[subprocess.CompletedProcess, int]:
     """Run an entry point; returns the finished process and its pid."""
-    proc = subprocess.Popen([sys.executable, "-m", f"uavrl.{entry}", *args], cwd=cwd, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=ENV)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", f"uavrl.{entry}", *args],
+        cwd=cwd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=ENV,
+    )
     try:
         out, err = proc.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
@@ -57,8 +64,15 @@ def check_sweep(p: subprocess.CompletedProcess, launcher_pid: int, sweep_dir: Pa
 @pytest.mark.slow
 def test_submitit_local_two_job_sweep(tmp_path):
     sweep = tmp_path / "sw"
-    p, pid = uavrl("evaluate", *SWEEP, "hydra/launcher=submitit_local", "hydra.launcher.timeout_min=5",
-                   "hydra.launcher.cpus_per_task=1", f"hydra.sweep.dir={sweep}", cwd=tmp_path)
+    p, pid = uavrl(
+        "evaluate",
+        *SWEEP,
+        "hydra/launcher=submitit_local",
+        "hydra.launcher.timeout_min=5",
+        "hydra.launcher.cpus_per_task=1",
+        f"hydra.sweep.dir={sweep}",
+        cwd=tmp_path,
+    )
     check_sweep(p, pid, sweep)
     assert list((sweep / ".submitit").glob("*/*_log.out")), "no submitit job logs"
 
@@ -66,8 +80,9 @@ def test_submitit_local_two_job_sweep(tmp_path):
 @pytest.mark.slow
 def test_joblib_two_job_sweep(tmp_path):
     sweep = tmp_path / "jl"
-    p, pid = uavrl("evaluate", *SWEEP, "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", f"hydra.sweep.dir={sweep}",
-                   cwd=tmp_path)
+    p, pid = uavrl(
+        "evaluate", *SWEEP, "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", f"hydra.sweep.dir={sweep}", cwd=tmp_path
+    )
     check_sweep(p, pid, sweep)
 
 
@@ -82,9 +97,14 @@ def test_an_interrupted_joblib_sweep_marks_its_jobs_and_says_how_to_continue(tmp
     sweep = tmp_path / "jl"
     args = [*SWEEP, "hydra/launcher=joblib", "hydra.launcher.n_jobs=2", f"hydra.sweep.dir={sweep}", "resume=auto"]
     marker = tmp_path / "paused"
-    proc = subprocess.Popen([sys.executable, "-m", "uavrl.evaluate", *args], cwd=tmp_path, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True,
-                            env={**ENV, "UAVRL_PAUSE_AT": "created", "UAVRL_PAUSE_FILE": str(marker)})
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "uavrl.evaluate", *args],
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**ENV, "UAVRL_PAUSE_AT": "created", "UAVRL_PAUSE_FILE": str(marker)},
+    )
     deadline = time.time() + 240
     while not marker.exists():  # a worker has created its job's folder and waits there
         assert proc.poll() is None and time.time() < deadline, proc.communicate()[1][-3000:]
@@ -93,8 +113,10 @@ def test_an_interrupted_joblib_sweep_marks_its_jobs_and_says_how_to_continue(tmp
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130 and "Traceback" not in err, err[-3000:]
     last = [ln for ln in err.splitlines() if ln.strip()][-1]
-    assert last.startswith("uavrl.evaluate: interrupted by signal 2; the finished jobs are kept: the same command "
-                           f"with resume=auto and hydra.sweep.dir={sweep} continues the sweep"), err[-3000:]
+    assert last.startswith(
+        "uavrl.evaluate: interrupted by signal 2; the finished jobs are kept: the same command "
+        f"with resume=auto and hydra.sweep.dir={sweep} continues the sweep"
+    ), err[-3000:]
     statuses = [json.loads(r.read_text())["status"] for r in sweep.glob("*/run.json")]
     assert statuses and "running" not in statuses, statuses
     p, pid = uavrl("evaluate", *args, cwd=tmp_path)
@@ -118,8 +140,16 @@ def _launcher(stdout: str) -> dict:
 
 
 def test_submitit_slurm_config_renders(tmp_path):
-    p, _ = uavrl("train", "hydra/launcher=submitit_slurm", "hydra.launcher.partition=gpu",
-                 "hydra.launcher.timeout_min=30", "--cfg", "hydra", cwd=tmp_path, timeout=120)
+    p, _ = uavrl(
+        "train",
+        "hydra/launcher=submitit_slurm",
+        "hydra.launcher.partition=gpu",
+        "hydra.launcher.timeout_min=30",
+        "--cfg",
+        "hydra",
+        cwd=tmp_path,
+        timeout=120,
+    )
     assert p.returncode == 0, p.stderr[-3000:]
     launcher = _launcher(p.stdout)
     assert launcher["_target_"] == f"{SUBMITIT}.SlurmLauncher"

@@ -28,10 +28,14 @@ def p4():
 def scores(tmax_s: float, power_w: float, cap: float | None = T_TH) -> dict[str, torch.Tensor]:
     """One design's scores as a problem gives them (P4: feasible iff worst T_max <= the cap)."""
     feasible = True if cap is None else tmax_s <= cap
-    return {"objective": torch.tensor([power_w], dtype=torch.float64), "feasible": torch.tensor([feasible]),
-            "avg_power_w": torch.tensor([power_w], dtype=torch.float64),
-            "tmax_worst_s": torch.tensor([tmax_s], dtype=torch.float64),
-            "flight_outside_s": torch.zeros(1, dtype=torch.float64), "violations": torch.zeros(1, dtype=torch.float64)}
+    return {
+        "objective": torch.tensor([power_w], dtype=torch.float64),
+        "feasible": torch.tensor([feasible]),
+        "avg_power_w": torch.tensor([power_w], dtype=torch.float64),
+        "tmax_worst_s": torch.tensor([tmax_s], dtype=torch.float64),
+        "flight_outside_s": torch.zeros(1, dtype=torch.float64),
+        "violations": torch.zeros(1, dtype=torch.float64),
+    }
 
 
 def tracked(problem, designs: list[tuple[float, float]]) -> BestTracker:
@@ -45,8 +49,17 @@ def tracked(problem, designs: list[tuple[float, float]]) -> BestTracker:
 
 # (worst T_max s, power W): over the cap first, the cheaper one at 40 s is no better than the one at 30 s
 # (P4 ranks designs over the cap by their worst T_max), then under it (ranked by power)
-P4_RUN = [(50.0, 100.0), (30.0, 300.0), (40.0, 90.0), (8.0, 500.0), (5.0, 600.0), (9.0, 400.0), (12.0, 50.0),
-          (10.0, 200.0), (2.0, 250.0)]
+P4_RUN = [
+    (50.0, 100.0),
+    (30.0, 300.0),
+    (40.0, 90.0),
+    (8.0, 500.0),
+    (5.0, 600.0),
+    (9.0, 400.0),
+    (12.0, 50.0),
+    (10.0, 200.0),
+    (2.0, 250.0),
+]
 
 
 def test_a_p4_run_that_starts_infeasible_is_drawn_in_its_order(p4):
@@ -64,8 +77,9 @@ def test_a_p4_run_that_starts_infeasible_is_drawn_in_its_order(p4):
 def test_the_best_so_far_never_gets_worse_in_the_problems_order(p4, seed):
     """Against brute force: after each evaluation, the best of all designs so far by rank()."""
     rng = random.Random(seed)
-    designs = [(rng.choice([rng.uniform(0, 2 * T_TH), rng.uniform(T_TH, 80)]), rng.uniform(100, 900))
-               for _ in range(60)]
+    designs = [
+        (rng.choice([rng.uniform(0, 2 * T_TH), rng.uniform(T_TH, 80)]), rng.uniform(100, 900)) for _ in range(60)
+    ]
     b = plots.best_so_far(tracked(p4, designs).trace)
     for n, value, feasible in zip(b.evaluations, b.value, b.feasible):
         seen = {k: torch.cat([scores(t, p)[k] for t, p in designs[:n]]) for k in scores(1, 1)}
@@ -119,12 +133,25 @@ def test_empty_and_infinite_series_draw_a_note_not_a_crash(p4, tmp_path):
 
 def test_the_history_keeps_what_the_figure_draws_and_survives_a_checkpoint():
     h = History()
-    h.add(64, {"train/episode_reward": -3.0, "train/reward": -0.1, "loss/critic": 2.0, "time/speed": 9.0,
-               "eval/objective": 101.0, "train/best_feasible": 1.0})
+    h.add(
+        64,
+        {
+            "train/episode_reward": -3.0,
+            "train/reward": -0.1,
+            "loss/critic": 2.0,
+            "time/speed": 9.0,
+            "eval/objective": 101.0,
+            "train/best_feasible": 1.0,
+        },
+    )
     h.add(128, {"loss/critic": 1.0, "loss/actor": -0.5})
-    assert h.points == {"train/episode_reward": [(64, -3.0)], "loss/critic": [(64, 2.0), (128, 1.0)],
-                        "eval/objective": [(64, 101.0)], "train/best_feasible": [(64, 1.0)],
-                        "loss/actor": [(128, -0.5)]}
+    assert h.points == {
+        "train/episode_reward": [(64, -3.0)],
+        "loss/critic": [(64, 2.0), (128, 1.0)],
+        "eval/objective": [(64, 101.0)],
+        "train/best_feasible": [(64, 1.0)],
+        "loss/actor": [(128, -0.5)],
+    }
     again = History()
     again.load_state_dict(h.state_dict())
     assert again.points == h.points and again.last_frames("loss/critic") == 128 and again.last_frames("x") is None
@@ -132,16 +159,29 @@ def test_the_history_keeps_what_the_figure_draws_and_survives_a_checkpoint():
     assert again.points == {}
 
 
-TINY = ["env.grid_n=11", "env.dt=10", "coverage.grid_n=11", "coverage.dt=10", "env.batch_size=16", "env.n_steps=3",
-        "train.total_frames=128", "train.frames_per_batch=64", "train.init_random_frames=64", "agent.batch_size=32",
-        "train.validate=2"]
+TINY = [
+    "env.grid_n=11",
+    "env.dt=10",
+    "coverage.grid_n=11",
+    "coverage.dt=10",
+    "env.batch_size=16",
+    "env.n_steps=3",
+    "train.total_frames=128",
+    "train.frames_per_batch=64",
+    "train.init_random_frames=64",
+    "agent.batch_size=32",
+    "train.validate=2",
+]
 
 
-@pytest.mark.parametrize("extra,losses,evals", [
-    (["logger=none", "train.eval_every=1"], {"loss/critic", "loss/actor"}, [64, 128]),
-    # no gradient update, no greedy episode in the loop: the final greedy episode is still drawn
-    (["logger=csv", "train.updates_per_batch=0", "train.eval_every=100"], set(), [128]),
-])
+@pytest.mark.parametrize(
+    "extra,losses,evals",
+    [
+        (["logger=none", "train.eval_every=1"], {"loss/critic", "loss/actor"}, [64, 128]),
+        # no gradient update, no greedy episode in the loop: the final greedy episode is still drawn
+        (["logger=csv", "train.updates_per_batch=0", "train.eval_every=100"], set(), [128]),
+    ],
+)
 def test_a_quick_training_run_writes_both_figures_whatever_its_logger(tmp_path, monkeypatch, extra, losses, evals):
     from helpers import uavrl
 

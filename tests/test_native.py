@@ -17,8 +17,14 @@ from uavrl.physics.coverage import outage_maps, resolve_backend, user_grid
 F64 = torch.float64
 
 
-def check_against_reference(xy: torch.Tensor, pts: torch.Tensor, radius_sq: float, dt: float,
-                            levels: tuple[int, ...] | None = None, backend: str = "native") -> None:
+def check_against_reference(
+    xy: torch.Tensor,
+    pts: torch.Tensor,
+    radius_sq: float,
+    dt: float,
+    levels: tuple[int, ...] | None = None,
+    backend: str = "native",
+) -> None:
     for wrap in (False, True):
         pc, tmax = outage_maps(xy, pts, radius_sq, dt, wrap, levels=levels, backend=backend)
         for b in range(xy.shape[0]):
@@ -31,14 +37,22 @@ LEVELS = st.sampled_from([None, (1,), (7,), (64, 16, 4), (60, 12, 3, 1), (512, 8
 
 
 @settings(max_examples=40, deadline=None)
-@given(seed=st.integers(0, 2**31 - 1), n_uav=st.integers(1, 6), T=st.integers(1, 300),
-       still=st.floats(0.0, 0.9), jumpy=st.booleans(), levels=LEVELS)
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    n_uav=st.integers(1, 6),
+    T=st.integers(1, 300),
+    still=st.floats(0.0, 0.9),
+    jumpy=st.booleans(),
+    levels=LEVELS,
+)
 def test_random_walks_equal_brute_force(seed, n_uav, T, still, jumpy, levels):
     # Random walks with speeds changing by orders of magnitude, standing still for stretches
     # (zero steps) and, if jumpy, teleporting, cut into blocks of any size (T need not be a
     # multiple, blocks may be longer than T): the block bounds may not change a single answer.
     g = torch.Generator().manual_seed(seed)
-    steps = torch.randn(2, n_uav, T, 2, generator=g, dtype=F64) * 10 ** (3 * torch.rand(2, n_uav, T, 1, generator=g, dtype=F64))
+    steps = torch.randn(2, n_uav, T, 2, generator=g, dtype=F64) * 10 ** (
+        3 * torch.rand(2, n_uav, T, 1, generator=g, dtype=F64)
+    )
     steps = steps * (torch.rand(2, n_uav, T, 1, generator=g, dtype=F64) > still)
     if jumpy:
         steps = steps + (torch.rand(2, n_uav, T, 1, generator=g, dtype=F64) < 0.02) * 5e3
@@ -102,8 +116,8 @@ def test_block_table_bounds_every_block_from_its_samples(levels, monkeypatch):
         for level, size in enumerate(levels):
             for k in range(-(-T // size)):
                 for n in range(N):
-                    rec = tab[b, int(offset[level]) + (k * N + n) * native.RECORD:][:native.RECORD]
-                    s = xy[b, n, k * size:(k + 1) * size]
+                    rec = tab[b, int(offset[level]) + (k * N + n) * native.RECORD :][: native.RECORD]
+                    s = xy[b, n, k * size : (k + 1) * size]
                     centre = 0.5 * (s.amin(0) + s.amax(0))
                     assert rec[:2].tolist() == centre.tolist()
                     r = float((s - rec[:2]).norm(dim=-1).max())
@@ -119,7 +133,9 @@ def test_threads_do_not_change_results(scenario):
     many = native.outage_counts(xy, pts, scenario.coverage_radius_sq, False, (40, 8, 2), threads=3)
     assert torch.equal(one[0], many[0]) and torch.equal(one[1], many[1])
     # the threads take tiles from a shared counter: each is done once, and all their work is counted
-    assert {k: v for k, v in native.LAST_WORK.items() if k != "threads"} == {k: v for k, v in work.items() if k != "threads"}
+    assert {k: v for k, v in native.LAST_WORK.items() if k != "threads"} == {
+        k: v for k, v in work.items() if k != "threads"
+    }
     assert native.LAST_WORK["threads"] == 3
     few = native.outage_counts(xy[:1], pts[:3], scenario.coverage_radius_sq, False, (40, 8, 2), threads=16)
     assert torch.equal(few[0], one[0][:1, :3]) and torch.equal(few[1], one[1][:1, :3])  # more threads than tiles
@@ -199,7 +215,9 @@ def test_non_finite_positions(backend):
     xy[0, 0, 5] = float("nan")
     xy[0, 1, 40:44, 0] = float("inf")
     xy[1, 2, 0] = float("-inf")
-    pts = torch.cartesian_prod(torch.linspace(-300, 300, 13, dtype=F64), torch.linspace(-300, 300, 13, dtype=F64)).flip(-1)
+    pts = torch.cartesian_prod(torch.linspace(-300, 300, 13, dtype=F64), torch.linspace(-300, 300, 13, dtype=F64)).flip(
+        -1
+    )
     check_against_reference(xy, pts, 250.0**2, 1.0, (16, 4), backend)
 
 

@@ -13,8 +13,13 @@ from uavrl.configuration.experiment import build_physics
 from uavrl.physics import CoverageSpec, EnergySpec, evaluate_designs
 
 F64 = torch.float64
-CASES = [("spiral", []), ("spiral", ["curve.wrap=period2", "scenario.N=3"]), ("oval", []),
-         ("oval", ["curve.schedule=both"]), ("oval", ["curve.schedule=rotate", "scenario.N=4"])]
+CASES = [
+    ("spiral", []),
+    ("spiral", ["curve.wrap=period2", "scenario.N=3"]),
+    ("oval", []),
+    ("oval", ["curve.schedule=both"]),
+    ("oval", ["curve.schedule=rotate", "scenario.N=4"]),
+]
 
 
 def physics(*overrides: str, config: str = "evaluate"):
@@ -68,29 +73,45 @@ def test_an_offset_moves_one_uav_in_time_and_a_phase_turns_it():
 
 
 def test_values_boxes_and_search_groups_from_the_config():
-    p = physics("curve=oval", "scenario.N=3", "curve.per_uav=[T]", "curve.T=[10,20,30.5]", "curve.box.T=[0,500]",
-                "curve.search=[a,T]", config="optimize")
+    p = physics(
+        "curve=oval",
+        "scenario.N=3",
+        "curve.per_uav=[T]",
+        "curve.T=[10,20,30.5]",
+        "curve.box.T=[0,500]",
+        "curve.search=[a,T]",
+        config="optimize",
+    )
     names = p.curve.param_names
     assert names == ("a", "b", "T1", "T2", "T3", "tau")
     assert p.design[0, 2:5].tolist() == [10.0, 20.0, 30.5]
     assert p.box[:, 2:5].tolist() == [[0.0] * 3, [500.0] * 3]
     assert p.space.names == ("a", "T1", "T2", "T3")  # the group T stands for its N parameters
     q = physics("curve=spiral", "curve.per_uav=[theta]", "curve.search=[theta3,k]", config="optimize")
-    assert q.space.names == ("k", "theta3") and q.box[:, q.curve.param_names.index("theta1")].tolist() == [0.0, 2 * math.pi]
+    assert q.space.names == ("k", "theta3") and q.box[:, q.curve.param_names.index("theta1")].tolist() == [
+        0.0,
+        2 * math.pi,
+    ]
     period = physics("curve=spiral", "curve.per_uav=[T]").box[:, 2]
     assert period.tolist() == [0.0, 4000.0]  # one period of the default design (4 tau, wrap period4)
     assert physics("curve=spiral", "curve.per_uav=[T]").curve.describe()["per_uav"] == "T"
 
 
-@pytest.mark.parametrize("overrides,words", [
-    (["curve.per_uav=[T,phase]"], "curve.per_uav=[T,phase]: unknown group 'phase'; allowed a list of T, theta"),
-    (["curve.per_uav=[T,T]"], "curve.per_uav=[T,T]: 'T' is listed twice"),
-    (["curve.per_uav=[T]", "curve.T=[1,2,3]"], "curve.T has 3 values for scenario.N=5 UAVs: allowed a list of 5 (or [] for the defaults)"),
-    (["curve.theta=[0,1,2,3,4]"], "curve.theta=[0.0, 1.0, 2.0, 3.0, 4.0] needs curve.per_uav to list 'theta'"),
-    (["curve.per_uav=[T]", "curve.T=[0,1,2,3,nan]"], "curve.T[4]=nan must be a finite number"),
-    (["curve.per_uav=[T]", "curve.box.T=[5,1]"], "curve.box.T=[5.0, 1.0]: allowed [low, high] with low < high"),
-    (["curve.search=[T]"], "curve.search=[T]: unknown parameter 'T' of curve=spiral"),
-])
+@pytest.mark.parametrize(
+    "overrides,words",
+    [
+        (["curve.per_uav=[T,phase]"], "curve.per_uav=[T,phase]: unknown group 'phase'; allowed a list of T, theta"),
+        (["curve.per_uav=[T,T]"], "curve.per_uav=[T,T]: 'T' is listed twice"),
+        (
+            ["curve.per_uav=[T]", "curve.T=[1,2,3]"],
+            "curve.T has 3 values for scenario.N=5 UAVs: allowed a list of 5 (or [] for the defaults)",
+        ),
+        (["curve.theta=[0,1,2,3,4]"], "curve.theta=[0.0, 1.0, 2.0, 3.0, 4.0] needs curve.per_uav to list 'theta'"),
+        (["curve.per_uav=[T]", "curve.T=[0,1,2,3,nan]"], "curve.T[4]=nan must be a finite number"),
+        (["curve.per_uav=[T]", "curve.box.T=[5,1]"], "curve.box.T=[5.0, 1.0]: allowed [low, high] with low < high"),
+        (["curve.search=[T]"], "curve.search=[T]: unknown parameter 'T' of curve=spiral"),
+    ],
+)
 def test_bad_per_uav_settings_are_refused_in_one_line(overrides, words):
     with pytest.raises(ConfigError) as info:
         physics("curve=spiral", *overrides, config="optimize")
@@ -102,8 +123,15 @@ def test_a_search_over_the_schedule_moves_only_the_schedule(tmp_path, monkeypatc
     theta_i and tau at their values, the offsets move, and the result names the ten parameters."""
     from test_design_space import _optimize
 
-    overrides = ["optimizer=random", "problem=P3a", "curve=spiral", "curve.per_uav=[T,theta]", "curve.search=[T]",
-                 "budget=10", "validate=2"]
+    overrides = [
+        "optimizer=random",
+        "problem=P3a",
+        "curve=spiral",
+        "curve.per_uav=[T,theta]",
+        "curve.search=[T]",
+        "budget=10",
+        "validate=2",
+    ]
     result, designs = _optimize(tmp_path, monkeypatch, overrides)
     p = physics("curve=spiral", "curve.per_uav=[T,theta]")
     names = list(p.curve.param_names)
@@ -140,23 +168,33 @@ def test_a_designs_file_with_part_of_a_per_uav_group_is_refused_naming_the_missi
     p = physics("curve=oval", "scenario.N=2", "curve.per_uav=[T,theta]")
     f = tmp_path / "d.csv"
     f.write_text("a,b,T1,theta1,theta2\n1000,3000,5,0,1\n")
-    with pytest.raises(ConfigError, match=r"; column T2 of group T is missing \(T1 given\): give all 2 columns of a "
-                                          r"per-UAV group or none$"):
+    with pytest.raises(
+        ConfigError,
+        match=r"; column T2 of group T is missing \(T1 given\): give all 2 columns of a "
+        r"per-UAV group or none$",
+    ):
         load_designs(f, p.curve, default=p.design)
 
 
 # ---- each UAV its own family parameters (curve.per_uav=[k,zeta] / [a,b]) ------------------------------
-@pytest.mark.parametrize("family,groups,opts", [("spiral", "[k,zeta]", []), ("oval", "[a,b]", []),
-                                                 ("spiral", "[zeta,T,theta]", ["curve.wrap=period2"]),
-                                                 ("oval", "[a,b,T,theta]", ["curve.schedule=both", "scenario.N=4"])])
+@pytest.mark.parametrize(
+    "family,groups,opts",
+    [
+        ("spiral", "[k,zeta]", []),
+        ("oval", "[a,b]", []),
+        ("spiral", "[zeta,T,theta]", ["curve.wrap=period2"]),
+        ("oval", "[a,b,T,theta]", ["curve.schedule=both", "scenario.N=4"]),
+    ],
+)
 def test_own_family_parameters_at_their_defaults_are_the_family_bit_for_bit(family, groups, opts):
     """Every UAV starts at curve.<name>, so positions, power and maps are identical; D = 4N + 1 with
     the schedules too (21 for N = 5, 17 for N = 4)."""
     base = physics(f"curve={family}", *opts)
     per = physics(f"curve={family}", *opts, f"curve.per_uav={groups}")
     n = base.scenario.N
-    assert per.curve.dim == base.curve.dim + (n - 1) * sum(g in groups for g in base.curve.own_names) \
-        + n * ("T" in groups) + n * ("theta" in groups)
+    assert per.curve.dim == base.curve.dim + (n - 1) * sum(g in groups for g in base.curve.own_names) + n * (
+        "T" in groups
+    ) + n * ("theta" in groups)
     assert_identical(base, per)
 
 

@@ -24,8 +24,17 @@ from uavrl.plan.settings import CellSettings
 
 ROOT = Path(__file__).resolve().parents[1]
 FLOOR = 99.83961456006172
-TINY = ["plan.uavs=[3]", "plan.requirements=[0.1]", "plan.channels=[0,1]", "plan.caps=[0,100]", "pareto.n=5",
-        "env.grid_n=11", "env.dt=5", "coverage.grid_n=21", "coverage.dt=2"]
+TINY = [
+    "plan.uavs=[3]",
+    "plan.requirements=[0.1]",
+    "plan.channels=[0,1]",
+    "plan.caps=[0,100]",
+    "pareto.n=5",
+    "env.grid_n=11",
+    "env.dt=5",
+    "coverage.grid_n=21",
+    "coverage.dt=2",
+]
 
 
 def plan(*args: str, cwd: Path, timeout: float = 600) -> subprocess.CompletedProcess:
@@ -56,22 +65,36 @@ def test_rate_mode_sets_the_rate_and_gamma_k():
     shared = scenario_of(CellSettings(N=4, mode="rate", requirement=r, channels=2))
     assert shared.n_channels == 2 and shared.gamma_eff == pytest.approx(2.0 ** (r * 2) - 1.0, rel=1e-12)
     snr = scenario_of(CellSettings(N=4, mode="snr", requirement=3.0, channels=2))
-    assert snr.gamma_eff == pytest.approx(10 ** 0.3, rel=1e-12)  # snr mode: the threshold whatever K
+    assert snr.gamma_eff == pytest.approx(10**0.3, rel=1e-12)  # snr mode: the threshold whatever K
     with pytest.raises(ConfigError, match=r"^cell.requirement=0 is out of range: allowed >= "):
         CellSettings(mode="rate", requirement=0.0)
 
 
 # ---- answers from cells -----------------------------------------------------------------------------
 def row(t: float | None, p: float | None, search_t: float = 0.0, x: float = 1.0) -> dict:
-    return {"design": {"x": x}, "search_tmax_s": search_t, "search_power_w": p or 0.0, "tmax_worst_s": t,
-            "avg_power_w": p}
+    return {
+        "design": {"x": x},
+        "search_tmax_s": search_t,
+        "search_power_w": p or 0.0,
+        "tmax_worst_s": t,
+        "avg_power_w": p,
+    }
 
 
 def cell(rows: list[dict], impossible: bool = False, n: int = 5) -> dict:
-    return {"cell": {"N": n, "mode": "snr", "requirement": 0.1, "channels": 0, "rho": 4000.0, "H": 100.0}, "curve": "oval",
-            "floor_w": FLOOR, "window_s": 1000.0, "validated": rows, "scenario": {"channels": None},
-            "covering": {"tmax_zero_impossible": impossible, "static_cover": "impossible" if impossible else "possible",
-                         "statement": "cannot cover" if impossible else "can cover"}}
+    return {
+        "cell": {"N": n, "mode": "snr", "requirement": 0.1, "channels": 0, "rho": 4000.0, "H": 100.0},
+        "curve": "oval",
+        "floor_w": FLOOR,
+        "window_s": 1000.0,
+        "validated": rows,
+        "scenario": {"channels": None},
+        "covering": {
+            "tmax_zero_impossible": impossible,
+            "static_cover": "impossible" if impossible else "possible",
+            "statement": "cannot cover" if impossible else "can cover",
+        },
+    }
 
 
 def test_the_answer_is_the_least_validated_power_within_the_cap_over_every_family():
@@ -91,6 +114,7 @@ def test_a_design_within_the_flight_limits_answers_before_a_cheaper_one_outside_
     """Answers within the fixed-wing limits are preferred: 120 W within beats 101 W outside (the
     cheaper marked by nothing but its †); with none within, the least power outside answers; a design
     whose limits were not read (no envelope) ranks as within."""
+
     def flown(t: float, p: float, within: bool | None) -> dict:
         return {**row(t, p), "flight": None if within is None else {"within_limits": within}}
 
@@ -139,17 +163,25 @@ def test_fewest_uavs_and_the_certified_prefix():
     rows[2]["answer"]["status"] = "missing"
     assert fewest_uavs(rows, (1, 2, 3, 4, 5))["complete"] is False
     none = [{"N": n, "answer": {"status": "not_found"}} for n in (1, 2)]
-    assert fewest_uavs(none, (1, 2)) == {"fewest": None, "certified_infeasible_up_to": None, "lower_bound": None,
-                                         "exact": False, "complete": True}
+    assert fewest_uavs(none, (1, 2)) == {
+        "fewest": None,
+        "certified_infeasible_up_to": None,
+        "lower_bound": None,
+        "exact": False,
+        "complete": True,
+    }
 
 
-@pytest.mark.parametrize("edit, needle", [
-    (lambda c: c["validated"][0].update(avg_power_w=FLOOR - 1.0), "below the level-flight floor"),
-    (lambda c: c["validated"][0].update(avg_power_w=math.inf), "below the level-flight floor"),
-    (lambda c: c["validated"][0].update(tmax_worst_s=1000.5), "outside [0, 1000]"),
-    (lambda c: c["validated"][0].update(tmax_worst_s=-1.0), "outside [0, 1000]"),
-    (lambda c: c.pop("covering"), "lacks or garbles"),
-])
+@pytest.mark.parametrize(
+    "edit, needle",
+    [
+        (lambda c: c["validated"][0].update(avg_power_w=FLOOR - 1.0), "below the level-flight floor"),
+        (lambda c: c["validated"][0].update(avg_power_w=math.inf), "below the level-flight floor"),
+        (lambda c: c["validated"][0].update(tmax_worst_s=1000.5), "outside [0, 1000]"),
+        (lambda c: c["validated"][0].update(tmax_worst_s=-1.0), "outside [0, 1000]"),
+        (lambda c: c.pop("covering"), "lacks or garbles"),
+    ],
+)
 def test_impossible_numbers_in_a_cell_are_refused(edit, needle):
     c = cell([row(0.0, 150.0)])
     assert cell_fault(c) is None
@@ -169,24 +201,32 @@ def plan_facts():
 
 def oval_cell(**design: float) -> dict:
     """A cell.json of the TINY plan's oval family for N = 3 (own channels) that passes every check."""
-    c = cell([{**row(100.0, 150.0), "design": {"a": 2000.0, "b": 2025.0, "tau": 1000.0, **design}}],
-             impossible=True, n=3)
+    c = cell(
+        [{**row(100.0, 150.0), "design": {"a": 2000.0, "b": 2025.0, "tau": 1000.0, **design}}], impossible=True, n=3
+    )
     c["cell"]["assignment"] = ""
     return c
 
 
-@pytest.mark.parametrize("edit, needle", [
-    # the cell's own floor, lowered with its power: consistent with itself, impossible for its scenario
-    (lambda c: (c.update(floor_w=10.0), c["validated"][0].update(avg_power_w=50.0)),
-     f"states floor_w=10.0 W but the scenario's level-flight floor is {FLOOR:.6g} W"),
-    (lambda c: c["validated"][0].update(avg_power_w=50.0), "below the level-flight floor 99.84 W"),
-    (lambda c: (c.update(window_s=5000.0), c["validated"][0].update(tmax_worst_s=3000.0)),
-     "states window_s=5000.0 s but the cell's coverage window is 1000 s"),
-    (lambda c: c["covering"].update(tmax_zero_impossible=False), "the scenario's covering bound says True"),
-    (lambda c: c["validated"][0]["design"].update(tau=-100.0), "curve.tau=-100 is out of range: allowed > 0 (s)"),
-    (lambda c: c["validated"][0]["design"].update(a=3000.0), "curve.a=3000 > curve.b=2025"),
-    (lambda c: c["validated"][0].update(design={"k": 0.5, "zeta": 10.0, "tau": 1000.0}), "not one of curve=oval's"),
-])
+@pytest.mark.parametrize(
+    "edit, needle",
+    [
+        # the cell's own floor, lowered with its power: consistent with itself, impossible for its scenario
+        (
+            lambda c: (c.update(floor_w=10.0), c["validated"][0].update(avg_power_w=50.0)),
+            f"states floor_w=10.0 W but the scenario's level-flight floor is {FLOOR:.6g} W",
+        ),
+        (lambda c: c["validated"][0].update(avg_power_w=50.0), "below the level-flight floor 99.84 W"),
+        (
+            lambda c: (c.update(window_s=5000.0), c["validated"][0].update(tmax_worst_s=3000.0)),
+            "states window_s=5000.0 s but the cell's coverage window is 1000 s",
+        ),
+        (lambda c: c["covering"].update(tmax_zero_impossible=False), "the scenario's covering bound says True"),
+        (lambda c: c["validated"][0]["design"].update(tau=-100.0), "curve.tau=-100 is out of range: allowed > 0 (s)"),
+        (lambda c: c["validated"][0]["design"].update(a=3000.0), "curve.a=3000 > curve.b=2025"),
+        (lambda c: c["validated"][0].update(design={"k": 0.5, "zeta": 10.0, "tau": 1000.0}), "not one of curve=oval's"),
+    ],
+)
 def test_a_cell_is_checked_against_its_scenario_and_family_not_its_own_statements(edit, needle):
     """cell_fault with the facts the plan computes for a cell (its scenario's floor, window and
     covering bound; its family's ranges) refuses what the cell's own statements would let through."""
@@ -220,28 +260,33 @@ def test_a_tampered_cell_file_is_refused_with_one_line_naming_it_writing_nothing
 
 
 # ---- the command line -------------------------------------------------------------------------------
-@pytest.mark.parametrize("args, needle", [
-    (["plan.uavs=[0,2]"], "plan.uavs"),
-    (["plan.uavs=[]"], "plan.uavs=[]"),
-    (["plan.uavs=[2,2]"], "more than once"),
-    (["plan.channels=[0,4]", "plan.uavs=[2,3]"], "K=4 channels exceed every fleet"),
-    (["plan.families=[circle]"], "plan.families"),
-    (["plan.requirement=rate", "plan.requirements=[0]"], "plan.requirements"),
-    (["plan.caps=[-1]"], "plan.caps"),
-    (["scenario.N=3"], "the plan sets scenario.N per cell"),
-    (["scenario.channels=[0,0,0,0,0]"], "the plan sets scenario.channels per cell"),
-    (["curve=oval"], "plan.families"),
-    (["-m"], "runs its own sweeps"),
-    (["plan.caps=[0],[1]"], "plan.requirements"),
-    (["resume=/tmp"], "continues its own jobs"),
-    (["plan.requirements=[40]", "plan.uavs=[2]"], "no ground point reaches the SNR threshold"),
-    (["plan.rho=[0.5]"], "plan.rho"),
-    (["plan.assignments=all"], "plan.assignments=all enumerates"),
-    (["plan.uavs=[2,31]"], "plan.uavs=31 is out of range: allowed an integer >= 1 and <= 30"),
-    (["plan.families_up_to=2", "plan.uavs=[2,3]"], "plan.families_up_to=2: cells of N = 3 .. 3 are answered by "
-                                                    "formations alone, which need plan.channels=[0]"),
-    (["plan.families_up_to=31"], "plan.families_up_to=31 is out of range"),
-])
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["plan.uavs=[0,2]"], "plan.uavs"),
+        (["plan.uavs=[]"], "plan.uavs=[]"),
+        (["plan.uavs=[2,2]"], "more than once"),
+        (["plan.channels=[0,4]", "plan.uavs=[2,3]"], "K=4 channels exceed every fleet"),
+        (["plan.families=[circle]"], "plan.families"),
+        (["plan.requirement=rate", "plan.requirements=[0]"], "plan.requirements"),
+        (["plan.caps=[-1]"], "plan.caps"),
+        (["scenario.N=3"], "the plan sets scenario.N per cell"),
+        (["scenario.channels=[0,0,0,0,0]"], "the plan sets scenario.channels per cell"),
+        (["curve=oval"], "plan.families"),
+        (["-m"], "runs its own sweeps"),
+        (["plan.caps=[0],[1]"], "plan.requirements"),
+        (["resume=/tmp"], "continues its own jobs"),
+        (["plan.requirements=[40]", "plan.uavs=[2]"], "no ground point reaches the SNR threshold"),
+        (["plan.rho=[0.5]"], "plan.rho"),
+        (["plan.assignments=all"], "plan.assignments=all enumerates"),
+        (["plan.uavs=[2,31]"], "plan.uavs=31 is out of range: allowed an integer >= 1 and <= 30"),
+        (
+            ["plan.families_up_to=2", "plan.uavs=[2,3]"],
+            "plan.families_up_to=2: cells of N = 3 .. 3 are answered by formations alone, which need plan.channels=[0]",
+        ),
+        (["plan.families_up_to=31"], "plan.families_up_to=31 is out of range"),
+    ],
+)
 def test_bad_plans_are_refused_with_one_line_writing_nothing(tmp_path, capsys, args, needle):
     from uavrl.plan.__main__ import main
 
@@ -283,8 +328,12 @@ def test_the_plan_is_checked_as_a_whole_against_limits_hours(tmp_path, capsys, m
     assert counts == [EXPECTED_FRONT, 125] and sum(n for n, _ in ledger.work) == 4 * (125 + EXPECTED_FRONT)
     # each job alone fits 5 s (2.5 s), all four do not (10 s): refused before anything runs
     code = main([f"plan.dir={out}", *TINY, "limits.hours=0.0014"])
-    refused((code, capsys.readouterr().err), "plan", "the plan's cell jobs (1,000 evaluations) "
-            f"take at least {total / 3600:.3g} h on this machine together but limits.hours allows 0.0014 h")
+    refused(
+        (code, capsys.readouterr().err),
+        "plan",
+        "the plan's cell jobs (1,000 evaluations) "
+        f"take at least {total / 3600:.3g} h on this machine together but limits.hours allows 0.0014 h",
+    )
     assert not out.exists()
 
 
@@ -295,8 +344,16 @@ def test_a_folder_that_is_not_a_plans_is_refused(tmp_path):
     refused(plan(f"plan.dir={out}", *TINY, cwd=tmp_path), "plan", "plan.dir")
 
 
-@pytest.mark.parametrize("where", ["", "cells", "cells/oval_tau", "cells/oval_tau/N3_K0_snr0.1_rho4000.0_H100.0",
-                                   "cells/oval_tau/N3_K0_snr0.1_rho4000.0_H100.0/cell.json"])
+@pytest.mark.parametrize(
+    "where",
+    [
+        "",
+        "cells",
+        "cells/oval_tau",
+        "cells/oval_tau/N3_K0_snr0.1_rho4000.0_H100.0",
+        "cells/oval_tau/N3_K0_snr0.1_rho4000.0_H100.0/cell.json",
+    ],
+)
 def test_a_link_in_a_plans_folder_is_refused_writing_nothing(tmp_path, capsys, where):
     """plan.dir, or any folder or file under it (a finished cell's folder replaced by a link), given
     as a symbolic link is refused with one line naming it, as every run folder is: the planner
@@ -340,9 +397,13 @@ def test_a_tiny_plan_end_to_end_resumes_only_missing_cells(tmp_path):
         assert c["answers"]["0.0"]["status"] == "certified_infeasible"
         # the answer for 100 s is the least validated power within 100 s over both families' cells,
         # a design within the flight limits first
-        mine = [(r["flight"]["within_limits"] is False, r["avg_power_w"], k) for k, v in cells.items()
-                if v["cell"]["channels"] == c["channels"]
-                for r in v["validated"] if r["avg_power_w"] is not None and r["tmax_worst_s"] <= 100.0]
+        mine = [
+            (r["flight"]["within_limits"] is False, r["avg_power_w"], k)
+            for k, v in cells.items()
+            if v["cell"]["channels"] == c["channels"]
+            for r in v["validated"]
+            if r["avg_power_w"] is not None and r["tmax_worst_s"] <= 100.0
+        ]
         a = c["answers"]["100.0"]
         if mine:
             assert a["status"] == "found" and a["avg_power_w"] == min(mine)[1]
@@ -351,11 +412,15 @@ def test_a_tiny_plan_end_to_end_resumes_only_missing_cells(tmp_path):
             assert a["status"] == "not_found"
     # every validated design carries its flight envelope; an answer outside the limits is marked
     assert all(isinstance(r["flight"]["within_limits"], bool) for v in cells.values() for r in v["validated"])
-    flagged = [a for c in report["cells"] for a in c["answers"].values()
-               if a["status"] == "found" and a["within_flight_limits"] is False]
+    flagged = [
+        a
+        for c in report["cells"]
+        for a in c["answers"].values()
+        if a["status"] == "found" and a["within_flight_limits"] is False
+    ]
     for v in cells.values():  # the scenario in force, as cell.json states it (0.1 dB, Table 1)
         assert v["scenario"]["gamma_eff_db"] == pytest.approx(0.1, abs=1e-12)
-        assert v["scenario"]["coverage_radius_m"] == pytest.approx(math.sqrt(1e7 / 10 ** 0.01 - 1e4), rel=1e-12)
+        assert v["scenario"]["coverage_radius_m"] == pytest.approx(math.sqrt(1e7 / 10**0.01 - 1e4), rel=1e-12)
         assert v["floor_w"] == pytest.approx(FLOOR, rel=1e-12)
     md = (out / "PLAN.md").read_text()
     for c in report["cells"]:  # every found answer's power is in its table, as PLAN.md prints it
@@ -375,8 +440,12 @@ def test_a_tiny_plan_end_to_end_resumes_only_missing_cells(tmp_path):
         import shlex
 
         assert f"  {own['command']}\n" in md
-        ev = subprocess.run([sys.executable, *shlex.split(own["command"])[1:], f"hydra.run.dir={tmp_path / 'ev'}"],
-                            capture_output=True, text=True, timeout=600)
+        ev = subprocess.run(
+            [sys.executable, *shlex.split(own["command"])[1:], f"hydra.run.dir={tmp_path / 'ev'}"],
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
         assert ev.returncode == 0, ev.stderr[-2000:]
         got = json.loads(ev.stdout.strip().splitlines()[-1])
         assert got["avg_power_w"] == pytest.approx(own["avg_power_w"], rel=1e-12)
@@ -456,8 +525,15 @@ def test_with_every_assignment_the_cheapest_partition_answers_and_is_named():
     from uavrl.plan.assemble import key_of, plan_report
     from uavrl.plan.settings import PlanSettings
 
-    s = PlanSettings(uavs=(3,), requirements=(0.1,), channels=(2,), caps=(50.0,), families=("oval",),
-                     assignments="all", search_tau=False)
+    s = PlanSettings(
+        uavs=(3,),
+        requirements=(0.1,),
+        channels=(2,),
+        caps=(50.0,),
+        families=("oval",),
+        assignments="all",
+        search_tau=False,
+    )
     base = CellSettings(N=3, channels=2)
     powers = {"001": 130.0, "010": 120.0, "011": 125.0}
     found = {}
@@ -480,8 +556,15 @@ def test_channels_by_proximity_are_one_assignment_per_cell_and_static_where_only
     from uavrl.plan.assemble import assignments_of
     from uavrl.plan.settings import PlanSettings
 
-    s = PlanSettings(uavs=(2, 3, 5), requirements=(0.1,), channels=(0, 1, 2), caps=(50.0,), families=("oval",),
-                     assignments="proximity", search_tau=False)
+    s = PlanSettings(
+        uavs=(2, 3, 5),
+        requirements=(0.1,),
+        channels=(0, 1, 2),
+        caps=(50.0,),
+        families=("oval",),
+        assignments="proximity",
+        search_tau=False,
+    )
     assert assignments_of(CellSettings(N=5, channels=2), s) == ["proximity"]
     assert assignments_of(CellSettings(N=5, channels=0), s) == [""]
     moving = CellSettings(N=5, channels=2, assignment="proximity").scenario_values()
@@ -489,7 +572,9 @@ def test_channels_by_proximity_are_one_assignment_per_cell_and_static_where_only
     Scenario(**moving)  # a valid scenario
     for n, k in ((2, 2), (5, 1), (3, 3)):  # one partition: the static case
         v = CellSettings(N=n, channels=k, assignment="proximity").scenario_values()
-        assert v["assignment"] == "static" and v == CellSettings(N=n, channels=k).scenario_values() | {"assignment": "static"}
+        assert v["assignment"] == "static" and v == CellSettings(N=n, channels=k).scenario_values() | {
+            "assignment": "static"
+        }
     jobs = {p.name: p.overrides for p in phases(s, [])}
     assert "cell.assignment=proximity" in jobs["oval K=2"] and "cell.assignment=proximity" in jobs["oval K=1"]
     assert not any(a.startswith("cell.assignment") for a in jobs["oval K=0"])
@@ -503,9 +588,13 @@ def test_an_unknown_family_is_refused_naming_only_the_families_a_plan_takes():
 
     plannable = [f for f, c in CURVES.items() if c.own_names]
     assert "fourier" in CURVES and "fourier" not in plannable
-    with pytest.raises(ConfigError, match=rf"^plan.families='circle' is not a known option: allowed {', '.join(plannable)}$"):
+    with pytest.raises(
+        ConfigError, match=rf"^plan.families='circle' is not a known option: allowed {', '.join(plannable)}$"
+    ):
         PlanSettings(families=("circle",))
-    with pytest.raises(ConfigError, match=rf"curve=fourier builds its parameters per fleet .* allowed {', '.join(plannable)}$"):
+    with pytest.raises(
+        ConfigError, match=rf"curve=fourier builds its parameters per fleet .* allowed {', '.join(plannable)}$"
+    ):
         PlanSettings(families=("fourier",))
 
 
@@ -521,8 +610,15 @@ def test_validating_every_assignment_composes_the_shared_config_once(tmp_path, c
     real = hydra.compose
     monkeypatch.setattr(hydra, "compose", lambda *a, **k: calls.append(1) or real(*a, **k))
     out = tmp_path / "plan"
-    args = [f"plan.dir={out}", *TINY, "plan.uavs=[4]", "plan.channels=[2]", "plan.families=[oval]",
-            "plan.assignments=all", "--validate-only"]
+    args = [
+        f"plan.dir={out}",
+        *TINY,
+        "plan.uavs=[4]",
+        "plan.channels=[2]",
+        "plan.families=[oval]",
+        "plan.assignments=all",
+        "--validate-only",
+    ]
     assert main(args) == 0
     assert "7 cell job(s) valid" in capsys.readouterr().err  # S(4, 2) = 7 partitions
     assert len(calls) <= 3, len(calls)  # the plan's own, the sweep's base, the jobs' shared config
@@ -539,7 +635,10 @@ def test_formation_rows_answer_every_snr_requirement_on_own_channels():
 
     s = PlanSettings(requirements=(3.0, 10.0), channels=(0, 1), rho=(4000.0,), H=(100.0,))
     rows = formation_rows(s, Scenario(), FlightSpec())
-    assert [(r["requirement"], r["lower"], r["found"], r["exact"]) for r in rows] == [(3.0, 6, 6, True), (10.0, 17, 25, False)]
+    assert [(r["requirement"], r["lower"], r["found"], r["exact"]) for r in rows] == [
+        (3.0, 6, 6, True),
+        (10.0, 17, 25, False),
+    ]
     text = "\n".join(formation_table({"formations": rows, "unit": "dB"}))
     assert "| 3 dB | 4000 | 100 | 6 | 6 | yes | 103.79 |" in text and "| 10 dB | 4000 | 100 | 17 | 25 | no |" in text
     assert formation_rows(PlanSettings(requirement="rate", requirements=(0.2,)), Scenario(), FlightSpec()) == []
@@ -573,8 +672,10 @@ def test_a_formation_cheaper_than_the_families_answers_at_every_cap_and_the_fewe
     assert f["avg_power_w"] == pytest.approx(99.9045, abs=5e-5)
     assert physics[key_of(CellSettings(N=3, channels=0))]["formation"] is None
     cheaper = f["avg_power_w"] - 0.01
-    found = {("oval", key_of(CellSettings(N=4, channels=0))): cell([row(0.0, 100.08), row(50.0, cheaper)], n=4),
-             ("oval", key_of(CellSettings(N=3, channels=0))): cell([row(5.0, 993.0)], impossible=True, n=3)}
+    found = {
+        ("oval", key_of(CellSettings(N=4, channels=0))): cell([row(0.0, 100.08), row(50.0, cheaper)], n=4),
+        ("oval", key_of(CellSettings(N=3, channels=0))): cell([row(5.0, 993.0)], impossible=True, n=3),
+    }
     report = plan_report(s, found, physics)
     four = next(c for c in report["cells"] if c["N"] == 4)
     for cap in ("0.0", "10.0"):
@@ -582,11 +683,19 @@ def test_a_formation_cheaper_than_the_families_answers_at_every_cap_and_the_fewe
     assert four["answers"]["100.0"]["family"] == "oval" and four["answers"]["100.0"]["avg_power_w"] == cheaper
     # a tie: the certified formation answers; a family a hair cheaper: the family does
     tie = cell([row(0.0, f["avg_power_w"])], n=4)
-    assert plan_report(s, {**found, ("oval", key_of(CellSettings(N=4, channels=0))): tie}, physics)[
-        "cells"][1]["answers"]["0.0"]["family"] == FORMATION
+    assert (
+        plan_report(s, {**found, ("oval", key_of(CellSettings(N=4, channels=0))): tie}, physics)["cells"][1]["answers"][
+            "0.0"
+        ]["family"]
+        == FORMATION
+    )
     hair = cell([row(0.0, f["avg_power_w"] - 1e-9)], n=4)
-    assert plan_report(s, {**found, ("oval", key_of(CellSettings(N=4, channels=0))): hair}, physics)[
-        "cells"][1]["answers"]["0.0"]["family"] == "oval"
+    assert (
+        plan_report(s, {**found, ("oval", key_of(CellSettings(N=4, channels=0))): hair}, physics)["cells"][1][
+            "answers"
+        ]["0.0"]["family"]
+        == "oval"
+    )
     three = next(c for c in report["cells"] if c["N"] == 3)
     assert three["answers"]["0.0"]["status"] == "certified_infeasible"
     fewest = {r["cap_s"]: r for r in report["fewest_uavs"]}
@@ -644,8 +753,12 @@ def test_the_printed_fewest_design_pasted_back_certifies_with_the_printed_slack(
     a = report["cells"][0]["answers"]["0.0"]
     assert a["certificate"]["slack_m"] == pytest.approx(KNIFE_EDGE * CERT_MARGIN_M, abs=1e-9)
     args = shlex.split(cmd)
-    p = subprocess.run([sys.executable, *args[1:], "coverage.grid_n=21", "coverage.dt=1",
-                        f"hydra.run.dir={tmp_path / 'r'}"], capture_output=True, text=True, timeout=600)
+    p = subprocess.run(
+        [sys.executable, *args[1:], "coverage.grid_n=21", "coverage.dt=1", f"hydra.run.dir={tmp_path / 'r'}"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert p.returncode == 0, p.stderr[-2000:]
     got = json.loads(p.stdout.strip().splitlines()[-1])
     assert got["cover_certificate"]["status"] == "certified_feasible"
@@ -674,8 +787,13 @@ def evaluated(command: str, cwd: Path) -> dict:
     """``command`` (a ``python -m uavrl.evaluate`` line) pasted into a shell: its JSON line."""
     import shlex
 
-    p = subprocess.run([sys.executable, *shlex.split(command)[1:], f"hydra.run.dir={cwd / 'ev'}"], cwd=cwd,
-                       capture_output=True, text=True, timeout=600)
+    p = subprocess.run(
+        [sys.executable, *shlex.split(command)[1:], f"hydra.run.dir={cwd / 'ev'}"],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert p.returncode == 0, p.stderr[-2000:]
     return json.loads(p.stdout.strip().splitlines()[-1])
 
@@ -696,7 +814,11 @@ def test_a_formation_answer_carries_its_validation_equal_to_its_printed_command_
     assert v["avg_power_w"] == pytest.approx(f["avg_power_w"], rel=1e-12)
     got = evaluated(f["command"], tmp_path)
     assert (got["avg_power_w"], got["tmax_worst_s"], got["coverage_min"], got["grid_points"]) == (
-        v["avg_power_w"], v["tmax_worst_s"], v["pc_min"], v["grid_points"])
+        v["avg_power_w"],
+        v["tmax_worst_s"],
+        v["pc_min"],
+        v["grid_points"],
+    )
     assert (got["conventions"]["grid_n"], got["conventions"]["coverage_dt_s"]) == (v["grid_n"], v["dt_s"])
     assert got["covering_bound"]["uavs"] == v["uavs"]
 
@@ -709,13 +831,20 @@ def _slipped(monkeypatch, slip):
     monkeypatch.setattr(formations, "formation_of", lambda *a, **k: slip(real(*a, **k)))
 
 
-@pytest.mark.parametrize("slip, needle", [
-    (lambda f: dataclasses.replace(f, centres=f.centres[:-1], harmonic=f.harmonic[:-1]), "flies 3 UAV(s), the cell has 4"),
-    (lambda f: dataclasses.replace(f, centres=0.2 * f.centres), "reads worst T_max"),
-    (lambda f: dataclasses.replace(f, power_w=f.power_w * (1 + 1e-6)), "its closed form (eq. 16 on circles)"),
-])
+@pytest.mark.parametrize(
+    "slip, needle",
+    [
+        (
+            lambda f: dataclasses.replace(f, centres=f.centres[:-1], harmonic=f.harmonic[:-1]),
+            "flies 3 UAV(s), the cell has 4",
+        ),
+        (lambda f: dataclasses.replace(f, centres=0.2 * f.centres), "reads worst T_max"),
+        (lambda f: dataclasses.replace(f, power_w=f.power_w * (1 + 1e-6)), "its closed form (eq. 16 on circles)"),
+    ],
+)
 def test_a_formation_whose_design_contradicts_its_certificate_is_an_internal_error_naming_the_cell(
-        monkeypatch, slip, needle):
+    monkeypatch, slip, needle
+):
     """A slip between a certified formation and the design it prints (a UAV skipped, the circles
     shrunk, a power other than its design's) is never reported: the validation raises, naming the cell."""
     from uavrl.physics import FlightSpec
@@ -735,8 +864,17 @@ def test_a_plan_validates_its_formations_at_the_report_resolution_once_and_says_
     (evaluating nothing), and a planted slip in the formation stops the plan (exit 1, one line naming
     the cell) writing no PLAN.md."""
     out = tmp_path / "plan"
-    args = (f"plan.dir={out}", "plan.uavs=[4]", "plan.requirements=[0.1]", "plan.channels=[0]", "plan.families_up_to=0",
-            "plan.caps=[0,10]", "env.grid_n=11", "env.dt=5", *REPORT)
+    args = (
+        f"plan.dir={out}",
+        "plan.uavs=[4]",
+        "plan.requirements=[0.1]",
+        "plan.channels=[0]",
+        "plan.families_up_to=0",
+        "plan.caps=[0,10]",
+        "env.grid_n=11",
+        "env.dt=5",
+        *REPORT,
+    )
     p = plan(*args, cwd=tmp_path)
     assert p.returncode == 0, p.stderr[-3000:]
     report = json.loads((out / "plan.json").read_text())
@@ -760,7 +898,8 @@ def test_a_plan_validates_its_formations_at_the_report_resolution_once_and_says_
     (broken / "sitecustomize.py").write_text(
         "import dataclasses\nfrom uavrl.physics import formations\nreal = formations.formation_of\n"
         "formations.formation_of = lambda *a, **k: (lambda f: f and dataclasses.replace(f, centres=f.centres[:-1], "
-        "harmonic=f.harmonic[:-1]))(real(*a, **k))\n")
+        "harmonic=f.harmonic[:-1]))(real(*a, **k))\n"
+    )
     monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(broken), str(ROOT)]))
     p = plan(*args, cwd=tmp_path)
     assert p.returncode == 1 and not (out / "PLAN.md").exists(), p.stderr[-3000:]

@@ -34,10 +34,21 @@ def test_facts_take_the_window_of_the_design(spiral):
     assert plots.map_facts(spiral, CoverageSpec(), p).window_s == 1000.0
     # steady: one period of the design's motion, 4 legs of tau = 1000 s (period4)
     assert plots.map_facts(spiral, CoverageSpec(window="steady"), p).window_s == 4000.0
-    f = plots.map_facts(spiral, CoverageSpec(hole_threshold=0.8), p,
-                        {"avg_power_w": 101.8, "tmax_worst_s": 34.2, "feasible": False}, {"name": "P4", "t_th_s": 1.0})
-    assert (f.hole_threshold, f.t_th_s, f.power_w, f.tmax_worst_s, f.feasible, f.problem) == (0.8, 1.0, 101.8, 34.2,
-                                                                                                False, "P4")
+    f = plots.map_facts(
+        spiral,
+        CoverageSpec(hole_threshold=0.8),
+        p,
+        {"avg_power_w": 101.8, "tmax_worst_s": 34.2, "feasible": False},
+        {"name": "P4", "t_th_s": 1.0},
+    )
+    assert (f.hole_threshold, f.t_th_s, f.power_w, f.tmax_worst_s, f.feasible, f.problem) == (
+        0.8,
+        1.0,
+        101.8,
+        34.2,
+        False,
+        "P4",
+    )
     # no problem (uavrl.evaluate): feasibility is not judged
     assert plots.map_facts(spiral, CoverageSpec(), p, {"feasible": True}).feasible is None
 
@@ -80,25 +91,31 @@ def test_a_level_the_map_does_not_cross_gets_a_note():
     facts = plots.MapFacts(1000.0, 0.9, 1.0)
     pc, tmax = disk(21, 0.95), disk(21, 0.5)
     pc[10, 10], tmax[10, 10] = 1.0, 0.0
-    assert plots.map_notes(pc, tmax, facts) == {"tmax": "T_max <= T_th = 1 s at every point",
-                                                "pc": "no hole: P_c >= 0.9 at every point"}
+    assert plots.map_notes(pc, tmax, facts) == {
+        "tmax": "T_max <= T_th = 1 s at every point",
+        "pc": "no hole: P_c >= 0.9 at every point",
+    }
     assert plots.map_notes(disk(21, 0.5), disk(21, 30.0) + np.eye(21), facts) == {
-        "tmax": "T_max > T_th = 1 s at every point", "pc": "P_c < 0.9 at every point"}
+        "tmax": "T_max > T_th = 1 s at every point",
+        "pc": "P_c < 0.9 at every point",
+    }
     assert plots.map_notes(np.full((3, 3), np.nan), np.full((3, 3), np.nan), facts)["pc"] == "not computed"
 
 
 def test_contours_at_the_hole_threshold_and_the_cap(spiral):
     r = np.hypot(*np.meshgrid(np.linspace(-1, 1, 41), np.linspace(-1, 1, 41)))
     pc, tmax = np.where(r <= 1, 1.0 - 0.5 * r, np.nan), np.where(r <= 1, 50.0 * r, np.nan)
-    fig = plots.maps_figure(spiral, spiral.default_design().reshape(-1).numpy(), pc, tmax,
-                            plots.MapFacts(1000.0, 0.9, 10.0))
+    fig = plots.maps_figure(
+        spiral, spiral.default_design().reshape(-1).numpy(), pc, tmax, plots.MapFacts(1000.0, 0.9, 10.0)
+    )
     try:
         levels = [list(c.levels) for ax in fig.axes[:2] for c in ax.collections if hasattr(c, "levels")]
         assert levels == [[10.0], [0.9]]
         labels = [t.get_text() for ax in fig.axes[:2] for t in ax.get_legend().get_texts()]
         assert labels == ["T_th = 10 s (the cap)", "P_c = 0.9 (hole threshold)"]
         assert "T_max: longest outage [s]\n0 to the 1000 s window, square-root scale" in [
-            ax.get_ylabel() for ax in fig.axes]
+            ax.get_ylabel() for ax in fig.axes
+        ]
         assert "coverage probability P_c" in [ax.get_ylabel() for ax in fig.axes]
     finally:
         plots.plt.close(fig)
@@ -110,7 +127,7 @@ def test_a_short_outage_stands_out_from_full_coverage():
     and full coverage at 0, whatever the window; P_c stays linear from 0 to 1."""
     for window in (40.0, 1000.0):
         norm = plots.map_norm("tmax", plots.MapFacts(window))
-        assert float(norm(0.042 * window)) == pytest.approx(0.042 ** 0.5, rel=1e-12)
+        assert float(norm(0.042 * window)) == pytest.approx(0.042**0.5, rel=1e-12)
         assert (float(norm(0.0)), float(norm(window))) == (0.0, 1.0)
     assert float(plots.map_norm("pc", plots.MapFacts(1000.0))(0.9)) == pytest.approx(0.9, rel=1e-12)
     assert plots.tmax_ticks(1000.0) == [0.0, 20.0, 50.0, 100.0, 200.0, 500.0, 1000.0]
@@ -120,10 +137,13 @@ def test_a_short_outage_stands_out_from_full_coverage():
 def test_title_gives_units_and_the_numbers(spiral):
     p = np.array([0.77, 13.4163, 1000.0])
     facts = plots.MapFacts(1000.0, 0.9, 1.0, 101.84, 34.25, False, "P4")
-    assert plots.maps_title(spiral, p, facts) == ("spiral: k=0.77, zeta=13.4163 rad, tau=1000 s\n"
-                                                  "average power 101.8 W, worst T_max 34.25 s, P4 (T_th = 1 s): INFEASIBLE")
+    assert plots.maps_title(spiral, p, facts) == (
+        "spiral: k=0.77, zeta=13.4163 rad, tau=1000 s\n"
+        "average power 101.8 W, worst T_max 34.25 s, P4 (T_th = 1 s): INFEASIBLE"
+    )
     assert plots.facts_text(plots.MapFacts(1000.0, power_w=98.3, tmax_worst_s=0.0, feasible=True, problem="P1")) == (
-        "average power 98.3 W, worst T_max 0 s, P1: feasible")
+        "average power 98.3 W, worst T_max 0 s, P1: feasible"
+    )
     assert plots.facts_text(plots.MapFacts(1000.0)) == ""
     assert plots.maps_title(spiral, p, plots.MapFacts(1000.0)) == "spiral: k=0.77, zeta=13.4163 rad, tau=1000 s"
 
@@ -139,8 +159,9 @@ def test_rim_pixels_take_their_nearest_point_and_the_image_is_clipped(spiral):
     filled = plots.filled_to_rim(data)
     assert np.isfinite(filled).all() and np.array_equal(filled[mask], data[mask])
     assert filled[49, 100] in (data[50, 100], data[49, 99])  # a nearest grid point of the cell
-    fig = plots.maps_figure(spiral, spiral.default_design().reshape(-1).numpy(), disk(n, 1.0), disk(n, 5.0),
-                            plots.MapFacts(1000.0))
+    fig = plots.maps_figure(
+        spiral, spiral.default_design().reshape(-1).numpy(), disk(n, 1.0), disk(n, 5.0), plots.MapFacts(1000.0)
+    )
     try:
         for ax in fig.axes[:2]:
             rims = [c for c in ax.patches if isinstance(c, Circle)]
@@ -246,9 +267,15 @@ def test_fig12_names_its_fronts_points():
     from uavrl.reproduce.figures import LEGEND_COLUMNS, front_notes, tradeoff_figure
 
     front = [{"tmax_worst_s": 10.0, "avg_power_w": 300.0}, {"tmax_worst_s": 50.0, "avg_power_w": 110.0}]
-    t = {"dense": {"front": front, "evaluations": 81}, "nsga2": {"front": front[:1], "evaluations": 200, "hv_ratio": 0.99}}
-    notes = ["dense front: 2 of 81 designs", "no design of the dense scan below T_max = 10 s",
-             "NSGA-II front: 1 of 200 evaluations, HV 99.000 % of the dense front's"]
+    t = {
+        "dense": {"front": front, "evaluations": 81},
+        "nsga2": {"front": front[:1], "evaluations": 200, "hv_ratio": 0.99},
+    }
+    notes = [
+        "dense front: 2 of 81 designs",
+        "no design of the dense scan below T_max = 10 s",
+        "NSGA-II front: 1 of 200 evaluations, HV 99.000 % of the dense front's",
+    ]
     assert front_notes(t) == notes
     assert front_notes(t, {"front": front, "evaluations": 300})[-1] == "free-form, tau searched: 2 of 300 evaluations"
     fig = tradeoff_figure({"spiral": t, "oval": t})

@@ -19,8 +19,15 @@ from pathlib import Path
 
 import pytest
 
-PLAN = ["plan=quick", "plan.dir={tmp}/plan", "plan.uavs=[2]", "plan.requirements=[0.1]", "plan.channels=[0]",
-        "plan.families=[oval]", "plan.caps=[0]"]
+PLAN = [
+    "plan=quick",
+    "plan.dir={tmp}/plan",
+    "plan.uavs=[2]",
+    "plan.requirements=[0.1]",
+    "plan.channels=[0]",
+    "plan.families=[oval]",
+    "plan.caps=[0]",
+]
 """One cell of one family: a fast plan to validate."""
 
 
@@ -74,14 +81,26 @@ REFUSALS = [
     Refusal("uavrl.reproduce.__main__", (*reproduce(), "reproduce.t_th.spiral=[5,5]"), "reproduce.t_th.spiral"),
     Refusal("uavrl.reproduce.__main__", (*reproduce(), "reproduce.problems=[P4,P4]"), "reproduce.problems"),
     # a job's key the reproduction gives its jobs through its lists (the message named the job's key)
-    Refusal("uavrl.reproduce.__main__",
-            (*reproduce("audit"), "reproduce.physics=['limits.memory_gib=0.5','coverage.grid_n=20000']"), "reproduce.physics"),
-    Refusal("uavrl.reproduce.__main__",
-            (*reproduce("front"), "reproduce.pareto=['limits.memory_gib=0.5','pareto.n=100000']"), "reproduce.pareto"),
-    Refusal("uavrl.reproduce.__main__",
-            (*reproduce(), "reproduce.search=['limits.memory_gib=0.5','env.grid_n=50001']"), "reproduce.search"),
-    Refusal("uavrl.reproduce.__main__", (*reproduce(), "reproduce.train=['train=quick','agent.batch_size=100000']"),
-            "reproduce.train"),
+    Refusal(
+        "uavrl.reproduce.__main__",
+        (*reproduce("audit"), "reproduce.physics=['limits.memory_gib=0.5','coverage.grid_n=20000']"),
+        "reproduce.physics",
+    ),
+    Refusal(
+        "uavrl.reproduce.__main__",
+        (*reproduce("front"), "reproduce.pareto=['limits.memory_gib=0.5','pareto.n=100000']"),
+        "reproduce.pareto",
+    ),
+    Refusal(
+        "uavrl.reproduce.__main__",
+        (*reproduce(), "reproduce.search=['limits.memory_gib=0.5','env.grid_n=50001']"),
+        "reproduce.search",
+    ),
+    Refusal(
+        "uavrl.reproduce.__main__",
+        (*reproduce(), "reproduce.train=['train=quick','agent.batch_size=100000']"),
+        "reproduce.train",
+    ),
     # the entry points' own resource refusals
     Refusal("uavrl.evaluate", ("limits.memory_gib=0.5", "coverage.grid_n=20000"), "coverage.grid_n"),
     Refusal("uavrl.scan", ("scan.n=100000",), "scan.n"),
@@ -89,14 +108,28 @@ REFUSALS = [
     # a list naming a value twice
     Refusal("uavrl.plan.__main__", (*PLAN, "plan.uavs=[2,2]"), "plan.uavs"),
     Refusal("uavrl.plan.__main__", (*PLAN, "plan.families=[oval,oval]"), "plan.families"),
-    Refusal("uavrl.compare", ("compare=quick", "compare.dir={tmp}/cmp", "compare.solvers=[random]", "compare.seeds=1",
-                              "compare.cases=[P1,P1]"), "compare.cases"),
+    Refusal(
+        "uavrl.compare",
+        (
+            "compare=quick",
+            "compare.dir={tmp}/cmp",
+            "compare.solvers=[random]",
+            "compare.seeds=1",
+            "compare.cases=[P1,P1]",
+        ),
+        "compare.cases",
+    ),
     # a disk limit below what a run writes (the plan's hint named env.dt, which cannot help a 1e-9 GiB limit)
     Refusal("uavrl.plan.__main__", (*PLAN, "limits.disk_gib=1e-9"), "limits.disk_gib"),
     Refusal("uavrl.evaluate", (*EVALUATE, "limits.disk_gib=1e-9"), "limits.disk_gib"),
     # a run folder that is a link to an empty folder (issue 33: "not empty ... resume=")
-    Refusal("uavrl.evaluate", (*EVALUATE, "hydra.run.dir={tmp}/link"), "hydra.run.dir", validate_only=False,
-            setup=linked_empty_folder),
+    Refusal(
+        "uavrl.evaluate",
+        (*EVALUATE, "hydra.run.dir={tmp}/link"),
+        "hydra.run.dir",
+        validate_only=False,
+        setup=linked_empty_folder,
+    ),
 ]
 
 SUGGESTION = re.compile(r"\b(?:use|or) ([A-Za-z_][\w.]*)(=| >= | <= )(\[[^\]]*\]|[^\s,;()]+)")
@@ -142,8 +175,9 @@ def test_a_designs_files_own_tau_is_named_as_the_file_not_curve_tau(tmp_path, ca
     code, line = refusal_line("uavrl.evaluate", [f"designs={tmp_path / 'd.csv'}", "--validate-only"], capsys)
     assert code == 2 and f"or the tau of designs={tmp_path / 'd.csv'} <= " in line and "curve.tau" not in line, line
     (tmp_path / "e.csv").write_text("k,zeta\n0.77,13.4\n")  # no tau column: every design at curve.tau
-    code, line = refusal_line("uavrl.evaluate", [f"designs={tmp_path / 'e.csv'}", "curve.tau=1e9", "--validate-only"],
-                              capsys)
+    code, line = refusal_line(
+        "uavrl.evaluate", [f"designs={tmp_path / 'e.csv'}", "curve.tau=1e9", "--validate-only"], capsys
+    )
     assert code == 2 and "or curve.tau <= " in line, line
 
 

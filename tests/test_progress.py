@@ -21,8 +21,7 @@ def run_logged(entry: str, args: list[str], tmp_path: Path, timeout: float = 300
     """``python -m uavrl.<entry>`` with stderr to a file (a log, not a terminal): exit, stdout, stderr."""
     log = tmp_path / f"{entry}.log"
     with log.open("w") as err:
-        p = entry_process(entry, *args, cwd=tmp_path, env={**ENV, "PYTHONPATH": str(ROOT)}, timeout=timeout,
-                          stderr=err)
+        p = entry_process(entry, *args, cwd=tmp_path, env={**ENV, "PYTHONPATH": str(ROOT)}, timeout=timeout, stderr=err)
     return p.returncode, p.stdout, log.read_text()
 
 
@@ -61,10 +60,26 @@ def test_a_redirected_scan_logs_plain_lines_and_its_bar_ends_at_its_total(tmp_pa
     """The scan's total is what it evaluates: the coarse grid (only the family's feasible designs,
     a <= b for the oval) and the refinement's zoomed grids (clipped by the box and merged)."""
     out = tmp_path / "scan"
-    code, stdout, log = run_logged("scan", ["problem=P1", "curve=oval", "env.grid_n=11", "env.dt=10",
-                                            "coverage.grid_n=11", "coverage.dt=10", "scan.n=6", "scan.zoom_n=5",
-                                            "scan.zoom_levels=2", "scan.validate=4", "scan.refine_top=2",
-                                            "scan.polish_top=0", "figures=false", f"hydra.run.dir={out}"], tmp_path)
+    code, stdout, log = run_logged(
+        "scan",
+        [
+            "problem=P1",
+            "curve=oval",
+            "env.grid_n=11",
+            "env.dt=10",
+            "coverage.grid_n=11",
+            "coverage.dt=10",
+            "scan.n=6",
+            "scan.zoom_n=5",
+            "scan.zoom_levels=2",
+            "scan.validate=4",
+            "scan.refine_top=2",
+            "scan.polish_top=0",
+            "figures=false",
+            f"hydra.run.dir={out}",
+        ],
+        tmp_path,
+    )
     assert code == 0, log[-3000:]
     assert_plain(log)
     assert_plain(stdout)
@@ -76,8 +91,19 @@ def test_a_redirected_scan_logs_plain_lines_and_its_bar_ends_at_its_total(tmp_pa
     assert res["evaluations"] < 6**2 + 2 * 2 * 2 * 5**2  # a <= b drops some coarse designs: the old total
 
 
-TRAIN = ["train=quick", "train.total_frames=128", "train.init_random_frames=64", "env.grid_n=11", "env.dt=10",
-         "env.n_steps=3", "coverage.grid_n=15", "coverage.dt=5", "agent.batch_size=32", "logger=none", "figures=false"]
+TRAIN = [
+    "train=quick",
+    "train.total_frames=128",
+    "train.init_random_frames=64",
+    "env.grid_n=11",
+    "env.dt=10",
+    "env.n_steps=3",
+    "coverage.grid_n=15",
+    "coverage.dt=5",
+    "agent.batch_size=32",
+    "logger=none",
+    "figures=false",
+]
 
 
 def test_a_redirected_training_ends_its_bar_at_the_frames_collected_with_the_last_lines_best(tmp_path):
@@ -110,9 +136,16 @@ def test_the_best_so_far_follows_the_problems_order():
     seen = []
     for tmax, power in [(50.0, 100.0), (40.0, 300.0), (45.0, 50.0), (1.0, 500.0), (0.5, 400.0), (0.0, 450.0)]:
         t, w = torch.tensor([tmax], dtype=torch.float64), torch.tensor([power], dtype=torch.float64)
-        tracker.update(torch.tensor([[tmax, power]], dtype=torch.float64),
-                       {"objective": w, "feasible": t <= 1.0, "avg_power_w": w, "tmax_worst_s": t,
-                        "violations": (t > 1.0).to(torch.float64)})
+        tracker.update(
+            torch.tensor([[tmax, power]], dtype=torch.float64),
+            {
+                "objective": w,
+                "feasible": t <= 1.0,
+                "avg_power_w": w,
+                "tmax_worst_s": t,
+                "violations": (t > 1.0).to(torch.float64),
+            },
+        )
         seen.append(tracker.best_words())
     over = "none under the cap yet: least worst T_max {} s (T_th 1 s)"
     assert seen == [over.format(50), over.format(40), over.format(40), "best 500 W", "best 400 W", "best 400 W"]

@@ -20,8 +20,9 @@ def test_the_closest_pair_is_split_by_hand():
     # A = (0, 0), B = (100, 0), C = (5000, 0) on K = 2 channels. Partitions 001 (A, B share: the
     # closest co-channel pair at 100 m), 010 (A, C: 5000 m), 011 (B, C: 4900 m): 010 wins.
     # At the second sample B moves to (10000, 0): 001 (A, B: 10 km) beats 010 (A, C: 5 km).
-    xy = torch.tensor([[[[0.0, 0.0], [0.0, 0.0]], [[100.0, 0.0], [10000.0, 0.0]], [[5000.0, 0.0], [5000.0, 0.0]]]],
-                      dtype=F64)  # (1, 3, 2, 2)
+    xy = torch.tensor(
+        [[[[0.0, 0.0], [0.0, 0.0]], [[100.0, 0.0], [10000.0, 0.0]], [[5000.0, 0.0], [5000.0, 0.0]]]], dtype=F64
+    )  # (1, 3, 2, 2)
     got = proximity_labels(xy, 2)
     assert got[0].T.tolist() == [[0, 1, 0], [0, 0, 1]]
     assert reference.proximity_channels(xy[0].numpy(), 2) == [[0, 1, 0], [0, 0, 1]]
@@ -42,8 +43,9 @@ def test_equal_scores_take_the_first_partition():
 
 def oracle_mask(xy: torch.Tensor, pts: torch.Tensor, s: Scenario) -> np.ndarray:
     per_sample = reference.proximity_channels(xy[0].numpy(), s.n_channels)
-    return reference.sinr_covered_mask(xy[0].numpy(), pts.numpy(), s.gamma0, s.H, s.gamma_eff, s.coverage_radius_sq,
-                                       per_sample)
+    return reference.sinr_covered_mask(
+        xy[0].numpy(), pts.numpy(), s.gamma0, s.H, s.gamma_eff, s.coverage_radius_sq, per_sample
+    )
 
 
 def paths(s: Scenario, T: int = 120, dt: float = 8.0) -> list[torch.Tensor]:
@@ -92,10 +94,14 @@ def test_both_backends_agree_through_the_evaluator_and_reduce_to_static_channels
         assert torch.equal(a.cov.pc, b.cov.pc) and torch.equal(a.cov.tmax, b.cov.tmax)
         # K = 1 (one partition: full reuse) and K = N (orthogonal) are the static cases bit for bit
         for channels in ((0, 0, 0, 0, 0), (4, 3, 2, 1, 0)):
-            p = evaluate_designs(make_curve(name, Scenario(channels=channels, assignment="proximity")),
-                                 c.default_design(), spec=CoverageSpec(**spec))
-            q = evaluate_designs(make_curve(name, Scenario(channels=channels)), c.default_design(),
-                                 spec=CoverageSpec(**spec))
+            p = evaluate_designs(
+                make_curve(name, Scenario(channels=channels, assignment="proximity")),
+                c.default_design(),
+                spec=CoverageSpec(**spec),
+            )
+            q = evaluate_designs(
+                make_curve(name, Scenario(channels=channels)), c.default_design(), spec=CoverageSpec(**spec)
+            )
             assert torch.equal(p.cov.pc, q.cov.pc) and torch.equal(p.cov.tmax, q.cov.tmax)
 
 
@@ -134,11 +140,15 @@ def test_maps_of_the_torch_path_over_point_chunks_are_the_same():
 
 
 def test_bad_proximity_settings_give_one_line():
-    with pytest.raises(ConfigError, match="scenario.assignment=proximity gives out the K channels of scenario.channels"):
+    with pytest.raises(
+        ConfigError, match="scenario.assignment=proximity gives out the K channels of scenario.channels"
+    ):
         Scenario(assignment="proximity")
     with pytest.raises(ConfigError, match=r"scenario.assignment=proximity with scenario.N=9: allowed fleets of 1 .. 8"):
         Scenario(N=9, channels=(0,) * 9, assignment="proximity")
-    with pytest.raises(ConfigError, match="scenario.assignment='nearest' is not a known option: allowed static, proximity"):
+    with pytest.raises(
+        ConfigError, match="scenario.assignment='nearest' is not a known option: allowed static, proximity"
+    ):
         Scenario(channels=(0, 0, 0, 0, 0), assignment="nearest")
 
 
@@ -153,7 +163,7 @@ def test_block_mates_are_the_union_and_intersection_over_each_block():
     got, first = native.mate_table(m, (4, 2), kpad)
     assert first.tolist() == [0, 48, 96]  # 3 UAVs x 2 masks x 8 padded blocks per level
     lv = got[0].reshape(2, 3, 2, 8)  # (level, UAV, union / intersection, block)
-    assert lv[0, 0, :, :2].tolist() == [[0b110, 0b100], [0b000, 0b100]]                 # level of 4
+    assert lv[0, 0, :, :2].tolist() == [[0b110, 0b100], [0b000, 0b100]]  # level of 4
     assert lv[1, 0, :, :3].tolist() == [[0b010, 0b110, 0b100], [0b010, 0b000, 0b100]]  # level of 2
     assert (lv[:, 1] == 0).all() and (lv[0, 2, :, :2] == 1).all() and (lv[1, 2, :, :3] == 1).all()
     assert (lv[0, :, :, 2:] == 0).all() and (lv[1, :, :, 3:] == 0).all()  # the padding

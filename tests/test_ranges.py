@@ -23,7 +23,14 @@ from uavrl.plan.settings import MAX_UAVS, CellSettings, PlanSettings, requiremen
 from uavrl.core.settings import Rule, field_types
 
 BIG = sys.float_info.max
-TINY_RUN = ["coverage.grid_n=5", "coverage.dt=20", "coverage.horizon=100", "energy.dt=5", "flight.dt=20", "curve.tau=100"]
+TINY_RUN = [
+    "coverage.grid_n=5",
+    "coverage.dt=20",
+    "coverage.horizon=100",
+    "energy.dt=5",
+    "flight.dt=20",
+    "curve.tau=100",
+]
 """A resolution at which one evaluation is cheap even for the largest fleet the range admits."""
 
 
@@ -121,8 +128,16 @@ PLAN_ENDS = [(name, x) for name, rule in numeric_fields(PlanSettings) for x in e
 @pytest.mark.parametrize("mode", ["snr", "rate"])
 @pytest.mark.parametrize("name, x", PLAN_ENDS, ids=[f"{n}={x:g}" for n, x in PLAN_ENDS])
 def test_every_plan_range_end_computes_or_is_refused_in_one_line(name, x, mode):
-    base = {"uavs": (2,), "requirements": (0.1,), "channels": (0, 1), "rho": (4000.0,), "H": (100.0,),
-            "caps": (0.0,), "families": ("oval",), "requirement": mode}
+    base = {
+        "uavs": (2,),
+        "requirements": (0.1,),
+        "channels": (0, 1),
+        "rho": (4000.0,),
+        "H": (100.0,),
+        "caps": (0.0,),
+        "families": ("oval",),
+        "requirement": mode,
+    }
     if mode == "rate":
         base["requirements"] = (1.0,)
     try:
@@ -140,8 +155,9 @@ def test_every_requirement_end_computes(mode, n):
     each computes, with each UAV on its own channel and with all on one."""
     for x in ends(requirement_rule(mode, n, n)):
         for k in (0, 1):
-            s = PlanSettings(uavs=(n,), requirement=mode, requirements=(x,), channels=(k,), caps=(0.0,),
-                             families=("oval",))
+            s = PlanSettings(
+                uavs=(n,), requirement=mode, requirements=(x,), channels=(k,), caps=(0.0,), families=("oval",)
+            )
             _cells_compute(s)
 
 

@@ -20,9 +20,29 @@ from uavrl.reporting.records import DesignRecord, Resolution, SolverResult, Trac
 from uavrl.reporting.results import solver_result, summary_line, validate
 from uavrl.solvers.common import search_setup
 
-KEYS = {"kind", "solver", "problem", "curve", "seed", "objective_unit", "feasible", "searched", "design", "best",
-        "on_box_edge", "box_edge_widenable", "candidates", "evaluations", "validation_evaluations", "wall_time_s",
-        "trace", "search_resolution", "report_resolution", "flight", "least_tmax"}
+KEYS = {
+    "kind",
+    "solver",
+    "problem",
+    "curve",
+    "seed",
+    "objective_unit",
+    "feasible",
+    "searched",
+    "design",
+    "best",
+    "on_box_edge",
+    "box_edge_widenable",
+    "candidates",
+    "evaluations",
+    "validation_evaluations",
+    "wall_time_s",
+    "trace",
+    "search_resolution",
+    "report_resolution",
+    "flight",
+    "least_tmax",
+}
 """result.json's keys before any solver's additions (docs/results.md's schema; users' scripts read them)."""
 
 
@@ -30,8 +50,12 @@ KEYS = {"kind", "solver", "problem", "curve", "seed", "objective_unit", "feasibl
 def made():
     """A P4 search on the spiral over a handful of designs at a coarse resolution, its result built
     as every solver builds it, with a solver's additions (one of them a typed key)."""
-    s = search_setup(compose("optimize", ["problem=P4", "problem.t_th=60", "env.grid_n=11", "env.dt=10",
-                                          "coverage.grid_n=15", "coverage.dt=10"]))
+    s = search_setup(
+        compose(
+            "optimize",
+            ["problem=P4", "problem.t_th=60", "env.grid_n=11", "env.dt=10", "coverage.grid_n=15", "coverage.dt=10"],
+        )
+    )
     from uavrl.physics import evaluate_designs
 
     tracker = BestTracker(s.problem)
@@ -42,8 +66,20 @@ def made():
         tracker.update(row[None], s.problem.score(ev))
     tracker.close_trace()
     val = validate(s.phys, s.problem, tracker.candidates())
-    result = solver_result("optimizer", "cmaes", s.phys, s.problem, tracker, val, s.spec, 7, budget=4, library="cma",
-                           validation_evaluations=99, greedy_final=val.record(0, s.problem))
+    result = solver_result(
+        "optimizer",
+        "cmaes",
+        s.phys,
+        s.problem,
+        tracker,
+        val,
+        s.spec,
+        7,
+        budget=4,
+        library="cma",
+        validation_evaluations=99,
+        greedy_final=val.record(0, s.problem),
+    )
     return s, tracker, val, result
 
 
@@ -63,7 +99,9 @@ def test_the_json_keys_are_result_jsons_and_additions_land_where_they_belong(mad
     # a solver's addition that names a typed field replaces it (the scan counts its polish evaluations)
     assert result.validation_evaluations == 99 and "validation_evaluations" not in result.extra
     assert result.extra == {"budget": 4, "library": "cma", "greedy_final": val.record(0, s.problem)}
-    assert data["search_resolution"] == {"grid_n": 11, "dt_s": 10.0} and result.report_resolution == Resolution(15, 10.0)
+    assert data["search_resolution"] == {"grid_n": 11, "dt_s": 10.0} and result.report_resolution == Resolution(
+        15, 10.0
+    )
     # the validated best is the record the evaluator reports, with the problem's scores
     record = val.record(val.best, s.problem)
     assert data["best"] == record and result.best.objective == record["objective"]
@@ -74,8 +112,9 @@ def test_the_json_keys_are_result_jsons_and_additions_land_where_they_belong(mad
 def test_the_trace_is_the_trackers_with_an_unseen_least_tmax_as_null(made):
     _, tracker, _, result = made
     assert result.trace == tracker.trace and result.evaluations == tracker.evaluations == 4
-    assert [p.to_json()[:4] for p in result.trace] == [[t.evaluations, t.wall_s, t.objective, t.feasible]
-                                                       for t in tracker.trace]
+    assert [p.to_json()[:4] for p in result.trace] == [
+        [t.evaluations, t.wall_s, t.objective, t.feasible] for t in tracker.trace
+    ]
     none_yet = TracePoint(3, 0.5, 120.0, False, math.inf)
     assert none_yet.to_json() == [3, 0.5, 120.0, False, None]
     assert TracePoint.from_json([3, 0.5, 120.0, False, None]) == none_yet
@@ -84,12 +123,26 @@ def test_the_trace_is_the_trackers_with_an_unseen_least_tmax_as_null(made):
 
 
 def test_a_design_record_keeps_its_parameters_apart_from_its_numbers():
-    data = {"k": 0.5, "zeta": 12.0, "avg_power_w": 120.5, "tmax_worst_s": 3.0, "coverage_min": 0.9,
-            "objective": 120.5, "feasible": True, "flight_outside_s": 0.0, "search_objective": 119.0}
+    data = {
+        "k": 0.5,
+        "zeta": 12.0,
+        "avg_power_w": 120.5,
+        "tmax_worst_s": 3.0,
+        "coverage_min": 0.9,
+        "objective": 120.5,
+        "feasible": True,
+        "flight_outside_s": 0.0,
+        "search_objective": 119.0,
+    }
     rec = DesignRecord.from_json(data, ["k", "zeta"])
     assert rec.design == {"k": 0.5, "zeta": 12.0} and rec.numbers == {"coverage_min": 0.9, "flight_outside_s": 0.0}
     assert (rec.objective, rec.feasible, rec.avg_power_w, rec.tmax_worst_s, rec.search_objective) == (
-        120.5, True, 120.5, 3.0, 119.0)
+        120.5,
+        True,
+        120.5,
+        3.0,
+        119.0,
+    )
     assert rec.to_json() == data and rec.flight == {}
 
 

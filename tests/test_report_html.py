@@ -30,9 +30,17 @@ import pytest
 
 MODEL = Path(__file__).with_name("data") / "report_model.json"
 CHROMIUM = Path("/usr/bin/chromium")
-CHROME_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                "--hide-scrollbars")
+CHROME_FLAGS = (
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--hide-scrollbars",
+)
 PNG = b"\x89PNG\r\n\x1a\n"
 MAP_MIN_PX = 600
 """The narrowest a map may be shown where the window is wider than that (px)."""
@@ -46,8 +54,10 @@ def trimmed(report: dict) -> dict:
     audit's per-reading lists left out)."""
     m = {k: v for k, v in report.items() if k != "numbers"}
     if m.get("audit"):
-        m["audit"] = {**m["audit"], "rows": [{k: v for k, v in r.items() if k not in ("powers", "tmaxes")}
-                                             for r in m["audit"]["rows"]]}
+        m["audit"] = {
+            **m["audit"],
+            "rows": [{k: v for k, v in r.items() if k not in ("powers", "tmaxes")} for r in m["audit"]["rows"]],
+        }
     return m
 
 
@@ -185,8 +195,13 @@ def chromium_or_skip() -> Path:
 def chromium(url: str, tmp: Path, *args: str) -> subprocess.CompletedProcess:
     profile = tmp / "profile"
     profile.mkdir(exist_ok=True)
-    return subprocess.run([str(chromium_or_skip()), *CHROME_FLAGS, f"--user-data-dir={profile}", *args, url],
-                          capture_output=True, text=True, timeout=180, check=False)
+    return subprocess.run(
+        [str(chromium_or_skip()), *CHROME_FLAGS, f"--user-data-dir={profile}", *args, url],
+        capture_output=True,
+        text=True,
+        timeout=180,
+        check=False,
+    )
 
 
 def layout(html: Path, tmp: Path, width: int) -> dict:
@@ -250,8 +265,10 @@ def test_report_md_contents_link_every_heading_by_the_anchor_the_page_gives_it(p
     assert all(a in ids for _, a in links)
     assert md.index("**Contents**") < md.index("\n## ")
     assert anchor("Fig. 3 (maps), Table 3 Oval 1 (P2)") == "fig-3-maps-table-3-oval-1-p2"  # GitHub's
-    assert anchor("The paper's problems in its own design space (τ searched)") == \
-        "the-papers-problems-in-its-own-design-space-τ-searched"
+    assert (
+        anchor("The paper's problems in its own design space (τ searched)")
+        == "the-papers-problems-in-its-own-design-space-τ-searched"
+    )
 
 
 def test_report_html_contents_tables_and_figures(page):
@@ -293,14 +310,25 @@ def test_fig12_joins_each_paper_point_to_our_evaluation_of_its_design():
     from uavrl.reporting.plots import plt
     from uavrl.reproduce.figures import PAIR_LABEL, tradeoff_figure
 
-    paper = [{"label": "Table 2 (P1)", "paper": {"tmax_s": 50.0, "power_w": 98.3}, "ours": {"tmax_s": 200.0, "power_w": 102.2}},
-             {"label": "Oval 1", "paper": {"tmax_s": 1000.0, "power_w": 104.0}, "ours": {"tmax_s": 1000.0, "power_w": 108.7}}]
+    paper = [
+        {
+            "label": "Table 2 (P1)",
+            "paper": {"tmax_s": 50.0, "power_w": 98.3},
+            "ours": {"tmax_s": 200.0, "power_w": 102.2},
+        },
+        {
+            "label": "Oval 1",
+            "paper": {"tmax_s": 1000.0, "power_w": 104.0},
+            "ours": {"tmax_s": 1000.0, "power_w": 108.7},
+        },
+    ]
     fig = tradeoff_figure({"spiral": {"paper": paper, "window_s": 1000.0}})
     try:
         ax = fig.axes[0]
         joins = [line for line in ax.get_lines() if line.get_linestyle() == ":" and len(line.get_xdata()) == 2]
         assert [(list(j.get_xdata()), list(j.get_ydata())) for j in joins] == [
-            ([p["paper"]["tmax_s"], p["ours"]["tmax_s"]], [p["paper"]["power_w"], p["ours"]["power_w"]]) for p in paper]
+            ([p["paper"]["tmax_s"], p["ours"]["tmax_s"]], [p["paper"]["power_w"], p["ours"]["power_w"]]) for p in paper
+        ]
         assert [j.get_label() for j in joins][0] == PAIR_LABEL
         assert PAIR_LABEL in [t.get_text() for t in fig.legends[0].get_texts()]
         labels = {t.get_text(): t.get_horizontalalignment() for t in ax.texts}

@@ -63,7 +63,7 @@ IDENTIFIER_COLUMNS = {"table", "problem", "figure", "phase", "command"}
 
 def headings(md: str, level: int) -> list[str]:
     mark = "#" * level + " "
-    return [line[len(mark):].strip() for line in md.splitlines() if line.startswith(mark)]
+    return [line[len(mark) :].strip() for line in md.splitlines() if line.startswith(mark)]
 
 
 def section(md: str, title_start: str) -> str:
@@ -189,18 +189,29 @@ def test_quick_reproduction_writes_a_complete_consistent_report(reproduction):
     from uavrl.reporting.records import SolverResult
 
     results = sorted((r.dir / "jobs").rglob("result.json"))  # every solver job's, read back typed and written again
-    assert results and all(SolverResult.from_json(d).to_json() == d for d in (json.loads(f.read_text()) for f in results))
-    assert r.proc.stdout.strip().splitlines()[-1] == (f"written: {r.dir / 'REPORT.md'}, {r.dir / 'report.html'}, "
-                                                      f"{r.dir / 'report.json'}")
+    assert results and all(
+        SolverResult.from_json(d).to_json() == d for d in (json.loads(f.read_text()) for f in results)
+    )
+    assert r.proc.stdout.strip().splitlines()[-1] == (
+        f"written: {r.dir / 'REPORT.md'}, {r.dir / 'report.html'}, {r.dir / 'report.json'}"
+    )
     md = (r.dir / "REPORT.md").read_text()
-    model = json.loads((r.dir / "report.json").read_text(),
-                       parse_constant=lambda x: pytest.fail(f"report.json holds {x}, not JSON"))
+    model = json.loads(
+        (r.dir / "report.json").read_text(), parse_constant=lambda x: pytest.fail(f"report.json holds {x}, not JSON")
+    )
     assert model["missing"] == [] and "Missing jobs" not in md
 
     # ---- structure: the sections, in order; one subsection per paper row --------------------------
     h2 = headings(md, 2)
-    expected = ["Headline", "The paper's problems in its own design space", "Tables 2-5 in detail", "Figures 1-11",
-                "Fig. 12", "Convention audit", "How it was made"]
+    expected = [
+        "Headline",
+        "The paper's problems in its own design space",
+        "Tables 2-5 in detail",
+        "Figures 1-11",
+        "Fig. 12",
+        "Convention audit",
+        "How it was made",
+    ]
     assert len(h2) == len(expected) and all(h.startswith(e) for h, e in zip(h2, expected)), h2
     rows = paper_rows()
     assert len(rows) == 6
@@ -222,9 +233,15 @@ def test_quick_reproduction_writes_a_complete_consistent_report(reproduction):
         m = by_id[row["id"]]
         assert body["paper (as reported)"][2:4] == [num(float(row["power_w"]), "W"), num(float(row["tmax_s"]), "s")]
         ours = body["the paper's design, our physics"]
-        assert ours[2:6] == [num(m["ours_paper_design"][k], kind) for k, kind in
-                             (("avg_power_w", "W"), ("tmax_worst_s", "s"), ("coverage_min", "frac"),
-                              ("hole_fraction", "frac"))]
+        assert ours[2:6] == [
+            num(m["ours_paper_design"][k], kind)
+            for k, kind in (
+                ("avg_power_w", "W"),
+                ("tmax_worst_s", "s"),
+                ("coverage_min", "frac"),
+                ("hole_fraction", "frac"),
+            )
+        ]
         assert any(k.startswith("our validated optimum") for k in body) and "TD3, best visited" in body
 
     # ---- figures: every link exists; Figs. 1-11 side by side, Fig. 12 ----------------------------
@@ -242,8 +259,10 @@ def test_quick_reproduction_writes_a_complete_consistent_report(reproduction):
     want = []
     for row in rows:
         numbers = [int(f) for f in row["figures"].split(";")]
-        want += [f"Fig. {n} ({kind}), {row['label']}" for n, kind in zip(numbers, ["maps", "paths"] if len(numbers) == 2
-                                                                      else ["paths"])]
+        want += [
+            f"Fig. {n} ({kind}), {row['label']}"
+            for n, kind in zip(numbers, ["maps", "paths"] if len(numbers) == 2 else ["paths"])
+        ]
     assert headings(figures, 3) == want and len(want) == 11
     blocks = re.split(r"^### .*$", figures, flags=re.MULTILINE)[1:]
     assert all(len(IMAGE.findall(b)) == 2 for b in blocks), blocks  # both sides present
@@ -269,8 +288,11 @@ def test_quick_reproduction_writes_a_complete_consistent_report(reproduction):
     # ---- the audit's findings, verbatim --------------------------------------------------------------
     audit = section(md, "Convention audit")
     assert "What the numbers reveal about the paper:" in audit
-    bullets = [line[2:] for line in audit.split("What the numbers reveal about the paper:", 1)[1].splitlines()
-               if line.startswith("- ")]
+    bullets = [
+        line[2:]
+        for line in audit.split("What the numbers reveal about the paper:", 1)[1].splitlines()
+        if line.startswith("- ")
+    ]
     findings = [f["what"] for f in model["audit"]["findings"]]
     assert bullets and bullets == findings
     assert len(tables(audit)[0][1]) == len(rows)
@@ -278,8 +300,20 @@ def test_quick_reproduction_writes_a_complete_consistent_report(reproduction):
     # ---- how it was made: one command per phase, the commands report.json lists -------------------
     made = {c[0].strip("`"): c[1].strip("`") for c in tables(section(md, "How it was made"))[0][1]}
     assert made == model["commands"]
-    assert set(made) == {"audit", "paper", "truth", "td3", "front", "front_tau_spiral", "front_tau_oval",
-                         "front_free", "sweep_spiral", "sweep_oval", "tau_spiral", "tau_oval"}
+    assert set(made) == {
+        "audit",
+        "paper",
+        "truth",
+        "td3",
+        "front",
+        "front_tau_spiral",
+        "front_tau_oval",
+        "front_free",
+        "sweep_spiral",
+        "sweep_oval",
+        "tau_spiral",
+        "tau_oval",
+    }
     assert model["free_form"]["searched"][-1] == "tau" and len(model["free_form"]["searched"]) == 71
     assert len(model["free_form"]["front"]) >= 1
     for curve in ("spiral", "oval"):  # the fronts with tau searched, and the bounds drawn beside them
@@ -313,8 +347,16 @@ def test_a_second_run_recomputes_nothing_and_only_assemble_rewrites_the_report(r
     settings = json.loads((r.dir / "report.json").read_text())["settings"]
     # audit, paper (2 families), truth and td3 per problem, dense and NSGA-II fronts per family, the
     # trade-off sweeps, tau searched per problem, the fronts with tau searched per family, the free-form front
-    assert len(folders) == (1 + 2 + 2 * len(settings["problems"]) + 4 + sum(map(len, settings["t_th"].values()))
-                            + len(settings["problems"]) + len(settings["curves"]) + 1)
+    assert len(folders) == (
+        1
+        + 2
+        + 2 * len(settings["problems"])
+        + 4
+        + sum(map(len, settings["t_th"].values()))
+        + len(settings["problems"])
+        + len(settings["curves"])
+        + 1
+    )
     for f in folders:
         assert json.loads((f / "run.json").read_text())["status"] == "done", f
     before = snapshot(jobs)
@@ -344,9 +386,17 @@ def test_a_second_run_recomputes_nothing_and_only_assemble_rewrites_the_report(r
 # ---- the page as a reader sees it ----------------------------------------------------------------
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMEDRIVER = Path("/usr/bin/chromedriver")
-CHROME_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                "--window-size=1280,1600")
+CHROME_FLAGS = (
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--window-size=1280,1600",
+)
 
 
 @pytest.mark.slow
@@ -378,18 +428,21 @@ def test_report_html_in_a_headless_browser(reproduction, tmp_path):
         driver.get(html.resolve().as_uri())
         WebDriverWait(driver, 60).until(lambda d: d.execute_script("return document.readyState") == "complete")
         WebDriverWait(driver, 60).until(
-            lambda d: d.execute_script("return Array.from(document.images).every(i => i.complete)"))
+            lambda d: d.execute_script("return Array.from(document.images).every(i => i.complete)")
+        )
         assert driver.title == "Reproduction of the paper's results"
         imgs = driver.execute_script(
             "return Array.from(document.images).map(i => ({src: i.src.slice(0, 40), complete: i.complete,"
-            " w: i.naturalWidth, h: i.naturalHeight, alt: i.alt}))")
+            " w: i.naturalWidth, h: i.naturalHeight, alt: i.alt}))"
+        )
         assert len(imgs) == expected_imgs
         broken = [i for i in imgs if not (i["complete"] and i["w"] > 0 and i["h"] > 0)]
         assert not broken, broken
         h2 = driver.execute_script("return Array.from(document.querySelectorAll('h2')).map(h => h.textContent.trim())")
         assert h2 == expected_h2
         assert driver.execute_script("return document.querySelectorAll('table').length") == len(
-            tables((r.dir / "REPORT.md").read_text()))
+            tables((r.dir / "REPORT.md").read_text())
+        )
 
         shot = tmp_path / "report.png"
         assert driver.save_screenshot(str(shot))
@@ -397,8 +450,9 @@ def test_report_html_in_a_headless_browser(reproduction, tmp_path):
         assert not errors, errors
         # the console check is live: an error the page logs is seen
         driver.execute_script("console.error('uavrl-probe')")
-        assert any("uavrl-probe" in e.get("message", "") and e.get("level") == "SEVERE"
-                   for e in driver.get_log("browser"))
+        assert any(
+            "uavrl-probe" in e.get("message", "") and e.get("level") == "SEVERE" for e in driver.get_log("browser")
+        )
     finally:
         driver.quit()
 
@@ -436,17 +490,20 @@ def test_reproduce_refuses_multirun(tmp_path):
     assert files(tmp_path) == set()
 
 
-@pytest.mark.parametrize("override,needle", [
-    ("reproduce.phases=[nope]", "reproduce.phases: 'nope' is not a phase"),
-    ("reproduce=nope", "reproduce=nope"),
-    ("reproduce.t_th.spiral=[-1]", "reproduce.t_th.spiral=[-1.0]: allowed caps >= 0"),
-    ("reproduce.curves=[nope]", "reproduce.curves='nope' is not a known option"),
-    ("reproduce.curves=[spiral,spiral]", "lists spiral more than once: use reproduce.curves=[spiral]"),
-    ("+reproduce.t_th.nope=[1]", "reproduce.t_th.nope: the family='nope' is not a known option"),
-    ("reproduce.problems=[]", "reproduce.problems"),
-    ("reproduce.nope=1", "reproduce.nope"),
-    ("only_assemble=maybe", "only_assemble"),
-])
+@pytest.mark.parametrize(
+    "override,needle",
+    [
+        ("reproduce.phases=[nope]", "reproduce.phases: 'nope' is not a phase"),
+        ("reproduce=nope", "reproduce=nope"),
+        ("reproduce.t_th.spiral=[-1]", "reproduce.t_th.spiral=[-1.0]: allowed caps >= 0"),
+        ("reproduce.curves=[nope]", "reproduce.curves='nope' is not a known option"),
+        ("reproduce.curves=[spiral,spiral]", "lists spiral more than once: use reproduce.curves=[spiral]"),
+        ("+reproduce.t_th.nope=[1]", "reproduce.t_th.nope: the family='nope' is not a known option"),
+        ("reproduce.problems=[]", "reproduce.problems"),
+        ("reproduce.nope=1", "reproduce.nope"),
+        ("only_assemble=maybe", "only_assemble"),
+    ],
+)
 def test_reproduce_refuses_a_bad_preset_value_writing_nothing(tmp_path, override, needle):
     p = uavrl("reproduce", "reproduce=quick", f"reproduce.dir={tmp_path / 'rep'}", override, cwd=tmp_path, timeout=120)
     refused(p, "reproduce", needle)
@@ -454,14 +511,22 @@ def test_reproduce_refuses_a_bad_preset_value_writing_nothing(tmp_path, override
 
 
 def test_only_assemble_without_jobs_is_refused(tmp_path):
-    p = uavrl("reproduce", "reproduce=quick", f"reproduce.dir={tmp_path / 'rep'}", "only_assemble=true", cwd=tmp_path,
-              timeout=120)
+    p = uavrl(
+        "reproduce",
+        "reproduce=quick",
+        f"reproduce.dir={tmp_path / 'rep'}",
+        "only_assemble=true",
+        cwd=tmp_path,
+        timeout=120,
+    )
     refused(p, "reproduce", "no jobs folder")
     assert files(tmp_path) == set()
 
 
-@pytest.mark.parametrize("override,needle", [("reproduce.physics=['coverage.grid_n=0']", "coverage.grid_n=0"),
-                                             ("reproduce.problems=[P9]", "problem=P9")])
+@pytest.mark.parametrize(
+    "override,needle",
+    [("reproduce.physics=['coverage.grid_n=0']", "coverage.grid_n=0"), ("reproduce.problems=[P9]", "problem=P9")],
+)
 def test_a_preset_value_a_phase_refuses_writes_nothing(tmp_path, override, needle):
     p = uavrl("reproduce", "reproduce=quick", f"reproduce.dir={tmp_path / 'rep'}", override, cwd=tmp_path, timeout=300)
     assert p.returncode == 2, p.stderr[-3000:]
@@ -475,18 +540,29 @@ def test_validate_only_checks_and_writes_nothing(tmp_path):
     p = uavrl("evaluate", "--validate-only", "coverage.grid_n=11", f"hydra.run.dir={run}", cwd=tmp_path, timeout=120)
     assert p.returncode == 0, p.stderr
     assert p.stderr.strip().splitlines() == ["uavrl.evaluate: 1 job(s) valid"] and p.stdout == ""
-    p = uavrl("evaluate", "--validate-only", "-m", "curve.k=0.6,0.7", "coverage.grid_n=11",
-              f"hydra.sweep.dir={tmp_path / 'sweep'}", cwd=tmp_path, timeout=120)
+    p = uavrl(
+        "evaluate",
+        "--validate-only",
+        "-m",
+        "curve.k=0.6,0.7",
+        "coverage.grid_n=11",
+        f"hydra.sweep.dir={tmp_path / 'sweep'}",
+        cwd=tmp_path,
+        timeout=120,
+    )
     assert p.returncode == 0, p.stderr
     assert p.stderr.strip().splitlines() == ["uavrl.evaluate: 2 job(s) valid"]
     assert files(tmp_path) == set()
 
 
-@pytest.mark.parametrize("args,needle", [
-    (["coverage.grid_n=0"], "coverage.grid_n=0 is out of range"),
-    (["-m", "curve.k=0.6,-1"], "sweep job 1 of 2 (curve.k=-1)"),
-    (["curve.nope=1"], "curve.nope"),
-])
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (["coverage.grid_n=0"], "coverage.grid_n=0 is out of range"),
+        (["-m", "curve.k=0.6,-1"], "sweep job 1 of 2 (curve.k=-1)"),
+        (["curve.nope=1"], "curve.nope"),
+    ],
+)
 def test_validate_only_refuses_bad_values(tmp_path, args, needle):
     p = uavrl("evaluate", "--validate-only", *args, f"hydra.run.dir={tmp_path / 'run'}", cwd=tmp_path, timeout=120)
     refused(p, "evaluate", needle)
@@ -499,13 +575,25 @@ def test_a_reproduction_of_a_plugin_family(tmp_path):
     its trade-off sweep (``+reproduce.t_th.wobble``), its plugin configs reaching every phase through
     ``hydra.searchpath``, and its own panel of Fig. 12 and rows of the trade-off tables."""
     plugins = Path(__file__).resolve().parent / "plugins"
-    env = {"UAVRL_PLUGINS": "wobble", "PYTHONPATH": os.pathsep.join([str(plugins), *filter(None, [os.environ.get("PYTHONPATH")])])}
+    env = {
+        "UAVRL_PLUGINS": "wobble",
+        "PYTHONPATH": os.pathsep.join([str(plugins), *filter(None, [os.environ.get("PYTHONPATH")])]),
+    }
     from helpers import uavrl as run_entry
 
     rep = tmp_path / "rep"
-    p = run_entry("reproduce", "reproduce=quick", "reproduce.curves=[wobble]", "+reproduce.t_th.wobble=[200]",
-              f"hydra.searchpath=[file://{plugins / 'conf'}]", f"reproduce.dir={rep}", "reproduce.phases=[front,sweep_wobble]",
-              cwd=tmp_path, env=env, timeout=900)
+    p = run_entry(
+        "reproduce",
+        "reproduce=quick",
+        "reproduce.curves=[wobble]",
+        "+reproduce.t_th.wobble=[200]",
+        f"hydra.searchpath=[file://{plugins / 'conf'}]",
+        f"reproduce.dir={rep}",
+        "reproduce.phases=[front,sweep_wobble]",
+        cwd=tmp_path,
+        env=env,
+        timeout=900,
+    )
     assert p.returncode == 0, p.stderr[-3000:]
     report = json.loads((rep / "report.json").read_text())
     assert list(report["tradeoff"]) == ["wobble"]
@@ -526,12 +614,20 @@ def test_the_regenerate_commands_carry_the_commands_overrides():
     from uavrl.reproduce.reproduce_settings import ReproduceSettings
 
     s = settings(ReproduceSettings, compose("reproduce", ["reproduce=quick"]).reproduce, "reproduce")
-    argv = ["reproduce=quick", "reproduce.curves=[wobble]", "+reproduce.t_th.wobble=[200]",
-            "hydra.searchpath=[file:///my plugins/conf]", "reproduce.dir=/tmp/rep", "reproduce.phases=[front]",
-            "only_assemble=true"]
-    assert redo_command(s, argv) == ("python -m uavrl.reproduce reproduce=quick 'reproduce.curves=[wobble]' "
-                                     "'+reproduce.t_th.wobble=[200]' 'hydra.searchpath=[file:///my plugins/conf]' "
-                                     "reproduce.dir=/tmp/rep")
+    argv = [
+        "reproduce=quick",
+        "reproduce.curves=[wobble]",
+        "+reproduce.t_th.wobble=[200]",
+        "hydra.searchpath=[file:///my plugins/conf]",
+        "reproduce.dir=/tmp/rep",
+        "reproduce.phases=[front]",
+        "only_assemble=true",
+    ]
+    assert redo_command(s, argv) == (
+        "python -m uavrl.reproduce reproduce=quick 'reproduce.curves=[wobble]' "
+        "'+reproduce.t_th.wobble=[200]' 'hydra.searchpath=[file:///my plugins/conf]' "
+        "reproduce.dir=/tmp/rep"
+    )
     default = settings(ReproduceSettings, compose("reproduce", []).reproduce, "reproduce")
     assert redo_command(default, ["reproduce.phases=[truth]"]) == "python -m uavrl.reproduce"
 
@@ -549,16 +645,29 @@ def test_the_tau_table_sets_each_problem_beside_its_ground_truth(tmp_path):
     assert s.tau_phases() == ("tau_spiral", "tau_oval")
 
     def result(objective: float, feasible: bool, tau: float) -> dict:
-        return {"objective_unit": "W", "feasible": feasible, "searched": ["k", "zeta", "tau"], "design": {"tau": tau},
-                "best": {"objective": objective, "avg_power_w": objective, "tmax_worst_s": 5.0, "feasible": feasible,
-                         "flight": {"within_limits": True}}, "trace": []}
+        return {
+            "objective_unit": "W",
+            "feasible": feasible,
+            "searched": ["k", "zeta", "tau"],
+            "design": {"tau": tau},
+            "best": {
+                "objective": objective,
+                "avg_power_w": objective,
+                "tmax_worst_s": 5.0,
+                "feasible": feasible,
+                "flight": {"within_limits": True},
+            },
+            "trace": [],
+        }
 
     jobs = tmp_path / "jobs"
     for p, r in (("P1", result(100.5, True, 650.0)), ("P4", result(900.0, False, 100.0))):
         (jobs / "tau" / p).mkdir(parents=True)
         (jobs / "tau" / p / "result.json").write_text(json.dumps(r))
-    truth = {p: SolverResult.from_json(result(*args)) for p, args in
-             (("P1", (100.8, True, 1000.0)), ("P2", (104.2, True, 1000.0)), ("P4", (3471.7, False, 1000.0)))}
+    truth = {
+        p: SolverResult.from_json(result(*args))
+        for p, args in (("P1", (100.8, True, 1000.0)), ("P2", (104.2, True, 1000.0)), ("P4", (3471.7, False, 1000.0)))
+    }
     missing: list[str] = []
     rows = {r["problem"]: r for r in _tau_rows(jobs, s, truth, missing)}
     assert missing == ["jobs/tau/P2"]

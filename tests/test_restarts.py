@@ -34,11 +34,15 @@ def test_bipop_runs_the_regime_that_spent_less_with_hansens_population_and_step(
     assert got.regime == "small" and got.popsize == math.floor(12 * 4.0**0.25) == 16
     assert got.sigma0 == pytest.approx(0.03, rel=1e-12)
     # U = 0: the default population at the full step; U -> 1: half the last large population, 1 % step
-    assert next_cmaes_run("bipop", {"large": 5, "small": 0}, 96, 12, 0.3, 4096, FixedU(0.0)) == CmaesRun("small", 12, 0.3)
+    assert next_cmaes_run("bipop", {"large": 5, "small": 0}, 96, 12, 0.3, 4096, FixedU(0.0)) == CmaesRun(
+        "small", 12, 0.3
+    )
     top = next_cmaes_run("bipop", {"large": 5, "small": 0}, 96, 12, 0.3, 4096, FixedU(0.999999))
     assert top.popsize == 47 and top.sigma0 == pytest.approx(0.003, rel=1e-4)
     # the large regime has spent no more: it runs, doubled
-    assert next_cmaes_run("bipop", {"large": 100, "small": 100}, 96, 12, 0.3, 4096, FixedU(0.5)) == CmaesRun("large", 192, 0.3)
+    assert next_cmaes_run("bipop", {"large": 100, "small": 100}, 96, 12, 0.3, 4096, FixedU(0.5)) == CmaesRun(
+        "large", 192, 0.3
+    )
 
 
 def _runs(restarts: str, dim: int, budget: int, monkeypatch) -> list[tuple[int, float, int]]:
@@ -115,10 +119,16 @@ def _fmin2_ipop(dim: int, seed: int):
         runs[0] += 1
         return np.full(dim, 0.5) if runs[0] == 1 else rng.random(dim)
 
-    opts = {"bounds": [0.0, 1.0], "seed": seed * 1000 + 1, "verbose": -9, "verb_log": 0, "verb_disp": 0,
-            "popsize": 4 + int(3 * math.log(dim)), "eval_final_mean": False}
-    return lambda f: cma.fmin2(None, x0, 0.3, opts, parallel_objective=lambda x: list(f(np.asarray(x))),
-                               restarts=10**9)
+    opts = {
+        "bounds": [0.0, 1.0],
+        "seed": seed * 1000 + 1,
+        "verbose": -9,
+        "verb_log": 0,
+        "verb_disp": 0,
+        "popsize": 4 + int(3 * math.log(dim)),
+        "eval_final_mean": False,
+    }
+    return lambda f: cma.fmin2(None, x0, 0.3, opts, parallel_objective=lambda x: list(f(np.asarray(x))), restarts=10**9)
 
 
 def test_cmas_own_ipop_asks_for_our_designs_until_the_population_cap_binds():

@@ -125,8 +125,16 @@ def test_resumed_training_refuses_a_linked_metrics_csv(tmp_path):
     from helpers import TRAIN
 
     run = tmp_path / "T"
-    proc, _ = start("train", *TRAIN, "train.total_frames=512", "train.checkpoint_every=1", f"hydra.run.dir={run}",
-                    cwd=tmp_path, pause="iteration", tmp=tmp_path)
+    proc, _ = start(
+        "train",
+        *TRAIN,
+        "train.total_frames=512",
+        "train.checkpoint_every=1",
+        f"hydra.run.dir={run}",
+        cwd=tmp_path,
+        pause="iteration",
+        tmp=tmp_path,
+    )
     proc.send_signal(signal.SIGINT)
     assert proc.wait(120) == 130
     csvs = sorted((run / "metrics").rglob("*.csv"))
@@ -144,8 +152,17 @@ def test_resume_refuses_a_designs_csv_that_changed(tmp_path):
     csv = tmp_path / "A.csv"
     csv.write_text(DESIGNS)
     run = tmp_path / "R"
-    proc, _ = start("evaluate", *EVAL, f"designs={csv}", "max_plots=0", "batch=1", f"hydra.run.dir={run}",
-                    cwd=tmp_path, pause="batch", tmp=tmp_path)
+    proc, _ = start(
+        "evaluate",
+        *EVAL,
+        f"designs={csv}",
+        "max_plots=0",
+        "batch=1",
+        f"hydra.run.dir={run}",
+        cwd=tmp_path,
+        pause="batch",
+        tmp=tmp_path,
+    )
     proc.send_signal(signal.SIGINT)
     assert proc.wait(120) == 130
     assert len((run / "results.jsonl").read_text().splitlines()) == 1
@@ -228,13 +245,16 @@ def test_a_finished_evaluation_rebuilds_its_grid_from_its_rows(tmp_path, finishe
 
 
 # ---- limits ----------------------------------------------------------------------------------------
-@pytest.mark.parametrize(("entry", "arg", "needle"), [
-    ("evaluate", "limits.memory_gib=1e308", "limits.memory_gib=1e+308 is out of range"),
-    ("scan", "limits.disk_gib=1e308", "limits.disk_gib=1e+308 is out of range"),
-    ("scan", "limits.hours=inf", "limits.hours=inf must be a finite number"),
-    ("scan", "limits.hours=1e308", "limits.hours=1e+308 is out of range"),
-    ("train", "agent.hidden=[65536,65536,65536]", "the networks (agent.hidden=[65536, 65536, 65536]"),
-])
+@pytest.mark.parametrize(
+    ("entry", "arg", "needle"),
+    [
+        ("evaluate", "limits.memory_gib=1e308", "limits.memory_gib=1e+308 is out of range"),
+        ("scan", "limits.disk_gib=1e308", "limits.disk_gib=1e+308 is out of range"),
+        ("scan", "limits.hours=inf", "limits.hours=inf must be a finite number"),
+        ("scan", "limits.hours=1e308", "limits.hours=1e+308 is out of range"),
+        ("train", "agent.hidden=[65536,65536,65536]", "the networks (agent.hidden=[65536, 65536, 65536]"),
+    ],
+)
 def test_limits_are_finite_and_every_allocation_is_estimated(tmp_path, entry, arg, needle):
     p = uavrl(entry, arg, "--validate-only", cwd=tmp_path, env={"UAVRL_EVAL_OVERHEAD_S": "0"})
     refused(p, entry, needle)
@@ -249,7 +269,13 @@ def test_time_estimate_adds_the_per_evaluation_cost(monkeypatch):
     expected = 1000 * 0.01 + pairs_s
     assert check_time(1000, res, Limits(hours=1.001 * expected / 3600), "w", "h") == pytest.approx(expected, rel=1e-12)
     with pytest.raises(ConfigError, match=r"takes at least .* limits.hours allows .*: use scan.n <= 31$"):
-        check_time(1000, res, Limits(hours=0.999 * expected / 3600), "w", lambda per: f"use scan.n <= {int((0.999 * expected / per) ** 0.5)}")
+        check_time(
+            1000,
+            res,
+            Limits(hours=0.999 * expected / 3600),
+            "w",
+            lambda per: f"use scan.n <= {int((0.999 * expected / per) ** 0.5)}",
+        )
     monkeypatch.setenv(CALIBRATION_ENV, "-1")
     with pytest.raises(ConfigError, match=CALIBRATION_ENV):
         check_time(1e6, res, Limits(hours=0.001), "w", "h")
@@ -260,7 +286,14 @@ def test_the_time_estimate_counts_the_channel_assignment_by_proximity(monkeypatc
     # (1701 x 28 at N = 8, K = 4); the lower bound adds them at PARTITION_OPS_PER_S, static
     # channels and a single partition (K = 1 or K = N) add nothing
     from uavrl.physics import CoverageSpec, EnergySpec, Scenario, make_curve
-    from uavrl.shell.resources import CALIBRATION_ENV, PAIR_TESTS_PER_S, PARTITION_OPS_PER_S, Limits, check_time, resolution_of
+    from uavrl.shell.resources import (
+        CALIBRATION_ENV,
+        PAIR_TESTS_PER_S,
+        PARTITION_OPS_PER_S,
+        Limits,
+        check_time,
+        resolution_of,
+    )
 
     def res(**kw):
         return resolution_of(make_curve("oval", Scenario(**kw)), CoverageSpec(grid_n=101, dt=0.1), EnergySpec())
@@ -269,8 +302,9 @@ def test_the_time_estimate_counts_the_channel_assignment_by_proximity(monkeypatc
     near = res(N=8, channels=(0, 1, 2, 3, 0, 1, 2, 3), assignment="proximity")
     assert static.partition_scores == 0.0 and static.samples == near.samples == 10000
     assert near.partition_scores == 1701 * 28 * 10000
-    assert near.least_seconds() == pytest.approx(near.pair_tests() / PAIR_TESTS_PER_S + 1701 * 28 * 1e4 / PARTITION_OPS_PER_S,
-                                                 rel=1e-12)
+    assert near.least_seconds() == pytest.approx(
+        near.pair_tests() / PAIR_TESTS_PER_S + 1701 * 28 * 1e4 / PARTITION_OPS_PER_S, rel=1e-12
+    )
     assert res(N=8, channels=(0,) * 8, assignment="proximity").partition_scores == 0.0
     assert res(N=5, channels=(0, 1, 2, 3, 4), assignment="proximity").partition_scores == 0.0
     assert res(N=5, channels=(0, 1, 0, 1, 0), assignment="proximity").partition_scores == 15 * 10 * 10000
@@ -303,17 +337,24 @@ def test_the_memory_estimate_counts_bytes_not_elements():
     huge = resolution_of(curve, CoverageSpec(grid_n=5, dt=1e-6), EnergySpec(dt=50.0))
     assert huge.samples == 10**9
     with pytest.raises(ConfigError, match="limits.memory_gib"):
-        check_evaluation(huge, Limits(memory_gib=16 * huge.uavs * huge.samples / GIB / 2), "native",
-                         {"coverage.dt": 1e-6, "coverage.grid_n": 5})
+        check_evaluation(
+            huge,
+            Limits(memory_gib=16 * huge.uavs * huge.samples / GIB / 2),
+            "native",
+            {"coverage.dt": 1e-6, "coverage.grid_n": 5},
+        )
 
 
 COARSE = ("env.grid_n=3", "env.dt=200")  # 19 grid points, 5 samples: ~1e-9 s of coverage pairs per evaluation
 
 
-@pytest.mark.parametrize(("entry", "args", "needle"), [
-    ("optimize", ("budget=10000000000", "limits.hours=1"), "budget=10000000000 (1e+10 evaluations) takes at least"),
-    ("scan", ("scan.n=1000", "limits.hours=0.01"), "limits.hours allows 0.01 h: use scan.n <="),
-])
+@pytest.mark.parametrize(
+    ("entry", "args", "needle"),
+    [
+        ("optimize", ("budget=10000000000", "limits.hours=1"), "budget=10000000000 (1e+10 evaluations) takes at least"),
+        ("scan", ("scan.n=1000", "limits.hours=0.01"), "limits.hours allows 0.01 h: use scan.n <="),
+    ],
+)
 def test_limits_hours_refuses_what_this_machine_cannot_finish(tmp_path, entry, args, needle):
     env = {"XDG_CACHE_HOME": str(tmp_path / "cache"), "UAVRL_EVAL_OVERHEAD_S": ""}
     p = uavrl(entry, *COARSE, *args, "--validate-only", cwd=tmp_path, env=env)
@@ -323,8 +364,15 @@ def test_limits_hours_refuses_what_this_machine_cannot_finish(tmp_path, entry, a
     assert 0 < per < 0.05  # measured once, cached per machine
     # the coverage pairs alone would pass: it is the per-evaluation cost that refuses (the disk limit
     # lifted: validation checks the outputs too, and 1e10 evaluations may trace up to 1.6 TB)
-    p = uavrl(entry, *COARSE, *args, "limits.disk_gib=1e6", "--validate-only", cwd=tmp_path,
-              env={"UAVRL_EVAL_OVERHEAD_S": "0"})
+    p = uavrl(
+        entry,
+        *COARSE,
+        *args,
+        "limits.disk_gib=1e6",
+        "--validate-only",
+        cwd=tmp_path,
+        env={"UAVRL_EVAL_OVERHEAD_S": "0"},
+    )
     assert p.returncode == 0, p.stderr
 
 
@@ -332,8 +380,19 @@ def test_limits_hours_refuses_what_this_machine_cannot_finish(tmp_path, entry, a
 @pytest.mark.parametrize(("sig", "code"), [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_bench_interrupted_ends_its_worker_and_removes_its_folder(tmp_path, sig, code):
     out = tmp_path / "bench"
-    proc, marker = start("bench", "--quick", "--backends", "native", "--updates", "none", "--out", str(out),
-                         cwd=tmp_path, pause="worker", tmp=tmp_path)
+    proc, marker = start(
+        "bench",
+        "--quick",
+        "--backends",
+        "native",
+        "--updates",
+        "none",
+        "--out",
+        str(out),
+        cwd=tmp_path,
+        pause="worker",
+        tmp=tmp_path,
+    )
     worker = int(marker.read_text().split()[0])
     assert worker != proc.pid and out.is_dir()
     proc.send_signal(sig)
@@ -341,7 +400,8 @@ def test_bench_interrupted_ends_its_worker_and_removes_its_folder(tmp_path, sig,
     assert proc.returncode == code, err
     assert "Traceback" not in err and err.strip().splitlines()[-1] == (
         f"uavrl.bench: interrupted by signal {int(sig)}; the unfinished run folder was removed (a benchmark "
-        "restarts from its beginning)"), err
+        "restarts from its beginning)"
+    ), err
     assert not out.exists()
     try:
         with pytest.raises(ProcessLookupError):  # the worker was ended (and reaped), not orphaned
@@ -364,8 +424,13 @@ def test_resume_refuses_a_plugin_module_that_changed(tmp_path, monkeypatch):
     cfg = OmegaConf.create({"designs": None})
     inputs = input_digests(ENTRY, cfg)
     assert inputs["plugin:my_plugin_mod"]["path"] == str(module)
-    folder = RunFolder.create(tmp_path / "run", key="hydra.run.dir", config_yaml="{}\n",
-                              info={"entry": "evaluate", "inputs": inputs}, unique=False)
+    folder = RunFolder.create(
+        tmp_path / "run",
+        key="hydra.run.dir",
+        config_yaml="{}\n",
+        info={"entry": "evaluate", "inputs": inputs},
+        unique=False,
+    )
     check_inputs(ENTRY, folder, cfg)  # unchanged: continues
     module.write_text("X = 2\n")
     with pytest.raises(ConfigError, match=r"plugin:my_plugin_mod='.*my_plugin_mod.py' changed since the run started"):
@@ -400,8 +465,7 @@ def test_a_run_folder_keeps_hydras_overrides_a_log_and_the_source_commit(tmp_pat
     p = uavrl("evaluate", "coverage.grid_n=11", "coverage.dt=10", "curve.k=0.7", f"hydra.run.dir={out}", cwd=tmp_path)
     assert p.returncode == 0, p.stderr[-2000:]
     # the task's overrides, as Hydra's own overrides.yaml (hydra.* settings are not the experiment's)
-    assert yaml.safe_load((out / OVERRIDES_FILE).read_text()) == ["coverage.grid_n=11", "coverage.dt=10",
-                                                                   "curve.k=0.7"]
+    assert yaml.safe_load((out / OVERRIDES_FILE).read_text()) == ["coverage.grid_n=11", "coverage.dt=10", "curve.k=0.7"]
     log = (out / LOG_FILE).read_text().splitlines()
     assert log[0] == f"run folder: {out}" and any(line.startswith("1 design(s) in ") for line in log)
     info = json.loads((out / "run.json").read_text())
@@ -410,6 +474,7 @@ def test_a_run_folder_keeps_hydras_overrides_a_log_and_the_source_commit(tmp_pat
         assert info["source"]["commit"] == here.stdout.strip() == source_revision()["commit"]
     # a bar redrawn in place and escape codes: the log keeps the bar's last state only
     import sys
+
     with logged_stderr(tmp_path / "bar.log"):
         sys.stderr.write("bar  10%\rbar  50%\rbar 100%\n\x1b[Aline two\n")
     assert (tmp_path / "bar.log").read_text() == "bar 100%\nline two\n"

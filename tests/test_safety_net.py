@@ -26,8 +26,18 @@ from uavrl.train import prepare
 F64 = torch.float64
 TAU = 1000.0  # s: Table 1's flight period, the default curve.tau
 # train=quick cut down to a few seconds (as in tests/test_train.py)
-TINY = ["train=quick", "train.total_frames=128", "train.init_random_frames=64", "env.grid_n=11", "env.dt=10",
-        "env.n_steps=3", "coverage.grid_n=15", "coverage.dt=5", "agent.batch_size=32", "logger=csv"]
+TINY = [
+    "train=quick",
+    "train.total_frames=128",
+    "train.init_random_frames=64",
+    "env.grid_n=11",
+    "env.dt=10",
+    "env.n_steps=3",
+    "coverage.grid_n=15",
+    "coverage.dt=5",
+    "agent.batch_size=32",
+    "logger=csv",
+]
 
 
 def objective_for(*overrides: str):
@@ -55,8 +65,12 @@ def test_reward_is_minus_scale_times_objective(p1):
     problem = plan.problem
     # crafted scores: exact in binary floating point up to the product's rounding (rtol 1e-15)
     objective = torch.tensor([100.0, 250.0, 101.5], dtype=F64)
-    scores = {"objective": objective, "feasible": torch.ones(3, dtype=torch.bool),
-              "avg_power_w": objective, "tmax_worst_s": torch.zeros(3, dtype=F64)}
+    scores = {
+        "objective": objective,
+        "feasible": torch.ones(3, dtype=torch.bool),
+        "avg_power_w": objective,
+        "tmax_worst_s": torch.zeros(3, dtype=F64),
+    }
     r = problem.reward(scores)
     assert torch.allclose(r, -problem.config.reward_scale * objective, rtol=1e-15, atol=0)
     assert torch.argmax(r) == torch.argmin(objective)  # the better design earns the higher reward
@@ -76,8 +90,12 @@ def test_outage_reward_prefers_shorter_outages():
     """Catches the sign bug for the min_outage problems too (P3a: reward_scale 0.1 per s)."""
     plan = prepare(compose("train", ["problem=P3a", "env.grid_n=11", "env.dt=10"]))
     tmax = torch.tensor([58.7, 208.4], dtype=F64)
-    scores = {"objective": tmax, "feasible": torch.ones(2, dtype=torch.bool),
-              "avg_power_w": torch.tensor([6732.9, 102.2], dtype=F64), "tmax_worst_s": tmax}
+    scores = {
+        "objective": tmax,
+        "feasible": torch.ones(2, dtype=torch.bool),
+        "avg_power_w": torch.tensor([6732.9, 102.2], dtype=F64),
+        "tmax_worst_s": tmax,
+    }
     r = plan.problem.reward(scores)
     assert torch.allclose(r, -0.1 * tmax, rtol=1e-15, atol=0) and r[0] > r[1]
 
@@ -90,8 +108,13 @@ def test_p4_penalty_rises_with_points_over_the_cap():
     problem = plan.problem
     power = torch.tensor([100.0, 100.0, 100.0, 90.0], dtype=F64)
     viol = torch.tensor([0.0, 3.0, 7.0, 7.0], dtype=F64)
-    scores = {"objective": power, "feasible": viol == 0, "avg_power_w": power,
-              "tmax_worst_s": torch.tensor([16.0, 30.0, 40.0, 40.0], dtype=F64), "violations": viol}
+    scores = {
+        "objective": power,
+        "feasible": viol == 0,
+        "avg_power_w": power,
+        "tmax_worst_s": torch.tensor([16.0, 30.0, 40.0, 40.0], dtype=F64),
+        "violations": viol,
+    }
     ro = problem.reward_objective(scores)
     assert torch.equal(ro, power + 2.5 * viol)  # 100 + 2.5 k: exact in binary
     r = problem.reward(scores)
@@ -215,8 +238,7 @@ def test_policy_delay_zero_is_refused(tmp_path):
 def eq16_terms(s: Scenario) -> tuple[float, float, float]:
     """Eq. (16), P(q) = tau/(2 pi q) (c2 + 16 pi^4 q^2 (c2 + c1 g^2 q^2) / (g^2 tau^4)), is
     A/q + B q + C q^3 with these A, B, C."""
-    return (TAU * s.c2 / (2 * math.pi), 8 * math.pi**3 * s.c2 / (s.g**2 * TAU**3),
-            8 * math.pi**3 * s.c1 / TAU**3)
+    return (TAU * s.c2 / (2 * math.pi), 8 * math.pi**3 * s.c2 / (s.g**2 * TAU**3), 8 * math.pi**3 * s.c1 / TAU**3)
 
 
 def eq16_mean(s: Scenario, a: float, b: float) -> float:
@@ -234,14 +256,24 @@ def midpoint_bound(s: Scenario, a: float, b: float, n: int) -> float:
     return float(np.sum(h**3 / 24 * (2 * A / lo**3 + 6 * C * (lo + h)))) / (b - a)
 
 
-DIVIDES = [(2510.0, 4000.0, 1.0), (3351.0, 4000.0, 1.0), (689.45, 3000.15, 0.5), (50.0, 4000.0, 1.0),
-           (100.0, 200.0, 10.0), (10.0, 4000.0, 0.25), (3999.0, 4000.0, 2.0)]
+DIVIDES = [
+    (2510.0, 4000.0, 1.0),
+    (3351.0, 4000.0, 1.0),
+    (689.45, 3000.15, 0.5),
+    (50.0, 4000.0, 1.0),
+    (100.0, 200.0, 10.0),
+    (10.0, 4000.0, 0.25),
+    (3999.0, 4000.0, 2.0),
+]
 
 
-@pytest.mark.parametrize("a,b,dt", [
-    *DIVIDES,
-    (2510.0, 4000.0, 0.3),  # 0.3 s does not divide tau/4: 834 equal steps of 0.2998 s
-])
+@pytest.mark.parametrize(
+    "a,b,dt",
+    [
+        *DIVIDES,
+        (2510.0, 4000.0, 0.3),  # 0.3 s does not divide tau/4: 834 equal steps of 0.2998 s
+    ],
+)
 def test_eq16_mean_equals_its_closed_form(scenario, a, b, dt):
     """Catches: end points instead of midpoints, q scaled over tau instead of tau/4, or a wrong term
     in oval_power_eq16 (uavrl/physics/curves/oval.py Oval.average_power, method eq16)."""
@@ -276,7 +308,9 @@ def lap_integral(curve, params: torch.Tensor, s: Scenario, dt: float) -> tuple[t
     """Mean of eq. (8) over one lap by Gauss-Legendre on each smooth quarter (25 panels x 8 nodes),
     the mean of its m A.V part, and E, the leading Euler-Maclaurin term of the midpoint rule's
     error at ``dt``: integral - midpoint sum = dt^2/24 sum_quarters [P'(end) - P'(start)] + O(dt^4)."""
-    t0 = float(curve.offsets(curve.complete(params).reshape(-1, curve.dim))[0].reshape(-1)[0])  # UAV 0's start: its quarters begin at t0 + j tau/4
+    t0 = float(
+        curve.offsets(curve.complete(params).reshape(-1, curve.dim))[0].reshape(-1)[0]
+    )  # UAV 0's start: its quarters begin at t0 + j tau/4
     q = TAU / 4
     x, w = np.polynomial.legendre.leggauss(8)
     panel = q / 25
@@ -297,8 +331,9 @@ def lap_integral(curve, params: torch.Tensor, s: Scenario, dt: float) -> tuple[t
     return total / TAU, kin / TAU, dt**2 / 24 * slope / TAU
 
 
-OVALS = torch.tensor([[2510.0, 4000.0], [689.45, 3000.15], [50.0, 4000.0], [0.0, 4000.0], [3000.0, 3000.0],
-                      [10.0, 100.0]], dtype=F64)
+OVALS = torch.tensor(
+    [[2510.0, 4000.0], [689.45, 3000.15], [50.0, 4000.0], [0.0, 4000.0], [3000.0, 3000.0], [10.0, 100.0]], dtype=F64
+)
 
 
 @pytest.mark.parametrize("traverse,schedule", [("jump", "delay"), ("jump", "rotate"), ("continuous", "delay")])
@@ -362,10 +397,16 @@ def test_grid_keeps_exactly_the_points_of_the_disk(n, rim):
 
 
 # ---- 10. the steady window ------------------------------------------------------------------------
-@pytest.mark.parametrize("name,opts,period_taus", [
-    ("spiral", {"wrap": "period4"}, 4), ("spiral", {"wrap": "period2"}, 2), ("spiral", {"wrap": "sawtooth"}, 1),
-    ("oval", {"schedule": "delay", "traverse": "continuous"}, 1), ("oval", {"schedule": "both", "traverse": "jump"}, 1),
-])
+@pytest.mark.parametrize(
+    "name,opts,period_taus",
+    [
+        ("spiral", {"wrap": "period4"}, 4),
+        ("spiral", {"wrap": "period2"}, 2),
+        ("spiral", {"wrap": "sawtooth"}, 1),
+        ("oval", {"schedule": "delay", "traverse": "continuous"}, 1),
+        ("oval", {"schedule": "both", "traverse": "jump"}, 1),
+    ],
+)
 def test_steady_window_spans_the_whole_period(scenario, name, opts, period_taus):
     """Catches: window_length / sample_times using tau for ``steady``, or a wrong period
     (e.g. Spiral.LEGS period4 -> 2) in uavrl/physics/coverage.py and curves/."""
@@ -421,11 +462,28 @@ def test_evaluations_are_counted_from_the_collected_data(tmp_path, monkeypatch):
     # 4 designs, 3 steps a batch, 4 batches: every episode of 3 steps ends at a batch's last step,
     # so the resets after the very last step are evaluated without being collected
     b, fpb, n_steps, eval_every, frames = 4, 12, 3, 2, 48
-    cfg = compose("train", ["problem=P1", *TINY, f"env.batch_size={b}", f"env.n_steps={n_steps}",
-                            f"train.frames_per_batch={fpb}", f"train.total_frames={frames}",
-                            "train.init_random_frames=24", f"train.eval_every={eval_every}", "train.updates_per_batch=2",
-                            "agent.batch_size=16", "agent.hidden=[16,16]", "agent.sigma=0.5", "agent.sigma_end=0.1",
-                            "agent.sigma_anneal_frames=96", "logger=none", "coverage.grid_n=11", "coverage.dt=10"])
+    cfg = compose(
+        "train",
+        [
+            "problem=P1",
+            *TINY,
+            f"env.batch_size={b}",
+            f"env.n_steps={n_steps}",
+            f"train.frames_per_batch={fpb}",
+            f"train.total_frames={frames}",
+            "train.init_random_frames=24",
+            f"train.eval_every={eval_every}",
+            "train.updates_per_batch=2",
+            "agent.batch_size=16",
+            "agent.hidden=[16,16]",
+            "agent.sigma=0.5",
+            "agent.sigma_end=0.1",
+            "agent.sigma_anneal_frames=96",
+            "logger=none",
+            "coverage.grid_n=11",
+            "coverage.dt=10",
+        ],
+    )
     plan = prepare(cfg)
     folder = RunFolder.create(tmp_path / "run", key="hydra.run.dir", config_yaml="", info={}, unique=False)
     assert run(plan, folder, False) == 0
@@ -478,8 +536,19 @@ def test_exploration_noise_anneals_as_configured(p1):
 def test_parallel_env_training_completes(tmp_path):
     """env.num_workers=2 (a TorchRL ParallelEnv of two processes) runs a whole training."""
     out = tmp_path / "run"
-    p = train_cli(["problem=P1", *TINY, "env.num_workers=2", "env.batch_size=4", "train.frames_per_batch=16",
-                   "train.total_frames=64", "train.init_random_frames=32", "agent.batch_size=16"], out)
+    p = train_cli(
+        [
+            "problem=P1",
+            *TINY,
+            "env.num_workers=2",
+            "env.batch_size=4",
+            "train.frames_per_batch=16",
+            "train.total_frames=64",
+            "train.init_random_frames=32",
+            "agent.batch_size=16",
+        ],
+        out,
+    )
     assert p.returncode == 0, p.stderr[-3000:]
     res = json.loads((out / "result.json").read_text())
     assert res["frames"] == 64
@@ -506,8 +575,17 @@ def test_default_configuration_reproduces_documented_p1_numbers():
     assert phys.design.tolist() == [[0.77, 13.4163, 1000.0]]  # k, zeta, tau (Table 1)
     ev = evaluate_designs(phys.curve, phys.design, phys.energy, phys.coverage)
     s = ev.summary(0)
-    expect = {"curve": "spiral", "wrap": "period4", "energy_method": "cycle", "energy_dt_s": 1.0,
-              "coverage_window": "horizon", "coverage_horizon_s": 1000.0, "coverage_dt_s": 0.1, "grid_n": 101, "hole_threshold": 0.9}
+    expect = {
+        "curve": "spiral",
+        "wrap": "period4",
+        "energy_method": "cycle",
+        "energy_dt_s": 1.0,
+        "coverage_window": "horizon",
+        "coverage_horizon_s": 1000.0,
+        "coverage_dt_s": 0.1,
+        "grid_n": 101,
+        "hole_threshold": 0.9,
+    }
     assert {k: s["conventions"].get(k) for k in expect} == expect
     assert round(s["avg_power_w"], 1) == 102.2  # quoted to 0.1 W
     assert s["tmax_worst_s"] == pytest.approx(208.4, abs=1e-9)  # a whole number of 0.1 s samples

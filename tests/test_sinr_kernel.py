@@ -22,8 +22,9 @@ CHAINS = [(32, 4), (8,), (16, 2), (256, 32, 4)]
 
 
 def oracle_counts(xy: torch.Tensor, pts: torch.Tensor, s: Scenario) -> np.ndarray:
-    cov = reference.sinr_covered_mask(xy[0].numpy(), pts.numpy(), s.gamma0, s.H, s.gamma_eff, s.coverage_radius_sq,
-                                      list(s.channels))
+    cov = reference.sinr_covered_mask(
+        xy[0].numpy(), pts.numpy(), s.gamma0, s.H, s.gamma_eff, s.coverage_radius_sq, list(s.channels)
+    )
     return cov.sum(1)
 
 
@@ -49,8 +50,7 @@ def edge_distance(uavs: np.ndarray, s: Scenario, direction: np.ndarray) -> float
     return lo
 
 
-OFFSETS = [-1e-3, -3e-4, -1e-4, -5e-5, -2e-5, -1e-5, -1e-6, -1e-8, 0.0, 1e-8, 1e-6, 1e-5, 2e-5, 5e-5, 1e-4,
-           3e-4, 1e-3]
+OFFSETS = [-1e-3, -3e-4, -1e-4, -5e-5, -2e-5, -1e-5, -1e-6, -1e-8, 0.0, 1e-8, 1e-6, 1e-5, 2e-5, 5e-5, 1e-4, 3e-4, 1e-3]
 
 
 def stationary(uavs: np.ndarray, T: int) -> torch.Tensor:
@@ -81,8 +81,11 @@ def test_points_a_hair_either_side_of_the_disk_edge_under_a_partition():
     s = Scenario(N=3, channels=(0, 1, 1))
     R = math.sqrt(s.coverage_radius_sq)
     uavs = np.array([[0.0, 0.0], [9000.0, 0.0], [9000.0, 2500.0]])
-    pts = [[R * (1.0 + off) * math.cos(a), R * (1.0 + off) * math.sin(a)]
-           for a in np.linspace(0.3, 2 * math.pi, 6, endpoint=False) for off in OFFSETS]
+    pts = [
+        [R * (1.0 + off) * math.cos(a), R * (1.0 + off) * math.sin(a)]
+        for a in np.linspace(0.3, 2 * math.pi, 6, endpoint=False)
+        for off in OFFSETS
+    ]
     pts = torch.tensor(pts, dtype=F64)
     xy = stationary(uavs, 40)
     want = oracle_counts(xy, pts, s)
@@ -173,8 +176,10 @@ def test_fleets_beyond_and_at_the_unrolled_sizes(channels):
     N = len(channels)
     s = Scenario(N=N, channels=channels)
     g = torch.Generator().manual_seed(N)
-    xy = (torch.cumsum(torch.randn(1, N, 120, 2, generator=g, dtype=F64) * 60.0, dim=2)
-          + torch.randn(1, N, 1, 2, generator=g, dtype=F64) * 2000.0)
+    xy = (
+        torch.cumsum(torch.randn(1, N, 120, 2, generator=g, dtype=F64) * 60.0, dim=2)
+        + torch.randn(1, N, 1, 2, generator=g, dtype=F64) * 2000.0
+    )
     pts, _ = user_grid(s.rho, 11)
     want = oracle_counts(xy, pts, s)
     for levels in CHAINS:
@@ -210,7 +215,12 @@ def test_every_instruction_set_build_gives_the_same_maps(isa, monkeypatch):
 def test_the_instruction_set_a_cpu_runs(monkeypatch):
     # the widest set whose flags the CPU lists; a build for a set it lacks is refused, not run
     v4 = "avx2 avx512f avx512bw avx512cd avx512dq avx512vl"
-    for flags, want in [(v4, "x86-64-v4"), ("sse2 avx avx2 avx512f", "avx2"), ("sse2 avx", "baseline"), ("", "baseline")]:
+    for flags, want in [
+        (v4, "x86-64-v4"),
+        ("sse2 avx avx2 avx512f", "avx2"),
+        ("sse2 avx", "baseline"),
+        ("", "baseline"),
+    ]:
         monkeypatch.setattr(native, "cpu_info", lambda f=flags: {"flags": f})
         if native.platform.machine() == "x86_64" and native.platform.system() == "Linux":
             assert native.best_isa() == want, flags
@@ -253,13 +263,17 @@ def test_a_box_decides_blocks_a_hair_either_side_of_its_worst_sample(channels):
     # decided points undecided.
     s = Scenario(N=3, channels=channels)
     a = 500.0
-    still = np.array([[9000.0, 0.0], [9000.0, 2500.0]]) if channels[1] else np.array([[5200.0, 2600.0], [-3100.0, -3900.0]])
+    still = (
+        np.array([[9000.0, 0.0], [9000.0, 2500.0]]) if channels[1] else np.array([[5200.0, 2600.0], [-3100.0, -3900.0]])
+    )
     far = edge_on_x(np.vstack([[0.0, a], still]), s)  # the edge of the sample farthest from the x axis
     near = edge_on_x(np.vstack([[0.0, 0.0], still]), s)
     assert near * (1 - 1e-2) > far  # the two edges lie well apart
     T = 64
     y = np.array([-a, 0.0, a, 0.0])[np.arange(T) % 4]
-    xy = torch.tensor(np.vstack([np.stack([np.zeros(T), y], 1)[None], np.repeat(still[:, None], T, 1)]), dtype=F64)[None]
+    xy = torch.tensor(np.vstack([np.stack([np.zeros(T), y], 1)[None], np.repeat(still[:, None], T, 1)]), dtype=F64)[
+        None
+    ]
     xy = xy.contiguous()
     decided = [far * (1.0 - off) for off in (1e-3, 3e-3, 1e-2)] + [near * (1.0 + off) for off in (1e-3, 3e-3, 1e-2)]
     close = [e * (1.0 + off) for e in (far, near) for off in OFFSETS] + list(np.linspace(far, near, 9))
@@ -290,8 +304,9 @@ def edge_along(direction: np.ndarray, reach: float, uavs: np.ndarray, s: Scenari
     return lo
 
 
-@pytest.mark.parametrize("gamma_db,delta,want,directions", [(0.1, 35.0, 0, ((1.0, 0.0), (-1.0, 0.0))),
-                                                             (-3.0, 100.0, 64, ((0.0, -1.0),))])
+@pytest.mark.parametrize(
+    "gamma_db,delta,want,directions", [(0.1, 35.0, 0, ((1.0, 0.0), (-1.0, 0.0))), (-3.0, 100.0, 64, ((0.0, -1.0),))]
+)
 def test_full_reuse_blocks_whose_server_changes_are_decided_per_candidate(gamma_db, delta, want, directions):
     # every UAV on one channel; UAVs 0 and 1 stand at x = -a and a and sway together by +-delta
     # from sample to sample, UAV 2 stands far off: near the origin the closest UAV alternates

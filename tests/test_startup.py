@@ -33,8 +33,12 @@ CALLS = [  # (module with main, argv, exit status, a piece of its stderr / stdou
     ("uavrl.evaluate", ["case=P4_oval", "--cfg", "job"], 0, "t_th: 5.0"),
     ("uavrl.evaluate", ["case=P4_oval", "problem.t_th=-1"], 2, "problem.t_th=-1"),
     ("uavrl.evaluate", ["case=nope"], 2, "unknown option case=nope: allowed P1, P1_tau,"),
-    ("uavrl.plan.__main__", ["case=P1"], 2, "case=P1: a case (conf/case/) is one problem on one family, and python "
-                                            "-m uavrl.plan poses none"),
+    (
+        "uavrl.plan.__main__",
+        ["case=P1"],
+        2,
+        "case=P1: a case (conf/case/) is one problem on one family, and python -m uavrl.plan poses none",
+    ),
     ("uavrl.train", ["logger=[csv,tensorboard]", "--cfg", "job"], 0, "tensorboard"),
     ("uavrl.scan", ["--help"], 0, "Config groups"),
     ("uavrl.scan", ["scan.n=-1"], 2, "scan.n=-1"),
@@ -91,8 +95,14 @@ def test_help_cfg_and_refusals_import_no_torch(tmp_path):
     imports torch, torchrl, tensordict or matplotlib (a module-level ``import torch`` on the path
     of composing and checking the settings, or a group's settings checked only after the physics is
     built, fails it)."""
-    p = subprocess.run([sys.executable, "-c", DRIVER, json.dumps([HEAVY, CALLS])], cwd=tmp_path, env=ENV,
-                       capture_output=True, text=True, timeout=300)
+    p = subprocess.run(
+        [sys.executable, "-c", DRIVER, json.dumps([HEAVY, CALLS])],
+        cwd=tmp_path,
+        env=ENV,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert p.returncode == 0, p.stderr[-3000:]
     results = [json.loads(line) for line in p.stdout.splitlines()]
     for (module, argv, code, piece), (got, text, loaded) in zip(CALLS, results):
@@ -128,15 +138,27 @@ def test_a_signal_during_a_lazy_import_is_raised_once_the_module_is_whole(tmp_pa
     import subprocess
 
     (tmp_path / "selfsignal.py").write_text(
-        "import os, signal, time\nos.kill(os.getpid(), signal.SIGINT)\ntime.sleep(0.2)\nWHOLE = True\n")
-    code = ("import sys\nfrom uavrl.core import interrupt\nfrom uavrl.core.lazy import lazy_import\ninterrupt.install()\n"
-            "m = lazy_import('selfsignal', globals())\n"
-            "try:\n    m.WHOLE\nexcept interrupt.Interrupted as e:\n"
-            "    print('interrupted', e.signum, sys.modules['selfsignal'].WHOLE)\n    sys.exit(130)\n")
-    p = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=120,
-                       env={**os.environ, "PYTHONPATH": str(tmp_path)})
-    assert p.returncode == 130 and p.stdout.split() == ["interrupted", "2", "True"], (p.returncode, p.stdout,
-                                                                                      p.stderr[-2000:])
+        "import os, signal, time\nos.kill(os.getpid(), signal.SIGINT)\ntime.sleep(0.2)\nWHOLE = True\n"
+    )
+    code = (
+        "import sys\nfrom uavrl.core import interrupt\nfrom uavrl.core.lazy import lazy_import\ninterrupt.install()\n"
+        "m = lazy_import('selfsignal', globals())\n"
+        "try:\n    m.WHOLE\nexcept interrupt.Interrupted as e:\n"
+        "    print('interrupted', e.signum, sys.modules['selfsignal'].WHOLE)\n    sys.exit(130)\n"
+    )
+    p = subprocess.run(
+        [sys.executable, "-c", code],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env={**os.environ, "PYTHONPATH": str(tmp_path)},
+    )
+    assert p.returncode == 130 and p.stdout.split() == ["interrupted", "2", "True"], (
+        p.returncode,
+        p.stdout,
+        p.stderr[-2000:],
+    )
 
 
 def test_a_signal_inside_a_library_is_the_interrupt(monkeypatch, capsys):
@@ -162,11 +184,15 @@ def test_a_signal_inside_a_library_is_the_interrupt(monkeypatch, capsys):
 
     handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
-        for error in (AttributeError("'NoneType' object has no attribute '_invalidate_flags_cache'"),
-                      app.ConfigError("defaults: a library's message")):
+        for error in (
+            AttributeError("'NoneType' object has no attribute '_invalidate_flags_cache'"),
+            app.ConfigError("defaults: a library's message"),
+        ):
             monkeypatch.setattr(app, "compose", raising(error, 2))
             assert app.main(ENTRY, ["coverage.grid_n=21"]) == 130
-            assert capsys.readouterr().err.splitlines() == ["uavrl.evaluate: interrupted by signal 2; nothing was written"]
+            assert capsys.readouterr().err.splitlines() == [
+                "uavrl.evaluate: interrupted by signal 2; nothing was written"
+            ]
         monkeypatch.setattr(app, "compose", raising(AttributeError("a bug"), None))
         with pytest.raises(AttributeError, match="a bug"):
             app.main(ENTRY, ["coverage.grid_n=21"])

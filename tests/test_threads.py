@@ -75,7 +75,9 @@ def test_evaluation_runs_torch_on_one_thread_and_restores(monkeypatch):
     old = torch.get_num_threads()
     torch.set_num_threads(2)
     try:
-        ev = evaluate_designs(c, torch.tensor([[0.77, 13.4163]], dtype=torch.float64), spec=CoverageSpec(grid_n=21, dt=5.0))
+        ev = evaluate_designs(
+            c, torch.tensor([[0.77, 13.4163]], dtype=torch.float64), spec=CoverageSpec(grid_n=21, dt=5.0)
+        )
         assert torch.get_num_threads() == 2
     finally:
         torch.set_num_threads(old)

@@ -17,8 +17,10 @@ def scores(tmax, power, feasible=None):
 
 
 @settings(max_examples=60, deadline=None)
-@given(pts=st.lists(st.tuples(st.integers(0, 40), st.integers(100, 400)), min_size=1, max_size=80),
-       batch=st.integers(1, 17))
+@given(
+    pts=st.lists(st.tuples(st.integers(0, 40), st.integers(100, 400)), min_size=1, max_size=80),
+    batch=st.integers(1, 17),
+)
 def test_front_is_the_non_dominated_set(pts, batch):
     # the front must equal the brute-force non-dominated set of every design seen, in any batching
     t = BestTracker(make_problem(ProblemConfig()))
@@ -45,8 +47,10 @@ def test_p4_validates_the_cheapest_designs_with_margins_below_its_cap():
     power = [900.0, 700.0, 650.0, 600.0, 560.0, 540.0, 530.0, 520.0, 300.0]
     t = BestTracker(problem, keep=5)
     feasible = [x <= 60.0 for x in tmax]
-    t.update(torch.tensor([[x] for x in tmax], dtype=F64), {**scores(tmax, power, feasible),
-                                                            "violations": torch.zeros(len(tmax), dtype=F64)})
+    t.update(
+        torch.tensor([[x] for x in tmax], dtype=F64),
+        {**scores(tmax, power, feasible), "violations": torch.zeros(len(tmax), dtype=F64)},
+    )
     picked = [c.scores["tmax_worst_s"] for c in problem.robust_candidates(t.front, t.keep)]
     assert picked == [60.0, 59.0, 58.5, 57.0, 55.0, 52.0, 40.0, 70.0]
     cands = [c.scores["tmax_worst_s"] for c in t.candidates()]

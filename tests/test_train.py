@@ -16,8 +16,18 @@ from uavrl.train import prepare
 
 PROBLEMS = ["P1", "P2", "P3a", "P3b", "P4"]
 
-TINY = ["train=quick", "train.total_frames=128", "train.init_random_frames=64", "env.grid_n=11", "env.dt=10",
-        "env.n_steps=3", "coverage.grid_n=15", "coverage.dt=5", "agent.batch_size=32", "logger=csv"]
+TINY = [
+    "train=quick",
+    "train.total_frames=128",
+    "train.init_random_frames=64",
+    "env.grid_n=11",
+    "env.dt=10",
+    "env.n_steps=3",
+    "coverage.grid_n=15",
+    "coverage.dt=5",
+    "agent.batch_size=32",
+    "logger=csv",
+]
 ENV = {**os.environ, "WANDB_MODE": "disabled"}
 
 
@@ -70,29 +80,46 @@ def test_smoke_run(tmp_path, problem, agent):
     p, out = train([f"problem={problem}", f"agent={agent}", *TINY], tmp_path)
     assert p.returncode == 0, p.stderr[-2000:]
     res = json.loads((out / "result.json").read_text())
-    for key in ("avg_power_w", "tmax_worst_s", "coverage_min", "coverage_mean", "hole_fraction", "objective", "feasible"):
+    for key in (
+        "avg_power_w",
+        "tmax_worst_s",
+        "coverage_min",
+        "coverage_mean",
+        "hole_fraction",
+        "objective",
+        "feasible",
+    ):
         assert key in res["best"] and key in res["greedy_final"]
     assert res["frames"] == 128 and res["wall_time_s"] > 0
     # every evaluation counted: 128 frames (8 steps of 16 designs); 16 resets at the start and after
     # each of the two episodes that end (steps 3 and 6); two greedy episodes (after batch 2 and at
     # the end) of one reset and 3 steps
     assert res["evaluations"] == 128 + 16 * (1 + 8 // 3) + 4 * (128 // 64 // 2 + 1)
-    for f in ("config.yaml", "checkpoints/last.pt", "convergence.png", "learning_curve.png", "best_maps.png",
-              "best_paths.png"):
+    for f in (
+        "config.yaml",
+        "checkpoints/last.pt",
+        "convergence.png",
+        "learning_curve.png",
+        "best_maps.png",
+        "best_paths.png",
+    ):
         assert (out / f).is_file(), f
     assert (out / "metrics" / "scalars" / "train" / "objective_best.csv").is_file()
 
 
-@pytest.mark.parametrize("args,needle", [
-    (["agent.lr_actor=-1"], "agent.lr_actor=-1 is out of range"),
-    (["problem=P9"], "unknown option problem=P9"),
-    (["agent.lrr=1"], "unknown config key 'agent.lrr'"),
-    (["problem=P1", "problem.t_th=3"], "unknown config key 'problem.t_th'"),
-    (["curve.k=0"], "curve.k=0 is out of range"),
-    (["env.n_steps=0"], "env.n_steps=0 is out of range"),
-    (["agent.policy_delay=0"], "agent.policy_delay=0 is out of range"),
-    (["-m", "problem=P4", "problem.t_th=1,-4"], "problem.t_th=-4 is out of range"),
-])
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (["agent.lr_actor=-1"], "agent.lr_actor=-1 is out of range"),
+        (["problem=P9"], "unknown option problem=P9"),
+        (["agent.lrr=1"], "unknown config key 'agent.lrr'"),
+        (["problem=P1", "problem.t_th=3"], "unknown config key 'problem.t_th'"),
+        (["curve.k=0"], "curve.k=0 is out of range"),
+        (["env.n_steps=0"], "env.n_steps=0 is out of range"),
+        (["agent.policy_delay=0"], "agent.policy_delay=0 is out of range"),
+        (["-m", "problem=P4", "problem.t_th=1,-4"], "problem.t_th=-4 is out of range"),
+    ],
+)
 def test_bad_override_exits_2_with_one_line(tmp_path, args, needle):
     p, out = train(args, tmp_path)
     refused(p, "train", needle)
@@ -117,5 +144,3 @@ def test_kill_and_resume(tmp_path):
     steps = _steps(out)
     assert steps == list(range(64, 1280 + 1, 64))  # every batch logged once: none lost, none repeated
     assert json.loads((out / "result.json").read_text())["frames"] == 1280
-
-

@@ -8,9 +8,20 @@ import torch
 
 from uavrl.solvers.agent import LossMeans
 
-TINY = ["env.grid_n=11", "env.dt=10", "coverage.grid_n=11", "coverage.dt=10", "env.batch_size=16", "env.n_steps=3",
-        "train.total_frames=128", "train.frames_per_batch=64", "train.init_random_frames=64", "agent.batch_size=32",
-        "train.eval_every=2", "train.validate=2"]
+TINY = [
+    "env.grid_n=11",
+    "env.dt=10",
+    "coverage.grid_n=11",
+    "coverage.dt=10",
+    "env.batch_size=16",
+    "env.n_steps=3",
+    "train.total_frames=128",
+    "train.frames_per_batch=64",
+    "train.init_random_frames=64",
+    "agent.batch_size=32",
+    "train.eval_every=2",
+    "train.validate=2",
+]
 
 
 def test_loss_means_average_each_group_over_its_updates():
@@ -39,6 +50,7 @@ def test_compiled_step_takes_over_after_the_warmup(monkeypatch):
         def compiled(*a, **k):
             calls.append("compiled")
             return fn(*a, **k)
+
         return compiled
 
     monkeypatch.setattr(torch, "compile", fake_compile)
@@ -127,8 +139,12 @@ def test_the_buffer_state_is_its_transitions_oldest_first_through_wraps_and_resu
             state = buffer_state(rb)
             rb = make_replay_buffer(capacity, 4, "cpu")
             load_buffer(rb, state)
-        rb.extend(TensorDict({"x": torch.arange(written, written + batch), "next": {"y": -torch.arange(
-            written, written + batch)}}, batch_size=[batch]))
+        rb.extend(
+            TensorDict(
+                {"x": torch.arange(written, written + batch), "next": {"y": -torch.arange(written, written + batch)}},
+                batch_size=[batch],
+            )
+        )
         written += batch
         data = buffer_state(rb)["data"]
         held = min(written, capacity)

@@ -35,7 +35,9 @@ def test_spiral_first_leg_is_eq2(scenario, tau):
     for n in range(s.N):
         t = T_i[n] + frac * tau
         ss = ((t - T_i[n]) / tau) ** (1 / (2 * k))
-        want = torch.stack((s.rho * ss**k * torch.cos(zeta * ss + theta[n]), s.rho * ss**k * torch.sin(zeta * ss + theta[n])), -1)
+        want = torch.stack(
+            (s.rho * ss**k * torch.cos(zeta * ss + theta[n]), s.rho * ss**k * torch.sin(zeta * ss + theta[n])), -1
+        )
         got = sp.positions(design, t)[0, n]
         assert torch.allclose(got, want, atol=1e-9)
 
@@ -95,7 +97,9 @@ def spiral_step_bound(rho: float, k: float, zeta: float, du: float) -> float:
 def test_spiral_moves_continuously(scenario, p, wrap):
     sp = make_curve("spiral", scenario, wrap=wrap)
     h = 0.5
-    assert _max_step(sp, p, h, float(sp.period(sp.default_design()))) <= spiral_step_bound(scenario.rho, *p, h / TAU) * (1 + 1e-9)
+    assert _max_step(sp, p, h, float(sp.period(sp.default_design()))) <= spiral_step_bound(
+        scenario.rho, *p, h / TAU
+    ) * (1 + 1e-9)
 
 
 def test_period4_second_half_is_the_first_turned_by_pi(scenario):
@@ -143,12 +147,15 @@ def test_schedule_both_puts_uavs_on_one_ray(scenario):
     assert float((ring - ring[:1]).norm(dim=-1).max()) < 1e-6  # the ring: all UAVs in one place
 
 
-@pytest.mark.parametrize("name,p,opts", [
-    ("spiral", (0.77, 13.4163), {"wrap": "period4"}),
-    ("spiral", (0.4, 50.0), {"wrap": "period2"}),
-    ("oval", (1200.0, 3800.0), {"traverse": "continuous"}),
-    ("oval", (1200.0, 3800.0), {"traverse": "jump", "schedule": "rotate"}),
-])
+@pytest.mark.parametrize(
+    "name,p,opts",
+    [
+        ("spiral", (0.77, 13.4163), {"wrap": "period4"}),
+        ("spiral", (0.4, 50.0), {"wrap": "period2"}),
+        ("oval", (1200.0, 3800.0), {"traverse": "continuous"}),
+        ("oval", (1200.0, 3800.0), {"traverse": "jump", "schedule": "rotate"}),
+    ],
+)
 def test_derivatives_match_finite_differences(scenario, name, p, opts):
     # Central differences have O(h^2) truncation error; h = 1e-3 s away from joins and the centre.
     c = make_curve(name, scenario, **opts)
@@ -163,20 +170,25 @@ def test_derivatives_match_finite_differences(scenario, name, p, opts):
     assert torch.allclose(kin.acc, acc_fd, rtol=1e-3, atol=1e-4)
 
 
-@pytest.mark.parametrize("name,p,match", [
-    ("spiral", (0.0, 1.0), "curve.k=0 is out of range: allowed > 0"),
-    ("spiral", (1.0, -1.0), "curve.zeta=-1 is out of range"),
-    ("oval", (-1.0, 10.0), "curve.a=-1 is out of range"),
-    ("oval", (3000.0, 2000.0), "curve.a=3000 > curve.b=2000"),
-    ("oval", (10.0, 5000.0), "curve.b=5000 is out of range"),
-])
+@pytest.mark.parametrize(
+    "name,p,match",
+    [
+        ("spiral", (0.0, 1.0), "curve.k=0 is out of range: allowed > 0"),
+        ("spiral", (1.0, -1.0), "curve.zeta=-1 is out of range"),
+        ("oval", (-1.0, 10.0), "curve.a=-1 is out of range"),
+        ("oval", (3000.0, 2000.0), "curve.a=3000 > curve.b=2000"),
+        ("oval", (10.0, 5000.0), "curve.b=5000 is out of range"),
+    ],
+)
 def test_bad_parameters_name_the_field(scenario, name, p, match):
     with pytest.raises(ConfigError, match=match):
         make_curve(name, scenario).check_params(torch.tensor([p], dtype=F64))
 
 
 def test_bad_option_names_the_key(scenario):
-    with pytest.raises(ConfigError, match="curve.wrap='spin' is not a known option: allowed period4, period2, sawtooth"):
+    with pytest.raises(
+        ConfigError, match="curve.wrap='spin' is not a known option: allowed period4, period2, sawtooth"
+    ):
         make_curve("spiral", scenario, wrap="spin")
 
 
@@ -189,10 +201,13 @@ def _every_convention(name: str) -> list[dict[str, str]]:
     return [dict(zip(opts, combo)) for combo in itertools.product(*opts.values())]
 
 
-@pytest.mark.parametrize("name,p", [
-    ("spiral", ((0.77, 13.4163), (0.35, 65.0), (1.2, 0.0))),
-    ("oval", ((2510.0, 4000.0), (0.0, 300.0), (3999.0, 4000.0))),
-])
+@pytest.mark.parametrize(
+    "name,p",
+    [
+        ("spiral", ((0.77, 13.4163), (0.35, 65.0), (1.2, 0.0))),
+        ("oval", ((2510.0, 4000.0), (0.0, 300.0), (3999.0, 4000.0))),
+    ],
+)
 def test_positions_only_path_equals_full_kinematics(scenario, name, p):
     # The coverage path asks for positions without derivatives; they must be bit-identical to the
     # positions of the full kinematics, for every convention, over several periods (joins included).

@@ -53,8 +53,12 @@ from uavrl.shell.runs import RunFolder
 torch = lazy_import("torch", globals())  # imported on first use (uavrl/core/lazy.py)
 
 SETTINGS = [  # (grid_n, dt_s, batch)
-    (101, 0.1, 1), (101, 0.1, 16), (101, 0.1, 64),
-    (41, 1.0, 1), (41, 1.0, 16), (41, 1.0, 64),
+    (101, 0.1, 1),
+    (101, 0.1, 16),
+    (101, 0.1, 64),
+    (41, 1.0, 1),
+    (41, 1.0, 16),
+    (41, 1.0, 64),
 ]
 JITTER = 0.2
 """The batch's designs: each searched parameter of the family's default design (``conf/curve/<name>.yaml``)
@@ -63,7 +67,8 @@ POLICIES = ("measured", "fixed")
 """``measured``: the hot path's thread policy; ``fixed``: torch's own thread count and the kernel on
 every allowed core (the policy before it), timed for comparison."""
 FLOORS = [  # (grid_n, dt_s, batch, condition, evals/s) for every family timed: docs/performance.md
-    (101, 0.1, 1, "quiet", 100.0), (101, 0.1, 1, "busy", 50.0),
+    (101, 0.1, 1, "quiet", 100.0),
+    (101, 0.1, 1, "busy", 50.0),
 ]
 FLOOR_ROUNDS = 3
 """Timing windows of each variant for the floors' settings, taken in turn (measured quiet, measured
@@ -77,7 +82,8 @@ def median_window(windows: list[dict]) -> dict:
 
 
 SINR_SETTINGS = [  # (grid_n, dt_s, batch, backends) with every UAV on one channel (scenario.channels)
-    (41, 1.0, 64, ("native", "torch")), (101, 0.1, 16, ("native",)),
+    (41, 1.0, 64, ("native", "torch")),
+    (101, 0.1, 16, ("native",)),
 ]
 """Shared-channel settings timed quiet (``--quick``: the first only). The torch path is exact per
 sample (about 0.1 evaluations/s at the report resolution here), so it is timed at (41, 1 s) only."""
@@ -172,8 +178,17 @@ def _fix_threads() -> None:
     native.kernel_threads = threads.kernel_threads
 
 
-def worker(curve: str, grid_n: int, dt: float, batch: int, backend: str, min_time: float,
-           policy: str = "measured", channels: str = "own", spread: str = "jitter") -> dict:
+def worker(
+    curve: str,
+    grid_n: int,
+    dt: float,
+    batch: int,
+    backend: str,
+    min_time: float,
+    policy: str = "measured",
+    channels: str = "own",
+    spread: str = "jitter",
+) -> dict:
     """Time one setting in this process and return its rate and memory (``backend`` ``reference``:
     the NumPy brute force; ``policy``: see :data:`POLICIES`; ``channels``: ``own`` (the paper's
     orthogonal channels), ``shared`` (every UAV on one channel: the SINR rule) or ``proximity``
@@ -191,8 +206,11 @@ def worker(curve: str, grid_n: int, dt: float, batch: int, backend: str, min_tim
     )
     from uavrl.physics.coverage import sample_times, user_grid
 
-    scenarios = {"own": {}, "shared": {"channels": (0,) * Scenario().N},
-                 "proximity": {"channels": PROXIMITY_CHANNELS, "assignment": "proximity"}}
+    scenarios = {
+        "own": {},
+        "shared": {"channels": (0,) * Scenario().N},
+        "proximity": {"channels": PROXIMITY_CHANNELS, "assignment": "proximity"},
+    }
     c = make_curve(curve, Scenario(**scenarios[channels]))
     reference = backend == "reference"
     spec = CoverageSpec(grid_n=grid_n, dt=dt, backend="auto" if reference else backend)
@@ -215,8 +233,12 @@ def worker(curve: str, grid_n: int, dt: float, batch: int, backend: str, min_tim
 
     once()  # warm-up
     got = timed(once, batch, min_time)
-    return {**got, "peak_rss_mb": _rss_mb(), "rss_before_mb": base_rss,
-            "kernel_threads": native.LAST_WORK.get("threads") if backend == "native" else None}
+    return {
+        **got,
+        "peak_rss_mb": _rss_mb(),
+        "rss_before_mb": base_rss,
+        "kernel_threads": native.LAST_WORK.get("threads") if backend == "native" else None,
+    }
 
 
 def timed(once: Callable[[], object], evals: int, min_time: float) -> dict:
@@ -231,8 +253,12 @@ def timed(once: Callable[[], object], evals: int, min_time: float) -> dict:
         if elapsed >= min_time:
             break
     reps = len(calls)
-    return {"evals_per_s": evals * reps / elapsed, "reps": reps, "seconds": elapsed,
-            "median_call_ms": 1e3 * sorted(calls)[reps // 2]}
+    return {
+        "evals_per_s": evals * reps / elapsed,
+        "reps": reps,
+        "seconds": elapsed,
+        "median_call_ms": 1e3 * sorted(calls)[reps // 2],
+    }
 
 
 CLI_ROUNDS = 3
@@ -263,9 +289,23 @@ def cli_worker(curve: str, grid_n: int, dt: float, batch: int, min_time: float) 
         def command() -> float:
             """One run of the command; the seconds it reports."""
             run = Path(tmp) / f"run{next(runs)}"
-            p = subprocess.run([sys.executable, "-m", "uavrl.evaluate", f"curve={curve}", f"designs={csv}",
-                                f"coverage.grid_n={grid_n}", f"coverage.dt={dt:g}", f"batch={batch}", "max_plots=0",
-                                f"hydra.run.dir={run}"], capture_output=True, text=True, cwd=REPO)
+            p = subprocess.run(
+                [
+                    sys.executable,
+                    "-m",
+                    "uavrl.evaluate",
+                    f"curve={curve}",
+                    f"designs={csv}",
+                    f"coverage.grid_n={grid_n}",
+                    f"coverage.dt={dt:g}",
+                    f"batch={batch}",
+                    "max_plots=0",
+                    f"hydra.run.dir={run}",
+                ],
+                capture_output=True,
+                text=True,
+                cwd=REPO,
+            )
             took = re.search(r"(\d+) design\(s\) in ([0-9.]+) s", p.stderr)
             if p.returncode != 0 or took is None:
                 raise RuntimeError(p.stderr.strip().splitlines()[-1] if p.stderr.strip() else "uavrl.evaluate failed")
@@ -289,11 +329,15 @@ def cli_worker(curve: str, grid_n: int, dt: float, batch: int, min_time: float) 
             sides["cli"].append(command_window(min_time / CLI_ROUNDS))
             sides["evaluate_designs"].append(timed(library, len(params), min_time / CLI_ROUNDS))
     cli, lib = median_window(sides["cli"]), median_window(sides["evaluate_designs"])
-    return {"evals_per_s": cli["evals_per_s"], "evaluate_designs_evals_per_s": lib["evals_per_s"],
-            "cli_over_evaluate_designs": cli["evals_per_s"] / lib["evals_per_s"], "designs": len(params),
-            "windows_evals_per_s": [w["evals_per_s"] for w in sides["cli"]],
-            "evaluate_designs_windows_evals_per_s": [w["evals_per_s"] for w in sides["evaluate_designs"]],
-            "peak_rss_mb": _rss_mb()}
+    return {
+        "evals_per_s": cli["evals_per_s"],
+        "evaluate_designs_evals_per_s": lib["evals_per_s"],
+        "cli_over_evaluate_designs": cli["evals_per_s"] / lib["evals_per_s"],
+        "designs": len(params),
+        "windows_evals_per_s": [w["evals_per_s"] for w in sides["cli"]],
+        "evaluate_designs_windows_evals_per_s": [w["evals_per_s"] for w in sides["evaluate_designs"]],
+        "peak_rss_mb": _rss_mb(),
+    }
 
 
 _SPIN = """
@@ -313,8 +357,12 @@ def neighbour(busy: bool) -> Iterator[None]:
     if not busy:
         yield
         return
-    p = subprocess.Popen([sys.executable, "-c", _SPIN, str(NEIGHBOUR_LIFETIME_S)],
-                         stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    p = subprocess.Popen(
+        [sys.executable, "-c", _SPIN, str(NEIGHBOUR_LIFETIME_S)],
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     try:
         time.sleep(0.3)  # running before the timed process takes its first CPU reading
         yield
@@ -332,8 +380,18 @@ def check_floors(rows: list[dict]) -> list[dict]:
         for r in rows:
             if (r["grid_n"], r["dt_s"], r["batch"], r["backend"]) == (n, dt, b, "native"):
                 got = r["evals_per_s"] if cond == "quiet" else r["busy_evals_per_s"]
-                out.append({"curve": r["curve"], "grid_n": n, "dt_s": dt, "batch": b, "condition": cond,
-                            "floor_evals_per_s": floor, "evals_per_s": got, "met": got >= floor})
+                out.append(
+                    {
+                        "curve": r["curve"],
+                        "grid_n": n,
+                        "dt_s": dt,
+                        "batch": b,
+                        "condition": cond,
+                        "floor_evals_per_s": floor,
+                        "evals_per_s": got,
+                        "met": got >= floor,
+                    }
+                )
     return out
 
 
@@ -347,16 +405,33 @@ class _OneLineParser(argparse.ArgumentParser):
 def main(argv: list[str] | None = None) -> int:
     ap = _OneLineParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default=None, help="run folder (default runs/bench/<time>); must be new or empty")
-    ap.add_argument("--min-time", type=float, default=3.0, help=f"seconds to time each setting (default 3, at most {MAX_MIN_TIME:g})")
-    ap.add_argument("--quick", action="store_true", help="batch-1 settings (and the first family's box and command-line rows at their first setting), 1 s of timing only")
-    ap.add_argument("--backends", default="native,torch",
-                    help="comma-separated coverage backends to time (default native,torch)")
+    ap.add_argument(
+        "--min-time",
+        type=float,
+        default=3.0,
+        help=f"seconds to time each setting (default 3, at most {MAX_MIN_TIME:g})",
+    )
+    ap.add_argument(
+        "--quick",
+        action="store_true",
+        help="batch-1 settings (and the first family's box and command-line rows at their first setting), 1 s of timing only",
+    )
+    ap.add_argument(
+        "--backends", default="native,torch", help="comma-separated coverage backends to time (default native,torch)"
+    )
     ap.add_argument("--updates", default="eager,compiled", help="update-step variants to time: eager,compiled or none")
-    ap.add_argument("--curves", default=None,
-                    help="comma-separated families to time (default: those the paper reports, "
-                         f"{','.join(default_curves())}; any registered family, plugins included)")
-    ap.add_argument("--neighbour", choices=("both", "quiet"), default="both",
-                    help="both: time every setting quiet and beside a busy neighbour (default); quiet: quiet only")
+    ap.add_argument(
+        "--curves",
+        default=None,
+        help="comma-separated families to time (default: those the paper reports, "
+        f"{','.join(default_curves())}; any registered family, plugins included)",
+    )
+    ap.add_argument(
+        "--neighbour",
+        choices=("both", "quiet"),
+        default="both",
+        help="both: time every setting quiet and beside a busy neighbour (default); quiet: quiet only",
+    )
     ap.add_argument("--worker", nargs="+", help=argparse.SUPPRESS)  # 7 items, an 8th: the designs' spread
     ap.add_argument("--cli-worker", nargs=4, help=argparse.SUPPRESS)
     ap.add_argument("--update-worker", choices=("eager", "compiled"), help=argparse.SUPPRESS)
@@ -385,8 +460,11 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     from uavrl.shell.app import run_study
 
-    return run_study("uavrl.bench", lambda: _bench(a, argv),
-                     "the unfinished run folder was removed (a benchmark restarts from its beginning)")
+    return run_study(
+        "uavrl.bench",
+        lambda: _bench(a, argv),
+        "the unfinished run folder was removed (a benchmark restarts from its beginning)",
+    )
 
 
 MAX_MIN_TIME = 3600.0
@@ -426,9 +504,14 @@ def _bench(a: argparse.Namespace, argv: list[str] | None) -> int:
             check_choice("--curves", x, CURVES)
         default = a.out is None
         out = Path(a.out or f"runs/bench/{time.strftime('%Y-%m-%d_%H-%M-%S')}")
-        folder = RunFolder.create(out, key="--out", config_yaml=json.dumps(vars(a), indent=2) + "\n",
-                                  info={"entry": "bench", "argv": list(sys.argv[1:] if argv is None else argv)},
-                                  unique=default, resumable=False)
+        folder = RunFolder.create(
+            out,
+            key="--out",
+            config_yaml=json.dumps(vars(a), indent=2) + "\n",
+            info={"entry": "bench", "argv": list(sys.argv[1:] if argv is None else argv)},
+            unique=default,
+            resumable=False,
+        )
     except ConfigError as e:
         print(f"uavrl.bench: error: {e}", file=sys.stderr)
         return 2
@@ -472,16 +555,23 @@ def _measure(a: argparse.Namespace, folder: RunFolder, backends: list[str], upda
         ref = refs[curve, n, dt]
         rows.append({**row, "reference_evals_per_s": ref, "speedup_vs_reference": row["evals_per_s"] / ref})
     limits = machine_limits()
-    work = {f"{c}_{n}_{dt:g}": work_per_eval(c, n, dt) for c in a.curves for n, dt in sorted({(s[0], s[1]) for s in settings})}
+    work = {
+        f"{c}_{n}_{dt:g}": work_per_eval(c, n, dt)
+        for c in a.curves
+        for n, dt in sorted({(s[0], s[1]) for s in settings})
+    }
     for row in rows:
         w = work[f"{row['curve']}_{row['grid_n']}_{row['dt_s']:g}"]
         row["tests_per_eval"] = w[f"{row['backend']}_tests"]
         row["ns_per_test"] = 1e9 / (row["evals_per_s"] * row["tests_per_eval"])
-        row["brute_force_at_peak_evals_per_s"] = min(limits["matmul_gflops"] * 1e9 / w["brute_flops"],
-                                                     limits["copy_gbytes_per_s"] * 1e9 / w["brute_bytes"])
+        row["brute_force_at_peak_evals_per_s"] = min(
+            limits["matmul_gflops"] * 1e9 / w["brute_flops"], limits["copy_gbytes_per_s"] * 1e9 / w["brute_bytes"]
+        )
     report = {
-        "command": "python -m uavrl.bench" + (" --quick" if a.quick else "") + (f" --backends {a.backends}" if a.backends != "native,torch" else "")
-                   + (" --neighbour quiet" if a.neighbour == "quiet" else ""),
+        "command": "python -m uavrl.bench"
+        + (" --quick" if a.quick else "")
+        + (f" --backends {a.backends}" if a.backends != "native,torch" else "")
+        + (" --neighbour quiet" if a.neighbour == "quiet" else ""),
         "machine_limits": limits,
         "work_per_eval": work,
         "machine": machine(),
@@ -495,39 +585,60 @@ def _measure(a: argparse.Namespace, folder: RunFolder, backends: list[str], upda
     report["box"] = box_rows(a.curves, backends, a.quick, min_time)
     report["cli"] = cli_rows(a.curves, backends, a.quick, min_time)
     report["envelope"] = envelope_rows(a.curves, a.quick)
-    report["update_step"] = [{"variant": v, **_spawn_update(v, min_time)} for v in progress_bar(updates, desc="updates")]
+    report["update_step"] = [
+        {"variant": v, **_spawn_update(v, min_time)} for v in progress_bar(updates, desc="updates")
+    ]
     folder.write_json("bench.json", report)
     folder.update_info(status="done")
     print(format_table(rows))
     for f in report["floors"]:
-        print(f"floor {f['curve']} ({f['grid_n']}, {f['dt_s']:g} s, batch {f['batch']}) {f['condition']}: "
-              f"{f['evals_per_s']:.1f} evals/s against >= {f['floor_evals_per_s']:g}: "
-              f"{'met' if f['met'] else 'NOT met'}")
+        print(
+            f"floor {f['curve']} ({f['grid_n']}, {f['dt_s']:g} s, batch {f['batch']}) {f['condition']}: "
+            f"{f['evals_per_s']:.1f} evals/s against >= {f['floor_evals_per_s']:g}: "
+            f"{'met' if f['met'] else 'NOT met'}"
+        )
     for r in report["sinr"]:
-        verdict = "" if r["met"] is None else f" against >= {r['floor_evals_per_s']:g}: {'met' if r['met'] else 'NOT met'}"
-        print(f"shared channels {r['curve']} ({r['grid_n']}, {r['dt_s']:g} s, batch {r['batch']}) {r['backend']}: "
-              f"{r['evals_per_s']:.1f} evals/s{verdict}")
+        verdict = (
+            "" if r["met"] is None else f" against >= {r['floor_evals_per_s']:g}: {'met' if r['met'] else 'NOT met'}"
+        )
+        print(
+            f"shared channels {r['curve']} ({r['grid_n']}, {r['dt_s']:g} s, batch {r['batch']}) {r['backend']}: "
+            f"{r['evals_per_s']:.1f} evals/s{verdict}"
+        )
     for r in report["proximity"]:
-        print(f"channels by proximity {r['curve']} ({r['grid_n']}, {r['dt_s']:g} s, batch {r['batch']}) "
-              f"{r['backend']}: {r['evals_per_s']:.1f} evals/s")
+        print(
+            f"channels by proximity {r['curve']} ({r['grid_n']}, {r['dt_s']:g} s, batch {r['batch']}) "
+            f"{r['backend']}: {r['evals_per_s']:.1f} evals/s"
+        )
     for r in report["free_form"]:
-        verdict = "" if r["met"] is None else f" against >= {r['floor_evals_per_s']:g}: {'met' if r['met'] else 'NOT met'}"
-        print(f"free-form {r['curve']} ({r['grid_n']}, {r['dt_s']:g} s, batch {r['batch']}) {r['backend']}: "
-              f"{r['evals_per_s']:.1f} evals/s{verdict}")
+        verdict = (
+            "" if r["met"] is None else f" against >= {r['floor_evals_per_s']:g}: {'met' if r['met'] else 'NOT met'}"
+        )
+        print(
+            f"free-form {r['curve']} ({r['grid_n']}, {r['dt_s']:g} s, batch {r['batch']}) {r['backend']}: "
+            f"{r['evals_per_s']:.1f} evals/s{verdict}"
+        )
     for r in report["box"]:
-        print(f"box designs {r['curve']} ({r['grid_n']}, {r['dt_s']:g} s, batch {r['batch']}) {r['backend']}: "
-              f"{r['evals_per_s']:.1f} evals/s, reference {r['reference_evals_per_s']:.2f} evals/s")
+        print(
+            f"box designs {r['curve']} ({r['grid_n']}, {r['dt_s']:g} s, batch {r['batch']}) {r['backend']}: "
+            f"{r['evals_per_s']:.1f} evals/s, reference {r['reference_evals_per_s']:.2f} evals/s"
+        )
     for r in report["cli"]:
-        print(f"command line {r['curve']} ({r['grid_n']}, {r['dt_s']:g} s, batch {r['batch']}) over {r['designs']} "
-              f"designs: {r['evals_per_s']:.1f} evals/s, evaluate_designs {r['evaluate_designs_evals_per_s']:.1f} "
-              f"({r['cli_over_evaluate_designs']:.2f}x), reference {r['reference_evals_per_s']:.2f} evals/s")
+        print(
+            f"command line {r['curve']} ({r['grid_n']}, {r['dt_s']:g} s, batch {r['batch']}) over {r['designs']} "
+            f"designs: {r['evals_per_s']:.1f} evals/s, evaluate_designs {r['evaluate_designs_evals_per_s']:.1f} "
+            f"({r['cli_over_evaluate_designs']:.2f}x), reference {r['reference_evals_per_s']:.2f} evals/s"
+        )
     for r in report["envelope"]:
         verdict = "" if r["met"] is None else f" against <= {r['target_ms']:g}: {'met' if r['met'] else 'NOT met'}"
-        print(f"flight envelope {r['curve']} (box designs, batch {r['batch']}, flight.dt 0.1 s): "
-              f"{r['cpu_ms_per_design']:.2f} CPU ms a design{verdict}")
+        print(
+            f"flight envelope {r['curve']} (box designs, batch {r['batch']}, flight.dt 0.1 s): "
+            f"{r['cpu_ms_per_design']:.2f} CPU ms a design{verdict}"
+        )
     for u in report["update_step"]:
-        print(f"update step ({u['variant']}): {u['updates_per_s']:.1f} updates/s "
-              f"(first call {u['first_call_s']:.2f} s)")
+        print(
+            f"update step ({u['variant']}): {u['updates_per_s']:.1f} updates/s (first call {u['first_call_s']:.2f} s)"
+        )
     print(f"written: {folder.file('bench.json')}")
     return 0
 
@@ -538,10 +649,16 @@ def machine() -> dict:
     from uavrl.physics import native
 
     cpu = native.cpu_info()
-    return {"cpus": os.cpu_count(), "torch_threads": torch.get_num_threads(), "torch": torch.__version__,
-            "python": platform.python_version(), "processor": platform.processor() or platform.machine(),
-            "cpu_model": cpu.get("model name", "unknown"),
-            "cpu_family_model": f"{cpu.get('cpu family', '?')}/{cpu.get('model', '?')}", "kernel_isa": native.best_isa()}
+    return {
+        "cpus": os.cpu_count(),
+        "torch_threads": torch.get_num_threads(),
+        "torch": torch.__version__,
+        "python": platform.python_version(),
+        "processor": platform.processor() or platform.machine(),
+        "cpu_model": cpu.get("model name", "unknown"),
+        "cpu_family_model": f"{cpu.get('cpu family', '?')}/{cpu.get('model', '?')}",
+        "kernel_isa": native.best_isa(),
+    }
 
 
 def machine_limits() -> dict:
@@ -581,8 +698,9 @@ def work_per_eval(curve: str, grid_n: int, dt: float) -> dict:
     xy = c.positions(_designs(curve, 1), t)
     pairs = pts.shape[0] * c.scenario.N * len(t)
     levels = work_profile(xy, pts, c.scenario.coverage_radius_sq, dt)
-    native.outage_counts(xy, pts, c.scenario.coverage_radius_sq, False,
-                         default_levels(dt, len(t), FINEST_BLOCK["native"]))
+    native.outage_counts(
+        xy, pts, c.scenario.coverage_radius_sq, False, default_levels(dt, len(t), FINEST_BLOCK["native"])
+    )
     return {
         "brute_point_uav_samples": pairs,
         # dx, dy, two squares, a sum and a compare per (point, UAV, sample); the (P, T) mask and
@@ -627,8 +745,13 @@ def update_worker(compiled: bool, min_time: float) -> dict:
 def _spawn(args: list[str], what: str) -> dict:
     """Run ``python -m uavrl.bench ARGS`` and return the JSON of its last stdout line; the worker is
     ended (SIGTERM, then SIGKILL) if this process is interrupted while it runs."""
-    proc = subprocess.Popen([sys.executable, "-m", "uavrl.bench", *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, cwd=REPO)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "uavrl.bench", *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=REPO,
+    )
     try:
         out, err = proc.communicate()
     except BaseException:
@@ -648,11 +771,34 @@ def _spawn_update(variant: str, min_time: str) -> dict:
     return _spawn(["--min-time", min_time, "--update-worker", variant], "update worker")
 
 
-def _spawn_setting(curve: str, n: int, dt: float, b: int, backend: str, min_time: str,
-                   policy: str = "measured", channels: str = "own", spread: str = "jitter") -> dict:
+def _spawn_setting(
+    curve: str,
+    n: int,
+    dt: float,
+    b: int,
+    backend: str,
+    min_time: str,
+    policy: str = "measured",
+    channels: str = "own",
+    spread: str = "jitter",
+) -> dict:
     """Run one setting in a fresh process (so its peak RSS is its own) and return its figures."""
-    return _spawn(["--min-time", min_time, "--worker", curve, str(n), str(dt), str(b), backend, policy, channels,
-                   *([spread] if spread != "jitter" else [])], "bench worker")
+    return _spawn(
+        [
+            "--min-time",
+            min_time,
+            "--worker",
+            curve,
+            str(n),
+            str(dt),
+            str(b),
+            backend,
+            policy,
+            channels,
+            *([spread] if spread != "jitter" else []),
+        ],
+        "bench worker",
+    )
 
 
 _BOX_REFERENCE: dict[tuple, float] = {}
@@ -672,15 +818,26 @@ def box_rows(curves: list[str], backends: list[str], quick: bool, min_time: str)
     native, each in its own process, with the NumPy reference on the same designs."""
     from uavrl.core.progress import progress_bar
 
-    jobs = [(c, *s) for c in curves[:1 if quick else None] for s in BOX_SETTINGS if "native" in backends]
+    jobs = [(c, *s) for c in curves[: 1 if quick else None] for s in BOX_SETTINGS if "native" in backends]
     rows = []
     for curve, n, dt, b in progress_bar(jobs, desc="bench (box designs)"):
         got = _spawn_setting(curve, n, dt, b, "native", min_time, spread="box")
         ref = box_reference(curve, n, dt)
-        rows.append({"curve": curve, "grid_n": n, "dt_s": dt, "batch": b, "backend": "native", "designs": "box",
-                     "evals_per_s": got["evals_per_s"], "peak_rss_mb": got["peak_rss_mb"],
-                     "kernel_threads": got["kernel_threads"], "reference_evals_per_s": ref,
-                     "speedup_vs_reference": got["evals_per_s"] / ref})
+        rows.append(
+            {
+                "curve": curve,
+                "grid_n": n,
+                "dt_s": dt,
+                "batch": b,
+                "backend": "native",
+                "designs": "box",
+                "evals_per_s": got["evals_per_s"],
+                "peak_rss_mb": got["peak_rss_mb"],
+                "kernel_threads": got["kernel_threads"],
+                "reference_evals_per_s": ref,
+                "speedup_vs_reference": got["evals_per_s"] / ref,
+            }
+        )
     return rows
 
 
@@ -690,13 +847,23 @@ def cli_rows(curves: list[str], backends: list[str], quick: bool, min_time: str)
     from uavrl.core.progress import progress_bar
 
     settings = CLI_SETTINGS[:1] if quick else CLI_SETTINGS
-    jobs = [(c, *s) for c in curves[:1 if quick else None] for s in settings if "native" in backends]
+    jobs = [(c, *s) for c in curves[: 1 if quick else None] for s in settings if "native" in backends]
     rows = []
     for curve, n, dt, b in progress_bar(jobs, desc="bench (command line)"):
         got = _spawn(["--min-time", min_time, "--cli-worker", curve, str(n), str(dt), str(b)], "bench CLI worker")
         ref = box_reference(curve, n, dt)
-        rows.append({"curve": curve, "grid_n": n, "dt_s": dt, "batch": b, "backend": "native", **got,
-                     "reference_evals_per_s": ref, "speedup_vs_reference": got["evals_per_s"] / ref})
+        rows.append(
+            {
+                "curve": curve,
+                "grid_n": n,
+                "dt_s": dt,
+                "batch": b,
+                "backend": "native",
+                **got,
+                "reference_evals_per_s": ref,
+                "speedup_vs_reference": got["evals_per_s"] / ref,
+            }
+        )
     return rows
 
 
@@ -712,7 +879,7 @@ def envelope_rows(curves: list[str], quick: bool) -> list[dict]:
     torch.set_num_threads(1)
     rows = []
     try:
-        families = list(dict.fromkeys([*curves, *(ENVELOPE_TARGETS_MS if not quick else ())]))[:1 if quick else None]
+        families = list(dict.fromkeys([*curves, *(ENVELOPE_TARGETS_MS if not quick else ())]))[: 1 if quick else None]
         for curve in progress_bar(families, desc="bench (flight envelope)"):
             family = make_curve(curve, Scenario())
             params = _designs(curve, ENVELOPE_BATCH, "box")
@@ -724,9 +891,18 @@ def envelope_rows(curves: list[str], quick: bool) -> list[dict]:
                 rounds.append(1e3 * (time.process_time() - t0) / ENVELOPE_BATCH)
             ms = sorted(rounds)[len(rounds) // 2]
             target = ENVELOPE_TARGETS_MS.get(curve)
-            rows.append({"curve": curve, "batch": ENVELOPE_BATCH, "flight_dt_s": 0.1, "designs": "box",
-                         "cpu_ms_per_design": ms, "rounds_cpu_ms_per_design": rounds, "target_ms": target,
-                         "met": None if target is None else ms <= target})
+            rows.append(
+                {
+                    "curve": curve,
+                    "batch": ENVELOPE_BATCH,
+                    "flight_dt_s": 0.1,
+                    "designs": "box",
+                    "cpu_ms_per_design": ms,
+                    "rounds_cpu_ms_per_design": rounds,
+                    "target_ms": target,
+                    "met": None if target is None else ms <= target,
+                }
+            )
     finally:
         torch.set_num_threads(threads)
     return rows
@@ -735,23 +911,36 @@ def envelope_rows(curves: list[str], quick: bool) -> list[dict]:
 def sinr_rows(curves: list[str], backends: list[str], quick: bool, min_time: str) -> list[dict]:
     """Evaluations/s with every UAV on one channel (:data:`SINR_SETTINGS`), quiet, each in its own
     process, with the floor of :data:`SINR_FLOORS` beside the native rows."""
-    jobs = [(c, n, dt, b, x) for c in curves for n, dt, b, xs in (SINR_SETTINGS[:1] if quick else SINR_SETTINGS)
-            for x in xs if x in backends]
+    jobs = [
+        (c, n, dt, b, x)
+        for c in curves
+        for n, dt, b, xs in (SINR_SETTINGS[:1] if quick else SINR_SETTINGS)
+        for x in xs
+        if x in backends
+    ]
     return quiet_rows(jobs, SINR_FLOORS, min_time, "shared", "bench (shared channels)")
 
 
 def proximity_rows(curves: list[str], backends: list[str], quick: bool, min_time: str) -> list[dict]:
     """Evaluations/s with channels by proximity (:data:`PROXIMITY_SETTINGS`), quiet, native only."""
-    jobs = [(c, n, dt, b, "native") for c in curves for n, dt, b in (PROXIMITY_SETTINGS[:1] if quick else PROXIMITY_SETTINGS)
-            if "native" in backends]
+    jobs = [
+        (c, n, dt, b, "native")
+        for c in curves
+        for n, dt, b in (PROXIMITY_SETTINGS[:1] if quick else PROXIMITY_SETTINGS)
+        if "native" in backends
+    ]
     return quiet_rows(jobs, {}, min_time, "proximity", "bench (channels by proximity)")
 
 
 def free_form_rows(backends: list[str], quick: bool, min_time: str) -> list[dict]:
     """Evaluations/s of the free-form family (:data:`FREE_FORM_SETTINGS`, D = 71), quiet, each in its
     own process, against :data:`FREE_FORM_FLOORS` (native)."""
-    jobs = [(c, n, dt, b, x) for c, n, dt, b in (FREE_FORM_SETTINGS[:1] if quick else FREE_FORM_SETTINGS)
-            for x in ("native",) if x in backends]
+    jobs = [
+        (c, n, dt, b, x)
+        for c, n, dt, b in (FREE_FORM_SETTINGS[:1] if quick else FREE_FORM_SETTINGS)
+        for x in ("native",)
+        if x in backends
+    ]
     return quiet_rows(jobs, FREE_FORM_FLOORS, min_time, "own", "bench (free-form family)")
 
 
@@ -764,10 +953,21 @@ def quiet_rows(jobs: list[tuple], floors: dict[tuple, float], min_time: str, cha
     for curve, n, dt, b, backend in progress_bar(jobs, desc=desc):
         got = _spawn_setting(curve, n, dt, b, backend, min_time, channels=channels)
         floor = floors.get((n, dt, b)) if backend == "native" else None
-        rows.append({"curve": curve, "grid_n": n, "dt_s": dt, "batch": b, "backend": backend, "channels": channels,
-                     "evals_per_s": got["evals_per_s"], "peak_rss_mb": got["peak_rss_mb"],
-                     "kernel_threads": got["kernel_threads"], "floor_evals_per_s": floor,
-                     "met": None if floor is None else got["evals_per_s"] >= floor})
+        rows.append(
+            {
+                "curve": curve,
+                "grid_n": n,
+                "dt_s": dt,
+                "batch": b,
+                "backend": backend,
+                "channels": channels,
+                "evals_per_s": got["evals_per_s"],
+                "peak_rss_mb": got["peak_rss_mb"],
+                "kernel_threads": got["kernel_threads"],
+                "floor_evals_per_s": floor,
+                "met": None if floor is None else got["evals_per_s"] >= floor,
+            }
+        )
     return rows
 
 
@@ -779,9 +979,11 @@ def format_table(rows: list[dict]) -> str:
         v = r.get(key)
         return "–" if v is None else f"{v:.1f}"
 
-    head = ("| curve | grid | dt (s) | batch | backend | evals/s | beside a neighbour | fixed threads: quiet "
-            "| fixed threads: beside a neighbour | reference evals/s | speed-up | peak RSS (MB) "
-            "| tests per eval | ns per test | brute force at machine peak (evals/s) |")
+    head = (
+        "| curve | grid | dt (s) | batch | backend | evals/s | beside a neighbour | fixed threads: quiet "
+        "| fixed threads: beside a neighbour | reference evals/s | speed-up | peak RSS (MB) "
+        "| tests per eval | ns per test | brute force at machine peak (evals/s) |"
+    )
     lines = [head, "|" + "---|" * 15]
     for r in rows:
         lines.append(

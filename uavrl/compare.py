@@ -62,21 +62,23 @@ class CompareSettings(Settings):
     section = "compare"
 
     name: str = setting("default", doc="the preset's name")
-    budget: int = setting(2000, doc="objective evaluations per job (training resolution)", ge=1, le=10**9,
-                          integer=True)
+    budget: int = setting(2000, doc="objective evaluations per job (training resolution)", ge=1, le=10**9, integer=True)
     seeds: int = setting(5, doc="seeds per (case, solver)", ge=1, le=1000, integer=True)
     cases: tuple[str, ...] = setting(default_factory=tuple, doc="options of conf/case/ to run")
     solvers: tuple[str, ...] = setting(default_factory=tuple, doc="options of conf/solver/ to run")
     dir: str = setting("runs/compare", doc="folder of the jobs and the assembled report")
-    within: float = setting(0.01, doc="energy problems: 'reached' means within this fraction of the ground truth",
-                            gt=0.0, lt=1.0)
+    within: float = setting(
+        0.01, doc="energy problems: 'reached' means within this fraction of the ground truth", gt=0.0, lt=1.0
+    )
 
     def check(self) -> None:
         for key, group in (("cases", "case"), ("solvers", "solver")):
             values = tuple(getattr(self, key))
             if not values:
-                raise ConfigError(f"compare.{key}=[]: allowed a non-empty list of options of the {group} group "
-                                  f"(conf/{group}/ and hydra.searchpath)")
+                raise ConfigError(
+                    f"compare.{key}=[]: allowed a non-empty list of options of the {group} group "
+                    f"(conf/{group}/ and hydra.searchpath)"
+                )
             check_once(f"compare.{key}", values)
             object.__setattr__(self, key, values)
 
@@ -131,18 +133,26 @@ def job_run(prepared: tuple[str, Any], folder: RunFolder, resumed: bool) -> int:
     return KINDS[kind].run(plan, folder, resumed)
 
 
-ENTRY = JOB = app.Entry("compare", job_prepare, job_run,
-                may_change=tuple(sorted({*agent.MAY_CHANGE, *optimizer.MAY_CHANGE, *scan.MAY_CHANGE})),
-                doc=__doc__, check_resumable=agent.check_resumable, continues_alone=False, writes=job_outputs,
-                sections=("compare", *SEARCH_SECTIONS))
+ENTRY = JOB = app.Entry(
+    "compare",
+    job_prepare,
+    job_run,
+    may_change=tuple(sorted({*agent.MAY_CHANGE, *optimizer.MAY_CHANGE, *scan.MAY_CHANGE})),
+    doc=__doc__,
+    check_resumable=agent.check_resumable,
+    continues_alone=False,
+    writes=job_outputs,
+    sections=("compare", *SEARCH_SECTIONS),
+)
 
 
 # ---- the whole comparison ---------------------------------------------------------------------
 def main(argv: list[str] | None = None) -> int:
     """Run the ground truth, then every solver, then assemble; returns the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    return app.run_study("uavrl.compare", lambda: _main(argv),
-                         lambda: f"finished jobs are kept: continue with: {continue_command(argv)}")
+    return app.run_study(
+        "uavrl.compare", lambda: _main(argv), lambda: f"finished jobs are kept: continue with: {continue_command(argv)}"
+    )
 
 
 def _main(argv: list[str]) -> int:
@@ -184,8 +194,11 @@ def _main(argv: list[str]) -> int:
         for phase in orchestrator.announced(phases, v, "uavrl.compare"):
             code = orchestrator.run_here(phase, [])
             if code > 128:  # interrupted: the finished jobs are kept and the same command continues
-                print(f"uavrl.compare: interrupted by signal {code - 128}; finished jobs are kept: continue with: "
-                      f"{continue_command(argv)}", file=sys.stderr)
+                print(
+                    f"uavrl.compare: interrupted by signal {code - 128}; finished jobs are kept: continue with: "
+                    f"{continue_command(argv)}",
+                    file=sys.stderr,
+                )
             if code:
                 return code
     report = assemble(out, c, case_physics(exp), kinds, certified)
@@ -202,8 +215,10 @@ def one_case(argv: list[str]) -> list[str]:
         return argv
     listed = [a for a in argv if a.split("=", 1)[0].lstrip("+") == "compare.cases"]
     if listed:
-        raise ConfigError(f"{cases[-1]} beside {listed[-1]}: a case is the comparison of that one case "
-                          "(compare.cases=[<name>]): give one of them")
+        raise ConfigError(
+            f"{cases[-1]} beside {listed[-1]}: a case is the comparison of that one case "
+            "(compare.cases=[<name>]): give one of them"
+        )
     return [*(a for a in argv if a not in cases), f"compare.cases=[{cases[-1].split('=', 1)[1]}]"]
 
 
@@ -212,13 +227,35 @@ def comparison_phases(c: CompareSettings, argv: list[str]) -> list[Phase]:
     comparison's jobs (``ENTRY``) under ``compare.dir``."""
     out, cases = Path(c.dir), f"case={','.join(c.cases)}"
     scanned = [case for case in c.cases if truth_kind(case, argv) == "scan"]
-    truth = [Phase("truth", "compare", (*argv, f"case={','.join(scanned)}", "solver=scan", f"hydra.sweep.dir={out / 'truth'}",
-                                        "hydra.sweep.subdir=${case.name}"), "the ground truth of every case")]
+    truth = [
+        Phase(
+            "truth",
+            "compare",
+            (
+                *argv,
+                f"case={','.join(scanned)}",
+                "solver=scan",
+                f"hydra.sweep.dir={out / 'truth'}",
+                "hydra.sweep.subdir=${case.name}",
+            ),
+            "the ground truth of every case",
+        )
+    ]
     return [
         *(truth if scanned else []),
-        Phase("jobs", "compare", (*argv, cases, f"solver={','.join(c.solvers)}", f"seed=range({c.seeds})",
-                                  f"hydra.sweep.dir={out / 'jobs'}", "hydra.sweep.subdir=${case.name}/${solver.name}/s${seed}"),
-              "every solver and seed on every case"),
+        Phase(
+            "jobs",
+            "compare",
+            (
+                *argv,
+                cases,
+                f"solver={','.join(c.solvers)}",
+                f"seed=range({c.seeds})",
+                f"hydra.sweep.dir={out / 'jobs'}",
+                "hydra.sweep.subdir=${case.name}/${solver.name}/s${seed}",
+            ),
+            "every solver and seed on every case",
+        ),
     ]
 
 
@@ -261,32 +298,51 @@ def certified_truth(case: str, argv: list[str]) -> SolverResult:
     s = search_setup(compose("compare", [*argv, f"case={case}"]))
     phys, problem, names = s.phys, s.problem, list(s.phys.curve.param_names)
     t_th = getattr(problem.config, "t_th", None)
-    if (phys.curve.name != "formation" or phys.curve.per_uav or set(phys.space.names) != {"r", "tau"}
-            or problem.kind != "min_power_outage_cap" or t_th != 0 or phys.scenario.reuse):
-        raise ConfigError(f"case {case}: case.truth=certified: allowed for P4 at problem.t_th=0 on curve=formation "
-                          "with curve.search=[r,tau], no curve.per_uav and own channels (one regular ring, "
-                          "uavrl.physics.formations.ring_optimum): use case.truth=scan")
+    if (
+        phys.curve.name != "formation"
+        or phys.curve.per_uav
+        or set(phys.space.names) != {"r", "tau"}
+        or problem.kind != "min_power_outage_cap"
+        or t_th != 0
+        or phys.scenario.reuse
+    ):
+        raise ConfigError(
+            f"case {case}: case.truth=certified: allowed for P4 at problem.t_th=0 on curve=formation "
+            "with curve.search=[r,tau], no curve.per_uav and own channels (one regular ring, "
+            "uavrl.physics.formations.ring_optimum): use case.truth=scan"
+        )
     j_r, j_tau = names.index("r"), names.index("tau")
     design = phys.design.clone()
-    opt = ring_optimum(phys.scenario, float(design[0, names.index("turns")]),
-                       (float(phys.box[0, j_r]), float(phys.box[1, j_r])), (float(phys.box[0, j_tau]), float(phys.box[1, j_tau])))
+    opt = ring_optimum(
+        phys.scenario,
+        float(design[0, names.index("turns")]),
+        (float(phys.box[0, j_r]), float(phys.box[1, j_r])),
+        (float(phys.box[0, j_tau]), float(phys.box[1, j_tau])),
+    )
     if opt is None:
-        raise ConfigError(f"case {case}: case.truth=certified: no ring of {phys.scenario.N} UAVs in curve.box.r covers "
-                          "the cell: there is no certified optimum (use case.truth=scan)")
+        raise ConfigError(
+            f"case {case}: case.truth=certified: no ring of {phys.scenario.N} UAVs in curve.box.r covers "
+            "the cell: there is no certified optimum (use case.truth=scan)"
+        )
     design[0, j_r], design[0, j_tau] = opt.radius_m, opt.tau_s
     tracker = BestTracker(problem)
     ev = evaluate_designs(phys.curve, design, phys.energy, s.spec, phys.device, phys.flight)
     tracker.update(design, problem.score(ev))
-    result = solver_result(CERTIFIED, "ring_optimum", phys, problem, tracker, validate(phys, problem, tracker.candidates()),
-                           s.spec, None)
+    result = solver_result(
+        CERTIFIED, "ring_optimum", phys, problem, tracker, validate(phys, problem, tracker.candidates()), s.spec, None
+    )
     if not result.feasible:
-        raise ConfigError(f"case {case}: case.truth=certified: the certified design r={opt.radius_m:.6g} m, "
-                          f"tau={opt.tau_s:.6g} s is infeasible at the report resolution (outside enforced flight "
-                          "limits?): use case.truth=scan")
-    return result.with_extra(truth_kind=CERTIFIED,
-                             known_from=f"closed form: r = {opt.radius_high_m:.7g} m less 2.5 mm (covering for r in "
-                                        f"[{opt.radius_low_m:.7g}, {opt.radius_high_m:.7g}] m), the speed of least "
-                                        f"power there; infimum {opt.infimum_w:.8g} W")
+        raise ConfigError(
+            f"case {case}: case.truth=certified: the certified design r={opt.radius_m:.6g} m, "
+            f"tau={opt.tau_s:.6g} s is infeasible at the report resolution (outside enforced flight "
+            "limits?): use case.truth=scan"
+        )
+    return result.with_extra(
+        truth_kind=CERTIFIED,
+        known_from=f"closed form: r = {opt.radius_high_m:.7g} m less 2.5 mm (covering for r in "
+        f"[{opt.radius_low_m:.7g}, {opt.radius_high_m:.7g}] m), the speed of least "
+        f"power there; infimum {opt.infimum_w:.8g} W",
+    )
 
 
 def continue_command(argv: list[str]) -> str:
@@ -316,10 +372,14 @@ def _record(c: CompareSettings, argv: list[str], before: dict[str, Any] | None =
     and solver run into the folder so far (``before``'s and this run's), which ``only_assemble``
     reports unless told otherwise."""
     seen = before or {}
-    return {"name": c.name, "budget": c.budget, "seeds": c.seeds,
-            "overrides": sorted(a for a in argv if a.split("=", 1)[0] not in SHAPING),
-            "cases": list(dict.fromkeys([*seen.get("cases", []), *c.cases])),
-            "solvers": list(dict.fromkeys([*seen.get("solvers", []), *c.solvers]))}
+    return {
+        "name": c.name,
+        "budget": c.budget,
+        "seeds": c.seeds,
+        "overrides": sorted(a for a in argv if a.split("=", 1)[0] not in SHAPING),
+        "cases": list(dict.fromkeys([*seen.get("cases", []), *c.cases])),
+        "solvers": list(dict.fromkeys([*seen.get("solvers", []), *c.solvers])),
+    }
 
 
 def experiment_argv(out: Path, c: CompareSettings, argv: list[str], assemble_only: bool) -> list[str]:
@@ -347,21 +407,28 @@ def check_record(out: Path, c: CompareSettings, argv: list[str], assemble_only: 
         rec = json.loads(path.read_text())
         recorded = {k: rec[k] for k in ("name", "budget", "seeds", "overrides")}
     except (OSError, ValueError, KeyError, TypeError):
-        raise ConfigError(f"compare.dir={str(out)!r}: {RECORD} is unreadable: remove it or choose another folder") from None
+        raise ConfigError(
+            f"compare.dir={str(out)!r}: {RECORD} is unreadable: remove it or choose another folder"
+        ) from None
     if assemble_only:
         other = [a for a in argv if a.split("=", 1)[0] not in SHAPING]
         if other:
             raise ConfigError(f"only_assemble=true reports the jobs as they were run ({path}): leave out {other[0]}")
         given = {a.split("=", 1)[0] for a in argv}
         # the cases and solvers run into the folder, unless the command line picks some
-        shown = {k: tuple(map(str, rec[k])) for k in ("cases", "solvers")
-                 if f"compare.{k}" not in given and isinstance(rec.get(k), list) and rec[k]}
+        shown = {
+            k: tuple(map(str, rec[k]))
+            for k in ("cases", "solvers")
+            if f"compare.{k}" not in given and isinstance(rec.get(k), list) and rec[k]
+        }
         return replace(c, name=recorded["name"], budget=recorded["budget"], seeds=recorded["seeds"], **shown)
     now = _record(c, argv)
     for k in ("name", "budget", "seeds", "overrides"):
         if now[k] != recorded[k]:
-            raise ConfigError(f"compare.dir={str(out)!r} holds a comparison run with {k}={recorded[k]!r} (now "
-                              f"{now[k]!r}): run it with the same settings, or choose another compare.dir")
+            raise ConfigError(
+                f"compare.dir={str(out)!r} holds a comparison run with {k}={recorded[k]!r} (now "
+                f"{now[k]!r}): run it with the same settings, or choose another compare.dir"
+            )
     return c
 
 
@@ -382,8 +449,10 @@ def _load(path: Path, physics: Callable[[], tuple[float, float]]) -> SolverResul
     except (OSError, ValueError) as e:
         why = f"is not readable JSON ({e})"
     if why:
-        raise ConfigError(f"job folder {path}: result.json {why}: remove that folder (the job is then reported "
-                          "missing, and a re-run of the comparison runs it again)")
+        raise ConfigError(
+            f"job folder {path}: result.json {why}: remove that folder (the job is then reported "
+            "missing, and a re-run of the comparison runs it again)"
+        )
     return SolverResult.from_json(json.loads(f.read_text()))
 
 
@@ -406,9 +475,11 @@ def check_total_time(c: CompareSettings, argv: list[str], limits: Limits) -> flo
         seconds += jobs * c.budget * res.least_seconds()
     if seconds > limits.hours * 3600:
         fit = max(1, int(c.budget * limits.hours * 3600 / seconds))
-        raise ConfigError(f"the whole comparison ({jobs * len(c.cases)} solver jobs of compare.budget={c.budget} "
-                          f"evaluations) takes at least {seconds / 3600:.3g} h on this machine but limits.hours allows "
-                          f"{limits.hours:g} h: use compare.budget <= {fit} or fewer compare.seeds, cases or solvers")
+        raise ConfigError(
+            f"the whole comparison ({jobs * len(c.cases)} solver jobs of compare.budget={c.budget} "
+            f"evaluations) takes at least {seconds / 3600:.3g} h on this machine but limits.hours allows "
+            f"{limits.hours:g} h: use compare.budget <= {fit} or fewer compare.seeds, cases or solvers"
+        )
     return seconds
 
 
@@ -462,8 +533,11 @@ def spread(values: list[float]) -> dict[str, float]:
 
         rng = np.random.default_rng(0)
         boot = trim_mean(rng.choice(x, size=(BOOTSTRAP, len(x)), replace=True), 0.25, axis=1)
-        out.update(iqm=float(trim_mean(x, 0.25)), iqm_lo=float(np.percentile(boot, 2.5)),
-                   iqm_hi=float(np.percentile(boot, 97.5)))
+        out.update(
+            iqm=float(trim_mean(x, 0.25)),
+            iqm_lo=float(np.percentile(boot, 2.5)),
+            iqm_hi=float(np.percentile(boot, 97.5)),
+        )
     return out
 
 
@@ -503,8 +577,10 @@ def problem_class(described: dict[str, Any]) -> type[Problem]:
     load_plugins()
     kind = described.get("kind") if isinstance(described, dict) else None
     if kind not in PROBLEMS:
-        raise ConfigError(f"problem kind {kind!r} of {described.get('name') if isinstance(described, dict) else '?'} "
-                          f"is not registered (known: {', '.join(sorted(PROBLEMS))}): load its plugin (UAVRL_PLUGINS)")
+        raise ConfigError(
+            f"problem kind {kind!r} of {described.get('name') if isinstance(described, dict) else '?'} "
+            f"is not registered (known: {', '.join(sorted(PROBLEMS))}): load its plugin (UAVRL_PLUGINS)"
+        )
     return PROBLEMS[kind]
 
 
@@ -518,9 +594,16 @@ def summarise(truth: SolverResult, runs: list[SolverResult], within: float) -> d
     seeds = []
     for r in sorted(runs, key=lambda r: r.seed or 0):
         best = r.best
-        row = {"seed": r.seed, "objective": best.objective, "feasible": bool(r.feasible),
-               "tmax_worst_s": best.tmax_worst_s, "avg_power_w": best.avg_power_w,
-               "evaluations": r.evaluations, "wall_time_s": r.wall_time_s, "design": r.design}
+        row = {
+            "seed": r.seed,
+            "objective": best.objective,
+            "feasible": bool(r.feasible),
+            "tmax_worst_s": best.tmax_worst_s,
+            "avg_power_w": best.avg_power_w,
+            "evaluations": r.evaluations,
+            "wall_time_s": r.wall_time_s,
+            "design": r.design,
+        }
         if gt_feasible:
             row["gap"] = problem.gap(best.objective, gt)
             row["evals_to_target"], row["seconds_to_target"] = _reach(r, target)
@@ -551,8 +634,13 @@ def summarise(truth: SolverResult, runs: list[SolverResult], within: float) -> d
     return {"seeds": seeds, **agg}
 
 
-def assemble(out: Path, c: CompareSettings, physics: Callable[[str], tuple[float, float]],
-             kinds: dict[str, str] | None = None, certified: dict[str, SolverResult] | None = None) -> dict[str, Any]:
+def assemble(
+    out: Path,
+    c: CompareSettings,
+    physics: Callable[[str], tuple[float, float]],
+    kinds: dict[str, str] | None = None,
+    certified: dict[str, SolverResult] | None = None,
+) -> dict[str, Any]:
     """Read every job folder under ``out`` (each result checked against its case's ``physics``,
     :func:`case_physics`) and write COMPARE.md, compare.json and the plots. ``kinds``: each case's
     ``case.truth`` (missing: ``scan``); a ``best_known`` case's ground truth is :func:`best_known`
@@ -564,14 +652,22 @@ def assemble(out: Path, c: CompareSettings, physics: Callable[[str], tuple[float
     missing, plots = [], []
     for case in c.cases:
         known = kinds.get(case, "scan") == "best_known"
-        truth = certified.get(case) if kinds.get(case) == CERTIFIED else \
-            None if known else _load(out / "truth" / case, lambda case=case: physics(case))
+        truth = (
+            certified.get(case)
+            if kinds.get(case) == CERTIFIED
+            else None
+            if known
+            else _load(out / "truth" / case, lambda case=case: physics(case))
+        )
         if truth is None and not known:
             missing.append(f"truth/{case}")
             continue
         loaded = {}
         for solver in c.solvers:
-            got = {s: _load(out / "jobs" / case / solver / f"s{s}", lambda case=case: physics(case)) for s in range(c.seeds)}
+            got = {
+                s: _load(out / "jobs" / case / solver / f"s{s}", lambda case=case: physics(case))
+                for s in range(c.seeds)
+            }
             loaded[solver] = [r for r in got.values() if r is not None]
             missing += [f"jobs/{case}/{solver}/s{s}" for s, r in got.items() if r is None]
         if known:
@@ -581,23 +677,47 @@ def assemble(out: Path, c: CompareSettings, physics: Callable[[str], tuple[float
         solvers = {solver: summarise(truth, runs, c.within) for solver, runs in loaded.items() if runs}
         best = truth.best
         least = None if truth.least_tmax is None else truth.least_tmax.to_json()
-        cases[case] = {"truth": {"objective": best.objective, "search_objective": best.search_objective,
-                                 "feasible": truth.feasible, "design": truth.design, "unit": truth.objective_unit,
-                                 "problem": truth.problem, "curve": truth.curve,
-                                 "tmax_worst_s": best.tmax_worst_s, "avg_power_w": best.avg_power_w,
-                                 "least_tmax": least, "evaluations": truth.evaluations,
-                                 "wall_time_s": truth.wall_time_s, "kind": truth.extra.get("truth_kind", "scan"),
-                                 "known_from": truth.extra.get("known_from"), "bounds": bounds_of(best)},
-                       "solvers": solvers}
+        cases[case] = {
+            "truth": {
+                "objective": best.objective,
+                "search_objective": best.search_objective,
+                "feasible": truth.feasible,
+                "design": truth.design,
+                "unit": truth.objective_unit,
+                "problem": truth.problem,
+                "curve": truth.curve,
+                "tmax_worst_s": best.tmax_worst_s,
+                "avg_power_w": best.avg_power_w,
+                "least_tmax": least,
+                "evaluations": truth.evaluations,
+                "wall_time_s": truth.wall_time_s,
+                "kind": truth.extra.get("truth_kind", "scan"),
+                "known_from": truth.extra.get("known_from"),
+                "bounds": bounds_of(best),
+            },
+            "solvers": solvers,
+        }
         plots.append((out / f"convergence_{case}.png", case, truth, loaded))
     if not cases:
-        raise ConfigError(f"compare.dir={str(out)!r} holds no finished ground truth (nor a finished job of a "
-                          "best_known case): run the comparison first")
+        raise ConfigError(
+            f"compare.dir={str(out)!r} holds no finished ground truth (nor a finished job of a "
+            "best_known case): run the comparison first"
+        )
     for args in plots:  # every result passed its check: only now is anything written
         plot_convergence(*args)
-    report = {"settings": {"name": c.name, "budget": c.budget, "seeds": c.seeds, "within": c.within,
-                           "cases": list(c.cases), "solvers": list(c.solvers), "dir": str(out)},
-              "missing": missing, "cases": cases}
+    report = {
+        "settings": {
+            "name": c.name,
+            "budget": c.budget,
+            "seeds": c.seeds,
+            "within": c.within,
+            "cases": list(c.cases),
+            "solvers": list(c.solvers),
+            "dir": str(out),
+        },
+        "missing": missing,
+        "cases": cases,
+    }
     report["beats_truth"] = beats_truth(report)
     md, headline = markdown(report)
     report["headline_markdown"] = headline
@@ -624,9 +744,19 @@ def beats_truth(report: dict[str, Any]) -> list[dict[str, Any]]:
                     better = s["feasible"] or s["tmax_worst_s"] < t["tmax_worst_s"] - 1e-9
                     by = s["tmax_worst_s"] - t["tmax_worst_s"]
                 if better:
-                    out.append({"case": name, "solver": solver, "seed": s["seed"], "objective": s["objective"],
-                                "feasible": s["feasible"], "tmax_worst_s": s["tmax_worst_s"], "by": by,
-                                "unit": t["unit"] if t["feasible"] else "s", "design": s["design"]})
+                    out.append(
+                        {
+                            "case": name,
+                            "solver": solver,
+                            "seed": s["seed"],
+                            "objective": s["objective"],
+                            "feasible": s["feasible"],
+                            "tmax_worst_s": s["tmax_worst_s"],
+                            "by": by,
+                            "unit": t["unit"] if t["feasible"] else "s",
+                            "design": s["design"],
+                        }
+                    )
     return out
 
 
@@ -635,9 +765,12 @@ def bounds_of(best: DesignRecord) -> dict[str, Any]:
     level-flight floor (W and %) and the static covering bound's statement (where reported)."""
     num = best.numbers
     cover = num.get("covering_bound")
-    return {"gap_to_floor_w": num.get("gap_to_floor_w"), "gap_to_floor_pct": num.get("gap_to_floor_pct"),
-            "level_flight_min_power_w": num.get("level_flight_min_power_w"),
-            "covering": cover.get("statement") if isinstance(cover, dict) else None}
+    return {
+        "gap_to_floor_w": num.get("gap_to_floor_w"),
+        "gap_to_floor_pct": num.get("gap_to_floor_pct"),
+        "level_flight_min_power_w": num.get("level_flight_min_power_w"),
+        "covering": cover.get("statement") if isinstance(cover, dict) else None,
+    }
 
 
 def _fmt(x: float | None, digits: int = 4) -> str:
@@ -666,50 +799,77 @@ def markdown(report: dict[str, Any]) -> tuple[str, str]:
     head = ["| case | ground truth | " + " | ".join(solvers) + " |", "|---|---|" + "---|" * len(solvers)]
     for name, case in report["cases"].items():
         t = case["truth"]
-        gt = f"{_fmt(t['objective'], 6)} {t['unit']}" if t["feasible"] else \
-            f"infeasible (least T_max {_fmt(t['tmax_worst_s'])} s)"
+        gt = (
+            f"{_fmt(t['objective'], 6)} {t['unit']}"
+            if t["feasible"]
+            else f"infeasible (least T_max {_fmt(t['tmax_worst_s'])} s)"
+        )
         gt += {BEST_KNOWN: " (best known)", CERTIFIED: " (certified)"}.get(t.get("kind"), "")
         cells = [headline_cell(case, case["solvers"][s]) if s in case["solvers"] else "not run" for s in solvers]
         head.append(f"| {name} | {gt} | " + " | ".join(cells) + " |")
     headline = "\n".join(head)
-    lines = [f"# Solver comparison ({st['name']})", "",
-             f"Budget: {st['budget']} objective evaluations per job (training resolution; every evaluation counts), "
-             f"{st['seeds']} seeds per solver and case. Objectives at the report resolution. Gap: energy problems in % of "
-             f"the ground truth's average power, outage problems in s of worst T_max. 'Reached': the best-so-far at the "
-             f"training resolution came within {st['within']:.0%} of the ground truth (energy) or to its worst T_max "
-             "(outage).", "", "Command: `python -m uavrl.compare" + ("" if st["name"] == "default" else f" compare={st['name']}")
-             + f"` (regenerate the report alone: `{assemble_command(st)}`)", "",
-             "## Gap to the ground truth (mean over seeds)", "", headline, ""]
+    lines = [
+        f"# Solver comparison ({st['name']})",
+        "",
+        f"Budget: {st['budget']} objective evaluations per job (training resolution; every evaluation counts), "
+        f"{st['seeds']} seeds per solver and case. Objectives at the report resolution. Gap: energy problems in % of "
+        f"the ground truth's average power, outage problems in s of worst T_max. 'Reached': the best-so-far at the "
+        f"training resolution came within {st['within']:.0%} of the ground truth (energy) or to its worst T_max "
+        "(outage).",
+        "",
+        "Command: `python -m uavrl.compare"
+        + ("" if st["name"] == "default" else f" compare={st['name']}")
+        + f"` (regenerate the report alone: `{assemble_command(st)}`)",
+        "",
+        "## Gap to the ground truth (mean over seeds)",
+        "",
+        headline,
+        "",
+    ]
     for name, case in report["cases"].items():
         t = case["truth"]
         unit = t["unit"]
-        lines += [f"## {name}: {t['problem']['name']} on {t['curve']}", "", truth_line(name, t), "",
-                  f"| solver | seeds | best ({unit}; {SPREAD_HEAD}) | gap | greedy final ({unit}) | feasible | reached | "
-                  "evaluations to target (median) | seconds to target (median) | wall s per run |",
-                  "|---|---|---|---|---|---|---|---|---|---|"]
+        lines += [
+            f"## {name}: {t['problem']['name']} on {t['curve']}",
+            "",
+            truth_line(name, t),
+            "",
+            f"| solver | seeds | best ({unit}; {SPREAD_HEAD}) | gap | greedy final ({unit}) | feasible | reached | "
+            "evaluations to target (median) | seconds to target (median) | wall s per run |",
+            "|---|---|---|---|---|---|---|---|---|---|",
+        ]
         for s, v in case["solvers"].items():
             best = spread_text(v.get("objective_spread"), 6)
             gap = headline_cell(case, v)
             greedy = spread_text(v.get("greedy_spread"), 6)
             reached = f"{v['reached']}/{v['n']}" if "reached" in v else "-"
-            lines.append(f"| {s} | {v['n']} | {best} | {gap} | {greedy} | {v['feasible']}/{v['n']} | {reached} | "
-                         f"{_fmt(v.get('evals_to_target_median'))} | {_fmt(v.get('seconds_to_target_median'), 3)} | "
-                         f"{v['wall_time_s_mean']:.1f} |")
+            lines.append(
+                f"| {s} | {v['n']} | {best} | {gap} | {greedy} | {v['feasible']}/{v['n']} | {reached} | "
+                f"{_fmt(v.get('evals_to_target_median'))} | {_fmt(v.get('seconds_to_target_median'), 3)} | "
+                f"{v['wall_time_s_mean']:.1f} |"
+            )
         lines.append("")
     beaten = report.get("beats_truth", [])
     lines += ["## Where a solver beat the ground truth", ""]
     if beaten:
-        lines += ["The ground truth is the best design the scan knows; these seeds found better ones (report "
-                  "resolution; the best of each solver shown):", "",
-                  "| case | solver | seeds | objective | better by | design |", "|---|---|---|---|---|---|"]
+        lines += [
+            "The ground truth is the best design the scan knows; these seeds found better ones (report "
+            "resolution; the best of each solver shown):",
+            "",
+            "| case | solver | seeds | objective | better by | design |",
+            "|---|---|---|---|---|---|",
+        ]
         groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
         for b in beaten:
             groups.setdefault((b["case"], b["solver"]), []).append(b)
         for (case, solver), bs in groups.items():
             b = min(bs, key=lambda x: x["by"])
             design = ", ".join(f"{k}={v:.6g}" for k, v in b["design"].items())
-            by = f"{-b['by']:.3g} {b['unit']}" + (" (feasible where the ground truth is not)" if b["feasible"]
-                                                    and not report["cases"][case]["truth"]["feasible"] else "")
+            by = f"{-b['by']:.3g} {b['unit']}" + (
+                " (feasible where the ground truth is not)"
+                if b["feasible"] and not report["cases"][case]["truth"]["feasible"]
+                else ""
+            )
             seeds = ", ".join(str(x["seed"]) for x in bs)
             lines.append(f"| {case} | {solver} | {seeds} | {_fmt(b['objective'], 8)} | {by} | {design} |")
     else:
@@ -728,21 +888,29 @@ def truth_line(name: str, t: dict[str, Any]) -> str:
     design = design_text(t["design"], ".5g", "compare.json")
     state = "feasible" if t["feasible"] else "INFEASIBLE"
     if t.get("kind") == CERTIFIED:
-        head = (f"Ground truth: the certified optimum ({t['known_from']}; validated at the report resolution): "
-                f"{_fmt(t['objective'], 6)} {t['unit']} at {design} ({state}).")
+        head = (
+            f"Ground truth: the certified optimum ({t['known_from']}; validated at the report resolution): "
+            f"{_fmt(t['objective'], 6)} {t['unit']} at {design} ({state})."
+        )
     elif t.get("kind") == BEST_KNOWN:
-        head = (f"Best known (no grid at this dimension: the best validated design of every solver and seed, "
-                f"{t['known_from']}; not a proven optimum, every gap is measured from it): "
-                f"{_fmt(t['objective'], 6)} {t['unit']} at {design} ({state}).")
+        head = (
+            f"Best known (no grid at this dimension: the best validated design of every solver and seed, "
+            f"{t['known_from']}; not a proven optimum, every gap is measured from it): "
+            f"{_fmt(t['objective'], 6)} {t['unit']} at {design} ({state})."
+        )
     else:
-        head = (f"Ground truth: {_fmt(t['objective'], 6)} {t['unit']} at {design} ({state}; "
-                f"{t['evaluations']} evaluations, {t['wall_time_s']:.1f} s).")
+        head = (
+            f"Ground truth: {_fmt(t['objective'], 6)} {t['unit']} at {design} ({state}; "
+            f"{t['evaluations']} evaluations, {t['wall_time_s']:.1f} s)."
+        )
     b = t.get("bounds") or {}
     bound = []
     if b.get("gap_to_floor_w") is not None:
-        bound.append(f"its power {_fmt(t['avg_power_w'], 6)} W is {_fmt(b['gap_to_floor_w'], 4)} W "
-                     f"({_fmt(b['gap_to_floor_pct'], 3)} %) above the level-flight floor "
-                     f"{_fmt(b['level_flight_min_power_w'], 6)} W")
+        bound.append(
+            f"its power {_fmt(t['avg_power_w'], 6)} W is {_fmt(b['gap_to_floor_w'], 4)} W "
+            f"({_fmt(b['gap_to_floor_pct'], 3)} %) above the level-flight floor "
+            f"{_fmt(b['level_flight_min_power_w'], 6)} W"
+        )
     if b.get("covering"):
         bound.append(b["covering"])
     return head + (f" Bounds: {'; '.join(bound)}." if bound else "") + f" ![convergence](convergence_{name}.png)"
@@ -776,8 +944,11 @@ def plot_convergence(path: Path, case: str, truth: SolverResult, runs: dict[str,
     for ax, col, label in ((axes[0], 0, "objective evaluations"), (axes[1], 1, "wall time [s]")):
         drawn, shown = False, []  # shown: every value drawn (medians and ranges)
         for solver, rs in runs.items():
-            curves = [np.array([[(p.evaluations, p.wall_s)[col], y_of(p)] for p in r.trace], dtype=float)
-                      for r in rs if r.trace]
+            curves = [
+                np.array([[(p.evaluations, p.wall_s)[col], y_of(p)] for p in r.trace], dtype=float)
+                for r in rs
+                if r.trace
+            ]
             if not curves:
                 continue
             xs = np.linspace(0, max(c[-1, 0] for c in curves), 300)

@@ -78,8 +78,9 @@ class EvaluateConfig(PosedConfig):
 
     designs: str | None = setting(None, doc="CSV of designs (header: the curve's parameters)", optional=True)
     max_plots: int = setting(8, doc="PNG figures for at most this many designs", ge=0, integer=True)
-    batch: int = setting(16, doc="designs per batched pass (lowered to what limits.memory_gib allows)",
-                         ge=1, le=1_000_000, integer=True)
+    batch: int = setting(
+        16, doc="designs per batched pass (lowered to what limits.memory_gib allows)", ge=1, le=1_000_000, integer=True
+    )
 
 
 @dataclass
@@ -122,8 +123,11 @@ def _check_chunks(phys: Physics, params: Tensor, where: str, times: Tensor, chun
             j = i + int(torch.nonzero(bad)[0])
             design = ", ".join(f"{n}={float(v):g}" for n, v in zip(phys.curve.param_names, params[j]))
             row = f"{where} row {j + 1}: " if len(params) > 1 else ""
-            what = (f"the UAV positions (coverage.dt {phys.coverage.dt:g} s samples) are not all finite"
-                    if lost[j - i] else f"the average power is {float(power[j - i]):g} W, not a finite number")
+            what = (
+                f"the UAV positions (coverage.dt {phys.coverage.dt:g} s samples) are not all finite"
+                if lost[j - i]
+                else f"the average power is {float(power[j - i]):g} W, not a finite number"
+            )
             raise ConfigError(f"{row}design {design}: {what}; such a design is outside the model's numerical range")
 
 
@@ -137,14 +141,23 @@ def prepare(cfg: DictConfig) -> Job:
     res = resolution_of(phys.curve, phys.coverage, phys.energy, params)
     backend = resolve_backend(phys.coverage.backend, phys.device, phys.scenario.N)
     longest = float(phys.curve.tau_of(params).max())
-    keys = {"coverage.dt": phys.coverage.dt, "coverage.grid_n": phys.coverage.grid_n, "energy.dt": phys.energy.dt,
-            "curve.tau": longest}
+    keys = {
+        "coverage.dt": phys.coverage.dt,
+        "coverage.grid_n": phys.coverage.grid_n,
+        "energy.dt": phys.energy.dt,
+        "curve.tau": longest,
+    }
     # a designs file's own tau column, not curve.tau, sets the longest period where they differ
     file_tau = root.designs is not None and longest != float(phys.curve.tau_of(phys.design).max())
     names = {"curve.tau": f"the tau of designs={root.designs}"} if file_tau else None
     check_evaluation(res, limits, backend, keys, names=names)
-    check_time(len(params), res, limits, f"evaluating {len(params)} design(s)",
-               "use fewer designs or a coarser resolution (coverage.dt, coverage.grid_n)")
+    check_time(
+        len(params),
+        res,
+        limits,
+        f"evaluating {len(params)} design(s)",
+        "use fewer designs or a coarser resolution (coverage.dt, coverage.grid_n)",
+    )
     check_resolution(phys.curve, phys.coverage, params=params)
     check_flight_dt(phys.curve, phys.flight, params)
     check_powers(phys, params, f"designs={root.designs!r}")
@@ -163,11 +176,14 @@ def _kept_map(path: Path, shape: tuple[int, ...], mode: str) -> np.memmap:
         m = np.lib.format.open_memmap(path, mode=mode)
     except (ValueError, OSError, EOFError) as e:
         why = str(e).splitlines()[0] if str(e) else type(e).__name__
-        raise ConfigError(f"resume: {path} is not a map file ({why}): delete it to compute the maps (and "
-                          f"{RESULTS}) again") from None
+        raise ConfigError(
+            f"resume: {path} is not a map file ({why}): delete it to compute the maps (and {RESULTS}) again"
+        ) from None
     if m.dtype != np.float64 or m.shape != shape:
-        raise ConfigError(f"resume: {path} holds {m.dtype} maps of shape {m.shape}, this run needs float64 of shape "
-                          f"{shape}: delete it to compute the maps (and {RESULTS}) again")
+        raise ConfigError(
+            f"resume: {path} holds {m.dtype} maps of shape {m.shape}, this run needs float64 of shape "
+            f"{shape}: delete it to compute the maps (and {RESULTS}) again"
+        )
     return m
 
 
@@ -245,11 +261,14 @@ def run(job: Job, folder: RunFolder, resumed: bool) -> int:
     t0, below = time.perf_counter(), 0
     flight = _Envelopes(job)
     # a batch's rows are written only when it is done (its maps first): a signal abandons it (uavrl.core.stop)
-    with interrupt.deferred(abandon=True), progress_bar(total=total, initial=done, desc="evaluate", unit="design",
-                                                        disable=total <= 1) as bar:
+    with (
+        interrupt.deferred(abandon=True),
+        progress_bar(total=total, initial=done, desc="evaluate", unit="design", disable=total <= 1) as bar,
+    ):
         for i in range(done, total, job.batch):
-            ev = evaluate_designs(phys.curve, params[i : i + job.batch], phys.energy, phys.coverage, phys.device,
-                                  phys.flight)
+            ev = evaluate_designs(
+                phys.curve, params[i : i + job.batch], phys.energy, phys.coverage, phys.device, phys.flight
+            )
             k = len(ev)
             if not phys.flight.enforce:  # (enforced, each batch reads its own for its feasibility)
                 ev.given_envelope(flight.rows(i, i + k))
@@ -274,10 +293,12 @@ def run(job: Job, folder: RunFolder, resumed: bool) -> int:
         return 0  # interrupted: leaving the deferred block raised; not reached
     _finish(job, folder, pc_map, tmax_map)
     if below:
-        print(f"uavrl.evaluate: note: {below} design(s) average below the level-flight floor "
-              f"{phys.scenario.level_flight_min_power:.2f} W (flagged below_level_flight_floor): "
-              f"energy.method={phys.energy.method} is no closed flight's average, never a result (docs/conventions.md)",
-              file=sys.stderr)
+        print(
+            f"uavrl.evaluate: note: {below} design(s) average below the level-flight floor "
+            f"{phys.scenario.level_flight_min_power:.2f} W (flagged below_level_flight_floor): "
+            f"energy.method={phys.energy.method} is no closed flight's average, never a result (docs/conventions.md)",
+            file=sys.stderr,
+        )
     if job.problem is not None:
         rows = [json.loads(r) for r in folder.read_lines(RESULTS)]
         print(f"uavrl.evaluate: {verdict_line(job.problem, rows, job.label)}", file=sys.stderr)
@@ -326,8 +347,9 @@ def _finish(job: Job, folder: RunFolder, pc_map: np.ndarray, tmax_map: np.ndarra
     phys = job.phys
     rho = phys.scenario.rho
     axis = np.linspace(-rho, rho, phys.coverage.grid_n)
-    folder.write_npz("maps/grid.npz", x_m=axis, y_m=axis, param_names=np.array(phys.curve.param_names),
-                     params=job.params.numpy())
+    folder.write_npz(
+        "maps/grid.npz", x_m=axis, y_m=axis, param_names=np.array(phys.curve.param_names), params=job.params.numpy()
+    )
     count = min(job.max_plots, len(job.params))
     if not count:
         return  # (matplotlib is imported only to plot)
@@ -348,15 +370,27 @@ def outputs(job: Job) -> Outputs:
     """Maps (two float64 grids a design), results rows, two figures per plotted design, the run's files."""
     total, n = len(job.params), job.phys.coverage.grid_n
     figures = 2 * min(job.max_plots, total) * FIGURE_BYTES
-    return Outputs(2 * total * n * n * 8 + 2048 * total + figures + RUN_FILES_BYTES, job.limits,
-                   f"maps of {total} design(s) and {2 * min(job.max_plots, total)} figure(s)",
-                   "use fewer designs, a smaller coverage.grid_n or max_plots", 2 * min(job.max_plots, total))
+    return Outputs(
+        2 * total * n * n * 8 + 2048 * total + figures + RUN_FILES_BYTES,
+        job.limits,
+        f"maps of {total} design(s) and {2 * min(job.max_plots, total)} figure(s)",
+        "use fewer designs, a smaller coverage.grid_n or max_plots",
+        2 * min(job.max_plots, total),
+    )
 
 
-ENTRY = app.Entry("evaluate", prepare, run, may_change=("limits", "max_plots", "batch"), doc=__doc__,
-                  check_kept=check_kept, inputs=lambda cfg: {"designs": cfg.get("designs")},
-                  outputs=(RESULTS, "maps/pc.npy", "maps/tmax_s.npy", "maps/grid.npz"), writes=outputs,
-                  sections=("problem", "limits"))
+ENTRY = app.Entry(
+    "evaluate",
+    prepare,
+    run,
+    may_change=("limits", "max_plots", "batch"),
+    doc=__doc__,
+    check_kept=check_kept,
+    inputs=lambda cfg: {"designs": cfg.get("designs")},
+    outputs=(RESULTS, "maps/pc.npy", "maps/tmax_s.npy", "maps/grid.npz"),
+    writes=outputs,
+    sections=("problem", "limits"),
+)
 
 
 def main(argv: list[str] | None = None) -> int:

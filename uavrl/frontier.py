@@ -71,9 +71,13 @@ def outputs(job: Job) -> Outputs:
     (every design at most on the front), front.png and the run's files."""
     f = job.front
     per_design = 8.0 * (f.phys.curve.dim + 3) + FRONT_POINT_BYTES
-    return Outputs(f.total * per_design + FIGURE_BYTES + RUN_FILES_BYTES, f.limits,
-                   f"the {f.pareto.method} front ({f.total} designs)",
-                   "use a smaller pareto.n / pareto.evaluations", 1)
+    return Outputs(
+        f.total * per_design + FIGURE_BYTES + RUN_FILES_BYTES,
+        f.limits,
+        f"the {f.pareto.method} front ({f.total} designs)",
+        "use a smaller pareto.n / pareto.evaluations",
+        1,
+    )
 
 
 def run(job: Job, folder: RunFolder, resumed: bool) -> int:
@@ -83,19 +87,36 @@ def run(job: Job, folder: RunFolder, resumed: bool) -> int:
     with progress_bar(total=job.front.total, desc=f"{s.method} front {p.curve.name}", unit="design") as bar:
         points = compute_front(job.front, bar.update)
     front = points.front()
-    folder.write_npz("points.npz", params=points.params, tmax_s=points.tmax_s, power_w=points.power_w, front=front,
-                     param_names=np.array(p.curve.param_names))
+    folder.write_npz(
+        "points.npz",
+        params=points.params,
+        tmax_s=points.tmax_s,
+        power_w=points.power_w,
+        front=front,
+        param_names=np.array(p.curve.param_names),
+    )
     names = p.curve.param_names
     answer = None if job.problem is None else answer_on_front(job, points, front)
-    folder.write_json("front.json", {
-        "curve": p.curve.name, "method": s.method, "evaluations": int(points.params.shape[0]),
-        "searched": list(p.space.names),
-        "window_s": window_length(p.curve, p.coverage, p.extremes()),
-        "report_resolution": {"grid_n": p.coverage.grid_n, "dt_s": p.coverage.dt},
-        "front": [{**{n: float(points.params[i, j]) for j, n in enumerate(names)},
-                   "tmax_worst_s": float(points.tmax_s[i]), "avg_power_w": float(points.power_w[i])} for i in front],
-        **({} if answer is None else {"problem": answer}),
-    })
+    folder.write_json(
+        "front.json",
+        {
+            "curve": p.curve.name,
+            "method": s.method,
+            "evaluations": int(points.params.shape[0]),
+            "searched": list(p.space.names),
+            "window_s": window_length(p.curve, p.coverage, p.extremes()),
+            "report_resolution": {"grid_n": p.coverage.grid_n, "dt_s": p.coverage.dt},
+            "front": [
+                {
+                    **{n: float(points.params[i, j]) for j, n in enumerate(names)},
+                    "tmax_worst_s": float(points.tmax_s[i]),
+                    "avg_power_w": float(points.power_w[i]),
+                }
+                for i in front
+            ],
+            **({} if answer is None else {"problem": answer}),
+        },
+    )
     plot_front(folder.file("front.png"), p.curve.name, s.method, points, front, answer)
     print(f"{s.method} front of {p.curve.name}: {len(front)} non-dominated of {points.params.shape[0]} designs")
     if job.problem is not None and answer is not None:
@@ -115,13 +136,19 @@ def answer_on_front(job: Job, points: Points, front: np.ndarray) -> dict[str, An
     assert problem is not None
     if not len(front):
         return None
-    val = validate(p, problem, [Candidate([float(x) for x in points.params[i]], {}, 0) for i in front],
-                   job.front.spec)
+    val = validate(p, problem, [Candidate([float(x) for x in points.params[i]], {}, 0) for i in front], job.front.spec)
     best = val.best
     design = {n: float(val.ev.params[best, j]) for j, n in enumerate(p.curve.param_names)}
-    row = {"tmax_worst_s": float(val.scores["tmax_worst_s"][best]), "avg_power_w": float(val.scores["avg_power_w"][best])}
-    return {**verdict(problem, val.scores, best, row), "design": design, **row,
-            "feasible_on_front": int(val.scores["feasible"].sum())}
+    row = {
+        "tmax_worst_s": float(val.scores["tmax_worst_s"][best]),
+        "avg_power_w": float(val.scores["avg_power_w"][best]),
+    }
+    return {
+        **verdict(problem, val.scores, best, row),
+        "design": design,
+        **row,
+        "feasible_on_front": int(val.scores["feasible"].sum()),
+    }
 
 
 def answer_line(job: Job, answer: dict[str, Any]) -> str:
@@ -133,23 +160,42 @@ def answer_line(job: Job, answer: dict[str, Any]) -> str:
         head = f"its answer on the front (the best of its {answer['feasible_on_front']} feasible front design(s))"
     else:
         head = "no front design is feasible; the closest by its order"
-    return (f"{job.label}problem {problem_words(problem)}: {head}: {design}: objective {answer['objective']:.6g} "
-            f"{problem.unit} (worst T_max {answer['tmax_worst_s']:.6g} s, average power {answer['avg_power_w']:.6g} W)")
+    return (
+        f"{job.label}problem {problem_words(problem)}: {head}: {design}: objective {answer['objective']:.6g} "
+        f"{problem.unit} (worst T_max {answer['tmax_worst_s']:.6g} s, average power {answer['avg_power_w']:.6g} W)"
+    )
 
 
-def plot_front(path: Any, curve: str, method: str, points: Any, front: np.ndarray,
-               answer: dict[str, Any] | None = None) -> None:
+def plot_front(
+    path: Any, curve: str, method: str, points: Any, front: np.ndarray, answer: dict[str, Any] | None = None
+) -> None:
     from uavrl.reporting.plots import plt
 
     fig, ax = plt.subplots(figsize=(6.4, 4.6), constrained_layout=True)
     ok = np.isfinite(points.power_w)
     ax.scatter(points.tmax_s[ok], points.power_w[ok], s=4, c="0.75", label="evaluated designs")
-    ax.step(points.tmax_s[front], points.power_w[front], where="post", color="C3", lw=1.5, marker="o", ms=3,
-            label="Pareto front")
+    ax.step(
+        points.tmax_s[front],
+        points.power_w[front],
+        where="post",
+        color="C3",
+        lw=1.5,
+        marker="o",
+        ms=3,
+        label="Pareto front",
+    )
     if answer is not None:
         what = "answer" if answer["feasible"] else "closest (none feasible)"
-        ax.scatter([answer["tmax_worst_s"]], [answer["avg_power_w"]], marker="*", s=160, c="C0", edgecolors="k",
-                   zorder=3, label=f"{answer['name']}'s {what}: {answer['objective']:.4g} {answer['objective_unit']}")
+        ax.scatter(
+            [answer["tmax_worst_s"]],
+            [answer["avg_power_w"]],
+            marker="*",
+            s=160,
+            c="C0",
+            edgecolors="k",
+            zorder=3,
+            label=f"{answer['name']}'s {what}: {answer['objective']:.4g} {answer['objective_unit']}",
+        )
     ax.set_yscale("log")
     ax.set_xlabel("worst T_max over the cell [s]")
     ax.set_ylabel("average power [W]")
@@ -161,8 +207,16 @@ def plot_front(path: Any, curve: str, method: str, points: Any, front: np.ndarra
     plt.close(fig)
 
 
-ENTRY = app.Entry("frontier", prepare, run, may_change=("limits", "pareto.batch"), doc=__doc__,
-                  outputs=("front.json", "points.npz"), writes=outputs, sections=("problem", "pareto", "limits"))
+ENTRY = app.Entry(
+    "frontier",
+    prepare,
+    run,
+    may_change=("limits", "pareto.batch"),
+    doc=__doc__,
+    outputs=("front.json", "points.npz"),
+    writes=outputs,
+    sections=("problem", "pareto", "limits"),
+)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -28,8 +28,15 @@ def prepare(cfg: DictConfig) -> Job:
     return optimizer.prepare(cfg)
 
 
-ENTRY = app.Entry("optimize", prepare, run, may_change=optimizer.MAY_CHANGE, doc=__doc__, writes=optimizer.outputs,
-                  sections=optimizer.SECTIONS)
+ENTRY = app.Entry(
+    "optimize",
+    prepare,
+    run,
+    may_change=optimizer.MAY_CHANGE,
+    doc=__doc__,
+    writes=optimizer.outputs,
+    sections=optimizer.SECTIONS,
+)
 
 
 def main(argv: list[str] | None = None) -> int:

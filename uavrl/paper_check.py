@@ -33,8 +33,9 @@ from uavrl.core.settings import setting
 class PaperCheckConfig(PhysicsConfig):
     """``conf/paper_check.yaml``: its own keys (the groups are validated by their own classes)."""
 
-    energy_dts: tuple[float, ...] = setting(default_factory=lambda: (0.1, 1.0, 4.0, 10.0),
-                                            doc="power sample steps to try (s)")
+    energy_dts: tuple[float, ...] = setting(
+        default_factory=lambda: (0.1, 1.0, 4.0, 10.0), doc="power sample steps to try (s)"
+    )
     windows: tuple[str, ...] = setting(default_factory=lambda: ("horizon", "steady"), doc="coverage windows to try")
 
     def check(self) -> None:
@@ -76,9 +77,14 @@ def prepare(cfg: DictConfig) -> Job:
         for method in curve.energy_methods:  # the audit samples every method at every step of energy_dts
             for dt in root.energy_dts:
                 if dt <= float(curve.energy_span(method, curve.default_design()).min()):
-                    check_evaluation(resolution_of(curve, spec, EnergySpec(method, dt)), limits, spec.backend,
-                                     {"energy.dt": dt}, what=f"the power reading {method} of {name}",
-                                     names={"energy.dt": "every step of energy_dts"})
+                    check_evaluation(
+                        resolution_of(curve, spec, EnergySpec(method, dt)),
+                        limits,
+                        spec.backend,
+                        {"energy.dt": dt},
+                        what=f"the power reading {method} of {name}",
+                        names={"energy.dt": "every step of energy_dts"},
+                    )
     return Job(root, scenario, spec, limits)
 
 
@@ -91,23 +97,29 @@ def outputs(job: Job) -> Outputs:
     """audit.json and AUDIT.md: every reading (power at each step of energy_dts under each method and
     schedule, coverage under each window) of every paper row, and the run's files."""
     readings = 4 * len(job.root.energy_dts) + len(job.root.windows) + 8
-    return Outputs(len(paper_rows()) * readings * READING_BYTES + RUN_FILES_BYTES, job.limits,
-                   f"the audit of {len(paper_rows())} paper rows", "use fewer energy_dts or windows")
+    return Outputs(
+        len(paper_rows()) * readings * READING_BYTES + RUN_FILES_BYTES,
+        job.limits,
+        f"the audit of {len(paper_rows())} paper rows",
+        "use fewer energy_dts or windows",
+    )
 
 
 def run(job: Job, folder: RunFolder, resumed: bool) -> int:
     rows = audit(job.scenario, job.spec, list(job.root.energy_dts), list(job.root.windows))
     found = findings(rows, job.scenario)
-    folder.write_json("audit.json", {"rows": rows, "findings": found,
-                                     "resolution": {"grid_n": job.spec.grid_n, "dt_s": job.spec.dt}})
+    folder.write_json(
+        "audit.json", {"rows": rows, "findings": found, "resolution": {"grid_n": job.spec.grid_n, "dt_s": job.spec.dt}}
+    )
     md = markdown(rows, found, job.spec)
     folder.write_text("AUDIT.md", md)
     print(md)
     return 0
 
 
-ENTRY = app.Entry("paper_check", prepare, run, may_change=("limits",), doc=__doc__, outputs=("audit.json", "AUDIT.md"),
-                  writes=outputs)
+ENTRY = app.Entry(
+    "paper_check", prepare, run, may_change=("limits",), doc=__doc__, outputs=("audit.json", "AUDIT.md"), writes=outputs
+)
 
 
 def main(argv: list[str] | None = None) -> int:

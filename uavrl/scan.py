@@ -30,8 +30,9 @@ def prepare(cfg: DictConfig) -> Job:
     return solver.prepare(cfg)
 
 
-ENTRY = app.Entry("scan", prepare, run, may_change=solver.MAY_CHANGE, doc=__doc__, writes=solver.outputs,
-                  sections=solver.SECTIONS)
+ENTRY = app.Entry(
+    "scan", prepare, run, may_change=solver.MAY_CHANGE, doc=__doc__, writes=solver.outputs, sections=solver.SECTIONS
+)
 
 
 def main(argv: list[str] | None = None) -> int:

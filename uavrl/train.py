@@ -32,8 +32,16 @@ def prepare(cfg: DictConfig) -> Job:
     return agent.prepare(cfg)
 
 
-ENTRY = app.Entry("train", prepare, run, may_change=agent.MAY_CHANGE, doc=__doc__,
-                  check_resumable=agent.check_resumable, writes=agent.outputs, sections=agent.SECTIONS)
+ENTRY = app.Entry(
+    "train",
+    prepare,
+    run,
+    may_change=agent.MAY_CHANGE,
+    doc=__doc__,
+    check_resumable=agent.check_resumable,
+    writes=agent.outputs,
+    sections=agent.SECTIONS,
+)
 
 
 def main(argv: list[str] | None = None) -> int:

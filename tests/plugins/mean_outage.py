@@ -20,8 +20,9 @@ from uavrl.core.settings import setting
 
 @dataclass(frozen=True)
 class MeanOutageConfig(ProblemConfig):
-    power_cap: float | None = setting(None, doc="designs with a higher average power are infeasible (null: none)",
-                                      unit="W", gt=0.0, optional=True)
+    power_cap: float | None = setting(
+        None, doc="designs with a higher average power are infeasible (null: none)", unit="W", gt=0.0, optional=True
+    )
     lambda_p: float = setting(1.0, doc="reward penalty per W above power_cap", unit="%/W", ge=0.0)
 
 

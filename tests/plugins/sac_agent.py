@@ -26,8 +26,9 @@ class SACConfig(AgentConfig):
 
     alpha_init: float = setting(1.0, doc="initial entropy temperature alpha", gt=0.0)
     lr_alpha: float = setting(3e-4, doc="learning rate of log(alpha) (Adam)", gt=0.0, le=1.0)
-    target_entropy: float | None = setting(None, doc="entropy target of the alpha loss (null: -action dims)",
-                                           optional=True)
+    target_entropy: float | None = setting(
+        None, doc="entropy target of the alpha loss (null: -action dims)", optional=True
+    )
 
 
 @register_algorithm
@@ -42,13 +43,18 @@ class SAC(Algorithm):
 
         spec = env.action_spec_unbatched
         hidden = list(self.config.hidden)
-        net = nn.Sequential(MLP(out_features=2 * spec.shape[-1], num_cells=hidden, activation_class=nn.ReLU),
-                            NormalParamExtractor())
+        net = nn.Sequential(
+            MLP(out_features=2 * spec.shape[-1], num_cells=hidden, activation_class=nn.ReLU), NormalParamExtractor()
+        )
         actor = ProbabilisticActor(
             TensorDictModule(net, in_keys=["observation"], out_keys=["loc", "scale"]),
-            in_keys=["loc", "scale"], out_keys=["action"], spec=spec, distribution_class=TanhNormal,
+            in_keys=["loc", "scale"],
+            out_keys=["action"],
+            spec=spec,
+            distribution_class=TanhNormal,
             distribution_kwargs={"low": spec.space.low, "high": spec.space.high},
-            default_interaction_type=InteractionType.RANDOM, return_log_prob=False,
+            default_interaction_type=InteractionType.RANDOM,
+            return_log_prob=False,
         ).to(env.device)
         _, critic = super().make_networks(env)  # ValueOperator(MLP) of (observation, action)
         return actor, critic
@@ -60,10 +66,17 @@ class SAC(Algorithm):
         from torchrl.objectives import SACLoss
 
         c = self.config
-        return SACLoss(self.actor, self.critic, num_qvalue_nets=2, loss_function="l2",
-                       alpha_init=float(c.alpha_init), action_spec=env.action_spec_unbatched,
-                       target_entropy="auto" if c.target_entropy is None else float(c.target_entropy),
-                       delay_actor=False, delay_qvalue=True)
+        return SACLoss(
+            self.actor,
+            self.critic,
+            num_qvalue_nets=2,
+            loss_function="l2",
+            alpha_init=float(c.alpha_init),
+            action_spec=env.action_spec_unbatched,
+            target_entropy="auto" if c.target_entropy is None else float(c.target_entropy),
+            delay_actor=False,
+            delay_qvalue=True,
+        )
 
     def groups(self) -> list[ParamGroup]:
         loss, c = self.loss, self.config
@@ -74,9 +87,19 @@ class SAC(Algorithm):
             return loss.alpha_loss(log_prob).mean()
 
         return [
-            ParamGroup("critic", list(loss.qvalue_network_params.flatten_keys().values()), c.lr_critic, 1,
-                       lambda td: loss.qvalue_v2_loss(td)[0]),
-            ParamGroup("actor", list(loss.actor_network_params.flatten_keys().values()), c.lr_actor, 1,
-                       lambda td: loss.actor_loss(td)[0]),
+            ParamGroup(
+                "critic",
+                list(loss.qvalue_network_params.flatten_keys().values()),
+                c.lr_critic,
+                1,
+                lambda td: loss.qvalue_v2_loss(td)[0],
+            ),
+            ParamGroup(
+                "actor",
+                list(loss.actor_network_params.flatten_keys().values()),
+                c.lr_actor,
+                1,
+                lambda td: loss.actor_loss(td)[0],
+            ),
             ParamGroup("alpha", [loss.log_alpha], c.lr_alpha, 1, alpha_loss, after=self.target_updater.step),
         ]

@@ -35,12 +35,34 @@ class Wobble(Curve):
 
     name = "wobble"
     params = (
-        Param("radius", 3000.0, box=(500.0, 4000.0), unit="m", low=0.0, low_open=True, high="rho",
-              doc="outer radius of the lobes"),
-        Param("depth", 0.3, box=(0.0, 0.9), low=0.0, high=1.0, high_open=True,
-              doc="lobe depth: the radius dips to radius (1 - depth)"),
-        Param("surge", 0.3, box=(0.0, 0.9), low=0.0, high=1.0, high_open=True,
-              doc="angular speed varies as omega (1 + surge cos(omega t))"),
+        Param(
+            "radius",
+            3000.0,
+            box=(500.0, 4000.0),
+            unit="m",
+            low=0.0,
+            low_open=True,
+            high="rho",
+            doc="outer radius of the lobes",
+        ),
+        Param(
+            "depth",
+            0.3,
+            box=(0.0, 0.9),
+            low=0.0,
+            high=1.0,
+            high_open=True,
+            doc="lobe depth: the radius dips to radius (1 - depth)",
+        ),
+        Param(
+            "surge",
+            0.3,
+            box=(0.0, 0.9),
+            low=0.0,
+            high=1.0,
+            high_open=True,
+            doc="angular speed varies as omega (1 + surge cos(omega t))",
+        ),
     )
     options = {"spin": ("ccw", "cw")}
     doc = "A test plugin (tests/plugins/wobble.py): three lobes per lap, non-uniform angular speed."

@@ -6,16 +6,26 @@ module with an :class:`Algorithm` subclass decorated with :func:`register_algori
 """
 
 from uavrl.agents.base import (
-                               ALGORITHMS,
-                               AgentConfig,
-                               Algorithm,
-                               NoisyAgentConfig,
-                               ParamGroup,
-                               make_algorithm,
-                               register_algorithm,
+    ALGORITHMS,
+    AgentConfig,
+    Algorithm,
+    NoisyAgentConfig,
+    ParamGroup,
+    make_algorithm,
+    register_algorithm,
 )
 from uavrl.agents.ddpg import DDPG
 from uavrl.agents.td3 import TD3, TD3Config
 
-__all__ = ["ALGORITHMS", "DDPG", "TD3", "AgentConfig", "Algorithm", "NoisyAgentConfig", "ParamGroup", "TD3Config", "make_algorithm",
-           "register_algorithm"]
+__all__ = [
+    "ALGORITHMS",
+    "DDPG",
+    "TD3",
+    "AgentConfig",
+    "Algorithm",
+    "NoisyAgentConfig",
+    "ParamGroup",
+    "TD3Config",
+    "make_algorithm",
+    "register_algorithm",
+]

@@ -36,8 +36,9 @@ class AgentConfig(Settings):
     lr_actor: float = setting(3e-4, doc="actor learning rate (Adam)", gt=0.0, le=1.0)
     lr_critic: float = setting(3e-4, doc="critic learning rate (Adam)", gt=0.0, le=1.0)
     batch_size: int = setting(256, doc="transitions per gradient step", ge=1, le=1_000_000, integer=True)
-    buffer_size: int = setting(1_000_000, doc="replay buffer capacity (transitions)", ge=1, le=100_000_000,
-                               integer=True)
+    buffer_size: int = setting(
+        1_000_000, doc="replay buffer capacity (transitions)", ge=1, le=100_000_000, integer=True
+    )
     tau: float = setting(0.005, doc="soft target update (Table 1's target network update period)", gt=0.0, le=1.0)
     gamma: float = setting(0.99, doc="discount factor", ge=0.0, le=1.0)
 
@@ -57,8 +58,9 @@ class NoisyAgentConfig(AgentConfig):
 
     sigma: float = setting(0.1, doc="exploration noise std at the start (normalised action units)", ge=0.0)
     sigma_end: float = setting(0.1, doc="exploration noise std after sigma_anneal_frames", ge=0.0)
-    sigma_anneal_frames: int = setting(1, doc="frames over which the noise std goes from sigma to sigma_end",
-                                       ge=1, integer=True)
+    sigma_anneal_frames: int = setting(
+        1, doc="frames over which the noise std goes from sigma to sigma_end", ge=1, integer=True
+    )
 
 
 @dataclass
@@ -105,12 +107,16 @@ class Algorithm(ABC):
         spec = env.action_spec_unbatched
         hidden = list(self.config.hidden)
         actor = TensorDictSequential(
-            TensorDictModule(MLP(out_features=spec.shape[-1], num_cells=hidden, activation_class=nn.ReLU),
-                             in_keys=["observation"], out_keys=["param"]),
+            TensorDictModule(
+                MLP(out_features=spec.shape[-1], num_cells=hidden, activation_class=nn.ReLU),
+                in_keys=["observation"],
+                out_keys=["param"],
+            ),
             TanhModule(in_keys=["param"], out_keys=["action"], spec=spec),
         ).to(env.device)
-        critic = ValueOperator(MLP(out_features=1, num_cells=hidden, activation_class=nn.ReLU),
-                               in_keys=["observation", "action"]).to(env.device)
+        critic = ValueOperator(
+            MLP(out_features=1, num_cells=hidden, activation_class=nn.ReLU), in_keys=["observation", "action"]
+        ).to(env.device)
         return actor, critic
 
     def make_exploration(self, env: Any) -> tuple[Any, Any]:
@@ -120,9 +126,13 @@ class Algorithm(ABC):
         from torchrl.modules import AdditiveGaussianModule
 
         c = self.config
-        noise = AdditiveGaussianModule(spec=env.action_spec_unbatched, sigma_init=float(c.sigma),
-                                       sigma_end=float(c.sigma_end), annealing_num_steps=int(c.sigma_anneal_frames),
-                                       device=env.device)
+        noise = AdditiveGaussianModule(
+            spec=env.action_spec_unbatched,
+            sigma_init=float(c.sigma),
+            sigma_end=float(c.sigma_end),
+            annealing_num_steps=int(c.sigma_anneal_frames),
+            device=env.device,
+        )
         return TensorDictSequential(self.actor, noise), noise
 
     @abstractmethod

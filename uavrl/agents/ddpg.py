@@ -19,8 +19,19 @@ class DDPG(Algorithm):
     def groups(self) -> list[ParamGroup]:
         loss = self.loss
         return [
-            ParamGroup("critic", list(loss.value_network_params.flatten_keys().values()), self.config.lr_critic, 1,
-                       lambda td: loss.loss_value(td)[0]),
-            ParamGroup("actor", list(loss.actor_network_params.flatten_keys().values()), self.config.lr_actor, 1,
-                       lambda td: loss.loss_actor(td)[0], after=self.target_updater.step),
+            ParamGroup(
+                "critic",
+                list(loss.value_network_params.flatten_keys().values()),
+                self.config.lr_critic,
+                1,
+                lambda td: loss.loss_value(td)[0],
+            ),
+            ParamGroup(
+                "actor",
+                list(loss.actor_network_params.flatten_keys().values()),
+                self.config.lr_actor,
+                1,
+                lambda td: loss.loss_actor(td)[0],
+                after=self.target_updater.step,
+            ),
         ]

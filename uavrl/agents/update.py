@@ -26,8 +26,14 @@ class CompileSettings(Settings):
 
     enabled: bool = setting(False, doc="compile the update step with torch.compile")
     mode: str = setting("default", doc="torch.compile mode", choices=("default", "reduce-overhead", "max-autotune"))
-    warmup: int = setting(1, doc="updates run eagerly before the compiled step takes over (lazy state such as "
-                                 "Adam's is created outside the graph)", ge=0, le=1_000_000, integer=True)
+    warmup: int = setting(
+        1,
+        doc="updates run eagerly before the compiled step takes over (lazy state such as "
+        "Adam's is created outside the graph)",
+        ge=0,
+        le=1_000_000,
+        integer=True,
+    )
 
 
 class Updater:

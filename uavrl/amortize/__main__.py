@@ -29,15 +29,36 @@ def entries() -> dict[str, app.Entry]:
     from uavrl.amortize import judge, query, train
 
     return {
-        "train": app.Entry("amortize", train.prepare, train.run, may_change=train.MAY_CHANGE, doc=train.__doc__ or "",
-                           check_resumable=train.check_resumable, sections=train.SECTIONS,
-                           outputs=("result.json", "policy.pt"), command="uavrl.amortize"),
-        "query": app.Entry("amortize_query", query.prepare, query.run, may_change=("limits",), doc=query.__doc__ or "",
-                           command="uavrl.amortize query", inputs=lambda cfg: policy_files(cfg, ("policy",))),
-        "judge": app.Entry("amortize_judge", judge.prepare, judge.run, may_change=("limits",),
-                           doc=judge.__doc__ or "", outputs=("result.json", "judge.md"),
-                           command="uavrl.amortize judge",
-                           inputs=lambda cfg: policy_files(cfg, ("policy", "blind_policy"))),
+        "train": app.Entry(
+            "amortize",
+            train.prepare,
+            train.run,
+            may_change=train.MAY_CHANGE,
+            doc=train.__doc__ or "",
+            check_resumable=train.check_resumable,
+            sections=train.SECTIONS,
+            outputs=("result.json", "policy.pt"),
+            command="uavrl.amortize",
+        ),
+        "query": app.Entry(
+            "amortize_query",
+            query.prepare,
+            query.run,
+            may_change=("limits",),
+            doc=query.__doc__ or "",
+            command="uavrl.amortize query",
+            inputs=lambda cfg: policy_files(cfg, ("policy",)),
+        ),
+        "judge": app.Entry(
+            "amortize_judge",
+            judge.prepare,
+            judge.run,
+            may_change=("limits",),
+            doc=judge.__doc__ or "",
+            outputs=("result.json", "judge.md"),
+            command="uavrl.amortize judge",
+            inputs=lambda cfg: policy_files(cfg, ("policy", "blind_policy")),
+        ),
     }
 
 

@@ -49,9 +49,12 @@ class ContextSettings(Settings):
     rho: tuple[float, ...] = _range_setting((2000.0, 6000.0), "cell radius", "m")
     H: tuple[float, ...] = _range_setting((50.0, 300.0), "UAV altitude", "m")
     t_th: tuple[float, ...] = _range_setting((0.0, 300.0), "cap on every point's T_max", "s")
-    zero_cap_share: float = setting(0.25, doc="share of contexts whose cap is exactly 0 s (a hole-free cell), "
-                                              "whatever the range of t_th",
-                                    ge=0.0, le=1.0)
+    zero_cap_share: float = setting(
+        0.25,
+        doc="share of contexts whose cap is exactly 0 s (a hole-free cell), whatever the range of t_th",
+        ge=0.0,
+        le=1.0,
+    )
     channels: str = setting("own", doc="own: every UAV its own channel (K = N, the paper's)", choices=("own",))
 
     def check(self) -> None:
@@ -59,8 +62,7 @@ class ContextSettings(Settings):
             value = getattr(self, key)
             words = f"context.{key}={show(list(value))}"
             if len(value) != 2:
-                raise ConfigError(f"{words}: allowed [low, high], two numbers with low <= high "
-                                  f"({UNITS[key]})")
+                raise ConfigError(f"{words}: allowed [low, high], two numbers with low <= high ({UNITS[key]})")
             lo, hi = (float(v) for v in value)
             if not lo <= hi:
                 raise ConfigError(f"{words} is inverted: allowed [low, high] with low <= high ({UNITS[key]})")
@@ -141,12 +143,21 @@ def scenario_of(base: Scenario, ctx: Tensor) -> Scenario:
     """The scenario of one context (5,): ``base`` (gamma0, the airframe) with its N, gamma, rho and H."""
     import dataclasses
 
-    return dataclasses.replace(base, N=int(round(float(ctx[0]))), gamma_db=float(ctx[1]), rho=float(ctx[2]),
-                               H=float(ctx[3]), channels=None, threshold="snr",
-                               assignment="static")
+    return dataclasses.replace(
+        base,
+        N=int(round(float(ctx[0]))),
+        gamma_db=float(ctx[1]),
+        rho=float(ctx[2]),
+        H=float(ctx[3]),
+        channels=None,
+        threshold="snr",
+        assignment="static",
+    )
 
 
 def describe(ctx: Tensor) -> str:
     """One context in words: ``N=5, gamma=2 dB, rho=4000 m, H=100 m, T_th=0 s``."""
-    return (f"N={int(round(float(ctx[0])))}, gamma={float(ctx[1]):.4g} dB, rho={float(ctx[2]):.5g} m, "
-            f"H={float(ctx[3]):.4g} m, T_th={float(ctx[4]):.4g} s")
+    return (
+        f"N={int(round(float(ctx[0])))}, gamma={float(ctx[1]):.4g} dB, rho={float(ctx[2]):.5g} m, "
+        f"H={float(ctx[3]):.4g} m, T_th={float(ctx[4]):.4g} s"
+    )

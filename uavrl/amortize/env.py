@@ -56,8 +56,14 @@ def problem_of(base: Problem, cap_s: float) -> Problem:
     return type(base)(dataclasses.replace(base.config, t_th=float(cap_s)))
 
 
-def score_context(space: ContextSpace, base: Problem, spec: CoverageSpec, ctx: torch.Tensor,
-                  params: torch.Tensor, phys: Physics | None = None) -> Scores:
+def score_context(
+    space: ContextSpace,
+    base: Problem,
+    spec: CoverageSpec,
+    ctx: torch.Tensor,
+    params: torch.Tensor,
+    phys: Physics | None = None,
+) -> Scores:
     """Scores (each (M,)) of designs ``params`` (M, D) in the context ``ctx`` (5,) at resolution ``spec``."""
     phys = phys or space.physics(ctx)
     ev = evaluate_designs(phys.curve, params, phys.energy, spec, phys.device, phys.flight)
@@ -69,8 +75,17 @@ class ContextEnv(EnvBase):
 
     batch_locked = True
 
-    def __init__(self, space: ContextSpace, problem: Problem, spec: CoverageSpec, batch: int, seed: int = 0,
-                 fixed: torch.Tensor | None = None, blind: bool = False, reward: str = "log") -> None:
+    def __init__(
+        self,
+        space: ContextSpace,
+        problem: Problem,
+        spec: CoverageSpec,
+        batch: int,
+        seed: int = 0,
+        fixed: torch.Tensor | None = None,
+        blind: bool = False,
+        reward: str = "log",
+    ) -> None:
         super().__init__(device="cpu", batch_size=torch.Size((batch,)))
         self.space, self.problem, self.spec, self.blind, self.reward_kind = space, problem, spec, blind, reward
         self.floor_w = float(space.base.scenario.level_flight_min_power)  # the airframe's: the same in every context
@@ -87,13 +102,18 @@ class ContextEnv(EnvBase):
             observation=Bounded(-1.0, 1.0, shape=(*bs, FEATURE_DIM), dtype=torch.float32),
             context=Unbounded(shape=(*bs, len(KEYS)), dtype=f64),
             params=Unbounded(shape=(*bs, d), dtype=f64),
-            feasible=Categorical(2, shape=(*bs, 1), dtype=torch.bool), **scores, shape=bs)
+            feasible=Categorical(2, shape=(*bs, 1), dtype=torch.bool),
+            **scores,
+            shape=bs,
+        )
         self.action_spec = Bounded(-1.0, 1.0, shape=(*bs, s), dtype=torch.float32)
         self.reward_spec = Unbounded(shape=(*bs, 1), dtype=torch.float32)
         self.done_spec = Composite(
             done=Categorical(2, shape=(*bs, 1), dtype=torch.bool),
             terminated=Categorical(2, shape=(*bs, 1), dtype=torch.bool),
-            truncated=Categorical(2, shape=(*bs, 1), dtype=torch.bool), shape=bs)
+            truncated=Categorical(2, shape=(*bs, 1), dtype=torch.bool),
+            shape=bs,
+        )
         self._ctx = torch.zeros((*bs, len(KEYS)), dtype=f64)
         self.set_seed(seed)
 
@@ -129,8 +149,17 @@ class ContextEnv(EnvBase):
         self._ctx = self._ctx.clone()
         self._ctx[mask] = fresh
         false = torch.zeros(n, 1, dtype=torch.bool)
-        return TensorDict({"observation": self.observe(self._ctx), "context": self._ctx.clone(), **self._blank(n),
-                           "done": false, "terminated": false.clone(), "truncated": false.clone()}, batch_size=[n])
+        return TensorDict(
+            {
+                "observation": self.observe(self._ctx),
+                "context": self._ctx.clone(),
+                **self._blank(n),
+                "done": false,
+                "terminated": false.clone(),
+                "truncated": false.clone(),
+            },
+            batch_size=[n],
+        )
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         n = self.batch_size[0]
@@ -150,6 +179,15 @@ class ContextEnv(EnvBase):
                 out[k][i, 0] = float(scores[k][0])
         self.evaluations += n
         true = torch.ones(n, 1, dtype=torch.bool)
-        return TensorDict({"observation": self.observe(self._ctx), "context": self._ctx.clone(), **out,
-                           "reward": rewards, "done": true, "terminated": true.clone(),
-                           "truncated": torch.zeros(n, 1, dtype=torch.bool)}, batch_size=[n])
+        return TensorDict(
+            {
+                "observation": self.observe(self._ctx),
+                "context": self._ctx.clone(),
+                **out,
+                "reward": rewards,
+                "done": true,
+                "terminated": true.clone(),
+                "truncated": torch.zeros(n, 1, dtype=torch.bool),
+            },
+            batch_size=[n],
+        )

@@ -12,12 +12,15 @@ from uavrl.reporting.plots import _line, _note, log_if_wide, plt, save_figure
 Series = Sequence[tuple[int, float]]
 
 
-REWARD_WORDS = {"log": "reward: -ln(P4's penalised power / level-flight floor)",
-                "problem": "reward (P4, eq. 22-23, per context)"}
+REWARD_WORDS = {
+    "log": "reward: -ln(P4's penalised power / level-flight floor)",
+    "problem": "reward (P4, eq. 22-23, per context)",
+}
 
 
-def plot_learning(path: Path, history: Mapping[str, Series], title: str, total_frames: int,
-                  reward: str = "log") -> None:
+def plot_learning(
+    path: Path, history: Mapping[str, Series], title: str, total_frames: int, reward: str = "log"
+) -> None:
     """``learning_curve.png``: (a) the mean reward of training batches (with exploration noise) and of the
     greedy policy on the validation contexts; (b) the share of feasible answers, both; (c) the mean power
     (W) of the feasible validation answers; (d) the critic loss (log scale) and the actor's."""

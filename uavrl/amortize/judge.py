@@ -40,8 +40,12 @@ HELDOUT_SEED = 2_000_003
 """Offset of the held-out contexts' seed (training draws from the run's seed, validation from +1 000 003)."""
 ROWS = "rows.jsonl"
 METHODS = ("zero_shot", "refined", "search", "blind")
-LABELS = {"zero_shot": "policy, zero-shot", "refined": "policy + CMA-ES {refine}", "search": "CMA-ES {budget}",
-          "blind": "context-blind policy"}
+LABELS = {
+    "zero_shot": "policy, zero-shot",
+    "refined": "policy + CMA-ES {refine}",
+    "search": "CMA-ES {budget}",
+    "blind": "context-blind policy",
+}
 LADDER = (10, 25, 50, 100, 200, 500, 1000, 2000, 5000, 10_000)
 """Evaluation counts at which the per-query search is read as a search of that budget (the same seed
 stopped there returns the same design), so the break-even compares searches of equal quality."""
@@ -58,8 +62,9 @@ class JudgeConfig(RootConfig):
     heldout: int = setting(100, doc="held-out contexts", ge=1, le=100_000, integer=True)
     budget: int = setting(1000, doc="evaluations of the per-query CMA-ES", ge=1, le=10**7, integer=True)
     refine: int = refine_setting(200)
-    keep: int = setting(2, doc="best distinct designs of each search validated at the report resolution", ge=1,
-                        le=100, integer=True)
+    keep: int = setting(
+        2, doc="best distinct designs of each search validated at the report resolution", ge=1, le=100, integer=True
+    )
     limits: Any = None
     refine_sigma: float = refine_sigma_setting()
     seed: int = seed_setting()
@@ -91,8 +96,13 @@ def check_budget(c: JudgeConfig, policy: Any, cfg: DictConfig) -> None:
     limits = settings(Limits, cfg.limits, "limits")
     phys = policy.physics(policy.dist.bounds()[1])
     res = resolution_of(phys.curve, policy.search_res, phys.energy, phys.extremes())
-    check_time(c.heldout * (c.budget + c.refine), res, limits, f"judging {c.heldout} held-out contexts",
-               "use a smaller heldout, budget or refine")
+    check_time(
+        c.heldout * (c.budget + c.refine),
+        res,
+        limits,
+        f"judging {c.heldout} held-out contexts",
+        "use a smaller heldout, budget or refine",
+    )
 
 
 def prepare(cfg: DictConfig) -> Job:
@@ -109,17 +119,23 @@ def prepare(cfg: DictConfig) -> Job:
 
     policy = Policy(load_policy(c.policy))
     if policy.blind:
-        raise ConfigError(f"policy={c.policy} is a context-blind policy (blind=true): allowed the policy that sees "
-                          "the context, with the blind one as blind_policy=")
+        raise ConfigError(
+            f"policy={c.policy} is a context-blind policy (blind=true): allowed the policy that sees "
+            "the context, with the blind one as blind_policy="
+        )
     blind = None
     if c.blind_policy:
         blind = Policy(load_policy(c.blind_policy, "blind_policy"))
-        for what, a, b in (("family", policy.family, blind.family), ("searched parameters", policy.state["search"],
-                           blind.state["search"]), ("context distribution", policy.state["config"].get("context"),
-                           blind.state["config"].get("context"))):
+        for what, a, b in (
+            ("family", policy.family, blind.family),
+            ("searched parameters", policy.state["search"], blind.state["search"]),
+            ("context distribution", policy.state["config"].get("context"), blind.state["config"].get("context")),
+        ):
             if a != b:
-                raise ConfigError(f"blind_policy={c.blind_policy}: its {what} {b} differ from the policy's {a}: "
-                                  "allowed a blind run of the same family and distribution")
+                raise ConfigError(
+                    f"blind_policy={c.blind_policy}: its {what} {b} differ from the policy's {a}: "
+                    "allowed a blind run of the same family and distribution"
+                )
         if not blind.blind:
             raise ConfigError(f"blind_policy={c.blind_policy} sees the context: allowed a run trained with blind=true")
     check_budget(c, policy, cfg)
@@ -160,17 +176,20 @@ def judge_one(job: Job, i: int) -> dict[str, Any]:
     t0 = time.perf_counter()
     records = p.validate(ctx, flat, phys)
     validation_s = time.perf_counter() - t0
-    out: dict[str, Any] = {"index": i, "context": {k: float(ctx[j]) for j, k in enumerate(KEYS)},
-                           "validation_s": validation_s}
+    out: dict[str, Any] = {
+        "index": i,
+        "context": {k: float(ctx[j]) for j, k in enumerate(KEYS)},
+        "validation_s": validation_s,
+    }
     n = 0
     for m, ds in designs.items():
-        out[m] = {**p.best_of(records[n:n + len(ds)]), "seconds": seconds[m], "evaluations": evaluations[m]}
+        out[m] = {**p.best_of(records[n : n + len(ds)]), "seconds": seconds[m], "evaluations": evaluations[m]}
         n += len(ds)
     out["formation"] = certified_formation(p, ctx)
     out["ladder"] = {}
     for k in steps:
         ds = full.ladder[k][0]
-        out["ladder"][str(k)] = {**p.best_of(records[n:n + len(ds)]), "seconds": full.ladder[k][1], "evaluations": k}
+        out["ladder"][str(k)] = {**p.best_of(records[n : n + len(ds)]), "seconds": full.ladder[k][1], "evaluations": k}
         n += len(ds)
     return out
 
@@ -203,8 +222,12 @@ def formation_summary(rows: list[dict[str, Any]], methods: list[str]) -> dict[st
             only += 1
         elif f["avg_power_w"] < min(answers):
             cheaper.append(100.0 * (min(answers) - f["avg_power_w"]) / f["avg_power_w"])
-    return {"contexts": have, "cheaper": len(cheaper), "median_excess_pct": float(np.median(cheaper)) if cheaper else None,
-            "only_formation": only}
+    return {
+        "contexts": have,
+        "cheaper": len(cheaper),
+        "median_excess_pct": float(np.median(cheaper)) if cheaper else None,
+        "only_formation": only,
+    }
 
 
 def _answers(row: dict[str, Any], methods: list[str]) -> dict[str, dict[str, Any]]:
@@ -240,7 +263,9 @@ def equal_quality(share: float | None, ladder: dict[int, dict[str, Any]], key: s
     return None
 
 
-def summarise(rows: list[dict[str, Any]], methods: list[str], train: dict[str, Any], config: JudgeConfig) -> dict[str, Any]:
+def summarise(
+    rows: list[dict[str, Any]], methods: list[str], train: dict[str, Any], config: JudgeConfig
+) -> dict[str, Any]:
     """The judgement: per method (and per rung of the search's ladder) the share of the solvable contexts
     within each gap of :data:`THRESHOLDS_PCT`, the median gap, the feasibility rate, the mean wall time and
     evaluations per query; and, per policy answer, the break-even number of queries against the search of
@@ -256,13 +281,16 @@ def summarise(rows: list[dict[str, Any]], methods: list[str], train: dict[str, A
             "median_gap_pct": float(np.median(values)) if values.size else None,
             "mean_seconds": float(np.mean([r[m]["seconds"] for r in rows])) if rows else 0.0,
             "mean_evaluations": float(np.mean([r[m]["evaluations"] for r in rows])) if rows else 0.0,
-            **_shares(values)}
+            **_shares(values),
+        }
     for k in sorted({int(k) for r in rows for k in r.get("ladder", {})}):
         have = [r for r in rows if str(k) in r.get("ladder", {})]
         values = np.array([g[f"search@{k}"] for g in solvable if f"search@{k}" in g], dtype=float)
-        out["ladder"][k] = {"mean_seconds": float(np.mean([r["ladder"][str(k)]["seconds"] for r in have])),
-                            "feasible_share": float(np.mean([r["ladder"][str(k)]["feasible"] for r in have])),
-                            **_shares(values)}
+        out["ladder"][k] = {
+            "mean_seconds": float(np.mean([r["ladder"][str(k)]["seconds"] for r in have])),
+            "feasible_share": float(np.mean([r["ladder"][str(k)]["feasible"] for r in have])),
+            **_shares(values),
+        }
     out["formation"] = formation_summary(rows, methods)
     train_s = float(train.get("train_seconds", 0.0)) or None
     frames = int(train.get("evaluations", 0)) or None
@@ -290,8 +318,10 @@ def pct(share: float | None) -> str:
 
 def table(summary: dict[str, Any], methods: list[str], config: JudgeConfig) -> str:
     """``judge.md``: the held-out table in Markdown."""
-    head = ("| method | feasible | within 0.2 % | within 2 % | median gap | wall time per query | evaluations per query |\n"
-            "|---|---|---|---|---|---|---|")
+    head = (
+        "| method | feasible | within 0.2 % | within 2 % | median gap | wall time per query | evaluations per query |\n"
+        "|---|---|---|---|---|---|---|"
+    )
     lines = [head]
     for m in methods:
         s = summary["methods"][m]
@@ -300,25 +330,37 @@ def table(summary: dict[str, Any], methods: list[str], config: JudgeConfig) -> s
         gap_text = "–" if gap is None else ("∞" if not math.isfinite(gap) else f"{gap:.3g} %")
         secs = s["mean_seconds"]
         time_text = f"{1e3 * secs:.2f} ms" if secs < 1 else f"{secs:.2f} s"
-        lines.append(f"| {label} | {pct(s['feasible_share'])} | {pct(s['within_0.2_pct'])} | {pct(s['within_2_pct'])} "
-                     f"| {gap_text} | {time_text} | {s['mean_evaluations']:.0f} |")
+        lines.append(
+            f"| {label} | {pct(s['feasible_share'])} | {pct(s['within_0.2_pct'])} | {pct(s['within_2_pct'])} "
+            f"| {gap_text} | {time_text} | {s['mean_evaluations']:.0f} |"
+        )
     n, k = summary["contexts"], summary["solvable"]
     lines.append("")
-    lines.append(f"{n} held-out contexts, {k} of them met by at least one method (the gaps are over those {k}; "
-                 "a method's answer that breaks the cap there counts as outside every gap).")
+    lines.append(
+        f"{n} held-out contexts, {k} of them met by at least one method (the gaps are over those {k}; "
+        "a method's answer that breaks the cap there counts as outside every gap)."
+    )
     lines.append("")
     lines.append("| CMA-ES stopped at | feasible | within 0.2 % | within 2 % | wall time per query |")
     lines.append("|---|---|---|---|---|")
     for k, s in summary["ladder"].items():
-        lines.append(f"| {k} evaluations | {pct(s['feasible_share'])} | {pct(s['within_0.2_pct'])} | "
-                     f"{pct(s['within_2_pct'])} | {s['mean_seconds']:.3f} s |")
+        lines.append(
+            f"| {k} evaluations | {pct(s['feasible_share'])} | {pct(s['within_0.2_pct'])} | "
+            f"{pct(s['within_2_pct'])} | {s['mean_seconds']:.3f} s |"
+        )
     f = summary.get("formation")
     if f and f["contexts"]:
-        excess = "" if f["median_excess_pct"] is None else f" (the family's best {f['median_excess_pct']:.3g} % above, median)"
+        excess = (
+            ""
+            if f["median_excess_pct"] is None
+            else f" (the family's best {f['median_excess_pct']:.3g} % above, median)"
+        )
         lines.append("")
-        lines.append(f"The planner's certified formation (each UAV its own circle, T_max = 0 over the continuum cell) "
-                     f"exists in {f['contexts']} of {summary['contexts']} contexts: cheaper than every answer of the "
-                     f"family in {f['cheaper']}{excess}, and the only design meeting the cap in {f['only_formation']}.")
+        lines.append(
+            f"The planner's certified formation (each UAV its own circle, T_max = 0 over the continuum cell) "
+            f"exists in {f['contexts']} of {summary['contexts']} contexts: cheaper than every answer of the "
+            f"family in {f['cheaper']}{excess}, and the only design meeting the cap in {f['only_formation']}."
+        )
     t = summary["train"]
     if t["seconds"]:
         lines.append("")
@@ -328,17 +370,23 @@ def table(summary: dict[str, Any], methods: list[str], config: JudgeConfig) -> s
         gap = "2 %" if be["quality"] == "within_2_pct" else "0.2 %"
         share = "–" if be["share"] is None else f"{100 * be['share']:.0f} %"
         if not be["share"]:
-            lines.append(f"{label}: within {gap} on none of the solvable contexts: no search of equal quality to "
-                         "break even against.")
+            lines.append(
+                f"{label}: within {gap} on none of the solvable contexts: no search of equal quality to "
+                "break even against."
+            )
             continue
         if be["search_evaluations"] is None:
-            lines.append(f"{label}: {share} of the solvable contexts within {gap}; CMA-ES does not reach that share "
-                         f"in {config.budget} evaluations.")
+            lines.append(
+                f"{label}: {share} of the solvable contexts within {gap}; CMA-ES does not reach that share "
+                f"in {config.budget} evaluations."
+            )
             continue
         bt, bq = be.get("queries_by_time"), be.get("queries_by_evaluations")
-        lines.append(f"{label}: {share} within {gap}, as CMA-ES stopped at {be['search_evaluations']} evaluations; "
-                     f"break-even after {bt if bt else 'never'} queries by wall time, {bq if bq else 'never'} by "
-                     "evaluations (training included).")
+        lines.append(
+            f"{label}: {share} within {gap}, as CMA-ES stopped at {be['search_evaluations']} evaluations; "
+            f"break-even after {bt if bt else 'never'} queries by wall time, {bq if bq else 'never'} by "
+            "evaluations (training included)."
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -350,8 +398,7 @@ def run(job: Job, folder: RunFolder, resumed: bool) -> int:
     rows = [json.loads(x) for x in folder.read_lines(ROWS)] if resumed else []
     folder.keep_lines(ROWS, len(rows)) if rows else None
     methods = [m for m in METHODS if (m != "refined" or c.refine) and (m != "blind" or job.blind is not None)]
-    with interrupt.deferred(), progress_bar(total=c.heldout, initial=len(rows), unit="context",
-                                            desc="judge") as bar:
+    with interrupt.deferred(), progress_bar(total=c.heldout, initial=len(rows), unit="context", desc="judge") as bar:
         for i in range(len(rows), c.heldout):
             row = judge_one(job, i)
             folder.append_lines(ROWS, [json.dumps(row)])
@@ -361,19 +408,35 @@ def run(job: Job, folder: RunFolder, resumed: bool) -> int:
             if interrupt.requested():
                 return 0
     summary = summarise(rows, methods, job.train, c)
-    summary.update({"kind": "amortized_judge", "budget": c.budget, "refine": c.refine, "seed": c.seed,
-                    "family": job.policy.family, "context": job.policy.state["config"].get("context")})
+    summary.update(
+        {
+            "kind": "amortized_judge",
+            "budget": c.budget,
+            "refine": c.refine,
+            "seed": c.seed,
+            "family": job.policy.family,
+            "context": job.policy.state["config"].get("context"),
+        }
+    )
     folder.write_json("result.json", summary)
     folder.write_text("judge.md", table(summary, methods, c))
     all_gaps = [gaps(r, methods) for r in rows]
-    per = {LABELS[m].format(refine=c.refine, budget=c.budget): [g[m] for g in all_gaps if g[m] is not None]
-           for m in methods}
-    plot_gaps(folder.file("gaps.png"), per, f"{summary['solvable']} of {len(rows)} held-out contexts met by some method "
-                                            f"({job.policy.family}, context={job.policy.dist.name})")
+    per = {
+        LABELS[m].format(refine=c.refine, budget=c.budget): [g[m] for g in all_gaps if g[m] is not None]
+        for m in methods
+    }
+    plot_gaps(
+        folder.file("gaps.png"),
+        per,
+        f"{summary['solvable']} of {len(rows)} held-out contexts met by some method "
+        f"({job.policy.family}, context={job.policy.dist.name})",
+    )
     z = summary["methods"]["zero_shot"]
     words = "–" if z["within_2_pct"] is None else f"{100 * z['within_2_pct']:.0f} %"
-    print(f"judge: {len(rows)} held-out contexts ({summary['solvable']} met by some method): zero-shot within 2 % on "
-          f"{words}, {1e3 * z['mean_seconds']:.2f} ms a query; {folder.file('judge.md')}")
+    print(
+        f"judge: {len(rows)} held-out contexts ({summary['solvable']} met by some method): zero-shot within 2 % on "
+        f"{words}, {1e3 * z['mean_seconds']:.2f} ms a query; {folder.file('judge.md')}"
+    )
     return 0
 
 

@@ -41,11 +41,14 @@ def load_policy(given: str | None, key: str = "policy") -> dict[str, Any]:
     except Exception as e:  # noqa: BLE001 (any unreadable file is the same refusal)
         raise ConfigError(f"{key}={given}: {path} is not a readable policy file ({type(e).__name__})") from None
     if not isinstance(state, dict) or state.get("format") != POLICY_FORMAT:
-        raise ConfigError(f"{key}={given}: {path} is not a policy of format {POLICY_FORMAT} "
-                          "(written by python -m uavrl.amortize)")
+        raise ConfigError(
+            f"{key}={given}: {path} is not a policy of format {POLICY_FORMAT} (written by python -m uavrl.amortize)"
+        )
     if list(state.get("features", [])) != list(FEATURES):
-        raise ConfigError(f"{key}={given}: the policy sees features {state.get('features')}, this version "
-                          f"{list(FEATURES)}: retrain it")
+        raise ConfigError(
+            f"{key}={given}: the policy sees features {state.get('features')}, this version "
+            f"{list(FEATURES)}: retrain it"
+        )
     return state
 
 
@@ -98,8 +101,10 @@ class Policy:
         """The quantities of ``ctx`` outside the trained distribution; a ConfigError unless ``extrapolate``."""
         out = self.dist.outside(ctx)
         if out and not extrapolate:
-            raise ConfigError(f"{key}{describe(ctx)}: {'; '.join(out)} (the policy's context={self.dist.name}): "
-                              "allowed a scenario inside the trained distribution, or extrapolate=true")
+            raise ConfigError(
+                f"{key}{describe(ctx)}: {'; '.join(out)} (the policy's context={self.dist.name}): "
+                "allowed a scenario inside the trained distribution, or extrapolate=true"
+            )
         return out
 
     def physics(self, ctx: torch.Tensor) -> Physics:
@@ -117,9 +122,17 @@ class Policy:
         params = self.space.design(phys, action)
         return Answer([float(v) for v in params[0]], time.perf_counter() - start)
 
-    def search(self, ctx: torch.Tensor, budget: int, seed: int, start: list[float] | None = None,
-               phys: Physics | None = None, keep: int = 2, ladder: tuple[int, ...] = (),
-               sigma: float = REFINE_SIGMA) -> Search:
+    def search(
+        self,
+        ctx: torch.Tensor,
+        budget: int,
+        seed: int,
+        start: list[float] | None = None,
+        phys: Physics | None = None,
+        keep: int = 2,
+        ladder: tuple[int, ...] = (),
+        sigma: float = REFINE_SIGMA,
+    ) -> Search:
         """CMA-ES for ``budget`` evaluations at the training resolution (from the box's centre, or
         warm-started at design ``start`` with a step of ``sigma``, a fraction of the box): its best design, the
         candidates to validate (the ``keep`` best and the robust ones of :meth:`BestTracker.candidates`), and
@@ -139,8 +152,9 @@ class Policy:
             before = tracker.evaluations
             scores = budgeted(params)
             n = tracker.evaluations - before
-            seen.append((phys.space.project(params)[:n], {k: v[:n] for k, v in scores.items()},
-                         time.perf_counter() - t0))
+            seen.append(
+                (phys.space.project(params)[:n], {k: v[:n] for k, v in scores.items()}, time.perf_counter() - t0)
+            )
             return scores
 
         f = unit_objective(logged, phys, problem)
@@ -173,7 +187,9 @@ class Policy:
                 steps[k] = ([list(c.params) for c in rung.candidates()], seen[batch][2])
         return Search(Answer([float(v) for v in params], seconds, tracker.evaluations), tracker.candidates(), steps)
 
-    def validate(self, ctx: torch.Tensor, designs: list[list[float]], phys: Physics | None = None) -> list[dict[str, Any]]:
+    def validate(
+        self, ctx: torch.Tensor, designs: list[list[float]], phys: Physics | None = None
+    ) -> list[dict[str, Any]]:
         """Each design's record at the report resolution in the context's scenario (power W, worst T_max s,
         feasible under the context's cap), in the order given."""
         from uavrl.physics import evaluate_designs
@@ -185,30 +201,49 @@ class Policy:
         scores = problem.score(ev)
         out = []
         for i in range(params.shape[0]):
-            rec = {"params": dict(zip(phys.curve.param_names, designs[i])),
-                   "avg_power_w": float(scores["avg_power_w"][i]), "tmax_worst_s": float(scores["tmax_worst_s"][i]),
-                   "feasible": bool(scores["feasible"][i]), "violations": float(scores["violations"][i]),
-                   "flight_outside_s": float(scores["flight_outside_s"][i])}
+            rec = {
+                "params": dict(zip(phys.curve.param_names, designs[i])),
+                "avg_power_w": float(scores["avg_power_w"][i]),
+                "tmax_worst_s": float(scores["tmax_worst_s"][i]),
+                "feasible": bool(scores["feasible"][i]),
+                "violations": float(scores["violations"][i]),
+                "flight_outside_s": float(scores["flight_outside_s"][i]),
+            }
             out.append(rec)
         return out
 
     def best_of(self, records: list[dict[str, Any]]) -> dict[str, Any]:
         """The best record under P4's order: feasible first, then the least power (else the least worst T_max)."""
-        return min(records, key=lambda r: (not r["feasible"], r["avg_power_w"] if r["feasible"] else r["tmax_worst_s"],
-                                           r["avg_power_w"]))
+        return min(
+            records,
+            key=lambda r: (
+                not r["feasible"],
+                r["avg_power_w"] if r["feasible"] else r["tmax_worst_s"],
+                r["avg_power_w"],
+            ),
+        )
 
     def evaluate_command(self, ctx: torch.Tensor, params: dict[str, float]) -> str:
         """The ``python -m uavrl.evaluate`` command that scores this design in this context again (full precision)."""
         s = self.phys.scenario
-        parts = ["python -m uavrl.evaluate", f"curve={self.family}", f"scenario.N={int(round(float(ctx[0])))}",
-                 f"scenario.gamma_db={float(ctx[1])!r}", f"scenario.rho={float(ctx[2])!r}",
-                 f"scenario.H={float(ctx[3])!r}", "problem=P4", f"problem.t_th={float(ctx[4])!r}"]
+        parts = [
+            "python -m uavrl.evaluate",
+            f"curve={self.family}",
+            f"scenario.N={int(round(float(ctx[0])))}",
+            f"scenario.gamma_db={float(ctx[1])!r}",
+            f"scenario.rho={float(ctx[2])!r}",
+            f"scenario.H={float(ctx[3])!r}",
+            "problem=P4",
+            f"problem.t_th={float(ctx[4])!r}",
+        ]
         if s.gamma0_db != 70.0:
             parts.append(f"scenario.gamma0_db={s.gamma0_db!r}")
         parts += [f"curve.{k}={v!r}" for k, v in params.items()]
         box = self.physics(ctx).box  # the context's box: the configured one would not fit a smaller cell
-        parts += [f"curve.box.{self.phys.curve.param_names[j]}=[{float(box[0, j])!r},{float(box[1, j])!r}]"
-                  for j in self.space.metres]
+        parts += [
+            f"curve.box.{self.phys.curve.param_names[j]}=[{float(box[0, j])!r},{float(box[1, j])!r}]"
+            for j in self.space.metres
+        ]
         for k, v in self.phys.curve.choices.items():
             parts.append(f"curve.{k}={v}")
         return " ".join(parts)
@@ -222,5 +257,3 @@ def context_tensor(values: dict[str, float]) -> torch.Tensor:
 def unit_gap(power: float, best: float) -> float:
     """The relative gap in % of a feasible power to the best known (W over W)."""
     return 100.0 * (power - best) / best if np.isfinite(power) and best > 0 else float("inf")
-
-

@@ -25,8 +25,13 @@ from uavrl.core.settings import setting
 
 
 def refine_setting(default: int) -> Any:
-    return setting(default, doc="CMA-ES evaluations warm-started at the policy's design (0: zero-shot only)",
-                   ge=0, le=10**7, integer=True)
+    return setting(
+        default,
+        doc="CMA-ES evaluations warm-started at the policy's design (0: zero-shot only)",
+        ge=0,
+        le=10**7,
+        integer=True,
+    )
 
 
 def refine_sigma_setting() -> Any:
@@ -73,8 +78,10 @@ def check_fits(policy: Any, ctx: Any, cfg: DictConfig) -> None:
         check_report_resolution(phys, limits, resolve_backend(phys.coverage.backend, phys.device, phys.scenario.N))
     except ConfigError as e:  # the report resolution is the policy's: the remedy is the scenario or the limit
         why = str(e).split(": use ")[0]
-        raise ConfigError(f"{describe(ctx)}: {why} (the policy's report resolution): allowed a smaller scenario, or "
-                          "a larger limits.memory_gib") from None
+        raise ConfigError(
+            f"{describe(ctx)}: {why} (the policy's report resolution): allowed a smaller scenario, or "
+            "a larger limits.memory_gib"
+        ) from None
 
 
 def prepare(cfg: DictConfig) -> Job:
@@ -108,22 +115,34 @@ def run(job: Job, folder: RunFolder, resumed: bool) -> int:
         refined = found.answer
         designs += [list(c.params) for c in found.candidates if list(c.params) != zero.params]
     records = p.validate(ctx, designs, phys)
-    out: dict[str, Any] = {"kind": "amortized_query", "context": {k: float(ctx[j]) for j, k in enumerate(KEYS)},
-                           "family": p.family, "outside": job.outside,
-                           "zero_shot": {**records[0], "forward_ms": round(1e3 * zero.seconds, 3),
-                                         "evaluate": p.evaluate_command(ctx, records[0]["params"])}}
+    out: dict[str, Any] = {
+        "kind": "amortized_query",
+        "context": {k: float(ctx[j]) for j, k in enumerate(KEYS)},
+        "family": p.family,
+        "outside": job.outside,
+        "zero_shot": {
+            **records[0],
+            "forward_ms": round(1e3 * zero.seconds, 3),
+            "evaluate": p.evaluate_command(ctx, records[0]["params"]),
+        },
+    }
     best = records[0]
     if refined is not None:
         best = p.best_of(records)
-        out["refined"] = {**best, "evaluations": refined.evaluations, "search_s": round(refined.seconds, 3),
-                          "evaluate": p.evaluate_command(ctx, best["params"])}
+        out["refined"] = {
+            **best,
+            "evaluations": refined.evaluations,
+            "search_s": round(refined.seconds, 3),
+            "evaluate": p.evaluate_command(ctx, best["params"]),
+        }
     folder.write_json("result.json", out)
     which = "refined" if refined is not None else "zero-shot"
     design = ", ".join(f"{k}={v:.6g}" for k, v in best["params"].items())
     verdict = "feasible" if best["feasible"] else f"over the cap T_th={float(ctx[4]):g} s"
-    print(f"{describe(ctx)}: {which} {p.family} {design}: {best['avg_power_w']:.3f} W, worst T_max "
-          f"{best['tmax_worst_s']:.4g} s ({verdict}; forward pass {1e3 * zero.seconds:.2f} ms); "
-          f"{folder.file('result.json')}")
+    print(
+        f"{describe(ctx)}: {which} {p.family} {design}: {best['avg_power_w']:.3f} W, worst T_max "
+        f"{best['tmax_worst_s']:.4g} s ({verdict}; forward pass {1e3 * zero.seconds:.2f} ms); "
+        f"{folder.file('result.json')}"
+    )
     print(f"  score it again: {out[which.replace('-', '_')]['evaluate']}")
     return 0
-

@@ -37,15 +37,19 @@ class ContextSpace:
     def __post_init__(self) -> None:
         curve = self.base.curve
         if curve.per_uav:
-            raise ConfigError(f"curve.per_uav=[{','.join(curve.per_uav)}] gives every UAV its own parameters, so the "
-                              "design (and a policy's action) would change size with N: allowed curve.per_uav=[]")
+            raise ConfigError(
+                f"curve.per_uav=[{','.join(curve.per_uav)}] gives every UAV its own parameters, so the "
+                "design (and a policy's action) would change size with N: allowed curve.per_uav=[]"
+            )
         check_searchable(self.base)
         lo_n, hi_n = int(round(self.dist.N[0] + 0.4999)), int(self.dist.N[1])
         dims = {n: self._curve(dataclasses.replace(self.base.scenario, N=n)).dim for n in (lo_n, hi_n)}
         if len(set(dims.values())) > 1:
-            raise ConfigError(f"curve={curve.name} has {dims[lo_n]} parameters at N={lo_n} and {dims[hi_n]} at "
-                              f"N={hi_n}: a policy needs one design size for every context (allowed: a family "
-                              "whose parameters do not depend on N, e.g. curve=oval or curve=formation)")
+            raise ConfigError(
+                f"curve={curve.name} has {dims[lo_n]} parameters at N={lo_n} and {dims[hi_n]} at "
+                f"N={hi_n}: a policy needs one design size for every context (allowed: a family "
+                "whose parameters do not depend on N, e.g. curve=oval or curve=formation)"
+            )
         self.metres = [j for j, p in enumerate(curve.params) if p.unit == "m"]
         self.index = list(self.base.space.index)
 

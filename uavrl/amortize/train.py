@@ -59,10 +59,15 @@ class AmortizeConfig(SeededSearchConfig):
     train: Any = None
     context: Any = None
     blind: bool = setting(False, doc="the context-blind ablation: the policy sees zeros instead of the context")
-    validation: int = setting(32, doc="contexts of the fixed validation set the greedy policy answers",
-                              ge=1, le=4096, integer=True)
-    reward: str = setting("log", doc="log: -ln(P4's reward objective / the level-flight floor) | problem: P4's reward "
-                                     "(eq. 22-23) as uavrl.train uses it", choices=("log", "problem"))
+    validation: int = setting(
+        32, doc="contexts of the fixed validation set the greedy policy answers", ge=1, le=4096, integer=True
+    )
+    reward: str = setting(
+        "log",
+        doc="log: -ln(P4's reward objective / the level-flight floor) | problem: P4's reward "
+        "(eq. 22-23) as uavrl.train uses it",
+        choices=("log", "problem"),
+    )
 
 
 @dataclass
@@ -86,8 +91,10 @@ class Job:
 def check_cap_problem(problem: Problem) -> None:
     """The context sets the cap on T_max: the problem must be P4's kind."""
     if problem.kind != CAP_KIND:
-        raise ConfigError(f"problem.kind={problem.kind}: a context sets the cap T_th on every point's T_max, so "
-                          f"amortised planning poses P4: allowed problem=P4 (problem.kind={CAP_KIND})")
+        raise ConfigError(
+            f"problem.kind={problem.kind}: a context sets the cap T_th on every point's T_max, so "
+            f"amortised planning poses P4: allowed problem=P4 (problem.kind={CAP_KIND})"
+        )
 
 
 OVAL_SEARCH = ["a", "b", "tau"]
@@ -101,9 +108,11 @@ def check_search_names(cfg: DictConfig) -> None:
     name = cfg.curve.get("name")
     if name != "oval" and name in CURVES and list(cfg.curve.get("search") or []) == OVAL_SEARCH:
         params = [p.name for p in CURVES[name].params]
-        raise ConfigError(f"curve.search=[{','.join(OVAL_SEARCH)}] is the oval's (conf/amortize.yaml): with "
-                          f"curve={name} name its parameters ({', '.join(params)}), e.g. "
-                          f"curve.search=[{','.join(p for p in params if p != 'turns')}]")
+        raise ConfigError(
+            f"curve.search=[{','.join(OVAL_SEARCH)}] is the oval's (conf/amortize.yaml): with "
+            f"curve={name} name its parameters ({', '.join(params)}), e.g. "
+            f"curve.search=[{','.join(p for p in params if p != 'turns')}]"
+        )
 
 
 def prepare(cfg: DictConfig) -> Job:
@@ -114,28 +123,52 @@ def prepare(cfg: DictConfig) -> Job:
     check_cap_problem(base.problem)
     dist = settings(ContextSettings, cfg.context, "context")
     space = ContextSpace(base.phys, dist)
-    agent = settings(ALGORITHMS[check_choice("agent.name", cfg.agent.get("name"), ALGORITHMS)].Config, cfg.agent,
-                     "agent")
+    agent = settings(
+        ALGORITHMS[check_choice("agent.name", cfg.agent.get("name"), ALGORITHMS)].Config, cfg.agent, "agent"
+    )
     t = settings(TrainSettings, cfg.train, "train")
     e = base.env
     if t.budget:
-        raise ConfigError(f"train.budget={t.budget}: amortised training counts frames (one evaluation each): "
-                          "use train.total_frames and train.budget=0")
+        raise ConfigError(
+            f"train.budget={t.budget}: amortised training counts frames (one evaluation each): "
+            "use train.total_frames and train.budget=0"
+        )
     if t.frames_per_batch % e.batch_size:
-        raise ConfigError(f"train.frames_per_batch={t.frames_per_batch} must be a multiple of "
-                          f"env.batch_size={e.batch_size}")
+        raise ConfigError(
+            f"train.frames_per_batch={t.frames_per_batch} must be a multiple of env.batch_size={e.batch_size}"
+        )
     if t.frames_per_batch > t.total_frames:
         raise ConfigError(f"train.frames_per_batch={t.frames_per_batch} exceeds train.total_frames={t.total_frames}")
     check_whole_batches(t.total_frames, t.frames_per_batch)
     if t.updates_per_batch and agent.batch_size > t.total_frames:
-        raise ConfigError(f"agent.batch_size={agent.batch_size} exceeds train.total_frames={t.total_frames}: no "
-                          f"gradient update could run")
+        raise ConfigError(
+            f"agent.batch_size={agent.batch_size} exceeds train.total_frames={t.total_frames}: no "
+            f"gradient update could run"
+        )
     validation = int(cfg.validation)
-    check_time((t.total_frames + validation * math.ceil(t.total_frames / t.frames_per_batch / t.eval_every)) * 1.5,
-               base.resolution, base.limits, "amortised training",
-               "use a smaller train.total_frames or env.grid_n / a larger env.dt")
-    return Job(int(cfg.seed), base.phys, base.problem, e, agent, chosen(cfg.logger), t, base.spec, space,
-                bool(cfg.blind), validation, str(cfg.reward), base.limits, base.figures)
+    check_time(
+        (t.total_frames + validation * math.ceil(t.total_frames / t.frames_per_batch / t.eval_every)) * 1.5,
+        base.resolution,
+        base.limits,
+        "amortised training",
+        "use a smaller train.total_frames or env.grid_n / a larger env.dt",
+    )
+    return Job(
+        int(cfg.seed),
+        base.phys,
+        base.problem,
+        e,
+        agent,
+        chosen(cfg.logger),
+        t,
+        base.spec,
+        space,
+        bool(cfg.blind),
+        validation,
+        str(cfg.reward),
+        base.limits,
+        base.figures,
+    )
 
 
 def validation_contexts(job: Job) -> Any:
@@ -154,9 +187,20 @@ class Session(Learning):
     def save(self) -> None:
         from uavrl.solvers.agent_parts import learner_state
 
-        self.ckpt.save(learner_state(self.algo, self.updater, self.rb, self.history,
-                                     {"frames": self.frames, "iteration": self.iteration,
-                                      "evaluations": self.evaluations, "seconds": self.seconds}))
+        self.ckpt.save(
+            learner_state(
+                self.algo,
+                self.updater,
+                self.rb,
+                self.history,
+                {
+                    "frames": self.frames,
+                    "iteration": self.iteration,
+                    "evaluations": self.evaluations,
+                    "seconds": self.seconds,
+                },
+            )
+        )
 
 
 def build(job: Job, folder: RunFolder) -> Session:
@@ -168,8 +212,9 @@ def build(job: Job, folder: RunFolder) -> Session:
     torch.set_num_threads(p.train.torch_threads)
     torch.manual_seed(p.seed)
     env = ContextEnv(p.space, p.problem, p.search, p.env.batch_size, seed=p.seed, blind=p.blind, reward=p.reward)
-    eval_env = ContextEnv(p.space, p.problem, p.search, p.validation, fixed=validation_contexts(p), blind=p.blind,
-                          reward=p.reward)
+    eval_env = ContextEnv(
+        p.space, p.problem, p.search, p.validation, fixed=validation_contexts(p), blind=p.blind, reward=p.reward
+    )
     algo = make_algorithm(p.agent, env)
     rb = make_replay_buffer(min(p.agent.buffer_size, p.train.total_frames), p.agent.batch_size, "cpu")
     return Session(p, folder, env, eval_env, algo, Updater(algo), rb, Checkpoint(folder.path, tracked=False))
@@ -215,9 +260,15 @@ def loop(s: Session, bar: Any) -> bool:
     remaining = t.total_frames - s.frames
     if remaining <= 0:
         return True
-    collector = Collector(s.env, s.algo.exploration, frames_per_batch=t.frames_per_batch, total_frames=remaining,
-                          init_random_frames=max(0, t.init_random_frames - s.frames), device="cpu",
-                          auto_register_policy_transforms=False)
+    collector = Collector(
+        s.env,
+        s.algo.exploration,
+        frames_per_batch=t.frames_per_batch,
+        total_frames=remaining,
+        init_random_frames=max(0, t.init_random_frames - s.frames),
+        device="cpu",
+        auto_register_policy_transforms=False,
+    )
     try:
         it = iter(collector)
         clock = time.perf_counter()
@@ -259,9 +310,15 @@ def policy_state(job: Job, folder: RunFolder, actor: Any) -> dict[str, Any]:
     import yaml
 
     config = yaml.safe_load(folder.file(CONFIG_FILE).read_text()) or {}
-    return {"format": POLICY_FORMAT, "features": list(FEATURES), "family": job.phys.curve.name,
-            "search": list(job.phys.space.names), "blind": job.blind, "config": config,
-            "actor": {k: v.detach().cpu() for k, v in actor.state_dict().items()}}
+    return {
+        "format": POLICY_FORMAT,
+        "features": list(FEATURES),
+        "family": job.phys.curve.name,
+        "search": list(job.phys.space.names),
+        "blind": job.blind,
+        "config": config,
+        "actor": {k: v.detach().cpu() for k, v in actor.state_dict().items()},
+    }
 
 
 def policy_path(given: str | None, key: str = "policy") -> Path:
@@ -272,8 +329,10 @@ def policy_path(given: str | None, key: str = "policy") -> Path:
     if path.is_dir():
         path = path / POLICY_FILE
     if not path.is_file():
-        raise ConfigError(f"{key}={given}: no {POLICY_FILE} there: allowed a finished run folder of "
-                          "python -m uavrl.amortize (or its policy file)")
+        raise ConfigError(
+            f"{key}={given}: no {POLICY_FILE} there: allowed a finished run folder of "
+            "python -m uavrl.amortize (or its policy file)"
+        )
     return path
 
 
@@ -300,11 +359,16 @@ def run(job: Job, folder: RunFolder, resumed: bool) -> int:
     import yaml
 
     config = yaml.safe_load(folder.file(CONFIG_FILE).read_text()) or {}
-    s.logger = make_loggers(job.loggers, folder.path, RunMeta(config, job.problem.name, job.phys.curve.name,
-                                                               f"amortized_{job.agent.name}", job.seed))
+    s.logger = make_loggers(
+        job.loggers,
+        folder.path,
+        RunMeta(config, job.problem.name, job.phys.curve.name, f"amortized_{job.agent.name}", job.seed),
+    )
     label = f"amortized {job.agent.name} {job.space.dist.name}/{job.phys.curve.name}" + (" blind" if job.blind else "")
-    with interrupt.deferred(), progress_bar(total=job.train.total_frames, initial=s.frames, unit="frame",
-                                            desc=label) as bar:
+    with (
+        interrupt.deferred(),
+        progress_bar(total=job.train.total_frames, initial=s.frames, unit="frame", desc=label) as bar,
+    ):
         if not loop(s, bar):
             return 0
         s.save()
@@ -313,23 +377,39 @@ def run(job: Job, folder: RunFolder, resumed: bool) -> int:
         if s.history.last_frames("eval/reward") != s.frames:
             s.history.add(s.frames, final)
     save_policy(folder, policy_state(job, folder, s.algo.actor))
-    result = {"kind": "amortized", "agent": job.agent.name, "family": job.phys.curve.name,
-              "search": list(job.phys.space.names), "context": OmegaConf.to_container(OmegaConf.create(
-                  config.get("context", {}))), "blind": job.blind, "reward": job.reward, "seed": job.seed, "frames": s.frames,
-              "evaluations": s.evaluations, "gradient_updates": s.updater.count, "train_seconds": round(s.seconds, 3),
-              "validation": {"contexts": job.validation, **final}}
+    result = {
+        "kind": "amortized",
+        "agent": job.agent.name,
+        "family": job.phys.curve.name,
+        "search": list(job.phys.space.names),
+        "context": OmegaConf.to_container(OmegaConf.create(config.get("context", {}))),
+        "blind": job.blind,
+        "reward": job.reward,
+        "seed": job.seed,
+        "frames": s.frames,
+        "evaluations": s.evaluations,
+        "gradient_updates": s.updater.count,
+        "train_seconds": round(s.seconds, 3),
+        "validation": {"contexts": job.validation, **final},
+    }
     folder.write_json("result.json", result)
     if job.figures:
         from uavrl.amortize.figures import plot_learning
 
-        plot_learning(folder.file("learning_curve.png"), s.history.points,
-                      f"{label}: {s.updater.count} gradient updates, {s.frames} frames", job.train.total_frames,
-                      job.reward)
+        plot_learning(
+            folder.file("learning_curve.png"),
+            s.history.points,
+            f"{label}: {s.updater.count} gradient updates, {s.frames} frames",
+            job.train.total_frames,
+            job.reward,
+        )
     share = final.get("eval/feasible_share", 0.0)
     power = final.get("eval/power_w")
     words = f"mean feasible power {power:.2f} W" if power is not None else "no feasible answer"
-    print(f"{label}: {s.frames} frames in {s.seconds:.0f} s; on {job.validation} validation contexts "
-          f"{share:.0%} feasible, {words}; policy: {folder.file(POLICY_FILE)}")
+    print(
+        f"{label}: {s.frames} frames in {s.seconds:.0f} s; on {job.validation} validation contexts "
+        f"{share:.0%} feasible, {words}; policy: {folder.file(POLICY_FILE)}"
+    )
     return 0
 
 

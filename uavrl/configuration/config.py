@@ -40,8 +40,11 @@ def compose(config_name: str, overrides: list[str], return_hydra_config: bool = 
     except ConfigError:
         raise
     except hydra_errors() as exc:
-        line = (_null_deletion(config_name, overrides, exc) or _missing_option(config_name, overrides, exc)
-                or _foreign_case(config_name, overrides, exc))
+        line = (
+            _null_deletion(config_name, overrides, exc)
+            or _missing_option(config_name, overrides, exc)
+            or _foreign_case(config_name, overrides, exc)
+        )
         raise ConfigError(line or config_error_line(exc)) from None
     finally:
         GlobalHydra.instance().clear()
@@ -63,14 +66,16 @@ def check_groups(config_name: str, overrides: list[str]) -> None:
             raise ConfigError(no_case_line(config_name, o))
         if key in GROUPS and key not in own:
             users = sorted(f"uavrl.{n}" for n, (_, groups) in roots().items() if key in groups)
-            raise ConfigError(f"{o}: python -m uavrl.{config_name} composes no {key} group (its groups: "
-                              f"{', '.join(own)}); the entry points with a {key} group: {', '.join(users)}")
+            raise ConfigError(
+                f"{o}: python -m uavrl.{config_name} composes no {key} group (its groups: "
+                f"{', '.join(own)}); the entry points with a {key} group: {', '.join(users)}"
+            )
 
 
 NO_CASE: dict[str, str] = {
     "plan": "poses none: it plans every family over a grid of cells (pick a preset with plan=)",
     "reproduce": "sets the problem and family of each of its jobs (reproduce.problems, reproduce.curves; "
-                 "pick a preset with reproduce=)",
+    "pick a preset with reproduce=)",
     "paper_check": "poses none: it audits every row of the paper's tables",
     "bench": "poses none: it times fixed settings of the evaluator and the update step (--quick, --curves)",
 }
@@ -86,8 +91,10 @@ def no_case_line(entry: str, override: str) -> str:
 
     takes = sorted(f"uavrl.{n}" for n, (_, groups) in roots().items() if "case" in groups)
     why = NO_CASE.get(entry, "composes no case group")
-    return (f"{override}: a case (conf/case/) is one problem on one family, and python -m uavrl.{entry} {why}; "
-            f"the entry points that take a case: {', '.join(takes)}")
+    return (
+        f"{override}: a case (conf/case/) is one problem on one family, and python -m uavrl.{entry} {why}; "
+        f"the entry points that take a case: {', '.join(takes)}"
+    )
 
 
 def _finish(cfg: DictConfig, overrides: list[str], return_hydra_config: bool) -> DictConfig:
@@ -212,8 +219,13 @@ def _missing_option(config_name: str, overrides: list[str], exc: BaseException) 
     if e is None or e.options is not None or not e.missing_cfg_file:
         return None
     group, _, name = e.missing_cfg_file.rpartition("/")
-    listed = any(o.split("=", 1)[0].lstrip("+") == group and o.split("=", 1)[1].strip().startswith("[")
-                 and name in o.split("=", 1)[1].strip("[] ").replace(" ", "").split(",") for o in overrides if "=" in o)
+    listed = any(
+        o.split("=", 1)[0].lstrip("+") == group
+        and o.split("=", 1)[1].strip().startswith("[")
+        and name in o.split("=", 1)[1].strip("[] ").replace(" ", "").split(",")
+        for o in overrides
+        if "=" in o
+    )
     if group not in entry_groups(config_name) or not listed:  # (a missing schema: config_error_line's line)
         return None
     return f"unknown option {group}={name}: allowed {', '.join(group_options(config_name, group, overrides))}"
@@ -225,14 +237,22 @@ def _case_groups(case: str, overrides: list[str]) -> set[str] | None:
     folders = [config_dir()]
     for o in overrides:
         if o.startswith("hydra.searchpath="):
-            folders += [Path(x.strip()[len("file://"):]) for x in o.split("=", 1)[1].strip("[] ").split(",")
-                        if x.strip().startswith("file://")]
+            folders += [
+                Path(x.strip()[len("file://") :])
+                for x in o.split("=", 1)[1].strip("[] ").split(",")
+                if x.strip().startswith("file://")
+            ]
     path = next((f / "case" / f"{case}.yaml" for f in folders if (f / "case" / f"{case}.yaml").is_file()), None)
     if path is None:
         return None
     defaults = OmegaConf.to_container(OmegaConf.load(path)).get("defaults") or []
-    return {str(k).removeprefix("override ").lstrip("/") for d in defaults if isinstance(d, dict) for k in d
-            if str(k).startswith("override ")}
+    return {
+        str(k).removeprefix("override ").lstrip("/")
+        for d in defaults
+        if isinstance(d, dict)
+        for k in d
+        if str(k).startswith("override ")
+    }
 
 
 def case_key_tail(line: str, overrides: list[str]) -> str:
@@ -249,8 +269,10 @@ def case_key_tail(line: str, overrides: list[str]) -> str:
     if OmegaConf.select(OmegaConf.load(path), m.group(1), default=None) is None:
         return ""
     group = m.group(1).split(".", 1)[0]
-    return (f" (case={case} sets {m.group(1)} for the {group} it picks, which the {group}= beside it replaces: "
-            f"keep the case's {group}, or leave the case out)")
+    return (
+        f" (case={case} sets {m.group(1)} for the {group} it picks, which the {group}= beside it replaces: "
+        f"keep the case's {group}, or leave the case out)"
+    )
 
 
 def _foreign_case(config_name: str, overrides: list[str], exc: BaseException) -> str | None:
@@ -264,10 +286,15 @@ def _foreign_case(config_name: str, overrides: list[str], exc: BaseException) ->
         return None
     case, group = m.group(1), m.group(2).lstrip("/")
     own = set(entry_groups(config_name))
-    takes = [c for c in group_options(config_name, "case", overrides)
-             if (g := _case_groups(c, overrides)) is not None and g <= own]
-    return (f"case={case} sets {group}, which python -m uavrl.{config_name} does not compose: the cases it takes: "
-            f"{', '.join(takes)}")
+    takes = [
+        c
+        for c in group_options(config_name, "case", overrides)
+        if (g := _case_groups(c, overrides)) is not None and g <= own
+    ]
+    return (
+        f"case={case} sets {group}, which python -m uavrl.{config_name} does not compose: the cases it takes: "
+        f"{', '.join(takes)}"
+    )
 
 
 def _check_deletions(cfg: DictConfig, overrides: list[str]) -> None:
@@ -320,8 +347,11 @@ def group_options(config_name: str, group: str, overrides: list[str]) -> list[st
     searchpath = [o for o in overrides if o.startswith("hydra.searchpath=")]
     try:
         with initialize_config_dir(config_dir=str(config_dir()), version_base=None):
-            found = GlobalHydra.instance().config_loader().get_group_options(group, config_name=config_name,
-                                                                             overrides=searchpath)
+            found = (
+                GlobalHydra.instance()
+                .config_loader()
+                .get_group_options(group, config_name=config_name, overrides=searchpath)
+            )
     except hydra_errors() as exc:
         raise ConfigError(config_error_line(exc)) from None
     finally:
@@ -372,15 +402,20 @@ def expand_globs(config_name: str, argv: list[str]) -> list[str]:
         register_schemas(config_name)
         try:
             o = OverridesParser.create(config_loader=_loader()).parse_overrides([a])[0]
-            options = [v for v in o.sweep_string_iterator() if not v.endswith("_schema")] \
-                if o.value_type == ValueType.GLOB_CHOICE_SWEEP else None
+            options = (
+                [v for v in o.sweep_string_iterator() if not v.endswith("_schema")]
+                if o.value_type == ValueType.GLOB_CHOICE_SWEEP
+                else None
+            )
         except Exception as exc:
             raise ConfigError(config_error_line(exc)) from None
         if options is None:
             out.append(a)
         elif not options:
-            raise ConfigError(f"{a}: the glob matches no option of {o.get_key_element()} (it sweeps config groups: "
-                              "curve=glob(*), optimizer=glob(c*) ...)")
+            raise ConfigError(
+                f"{a}: the glob matches no option of {o.get_key_element()} (it sweeps config groups: "
+                "curve=glob(*), optimizer=glob(c*) ...)"
+            )
         else:
             out.append(f"{o.get_key_element()}={','.join(options)}")
     return out

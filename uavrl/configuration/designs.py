@@ -39,8 +39,9 @@ def _text(path: Path, key: str) -> str:
     try:
         return raw.decode(enc)
     except UnicodeDecodeError as e:
-        raise ConfigError(f"{key}={str(path)!r} is not UTF-8 or UTF-16 text (byte {e.start}: {e.reason}); "
-                          "save it as UTF-8 CSV") from None
+        raise ConfigError(
+            f"{key}={str(path)!r} is not UTF-8 or UTF-16 text (byte {e.start}: {e.reason}); save it as UTF-8 CSV"
+        ) from None
 
 
 SHOWN_NAMES = 12
@@ -65,7 +66,7 @@ def header_fault(header: list[str], curve: Curve) -> str | None:
     twice = [c for c in header if header.count(c) > 1]
     if twice:
         return f"column {_names(twice[:1])} is given twice"
-    optional = curve.params[len(curve.own_names):curve.tau_index]
+    optional = curve.params[len(curve.own_names) : curve.tau_index]
     missing = [n for n in names if n not in header and n not in {p.name for p in optional} | {names[curve.tau_index]}]
     if missing:
         more = f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""
@@ -75,8 +76,10 @@ def header_fault(header: list[str], curve: Curve) -> str | None:
         given = [m for m in members if m in header]
         if given and len(given) < len(members):
             lacking = [m for m in members if m not in header]
-            return (f"column {_names(lacking[:1])} of group {group} is missing ({_names(given)} given): give all "
-                    f"{len(members)} columns of a per-UAV group or none")
+            return (
+                f"column {_names(lacking[:1])} of group {group} is missing ({_names(given)} given): give all "
+                f"{len(members)} columns of a per-UAV group or none"
+            )
     return None
 
 
@@ -104,10 +107,15 @@ def load_designs(path: str | os.PathLike, curve: Curve, key: str = "designs", de
     header = [c.strip() for c in rows[0][1]]
     fault = header_fault(header, curve)
     if fault:
-        left_out = ("tau, or a whole per-UAV group: at their curve.* values" if curve.per_uav
-                    else "tau: every design at curve.tau")
-        raise ConfigError(f"{key}={str(path)!r} has columns {_names(header)}: allowed {_names(names)} for "
-                          f"curve={curve.name} (without {left_out}); {fault}")
+        left_out = (
+            "tau, or a whole per-UAV group: at their curve.* values"
+            if curve.per_uav
+            else "tau: every design at curve.tau"
+        )
+        raise ConfigError(
+            f"{key}={str(path)!r} has columns {_names(header)}: allowed {_names(names)} for "
+            f"curve={curve.name} (without {left_out}); {fault}"
+        )
     names = tuple(n for n in curve.param_names if n in header)
     cols = [header.index(n) for n in names]
     if len(rows) == 1:

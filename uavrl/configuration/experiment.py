@@ -77,11 +77,14 @@ class CaseSettings(Settings):
 
     name: str = setting("P1", doc="the case's name (its file in conf/case/)")
     label: str = setting("", doc="how reports name it")
-    truth: str = setting("scan", doc="scan: uavrl.scan's validated grid is the ground truth | best_known: the best "
-                                     "validated design of every solver and seed (where no grid is affordable, D > 3) | "
-                                     "certified: the optimum known in closed form and certified without a grid "
-                                     "(one ring of curve=formation, uavrl.compare.certified_truth)",
-                         choices=TRUTHS)
+    truth: str = setting(
+        "scan",
+        doc="scan: uavrl.scan's validated grid is the ground truth | best_known: the best "
+        "validated design of every solver and seed (where no grid is affordable, D > 3) | "
+        "certified: the optimum known in closed form and certified without a grid "
+        "(one ring of curve=formation, uavrl.compare.certified_truth)",
+        choices=TRUTHS,
+    )
 
 
 @dataclass(frozen=True)
@@ -92,8 +95,9 @@ class SearchConfig(CurveConfig):
     env: Any = None
     problem: Any = None
     figures: bool = setting(True, doc="write the run's PNG figures (the numbers are written either way)")
-    case: CaseSettings | None = setting(None, optional=True, doc="the case (case=<name>) the run's overrides "
-                                                                 "come from; null: none")
+    case: CaseSettings | None = setting(
+        None, optional=True, doc="the case (case=<name>) the run's overrides come from; null: none"
+    )
 
 
 @dataclass(frozen=True)
@@ -206,11 +210,15 @@ def search_index(curve: Curve, names: Any) -> tuple[int, ...]:
     shown = f"curve.search=[{','.join(names)}]"
     names = [curve.param_names[j] if n in members else n for n in names for j in members.get(n, [None])]
     groups = [g for g in members if g not in curve.param_names]
-    allowed = ", ".join(curve.param_names) if len(curve.param_names) <= 12 else \
-        f"{', '.join(curve.param_names[:6])}, ... {curve.param_names[-1]} ({curve.dim} parameters)"
+    allowed = (
+        ", ".join(curve.param_names)
+        if len(curve.param_names) <= 12
+        else f"{', '.join(curve.param_names[:6])}, ... {curve.param_names[-1]} ({curve.dim} parameters)"
+    )
     if groups:
-        allowed += f" (or {' / '.join(groups)} for all of a group: " \
-                   f"{', '.join(f'{g} {len(members[g])}' for g in groups)})"
+        allowed += (
+            f" (or {' / '.join(groups)} for all of a group: {', '.join(f'{g} {len(members[g])}' for g in groups)})"
+        )
     if not names:
         raise ConfigError(f"{shown}: allowed a non-empty list of {allowed}")
     for n in names:
@@ -230,8 +238,10 @@ def build_curve(scenario: Scenario, node: DictConfig) -> tuple[Curve, Tensor, Te
     keys = {k: values[k] for k in (*cls.options, *(e.name for e in cls.extras))}
     curve = make_curve(name, scenario, per_uav=values["per_uav"] or (), **keys)
     grouped = _group_values(curve, values)
-    design = torch.tensor([[grouped[p] if p in grouped else as_number(f"curve.{p}", values[p])
-                            for p in curve.param_names]], dtype=torch.float64)
+    design = torch.tensor(
+        [[grouped[p] if p in grouped else as_number(f"curve.{p}", values[p]) for p in curve.param_names]],
+        dtype=torch.float64,
+    )
     curve.check_params(design)
     rows = []
     for param in curve.params:
@@ -264,15 +274,21 @@ def _group_values(curve: Curve, values: dict[str, Any]) -> dict[str, float]:
         given = list(values.get(g) or [])
         if g not in members:
             if given:
-                raise ConfigError(f"curve.{g}={list(given)} needs curve.per_uav to list {g!r} "
-                                  f"(now [{','.join(curve.per_uav)}]): allowed curve.per_uav=[{g}]")
+                raise ConfigError(
+                    f"curve.{g}={list(given)} needs curve.per_uav to list {g!r} "
+                    f"(now [{','.join(curve.per_uav)}]): allowed curve.per_uav=[{g}]"
+                )
             continue
         cols = members[g]
         if given and len(given) != len(cols):
-            what = f"scenario.N={curve.scenario.N} UAVs" if g in PER_UAV else \
-                f"the {len(cols)} parameters {curve.param_names[cols[0]]} ... {curve.param_names[cols[-1]]}"
-            raise ConfigError(f"curve.{g} has {len(given)} values for {what}: allowed a list of {len(cols)} "
-                              f"(or [] for the defaults)")
+            what = (
+                f"scenario.N={curve.scenario.N} UAVs"
+                if g in PER_UAV
+                else f"the {len(cols)} parameters {curve.param_names[cols[0]]} ... {curve.param_names[cols[-1]]}"
+            )
+            raise ConfigError(
+                f"curve.{g} has {len(given)} values for {what}: allowed a list of {len(cols)} (or [] for the defaults)"
+            )
         for i, j in enumerate(cols):
             p = curve.params[j]
             out[p.name] = as_number(f"curve.{g}[{i}]", given[i]) if given else p.default
@@ -313,10 +329,12 @@ def check_searchable(phys: Physics) -> None:
     method = phys.curve.resolve_method(phys.energy.method)
     if method in phys.curve.open_methods:
         closed = [m for m in phys.curve.energy_methods if m not in phys.curve.open_methods]
-        raise ConfigError(f"energy.method={method} (curve={phys.curve.name}) is not the average power of a closed "
-                          f"flight: it can fall below the level-flight floor "
-                          f"{phys.scenario.level_flight_min_power:.2f} W, so no search ranks by it (uavrl.evaluate "
-                          f"and uavrl.paper_check read it): allowed energy.method={', '.join(['default', *closed])}")
+        raise ConfigError(
+            f"energy.method={method} (curve={phys.curve.name}) is not the average power of a closed "
+            f"flight: it can fall below the level-flight floor "
+            f"{phys.scenario.level_flight_min_power:.2f} W, so no search ranks by it (uavrl.evaluate "
+            f"and uavrl.paper_check read it): allowed energy.method={', '.join(['default', *closed])}"
+        )
 
 
 def check_search_box(space: SearchSpace) -> None:

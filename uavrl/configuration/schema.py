@@ -80,14 +80,23 @@ def curve_schema(curve_cls: type) -> type:
     declaration), so a family's YAML may leave it out; every other key must come from the YAML."""
     tau = curve_cls.params[curve_cls.tau_index]
     # box.tau: null stands for the declared box (a plain default survives the launchers' pickling)
-    box = make_dataclass(f"{curve_cls.__name__}BoxSchema",
-                         [(p.name, Optional[List[float]], field(default=None)) if p is tau  # noqa: UP006, UP045
-                          else (p.name, List[float], field(default=REQUIRED)) for p in curve_cls.params]
-                         + [(g, Optional[List[float]], field(default=None))  # noqa: UP006, UP045
-                            for g in (*curve_cls.per_uav_groups, *curve_cls.groups)])
+    box = make_dataclass(
+        f"{curve_cls.__name__}BoxSchema",
+        [
+            (p.name, Optional[List[float]], field(default=None))
+            if p is tau  # noqa: UP006, UP045
+            else (p.name, List[float], field(default=REQUIRED))
+            for p in curve_cls.params
+        ]
+        + [
+            (g, Optional[List[float]], field(default=None))  # noqa: UP006, UP045
+            for g in (*curve_cls.per_uav_groups, *curve_cls.groups)
+        ],
+    )
     spec: list[tuple[str, Any, Any]] = [("name", str, field(default=REQUIRED))]
-    spec += [(p.name, float, field(default=p.default) if p is tau else field(default=REQUIRED))
-             for p in curve_cls.params]
+    spec += [
+        (p.name, float, field(default=p.default) if p is tau else field(default=REQUIRED)) for p in curve_cls.params
+    ]
     spec += [(k, str, field(default=REQUIRED)) for k in curve_cls.options]
     spec += [(e.name, e.kind, field(default=REQUIRED)) for e in curve_cls.extras]
     spec += [("search", Optional[List[str]], field(default=None))]  # noqa: UP006, UP045
@@ -95,8 +104,10 @@ def curve_schema(curve_cls: type) -> type:
     # ([]: the family's own schedule at its default design; box: the declared box)
     # (plain None defaults: a default_factory does not survive the launchers' pickling of this class)
     spec += [("per_uav", Optional[List[str]], field(default=None))]  # noqa: UP006, UP045
-    spec += [(g, Optional[List[float]], field(default=None))  # noqa: UP006, UP045
-             for g in (*curve_cls.per_uav_groups, *curve_cls.groups)]
+    spec += [
+        (g, Optional[List[float]], field(default=None))  # noqa: UP006, UP045
+        for g in (*curve_cls.per_uav_groups, *curve_cls.groups)
+    ]
     spec += [("box", box, field(default=REQUIRED))]
     return make_dataclass(f"{curve_cls.__name__}Schema", spec)
 
@@ -289,7 +300,7 @@ def check_strict(cfg: DictConfig, path: str = "") -> None:
         if key == "hydra" and not path:
             continue
         if names is not None and key not in names:
-            allowed = ', '.join(sorted(names)) or "none (the section takes no keys)"
+            allowed = ", ".join(sorted(names)) or "none (the section takes no keys)"
             raise ConfigError(f"unknown config key '{full}': allowed {allowed}")
         node = cfg._get_node(key)  # noqa: SLF001 (the node itself, without resolving its value)
         if isinstance(node, DictConfig):

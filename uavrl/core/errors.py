@@ -144,8 +144,10 @@ def config_error_line(exc: BaseException) -> str:
             hint = launcher_hint(name) if group == "hydra/launcher" else ""
             return f"unknown option {group}={name}: allowed {', '.join(options)}{hint}"
         if isinstance(e, MissingConfigException) and e.missing_cfg_file:
-            return (f"config '{e.missing_cfg_file}' not found (a schema of a plugin that is not loaded? "
-                    "set UAVRL_PLUGINS; or a config dir missing from hydra.searchpath)")
+            return (
+                f"config '{e.missing_cfg_file}' not found (a schema of a plugin that is not loaded? "
+                "set UAVRL_PLUGINS; or a config dir missing from hydra.searchpath)"
+            )
         if isinstance(e, OverrideParseException):
             return f"cannot parse override {e.override!r}: {_first_line(e.message)}"
     for e in chain:

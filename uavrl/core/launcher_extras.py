@@ -5,8 +5,7 @@ checks of their settings (:mod:`uavrl.shell.launchers`). It imports no other uav
 
 from __future__ import annotations
 
-LAUNCHER_EXTRAS = {"joblib": "launchers", "submitit_local": "launchers", "submitit_slurm": "launchers",
-                   "ray": "ray"}
+LAUNCHER_EXTRAS = {"joblib": "launchers", "submitit_local": "launchers", "submitit_slurm": "launchers", "ray": "ray"}
 """The launchers uavrl documents (``hydra/launcher=<name>``) and the pyproject extra that installs each."""
 
 

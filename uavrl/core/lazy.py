@@ -71,5 +71,7 @@ def require(module: str, extra: str, what: str) -> None:
     (``pip install 'uavrl[<extra>]'``; pyproject.toml's ``[project.optional-dependencies]``).
     Nothing is imported: the check costs a look at the path, so validation stays import-free."""
     if not installed(module):
-        raise ConfigError(f"{what} needs the optional package {module}, which is not installed: "
-                          f"pip install 'uavrl[{extra}]' (or 'uavrl[all]')")
+        raise ConfigError(
+            f"{what} needs the optional package {module}, which is not installed: "
+            f"pip install 'uavrl[{extra}]' (or 'uavrl[all]')"
+        )

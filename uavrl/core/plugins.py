@@ -38,11 +38,15 @@ def load_plugins() -> list[str]:
         try:
             importlib.import_module(name)
         except SystemExit as exc:  # a plugin must not end the process that imports it
-            raise ConfigError(f"plugin {name!r} (UAVRL_PLUGINS / entry point uavrl.core.plugins) called "
-                              f"sys.exit({exc.code!r}) while it was imported: a plugin module only registers "
-                              "its classes") from None
+            raise ConfigError(
+                f"plugin {name!r} (UAVRL_PLUGINS / entry point uavrl.core.plugins) called "
+                f"sys.exit({exc.code!r}) while it was imported: a plugin module only registers "
+                "its classes"
+            ) from None
         except Exception as exc:  # the plugin's own error, whatever it is, on one line
-            raise ConfigError(f"plugin {name!r} (UAVRL_PLUGINS / entry point uavrl.core.plugins) failed to import: "
-                              f"{type(exc).__name__}: {squash(exc)}") from None
+            raise ConfigError(
+                f"plugin {name!r} (UAVRL_PLUGINS / entry point uavrl.core.plugins) failed to import: "
+                f"{type(exc).__name__}: {squash(exc)}"
+            ) from None
         _LOADED.add(name)
     return sorted(_LOADED)

@@ -36,8 +36,11 @@ class Rule:
         """The allowed values in words, e.g. ``> 0 and <= 1000 (s)``."""
         if self.choices is not None:
             return ", ".join(self.choices)
-        parts = [f"{op} {x:g}" for op, x in ((">=", self.ge), (">", self.gt), ("<=", self.le), ("<", self.lt))
-                 if x is not None]
+        parts = [
+            f"{op} {x:g}"
+            for op, x in ((">=", self.ge), (">", self.gt), ("<=", self.le), ("<", self.lt))
+            if x is not None
+        ]
         text = " and ".join(parts) or ("any integer" if self.integer else "any finite number")
         if self.integer and parts:
             text = f"an integer {text}"
@@ -60,24 +63,44 @@ class Rule:
             if value not in self.choices:
                 raise ConfigError(f"{key}={show(value)} is not a known option: allowed {self.describe()}")
             return str(value)
-        if get_origin(kind) is tuple and get_args(kind)[-1:] == (Ellipsis,) and get_args(kind)[0] in (int, float) \
-                and self.bounded and isinstance(value, (list, tuple)):
+        if (
+            get_origin(kind) is tuple
+            and get_args(kind)[-1:] == (Ellipsis,)
+            and get_args(kind)[0] in (int, float)
+            and self.bounded
+            and isinstance(value, (list, tuple))
+        ):
             return tuple(self.check(key, v, get_args(kind)[0]) for v in value)
         if kind not in (int, float):
             return value
         x = as_number(key, value)
         if self.integer and x != int(x):
             raise ConfigError(f"{key}={show(value)} must be an integer")
-        bad = ((self.ge is not None and x < self.ge) or (self.gt is not None and x <= self.gt)
-               or (self.le is not None and x > self.le) or (self.lt is not None and x >= self.lt))
+        bad = (
+            (self.ge is not None and x < self.ge)
+            or (self.gt is not None and x <= self.gt)
+            or (self.le is not None and x > self.le)
+            or (self.lt is not None and x >= self.lt)
+        )
         if bad:
             raise ConfigError(f"{key}={show(value)} is out of range: allowed {self.describe()}")
         return int(x) if self.integer else x
 
 
-def setting(default: Any = MISSING, *, doc: str = "", unit: str = "", ge: float | None = None,
-            gt: float | None = None, le: float | None = None, lt: float | None = None, integer: bool = False,
-            choices: tuple[str, ...] | None = None, optional: bool = False, default_factory: Any = MISSING) -> Any:
+def setting(
+    default: Any = MISSING,
+    *,
+    doc: str = "",
+    unit: str = "",
+    ge: float | None = None,
+    gt: float | None = None,
+    le: float | None = None,
+    lt: float | None = None,
+    integer: bool = False,
+    choices: tuple[str, ...] | None = None,
+    optional: bool = False,
+    default_factory: Any = MISSING,
+) -> Any:
     """A dataclass field with its rule in ``metadata["rule"]`` (see :class:`Rule`)."""
     rule = Rule(doc, unit, ge, gt, le, lt, integer, tuple(choices) if choices is not None else None, optional)
     if default_factory is not MISSING:
@@ -116,7 +139,6 @@ class Settings:
 
     def check(self) -> None:
         """Rules across fields; raise ConfigError naming the keys involved."""
-
 
 
 def rule_of(cls: type, name: str) -> Rule:

@@ -61,18 +61,27 @@ class DesignEnv(EnvBase):
         self.full_dim = objective.phys.curve.dim  # D: the designs (``params``)
         self.step_size = float(step)
         self.start = check_choice("env.start", start, ("random", "fixed"))
-        self.start_params = (None if start_params is None
-                             else objective.phys.curve.complete(start_params).reshape(self.full_dim))
+        self.start_params = (
+            None if start_params is None else objective.phys.curve.complete(start_params).reshape(self.full_dim)
+        )
         self.score_keys = ("feasible", *objective.problem.score_keys)
         self.evaluations = 0  # designs evaluated by this process (for tests; training counts from the data)
         bs, d, dev = self.batch_size, self.dim, self.device
         f64 = torch.float64
-        scores = {k: (Categorical(2, shape=(*bs, 1), dtype=torch.bool, device=dev) if k == "feasible"
-                      else Unbounded(shape=(*bs, 1), dtype=f64, device=dev)) for k in self.score_keys}
+        scores = {
+            k: (
+                Categorical(2, shape=(*bs, 1), dtype=torch.bool, device=dev)
+                if k == "feasible"
+                else Unbounded(shape=(*bs, 1), dtype=f64, device=dev)
+            )
+            for k in self.score_keys
+        }
         self.observation_spec = Composite(
             observation=Bounded(-1.0, 1.0, shape=(*bs, d), dtype=torch.float32, device=dev),
             params=Unbounded(shape=(*bs, self.full_dim), dtype=f64, device=dev),
-            **scores, shape=bs, device=dev,
+            **scores,
+            shape=bs,
+            device=dev,
         )
         self.action_spec = Bounded(-1.0, 1.0, shape=(*bs, d), dtype=torch.float32, device=dev)
         self.reward_spec = Unbounded(shape=(*bs, 1), dtype=torch.float32, device=dev)
@@ -80,11 +89,13 @@ class DesignEnv(EnvBase):
             done=Categorical(2, shape=(*bs, 1), dtype=torch.bool, device=dev),
             terminated=Categorical(2, shape=(*bs, 1), dtype=torch.bool, device=dev),
             truncated=Categorical(2, shape=(*bs, 1), dtype=torch.bool, device=dev),
-            shape=bs, device=dev,
+            shape=bs,
+            device=dev,
         )
         self._params = torch.zeros((*bs, self.full_dim), dtype=f64, device=dev)
-        self._scores = {k: torch.zeros((*bs, 1), dtype=torch.bool if k == "feasible" else f64, device=dev)
-                        for k in self.score_keys}
+        self._scores = {
+            k: torch.zeros((*bs, 1), dtype=torch.bool if k == "feasible" else f64, device=dev) for k in self.score_keys
+        }
         self.set_seed(seed)
 
     # ---- parameter space -------------------------------------------------------------------
@@ -102,8 +113,11 @@ class DesignEnv(EnvBase):
         return {k: scores[k].reshape(*params.shape[:-1], 1).to(self.device) for k in self.score_keys}
 
     def _outputs(self) -> dict[str, torch.Tensor]:
-        return {"observation": self.normalise(self._params), "params": self._params.clone(),
-                **{k: v.clone() for k, v in self._scores.items()}}
+        return {
+            "observation": self.normalise(self._params),
+            "params": self._params.clone(),
+            **{k: v.clone() for k, v in self._scores.items()},
+        }
 
     # ---- EnvBase ---------------------------------------------------------------------------
     def _set_seed(self, seed: int | None) -> None:
@@ -132,8 +146,11 @@ class DesignEnv(EnvBase):
                 self._scores[k] = self._scores[k].clone()
                 self._scores[k][mask] = scores[k]
         false = torch.zeros((*bs, 1), dtype=torch.bool, device=self.device)
-        return TensorDict({**self._outputs(), "done": false, "terminated": false.clone(), "truncated": false.clone()},
-                          batch_size=bs, device=self.device)
+        return TensorDict(
+            {**self._outputs(), "done": false, "terminated": false.clone(), "truncated": false.clone()},
+            batch_size=bs,
+            device=self.device,
+        )
 
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         action = tensordict.get("action").to(torch.float64).clamp(-1.0, 1.0)
@@ -145,14 +162,29 @@ class DesignEnv(EnvBase):
         self._scores = self._evaluate(self._params)
         reward = self.objective.problem.reward({k: v[..., 0] for k, v in self._scores.items()})[..., None]
         false = torch.zeros((*self.batch_size, 1), dtype=torch.bool, device=self.device)
-        return TensorDict({**self._outputs(), "reward": reward.to(torch.float32), "done": false,
-                           "terminated": false.clone(), "truncated": false.clone()},
-                          batch_size=self.batch_size, device=self.device)
+        return TensorDict(
+            {
+                **self._outputs(),
+                "reward": reward.to(torch.float32),
+                "done": false,
+                "terminated": false.clone(),
+                "truncated": false.clone(),
+            },
+            batch_size=self.batch_size,
+            device=self.device,
+        )
 
 
-def make_env(objective: Objective, n_steps: int, step: float = 0.1, start: str = "random",
-             start_params: torch.Tensor | None = None, batch: int = 1, seed: int = 0,
-             num_workers: int = 1) -> TransformedEnv:
+def make_env(
+    objective: Objective,
+    n_steps: int,
+    step: float = 0.1,
+    start: str = "random",
+    start_params: torch.Tensor | None = None,
+    batch: int = 1,
+    seed: int = 0,
+    num_workers: int = 1,
+) -> TransformedEnv:
     """The training environment: ``num_workers`` x (batch / num_workers) designs, with TorchRL's
     ``StepCounter(max_steps=n_steps)`` and ``RewardSum``.
 
@@ -165,7 +197,20 @@ def make_env(objective: Objective, n_steps: int, step: float = 0.1, start: str =
         threads = max(1, (os.cpu_count() or 1) // num_workers)
         if objective.spec.threads == 0:
             objective = dataclasses.replace(objective, spec=dataclasses.replace(objective.spec, threads=threads))
-        makers = [EnvCreator(partial(DesignEnv, objective, step, start, start_params, batch_size=(batch // num_workers,),
-                                     device=device, seed=seed + 1000 * i)) for i in range(num_workers)]
+        makers = [
+            EnvCreator(
+                partial(
+                    DesignEnv,
+                    objective,
+                    step,
+                    start,
+                    start_params,
+                    batch_size=(batch // num_workers,),
+                    device=device,
+                    seed=seed + 1000 * i,
+                )
+            )
+            for i in range(num_workers)
+        ]
         base = ParallelEnv(num_workers, makers, device=device, num_sub_threads=threads, mp_start_method="spawn")
     return TransformedEnv(base, Compose(StepCounter(max_steps=n_steps), RewardSum()))

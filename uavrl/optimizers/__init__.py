@@ -5,19 +5,29 @@
 """
 
 from uavrl.optimizers.base import (
-           OPTIMIZERS,
-           Optimizer,
-           OptimizerConfig,
-           make_optimizer,
-           register_optimizer,
+    OPTIMIZERS,
+    Optimizer,
+    OptimizerConfig,
+    make_optimizer,
+    register_optimizer,
 )
 from uavrl.optimizers.library import (
-           CMAES,
-           TPE,
-           DifferentialEvolution,
-           RandomSearch,
-           Sobol,
+    CMAES,
+    TPE,
+    DifferentialEvolution,
+    RandomSearch,
+    Sobol,
 )
 
-__all__ = ["CMAES", "OPTIMIZERS", "TPE", "DifferentialEvolution", "Optimizer", "OptimizerConfig", "RandomSearch",
-           "Sobol", "make_optimizer", "register_optimizer"]
+__all__ = [
+    "CMAES",
+    "OPTIMIZERS",
+    "TPE",
+    "DifferentialEvolution",
+    "Optimizer",
+    "OptimizerConfig",
+    "RandomSearch",
+    "Sobol",
+    "make_optimizer",
+    "register_optimizer",
+]

@@ -30,8 +30,9 @@ class OptimizerConfig(Settings):
     section = "optimizer"
 
     name: str = setting("random", doc="which optimiser: a key of uavrl.optimizers.OPTIMIZERS")
-    batch: int = setting(16, doc="designs per batched evaluation (where the method chooses it)", ge=1, le=65_536,
-                         integer=True)
+    batch: int = setting(
+        16, doc="designs per batched evaluation (where the method chooses it)", ge=1, le=65_536, integer=True
+    )
 
 
 class Optimizer(ABC):

@@ -33,18 +33,27 @@ from uavrl.core.settings import setting
 class CmaesConfig(OptimizerConfig):
     sigma0: float = setting(0.3, doc="initial step size (fraction of the box)", gt=0.0, le=1.0)
     popsize: int = setting(0, doc="population; 0: cma's default 4 + 3 ln D", ge=0, le=100_000, integer=True)
-    max_popsize: int = setting(4096, doc="largest population of the restarts (each doubles it)", ge=2,
-                               le=1_000_000, integer=True)
-    start: str = setting("center", choices=("center", "design"),
-                         doc="where the first run starts: the box's centre, or the design in curve.* "
-                             "(restarts start at random points either way)")
-    separable: str = setting("auto", choices=("auto", "on", "off"),
-                             doc="separable (diagonal) CMA-ES, cma's CMA_diagonal: auto is on above "
-                                 "SEPARABLE_FROM searched parameters")
-    restarts: str = setting("ipop", choices=("ipop", "bipop"),
-                            doc="restart policy: ipop doubles the population at each restart; bipop "
-                                "(Hansen 2009) alternates that with small populations and steps, "
-                                "giving each regime the same evaluations")
+    max_popsize: int = setting(
+        4096, doc="largest population of the restarts (each doubles it)", ge=2, le=1_000_000, integer=True
+    )
+    start: str = setting(
+        "center",
+        choices=("center", "design"),
+        doc="where the first run starts: the box's centre, or the design in curve.* "
+        "(restarts start at random points either way)",
+    )
+    separable: str = setting(
+        "auto",
+        choices=("auto", "on", "off"),
+        doc="separable (diagonal) CMA-ES, cma's CMA_diagonal: auto is on above SEPARABLE_FROM searched parameters",
+    )
+    restarts: str = setting(
+        "ipop",
+        choices=("ipop", "bipop"),
+        doc="restart policy: ipop doubles the population at each restart; bipop "
+        "(Hansen 2009) alternates that with small populations and steps, "
+        "giving each regime the same evaluations",
+    )
 
 
 @dataclass(frozen=True)
@@ -56,8 +65,15 @@ class CmaesRun:
     sigma0: float
 
 
-def next_cmaes_run(restarts: str, spent: dict[str, int], large_popsize: int, default_popsize: int,
-                   sigma0: float, max_popsize: int, rng: np.random.Generator) -> CmaesRun:
+def next_cmaes_run(
+    restarts: str,
+    spent: dict[str, int],
+    large_popsize: int,
+    default_popsize: int,
+    sigma0: float,
+    max_popsize: int,
+    rng: np.random.Generator,
+) -> CmaesRun:
     """The run after those that spent ``spent`` evaluations per regime (``large``, ``small``).
 
     ``large_popsize`` is the population of the last large-regime run (the first run, at the
@@ -111,8 +127,14 @@ class CMAES(Optimizer):
         # the first run as small and runs small until small has spent `bipop` x max(1, large)
         # evaluations. Replacing this loop would change every bipop result and every capped ipop one.
         for restart in range(10**9):  # until the budget is spent
-            opts = {"bounds": [0.0, 1.0], "seed": int(self.seed * 1000 + restart + 1), "verbose": -9,
-                    "verb_log": 0, "verb_disp": 0, "popsize": run.popsize}
+            opts = {
+                "bounds": [0.0, 1.0],
+                "seed": int(self.seed * 1000 + restart + 1),
+                "verbose": -9,
+                "verb_log": 0,
+                "verb_disp": 0,
+                "popsize": run.popsize,
+            }
             if c.separable == "on" or (c.separable == "auto" and self.dim > SEPARABLE_FROM):
                 opts["CMA_diagonal"] = True
             first = self.start if c.start == "design" and self.start is not None else np.full(self.dim, 0.5)
@@ -147,10 +169,20 @@ class DifferentialEvolution(Optimizer):
 
         c = self.config
         for restart in range(10**9):  # a population that has collapsed onto one value restarts
-            differential_evolution(lambda x: f(np.asarray(x).T), bounds=[(0.0, 1.0)] * self.dim, vectorized=True,
-                                   updating="deferred", popsize=c.popsize, mutation=c.mutation,
-                                   recombination=c.recombination, seed=self.seed * 1000 + restart, maxiter=10**9,
-                                   tol=0.0, atol=0.0, polish=False)
+            differential_evolution(
+                lambda x: f(np.asarray(x).T),
+                bounds=[(0.0, 1.0)] * self.dim,
+                vectorized=True,
+                updating="deferred",
+                popsize=c.popsize,
+                mutation=c.mutation,
+                recombination=c.recombination,
+                seed=self.seed * 1000 + restart,
+                maxiter=10**9,
+                tol=0.0,
+                atol=0.0,
+                polish=False,
+            )
 
 
 @register_optimizer

@@ -31,7 +31,25 @@ from uavrl.physics.flight import FlightSpec, flight_envelope
 from uavrl.physics.scenario import Scenario
 
 __all__ = [
-    "CURVES", "CoverageResult", "CoverageSpec", "Curve", "EnergySpec", "Evaluation", "FlightSpec", "Oval", "Param", "Scenario",
-    "Spiral", "coverage", "evaluate_designs", "flight_envelope", "make_curve", "outage_maps",
-    "oval_power_eq16", "power_eq8", "register_curve", "spiral_power_eq13", "user_grid",
+    "CURVES",
+    "CoverageResult",
+    "CoverageSpec",
+    "Curve",
+    "EnergySpec",
+    "Evaluation",
+    "FlightSpec",
+    "Oval",
+    "Param",
+    "Scenario",
+    "Spiral",
+    "coverage",
+    "evaluate_designs",
+    "flight_envelope",
+    "make_curve",
+    "outage_maps",
+    "oval_power_eq16",
+    "power_eq8",
+    "register_curve",
+    "spiral_power_eq13",
+    "user_grid",
 ]

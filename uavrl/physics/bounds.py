@@ -61,18 +61,31 @@ def covering_bound(scenario: Scenario) -> dict[str, Any]:
     low, high = covering_ratio(n)
     if ratio < low * (1.0 - COVER_RTOL):
         status = "impossible"
-        text = (f"{n} disks of radius R = {scenario.coverage_radius:.0f} m ({ratio:.4f} rho) cannot cover the "
-                f"cell (they need >= {low:.6f} rho): no design of any family reaches worst T_max = 0 over the cell")
+        text = (
+            f"{n} disks of radius R = {scenario.coverage_radius:.0f} m ({ratio:.4f} rho) cannot cover the "
+            f"cell (they need >= {low:.6f} rho): no design of any family reaches worst T_max = 0 over the cell"
+        )
     elif high is not None and ratio >= high * (1.0 + COVER_RTOL):
         status = "possible"
-        text = (f"{n} disks of radius R = {scenario.coverage_radius:.0f} m ({ratio:.4f} rho) can cover the cell "
-                f"(they need {high:.6f} rho): the static bound does not exclude worst T_max = 0")
+        text = (
+            f"{n} disks of radius R = {scenario.coverage_radius:.0f} m ({ratio:.4f} rho) can cover the cell "
+            f"(they need {high:.6f} rho): the static bound does not exclude worst T_max = 0"
+        )
     else:
         status = "unknown"
-        text = (f"whether {n} disks of radius {ratio:.4f} rho cover the cell is not decided by the known "
-                f"covering radii (r_N >= {low:.6f} rho)")
-    return {"uavs": n, "coverage_radius_ratio": ratio, "covering_ratio_low": low, "covering_ratio_high": high,
-            "static_cover": status, "tmax_zero_impossible": status == "impossible", "statement": text}
+        text = (
+            f"whether {n} disks of radius {ratio:.4f} rho cover the cell is not decided by the known "
+            f"covering radii (r_N >= {low:.6f} rho)"
+        )
+    return {
+        "uavs": n,
+        "coverage_radius_ratio": ratio,
+        "covering_ratio_low": low,
+        "covering_ratio_high": high,
+        "static_cover": status,
+        "tmax_zero_impossible": status == "impossible",
+        "statement": text,
+    }
 
 
 def floor_gap(power_w: float, scenario: Scenario) -> dict[str, float]:

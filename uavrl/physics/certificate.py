@@ -56,9 +56,14 @@ class Certificate:
     bands: tuple[tuple[float, float], ...] = ()
 
     def to_json(self) -> dict[str, object]:
-        return {"status": "certified_feasible" if self.covered else "not_certified", "kind": self.kind,
-                "slack_m": self.slack_m, "needed_radius_m": self.needed_radius_m,
-                "witness_m": list(self.witness), "bands_m": [list(b) for b in self.bands]}
+        return {
+            "status": "certified_feasible" if self.covered else "not_certified",
+            "kind": self.kind,
+            "slack_m": self.slack_m,
+            "needed_radius_m": self.needed_radius_m,
+            "witness_m": list(self.witness),
+            "bands_m": [list(b) for b in self.bands],
+        }
 
 
 def _nearest(points: np.ndarray, centres: np.ndarray) -> np.ndarray:
@@ -167,8 +172,14 @@ def rings_cover(rings: list[tuple[int, float]], radius: float, rho: float) -> Ce
     depth = [_depth(c, bands) for c in cand]
     k = int(np.argmin(depth))
     slack = float(depth[k]) if bands else -math.inf
-    return Certificate(slack >= CERT_MARGIN_M, slack, math.nan, (float(cand[k]), 0.0), "rings",
-                       tuple((float(a), float(b)) for a, b in bands))
+    return Certificate(
+        slack >= CERT_MARGIN_M,
+        slack,
+        math.nan,
+        (float(cand[k]), 0.0),
+        "rings",
+        tuple((float(a), float(b)) for a, b in bands),
+    )
 
 
 RING_RTOL = 1e-9

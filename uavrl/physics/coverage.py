@@ -56,19 +56,31 @@ class CoverageSpec(Settings):
 
     section = "coverage"
 
-    grid_n: int = setting(101, doc="grid points per side of linspace(-rho, rho, n)^2, kept inside the disk",
-                          ge=3, integer=True)
+    grid_n: int = setting(
+        101, doc="grid points per side of linspace(-rho, rho, n)^2, kept inside the disk", ge=3, integer=True
+    )
     dt: float = setting(0.1, doc="time between coverage samples", unit="s", gt=0.0)
-    window: str = setting("horizon", doc="horizon: t in [0, coverage.horizon), runs not wrapped | steady: one "
-                                         "whole period of each design's motion, runs wrapped", choices=WINDOWS)
+    window: str = setting(
+        "horizon",
+        doc="horizon: t in [0, coverage.horizon), runs not wrapped | steady: one "
+        "whole period of each design's motion, runs wrapped",
+        choices=WINDOWS,
+    )
     hole_threshold: float = setting(0.9, doc="a point with P_c below this is a coverage hole", ge=0.0, le=1.0)
-    backend: str = setting("auto", doc="auto: the C kernel on the CPU when it builds, else torch | native | torch",
-                           choices=BACKENDS)
-    threads: int = setting(0, doc="threads of the C kernel; 0: chosen from the work size and the cores other "
-                                  "processes leave free (uavrl.physics.threads)",
-                           ge=0, le=1024, integer=True)
-    horizon: float = setting(1000.0, doc="span of the horizon window, the same for every design (Table 1's tau)",
-                             unit="s", gt=0.0)
+    backend: str = setting(
+        "auto", doc="auto: the C kernel on the CPU when it builds, else torch | native | torch", choices=BACKENDS
+    )
+    threads: int = setting(
+        0,
+        doc="threads of the C kernel; 0: chosen from the work size and the cores other "
+        "processes leave free (uavrl.physics.threads)",
+        ge=0,
+        le=1024,
+        integer=True,
+    )
+    horizon: float = setting(
+        1000.0, doc="span of the horizon window, the same for every design (Table 1's tau)", unit="s", gt=0.0
+    )
 
 
 def window_lengths(curve: Curve, spec: CoverageSpec, params: Tensor | None = None) -> Tensor:
@@ -90,8 +102,10 @@ def check_resolution(curve: Curve, spec: CoverageSpec, section: str = "coverage"
     and P_c are meaningful."""
     length = float(window_lengths(curve, spec, params).min())
     if spec.dt > length:
-        raise ConfigError(f"{section}.dt={spec.dt:g} is out of range: allowed > 0 and <= the coverage window "
-                          f"({spec.window}) = {length:g} (s)")
+        raise ConfigError(
+            f"{section}.dt={spec.dt:g} is out of range: allowed > 0 and <= the coverage window "
+            f"({spec.window}) = {length:g} (s)"
+        )
 
 
 def user_grid(rho: float, n: int, dtype: torch.dtype | None = None) -> tuple[Tensor, Tensor]:
@@ -119,8 +133,9 @@ def sample_count(length: float, dt: float) -> int:
     return max(1, math.ceil(length / dt - 1e-9))
 
 
-def sample_times(curve: Curve, spec: CoverageSpec, dtype: torch.dtype | None = None,
-                 params: Tensor | None = None) -> tuple[Tensor, bool]:
+def sample_times(
+    curve: Curve, spec: CoverageSpec, dtype: torch.dtype | None = None, params: Tensor | None = None
+) -> tuple[Tensor, bool]:
     """Sample times in s (``dtype``, None: float64) for the (longest) window of ``params`` (None: the
     default design), and whether outage runs wrap around the end."""
     n = sample_count(window_length(curve, spec, params), spec.dt)
@@ -240,8 +255,10 @@ class _Hierarchy:
             box = self._fold_boxes(*(v.reshape(B, N, -1, F) for v in lo_hi[2:]))
             rr = torch.zeros_like(box[0])
             for j in range(F):
-                d = ((lo_hi[0].view(B, N, -1, F)[..., j] - box[0]) ** 2
-                     + (lo_hi[1].view(B, N, -1, F)[..., j] - box[1]) ** 2).sqrt()
+                d = (
+                    (lo_hi[0].view(B, N, -1, F)[..., j] - box[0]) ** 2
+                    + (lo_hi[1].view(B, N, -1, F)[..., j] - box[1]) ** 2
+                ).sqrt()
                 rr = torch.maximum(rr, d + r.view(B, N, -1, F)[..., j])
             boxes.append((box, rr))
         self.tables = []
@@ -294,8 +311,9 @@ class _Hierarchy:
                 s_[mb, mp, mk] = v
         return stats
 
-    def refine(self, level: int, bb: Tensor, bp: Tensor, bk: Tensor, row: Tensor, uav: Tensor,
-               px: Tensor, py: Tensor) -> Stats:
+    def refine(
+        self, level: int, bb: Tensor, bp: Tensor, bk: Tensor, row: Tensor, uav: Tensor, px: Tensor, py: Tensor
+    ) -> Stats:
         """Stats of M mixed blocks of size ``levels[level-1]`` (design bb, point bp, index bk),
         given the (block row, UAV) pairs not yet decided for them."""
         stop.check()
@@ -307,7 +325,9 @@ class _Hierarchy:
         if level == len(self.levels):
             self.work.append((1, M * size, row.numel() * size))
         else:
-            self.work.append((self.levels[level], M * (size // self.levels[level]), row.numel() * (size // self.levels[level])))
+            self.work.append(
+                (self.levels[level], M * (size // self.levels[level]), row.numel() * (size // self.levels[level]))
+            )
         if level == len(self.levels):  # sample every instant of the block, exactly
             K = self.xy.shape[2] // size
             seg = self.xy.view(B * N * K, size, 2).index_select(0, (qb * N + uav) * K + qk)  # (Q, size, 2)
@@ -338,8 +358,14 @@ class _Hierarchy:
 
 
 def outage_maps(
-    uav_xy: Tensor, points: Tensor, radius_sq: float, dt: float, wrap: bool = False,
-    levels: tuple[int, ...] | None = None, backend: str = "auto", threads: int = 0,
+    uav_xy: Tensor,
+    points: Tensor,
+    radius_sq: float,
+    dt: float,
+    wrap: bool = False,
+    levels: tuple[int, ...] | None = None,
+    backend: str = "auto",
+    threads: int = 0,
 ) -> tuple[Tensor, Tensor]:
     """P_c (fraction) and T_max (s) per design and point from UAV positions.
 
@@ -390,8 +416,10 @@ def resolve_backend(backend: str, device: torch.device | str = "cpu", n_uavs: in
     if dev.type != "cpu":
         raise ConfigError(f"coverage.backend=native runs on the CPU only, not on {dev}; use auto or torch")
     if n_uavs > native.MAX_UAVS:
-        raise ConfigError(f"coverage.backend=native handles at most {native.MAX_UAVS} UAVs, got "
-                          f"scenario.N={n_uavs}; use auto or torch")
+        raise ConfigError(
+            f"coverage.backend=native handles at most {native.MAX_UAVS} UAVs, got "
+            f"scenario.N={n_uavs}; use auto or torch"
+        )
     try:
         native.library()
     except native.NativeUnavailable as e:
@@ -416,17 +444,20 @@ def sinr_maps(uav_xy: Tensor, points: Tensor, scenario: Scenario, spec: Coverage
         mates = native.proximity_mates(uav_xy, scenario.n_channels, spec.threads or 1)  # ~1 ms per design
         if mates is None:
             mates = sample_mates(proximity_labels(uav_xy, scenario.n_channels))
-    rule = native.Sinr(scenario.gamma0, scenario.H * scenario.H, scenario.gamma_eff,
-                       tuple(scenario.channels or range(N)), mates)
-    count, longest = native.outage_counts(uav_xy, points, scenario.coverage_radius_sq, wrap, levels,
-                                          spec.threads or None, rule)
+    rule = native.Sinr(
+        scenario.gamma0, scenario.H * scenario.H, scenario.gamma_eff, tuple(scenario.channels or range(N)), mates
+    )
+    count, longest = native.outage_counts(
+        uav_xy, points, scenario.coverage_radius_sq, wrap, levels, spec.threads or None, rule
+    )
     return count.to(torch.float64) / T, longest.to(torch.float64) * spec.dt
 
 
 @cache
 def _warn_fallback(reason: str) -> None:
-    warnings.warn(f"coverage: native kernel unavailable ({reason}); using the slower torch backend",
-                  RuntimeWarning, stacklevel=3)
+    warnings.warn(
+        f"coverage: native kernel unavailable ({reason}); using the slower torch backend", RuntimeWarning, stacklevel=3
+    )
 
 
 HIERARCHY_PASS = 1 << 24
@@ -437,7 +468,11 @@ between the passes."""
 
 
 def hierarchy_maps(
-    uav_xy: Tensor, points: Tensor, radius_sq: float, dt: float, wrap: bool = False,
+    uav_xy: Tensor,
+    points: Tensor,
+    radius_sq: float,
+    dt: float,
+    wrap: bool = False,
     levels: tuple[int, ...] | None = None,
 ) -> tuple[Tensor, Tensor]:
     """P_c and T_max by the block hierarchy in torch ops (any device: the GPU path).
@@ -568,8 +603,9 @@ class CoverageResult:
 
 
 @contextmanager
-def hot_path_threads(curve: Curve, batch: int, spec: CoverageSpec, device: str | torch.device = "cpu",
-                     params: Tensor | None = None) -> Iterator[None]:
+def hot_path_threads(
+    curve: Curve, batch: int, spec: CoverageSpec, device: str | torch.device = "cpu", params: Tensor | None = None
+) -> Iterator[None]:
     """torch's intra-op threads for evaluating ``batch`` designs ``params`` at ``spec``: one thread
     unless the positions (B, N, T) are large (:func:`uavrl.physics.threads.torch_threads_for`); the
     first call also sets the memory policy (:func:`uavrl.physics.allocator.keep_freed_memory`).
@@ -583,8 +619,14 @@ def hot_path_threads(curve: Curve, batch: int, spec: CoverageSpec, device: str |
         yield
 
 
-def power_beside_coverage(curve: Curve, params: Tensor, spec: CoverageSpec, energy_dt: float,
-                          energy_method: str = "default", device: str | torch.device = "cpu") -> bool:
+def power_beside_coverage(
+    curve: Curve,
+    params: Tensor,
+    spec: CoverageSpec,
+    energy_dt: float,
+    energy_method: str = "default",
+    device: str | torch.device = "cpu",
+) -> bool:
     """Whether evaluating designs ``params`` (B, D) at ``spec`` computes the average power (sampled
     every ``energy_dt`` s) on a second thread beside :func:`coverage`: on the CPU with the native
     kernel only, under the rule of :func:`uavrl.physics.threads.power_beside_coverage` (small
@@ -599,8 +641,9 @@ def power_beside_coverage(curve: Curve, params: Tensor, spec: CoverageSpec, ener
         samples = sample_count(window_length(curve, spec, params), spec.dt)
         return batch * user_grid(curve.scenario.rho, spec.grid_n)[0].shape[0] * curve.scenario.N * samples
 
-    return thread_policy.power_beside_coverage(work, batch * sample_count(span, energy_dt), spec.threads or None,
-                                               native.default_threads())
+    return thread_policy.power_beside_coverage(
+        work, batch * sample_count(span, energy_dt), spec.threads or None, native.default_threads()
+    )
 
 
 def coverage(curve: Curve, params: Tensor, spec: CoverageSpec, device: str | torch.device = "cpu") -> CoverageResult:
@@ -631,8 +674,15 @@ def coverage(curve: Curve, params: Tensor, spec: CoverageSpec, device: str | tor
             if s.reuse:  # shared channels: the serving UAV's SINR decides (uavrl.physics.interference)
                 p, m = sinr_maps(xy, points.to(device), s, spec)
             else:
-                p, m = outage_maps(xy, points.to(device), s.coverage_radius_sq, spec.dt, spec.window == "steady",
-                                   backend=spec.backend, threads=spec.threads)
+                p, m = outage_maps(
+                    xy,
+                    points.to(device),
+                    s.coverage_radius_sq,
+                    spec.dt,
+                    spec.window == "steady",
+                    backend=spec.backend,
+                    threads=spec.threads,
+                )
             pc[idx], tmax[idx] = p.cpu().to(torch.float64), m.cpu().to(torch.float64)
             if lost.any():
                 pc[idx[lost]] = tmax[idx[lost]] = float("nan")

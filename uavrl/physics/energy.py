@@ -36,8 +36,9 @@ def power_eq8(kin: Kinematics, scenario: Scenario, kinetic: bool = True) -> Tens
     return p + s.m * av if kinetic else p
 
 
-def spiral_power_eq13(t: Tensor, k: Tensor, zeta: Tensor, tau: Tensor | float, scenario: Scenario,
-                      kinetic: bool = True) -> Tensor:
+def spiral_power_eq13(
+    t: Tensor, k: Tensor, zeta: Tensor, tau: Tensor | float, scenario: Scenario, kinetic: bool = True
+) -> Tensor:
     """Closed form (13): power in W at time ``t`` (s, from the leg's start, 0 < t <= tau) on the
     spiral whose leg takes ``tau`` s (broadcast against ``t``, ``k``, ``zeta``)."""
     s = scenario
@@ -55,6 +56,8 @@ def oval_power_eq16(q: Tensor, tau: Tensor | float, scenario: Scenario) -> Tenso
     """Closed form (16): power in W of a ring of radius ``q`` (m) flown once per ``tau`` s
     (broadcast against ``q``)."""
     s = scenario
-    return tau / (2.0 * math.pi * q) * (
-        s.c2 + 16.0 * math.pi**4 * q**2 * (s.c2 + s.c1 * s.g**2 * q**2) / (s.g**2 * tau**4)
+    return (
+        tau
+        / (2.0 * math.pi * q)
+        * (s.c2 + 16.0 * math.pi**4 * q**2 * (s.c2 + s.c1 * s.g**2 * q**2) / (s.g**2 * tau**4))
     )

@@ -39,8 +39,9 @@ class EnergySpec(Settings):
 
     section = "energy"
 
-    method: str = setting("default", doc="default: the curve's physical method (spiral cycle, oval exact); "
-                                         "others: spiral leg, oval eq16")
+    method: str = setting(
+        "default", doc="default: the curve's physical method (spiral cycle, oval exact); others: spiral leg, oval eq16"
+    )
     dt: float = setting(1.0, doc="time between power samples", unit="s", gt=0.0)
 
 
@@ -164,21 +165,30 @@ class Evaluation:
         possible (:func:`unreportable`); ``floor=False`` lets powers below the level-flight floor pass
         (``uavrl.evaluate`` flags them instead: ``below_level_flight_floor``)."""
         floor_w = self.curve.scenario.level_flight_min_power if floor else -math.inf
-        bad = unreportable(self.avg_power_w, self.cov.pc, self.cov.tmax,
-                           window_lengths(self.curve, self.spec, self.params)[:, None], floor_w)
+        bad = unreportable(
+            self.avg_power_w,
+            self.cov.pc,
+            self.cov.tmax,
+            window_lengths(self.curve, self.spec, self.params)[:, None],
+            floor_w,
+        )
         if bad.any():
             i = int(torch.nonzero(bad)[0])
             design = ", ".join(f"{k}={v:g}" for k, v in self.design(i).items())
             p = float(self.avg_power_w[i])
             if floor and math.isfinite(p) and below_floor(self.avg_power_w[i : i + 1], floor_w).item():
-                raise ConfigError(f"{design_prefix(where, i, len(self))}design {design}: average power {p:g} W is below "
-                                  f"the level-flight floor {floor_w:.2f} W, which no closed flight can average: "
-                                  f"energy.method={self.energy.method} is not a reading a result may report "
-                                  "(docs/conventions.md)")
+                raise ConfigError(
+                    f"{design_prefix(where, i, len(self))}design {design}: average power {p:g} W is below "
+                    f"the level-flight floor {floor_w:.2f} W, which no closed flight can average: "
+                    f"energy.method={self.energy.method} is not a reading a result may report "
+                    "(docs/conventions.md)"
+                )
             lost = " and UAV positions that are not finite" if torch.isnan(self.cov.pc[i]).any() else ""
-            raise ConfigError(f"{design_prefix(where, i, len(self))}design {design}: the physics gives no "
-                              f"finite, physical result (average power {p:g} W{lost}); such a design is outside "
-                              "the model's numerical range")
+            raise ConfigError(
+                f"{design_prefix(where, i, len(self))}design {design}: the physics gives no "
+                f"finite, physical result (average power {p:g} W{lost}); such a design is outside "
+                "the model's numerical range"
+            )
 
 
 def envelope_or_why(curve: Curve, params: Tensor, flight: FlightSpec) -> dict[str, Tensor]:
@@ -229,9 +239,13 @@ def record_fault(record: dict[str, Any], window_s: float, floor_w: float) -> str
             return f"{k} is {v!r}, not a number"
     one = {k: torch.tensor([float(record[k])], dtype=torch.float64) for k in keys}
     fine_power, fine_tmax = torch.tensor([abs(floor_w) + 1.0]), torch.zeros(1)  # a reading that passes
-    tests = {"avg_power_w": (lambda t: impossible(t, fine_tmax, window_s, floor_w),
-                             f"a finite power >= the level-flight floor {floor_w:.2f} W"),
-             "tmax_worst_s": (lambda t: impossible(fine_power, t, window_s, floor_w), f"a T_max in [0, {window_s:g}] s")}
+    tests = {
+        "avg_power_w": (
+            lambda t: impossible(t, fine_tmax, window_s, floor_w),
+            f"a finite power >= the level-flight floor {floor_w:.2f} W",
+        ),
+        "tmax_worst_s": (lambda t: impossible(fine_power, t, window_s, floor_w), f"a T_max in [0, {window_s:g}] s"),
+    }
     for k in keys:
         test, allowed = tests.get(k, (lambda t: unreportable(fine_power, t, fine_tmax, window_s, floor_w), "[0, 1]"))
         if test(one[k]).item():
@@ -271,14 +285,17 @@ def _power_pool(pid: int) -> ThreadPoolExecutor:
     return ThreadPoolExecutor(max_workers=1, thread_name_prefix="uavrl-power")
 
 
-def _power_and_coverage(curve: Curve, params: Tensor, energy: EnergySpec, spec: CoverageSpec,
-                        device: str | torch.device) -> tuple[Tensor, CoverageResult]:
+def _power_and_coverage(
+    curve: Curve, params: Tensor, energy: EnergySpec, spec: CoverageSpec, device: str | torch.device
+) -> tuple[Tensor, CoverageResult]:
     """Average power (W, on the CPU) and coverage maps of ``params``: one after the other, or the
     power on a second thread while the coverage path runs where the cores are free
     (:func:`uavrl.physics.coverage.power_beside_coverage`). The same numbers either way; the
     energy step is checked first, and a failing power reports its own error as it would first."""
     if not power_beside_coverage(curve, params, spec, energy.dt, energy.method, device):
-        return curve.average_power(params.to(device), energy.method, energy.dt).cpu(), coverage(curve, params, spec, device)
+        return curve.average_power(params.to(device), energy.method, energy.dt).cpu(), coverage(
+            curve, params, spec, device
+        )
     curve.check_energy_dt(energy.method, energy.dt, params)
     future = _power_pool(os.getpid()).submit(curve.average_power, params.to(device), energy.method, energy.dt)
     try:

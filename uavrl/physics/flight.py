@@ -56,19 +56,26 @@ class FlightSpec(Settings):
 
     v_min: float = setting(3.0, doc="least airspeed a fixed wing holds (Zeng & Zhang 2017)", unit="m/s", ge=0.0)
     v_max: float = setting(100.0, doc="top airspeed (Zeng & Zhang 2017)", unit="m/s", gt=0.0)
-    load_max: float = setting(round(math.sqrt(1.0 + (ZENG_ZHANG_ACCEL_MAX / Scenario.g) ** 2), 4),
-                              doc="largest load factor n = sqrt(1 + (a_n/g)^2) of a level turn (a_n <= 5 m/s^2)",
-                              ge=1.0)
-    dt: float = setting(0.1, doc="time between the samples of one period at which the limits are read", unit="s",
-                        gt=0.0)
-    enforce: bool | None = setting(None, optional=True,
-                                   doc="true: a design outside the limits is infeasible in every problem; "
-                                       "null: the family's default (off for the paper's, on for the free-form one)")
+    load_max: float = setting(
+        round(math.sqrt(1.0 + (ZENG_ZHANG_ACCEL_MAX / Scenario.g) ** 2), 4),
+        doc="largest load factor n = sqrt(1 + (a_n/g)^2) of a level turn (a_n <= 5 m/s^2)",
+        ge=1.0,
+    )
+    dt: float = setting(
+        0.1, doc="time between the samples of one period at which the limits are read", unit="s", gt=0.0
+    )
+    enforce: bool | None = setting(
+        None,
+        optional=True,
+        doc="true: a design outside the limits is infeasible in every problem; "
+        "null: the family's default (off for the paper's, on for the free-form one)",
+    )
 
     def check(self) -> None:
         if not self.v_min < self.v_max:
-            raise ConfigError(f"flight.v_min={self.v_min:g} is out of range: allowed < flight.v_max = "
-                              f"{self.v_max:g} (m/s)")
+            raise ConfigError(
+                f"flight.v_min={self.v_min:g} is out of range: allowed < flight.v_max = {self.v_max:g} (m/s)"
+            )
 
 
 def resolve_enforce(curve: Curve, spec: FlightSpec) -> FlightSpec:
@@ -88,8 +95,10 @@ def check_enforceable(curve: Curve, spec: FlightSpec) -> None:
         return
     kin = curve.kinematics(curve.default_design(), torch.tensor([0.5]), derivatives=True)
     if kin.vel is None or kin.acc is None:
-        raise ConfigError(f"flight.enforce=true needs velocities and accelerations, and curve={curve.name} gives "
-                          "positions only: allowed flight.enforce=false")
+        raise ConfigError(
+            f"flight.enforce=true needs velocities and accelerations, and curve={curve.name} gives "
+            "positions only: allowed flight.enforce=false"
+        )
 
 
 MAX_SAMPLES = 1_000_000
@@ -101,8 +110,10 @@ def check_flight_dt(curve: Curve, spec: FlightSpec, params: Tensor) -> None:
     ``params`` (a ConfigError naming the key and the least step allowed)."""
     longest = float(curve.period(curve.complete(params).reshape(-1, curve.dim)).max())
     if longest / spec.dt > MAX_SAMPLES:
-        raise ConfigError(f"flight.dt={spec.dt:g} is out of range: allowed >= {longest / MAX_SAMPLES:g} (s): at most "
-                          f"{MAX_SAMPLES:,} samples of the longest period ({longest:g} s)")
+        raise ConfigError(
+            f"flight.dt={spec.dt:g} is out of range: allowed >= {longest / MAX_SAMPLES:g} (s): at most "
+            f"{MAX_SAMPLES:,} samples of the longest period ({longest:g} s)"
+        )
 
 
 KEYS = ("speed_min_mps", "speed_max_mps", "load_factor_max", "radius_max_m", "time_outside_s", "period_s")
@@ -172,10 +183,12 @@ def sampled_envelope(curve: Curve, params: Tensor, spec: FlightSpec = FlightSpec
 
 
 def _no_extremes(B: int) -> dict[str, Tensor]:
-    return {"speed_min_mps": torch.full((B,), math.inf, dtype=torch.float64),
-            "speed_max_mps": torch.full((B,), -math.inf, dtype=torch.float64),
-            "load_factor_max": torch.full((B,), -math.inf, dtype=torch.float64),
-            "radius_max_m": torch.full((B,), -math.inf, dtype=torch.float64)}
+    return {
+        "speed_min_mps": torch.full((B,), math.inf, dtype=torch.float64),
+        "speed_max_mps": torch.full((B,), -math.inf, dtype=torch.float64),
+        "load_factor_max": torch.full((B,), -math.inf, dtype=torch.float64),
+        "radius_max_m": torch.full((B,), -math.inf, dtype=torch.float64),
+    }
 
 
 def _result(acc: dict[str, Tensor], time_out: Tensor, periods: Tensor) -> dict[str, Tensor]:
@@ -210,19 +223,33 @@ def _chunk(curve: Curve, params: Tensor, span: Tensor, j0: int, j1: int, n: int,
     turn = turn_rate_accel(vel, speed_all, share)  # (b, N, L)
     got = _limits(curve, vel[:, :, :-1], kin.acc[:, :, :-1], kin.pos[:, :, :-1], speed_all[..., :-1], turn, spec)
     speed, load, radius = got["speed"], got["load"], got["radius"]
-    return {"speed_min_mps": speed.flatten(1).amin(-1), "speed_max_mps": speed.flatten(1).amax(-1),
-            "load_factor_max": load.flatten(1).amax(-1), "radius_max_m": radius.flatten(1).amax(-1),
-            "time_out": (got["outside"].to(torch.float64) * share).sum(-1)}
+    return {
+        "speed_min_mps": speed.flatten(1).amin(-1),
+        "speed_max_mps": speed.flatten(1).amax(-1),
+        "load_factor_max": load.flatten(1).amax(-1),
+        "radius_max_m": radius.flatten(1).amax(-1),
+        "time_out": (got["outside"].to(torch.float64) * share).sum(-1),
+    }
 
 
 def _require_derivatives(curve: Curve, kin: Kinematics) -> None:
     if kin.vel is None or kin.acc is None:
-        raise FlightUnavailable(f"curve={curve.name} gives no velocities and accelerations (local_polar with "
-                                "derivatives), so its flight envelope cannot be read")
+        raise FlightUnavailable(
+            f"curve={curve.name} gives no velocities and accelerations (local_polar with "
+            "derivatives), so its flight envelope cannot be read"
+        )
 
 
-def _limits(curve: Curve, vel: Tensor, acc: Tensor, pos: Tensor, speed: Tensor, turn: Tensor, spec: FlightSpec,
-            parts: bool = False) -> dict[str, Tensor]:
+def _limits(
+    curve: Curve,
+    vel: Tensor,
+    acc: Tensor,
+    pos: Tensor,
+    speed: Tensor,
+    turn: Tensor,
+    spec: FlightSpec,
+    parts: bool = False,
+) -> dict[str, Tensor]:
     """Per sample: speed (m/s), load factor, radius (m) (each infinite where the state is not finite),
     whether the state is not finite (``bad``) and whether the sample is outside the limits; with
     ``parts`` also the load factors of the exact normal acceleration and of the turn alone, whose
@@ -236,7 +263,9 @@ def _limits(curve: Curve, vel: Tensor, acc: Tensor, pos: Tensor, speed: Tensor, 
     speed = torch.where(bad, math.inf, speed)
     load = torch.where(bad, math.inf, load)
     radius = torch.where(bad, math.inf, radius)
-    outside = bad | (speed < spec.v_min) | (speed > spec.v_max) | (load > spec.load_max) | (radius > s.rho * (1.0 + RIM_RTOL))
+    outside = (
+        bad | (speed < spec.v_min) | (speed > spec.v_max) | (load > spec.load_max) | (radius > s.rho * (1.0 + RIM_RTOL))
+    )
     out = {"speed": speed, "load": load, "radius": radius, "bad": bad, "outside": outside}
     if parts:
         out["load_exact"] = torch.where(bad, math.inf, torch.sqrt(1.0 + (exact / s.g) ** 2))
@@ -259,7 +288,9 @@ FLAT_RTOL = 1e-12
 extremum is searched (a ring's speed is the same at every sample to rounding, 1e-16)."""
 
 
-def searched_envelope(curve: Curve, params: Tensor, corners: Tensor, spec: FlightSpec = FlightSpec()) -> dict[str, Tensor]:
+def searched_envelope(
+    curve: Curve, params: Tensor, corners: Tensor, spec: FlightSpec = FlightSpec()
+) -> dict[str, Tensor]:
     """:func:`sampled_envelope`'s numbers from the samples that decide them.
 
     Each UAV's samples j = 0 .. n-1 (at (j + 1/2) ``flight.dt``) are split at its corners (the
@@ -293,8 +324,13 @@ def searched_envelope(curve: Curve, params: Tensor, corners: Tensor, spec: Fligh
     near = torch.arange(-WINDOW, WINDOW + 2, dtype=torch.float64)
     idx = (torch.floor(at)[..., None] + near).reshape(B, N, -1)
     last = (n - 1)[:, None, None].to(torch.float64)
-    ends = torch.cat((torch.arange(WINDOW + 1, dtype=torch.float64).expand(B, N, -1),
-                      (last - torch.arange(WINDOW + 1, dtype=torch.float64)).expand(B, N, -1)), -1)
+    ends = torch.cat(
+        (
+            torch.arange(WINDOW + 1, dtype=torch.float64).expand(B, N, -1),
+            (last - torch.arange(WINDOW + 1, dtype=torch.float64)).expand(B, N, -1),
+        ),
+        -1,
+    )
     idx = torch.cat((idx, ends), -1)
     idx = torch.minimum(idx.clamp(min=0.0), last).to(torch.long)
     idx, _ = torch.sort(idx, -1)
@@ -337,8 +373,16 @@ def searched_envelope(curve: Curve, params: Tensor, corners: Tensor, spec: Fligh
 class _Search:
     """The state of one :func:`searched_envelope`: reads samples, keeps the extremes and the time outside."""
 
-    def __init__(self, curve: Curve, params: Tensor, periods: Tensor, n: Tensor, spec: FlightSpec,
-                 acc: dict[str, Tensor], time_out: Tensor) -> None:
+    def __init__(
+        self,
+        curve: Curve,
+        params: Tensor,
+        periods: Tensor,
+        n: Tensor,
+        spec: FlightSpec,
+        acc: dict[str, Tensor],
+        time_out: Tensor,
+    ) -> None:
         self.curve, self.params, self.periods, self.n, self.spec = curve, params, periods, n, spec
         self.N = curve.scenario.N
         self.acc, self.time_out = acc, time_out
@@ -355,13 +399,18 @@ class _Search:
         t_next = torch.where(last, 0.5 * dt, ((j + 1).to(torch.float64) + 0.5) * dt)
         rows = self.params.index_select(0, b)
         start, phase = self.start.index_select(0, row), self.phase.index_select(0, row)
-        kin = self.curve.uav_kinematics(torch.cat((rows, rows)), torch.cat((uav, uav)), torch.cat((t, t_next)),
-                                        (torch.cat((start, start)), torch.cat((phase, phase))))
+        kin = self.curve.uav_kinematics(
+            torch.cat((rows, rows)),
+            torch.cat((uav, uav)),
+            torch.cat((t, t_next)),
+            (torch.cat((start, start)), torch.cat((phase, phase))),
+        )
         _require_derivatives(self.curve, kin)
         assert kin.vel is not None and kin.acc is not None
         S = j.shape[0]
-        share = torch.where(last, self.periods.index_select(0, b) - (n - 1).to(torch.float64) * dt,
-                            torch.full_like(t, dt))
+        share = torch.where(
+            last, self.periods.index_select(0, b) - (n - 1).to(torch.float64) * dt, torch.full_like(t, dt)
+        )
         pair = torch.stack((kin.vel[:S], kin.vel[S:]), -2)  # (S, 2, 2): this sample's velocity, the next's
         speed_pair = torch.hypot(pair[..., 0], pair[..., 1])
         turn = turn_rate_accel(pair, speed_pair, share[:, None])[:, 0]
@@ -372,8 +421,12 @@ class _Search:
     def absorb(self, row: Tensor, got: dict[str, Tensor], counted: Tensor) -> None:
         """Fold samples into the extremes (all of them) and the time outside (those ``counted``)."""
         b = row // self.N
-        for key, q, how in (("speed_min_mps", "speed", "amin"), ("speed_max_mps", "speed", "amax"),
-                            ("load_factor_max", "load", "amax"), ("radius_max_m", "radius", "amax")):
+        for key, q, how in (
+            ("speed_min_mps", "speed", "amin"),
+            ("speed_max_mps", "speed", "amax"),
+            ("load_factor_max", "load", "amax"),
+            ("radius_max_m", "radius", "amax"),
+        ):
             self.acc[key].scatter_reduce_(0, b, got[q], how)
         spent = torch.where(counted & got["outside"], got["share"], 0.0)
         self.time_out.index_add_(0, row, spent)
@@ -383,8 +436,17 @@ class _Search:
         self.absorb(row, got, counted)
         return got
 
-    def search(self, row: Tensor, lo: Tensor, hi: Tensor, rec_lo: Tensor, rec_hi: Tensor, out_lo: Tensor,
-               out_hi: Tensor, knots: int) -> tuple[Tensor, ...]:
+    def search(
+        self,
+        row: Tensor,
+        lo: Tensor,
+        hi: Tensor,
+        rec_lo: Tensor,
+        rec_hi: Tensor,
+        out_lo: Tensor,
+        out_hi: Tensor,
+        knots: int,
+    ) -> tuple[Tensor, ...]:
         """Stretches ``lo .. hi`` of UAV rows ``row`` (G,), both ends read (their records
         :func:`_record` ``rec_lo``, ``rec_hi``), beside samples whose shape numbers are ``out_lo``,
         ``out_hi`` (G, Q): a stretch of at most ``knots`` steps is read whole; a longer one at
@@ -417,8 +479,15 @@ class _Search:
         self.time_out.index_add_(0, row[big], spent)
         split = cells & (inner > 0)
         rows2 = row[big][:, None].expand_as(split)
-        return (rows2[split], kj[:, :-1][split], kj[:, 1:][split], rec[:, :-1][split], rec[:, 1:][split],
-                line[:, :-3][split], line[:, 3:][split])
+        return (
+            rows2[split],
+            kj[:, :-1][split],
+            kj[:, 1:][split],
+            rec[:, :-1][split],
+            rec[:, 1:][split],
+            line[:, :-3][split],
+            line[:, 3:][split],
+        )
 
     def _peak_sides(self, row: Tensor, kj: Tensor, shape: Tensor, peak: Tensor) -> Tensor:
         """(G, K) bool: for each knot ``kj`` (G, K + 1) that is a local maximum of a shape number
@@ -473,8 +542,17 @@ def _cells_to_split(rec: Tensor, line: Tensor, spec: FlightSpec, s: Scenario) ->
     samples just outside), next to which the stretch's maximum of that number may lie."""
     speed, load_exact, load_turn, radius = rec[..., 0], rec[..., 2], rec[..., 3], rec[..., 4]
     bad = rec[..., SHAPE] > 0
-    breaks = torch.stack((speed < spec.v_min, speed > spec.v_max, load_exact > spec.load_max,
-                          load_turn > spec.load_max, radius > s.rho * (1.0 + RIM_RTOL), bad), -1)
+    breaks = torch.stack(
+        (
+            speed < spec.v_min,
+            speed > spec.v_max,
+            load_exact > spec.load_max,
+            load_turn > spec.load_max,
+            radius > s.rho * (1.0 + RIM_RTOL),
+            bad,
+        ),
+        -1,
+    )
     # a limit crossed inside a cell matters unless another is broken all through it (both knots)
     held = (breaks[:, 1:] & breaks[:, :-1]).any(-1)
     split = ((breaks[:, 1:] != breaks[:, :-1]).any(-1) & ~held) | bad[:, 1:] | bad[:, :-1]
@@ -511,10 +589,19 @@ def envelope_rows(env: dict[str, Tensor], start: int, stop_: int) -> dict[str, T
 def envelope_summary(env: dict[str, Tensor], i: int, spec: FlightSpec) -> dict[str, Any]:
     """Design ``i`` of :func:`flight_envelope` as JSON-ready numbers, with the limits beside them
     (an unbounded speed or load factor, a state the physics cannot place, is ``None``)."""
+
     def num(x: Tensor) -> float | None:
         v = float(x)
         return v if math.isfinite(v) else None
 
-    return {**{k: num(env[k][i]) for k in KEYS}, "within_limits": bool(env["within"][i]),
-            "limits": {"v_min_mps": spec.v_min, "v_max_mps": spec.v_max, "load_max": spec.load_max,
-                       "dt_s": spec.dt, "enforced": bool(spec.enforce)}}
+    return {
+        **{k: num(env[k][i]) for k in KEYS},
+        "within_limits": bool(env["within"][i]),
+        "limits": {
+            "v_min_mps": spec.v_min,
+            "v_max_mps": spec.v_max,
+            "load_max": spec.load_max,
+            "dt_s": spec.dt,
+            "enforced": bool(spec.enforce),
+        },
+    }

@@ -55,8 +55,9 @@ def _fleet_power(omega: float, radii: np.ndarray, scenario: Scenario) -> float:
     return float(circling_power(omega * radii, radii, scenario).mean())
 
 
-def best_period(radii: np.ndarray, scenario: Scenario, v_min: float = 3.0, v_max: float = 100.0,
-                load_max: float = math.inf) -> Period:
+def best_period(
+    radii: np.ndarray, scenario: Scenario, v_min: float = 3.0, v_max: float = 100.0, load_max: float = math.inf
+) -> Period:
     """The angular velocity (as a period tau = 2 pi / w, s) of least fleet-mean power for UAVs circling
     at ``radii`` (m, each > 0), inside the flight limits where some w keeps every UAV within them
     (speeds [``v_min``, ``v_max``] m/s, load factor <= ``load_max``), else over all w (``within`` False)."""
@@ -71,15 +72,25 @@ def best_period(radii: np.ndarray, scenario: Scenario, v_min: float = 3.0, v_max
     within = lo <= hi
     if not within:  # no common speed fits: the unconstrained optimum, reported as outside the limits
         lo, hi = 1e-6 / r.max(), 1e3 / r.min()
-    res = minimize_scalar(lambda lw: _fleet_power(math.exp(lw), r, scenario), bounds=(math.log(lo), math.log(hi)),
-                          method="bounded", options={"xatol": 1e-10})
+    res = minimize_scalar(
+        lambda lw: _fleet_power(math.exp(lw), r, scenario),
+        bounds=(math.log(lo), math.log(hi)),
+        method="bounded",
+        options={"xatol": 1e-10},
+    )
     w = math.exp(float(res.x))
     for edge in (lo, hi):  # the bounded search stops short of an edge optimum
         if _fleet_power(edge, r, scenario) < _fleet_power(w, r, scenario):
             w = edge
     v = w * r
-    return Period(2.0 * math.pi / w, _fleet_power(w, r, scenario), bool(within), float(v.min()), float(v.max()),
-                  float(np.sqrt(1.0 + (w * w * r / scenario.g) ** 2).max()))
+    return Period(
+        2.0 * math.pi / w,
+        _fleet_power(w, r, scenario),
+        bool(within),
+        float(v.min()),
+        float(v.max()),
+        float(np.sqrt(1.0 + (w * w * r / scenario.g) ** 2).max()),
+    )
 
 
 def _disk_sample(rho: float, per_side: int) -> np.ndarray:
@@ -183,8 +194,9 @@ def _candidates_torch(c, rho: float, tri, pairs):  # type: ignore[no-untyped-def
         ok = den.abs() > 1e-12 * rho * rho
         den = torch.where(ok, den, torch.ones_like(den))
         b2, e2 = (ba**2).sum(-1), (ea**2).sum(-1)
-        pts.append((a + torch.stack(((ea[:, 1] * b2 - ba[:, 1] * e2) / den, (ba[:, 0] * e2 - ea[:, 0] * b2) / den),
-                                    -1))[ok])
+        pts.append(
+            (a + torch.stack(((ea[:, 1] * b2 - ba[:, 1] * e2) / den, (ba[:, 0] * e2 - ea[:, 0] * b2) / den), -1))[ok]
+        )
     allp = torch.cat(pts)
     allp = allp[(allp**2).sum(-1) <= rho * rho * (1.0 + 1e-9)]
     return torch.sqrt(((allp[:, None, :] - c[None]) ** 2).sum(-1) + eps).min(-1).values
@@ -236,8 +248,9 @@ class Cover:
         return self.radius_m / self.rho
 
 
-def least_cover(n: int, rho: float = 1.0, starts: int = 8, iters: int = 100, seed: int = 0,
-                per_side: int = 60, polished: int = 2) -> Cover:
+def least_cover(
+    n: int, rho: float = 1.0, starts: int = 8, iters: int = 100, seed: int = 0, per_side: int = 60, polished: int = 2
+) -> Cover:
     """The smallest covering radius found for ``n`` UAVs over a cell of radius ``rho`` (m): ``starts``
     minimax-Lloyd runs (:func:`_lloyd`, ``iters`` each, on a sample of about ``per_side`` points
     across), the ``polished`` best of them descended further on the exact candidates (:func:`polish`),
@@ -295,10 +308,19 @@ def main(argv: list[str] | None = None) -> int:
 
     ap = argparse.ArgumentParser(prog="python -m uavrl.physics.formations", description=main.__doc__)
     ap.add_argument("n", type=int, nargs="*", help="fleet sizes (1 .. 64) to search covers for")
-    ap.add_argument("--table", type=float, nargs="+", metavar="DB",
-                    help="print the fewest-UAV table (Table 1's cell) for these SNR thresholds in dB")
-    ap.add_argument("--command", type=float, metavar="DB",
-                    help="print the uavrl.evaluate command of the fewest formation at this SNR threshold (dB)")
+    ap.add_argument(
+        "--table",
+        type=float,
+        nargs="+",
+        metavar="DB",
+        help="print the fewest-UAV table (Table 1's cell) for these SNR thresholds in dB",
+    )
+    ap.add_argument(
+        "--command",
+        type=float,
+        metavar="DB",
+        help="print the uavrl.evaluate command of the fewest formation at this SNR threshold (dB)",
+    )
     ap.add_argument("--out", help="the covers file the searched covers are merged into")
     ap.add_argument("--starts", type=int, default=12, help="starting placements per fleet size (1 .. 1000)")
     ap.add_argument("--seed", type=int, default=0)
@@ -367,16 +389,35 @@ class Formation:
     load_factor_max: float
 
 
-def flown(centres: np.ndarray, harmonic: np.ndarray, tau_s: float, scenario: Scenario, kind: str, slack_m: float,
-          v_min: float, v_max: float, load_max: float) -> Formation:
+def flown(
+    centres: np.ndarray,
+    harmonic: np.ndarray,
+    tau_s: float,
+    scenario: Scenario,
+    kind: str,
+    slack_m: float,
+    v_min: float,
+    v_max: float,
+    load_max: float,
+) -> Formation:
     """The :class:`Formation` of UAVs at ``centres`` (m) flying ``harmonic`` laps per ``tau_s`` (s)
     anticlockwise: speeds 2 pi m r / tau, power by :func:`circling_power`, limits checked per UAV."""
     r = np.hypot(centres[:, 0], centres[:, 1])
     v = 2.0 * math.pi * harmonic * r / tau_s
     load = np.sqrt(1.0 + (v * v / r / scenario.g) ** 2)
     within = bool(((v >= v_min * (1 - 1e-9)) & (v <= v_max * (1 + 1e-9)) & (load <= load_max * (1 + 1e-9))).all())
-    return Formation(centres, harmonic, float(tau_s), kind, float(slack_m), float(circling_power(v, r, scenario).mean()),
-                     within, float(v.min()), float(v.max()), float(load.max()))
+    return Formation(
+        centres,
+        harmonic,
+        float(tau_s),
+        kind,
+        float(slack_m),
+        float(circling_power(v, r, scenario).mean()),
+        within,
+        float(v.min()),
+        float(v.max()),
+        float(load.max()),
+    )
 
 
 @dataclass(frozen=True)
@@ -491,8 +532,9 @@ def _ways_to_fly(cover: Cover, scenario: Scenario, limits: tuple[float, float, f
     return out
 
 
-def fewest_uavs(scenario: Scenario, n_max: int = 30, v_min: float = 3.0, v_max: float = 100.0,
-                load_max: float = 1.1224) -> FleetAnswer:
+def fewest_uavs(
+    scenario: Scenario, n_max: int = 30, v_min: float = 3.0, v_max: float = 100.0, load_max: float = 1.1224
+) -> FleetAnswer:
     """The fewest UAVs for worst T_max = 0 over the cell of ``scenario`` (its R and rho; N is ignored):
     the proven lower bound and the fewest shipped cover that certifies as a formation, flown the
     cheapest certified way found (:func:`_ways_to_fly`; within the flight limits preferred)."""
@@ -507,8 +549,9 @@ def fewest_uavs(scenario: Scenario, n_max: int = 30, v_min: float = 3.0, v_max: 
     return FleetAnswer(lower, None, R, n_max)
 
 
-def formation_of(n: int, scenario: Scenario, v_min: float = 3.0, v_max: float = 100.0,
-                 load_max: float = 1.1224) -> Formation | None:
+def formation_of(
+    n: int, scenario: Scenario, v_min: float = 3.0, v_max: float = 100.0, load_max: float = 1.1224
+) -> Formation | None:
     """The shipped cover of ``n`` UAVs (:func:`shipped_cover`) over ``scenario``'s cell, flown the
     cheapest certified way found (:func:`_ways_to_fly`: within the flight limits, speeds
     [``v_min``, ``v_max``] m/s and load factor <= ``load_max``, preferred, then least fleet-mean power
@@ -561,37 +604,48 @@ def formation_command(f: Formation, scenario: Scenario, extra: tuple[str, ...] =
     coef: list[float] = []
     for (x, y), m in zip(f.centres, f.harmonic):
         terms = [0.0] * (4 * k)
-        terms[4 * (m - 1): 4 * m] = [float(x), float(-y), float(y), float(x)]  # ax, bx, ay, by at harmonic m
+        terms[4 * (m - 1) : 4 * m] = [float(x), float(-y), float(y), float(x)]  # ax, bx, ay, by at harmonic m
         coef += terms
     n = len(f.centres)
     default = Scenario()
-    cell = "".join(f" scenario.{name}={getattr(scenario, name)!r}" for name in ("rho", "H")
-                   if getattr(scenario, name) != getattr(default, name))
+    cell = "".join(
+        f" scenario.{name}={getattr(scenario, name)!r}"
+        for name in ("rho", "H")
+        if getattr(scenario, name) != getattr(default, name)
+    )
     tail = "".join(f" {shlex.quote(a)}" for a in extra)
-    return (f"python -m uavrl.evaluate curve=fourier curve.harmonics={k} scenario.N={n} "
-            f"scenario.gamma_db={scenario.gamma_db!r}{cell} 'curve.center=[{','.join(['0'] * 2 * n)}]' "
-            f"'curve.coef=[{','.join(repr(v) for v in coef)}]' curve.tau={f.tau_s!r}{tail}")
+    return (
+        f"python -m uavrl.evaluate curve=fourier curve.harmonics={k} scenario.N={n} "
+        f"scenario.gamma_db={scenario.gamma_db!r}{cell} 'curve.center=[{','.join(['0'] * 2 * n)}]' "
+        f"'curve.coef=[{','.join(repr(v) for v in coef)}]' curve.tau={f.tau_s!r}{tail}"
+    )
 
 
 def fleet_table(thresholds_db: list[float], n_max: int = 30) -> str:
     """The fewest-UAV table (markdown) for Table 1's cell at each SNR threshold (dB): R, the proven
     lower bound, the fewest certified formation, how it flies and its least power."""
-    rows = ["| γ (dB) | R (m) | R/ρ | lower bound (certified) | fewest found (certified) | exact | formation | "
-            "slack (m) | power (W) | τ (s) | speeds (m/s) | within limits |",
-            "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    rows = [
+        "| γ (dB) | R (m) | R/ρ | lower bound (certified) | fewest found (certified) | exact | formation | "
+        "slack (m) | power (W) | τ (s) | speeds (m/s) | within limits |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for g in thresholds_db:
         s = Scenario(gamma_db=g)
         a = fewest_uavs(s, n_max)
         low = "—" if a.lower is None else str(a.lower)
         f = a.formation
         if f is None:
-            rows.append(f"| {g:g} | {a.coverage_radius_m:.1f} | {a.coverage_radius_m / s.rho:.4f} | {low} | "
-                        f"none ≤ {n_max} | no | | | | | | |")
+            rows.append(
+                f"| {g:g} | {a.coverage_radius_m:.1f} | {a.coverage_radius_m / s.rho:.4f} | {low} | "
+                f"none ≤ {n_max} | no | | | | | | |"
+            )
             continue
-        rows.append(f"| {g:g} | {a.coverage_radius_m:.1f} | {a.coverage_radius_m / s.rho:.4f} | {low} | {a.found} | "
-                    f"{'yes' if a.exact else 'no'} | {f.kind} | {math.floor(f.slack_m * 1000) / 1000:.3f} | "
-                    f"{f.power_w:.2f} | {f.tau_s:.1f} | {f.speed_min_mps:.1f}–{f.speed_max_mps:.1f} | "
-                    f"{'yes' if f.within else 'no'} |")
+        rows.append(
+            f"| {g:g} | {a.coverage_radius_m:.1f} | {a.coverage_radius_m / s.rho:.4f} | {low} | {a.found} | "
+            f"{'yes' if a.exact else 'no'} | {f.kind} | {math.floor(f.slack_m * 1000) / 1000:.3f} | "
+            f"{f.power_w:.2f} | {f.tau_s:.1f} | {f.speed_min_mps:.1f}–{f.speed_max_mps:.1f} | "
+            f"{'yes' if f.within else 'no'} |"
+        )
     return "\n".join(rows)
 
 
@@ -621,8 +675,12 @@ def ring_speed(radius: float, scenario: Scenario) -> float:
     return (scenario.c2 / (3.0 * (scenario.c1 + scenario.c2 / (scenario.g * radius) ** 2))) ** 0.25
 
 
-def ring_optimum(scenario: Scenario, turns: float = 1.0, r_box: tuple[float, float] = (0.0, math.inf),
-                 tau_box: tuple[float, float] = (0.0, math.inf)) -> RingOptimum | None:
+def ring_optimum(
+    scenario: Scenario,
+    turns: float = 1.0,
+    r_box: tuple[float, float] = (0.0, math.inf),
+    tau_box: tuple[float, float] = (0.0, math.inf),
+) -> RingOptimum | None:
     """The certified optimum of one regular ring of ``scenario.N`` UAVs (``turns`` laps per tau),
     r in ``r_box`` (m) and tau in ``tau_box`` (s); None where no radius of the box covers the cell.
 

@@ -150,8 +150,9 @@ def sinr_covered(uav_xy: Tensor, points: Tensor, scenario: Scenario, labels: Ten
     return out
 
 
-def sinr_outage_maps(uav_xy: Tensor, points: Tensor, scenario: Scenario, dt: float,
-                     wrap: bool = False) -> tuple[Tensor, Tensor]:
+def sinr_outage_maps(
+    uav_xy: Tensor, points: Tensor, scenario: Scenario, dt: float, wrap: bool = False
+) -> tuple[Tensor, Tensor]:
     """P_c (fraction) and T_max (s) per design and point (B, P) under the SINR rule, from positions
     (B, N, T, 2): the results of :func:`uavrl.physics.coverage.outage_maps` for shared channels."""
     B, _, T, _ = uav_xy.shape

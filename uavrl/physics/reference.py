@@ -36,8 +36,7 @@ def outage_maps(xy: np.ndarray, points: np.ndarray, radius_sq: float, dt: float,
     return pc, tmax
 
 
-def outage_maps_numpy(xy: np.ndarray, points: np.ndarray, radius_sq: float, dt: float, wrap: bool,
-                      chunk: int = 1000):
+def outage_maps_numpy(xy: np.ndarray, points: np.ndarray, radius_sq: float, dt: float, wrap: bool, chunk: int = 1000):
     """The plain vectorised NumPy brute force (the baseline ``make bench`` measures).
 
     Every (point, UAV, sample) distance is computed; runs are read off the positions of covered
@@ -70,8 +69,11 @@ def proximity_channels(xy: np.ndarray, k: int) -> list[list[int]]:
     ``k`` channels whose closest co-channel pair is farthest apart (squared distances; the first in
     lexicographic order of restricted-growth labellings among equals), by enumeration."""
     N, T, _ = xy.shape
-    labellings = [lab for lab in itertools.product(range(k), repeat=N)
-                  if len(set(lab)) == k and all(lab[i] <= max(lab[:i], default=-1) + 1 for i in range(N))]
+    labellings = [
+        lab
+        for lab in itertools.product(range(k), repeat=N)
+        if len(set(lab)) == k and all(lab[i] <= max(lab[:i], default=-1) + 1 for i in range(N))
+    ]
     out = []
     for t in range(T):
         best, best_score = None, -math.inf
@@ -88,8 +90,15 @@ def proximity_channels(xy: np.ndarray, k: int) -> list[list[int]]:
     return out
 
 
-def sinr_covered_mask(xy: np.ndarray, points: np.ndarray, gamma0: float, H: float, gamma: float, radius_sq: float,
-                      channels: list[int] | list[list[int]]) -> np.ndarray:
+def sinr_covered_mask(
+    xy: np.ndarray,
+    points: np.ndarray,
+    gamma0: float,
+    H: float,
+    gamma: float,
+    radius_sq: float,
+    channels: list[int] | list[list[int]],
+) -> np.ndarray:
     """(P, T): SINR of the closest UAV (lowest index among equals) >= gamma, its own channel's other
     UAVs interfering; a UAV alone on its channel by the disk test d^2 <= R^2 (``radius_sq``). xy is (N, T, 2),
     written point by point and sample by sample, the interference summed in UAV order. ``channels``:

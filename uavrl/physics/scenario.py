@@ -42,22 +42,32 @@ class Scenario(Settings):
     H: float = setting(100.0, doc="UAV altitude", unit="m", ge=0.0, le=1e5)
     gamma0_db: float = setting(70.0, doc="reference received SNR at 1 m", unit="dB", ge=-300.0, le=300.0)
     gamma_db: float = setting(0.1, doc="received-SNR threshold", unit="dB", ge=-300.0, le=300.0)
-    c1: float = setting(0.00092, doc="parasitic-drag coefficient of eq. (7): P = c1 v^3", unit="kg/m", ge=1e-6,
-                        le=1e3)
-    c2: float = setting(2250.0, doc="induced-drag coefficient of eq. (7): P = c2 / v", unit="kg m^3/s^4", ge=1e-3,
-                        le=1e12)
+    c1: float = setting(0.00092, doc="parasitic-drag coefficient of eq. (7): P = c1 v^3", unit="kg/m", ge=1e-6, le=1e3)
+    c2: float = setting(
+        2250.0, doc="induced-drag coefficient of eq. (7): P = c2 / v", unit="kg m^3/s^4", ge=1e-3, le=1e12
+    )
     m: float = setting(10.0, doc="UAV mass", unit="kg", ge=0.0)
-    g: float = setting(9.81, doc="gravity (not in Table 1; 9.81 gives the ring's 104.15 W)", unit="m/s^2", ge=0.1,
-                       le=100.0)
-    channels: tuple[int, ...] | None = setting(None, optional=True,
-                                               doc="the channel of each UAV, labels 0 .. N-1; null: each its own "
-                                                   "(the paper's orthogonal case); [0,0,0,0,0]: full reuse")
-    threshold: str = setting("snr", choices=THRESHOLDS,
-                             doc="snr: the SINR threshold is gamma | rate: a rate requirement over the band split "
-                                 "equally among the K channels in use, gamma_K = 2^(r K) - 1, r = log2(1 + gamma)/N")
-    assignment: str = setting("static", choices=("static", "proximity"),
-                              doc="static: each UAV keeps its channel of scenario.channels | proximity: the K channels "
-                                  "given out anew at every sample, the closest co-channel UAVs as far apart as possible")
+    g: float = setting(
+        9.81, doc="gravity (not in Table 1; 9.81 gives the ring's 104.15 W)", unit="m/s^2", ge=0.1, le=100.0
+    )
+    channels: tuple[int, ...] | None = setting(
+        None,
+        optional=True,
+        doc="the channel of each UAV, labels 0 .. N-1; null: each its own "
+        "(the paper's orthogonal case); [0,0,0,0,0]: full reuse",
+    )
+    threshold: str = setting(
+        "snr",
+        choices=THRESHOLDS,
+        doc="snr: the SINR threshold is gamma | rate: a rate requirement over the band split "
+        "equally among the K channels in use, gamma_K = 2^(r K) - 1, r = log2(1 + gamma)/N",
+    )
+    assignment: str = setting(
+        "static",
+        choices=("static", "proximity"),
+        doc="static: each UAV keeps its channel of scenario.channels | proximity: the K channels "
+        "given out anew at every sample, the closest co-channel UAVs as far apart as possible",
+    )
 
     def __post_init__(self) -> None:
         ch = self.channels
@@ -74,16 +84,22 @@ class Scenario(Settings):
                 raise ConfigError(f"{shown}: one channel per UAV, allowed a list of scenario.N = {self.N} labels")
             for c in self.channels:
                 if isinstance(c, bool) or not isinstance(c, int) or not 0 <= c < self.N:
-                    raise ConfigError(f"{shown}: {c!r} is not a channel label: allowed integers 0 .. {self.N - 1} "
-                                      f"(at most as many channels as UAVs)")
+                    raise ConfigError(
+                        f"{shown}: {c!r} is not a channel label: allowed integers 0 .. {self.N - 1} "
+                        f"(at most as many channels as UAVs)"
+                    )
         if self.assignment == "proximity":
             if self.channels is None:
-                raise ConfigError("scenario.assignment=proximity gives out the K channels of scenario.channels anew at "
-                                  "every sample; scenario.channels=null gives each UAV its own: allowed a list of "
-                                  "scenario.N labels")
+                raise ConfigError(
+                    "scenario.assignment=proximity gives out the K channels of scenario.channels anew at "
+                    "every sample; scenario.channels=null gives each UAV its own: allowed a list of "
+                    "scenario.N labels"
+                )
             if self.N > MAX_PROXIMITY_UAVS:
-                raise ConfigError(f"scenario.assignment=proximity with scenario.N={self.N}: allowed fleets of 1 .. "
-                                  f"{MAX_PROXIMITY_UAVS} UAVs (every partition into K channels is scored at each sample)")
+                raise ConfigError(
+                    f"scenario.assignment=proximity with scenario.N={self.N}: allowed fleets of 1 .. "
+                    f"{MAX_PROXIMITY_UAVS} UAVs (every partition into K channels is scored at each sample)"
+                )
         if not self.coverage_radius_sq > 0.0:
             raise ConfigError(
                 f"scenario.gamma0_db={self.gamma0_db:g} with scenario.gamma_db={self.gamma_db:g} and "

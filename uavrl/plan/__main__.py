@@ -30,8 +30,19 @@ from uavrl.shell.orchestrator import Phase
 from uavrl.physics import CURVES, FlightSpec, Scenario
 from uavrl.plan import cell as cell_job
 from uavrl.plan.cell import CellFacts, FormationError, FormationValidator, cell_facts
-from uavrl.plan.assemble import (CELLS, FORMATION, assignments_of, cell_key, cell_physics, expected_cells, families_of, family_label,
-                                 key_of, load_cells, plan_report)
+from uavrl.plan.assemble import (
+    CELLS,
+    FORMATION,
+    assignments_of,
+    cell_key,
+    cell_physics,
+    expected_cells,
+    families_of,
+    family_label,
+    key_of,
+    load_cells,
+    plan_report,
+)
 from uavrl.plan.report import formation_rows, gaps, markdown, plot_heatmaps
 from uavrl.physics.interference import partitions
 from uavrl.plan.settings import ASSIGNMENT_TEXT, CELL_KEYS, PROXIMITY, CellSettings, PlanSettings
@@ -50,8 +61,12 @@ SUBDIR = "N${cell.N}_K${cell.channels}_${cell.mode}${cell.requirement}_rho${cell
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     # a FormationError is a bug, not bad input: nothing written, the cells kept
-    return app.run_study(PROG, lambda: _main(argv), "finished cells are kept: run the same command again to continue",
-                         internal=(FormationError,))
+    return app.run_study(
+        PROG,
+        lambda: _main(argv),
+        "finished cells are kept: run the same command again to continue",
+        internal=(FormationError,),
+    )
 
 
 def check_argv(argv: list[str]) -> None:
@@ -63,8 +78,9 @@ def check_argv(argv: list[str]) -> None:
         if fix is not None:
             where = "per job" if key.startswith("curve") else "per cell"
             raise ConfigError(f"{a}: the plan sets {key} {where}: use {fix}")
-    orchestrator.check_own_sweeps(PROG, argv, "plan", "its cells from plan.uavs, plan.requirements, "
-                                                      "plan.channels, plan.rho and plan.H")
+    orchestrator.check_own_sweeps(
+        PROG, argv, "plan", "its cells from plan.uavs, plan.requirements, plan.channels, plan.rho and plan.H"
+    )
 
 
 def _as_list(value: str) -> str:
@@ -91,13 +107,21 @@ def _assignments(value: str) -> str:
 
 
 _PLAN_KEYS = {
-    "N": ("plan.uavs", _as_list), "channels": ("plan.channels", _as_list), "mode": ("plan.requirement", str),
-    "requirement": ("plan.requirements", _as_list), "rho": ("plan.rho", _as_list), "H": ("plan.H", _as_list),
+    "N": ("plan.uavs", _as_list),
+    "channels": ("plan.channels", _as_list),
+    "mode": ("plan.requirement", str),
+    "requirement": ("plan.requirements", _as_list),
+    "rho": ("plan.rho", _as_list),
+    "H": ("plan.H", _as_list),
     "assignment": ("plan.assignments", _assignments),
 }
 """``cell.<key>``: the ``plan.*`` key that sets it (and the value it takes from the cell's)."""
-_SCENARIO_KEYS = {**_PLAN_KEYS, "channels": ("plan.channels", _channel_count),
-                  "threshold": ("plan.requirement", str), "gamma_db": ("plan.requirements", _as_list)}
+_SCENARIO_KEYS = {
+    **_PLAN_KEYS,
+    "channels": ("plan.channels", _channel_count),
+    "threshold": ("plan.requirement", str),
+    "gamma_db": ("plan.requirements", _as_list),
+}
 """``scenario.<key>`` of :data:`CELL_KEYS`: the ``plan.*`` key that sets it."""
 
 
@@ -114,8 +138,10 @@ def plan_override(key: str, value: str) -> str | None:
         return f"plan.families={_as_list(value)} (the families the plan compares)"
     if key == "curve.search":
         searched = "true" if "tau" in value else "false"
-        return (f"plan.search_tau={searched} (the plan searches each family's own parameters, with tau when "
-                "plan.search_tau)")
+        return (
+            f"plan.search_tau={searched} (the plan searches each family's own parameters, with tau when "
+            "plan.search_tau)"
+        )
     return None
 
 
@@ -133,8 +159,12 @@ def facts_of(s: PlanSettings, job_argv: list[str]) -> Callable[[str, dict[str, A
     of another family, or outside its grid). Each family's config is composed once, each cell's
     physics built once."""
     families = {family_label(f, s): f for f in s.families}
-    grid = {(family_label(f, s), key_of(c, a)) for c in expected_cells(s) for f in families_of(c, s)
-            for a in assignments_of(c, s)}
+    grid = {
+        (family_label(f, s), key_of(c, a))
+        for c in expected_cells(s)
+        for f in families_of(c, s)
+        for a in assignments_of(c, s)
+    }
 
     @cache
     def config(label: str) -> DictConfig:
@@ -158,8 +188,12 @@ def phases(s: PlanSettings, job_argv: list[str]) -> list[Phase]:
     channels (``cell.assignment``)."""
     out = []
     cells = Path(s.dir) / CELLS
-    grid = (f"cell.mode={s.requirement}", f"cell.requirement={','.join(repr(float(r)) for r in s.requirements)}",
-            f"cell.rho={','.join(repr(float(r)) for r in s.rho)}", f"cell.H={','.join(repr(float(h)) for h in s.H)}")
+    grid = (
+        f"cell.mode={s.requirement}",
+        f"cell.requirement={','.join(repr(float(r)) for r in s.requirements)}",
+        f"cell.rho={','.join(repr(float(r)) for r in s.rho)}",
+        f"cell.H={','.join(repr(float(h)) for h in s.H)}",
+    )
     per_n = len(s.requirements) * len(s.rho) * len(s.H)
     for family in s.families:
         head = (*job_argv, *family_overrides(family, s), *grid, f"hydra.sweep.dir={cells / family_label(family, s)}")
@@ -171,25 +205,48 @@ def phases(s: PlanSettings, job_argv: list[str]) -> list[Phase]:
             if s.assignments == "all" and k >= 1:
                 for n in ns:
                     parts = partitions(n, k)
-                    out.append(Phase(f"{family} K={k} N={n}", "plan.cell",
-                                     (*head, f"cell.N={n}", f"cell.channels={k}", f"cell.assignment={','.join(parts)}",
-                                      f"hydra.sweep.subdir={SUBDIR}_A${{cell.assignment}}"),
-                                     f"{what}, N = {n}, {len(parts)} assignment(s): {len(parts) * per_n} cell(s)"))
+                    out.append(
+                        Phase(
+                            f"{family} K={k} N={n}",
+                            "plan.cell",
+                            (
+                                *head,
+                                f"cell.N={n}",
+                                f"cell.channels={k}",
+                                f"cell.assignment={','.join(parts)}",
+                                f"hydra.sweep.subdir={SUBDIR}_A${{cell.assignment}}",
+                            ),
+                            f"{what}, N = {n}, {len(parts)} assignment(s): {len(parts) * per_n} cell(s)",
+                        )
+                    )
                 continue
             moving = s.assignments == PROXIMITY and k >= 1
-            out.append(Phase(f"{family} K={k}", "plan.cell",
-                             (*head, f"cell.N={','.join(map(str, ns))}", f"cell.channels={k}",
-                              *([f"cell.assignment={PROXIMITY}"] if moving else []),
-                              f"hydra.sweep.subdir={SUBDIR}{'_Aproximity' if moving else ''}"),
-                             f"{what}{' by proximity' if moving else ''}: {len(ns) * per_n} cell(s)"))
+            out.append(
+                Phase(
+                    f"{family} K={k}",
+                    "plan.cell",
+                    (
+                        *head,
+                        f"cell.N={','.join(map(str, ns))}",
+                        f"cell.channels={k}",
+                        *([f"cell.assignment={PROXIMITY}"] if moving else []),
+                        f"hydra.sweep.subdir={SUBDIR}{'_Aproximity' if moving else ''}",
+                    ),
+                    f"{what}{' by proximity' if moving else ''}: {len(ns) * per_n} cell(s)",
+                )
+            )
     return out
 
 
 def finished(out: Path, s: PlanSettings, facts: Callable[[str, dict[str, Any]], CellFacts | None]) -> int:
     """How many of the plan's (family, cell) jobs have finished (their cell.json checked against
     ``facts``, :func:`facts_of`)."""
-    want = {(family_label(f, s), key_of(c, a)) for c in expected_cells(s) for f in families_of(c, s)
-            for a in assignments_of(c, s)}
+    want = {
+        (family_label(f, s), key_of(c, a))
+        for c in expected_cells(s)
+        for f in families_of(c, s)
+        for a in assignments_of(c, s)
+    }
     return len(want & set(load_cells(out, facts)))
 
 
@@ -211,21 +268,34 @@ def _main(argv: list[str]) -> int:
     # the jobs get every override but the plan's own lists (they choose cells, not what a cell computes)
     job_argv = [a for a in argv if not a.split("=", 1)[0].lstrip("+~").startswith("plan.")]
     todo = phases(s, job_argv)
-    v = orchestrator.validate(todo, launcher, settings(Limits, cfg.limits, "limits"), "the plan's cell jobs",
-                              estimate=True, here=True, prog=PROG)
+    v = orchestrator.validate(
+        todo,
+        launcher,
+        settings(Limits, cfg.limits, "limits"),
+        "the plan's cell jobs",
+        estimate=True,
+        here=True,
+        prog=PROG,
+    )
     if v.error is not None:  # (first: a folder of another experiment's cells is named as that)
         raise ConfigError(f"{v.error} (nothing was run)")
     facts = facts_of(s, job_argv)
     done = finished(out, s, facts)  # every cell already there is checked before the first job runs
     n = v.jobs
-    print(f"{PROG}: {n} cell job(s) valid ({len(expected_cells(s))} cell(s), {len(s.families)} famil(ies)); "
-          f"expected to take {expected_words(v.estimate_s)} on this machine (from its measured rates; "
-          f"at least {duration(v.seconds)} of computing together)", file=sys.stderr)
+    print(
+        f"{PROG}: {n} cell job(s) valid ({len(expected_cells(s))} cell(s), {len(s.families)} famil(ies)); "
+        f"expected to take {expected_words(v.estimate_s)} on this machine (from its measured rates; "
+        f"at least {duration(v.seconds)} of computing together)",
+        file=sys.stderr,
+    )
     own = sum(c.channels == 0 and c.mode == "snr" for c in expected_cells(s))
     if own:
-        print(f"{PROG}: then the certified formations of {own} own-channel cell(s) validated at the report "
-              f"resolution (grid {cfg.coverage.grid_n}, dt {cfg.coverage.dt:g} s; each once, kept under "
-              f"{out / CELLS / FORMATION})", file=sys.stderr)
+        print(
+            f"{PROG}: then the certified formations of {own} own-channel cell(s) validated at the report "
+            f"resolution (grid {cfg.coverage.grid_n}, dt {cfg.coverage.dt:g} s; each once, kept under "
+            f"{out / CELLS / FORMATION})",
+            file=sys.stderr,
+        )
     if validate_only:
         return 0
     from uavrl.core.progress import progress_bar
@@ -238,8 +308,11 @@ def _main(argv: list[str]) -> int:
                 bar.n = min(n, finished(out, s, facts))  # jobs a launcher ran in other processes count too
                 bar.refresh()
                 if code:
-                    print(f"{PROG}: phase {phase.name} stopped (exit {code}); finished cells are kept: run the same "
-                          "command again to continue", file=sys.stderr)
+                    print(
+                        f"{PROG}: phase {phase.name} stopped (exit {code}); finished cells are kept: run the same "
+                        "command again to continue",
+                        file=sys.stderr,
+                    )
                     return code
         finally:
             cell_job.progress = None
@@ -253,19 +326,22 @@ def _main(argv: list[str]) -> int:
     report = plan_report(s, load_cells(out, facts), physics_of, extra)
     report["formations"] = formation_rows(s, scenario, flight, extra, validator)
     figures = plot_heatmaps(out, report)
-    about = [f"Grid: N in {report['uavs']}, requirement ({s.requirement}) in {report['requirements']} "
-             f"{report['unit']}, channels {report['channels']} (0: own; {ASSIGNMENT_TEXT[s.assignments]}), ρ {report['rho']} m, H {report['H']} m; "
-             f"caps {report['caps_s']} s; families {', '.join(report['families'])}. Fronts: "
-             f"{cfg.pareto.method} (n = {cfg.pareto.n} per searched parameter) at grid {cfg.env.grid_n}, "
-             f"dt {cfg.env.dt:g} s; validated at grid {cfg.coverage.grid_n}, dt {cfg.coverage.dt:g} s "
-             f"(horizon {cfg.coverage.horizon:g} s)."]
+    about = [
+        f"Grid: N in {report['uavs']}, requirement ({s.requirement}) in {report['requirements']} "
+        f"{report['unit']}, channels {report['channels']} (0: own; {ASSIGNMENT_TEXT[s.assignments]}), ρ {report['rho']} m, H {report['H']} m; "
+        f"caps {report['caps_s']} s; families {', '.join(report['families'])}. Fronts: "
+        f"{cfg.pareto.method} (n = {cfg.pareto.n} per searched parameter) at grid {cfg.env.grid_n}, "
+        f"dt {cfg.env.dt:g} s; validated at grid {cfg.coverage.grid_n}, dt {cfg.coverage.dt:g} s "
+        f"(horizon {cfg.coverage.horizon:g} s)."
+    ]
     g = gaps(report)
     if g.size:
         about.append(f"Found answers lie {g.min():.2f}–{g.max():.2f} % above the level-flight floor.")
     RunFolder(out).write_json("plan.json", report)
     RunFolder(out).write_text("PLAN.md", markdown(report, figures, about))
-    print(f"written: {out / 'PLAN.md'}, {out / 'plan.json'}, {', '.join(str(out / f) for f in figures)}",
-          file=sys.stderr)
+    print(
+        f"written: {out / 'PLAN.md'}, {out / 'plan.json'}, {', '.join(str(out / f) for f in figures)}", file=sys.stderr
+    )
     return 0
 
 

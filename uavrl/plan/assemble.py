@@ -62,8 +62,9 @@ def expected_cells(s: PlanSettings) -> list[CellSettings]:
     out = []
     for n, req, k, rho, h in itertools.product(s.uavs, s.requirements, s.channels, s.rho, s.H):
         if k <= n:
-            out.append(CellSettings(N=n, mode=s.requirement, requirement=float(req), channels=k, rho=float(rho),
-                                    H=float(h)))
+            out.append(
+                CellSettings(N=n, mode=s.requirement, requirement=float(req), channels=k, rho=float(rho), H=float(h))
+            )
     return out
 
 
@@ -80,13 +81,29 @@ def assignments_of(cell: CellSettings, s: PlanSettings) -> list[str]:
 
 def cell_key(cell: dict[str, Any]) -> tuple[Any, ...]:
     """A cell (as cell.json's ``cell``, or a CellSettings' fields) as a hashable key."""
-    return (int(cell["N"]), str(cell["mode"]), float(cell["requirement"]), int(cell["channels"]),
-            float(cell["rho"]), float(cell["H"]), str(cell.get("assignment", "")))
+    return (
+        int(cell["N"]),
+        str(cell["mode"]),
+        float(cell["requirement"]),
+        int(cell["channels"]),
+        float(cell["rho"]),
+        float(cell["H"]),
+        str(cell.get("assignment", "")),
+    )
 
 
 def key_of(cell: CellSettings, assignment: str = "") -> tuple[Any, ...]:
-    return cell_key({"N": cell.N, "mode": cell.mode, "requirement": cell.requirement, "channels": cell.channels,
-                     "rho": cell.rho, "H": cell.H, "assignment": assignment})
+    return cell_key(
+        {
+            "N": cell.N,
+            "mode": cell.mode,
+            "requirement": cell.requirement,
+            "channels": cell.channels,
+            "rho": cell.rho,
+            "H": cell.H,
+            "assignment": assignment,
+        }
+    )
 
 
 def cell_fault(obj: Any, facts: Any = None) -> str | None:
@@ -127,8 +144,10 @@ def _against(facts: Any, floor: float, window: float, impossible: Any) -> str | 
     if not math.isclose(window, facts.window_s, rel_tol=FLOOR_RTOL, abs_tol=0.0):
         return f"states window_s={window!r} s but the cell's coverage window is {facts.window_s:g} s"
     if impossible is not facts.tmax_zero_impossible:
-        return (f"states covering.tmax_zero_impossible={impossible!r} but the scenario's covering bound says "
-                f"{facts.tmax_zero_impossible}")
+        return (
+            f"states covering.tmax_zero_impossible={impossible!r} but the scenario's covering bound says "
+            f"{facts.tmax_zero_impossible}"
+        )
     return None
 
 
@@ -149,8 +168,9 @@ def _design_fault(curve: Any, design: Any) -> str | None:
     return None
 
 
-def load_cells(out: Path, facts: Callable[[str, dict[str, Any]], Any] | None = None
-               ) -> dict[tuple[str, tuple[Any, ...]], dict[str, Any]]:
+def load_cells(
+    out: Path, facts: Callable[[str, dict[str, Any]], Any] | None = None
+) -> dict[tuple[str, tuple[Any, ...]], dict[str, Any]]:
     """Every finished cell under ``out/cells``: (family folder, cell key) -> its cell.json. A file
     that cannot be read or reported (:func:`cell_fault`, against ``facts(family folder, cell)``
     where that gives the cell's facts) is refused with one line naming it."""
@@ -160,8 +180,9 @@ def load_cells(out: Path, facts: Callable[[str, dict[str, Any]], Any] | None = N
         return found
     for f in sorted(root.glob("*/*/cell.json")):
         if any(p.is_symlink() for p in (f.parent.parent, f.parent, f)) or not f.is_file():
-            raise ConfigError(f"{f}: not a plain file in a cell's folder: remove that cell's folder (a re-run computes "
-                              "it again)")
+            raise ConfigError(
+                f"{f}: not a plain file in a cell's folder: remove that cell's folder (a re-run computes it again)"
+            )
         try:
             obj = json.loads(RunFolder(f.parent).read_text(f.name))  # (never through a link)
         except (OSError, ValueError) as e:
@@ -174,8 +195,9 @@ def load_cells(out: Path, facts: Callable[[str, dict[str, Any]], Any] | None = N
             except ConfigError as e:
                 why = f"holds a cell that is no scenario of this plan ({e})"
         if why:
-            raise ConfigError(f"cell file {f}: {why}: remove that cell's folder (a re-run of the plan computes it "
-                              "again)")
+            raise ConfigError(
+                f"cell file {f}: {why}: remove that cell's folder (a re-run of the plan computes it again)"
+            )
         found[(f.parent.parent.name, cell_key(obj["cell"]))] = obj
     return found
 
@@ -191,8 +213,9 @@ def preference_of(a: dict[str, Any]) -> tuple[bool, float]:
     return preference(a.get("within_flight_limits"), a["avg_power_w"])
 
 
-def answer(cells: dict[str, dict[str, Any] | None], cap: float, physics: dict[str, Any] | None = None
-           ) -> dict[str, Any]:
+def answer(
+    cells: dict[str, dict[str, Any] | None], cap: float, physics: dict[str, Any] | None = None
+) -> dict[str, Any]:
     """The least-power design (within the flight limits where one is: :func:`preference`) of every
     family's cell (family -> cell.json, None when it has not run)
     whose validated worst T_max is <= ``cap`` s, and of the cell's certified formation
@@ -203,8 +226,11 @@ def answer(cells: dict[str, dict[str, Any] | None], cap: float, physics: dict[st
     covering = [c["covering"] for c in done.values()] + ([physics["covering"]] if physics else [])
     if cap == 0.0 and any(c["tmax_zero_impossible"] for c in covering):
         reads = [f for f, c in done.items() for r in c["validated"] if r["tmax_worst_s"] == 0.0]
-        return {"status": "certified_infeasible", "statement": covering[0]["statement"],
-                "grid_reads_zero": sorted(set(reads))}
+        return {
+            "status": "certified_infeasible",
+            "statement": covering[0]["statement"],
+            "grid_reads_zero": sorted(set(reads)),
+        }
     if len(done) < len(cells):
         return {"status": "missing", "families": sorted(f for f, c in cells.items() if c is None)}
     best: dict[str, Any] | None = None
@@ -219,16 +245,28 @@ def answer(cells: dict[str, dict[str, Any] | None], cap: float, physics: dict[st
             within = (r.get("flight") or {}).get("within_limits")
             if t <= cap + TIME_SLACK_S and (best is None or preference(within, p) < preference_of(best)):
                 floor = c["floor_w"]
-                best = {"status": "found", "family": family, "curve": c.get("curve"), "design": r["design"], "avg_power_w": p,
-                        "tmax_worst_s": t, "gap_to_floor_w": p - floor, "gap_to_floor_pct": 100.0 * (p - floor) / floor,
-                        "within_flight_limits": within, "channel_labels": c["scenario"]["channels"]}
+                best = {
+                    "status": "found",
+                    "family": family,
+                    "curve": c.get("curve"),
+                    "design": r["design"],
+                    "avg_power_w": p,
+                    "tmax_worst_s": t,
+                    "gap_to_floor_w": p - floor,
+                    "gap_to_floor_pct": 100.0 * (p - floor) / floor,
+                    "within_flight_limits": within,
+                    "channel_labels": c["scenario"]["channels"],
+                }
     formation = None if physics is None else physics.get("formation")
     if formation is not None and (best is None or preference_of(formation) <= preference_of(best)):
         return formation  # on a tie the certified design answers (its T_max = 0 holds off the grid too)
     if best is not None:
         return best
-    return {"status": "not_found", "least_tmax_s": None if least is None else least[0],
-            "least_tmax_family": None if least is None else least[1]}
+    return {
+        "status": "not_found",
+        "least_tmax_s": None if least is None else least[0],
+        "least_tmax_family": None if least is None else least[1],
+    }
 
 
 def fewest_uavs(rows: list[dict[str, Any]], uavs: tuple[int, ...], lower: int | None = None) -> dict[str, Any]:
@@ -246,9 +284,13 @@ def fewest_uavs(rows: list[dict[str, Any]], uavs: tuple[int, ...], lower: int | 
         certified = n
     fewest = found[0] if found else None
     sure = {r["N"] for r in rows if r.get("certified")}
-    return {"fewest": fewest, "certified_infeasible_up_to": certified, "lower_bound": lower,
-            "exact": fewest is not None and fewest == lower and fewest in sure,
-            "complete": all(by_n.get(n) not in (None, "missing") for n in uavs if not found or n <= found[0])}
+    return {
+        "fewest": fewest,
+        "certified_infeasible_up_to": certified,
+        "lower_bound": lower,
+        "exact": fewest is not None and fewest == lower and fewest in sure,
+        "complete": all(by_n.get(n) not in (None, "missing") for n in uavs if not found or n <= found[0]),
+    }
 
 
 def formation_answer(f: Any, scenario: Any, command: str, validated: dict[str, Any]) -> dict[str, Any]:
@@ -258,18 +300,37 @@ def formation_answer(f: Any, scenario: Any, command: str, validated: dict[str, A
     the report resolution (``validated``: :class:`uavrl.plan.cell.FormationValidator`), its design
     (positions at t = 0 in m, laps per period, period in s) and the ``command`` that evaluates it."""
     floor = scenario.level_flight_min_power
-    return {"status": "found", "family": FORMATION, "certified": True,
-            "certificate": {"kind": f.kind, "slack_m": f.slack_m}, "validated": validated,
-            "design": {"centres_m": [[float(x), float(y)] for x, y in f.centres],
-                       "harmonic": [int(m) for m in f.harmonic], "tau_s": f.tau_s},
-            "avg_power_w": f.power_w, "tmax_worst_s": 0.0, "gap_to_floor_w": f.power_w - floor,
-            "gap_to_floor_pct": 100.0 * (f.power_w - floor) / floor, "within_flight_limits": f.within,
-            "speeds_mps": [f.speed_min_mps, f.speed_max_mps], "load_factor_max": f.load_factor_max,
-            "channel_labels": None, "command": command}
+    return {
+        "status": "found",
+        "family": FORMATION,
+        "certified": True,
+        "certificate": {"kind": f.kind, "slack_m": f.slack_m},
+        "validated": validated,
+        "design": {
+            "centres_m": [[float(x), float(y)] for x, y in f.centres],
+            "harmonic": [int(m) for m in f.harmonic],
+            "tau_s": f.tau_s,
+        },
+        "avg_power_w": f.power_w,
+        "tmax_worst_s": 0.0,
+        "gap_to_floor_w": f.power_w - floor,
+        "gap_to_floor_pct": 100.0 * (f.power_w - floor) / floor,
+        "within_flight_limits": f.within,
+        "speeds_mps": [f.speed_min_mps, f.speed_max_mps],
+        "load_factor_max": f.load_factor_max,
+        "channel_labels": None,
+        "command": command,
+    }
 
 
-def cell_physics(s: PlanSettings, scenario: Any, flight: Any, extra: tuple[str, ...] = (), validator: Any = None,
-                 progress: Callable[[int], None] | None = None) -> dict[tuple[Any, ...], dict[str, Any]]:
+def cell_physics(
+    s: PlanSettings,
+    scenario: Any,
+    flight: Any,
+    extra: tuple[str, ...] = (),
+    validator: Any = None,
+    progress: Callable[[int], None] | None = None,
+) -> dict[tuple[Any, ...], dict[str, Any]]:
     """For every cell of the plan (by :func:`key_of`), what its scenario fixes without any grid, from
     the plan's ``scenario`` constants and ``flight`` limits: the covering bound, the level-flight
     floor (W), the coverage radius (m), the proven lower bound on N for full coverage, and on own
@@ -292,9 +353,13 @@ def cell_physics(s: PlanSettings, scenario: Any, flight: Any, extra: tuple[str, 
         if values["channels"] is not None:
             values["channels"] = tuple(values["channels"])
         sc = dataclasses.replace(scenario, **values)
-        facts = {"covering": covering_bound(sc), "floor_w": sc.level_flight_min_power,
-                 "coverage_radius_m": sc.coverage_radius,
-                 "lower": fewest_lower_bound(sc.coverage_radius / sc.rho, MAX_UAVS), "formation": None}
+        facts = {
+            "covering": covering_bound(sc),
+            "floor_w": sc.level_flight_min_power,
+            "coverage_radius_m": sc.coverage_radius,
+            "lower": fewest_lower_bound(sc.coverage_radius / sc.rho, MAX_UAVS),
+            "formation": None,
+        }
         if cell.channels == 0 and cell.mode == "snr":
             f = formation_of(cell.N, sc, flight.v_min, flight.v_max, flight.load_max)
             if f is not None and (f.within or not flight.enforce):
@@ -307,8 +372,9 @@ def cell_physics(s: PlanSettings, scenario: Any, flight: Any, extra: tuple[str, 
     return out
 
 
-def design_command(curve: str, design: dict[str, float], cell: CellSettings, assignment: str = "",
-                   extra: tuple[str, ...] = ()) -> str:
+def design_command(
+    curve: str, design: dict[str, float], cell: CellSettings, assignment: str = "", extra: tuple[str, ...] = ()
+) -> str:
     """The ``python -m uavrl.evaluate`` command of a family's ``design`` (parameter -> value) in
     ``cell``'s scenario (every ``scenario.*`` the cell sets), then ``extra`` (the plan's other
     physics and its report resolution), each quoted for a POSIX shell; values in full (repr)."""
@@ -316,8 +382,12 @@ def design_command(curve: str, design: dict[str, float], cell: CellSettings, ass
     import shlex
 
     values = dataclasses.replace(cell, assignment=assignment).scenario_values()
-    words = [f"curve={curve}", *(f"curve.{k}={float(v)!r}" for k, v in design.items()),
-             *(f"scenario.{k}={_hydra(v)}" for k, v in values.items()), *extra]
+    words = [
+        f"curve={curve}",
+        *(f"curve.{k}={float(v)!r}" for k, v in design.items()),
+        *(f"scenario.{k}={_hydra(v)}" for k, v in values.items()),
+        *extra,
+    ]
     return "python -m uavrl.evaluate " + " ".join(shlex.quote(w) for w in words)
 
 
@@ -330,9 +400,12 @@ def _hydra(value: Any) -> str:
     return repr(value) if isinstance(value, float) else str(value)
 
 
-def plan_report(s: PlanSettings, found: dict[tuple[str, tuple[Any, ...]], dict[str, Any]],
-                physics: dict[tuple[Any, ...], dict[str, Any]] | None = None, extra: tuple[str, ...] = ()
-                ) -> dict[str, Any]:
+def plan_report(
+    s: PlanSettings,
+    found: dict[tuple[str, tuple[Any, ...]], dict[str, Any]],
+    physics: dict[tuple[Any, ...], dict[str, Any]] | None = None,
+    extra: tuple[str, ...] = (),
+) -> dict[str, Any]:
     """The plan's answers (what plan.json holds) from the finished cells ``found`` and each cell's
     :func:`cell_physics` (``physics``; None: the families' cells alone, no formations). Every found
     answer carries the ``command`` that evaluates its design (:func:`design_command` with ``extra``,
@@ -340,18 +413,32 @@ def plan_report(s: PlanSettings, found: dict[tuple[str, tuple[Any, ...]], dict[s
     families = [family_label(f, s) for f in s.families]
     cells_out = []
     for cell in expected_cells(s):
-        per = {f"{f}{SEP}{a}" if a else f: found.get((f, key_of(cell, a)))
-               for f in (family_label(g, s) for g in families_of(cell, s)) for a in assignments_of(cell, s)}
+        per = {
+            f"{f}{SEP}{a}" if a else f: found.get((f, key_of(cell, a)))
+            for f in (family_label(g, s) for g in families_of(cell, s))
+            for a in assignments_of(cell, s)
+        }
         phys = None if physics is None else physics[key_of(cell, assignments_of(cell, s)[0])]
         any_cell = next((c for c in per.values() if c is not None), None)
-        entry = {"N": cell.N, "requirement": cell.requirement, "channels": cell.channels, "rho": cell.rho, "H": cell.H,
-                 "scenario": None if any_cell is None else any_cell["scenario"],
-                 "covering": (any_cell["covering"]["static_cover"] if any_cell is not None
-                              else None if phys is None else phys["covering"]["static_cover"]),
-                 "floor_w": any_cell["floor_w"] if any_cell is not None else None if phys is None else phys["floor_w"],
-                 "fronts": {f: None if c is None else len(c["validated"]) for f, c in per.items()},
-                 "formation": None if phys is None else phys["formation"],
-                 "answers": {repr(float(cap)): answer(per, float(cap), phys) for cap in s.caps}}
+        entry = {
+            "N": cell.N,
+            "requirement": cell.requirement,
+            "channels": cell.channels,
+            "rho": cell.rho,
+            "H": cell.H,
+            "scenario": None if any_cell is None else any_cell["scenario"],
+            "covering": (
+                any_cell["covering"]["static_cover"]
+                if any_cell is not None
+                else None
+                if phys is None
+                else phys["covering"]["static_cover"]
+            ),
+            "floor_w": any_cell["floor_w"] if any_cell is not None else None if phys is None else phys["floor_w"],
+            "fronts": {f: None if c is None else len(c["validated"]) for f, c in per.items()},
+            "formation": None if phys is None else phys["formation"],
+            "answers": {repr(float(cap)): answer(per, float(cap), phys) for cap in s.caps},
+        }
         for a in entry["answers"].values():
             if a["status"] == "found" and a["family"] != FORMATION and a.get("curve"):
                 a["command"] = design_command(a["curve"], a["design"], cell, a["family"].partition(SEP)[2], extra)
@@ -364,16 +451,44 @@ def plan_report(s: PlanSettings, found: dict[tuple[str, tuple[Any, ...]], dict[s
             first = next(c for c in expected_cells(s) if (c.requirement, c.channels, c.rho, c.H) == (req, k, rho, h))
             lower = physics[key_of(first, assignments_of(first, s)[0])]["lower"]
         for cap in s.caps:
-            rows = [{"N": c["N"], "answer": c["answers"][repr(float(cap))], "certified": c["formation"] is not None}
-                    for c in group]
+            rows = [
+                {"N": c["N"], "answer": c["answers"][repr(float(cap))], "certified": c["formation"] is not None}
+                for c in group
+            ]
             got = fewest_uavs(rows, tuple(n for n in s.uavs if n >= k), lower if cap == 0.0 else None)
             at = next((r["answer"] for r in rows if r["N"] == got["fewest"]), {})
-            fewest.append({"requirement": req, "channels": k, "rho": rho, "H": h, "cap_s": float(cap), **got,
-                           "within_flight_limits": at.get("within_flight_limits")})
-    missing = sorted({f"{f}/{c['N']}/{c['requirement']}/{c['channels']}/{c['rho']}/{c['H']}"
-                      for c in cells_out for f, n in c["fronts"].items() if n is None})
-    return {"name": s.name, "requirement": s.requirement, "unit": "dB" if s.requirement == "snr" else "bit/s/Hz",
-            "uavs": list(s.uavs), "requirements": list(s.requirements), "channels": list(s.channels),
-            "rho": list(s.rho), "H": list(s.H), "caps_s": [float(c) for c in s.caps], "families": families,
-            "assignments": s.assignments,
-            "cells": cells_out, "fewest_uavs": fewest, "missing_cells": len(missing)}
+            fewest.append(
+                {
+                    "requirement": req,
+                    "channels": k,
+                    "rho": rho,
+                    "H": h,
+                    "cap_s": float(cap),
+                    **got,
+                    "within_flight_limits": at.get("within_flight_limits"),
+                }
+            )
+    missing = sorted(
+        {
+            f"{f}/{c['N']}/{c['requirement']}/{c['channels']}/{c['rho']}/{c['H']}"
+            for c in cells_out
+            for f, n in c["fronts"].items()
+            if n is None
+        }
+    )
+    return {
+        "name": s.name,
+        "requirement": s.requirement,
+        "unit": "dB" if s.requirement == "snr" else "bit/s/Hz",
+        "uavs": list(s.uavs),
+        "requirements": list(s.requirements),
+        "channels": list(s.channels),
+        "rho": list(s.rho),
+        "H": list(s.H),
+        "caps_s": [float(c) for c in s.caps],
+        "families": families,
+        "assignments": s.assignments,
+        "cells": cells_out,
+        "fewest_uavs": fewest,
+        "missing_cells": len(missing),
+    }

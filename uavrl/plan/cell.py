@@ -88,10 +88,17 @@ def prepare(cfg: DictConfig) -> CellJob:
     most = int(min(front.total, window_length(phys.curve, spec, phys.extremes()) / spec.dt + 2))
     res = resolution_of(phys.curve, phys.coverage, phys.energy, phys.extremes())
     backend = resolve_backend(phys.coverage.backend, phys.device, phys.scenario.N)
-    check_evaluation(res, front.limits, backend, {"coverage.dt": phys.coverage.dt,
-                                                  "coverage.grid_n": phys.coverage.grid_n})
-    check_time(most, res, front.limits, f"validating up to {most} front designs of {cell.label} "
-               "at the report resolution", "use a coarser coverage.* or env.dt", expected=min(most, EXPECTED_FRONT))
+    check_evaluation(
+        res, front.limits, backend, {"coverage.dt": phys.coverage.dt, "coverage.grid_n": phys.coverage.grid_n}
+    )
+    check_time(
+        most,
+        res,
+        front.limits,
+        f"validating up to {most} front designs of {cell.label} at the report resolution",
+        "use a coarser coverage.* or env.dt",
+        expected=min(most, EXPECTED_FRONT),
+    )
     return CellJob(cell, front, batch_that_fits(res, front.limits, backend, front.pareto.batch), most)
 
 
@@ -110,27 +117,48 @@ def cell_facts(cfg: DictConfig, cell: CellSettings) -> CellFacts:
     """The :class:`CellFacts` of ``cell`` under ``cfg`` (the plan's config of one family's jobs);
     ConfigError (one line) when the cell is no scenario of that config."""
     phys = build_physics(cell_config(cfg, cell))
-    return CellFacts(window_length(phys.curve, phys.coverage, phys.extremes()), phys.scenario.level_flight_min_power,
-                     bool(covering_bound(phys.scenario)["tmax_zero_impossible"]), phys.curve)
+    return CellFacts(
+        window_length(phys.curve, phys.coverage, phys.extremes()),
+        phys.scenario.level_flight_min_power,
+        bool(covering_bound(phys.scenario)["tmax_zero_impossible"]),
+        phys.curve,
+    )
 
 
 def outputs(job: CellJob) -> Outputs:
     """cell.json (every validated design) and the run's files."""
-    return Outputs(job.most_validated * POINT_BYTES + 8192 + RUN_FILES_BYTES, job.front.limits,
-                   f"{job.cell.label}", "use a coarser env.dt")
+    return Outputs(
+        job.most_validated * POINT_BYTES + 8192 + RUN_FILES_BYTES,
+        job.front.limits,
+        f"{job.cell.label}",
+        "use a coarser env.dt",
+    )
 
 
 def summary(phys: Physics, cell: CellSettings, spec: Any) -> dict[str, Any]:
     """What every cell.json states beside its designs: the scenario in force, the bounds, the resolutions."""
     sc = phys.scenario
     return {
-        "cell": {"N": cell.N, "mode": cell.mode, "requirement": cell.requirement, "channels": cell.channels,
-                 "rho": cell.rho, "H": cell.H, "assignment": cell.assignment},
-        "scenario": {"gamma_db": sc.gamma_db, "threshold": sc.threshold,
-                     "channels": None if sc.channels is None else list(sc.channels), "n_channels": sc.n_channels,
-                     "assignment": sc.assignment,
-                     "gamma_eff_db": 10.0 * float(np.log10(sc.gamma_eff)), "coverage_radius_m": sc.coverage_radius},
-        "curve": phys.curve.name, "searched": list(phys.space.names),
+        "cell": {
+            "N": cell.N,
+            "mode": cell.mode,
+            "requirement": cell.requirement,
+            "channels": cell.channels,
+            "rho": cell.rho,
+            "H": cell.H,
+            "assignment": cell.assignment,
+        },
+        "scenario": {
+            "gamma_db": sc.gamma_db,
+            "threshold": sc.threshold,
+            "channels": None if sc.channels is None else list(sc.channels),
+            "n_channels": sc.n_channels,
+            "assignment": sc.assignment,
+            "gamma_eff_db": 10.0 * float(np.log10(sc.gamma_eff)),
+            "coverage_radius_m": sc.coverage_radius,
+        },
+        "curve": phys.curve.name,
+        "searched": list(phys.space.names),
         "floor_w": sc.level_flight_min_power,
         "flight_enforced": phys.flight.enforce,
         "covering": covering_bound(sc),
@@ -160,8 +188,9 @@ def run(job: CellJob, folder: RunFolder, resumed: bool) -> int:
     from uavrl.core.progress import progress_bar
 
     p = job.front.phys
-    with progress_bar(total=job.front.total, desc=job.cell.label + f" {p.curve.name}", unit="design",
-                      leave=False) as bar:
+    with progress_bar(
+        total=job.front.total, desc=job.cell.label + f" {p.curve.name}", unit="design", leave=False
+    ) as bar:
         points = compute_front(job.front, bar.update)
     front = points.front()
     params = torch.as_tensor(points.params[front], dtype=torch.float64)
@@ -169,18 +198,39 @@ def run(job: CellJob, folder: RunFolder, resumed: bool) -> int:
     for lo, ev, tmax, power in report_readings(p, params, job.batch):  # every front design again
         for i in range(len(ev)):
             k = front[lo + i]
-            validated.append({"design": ev.design(i), "search_tmax_s": float(points.tmax_s[k]),
-                              "search_power_w": float(points.power_w[k]), "tmax_worst_s": _number(tmax[i]),
-                              "avg_power_w": _number(power[i]), "flight": ev.flight_summary(i)})
-    folder.write_json(CELL_FILE, {**summary(p, job.cell, job.front.resolution),
-                                  "evaluations": int(points.params.shape[0]), "validated": validated})
+            validated.append(
+                {
+                    "design": ev.design(i),
+                    "search_tmax_s": float(points.tmax_s[k]),
+                    "search_power_w": float(points.power_w[k]),
+                    "tmax_worst_s": _number(tmax[i]),
+                    "avg_power_w": _number(power[i]),
+                    "flight": ev.flight_summary(i),
+                }
+            )
+    folder.write_json(
+        CELL_FILE,
+        {
+            **summary(p, job.cell, job.front.resolution),
+            "evaluations": int(points.params.shape[0]),
+            "validated": validated,
+        },
+    )
     if progress is not None:
         progress(1)
     return 0
 
 
-FORMATION_KEYS = ("curve.harmonics", "curve.center", "curve.coef", "curve.tau", "scenario.N", "scenario.gamma_db",
-                  "scenario.rho", "scenario.H")
+FORMATION_KEYS = (
+    "curve.harmonics",
+    "curve.center",
+    "curve.coef",
+    "curve.tau",
+    "scenario.N",
+    "scenario.gamma_db",
+    "scenario.rho",
+    "scenario.H",
+)
 """The keys a formation's printed command (:func:`uavrl.physics.formations.formation_command`) sets
 per cell, each a number or a list of numbers: set on the plan's config composed once with the rest
 (Hydra's override parser takes seconds over a list of a thousand coefficients)."""
@@ -229,8 +279,10 @@ class FormationValidator:
         v = self._done[command]
         why = _fault(v, uavs, closed_w)
         if why:
-            raise FormationError(f"internal error: {label}: the certified formation's design, evaluated at the report "
-                                 f"resolution (grid {v['grid_n']}, dt {v['dt_s']:g} s), {why}")
+            raise FormationError(
+                f"internal error: {label}: the certified formation's design, evaluated at the report "
+                f"resolution (grid {v['grid_n']}, dt {v['dt_s']:g} s), {why}"
+            )
         return v
 
     def _file(self, command: str, uavs: int) -> str:
@@ -246,8 +298,11 @@ class FormationValidator:
             obj = json.loads(RunFolder(self.store).read_text(self._file(command, uavs)))
             v = obj["validated"]
             spec = self._config(command)["coverage"]
-            keep = (obj["command"] == command and (v["grid_n"], v["dt_s"]) == (spec["grid_n"], float(spec["dt"]))
-                    and all(isinstance(v[k], (int, float)) for k in VALIDATION_KEYS))
+            keep = (
+                obj["command"] == command
+                and (v["grid_n"], v["dt_s"]) == (spec["grid_n"], float(spec["dt"]))
+                and all(isinstance(v[k], (int, float)) for k in VALIDATION_KEYS)
+            )
         except (OSError, ValueError, KeyError, TypeError):
             return None
         return {k: v[k] for k in VALIDATION_KEYS} if keep else None
@@ -278,10 +333,16 @@ class FormationValidator:
             cfg[group][name] = json.loads(value)
         p = build_physics(OmegaConf.create(cfg))
         ((_, ev, tmax, power),) = report_readings(p, p.design.reshape(1, -1), 1)
-        v = {"grid_n": int(ev.spec.grid_n), "dt_s": float(ev.spec.dt),
-             "window_s": window_length(p.curve, p.coverage, p.extremes()),
-             "grid_points": int(ev.cov.points.shape[0]), "uavs": int(p.scenario.N),
-             "tmax_worst_s": float(tmax[0]), "pc_min": float(ev.cov.coverage_min[0]), "avg_power_w": float(power[0])}
+        v = {
+            "grid_n": int(ev.spec.grid_n),
+            "dt_s": float(ev.spec.dt),
+            "window_s": window_length(p.curve, p.coverage, p.extremes()),
+            "grid_points": int(ev.cov.points.shape[0]),
+            "uavs": int(p.scenario.N),
+            "tmax_worst_s": float(tmax[0]),
+            "pc_min": float(ev.cov.coverage_min[0]),
+            "avg_power_w": float(power[0]),
+        }
         if self.store is not None:
             RunFolder(self.store).write_json(self._file(command, uavs), {"command": command, "validated": v})
         return v
@@ -293,13 +354,23 @@ def _fault(v: dict[str, Any], uavs: int, closed_w: float) -> str | None:
     if v["uavs"] != uavs:
         return f"flies {v['uavs']} UAV(s), the cell has {uavs}"
     if not (v["tmax_worst_s"] == 0.0 and v["pc_min"] == 1.0):
-        return (f"reads worst T_max {v['tmax_worst_s']!r} s, least P_c {v['pc_min']!r}; its certificate says T_max = 0 "
-                "over the continuum cell")
+        return (
+            f"reads worst T_max {v['tmax_worst_s']!r} s, least P_c {v['pc_min']!r}; its certificate says T_max = 0 "
+            "over the continuum cell"
+        )
     if not math.isclose(v["avg_power_w"], closed_w, rel_tol=POWER_RTOL, abs_tol=0.0):
         return f"gives {v['avg_power_w']!r} W, its closed form (eq. 16 on circles) {closed_w!r} W"
     return None
 
 
-ENTRY = app.Entry("plan", prepare, run, may_change=("limits", "pareto.batch", "plan"), doc=__doc__,
-                  outputs=(CELL_FILE,), writes=outputs, continues_alone=False,
-                  sections=("env", "pareto", "limits"))
+ENTRY = app.Entry(
+    "plan",
+    prepare,
+    run,
+    may_change=("limits", "pareto.batch", "plan"),
+    doc=__doc__,
+    outputs=(CELL_FILE,),
+    writes=outputs,
+    continues_alone=False,
+    sections=("env", "pareto", "limits"),
+)

@@ -22,8 +22,11 @@ MODES = ("snr", "rate")
 ASSIGNMENTS = ("roundrobin", "all", "proximity")
 PROXIMITY = "proximity"
 """``cell.assignment`` (and ``plan.assignments``) of channels given out by proximity at every sample."""
-ASSIGNMENT_TEXT = {"roundrobin": "UAV i on channel i mod K", "all": "every partition into K channels",
-                   "proximity": "the K channels given out by proximity at every sample"}
+ASSIGNMENT_TEXT = {
+    "roundrobin": "UAV i on channel i mod K",
+    "all": "every partition into K channels",
+    "proximity": "the K channels given out by proximity at every sample",
+}
 """How PLAN.md states ``plan.assignments``."""
 MAX_ENUMERATED = 7
 """The largest fleet whose channel partitions ``plan.assignments=all`` enumerates (Bell(7) = 877)."""
@@ -61,8 +64,10 @@ def check_requirements(key: str, mode: str, values: tuple[Any, ...], n_low: int,
             raise
         db = rule_of(Scenario, "gamma_db")
         fleets = f"N = {n_low}" if n_low == n_high else f"N = {n_low} .. {n_high}"
-        raise ConfigError(f"{e} for {fleets} UAVs: the SNR 2^(r N) - 1 of N own channels must lie within "
-                          f"scenario.gamma_db's {db.ge:g} .. {db.le:g} dB") from None
+        raise ConfigError(
+            f"{e} for {fleets} UAVs: the SNR 2^(r N) - 1 of N own channels must lie within "
+            f"scenario.gamma_db's {db.ge:g} .. {db.le:g} dB"
+        ) from None
 
 
 def _numbers(name: str, values: tuple[Any, ...]) -> tuple[Any, ...]:
@@ -83,32 +88,57 @@ class PlanSettings(Settings):
 
     name: str = setting("default", doc="the preset's name")
     dir: str = setting("runs/plan", doc="folder of the cells' runs and the assembled PLAN.md, plan.json, figures")
-    uavs: tuple[int, ...] = setting(default_factory=lambda: (1, 2, 3, 4, 5, 6, 7, 8), doc="N, the fleet sizes",
-                                    ge=1, le=MAX_UAVS, integer=True)
-    requirement: str = setting("snr", choices=MODES,
-                               doc="snr: requirements are SNR thresholds gamma in dB | rate: rates r in bit/s/Hz "
-                                   "of the whole band, gamma_K = 2^(r K) - 1 over the K channels in use")
-    requirements: tuple[float, ...] = setting(default_factory=lambda: (0.1, 3.0, 6.0, 10.0),
-                                              doc="the service levels (dB or bit/s/Hz, per plan.requirement)")
-    channels: tuple[int, ...] = setting(default_factory=lambda: (0, 1),
-                                        doc="channel counts K: 0 every UAV its own, K >= 1 UAV i on channel i mod K",
-                                        ge=0, le=MAX_UAVS, integer=True)
+    uavs: tuple[int, ...] = setting(
+        default_factory=lambda: (1, 2, 3, 4, 5, 6, 7, 8), doc="N, the fleet sizes", ge=1, le=MAX_UAVS, integer=True
+    )
+    requirement: str = setting(
+        "snr",
+        choices=MODES,
+        doc="snr: requirements are SNR thresholds gamma in dB | rate: rates r in bit/s/Hz "
+        "of the whole band, gamma_K = 2^(r K) - 1 over the K channels in use",
+    )
+    requirements: tuple[float, ...] = setting(
+        default_factory=lambda: (0.1, 3.0, 6.0, 10.0), doc="the service levels (dB or bit/s/Hz, per plan.requirement)"
+    )
+    channels: tuple[int, ...] = setting(
+        default_factory=lambda: (0, 1),
+        doc="channel counts K: 0 every UAV its own, K >= 1 UAV i on channel i mod K",
+        ge=0,
+        le=MAX_UAVS,
+        integer=True,
+    )
     rho: tuple[float, ...] = setting(default_factory=lambda: (4000.0,), doc="cell radii", **same_range(Scenario, "rho"))
     H: tuple[float, ...] = setting(default_factory=lambda: (100.0,), doc="altitudes", **same_range(Scenario, "H"))
-    caps: tuple[float, ...] = setting(default_factory=lambda: (0.0, 10.0, 30.0, 100.0, 300.0),
-                                      doc="worst-T_max caps the least power is found for", unit="s", ge=0.0)
-    families: tuple[str, ...] = setting(default_factory=tuple, doc="trajectory families ([]: every registered one with a fixed set of "
-                                                                  "parameters of its own)")
-    search_tau: bool = setting(True, doc="search the flight period tau with each family's own parameters "
-                                         "(P1/P2 as eqs. 12 and 15 state them)")
-    families_up_to: int | None = setting(None, optional=True, ge=0, le=MAX_UAVS, integer=True,
-                                         doc="the largest N whose cells the families' dense fronts are computed "
-                                             "for (null: every N); the cells above are answered by certified "
-                                             "formations alone, so they need own channels and an SNR requirement")
-    assignments: str = setting("roundrobin", choices=ASSIGNMENTS,
-                               doc="roundrobin: UAV i on channel i mod K | all: every partition of the N UAVs into "
-                                   "K channels is a design (N <= 7), the least power over them answers | proximity: "
-                                   "the K channels given out anew at every sample (scenario.assignment=proximity)")
+    caps: tuple[float, ...] = setting(
+        default_factory=lambda: (0.0, 10.0, 30.0, 100.0, 300.0),
+        doc="worst-T_max caps the least power is found for",
+        unit="s",
+        ge=0.0,
+    )
+    families: tuple[str, ...] = setting(
+        default_factory=tuple,
+        doc="trajectory families ([]: every registered one with a fixed set of parameters of its own)",
+    )
+    search_tau: bool = setting(
+        True, doc="search the flight period tau with each family's own parameters (P1/P2 as eqs. 12 and 15 state them)"
+    )
+    families_up_to: int | None = setting(
+        None,
+        optional=True,
+        ge=0,
+        le=MAX_UAVS,
+        integer=True,
+        doc="the largest N whose cells the families' dense fronts are computed "
+        "for (null: every N); the cells above are answered by certified "
+        "formations alone, so they need own channels and an SNR requirement",
+    )
+    assignments: str = setting(
+        "roundrobin",
+        choices=ASSIGNMENTS,
+        doc="roundrobin: UAV i on channel i mod K | all: every partition of the N UAVs into "
+        "K channels is a design (N <= 7), the least power over them answers | proximity: "
+        "the K channels given out anew at every sample (scenario.assignment=proximity)",
+    )
 
     def check(self) -> None:
         from uavrl.core.errors import check_choice
@@ -116,31 +146,40 @@ class PlanSettings(Settings):
 
         for name in ("uavs", "channels", "rho", "H", "caps"):
             object.__setattr__(self, name, _numbers(name, getattr(self, name)))
-        reqs = check_requirements("plan.requirements", self.requirement, tuple(self.requirements), self.uavs[0],
-                                  self.uavs[-1])
+        reqs = check_requirements(
+            "plan.requirements", self.requirement, tuple(self.requirements), self.uavs[0], self.uavs[-1]
+        )
         object.__setattr__(self, "requirements", _numbers("requirements", reqs))
         plannable = tuple(f for f, cls in CURVES.items() if cls.own_names)
         fams = tuple(self.families) or tuple(f for f in plannable if CURVES[f].plan_default)
         for f in fams:
             if f in CURVES and f not in plannable:
-                raise ConfigError(f"plan.families: curve={f} builds its parameters per fleet (scenario.N), and the "
-                                  f"planner's dense front grids a family's own few: allowed {', '.join(plannable)}")
+                raise ConfigError(
+                    f"plan.families: curve={f} builds its parameters per fleet (scenario.N), and the "
+                    f"planner's dense front grids a family's own few: allowed {', '.join(plannable)}"
+                )
             check_choice("plan.families", f, plannable)
         check_once("plan.families", fams)
         object.__setattr__(self, "families", fams)
         if self.assignments == "all" and self.uavs[-1] > MAX_ENUMERATED:
-            raise ConfigError(f"plan.assignments=all enumerates the channel partitions of fleets up to "
-                              f"{MAX_ENUMERATED} UAVs; plan.uavs={list(self.uavs)}: allowed N <= {MAX_ENUMERATED}")
+            raise ConfigError(
+                f"plan.assignments=all enumerates the channel partitions of fleets up to "
+                f"{MAX_ENUMERATED} UAVs; plan.uavs={list(self.uavs)}: allowed N <= {MAX_ENUMERATED}"
+            )
         above = [n for n in self.uavs if self.families_up_to is not None and n > self.families_up_to]
         if above and (self.requirement != "snr" or self.channels != (0,)):
-            raise ConfigError(f"plan.families_up_to={self.families_up_to}: cells of N = {above[0]} .. {above[-1]} are "
-                              "answered by formations alone, which need plan.channels=[0] and plan.requirement=snr "
-                              f"(this plan: plan.channels={list(self.channels)}, plan.requirement={self.requirement}): "
-                              f"allowed {self.uavs[-1]} .. {MAX_UAVS} or null here")
+            raise ConfigError(
+                f"plan.families_up_to={self.families_up_to}: cells of N = {above[0]} .. {above[-1]} are "
+                "answered by formations alone, which need plan.channels=[0] and plan.requirement=snr "
+                f"(this plan: plan.channels={list(self.channels)}, plan.requirement={self.requirement}): "
+                f"allowed {self.uavs[-1]} .. {MAX_UAVS} or null here"
+            )
         unused = [k for k in self.channels if k > self.uavs[-1]]
         if unused:
-            raise ConfigError(f"plan.channels={list(self.channels)}: K={unused[0]} channels exceed every fleet of "
-                              f"plan.uavs={list(self.uavs)} (at most as many channels as UAVs)")
+            raise ConfigError(
+                f"plan.channels={list(self.channels)}: K={unused[0]} channels exceed every fleet of "
+                f"plan.uavs={list(self.uavs)} (at most as many channels as UAVs)"
+            )
 
 
 @dataclass(frozen=True)
@@ -152,26 +191,42 @@ class CellSettings(Settings):
     N: int = setting(5, doc="number of UAVs", ge=1, le=MAX_UAVS, integer=True)
     mode: str = setting("snr", choices=MODES, doc="what requirement means: snr (dB) | rate (bit/s/Hz of the band)")
     requirement: float = setting(0.1, doc="the SNR threshold in dB (mode snr) or the rate in bit/s/Hz (mode rate)")
-    channels: int = setting(0, doc="K: 0 every UAV its own channel; K >= 1 UAV i on channel i mod K", ge=0,
-                            le=MAX_UAVS, integer=True)
+    channels: int = setting(
+        0, doc="K: 0 every UAV its own channel; K >= 1 UAV i on channel i mod K", ge=0, le=MAX_UAVS, integer=True
+    )
     rho: float = setting(4000.0, doc="cell radius", **same_range(Scenario, "rho"))
     H: float = setting(100.0, doc="UAV altitude", **same_range(Scenario, "H"))
-    assignment: str = setting("", doc="'': UAV i on channel i mod K | N digits, a partition into K channels in "
-                                      "restricted-growth form (first 0, each new channel the next label), e.g. 00111 "
-                                      "| proximity: the K channels given out anew at every sample")
+    assignment: str = setting(
+        "",
+        doc="'': UAV i on channel i mod K | N digits, a partition into K channels in "
+        "restricted-growth form (first 0, each new channel the next label), e.g. 00111 "
+        "| proximity: the K channels given out anew at every sample",
+    )
 
     def check(self) -> None:
         a = self.assignment
-        if a and a != PROXIMITY and not (len(a) == self.N and a.isdigit() and a[0] == "0"
-                      and all(int(c) <= max(map(int, a[:i])) + 1 for i, c in enumerate(a) if i)
-                      and len(set(a)) == self.channels):
-            raise ConfigError(f"cell.assignment={a!r}: allowed '', {PROXIMITY} or {self.N} digits naming a partition into "
-                              f"cell.channels={self.channels} channels in restricted-growth form (first 0, each new "
-                              "channel the next label), e.g. " + "".join(str(min(i, max(self.channels - 1, 0)))
-                                                                          for i in range(self.N)))
+        if (
+            a
+            and a != PROXIMITY
+            and not (
+                len(a) == self.N
+                and a.isdigit()
+                and a[0] == "0"
+                and all(int(c) <= max(map(int, a[:i])) + 1 for i, c in enumerate(a) if i)
+                and len(set(a)) == self.channels
+            )
+        ):
+            raise ConfigError(
+                f"cell.assignment={a!r}: allowed '', {PROXIMITY} or {self.N} digits naming a partition into "
+                f"cell.channels={self.channels} channels in restricted-growth form (first 0, each new "
+                "channel the next label), e.g. "
+                + "".join(str(min(i, max(self.channels - 1, 0))) for i in range(self.N))
+            )
         if self.channels > self.N:
-            raise ConfigError(f"cell.channels={self.channels} with cell.N={self.N}: allowed 0 (each UAV its own "
-                              f"channel) or 1 .. {self.N} channels (at most as many channels as UAVs)")
+            raise ConfigError(
+                f"cell.channels={self.channels} with cell.N={self.N}: allowed 0 (each UAV its own "
+                f"channel) or 1 .. {self.N} channels (at most as many channels as UAVs)"
+            )
         check_requirements("cell.requirement", self.mode, (self.requirement,), self.N, self.N)
 
     @property
@@ -198,8 +253,15 @@ class CellSettings(Settings):
             db = rule_of(Scenario, "gamma_db")
             gamma_db = 10.0 * math.log10(math.expm1(self.requirement * self.N * math.log(2.0)))
             gamma_db = min(max(gamma_db, db.ge), db.le)
-        return {"N": self.N, "rho": self.rho, "H": self.H, "gamma_db": gamma_db,
-                "threshold": self.mode, "channels": channels, "assignment": PROXIMITY if moving else "static"}
+        return {
+            "N": self.N,
+            "rho": self.rho,
+            "H": self.H,
+            "gamma_db": gamma_db,
+            "threshold": self.mode,
+            "channels": channels,
+            "assignment": PROXIMITY if moving else "static",
+        }
 
 
 @dataclass(frozen=True)

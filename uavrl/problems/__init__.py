@@ -5,25 +5,41 @@ Built in (:mod:`uavrl.problems.paper_problems`): ``min_power`` (P1, P2), ``min_o
 """
 
 from uavrl.problems.base import (
-                                 PROBLEMS,
-                                 REWARD_FLOOR,
-                                 Problem,
-                                 ProblemConfig,
-                                 Scores,
-                                 best_index,
-                                 make_problem,
-                                 rank,
-                                 register_problem,
+    PROBLEMS,
+    REWARD_FLOOR,
+    Problem,
+    ProblemConfig,
+    Scores,
+    best_index,
+    make_problem,
+    rank,
+    register_problem,
 )
 from uavrl.problems.paper_problems import (
-                                 MinOutage,
-                                 MinPower,
-                                 MinPowerOutageCap,
-                                 OutageCapConfig,
-                                 OutageConfig,
+    MinOutage,
+    MinPower,
+    MinPowerOutageCap,
+    OutageCapConfig,
+    OutageConfig,
 )
 from uavrl.problems.tracker import BestTracker, Candidate, TracePoint
 
-__all__ = ["PROBLEMS", "REWARD_FLOOR", "BestTracker", "Candidate", "MinOutage", "MinPower", "MinPowerOutageCap",
-           "OutageCapConfig", "OutageConfig", "Problem", "ProblemConfig", "Scores", "TracePoint", "best_index",
-           "make_problem", "rank", "register_problem"]
+__all__ = [
+    "PROBLEMS",
+    "REWARD_FLOOR",
+    "BestTracker",
+    "Candidate",
+    "MinOutage",
+    "MinPower",
+    "MinPowerOutageCap",
+    "OutageCapConfig",
+    "OutageConfig",
+    "Problem",
+    "ProblemConfig",
+    "Scores",
+    "TracePoint",
+    "best_index",
+    "make_problem",
+    "rank",
+    "register_problem",
+]

@@ -81,11 +81,18 @@ class Problem(ABC):
         ``feasible`` is the problem's own rule and, with ``flight.enforce``, the flight limits
         (:meth:`~uavrl.physics.Evaluation.flight_feasible`): the limits bind in every problem."""
         feasible = self.feasible(ev) & ev.flight_feasible()
-        outside = (ev.envelope()["time_outside_s"].to(torch.float64) if ev.flight.enforce
-                   else torch.zeros(len(ev), dtype=torch.float64))
-        return {"objective": self.objective(ev).to(torch.float64), "feasible": feasible,
-                "avg_power_w": ev.avg_power_w.to(torch.float64), "tmax_worst_s": ev.cov.tmax_worst.to(torch.float64),
-                "flight_outside_s": outside}
+        outside = (
+            ev.envelope()["time_outside_s"].to(torch.float64)
+            if ev.flight.enforce
+            else torch.zeros(len(ev), dtype=torch.float64)
+        )
+        return {
+            "objective": self.objective(ev).to(torch.float64),
+            "feasible": feasible,
+            "avg_power_w": ev.avg_power_w.to(torch.float64),
+            "tmax_worst_s": ev.cov.tmax_worst.to(torch.float64),
+            "flight_outside_s": outside,
+        }
 
     def tie_break(self, scores: Scores) -> Tensor:
         """Second key of the order among designs with the same objective (none by default)."""

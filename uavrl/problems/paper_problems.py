@@ -50,8 +50,10 @@ class MinPower(Problem):
 
 @dataclass(frozen=True)
 class OutageConfig(ProblemConfig):
-    tie_break: bool = setting(True, doc="among designs with the same worst T_max (to one coverage.dt) "
-                                        "the one with the least average power wins")
+    tie_break: bool = setting(
+        True,
+        doc="among designs with the same worst T_max (to one coverage.dt) the one with the least average power wins",
+    )
 
 
 @register_problem
@@ -115,8 +117,10 @@ class MinPowerOutageCap(Problem):
         the number the summary line reports as the least reached while searching."""
         if bool(scores["feasible"]):
             return super().best_words(scores)
-        return (f"none under the cap yet: least worst T_max {float(scores['tmax_worst_s']):.4g} s "
-                f"(T_th {self.config.t_th:g} s)")
+        return (
+            f"none under the cap yet: least worst T_max {float(scores['tmax_worst_s']):.4g} s "
+            f"(T_th {self.config.t_th:g} s)"
+        )
 
     MARGINS_S: tuple[float, ...] = (0.0, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0)
     """Margins in s below the cap at which the cheapest design of the front is also validated."""

@@ -138,8 +138,11 @@ class BestTracker:
         fresh = []
         for i in range(m):
             n = self.evaluations + i + 1
-            cand = Candidate([float(x) for x in params[i]],
-                             {k: (bool(v[i]) if v.dtype == torch.bool else float(v[i])) for k, v in cpu.items()}, n)
+            cand = Candidate(
+                [float(x) for x in params[i]],
+                {k: (bool(v[i]) if v.dtype == torch.bool else float(v[i])) for k, v in cpu.items()},
+                n,
+            )
             key = tuple(float(k[i]) for k in keys)
             self._merge_front(cand)
             if best_key is None or key < best_key:
@@ -189,14 +192,27 @@ class BestTracker:
     def close_trace(self) -> None:
         """Add a last point at the final evaluation count (so curves run to the end of the budget)."""
         if self.best is not None and (not self.trace or self.trace[-1].evaluations < self.evaluations):
-            self.trace.append(TracePoint(self.evaluations, self.wall_s(), self.best.objective, self.best.feasible,
-                                         self._least(), _key(self.problem, self.best)[1]))
+            self.trace.append(
+                TracePoint(
+                    self.evaluations,
+                    self.wall_s(),
+                    self.best.objective,
+                    self.best.feasible,
+                    self._least(),
+                    _key(self.problem, self.best)[1],
+                )
+            )
 
     def state_dict(self) -> dict[str, Any]:
         """Everything but the problem, as plain JSON-able data (for checkpoints)."""
-        return {"keep": self.keep, "evaluations": self.evaluations, "pool": [asdict(c) for c in self.pool],
-                "front": [asdict(c) for c in self.front],
-                "trace": [asdict(t) for t in self.trace], "wall_s": self.wall_s()}
+        return {
+            "keep": self.keep,
+            "evaluations": self.evaluations,
+            "pool": [asdict(c) for c in self.pool],
+            "front": [asdict(c) for c in self.front],
+            "trace": [asdict(t) for t in self.trace],
+            "wall_s": self.wall_s(),
+        }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.keep = int(state["keep"])

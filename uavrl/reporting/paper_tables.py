@@ -34,10 +34,21 @@ def paper_rows() -> list[PaperRow]:
     out = []
     for r in csv.DictReader(text.splitlines()):
         design = {k: float(r[k]) for k in ("k", "zeta", "a", "b", "tau") if r[k]}  # tau (s): the tables' column
-        out.append(PaperRow(r["id"], r["table"], tuple(int(f) for f in r["figures"].split(";") if f), r["problem"],
-                            r["curve"], r["label"], design, float(r["power_w"]), float(r["tmax_s"]),
-                            float(r["t_th_s"]) if r["t_th_s"] else None,
-                            float(r["text_tmax_s"]) if r["text_tmax_s"] else None))
+        out.append(
+            PaperRow(
+                r["id"],
+                r["table"],
+                tuple(int(f) for f in r["figures"].split(";") if f),
+                r["problem"],
+                r["curve"],
+                r["label"],
+                design,
+                float(r["power_w"]),
+                float(r["tmax_s"]),
+                float(r["t_th_s"]) if r["t_th_s"] else None,
+                float(r["text_tmax_s"]) if r["text_tmax_s"] else None,
+            )
+        )
     return out
 
 

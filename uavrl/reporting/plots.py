@@ -90,8 +90,13 @@ class MapFacts:
             raise ValueError(f"hole_threshold={self.hole_threshold!r} is out of range: allowed 0 to 1")
 
 
-def map_facts(curve: Curve, spec: CoverageSpec, params: np.ndarray, record: Mapping[str, Any] | None = None,
-              problem: Mapping[str, Any] | None = None) -> MapFacts:
+def map_facts(
+    curve: Curve,
+    spec: CoverageSpec,
+    params: np.ndarray,
+    record: Mapping[str, Any] | None = None,
+    problem: Mapping[str, Any] | None = None,
+) -> MapFacts:
     """The facts of design ``params``'s maps at ``spec``: its window (s), the hole threshold, and from
     ``record`` (a design's summary: ``avg_power_w``, ``tmax_worst_s``, ``feasible``) and ``problem``
     (a result's ``problem``: ``name``, ``t_th_s``) the numbers of its title."""
@@ -100,8 +105,15 @@ def map_facts(curve: Curve, spec: CoverageSpec, params: np.ndarray, record: Mapp
     window = float(window_lengths(curve, spec, torch.as_tensor(params, dtype=torch.float64)[None])[0])
     record, problem = record or {}, problem or {}
     feasible = record.get("feasible") if problem else None
-    return MapFacts(window, spec.hole_threshold, problem.get("t_th_s"), record.get("avg_power_w"),
-                    record.get("tmax_worst_s"), None if feasible is None else bool(feasible), problem.get("name"))
+    return MapFacts(
+        window,
+        spec.hole_threshold,
+        problem.get("t_th_s"),
+        record.get("avg_power_w"),
+        record.get("tmax_worst_s"),
+        None if feasible is None else bool(feasible),
+        problem.get("name"),
+    )
 
 
 def map_limits(facts: MapFacts) -> dict[str, tuple[float, float]]:
@@ -160,13 +172,17 @@ def map_notes(pc: np.ndarray, tmax: np.ndarray, facts: MapFacts) -> dict[str, st
         return {"tmax": "all covered: T_max = 0 s at every point", "pc": "all covered: P_c = 1 at every point"}
     h = facts.hole_threshold
     lo, hi = float(np.nanmin(pc)), float(np.nanmax(pc))
-    pc_note = (f"no hole: P_c >= {h:g} at every point" if lo >= h else
-               f"P_c < {h:g} at every point" if hi < h else None)
+    pc_note = f"no hole: P_c >= {h:g} at every point" if lo >= h else f"P_c < {h:g} at every point" if hi < h else None
     tmax_note = None
     if facts.t_th_s is not None:
         c, worst, least = facts.t_th_s, float(np.nanmax(tmax)), float(np.nanmin(tmax))
-        tmax_note = (f"T_max <= T_th = {c:g} s at every point" if worst <= c else
-                     f"T_max > T_th = {c:g} s at every point" if least > c else None)
+        tmax_note = (
+            f"T_max <= T_th = {c:g} s at every point"
+            if worst <= c
+            else f"T_max > T_th = {c:g} s at every point"
+            if least > c
+            else None
+        )
     return {"tmax": tmax_note, "pc": pc_note}
 
 
@@ -219,21 +235,31 @@ LEVEL_COLOURS = {"tmax": "tab:cyan", "pc": "tab:red"}
 """The colour of each map's contour (the cap on T_max, the hole threshold on P_c)."""
 
 
-def _map_panel(fig: Any, ax: Any, kind: str, data: np.ndarray, rho_km: float, facts: MapFacts,
-               note: str | None) -> None:
+def _map_panel(
+    fig: Any, ax: Any, kind: str, data: np.ndarray, rho_km: float, facts: MapFacts, note: str | None
+) -> None:
     """One map: fixed colour limits, clipped to the rim (drawn), its level contoured and marked on
     the labelled colour bar, and ``note`` over it."""
     from matplotlib.patches import Circle
 
     cmap, label = MAP_STYLE[kind]
-    im = ax.imshow(filled_to_rim(data), origin="lower", extent=map_extent(rho_km, data.shape[0]), cmap=cmap,
-                   norm=map_norm(kind, facts), interpolation="nearest")
+    im = ax.imshow(
+        filled_to_rim(data),
+        origin="lower",
+        extent=map_extent(rho_km, data.shape[0]),
+        cmap=cmap,
+        norm=map_norm(kind, facts),
+        interpolation="nearest",
+    )
     rim = Circle((0.0, 0.0), rho_km, transform=ax.transData, facecolor="none", edgecolor="k", lw=1.0)
     im.set_clip_path(rim)
     ax.add_patch(rim)
-    bar = fig.colorbar(im, ax=ax, shrink=0.85,
-                       label=label + (f"\n0 to the {facts.window_s:g} s window, square-root scale"
-                                      if kind == "tmax" else ""))
+    bar = fig.colorbar(
+        im,
+        ax=ax,
+        shrink=0.85,
+        label=label + (f"\n0 to the {facts.window_s:g} s window, square-root scale" if kind == "tmax" else ""),
+    )
     if kind == "tmax":
         bar.set_ticks(tmax_ticks(facts.window_s))
     level = facts.t_th_s if kind == "tmax" else facts.hole_threshold
@@ -247,8 +273,16 @@ def _map_panel(fig: Any, ax: Any, kind: str, data: np.ndarray, rho_km: float, fa
         ax.plot([], [], color=LEVEL_COLOURS[kind], lw=1.2, label=what)
         ax.legend(fontsize=7, loc="upper right", framealpha=0.8)
     if note:
-        ax.text(0.5, 0.5, note, transform=ax.transAxes, ha="center", va="center", fontsize=9,
-                bbox={"boxstyle": "round", "facecolor": "white", "alpha": 0.85})
+        ax.text(
+            0.5,
+            0.5,
+            note,
+            transform=ax.transAxes,
+            ha="center",
+            va="center",
+            fontsize=9,
+            bbox={"boxstyle": "round", "facecolor": "white", "alpha": 0.85},
+        )
     ax.set_xlim(-rho_km * 1.04, rho_km * 1.04)
     ax.set_ylim(-rho_km * 1.04, rho_km * 1.04)
     ax.set_xlabel("x [km]")
@@ -260,8 +294,10 @@ def maps_figure(curve: Curve, params: np.ndarray, pc: np.ndarray, tmax: np.ndarr
     rho = curve.scenario.rho / 1000.0
     notes = map_notes(pc, tmax, facts)
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.9), constrained_layout=True)
-    for ax, kind, data, label in ((axes[0], "tmax", tmax, "(a) $T_{max}$ [s]"),
-                                  (axes[1], "pc", pc, "(b) coverage probability $P_c$")):
+    for ax, kind, data, label in (
+        (axes[0], "tmax", tmax, "(a) $T_{max}$ [s]"),
+        (axes[1], "pc", pc, "(b) coverage probability $P_c$"),
+    ):
         _map_panel(fig, ax, kind, data, rho, facts, notes[kind])
         ax.set_title(label)
     fig.suptitle(maps_title(curve, params, facts), fontsize=11)
@@ -339,16 +375,22 @@ def paths_figure(curve: Curve, params: np.ndarray, samples: int = 4000) -> Any:
         start = float(curve.uav_schedule(design)[0][0, shown[0]])
         tl = start + torch.linspace(0.0, leg, samples, dtype=torch.float64)
         one = curve.positions(design, tl)[0, shown[0]].numpy() / 1000.0
-        ax.plot(one[:, 0], one[:, 1], lw=0.7, color=colours[0],
-                label=f"one leg of UAV {shown[0] + 1}'s path ({leg:g} s)")
+        ax.plot(
+            one[:, 0], one[:, 1], lw=0.7, color=colours[0], label=f"one leg of UAV {shown[0] + 1}'s path ({leg:g} s)"
+        )
     heads = headings(xy[shown])
     for c, i, h in zip(colours, shown, heads):
         if not dense:
             ax.plot(xy[i, :, 0], xy[i, :, 1], lw=0.9, color=c, alpha=0.8)
         ax.plot(xy[i, 0, 0], xy[i, 0, 1], "o", color=c, mec="k", ms=6, zorder=5, label=f"UAV {i + 1}")
         if h.any():
-            ax.annotate("", xy=tuple(xy[i, 0] + ARROW * rho * h), xytext=tuple(xy[i, 0]), zorder=6,
-                        arrowprops={"arrowstyle": "-|>", "color": c, "lw": 1.6, "shrinkA": 0, "shrinkB": 0})
+            ax.annotate(
+                "",
+                xy=tuple(xy[i, 0] + ARROW * rho * h),
+                xytext=tuple(xy[i, 0]),
+                zorder=6,
+                arrowprops={"arrowstyle": "-|>", "color": c, "lw": 1.6, "shrinkA": 0, "shrinkB": 0},
+            )
     if len(shown) < xy.shape[0]:
         ax.plot(xy[:, 0, 0], xy[:, 0, 1], ".", color="0.4", ms=2, label="every UAV at t = 0")
     reach = max(1.08 * rho, 1.02 * float(np.nanmax(np.abs(xy))) if np.isfinite(xy).any() else 0.0)
@@ -359,8 +401,9 @@ def paths_figure(curve: Curve, params: np.ndarray, samples: int = 4000) -> Any:
     ax.set_ylabel("y [km]")
     some = f", {len(shown)} of {xy.shape[0]} UAVs" if len(shown) < xy.shape[0] else ""
     what = "dense paths: one leg drawn" if dense else f"paths over {period:g} s"
-    ax.set_title(f"{curve.name}: {_title(curve, params)}\n{what}{some}; dots: t = 0, arrows: direction of flight",
-                 fontsize=9)
+    ax.set_title(
+        f"{curve.name}: {_title(curve, params)}\n{what}{some}; dots: t = 0, arrows: direction of flight", fontsize=9
+    )
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     return fig
 
@@ -426,8 +469,17 @@ def log_if_wide(ax: Any, values: np.ndarray) -> None:
 
 def _note(ax: Any, text: str) -> None:
     """``text`` in the middle of an empty (or partly empty) panel."""
-    ax.text(0.5, 0.5, text, transform=ax.transAxes, ha="center", va="center", fontsize=9, wrap=True,
-            bbox={"boxstyle": "round", "facecolor": "white", "alpha": 0.85})
+    ax.text(
+        0.5,
+        0.5,
+        text,
+        transform=ax.transAxes,
+        ha="center",
+        va="center",
+        fontsize=9,
+        wrap=True,
+        bbox={"boxstyle": "round", "facecolor": "white", "alpha": 0.85},
+    )
 
 
 def _steps(ax: Any, x: np.ndarray, y: np.ndarray, end: float, **style: Any) -> bool:
@@ -448,16 +500,22 @@ def convergence_figure(trace: Sequence[Any], problem: Any, title: str) -> Any:
     """The figure of :func:`plot_best_so_far` (the caller closes it)."""
     b = best_so_far(trace)
     phases = [f for f in (False, True) if (b.feasible == f).any()] or [True]
-    fig, axes = plt.subplots(len(phases), 1, figsize=(7.0, 2.0 + 2.4 * len(phases)), sharex=True,
-                             constrained_layout=True, squeeze=False)
+    fig, axes = plt.subplots(
+        len(phases), 1, figsize=(7.0, 2.0 + 2.4 * len(phases)), sharex=True, constrained_layout=True, squeeze=False
+    )
     first = b.first_feasible
     cap = problem.describe().get("t_th_s")
     for ax, feasible in zip(axes[:, 0], phases):
         name, unit = problem.ranked_on(feasible)
         rows = b.feasible == feasible
         end = b.total if feasible or first is None else first
-        what = ("feasible" if feasible else "infeasible, before the first feasible" if first is not None else
-                f"infeasible: none met the constraints in {b.total} evaluations")
+        what = (
+            "feasible"
+            if feasible
+            else "infeasible, before the first feasible"
+            if first is not None
+            else f"infeasible: none met the constraints in {b.total} evaluations"
+        )
         last = b.value[rows][np.isfinite(b.value[rows])]
         reached = f", {last[-1]:.5g} {unit} at the end" if last.size and (feasible or first is None) else ""
         drawn = _steps(ax, b.evaluations[rows], b.value[rows], end, label=f"best so far ({what}{reached})")
@@ -512,8 +570,9 @@ def _line(ax: Any, points: Series, **style: Any) -> bool:
     return True
 
 
-def training_figure(history: Mapping[str, Series], problem: Any, title: str, total_frames: int,
-                    notes: Mapping[str, str] | None = None) -> Any:
+def training_figure(
+    history: Mapping[str, Series], problem: Any, title: str, total_frames: int, notes: Mapping[str, str] | None = None
+) -> Any:
     """The figure of :func:`plot_training` (the caller closes it)."""
     notes = notes or {}
     groups = [k for k in history if k.startswith("loss/")]
@@ -556,8 +615,9 @@ def training_figure(history: Mapping[str, Series], problem: Any, title: str, tot
             ax.set_yticks([])
         name = key.split("/", 1)[1] or "losses"
         ax.set_ylabel(f"{name} loss" if groups else name)
-        ax.set_title(f"({chr(ord('c') + i)}) {name} loss: mean over a batch's updates" if groups else "(c) losses",
-                     fontsize=9)
+        ax.set_title(
+            f"({chr(ord('c') + i)}) {name} loss: mean over a batch's updates" if groups else "(c) losses", fontsize=9
+        )
 
     ax = panels.pop(0)
     x, y = _xy(history.get("train/best_feasible", ()))
@@ -585,8 +645,14 @@ def training_figure(history: Mapping[str, Series], problem: Any, title: str, tot
     return fig
 
 
-def plot_training(path: Path, history: Mapping[str, Series], problem: Any, title: str, total_frames: int,
-                  notes: Mapping[str, str] | None = None) -> None:
+def plot_training(
+    path: Path,
+    history: Mapping[str, Series],
+    problem: Any,
+    title: str,
+    total_frames: int,
+    notes: Mapping[str, str] | None = None,
+) -> None:
     """``learning_curve.png`` of ``uavrl.train``, against frames: (a) the episode reward of training
     episodes (``train/episode_reward``) and of the greedy ones (``eval/reward``); (b) the objective of
     the greedy episode's final design (``eval/objective``, hollow where infeasible); one panel per
@@ -635,7 +701,9 @@ def log_norm(values: Sequence[float]) -> tuple[Any, str]:
 
     lo, hi = robust_log_limits(values)
     beyond = (any(v < lo * (1 - 1e-9) for v in values), any(v > hi * (1 + 1e-9) for v in values))
-    return LogNorm(vmin=lo, vmax=hi), {(True, True): "both", (True, False): "min", (False, True): "max"}.get(beyond, "neither")
+    return LogNorm(vmin=lo, vmax=hi), {(True, True): "both", (True, False): "min", (False, True): "max"}.get(
+        beyond, "neither"
+    )
 
 
 def log_ticks(lo: float, hi: float) -> list[float]:
@@ -646,7 +714,12 @@ def log_ticks(lo: float, hi: float) -> list[float]:
         raise ValueError(f"log_ticks needs 0 < lo <= hi, got {lo!r}, {hi!r}")
     decades = range(math.floor(math.log10(lo)), math.ceil(math.log10(hi)) + 1)
     for mantissas in ((1, 2, 5), (1, 1.5, 2, 3, 4, 5, 6, 7, 8, 9)):
-        ticks = [m * 10.0**e for e in decades for m in mantissas if lo <= m * 10.0**e * (1 + 1e-9) and m * 10.0**e <= hi * (1 + 1e-9)]
+        ticks = [
+            m * 10.0**e
+            for e in decades
+            for m in mantissas
+            if lo <= m * 10.0**e * (1 + 1e-9) and m * 10.0**e <= hi * (1 + 1e-9)
+        ]
         if len(ticks) >= 3:
             return ticks
     return sorted({float(f"{lo:.2g}"), *ticks, float(f"{hi:.2g}")})

@@ -71,8 +71,15 @@ class DesignRecord:
         """A record whose parameters are ``names`` (the result's ``design`` keys; a record written
         without them keeps none)."""
         rest = {k: v for k, v in data.items() if k not in names and k not in cls._TYPED}
-        return cls({n: data[n] for n in names if n in data}, data["objective"], data["feasible"], data["avg_power_w"],
-                   data["tmax_worst_s"], data.get("search_objective"), rest)
+        return cls(
+            {n: data[n] for n in names if n in data},
+            data["objective"],
+            data["feasible"],
+            data["avg_power_w"],
+            data["tmax_worst_s"],
+            data.get("search_objective"),
+            rest,
+        )
 
     @property
     def flight(self) -> dict[str, Any]:
@@ -91,18 +98,45 @@ class LeastTmax:
     resolution: str = "search"
 
     def to_json(self) -> dict[str, Any]:
-        return {**self.design, "tmax_worst_s": self.tmax_worst_s, "avg_power_w": self.avg_power_w,
-                "resolution": self.resolution}
+        return {
+            **self.design,
+            "tmax_worst_s": self.tmax_worst_s,
+            "avg_power_w": self.avg_power_w,
+            "resolution": self.resolution,
+        }
 
     @classmethod
     def from_json(cls, data: Mapping[str, Any], names: list[str]) -> LeastTmax:
-        return cls({n: data[n] for n in names if n in data}, data.get("tmax_worst_s"), data.get("avg_power_w"),
-                   data.get("resolution", "search"))
+        return cls(
+            {n: data[n] for n in names if n in data},
+            data.get("tmax_worst_s"),
+            data.get("avg_power_w"),
+            data.get("resolution", "search"),
+        )
 
 
-_KEYS = ("kind", "solver", "problem", "curve", "seed", "objective_unit", "feasible", "searched", "design", "best",
-         "on_box_edge", "box_edge_widenable", "candidates", "evaluations", "validation_evaluations", "wall_time_s",
-         "trace", "search_resolution", "report_resolution", "flight")
+_KEYS = (
+    "kind",
+    "solver",
+    "problem",
+    "curve",
+    "seed",
+    "objective_unit",
+    "feasible",
+    "searched",
+    "design",
+    "best",
+    "on_box_edge",
+    "box_edge_widenable",
+    "candidates",
+    "evaluations",
+    "validation_evaluations",
+    "wall_time_s",
+    "trace",
+    "search_resolution",
+    "report_resolution",
+    "flight",
+)
 
 
 @dataclass(frozen=True)

@@ -66,7 +66,9 @@ class Validation:
         return out
 
 
-def validate(phys: Physics, problem: Problem, candidates: list[Candidate], spec: CoverageSpec | None = None) -> Validation:
+def validate(
+    phys: Physics, problem: Problem, candidates: list[Candidate], spec: CoverageSpec | None = None
+) -> Validation:
     """Evaluate the distinct ``candidates`` at the report resolution (or ``spec``) and order them."""
     seen: dict[tuple[float, ...], Candidate] = {}
     for c in candidates:
@@ -116,8 +118,17 @@ def resolution(spec: CoverageSpec) -> Resolution:
     return Resolution(spec.grid_n, spec.dt)
 
 
-def solver_result(kind: str, solver: str, phys: Physics, problem: Problem, tracker: BestTracker, val: Validation,
-                  search: CoverageSpec, seed: int | None, **extra: Any) -> SolverResult:
+def solver_result(
+    kind: str,
+    solver: str,
+    phys: Physics,
+    problem: Problem,
+    tracker: BestTracker,
+    val: Validation,
+    search: CoverageSpec,
+    seed: int | None,
+    **extra: Any,
+) -> SolverResult:
     """``result.json`` of a solver of ``kind`` agent, optimizer or scan (see the module docstring);
     ``extra``: what the solver adds (a key of :class:`~uavrl.reporting.records.SolverResult`'s own, such as
     ``validation_evaluations``, replaces the value given here)."""
@@ -127,19 +138,31 @@ def solver_result(kind: str, solver: str, phys: Physics, problem: Problem, track
     lt = tracker.least_tmax
     own = {f.name for f in fields(SolverResult)}
     result = SolverResult(
-        kind=kind, solver=solver, problem=problem.describe(), curve=phys.curve.name, seed=seed,
-        objective_unit=problem.unit, feasible=bool(val.record(val.best, problem)["feasible"]),
-        searched=list(phys.space.names), design=dict(zip(names, params)),
-        best=DesignRecord.from_json(val.record(val.best, problem), names), on_box_edge=edges,
+        kind=kind,
+        solver=solver,
+        problem=problem.describe(),
+        curve=phys.curve.name,
+        seed=seed,
+        objective_unit=problem.unit,
+        feasible=bool(val.record(val.best, problem)["feasible"]),
+        searched=list(phys.space.names),
+        design=dict(zip(names, params)),
+        best=DesignRecord.from_json(val.record(val.best, problem), names),
+        on_box_edge=edges,
         box_edge_widenable=widenable(phys, params, edges),
         candidates=[DesignRecord.from_json(val.record(int(i), problem), names) for i in val.order],
-        evaluations=tracker.evaluations, validation_evaluations=len(val.ev), wall_time_s=tracker.wall_s(),
+        evaluations=tracker.evaluations,
+        validation_evaluations=len(val.ev),
+        wall_time_s=tracker.wall_s(),
         trace=list(tracker.trace),
-        search_resolution=resolution(search), report_resolution=resolution(phys.coverage),
+        search_resolution=resolution(search),
+        report_resolution=resolution(phys.coverage),
         flight=val.ev.flight_summary(val.best),
-        least_tmax=None if lt is None else LeastTmax(dict(zip(names, lt.params)), lt.scores.get("tmax_worst_s"),
-                                                     lt.scores.get("avg_power_w")),
-        extra={k: v for k, v in extra.items() if k not in own})
+        least_tmax=None
+        if lt is None
+        else LeastTmax(dict(zip(names, lt.params)), lt.scores.get("tmax_worst_s"), lt.scores.get("avg_power_w")),
+        extra={k: v for k, v in extra.items() if k not in own},
+    )
     return replace(result, **{k: v for k, v in extra.items() if k in own})
 
 
@@ -165,27 +188,35 @@ def summary_line(result: SolverResult, folder: Any = None) -> str:
     seed = "" if result.seed is None else f", seed {result.seed}"
     text = f"{result.problem_name} on {result.curve} ({result.solver}{seed}): "
     if result.feasible:
-        text += (f"best {best.objective:.6g} {unit} at {design} (report resolution: {best.avg_power_w:.6g} W, "
-                 f"worst T_max {best.tmax_worst_s:.4g} s, feasible)")
+        text += (
+            f"best {best.objective:.6g} {unit} at {design} (report resolution: {best.avg_power_w:.6g} W, "
+            f"worst T_max {best.tmax_worst_s:.4g} s, feasible)"
+        )
     elif _outside_enforced_limits(result):
         f = result.flight
         speed = "unbounded" if f["speed_max_mps"] is None else f"{f['speed_max_mps']:.4g} m/s"
         load = "unbounded" if f["load_factor_max"] is None else f"{f['load_factor_max']:.4g}"
-        text += (f"INFEASIBLE at the report resolution: none of the {len(result.candidates)} validated designs "
-                 f"meets the constraints; the closest, {design}, is outside the fixed-wing limits "
-                 f"(flight.enforce=true) for {f['time_outside_s']:.4g} s of each {f['period_s']:.4g} s period "
-                 f"(speed up to {speed}, load factor up to {load})")
+        text += (
+            f"INFEASIBLE at the report resolution: none of the {len(result.candidates)} validated designs "
+            f"meets the constraints; the closest, {design}, is outside the fixed-wing limits "
+            f"(flight.enforce=true) for {f['time_outside_s']:.4g} s of each {f['period_s']:.4g} s period "
+            f"(speed up to {speed}, load factor up to {load})"
+        )
     else:
         lt = result.least_tmax
         reached = f"{lt.tmax_worst_s:.4g} s" if lt is not None and lt.tmax_worst_s is not None else "unknown"
-        text += (f"INFEASIBLE at the report resolution: none of the {len(result.candidates)} validated designs "
-                 f"meets the constraint (least worst T_max reached while searching: {reached}); closest design {design} "
-                 f"with worst T_max {best.tmax_worst_s:.4g} s")
+        text += (
+            f"INFEASIBLE at the report resolution: none of the {len(result.candidates)} validated designs "
+            f"meets the constraint (least worst T_max reached while searching: {reached}); closest design {design} "
+            f"with worst T_max {best.tmax_worst_s:.4g} s"
+        )
         text += _what_to_try(result, best.tmax_worst_s)
     if result.on_box_edge:
         can = result.box_edge_widenable
-        edges = ", ".join(f"{k} at its {v} edge" + ("" if can.get(k, True) else " (the family's limit)")
-                          for k, v in result.on_box_edge.items())
+        edges = ", ".join(
+            f"{k} at its {v} edge" + ("" if can.get(k, True) else " (the family's limit)")
+            for k, v in result.on_box_edge.items()
+        )
         wider = [k for k in result.on_box_edge if can.get(k, True)]
         text += f"; on the box edge ({edges})"
         if wider:
@@ -202,8 +233,11 @@ def _what_to_try(result: SolverResult, closest_s: float) -> str:
     from uavrl.physics.curves import CURVES
 
     others = " or ".join(f"curve={c}" for c in sorted(CURVES) if c != result.curve)
-    return (f"; problem.t_th={cap:g} s is below what this search reached on {result.curve}: try "
-            f"problem.t_th={math.ceil(closest_s):g} (the closest design's worst T_max)" + (f", or {others}" if others else ""))
+    return (
+        f"; problem.t_th={cap:g} s is below what this search reached on {result.curve}: try "
+        f"problem.t_th={math.ceil(closest_s):g} (the closest design's worst T_max)"
+        + (f", or {others}" if others else "")
+    )
 
 
 def _outside_enforced_limits(result: SolverResult) -> bool:
@@ -221,8 +255,14 @@ def write_figures(folder: Any, phys: Physics, val: Validation, result: SolverRes
     p = val.ev.params[i].numpy()
     grid = val.ev.cov.as_grid
     facts = map_facts(phys.curve, val.ev.spec, p, result.best.to_json(), result.problem)
-    plot_maps(folder.file("best_maps.png"), phys.curve, p, grid(val.ev.cov.pc)[i].numpy(), grid(val.ev.cov.tmax)[i].numpy(),
-              facts)
+    plot_maps(
+        folder.file("best_maps.png"),
+        phys.curve,
+        p,
+        grid(val.ev.cov.pc)[i].numpy(),
+        grid(val.ev.cov.tmax)[i].numpy(),
+        facts,
+    )
     plot_paths(folder.file("best_paths.png"), phys.curve, p)
 
 
@@ -247,8 +287,17 @@ def result_fault(result: Any, window_s: float, floor_w: float) -> str | None:
     ``window_s`` (s), power at or above the level-flight floor ``floor_w`` (W), fractions in [0, 1])."""
     if not isinstance(result, dict):
         return f"holds {type(result).__name__}, not a result object"
-    need = {"objective_unit": str, "feasible": bool, "design": dict, "best": dict, "problem": dict, "curve": str,
-            "trace": list, "evaluations": (int, float), "wall_time_s": (int, float)}
+    need = {
+        "objective_unit": str,
+        "feasible": bool,
+        "design": dict,
+        "best": dict,
+        "problem": dict,
+        "curve": str,
+        "trace": list,
+        "evaluations": (int, float),
+        "wall_time_s": (int, float),
+    }
     for key, kind in need.items():
         if not isinstance(result.get(key), kind) or isinstance(result.get(key), bool) is not (kind is bool):
             return f"{key} is {result.get(key)!r}: allowed {getattr(kind, '__name__', 'a number')}"
@@ -268,13 +317,19 @@ def result_fault(result: Any, window_s: float, floor_w: float) -> str | None:
     if search is not None and not _is_number(search):
         return f"best.search_objective={search!r}: allowed a finite number"
     for i, point in enumerate(result["trace"]):
-        ok = (isinstance(point, list) and len(point) >= 4 and all(_is_number(x) for x in point[:2])
-              and (point[2] is None or _is_number(point[2]))
-              and isinstance(point[3], bool) and (len(point) < 5 or point[4] is None or _is_number(point[4])))
+        ok = (
+            isinstance(point, list)
+            and len(point) >= 4
+            and all(_is_number(x) for x in point[:2])
+            and (point[2] is None or _is_number(point[2]))
+            and isinstance(point[3], bool)
+            and (len(point) < 5 or point[4] is None or _is_number(point[4]))
+        )
         if not ok:
             return f"trace[{i}]={point!r}: allowed [evaluations, seconds, objective, feasible, least T_max or null]"
     least = result.get("least_tmax")
-    if least is not None and (not isinstance(least, dict) or not (least.get("tmax_worst_s") is None
-                                                                    or _is_number(least["tmax_worst_s"]))):
+    if least is not None and (
+        not isinstance(least, dict) or not (least.get("tmax_worst_s") is None or _is_number(least["tmax_worst_s"]))
+    ):
         return f"least_tmax={least!r}: allowed an object with a number tmax_worst_s"
     return None

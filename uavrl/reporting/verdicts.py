@@ -26,8 +26,9 @@ class PosedConfig(CurveConfig):
     whose verdict an entry point that poses none itself reports beside its numbers."""
 
     problem: Any = None
-    case: CaseSettings | None = setting(None, optional=True, doc="the case (case=<name>) the run's overrides "
-                                                                 "come from; null: none")
+    case: CaseSettings | None = setting(
+        None, optional=True, doc="the case (case=<name>) the run's overrides come from; null: none"
+    )
 
 
 def posed_problem(cfg: DictConfig) -> Problem | None:
@@ -56,21 +57,28 @@ def verdict_line(problem: Problem, rows: list[dict[str, Any]], label: str) -> st
         return r["problem"][k] if k in r["problem"] else r[k]
 
     keys = {*problem.score_keys, "feasible"}
-    scores = {k: torch.tensor([score(r, k) for r in rows], dtype=torch.bool if k == "feasible" else torch.float64)
-              for k in keys}
+    scores = {
+        k: torch.tensor([score(r, k) for r in rows], dtype=torch.bool if k == "feasible" else torch.float64)
+        for k in keys
+    }
     best = int(rank(problem, scores)[0])
     r = rows[best]
     ok = int(scores["feasible"].sum())
     where = f" (row {best + 1})" if len(rows) > 1 else ""
-    return (f"{label}problem {problem_words(problem)}: {ok} of {len(rows)} design(s) feasible; the best{where}: "
-            f"objective {score(r, 'objective'):.6g} {problem.unit}, {'feasible' if score(r, 'feasible') else 'infeasible'}"
-            f" (worst T_max {r['tmax_worst_s']:.6g} s, average power {r['avg_power_w']:.6g} W)")
+    return (
+        f"{label}problem {problem_words(problem)}: {ok} of {len(rows)} design(s) feasible; the best{where}: "
+        f"objective {score(r, 'objective'):.6g} {problem.unit}, {'feasible' if score(r, 'feasible') else 'infeasible'}"
+        f" (worst T_max {r['tmax_worst_s']:.6g} s, average power {r['avg_power_w']:.6g} W)"
+    )
 
 
 def problem_words(problem: Problem) -> str:
     """``P4 (min_power_outage_cap; t_th_s 5, lambda_c_w 1)``: the problem's name, kind and settings
     as :meth:`~uavrl.problems.Problem.describe` reports them."""
     d = problem.describe()
-    rest = ", ".join(f"{k} {v:g}" if isinstance(v, float) else f"{k} {v}" for k, v in d.items()
-                     if k not in ("name", "kind", "objective_unit"))
+    rest = ", ".join(
+        f"{k} {v:g}" if isinstance(v, float) else f"{k} {v}"
+        for k, v in d.items()
+        if k not in ("name", "kind", "objective_unit")
+    )
     return f"{problem.name} ({problem.kind}{'; ' + rest if rest else ''})"

@@ -23,8 +23,9 @@ from uavrl.shell.runs import check_writable_folder, refuse_foreign
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    return app.run_study("uavrl.reproduce", lambda: _main(argv),
-                         "finished jobs are kept: run the same command again to continue")
+    return app.run_study(
+        "uavrl.reproduce", lambda: _main(argv), "finished jobs are kept: run the same command again to continue"
+    )
 
 
 def _main(argv: list[str]) -> int:
@@ -55,7 +56,9 @@ def _main(argv: list[str]) -> int:
             print(f"uavrl.reproduce: error: reproduce.dir={s.dir!r}: {e.strerror or e}: {e.filename}", file=sys.stderr)
             return 2
         phases = [p for p in commands(s) if not s.phases or p.name in s.phases]
-        v = orchestrator.validate(phases, launcher, estimate=True, prog="uavrl.reproduce")  # every job of every phase, before the first runs
+        v = orchestrator.validate(
+            phases, launcher, estimate=True, prog="uavrl.reproduce"
+        )  # every job of every phase, before the first runs
         error = v.error
         if error is not None:
             _remove(created)
@@ -70,8 +73,11 @@ def _main(argv: list[str]) -> int:
         for phase in orchestrator.announced(phases, v, "uavrl.reproduce"):
             code = orchestrator.run(phase, launcher, say="uavrl.reproduce")
             if code:
-                print(f"uavrl.reproduce: phase {phase.name} stopped (exit {code}); finished jobs are kept: run the same "
-                      "command again to continue", file=sys.stderr)
+                print(
+                    f"uavrl.reproduce: phase {phase.name} stopped (exit {code}); finished jobs are kept: run the same "
+                    "command again to continue",
+                    file=sys.stderr,
+                )
                 return code
     try:
         model = assemble(s, [a for a in argv if not a.startswith("-")])

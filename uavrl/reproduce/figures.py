@@ -18,8 +18,9 @@ LABEL_LEFT_OF = 0.5
 that labels at T_max = window stay inside the panel."""
 
 
-def plot_tradeoff(path: Path, tradeoff: dict[str, Any], bounds: dict[str, Any] | None = None,
-                  free_form: dict[str, Any] | None = None) -> None:
+def plot_tradeoff(
+    path: Path, tradeoff: dict[str, Any], bounds: dict[str, Any] | None = None, free_form: dict[str, Any] | None = None
+) -> None:
     """Fig. 12 (:func:`tradeoff_figure`) as a PNG at ``path``."""
     from uavrl.reporting.plots import plt, save_figure
 
@@ -28,8 +29,9 @@ def plot_tradeoff(path: Path, tradeoff: dict[str, Any], bounds: dict[str, Any] |
     plt.close(fig)
 
 
-def tradeoff_figure(tradeoff: dict[str, Any], bounds: dict[str, Any] | None = None,
-                    free_form: dict[str, Any] | None = None) -> Any:
+def tradeoff_figure(
+    tradeoff: dict[str, Any], bounds: dict[str, Any] | None = None, free_form: dict[str, Any] | None = None
+) -> Any:
     """One panel per family: every design of the dense scan, its front, NSGA-II's front, NSGA-II's
     front with tau searched, the free-form family's front (``free_form``, in every panel), the
     cheapest design of the dense scan and TD3's solution of P4 at each cap T_th, the paper's points
@@ -51,49 +53,125 @@ def tradeoff_figure(tradeoff: dict[str, Any], bounds: dict[str, Any] | None = No
         dense = t.get("dense")
         if dense:
             f = dense["front"]
-            ax.step([p["tmax_worst_s"] for p in f], [p["avg_power_w"] for p in f], where="post", color="k", lw=1.6,
-                    label="dense front", zorder=3)
+            ax.step(
+                [p["tmax_worst_s"] for p in f],
+                [p["avg_power_w"] for p in f],
+                where="post",
+                color="k",
+                lw=1.6,
+                label="dense front",
+                zorder=3,
+            )
             least = f[0]["tmax_worst_s"]
             if least > 0:
                 ax.axvspan(0, least, color="C3", alpha=0.10, label="caps T_th no design of the dense scan meets")
         nsga = t.get("nsga2")
         if nsga:
             f = nsga["front"]
-            ax.plot([p["tmax_worst_s"] for p in f], [p["avg_power_w"] for p in f], "s", ms=4, mfc="none", color="C0",
-                    label="NSGA-II front", zorder=4)
+            ax.plot(
+                [p["tmax_worst_s"] for p in f],
+                [p["avg_power_w"] for p in f],
+                "s",
+                ms=4,
+                mfc="none",
+                color="C0",
+                label="NSGA-II front",
+                zorder=4,
+            )
         free = t.get("nsga2_tau")
         if free and free["front"]:
             f = free["front"]
-            ax.step([p["tmax_worst_s"] for p in f], [p["avg_power_w"] for p in f], where="post", color="C3", lw=1.4,
-                    marker="o", ms=3, label="NSGA-II front, tau searched", zorder=4)
+            ax.step(
+                [p["tmax_worst_s"] for p in f],
+                [p["avg_power_w"] for p in f],
+                where="post",
+                color="C3",
+                lw=1.4,
+                marker="o",
+                ms=3,
+                label="NSGA-II front, tau searched",
+                zorder=4,
+            )
         if free_form and free_form["front"]:
             f = free_form["front"]
-            ax.step([p["tmax_worst_s"] for p in f], [p["avg_power_w"] for p in f], where="post", color="C5", lw=1.2,
-                    marker="*", ms=8, label="free-form (fourier) front, tau searched", zorder=5)
+            ax.step(
+                [p["tmax_worst_s"] for p in f],
+                [p["avg_power_w"] for p in f],
+                where="post",
+                color="C5",
+                lw=1.2,
+                marker="*",
+                ms=8,
+                label="free-form (fourier) front, tau searched",
+                zorder=5,
+            )
         _bounds(ax, bounds or {})
         for i, s in enumerate(t.get("p4", [])):
             if s.get("dense"):
-                ax.plot(s["dense"]["tmax_worst_s"], s["dense"]["avg_power_w"], "D", color="k", ms=6, zorder=5,
-                        label="P4 at each cap T_th (dotted): cheapest of the dense scan" if i == 0 else None)
+                ax.plot(
+                    s["dense"]["tmax_worst_s"],
+                    s["dense"]["avg_power_w"],
+                    "D",
+                    color="k",
+                    ms=6,
+                    zorder=5,
+                    label="P4 at each cap T_th (dotted): cheapest of the dense scan" if i == 0 else None,
+                )
             if s.get("td3"):
                 ok = s["td3"]["feasible"]
-                ax.plot(s["td3"]["tmax_worst_s"], s["td3"]["avg_power_w"], "^", color="C2", ms=7, zorder=6,
-                        mfc="C2" if ok else "none",
-                        label=("P4 TD3 at each T_th" + ("" if ok else " (hollow: breaks T_th at the report resolution)"))
-                        if i == 0 else None)
+                ax.plot(
+                    s["td3"]["tmax_worst_s"],
+                    s["td3"]["avg_power_w"],
+                    "^",
+                    color="C2",
+                    ms=7,
+                    zorder=6,
+                    mfc="C2" if ok else "none",
+                    label=("P4 TD3 at each T_th" + ("" if ok else " (hollow: breaks T_th at the report resolution)"))
+                    if i == 0
+                    else None,
+                )
             ax.axvline(s["t_th_s"], color="C2", ls=":", lw=0.8, zorder=2)
         window = t.get("window_s", 1000.0)
         for j, p in enumerate(t.get("paper", [])):
-            ax.plot(p["paper"]["tmax_s"], p["paper"]["power_w"], "X", color="C1", ms=10, mec="k", zorder=7,
-                    label="paper (as reported)" if j == 0 else None)
-            ax.plot(p["ours"]["tmax_s"], p["ours"]["power_w"], "o", color="C1", ms=8, mfc="none", zorder=7,
-                    label="paper's design, our evaluation" if j == 0 else None)
-            ax.plot([p["paper"]["tmax_s"], p["ours"]["tmax_s"]], [p["paper"]["power_w"], p["ours"]["power_w"]],
-                    ":", color="C1", lw=1.0, zorder=6, label=PAIR_LABEL if j == 0 else None)
+            ax.plot(
+                p["paper"]["tmax_s"],
+                p["paper"]["power_w"],
+                "X",
+                color="C1",
+                ms=10,
+                mec="k",
+                zorder=7,
+                label="paper (as reported)" if j == 0 else None,
+            )
+            ax.plot(
+                p["ours"]["tmax_s"],
+                p["ours"]["power_w"],
+                "o",
+                color="C1",
+                ms=8,
+                mfc="none",
+                zorder=7,
+                label="paper's design, our evaluation" if j == 0 else None,
+            )
+            ax.plot(
+                [p["paper"]["tmax_s"], p["ours"]["tmax_s"]],
+                [p["paper"]["power_w"], p["ours"]["power_w"]],
+                ":",
+                color="C1",
+                lw=1.0,
+                zorder=6,
+                label=PAIR_LABEL if j == 0 else None,
+            )
             right = p["ours"]["tmax_s"] > LABEL_LEFT_OF * window  # near the right edge: the label to the left
-            ax.annotate(p["label"], (p["ours"]["tmax_s"], p["ours"]["power_w"]), fontsize=7,
-                        xytext=(-4, 4) if right else (4, 4), ha="right" if right else "left",
-                        textcoords="offset points")
+            ax.annotate(
+                p["label"],
+                (p["ours"]["tmax_s"], p["ours"]["power_w"]),
+                fontsize=7,
+                xytext=(-4, 4) if right else (4, 4),
+                ha="right" if right else "left",
+                textcoords="offset points",
+            )
         ax.set_yscale("log")
         shown = [p["avg_power_w"] for k in ("dense", "nsga2", "nsga2_tau") for p in (t.get(k) or {}).get("front", [])]
         shown += [bounds["floor_w"]] if bounds and bounds.get("floor_w") else []
@@ -108,8 +186,17 @@ def tradeoff_figure(tradeoff: dict[str, Any], bounds: dict[str, Any] | None = No
         ax.set_title(f"{curve}: energy-outage trade-off (report resolution)", fontsize=10)
         notes = front_notes(t, free_form)
         if notes:
-            ax.text(0.98, 0.98, "\n".join(notes), transform=ax.transAxes, ha="right", va="top", fontsize=7,
-                    bbox={"boxstyle": "round", "facecolor": "white", "alpha": 0.85}, zorder=8)
+            ax.text(
+                0.98,
+                0.98,
+                "\n".join(notes),
+                transform=ax.transAxes,
+                ha="right",
+                va="top",
+                fontsize=7,
+                bbox={"boxstyle": "round", "facecolor": "white", "alpha": 0.85},
+                zorder=8,
+            )
     entries: dict[str, Any] = {}
     for ax in axes[0]:
         for handle, label in zip(*ax.get_legend_handles_labels()):
@@ -149,8 +236,19 @@ def _bounds(ax: Any, bounds: dict[str, Any]) -> None:
         ax.axhline(floor, color="C4", ls="--", lw=1.0, zorder=2, label=f"level-flight floor {floor:.2f} W")
     cover = bounds.get("covering") or {}
     if cover.get("tmax_zero_impossible"):
-        ax.axvspan(-1, 0.5, color="C4", alpha=0.25, zorder=1,
-                   label=f"T_max = 0 certified impossible ({cover['uavs']} disks of R cannot cover the cell)")
+        ax.axvspan(
+            -1,
+            0.5,
+            color="C4",
+            alpha=0.25,
+            zorder=1,
+            label=f"T_max = 0 certified impossible ({cover['uavs']} disks of R cannot cover the cell)",
+        )
     elif cover:
-        ax.plot([], [], " ", label=f"T_max = 0 not excluded ({cover['uavs']} disks of R = "
-                                   f"{cover['coverage_radius_ratio']:.3f} rho can cover the cell)")
+        ax.plot(
+            [],
+            [],
+            " ",
+            label=f"T_max = 0 not excluded ({cover['uavs']} disks of R = "
+            f"{cover['coverage_radius_ratio']:.3f} rho can cover the cell)",
+        )

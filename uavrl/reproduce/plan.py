@@ -48,52 +48,130 @@ def commands(s: ReproduceSettings) -> list[Phase]:
 
     problems, curves, paper = ",".join(s.problems), ",".join(s.curves), ",".join(s.paper_curves())
     phases = [
-        phase("audit", "paper_check", ("physics",), (f"hydra.sweep.dir={jobs / 'audit'}", "hydra.sweep.subdir=all"),
-              "the convention audit of every paper row"),
-        phase("paper", "evaluate", ("physics",),
-              (f"curve={paper}", f"designs={Path(s.dir) / 'inputs'}/paper_${{curve.name}}.csv", "max_plots=8",
-               f"hydra.sweep.dir={jobs / 'paper'}", "hydra.sweep.subdir=${curve.name}"),
-              "the paper's designs at the report resolution (maps, paths)"),
-        phase("truth", "scan", ("physics", "search", "scan"),
-              (f"problem={problems}", f"hydra.sweep.dir={jobs / 'truth'}", "hydra.sweep.subdir=${problem.name}"),
-              "the validated ground truth of each problem"),
-        phase("td3", "train", ("physics", "search", "train"),
-              (f"problem={problems}", "logger=none", f"hydra.sweep.dir={jobs / 'td3'}",
-               "hydra.sweep.subdir=${problem.name}"),
-              "TD3 on each problem"),
-        phase("front", "frontier", ("physics", "pareto"),
-              (f"curve={curves}", "pareto.method=dense,nsga2", f"hydra.sweep.dir={jobs / 'front'}",
-               "hydra.sweep.subdir=${curve.name}_${pareto.method}"),
-              "the Pareto fronts of (worst T_max, average power): dense (exact) and NSGA-II"),
+        phase(
+            "audit",
+            "paper_check",
+            ("physics",),
+            (f"hydra.sweep.dir={jobs / 'audit'}", "hydra.sweep.subdir=all"),
+            "the convention audit of every paper row",
+        ),
+        phase(
+            "paper",
+            "evaluate",
+            ("physics",),
+            (
+                f"curve={paper}",
+                f"designs={Path(s.dir) / 'inputs'}/paper_${{curve.name}}.csv",
+                "max_plots=8",
+                f"hydra.sweep.dir={jobs / 'paper'}",
+                "hydra.sweep.subdir=${curve.name}",
+            ),
+            "the paper's designs at the report resolution (maps, paths)",
+        ),
+        phase(
+            "truth",
+            "scan",
+            ("physics", "search", "scan"),
+            (f"problem={problems}", f"hydra.sweep.dir={jobs / 'truth'}", "hydra.sweep.subdir=${problem.name}"),
+            "the validated ground truth of each problem",
+        ),
+        phase(
+            "td3",
+            "train",
+            ("physics", "search", "train"),
+            (
+                f"problem={problems}",
+                "logger=none",
+                f"hydra.sweep.dir={jobs / 'td3'}",
+                "hydra.sweep.subdir=${problem.name}",
+            ),
+            "TD3 on each problem",
+        ),
+        phase(
+            "front",
+            "frontier",
+            ("physics", "pareto"),
+            (
+                f"curve={curves}",
+                "pareto.method=dense,nsga2",
+                f"hydra.sweep.dir={jobs / 'front'}",
+                "hydra.sweep.subdir=${curve.name}_${pareto.method}",
+            ),
+            "the Pareto fronts of (worst T_max, average power): dense (exact) and NSGA-II",
+        ),
     ]
     for curve in s.curves:  # the front with tau searched (eq. 12/15's design space): NSGA-II
         own = [*CURVES[curve].own_names, "tau"]
-        phases.append(phase(f"front_tau_{curve}", "frontier", ("physics", "pareto"),
-                            (f"curve={curve}", f"curve.search=[{','.join(own)}]", "pareto.method=nsga2",
-                             f"hydra.sweep.dir={jobs / 'front'}", f"hydra.sweep.subdir={curve}_tau_nsga2"),
-                            f"the NSGA-II front of {curve} with tau searched"))
+        phases.append(
+            phase(
+                f"front_tau_{curve}",
+                "frontier",
+                ("physics", "pareto"),
+                (
+                    f"curve={curve}",
+                    f"curve.search=[{','.join(own)}]",
+                    "pareto.method=nsga2",
+                    f"hydra.sweep.dir={jobs / 'front'}",
+                    f"hydra.sweep.subdir={curve}_tau_nsga2",
+                ),
+                f"the NSGA-II front of {curve} with tau searched",
+            )
+        )
     if s.free_form:  # the free-form family's front, started at its default ring (a front from the box flies nowhere)
-        phases.append(phase("front_free", "frontier", ("physics", "pareto"),
-                            ("curve=fourier", "curve.search=[center,coef,tau]", "pareto.method=nsga2",
-                             "pareto.start=design", f"hydra.sweep.dir={jobs / 'front'}",
-                             "hydra.sweep.subdir=fourier_tau_nsga2"),
-                            "the NSGA-II front of the free-form family (tau searched, from its default ring)"))
+        phases.append(
+            phase(
+                "front_free",
+                "frontier",
+                ("physics", "pareto"),
+                (
+                    "curve=fourier",
+                    "curve.search=[center,coef,tau]",
+                    "pareto.method=nsga2",
+                    "pareto.start=design",
+                    f"hydra.sweep.dir={jobs / 'front'}",
+                    "hydra.sweep.subdir=fourier_tau_nsga2",
+                ),
+                "the NSGA-II front of the free-form family (tau searched, from its default ring)",
+            )
+        )
     if not paper:  # no family of reproduce.curves is one the paper reports
         phases = [p for p in phases if p.name != "paper"]
     for curve, probs in s.problem_families().items():  # the paper's problems in its own design space
         own = [*CURVES[curve].own_names, "tau"]
-        phases.append(phase(f"tau_{curve}", "optimize", ("physics", "search"),
-                            (f"problem={','.join(probs)}", f"curve.search=[{','.join(own)}]", "optimizer=cmaes",
-                             f"budget={s.tau_budget}", f"hydra.sweep.dir={jobs / 'tau'}",
-                             "hydra.sweep.subdir=${problem.name}"),
-                            f"{', '.join(probs)} with tau searched ({curve}, eq. 12/15): CMA-ES"))
+        phases.append(
+            phase(
+                f"tau_{curve}",
+                "optimize",
+                ("physics", "search"),
+                (
+                    f"problem={','.join(probs)}",
+                    f"curve.search=[{','.join(own)}]",
+                    "optimizer=cmaes",
+                    f"budget={s.tau_budget}",
+                    f"hydra.sweep.dir={jobs / 'tau'}",
+                    "hydra.sweep.subdir=${problem.name}",
+                ),
+                f"{', '.join(probs)} with tau searched ({curve}, eq. 12/15): CMA-ES",
+            )
+        )
     for curve, caps in s.t_th.items():
         if caps:
-            phases.append(phase(f"sweep_{curve}", "train", ("physics", "search", "train"),
-                                ("problem=P4", f"curve={curve}", "problem.t_th=" + ",".join(f"{c:g}" for c in caps),
-                                 "logger=none", f"hydra.sweep.dir={jobs / 'sweep'}",
-                                 "hydra.sweep.subdir=${curve.name}_t${problem.t_th}"),
-                                f"TD3 on P4 ({curve}) at each cap T_th of the trade-off"))
+            phases.append(
+                phase(
+                    f"sweep_{curve}",
+                    "train",
+                    ("physics", "search", "train"),
+                    (
+                        "problem=P4",
+                        f"curve={curve}",
+                        "problem.t_th=" + ",".join(f"{c:g}" for c in caps),
+                        "logger=none",
+                        f"hydra.sweep.dir={jobs / 'sweep'}",
+                        "hydra.sweep.subdir=${curve.name}_t${problem.t_th}",
+                    ),
+                    f"TD3 on P4 ({curve}) at each cap T_th of the trade-off",
+                )
+            )
     return phases
 
 
@@ -111,7 +189,7 @@ def restate(s: ReproduceSettings, phase: Phase, fixes: tuple[tuple[str, str], ..
         lists[name] = [o for o in items if o.split("=", 1)[0].lstrip("+~") != key] + [f"{key}={value}"]
     if len(lists) != 1:
         return None
-    (name, items), = lists.items()
+    ((name, items),) = lists.items()
     return f"reproduce.{name}=[{','.join(repr(o) for o in items)}]"
 
 

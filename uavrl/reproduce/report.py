@@ -62,8 +62,17 @@ def _lines(path: Path) -> list[dict[str, Any]]:
 class Numbers:
     """The one formatter of the report's numbers; remembers every text it produced and its value."""
 
-    FORMATS = {"W": "{:.1f}", "s": "{:.1f}", "dW": "{:+.1f}", "ds": "{:+.1f}", "pct": "{:+.1f}", "p": "{:.5g}",
-               "int": "{:d}", "frac": "{:.3f}", "hv": "{:.3f}"}
+    FORMATS = {
+        "W": "{:.1f}",
+        "s": "{:.1f}",
+        "dW": "{:+.1f}",
+        "ds": "{:+.1f}",
+        "pct": "{:+.1f}",
+        "p": "{:.5g}",
+        "int": "{:d}",
+        "frac": "{:.3f}",
+        "hv": "{:.3f}",
+    }
 
     def __init__(self) -> None:
         self.seen: list[dict[str, Any]] = []
@@ -72,7 +81,11 @@ class Numbers:
         import jinja2
 
         # a number of a job that has not run (a partial reproduction) is missing: "-", like a non-finite one
-        if value is None or isinstance(value, jinja2.Undefined) or (isinstance(value, float) and not math.isfinite(value)):
+        if (
+            value is None
+            or isinstance(value, jinja2.Undefined)
+            or (isinstance(value, float) and not math.isfinite(value))
+        ):
             return "-"
         v = int(value) if kind == "int" else float(value)
         text = self.FORMATS[kind].format(v)
@@ -128,19 +141,39 @@ def gather(s: ReproduceSettings, overrides: Sequence[str] = ()) -> dict[str, Any
         index[row.curve] += 1
         ours = paper_eval[row.curve][i] if i < len(paper_eval[row.curve]) else None
         t, a = truth.get(row.problem), td3.get(row.problem)
-        rows.append({
-            "id": row.id, "table": row.table, "label": row.label, "problem": row.problem, "curve": row.curve,
-            "figures": list(row.figures), "paper_index": i,
-            "paper": {"design": row.design, "power_w": row.power_w, "tmax_s": row.tmax_s, "t_th_s": row.t_th_s},
-            "ours_paper_design": _summary(ours),
-            "optimum": None if t is None else {"design": t.design, "feasible": t.feasible, **_summary(t.best),
-                                               "least_tmax": None if t.least_tmax is None else t.least_tmax.to_json(),
-                                               "unit": t.objective_unit},
-            "td3": None if a is None else {"design": a.design, "feasible": a.feasible, "best": _summary(a.best),
-                                           "greedy_final": _summary(a.extra["greedy_final"]),
-                                           "greedy_design": {k: a.extra["greedy_final"][k] for k in a.design},
-                                           "evaluations": a.evaluations, "wall_time_s": a.wall_time_s},
-        })
+        rows.append(
+            {
+                "id": row.id,
+                "table": row.table,
+                "label": row.label,
+                "problem": row.problem,
+                "curve": row.curve,
+                "figures": list(row.figures),
+                "paper_index": i,
+                "paper": {"design": row.design, "power_w": row.power_w, "tmax_s": row.tmax_s, "t_th_s": row.t_th_s},
+                "ours_paper_design": _summary(ours),
+                "optimum": None
+                if t is None
+                else {
+                    "design": t.design,
+                    "feasible": t.feasible,
+                    **_summary(t.best),
+                    "least_tmax": None if t.least_tmax is None else t.least_tmax.to_json(),
+                    "unit": t.objective_unit,
+                },
+                "td3": None
+                if a is None
+                else {
+                    "design": a.design,
+                    "feasible": a.feasible,
+                    "best": _summary(a.best),
+                    "greedy_final": _summary(a.extra["greedy_final"]),
+                    "greedy_design": {k: a.extra["greedy_final"][k] for k in a.design},
+                    "evaluations": a.evaluations,
+                    "wall_time_s": a.wall_time_s,
+                },
+            }
+        )
     tau_rows = _tau_rows(jobs, s, truth, missing)
     bounds = _bounds(truth)
     tradeoff = {}
@@ -154,16 +187,35 @@ def gather(s: ReproduceSettings, overrides: Sequence[str] = ()) -> dict[str, Any
         else:
             free = {"front": meta["front"], "evaluations": meta["evaluations"], "searched": meta.get("searched")}
     preset = "" if s.name == "default" else f" reproduce={s.name}"
-    return {"title": "Reproduction of the paper's results", "settings": _settings(s), "generated": time.strftime("%Y-%m-%d %H:%M"),
-            "commands": {n: p.command() for n, p in phases.items()},
-            "redo": {"preset": preset, "base": redo_command(s, overrides),
-                     "tradeoff_phases": ",".join([*(["paper"] if s.paper_curves() else []), "front",
-                                                  *s.front_tau_phases(), *(["front_free"] if s.free_form else []),
-                                                  *s.sweep_phases()]),
-                     "sweep_phases": ", ".join(f"`{p}`" for p in s.sweep_phases())},
-            "rows": rows, "tradeoff": tradeoff, "free_form": free, "tau": tau_rows, "tau_budget": s.tau_budget, "bounds": bounds,
-            "audit": audit, "missing": missing,
-            "resolutions": _resolutions(truth, audit)}
+    return {
+        "title": "Reproduction of the paper's results",
+        "settings": _settings(s),
+        "generated": time.strftime("%Y-%m-%d %H:%M"),
+        "commands": {n: p.command() for n, p in phases.items()},
+        "redo": {
+            "preset": preset,
+            "base": redo_command(s, overrides),
+            "tradeoff_phases": ",".join(
+                [
+                    *(["paper"] if s.paper_curves() else []),
+                    "front",
+                    *s.front_tau_phases(),
+                    *(["front_free"] if s.free_form else []),
+                    *s.sweep_phases(),
+                ]
+            ),
+            "sweep_phases": ", ".join(f"`{p}`" for p in s.sweep_phases()),
+        },
+        "rows": rows,
+        "tradeoff": tradeoff,
+        "free_form": free,
+        "tau": tau_rows,
+        "tau_budget": s.tau_budget,
+        "bounds": bounds,
+        "audit": audit,
+        "missing": missing,
+        "resolutions": _resolutions(truth, audit),
+    }
 
 
 def _bounds(truth: dict[str, SolverResult | None]) -> dict[str, Any]:
@@ -175,8 +227,9 @@ def _bounds(truth: dict[str, SolverResult | None]) -> dict[str, Any]:
     return {"floor_w": best.numbers.get("level_flight_min_power_w"), "covering": best.numbers.get("covering_bound")}
 
 
-def _tau_rows(jobs: Path, s: ReproduceSettings, truth: dict[str, SolverResult | None],
-              missing: list[str]) -> list[dict[str, Any]]:
+def _tau_rows(
+    jobs: Path, s: ReproduceSettings, truth: dict[str, SolverResult | None], missing: list[str]
+) -> list[dict[str, Any]]:
     """Each problem in the paper's frame (its ground truth, tau fixed) beside the same problem with
     tau searched (phase ``tau_<family>``): objective, power, worst T_max, tau and the flight limits."""
     out = []
@@ -190,24 +243,49 @@ def _tau_rows(jobs: Path, s: ReproduceSettings, truth: dict[str, SolverResult | 
             def side(r: SolverResult | None) -> dict[str, Any] | None:
                 if r is None:
                     return None
-                return {**_summary(r.best), "feasible": r.feasible, "tau_s": r.design.get("tau"),
-                        "design": r.design, "within_limits": r.best.flight.get("within_limits")}
+                return {
+                    **_summary(r.best),
+                    "feasible": r.feasible,
+                    "tau_s": r.design.get("tau"),
+                    "design": r.design,
+                    "within_limits": r.best.flight.get("within_limits"),
+                }
 
             frame, free = side(t), side(run)
             # the objective's change where both designs meet the problem (infeasible objectives do not compare)
-            change = (free["objective"] - frame["objective"]
-                      if frame is not None and free is not None and frame["feasible"] and free["feasible"] else None)
+            change = (
+                free["objective"] - frame["objective"]
+                if frame is not None and free is not None and frame["feasible"] and free["feasible"]
+                else None
+            )
             either = run or t
-            out.append({"problem": p, "curve": curve, "unit": None if either is None else either.objective_unit,
-                        "searched": None if run is None else run.searched, "frame": frame, "tau_searched": free,
-                        "change": change})
+            out.append(
+                {
+                    "problem": p,
+                    "curve": curve,
+                    "unit": None if either is None else either.objective_unit,
+                    "searched": None if run is None else run.searched,
+                    "frame": frame,
+                    "tau_searched": free,
+                    "change": change,
+                }
+            )
     return out
 
 
 def _settings(s: ReproduceSettings) -> dict[str, Any]:
-    return {"name": s.name, "dir": s.dir, "problems": list(s.problems), "curves": list(s.curves),
-            "t_th": {c: list(v) for c, v in s.t_th.items()}, "physics": list(s.physics), "search": list(s.search),
-            "train": list(s.train), "scan": list(s.scan), "pareto": list(s.pareto)}
+    return {
+        "name": s.name,
+        "dir": s.dir,
+        "problems": list(s.problems),
+        "curves": list(s.curves),
+        "t_th": {c: list(v) for c, v in s.t_th.items()},
+        "physics": list(s.physics),
+        "search": list(s.search),
+        "train": list(s.train),
+        "scan": list(s.scan),
+        "pareto": list(s.pareto),
+    }
 
 
 def _resolutions(truth: dict[str, SolverResult | None], audit: Any) -> dict[str, Any]:
@@ -215,11 +293,16 @@ def _resolutions(truth: dict[str, SolverResult | None], audit: Any) -> dict[str,
     if any_truth is None:
         return {}
     report, search = any_truth.report_resolution, any_truth.search_resolution
-    return {"report": None if report is None else report.to_json(), "search": None if search is None else search.to_json(),
-            "conventions": any_truth.best.numbers["conventions"]}
+    return {
+        "report": None if report is None else report.to_json(),
+        "search": None if search is None else search.to_json(),
+        "conventions": any_truth.best.numbers["conventions"],
+    }
 
 
-def _tradeoff(jobs: Path, curve: str, s: ReproduceSettings, rows: list[dict[str, Any]], missing: list[str]) -> dict[str, Any]:
+def _tradeoff(
+    jobs: Path, curve: str, s: ReproduceSettings, rows: list[dict[str, Any]], missing: list[str]
+) -> dict[str, Any]:
     # every key the report reads is present, None where its phase has not run
     out: dict[str, Any] = {"dense": None, "nsga2": None, "infeasible_below_s": None}
     loaded = {}
@@ -234,8 +317,10 @@ def _tradeoff(jobs: Path, curve: str, s: ReproduceSettings, rows: list[dict[str,
         out[method] = {"front": meta["front"], "evaluations": meta["evaluations"], "hv_ratio": None}
         out["window_s"] = meta["window_s"]
     if loaded:
-        ref = (out["window_s"], max(float(np.nanmax(np.where(np.isfinite(p.power_w), p.power_w, np.nan)))
-                                    for p in loaded.values()))
+        ref = (
+            out["window_s"],
+            max(float(np.nanmax(np.where(np.isfinite(p.power_w), p.power_w, np.nan))) for p in loaded.values()),
+        )
         for method, pts in loaded.items():
             f = pts.front()
             out[method]["hv"] = hypervolume(pts.tmax_s[f], pts.power_w[f], ref)
@@ -245,8 +330,15 @@ def _tradeoff(jobs: Path, curve: str, s: ReproduceSettings, rows: list[dict[str,
     tau_front = _json(jobs / "front" / f"{curve}_tau_nsga2" / "front.json")
     if tau_front is None:
         missing.append(f"jobs/front/{curve}_tau_nsga2")
-    out["nsga2_tau"] = None if tau_front is None else {"front": tau_front["front"], "evaluations": tau_front["evaluations"],
-                                                       "searched": tau_front.get("searched")}
+    out["nsga2_tau"] = (
+        None
+        if tau_front is None
+        else {
+            "front": tau_front["front"],
+            "evaluations": tau_front["evaluations"],
+            "searched": tau_front.get("searched"),
+        }
+    )
     dense = loaded.get("dense")
     if dense is not None:
         out["dense_points"] = {"tmax_s": dense.tmax_s, "power_w": dense.power_w}
@@ -266,16 +358,31 @@ def _tradeoff(jobs: Path, curve: str, s: ReproduceSettings, rows: list[dict[str,
             i = cheapest_within(pts, cap)
             if i is not None:
                 pn = [str(x) for x in np.load(jobs / "front" / f"{curve}_{method}" / "points.npz")["param_names"]]
-                entry[method] = {"design": dict(zip(pn, map(float, pts.params[i]))),
-                                 "tmax_worst_s": float(pts.tmax_s[i]), "avg_power_w": float(pts.power_w[i])}
-        feasible = {k: entry[k]["avg_power_w"] for k in ("dense", "nsga2", "td3")
-                    if entry[k] is not None and entry[k].get("feasible", True)}
+                entry[method] = {
+                    "design": dict(zip(pn, map(float, pts.params[i]))),
+                    "tmax_worst_s": float(pts.tmax_s[i]),
+                    "avg_power_w": float(pts.power_w[i]),
+                }
+        feasible = {
+            k: entry[k]["avg_power_w"]
+            for k in ("dense", "nsga2", "td3")
+            if entry[k] is not None and entry[k].get("feasible", True)
+        }
         entry["cheapest"] = min(feasible, key=feasible.__getitem__) if feasible else None
         sweep.append(entry)
     out["p4"] = sweep
-    out["paper"] = [{"label": r["label"], "paper": {"tmax_s": r["paper"]["tmax_s"], "power_w": r["paper"]["power_w"]},
-                     "ours": {"tmax_s": r["ours_paper_design"]["tmax_worst_s"], "power_w": r["ours_paper_design"]["avg_power_w"]}}
-                    for r in rows if r["curve"] == curve and r["ours_paper_design"]]
+    out["paper"] = [
+        {
+            "label": r["label"],
+            "paper": {"tmax_s": r["paper"]["tmax_s"], "power_w": r["paper"]["power_w"]},
+            "ours": {
+                "tmax_s": r["ours_paper_design"]["tmax_worst_s"],
+                "power_w": r["ours_paper_design"]["avg_power_w"],
+            },
+        }
+        for r in rows
+        if r["curve"] == curve and r["ours_paper_design"]
+    ]
     return out
 
 
@@ -292,8 +399,15 @@ def copy_figures(s: ReproduceSettings, model: dict[str, Any]) -> None:
         for number, kind in zip(r["figures"], kinds):
             src_paper = jobs / "paper" / r["curve"] / f"design_{r['paper_index']:03d}_{kind}.png"
             src_ours = jobs / "truth" / r["problem"] / f"best_{kind}.png"
-            item = {"fig": number, "kind": kind, "row": r["id"], "label": r["label"], "problem": r["problem"],
-                    "paper": None, "ours": None}  # None: that phase has not run
+            item = {
+                "fig": number,
+                "kind": kind,
+                "row": r["id"],
+                "label": r["label"],
+                "problem": r["problem"],
+                "paper": None,
+                "ours": None,
+            }  # None: that phase has not run
             for who, src in (("paper", src_paper), ("ours", src_ours)):
                 name = f"fig{number:02d}_{who}_{kind}.png"
                 if src.is_file():
@@ -309,8 +423,13 @@ def copy_figures(s: ReproduceSettings, model: dict[str, Any]) -> None:
 def _env() -> Any:
     import jinja2
 
-    return jinja2.Environment(loader=jinja2.FileSystemLoader(str(TEMPLATES)), undefined=jinja2.StrictUndefined,
-                              trim_blocks=True, lstrip_blocks=True, keep_trailing_newline=True)
+    return jinja2.Environment(
+        loader=jinja2.FileSystemLoader(str(TEMPLATES)),
+        undefined=jinja2.StrictUndefined,
+        trim_blocks=True,
+        lstrip_blocks=True,
+        keep_trailing_newline=True,
+    )
 
 
 def render_markdown(model: dict[str, Any], numbers: Numbers) -> str:
@@ -403,11 +522,15 @@ def _layout(root: Any, used: set[str]) -> list[dict[str, Any]]:
             else:
                 toc[-1]["children"].append(entry)
                 current = None
-        elif el.tag == "p" and (el.text or "").startswith(CAPTION) and i + 1 < len(children) \
-                and children[i + 1].tag == "table":
+        elif (
+            el.tag == "p"
+            and (el.text or "").startswith(CAPTION)
+            and i + 1 < len(children)
+            and children[i + 1].tag == "table"
+        ):
             table = children[i + 1]
             caption = ET.Element("caption")
-            caption.text = el.text[len(CAPTION):]
+            caption.text = el.text[len(CAPTION) :]
             caption.extend(list(el))
             table.insert(0, caption)
             root.remove(el)
@@ -428,8 +551,13 @@ def _layout(root: Any, used: set[str]) -> list[dict[str, Any]]:
             box.append(el)
             if label and current is not None:
                 current.append({"id": el.get("id"), "text": label, "kind": "table", "children": []})
-        elif el.tag == "p" and len(el) and all(c.tag == "img" for c in el) and not (el.text or "").strip() \
-                and all(not (c.tail or "").strip() for c in el):
+        elif (
+            el.tag == "p"
+            and len(el)
+            and all(c.tag == "img" for c in el)
+            and not (el.text or "").strip()
+            and all(not (c.tail or "").strip() for c in el)
+        ):
             imgs = list(el)
             el.tag, el.text = "div", None
             el.set("class", "figures" + (" pair" if len(imgs) > 1 else ""))
@@ -476,8 +604,9 @@ def render_html(markdown_text: str, root: Path, title: str) -> str:
         def extendMarkdown(self, md: Any) -> None:  # noqa: N802 (Python-Markdown's name)
             md.treeprocessors.register(Layout(md), "report_layout", 0)  # after the toc extension's ids (5)
 
-    body = markdown.markdown(markdown_text, extensions=["tables", TocExtension(slugify=lambda v, _sep: anchor(v)),
-                                                         ReportLayout()])
+    body = markdown.markdown(
+        markdown_text, extensions=["tables", TocExtension(slugify=lambda v, _sep: anchor(v)), ReportLayout()]
+    )
     return _env().get_template("report.html.j2").render(title=title, body=body, contents=contents)
 
 

@@ -21,28 +21,47 @@ class ReproduceSettings(Settings):
 
     name: str = setting("default", doc="the preset's name")
     dir: str = setting("runs/reproduce", doc="folder of the jobs and of REPORT.md, report.html, report.json")
-    problems: tuple[str, ...] = setting(default_factory=lambda: ("P1", "P2", "P3a", "P3b", "P4"),
-                                        doc="problems whose ground truth and TD3 run are reported")
-    curves: tuple[str, ...] = setting(default_factory=lambda: ("spiral", "oval"),
-                                      doc="families of the paper, front and trade-off phases (any registered "
-                                          "family with parameters of its own, plugins included; the paper phase "
-                                          "runs those the paper reports; the free-form family: phase front_free)")
+    problems: tuple[str, ...] = setting(
+        default_factory=lambda: ("P1", "P2", "P3a", "P3b", "P4"),
+        doc="problems whose ground truth and TD3 run are reported",
+    )
+    curves: tuple[str, ...] = setting(
+        default_factory=lambda: ("spiral", "oval"),
+        doc="families of the paper, front and trade-off phases (any registered "
+        "family with parameters of its own, plugins included; the paper phase "
+        "runs those the paper reports; the free-form family: phase front_free)",
+    )
     t_th: dict[str, tuple[float, ...]] = setting(
         default_factory=lambda: {"spiral": (40.0, 60.0, 100.0, 200.0), "oval": (2.0, 5.0, 20.0)},
         doc="P4 caps (s) of the trade-off sweep per family (TD3 runs; phase sweep_<family>); "
-            "the caps of a family not in reproduce.curves are not used")
-    physics: tuple[str, ...] = setting(default_factory=tuple, doc="overrides for every job (scenario.*, coverage.*, ...)")
+        "the caps of a family not in reproduce.curves are not used",
+    )
+    physics: tuple[str, ...] = setting(
+        default_factory=tuple, doc="overrides for every job (scenario.*, coverage.*, ...)"
+    )
     search: tuple[str, ...] = setting(default_factory=tuple, doc="overrides for the searching jobs (env.*)")
     train: tuple[str, ...] = setting(default_factory=tuple, doc="overrides for the TD3 jobs (train.*, agent.*)")
     scan: tuple[str, ...] = setting(default_factory=tuple, doc="overrides for the ground-truth jobs (scan.*)")
     pareto: tuple[str, ...] = setting(default_factory=tuple, doc="overrides for the front jobs (pareto.*)")
-    phases: tuple[str, ...] = setting(default_factory=tuple, doc="phases to run (empty: all): audit, paper, truth, "
-                                                                 "td3, front, front_tau_<family>, front_free, sweep_<family> (sweep_spiral, "
-                                                                 "sweep_oval), tau_<family> (tau_spiral, tau_oval)")
-    free_form: bool = setting(True, doc="phase front_free: the NSGA-II front of the free-form family (curve=fourier, "
-                                        "tau searched, started at its default ring), drawn in every panel of Fig. 12")
-    tau_budget: int = setting(1000, doc="evaluations of each CMA-ES run of the tau phases (each problem with tau "
-                                        "searched, as eqs. 12 and 15 state)", ge=1, le=10**9, integer=True)
+    phases: tuple[str, ...] = setting(
+        default_factory=tuple,
+        doc="phases to run (empty: all): audit, paper, truth, "
+        "td3, front, front_tau_<family>, front_free, sweep_<family> (sweep_spiral, "
+        "sweep_oval), tau_<family> (tau_spiral, tau_oval)",
+    )
+    free_form: bool = setting(
+        True,
+        doc="phase front_free: the NSGA-II front of the free-form family (curve=fourier, "
+        "tau searched, started at its default ring), drawn in every panel of Fig. 12",
+    )
+    tau_budget: int = setting(
+        1000,
+        doc="evaluations of each CMA-ES run of the tau phases (each problem with tau "
+        "searched, as eqs. 12 and 15 state)",
+        ge=1,
+        le=10**9,
+        integer=True,
+    )
 
     def check(self) -> None:
         for key in ("physics", "search", "train", "scan", "pareto", "phases"):
@@ -50,8 +69,10 @@ class ReproduceSettings(Settings):
         for key in ("physics", "search", "train", "scan", "pareto"):
             for o in getattr(self, key):
                 if o.split("=", 1)[0].lstrip("+~") in ("resume", "hydra.sweep.dir", "hydra.sweep.subdir"):
-                    raise ConfigError(f"reproduce.{key}: {o!r}: the reproduction sets {o.split('=', 1)[0]} on every "
-                                      "job itself (its jobs resume with resume=auto): leave it out")
+                    raise ConfigError(
+                        f"reproduce.{key}: {o!r}: the reproduction sets {o.split('=', 1)[0]} on every "
+                        "job itself (its jobs resume with resume=auto): leave it out"
+                    )
         from uavrl.physics import CURVES
 
         curves = tuple(self.curves) if not isinstance(self.curves, str) else (self.curves,)
@@ -63,9 +84,11 @@ class ReproduceSettings(Settings):
         free = [c for c in curves if not CURVES[c].own_names]
         if free:  # its dense front would grid every parameter of every UAV
             fits = [c for c in curves if c not in free] or [c for c, cls in CURVES.items() if cls.own_names]
-            raise ConfigError(f"reproduce.curves={list(curves)}: curve={free[0]} builds its parameters per fleet "
-                              "(scenario.N), and the front phase grids a family's own few (its NSGA-II front is "
-                              f"phase front_free, reproduce.free_form=true): use reproduce.curves=[{','.join(fits)}]")
+            raise ConfigError(
+                f"reproduce.curves={list(curves)}: curve={free[0]} builds its parameters per fleet "
+                "(scenario.N), and the front phase grids a family's own few (its NSGA-II front is "
+                f"phase front_free, reproduce.free_form=true): use reproduce.curves=[{','.join(fits)}]"
+            )
         object.__setattr__(self, "curves", curves)
         caps: dict[str, tuple[float, ...]] = {}
         for curve, values in dict(self.t_th).items():
@@ -81,8 +104,17 @@ class ReproduceSettings(Settings):
             check_once(f"reproduce.t_th.{curve}", (f"{v:g}" for v in vals))  # as its jobs (and folders) are named
             caps[curve] = vals
         object.__setattr__(self, "t_th", caps)
-        known = ("audit", "paper", "truth", "td3", "front", *self.front_tau_phases(),
-                 *(("front_free",) if self.free_form else ()), *self.sweep_phases(), *self.tau_phases())
+        known = (
+            "audit",
+            "paper",
+            "truth",
+            "td3",
+            "front",
+            *self.front_tau_phases(),
+            *(("front_free",) if self.free_form else ()),
+            *self.sweep_phases(),
+            *self.tau_phases(),
+        )
         for ph in self.phases:
             if ph not in known:
                 raise ConfigError(f"reproduce.phases: {ph!r} is not a phase: allowed {', '.join(known)}")

@@ -53,11 +53,39 @@ from uavrl.shell.launchers import check_launcher
 from uavrl.shell.runs import CONFIG_FILE, LOG_FILE, RUN_FILE, RunFolder, ensure_folder, logged_stderr, source_revision
 from uavrl.configuration.schema import entry_groups
 
-HYDRA_FLAGS = ("--cfg", "-c", "--info", "-i", "--hydra-help", "--shell-completion", "-sc", "--package", "-p",
-               "--resolve", "--config-path", "-cp", "--config-name", "-cn", "--config-dir", "-cd",
-               "--experimental-rerun", "--version")
-VALUE_FLAGS = ("--cfg", "-c", "--package", "-p", "--config-path", "-cp", "--config-name", "-cn", "--config-dir",
-               "-cd", "--experimental-rerun")
+HYDRA_FLAGS = (
+    "--cfg",
+    "-c",
+    "--info",
+    "-i",
+    "--hydra-help",
+    "--shell-completion",
+    "-sc",
+    "--package",
+    "-p",
+    "--resolve",
+    "--config-path",
+    "-cp",
+    "--config-name",
+    "-cn",
+    "--config-dir",
+    "-cd",
+    "--experimental-rerun",
+    "--version",
+)
+VALUE_FLAGS = (
+    "--cfg",
+    "-c",
+    "--package",
+    "-p",
+    "--config-path",
+    "-cp",
+    "--config-name",
+    "-cn",
+    "--config-dir",
+    "-cd",
+    "--experimental-rerun",
+)
 """Hydra's flags that take the next word as their value."""
 INFO_CHOICES = ("all", "config", "defaults", "defaults-tree", "plugins", "searchpath")
 """The optional value of ``--info``."""
@@ -131,8 +159,11 @@ SEARCHPATH = "hydra.searchpath="
 def task_overrides(argv: list[str]) -> list[str]:
     """The overrides that define the experiment: not Hydra's own (but ``hydra.searchpath``, which
     finds a plugin's configs), not ``resume``."""
-    return [a for a in argv if not a.startswith("-") and (a.startswith(SEARCHPATH)
-                                                          or not a.startswith(("hydra.", "hydra/", "resume=")))]
+    return [
+        a
+        for a in argv
+        if not a.startswith("-") and (a.startswith(SEARCHPATH) or not a.startswith(("hydra.", "hydra/", "resume=")))
+    ]
 
 
 def _fail(entry: Entry, msg: str) -> int:
@@ -140,8 +171,9 @@ def _fail(entry: Entry, msg: str) -> int:
     return 2
 
 
-def run_study(prog: str, body: Callable[[], int], kept: str | Callable[[], str],
-              internal: tuple[type[BaseException], ...] = ()) -> int:
+def run_study(
+    prog: str, body: Callable[[], int], kept: str | Callable[[], str], internal: tuple[type[BaseException], ...] = ()
+) -> int:
     """The exit status of a command that is not one Hydra job (the studies compare, reproduce and
     plan, and bench), with the entry points' one-line rules (:func:`main` keeps them for a Hydra
     job): a refusal of bad input (ConfigError) is ``<prog>: error: <why>`` and 2; SIGINT / SIGTERM
@@ -194,7 +226,11 @@ UNSET = _Unset()
 
 def _diff(a: DictConfig, b: DictConfig) -> dict[str, tuple[Any, Any]]:
     fa, fb = (_flat(OmegaConf.to_container(x, resolve=True)) for x in (a, b))
-    return {k: (fa.get(k, UNSET), fb.get(k, UNSET)) for k in sorted(set(fa) | set(fb)) if fa.get(k, UNSET) != fb.get(k, UNSET)}
+    return {
+        k: (fa.get(k, UNSET), fb.get(k, UNSET))
+        for k in sorted(set(fa) | set(fb))
+        if fa.get(k, UNSET) != fb.get(k, UNSET)
+    }
 
 
 def _culprit(key: str, overrides: list[str]) -> tuple[str, str]:
@@ -223,8 +259,10 @@ def resumed_config(entry: Entry, folder: RunFolder, overrides: list[str]) -> Dic
         if not _allowed(key, entry.may_change):
             what, its_key = _culprit(key, overrides)
             change = f"{old!r} -> {new!r}" if its_key == key else f"{key}: {old!r} -> {new!r}"
-            raise ConfigError(f"resume: {what} cannot change on resume ({change}: that is another "
-                              f"experiment; start a new run); allowed: {', '.join(entry.may_change)}")
+            raise ConfigError(
+                f"resume: {what} cannot change on resume ({change}: that is another "
+                f"experiment; start a new run); allowed: {', '.join(entry.may_change)}"
+            )
     OmegaConf.set_struct(saved, False)
     for key, (_, new) in changes.items():
         if new is UNSET:
@@ -286,9 +324,13 @@ def check_inputs(entry: Entry, folder: RunFolder, cfg: DictConfig) -> None:
         elif old.get("path") != new["path"]:
             what = f"{key} now reads {new['path']!r}, the run read {old.get('path')!r}"
         else:
-            what = f"{key}={new['path']!r} changed since the run started (sha256 {str(old.get('sha256'))[:12]} -> " \
-                   f"{new['sha256'][:12]})"
-        raise ConfigError(f"resume={folder.path}: {what}: a resume would mix inputs; restore the file or start a new run")
+            what = (
+                f"{key}={new['path']!r} changed since the run started (sha256 {str(old.get('sha256'))[:12]} -> "
+                f"{new['sha256'][:12]})"
+            )
+        raise ConfigError(
+            f"resume={folder.path}: {what}: a resume would mix inputs; restore the file or start a new run"
+        )
 
 
 def lost_outputs(entry: Entry, folder: RunFolder) -> list[str]:
@@ -324,8 +366,11 @@ def _unchanged_and_done(folder: RunFolder, cfg: DictConfig, entry: Entry, say: b
         return False
     lost = lost_outputs(entry, folder)
     if lost and say:
-        print(f"{folder.path} is finished but {', '.join(lost)} is missing or corrupt: rebuilding it from what "
-              "the run kept", file=sys.stderr)
+        print(
+            f"{folder.path} is finished but {', '.join(lost)} is missing or corrupt: rebuilding it from what "
+            "the run kept",
+            file=sys.stderr,
+        )
     return not lost
 
 
@@ -337,8 +382,10 @@ def auto_folder(entry: Entry, cfg: DictConfig, run_dir: Path, key: str) -> RunFo
         return None
     folder = RunFolder.open(run_dir, entry=entry.name, key=key)
     if folder.info.get("fingerprint") != fingerprint(cfg, entry.may_change):
-        raise ConfigError(f"{key}={str(run_dir)!r} holds another experiment's run (resume=auto continues "
-                          "only the same experiment): choose another folder")
+        raise ConfigError(
+            f"{key}={str(run_dir)!r} holds another experiment's run (resume=auto continues "
+            "only the same experiment): choose another folder"
+        )
     check_inputs(entry, folder, cfg)
     return folder
 
@@ -361,8 +408,9 @@ def check_writes(entry: Entry, prepared: Any, where: Path) -> None:
             ledger.add_imports(("matplotlib.pyplot",))
 
 
-def run_job(entry: Entry, cfg: DictConfig, run_dir: Path, overrides: list[str], *, unique: bool,
-            key: str = "hydra.run.dir") -> int:
+def run_job(
+    entry: Entry, cfg: DictConfig, run_dir: Path, overrides: list[str], *, unique: bool, key: str = "hydra.run.dir"
+) -> int:
     """Validate, open (or resume) the run folder, compute; returns the exit status. The folder's
     lock is released whatever happens, a refusal after it was taken included (so a process that
     goes on, a comparison running its jobs in process, does not keep it)."""
@@ -374,12 +422,15 @@ def run_job(entry: Entry, cfg: DictConfig, run_dir: Path, overrides: list[str], 
             folder.unlock()
 
 
-def _run_job(entry: Entry, cfg: DictConfig, run_dir: Path, overrides: list[str], unique: bool, key: str,
-             held: list[RunFolder]) -> int:
+def _run_job(
+    entry: Entry, cfg: DictConfig, run_dir: Path, overrides: list[str], unique: bool, key: str, held: list[RunFolder]
+) -> int:
     resume = cfg.get("resume")
     if resume is not None and not str(resume).strip():
-        raise ConfigError(f"resume={str(resume)!r} names no run folder: give resume=RUN_FOLDER, or resume=auto, "
-                          "or leave resume out to start a new run")
+        raise ConfigError(
+            f"resume={str(resume)!r} names no run folder: give resume=RUN_FOLDER, or resume=auto, "
+            "or leave resume out to start a new run"
+        )
     folder: RunFolder | None = None
     resumed = False
     if resume not in (None, "auto"):
@@ -391,7 +442,9 @@ def _run_job(entry: Entry, cfg: DictConfig, run_dir: Path, overrides: list[str],
         resumed = True
         overrides = list(folder.info.get("overrides", [])) + [o for o in overrides if not o.startswith("resume=")]
     elif resume == "auto" and (folder := auto_folder(entry, cfg, run_dir, key)) is not None:
-        if _unchanged_and_done(folder, cfg, entry, say=False):  # a finished job of a re-run sweep: nothing to check or do
+        if _unchanged_and_done(
+            folder, cfg, entry, say=False
+        ):  # a finished job of a re-run sweep: nothing to check or do
             print(f"{folder.path} is finished and nothing changed: nothing to do", file=sys.stderr)
             return 0
         folder.lock()
@@ -412,9 +465,15 @@ def _run_job(entry: Entry, cfg: DictConfig, run_dir: Path, overrides: list[str],
         return 0
     if fresh:
         OmegaConf.set_struct(cfg, False)
-        info = {"entry": entry.name, "overrides": overrides, "fingerprint": fingerprint(cfg, entry.may_change),
-                "argv": sys.argv[1:], "pid": os.getpid(), "inputs": input_digests(entry, cfg),
-                "source": source_revision()}
+        info = {
+            "entry": entry.name,
+            "overrides": overrides,
+            "fingerprint": fingerprint(cfg, entry.may_change),
+            "argv": sys.argv[1:],
+            "pid": os.getpid(),
+            "inputs": input_digests(entry, cfg),
+            "source": source_revision(),
+        }
         folder = RunFolder.create(run_dir, key=key, config_yaml=new_yaml, info=info, unique=unique)
     try:  # from here on the folder exists: whatever happens, it stays a resumable run
         if fresh:
@@ -430,11 +489,17 @@ def _run_job(entry: Entry, cfg: DictConfig, run_dir: Path, overrides: list[str],
     except interrupt.Interrupted as e:
         folder.update_info(status="interrupted")
         if entry.continues_alone:
-            print(f"{entry.prog}: interrupted by signal {e.signum}; continue with: python -m {entry.prog} "
-                  f"{shlex.quote(f'resume={folder.path}')}", file=sys.stderr)
+            print(
+                f"{entry.prog}: interrupted by signal {e.signum}; continue with: python -m {entry.prog} "
+                f"{shlex.quote(f'resume={folder.path}')}",
+                file=sys.stderr,
+            )
         else:
-            print(f"{entry.prog}: interrupted by signal {e.signum}; the job {folder.path} is kept and resumes "
-                  "when its sweep runs again", file=sys.stderr)
+            print(
+                f"{entry.prog}: interrupted by signal {e.signum}; the job {folder.path} is kept and resumes "
+                "when its sweep runs again",
+                file=sys.stderr,
+            )
         e.reported = True
         raise
     except BaseException:
@@ -516,13 +581,20 @@ def job_record() -> Iterator[_Validating]:
     with time_ledger() as one:
         yield state
     done = state.finished
-    current_ledger().add_job(JobRecord([] if done else one.work, [] if done else one.updates,
-                                       time.perf_counter() - t0, 0 if done else one.figures,
-                                       frozenset() if done else frozenset(one.imports)))
+    current_ledger().add_job(
+        JobRecord(
+            [] if done else one.work,
+            [] if done else one.updates,
+            time.perf_counter() - t0,
+            0 if done else one.figures,
+            frozenset() if done else frozenset(one.imports),
+        )
+    )
 
 
-def _validate_job(entry: Entry, composer: SweepComposer, job: list[str], i: int, n: int, which: str,
-                  subdirs: dict[str, int]) -> bool:
+def _validate_job(
+    entry: Entry, composer: SweepComposer, job: list[str], i: int, n: int, which: str, subdirs: dict[str, int]
+) -> bool:
     """Check sweep job ``i`` of ``n`` (its run folder not shared with an earlier job's, ``subdirs``);
     returns whether it is already finished (``resume=auto``)."""
     try:
@@ -539,9 +611,11 @@ def _validate_job(entry: Entry, composer: SweepComposer, job: list[str], i: int,
     except ConfigError as e:
         raise e.within(f"sweep job {i} of {n} ({which})") from None
     if subdir in subdirs:
-        raise ConfigError(f"hydra.sweep.subdir: sweep jobs {subdirs[subdir]} and {i} of {n} would share "
-                          f"the run folder {subdir!r}: use a subdir that tells the jobs apart "
-                          "(the default, or one with ${hydra.job.num})")
+        raise ConfigError(
+            f"hydra.sweep.subdir: sweep jobs {subdirs[subdir]} and {i} of {n} would share "
+            f"the run folder {subdir!r}: use a subdir that tells the jobs apart "
+            "(the default, or one with ${hydra.job.num})"
+        )
     subdirs[subdir] = i
     return finished
 
@@ -618,8 +692,9 @@ def _pin_sweep_dir(entry: Entry, argv: list[str]) -> list[str]:
     folder (:func:`_hydra_task`). A ``hydra.sweep.dir`` on the command line stays the user's choice,
     its interpolations resolved once too. A command that does not compose is left as it is (the
     validation names its error)."""
-    given = [i for i, a in enumerate(argv)
-             if not a.startswith("-") and a.split("=", 1)[0].lstrip("+~") == "hydra.sweep.dir"]
+    given = [
+        i for i, a in enumerate(argv) if not a.startswith("-") and a.split("=", 1)[0].lstrip("+~") == "hydra.sweep.dir"
+    ]
     if given and "${" not in argv[given[-1]]:
         return argv
     try:
@@ -648,8 +723,11 @@ def _hydra_task(entry: Entry) -> Callable[[DictConfig], Any]:
         run_dir = Path(hc.runtime.output_dir)
         pinned = os.environ.get(PINNED_SWEEP_DIR)
         pin = None if pinned is None else _pin_override(pinned)
-        chosen = [o for o in hc.overrides.hydra if o.startswith(("hydra.sweep.dir=", "hydra.sweep.subdir=",
-                                                                   "hydra.run.dir=")) and o != pin]
+        chosen = [
+            o
+            for o in hc.overrides.hydra
+            if o.startswith(("hydra.sweep.dir=", "hydra.sweep.subdir=", "hydra.run.dir=")) and o != pin
+        ]
         OmegaConf.set_struct(cfg, False)
         cfg = OmegaConf.create(OmegaConf.to_container(cfg, resolve=True))
         unique = not chosen and cfg.get("resume") != "auto"
@@ -700,8 +778,9 @@ def flags_first(argv: list[str]) -> tuple[list[str], dict[str, str | None]]:
         if a.startswith("-") and name in (*HYDRA_FLAGS, *MULTIRUN_FLAGS):
             value: str | None = attached if eq else None
             flags.append(a)
-            takes = name in VALUE_FLAGS or (name in ("--info", "-i") and i + 1 < len(argv)
-                                             and argv[i + 1] in INFO_CHOICES)
+            takes = name in VALUE_FLAGS or (
+                name in ("--info", "-i") and i + 1 < len(argv) and argv[i + 1] in INFO_CHOICES
+            )
             if not eq and takes and i + 1 < len(argv):
                 value = argv[i + 1]
                 flags.append(value)
@@ -719,21 +798,28 @@ def _check_hydra_flags(entry: Entry, given: dict[str, str | None]) -> None:
     """Refuse, with one line, the values of Hydra's flags that cannot work for ``entry``."""
     for flag in ("--config-name", "-cn"):
         if flag in given and given[flag] != entry.name:
-            raise ConfigError(f"{flag} {given[flag]}: python -m {entry.prog} composes its own config "
-                              f"{entry.name!r}; run the entry point of that config instead "
-                              f"(python -m uavrl.{given[flag]})")
+            raise ConfigError(
+                f"{flag} {given[flag]}: python -m {entry.prog} composes its own config "
+                f"{entry.name!r}; run the entry point of that config instead "
+                f"(python -m uavrl.{given[flag]})"
+            )
     for flag in ("--config-path", "-cp"):
         if flag in given:
-            raise ConfigError(f"{flag} {given[flag]}: uavrl composes its own config tree; add a folder of "
-                              "configs with --config-dir DIR (or hydra.searchpath=[file:///DIR])")
+            raise ConfigError(
+                f"{flag} {given[flag]}: uavrl composes its own config tree; add a folder of "
+                "configs with --config-dir DIR (or hydra.searchpath=[file:///DIR])"
+            )
     for flag in ("--config-dir", "-cd"):
         if flag in given and not Path(str(given[flag])).is_dir():
-            raise ConfigError(f"{flag} {given[flag]!r} is not a folder: give a folder that holds configs "
-                              "(group/option.yaml)")
+            raise ConfigError(
+                f"{flag} {given[flag]!r} is not a folder: give a folder that holds configs (group/option.yaml)"
+            )
     if "--experimental-rerun" in given:
-        raise ConfigError(f"--experimental-rerun {given['--experimental-rerun']}: uavrl runs keep no Hydra "
-                          "pickle (hydra.output_subdir is null); continue a run with resume=RUN_FOLDER, or "
-                          "repeat its overrides (run.json lists them)")
+        raise ConfigError(
+            f"--experimental-rerun {given['--experimental-rerun']}: uavrl runs keep no Hydra "
+            "pickle (hydra.output_subdir is null); continue a run with resume=RUN_FOLDER, or "
+            "repeat its overrides (run.json lists them)"
+        )
 
 
 def _check_sweep_resume(argv: list[str]) -> None:
@@ -801,8 +887,11 @@ def main(entry: Entry, argv: list[str] | None = None) -> int:
 
             _check_hydra_flags(entry, given)
             if not any(f in given for f in ("--config-dir", "-cd")):  # (its configs are Hydra's to find)
-                compose(entry.name, [a for a in _first_job(argv) if not a.startswith("-") and a not in
-                                     given.values()], return_hydra_config=True)
+                compose(
+                    entry.name,
+                    [a for a in _first_job(argv) if not a.startswith("-") and a not in given.values()],
+                    return_hydra_config=True,
+                )
             load_plugins()
             register_schemas(entry.name)
             return _hydra(entry, _first_job(argv))
@@ -839,8 +928,11 @@ def main(entry: Entry, argv: list[str] | None = None) -> int:
     except SystemExit as e:
         return int(e.code or 0) if not isinstance(e.code, str) else _fail(entry, e.code)
     except MemoryError:
-        return _fail(entry, "out of memory: use a coarser resolution (coverage.grid_n, coverage.dt) or a smaller "
-                            "batch; limits.memory_gib sets what a run may plan for")
+        return _fail(
+            entry,
+            "out of memory: use a coarser resolution (coverage.grid_n, coverage.dt) or a smaller "
+            "batch; limits.memory_gib sets what a run may plan for",
+        )
     except OSError as e:
         if os.environ.get("UAVRL_DEBUG"):
             traceback.print_exc()
@@ -862,8 +954,12 @@ def _interrupted(entry: Entry, argv: list[str], launched: bool, e: interrupt.Int
         stopped = 0
     if not getattr(e, "reported", False) and entry.continues_alone:
         where = next((a.split("=", 1)[1] for a in argv if a.startswith("hydra.sweep.dir=")), "")
-        what = (f"the finished jobs are kept: the same command with resume=auto and hydra.sweep.dir={where} "
-                "continues the sweep" if launched else "nothing was written")
+        what = (
+            f"the finished jobs are kept: the same command with resume=auto and hydra.sweep.dir={where} "
+            "continues the sweep"
+            if launched
+            else "nothing was written"
+        )
         if stopped:
             what += f" ({stopped} job(s) stopped mid-run are marked interrupted)"
         print(f"{entry.prog}: interrupted by signal {e.signum}; {what}", file=sys.stderr)

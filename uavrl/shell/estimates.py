@@ -171,8 +171,7 @@ def _figure_seconds() -> tuple[float, float]:
     """(seconds per figure once warm, extra seconds of a process's first round of figures)."""
     import subprocess
 
-    out = subprocess.run([sys.executable, "-c", FIGURE_PROBE], capture_output=True, text=True, timeout=300,
-                         check=True)
+    out = subprocess.run([sys.executable, "-c", FIGURE_PROBE], capture_output=True, text=True, timeout=300, check=True)
     rounds = json.loads(out.stdout.strip().splitlines()[-1])
     steady = min(rounds[1:])
     return steady, max(0.0, 2 * (rounds[0] - steady))
@@ -207,13 +206,16 @@ def _cached(kind: str, build: type, measure: Callable[[], object], check: Callab
     names = [f.name for f in fields(build)]
     if given is not None:
         try:
-            got = build(**{n: tuple(map(float, given[n])) if isinstance(given[n], list) else float(given[n])
-                           for n in names})
+            got = build(
+                **{n: tuple(map(float, given[n])) if isinstance(given[n], list) else float(given[n]) for n in names}
+            )
         except (KeyError, TypeError, ValueError) as e:
             raise ConfigError(f"{RATES_ENV}: allowed JSON with {', '.join(names)} ({type(e).__name__}: {e})") from None
         if not check(got):
-            raise ConfigError(f"{RATES_ENV}: {kind}: allowed as many positive pairs as seconds (at least 2), positive "
-                              "factors and seconds >= 0")
+            raise ConfigError(
+                f"{RATES_ENV}: {kind}: allowed as many positive pairs as seconds (at least 2), positive "
+                "factors and seconds >= 0"
+            )
         return got
     if kind in _MEASURED:
         return _MEASURED[kind]
@@ -233,8 +235,11 @@ def _cached(kind: str, build: type, measure: Callable[[], object], check: Callab
 
 
 def _good_rates(r: Rates) -> bool:
-    return len(r.pairs) == len(r.seconds) >= 2 and r.shared_factor > 0 and \
-        all(math.isfinite(v) and v > 0 for v in (*r.pairs, *r.seconds))
+    return (
+        len(r.pairs) == len(r.seconds) >= 2
+        and r.shared_factor > 0
+        and all(math.isfinite(v) and v > 0 for v in (*r.pairs, *r.seconds))
+    )
 
 
 def rates() -> Rates:
@@ -244,8 +249,12 @@ def rates() -> Rates:
 
 def process_rates() -> ProcessRates:
     """What processes and figures cost here (a few seconds to measure in child processes, then cached)."""
-    return _cached("process", ProcessRates, measure_process_rates,  # type: ignore[return-value]
-                   lambda p: all(math.isfinite(v) and v >= 0 for v in asdict(p).values()))
+    return _cached(
+        "process",
+        ProcessRates,
+        measure_process_rates,  # type: ignore[return-value]
+        lambda p: all(math.isfinite(v) and v >= 0 for v in asdict(p).values()),
+    )
 
 
 _UPDATES: dict[tuple[int, tuple[int, ...], int], float] = {}
@@ -289,21 +298,27 @@ def update_seconds(dim: int, hidden: tuple[int, ...], batch: int) -> float:
     return best
 
 
-def work_seconds(work: list[tuple[float, Resolution]],
-                 updates: list[tuple[float, tuple[int, tuple[int, ...], int]]]) -> float:
+def work_seconds(
+    work: list[tuple[float, Resolution]], updates: list[tuple[float, tuple[int, tuple[int, ...], int]]]
+) -> float:
     """Expected seconds of ``work`` ((evaluations, resolution) pairs) and ``updates`` ((gradient
     updates, size) pairs) at this machine's measured rates."""
     r = rates()
-    evals = sum(n * (r.evaluation_s(res.pair_tests(), res.shared) + res.partition_scores / PROXIMITY_SCORES_PER_S)
-                for n, res in work)
+    evals = sum(
+        n * (r.evaluation_s(res.pair_tests(), res.shared) + res.partition_scores / PROXIMITY_SCORES_PER_S)
+        for n, res in work
+    )
     return evals + sum(n * update_seconds(*size) for n, size in updates)
 
 
 def job_seconds(job: JobRecord) -> float:
     """Expected seconds of one validated sweep job: its work and figures at this machine's rates plus
     what its validation cost (each job composes and checks its config again when it runs)."""
-    return work_seconds(job.work, job.updates) + (job.figures * process_rates().figure_s if job.figures else 0.0) + \
-        job.fixed_s
+    return (
+        work_seconds(job.work, job.updates)
+        + (job.figures * process_rates().figure_s if job.figures else 0.0)
+        + job.fixed_s
+    )
 
 
 STARTUP_IMPORTS = "import torch, hydra, uavrl.shell.app, uavrl.physics"
@@ -334,9 +349,11 @@ def import_seconds(modules: set[str]) -> dict[str, float]:
     if todo:
         import subprocess
 
-        code = (f"{STARTUP_IMPORTS}\nimport importlib, json, time\nout = {{}}\nfor m in {todo!r}:\n"
-                "    t = time.perf_counter(); importlib.import_module(m); out[m] = time.perf_counter() - t\n"
-                "print(json.dumps(out))")
+        code = (
+            f"{STARTUP_IMPORTS}\nimport importlib, json, time\nout = {{}}\nfor m in {todo!r}:\n"
+            "    t = time.perf_counter(); importlib.import_module(m); out[m] = time.perf_counter() - t\n"
+            "print(json.dumps(out))"
+        )
         try:
             done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=True)
             _IMPORTS.update({m: float(v) for m, v in json.loads(done.stdout.strip().splitlines()[-1]).items()})
@@ -376,8 +393,9 @@ _COUNTED: dict[str, int] = {}
 def set_progress(prog: str, expected: tuple[float, ...], started: float, done: int, lines: bool = True) -> None:
     """Announce the study's progress to the jobs of its next phase (``done`` jobs before it);
     ``lines=False``: the study shows its own bar, its jobs print no progress lines."""
-    os.environ[PROGRESS_ENV] = json.dumps({"prog": prog, "expected": list(expected), "started": started,
-                                           "done": done, "lines": lines})
+    os.environ[PROGRESS_ENV] = json.dumps(
+        {"prog": prog, "expected": list(expected), "started": started, "done": done, "lines": lines}
+    )
 
 
 def clear_progress() -> None:
@@ -385,13 +403,14 @@ def clear_progress() -> None:
 
 
 def progress_line(prog: str, expected: list[float], elapsed: float, k: int) -> str:
-    """"job k + 1 of n" with the time left for the whole study: the expected seconds of the jobs left,
+    """ "job k + 1 of n" with the time left for the whole study: the expected seconds of the jobs left,
     scaled by how the finished ones ran against their expectation (``elapsed`` s so far)."""
     before = sum(expected[:k])
     pace = elapsed / before if k and before > 0 else 1.0
     left = pace * sum(expected[k:])
-    return (f"{prog}: job {k + 1} of {len(expected)}, {duration_words(elapsed)} elapsed, "
-            f"about {duration_words(left)} left")
+    return (
+        f"{prog}: job {k + 1} of {len(expected)}, {duration_words(elapsed)} elapsed, about {duration_words(left)} left"
+    )
 
 
 def job_starting() -> None:
@@ -430,8 +449,12 @@ def expected_words(seconds: float) -> str:
 
 def announce(prog: str, jobs: int, expected: tuple[float, ...], least_s: float) -> None:
     """The line before a study runs: its jobs, the expected time here and the lower bound."""
-    print(f"{prog}: {jobs} job(s) valid; expected to take {expected_words(sum(expected))} on this machine "
-          f"(from its measured rates; at least {duration_words(least_s)} of computing)", file=sys.stderr, flush=True)
+    print(
+        f"{prog}: {jobs} job(s) valid; expected to take {expected_words(sum(expected))} on this machine "
+        f"(from its measured rates; at least {duration_words(least_s)} of computing)",
+        file=sys.stderr,
+        flush=True,
+    )
 
 
 @contextlib.contextmanager
@@ -464,5 +487,9 @@ def say_if_long(prog: str, evaluations: int, res: Resolution) -> None:
         return
     seconds = work_seconds([(evaluations, res)], [])
     if seconds > LONG_S:
-        print(f"{prog}: {evaluations:,} design(s): expected to take about {duration_words(seconds)} on this machine "
-              f"(from its measured rates; at least {duration_words(least)})", file=sys.stderr, flush=True)
+        print(
+            f"{prog}: {evaluations:,} design(s): expected to take about {duration_words(seconds)} on this machine "
+            f"(from its measured rates; at least {duration_words(least)})",
+            file=sys.stderr,
+            flush=True,
+        )

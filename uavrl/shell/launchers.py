@@ -14,9 +14,16 @@ from uavrl.core.errors import ConfigError, check_range
 from uavrl.core.launcher_extras import LAUNCHER_EXTRAS, launcher_hint  # noqa: F401 (their former home)
 
 _SUBMITIT = {  # field: (lowest value, lowest value excluded)
-    "timeout_min": (0, True), "cpus_per_task": (1, False), "gpus_per_node": (0, False),
-    "tasks_per_node": (1, False), "mem_gb": (0, True), "nodes": (1, False), "signal_delay_s": (0, False),
-    "max_num_timeout": (0, False), "array_parallelism": (1, False), "cpus_per_gpu": (1, False),
+    "timeout_min": (0, True),
+    "cpus_per_task": (1, False),
+    "gpus_per_node": (0, False),
+    "tasks_per_node": (1, False),
+    "mem_gb": (0, True),
+    "nodes": (1, False),
+    "signal_delay_s": (0, False),
+    "max_num_timeout": (0, False),
+    "array_parallelism": (1, False),
+    "cpus_per_gpu": (1, False),
     "gpus_per_task": (0, False),
 }
 _BOUNDS: dict[str, dict[str, tuple[float, bool]]] = {
@@ -37,8 +44,10 @@ def check_launcher(launcher: Any) -> None:
     if kind == "JoblibLauncher":
         n_jobs = launcher.get("n_jobs")
         if n_jobs is not None and check_range("hydra.launcher.n_jobs", n_jobs, integer=True) == 0:
-            raise ConfigError("hydra.launcher.n_jobs=0 has no meaning: allowed a number of processes >= 1, "
-                              "or -1 (every core), -2 (all but one) ...")
+            raise ConfigError(
+                "hydra.launcher.n_jobs=0 has no meaning: allowed a number of processes >= 1, "
+                "or -1 (every core), -2 (all but one) ..."
+            )
     for name, (low, low_open) in _BOUNDS.get(kind, {}).items():
         value = launcher.get(name)
         if value is not None:

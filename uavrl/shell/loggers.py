@@ -35,13 +35,20 @@ class WandbConfig(LoggerConfig):
     section = "logger.wandb"
 
     project: str = setting("uavrl", doc="wandb project")
-    mode: str = setting("offline", doc="wandb mode (WANDB_MODE wins when set)", choices=("offline", "online", "disabled"))
-    group: str | None = setting(None, optional=True,
-                                doc="wandb group (null: <case> or <problem>_<curve>, then _<solver>: the experiment)")
-    tags: tuple[str, ...] = setting(default_factory=tuple,
-                                    doc="wandb tags beside the case, problem, family, solver and seed")
-    csv: bool = setting(True, doc="also write the CSV metrics (metrics/scalars/*.csv) the csv logger writes "
-                                  "(once, when logger=[csv,wandb] lists it too)")
+    mode: str = setting(
+        "offline", doc="wandb mode (WANDB_MODE wins when set)", choices=("offline", "online", "disabled")
+    )
+    group: str | None = setting(
+        None, optional=True, doc="wandb group (null: <case> or <problem>_<curve>, then _<solver>: the experiment)"
+    )
+    tags: tuple[str, ...] = setting(
+        default_factory=tuple, doc="wandb tags beside the case, problem, family, solver and seed"
+    )
+    csv: bool = setting(
+        True,
+        doc="also write the CSV metrics (metrics/scalars/*.csv) the csv logger writes "
+        "(once, when logger=[csv,wandb] lists it too)",
+    )
 
 
 @dataclass(frozen=True)
@@ -139,8 +146,12 @@ class TensorboardLogger:
         inner = get_logger("tensorboard", logger_name=str(run_dir), experiment_name=cls.folder)
         if meta is not None:
             writer = inner.experiment
-            writer.add_text("run", f"run folder `{run_dir.name}`, experiment `{meta.group()}`, tags "
-                                   f"{', '.join(f'`{t}`' for t in meta.tags())}", global_step=0)
+            writer.add_text(
+                "run",
+                f"run folder `{run_dir.name}`, experiment `{meta.group()}`, tags "
+                f"{', '.join(f'`{t}`' for t in meta.tags())}",
+                global_step=0,
+            )
             text = yaml.safe_dump(meta.config, sort_keys=False)
             writer.add_text("config", "".join(f"    {line}\n" for line in text.splitlines()), global_step=0)
             writer.flush()
@@ -196,15 +207,18 @@ def chosen(node: Any) -> dict[str, LoggerConfig]:
         legacy = OmegaConf.to_container(node, resolve=True)
         node = OmegaConf.create({legacy.pop("name"): legacy})
     if not isinstance(node, DictConfig) or len(node) == 0:
-        raise ConfigError(f"logger: no logger selected: allowed logger=<name> or logger=[<name>,...] of "
-                          f"{', '.join(LOGGERS)}")
+        raise ConfigError(
+            f"logger: no logger selected: allowed logger=<name> or logger=[<name>,...] of {', '.join(LOGGERS)}"
+        )
     names = [str(k) for k in node.keys()]
     for name in names:
         check_choice("logger", name, LOGGERS)
     if "none" in names and len(names) > 1:
         rest = [n for n in names if n != "none"]
-        raise ConfigError(f"logger=[{','.join(names)}]: none selects no logger and cannot be listed with others: "
-                          f"use logger=none or logger=[{','.join(rest)}]")
+        raise ConfigError(
+            f"logger=[{','.join(names)}]: none selects no logger and cannot be listed with others: "
+            f"use logger=none or logger=[{','.join(rest)}]"
+        )
     for name in names:
         needs = getattr(LOGGERS[name], "requires", None)
         if needs is not None:

@@ -87,8 +87,15 @@ class Validated:
         return float(sum(self.expected))
 
 
-def validate(phases: list[Phase], launcher: list[str], limits: Limits | None = None,
-             what: str = "the jobs", estimate: bool = False, here: bool = False, prog: str = "") -> Validated:
+def validate(
+    phases: list[Phase],
+    launcher: list[str],
+    limits: Limits | None = None,
+    what: str = "the jobs",
+    estimate: bool = False,
+    here: bool = False,
+    prog: str = "",
+) -> Validated:
     """Check every job of every phase (configs, limits, resume=auto folders, launcher settings)
     and, with ``limits``, all of them together against ``limits.hours`` (each job is checked alone
     by its entry point; ``what`` names them in the refusal), with this machine's per-evaluation
@@ -103,8 +110,11 @@ def validate(phases: list[Phase], launcher: list[str], limits: Limits | None = N
     from uavrl.shell.resources import check_total_time, time_ledger
 
     total, counts, seen = 0, [], set()
-    checking = (f"{prog}: checking {what} of {len(phases)} phase(s) before the first runs (configs, limits, "
-                "run folders)") if prog else ""
+    checking = (
+        (f"{prog}: checking {what} of {len(phases)} phase(s) before the first runs (configs, limits, run folders)")
+        if prog
+        else ""
+    )
     with time_ledger() as ledger, transient_line(checking):
         for phase in phases:
             first, t0 = len(ledger.jobs), time.perf_counter()
@@ -119,8 +129,9 @@ def validate(phases: list[Phase], launcher: list[str], limits: Limits | None = N
     if limits is None:
         return Validated(total, ledger.pair_seconds, None, expected, tuple(counts))
     try:
-        seconds = check_total_time(ledger, limits, what, "split the work into smaller runs or raise limits.hours",
-                                   calibrate=True)
+        seconds = check_total_time(
+            ledger, limits, what, "split the work into smaller runs or raise limits.hours", calibrate=True
+        )
     except ConfigError as e:
         return Validated(total, ledger.pair_seconds, PhaseError("", str(e)))
     return Validated(total, seconds, None, expected, tuple(counts))
@@ -167,8 +178,9 @@ def run(phase: Phase, launcher: list[str], say: str = "") -> int:
     prints the phase's ``what`` as it starts)."""
     if say and phase.what:
         print(f"{say}: {phase.name}: {phase.what}", file=sys.stderr, flush=True)
-    proc = subprocess.Popen([sys.executable, "-m", f"uavrl.{phase.entry}", *phase.argv(launcher)],
-                            start_new_session=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", f"uavrl.{phase.entry}", *phase.argv(launcher)], start_new_session=True
+    )
     try:
         proc.wait()
     except interrupt.Interrupted:
@@ -198,8 +210,10 @@ def check_own_sweeps(prog: str, argv: list[str], preset: str, lists: str) -> Non
         raise ConfigError(f"{prog} runs its own sweeps: leave out -m (pick the preset with {preset}=...)")
     again = [a for a in argv if a.startswith("resume=") and a != "resume=auto"]
     if again:
-        raise ConfigError(f"{again[0]}: {prog} continues its own jobs (resume=auto): run the same {prog} command "
-                          "again, without resume=")
+        raise ConfigError(
+            f"{again[0]}: {prog} continues its own jobs (resume=auto): run the same {prog} command "
+            "again, without resume="
+        )
     swept = [a for a in argv if not a.startswith("-") and is_sweep_override(a)]
     if swept:
         raise ConfigError(f"{swept[0]}: {prog} sweeps {lists} itself; set those lists instead")

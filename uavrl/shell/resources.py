@@ -53,12 +53,15 @@ class Limits(Settings):
 
     section = "limits"
 
-    memory_gib: float = setting(0.0, doc="largest memory a run may plan for; 0: half of this machine's RAM",
-                                unit="GiB", ge=0.0, le=MAX_GIB)
-    disk_gib: float = setting(0.0, doc="largest output a run may plan to write; 0: 90 % of the free disk",
-                              unit="GiB", ge=0.0, le=MAX_GIB)
-    hours: float = setting(48.0, doc="longest a run may plan to compute (a lower-bound estimate)", unit="h", gt=0.0,
-                           le=MAX_HOURS)
+    memory_gib: float = setting(
+        0.0, doc="largest memory a run may plan for; 0: half of this machine's RAM", unit="GiB", ge=0.0, le=MAX_GIB
+    )
+    disk_gib: float = setting(
+        0.0, doc="largest output a run may plan to write; 0: 90 % of the free disk", unit="GiB", ge=0.0, le=MAX_GIB
+    )
+    hours: float = setting(
+        48.0, doc="longest a run may plan to compute (a lower-bound estimate)", unit="h", gt=0.0, le=MAX_HOURS
+    )
 
     def memory_bytes(self) -> int:
         return int(self.memory_gib * GIB) if self.memory_gib > 0 else machine_memory() // 2
@@ -144,9 +147,18 @@ def resolution_of(curve: object, spec: object, energy: object, params: object = 
     samples = math.ceil(window / spec.dt - 1e-9)
     span = float(curve.energy_span(curve.resolve_method(energy.method), params).max())
     power_samples = max(1, int(span / energy.dt))
-    return Resolution(grid_points(spec.grid_n), samples, power_samples, curve.scenario.N, curve.dim, window, span,
-                      spec.window == "steady", partition_scores(curve.scenario, samples),
-                      bool(getattr(curve.scenario, "reuse", False)))
+    return Resolution(
+        grid_points(spec.grid_n),
+        samples,
+        power_samples,
+        curve.scenario.N,
+        curve.dim,
+        window,
+        span,
+        spec.window == "steady",
+        partition_scores(curve.scenario, samples),
+        bool(getattr(curve.scenario, "reuse", False)),
+    )
 
 
 def partition_scores(scenario: object, samples: int) -> float:
@@ -166,8 +178,14 @@ def grid_points(n: int) -> int:
     return int(math.pi / 4 * n * n) + 4 * n
 
 
-def check_evaluation(res: Resolution, limits: Limits, backend: str, keys: dict[str, float],
-                     what: str = "one design", names: dict[str, str] | None = None) -> None:
+def check_evaluation(
+    res: Resolution,
+    limits: Limits,
+    backend: str,
+    keys: dict[str, float],
+    what: str = "one design",
+    names: dict[str, str] | None = None,
+) -> None:
     """Refuse a resolution whose single design does not fit in memory.
 
     ``keys`` gives the settings behind it (``{"coverage.dt": 0.1, "coverage.grid_n": 101,
@@ -180,9 +198,12 @@ def check_evaluation(res: Resolution, limits: Limits, backend: str, keys: dict[s
     if need <= limit:
         return
     hint, fixes = _fitting_values(res, backend, limit, keys, names or {})
-    raise ConfigError(f"{what} needs about {gib(need)} at this resolution ({res.points} grid points, "
-                      f"{res.samples} coverage samples, {res.power_samples} power samples) but limits.memory_gib "
-                      f"allows {gib(limit)}: {hint}", fixes)
+    raise ConfigError(
+        f"{what} needs about {gib(need)} at this resolution ({res.points} grid points, "
+        f"{res.samples} coverage samples, {res.power_samples} power samples) but limits.memory_gib "
+        f"allows {gib(limit)}: {hint}",
+        fixes,
+    )
 
 
 FIT_MARGIN = 0.8
@@ -225,8 +246,16 @@ def _coarser(res: Resolution, keys: dict[str, float], changes: dict[str, float])
     dt, edt = changes.get("coverage.dt", keys.get("coverage.dt")), changes.get("energy.dt", keys.get("energy.dt"))
     if (window and dt is not None and dt > window) or (span and edt is not None and edt > span):
         return None
-    return Resolution(points, math.ceil(samples - 1e-9), max(1, math.ceil(power - 1e-9)), res.uavs, res.dim,
-                      window, span, res.window_follows_tau)
+    return Resolution(
+        points,
+        math.ceil(samples - 1e-9),
+        max(1, math.ceil(power - 1e-9)),
+        res.uavs,
+        res.dim,
+        window,
+        span,
+        res.window_follows_tau,
+    )
 
 
 _COARSER_IS_LARGER = {"coverage.dt": True, "energy.dt": True, "coverage.grid_n": False, "curve.tau": False}
@@ -239,11 +268,13 @@ def _value_at(keys: dict[str, float], key: str, f: float) -> float:
     return float(math.floor(v)) if key == "coverage.grid_n" else v
 
 
-def _fit(res: Resolution, backend: str, keys: dict[str, float], which: tuple[str, ...],
-         target: float, limit: float) -> dict[str, float] | None:
+def _fit(
+    res: Resolution, backend: str, keys: dict[str, float], which: tuple[str, ...], target: float, limit: float
+) -> dict[str, float] | None:
     """The least common coarsening of the keys ``which`` that brings one design within ``target``
     bytes, as the values a message prints (rounded to 3 digits on the safe side), each checked
     against the same estimate and ``limit``; None if no value in range fits."""
+
     def need(changes: dict[str, float]) -> float:
         r = _coarser(res, keys, changes)
         return math.inf if r is None else r.bytes_per_design(backend) + r.fixed_bytes()
@@ -276,8 +307,9 @@ Fix = tuple[tuple[str, str], ...]
 """The overrides ``(key, value)`` of one suggested fix (:attr:`uavrl.core.errors.ConfigError.fixes`)."""
 
 
-def _fitting_values(res: Resolution, backend: str, limit: float, keys: dict[str, float],
-                    names: dict[str, str]) -> tuple[str, Fix]:
+def _fitting_values(
+    res: Resolution, backend: str, limit: float, keys: dict[str, float], names: dict[str, str]
+) -> tuple[str, Fix]:
     """Settings that bring one design of ``res`` within the memory ``limit``: each alone where one
     suffices (the largest part first), else the over-sized parts together, then ``curve.tau``
     alone; every value printed is checked against the same estimate (:func:`_fit`). Returns the
@@ -286,18 +318,27 @@ def _fitting_values(res: Resolution, backend: str, limit: float, keys: dict[str,
         fixes = _fits_within(res, backend, target, limit, keys)
         if fixes:
             first = tuple(_override(names.get(k, k), v) for k, v in fixes[0].items())
-            return ("use " + ", or ".join(" and ".join(_shown(names.get(k, k), k, v) for k, v in f.items())
-                                          for f in fixes), first if all(" " not in k for k, _ in first) else ())
+            return (
+                "use " + ", or ".join(" and ".join(_shown(names.get(k, k), k, v) for k, v in f.items()) for f in fixes),
+                first if all(" " not in k for k, _ in first) else (),
+            )
     least = _round((res.bytes_per_design(backend) + res.fixed_bytes()) / GIB, True)
-    return (f"no coarser resolution fits: the fixed tables alone need {gib(res.fixed_bytes())}; raise "
-            f"limits.memory_gib (>= {least:.3g})", (("limits.memory_gib", f"{least:.3g}"),))
+    return (
+        f"no coarser resolution fits: the fixed tables alone need {gib(res.fixed_bytes())}; raise "
+        f"limits.memory_gib (>= {least:.3g})",
+        (("limits.memory_gib", f"{least:.3g}"),),
+    )
 
 
-def _fits_within(res: Resolution, backend: str, target: float, limit: float,
-                 keys: dict[str, float]) -> list[dict[str, float]]:
+def _fits_within(
+    res: Resolution, backend: str, target: float, limit: float, keys: dict[str, float]
+) -> list[dict[str, float]]:
     """The suggestions of :func:`_fitting_values` sized to ``target`` bytes (none: [])."""
-    parts = {"coverage.dt": 8 * res.uavs * res.samples * 8.0, "coverage.grid_n": 4 * res.points * 8 + 32.0 * res.points,
-             "energy.dt": 24 * res.power_samples * 8.0}
+    parts = {
+        "coverage.dt": 8 * res.uavs * res.samples * 8.0,
+        "coverage.grid_n": 4 * res.points * 8 + 32.0 * res.points,
+        "energy.dt": 24 * res.power_samples * 8.0,
+    }
     order = sorted((k for k in parts if k in keys), key=lambda k: -parts[k])
     alone = [f for f in (_fit(res, backend, keys, (k,), target, limit) for k in order) if f is not None]
     if not alone:
@@ -361,8 +402,10 @@ def check_disk(need: float, limits: Limits, where: Path, what: str, hint: str) -
         if limits.disk_gib > 0 and need <= free_disk(where):  # the limit, not the disk, is what refuses
             wanted = f"{_round(need / GIB, True):.3g}"
             hint, fixes = f"use limits.disk_gib >= {wanted}, or {hint}", (("limits.disk_gib", wanted),)
-        raise ConfigError(f"{what} would write about {gib(need)} but {where} has room for {gib(limit)} "
-                          f"(limits.disk_gib): {hint}", fixes)
+        raise ConfigError(
+            f"{what} would write about {gib(need)} but {where} has room for {gib(limit)} (limits.disk_gib): {hint}",
+            fixes,
+        )
 
 
 FIGURE_BYTES = 1024**2
@@ -395,8 +438,9 @@ RECORD_BYTES = 4096
 """One validated design (a candidate) in result.json, with its scores and the covering bound."""
 
 
-def solver_outputs(evaluations: int, validated: int, figures: int, limits: Limits, what: str, hint: str,
-                   extra: float = 0.0) -> Outputs:
+def solver_outputs(
+    evaluations: int, validated: int, figures: int, limits: Limits, what: str, hint: str, extra: float = 0.0
+) -> Outputs:
     """A solver's run folder: result.json (a trace point per evaluation at most, a record per
     validated design), ``figures`` PNG figures, ``extra`` bytes of arrays and the run's files."""
     result = evaluations * TRACE_POINT_BYTES + (validated + 2) * RECORD_BYTES
@@ -437,8 +481,10 @@ def calibration_key() -> str:
 
     import uavrl
 
-    return f"{platform.node()}|{platform.machine()}|{os.cpu_count()}|torch {torch.__version__}|" \
-           f"uavrl {getattr(uavrl, '__version__', '?')}|threads {torch.get_num_threads()}"
+    return (
+        f"{platform.node()}|{platform.machine()}|{os.cpu_count()}|torch {torch.__version__}|"
+        f"uavrl {getattr(uavrl, '__version__', '?')}|threads {torch.get_num_threads()}"
+    )
 
 
 def measure_overhead_s(batch: int = 64, repeats: int = 5) -> float:
@@ -629,14 +675,22 @@ def check_total_time(ledger: TimeLedger, limits: Limits, what: str, hint: str, c
     if calibrate or seconds <= limit < seconds + ledger.evaluations * PLAUSIBLE_OVERHEAD_S:
         seconds += ledger.evaluations * evaluation_overhead_s()
     if seconds > limit:
-        raise ConfigError(f"{what} ({ledger.evaluations:,.0f} evaluations) take at least "
-                          f"{seconds / 3600:.3g} h on this machine together but limits.hours allows "
-                          f"{limits.hours:g} h: {hint}")
+        raise ConfigError(
+            f"{what} ({ledger.evaluations:,.0f} evaluations) take at least "
+            f"{seconds / 3600:.3g} h on this machine together but limits.hours allows "
+            f"{limits.hours:g} h: {hint}"
+        )
     return seconds
 
 
-def check_time(evaluations: float, res: Resolution, limits: Limits, what: str,
-               hint: str | Callable[[float], str], expected: float | None = None) -> float:
+def check_time(
+    evaluations: float,
+    res: Resolution,
+    limits: Limits,
+    what: str,
+    hint: str | Callable[[float], str],
+    expected: float | None = None,
+) -> float:
     """Refuse work that takes longer than ``limits.hours`` even at :data:`PAIR_TESTS_PER_S` plus this
     machine's per-evaluation cost (:func:`evaluation_overhead_s`, measured only when it could
     matter); returns the lower-bound estimate in s. ``hint`` may be a function of the lower-bound
@@ -652,6 +706,8 @@ def check_time(evaluations: float, res: Resolution, limits: Limits, what: str,
         ledger.add(evaluations, res, expected)
     if seconds > limit:
         hint = hint(per) if callable(hint) else hint
-        raise ConfigError(f"{what} ({evaluations:.3g} evaluations) takes at least {seconds / 3600:.3g} h on this "
-                          f"machine but limits.hours allows {limits.hours:g} h: {hint}")
+        raise ConfigError(
+            f"{what} ({evaluations:.3g} evaluations) takes at least {seconds / 3600:.3g} h on this "
+            f"machine but limits.hours allows {limits.hours:g} h: {hint}"
+        )
     return seconds

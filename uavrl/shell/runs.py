@@ -48,6 +48,8 @@ LOG_FILE = "run.log"
 def overrides_yaml(overrides: list[str]) -> str:
     """``overrides`` as a YAML list (each item a quoted string: any override text stays one item)."""
     return "".join(f"- {json.dumps(o)}\n" for o in overrides) or "[]\n"
+
+
 LOCK_FILE = ".lock"
 _TMP_SUFFIX = ".tmp"
 
@@ -92,8 +94,10 @@ def _non_finite_path(obj: Any, path: str) -> str | None:
 
 def link_error(path: Path) -> ConfigError:
     """The one-line refusal of a symbolic link where a run file belongs."""
-    return ConfigError(f"{path} is a symbolic link: a run writes and reads only files it made itself "
-                       "(remove the link, or start a new run)")
+    return ConfigError(
+        f"{path} is a symbolic link: a run writes and reads only files it made itself "
+        "(remove the link, or start a new run)"
+    )
 
 
 def open_nofollow(path: Path, flags: int, mode: int = 0o644) -> int:
@@ -122,8 +126,9 @@ def refuse_linked_folder(folder: Path, key: str, what: str = RUN_FOLDER_WHAT) ->
         raise ConfigError(f"{key}={str(folder)!r} is a symbolic link ({what}): give the folder itself")
 
 
-def refuse_links(folder: Path, key: str, what: str = RUN_FOLDER_WHAT,
-                 fix: str = "remove it, or start a new run") -> None:
+def refuse_links(
+    folder: Path, key: str, what: str = RUN_FOLDER_WHAT, fix: str = "remove it, or start a new run"
+) -> None:
     """Refuse (ConfigError, one line naming ``key``) ``folder`` if it is a symbolic link or holds
     one anywhere below it: where a run's file or folder belongs, a link would make the run write
     into, or read from, something it did not make (``what``: what the folder holds; ``fix``: what
@@ -178,7 +183,9 @@ def refuse_foreign(folder: Path, key: str, kind: str, ours: tuple[str, ...], pre
     foreign = sorted(p.name for p in folder.iterdir() if p.name not in ours and not p.name.startswith(prefixes))
     if foreign:
         shown = ", ".join(foreign[:3]) + (", ..." if len(foreign) > 3 else "")
-        raise ConfigError(f"{key}={str(folder)!r} holds files that are not {kind} ({shown}): choose a new or empty folder")
+        raise ConfigError(
+            f"{key}={str(folder)!r} holds files that are not {kind} ({shown}): choose a new or empty folder"
+        )
 
 
 def check_writable_folder(path: str | Path, key: str) -> None:
@@ -197,8 +204,9 @@ def check_writable_folder(path: str | Path, key: str) -> None:
     try:
         os.rmdir(tempfile.mkdtemp(prefix=".uavrl-probe-", dir=probe))
     except OSError as e:
-        raise ConfigError(f"{key}={str(path)!r}: no folder can be created in {str(probe)!r}: "
-                          f"{e.strerror or e}") from None
+        raise ConfigError(
+            f"{key}={str(path)!r}: no folder can be created in {str(probe)!r}: {e.strerror or e}"
+        ) from None
 
 
 def _taken(target: Path, key: str, resumable: bool) -> str:
@@ -209,10 +217,15 @@ def _taken(target: Path, key: str, resumable: bool) -> str:
         to = os.path.realpath(target)
         empty = os.path.isdir(to) and not os.listdir(to)
         # a sweep job's folder is hydra.sweep.dir/<subdir>: the key's value is its parent, not the link
-        fix = (f"use {key}={to}" if empty and key != "hydra.sweep.dir"
-               else f"remove the link, or point {key} at a new folder")
-        return (f"{key}={str(target)!r} is a symbolic link to {'the empty folder ' if empty else ''}{to!r} "
-                f"(a run folder is never a link): {fix}")
+        fix = (
+            f"use {key}={to}"
+            if empty and key != "hydra.sweep.dir"
+            else f"remove the link, or point {key} at a new folder"
+        )
+        return (
+            f"{key}={str(target)!r} is a symbolic link to {'the empty folder ' if empty else ''}{to!r} "
+            f"(a run folder is never a link): {fix}"
+        )
     what = "a file" if target.is_file() else "a folder that is not empty"
     hint = f" (continue a run with resume={target})" if resumable else ""
     return f"{key}={str(target)!r} is {what}: a new run needs a new or empty folder{hint}"
@@ -227,8 +240,9 @@ class RunFolder:
 
     # ---- creating ----------------------------------------------------------------------------
     @classmethod
-    def create(cls, path: Path, *, key: str, config_yaml: str, info: dict[str, Any], unique: bool,
-               resumable: bool = True) -> RunFolder:
+    def create(
+        cls, path: Path, *, key: str, config_yaml: str, info: dict[str, Any], unique: bool, resumable: bool = True
+    ) -> RunFolder:
         """Create the run folder ``path`` with ``config.yaml`` and ``run.json`` in one atomic step.
 
         ``key`` names the setting that chose the path (for messages, e.g. ``hydra.run.dir``);
@@ -394,10 +408,16 @@ def source_revision() -> dict[str, Any] | None:
 
     here = Path(__file__).resolve().parent
     try:
-        sha = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True, text=True,
-                             timeout=10, check=True).stdout.strip()
-        status = subprocess.run(["git", "-C", str(here), "status", "--porcelain", "--untracked-files=no"],
-                                capture_output=True, text=True, timeout=30, check=True).stdout
+        sha = subprocess.run(
+            ["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10, check=True
+        ).stdout.strip()
+        status = subprocess.run(
+            ["git", "-C", str(here), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            timeout=30,
+            check=True,
+        ).stdout
         found: dict[str, Any] | None = {"commit": sha, "dirty": bool(status.strip())} if sha else None
     except (OSError, subprocess.SubprocessError):
         found = None

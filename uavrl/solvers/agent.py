@@ -106,55 +106,91 @@ def prepare(cfg: DictConfig) -> Job:
     """Validate the whole config (every group, every rule across groups, the resources)."""
     base = search_setup(cfg)
     phys, problem, env, limits, search = base.phys, base.problem, base.env, base.limits, base.spec
-    agent = settings(ALGORITHMS[check_choice("agent.name", cfg.agent.get("name"), ALGORITHMS)].Config, cfg.agent, "agent")
+    agent = settings(
+        ALGORITHMS[check_choice("agent.name", cfg.agent.get("name"), ALGORITHMS)].Config, cfg.agent, "agent"
+    )
     loggers = chosen(cfg.logger)
     t = settings(TrainSettings, cfg.train, "train")
     if t.frames_per_batch % env.batch_size:
-        raise ConfigError(f"train.frames_per_batch={t.frames_per_batch} must be a multiple of "
-                          f"env.batch_size={env.batch_size}")
+        raise ConfigError(
+            f"train.frames_per_batch={t.frames_per_batch} must be a multiple of env.batch_size={env.batch_size}"
+        )
     total = t.total_frames
     if t.budget:  # whole batches within the budget
         total = frames_within(t.budget, t.frames_per_batch, env.batch_size, env.n_steps, t.eval_every, total)
     if t.frames_per_batch > total:
-        raise ConfigError(f"train.frames_per_batch={t.frames_per_batch} exceeds train.total_frames={total}: "
-                          "not one batch would be collected")
+        raise ConfigError(
+            f"train.frames_per_batch={t.frames_per_batch} exceeds train.total_frames={total}: "
+            "not one batch would be collected"
+        )
     check_whole_batches(total, t.frames_per_batch)  # the bar's total is what the collector gathers
     if t.updates_per_batch and agent.batch_size > total:
-        raise ConfigError(f"agent.batch_size={agent.batch_size} exceeds train.total_frames={total}: no gradient "
-                          f"update could run; use agent.batch_size <= {total} (or train.updates_per_batch=0)",
-                          (("agent.batch_size", str(total)),))
+        raise ConfigError(
+            f"agent.batch_size={agent.batch_size} exceeds train.total_frames={total}: no gradient "
+            f"update could run; use agent.batch_size <= {total} (or train.updates_per_batch=0)",
+            (("agent.batch_size", str(total)),),
+        )
     res = base.resolution
     per = frame_bytes(phys.curve.dim, len(problem.score_keys) + 1)
-    check_memory(min(agent.buffer_size, total) * per, limits, f"a replay buffer of {min(agent.buffer_size, total)} "
-                 "transitions", "use a smaller agent.buffer_size or train.total_frames")
-    check_memory(t.frames_per_batch * per * 4, limits, f"a collector batch of {t.frames_per_batch} frames",
-                 "use a smaller train.frames_per_batch")
+    check_memory(
+        min(agent.buffer_size, total) * per,
+        limits,
+        f"a replay buffer of {min(agent.buffer_size, total)} transitions",
+        "use a smaller agent.buffer_size or train.total_frames",
+    )
+    check_memory(
+        t.frames_per_batch * per * 4,
+        limits,
+        f"a collector batch of {t.frames_per_batch} frames",
+        "use a smaller train.frames_per_batch",
+    )
     d = phys.curve.dim  # actor d -> hidden -> d; two critics (observation, action) -> hidden -> 1
     weights = mlp_parameters(d, agent.hidden, d) + 2 * mlp_parameters(2 * d, agent.hidden, 1)
     activations = agent.batch_size * sum(agent.hidden) * 6  # forward of the nets and their targets, per update
-    check_memory(4.0 * (5 * weights + 2 * activations), limits,  # float32: weights, grads, Adam x2, targets
-                 f"the networks (agent.hidden={list(agent.hidden)}, agent.batch_size={agent.batch_size})",
-                 "use smaller agent.hidden layers or a smaller agent.batch_size")
+    check_memory(
+        4.0 * (5 * weights + 2 * activations),
+        limits,  # float32: weights, grads, Adam x2, targets
+        f"the networks (agent.hidden={list(agent.hidden)}, agent.batch_size={agent.batch_size})",
+        "use smaller agent.hidden layers or a smaller agent.batch_size",
+    )
     check_time(total * 1.1, res, limits, "training", "use a smaller train.total_frames or env.grid_n / a larger env.dt")
     batches = total // t.frames_per_batch - max(0, -(-t.init_random_frames // t.frames_per_batch) - 1)
     note_updates(max(0, batches) * t.updates_per_batch, d, tuple(agent.hidden), agent.batch_size)
     note_imports("torchrl.collectors", "torchrl.objectives", "torchrl.data", "torchrl.envs")
     chunk = batch_that_fits(res, limits, base.backend, max(64, env.batch_size // env.num_workers))
-    return Job(int(cfg.seed), settings(CompileSettings, cfg.compile, "compile"), phys, problem, env, agent, loggers, t,
-                search, total, chunk, base.figures, limits)
+    return Job(
+        int(cfg.seed),
+        settings(CompileSettings, cfg.compile, "compile"),
+        phys,
+        problem,
+        env,
+        agent,
+        loggers,
+        t,
+        search,
+        total,
+        chunk,
+        base.figures,
+        limits,
+    )
 
 
 def outputs(job: Job) -> Outputs:
     """The checkpoint (networks, optimiser state, replay buffer), the logger's scalars of every
     iteration, the figures (convergence, learning curve, best maps and paths) and the run's files."""
     frames = min(job.agent.buffer_size, job.total_frames)
-    ckpt = checkpoint_bytes(job.phys.curve.dim, job.agent.hidden, frames,
-                            frame_bytes(job.phys.curve.dim, len(job.problem.score_keys) + 1))
+    ckpt = checkpoint_bytes(
+        job.phys.curve.dim, job.agent.hidden, frames, frame_bytes(job.phys.curve.dim, len(job.problem.score_keys) + 1)
+    )
     logs = math.ceil(job.total_frames / job.train.frames_per_batch) * LOG_BYTES_PER_ITERATION
     figures = 4 if job.figures else 1  # convergence, learning curve, best maps, best paths
-    return Outputs(ckpt + logs + figures * FIGURE_BYTES + RUN_FILES_BYTES, job.limits,
-                   f"training ({frames} buffered frames in the checkpoint, its logs and figures)",
-                   "use a smaller agent.buffer_size, agent.hidden or train.total_frames", figures)
+    return Outputs(
+        ckpt + logs + figures * FIGURE_BYTES + RUN_FILES_BYTES,
+        job.limits,
+        f"training ({frames} buffered frames in the checkpoint, its logs and figures)",
+        "use a smaller agent.buffer_size, agent.hidden or train.total_frames",
+        figures,
+    )
 
 
 @dataclass(kw_only=True)
@@ -168,9 +204,16 @@ class Session(Learning):
 
     def save(self) -> None:
         """Checkpoint everything a resume needs (networks, optimisers, buffer, tracker, history, progress, RNG)."""
-        self.ckpt.save(learner_state(self.algo, self.updater, self.rb, self.history,
-                                     {"frames": self.frames, "iteration": self.iteration},
-                                     tracker=self.tracker.state_dict()))
+        self.ckpt.save(
+            learner_state(
+                self.algo,
+                self.updater,
+                self.rb,
+                self.history,
+                {"frames": self.frames, "iteration": self.iteration},
+                tracker=self.tracker.state_dict(),
+            )
+        )
 
 
 def build(job: Job, folder: RunFolder) -> Session:
@@ -187,10 +230,18 @@ def build(job: Job, folder: RunFolder) -> Session:
     env = make_env(objective, e.n_steps, e.step, e.start, start, e.batch_size, p.seed, e.num_workers)
     eval_env = make_env(objective, e.n_steps, e.step, "fixed", start, 1, p.seed)
     algo = make_algorithm(p.agent, env)
-    return Session(job, folder, env, eval_env, algo, Updater(algo, p.compile),
-                   make_replay_buffer(min(p.agent.buffer_size, job.total_frames), p.agent.batch_size, p.phys.device),
-                   Checkpoint(folder.path), tracker=BestTracker(p.problem, keep=t.validate),
-                   keys=("feasible", *p.problem.score_keys))
+    return Session(
+        job,
+        folder,
+        env,
+        eval_env,
+        algo,
+        Updater(algo, p.compile),
+        make_replay_buffer(min(p.agent.buffer_size, job.total_frames), p.agent.batch_size, p.phys.device),
+        Checkpoint(folder.path),
+        tracker=BestTracker(p.problem, keep=t.validate),
+        keys=("feasible", *p.problem.score_keys),
+    )
 
 
 def restore(s: Session) -> None:
@@ -234,9 +285,15 @@ def loop(s: Session, bar: Any) -> bool:
     if remaining <= 0:
         return True
     timeit.reset()
-    collector = Collector(s.env, s.algo.exploration, frames_per_batch=t.frames_per_batch, total_frames=remaining,
-                          init_random_frames=max(0, t.init_random_frames - s.frames), device=p.phys.device,
-                          auto_register_policy_transforms=False)
+    collector = Collector(
+        s.env,
+        s.algo.exploration,
+        frames_per_batch=t.frames_per_batch,
+        total_frames=remaining,
+        init_random_frames=max(0, t.init_random_frames - s.frames),
+        device=p.phys.device,
+        auto_register_policy_transforms=False,
+    )
     try:
         it = iter(collector)
         clock = time.perf_counter()
@@ -271,8 +328,9 @@ def loop(s: Session, bar: Any) -> bool:
             bar.set_postfix_str(s.tracker.best_words(), refresh=False)
             bar.update(data.numel())
             if s.logger is not None:
-                s.logger.log_metrics({**metrics, **timeit.todict(prefix="time"),
-                                      "evaluations": s.tracker.evaluations}, step=s.frames)
+                s.logger.log_metrics(
+                    {**metrics, **timeit.todict(prefix="time"), "evaluations": s.tracker.evaluations}, step=s.frames
+                )
             if s.safe_point(t.checkpoint_every):
                 return False
     finally:
@@ -322,8 +380,11 @@ def run(job: Job, folder: RunFolder, resumed: bool) -> int:
 
 def _batch_metrics(data: Any, tracker: BestTracker, p: Job) -> dict[str, float]:
     nxt = data["next"]
-    out = {"train/reward": float(nxt["reward"].mean()), "train/objective_mean": float(nxt["objective"].mean()),
-           "train/feasible_share": float(nxt["feasible"].float().mean())}
+    out = {
+        "train/reward": float(nxt["reward"].mean()),
+        "train/objective_mean": float(nxt["objective"].mean()),
+        "train/feasible_share": float(nxt["feasible"].float().mean()),
+    }
     ends = nxt["done"].reshape(-1)
     if bool(ends.any()):
         out["train/episode_reward"] = float(nxt["episode_reward"].reshape(-1)[ends].mean())
@@ -337,17 +398,35 @@ def _batch_metrics(data: Any, tracker: BestTracker, p: Job) -> dict[str, float]:
     return out
 
 
-def finish(job: Job, folder: RunFolder, tracker: BestTracker, greedy: list[float], updater: Any, frames: int,
-           history: History | None = None) -> None:
+def finish(
+    job: Job,
+    folder: RunFolder,
+    tracker: BestTracker,
+    greedy: list[float],
+    updater: Any,
+    frames: int,
+    history: History | None = None,
+) -> None:
     """Validate the best designs at the report resolution; write result.json and the figures."""
     from uavrl.problems import Candidate
 
     p = job
     val = validate(p.phys, p.problem, tracker.candidates())
     greedy_val = validate(p.phys, p.problem, [Candidate(greedy, {}, 0)])
-    result = solver_result("agent", p.name or p.agent.name, p.phys, p.problem, tracker, val, p.search, p.seed,
-                           greedy_final=greedy_val.record(0, p.problem), frames=frames,
-                           gradient_updates=updater.count, group_steps=dict(updater.steps))
+    result = solver_result(
+        "agent",
+        p.name or p.agent.name,
+        p.phys,
+        p.problem,
+        tracker,
+        val,
+        p.search,
+        p.seed,
+        greedy_final=greedy_val.record(0, p.problem),
+        frames=frames,
+        gradient_updates=updater.count,
+        group_steps=dict(updater.steps),
+    )
     folder.write_json("result.json", result.to_json())
     if p.figures:
         write_figures(folder, p.phys, val, result)
@@ -361,16 +440,31 @@ def write_curves(p: Job, folder: RunFolder, tracker: BestTracker, history: Histo
     from uavrl.reporting.plots import plot_best_so_far, plot_training
 
     who = f"{p.name or p.agent.name} on {p.problem.name}/{p.phys.curve.name}"
-    plot_best_so_far(folder.file("convergence.png"), tracker.trace, p.problem,
-                     f"{who}: best so far in {p.problem.name}'s order (training resolution)")
+    plot_best_so_far(
+        folder.file("convergence.png"),
+        tracker.trace,
+        p.problem,
+        f"{who}: best so far in {p.problem.name}'s order (training resolution)",
+    )
     t, e = p.train, p.env
-    why = ("no gradient update: train.updates_per_batch=0" if not t.updates_per_batch else
-           f"no gradient update yet: they start after train.init_random_frames={t.init_random_frames} frames\n"
-           f"with agent.batch_size={p.agent.batch_size} transitions stored")
-    ended = (f"no training episode ended in {frames} frames\n(an episode: env.n_steps={e.n_steps} steps "
-             f"of env.batch_size={e.batch_size} designs)")
-    plot_training(folder.file("learning_curve.png"), history.points, p.problem, f"{who}: {updates} gradient updates",
-                  frames, {"loss/": why, "train/episode_reward": ended})
+    why = (
+        "no gradient update: train.updates_per_batch=0"
+        if not t.updates_per_batch
+        else f"no gradient update yet: they start after train.init_random_frames={t.init_random_frames} frames\n"
+        f"with agent.batch_size={p.agent.batch_size} transitions stored"
+    )
+    ended = (
+        f"no training episode ended in {frames} frames\n(an episode: env.n_steps={e.n_steps} steps "
+        f"of env.batch_size={e.batch_size} designs)"
+    )
+    plot_training(
+        folder.file("learning_curve.png"),
+        history.points,
+        p.problem,
+        f"{who}: {updates} gradient updates",
+        frames,
+        {"loss/": why, "train/episode_reward": ended},
+    )
 
 
 def check_resumable(folder: RunFolder) -> None:
@@ -380,8 +474,17 @@ def check_resumable(folder: RunFolder) -> None:
         ckpt.load()
 
 
-MAY_CHANGE = ("train.total_frames", "train.budget", "train.checkpoint_every", "train.eval_every", "train.validate",
-              "coverage", "logger", "limits", "figures")
+MAY_CHANGE = (
+    "train.total_frames",
+    "train.budget",
+    "train.checkpoint_every",
+    "train.eval_every",
+    "train.validate",
+    "coverage",
+    "logger",
+    "limits",
+    "figures",
+)
 """Keys a resumed training may change: the budget and rhythm, the report resolution, the logger, the limits."""
 SECTIONS = (*SEARCH_SECTIONS, "agent", "logger", "train")
 """The config groups ``prepare`` validates with their settings classes (``Entry.sections``)."""

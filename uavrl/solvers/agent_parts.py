@@ -29,21 +29,39 @@ class TrainSettings(Settings):
     section = "train"
 
     name: str = setting("default", doc="the preset's name")
-    total_frames: int = setting(20_032, doc="environment steps x designs to collect, a multiple of frames_per_batch "
-                                            "(whole collector batches)", ge=1, le=10**10, integer=True)
-    budget: int = setting(0, doc="if > 0: objective evaluations in all (steps, resets and greedy episodes); "
-                                 "total_frames is lowered to fit", ge=0, le=10**10, integer=True)
+    total_frames: int = setting(
+        20_032,
+        doc="environment steps x designs to collect, a multiple of frames_per_batch (whole collector batches)",
+        ge=1,
+        le=10**10,
+        integer=True,
+    )
+    budget: int = setting(
+        0,
+        doc="if > 0: objective evaluations in all (steps, resets and greedy episodes); total_frames is lowered to fit",
+        ge=0,
+        le=10**10,
+        integer=True,
+    )
     frames_per_batch: int = setting(64, doc="frames collected between gradient phases", ge=1, le=10**7, integer=True)
     init_random_frames: int = setting(1024, doc="uniformly random actions first", ge=0, integer=True)
-    updates_per_batch: int = setting(16, doc="gradient updates per collected batch (0: no learning)", ge=0,
-                                     le=100_000, integer=True)
+    updates_per_batch: int = setting(
+        16, doc="gradient updates per collected batch (0: no learning)", ge=0, le=100_000, integer=True
+    )
     checkpoint_every: int = setting(20, doc="collector iterations between checkpoints", ge=1, integer=True)
     eval_every: int = setting(20, doc="iterations between greedy-policy episodes (eval/* metrics)", ge=1, integer=True)
-    validate: int = setting(4, doc="best distinct designs re-evaluated at the report resolution", ge=1, le=1000,
-                            integer=True)
-    torch_threads: int = setting(1, doc="torch threads of the training process (the networks are small: one "
-                                        "thread is fastest, and never oversubscribes the cores); the coverage "
-                                        "kernel has its own (coverage.threads)", ge=1, le=1024, integer=True)
+    validate: int = setting(
+        4, doc="best distinct designs re-evaluated at the report resolution", ge=1, le=1000, integer=True
+    )
+    torch_threads: int = setting(
+        1,
+        doc="torch threads of the training process (the networks are small: one "
+        "thread is fastest, and never oversubscribes the cores); the coverage "
+        "kernel has its own (coverage.threads)",
+        ge=1,
+        le=1024,
+        integer=True,
+    )
 
 
 def check_whole_batches(total: int, frames_per_batch: int) -> None:
@@ -54,9 +72,11 @@ def check_whole_batches(total: int, frames_per_batch: int) -> None:
     below = total // frames_per_batch * frames_per_batch
     above = below + frames_per_batch
     near = f"{above} or {below}" if below else f"{above}"
-    raise ConfigError(f"train.total_frames={total} is not a multiple of train.frames_per_batch={frames_per_batch} "
-                      f"(the collector gathers whole batches): use train.total_frames={near}",
-                      (("train.total_frames", str(above)),))
+    raise ConfigError(
+        f"train.total_frames={total} is not a multiple of train.frames_per_batch={frames_per_batch} "
+        f"(the collector gathers whole batches): use train.total_frames={near}",
+        (("train.total_frames", str(above)),),
+    )
 
 
 def evaluations_after(batches: int, frames_per_batch: int, envs: int, n_steps: int, eval_every: int) -> int:
@@ -78,8 +98,10 @@ def frames_within(budget: int, frames_per_batch: int, envs: int, n_steps: int, e
         best = k
     if best == 0:
         need = evaluations_after(1, frames_per_batch, envs, n_steps, eval_every)
-        raise ConfigError(f"train.budget={budget} is less than one collector batch costs ({need} evaluations with "
-                          f"train.frames_per_batch={frames_per_batch}, env.batch_size={envs}, env.n_steps={n_steps})")
+        raise ConfigError(
+            f"train.budget={budget} is less than one collector batch costs ({need} evaluations with "
+            f"train.frames_per_batch={frames_per_batch}, env.batch_size={envs}, env.n_steps={n_steps})"
+        )
     return best * frames_per_batch
 
 
@@ -154,17 +176,23 @@ class Checkpoint:
             state = torch.load(self.path, map_location="cpu", weights_only=True)
         except Exception as e:  # noqa: BLE001 (truncated, empty, garbage: torch raises many kinds)
             reason = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
-            raise ConfigError(f"{rel} of {self.path.parent.parent} is unreadable ({reason[:160]}); delete it to "
-                              "restart the run from its beginning") from None
+            raise ConfigError(
+                f"{rel} of {self.path.parent.parent} is unreadable ({reason[:160]}); delete it to "
+                "restart the run from its beginning"
+            ) from None
         needed = {"algorithm", "updater", "buffer", "progress", "torch_rng"} | ({"tracker"} if self.tracked else set())
         if not isinstance(state, dict) or not needed <= set(state):
-            raise ConfigError(f"{rel} of {self.path.parent.parent} is not a uavrl checkpoint (missing "
-                              f"{sorted(needed - set(state) if isinstance(state, dict) else needed)}); delete it to "
-                              "restart the run from its beginning")
+            raise ConfigError(
+                f"{rel} of {self.path.parent.parent} is not a uavrl checkpoint (missing "
+                f"{sorted(needed - set(state) if isinstance(state, dict) else needed)}); delete it to "
+                "restart the run from its beginning"
+            )
         wrong = _progress_error(state, self.tracked)
         if wrong:
-            raise ConfigError(f"{rel} of {self.path.parent.parent} does not hold the run it claims ({wrong}): it was "
-                              "changed after it was written; delete it to restart the run from its beginning")
+            raise ConfigError(
+                f"{rel} of {self.path.parent.parent} does not hold the run it claims ({wrong}): it was "
+                "changed after it was written; delete it to restart the run from its beginning"
+            )
         return state
 
 
@@ -177,11 +205,19 @@ def _progress_error(state: dict[str, Any], tracked: bool = True) -> str:
     if not isinstance(progress, dict) or not isinstance(counter, dict):
         return "progress or tracker is not a mapping"
     where = "tracker" if tracked else "progress"
-    counts = {"progress.frames": progress.get("frames"), "progress.iteration": progress.get("iteration"),
-              f"{where}.evaluations": counter.get("evaluations")}
+    counts = {
+        "progress.frames": progress.get("frames"),
+        "progress.iteration": progress.get("iteration"),
+        f"{where}.evaluations": counter.get("evaluations"),
+    }
     for key, value in counts.items():
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or value != value or value < 0 \
-                or float(value) != int(value):
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, (int, float))
+            or value != value
+            or value < 0
+            or float(value) != int(value)
+        ):
             return f"{key}={value!r} is not a count"
     frames, iteration, evaluations = (int(v) for v in counts.values())
     if iteration > frames:
@@ -217,9 +253,11 @@ def greedy_episode(actor: Any, env: Any, n_steps: int) -> Any:
 def episode_metrics(episode: Any) -> dict[str, float]:
     """A greedy episode's ``eval/reward`` (its summed reward), ``eval/objective`` (its final design's,
     in the problem's unit) and ``eval/feasible`` (1: that design is feasible, 0: not)."""
-    return {"eval/reward": float(episode["next", "reward"].sum()),
-            "eval/objective": float(episode["next", "objective"][..., -1, 0]),
-            "eval/feasible": float(episode["next", "feasible"][..., -1, 0])}
+    return {
+        "eval/reward": float(episode["next", "reward"].sum()),
+        "eval/objective": float(episode["next", "objective"][..., -1, 0]),
+        "eval/feasible": float(episode["next", "feasible"][..., -1, 0]),
+    }
 
 
 # ---- the history learning_curve.png draws ----------------------------------------------------------
@@ -251,7 +289,9 @@ class History:
 
     def load_state_dict(self, state: dict[str, Any] | None) -> None:
         """Points of a checkpoint (one written before the history was kept: none)."""
-        self.points = {k: [(int(f), float(v)) for f, v in pts] for k, pts in ((state or {}).get("points") or {}).items()}
+        self.points = {
+            k: [(int(f), float(v)) for f, v in pts] for k, pts in ((state or {}).get("points") or {}).items()
+        }
 
 
 @dataclass
@@ -288,12 +328,20 @@ class Learning:
         return bool(interrupt.requested())
 
 
-def learner_state(algo: Any, updater: Any, rb: Any, history: History, progress: dict[str, Any],
-                  **extra: Any) -> dict[str, Any]:
+def learner_state(
+    algo: Any, updater: Any, rb: Any, history: History, progress: dict[str, Any], **extra: Any
+) -> dict[str, Any]:
     """What a training checkpoint holds of its learner: networks and schedules, optimisers, the replay buffer,
     the drawn history, the progress counters, torch's RNG (and ``extra`` of the caller's, e.g. its tracker)."""
-    return {"algorithm": algo.state_dict(), "updater": updater.state_dict(), "buffer": buffer_state(rb),
-            "history": history.state_dict(), "progress": progress, "torch_rng": torch.get_rng_state(), **extra}
+    return {
+        "algorithm": algo.state_dict(),
+        "updater": updater.state_dict(),
+        "buffer": buffer_state(rb),
+        "history": history.state_dict(),
+        "progress": progress,
+        "torch_rng": torch.get_rng_state(),
+        **extra,
+    }
 
 
 def load_learner(state: dict[str, Any], algo: Any, updater: Any, rb: Any, history: History) -> dict[str, Any]:

@@ -40,9 +40,19 @@ class Search:
 def check_report_resolution(phys: Physics, limits: Limits, backend: str) -> Resolution:
     """One design at the report resolution (``coverage.*``) must fit in memory."""
     res = resolution_of(phys.curve, phys.coverage, phys.energy, phys.extremes())
-    check_evaluation(res, limits, backend, {"coverage.dt": phys.coverage.dt, "coverage.grid_n": phys.coverage.grid_n,
-                                            "energy.dt": phys.energy.dt, "curve.tau": phys.longest_tau()},
-                     what="one design at the report resolution (coverage.*)", names=phys.tau_names())
+    check_evaluation(
+        res,
+        limits,
+        backend,
+        {
+            "coverage.dt": phys.coverage.dt,
+            "coverage.grid_n": phys.coverage.grid_n,
+            "energy.dt": phys.energy.dt,
+            "curve.tau": phys.longest_tau(),
+        },
+        what="one design at the report resolution (coverage.*)",
+        names=phys.tau_names(),
+    )
     check_flight_dt(phys.curve, phys.flight, phys.extremes())
     return res
 
@@ -59,9 +69,18 @@ def search_setup(cfg: DictConfig) -> Search:
     spec = search_spec(phys, env)
     backend = resolve_backend(spec.backend, phys.device, phys.scenario.N)
     res = resolution_of(phys.curve, spec, phys.energy, phys.extremes())
-    check_evaluation(res, limits, backend, {"coverage.dt": env.dt, "coverage.grid_n": env.grid_n,
-                                            "energy.dt": phys.energy.dt, "curve.tau": phys.longest_tau()},
-                     what="one design at the training resolution (env.grid_n, env.dt)",
-                     names={**TRAINING_NAMES, **phys.tau_names()})
+    check_evaluation(
+        res,
+        limits,
+        backend,
+        {
+            "coverage.dt": env.dt,
+            "coverage.grid_n": env.grid_n,
+            "energy.dt": phys.energy.dt,
+            "curve.tau": phys.longest_tau(),
+        },
+        what="one design at the training resolution (env.grid_n, env.dt)",
+        names={**TRAINING_NAMES, **phys.tau_names()},
+    )
     check_report_resolution(phys, limits, backend)
     return Search(phys, problem, env, limits, spec, backend, res, bool(cfg.get("figures", True)))

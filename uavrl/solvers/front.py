@@ -48,20 +48,27 @@ class ParetoSettings(Settings):
     n: int = setting(61, doc="dense: grid points per parameter", ge=2, le=100_000, integer=True)
     pop_size: int = setting(40, doc="nsga2: population", ge=4, le=100_000, integer=True)
     evaluations: int = setting(2000, doc="nsga2: evaluations (report resolution)", ge=8, le=10**9, integer=True)
-    batch: int = setting(64, doc="designs per physics call (lowered to what limits.memory_gib allows)", ge=1,
-                         le=1_000_000, integer=True)
-    start: str = setting("box", choices=("box", "design"),
-                         doc="nsga2's first population: spread over the box (pymoo's sampling) | around the design "
-                             "in curve.* (the design and Gaussian steps of pareto.spread of the box)")
-    spread: float = setting(0.01, doc="nsga2 with start=design: the first population's step, a fraction of the box",
-                            gt=0.0, le=1.0)
+    batch: int = setting(
+        64, doc="designs per physics call (lowered to what limits.memory_gib allows)", ge=1, le=1_000_000, integer=True
+    )
+    start: str = setting(
+        "box",
+        choices=("box", "design"),
+        doc="nsga2's first population: spread over the box (pymoo's sampling) | around the design "
+        "in curve.* (the design and Gaussian steps of pareto.spread of the box)",
+    )
+    spread: float = setting(
+        0.01, doc="nsga2 with start=design: the first population's step, a fraction of the box", gt=0.0, le=1.0
+    )
 
     def check(self) -> None:
         if self.method == "nsga2" and self.evaluations % self.pop_size:
             lo = max(self.pop_size, self.evaluations // self.pop_size * self.pop_size)
-            raise ConfigError(f"pareto.evaluations={self.evaluations} is not a multiple of pareto.pop_size="
-                              f"{self.pop_size} (NSGA-II evaluates whole generations): use {lo} or "
-                              f"{lo + self.pop_size}")
+            raise ConfigError(
+                f"pareto.evaluations={self.evaluations} is not a multiple of pareto.pop_size="
+                f"{self.pop_size} (NSGA-II evaluates whole generations): use {lo} or "
+                f"{lo + self.pop_size}"
+            )
 
 
 @dataclass
@@ -80,8 +87,15 @@ class Points:
 Evaluate = Callable[["Tensor"], tuple[np.ndarray, np.ndarray]]
 
 
-def evaluator(curve: Curve, energy: EnergySpec, spec: CoverageSpec, device: str, batch: int,
-              progress: Callable[[int], None] | None = None, flight: FlightSpec = FlightSpec()) -> Evaluate:
+def evaluator(
+    curve: Curve,
+    energy: EnergySpec,
+    spec: CoverageSpec,
+    device: str,
+    batch: int,
+    progress: Callable[[int], None] | None = None,
+    flight: FlightSpec = FlightSpec(),
+) -> Evaluate:
     """Designs (M, D) -> (worst T_max in s, average power in W) at resolution ``spec``, in batches;
     a design the physics check refuses (:func:`~uavrl.physics.evaluator.impossible`), or outside the
     flight limits when ``flight.enforce``, gets power NaN, so no front ranks it."""
@@ -164,8 +178,11 @@ def nsga2_front(space: SearchSpace, s: ParetoSettings, evaluate: Evaluate, seed:
             seen.append((params.numpy(), tmax, power))
             out["F"] = np.stack((tmax, np.where(np.isfinite(power), power, 1e30)), -1)
 
-    algorithm = NSGA2(pop_size=s.pop_size) if s.start == "box" else \
-        NSGA2(pop_size=s.pop_size, sampling=first_population(space, s.pop_size, s.spread, seed))
+    algorithm = (
+        NSGA2(pop_size=s.pop_size)
+        if s.start == "box"
+        else NSGA2(pop_size=s.pop_size, sampling=first_population(space, s.pop_size, s.spread, seed))
+    )
     minimize(TradeOff(), algorithm, ("n_eval", s.evaluations), seed=seed, verbose=False)
     return Points(*(np.concatenate(c) for c in zip(*seen)))
 
@@ -218,24 +235,45 @@ def front_job(cfg: DictConfig, phys: Physics, seed: int, spec: CoverageSpec | No
     res = resolution_of(phys.curve, at, phys.energy, phys.extremes())
     from uavrl.solvers.objective import TRAINING_NAMES
 
-    check_evaluation(res, limits, backend, {"coverage.dt": at.dt, "coverage.grid_n": at.grid_n,
-                                            "energy.dt": phys.energy.dt, "curve.tau": phys.longest_tau()},
-                     names={**({} if spec is None else TRAINING_NAMES), **phys.tau_names()})
+    check_evaluation(
+        res,
+        limits,
+        backend,
+        {
+            "coverage.dt": at.dt,
+            "coverage.grid_n": at.grid_n,
+            "energy.dt": phys.energy.dt,
+            "curve.tau": phys.longest_tau(),
+        },
+        names={**({} if spec is None else TRAINING_NAMES), **phys.tau_names()},
+    )
     check_flight_dt(phys.curve, phys.flight, phys.extremes())
     dim = phys.space.dim  # the searched parameters (curve.search)
     total = s.n**dim if s.method == "dense" else s.evaluations
     per_design = 8.0 * (2 * phys.curve.dim + 4)  # its parameters (grid and record), T_max, power, front index
     if s.method == "dense":
         fit = int((limits.memory_bytes() / per_design) ** (1 / dim))
-        check_memory(total * per_design, limits, f"a dense front of {s.n}^{dim} designs",
-                     grid_hint("pareto.n", fit, dim, "use pareto.method=nsga2 or search fewer (curve.search)"),
-                     grid_fix("pareto.n", fit))
+        check_memory(
+            total * per_design,
+            limits,
+            f"a dense front of {s.n}^{dim} designs",
+            grid_hint("pareto.n", fit, dim, "use pareto.method=nsga2 or search fewer (curve.search)"),
+            grid_fix("pareto.n", fit),
+        )
     else:  # every evaluation is kept; NSGA-II's sorting compares parents and offspring pairwise
-        check_memory(total * per_design + 8.0 * (2 * s.pop_size) ** 2, limits,
-                     f"NSGA-II with pareto.pop_size={s.pop_size}, pareto.evaluations={s.evaluations}",
-                     "use a smaller pareto.pop_size / pareto.evaluations")
-    check_time(total, res, limits, f"the {s.method} front ({total} designs at {at.grid_n}^2 points, dt {at.dt:g} s)",
-               "use a smaller pareto.n / pareto.evaluations or a coarser resolution")
+        check_memory(
+            total * per_design + 8.0 * (2 * s.pop_size) ** 2,
+            limits,
+            f"NSGA-II with pareto.pop_size={s.pop_size}, pareto.evaluations={s.evaluations}",
+            "use a smaller pareto.pop_size / pareto.evaluations",
+        )
+    check_time(
+        total,
+        res,
+        limits,
+        f"the {s.method} front ({total} designs at {at.grid_n}^2 points, dt {at.dt:g} s)",
+        "use a smaller pareto.n / pareto.evaluations or a coarser resolution",
+    )
     if s.method == "nsga2":
         require("pymoo", "pymoo", "pareto.method=nsga2")
         note_imports("pymoo.algorithms.moo.nsga2", "pymoo.optimize")

@@ -51,25 +51,32 @@ class ScanSettings(Settings):
     section = "scan"
 
     n: int = setting(41, doc="coarse grid points per parameter", ge=2, le=100_000, integer=True)
-    refine: str = setting("zoom", doc="zoom (nested grids) | local (SciPy Powell, bounded) | none",
-                          choices=("zoom", "local", "none"))
+    refine: str = setting(
+        "zoom", doc="zoom (nested grids) | local (SciPy Powell, bounded) | none", choices=("zoom", "local", "none")
+    )
     refine_top: int = setting(4, doc="separate coarse optima refined", ge=1, le=1000, integer=True)
-    zoom_n: int = setting(9, doc="zoom: grid points per parameter of each zoomed grid (odd keeps the centre)",
-                          ge=3, le=1001, integer=True)
+    zoom_n: int = setting(
+        9, doc="zoom: grid points per parameter of each zoomed grid (odd keeps the centre)", ge=3, le=1001, integer=True
+    )
     zoom_levels: int = setting(3, doc="zoom: nested grids per refined point", ge=1, le=50, integer=True)
     local_evals: int = setting(200, doc="local: evaluations per refined point", ge=10, le=1_000_000, integer=True)
-    validate: int = setting(32, doc="best distinct designs re-evaluated at the report resolution", ge=1, le=10_000,
-                            integer=True)
-    polish_top: int = setting(2, doc="best validated designs polished at the report resolution (0: none)", ge=0,
-                              le=1000, integer=True)
+    validate: int = setting(
+        32, doc="best distinct designs re-evaluated at the report resolution", ge=1, le=10_000, integer=True
+    )
+    polish_top: int = setting(
+        2, doc="best validated designs polished at the report resolution (0: none)", ge=0, le=1000, integer=True
+    )
     polish_levels: int = setting(3, doc="nested zoomed grids of each polish", ge=1, le=50, integer=True)
-    batch: int = setting(256, doc="designs per physics call (lowered to what limits.memory_gib allows)", ge=1,
-                         le=1_000_000, integer=True)
+    batch: int = setting(
+        256, doc="designs per physics call (lowered to what limits.memory_gib allows)", ge=1, le=1_000_000, integer=True
+    )
 
     def check(self) -> None:
         if self.refine_top > self.validate:
-            raise ConfigError(f"scan.refine_top={self.refine_top} exceeds scan.validate={self.validate}: every "
-                              "refined point should be validated")
+            raise ConfigError(
+                f"scan.refine_top={self.refine_top} exceeds scan.validate={self.validate}: every "
+                "refined point should be validated"
+            )
 
     def polish_evaluations(self, dim: int) -> int:
         """Report-resolution evaluations the polish spends at most (two seeds per ``polish_top``)."""
@@ -94,8 +101,9 @@ def grid(axes: list[Tensor]) -> Tensor:
     return torch.stack([m.reshape(-1) for m in mesh], -1)
 
 
-def evaluate_grid(score: ScoreFn, tracker: BestTracker, params: Tensor, feasible: Tensor, batch: int,
-                  progress: Progress | None = None) -> Scores:
+def evaluate_grid(
+    score: ScoreFn, tracker: BestTracker, params: Tensor, feasible: Tensor, batch: int, progress: Progress | None = None
+) -> Scores:
     """Score the feasible rows of ``params`` in batches; returns every row's scores (rows outside the
     feasible set: infinite objective, not feasible). ``progress(left)`` after each batch: the rows
     still to score."""
@@ -115,14 +123,22 @@ def evaluate_grid(score: ScoreFn, tracker: BestTracker, params: Tensor, feasible
     return out
 
 
-def separate_best(problem: Problem, params: Tensor, scores: Scores, cell: Tensor, count: int,
-                  chosen: list[Tensor] | None = None, penalised: bool = False) -> list[Tensor]:
+def separate_best(
+    problem: Problem,
+    params: Tensor,
+    scores: Scores,
+    cell: Tensor,
+    count: int,
+    chosen: list[Tensor] | None = None,
+    penalised: bool = False,
+) -> list[Tensor]:
     """The best ``count`` designs of a grid no two of which (nor any already ``chosen``) lie within
     one ``cell`` (per parameter): best under the problem's order, or (``penalised``) by the number
     the reward penalises, which ranks a capped problem's nearly feasible cheap designs first."""
     chosen = list(chosen or [])
-    order = (torch.argsort(nan_as_inf(problem.reward_objective(scores)), stable=True) if penalised
-             else rank(problem, scores))
+    order = (
+        torch.argsort(nan_as_inf(problem.reward_objective(scores)), stable=True) if penalised else rank(problem, scores)
+    )
     added = 0
     for i in order.tolist():
         if not math.isfinite(float(scores["objective"][i])):
@@ -136,8 +152,17 @@ def separate_best(problem: Problem, params: Tensor, scores: Scores, cell: Tensor
     return chosen
 
 
-def zoom(score: ScoreFn, tracker: BestTracker, project: Callable[[Tensor], Tensor], box: Tensor, centre: Tensor,
-         half: Tensor, n: int, levels: int, progress: Progress | None = None) -> None:
+def zoom(
+    score: ScoreFn,
+    tracker: BestTracker,
+    project: Callable[[Tensor], Tensor],
+    box: Tensor,
+    centre: Tensor,
+    half: Tensor,
+    n: int,
+    levels: int,
+    progress: Progress | None = None,
+) -> None:
     """Nested ``n``-point grids over ``centre +- half``, each re-centred on the best so far of its grid;
     ``progress(left)`` after each: at most ``n``^D points for each level still to come (fewer where
     the box clips a grid or the projection merges its points)."""
@@ -145,8 +170,9 @@ def zoom(score: ScoreFn, tracker: BestTracker, project: Callable[[Tensor], Tenso
     for level in range(levels):
         lo = torch.maximum(centre - half, box[0])
         hi = torch.minimum(centre + half, box[1])
-        pts = project(grid([torch.linspace(float(lo[j]), float(hi[j]), n, dtype=torch.float64)
-                            for j in range(centre.numel())]))
+        pts = project(
+            grid([torch.linspace(float(lo[j]), float(hi[j]), n, dtype=torch.float64) for j in range(centre.numel())])
+        )
         pts = torch.unique(pts, dim=0)
         s = score(pts)
         tracker.update(pts, s)
@@ -156,8 +182,9 @@ def zoom(score: ScoreFn, tracker: BestTracker, project: Callable[[Tensor], Tenso
             progress((levels - level - 1) * n ** centre.numel())
 
 
-def local(score: ScoreFn, tracker: BestTracker, project: Callable[[Tensor], Tensor], box: Tensor, start: Tensor,
-          evals: int) -> None:
+def local(
+    score: ScoreFn, tracker: BestTracker, project: Callable[[Tensor], Tensor], box: Tensor, start: Tensor, evals: int
+) -> None:
     """SciPy's bounded Powell method from ``start`` on the objective (normalised coordinates)."""
     import numpy as np
     from scipy.optimize import minimize
@@ -184,9 +211,15 @@ def local(score: ScoreFn, tracker: BestTracker, project: Callable[[Tensor], Tens
         pass
 
 
-def search(score: ScoreFn, tracker: BestTracker, project: Callable[[Tensor], Tensor],
-           feasible: Callable[[Tensor], Tensor], box: Tensor, s: ScanSettings,
-           progress: Progress | None = None) -> tuple[list[Tensor], Tensor]:
+def search(
+    score: ScoreFn,
+    tracker: BestTracker,
+    project: Callable[[Tensor], Tensor],
+    feasible: Callable[[Tensor], Tensor],
+    box: Tensor,
+    s: ScanSettings,
+    progress: Progress | None = None,
+) -> tuple[list[Tensor], Tensor]:
     """Coarse grid, then refinement; returns the axes and the coarse objective on the grid (inf
     outside the family's feasible set). ``progress(left)`` (:data:`Progress`) after every batch of
     the grid and every refinement step; its last call says 0."""
@@ -206,8 +239,17 @@ def search(score: ScoreFn, tracker: BestTracker, project: Callable[[Tensor], Ten
         for k, centre in enumerate(seeds):
             later = (len(seeds) - k - 1) * per
             if s.refine == "zoom":
-                zoom(score, tracker, project, box, centre, cell, s.zoom_n, s.zoom_levels,
-                     lambda left, later=later: tell(left + later))
+                zoom(
+                    score,
+                    tracker,
+                    project,
+                    box,
+                    centre,
+                    cell,
+                    s.zoom_n,
+                    s.zoom_levels,
+                    lambda left, later=later: tell(left + later),
+                )
             else:
                 local(score, tracker, project, box, centre, s.local_evals)
             tell(later)

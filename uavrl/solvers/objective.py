@@ -51,12 +51,20 @@ class Objective:
         params = torch.as_tensor(params, dtype=torch.float64).reshape(-1, self.phys.curve.dim)
         parts = []
         for i in range(0, params.shape[0], self.chunk):
-            ev = evaluate_designs(self.phys.curve, params[i : i + self.chunk], self.phys.energy, self.spec,
-                                  self.phys.device, self.phys.flight)
+            ev = evaluate_designs(
+                self.phys.curve,
+                params[i : i + self.chunk],
+                self.phys.energy,
+                self.spec,
+                self.phys.device,
+                self.phys.flight,
+            )
             parts.append(self.problem.score(ev))
         if not parts:
-            return {k: torch.empty(0, dtype=torch.bool if k == "feasible" else torch.float64)
-                    for k in ("feasible", *self.problem.score_keys)}
+            return {
+                k: torch.empty(0, dtype=torch.bool if k == "feasible" else torch.float64)
+                for k in ("feasible", *self.problem.score_keys)
+            }
         return {k: torch.cat([p[k] for p in parts]) for k in parts[0]}
 
     def project(self, params: Tensor) -> Tensor:
@@ -84,7 +92,9 @@ class Budget:
     def __call__(self, params: Tensor) -> Scores:
         """Project and score designs; only the first :attr:`left` are evaluated, the rest get an
         infinite objective. Raises :class:`BudgetSpent` when nothing is left before the call."""
-        params = self.objective.project(torch.as_tensor(params, dtype=torch.float64).reshape(-1, self.objective.phys.curve.dim))
+        params = self.objective.project(
+            torch.as_tensor(params, dtype=torch.float64).reshape(-1, self.objective.phys.curve.dim)
+        )
         if self.left <= 0:
             raise BudgetSpent
         n = min(self.left, params.shape[0])
@@ -93,6 +103,14 @@ class Budget:
         if n == params.shape[0]:
             return scores
         pad = params.shape[0] - n
-        return {k: torch.cat([v, torch.zeros(pad, dtype=torch.bool) if v.dtype == torch.bool
-                              else torch.full((pad,), float("inf"), dtype=v.dtype)]) for k, v in scores.items()}
-
+        return {
+            k: torch.cat(
+                [
+                    v,
+                    torch.zeros(pad, dtype=torch.bool)
+                    if v.dtype == torch.bool
+                    else torch.full((pad,), float("inf"), dtype=v.dtype),
+                ]
+            )
+            for k, v in scores.items()
+        }

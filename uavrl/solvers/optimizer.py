@@ -81,14 +81,29 @@ def prepare(cfg: DictConfig) -> Job:
     res = base.resolution
     check_time(keys.budget, res, base.limits, f"budget={keys.budget}", "use a smaller budget")
     note_imports(*OPTIMIZERS[name].imports)
-    return Job(int(cfg.seed), keys, base.phys, base.problem, opt, base.spec,
-                batch_that_fits(res, base.limits, base.backend, 256), base.figures, base.limits)
+    return Job(
+        int(cfg.seed),
+        keys,
+        base.phys,
+        base.problem,
+        opt,
+        base.spec,
+        batch_that_fits(res, base.limits, base.backend, 256),
+        base.figures,
+        base.limits,
+    )
 
 
 def outputs(job: Job) -> Outputs:
     """result.json (trace and validated candidates) and three figures (best maps, paths, convergence)."""
-    return solver_outputs(job.keys.budget, job.keys.validate, 3 if job.figures else 0, job.limits,
-                          f"an optimisation of budget={job.keys.budget}", "use a smaller budget or validate")
+    return solver_outputs(
+        job.keys.budget,
+        job.keys.validate,
+        3 if job.figures else 0,
+        job.limits,
+        f"an optimisation of budget={job.keys.budget}",
+        "use a smaller budget or validate",
+    )
 
 
 def unit_objective(budget: Budget, phys: Physics, problem: Problem) -> Any:
@@ -120,6 +135,7 @@ def run(job: Job, folder: RunFolder, resumed: bool) -> int:
     f = unit_objective(budget, p.phys, p.problem)
     label = f"{p.optimizer.name} {p.problem.name}/{p.phys.curve.name}"
     with progress_bar(total=p.keys.budget, desc=label, unit="eval") as bar:
+
         def counted(x: np.ndarray) -> np.ndarray:
             out = f(x)
             bar.set_postfix_str(tracker.best_words(), refresh=False)
@@ -132,16 +148,30 @@ def run(job: Job, folder: RunFolder, resumed: bool) -> int:
             pass
     tracker.close_trace()
     val = validate(p.phys, p.problem, tracker.candidates())
-    result = solver_result("optimizer", p.name or p.optimizer.name, p.phys, p.problem, tracker, val, p.search, p.seed,
-                           budget=p.keys.budget, library=OPTIMIZERS[p.optimizer.name].library)
+    result = solver_result(
+        "optimizer",
+        p.name or p.optimizer.name,
+        p.phys,
+        p.problem,
+        tracker,
+        val,
+        p.search,
+        p.seed,
+        budget=p.keys.budget,
+        library=OPTIMIZERS[p.optimizer.name].library,
+    )
     folder.write_json("result.json", result.to_json())
     if p.figures:
         from uavrl.reporting.plots import plot_best_so_far
 
         write_figures(folder, p.phys, val, result)
-        plot_best_so_far(folder.file("convergence.png"), tracker.trace, p.problem,
-                         f"{p.name or p.optimizer.name} on {p.problem.name}/{p.phys.curve.name}: best so far in "
-                         f"{p.problem.name}'s order (training resolution)")
+        plot_best_so_far(
+            folder.file("convergence.png"),
+            tracker.trace,
+            p.problem,
+            f"{p.name or p.optimizer.name} on {p.problem.name}/{p.phys.curve.name}: best so far in "
+            f"{p.problem.name}'s order (training resolution)",
+        )
     print(summary_line(result, folder.path))
     return 0
 

@@ -98,8 +98,13 @@ def prepare(cfg: DictConfig) -> Job:
     per_design = 16 * 8.0  # its parameters and scores, twice (grid and landscape)
     fit = int((limits.memory_bytes() / per_design) ** (1 / dim))
     instead = "search fewer (curve.search) or use uavrl.optimize"
-    check_memory(coarse * per_design, limits, f"a coarse grid of {s.n}^{dim} designs",
-                 grid_hint("scan.n", fit, dim, instead), grid_fix("scan.n", fit))
+    check_memory(
+        coarse * per_design,
+        limits,
+        f"a coarse grid of {s.n}^{dim} designs",
+        grid_hint("scan.n", fit, dim, instead),
+        grid_fix("scan.n", fit),
+    )
 
     def fit_n(per_s: float) -> str:  # the coarse grid that fits at ``per_s`` seconds per design
         n = (limits.hours * 3600 / max(per_s, 1e-300)) ** (1 / dim)
@@ -109,9 +114,13 @@ def prepare(cfg: DictConfig) -> Job:
     report = resolution_of(phys.curve, phys.coverage, phys.energy, phys.extremes())
     if s.refine == "local":
         note_imports("scipy.optimize")
-    check_time(3 * s.validate + s.polish_evaluations(dim), report, limits,  # validation, polish, re-validation
-               f"the validation and polish at the report resolution (scan.polish_top={s.polish_top})",
-               "lower scan.polish_top, scan.polish_levels or scan.zoom_n, or coarsen coverage.grid_n / coverage.dt")
+    check_time(
+        3 * s.validate + s.polish_evaluations(dim),
+        report,
+        limits,  # validation, polish, re-validation
+        f"the validation and polish at the report resolution (scan.polish_top={s.polish_top})",
+        "lower scan.polish_top, scan.polish_levels or scan.zoom_n, or coarsen coverage.grid_n / coverage.dt",
+    )
     batch = batch_that_fits(res, limits, base.backend, s.batch)
     return Job(phys, base.problem, s, base.spec, batch, coarse, base.figures, limits)
 
@@ -122,9 +131,15 @@ def outputs(job: Job) -> Outputs:
     dim = job.phys.space.dim
     evaluations = job.coarse + job.scan.refine_evaluations(dim)
     landscape = 8.0 * job.coarse + 8.0 * job.scan.n * dim
-    return solver_outputs(evaluations, job.scan.validate, 3 if job.figures else 0, job.limits,
-                          f"the scan ({job.scan.n}^{dim} coarse designs)", "use a smaller scan.n or scan.validate",
-                          extra=landscape)
+    return solver_outputs(
+        evaluations,
+        job.scan.validate,
+        3 if job.figures else 0,
+        job.limits,
+        f"the scan ({job.scan.n}^{dim} coarse designs)",
+        "use a smaller scan.n or scan.validate",
+        extra=landscape,
+    )
 
 
 def run(job: Job, folder: RunFolder, resumed: bool) -> int:
@@ -135,6 +150,7 @@ def run(job: Job, folder: RunFolder, resumed: bool) -> int:
     tracker = BestTracker(p.problem, keep=p.scan.validate)
     most = p.coarse + p.scan.refine_evaluations(p.phys.space.dim)  # until the search knows better
     with progress_bar(total=most, desc=f"scan {p.problem.name}/{p.phys.curve.name}", unit="design") as bar:
+
         def progress(left: int) -> None:  # the total: what is spent and the most still to come
             bar.total = tracker.evaluations + left
             bar.update(tracker.evaluations - bar.n)
@@ -147,16 +163,39 @@ def run(job: Job, folder: RunFolder, resumed: bool) -> int:
     polished, polish_evaluations = polish(p, val)
     report_evaluations += polish_evaluations
     if polished:
-        val = validate(p.phys, p.problem, [*(Candidate(list(map(float, val.ev.params[int(i)])), val.search[int(i)], 0)
-                                             for i in val.order), *polished])
+        val = validate(
+            p.phys,
+            p.problem,
+            [
+                *(Candidate(list(map(float, val.ev.params[int(i)])), val.search[int(i)], 0) for i in val.order),
+                *polished,
+            ],
+        )
         report_evaluations += len(val.ev)
-    result = solver_result("scan", f"scan_{p.scan.refine}", p.phys, p.problem, tracker, val, p.search, None,
-                           scan={"n": p.scan.n, "refine": p.scan.refine, "coarse_designs": int(torch.isfinite(landscape).sum()),
-                                 "polish_seeds": 2 * p.scan.polish_top if polished else 0},
-                           validation_evaluations=report_evaluations)
+    result = solver_result(
+        "scan",
+        f"scan_{p.scan.refine}",
+        p.phys,
+        p.problem,
+        tracker,
+        val,
+        p.search,
+        None,
+        scan={
+            "n": p.scan.n,
+            "refine": p.scan.refine,
+            "coarse_designs": int(torch.isfinite(landscape).sum()),
+            "polish_seeds": 2 * p.scan.polish_top if polished else 0,
+        },
+        validation_evaluations=report_evaluations,
+    )
     folder.write_json("result.json", result.to_json())
-    folder.write_npz("landscape.npz", objective=landscape.numpy(), param_names=np.array(p.phys.space.names),
-                     **{f"axis_{n}": a.numpy() for n, a in zip(p.phys.space.names, axes)})
+    folder.write_npz(
+        "landscape.npz",
+        objective=landscape.numpy(),
+        param_names=np.array(p.phys.space.names),
+        **{f"axis_{n}": a.numpy() for n, a in zip(p.phys.space.names, axes)},
+    )
     if p.figures:
         plot_landscape(folder.file("landscape.png"), p.phys, p.problem, axes, landscape, result)
         write_figures(folder, p.phys, val, result)
@@ -184,8 +223,9 @@ def polish(p: Job, val: Any) -> tuple[list[Candidate], int]:
     return tracker.candidates(), tracker.evaluations
 
 
-def plot_landscape(path: Any, phys: Physics, problem: Problem, axes: list[torch.Tensor], landscape: torch.Tensor,
-                   result: SolverResult) -> None:
+def plot_landscape(
+    path: Any, phys: Physics, problem: Problem, axes: list[torch.Tensor], landscape: torch.Tensor, result: SolverResult
+) -> None:
     """The coarse objective over the first two searched parameters (the minimum over any others),
     with the validated candidates, the optimum and the paper's design for the problem marked."""
     from uavrl.reporting.paper_tables import paper_designs
@@ -201,7 +241,9 @@ def plot_landscape(path: Any, phys: Physics, problem: Problem, axes: list[torch.
     fig, ax = plt.subplots(figsize=(6.4, 5.0), constrained_layout=True)
     finite = z[np.isfinite(z)]
     norm, extend = None, "neither"
-    if finite.size and finite.min() > 0 and finite.max() / finite.min() > 20:  # robust log limits (uavrl.reporting.plots)
+    if (
+        finite.size and finite.min() > 0 and finite.max() / finite.min() > 20
+    ):  # robust log limits (uavrl.reporting.plots)
         norm, extend = log_norm(finite.tolist())
     x = axes[1].numpy() if len(axes) > 1 else np.array([0.0])
     cmap = plt.get_cmap("viridis")
@@ -213,14 +255,28 @@ def plot_landscape(path: Any, phys: Physics, problem: Problem, axes: list[torch.
         log_colour_bar(fig, ax, cmap, norm, extend, label)
     j1 = 1 if len(names) > 1 else 0
     cands = [c.design for c in result.candidates]
-    ax.plot([c[names[j1]] for c in cands], [c[names[0]] for c in cands], "o", mfc="none", mec="w", ms=7,
-            label="validated candidates")
+    ax.plot(
+        [c[names[j1]] for c in cands],
+        [c[names[0]] for c in cands],
+        "o",
+        mfc="none",
+        mec="w",
+        ms=7,
+        label="validated candidates",
+    )
     best = result.best.design
     ax.plot(best[names[j1]], best[names[0]], "r*", ms=14, label="optimum (report resolution)")
     for row in paper_designs(problem.name, phys.curve.name):
         if set(names) <= set(row.design):
-            ax.plot(row.design[names[j1]], row.design[names[0]], "X", color="orange", ms=10, mec="k",
-                    label=f"paper: {row.label}")
+            ax.plot(
+                row.design[names[j1]],
+                row.design[names[0]],
+                "X",
+                color="orange",
+                ms=10,
+                mec="k",
+                label=f"paper: {row.label}",
+            )
     ax.set_xlabel(names[j1])
     ax.set_ylabel(names[0])
     feas = "" if result.feasible else " - INFEASIBLE"

@@ -12,4 +12,17 @@ from uavrl.physics.curves.oval import Oval
 from uavrl.physics.curves.registry import CURVES, make_curve, register_curve
 from uavrl.physics.curves.spiral import Spiral
 
-__all__ = ["CURVES", "Curve", "Extra", "Formation", "Fourier", "Kinematics", "Oval", "Param", "Polar", "Spiral", "make_curve", "register_curve"]
+__all__ = [
+    "CURVES",
+    "Curve",
+    "Extra",
+    "Formation",
+    "Fourier",
+    "Kinematics",
+    "Oval",
+    "Param",
+    "Polar",
+    "Spiral",
+    "make_curve",
+    "register_curve",
+]

@@ -70,8 +70,9 @@ class Param:
     """Its position in the group's list."""
 
 
-def range_words(low: float | None, low_open: bool, high: float | None, high_open: bool, high_attr: str | None,
-                unit: str) -> str:
+def range_words(
+    low: float | None, low_open: bool, high: float | None, high_open: bool, high_attr: str | None, unit: str
+) -> str:
     """An allowed range in words, e.g. ``>= 0 and <= scenario.rho = 4000 (m)`` (``high_attr``: the
     scenario attribute the upper bound is, None for a number)."""
     parts = []
@@ -152,16 +153,25 @@ def check_per_uav(groups: Sequence[str], own: Sequence[str] = ()) -> tuple[str, 
     allowed = (*own, *PER_UAV)
     for g in groups:
         if g not in allowed:
-            raise ConfigError(f"curve.per_uav=[{','.join(groups)}]: unknown group {g!r}; allowed a list of "
-                              f"{', '.join(PER_UAV)} (each UAV's start offset, its rotation)"
-                              + (f" and {', '.join(own)} (each UAV its own)" if own else ""))
+            raise ConfigError(
+                f"curve.per_uav=[{','.join(groups)}]: unknown group {g!r}; allowed a list of "
+                f"{', '.join(PER_UAV)} (each UAV's start offset, its rotation)"
+                + (f" and {', '.join(own)} (each UAV its own)" if own else "")
+            )
         if groups.count(g) > 1:
             raise ConfigError(f"curve.per_uav=[{','.join(groups)}]: {g!r} is listed twice")
     return tuple(g for g in allowed if g in groups)
 
 
-TAU = Param("tau", 1000.0, box=(100.0, 4000.0), unit="s", low=0.0, low_open=True,
-            doc="flight period: one outbound spiral leg / one oval lap (Table 1: 1000 s)")
+TAU = Param(
+    "tau",
+    1000.0,
+    box=(100.0, 4000.0),
+    unit="s",
+    low=0.0,
+    low_open=True,
+    doc="flight period: one outbound spiral leg / one oval lap (Table 1: 1000 s)",
+)
 """The flight period tau of eq. (2)/(4), a design parameter of every family (``curve.tau``)."""
 
 
@@ -216,10 +226,13 @@ class Curve(ABC):
         extras = {e.name: e for e in self.extras}
         unknown = sorted(set(options) - set(self.options) - set(extras))
         if unknown:
-            raise ConfigError(f"unknown config key 'curve.{unknown[0]}' for curve={self.name}: "
-                              f"allowed {', '.join([*self.options, *extras]) or 'no options'}")
-        self.choices = {k: check_choice(f"curve.{k}", options.get(k, allowed[0]), allowed)
-                        for k, allowed in self.options.items()}
+            raise ConfigError(
+                f"unknown config key 'curve.{unknown[0]}' for curve={self.name}: "
+                f"allowed {', '.join([*self.options, *extras]) or 'no options'}"
+            )
+        self.choices = {
+            k: check_choice(f"curve.{k}", options.get(k, allowed[0]), allowed) for k, allowed in self.options.items()
+        }
         self.settings: dict[str, float] = {}
         for name, e in extras.items():
             high = getattr(scenario, e.high) if isinstance(e.high, str) else e.high
@@ -236,10 +249,14 @@ class Curve(ABC):
             extra = self._schedule_params()
             n = scenario.N
             own: list[Param] = []
-            for p in cls.params[:cls.tau_index]:
+            for p in cls.params[: cls.tau_index]:
                 if p.name in self.per_uav:
-                    own += [dataclasses.replace(p, name=f"{p.name}{i + 1}", group=p.name, index=i,
-                                                doc=f"{p.doc} (UAV {i + 1})") for i in range(n)]
+                    own += [
+                        dataclasses.replace(
+                            p, name=f"{p.name}{i + 1}", group=p.name, index=i, doc=f"{p.doc} (UAV {i + 1})"
+                        )
+                        for i in range(n)
+                    ]
                 else:
                     own.append(p)
             self.params = (*own, *extra, cls.params[cls.tau_index])
@@ -247,8 +264,9 @@ class Curve(ABC):
             self.own_names = tuple(p.name for p in own)
             self.dim = len(self.params)
             self.tau_index = self.dim - 1
-            self._schedule_cols = {g: [self.param_names.index(f"{g}{i + 1}") for i in range(n)]
-                                   for g in self.per_uav if g in PER_UAV}
+            self._schedule_cols = {
+                g: [self.param_names.index(f"{g}{i + 1}") for i in range(n)] for g in self.per_uav if g in PER_UAV
+            }
             if any(g in cls.own_names for g in self.per_uav):
                 self._own_per_uav(options)
 
@@ -259,9 +277,12 @@ class Curve(ABC):
         cls = type(self)
         self._family = cls(self.scenario, **options)
         n = self.scenario.N
-        self._family_cols = [[self.param_names.index(f"{p.name}{i + 1}") for i in range(n)]
-                             if p.name in self.per_uav else [self.param_names.index(p.name)] * n
-                             for p in cls.params[:cls.tau_index]]
+        self._family_cols = [
+            [self.param_names.index(f"{p.name}{i + 1}") for i in range(n)]
+            if p.name in self.per_uav
+            else [self.param_names.index(p.name)] * n
+            for p in cls.params[: cls.tau_index]
+        ]
         # instance attributes shadow the family's own methods, which read the shared layout
         self.average_power = self._uav_average_power  # type: ignore[method-assign]
         self.check_design = self._uav_check_design  # type: ignore[method-assign]
@@ -278,15 +299,17 @@ class Curve(ABC):
         """The mean over the N UAVs of each one's average power in W (the family's, at its own values)."""
         assert self._family is not None
         params = self.complete(params).reshape(-1, self.dim)
-        return torch.stack([self._family.average_power(self.uav_rows(params, i), method, dt)
-                            for i in range(self.scenario.N)]).mean(0)
+        return torch.stack(
+            [self._family.average_power(self.uav_rows(params, i), method, dt) for i in range(self.scenario.N)]
+        ).mean(0)
 
     def _uav_check_design(self, params: Tensor, where: Where = "") -> None:
         assert self._family is not None
         batch = params.shape[0]
         for i in range(self.scenario.N):
-            self._family.check_design(self.uav_rows(params, i),
-                                      lambda r, i=i: f"{design_prefix(where, r, batch)}UAV {i + 1}: ")
+            self._family.check_design(
+                self.uav_rows(params, i), lambda r, i=i: f"{design_prefix(where, r, batch)}UAV {i + 1}: "
+            )
 
     def _uav_feasible(self, params: Tensor) -> Tensor:
         assert self._family is not None
@@ -301,7 +324,7 @@ class Curve(ABC):
         cls = type(self)
         params = params.reshape(-1, self.dim).clone()
         for i in range(self.scenario.N):
-            names = [f"{p.name}{i + 1}" if p.name in self.per_uav else p.name for p in cls.params[:cls.tau_index]]
+            names = [f"{p.name}{i + 1}" if p.name in self.per_uav else p.name for p in cls.params[: cls.tau_index]]
             own_fixed = frozenset(p.name for p, n in zip(cls.params, names) if n in fixed)
             own_fixed |= frozenset({"tau"} if "tau" in fixed else ())
             moved = self._family.project(self.uav_rows(params, i), own_fixed)
@@ -320,11 +343,31 @@ class Curve(ABC):
         period = float(self.period(base)[0])
         out = []
         if "T" in self.per_uav:
-            out += [Param(f"T{i + 1}", float(start[0, i]), box=(0.0, period), unit="s", group="T", index=i,
-                          doc=f"start offset of UAV {i + 1} (its local time is t - T{i + 1})") for i in range(n)]
+            out += [
+                Param(
+                    f"T{i + 1}",
+                    float(start[0, i]),
+                    box=(0.0, period),
+                    unit="s",
+                    group="T",
+                    index=i,
+                    doc=f"start offset of UAV {i + 1} (its local time is t - T{i + 1})",
+                )
+                for i in range(n)
+            ]
         if "theta" in self.per_uav:
-            out += [Param(f"theta{i + 1}", float(phase[0, i]), box=(0.0, 2.0 * math.pi), unit="rad", group="theta",
-                          index=i, doc=f"rotation of UAV {i + 1}'s path about the cell centre") for i in range(n)]
+            out += [
+                Param(
+                    f"theta{i + 1}",
+                    float(phase[0, i]),
+                    box=(0.0, 2.0 * math.pi),
+                    unit="rad",
+                    group="theta",
+                    index=i,
+                    doc=f"rotation of UAV {i + 1}'s path about the cell centre",
+                )
+                for i in range(n)
+            ]
         return out
 
     def __getattr__(self, key: str) -> str | float:
@@ -379,8 +422,10 @@ class Curve(ABC):
         if params.shape[-1:] == (self.dim - 1,):
             tau = self.params[self.tau_index].default
             return torch.cat((params, torch.full_like(params[..., :1], tau)), -1)
-        raise ConfigError(f"curve={self.name}: a design has {self.dim} parameters ({', '.join(self.param_names)}), "
-                          f"or {self.dim - 1} without tau; got {params.shape[-1] if params.dim() else 0}")
+        raise ConfigError(
+            f"curve={self.name}: a design has {self.dim} parameters ({', '.join(self.param_names)}), "
+            f"or {self.dim - 1} without tau; got {params.shape[-1] if params.dim() else 0}"
+        )
 
     # ---- the design space ------------------------------------------------------------------
     def default_design(self) -> Tensor:
@@ -415,8 +460,10 @@ class Curve(ABC):
             j = _first_bad(~ok.all(0))  # the first parameter out of range, then its first design
             col = params[:, j]
             r = _first_bad(~ok[:, j])
-            raise ConfigError(f"{design_prefix(where, r, batch)}curve.{self.params[j].name}={float(col[r]):g} "
-                              f"is out of range: allowed {self.describe_limit(j)}")
+            raise ConfigError(
+                f"{design_prefix(where, r, batch)}curve.{self.params[j].name}={float(col[r]):g} "
+                f"is out of range: allowed {self.describe_limit(j)}"
+            )
         if cross:
             self.check_design(params, where)
 
@@ -490,8 +537,9 @@ class Curve(ABC):
         polar.psi = polar.psi + theta_i[:, :, None]
         return polar.to_cartesian()
 
-    def uav_kinematics(self, params: Tensor, uav: Tensor, t: Tensor,
-                       schedule: tuple[Tensor, Tensor] | None = None) -> Kinematics:
+    def uav_kinematics(
+        self, params: Tensor, uav: Tensor, t: Tensor, schedule: tuple[Tensor, Tensor] | None = None
+    ) -> Kinematics:
         """State of one UAV per sample: UAV ``uav[s]`` (S,) of design ``params[s]`` (S, D) at absolute
         time ``t[s]`` (S,) s, with velocity and acceleration, each (S, 2); ``schedule``: that UAV's
         start offset and rotation per sample, (S,) each, where known (:meth:`uav_schedule`). Element
@@ -533,8 +581,11 @@ class Curve(ABC):
 
     def describe(self) -> dict[str, str]:
         """The conventions and settings this curve was built with (for reports); ``per_uav`` where set."""
-        return {**self.choices, **{k: f"{v:g}" for k, v in self.settings.items()},
-                **({"per_uav": ",".join(self.per_uav)} if self.per_uav else {})}
+        return {
+            **self.choices,
+            **{k: f"{v:g}" for k, v in self.settings.items()},
+            **({"per_uav": ",".join(self.per_uav)} if self.per_uav else {}),
+        }
 
     # ---- energy ----------------------------------------------------------------------------
     def resolve_method(self, method: str) -> str:
@@ -613,8 +664,9 @@ between the passes (measured: 2^20 spiral samples with their derivatives take 0.
 thread at a load of 4 on 2 cores, so a pass takes about 0.2-0.3 s)."""
 
 
-def sampled_mean(params: Tensor, lengths: Tensor, dt: float, midpoint: bool,
-                 power: Callable[[Tensor, Tensor, Tensor], Tensor]) -> Tensor:
+def sampled_mean(
+    params: Tensor, lengths: Tensor, dt: float, midpoint: bool, power: Callable[[Tensor, Tensor, Tensor], Tensor]
+) -> Tensor:
     """(B,): the mean over its samples of ``power(rows, t, length)`` for each design of ``params``
     (B, D), sampled with ``n = ceil(length/dt)`` equal steps over its own ``lengths`` (B,) (s; see
     :func:`sample_steps`). Designs are grouped by ``n``, so each is sampled exactly as alone:
@@ -637,8 +689,14 @@ def sampled_mean(params: Tensor, lengths: Tensor, dt: float, midpoint: bool,
     return out
 
 
-def _mean_of(power: Callable[[Tensor, Tensor, Tensor], Tensor], params: Tensor, lengths: Tensor, rows: Tensor,
-             n: int, midpoint: bool) -> Tensor:
+def _mean_of(
+    power: Callable[[Tensor, Tensor, Tensor], Tensor],
+    params: Tensor,
+    lengths: Tensor,
+    rows: Tensor,
+    n: int,
+    midpoint: bool,
+) -> Tensor:
     """:func:`sampled_mean` of the designs ``rows`` of one step count ``n``: one pass, or slices of
     :data:`ENERGY_PASS` steps whose sums are added (a stop check between them)."""
     length = lengths.index_select(0, rows)[:, None]

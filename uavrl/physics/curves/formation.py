@@ -50,10 +50,24 @@ class Formation(Curve):
 
     name = "formation"
     params = (
-        Param("r", 2400.0, box=(50.0, 4000.0), unit="m", low=0.0, low_open=True, high="rho",
-              doc="radius of the UAV's circle about the cell's centre"),
-        Param("turns", 1.0, box=(-4.0, 4.0), low=-MAX_TURNS, high=MAX_TURNS,
-              doc="laps per period (sign: direction, + anticlockwise; 0 is refused: a fixed wing cannot hover)"),
+        Param(
+            "r",
+            2400.0,
+            box=(50.0, 4000.0),
+            unit="m",
+            low=0.0,
+            low_open=True,
+            high="rho",
+            doc="radius of the UAV's circle about the cell's centre",
+        ),
+        Param(
+            "turns",
+            1.0,
+            box=(-4.0, 4.0),
+            low=-MAX_TURNS,
+            high=MAX_TURNS,
+            doc="laps per period (sign: direction, + anticlockwise; 0 is refused: a fixed wing cannot hover)",
+        ),
         dataclasses.replace(TAU, default=500.0, doc="the period the laps are counted in (default: 30.2 m/s at r)"),
     )
     energy_methods = ("closed", "exact")
@@ -71,9 +85,11 @@ class Formation(Curve):
                 if bad.any():
                     i = int(torch.nonzero(bad)[0])
                     turns = ", ".join(f"{float(t):g}" for t in self._turns(params)[i])
-                    raise ConfigError(f"{design_prefix(where, i, params.shape[0])}curve.turns of each UAV = [{turns}]: "
-                                      "with curve.per_uav=[turns] allowed whole numbers of laps per tau (the fleet "
-                                      "then repeats every tau / gcd)")
+                    raise ConfigError(
+                        f"{design_prefix(where, i, params.shape[0])}curve.turns of each UAV = [{turns}]: "
+                        "with curve.per_uav=[turns] allowed whole numbers of laps per tau (the fleet "
+                        "then repeats every tau / gcd)"
+                    )
 
             self.check_design = check  # type: ignore[method-assign]
             self.feasible = lambda params: feasible_uav(params) & self._whole_turns(params)  # type: ignore[method-assign]
@@ -82,8 +98,10 @@ class Formation(Curve):
         bad = ~self.feasible(params)
         if bad.any():
             i = int(torch.nonzero(bad)[0])
-            raise ConfigError(f"{design_prefix(where, i, params.shape[0])}curve.turns={float(params[i, 1]):g}: a fixed "
-                              f"wing cannot hover: allowed 0 < |turns| <= {MAX_TURNS:g}")
+            raise ConfigError(
+                f"{design_prefix(where, i, params.shape[0])}curve.turns={float(params[i, 1]):g}: a fixed "
+                f"wing cannot hover: allowed 0 < |turns| <= {MAX_TURNS:g}"
+            )
 
     def feasible(self, params: Tensor) -> Tensor:
         return params[..., 1] != 0

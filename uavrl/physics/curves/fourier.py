@@ -69,16 +69,25 @@ class Fourier(Curve):
     groups = ("center", "coef")
     extras = (
         Extra("harmonics", int, 3, low=1, high=16, doc="K, the Fourier terms of each coordinate"),
-        Extra("ring", float, 2600.0, low=0.0, high="rho", unit="m",
-              doc="radius of the default design's ring (every UAV on it, delayed by i tau/N)"),
+        Extra(
+            "ring",
+            float,
+            2600.0,
+            low=0.0,
+            high="rho",
+            unit="m",
+            doc="radius of the default design's ring (every UAV on it, delayed by i tau/N)",
+        ),
     )
     flight_limits = True
     doc = "Default design: the ring of radius curve.ring, UAV i delayed by i tau/N (the oval family's a = b)."
 
     def __init__(self, scenario, per_uav: Sequence[str] = (), **options: float | str) -> None:  # type: ignore[no-untyped-def]
         if per_uav:
-            raise ConfigError(f"curve.per_uav=[{','.join(map(str, per_uav))}] is refused for curve=fourier: each UAV's "
-                              "start offset and rotation are in its own coefficients; allowed curve.per_uav=[]")
+            raise ConfigError(
+                f"curve.per_uav=[{','.join(map(str, per_uav))}] is refused for curve=fourier: each UAV's "
+                "start offset and rotation are in its own coefficients; allowed curve.per_uav=[]"
+            )
         super().__init__(scenario, **options)
         n, k = scenario.N, int(self.harmonics)
         rho, ring = scenario.rho, float(self.ring)
@@ -87,16 +96,37 @@ class Fourier(Curve):
             phi = 2.0 * math.pi * i / n  # the oval's delay schedule: omega (t - i tau/N) = omega t - phi
             c, s = ring * math.cos(phi), ring * math.sin(phi)
             for d, axis in enumerate("xy"):
-                own.append(Param(f"c{axis}{i}", 0.0, box=(-0.5 * rho, 0.5 * rho), unit="m", group="center",
-                                 index=2 * (i - 1) + d, doc=f"{axis} of UAV {i}'s centre"))
+                own.append(
+                    Param(
+                        f"c{axis}{i}",
+                        0.0,
+                        box=(-0.5 * rho, 0.5 * rho),
+                        unit="m",
+                        group="center",
+                        index=2 * (i - 1) + d,
+                        doc=f"{axis} of UAV {i}'s centre",
+                    )
+                )
             for h in range(1, k + 1):
                 first = h == 1
-                values = {"ax": c if first else 0.0, "bx": s if first else 0.0,
-                          "ay": -s if first else 0.0, "by": c if first else 0.0}
+                values = {
+                    "ax": c if first else 0.0,
+                    "bx": s if first else 0.0,
+                    "ay": -s if first else 0.0,
+                    "by": c if first else 0.0,
+                }
                 for j, (term, value) in enumerate(values.items()):
-                    own.append(Param(f"{term}{h}_{i}", value, box=(-rho, rho), unit="m", group="coef",
-                                     index=4 * k * (i - 1) + 4 * (h - 1) + j,
-                                     doc=f"UAV {i}: {'cos' if term[0] == 'a' else 'sin'}({h} w t) term of {term[1]}"))
+                    own.append(
+                        Param(
+                            f"{term}{h}_{i}",
+                            value,
+                            box=(-rho, rho),
+                            unit="m",
+                            group="coef",
+                            index=4 * k * (i - 1) + 4 * (h - 1) + j,
+                            doc=f"UAV {i}: {'cos' if term[0] == 'a' else 'sin'}({h} w t) term of {term[1]}",
+                        )
+                    )
         tau = type(self).params[-1]
         self.params = (*own, tau)
         self.param_names = tuple(p.name for p in self.params)
@@ -133,16 +163,19 @@ class Fourier(Curve):
         rate = omega[:, None] * h[None, :]  # (B, K): k w in rad/s
         a_w, b_w = a * rate[:, None, :, None], b * rate[:, None, :, None]
         vel = torch.einsum("bnkd,bkt->bntd", b_w, cos) - torch.einsum("bnkd,bkt->bntd", a_w, sin)
-        acc = -(torch.einsum("bnkd,bkt->bntd", a_w * rate[:, None, :, None], cos)
-                + torch.einsum("bnkd,bkt->bntd", b_w * rate[:, None, :, None], sin))
+        acc = -(
+            torch.einsum("bnkd,bkt->bntd", a_w * rate[:, None, :, None], cos)
+            + torch.einsum("bnkd,bkt->bntd", b_w * rate[:, None, :, None], sin)
+        )
         return Kinematics(pos.contiguous(), vel, acc)
 
     def kinematics(self, params: Tensor, t: Tensor, derivatives: bool = False) -> Kinematics:
         params = self.complete(params).reshape(-1, self.dim).to(device=t.device, dtype=t.dtype)
         return self.state(params, t, derivatives)
 
-    def uav_kinematics(self, params: Tensor, uav: Tensor, t: Tensor,
-                       schedule: tuple[Tensor, Tensor] | None = None) -> Kinematics:
+    def uav_kinematics(
+        self, params: Tensor, uav: Tensor, t: Tensor, schedule: tuple[Tensor, Tensor] | None = None
+    ) -> Kinematics:
         """UAV ``uav[s]`` of design ``params[s]`` (S, D) at time ``t[s]`` (S,) s, each (S, 2) (the series'
         exact derivatives, as :meth:`state`; no schedule: it is in the coefficients)."""
         centre, a, b = self.terms(params)  # only UAV uav[s]'s series is summed: (S, 1, ...)
@@ -172,8 +205,13 @@ class Fourier(Curve):
         raise NotImplementedError("curve=fourier has no common path: each UAV's is its own (Fourier.state)")
 
     # ---- formations: UAVs circling the centre ---------------------------------------------------
-    def circling_design(self, xy: Tensor, harmonic: Tensor | Sequence[int] | int = 1,
-                        sign: Tensor | Sequence[int] | int = 1, tau: float | None = None) -> Tensor:
+    def circling_design(
+        self,
+        xy: Tensor,
+        harmonic: Tensor | Sequence[int] | int = 1,
+        sign: Tensor | Sequence[int] | int = 1,
+        tau: float | None = None,
+    ) -> Tensor:
         """(1, D): UAV i circling the cell's centre through its position ``xy[i]`` (m) at t = 0,
         ``harmonic[i]`` laps per period tau (s; None: the family's default), anticlockwise where
         ``sign[i]`` is +1, clockwise where -1: Q_i(t) = Rot(sign m w t) xy_i, i.e. the cosine term
@@ -183,13 +221,15 @@ class Fourier(Curve):
         m = torch.as_tensor(harmonic, dtype=torch.long).expand(n)
         sg = torch.as_tensor(sign, dtype=torch.float64).expand(n)
         if bool(((m < 1) | (m > k)).any()) or not bool((sg.abs() == 1).all()):
-            raise ConfigError(f"circling_design: harmonics {m.tolist()} must lie in 1..curve.harmonics = {k} and "
-                              f"signs {sg.tolist()} be +1 or -1")
+            raise ConfigError(
+                f"circling_design: harmonics {m.tolist()} must lie in 1..curve.harmonics = {k} and "
+                f"signs {sg.tolist()} be +1 or -1"
+            )
         d = torch.zeros(1, self.dim, dtype=torch.float64)
         for i in range(n):
             x, y, h, s_ = float(xy[i, 0]), float(xy[i, 1]), int(m[i]), float(sg[i])
             at = i * self.block + 2 + 4 * (h - 1)  # ax, bx, ay, by of harmonic h
-            d[0, at: at + 4] = torch.tensor([x, -s_ * y, y, s_ * x], dtype=torch.float64)
+            d[0, at : at + 4] = torch.tensor([x, -s_ * y, y, s_ * x], dtype=torch.float64)
         d[0, -1] = float(self.params[-1].default if tau is None else tau)
         return d
 
@@ -240,7 +280,8 @@ class Fourier(Curve):
         centre, a, b = self.terms(params)
         size = torch.sqrt((a**2).sum(-1) + (b**2).sum(-1))  # (B, N, K)
         rate = (2.0 * math.pi / self.tau_of(params))[:, None] * torch.arange(
-            1, int(self.harmonics) + 1, dtype=params.dtype, device=params.device)[None, :]  # (B, K)
+            1, int(self.harmonics) + 1, dtype=params.dtype, device=params.device
+        )[None, :]  # (B, K)
         s0, s1, s2 = ((size * rate[:, None, :] ** p).sum(-1) for p in (0, 1, 2))
         q = torch.sqrt((centre**2).sum(-1)) + s0
         return torch.sqrt(peak + h**2 * (s1**2 + q * s2) / 4.0)
@@ -253,8 +294,10 @@ class Fourier(Curve):
         n = self.scenario.N
         bound = self.radius_bound(params)  # (B, N)
         scale = torch.clamp(self.scenario.rho / bound, max=1.0)
-        movable = torch.tensor([not any(self.param_names[u * self.block + j] in fixed for j in range(self.block))
-                                for u in range(n)], device=params.device)
+        movable = torch.tensor(
+            [not any(self.param_names[u * self.block + j] in fixed for j in range(self.block)) for u in range(n)],
+            device=params.device,
+        )
         scale = torch.where(movable[None, :] & torch.isfinite(scale), scale, torch.ones_like(scale))
         blocks = params[:, : n * self.block].reshape(-1, n, self.block) * scale[..., None]
         params[:, : n * self.block] = blocks.reshape(-1, n * self.block)
@@ -278,8 +321,11 @@ class Fourier(Curve):
         centre, a, b = (x[0].abs() for x in self.terms(half))  # (N, 2), (N, K, 2)
         h = torch.arange(1, int(self.harmonics) + 1, dtype=mid.dtype)
         angle = h[:, None] * (2.0 * math.pi / self.tau_of(mid)) * t  # (K, M)
-        spread = (centre[:, None, :] + torch.einsum("nkd,km->nmd", a, torch.cos(angle).abs())
-                  + torch.einsum("nkd,km->nmd", b, torch.sin(angle).abs()))
+        spread = (
+            centre[:, None, :]
+            + torch.einsum("nkd,km->nmd", a, torch.cos(angle).abs())
+            + torch.einsum("nkd,km->nmd", b, torch.sin(angle).abs())
+        )
         return pos, spread
 
     def box_reach(self, design: Tensor, box: Tensor, searched: Tensor, scale: float = 1.0) -> Tensor:
@@ -310,16 +356,20 @@ class Fourier(Curve):
         groups = [g for g in self.groups if any(self.params[j].group == g for j in cols)]
         first = [self.group_members()[g][0] for g in groups]
         now = " and ".join(f"curve.box.{g}=[{float(box[0, j]):g},{float(box[1, j]):g}]" for g, j in zip(groups, first))
-        what = (f"{now}: a design of that box flies UAV {u + 1} (searched: {names}; the rest of its centre and "
-                f"terms fixed, so it is never scaled back over the cell) out to {float(reach[u]):.6g} m from the "
-                f"centre, beyond scenario.rho = {self.scenario.rho:g} m")
+        what = (
+            f"{now}: a design of that box flies UAV {u + 1} (searched: {names}; the rest of its centre and "
+            f"terms fixed, so it is never scaled back over the cell) out to {float(reach[u]):.6g} m from the "
+            f"centre, beyond scenario.rho = {self.scenario.rho:g} m"
+        )
 
         def fits(scale: float) -> bool:  # every partly searched UAV over the cell in the box shrunk by ``scale``
             return float(_reach(pos, spread, scale)[partial].max()) <= allowed
 
         if not fits(0.0):
-            raise ConfigError(f"{what}: even the middle of the box leaves the cell: centre the box on a design "
-                              "inside it, or search all of that UAV's centre and terms")
+            raise ConfigError(
+                f"{what}: even the middle of the box leaves the cell: centre the box on a design "
+                "inside it, or search all of that UAV's centre and terms"
+            )
         lo, hi = 0.0, 1.0  # the largest shrink factor that keeps every partly searched UAV over the cell
         for _ in range(60):
             lo, hi = (0.5 * (lo + hi), hi) if fits(0.5 * (lo + hi)) else (lo, 0.5 * (lo + hi))
@@ -352,12 +402,16 @@ class Fourier(Curve):
         prefix = design_prefix(where, r, params.shape[0])
         rho = self.scenario.rho
         if float(radius[r, u]) > rho * (1.0 + RIM_RTOL):
-            raise ConfigError(f"{prefix}curve=fourier: UAV {u + 1}'s path leaves the cell: it reaches "
-                              f"{float(radius[r, u]):.6g} m from the centre; allowed <= scenario.rho = {rho:g} (m) "
-                              f"(scale its curve.center and curve.coef down)")
-        raise ConfigError(f"{prefix}curve=fourier: UAV {u + 1} stops (speed {float(speed[r, u]):.3g} m/s at "
-                          f"t = {float(at[r, u]):.6g} s): a fixed wing at rest needs infinite power c2/v; allowed "
-                          f"a path whose speed stays > 0")
+            raise ConfigError(
+                f"{prefix}curve=fourier: UAV {u + 1}'s path leaves the cell: it reaches "
+                f"{float(radius[r, u]):.6g} m from the centre; allowed <= scenario.rho = {rho:g} (m) "
+                f"(scale its curve.center and curve.coef down)"
+            )
+        raise ConfigError(
+            f"{prefix}curve=fourier: UAV {u + 1} stops (speed {float(speed[r, u]):.3g} m/s at "
+            f"t = {float(at[r, u]):.6g} s): a fixed wing at rest needs infinite power c2/v; allowed "
+            f"a path whose speed stays > 0"
+        )
 
     # ---- energy ----------------------------------------------------------------------------
     def average_power(self, params: Tensor, method: str = "default", dt: float = 1.0) -> Tensor:

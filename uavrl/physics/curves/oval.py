@@ -56,8 +56,16 @@ class Oval(Curve):
     name = "oval"
     params = (
         Param("a", 2510.0, box=(0.0, 4000.0), unit="m", low=0.0, doc="radius at the start of each quarter"),
-        Param("b", 4000.0, box=(50.0, 4000.0), unit="m", low=0.0, low_open=True, high="rho",
-              doc="radius at the end of each quarter (a <= b)"),
+        Param(
+            "b",
+            4000.0,
+            box=(50.0, 4000.0),
+            unit="m",
+            low=0.0,
+            low_open=True,
+            high="rho",
+            doc="radius at the end of each quarter (a <= b)",
+        ),
     )
     options = {"schedule": ("delay", "rotate", "both"), "traverse": ("continuous", "jump")}
     energy_methods = ("exact", "eq16")
@@ -69,8 +77,10 @@ class Oval(Curve):
         if bad.any():
             r = int(torch.nonzero(bad)[0])
             a, b = float(params[r, 0]), float(params[r, 1])
-            raise ConfigError(f"{design_prefix(where, r, params.shape[0])}curve.a={a:g} > curve.b={b:g}: "
-                              f"allowed 0 <= a <= b <= {self.scenario.rho:g} (m)")
+            raise ConfigError(
+                f"{design_prefix(where, r, params.shape[0])}curve.a={a:g} > curve.b={b:g}: "
+                f"allowed 0 <= a <= b <= {self.scenario.rho:g} (m)"
+            )
 
     def feasible(self, params: Tensor) -> Tensor:
         return params[..., 0] <= params[..., 1]

@@ -10,6 +10,7 @@ from uavrl.physics.curves.base import Curve
 from uavrl.physics.scenario import Scenario
 from uavrl.core.registry import Registry
 
+
 def _declares_parameters(cls: type[Curve]) -> None:
     if not cls.params:
         raise ConfigError(f"curve {cls.name!r} declares no parameters")

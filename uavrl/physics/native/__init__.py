@@ -47,8 +47,7 @@ if TYPE_CHECKING:
     from torch import Tensor
 
 SOURCE = Path(__file__).with_name("outage.c")
-FLAGS = ("-O3", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math", "-fno-math-errno", "-std=gnu99",
-         "-pthread")
+FLAGS = ("-O3", "-fPIC", "-shared", "-ffp-contract=off", "-fno-fast-math", "-fno-math-errno", "-std=gnu99", "-pthread")
 MAX_UAVS = 64  # UAVRL_MAX_UAVS in outage.c
 RECORD = 7  # doubles per (block, UAV) table entry (REC in outage.c)
 TABLE_GRAIN = 200_000  # samples of block tables worth a thread of their own (measured: 50 000 are not)
@@ -148,7 +147,10 @@ library.cache_clear = _loaded.cache_clear  # type: ignore[attr-defined]
 
 
 ISAS: dict[str, tuple[str, tuple[str, ...]]] = {
-    "x86-64-v4": ('__attribute__((target("arch=x86-64-v4")))', ("avx512f", "avx512bw", "avx512cd", "avx512dq", "avx512vl")),
+    "x86-64-v4": (
+        '__attribute__((target("arch=x86-64-v4")))',
+        ("avx512f", "avx512bw", "avx512cd", "avx512dq", "avx512vl"),
+    ),
     "avx2": ('__attribute__((target("avx2")))', ("avx2",)),
     "baseline": ("", ()),
 }
@@ -215,7 +217,21 @@ def _load(defines: tuple[str, ...] = ()) -> ctypes.CDLL:
     i64, ptr = ctypes.c_int64, ctypes.c_void_p
     lib.uavrl_block_table.argtypes = [ptr, i64, i64, i64, ptr, ctypes.c_double, ptr, i64, i64, i64]
     lib.uavrl_block_table.restype = ctypes.c_int
-    lib.uavrl_sinr_table.argtypes = [ptr, i64, i64, i64, ptr, ctypes.c_double, ctypes.c_double, ptr, i64, ptr, ptr, i64, i64]
+    lib.uavrl_sinr_table.argtypes = [
+        ptr,
+        i64,
+        i64,
+        i64,
+        ptr,
+        ctypes.c_double,
+        ctypes.c_double,
+        ptr,
+        i64,
+        ptr,
+        ptr,
+        i64,
+        i64,
+    ]
     lib.uavrl_sinr_table.restype = ctypes.c_int
     lib.uavrl_proximity_mates.argtypes = [ptr, i64, i64, ptr, i64, i64, i64, ptr]
     lib.uavrl_proximity_mates.restype = ctypes.c_int
@@ -223,12 +239,54 @@ def _load(defines: tuple[str, ...] = ()) -> ctypes.CDLL:
     lib.uavrl_block_mates.restype = None
     lib.uavrl_tiles.argtypes = [ptr, i64, i64, ctypes.c_double, ptr]
     lib.uavrl_tiles.restype = i64
-    lib.uavrl_outage_stats.argtypes = [ptr, ptr, i64, ptr, ptr, i64, ptr, ptr, i64, i64, i64, ctypes.c_double,
-                                       ctypes.c_int, i64, i64, ptr, ptr, ptr]
+    lib.uavrl_outage_stats.argtypes = [
+        ptr,
+        ptr,
+        i64,
+        ptr,
+        ptr,
+        i64,
+        ptr,
+        ptr,
+        i64,
+        i64,
+        i64,
+        ctypes.c_double,
+        ctypes.c_int,
+        i64,
+        i64,
+        ptr,
+        ptr,
+        ptr,
+    ]
     lib.uavrl_outage_stats.restype = ctypes.c_int
-    lib.uavrl_outage_stats_threads.argtypes = [ptr, ptr, i64, ptr, ptr, i64, ptr, ptr, i64, i64, i64, ctypes.c_double,
-                                               ctypes.c_int, i64, i64, ctypes.c_int, ptr, ptr, ptr, ptr, ptr, ptr, ptr, ptr,
-                                               ptr]
+    lib.uavrl_outage_stats_threads.argtypes = [
+        ptr,
+        ptr,
+        i64,
+        ptr,
+        ptr,
+        i64,
+        ptr,
+        ptr,
+        i64,
+        i64,
+        i64,
+        ctypes.c_double,
+        ctypes.c_int,
+        i64,
+        i64,
+        ctypes.c_int,
+        ptr,
+        ptr,
+        ptr,
+        ptr,
+        ptr,
+        ptr,
+        ptr,
+        ptr,
+        ptr,
+    ]
     lib.uavrl_outage_stats_threads.restype = ctypes.c_int
     lib.uavrl_set_stop.argtypes = [ctypes.c_int]
     lib.uavrl_set_stop.restype = None
@@ -257,7 +315,11 @@ def _raise_stopped(what: str) -> None:
 
 def check_levels(levels: tuple[int, ...]) -> None:
     """Block sizes in samples must be positive, coarsest first, each a multiple of the next."""
-    if not 1 <= len(levels) <= MAX_LEVELS or any(s < 1 for s in levels) or any(a % b for a, b in zip(levels, levels[1:])):
+    if (
+        not 1 <= len(levels) <= MAX_LEVELS
+        or any(s < 1 for s in levels)
+        or any(a % b for a, b in zip(levels, levels[1:]))
+    ):
         raise ValueError(f"levels={levels}: 1 to {MAX_LEVELS} positive block sizes, each a multiple of the next")
 
 
@@ -324,8 +386,9 @@ class Sinr:
     mates: Tensor | None = field(default=None, compare=False)
 
 
-def block_table(xy: Tensor, levels: tuple[int, ...], radius_sq: float,
-                threads: int = 1) -> tuple[Tensor, Tensor, int, Tensor]:
+def block_table(
+    xy: Tensor, levels: tuple[int, ...], radius_sq: float, threads: int = 1
+) -> tuple[Tensor, Tensor, int, Tensor]:
     """The kernel's block bounds of positions ``xy`` (B, N, T, 2) in m (float64, contiguous, CPU):
     (sizes, level offsets, doubles per design, table (B, per_design)). Design b, level l, block k,
     UAV n is the record of :data:`RECORD` doubles at ``offset[l] + (k N + n) RECORD``: the centre
@@ -346,10 +409,24 @@ def block_table(xy: Tensor, levels: tuple[int, ...], radius_sq: float,
     parts = max(1, min(threads, B * N, B * N * T // TABLE_GRAIN))
 
     def part(i: int) -> int:
-        return lib.uavrl_block_table(xy.data_ptr(), N, T, len(levels), sizes.data_ptr(), float(radius_sq),
-                                     tab.data_ptr(), per_design, B * N * i // parts, B * N * (i + 1) // parts)
+        return lib.uavrl_block_table(
+            xy.data_ptr(),
+            N,
+            T,
+            len(levels),
+            sizes.data_ptr(),
+            float(radius_sq),
+            tab.data_ptr(),
+            per_design,
+            B * N * i // parts,
+            B * N * (i + 1) // parts,
+        )
 
-    codes = list(_pool(parts, os.getpid()).map(part, range(parts))) if parts > 1 else [_call(lambda: part(0), B * N * T * TABLE_COST)]
+    codes = (
+        list(_pool(parts, os.getpid()).map(part, range(parts)))
+        if parts > 1
+        else [_call(lambda: part(0), B * N * T * TABLE_COST)]
+    )
     if STOPPED in codes:
         _raise_stopped("uavrl_block_table")
     if any(codes):
@@ -361,8 +438,9 @@ SINR_LANES = 8  # blocks bounded together under the SINR rule (BOUND_LANES in ou
 SINR_RECORD = 4  # floats per (block, UAV) of the SINR table: centre x, y and half-widths x, y (SREC in outage.c)
 
 
-def sinr_table(xy: Tensor, levels: tuple[int, ...], threads: int = 1,
-               reach: tuple[float, float] = (0.0, 0.0)) -> tuple[Tensor, Tensor, Tensor]:
+def sinr_table(
+    xy: Tensor, levels: tuple[int, ...], threads: int = 1, reach: tuple[float, float] = (0.0, 0.0)
+) -> tuple[Tensor, Tensor, Tensor]:
     """The SINR kernel's float block table of positions ``xy`` (B, N, T, 2) in m (float64,
     contiguous, CPU): per design and level (N, 4, K_l + :data:`SINR_LANES` - 1 rounded down to a
     multiple of it), float32, fields centre x, centre y (m, rounded to float) and the half-widths
@@ -385,11 +463,27 @@ def sinr_table(xy: Tensor, levels: tuple[int, ...], threads: int = 1,
     parts = max(1, min(threads, B * N, B * N * T // TABLE_GRAIN))
 
     def part(i: int) -> int:
-        return lib.uavrl_sinr_table(xy.data_ptr(), N, T, len(levels), sizes.data_ptr(), reach[0], reach[1],
-                                    out.data_ptr(), per,
-                                    first.data_ptr(), kp.data_ptr(), B * N * i // parts, B * N * (i + 1) // parts)
+        return lib.uavrl_sinr_table(
+            xy.data_ptr(),
+            N,
+            T,
+            len(levels),
+            sizes.data_ptr(),
+            reach[0],
+            reach[1],
+            out.data_ptr(),
+            per,
+            first.data_ptr(),
+            kp.data_ptr(),
+            B * N * i // parts,
+            B * N * (i + 1) // parts,
+        )
 
-    codes = list(_pool(parts, os.getpid()).map(part, range(parts))) if parts > 1 else [_call(lambda: part(0), B * N * T * TABLE_COST)]
+    codes = (
+        list(_pool(parts, os.getpid()).map(part, range(parts)))
+        if parts > 1
+        else [_call(lambda: part(0), B * N * T * TABLE_COST)]
+    )
     if STOPPED in codes:
         _raise_stopped("uavrl_sinr_table")
     if any(codes):
@@ -419,8 +513,9 @@ def proximity_mates(uav_xy: Tensor, k: int, threads: int = 1) -> Tensor | None:
     n = max(1, min(threads, total // PROXIMITY_GRAIN))
 
     def part(i: int) -> int:
-        return lib.uavrl_proximity_mates(xy.data_ptr(), N, T, parts.data_ptr(), parts.shape[0], total * i // n,
-                                         total * (i + 1) // n, out.data_ptr())
+        return lib.uavrl_proximity_mates(
+            xy.data_ptr(), N, T, parts.data_ptr(), parts.shape[0], total * i // n, total * (i + 1) // n, out.data_ptr()
+        )
 
     work = total * parts.shape[0] * N * (N - 1) // 2  # pair distances read per call, about one test each
     codes = list(_pool(n, os.getpid()).map(part, range(n))) if n > 1 else [_call(lambda: part(0), work)]
@@ -442,13 +537,21 @@ def mate_table(mates: Tensor, levels: tuple[int, ...], kpad: Tensor) -> tuple[Te
     first = torch.tensor([0] + kpad.tolist(), dtype=torch.int64).mul_(2 * N).cumsum(0)
     out = torch.empty(B, int(first[-1]), dtype=torch.int32)
     sizes = torch.tensor(levels, dtype=torch.int64)
-    library().uavrl_block_mates(mates.data_ptr(), N, T, len(levels), sizes.data_ptr(), kpad.data_ptr(),
-                                first.data_ptr(), out.data_ptr(), 0, B)
+    library().uavrl_block_mates(
+        mates.data_ptr(), N, T, len(levels), sizes.data_ptr(), kpad.data_ptr(), first.data_ptr(), out.data_ptr(), 0, B
+    )
     return out, first
 
 
-def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, levels: tuple[int, ...],
-                  threads: int | None = None, sinr: Sinr | None = None) -> tuple[Tensor, Tensor]:
+def outage_counts(
+    uav_xy: Tensor,
+    points: Tensor,
+    radius_sq: float,
+    wrap: bool,
+    levels: tuple[int, ...],
+    threads: int | None = None,
+    sinr: Sinr | None = None,
+) -> tuple[Tensor, Tensor]:
     """Covered sample count and longest outage run (in samples) per design and point, int32 (B, P).
 
     ``uav_xy`` (B, N, T, 2) and ``points`` (P, 2) in m on the CPU; ``radius_sq`` = R^2 in m^2;
@@ -481,8 +584,9 @@ def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, 
         sizes, per_design = torch.tensor(levels, dtype=torch.int64), tab.shape[1]
     tile_start = torch.empty(P + 1, dtype=torch.int64)
     if sinr is None:
-        n_tiles = lib.uavrl_tiles(pts.data_ptr(), P, MAX_TILE, TILE_RADIUS * float(radius_sq) ** 0.5,
-                                  tile_start.data_ptr())
+        n_tiles = lib.uavrl_tiles(
+            pts.data_ptr(), P, MAX_TILE, TILE_RADIUS * float(radius_sq) ** 0.5, tile_start.data_ptr()
+        )
         rule, channel = None, None
     else:  # per point: the SINR rule has no tiles
         if len(sinr.channels) != N:
@@ -506,13 +610,36 @@ def outage_counts(uav_xy: Tensor, points: Tensor, radius_sq: float, wrap: bool, 
     if sinr is not None and sinr.mates is not None:
         mates = sinr.mates.to("cpu", torch.int64).contiguous()
         bmates, boff = mate_table(mates, levels, kpad)
-    code = _call(lambda: lib.uavrl_outage_stats_threads(
-        xy.data_ptr(), tab.data_ptr(), per_design, sizes.data_ptr(), offset.data_ptr(), len(levels), pts.data_ptr(),
-        tile_start.data_ptr(), n_tiles, N, T, float(radius_sq), int(wrap), total,
-        GRAIN_TILES if sinr is None else GRAIN_POINTS, threads, None if rule is None else rule.data_ptr(),
-        None if channel is None else channel.data_ptr(), None if mates is None else mates.data_ptr(),
-        None if bmates is None else bmates.data_ptr(), None if boff is None else boff.data_ptr(),
-        None if kpad is None else kpad.data_ptr(), count.data_ptr(), longest.data_ptr(), work.data_ptr()), B * P * N * T)
+    code = _call(
+        lambda: lib.uavrl_outage_stats_threads(
+            xy.data_ptr(),
+            tab.data_ptr(),
+            per_design,
+            sizes.data_ptr(),
+            offset.data_ptr(),
+            len(levels),
+            pts.data_ptr(),
+            tile_start.data_ptr(),
+            n_tiles,
+            N,
+            T,
+            float(radius_sq),
+            int(wrap),
+            total,
+            GRAIN_TILES if sinr is None else GRAIN_POINTS,
+            threads,
+            None if rule is None else rule.data_ptr(),
+            None if channel is None else channel.data_ptr(),
+            None if mates is None else mates.data_ptr(),
+            None if bmates is None else bmates.data_ptr(),
+            None if boff is None else boff.data_ptr(),
+            None if kpad is None else kpad.data_ptr(),
+            count.data_ptr(),
+            longest.data_ptr(),
+            work.data_ptr(),
+        ),
+        B * P * N * T,
+    )
     if code == STOPPED:
         _raise_stopped("uavrl_outage_stats")
     if code:
