@@ -1,5 +1,5 @@
 # make test        : create .venv, install uavrl with every optional part and the test extras (.[all,test]), run the default (fast) suite
-# make lint        : ruff's checks (pyflakes, pycodestyle) over uavrl/ and tests/
+# make lint        : ruff's checks (pyflakes, pycodestyle) and its format check over uavrl/ and tests/
 # make test-slow   : the slow tests (the quick comparison and reproduction, the browser check, ...)
 # make demo        : evaluate the default design on a small grid (the README's main command)
 # make reproduce   : the paper's tables and figures -> runs/reproduce/REPORT.md (QUICK=1: the quick preset, ~2.5 min)
@@ -29,6 +29,7 @@ install: $(STAMP)
 
 lint: $(STAMP)
 	$(BIN)/ruff check uavrl tests
+	$(BIN)/ruff format --check uavrl tests
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q -n $(JOBS)
