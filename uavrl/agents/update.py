@@ -68,6 +68,9 @@ class Updater:
         """One update; returns the losses of the groups that stepped."""
         self.count += 1
         active = tuple(self.count % g.every == 0 for g in self.groups)
+        # TorchRL's compile_with_warmup does the same job but lives in torchrl._utils (private API) and
+        # counts its calls in a closure: after a resume it would run compile.warmup eager steps again,
+        # where this warm-up counts on ``count``, which the checkpoint restores
         step = self._compiled if self._compiled is not None and self.count > self.warmup else self._update
         losses = step(batch, active)
         names = [g.name for g, on in zip(self.groups, active) if on]
