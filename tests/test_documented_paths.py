@@ -342,6 +342,8 @@ def _corrupt(result: dict, how: str) -> object:
         return {}
     if how == "trace":
         return {**result, "trace": [["x", 1]]}
+    if how == "candidates":  # past the schema check: the typed result cannot read it
+        return {**result, "candidates": [{}]}
     key, value = how.split("=")
     return {**result, "best": {**result["best"], key: float(value)}}
 
@@ -354,6 +356,7 @@ BROKEN = [
     ("tmax_worst_s=5000", "tmax_worst_s=5000.0 is not physical"),
     ("coverage_min=1.5", "coverage_min=1.5"),
     ("avg_power_w=nan", "avg_power_w=nan"),
+    ("candidates", "is not a solver's result (KeyError"),
 ]
 
 

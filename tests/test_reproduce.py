@@ -679,3 +679,19 @@ def test_the_tau_table_sets_each_problem_beside_its_ground_truth(tmp_path):
     (jobs / "tau" / "P1" / "result.json").write_text(json.dumps(result(90.0, False, 400.0)))
     rows = {r["problem"]: r for r in _tau_rows(jobs, s, truth, [])}
     assert rows["P1"]["change"] is None and rows["P1"]["frame"]["feasible"]
+
+
+def test_a_result_that_is_no_result_is_refused_naming_its_file(tmp_path):
+    """Unreadable JSON is a job not finished (reported missing; a re-run rebuilds a finished run's lost
+    result), but JSON that is no solver's result.json is one line naming the file, not a KeyError out
+    of the report or a job reported missing forever."""
+    from uavrl.core.errors import ConfigError
+    from uavrl.reproduce.report import _result
+
+    f = tmp_path / "result.json"
+    assert _result(f) is None  # not there yet
+    f.write_text('{"design": {"k": 1.0}, "best": {"obje')
+    assert _result(f) is None  # truncated
+    f.write_text(json.dumps({"design": {"k": 1.0}, "best": {"objective": 1.0}}))
+    with pytest.raises(ConfigError, match=r"result\.json: not a result\.json of a uavrl solver \(KeyError"):
+        _result(f)

@@ -444,16 +444,22 @@ def _load(path: Path, physics: Callable[[], tuple[float, float]]) -> SolverResul
     f = path / "result.json"
     if not f.is_file():
         return None
+    result = None
     try:
-        why = result_fault(json.loads(f.read_text()), *physics())
+        data = json.loads(f.read_text())
+        why = result_fault(data, *physics())
+        if why is None:
+            result = SolverResult.from_json(data)
     except (OSError, ValueError) as e:
         why = f"is not readable JSON ({e})"
+    except (KeyError, TypeError, IndexError, AttributeError) as e:  # what the schema check does not look at
+        why = f"is not a solver's result ({type(e).__name__}: {e})"
     if why:
         raise ConfigError(
             f"job folder {path}: result.json {why}: remove that folder (the job is then reported "
             "missing, and a re-run of the comparison runs it again)"
         )
-    return SolverResult.from_json(json.loads(f.read_text()))
+    return result
 
 
 def check_total_time(c: CompareSettings, argv: list[str], limits: Limits) -> float:

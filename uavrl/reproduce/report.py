@@ -45,12 +45,17 @@ def _json(path: Path) -> Any:
 
 def _result(path: Path) -> SolverResult | None:
     """A job's ``result.json`` as a :class:`~uavrl.reporting.records.SolverResult` (None while the job has not
-    finished, or when the file is not a readable result)."""
+    finished or its file is not readable JSON: the job is reported missing, and a re-run rebuilds a finished
+    run's lost result). JSON that is no result (a key missing, a trace point not a list) is refused with
+    one line naming the file."""
     data = _json(path)
     try:
         return None if data is None else SolverResult.from_json(data)
-    except (KeyError, TypeError, IndexError):
-        return None
+    except (KeyError, TypeError, IndexError, AttributeError) as e:
+        raise ConfigError(
+            f"{path}: not a result.json of a uavrl solver ({type(e).__name__}: {e}): remove that job's folder "
+            "and run the same command again (the job runs again)"
+        ) from None
 
 
 def _lines(path: Path) -> list[dict[str, Any]]:
