@@ -672,3 +672,25 @@ def test_the_tau_front_table_reads_the_fronts_ends(tmp_path, inproc):
     md, model = _report(rep)
     assert "| spiral | 2000 | 3 | 100.3 | 135.5 | 0.2 | 141.3 |" in md
     assert "jobs/front/oval_tau_nsga2" in model["missing"] and "jobs/front/spiral_tau_nsga2" not in model["missing"]
+
+
+def test_an_interrupted_comparison_says_what_it_kept(tmp_path):
+    """SIGINT once the comparison validated its jobs: one line and 130; with no comparison in the
+    folder yet "nothing was written" (and nothing is); once its jobs have started (the record written,
+    a phase validated) "finished jobs are kept" with the command that continues it."""
+    out = tmp_path / "c"
+    proc, _ = start("compare", *TINY, f"compare.dir={out}", cwd=tmp_path, pause="study-validated", tmp=tmp_path)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130 and err.strip().splitlines()[-1] == (
+        "uavrl.compare: interrupted by signal 2; nothing was written"
+    ), err[-2000:]
+    assert not out.exists()
+    proc, _ = start("compare", *TINY, f"compare.dir={out}", cwd=tmp_path, pause="sweep-validated", tmp=tmp_path)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    last = err.strip().splitlines()[-1]
+    assert proc.returncode == 130 and last.startswith(
+        "uavrl.compare: interrupted by signal 2; finished jobs are kept: continue with: python -m uavrl.compare "
+    ), err[-2000:]
+    assert f"compare.dir={out}" in last and (out / "comparison.json").is_file()

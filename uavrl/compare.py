@@ -31,6 +31,7 @@ from typing import Any
 from omegaconf import DictConfig
 
 from uavrl.shell import app, orchestrator
+from uavrl.core import interrupt
 from uavrl.configuration.config import check_sections, compose, settings
 from uavrl.core.errors import ConfigError, check_choice, check_once
 from uavrl.shell.estimates import announce
@@ -150,12 +151,17 @@ ENTRY = JOB = app.Entry(
 def main(argv: list[str] | None = None) -> int:
     """Run the ground truth, then every solver, then assemble; returns the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
-    return app.run_study(
-        "uavrl.compare", lambda: _main(argv), lambda: f"finished jobs are kept: continue with: {continue_command(argv)}"
-    )
+    folder: list[Path] = []  # compare.dir, once known
+
+    def kept() -> str:
+        if not (folder and (folder[0] / RECORD).is_file()):  # no comparison there yet: no job has run
+            return "nothing was written"
+        return f"finished jobs are kept: continue with: {continue_command(argv)}"
+
+    return app.run_study("uavrl.compare", lambda: _main(argv, folder), kept)
 
 
-def _main(argv: list[str]) -> int:
+def _main(argv: list[str], folder: list[Path]) -> int:
     validate_only = app.VALIDATE_FLAG in argv
     argv = [a for a in argv if a != app.VALIDATE_FLAG]
     if any(a in ("-h", "--help") or a.split("=")[0] in app.HYDRA_FLAGS for a in argv):
@@ -171,6 +177,7 @@ def _main(argv: list[str]) -> int:
     if not root.only_assemble:
         check_writable_folder(c.dir, "compare.dir")
     out = Path(c.dir)
+    folder.append(out)
     c = check_record(out, c, argv, assemble_only=root.only_assemble)
     exp = experiment_argv(out, c, argv, root.only_assemble)
     kinds = {case: truth_kind(case, exp) for case in c.cases}
@@ -187,6 +194,7 @@ def _main(argv: list[str]) -> int:
         announce("uavrl.compare", v.jobs, v.expected, max(least, v.seconds))
         if validate_only:
             return 0
+        interrupt.pause_point("study-validated")
         import json
 
         before = json.loads((out / RECORD).read_text()) if (out / RECORD).is_file() else None
