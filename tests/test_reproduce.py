@@ -695,3 +695,23 @@ def test_a_result_that_is_no_result_is_refused_naming_its_file(tmp_path):
     f.write_text(json.dumps({"design": {"k": 1.0}, "best": {"objective": 1.0}}))
     with pytest.raises(ConfigError, match=r"result\.json: not a result\.json of a uavrl solver \(KeyError"):
         _result(f)
+
+
+def test_a_reproduction_interrupted_before_its_jobs_says_nothing_was_written(tmp_path):
+    """SIGINT once every phase is validated, before the first job: one line and 130, "nothing was
+    written", and the inputs it wrote for the paper's designs are gone with the folder it created."""
+    import signal
+
+    from helpers import start
+
+    rep = tmp_path / "rep"
+    proc, _ = start(
+        "reproduce", "reproduce=quick", f"reproduce.dir={rep}", cwd=tmp_path, pause="study-validated", tmp=tmp_path
+    )
+    assert (rep / "inputs").is_dir()  # written before the validation
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130 and err.strip().splitlines()[-1] == (
+        "uavrl.reproduce: interrupted by signal 2; nothing was written"
+    ), err[-2000:]
+    assert not rep.exists()

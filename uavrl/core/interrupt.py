@@ -73,7 +73,7 @@ def pause_point(name: str) -> None:
     If ``$UAVRL_PAUSE_AT`` names this point, write ``$UAVRL_PAUSE_FILE`` (when set) and sleep until
     a signal arrives, so a test can send SIGINT or SIGKILL at exactly this moment. Points: after
     validation (``validated``; of every job of a sweep: ``sweep-validated``; of every phase of a
-    comparison, before it writes anything: ``study-validated``), right after the run folder is created
+    comparison or a reproduction, before its jobs run: ``study-validated``), right after the run folder is created
     (``created``), after each streamed batch (``batch``), after each training iteration (``iteration``)."""
     import os
     import time

@@ -10,6 +10,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from uavrl.core import interrupt
 from uavrl.shell import app
 from uavrl.configuration.config import compose, settings
 from uavrl.core.errors import ConfigError
@@ -23,12 +24,17 @@ from uavrl.shell.runs import check_writable_folder, refuse_foreign
 
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    return app.run_study(
-        "uavrl.reproduce", lambda: _main(argv), "finished jobs are kept: run the same command again to continue"
-    )
+    folder: list[Path] = []  # reproduce.dir, once known
+
+    def kept() -> str:
+        if not (folder and (folder[0] / "jobs").is_dir()):  # no phase has started there: no job has run
+            return "nothing was written"
+        return "finished jobs are kept: run the same command again to continue"
+
+    return app.run_study("uavrl.reproduce", lambda: _main(argv, folder), kept)
 
 
-def _main(argv: list[str]) -> int:
+def _main(argv: list[str], folder: list[Path]) -> int:
     if any(a in ("-h", "--help") for a in argv):
         from uavrl.shell.app import print_help
 
@@ -49,6 +55,7 @@ def _main(argv: list[str]) -> int:
     except ConfigError as e:
         print(f"uavrl.reproduce: error: {e}", file=sys.stderr)
         return 2
+    folder.append(Path(s.dir))
     if not root.only_assemble:
         try:
             created = write_inputs(s)
@@ -56,9 +63,12 @@ def _main(argv: list[str]) -> int:
             print(f"uavrl.reproduce: error: reproduce.dir={s.dir!r}: {e.strerror or e}: {e.filename}", file=sys.stderr)
             return 2
         phases = [p for p in commands(s) if not s.phases or p.name in s.phases]
-        v = orchestrator.validate(
-            phases, launcher, estimate=True, prog="uavrl.reproduce"
-        )  # every job of every phase, before the first runs
+        try:  # every job of every phase, before the first runs
+            v = orchestrator.validate(phases, launcher, estimate=True, prog="uavrl.reproduce")
+            interrupt.pause_point("study-validated")
+        except interrupt.Interrupted:
+            _remove(created)  # nothing ran: the inputs written for it go too
+            raise
         error = v.error
         if error is not None:
             _remove(created)
