@@ -21,7 +21,7 @@ import pytest
 import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from helpers import ENV, files, refused, start, strict, uavrl
+from helpers import ENV, TRAIN, files, refused, start, strict, uavrl
 
 from uavrl.core.errors import ConfigError
 from uavrl.configuration.experiment import check_searchable
@@ -498,19 +498,7 @@ def test_mlp_parameters_counts_what_torch_builds():
     assert mlp_parameters(sizes[0], tuple(sizes[1:-1]), sizes[-1]) == sum(p.numel() for p in net.parameters())
 
 
-TRAIN_TINY = [
-    "problem=P1",
-    "train=quick",
-    "train.total_frames=128",
-    "train.init_random_frames=64",
-    "env.grid_n=11",
-    "env.dt=10",
-    "env.n_steps=3",
-    "coverage.grid_n=11",
-    "coverage.dt=10",
-    "agent.batch_size=32",
-    "logger=csv",
-]
+TRAIN_TINY = TRAIN  # the tiny training every test of a training run uses (tests/helpers.py)
 
 
 SMALL = ["env.grid_n=11", "env.dt=10", "coverage.grid_n=11", "coverage.dt=10"]
