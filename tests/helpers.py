@@ -23,6 +23,31 @@ QUIET = {"WANDB_MODE": "disabled", "PYTHONUNBUFFERED": "1"}
 ENV = {**os.environ, **QUIET}
 """The environment as this process started, with :data:`QUIET`."""
 EVAL = ["coverage.grid_n=11", "coverage.dt=10"]
+TRAIN_QUICK = [
+    "train=quick",
+    "train.total_frames=128",
+    "train.init_random_frames=64",
+    "env.grid_n=11",
+    "env.dt=10",
+    "env.n_steps=3",
+    "coverage.grid_n=15",
+    "coverage.dt=5",
+    "agent.batch_size=32",
+]
+"""The quick training of two batches the training-run tests share (each adds its logger and figures)."""
+TRAIN_LOOP = [
+    "env.grid_n=11",
+    "env.dt=10",
+    "coverage.grid_n=11",
+    "coverage.dt=10",
+    "env.batch_size=16",
+    "env.n_steps=3",
+    "train.total_frames=128",
+    "train.frames_per_batch=64",
+    "train.init_random_frames=64",
+    "agent.batch_size=32",
+]
+"""The smallest training loop of two batches of 64 frames (the loop and learning-figure tests)."""
 TRAIN = [
     "problem=P1",
     "train=quick",

@@ -10,6 +10,7 @@ import random
 import numpy as np
 import pytest
 import torch
+from helpers import TRAIN_LOOP
 
 from uavrl.reporting import plots
 from uavrl.problems import BestTracker, make_problem
@@ -159,19 +160,7 @@ def test_the_history_keeps_what_the_figure_draws_and_survives_a_checkpoint():
     assert again.points == {}
 
 
-TINY = [
-    "env.grid_n=11",
-    "env.dt=10",
-    "coverage.grid_n=11",
-    "coverage.dt=10",
-    "env.batch_size=16",
-    "env.n_steps=3",
-    "train.total_frames=128",
-    "train.frames_per_batch=64",
-    "train.init_random_frames=64",
-    "agent.batch_size=32",
-    "train.validate=2",
-]
+TINY = [*TRAIN_LOOP, "train.validate=2"]
 
 
 @pytest.mark.parametrize(

@@ -10,7 +10,7 @@ import re
 import sys
 from pathlib import Path
 
-from helpers import ENV, entry_process
+from helpers import ENV, TRAIN_QUICK, entry_process
 
 from uavrl.core.progress import LogBar, progress_bar
 
@@ -91,19 +91,7 @@ def test_a_redirected_scan_logs_plain_lines_and_its_bar_ends_at_its_total(tmp_pa
     assert res["evaluations"] < 6**2 + 2 * 2 * 2 * 5**2  # a <= b drops some coarse designs: the old total
 
 
-TRAIN = [
-    "train=quick",
-    "train.total_frames=128",
-    "train.init_random_frames=64",
-    "env.grid_n=11",
-    "env.dt=10",
-    "env.n_steps=3",
-    "coverage.grid_n=15",
-    "coverage.dt=5",
-    "agent.batch_size=32",
-    "logger=none",
-    "figures=false",
-]
+TRAIN = [*TRAIN_QUICK, "logger=none", "figures=false"]
 
 
 def test_a_redirected_training_ends_its_bar_at_the_frames_collected_with_the_last_lines_best(tmp_path):

@@ -15,6 +15,7 @@ import subprocess
 import numpy as np
 import pytest
 import torch
+from helpers import TRAIN_QUICK
 
 from uavrl.configuration.config import compose
 from uavrl.solvers.objective import Objective, search_spec
@@ -26,18 +27,7 @@ from uavrl.train import prepare
 F64 = torch.float64
 TAU = 1000.0  # s: Table 1's flight period, the default curve.tau
 # train=quick cut down to a few seconds (as in tests/test_train.py)
-TINY = [
-    "train=quick",
-    "train.total_frames=128",
-    "train.init_random_frames=64",
-    "env.grid_n=11",
-    "env.dt=10",
-    "env.n_steps=3",
-    "coverage.grid_n=15",
-    "coverage.dt=5",
-    "agent.batch_size=32",
-    "logger=csv",
-]
+TINY = [*TRAIN_QUICK, "logger=csv"]
 
 
 def objective_for(*overrides: str):

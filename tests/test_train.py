@@ -6,7 +6,7 @@ import signal
 from pathlib import Path
 
 import pytest
-from helpers import entry_process, interrupted, refused, uavrl
+from helpers import TRAIN_QUICK, entry_process, interrupted, refused, uavrl
 from torchrl.envs.utils import check_env_specs
 
 from uavrl.configuration.config import compose
@@ -16,18 +16,7 @@ from uavrl.train import prepare
 
 PROBLEMS = ["P1", "P2", "P3a", "P3b", "P4"]
 
-TINY = [
-    "train=quick",
-    "train.total_frames=128",
-    "train.init_random_frames=64",
-    "env.grid_n=11",
-    "env.dt=10",
-    "env.n_steps=3",
-    "coverage.grid_n=15",
-    "coverage.dt=5",
-    "agent.batch_size=32",
-    "logger=csv",
-]
+TINY = [*TRAIN_QUICK, "logger=csv"]
 ENV = {**os.environ, "WANDB_MODE": "disabled"}
 
 

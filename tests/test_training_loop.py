@@ -5,23 +5,11 @@ from __future__ import annotations
 
 import pytest
 import torch
+from helpers import TRAIN_LOOP
 
 from uavrl.solvers.agent import LossMeans
 
-TINY = [
-    "env.grid_n=11",
-    "env.dt=10",
-    "coverage.grid_n=11",
-    "coverage.dt=10",
-    "env.batch_size=16",
-    "env.n_steps=3",
-    "train.total_frames=128",
-    "train.frames_per_batch=64",
-    "train.init_random_frames=64",
-    "agent.batch_size=32",
-    "train.eval_every=2",
-    "train.validate=2",
-]
+TINY = [*TRAIN_LOOP, "train.eval_every=2", "train.validate=2"]
 
 
 def test_loss_means_average_each_group_over_its_updates():
