@@ -25,6 +25,7 @@ from uavrl.plan.settings import CellSettings
 ROOT = Path(__file__).resolve().parents[1]
 FLOOR = 99.83961456006172
 TINY = [
+    "plan.families=[oval,spiral]",  # the dense fronts' counts below; the rings: tests/test_rings.py
     "plan.uavs=[3]",
     "plan.requirements=[0.1]",
     "plan.channels=[0,1]",
@@ -282,7 +283,7 @@ def test_a_tampered_cell_file_is_refused_with_one_line_naming_it_writing_nothing
         (["plan.uavs=[2,31]"], "plan.uavs=31 is out of range: allowed an integer >= 1 and <= 30"),
         (
             ["plan.families_up_to=2", "plan.uavs=[2,3]"],
-            "plan.families_up_to=2: cells of N = 3 .. 3 are answered by formations alone, which need plan.channels=[0]",
+            "plan.families_up_to=2: cells of N = 3 .. 3 are answered by formations and the rings, which need plan.channels=[0]",
         ),
         (["plan.families_up_to=31"], "plan.families_up_to=31 is out of range"),
     ],
@@ -586,7 +587,7 @@ def test_an_unknown_family_is_refused_naming_only_the_families_a_plan_takes():
     from uavrl.physics import CURVES
     from uavrl.plan.settings import PlanSettings
 
-    plannable = [f for f, c in CURVES.items() if c.own_names]
+    plannable = [*(f for f, c in CURVES.items() if c.own_names), "rings"]
     assert "fourier" in CURVES and "fourier" not in plannable
     with pytest.raises(
         ConfigError, match=rf"^plan.families='circle' is not a known option: allowed {', '.join(plannable)}$"

@@ -3,7 +3,7 @@ defaults:
   - pareto_schema
   - _self_
 
-method: dense      # dense (a grid over the box) | nsga2 (pymoo)
+method: dense      # dense (a grid over the box) | nsga2 (pymoo) | rings (curve=formation curve.per_uav=[r,turns,theta]: two rings)
 n: 61              # dense: grid points per parameter
 pop_size: 40       # nsga2: population
 evaluations: 2000  # nsga2: evaluations at the report resolution

@@ -16,7 +16,7 @@ plan:
   caps: [0.0, 10.0, 30.0, 100.0, 300.0]  # s: caps on the worst T_max over the cell
   families: []                   # []: every registered family with a fixed set of own parameters (not fourier)
   search_tau: true               # search tau with each family's own parameters (eqs. 12, 15)
-  families_up_to: null           # null: the families' fronts for every N | M: only for N <= M (above: formations alone)
+  families_up_to: null           # null: the families' fronts for every N | M: only for N <= M (above: formations and the rings)
   assignments: roundrobin        # roundrobin: UAV i on channel i mod K | all: every partition into K channels (N <= 7) | proximity: given out anew each sample
 pareto:
   n: 11                          # a dense 11^3 front per (family, cell)

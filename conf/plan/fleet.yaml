@@ -1,8 +1,8 @@
 # @package _global_
 # How many UAVs, decided by physics (docs/planning.md): N = 1..30, eleven SNR thresholds, own channels,
 # caps 0, 10 and 30 s. Every cell has its certified formation (the shipped cover of its N, uavrl/data/covers.json);
-# the families' dense fronts, too costly for large fleets, are computed for N <= 8 only, at the quick
-# preset's resolutions. Units: dB, m, s.
+# the dense fronts of the spiral and the oval, too costly for large fleets, are computed for N <= 8 only, the
+# rings (two concentric rings at their own speeds) for every N >= 2, at the quick preset's resolutions. Units: dB, m, s.
 defaults:
   - /plan/plan_schema@plan
 
@@ -18,7 +18,7 @@ plan:
   caps: [0.0, 10.0, 30.0]
   families: []
   search_tau: true
-  families_up_to: 8              # above: formations alone
+  families_up_to: 8              # above: formations and the rings
   assignments: roundrobin
 env:
   grid_n: 21

@@ -16,7 +16,7 @@ plan:
   caps: [0.0, 30.0, 100.0]
   families: []
   search_tau: true
-  families_up_to: null           # null: the families' fronts for every N | M: only for N <= M (above: formations alone)
+  families_up_to: null           # null: the families' fronts for every N | M: only for N <= M (above: formations and the rings)
   assignments: roundrobin
 env:
   grid_n: 21

@@ -56,14 +56,20 @@ class Certificate:
     bands: tuple[tuple[float, float], ...] = ()
 
     def to_json(self) -> dict[str, object]:
+        """The certificate as JSON: a number that does not exist (the needed radius of rings, whose
+        bands are what covers; the slack of rings that cover no whole circle) is null."""
         return {
             "status": "certified_feasible" if self.covered else "not_certified",
             "kind": self.kind,
-            "slack_m": self.slack_m,
-            "needed_radius_m": self.needed_radius_m,
+            "slack_m": _finite(self.slack_m),
+            "needed_radius_m": _finite(self.needed_radius_m),
             "witness_m": list(self.witness),
             "bands_m": [list(b) for b in self.bands],
         }
+
+
+def _finite(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
 
 
 def _nearest(points: np.ndarray, centres: np.ndarray) -> np.ndarray:

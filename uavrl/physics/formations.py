@@ -420,6 +420,76 @@ def flown(
     )
 
 
+RING_INNER = (1, 2, 3)
+"""UAVs on the inner ring of :func:`ring_designs` (each below N; the rest fly the outer ring)."""
+RING_INNER_RADII = (0.0125, 0.1, 0.2, 0.35)
+"""Inner-ring radii of :func:`ring_designs`, fractions of the cell radius rho."""
+RING_OUTER_RADII = (0.5, 0.6, 0.7, 0.8, 0.9)
+"""Outer-ring radii of :func:`ring_designs`, fractions of rho."""
+RING_LAPS = (1, 2, 3, 4, 5, 6)
+"""Laps of the inner ring per lap of the outer (1: the two turn rigidly together)."""
+RING_SPEEDS_MPS = (25.0, 30.0, 40.0)
+"""Outer-ring speeds (m/s) of :func:`ring_designs`: about the level-flight optimum (30.05 m/s with
+Table 1's airframe) and either side of it; the period is tau = 2 pi r_out / v."""
+
+
+def ring_designs(n: int, rho: float) -> np.ndarray:
+    """Two concentric rings of equally spaced UAVs circling the centre anticlockwise, as designs of
+    the formation family with ``curve.per_uav=[r,turns,theta]`` (rows (M, 3n + 1): the n radii in m,
+    the n laps per period, the n angles at t = 0 in rad, the period tau in s). For every inner count
+    k of :data:`RING_INNER` below ``n``, inner and outer radius (:data:`RING_INNER_RADII`,
+    :data:`RING_OUTER_RADII` times ``rho`` m), inner laps per outer lap (:data:`RING_LAPS`) and outer
+    speed (:data:`RING_SPEEDS_MPS`): k UAVs at 2 pi j / k on the inner ring, n - k midway between
+    the outer ring's equal spacing (angle 2 pi (j + 1/2) / (n - k)), the outer ring one lap per tau.
+    Where the inner ring laps faster the rings' relative angle turns, so holes open and close: what
+    a cap T_max > 0 may allow at near-floor speeds. One UAV has no second ring: no design, (0, 4)."""
+    if n < 2:
+        return np.zeros((0, 3 * max(n, 0) + 1))
+    rows = []
+    for k in (c for c in RING_INNER if c < n):
+        theta = [2.0 * math.pi * j / k for j in range(k)] + [2.0 * math.pi * (j + 0.5) / (n - k) for j in range(n - k)]
+        for f_in in RING_INNER_RADII:
+            for f_out in RING_OUTER_RADII:
+                r_in, r_out = f_in * rho, f_out * rho
+                for laps in RING_LAPS:
+                    for v in RING_SPEEDS_MPS:
+                        rows.append(
+                            [r_in] * k
+                            + [r_out] * (n - k)
+                            + [float(laps)] * k
+                            + [1.0] * (n - k)
+                            + theta
+                            + [2.0 * math.pi * r_out / v]
+                        )
+    return np.asarray(rows, dtype=np.float64)
+
+
+def circles_command(
+    centres: np.ndarray, laps: np.ndarray, tau_s: float, scenario_words: str, extra: tuple[str, ...] = ()
+) -> str:
+    """The ``python -m uavrl.evaluate`` command (curve=fourier) that flies UAV i from ``centres[i]``
+    (m, at t = 0) around the cell's centre ``laps[i]`` times per ``tau_s`` s (a whole number, its sign
+    the direction: + anticlockwise), with ``scenario_words`` (`` scenario.N=...``, each word led by a
+    space) and ``extra`` overrides, each quoted for a POSIX shell. Every value in full (repr)."""
+    import shlex
+
+    k = int(np.abs(laps).max())
+    coef: list[float] = []
+    for (x, y), m in zip(centres, laps):
+        m = int(m)
+        terms = [0.0] * (4 * k)
+        s = 1.0 if m > 0 else -1.0  # x = x0 cos(s w t) - y0 sin(s w t), y = y0 cos(s w t) + x0 sin(s w t)
+        terms[4 * (abs(m) - 1) : 4 * abs(m)] = [float(x), float(-s * y), float(y), float(s * x)]  # ax, bx, ay, by
+        coef += terms
+    n = len(centres)
+    tail = "".join(f" {shlex.quote(a)}" for a in extra)
+    return (
+        f"python -m uavrl.evaluate curve=fourier curve.harmonics={k}{scenario_words} "
+        f"'curve.center=[{','.join(['0'] * 2 * n)}]' "
+        f"'curve.coef=[{','.join(repr(v) for v in coef)}]' curve.tau={tau_s!r}{tail}"
+    )
+
+
 @dataclass(frozen=True)
 class FleetAnswer:
     """How many UAVs keep every point of the cell covered at every instant (worst T_max = 0 over the
@@ -594,31 +664,18 @@ def evaluate_command(scenario: Scenario, n_max: int = 30) -> str:
 
 def formation_command(f: Formation, scenario: Scenario, extra: tuple[str, ...] = ()) -> str:
     """The ``python -m uavrl.evaluate`` command that flies formation ``f`` in ``scenario``'s cell
-    (curve=fourier, every UAV circling the centre anticlockwise at its harmonic of the common period;
-    N, gamma_db and, where they are not the defaults', rho and H as ``scenario.*``), then ``extra``
-    overrides (the caller's other physics, e.g. ``flight.v_min=5``), each quoted for a POSIX shell.
+    (:func:`circles_command`: curve=fourier, every UAV circling the centre anticlockwise at its
+    harmonic of the common period; N, gamma_db and, where they are not the defaults', rho and H as
+    ``scenario.*``), then ``extra`` overrides (the caller's other physics, e.g. ``flight.v_min=5``).
     Every value is printed in full (repr), so the pasted command is that formation to the bit."""
-    import shlex
-
-    k = int(f.harmonic.max())
-    coef: list[float] = []
-    for (x, y), m in zip(f.centres, f.harmonic):
-        terms = [0.0] * (4 * k)
-        terms[4 * (m - 1) : 4 * m] = [float(x), float(-y), float(y), float(x)]  # ax, bx, ay, by at harmonic m
-        coef += terms
-    n = len(f.centres)
     default = Scenario()
     cell = "".join(
         f" scenario.{name}={getattr(scenario, name)!r}"
         for name in ("rho", "H")
         if getattr(scenario, name) != getattr(default, name)
     )
-    tail = "".join(f" {shlex.quote(a)}" for a in extra)
-    return (
-        f"python -m uavrl.evaluate curve=fourier curve.harmonics={k} scenario.N={n} "
-        f"scenario.gamma_db={scenario.gamma_db!r}{cell} 'curve.center=[{','.join(['0'] * 2 * n)}]' "
-        f"'curve.coef=[{','.join(repr(v) for v in coef)}]' curve.tau={f.tau_s!r}{tail}"
-    )
+    words = f" scenario.N={len(f.centres)} scenario.gamma_db={scenario.gamma_db!r}{cell}"
+    return circles_command(f.centres, f.harmonic, f.tau_s, words, extra)
 
 
 def fleet_table(thresholds_db: list[float], n_max: int = 30) -> str:

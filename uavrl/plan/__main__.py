@@ -45,7 +45,8 @@ from uavrl.plan.assemble import (
 )
 from uavrl.plan.report import formation_rows, gaps, markdown, plot_heatmaps
 from uavrl.physics.interference import partitions
-from uavrl.plan.settings import ASSIGNMENT_TEXT, CELL_KEYS, PROXIMITY, CellSettings, PlanSettings
+from uavrl.plan.settings import ASSIGNMENT_TEXT, CELL_KEYS, PROXIMITY, RINGS, RINGS_FROM, CellSettings, PlanSettings
+from uavrl.solvers.front import RINGS_PER_UAV
 from uavrl.shell.estimates import expected_words
 from uavrl.shell.resources import Limits, duration
 from uavrl.shell.runs import RunFolder, check_writable_folder, refuse_foreign, refuse_linked_folder, refuse_links
@@ -147,7 +148,10 @@ def plan_override(key: str, value: str) -> str | None:
 
 def family_overrides(family: str, s: PlanSettings) -> list[str]:
     """The overrides that make a cell job one of ``family``'s: the family and what it searches (its
-    own parameters, and tau with ``plan.search_tau``)."""
+    own parameters, and tau with ``plan.search_tau``; the rings: their construction)."""
+    if family == RINGS:
+        per = ",".join(RINGS_PER_UAV)
+        return ["curve=formation", f"curve.per_uav=[{per}]", f"curve.search=[{per},tau]", "pareto.method=rings"]
     own = list(CURVES[family].own_names)
     search = own + (["tau"] if s.search_tau and "tau" in CURVES[family].param_names and "tau" not in own else [])
     return [f"curve={family}", f"curve.search=[{','.join(search)}]"]
@@ -198,8 +202,13 @@ def phases(s: PlanSettings, job_argv: list[str]) -> list[Phase]:
     for family in s.families:
         head = (*job_argv, *family_overrides(family, s), *grid, f"hydra.sweep.dir={cells / family_label(family, s)}")
         for k in s.channels:
-            ns = [n for n in s.uavs if n >= k and (s.families_up_to is None or n <= s.families_up_to)]
-            if not ns:  # every fleet of this K is answered by formations alone
+            ns = [
+                n
+                for n in s.uavs
+                if n >= k
+                and (n >= RINGS_FROM if family == RINGS else s.families_up_to is None or n <= s.families_up_to)
+            ]
+            if not ns:  # every fleet of this K is answered by formations (and the rings)
                 continue
             what = f"{family}, {'own channels' if k == 0 else f'{k} channel(s)'}"
             if s.assignments == "all" and k >= 1:

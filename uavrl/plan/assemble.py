@@ -19,7 +19,7 @@ whose worst T_max over the continuum cell is certified 0 (:mod:`uavrl.physics.ce
 meets every cap (its printed design validated at the report resolution too, like every answer:
 :class:`uavrl.plan.cell.FormationValidator`); it answers (family :data:`FORMATION`, ``certified``, the certificate's slack in m)
 wherever it costs no more than the families' best. Cells above ``plan.families_up_to`` are
-answered by it alone.
+answered by it and the rings (a construction of about a thousand designs, computed for every N).
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ from typing import Any
 from uavrl.core.errors import ConfigError
 from uavrl.physics.evaluator import FLOOR_RTOL
 from uavrl.physics.interference import partitions
-from uavrl.plan.settings import PROXIMITY, CellSettings, PlanSettings
+from uavrl.plan.settings import PROXIMITY, RINGS, RINGS_FROM, CellSettings, PlanSettings
 from uavrl.shell.runs import RunFolder
 
 CELLS = "cells"
@@ -47,14 +47,18 @@ TIME_SLACK_S = 1e-9
 
 
 def family_label(family: str, s: PlanSettings) -> str:
-    """The folder of a family's cells: its name, ``_tau`` when tau is searched too."""
-    return f"{family}_tau" if s.search_tau else family
+    """The folder of a family's cells: its name, ``_tau`` when tau is searched too (the rings'
+    construction sets its periods itself: ``rings``)."""
+    return f"{family}_tau" if s.search_tau and family != RINGS else family
 
 
 def families_of(cell: CellSettings, s: PlanSettings) -> tuple[str, ...]:
-    """The families whose fronts a cell is solved with: every one of the plan's, none above
-    ``plan.families_up_to`` (those cells are answered by formations alone)."""
-    return s.families if s.families_up_to is None or cell.N <= s.families_up_to else ()
+    """The families whose fronts a cell is solved with: every one of the plan's (the rings from
+    :data:`~uavrl.plan.settings.RINGS_FROM` UAVs on); above ``plan.families_up_to`` only the rings,
+    a construction of about a thousand designs (those cells are answered by them and the
+    certified formations)."""
+    above = s.families_up_to is not None and cell.N > s.families_up_to
+    return tuple(f for f in s.families if (f != RINGS and not above) or (f == RINGS and cell.N >= RINGS_FROM))
 
 
 def expected_cells(s: PlanSettings) -> list[CellSettings]:
@@ -132,6 +136,8 @@ def cell_fault(obj: Any, facts: Any = None) -> str | None:
                 return f"holds a worst T_max of {t!r} s outside [0, {window:g}] s"
             if facts is not None and (why := _design_fault(facts.curve, r["design"])):
                 return why
+            if facts is not None and (why := _certificate_fault(facts.curve, r)):
+                return why
     except (KeyError, TypeError, ValueError) as e:
         return f"lacks or garbles {e}"
     return None
@@ -166,6 +172,37 @@ def _design_fault(curve: Any, design: Any) -> str | None:
     except ConfigError as e:
         return f"holds a design the family does not allow: {e}"
     return None
+
+
+def _certificate_fault(curve: Any, row: dict[str, Any]) -> str | None:
+    """Why a validated design's ``certificate`` is not the one its design gives (None when it is, or
+    when it holds none and its family gives none), or a certified design reads a hole on the grid."""
+    import torch
+
+    from uavrl.physics.certificate import certify
+
+    cert = certify(curve, torch.tensor([list(row["design"].values())], dtype=torch.float64))
+    want = None if cert is None else cert.to_json()
+    got = row.get("certificate")
+    if (want is None) != (got is None) or (
+        want is not None
+        and (
+            got.get("status") != want["status"]
+            or got.get("kind") != want["kind"]
+            or not _same(got.get("slack_m"), want["slack_m"])
+        )
+    ):
+        return f"holds a certificate {got!r} its design does not give (it gives {want!r})"
+    if want is not None and want["status"] == "certified_feasible" and row["tmax_worst_s"] != 0.0:
+        return f"holds a certified design that reads worst T_max {row['tmax_worst_s']!r} s on the grid"
+    return None
+
+
+def _same(a: Any, b: float | None) -> bool:
+    """Two slacks (m) equal to rounding, or both null."""
+    if a is None or b is None:
+        return a is None and b is None
+    return isinstance(a, (int, float)) and math.isclose(float(a), b, rel_tol=1e-9, abs_tol=1e-9)
 
 
 def load_cells(
@@ -257,6 +294,10 @@ def answer(
                     "within_flight_limits": within,
                     "channel_labels": c["scenario"]["channels"],
                 }
+                cert = r.get("certificate")
+                if cert is not None and cert["status"] == "certified_feasible":  # T_max = 0 off the grid too
+                    best["certified"] = True
+                    best["certificate"] = {"kind": cert["kind"], "slack_m": cert["slack_m"]}
     formation = None if physics is None else physics.get("formation")
     if formation is not None and (best is None or preference_of(formation) <= preference_of(best)):
         return formation  # on a tie the certified design answers (its T_max = 0 holds off the grid too)
@@ -378,17 +419,43 @@ def design_command(
     """The ``python -m uavrl.evaluate`` command of a family's ``design`` (parameter -> value) in
     ``cell``'s scenario (every ``scenario.*`` the cell sets), then ``extra`` (the plan's other
     physics and its report resolution), each quoted for a POSIX shell; values in full (repr)."""
-    import dataclasses
     import shlex
 
-    values = dataclasses.replace(cell, assignment=assignment).scenario_values()
+    scenario = _scenario_words(cell, assignment)
+    if curve == "formation" and "turns1" in design:  # the rings: each UAV its own r, laps, angle: circles
+        return rings_command(design, " ".join(shlex.quote(w) for w in scenario), extra)
     words = [
         f"curve={curve}",
         *(f"curve.{k}={float(v)!r}" for k, v in design.items()),
-        *(f"scenario.{k}={_hydra(v)}" for k, v in values.items()),
+        *scenario,
         *extra,
     ]
     return "python -m uavrl.evaluate " + " ".join(shlex.quote(w) for w in words)
+
+
+def _scenario_words(cell: CellSettings, assignment: str) -> list[str]:
+    """Every ``scenario.*`` override ``cell`` (with ``assignment``) sets, unquoted."""
+    import dataclasses
+
+    values = dataclasses.replace(cell, assignment=assignment).scenario_values()
+    return [f"scenario.{k}={_hydra(v)}" for k, v in values.items()]
+
+
+def rings_command(design: dict[str, float], scenario: str, extra: tuple[str, ...] = ()) -> str:
+    """The ``python -m uavrl.evaluate`` command (curve=fourier circles,
+    :func:`uavrl.physics.formations.circles_command`) of a design of the formation family with
+    ``curve.per_uav=[r,turns,theta]`` (``r1..rN`` m, ``turns1..turnsN`` whole laps per period,
+    ``theta1..thetaN`` rad, ``tau`` s), with the quoted ``scenario`` words and ``extra`` overrides."""
+    import numpy as np
+
+    from uavrl.physics.formations import circles_command
+
+    n = sum(1 for k in design if k.startswith("turns"))
+    r = np.array([design[f"r{i}"] for i in range(1, n + 1)], dtype=np.float64)
+    theta = np.array([design[f"theta{i}"] for i in range(1, n + 1)], dtype=np.float64)
+    laps = np.array([int(round(design[f"turns{i}"])) for i in range(1, n + 1)])
+    centres = np.stack([r * np.cos(theta), r * np.sin(theta)], axis=1)
+    return circles_command(centres, laps, float(design["tau"]), " " + scenario, extra)
 
 
 def _hydra(value: Any) -> str:
@@ -452,7 +519,11 @@ def plan_report(
             lower = physics[key_of(first, assignments_of(first, s)[0])]["lower"]
         for cap in s.caps:
             rows = [
-                {"N": c["N"], "answer": c["answers"][repr(float(cap))], "certified": c["formation"] is not None}
+                {
+                    "N": c["N"],
+                    "answer": c["answers"][repr(float(cap))],
+                    "certified": c["formation"] is not None or any(a.get("certified") for a in c["answers"].values()),
+                }
                 for c in group
             ]
             got = fewest_uavs(rows, tuple(n for n in s.uavs if n >= k), lower if cap == 0.0 else None)

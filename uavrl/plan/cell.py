@@ -39,8 +39,11 @@ from uavrl.solvers.front import FrontJob, compute_front, front_job, readings
 torch = lazy_import("torch", globals())  # imported on first use (uavrl/core/lazy.py)
 
 CELL_FILE = "cell.json"
-POINT_BYTES = 512
-"""One validated design in cell.json (its parameters and four readings), with slack."""
+POINT_BYTES = 1024
+"""One validated design in cell.json beside its parameters (four readings, its flight envelope, a
+certificate with two bands), with slack: measured 745-828 bytes for the spiral and the oval."""
+PARAM_BYTES = 48
+"""One design parameter in cell.json (an indented name and a float in full: about 40 bytes)."""
 
 progress: Callable[[int], None] | None = None
 """Called with 1 after each cell finishes in this process (the planner's overall progress bar)."""
@@ -128,7 +131,7 @@ def cell_facts(cfg: DictConfig, cell: CellSettings) -> CellFacts:
 def outputs(job: CellJob) -> Outputs:
     """cell.json (every validated design) and the run's files."""
     return Outputs(
-        job.most_validated * POINT_BYTES + 8192 + RUN_FILES_BYTES,
+        job.most_validated * (POINT_BYTES + PARAM_BYTES * job.front.phys.curve.dim) + 8192 + RUN_FILES_BYTES,
         job.front.limits,
         f"{job.cell.label}",
         "use a coarser env.dt",
@@ -189,7 +192,10 @@ def run(job: CellJob, folder: RunFolder, resumed: bool) -> int:
 
     p = job.front.phys
     with progress_bar(
-        total=job.front.total, desc=job.cell.label + f" {p.curve.name}", unit="design", leave=False
+        total=job.front.total,
+        desc=job.cell.label + (" rings" if job.front.pareto.method == "rings" else f" {p.curve.name}"),
+        unit="design",
+        leave=False,
     ) as bar:
         points = compute_front(job.front, bar.update)
     front = points.front()
@@ -198,16 +204,18 @@ def run(job: CellJob, folder: RunFolder, resumed: bool) -> int:
     for lo, ev, tmax, power in report_readings(p, params, job.batch):  # every front design again
         for i in range(len(ev)):
             k = front[lo + i]
-            validated.append(
-                {
-                    "design": ev.design(i),
-                    "search_tmax_s": float(points.tmax_s[k]),
-                    "search_power_w": float(points.power_w[k]),
-                    "tmax_worst_s": _number(tmax[i]),
-                    "avg_power_w": _number(power[i]),
-                    "flight": ev.flight_summary(i),
-                }
-            )
+            row = {
+                "design": ev.design(i),
+                "search_tmax_s": float(points.tmax_s[k]),
+                "search_power_w": float(points.power_w[k]),
+                "tmax_worst_s": _number(tmax[i]),
+                "avg_power_w": _number(power[i]),
+                "flight": ev.flight_summary(i),
+            }
+            cert = ev.certificate(i)  # UAVs circling the centre on own channels (the rings): grid-free
+            if cert is not None:
+                row["certificate"] = cert
+            validated.append(row)
     folder.write_json(
         CELL_FILE,
         {

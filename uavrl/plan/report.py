@@ -43,7 +43,8 @@ def _cell_text(a: dict[str, Any] | None) -> str:
         if a["family"] == FORMATION:
             return f"{a['avg_power_w']:.2f}{mark} (F certified, slack {slack_text(a['certificate']['slack_m'])} m)"
         name, _, assignment = a["family"].partition(" ")
-        return f"{a['avg_power_w']:.2f}{mark} ({name.split('_')[0][0]}{' ' + assignment if assignment else ''})"
+        sure = f" certified, slack {slack_text(a['certificate']['slack_m'])} m" if a.get("certified") else ""
+        return f"{a['avg_power_w']:.2f}{mark} ({name.split('_')[0][0]}{' ' + assignment if assignment else ''}{sure})"
     return SYMBOL[a["status"]]
 
 
@@ -117,6 +118,12 @@ def fewest_designs(report: dict[str, Any]) -> list[str]:
                 f"certified formation ({a['certificate']['kind']}, slack {slack_text(a['certificate']['slack_m'])} m, "
                 f"worst T_max = 0 over the continuum cell; validated: {validated_text(a['validated'])}), "
                 f"{a['avg_power_w']:.2f} W, τ = {a['design']['tau_s']:.1f} s"
+            )
+        elif a.get("certified"):
+            what = (
+                f"{a['family']} (a search result, certified: {a['certificate']['kind']}, slack "
+                f"{slack_text(a['certificate']['slack_m'])} m, worst T_max = 0 over the continuum cell), "
+                f"{a['avg_power_w']:.2f} W, worst T_max {a['tmax_worst_s']:g} s at the report resolution"
             )
         else:
             what = (
@@ -285,7 +292,9 @@ def formation_legend(report: dict[str, Any]) -> str:
         "best. Each is validated like every answer: its printed design, evaluated at the report resolution "
         f"({at}), reads worst T_max {max(v['tmax_worst_s'] for v in checks):g} s, least P_c "
         f"{min(v['pc_min'] for v in checks):g} and its closed-form power. "
-        "*exact* (T_max = 0): the fewest found equals the proven lower bound and that fleet's formation is "
+        "*r certified, slack s m*: a rings design (two concentric rings at their own speeds, a search result) "
+        "whose radial bands cover the whole cell at every instant, so its worst T_max = 0 holds off the grid too. "
+        "*exact* (T_max = 0): the fewest found equals the proven lower bound and that fleet's cover is "
         "certified. Every other number is a search result over the families."
     )
 

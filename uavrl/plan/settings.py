@@ -19,6 +19,11 @@ from uavrl.physics.scenario import Scenario
 from uavrl.core.settings import Rule, Settings, rule_of, same_range, setting
 
 MODES = ("snr", "rate")
+RINGS = "rings"
+"""The plan's family of two concentric rings at their own speeds (curve=formation, per-UAV radius,
+laps and angle, ``pareto.method=rings``): a construction, not a grid over a family's own parameters."""
+RINGS_FROM = 2
+"""The fewest UAVs the rings fly (an inner ring and an outer one)."""
 ASSIGNMENTS = ("roundrobin", "all", "proximity")
 PROXIMITY = "proximity"
 """``cell.assignment`` (and ``plan.assignments``) of channels given out by proximity at every sample."""
@@ -117,7 +122,8 @@ class PlanSettings(Settings):
     )
     families: tuple[str, ...] = setting(
         default_factory=tuple,
-        doc="trajectory families ([]: every registered one with a fixed set of parameters of its own)",
+        doc="trajectory families ([]: every registered one with a fixed set of parameters of its own, "
+        "and rings: two concentric rings of curve=formation at their own speeds, N >= 2)",
     )
     search_tau: bool = setting(
         True, doc="search the flight period tau with each family's own parameters (P1/P2 as eqs. 12 and 15 state them)"
@@ -130,7 +136,7 @@ class PlanSettings(Settings):
         integer=True,
         doc="the largest N whose cells the families' dense fronts are computed "
         "for (null: every N); the cells above are answered by certified "
-        "formations alone, so they need own channels and an SNR requirement",
+        "formations and the rings, so they need own channels and an SNR requirement",
     )
     assignments: str = setting(
         "roundrobin",
@@ -150,8 +156,8 @@ class PlanSettings(Settings):
             "plan.requirements", self.requirement, tuple(self.requirements), self.uavs[0], self.uavs[-1]
         )
         object.__setattr__(self, "requirements", _numbers("requirements", reqs))
-        plannable = tuple(f for f, cls in CURVES.items() if cls.own_names)
-        fams = tuple(self.families) or tuple(f for f in plannable if CURVES[f].plan_default)
+        plannable = (*(f for f, cls in CURVES.items() if cls.own_names), RINGS)
+        fams = tuple(self.families) or tuple(f for f in plannable if f == RINGS or CURVES[f].plan_default)
         for f in fams:
             if f in CURVES and f not in plannable:
                 raise ConfigError(
@@ -170,7 +176,7 @@ class PlanSettings(Settings):
         if above and (self.requirement != "snr" or self.channels != (0,)):
             raise ConfigError(
                 f"plan.families_up_to={self.families_up_to}: cells of N = {above[0]} .. {above[-1]} are "
-                "answered by formations alone, which need plan.channels=[0] and plan.requirement=snr "
+                "answered by formations and the rings, which need plan.channels=[0] and plan.requirement=snr "
                 f"(this plan: plan.channels={list(self.channels)}, plan.requirement={self.requirement}): "
                 f"allowed {self.uavs[-1]} .. {MAX_UAVS} or null here"
             )

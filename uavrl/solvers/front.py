@@ -5,6 +5,8 @@
   (the *exact* front at that sampling: no design of the grid is better in both objectives).
 * :func:`nsga2_front`: pymoo's NSGA-II on the same batched evaluation, for a budget of evaluations
   (pymoo is optional: ``pip install 'uavrl[pymoo]'``).
+* ``pareto.method=rings`` (:func:`ring_front_designs`): the formation family's two concentric rings
+  at their own speeds, by construction (:func:`uavrl.physics.formations.ring_designs`).
 * :func:`hypervolume`: the exact 2-D hypervolume of a front against a reference point (the area
   pymoo's indicator gives), so the two fronts can be scored against each other.
 * :func:`cheapest_within`: the least power of the front at worst T_max <= T_th: P4's ground truth
@@ -44,7 +46,12 @@ class ParetoSettings(Settings):
 
     section = "pareto"
 
-    method: str = setting("dense", doc="dense (a grid over the box) | nsga2 (pymoo)", choices=("dense", "nsga2"))
+    method: str = setting(
+        "dense",
+        doc="dense (a grid over the box) | nsga2 (pymoo) | rings (two concentric rings of "
+        "curve=formation with curve.per_uav=[r,turns,theta], uavrl.physics.formations.ring_designs)",
+        choices=("dense", "nsga2", "rings"),
+    )
     n: int = setting(61, doc="dense: grid points per parameter", ge=2, le=100_000, integer=True)
     pop_size: int = setting(40, doc="nsga2: population", ge=4, le=100_000, integer=True)
     evaluations: int = setting(2000, doc="nsga2: evaluations (report resolution)", ge=8, le=10**9, integer=True)
@@ -147,6 +154,33 @@ def dense_front(space: SearchSpace, n: int, evaluate: Evaluate) -> Points:
     return Points(params.numpy(), tmax, power)
 
 
+RINGS_PER_UAV = ("r", "turns", "theta")
+"""What ``pareto.method=rings`` needs of the family: curve=formation, each UAV its own radius, laps, angle."""
+
+
+def ring_front_designs(phys: Physics) -> Tensor:
+    """The designs (M, D) of ``pareto.method=rings``: :func:`uavrl.physics.formations.ring_designs`
+    for ``phys``'s fleet and cell; ConfigError (one line) for a family that cannot fly them."""
+    import torch
+
+    from uavrl.physics.formations import ring_designs
+
+    c = phys.curve
+    if c.name != "formation" or tuple(c.per_uav) != RINGS_PER_UAV:
+        raise ConfigError(
+            f"pareto.method=rings flies two concentric rings of the formation family, each UAV its own "
+            f"radius, laps and angle; curve={c.name} curve.per_uav=[{','.join(c.per_uav)}]: use curve=formation "
+            f"curve.per_uav=[{','.join(RINGS_PER_UAV)}]"
+        )
+    if phys.scenario.N < 2:
+        raise ConfigError(
+            "pareto.method=rings needs a second ring: scenario.N=1: allowed scenario.N >= 2 "
+            "(one UAV's fronts: pareto.method=dense)"
+        )
+    params = torch.as_tensor(ring_designs(phys.scenario.N, phys.scenario.rho), dtype=torch.float64)
+    return params[c.feasible(params)]
+
+
 def first_population(space: SearchSpace, size: int, spread: float, seed: int) -> np.ndarray:
     """(size, S): the design in ``curve.*`` (searched coordinates) and ``size - 1`` Gaussian steps of
     ``spread`` x the box's width around it, clipped to the box (NSGA-II's ``pareto.start=design``)."""
@@ -227,7 +261,7 @@ def front_job(cfg: DictConfig, phys: Physics, seed: int, spec: CoverageSpec | No
 
     check_searchable(phys)
     s = settings(ParetoSettings, cfg.pareto, "pareto")
-    if s.method != "dense":  # (a dense grid evaluates only the box's feasible designs)
+    if s.method == "nsga2":  # (a dense grid and the rings evaluate only feasible designs)
         check_search_box(phys.space)
     limits = settings(Limits, cfg.limits, "limits")
     at = phys.coverage if spec is None else spec
@@ -249,7 +283,10 @@ def front_job(cfg: DictConfig, phys: Physics, seed: int, spec: CoverageSpec | No
     )
     check_flight_dt(phys.curve, phys.flight, phys.extremes())
     dim = phys.space.dim  # the searched parameters (curve.search)
-    total = s.n**dim if s.method == "dense" else s.evaluations
+    if s.method == "rings":  # at most a thousand designs of its own construction: no memory to check
+        total = int(ring_front_designs(phys).shape[0])
+    else:
+        total = s.n**dim if s.method == "dense" else s.evaluations
     per_design = 8.0 * (2 * phys.curve.dim + 4)  # its parameters (grid and record), T_max, power, front index
     if s.method == "dense":
         fit = int((limits.memory_bytes() / per_design) ** (1 / dim))
@@ -260,7 +297,7 @@ def front_job(cfg: DictConfig, phys: Physics, seed: int, spec: CoverageSpec | No
             grid_hint("pareto.n", fit, dim, "use pareto.method=nsga2 or search fewer (curve.search)"),
             grid_fix("pareto.n", fit),
         )
-    else:  # every evaluation is kept; NSGA-II's sorting compares parents and offspring pairwise
+    elif s.method == "nsga2":  # every evaluation is kept; NSGA-II's sorting compares parents and offspring pairwise
         check_memory(
             total * per_design + 8.0 * (2 * s.pop_size) ** 2,
             limits,
@@ -286,6 +323,10 @@ def compute_front(job: FrontJob, progress: Callable[[int], None] | None = None) 
     evaluate = evaluator(p.curve, p.energy, job.resolution, p.device, job.batch, progress, p.flight)
     if s.method == "dense":
         return dense_front(p.space, s.n, evaluate)
+    if s.method == "rings":
+        params = ring_front_designs(p)
+        tmax, power = evaluate(params)
+        return Points(params.numpy(), tmax, power)
     return nsga2_front(p.space, s, evaluate, job.seed)
 
 
