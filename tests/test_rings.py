@@ -238,3 +238,25 @@ def test_a_cell_whose_certificate_its_design_does_not_give_is_refused_and_a_cert
     assert a["certificate"] == {"kind": "rings", "slack_m": good["slack_m"]}
     uncertified = {**cell, "validated": [row]}
     assert "certified" not in answer({"rings": uncertified}, 0.0)
+
+
+def test_five_uavs_on_two_rings_keep_every_t_max_within_100_s_at_6_db_as_the_docs_say():
+    """docs/planning.md and README: at 6 dB (R = 1582 m) one UAV at 0.2 rho lapping three times per
+    lap of four at 0.7 rho (30 m/s) reads worst T_max 92.1 s at the report resolution (grid 101,
+    dt 0.1 s, the 1000 s horizon) at 100.69 W, within the flight limits: a design of the
+    construction (its row of ring_designs), a fleet certified unable to cover the cell at any instant."""
+    from uavrl.physics import CoverageSpec, Scenario, evaluate_designs, make_curve
+
+    n, r_in, r_out, laps, v = 5, 0.2 * RHO, 0.7 * RHO, 3.0, 30.0
+    rows = ring_designs(n, RHO)
+    tau = 2 * math.pi * r_out / v
+    want = np.array(
+        [r_in] + [r_out] * 4 + [laps] + [1.0] * 4 + [0.0] + [2 * math.pi * (j + 0.5) / 4 for j in range(4)] + [tau]
+    )
+    assert np.any(np.all(np.isclose(rows, want, rtol=0, atol=1e-9), axis=1))
+    curve = make_curve("formation", Scenario(N=n, gamma_db=6.0), per_uav=["r", "turns", "theta"])
+    ev = evaluate_designs(curve, torch.as_tensor(want[None, :]), spec=CoverageSpec(grid_n=101, dt=0.1))
+    s = ev.summary(0)
+    assert float(s["tmax_worst_s"]) == pytest.approx(92.1, abs=1e-9)
+    assert float(s["avg_power_w"]) == pytest.approx(100.689178, abs=1e-6)
+    assert s["flight"]["within_limits"] is True and s["covering_bound"]["tmax_zero_impossible"] is True
