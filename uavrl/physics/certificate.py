@@ -22,6 +22,18 @@ For two kinds of motion the continuum question has an exact answer without any g
   and speeds (:func:`rings_cover`). This is sufficient, not necessary: rings whose gaps never line
   up may cover more than their bands.
 
+* **A rigidly rotating formation on shared channels** (``scenario.channels`` with reuse, a static
+  assignment): the SINR map turns with the UAVs, so again the cell is covered at every instant iff
+  it is at one. A point p is served by its nearest UAV s and covered iff
+  SNR_s >= gamma (1 + sum of the SNR of the other UAVs on s's channel) (:mod:`uavrl.physics.interference`).
+  :func:`sinr_static_cover` bounds that on squares that tile the cell, refined where a bound fails:
+  on a square Q, any UAV that can be the nearest somewhere in Q (its least distance to Q at most
+  every UAV's greatest) serves with at least the SNR at its greatest distance to Q, against at most
+  the interference at each co-channel UAV's least distance; if that holds for every such UAV, every
+  point of Q is covered. It is sufficient (a cover whose least SINR margin lies below what the
+  finest squares resolve is not certified), and every square is checked, so it never certifies a
+  cell with a hole. Its slack is in dB: the least bound's margin over gamma.
+
 Rounding: a certificate is claimed only with a slack of at least :data:`CERT_MARGIN_M` (the
 covering radius, or the largest gap between bands, computed in float64 from metres of order
 rho, is exact to about 1e-9 m for well-spread UAVs; a near-collinear triple's Voronoi vertex is less
@@ -33,6 +45,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from itertools import combinations
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -54,10 +67,14 @@ class Certificate:
     witness: tuple[float, float]
     kind: str
     bands: tuple[tuple[float, float], ...] = ()
+    slack_db: float = math.nan
+    """On shared channels (:func:`sinr_static_cover`): the least SINR margin over gamma in dB that the
+    squares prove (certified: >= 0), or the margin read at the witness (negative: a hole there)."""
 
     def to_json(self) -> dict[str, object]:
         """The certificate as JSON: a number that does not exist (the needed radius of rings, whose
-        bands are what covers; the slack of rings that cover no whole circle) is null."""
+        bands are what covers; the slack of rings that cover no whole circle; a slack in m or in dB
+        where the other one measures) is null."""
         return {
             "status": "certified_feasible" if self.covered else "not_certified",
             "kind": self.kind,
@@ -65,6 +82,7 @@ class Certificate:
             "needed_radius_m": _finite(self.needed_radius_m),
             "witness_m": list(self.witness),
             "bands_m": [list(b) for b in self.bands],
+            "slack_db": _finite(self.slack_db),
         }
 
 
@@ -228,16 +246,110 @@ def core_cover(outer: np.ndarray, inner_radii: np.ndarray, radius: float, rho: f
     return Certificate(slack >= CERT_MARGIN_M, slack, need, witness, "rigid rotation with inner circles")
 
 
+SINR_GRID = 32
+"""Squares per side of the first tiling of [-rho, rho]^2 by :func:`sinr_static_cover`."""
+SINR_DEPTH = 12
+"""Halvings of a square that fails its bound before the cover is left not certified (32 * 2^12
+squares per side: about 0.06 m at rho = 4000 m)."""
+SINR_SQUARES = 1 << 20
+"""The most squares one refinement step of :func:`sinr_static_cover` checks (beyond: not certified)."""
+SINR_RTOL = 1e-9
+"""Relative margin a square's bound must clear (float64 rounding of the SNR sums)."""
+
+
+def _sinr_ratio(
+    d_serve_sq: np.ndarray, d_int_sq: np.ndarray, mates: np.ndarray, gamma0: float, gamma: float, h2: float
+) -> np.ndarray:
+    """SNR_s / (gamma (1 + I)) per (item, server): the server's squared distance ``d_serve_sq``
+    (S, N) in m^2, every UAV's ``d_int_sq`` (S, N) for the interference, ``mates`` (N, N) bool (the
+    other UAVs on each UAV's channel)."""
+    snr_int = gamma0 / (h2 + d_int_sq)
+    interference = snr_int @ mates.T.astype(np.float64)  # (S, N): sum over each server's co-channel UAVs
+    return (gamma0 / (h2 + d_serve_sq)) / (gamma * (1.0 + interference))
+
+
+def sinr_static_cover(
+    centres: np.ndarray, labels: Sequence[int], gamma0: float, gamma: float, H: float, rho: float
+) -> Certificate:
+    """Certificate for a rigidly rotating formation at ``centres`` (N, 2) m on channels ``labels``
+    (N,), coverage by the nearest UAV's SINR >= ``gamma`` (linear) with SNR = ``gamma0`` / (``H``^2 + d^2)
+    over the cell of radius ``rho`` m (module docstring): squares of :data:`SINR_GRID` per side, each
+    failing one split in four, up to :data:`SINR_DEPTH` times."""
+    c = np.asarray(centres, dtype=np.float64).reshape(-1, 2)
+    lab = np.asarray(labels)
+    mates = (lab[:, None] == lab[None, :]) & ~np.eye(len(c), dtype=bool)
+    h2 = float(H) ** 2
+    side = 2.0 * rho / SINR_GRID
+    ij = (np.arange(SINR_GRID) + 0.5) * side - rho
+    sq = np.stack(np.meshgrid(ij, ij, indexing="ij"), -1).reshape(-1, 2)
+    least = math.inf  # the least bound of a square that passed
+    for level in range(SINR_DEPTH + 1):
+        a = 0.5 * side
+        near = np.maximum(np.abs(sq) - a, 0.0)
+        sq = sq[(near**2).sum(-1) <= rho * rho]  # squares that meet the cell
+        off = np.abs(sq[:, None, :] - c[None, :, :])  # (S, N, 2)
+        d_min = (np.maximum(off - a, 0.0) ** 2).sum(-1)
+        d_max = ((off + a) ** 2).sum(-1)
+        server = d_min <= d_max.min(-1, keepdims=True)  # may be the nearest somewhere in the square
+        ratio = np.where(server, _sinr_ratio(d_max, d_min, mates, gamma0, gamma, h2), np.inf)
+        bound = ratio.min(-1)
+        ok = bound >= 1.0 + SINR_RTOL
+        if ok.any():
+            least = min(least, float(bound[ok].min()))
+        bad = sq[~ok]
+        if len(bad) == 0:
+            return Certificate(
+                True, math.nan, math.nan, (0.0, 0.0), "rigid rotation, SINR", (), 10.0 * math.log10(least)
+            )
+        held = _sinr_point(bad, c, mates, gamma0, gamma, h2, rho)
+        k = int(np.argmin(held))
+        if held[k] < 1.0 or level == SINR_DEPTH or 4 * len(bad) > SINR_SQUARES:
+            p = _into_cell(bad[k : k + 1], rho)[0]
+            return Certificate(
+                False,
+                math.nan,
+                math.nan,
+                (float(p[0]), float(p[1])),
+                "rigid rotation, SINR",
+                (),
+                10.0 * math.log10(max(float(held[k]), 1e-300)),
+            )
+        side *= 0.5
+        q = 0.5 * side
+        sq = (bad[:, None, :] + np.array([[-q, -q], [-q, q], [q, -q], [q, q]])[None]).reshape(-1, 2)
+    raise AssertionError("unreachable: the last level returns")
+
+
+def _into_cell(points: np.ndarray, rho: float) -> np.ndarray:
+    """``points`` (P, 2) m moved radially onto the cell of radius ``rho`` m where they lie outside."""
+    norm = np.hypot(points[:, 0], points[:, 1])
+    return points * np.minimum(1.0, rho / np.maximum(norm, 1e-300))[:, None]
+
+
+def _sinr_point(
+    points: np.ndarray, c: np.ndarray, mates: np.ndarray, gamma0: float, gamma: float, h2: float, rho: float
+) -> np.ndarray:
+    """SNR_s / (gamma (1 + I)) at ``points`` (moved into the cell) with s the nearest UAV (lowest
+    index on a tie, as :mod:`uavrl.physics.interference`): below 1 is a hole."""
+    p = _into_cell(points, rho)
+    d = ((p[:, None, :] - c[None, :, :]) ** 2).sum(-1)
+    s = np.argmin(d, -1)
+    ratio = _sinr_ratio(d, d, mates, gamma0, gamma, h2)
+    return ratio[np.arange(len(p)), s]
+
+
 def certify(curve: object, params: object) -> Certificate | None:
-    """The grid-free certificate of one design (1, D) of ``curve``, where one applies: orthogonal
-    channels (coverage iff the nearest UAV is within R) and every UAV circling the cell's centre
-    (a family's ``circling``). One speed and direction for all: :func:`static_cover` (exact).
-    Several: the best of :func:`rings_cover` (where each speed's UAVs form regular rings) and
+    """The grid-free certificate of one design (1, D) of ``curve``, where one applies: every UAV
+    circling the cell's centre (a family's ``circling``). On orthogonal channels (coverage iff the
+    nearest UAV is within R): one speed and direction for all, :func:`static_cover` (exact); several,
+    the best of :func:`rings_cover` (where each speed's UAVs form regular rings) and
     :func:`core_cover` (the most numerous speed's UAVs as the rigid rotation, the others as inner
-    circles), both sufficient. None where none applies."""
+    circles), both sufficient. On shared channels with a static assignment: one speed and direction
+    for all, :func:`sinr_static_cover` (sufficient); rings at their own speeds change the SINR map as
+    they turn (None). None where none applies (channels by proximity too)."""
     scenario = curve.scenario  # type: ignore[attr-defined]
     circling = getattr(curve, "circling", None)
-    if circling is None or scenario.reuse:
+    if circling is None or (scenario.reuse and scenario.assignment != "static"):
         return None
     got = circling(params)
     if got is None:
@@ -246,6 +358,10 @@ def certify(curve: object, params: object) -> Certificate | None:
     R, rho = scenario.coverage_radius, scenario.rho
     key = [(float(m), float(s)) for m, s in zip(harmonic, sign)]  # (laps per period, direction): a speed
     speeds = sorted(set(key), key=lambda k: (-key.count(k), k))
+    if scenario.reuse:  # the SINR map turns with a rigid rotation only: rings at own speeds change it
+        if len(speeds) != 1:
+            return None
+        return sinr_static_cover(xy, scenario.channels, scenario.gamma0, scenario.gamma_eff, scenario.H, rho)
     if len(speeds) == 1:
         return static_cover(xy, R, rho)
     found: list[Certificate] = []

@@ -190,6 +190,7 @@ def _certificate_fault(curve: Any, row: dict[str, Any]) -> str | None:
             got.get("status") != want["status"]
             or got.get("kind") != want["kind"]
             or not _same(got.get("slack_m"), want["slack_m"])
+            or not _same(got.get("slack_db"), want["slack_db"])
         )
     ):
         return f"holds a certificate {got!r} its design does not give (it gives {want!r})"
@@ -199,7 +200,7 @@ def _certificate_fault(curve: Any, row: dict[str, Any]) -> str | None:
 
 
 def _same(a: Any, b: float | None) -> bool:
-    """Two slacks (m) equal to rounding, or both null."""
+    """Two slacks (m or dB) equal to rounding, or both null."""
     if a is None or b is None:
         return a is None and b is None
     return isinstance(a, (int, float)) and math.isclose(float(a), b, rel_tol=1e-9, abs_tol=1e-9)
@@ -297,7 +298,11 @@ def answer(
                 cert = r.get("certificate")
                 if cert is not None and cert["status"] == "certified_feasible":  # T_max = 0 off the grid too
                     best["certified"] = True
-                    best["certificate"] = {"kind": cert["kind"], "slack_m": cert["slack_m"]}
+                    best["certificate"] = {
+                        "kind": cert["kind"],
+                        "slack_m": cert["slack_m"],
+                        "slack_db": cert.get("slack_db"),
+                    }
     formation = None if physics is None else physics.get("formation")
     if formation is not None and (best is None or preference_of(formation) <= preference_of(best)):
         return formation  # on a tie the certified design answers (its T_max = 0 holds off the grid too)

@@ -19,6 +19,14 @@ def slack_text(slack_m: float) -> str:
     return f"{math.floor(slack_m * 1000.0) / 1000.0:.3f}"
 
 
+def certificate_slack(cert: dict[str, Any]) -> str:
+    """A certificate's slack with its unit: m (disks and bands), or dB of SINR over the threshold
+    (shared channels), rounded down to 1e-3 of the unit."""
+    if cert.get("slack_m") is None and cert.get("slack_db") is not None:
+        return f"{slack_text(cert['slack_db'])} dB"
+    return f"{slack_text(cert['slack_m'])} m"
+
+
 def validated_text(v: dict[str, Any] | None) -> str:
     """What a formation's validation at the report resolution (:class:`uavrl.plan.cell.FormationValidator`)
     reads, as PLAN.md prints it ("" without one)."""
@@ -43,7 +51,7 @@ def _cell_text(a: dict[str, Any] | None) -> str:
         if a["family"] == FORMATION:
             return f"{a['avg_power_w']:.2f}{mark} (F certified, slack {slack_text(a['certificate']['slack_m'])} m)"
         name, _, assignment = a["family"].partition(" ")
-        sure = f" certified, slack {slack_text(a['certificate']['slack_m'])} m" if a.get("certified") else ""
+        sure = f" certified, slack {certificate_slack(a['certificate'])}" if a.get("certified") else ""
         return f"{a['avg_power_w']:.2f}{mark} ({name.split('_')[0][0]}{' ' + assignment if assignment else ''}{sure})"
     return SYMBOL[a["status"]]
 
@@ -122,7 +130,7 @@ def fewest_designs(report: dict[str, Any]) -> list[str]:
         elif a.get("certified"):
             what = (
                 f"{a['family']} (a search result, certified: {a['certificate']['kind']}, slack "
-                f"{slack_text(a['certificate']['slack_m'])} m, worst T_max = 0 over the continuum cell), "
+                f"{certificate_slack(a['certificate'])}, worst T_max = 0 over the continuum cell), "
                 f"{a['avg_power_w']:.2f} W, worst T_max {a['tmax_worst_s']:g} s at the report resolution"
             )
         else:
@@ -292,8 +300,9 @@ def formation_legend(report: dict[str, Any]) -> str:
         "best. Each is validated like every answer: its printed design, evaluated at the report resolution "
         f"({at}), reads worst T_max {max(v['tmax_worst_s'] for v in checks):g} s, least P_c "
         f"{min(v['pc_min'] for v in checks):g} and its closed-form power. "
-        "*r certified, slack s m*: a rings design (two concentric rings at their own speeds, a search result) "
-        "whose radial bands cover the whole cell at every instant, so its worst T_max = 0 holds off the grid too. "
+        "*r certified, slack s m* (or *s dB*): a rings design (two concentric rings at their own speeds, a search "
+        "result) whose radial bands cover the whole cell at every instant (on shared channels: a rigid rotation whose "
+        "SINR bound clears the threshold everywhere, its slack in dB), so its worst T_max = 0 holds off the grid too. "
         "*exact* (T_max = 0): the fewest found equals the proven lower bound and that fleet's cover is "
         "certified. Every other number is a search result over the families."
     )
