@@ -69,7 +69,8 @@ class Certificate:
     bands: tuple[tuple[float, float], ...] = ()
     slack_db: float = math.nan
     """On shared channels (:func:`sinr_static_cover`): the least SINR margin over gamma in dB that the
-    squares prove (certified: >= 0), or the margin read at the witness (negative: a hole there)."""
+    squares prove (certified: >= 0), or the margin read at the witness (not certified; negative: a
+    hole there; positive: the finest squares could not decide)."""
 
     def to_json(self) -> dict[str, object]:
         """The certificate as JSON: a number that does not exist (the needed radius of rings, whose
