@@ -220,9 +220,10 @@ def test_rings_at_their_own_speeds_are_certified_only_when_their_bands_cover_the
         assert one.covered == covered and one.slack_m == pytest.approx(spare * CERT_MARGIN_M, abs=1e-9)
 
 
-def test_only_circling_designs_on_own_channels_get_a_certificate():
+def test_only_circling_designs_get_a_certificate_and_on_shared_channels_only_rigid_ones():
     """A design whose UAVs do not all circle the centre, or UAVs of several speeds that are no
-    regular rings, or shared channels (the SINR decides, not the distance): no certificate."""
+    regular rings, or UAVs at several speeds on shared channels (their SINR map changes as they
+    turn): no certificate."""
     curve, design = formation(5, regular(5, 2500.0))
     xy, m, sign = curve.circling(design)
     assert torch.allclose(xy, torch.as_tensor(regular(5, 2500.0), dtype=F64), atol=1e-9) and (m == 1).all()
@@ -232,8 +233,13 @@ def test_only_circling_designs_on_own_channels_get_a_certificate():
     uneven = formation(5, regular(5, 2500.0), harmonic=[1, 1, 1, 1, 1], sign=[1, 1, 1, -1, -1])
     cert = certify(*uneven)  # three and two of one radius at two speeds: no regular rings, and the two
     assert cert.kind == "rigid rotation with inner circles" and not cert.covered  # as inner circles fail
+    # shared channels: a rigid rotation gets the SINR bound (uavrl.physics.certificate.sinr_static_cover,
+    # tests/test_sinr_certificate.py); here it fails with a hole at its witness; two speeds get none
     shared, d = formation(5, regular(5, 2500.0), channels=(0, 0, 1, 1, 2))
-    assert certify(shared, d) is None
+    cert = certify(shared, d)
+    assert cert.kind == "rigid rotation, SINR" and not cert.covered and cert.slack_db < 0
+    two = formation(5, regular(5, 2500.0), harmonic=[1, 1, 1, 1, 1], sign=[1, 1, 1, -1, -1], channels=(0, 0, 1, 1, 2))
+    assert certify(*two) is None
 
 
 def test_every_design_summary_states_its_certificate():

@@ -235,7 +235,7 @@ def test_a_cell_whose_certificate_its_design_does_not_give_is_refused_and_a_cert
     }
     a = answer({"rings": cell}, 0.0)
     assert a["family"] == "rings" and a["certified"] is True
-    assert a["certificate"] == {"kind": "rings", "slack_m": good["slack_m"]}
+    assert a["certificate"] == {"kind": "rings", "slack_m": good["slack_m"], "slack_db": None}
     uncertified = {**cell, "validated": [row]}
     assert "certified" not in answer({"rings": uncertified}, 0.0)
 

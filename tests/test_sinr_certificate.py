@@ -116,3 +116,27 @@ def test_a_threshold_a_hair_above_what_a_sampled_point_reaches_is_never_certifie
         worst = float(_ratio(xy, labels, pts).min())
         assert not sinr_static_cover(xy, labels, GAMMA0, worst * 1.001, H, RHO).covered
         assert not _covered(xy, labels, worst * 1.001, pts).all()  # the oracle sees that hole too
+
+
+def test_four_uavs_on_one_channel_turning_rigidly_are_certified_as_docs_planning_md_states():
+    """docs/planning.md: at 0.4 bit/s/Hz on one channel, one UAV at 0.35 rho and three at 0.5 rho (the
+    rings' construction, one lap per period each: a rigid rotation) cover the cell at every instant,
+    certified with 0.002 dB of slack (0.00298 dB, rounded down), at 103.94 W. The slack is a lower
+    bound on the least SINR margin over the cell: never above what 20 000 sampled points read."""
+    from uavrl.physics import CoverageSpec, evaluate_designs
+
+    s = Scenario(N=4, gamma_db=10 * math.log10(2 ** (0.4 * 4) - 1), threshold="rate", channels=(0, 0, 0, 0))
+    curve = make_curve("formation", s, per_uav=["r", "turns", "theta"])
+    theta = [0.0, math.pi / 3, math.pi, 5 * math.pi / 3]
+    d = torch.tensor(
+        [[1400.0, 2000.0, 2000.0, 2000.0, 1.0, 1.0, 1.0, 1.0, *theta, 2 * math.pi * 2000.0 / 30.0]], dtype=torch.float64
+    )
+    cert = certify(curve, d)
+    assert cert.covered and cert.kind == "rigid rotation, SINR"
+    assert cert.slack_db == pytest.approx(0.0029753, abs=1e-6)
+    ev = evaluate_designs(curve, d, spec=CoverageSpec(grid_n=41, dt=0.5))
+    assert float(ev.summary(0)["tmax_worst_s"]) == 0.0
+    assert float(ev.summary(0)["avg_power_w"]) == pytest.approx(103.941723, abs=1e-6)
+    xy = curve.circling(d)[0].numpy()
+    pts = _disk_points(np.random.default_rng(5), 20000)
+    assert cert.slack_db <= 10 * math.log10(float(_ratio(xy, [0, 0, 0, 0], pts).min()) / s.gamma_eff)
