@@ -282,8 +282,9 @@ def test_a_tampered_cell_file_is_refused_with_one_line_naming_it_writing_nothing
         (["plan.assignments=all"], "plan.assignments=all enumerates"),
         (["plan.uavs=[2,31]"], "plan.uavs=31 is out of range: allowed an integer >= 1 and <= 30"),
         (
-            ["plan.families_up_to=2", "plan.uavs=[2,3]"],
-            "plan.families_up_to=2: cells of N = 3 .. 3 are answered by formations and the rings, which need plan.channels=[0]",
+            ["plan.families_up_to=2", "plan.uavs=[2,3]", "plan.families=[oval]"],
+            "plan.families_up_to=2: cells of N = 3 .. 3 are answered by formations alone (plan.families has no "
+            "rings), which need plan.channels=[0]",
         ),
         (["plan.families_up_to=31"], "plan.families_up_to=31 is out of range"),
     ],

@@ -118,6 +118,10 @@ def test_the_plan_takes_the_rings_by_default_from_two_uavs_on_in_their_own_folde
     # above plan.families_up_to the dense fronts stop, the rings' construction goes on
     big = PlanSettings(uavs=tuple(range(1, 11)), channels=(0,), families_up_to=8)
     assert families_of(CellSettings(N=9), big) == (RINGS,) and len(families_of(CellSettings(N=8), big)) == 3
+    shared = PlanSettings(uavs=(2, 9), channels=(1,), families_up_to=8)  # the rings answer shared cells above 8
+    assert families_of(CellSettings(N=9, channels=1), shared) == (RINGS,)
+    with pytest.raises(ConfigError, match=r"answered by formations alone \(plan.families has no rings\)"):
+        PlanSettings(uavs=(2, 9), channels=(1,), families_up_to=8, families=("oval",))
 
 
 def test_a_plan_of_rings_answers_a_cap_with_a_design_whose_printed_command_gives_its_numbers(tmp_path):

@@ -135,8 +135,8 @@ class PlanSettings(Settings):
         le=MAX_UAVS,
         integer=True,
         doc="the largest N whose cells the families' dense fronts are computed "
-        "for (null: every N); the cells above are answered by certified "
-        "formations and the rings, so they need own channels and an SNR requirement",
+        "for (null: every N); the cells above are answered by the rings and, on own "
+        "channels with an SNR requirement, certified formations (without the rings they need both)",
     )
     assignments: str = setting(
         "roundrobin",
@@ -173,12 +173,13 @@ class PlanSettings(Settings):
                 f"{MAX_ENUMERATED} UAVs; plan.uavs={list(self.uavs)}: allowed N <= {MAX_ENUMERATED}"
             )
         above = [n for n in self.uavs if self.families_up_to is not None and n > self.families_up_to]
-        if above and (self.requirement != "snr" or self.channels != (0,)):
+        if above and RINGS not in fams and (self.requirement != "snr" or self.channels != (0,)):
             raise ConfigError(
                 f"plan.families_up_to={self.families_up_to}: cells of N = {above[0]} .. {above[-1]} are "
-                "answered by formations and the rings, which need plan.channels=[0] and plan.requirement=snr "
-                f"(this plan: plan.channels={list(self.channels)}, plan.requirement={self.requirement}): "
-                f"allowed {self.uavs[-1]} .. {MAX_UAVS} or null here"
+                "answered by formations alone (plan.families has no rings), which need plan.channels=[0] and "
+                f"plan.requirement=snr (this plan: plan.channels={list(self.channels)}, plan.requirement="
+                f"{self.requirement}): allowed {self.uavs[-1]} .. {MAX_UAVS} or null here, or the rings among "
+                "plan.families"
             )
         unused = [k for k in self.channels if k > self.uavs[-1]]
         if unused:
