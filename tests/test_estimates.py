@@ -223,3 +223,16 @@ def test_process_age_is_this_process_wall_time():
         check=True,
     )
     assert 0.3 <= float(child.stdout) < 30
+
+
+def test_an_estimate_is_never_printed_below_the_lower_bound_beside_it(monkeypatch, capsys):
+    """The measured rates come from a five-UAV probe on own channels; where they price a job below the
+    optimistic lower bound (e.g. shared channels at 30 UAVs), the printed estimate is the bound, so a
+    line never reads "about 26 min ... at least 31 min"."""
+    from uavrl.shell import estimates
+
+    assert estimates.at_least(60.0, 90.0) == 90.0 and estimates.at_least(120.0, 90.0) == 120.0
+    monkeypatch.setattr(estimates, "process_age_s", lambda: 0.0)
+    estimates.announce("uavrl.x", 3, (10.0, 20.0), 1800.0)
+    err = capsys.readouterr().err
+    assert "expected to take about 30 min more (30 min in all)" in err and "at least 30 min" in err

@@ -47,7 +47,7 @@ from uavrl.plan.report import formation_rows, gaps, markdown, plot_heatmaps
 from uavrl.physics.interference import partitions
 from uavrl.plan.settings import ASSIGNMENT_TEXT, CELL_KEYS, PROXIMITY, RINGS, RINGS_FROM, CellSettings, PlanSettings
 from uavrl.solvers.front import RINGS_PER_UAV
-from uavrl.shell.estimates import expected_words
+from uavrl.shell.estimates import at_least, expected_words
 from uavrl.shell.resources import Limits, duration
 from uavrl.shell.runs import RunFolder, check_writable_folder, refuse_foreign, refuse_linked_folder, refuse_links
 
@@ -293,7 +293,7 @@ def _main(argv: list[str]) -> int:
     n = v.jobs
     print(
         f"{PROG}: {n} cell job(s) valid ({len(expected_cells(s))} cell(s), {len(s.families)} famil(ies)); "
-        f"expected to take {expected_words(v.estimate_s)} on this machine (from its measured rates; "
+        f"expected to take {expected_words(at_least(v.estimate_s, v.seconds))} on this machine (from its measured rates; "
         f"at least {duration(v.seconds)} of computing together)",
         file=sys.stderr,
     )

@@ -441,6 +441,12 @@ def process_age_s() -> float:
         return 0.0
 
 
+def at_least(expected_s: float, least_s: float) -> float:
+    """An estimate (s) raised to the lower bound beside it (s) where the measured rates, taken on
+    another fleet or channel model, price the work below what the optimistic rates prove it needs."""
+    return max(expected_s, least_s)
+
+
 def expected_words(seconds: float) -> str:
     """``about 2.1 min more (2.6 min in all)``: the time left and, with what this process has spent
     so far (start-up and validation), the whole command's."""
@@ -448,9 +454,10 @@ def expected_words(seconds: float) -> str:
 
 
 def announce(prog: str, jobs: int, expected: tuple[float, ...], least_s: float) -> None:
-    """The line before a study runs: its jobs, the expected time here and the lower bound."""
+    """The line before a study runs: its jobs, the expected time here (never below the lower bound:
+    :func:`at_least`) and the lower bound."""
     print(
-        f"{prog}: {jobs} job(s) valid; expected to take {expected_words(sum(expected))} on this machine "
+        f"{prog}: {jobs} job(s) valid; expected to take {expected_words(at_least(sum(expected), least_s))} on this machine "
         f"(from its measured rates; at least {duration_words(least_s)} of computing)",
         file=sys.stderr,
         flush=True,
@@ -485,7 +492,7 @@ def say_if_long(prog: str, evaluations: int, res: Resolution) -> None:
     least = evaluations * res.least_seconds()
     if evaluations < 100 and least <= LONG_S:  # (certainly short: the rates need not be measured)
         return
-    seconds = work_seconds([(evaluations, res)], [])
+    seconds = at_least(work_seconds([(evaluations, res)], []), least)
     if seconds > LONG_S:
         print(
             f"{prog}: {evaluations:,} design(s): expected to take about {duration_words(seconds)} on this machine "
