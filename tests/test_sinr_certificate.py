@@ -29,6 +29,15 @@ def _covered(xy: np.ndarray, labels: list[int], gamma: float, points: np.ndarray
     return sinr_covered_mask(xy[:, None, :], points, GAMMA0, H, gamma, GAMMA0 / gamma - H * H, labels)[:, 0]
 
 
+def _shared_formation(rng: np.random.Generator) -> tuple[np.ndarray, list[int]]:
+    """2-5 UAVs at random points of the cell (m) on 1..N-1 channels, round robin."""
+    n = int(rng.integers(2, 6))
+    k = int(rng.integers(1, n))
+    r = rng.uniform(0.0, RHO, n)
+    a = rng.uniform(0.0, 2 * math.pi, n)
+    return np.stack([r * np.cos(a), r * np.sin(a)], 1), [i % k for i in range(n)]
+
+
 def test_a_certified_rigid_formation_on_shared_channels_has_no_hole_and_an_uncertified_one_shows_its_witness():
     """80 random formations of 2-5 UAVs on 1..N-1 channels (round robin), thresholds -12 to 0 dB: every
     certified one is covered at 2200 random points of the cell and its rim by the oracle; every one left
@@ -36,12 +45,7 @@ def test_a_certified_rigid_formation_on_shared_channels_has_no_hole_and_an_uncer
     rng = np.random.default_rng(7)
     seen = {"certified": 0, "hole": 0}
     for _ in range(80):
-        n = int(rng.integers(2, 6))
-        k = int(rng.integers(1, n))
-        labels = [i % k for i in range(n)]
-        r = rng.uniform(0.0, RHO, n)
-        a = rng.uniform(0.0, 2 * math.pi, n)
-        xy = np.stack([r * np.cos(a), r * np.sin(a)], 1)
+        xy, labels = _shared_formation(rng)
         gamma = 10.0 ** (rng.uniform(-12.0, 0.0) / 10.0)
         cert = sinr_static_cover(xy, labels, GAMMA0, gamma, H, RHO)
         if cert.covered:
@@ -106,12 +110,7 @@ def test_a_threshold_a_hair_above_what_a_sampled_point_reaches_is_never_certifie
     (a bound that reads the server at its nearest instead of its farthest distance does give some)."""
     rng = np.random.default_rng(11)
     for _ in range(40):
-        n = int(rng.integers(2, 6))
-        k = int(rng.integers(1, n))
-        labels = [i % k for i in range(n)]
-        r = rng.uniform(0.0, RHO, n)
-        a = rng.uniform(0.0, 2 * math.pi, n)
-        xy = np.stack([r * np.cos(a), r * np.sin(a)], 1)
+        xy, labels = _shared_formation(rng)
         pts = _disk_points(rng, 20000)
         worst = float(_ratio(xy, labels, pts).min())
         assert not sinr_static_cover(xy, labels, GAMMA0, worst * 1.001, H, RHO).covered
