@@ -125,7 +125,8 @@ def test_the_orchestrator_returns_the_first_error_as_a_value(tmp_path):
 
 
 def test_compare_and_reproduce_share_the_one_phase_type():
-    from uavrl.compare import CompareSettings, comparison_phases
+    from uavrl.compare.__main__ import comparison_phases
+    from uavrl.compare.settings import CompareSettings
     from uavrl.configuration.config import compose, settings
     from uavrl.shell.orchestrator import Phase
     from uavrl.reproduce.plan import commands

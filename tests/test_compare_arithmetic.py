@@ -1,6 +1,6 @@
 """The comparison's arithmetic on hand-made job results, and compare driven with plugins.
 
-:func:`uavrl.compare.summarise` and :func:`beats_truth` read ``result.json`` files
+:func:`uavrl.compare.statistics.summarise` and :func:`beats_truth` read ``result.json`` files
 (:class:`~uavrl.reporting.records.SolverResult`); here they are written by hand so every number has an independent expected value: the gap to the ground truth
 (relative to the ground truth for energies, a difference for outages and for a plugin problem in %),
 its sign, the target a best-so-far must reach, what beats the ground truth, the 95 % t-interval.
@@ -25,7 +25,8 @@ import torch
 from helpers import entry_process
 from scipy.stats import t as student_t
 
-from uavrl.compare import beats_truth, headline_cell, summarise
+from uavrl.compare.report import headline_cell
+from uavrl.compare.statistics import beats_truth, summarise
 from uavrl.configuration.experiment import SearchSpace
 from uavrl.problems import PROBLEMS
 from uavrl.reporting.records import SolverResult
@@ -183,7 +184,7 @@ def test_strict_json_refuses_nan_and_infinity_anywhere():
     assert json.loads(strict_json({"a": [1.0, 2.5e300]})) == {"a": [1.0, 2.5e300]}
 
 
-@pytest.mark.parametrize("module", ["evaluate", "frontier", "compare"])  # compare: every solver's keys
+@pytest.mark.parametrize("module", ["evaluate", "frontier", "compare.job"])  # compare: every solver's keys
 def test_a_resume_refuses_energy_overrides(tmp_path, module):
     import importlib
 
@@ -195,7 +196,7 @@ def test_a_resume_refuses_energy_overrides(tmp_path, module):
     from uavrl.shell.runs import RunFolder
 
     mod = importlib.import_module(f"uavrl.{module}")
-    entry = getattr(mod, "ENTRY", None) or mod.JOB
+    entry = mod.ENTRY
     cfg = compose(entry.name, [])
     folder = RunFolder.create(
         tmp_path / "run",
@@ -288,7 +289,9 @@ def test_compare_runs_a_plugin_case_with_the_plugin_sac_agent(tmp_path, mean_out
 
 # ---- a best-known ground truth (case.truth=best_known: no grid at D > 3) -----------------------------------
 def test_best_known_is_the_best_validated_run_and_every_gap_is_measured_from_it():
-    from uavrl.compare import BEST_KNOWN, best_known, markdown
+    from uavrl.compare.report import markdown
+    from uavrl.compare.settings import BEST_KNOWN
+    from uavrl.compare.truth import best_known
 
     runs = {
         "cmaes": [_result("min_outage", 26.0, seed=0), _result("min_outage", 23.5, seed=1)],
@@ -348,10 +351,11 @@ def test_best_known_is_the_best_validated_run_and_every_gap_is_measured_from_it(
 
 
 def test_a_best_known_case_has_no_ground_truth_job(monkeypatch):
-    from uavrl import compare
+    from uavrl.compare import __main__ as compare
+    from uavrl.compare.truth import truth_kind
 
     kinds = {"P1": "scan", "P3a_schedule": "best_known"}
-    monkeypatch.setattr(compare, "truth_kind", lambda case, argv: kinds[case])
+    monkeypatch.setattr(compare, "truth_kind", lambda case, argv: kinds[case])  # where the phases read it
     c = compare.CompareSettings(cases=("P1", "P3a_schedule"), solvers=("cmaes",), seeds=2)
     truth, jobs = compare.comparison_phases(c, [])
     assert "case=P1" in truth.overrides and "solver=scan" in truth.overrides
@@ -359,7 +363,7 @@ def test_a_best_known_case_has_no_ground_truth_job(monkeypatch):
     only = compare.comparison_phases(compare.CompareSettings(cases=("P3a_schedule",), solvers=("cmaes",)), [])
     assert [p.name for p in only] == ["jobs"]
     monkeypatch.undo()
-    assert compare.truth_kind("P3a_schedule", []) == "best_known" and compare.truth_kind("P3a", []) == "scan"
+    assert truth_kind("P3a_schedule", []) == "best_known" and truth_kind("P3a", []) == "scan"
 
 
 # ---- spreads that suit few seeds ----------------------------------------------------------------
@@ -367,7 +371,7 @@ def test_few_seeds_give_min_median_max_and_many_an_iqm_with_a_bootstrap_interval
     """< 5 seeds: min / median / max (a 95 % t-interval of 2 seeds spans thousands of seconds for a
     value in [0, 1000]); >= 5: the interquartile mean (the middle half of the sorted values) with a
     percentile-bootstrap interval inside the values' range."""
-    from uavrl.compare import FEW_SEEDS, spread, spread_text
+    from uavrl.compare.statistics import FEW_SEEDS, spread, spread_text
 
     assert spread([30.0, 48.0, 35.0]) == {"min": 30.0, "median": 35.0, "max": 48.0}
     assert spread_text(spread([30.0, 48.0, 35.0])) == "30 / 35 / 48"
@@ -393,7 +397,7 @@ def test_an_infeasible_case_headline_shows_the_seeds_spread_of_least_tmax():
 def test_a_compared_job_reports_the_solver_by_its_compared_name(solver, kind):
     """result.json's ``solver`` (and the job's summary line) is the name compared, not the agent's or
     optimiser's (``td3_nolearn`` is TD3 without gradient steps, not "td3")."""
-    from uavrl.compare import job_prepare
+    from uavrl.compare.job import job_prepare
     from uavrl.configuration.config import compose
 
     got, plan = job_prepare(compose("compare", ["case=P1", f"solver={solver}", "compare=quick"]))
@@ -404,7 +408,7 @@ def test_the_convergence_median_never_rises_when_a_seed_starts_later(monkeypatch
     """Two seeds of one solver, the second's first design (at 3 s, 40 % above the truth) arriving after
     the first seed reached 0.5 %: the median over seeds is drawn from where both have a design, so it
     is non-increasing (drawn from the first seed's start it would jump from 0.5 % to 20 %)."""
-    from uavrl import compare
+    from uavrl.compare import report as compare
     from uavrl.reporting import plots
 
     figs = []

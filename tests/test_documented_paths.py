@@ -322,12 +322,12 @@ TINY = [
 @pytest.fixture(scope="module")
 def comparison(tmp_path_factory):
     """A finished one-case, one-solver comparison (run in this process: no interpreter start-up)."""
-    import uavrl.compare
+    import uavrl.compare.__main__
 
     root = tmp_path_factory.mktemp("cmp")
     saved = sys.argv, {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
-        assert uavrl.compare.main([*TINY, f"compare.dir={root / 'c'}"]) == 0
+        assert uavrl.compare.__main__.main([*TINY, f"compare.dir={root / 'c'}"]) == 0
     finally:
         sys.argv = saved[0]
         for sig, handler in saved[1].items():
@@ -374,7 +374,7 @@ def test_only_assemble_refuses_a_copied_in_result_that_fails_the_checks(
     path = out / which / "result.json"
     path.write_text(json.dumps(_corrupt(json.loads(path.read_text()), how)))
     before = files(out)
-    code, err = inproc("uavrl.compare", "only_assemble=true", f"compare.dir={out}")
+    code, err = inproc("uavrl.compare.__main__", "only_assemble=true", f"compare.dir={out}")
     refused((code, err), "compare", f"job folder {out / which}: result.json")
     assert needle in err
     assert files(out) == before  # nothing written
@@ -383,7 +383,7 @@ def test_only_assemble_refuses_a_copied_in_result_that_fails_the_checks(
 def test_only_assemble_of_the_untouched_results_passes(comparison, tmp_path, inproc):
     out = tmp_path / "c"
     shutil.copytree(comparison, out)
-    code, err = inproc("uavrl.compare", "only_assemble=true", f"compare.dir={out}")
+    code, err = inproc("uavrl.compare.__main__", "only_assemble=true", f"compare.dir={out}")
     assert code == 0, err[-2000:]
     assert result_fault(strict(out / "truth" / "P1" / "result.json"), TAU, FLOOR) is None
     # no number -52 (a negative reading) in the report; a folder such as pytest-52 is no number
@@ -558,7 +558,7 @@ def test_a_disk_limit_is_part_of_the_validation_of_every_job(tmp_path, inproc, e
     """limits.disk_gib is checked when each job is validated (app.check_writes), so --validate-only
     refuses too, and a plan or a comparison refuses before its folder, comparison.json, truth/ or a
     cell's folder and Hydra's multirun.yaml exist (the check ran only as each job started)."""
-    module = "uavrl.plan.__main__" if entry == "plan" else f"uavrl.{entry}"
+    module = f"uavrl.{entry}.__main__" if entry in ("plan", "compare") else f"uavrl.{entry}"
     code, err = inproc(
         module,
         *(a.format(out=tmp_path / "out") for a in args),
@@ -615,7 +615,7 @@ def test_the_disk_estimate_covers_what_a_run_writes(tmp_path, inproc, entry):
     [[], ["compare=quick", "compare.cases=[P1,P3b]", "compare.dir=/a b/c"], ["curve.tau=900", "compare.solvers=[td3]"]],
 )
 def test_the_continue_command_is_the_same_command(argv):
-    from uavrl.compare import continue_command
+    from uavrl.compare.folder import continue_command
 
     words = shlex.split(continue_command(argv))
     assert words[:3] == ["python", "-m", "uavrl.compare"] and words[3:] == argv
@@ -627,7 +627,7 @@ def test_the_continue_command_is_the_same_command(argv):
 def test_the_report_regenerates_from_its_own_preset_and_folder(name, folder, preset):
     # COMPARE.md's regenerate command names the preset and the folder it was assembled from: the
     # default compare.dir of another preset is not where a quick or free comparison lives
-    from uavrl.compare import assemble_command
+    from uavrl.compare.folder import assemble_command
 
     words = shlex.split(assemble_command({"name": name, "dir": folder}))
     assert words == ["python", "-m", "uavrl.compare", *preset, f"compare.dir={folder}", "only_assemble=true"]

@@ -390,7 +390,7 @@ def test_another_problem_beside_a_case_names_the_key_the_case_sets(tmp_path):
 def test_a_case_is_the_comparison_of_that_case(tmp_path):
     """uavrl.compare case=P4_oval: the comparison of that one case (compare.cases=[P4_oval]): its
     ground truth and every solver x seed of the preset, nothing else; refused beside compare.cases=."""
-    from uavrl.compare import one_case
+    from uavrl.compare.__main__ import one_case
 
     cfg = compose("compare", one_case(["compare=quick", "case=P4_oval"]))
     assert list(cfg.compare.cases) == ["P4_oval"]

@@ -17,16 +17,10 @@ import torch
 import yaml
 from scipy.optimize import minimize_scalar
 
-from uavrl.compare import (
-    CERTIFIED,
-    CompareSettings,
-    assemble,
-    case_physics,
-    certified_truth,
-    comparison_phases,
-    main,
-    truth_kind,
-)
+from uavrl.compare.__main__ import comparison_phases, main
+from uavrl.compare.assemble import assemble, case_physics
+from uavrl.compare.settings import CERTIFIED, CompareSettings
+from uavrl.compare.truth import certified_truth, truth_kind
 from uavrl.configuration.config import compose
 from uavrl.core.errors import ConfigError
 from uavrl.configuration.experiment import build_physics

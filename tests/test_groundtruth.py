@@ -20,7 +20,8 @@ from pathlib import Path
 import pytest
 import torch
 
-from uavrl.compare import beats_truth, headline_cell
+from uavrl.compare.report import headline_cell
+from uavrl.compare.statistics import beats_truth
 from uavrl.configuration.config import compose, settings
 from uavrl.core.errors import ConfigError
 from uavrl.envs.env_settings import EnvSettings
@@ -503,7 +504,8 @@ def test_compare_lists_every_seed_that_beats_the_ground_truth():
 def test_a_comparison_folder_keeps_the_settings_its_jobs_ran_with(tmp_path):
     from dataclasses import replace as dc_replace
 
-    from uavrl.compare import RECORD, CompareSettings, _record, check_record
+    from uavrl.compare.folder import RECORD, _record, check_record
+    from uavrl.compare.settings import CompareSettings
 
     c = settings(CompareSettings, compose("compare", ["compare=quick"]).compare, "compare")
     out = tmp_path / "cmp"

@@ -109,7 +109,7 @@ REFUSALS = [
     Refusal("uavrl.plan.__main__", (*PLAN, "plan.uavs=[2,2]"), "plan.uavs"),
     Refusal("uavrl.plan.__main__", (*PLAN, "plan.families=[oval,oval]"), "plan.families"),
     Refusal(
-        "uavrl.compare",
+        "uavrl.compare.__main__",
         (
             "compare=quick",
             "compare.dir={tmp}/cmp",

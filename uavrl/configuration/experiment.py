@@ -82,7 +82,7 @@ class CaseSettings(Settings):
         doc="scan: uavrl.scan's validated grid is the ground truth | best_known: the best "
         "validated design of every solver and seed (where no grid is affordable, D > 3) | "
         "certified: the optimum known in closed form and certified without a grid "
-        "(one ring of curve=formation, uavrl.compare.certified_truth)",
+        "(one ring of curve=formation, uavrl.compare.truth.certified_truth)",
         choices=TRUTHS,
     )
 
