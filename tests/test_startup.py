@@ -9,6 +9,8 @@ import subprocess
 import sys
 import textwrap
 
+import pytest
+
 from helpers import ENV
 
 HEAVY = ("torch", "torchrl", "tensordict", "matplotlib")
@@ -200,3 +202,26 @@ def test_a_signal_inside_a_library_is_the_interrupt(monkeypatch, capsys):
         stop.clear()
         for s, h in handlers.items():
             signal.signal(s, h)
+
+
+@pytest.mark.parametrize("module", ["uavrl.plan", "uavrl.compare", "uavrl.evaluate"])
+def test_help_into_a_closed_pipe_ends_quietly_as_sigpipe_would(module, tmp_path):
+    """``--help | head`` where the reader has gone: no traceback and no error line (the studies
+    raised BrokenPipeError through their help, the entry points said 'error: Broken pipe' and 2),
+    the exit status a shell gives a process SIGPIPE ended (141)."""
+    from uavrl.shell.app import SIGPIPE_STATUS
+
+    r, w = os.pipe()
+    os.close(r)  # the reader is gone before the first write
+    try:
+        p = subprocess.run(
+            [sys.executable, "-m", module, "--help"],
+            stdout=w,
+            stderr=subprocess.PIPE,
+            text=True,
+            cwd=tmp_path,
+            timeout=120,
+        )
+    finally:
+        os.close(w)
+    assert (p.returncode, p.stderr) == (SIGPIPE_STATUS, "") == (141, "")

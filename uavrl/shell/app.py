@@ -166,6 +166,23 @@ def task_overrides(argv: list[str]) -> list[str]:
     ]
 
 
+SIGPIPE_STATUS = 128 + 13
+"""The exit status of a command whose reader closed the pipe (``--help | head``), as a shell reports a
+process that SIGPIPE ended."""
+
+
+def reader_gone() -> int:
+    """A write to a pipe whose reader has gone (``--help | head``): nothing more to say to anyone, so
+    no line and no traceback; stdout is pointed at /dev/null so that the interpreter's last flush
+    cannot fail again. Returns :data:`SIGPIPE_STATUS`."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):  # no real stdout to point anywhere
+        pass
+    return SIGPIPE_STATUS
+
+
 def _fail(entry: Entry, msg: str) -> int:
     print(f"{entry.prog}: error: {msg}", file=sys.stderr)
     return 2
@@ -183,6 +200,8 @@ def run_study(
     interrupt.install()
     try:
         return body()
+    except BrokenPipeError:
+        return reader_gone()
     except interrupt.Interrupted as e:
         print(f"{prog}: interrupted by signal {e.signum}; {kept() if callable(kept) else kept}", file=sys.stderr)
         return 128 + e.signum
@@ -933,6 +952,8 @@ def main(entry: Entry, argv: list[str] | None = None) -> int:
             "out of memory: use a coarser resolution (coverage.grid_n, coverage.dt) or a smaller "
             "batch; limits.memory_gib sets what a run may plan for",
         )
+    except BrokenPipeError:
+        return reader_gone()
     except OSError as e:
         if os.environ.get("UAVRL_DEBUG"):
             traceback.print_exc()
