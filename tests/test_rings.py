@@ -228,6 +228,7 @@ def test_a_cell_whose_certificate_its_design_does_not_give_is_refused_and_a_cert
     row = {"design": design, "tmax_worst_s": 0.0, "avg_power_w": 99.96, "flight": {"within_limits": True}}
     assert _certificate_fault(curve, {**row, "certificate": good}) is None
     assert "does not give" in _certificate_fault(curve, row)  # its certificate left out
+    assert "is no certificate" in _certificate_fault(curve, {**row, "certificate": "certified"})
     assert "does not give" in _certificate_fault(curve, {**row, "certificate": {**good, "slack_m": 80.0}})
     assert "reads worst T_max 2.0 s" in _certificate_fault(curve, {**row, "certificate": good, "tmax_worst_s": 2.0})
     cell = {

@@ -184,6 +184,8 @@ def _certificate_fault(curve: Any, row: dict[str, Any]) -> str | None:
     cert = certify(curve, torch.tensor([list(row["design"].values())], dtype=torch.float64))
     want = None if cert is None else cert.to_json()
     got = row.get("certificate")
+    if got is not None and not isinstance(got, dict):
+        return f"holds a certificate {got!r} that is no certificate (a JSON object, or null)"
     if (want is None) != (got is None) or (
         want is not None
         and (
