@@ -322,7 +322,14 @@ def test_the_plan_is_checked_as_a_whole_against_limits_hours(tmp_path, capsys, m
     assert ledger.pair_seconds == pytest.approx(4 * pairs / resources.PAIR_TESTS_PER_S, rel=1e-12)
     total = ledger.pair_seconds + ledger.evaluations * 0.01
     assert 10.0 < total < 10.1  # the coverage pairs at the optimistic rate add a few ms
-    assert f"at least {resources.duration(total)} of computing together" in capsys.readouterr().err
+    # the lower bound printed counts only the work certain to be made: the 4 x 125 searched designs, not the
+    # validation's bound (a front may hold a single design)
+    assert ledger.sure_evaluations == 4 * 125
+    search_pairs = 125 * resources.grid_points(11) * 3 * 200
+    assert ledger.sure_pair_seconds == pytest.approx(4 * search_pairs / resources.PAIR_TESTS_PER_S, rel=1e-12)
+    sure = ledger.sure_pair_seconds + ledger.sure_evaluations * 0.01
+    assert 5.0 < sure < 5.01
+    assert f"at least {resources.duration(sure)} of computing together" in capsys.readouterr().err
     # the estimate times what a front is expected to validate, not the bound: 125 searched, 16 validated
     from uavrl.plan.cell import EXPECTED_FRONT
 
@@ -333,8 +340,8 @@ def test_the_plan_is_checked_as_a_whole_against_limits_hours(tmp_path, capsys, m
     refused(
         (code, capsys.readouterr().err),
         "plan",
-        "the plan's cell jobs (1,000 evaluations) "
-        f"take at least {total / 3600:.3g} h on this machine together but limits.hours allows 0.0014 h",
+        "the plan's cell jobs (up to 1,000 evaluations) "
+        f"take at least {total / 3600:.3g} h on this machine together at that size but limits.hours allows 0.0014 h",
     )
     assert not out.exists()
 

@@ -70,7 +70,7 @@ def entry_of(phase: Phase):  # -> uavrl.shell.app.Entry
 @dataclass(frozen=True)
 class Validated:
     """What :func:`validate` found: the number of jobs, a lower bound on their computing together
-    (s; :func:`uavrl.shell.resources.check_total_time`), and the first error (None when all are valid);
+    (s; of the work certain to be made: :func:`uavrl.shell.resources.check_total_time`), and the first error (None when all are valid);
     ``expected``: each job's expected seconds at this machine's measured rates, in run order
     (:mod:`uavrl.shell.estimates`; empty when not asked for or on an error)."""
 
@@ -122,18 +122,18 @@ def validate(
                 counts.append(validate_sweep(entry_of(phase), phase.argv(launcher)))
                 total += counts[-1]
             except ConfigError as e:
-                return Validated(total, ledger.pair_seconds, PhaseError(phase.name, str(e), e.fixes))
+                return Validated(total, ledger.sure_pair_seconds, PhaseError(phase.name, str(e), e.fixes))
             if estimate and first < len(ledger.jobs):  # the phase checks its sweep again before its first job
                 ledger.jobs[first].fixed_s += time.perf_counter() - t0 + _process_s(ledger.jobs[first:], here, seen)
     expected = _expected(ledger) if estimate else ()
     if limits is None:
-        return Validated(total, ledger.pair_seconds, None, expected, tuple(counts))
+        return Validated(total, ledger.sure_pair_seconds, None, expected, tuple(counts))
     try:
         seconds = check_total_time(
             ledger, limits, what, "split the work into smaller runs or raise limits.hours", calibrate=True
         )
     except ConfigError as e:
-        return Validated(total, ledger.pair_seconds, PhaseError("", str(e)))
+        return Validated(total, ledger.sure_pair_seconds, PhaseError("", str(e)))
     return Validated(total, seconds, None, expected, tuple(counts))
 
 

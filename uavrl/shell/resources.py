@@ -575,6 +575,11 @@ class TimeLedger:
     evaluations: float = 0.0
     pair_seconds: float = 0.0
     """Sum of evaluations x their least time, :meth:`Resolution.least_seconds` (s)."""
+    sure_evaluations: float = 0.0
+    """The evaluations certain to be made: work whose size is known only as a bound (a front's
+    validation) is not counted, since a run may make far fewer."""
+    sure_pair_seconds: float = 0.0
+    """Sum of the certain evaluations x their least time (s): a true lower bound on the work."""
     parent: TimeLedger | None = field(default=None, repr=False)
     """The ledger open around this one: it sees everything this one records."""
     work: list[tuple[float, Resolution]] = field(default_factory=list, repr=False)
@@ -593,6 +598,9 @@ class TimeLedger:
         estimate: work whose size is known only as a bound (a front's validation) is timed as expected."""
         self.evaluations += evaluations
         self.pair_seconds += evaluations * res.least_seconds()
+        if expected is None:
+            self.sure_evaluations += evaluations
+            self.sure_pair_seconds += evaluations * res.least_seconds()
         self.work.append((evaluations if expected is None else expected, res))
         if self.parent is not None:
             self.parent.add(evaluations, res, expected)
@@ -668,19 +676,23 @@ def check_total_time(ledger: TimeLedger, limits: Limits, what: str, hint: str, c
     """Refuse the work of a whole ledger (every job of a plan, say, each already within
     ``limits.hours`` on its own) when together it takes longer than ``limits.hours``: the same lower
     bound as :func:`check_time` (coverage pairs at :data:`PAIR_TESTS_PER_S` plus this machine's
-    per-evaluation cost where it could matter, or always with ``calibrate``: what a user is told).
-    Returns the lower bound in s."""
+    per-evaluation cost where it could matter, or always with ``calibrate``: what a user is told),
+    with work known only as a bound taken at its bound. Returns the true lower bound in s: the
+    same, of the work certain to be made (:attr:`TimeLedger.sure_evaluations`)."""
     limit = limits.hours * 3600
-    seconds = ledger.pair_seconds
+    seconds, sure = ledger.pair_seconds, ledger.sure_pair_seconds
     if calibrate or seconds <= limit < seconds + ledger.evaluations * PLAUSIBLE_OVERHEAD_S:
-        seconds += ledger.evaluations * evaluation_overhead_s()
+        per = evaluation_overhead_s()
+        seconds += ledger.evaluations * per
+        sure += ledger.sure_evaluations * per
     if seconds > limit:
+        bounded = ledger.sure_evaluations < ledger.evaluations
+        size = f"{'up to ' if bounded else ''}{ledger.evaluations:,.0f} evaluations"
         raise ConfigError(
-            f"{what} ({ledger.evaluations:,.0f} evaluations) take at least "
-            f"{seconds / 3600:.3g} h on this machine together but limits.hours allows "
-            f"{limits.hours:g} h: {hint}"
+            f"{what} ({size}) take at least {seconds / 3600:.3g} h on this machine together"
+            f"{' at that size' if bounded else ''} but limits.hours allows {limits.hours:g} h: {hint}"
         )
-    return seconds
+    return sure
 
 
 def check_time(
