@@ -204,3 +204,22 @@ def test_every_formation_pastes_back_into_a_family_that_states_its_laps():
         if (f := formation_of(n, Scenario(gamma_db=db))) is not None
     )
     assert most == MAX_LAPS
+
+
+def test_the_default_plans_formations_at_6_and_10_db_are_what_the_docs_state():
+    """docs/planning.md and README (the default plan, N = 1-30): at 6 dB the fewest certified
+    formation (10) leaves the flight limits at 2033.11 W and the fewest within them has eleven UAVs at
+    153.41 W; at 10 dB no shipped cover of 17-24 UAVs certifies and 25-30 fly within the limits at the
+    powers the docs list (not monotone in N). Powers are closed-form eq. (8) on steady circles, so they
+    are stated to the printed cent."""
+    from uavrl.physics.formations import formation_of
+
+    six = Scenario(gamma_db=6.0)
+    ten, eleven = formation_of(10, six), formation_of(11, six)
+    assert not ten.within and round(ten.power_w, 2) == 2033.11
+    assert eleven.within and round(eleven.power_w, 2) == 153.41
+    s10 = Scenario(gamma_db=10.0)
+    assert all(formation_of(n, s10) is None for n in range(17, 25))
+    got = [formation_of(n, s10) for n in range(25, 31)]
+    assert all(f.within for f in got)
+    assert [round(f.power_w, 2) for f in got] == [610.90, 449.81, 125.44, 124.63, 118.21, 131.86]

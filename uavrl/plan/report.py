@@ -313,7 +313,8 @@ def _any_formation(report: dict[str, Any]) -> bool:
 
 
 def plot_heatmaps(out: Path, report: dict[str, Any]) -> list[str]:
-    """One figure per (rho, H): panels of (channels K) x (cap), each a map of the least power over
+    """One figure per (rho, H): panels of (channels K) x (cap) (beyond 12 fleets one column, a panel
+    per (cap, K)), each a map of the least power over
     (N, requirement), every found power printed in its cell; certified-infeasible cells hatched,
     not-found cells grey with a dash. The colours span the powers' robust limits
     (:func:`uavrl.reporting.plots.log_norm`; beyond them, the end colours and the bar's arrows)."""
@@ -331,9 +332,9 @@ def plot_heatmaps(out: Path, report: dict[str, Any]) -> list[str]:
         wide = max(2.6, 0.42 * len(uavs))  # a panel's width (in): every power label readable up to N = 30
         fig, axes = (
             plt.subplots(
-                len(caps),
-                len(ks),
-                figsize=(wide * len(ks) + 1.2, 0.3 * len(reqs) * len(caps) + 1.4),
+                len(caps) * len(ks),
+                1,
+                figsize=(wide + 1.2, 0.3 * len(reqs) * len(caps) * len(ks) + 1.4),
                 squeeze=False,
                 constrained_layout=True,
             )
@@ -347,7 +348,7 @@ def plot_heatmaps(out: Path, report: dict[str, Any]) -> list[str]:
             )
         )
         for (i, k), (j, cap) in itertools.product(enumerate(ks), enumerate(caps)):
-            ax = axes[j, i] if len(uavs) > 12 else axes[i, j]  # many fleets: one cap per row
+            ax = axes[j * len(ks) + i, 0] if len(uavs) > 12 else axes[i, j]  # many fleets: one panel per row
             for (x, n), (y, req) in itertools.product(enumerate(uavs), enumerate(reqs)):
                 c = index.get((n, req, k, rho, h))
                 if c is None:
