@@ -242,7 +242,7 @@ def _optimize(tmp_path, monkeypatch, overrides: list[str]) -> tuple[dict, torch.
     """Run uavrl.optimize in this process; returns result.json and every design it evaluated."""
     import uavrl.solvers.objective as objective
     from uavrl.shell.runs import RunFolder
-    from uavrl.solvers import optimizer
+    from uavrl.solvers import baseline
 
     seen: list[torch.Tensor] = []
     real = objective.evaluate_designs
@@ -252,8 +252,8 @@ def _optimize(tmp_path, monkeypatch, overrides: list[str]) -> tuple[dict, torch.
         return real(curve, params, *args, **kwargs)
 
     monkeypatch.setattr(objective, "evaluate_designs", spy)
-    plan = optimizer.prepare(compose("optimize", [*overrides, *TINY]))
-    assert optimizer.run(plan, RunFolder(tmp_path), False) == 0
+    plan = baseline.prepare(compose("optimize", [*overrides, *TINY]))
+    assert baseline.run(plan, RunFolder(tmp_path), False) == 0
     return json.loads((tmp_path / "result.json").read_text()), torch.cat(seen)
 
 

@@ -503,10 +503,10 @@ TRAIN_TINY = TRAIN  # the tiny training every test of a training run uses (tests
 
 SMALL = ["env.grid_n=11", "env.dt=10", "coverage.grid_n=11", "coverage.dt=10"]
 TINY_RUNS = {  # entry -> (arguments of a tiny run, the module whose ``outputs`` estimates it)
-    "optimize": ([*SMALL, "optimizer=random", "budget=24", "validate=3"], "uavrl.solvers.optimizer"),
+    "optimize": ([*SMALL, "optimizer=random", "budget=24", "validate=3"], "uavrl.solvers.baseline"),
     "scan": (
         [*SMALL, "scan.n=5", "scan.refine=none", "scan.validate=3", "scan.refine_top=1", "scan.polish_top=0"],
-        "uavrl.solvers.scan",
+        "uavrl.solvers.ground_truth",
     ),
     "frontier": (["coverage.grid_n=11", "coverage.dt=10", "pareto.n=6"], "uavrl.frontier"),
     "paper_check": (
@@ -574,17 +574,17 @@ def test_the_training_estimate_covers_what_a_run_writes(tmp_path, inproc):
     within 10 % of its own estimate, so a slipped term shows)."""
     from uavrl.configuration.config import compose
     from uavrl.shell.resources import checkpoint_bytes
-    from uavrl.solvers import agent
+    from uavrl.solvers import training
 
     run = tmp_path / "run"
     code, err = inproc("uavrl.train", *TRAIN_TINY, f"hydra.run.dir={run}")
     assert code == 0, err[-2000:]
-    plan = agent.prepare(compose("train", TRAIN_TINY))
+    plan = training.prepare(compose("train", TRAIN_TINY))
     written = sum(p.stat().st_size for p in run.rglob("*") if p.is_file())
-    assert written <= agent.outputs(plan).bytes
+    assert written <= training.outputs(plan).bytes
     ckpt = (run / "checkpoints" / "last.pt").stat().st_size
     frames = min(plan.agent.buffer_size, plan.total_frames)
-    estimate = checkpoint_bytes(2, plan.agent.hidden, frames, agent.frame_bytes(2, len(plan.problem.score_keys) + 1))
+    estimate = checkpoint_bytes(2, plan.agent.hidden, frames, training.frame_bytes(2, len(plan.problem.score_keys) + 1))
     assert ckpt <= estimate <= 1.1 * ckpt
 
 

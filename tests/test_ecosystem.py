@@ -500,7 +500,7 @@ def test_the_optimiser_and_the_front_that_need_an_extra_name_it(monkeypatch):
     import uavrl.core.lazy
     from uavrl.optimizers import OPTIMIZERS
     from uavrl.frontier import prepare as front_prepare
-    from uavrl.solvers.optimizer import prepare
+    from uavrl.solvers.baseline import prepare
 
     monkeypatch.setattr(uavrl.core.lazy, "installed", lambda module: module not in ("optuna", "pymoo"))
     assert OPTIMIZERS["tpe"].extra == "optuna" and not OPTIMIZERS["cmaes"].extra

@@ -382,7 +382,7 @@ def test_a_path_figure_of_many_uavs_is_bounded(tmp_path, monkeypatch):
     ],
 )
 def test_a_checkpoint_with_impossible_progress_is_refused(tmp_path, frames, iteration, evaluations, needle):
-    from uavrl.solvers.agent_parts import Checkpoint
+    from uavrl.solvers.training_parts import Checkpoint
 
     ckpt = Checkpoint(tmp_path)
     state = {

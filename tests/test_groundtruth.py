@@ -26,7 +26,7 @@ from uavrl.configuration.config import compose, settings
 from uavrl.core.errors import ConfigError
 from uavrl.envs.env_settings import EnvSettings
 from uavrl.configuration.experiment import build_physics
-from uavrl.solvers.grid_search import ScanSettings, grid, grid_axes, search
+from uavrl.solvers.refined_grid import ScanSettings, grid, grid_axes, search
 from uavrl.solvers.objective import Objective, search_spec
 from uavrl.physics import evaluate_designs
 from uavrl.problems import (

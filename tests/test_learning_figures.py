@@ -16,7 +16,7 @@ from uavrl.reporting import plots
 from uavrl.problems import BestTracker, make_problem
 from uavrl.problems.base import ProblemConfig, rank
 from uavrl.problems.paper_problems import OutageCapConfig
-from uavrl.solvers.agent_parts import History
+from uavrl.solvers.training_parts import History
 
 T_TH = 10.0  # s, the cap of the hand-made P4 below
 

@@ -424,7 +424,7 @@ def test_steady_window_spans_the_whole_period(scenario, name, opts, period_taus)
 # ---- 11 and 12. evaluations counted from the data; the noise schedule in a real run ---------------
 def test_evaluations_are_counted_from_the_collected_data(tmp_path, monkeypatch):
     """Catches: a missing ``tracker.count`` of the unseen last resets (uavrl/train.py run), reset
-    states skipped in uavrl/solvers/agent_parts.py track, a reset that evaluates every row
+    states skipped in uavrl/solvers/training_parts.py track, a reset that evaluates every row
     (DesignEnv._reset), or a wrong evaluations_after; and (item 12) ``algo.anneal`` not fed the
     frames of each batch."""
     import uavrl.agents
@@ -432,7 +432,7 @@ def test_evaluations_are_counted_from_the_collected_data(tmp_path, monkeypatch):
     from uavrl.envs.design_env import make_env as real_make_env
     from uavrl.shell.runs import RunFolder
     from uavrl.train import run
-    from uavrl.solvers.agent_parts import evaluations_after
+    from uavrl.solvers.training_parts import evaluations_after
 
     envs, algos = [], []
 

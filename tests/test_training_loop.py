@@ -1,4 +1,4 @@
-"""The training loop's pieces (uavrl.solvers.agent): loss means, the compile warm-up, the logged metrics."""
+"""The training loop's pieces (uavrl.solvers.training): loss means, the compile warm-up, the logged metrics."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import pytest
 import torch
 from helpers import TRAIN_LOOP
 
-from uavrl.solvers.agent import LossMeans
+from uavrl.solvers.training import LossMeans
 
 TINY = [*TRAIN_LOOP, "train.eval_every=2", "train.validate=2"]
 
@@ -118,7 +118,7 @@ def test_the_buffer_state_is_its_transitions_oldest_first_through_wraps_and_resu
     the writer wrapped any number of times, and the same again for a buffer loaded from one."""
     from tensordict import TensorDict
 
-    from uavrl.solvers.agent_parts import buffer_state, load_buffer, make_replay_buffer
+    from uavrl.solvers.training_parts import buffer_state, load_buffer, make_replay_buffer
 
     rb, written = make_replay_buffer(capacity, 4, "cpu"), 0
     assert buffer_state(rb) == {"data": None}

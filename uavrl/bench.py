@@ -721,7 +721,7 @@ def update_worker(compiled: bool, min_time: float) -> dict:
     from uavrl.configuration.config import compose
     from uavrl.envs import make_env
     from uavrl.solvers.objective import Objective, search_spec
-    from uavrl.solvers.agent import prepare
+    from uavrl.solvers.training import prepare
 
     torch.manual_seed(0)
     plan = prepare(compose("train", ["problem=P1", "env.grid_n=11", "env.dt=10"]))

@@ -19,23 +19,23 @@ from omegaconf import DictConfig
 
 from uavrl.shell import app
 from uavrl.configuration.config import settings
-from uavrl.solvers import optimizer
-from uavrl.solvers.optimizer import OptimizeConfig, Job, run
+from uavrl.solvers import baseline
+from uavrl.solvers.baseline import OptimizeConfig, Job, run
 
 
 def prepare(cfg: DictConfig) -> Job:
     settings(OptimizeConfig, cfg, "")
-    return optimizer.prepare(cfg)
+    return baseline.prepare(cfg)
 
 
 ENTRY = app.Entry(
     "optimize",
     prepare,
     run,
-    may_change=optimizer.MAY_CHANGE,
+    may_change=baseline.MAY_CHANGE,
     doc=__doc__,
-    writes=optimizer.outputs,
-    sections=optimizer.SECTIONS,
+    writes=baseline.outputs,
+    sections=baseline.SECTIONS,
 )
 
 

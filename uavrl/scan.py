@@ -2,9 +2,9 @@
 
 Takes the config tree and overrides of ``uavrl.train`` (``scenario.*``, ``curve.*`` incl.
 ``curve.box``, ``energy.*``, ``coverage.*``, ``env.grid_n`` / ``env.dt`` (the training resolution),
-``problem.*``) plus its own ``scan.*`` (:mod:`uavrl.solvers.grid_search`): a coarse grid at the training
+``problem.*``) plus its own ``scan.*`` (:mod:`uavrl.solvers.refined_grid`): a coarse grid at the training
 resolution, local refinement around the best separate points, and the best candidates re-evaluated
-at the report resolution, where the optimum is chosen (:mod:`uavrl.solvers.scan`). Writes into
+at the report resolution, where the optimum is chosen (:mod:`uavrl.solvers.ground_truth`). Writes into
 its run folder (default ``runs/scan/<time>_<problem>_<curve>``): ``result.json`` (the schema of
 ``uavrl.train``: the validated best design, ``feasible``, ``on_box_edge``, the candidates,
 evaluations, wall time), ``landscape.png`` (the objective over the box with the optimum, the paper's
@@ -21,8 +21,8 @@ from omegaconf import DictConfig
 
 from uavrl.shell import app
 from uavrl.configuration.config import settings
-from uavrl.solvers import scan as solver
-from uavrl.solvers.scan import Job, ScanConfig, run
+from uavrl.solvers import ground_truth as solver
+from uavrl.solvers.ground_truth import Job, ScanConfig, run
 
 
 def prepare(cfg: DictConfig) -> Job:

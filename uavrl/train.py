@@ -2,7 +2,7 @@
 
 Builds the physics, the problem and the shared objective; the environment (TorchRL ``StepCounter``
 and ``RewardSum``, ``env.num_workers`` processes), the agent (``uavrl.agents``), the collector, the
-replay buffer and the update step; then collects and updates (:mod:`uavrl.solvers.agent`, which reads
+replay buffer and the update step; then collects and updates (:mod:`uavrl.solvers.training`, which reads
 like TorchRL's ``sota-implementations/td3/td3.py``). Every evaluated design is tracked from the
 collected data; at the end the best few are re-evaluated at the report resolution. Writes into the
 run folder: ``config.yaml``, ``run.json``, the logger's metrics (``metrics/``),
@@ -22,25 +22,25 @@ from omegaconf import DictConfig
 
 from uavrl.shell import app
 from uavrl.configuration.config import settings
-from uavrl.solvers import agent
-from uavrl.solvers.agent import Job, TrainConfig, run
+from uavrl.solvers import training
+from uavrl.solvers.training import Job, TrainConfig, run
 
 
 def prepare(cfg: DictConfig) -> Job:
     """Validate the whole config (every group, every rule across groups, the resources)."""
     settings(TrainConfig, cfg, "")
-    return agent.prepare(cfg)
+    return training.prepare(cfg)
 
 
 ENTRY = app.Entry(
     "train",
     prepare,
     run,
-    may_change=agent.MAY_CHANGE,
+    may_change=training.MAY_CHANGE,
     doc=__doc__,
-    check_resumable=agent.check_resumable,
-    writes=agent.outputs,
-    sections=agent.SECTIONS,
+    check_resumable=training.check_resumable,
+    writes=training.outputs,
+    sections=training.SECTIONS,
 )
 
 

@@ -1,4 +1,4 @@
-# How the ground truth is searched (uavrl/solvers/grid_search.py).
+# How the ground truth is searched (uavrl/solvers/refined_grid.py).
 defaults:
   - scan_schema
   - _self_

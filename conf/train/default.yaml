@@ -1,4 +1,4 @@
-# Default budget: finishes within 15 minutes on 2 CPU cores for every problem (uavrl/solvers/agent_parts.py).
+# Default budget: finishes within 15 minutes on 2 CPU cores for every problem (uavrl/solvers/training_parts.py).
 defaults:
   - train_schema
   - _self_

@@ -139,7 +139,7 @@ class Policy:
         for each ``ladder`` count k <= budget the candidates of its first k evaluations (what the same search
         stopped at k validates) with the seconds it took."""
         from uavrl.optimizers import OPTIMIZERS, make_optimizer
-        from uavrl.solvers.optimizer import unit_objective
+        from uavrl.solvers.baseline import unit_objective
 
         phys = phys or self.physics(ctx)
         problem = problem_of(self.problem, float(ctx[KEYS.index("t_th")]))

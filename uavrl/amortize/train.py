@@ -37,7 +37,7 @@ from uavrl.problems import Problem
 from uavrl.shell.resources import Limits, check_time
 from uavrl.shell.runs import CONFIG_FILE, RunFolder
 from uavrl.core.settings import setting
-from uavrl.solvers.agent_parts import Checkpoint, Learning, TrainSettings, check_whole_batches, make_replay_buffer
+from uavrl.solvers.training_parts import Checkpoint, Learning, TrainSettings, check_whole_batches, make_replay_buffer
 from uavrl.solvers.common import SEARCH_SECTIONS, search_setup
 
 torch = lazy_import("torch", globals())  # imported on first use (uavrl/core/lazy.py)
@@ -185,7 +185,7 @@ class Session(Learning):
     seconds: float = 0.0
 
     def save(self) -> None:
-        from uavrl.solvers.agent_parts import learner_state
+        from uavrl.solvers.training_parts import learner_state
 
         self.ckpt.save(
             learner_state(
@@ -221,7 +221,7 @@ def build(job: Job, folder: RunFolder) -> Session:
 
 
 def restore(s: Session) -> None:
-    from uavrl.solvers.agent_parts import load_learner
+    from uavrl.solvers.training_parts import load_learner
 
     if s.ckpt.exists():
         prog = load_learner(s.ckpt.load(), s.algo, s.updater, s.rb, s.history)
@@ -254,7 +254,7 @@ def loop(s: Session, bar: Any) -> bool:
     """Collect and update until ``train.total_frames``; False when interrupted (a checkpoint is saved)."""
     from torchrl.collectors import Collector
 
-    from uavrl.solvers.agent import LossMeans
+    from uavrl.solvers.training import LossMeans
 
     p, t = s.job, s.job.train
     remaining = t.total_frames - s.frames

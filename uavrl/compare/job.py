@@ -26,7 +26,7 @@ from omegaconf import DictConfig
 from uavrl.shell import app
 from uavrl.configuration.config import settings
 from uavrl.shell.runs import RunFolder
-from uavrl.solvers import agent, optimizer, scan
+from uavrl.solvers import baseline, ground_truth, training
 from uavrl.solvers.common import SEARCH_SECTIONS
 from uavrl.compare.settings import KINDS, CompareConfig, CompareSettings
 
@@ -56,9 +56,9 @@ ENTRY = JOB = app.Entry(
     "compare",
     job_prepare,
     job_run,
-    may_change=tuple(sorted({*agent.MAY_CHANGE, *optimizer.MAY_CHANGE, *scan.MAY_CHANGE})),
+    may_change=tuple(sorted({*training.MAY_CHANGE, *baseline.MAY_CHANGE, *ground_truth.MAY_CHANGE})),
     doc=__doc__,
-    check_resumable=agent.check_resumable,
+    check_resumable=training.check_resumable,
     continues_alone=False,
     writes=job_outputs,
     sections=("compare", *SEARCH_SECTIONS),

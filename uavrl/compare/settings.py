@@ -9,12 +9,12 @@ from typing import Any
 from uavrl.core.errors import ConfigError, check_choice, check_once
 from uavrl.configuration.experiment import CaseSettings
 from uavrl.core.settings import Settings, setting
-from uavrl.solvers import agent, optimizer, scan
-from uavrl.solvers.agent import TrainConfig
-from uavrl.solvers.optimizer import OptimizeConfig
+from uavrl.solvers import baseline, ground_truth, training
+from uavrl.solvers.training import TrainConfig
+from uavrl.solvers.baseline import OptimizeConfig
 
 
-KINDS = {"agent": agent, "optimizer": optimizer, "scan": scan}
+KINDS = {"agent": training, "optimizer": baseline, "scan": ground_truth}
 BEST_KNOWN = "best known"
 """How reports name a ground truth that is the best design of the comparison's own runs."""
 CERTIFIED = "certified"

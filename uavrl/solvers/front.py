@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from uavrl.core.lazy import lazy_import, require
-from uavrl.solvers.grid_search import grid, grid_axes
+from uavrl.solvers.refined_grid import grid, grid_axes
 from uavrl.physics import CoverageSpec, EnergySpec, FlightSpec, evaluate_designs
 from uavrl.physics.coverage import window_length
 from uavrl.physics.evaluator import Evaluation, impossible

@@ -2,7 +2,7 @@
 evaluation bookkeeping from the collected data, the greedy episode and the history of the metrics
 ``learning_curve.png`` draws.
 
-Kept apart from the loop (:mod:`uavrl.solvers.agent`: build, restore, loop, finish) so that it reads
+Kept apart from the loop (:mod:`uavrl.solvers.training`: build, restore, loop, finish) so that it reads
 top to bottom like TorchRL's ``sota-implementations/td3/td3.py``.
 """
 

@@ -1,6 +1,6 @@
 """The ground-truth solver behind ``python -m uavrl.scan`` (and the reference of ``uavrl.compare``).
 
-The search of :mod:`uavrl.solvers.grid_search` (coarse grid at the training resolution, local refinement)
+The search of :mod:`uavrl.solvers.refined_grid` (coarse grid at the training resolution, local refinement)
 through the shared objective, then the best candidates re-evaluated at the report resolution, where
 the optimum is chosen; ``result.json`` in the schema of every solver, plus the landscape.
 """
@@ -16,7 +16,7 @@ from omegaconf import DictConfig
 from uavrl.configuration.config import settings
 from uavrl.configuration.experiment import Physics, SearchConfig, SearchSpace
 from uavrl.core.lazy import lazy_import
-from uavrl.solvers.grid_search import ScanSettings, search, zoom
+from uavrl.solvers.refined_grid import ScanSettings, search, zoom
 from uavrl.solvers.objective import Objective
 from uavrl.physics import CoverageSpec
 from uavrl.problems import BestTracker, Candidate, Problem, Scores
@@ -204,7 +204,7 @@ def run(job: Job, folder: RunFolder, resumed: bool) -> int:
 
 
 def polish(p: Job, val: Any) -> tuple[list[Candidate], int]:
-    """Zoomed grids at the report resolution (:mod:`uavrl.solvers.grid_search`) around the best validated
+    """Zoomed grids at the report resolution (:mod:`uavrl.solvers.refined_grid`) around the best validated
     designs under the problem's order and by the number its reward penalises (a capped problem's
     cheap designs just over the cap at the report resolution, with feasible ones next to them);
     returns the best designs found (scored at the report resolution) and the evaluations spent."""

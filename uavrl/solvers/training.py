@@ -52,7 +52,7 @@ from uavrl.reporting.results import solver_result, summary_line, validate, write
 from uavrl.shell.runs import RunFolder
 from uavrl.core.settings import setting
 from uavrl.solvers.common import SEARCH_SECTIONS, search_setup
-from uavrl.solvers.agent_parts import (
+from uavrl.solvers.training_parts import (
     Checkpoint,
     History,
     Learning,
