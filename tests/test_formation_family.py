@@ -110,3 +110,75 @@ def test_rings_repeat_every_tau_over_the_gcd_of_their_turns_and_need_whole_turns
         "allowed whole numbers",
     ):
         curve.check_params(half)
+
+
+def _within(curve, p: torch.Tensor, spec: FlightSpec) -> bool:
+    return bool(flight_envelope(curve, p, spec)["within"][0])
+
+
+@pytest.mark.parametrize(
+    "per_uav,row",
+    [
+        ((), [2400.0, 1.0, 500.0]),  # one ring: the speed limit binds at both ends
+        ((), [300.0, -2.0, 90.0]),  # a small ring: the load factor binds before v_max
+        # two rings at their own speeds: the inner one (200 m, 3 laps) decides the shortest tau
+        (("r", "turns", "theta"), [200.0, 3000.0, 3000.0, 3.0, 1.0, 1.0, 0.0, 1.0, 3.0, 700.0]),
+    ],
+)
+def test_the_closed_form_tau_range_is_where_the_sampled_envelope_says_within(per_uav, row):
+    """``Formation.tau_within_limits`` (v_i = 2 pi |turns_i| r_i / tau against v_min, v_max and the load
+    factor) against the flight envelope read on the motion: within at both ends (a hair inside: the ends
+    are exact up to rounding), outside 0.1 % beyond either. A slip in the load factor's cap or in which
+    UAV decides an end moves an end by far more than 0.1 %."""
+    s = dataclasses.replace(Scenario(), N=3)
+    curve = make_curve("formation", s, per_uav=list(per_uav))
+    spec = FlightSpec()
+    p = design(row)
+    lo, hi = curve.tau_within_limits(p, spec.v_min, spec.v_max, spec.load_max)
+    assert 0 < lo < hi
+
+    def at(tau: float) -> torch.Tensor:
+        q = p.clone()
+        q[0, -1] = tau
+        return q
+
+    assert _within(curve, at(lo * (1 + 1e-9)), spec) and _within(curve, at(hi * (1 - 1e-9)), spec)
+    assert not _within(curve, at(lo * 0.999), spec) and not _within(curve, at(hi * 1.001), spec)
+
+
+def test_evaluate_refuses_a_formation_outside_the_limits_with_enforce_and_names_the_taus_that_fit(tmp_path):
+    """flight.enforce=true: a design outside the limits is bad input (one line, exit 2, nothing written),
+    naming its speed and load factor and, for a formation, the curve.tau range; both printed ends
+    pasted back are evaluated (they are rounded inwards)."""
+    import re
+
+    from helpers import refused, uavrl
+
+    out = tmp_path / "run"
+    args = ["curve=formation", "curve.tau=10", "flight.enforce=true", f"hydra.run.dir={out}", "max_plots=0"]
+    line = refused(uavrl("evaluate", *args, cwd=tmp_path), "evaluate", "curve.tau=10: the design flies outside")
+    assert "speed 1508-1508 m/s (allowed 3-100 m/s)" in line and "load factor up to 96.588" in line
+    assert not out.exists()
+    lo, hi = map(float, re.search(r"allowed curve.tau in \[([\d.]+), ([\d.]+)\]", line).groups())
+    # 2 pi 2400 m / 100 m/s = 150.796 s (rounded up); 2 pi 2400 m / 3 m/s = 5026.55 s (rounded down)
+    assert (lo, hi) == (150.8, 5026.5)
+    for tau in (lo, hi):
+        run = tmp_path / f"tau{tau:g}"
+        p = uavrl(
+            "evaluate",
+            *args[:1],
+            f"curve.tau={tau:g}",
+            *args[2:3],
+            f"hydra.run.dir={run}",
+            "max_plots=0",
+            "coverage.grid_n=11",
+            "coverage.dt=10",
+            cwd=tmp_path,
+        )
+        assert p.returncode == 0, p.stderr[-2000:]
+        assert '"within_limits": true' in (run / "results.jsonl").read_text()
+    # another family: the values and the limits, no tau range (not in closed form); enforce=false reports it
+    spiral = ["curve=spiral", "curve.tau=100", "coverage.grid_n=11", "coverage.dt=10", "max_plots=0"]
+    line = refused(uavrl("evaluate", *spiral, "flight.enforce=true", f"hydra.run.dir={out}", cwd=tmp_path), "evaluate")
+    assert "allowed a design within them, or flight.enforce=false" in line and not out.exists()
+    assert uavrl("evaluate", *spiral, "flight.enforce=false", f"hydra.run.dir={out}", cwd=tmp_path).returncode == 0

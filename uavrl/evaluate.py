@@ -46,7 +46,7 @@ from uavrl.configuration.experiment import Physics, build_physics
 from uavrl.core.lazy import lazy_import
 from uavrl.physics import evaluate_designs
 from uavrl.physics.coverage import check_resolution, resolve_backend, sample_times
-from uavrl.physics.flight import check_flight_dt
+from uavrl.physics.flight import check_flight_dt, check_within_limits
 from uavrl.physics.evaluator import bad_power
 from uavrl.shell.resources import (
     FIGURE_BYTES,
@@ -160,6 +160,8 @@ def prepare(cfg: DictConfig) -> Job:
     )
     check_resolution(phys.curve, phys.coverage, params=params)
     check_flight_dt(phys.curve, phys.flight, params)
+    if root.designs is None and cfg.flight.get("enforce") is True:  # (a file's rows report their envelope)
+        check_within_limits(phys.curve, params, phys.flight)
     check_powers(phys, params, f"designs={root.designs!r}")
     batch = batch_that_fits(res, limits, backend, root.batch)
     label = f"{root.case.label or root.case.name}: " if root.case is not None else ""

@@ -116,6 +116,38 @@ def check_flight_dt(curve: Curve, spec: FlightSpec, params: Tensor) -> None:
         )
 
 
+def check_within_limits(curve: Curve, params: Tensor, spec: FlightSpec) -> None:
+    """One design (1, D) outside the flight limits with ``flight.enforce=true``: a ConfigError naming its
+    speed and load factor against the limits and, where the family knows it in closed form
+    (:meth:`Curve.tau_within_limits`), the range of ``curve.tau`` that fits, rounded inwards so that a
+    printed end pasted back flies within them."""
+    params = curve.complete(params).reshape(-1, curve.dim)[:1]
+    env = envelope_summary(flight_envelope(curve, params, spec), 0, spec)
+    if env["within_limits"]:
+        return
+
+    def num(x: float | None) -> str:
+        return "unbounded" if x is None else f"{x:.5g}"
+
+    tau = float(curve.tau_of(params)[0])
+    fits = curve.tau_within_limits(params, spec.v_min, spec.v_max, spec.load_max)
+    if fits is None:
+        hint = "allowed a design within them"
+    else:
+        lo, hi = math.ceil(fits[0] * 10.0 * (1 + 1e-9)) / 10.0, math.floor(fits[1] * 10.0 * (1 - 1e-9)) / 10.0
+        hint = (
+            f"allowed curve.tau in [{lo:g}, {hi:g}] (s) for this design"
+            if lo <= hi
+            else "no curve.tau flies this design within them"
+        )
+    raise ConfigError(
+        f"curve.tau={tau:g}: the design flies outside the flight limits, which flight.enforce=true makes "
+        f"binding: speed {num(env['speed_min_mps'])}-{num(env['speed_max_mps'])} m/s (allowed "
+        f"{spec.v_min:g}-{spec.v_max:g} m/s), load factor up to {num(env['load_factor_max'])} (allowed <= "
+        f"{spec.load_max:g}): {hint}, or flight.enforce=false to report it"
+    )
+
+
 KEYS = ("speed_min_mps", "speed_max_mps", "load_factor_max", "radius_max_m", "time_outside_s", "period_s")
 """Per-design numbers of :func:`flight_envelope`, each (B,) float64."""
 

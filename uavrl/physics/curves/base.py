@@ -566,6 +566,14 @@ class Curve(ABC):
         :func:`uavrl.physics.flight.sampled_envelope`). The default: None."""
         return None
 
+    def tau_within_limits(
+        self, params: Tensor, v_min: float, v_max: float, load_max: float
+    ) -> tuple[float, float] | None:
+        """The periods tau (s) at which one design (1, D), its other parameters kept, flies within the
+        speed limits [``v_min``, ``v_max``] (m/s) and the load factor ``load_max``: (lo, hi), empty
+        where lo > hi; None where the family has no closed form for it (the default)."""
+        return None
+
     flight_knots: int = 16
     """Samples at which the flight envelope first reads each smooth stretch of a UAV's motion
     (:func:`uavrl.physics.flight.flight_envelope`): its speed, load factor and radius have at most

@@ -160,6 +160,22 @@ class Formation(Curve):
         are constant, so the flight envelope's knots read them at once)."""
         return torch.zeros(params.reshape(-1, self.dim).shape[0], 0, dtype=torch.float64, device=params.device)
 
+    def tau_within_limits(
+        self, params: Tensor, v_min: float, v_max: float, load_max: float
+    ) -> tuple[float, float] | None:
+        """Closed form: UAV i flies at v_i = L_i / tau, L_i = 2 pi |turns_i| r_i (m per period), with
+        load factor sqrt(1 + (v_i^2 / (r_i g))^2); so v_min <= v_i <= min(v_max, sqrt(r_i g sqrt(load_max^2 - 1)))
+        for every i holds for tau in [max_i L_i / cap_i, min_i L_i / v_min] (s)."""
+        params = self.complete(params).reshape(-1, self.dim)[:1]
+        if self._family is None:
+            radii = params[:, 0:1].expand(-1, self.scenario.N)
+        else:
+            radii = torch.stack([self.uav_rows(params, i)[:, 0] for i in range(self.scenario.N)], -1)
+        lap = 2.0 * math.pi * self._turns(params).abs() * radii  # (1, N) m
+        bend = math.sqrt(max(load_max**2 - 1.0, 0.0)) * self.scenario.g  # the largest v^2 / r (m/s^2)
+        cap = torch.clamp(torch.sqrt(radii * bend), max=v_max)
+        return float((lap / cap).max()), float((lap / v_min).min())
+
     def speed(self, params: Tensor) -> Tensor:
         """(B,) speed in m/s of each design's UAV (one family row)."""
         return 2.0 * math.pi * params[..., 1].abs() * params[..., 0] / self.tau_of(params)
