@@ -478,6 +478,18 @@ def test_a_tiny_plan_end_to_end_resumes_only_missing_cells(tmp_path):
     p = plan(f"plan.dir={out}", *caps, cwd=tmp_path)
     assert p.returncode == 0 and p.stderr.count("nothing to do") == 4, p.stderr[-3000:]
     assert set(json.loads((out / "plan.json").read_text())["cells"][0]["answers"]) == {"0.0", "50.0", "1000.0"}
+    # a preset whose plan.* changed (its lists, as after an upgrade) still reuses every cell: plan.* is
+    # recorded in each cell's config but never changes what the cell computes
+    edited = 0
+    for f in out.glob("cells/*/*/config.yaml"):
+        text = re.sub(r"(?m)^(  families_up_to:) .*$", r"\1 29", f.read_text())
+        edited += text != f.read_text()
+        f.write_text(text)
+    assert edited == 4
+    stamps = {f: f.stat().st_mtime_ns for f in out.glob("cells/*/*/cell.json")}
+    p = plan(f"plan.dir={out}", *caps, cwd=tmp_path)
+    assert p.returncode == 0 and p.stderr.count("nothing to do") == 4, p.stderr[-3000:]
+    assert all(f.stat().st_mtime_ns == t for f, t in stamps.items())
 
     # other physics in the same folder is refused before anything runs
     refused(plan(f"plan.dir={out}", *TINY, "scenario.gamma0_db=71", cwd=tmp_path), "plan", "another experiment")

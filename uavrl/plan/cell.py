@@ -376,6 +376,7 @@ ENTRY = app.Entry(
     prepare,
     run,
     may_change=("limits", "pareto.batch", "plan"),
+    reports_only=("plan",),  # a preset's plan.* (its lists, caps, families) never changes what a cell computes
     doc=__doc__,
     outputs=(CELL_FILE,),
     writes=outputs,

@@ -123,6 +123,9 @@ class Entry:
 
     command: str = ""
     """How the user runs it, when not ``uavrl.<name>`` (``uavrl.amortize query``)."""
+    reports_only: tuple[str, ...] = ()
+    """Config groups that choose what is reported around a run, never what it computes (a plan cell's
+    ``plan.*``): a finished run whose config differs only there is unchanged (nothing to do)."""
 
     @property
     def prog(self) -> str:
@@ -378,10 +381,28 @@ def lost_outputs(entry: Entry, folder: RunFolder) -> list[str]:
     return lost
 
 
+def same_config(saved_yaml: str | None, cfg: DictConfig, ignore: tuple[str, ...] = ()) -> bool:
+    """Whether a run folder's stored config (``saved_yaml``, its config.yaml) is ``cfg``'s, keys under
+    ``ignore`` aside; a stored config that does not parse is another."""
+    if saved_yaml == OmegaConf.to_yaml(cfg, resolve=True):
+        return True
+    if saved_yaml is None or not ignore:
+        return False
+    try:
+        saved = OmegaConf.to_container(OmegaConf.create(saved_yaml), resolve=False)
+    except Exception:  # noqa: BLE001 - an unreadable stored config is simply not this one
+        return False
+
+    def kept(c: Any) -> dict[str, Any]:
+        return {k: v for k, v in _flat(c).items() if not _allowed(k, ignore)}
+
+    return kept(saved) == kept(OmegaConf.to_container(cfg, resolve=True))
+
+
 def _unchanged_and_done(folder: RunFolder, cfg: DictConfig, entry: Entry, say: bool = True) -> bool:
     """Whether ``folder`` holds this config's finished run with all its outputs (``say``: print what
     is lost when they are not)."""
-    if folder.info.get("status") != "done" or folder.read_text(CONFIG_FILE) != OmegaConf.to_yaml(cfg, resolve=True):
+    if folder.info.get("status") != "done" or not same_config(folder.read_text(CONFIG_FILE), cfg, entry.reports_only):
         return False
     lost = lost_outputs(entry, folder)
     if lost and say:
