@@ -22,6 +22,13 @@ CALLS = [  # (module with main, argv, exit status, a piece of its stderr / stdou
     ("uavrl.evaluate", ["nope=1"], 2, "nope"),
     ("uavrl.evaluate", ["curve=nope"], 2, "nope"),
     ("uavrl.evaluate", ["-m", "coverage.grid_n=-3,21"], 2, "sweep job 0 of 2"),
+    # a design or box out of its family's ranges, and the oval's and the formation's own rules
+    ("uavrl.evaluate", ["curve=formation", "curve.r=-5"], 2, "curve.r=-5 is out of range: allowed > 0 and <= "),
+    ("uavrl.evaluate", ["curve.k=0"], 2, "curve.k=0 is out of range"),
+    ("uavrl.evaluate", ["curve.box.zeta=[-1,30]"], 2, "curve.box 0 (0: lows, 1: highs): curve.zeta=-1 is out"),
+    ("uavrl.evaluate", ["curve=oval", "curve.a=3000", "curve.b=2000"], 2, "curve.a=3000 > curve.b=2000"),
+    ("uavrl.evaluate", ["curve=formation", "curve.turns=0"], 2, "curve.turns=0: a fixed wing cannot hover"),
+    ("uavrl.optimize", ["curve=oval", "curve.a=nan"], 2, "curve.a=nan must be a finite number"),
     ("uavrl.train", ["--help"], 0, "Config groups"),
     ("uavrl.train", ["--cfg", "job"], 0, "total_frames"),
     ("uavrl.train", ["train.total_frames=-5"], 2, "train.total_frames=-5"),

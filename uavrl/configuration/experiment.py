@@ -238,11 +238,8 @@ def build_curve(scenario: Scenario, node: DictConfig) -> tuple[Curve, Tensor, Te
     keys = {k: values[k] for k in (*cls.options, *(e.name for e in cls.extras))}
     curve = make_curve(name, scenario, per_uav=values["per_uav"] or (), **keys)
     grouped = _group_values(curve, values)
-    design = torch.tensor(
-        [[grouped[p] if p in grouped else as_number(f"curve.{p}", values[p]) for p in curve.param_names]],
-        dtype=torch.float64,
-    )
-    curve.check_params(design)
+    row = [grouped[p] if p in grouped else as_number(f"curve.{p}", values[p]) for p in curve.param_names]
+    curve.check_values([row], cross=True)  # refused before torch is imported (here and in the box)
     rows = []
     for param in curve.params:
         key = param.group or param.name
@@ -255,6 +252,9 @@ def build_curve(scenario: Scenario, node: DictConfig) -> tuple[Curve, Tensor, Te
         if not lo < hi:
             raise ConfigError(f"curve.box.{key}={lo_hi}: allowed [low, high] with low < high")
         rows.append((lo, hi))
+    curve.check_values(list(zip(*rows)), where="curve.box {row} (0: lows, 1: highs): ")
+    design = torch.tensor([row], dtype=torch.float64)
+    curve.check_params(design)  # the cross-parameter rules
     box = torch.tensor(rows, dtype=torch.float64).T.contiguous()
     curve.check_params(box, where="curve.box {row} (0: lows, 1: highs): ", cross=False)
     return curve, design, box

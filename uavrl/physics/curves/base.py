@@ -32,6 +32,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, ClassVar
 
+import numpy as np
+
 from uavrl.core.lazy import lazy_import
 import uavrl.core.stop as stop
 from uavrl.core.errors import ConfigError, check_choice, check_range, show
@@ -179,6 +181,13 @@ def _first_bad(mask: Tensor) -> int:
     return int(torch.nonzero(mask.reshape(-1))[0].item())
 
 
+def first_row(mask: Tensor | np.ndarray) -> int:
+    """The index of the first True of a (B,) mask, a tensor or a NumPy array (no torch for the latter)."""
+    if isinstance(mask, np.ndarray):
+        return int(np.flatnonzero(mask.reshape(-1))[0])
+    return _first_bad(mask)
+
+
 Where = str | Callable[[int], str]
 """Where designs come from, for messages: a prefix that may hold ``{row}``, or a function of the row."""
 
@@ -217,6 +226,10 @@ class Curve(ABC):
     plan_default: ClassVar[bool] = True
     """Whether the planner grids the family by default (``plan.families=[]``; a family whose fronts
     repeat another's, as one ring of the formation family repeats the oval's, says False)."""
+    rules_on_arrays: ClassVar[bool] = False
+    """Whether :meth:`check_design` takes a NumPy array (B, D) too (its rules compare columns, as the
+    oval's and the formation's do), so that :meth:`check_values` checks a config's design before torch
+    is imported; otherwise its rules wait for :meth:`check_params`."""
     flight_limits: ClassVar[bool] = False
     """Whether the fixed-wing limits bind by default (``flight.enforce: null``): the paper's families
     impose none; a free-form family must keep to them."""
@@ -444,6 +457,31 @@ class Curve(ABC):
         """The allowed range of parameter ``i`` in words, e.g. ``>= 0 and <= scenario.rho = 4000 (m)``."""
         p = self.params[i]
         return range_words(*self.limits()[i], p.high if isinstance(p.high, str) else None, p.unit)
+
+    def check_values(self, rows: Sequence[Sequence[float]], where: Where = "", cross: bool = False) -> None:
+        """:meth:`check_params` on a few designs of full width given as Python numbers, without torch:
+        a config's design and box are refused before anything imports it (docs/performance.md,
+        "Start-up"). The same first parameter, first design and message; ``cross``: then the
+        cross-parameter rules, where :attr:`rules_on_arrays` allows (the rest at :meth:`check_params`)."""
+        lim = self.limits()
+
+        def ok(x: float, j: int) -> bool:
+            lo, lo_open, hi, hi_open = lim[j]
+            return (
+                math.isfinite(x)
+                and (lo is None or (x > lo if lo_open else x >= lo))
+                and (hi is None or (x < hi if hi_open else x <= hi))
+            )
+
+        for j in range(self.dim):
+            for r, row in enumerate(rows):
+                if not ok(float(row[j]), j):
+                    raise ConfigError(
+                        f"{design_prefix(where, r, len(rows))}curve.{self.params[j].name}={float(row[j]):g} "
+                        f"is out of range: allowed {self.describe_limit(j)}"
+                    )
+        if cross and self.rules_on_arrays:
+            self.check_design(np.asarray(rows, dtype=np.float64), where)
 
     def check_params(self, params: Tensor, where: Where = "", cross: bool = True) -> None:
         """Raise ConfigError naming the first parameter out of its allowed range, then (``cross``)

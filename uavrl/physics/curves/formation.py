@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING
 
 from uavrl.core.errors import ConfigError
 from uavrl.core.lazy import lazy_import
-from uavrl.physics.curves.base import TAU, Curve, Param, Polar, Where, design_prefix
+from uavrl.physics.curves.base import TAU, Curve, Param, Polar, Where, design_prefix, first_row
 from uavrl.physics.curves.registry import register_curve
 from uavrl.physics.energy import oval_power_eq16
 from uavrl.physics.scenario import Scenario
@@ -83,7 +83,7 @@ class Formation(Curve):
                 check_uav(params, where)
                 bad = ~self._whole_turns(params)
                 if bad.any():
-                    i = int(torch.nonzero(bad)[0])
+                    i = first_row(bad)
                     turns = ", ".join(f"{float(t):g}" for t in self._turns(params)[i])
                     raise ConfigError(
                         f"{design_prefix(where, i, params.shape[0])}curve.turns of each UAV = [{turns}]: "
@@ -92,12 +92,15 @@ class Formation(Curve):
                     )
 
             self.check_design = check  # type: ignore[method-assign]
+            self.rules_on_arrays = False  # type: ignore[misc]  # the whole-turns rule reads torch rows
             self.feasible = lambda params: feasible_uav(params) & self._whole_turns(params)  # type: ignore[method-assign]
+
+    rules_on_arrays = True  # check_design compares columns: a NumPy design is checked without torch
 
     def check_design(self, params: Tensor, where: Where = "") -> None:
         bad = ~self.feasible(params)
         if bad.any():
-            i = int(torch.nonzero(bad)[0])
+            i = first_row(bad)
             raise ConfigError(
                 f"{design_prefix(where, i, params.shape[0])}curve.turns={float(params[i, 1]):g}: a fixed "
                 f"wing cannot hover: allowed 0 < |turns| <= {MAX_TURNS:g}"

@@ -38,6 +38,7 @@ from uavrl.physics.curves.base import (
     Polar,
     Where,
     design_prefix,
+    first_row,
     sampled_mean,
     sign_of,
 )
@@ -72,10 +73,12 @@ class Oval(Curve):
     smooth_pieces = 4  # the quarters of eq. (5)
     doc = "Table 3's 'Oval 2' is the default design (a = 2510 m, b = 4000 m)."
 
+    rules_on_arrays = True  # check_design compares columns: a NumPy design is checked without torch
+
     def check_design(self, params: Tensor, where: Where = "") -> None:
         bad = ~self.feasible(params)
         if bad.any():
-            r = int(torch.nonzero(bad)[0])
+            r = first_row(bad)
             a, b = float(params[r, 0]), float(params[r, 1])
             raise ConfigError(
                 f"{design_prefix(where, r, params.shape[0])}curve.a={a:g} > curve.b={b:g}: "
