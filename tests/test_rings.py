@@ -245,23 +245,33 @@ def test_a_cell_whose_certificate_its_design_does_not_give_is_refused_and_a_cert
     assert "certified" not in answer({"rings": uncertified}, 0.0)
 
 
-def test_five_uavs_on_two_rings_keep_every_t_max_within_100_s_at_6_db_as_the_docs_say():
-    """docs/planning.md and README: at 6 dB (R = 1582 m) one UAV at 0.2 rho lapping three times per
-    lap of four at 0.7 rho (30 m/s) reads worst T_max 92.1 s at the report resolution (grid 101,
-    dt 0.1 s, the 1000 s horizon) at 100.69 W, within the flight limits: a design of the
-    construction (its row of ring_designs), a fleet certified unable to cover the cell at any instant."""
+@pytest.mark.parametrize(
+    ("n", "inner", "laps", "v", "tmax", "power"),
+    [
+        (5, 0.2, 3.0, 30.0, 92.1, 100.689178),  # T_max <= 100 s with five
+        (8, 0.1, 6.0, 30.0, 28.9, 100.633857),  # <= 30 s with eight
+        (10, 0.0125, 6.0, 40.0, 5.6, 156.369630),  # <= 10 s with ten
+    ],
+)
+def test_two_rings_keep_every_t_max_within_the_caps_at_6_db_as_the_docs_say(n, inner, laps, v, tmax, power):
+    """docs/planning.md and README: at 6 dB (R = 1582 m, own channels) one UAV at ``inner`` rho
+    lapping ``laps`` times per lap of N - 1 at 0.7 rho (``v`` m/s) reads worst T_max ``tmax`` s at the
+    report resolution (grid 101, dt 0.1 s, the 1000 s horizon) at ``power`` W, within the flight
+    limits: designs of the construction (rows of ring_designs), the default plan's fewest flyable
+    answers for caps of 100, 30 and 10 s (fewer than 8 UAVs are certified unable to cover the cell at any
+    instant: the proven r_7 = rho/2 > R). The readings are the plan's own (the same evaluator at the same resolution): equal to rounding."""
     from uavrl.physics import CoverageSpec, Scenario, evaluate_designs, make_curve
 
-    n, r_in, r_out, laps, v = 5, 0.2 * RHO, 0.7 * RHO, 3.0, 30.0
+    r_in, r_out, m = inner * RHO, 0.7 * RHO, n - 1
     rows = ring_designs(n, RHO)
     tau = 2 * math.pi * r_out / v
     want = np.array(
-        [r_in] + [r_out] * 4 + [laps] + [1.0] * 4 + [0.0] + [2 * math.pi * (j + 0.5) / 4 for j in range(4)] + [tau]
+        [r_in] + [r_out] * m + [laps] + [1.0] * m + [0.0] + [2 * math.pi * (j + 0.5) / m for j in range(m)] + [tau]
     )
     assert np.any(np.all(np.isclose(rows, want, rtol=0, atol=1e-9), axis=1))
     curve = make_curve("formation", Scenario(N=n, gamma_db=6.0), per_uav=["r", "turns", "theta"])
     ev = evaluate_designs(curve, torch.as_tensor(want[None, :]), spec=CoverageSpec(grid_n=101, dt=0.1))
     s = ev.summary(0)
-    assert float(s["tmax_worst_s"]) == pytest.approx(92.1, abs=1e-9)
-    assert float(s["avg_power_w"]) == pytest.approx(100.689178, abs=1e-6)
-    assert s["flight"]["within_limits"] is True and s["covering_bound"]["tmax_zero_impossible"] is True
+    assert float(s["tmax_worst_s"]) == pytest.approx(tmax, abs=1e-9)
+    assert float(s["avg_power_w"]) == pytest.approx(power, abs=1e-6)
+    assert s["flight"]["within_limits"] is True and s["covering_bound"]["tmax_zero_impossible"] is (n < 8)
