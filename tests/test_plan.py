@@ -925,3 +925,43 @@ def test_a_plan_validates_its_formations_at_the_report_resolution_once_and_says_
     p = plan(*args, cwd=tmp_path)
     assert p.returncode == 1 and not (out / "PLAN.md").exists(), p.stderr[-3000:]
     assert "uavrl.plan: internal error: cell N=4, 0.1 dB, own channels" in p.stderr and "flies 3 UAV(s)" in p.stderr
+
+
+def test_a_finished_cell_computed_again_counts_once_in_the_plans_bar(tmp_path, monkeypatch):
+    """A finished cell that runs again (here: a key a resume may change, pareto.batch, edited in its
+    recorded config) was counted by the plan's bar at the start and again when it finished, so the bar
+    ran past its total ("134/?" over 128 cells); it counts once."""
+    from contextlib import contextmanager
+
+    import uavrl.core.progress as progress
+    from uavrl.plan.__main__ import main
+
+    one = [a for a in TINY if not a.startswith(("plan.families=", "plan.channels="))]
+    one += ["plan.families=[oval]", "plan.channels=[0]"]
+    out = tmp_path / "p"
+    monkeypatch.chdir(tmp_path)
+    assert main([f"plan.dir={out}", *one]) == 0
+    (cfg,) = out.glob("cells/*/*/config.yaml")
+    edited = re.sub(r"(?m)^(  batch:) 64$", r"\1 7", cfg.read_text())
+    assert edited != cfg.read_text()
+    cfg.write_text(edited)
+    bars, real = [], progress.progress_bar
+
+    @contextmanager
+    def recording(*a, **k):
+        with real(*a, **k) as bar:
+            if k.get("desc") == "plan cells":
+                update, bar.most = bar.update, bar.n
+
+                def counted(n: int = 1) -> None:
+                    update(n)
+                    bar.most = max(bar.most, bar.n)
+
+                bar.update = counted
+                bars.append(bar)
+            yield bar
+
+    monkeypatch.setattr(progress, "progress_bar", recording)
+    assert main([f"plan.dir={out}", *one]) == 0
+    (bar,) = bars
+    assert bar.total == 1 and bar.most <= 1

@@ -46,7 +46,8 @@ PARAM_BYTES = 48
 """One design parameter in cell.json (an indented name and a float in full: about 40 bytes)."""
 
 progress: Callable[[int], None] | None = None
-"""Called with 1 after each cell finishes in this process (the planner's overall progress bar)."""
+"""Called with 1 after each cell finishes in this process that was not finished before (the planner's
+overall progress bar, which starts from the cells already there)."""
 
 
 @dataclass
@@ -191,6 +192,7 @@ def run(job: CellJob, folder: RunFolder, resumed: bool) -> int:
     from uavrl.core.progress import progress_bar
 
     p = job.front.phys
+    counted = folder.file(CELL_FILE).is_file()  # a finished cell computed again: the plan counted it already
     with progress_bar(
         total=job.front.total,
         desc=job.cell.label + (" rings" if job.front.pareto.method == "rings" else f" {p.curve.name}"),
@@ -224,7 +226,7 @@ def run(job: CellJob, folder: RunFolder, resumed: bool) -> int:
             "validated": validated,
         },
     )
-    if progress is not None:
+    if progress is not None and not counted:
         progress(1)
     return 0
 
